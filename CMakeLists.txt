@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.20)
+project(aga VERSION 0.1.0 DESCRIPTION "Aerogravity-assist mission analysis" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(AGA_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(AGA_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.9 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(Pagmo REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ERFA REQUIRED IMPORTED_TARGET erfa)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
+# Warnings for our own targets only.
+add_library(aga_warnings INTERFACE)
+target_compile_options(aga_warnings INTERFACE -Wall -Wextra -Wpedantic)
+
+configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/aga/version.hpp @ONLY)
+
+add_subdirectory(core)
+add_subdirectory(ephemeris)
+add_subdirectory(api)
+add_subdirectory(server)
+add_subdirectory(tools)
+
+if(AGA_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+
+if(AGA_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,89 @@
+#pragma once
+// The job model shared by `aga run` and `agad`: a job is {"type", "name", "spec"}; each type
+// validates its spec into settings (filling defaults) and runs it, returning a result document
+// and, optionally, a trajectory table. One registry holds every type, so the daemon serves
+// whatever the job layer knows.
+
+#include <atomic>
+#include <functional>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace aga::api {
+
+using json = nlohmann::json;
+
+// Invalid input: `field` is the dotted path of the offending key (e.g.
+// "spec.initial_state.velocity_mps"); the daemon answers 400, `aga` exits 2.
+class ValidationError : public std::runtime_error {
+public:
+    ValidationError(std::string field, const std::string& message)
+        : std::runtime_error(message), m_field(std::move(field)) {}
+    const std::string& field() const noexcept { return m_field; }
+
+private:
+    std::string m_field;
+};
+
+// Thrown from inside a runner when JobContext::cancelled() became true at a check point.
+class Cancelled : public std::runtime_error {
+public:
+    Cancelled() : std::runtime_error("job cancelled") {}
+};
+
+// A time series: named columns (with units in the names), one row per output point.
+struct TrajectoryTable {
+    std::vector<std::string> columns;
+    std::vector<std::vector<double>> rows;
+
+    std::string to_csv() const;
+    json to_json() const;  // a list of {column: value} objects
+};
+
+// What a runner may use while it works. Both callbacks are optional.
+struct JobContext {
+    std::function<void(double)> progress;  // fraction done in [0, 1]
+    std::function<bool()> cancelled;       // polled at check points; true -> throw Cancelled
+    std::size_t max_trajectory_points = 200000;
+
+    void report(double fraction) const {
+        if (progress) progress(fraction);
+    }
+    void check_cancel() const {
+        if (cancelled && cancelled()) throw Cancelled();
+    }
+};
+
+struct JobOutput {
+    json result;  // the result document: {"summary": {...}, "spec": {...}, ...}
+    std::optional<TrajectoryTable> trajectory;
+};
+
+struct JobType {
+    std::string name;
+    std::string description;
+    // Returns the validated spec with defaults filled in; throws ValidationError (field paths
+    // start with "spec.").
+    std::function<json(const json& spec)> validate;
+    // Runs a spec that `validate` accepted.
+    std::function<JobOutput(const json& spec, const JobContext& ctx)> run;
+};
+
+// The registry. Types register themselves from their own translation unit (see
+// api/src/jobs/*.cpp) through register_job_type, called from one table in registry.cpp.
+const JobType* find_job_type(std::string_view name);
+std::vector<std::string> job_type_names();
+
+// Validates a whole job document {"type", "name" (optional), "spec"} and returns it normalised
+// (spec validated, defaults filled in). Throws ValidationError with field "type", "name", "spec..".
+json validate_job(const json& job);
+
+// Validates then runs. Throws ValidationError, Cancelled, or std::exception for a failed run.
+JobOutput run_job(const json& job, const JobContext& ctx = {});
+
+}  // namespace aga::api

@@ -1,0 +1,8 @@
+#pragma once
+// Factories of the job types, one per file in api/src/jobs/.
+#include "aga/api/job.hpp"
+
+namespace aga::api {
+JobType make_simulate_job();
+JobType make_compare_job();
+}  // namespace aga::api

@@ -1,0 +1,98 @@
+#include "aga/api/job.hpp"
+
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "aga/api/jobs.hpp"
+
+namespace aga::api {
+
+namespace {
+
+// The one table of job types. A new type is one file in api/src/jobs/ plus one line here.
+const std::vector<JobType>& registry() {
+    static const std::vector<JobType> types = [] {
+        std::vector<JobType> t;
+        t.push_back(make_simulate_job());
+        t.push_back(make_compare_job());
+        return t;
+    }();
+    return types;
+}
+
+}  // namespace
+
+const JobType* find_job_type(std::string_view name) {
+    for (const auto& t : registry())
+        if (t.name == name) return &t;
+    return nullptr;
+}
+
+std::vector<std::string> job_type_names() {
+    std::vector<std::string> names;
+    for (const auto& t : registry()) names.push_back(t.name);
+    return names;
+}
+
+json validate_job(const json& job) {
+    if (!job.is_object()) throw ValidationError("", "a job must be a JSON object {\"type\", \"name\", \"spec\"}");
+    for (auto it = job.begin(); it != job.end(); ++it) {
+        if (it.key() != "type" && it.key() != "name" && it.key() != "spec")
+            throw ValidationError(it.key(), "unknown key '" + it.key() + "'; a job has 'type', 'name' and 'spec'");
+    }
+    if (!job.contains("type") || !job["type"].is_string())
+        throw ValidationError("type", "missing or non-string 'type'");
+    const auto type = job["type"].get<std::string>();
+    const JobType* jt = find_job_type(type);
+    if (!jt) {
+        std::string known;
+        for (const auto& n : job_type_names()) known += (known.empty() ? "" : ", ") + n;
+        throw ValidationError("type", "unknown job type '" + type + "'; known types: " + known);
+    }
+    json out = json::object();
+    out["type"] = type;
+    if (job.contains("name")) {
+        if (!job["name"].is_string()) throw ValidationError("name", "'name' must be a string");
+        if (job["name"].get<std::string>().size() > 200) throw ValidationError("name", "'name' is longer than 200 characters");
+        out["name"] = job["name"];
+    }
+    if (!job.contains("spec") || !job["spec"].is_object())
+        throw ValidationError("spec", "missing 'spec' object");
+    out["spec"] = jt->validate(job["spec"]);
+    return out;
+}
+
+JobOutput run_job(const json& job, const JobContext& ctx) {
+    const json v = validate_job(job);
+    const JobType* jt = find_job_type(v["type"].get<std::string>());
+    return jt->run(v["spec"], ctx);
+}
+
+std::string TrajectoryTable::to_csv() const {
+    std::ostringstream os;
+    os << std::setprecision(17);
+    for (std::size_t i = 0; i < columns.size(); ++i) os << (i ? "," : "") << columns[i];
+    os << '\n';
+    for (const auto& row : rows) {
+        for (std::size_t i = 0; i < row.size(); ++i) {
+            if (i) os << ',';
+            if (std::isfinite(row[i])) os << row[i];
+        }
+        os << '\n';
+    }
+    return os.str();
+}
+
+json TrajectoryTable::to_json() const {
+    json arr = json::array();
+    for (const auto& row : rows) {
+        json o = json::object();
+        for (std::size_t i = 0; i < columns.size() && i < row.size(); ++i)
+            o[columns[i]] = std::isfinite(row[i]) ? json(row[i]) : json(nullptr);
+        arr.push_back(std::move(o));
+    }
+    return arr;
+}
+
+}  // namespace aga::api

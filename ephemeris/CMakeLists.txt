@@ -1,0 +1,12 @@
+# aga_ephemeris: SPICE kernels read natively, time scales, body frames, built-in fallback (ERFA).
+file(GLOB_RECURSE AGA_EPHEMERIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+if(AGA_EPHEMERIS_SOURCES)
+  add_library(aga_ephemeris ${AGA_EPHEMERIS_SOURCES})
+else()
+  add_library(aga_ephemeris INTERFACE)
+endif()
+add_library(aga::ephemeris ALIAS aga_ephemeris)
+if(AGA_EPHEMERIS_SOURCES)
+  target_include_directories(aga_ephemeris PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  target_link_libraries(aga_ephemeris PUBLIC aga::core PRIVATE PkgConfig::ERFA aga_warnings)
+endif()

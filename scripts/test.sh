@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Installs what is missing, builds in Release, and runs every test (C++ and Python) through CTest.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$here/scripts/setup.sh"
+cd "$here/build"
+ctest --output-on-failure -j "$(nproc)" --timeout 600

@@ -1,0 +1,17 @@
+# One test executable per module; each folder adds its sources.
+set(AGA_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder (kernels, reference)")
+function(aga_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main GTest::gmock aga_warnings)
+  target_compile_definitions(${name} PRIVATE
+    AGA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AGA_SHARED_DIR="${AGA_SHARED_DIR}"
+    AGA_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+file(GLOB AGA_TEST_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir ${AGA_TEST_DIRS})
+  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
