@@ -1,1 +1,142 @@
-int main() { return 0; }
+// `aga`: the command line (CONTRACT.md). `aga run JOB.json` runs one job in-process and prints
+// the result document; exit 0 on success, 2 on an invalid job, 1 on a failed run.
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "aga/api/job.hpp"
+#include "aga/version.hpp"
+
+namespace {
+
+using aga::api::json;
+
+void usage(std::ostream& os) {
+    os << "usage:\n"
+          "  aga run JOB.json [--trajectory FILE.csv] [--quiet]   run a job in-process, print the result JSON\n"
+          "  aga validate JOB.json                          check a job, print it with defaults filled in\n"
+          "  aga types                                      list the job types\n"
+          "  aga --help | --version\n"
+          "JOB.json is {\"type\": T, \"name\": optional, \"spec\": {...}} as POSTed to agad; '-' reads stdin.\n"
+          "Exit status: 0 success, 2 invalid job (message on stderr), 1 failed run.\n";
+}
+
+bool read_job(const std::string& path, json& job) {
+    std::stringstream buf;
+    if (path == "-") {
+        buf << std::cin.rdbuf();
+    } else {
+        std::ifstream in(path);
+        if (!in) {
+            std::cerr << "aga: cannot open '" << path << "'\n";
+            return false;
+        }
+        buf << in.rdbuf();
+    }
+    try {
+        job = json::parse(buf.str());
+    } catch (const json::parse_error& e) {
+        std::cerr << "aga: invalid job: '" << path << "' is not valid JSON: " << e.what() << "\n";
+        return false;
+    }
+    return true;
+}
+
+void print_validation_error(const aga::api::ValidationError& e) {
+    std::cerr << "aga: invalid job: " << e.what();
+    if (!e.field().empty()) std::cerr << " (field: " << e.field() << ")";
+    std::cerr << "\n";
+}
+
+int cmd_run(const std::vector<std::string>& args) {
+    std::string job_path, traj_path;
+    for (std::size_t i = 0; i < args.size(); ++i) {
+        if (args[i] == "--trajectory" && i + 1 < args.size()) traj_path = args[++i];
+        else if (args[i].rfind("--", 0) == 0) {
+            std::cerr << "aga run: unknown option '" << args[i] << "'\n";
+            return 2;
+        } else if (job_path.empty()) job_path = args[i];
+        else {
+            std::cerr << "aga run: more than one job file\n";
+            return 2;
+        }
+    }
+    if (job_path.empty()) {
+        usage(std::cerr);
+        return 2;
+    }
+    json job;
+    if (!read_job(job_path, job)) return 2;
+    try {
+        aga::api::JobContext ctx;
+        const aga::api::JobOutput out = aga::api::run_job(job, ctx);
+        std::cout << out.result.dump(2) << "\n";
+        if (!traj_path.empty()) {
+            if (!out.trajectory) {
+                std::cerr << "aga: this job type has no trajectory\n";
+            } else {
+                std::ofstream f(traj_path);
+                f << out.trajectory->to_csv();
+                if (!f) {
+                    std::cerr << "aga: cannot write '" << traj_path << "'\n";
+                    return 1;
+                }
+            }
+        }
+        return 0;
+    } catch (const aga::api::ValidationError& e) {
+        print_validation_error(e);
+        return 2;
+    } catch (const std::exception& e) {
+        std::cerr << "aga: run failed: " << e.what() << "\n";
+        return 1;
+    }
+}
+
+int cmd_validate(const std::vector<std::string>& args) {
+    if (args.size() != 1) {
+        usage(std::cerr);
+        return 2;
+    }
+    json job;
+    if (!read_job(args[0], job)) return 2;
+    try {
+        std::cout << aga::api::validate_job(job).dump(2) << "\n";
+        return 0;
+    } catch (const aga::api::ValidationError& e) {
+        print_validation_error(e);
+        return 2;
+    }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::vector<std::string> args(argv + 1, argv + argc);
+    if (args.empty()) {
+        usage(std::cerr);
+        return 2;
+    }
+    const std::string cmd = args.front();
+    std::vector<std::string> rest(args.begin() + 1, args.end());
+    if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+        usage(std::cout);
+        return 0;
+    }
+    if (cmd == "--version") {
+        std::cout << "aga " << aga::version_string << "\n";
+        return 0;
+    }
+    if (cmd == "run") return cmd_run(rest);
+    if (cmd == "validate") return cmd_validate(rest);
+    if (cmd == "types") {
+        for (const auto& n : aga::api::job_type_names()) std::cout << n << "\n";
+        return 0;
+    }
+    std::cerr << "aga: unknown command '" << cmd << "'\n";
+    usage(std::cerr);
+    return 2;
+}

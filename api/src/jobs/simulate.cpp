@@ -1,17 +1,92 @@
-// placeholder, replaced by the simulate runner
+// `simulate` and `compare` (CONTRACT.md): one pass, and the same arrival with and without the
+// atmosphere (the seed's GA and AGA columns of Tables 7.2 and 8.x).
+#include <cmath>
+
 #include "aga/api/jobs.hpp"
+#include "aga/api/simulate_spec.hpp"
+
 namespace aga::api {
+
+namespace {
+
+SimulationResult run_pass(SimulateSpec& spec, const JobContext& ctx) {
+    spec.settings.cancelled = ctx.cancelled;
+    auto controller = make_controller(spec.control, spec.settings);
+    SimulationResult r = simulate(spec.settings, *controller);
+    if (r.summary.exit_reason == ExitReason::cancelled) throw Cancelled();
+    return r;
+}
+
+SimulateSpec without_atmosphere(const SimulateSpec& spec) {
+    SimulateSpec ga = spec;
+    AtmosphereSettings none;
+    none.model = AtmosphereSettings::Model::none;
+    none.gas = spec.settings.atmosphere->gas();
+    ga.settings.atmosphere = make_atmosphere(none);
+    return ga;
+}
+
+double pct(double aga, double ga) { return (std::isfinite(aga) && std::isfinite(ga) && ga != 0.0) ? 100.0 * (aga - ga) / ga : NAN; }
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+}  // namespace
+
 JobType make_simulate_job() {
     JobType t;
     t.name = "simulate";
-    t.description = "one atmospheric pass";
-    t.validate = [](const json& s) { return s; };
-    t.run = [](const json&, const JobContext&) -> JobOutput { throw std::runtime_error("not implemented"); };
+    t.description = "one atmospheric pass with gravity, J2, third bodies, aerodynamics and heating";
+    t.validate = [](const json& spec) { return read_simulate_spec(spec).normalized; };
+    t.run = [](const json& spec, const JobContext& ctx) {
+        SimulateSpec s = read_simulate_spec(spec);
+        ctx.report(0.0);
+        const SimulationResult r = run_pass(s, ctx);
+        JobOutput out;
+        out.result = {{"summary", summary_json(r.summary, s.body_name)}, {"spec", s.normalized}};
+        out.trajectory = trajectory_table(r.samples);
+        ctx.report(1.0);
+        return out;
+    };
     return t;
 }
+
 JobType make_compare_job() {
-    JobType t = make_simulate_job();
+    JobType t;
     t.name = "compare";
+    t.description = "the gravity assist (atmosphere off) against the aerogravity assist for the same arrival";
+    t.validate = [](const json& spec) { return read_simulate_spec(spec).normalized; };
+    t.run = [](const json& spec, const JobContext& ctx) {
+        SimulateSpec aga = read_simulate_spec(spec);
+        SimulateSpec ga = without_atmosphere(aga);
+        ctx.report(0.0);
+        ga.settings.record_trajectory = false;
+        const SimulationResult rg = run_pass(ga, ctx);
+        ctx.report(0.5);
+        const SimulationResult ra = run_pass(aga, ctx);
+        const json sg = summary_json(rg.summary, ga.body_name);
+        const json sa = summary_json(ra.summary, aga.body_name);
+        auto d = [](const PassSummary& p) { return p.velocity_bending_rad * 180.0 / M_PI; };
+        json summary = {
+            {"body", aga.body_name},
+            {"exit_reason", sa["exit_reason"]},
+            {"velocity_bending_ga_deg", sg["velocity_bending_deg"]},
+            {"velocity_bending_aga_deg", sa["velocity_bending_deg"]},
+            {"velocity_bending_change_pct", num(pct(d(ra.summary), d(rg.summary)))},
+            {"v_inf_in_mps", sa["v_inf_in_mps"]},
+            {"v_inf_out_ga_mps", sg["v_inf_out_mps"]},
+            {"v_inf_out_aga_mps", sa["v_inf_out_mps"]},
+            {"v_inf_out_change_pct", num(pct(ra.summary.conic_out.v_inf_mps, rg.summary.conic_out.v_inf_mps))},
+            {"inclination_out_ga_deg", sg["inclination_out_deg"]},
+            {"inclination_out_aga_deg", sa["inclination_out_deg"]},
+            {"max_g_load", sa["max_g_load"]},
+            {"max_heat_flux_w_cm2", sa["max_heat_flux_w_cm2"]},
+        };
+        JobOutput out;
+        out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", aga.normalized}};
+        out.trajectory = trajectory_table(ra.samples);
+        ctx.report(1.0);
+        return out;
+    };
     return t;
 }
+
 }  // namespace aga::api

@@ -1,0 +1,41 @@
+#pragma once
+// The `simulate` spec (CONTRACT.md) read into core settings, with every default filled in and
+// echoed back in `normalized`. optimize, montecarlo and patch build on the same reader.
+
+#include <memory>
+#include <string>
+
+#include "aga/api/job.hpp"
+#include "aga/simulator.hpp"
+
+namespace aga::api {
+
+struct ControlSpec {
+    std::string type = "constant";
+    double bank_rad = 0.0;
+    double alpha_rad = 0.0;
+    bool alpha_max_ld = false;  // "angle_of_attack_deg": "max_ld"
+};
+
+struct SimulateSpec {
+    SimulationSettings settings;
+    ControlSpec control;
+    std::string body_name;
+    std::string epoch;                 // as given
+    double epoch_tdb_s = 0.0;          // NaN when it could not be resolved yet
+    json normalized;                   // the validated spec, defaults filled in
+};
+
+// Reads and validates; throws ValidationError with paths under `path` (normally "spec").
+// With require_control=false, a missing `control` is accepted (optimize supplies its own).
+SimulateSpec read_simulate_spec(const json& spec, const std::string& path = "spec", bool require_control = true);
+
+// Summary document of one pass (CONTRACT.md `simulate` summary keys).
+json summary_json(const PassSummary& s, const std::string& body_name);
+
+// The time series with units in the column names.
+TrajectoryTable trajectory_table(const std::vector<Sample>& samples);
+
+std::unique_ptr<Controller> make_controller(const ControlSpec& c, const SimulationSettings& s);
+
+}  // namespace aga::api

@@ -1,0 +1,548 @@
+#include "aga/api/simulate_spec.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <regex>
+#include <sstream>
+
+#include "aga/api/spec_reader.hpp"
+#include "aga/constants.hpp"
+#include "aga/flight_parameters.hpp"
+#include "aga/heating.hpp"
+
+namespace aga::api {
+
+namespace {
+
+constexpr double deg = constants::deg;
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+constexpr std::size_t max_trajectory_points = 200000;
+
+std::string read_file(const std::string& path, const std::string& field) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw ValidationError(field, "cannot open file '" + path + "'");
+    std::ostringstream os;
+    os << in.rdbuf();
+    return os.str();
+}
+
+std::string known_bodies() {
+    std::string s;
+    for (const auto& n : builtin_body_names()) s += (s.empty() ? "" : ", ") + n;
+    return s;
+}
+
+BodyConstants read_body(const Reader& spec, json& norm) {
+    const json& b = spec.raw("body");
+    if (b.is_string()) {
+        auto body = builtin_body(b.get<std::string>());
+        if (!body) spec.fail("body", "unknown body '" + b.get<std::string>() + "'; built-in bodies: " + known_bodies());
+        norm["body"] = body->name;
+        return *body;
+    }
+    const Reader r(b, spec.field("body"));
+    r.allow_only({"name", "mu_m3_s2", "radius_m", "equatorial_radius_m", "j2", "rotation_rate_rad_s"});
+    const std::string name = r.string("name");
+    auto base = builtin_body(name);
+    if (!base) r.fail("name", "unknown body '" + name + "'; built-in bodies: " + known_bodies());
+    BodyConstants body = *base;
+    body.mu_m3_s2 = r.number("mu_m3_s2", body.mu_m3_s2, Range::positive());
+    body.radius_m = r.number("radius_m", body.radius_m, Range::positive());
+    body.equatorial_radius_m = r.number("equatorial_radius_m", body.equatorial_radius_m, Range::positive());
+    body.j2 = r.number("j2", body.j2, Range::closed(-1.0, 1.0));
+    body.rotation_rate_rad_s = r.number("rotation_rate_rad_s", body.rotation_rate_rad_s, Range::closed(-1e-2, 1e-2));
+    norm["body"] = {{"name", body.name},
+                    {"mu_m3_s2", body.mu_m3_s2},
+                    {"radius_m", body.radius_m},
+                    {"equatorial_radius_m", body.equatorial_radius_m},
+                    {"j2", body.j2},
+                    {"rotation_rate_rad_s", body.rotation_rate_rad_s}};
+    return body;
+}
+
+// Epoch strings of CONTRACT.md; "TDB" strings and bare numbers resolve here, UTC strings need
+// the leap-second table and resolve in the ephemeris layer.
+double read_epoch(const Reader& spec, std::string& text) {
+    if (!spec.has("epoch")) {
+        text = "J2000";
+        return 0.0;
+    }
+    const json& e = spec.raw("epoch");
+    if (e.is_number()) {
+        const double v = e.get<double>();
+        if (!std::isfinite(v)) spec.fail("epoch", "'spec.epoch' must be finite");
+        text = std::to_string(v);
+        return v;
+    }
+    if (!e.is_string()) spec.fail("epoch", "'" + spec.field("epoch") + "' must be an ISO 8601 string with a scale or TDB seconds");
+    text = e.get<std::string>();
+    static const std::regex iso(R"(^\s*(-?\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2}(?:\.\d*)?)\s*(TDB|UTC|TT|TAI)?\s*$)");
+    std::smatch m;
+    if (!std::regex_match(text, m, iso))
+        spec.fail("epoch", "'" + spec.field("epoch") + "' = '" + text +
+                               "' is not an epoch; use e.g. \"2007-02-25T01:54:00 UTC\", \"... TDB\" or TDB seconds past J2000");
+    const std::string scale = m[7].matched ? m[7].str() : "";
+    if (scale.empty()) spec.fail("epoch", "'" + spec.field("epoch") + "' needs an explicit time scale (UTC or TDB)");
+    const int y = std::stoi(m[1]), mo = std::stoi(m[2]), d = std::stoi(m[3]);
+    const int hh = std::stoi(m[4]), mm = std::stoi(m[5]);
+    const double ss = std::stod(m[6]);
+    if (mo < 1 || mo > 12 || d < 1 || d > 31 || hh > 23 || mm > 59 || ss >= 61.0)
+        spec.fail("epoch", "'" + spec.field("epoch") + "' has an out-of-range date or time field");
+    if (scale != "TDB" && scale != "TT") return nan;  // resolved with leap seconds by the ephemeris layer
+    // Days from J2000 (2000-01-01T12:00) by the proleptic Gregorian day number (Fliegel & Van Flandern).
+    const long a = (14 - mo) / 12, yy = y + 4800 - a, mmm = mo + 12 * a - 3;
+    const long jdn = d + (153 * mmm + 2) / 5 + 365 * yy + yy / 4 - yy / 100 + yy / 400 - 32045;
+    // TT and TDB differ by under 2 ms; TT is taken as TDB here.
+    return (static_cast<double>(jdn - 2451545) * 86400.0) + (hh - 12) * 3600.0 + mm * 60.0 + ss;
+}
+
+State read_initial_state(const Reader& spec, const BodyConstants& body, json& norm) {
+    const Reader r = spec.object("initial_state");
+    if (r.has("position_m")) {
+        r.allow_only({"position_m", "velocity_mps"});
+        const auto p = r.numbers("position_m", 3);
+        const auto v = r.numbers("velocity_mps", 3);
+        if (p.size() != 3) r.fail("position_m", "'" + r.field("position_m") + "' must have 3 components (m)");
+        if (v.size() != 3) r.fail("velocity_mps", "'" + r.field("velocity_mps") + "' must have 3 components (m/s)");
+        State s;
+        s << p[0], p[1], p[2], v[0], v[1], v[2];
+        if (s.head<3>().norm() <= body.radius_m)
+            r.fail("position_m", "'" + r.field("position_m") + "' is below the surface of " + body.name + " (radius " +
+                                     std::to_string(body.radius_m) + " m)");
+        norm["initial_state"] = {{"position_m", p}, {"velocity_mps", v}};
+        return s;
+    }
+    r.allow_only({"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg", "heading_deg",
+                  "velocity_frame"});
+    FlightParameters fp;
+    fp.altitude_m = r.number("altitude_m", Range{0.0, 1e12, false, true});
+    fp.latitude_rad = r.number("latitude_deg", 0.0, Range::closed(-90.0, 90.0)) * deg;
+    fp.longitude_rad = r.number("longitude_deg", 0.0, Range::closed(-360.0, 360.0)) * deg;
+    fp.speed_mps = r.number("velocity_mps", Range{0.0, 1e6, false, true});
+    fp.flight_path_angle_rad = r.number("flight_path_angle_deg", Range::closed(-90.0, 90.0)) * deg;
+    fp.heading_rad = r.number("heading_deg", Range::closed(-360.0, 360.0)) * deg;
+    const std::string frame = r.choice("velocity_frame", "rotating", {"rotating", "inertial"});
+    norm["initial_state"] = {{"altitude_m", fp.altitude_m},
+                             {"latitude_deg", fp.latitude_rad / deg},
+                             {"longitude_deg", fp.longitude_rad / deg},
+                             {"velocity_mps", fp.speed_mps},
+                             {"flight_path_angle_deg", fp.flight_path_angle_rad / deg},
+                             {"heading_deg", fp.heading_rad / deg},
+                             {"velocity_frame", frame}};
+    return inertial_state(fp, 0.0, body.rotation_rate_rad_s, body.radius_m,
+                          frame == "inertial" ? VelocityFrame::inertial : VelocityFrame::rotating);
+}
+
+AeroTable read_aero_table(const Reader& r, json& norm) {
+    // Inline: {"alpha_deg": [...], "mach": [...] (optional), "cl": [[...]] or [...], "cd": ..., "cs": ...}
+    // or {"file": "path.csv"} with columns alpha_deg, [mach,] cl, cd[, cs].
+    AeroTable t;
+    if (r.has("file")) {
+        r.allow_only({"model", "file", "angle_of_attack_deg"});
+        const std::string path = r.string("file");
+        const std::string text = read_file(path, r.field("file"));
+        std::istringstream in(text);
+        std::string line;
+        std::vector<std::string> header;
+        std::vector<std::vector<double>> rows;
+        while (std::getline(in, line)) {
+            if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
+            std::vector<std::string> cells;
+            std::string cell;
+            std::istringstream ls(line);
+            while (std::getline(ls, cell, ',')) {
+                const auto b = cell.find_first_not_of(" \t\r"), e = cell.find_last_not_of(" \t\r");
+                cells.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
+            }
+            if (header.empty()) {
+                header = cells;
+                continue;
+            }
+            std::vector<double> row;
+            for (const auto& c : cells) {
+                try {
+                    row.push_back(std::stod(c));
+                } catch (const std::exception&) {
+                    r.fail("file", "'" + path + "': '" + c + "' is not a number");
+                }
+            }
+            if (row.size() != header.size()) r.fail("file", "'" + path + "': a row does not match the header");
+            rows.push_back(row);
+        }
+        auto col = [&](const std::string& name) -> int {
+            for (std::size_t i = 0; i < header.size(); ++i)
+                if (header[i] == name) return static_cast<int>(i);
+            return -1;
+        };
+        const int ca = col("alpha_deg"), cm = col("mach"), ccl = col("cl"), ccd = col("cd"), ccs = col("cs");
+        for (const auto& [c, n] : {std::pair{ca, "alpha_deg"}, std::pair{ccl, "cl"}, std::pair{ccd, "cd"}})
+            if (c < 0) r.fail("file", "'" + path + "': missing column " + n + " (columns: alpha_deg, [mach,] cl, cd[, cs])");
+        std::vector<double> alphas, machs;
+        for (const auto& row : rows) {
+            const double a = row[static_cast<std::size_t>(ca)] * deg;
+            if (std::find(alphas.begin(), alphas.end(), a) == alphas.end()) alphas.push_back(a);
+            if (cm >= 0) {
+                const double m = row[static_cast<std::size_t>(cm)];
+                if (std::find(machs.begin(), machs.end(), m) == machs.end()) machs.push_back(m);
+            }
+        }
+        std::sort(alphas.begin(), alphas.end());
+        std::sort(machs.begin(), machs.end());
+        const std::size_t nm = std::max<std::size_t>(1, machs.size());
+        t.alpha_rad = alphas;
+        t.mach = machs;
+        t.cl.assign(alphas.size() * nm, nan);
+        t.cd.assign(alphas.size() * nm, nan);
+        if (ccs >= 0) t.cs.assign(alphas.size() * nm, nan);
+        for (const auto& row : rows) {
+            const std::size_t i = static_cast<std::size_t>(
+                std::find(alphas.begin(), alphas.end(), row[static_cast<std::size_t>(ca)] * deg) - alphas.begin());
+            const std::size_t j = cm >= 0 ? static_cast<std::size_t>(std::find(machs.begin(), machs.end(),
+                                                                               row[static_cast<std::size_t>(cm)]) -
+                                                                     machs.begin())
+                                          : 0;
+            t.cl[i * nm + j] = row[static_cast<std::size_t>(ccl)];
+            t.cd[i * nm + j] = row[static_cast<std::size_t>(ccd)];
+            if (ccs >= 0) t.cs[i * nm + j] = row[static_cast<std::size_t>(ccs)];
+        }
+        for (double v : t.cl)
+            if (std::isnan(v)) r.fail("file", "'" + path + "': the alpha x Mach grid is incomplete");
+        norm["file"] = path;
+        return t;
+    }
+    r.allow_only({"model", "alpha_deg", "mach", "cl", "cd", "cs", "angle_of_attack_deg"});
+    for (double a : r.numbers("alpha_deg", 1, Range::closed(-180.0, 180.0))) t.alpha_rad.push_back(a * deg);
+    if (r.has("mach")) t.mach = r.numbers("mach", 1, Range::non_negative());
+    const std::size_t na = t.alpha_rad.size(), nm = std::max<std::size_t>(1, t.mach.size());
+    auto grid = [&](const std::string& key, bool required) {
+        std::vector<double> g;
+        if (!r.has(key)) {
+            if (required) r.fail(key, "missing required key '" + r.field(key) + "'");
+            return g;
+        }
+        const json& v = r.raw(key);
+        if (!v.is_array() || v.size() != na)
+            r.fail(key, "'" + r.field(key) + "' must have one entry per angle of attack (" + std::to_string(na) + ")");
+        for (std::size_t i = 0; i < na; ++i) {
+            if (nm == 1 && v[i].is_number()) {
+                g.push_back(v[i].get<double>());
+                continue;
+            }
+            if (!v[i].is_array() || v[i].size() != nm)
+                r.fail(key, "'" + r.field(key) + "[" + std::to_string(i) + "]' must have one value per Mach number (" +
+                                std::to_string(nm) + ")");
+            for (const auto& x : v[i]) {
+                if (!x.is_number() || !std::isfinite(x.get<double>()))
+                    r.fail(key, "'" + r.field(key) + "' must hold finite numbers");
+                g.push_back(x.get<double>());
+            }
+        }
+        return g;
+    };
+    t.cl = grid("cl", true);
+    t.cd = grid("cd", true);
+    t.cs = grid("cs", false);
+    json a = json::array();
+    for (double x : t.alpha_rad) a.push_back(x / deg);
+    norm["alpha_deg"] = a;
+    if (!t.mach.empty()) norm["mach"] = t.mach;
+    norm["cl"] = r.raw("cl");
+    norm["cd"] = r.raw("cd");
+    if (!t.cs.empty()) norm["cs"] = r.raw("cs");
+    return t;
+}
+
+VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<double>& alpha_from_model) {
+    const Reader r = spec.object("vehicle");
+    r.allow_only({"mass_kg", "reference_area_m2", "reference_area_scale", "nose_radius_m", "aerodynamics", "cl_scale",
+                  "cd_scale"});
+    VehicleSettings v;
+    v.mass_kg = r.number("mass_kg", Range::positive());
+    const double scale = r.number("reference_area_scale", 1.0, Range::positive());
+    v.reference_area_m2 = r.number("reference_area_m2", Range::positive()) * scale;
+    v.nose_radius_m = r.number("nose_radius_m", 1.0, Range::positive());
+    v.cl_scale = r.number("cl_scale", 1.0, Range::positive());
+    v.cd_scale = r.number("cd_scale", 1.0, Range::positive());
+    const Reader a = r.object("aerodynamics");
+    const std::string model = a.choice("model", "constant", {"constant", "table"});
+    json an = {{"model", model}};
+    if (model == "constant") {
+        a.allow_only({"model", "cl", "cd", "cs"});
+        const double cl = a.number("cl", Range::closed(-10.0, 10.0));
+        const double cd = a.number("cd", Range::closed(0.0, 10.0));
+        const double cs = a.number("cs", 0.0, Range::closed(-10.0, 10.0));
+        v.aerodynamics = make_constant_aerodynamics(cl, cd, cs);
+        an["cl"] = cl;
+        an["cd"] = cd;
+        an["cs"] = cs;
+    } else {
+        try {
+            v.aerodynamics = make_table_aerodynamics(read_aero_table(a, an));
+        } catch (const std::invalid_argument& e) {
+            throw ValidationError(a.path(), e.what());
+        }
+        alpha_from_model = v.aerodynamics->alpha_at_max_lift_to_drag_rad();
+    }
+    norm["vehicle"] = {{"mass_kg", v.mass_kg},
+                       {"reference_area_m2", v.reference_area_m2 / scale},
+                       {"reference_area_scale", scale},
+                       {"nose_radius_m", v.nose_radius_m},
+                       {"cl_scale", v.cl_scale},
+                       {"cd_scale", v.cd_scale},
+                       {"aerodynamics", an}};
+    return v;
+}
+
+AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, json& norm) {
+    AtmosphereSettings as;
+    as.gas = gas_properties(body.composition, body.ratio_of_specific_heats);
+    as.exponential = body.atmosphere;
+    const std::string default_model = body.has_atmosphere ? "exponential" : "none";
+    json an;
+    if (!spec.has("atmosphere")) {
+        an = {{"model", default_model}};
+        as.model = body.has_atmosphere ? AtmosphereSettings::Model::exponential : AtmosphereSettings::Model::none;
+    } else {
+        const Reader r = spec.object("atmosphere");
+        const std::string model = r.choice("model", default_model, {"none", "exponential", "tabulated"});
+        an["model"] = model;
+        as.density_scale = r.number("density_scale", 1.0, Range::positive());
+        if (model == "none") {
+            r.allow_only({"model", "density_scale"});
+            as.model = AtmosphereSettings::Model::none;
+        } else if (model == "exponential") {
+            r.allow_only({"model", "rho0_kg_m3", "h0_m", "scale_height_m", "temperature_k", "density_scale"});
+            as.model = AtmosphereSettings::Model::exponential;
+            if (!body.has_atmosphere && !(r.has("rho0_kg_m3") && r.has("scale_height_m")))
+                r.fail("model", body.name + " has no built-in atmosphere; give rho0_kg_m3, scale_height_m and temperature_k");
+            as.exponential.rho0_kg_m3 = r.number("rho0_kg_m3", as.exponential.rho0_kg_m3, Range::non_negative());
+            as.exponential.h0_m = r.number("h0_m", as.exponential.h0_m, Range::closed(-1e8, 1e8));
+            as.exponential.scale_height_m = r.number("scale_height_m", as.exponential.scale_height_m, Range::positive());
+            as.exponential.temperature_k =
+                r.number("temperature_k", as.exponential.temperature_k > 0 ? as.exponential.temperature_k : 200.0,
+                         Range::positive());
+            an["rho0_kg_m3"] = as.exponential.rho0_kg_m3;
+            an["h0_m"] = as.exponential.h0_m;
+            an["scale_height_m"] = as.exponential.scale_height_m;
+            an["temperature_k"] = as.exponential.temperature_k;
+        } else {
+            // {"model": "tabulated", "file": "x.csv"} or inline "altitude_m", "density_kg_m3",
+            // "temperature_k", optional "pressure_pa" arrays.
+            r.allow_only({"model", "file", "altitude_m", "density_kg_m3", "temperature_k", "pressure_pa", "density_scale"});
+            as.model = AtmosphereSettings::Model::tabulated;
+            if (r.has("file")) {
+                const std::string path = r.string("file");
+                try {
+                    as.table = parse_tabulated_atmosphere_csv(read_file(path, r.field("file")));
+                } catch (const std::invalid_argument& e) {
+                    r.fail("file", "'" + path + "': " + e.what());
+                }
+                an["file"] = path;
+            } else {
+                as.table.altitude_m = r.numbers("altitude_m", 2);
+                as.table.density_kg_m3 = r.numbers("density_kg_m3", 2, Range::positive());
+                as.table.temperature_k = r.numbers("temperature_k", 2, Range::positive());
+                if (r.has("pressure_pa")) as.table.pressure_pa = r.numbers("pressure_pa", 2, Range::positive());
+                an["altitude_m"] = as.table.altitude_m;
+                an["density_kg_m3"] = as.table.density_kg_m3;
+                an["temperature_k"] = as.table.temperature_k;
+                if (!as.table.pressure_pa.empty()) an["pressure_pa"] = as.table.pressure_pa;
+            }
+        }
+        an["density_scale"] = as.density_scale;
+    }
+    norm["atmosphere"] = an;
+    try {
+        return make_atmosphere(as);
+    } catch (const std::invalid_argument& e) {
+        throw ValidationError(spec.field("atmosphere"), e.what());
+    }
+}
+
+}  // namespace
+
+SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool require_control) {
+    const Reader r(spec, path);
+    r.allow_only({"body", "epoch", "initial_state", "vehicle", "atmosphere", "perturbations", "heating", "control",
+                  "integrator"});
+    SimulateSpec out;
+    json& norm = out.normalized;
+    norm = json::object();
+    SimulationSettings& s = out.settings;
+    s.body = read_body(r, norm);
+    out.body_name = s.body.name;
+    out.epoch_tdb_s = read_epoch(r, out.epoch);
+    norm["epoch"] = spec.contains("epoch") ? spec["epoch"] : json("2000-01-01T12:00:00 TDB");
+    s.initial_state = read_initial_state(r, s.body, norm);
+    std::optional<double> alpha_from_model;
+    s.vehicle = read_vehicle(r, norm, alpha_from_model);
+    s.atmosphere = read_atmosphere(r, s.body, norm);
+
+    // Perturbations.
+    {
+        bool j2 = true, sun = false;
+        json pn = json::object();
+        if (auto p = r.optional_object("perturbations")) {
+            p->allow_only({"j2", "sun", "sun_position_m"});
+            j2 = p->boolean("j2", true);
+            sun = p->boolean("sun", false);
+            if (sun) {
+                if (!p->has("sun_position_m"))
+                    p->fail("sun", "'" + p->field("sun") +
+                                       "' needs the Sun's position: give 'sun_position_m' [x, y, z] in the planetocentric "
+                                       "inertial frame (ephemeris look-up of the Sun is not available in this build)");
+                const auto pos = p->numbers("sun_position_m", 3);
+                if (pos.size() != 3) p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' must have 3 components");
+                const Vec3 sun_pos(pos[0], pos[1], pos[2]);
+                if (sun_pos.norm() < 1e9) p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' is closer than 1e9 m");
+                ThirdBody tb;
+                tb.name = "Sun";
+                tb.mu_m3_s2 = builtin_body("Sun")->mu_m3_s2;
+                tb.position_m = [sun_pos](double) { return sun_pos; };
+                s.perturbations.third_bodies.push_back(tb);
+                pn["sun_position_m"] = pos;
+            }
+        }
+        s.perturbations.j2 = j2;
+        pn["j2"] = j2;
+        pn["sun"] = sun;
+        norm["perturbations"] = pn;
+    }
+
+    // Heating: k_c from the composition unless given, radiative correlation from the body.
+    {
+        s.heating.convective_coefficient = convective_coefficient_from_k(sutton_graves_k(s.body.composition));
+        s.heating.radiative = s.body.radiative;
+        if (auto h = r.optional_object("heating")) {
+            h->allow_only({"convective_coefficient", "radiative"});
+            s.heating.convective_coefficient =
+                h->number("convective_coefficient", s.heating.convective_coefficient, Range::non_negative());
+            const std::string rad = h->choice("radiative", "auto", {"auto", "none", "earth", "mars", "venus", "jupiter"});
+            if (rad == "none") s.heating.radiative = RadiativeModel::none;
+            else if (rad == "earth") s.heating.radiative = RadiativeModel::earth;
+            else if (rad == "mars") s.heating.radiative = RadiativeModel::mars;
+            else if (rad == "venus") s.heating.radiative = RadiativeModel::venus;
+            else if (rad == "jupiter") s.heating.radiative = RadiativeModel::jupiter;
+        }
+        static const char* names[] = {"none", "earth", "mars", "venus", "jupiter"};
+        norm["heating"] = {{"convective_coefficient", s.heating.convective_coefficient},
+                           {"radiative", names[static_cast<int>(s.heating.radiative)]}};
+    }
+
+    // Control.
+    {
+        ControlSpec& c = out.control;
+        if (r.has("control")) {
+            const Reader cr = r.object("control");
+            cr.allow_only({"type", "bank_deg", "angle_of_attack_deg"});
+            c.type = cr.choice("type", "constant", {"constant"});
+            c.bank_rad = cr.number("bank_deg", 0.0, Range::closed(-360.0, 360.0)) * deg;
+            json cn = {{"type", c.type}, {"bank_deg", c.bank_rad / deg}};
+            if (cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_string()) {
+                if (cr.string("angle_of_attack_deg") != "max_ld")
+                    cr.fail("angle_of_attack_deg", "'" + cr.field("angle_of_attack_deg") + "' must be a number or \"max_ld\"");
+                if (!alpha_from_model)
+                    cr.fail("angle_of_attack_deg", "\"max_ld\" needs an aerodynamic model that knows its maximum L/D "
+                                                   "(table or waverider)");
+                c.alpha_max_ld = true;
+                c.alpha_rad = *alpha_from_model;
+                cn["angle_of_attack_deg"] = "max_ld";
+                cn["angle_of_attack_resolved_deg"] = c.alpha_rad / deg;
+            } else {
+                const double dflt = alpha_from_model ? *alpha_from_model / deg : 0.0;
+                c.alpha_rad = cr.number("angle_of_attack_deg", dflt, Range::closed(-90.0, 90.0)) * deg;
+                cn["angle_of_attack_deg"] = c.alpha_rad / deg;
+            }
+            norm["control"] = cn;
+        } else if (require_control) {
+            r.fail("control", "missing required key 'spec.control' (e.g. {\"type\": \"constant\", \"bank_deg\": 0})");
+        }
+    }
+
+    // Integrator.
+    {
+        IntegratorSettings& is = s.integrator;
+        json in = json::object();
+        if (auto ir = r.optional_object("integrator")) {
+            ir->allow_only({"method", "tolerance", "guidance_interval_s", "output_interval_s", "max_time_s", "initial_step_s"});
+            const std::string m = ir->choice("method", "rkf78", {"rkf45", "rkf56", "rkf78", "rk87dp"});
+            is.method = *integrator_method_from_name(m);
+            const double tol = ir->number("tolerance", 1e-10, Range::closed(1e-15, 1e-3));
+            is.tolerance = {tol, tol};
+            is.guidance_interval_s = ir->number("guidance_interval_s", 0.25, Range{0.0, 1e6, false, true});
+            is.output_interval_s = ir->number("output_interval_s", 1.0, Range{0.0, 1e6, false, true});
+            is.max_time_s = ir->number("max_time_s", 5000.0, Range{0.0, 1e8, false, true});
+            is.initial_step_s = ir->number("initial_step_s", std::min(0.25, is.guidance_interval_s), Range{0.0, 1e6, false, true});
+            const double points = is.max_time_s / is.output_interval_s + 2.0;
+            if (points > static_cast<double>(max_trajectory_points))
+                ir->fail("output_interval_s", "max_time_s / output_interval_s gives " + std::to_string(static_cast<long>(points)) +
+                                                  " trajectory points, more than the limit of " +
+                                                  std::to_string(max_trajectory_points) + "; raise output_interval_s");
+        }
+        in = {{"method", integrator_method_name(is.method)},
+              {"tolerance", is.tolerance.relative},
+              {"guidance_interval_s", is.guidance_interval_s},
+              {"output_interval_s", is.output_interval_s},
+              {"max_time_s", is.max_time_s},
+              {"initial_step_s", is.initial_step_s}};
+        norm["integrator"] = in;
+    }
+    return out;
+}
+
+std::unique_ptr<Controller> make_controller(const ControlSpec& c, const SimulationSettings&) {
+    return std::make_unique<ConstantController>(ControlCommand{c.bank_rad, c.alpha_rad, 0.0});
+}
+
+namespace {
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+}  // namespace
+
+json summary_json(const PassSummary& s, const std::string& body_name) {
+    return {
+        {"body", body_name},
+        {"exit_reason", exit_reason_name(s.exit_reason)},
+        {"duration_s", s.duration_s},
+        {"velocity_bending_deg", num(s.velocity_bending_rad / deg)},
+        {"atmospheric_bending_deg", num(s.atmospheric_bending_rad / deg)},
+        {"v_inf_in_mps", num(s.conic_in.v_inf_mps)},
+        {"v_inf_out_mps", num(s.conic_out.v_inf_mps)},
+        {"eccentricity_in", num(s.conic_in.eccentricity)},
+        {"eccentricity_out", num(s.conic_out.eccentricity)},
+        {"inclination_in_deg", num(s.conic_in.inclination_rad / deg)},
+        {"inclination_out_deg", num(s.conic_out.inclination_rad / deg)},
+        {"raan_in_deg", num(s.conic_in.raan_rad / deg)},
+        {"raan_out_deg", num(s.conic_out.raan_rad / deg)},
+        {"max_g_load", s.max_g_load},
+        {"max_heat_flux_w_cm2", s.max_heat_flux_w_m2 * 1e-4},
+        {"max_convective_heat_flux_w_cm2", s.max_convective_w_m2 * 1e-4},
+        {"max_radiative_heat_flux_w_cm2", s.max_radiative_w_m2 * 1e-4},
+        {"heat_load_j_cm2", s.heat_load_j_m2 * 1e-4},
+        {"min_altitude_m", s.min_altitude_m},
+        {"function_evaluations", s.function_evaluations},
+        {"steps", s.steps},
+        {"rejected_steps", s.rejected_steps},
+    };
+}
+
+TrajectoryTable trajectory_table(const std::vector<Sample>& samples) {
+    TrajectoryTable t;
+    t.columns = {"time_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "altitude_m", "latitude_deg",
+                 "longitude_deg", "airspeed_mps", "flight_path_angle_deg", "heading_deg", "bank_deg",
+                 "angle_of_attack_deg", "density_kg_m3", "mach", "cl", "cd", "g_load", "convective_heat_flux_w_cm2",
+                 "radiative_heat_flux_w_cm2", "heat_flux_w_cm2", "atmospheric_bending_deg"};
+    t.rows.reserve(samples.size());
+    for (const auto& s : samples) {
+        t.rows.push_back({s.time_s, s.state[0], s.state[1], s.state[2], s.state[3], s.state[4], s.state[5],
+                          s.flight.altitude_m, s.flight.latitude_rad / deg, s.flight.longitude_rad / deg,
+                          s.flight.speed_mps, s.flight.flight_path_angle_rad / deg, s.flight.heading_rad / deg,
+                          s.control.bank_rad / deg, s.control.alpha_rad / deg, s.aero.density_kg_m3, s.aero.mach,
+                          s.aero.cl, s.aero.cd, s.aero.g_load, s.aero.convective_w_m2 * 1e-4,
+                          s.aero.radiative_w_m2 * 1e-4, (s.aero.convective_w_m2 + s.aero.radiative_w_m2) * 1e-4,
+                          s.atmospheric_bending_rad / deg});
+    }
+    return t;
+}
+
+}  // namespace aga::api

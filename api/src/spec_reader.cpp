@@ -1,0 +1,123 @@
+#include "aga/api/spec_reader.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace aga::api {
+
+namespace {
+std::string fmt(double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+}
+const char* type_name(const json& j) { return j.type_name(); }
+}  // namespace
+
+std::string Range::describe() const {
+    const bool lo = std::isfinite(min), hi = std::isfinite(max);
+    if (lo && hi) return std::string(min_inclusive ? "[" : "(") + fmt(min) + ", " + fmt(max) + (max_inclusive ? "]" : ")");
+    if (lo) return std::string(min_inclusive ? ">= " : "> ") + fmt(min);
+    if (hi) return std::string(max_inclusive ? "<= " : "< ") + fmt(max);
+    return "any finite number";
+}
+
+bool Range::contains(double v) const {
+    if (!std::isfinite(v)) return false;
+    if (min_inclusive ? v < min : v <= min) return false;
+    if (max_inclusive ? v > max : v >= max) return false;
+    return true;
+}
+
+Reader::Reader(const json& obj, std::string path) : m_obj(&obj), m_path(std::move(path)) {
+    if (!obj.is_object()) throw ValidationError(m_path, "'" + m_path + "' must be an object, got " + type_name(obj));
+}
+
+bool Reader::has(const std::string& key) const { return m_obj->contains(key) && !(*m_obj)[key].is_null(); }
+
+const json& Reader::raw(const std::string& key) const {
+    if (!has(key)) fail(key, "missing required key '" + field(key) + "'");
+    return (*m_obj)[key];
+}
+
+void Reader::fail(const std::string& key, const std::string& message) const { throw ValidationError(field(key), message); }
+
+double Reader::number(const std::string& key, Range r) const {
+    const json& v = raw(key);
+    if (!v.is_number()) fail(key, "'" + field(key) + "' must be a number " + r.describe() + ", got " + type_name(v));
+    const double d = v.get<double>();
+    if (!r.contains(d)) fail(key, "'" + field(key) + "' = " + fmt(d) + " is out of range; allowed: " + r.describe());
+    return d;
+}
+
+double Reader::number(const std::string& key, double fallback, Range r) const {
+    return has(key) ? number(key, r) : fallback;
+}
+
+std::optional<double> Reader::optional_number(const std::string& key, Range r) const {
+    if (!has(key)) return std::nullopt;
+    return number(key, r);
+}
+
+bool Reader::boolean(const std::string& key, bool fallback) const {
+    if (!has(key)) return fallback;
+    const json& v = (*m_obj)[key];
+    if (!v.is_boolean()) fail(key, "'" + field(key) + "' must be true or false, got " + type_name(v));
+    return v.get<bool>();
+}
+
+std::string Reader::string(const std::string& key) const {
+    const json& v = raw(key);
+    if (!v.is_string()) fail(key, "'" + field(key) + "' must be a string, got " + type_name(v));
+    return v.get<std::string>();
+}
+
+std::string Reader::string(const std::string& key, const std::string& fallback) const {
+    return has(key) ? string(key) : fallback;
+}
+
+std::string Reader::choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& allowed) const {
+    const std::string v = string(key, fallback);
+    for (const auto& a : allowed)
+        if (a == v) return v;
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    fail(key, "'" + field(key) + "' = '" + v + "' is not one of: " + list);
+}
+
+std::vector<double> Reader::numbers(const std::string& key, std::size_t min_size, Range r) const {
+    const json& v = raw(key);
+    if (!v.is_array()) fail(key, "'" + field(key) + "' must be an array of numbers, got " + type_name(v));
+    if (v.size() < min_size) fail(key, "'" + field(key) + "' needs at least " + std::to_string(min_size) + " values");
+    std::vector<double> out;
+    out.reserve(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        const std::string f = field(key) + "[" + std::to_string(i) + "]";
+        if (!v[i].is_number()) throw ValidationError(f, "'" + f + "' must be a number, got " + type_name(v[i]));
+        const double d = v[i].get<double>();
+        if (!r.contains(d)) throw ValidationError(f, "'" + f + "' = " + fmt(d) + " is out of range; allowed: " + r.describe());
+        out.push_back(d);
+    }
+    return out;
+}
+
+Reader Reader::object(const std::string& key) const { return Reader(raw(key), field(key)); }
+
+std::optional<Reader> Reader::optional_object(const std::string& key) const {
+    if (!has(key)) return std::nullopt;
+    return Reader(raw(key), field(key));
+}
+
+void Reader::allow_only(std::initializer_list<const char*> known) const {
+    for (auto it = m_obj->begin(); it != m_obj->end(); ++it) {
+        bool ok = false;
+        for (const char* k : known) ok = ok || it.key() == k;
+        if (!ok) {
+            std::string list;
+            for (const char* k : known) list += std::string(list.empty() ? "" : ", ") + k;
+            fail(it.key(), "unknown key '" + field(it.key()) + "'; allowed keys: " + list);
+        }
+    }
+}
+
+}  // namespace aga::api

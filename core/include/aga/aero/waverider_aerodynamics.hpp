@@ -1,0 +1,137 @@
+#pragma once
+// The seed's aerodynamic chain for a waverider (Sections 4.3-4.4): a continuum database from the
+// modified Newtonian method over (alpha, Mach), a free-molecular database from Schaaf-Chambre (or
+// imported DSMC results) over (alpha, speed ratio), and at run time the bridging of Eqs.
+// (4.13)-(4.14) on the Knudsen number (4.1) formed with the local mean free path and the vehicle
+// length.
+
+#include <cstddef>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "aga/aero/database.hpp"
+#include "aga/aero/mesh.hpp"
+#include "aga/aero/panel_methods.hpp"
+#include "aga/aero/waverider.hpp"
+#include "aga/aerodynamics.hpp"
+
+namespace aga::aero {
+
+struct DatabaseGrids {
+    std::vector<double> alpha_deg;    // ascending
+    std::vector<double> mach;         // continuum, ascending; the highest is where max L/D is quoted
+    std::vector<double> speed_ratio;  // free molecular, ascending
+};
+// 41 angles (-10..30 deg), 20 Mach numbers (1.5..40), 12 speed ratios (1..30).
+DatabaseGrids default_grids();
+
+struct WaveriderSettings {
+    WaveriderParameters geometry;
+    WaveriderMeshOptions mesh;
+    DatabaseGrids grids = default_grids();
+    NewtonianSettings continuum;
+    FreeMolecularSettings free_molecular;
+    double bridging_log10_offset = 2.0;  // c of Eq. (4.13)
+};
+
+AeroDatabase make_continuum_database(const std::vector<Panel>& panels, double reference_area_m2,
+                                     const std::vector<double>& alpha_deg, const std::vector<double>& mach,
+                                     const NewtonianSettings& settings,
+                                     const std::function<void(double)>& progress = {});
+AeroDatabase make_free_molecular_database(const std::vector<Panel>& panels, double reference_area_m2,
+                                          const std::vector<double>& alpha_deg,
+                                          const std::vector<double>& speed_ratio,
+                                          const FreeMolecularSettings& settings,
+                                          const std::function<void(double)>& progress = {});
+
+// Speed ratio of the flow (Eq. 4.12): V / sqrt(2 R T) when temperature and gas constant are known,
+// else M sqrt(gamma / 2); NaN when neither is.
+double flow_speed_ratio(const FlowConditions& flow);
+// Mach of the flow: flow.mach, else V / sqrt(gamma R T); NaN when unknown.
+double flow_mach(const FlowConditions& flow);
+
+class WaveriderAerodynamics : public AerodynamicModel {
+public:
+    struct Properties {
+        double reference_area_m2 = 0.0;  // Eq. (4.5) (or the imported mesh's given value)
+        double volume_m3 = 0.0;          // of the mesh
+        double length_m = 0.0;           // Kn's characteristic length
+        std::size_t panels = 0;
+        // Continuum, at the highest Mach of the grid, refined on the panel method itself.
+        double max_lift_to_drag = 0.0;
+        double alpha_at_max_lift_to_drag_rad = 0.0;
+        double cl_at_max_lift_to_drag = 0.0;
+        double cd_at_max_lift_to_drag = 0.0;
+    };
+    // Everything a run-time evaluation knows, for diagnostics and tests.
+    struct Evaluation {
+        AeroCoefficients coefficients;
+        double knudsen = 0.0;
+        double bridging = 0.0;  // F of Eq. (4.13): 0 continuum, 1 free molecular
+        bool continuum_clamped = false;
+        bool free_molecular_clamped = false;
+    };
+
+    WaveriderAerodynamics(AeroDatabase continuum, AeroDatabase free_molecular, Properties properties,
+                          double bridging_log10_offset, std::string name);
+
+    Evaluation evaluate(double alpha_rad, double beta_rad, const FlowConditions& flow) const;
+    // Sideslip is not tabulated (the seed's databases are at beta = 0), so beta does not enter.
+    AeroCoefficients coefficients(double alpha_rad, double beta_rad, const FlowConditions& flow) const override;
+    std::optional<double> alpha_at_max_lift_to_drag_rad() const override {
+        return m_properties.alpha_at_max_lift_to_drag_rad;
+    }
+    std::string name() const override { return m_name; }
+
+    const AeroDatabase& continuum() const { return m_continuum; }
+    const AeroDatabase& free_molecular() const { return m_free_molecular; }
+    const Properties& properties() const { return m_properties; }
+
+private:
+    AeroDatabase m_continuum;
+    AeroDatabase m_free_molecular;
+    Properties m_properties;
+    double m_bridging_offset;
+    std::string m_name;
+};
+
+using WaveriderAerodynamicsPtr = std::shared_ptr<const WaveriderAerodynamics>;
+
+// Refines the continuum maximum of L/D on the panel method (golden section around the best grid
+// angle) at the given Mach.
+MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double reference_area_m2,
+                                      const AeroDatabase& continuum, double mach, const NewtonianSettings& settings);
+
+// Builds the mesh, both databases and the properties. `progress` receives the fraction done and
+// may throw to abort (the job layer's cancellation).
+WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& settings,
+                                                      const std::function<void(double)>& progress = {});
+
+// A bounded, thread-safe cache of built models keyed by every setting that changes the result,
+// so that a simulation naming the same waverider as an earlier aerodb job does not recompute it.
+class WaveriderCache {
+public:
+    explicit WaveriderCache(std::size_t capacity = 16) : m_capacity(capacity > 0 ? capacity : 1) {}
+    WaveriderAerodynamicsPtr get_or_build(const WaveriderSettings& settings,
+                                          const std::function<void(double)>& progress = {});
+    std::size_t size() const;
+    std::size_t builds() const;  // how many times a model was actually computed
+    void clear();
+    static std::string key(const WaveriderSettings& settings);
+
+private:
+    std::size_t m_capacity;
+    mutable std::mutex m_mutex;
+    std::map<std::string, WaveriderAerodynamicsPtr> m_models;
+    std::vector<std::string> m_order;  // insertion order, oldest first
+    std::size_t m_builds = 0;
+};
+
+// The factory the simulator uses: with a cache, the same settings return the same model.
+AerodynamicModelPtr make_waverider_aerodynamics(const WaveriderSettings& settings, WaveriderCache* cache = nullptr);
+
+}  // namespace aga::aero

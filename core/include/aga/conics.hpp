@@ -1,0 +1,34 @@
+#pragma once
+// Two-body conics about the central body: energy, hyperbolic excess speed, eccentricity,
+// asymptotes, inclination and node relative to the body's equator (the Z axis of the
+// planetocentric inertial frame).
+
+#include "aga/frames.hpp"
+
+namespace aga {
+
+struct Conic {
+    double energy_j_kg = 0.0;     // V^2/2 - mu/r (the seed's Eq. 9.3 with the sign of B.1 fixed)
+    double v_inf_mps = 0.0;       // sqrt(2 energy), NaN when bound
+    double eccentricity = 0.0;
+    double sma_m = 0.0;           // -mu / (2 energy)
+    double periapsis_radius_m = 0.0;
+    double inclination_rad = 0.0;
+    double raan_rad = 0.0;        // from +X toward +Y, in [0, 2 pi)
+    Vec3 angular_momentum;        // r x v
+    Vec3 eccentricity_vector;
+    bool hyperbolic() const { return energy_j_kg > 0.0 && eccentricity > 1.0; }
+};
+
+Conic conic_from_state(const State& s, double mu);
+
+// Unit vectors of the incoming (t -> -inf) and outgoing (t -> +inf) asymptotic velocities of a
+// hyperbola: (+-p + sqrt(e^2 - 1) q) / e with p along the eccentricity vector, q = h x p / |h|.
+// Both are NaN for a bound orbit.
+Vec3 incoming_asymptote(const Conic& c);
+Vec3 outgoing_asymptote(const Conic& c);
+
+// Angle between two vectors, robust for small and near-pi angles (atan2 of cross and dot).
+double angle_between(const Vec3& a, const Vec3& b);
+
+}  // namespace aga

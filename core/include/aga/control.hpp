@@ -1,0 +1,45 @@
+#pragma once
+// Control of the pass: the simulator asks a Controller for the bank angle, angle of attack and
+// sideslip once per guidance interval and holds them constant in between (Section 6.2).
+
+#include <memory>
+
+#include "aga/flight_parameters.hpp"
+
+namespace aga {
+
+struct ControlCommand {
+    double bank_rad = 0.0;   // sigma of Eq. (2.8); 0 = lift up, positive = lift to the right
+    double alpha_rad = 0.0;  // angle of attack, Eq. (2.9)
+    double beta_rad = 0.0;   // sideslip
+};
+
+// What a guidance law may look at when it is asked for a command.
+struct GuidanceInput {
+    double time_s = 0.0;                  // since the start of the simulation
+    State state;                          // planetocentric inertial
+    FlightParameters flight;              // relative to the rotating atmosphere
+    double atmospheric_bending_rad = 0.0; // Eq. (7.1), angle between the first and current position
+    double density_kg_m3 = 0.0;
+    double lift_acc_mps2 = 0.0;           // L of Eq. (2.11) with the previous command
+    double drag_acc_mps2 = 0.0;           // D of Eq. (2.12) with the previous command
+    ControlCommand previous;
+};
+
+class Controller {
+public:
+    virtual ~Controller() = default;
+    // Called at t = 0 and then at every guidance interval; may keep state between calls.
+    virtual ControlCommand command(const GuidanceInput& in) = 0;
+};
+
+class ConstantController final : public Controller {
+public:
+    explicit ConstantController(ControlCommand c) : m_command(c) {}
+    ControlCommand command(const GuidanceInput&) override { return m_command; }
+
+private:
+    ControlCommand m_command;
+};
+
+}  // namespace aga

@@ -1,0 +1,136 @@
+#pragma once
+// One atmospheric pass: the equations of motion of Section 2.2 in the planetocentric inertial
+// frame (Eqs. 2.10-2.15) with central gravity (3.2), J2 (3.4), an optional third body (3.6) and
+// aerodynamics (2.11-2.13), integrated by an embedded Runge-Kutta pair with steps that end on
+// every guidance and output interval, and the stop conditions of Section 6.2.
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "aga/aerodynamics.hpp"
+#include "aga/atmosphere.hpp"
+#include "aga/body.hpp"
+#include "aga/conics.hpp"
+#include "aga/control.hpp"
+#include "aga/integrator.hpp"
+
+namespace aga {
+
+struct VehicleSettings {
+    double mass_kg = 800.0;
+    double reference_area_m2 = 6.67;
+    double nose_radius_m = 1.0;
+    AerodynamicModelPtr aerodynamics;
+    double cl_scale = 1.0;  // dispersion factors
+    double cd_scale = 1.0;
+};
+
+struct ThirdBody {
+    std::string name;
+    double mu_m3_s2 = 0.0;
+    // Position of the third body relative to the central body in the planetocentric inertial
+    // frame, as a function of the time since the start (s).
+    std::function<Vec3(double)> position_m;
+};
+
+struct PerturbationSettings {
+    bool j2 = true;
+    std::vector<ThirdBody> third_bodies;
+};
+
+struct HeatingSettings {
+    double convective_coefficient = 0.0;  // k_c of Eq. (4.20), SI
+    RadiativeModel radiative = RadiativeModel::none;
+};
+
+struct IntegratorSettings {
+    IntegratorMethod method = IntegratorMethod::rkf78;
+    StepTolerance tolerance;
+    double guidance_interval_s = 0.25;
+    double output_interval_s = 1.0;
+    double max_time_s = 5000.0;
+    double initial_step_s = 0.25;
+    double min_step_s = 1e-9;
+};
+
+struct SimulationSettings {
+    BodyConstants body;
+    AtmospherePtr atmosphere;
+    VehicleSettings vehicle;
+    PerturbationSettings perturbations;
+    HeatingSettings heating;
+    IntegratorSettings integrator;
+    State initial_state;            // planetocentric inertial
+    bool record_trajectory = true;  // keep the output samples
+    // Optional: polled once per guidance interval; true stops the run (throws the caller's choice
+    // via `on_cancel`, or returns with exit_reason cancelled).
+    std::function<bool()> cancelled;
+};
+
+enum class ExitReason { exited_atmosphere, impact, captured, time_limit, cancelled };
+std::string exit_reason_name(ExitReason r);
+
+// Everything the equations of motion compute besides the derivative; written to the samples.
+struct AeroState {
+    double altitude_m = 0.0;
+    double density_kg_m3 = 0.0;
+    double airspeed_mps = 0.0;
+    double mach = 0.0;
+    double knudsen_mean_free_path_m = 0.0;
+    double cl = 0.0, cd = 0.0, cs = 0.0;
+    double lift_acc_mps2 = 0.0, drag_acc_mps2 = 0.0;
+    double g_load = 0.0;
+    double convective_w_m2 = 0.0, radiative_w_m2 = 0.0;
+};
+
+struct Sample {
+    double time_s = 0.0;
+    State state;
+    FlightParameters flight;  // relative to the rotating atmosphere
+    ControlCommand control;
+    AeroState aero;
+    double atmospheric_bending_rad = 0.0;
+};
+
+struct PassSummary {
+    ExitReason exit_reason = ExitReason::time_limit;
+    double duration_s = 0.0;
+    double velocity_bending_rad = 0.0;     // incoming asymptote of the first state vs outgoing of the last
+    double atmospheric_bending_rad = 0.0;  // Eq. (7.1) between the first and the last position
+    Conic conic_in, conic_out;
+    double max_g_load = 0.0;
+    double max_heat_flux_w_m2 = 0.0;  // convective + radiative
+    double max_convective_w_m2 = 0.0;
+    double max_radiative_w_m2 = 0.0;
+    double heat_load_j_m2 = 0.0;      // time integral of the total heat flux
+    double min_altitude_m = 0.0;
+    long function_evaluations = 0;
+    long steps = 0;
+    long rejected_steps = 0;
+};
+
+struct SimulationResult {
+    PassSummary summary;
+    State final_state;
+    std::vector<Sample> samples;
+};
+
+// The state derivative and the aerodynamic state at (t, y) with a held command.
+class Dynamics {
+public:
+    explicit Dynamics(const SimulationSettings& s);
+    State derivative(double t, const State& y, const ControlCommand& c, AeroState* aero = nullptr) const;
+    const SimulationSettings& settings() const { return m_s; }
+
+private:
+    const SimulationSettings& m_s;
+    double m_omega;
+    double m_gas_constant;
+    double m_gamma;
+};
+
+// Runs one pass. Invalid settings throw std::invalid_argument naming the setting.
+SimulationResult simulate(const SimulationSettings& settings, Controller& controller);
+
+}  // namespace aga

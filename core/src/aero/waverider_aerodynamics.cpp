@@ -1,0 +1,281 @@
+#include "aga/aero/waverider_aerodynamics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+namespace aga::aero {
+
+namespace {
+
+constexpr double rad_per_deg = std::numbers::pi / 180.0;
+
+std::vector<double> to_rad(const std::vector<double>& deg) {
+    std::vector<double> r;
+    r.reserve(deg.size());
+    for (double d : deg) r.push_back(d * rad_per_deg);
+    return r;
+}
+
+template <class Evaluate>
+AeroDatabase tabulate(const std::vector<double>& alpha_deg, const std::vector<double>& xs, double s_ref,
+                      DatabaseAxis axis, const std::string& regime, Evaluate&& evaluate,
+                      const std::function<void(double)>& progress) {
+    AeroDatabase db;
+    db.regime = regime;
+    db.axis = axis;
+    db.alpha_rad = to_rad(alpha_deg);
+    db.x = xs;
+    db.reference_area_m2 = s_ref;
+    const std::size_t n = db.alpha_rad.size() * xs.size();
+    db.cl.resize(n);
+    db.cd.resize(n);
+    db.cs.resize(n);
+    db.check();
+    for (std::size_t i = 0; i < db.alpha_rad.size(); ++i) {
+        for (std::size_t j = 0; j < xs.size(); ++j) {
+            const AeroCoefficients c = evaluate(db.alpha_rad[i], xs[j]);
+            const std::size_t k = db.index(i, j);
+            db.cl[k] = c.cl;
+            db.cd[k] = c.cd;
+            db.cs[k] = c.cs;
+        }
+        if (progress) progress(static_cast<double>(i + 1) / static_cast<double>(db.alpha_rad.size()));
+    }
+    return db;
+}
+
+}  // namespace
+
+DatabaseGrids default_grids() {
+    DatabaseGrids g;
+    for (int a = -10; a <= 30; ++a) g.alpha_deg.push_back(a);
+    g.mach = {1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0, 15.0, 18.0, 20.0, 25.0, 30.0, 33.0, 36.0, 40.0};
+    g.speed_ratio = {1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 30.0};
+    return g;
+}
+
+AeroDatabase make_continuum_database(const std::vector<Panel>& panels, double s_ref, const std::vector<double>& alpha_deg,
+                                     const std::vector<double>& mach, const NewtonianSettings& settings,
+                                     const std::function<void(double)>& progress) {
+    return tabulate(
+        alpha_deg, mach, s_ref, DatabaseAxis::mach, "continuum",
+        [&](double a, double m) { return newtonian_coefficients(panels, a, 0.0, m, s_ref, settings); }, progress);
+}
+
+AeroDatabase make_free_molecular_database(const std::vector<Panel>& panels, double s_ref,
+                                          const std::vector<double>& alpha_deg, const std::vector<double>& speed_ratio,
+                                          const FreeMolecularSettings& settings,
+                                          const std::function<void(double)>& progress) {
+    return tabulate(
+        alpha_deg, speed_ratio, s_ref, DatabaseAxis::speed_ratio, "free_molecular",
+        [&](double a, double s) { return free_molecular_coefficients(panels, a, 0.0, s, s_ref, settings); }, progress);
+}
+
+double flow_speed_ratio(const FlowConditions& flow) {
+    if (std::isfinite(flow.temperature_k) && flow.temperature_k > 0.0 && flow.gas_constant_j_kg_k > 0.0 &&
+        flow.airspeed_mps >= 0.0)
+        return flow.airspeed_mps / std::sqrt(2.0 * flow.gas_constant_j_kg_k * flow.temperature_k);
+    if (std::isfinite(flow.mach)) return speed_ratio_from_mach(flow.mach, flow.ratio_of_specific_heats);  // Eq. (4.12)
+    return std::numeric_limits<double>::quiet_NaN();
+}
+
+double flow_mach(const FlowConditions& flow) {
+    if (std::isfinite(flow.mach)) return flow.mach;
+    if (std::isfinite(flow.temperature_k) && flow.temperature_k > 0.0 && flow.gas_constant_j_kg_k > 0.0)
+        return flow.airspeed_mps /
+               std::sqrt(flow.ratio_of_specific_heats * flow.gas_constant_j_kg_k * flow.temperature_k);
+    return std::numeric_limits<double>::quiet_NaN();
+}
+
+WaveriderAerodynamics::WaveriderAerodynamics(AeroDatabase continuum, AeroDatabase free_molecular, Properties properties,
+                                             double bridging_log10_offset, std::string name)
+    : m_continuum(std::move(continuum)),
+      m_free_molecular(std::move(free_molecular)),
+      m_properties(properties),
+      m_bridging_offset(bridging_log10_offset),
+      m_name(std::move(name)) {
+    m_continuum.check();
+    m_free_molecular.check();
+    if (!(m_properties.length_m > 0.0)) throw std::invalid_argument("WaveriderAerodynamics: the length must be positive");
+}
+
+WaveriderAerodynamics::Evaluation WaveriderAerodynamics::evaluate(double alpha_rad, double /*beta_rad*/,
+                                                                  const FlowConditions& flow) const {
+    Evaluation e;
+    // A zero or unknown mean free path means the simulator has no rarefaction information:
+    // continuum; an infinite one (vacuum) is free molecular.
+    const double lambda = flow.mean_free_path_m;
+    e.knudsen = std::isnan(lambda) ? 0.0 : knudsen_number(lambda, m_properties.length_m);  // Eq. (4.1)
+    e.bridging = bridging_function(e.knudsen, m_bridging_offset);                          // Eq. (4.13)
+    AeroCoefficients cont{}, free{};
+    if (e.bridging < 1.0) {
+        // Unknown Mach: the hypersonic end of the grid, where the Newtonian method belongs.
+        double m = flow_mach(flow);
+        if (std::isnan(m)) m = m_continuum.x.back();
+        const AeroLookup l = m_continuum.lookup(alpha_rad, m);
+        cont = l.coefficients;
+        e.continuum_clamped = l.clamped;
+    }
+    if (e.bridging > 0.0) {
+        double s = flow_speed_ratio(flow);
+        if (std::isnan(s)) s = m_free_molecular.x.back();
+        const AeroLookup l = m_free_molecular.lookup(alpha_rad, s);
+        free = l.coefficients;
+        e.free_molecular_clamped = l.clamped;
+    }
+    e.coefficients = e.bridging <= 0.0 ? cont : e.bridging >= 1.0 ? free : bridge(cont, free, e.bridging);  // Eq. (4.14)
+    return e;
+}
+
+AeroCoefficients WaveriderAerodynamics::coefficients(double alpha_rad, double beta_rad, const FlowConditions& flow) const {
+    return evaluate(alpha_rad, beta_rad, flow).coefficients;
+}
+
+MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double s_ref, const AeroDatabase& continuum,
+                                      double mach, const NewtonianSettings& settings) {
+    const MaxLiftToDrag coarse = max_lift_to_drag(continuum, mach);
+    auto ld = [&](double a) {
+        const auto c = newtonian_coefficients(panels, a, 0.0, mach, s_ref, settings);
+        return c.cd != 0.0 ? c.cl / c.cd : -std::numeric_limits<double>::infinity();
+    };
+    // Bracket: the grid neighbours of the best node.
+    const auto& g = continuum.alpha_rad;
+    std::size_t best = 0;
+    for (std::size_t i = 0; i < g.size(); ++i)
+        if (std::abs(g[i] - coarse.alpha_rad) < std::abs(g[best] - coarse.alpha_rad)) best = i;
+    double lo = g[best > 0 ? best - 1 : 0], hi = g[std::min(best + 1, g.size() - 1)];
+    const double phi = (std::sqrt(5.0) - 1.0) / 2.0;
+    double x1 = hi - phi * (hi - lo), x2 = lo + phi * (hi - lo);
+    double f1 = ld(x1), f2 = ld(x2);
+    for (int it = 0; it < 40 && hi - lo > 1e-7; ++it) {
+        if (f1 < f2) {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + phi * (hi - lo);
+            f2 = ld(x2);
+        } else {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - phi * (hi - lo);
+            f1 = ld(x1);
+        }
+    }
+    MaxLiftToDrag out;
+    out.alpha_rad = 0.5 * (lo + hi);
+    const auto c = newtonian_coefficients(panels, out.alpha_rad, 0.0, mach, s_ref, settings);
+    out.cl = c.cl;
+    out.cd = c.cd;
+    out.lift_to_drag = c.cl / c.cd;
+    return out;
+}
+
+WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& settings,
+                                                      const std::function<void(double)>& progress) {
+    const TriangleMesh mesh = make_waverider_mesh(settings.geometry, settings.mesh);
+    const std::vector<Panel> panels = make_panels(mesh);
+    const double s_ref = waverider_planform_area(settings.geometry);  // Eq. (4.5)
+    if (settings.grids.alpha_deg.empty() || settings.grids.mach.empty() || settings.grids.speed_ratio.empty())
+        throw std::invalid_argument("waverider databases need non-empty alpha, Mach and speed-ratio grids");
+    // The continuum database is the larger part of the work (base pressure, more Mach numbers).
+    const double split = static_cast<double>(settings.grids.mach.size()) /
+                         static_cast<double>(settings.grids.mach.size() + settings.grids.speed_ratio.size());
+    auto part = [&](double from, double span) {
+        return [=, &progress](double f) {
+            if (progress) progress(from + span * f);
+        };
+    };
+    AeroDatabase cont = make_continuum_database(panels, s_ref, settings.grids.alpha_deg, settings.grids.mach,
+                                                settings.continuum, part(0.0, split * 0.98));
+    AeroDatabase free = make_free_molecular_database(panels, s_ref, settings.grids.alpha_deg, settings.grids.speed_ratio,
+                                                     settings.free_molecular, part(split * 0.98, (1.0 - split) * 0.98));
+    WaveriderAerodynamics::Properties props;
+    props.reference_area_m2 = s_ref;
+    props.volume_m3 = signed_volume(mesh);
+    props.length_m = settings.geometry.length_m;
+    props.panels = panels.size();
+    const MaxLiftToDrag best = refine_max_lift_to_drag(panels, s_ref, cont, cont.x.back(), settings.continuum);
+    props.max_lift_to_drag = best.lift_to_drag;
+    props.alpha_at_max_lift_to_drag_rad = best.alpha_rad;
+    props.cl_at_max_lift_to_drag = best.cl;
+    props.cd_at_max_lift_to_drag = best.cd;
+    if (progress) progress(1.0);
+    char name[160];
+    std::snprintf(name, sizeof name, "waverider(w=%g m, l=%g m, n=%g, theta=%g deg, delta=%g deg)",
+                  settings.geometry.width_m, settings.geometry.length_m, settings.geometry.n,
+                  settings.geometry.wedge_angle_rad / rad_per_deg, settings.geometry.shock_angle_rad / rad_per_deg);
+    return std::make_shared<const WaveriderAerodynamics>(std::move(cont), std::move(free), props,
+                                                         settings.bridging_log10_offset, name);
+}
+
+std::string WaveriderCache::key(const WaveriderSettings& s) {
+    std::ostringstream os;
+    os.precision(17);
+    const auto& g = s.geometry;
+    os << g.width_m << ',' << g.length_m << ',' << g.n << ',' << g.wedge_angle_rad << ',' << g.shock_angle_rad << '|'
+       << s.mesh.streamwise_stations << ',' << s.mesh.spanwise_intervals << ',' << s.mesh.clustering << '|'
+       << s.continuum.gamma << ',' << s.continuum.base_pressure << '|' << s.free_molecular.sigma_n << ','
+       << s.free_molecular.sigma_t << ',' << s.free_molecular.wall_to_freestream_temperature << ','
+       << s.free_molecular.shadow_lee_panels << '|' << s.bridging_log10_offset;
+    for (const auto* v : {&s.grids.alpha_deg, &s.grids.mach, &s.grids.speed_ratio}) {
+        os << '|';
+        for (double x : *v) os << x << ',';
+    }
+    return os.str();
+}
+
+WaveriderAerodynamicsPtr WaveriderCache::get_or_build(const WaveriderSettings& settings,
+                                                      const std::function<void(double)>& progress) {
+    const std::string k = key(settings);
+    {
+        std::lock_guard lock(m_mutex);
+        const auto it = m_models.find(k);
+        if (it != m_models.end()) {
+            if (progress) progress(1.0);
+            return it->second;
+        }
+    }
+    // Built outside the lock: two threads asking for the same new model may both build it (the
+    // result is identical); others are not held up by a build.
+    WaveriderAerodynamicsPtr model = build_waverider_aerodynamics(settings, progress);
+    std::lock_guard lock(m_mutex);
+    ++m_builds;
+    const auto [it, inserted] = m_models.emplace(k, model);
+    if (inserted) {
+        m_order.push_back(k);
+        while (m_order.size() > m_capacity && !m_order.empty()) {
+            m_models.erase(m_order.front());
+            m_order.erase(m_order.begin());
+        }
+    }
+    return it->second;
+}
+
+std::size_t WaveriderCache::size() const {
+    std::lock_guard lock(m_mutex);
+    return m_models.size();
+}
+
+std::size_t WaveriderCache::builds() const {
+    std::lock_guard lock(m_mutex);
+    return m_builds;
+}
+
+void WaveriderCache::clear() {
+    std::lock_guard lock(m_mutex);
+    m_models.clear();
+    m_order.clear();
+}
+
+AerodynamicModelPtr make_waverider_aerodynamics(const WaveriderSettings& settings, WaveriderCache* cache) {
+    if (cache) return cache->get_or_build(settings);
+    return build_waverider_aerodynamics(settings);
+}
+
+}  // namespace aga::aero
