@@ -1,0 +1,32 @@
+#pragma once
+// Writes SPK type 13/12 (Hermite, unequal/equal steps) or 9/8 (Lagrange) segments into a
+// new little-endian (LTL-IEEE) DAF file, laid out as the SPK and DAF Required Readings describe,
+// so propagated trajectories can go to any SPICE user.
+#include <Eigen/Dense>
+#include <string>
+#include <vector>
+
+namespace aga::ephemeris {
+
+struct StateSample {
+    double et_tdb_s = 0;
+    Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
+    Eigen::Vector3d velocity_mps = Eigen::Vector3d::Zero();
+};
+
+struct SpkSegmentSpec {
+    int target = -999;
+    int center = 0;
+    int frame = 1;    ///< NAIF frame id; J2000 by default
+    int type = 13;    ///< 13 (Hermite), 9 (Lagrange); 12 and 8 for equally spaced samples
+    int degree = 7;   ///< interpolation degree: odd 1..27 for type 13, 1..27 for type 9
+    std::string name; ///< segment identifier, up to 40 characters
+    std::vector<StateSample> samples;  ///< strictly increasing epochs, at least (degree+1)/2 (13) or degree+1 (9)
+};
+
+/// Writes `segments` to `path` (overwriting it). Throws InvalidInputError for bad input and
+/// EphemerisError on I/O failure.
+void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segments,
+               const std::string& internal_name = "AGA SPK", const std::string& comments = "");
+
+}  // namespace aga::ephemeris

@@ -1,0 +1,14 @@
+# Ephemeris tests: the reader against python3-jplephem (independent code), types 1/8 by
+# self-consistency, time scales, the built-in fallback against DE405, the SPK writer.
+file(GLOB AGA_EPHEMERIS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+find_program(AGA_SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT AGA_SYSTEM_PYTHON3)
+  find_program(AGA_SYSTEM_PYTHON3 NAMES python3)
+endif()
+aga_add_test(aga_ephemeris_tests SOURCES ${AGA_EPHEMERIS_TEST_SOURCES}
+  ${PROJECT_SOURCE_DIR}/tools/ephemeris_commands.cpp
+  LIBS aga::ephemeris nlohmann_json::nlohmann_json)
+target_include_directories(aga_ephemeris_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+target_compile_definitions(aga_ephemeris_tests PRIVATE
+  AGA_PYTHON3="${AGA_SYSTEM_PYTHON3}"
+  AGA_JPLEPHEM_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/jplephem_reference.py")

@@ -1,0 +1,217 @@
+// SPK types 1 and 8 (no independent reader covers them): self-consistency of position and
+// velocity, continuity across record boundaries, and distances within the published orbits.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "aga/ephemeris/daf.hpp"
+#include "aga/ephemeris/ephemeris.hpp"
+#include "aga/ephemeris/errors.hpp"
+#include "aga/ephemeris/spk.hpp"
+#include "test_helpers.hpp"
+
+using namespace aga::ephemeris;
+
+namespace {
+
+double norm3(const std::array<double, 6>& s, int off = 0) {
+    return std::sqrt(s[off] * s[off] + s[off + 1] * s[off + 1] + s[off + 2] * s[off + 2]);
+}
+
+/// Max over sampled epochs of |(r(t+h) - r(t-h)) / 2h - v(t)| / |v(t)|, km/s relative.
+double finite_difference_check(const SpkFile& f, std::size_t seg, int samples, double h) {
+    const auto& s = f.segments()[seg];
+    double worst = 0;
+    for (int i = 1; i < samples; ++i) {
+        const double et = s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * i / samples;
+        const auto a = f.evaluate(seg, et - h), b = f.evaluate(seg, et + h), c = f.evaluate(seg, et);
+        double err = 0;
+        for (int k = 0; k < 3; ++k) {
+            const double fd = (b[k] - a[k]) / (2 * h);
+            err += (fd - c[k + 3]) * (fd - c[k + 3]);
+        }
+        worst = std::max(worst, std::sqrt(err) / norm3(c, 3));
+    }
+    return worst;
+}
+
+/// Record boundary epochs of a type 1 segment: its final-epoch table (SPK RR type 1 layout).
+std::vector<double> type1_boundaries(const SpkFile& f, std::size_t seg) {
+    const auto& s = f.segments()[seg];
+    const auto n = static_cast<std::int64_t>(f.daf().read_double(s.end));
+    std::vector<double> out;
+    for (std::int64_t i = 0; i + 1 < n; ++i) out.push_back(f.daf().read_double(s.begin + 71 * n + i));
+    return out;
+}
+
+struct Jumps {
+    double max_position_km = 0, max_velocity_km_s = 0;
+    std::size_t boundaries = 0, velocity_jumps = 0;  // boundaries with a jump above 0.1 mm/s
+};
+
+/// State from the record ending at a boundary against the state from the next record at the
+/// very next representable epoch: a wrong record layout or evaluation shows as a jump at every
+/// boundary; a real impulsive event (a momentum desaturation) at a few.
+Jumps boundary_jumps(const SpkFile& f, std::size_t seg) {
+    Jumps j;
+    const auto& s = f.segments()[seg];
+    for (double t : type1_boundaries(f, seg)) {
+        if (t <= s.start_tdb_s || t >= s.stop_tdb_s) continue;
+        const auto a = f.evaluate(seg, t), b = f.evaluate(seg, std::nextafter(t, s.stop_tdb_s));
+        std::array<double, 6> d{};
+        for (int k = 0; k < 6; ++k) d[k] = b[k] - a[k];
+        j.max_position_km = std::max(j.max_position_km, norm3(d));
+        j.max_velocity_km_s = std::max(j.max_velocity_km_s, norm3(d, 3));
+        ++j.boundaries;
+        if (norm3(d, 3) > 1e-7) ++j.velocity_jumps;
+    }
+    return j;
+}
+
+}  // namespace
+
+TEST(SpkType1, MroWithinItsPublishedOrbitAndSelfConsistent) {
+    SpkFile f(aga_test::kernel("mro_psp4_ssd_mro95a_sub.bsp"));
+    ASSERT_EQ(f.segments().size(), 1u);
+    const auto& s = f.segments()[0];
+    EXPECT_EQ(s.type, 1);
+    EXPECT_EQ(s.target, -74);
+    EXPECT_EQ(s.center, 4);
+    // MRO's primary science orbit: 255 x 320 km altitude, Mars mean radius 3389.5 km.
+    double rmin = 1e30, rmax = 0;
+    for (int i = 0; i <= 2000; ++i) {
+        const double et = s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * i / 2000;
+        const auto st = f.evaluate(0, et);
+        rmin = std::min(rmin, norm3(st));
+        rmax = std::max(rmax, norm3(st));
+        const double v = norm3(st, 3);
+        EXPECT_GT(v, 3.2);
+        EXPECT_LT(v, 3.6);
+    }
+    std::printf("[type 1] MRO distance from Mars barycentre: %.1f .. %.1f km\n", rmin, rmax);
+    EXPECT_GT(rmin, 3389.5 + 200);
+    EXPECT_LT(rmax, 3396.2 + 330);
+    const double fd = finite_difference_check(f, 0, 400, 0.5);
+    std::printf("[type 1] MRO finite-difference vs velocity: %.2e relative\n", fd);
+    EXPECT_LT(fd, 1e-7);
+    const Jumps j = boundary_jumps(f, 0);
+    std::printf("[type 1] MRO %zu record boundaries: max jump %.3e m, %.3e m/s; %zu above 0.1 mm/s\n", j.boundaries,
+                j.max_position_km * 1e3, j.max_velocity_km_s * 1e3, j.velocity_jumps);
+    EXPECT_GT(j.boundaries, 1000u);
+    EXPECT_LT(j.max_position_km, 1e-3);               // 1 m
+    EXPECT_LT(j.max_velocity_km_s, 1e-5);             // 1 cm/s even at an impulsive event
+    EXPECT_LE(j.velocity_jumps * 100, j.boundaries);  // smooth at 99 % of the boundaries
+}
+
+TEST(SpkType1, CassiniWithinItsOrbitAndContinuous) {
+    SpkFile f(aga_test::kernel("130212AP_SK_13043_13058.bsp"));
+    ASSERT_EQ(f.segments().size(), 4u);
+    EXPECT_EQ(f.daf().byte_order(), ByteOrder::big_endian);
+    double rmin = 1e30, rmax = 0;
+    for (std::size_t seg = 0; seg < f.segments().size(); ++seg) {
+        const auto& s = f.segments()[seg];
+        EXPECT_EQ(s.type, 1);
+        EXPECT_EQ(s.target, -82);
+        EXPECT_EQ(s.center, 6);
+        for (int i = 0; i <= 500; ++i) {
+            const auto st = f.evaluate(seg, s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * i / 500);
+            rmin = std::min(rmin, norm3(st));
+            rmax = std::max(rmax, norm3(st));
+        }
+        EXPECT_LT(finite_difference_check(f, seg, 200, 1.0), 1e-7);
+        const Jumps j = boundary_jumps(f, seg);
+        std::printf("[type 1] Cassini segment %zu, %zu boundaries: max jump %.3e m, %.3e m/s; %zu above 0.1 mm/s\n", seg,
+                    j.boundaries, j.max_position_km * 1e3, j.max_velocity_km_s * 1e3, j.velocity_jumps);
+        EXPECT_LT(j.max_position_km, 1e-3) << "segment " << seg;
+        EXPECT_LE(j.velocity_jumps * 100, j.boundaries) << "segment " << seg;
+    }
+    // Cassini's 2013 inclined orbits: periapsis a few Saturn radii (60268 km), apoapsis < 60 Rs.
+    std::printf("[type 1] Cassini distance from Saturn barycentre: %.0f .. %.0f km\n", rmin, rmax);
+    EXPECT_GT(rmin, 1.5 * 60268.0);
+    EXPECT_LT(rmax, 60.0 * 60268.0);
+    // Consecutive segments meet: the state at a shared boundary agrees from both sides.
+    for (std::size_t seg = 0; seg + 1 < f.segments().size(); ++seg) {
+        const double t = f.segments()[seg].stop_tdb_s;
+        ASSERT_NEAR(t, f.segments()[seg + 1].start_tdb_s, 1e-6);
+        const auto a = f.evaluate(seg, t), b = f.evaluate(seg + 1, t);
+        std::array<double, 6> d{};
+        for (int k = 0; k < 6; ++k) d[k] = a[k] - b[k];
+        EXPECT_LT(norm3(d), 1.0) << "segments " << seg << "/" << seg + 1;  // km, independent fits
+    }
+}
+
+TEST(SpkType1, LittleEndianCassiniInMergedFileAgreesWithBigEndianFile) {
+    // allspk_littleendian.bsp carries a separately produced MONTE type 1 segment for -82.
+    SpkFile merged(aga_test::kernel("allspk_littleendian.bsp"));
+    SpkFile cassini(aga_test::kernel("130212AP_SK_13043_13058.bsp"));
+    std::size_t seg = merged.segments().size();
+    for (std::size_t i = 0; i < merged.segments().size(); ++i)
+        if (merged.segments()[i].target == -82 && merged.segments()[i].type == 1) seg = i;
+    ASSERT_LT(seg, merged.segments().size());
+    EXPECT_LT(finite_difference_check(merged, seg, 200, 1.0), 1e-7);
+    const auto& s = merged.segments()[seg];
+    for (int i = 1; i < 50; ++i) {
+        const double et = s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * i / 50;
+        for (std::size_t k = 0; k < cassini.segments().size(); ++k) {
+            const auto& c = cassini.segments()[k];
+            if (et < c.start_tdb_s || et > c.stop_tdb_s) continue;
+            const auto a = merged.evaluate(seg, et), b = cassini.evaluate(k, et);
+            std::array<double, 6> d{};
+            for (int j = 0; j < 6; ++j) d[j] = a[j] - b[j];
+            EXPECT_LT(norm3(d), 50.0);  // different reconstructions of the same orbit: tens of km at most
+            break;
+        }
+    }
+}
+
+TEST(SpkType8, GoldstoneStationFixedOnEarth) {
+    SpkFile f(aga_test::kernel("allspk_littleendian.bsp"));
+    int found = 0;
+    for (std::size_t i = 0; i < f.segments().size(); ++i) {
+        const auto& s = f.segments()[i];
+        if (s.type != 8) continue;
+        ++found;
+        EXPECT_EQ(s.target, 399013);
+        EXPECT_EQ(s.frame, 13000);  // ITRF93: a station is fixed there
+        for (int k = 0; k <= 20; ++k) {
+            const auto st = f.evaluate(i, s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * k / 20);
+            EXPECT_GT(norm3(st), 6350.0);  // Goldstone DSS-13 ~ 6372 km from the geocentre
+            EXPECT_LT(norm3(st), 6385.0);
+            EXPECT_LT(norm3(st, 3), 1e-6);
+        }
+    }
+    EXPECT_EQ(found, 2);
+    // The Ephemeris refuses the non-inertial frame clearly instead of guessing.
+    Ephemeris e;
+    e.load(aga_test::kernel("allspk_littleendian.bsp"));
+    double et = 0;
+    for (const auto& s : f.segments())
+        if (s.type == 8) et = 0.5 * (s.start_tdb_s + s.stop_tdb_s);
+    try {
+        e.state(399013, 399, et);
+        FAIL() << "expected an error for frame 13000";
+    } catch (const EphemerisError& ex) {
+        EXPECT_NE(std::string(ex.what()).find("13000"), std::string::npos) << ex.what();
+    }
+}
+
+TEST(SpkFrames, De118SegmentsOfMergedFileMatchJ2000Mar022AfterRotation) {
+    // allspk's MAR022.1 segments (Phobos wrt Mars barycentre) are in frame 4 (DE-118);
+    // mar022-1.bsp has the same ephemeris in J2000. Rotating must bring them together.
+    Ephemeris merged, j2000;
+    merged.load(aga_test::kernel("allspk_littleendian.bsp"));
+    j2000.load(aga_test::kernel("mar022-1.bsp"));
+    SpkFile f(aga_test::kernel("allspk_littleendian.bsp"));
+    int checked = 0;
+    for (const auto& s : f.segments()) {
+        if (s.target != 401 || s.frame != 4) continue;
+        for (int k = 1; k < 10; ++k) {
+            const double et = s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * k / 10;
+            const State a = merged.state(401, 4, et), b = j2000.state(401, 4, et);
+            EXPECT_LT((a.position_m - b.position_m).norm(), 1.0) << et;
+            ++checked;
+        }
+    }
+    EXPECT_GT(checked, 0);
+}
