@@ -16,6 +16,7 @@ const std::vector<JobType>& registry() {
         std::vector<JobType> t;
         t.push_back(make_simulate_job());
         t.push_back(make_compare_job());
+        t.push_back(make_sleep_job());
         return t;
     }();
     return types;

@@ -5,4 +5,5 @@
 namespace aga::api {
 JobType make_simulate_job();
 JobType make_compare_job();
+JobType make_sleep_job();  // diagnostic, used by the service tests
 }  // namespace aga::api

@@ -1,0 +1,68 @@
+// `sleep`: a diagnostic job type. It does nothing but wait, which is what the service tests
+// need to exercise queueing, progress, cancellation, shutdown and crash recovery without
+// depending on the physics: {"seconds": s in [0, 600], "fail": optional bool}.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "aga/api/jobs.hpp"
+
+namespace aga::api {
+
+JobType make_sleep_job() {
+    JobType t;
+    t.name = "sleep";
+    t.description = "diagnostic: waits `seconds`, reporting progress; fails at the end if `fail`";
+    t.validate = [](const json& spec) {
+        for (auto it = spec.begin(); it != spec.end(); ++it)
+            if (it.key() != "seconds" && it.key() != "fail")
+                throw ValidationError("spec." + it.key(), "unknown key '" + it.key() + "'; sleep takes 'seconds' and 'fail'");
+        json out = json::object();
+        if (!spec.contains("seconds")) throw ValidationError("spec.seconds", "missing 'seconds'");
+        const json& s = spec["seconds"];
+        if (!s.is_number()) throw ValidationError("spec.seconds", "'seconds' must be a number, got " + s.dump());
+        const double seconds = s.get<double>();
+        if (!std::isfinite(seconds) || seconds < 0.0 || seconds > 600.0)
+            throw ValidationError("spec.seconds", "'seconds' must be in [0, 600], got " + s.dump());
+        out["seconds"] = seconds;
+        out["fail"] = false;
+        if (spec.contains("fail")) {
+            if (!spec["fail"].is_boolean()) throw ValidationError("spec.fail", "'fail' must be a boolean, got " + spec["fail"].dump());
+            out["fail"] = spec["fail"];
+        }
+        return out;
+    };
+    t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
+        using clock = std::chrono::steady_clock;
+        const double seconds = spec.at("seconds").get<double>();
+        const auto start = clock::now();
+        const auto total = std::chrono::duration<double>(seconds);
+        // Small slices so that cancellation is seen within ~10 ms.
+        const auto slice = std::chrono::milliseconds(10);
+        TrajectoryTable table;
+        table.columns = {"t_s", "fraction"};
+        for (;;) {
+            ctx.check_cancel();
+            const std::chrono::duration<double> elapsed = clock::now() - start;
+            const double fraction = seconds > 0.0 ? std::min(1.0, elapsed / total) : 1.0;
+            ctx.report(fraction);
+            if (fraction >= 1.0) break;
+            std::this_thread::sleep_for(slice);
+        }
+        if (spec.value("fail", false)) throw std::runtime_error("sleep job asked to fail");
+        // A short, deterministic table so trajectory routes have something to serve.
+        const int points = 11;
+        for (int i = 0; i < points; ++i) {
+            const double f = static_cast<double>(i) / (points - 1);
+            table.rows.push_back({f * seconds, f});
+        }
+        JobOutput out;
+        out.result = {{"summary", {{"slept_s", seconds}}}, {"spec", spec}};
+        out.trajectory = std::move(table);
+        return out;
+    };
+    return t;
+}
+
+}  // namespace aga::api

@@ -1,0 +1,35 @@
+#pragma once
+// Settings of the daemon, filled from the command line (CONTRACT.md, "Programs").
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace aga::server {
+
+struct ServerConfig {
+    std::string host = "127.0.0.1";
+    int port = 8470;  // 0 asks the kernel for an ephemeral port
+    std::string db_path = "./aga.db";
+    unsigned workers = 0;  // 0 -> std::thread::hardware_concurrency()
+    // Recorded and passed on to the job layer once the ephemeris integration lands.
+    std::optional<std::string> kernels_path;
+    std::optional<std::string> token;
+
+    std::size_t max_body_bytes = 1 << 20;
+    std::size_t max_queue = 1000;             // queued jobs; beyond it POST answers 503
+    std::size_t max_trajectory_points = 200000;
+    int max_attempts = 3;                     // runs interrupted by a crash before a job fails
+    int progress_interval_ms = 250;           // throttle of progress writes to the store
+    int retry_after_s = 5;                    // advertised when the queue is full
+    double shutdown_grace_s = 10.0;           // how long SIGTERM waits for running jobs to stop
+    unsigned http_threads = 8;
+};
+
+// Parses argv; throws std::invalid_argument with a message naming the bad flag.
+// Returns std::nullopt when --help or --version was handled (text written to stdout).
+std::optional<ServerConfig> parse_args(const std::vector<std::string>& args);
+
+std::string usage();
+
+}  // namespace aga::server

@@ -1,0 +1,54 @@
+#pragma once
+// agad: the HTTP routes (cpp-httplib) over the store and the worker pool.
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "aga/server/config.hpp"
+
+namespace aga::server {
+
+// An HTTP error with its CONTRACT error document: {"error": {"code", "message", "field"}}.
+struct HttpError {
+    int status;
+    std::string code;
+    std::string message;
+    std::optional<std::string> field;
+    std::optional<int> retry_after_s;
+};
+
+nlohmann::json error_document(const std::string& code, const std::string& message,
+                              const std::optional<std::string>& field = std::nullopt);
+
+// Maps whatever a handler threw to the response's status and document. Anything but an
+// HttpError or a ValidationError becomes a 500 whose message says nothing of the exception
+// (its text goes to the log only).
+HttpError error_for(std::exception_ptr ep);
+
+// Rejects NaN/Infinity wherever they hide (nlohmann accepts neither as JSON text, but a
+// number like 1e999 overflows to infinity); returns the dotted path of the first one.
+std::optional<std::string> find_non_finite(const nlohmann::json& value, const std::string& path = "");
+
+class Service {
+public:
+    explicit Service(ServerConfig config);
+    ~Service();
+    Service(const Service&) = delete;
+    Service& operator=(const Service&) = delete;
+
+    // Binds the listening socket; returns the port (the ephemeral one when asked for 0).
+    int bind();
+    // Starts the workers and serves until stop(); then re-queues running jobs and returns
+    // whether every worker stopped within the grace period.
+    bool run();
+    // Safe to call from another thread (the signal thread).
+    void stop();
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> m_impl;
+};
+
+}  // namespace aga::server

@@ -1,0 +1,57 @@
+#pragma once
+// The job workers. The queue is the store itself (jobs in status 'queued', oldest first), so
+// an accepted job is never only in memory; the pool's condition variable is just a wake-up.
+#include <atomic>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "aga/server/config.hpp"
+#include "aga/server/metrics.hpp"
+#include "aga/server/store.hpp"
+
+namespace aga::server {
+
+class WorkerPool {
+public:
+    WorkerPool(Store& store, const ServerConfig& config, Metrics& metrics);
+    ~WorkerPool();
+
+    void start();
+    void notify();  // a job was queued
+    // Asks a job running here to stop at its next check (the store already says cancelled).
+    void cancel(const std::string& id);
+    // Stops claiming work and asks running jobs to stop; they are re-queued. Waits up to
+    // grace_s; returns false when some job ignored the request (its thread is then detached
+    // and the job re-queued in the store).
+    bool shutdown(double grace_s);
+    std::size_t running() const;
+    unsigned size() const { return m_size; }
+
+private:
+    struct Running {
+        int attempt = 0;
+        std::shared_ptr<std::atomic<bool>> cancel;
+    };
+    void loop();
+    void run_one(const JobRecord& rec);
+
+    Store& m_store;
+    const ServerConfig& m_config;
+    Metrics& m_metrics;
+    unsigned m_size;
+    std::vector<std::thread> m_threads;
+    std::atomic<bool> m_stopping{false};
+    mutable std::mutex m_mutex;
+    std::condition_variable m_wake;
+    std::condition_variable m_idle;
+    unsigned long long m_generation = 0;
+    unsigned m_exited = 0;
+    std::map<std::string, Running> m_running;
+};
+
+}  // namespace aga::server

@@ -1,0 +1,121 @@
+#include "aga/server/config.hpp"
+
+#include <charconv>
+#include <iostream>
+#include <stdexcept>
+
+#include "aga/version.hpp"
+
+namespace aga::server {
+
+namespace {
+
+long long parse_integer(const std::string& flag, const std::string& text, long long lo, long long hi) {
+    long long v = 0;
+    const auto* end = text.data() + text.size();
+    const auto [p, ec] = std::from_chars(text.data(), end, v);
+    if (ec != std::errc() || p != end || v < lo || v > hi)
+        throw std::invalid_argument(flag + " expects an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                    "], got '" + text + "'");
+    return v;
+}
+
+double parse_real(const std::string& flag, const std::string& text, double lo, double hi) {
+    std::size_t used = 0;
+    double v = 0;
+    try {
+        v = std::stod(text, &used);
+    } catch (const std::exception&) {
+        used = 0;
+    }
+    if (used != text.size() || !(v >= lo && v <= hi))
+        throw std::invalid_argument(flag + " expects a number in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                    "], got '" + text + "'");
+    return v;
+}
+
+}  // namespace
+
+std::string usage() {
+    return R"(usage: agad [options]
+  --listen HOST:PORT            address to serve (default 127.0.0.1:8470; port 0 = ephemeral)
+  --db PATH                     SQLite job store (default ./aga.db)
+  --workers N                   job worker threads (default: number of cores)
+  --kernels PATH                meta-kernel or folder of SPICE kernels (optional)
+  --token TOKEN                 require "Authorization: Bearer TOKEN" on every route but /v1/health
+  --max-body-bytes N            largest accepted request body (default 1048576) -> 413 beyond
+  --max-queue N                 most jobs waiting (default 1000) -> 503 with Retry-After beyond
+  --max-trajectory-points N     rows kept per trajectory (default 200000; decimated beyond)
+  --max-attempts N              runs a job may start before a crash marks it failed (default 3)
+  --progress-interval-ms N      least time between progress writes of a job (default 250)
+  --shutdown-grace-s S          SIGTERM waits this long for running jobs to re-queue (default 10)
+  --http-threads N              HTTP worker threads (default 8)
+  --help, --version
+)";
+}
+
+std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
+    ServerConfig c;
+    for (std::size_t i = 0; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        if (a == "--help" || a == "-h") {
+            std::cout << usage();
+            return std::nullopt;
+        }
+        if (a == "--version") {
+            std::cout << "agad " << aga::version_string << "\n";
+            return std::nullopt;
+        }
+        // Both "--flag value" and "--flag=value".
+        std::string flag = a, value;
+        bool has_value = false;
+        if (const auto eq = a.find('='); a.rfind("--", 0) == 0 && eq != std::string::npos) {
+            flag = a.substr(0, eq);
+            value = a.substr(eq + 1);
+            has_value = true;
+        }
+        const auto next = [&]() -> std::string {
+            if (has_value) return value;
+            if (i + 1 >= args.size()) throw std::invalid_argument(flag + " needs a value");
+            return args[++i];
+        };
+        if (flag == "--listen") {
+            const std::string v = next();
+            const auto colon = v.rfind(':');
+            if (colon == std::string::npos || colon == 0)
+                throw std::invalid_argument("--listen expects HOST:PORT, got '" + v + "'");
+            c.host = v.substr(0, colon);
+            if (c.host.size() > 2 && c.host.front() == '[' && c.host.back() == ']') c.host = c.host.substr(1, c.host.size() - 2);
+            c.port = static_cast<int>(parse_integer("--listen port", v.substr(colon + 1), 0, 65535));
+        } else if (flag == "--db") {
+            c.db_path = next();
+            if (c.db_path.empty()) throw std::invalid_argument("--db needs a path");
+        } else if (flag == "--workers") {
+            c.workers = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
+        } else if (flag == "--kernels") {
+            c.kernels_path = next();
+        } else if (flag == "--token") {
+            c.token = next();
+            if (c.token->empty()) throw std::invalid_argument("--token must not be empty");
+        } else if (flag == "--max-body-bytes") {
+            c.max_body_bytes = static_cast<std::size_t>(parse_integer(flag, next(), 64, 1LL << 32));
+        } else if (flag == "--max-queue") {
+            c.max_queue = static_cast<std::size_t>(parse_integer(flag, next(), 0, 100000000));
+        } else if (flag == "--max-trajectory-points") {
+            c.max_trajectory_points = static_cast<std::size_t>(parse_integer(flag, next(), 2, 100000000));
+        } else if (flag == "--max-attempts") {
+            c.max_attempts = static_cast<int>(parse_integer(flag, next(), 1, 1000));
+        } else if (flag == "--progress-interval-ms") {
+            c.progress_interval_ms = static_cast<int>(parse_integer(flag, next(), 0, 3600000));
+        } else if (flag == "--shutdown-grace-s") {
+            c.shutdown_grace_s = parse_real(flag, next(), 0.0, 3600.0);
+        } else if (flag == "--http-threads") {
+            c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
+        } else {
+            throw std::invalid_argument("unknown argument '" + a + "' (see agad --help)");
+        }
+    }
+    return c;
+}
+
+}  // namespace aga::server

@@ -1,0 +1,510 @@
+#include "aga/server/service.hpp"
+
+#include <httplib.h>
+
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <regex>
+#include <thread>
+
+#include "aga/api/job.hpp"
+#include "aga/server/log.hpp"
+#include "aga/server/metrics.hpp"
+#include "aga/server/store.hpp"
+#include "aga/server/trajectory_codec.hpp"
+#include "aga/server/worker_pool.hpp"
+#include "aga/version.hpp"
+
+namespace aga::server {
+
+using json = nlohmann::json;
+
+json error_document(const std::string& code, const std::string& message, const std::optional<std::string>& field) {
+    json e = {{"code", code}, {"message", message}};
+    if (field && !field->empty()) e["field"] = *field;
+    return {{"error", e}};
+}
+
+HttpError error_for(std::exception_ptr ep) {
+    try {
+        if (ep) std::rethrow_exception(ep);
+        return {500, "internal_error", "internal error", std::nullopt, std::nullopt};
+    } catch (const HttpError& e) {
+        return e;
+    } catch (const aga::api::ValidationError& e) {
+        return {400, "invalid_job", e.what(), e.field(), std::nullopt};
+    } catch (const std::exception& e) {
+        log_event("http.internal_error", {{"message", e.what()}});
+    } catch (...) {
+        log_event("http.internal_error", {{"message", "non-standard exception"}});
+    }
+    return {500, "internal_error", "internal error; see the daemon's log", std::nullopt, std::nullopt};
+}
+
+std::optional<std::string> find_non_finite(const json& value, const std::string& path) {
+    if (value.is_number_float() && !std::isfinite(value.get<double>())) return path;
+    if (value.is_object()) {
+        for (auto it = value.begin(); it != value.end(); ++it)
+            if (auto p = find_non_finite(it.value(), path.empty() ? it.key() : path + "." + it.key())) return p;
+    } else if (value.is_array()) {
+        for (std::size_t i = 0; i < value.size(); ++i)
+            if (auto p = find_non_finite(value[i], path + "[" + std::to_string(i) + "]")) return p;
+    }
+    return std::nullopt;
+}
+
+namespace {
+
+using steady = std::chrono::steady_clock;
+using Params = std::smatch;
+
+// Per-request state for the logger, which cpp-httplib calls on the thread that handled the
+// request after the response is written.
+thread_local steady::time_point t_started{};
+thread_local std::string t_route;
+
+const std::vector<std::string> k_statuses = {"queued", "running", "succeeded", "failed", "cancelled"};
+
+void send_json(httplib::Response& res, int status, const json& body) {
+    res.status = status;
+    res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+}
+
+void send_error(httplib::Response& res, const HttpError& e) {
+    if (e.retry_after_s) res.set_header("Retry-After", std::to_string(*e.retry_after_s));
+    if (e.status == 401) res.set_header("WWW-Authenticate", "Bearer realm=\"agad\"");
+    send_json(res, e.status, error_document(e.code, e.message, e.field));
+}
+
+json optional_time(const std::optional<long long>& ms) { return ms ? json(iso8601_ms(*ms)) : json(nullptr); }
+
+json job_document(const JobRecord& r) {
+    json d = {{"id", r.id},
+              {"type", r.type},
+              {"name", r.name ? json(*r.name) : json(nullptr)},
+              {"status", r.status},
+              {"progress", r.progress},
+              {"created_at", iso8601_ms(r.created_at_ms)},
+              {"started_at", optional_time(r.started_at_ms)},
+              {"finished_at", optional_time(r.finished_at_ms)},
+              {"attempts", r.attempts}};
+    d["error"] = r.error_code ? json{{"code", *r.error_code}, {"message", r.error_message.value_or("")}} : json(nullptr);
+    return d;
+}
+
+std::optional<std::string> param(const httplib::Request& req, const char* key) {
+    if (!req.has_param(key)) return std::nullopt;
+    return req.get_param_value(key);
+}
+
+int limit_param(const httplib::Request& req, int max) {
+    const auto v = param(req, "limit");
+    if (!v) return std::min(100, max);
+    try {
+        std::size_t used = 0;
+        const long n = std::stol(*v, &used);
+        if (used == v->size() && n >= 1 && n <= max) return static_cast<int>(n);
+    } catch (const std::exception&) {
+    }
+    throw HttpError{400, "invalid_parameter", "'limit' must be an integer in [1, " + std::to_string(max) + "]", "limit",
+                    std::nullopt};
+}
+
+bool constant_time_equal(const std::string& a, const std::string& b) {
+    unsigned char diff = a.size() == b.size() ? 0 : 1;
+    for (std::size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.size() ? b.size() : 1)]);
+    return diff == 0;
+}
+
+std::string hex_hash(const std::string& text) {
+    // FNV-1a, 64 bit: only tells an idempotent retry from a different request under a reused key.
+    std::uint64_t h = 1469598103934665603ull;
+    for (unsigned char c : text) {
+        h ^= c;
+        h *= 1099511628211ull;
+    }
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+    return buf;
+}
+
+const char* status_reason_code(int status) {
+    switch (status) {
+        case 400: return "bad_request";
+        case 401: return "unauthorized";
+        case 404: return "not_found";
+        case 405: return "method_not_allowed";
+        case 408: return "request_timeout";
+        case 413: return "payload_too_large";
+        case 414: return "uri_too_long";
+        case 416: return "range_not_satisfiable";
+        default: return status >= 500 ? "internal_error" : "error";
+    }
+}
+
+}  // namespace
+
+struct Service::Impl {
+    struct Route {
+        std::string method;
+        std::regex pattern;
+        std::string label;
+        std::function<void(const httplib::Request&, httplib::Response&, const Params&)> handler;
+    };
+
+    ServerConfig config;
+    Store store;
+    Metrics metrics;
+    WorkerPool workers;
+    httplib::Server http;
+    std::vector<Route> routes;
+    int port = -1;
+    std::atomic<bool> stop_requested{false};
+    std::atomic<bool> finished{false};
+
+    explicit Impl(ServerConfig c)
+        : config(std::move(c)), store(config.db_path), workers(store, config, metrics) {
+        const auto [requeued, failed] = store.recover(config.max_attempts);
+        log_event("store.opened", {{"db", config.db_path},
+                                   {"schema_version", store.schema_version()},
+                                   {"recovered_requeued", requeued},
+                                   {"recovered_failed", failed}});
+        add_routes();
+        configure_http();
+    }
+
+    void route(const std::string& method, const std::string& pattern, const std::string& label,
+               std::function<void(const httplib::Request&, httplib::Response&, const Params&)> h) {
+        routes.push_back({method, std::regex(pattern), label, std::move(h)});
+    }
+
+    JobRecord require_job(const std::string& id) {
+        auto rec = store.get(id);
+        if (!rec) throw HttpError{404, "not_found", "no job with id '" + id + "'", std::nullopt, std::nullopt};
+        return *rec;
+    }
+
+    // The result and the trajectory exist only for a job that succeeded.
+    void require_succeeded(const JobRecord& rec) {
+        if (rec.status == "succeeded") return;
+        if (rec.status == "failed")
+            throw HttpError{409, "job_failed", "job " + rec.id + " failed: " + rec.error_message.value_or(""), std::nullopt,
+                            std::nullopt};
+        if (rec.status == "cancelled")
+            throw HttpError{409, "job_cancelled", "job " + rec.id + " was cancelled", std::nullopt, std::nullopt};
+        throw HttpError{409, "not_finished", "job " + rec.id + " is " + rec.status + "; poll GET /v1/jobs/" + rec.id,
+                        std::nullopt, std::nullopt};
+    }
+
+    void add_routes() {
+        const std::string id = "([0-9a-f]{32})";
+        route("POST", "/v1/jobs", "/v1/jobs", [this](auto& req, auto& res, auto&) { submit(req, res); });
+        route("GET", "/v1/jobs", "/v1/jobs", [this](auto& req, auto& res, auto&) {
+            JobFilter f;
+            f.status = param(req, "status");
+            if (f.status && std::find(k_statuses.begin(), k_statuses.end(), *f.status) == k_statuses.end())
+                throw HttpError{400, "invalid_parameter",
+                                "'status' must be one of queued, running, succeeded, failed, cancelled", "status",
+                                std::nullopt};
+            f.type = param(req, "type");
+            f.limit = limit_param(req, 1000);
+            json jobs = json::array();
+            for (const auto& r : store.list(f)) jobs.push_back(job_document(r));
+            send_json(res, 200, {{"jobs", jobs}});
+        });
+        route("GET", "/v1/jobs/" + id, "/v1/jobs/{id}",
+              [this](auto&, auto& res, auto& m) { send_json(res, 200, job_document(require_job(m[1]))); });
+        route("DELETE", "/v1/jobs/" + id, "/v1/jobs/{id}", [this](auto& req, auto& res, auto& m) { remove(req, res, m[1]); });
+        route("GET", "/v1/jobs/" + id + "/result", "/v1/jobs/{id}/result", [this](auto&, auto& res, auto& m) {
+            const JobRecord rec = require_job(m[1]);
+            require_succeeded(rec);
+            auto doc = store.result_document(rec.id);
+            if (!doc) throw HttpError{404, "not_found", "job " + rec.id + " has no result", std::nullopt, std::nullopt};
+            res.status = 200;
+            // The stored text is served as it is: no parse and re-dump of large documents.
+            res.set_content(std::move(*doc), "application/json");
+        });
+        route("GET", "/v1/jobs/" + id + "/trajectory", "/v1/jobs/{id}/trajectory",
+              [this](auto& req, auto& res, auto& m) { trajectory(req, res, m[1]); });
+        route("GET", "/v1/jobs/" + id + "/runs", "/v1/jobs/{id}/runs", [this](auto&, auto& res, auto& m) {
+            const JobRecord rec = require_job(m[1]);
+            send_json(res, 200, {{"id", rec.id}, {"runs", store.runs(rec.id)}});
+        });
+        // An id of the wrong shape is an unknown id, not an unknown route.
+        for (const char* suffix : {"", "/result", "/trajectory", "/runs"}) {
+            const std::string p = std::string("/v1/jobs/[^/]+") + suffix;
+            for (const char* method : {"GET", "DELETE"}) {
+                if (std::string(method) == "DELETE" && *suffix) continue;
+                route(method, p, std::string("/v1/jobs/{id}") + suffix, [](auto&, auto&, auto&) {
+                    throw HttpError{404, "not_found", "no job with that id (ids are 32 hex digits)", std::nullopt,
+                                    std::nullopt};
+                });
+            }
+        }
+        route("GET", "/v1/results", "/v1/results", [this](auto& req, auto& res, auto&) {
+            ResultFilter f;
+            f.type = param(req, "type");
+            f.body = param(req, "body");
+            f.name = param(req, "name");
+            f.exit_reason = param(req, "exit_reason");
+            f.limit = limit_param(req, 1000);
+            json out = json::array();
+            for (const auto& r : store.results(f)) {
+                json row = {{"id", r.job_id},
+                            {"type", r.type},
+                            {"name", r.name ? json(*r.name) : json(nullptr)},
+                            {"body", r.body ? json(*r.body) : json(nullptr)},
+                            {"finished_at", iso8601_ms(r.finished_at_ms)}};
+                for (auto it = r.columns.begin(); it != r.columns.end(); ++it) row[it.key()] = it.value();
+                row["summary"] = r.summary;
+                out.push_back(std::move(row));
+            }
+            send_json(res, 200, {{"results", out}});
+        });
+        route("GET", "/v1/health", "/v1/health",
+              [](auto&, auto& res, auto&) { send_json(res, 200, {{"status", "ok"}, {"version", aga::version_string}}); });
+        route("GET", "/v1/version", "/v1/version", [this](auto&, auto& res, auto&) {
+            send_json(res, 200,
+                      {{"version", aga::version_string},
+                       {"api", "v1"},
+                       {"schema_version", store.schema_version()},
+                       {"job_types", aga::api::job_type_names()},
+                       {"kernels", config.kernels_path ? json(*config.kernels_path) : json(nullptr)},
+                       {"limits",
+                        {{"max_body_bytes", config.max_body_bytes},
+                         {"max_queue", config.max_queue},
+                         {"max_trajectory_points", config.max_trajectory_points},
+                         {"max_attempts", config.max_attempts}}}});
+        });
+        route("GET", "/metrics", "/metrics", [this](auto&, auto& res, auto&) {
+            res.status = 200;
+            res.set_content(metrics.render(store.counts_by_type_and_status(), store.count_status("queued"),
+                                           workers.running(), workers.size()),
+                            "text/plain; version=0.0.4");
+        });
+    }
+
+    void submit(const httplib::Request& req, httplib::Response& res) {
+        json body;
+        try {
+            body = json::parse(req.body);
+        } catch (const json::exception& e) {
+            // parse_error for bad syntax, out_of_range for a number like 1e999 that overflows.
+            throw HttpError{400, "malformed_json", std::string("the body is not valid JSON: ") + e.what(), std::nullopt,
+                            std::nullopt};
+        }
+        if (auto p = find_non_finite(body))
+            throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
+        const json job = aga::api::validate_job(body);  // ValidationError -> 400 with field
+
+        std::optional<std::string> key;
+        if (req.has_header("Idempotency-Key")) {
+            key = req.get_header_value("Idempotency-Key");
+            if (key->empty() || key->size() > 200)
+                throw HttpError{400, "invalid_header", "Idempotency-Key must have 1 to 200 characters", "Idempotency-Key",
+                                std::nullopt};
+        }
+        const SubmitOutcome out = store.submit(job, key, hex_hash(job.dump()), config.max_queue);
+        switch (out.kind) {
+            case SubmitOutcome::Kind::queue_full:
+                throw HttpError{503, "queue_full",
+                                "the queue holds " + std::to_string(config.max_queue) + " jobs; retry later",
+                                std::nullopt, config.retry_after_s};
+            case SubmitOutcome::Kind::key_conflict:
+                throw HttpError{409, "idempotency_key_reused",
+                                "this Idempotency-Key was used for a different job (" + out.id + ")",
+                                "Idempotency-Key", std::nullopt};
+            case SubmitOutcome::Kind::existing: {
+                const JobRecord rec = require_job(out.id);
+                res.set_header("Idempotent-Replayed", "true");
+                res.set_header("Location", "/v1/jobs/" + out.id);
+                send_json(res, 202, {{"id", out.id}, {"status", rec.status}});
+                return;
+            }
+            case SubmitOutcome::Kind::created: break;
+        }
+        log_event("job.queued", {{"id", out.id}, {"type", job["type"]}});
+        workers.notify();
+        res.set_header("Location", "/v1/jobs/" + out.id);
+        send_json(res, 202, {{"id", out.id}, {"status", "queued"}});
+    }
+
+    void remove(const httplib::Request& req, httplib::Response& res, const std::string& id) {
+        const auto purge = param(req, "purge");
+        if (purge && *purge != "0" && *purge != "false") {
+            require_job(id);
+            workers.cancel(id);
+            if (!store.purge(id)) throw HttpError{404, "not_found", "no job with id '" + id + "'", std::nullopt, std::nullopt};
+            log_event("job.purged", {{"id", id}});
+            send_json(res, 200, {{"id", id}, {"deleted", true}});
+            return;
+        }
+        switch (store.cancel(id)) {
+            case CancelOutcome::not_found:
+                throw HttpError{404, "not_found", "no job with id '" + id + "'", std::nullopt, std::nullopt};
+            case CancelOutcome::finished:
+                throw HttpError{409, "job_finished",
+                                "job " + id + " has already finished; DELETE /v1/jobs/" + id + "?purge=1 deletes it",
+                                std::nullopt, std::nullopt};
+            case CancelOutcome::cancelled:
+                workers.cancel(id);
+                log_event("job.cancel_requested", {{"id", id}});
+                [[fallthrough]];
+            case CancelOutcome::already_cancelled:
+                send_json(res, 200, {{"id", id}, {"status", "cancelled"}});
+        }
+    }
+
+    void trajectory(const httplib::Request& req, httplib::Response& res, const std::string& id) {
+        const std::string format = param(req, "format").value_or("json");
+        if (format != "json" && format != "csv")
+            throw HttpError{400, "invalid_parameter", "'format' must be csv or json", "format", std::nullopt};
+        const JobRecord rec = require_job(id);
+        require_succeeded(rec);
+        auto blob = store.trajectory_blob(id);
+        if (!blob) throw HttpError{404, "no_trajectory", "job " + id + " produced no trajectory", std::nullopt, std::nullopt};
+        const aga::api::TrajectoryTable table = decode_trajectory(*blob);
+        blob.reset();
+        res.status = 200;
+        if (format == "csv") res.set_content(table.to_csv(), "text/csv");
+        else res.set_content(table.to_json().dump(), "application/json");
+    }
+
+    // The route for a request, or nullptr after answering 404 or 405 itself.
+    const Route* match(const httplib::Request& req, httplib::Response& res, std::smatch& m) {
+        std::string allowed;
+        for (const auto& r : routes) {
+            if (!std::regex_match(req.path, m, r.pattern)) continue;
+            if (r.method == req.method || (r.method == "GET" && req.method == "HEAD")) {
+                t_route = r.label;
+                return &r;
+            }
+            if (allowed.find(r.method) == std::string::npos) allowed += (allowed.empty() ? "" : ", ") + r.method;
+        }
+        if (!allowed.empty()) {
+            res.set_header("Allow", allowed);
+            send_error(res, {405, "method_not_allowed", req.method + " is not allowed on " + req.path + "; allowed: " + allowed,
+                             std::nullopt, std::nullopt});
+        } else {
+            send_error(res, {404, "not_found", "no route " + req.method + " " + req.path, std::nullopt, std::nullopt});
+        }
+        return nullptr;
+    }
+
+    void dispatch(const httplib::Request& req, httplib::Response& res) {
+        std::smatch m;
+        const Route* r = match(req, res, m);
+        if (!r) return;
+        try {
+            r->handler(req, res, m);
+        } catch (...) {
+            res.headers.clear();
+            send_error(res, error_for(std::current_exception()));
+        }
+    }
+
+    std::optional<HttpError> check_token(const httplib::Request& req) const {
+        const std::string auth = req.get_header_value("Authorization");
+        if (auth.empty())
+            return HttpError{401, "unauthorized", "this daemon needs 'Authorization: Bearer TOKEN'", std::nullopt, std::nullopt};
+        if (!constant_time_equal(auth, "Bearer " + *config.token))
+            return HttpError{401, "unauthorized", "wrong token", std::nullopt, std::nullopt};
+        return std::nullopt;
+    }
+
+    void configure_http() {
+        http.new_task_queue = [n = config.http_threads] { return new httplib::ThreadPool(n); };
+        http.set_payload_max_length(config.max_body_bytes);
+        http.set_read_timeout(30, 0);
+        http.set_write_timeout(30, 0);
+        http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+            t_started = steady::now();
+            t_route = "unmatched";
+            if (config.token && req.path != "/v1/health") {
+                if (auto e = check_token(req)) {
+                    send_error(res, *e);
+                    return httplib::Server::HandlerResponse::Handled;
+                }
+            }
+            // Route before cpp-httplib reads the body, so an unknown route or a wrong method is
+            // answered without receiving what came with it.
+            std::smatch m;
+            return match(req, res, m) ? httplib::Server::HandlerResponse::Unhandled
+                                      : httplib::Server::HandlerResponse::Handled;
+        });
+        const auto handler = [this](const httplib::Request& req, httplib::Response& res) { dispatch(req, res); };
+        http.Get(".*", handler);
+
+        http.Post(".*", handler);
+        http.Put(".*", handler);
+        http.Patch(".*", handler);
+        http.Delete(".*", handler);
+        http.Options(".*", handler);
+        // Errors cpp-httplib answers itself (413, 400 for an unparsable request, ...) get the
+        // error document too; responses that already carry one are left alone.
+        http.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
+            if (res.body.empty()) {
+                const int status = res.status;
+                const std::string message = status == 413 ? "the request body is larger than the limit"
+                                            : std::string("the request was rejected (") + status_reason_code(status) + ")";
+                send_json(res, status, error_document(status_reason_code(status), message));
+            }
+            return httplib::Server::HandlerResponse::Handled;
+        }));
+        http.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+            res.headers.clear();
+            send_error(res, error_for(ep));
+        });
+        http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+            const double seconds = t_started == steady::time_point{}
+                                       ? 0.0
+                                       : std::chrono::duration<double>(steady::now() - t_started).count();
+            const std::string route = t_route.empty() ? "unmatched" : t_route;
+            metrics.record_request(req.method, route, res.status, seconds);
+            log_event("http.request", {{"method", req.method},
+                                       {"path", req.path},
+                                       {"route", route},
+                                       {"status", res.status},
+                                       {"duration_ms", seconds * 1e3},
+                                       {"bytes", res.body.size()},
+                                       {"remote", req.remote_addr}});
+            t_started = {};
+            t_route.clear();
+        });
+    }
+};
+
+Service::Service(ServerConfig config) : m_impl(std::make_unique<Impl>(std::move(config))) {}
+Service::~Service() = default;
+
+int Service::bind() {
+    auto& impl = *m_impl;
+    if (impl.config.port == 0) impl.port = impl.http.bind_to_any_port(impl.config.host);
+    else impl.port = impl.http.bind_to_port(impl.config.host, impl.config.port) ? impl.config.port : -1;
+    if (impl.port <= 0)
+        throw std::runtime_error("cannot listen on " + impl.config.host + ":" + std::to_string(impl.config.port));
+    return impl.port;
+}
+
+bool Service::run() {
+    auto& impl = *m_impl;
+    impl.workers.start();
+    if (!impl.stop_requested) impl.http.listen_after_bind();
+    impl.finished = true;
+    log_event("shutdown.http_stopped", {{"running_jobs", impl.workers.running()}});
+    const bool clean = impl.workers.shutdown(impl.config.shutdown_grace_s);
+    log_event("shutdown.workers_stopped", {{"clean", clean}});
+    return clean;
+}
+
+void Service::stop() {
+    auto& impl = *m_impl;
+    impl.stop_requested = true;
+    // httplib's stop() is a no-op until listening has begun, so a signal that arrives during
+    // start-up waits for that moment.
+    while (!impl.finished && !impl.http.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    impl.http.stop();
+}
+
+}  // namespace aga::server

@@ -1,0 +1,710 @@
+#include "aga/server/store.hpp"
+
+#include <sqlite3.h>
+
+#include <functional>
+#include <random>
+
+#include "aga/server/log.hpp"
+
+namespace aga::server {
+
+namespace {
+
+[[noreturn]] void fail(sqlite3* db, const std::string& what) {
+    throw StoreError(what + ": " + (db ? sqlite3_errmsg(db) : "cannot open"));
+}
+
+void exec(sqlite3* db, const char* sql) {
+    char* err = nullptr;
+    if (sqlite3_exec(db, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+        std::string msg = err ? err : "unknown";
+        sqlite3_free(err);
+        throw StoreError(std::string("sql '") + sql + "': " + msg);
+    }
+}
+
+// A prepared statement; bind indices start at 1, columns at 0.
+class Stmt {
+public:
+    Stmt(sqlite3* db, const char* sql) : m_db(db) {
+        if (sqlite3_prepare_v2(db, sql, -1, &m_stmt, nullptr) != SQLITE_OK) fail(db, std::string("prepare '") + sql + "'");
+    }
+    ~Stmt() { sqlite3_finalize(m_stmt); }
+    Stmt(const Stmt&) = delete;
+    Stmt& operator=(const Stmt&) = delete;
+
+    Stmt& bind(int i, const std::string& v) {
+        check(sqlite3_bind_text(m_stmt, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+        return *this;
+    }
+    Stmt& bind(int i, const char* v) { return bind(i, std::string(v)); }
+    Stmt& bind(int i, const std::optional<std::string>& v) { return v ? bind(i, *v) : bind_null(i); }
+    Stmt& bind(int i, long long v) {
+        check(sqlite3_bind_int64(m_stmt, i, v));
+        return *this;
+    }
+    Stmt& bind(int i, int v) { return bind(i, static_cast<long long>(v)); }
+    Stmt& bind(int i, double v) {
+        check(sqlite3_bind_double(m_stmt, i, v));
+        return *this;
+    }
+    Stmt& bind(int i, const std::optional<double>& v) { return v ? bind(i, *v) : bind_null(i); }
+    Stmt& bind_blob(int i, const std::string& v) {
+        check(sqlite3_bind_blob(m_stmt, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+        return *this;
+    }
+    Stmt& bind_null(int i) {
+        check(sqlite3_bind_null(m_stmt, i));
+        return *this;
+    }
+    // True while a row is available.
+    bool step() {
+        const int rc = sqlite3_step(m_stmt);
+        if (rc == SQLITE_ROW) return true;
+        if (rc == SQLITE_DONE) return false;
+        fail(m_db, std::string("step '") + sqlite3_sql(m_stmt) + "'");
+    }
+    void run() {
+        while (step()) {
+        }
+    }
+    bool is_null(int c) const { return sqlite3_column_type(m_stmt, c) == SQLITE_NULL; }
+    std::string text(int c) const {
+        const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(m_stmt, c));
+        return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(m_stmt, c))) : std::string();
+    }
+    std::optional<std::string> opt_text(int c) const {
+        if (is_null(c)) return std::nullopt;
+        return text(c);
+    }
+    long long int64(int c) const { return sqlite3_column_int64(m_stmt, c); }
+    std::optional<long long> opt_int64(int c) const {
+        if (is_null(c)) return std::nullopt;
+        return int64(c);
+    }
+    double real(int c) const { return sqlite3_column_double(m_stmt, c); }
+    std::string blob(int c) const {
+        const void* p = sqlite3_column_blob(m_stmt, c);
+        return p ? std::string(static_cast<const char*>(p), static_cast<std::size_t>(sqlite3_column_bytes(m_stmt, c)))
+                 : std::string();
+    }
+
+private:
+    void check(int rc) {
+        if (rc != SQLITE_OK) fail(m_db, "bind");
+    }
+    sqlite3* m_db;
+    sqlite3_stmt* m_stmt = nullptr;
+};
+
+// BEGIN IMMEDIATE takes the write lock up front, so a transaction never has to be retried
+// half-way; the destructor rolls back anything not committed (an exception on the way).
+class Transaction {
+public:
+    explicit Transaction(sqlite3* db) : m_db(db) { exec(db, "BEGIN IMMEDIATE"); }
+    ~Transaction() {
+        if (!m_done) sqlite3_exec(m_db, "ROLLBACK", nullptr, nullptr, nullptr);
+    }
+    void commit() {
+        exec(m_db, "COMMIT");
+        m_done = true;
+    }
+
+private:
+    sqlite3* m_db;
+    bool m_done = false;
+};
+
+std::string new_job_id() {
+    static std::mutex mutex;
+    static std::mt19937_64 rng{std::random_device{}()};
+    std::lock_guard lock(mutex);
+    static const char* hex = "0123456789abcdef";
+    std::string id;
+    for (int w = 0; w < 2; ++w) {
+        std::uint64_t v = rng();
+        for (int i = 0; i < 16; ++i, v >>= 4) id.push_back(hex[v & 0xf]);
+    }
+    return id;
+}
+
+const char* k_job_columns =
+    "id, type, name, status, progress, created_at, started_at, finished_at, attempts, error_code, error_message, job";
+
+JobRecord read_job(const Stmt& s, bool with_document) {
+    JobRecord r;
+    r.id = s.text(0);
+    r.type = s.text(1);
+    r.name = s.opt_text(2);
+    r.status = s.text(3);
+    r.progress = s.real(4);
+    r.created_at_ms = s.int64(5);
+    r.started_at_ms = s.opt_int64(6);
+    r.finished_at_ms = s.opt_int64(7);
+    r.attempts = static_cast<int>(s.int64(8));
+    r.error_code = s.opt_text(9);
+    r.error_message = s.opt_text(10);
+    if (with_document) r.job = json::parse(s.text(11));
+    return r;
+}
+
+// The indexed summary columns of the results table, in schema order from version 2 on.
+const std::vector<std::string> k_summary_columns = {
+    "exit_reason",          "velocity_bending_deg", "v_inf_out_mps",       "max_g_load",
+    "max_heat_flux_w_cm2",  "speed_before_mps",     "speed_after_ga_mps",  "speed_after_aga_mps",
+    "delta_speed_ga_mps",   "delta_speed_aga_mps",  "delta_inclination_ga_deg",
+    "delta_inclination_aga_deg"};
+
+void write_summary_columns(sqlite3* db, const std::string& job_id, const json& cols) {
+    std::string sql = "UPDATE results SET summary = ?1";
+    for (std::size_t i = 0; i < k_summary_columns.size(); ++i)
+        sql += ", " + k_summary_columns[i] + " = ?" + std::to_string(i + 2);
+    sql += " WHERE job_id = ?" + std::to_string(k_summary_columns.size() + 2);
+    Stmt s(db, sql.c_str());
+    const json& summary = cols.contains("summary") ? cols["summary"] : json();
+    if (summary.is_null()) s.bind_null(1);
+    else s.bind(1, summary.dump());
+    for (std::size_t i = 0; i < k_summary_columns.size(); ++i) {
+        const int idx = static_cast<int>(i + 2);
+        const auto it = cols.find(k_summary_columns[i]);
+        if (it == cols.end() || it->is_null()) s.bind_null(idx);
+        else if (it->is_string()) s.bind(idx, it->get<std::string>());
+        else s.bind(idx, it->get<double>());
+    }
+    s.bind(static_cast<int>(k_summary_columns.size() + 2), job_id);
+    s.run();
+}
+
+// Migrations: numbered, applied in order, each in its own transaction together with its row
+// in schema_migrations. Never edit a released step; add a new one.
+struct Migration {
+    int version;
+    const char* description;
+    std::function<void(sqlite3*)> apply;
+};
+
+const std::vector<Migration>& migrations() {
+    static const std::vector<Migration> steps = {
+        {1, "jobs, results and trajectories",
+         [](sqlite3* db) {
+             exec(db, R"sql(
+CREATE TABLE jobs (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT,
+    id TEXT NOT NULL UNIQUE,
+    type TEXT NOT NULL,
+    name TEXT,
+    job TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+    progress REAL NOT NULL DEFAULT 0,
+    created_at INTEGER NOT NULL,
+    started_at INTEGER,
+    finished_at INTEGER,
+    attempts INTEGER NOT NULL DEFAULT 0,
+    error_code TEXT,
+    error_message TEXT,
+    idempotency_key TEXT UNIQUE,
+    request_hash TEXT
+);
+CREATE INDEX jobs_status ON jobs (status, seq);
+CREATE INDEX jobs_type ON jobs (type, seq);
+CREATE TABLE results (
+    job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+    type TEXT NOT NULL,
+    name TEXT,
+    body TEXT,
+    finished_at INTEGER NOT NULL,
+    document TEXT NOT NULL
+);
+CREATE INDEX results_type ON results (type, finished_at);
+CREATE INDEX results_body ON results (body, finished_at);
+CREATE INDEX results_name ON results (name, finished_at);
+CREATE TABLE trajectories (
+    job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+    encoding TEXT NOT NULL,
+    points INTEGER NOT NULL,
+    data BLOB NOT NULL
+);
+)sql");
+         }},
+        {2, "summary columns on results (flight and heliocentric), back-filled from the documents",
+         [](sqlite3* db) {
+             exec(db, "ALTER TABLE results ADD COLUMN summary TEXT");
+             for (const auto& c : k_summary_columns) {
+                 const std::string type = c == "exit_reason" ? "TEXT" : "REAL";
+                 exec(db, ("ALTER TABLE results ADD COLUMN " + c + " " + type).c_str());
+             }
+             exec(db, "CREATE INDEX results_exit_reason ON results (exit_reason)");
+             exec(db, "CREATE INDEX results_delta_speed_ga ON results (delta_speed_ga_mps)");
+             exec(db, "CREATE INDEX results_delta_speed_aga ON results (delta_speed_aga_mps)");
+             // Back-fill one row at a time so memory stays flat on a large store.
+             std::vector<std::string> ids;
+             {
+                 Stmt s(db, "SELECT job_id FROM results");
+                 while (s.step()) ids.push_back(s.text(0));
+             }
+             for (const auto& id : ids) {
+                 Stmt s(db, "SELECT j.job, r.document FROM results r JOIN jobs j ON j.id = r.job_id WHERE r.job_id = ?1");
+                 s.bind(1, id);
+                 if (!s.step()) continue;
+                 const json job = json::parse(s.text(0), nullptr, false);
+                 const json doc = json::parse(s.text(1), nullptr, false);
+                 if (job.is_discarded() || doc.is_discarded()) continue;
+                 write_summary_columns(db, id, summary_columns(doc));
+             }
+         }},
+        {3, "job_runs: one row per started run, to audit recovery",
+         [](sqlite3* db) {
+             exec(db, R"sql(
+CREATE TABLE job_runs (
+    run INTEGER PRIMARY KEY AUTOINCREMENT,
+    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+    attempt INTEGER NOT NULL,
+    started_at INTEGER NOT NULL,
+    ended_at INTEGER,
+    outcome TEXT
+);
+CREATE INDEX job_runs_job ON job_runs (job_id);
+)sql");
+         }},
+    };
+    return steps;
+}
+
+void close_run(sqlite3* db, const std::string& id, const std::string& outcome) {
+    Stmt s(db, "UPDATE job_runs SET ended_at = ?1, outcome = ?2 WHERE job_id = ?3 AND ended_at IS NULL");
+    s.bind(1, now_ms()).bind(2, outcome).bind(3, id).run();
+}
+
+std::optional<double> number_at(const json& obj, const char* key) {
+    if (!obj.is_object()) return std::nullopt;
+    const auto it = obj.find(key);
+    if (it == obj.end() || !it->is_number()) return std::nullopt;
+    return it->get<double>();
+}
+
+}  // namespace
+
+json summary_columns(const json& result) {
+    json cols = json::object();
+    json summary;
+    if (result.contains("summary") && result["summary"].is_object()) summary = result["summary"];
+    else if (result.contains("aga") || result.contains("ga"))
+        summary = {{"ga", result.value("ga", json())}, {"aga", result.value("aga", json())}};
+    cols["summary"] = summary;
+    // The flight columns describe the AGA pass: compare's "aga" half, or the summary itself.
+    const json& flight = summary.is_object() && summary.contains("aga") && summary["aga"].is_object()
+                             ? summary["aga"]
+                             : summary;
+    if (flight.is_object()) {
+        if (flight.contains("exit_reason") && flight["exit_reason"].is_string()) cols["exit_reason"] = flight["exit_reason"];
+        for (const char* k : {"velocity_bending_deg", "v_inf_out_mps", "max_g_load", "max_heat_flux_w_cm2"})
+            if (auto v = number_at(flight, k)) cols[k] = *v;
+    }
+    if (summary.is_object() && summary.contains("heliocentric") && summary["heliocentric"].is_object()) {
+        const json& h = summary["heliocentric"];
+        const auto speed = [&](const char* state) -> std::optional<double> {
+            return h.contains(state) ? number_at(h[state], "speed_mps") : std::nullopt;
+        };
+        if (auto v = speed("before")) cols["speed_before_mps"] = *v;
+        if (auto v = speed("after_ga")) cols["speed_after_ga_mps"] = *v;
+        if (auto v = speed("after_aga")) cols["speed_after_aga_mps"] = *v;
+        for (const char* k : {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg",
+                              "delta_inclination_aga_deg"})
+            if (auto v = number_at(h, k)) cols[k] = *v;
+    }
+    return cols;
+}
+
+static std::optional<std::string> body_name(const json& job) {
+    if (!job.contains("spec") || !job["spec"].is_object()) return std::nullopt;
+    const json& spec = job["spec"];
+    if (!spec.contains("body")) return std::nullopt;
+    const json& b = spec["body"];
+    if (b.is_string()) return b.get<std::string>();
+    if (b.is_object() && b.contains("name") && b["name"].is_string()) return b["name"].get<std::string>();
+    return std::nullopt;
+}
+
+Store::Store(const std::string& path, StoreOptions options) : m_path(path), m_options(options) {
+    m_writer = open_connection(true);
+    try {
+        migrate(m_options.migrate_to > 0 ? m_options.migrate_to : latest_schema_version());
+    } catch (...) {
+        sqlite3_close(m_writer);
+        throw;
+    }
+}
+
+Store::~Store() {
+    for (sqlite3* db : m_all_readers) sqlite3_close(db);
+    sqlite3_close(m_writer);
+}
+
+sqlite3* Store::open_connection(bool writer) {
+    sqlite3* db = nullptr;
+    const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
+    if (sqlite3_open_v2(m_path.c_str(), &db, flags, nullptr) != SQLITE_OK) {
+        std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
+        sqlite3_close(db);
+        throw StoreError("cannot open " + m_path + ": " + msg);
+    }
+    sqlite3_busy_timeout(db, m_options.busy_timeout_ms);
+    exec(db, "PRAGMA foreign_keys = ON");
+    if (writer) {
+        // WAL: readers never block the writer; FULL: a committed state transition survives a
+        // power cut, not only a process crash (every write here is a transition or a
+        // throttled progress update, so the fsync cost stays small).
+        exec(db, "PRAGMA journal_mode = WAL");
+        exec(db, "PRAGMA synchronous = FULL");
+    }
+    return db;
+}
+
+int Store::latest_schema_version() { return migrations().back().version; }
+
+int Store::schema_version() {
+    std::lock_guard lock(m_write_mutex);
+    Stmt s(m_writer, "SELECT COALESCE(MAX(version), 0) FROM schema_migrations");
+    s.step();
+    return static_cast<int>(s.int64(0));
+}
+
+void Store::migrate(int target) {
+    std::lock_guard lock(m_write_mutex);
+    exec(m_writer,
+         "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, description TEXT NOT NULL, "
+         "applied_at INTEGER NOT NULL)");
+    int current = 0;
+    {
+        Stmt s(m_writer, "SELECT COALESCE(MAX(version), 0) FROM schema_migrations");
+        s.step();
+        current = static_cast<int>(s.int64(0));
+    }
+    if (current > latest_schema_version())
+        throw StoreError("database schema version " + std::to_string(current) + " is newer than this agad (" +
+                         std::to_string(latest_schema_version()) + ")");
+    for (const auto& m : migrations()) {
+        if (m.version <= current || m.version > target) continue;
+        Transaction tx(m_writer);
+        m.apply(m_writer);
+        Stmt s(m_writer, "INSERT INTO schema_migrations (version, description, applied_at) VALUES (?1, ?2, ?3)");
+        s.bind(1, m.version).bind(2, m.description).bind(3, now_ms()).run();
+        tx.commit();
+        log_event("store.migrated", {{"version", m.version}, {"description", m.description}});
+    }
+}
+
+class Store::ReaderLease {
+public:
+    explicit ReaderLease(Store& store) : m_store(store), m_db(store.acquire_reader()) {}
+    ~ReaderLease() { m_store.release_reader(m_db); }
+    sqlite3* get() const { return m_db; }
+
+private:
+    Store& m_store;
+    sqlite3* m_db;
+};
+
+sqlite3* Store::acquire_reader() {
+    std::unique_lock lock(m_reader_mutex);
+    if (m_idle_readers.empty() && static_cast<int>(m_all_readers.size()) < m_options.readers) {
+        sqlite3* db = open_connection(false);
+        m_all_readers.push_back(db);
+        return db;
+    }
+    m_reader_cv.wait(lock, [&] { return !m_idle_readers.empty(); });
+    sqlite3* db = m_idle_readers.back();
+    m_idle_readers.pop_back();
+    return db;
+}
+
+void Store::release_reader(sqlite3* db) {
+    {
+        std::lock_guard lock(m_reader_mutex);
+        m_idle_readers.push_back(db);
+    }
+    m_reader_cv.notify_one();
+}
+
+SubmitOutcome Store::submit(const json& job, const std::optional<std::string>& idempotency_key,
+                            const std::string& request_hash, std::size_t max_queue) {
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    if (idempotency_key) {
+        Stmt s(m_writer, "SELECT id, request_hash FROM jobs WHERE idempotency_key = ?1");
+        s.bind(1, *idempotency_key);
+        if (s.step()) {
+            const bool same = s.opt_text(1).value_or("") == request_hash;
+            return {same ? SubmitOutcome::Kind::existing : SubmitOutcome::Kind::key_conflict, s.text(0)};
+        }
+    }
+    {
+        Stmt s(m_writer, "SELECT COUNT(*) FROM jobs WHERE status = 'queued'");
+        s.step();
+        if (static_cast<std::size_t>(s.int64(0)) >= max_queue) return {SubmitOutcome::Kind::queue_full, {}};
+    }
+    const std::string id = new_job_id();
+    std::optional<std::string> name;
+    if (job.contains("name") && job["name"].is_string()) name = job["name"].get<std::string>();
+    Stmt s(m_writer,
+           "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, request_hash) "
+           "VALUES (?1, ?2, ?3, ?4, 'queued', 0, ?5, 0, ?6, ?7)");
+    s.bind(1, id).bind(2, job.at("type").get<std::string>()).bind(3, name).bind(4, job.dump()).bind(5, now_ms());
+    s.bind(6, idempotency_key).bind(7, request_hash).run();
+    tx.commit();
+    return {SubmitOutcome::Kind::created, id};
+}
+
+std::optional<JobRecord> Store::get(const std::string& id) {
+    ReaderLease db(*this);
+    Stmt s(db.get(), (std::string("SELECT ") + k_job_columns + " FROM jobs WHERE id = ?1").c_str());
+    s.bind(1, id);
+    if (!s.step()) return std::nullopt;
+    return read_job(s, true);
+}
+
+std::vector<JobRecord> Store::list(const JobFilter& f) {
+    ReaderLease db(*this);
+    Stmt s(db.get(), (std::string("SELECT ") + k_job_columns +
+                      " FROM jobs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR type = ?2) "
+                      "ORDER BY seq DESC LIMIT ?3")
+                         .c_str());
+    s.bind(1, f.status).bind(2, f.type).bind(3, f.limit);
+    std::vector<JobRecord> out;
+    while (s.step()) out.push_back(read_job(s, false));
+    return out;
+}
+
+std::vector<ResultRow> Store::results(const ResultFilter& f) {
+    ReaderLease db(*this);
+    std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
+    for (const auto& c : k_summary_columns) sql += ", r." + c;
+    sql += " FROM results r JOIN jobs j ON j.id = r.job_id"
+           " WHERE (?1 IS NULL OR r.type = ?1) AND (?2 IS NULL OR r.body = ?2 COLLATE NOCASE)"
+           " AND (?3 IS NULL OR r.name = ?3) AND (?4 IS NULL OR r.exit_reason = ?4)"
+           " ORDER BY j.seq DESC LIMIT ?5";
+    Stmt s(db.get(), sql.c_str());
+    s.bind(1, f.type).bind(2, f.body).bind(3, f.name).bind(4, f.exit_reason).bind(5, f.limit);
+    std::vector<ResultRow> out;
+    while (s.step()) {
+        ResultRow r;
+        r.job_id = s.text(0);
+        r.type = s.text(1);
+        r.name = s.opt_text(2);
+        r.body = s.opt_text(3);
+        r.finished_at_ms = s.int64(4);
+        r.summary = s.is_null(5) ? json() : json::parse(s.text(5), nullptr, false);
+        r.columns = json::object();
+        for (std::size_t i = 0; i < k_summary_columns.size(); ++i) {
+            const int c = static_cast<int>(6 + i);
+            if (s.is_null(c)) continue;
+            if (k_summary_columns[i] == "exit_reason") r.columns[k_summary_columns[i]] = s.text(c);
+            else r.columns[k_summary_columns[i]] = s.real(c);
+        }
+        out.push_back(std::move(r));
+    }
+    return out;
+}
+
+std::optional<std::string> Store::result_document(const std::string& id) {
+    ReaderLease db(*this);
+    Stmt s(db.get(), "SELECT document FROM results WHERE job_id = ?1");
+    s.bind(1, id);
+    if (!s.step()) return std::nullopt;
+    return s.text(0);
+}
+
+std::optional<std::string> Store::trajectory_blob(const std::string& id) {
+    ReaderLease db(*this);
+    Stmt s(db.get(), "SELECT data FROM trajectories WHERE job_id = ?1");
+    s.bind(1, id);
+    if (!s.step()) return std::nullopt;
+    return s.blob(0);
+}
+
+std::optional<JobRecord> Store::claim_next() {
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    std::string id;
+    {
+        Stmt s(m_writer, "SELECT id FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1");
+        if (!s.step()) return std::nullopt;
+        id = s.text(0);
+    }
+    const long long now = now_ms();
+    Stmt u(m_writer,
+           "UPDATE jobs SET status = 'running', started_at = ?1, attempts = attempts + 1, progress = 0 WHERE id = ?2");
+    u.bind(1, now).bind(2, id).run();
+    Stmt r(m_writer, (std::string("SELECT ") + k_job_columns + " FROM jobs WHERE id = ?1").c_str());
+    r.bind(1, id);
+    r.step();
+    JobRecord rec = read_job(r, true);
+    Stmt run(m_writer, "INSERT INTO job_runs (job_id, attempt, started_at) VALUES (?1, ?2, ?3)");
+    run.bind(1, id).bind(2, rec.attempts).bind(3, now).run();
+    tx.commit();
+    return rec;
+}
+
+void Store::set_progress(const std::string& id, int attempt, double progress) {
+    std::lock_guard lock(m_write_mutex);
+    Stmt s(m_writer, "UPDATE jobs SET progress = ?1 WHERE id = ?2 AND status = 'running' AND attempts = ?3");
+    s.bind(1, progress).bind(2, id).bind(3, attempt).run();
+}
+
+namespace {
+bool still_running(sqlite3* db, const std::string& id, int attempt) {
+    Stmt s(db, "SELECT 1 FROM jobs WHERE id = ?1 AND status = 'running' AND attempts = ?2");
+    s.bind(1, id).bind(2, attempt);
+    return s.step();
+}
+}  // namespace
+
+bool Store::finish_succeeded(const std::string& id, int attempt, const json& result,
+                             const std::optional<std::string>& trajectory) {
+    const std::string document = result.dump();
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    if (!still_running(m_writer, id, attempt)) return false;
+    json job;
+    {
+        Stmt s(m_writer, "SELECT job FROM jobs WHERE id = ?1");
+        s.bind(1, id);
+        s.step();
+        job = json::parse(s.text(0));
+    }
+    const long long now = now_ms();
+    std::optional<std::string> name;
+    if (job.contains("name") && job["name"].is_string()) name = job["name"].get<std::string>();
+    // A plain INSERT: a second result for the same job is a constraint error, never a silent
+    // overwrite, which is the store's half of "run to completion exactly once".
+    Stmt ins(m_writer, "INSERT INTO results (job_id, type, name, body, finished_at, document) VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
+    ins.bind(1, id).bind(2, job.at("type").get<std::string>()).bind(3, name).bind(4, body_name(job)).bind(5, now);
+    ins.bind(6, document).run();
+    write_summary_columns(m_writer, id, summary_columns(result));
+    if (trajectory) {
+        Stmt t(m_writer, "INSERT INTO trajectories (job_id, encoding, points, data) VALUES (?1, 'aga-table-v1+zlib', 0, ?2)");
+        t.bind(1, id).bind_blob(2, *trajectory).run();
+    }
+    Stmt u(m_writer, "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = ?1 WHERE id = ?2");
+    u.bind(1, now).bind(2, id).run();
+    close_run(m_writer, id, "succeeded");
+    tx.commit();
+    return true;
+}
+
+bool Store::finish_failed(const std::string& id, int attempt, const std::string& code, const std::string& message) {
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    if (!still_running(m_writer, id, attempt)) return false;
+    const bool cancelled = code == "cancelled";
+    Stmt u(m_writer, "UPDATE jobs SET status = ?1, finished_at = ?2, error_code = ?3, error_message = ?4 WHERE id = ?5");
+    u.bind(1, cancelled ? "cancelled" : "failed").bind(2, now_ms()).bind(3, code).bind(4, message).bind(5, id).run();
+    close_run(m_writer, id, cancelled ? "cancelled" : "failed");
+    tx.commit();
+    return true;
+}
+
+bool Store::requeue(const std::string& id, int attempt) {
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    if (!still_running(m_writer, id, attempt)) return false;
+    Stmt u(m_writer,
+           "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, attempts = attempts - 1 WHERE id = ?1");
+    u.bind(1, id).run();
+    close_run(m_writer, id, "interrupted");
+    tx.commit();
+    return true;
+}
+
+CancelOutcome Store::cancel(const std::string& id) {
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    std::string status;
+    {
+        Stmt s(m_writer, "SELECT status FROM jobs WHERE id = ?1");
+        s.bind(1, id);
+        if (!s.step()) return CancelOutcome::not_found;
+        status = s.text(0);
+    }
+    if (status == "cancelled") return CancelOutcome::already_cancelled;
+    if (status == "succeeded" || status == "failed") return CancelOutcome::finished;
+    Stmt u(m_writer,
+           "UPDATE jobs SET status = 'cancelled', finished_at = ?1, error_code = 'cancelled', "
+           "error_message = 'cancelled by request' WHERE id = ?2");
+    u.bind(1, now_ms()).bind(2, id).run();
+    close_run(m_writer, id, "cancelled");
+    tx.commit();
+    return CancelOutcome::cancelled;
+}
+
+bool Store::purge(const std::string& id) {
+    std::lock_guard lock(m_write_mutex);
+    Stmt s(m_writer, "DELETE FROM jobs WHERE id = ?1");
+    s.bind(1, id).run();
+    return sqlite3_changes(m_writer) > 0;
+}
+
+std::pair<int, int> Store::recover(int max_attempts) {
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    std::vector<std::pair<std::string, int>> running;
+    {
+        Stmt s(m_writer, "SELECT id, attempts FROM jobs WHERE status = 'running'");
+        while (s.step()) running.emplace_back(s.text(0), static_cast<int>(s.int64(1)));
+    }
+    int requeued = 0, failed = 0;
+    for (const auto& [id, attempts] : running) {
+        close_run(m_writer, id, "crashed");
+        if (attempts >= max_attempts) {
+            Stmt u(m_writer,
+                   "UPDATE jobs SET status = 'failed', finished_at = ?1, error_code = 'max_attempts', "
+                   "error_message = ?2 WHERE id = ?3");
+            u.bind(1, now_ms())
+                .bind(2, "the daemon stopped during each of the " + std::to_string(attempts) + " runs of this job")
+                .bind(3, id)
+                .run();
+            ++failed;
+            log_event("job.failed", {{"id", id}, {"reason", "max_attempts"}, {"attempts", attempts}});
+        } else {
+            Stmt u(m_writer, "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL WHERE id = ?1");
+            u.bind(1, id).run();
+            ++requeued;
+            log_event("job.requeued", {{"id", id}, {"reason", "recovery"}, {"attempts", attempts}});
+        }
+    }
+    tx.commit();
+    return {requeued, failed};
+}
+
+std::size_t Store::count_status(const std::string& status) {
+    ReaderLease db(*this);
+    Stmt s(db.get(), "SELECT COUNT(*) FROM jobs WHERE status = ?1");
+    s.bind(1, status);
+    s.step();
+    return static_cast<std::size_t>(s.int64(0));
+}
+
+json Store::counts_by_type_and_status() {
+    ReaderLease db(*this);
+    Stmt s(db.get(), "SELECT type, status, COUNT(*) FROM jobs GROUP BY type, status");
+    json out = json::object();
+    while (s.step()) out[s.text(0)][s.text(1)] = s.int64(2);
+    return out;
+}
+
+json Store::runs(const std::string& id) {
+    ReaderLease db(*this);
+    Stmt s(db.get(), "SELECT attempt, outcome, started_at, ended_at FROM job_runs WHERE job_id = ?1 ORDER BY run");
+    s.bind(1, id);
+    json out = json::array();
+    while (s.step()) {
+        json r = {{"attempt", s.int64(0)}, {"started_at_ms", s.int64(2)}};
+        r["outcome"] = s.is_null(1) ? json() : json(s.text(1));
+        r["ended_at_ms"] = s.is_null(3) ? json() : json(s.int64(3));
+        out.push_back(std::move(r));
+    }
+    return out;
+}
+
+}  // namespace aga::server

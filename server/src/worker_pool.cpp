@@ -1,0 +1,194 @@
+#include "aga/server/worker_pool.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "aga/api/job.hpp"
+#include "aga/server/log.hpp"
+#include "aga/server/trajectory_codec.hpp"
+
+namespace aga::server {
+
+namespace {
+using steady = std::chrono::steady_clock;
+}
+
+WorkerPool::WorkerPool(Store& store, const ServerConfig& config, Metrics& metrics)
+    : m_store(store), m_config(config), m_metrics(metrics),
+      m_size(config.workers ? config.workers : std::max(1u, std::thread::hardware_concurrency())) {}
+
+WorkerPool::~WorkerPool() {
+    m_stopping = true;
+    m_wake.notify_all();
+    for (auto& t : m_threads)
+        if (t.joinable()) t.join();
+}
+
+void WorkerPool::start() {
+    for (unsigned i = 0; i < m_size; ++i) m_threads.emplace_back([this] { loop(); });
+}
+
+void WorkerPool::notify() {
+    {
+        std::lock_guard lock(m_mutex);
+        ++m_generation;
+    }
+    m_wake.notify_one();
+}
+
+void WorkerPool::cancel(const std::string& id) {
+    std::lock_guard lock(m_mutex);
+    if (auto it = m_running.find(id); it != m_running.end()) it->second.cancel->store(true);
+}
+
+std::size_t WorkerPool::running() const {
+    std::lock_guard lock(m_mutex);
+    return m_running.size();
+}
+
+bool WorkerPool::shutdown(double grace_s) {
+    m_stopping = true;
+    m_wake.notify_all();
+    std::unique_lock lock(m_mutex);
+    const bool all = m_idle.wait_for(lock, std::chrono::duration<double>(grace_s),
+                                     [&] { return m_exited == m_threads.size(); });
+    if (!all) {
+        // A runner that never polls its cancellation flag: hand its job back to the queue
+        // ourselves; the late finish of that thread will find the job no longer running.
+        for (const auto& [id, r] : m_running)
+            if (m_store.requeue(id, r.attempt)) log_event("job.requeued", {{"id", id}, {"reason", "shutdown_timeout"}});
+        lock.unlock();
+        for (auto& t : m_threads) t.detach();
+        return false;
+    }
+    lock.unlock();
+    for (auto& t : m_threads)
+        if (t.joinable()) t.join();
+    return true;
+}
+
+void WorkerPool::loop() {
+    while (!m_stopping) {
+        unsigned long long seen;
+        {
+            std::lock_guard lock(m_mutex);
+            seen = m_generation;
+        }
+        std::optional<JobRecord> rec;
+        try {
+            rec = m_store.claim_next();
+        } catch (const std::exception& e) {
+            log_event("worker.store_error", {{"message", e.what()}});
+        }
+        if (rec) {
+            run_one(*rec);
+            continue;
+        }
+        std::unique_lock lock(m_mutex);
+        // The timeout is only a safety net; submissions wake a worker through notify().
+        m_wake.wait_for(lock, std::chrono::seconds(1), [&] { return m_stopping || m_generation != seen; });
+    }
+    {
+        std::lock_guard lock(m_mutex);
+        ++m_exited;
+    }
+    m_idle.notify_all();
+}
+
+void WorkerPool::run_one(const JobRecord& rec) {
+    const int attempt = rec.attempts;
+    auto flag = std::make_shared<std::atomic<bool>>(false);
+    {
+        std::lock_guard lock(m_mutex);
+        m_running[rec.id] = Running{attempt, flag};
+    }
+    const auto started = steady::now();
+    log_event("job.running", {{"id", rec.id}, {"type", rec.type}, {"attempt", attempt}});
+
+    std::string outcome;
+    std::string code, message;
+    try {
+        // A DELETE between the claim and the registration above would have been missed.
+        if (auto now = m_store.get(rec.id); !now || now->status != "running" || now->attempts != attempt)
+            throw aga::api::Cancelled();
+        const aga::api::JobType* type = aga::api::find_job_type(rec.type);
+        if (!type) throw aga::api::ValidationError("type", "this agad does not know job type '" + rec.type + "'");
+
+        aga::api::JobContext ctx;
+        ctx.max_trajectory_points = m_config.max_trajectory_points;
+        ctx.cancelled = [this, flag] { return flag->load() || m_stopping.load(); };
+        auto last_write = steady::now();
+        const auto interval = std::chrono::milliseconds(m_config.progress_interval_ms);
+        ctx.progress = [&, last_write](double fraction) mutable {
+            const auto now = steady::now();
+            if (now - last_write < interval) return;
+            last_write = now;
+            try {
+                m_store.set_progress(rec.id, attempt, std::clamp(std::isfinite(fraction) ? fraction : 0.0, 0.0, 1.0));
+            } catch (const std::exception& e) {
+                log_event("job.progress_error", {{"id", rec.id}, {"message", e.what()}});
+            }
+        };
+
+        aga::api::JobOutput out = type->run(rec.job.at("spec"), ctx);
+        std::optional<std::string> blob;
+        if (out.trajectory) {
+            decimate(*out.trajectory, m_config.max_trajectory_points);
+            blob = encode_trajectory(*out.trajectory);
+        }
+        outcome = m_store.finish_succeeded(rec.id, attempt, out.result, blob) ? "succeeded" : "discarded";
+    } catch (const aga::api::Cancelled&) {
+        try {
+            if (flag->load() || !m_stopping) {
+                outcome = "cancelled";
+                m_store.finish_failed(rec.id, attempt, "cancelled", "cancelled by request");
+            } else {
+                outcome = m_store.requeue(rec.id, attempt) ? "requeued" : "discarded";
+            }
+        } catch (const std::exception& e) {
+            outcome = "discarded";
+            log_event("job.store_error", {{"id", rec.id}, {"message", e.what()}});
+        }
+    } catch (const aga::api::ValidationError& e) {
+        outcome = "failed";
+        code = "invalid_spec";
+        message = e.field().empty() ? e.what() : e.field() + ": " + e.what();
+    } catch (const StoreError& e) {
+        outcome = "failed";
+        code = "internal_error";
+        message = "the job could not be stored";
+        log_event("job.store_error", {{"id", rec.id}, {"message", e.what()}});
+    } catch (const std::runtime_error& e) {
+        // Runners throw runtime_error for an expected failure with a message meant for users
+        // (ARCHITECTURE habit 4); other exception types are bugs and stay in the log.
+        outcome = "failed";
+        code = "run_failed";
+        message = e.what();
+    } catch (const std::exception& e) {
+        outcome = "failed";
+        code = "internal_error";
+        message = "the job failed with an internal error";
+        log_event("job.internal_error", {{"id", rec.id}, {"message", e.what()}});
+    } catch (...) {
+        outcome = "failed";
+        code = "internal_error";
+        message = "the job failed with an internal error";
+    }
+    if (outcome == "failed") {
+        try {
+            if (!m_store.finish_failed(rec.id, attempt, code, message)) outcome = "discarded";
+        } catch (const std::exception& e) {
+            log_event("job.store_error", {{"id", rec.id}, {"message", e.what()}});
+        }
+    }
+    const double seconds = std::chrono::duration<double>(steady::now() - started).count();
+    m_metrics.record_job(rec.type, outcome, seconds);
+    json line = {{"id", rec.id}, {"type", rec.type}, {"attempt", attempt}, {"duration_s", seconds}};
+    if (!code.empty()) line["error"] = {{"code", code}, {"message", message}};
+    log_event("job." + outcome, line);
+    std::lock_guard lock(m_mutex);
+    m_running.erase(rec.id);
+}
+
+}  // namespace aga::server

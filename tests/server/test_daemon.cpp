@@ -1,0 +1,488 @@
+// End-to-end tests against a real agad on an ephemeral port with a temporary database
+// (ARCHITECTURE habit 8). The `sleep` job type stands in for real work wherever a test needs a
+// job that is slow, fails, or reports progress; no assertion depends on wall time.
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <atomic>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include "daemon_process.hpp"
+
+using aga::test::Daemon;
+using aga::test::json;
+using aga::test::Reply;
+using aga::test::TempDir;
+
+namespace {
+
+json sleep_job(double seconds, std::optional<std::string> name = std::nullopt, bool fail = false) {
+    json j = {{"type", "sleep"}, {"spec", {{"seconds", seconds}}}};
+    if (fail) j["spec"]["fail"] = true;
+    if (name) j["name"] = *name;
+    return j;
+}
+
+// Every 4xx/5xx carries {"error": {"code", "message", "field"?}}.
+void expect_error(const Reply& r, int status, const std::string& code,
+                  const std::optional<std::string>& field = std::nullopt) {
+    EXPECT_EQ(r.status, status) << r.body;
+    const json d = r.doc();
+    ASSERT_TRUE(d.is_object() && d.contains("error") && d["error"].is_object()) << r.body;
+    EXPECT_EQ(d["error"].value("code", ""), code) << r.body;
+    EXPECT_TRUE(d["error"].contains("message") && d["error"]["message"].is_string()) << r.body;
+    if (field) {
+        EXPECT_EQ(d["error"].value("field", "<none>"), *field) << r.body;
+    }
+    EXPECT_EQ(r.header("Content-Type"), "application/json");
+}
+
+struct Fixture : ::testing::Test {
+    TempDir dir;
+    std::unique_ptr<Daemon> agad;
+    void start(std::vector<std::string> args = {"--workers", "2"}) {
+        agad = std::make_unique<Daemon>(dir.file("aga.db"), dir.file("agad.log"), std::move(args));
+        agad->start();
+    }
+    void TearDown() override {
+        if (HasFailure() && agad) std::cerr << "---- agad log ----\n" << agad->log() << "------------------\n";
+    }
+};
+
+using Service = Fixture;
+
+TEST_F(Service, HealthVersionAndMetrics) {
+    start();
+    const Reply h = agad->get("/v1/health");
+    ASSERT_EQ(h.status, 200);
+    EXPECT_EQ(h.doc()["status"], "ok");
+    EXPECT_TRUE(h.doc()["version"].is_string());
+    const json v = agad->get("/v1/version").doc();
+    EXPECT_EQ(v["api"], "v1");
+    const auto& types = v["job_types"];
+    for (const char* t : {"simulate", "compare", "sleep"})
+        EXPECT_NE(std::find(types.begin(), types.end(), t), types.end()) << t;
+    const Reply m = agad->get("/metrics");
+    ASSERT_EQ(m.status, 200);
+    EXPECT_NE(m.header("Content-Type").find("text/plain"), std::string::npos);
+    EXPECT_NE(m.body.find("aga_queue_depth 0"), std::string::npos) << m.body;
+    EXPECT_NE(m.body.find("aga_http_requests_total{method=\"GET\",route=\"/v1/health\",status=\"200\"} 1"),
+              std::string::npos)
+        << m.body;
+}
+
+TEST_F(Service, SubmitPollResultAndTrajectory) {
+    start();
+    const Reply r = agad->post_json("/v1/jobs", sleep_job(0.2, "first"));
+    ASSERT_EQ(r.status, 202) << r.body;
+    const json d = r.doc();
+    EXPECT_EQ(d["status"], "queued");
+    const std::string id = d["id"];
+    EXPECT_EQ(r.header("Location"), "/v1/jobs/" + id);
+
+    const json done = agad->wait_finished(id);
+    EXPECT_EQ(done["status"], "succeeded");
+    EXPECT_EQ(done["type"], "sleep");
+    EXPECT_EQ(done["name"], "first");
+    EXPECT_DOUBLE_EQ(done["progress"].get<double>(), 1.0);
+    EXPECT_EQ(done["attempts"], 1);
+    EXPECT_TRUE(done["error"].is_null());
+    for (const char* k : {"created_at", "started_at", "finished_at"}) EXPECT_TRUE(done[k].is_string()) << k;
+
+    const Reply res = agad->get("/v1/jobs/" + id + "/result");
+    ASSERT_EQ(res.status, 200);
+    EXPECT_DOUBLE_EQ(res.doc()["summary"]["slept_s"].get<double>(), 0.2);
+    EXPECT_EQ(res.doc()["spec"]["fail"], false);  // the validated spec, defaults filled in
+
+    const Reply tj = agad->get("/v1/jobs/" + id + "/trajectory?format=json");
+    ASSERT_EQ(tj.status, 200);
+    const json rows = tj.doc();
+    ASSERT_TRUE(rows.is_array());
+    ASSERT_EQ(rows.size(), 11u);
+    EXPECT_DOUBLE_EQ(rows.back()["t_s"].get<double>(), 0.2);
+    EXPECT_DOUBLE_EQ(rows.back()["fraction"].get<double>(), 1.0);
+    EXPECT_EQ(agad->get("/v1/jobs/" + id + "/trajectory").body, tj.body);  // json is the default
+
+    const Reply tc = agad->get("/v1/jobs/" + id + "/trajectory?format=csv");
+    ASSERT_EQ(tc.status, 200);
+    EXPECT_NE(tc.header("Content-Type").find("text/csv"), std::string::npos);
+    EXPECT_EQ(tc.body.substr(0, tc.body.find('\n')), "t_s,fraction");
+    EXPECT_EQ(std::count(tc.body.begin(), tc.body.end(), '\n'), 12);
+    expect_error(agad->get("/v1/jobs/" + id + "/trajectory?format=xml"), 400, "invalid_parameter", "format");
+}
+
+TEST_F(Service, ResultIsConflictUntilFinished) {
+    start({"--workers", "1"});
+    const std::string id = agad->submit(sleep_job(60));
+    expect_error(agad->get("/v1/jobs/" + id + "/result"), 409, "not_finished");
+    expect_error(agad->get("/v1/jobs/" + id + "/trajectory"), 409, "not_finished");
+    ASSERT_EQ(agad->del("/v1/jobs/" + id).status, 200);
+    expect_error(agad->get("/v1/jobs/" + id + "/result"), 409, "job_cancelled");
+}
+
+TEST_F(Service, ProgressIsReportedWhileRunning) {
+    start({"--workers", "1", "--progress-interval-ms", "50"});
+    const std::string id = agad->submit(sleep_job(30));
+    const json mid = agad->wait_for(id, [](const json& j) {
+        return j["status"] == "running" && j["progress"].get<double>() > 0.0;
+    });
+    EXPECT_LT(mid["progress"].get<double>(), 1.0);
+    ASSERT_EQ(agad->del("/v1/jobs/" + id).status, 200);
+}
+
+TEST_F(Service, FailedRunReportsItsError) {
+    start();
+    const std::string id = agad->submit(sleep_job(0, std::nullopt, true));
+    const json done = agad->wait_finished(id);
+    EXPECT_EQ(done["status"], "failed");
+    EXPECT_EQ(done["error"]["code"], "run_failed");
+    EXPECT_EQ(done["error"]["message"], "sleep job asked to fail");
+    expect_error(agad->get("/v1/jobs/" + id + "/result"), 409, "job_failed");
+}
+
+TEST_F(Service, CancelQueuedAndRunningJobs) {
+    start({"--workers", "1"});
+    const std::string a = agad->submit(sleep_job(60));
+    const std::string b = agad->submit(sleep_job(60));
+    agad->wait_for(a, [](const json& j) { return j["status"] == "running"; });
+    EXPECT_EQ(agad->get("/v1/jobs/" + b).doc()["status"], "queued");
+
+    Reply r = agad->del("/v1/jobs/" + b);
+    ASSERT_EQ(r.status, 200) << r.body;
+    EXPECT_EQ(r.doc()["status"], "cancelled");
+    r = agad->del("/v1/jobs/" + a);
+    ASSERT_EQ(r.status, 200) << r.body;
+    EXPECT_EQ(r.doc()["status"], "cancelled");
+    EXPECT_EQ(agad->get("/v1/jobs/" + a).doc()["status"], "cancelled");
+    // Cancelling again answers the same (a retried DELETE is harmless).
+    EXPECT_EQ(agad->del("/v1/jobs/" + a).status, 200);
+
+    // The only worker is free again, so the running job really stopped.
+    const std::string c = agad->submit(sleep_job(0));
+    EXPECT_EQ(agad->wait_finished(c)["status"], "succeeded");
+    const json runs = agad->get("/v1/jobs/" + a + "/runs").doc()["runs"];
+    ASSERT_EQ(runs.size(), 1u);
+    EXPECT_EQ(runs[0]["outcome"], "cancelled");
+    EXPECT_TRUE(agad->get("/v1/jobs/" + b + "/runs").doc()["runs"].empty());  // never started
+}
+
+TEST_F(Service, DeleteOfAFinishedJobNeedsPurge) {
+    start();
+    const std::string id = agad->submit(sleep_job(0));
+    ASSERT_EQ(agad->wait_finished(id)["status"], "succeeded");
+    expect_error(agad->del("/v1/jobs/" + id), 409, "job_finished");
+    const Reply r = agad->del("/v1/jobs/" + id + "?purge=1");
+    ASSERT_EQ(r.status, 200) << r.body;
+    EXPECT_EQ(r.doc()["deleted"], true);
+    expect_error(agad->get("/v1/jobs/" + id), 404, "not_found");
+    expect_error(agad->get("/v1/jobs/" + id + "/result"), 404, "not_found");
+    expect_error(agad->del("/v1/jobs/" + id + "?purge=1"), 404, "not_found");
+}
+
+TEST_F(Service, ListNewestFirstWithFilters) {
+    start({"--workers", "1"});
+    std::vector<std::string> ids;
+    for (int i = 0; i < 3; ++i) ids.push_back(agad->submit(sleep_job(0, "n" + std::to_string(i))));
+    for (const auto& id : ids) agad->wait_finished(id);
+    const std::string failed = agad->submit(sleep_job(0, "bad", true));
+    agad->wait_finished(failed);
+
+    json list = agad->get("/v1/jobs?type=sleep&limit=2").doc()["jobs"];
+    ASSERT_EQ(list.size(), 2u);
+    EXPECT_EQ(list[0]["id"], failed);
+    EXPECT_EQ(list[1]["id"], ids[2]);
+
+    list = agad->get("/v1/jobs?status=succeeded").doc()["jobs"];
+    ASSERT_EQ(list.size(), 3u);
+    EXPECT_EQ(list[0]["id"], ids[2]);
+    EXPECT_EQ(list[2]["id"], ids[0]);
+    EXPECT_EQ(agad->get("/v1/jobs?status=failed").doc()["jobs"].size(), 1u);
+    EXPECT_TRUE(agad->get("/v1/jobs?type=simulate").doc()["jobs"].empty());
+
+    expect_error(agad->get("/v1/jobs?status=done"), 400, "invalid_parameter", "status");
+    expect_error(agad->get("/v1/jobs?limit=0"), 400, "invalid_parameter", "limit");
+    expect_error(agad->get("/v1/jobs?limit=ten"), 400, "invalid_parameter", "limit");
+
+    // /v1/results lists finished results only, filtered by name.
+    json results = agad->get("/v1/results?type=sleep").doc()["results"];
+    EXPECT_EQ(results.size(), 3u);
+    results = agad->get("/v1/results?name=n1").doc()["results"];
+    ASSERT_EQ(results.size(), 1u);
+    EXPECT_EQ(results[0]["id"], ids[1]);
+    EXPECT_DOUBLE_EQ(results[0]["summary"]["slept_s"].get<double>(), 0.0);
+    EXPECT_TRUE(agad->get("/v1/results?body=Mars").doc()["results"].empty());
+}
+
+TEST_F(Service, IdempotencyKeyGivesOneJob) {
+    start({"--workers", "1"});
+    const httplib::Headers key = {{"Idempotency-Key", "retry-me-1"}};
+    const Reply first = agad->post_json("/v1/jobs", sleep_job(0.1), key);
+    ASSERT_EQ(first.status, 202);
+    const Reply again = agad->post_json("/v1/jobs", sleep_job(0.1), key);
+    ASSERT_EQ(again.status, 202);
+    EXPECT_EQ(again.doc()["id"], first.doc()["id"]);
+    EXPECT_EQ(again.header("Idempotent-Replayed"), "true");
+    expect_error(agad->post_json("/v1/jobs", sleep_job(0.3), key), 409, "idempotency_key_reused", "Idempotency-Key");
+    EXPECT_EQ(agad->get("/v1/jobs").doc()["jobs"].size(), 1u);
+    // Without a key, the same body is a new job.
+    EXPECT_NE(agad->submit(sleep_job(0.1)), first.doc()["id"].get<std::string>());
+}
+
+TEST_F(Service, TokenIsRequiredExceptForHealth) {
+    start({"--workers", "1", "--token", "s3cret"});
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+    expect_error(agad->get("/v1/jobs"), 401, "unauthorized");
+    expect_error(agad->get("/metrics"), 401, "unauthorized");
+    expect_error(agad->post_json("/v1/jobs", sleep_job(0)), 401, "unauthorized");
+    expect_error(agad->get("/v1/jobs", {{"Authorization", "Bearer wrong"}}), 401, "unauthorized");
+    expect_error(agad->get("/v1/jobs", {{"Authorization", "s3cret"}}), 401, "unauthorized");
+    EXPECT_EQ(agad->get("/v1/jobs").header("WWW-Authenticate").rfind("Bearer", 0), 0u);
+    agad->default_headers = {{"Authorization", "Bearer s3cret"}};
+    EXPECT_EQ(agad->get("/v1/jobs").status, 200);
+    const std::string id = agad->submit(sleep_job(0));
+    EXPECT_EQ(agad->wait_finished(id)["status"], "succeeded");
+}
+
+TEST_F(Service, BadInputGetsErrorDocuments) {
+    start({"--workers", "1", "--max-body-bytes", "4096"});
+    struct Case {
+        std::string body, code;
+        std::optional<std::string> field;
+    };
+    const std::vector<Case> cases = {
+        {"{", "malformed_json", std::nullopt},
+        {"", "malformed_json", std::nullopt},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": 1,}}", "malformed_json", std::nullopt},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": NaN}}", "malformed_json", std::nullopt},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": Infinity}}", "malformed_json", std::nullopt},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": -Infinity}}", "malformed_json", std::nullopt},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": 1e999}}", "malformed_json", std::nullopt},
+        {"[1, 2]", "invalid_job", std::nullopt},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": \"ten\"}}", "invalid_job", "spec.seconds"},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": 601}}", "invalid_job", "spec.seconds"},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": -1}}", "invalid_job", "spec.seconds"},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": 1, \"fail\": \"yes\"}}", "invalid_job", "spec.fail"},
+        {"{\"type\": \"sleep\", \"spec\": {\"secs\": 1}}", "invalid_job", "spec.secs"},
+        {"{\"type\": 5, \"spec\": {}}", "invalid_job", "type"},
+        {"{\"type\": \"warp\", \"spec\": {}}", "invalid_job", "type"},
+        {"{\"spec\": {\"seconds\": 1}}", "invalid_job", "type"},
+        {"{\"type\": \"sleep\"}", "invalid_job", "spec"},
+        {"{\"type\": \"sleep\", \"spec\": [1]}", "invalid_job", "spec"},
+        {"{\"type\": \"sleep\", \"name\": 7, \"spec\": {\"seconds\": 1}}", "invalid_job", "name"},
+        {"{\"type\": \"sleep\", \"spec\": {\"seconds\": 1}, \"extra\": 1}", "invalid_job", "extra"},
+    };
+    for (const auto& c : cases) {
+        SCOPED_TRACE(c.body);
+        expect_error(agad->post("/v1/jobs", c.body), 400, c.code, c.field);
+    }
+    expect_error(agad->post("/v1/jobs", std::string(10000, ' ')), 413, "payload_too_large");
+    expect_error(agad->get("/v1/jobs/0123456789abcdef0123456789abcdef"), 404, "not_found");
+    expect_error(agad->get("/v1/jobs/nope"), 404, "not_found");
+    expect_error(agad->del("/v1/jobs/0123456789abcdef0123456789abcdef"), 404, "not_found");
+    expect_error(agad->get("/v1/jobs/0123456789abcdef0123456789abcdef/result"), 404, "not_found");
+    expect_error(agad->get("/v2/jobs"), 404, "not_found");
+    expect_error(agad->get("/"), 404, "not_found");
+    Reply r = agad->send("PUT", "/v1/jobs", "{}");
+    expect_error(r, 405, "method_not_allowed");
+    EXPECT_NE(r.header("Allow").find("POST"), std::string::npos);
+    expect_error(agad->post("/v1/health", "{}"), 405, "method_not_allowed");
+    expect_error(agad->send("PATCH", "/v1/jobs/0123456789abcdef0123456789abcdef", "{}"), 405, "method_not_allowed");
+    expect_error(agad->del("/v1/jobs"), 405, "method_not_allowed");
+    // Nothing invalid was queued, and the daemon still answers.
+    EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+}
+
+TEST_F(Service, FullQueueAnswers503WithRetryAfter) {
+    start({"--workers", "1", "--max-queue", "2"});
+    const std::string running = agad->submit(sleep_job(60));
+    agad->wait_for(running, [](const json& j) { return j["status"] == "running"; });
+    const std::string q1 = agad->submit(sleep_job(60));
+    const std::string q2 = agad->submit(sleep_job(60));
+    const Reply r = agad->post_json("/v1/jobs", sleep_job(60));
+    expect_error(r, 503, "queue_full");
+    EXPECT_FALSE(r.header("Retry-After").empty());
+    ASSERT_EQ(agad->del("/v1/jobs/" + q1).status, 200);
+    EXPECT_EQ(agad->post_json("/v1/jobs", sleep_job(0)).status, 202);  // room again
+    for (const auto& id : {running, q2}) agad->del("/v1/jobs/" + id);
+}
+
+TEST_F(Service, ConcurrentSubmissionsAreNeitherLostNorDuplicated) {
+    start({"--workers", "2"});
+    constexpr int threads = 8, per_thread = 25;
+    std::vector<std::vector<std::string>> ids(threads);
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t)
+        pool.emplace_back([&, t] {
+            for (int i = 0; i < per_thread; ++i) {
+                const Reply r = agad->post_json("/v1/jobs", sleep_job(0, "c" + std::to_string(t) + "-" + std::to_string(i)));
+                if (r.status == 202) ids[t].push_back(r.doc()["id"]);
+            }
+        });
+    for (auto& th : pool) th.join();
+    std::set<std::string> unique;
+    for (const auto& v : ids) unique.insert(v.begin(), v.end());
+    ASSERT_EQ(unique.size(), static_cast<std::size_t>(threads * per_thread));
+    for (const auto& id : unique) ASSERT_EQ(agad->wait_finished(id)["status"], "succeeded") << id;
+    EXPECT_EQ(agad->get("/v1/jobs?limit=1000").doc()["jobs"].size(), unique.size());
+    EXPECT_EQ(agad->get("/v1/results?limit=1000").doc()["results"].size(), unique.size());
+    for (const auto& id : unique) ASSERT_EQ(agad->get("/v1/jobs/" + id + "/result").status, 200);
+}
+
+// Counts the runs of each job that ended with `outcome`, straight from the database file.
+std::map<std::string, int> outcomes(const std::string& db_path, const std::string& outcome) {
+    sqlite3* db = nullptr;
+    EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    sqlite3_prepare_v2(db, "SELECT job_id, COUNT(*) FROM job_runs WHERE outcome = ?1 GROUP BY job_id", -1, &st, nullptr);
+    sqlite3_bind_text(st, 1, outcome.c_str(), -1, SQLITE_TRANSIENT);
+    std::map<std::string, int> out;
+    while (sqlite3_step(st) == SQLITE_ROW)
+        out[reinterpret_cast<const char*>(sqlite3_column_text(st, 0))] = sqlite3_column_int(st, 1);
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+    return out;
+}
+
+TEST_F(Service, KillNineThenRestartRunsEveryJobExactlyOnce) {
+    start({"--workers", "2"});
+    std::vector<std::string> ids;
+    for (int i = 0; i < 5; ++i) ids.push_back(agad->submit(sleep_job(1.0)));
+    agad->wait_for(ids[1], [](const json& j) { return j["status"] == "running"; });
+    agad->wait_for(ids[0], [](const json& j) { return j["status"] == "running"; });
+    agad->kill9();
+
+    start({"--workers", "2"});
+    const auto opened = agad->log_events("store.opened");
+    ASSERT_EQ(opened.size(), 2u);
+    EXPECT_EQ(opened.back()["recovered_requeued"], 2);
+    for (const auto& id : ids) {
+        const json done = agad->wait_finished(id);
+        EXPECT_EQ(done["status"], "succeeded") << id;
+        EXPECT_EQ(agad->get("/v1/jobs/" + id + "/result").status, 200);
+    }
+    EXPECT_EQ(agad->get("/v1/jobs/" + ids[0]).doc()["attempts"], 2);
+    agad->terminate();
+    EXPECT_EQ(agad->wait_exit(), 0);
+
+    const auto succeeded = outcomes(dir.file("aga.db"), "succeeded");
+    const auto crashed = outcomes(dir.file("aga.db"), "crashed");
+    for (const auto& id : ids) EXPECT_EQ(succeeded.count(id) ? succeeded.at(id) : 0, 1) << id;
+    EXPECT_EQ(crashed.size(), 2u);
+    EXPECT_EQ(crashed.count(ids[0]), 1u);
+    EXPECT_EQ(crashed.count(ids[1]), 1u);
+}
+
+TEST_F(Service, JobInterruptedTooOftenFails) {
+    start({"--workers", "1", "--max-attempts", "1"});
+    const std::string id = agad->submit(sleep_job(60));
+    agad->wait_for(id, [](const json& j) { return j["status"] == "running"; });
+    agad->kill9();
+    start({"--workers", "1", "--max-attempts", "1"});
+    const json j = agad->get("/v1/jobs/" + id).doc();
+    EXPECT_EQ(j["status"], "failed");
+    EXPECT_EQ(j["error"]["code"], "max_attempts");
+}
+
+TEST_F(Service, SigtermStopsCleanlyAndRequeuesRunningJobs) {
+    start({"--workers", "1"});
+    const std::string running = agad->submit(sleep_job(60));
+    const std::string queued = agad->submit(sleep_job(60));
+    agad->wait_for(running, [](const json& j) { return j["status"] == "running"; });
+    agad->terminate();
+    EXPECT_EQ(agad->wait_exit(), 0);
+    const auto stopped = agad->log_events("stopped");
+    ASSERT_EQ(stopped.size(), 1u);
+    EXPECT_EQ(stopped[0]["clean"], true);
+
+    const auto interrupted = outcomes(dir.file("aga.db"), "interrupted");
+    EXPECT_EQ(interrupted.count(running), 1u);
+
+    start({"--workers", "1"});
+    EXPECT_EQ(agad->log_events("store.opened").back()["recovered_requeued"], 0);  // nothing was left running
+    const json again = agad->wait_for(running, [](const json& j) { return j["status"] == "running"; });
+    EXPECT_EQ(again["attempts"], 1);  // a clean shutdown does not count against max attempts
+    EXPECT_EQ(agad->get("/v1/jobs/" + queued).doc()["status"], "queued");
+    agad->del("/v1/jobs/" + running);
+    agad->del("/v1/jobs/" + queued);
+}
+
+TEST_F(Service, MigratesAnOldDatabaseOnStart) {
+    // A version-1 database as an older agad left it: no summary columns, no job_runs.
+    {
+        sqlite3* db = nullptr;
+        ASSERT_EQ(sqlite3_open(dir.file("aga.db").c_str(), &db), SQLITE_OK);
+        std::ifstream in(AGA_SOURCE_DIR "/tests/server/fixtures/schema_v1.sql");
+        std::stringstream sql;
+        sql << in.rdbuf();
+        ASSERT_FALSE(sql.str().empty());
+        char* err = nullptr;
+        ASSERT_EQ(sqlite3_exec(db, sql.str().c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "");
+        sqlite3_close(db);
+    }
+    start();
+    EXPECT_EQ(agad->get("/v1/version").doc()["schema_version"], 3);
+    const json results = agad->get("/v1/results?body=mars").doc()["results"];
+    ASSERT_EQ(results.size(), 1u);
+    EXPECT_EQ(results[0]["id"], "00000000000000000000000000000001");
+    EXPECT_EQ(results[0]["name"], "legacy patch");
+    EXPECT_DOUBLE_EQ(results[0]["delta_speed_aga_mps"].get<double>(), 1234.5);
+    EXPECT_DOUBLE_EQ(results[0]["delta_speed_ga_mps"].get<double>(), 1000.25);
+    EXPECT_DOUBLE_EQ(results[0]["speed_before_mps"].get<double>(), 24000.0);
+    EXPECT_EQ(agad->get("/v1/jobs/00000000000000000000000000000001/result").doc()["summary"]["v_inf_in_mps"], 5000);
+    // The queued legacy job runs in the new schema.
+    EXPECT_EQ(agad->wait_finished("00000000000000000000000000000002")["status"], "succeeded");
+}
+
+// The physics job types, end to end. `simulate` and `compare` are placeholders until the job
+// layer lands them; a run that fails with the placeholder's message is skipped, any other
+// failure fails.
+json contract_simulate_spec() {
+    return json::parse(R"({
+  "body": "Mars",
+  "epoch": "2000-01-01T12:00:00 TDB",
+  "initial_state": {"altitude_m": 162545.6, "latitude_deg": 0, "longitude_deg": 0,
+                    "velocity_mps": 9000, "flight_path_angle_deg": -14.9, "heading_deg": 45},
+  "vehicle": {"mass_kg": 800, "reference_area_m2": 66.67, "nose_radius_m": 1.0,
+              "aerodynamics": {"model": "constant", "cl": 0.2215, "cd": 0.63}},
+  "atmosphere": {"model": "exponential"},
+  "perturbations": {"j2": true, "sun": false},
+  "control": {"type": "constant", "bank_deg": 0},
+  "integrator": {"method": "rkf78", "tolerance": 1e-10, "guidance_interval_s": 0.25,
+                 "output_interval_s": 1.0, "max_time_s": 5000}
+})");
+}
+
+TEST_F(Service, SimulateAndCompareEndToEnd) {
+    start();
+    const std::string sim = agad->submit({{"type", "simulate"}, {"name", "contract"}, {"spec", contract_simulate_spec()}});
+    const std::string cmp = agad->submit({{"type", "compare"}, {"name", "contract"}, {"spec", contract_simulate_spec()}});
+    ASSERT_FALSE(sim.empty());
+    ASSERT_FALSE(cmp.empty());
+    const json s = agad->wait_finished(sim);
+    const json c = agad->wait_finished(cmp);
+    if (s["status"] == "failed" && s["error"]["message"] == "not implemented")
+        GTEST_SKIP() << "simulate is still the job layer's placeholder";
+    ASSERT_EQ(s["status"], "succeeded") << s.dump();
+    const json result = agad->get("/v1/jobs/" + sim + "/result").doc();
+    for (const char* k : {"exit_reason", "duration_s", "velocity_bending_deg", "v_inf_out_mps", "max_g_load"})
+        EXPECT_TRUE(result["summary"].contains(k)) << k;
+    const Reply csv = agad->get("/v1/jobs/" + sim + "/trajectory?format=csv");
+    EXPECT_EQ(csv.status, 200);
+    EXPECT_GT(std::count(csv.body.begin(), csv.body.end(), '\n'), 2);
+
+    ASSERT_EQ(c["status"], "succeeded") << c.dump();
+    const json cr = agad->get("/v1/jobs/" + cmp + "/result").doc();
+    EXPECT_TRUE(cr.contains("ga") && cr.contains("aga")) << cr.dump();
+
+    const json rows = agad->get("/v1/results?body=Mars&name=contract").doc()["results"];
+    ASSERT_EQ(rows.size(), 2u);
+    EXPECT_EQ(rows[0]["id"], cmp);
+    EXPECT_EQ(rows[0]["body"], "Mars");
+    EXPECT_TRUE(rows[1].contains("exit_reason")) << rows[1].dump();
+    EXPECT_EQ(agad->get("/v1/results?type=compare").doc()["results"].size(), 1u);
+}
+
+}  // namespace
