@@ -1,0 +1,82 @@
+// Heating and g-load against hand calculations of Eqs. (2.26), (4.18)-(4.24).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "aga/body.hpp"
+#include "aga/heating.hpp"
+
+using namespace aga;
+
+TEST(Heating, SuttonGravesKForPureCO2ByHand) {
+    // Eq. (4.19): gamma = 1 / (sigma^2 (eps/k)^0.15) with Table 4.2 CO2: sigma 3.941, eps/k 195.2, M 44.01.
+    const double gamma = 1.0 / (3.941 * 3.941 * std::pow(195.2, 0.15));
+    // Eq. (4.18) with c = 1: K = 0.0885 Pr^-0.6 (1 / (M gamma))^-1/2.
+    const double k = 0.0885 / std::pow(0.71, 0.6) * std::sqrt(44.01 * gamma);
+    EXPECT_NEAR(sutton_graves_k({{"CO2", 1.0}}), k, 1e-15);
+    EXPECT_NEAR(k, 0.1232, 5e-4);  // by hand: 0.10869 * sqrt(44.01 / 34.258)
+}
+
+TEST(Heating, SuttonGravesKMixesByMassFraction) {
+    // 50/50 by mole N2/He: mass fractions 28.02/32.023 and 4.003/32.023.
+    const double cn = 28.02 / 32.023, che = 4.003 / 32.023;
+    const double gn = 1.0 / (3.798 * 3.798 * std::pow(71.4, 0.15));
+    const double ghe = 1.0 / (2.551 * 2.551 * std::pow(10.22, 0.15));
+    const double sum = cn / (28.02 * gn) + che / (4.003 * ghe);
+    EXPECT_NEAR(sutton_graves_k({{"N2", 0.5}, {"He", 0.5}}), 0.0885 / std::pow(0.71, 0.6) / std::sqrt(sum), 1e-15);
+    // Unknown species (no Table 4.2 data) are left out.
+    EXPECT_NEAR(sutton_graves_k({{"N2", 0.5}, {"He", 0.5}, {"CH4", 0.1}}), sutton_graves_k({{"N2", 0.5}, {"He", 0.5}}),
+                1e-15);
+}
+
+TEST(Heating, ConvectiveHeatFluxEq4_20) {
+    const double k = 0.11;
+    const double kc = convective_coefficient_from_k(k);
+    EXPECT_NEAR(kc, 0.25 * std::sqrt(2.0) / std::sqrt(101325.0) * 0.11, 1e-18);
+    // q = k_c sqrt(rho / R_N) V^3: rho 1e-4, R_N 1, V 7000 -> k_c * 0.01 * 3.43e11.
+    EXPECT_NEAR(convective_heat_flux(kc, 1e-4, 1.0, 7000.0), kc * 0.01 * 3.43e11, 1e-6);
+    EXPECT_NEAR(convective_heat_flux(kc, 1e-4, 4.0, 7000.0), kc * 0.005 * 3.43e11, 1e-6);
+    EXPECT_EQ(convective_heat_flux(kc, 0.0, 1.0, 7000.0), 0.0);
+}
+
+TEST(Heating, TauberSuttonMarsAtTableNodesAndBetween) {
+    // Eq. (4.21), Mars: C = 2.35e8 W/m^2, a = 0.526, b = 1.19; Table 4.3 f_M(7000) = 8.1.
+    const double rho = 2e-4, rn = 1.5;
+    EXPECT_NEAR(radiative_heat_flux(RadiativeModel::mars, rho, rn, 7000.0),
+                2.35e8 * std::pow(1.5, 0.526) * std::pow(2e-4, 1.19) * 8.1, 1e-6);
+    EXPECT_NEAR(tauber_sutton_f(RadiativeModel::mars, 7100.0), 0.5 * (8.1 + 10.2), 1e-12);
+    EXPECT_EQ(tauber_sutton_f(RadiativeModel::mars, 5999.0), 0.0);
+    EXPECT_EQ(tauber_sutton_f(RadiativeModel::mars, 9500.0), 32.8);
+}
+
+TEST(Heating, TauberSuttonEarthWithTheCapOnA) {
+    const double rho = 1e-4, v = 11000.0;
+    double a = 1.072e6 * std::pow(v, -1.88) * std::pow(rho, -0.325);
+    a = std::min(a, 0.6);
+    EXPECT_NEAR(radiative_heat_flux(RadiativeModel::earth, rho, 1.0, v), 4.736e8 * std::pow(rho, 1.22) * 151.0, 1e-6);
+    EXPECT_NEAR(radiative_heat_flux(RadiativeModel::earth, rho, 1.5, v),
+                4.736e8 * std::pow(1.5, a) * std::pow(rho, 1.22) * 151.0, 1e-6);
+}
+
+TEST(Heating, VenusBranchesMeetAt10028) {
+    const double rho = 3e-4, rn = 1.0;
+    const double below = radiative_heat_flux(RadiativeModel::venus, rho, rn, 10027.999);
+    const double above = radiative_heat_flux(RadiativeModel::venus, rho, rn, 10028.0);
+    EXPECT_NEAR(below, 9.497e-63 * std::pow(10027.999, 18.0) * std::pow(rho, 1.2), 1e-9 * below);
+    EXPECT_NEAR(above, 2.195e-22 * std::pow(10028.0, 7.9) * std::pow(rho, 1.2), 1e-9 * above);
+    // The two published fits meet within 12 % at the seam; with the exponent as printed in the
+    // seed (2.195e+22) they would differ by 44 orders of magnitude.
+    EXPECT_LT(std::abs(std::log10(below / above)), 0.1);
+}
+
+TEST(Heating, JupiterEq4_24) {
+    const double rho = 1e-4, v = 60000.0, rn = 1.0;
+    EXPECT_NEAR(radiative_heat_flux(RadiativeModel::jupiter, rho, rn, v),
+                9.7632379e-40 * std::pow(2.0, -0.17905) * std::pow(rho, 1.763827469) * std::pow(v, 10.993852),
+                1e-9 * radiative_heat_flux(RadiativeModel::jupiter, rho, rn, v));
+}
+
+TEST(Heating, GLoadEq2_26) {
+    EXPECT_NEAR(g_load(3.0, 4.0), 5.0 / 9.81, 1e-15);
+    EXPECT_EQ(g_load(0.0, 0.0), 0.0);
+}

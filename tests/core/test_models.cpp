@@ -1,0 +1,83 @@
+// Body constants (Tables 3.1-3.3), atmospheres (Eq. 3.13, tabulated) and aerodynamic tables.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "aga/aerodynamics.hpp"
+#include "aga/atmosphere.hpp"
+#include "aga/body.hpp"
+#include "aga/constants.hpp"
+
+using namespace aga;
+
+TEST(Bodies, AllBuiltInWithTableValues) {
+    for (const auto& n : builtin_body_names()) ASSERT_TRUE(builtin_body(n).has_value()) << n;
+    EXPECT_TRUE(builtin_body("mars").has_value());
+    EXPECT_FALSE(builtin_body("Pluto").has_value());
+    const auto mars = *builtin_body("Mars");
+    // Table 3.1: mass 0.64185e24 kg -> GM = G M with G = 6.67259e-11 (Section 3.1.1): within 0.1 %.
+    EXPECT_NEAR(mars.mu_m3_s2 / (6.67259e-11 * 0.64185e24), 1.0, 1e-3);
+    EXPECT_NEAR(mars.radius_m, 3389.9e3, 0.5e3);  // Table 3.1 mean radius
+    EXPECT_DOUBLE_EQ(mars.j2, 1960.5e-6);        // Table 3.2
+    EXPECT_DOUBLE_EQ(mars.atmosphere.scale_height_m, 11.1e3);  // Table 3.3
+    EXPECT_DOUBLE_EQ(mars.atmosphere.rho0_kg_m3, 0.020);
+    const auto jup = *builtin_body("Jupiter");
+    EXPECT_NEAR(jup.mu_m3_s2 / (6.67259e-11 * 1898.6e24), 1.0, 1e-3);
+    EXPECT_DOUBLE_EQ(jup.radius_m, 71492e3);
+    // Mars sidereal day 24.6229 h.
+    EXPECT_NEAR(2 * constants::pi / mars.rotation_rate_rad_s / 3600.0, 24.6229, 1e-3);
+}
+
+TEST(Atmosphere, ExponentialEq3_13AndPerfectGas) {
+    const auto mars = *builtin_body("Mars");
+    AtmosphereSettings s;
+    s.exponential = mars.atmosphere;
+    s.gas = gas_properties(mars.composition, mars.ratio_of_specific_heats);
+    const auto atm = make_atmosphere(s);
+    EXPECT_DOUBLE_EQ(atm->density(0.0), 0.020);
+    EXPECT_NEAR(atm->density(11.1e3), 0.020 / std::exp(1.0), 1e-15);
+    const auto p = atm->properties(50e3);
+    EXPECT_NEAR(p.pressure_pa, p.density_kg_m3 * s.gas.gas_constant_j_kg_k() * 210.0, 1e-12);  // Eq. (3.8)
+    // Mean molar mass of the Mars composition is close to CO2's.
+    EXPECT_NEAR(s.gas.molar_mass_kg_mol, 0.0434, 0.001);
+    EXPECT_NEAR(p.speed_of_sound_mps, std::sqrt(1.29 * 8.314462618 / s.gas.molar_mass_kg_mol * 210.0), 1e-9);
+    // Eq. (4.1) mean free path scales as 1/rho.
+    EXPECT_NEAR(atm->properties(0.0).mean_free_path_m / atm->properties(11.1e3).mean_free_path_m, 1.0 / std::exp(1.0), 1e-12);
+    s.density_scale = 1.1;
+    EXPECT_NEAR(make_atmosphere(s)->density(5e3), 1.1 * atm->density(5e3), 1e-15);
+}
+
+TEST(Atmosphere, TabulatedIsLogLinearAndReadsCsv) {
+    const auto t = parse_tabulated_atmosphere_csv(
+        "# test\naltitude_m,temperature_k,density_kg_m3\n0,200,1e-2\n10000,180,1e-3\n20000,160,1e-4\n");
+    AtmosphereSettings s;
+    s.model = AtmosphereSettings::Model::tabulated;
+    s.table = t;
+    s.gas = gas_properties({{"CO2", 1.0}}, 1.29);
+    const auto atm = make_atmosphere(s);
+    EXPECT_NEAR(atm->density(5000.0), std::sqrt(1e-2 * 1e-3), 1e-15);
+    EXPECT_NEAR(atm->properties(15000.0).temperature_k, 170.0, 1e-12);
+    EXPECT_NEAR(atm->density(30000.0), 1e-5, 1e-17);  // extends with the last scale height
+    EXPECT_THROW(parse_tabulated_atmosphere_csv("altitude_m,density_kg_m3\n0,1\n"), std::invalid_argument);
+    EXPECT_THROW(parse_tabulated_atmosphere_csv("altitude_m,density_kg_m3,temperature_k\n0,x,1\n"), std::invalid_argument);
+    s.table.altitude_m = {0, 0, 1};
+    s.table.density_kg_m3 = {1, 1, 1};
+    s.table.temperature_k = {1, 1, 1};
+    EXPECT_THROW(make_atmosphere(s), std::invalid_argument);
+}
+
+TEST(Aerodynamics, TableIsBilinearAndClamped) {
+    AeroTable t;
+    t.alpha_rad = {0.0, 0.1};
+    t.mach = {5.0, 10.0};
+    t.cl = {0.0, 0.0, 0.2, 0.4};
+    t.cd = {0.1, 0.1, 0.2, 0.2};
+    const auto m = make_table_aerodynamics(t);
+    FlowConditions f;
+    f.mach = 7.5;
+    EXPECT_NEAR(m->coefficients(0.05, 0.0, f).cl, 0.5 * (0.0 + 0.3), 1e-15);
+    f.mach = 20.0;
+    EXPECT_NEAR(m->coefficients(0.2, 0.0, f).cl, 0.4, 1e-15);
+    EXPECT_NEAR(*m->alpha_at_max_lift_to_drag_rad(), 0.1, 1e-15);
+    EXPECT_THROW(make_table_aerodynamics(AeroTable{{0.1, 0.0}, {}, {0, 0}, {1, 1}, {}}), std::invalid_argument);
+}
