@@ -72,8 +72,8 @@ CalendarTime parse_calendar(const std::string& text) {
     while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.pop_back();
     if (!s.empty() && s.back() == 'Z') s.pop_back();
     if (s.empty()) throw InvalidInputError("empty calendar date");
-    // Split date and time at 'T' or the first blank after the date.
-    std::size_t sep = s.find_first_of("T ", 1);
+    // Split date and time at 'T', '/' (SPICE style) or the first blank after the date.
+    std::size_t sep = s.find_first_of("T /", 1);
     std::string date = s.substr(0, sep), time = sep == std::string::npos ? "" : s.substr(sep + 1);
     time.erase(0, time.find_first_not_of(' '));
     CalendarTime c;
@@ -90,12 +90,14 @@ CalendarTime parse_calendar(const std::string& text) {
     }
     static const char* months[] = {"JAN", "FEB", "MAR", "APR", "MAY", "JUN", "JUL", "AUG", "SEP", "OCT", "NOV", "DEC"};
     if (parts.size() == 3) {
-        c.year = parse_int(parts[0], text);
         int mon = 0;
         for (int i = 0; i < 12; ++i)
             if (parts[1].rfind(months[i], 0) == 0 && parts[1].size() >= 3) mon = i + 1;
+        // YYYY-MON-DD, or DD-MON-YYYY when the last field is the year
+        const bool day_first = mon && parts[2].size() == 4 && parts[0].size() <= 2;
+        c.year = parse_int(parts[day_first ? 2 : 0], text);
         c.month = mon ? mon : parse_int(parts[1], text);
-        c.day = parse_int(parts[2], text);
+        c.day = parse_int(parts[day_first ? 0 : 2], text);
     } else if (parts.size() == 2) {  // ISO ordinal date YYYY-DDD
         c.year = parse_int(parts[0], text);
         int doy = parse_int(parts[1], text);

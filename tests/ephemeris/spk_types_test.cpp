@@ -8,6 +8,7 @@
 #include "aga/ephemeris/daf.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
+#include "aga/ephemeris/frames.hpp"
 #include "aga/ephemeris/spk.hpp"
 #include "test_helpers.hpp"
 
@@ -196,22 +197,37 @@ TEST(SpkType8, GoldstoneStationFixedOnEarth) {
     }
 }
 
-TEST(SpkFrames, De118SegmentsOfMergedFileMatchJ2000Mar022AfterRotation) {
-    // allspk's MAR022.1 segments (Phobos wrt Mars barycentre) are in frame 4 (DE-118);
-    // mar022-1.bsp has the same ephemeris in J2000. Rotating must bring them together.
-    Ephemeris merged, j2000;
-    merged.load(aga_test::kernel("allspk_littleendian.bsp"));
-    j2000.load(aga_test::kernel("mar022-1.bsp"));
-    SpkFile f(aga_test::kernel("allspk_littleendian.bsp"));
-    int checked = 0;
-    for (const auto& s : f.segments()) {
-        if (s.target != 401 || s.frame != 4) continue;
-        for (int k = 1; k < 10; ++k) {
-            const double et = s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * k / 10;
-            const State a = merged.state(401, 4, et), b = j2000.state(401, 4, et);
-            EXPECT_LT((a.position_m - b.position_m).norm(), 1.0) << et;
-            ++checked;
-        }
+TEST(SpkFrames, De125SegmentsRotateToJ2000) {
+    // mar022-1.bsp gives the planets in frame 11 (DE-125, a B1950-based frame) for 1971-72. The
+    // B1950 -> J2000 precession is ~0.7 deg, i.e. ~3e6 km at Mars: rotated to J2000 the DE-125
+    // Mars barycentre must agree with the built-in (J2000) theory to its ~2e4 km accuracy.
+    Ephemeris e;
+    e.load(aga_test::kernel("mar022-1.bsp"));
+    SpkFile f(aga_test::kernel("mar022-1.bsp"));
+    std::size_t seg = f.segments().size();
+    for (std::size_t i = 0; i < f.segments().size(); ++i)
+        if (f.segments()[i].target == 4 && f.segments()[i].center == 0) seg = i;
+    ASSERT_LT(seg, f.segments().size());
+    ASSERT_EQ(f.segments()[seg].frame, 11);
+    double rotated = 0, raw = 0;
+    for (int k = 1; k < 20; ++k) {
+        const auto& s = f.segments()[seg];
+        const double et = s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * k / 20;
+        const State j2000 = e.state(4, 10, et);  // rotated from frame 11 by the reader
+        const State builtin = e.state(4, 10, et, 1, EphemerisMode::builtin);
+        const auto m = f.evaluate(seg, et), sun = f.evaluate(0, et);
+        (void)sun;
+        rotated = std::max(rotated, (j2000.position_m - builtin.position_m).norm());
+        // the same chain without rotation: frame-11 components taken as J2000
+        Eigen::Vector3d p(m[0], m[1], m[2]);
+        const State sun_j2000 = e.state(10, 0, et);
+        const Eigen::Matrix3d r = rotation_from_j2000(11);
+        const Eigen::Vector3d unrotated = p * 1e3 - r * sun_j2000.position_m;
+        raw = std::max(raw, (unrotated - builtin.position_m).norm());
     }
-    EXPECT_GT(checked, 0);
+    std::printf("[frames] Mars barycentre 1971-72 from DE-125 frame vs builtin: rotated %.0f km, unrotated %.0f km\n",
+                rotated / 1e3, raw / 1e3);
+    EXPECT_LT(rotated, 1.0e8);  // 1e5 km
+    EXPECT_GT(raw, 1.0e9);      // 1e6 km: the rotation matters and has the right sense
+    EXPECT_EQ(f.segments()[0].frame, 4);  // the satellites are in DE-118
 }

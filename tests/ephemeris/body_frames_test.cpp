@@ -1,0 +1,93 @@
+// IAU body-fixed frames and the body-equator inertial frame, from the PCK or the built-in model.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "aga/ephemeris/body_frames.hpp"
+#include "aga/ephemeris/ephemeris.hpp"
+#include "aga/ephemeris/errors.hpp"
+#include "test_helpers.hpp"
+
+using namespace aga::ephemeris;
+
+namespace {
+constexpr double deg = M_PI / 180.0;
+}
+
+TEST(BodyFrames, BuiltinConstantsPresent) {
+    Ephemeris e;
+    for (int body : {10, 199, 299, 399, 301, 499, 599, 699, 799, 899, 606}) {
+        const BodyConstants c = e.body_constants(body);
+        EXPECT_TRUE(c.radii_m.has_value()) << body;
+        EXPECT_TRUE(c.gm_m3_s2.has_value()) << body;
+        EXPECT_TRUE(c.rotation.has_value()) << body;
+    }
+    const BodyConstants mars = e.body_constants(499);
+    EXPECT_NEAR(mars.radii_m->x(), 3396190.0, 1.0);
+    EXPECT_NEAR(*mars.gm_m3_s2, 4.2828e13, 0.001e13);
+}
+
+TEST(BodyFrames, EarthRotationRateAndPole) {
+    Ephemeris e;
+    const auto m = e.rotation_model(399);
+    ASSERT_TRUE(m);
+    EXPECT_NEAR(rotation_rate_rad_s(*m, 0.0), 360.9856235 * deg / 86400.0, 1e-15);
+    const Eigen::Vector3d z = spin_axis_j2000(*m, 0.0);
+    EXPECT_NEAR(z.z(), 1.0, 1e-12);  // pole at Dec 90 at J2000
+}
+
+TEST(BodyFrames, MarsPoleAndPrimeMeridianFromPck) {
+    Ephemeris e;
+    e.load(aga_test::kernel("pck00010.tpc"));
+    const double et = 2.25e8;
+    const double t = et / (36525.0 * 86400.0), d = et / 86400.0;
+    const double ra = (317.68143 - 0.1061 * t) * deg, dec = (52.88650 - 0.0609 * t) * deg;
+    const double w = std::fmod(176.630 + 350.89198226 * d, 360.0) * deg;
+    const Eigen::Matrix3d r = body_equator_inertial_rotation(*e.rotation_model(499), et);
+    const Eigen::Vector3d pole(std::cos(dec) * std::cos(ra), std::cos(dec) * std::sin(ra), std::sin(dec));
+    EXPECT_LT((r.row(2).transpose() - pole).norm(), 1e-12);
+    // X toward the prime meridian: the node of the equator on the J2000 equator is at RA + 90,
+    // and X lies W along the equator from it.
+    const Eigen::Vector3d node(std::cos(ra + M_PI / 2), std::sin(ra + M_PI / 2), 0.0);
+    EXPECT_NEAR(r.row(0).dot(node), std::cos(w), 1e-12);
+    EXPECT_LT((r * r.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-14);
+}
+
+TEST(BodyFrames, RateMatchesFiniteDifferenceIncludingNutationTerms) {
+    Ephemeris e;
+    for (int body : {301, 499, 599, 606, 399}) {  // the Moon and Jupiter carry nutation-precession terms
+        const auto m = e.rotation_model(body);
+        ASSERT_TRUE(m) << body;
+        for (double et : {-3.0e8, 0.0, 2.25e8}) {
+            const FrameTransform a = body_fixed_transform(*m, et - 1.0), b = body_fixed_transform(*m, et + 1.0);
+            const FrameTransform c = body_fixed_transform(*m, et);
+            const Eigen::Matrix3d fd = (b.rotation - a.rotation) / 2.0;
+            EXPECT_LT((fd - c.rate).norm(), 1e-11 * std::max(1.0, c.rate.norm() / 1e-5)) << body << " " << et;
+        }
+    }
+    EXPECT_FALSE(e.rotation_model(301)->nut_pm.empty());
+}
+
+TEST(BodyFrames, PckAndBuiltinAgreeForPck00010) {
+    Ephemeris with_pck;
+    with_pck.load(aga_test::kernel("pck00010.tpc"));
+    Ephemeris builtin;
+    for (int body : {301, 499, 599}) {
+        const Eigen::Matrix3d a = with_pck.body_equator_inertial(body, 1.0e8);
+        const Eigen::Matrix3d b = builtin.body_equator_inertial(body, 1.0e8);
+        EXPECT_LT((a - b).norm(), 1e-15) << body;
+    }
+    EXPECT_THROW(builtin.body_fixed(-82, 0.0), UnknownBodyError);
+}
+
+TEST(BodyFrames, StateInIauFrameRotatesWithTheBody) {
+    Ephemeris e;
+    e.load(aga_test::kernel("de405s_littleendian.bsp"));
+    const double et = 2.25e8;
+    const State in = e.state("SUN", "MARS", et, "J2000");
+    const State bf = e.state("SUN", "MARS", et, "IAU_MARS");
+    const FrameTransform t = e.body_fixed(499, et);
+    EXPECT_LT((bf.position_m - t.rotation * in.position_m).norm(), 1e-3);
+    // In the rotating frame the Sun moves at ~ omega * r.
+    EXPECT_NEAR(bf.velocity_mps.norm(), 7.088e-5 * in.position_m.norm(), 0.01 * 7.088e-5 * in.position_m.norm());
+}
