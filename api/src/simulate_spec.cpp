@@ -117,18 +117,19 @@ State read_initial_state(const Reader& spec, const BodyConstants& body, json& no
                   "velocity_frame"});
     FlightParameters fp;
     fp.altitude_m = r.number("altitude_m", Range{0.0, 1e12, false, true});
-    fp.latitude_rad = r.number("latitude_deg", 0.0, Range::closed(-90.0, 90.0)) * deg;
-    fp.longitude_rad = r.number("longitude_deg", 0.0, Range::closed(-360.0, 360.0)) * deg;
+    const double lat = r.number("latitude_deg", 0.0, Range::closed(-90.0, 90.0));
+    const double lon = r.number("longitude_deg", 0.0, Range::closed(-360.0, 360.0));
     fp.speed_mps = r.number("velocity_mps", Range{0.0, 1e6, false, true});
-    fp.flight_path_angle_rad = r.number("flight_path_angle_deg", Range::closed(-90.0, 90.0)) * deg;
-    fp.heading_rad = r.number("heading_deg", Range::closed(-360.0, 360.0)) * deg;
+    const double fpa = r.number("flight_path_angle_deg", Range::closed(-90.0, 90.0));
+    const double heading = r.number("heading_deg", Range::closed(-360.0, 360.0));
+    fp.latitude_rad = lat * deg;
+    fp.longitude_rad = lon * deg;
+    fp.flight_path_angle_rad = fpa * deg;
+    fp.heading_rad = heading * deg;
     const std::string frame = r.choice("velocity_frame", "rotating", {"rotating", "inertial"});
-    norm["initial_state"] = {{"altitude_m", fp.altitude_m},
-                             {"latitude_deg", fp.latitude_rad / deg},
-                             {"longitude_deg", fp.longitude_rad / deg},
-                             {"velocity_mps", fp.speed_mps},
-                             {"flight_path_angle_deg", fp.flight_path_angle_rad / deg},
-                             {"heading_deg", fp.heading_rad / deg},
+    norm["initial_state"] = {{"altitude_m", fp.altitude_m},   {"latitude_deg", lat},
+                             {"longitude_deg", lon},          {"velocity_mps", fp.speed_mps},
+                             {"flight_path_angle_deg", fpa},  {"heading_deg", heading},
                              {"velocity_frame", frame}};
     return inertial_state(fp, 0.0, body.rotation_rate_rad_s, body.radius_m,
                           frame == "inertial" ? VelocityFrame::inertial : VelocityFrame::rotating);
@@ -243,9 +244,7 @@ AeroTable read_aero_table(const Reader& r, json& norm) {
     t.cl = grid("cl", true);
     t.cd = grid("cd", true);
     t.cs = grid("cs", false);
-    json a = json::array();
-    for (double x : t.alpha_rad) a.push_back(x / deg);
-    norm["alpha_deg"] = a;
+    norm["alpha_deg"] = r.raw("alpha_deg");
     if (!t.mach.empty()) norm["mach"] = t.mach;
     norm["cl"] = r.raw("cl");
     norm["cd"] = r.raw("cd");
@@ -300,11 +299,9 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
     as.exponential = body.atmosphere;
     const std::string default_model = body.has_atmosphere ? "exponential" : "none";
     json an;
-    if (!spec.has("atmosphere")) {
-        an = {{"model", default_model}};
-        as.model = body.has_atmosphere ? AtmosphereSettings::Model::exponential : AtmosphereSettings::Model::none;
-    } else {
-        const Reader r = spec.object("atmosphere");
+    static const json empty = json::object();
+    {
+        const Reader r(spec.has("atmosphere") ? spec.raw("atmosphere") : empty, spec.field("atmosphere"));
         const std::string model = r.choice("model", default_model, {"none", "exponential", "tabulated"});
         an["model"] = model;
         as.density_scale = r.number("density_scale", 1.0, Range::positive());
@@ -437,8 +434,9 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
             const Reader cr = r.object("control");
             cr.allow_only({"type", "bank_deg", "angle_of_attack_deg"});
             c.type = cr.choice("type", "constant", {"constant"});
-            c.bank_rad = cr.number("bank_deg", 0.0, Range::closed(-360.0, 360.0)) * deg;
-            json cn = {{"type", c.type}, {"bank_deg", c.bank_rad / deg}};
+            const double bank_deg = cr.number("bank_deg", 0.0, Range::closed(-360.0, 360.0));
+            c.bank_rad = bank_deg * deg;
+            json cn = {{"type", c.type}, {"bank_deg", bank_deg}};
             if (cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_string()) {
                 if (cr.string("angle_of_attack_deg") != "max_ld")
                     cr.fail("angle_of_attack_deg", "'" + cr.field("angle_of_attack_deg") + "' must be a number or \"max_ld\"");
@@ -451,8 +449,9 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
                 cn["angle_of_attack_resolved_deg"] = c.alpha_rad / deg;
             } else {
                 const double dflt = alpha_from_model ? *alpha_from_model / deg : 0.0;
-                c.alpha_rad = cr.number("angle_of_attack_deg", dflt, Range::closed(-90.0, 90.0)) * deg;
-                cn["angle_of_attack_deg"] = c.alpha_rad / deg;
+                const double alpha_deg = cr.number("angle_of_attack_deg", dflt, Range::closed(-90.0, 90.0));
+                c.alpha_rad = alpha_deg * deg;
+                cn["angle_of_attack_deg"] = alpha_deg;
             }
             norm["control"] = cn;
         } else if (require_control) {

@@ -1,0 +1,103 @@
+// Jobs end to end in-process, and the `aga` command line's exit codes (CONTRACT.md Programs).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "aga/api/job.hpp"
+
+using aga::api::json;
+
+namespace {
+
+json example(const std::string& name) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
+    EXPECT_TRUE(in.good()) << name;
+    return json::parse(in);
+}
+
+int run_cli(const std::string& args, std::string* out = nullptr) {
+    const std::string cmd = std::string(AGA_BINARY_DIR) + "/tools/aga " + args + " 2>/dev/null";
+    FILE* p = popen(cmd.c_str(), "r");
+    std::string text;
+    char buf[4096];
+    while (std::size_t n = fread(buf, 1, sizeof buf, p)) text.append(buf, n);
+    const int status = pclose(p);
+    if (out) *out = text;
+    return WEXITSTATUS(status);
+}
+
+}  // namespace
+
+TEST(Jobs, SimulateReturnsTheContractSummaryAndATrajectory) {
+    json job = example("mars_9kms.json");
+    job["type"] = "simulate";
+    const auto out = aga::api::run_job(job);
+    const json& s = out.result["summary"];
+    for (const char* key : {"exit_reason", "duration_s", "velocity_bending_deg", "atmospheric_bending_deg",
+                            "v_inf_in_mps", "v_inf_out_mps", "eccentricity_out", "inclination_in_deg",
+                            "inclination_out_deg", "raan_in_deg", "raan_out_deg", "max_g_load", "max_heat_flux_w_cm2",
+                            "max_convective_heat_flux_w_cm2", "max_radiative_heat_flux_w_cm2", "heat_load_j_cm2",
+                            "function_evaluations"})
+        EXPECT_TRUE(s.contains(key)) << key;
+    EXPECT_EQ(s["exit_reason"], "exited_atmosphere");
+    ASSERT_TRUE(out.trajectory.has_value());
+    EXPECT_GT(out.trajectory->rows.size(), 100u);
+    EXPECT_EQ(out.trajectory->columns.front(), "time_s");
+    EXPECT_TRUE(out.result["spec"].contains("integrator"));
+}
+
+TEST(Jobs, CompareGivesGaAndAgaForTheSameArrival) {
+    const auto out = aga::api::run_job(example("mars_9kms.json"));
+    const json& ga = out.result["ga"];
+    const json& aga = out.result["aga"];
+    EXPECT_EQ(ga["v_inf_in_mps"], aga["v_inf_in_mps"]);
+    EXPECT_EQ(ga["max_g_load"], 0.0);  // atmosphere off
+    EXPECT_GT(aga["max_g_load"].get<double>(), 0.0);
+    // Drag lowers V_inf, lift-down bends further than gravity alone.
+    EXPECT_LT(aga["v_inf_out_mps"].get<double>(), ga["v_inf_out_mps"].get<double>());
+    EXPECT_GT(aga["velocity_bending_deg"].get<double>(), ga["velocity_bending_deg"].get<double>());
+}
+
+TEST(Jobs, ResultsAreReproducible) {
+    const auto a = aga::api::run_job(example("mars_9kms.json"));
+    const auto b = aga::api::run_job(example("mars_9kms.json"));
+    EXPECT_EQ(a.result.dump(), b.result.dump());
+}
+
+TEST(Jobs, CancellationStopsARun) {
+    aga::api::JobContext ctx;
+    ctx.cancelled = [] { return true; };
+    EXPECT_THROW(aga::api::run_job(example("mars_9kms.json"), ctx), aga::api::Cancelled);
+}
+
+TEST(Cli, ExitCodes) {
+    std::string out;
+    EXPECT_EQ(run_cli("run " + std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json", &out), 0);
+    EXPECT_EQ(json::parse(out)["spec"]["body"], "Mars");
+    EXPECT_EQ(run_cli("--version", &out), 0);
+    EXPECT_EQ(run_cli("--help"), 0);
+    EXPECT_EQ(run_cli("run /nonexistent.json"), 2);
+    const std::string bad = std::string(AGA_BINARY_DIR) + "/bad_job.json";
+    std::ofstream(bad) << R"({"type": "simulate", "spec": {"body": "Mars"}})";
+    EXPECT_EQ(run_cli("run " + bad), 2);
+    std::ofstream(bad) << "{not json";
+    EXPECT_EQ(run_cli("run " + bad), 2);
+    EXPECT_EQ(run_cli("frobnicate"), 2);
+}
+
+TEST(Cli, WritesTheTrajectoryCsv) {
+    const std::string csv = std::string(AGA_BINARY_DIR) + "/traj_test.csv";
+    std::remove(csv.c_str());
+    ASSERT_EQ(run_cli("run " + std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json --trajectory " + csv), 0);
+    std::ifstream in(csv);
+    std::string header;
+    std::getline(in, header);
+    for (const char* col : {"time_s", "altitude_m", "latitude_deg", "longitude_deg", "airspeed_mps",
+                            "flight_path_angle_deg", "heading_deg", "bank_deg", "angle_of_attack_deg", "density_kg_m3",
+                            "mach", "cl", "cd", "g_load", "convective_heat_flux_w_cm2", "radiative_heat_flux_w_cm2",
+                            "atmospheric_bending_deg"})
+        EXPECT_NE(header.find(col), std::string::npos) << col;
+}
