@@ -293,9 +293,9 @@ json summary_columns(const json& result) {
         summary = {{"ga", result.value("ga", json())}, {"aga", result.value("aga", json())}};
     cols["summary"] = summary;
     // The flight columns describe the AGA pass: compare's "aga" half, or the summary itself.
-    const json& flight = summary.is_object() && summary.contains("aga") && summary["aga"].is_object()
-                             ? summary["aga"]
-                             : summary;
+    const json& flight = result.contains("aga") && result["aga"].is_object()       ? result["aga"]
+                         : summary.is_object() && summary.contains("aga") && summary["aga"].is_object() ? summary["aga"]
+                                                                                  : summary;
     if (flight.is_object()) {
         if (flight.contains("exit_reason") && flight["exit_reason"].is_string()) cols["exit_reason"] = flight["exit_reason"];
         for (const char* k : {"velocity_bending_deg", "v_inf_out_mps", "max_g_load", "max_heat_flux_w_cm2"})

@@ -1,0 +1,344 @@
+openapi: 3.0.3
+info:
+  title: agad, the AGA job daemon
+  version: 0.1.0
+  description: |
+    Accepts aerogravity-assist jobs (simulate, compare, ... and the diagnostic `sleep`), queues
+    them in SQLite, runs them on a worker pool and serves their results. Conventions (SI units
+    with the unit in the key, epochs, frames) are in CONTRACT.md; semantics in docs/service.md.
+    With `agad --token`, every route but /v1/health needs `Authorization: Bearer TOKEN`.
+servers:
+  - url: http://127.0.0.1:8470
+security:
+  - bearer: []
+paths:
+  /v1/jobs:
+    post:
+      summary: Submit a job
+      description: The job is committed to the store before 202 is returned.
+      parameters:
+        - name: Idempotency-Key
+          in: header
+          required: false
+          description: A retry with the same key and job returns the first job instead of a new one.
+          schema: {type: string, minLength: 1, maxLength: 200}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Job'}
+            example:
+              type: simulate
+              name: Mars 9 km/s
+              spec:
+                body: Mars
+                epoch: "2000-01-01T12:00:00 TDB"
+                initial_state: {altitude_m: 162545.6, latitude_deg: 0, longitude_deg: 0, velocity_mps: 9000,
+                                flight_path_angle_deg: -14.9, heading_deg: 45}
+                vehicle: {mass_kg: 800, reference_area_m2: 66.67, nose_radius_m: 1.0,
+                          aerodynamics: {model: constant, cl: 0.2215, cd: 0.63}}
+                atmosphere: {model: exponential}
+                control: {type: constant, bank_deg: 0}
+      responses:
+        '202':
+          description: 'Accepted (or an idempotent replay, then with Idempotent-Replayed: true)'
+          headers:
+            Location: {schema: {type: string}, description: '/v1/jobs/{id}'}
+            Idempotent-Replayed: {schema: {type: string, enum: ['true']}}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, status]
+                properties:
+                  id: {$ref: '#/components/schemas/JobId'}
+                  status: {$ref: '#/components/schemas/Status'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '503': {$ref: '#/components/responses/QueueFull'}
+    get:
+      summary: List jobs, newest first
+      parameters:
+        - {name: status, in: query, schema: {$ref: '#/components/schemas/Status'}}
+        - {name: type, in: query, schema: {type: string}}
+        - {$ref: '#/components/parameters/Limit'}
+      responses:
+        '200':
+          description: Jobs
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [jobs]
+                properties:
+                  jobs: {type: array, items: {$ref: '#/components/schemas/JobStatus'}}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+  /v1/jobs/{id}:
+    parameters: [{$ref: '#/components/parameters/Id'}]
+    get:
+      summary: A job's status
+      responses:
+        '200':
+          description: Status
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/JobStatus'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+    delete:
+      summary: Cancel a queued or running job, or (with purge=1) delete a job
+      description: |
+        Without purge: a queued or running job becomes cancelled (a running one stops at its next
+        check); an already cancelled job answers the same; a succeeded or failed job answers 409
+        job_finished. With purge=1: the job, its result, trajectory and runs are deleted.
+      parameters:
+        - {name: purge, in: query, schema: {type: string, enum: ['1', 'true']}}
+      responses:
+        '200':
+          description: Cancelled, or deleted
+          content:
+            application/json:
+              schema:
+                oneOf:
+                  - type: object
+                    required: [id, status]
+                    properties:
+                      id: {$ref: '#/components/schemas/JobId'}
+                      status: {type: string, enum: [cancelled]}
+                  - type: object
+                    required: [id, deleted]
+                    properties:
+                      id: {$ref: '#/components/schemas/JobId'}
+                      deleted: {type: boolean, enum: [true]}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+  /v1/jobs/{id}/result:
+    parameters: [{$ref: '#/components/parameters/Id'}]
+    get:
+      summary: The result document of a succeeded job
+      responses:
+        '200':
+          description: 'The result: {"summary": {...}, "spec": {...}, ...} as the job type defines it'
+          content:
+            application/json:
+              schema: {type: object, additionalProperties: true}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+  /v1/jobs/{id}/trajectory:
+    parameters: [{$ref: '#/components/parameters/Id'}]
+    get:
+      summary: The trajectory time series of a succeeded job
+      parameters:
+        - {name: format, in: query, schema: {type: string, enum: [json, csv], default: json}}
+      responses:
+        '200':
+          description: One row per output point; column names carry their units
+          content:
+            application/json:
+              schema:
+                type: array
+                items: {type: object, additionalProperties: {type: number, nullable: true}}
+            text/csv:
+              schema: {type: string}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+  /v1/jobs/{id}/runs:
+    parameters: [{$ref: '#/components/parameters/Id'}]
+    get:
+      summary: Every started run of a job (recovery audit)
+      responses:
+        '200':
+          description: Runs in order
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  id: {$ref: '#/components/schemas/JobId'}
+                  runs:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        attempt: {type: integer}
+                        outcome: {type: string, nullable: true, enum: [succeeded, failed, cancelled, interrupted, crashed, null]}
+                        started_at_ms: {type: integer}
+                        ended_at_ms: {type: integer, nullable: true}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /v1/results:
+    get:
+      summary: Finished results with their summary columns, newest first
+      parameters:
+        - {name: type, in: query, schema: {type: string}}
+        - {name: body, in: query, description: case-insensitive, schema: {type: string}}
+        - {name: name, in: query, schema: {type: string}}
+        - {name: exit_reason, in: query, schema: {type: string}}
+        - {$ref: '#/components/parameters/Limit'}
+      responses:
+        '200':
+          description: Result rows
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [results]
+                properties:
+                  results: {type: array, items: {$ref: '#/components/schemas/ResultRow'}}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+  /v1/health:
+    get:
+      summary: Liveness (never needs the token)
+      security: []
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, version]
+                properties:
+                  status: {type: string, enum: [ok]}
+                  version: {type: string}
+  /v1/version:
+    get:
+      summary: Versions, job types and limits
+      responses:
+        '200':
+          description: Version document
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  version: {type: string}
+                  api: {type: string, enum: [v1]}
+                  schema_version: {type: integer}
+                  job_types: {type: array, items: {type: string}}
+                  kernels: {type: string, nullable: true}
+                  limits:
+                    type: object
+                    properties:
+                      max_body_bytes: {type: integer}
+                      max_queue: {type: integer}
+                      max_trajectory_points: {type: integer}
+                      max_attempts: {type: integer}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+  /metrics:
+    get:
+      summary: Prometheus metrics
+      responses:
+        '200':
+          description: Text exposition format 0.0.4
+          content:
+            text/plain:
+              schema: {type: string}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+components:
+  securitySchemes:
+    bearer: {type: http, scheme: bearer}
+  parameters:
+    Id:
+      name: id
+      in: path
+      required: true
+      schema: {$ref: '#/components/schemas/JobId'}
+    Limit:
+      name: limit
+      in: query
+      schema: {type: integer, minimum: 1, maximum: 1000, default: 100}
+  schemas:
+    JobId: {type: string, pattern: '^[0-9a-f]{32}$'}
+    Status: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+    Job:
+      type: object
+      required: [type, spec]
+      additionalProperties: false
+      properties:
+        type: {type: string, description: 'a job type of GET /v1/version job_types (simulate, compare, sleep, ...)'}
+        name: {type: string, maxLength: 200}
+        spec: {type: object, additionalProperties: true, description: the job type's spec (CONTRACT.md)}
+    JobStatus:
+      type: object
+      required: [id, type, status, progress, created_at, started_at, finished_at, error]
+      properties:
+        id: {$ref: '#/components/schemas/JobId'}
+        type: {type: string}
+        name: {type: string, nullable: true}
+        status: {$ref: '#/components/schemas/Status'}
+        progress: {type: number, minimum: 0, maximum: 1}
+        created_at: {type: string, format: date-time}
+        started_at: {type: string, format: date-time, nullable: true}
+        finished_at: {type: string, format: date-time, nullable: true}
+        attempts: {type: integer, description: runs started (a clean-shutdown interruption is not counted)}
+        error:
+          type: object
+          nullable: true
+          properties:
+            code: {type: string, enum: [run_failed, invalid_spec, internal_error, max_attempts, cancelled]}
+            message: {type: string}
+    ResultRow:
+      type: object
+      required: [id, type, finished_at, summary]
+      properties:
+        id: {$ref: '#/components/schemas/JobId'}
+        type: {type: string}
+        name: {type: string, nullable: true}
+        body: {type: string, nullable: true}
+        finished_at: {type: string, format: date-time}
+        summary: {type: object, nullable: true, additionalProperties: true}
+        exit_reason: {type: string}
+        velocity_bending_deg: {type: number}
+        v_inf_out_mps: {type: number}
+        max_g_load: {type: number}
+        max_heat_flux_w_cm2: {type: number}
+        speed_before_mps: {type: number}
+        speed_after_ga_mps: {type: number}
+        speed_after_aga_mps: {type: number}
+        delta_speed_ga_mps: {type: number}
+        delta_speed_aga_mps: {type: number}
+        delta_inclination_ga_deg: {type: number}
+        delta_inclination_aga_deg: {type: number}
+    Error:
+      type: object
+      required: [error]
+      properties:
+        error:
+          type: object
+          required: [code, message]
+          properties:
+            code: {type: string}
+            message: {type: string}
+            field: {type: string, description: 'dotted path of the offending key, e.g. spec.initial_state.velocity_mps'}
+  responses:
+    BadRequest:
+      description: 'malformed_json (also NaN, Infinity, overflowing numbers), invalid_job (with field), invalid_parameter, invalid_header'
+      content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
+    Unauthorized:
+      description: unauthorized (missing or wrong bearer token)
+      headers:
+        WWW-Authenticate: {schema: {type: string}}
+      content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
+    NotFound:
+      description: not_found (unknown id or route), no_trajectory
+      content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
+    Conflict:
+      description: not_finished, job_failed, job_cancelled, job_finished, idempotency_key_reused
+      content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
+    TooLarge:
+      description: payload_too_large (body over --max-body-bytes)
+      content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
+    QueueFull:
+      description: queue_full (--max-queue jobs waiting)
+      headers:
+        Retry-After: {schema: {type: integer}, description: seconds}
+      content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}

@@ -1,0 +1,200 @@
+"""The HTTP client. Every call maps to one route of docs/service.md."""
+import json
+import math
+import sys
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+
+DEFAULT_URL = "http://127.0.0.1:8470"
+FINISHED = ("succeeded", "failed", "cancelled")
+
+
+class AgaError(Exception):
+    """An error answered by agad (or the failure to reach it).
+
+    `status` is the HTTP status (0 when no answer came), `document` the server's error
+    document {"error": {"code", "message", "field"?}}; `code`, `message` and `field` are
+    shortcuts into it.
+    """
+
+    def __init__(self, status, document):
+        self.status = status
+        self.document = document
+        err = document.get("error", {}) if isinstance(document, dict) else {}
+        self.code = err.get("code", "unknown")
+        self.message = err.get("message", "")
+        self.field = err.get("field")
+        where = " (field %s)" % self.field if self.field else ""
+        super().__init__("HTTP %s %s: %s%s" % (status, self.code, self.message, where))
+
+
+def _reject_non_finite(value):
+    # json.dumps would write NaN/Infinity, which is not JSON and which agad refuses; fail here
+    # with the same meaning instead of a round trip.
+    raise ValueError("job contains a non-finite number %r; JSON has no NaN or Infinity" % value)
+
+
+class Client:
+    """A connection to one agad. `token` is sent as "Authorization: Bearer TOKEN"."""
+
+    def __init__(self, url=DEFAULT_URL, token=None, timeout=30.0):
+        self.url = url.rstrip("/")
+        self.token = token
+        self.timeout = timeout
+
+    # -- plumbing ---------------------------------------------------------------------------
+    def _request(self, method, path, body=None, headers=None, query=None):
+        url = self.url + path
+        if query:
+            params = {k: v for k, v in query.items() if v is not None}
+            if params:
+                url += "?" + urllib.parse.urlencode(params)
+        data = None
+        hdrs = {"Accept": "application/json"}
+        if body is not None:
+            data = json.dumps(body, allow_nan=False).encode("utf-8") if not isinstance(body, bytes) else body
+            hdrs["Content-Type"] = "application/json"
+        if self.token:
+            hdrs["Authorization"] = "Bearer " + self.token
+        hdrs.update(headers or {})
+        req = urllib.request.Request(url, data=data, method=method, headers=hdrs)
+        try:
+            with urllib.request.urlopen(req, timeout=self.timeout) as resp:
+                return resp.status, resp.headers, resp.read()
+        except urllib.error.HTTPError as e:
+            raw = e.read()
+            try:
+                doc = json.loads(raw.decode("utf-8"))
+            except ValueError:
+                doc = {"error": {"code": "http_error", "message": raw.decode("utf-8", "replace")[:500]}}
+            raise AgaError(e.code, doc) from None
+        except (urllib.error.URLError, OSError) as e:
+            reason = getattr(e, "reason", e)
+            raise AgaError(0, {"error": {"code": "connection_failed",
+                                         "message": "cannot reach %s: %s" % (self.url, reason)}}) from None
+
+    def _json(self, method, path, **kw):
+        _, _, raw = self._request(method, path, **kw)
+        return json.loads(raw.decode("utf-8"))
+
+    # -- routes -----------------------------------------------------------------------------
+    def health(self):
+        return self._json("GET", "/v1/health")
+
+    def version(self):
+        return self._json("GET", "/v1/version")
+
+    def submit(self, job, spec=None, name=None, idempotency_key=None):
+        """Submits a job and returns its id.
+
+        `job` is either a whole job document {"type", "name"?, "spec"} or a type name, in
+        which case `spec` (and `name`) complete it. With `idempotency_key`, a retry of the same
+        submission returns the first job's id instead of creating a second one.
+        """
+        if isinstance(job, str):
+            if spec is None:
+                raise ValueError("submit(type, spec): spec is missing")
+            doc = {"type": job, "spec": spec}
+        else:
+            doc = dict(job)
+            if spec is not None:
+                doc["spec"] = spec
+        if name is not None:
+            doc["name"] = name
+        try:
+            body = json.dumps(doc, allow_nan=False).encode("utf-8")
+        except ValueError:
+            _reject_non_finite(_first_non_finite(doc))
+        headers = {"Idempotency-Key": idempotency_key} if idempotency_key else None
+        _, _, raw = self._request("POST", "/v1/jobs", body=body, headers=headers)
+        return json.loads(raw.decode("utf-8"))["id"]
+
+    def status(self, job_id):
+        return self._json("GET", "/v1/jobs/" + _quote(job_id))
+
+    def wait(self, job_id, timeout=None, progress=True, poll_interval=0.1, stream=None):
+        """Polls until the job has finished and returns its status document.
+
+        Raises TimeoutError after `timeout` seconds (None: no limit). With `progress`, draws a
+        progress bar on `stream` (stderr by default) when it is a terminal.
+        """
+        stream = stream or sys.stderr
+        bar = progress and hasattr(stream, "isatty") and stream.isatty()
+        deadline = None if timeout is None else time.monotonic() + timeout
+        interval = poll_interval
+        try:
+            while True:
+                st = self.status(job_id)
+                if bar:
+                    _draw_bar(stream, st)
+                if st["status"] in FINISHED:
+                    return st
+                if deadline is not None and time.monotonic() >= deadline:
+                    raise TimeoutError("job %s still %s after %s s" % (job_id, st["status"], timeout))
+                time.sleep(interval)
+                interval = min(interval * 1.5, 2.0)  # quick for short jobs, gentle for long ones
+        finally:
+            if bar:
+                stream.write("\n")
+                stream.flush()
+
+    def result(self, job_id):
+        """The result document; AgaError 409 while the job has not succeeded."""
+        return self._json("GET", "/v1/jobs/" + _quote(job_id) + "/result")
+
+    def trajectory(self, job_id, format="json"):
+        """The trajectory: a list of {column: value} dicts ("json") or the CSV text ("csv")."""
+        if format not in ("json", "csv"):
+            raise ValueError("format must be 'json' or 'csv'")
+        _, _, raw = self._request("GET", "/v1/jobs/" + _quote(job_id) + "/trajectory", query={"format": format})
+        text = raw.decode("utf-8")
+        return json.loads(text) if format == "json" else text
+
+    def cancel(self, job_id):
+        """Cancels a queued or running job; returns {"id", "status": "cancelled"}."""
+        return self._json("DELETE", "/v1/jobs/" + _quote(job_id))
+
+    def delete(self, job_id):
+        """Deletes a job with its result and trajectory (cancelling it first if needed)."""
+        return self._json("DELETE", "/v1/jobs/" + _quote(job_id), query={"purge": "1"})
+
+    def list(self, status=None, type=None, limit=None):
+        """Jobs, newest first."""
+        return self._json("GET", "/v1/jobs", query={"status": status, "type": type, "limit": limit})["jobs"]
+
+    def results(self, type=None, body=None, name=None, exit_reason=None, limit=None):
+        """Finished results with their summary columns, newest first."""
+        q = {"type": type, "body": body, "name": name, "exit_reason": exit_reason, "limit": limit}
+        return self._json("GET", "/v1/results", query=q)["results"]
+
+    def run(self, job, spec=None, name=None, timeout=None, progress=False):
+        """Submit, wait, and return the result document; AgaError when the job did not succeed."""
+        job_id = self.submit(job, spec=spec, name=name)
+        self.wait(job_id, timeout=timeout, progress=progress)
+        return self.result(job_id)
+
+
+def _quote(job_id):
+    return urllib.parse.quote(str(job_id), safe="")
+
+
+def _first_non_finite(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return value
+    if isinstance(value, dict):
+        value = list(value.values())
+    if isinstance(value, (list, tuple)):
+        for v in value:
+            found = _first_non_finite(v)
+            if found is not None:
+                return found
+    return None
+
+
+def _draw_bar(stream, st, width=30):
+    p = max(0.0, min(1.0, float(st.get("progress") or 0.0)))
+    filled = int(round(p * width))
+    stream.write("\r[%s%s] %5.1f%% %-9s %s" % ("#" * filled, "." * (width - filled), 100 * p, st["status"], st["id"]))
+    stream.flush()

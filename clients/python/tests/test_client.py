@@ -1,0 +1,187 @@
+"""End-to-end tests of aga_client against a real agad."""
+import io
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+from aga_client import AgaError, Client
+
+from .daemon import Daemon
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+PACKAGE_ROOT = os.path.dirname(HERE)
+SOURCE_DIR = os.environ.get("AGA_SOURCE_DIR", os.path.dirname(os.path.dirname(PACKAGE_ROOT)))
+
+
+def sleep_spec(seconds, fail=False):
+    spec = {"seconds": seconds}
+    if fail:
+        spec["fail"] = True
+    return spec
+
+
+class ClientTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.daemon = Daemon("--workers", "2")
+        cls.client = Client(cls.daemon.url)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.daemon.stop()
+
+    def test_submit_wait_result_and_trajectory(self):
+        c = self.client
+        job_id = c.submit("sleep", sleep_spec(0.1), name="py")
+        st = c.wait(job_id, timeout=60, progress=False)
+        self.assertEqual(st["status"], "succeeded")
+        self.assertEqual(st["name"], "py")
+        self.assertEqual(c.status(job_id)["progress"], 1.0)
+        self.assertEqual(c.result(job_id)["summary"]["slept_s"], 0.1)
+        rows = c.trajectory(job_id)
+        self.assertEqual(len(rows), 11)
+        self.assertEqual(sorted(rows[0]), ["fraction", "t_s"])
+        csv = c.trajectory(job_id, format="csv")
+        self.assertTrue(csv.startswith("t_s,fraction\n"))
+        self.assertEqual(len(csv.strip().splitlines()), 12)
+
+    def test_submit_accepts_a_whole_job_document(self):
+        job_id = self.client.submit({"type": "sleep", "name": "doc", "spec": sleep_spec(0)})
+        self.assertEqual(self.client.wait(job_id, timeout=60, progress=False)["name"], "doc")
+
+    def test_errors_carry_the_server_document(self):
+        with self.assertRaises(AgaError) as ctx:
+            self.client.submit("sleep", {"seconds": "ten"})
+        e = ctx.exception
+        self.assertEqual(e.status, 400)
+        self.assertEqual(e.code, "invalid_job")
+        self.assertEqual(e.field, "spec.seconds")
+        self.assertEqual(e.document["error"]["field"], "spec.seconds")
+        with self.assertRaises(AgaError) as ctx:
+            self.client.submit("warp", {})
+        self.assertEqual(ctx.exception.field, "type")
+        with self.assertRaises(AgaError) as ctx:
+            self.client.status("0123456789abcdef0123456789abcdef")
+        self.assertEqual(ctx.exception.status, 404)
+        with self.assertRaises(ValueError):
+            self.client.submit("sleep", {"seconds": float("nan")})
+
+    def test_result_of_an_unfinished_job_is_409(self):
+        job_id = self.client.submit("sleep", sleep_spec(60))
+        with self.assertRaises(AgaError) as ctx:
+            self.client.result(job_id)
+        self.assertEqual(ctx.exception.status, 409)
+        self.assertEqual(ctx.exception.code, "not_finished")
+        self.assertEqual(self.client.cancel(job_id)["status"], "cancelled")
+        self.assertEqual(self.client.status(job_id)["status"], "cancelled")
+
+    def test_failed_job(self):
+        job_id = self.client.submit("sleep", sleep_spec(0, fail=True))
+        st = self.client.wait(job_id, timeout=60, progress=False)
+        self.assertEqual(st["status"], "failed")
+        self.assertEqual(st["error"]["code"], "run_failed")
+        with self.assertRaises(AgaError) as ctx:
+            self.client.run("sleep", sleep_spec(0, fail=True), timeout=60)
+        self.assertEqual(ctx.exception.code, "job_failed")
+
+    def test_wait_times_out(self):
+        job_id = self.client.submit("sleep", sleep_spec(60))
+        with self.assertRaises(TimeoutError):
+            self.client.wait(job_id, timeout=0.2, progress=False)
+        self.client.cancel(job_id)
+
+    def test_progress_bar_on_a_terminal(self):
+        class Tty(io.StringIO):
+            def isatty(self):
+                return True
+
+        out = Tty()
+        job_id = self.client.submit("sleep", sleep_spec(0.2))
+        self.client.wait(job_id, timeout=60, stream=out)
+        self.assertIn("100.0%", out.getvalue())
+        self.assertIn("succeeded", out.getvalue())
+        quiet = io.StringIO()  # not a terminal: no bar
+        self.client.wait(job_id, timeout=60, stream=quiet)
+        self.assertEqual(quiet.getvalue(), "")
+
+    def test_list_and_results_filters(self):
+        ids = [self.client.submit("sleep", sleep_spec(0), name="listed-%d" % i) for i in range(3)]
+        for i in ids:
+            self.client.wait(i, timeout=60, progress=False)
+        jobs = self.client.list(type="sleep", status="succeeded", limit=1000)
+        listed = [j["id"] for j in jobs if j["id"] in ids]
+        self.assertEqual(listed, list(reversed(ids)))  # newest first
+        self.assertEqual(len(self.client.list(limit=2)), 2)
+        rows = self.client.results(name="listed-1")
+        self.assertEqual([r["id"] for r in rows], [ids[1]])
+        self.assertEqual(rows[0]["summary"]["slept_s"], 0)
+
+    def test_idempotency_key(self):
+        a = self.client.submit("sleep", sleep_spec(0), idempotency_key="py-key-1")
+        b = self.client.submit("sleep", sleep_spec(0), idempotency_key="py-key-1")
+        self.assertEqual(a, b)
+
+    def test_delete_purges(self):
+        job_id = self.client.submit("sleep", sleep_spec(0))
+        self.client.wait(job_id, timeout=60, progress=False)
+        self.assertTrue(self.client.delete(job_id)["deleted"])
+        with self.assertRaises(AgaError) as ctx:
+            self.client.status(job_id)
+        self.assertEqual(ctx.exception.status, 404)
+
+    def test_command_line_submit_wait(self):
+        with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+            json.dump({"type": "sleep", "name": "cli", "spec": sleep_spec(0.05)}, f)
+        try:
+            env = dict(os.environ, AGA_URL=self.daemon.url, PYTHONPATH=PACKAGE_ROOT)
+            out = subprocess.run([sys.executable, "-m", "aga_client", "submit", f.name, "--wait"],
+                                 capture_output=True, text=True, env=env, timeout=120)
+            self.assertEqual(out.returncode, 0, out.stderr)
+            self.assertEqual(json.loads(out.stdout)["summary"]["slept_s"], 0.05)
+            bad = subprocess.run([sys.executable, "-m", "aga_client", "status", "nope"],
+                                 capture_output=True, text=True, env=env, timeout=120)
+            self.assertEqual(bad.returncode, 2)
+            self.assertIn("not_found", bad.stderr)
+        finally:
+            os.unlink(f.name)
+
+    def test_example_compare_job(self):
+        path = os.path.join(SOURCE_DIR, "examples", "mars_9kms.json")
+        if not os.path.exists(path):
+            self.skipTest("examples/mars_9kms.json is not there")
+        with open(path, encoding="utf-8") as f:
+            job = json.load(f)
+        result = self.client.run(job, timeout=120)
+        self.assertIn("ga", result)
+        self.assertIn("aga", result)
+        rows = self.client.results(type="compare", body="Mars")
+        self.assertTrue(rows)
+        self.assertIn("exit_reason", rows[0])
+
+
+class TokenTest(unittest.TestCase):
+    def test_token(self):
+        d = Daemon("--workers", "1", "--token", "py-secret")
+        try:
+            self.assertEqual(Client(d.url).health()["status"], "ok")
+            with self.assertRaises(AgaError) as ctx:
+                Client(d.url).list()
+            self.assertEqual(ctx.exception.status, 401)
+            with self.assertRaises(AgaError):
+                Client(d.url, token="wrong").list()
+            self.assertEqual(Client(d.url, token="py-secret").list(), [])
+        finally:
+            d.stop()
+
+    def test_unreachable_daemon(self):
+        with self.assertRaises(AgaError) as ctx:
+            Client("http://127.0.0.1:9", timeout=5).health()
+        self.assertEqual(ctx.exception.status, 0)
+        self.assertEqual(ctx.exception.code, "connection_failed")
+
+
+if __name__ == "__main__":
+    unittest.main()
