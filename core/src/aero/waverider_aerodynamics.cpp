@@ -176,14 +176,14 @@ MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double s
     return out;
 }
 
-WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& settings,
-                                                      const std::function<void(double)>& progress) {
-    const TriangleMesh mesh = make_waverider_mesh(settings.geometry, settings.mesh);
+WaveriderAerodynamicsPtr build_mesh_aerodynamics(const TriangleMesh& mesh, double s_ref, double length_m,
+                                                 const WaveriderSettings& settings, const std::string& name,
+                                                 const std::function<void(double)>& progress) {
     const std::vector<Panel> panels = make_panels(mesh);
-    const double s_ref = waverider_planform_area(settings.geometry);  // Eq. (4.5)
     if (settings.grids.alpha_deg.empty() || settings.grids.mach.empty() || settings.grids.speed_ratio.empty())
-        throw std::invalid_argument("waverider databases need non-empty alpha, Mach and speed-ratio grids");
-    // The continuum database is the larger part of the work (base pressure, more Mach numbers).
+        throw std::invalid_argument("aerodynamic databases need non-empty alpha, Mach and speed-ratio grids");
+    if (!(s_ref > 0.0) || !(length_m > 0.0)) throw std::invalid_argument("reference area and length must be positive");
+    // Progress shared in proportion to the number of grid columns of each database.
     const double split = static_cast<double>(settings.grids.mach.size()) /
                          static_cast<double>(settings.grids.mach.size() + settings.grids.speed_ratio.size());
     auto part = [&](double from, double span) {
@@ -198,7 +198,7 @@ WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& s
     WaveriderAerodynamics::Properties props;
     props.reference_area_m2 = s_ref;
     props.volume_m3 = signed_volume(mesh);
-    props.length_m = settings.geometry.length_m;
+    props.length_m = length_m;
     props.panels = panels.size();
     const MaxLiftToDrag best = refine_max_lift_to_drag(panels, s_ref, cont, cont.x.back(), settings.continuum);
     props.max_lift_to_drag = best.lift_to_drag;
@@ -206,12 +206,34 @@ WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& s
     props.cl_at_max_lift_to_drag = best.cl;
     props.cd_at_max_lift_to_drag = best.cd;
     if (progress) progress(1.0);
+    return std::make_shared<const WaveriderAerodynamics>(std::move(cont), std::move(free), props,
+                                                         settings.bridging_log10_offset, name);
+}
+
+WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& settings,
+                                                      const std::function<void(double)>& progress) {
+    const TriangleMesh mesh = make_waverider_mesh(settings.geometry, settings.mesh);
     char name[160];
     std::snprintf(name, sizeof name, "waverider(w=%g m, l=%g m, n=%g, theta=%g deg, delta=%g deg)",
                   settings.geometry.width_m, settings.geometry.length_m, settings.geometry.n,
                   settings.geometry.wedge_angle_rad / rad_per_deg, settings.geometry.shock_angle_rad / rad_per_deg);
-    return std::make_shared<const WaveriderAerodynamics>(std::move(cont), std::move(free), props,
-                                                         settings.bridging_log10_offset, name);
+    // Eq. (4.5) for the reference area; the vehicle length for Kn (Eq. 4.1).
+    return build_mesh_aerodynamics(mesh, waverider_planform_area(settings.geometry), settings.geometry.length_m, settings,
+                                   name, progress);
+}
+
+WaveriderAerodynamicsPtr assemble_aerodynamics(AeroDatabase continuum, AeroDatabase free_molecular,
+                                               WaveriderAerodynamics::Properties props, double bridging_log10_offset,
+                                               const std::string& name) {
+    continuum.check();
+    free_molecular.check();
+    const MaxLiftToDrag best = max_lift_to_drag(continuum, continuum.x.back());
+    props.max_lift_to_drag = best.lift_to_drag;
+    props.alpha_at_max_lift_to_drag_rad = best.alpha_rad;
+    props.cl_at_max_lift_to_drag = best.cl;
+    props.cd_at_max_lift_to_drag = best.cd;
+    return std::make_shared<const WaveriderAerodynamics>(std::move(continuum), std::move(free_molecular), props,
+                                                         bridging_log10_offset, name);
 }
 
 std::string WaveriderCache::key(const WaveriderSettings& s) {
@@ -232,18 +254,26 @@ std::string WaveriderCache::key(const WaveriderSettings& s) {
 
 WaveriderAerodynamicsPtr WaveriderCache::get_or_build(const WaveriderSettings& settings,
                                                       const std::function<void(double)>& progress) {
-    const std::string k = key(settings);
+    const auto model = get_or_build(key(settings), [&] { return build_waverider_aerodynamics(settings, progress); });
+    if (progress) progress(1.0);
+    return model;
+}
+
+bool WaveriderCache::contains(const std::string& k) const {
+    std::lock_guard lock(m_mutex);
+    return m_models.count(k) > 0;
+}
+
+WaveriderAerodynamicsPtr WaveriderCache::get_or_build(const std::string& k,
+                                                      const std::function<WaveriderAerodynamicsPtr()>& build) {
     {
         std::lock_guard lock(m_mutex);
         const auto it = m_models.find(k);
-        if (it != m_models.end()) {
-            if (progress) progress(1.0);
-            return it->second;
-        }
+        if (it != m_models.end()) return it->second;
     }
     // Built outside the lock: two threads asking for the same new model may both build it (the
     // result is identical); others are not held up by a build.
-    WaveriderAerodynamicsPtr model = build_waverider_aerodynamics(settings, progress);
+    WaveriderAerodynamicsPtr model = build();
     std::lock_guard lock(m_mutex);
     ++m_builds;
     const auto [it, inserted] = m_models.emplace(k, model);

@@ -6,4 +6,5 @@ namespace aga::api {
 JobType make_simulate_job();
 JobType make_compare_job();
 JobType make_sleep_job();  // diagnostic, used by the service tests
+JobType make_aerodb_job();
 }  // namespace aga::api

@@ -110,6 +110,17 @@ MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double r
 // may throw to abort (the job layer's cancellation).
 WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& settings,
                                                       const std::function<void(double)>& progress = {});
+// The same chain for any closed mesh in the body frame (e.g. an imported STL or SPARTA surface):
+// the reference area and the Knudsen length are given, settings.geometry is not used. Triangles
+// tagged SurfacePart::base receive Eq. (4.16).
+WaveriderAerodynamicsPtr build_mesh_aerodynamics(const TriangleMesh& mesh, double reference_area_m2, double length_m,
+                                                 const WaveriderSettings& settings, const std::string& name,
+                                                 const std::function<void(double)>& progress = {});
+// Assembles a model from given databases (e.g. read from CSV files or from DSMC), taking the
+// maximum L/D from the continuum database at its highest flow value.
+WaveriderAerodynamicsPtr assemble_aerodynamics(AeroDatabase continuum, AeroDatabase free_molecular,
+                                               WaveriderAerodynamics::Properties properties,
+                                               double bridging_log10_offset, const std::string& name);
 
 // A bounded, thread-safe cache of built models keyed by every setting that changes the result,
 // so that a simulation naming the same waverider as an earlier aerodb job does not recompute it.
@@ -118,6 +129,9 @@ public:
     explicit WaveriderCache(std::size_t capacity = 16) : m_capacity(capacity > 0 ? capacity : 1) {}
     WaveriderAerodynamicsPtr get_or_build(const WaveriderSettings& settings,
                                           const std::function<void(double)>& progress = {});
+    // Any model under a caller-made key (which must capture every input of `build`).
+    WaveriderAerodynamicsPtr get_or_build(const std::string& key, const std::function<WaveriderAerodynamicsPtr()>& build);
+    bool contains(const std::string& key) const;
     std::size_t size() const;
     std::size_t builds() const;  // how many times a model was actually computed
     void clear();

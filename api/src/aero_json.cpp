@@ -1,0 +1,308 @@
+#include "aga/api/aero_json.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <numbers>
+#include <sstream>
+
+#include <Eigen/Geometry>
+
+#include "aga/aero/mesh_io.hpp"
+#include "aga/api/job.hpp"
+#include "aga/api/spec_reader.hpp"
+
+namespace aga::api {
+
+namespace {
+
+constexpr double deg = std::numbers::pi / 180.0;
+
+std::string read_text_file(const std::string& path, const std::string& field) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw ValidationError(field, "cannot open '" + path + "'");
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+std::vector<double> ascending(const Reader& r, const std::string& key, std::size_t min_size, Range range,
+                              const std::vector<double>& fallback) {
+    if (!r.has(key)) return fallback;
+    std::vector<double> v = r.numbers(key, min_size, range);
+    for (std::size_t i = 1; i < v.size(); ++i)
+        if (!(v[i] > v[i - 1])) r.fail(key, "'" + r.field(key) + "' must be strictly ascending");
+    if (v.size() > 1000) r.fail(key, "'" + r.field(key) + "' has more than 1000 values");
+    return v;
+}
+
+int integer(const Reader& r, const std::string& key, int fallback, int lo, int hi) {
+    if (!r.has(key)) return fallback;
+    const double v = r.number(key, Range::closed(lo, hi));
+    if (v != std::floor(v)) r.fail(key, "'" + r.field(key) + "' must be an integer");
+    return static_cast<int>(v);
+}
+
+}  // namespace
+
+namespace detail {
+
+aero::WaveriderParameters read_geometry_parameters(const Reader& g) {
+    g.allow_only({"type", "width_m", "length_m", "n", "wedge_angle_deg", "shock_angle_deg"});
+    aero::WaveriderParameters p;
+    p.width_m = g.number("width_m");
+    p.length_m = g.number("length_m");
+    p.n = g.number("n");
+    p.wedge_angle_rad = g.number("wedge_angle_deg") * deg;
+    p.shock_angle_rad = g.number("shock_angle_deg") * deg;
+    if (const auto problem = aero::check_parameters(p)) g.fail(problem->parameter, problem->message);
+    return p;
+}
+
+ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form) {
+    const Reader r(obj, path);
+    ParsedAero out;
+    json& norm = out.normalized;
+    if (vehicle_form) {
+        r.allow_only({"model", "geometry", "angle_of_attack", "grids", "mesh", "continuum", "free_molecular",
+                      "bridging_log10_offset", "databases"});
+        r.choice("model", "waverider", {"waverider"});
+        norm["model"] = "waverider";
+    } else {
+        r.allow_only({"geometry", "grids", "mesh", "continuum", "free_molecular", "bridging_log10_offset", "outputs"});
+    }
+    aero::WaveriderSettings& s = out.settings;
+
+    // Geometry.
+    const Reader g = r.object("geometry");
+    out.geometry_type = g.choice("type", "waverider", {"waverider", "mesh"});
+    if (out.geometry_type == "waverider") {
+        s.geometry = read_geometry_parameters(g);
+        norm["geometry"] = {{"type", "waverider"},
+                            {"width_m", s.geometry.width_m},
+                            {"length_m", s.geometry.length_m},
+                            {"n", s.geometry.n},
+                            {"wedge_angle_deg", s.geometry.wedge_angle_rad / deg},
+                            {"shock_angle_deg", s.geometry.shock_angle_rad / deg}};
+    } else {
+        g.allow_only({"type", "format", "path", "reference_area_m2", "length_m"});
+        out.mesh_path = g.string("path");
+        const bool stl_ext = out.mesh_path.size() > 4 &&
+                             (out.mesh_path.substr(out.mesh_path.size() - 4) == ".stl" ||
+                              out.mesh_path.substr(out.mesh_path.size() - 4) == ".STL");
+        out.mesh_format = g.choice("format", stl_ext ? "stl" : "sparta", {"stl", "sparta"});
+        out.mesh_reference_area_m2 = g.number("reference_area_m2", Range::positive());
+        out.mesh_length_m = g.number("length_m", Range::positive());
+        const std::string text = read_text_file(out.mesh_path, g.field("path"));
+        std::istringstream is(text);
+        try {
+            out.mesh = out.mesh_format == "stl" ? aero::read_stl(is) : aero::read_sparta_surface(is);
+        } catch (const aero::MeshFormatError& e) {
+            g.fail("path", std::string("'") + out.mesh_path + "': " + e.what());
+        }
+        const aero::WatertightReport report = aero::check_watertight(out.mesh);
+        if (!report.ok())
+            g.fail("path", "the mesh '" + out.mesh_path + "' is not watertight (every edge must be shared by exactly two "
+                           "consistently oriented triangles): " + report.message);
+        aero::orient_outward(out.mesh);
+        // Imported files carry no part names: flat aft-facing triangles (outward normal within
+        // 1.2 deg of -X_B) are taken as the base, which receives Eq. (4.16).
+        out.mesh.parts.assign(out.mesh.size(), aero::SurfacePart::other);
+        for (std::size_t i = 0; i < out.mesh.size(); ++i) {
+            const auto& t = out.mesh.triangles[i];
+            const Eigen::Vector3d& a = out.mesh.vertices[static_cast<std::size_t>(t[0])];
+            const Eigen::Vector3d nrm = (out.mesh.vertices[static_cast<std::size_t>(t[1])] - a)
+                                            .cross(out.mesh.vertices[static_cast<std::size_t>(t[2])] - a);
+            if (nrm.norm() > 0.0 && nrm.x() / nrm.norm() < -0.99978) out.mesh.parts[i] = aero::SurfacePart::base;
+        }
+        out.content_key = std::to_string(std::hash<std::string>{}(text)) + ":" + std::to_string(text.size());
+        norm["geometry"] = {{"type", "mesh"},
+                            {"format", out.mesh_format},
+                            {"path", out.mesh_path},
+                            {"reference_area_m2", out.mesh_reference_area_m2},
+                            {"length_m", out.mesh_length_m}};
+    }
+
+    // Grids.
+    const aero::DatabaseGrids dg = aero::default_grids();
+    if (const auto gr = r.optional_object("grids")) {
+        gr->allow_only({"alpha_deg", "mach", "speed_ratio"});
+        s.grids.alpha_deg = ascending(*gr, "alpha_deg", 2, Range::closed(-90.0, 90.0), dg.alpha_deg);
+        s.grids.mach = ascending(*gr, "mach", 1, Range::closed(1.0, 1000.0), dg.mach);
+        s.grids.speed_ratio = ascending(*gr, "speed_ratio", 1, {0.0, 1000.0, false, true}, dg.speed_ratio);
+    } else {
+        s.grids = dg;
+    }
+    norm["grids"] = {{"alpha_deg", s.grids.alpha_deg}, {"mach", s.grids.mach}, {"speed_ratio", s.grids.speed_ratio}};
+
+    if (const auto m = r.optional_object("mesh")) {
+        m->allow_only({"streamwise_stations", "spanwise_intervals"});
+        s.mesh.streamwise_stations = integer(*m, "streamwise_stations", s.mesh.streamwise_stations, 2, 1000);
+        s.mesh.spanwise_intervals = integer(*m, "spanwise_intervals", s.mesh.spanwise_intervals, 2, 1000);
+    }
+    if (s.mesh.spanwise_intervals % 2) ++s.mesh.spanwise_intervals;
+    norm["mesh"] = {{"streamwise_stations", s.mesh.streamwise_stations}, {"spanwise_intervals", s.mesh.spanwise_intervals}};
+    // A bound on the work (panels x grid points) keeps one request from holding a worker for minutes.
+    const double panels = out.geometry_type == "waverider"
+                              ? 4.0 * s.mesh.streamwise_stations * s.mesh.spanwise_intervals
+                              : static_cast<double>(out.mesh.size());
+    const double points = static_cast<double>(s.grids.alpha_deg.size()) *
+                          static_cast<double>(s.grids.mach.size() + s.grids.speed_ratio.size());
+    if (panels * points > 2e9)
+        r.fail(r.has("grids") ? "grids" : "mesh", "the databases would need " + std::to_string(panels * points) +
+                                                      " panel evaluations; at most 2e9 are allowed");
+
+    if (const auto c = r.optional_object("continuum")) {
+        c->allow_only({"gamma", "base_pressure"});
+        s.continuum.gamma = c->number("gamma", 1.4, {1.0, 3.0, false, true});
+        s.continuum.base_pressure = c->boolean("base_pressure", true);
+    }
+    norm["continuum"] = {{"gamma", s.continuum.gamma}, {"base_pressure", s.continuum.base_pressure}};
+    if (const auto f = r.optional_object("free_molecular")) {
+        f->allow_only({"sigma_n", "sigma_t", "wall_temperature_ratio", "shadow_lee_panels"});
+        s.free_molecular.sigma_n = f->number("sigma_n", 1.0, Range::closed(0.0, 1.0));
+        s.free_molecular.sigma_t = f->number("sigma_t", 1.0, Range::closed(0.0, 1.0));
+        s.free_molecular.wall_to_freestream_temperature = f->number("wall_temperature_ratio", 1.0, Range::positive());
+        s.free_molecular.shadow_lee_panels = f->boolean("shadow_lee_panels", false);
+    }
+    norm["free_molecular"] = {{"sigma_n", s.free_molecular.sigma_n},
+                              {"sigma_t", s.free_molecular.sigma_t},
+                              {"wall_temperature_ratio", s.free_molecular.wall_to_freestream_temperature},
+                              {"shadow_lee_panels", s.free_molecular.shadow_lee_panels}};
+    s.bridging_log10_offset = r.number("bridging_log10_offset", 2.0, Range::closed(0.0, 4.0));
+    norm["bridging_log10_offset"] = s.bridging_log10_offset;
+
+    if (vehicle_form) {
+        if (const auto d = r.optional_object("databases")) {
+            d->allow_only({"continuum_file", "free_molecular_file"});
+            json dn = json::object();
+            for (const char* key : {"continuum_file", "free_molecular_file"}) {
+                if (!d->has(key)) continue;
+                const std::string file = d->string(key);
+                const std::string text = read_text_file(file, d->field(key));
+                std::istringstream is(text);
+                aero::AeroDatabase db;
+                try {
+                    db = aero::read_database_csv(is);
+                    db.check();
+                } catch (const aero::DatabaseFormatError& e) {
+                    d->fail(key, "'" + file + "': " + e.what() + " (columns: alpha_deg, mach|speed_ratio, cl, cd[, cs])");
+                } catch (const std::invalid_argument& e) {
+                    d->fail(key, "'" + file + "': " + e.what());
+                }
+                const bool is_continuum = std::string(key) == "continuum_file";
+                if (is_continuum && db.axis != aero::DatabaseAxis::mach)
+                    d->fail(key, "'" + file + "': a continuum database needs a 'mach' column");
+                if (!is_continuum && db.axis != aero::DatabaseAxis::speed_ratio)
+                    d->fail(key, "'" + file + "': a free-molecular database needs a 'speed_ratio' column");
+                (is_continuum ? out.continuum_file : out.free_molecular_file) = db;
+                out.content_key += std::string("|") + key + ":" + std::to_string(std::hash<std::string>{}(text));
+                dn[key] = file;
+            }
+            norm["databases"] = dn;
+        }
+        // Angle of attack: "max_ld" (default) or degrees inside the alpha grid.
+        const double lo = out.continuum_file ? out.continuum_file->alpha_rad.front() / deg : s.grids.alpha_deg.front();
+        const double hi = out.continuum_file ? out.continuum_file->alpha_rad.back() / deg : s.grids.alpha_deg.back();
+        if (!r.has("angle_of_attack") ||
+            (r.raw("angle_of_attack").is_string() && r.string("angle_of_attack") == "max_ld")) {
+            out.alpha_is_max_ld = true;
+            norm["angle_of_attack"] = "max_ld";
+        } else if (r.raw("angle_of_attack").is_number()) {
+            out.alpha_is_max_ld = false;
+            out.alpha_deg = r.number("angle_of_attack", Range::closed(lo, hi));
+            norm["angle_of_attack"] = out.alpha_deg;
+        } else {
+            r.fail("angle_of_attack", "'" + r.field("angle_of_attack") + "' must be \"max_ld\" or a number of degrees in [" +
+                                          std::to_string(lo) + ", " + std::to_string(hi) + "] (the alpha grid)");
+        }
+    }
+    return out;
+}
+
+std::string cache_key(const ParsedAero& p) {
+    std::string k = aero::WaveriderCache::key(p.settings);
+    if (p.geometry_type == "mesh")
+        k = "mesh|" + p.mesh_format + "|" + p.content_key + "|" + std::to_string(p.mesh_reference_area_m2) + "|" +
+            std::to_string(p.mesh_length_m) + "|" + k;
+    else if (!p.content_key.empty())
+        k += "|files" + p.content_key;
+    return k;
+}
+
+aero::WaveriderAerodynamicsPtr build(const ParsedAero& p, const std::function<void(double)>& progress) {
+    return waverider_cache().get_or_build(cache_key(p), [&]() -> aero::WaveriderAerodynamicsPtr {
+        aero::WaveriderAerodynamicsPtr computed;
+        const bool need_compute = !(p.continuum_file && p.free_molecular_file);
+        if (need_compute) {
+            if (p.geometry_type == "mesh")
+                computed = aero::build_mesh_aerodynamics(p.mesh, p.mesh_reference_area_m2, p.mesh_length_m, p.settings,
+                                                         "mesh(" + p.mesh_path + ")", progress);
+            else
+                computed = aero::build_waverider_aerodynamics(p.settings, progress);
+        }
+        if (!p.continuum_file && !p.free_molecular_file) return computed;
+        // One or both regimes from files: the properties of the geometry stay, the maximum L/D
+        // follows the continuum database actually used.
+        aero::WaveriderAerodynamics::Properties props;
+        if (computed) {
+            props = computed->properties();
+        } else {
+            props.reference_area_m2 = p.geometry_type == "mesh" ? p.mesh_reference_area_m2
+                                                                : aero::waverider_planform_area(p.settings.geometry);
+            props.length_m = p.geometry_type == "mesh" ? p.mesh_length_m : p.settings.geometry.length_m;
+            props.volume_m3 = p.geometry_type == "mesh" ? aero::signed_volume(p.mesh)
+                                                        : aero::waverider_volume(p.settings.geometry);
+        }
+        aero::AeroDatabase cont = p.continuum_file ? *p.continuum_file : computed->continuum();
+        aero::AeroDatabase free = p.free_molecular_file ? *p.free_molecular_file : computed->free_molecular();
+        if (!p.continuum_file) {
+            // Keep the panel-refined optimum.
+            auto model = std::make_shared<const aero::WaveriderAerodynamics>(std::move(cont), std::move(free), props,
+                                                                             p.settings.bridging_log10_offset,
+                                                                             computed->name() + " + file databases");
+            return model;
+        }
+        return aero::assemble_aerodynamics(std::move(cont), std::move(free), props, p.settings.bridging_log10_offset,
+                                           (computed ? computed->name() : std::string("waverider")) + " + file databases");
+    });
+}
+
+}  // namespace detail
+
+aero::WaveriderCache& waverider_cache() {
+    // Process-wide so that an aerodb job and later simulate jobs share models.
+    static aero::WaveriderCache cache(32);
+    return cache;
+}
+
+aero::WaveriderParameters parse_waverider_geometry(const json& geometry, const std::string& field_path) {
+    const Reader g(geometry, field_path);
+    g.choice("type", "waverider", {"waverider"});
+    return detail::read_geometry_parameters(g);
+}
+
+json validate_waverider_aerodynamics(const json& obj, const std::string& field_path) {
+    return detail::read_aero(obj, field_path, true).normalized;
+}
+
+WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const json& obj, const std::string& field_path,
+                                                       const std::function<void(double)>& progress) {
+    const detail::ParsedAero p = detail::read_aero(obj, field_path, true);
+    WaveriderAerodynamicsSpec out;
+    try {
+        out.waverider = detail::build(p, progress);
+    } catch (const std::invalid_argument& e) {
+        throw ValidationError(field_path, e.what());
+    }
+    out.model = out.waverider;
+    out.alpha_is_max_ld = p.alpha_is_max_ld;
+    out.alpha_rad = p.alpha_is_max_ld ? out.waverider->properties().alpha_at_max_lift_to_drag_rad : p.alpha_deg * deg;
+    out.reference_area_m2 = out.waverider->properties().reference_area_m2;
+    out.normalized = p.normalized;
+    out.normalized["angle_of_attack_resolved_deg"] = out.alpha_rad / deg;
+    out.normalized["reference_area_m2"] = out.reference_area_m2;
+    return out;
+}
+
+}  // namespace aga::api
