@@ -5,6 +5,7 @@
 #include <sqlite3.h>
 
 #include <atomic>
+#include <functional>
 #include <fstream>
 #include <set>
 #include <thread>
@@ -348,8 +349,10 @@ std::map<std::string, int> outcomes(const std::string& db_path, const std::strin
 
 TEST_F(Service, KillNineThenRestartRunsEveryJobExactlyOnce) {
     start({"--workers", "2"});
+    // Two long jobs are running at the kill (they cannot finish before it: the kill follows
+    // the poll that saw them running), three short ones wait in the queue.
     std::vector<std::string> ids;
-    for (int i = 0; i < 5; ++i) ids.push_back(agad->submit(sleep_job(1.0)));
+    for (int i = 0; i < 5; ++i) ids.push_back(agad->submit(sleep_job(i < 2 ? 3.0 : 0.1)));
     agad->wait_for(ids[1], [](const json& j) { return j["status"] == "running"; });
     agad->wait_for(ids[0], [](const json& j) { return j["status"] == "running"; });
     agad->kill9();
@@ -453,6 +456,43 @@ json contract_simulate_spec() {
   "integrator": {"method": "rkf78", "tolerance": 1e-10, "guidance_interval_s": 0.25,
                  "output_interval_s": 1.0, "max_time_s": 5000}
 })");
+}
+
+TEST_F(Service, SimulateSpecErrorsNameTheField) {
+    start();
+    struct Case {
+        std::function<void(json&)> edit;
+        std::string field;
+    };
+    const std::vector<Case> cases = {
+        {[](json& s) { s["initial_state"]["velocity_mps"] = "fast"; }, "spec.initial_state.velocity_mps"},
+        {[](json& s) { s["initial_state"]["velocity_mps"] = -5; }, "spec.initial_state.velocity_mps"},
+        {[](json& s) { s["initial_state"].erase("altitude_m"); }, "spec.initial_state.altitude_m"},
+        {[](json& s) { s["integrator"]["method"] = "euler"; }, "spec.integrator.method"},
+        {[](json& s) { s["body"] = "Pluto"; }, "spec.body"},
+        {[](json& s) { s.erase("body"); }, "spec.body"},
+    };
+    for (const auto& c : cases) {
+        json spec = contract_simulate_spec();
+        c.edit(spec);
+        SCOPED_TRACE(spec.dump());
+        expect_error(agad->post_json("/v1/jobs", {{"type", "simulate"}, {"spec", spec}}), 400, "invalid_job", c.field);
+    }
+    // NaN cannot be written in JSON; an overflowing literal is refused before validation.
+    std::string text = json({{"type", "simulate"}, {"spec", contract_simulate_spec()}}).dump();
+    text.replace(text.find("9000"), 4, "9e999");
+    expect_error(agad->post("/v1/jobs", text), 400, "malformed_json");
+    EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
+}
+
+TEST_F(Service, TrajectoryIsCappedAtTheConfiguredPoints) {
+    start({"--workers", "1", "--max-trajectory-points", "5"});
+    const std::string id = agad->submit(sleep_job(0));
+    ASSERT_EQ(agad->wait_finished(id)["status"], "succeeded");
+    const json rows = agad->get("/v1/jobs/" + id + "/trajectory").doc();
+    ASSERT_EQ(rows.size(), 5u);
+    EXPECT_DOUBLE_EQ(rows.front()["fraction"].get<double>(), 0.0);  // the ends survive decimation
+    EXPECT_DOUBLE_EQ(rows.back()["fraction"].get<double>(), 1.0);
 }
 
 TEST_F(Service, SimulateAndCompareEndToEnd) {
