@@ -12,3 +12,7 @@ target_include_directories(aga_ephemeris_tests PRIVATE ${PROJECT_SOURCE_DIR}/too
 target_compile_definitions(aga_ephemeris_tests PRIVATE
   AGA_PYTHON3="${AGA_SYSTEM_PYTHON3}"
   AGA_JPLEPHEM_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/jplephem_reference.py")
+# The whole suite as one CTest entry too, so `ctest -R ephemeris` selects it by name
+# (the gtest-discovered entries are named Suite.Test).
+add_test(NAME ephemeris_all COMMAND aga_ephemeris_tests)
+set_tests_properties(ephemeris_all PROPERTIES TIMEOUT 120)

@@ -130,3 +130,14 @@ TEST(MetaKernel, FolderOfKernels) {
     EXPECT_EQ(e.state("EARTH BARYCENTER", "SSB", et).source, "de430sub.bsp");
     std::filesystem::remove_all(dir);
 }
+
+TEST(MetaKernel, ShippedTemplateParses) {
+    KernelPool p;
+    p.load_file(std::string(AGA_SOURCE_DIR) + "/kernels/meta.tm.template");
+    EXPECT_EQ(p.strings("PATH_SYMBOLS"), std::vector<std::string>{"KERNELS"});
+    EXPECT_EQ(p.strings("PATH_VALUES"), std::vector<std::string>{"@KERNELS_DIR@"});
+    const auto k = p.strings("KERNELS_TO_LOAD");
+    ASSERT_EQ(k.size(), 5u);
+    EXPECT_EQ(k[0], "$KERNELS/naif0012.tls");
+    EXPECT_EQ(k[3], "$KERNELS/de440s.bsp");
+}
