@@ -193,8 +193,8 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
                 const bool is_continuum = std::string(key) == "continuum_file";
                 if (is_continuum && db.axis != aero::DatabaseAxis::mach)
                     d->fail(key, "'" + file + "': a continuum database needs a 'mach' column");
-                if (!is_continuum && db.axis != aero::DatabaseAxis::speed_ratio)
-                    d->fail(key, "'" + file + "': a free-molecular database needs a 'speed_ratio' column");
+                if (!is_continuum && db.axis == aero::DatabaseAxis::mach)
+                    d->fail(key, "'" + file + "': a free-molecular database needs a 'speed_ratio' or 'velocity_mps' column");
                 (is_continuum ? out.continuum_file : out.free_molecular_file) = db;
                 out.content_key += std::string("|") + key + ":" + std::to_string(std::hash<std::string>{}(text));
                 dn[key] = file;

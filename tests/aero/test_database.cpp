@@ -139,6 +139,26 @@ TEST(WaveriderModel, BridgesAtRunTimeEq413) {
     EXPECT_LT(fm.coefficients.cl / fm.coefficients.cd, cont.coefficients.cl / cont.coefficients.cd);
 }
 
+TEST(WaveriderModel, FreeMolecularTableOverVelocity) {
+    // The seed's SPARTA database was over velocity: such a table is read at the airspeed.
+    const auto built = build_waverider_aerodynamics(quick_settings(1));
+    AeroDatabase fm;
+    fm.regime = "free_molecular";
+    fm.axis = DatabaseAxis::velocity_mps;
+    fm.alpha_rad = {0.0, 10 * deg};
+    fm.x = {4000.0, 8000.0};
+    fm.cl = {0.1, 0.2, 0.3, 0.4};
+    fm.cd = {1.0, 1.0, 1.0, 1.0};
+    fm.cs = {0, 0, 0, 0};
+    const auto m = assemble_aerodynamics(built->continuum(), fm, built->properties(), 2.0, "test");
+    aga::FlowConditions flow;
+    flow.airspeed_mps = 6000;
+    flow.mach = 25;
+    flow.mean_free_path_m = std::numeric_limits<double>::infinity();
+    EXPECT_NEAR(m->coefficients(5 * deg, 0, flow).cl, 0.25, 1e-12);
+    EXPECT_NEAR(*m->alpha_at_max_lift_to_drag_rad(), *built->alpha_at_max_lift_to_drag_rad(), 0.5 * deg);
+}
+
 TEST(WaveriderModel, CacheReturnsTheSameModel) {
     WaveriderCache cache(2);
     const auto a = make_waverider_aerodynamics(quick_settings(1), &cache);

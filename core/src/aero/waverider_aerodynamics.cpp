@@ -115,14 +115,17 @@ WaveriderAerodynamics::Evaluation WaveriderAerodynamics::evaluate(double alpha_r
     AeroCoefficients cont{}, free{};
     if (e.bridging < 1.0) {
         // Unknown Mach: the hypersonic end of the grid, where the Newtonian method belongs.
-        double m = flow_mach(flow);
+        double m = m_continuum.axis == DatabaseAxis::mach ? flow_mach(flow)
+                   : m_continuum.axis == DatabaseAxis::velocity_mps ? flow.airspeed_mps
+                                                                    : flow_speed_ratio(flow);
         if (std::isnan(m)) m = m_continuum.x.back();
         const AeroLookup l = m_continuum.lookup(alpha_rad, m);
         cont = l.coefficients;
         e.continuum_clamped = l.clamped;
     }
     if (e.bridging > 0.0) {
-        double s = flow_speed_ratio(flow);
+        // A database over velocity (as the seed's SPARTA one) is read at the airspeed itself.
+        double s = m_free_molecular.axis == DatabaseAxis::velocity_mps ? flow.airspeed_mps : flow_speed_ratio(flow);
         if (std::isnan(s)) s = m_free_molecular.x.back();
         const AeroLookup l = m_free_molecular.lookup(alpha_rad, s);
         free = l.coefficients;

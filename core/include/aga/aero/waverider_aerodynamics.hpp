@@ -79,6 +79,8 @@ public:
     WaveriderAerodynamics(AeroDatabase continuum, AeroDatabase free_molecular, Properties properties,
                           double bridging_log10_offset, std::string name);
 
+    // The continuum table is read at the flow's Mach, the free-molecular one at its speed ratio
+    // (Eq. 4.12) or, for a table over velocity_mps, at the airspeed.
     Evaluation evaluate(double alpha_rad, double beta_rad, const FlowConditions& flow) const;
     // Sideslip is not tabulated (the seed's databases are at beta = 0), so beta does not enter.
     AeroCoefficients coefficients(double alpha_rad, double beta_rad, const FlowConditions& flow) const override;
