@@ -416,6 +416,10 @@ struct Service::Impl {
     void configure_http() {
         http.new_task_queue = [n = config.http_threads] { return new httplib::ThreadPool(n); };
         http.set_payload_max_length(config.max_body_bytes);
+        // Without TCP_NODELAY, small JSON replies wait for the peer's delayed ACK (~40 ms per
+        // request on Linux); longer keep-alive spares clients a reconnect every 5 requests.
+        http.set_tcp_nodelay(true);
+        http.set_keep_alive_max_count(1000);
         http.set_read_timeout(30, 0);
         http.set_write_timeout(30, 0);
         http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
