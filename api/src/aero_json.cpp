@@ -43,6 +43,62 @@ int integer(const Reader& r, const std::string& key, int fallback, int lo, int h
     return static_cast<int>(v);
 }
 
+// DSMC results (Appendix A): the SPARTA surface file the runs used and one `dump surf` file per
+// (alpha, flow value), integrated into a free-molecular database.
+aero::AeroDatabase read_dsmc(const Reader& r, double s_ref, json& norm, std::string& content_key) {
+    r.allow_only({"surface_file", "axis", "cases"});
+    const std::string surface = r.string("surface_file");
+    const std::string text = read_text_file(surface, r.field("surface_file"));
+    aero::TriangleMesh mesh;
+    {
+        std::istringstream is(text);
+        try {
+            mesh = aero::read_sparta_surface(is);
+        } catch (const aero::MeshFormatError& e) {
+            r.fail("surface_file", "'" + surface + "': " + e.what());
+        }
+    }
+    const auto topo = aero::check_watertight(mesh);
+    if (!topo.ok()) r.fail("surface_file", "the mesh '" + surface + "' is not watertight: " + topo.message);
+    const std::string axis = r.choice("axis", "velocity_mps", {"velocity_mps", "speed_ratio"});
+    const aero::DatabaseAxis ax = axis == "velocity_mps" ? aero::DatabaseAxis::velocity_mps : aero::DatabaseAxis::speed_ratio;
+    const json& cases = r.raw("cases");
+    if (!cases.is_array() || cases.empty()) r.fail("cases", "'" + r.field("cases") + "' must be a non-empty list");
+    std::vector<aero::SurfaceLoadCase> loaded;
+    json cn = json::array();
+    content_key += "|dsmc:" + std::to_string(std::hash<std::string>{}(text));
+    for (std::size_t i = 0; i < cases.size(); ++i) {
+        const Reader c(cases[i], r.field("cases") + "[" + std::to_string(i) + "]");
+        c.allow_only({"alpha_deg", axis.c_str(), "dynamic_pressure_pa", "dump_file"});
+        aero::SurfaceLoadCase lc;
+        lc.alpha_rad = c.number("alpha_deg", Range::closed(-90.0, 90.0)) * deg;
+        lc.x = c.number(axis, Range::positive());
+        lc.dynamic_pressure_pa = c.number("dynamic_pressure_pa", Range::positive());
+        const std::string dump = c.string("dump_file");
+        const std::string dump_text = read_text_file(dump, c.field("dump_file"));
+        std::istringstream is(dump_text);
+        try {
+            lc.loads = aero::read_sparta_surface_dump(is);
+        } catch (const aero::MeshFormatError& e) {
+            c.fail("dump_file", "'" + dump + "': " + e.what());
+        }
+        for (int id : lc.loads.ids)
+            if (id < 1 || static_cast<std::size_t>(id) > mesh.size())
+                c.fail("dump_file", "'" + dump + "': surface id " + std::to_string(id) + " is not a triangle of '" + surface + "'");
+        content_key += ":" + std::to_string(std::hash<std::string>{}(dump_text));
+        cn.push_back({{"alpha_deg", lc.alpha_rad / deg}, {axis, lc.x}, {"dynamic_pressure_pa", lc.dynamic_pressure_pa},
+                      {"dump_file", dump}});
+        loaded.push_back(std::move(lc));
+    }
+    try {
+        aero::AeroDatabase db = aero::database_from_surface_loads(mesh, loaded, ax, s_ref);
+        norm = {{"surface_file", surface}, {"axis", axis}, {"cases", cn}};
+        return db;
+    } catch (const aero::DatabaseFormatError& e) {
+        r.fail("cases", e.what());
+    }
+}
+
 }  // namespace
 
 namespace detail {
@@ -69,7 +125,8 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
         r.choice("model", "waverider", {"waverider"});
         norm["model"] = "waverider";
     } else {
-        r.allow_only({"geometry", "grids", "mesh", "continuum", "free_molecular", "bridging_log10_offset", "outputs"});
+        r.allow_only({"geometry", "grids", "mesh", "continuum", "free_molecular", "bridging_log10_offset", "databases",
+                      "outputs"});
     }
     aero::WaveriderSettings& s = out.settings;
 
@@ -172,9 +229,9 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
     s.bridging_log10_offset = r.number("bridging_log10_offset", 2.0, Range::closed(0.0, 4.0));
     norm["bridging_log10_offset"] = s.bridging_log10_offset;
 
-    if (vehicle_form) {
+    {
         if (const auto d = r.optional_object("databases")) {
-            d->allow_only({"continuum_file", "free_molecular_file"});
+            d->allow_only({"continuum_file", "free_molecular_file", "free_molecular_dsmc"});
             json dn = json::object();
             for (const char* key : {"continuum_file", "free_molecular_file"}) {
                 if (!d->has(key)) continue;
@@ -199,8 +256,19 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
                 out.content_key += std::string("|") + key + ":" + std::to_string(std::hash<std::string>{}(text));
                 dn[key] = file;
             }
+            if (d->has("free_molecular_dsmc")) {
+                if (d->has("free_molecular_file"))
+                    d->fail("free_molecular_dsmc", "give either 'free_molecular_file' or 'free_molecular_dsmc', not both");
+                const double s_ref = out.geometry_type == "mesh" ? out.mesh_reference_area_m2
+                                                                 : aero::waverider_planform_area(s.geometry);
+                json dsmc_norm;
+                out.free_molecular_file = read_dsmc(d->object("free_molecular_dsmc"), s_ref, dsmc_norm, out.content_key);
+                dn["free_molecular_dsmc"] = dsmc_norm;
+            }
             norm["databases"] = dn;
         }
+    }
+    if (vehicle_form) {
         // Angle of attack: "max_ld" (default) or degrees inside the alpha grid.
         const double lo = out.continuum_file ? out.continuum_file->alpha_rad.front() / deg : s.grids.alpha_deg.front();
         const double hi = out.continuum_file ? out.continuum_file->alpha_rad.back() / deg : s.grids.alpha_deg.back();

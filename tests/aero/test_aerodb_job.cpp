@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "aga/aero/mesh_io.hpp"
+#include "aga/aero/panel_methods.hpp"
 #include "aga/api/aero_json.hpp"
 #include "aga/api/job.hpp"
 
@@ -206,4 +207,66 @@ TEST(AerodbJob, Cancellation) {
                                     {"spec", {{"geometry", g}, {"grids", {{"alpha_deg", {0, 1}}, {"mach", {40}}, {"speed_ratio", {20}}}}}}})
                      .result["summary"]["cached"]
                      .get<bool>());
+}
+
+TEST(AerodbJob, DsmcDumpsBecomeTheFreeMolecularDatabase) {
+    // Synthetic SPARTA output: per-face force per area -q (C_p n + C_t t) from Schaaf-Chambre
+    // (Eqs. 4.10-4.11) at s = V / 338.8; imported through databases.free_molecular_dsmc the
+    // database must reproduce the panel method at every case.
+    namespace ae = aga::aero;
+    const auto p = ae::table_4_1_configuration(1);
+    const auto mesh = ae::make_waverider_mesh(p, {16, 10, 1.6});
+    const auto panels = ae::make_panels(mesh);
+    const double s_ref = ae::waverider_planform_area(p);
+    std::ostringstream surf;
+    ae::write_sparta_surface(surf, mesh);
+    json cases = json::array();
+    for (double a_deg : {0.0, 10.0})
+        for (double v : {4000.0, 8000.0}) {
+            const double s = v / 338.8, q = 1e-3 * v;
+            const Eigen::Vector3d xa = ae::body_to_aerodynamic(a_deg * deg, 0).row(0).transpose();
+            std::ostringstream d;
+            d.precision(17);
+            d << "ITEM: TIMESTEP\n100\nITEM: NUMBER OF SURFS\n" << panels.size() << "\nITEM: SURFS id px py pz shx shy shz\n";
+            for (std::size_t i = 0; i < panels.size(); ++i) {
+                const double st = panels[i].normal.dot(xa);
+                const auto l = ae::schaaf_chambre_load(st, s, {});
+                Eigen::Vector3d t = xa - st * panels[i].normal;
+                t = t.norm() > 1e-12 ? Eigen::Vector3d(t.normalized()) : Eigen::Vector3d::Zero();
+                const Eigen::Vector3d pr = -q * l.cp * panels[i].normal, sh = -q * l.ct * t;
+                d << i + 1 << ' ' << pr.x() << ' ' << pr.y() << ' ' << pr.z() << ' ' << sh.x() << ' ' << sh.y() << ' ' << sh.z()
+                  << '\n';
+            }
+            const std::string name = "dump_" + std::to_string(int(a_deg)) + "_" + std::to_string(int(v)) + ".txt";
+            cases.push_back({{"alpha_deg", a_deg}, {"velocity_mps", v}, {"dynamic_pressure_pa", q},
+                             {"dump_file", temp_file(name, d.str())}});
+        }
+    const json dsmc = {{"surface_file", temp_file("dsmc.surf", surf.str())}, {"axis", "velocity_mps"}, {"cases", cases}};
+    const json geom = contract_geometry();
+    const auto v = aga::api::parse_waverider_aerodynamics(
+        {{"model", "waverider"},
+         {"geometry", geom},
+         {"grids", {{"alpha_deg", {-2, 0, 2, 10}}, {"mach", {40}}, {"speed_ratio", {10}}}},
+         {"databases", {{"free_molecular_dsmc", dsmc}}}},
+        "a");
+    const auto& fm = v.waverider->free_molecular();
+    EXPECT_EQ(fm.axis, ae::DatabaseAxis::velocity_mps);
+    aga::FlowConditions flow;
+    flow.mean_free_path_m = std::numeric_limits<double>::infinity();
+    for (double a_deg : {0.0, 10.0})
+        for (double vel : {4000.0, 8000.0}) {
+            flow.airspeed_mps = vel;
+            const auto direct = ae::free_molecular_coefficients(panels, a_deg * deg, 0, vel / 338.8, s_ref);
+            const auto got = v.model->coefficients(a_deg * deg, 0, flow);
+            EXPECT_NEAR(got.cl, direct.cl, 1e-9);
+            EXPECT_NEAR(got.cd, direct.cd, 1e-9);
+        }
+    // An incomplete grid names the cases.
+    json short_cases = dsmc;
+    short_cases["cases"].erase(short_cases["cases"].begin());
+    const std::string f = field_of([&] {
+        aga::api::validate_waverider_aerodynamics(
+            {{"model", "waverider"}, {"geometry", geom}, {"databases", {{"free_molecular_dsmc", short_cases}}}}, "a");
+    });
+    EXPECT_EQ(f.rfind("a.databases.free_molecular_dsmc.cases |", 0), 0u) << f;
 }

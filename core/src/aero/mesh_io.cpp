@@ -1,5 +1,6 @@
 #include "aga/aero/mesh_io.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <map>
@@ -255,6 +256,47 @@ AeroCoefficients integrate_surface_loads(const TriangleMesh& mesh, const Surface
     }
     const Eigen::Vector3d ca = body_to_aerodynamic(alpha_rad, beta_rad) * force / (dynamic_pressure_pa * reference_area_m2);
     return AeroCoefficients{-ca.z(), -ca.x(), ca.y()};
+}
+
+AeroDatabase database_from_surface_loads(const TriangleMesh& mesh, const std::vector<SurfaceLoadCase>& cases,
+                                         DatabaseAxis axis, double s_ref) {
+    if (cases.empty()) throw DatabaseFormatError("alpha_deg", "no DSMC cases given");
+    std::vector<double> alphas, xs;
+    for (const auto& c : cases) {
+        alphas.push_back(c.alpha_rad);
+        xs.push_back(c.x);
+    }
+    std::sort(alphas.begin(), alphas.end());
+    alphas.erase(std::unique(alphas.begin(), alphas.end()), alphas.end());
+    std::sort(xs.begin(), xs.end());
+    xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
+    AeroDatabase db;
+    db.regime = "free_molecular";
+    db.axis = axis;
+    db.alpha_rad = alphas;
+    db.x = xs;
+    db.reference_area_m2 = s_ref;
+    const std::size_t n = alphas.size() * xs.size();
+    if (cases.size() != n)
+        throw DatabaseFormatError("alpha_deg", "the DSMC cases do not form a full grid: " + std::to_string(alphas.size()) +
+                                                   " angles x " + std::to_string(xs.size()) + " flow values need " +
+                                                   std::to_string(n) + " cases, " + std::to_string(cases.size()) +
+                                                   " were given");
+    db.cl.assign(n, std::nan(""));
+    db.cd.assign(n, std::nan(""));
+    db.cs.assign(n, std::nan(""));
+    for (const auto& c : cases) {
+        const auto i = static_cast<std::size_t>(std::lower_bound(alphas.begin(), alphas.end(), c.alpha_rad) - alphas.begin());
+        const auto j = static_cast<std::size_t>(std::lower_bound(xs.begin(), xs.end(), c.x) - xs.begin());
+        const std::size_t k = db.index(i, j);
+        if (!std::isnan(db.cl[k])) throw DatabaseFormatError("alpha_deg", "two DSMC cases at the same grid point");
+        if (!(c.dynamic_pressure_pa > 0.0)) throw DatabaseFormatError("dynamic_pressure_pa", "the dynamic pressure must be positive");
+        const AeroCoefficients coef = integrate_surface_loads(mesh, c.loads, c.alpha_rad, 0.0, c.dynamic_pressure_pa, s_ref);
+        db.cl[k] = coef.cl;
+        db.cd[k] = coef.cd;
+        db.cs[k] = coef.cs;
+    }
+    return db;
 }
 
 }  // namespace aga::aero

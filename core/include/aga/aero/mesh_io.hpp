@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "aga/aero/database.hpp"
 #include "aga/aero/mesh.hpp"
 #include "aga/aerodynamics.hpp"
 
@@ -51,5 +52,19 @@ SurfaceLoads read_sparta_surface_dump(std::istream& is);
 // flow coming at (alpha, beta); throws MeshFormatError when an id does not exist in the mesh.
 AeroCoefficients integrate_surface_loads(const TriangleMesh& mesh, const SurfaceLoads& loads, double alpha_rad,
                                          double beta_rad, double dynamic_pressure_pa, double reference_area_m2);
+
+// One DSMC run: the attitude and flow value it was made at, its free-stream dynamic pressure and
+// its per-face loads (forces in the frame of the surface file, i.e. the flow direction rotated,
+// not the surface).
+struct SurfaceLoadCase {
+    double alpha_rad = 0.0;
+    double x = 0.0;  // speed ratio or velocity, per the database axis
+    double dynamic_pressure_pa = 0.0;
+    SurfaceLoads loads;
+};
+// Integrates every case (beta = 0) into a database over (alpha, x); the cases must form a full
+// grid. Throws DatabaseFormatError (column "alpha_deg") otherwise, MeshFormatError for bad ids.
+AeroDatabase database_from_surface_loads(const TriangleMesh& mesh, const std::vector<SurfaceLoadCase>& cases,
+                                         DatabaseAxis axis, double reference_area_m2);
 
 }  // namespace aga::aero
