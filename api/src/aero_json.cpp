@@ -210,11 +210,14 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
                                                       " panel evaluations; at most 2e9 are allowed");
 
     if (const auto c = r.optional_object("continuum")) {
-        c->allow_only({"gamma", "base_pressure"});
+        c->allow_only({"gamma", "base_pressure", "skin_friction_coefficient"});
         s.continuum.gamma = c->number("gamma", 1.4, {1.0, 3.0, false, true});
         s.continuum.base_pressure = c->boolean("base_pressure", true);
+        s.continuum.skin_friction_coefficient = c->number("skin_friction_coefficient", 0.0, Range::closed(0.0, 0.1));
     }
-    norm["continuum"] = {{"gamma", s.continuum.gamma}, {"base_pressure", s.continuum.base_pressure}};
+    norm["continuum"] = {{"gamma", s.continuum.gamma},
+                         {"base_pressure", s.continuum.base_pressure},
+                         {"skin_friction_coefficient", s.continuum.skin_friction_coefficient}};
     if (const auto f = r.optional_object("free_molecular")) {
         f->allow_only({"sigma_n", "sigma_t", "wall_temperature_ratio", "shadow_lee_panels"});
         s.free_molecular.sigma_n = f->number("sigma_n", 1.0, Range::closed(0.0, 1.0));

@@ -211,7 +211,7 @@ TEST(WaveriderModel, Configuration1DatabaseIsFast) {
     EXPECT_EQ(m->continuum().alpha_rad.size(), 41u);
     EXPECT_EQ(m->continuum().x.size(), 20u);
     EXPECT_GE(m->properties().panels, 2000u);
-    std::printf("configuration-1 databases (41 x 20 continuum + 41 x 12 free molecular, %zu panels): %.3f s\n",
+    std::printf("configuration-1 databases (41 x 20 continuum + 41 x 15 free molecular, %zu panels): %.3f s\n",
                 m->properties().panels, wall);
     EXPECT_LT(wall, 5.0);
     aga::FlowConditions flow;

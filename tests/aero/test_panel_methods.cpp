@@ -68,6 +68,17 @@ TEST(Newtonian, FlatPlateTwoSinSquared) {
     }
 }
 
+TEST(Newtonian, OptionalSkinFrictionOnAFlatPlate) {
+    // A plate aligned with the flow (alpha = 0): both faces wetted, C_D = 2 C_f (per face area), no lift.
+    const auto panels = make_panels(make_box_mesh(1.0, 1.0, 1e-9, 1));
+    NewtonianSettings st{1.4, false, 0.003};
+    const auto c = newtonian_coefficients(panels, 0.0, 0.0, 20, 1.0, st);
+    EXPECT_NEAR(c.cd, 2 * 0.003, 1e-8);
+    EXPECT_NEAR(c.cl, 0.0, 1e-12);
+    // Off by default (the seed's Eq. 4.9 has no shear).
+    EXPECT_NEAR(newtonian_coefficients(panels, 0.0, 0.0, 20, 1.0).cd, 0.0, 1e-8);  // the 1e-9 m front edge
+}
+
 TEST(Newtonian, SphereDragIsHalfCpMax) {
     // Newtonian sphere: C_D = C_p,max / 2 on the frontal area pi r^2, C_L = 0.
     const auto panels = make_panels(make_sphere_mesh(1.0, 5));

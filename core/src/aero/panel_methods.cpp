@@ -44,10 +44,12 @@ AeroCoefficients newtonian_coefficients(const std::vector<Panel>& panels, double
                                         double mach, double reference_area_m2, const NewtonianSettings& settings) {
     const double cp_max = newtonian_cp_max(mach, settings.gamma);
     const double cp_base = settings.base_pressure ? gabeaud_base_pressure(mach, settings.gamma) : 0.0;
+    const double cf = settings.skin_friction_coefficient;
     return integrate_panels(panels, alpha_rad, beta_rad, reference_area_m2, [&](const Panel& p, double sin_theta) {
-        if (sin_theta > 0.0) return PanelLoad{cp_max * sin_theta * sin_theta, 0.0};  // Eq. (4.9)
-        if (p.part == SurfacePart::base) return PanelLoad{cp_base, 0.0};            // Eq. (4.16)
-        return PanelLoad{};                                                          // shadow
+        const double ct = p.part == SurfacePart::base ? 0.0 : cf;
+        if (sin_theta > 0.0) return PanelLoad{cp_max * sin_theta * sin_theta, ct};  // Eq. (4.9)
+        if (p.part == SurfacePart::base) return PanelLoad{cp_base, 0.0};           // Eq. (4.16)
+        return PanelLoad{0.0, ct};                                                  // shadow
     });
 }
 

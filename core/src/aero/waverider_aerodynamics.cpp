@@ -55,7 +55,7 @@ DatabaseGrids default_grids() {
     DatabaseGrids g;
     for (int a = -10; a <= 30; ++a) g.alpha_deg.push_back(a);
     g.mach = {1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0, 15.0, 18.0, 20.0, 25.0, 30.0, 33.0, 36.0, 40.0};
-    g.speed_ratio = {1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 30.0};
+    g.speed_ratio = {1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0};
     return g;
 }
 
@@ -245,7 +245,7 @@ std::string WaveriderCache::key(const WaveriderSettings& s) {
     const auto& g = s.geometry;
     os << g.width_m << ',' << g.length_m << ',' << g.n << ',' << g.wedge_angle_rad << ',' << g.shock_angle_rad << '|'
        << s.mesh.streamwise_stations << ',' << s.mesh.spanwise_intervals << ',' << s.mesh.clustering << '|'
-       << s.continuum.gamma << ',' << s.continuum.base_pressure << '|' << s.free_molecular.sigma_n << ','
+       << s.continuum.gamma << ',' << s.continuum.base_pressure << ',' << s.continuum.skin_friction_coefficient << '|' << s.free_molecular.sigma_n << ','
        << s.free_molecular.sigma_t << ',' << s.free_molecular.wall_to_freestream_temperature << ','
        << s.free_molecular.shadow_lee_panels << '|' << s.bridging_log10_offset;
     for (const auto* v : {&s.grids.alpha_deg, &s.grids.mach, &s.grids.speed_ratio}) {

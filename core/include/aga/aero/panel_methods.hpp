@@ -34,6 +34,10 @@ AeroCoefficients integrate_panels(const std::vector<Panel>& panels, double alpha
 struct NewtonianSettings {
     double gamma = 1.4;
     bool base_pressure = true;  // Eq. (4.16) on the panels tagged `base` that face away from the flow
+    // Not in the seed (Eq. 4.9 has no shear): an optional constant skin-friction coefficient C_f
+    // applied as C_t on every non-base panel, along the local flow direction, for users who want
+    // the inviscid L/D of thin bodies tempered. 0 reproduces the seed.
+    double skin_friction_coefficient = 0.0;
 };
 // C_p,max of Eq. (4.9) (Rayleigh pitot-tube stagnation pressure); M = inf gives its limit.
 double newtonian_cp_max(double mach, double gamma);

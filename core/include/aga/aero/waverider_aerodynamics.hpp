@@ -26,7 +26,8 @@ struct DatabaseGrids {
     std::vector<double> mach;         // continuum, ascending; the highest is where max L/D is quoted
     std::vector<double> speed_ratio;  // free molecular, ascending
 };
-// 41 angles (-10..30 deg), 20 Mach numbers (1.5..40), 12 speed ratios (1..30).
+// 41 angles (-10..30 deg), 20 Mach numbers (1.5..40), 15 speed ratios (1..50: Jupiter passes reach
+// s ~ 47, Mars ~ 38).
 DatabaseGrids default_grids();
 
 struct WaveriderSettings {
