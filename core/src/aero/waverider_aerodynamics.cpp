@@ -98,6 +98,8 @@ WaveriderAerodynamics::WaveriderAerodynamics(AeroDatabase continuum, AeroDatabas
       m_free_molecular(std::move(free_molecular)),
       m_properties(properties),
       m_bridging_offset(bridging_log10_offset),
+      m_knudsen_low(std::pow(10.0, -bridging_log10_offset)),
+      m_knudsen_high(std::pow(10.0, 4.0 - bridging_log10_offset)),
       m_name(std::move(name)) {
     m_continuum.check();
     m_free_molecular.check();
@@ -111,7 +113,11 @@ WaveriderAerodynamics::Evaluation WaveriderAerodynamics::evaluate(double alpha_r
     // continuum; an infinite one (vacuum) is free molecular.
     const double lambda = flow.mean_free_path_m;
     e.knudsen = std::isnan(lambda) ? 0.0 : knudsen_number(lambda, m_properties.length_m);  // Eq. (4.1)
-    e.bridging = bridging_function(e.knudsen, m_bridging_offset);                          // Eq. (4.13)
+    // The band edges are compared first so that the continuum and free-molecular parts of a
+    // trajectory (most of it) do not pay for the logarithm and the sine.
+    e.bridging = !(e.knudsen > m_knudsen_low)  ? 0.0
+                 : e.knudsen >= m_knudsen_high ? 1.0
+                                               : bridging_function(e.knudsen, m_bridging_offset);  // Eq. (4.13)
     AeroCoefficients cont{}, free{};
     if (e.bridging < 1.0) {
         // Unknown Mach: the hypersonic end of the grid, where the Newtonian method belongs.

@@ -99,6 +99,7 @@ private:
     AeroDatabase m_free_molecular;
     Properties m_properties;
     double m_bridging_offset;
+    double m_knudsen_low, m_knudsen_high;  // where F of Eq. (4.13) reaches 0 and 1
     std::string m_name;
 };
 
