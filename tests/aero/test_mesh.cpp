@@ -188,6 +188,11 @@ TEST(MeshFiles, SpartaSurfaceFollowsAppendixA) {
     const TriangleMesh tet = read_sparta_surface(example);
     EXPECT_TRUE(check_watertight(tet).ok());
     EXPECT_NEAR(signed_volume(tet), 1.0 / 6.0, 1e-15);
+    // With SPARTA's optional per-triangle type column.
+    std::istringstream typed(
+        "Tetra\n4 points\n4 triangles\nPoints\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\nTriangles\n"
+        "1 1 1 3 2\n2 1 1 2 4\n3 2 1 4 3\n4 2 2 3 4\n");
+    EXPECT_EQ(read_sparta_surface(typed).triangles, tet.triangles);
     std::istringstream bad("x\n3 points\n1 triangles\nPoints\n1 0 0 0\n2 1 0 0\n3 0 1 0\nTriangles\n1 1 2 7\n");
     EXPECT_THROW(read_sparta_surface(bad), MeshFormatError);
 }

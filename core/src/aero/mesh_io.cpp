@@ -149,9 +149,13 @@ TriangleMesh read_sparta_surface(std::istream& is) {
                 throw MeshFormatError("SPARTA surface line " + std::to_string(line_no) + ": point ids must run 1, 2, 3, ...");
             mesh.vertices.emplace_back(x, y, z);
         } else {
-            long long a, b, c;
-            if (!(ls >> id >> a >> b >> c))
-                throw MeshFormatError("SPARTA surface line " + std::to_string(line_no) + ": expected 'id p1 p2 p3'");
+            // "id p1 p2 p3", or "id type p1 p2 p3" (SPARTA's optional surface type).
+            std::vector<long long> v;
+            for (long long x; ls >> x;) v.push_back(x);
+            if (v.size() != 4 && v.size() != 5)
+                throw MeshFormatError("SPARTA surface line " + std::to_string(line_no) + ": expected 'id [type] p1 p2 p3'");
+            id = v[0];
+            const long long a = v[v.size() - 3], b = v[v.size() - 2], c = v[v.size() - 1];
             if (id != static_cast<long long>(mesh.triangles.size()) + 1)
                 throw MeshFormatError("SPARTA surface line " + std::to_string(line_no) + ": triangle ids must run 1, 2, 3, ...");
             for (long long p : {a, b, c})
