@@ -115,6 +115,14 @@ int Daemon::wait_exit() {
     return -1000;
 }
 
+long Daemon::rss_bytes() const {
+    std::ifstream in("/proc/" + std::to_string(m_pid) + "/status");
+    std::string line;
+    while (std::getline(in, line))
+        if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6)) * 1024;  // "VmRSS:  1234 kB"
+    return 0;
+}
+
 std::string Daemon::log() const {
     std::ifstream in(m_log);
     std::stringstream ss;

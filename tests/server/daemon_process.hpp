@@ -47,6 +47,9 @@ public:
     int wait_exit();
     bool running() const { return m_pid > 0; }
     int port() const { return m_port; }
+    pid_t pid() const { return m_pid; }
+    // Resident set size of the daemon in bytes (from /proc), 0 when unknown.
+    long rss_bytes() const;
     std::string log() const;
     std::vector<json> log_events(const std::string& event) const;
 

@@ -10,6 +10,9 @@
 #include <set>
 #include <thread>
 
+#include "aga/api/job.hpp"
+#include "aga/server/store.hpp"
+#include "aga/server/trajectory_codec.hpp"
 #include "daemon_process.hpp"
 
 using aga::test::Daemon;
@@ -523,6 +526,88 @@ TEST_F(Service, SimulateAndCompareEndToEnd) {
     EXPECT_EQ(rows[0]["body"], "Mars");
     EXPECT_TRUE(rows[1].contains("exit_reason")) << rows[1].dump();
     EXPECT_EQ(agad->get("/v1/results?type=compare").doc()["results"].size(), 1u);
+}
+
+}  // namespace
+
+namespace {
+
+// Fills a database with `n` succeeded jobs, each with a result and a trajectory, in one
+// transaction (the daemon's own path would cost three fsyncs a job).
+void fill_store(const std::string& path, int n) {
+    { aga::server::Store migrate(path); }
+    aga::api::TrajectoryTable t;
+    t.columns = {"t_s", "altitude_m", "speed_mps"};
+    for (int i = 0; i < 200; ++i) t.rows.push_back({i * 1.0, 1.2e5 - 600.0 * i + 0.1 * i * i, 9000.0 - 3.7 * i});
+    const std::string blob = aga::server::encode_trajectory(t);
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    sqlite3_exec(db, "BEGIN", nullptr, nullptr, nullptr);
+    sqlite3_stmt *job = nullptr, *res = nullptr, *traj = nullptr;
+    sqlite3_prepare_v2(db,
+                       "INSERT INTO jobs (id, type, name, job, status, progress, created_at, started_at, finished_at, "
+                       "attempts) VALUES (?1, 'sleep', ?2, '{\"type\":\"sleep\",\"spec\":{\"seconds\":0}}', 'succeeded', 1, "
+                       "?3, ?3, ?3, 1)",
+                       -1, &job, nullptr);
+    sqlite3_prepare_v2(db,
+                       "INSERT INTO results (job_id, type, name, finished_at, document, summary) "
+                       "VALUES (?1, 'sleep', ?2, ?3, ?4, '{\"slept_s\":0}')",
+                       -1, &res, nullptr);
+    sqlite3_prepare_v2(db, "INSERT INTO trajectories (job_id, encoding, points, data) VALUES (?1, 'aga-table-v1+zlib', 200, ?2)",
+                       -1, &traj, nullptr);
+    const std::string doc = json({{"summary", {{"slept_s", 0}, {"padding", std::string(2000, 'x')}}}}).dump();
+    for (int i = 0; i < n; ++i) {
+        char id[33];
+        std::snprintf(id, sizeof id, "%032x", i + 1);
+        const std::string name = "bulk-" + std::to_string(i);
+        for (sqlite3_stmt* st : {job, res}) {
+            sqlite3_bind_text(st, 1, id, -1, SQLITE_TRANSIENT);
+            sqlite3_bind_text(st, 2, name.c_str(), -1, SQLITE_TRANSIENT);
+            sqlite3_bind_int64(st, 3, 1700000000000LL + i);
+        }
+        sqlite3_bind_text(res, 4, doc.c_str(), -1, SQLITE_TRANSIENT);
+        sqlite3_bind_text(traj, 1, id, -1, SQLITE_TRANSIENT);
+        sqlite3_bind_blob(traj, 2, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
+        for (sqlite3_stmt* st : {job, res, traj}) {
+            ASSERT_EQ(sqlite3_step(st), SQLITE_DONE) << sqlite3_errmsg(db);
+            sqlite3_reset(st);
+        }
+    }
+    ASSERT_EQ(sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr), SQLITE_OK);
+    for (sqlite3_stmt* st : {job, res, traj}) sqlite3_finalize(st);
+    sqlite3_close(db);
+}
+
+std::string bulk_id(int i) {
+    char id[33];
+    std::snprintf(id, sizeof id, "%032x", i + 1);
+    return id;
+}
+
+TEST_F(Service, MemoryStaysFlatOverALargeStore) {
+    constexpr int jobs = 10000;
+    fill_store(dir.file("aga.db"), jobs);
+    start({"--workers", "1"});
+    EXPECT_NE(agad->get("/metrics").body.find("aga_jobs{type=\"sleep\",status=\"succeeded\"} 10000"), std::string::npos);
+    const auto serve = [&](int from, int to) {
+        for (int i = from; i < to; ++i) {
+            const std::string id = bulk_id(i);
+            ASSERT_EQ(agad->get("/v1/jobs/" + id + "/trajectory").status, 200) << id;
+            ASSERT_EQ(agad->get("/v1/jobs/" + id + "/result").status, 200) << id;
+        }
+        ASSERT_EQ(agad->get("/v1/jobs?limit=1000").doc()["jobs"].size(), 1000u);
+        ASSERT_EQ(agad->get("/v1/results?limit=1000").doc()["results"].size(), 1000u);
+    };
+    serve(0, 200);  // warm up: page caches, thread stacks, allocator arenas
+    const long before = agad->rss_bytes();
+    serve(200, 2200);
+    const long after = agad->rss_bytes();
+    ASSERT_GT(before, 0);
+    RecordProperty("rss_before_bytes", std::to_string(before));
+    RecordProperty("rss_after_bytes", std::to_string(after));
+    // 2000 more distinct results and trajectories (~40 MB of JSON served) must not stay
+    // resident: nothing is cached per job, everything is read from SQLite per request.
+    EXPECT_LT(after - before, 16L << 20) << "RSS " << before << " -> " << after;
 }
 
 }  // namespace
