@@ -25,11 +25,19 @@ std::string upper(std::string s) {
     return s;
 }
 
+std::string calendar_text(double et, int decimals) {
+    try {
+        return format_calendar(j2000_seconds_to_calendar(et), decimals);
+    } catch (const InvalidInputError&) {
+        return "out of calendar range";
+    }
+}
+
 std::string epoch_text(double et) {
     std::ostringstream os;
     os.setf(std::ios::fixed);
     os.precision(3);
-    os << et << " s TDB (" << format_calendar(j2000_seconds_to_calendar(et), 3) << " TDB)";
+    os << et << " s TDB (" << calendar_text(et, 3) << " TDB)";
     return os.str();
 }
 
@@ -37,8 +45,7 @@ std::string interval_text(double a, double b) {
     std::ostringstream os;
     os.setf(std::ios::fixed);
     os.precision(3);
-    os << "[" << a << ", " << b << "] s TDB (" << format_calendar(j2000_seconds_to_calendar(a), 0) << " .. "
-       << format_calendar(j2000_seconds_to_calendar(b), 0) << ")";
+    os << "[" << a << ", " << b << "] s TDB (" << calendar_text(a, 0) << " .. " << calendar_text(b, 0) << ")";
     return os.str();
 }
 
@@ -263,9 +270,16 @@ State Ephemeris::kernel_state(int target, int observer, double et) const {
         std::string files;
         for (const auto& f : m_spk) files += (files.empty() ? "" : ", ") + f->file_name();
         const std::string where = " at epoch " + epoch_text(et) + "; loaded SPKs: " + files;
-        if (target_unknown || observer_unknown)
-            throw UnknownBodyError(describe(target_unknown ? target : observer) + " is in no loaded SPK" + where +
-                                   "; requested " + describe(target) + " relative to " + describe(observer));
+        if (target_unknown || observer_unknown) {
+            const int missing = target_unknown ? target : observer;
+            std::string hint;
+            if (missing > 100 && missing % 100 == 99 && m_by_target.count(missing / 100))
+                hint = " (its system barycentre " + describe(missing / 100) +
+                       " is loaded: ask for that, or load a satellite SPK such as mar097.bsp that gives " +
+                       std::to_string(missing) + " wrt " + std::to_string(missing / 100) + ")";
+            throw UnknownBodyError(describe(missing) + " is in no loaded SPK" + hint + where + "; requested " +
+                                   describe(target) + " relative to " + describe(observer));
+        }
         throw CoverageError("no ephemeris data connects " + describe(target) + " to " + describe(observer) + where +
                             ". Target " + explain(target, tn) + ". Observer " + explain(observer, on) + ".");
     }

@@ -22,6 +22,21 @@ std::vector<double>& scratch(std::size_t n) {
 constexpr int type1_record_size = 71;  // SPK RR type 1: 71 doubles per difference line
 constexpr int max_window = 64;
 
+// Converts a count or index stored as a double; NaN, fractions beyond rounding, or values past
+// 2^53 are corruption (and casting them would be undefined behaviour).
+bool to_count(double v, std::int64_t& out) {
+    if (!std::isfinite(v) || std::abs(v) > 9.0e15) return false;
+    out = static_cast<std::int64_t>(std::llround(v));
+    return std::abs(v - static_cast<double>(out)) < 1e-6;
+}
+
+// floor(x) clamped to [lo, hi] without an out-of-range cast.
+std::int64_t clamped_floor(double x, std::int64_t lo, std::int64_t hi) {
+    if (!(x >= static_cast<double>(lo))) return lo;  // also NaN
+    if (x >= static_cast<double>(hi)) return hi;
+    return std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(x)), lo, hi);
+}
+
 std::string fmt_double(double v) {
     std::ostringstream os;
     os.precision(17);
@@ -99,10 +114,8 @@ SpkFile::SpkFile(const std::string& path) : m_daf(std::make_unique<DafFile>(path
                 m_daf->read_doubles(s.end - 3, 4, d);
                 l.init = d[0];
                 l.intlen = d[1];
-                l.rsize = static_cast<std::int64_t>(d[2]);
-                l.n = static_cast<std::int64_t>(d[3]);
                 const int per = s.type == 2 ? 3 : 6;
-                if (!(l.intlen > 0) || l.rsize < 2 + per || (l.rsize - 2) % per != 0 || l.n < 1 ||
+                if (!to_count(d[2], l.rsize) || !to_count(d[3], l.n) || !std::isfinite(l.init) || !(l.intlen > 0) || l.rsize < 2 + per || (l.rsize - 2) % per != 0 || l.n < 1 ||
                     l.rsize * l.n + 4 != len)
                     fail(s, "inconsistent Chebyshev directory (RSIZE=" + std::to_string(l.rsize) +
                                 ", N=" + std::to_string(l.n) + ", length " + std::to_string(len) + ")");
@@ -110,8 +123,7 @@ SpkFile::SpkFile(const std::string& path) : m_daf(std::make_unique<DafFile>(path
             }
             case 1: {
                 // SPK RR type 1: N records of 71, N final epochs, N/100 directory epochs, N.
-                l.n = static_cast<std::int64_t>(m_daf->read_double(s.end));
-                if (l.n < 1 || l.n * (type1_record_size + 1) + l.n / 100 + 1 != len)
+                if (!to_count(m_daf->read_double(s.end), l.n) || l.n < 1 || l.n * (type1_record_size + 1) + l.n / 100 + 1 != len)
                     fail(s, "inconsistent type 1 layout (N=" + std::to_string(l.n) + ", length " +
                                 std::to_string(len) + ")");
                 break;
@@ -124,12 +136,12 @@ SpkFile::SpkFile(const std::string& path) : m_daf(std::make_unique<DafFile>(path
                 m_daf->read_doubles(s.end - 3, 4, d);
                 l.init = d[0];
                 l.step = d[1];
-                l.n = static_cast<std::int64_t>(d[3]);
-                const std::int64_t stored = static_cast<std::int64_t>(d[2]);
+                std::int64_t stored = -1;
                 // Type 8 stores the degree (window = degree+1); type 12 stores window-1 where the
                 // Hermite degree is 2*window-1.
+                const bool counts_ok = to_count(d[3], l.n) && to_count(d[2], stored);
                 l.window = stored + 1;
-                if (!(l.step > 0) || l.n < 1 || 6 * l.n + 4 != len || l.window < 1 || l.window > max_window)
+                if (!counts_ok || !std::isfinite(l.init) || !(l.step > 0) || !std::isfinite(l.step) || l.n < 1 || 6 * l.n + 4 != len || l.window < 1 || l.window > max_window)
                     fail(s, "inconsistent equal-step layout (N=" + std::to_string(l.n) + ", window " +
                                 std::to_string(l.window) + ", length " + std::to_string(len) + ")");
                 break;
@@ -140,9 +152,10 @@ SpkFile::SpkFile(const std::string& path) : m_daf(std::make_unique<DafFile>(path
                 if (len < 2) fail(s, "too short");
                 double d[2];
                 m_daf->read_doubles(s.end - 1, 2, d);
-                l.window = static_cast<std::int64_t>(d[0]) + 1;
-                l.n = static_cast<std::int64_t>(d[1]);
-                if (l.n < 1 || (7 * l.n + (l.n - 1) / 100 + 2 != len && 7 * l.n + l.n / 100 + 2 != len) || l.window < 1 || l.window > max_window)
+                std::int64_t stored = -1;
+                const bool counts_ok = to_count(d[0], stored) && to_count(d[1], l.n);
+                l.window = stored + 1;
+                if (!counts_ok || l.n < 1 || (7 * l.n + (l.n - 1) / 100 + 2 != len && 7 * l.n + l.n / 100 + 2 != len) || l.window < 1 || l.window > max_window)
                     fail(s, "inconsistent unequal-step layout (N=" + std::to_string(l.n) + ", window " +
                                 std::to_string(l.window) + ", length " + std::to_string(len) + ")");
                 break;
@@ -188,8 +201,8 @@ std::array<double, 6> SpkFile::evaluate(std::size_t index, double et) const {
 
 std::array<double, 6> SpkFile::eval_chebyshev(const SpkSegmentInfo& s, const Layout& l, double et) const {
     // SPK RR "Type 2: Chebyshev (position only)" / "Type 3: Chebyshev (position and velocity)".
-    std::int64_t rec = static_cast<std::int64_t>(std::floor((et - l.init) / l.intlen));
-    rec = std::clamp<std::int64_t>(rec, 0, l.n - 1);  // the final epoch belongs to the last record
+    // the final epoch belongs to the last record
+    const std::int64_t rec = clamped_floor((et - l.init) / l.intlen, 0, l.n - 1);
     std::vector<double>& buf = scratch(static_cast<std::size_t>(l.rsize));
     m_daf->read_doubles(s.begin + rec * l.rsize, static_cast<std::size_t>(l.rsize), buf.data());
     const double mid = buf[0], radius = buf[1];
@@ -270,9 +283,14 @@ std::array<double, 6> SpkFile::eval_type1(const SpkSegmentInfo& s, const Layout&
     double refpos[3] = {r[16], r[18], r[20]};
     double refvel[3] = {r[17], r[19], r[21]};
     const double* dt = r + 22;  // DT(15,3), column-major
-    const int kqmax1 = static_cast<int>(r[67]);
-    int kq[3] = {static_cast<int>(r[68]), static_cast<int>(r[69]), static_cast<int>(r[70])};
-    if (kqmax1 < 2 || kqmax1 > 16 || kq[0] < 0 || kq[0] > 15 || kq[1] < 0 || kq[1] > 15 || kq[2] < 0 || kq[2] > 15)
+    std::int64_t counts[4] = {0, 0, 0, 0};
+    bool counts_ok = true;
+    for (int k = 0; k < 4; ++k) counts_ok = to_count(r[67 + k], counts[k]) && counts_ok;
+    const int kqmax1 = counts_ok ? static_cast<int>(std::clamp<std::int64_t>(counts[0], -1, 99)) : -1;
+    int kq[3];
+    for (int k = 0; k < 3; ++k) kq[k] = static_cast<int>(std::clamp<std::int64_t>(counts[k + 1], -1, 99));
+    if (!counts_ok || kqmax1 < 2 || kqmax1 > 16 || kq[0] < 0 || kq[0] > 15 || kq[1] < 0 || kq[1] > 15 || kq[2] < 0 ||
+        kq[2] > 15)
         fail(s, "corrupt difference line " + std::to_string(rec) + " (KQMAX1=" + std::to_string(kqmax1) + ")");
 
     const double delta = et - tl;
@@ -324,8 +342,7 @@ std::array<double, 6> SpkFile::eval_discrete(const SpkSegmentInfo& s, const Layo
     if (n == 1) {
         left = 0;
     } else if (equal) {
-        left = static_cast<std::int64_t>(std::floor((et - l.init) / l.step));
-        left = std::clamp<std::int64_t>(left, 0, n - 2);
+        left = clamped_floor((et - l.init) / l.step, 0, n - 2);
     } else {
         std::int64_t first_ge = locate_epoch(epochs_addr, n, et);
         left = (first_ge < n && m_daf->read_double(epochs_addr + first_ge) == et) ? first_ge : first_ge - 1;

@@ -242,10 +242,13 @@ bool looks_like_text_kernel(const std::string& path) {
     const std::string h(head, static_cast<std::size_t>(in.gcount()));
     if (h.rfind("KPL/", 0) == 0) return true;
     if (h.rfind("DAF/", 0) == 0 || h.rfind("NAIF/DAF", 0) == 0 || h.rfind("DAS/", 0) == 0) return false;
+    // No KPL/ header: look for \begindata in the first megabyte only (never read a big binary whole).
     in.clear();
     in.seekg(0);
-    std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    return content.size() < max_text_kernel_bytes && content.find("\\begindata") != std::string::npos;
+    std::string content(1u << 20, '\0');
+    in.read(content.data(), static_cast<std::streamsize>(content.size()));
+    content.resize(static_cast<std::size_t>(in.gcount()));
+    return content.find("\\begindata") != std::string::npos;
 }
 
 }  // namespace aga::ephemeris

@@ -139,6 +139,8 @@ double calendar_to_j2000_seconds(const CalendarTime& c) {
 }
 
 CalendarTime j2000_seconds_to_calendar(double seconds) {
+    if (!std::isfinite(seconds) || std::abs(seconds) > 3.0e13)  // ~ +-950000 years
+        throw InvalidInputError("epoch " + std::to_string(seconds) + " s past J2000 is outside the calendar range");
     const double from_midnight = seconds + 43200.0;
     const double day = std::floor(from_midnight / 86400.0);
     double sod = from_midnight - day * 86400.0;
