@@ -90,7 +90,7 @@ TEST(AerodbJob, OutputsFiles) {
     json spec = {{"geometry", contract_geometry()},
                  {"grids", {{"alpha_deg", {-2, 0, 2, 4}}, {"mach", {10, 40}}, {"speed_ratio", {10, 20}}}},
                  {"mesh", {{"streamwise_stations", 10}, {"spanwise_intervals", 8}}},
-                 {"outputs", {"csv", "stl", "sparta_surface"}}};
+                 {"outputs", {"csv", "stl", "sparta_surface", "svg"}}};
     const auto out = aga::api::run_job({{"type", "aerodb"}, {"spec", spec}});
     const json& f = out.result.at("files");
     std::istringstream csv(f.at("continuum_csv").get<std::string>());
@@ -98,6 +98,8 @@ TEST(AerodbJob, OutputsFiles) {
     EXPECT_EQ(db.alpha_rad.size(), 4u);
     std::istringstream surf(f.at("sparta_surface").get<std::string>());
     EXPECT_TRUE(aga::aero::check_watertight(aga::aero::read_sparta_surface(surf)).ok());
+    EXPECT_EQ(f.at("mesh_svg").get<std::string>().rfind("<svg", 0), 0u);
+    EXPECT_NE(f.at("lift_to_drag_svg").get<std::string>().find("<polyline"), std::string::npos);
     std::istringstream stl(f.at("stl").get<std::string>());
     EXPECT_TRUE(aga::aero::check_watertight(aga::aero::read_stl(stl)).ok());
 }

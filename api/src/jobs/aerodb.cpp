@@ -1,10 +1,14 @@
 // The `aerodb` job (CONTRACT.md): from a geometry and grids, the continuum and free-molecular
 // databases of Section 4.3 with S_ref, volume, maximum L/D and its angle of attack. The model goes
 // into the process-wide cache, so a later simulate naming the same waverider reuses it.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <sstream>
+
+#include <Eigen/Core>
 
 #include "aga/aero/mesh_io.hpp"
 #include "aga/api/aero_json.hpp"
@@ -17,7 +21,105 @@ namespace {
 
 constexpr double deg = std::numbers::pi / 180.0;
 
-const std::vector<std::string> k_outputs = {"csv", "stl", "sparta_surface"};
+const std::vector<std::string> k_outputs = {"csv", "stl", "sparta_surface", "svg"};
+
+std::string fmt(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.2f", v);
+    return b;
+}
+
+// L/D against alpha: the continuum table at its highest Mach (top) and the free-molecular one at
+// its highest flow value (bottom), each on its own scale (they differ by orders of magnitude).
+std::string lift_to_drag_svg(const aero::AeroDatabase& cont, const aero::AeroDatabase& free) {
+    const double w = 640, h = 520, left = 70, right = 20, top = 30, gap = 60;
+    const double ph = (h - top - gap - 40) / 2;
+    std::ostringstream os;
+    os << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << w << "\" height=\"" << h
+       << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+    auto panel = [&](const aero::AeroDatabase& db, double y0, const std::string& title) {
+        const double xv = db.x.back();
+        std::vector<double> a, ld;
+        for (double al : db.alpha_rad) {
+            const auto c = db.lookup(al, xv).coefficients;
+            a.push_back(al / deg);
+            ld.push_back(c.cd != 0.0 ? c.cl / c.cd : 0.0);
+        }
+        double lo = *std::min_element(ld.begin(), ld.end()), hi = *std::max_element(ld.begin(), ld.end());
+        if (hi - lo < 1e-12) hi = lo + 1.0;
+        const double pw = w - left - right;
+        auto X = [&](double v) { return left + (v - a.front()) / (a.back() - a.front()) * pw; };
+        auto Y = [&](double v) { return y0 + ph - (v - lo) / (hi - lo) * ph; };
+        os << "<text x=\"" << left << "\" y=\"" << y0 - 8 << "\">" << title << " (" << aero::axis_column_name(db.axis)
+           << " = " << fmt(xv) << ")</text>\n";
+        os << "<rect x=\"" << left << "\" y=\"" << y0 << "\" width=\"" << pw << "\" height=\"" << ph
+           << "\" fill=\"none\" stroke=\"black\"/>\n";
+        if (lo < 0 && hi > 0)
+            os << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << Y(0) << "\" y2=\"" << Y(0)
+               << "\" stroke=\"#999\" stroke-dasharray=\"4 3\"/>\n";
+        os << "<polyline fill=\"none\" stroke=\"#1f5fbf\" stroke-width=\"2\" points=\"";
+        for (std::size_t i = 0; i < a.size(); ++i) os << X(a[i]) << ',' << Y(ld[i]) << ' ';
+        os << "\"/>\n";
+        for (double v : {lo, hi})
+            os << "<text x=\"" << left - 6 << "\" y=\"" << Y(v) + 4 << "\" text-anchor=\"end\">" << fmt(v) << "</text>\n";
+        for (double v : {a.front(), 0.0, a.back()})
+            if (v >= a.front() && v <= a.back())
+                os << "<text x=\"" << X(v) << "\" y=\"" << y0 + ph + 16 << "\" text-anchor=\"middle\">" << fmt(v)
+                   << "</text>\n";
+        os << "<text x=\"16\" y=\"" << y0 + ph / 2 << "\" transform=\"rotate(-90 16 " << y0 + ph / 2
+           << ")\" text-anchor=\"middle\">L/D</text>\n";
+    };
+    panel(cont, top, "continuum, modified Newtonian");
+    panel(free, top + ph + gap, "free molecular, Schaaf-Chambre");
+    os << "<text x=\"" << left + (w - left - right) / 2 << "\" y=\"" << h - 6
+       << "\" text-anchor=\"middle\">angle of attack (deg)</text>\n</svg>\n";
+    return os.str();
+}
+
+// Three orthographic views of the mesh: planform (looking down -Z_B), base (looking forward
+// along X_B) and side (looking along Y_B), triangle edges drawn.
+std::string mesh_svg(const aero::TriangleMesh& mesh) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (const auto& v : mesh.vertices) {
+        lo = lo.cwiseMin(v);
+        hi = hi.cwiseMax(v);
+    }
+    const Eigen::Vector3d size = (hi - lo).cwiseMax(Eigen::Vector3d::Constant(1e-9));
+    const double scale = 560.0 / std::max({size.x(), size.y(), size.z()});
+    const double pad = 30;
+    struct View {
+        int u, v;
+        double ox, oy;
+        const char* title;
+    };
+    const double wx = size.x() * scale, wy = size.y() * scale, wz = size.z() * scale;
+    const View views[3] = {{1, 0, pad, pad + 20, "planform (x up, y right)"},
+                           {1, 2, pad + wy + 3 * pad, pad + 20, "base (z down, y right)"},
+                           {0, 2, pad, pad + 20 + wx + 3 * pad, "side (z down, x right)"}};
+    const double width = std::max(pad + wy + 3 * pad + wy + pad, pad + wx + pad);
+    const double height = pad + 20 + wx + 3 * pad + wz + 2 * pad;
+    std::ostringstream os;
+    os << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
+       << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+    for (const View& view : views) {
+        os << "<text x=\"" << view.ox << "\" y=\"" << view.oy - 8 << "\">" << view.title << "</text>\n<g fill=\"none\" "
+           << "stroke=\"#1f5fbf\" stroke-width=\"0.3\">\n";
+        for (const auto& t : mesh.triangles) {
+            os << "<polygon points=\"";
+            for (int k = 0; k < 3; ++k) {
+                const Eigen::Vector3d& p = mesh.vertices[static_cast<std::size_t>(t[static_cast<std::size_t>(k)])];
+                // Planform: forward (X_B) up the page; base and side: Z_B (down) down the page.
+                const double px = view.ox + (p[view.u] - lo[view.u]) * scale;
+                const double py = view.v == 0 ? view.oy + (hi.x() - p.x()) * scale : view.oy + (p[view.v] - lo[view.v]) * scale;
+                os << fmt(px) << ',' << fmt(py) << ' ';
+            }
+            os << "\"/>\n";
+        }
+        os << "</g>\n";
+    }
+    os << "</svg>\n";
+    return os.str();
+}
 
 json database_json(const aero::AeroDatabase& db) {
     json alpha = json::array();
@@ -46,13 +148,13 @@ std::vector<std::string> read_outputs(const json& spec) {
     std::vector<std::string> out;
     if (!spec.contains("outputs") || spec["outputs"].is_null()) return out;
     const json& o = spec["outputs"];
-    if (!o.is_array()) throw ValidationError("spec.outputs", "'spec.outputs' must be a list of \"csv\", \"stl\", \"sparta_surface\"");
+    if (!o.is_array()) throw ValidationError("spec.outputs", "'spec.outputs' must be a list of \"csv\", \"stl\", \"sparta_surface\", \"svg\"");
     for (std::size_t i = 0; i < o.size(); ++i) {
         const std::string f = "spec.outputs[" + std::to_string(i) + "]";
         if (!o[i].is_string()) throw ValidationError(f, "'" + f + "' must be a string");
         const std::string v = o[i].get<std::string>();
         if (std::find(k_outputs.begin(), k_outputs.end(), v) == k_outputs.end())
-            throw ValidationError(f, "'" + f + "' = \"" + v + "\"; allowed: csv, stl, sparta_surface");
+            throw ValidationError(f, "'" + f + "' = \"" + v + "\"; allowed: csv, stl, sparta_surface, svg");
         if (std::find(out.begin(), out.end(), v) == out.end()) out.push_back(v);
     }
     return out;
@@ -123,6 +225,9 @@ JobOutput run(const json& spec, const JobContext& ctx) {
                 std::ostringstream fs;
                 aero::write_database_csv(fs, model->free_molecular());
                 files["free_molecular_csv"] = fs.str();
+            } else if (o == "svg") {
+                files["lift_to_drag_svg"] = lift_to_drag_svg(model->continuum(), model->free_molecular());
+                files["mesh_svg"] = mesh_svg(mesh);
             } else if (o == "stl") {
                 aero::write_stl(os, mesh);
                 files["stl"] = os.str();
