@@ -246,4 +246,10 @@ TEST(SpartaDump, IntegratedLoadsMatchPanelMethod) {
     EXPECT_DOUBLE_EQ(l2.shear_pa[0].x(), 1.0);
     std::istringstream missing("ITEM: SURFS id px py pz\n1 0 0 0\n");
     EXPECT_THROW(read_sparta_surface_dump(missing), MeshFormatError);
+    std::istringstream bad_count("ITEM: NUMBER OF SURFS\nmany\n");
+    EXPECT_THROW(read_sparta_surface_dump(bad_count), MeshFormatError);
+    std::istringstream short_row("ITEM: SURFS id px py pz shx shy shz\n1 0 0 0 0 x 0\n");
+    EXPECT_THROW(read_sparta_surface_dump(short_row), MeshFormatError);
+    std::istringstream empty("");
+    EXPECT_THROW(read_sparta_surface_dump(empty), MeshFormatError);
 }

@@ -137,7 +137,7 @@ TriangleMesh read_sparta_surface(std::istream& is) {
             if (what == "points") n_points = count;
             else if (what == "triangles") n_triangles = count;
             else if (what == "lines") throw MeshFormatError("a 2-D SPARTA surface (lines) is not a vehicle surface");
-            else throw MeshFormatError("SPARTA surface line " + std::to_string(line_no) + ": unknown header '" + what + "'");
+            else throw MeshFormatError("SPARTA surface line " + std::to_string(line_no) + ": unknown header (expected 'N points' or 'M triangles')");
             continue;
         }
         long long id;
@@ -192,7 +192,11 @@ SurfaceLoads read_sparta_surface_dump(std::istream& is) {
             if (item.rfind("NUMBER OF SURFS", 0) == 0) {
                 std::getline(is, line);
                 ++line_no;
-                expected = std::stoll(trim(line));
+                try {
+                    expected = std::stoll(trim(line));
+                } catch (const std::exception&) {
+                    throw MeshFormatError("SPARTA dump line " + std::to_string(line_no) + ": 'NUMBER OF SURFS' needs a count");
+                }
             } else if (item.rfind("SURFS", 0) == 0) {
                 // A new snapshot: keep only the last one in the file.
                 loads = SurfaceLoads{};
