@@ -314,7 +314,9 @@ State Ephemeris::builtin_state(int target, int observer, double et) const {
 }
 
 State Ephemeris::state(int target, int observer, double et, int frame_id, EphemerisMode mode) const {
-    return state(std::to_string(target), std::to_string(observer), et, std::to_string(frame_id), mode);
+    FrameTransform tr;
+    if (frame_id != frame_j2000) tr.rotation = rotation_from_j2000(frame_id);  // throws for non-inertial ids
+    return state_in(target, observer, et, tr, mode);
 }
 
 FrameTransform Ephemeris::frame_transform(const std::string& frame, double et) const {
@@ -338,7 +340,11 @@ State Ephemeris::state(const std::string& target, const std::string& observer, d
                        EphemerisMode mode) const {
     if (!std::isfinite(et)) throw InvalidInputError("epoch is not a finite number");
     const int t = body_id(target), o = body_id(observer);
-    const FrameTransform tr = frame_transform(frame, et);  // validate the frame before any work
+    return state_in(t, o, et, frame_transform(frame, et), mode);
+}
+
+State Ephemeris::state_in(int t, int o, double et, const FrameTransform& tr, EphemerisMode mode) const {
+    if (!std::isfinite(et)) throw InvalidInputError("epoch is not a finite number");
     bool use_builtin = m_force_builtin || mode == EphemerisMode::builtin;
     if (mode == EphemerisMode::kernels && m_spk.empty())
         throw CoverageError("no SPK kernel is loaded (requested " + describe(t) + " relative to " + describe(o) +

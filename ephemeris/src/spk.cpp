@@ -82,7 +82,8 @@ void hermite_value(const double* t, const double* y, const double* dy, int n, do
     derivative = dp;
 }
 
-SpkFile::SpkFile(const std::string& path) : m_daf(std::make_unique<DafFile>(path)) {
+SpkFile::SpkFile(const std::string& path)
+    : m_daf(std::make_unique<DafFile>(path)), m_file_name(std::filesystem::path(path).filename().string()) {
     if (m_daf->nd() != 2 || m_daf->ni() != 6)
         throw KernelFormatError("SPK file '" + path + "': ND=" + std::to_string(m_daf->nd()) + ", NI=" +
                                 std::to_string(m_daf->ni()) + " (an SPK has ND=2, NI=6)");
@@ -168,7 +169,6 @@ SpkFile::SpkFile(const std::string& path) : m_daf(std::make_unique<DafFile>(path
     }
 }
 
-std::string SpkFile::file_name() const { return std::filesystem::path(path()).filename().string(); }
 
 void SpkFile::fail(const SpkSegmentInfo& s, const std::string& what) const {
     throw KernelFormatError("SPK file '" + path() + "', segment '" + s.name + "' (target " +

@@ -273,3 +273,15 @@ TEST(Performance, Type2LookupUnderAMicrosecond) {
     std::printf("[perf] type 2 segment evaluation: %.3f us per state (checksum %g)\n", us, sink);
     EXPECT_LT(us, 5.0);  // target 1 us; loose bound so a loaded CI machine does not flake
 }
+
+TEST(Performance, ChainedStateLookup) {
+    Ephemeris e;
+    e.load(aga_test::kernel("de405s_littleendian.bsp"));
+    double sink = 0;
+    const int n = 50000;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < n; ++i) sink += e.state(499, 10, de405_start + 7000.0 * i, 17).position_m.x();
+    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / n;
+    std::printf("[perf] Ephemeris::state Mars wrt Sun, ECLIPJ2000 (3 segments): %.3f us (checksum %g)\n", us, sink);
+    EXPECT_LT(us, 50.0);
+}

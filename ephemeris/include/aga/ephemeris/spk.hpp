@@ -35,7 +35,7 @@ public:
 
     const std::string& path() const { return m_daf->path(); }
     /// File name without its directory (what a state reports as its "source").
-    std::string file_name() const;
+    const std::string& file_name() const { return m_file_name; }
     const DafFile& daf() const { return *m_daf; }
     const std::vector<SpkSegmentInfo>& segments() const { return m_segments; }
 
@@ -55,6 +55,7 @@ private:
     [[noreturn]] void fail(const SpkSegmentInfo& s, const std::string& what) const;
 
     std::unique_ptr<DafFile> m_daf;
+    std::string m_file_name;
     std::vector<SpkSegmentInfo> m_segments;
     std::vector<Layout> m_layouts;
 };
