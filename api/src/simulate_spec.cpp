@@ -519,6 +519,7 @@ json summary_json(const PassSummary& s, const std::string& body_name) {
         {"max_radiative_heat_flux_w_cm2", s.max_radiative_w_m2 * 1e-4},
         {"heat_load_j_cm2", s.heat_load_j_m2 * 1e-4},
         {"min_altitude_m", s.min_altitude_m},
+        {"trapped_in_atmosphere", s.trapped_in_atmosphere},
         {"function_evaluations", s.function_evaluations},
         {"steps", s.steps},
         {"rejected_steps", s.rejected_steps},

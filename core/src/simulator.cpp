@@ -212,6 +212,7 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     double h = std::min(is.initial_step_s, is.guidance_interval_s);
     bool descended = false;
     ExitReason reason = ExitReason::time_limit;
+    const double trapped_energy = -s.body.mu_m3_s2 / r0.norm() - 0.5 * omega * omega * r0.squaredNorm();
     bool recorded_last = true;
 
     while (true) {
@@ -276,6 +277,22 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
             y_new = y_root;
         }
         if (alt_new < start_altitude) descended = true;
+        // In the frame rotating with the atmosphere the Jacobi integral
+        //   E_J = V_R^2 / 2 - mu / r - omega^2 (x^2 + y^2) / 2
+        // is conserved by gravity (and by J2, which is axisymmetric), untouched by lift, and only
+        // lowered by drag. A vehicle whose E_J is below its least possible value at the starting
+        // radius can never climb back there: stop, since the rest of the run (often a vertical
+        // descent, where the bank angle is undefined and the lift direction chatters) cannot
+        // change the outcome.
+        const Vec3 v_air_new = airspeed_inertial(y_new, omega);
+        const double rho_xy2 = y_new[0] * y_new[0] + y_new[1] * y_new[1];
+        const double jacobi = 0.5 * v_air_new.squaredNorm() - s.body.mu_m3_s2 / y_new.head<3>().norm() -
+                              0.5 * omega * omega * rho_xy2;
+        if (!stop && s.stop_when_trapped && descended && jacobi < trapped_energy) {
+            stop = true;
+            reason = ExitReason::captured;
+            sum.trapped_in_atmosphere = true;
+        }
 
         dyn.derivative(t_new, y_new, cmd, &aero);
         update_extremes(aero);
@@ -318,7 +335,7 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     sum.conic_in = conic_from_state(s.initial_state, s.body.mu_m3_s2);
     sum.conic_out = conic_from_state(y, s.body.mu_m3_s2);
     sum.atmospheric_bending_rad = angle_between(r0, y.head<3>());
-    sum.velocity_bending_rad = (sum.conic_in.hyperbolic() && sum.conic_out.hyperbolic())
+    sum.velocity_bending_rad = (reason != ExitReason::impact && sum.conic_in.hyperbolic() && sum.conic_out.hyperbolic())
                                    ? angle_between(incoming_asymptote(sum.conic_in), outgoing_asymptote(sum.conic_out))
                                    : std::numeric_limits<double>::quiet_NaN();
     if (reason != ExitReason::impact && reason != ExitReason::cancelled && sum.conic_out.energy_j_kg < 0.0)

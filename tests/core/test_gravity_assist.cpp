@@ -53,7 +53,7 @@ TEST(GravityAssist, EnergyAndAngularMomentumAreConservedWithoutDragAndJ2) {
 }
 
 TEST(GravityAssist, VelocityBendingEqualsTwoArcsinOfOneOverE) {
-    for (double fpa : {-8.0, -14.0, -20.0}) {
+    for (double fpa : {-8.0, -11.0, -14.0}) {
         SimulationSettings s = mars_settings(9000.0, fpa, false);
         ConstantController c({});
         const SimulationResult r = simulate(s, c);

@@ -63,6 +63,10 @@ struct SimulationSettings {
     IntegratorSettings integrator;
     State initial_state;            // planetocentric inertial
     bool record_trajectory = true;  // keep the output samples
+    // Stop with exit reason `captured` (and PassSummary::trapped_in_atmosphere) once the Jacobi
+    // integral of the rotating frame is below its least value at the starting radius: the vehicle
+    // can no longer get out of the atmosphere (third bodies ignored).
+    bool stop_when_trapped = true;
     // Optional: polled once per guidance interval; true stops the run (throws the caller's choice
     // via `on_cancel`, or returns with exit_reason cancelled).
     std::function<bool()> cancelled;
@@ -105,6 +109,7 @@ struct PassSummary {
     double max_radiative_w_m2 = 0.0;
     double heat_load_j_m2 = 0.0;      // time integral of the total heat flux
     double min_altitude_m = 0.0;
+    bool trapped_in_atmosphere = false;
     long function_evaluations = 0;
     long steps = 0;
     long rejected_steps = 0;
