@@ -2,8 +2,10 @@
 """Reference states from python3-jplephem (independent of aga_ephemeris) for the C++ tests.
 
 Usage: jplephem_reference.py FILE COUNT
-Prints, for every segment of FILE and COUNT epochs spread over its coverage, one line
-    center target et_tdb_s x y z vx vy vz     (km, km/s, in the segment's frame)
+Prints, for every type 2 or 3 segment of FILE (jplephem reads no other type) and COUNT epochs
+spread over its coverage, one line
+    index center target et_tdb_s x y z vx vy vz     (km, km/s, in the segment's frame)
+where index is the segment's position in the file (0-based).
 Epochs are multiples of 675 s, so et/86400 = m/128 is exact in binary and the two-part
 Julian date handed to jplephem (2451545.0, et/86400) carries no rounding.
 """
@@ -15,7 +17,9 @@ from jplephem.spk import SPK
 path, count = sys.argv[1], int(sys.argv[2])
 kernel = SPK.open(path)
 try:
-    for seg in kernel.segments:
+    for index, seg in enumerate(kernel.segments):
+        if seg.data_type not in (2, 3):
+            continue
         start = seg.start_second
         stop = seg.end_second
         m0 = int(np.ceil(start / 675.0))
@@ -32,7 +36,7 @@ try:
             pos = np.asarray(pos).reshape(3, -1)
             vel = np.asarray(vel).reshape(3, -1) / 86400.0
         for k, m in enumerate(ms):
-            print(seg.center, seg.target, repr(float(m * 675.0)),
+            print(index, seg.center, seg.target, repr(float(m * 675.0)),
                   *[repr(float(x)) for x in pos[:, k]], *[repr(float(x)) for x in vel[:, k]])
 finally:
     kernel.close()

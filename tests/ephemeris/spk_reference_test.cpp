@@ -27,13 +27,9 @@ Maxima compare_with_jplephem(const std::string& name, int epochs_per_segment) {
     }
     SpkFile f(aga_test::kernel(name));
     for (const auto& r : ref) {
-        std::size_t idx = f.segments().size();
-        for (std::size_t i = 0; i < f.segments().size(); ++i) {
-            const auto& s = f.segments()[i];
-            if (s.center == r.center && s.target == r.target && r.et >= s.start_tdb_s && r.et <= s.stop_tdb_s) idx = i;
-        }
-        if (idx == f.segments().size()) {
-            ADD_FAILURE() << name << ": no segment " << r.target << " wrt " << r.center;
+        const std::size_t idx = r.segment;
+        if (idx >= f.segments().size() || f.segments()[idx].target != r.target || f.segments()[idx].center != r.center) {
+            ADD_FAILURE() << name << ": segment " << idx << " is not " << r.target << " wrt " << r.center;
             continue;
         }
         const auto s = f.evaluate(idx, r.et);
@@ -75,6 +71,13 @@ TEST(SpkReference, Mar022Type3AndType2MatchJplephem) {
 TEST(SpkReference, Saturn130220Type3MatchJplephem) {
     const Maxima m = compare_with_jplephem("130220AP_SE_13043_13073.bsp", 40);
     EXPECT_GE(m.compared, 22u * 30u);
+}
+
+TEST(SpkReference, MergedFileType2And3SegmentsMatchJplephem) {
+    // allspk_littleendian.bsp: 71 segments of types 1, 2, 3, 8 in frames 1, 4, 11, 13000; the
+    // 65 Chebyshev ones, each in its own frame, 20 epochs apiece.
+    const Maxima m = compare_with_jplephem("allspk_littleendian.bsp", 20);
+    EXPECT_GE(m.compared, 65u * 2u);
 }
 
 TEST(SpkReference, BothByteOrdersGiveIdenticalStates) {

@@ -10,6 +10,7 @@ namespace aga_test {
 inline std::string kernel(const std::string& name) { return std::string(AGA_SHARED_DIR) + "/kernels/" + name; }
 
 struct ReferenceState {
+    std::size_t segment = 0;  // index in the file
     int center = 0, target = 0;
     double et = 0;
     std::array<double, 6> state{};  // km, km/s
@@ -38,7 +39,7 @@ inline std::vector<ReferenceState> jplephem_reference(const std::string& file, i
     while (std::getline(in, line)) {
         std::istringstream ls(line);
         ReferenceState r;
-        ls >> r.center >> r.target >> r.et;
+        ls >> r.segment >> r.center >> r.target >> r.et;
         for (double& v : r.state) ls >> v;
         if (!ls) {
             error = "bad reference line: " + line;
