@@ -75,7 +75,7 @@ TEST(SpkReference, Saturn130220Type3MatchJplephem) {
 
 TEST(SpkReference, MergedFileType2And3SegmentsMatchJplephem) {
     // allspk_littleendian.bsp: 71 segments of types 1, 2, 3, 8 in frames 1, 4, 11, 13000; the
-    // 65 Chebyshev ones, each in its own frame, 20 epochs apiece.
+    // 68 Chebyshev ones, each in its own frame, 20 epochs apiece.
     const Maxima m = compare_with_jplephem("allspk_littleendian.bsp", 20);
     EXPECT_GE(m.compared, 65u * 2u);
 }
