@@ -285,3 +285,35 @@ TEST(Performance, ChainedStateLookup) {
     std::printf("[perf] Ephemeris::state Mars wrt Sun, ECLIPJ2000 (3 segments): %.3f us (checksum %g)\n", us, sink);
     EXPECT_LT(us, 50.0);
 }
+
+namespace {
+long resident_kb() {
+    std::ifstream in("/proc/self/status");
+    std::string line;
+    while (std::getline(in, line))
+        if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+    return -1;
+}
+}  // namespace
+
+TEST(Performance, LargeKernelIsMappedNotRead) {
+    // de405s followed by 200 MB of (sparse) padding: opening must touch only the file and
+    // summary records plus each segment's directory words.
+    const std::string path = temp_file("aga_eph_large.bsp");
+    std::filesystem::copy_file(aga_test::kernel("de405s_littleendian.bsp"), path,
+                               std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::resize_file(path, std::filesystem::file_size(path) + (200u << 20));
+    const long before = resident_kb();
+    const auto t0 = std::chrono::steady_clock::now();
+    Ephemeris e;
+    e.load(path);
+    const State s = e.state("EARTH", "SUN", 1.0e8);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const long grown = resident_kb() - before;
+    std::printf("[perf] open + first state of a %zu MB kernel: %.2f ms, resident memory +%ld kB\n",
+                static_cast<std::size_t>(std::filesystem::file_size(path) >> 20), ms, grown);
+    EXPECT_GT(s.position_m.norm(), 1.4e11);
+    EXPECT_LT(grown, 20 * 1024);
+    EXPECT_LT(ms, 500.0);
+    std::filesystem::remove(path);
+}
