@@ -6,6 +6,7 @@
 #include <regex>
 #include <sstream>
 
+#include "aga/api/aero_json.hpp"
 #include "aga/api/spec_reader.hpp"
 #include "aga/constants.hpp"
 #include "aga/flight_parameters.hpp"
@@ -259,13 +260,13 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
     VehicleSettings v;
     v.mass_kg = r.number("mass_kg", Range::positive());
     const double scale = r.number("reference_area_scale", 1.0, Range::positive());
-    v.reference_area_m2 = r.number("reference_area_m2", Range::positive()) * scale;
     v.nose_radius_m = r.number("nose_radius_m", 1.0, Range::positive());
     v.cl_scale = r.number("cl_scale", 1.0, Range::positive());
     v.cd_scale = r.number("cd_scale", 1.0, Range::positive());
     const Reader a = r.object("aerodynamics");
-    const std::string model = a.choice("model", "constant", {"constant", "table"});
+    const std::string model = a.choice("model", "constant", {"constant", "table", "waverider"});
     json an = {{"model", model}};
+    std::optional<double> default_area;
     if (model == "constant") {
         a.allow_only({"model", "cl", "cd", "cs"});
         const double cl = a.number("cl", Range::closed(-10.0, 10.0));
@@ -275,16 +276,33 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
         an["cl"] = cl;
         an["cd"] = cd;
         an["cs"] = cs;
-    } else {
+    } else if (model == "table") {
         try {
             v.aerodynamics = make_table_aerodynamics(read_aero_table(a, an));
         } catch (const std::invalid_argument& e) {
             throw ValidationError(a.path(), e.what());
         }
         alpha_from_model = v.aerodynamics->alpha_at_max_lift_to_drag_rad();
+    } else {
+        // The panel-method waverider of chapter 4 (built once per geometry and cached); its
+        // "angle_of_attack" (max L/D by default) is the default of control.angle_of_attack_deg and
+        // its planform area (Eq. 4.5) the default reference area.
+        const WaveriderAerodynamicsSpec w = parse_waverider_aerodynamics(r.raw("aerodynamics"), a.path());
+        v.aerodynamics = w.model;
+        alpha_from_model = w.alpha_rad;
+        default_area = w.reference_area_m2;
+        // Keep the inputs of the normalised object (it also reports outputs such as the area), so
+        // that the normalised spec validates again as it is.
+        an = json::object();
+        for (const char* k : {"model", "geometry", "angle_of_attack", "grids", "mesh", "continuum", "free_molecular",
+                              "bridging_log10_offset", "databases"})
+            if (w.normalized.contains(k)) an[k] = w.normalized[k];
     }
+    const double area = default_area ? r.number("reference_area_m2", *default_area, Range::positive())
+                                     : r.number("reference_area_m2", Range::positive());
+    v.reference_area_m2 = area * scale;
     norm["vehicle"] = {{"mass_kg", v.mass_kg},
-                       {"reference_area_m2", v.reference_area_m2 / scale},
+                       {"reference_area_m2", area},
                        {"reference_area_scale", scale},
                        {"nose_radius_m", v.nose_radius_m},
                        {"cl_scale", v.cl_scale},
@@ -440,11 +458,12 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
             if (cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_string()) {
                 if (cr.string("angle_of_attack_deg") != "max_ld")
                     cr.fail("angle_of_attack_deg", "'" + cr.field("angle_of_attack_deg") + "' must be a number or \"max_ld\"");
-                if (!alpha_from_model)
+                const auto max_ld = s.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad();
+                if (!max_ld)
                     cr.fail("angle_of_attack_deg", "\"max_ld\" needs an aerodynamic model that knows its maximum L/D "
                                                    "(table or waverider)");
                 c.alpha_max_ld = true;
-                c.alpha_rad = *alpha_from_model;
+                c.alpha_rad = *max_ld;
                 cn["angle_of_attack_deg"] = "max_ld";
                 cn["angle_of_attack_resolved_deg"] = c.alpha_rad / deg;
             } else {

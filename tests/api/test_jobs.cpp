@@ -101,3 +101,21 @@ TEST(Cli, WritesTheTrajectoryCsv) {
                             "atmospheric_bending_deg"})
         EXPECT_NE(header.find(col), std::string::npos) << col;
 }
+
+TEST(Jobs, WaveriderVehicleFliesAndItsSpecValidatesAgain) {
+    const json v = aga::api::validate_job(example("mars_waverider.json"));
+    EXPECT_EQ(aga::api::validate_job(v), v);
+    // Eq. (4.5): S_ref = w l / (n + 1) is the default reference area.
+    EXPECT_NEAR(v["spec"]["vehicle"]["reference_area_m2"].get<double>(), 2.0 * 5.0 / 1.5, 1e-12);
+    const auto out = aga::api::run_job(v);
+    EXPECT_EQ(out.result["aga"]["exit_reason"], "exited_atmosphere");
+    EXPECT_GT(out.result["aga"]["max_g_load"].get<double>(), 0.0);
+    json bad = example("mars_waverider.json");
+    bad["spec"]["vehicle"]["aerodynamics"]["geometry"]["n"] = 1.5;
+    try {
+        aga::api::validate_job(bad);
+        ADD_FAILURE() << "n = 1.5 accepted";
+    } catch (const aga::api::ValidationError& e) {
+        EXPECT_EQ(e.field(), "spec.vehicle.aerodynamics.geometry.n");
+    }
+}
