@@ -3,6 +3,10 @@
 // answers states of any target relative to any observer by chaining segments through their
 // centres, SPICE-style priority (the last loaded file wins; within a file the later segment wins),
 // and falls back to the built-in ERFA ephemeris only when no SPK is loaded or the caller asks.
+//
+// Loading is not thread-safe; once loaded, every const member may be called from many threads
+// at once (kernels are read through read-only memory maps; scratch space is thread_local).
+// Copies share the mapped files.
 #include <Eigen/Dense>
 #include <map>
 #include <memory>
