@@ -250,8 +250,6 @@ State Ephemeris::kernel_state(int target, int observer, double et) const {
             std::string path;
             for (int b : n) path += (path.empty() ? "" : " -> ") + std::to_string(b);
             const int last = n.back();
-            const bool known = m_by_target.count(start) || start == 0 || t.size() + o.size() > 0;
-            (void)known;
             return describe(start) + ": chain " + path + ", then no segment for " + describe(last) +
                    " at that epoch (loaded coverage of " + std::to_string(last) + ": " + coverage_text(last) + ")";
         };

@@ -74,7 +74,6 @@ TEST(Robustness, RandomCorruptionNeverEscapes) {
     }
     write_spk(base, segs);
     const std::string good = read_all(base);
-    const std::string de405 = read_all(aga_test::kernel("de405s_littleendian.bsp")).substr(0, 6 * 1024);
     std::mt19937 rng(12345);
     int errors = 0;
     for (int trial = 0; trial < 400; ++trial) {
@@ -111,7 +110,6 @@ TEST(Robustness, RandomCorruptionNeverEscapes) {
     EXPECT_GT(errors, 50);  // corruption is detected, not just survived
     std::filesystem::remove(base);
     std::filesystem::remove(path);
-    (void)de405;
 }
 
 TEST(Robustness, MarsCentreMissingHintsAtBarycentre) {

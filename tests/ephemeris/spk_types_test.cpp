@@ -215,8 +215,7 @@ TEST(SpkFrames, De125SegmentsRotateToJ2000) {
         const double et = s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * k / 20;
         const State j2000 = e.state(4, 10, et);  // rotated from frame 11 by the reader
         const State builtin = e.state(4, 10, et, 1, EphemerisMode::builtin);
-        const auto m = f.evaluate(seg, et), sun = f.evaluate(0, et);
-        (void)sun;
+        const auto m = f.evaluate(seg, et);
         rotated = std::max(rotated, (j2000.position_m - builtin.position_m).norm());
         // the same chain without rotation: frame-11 components taken as J2000
         Eigen::Vector3d p(m[0], m[1], m[2]);
