@@ -21,6 +21,7 @@ std::vector<double>& scratch(std::size_t n) {
 
 constexpr int type1_record_size = 71;  // SPK RR type 1: 71 doubles per difference line
 constexpr int max_window = 64;
+constexpr int max_difference_dim = 50;  // type 21 MAXDIM bound (SPICE uses at most 25)
 
 // Converts a count or index stored as a double; NaN, fractions beyond rounding, or values past
 // 2^53 are corruption (and casting them would be undefined behaviour).
@@ -47,7 +48,7 @@ std::string fmt_double(double v) {
 }  // namespace
 
 bool spk_type_supported(int type) {
-    return type == 1 || type == 2 || type == 3 || type == 8 || type == 9 || type == 12 || type == 13;
+    return type == 1 || type == 2 || type == 3 || type == 8 || type == 9 || type == 12 || type == 13 || type == 21;
 }
 
 double lagrange_value(const double* t, const double* y, int n, double x) {
@@ -127,6 +128,24 @@ SpkFile::SpkFile(const std::string& path)
                 if (!to_count(m_daf->read_double(s.end), l.n) || l.n < 1 || l.n * (type1_record_size + 1) + l.n / 100 + 1 != len)
                     fail(s, "inconsistent type 1 layout (N=" + std::to_string(l.n) + ", length " +
                                 std::to_string(len) + ")");
+                l.window = 15;  // MAXDIM of type 1
+                l.rsize = type1_record_size;
+                break;
+            }
+            case 21: {
+                // SPK RR type 21 (extended difference lines): N records of 4*MAXDIM+11, N final
+                // epochs, N/100 directory epochs, MAXDIM, N.
+                if (len < 2) fail(s, "too short");
+                double d[2];
+                m_daf->read_doubles(s.end - 1, 2, d);
+                std::int64_t maxdim = 0;
+                const bool counts_ok = to_count(d[0], maxdim) && to_count(d[1], l.n);
+                l.window = maxdim;
+                l.rsize = 4 * maxdim + 11;
+                if (!counts_ok || maxdim < 1 || maxdim > max_difference_dim || l.n < 1 ||
+                    l.n * (l.rsize + 1) + l.n / 100 + 2 != len)
+                    fail(s, "inconsistent type 21 layout (MAXDIM=" + std::to_string(maxdim) + ", N=" +
+                                std::to_string(l.n) + ", length " + std::to_string(len) + ")");
                 break;
             }
             case 8:
@@ -188,6 +207,7 @@ std::array<double, 6> SpkFile::evaluate(std::size_t index, double et) const {
         case 3:
             return eval_chebyshev(s, l, et);
         case 1:
+        case 21:
             return eval_type1(s, l, et);
         case 8:
         case 9:
@@ -195,7 +215,7 @@ std::array<double, 6> SpkFile::evaluate(std::size_t index, double et) const {
         case 13:
             return eval_discrete(s, l, et);
         default:
-            fail(s, "SPK data type " + std::to_string(s.type) + " is not supported (supported: 1, 2, 3, 8, 9, 12, 13)");
+            fail(s, "SPK data type " + std::to_string(s.type) + " is not supported (supported: 1, 2, 3, 8, 9, 12, 13, 21)");
     }
 }
 
@@ -270,33 +290,40 @@ std::int64_t SpkFile::locate_epoch(std::int64_t epochs_addr, std::int64_t n, dou
 }
 
 std::array<double, 6> SpkFile::eval_type1(const SpkSegmentInfo& s, const Layout& l, double et) const {
-    // SPK RR "Type 1: Modified Difference Arrays"; record selection: the first record whose final
-    // epoch is >= et. Evaluation follows the algorithm of SPKE01 (variable-order Adams-type
-    // difference line: reference epoch TL, step-size function G, reference position/velocity,
-    // modified divided difference array DT, maximum integration order KQMAX1, orders KQ).
-    std::int64_t rec = locate_epoch(s.begin + l.n * type1_record_size, l.n, et);
+    // SPK RR "Type 1: Modified Difference Arrays" and "Type 21: Extended Modified Difference
+    // Arrays" (type 1 is type 21 with MAXDIM = 15). Record selection: the first record whose final
+    // epoch is >= et. Evaluation follows the algorithm of SPKE01/SPKE21: a variable-order
+    // Adams-type difference line with reference epoch TL, step-size function G(MAXDIM), reference
+    // position and velocity (interleaved), modified divided differences DT(MAXDIM,3), maximum
+    // integration order + 1 KQMAX1 and per-component orders KQ(3).
+    const int maxdim = static_cast<int>(l.window);
+    const std::int64_t rsize = l.rsize;
+    std::int64_t rec = locate_epoch(s.begin + l.n * rsize, l.n, et);
     if (rec >= l.n) rec = l.n - 1;
-    double r[type1_record_size];
-    m_daf->read_doubles(s.begin + rec * type1_record_size, type1_record_size, r);
+    std::vector<double>& buf = scratch(static_cast<std::size_t>(rsize));
+    const double* r = buf.data();
+    m_daf->read_doubles(s.begin + rec * rsize, static_cast<std::size_t>(rsize), buf.data());
     const double tl = r[0];
-    const double* g = r + 1;  // G(1..15)
-    double refpos[3] = {r[16], r[18], r[20]};
-    double refvel[3] = {r[17], r[19], r[21]};
-    const double* dt = r + 22;  // DT(15,3), column-major
+    const double* g = r + 1;  // G(1..MAXDIM)
+    const double* ref = r + 1 + maxdim;
+    const double refpos[3] = {ref[0], ref[2], ref[4]};
+    const double refvel[3] = {ref[1], ref[3], ref[5]};
+    const double* dt = ref + 6;  // DT(MAXDIM,3), column-major
+    const double* orders = dt + 3 * maxdim;
     std::int64_t counts[4] = {0, 0, 0, 0};
     bool counts_ok = true;
-    for (int k = 0; k < 4; ++k) counts_ok = to_count(r[67 + k], counts[k]) && counts_ok;
-    const int kqmax1 = counts_ok ? static_cast<int>(std::clamp<std::int64_t>(counts[0], -1, 99)) : -1;
+    for (int k = 0; k < 4; ++k) counts_ok = to_count(orders[k], counts[k]) && counts_ok;
+    const int kqmax1 = counts_ok ? static_cast<int>(std::clamp<std::int64_t>(counts[0], -1, 999)) : -1;
     int kq[3];
-    for (int k = 0; k < 3; ++k) kq[k] = static_cast<int>(std::clamp<std::int64_t>(counts[k + 1], -1, 99));
-    if (!counts_ok || kqmax1 < 2 || kqmax1 > 16 || kq[0] < 0 || kq[0] > 15 || kq[1] < 0 || kq[1] > 15 || kq[2] < 0 ||
-        kq[2] > 15)
+    for (int k = 0; k < 3; ++k) kq[k] = static_cast<int>(std::clamp<std::int64_t>(counts[k + 1], -1, 999));
+    if (!counts_ok || kqmax1 < 2 || kqmax1 > maxdim + 1 || kq[0] < 0 || kq[0] > maxdim || kq[1] < 0 ||
+        kq[1] > maxdim || kq[2] < 0 || kq[2] > maxdim)
         fail(s, "corrupt difference line " + std::to_string(rec) + " (KQMAX1=" + std::to_string(kqmax1) + ")");
 
     const double delta = et - tl;
     double tp = delta;
     const int mq2 = kqmax1 - 2;
-    double fc[16] = {}, wc[16] = {}, w[20] = {};
+    double fc[max_difference_dim + 2] = {}, wc[max_difference_dim + 2] = {}, w[max_difference_dim + 4] = {};
     for (int j = 1; j <= mq2; ++j) {
         if (g[j - 1] == 0.0) fail(s, "zero step size in difference line " + std::to_string(rec));
         fc[j] = tp / g[j - 1];
@@ -304,6 +331,8 @@ std::array<double, 6> SpkFile::eval_type1(const SpkSegmentInfo& s, const Layout&
         tp = delta + g[j - 1];
     }
     for (int j = 1; j <= kqmax1; ++j) w[j] = 1.0 / static_cast<double>(j);
+    // Integrate the difference table twice (position) and once (velocity): the recurrence keeps
+    // JX + KS = KQMAX1, so W is indexed within 1..KQMAX1.
     int ks = kqmax1 - 1;
     int ks1 = ks - 1;
     int jx = 0;
@@ -316,14 +345,14 @@ std::array<double, 6> SpkFile::eval_type1(const SpkSegmentInfo& s, const Layout&
     std::array<double, 6> out{};
     for (int i = 0; i < 3; ++i) {
         double sum = 0.0;
-        for (int j = kq[i]; j >= 1; --j) sum += dt[i * 15 + (j - 1)] * w[j + ks];
+        for (int j = kq[i]; j >= 1; --j) sum += dt[i * maxdim + (j - 1)] * w[j + ks];
         out[i] = refpos[i] + delta * (refvel[i] + delta * sum);
     }
     for (int j = 1; j <= jx; ++j) w[j + ks] = fc[j] * w[j + ks1] - wc[j] * w[j + ks];
     --ks;
     for (int i = 0; i < 3; ++i) {
         double sum = 0.0;
-        for (int j = kq[i]; j >= 1; --j) sum += dt[i * 15 + (j - 1)] * w[j + ks];
+        for (int j = kq[i]; j >= 1; --j) sum += dt[i * maxdim + (j - 1)] * w[j + ks];
         out[i + 3] = refvel[i] + delta * sum;
     }
     return out;

@@ -35,8 +35,7 @@ void put_text(std::vector<unsigned char>& buf, std::size_t off, const std::strin
 void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segments, const std::string& internal_name,
                const std::string& comments) {
     if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write to '" + path + "'");
-    // Data words of every segment, in DAF order.
-    std::vector<std::vector<double>> data;
+    std::vector<RawSpkSegment> raw;
     for (const auto& s : segments) {
         if (s.type != 13 && s.type != 9 && s.type != 12 && s.type != 8)
             throw InvalidInputError("SPK writer: type " + std::to_string(s.type) + " not supported (8, 9, 12, 13)");
@@ -80,14 +79,27 @@ void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segme
         // Lagrange types store the degree, Hermite types the window size minus one.
         d.push_back(static_cast<double>(hermite ? window - 1 : static_cast<std::size_t>(s.degree)));
         d.push_back(static_cast<double>(n));
-        data.push_back(std::move(d));
+        raw.push_back(RawSpkSegment{s.target, s.center, s.frame, s.type, s.samples.front().et_tdb_s,
+                                    s.samples.back().et_tdb_s, s.name, std::move(d)});
+    }
+    write_spk_raw(path, raw, internal_name, comments);
+}
+
+void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& segments, const std::string& internal_name,
+                   const std::string& comments) {
+    if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write to '" + path + "'");
+    for (const auto& s : segments) {
+        if (s.data.empty()) throw InvalidInputError("SPK writer: segment '" + s.name + "' has no data");
+        if (s.name.size() > 40) throw InvalidInputError("SPK writer: segment name longer than 40 characters");
+        if (!(s.start_tdb_s <= s.stop_tdb_s)) throw InvalidInputError("SPK writer: segment '" + s.name + "' start after stop");
     }
 
     // Records: 1 file record, comment records, data, then summary/name record pairs.
     const std::size_t comment_records = comments.empty() ? 0 : (comments.size() + 1 + 999) / 1000;
     std::size_t next_word = (1 + comment_records) * words_per_record + 1;  // first data address (1-based)
     std::vector<std::pair<std::int64_t, std::int64_t>> addresses;
-    for (const auto& d : data) {
+    for (const auto& seg : segments) {
+        const auto& d = seg.data;
         addresses.emplace_back(static_cast<std::int64_t>(next_word), static_cast<std::int64_t>(next_word + d.size() - 1));
         next_word += d.size();
     }
@@ -118,9 +130,10 @@ void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segme
         for (std::size_t i = 0; i < c.size(); ++i) buf[1024 * (1 + i / 1000) + i % 1000] = static_cast<unsigned char>(c[i]);
     }
 
-    for (std::size_t k = 0; k < data.size(); ++k)
-        for (std::size_t i = 0; i < data[k].size(); ++i)
-            put<double>(buf, static_cast<std::size_t>(addresses[k].first - 1 + static_cast<std::int64_t>(i)) * 8, data[k][i]);
+    for (std::size_t k = 0; k < segments.size(); ++k)
+        for (std::size_t i = 0; i < segments[k].data.size(); ++i)
+            put<double>(buf, static_cast<std::size_t>(addresses[k].first - 1 + static_cast<std::int64_t>(i)) * 8,
+                        segments[k].data[i]);
 
     for (std::size_t r = 0; r < n_summary_records; ++r) {
         const std::size_t rec = first_summary + 2 * r;  // 1-based record number
@@ -131,10 +144,10 @@ void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segme
         put<double>(buf, base + 8, r > 0 ? static_cast<double>(rec - 2) : 0.0);
         put<double>(buf, base + 16, static_cast<double>(count));
         for (std::size_t i = 0; i < count; ++i) {
-            const SpkSegmentSpec& s = segments[first + i];
+            const RawSpkSegment& s = segments[first + i];
             const std::size_t off = base + 24 + i * summary_size * 8;
-            put<double>(buf, off, s.samples.front().et_tdb_s);
-            put<double>(buf, off + 8, s.samples.back().et_tdb_s);
+            put<double>(buf, off, s.start_tdb_s);
+            put<double>(buf, off + 8, s.stop_tdb_s);
             const std::int32_t ints[6] = {s.target, s.center, s.frame, s.type,
                                           static_cast<std::int32_t>(addresses[first + i].first),
                                           static_cast<std::int32_t>(addresses[first + i].second)};

@@ -4,12 +4,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 #include "aga/ephemeris/daf.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/frames.hpp"
 #include "aga/ephemeris/spk.hpp"
+#include "aga/ephemeris/spk_writer.hpp"
 #include "test_helpers.hpp"
 
 using namespace aga::ephemeris;
@@ -229,4 +231,51 @@ TEST(SpkFrames, De125SegmentsRotateToJ2000) {
     EXPECT_LT(rotated, 1.0e8);  // 1e5 km
     EXPECT_GT(raw, 1.0e9);      // 1e6 km: the rotation matters and has the right sense
     EXPECT_EQ(f.segments()[0].frame, 4);  // the satellites are in DE-118
+}
+
+TEST(SpkType21, MroDifferenceLinesRepackedAsType21GiveTheSameStates) {
+    // Type 21 is type 1 with a variable MAXDIM. Repack MRO's type 1 records with MAXDIM 15 and
+    // 20 (zero padding, which the orders KQ never reach) and check the states are identical.
+    SpkFile f(aga_test::kernel("mro_psp4_ssd_mro95a_sub.bsp"));
+    const auto& s = f.segments()[0];
+    const auto n = static_cast<std::int64_t>(f.daf().read_double(s.end));
+    std::vector<double> words(static_cast<std::size_t>(s.end - s.begin + 1));
+    f.daf().read_doubles(s.begin, words.size(), words.data());
+    const std::string path = (std::filesystem::temp_directory_path() / "aga_eph_type21.bsp").string();
+    std::vector<RawSpkSegment> raw;
+    for (int maxdim : {15, 20}) {
+        RawSpkSegment r;
+        r.target = -74;
+        r.center = 4;
+        r.type = 21;
+        r.start_tdb_s = s.start_tdb_s;
+        r.stop_tdb_s = s.stop_tdb_s;
+        r.name = "MRO AS TYPE 21 MAXDIM " + std::to_string(maxdim);
+        for (std::int64_t i = 0; i < n; ++i) {
+            const double* rec = words.data() + 71 * i;
+            r.data.push_back(rec[0]);
+            for (int k = 0; k < maxdim; ++k) r.data.push_back(k < 15 ? rec[1 + k] : 0.0);
+            for (int k = 0; k < 6; ++k) r.data.push_back(rec[16 + k]);
+            for (int c = 0; c < 3; ++c)
+                for (int k = 0; k < maxdim; ++k) r.data.push_back(k < 15 ? rec[22 + 15 * c + k] : 0.0);
+            for (int k = 0; k < 4; ++k) r.data.push_back(rec[67 + k]);
+        }
+        // final epochs and directory as in type 1, then MAXDIM and N
+        r.data.insert(r.data.end(), words.begin() + 71 * n, words.end() - 1);
+        r.data.push_back(maxdim);
+        r.data.push_back(static_cast<double>(n));
+        raw.push_back(std::move(r));
+    }
+    write_spk_raw(path, raw);
+    SpkFile t21(path);
+    ASSERT_EQ(t21.segments().size(), 2u);
+    for (std::size_t seg = 0; seg < 2; ++seg) {
+        EXPECT_EQ(t21.segments()[seg].type, 21);
+        for (int i = 0; i <= 500; ++i) {
+            const double et = s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * i / 500;
+            const auto a = f.evaluate(0, et), b = t21.evaluate(seg, et);
+            for (int k = 0; k < 6; ++k) ASSERT_EQ(a[k], b[k]) << "maxdim segment " << seg << " at " << et;
+        }
+    }
+    std::filesystem::remove(path);
 }

@@ -1,7 +1,7 @@
 #pragma once
 // SPK (Spacecraft and Planet Kernel) segments on top of a DAF, after NAIF's "SPK Required
-// Reading": segment descriptors (ND=2, NI=6) and the evaluation of data types 1, 2, 3, 8, 9, 12
-// and 13. States come out in the segment's own frame, in km and km/s, as in the file.
+// Reading": segment descriptors (ND=2, NI=6) and the evaluation of data types 1, 2, 3, 8, 9, 12,
+// 13 and 21. States come out in the segment's own frame, in km and km/s, as in the file.
 #include <array>
 #include <cstdint>
 #include <memory>

@@ -29,4 +29,17 @@ struct SpkSegmentSpec {
 void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segments,
                const std::string& internal_name = "AGA SPK", const std::string& comments = "");
 
+/// A segment given as its descriptor and its data words exactly as they go into the DAF (SPK
+/// units: km, km/s, TDB seconds), for any SPK type; the caller is responsible for the layout.
+struct RawSpkSegment {
+    int target = 0, center = 0, frame = 1, type = 0;
+    double start_tdb_s = 0, stop_tdb_s = 0;
+    std::string name;
+    std::vector<double> data;
+};
+
+/// Writes raw segments into a new little-endian DAF/SPK file.
+void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& segments,
+                   const std::string& internal_name = "AGA SPK", const std::string& comments = "");
+
 }  // namespace aga::ephemeris
