@@ -148,6 +148,18 @@ class ClientTest(unittest.TestCase):
         finally:
             os.unlink(f.name)
 
+    def test_curl_scripts(self):
+        import shutil
+        if not shutil.which("curl") or not shutil.which("bash"):
+            self.skipTest("curl or bash missing")
+        env = dict(os.environ, AGA_URL=self.daemon.url)
+        for script, args, key in (("sleep.sh", ["0.05"], "summary"), ("simulate.sh", [], "summary"),
+                                  ("compare.sh", [], "aga")):
+            path = os.path.join(SOURCE_DIR, "clients", "curl", script)
+            out = subprocess.run(["bash", path] + args, capture_output=True, text=True, env=env, timeout=120)
+            self.assertEqual(out.returncode, 0, script + ": " + out.stderr)
+            self.assertIn(key, json.loads(out.stdout), script)
+
     def test_example_compare_job(self):
         path = os.path.join(SOURCE_DIR, "examples", "mars_9kms.json")
         if not os.path.exists(path):
