@@ -1,11 +1,13 @@
 #include "ephemeris_commands.hpp"
 
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "aga/ephemeris/bodies.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/frames.hpp"
+#include "aga/ephemeris/text_kernel.hpp"
 #include "aga/ephemeris/time_scales.hpp"
 
 namespace eph = aga::ephemeris;
@@ -107,7 +109,7 @@ int aga_kernels_command(const std::vector<std::string>& args, std::ostream& out,
     std::vector<std::string> files;
     for (const auto& a : args) {
         if (a == "--help" || a == "-h") {
-            out << "usage: aga kernels FILE...\n";
+            out << "usage: aga kernels FILE|FOLDER|META-KERNEL...\n";
             return 0;
         }
         if (!a.empty() && a[0] == '-') {
@@ -120,9 +122,28 @@ int aga_kernels_command(const std::vector<std::string>& args, std::ostream& out,
         err << "aga kernels: no file given\nusage: aga kernels FILE...\n";
         return 2;
     }
-    json result = json::array();
+    // A folder or a meta-kernel stands for the SPKs it loads.
+    std::vector<std::string> spks;
     try {
         for (const auto& f : files) {
+            std::error_code ec;
+            if (std::filesystem::is_directory(f, ec) || eph::looks_like_text_kernel(f)) {
+                eph::Ephemeris e;
+                e.load(f);
+                for (const auto& loaded : e.loaded_files())
+                    if (!std::filesystem::is_directory(loaded, ec) && !eph::looks_like_text_kernel(loaded))
+                        spks.push_back(loaded);
+            } else {
+                spks.push_back(f);
+            }
+        }
+    } catch (const std::exception& e) {
+        err << "aga kernels: " << e.what() << "\n";
+        return 1;
+    }
+    json result = json::array();
+    try {
+        for (const auto& f : spks) {
             eph::SpkFile spk(f);
             json segs = json::array();
             for (const auto& s : spk.segments()) {
@@ -149,6 +170,8 @@ int aga_kernels_command(const std::vector<std::string>& args, std::ostream& out,
         err << "aga kernels: " << e.what() << "\n";
         return 1;
     }
-    out << (files.size() == 1 ? result[0] : result).dump(2) << "\n";
+    // One SPK named on the command line: its object; otherwise a list of them.
+    const bool single = files.size() == 1 && spks.size() == 1 && spks[0] == files[0];
+    out << (single ? result[0] : result).dump(2) << "\n";
     return 0;
 }

@@ -11,5 +11,7 @@
 /// {"target","observer","frame","epoch_tdb_s","position_m","velocity_mps","source"}.
 int aga_state_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err);
 
-/// aga kernels FILE...  prints each file's segments (target, centre, frame, type, coverage) as JSON.
+/// aga kernels FILE...  prints each SPK's segments (target, centre, frame, type, coverage) as JSON:
+/// one object for a single SPK, a list for several (a folder or meta-kernel stands for the SPKs
+/// it loads).
 int aga_kernels_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err);

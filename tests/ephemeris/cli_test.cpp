@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "aga/ephemeris/ephemeris.hpp"
@@ -83,4 +85,21 @@ TEST(Cli, Kernels) {
     std::ostringstream o2, e2;
     EXPECT_EQ(aga_kernels_command({}, o2, e2), 2);
     EXPECT_EQ(aga_kernels_command({"/nonexistent.bsp"}, o2, e2), 1);
+}
+
+TEST(Cli, KernelsOfAMetaKernel) {
+    const std::string meta = (std::filesystem::temp_directory_path() / "aga_eph_cli.tm").string();
+    {
+        std::ofstream f(meta);
+        f << "\\begindata\nKERNELS_TO_LOAD = ( '" << aga_test::kernel("naif0012.tls") << "' '"
+          << aga_test::kernel("mar022-1.bsp") << "' '" << aga_test::kernel("de430sub.bsp") << "' )\n";
+    }
+    std::ostringstream out, err;
+    ASSERT_EQ(aga_kernels_command({meta}, out, err), 0) << err.str();
+    const json j = json::parse(out.str());
+    ASSERT_TRUE(j.is_array());
+    ASSERT_EQ(j.size(), 2u);
+    EXPECT_EQ(j[0]["segments"].size(), 7u);
+    EXPECT_EQ(j[1]["segments"].size(), 14u);
+    std::filesystem::remove(meta);
 }
