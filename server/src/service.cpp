@@ -1,6 +1,12 @@
 #include "aga/server/service.hpp"
 
+#include <fcntl.h>
 #include <httplib.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 #include <cmath>
@@ -145,6 +151,28 @@ const char* status_reason_code(int status) {
 
 }  // namespace
 
+// An exclusive lock on DB.lock for the daemon's lifetime: a second agad on the same database
+// would take the first one's running jobs for crashed ones and run them again. The kernel
+// drops the lock when the process dies, kill -9 included, so a restart is never blocked.
+class DatabaseLock {
+public:
+    explicit DatabaseLock(const std::string& db_path) : m_path(db_path + ".lock") {
+        m_fd = ::open(m_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        if (m_fd < 0) throw std::runtime_error("cannot open " + m_path + ": " + std::strerror(errno));
+        if (::flock(m_fd, LOCK_EX | LOCK_NB) != 0) {
+            ::close(m_fd);
+            throw std::runtime_error("another agad is using " + db_path + " (" + m_path + " is locked)");
+        }
+    }
+    ~DatabaseLock() { ::close(m_fd); }
+    DatabaseLock(const DatabaseLock&) = delete;
+    DatabaseLock& operator=(const DatabaseLock&) = delete;
+
+private:
+    std::string m_path;
+    int m_fd = -1;
+};
+
 struct Service::Impl {
     struct Route {
         std::string method;
@@ -154,6 +182,7 @@ struct Service::Impl {
     };
 
     ServerConfig config;
+    DatabaseLock lock;
     Store store;
     Metrics metrics;
     WorkerPool workers;
@@ -164,7 +193,7 @@ struct Service::Impl {
     std::atomic<bool> finished{false};
 
     explicit Impl(ServerConfig c)
-        : config(std::move(c)), store(config.db_path), workers(store, config, metrics) {
+        : config(std::move(c)), lock(config.db_path), store(config.db_path), workers(store, config, metrics) {
         const auto [requeued, failed] = store.recover(config.max_attempts);
         log_event("store.opened", {{"db", config.db_path},
                                    {"schema_version", store.schema_version()},

@@ -61,6 +61,15 @@ Daemon::~Daemon() {
 }
 
 void Daemon::start() {
+    std::string why;
+    if (!try_start(&why)) FAIL() << why << "\n" << log();
+}
+
+bool Daemon::try_start(std::string* why) {
+    const auto fail = [&](const std::string& text) {
+        if (why) *why = text;
+        return false;
+    };
     std::vector<std::string> argv = {agad_path(), "--listen", "127.0.0.1:0", "--db", m_db};
     argv.insert(argv.end(), m_args.begin(), m_args.end());
     std::vector<char*> cargv;
@@ -75,23 +84,26 @@ void Daemon::start() {
     posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
     const int rc = posix_spawn(&m_pid, argv[0].c_str(), &actions, nullptr, cargv.data(), environ);
     posix_spawn_file_actions_destroy(&actions);
-    ASSERT_EQ(rc, 0) << "cannot spawn " << argv[0];
+    if (rc != 0) {
+        m_pid = -1;
+        return fail("cannot spawn " + argv[0]);
+    }
 
     const auto deadline = steady::now() + std::chrono::seconds(30);
     while (steady::now() < deadline) {
         const auto lines = log_events("listening");
         if (lines.size() > before) {
             m_port = lines.back().at("port").get<int>();
-            return;
+            return true;
         }
         int st = 0;
         if (waitpid(m_pid, &st, WNOHANG) == m_pid) {
             m_pid = -1;
-            FAIL() << "agad exited during start-up:\n" << log();
+            return fail("agad exited during start-up");
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
-    FAIL() << "agad did not report listening:\n" << log();
+    return fail("agad did not report listening");
 }
 
 void Daemon::kill9() {

@@ -40,7 +40,9 @@ public:
     Daemon(std::string db_path, std::string log_path, std::vector<std::string> args = {});
     ~Daemon();  // kills the process if still running
 
-    void start();  // spawns and waits for the "listening" log line
+    void start();  // spawns and waits for the "listening" log line; fails the test otherwise
+    // The same without failing: false when agad exited (or never listened); `why` says which.
+    bool try_start(std::string* why = nullptr);
     void kill9();
     void terminate();  // SIGTERM
     // Waits for exit; returns the exit status, or -signal when killed by a signal.

@@ -381,6 +381,24 @@ TEST_F(Service, KillNineThenRestartRunsEveryJobExactlyOnce) {
     EXPECT_EQ(crashed.count(ids[1]), 1u);
 }
 
+TEST_F(Service, SecondDaemonOnTheSameDatabaseIsRefused) {
+    start({"--workers", "1"});
+    const std::string id = agad->submit(sleep_job(60));
+    agad->wait_for(id, [](const json& j) { return j["status"] == "running"; });
+    Daemon second(dir.file("aga.db"), dir.file("second.log"), {"--workers", "1"});
+    std::string why;
+    EXPECT_FALSE(second.try_start(&why));
+    EXPECT_EQ(why, "agad exited during start-up");
+    const auto fatal = second.log_events("fatal");
+    ASSERT_EQ(fatal.size(), 1u) << second.log();
+    EXPECT_NE(fatal[0]["message"].get<std::string>().find("another agad"), std::string::npos);
+    // The first daemon's running job was left alone.
+    const json j = agad->get("/v1/jobs/" + id).doc();
+    EXPECT_EQ(j["status"], "running");
+    EXPECT_EQ(j["attempts"], 1);
+    agad->del("/v1/jobs/" + id);
+}
+
 TEST_F(Service, JobInterruptedTooOftenFails) {
     start({"--workers", "1", "--max-attempts", "1"});
     const std::string id = agad->submit(sleep_job(60));
