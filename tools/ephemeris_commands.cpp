@@ -20,7 +20,9 @@ const char* state_usage =
     "                 [--kernels PATH]... [--builtin]\n"
     "  EPOCH: \"2007-02-25T01:54:00 UTC\", \"... TDB\", or TDB seconds past J2000 (default 0)\n";
 
-std::string tdb_text(double et) { return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB"; }
+std::string tdb_text(double et) {
+    return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB";
+}
 
 }  // namespace
 
@@ -83,8 +85,9 @@ int aga_state_command(const std::vector<std::string>& args, std::ostream& out, s
         return 2;
     }
     try {
-        const eph::State s = ephem.state(target, observer, et, frame,
-                                         builtin ? eph::EphemerisMode::builtin : eph::EphemerisMode::automatic);
+        const eph::State s =
+            ephem.state(target, observer, et, frame,
+                        builtin ? eph::EphemerisMode::builtin : eph::EphemerisMode::automatic);
         std::string frame_name = frame;
         for (char& c : frame_name) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
         json j = {{"target", ephem.body_name(target_id)},
@@ -147,24 +150,27 @@ int aga_kernels_command(const std::vector<std::string>& args, std::ostream& out,
             eph::SpkFile spk(f);
             json segs = json::array();
             for (const auto& s : spk.segments()) {
-                segs.push_back({{"target", s.target},
-                                {"target_name", eph::builtin_body_name(s.target).value_or(std::to_string(s.target))},
-                                {"center", s.center},
-                                {"center_name", eph::builtin_body_name(s.center).value_or(std::to_string(s.center))},
-                                {"frame", s.frame},
-                                {"frame_name", eph::inertial_frame_name(s.frame)},
-                                {"type", s.type},
-                                {"supported", eph::spk_type_supported(s.type)},
-                                {"start_tdb_s", s.start_tdb_s},
-                                {"stop_tdb_s", s.stop_tdb_s},
-                                {"start_tdb", tdb_text(s.start_tdb_s)},
-                                {"stop_tdb", tdb_text(s.stop_tdb_s)},
-                                {"name", s.name}});
+                segs.push_back(
+                    {{"target", s.target},
+                     {"target_name", eph::builtin_body_name(s.target).value_or(std::to_string(s.target))},
+                     {"center", s.center},
+                     {"center_name", eph::builtin_body_name(s.center).value_or(std::to_string(s.center))},
+                     {"frame", s.frame},
+                     {"frame_name", eph::inertial_frame_name(s.frame)},
+                     {"type", s.type},
+                     {"supported", eph::spk_type_supported(s.type)},
+                     {"start_tdb_s", s.start_tdb_s},
+                     {"stop_tdb_s", s.stop_tdb_s},
+                     {"start_tdb", tdb_text(s.start_tdb_s)},
+                     {"stop_tdb", tdb_text(s.stop_tdb_s)},
+                     {"name", s.name}});
             }
-            result.push_back({{"file", f},
-                              {"format", spk.daf().byte_order() == eph::ByteOrder::little_endian ? "LTL-IEEE" : "BIG-IEEE"},
-                              {"internal_name", spk.daf().internal_name()},
-                              {"segments", segs}});
+            result.push_back(
+                {{"file", f},
+                 {"format",
+                  spk.daf().byte_order() == eph::ByteOrder::little_endian ? "LTL-IEEE" : "BIG-IEEE"},
+                 {"internal_name", spk.daf().internal_name()},
+                 {"segments", segs}});
         }
     } catch (const std::exception& e) {
         err << "aga kernels: " << e.what() << "\n";

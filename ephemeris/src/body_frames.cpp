@@ -53,18 +53,20 @@ std::optional<RotationModel> RotationModel::from_pool(const KernelPool& pool, in
         const int degree = static_cast<int>(pool.number(var(bc, "MAX_PHASE_DEGREE")).value_or(1.0));
         const std::size_t per = static_cast<std::size_t>(degree + 1);
         for (std::size_t i = 0; i + per <= ang.size(); i += per)
-            m.angles.emplace_back(ang.begin() + static_cast<long>(i), ang.begin() + static_cast<long>(i + per));
+            m.angles.emplace_back(ang.begin() + static_cast<long>(i),
+                                  ang.begin() + static_cast<long>(i + per));
         const std::size_t need = std::max({m.nut_ra.size(), m.nut_dec.size(), m.nut_pm.size()});
         if (m.angles.size() < need)
             throw KernelFormatError("PCK: body " + std::to_string(body) + " has " + std::to_string(need) +
                                     " nutation-precession coefficients but BODY" + std::to_string(bc) +
-                                    "_NUT_PREC_ANGLES gives only " + std::to_string(m.angles.size()) + " angles");
+                                    "_NUT_PREC_ANGLES gives only " + std::to_string(m.angles.size()) +
+                                    " angles");
     }
     return m;
 }
 
-void RotationModel::angles_at(double et, double& ra_rad, double& dec_rad, double& w_rad, double& dra, double& ddec,
-                              double& dw) const {
+void RotationModel::angles_at(double et, double& ra_rad, double& dec_rad, double& w_rad, double& dra,
+                              double& ddec, double& dw) const {
     const double t = et / century_s, d = et / day_s;
     double a = ra[0] + t * (ra[1] + t * ra[2]);
     double da = (ra[1] + 2.0 * t * ra[2]) / century_s;
@@ -109,7 +111,8 @@ FrameTransform body_fixed_transform(const RotationModel& model, double et) {
     const Eigen::Matrix3d r3w = axis_rotation(3, w), r1 = axis_rotation(1, a2), r3a = axis_rotation(3, a1);
     FrameTransform out;
     out.rotation = r3w * r1 * r3a;
-    out.rate = dw * axis_rotation_derivative(3, w) * r1 * r3a + r3w * (-ddec * axis_rotation_derivative(1, a2)) * r3a +
+    out.rate = dw * axis_rotation_derivative(3, w) * r1 * r3a +
+               r3w * (-ddec * axis_rotation_derivative(1, a2)) * r3a +
                r3w * r1 * (dra * axis_rotation_derivative(3, a1));
     return out;
 }

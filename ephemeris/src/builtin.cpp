@@ -11,7 +11,7 @@ namespace aga::ephemeris {
 
 namespace {
 
-constexpr double au_m = ERFA_DAU;               // IAU 2012 astronomical unit, m
+constexpr double au_m = ERFA_DAU;  // IAU 2012 astronomical unit, m
 constexpr double au_per_day_to_mps = ERFA_DAU / 86400.0;
 
 void to_si(const double pv[2][3], Eigen::Vector3d& p, Eigen::Vector3d& v) {
@@ -33,7 +33,8 @@ void builtin_heliocentric_state(int body, double et, Eigen::Vector3d& p, Eigen::
                                " is not in the built-in ephemeris (it knows 0, 1-8, 10, 199-899, 301, 399)");
     const double d1 = 2451545.0, d2 = et / 86400.0;
     if (d2 < -365250.0 || d2 > 365250.0)  // eraPlan94 is valid 1000-3000 AD
-        throw CoverageError("built-in ephemeris: body " + std::to_string(body) + " at TDB " + std::to_string(et) +
+        throw CoverageError("built-in ephemeris: body " + std::to_string(body) + " at TDB " +
+                            std::to_string(et) +
                             " s is outside its coverage 1000-3000 AD (-3.156e10 .. 3.156e10 s)");
     if (body == 10) {
         p.setZero();

@@ -98,8 +98,8 @@ DafFile::DafFile(const std::string& path) : m_path(path) {
             fail("corrupt file record: ND=" + std::to_string(m_nd) + " NI=" + std::to_string(m_ni));
         const std::size_t n_records = m_size / record_bytes;
         if (m_fward < 2 || static_cast<std::size_t>(m_fward) > n_records)
-            fail("corrupt or truncated: first summary record " + std::to_string(m_fward) + " but the file has " +
-                 std::to_string(n_records) + " records");
+            fail("corrupt or truncated: first summary record " + std::to_string(m_fward) +
+                 " but the file has " + std::to_string(n_records) + " records");
 
         // Walk the summary records (DAF RR, "Summary Records"): NEXT, PREV, NSUM then summaries of
         // SS = ND + (NI+1)/2 doubles; the name record follows each summary record.
@@ -109,9 +109,11 @@ DafFile::DafFile(const std::string& path) : m_path(path) {
         int rec = m_fward;
         while (rec != 0) {
             if (rec < 2 || static_cast<std::size_t>(rec) + 1 > n_records)
-                fail("truncated or corrupt: summary record " + std::to_string(rec) + " (and its name record) lies beyond the " +
-                     std::to_string(n_records) + " records of the file");
-            if (!visited.insert(rec).second) fail("corrupt: summary record list loops at record " + std::to_string(rec));
+                fail("truncated or corrupt: summary record " + std::to_string(rec) +
+                     " (and its name record) lies beyond the " + std::to_string(n_records) +
+                     " records of the file");
+            if (!visited.insert(rec).second)
+                fail("corrupt: summary record list loops at record " + std::to_string(rec));
             const std::size_t base = (static_cast<std::size_t>(rec) - 1) * record_bytes;
             const double next = read_double_at(base);
             const double nsum_d = read_double_at(base + 16);
@@ -159,7 +161,8 @@ const unsigned char* DafFile::raw(std::int64_t first, std::size_t count) const {
     if (first < 1) fail("array address " + std::to_string(first) + " below 1");
     const std::size_t off = static_cast<std::size_t>(first - 1) * 8;
     if (off + count * 8 > m_size || off + count * 8 < off)
-        fail("truncated: words " + std::to_string(first) + ".." + std::to_string(first + static_cast<std::int64_t>(count) - 1) +
+        fail("truncated: words " + std::to_string(first) + ".." +
+             std::to_string(first + static_cast<std::int64_t>(count) - 1) +
              " lie beyond the end of the file (" + std::to_string(m_size) + " bytes)");
     return m_data + off;
 }

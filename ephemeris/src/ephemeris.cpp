@@ -103,7 +103,8 @@ void Ephemeris::load_folder(const std::string& path) {
         if (ta != tb) return ta;
         return a.filename().string() < b.filename().string();
     });
-    if (files.empty()) throw KernelFormatError("kernel folder '" + path + "' holds no .bsp/.tls/.tpc/.tk kernels");
+    if (files.empty())
+        throw KernelFormatError("kernel folder '" + path + "' holds no .bsp/.tls/.tpc/.tk kernels");
     for (const auto& f : files) load(f.string());
 }
 
@@ -115,8 +116,9 @@ void Ephemeris::load_spk(const std::string& path) {
     // SPICE priority: later files first; within a file, later segments first.
     for (std::size_t i = segs.size(); i-- > 0;) {
         auto& list = m_by_target[segs[i].target];
-        list.insert(list.begin() + static_cast<long>(std::count_if(list.begin(), list.end(),
-                                                                   [&](const SegmentRef& r) { return r.file == file; })),
+        list.insert(list.begin() +
+                        static_cast<long>(std::count_if(list.begin(), list.end(),
+                                                        [&](const SegmentRef& r) { return r.file == file; })),
                     SegmentRef{file, i});
     }
     m_loaded.push_back(path);
@@ -131,7 +133,8 @@ void Ephemeris::load_text(const std::string& path) {
         const auto symbols = local.strings("PATH_SYMBOLS");
         const auto values = local.strings("PATH_VALUES");
         if (symbols.size() != values.size())
-            throw KernelFormatError("meta-kernel '" + path + "': PATH_SYMBOLS and PATH_VALUES differ in length");
+            throw KernelFormatError("meta-kernel '" + path +
+                                    "': PATH_SYMBOLS and PATH_VALUES differ in length");
         std::vector<std::string> names;
         std::string pending;
         for (const auto& s : local.strings("KERNELS_TO_LOAD")) {
@@ -146,11 +149,13 @@ void Ephemeris::load_text(const std::string& path) {
         for (std::string name : names) {
             for (std::size_t i = 0; i < symbols.size(); ++i) {
                 const std::string key = "$" + symbols[i];
-                for (std::size_t at; (at = name.find(key)) != std::string::npos;) name.replace(at, key.size(), values[i]);
+                for (std::size_t at; (at = name.find(key)) != std::string::npos;)
+                    name.replace(at, key.size(), values[i]);
             }
             fs::path p(name);
             std::error_code ec;
-            if (p.is_relative() && !fs::exists(p, ec)) p = fs::path(path).parent_path() / p;  // relative to the meta-kernel
+            if (p.is_relative() && !fs::exists(p, ec))
+                p = fs::path(path).parent_path() / p;  // relative to the meta-kernel
             load(p.string());
         }
         m_loaded.push_back(path);
@@ -161,7 +166,8 @@ void Ephemeris::load_text(const std::string& path) {
     const auto names = m_pool.strings("NAIF_BODY_NAME");
     const auto codes = m_pool.numbers("NAIF_BODY_CODE");
     if (names.size() != codes.size())
-        throw KernelFormatError("text kernel '" + path + "': NAIF_BODY_NAME and NAIF_BODY_CODE differ in length");
+        throw KernelFormatError("text kernel '" + path +
+                                "': NAIF_BODY_NAME and NAIF_BODY_CODE differ in length");
     for (std::size_t i = 0; i < names.size(); ++i)
         m_extra_names[normalise_body_name(names[i])] = static_cast<int>(codes[i]);
     m_loaded.push_back(path);
@@ -220,7 +226,8 @@ std::string Ephemeris::coverage_text(int body) const {
         const SpkSegmentInfo& s = m_spk[r.file]->segments()[r.segment];
         if (!out.empty()) out += "; ";
         out += interval_text(s.start_tdb_s, s.stop_tdb_s) + " wrt " + std::to_string(s.center) + " in " +
-               m_spk[r.file]->file_name() + (spk_type_supported(s.type) ? "" : " (unsupported type " + std::to_string(s.type) + ")");
+               m_spk[r.file]->file_name() +
+               (spk_type_supported(s.type) ? "" : " (unsupported type " + std::to_string(s.type) + ")");
     }
     return out;
 }
@@ -251,20 +258,23 @@ State Ephemeris::kernel_state(int target, int observer, double et) const {
             for (int b : n) path += (path.empty() ? "" : " -> ") + std::to_string(b);
             const int last = n.back();
             return describe(start) + ": chain " + path + ", then no segment for " + describe(last) +
-                   " at that epoch (loaded coverage of " + std::to_string(last) + ": " + coverage_text(last) + ")";
+                   " at that epoch (loaded coverage of " + std::to_string(last) + ": " + coverage_text(last) +
+                   ")";
         };
-        const bool target_unknown = !m_by_target.count(target) && t.empty() && target != 0 &&
-                                    std::none_of(m_by_target.begin(), m_by_target.end(), [&](const auto& kv) {
-                                        return std::any_of(kv.second.begin(), kv.second.end(), [&](const SegmentRef& r) {
-                                            return m_spk[r.file]->segments()[r.segment].center == target;
-                                        });
-                                    });
-        const bool observer_unknown = !m_by_target.count(observer) && o.empty() && observer != 0 &&
-                                      std::none_of(m_by_target.begin(), m_by_target.end(), [&](const auto& kv) {
-                                          return std::any_of(kv.second.begin(), kv.second.end(), [&](const SegmentRef& r) {
-                                              return m_spk[r.file]->segments()[r.segment].center == observer;
-                                          });
-                                      });
+        const bool target_unknown =
+            !m_by_target.count(target) && t.empty() && target != 0 &&
+            std::none_of(m_by_target.begin(), m_by_target.end(), [&](const auto& kv) {
+                return std::any_of(kv.second.begin(), kv.second.end(), [&](const SegmentRef& r) {
+                    return m_spk[r.file]->segments()[r.segment].center == target;
+                });
+            });
+        const bool observer_unknown =
+            !m_by_target.count(observer) && o.empty() && observer != 0 &&
+            std::none_of(m_by_target.begin(), m_by_target.end(), [&](const auto& kv) {
+                return std::any_of(kv.second.begin(), kv.second.end(), [&](const SegmentRef& r) {
+                    return m_spk[r.file]->segments()[r.segment].center == observer;
+                });
+            });
         std::string files;
         for (const auto& f : m_spk) files += (files.empty() ? "" : ", ") + f->file_name();
         const std::string where = " at epoch " + epoch_text(et) + "; loaded SPKs: " + files;
@@ -275,11 +285,12 @@ State Ephemeris::kernel_state(int target, int observer, double et) const {
                 hint = " (its system barycentre " + describe(missing / 100) +
                        " is loaded: ask for that, or load a satellite SPK such as mar097.bsp that gives " +
                        std::to_string(missing) + " wrt " + std::to_string(missing / 100) + ")";
-            throw UnknownBodyError(describe(missing) + " is in no loaded SPK" + hint + where + "; requested " +
-                                   describe(target) + " relative to " + describe(observer));
+            throw UnknownBodyError(describe(missing) + " is in no loaded SPK" + hint + where +
+                                   "; requested " + describe(target) + " relative to " + describe(observer));
         }
-        throw CoverageError("no ephemeris data connects " + describe(target) + " to " + describe(observer) + where +
-                            ". Target " + explain(target, tn) + ". Observer " + explain(observer, on) + ".");
+        throw CoverageError("no ephemeris data connects " + describe(target) + " to " + describe(observer) +
+                            where + ". Target " + explain(target, tn) + ". Observer " +
+                            explain(observer, on) + ".");
     }
     std::array<double, 6> sum{};
     std::vector<std::size_t> used;
@@ -300,7 +311,8 @@ State Ephemeris::kernel_state(int target, int observer, double et) const {
         if (std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
     }
     for (const auto& n : names) s.source += (s.source.empty() ? "" : ", ") + n;
-    if (s.source.empty()) s.source = m_spk.empty() ? "builtin" : m_spk.back()->file_name();  // target == observer
+    if (s.source.empty())
+        s.source = m_spk.empty() ? "builtin" : m_spk.back()->file_name();  // target == observer
     return s;
 }
 
@@ -328,14 +340,15 @@ FrameTransform Ephemeris::frame_transform(const std::string& frame, double et) c
         if (is >> v && is.eof()) id = v;
     }
     if (!id)
-        throw InvalidInputError("unknown frame '" + frame +
-                                "' (supported: J2000, ECLIPJ2000, the other SPICE built-in inertial frames, IAU_<body>)");
+        throw InvalidInputError(
+            "unknown frame '" + frame +
+            "' (supported: J2000, ECLIPJ2000, the other SPICE built-in inertial frames, IAU_<body>)");
     tr.rotation = rotation_from_j2000(*id);
     return tr;
 }
 
-State Ephemeris::state(const std::string& target, const std::string& observer, double et, const std::string& frame,
-                       EphemerisMode mode) const {
+State Ephemeris::state(const std::string& target, const std::string& observer, double et,
+                       const std::string& frame, EphemerisMode mode) const {
     if (!std::isfinite(et)) throw InvalidInputError("epoch is not a finite number");
     const int t = body_id(target), o = body_id(observer);
     return state_in(t, o, et, frame_transform(frame, et), mode);
@@ -345,8 +358,8 @@ State Ephemeris::state_in(int t, int o, double et, const FrameTransform& tr, Eph
     if (!std::isfinite(et)) throw InvalidInputError("epoch is not a finite number");
     bool use_builtin = m_force_builtin || mode == EphemerisMode::builtin;
     if (mode == EphemerisMode::kernels && m_spk.empty())
-        throw CoverageError("no SPK kernel is loaded (requested " + describe(t) + " relative to " + describe(o) +
-                            " at epoch " + epoch_text(et) + " from kernels only)");
+        throw CoverageError("no SPK kernel is loaded (requested " + describe(t) + " relative to " +
+                            describe(o) + " at epoch " + epoch_text(et) + " from kernels only)");
     if (mode == EphemerisMode::automatic && m_spk.empty()) use_builtin = true;
     State s = use_builtin ? builtin_state(t, o, et) : kernel_state(t, o, et);
     const Eigen::Vector3d p = tr.rotation * s.position_m;
@@ -360,7 +373,8 @@ std::vector<SegmentSummary> Ephemeris::segments_of_file(const std::string& path)
     SpkFile f(path);
     std::vector<SegmentSummary> out;
     for (const auto& s : f.segments())
-        out.push_back(SegmentSummary{f.file_name(), s.target, s.center, s.frame, s.type, s.start_tdb_s, s.stop_tdb_s, s.name});
+        out.push_back(SegmentSummary{f.file_name(), s.target, s.center, s.frame, s.type, s.start_tdb_s,
+                                     s.stop_tdb_s, s.name});
     return out;
 }
 
@@ -369,7 +383,8 @@ std::vector<SegmentSummary> Ephemeris::segments(const std::string& file) const {
     for (const auto& f : m_spk) {
         if (!file.empty() && f->path() != file && f->file_name() != file) continue;
         for (const auto& s : f->segments())
-            out.push_back(SegmentSummary{f->file_name(), s.target, s.center, s.frame, s.type, s.start_tdb_s, s.stop_tdb_s, s.name});
+            out.push_back(SegmentSummary{f->file_name(), s.target, s.center, s.frame, s.type, s.start_tdb_s,
+                                         s.stop_tdb_s, s.name});
     }
     return out;
 }

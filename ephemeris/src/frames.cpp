@@ -93,9 +93,10 @@ bool is_builtin_inertial_frame(int frame_id) { return frame_id >= 1 && frame_id 
 
 Eigen::Matrix3d rotation_from_j2000(int frame_id) {
     if (!is_builtin_inertial_frame(frame_id))
-        throw InvalidInputError("reference frame id " + std::to_string(frame_id) +
-                                " is not supported: only SPICE's built-in inertial frames 1..21 (J2000, B1950, FK4, "
-                                "DE-xxx, GALACTIC, MARSIAU, ECLIPJ2000, ECLIPB1950) are");
+        throw InvalidInputError(
+            "reference frame id " + std::to_string(frame_id) +
+            " is not supported: only SPICE's built-in inertial frames 1..21 (J2000, B1950, FK4, "
+            "DE-xxx, GALACTIC, MARSIAU, ECLIPJ2000, ECLIPB1950) are");
     return matrices()[frame_id - 1];
 }
 

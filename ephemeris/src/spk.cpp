@@ -48,7 +48,8 @@ std::string fmt_double(double v) {
 }  // namespace
 
 bool spk_type_supported(int type) {
-    return type == 1 || type == 2 || type == 3 || type == 8 || type == 9 || type == 12 || type == 13 || type == 21;
+    return type == 1 || type == 2 || type == 3 || type == 8 || type == 9 || type == 12 || type == 13 ||
+           type == 21;
 }
 
 double lagrange_value(const double* t, const double* y, int n, double x) {
@@ -86,8 +87,8 @@ void hermite_value(const double* t, const double* y, const double* dy, int n, do
 SpkFile::SpkFile(const std::string& path)
     : m_daf(std::make_unique<DafFile>(path)), m_file_name(std::filesystem::path(path).filename().string()) {
     if (m_daf->nd() != 2 || m_daf->ni() != 6)
-        throw KernelFormatError("SPK file '" + path + "': ND=" + std::to_string(m_daf->nd()) + ", NI=" +
-                                std::to_string(m_daf->ni()) + " (an SPK has ND=2, NI=6)");
+        throw KernelFormatError("SPK file '" + path + "': ND=" + std::to_string(m_daf->nd()) +
+                                ", NI=" + std::to_string(m_daf->ni()) + " (an SPK has ND=2, NI=6)");
     if (m_daf->id_word() != "DAF/SPK" && m_daf->id_word() != "NAIF/DAF")
         throw KernelFormatError("file '" + path + "' is a " + m_daf->id_word() + " file, not an SPK");
     const std::int64_t max_word = static_cast<std::int64_t>(m_daf->size_bytes() / 8);
@@ -117,7 +118,8 @@ SpkFile::SpkFile(const std::string& path)
                 l.init = d[0];
                 l.intlen = d[1];
                 const int per = s.type == 2 ? 3 : 6;
-                if (!to_count(d[2], l.rsize) || !to_count(d[3], l.n) || !std::isfinite(l.init) || !(l.intlen > 0) || l.rsize < 2 + per || (l.rsize - 2) % per != 0 || l.n < 1 ||
+                if (!to_count(d[2], l.rsize) || !to_count(d[3], l.n) || !std::isfinite(l.init) ||
+                    !(l.intlen > 0) || l.rsize < 2 + per || (l.rsize - 2) % per != 0 || l.n < 1 ||
                     l.rsize * l.n + 4 != len)
                     fail(s, "inconsistent Chebyshev directory (RSIZE=" + std::to_string(l.rsize) +
                                 ", N=" + std::to_string(l.n) + ", length " + std::to_string(len) + ")");
@@ -125,7 +127,8 @@ SpkFile::SpkFile(const std::string& path)
             }
             case 1: {
                 // SPK RR type 1: N records of 71, N final epochs, N/100 directory epochs, N.
-                if (!to_count(m_daf->read_double(s.end), l.n) || l.n < 1 || l.n * (type1_record_size + 1) + l.n / 100 + 1 != len)
+                if (!to_count(m_daf->read_double(s.end), l.n) || l.n < 1 ||
+                    l.n * (type1_record_size + 1) + l.n / 100 + 1 != len)
                     fail(s, "inconsistent type 1 layout (N=" + std::to_string(l.n) + ", length " +
                                 std::to_string(len) + ")");
                 l.window = 15;  // MAXDIM of type 1
@@ -144,8 +147,8 @@ SpkFile::SpkFile(const std::string& path)
                 l.rsize = 4 * maxdim + 11;
                 if (!counts_ok || maxdim < 1 || maxdim > max_difference_dim || l.n < 1 ||
                     l.n * (l.rsize + 1) + l.n / 100 + 2 != len)
-                    fail(s, "inconsistent type 21 layout (MAXDIM=" + std::to_string(maxdim) + ", N=" +
-                                std::to_string(l.n) + ", length " + std::to_string(len) + ")");
+                    fail(s, "inconsistent type 21 layout (MAXDIM=" + std::to_string(maxdim) +
+                                ", N=" + std::to_string(l.n) + ", length " + std::to_string(len) + ")");
                 break;
             }
             case 8:
@@ -161,7 +164,8 @@ SpkFile::SpkFile(const std::string& path)
                 // Hermite degree is 2*window-1.
                 const bool counts_ok = to_count(d[3], l.n) && to_count(d[2], stored);
                 l.window = stored + 1;
-                if (!counts_ok || !std::isfinite(l.init) || !(l.step > 0) || !std::isfinite(l.step) || l.n < 1 || 6 * l.n + 4 != len || l.window < 1 || l.window > max_window)
+                if (!counts_ok || !std::isfinite(l.init) || !(l.step > 0) || !std::isfinite(l.step) ||
+                    l.n < 1 || 6 * l.n + 4 != len || l.window < 1 || l.window > max_window)
                     fail(s, "inconsistent equal-step layout (N=" + std::to_string(l.n) + ", window " +
                                 std::to_string(l.window) + ", length " + std::to_string(len) + ")");
                 break;
@@ -175,7 +179,9 @@ SpkFile::SpkFile(const std::string& path)
                 std::int64_t stored = -1;
                 const bool counts_ok = to_count(d[0], stored) && to_count(d[1], l.n);
                 l.window = stored + 1;
-                if (!counts_ok || l.n < 1 || (7 * l.n + (l.n - 1) / 100 + 2 != len && 7 * l.n + l.n / 100 + 2 != len) || l.window < 1 || l.window > max_window)
+                if (!counts_ok || l.n < 1 ||
+                    (7 * l.n + (l.n - 1) / 100 + 2 != len && 7 * l.n + l.n / 100 + 2 != len) ||
+                    l.window < 1 || l.window > max_window)
                     fail(s, "inconsistent unequal-step layout (N=" + std::to_string(l.n) + ", window " +
                                 std::to_string(l.window) + ", length " + std::to_string(len) + ")");
                 break;
@@ -188,11 +194,10 @@ SpkFile::SpkFile(const std::string& path)
     }
 }
 
-
 void SpkFile::fail(const SpkSegmentInfo& s, const std::string& what) const {
     throw KernelFormatError("SPK file '" + path() + "', segment '" + s.name + "' (target " +
-                            std::to_string(s.target) + ", centre " + std::to_string(s.center) +
-                            ", type " + std::to_string(s.type) + "): " + what);
+                            std::to_string(s.target) + ", centre " + std::to_string(s.center) + ", type " +
+                            std::to_string(s.type) + "): " + what);
 }
 
 std::array<double, 6> SpkFile::evaluate(std::size_t index, double et) const {
@@ -215,7 +220,8 @@ std::array<double, 6> SpkFile::evaluate(std::size_t index, double et) const {
         case 13:
             return eval_discrete(s, l, et);
         default:
-            fail(s, "SPK data type " + std::to_string(s.type) + " is not supported (supported: 1, 2, 3, 8, 9, 12, 13, 21)");
+            fail(s, "SPK data type " + std::to_string(s.type) +
+                        " is not supported (supported: 1, 2, 3, 8, 9, 12, 13, 21)");
     }
 }
 
@@ -318,7 +324,8 @@ std::array<double, 6> SpkFile::eval_type1(const SpkSegmentInfo& s, const Layout&
     for (int k = 0; k < 3; ++k) kq[k] = static_cast<int>(std::clamp<std::int64_t>(counts[k + 1], -1, 999));
     if (!counts_ok || kqmax1 < 2 || kqmax1 > maxdim + 1 || kq[0] < 0 || kq[0] > maxdim || kq[1] < 0 ||
         kq[1] > maxdim || kq[2] < 0 || kq[2] > maxdim)
-        fail(s, "corrupt difference line " + std::to_string(rec) + " (KQMAX1=" + std::to_string(kqmax1) + ")");
+        fail(s,
+             "corrupt difference line " + std::to_string(rec) + " (KQMAX1=" + std::to_string(kqmax1) + ")");
 
     const double delta = et - tl;
     double tp = delta;
@@ -366,7 +373,9 @@ std::array<double, 6> SpkFile::eval_discrete(const SpkSegmentInfo& s, const Layo
     const std::int64_t n = l.n;
     const std::int64_t w = std::min<std::int64_t>(l.window, n);
     const std::int64_t epochs_addr = s.begin + 6 * n;
-    auto epoch = [&](std::int64_t i) { return equal ? l.init + static_cast<double>(i) * l.step : m_daf->read_double(epochs_addr + i); };
+    auto epoch = [&](std::int64_t i) {
+        return equal ? l.init + static_cast<double>(i) * l.step : m_daf->read_double(epochs_addr + i);
+    };
     std::int64_t left;  // index with epoch(left) <= et < epoch(left+1)
     if (n == 1) {
         left = 0;
@@ -392,7 +401,8 @@ std::array<double, 6> SpkFile::eval_discrete(const SpkSegmentInfo& s, const Layo
     m_daf->read_doubles(s.begin + 6 * first, static_cast<std::size_t>(6 * m), states.data());
     for (int i = 0; i < m; ++i) t[i] = epoch(first + i);
     for (int i = 1; i < m; ++i)
-        if (!(t[i] > t[i - 1])) fail(s, "epochs not strictly increasing near index " + std::to_string(first + i));
+        if (!(t[i] > t[i - 1]))
+            fail(s, "epochs not strictly increasing near index " + std::to_string(first + i));
     std::array<double, 6> out{};
     double y[max_window], dy[max_window];
     const bool hermite = (s.type == 12 || s.type == 13);

@@ -12,8 +12,8 @@ namespace aga::ephemeris {
 
 namespace {
 
-constexpr std::size_t words_per_record = 128;  // DAF record: 1024 bytes = 128 doubles
-constexpr int nd = 2, ni = 6;                  // SPK descriptor
+constexpr std::size_t words_per_record = 128;    // DAF record: 1024 bytes = 128 doubles
+constexpr int nd = 2, ni = 6;                    // SPK descriptor
 constexpr int summary_size = nd + (ni + 1) / 2;  // 5 doubles
 constexpr int summaries_per_record = 25;         // (128 - 3) / 5
 
@@ -27,28 +27,33 @@ void put(std::vector<unsigned char>& buf, std::size_t off, T v) {
 }
 
 void put_text(std::vector<unsigned char>& buf, std::size_t off, const std::string& s, std::size_t width) {
-    for (std::size_t i = 0; i < width; ++i) buf[off + i] = static_cast<unsigned char>(i < s.size() ? s[i] : ' ');
+    for (std::size_t i = 0; i < width; ++i)
+        buf[off + i] = static_cast<unsigned char>(i < s.size() ? s[i] : ' ');
 }
 
 }  // namespace
 
-void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segments, const std::string& internal_name,
-               const std::string& comments) {
+void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segments,
+               const std::string& internal_name, const std::string& comments) {
     if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write to '" + path + "'");
     std::vector<RawSpkSegment> raw;
     for (const auto& s : segments) {
         if (s.type != 13 && s.type != 9 && s.type != 12 && s.type != 8)
-            throw InvalidInputError("SPK writer: type " + std::to_string(s.type) + " not supported (8, 9, 12, 13)");
+            throw InvalidInputError("SPK writer: type " + std::to_string(s.type) +
+                                    " not supported (8, 9, 12, 13)");
         const bool hermite = s.type == 13 || s.type == 12;
         const bool equal = s.type == 8 || s.type == 12;
         if (s.degree < 1 || s.degree > 27 || (hermite && s.degree % 2 == 0))
             throw InvalidInputError("SPK writer: degree " + std::to_string(s.degree) + " invalid for type " +
-                                    std::to_string(s.type) + " (Hermite 12/13: odd 1..27; Lagrange 8/9: 1..27)");
-        const std::size_t window = hermite ? static_cast<std::size_t>((s.degree + 1) / 2) : static_cast<std::size_t>(s.degree + 1);
+                                    std::to_string(s.type) +
+                                    " (Hermite 12/13: odd 1..27; Lagrange 8/9: 1..27)");
+        const std::size_t window =
+            hermite ? static_cast<std::size_t>((s.degree + 1) / 2) : static_cast<std::size_t>(s.degree + 1);
         const std::size_t n = s.samples.size();
         if (n < window || n < 2)
             throw InvalidInputError("SPK writer: segment '" + s.name + "' has " + std::to_string(n) +
-                                    " states, fewer than its interpolation window of " + std::to_string(window));
+                                    " states, fewer than its interpolation window of " +
+                                    std::to_string(window));
         if (s.name.size() > 40) throw InvalidInputError("SPK writer: segment name longer than 40 characters");
         std::vector<double> d;
         d.reserve(7 * n + n / 100 + 2);
@@ -57,7 +62,8 @@ void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segme
             if (!std::isfinite(x.et_tdb_s) || !x.position_m.allFinite() || !x.velocity_mps.allFinite())
                 throw InvalidInputError("SPK writer: non-finite sample " + std::to_string(i));
             if (i > 0 && !(x.et_tdb_s > s.samples[i - 1].et_tdb_s))
-                throw InvalidInputError("SPK writer: epochs not strictly increasing at sample " + std::to_string(i));
+                throw InvalidInputError("SPK writer: epochs not strictly increasing at sample " +
+                                        std::to_string(i));
             for (int k = 0; k < 3; ++k) d.push_back(x.position_m[k] / 1000.0);  // SPK units: km, km/s
             for (int k = 0; k < 3; ++k) d.push_back(x.velocity_mps[k] / 1000.0);
         }
@@ -68,7 +74,8 @@ void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segme
             for (std::size_t i = 0; i < n; ++i)
                 if (std::abs(s.samples[i].et_tdb_s - (t0 + step * static_cast<double>(i))) > 1e-6 * step)
                     throw InvalidInputError("SPK writer: type " + std::to_string(s.type) +
-                                            " needs equally spaced epochs; sample " + std::to_string(i) + " is off");
+                                            " needs equally spaced epochs; sample " + std::to_string(i) +
+                                            " is off");
             d.push_back(t0);
             d.push_back(step);
         } else {
@@ -85,13 +92,14 @@ void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segme
     write_spk_raw(path, raw, internal_name, comments);
 }
 
-void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& segments, const std::string& internal_name,
-                   const std::string& comments) {
+void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& segments,
+                   const std::string& internal_name, const std::string& comments) {
     if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write to '" + path + "'");
     for (const auto& s : segments) {
         if (s.data.empty()) throw InvalidInputError("SPK writer: segment '" + s.name + "' has no data");
         if (s.name.size() > 40) throw InvalidInputError("SPK writer: segment name longer than 40 characters");
-        if (!(s.start_tdb_s <= s.stop_tdb_s)) throw InvalidInputError("SPK writer: segment '" + s.name + "' start after stop");
+        if (!(s.start_tdb_s <= s.stop_tdb_s))
+            throw InvalidInputError("SPK writer: segment '" + s.name + "' start after stop");
     }
 
     // Records: 1 file record, comment records, data, then summary/name record pairs.
@@ -100,7 +108,8 @@ void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& se
     std::vector<std::pair<std::int64_t, std::int64_t>> addresses;
     for (const auto& seg : segments) {
         const auto& d = seg.data;
-        addresses.emplace_back(static_cast<std::int64_t>(next_word), static_cast<std::int64_t>(next_word + d.size() - 1));
+        addresses.emplace_back(static_cast<std::int64_t>(next_word),
+                               static_cast<std::int64_t>(next_word + d.size() - 1));
         next_word += d.size();
     }
     const std::size_t data_records = (next_word - 1 + words_per_record - 1) / words_per_record;
@@ -127,12 +136,14 @@ void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& se
         for (char& ch : c)
             if (ch == '\n') ch = '\0';
         c.push_back('\x04');
-        for (std::size_t i = 0; i < c.size(); ++i) buf[1024 * (1 + i / 1000) + i % 1000] = static_cast<unsigned char>(c[i]);
+        for (std::size_t i = 0; i < c.size(); ++i)
+            buf[1024 * (1 + i / 1000) + i % 1000] = static_cast<unsigned char>(c[i]);
     }
 
     for (std::size_t k = 0; k < segments.size(); ++k)
         for (std::size_t i = 0; i < segments[k].data.size(); ++i)
-            put<double>(buf, static_cast<std::size_t>(addresses[k].first - 1 + static_cast<std::int64_t>(i)) * 8,
+            put<double>(buf,
+                        static_cast<std::size_t>(addresses[k].first - 1 + static_cast<std::int64_t>(i)) * 8,
                         segments[k].data[i]);
 
     for (std::size_t r = 0; r < n_summary_records; ++r) {
@@ -148,7 +159,10 @@ void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& se
             const std::size_t off = base + 24 + i * summary_size * 8;
             put<double>(buf, off, s.start_tdb_s);
             put<double>(buf, off + 8, s.stop_tdb_s);
-            const std::int32_t ints[6] = {s.target, s.center, s.frame, s.type,
+            const std::int32_t ints[6] = {s.target,
+                                          s.center,
+                                          s.frame,
+                                          s.type,
                                           static_cast<std::int32_t>(addresses[first + i].first),
                                           static_cast<std::int32_t>(addresses[first + i].second)};
             for (int k = 0; k < 6; ++k) put<std::int32_t>(buf, off + 16 + 4 * k, ints[k]);

@@ -76,7 +76,9 @@ private:
             std::string name;
             while (!at_end()) {
                 char c = peek();
-                if (std::isspace(static_cast<unsigned char>(c)) || c == '=' || c == '(' || c == ')' || c == '\'') break;
+                if (std::isspace(static_cast<unsigned char>(c)) || c == '=' || c == '(' || c == ')' ||
+                    c == '\'')
+                    break;
                 if (c == '+' && m_pos + 1 < m_data->size() && (*m_data)[m_pos + 1] == '=') break;
                 name.push_back(c);
                 ++m_pos;
@@ -119,7 +121,8 @@ private:
         } else {
             parse_item(name, v);
         }
-        if (!v.numbers.empty() && !v.strings.empty()) fail("variable '" + name + "' mixes strings and numbers");
+        if (!v.numbers.empty() && !v.strings.empty())
+            fail("variable '" + name + "' mixes strings and numbers");
         return v;
     }
 
@@ -148,11 +151,13 @@ private:
         std::string tok;
         while (!at_end()) {
             char d = peek();
-            if (std::isspace(static_cast<unsigned char>(d)) || d == ',' || d == ')' || d == '(' || d == '\'') break;
+            if (std::isspace(static_cast<unsigned char>(d)) || d == ',' || d == ')' || d == '(' || d == '\'')
+                break;
             tok.push_back(d);
             ++m_pos;
         }
-        if (tok.empty()) fail("unexpected character '" + std::string(1, c) + "' in the value of '" + name + "'");
+        if (tok.empty())
+            fail("unexpected character '" + std::string(1, c) + "' in the value of '" + name + "'");
         if (tok[0] == '@') {
             try {
                 v.numbers.push_back(calendar_to_j2000_seconds(parse_calendar(tok.substr(1))));
@@ -166,7 +171,8 @@ private:
             if (d == 'D' || d == 'd') d = 'E';
         char* end = nullptr;
         const double x = std::strtod(num.c_str(), &end);
-        if (end == num.c_str() || *end != '\0') fail("bad number '" + tok + "' in the value of '" + name + "'");
+        if (end == num.c_str() || *end != '\0')
+            fail("bad number '" + tok + "' in the value of '" + name + "'");
         v.numbers.push_back(x);
     }
 
@@ -183,7 +189,8 @@ std::string read_text_file(const std::string& path) {
     if (!in) throw KernelFormatError("text kernel '" + path + "': cannot open");
     in.seekg(0, std::ios::end);
     const auto size = static_cast<std::size_t>(in.tellg());
-    if (size > max_text_kernel_bytes) throw KernelFormatError("text kernel '" + path + "': too large to be a text kernel");
+    if (size > max_text_kernel_bytes)
+        throw KernelFormatError("text kernel '" + path + "': too large to be a text kernel");
     in.seekg(0);
     std::string s(size, '\0');
     in.read(s.data(), static_cast<std::streamsize>(size));
@@ -209,7 +216,8 @@ const PoolValue* KernelPool::find(const std::string& name) const {
 std::vector<double> KernelPool::numbers(const std::string& name) const {
     const PoolValue* v = find(name);
     if (!v) return {};
-    if (v->is_string()) throw KernelFormatError("kernel variable '" + name + "' holds strings, numbers expected");
+    if (v->is_string())
+        throw KernelFormatError("kernel variable '" + name + "' holds strings, numbers expected");
     return v->numbers;
 }
 

@@ -88,7 +88,8 @@ CalendarTime parse_calendar(const std::string& text) {
             start = dash + 1;
         }
     }
-    static const char* months[] = {"JAN", "FEB", "MAR", "APR", "MAY", "JUN", "JUL", "AUG", "SEP", "OCT", "NOV", "DEC"};
+    static const char* months[] = {"JAN", "FEB", "MAR", "APR", "MAY", "JUN",
+                                   "JUL", "AUG", "SEP", "OCT", "NOV", "DEC"};
     if (parts.size() == 3) {
         int mon = 0;
         for (int i = 0; i < 12; ++i)
@@ -108,7 +109,8 @@ CalendarTime parse_calendar(const std::string& text) {
     } else {
         throw InvalidInputError("bad calendar date '" + text + "': expected YYYY-MM-DD[THH:MM:SS]");
     }
-    if (c.month < 1 || c.month > 12) throw InvalidInputError("bad calendar date '" + text + "': month out of range");
+    if (c.month < 1 || c.month > 12)
+        throw InvalidInputError("bad calendar date '" + text + "': month out of range");
     if (c.day < 1 || c.day > days_in_month(c.year, c.month))
         throw InvalidInputError("bad calendar date '" + text + "': day out of range");
     if (!time.empty()) {
@@ -128,7 +130,8 @@ CalendarTime parse_calendar(const std::string& text) {
             c.second = std::strtod(tp[2].c_str(), &end);
             if (tp[2].empty() || *end != '\0') throw InvalidInputError("bad seconds in '" + text + "'");
         }
-        if (c.hour < 0 || c.hour > 23 || c.minute < 0 || c.minute > 59 || !(c.second >= 0.0) || !(c.second < 61.0))
+        if (c.hour < 0 || c.hour > 23 || c.minute < 0 || c.minute > 59 || !(c.second >= 0.0) ||
+            !(c.second < 61.0))
             throw InvalidInputError("time of day out of range in '" + text + "'");
     }
     return c;
@@ -140,7 +143,8 @@ double calendar_to_j2000_seconds(const CalendarTime& c) {
 
 CalendarTime j2000_seconds_to_calendar(double seconds) {
     if (!std::isfinite(seconds) || std::abs(seconds) > 3.0e13)  // ~ +-950000 years
-        throw InvalidInputError("epoch " + std::to_string(seconds) + " s past J2000 is outside the calendar range");
+        throw InvalidInputError("epoch " + std::to_string(seconds) +
+                                " s past J2000 is outside the calendar range");
     const double from_midnight = seconds + 43200.0;
     const double day = std::floor(from_midnight / 86400.0);
     double sod = from_midnight - day * 86400.0;
@@ -162,8 +166,8 @@ std::string format_calendar(const CalendarTime& c, int decimals) {
         t = j2000_seconds_to_calendar(calendar_to_j2000_seconds(c) + (sec - c.second));
         sec = std::floor(t.second * scale + 0.5) / scale;
     }
-    std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%0*.*f", t.year, t.month, t.day, t.hour, t.minute,
-                  decimals > 0 ? decimals + 3 : 2, decimals, sec);
+    std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%0*.*f", t.year, t.month, t.day, t.hour,
+                  t.minute, decimals > 0 ? decimals + 3 : 2, decimals, sec);
     return buf;
 }
 
@@ -180,15 +184,18 @@ LeapSecondModel LeapSecondModel::from_pool(const KernelPool& pool, const std::st
     m.m_k = need("DELTET/K");
     m.m_eb = need("DELTET/EB");
     const auto mm = pool.numbers("DELTET/M");
-    if (mm.size() != 2) throw KernelFormatError("leapseconds kernel '" + origin + "': DELTET/M needs 2 values");
+    if (mm.size() != 2)
+        throw KernelFormatError("leapseconds kernel '" + origin + "': DELTET/M needs 2 values");
     m.m_m0 = mm[0];
     m.m_m1 = mm[1];
     const auto at = pool.numbers("DELTET/DELTA_AT");
     if (at.size() < 2 || at.size() % 2 != 0)
-        throw KernelFormatError("leapseconds kernel '" + origin + "': DELTET/DELTA_AT needs (value, @date) pairs");
+        throw KernelFormatError("leapseconds kernel '" + origin +
+                                "': DELTET/DELTA_AT needs (value, @date) pairs");
     for (std::size_t i = 0; i < at.size(); i += 2) {
         if (!m.m_delta_at.empty() && at[i + 1] <= m.m_delta_at.back().first)
-            throw KernelFormatError("leapseconds kernel '" + origin + "': DELTET/DELTA_AT dates not increasing");
+            throw KernelFormatError("leapseconds kernel '" + origin +
+                                    "': DELTET/DELTA_AT dates not increasing");
         m.m_delta_at.emplace_back(at[i + 1], at[i]);
     }
     return m;
@@ -249,7 +256,8 @@ CalendarTime LeapSecondModel::tdb_to_utc(double tdb) const {
     if (m_builtin) {
         double u1 = 0, u2 = 0;
         int y = 0, mo = 0, d = 0, hmsf[4] = {0, 0, 0, 0};
-        if (eraTaiutc(2451545.0, tai / 86400.0, &u1, &u2) < 0 || eraD2dtf("UTC", 6, u1, u2, &y, &mo, &d, hmsf) < 0)
+        if (eraTaiutc(2451545.0, tai / 86400.0, &u1, &u2) < 0 ||
+            eraD2dtf("UTC", 6, u1, u2, &y, &mo, &d, hmsf) < 0)
             throw InvalidInputError("TDB " + std::to_string(tdb) + " s outside ERFA's UTC range");
         return CalendarTime{y, mo, d, hmsf[0], hmsf[1], hmsf[2] + hmsf[3] * 1e-6};
     }
@@ -303,8 +311,9 @@ double parse_epoch_tdb(const std::string& text, const LeapSecondModel& model) {
         const char* name;
         TimeScale scale;
     };
-    static const Suffix suffixes[] = {{" UTC", TimeScale::utc}, {" TDB", TimeScale::tdb}, {" TT", TimeScale::tt},
-                                      {" TDT", TimeScale::tt},  {" TAI", TimeScale::tai}, {" ET", TimeScale::tdb}};
+    static const Suffix suffixes[] = {{" UTC", TimeScale::utc}, {" TDB", TimeScale::tdb},
+                                      {" TT", TimeScale::tt},   {" TDT", TimeScale::tt},
+                                      {" TAI", TimeScale::tai}, {" ET", TimeScale::tdb}};
     for (const Suffix& x : suffixes) {
         const std::string suf = x.name;
         if (u.size() > suf.size() && u.compare(u.size() - suf.size(), suf.size(), suf) == 0) {
@@ -317,13 +326,15 @@ double parse_epoch_tdb(const std::string& text, const LeapSecondModel& model) {
     try {
         c = parse_calendar(s);
     } catch (const InvalidInputError& e) {
-        throw InvalidInputError("bad epoch '" + text + "': " + e.what() +
-                                " (expected e.g. \"2007-02-25T01:54:00 UTC\", \"... TDB\" or seconds past J2000 TDB)");
+        throw InvalidInputError(
+            "bad epoch '" + text + "': " + e.what() +
+            " (expected e.g. \"2007-02-25T01:54:00 UTC\", \"... TDB\" or seconds past J2000 TDB)");
     }
     if (c.second >= 60.0 && scale == TimeScale::utc) {
         // 23:59:60 exists only on a day that ends with a leap second.
         const CalendarTime next_day = j2000_seconds_to_calendar(formal_day_start(c) + 86400.0);
-        const double leap = model.tai_minus_utc(next_day) - model.tai_minus_utc(CalendarTime{c.year, c.month, c.day, 0, 0, 0.0});
+        const double leap = model.tai_minus_utc(next_day) -
+                            model.tai_minus_utc(CalendarTime{c.year, c.month, c.day, 0, 0, 0.0});
         if (c.hour != 23 || c.minute != 59 || !(c.second < 60.0 + leap))
             throw InvalidInputError("epoch '" + text + "': no leap second at that time (UTC day " +
                                     format_calendar(c, 0).substr(0, 10) + " has 86400 s)");

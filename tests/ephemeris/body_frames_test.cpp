@@ -1,13 +1,13 @@
 // IAU body-fixed frames and the body-equator inertial frame, from the PCK or the built-in model.
-#include <gtest/gtest.h>
+#include "aga/ephemeris/body_frames.hpp"
 
 #include <erfa.h>
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 
-#include "aga/ephemeris/body_frames.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
 #include "test_helpers.hpp"
@@ -63,7 +63,8 @@ TEST(BodyFrames, RateMatchesFiniteDifferenceIncludingNutationTerms) {
         const auto m = e.rotation_model(body);
         ASSERT_TRUE(m) << body;
         for (double et : {-3.0e8, 0.0, 2.25e8}) {
-            const FrameTransform a = body_fixed_transform(*m, et - 1.0), b = body_fixed_transform(*m, et + 1.0);
+            const FrameTransform a = body_fixed_transform(*m, et - 1.0),
+                                 b = body_fixed_transform(*m, et + 1.0);
             const FrameTransform c = body_fixed_transform(*m, et);
             const Eigen::Matrix3d fd = (b.rotation - a.rotation) / 2.0;
             EXPECT_LT((fd - c.rate).norm(), 1e-11 * std::max(1.0, c.rate.norm() / 1e-5)) << body << " " << et;
@@ -93,7 +94,8 @@ TEST(BodyFrames, StateInIauFrameRotatesWithTheBody) {
     const FrameTransform t = e.body_fixed(499, et);
     EXPECT_LT((bf.position_m - t.rotation * in.position_m).norm(), 1e-3);
     // In the rotating frame the Sun moves at ~ omega * r.
-    EXPECT_NEAR(bf.velocity_mps.norm(), 7.088e-5 * in.position_m.norm(), 0.01 * 7.088e-5 * in.position_m.norm());
+    EXPECT_NEAR(bf.velocity_mps.norm(), 7.088e-5 * in.position_m.norm(),
+                0.01 * 7.088e-5 * in.position_m.norm());
 }
 
 TEST(BodyFrames, IauEarthAgreesWithErfaCelestialToTerrestrial) {
@@ -106,14 +108,15 @@ TEST(BodyFrames, IauEarthAgreesWithErfaCelestialToTerrestrial) {
     double worst = 0;
     for (double et = 0.0; et < 3.2e8; et += 1.1e7) {
         const double tt = et - 0.0016 * std::sin(6.24 + 1.99e-7 * et);  // TDB -> TT, ms level is enough
-        const double ut1 = tt - 65.0;                                    // TT - UT1 ~ 64-66 s in 2000-2010
+        const double ut1 = tt - 65.0;                                   // TT - UT1 ~ 64-66 s in 2000-2010
         double rc2t[3][3];
         eraC2t06a(2451545.0, tt / 86400.0, 2451545.0, ut1 / 86400.0, 0.0, 0.0, rc2t);
         Eigen::Matrix3d erfa;
         for (int i = 0; i < 3; ++i)
             for (int j = 0; j < 3; ++j) erfa(i, j) = rc2t[i][j];
         const Eigen::Matrix3d ours = body_fixed_transform(*m, et).rotation;
-        const double angle = std::acos(std::clamp(((ours * erfa.transpose()).trace() - 1.0) / 2.0, -1.0, 1.0));
+        const double angle =
+            std::acos(std::clamp(((ours * erfa.transpose()).trace() - 1.0) / 2.0, -1.0, 1.0));
         worst = std::max(worst, angle);
     }
     std::printf("[frames] IAU_EARTH vs ERFA eraC2t06a, 2000-2010: max %.4f deg\n", worst / deg);

@@ -1,9 +1,9 @@
 // `aga state` and `aga kernels` glue (tools/ephemeris_commands.cpp).
 #include <gtest/gtest.h>
 
-#include <nlohmann/json.hpp>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "aga/ephemeris/ephemeris.hpp"
@@ -25,9 +25,9 @@ int run_state(const std::vector<std::string>& args, json& j, std::string& err) {
 TEST(Cli, StateWithKernels) {
     json j;
     std::string err;
-    const int rc = run_state({"--target", "Mars", "--observer", "Sun", "--epoch", "2007-02-25T01:54:00 UTC", "--frame",
-                              "ECLIPJ2000", "--kernels", aga_test::kernel("naif0012.tls"), "--kernels",
-                              aga_test::kernel("de405s_littleendian.bsp")},
+    const int rc = run_state({"--target", "Mars", "--observer", "Sun", "--epoch", "2007-02-25T01:54:00 UTC",
+                              "--frame", "ECLIPJ2000", "--kernels", aga_test::kernel("naif0012.tls"),
+                              "--kernels", aga_test::kernel("de405s_littleendian.bsp")},
                              j, err);
     ASSERT_EQ(rc, 0) << err;
     EXPECT_EQ(j["target"], "MARS");
@@ -62,10 +62,11 @@ TEST(Cli, StateExitCodes) {
     EXPECT_EQ(run_state({"--target", "Vulcan", "--observer", "Sun"}, j, err), 2);
     EXPECT_EQ(run_state({"--target", "Mars", "--observer", "Sun", "--frame", "B2000"}, j, err), 2);
     EXPECT_EQ(run_state({"--target", "Mars", "--observer", "Sun", "--bogus"}, j, err), 2);
-    EXPECT_EQ(run_state({"--target", "Mars", "--observer", "Sun", "--kernels", "/nonexistent.bsp"}, j, err), 1);
+    EXPECT_EQ(run_state({"--target", "Mars", "--observer", "Sun", "--kernels", "/nonexistent.bsp"}, j, err),
+              1);
     // Outside the loaded coverage: a failure naming the body, not a silent fallback.
-    EXPECT_EQ(run_state({"--target", "Jupiter barycenter", "--observer", "Sun", "--epoch", "1992-02-08T12:00:00 TDB",
-                         "--kernels", aga_test::kernel("de405s_littleendian.bsp")},
+    EXPECT_EQ(run_state({"--target", "Jupiter barycenter", "--observer", "Sun", "--epoch",
+                         "1992-02-08T12:00:00 TDB", "--kernels", aga_test::kernel("de405s_littleendian.bsp")},
                         j, err),
               1);
     EXPECT_NE(err.find("JUPITER BARYCENTER"), std::string::npos) << err;

@@ -1,5 +1,7 @@
 // The Ephemeris service: chaining through centres, priority, frames, errors, the built-in
 // fallback against DE405, and bounded reads of truncated or corrupt files.
+#include "aga/ephemeris/ephemeris.hpp"
+
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -10,7 +12,6 @@
 
 #include "aga/ephemeris/builtin.hpp"
 #include "aga/ephemeris/daf.hpp"
-#include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/frames.hpp"
 #include "aga/ephemeris/spk.hpp"
@@ -31,7 +32,9 @@ std::size_t find(const SpkFile& f, int target, int center) {
     return f.segments().size();
 }
 
-std::string temp_file(const std::string& name) { return (std::filesystem::temp_directory_path() / name).string(); }
+std::string temp_file(const std::string& name) {
+    return (std::filesystem::temp_directory_path() / name).string();
+}
 
 void write_prefix(const std::string& from, const std::string& to, std::size_t bytes) {
     std::ifstream in(from, std::ios::binary);
@@ -48,9 +51,11 @@ TEST(Ephemeris, ChainsThroughCentres) {
     SpkFile f(aga_test::kernel("de405s_littleendian.bsp"));
     for (double et = de405_start; et < de405_stop; et += 2.7e7) {
         // 499 wrt 10 = (499 wrt 4) + (4 wrt 0) - (10 wrt 0)
-        const Eigen::Vector3d expect_p = pos(f.evaluate(find(f, 499, 4), et)) + pos(f.evaluate(find(f, 4, 0), et)) -
+        const Eigen::Vector3d expect_p = pos(f.evaluate(find(f, 499, 4), et)) +
+                                         pos(f.evaluate(find(f, 4, 0), et)) -
                                          pos(f.evaluate(find(f, 10, 0), et));
-        const Eigen::Vector3d expect_v = vel(f.evaluate(find(f, 499, 4), et)) + vel(f.evaluate(find(f, 4, 0), et)) -
+        const Eigen::Vector3d expect_v = vel(f.evaluate(find(f, 499, 4), et)) +
+                                         vel(f.evaluate(find(f, 4, 0), et)) -
                                          vel(f.evaluate(find(f, 10, 0), et));
         const State s = e.state("Mars", "Sun", et);
         EXPECT_LT((s.position_m - expect_p).norm(), 1e-3);
@@ -109,7 +114,8 @@ TEST(Ephemeris, EclipticFrame) {
     const State eq = e.state("EARTH BARYCENTER", "SUN", et, "J2000");
     const State ec = e.state("EARTH BARYCENTER", "SUN", et, "ECLIPJ2000");
     const double eps = 84381.448 / 3600.0 * M_PI / 180.0;
-    const Eigen::Vector3d expect(eq.position_m.x(), std::cos(eps) * eq.position_m.y() + std::sin(eps) * eq.position_m.z(),
+    const Eigen::Vector3d expect(eq.position_m.x(),
+                                 std::cos(eps) * eq.position_m.y() + std::sin(eps) * eq.position_m.z(),
                                  -std::sin(eps) * eq.position_m.y() + std::cos(eps) * eq.position_m.z());
     EXPECT_LT((ec.position_m - expect).norm(), 1e-3);
     EXPECT_LT(std::abs(ec.position_m.z()), 1.0e7);  // the EMB stays within ~1e4 km of the ecliptic
@@ -123,7 +129,8 @@ TEST(Ephemeris, B1950MatchesIau1976Precession) {
     const Eigen::Matrix3d r = rotation_from_j2000(2).transpose();
     const double zeta = 1152.84248596724, z = 1153.04066200330, theta = 1002.26108439117;
     const double as = M_PI / 180.0 / 3600.0;
-    const Eigen::Matrix3d p = axis_rotation(3, -z * as) * axis_rotation(2, theta * as) * axis_rotation(3, -zeta * as);
+    const Eigen::Matrix3d p =
+        axis_rotation(3, -z * as) * axis_rotation(2, theta * as) * axis_rotation(3, -zeta * as);
     EXPECT_LT((r - p).norm(), 1e-15);
     EXPECT_EQ(inertial_frame_id("ECLIPJ2000"), 17);
     EXPECT_EQ(inertial_frame_name(4), "DE-118");
@@ -188,7 +195,8 @@ TEST(Ephemeris, BuiltinAgainstDe405Over1997To2010) {
     };
     // Expected accuracy: eraEpv00 (Earth) a few km; eraPlan94 a few arcsec for the inner
     // planets and tens of arcsec for Jupiter (Simon et al. 1994).
-    const Case cases[] = {{"Earth", 399, 5.0e4, 0.05}, {"Mars", 499, 2.0e7, 5.0}, {"Jupiter", 5, 1.0e9, 20.0}};
+    const Case cases[] = {
+        {"Earth", 399, 5.0e4, 0.05}, {"Mars", 499, 2.0e7, 5.0}, {"Jupiter", 5, 1.0e9, 20.0}};
     for (const Case& c : cases) {
         double dp = 0, dv = 0;
         for (double et = de405_start; et < de405_stop; et += 86400.0 * 5) {
@@ -197,7 +205,8 @@ TEST(Ephemeris, BuiltinAgainstDe405Over1997To2010) {
             dp = std::max(dp, (a.position_m - b.position_m).norm());
             dv = std::max(dv, (a.velocity_mps - b.velocity_mps).norm());
         }
-        std::printf("[builtin vs DE405 1997-2010] %-7s max |dr| = %.1f km, max |dv| = %.4f m/s\n", c.name, dp / 1e3, dv);
+        std::printf("[builtin vs DE405 1997-2010] %-7s max |dr| = %.1f km, max |dv| = %.4f m/s\n", c.name,
+                    dp / 1e3, dv);
         EXPECT_LT(dp, c.max_pos_m) << c.name;
         EXPECT_LT(dv, c.max_vel_mps) << c.name;
     }
@@ -227,8 +236,8 @@ TEST(DafReader, TruncatedAndCorruptFilesGiveErrorsNamingTheFile) {
     write_prefix(src, small, 700);
     write_prefix(src, mid, 700000);
     std::ofstream(junk) << std::string(4096, 'x');
-    for (const auto& [path, words] : {std::pair<std::string, const char*>{small, "truncated"}, {mid, "truncated"},
-                                      {junk, "not a DAF"}}) {
+    for (const auto& [path, words] :
+         {std::pair<std::string, const char*>{small, "truncated"}, {mid, "truncated"}, {junk, "not a DAF"}}) {
         try {
             SpkFile f(path);
             FAIL() << path;
@@ -269,7 +278,8 @@ TEST(Performance, Type2LookupUnderAMicrosecond) {
     const int n = 200000;
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < n; ++i) sink += f.evaluate(seg, de405_start + 2000.0 * i)[0];
-    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / n;
+    const double us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / n;
     std::printf("[perf] type 2 segment evaluation: %.3f us per state (checksum %g)\n", us, sink);
     EXPECT_LT(us, 5.0);  // target 1 us; loose bound so a loaded CI machine does not flake
 }
@@ -281,8 +291,10 @@ TEST(Performance, ChainedStateLookup) {
     const int n = 50000;
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < n; ++i) sink += e.state(499, 10, de405_start + 7000.0 * i, 17).position_m.x();
-    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / n;
-    std::printf("[perf] Ephemeris::state Mars wrt Sun, ECLIPJ2000 (3 segments): %.3f us (checksum %g)\n", us, sink);
+    const double us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / n;
+    std::printf("[perf] Ephemeris::state Mars wrt Sun, ECLIPJ2000 (3 segments): %.3f us (checksum %g)\n", us,
+                sink);
     EXPECT_LT(us, 50.0);
 }
 
@@ -308,7 +320,8 @@ TEST(Performance, LargeKernelIsMappedNotRead) {
     Ephemeris e;
     e.load(path);
     const State s = e.state("EARTH", "SUN", 1.0e8);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const long grown = resident_kb() - before;
     std::printf("[perf] open + first state of a %zu MB kernel: %.2f ms, resident memory +%ld kB\n",
                 static_cast<std::size_t>(std::filesystem::file_size(path) >> 20), ms, grown);

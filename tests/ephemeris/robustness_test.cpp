@@ -83,9 +83,15 @@ TEST(Robustness, RandomCorruptionNeverEscapes) {
             // Aim at the file record, the summary record and the metadata words most of the time.
             std::size_t at;
             switch (rng() % 4) {
-                case 0: at = rng() % 1024; break;
-                case 1: at = data.size() - 2048 + rng() % 2048; break;
-                default: at = rng() % data.size(); break;
+                case 0:
+                    at = rng() % 1024;
+                    break;
+                case 1:
+                    at = data.size() - 2048 + rng() % 2048;
+                    break;
+                default:
+                    at = rng() % data.size();
+                    break;
             }
             if (rng() % 2) {
                 const double v[] = {NAN, INFINITY, -1.0, 1e300, 0.0, 3.0, 1e9, -1e18};

@@ -28,7 +28,8 @@ Maxima compare_with_jplephem(const std::string& name, int epochs_per_segment) {
     SpkFile f(aga_test::kernel(name));
     for (const auto& r : ref) {
         const std::size_t idx = r.segment;
-        if (idx >= f.segments().size() || f.segments()[idx].target != r.target || f.segments()[idx].center != r.center) {
+        if (idx >= f.segments().size() || f.segments()[idx].target != r.target ||
+            f.segments()[idx].center != r.center) {
             ADD_FAILURE() << name << ": segment " << idx << " is not " << r.target << " wrt " << r.center;
             continue;
         }
@@ -46,8 +47,8 @@ Maxima compare_with_jplephem(const std::string& name, int epochs_per_segment) {
         EXPECT_LT(dp, 1e-3) << name << " " << r.target << " wrt " << r.center << " at " << r.et;
         EXPECT_LT(dv, 1e-6) << name << " " << r.target << " wrt " << r.center << " at " << r.et;
     }
-    std::printf("[jplephem] %-26s %5zu states: max |dr| = %.3e m, max |dv| = %.3e m/s\n", name.c_str(), m.compared,
-                m.position_km * 1e3, m.velocity_km_s * 1e3);
+    std::printf("[jplephem] %-26s %5zu states: max |dr| = %.3e m, max |dv| = %.3e m/s\n", name.c_str(),
+                m.compared, m.position_km * 1e3, m.velocity_km_s * 1e3);
     return m;
 }
 

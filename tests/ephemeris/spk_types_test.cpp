@@ -99,8 +99,8 @@ TEST(SpkType1, MroWithinItsPublishedOrbitAndSelfConsistent) {
     std::printf("[type 1] MRO finite-difference vs velocity: %.2e relative\n", fd);
     EXPECT_LT(fd, 1e-7);
     const Jumps j = boundary_jumps(f, 0);
-    std::printf("[type 1] MRO %zu record boundaries: max jump %.3e m, %.3e m/s; %zu above 0.1 mm/s\n", j.boundaries,
-                j.max_position_km * 1e3, j.max_velocity_km_s * 1e3, j.velocity_jumps);
+    std::printf("[type 1] MRO %zu record boundaries: max jump %.3e m, %.3e m/s; %zu above 0.1 mm/s\n",
+                j.boundaries, j.max_position_km * 1e3, j.max_velocity_km_s * 1e3, j.velocity_jumps);
     EXPECT_GT(j.boundaries, 1000u);
     EXPECT_LT(j.max_position_km, 1e-3);               // 1 m
     EXPECT_LT(j.max_velocity_km_s, 1e-5);             // 1 cm/s even at an impulsive event
@@ -124,8 +124,9 @@ TEST(SpkType1, CassiniWithinItsOrbitAndContinuous) {
         }
         EXPECT_LT(finite_difference_check(f, seg, 200, 1.0), 1e-7);
         const Jumps j = boundary_jumps(f, seg);
-        std::printf("[type 1] Cassini segment %zu, %zu boundaries: max jump %.3e m, %.3e m/s; %zu above 0.1 mm/s\n", seg,
-                    j.boundaries, j.max_position_km * 1e3, j.max_velocity_km_s * 1e3, j.velocity_jumps);
+        std::printf(
+            "[type 1] Cassini segment %zu, %zu boundaries: max jump %.3e m, %.3e m/s; %zu above 0.1 mm/s\n",
+            seg, j.boundaries, j.max_position_km * 1e3, j.max_velocity_km_s * 1e3, j.velocity_jumps);
         EXPECT_LT(j.max_position_km, 1e-3) << "segment " << seg;
         EXPECT_LE(j.velocity_jumps * 100, j.boundaries) << "segment " << seg;
     }
@@ -226,10 +227,11 @@ TEST(SpkFrames, De125SegmentsRotateToJ2000) {
         const Eigen::Vector3d unrotated = p * 1e3 - r * sun_j2000.position_m;
         raw = std::max(raw, (unrotated - builtin.position_m).norm());
     }
-    std::printf("[frames] Mars barycentre 1971-72 from DE-125 frame vs builtin: rotated %.0f km, unrotated %.0f km\n",
-                rotated / 1e3, raw / 1e3);
-    EXPECT_LT(rotated, 1.0e8);  // 1e5 km
-    EXPECT_GT(raw, 1.0e9);      // 1e6 km: the rotation matters and has the right sense
+    std::printf(
+        "[frames] Mars barycentre 1971-72 from DE-125 frame vs builtin: rotated %.0f km, unrotated %.0f km\n",
+        rotated / 1e3, raw / 1e3);
+    EXPECT_LT(rotated, 1.0e8);            // 1e5 km
+    EXPECT_GT(raw, 1.0e9);                // 1e6 km: the rotation matters and has the right sense
     EXPECT_EQ(f.segments()[0].frame, 4);  // the satellites are in DE-118
 }
 

@@ -1,5 +1,7 @@
 // SPK writer round trip: types 13, 12, 9 and 8 of an analytic orbit, read back by our reader,
 // and the DAF structure read by python3-jplephem.
+#include "aga/ephemeris/spk_writer.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,7 +12,6 @@
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/spk.hpp"
-#include "aga/ephemeris/spk_writer.hpp"
 #include "test_helpers.hpp"
 
 using namespace aga::ephemeris;
@@ -26,8 +27,10 @@ StateSample circular(double et) {
     const double u = n * (et - 2.0e8);
     StateSample s;
     s.et_tdb_s = et;
-    s.position_m = radius * Eigen::Vector3d(std::cos(u), std::sin(u) * std::cos(i), std::sin(u) * std::sin(i));
-    s.velocity_mps = radius * n * Eigen::Vector3d(-std::sin(u), std::cos(u) * std::cos(i), std::cos(u) * std::sin(i));
+    s.position_m =
+        radius * Eigen::Vector3d(std::cos(u), std::sin(u) * std::cos(i), std::sin(u) * std::sin(i));
+    s.velocity_mps =
+        radius * n * Eigen::Vector3d(-std::sin(u), std::cos(u) * std::cos(i), std::cos(u) * std::sin(i));
     return s;
 }
 
@@ -77,11 +80,13 @@ TEST(SpkWriter, RoundTripAllWrittenTypes) {
         for (double et = info.start_tdb_s + 13.0; et < info.stop_tdb_s; et += 977.0) {
             const auto s = f.evaluate(k, et);
             const StateSample truth = circular(et);
-            between_p = std::max(between_p, (Eigen::Vector3d(s[0], s[1], s[2]) * 1e3 - truth.position_m).norm());
-            between_v = std::max(between_v, (Eigen::Vector3d(s[3], s[4], s[5]) * 1e3 - truth.velocity_mps).norm());
+            between_p =
+                std::max(between_p, (Eigen::Vector3d(s[0], s[1], s[2]) * 1e3 - truth.position_m).norm());
+            between_v =
+                std::max(between_v, (Eigen::Vector3d(s[3], s[4], s[5]) * 1e3 - truth.velocity_mps).norm());
         }
-        std::printf("[writer] type %2d: at samples %.2e m; between %.2e m, %.2e m/s\n", types[k], at_nodes, between_p,
-                    between_v);
+        std::printf("[writer] type %2d: at samples %.2e m; between %.2e m, %.2e m/s\n", types[k], at_nodes,
+                    between_p, between_v);
         EXPECT_LT(at_nodes, 1e-6);
         EXPECT_LT(between_p, 1e-2);
         EXPECT_LT(between_v, 1e-4);
@@ -138,8 +143,9 @@ TEST(SpkWriter, LaterSegmentInAFileWins) {
     write_spk(path, {a, b});
     Ephemeris e;
     e.load(path);
-    EXPECT_NEAR(e.state(-3000, 499, 2.0e8 + 200.0).position_m.norm(), radius, 1e-3);        // only a covers
-    EXPECT_NEAR(e.state(-3000, 499, 2.0e8 + 1000.0).position_m.norm(), 2 * radius, 1e-3);   // both: b (later) wins
+    EXPECT_NEAR(e.state(-3000, 499, 2.0e8 + 200.0).position_m.norm(), radius, 1e-3);  // only a covers
+    EXPECT_NEAR(e.state(-3000, 499, 2.0e8 + 1000.0).position_m.norm(), 2 * radius,
+                1e-3);  // both: b (later) wins
     std::filesystem::remove(path);
 }
 

@@ -7,7 +7,9 @@
 
 namespace aga_test {
 
-inline std::string kernel(const std::string& name) { return std::string(AGA_SHARED_DIR) + "/kernels/" + name; }
+inline std::string kernel(const std::string& name) {
+    return std::string(AGA_SHARED_DIR) + "/kernels/" + name;
+}
 
 struct ReferenceState {
     std::size_t segment = 0;  // index in the file
@@ -17,7 +19,8 @@ struct ReferenceState {
 };
 
 /// Runs tests/ephemeris/jplephem_reference.py (python3-jplephem) on `file`; empty on failure.
-inline std::vector<ReferenceState> jplephem_reference(const std::string& file, int count, std::string& error) {
+inline std::vector<ReferenceState> jplephem_reference(const std::string& file, int count,
+                                                      std::string& error) {
     const std::string cmd = std::string(AGA_PYTHON3) + " '" + AGA_JPLEPHEM_SCRIPT + "' '" + file + "' " +
                             std::to_string(count) + " 2>&1";
     std::vector<ReferenceState> out;

@@ -1,4 +1,6 @@
 // Text kernels and meta-kernels (Kernel Required Reading).
+#include "aga/ephemeris/text_kernel.hpp"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -6,7 +8,6 @@
 
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
-#include "aga/ephemeris/text_kernel.hpp"
 #include "aga/ephemeris/time_scales.hpp"
 #include "test_helpers.hpp"
 
@@ -121,7 +122,8 @@ TEST(MetaKernel, FolderOfKernels) {
     const auto dir = std::filesystem::temp_directory_path() / "aga_eph_folder_test";
     std::filesystem::create_directories(dir);
     for (const char* n : {"naif0012.tls", "de405s_littleendian.bsp", "de430sub.bsp"})
-        std::filesystem::copy_file(aga_test::kernel(n), dir / n, std::filesystem::copy_options::overwrite_existing);
+        std::filesystem::copy_file(aga_test::kernel(n), dir / n,
+                                   std::filesystem::copy_options::overwrite_existing);
     e.load(dir.string());
     EXPECT_EQ(e.loaded_files().size(), 3u);
     EXPECT_FALSE(e.time_model().is_builtin());

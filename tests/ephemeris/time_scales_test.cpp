@@ -1,4 +1,6 @@
 // UTC <-> TDB with the LSK (SPICE's DELTET model) and with ERFA; leap-second boundaries.
+#include "aga/ephemeris/time_scales.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +9,6 @@
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/text_kernel.hpp"
-#include "aga/ephemeris/time_scales.hpp"
 #include "test_helpers.hpp"
 
 using namespace aga::ephemeris;

@@ -17,9 +17,9 @@ class KernelPool;
 
 struct RotationModel {
     int body = 0;
-    double ra[3] = {0, 0, 0};   ///< deg, deg/century, deg/century^2
-    double dec[3] = {0, 0, 0};  ///< deg, deg/century, deg/century^2
-    double pm[3] = {0, 0, 0};   ///< deg, deg/day, deg/day^2
+    double ra[3] = {0, 0, 0};                     ///< deg, deg/century, deg/century^2
+    double dec[3] = {0, 0, 0};                    ///< deg, deg/century, deg/century^2
+    double pm[3] = {0, 0, 0};                     ///< deg, deg/day, deg/day^2
     std::vector<double> nut_ra, nut_dec, nut_pm;  ///< deg, one per angle
     std::vector<std::vector<double>> angles;      ///< theta_i polynomial in T: deg, deg/century, ...
 

@@ -13,6 +13,7 @@ bool builtin_knows(int body);
 
 /// Heliocentric state of `body` at `et` (TDB s past J2000), J2000 equatorial, m and m/s.
 /// Throws CoverageError outside 1000-3000 AD and UnknownBodyError for a body it lacks.
-void builtin_heliocentric_state(int body, double et, Eigen::Vector3d& position_m, Eigen::Vector3d& velocity_mps);
+void builtin_heliocentric_state(int body, double et, Eigen::Vector3d& position_m,
+                                Eigen::Vector3d& velocity_mps);
 
 }  // namespace aga::ephemeris

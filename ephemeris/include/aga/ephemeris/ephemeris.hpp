@@ -109,7 +109,8 @@ private:
     const SegmentRef* find_segment(int body, double et) const;
     std::vector<Link> chain(int body, double et) const;
     State kernel_state(int target, int observer, double et) const;
-    State state_in(int target, int observer, double et, const FrameTransform& to_frame, EphemerisMode mode) const;
+    State state_in(int target, int observer, double et, const FrameTransform& to_frame,
+                   EphemerisMode mode) const;
     State builtin_state(int target, int observer, double et) const;
     void load_spk(const std::string& path);
     void load_text(const std::string& path);

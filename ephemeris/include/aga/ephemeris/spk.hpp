@@ -16,8 +16,8 @@ namespace aga::ephemeris {
 struct SpkSegmentInfo {
     int target = 0;
     int center = 0;
-    int frame = 0;    ///< NAIF frame id (1 = J2000, 17 = ECLIPJ2000, ...)
-    int type = 0;     ///< SPK data type
+    int frame = 0;           ///< NAIF frame id (1 = J2000, 17 = ECLIPJ2000, ...)
+    int type = 0;            ///< SPK data type
     double start_tdb_s = 0;  ///< coverage start, TDB seconds past J2000
     double stop_tdb_s = 0;   ///< coverage stop
     std::string name;        ///< segment identifier

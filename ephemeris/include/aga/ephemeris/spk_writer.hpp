@@ -17,11 +17,12 @@ struct StateSample {
 struct SpkSegmentSpec {
     int target = -999;
     int center = 0;
-    int frame = 1;    ///< NAIF frame id; J2000 by default
-    int type = 13;    ///< 13 (Hermite), 9 (Lagrange); 12 and 8 for equally spaced samples
-    int degree = 7;   ///< interpolation degree: odd 1..27 for type 13, 1..27 for type 9
-    std::string name; ///< segment identifier, up to 40 characters
-    std::vector<StateSample> samples;  ///< strictly increasing epochs, at least (degree+1)/2 (13) or degree+1 (9)
+    int frame = 1;     ///< NAIF frame id; J2000 by default
+    int type = 13;     ///< 13 (Hermite), 9 (Lagrange); 12 and 8 for equally spaced samples
+    int degree = 7;    ///< interpolation degree: odd 1..27 for type 13, 1..27 for type 9
+    std::string name;  ///< segment identifier, up to 40 characters
+    std::vector<StateSample>
+        samples;  ///< strictly increasing epochs, at least (degree+1)/2 (13) or degree+1 (9)
 };
 
 /// Writes `segments` to `path` (overwriting it). Throws InvalidInputError for bad input and
