@@ -324,7 +324,20 @@ double parse_epoch_tdb(const std::string& text, const LeapSecondModel& model) {
     }
     CalendarTime c;
     try {
-        c = parse_calendar(s);
+        // "JD 2451545.0 [scale]": a Julian date in the given scale (Time RR: "JD" prefix).
+        const std::string us = upper(s);
+        if (us.rfind("JD", 0) == 0) {
+            const std::string num = s.substr(2);
+            char* end = nullptr;
+            const double jd = std::strtod(num.c_str(), &end);
+            std::string rest = end ? std::string(end) : std::string();
+            rest.erase(0, rest.find_first_not_of(" \t"));
+            if (end == num.c_str() || !rest.empty() || !std::isfinite(jd))
+                throw InvalidInputError("bad Julian date '" + s + "'");
+            c = j2000_seconds_to_calendar((jd - 2451545.0) * 86400.0);
+        } else {
+            c = parse_calendar(s);
+        }
     } catch (const InvalidInputError& e) {
         throw InvalidInputError(
             "bad epoch '" + text + "': " + e.what() +

@@ -16,3 +16,8 @@ target_compile_definitions(aga_ephemeris_tests PRIVATE
 # (the gtest-discovered entries are named Suite.Test).
 add_test(NAME ephemeris_all COMMAND aga_ephemeris_tests)
 set_tests_properties(ephemeris_all PROPERTIES TIMEOUT 120)
+# The download script is for machines with internet access; tests only check that it parses.
+find_program(AGA_BASH bash)
+if(AGA_BASH)
+  add_test(NAME ephemeris_download_script_syntax COMMAND ${AGA_BASH} -n ${PROJECT_SOURCE_DIR}/kernels/download.sh)
+endif()

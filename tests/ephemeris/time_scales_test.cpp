@@ -37,6 +37,10 @@ TEST_P(TimeModels, J2000IsTdbZero) {
     EXPECT_NEAR(parse_epoch_tdb("2000-01-01T11:59:27.816 TAI", m), 0.0, 2e-3);
     EXPECT_NEAR(parse_epoch_tdb("2000-01-01T11:58:55.816Z", m), 0.0, 1e-3);
     EXPECT_EQ(parse_epoch_tdb("225640800", m), 225640800.0);
+    EXPECT_NEAR(parse_epoch_tdb("JD 2451545.0 TDB", m), 0.0, 1e-6);
+    EXPECT_NEAR(parse_epoch_tdb("JD2454156.5 TDB", m), (2454156.5 - 2451545.0) * 86400.0, 1e-5);
+    EXPECT_NEAR(parse_epoch_tdb("JD 2451544.9992571296 UTC", m), 0.0, 1e-3);  // 11:58:55.816 UTC
+    EXPECT_THROW(parse_epoch_tdb("JD x TDB", m), InvalidInputError);
     EXPECT_EQ(parse_epoch_tdb(" -1.5e3 ", m), -1500.0);
     const CalendarTime c = m.tdb_to_utc(0.0);
     EXPECT_EQ(c.year, 2000);

@@ -56,8 +56,8 @@ private:
 };
 
 /// Parses a CONTRACT epoch: "2007-02-25T01:54:00 UTC", "... TDB", "... TT", "... TAI", an ISO
-/// string ending in Z (UTC), or a bare number (TDB seconds past J2000). Without a scale SPICE's
-/// default, UTC, applies. Throws InvalidInputError.
+/// string ending in Z (UTC), "JD 2454156.5 TDB" (a Julian date), or a bare number (TDB seconds
+/// past J2000). Without a scale SPICE's default, UTC, applies. Throws InvalidInputError.
 double parse_epoch_tdb(const std::string& text, const LeapSecondModel& model);
 
 }  // namespace aga::ephemeris
