@@ -119,3 +119,11 @@ TEST(Jobs, WaveriderVehicleFliesAndItsSpecValidatesAgain) {
         EXPECT_EQ(e.field(), "spec.vehicle.aerodynamics.geometry.n");
     }
 }
+
+TEST(Jobs, MaxLdControlSpecValidatesAgain) {
+    json job = example("mars_waverider.json");
+    job["spec"]["control"]["angle_of_attack_deg"] = "max_ld";
+    const json v = aga::api::validate_job(job);
+    EXPECT_EQ(aga::api::validate_job(v), v);
+    EXPECT_TRUE(v["spec"]["control"]["angle_of_attack_resolved_deg"].is_number());
+}

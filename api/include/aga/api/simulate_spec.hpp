@@ -5,17 +5,11 @@
 #include <memory>
 #include <string>
 
+#include "aga/api/control_spec.hpp"
 #include "aga/api/job.hpp"
 #include "aga/simulator.hpp"
 
 namespace aga::api {
-
-struct ControlSpec {
-    std::string type = "constant";
-    double bank_rad = 0.0;
-    double alpha_rad = 0.0;
-    bool alpha_max_ld = false;  // "angle_of_attack_deg": "max_ld"
-};
 
 struct SimulateSpec {
     SimulationSettings settings;
@@ -36,6 +30,5 @@ json summary_json(const PassSummary& s, const std::string& body_name);
 // The time series with units in the column names.
 TrajectoryTable trajectory_table(const std::vector<Sample>& samples);
 
-std::unique_ptr<Controller> make_controller(const ControlSpec& c, const SimulationSettings& s);
 
 }  // namespace aga::api
