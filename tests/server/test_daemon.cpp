@@ -29,6 +29,14 @@ json sleep_job(double seconds, std::optional<std::string> name = std::nullopt, b
     return j;
 }
 
+// prefix + i, appended rather than `"literal" + std::string`, which trips GCC 12's -Wrestrict
+// false positive (GCC bug 105329).
+std::string numbered(const std::string& prefix, int i) {
+    std::string s = prefix;
+    s += std::to_string(i);
+    return s;
+}
+
 // Every 4xx/5xx carries {"error": {"code", "message", "field"?}}.
 void expect_error(const Reply& r, int status, const std::string& code,
                   const std::optional<std::string>& field = std::nullopt) {
@@ -188,7 +196,7 @@ TEST_F(Service, DeleteOfAFinishedJobNeedsPurge) {
 TEST_F(Service, ListNewestFirstWithFilters) {
     start({"--workers", "1"});
     std::vector<std::string> ids;
-    for (int i = 0; i < 3; ++i) ids.push_back(agad->submit(sleep_job(0, "n" + std::to_string(i))));
+    for (int i = 0; i < 3; ++i) ids.push_back(agad->submit(sleep_job(0, numbered("n", i))));
     for (const auto& id : ids) agad->wait_finished(id);
     const std::string failed = agad->submit(sleep_job(0, "bad", true));
     agad->wait_finished(failed);
@@ -321,7 +329,7 @@ TEST_F(Service, ConcurrentSubmissionsAreNeitherLostNorDuplicated) {
     for (int t = 0; t < threads; ++t)
         pool.emplace_back([&, t] {
             for (int i = 0; i < per_thread; ++i) {
-                const Reply r = agad->post_json("/v1/jobs", sleep_job(0, "c" + std::to_string(t) + "-" + std::to_string(i)));
+                const Reply r = agad->post_json("/v1/jobs", sleep_job(0, numbered(numbered("c", t) + "-", i)));
                 if (r.status == 202) ids[t].push_back(r.doc()["id"]);
             }
         });
