@@ -393,11 +393,37 @@ struct Service::Impl {
         require_succeeded(rec);
         auto blob = store.trajectory_blob(id);
         if (!blob) throw HttpError{404, "no_trajectory", "job " + id + " produced no trajectory", std::nullopt, std::nullopt};
-        const aga::api::TrajectoryTable table = decode_trajectory(*blob);
+        auto table = std::make_shared<const aga::api::TrajectoryTable>(decode_trajectory(*blob));
         blob.reset();
         res.status = 200;
-        if (format == "csv") res.set_content(table.to_csv(), "text/csv");
-        else res.set_content(table.to_json().dump(), "application/json");
+        // Streamed in slices of rows, each rendered by the job layer's own to_csv/to_json (so
+        // the text is the one `aga run` writes), instead of one string of the whole series:
+        // a long trajectory costs its decoded table, not also its several-times-larger text.
+        const bool csv = format == "csv";
+        res.set_chunked_content_provider(csv ? "text/csv" : "application/json",
+                                         [table, csv, next = std::size_t{0}](std::size_t, httplib::DataSink& sink) mutable {
+                                             constexpr std::size_t slice = 2000;
+                                             const std::size_t n = table->rows.size();
+                                             aga::api::TrajectoryTable part;
+                                             part.columns = table->columns;
+                                             const std::size_t end = std::min(n, next + slice);
+                                             part.rows.assign(table->rows.begin() + static_cast<std::ptrdiff_t>(next),
+                                                              table->rows.begin() + static_cast<std::ptrdiff_t>(end));
+                                             std::string text;
+                                             if (csv) {
+                                                 text = part.to_csv();
+                                                 if (next > 0) text.erase(0, text.find('\n') + 1);  // header once
+                                             } else {
+                                                 text = part.to_json().dump();  // "[...]": keep the inside
+                                                 text = (next == 0 ? "[" : (part.rows.empty() ? "" : ",")) +
+                                                        text.substr(1, text.size() - 2);
+                                                 if (end == n) text += "]";
+                                             }
+                                             next = end;
+                                             if (!text.empty() && !sink.write(text.data(), text.size())) return false;
+                                             if (next >= n) sink.done();
+                                             return true;
+                                         });
     }
 
     // The route for a request, or nullptr after answering 404 or 405 itself.

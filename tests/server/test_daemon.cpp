@@ -552,6 +552,21 @@ TEST_F(Service, SimulateAndCompareEndToEnd) {
     EXPECT_EQ(rows[0]["body"], "Mars");
     EXPECT_TRUE(rows[1].contains("exit_reason")) << rows[1].dump();
     EXPECT_EQ(agad->get("/v1/results?type=compare").doc()["results"].size(), 1u);
+
+    // A long series is streamed in slices; both renderings must still be whole and agree.
+    json fine = contract_simulate_spec();
+    fine["integrator"]["output_interval_s"] = 0.02;
+    const std::string longer = agad->submit({{"type", "simulate"}, {"spec", fine}});
+    ASSERT_EQ(agad->wait_finished(longer)["status"], "succeeded");
+    const Reply lj = agad->get("/v1/jobs/" + longer + "/trajectory");
+    const Reply lc = agad->get("/v1/jobs/" + longer + "/trajectory?format=csv");
+    ASSERT_EQ(lj.status, 200);
+    ASSERT_EQ(lc.status, 200);
+    const json rows_json = lj.doc();
+    ASSERT_TRUE(rows_json.is_array()) << lj.body.substr(0, 200);
+    EXPECT_GT(rows_json.size(), 5000u);  // more than two slices
+    EXPECT_EQ(static_cast<std::size_t>(std::count(lc.body.begin(), lc.body.end(), '\n')), rows_json.size() + 1);
+    EXPECT_EQ(lc.body.find(lc.body.substr(0, lc.body.find('\n')), 1), std::string::npos);  // one header
 }
 
 }  // namespace
