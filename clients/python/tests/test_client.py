@@ -6,6 +6,7 @@ import subprocess
 import sys
 import tempfile
 import unittest
+import urllib.error
 
 from aga_client import AgaError, Client
 
@@ -172,6 +173,46 @@ class ClientTest(unittest.TestCase):
         rows = self.client.results(type="compare", body="Mars")
         self.assertTrue(rows)
         self.assertIn("exit_reason", rows[0])
+
+
+class OpenApiTest(unittest.TestCase):
+    """Every route and method api/openapi.yaml names is one the daemon serves (read with a
+    regular expression: the standard library has no YAML parser)."""
+
+    def test_documented_routes_exist(self):
+        import re
+        import urllib.request
+        path = os.path.join(SOURCE_DIR, "api", "openapi.yaml")
+        if not os.path.exists(path):
+            self.skipTest("api/openapi.yaml is not there")
+        routes, current = [], None
+        with open(path, encoding="utf-8") as f:
+            for line in f:
+                m = re.match(r"^  (/\S*):\s*$", line)
+                if m:
+                    current = m.group(1)
+                    continue
+                m = re.match(r"^    (get|post|delete|put|patch):", line)
+                if m and current:
+                    routes.append((m.group(1).upper(), current))
+        self.assertGreaterEqual(len(routes), 10)
+        d = Daemon("--workers", "1")
+        try:
+            c = Client(d.url)
+            for method, route in routes:
+                job_id = c.submit("sleep", sleep_spec(0))
+                c.wait(job_id, timeout=60, progress=False)
+                url = d.url + route.replace("{id}", job_id)
+                body = json.dumps({"type": "sleep", "spec": sleep_spec(0)}).encode() if method == "POST" else None
+                req = urllib.request.Request(url, data=body, method=method)
+                try:
+                    with urllib.request.urlopen(req, timeout=30) as resp:
+                        status = resp.status
+                except urllib.error.HTTPError as e:
+                    status = e.code
+                self.assertNotIn(status, (404, 405), "%s %s" % (method, route))
+        finally:
+            d.stop()
 
 
 class TokenTest(unittest.TestCase):
