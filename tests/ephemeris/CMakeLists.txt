@@ -7,7 +7,7 @@ if(NOT AGA_SYSTEM_PYTHON3)
 endif()
 aga_add_test(aga_ephemeris_tests SOURCES ${AGA_EPHEMERIS_TEST_SOURCES}
   ${PROJECT_SOURCE_DIR}/tools/ephemeris_commands.cpp
-  LIBS aga::ephemeris nlohmann_json::nlohmann_json PkgConfig::ERFA)
+  LIBS aga::ephemeris nlohmann_json::nlohmann_json PkgConfig::ERFA Threads::Threads)
 target_include_directories(aga_ephemeris_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 target_compile_definitions(aga_ephemeris_tests PRIVATE
   AGA_PYTHON3="${AGA_SYSTEM_PYTHON3}"

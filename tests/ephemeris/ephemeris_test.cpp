@@ -4,11 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "aga/ephemeris/builtin.hpp"
 #include "aga/ephemeris/daf.hpp"
@@ -329,4 +331,27 @@ TEST(Performance, LargeKernelIsMappedNotRead) {
     EXPECT_LT(grown, 20 * 1024);
     EXPECT_LT(ms, 500.0);
     std::filesystem::remove(path);
+}
+
+TEST(Ephemeris, ConcurrentLookupsAgreeWithSerial) {
+    Ephemeris e;
+    e.load(aga_test::kernel("de405s_bigendian.bsp"));
+    e.load(aga_test::kernel("mro_psp4_ssd_mro95a_sub.bsp"));
+    const double t0 = (2454373.0 - 2451545.0) * 86400.0;
+    std::vector<double> serial(4000);
+    for (std::size_t i = 0; i < serial.size(); ++i)
+        serial[i] = e.state(i % 2 ? -74 : 499, 10, t0 + 30.0 * static_cast<double>(i), 17).position_m.x();
+    std::vector<std::thread> threads;
+    std::atomic<int> mismatches{0};
+    for (int k = 0; k < 4; ++k)
+        threads.emplace_back([&, k] {
+            const Ephemeris copy = e;  // copies share the mapped files
+            for (std::size_t i = static_cast<std::size_t>(k); i < serial.size(); i += 4)
+                if ((k % 2 ? copy : e)
+                        .state(i % 2 ? -74 : 499, 10, t0 + 30.0 * static_cast<double>(i), 17)
+                        .position_m.x() != serial[i])
+                    ++mismatches;
+        });
+    for (auto& t : threads) t.join();
+    EXPECT_EQ(mismatches.load(), 0);
 }
