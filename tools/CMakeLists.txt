@@ -1,3 +1,3 @@
 # aga: the command line.
-add_executable(aga aga.cpp)
-target_link_libraries(aga PRIVATE aga::api aga_warnings)
+add_executable(aga aga.cpp ephemeris_commands.cpp)
+target_link_libraries(aga PRIVATE aga::api aga::ephemeris aga_warnings)

@@ -1,6 +1,7 @@
 // `aga`: the command line (CONTRACT.md). `aga run JOB.json` runs one job in-process and prints
 // the result document; exit 0 on success, 2 on an invalid job, 1 on a failed run.
 #include <cstring>
+#include <optional>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -8,7 +9,9 @@
 #include <vector>
 
 #include "aga/api/job.hpp"
+#include "aga/ephemeris/ephemeris.hpp"
 #include "aga/version.hpp"
+#include "ephemeris_commands.hpp"
 
 namespace {
 
@@ -16,9 +19,12 @@ using aga::api::json;
 
 void usage(std::ostream& os) {
     os << "usage:\n"
-          "  aga run JOB.json [--trajectory FILE.csv] [--quiet]   run a job in-process, print the result JSON\n"
+          "  aga [--kernels PATH]... run JOB.json [--trajectory FILE.csv]   run a job in-process, print the result\n"
           "  aga validate JOB.json                          check a job, print it with defaults filled in\n"
           "  aga types                                      list the job types\n"
+          "  aga [--kernels PATH]... state --target NAME|ID --observer NAME|ID --epoch EPOCH --frame J2000|ECLIPJ2000\n"
+          "  aga kernels FILE...                            list an SPK's segments and coverage\n"
+          "--kernels loads an SPK, text kernel, meta-kernel or folder of kernels (as agad --kernels).\n"
           "  aga --help | --version\n"
           "JOB.json is {\"type\": T, \"name\": optional, \"spec\": {...}} as POSTed to agad; '-' reads stdin.\n"
           "Exit status: 0 success, 2 invalid job (message on stderr), 1 failed run.\n";
@@ -51,7 +57,7 @@ void print_validation_error(const aga::api::ValidationError& e) {
     std::cerr << "\n";
 }
 
-int cmd_run(const std::vector<std::string>& args) {
+int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeris* eph) {
     std::string job_path, traj_path;
     for (std::size_t i = 0; i < args.size(); ++i) {
         if (args[i] == "--trajectory" && i + 1 < args.size()) traj_path = args[++i];
@@ -72,6 +78,7 @@ int cmd_run(const std::vector<std::string>& args) {
     if (!read_job(job_path, job)) return 2;
     try {
         aga::api::JobContext ctx;
+        ctx.ephemeris = eph;
         const aga::api::JobOutput out = aga::api::run_job(job, ctx);
         std::cout << out.result.dump(2) << "\n";
         if (!traj_path.empty()) {
@@ -115,7 +122,18 @@ int cmd_validate(const std::vector<std::string>& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    std::vector<std::string> args(argv + 1, argv + argc);
+    std::vector<std::string> all(argv + 1, argv + argc), args, kernels;
+    for (std::size_t i = 0; i < all.size(); ++i) {
+        if (all[i] == "--kernels" && args.empty()) {
+            if (i + 1 >= all.size()) {
+                std::cerr << "aga: --kernels needs a path\n";
+                return 2;
+            }
+            kernels.push_back(all[++i]);
+        } else {
+            args.push_back(all[i]);
+        }
+    }
     if (args.empty()) {
         usage(std::cerr);
         return 2;
@@ -130,7 +148,26 @@ int main(int argc, char** argv) {
         std::cout << "aga " << aga::version_string << "\n";
         return 0;
     }
-    if (cmd == "run") return cmd_run(rest);
+    if (cmd == "state") {
+        std::vector<std::string> a = rest;
+        for (const auto& k : kernels) {
+            a.push_back("--kernels");
+            a.push_back(k);
+        }
+        return aga_state_command(a, std::cout, std::cerr);
+    }
+    if (cmd == "kernels") return aga_kernels_command(rest, std::cout, std::cerr);
+    std::optional<aga::ephemeris::Ephemeris> eph;
+    if (!kernels.empty()) {
+        eph.emplace();
+        try {
+            for (const auto& k : kernels) eph->load(k);
+        } catch (const std::exception& e) {
+            std::cerr << "aga: --kernels: " << e.what() << "\n";
+            return 2;
+        }
+    }
+    if (cmd == "run") return cmd_run(rest, eph ? &*eph : nullptr);
     if (cmd == "validate") return cmd_validate(rest);
     if (cmd == "types") {
         for (const auto& n : aga::api::job_type_names()) std::cout << n << "\n";

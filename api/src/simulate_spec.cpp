@@ -9,6 +9,8 @@
 #include "aga/api/aero_json.hpp"
 #include "aga/api/spec_reader.hpp"
 #include "aga/constants.hpp"
+#include "aga/ephemeris/ephemeris.hpp"
+#include "aga/ephemeris/errors.hpp"
 #include "aga/flight_parameters.hpp"
 #include "aga/heating.hpp"
 
@@ -62,40 +64,31 @@ BodyConstants read_body(const Reader& spec, json& norm) {
     return body;
 }
 
-// Epoch strings of CONTRACT.md; "TDB" strings and bare numbers resolve here, UTC strings need
-// the leap-second table and resolve in the ephemeris layer.
-double read_epoch(const Reader& spec, std::string& text) {
+// Epoch strings of CONTRACT.md: ISO 8601 with an explicit scale, or a bare number of TDB seconds
+// past J2000; resolved with the loaded LSK, or ERFA's leap-second table.
+double read_epoch(const Reader& spec, std::string& text, const aga::ephemeris::Ephemeris& eph) {
     if (!spec.has("epoch")) {
-        text = "J2000";
+        text = "2000-01-01T12:00:00 TDB";
         return 0.0;
     }
     const json& e = spec.raw("epoch");
     if (e.is_number()) {
         const double v = e.get<double>();
-        if (!std::isfinite(v)) spec.fail("epoch", "'spec.epoch' must be finite");
+        if (!std::isfinite(v)) spec.fail("epoch", "'" + spec.field("epoch") + "' must be finite");
         text = std::to_string(v);
         return v;
     }
     if (!e.is_string()) spec.fail("epoch", "'" + spec.field("epoch") + "' must be an ISO 8601 string with a scale or TDB seconds");
     text = e.get<std::string>();
-    static const std::regex iso(R"(^\s*(-?\d{4})-(\d{2})-(\d{2})[T ](\d{2}):(\d{2}):(\d{2}(?:\.\d*)?)\s*(TDB|UTC|TT|TAI)?\s*$)");
-    std::smatch m;
-    if (!std::regex_match(text, m, iso))
+    static const std::regex scale(R"(.*\s(TDB|UTC|TT|TAI)\s*$)");
+    if (!std::regex_match(text, scale))
         spec.fail("epoch", "'" + spec.field("epoch") + "' = '" + text +
-                               "' is not an epoch; use e.g. \"2007-02-25T01:54:00 UTC\", \"... TDB\" or TDB seconds past J2000");
-    const std::string scale = m[7].matched ? m[7].str() : "";
-    if (scale.empty()) spec.fail("epoch", "'" + spec.field("epoch") + "' needs an explicit time scale (UTC or TDB)");
-    const int y = std::stoi(m[1]), mo = std::stoi(m[2]), d = std::stoi(m[3]);
-    const int hh = std::stoi(m[4]), mm = std::stoi(m[5]);
-    const double ss = std::stod(m[6]);
-    if (mo < 1 || mo > 12 || d < 1 || d > 31 || hh > 23 || mm > 59 || ss >= 61.0)
-        spec.fail("epoch", "'" + spec.field("epoch") + "' has an out-of-range date or time field");
-    if (scale != "TDB" && scale != "TT") return nan;  // resolved with leap seconds by the ephemeris layer
-    // Days from J2000 (2000-01-01T12:00) by the proleptic Gregorian day number (Fliegel & Van Flandern).
-    const long a = (14 - mo) / 12, yy = y + 4800 - a, mmm = mo + 12 * a - 3;
-    const long jdn = d + (153 * mmm + 2) / 5 + 365 * yy + yy / 4 - yy / 100 + yy / 400 - 32045;
-    // TT and TDB differ by under 2 ms; TT is taken as TDB here.
-    return (static_cast<double>(jdn - 2451545) * 86400.0) + (hh - 12) * 3600.0 + mm * 60.0 + ss;
+                               "' needs an explicit time scale, e.g. \"2007-02-25T01:54:00 UTC\" or \"... TDB\"");
+    try {
+        return eph.parse_epoch(text);
+    } catch (const std::exception& ex) {
+        spec.fail("epoch", "'" + spec.field("epoch") + "' = '" + text + "': " + ex.what());
+    }
 }
 
 State read_initial_state(const Reader& spec, const BodyConstants& body, json& norm) {
@@ -377,18 +370,32 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
 
 }  // namespace
 
-SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool require_control) {
+const aga::ephemeris::Ephemeris& builtin_ephemeris() {
+    static const aga::ephemeris::Ephemeris eph = aga::ephemeris::Ephemeris::builtin();
+    return eph;
+}
+
+SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool require_control,
+                                const aga::ephemeris::Ephemeris* loaded) {
     const Reader r(spec, path);
-    r.allow_only({"body", "epoch", "initial_state", "vehicle", "atmosphere", "perturbations", "heating", "control",
-                  "integrator"});
+    r.allow_only({"body", "epoch", "ephemeris", "initial_state", "vehicle", "atmosphere", "perturbations", "heating",
+                  "control", "integrator"});
+    const std::string eph_choice = r.choice("ephemeris", "auto", {"auto", "builtin", "kernels"});
+    if (eph_choice == "kernels" && !(loaded && loaded->has_spk()))
+        r.fail("ephemeris", "'" + r.field("ephemeris") +
+                                "' = 'kernels' but no SPK kernels are loaded (start agad or aga with --kernels PATH)");
+    const aga::ephemeris::Ephemeris& eph = (eph_choice != "builtin" && loaded) ? *loaded : builtin_ephemeris();
+    const auto eph_mode = eph_choice == "builtin" ? aga::ephemeris::EphemerisMode::builtin
+                                                  : aga::ephemeris::EphemerisMode::automatic;
     SimulateSpec out;
     json& norm = out.normalized;
     norm = json::object();
     SimulationSettings& s = out.settings;
     s.body = read_body(r, norm);
     out.body_name = s.body.name;
-    out.epoch_tdb_s = read_epoch(r, out.epoch);
+    out.epoch_tdb_s = read_epoch(r, out.epoch, eph);
     norm["epoch"] = spec.contains("epoch") ? spec["epoch"] : json("2000-01-01T12:00:00 TDB");
+    norm["ephemeris"] = eph_choice;
     s.initial_state = read_initial_state(r, s.body, norm);
     std::optional<double> alpha_from_model;
     s.vehicle = read_vehicle(r, norm, alpha_from_model);
@@ -403,20 +410,38 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
             j2 = p->boolean("j2", true);
             sun = p->boolean("sun", false);
             if (sun) {
-                if (!p->has("sun_position_m"))
-                    p->fail("sun", "'" + p->field("sun") +
-                                       "' needs the Sun's position: give 'sun_position_m' [x, y, z] in the planetocentric "
-                                       "inertial frame (ephemeris look-up of the Sun is not available in this build)");
-                const auto pos = p->numbers("sun_position_m", 3);
-                if (pos.size() != 3) p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' must have 3 components");
-                const Vec3 sun_pos(pos[0], pos[1], pos[2]);
-                if (sun_pos.norm() < 1e9) p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' is closer than 1e9 m");
                 ThirdBody tb;
                 tb.name = "Sun";
                 tb.mu_m3_s2 = builtin_body("Sun")->mu_m3_s2;
-                tb.position_m = [sun_pos](double) { return sun_pos; };
+                if (p->has("sun_position_m")) {
+                    const auto pos = p->numbers("sun_position_m", 3);
+                    if (pos.size() != 3)
+                        p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' must have 3 components");
+                    const Vec3 sun_pos(pos[0], pos[1], pos[2]);
+                    if (sun_pos.norm() < 1e9)
+                        p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' is closer than 1e9 m");
+                    tb.position_m = [sun_pos](double) { return sun_pos; };
+                    pn["sun_position_m"] = pos;
+                } else {
+                    if (s.body.name == "Sun") p->fail("sun", "the Sun cannot perturb a pass around itself");
+                    // The Sun relative to the body from the ephemeris at the epoch, rotated into
+                    // the planetocentric inertial frame (Z spin axis, X prime meridian at the
+                    // epoch); over a pass of hours the two-body expansion r0 + v0 t + a0 t^2 / 2
+                    // is accurate to ~1e-9 of the distance.
+                    aga::ephemeris::State st;
+                    Mat3 c_pi;
+                    try {
+                        st = eph.state(10, s.body.naif_id, out.epoch_tdb_s, 1, eph_mode);
+                        c_pi = eph.body_equator_inertial(s.body.naif_id, out.epoch_tdb_s);
+                    } catch (const std::exception& ex) {
+                        p->fail("sun", std::string("the Sun's position is not available: ") + ex.what());
+                    }
+                    const Vec3 p0 = c_pi * st.position_m, v0 = c_pi * st.velocity_mps;
+                    const Vec3 a0 = -(tb.mu_m3_s2 + s.body.mu_m3_s2) * p0 / std::pow(p0.norm(), 3);
+                    tb.position_m = [p0, v0, a0](double t) { return Vec3(p0 + v0 * t + 0.5 * t * t * a0); };
+                    out.ephemeris_source = st.source;
+                }
                 s.perturbations.third_bodies.push_back(tb);
-                pn["sun_position_m"] = pos;
             }
         }
         s.perturbations.j2 = j2;

@@ -127,3 +127,58 @@ TEST(Jobs, MaxLdControlSpecValidatesAgain) {
     EXPECT_EQ(aga::api::validate_job(v), v);
     EXPECT_TRUE(v["spec"]["control"]["angle_of_attack_resolved_deg"].is_number());
 }
+
+#include "aga/api/simulate_spec.hpp"
+#include "aga/ephemeris/ephemeris.hpp"
+
+TEST(Ephemeris, UtcEpochsResolveWithLeapSeconds) {
+    json job = example("mars_9kms.json");
+    job["spec"]["epoch"] = "2000-01-01T11:58:55.816 UTC";  // J2000 = TDB 0
+    const auto s = aga::api::read_simulate_spec(job["spec"]);
+    EXPECT_NEAR(s.epoch_tdb_s, 0.0, 1e-3);
+}
+
+TEST(Ephemeris, SunFromTheEphemerisPerturbsSlightlyAndNamesItsSource) {
+    json job = example("rosetta_mars_compare.json");
+    job["type"] = "simulate";
+    job["spec"]["perturbations"]["sun"] = false;
+    const auto off = aga::api::run_job(job);
+    job["spec"]["perturbations"]["sun"] = true;
+    const auto builtin = aga::api::run_job(job);
+    EXPECT_EQ(builtin.result["summary"]["ephemeris"], "builtin");
+    aga::ephemeris::Ephemeris de405;
+    de405.load(std::string(AGA_SHARED_DIR) + "/kernels/de405s_littleendian.bsp");
+    aga::api::JobContext ctx;
+    ctx.ephemeris = &de405;
+    const auto kernel = aga::api::run_job(job, ctx);
+    EXPECT_EQ(kernel.result["summary"]["ephemeris"], "de405s_littleendian.bsp");
+    // The solar tide at Mars is ~1e-7 of Mars' gravity near the surface: a change far below a
+    // metre per second, yet not zero; the two ephemerides agree on it to a small fraction.
+    const auto& t0 = *off.trajectory;
+    const auto& tb = *builtin.trajectory;
+    const auto& tk = *kernel.trajectory;
+    const std::size_t last = std::min({t0.rows.size(), tb.rows.size(), tk.rows.size()}) - 2;
+    const double d_sun = std::abs(tb.rows[last][7] - t0.rows[last][7]);
+    const double d_eph = std::abs(tb.rows[last][7] - tk.rows[last][7]);
+    EXPECT_GT(d_sun, 0.0);
+    EXPECT_LT(d_sun, 100.0);
+    EXPECT_LT(d_eph, 0.05 * d_sun + 1e-6);
+}
+
+TEST(Ephemeris, ASunOutsideTheLoadedCoverageIsAnErrorNamingTheField) {
+    json job = example("rosetta_mars_compare.json");
+    job["spec"]["perturbations"]["sun"] = true;
+    aga::ephemeris::Ephemeris mars1971;
+    mars1971.load(std::string(AGA_SHARED_DIR) + "/kernels/mar022-1.bsp");
+    aga::api::JobContext ctx;
+    ctx.ephemeris = &mars1971;
+    try {
+        aga::api::read_simulate_spec(job["spec"], "spec", true, &mars1971);
+        ADD_FAILURE() << "accepted";
+    } catch (const aga::api::ValidationError& e) {
+        EXPECT_EQ(e.field(), "spec.perturbations.sun");
+        EXPECT_NE(std::string(e.what()).find("coverage"), std::string::npos) << e.what();
+    }
+    job["spec"]["ephemeris"] = "kernels";
+    EXPECT_THROW(aga::api::read_simulate_spec(job["spec"]), aga::api::ValidationError);
+}

@@ -37,11 +37,12 @@ JobType make_simulate_job() {
     t.description = "one atmospheric pass with gravity, J2, third bodies, aerodynamics and heating";
     t.validate = [](const json& spec) { return read_simulate_spec(spec).normalized; };
     t.run = [](const json& spec, const JobContext& ctx) {
-        SimulateSpec s = read_simulate_spec(spec);
+        SimulateSpec s = read_simulate_spec(spec, "spec", true, ctx.ephemeris);
         ctx.report(0.0);
         const SimulationResult r = run_pass(s, ctx);
         JobOutput out;
         out.result = {{"summary", summary_json(r.summary, s.body_name)}, {"spec", s.normalized}};
+        if (!s.ephemeris_source.empty()) out.result["summary"]["ephemeris"] = s.ephemeris_source;
         out.trajectory = trajectory_table(r.samples);
         ctx.report(1.0);
         return out;
@@ -55,7 +56,7 @@ JobType make_compare_job() {
     t.description = "the gravity assist (atmosphere off) against the aerogravity assist for the same arrival";
     t.validate = [](const json& spec) { return read_simulate_spec(spec).normalized; };
     t.run = [](const json& spec, const JobContext& ctx) {
-        SimulateSpec aga = read_simulate_spec(spec);
+        SimulateSpec aga = read_simulate_spec(spec, "spec", true, ctx.ephemeris);
         SimulateSpec ga = without_atmosphere(aga);
         ctx.report(0.0);
         ga.settings.record_trajectory = false;
@@ -80,6 +81,7 @@ JobType make_compare_job() {
             {"max_g_load", sa["max_g_load"]},
             {"max_heat_flux_w_cm2", sa["max_heat_flux_w_cm2"]},
         };
+        if (!aga.ephemeris_source.empty()) summary["ephemeris"] = aga.ephemeris_source;
         JobOutput out;
         out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", aga.normalized}};
         out.trajectory = trajectory_table(ra.samples);

@@ -14,6 +14,10 @@
 
 #include <nlohmann/json.hpp>
 
+namespace aga::ephemeris {
+class Ephemeris;
+}
+
 namespace aga::api {
 
 using json = nlohmann::json;
@@ -50,6 +54,8 @@ struct JobContext {
     std::function<void(double)> progress;  // fraction done in [0, 1]
     std::function<bool()> cancelled;       // polled at check points; true -> throw Cancelled
     std::size_t max_trajectory_points = 200000;
+    // The kernels loaded by `agad --kernels` / `aga --kernels`; null: the built-in ephemeris.
+    const aga::ephemeris::Ephemeris* ephemeris = nullptr;
 
     void report(double fraction) const {
         if (progress) progress(fraction);

@@ -16,13 +16,21 @@ struct SimulateSpec {
     ControlSpec control;
     std::string body_name;
     std::string epoch;                 // as given
-    double epoch_tdb_s = 0.0;          // NaN when it could not be resolved yet
+    double epoch_tdb_s = 0.0;          // TDB seconds past J2000
+    std::string ephemeris_source;      // what served the Sun's position ("" when not used)
     json normalized;                   // the validated spec, defaults filled in
 };
 
 // Reads and validates; throws ValidationError with paths under `path` (normally "spec").
 // With require_control=false, a missing `control` is accepted (optimize supplies its own).
-SimulateSpec read_simulate_spec(const json& spec, const std::string& path = "spec", bool require_control = true);
+// `eph` resolves UTC epochs and the Sun's position (perturbations.sun); null: the built-in
+// ephemeris (ERFA), unless the spec asks for kernels.
+SimulateSpec read_simulate_spec(const json& spec, const std::string& path = "spec", bool require_control = true,
+                                const aga::ephemeris::Ephemeris* eph = nullptr);
+
+// The ephemeris a spec's "ephemeris" key selects: "auto" (default: the loaded kernels if any, else
+// built in), "builtin", or "kernels" (an error when none are loaded).
+const aga::ephemeris::Ephemeris& builtin_ephemeris();
 
 // Summary document of one pass (CONTRACT.md `simulate` summary keys).
 json summary_json(const PassSummary& s, const std::string& body_name);
