@@ -182,3 +182,21 @@ TEST(Ephemeris, ASunOutsideTheLoadedCoverageIsAnErrorNamingTheField) {
     job["spec"]["ephemeris"] = "kernels";
     EXPECT_THROW(aga::api::read_simulate_spec(job["spec"]), aga::api::ValidationError);
 }
+
+TEST(Cli, StateAndKernels) {
+    std::string out;
+    ASSERT_EQ(run_cli("state --target Mars --observer Sun --epoch '2007-02-25T01:54:00 UTC' --frame ECLIPJ2000", &out), 0);
+    const json s = json::parse(out);
+    for (const char* k : {"target", "observer", "frame", "epoch_tdb_s", "position_m", "velocity_mps", "source"})
+        EXPECT_TRUE(s.contains(k)) << k;
+    EXPECT_EQ(s["source"], "builtin");
+    const std::string de405 = std::string(AGA_SHARED_DIR) + "/kernels/de405s_littleendian.bsp";
+    ASSERT_EQ(run_cli("--kernels " + de405 + " state --target 499 --observer 10 --epoch 225640800 --frame J2000", &out), 0);
+    EXPECT_EQ(json::parse(out)["source"], "de405s_littleendian.bsp");
+    EXPECT_EQ(run_cli("state --target Vulcan --observer Sun --epoch 0 --frame J2000"), 2);
+    ASSERT_EQ(run_cli("kernels " + de405, &out), 0);
+    EXPECT_FALSE(json::parse(out)["segments"].empty());
+    // A job run with kernels names them as its ephemeris source.
+    ASSERT_EQ(run_cli("--kernels " + de405 + " run " + std::string(AGA_SOURCE_DIR) + "/examples/rosetta_sun.json", &out), 0);
+    EXPECT_EQ(json::parse(out)["summary"]["ephemeris"], "de405s_littleendian.bsp");
+}
