@@ -1,0 +1,161 @@
+// Node control (Section 7.1), bank reversals (7.3, 7.9) and drag tracking (9.1-9.10): the
+// seed's check of Section 6.3.1 (the reference's own initial state gives back the reference
+// bank profile) and the tracking of dispersed entries (Section 9.3.1).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "aga/api/job.hpp"
+#include "aga/api/simulate_spec.hpp"
+#include "aga/guidance/guidance.hpp"
+
+using aga::api::json;
+
+namespace {
+
+json mars_job(const json& control, double fpa_deg = -11.5) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json");
+    json j = json::parse(in);
+    j["type"] = "simulate";
+    j["spec"]["control"] = control;
+    j["spec"]["initial_state"]["flight_path_angle_deg"] = fpa_deg;
+    return j;
+}
+
+json summary(const json& control, double fpa_deg = -11.5) {
+    return aga::api::run_job(mars_job(control, fpa_deg)).result["summary"];
+}
+
+const json reference_nodes = {{"type", "nodes"}, {"bank_deg", {110, 110, 110, 110, 110, 110}},
+                              {"reversal", {{"threshold_deg", 1.0}}}};
+
+std::string field_of(const json& job) {
+    try {
+        aga::api::validate_job(job);
+    } catch (const aga::api::ValidationError& e) {
+        return e.field();
+    }
+    return "(accepted)";
+}
+
+}  // namespace
+
+TEST(NodeControl, ConstantNodesEqualTheConstantController) {
+    const json a = summary({{"type", "nodes"}, {"bank_deg", {180, 180, 180}}, {"reversal", {{"mode", "none"}}}});
+    const json b = summary({{"type", "constant"}, {"bank_deg", 180}});
+    EXPECT_EQ(a["exit_reason"], b["exit_reason"]);
+    EXPECT_DOUBLE_EQ(a["atmospheric_bending_deg"].get<double>(), b["atmospheric_bending_deg"].get<double>());
+    EXPECT_DOUBLE_EQ(a["max_g_load"].get<double>(), b["max_g_load"].get<double>());
+}
+
+TEST(NodeControl, ReversalsKeepTheInclinationNearItsTarget) {
+    const json open = summary({{"type", "nodes"}, {"bank_deg", {100, 100, 100, 100}}, {"reversal", {{"mode", "none"}}}});
+    const json rev = summary({{"type", "nodes"}, {"bank_deg", {100, 100, 100, 100}}, {"reversal", {{"threshold_deg", 1.0}}}});
+    const double i0 = rev["inclination_in_deg"].get<double>();
+    const double err_open = std::abs(open["inclination_out_deg"].get<double>() - i0);
+    const double err_rev = std::abs(rev["inclination_out_deg"].get<double>() - i0);
+    EXPECT_GT(err_open, 3.0);
+    EXPECT_LT(err_rev, 1.5);
+    // The plane mode steers on the angle between the orbital planes (RAAN included).
+    const json plane =
+        summary({{"type", "nodes"}, {"bank_deg", {100, 100, 100, 100}}, {"reversal", {{"mode", "plane"}, {"threshold_deg", 1.0}}}});
+    EXPECT_LT(std::abs(plane["inclination_out_deg"].get<double>() - i0), 1.5);
+    EXPECT_LT(std::abs(plane["raan_out_deg"].get<double>() - plane["raan_in_deg"].get<double>()), 3.0);
+}
+
+TEST(NodeControl, SplineOverTheBendingAngle) {
+    aga::guidance::NodeProfile p;
+    p.theta_rad = aga::guidance::NodeProfile::default_theta_rad(4);  // 0, 60, 120, 180 deg
+    EXPECT_NEAR(p.theta_rad[1], M_PI / 3, 1e-15);
+    p.bank_rad = {M_PI, M_PI, 0.5, 0.5};
+    aga::guidance::NodeController c(p, {});
+    EXPECT_DOUBLE_EQ(c.bank_magnitude_rad(0.5), M_PI);  // flat between equal nodes
+    EXPECT_DOUBLE_EQ(c.bank_magnitude_rad(2.5), 0.5);
+    EXPECT_DOUBLE_EQ(c.bank_magnitude_rad(4.0), 0.5);  // held past the last node
+    p.bank_rad = {1.0};
+    p.theta_rad = {0.0};
+    EXPECT_THROW(aga::guidance::NodeController(p, {}), std::invalid_argument);
+}
+
+TEST(DragTracking, ReproducesTheReferenceBankProfileFromItsOwnInitialState) {
+    // Section 6.3.1: same initial state as the reference -> the bank angles of the reference.
+    const json ref_job = mars_job(reference_nodes);
+    json dt_job = mars_job({{"type", "drag_tracking"}, {"reference", reference_nodes}, {"bank_rate_deg_s", 0},
+                            {"exit_guidance", "reference"}});
+    const auto ref = aga::api::run_job(ref_job);
+    const auto dt = aga::api::run_job(dt_job);
+    ASSERT_TRUE(ref.trajectory && dt.trajectory);
+    const auto& cols = ref.trajectory->columns;
+    const std::size_t ib = std::find(cols.begin(), cols.end(), "bank_deg") - cols.begin();
+    const std::size_t n = std::min(ref.trajectory->rows.size(), dt.trajectory->rows.size());
+    ASSERT_GT(n, 150u);
+    double worst = 0.0;
+    int reversals = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+        worst = std::max(worst, std::abs(ref.trajectory->rows[k][ib] - dt.trajectory->rows[k][ib]));
+        if (k && ref.trajectory->rows[k][ib] * ref.trajectory->rows[k - 1][ib] < 0) ++reversals;
+    }
+    EXPECT_LT(worst, 1e-5);  // deg
+    EXPECT_GE(reversals, 1);
+    const json& a = ref.result["summary"];
+    const json& b = dt.result["summary"];
+    EXPECT_NEAR(a["velocity_bending_deg"].get<double>(), b["velocity_bending_deg"].get<double>(), 1e-6);
+    EXPECT_NEAR(a["v_inf_out_mps"].get<double>(), b["v_inf_out_mps"].get<double>(), 1e-4);
+}
+
+TEST(DragTracking, FollowsTheReferenceThroughSteepAndShallowEntries) {
+    const double v_ref = summary(reference_nodes)["v_inf_out_mps"].get<double>();
+    json ref = reference_nodes;
+    ref["initial_state"] = {{"flight_path_angle_deg", -11.5}};
+    for (double d : {-0.3, 0.1, 0.3}) {
+        const double v_open = summary(reference_nodes, -11.5 + d)["v_inf_out_mps"].get<double>();
+        const json s = summary({{"type", "drag_tracking"}, {"reference", ref}}, -11.5 + d);
+        ASSERT_EQ(s["exit_reason"], "exited_atmosphere") << d;
+        const double v_dt = s["v_inf_out_mps"].get<double>();
+        EXPECT_GT(std::abs(v_open - v_ref), 300.0) << d;   // untracked: hundreds of m/s off
+        EXPECT_LT(std::abs(v_dt - v_ref), 0.01 * v_ref) << d;  // tracked: within 1 %
+    }
+}
+
+TEST(GuidanceSpecs, InvalidSettingsNameTheField) {
+    EXPECT_EQ(field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90}}})), "spec.control.bank_deg");
+    EXPECT_EQ(field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90, 200}}})), "spec.control.bank_deg[1]");
+    EXPECT_EQ(field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90, 90}}, {"theta_deg", {10, 5}}})), "spec.control.theta_deg");
+    EXPECT_EQ(field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90, 90}}, {"reversal", {{"mode", "raan"}}}})),
+              "spec.control.reversal.mode");
+    EXPECT_EQ(field_of(mars_job({{"type", "drag_tracking"}})), "spec.control.reference");
+    EXPECT_EQ(field_of(mars_job({{"type", "drag_tracking"}, {"reference", {{"bank_deg", {1, 2}}}}})),
+              "spec.control.reference.drag_mps2");
+    EXPECT_EQ(field_of(mars_job({{"type", "drag_tracking"}, {"reference", reference_nodes}, {"zeta", -1}})),
+              "spec.control.zeta");
+    // The normalised spec validates again as it is.
+    const json v = aga::api::validate_job(mars_job({{"type", "drag_tracking"}, {"reference", reference_nodes}}));
+    EXPECT_NO_THROW(aga::api::validate_job(v));
+    EXPECT_EQ(v["spec"]["control"]["reference"]["theta_deg"].size(), 6u);
+}
+
+TEST(GuidanceSpecs, InlineDragProfileIsTracked) {
+    // A drag profile given as numbers (e.g. from another tool) instead of a reference control.
+    const auto ref = aga::api::run_job(mars_job(reference_nodes));
+    aga::SimulationSettings s = aga::api::read_simulate_spec(mars_job(reference_nodes)["spec"]).settings;
+    aga::guidance::NodeProfile p;
+    p.theta_rad = aga::guidance::NodeProfile::default_theta_rad(6);
+    p.bank_rad.assign(6, 110 * M_PI / 180);
+    aga::guidance::ReversalSettings rv;
+    rv.threshold_rad = M_PI / 180;
+    aga::guidance::NodeController nc(p, rv);
+    aga::guidance::DragTrackingSettings ts;
+    ts.model = {s.body.mu_m3_s2, s.body.rotation_rate_rad_s, 11.1e3};
+    const auto dr = aga::guidance::record_drag_reference(s, nc, ts);
+    json e = json::array(), d = json::array();
+    for (std::size_t i = 0; i < dr.energy_j_kg.size(); i += 8) {
+        e.push_back(dr.energy_j_kg[i]);
+        d.push_back(dr.drag_mps2[i]);
+    }
+    const json sm = summary({{"type", "drag_tracking"},
+                             {"reference", {{"energy_j_kg", e}, {"drag_mps2", d}, {"theta_deg", {0, 180}}, {"bank_deg", {110, 110}}}},
+                             {"reversal", {{"threshold_deg", 1.0}}}},
+                            -11.4);
+    EXPECT_NEAR(sm["v_inf_out_mps"].get<double>(), ref.result["summary"]["v_inf_out_mps"].get<double>(), 150.0);
+}

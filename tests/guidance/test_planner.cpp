@@ -1,0 +1,2 @@
+// Planner tests: see below.
+#include <gtest/gtest.h>
