@@ -1,0 +1,131 @@
+// Heliocentric and planetocentric two-body tools for leg patching: frame rotation to the
+// ecliptic, classical elements and universal-variable propagation.
+#include <cmath>
+#include <stdexcept>
+
+#include "aga/constants.hpp"
+#include "aga/patch/patch.hpp"
+
+namespace aga::patch {
+
+namespace {
+constexpr double two_pi = 2.0 * constants::pi;
+
+double wrap_2pi(double a) {
+    a = std::fmod(a, two_pi);
+    return a < 0.0 ? a + two_pi : a;
+}
+
+// Stumpff functions C(z), S(z) (Battin 1999, Sec. 4.5); series near 0 where the closed forms
+// lose all digits to cancellation.
+void stumpff(double z, double& c, double& s) {
+    if (std::abs(z) < 1e-3) {
+        c = 0.5 - z / 24.0 + z * z / 720.0 - z * z * z / 40320.0;
+        s = 1.0 / 6.0 - z / 120.0 + z * z / 5040.0 - z * z * z / 362880.0;
+    } else if (z > 0.0) {
+        const double q = std::sqrt(z);
+        c = (1.0 - std::cos(q)) / z;
+        s = (q - std::sin(q)) / (q * q * q);
+    } else {
+        const double q = std::sqrt(-z);
+        c = (std::cosh(q) - 1.0) / (-z);
+        s = (std::sinh(q) - q) / (q * q * q);
+    }
+}
+}  // namespace
+
+Mat3 ecliptic_from_j2000() { return rot_x(obliquity_j2000_rad); }
+
+State rotate_state(const Mat3& c, const State& s) {
+    State o;
+    o.head<3>() = c * s.head<3>();
+    o.tail<3>() = c * s.tail<3>();
+    return o;
+}
+
+Elements elements_from_state(const State& s, double mu) {
+    const Vec3 r = s.head<3>(), v = s.tail<3>();
+    const double rn = r.norm();
+    const Vec3 h = r.cross(v);
+    const Vec3 ev = v.cross(h) / mu - r / rn;
+    Elements el;
+    const double energy = 0.5 * v.squaredNorm() - mu / rn;
+    el.sma_m = -mu / (2.0 * energy);
+    el.eccentricity = ev.norm();
+    el.inclination_rad = std::atan2(std::hypot(h.x(), h.y()), h.z());
+    const Vec3 n(-h.y(), h.x(), 0.0);  // node vector z x h
+    const bool equatorial = n.norm() < 1e-12 * h.norm();
+    el.raan_rad = equatorial ? 0.0 : wrap_2pi(std::atan2(n.y(), n.x()));
+    // Angles measured in the orbit plane with atan2 (robust near 0 and pi).
+    const Vec3 nh = equatorial ? Vec3(1.0, 0.0, 0.0) : Vec3(n.normalized());
+    const Vec3 hh = h.normalized();
+    const Vec3 m = hh.cross(nh);
+    if (el.eccentricity > 1e-12) el.arg_periapsis_rad = wrap_2pi(std::atan2(ev.dot(m), ev.dot(nh)));
+    const double u = std::atan2(r.dot(m), r.dot(nh));  // argument of latitude
+    el.true_anomaly_rad = wrap_2pi(u - el.arg_periapsis_rad);
+    return el;
+}
+
+State propagate_kepler(const State& s, double mu, double dt) {
+    if (dt == 0.0) return s;
+    const Vec3 r0 = s.head<3>(), v0 = s.tail<3>();
+    const double rn0 = r0.norm();
+    const double sqmu = std::sqrt(mu);
+    const double rv = r0.dot(v0) / sqmu;  // r0 . v0 / sqrt(mu)
+    const double alpha = 2.0 / rn0 - v0.squaredNorm() / mu;  // 1 / a
+    // Initial guesses of Vallado (2013), Alg. 8.
+    double chi;
+    if (alpha > 1e-12) {
+        chi = sqmu * dt * alpha;
+    } else if (alpha < -1e-12) {
+        const double a = 1.0 / alpha;
+        const double sg = dt > 0 ? 1.0 : -1.0;
+        const double arg = -2.0 * mu * alpha * dt / (r0.dot(v0) + sg * std::sqrt(-mu * a) * (1.0 - rn0 * alpha));
+        chi = arg > 0.0 ? sg * std::sqrt(-a) * std::log(arg) : sqmu * dt / rn0;
+    } else {
+        chi = sqmu * dt / rn0;
+    }
+    double c = 0.5, st = 1.0 / 6.0, rn = rn0;
+    bool converged = false;
+    for (int it = 0; it < 200; ++it) {
+        const double z = alpha * chi * chi;
+        stumpff(z, c, st);
+        const double chi2 = chi * chi;
+        rn = chi2 * c + rv * chi * (1.0 - z * st) + rn0 * (1.0 - z * c);
+        const double f = rv * chi2 * c + (1.0 - alpha * rn0) * chi2 * chi * st + rn0 * chi - sqmu * dt;
+        const double step = f / rn;  // dF/dchi = r > 0: Newton is safe on this monotonic function
+        chi -= step;
+        // Converged when the step is at rounding level of chi or the residual at that of sqrt(mu) dt.
+        if (std::abs(step) <= 1e-12 * std::max(1.0, std::abs(chi)) || std::abs(f) <= 1e-14 * sqmu * std::abs(dt)) {
+            converged = true;
+            break;
+        }
+    }
+    if (!converged) throw std::runtime_error("propagate_kepler: universal-variable iteration did not converge");
+    const double z = alpha * chi * chi;
+    stumpff(z, c, st);
+    const double chi2 = chi * chi;
+    const double f = 1.0 - chi2 / rn0 * c;
+    const double g = dt - chi2 * chi * st / sqmu;
+    const Vec3 r = f * r0 + g * v0;
+    const double r1 = r.norm();
+    const double fd = sqmu / (r1 * rn0) * chi * (z * st - 1.0);
+    const double gd = 1.0 - chi2 / r1 * c;
+    State o;
+    o.head<3>() = r;
+    o.tail<3>() = fd * r0 + gd * v0;
+    return o;
+}
+
+double hyperbolic_time_from_periapsis(double mu, double v_inf, double rp, double r, bool incoming) {
+    if (r < rp) throw std::invalid_argument("hyperbolic_time_from_periapsis: radius below periapsis");
+    const double a = -mu / (v_inf * v_inf);
+    const double e = 1.0 + rp * v_inf * v_inf / mu;
+    // r = a (1 - e cosh H); Kepler's hyperbolic equation M = e sinh H - H (Battin 1999, Sec. 4.4).
+    const double ch = std::max(1.0, (1.0 - r / a) / e);
+    const double hh = std::acosh(ch);
+    const double t = (e * std::sinh(hh) - hh) * std::sqrt(-a * a * a / mu);
+    return incoming ? -t : t;
+}
+
+}  // namespace aga::patch
