@@ -1,0 +1,1 @@
+int patch_job_placeholder = 0;
