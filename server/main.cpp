@@ -38,12 +38,15 @@ int main(int argc, char** argv) {
                                 {"port", port},
                                 {"version", aga::version_string},
                                 {"db", config->db_path},
-                                {"kernels", config->kernels_path ? nlohmann::json(*config->kernels_path) : nlohmann::json()},
+                                {"kernels", config->kernels_path ? nlohmann::json(*config->kernels_path)
+                                                                 : nlohmann::json()},
                                 {"auth", config->token.has_value()}});
         std::thread waiter([&] {
             int sig = 0;
             sigwait(&signals, &sig);
-            log_event("shutdown.signal", {{"signal", sig == SIGTERM ? "SIGTERM" : sig == SIGINT ? "SIGINT" : "other"}});
+            log_event("shutdown.signal", {{"signal", sig == SIGTERM  ? "SIGTERM"
+                                                     : sig == SIGINT ? "SIGINT"
+                                                                     : "other"}});
             service.stop();
         });
         const bool clean = service.run();

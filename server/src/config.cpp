@@ -15,8 +15,8 @@ long long parse_integer(const std::string& flag, const std::string& text, long l
     const auto* end = text.data() + text.size();
     const auto [p, ec] = std::from_chars(text.data(), end, v);
     if (ec != std::errc() || p != end || v < lo || v > hi)
-        throw std::invalid_argument(flag + " expects an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                                    "], got '" + text + "'");
+        throw std::invalid_argument(flag + " expects an integer in [" + std::to_string(lo) + ", " +
+                                    std::to_string(hi) + "], got '" + text + "'");
     return v;
 }
 
@@ -29,8 +29,8 @@ double parse_real(const std::string& flag, const std::string& text, double lo, d
         used = 0;
     }
     if (used != text.size() || !(v >= lo && v <= hi))
-        throw std::invalid_argument(flag + " expects a number in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                                    "], got '" + text + "'");
+        throw std::invalid_argument(flag + " expects a number in [" + std::to_string(lo) + ", " +
+                                    std::to_string(hi) + "], got '" + text + "'");
     return v;
 }
 
@@ -85,7 +85,8 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             if (colon == std::string::npos || colon == 0)
                 throw std::invalid_argument("--listen expects HOST:PORT, got '" + v + "'");
             c.host = v.substr(0, colon);
-            if (c.host.size() > 2 && c.host.front() == '[' && c.host.back() == ']') c.host = c.host.substr(1, c.host.size() - 2);
+            if (c.host.size() > 2 && c.host.front() == '[' && c.host.back() == ']')
+                c.host = c.host.substr(1, c.host.size() - 2);
             c.port = static_cast<int>(parse_integer("--listen port", v.substr(colon + 1), 0, 65535));
         } else if (flag == "--db") {
             c.db_path = next();

@@ -46,7 +46,8 @@ const std::vector<double>& Metrics::duration_buckets() {
     return b;
 }
 
-void Metrics::record_request(const std::string& method, const std::string& route, int status, double seconds) {
+void Metrics::record_request(const std::string& method, const std::string& route, int status,
+                             double seconds) {
     std::lock_guard lock(m_mutex);
     ++m_requests[{method, route, status}];
     observe(m_request_seconds[route], seconds, duration_buckets());
@@ -64,8 +65,8 @@ std::string Metrics::render(const nlohmann::json& jobs, std::size_t queue_depth,
     os << "# HELP aga_jobs Jobs in the store by type and status.\n# TYPE aga_jobs gauge\n";
     for (auto t = jobs.begin(); t != jobs.end(); ++t)
         for (auto s = t.value().begin(); s != t.value().end(); ++s)
-            os << "aga_jobs{type=\"" << escape_label(t.key()) << "\",status=\"" << escape_label(s.key()) << "\"} "
-               << s.value().get<long long>() << '\n';
+            os << "aga_jobs{type=\"" << escape_label(t.key()) << "\",status=\"" << escape_label(s.key())
+               << "\"} " << s.value().get<long long>() << '\n';
     os << "# HELP aga_queue_depth Jobs waiting for a worker.\n# TYPE aga_queue_depth gauge\n";
     os << "aga_queue_depth " << queue_depth << '\n';
     os << "# HELP aga_jobs_running Jobs running in this process.\n# TYPE aga_jobs_running gauge\n";
@@ -76,9 +77,10 @@ std::string Metrics::render(const nlohmann::json& jobs, std::size_t queue_depth,
     os << "# HELP aga_jobs_finished_total Job runs finished by this process, by outcome.\n"
           "# TYPE aga_jobs_finished_total counter\n";
     for (const auto& [k, v] : m_jobs_finished)
-        os << "aga_jobs_finished_total{type=\"" << escape_label(k.first) << "\",outcome=\"" << escape_label(k.second)
-           << "\"} " << v << '\n';
-    os << "# HELP aga_job_duration_seconds Wall time of job runs.\n# TYPE aga_job_duration_seconds histogram\n";
+        os << "aga_jobs_finished_total{type=\"" << escape_label(k.first) << "\",outcome=\""
+           << escape_label(k.second) << "\"} " << v << '\n';
+    os << "# HELP aga_job_duration_seconds Wall time of job runs.\n# TYPE aga_job_duration_seconds "
+          "histogram\n";
     for (const auto& [type, h] : m_job_seconds)
         write_histogram(os, "aga_job_duration_seconds", "type", type, h, duration_buckets());
     os << "# HELP aga_http_requests_total HTTP requests by method, route and status.\n"

@@ -6,10 +6,9 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstring>
-
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <regex>
 #include <thread>
@@ -26,7 +25,8 @@ namespace aga::server {
 
 using json = nlohmann::json;
 
-json error_document(const std::string& code, const std::string& message, const std::optional<std::string>& field) {
+json error_document(const std::string& code, const std::string& message,
+                    const std::optional<std::string>& field) {
     json e = {{"code", code}, {"message", message}};
     if (field && !field->empty()) e["field"] = *field;
     return {{"error", e}};
@@ -52,7 +52,8 @@ std::optional<std::string> find_non_finite(const json& value, const std::string&
     if (value.is_number_float() && !std::isfinite(value.get<double>())) return path;
     if (value.is_object()) {
         for (auto it = value.begin(); it != value.end(); ++it)
-            if (auto p = find_non_finite(it.value(), path.empty() ? it.key() : path + "." + it.key())) return p;
+            if (auto p = find_non_finite(it.value(), path.empty() ? it.key() : path + "." + it.key()))
+                return p;
     } else if (value.is_array()) {
         for (std::size_t i = 0; i < value.size(); ++i)
             if (auto p = find_non_finite(value[i], path + "[" + std::to_string(i) + "]")) return p;
@@ -95,7 +96,8 @@ json job_document(const JobRecord& r) {
               {"started_at", optional_time(r.started_at_ms)},
               {"finished_at", optional_time(r.finished_at_ms)},
               {"attempts", r.attempts}};
-    d["error"] = r.error_code ? json{{"code", *r.error_code}, {"message", r.error_message.value_or("")}} : json(nullptr);
+    d["error"] = r.error_code ? json{{"code", *r.error_code}, {"message", r.error_message.value_or("")}}
+                              : json(nullptr);
     return d;
 }
 
@@ -113,13 +115,14 @@ int limit_param(const httplib::Request& req, int max) {
         if (used == v->size() && n >= 1 && n <= max) return static_cast<int>(n);
     } catch (const std::exception&) {
     }
-    throw HttpError{400, "invalid_parameter", "'limit' must be an integer in [1, " + std::to_string(max) + "]", "limit",
-                    std::nullopt};
+    throw HttpError{400, "invalid_parameter",
+                    "'limit' must be an integer in [1, " + std::to_string(max) + "]", "limit", std::nullopt};
 }
 
 bool constant_time_equal(const std::string& a, const std::string& b) {
     unsigned char diff = a.size() == b.size() ? 0 : 1;
-    for (std::size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.size() ? b.size() : 1)]);
+    for (std::size_t i = 0; i < a.size(); ++i)
+        diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.size() ? b.size() : 1)]);
     return diff == 0;
 }
 
@@ -137,15 +140,24 @@ std::string hex_hash(const std::string& text) {
 
 const char* status_reason_code(int status) {
     switch (status) {
-        case 400: return "bad_request";
-        case 401: return "unauthorized";
-        case 404: return "not_found";
-        case 405: return "method_not_allowed";
-        case 408: return "request_timeout";
-        case 413: return "payload_too_large";
-        case 414: return "uri_too_long";
-        case 416: return "range_not_satisfiable";
-        default: return status >= 500 ? "internal_error" : "error";
+        case 400:
+            return "bad_request";
+        case 401:
+            return "unauthorized";
+        case 404:
+            return "not_found";
+        case 405:
+            return "method_not_allowed";
+        case 408:
+            return "request_timeout";
+        case 413:
+            return "payload_too_large";
+        case 414:
+            return "uri_too_long";
+        case 416:
+            return "range_not_satisfiable";
+        default:
+            return status >= 500 ? "internal_error" : "error";
     }
 }
 
@@ -210,7 +222,8 @@ struct Service::Impl {
 
     JobRecord require_job(const std::string& id) {
         auto rec = store.get(id);
-        if (!rec) throw HttpError{404, "not_found", "no job with id '" + id + "'", std::nullopt, std::nullopt};
+        if (!rec)
+            throw HttpError{404, "not_found", "no job with id '" + id + "'", std::nullopt, std::nullopt};
         return *rec;
     }
 
@@ -218,12 +231,14 @@ struct Service::Impl {
     void require_succeeded(const JobRecord& rec) {
         if (rec.status == "succeeded") return;
         if (rec.status == "failed")
-            throw HttpError{409, "job_failed", "job " + rec.id + " failed: " + rec.error_message.value_or(""), std::nullopt,
-                            std::nullopt};
+            throw HttpError{409, "job_failed", "job " + rec.id + " failed: " + rec.error_message.value_or(""),
+                            std::nullopt, std::nullopt};
         if (rec.status == "cancelled")
-            throw HttpError{409, "job_cancelled", "job " + rec.id + " was cancelled", std::nullopt, std::nullopt};
-        throw HttpError{409, "not_finished", "job " + rec.id + " is " + rec.status + "; poll GET /v1/jobs/" + rec.id,
-                        std::nullopt, std::nullopt};
+            throw HttpError{409, "job_cancelled", "job " + rec.id + " was cancelled", std::nullopt,
+                            std::nullopt};
+        throw HttpError{409, "not_finished",
+                        "job " + rec.id + " is " + rec.status + "; poll GET /v1/jobs/" + rec.id, std::nullopt,
+                        std::nullopt};
     }
 
     void add_routes() {
@@ -234,8 +249,8 @@ struct Service::Impl {
             f.status = param(req, "status");
             if (f.status && std::find(k_statuses.begin(), k_statuses.end(), *f.status) == k_statuses.end())
                 throw HttpError{400, "invalid_parameter",
-                                "'status' must be one of queued, running, succeeded, failed, cancelled", "status",
-                                std::nullopt};
+                                "'status' must be one of queued, running, succeeded, failed, cancelled",
+                                "status", std::nullopt};
             f.type = param(req, "type");
             f.limit = limit_param(req, 1000);
             json jobs = json::array();
@@ -244,12 +259,15 @@ struct Service::Impl {
         });
         route("GET", "/v1/jobs/" + id, "/v1/jobs/{id}",
               [this](auto&, auto& res, auto& m) { send_json(res, 200, job_document(require_job(m[1]))); });
-        route("DELETE", "/v1/jobs/" + id, "/v1/jobs/{id}", [this](auto& req, auto& res, auto& m) { remove(req, res, m[1]); });
+        route("DELETE", "/v1/jobs/" + id, "/v1/jobs/{id}",
+              [this](auto& req, auto& res, auto& m) { remove(req, res, m[1]); });
         route("GET", "/v1/jobs/" + id + "/result", "/v1/jobs/{id}/result", [this](auto&, auto& res, auto& m) {
             const JobRecord rec = require_job(m[1]);
             require_succeeded(rec);
             auto doc = store.result_document(rec.id);
-            if (!doc) throw HttpError{404, "not_found", "job " + rec.id + " has no result", std::nullopt, std::nullopt};
+            if (!doc)
+                throw HttpError{404, "not_found", "job " + rec.id + " has no result", std::nullopt,
+                                std::nullopt};
             res.status = 200;
             // The stored text is served as it is: no parse and re-dump of large documents.
             res.set_content(std::move(*doc), "application/json");
@@ -266,8 +284,8 @@ struct Service::Impl {
             for (const char* method : {"GET", "DELETE"}) {
                 if (std::string(method) == "DELETE" && *suffix) continue;
                 route(method, p, std::string("/v1/jobs/{id}") + suffix, [](auto&, auto&, auto&) {
-                    throw HttpError{404, "not_found", "no job with that id (ids are 32 hex digits)", std::nullopt,
-                                    std::nullopt};
+                    throw HttpError{404, "not_found", "no job with that id (ids are 32 hex digits)",
+                                    std::nullopt, std::nullopt};
                 });
             }
         }
@@ -291,8 +309,9 @@ struct Service::Impl {
             }
             send_json(res, 200, {{"results", out}});
         });
-        route("GET", "/v1/health", "/v1/health",
-              [](auto&, auto& res, auto&) { send_json(res, 200, {{"status", "ok"}, {"version", aga::version_string}}); });
+        route("GET", "/v1/health", "/v1/health", [](auto&, auto& res, auto&) {
+            send_json(res, 200, {{"status", "ok"}, {"version", aga::version_string}});
+        });
         route("GET", "/v1/version", "/v1/version", [this](auto&, auto& res, auto&) {
             send_json(res, 200,
                       {{"version", aga::version_string},
@@ -320,8 +339,8 @@ struct Service::Impl {
             body = json::parse(req.body);
         } catch (const json::exception& e) {
             // parse_error for bad syntax, out_of_range for a number like 1e999 that overflows.
-            throw HttpError{400, "malformed_json", std::string("the body is not valid JSON: ") + e.what(), std::nullopt,
-                            std::nullopt};
+            throw HttpError{400, "malformed_json", std::string("the body is not valid JSON: ") + e.what(),
+                            std::nullopt, std::nullopt};
         }
         if (auto p = find_non_finite(body))
             throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
@@ -331,8 +350,8 @@ struct Service::Impl {
         if (req.has_header("Idempotency-Key")) {
             key = req.get_header_value("Idempotency-Key");
             if (key->empty() || key->size() > 200)
-                throw HttpError{400, "invalid_header", "Idempotency-Key must have 1 to 200 characters", "Idempotency-Key",
-                                std::nullopt};
+                throw HttpError{400, "invalid_header", "Idempotency-Key must have 1 to 200 characters",
+                                "Idempotency-Key", std::nullopt};
         }
         const SubmitOutcome out = store.submit(job, key, hex_hash(job.dump()), config.max_queue);
         switch (out.kind) {
@@ -351,7 +370,8 @@ struct Service::Impl {
                 send_json(res, 202, {{"id", out.id}, {"status", rec.status}});
                 return;
             }
-            case SubmitOutcome::Kind::created: break;
+            case SubmitOutcome::Kind::created:
+                break;
         }
         log_event("job.queued", {{"id", out.id}, {"type", job["type"]}});
         workers.notify();
@@ -364,7 +384,8 @@ struct Service::Impl {
         if (purge && *purge != "0" && *purge != "false") {
             require_job(id);
             workers.cancel(id);
-            if (!store.purge(id)) throw HttpError{404, "not_found", "no job with id '" + id + "'", std::nullopt, std::nullopt};
+            if (!store.purge(id))
+                throw HttpError{404, "not_found", "no job with id '" + id + "'", std::nullopt, std::nullopt};
             log_event("job.purged", {{"id", id}});
             send_json(res, 200, {{"id", id}, {"deleted", true}});
             return;
@@ -373,9 +394,10 @@ struct Service::Impl {
             case CancelOutcome::not_found:
                 throw HttpError{404, "not_found", "no job with id '" + id + "'", std::nullopt, std::nullopt};
             case CancelOutcome::finished:
-                throw HttpError{409, "job_finished",
-                                "job " + id + " has already finished; DELETE /v1/jobs/" + id + "?purge=1 deletes it",
-                                std::nullopt, std::nullopt};
+                throw HttpError{
+                    409, "job_finished",
+                    "job " + id + " has already finished; DELETE /v1/jobs/" + id + "?purge=1 deletes it",
+                    std::nullopt, std::nullopt};
             case CancelOutcome::cancelled:
                 workers.cancel(id);
                 log_event("job.cancel_requested", {{"id", id}});
@@ -392,7 +414,9 @@ struct Service::Impl {
         const JobRecord rec = require_job(id);
         require_succeeded(rec);
         auto blob = store.trajectory_blob(id);
-        if (!blob) throw HttpError{404, "no_trajectory", "job " + id + " produced no trajectory", std::nullopt, std::nullopt};
+        if (!blob)
+            throw HttpError{404, "no_trajectory", "job " + id + " produced no trajectory", std::nullopt,
+                            std::nullopt};
         auto table = std::make_shared<const aga::api::TrajectoryTable>(decode_trajectory(*blob));
         blob.reset();
         res.status = 200;
@@ -400,30 +424,31 @@ struct Service::Impl {
         // the text is the one `aga run` writes), instead of one string of the whole series:
         // a long trajectory costs its decoded table, not also its several-times-larger text.
         const bool csv = format == "csv";
-        res.set_chunked_content_provider(csv ? "text/csv" : "application/json",
-                                         [table, csv, next = std::size_t{0}](std::size_t, httplib::DataSink& sink) mutable {
-                                             constexpr std::size_t slice = 2000;
-                                             const std::size_t n = table->rows.size();
-                                             aga::api::TrajectoryTable part;
-                                             part.columns = table->columns;
-                                             const std::size_t end = std::min(n, next + slice);
-                                             part.rows.assign(table->rows.begin() + static_cast<std::ptrdiff_t>(next),
-                                                              table->rows.begin() + static_cast<std::ptrdiff_t>(end));
-                                             std::string text;
-                                             if (csv) {
-                                                 text = part.to_csv();
-                                                 if (next > 0) text.erase(0, text.find('\n') + 1);  // header once
-                                             } else {
-                                                 text = part.to_json().dump();  // "[...]": keep the inside
-                                                 text = (next == 0 ? "[" : (part.rows.empty() ? "" : ",")) +
-                                                        text.substr(1, text.size() - 2);
-                                                 if (end == n) text += "]";
-                                             }
-                                             next = end;
-                                             if (!text.empty() && !sink.write(text.data(), text.size())) return false;
-                                             if (next >= n) sink.done();
-                                             return true;
-                                         });
+        res.set_chunked_content_provider(
+            csv ? "text/csv" : "application/json",
+            [table, csv, next = std::size_t{0}](std::size_t, httplib::DataSink& sink) mutable {
+                constexpr std::size_t slice = 2000;
+                const std::size_t n = table->rows.size();
+                aga::api::TrajectoryTable part;
+                part.columns = table->columns;
+                const std::size_t end = std::min(n, next + slice);
+                part.rows.assign(table->rows.begin() + static_cast<std::ptrdiff_t>(next),
+                                 table->rows.begin() + static_cast<std::ptrdiff_t>(end));
+                std::string text;
+                if (csv) {
+                    text = part.to_csv();
+                    if (next > 0) text.erase(0, text.find('\n') + 1);  // header once
+                } else {
+                    text = part.to_json().dump();  // "[...]": keep the inside
+                    text =
+                        (next == 0 ? "[" : (part.rows.empty() ? "" : ",")) + text.substr(1, text.size() - 2);
+                    if (end == n) text += "]";
+                }
+                next = end;
+                if (!text.empty() && !sink.write(text.data(), text.size())) return false;
+                if (next >= n) sink.done();
+                return true;
+            });
     }
 
     // The route for a request, or nullptr after answering 404 or 405 itself.
@@ -435,14 +460,17 @@ struct Service::Impl {
                 t_route = r.label;
                 return &r;
             }
-            if (allowed.find(r.method) == std::string::npos) allowed += (allowed.empty() ? "" : ", ") + r.method;
+            if (allowed.find(r.method) == std::string::npos)
+                allowed += (allowed.empty() ? "" : ", ") + r.method;
         }
         if (!allowed.empty()) {
             res.set_header("Allow", allowed);
-            send_error(res, {405, "method_not_allowed", req.method + " is not allowed on " + req.path + "; allowed: " + allowed,
+            send_error(res, {405, "method_not_allowed",
+                             req.method + " is not allowed on " + req.path + "; allowed: " + allowed,
                              std::nullopt, std::nullopt});
         } else {
-            send_error(res, {404, "not_found", "no route " + req.method + " " + req.path, std::nullopt, std::nullopt});
+            send_error(res, {404, "not_found", "no route " + req.method + " " + req.path, std::nullopt,
+                             std::nullopt});
         }
         return nullptr;
     }
@@ -462,7 +490,8 @@ struct Service::Impl {
     std::optional<HttpError> check_token(const httplib::Request& req) const {
         const std::string auth = req.get_header_value("Authorization");
         if (auth.empty())
-            return HttpError{401, "unauthorized", "this daemon needs 'Authorization: Bearer TOKEN'", std::nullopt, std::nullopt};
+            return HttpError{401, "unauthorized", "this daemon needs 'Authorization: Bearer TOKEN'",
+                             std::nullopt, std::nullopt};
         if (!constant_time_equal(auth, "Bearer " + *config.token))
             return HttpError{401, "unauthorized", "wrong token", std::nullopt, std::nullopt};
         return std::nullopt;
@@ -492,7 +521,9 @@ struct Service::Impl {
             return match(req, res, m) ? httplib::Server::HandlerResponse::Unhandled
                                       : httplib::Server::HandlerResponse::Handled;
         });
-        const auto handler = [this](const httplib::Request& req, httplib::Response& res) { dispatch(req, res); };
+        const auto handler = [this](const httplib::Request& req, httplib::Response& res) {
+            dispatch(req, res);
+        };
         http.Get(".*", handler);
 
         http.Post(".*", handler);
@@ -502,19 +533,22 @@ struct Service::Impl {
         http.Options(".*", handler);
         // Errors cpp-httplib answers itself (413, 400 for an unparsable request, ...) get the
         // error document too; responses that already carry one are left alone.
-        http.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
-            if (res.body.empty()) {
-                const int status = res.status;
-                const std::string message = status == 413 ? "the request body is larger than the limit"
-                                            : std::string("the request was rejected (") + status_reason_code(status) + ")";
-                send_json(res, status, error_document(status_reason_code(status), message));
-            }
-            return httplib::Server::HandlerResponse::Handled;
-        }));
-        http.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
-            res.headers.clear();
-            send_error(res, error_for(ep));
-        });
+        http.set_error_handler(
+            httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
+                if (res.body.empty()) {
+                    const int status = res.status;
+                    const std::string message = status == 413 ? "the request body is larger than the limit"
+                                                              : std::string("the request was rejected (") +
+                                                                    status_reason_code(status) + ")";
+                    send_json(res, status, error_document(status_reason_code(status), message));
+                }
+                return httplib::Server::HandlerResponse::Handled;
+            }));
+        http.set_exception_handler(
+            [](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+                res.headers.clear();
+                send_error(res, error_for(ep));
+            });
         http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
             const double seconds = t_started == steady::time_point{}
                                        ? 0.0
@@ -539,10 +573,13 @@ Service::~Service() = default;
 
 int Service::bind() {
     auto& impl = *m_impl;
-    if (impl.config.port == 0) impl.port = impl.http.bind_to_any_port(impl.config.host);
-    else impl.port = impl.http.bind_to_port(impl.config.host, impl.config.port) ? impl.config.port : -1;
+    if (impl.config.port == 0)
+        impl.port = impl.http.bind_to_any_port(impl.config.host);
+    else
+        impl.port = impl.http.bind_to_port(impl.config.host, impl.config.port) ? impl.config.port : -1;
     if (impl.port <= 0)
-        throw std::runtime_error("cannot listen on " + impl.config.host + ":" + std::to_string(impl.config.port));
+        throw std::runtime_error("cannot listen on " + impl.config.host + ":" +
+                                 std::to_string(impl.config.port));
     return impl.port;
 }
 
@@ -562,7 +599,8 @@ void Service::stop() {
     impl.stop_requested = true;
     // httplib's stop() is a no-op until listening has begun, so a signal that arrives during
     // start-up waits for that moment.
-    while (!impl.finished && !impl.http.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    while (!impl.finished && !impl.http.is_running())
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
     impl.http.stop();
 }
 

@@ -28,7 +28,8 @@ void exec(sqlite3* db, const char* sql) {
 class Stmt {
 public:
     Stmt(sqlite3* db, const char* sql) : m_db(db) {
-        if (sqlite3_prepare_v2(db, sql, -1, &m_stmt, nullptr) != SQLITE_OK) fail(db, std::string("prepare '") + sql + "'");
+        if (sqlite3_prepare_v2(db, sql, -1, &m_stmt, nullptr) != SQLITE_OK)
+            fail(db, std::string("prepare '") + sql + "'");
     }
     ~Stmt() { sqlite3_finalize(m_stmt); }
     Stmt(const Stmt&) = delete;
@@ -86,7 +87,8 @@ public:
     double real(int c) const { return sqlite3_column_double(m_stmt, c); }
     std::string blob(int c) const {
         const void* p = sqlite3_column_blob(m_stmt, c);
-        return p ? std::string(static_cast<const char*>(p), static_cast<std::size_t>(sqlite3_column_bytes(m_stmt, c)))
+        return p ? std::string(static_cast<const char*>(p),
+                               static_cast<std::size_t>(sqlite3_column_bytes(m_stmt, c)))
                  : std::string();
     }
 
@@ -130,7 +132,8 @@ std::string new_job_id() {
 }
 
 const char* k_job_columns =
-    "id, type, name, status, progress, created_at, started_at, finished_at, attempts, error_code, error_message, job";
+    "id, type, name, status, progress, created_at, started_at, finished_at, attempts, error_code, "
+    "error_message, job";
 
 JobRecord read_job(const Stmt& s, bool with_document) {
     JobRecord r;
@@ -151,10 +154,10 @@ JobRecord read_job(const Stmt& s, bool with_document) {
 
 // The indexed summary columns of the results table, in schema order from version 2 on.
 const std::vector<std::string> k_summary_columns = {
-    "exit_reason",          "velocity_bending_deg", "v_inf_out_mps",       "max_g_load",
-    "max_heat_flux_w_cm2",  "speed_before_mps",     "speed_after_ga_mps",  "speed_after_aga_mps",
-    "delta_speed_ga_mps",   "delta_speed_aga_mps",  "delta_inclination_ga_deg",
-    "delta_inclination_aga_deg"};
+    "exit_reason",         "velocity_bending_deg",     "v_inf_out_mps",
+    "max_g_load",          "max_heat_flux_w_cm2",      "speed_before_mps",
+    "speed_after_ga_mps",  "speed_after_aga_mps",      "delta_speed_ga_mps",
+    "delta_speed_aga_mps", "delta_inclination_ga_deg", "delta_inclination_aga_deg"};
 
 void write_summary_columns(sqlite3* db, const std::string& job_id, const json& cols) {
     std::string sql = "UPDATE results SET summary = ?1";
@@ -163,14 +166,19 @@ void write_summary_columns(sqlite3* db, const std::string& job_id, const json& c
     sql += " WHERE job_id = ?" + std::to_string(k_summary_columns.size() + 2);
     Stmt s(db, sql.c_str());
     const json& summary = cols.contains("summary") ? cols["summary"] : json();
-    if (summary.is_null()) s.bind_null(1);
-    else s.bind(1, summary.dump());
+    if (summary.is_null())
+        s.bind_null(1);
+    else
+        s.bind(1, summary.dump());
     for (std::size_t i = 0; i < k_summary_columns.size(); ++i) {
         const int idx = static_cast<int>(i + 2);
         const auto it = cols.find(k_summary_columns[i]);
-        if (it == cols.end() || it->is_null()) s.bind_null(idx);
-        else if (it->is_string()) s.bind(idx, it->get<std::string>());
-        else s.bind(idx, it->get<double>());
+        if (it == cols.end() || it->is_null())
+            s.bind_null(idx);
+        else if (it->is_string())
+            s.bind(idx, it->get<std::string>());
+        else
+            s.bind(idx, it->get<double>());
     }
     s.bind(static_cast<int>(k_summary_columns.size() + 2), job_id);
     s.run();
@@ -244,7 +252,9 @@ CREATE TABLE trajectories (
                  while (s.step()) ids.push_back(s.text(0));
              }
              for (const auto& id : ids) {
-                 Stmt s(db, "SELECT j.job, r.document FROM results r JOIN jobs j ON j.id = r.job_id WHERE r.job_id = ?1");
+                 Stmt s(db,
+                        "SELECT j.job, r.document FROM results r JOIN jobs j ON j.id = r.job_id WHERE "
+                        "r.job_id = ?1");
                  s.bind(1, id);
                  if (!s.step()) continue;
                  const json job = json::parse(s.text(0), nullptr, false);
@@ -288,16 +298,19 @@ std::optional<double> number_at(const json& obj, const char* key) {
 json summary_columns(const json& result) {
     json cols = json::object();
     json summary;
-    if (result.contains("summary") && result["summary"].is_object()) summary = result["summary"];
+    if (result.contains("summary") && result["summary"].is_object())
+        summary = result["summary"];
     else if (result.contains("aga") || result.contains("ga"))
         summary = {{"ga", result.value("ga", json())}, {"aga", result.value("aga", json())}};
     cols["summary"] = summary;
     // The flight columns describe the AGA pass: compare's "aga" half, or the summary itself.
-    const json& flight = result.contains("aga") && result["aga"].is_object()       ? result["aga"]
-                         : summary.is_object() && summary.contains("aga") && summary["aga"].is_object() ? summary["aga"]
-                                                                                  : summary;
+    const json& flight = result.contains("aga") && result["aga"].is_object() ? result["aga"]
+                         : summary.is_object() && summary.contains("aga") && summary["aga"].is_object()
+                             ? summary["aga"]
+                             : summary;
     if (flight.is_object()) {
-        if (flight.contains("exit_reason") && flight["exit_reason"].is_string()) cols["exit_reason"] = flight["exit_reason"];
+        if (flight.contains("exit_reason") && flight["exit_reason"].is_string())
+            cols["exit_reason"] = flight["exit_reason"];
         for (const char* k : {"velocity_bending_deg", "v_inf_out_mps", "max_g_load", "max_heat_flux_w_cm2"})
             if (auto v = number_at(flight, k)) cols[k] = *v;
     }
@@ -373,7 +386,8 @@ int Store::schema_version() {
 void Store::migrate(int target) {
     std::lock_guard lock(m_write_mutex);
     exec(m_writer,
-         "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, description TEXT NOT NULL, "
+         "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, description TEXT NOT "
+         "NULL, "
          "applied_at INTEGER NOT NULL)");
     int current = 0;
     {
@@ -388,7 +402,8 @@ void Store::migrate(int target) {
         if (m.version <= current || m.version > target) continue;
         Transaction tx(m_writer);
         m.apply(m_writer);
-        Stmt s(m_writer, "INSERT INTO schema_migrations (version, description, applied_at) VALUES (?1, ?2, ?3)");
+        Stmt s(m_writer,
+               "INSERT INTO schema_migrations (version, description, applied_at) VALUES (?1, ?2, ?3)");
         s.bind(1, m.version).bind(2, m.description).bind(3, now_ms()).run();
         tx.commit();
         log_event("store.migrated", {{"version", m.version}, {"description", m.description}});
@@ -448,9 +463,14 @@ SubmitOutcome Store::submit(const json& job, const std::optional<std::string>& i
     std::optional<std::string> name;
     if (job.contains("name") && job["name"].is_string()) name = job["name"].get<std::string>();
     Stmt s(m_writer,
-           "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, request_hash) "
+           "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, "
+           "request_hash) "
            "VALUES (?1, ?2, ?3, ?4, 'queued', 0, ?5, 0, ?6, ?7)");
-    s.bind(1, id).bind(2, job.at("type").get<std::string>()).bind(3, name).bind(4, job.dump()).bind(5, now_ms());
+    s.bind(1, id)
+        .bind(2, job.at("type").get<std::string>())
+        .bind(3, name)
+        .bind(4, job.dump())
+        .bind(5, now_ms());
     s.bind(6, idempotency_key).bind(7, request_hash).run();
     tx.commit();
     return {SubmitOutcome::Kind::created, id};
@@ -480,10 +500,11 @@ std::vector<ResultRow> Store::results(const ResultFilter& f) {
     ReaderLease db(*this);
     std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
     for (const auto& c : k_summary_columns) sql += ", r." + c;
-    sql += " FROM results r JOIN jobs j ON j.id = r.job_id"
-           " WHERE (?1 IS NULL OR r.type = ?1) AND (?2 IS NULL OR r.body = ?2 COLLATE NOCASE)"
-           " AND (?3 IS NULL OR r.name = ?3) AND (?4 IS NULL OR r.exit_reason = ?4)"
-           " ORDER BY j.seq DESC LIMIT ?5";
+    sql +=
+        " FROM results r JOIN jobs j ON j.id = r.job_id"
+        " WHERE (?1 IS NULL OR r.type = ?1) AND (?2 IS NULL OR r.body = ?2 COLLATE NOCASE)"
+        " AND (?3 IS NULL OR r.name = ?3) AND (?4 IS NULL OR r.exit_reason = ?4)"
+        " ORDER BY j.seq DESC LIMIT ?5";
     Stmt s(db.get(), sql.c_str());
     s.bind(1, f.type).bind(2, f.body).bind(3, f.name).bind(4, f.exit_reason).bind(5, f.limit);
     std::vector<ResultRow> out;
@@ -499,8 +520,10 @@ std::vector<ResultRow> Store::results(const ResultFilter& f) {
         for (std::size_t i = 0; i < k_summary_columns.size(); ++i) {
             const int c = static_cast<int>(6 + i);
             if (s.is_null(c)) continue;
-            if (k_summary_columns[i] == "exit_reason") r.columns[k_summary_columns[i]] = s.text(c);
-            else r.columns[k_summary_columns[i]] = s.real(c);
+            if (k_summary_columns[i] == "exit_reason")
+                r.columns[k_summary_columns[i]] = s.text(c);
+            else
+                r.columns[k_summary_columns[i]] = s.real(c);
         }
         out.push_back(std::move(r));
     }
@@ -534,7 +557,8 @@ std::optional<JobRecord> Store::claim_next() {
     }
     const long long now = now_ms();
     Stmt u(m_writer,
-           "UPDATE jobs SET status = 'running', started_at = ?1, attempts = attempts + 1, progress = 0 WHERE id = ?2");
+           "UPDATE jobs SET status = 'running', started_at = ?1, attempts = attempts + 1, progress = 0 WHERE "
+           "id = ?2");
     u.bind(1, now).bind(2, id).run();
     Stmt r(m_writer, (std::string("SELECT ") + k_job_columns + " FROM jobs WHERE id = ?1").c_str());
     r.bind(1, id);
@@ -578,12 +602,20 @@ bool Store::finish_succeeded(const std::string& id, int attempt, const json& res
     if (job.contains("name") && job["name"].is_string()) name = job["name"].get<std::string>();
     // A plain INSERT: a second result for the same job is a constraint error, never a silent
     // overwrite, which is the store's half of "run to completion exactly once".
-    Stmt ins(m_writer, "INSERT INTO results (job_id, type, name, body, finished_at, document) VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
-    ins.bind(1, id).bind(2, job.at("type").get<std::string>()).bind(3, name).bind(4, body_name(job)).bind(5, now);
+    Stmt ins(m_writer,
+             "INSERT INTO results (job_id, type, name, body, finished_at, document) VALUES (?1, ?2, ?3, ?4, "
+             "?5, ?6)");
+    ins.bind(1, id)
+        .bind(2, job.at("type").get<std::string>())
+        .bind(3, name)
+        .bind(4, body_name(job))
+        .bind(5, now);
     ins.bind(6, document).run();
     write_summary_columns(m_writer, id, summary_columns(result));
     if (trajectory) {
-        Stmt t(m_writer, "INSERT INTO trajectories (job_id, encoding, points, data) VALUES (?1, 'aga-table-v1+zlib', 0, ?2)");
+        Stmt t(m_writer,
+               "INSERT INTO trajectories (job_id, encoding, points, data) VALUES (?1, 'aga-table-v1+zlib', "
+               "0, ?2)");
         t.bind(1, id).bind_blob(2, *trajectory).run();
     }
     Stmt u(m_writer, "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = ?1 WHERE id = ?2");
@@ -593,13 +625,21 @@ bool Store::finish_succeeded(const std::string& id, int attempt, const json& res
     return true;
 }
 
-bool Store::finish_failed(const std::string& id, int attempt, const std::string& code, const std::string& message) {
+bool Store::finish_failed(const std::string& id, int attempt, const std::string& code,
+                          const std::string& message) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     if (!still_running(m_writer, id, attempt)) return false;
     const bool cancelled = code == "cancelled";
-    Stmt u(m_writer, "UPDATE jobs SET status = ?1, finished_at = ?2, error_code = ?3, error_message = ?4 WHERE id = ?5");
-    u.bind(1, cancelled ? "cancelled" : "failed").bind(2, now_ms()).bind(3, code).bind(4, message).bind(5, id).run();
+    Stmt u(
+        m_writer,
+        "UPDATE jobs SET status = ?1, finished_at = ?2, error_code = ?3, error_message = ?4 WHERE id = ?5");
+    u.bind(1, cancelled ? "cancelled" : "failed")
+        .bind(2, now_ms())
+        .bind(3, code)
+        .bind(4, message)
+        .bind(5, id)
+        .run();
     close_run(m_writer, id, cancelled ? "cancelled" : "failed");
     tx.commit();
     return true;
@@ -610,7 +650,8 @@ bool Store::requeue(const std::string& id, int attempt) {
     Transaction tx(m_writer);
     if (!still_running(m_writer, id, attempt)) return false;
     Stmt u(m_writer,
-           "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, attempts = attempts - 1 WHERE id = ?1");
+           "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, attempts = attempts - 1 "
+           "WHERE id = ?1");
     u.bind(1, id).run();
     close_run(m_writer, id, "interrupted");
     tx.commit();
@@ -661,13 +702,15 @@ std::pair<int, int> Store::recover(int max_attempts) {
                    "UPDATE jobs SET status = 'failed', finished_at = ?1, error_code = 'max_attempts', "
                    "error_message = ?2 WHERE id = ?3");
             u.bind(1, now_ms())
-                .bind(2, "the daemon stopped during each of the " + std::to_string(attempts) + " runs of this job")
+                .bind(2, "the daemon stopped during each of the " + std::to_string(attempts) +
+                             " runs of this job")
                 .bind(3, id)
                 .run();
             ++failed;
             log_event("job.failed", {{"id", id}, {"reason", "max_attempts"}, {"attempts", attempts}});
         } else {
-            Stmt u(m_writer, "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL WHERE id = ?1");
+            Stmt u(m_writer,
+                   "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL WHERE id = ?1");
             u.bind(1, id).run();
             ++requeued;
             log_event("job.requeued", {{"id", id}, {"reason", "recovery"}, {"attempts", attempts}});
@@ -695,7 +738,8 @@ json Store::counts_by_type_and_status() {
 
 json Store::runs(const std::string& id) {
     ReaderLease db(*this);
-    Stmt s(db.get(), "SELECT attempt, outcome, started_at, ended_at FROM job_runs WHERE job_id = ?1 ORDER BY run");
+    Stmt s(db.get(),
+           "SELECT attempt, outcome, started_at, ended_at FROM job_runs WHERE job_id = ?1 ORDER BY run");
     s.bind(1, id);
     json out = json::array();
     while (s.step()) {

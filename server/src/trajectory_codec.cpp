@@ -50,8 +50,9 @@ std::string encode_trajectory(const aga::api::TrajectoryTable& table) {
     put<std::uint64_t>(blob, raw.size());
     const std::size_t header = blob.size();
     blob.resize(header + bound);
-    if (compress2(reinterpret_cast<Bytef*>(blob.data() + header), &bound, reinterpret_cast<const Bytef*>(raw.data()),
-                  static_cast<uLong>(raw.size()), Z_DEFAULT_COMPRESSION) != Z_OK)
+    if (compress2(reinterpret_cast<Bytef*>(blob.data() + header), &bound,
+                  reinterpret_cast<const Bytef*>(raw.data()), static_cast<uLong>(raw.size()),
+                  Z_DEFAULT_COMPRESSION) != Z_OK)
         throw std::runtime_error("zlib compress2 failed");
     blob.resize(header + bound);
     return blob;
@@ -63,12 +64,14 @@ aga::api::TrajectoryTable decode_trajectory(const std::string& blob) {
     if (raw_size > (std::uint64_t{1} << 34)) throw std::runtime_error("trajectory blob size implausible");
     std::string raw(static_cast<std::size_t>(raw_size), '\0');
     uLongf len = static_cast<uLongf>(raw_size);
-    if (uncompress(reinterpret_cast<Bytef*>(raw.data()), &len, reinterpret_cast<const Bytef*>(blob.data() + pos),
+    if (uncompress(reinterpret_cast<Bytef*>(raw.data()), &len,
+                   reinterpret_cast<const Bytef*>(blob.data() + pos),
                    static_cast<uLong>(blob.size() - pos)) != Z_OK ||
         len != raw_size)
         throw std::runtime_error("trajectory blob does not decompress");
     pos = 0;
-    if (raw.size() < 4 || std::memcmp(raw.data(), k_magic, 4) != 0) throw std::runtime_error("trajectory blob magic");
+    if (raw.size() < 4 || std::memcmp(raw.data(), k_magic, 4) != 0)
+        throw std::runtime_error("trajectory blob magic");
     pos = 4;
     if (get<std::uint32_t>(raw, pos) != 1) throw std::runtime_error("trajectory blob version");
     aga::api::TrajectoryTable t;
@@ -80,7 +83,8 @@ aga::api::TrajectoryTable decode_trajectory(const std::string& blob) {
         pos += n;
     }
     const auto nrows = get<std::uint64_t>(raw, pos);
-    if (ncols && nrows > (raw.size() - pos) / (8 * ncols)) throw std::runtime_error("trajectory blob truncated");
+    if (ncols && nrows > (raw.size() - pos) / (8 * ncols))
+        throw std::runtime_error("trajectory blob truncated");
     t.rows.reserve(static_cast<std::size_t>(nrows));
     for (std::uint64_t r = 0; r < nrows; ++r) {
         std::vector<double> row(ncols);

@@ -15,7 +15,9 @@ using steady = std::chrono::steady_clock;
 }
 
 WorkerPool::WorkerPool(Store& store, const ServerConfig& config, Metrics& metrics)
-    : m_store(store), m_config(config), m_metrics(metrics),
+    : m_store(store),
+      m_config(config),
+      m_metrics(metrics),
       m_size(config.workers ? config.workers : std::max(1u, std::thread::hardware_concurrency())) {}
 
 WorkerPool::~WorkerPool() {
@@ -57,7 +59,8 @@ bool WorkerPool::shutdown(double grace_s) {
         // A runner that never polls its cancellation flag: hand its job back to the queue
         // ourselves; the late finish of that thread will find the job no longer running.
         for (const auto& [id, r] : m_running)
-            if (m_store.requeue(id, r.attempt)) log_event("job.requeued", {{"id", id}, {"reason", "shutdown_timeout"}});
+            if (m_store.requeue(id, r.attempt))
+                log_event("job.requeued", {{"id", id}, {"reason", "shutdown_timeout"}});
         lock.unlock();
         for (auto& t : m_threads) t.detach();
         return false;
@@ -113,7 +116,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
         if (auto now = m_store.get(rec.id); !now || now->status != "running" || now->attempts != attempt)
             throw aga::api::Cancelled();
         const aga::api::JobType* type = aga::api::find_job_type(rec.type);
-        if (!type) throw aga::api::ValidationError("type", "this agad does not know job type '" + rec.type + "'");
+        if (!type)
+            throw aga::api::ValidationError("type", "this agad does not know job type '" + rec.type + "'");
 
         aga::api::JobContext ctx;
         ctx.max_trajectory_points = m_config.max_trajectory_points;
@@ -125,7 +129,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
             if (now - last_write < interval) return;
             last_write = now;
             try {
-                m_store.set_progress(rec.id, attempt, std::clamp(std::isfinite(fraction) ? fraction : 0.0, 0.0, 1.0));
+                m_store.set_progress(rec.id, attempt,
+                                     std::clamp(std::isfinite(fraction) ? fraction : 0.0, 0.0, 1.0));
             } catch (const std::exception& e) {
                 log_event("job.progress_error", {{"id", rec.id}, {"message", e.what()}});
             }

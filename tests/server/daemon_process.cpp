@@ -177,14 +177,18 @@ Reply Daemon::send(const std::string& method, const std::string& path, const std
     return reply;
 }
 
-Reply Daemon::get(const std::string& path, const httplib::Headers& headers) { return send("GET", path, "", headers); }
+Reply Daemon::get(const std::string& path, const httplib::Headers& headers) {
+    return send("GET", path, "", headers);
+}
 Reply Daemon::post(const std::string& path, const std::string& body, const httplib::Headers& headers) {
     return send("POST", path, body, headers);
 }
 Reply Daemon::post_json(const std::string& path, const json& body, const httplib::Headers& headers) {
     return send("POST", path, body.dump(), headers);
 }
-Reply Daemon::del(const std::string& path, const httplib::Headers& headers) { return send("DELETE", path, "", headers); }
+Reply Daemon::del(const std::string& path, const httplib::Headers& headers) {
+    return send("DELETE", path, "", headers);
+}
 
 std::string Daemon::submit(const json& job, const httplib::Headers& headers) {
     const Reply r = post_json("/v1/jobs", job, headers);
@@ -194,7 +198,12 @@ std::string Daemon::submit(const json& job, const httplib::Headers& headers) {
     return d["id"].get<std::string>();
 }
 
-json Daemon::wait_for(const std::string& id, const std::function<bool(const json&)>& pred, double deadline_s) {
+json Daemon::wait_for(const std::string& id, const std::function<bool(const json&)>& pred,
+                      double deadline_s) {
+    if (id.empty()) {
+        ADD_FAILURE() << "no job id to wait for";
+        return json();
+    }
     const auto deadline = steady::now() + std::chrono::duration<double>(deadline_s);
     json last;
     while (steady::now() < deadline) {

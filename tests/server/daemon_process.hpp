@@ -1,14 +1,13 @@
 #pragma once
 // A real agad child process on an ephemeral port, and a small HTTP helper over cpp-httplib.
+#include <httplib.h>
 #include <sys/types.h>
 
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <httplib.h>
-#include <nlohmann/json.hpp>
 
 namespace aga::test {
 
@@ -69,7 +68,8 @@ public:
     std::string submit(const json& job, const httplib::Headers& headers = {});
     // Polls GET /v1/jobs/{id} until `pred` holds; returns the last document. Gives up (and
     // fails the test) after a generous deadline that only guards against hangs.
-    json wait_for(const std::string& id, const std::function<bool(const json&)>& pred, double deadline_s = 60);
+    json wait_for(const std::string& id, const std::function<bool(const json&)>& pred,
+                  double deadline_s = 60);
     json wait_finished(const std::string& id, double deadline_s = 60);
 
 private:

@@ -5,8 +5,8 @@
 #include <sqlite3.h>
 
 #include <atomic>
-#include <functional>
 #include <fstream>
+#include <functional>
 #include <set>
 #include <thread>
 
@@ -59,7 +59,8 @@ struct Fixture : ::testing::Test {
         agad->start();
     }
     void TearDown() override {
-        if (HasFailure() && agad) std::cerr << "---- agad log ----\n" << agad->log() << "------------------\n";
+        if (HasFailure() && agad)
+            std::cerr << "---- agad log ----\n" << agad->log() << "------------------\n";
     }
 };
 
@@ -137,9 +138,8 @@ TEST_F(Service, ResultIsConflictUntilFinished) {
 TEST_F(Service, ProgressIsReportedWhileRunning) {
     start({"--workers", "1", "--progress-interval-ms", "50"});
     const std::string id = agad->submit(sleep_job(30));
-    const json mid = agad->wait_for(id, [](const json& j) {
-        return j["status"] == "running" && j["progress"].get<double>() > 0.0;
-    });
+    const json mid = agad->wait_for(
+        id, [](const json& j) { return j["status"] == "running" && j["progress"].get<double>() > 0.0; });
     EXPECT_LT(mid["progress"].get<double>(), 1.0);
     ASSERT_EQ(agad->del("/v1/jobs/" + id).status, 200);
 }
@@ -236,7 +236,8 @@ TEST_F(Service, IdempotencyKeyGivesOneJob) {
     ASSERT_EQ(again.status, 202);
     EXPECT_EQ(again.doc()["id"], first.doc()["id"]);
     EXPECT_EQ(again.header("Idempotent-Replayed"), "true");
-    expect_error(agad->post_json("/v1/jobs", sleep_job(0.3), key), 409, "idempotency_key_reused", "Idempotency-Key");
+    expect_error(agad->post_json("/v1/jobs", sleep_job(0.3), key), 409, "idempotency_key_reused",
+                 "Idempotency-Key");
     EXPECT_EQ(agad->get("/v1/jobs").doc()["jobs"].size(), 1u);
     // Without a key, the same body is a new job.
     EXPECT_NE(agad->submit(sleep_job(0.1)), first.doc()["id"].get<std::string>());
@@ -300,7 +301,8 @@ TEST_F(Service, BadInputGetsErrorDocuments) {
     expect_error(r, 405, "method_not_allowed");
     EXPECT_NE(r.header("Allow").find("POST"), std::string::npos);
     expect_error(agad->post("/v1/health", "{}"), 405, "method_not_allowed");
-    expect_error(agad->send("PATCH", "/v1/jobs/0123456789abcdef0123456789abcdef", "{}"), 405, "method_not_allowed");
+    expect_error(agad->send("PATCH", "/v1/jobs/0123456789abcdef0123456789abcdef", "{}"), 405,
+                 "method_not_allowed");
     expect_error(agad->del("/v1/jobs"), 405, "method_not_allowed");
     // Nothing invalid was queued, and the daemon still answers.
     EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
@@ -329,7 +331,8 @@ TEST_F(Service, ConcurrentSubmissionsAreNeitherLostNorDuplicated) {
     for (int t = 0; t < threads; ++t)
         pool.emplace_back([&, t] {
             for (int i = 0; i < per_thread; ++i) {
-                const Reply r = agad->post_json("/v1/jobs", sleep_job(0, numbered(numbered("c", t) + "-", i)));
+                const Reply r =
+                    agad->post_json("/v1/jobs", sleep_job(0, numbered(numbered("c", t) + "-", i)));
                 if (r.status == 202) ids[t].push_back(r.doc()["id"]);
             }
         });
@@ -348,7 +351,8 @@ std::map<std::string, int> outcomes(const std::string& db_path, const std::strin
     sqlite3* db = nullptr;
     EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
     sqlite3_stmt* st = nullptr;
-    sqlite3_prepare_v2(db, "SELECT job_id, COUNT(*) FROM job_runs WHERE outcome = ?1 GROUP BY job_id", -1, &st, nullptr);
+    sqlite3_prepare_v2(db, "SELECT job_id, COUNT(*) FROM job_runs WHERE outcome = ?1 GROUP BY job_id", -1,
+                       &st, nullptr);
     sqlite3_bind_text(st, 1, outcome.c_str(), -1, SQLITE_TRANSIENT);
     std::map<std::string, int> out;
     while (sqlite3_step(st) == SQLITE_ROW)
@@ -463,7 +467,8 @@ TEST_F(Service, MigratesAnOldDatabaseOnStart) {
     EXPECT_DOUBLE_EQ(results[0]["delta_speed_aga_mps"].get<double>(), 1234.5);
     EXPECT_DOUBLE_EQ(results[0]["delta_speed_ga_mps"].get<double>(), 1000.25);
     EXPECT_DOUBLE_EQ(results[0]["speed_before_mps"].get<double>(), 24000.0);
-    EXPECT_EQ(agad->get("/v1/jobs/00000000000000000000000000000001/result").doc()["summary"]["v_inf_in_mps"], 5000);
+    EXPECT_EQ(agad->get("/v1/jobs/00000000000000000000000000000001/result").doc()["summary"]["v_inf_in_mps"],
+              5000);
     // The queued legacy job runs in the new schema.
     EXPECT_EQ(agad->wait_finished("00000000000000000000000000000002")["status"], "succeeded");
 }
@@ -505,7 +510,8 @@ TEST_F(Service, SimulateSpecErrorsNameTheField) {
         json spec = contract_simulate_spec();
         c.edit(spec);
         SCOPED_TRACE(spec.dump());
-        expect_error(agad->post_json("/v1/jobs", {{"type", "simulate"}, {"spec", spec}}), 400, "invalid_job", c.field);
+        expect_error(agad->post_json("/v1/jobs", {{"type", "simulate"}, {"spec", spec}}), 400, "invalid_job",
+                     c.field);
     }
     // NaN cannot be written in JSON; an overflowing literal is refused before validation.
     std::string text = json({{"type", "simulate"}, {"spec", contract_simulate_spec()}}).dump();
@@ -526,8 +532,10 @@ TEST_F(Service, TrajectoryIsCappedAtTheConfiguredPoints) {
 
 TEST_F(Service, SimulateAndCompareEndToEnd) {
     start();
-    const std::string sim = agad->submit({{"type", "simulate"}, {"name", "contract"}, {"spec", contract_simulate_spec()}});
-    const std::string cmp = agad->submit({{"type", "compare"}, {"name", "contract"}, {"spec", contract_simulate_spec()}});
+    const std::string sim =
+        agad->submit({{"type", "simulate"}, {"name", "contract"}, {"spec", contract_simulate_spec()}});
+    const std::string cmp =
+        agad->submit({{"type", "compare"}, {"name", "contract"}, {"spec", contract_simulate_spec()}});
     ASSERT_FALSE(sim.empty());
     ASSERT_FALSE(cmp.empty());
     const json s = agad->wait_finished(sim);
@@ -555,8 +563,9 @@ TEST_F(Service, SimulateAndCompareEndToEnd) {
 
     // A long series is streamed in slices; both renderings must still be whole and agree.
     json fine = contract_simulate_spec();
-    fine["integrator"]["output_interval_s"] = 0.02;
+    fine["integrator"]["output_interval_s"] = 0.04;  // ~5000 rows for the ~200 s pass
     const std::string longer = agad->submit({{"type", "simulate"}, {"spec", fine}});
+    ASSERT_FALSE(longer.empty());
     ASSERT_EQ(agad->wait_finished(longer)["status"], "succeeded");
     const Reply lj = agad->get("/v1/jobs/" + longer + "/trajectory");
     const Reply lc = agad->get("/v1/jobs/" + longer + "/trajectory?format=csv");
@@ -564,8 +573,9 @@ TEST_F(Service, SimulateAndCompareEndToEnd) {
     ASSERT_EQ(lc.status, 200);
     const json rows_json = lj.doc();
     ASSERT_TRUE(rows_json.is_array()) << lj.body.substr(0, 200);
-    EXPECT_GT(rows_json.size(), 5000u);  // more than two slices
-    EXPECT_EQ(static_cast<std::size_t>(std::count(lc.body.begin(), lc.body.end(), '\n')), rows_json.size() + 1);
+    EXPECT_GT(rows_json.size(), 4000u);  // more than two slices of 2000
+    EXPECT_EQ(static_cast<std::size_t>(std::count(lc.body.begin(), lc.body.end(), '\n')),
+              rows_json.size() + 1);
     EXPECT_EQ(lc.body.find(lc.body.substr(0, lc.body.find('\n')), 1), std::string::npos);  // one header
 }
 
@@ -579,23 +589,27 @@ void fill_store(const std::string& path, int n) {
     { aga::server::Store migrate(path); }
     aga::api::TrajectoryTable t;
     t.columns = {"t_s", "altitude_m", "speed_mps"};
-    for (int i = 0; i < 200; ++i) t.rows.push_back({i * 1.0, 1.2e5 - 600.0 * i + 0.1 * i * i, 9000.0 - 3.7 * i});
+    for (int i = 0; i < 200; ++i)
+        t.rows.push_back({i * 1.0, 1.2e5 - 600.0 * i + 0.1 * i * i, 9000.0 - 3.7 * i});
     const std::string blob = aga::server::encode_trajectory(t);
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
     sqlite3_exec(db, "BEGIN", nullptr, nullptr, nullptr);
     sqlite3_stmt *job = nullptr, *res = nullptr, *traj = nullptr;
-    sqlite3_prepare_v2(db,
-                       "INSERT INTO jobs (id, type, name, job, status, progress, created_at, started_at, finished_at, "
-                       "attempts) VALUES (?1, 'sleep', ?2, '{\"type\":\"sleep\",\"spec\":{\"seconds\":0}}', 'succeeded', 1, "
-                       "?3, ?3, ?3, 1)",
-                       -1, &job, nullptr);
+    sqlite3_prepare_v2(
+        db,
+        "INSERT INTO jobs (id, type, name, job, status, progress, created_at, started_at, finished_at, "
+        "attempts) VALUES (?1, 'sleep', ?2, '{\"type\":\"sleep\",\"spec\":{\"seconds\":0}}', 'succeeded', 1, "
+        "?3, ?3, ?3, 1)",
+        -1, &job, nullptr);
     sqlite3_prepare_v2(db,
                        "INSERT INTO results (job_id, type, name, finished_at, document, summary) "
                        "VALUES (?1, 'sleep', ?2, ?3, ?4, '{\"slept_s\":0}')",
                        -1, &res, nullptr);
-    sqlite3_prepare_v2(db, "INSERT INTO trajectories (job_id, encoding, points, data) VALUES (?1, 'aga-table-v1+zlib', 200, ?2)",
-                       -1, &traj, nullptr);
+    sqlite3_prepare_v2(
+        db,
+        "INSERT INTO trajectories (job_id, encoding, points, data) VALUES (?1, 'aga-table-v1+zlib', 200, ?2)",
+        -1, &traj, nullptr);
     const std::string doc = json({{"summary", {{"slept_s", 0}, {"padding", std::string(2000, 'x')}}}}).dump();
     for (int i = 0; i < n; ++i) {
         char id[33];
@@ -629,7 +643,8 @@ TEST_F(Service, MemoryStaysFlatOverALargeStore) {
     constexpr int jobs = 10000;
     fill_store(dir.file("aga.db"), jobs);
     start({"--workers", "1"});
-    EXPECT_NE(agad->get("/metrics").body.find("aga_jobs{type=\"sleep\",status=\"succeeded\"} 10000"), std::string::npos);
+    EXPECT_NE(agad->get("/metrics").body.find("aga_jobs{type=\"sleep\",status=\"succeeded\"} 10000"),
+              std::string::npos);
     const auto serve = [&](int from, int to) {
         for (int i = from; i < to; ++i) {
             const std::string id = bulk_id(i);

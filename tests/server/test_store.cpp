@@ -16,7 +16,8 @@ using aga::test::TempDir;
 
 namespace {
 
-json job(const std::string& type = "sleep", std::optional<std::string> name = std::nullopt, json spec = {{"seconds", 0}}) {
+json job(const std::string& type = "sleep", std::optional<std::string> name = std::nullopt,
+         json spec = {{"seconds", 0}}) {
     json j = {{"type", type}, {"spec", spec}};
     if (name) j["name"] = *name;
     return j;
@@ -187,16 +188,16 @@ TEST(Store, ShutdownRequeueDoesNotCountAnAttempt) {
 TEST(Store, ListAndResultsFilters) {
     TempDir dir;
     Store s(dir.file("a.db"));
-    const json patch_result = {
-        {"summary",
-         {{"velocity_bending_deg", 12.5},
-          {"heliocentric",
-           {{"before", {{"speed_mps", 20000.0}}},
-            {"after_aga", {{"speed_mps", 21000.0}}},
-            {"delta_speed_ga_mps", 500.0},
-            {"delta_speed_aga_mps", 1000.0}}}}}};
-    const json compare_result = {{"ga", {{"exit_reason", "exited_atmosphere"}, {"v_inf_out_mps", 1.0}}},
-                                 {"aga", {{"exit_reason", "impact"}, {"v_inf_out_mps", 2.0}, {"max_g_load", 3.0}}}};
+    const json patch_result = {{"summary",
+                                {{"velocity_bending_deg", 12.5},
+                                 {"heliocentric",
+                                  {{"before", {{"speed_mps", 20000.0}}},
+                                   {"after_aga", {{"speed_mps", 21000.0}}},
+                                   {"delta_speed_ga_mps", 500.0},
+                                   {"delta_speed_aga_mps", 1000.0}}}}}};
+    const json compare_result = {
+        {"ga", {{"exit_reason", "exited_atmosphere"}, {"v_inf_out_mps", 1.0}}},
+        {"aga", {{"exit_reason", "impact"}, {"v_inf_out_mps", 2.0}, {"max_g_load", 3.0}}}};
     const std::string p = submit(s, job("patch", "p", {{"body", "Mars"}}));
     const std::string c = submit(s, job("compare", "c", {{"body", {{"name", "Venus"}, {"radius_m", 6e6}}}}));
     const std::string q = submit(s, job("sleep", "q"));
@@ -213,7 +214,7 @@ TEST(Store, ListAndResultsFilters) {
     auto rows = s.results({});
     ASSERT_EQ(rows.size(), 2u);
     EXPECT_EQ(rows[0].job_id, c);
-    EXPECT_EQ(rows[0].body, "Venus");  // a body object's name
+    EXPECT_EQ(rows[0].body, "Venus");                     // a body object's name
     EXPECT_EQ(rows[0].columns["exit_reason"], "impact");  // compare's columns describe the AGA pass
     EXPECT_DOUBLE_EQ(rows[0].columns["max_g_load"].get<double>(), 3.0);
     EXPECT_EQ(rows[0].summary["ga"]["v_inf_out_mps"], 1.0);
@@ -224,7 +225,9 @@ TEST(Store, ListAndResultsFilters) {
     EXPECT_DOUBLE_EQ(rows[0].columns["delta_speed_aga_mps"].get<double>(), 1000.0);
     EXPECT_DOUBLE_EQ(rows[0].columns["speed_after_aga_mps"].get<double>(), 21000.0);
     EXPECT_FALSE(rows[0].columns.contains("speed_after_ga_mps"));
-    EXPECT_EQ(s.results({std::string("compare"), std::nullopt, std::nullopt, std::string("impact"), 100}).size(), 1u);
+    EXPECT_EQ(
+        s.results({std::string("compare"), std::nullopt, std::nullopt, std::string("impact"), 100}).size(),
+        1u);
     EXPECT_TRUE(s.results({std::nullopt, std::nullopt, std::string("nobody"), std::nullopt, 100}).empty());
 }
 

@@ -17,18 +17,21 @@ JobType make_sleep_job() {
     t.validate = [](const json& spec) {
         for (auto it = spec.begin(); it != spec.end(); ++it)
             if (it.key() != "seconds" && it.key() != "fail")
-                throw ValidationError("spec." + it.key(), "unknown key '" + it.key() + "'; sleep takes 'seconds' and 'fail'");
+                throw ValidationError("spec." + it.key(),
+                                      "unknown key '" + it.key() + "'; sleep takes 'seconds' and 'fail'");
         json out = json::object();
         if (!spec.contains("seconds")) throw ValidationError("spec.seconds", "missing 'seconds'");
         const json& s = spec["seconds"];
-        if (!s.is_number()) throw ValidationError("spec.seconds", "'seconds' must be a number, got " + s.dump());
+        if (!s.is_number())
+            throw ValidationError("spec.seconds", "'seconds' must be a number, got " + s.dump());
         const double seconds = s.get<double>();
         if (!std::isfinite(seconds) || seconds < 0.0 || seconds > 600.0)
             throw ValidationError("spec.seconds", "'seconds' must be in [0, 600], got " + s.dump());
         out["seconds"] = seconds;
         out["fail"] = false;
         if (spec.contains("fail")) {
-            if (!spec["fail"].is_boolean()) throw ValidationError("spec.fail", "'fail' must be a boolean, got " + spec["fail"].dump());
+            if (!spec["fail"].is_boolean())
+                throw ValidationError("spec.fail", "'fail' must be a boolean, got " + spec["fail"].dump());
             out["fail"] = spec["fail"];
         }
         return out;

@@ -17,12 +17,12 @@ struct ServerConfig {
     std::optional<std::string> token;
 
     std::size_t max_body_bytes = 1 << 20;
-    std::size_t max_queue = 1000;             // queued jobs; beyond it POST answers 503
+    std::size_t max_queue = 1000;  // queued jobs; beyond it POST answers 503
     std::size_t max_trajectory_points = 200000;
-    int max_attempts = 3;                     // runs interrupted by a crash before a job fails
-    int progress_interval_ms = 250;           // throttle of progress writes to the store
-    int retry_after_s = 5;                    // advertised when the queue is full
-    double shutdown_grace_s = 10.0;           // how long SIGTERM waits for running jobs to stop
+    int max_attempts = 3;            // runs interrupted by a crash before a job fails
+    int progress_interval_ms = 250;  // throttle of progress writes to the store
+    int retry_after_s = 5;           // advertised when the queue is full
+    double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
 };
 

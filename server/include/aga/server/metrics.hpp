@@ -3,11 +3,10 @@
 // scrape time, so they stay right across restarts.
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <tuple>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace aga::server {
 

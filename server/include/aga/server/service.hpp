@@ -1,10 +1,9 @@
 #pragma once
 // agad: the HTTP routes (cpp-httplib) over the store and the worker pool.
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "aga/server/config.hpp"
 

@@ -7,11 +7,10 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 struct sqlite3;
 
@@ -108,7 +107,8 @@ public:
     // cancelled, purged or re-queued meanwhile is not overwritten. They return whether they did.
     bool finish_succeeded(const std::string& id, int attempt, const json& result,
                           const std::optional<std::string>& trajectory_blob);
-    bool finish_failed(const std::string& id, int attempt, const std::string& code, const std::string& message);
+    bool finish_failed(const std::string& id, int attempt, const std::string& code,
+                       const std::string& message);
     // Shutdown: back to queued, the interrupted run not counted against max attempts.
     bool requeue(const std::string& id, int attempt);
 
