@@ -5,4 +5,4 @@ add_library(aga::core ALIAS aga_core)
 target_include_directories(aga_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>)
-target_link_libraries(aga_core PUBLIC Eigen3::Eigen PRIVATE aga_warnings)
+target_link_libraries(aga_core PUBLIC Eigen3::Eigen PRIVATE aga_warnings Pagmo::pagmo)

@@ -18,6 +18,7 @@ const std::vector<JobType>& registry() {
         t.push_back(make_compare_job());
         t.push_back(make_sleep_job());
         t.push_back(make_aerodb_job());
+        t.push_back(make_optimize_job());
         return t;
     }();
     return types;

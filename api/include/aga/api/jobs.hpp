@@ -7,4 +7,5 @@ JobType make_simulate_job();
 JobType make_compare_job();
 JobType make_sleep_job();  // diagnostic, used by the service tests
 JobType make_aerodb_job();
+JobType make_optimize_job();
 }  // namespace aga::api

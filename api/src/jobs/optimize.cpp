@@ -1,0 +1,354 @@
+// `optimize` (CONTRACT.md): the reference-trajectory planner of chapter 7 on a simulate spec
+// without its control. Result: the Pareto front, the chosen solution's node control (which a
+// simulate job accepts as it is), its simulate summary and its comparison with the GA.
+#include <cmath>
+#include <thread>
+
+#include "aga/api/jobs.hpp"
+#include "aga/api/simulate_spec.hpp"
+#include "aga/constants.hpp"
+#include "aga/flight_parameters.hpp"
+#include "aga/planning/planner.hpp"
+
+namespace aga::api {
+
+namespace {
+
+constexpr double deg = constants::deg;
+const std::initializer_list<const char*> planner_keys = {
+    "objectives", "constraints", "nodes", "population", "generations", "neighbourhood", "cr", "f", "seed", "seeds",
+    "islands", "bank_bounds_deg", "flight_path_angle_bounds_deg", "optimize_flight_path_angle", "angle_of_attack",
+    "reversal", "target_inclination_deg", "selection_max_secondary_deg", "penalty_deg"};
+
+struct OptimizeSpec {
+    SimulateSpec sim;
+    planning::PlannerSettings planner;
+    json normalized;
+};
+
+bool is_giant(const std::string& body) {
+    return body == "Jupiter" || body == "Saturn" || body == "Uranus" || body == "Neptune";
+}
+
+OptimizeSpec read_optimize_spec(const json& spec) {
+    if (!spec.is_object()) throw ValidationError("spec", "'spec' must be an object");
+    if (spec.contains("control"))
+        throw ValidationError("spec.control", "an optimize spec has no 'control': the planner makes the node profile");
+    json base = json::object();
+    for (auto it = spec.begin(); it != spec.end(); ++it) {
+        bool planner = false;
+        for (const char* k : planner_keys) planner = planner || it.key() == k;
+        if (!planner) base[it.key()] = it.value();
+    }
+    OptimizeSpec o;
+    o.sim = read_simulate_spec(base, "spec", false);
+    o.normalized = o.sim.normalized;
+    const Reader r(spec, "spec");
+    planning::PlannerSettings& p = o.planner;
+    p.simulation = o.sim.settings;
+    json& n = o.normalized;
+
+    // Objectives (Section 7.4; RAAN error of Section 7.9).
+    json objs = r.has("objectives") ? r.raw("objectives") : json::array({"max_atmospheric_bending", "min_inclination_error"});
+    if (!objs.is_array()) r.fail("objectives", "'spec.objectives' must be a list");
+    json on = json::array();
+    for (std::size_t i = 0; i < objs.size(); ++i) {
+        const std::string f = "spec.objectives[" + std::to_string(i) + "]";
+        planning::Objective ob;
+        using K = planning::Objective::Kind;
+        if (objs[i].is_string()) {
+            const std::string v = objs[i].get<std::string>();
+            if (v == "max_atmospheric_bending") ob.kind = K::max_atmospheric_bending;
+            else if (v == "max_velocity_bending") ob.kind = K::max_velocity_bending;
+            else if (v == "min_inclination_error") ob.kind = K::min_inclination_error;
+            else if (v == "min_raan_error") ob.kind = K::min_raan_error;
+            else
+                throw ValidationError(f, "'" + f + "' = '" + v +
+                                             "' is not one of: max_atmospheric_bending, max_velocity_bending, "
+                                             "min_inclination_error, min_raan_error, {\"target_atmospheric_bending_deg\": x}");
+            on.push_back(v);
+        } else if (objs[i].is_object()) {
+            const Reader orr(objs[i], f);
+            orr.allow_only({"target_atmospheric_bending_deg"});
+            ob.kind = K::target_atmospheric_bending;
+            const double t = orr.number("target_atmospheric_bending_deg", Range::closed(0.0, 360.0));
+            ob.target_rad = t * deg;
+            on.push_back({{"target_atmospheric_bending_deg", t}});
+        } else {
+            throw ValidationError(f, "'" + f + "' must be a name or {\"target_atmospheric_bending_deg\": x}");
+        }
+        p.objectives.push_back(ob);
+    }
+    if (p.objectives.size() < 2 || p.objectives.size() > 3)
+        r.fail("objectives", "'spec.objectives' needs 2 or 3 objectives for MOEA/D, got " + std::to_string(p.objectives.size()));
+    n["objectives"] = on;
+
+    // Constraints (Section 7.2): 15 g; 500 W/cm^2 at Mars, 6000 W/cm^2 at the giant planets.
+    {
+        static const json empty = json::object();
+        const Reader c(r.has("constraints") ? r.raw("constraints") : empty, "spec.constraints");
+        c.allow_only({"max_g_load", "max_heat_flux_w_cm2"});
+        p.max_g_load = c.number("max_g_load", 15.0, Range::positive());
+        const double q = c.number("max_heat_flux_w_cm2", is_giant(o.sim.body_name) ? 6000.0 : 500.0, Range::positive());
+        p.max_heat_flux_w_m2 = q * 1e4;
+        n["constraints"] = {{"max_g_load", p.max_g_load}, {"max_heat_flux_w_cm2", q}};
+    }
+
+    const double nodes = r.number("nodes", 10.0, Range::closed(0.0, 100.0));
+    if (nodes != std::floor(nodes)) r.fail("nodes", "'spec.nodes' must be a whole number");
+    if (nodes < 2) r.fail("nodes", "'spec.nodes' needs at least 2 nodes, got " + std::to_string(static_cast<int>(nodes)));
+    p.nodes = static_cast<std::size_t>(nodes);
+    auto whole = [&](const char* key, double dflt, double lo, double hi) {
+        const double v = r.number(key, dflt, Range::closed(lo, hi));
+        if (v != std::floor(v)) r.fail(key, "'spec." + std::string(key) + "' must be a whole number");
+        return static_cast<std::size_t>(v);
+    };
+    p.population = whole("population", 100, 4, 100000);
+    p.generations = whole("generations", 300, 0, 1000000);
+    p.neighbourhood = whole("neighbourhood", std::max(2.0, std::round(0.2 * static_cast<double>(p.population))), 2, 100000);
+    if (p.population < p.neighbourhood + 1)
+        r.fail(r.has("neighbourhood") ? "neighbourhood" : "population",
+               "a population of " + std::to_string(p.population) + " is too small for a neighbourhood of " +
+                   std::to_string(p.neighbourhood) + " (needs at least neighbourhood + 1)");
+    p.cr = r.number("cr", 0.5, Range::closed(0.0, 1.0));
+    p.f = r.number("f", 1.0, Range::closed(0.0, 1.0));
+    p.penalty_deg = r.number("penalty_deg", 180.0, Range::positive());
+    p.selection_max_secondary = r.number("selection_max_secondary_deg", 1.0, Range::non_negative());
+    n["nodes"] = p.nodes;
+    n["population"] = p.population;
+    n["generations"] = p.generations;
+    n["neighbourhood"] = p.neighbourhood;
+    n["cr"] = p.cr;
+    n["f"] = p.f;
+    n["penalty_deg"] = p.penalty_deg;
+    n["selection_max_secondary_deg"] = p.selection_max_secondary;
+
+    // Seeds: `seeds` (list), or `seed` and `islands` (seed, seed + 1, ...).
+    p.seeds.clear();
+    if (r.has("seeds")) {
+        const auto ss = r.numbers("seeds", 1, Range::closed(0.0, 4294967295.0));
+        for (double v : ss) {
+            if (v != std::floor(v)) r.fail("seeds", "'spec.seeds' must hold whole numbers");
+            p.seeds.push_back(static_cast<unsigned>(v));
+        }
+    } else {
+        const double seed = r.number("seed", 1.0, Range::closed(0.0, 4294967295.0));
+        if (seed != std::floor(seed)) r.fail("seed", "'spec.seed' must be a whole number");
+        const std::size_t islands = whole("islands", 1, 1, 64);
+        for (std::size_t i = 0; i < islands; ++i) p.seeds.push_back(static_cast<unsigned>(seed) + static_cast<unsigned>(i));
+        n["seed"] = seed;
+        n["islands"] = islands;
+    }
+    if (p.seeds.size() > 64) r.fail("seeds", "'spec.seeds' allows at most 64 islands");
+    n["seeds"] = p.seeds;
+
+    auto pair = [&](const char* key, double lo_d, double hi_d, Range range) {
+        if (!r.has(key)) return std::pair{lo_d, hi_d};
+        const auto v = r.numbers(key, 2, range);
+        if (v.size() != 2) r.fail(key, "'spec." + std::string(key) + "' must be [lower, upper]");
+        if (v[0] > v[1]) throw ValidationError("spec." + std::string(key), "'spec." + std::string(key) + "' is inverted: lower bound " +
+                                                                             std::to_string(v[0]) + " > upper bound " + std::to_string(v[1]));
+        return std::pair{v[0], v[1]};
+    };
+    const auto [b0, b1] = pair("bank_bounds_deg", 0.0, 180.0, Range::closed(0.0, 180.0));
+    p.bank_min_rad = b0 * deg;
+    p.bank_max_rad = b1 * deg;
+    n["bank_bounds_deg"] = {b0, b1};
+    const double w = p.simulation.body.rotation_rate_rad_s;
+    const double fpa0 = flight_parameters(p.simulation.initial_state, 0.0, w, p.simulation.body.radius_m).flight_path_angle_rad / deg;
+    p.optimise_flight_path_angle = r.boolean("optimize_flight_path_angle", true);
+    n["optimize_flight_path_angle"] = p.optimise_flight_path_angle;
+    if (p.optimise_flight_path_angle) {
+        const auto [f0, f1] = pair("flight_path_angle_bounds_deg", fpa0 - 0.5, fpa0 + 0.5, Range::closed(-90.0, 90.0));
+        p.fpa_min_rad = f0 * deg;
+        p.fpa_max_rad = f1 * deg;
+        n["flight_path_angle_bounds_deg"] = {f0, f1};
+    }
+
+    // Angle of attack: at maximum L/D when the model knows it (Section 7.3), a number, or nodes.
+    p.alpha_constant_rad = o.sim.control.alpha_rad;
+    {
+        const auto max_ld = p.simulation.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad();
+        if (max_ld) p.alpha_constant_rad = *max_ld;
+        json an = max_ld ? json("max_ld") : json(p.alpha_constant_rad / deg);
+        if (r.has("angle_of_attack")) {
+            const json& a = r.raw("angle_of_attack");
+            if (a.is_number()) {
+                p.alpha_constant_rad = r.number("angle_of_attack", Range::closed(-90.0, 90.0)) * deg;
+                an = p.alpha_constant_rad / deg;
+            } else if (a.is_string()) {
+                if (a.get<std::string>() != "max_ld" || !max_ld)
+                    r.fail("angle_of_attack", "'spec.angle_of_attack' must be a number, \"max_ld\" (with a table or waverider "
+                                              "model) or {\"bounds_deg\": [lo, hi]} for angle-of-attack nodes");
+            } else {
+                const Reader ar = r.object("angle_of_attack");
+                ar.allow_only({"bounds_deg"});
+                const auto v = ar.numbers("bounds_deg", 2, Range::closed(-90.0, 90.0));
+                if (v.size() != 2) ar.fail("bounds_deg", "'spec.angle_of_attack.bounds_deg' must be [lower, upper]");
+                if (v[0] > v[1]) ar.fail("bounds_deg", "'spec.angle_of_attack.bounds_deg' is inverted");
+                p.alpha_nodes = true;
+                p.alpha_min_rad = v[0] * deg;
+                p.alpha_max_rad = v[1] * deg;
+                an = {{"bounds_deg", v}};
+            }
+        }
+        n["angle_of_attack"] = an;
+    }
+    {
+        static const json empty = json::object();
+        json rn;
+        p.reversal = read_reversal(Reader(r.has("reversal") ? r.raw("reversal") : empty, "spec.reversal"), rn);
+        if (auto ti = r.optional_number("target_inclination_deg", Range::closed(0.0, 180.0))) {
+            p.target_inclination_rad = *ti * deg;
+            n["target_inclination_deg"] = *ti;
+        }
+        n["reversal"] = rn;
+    }
+    try {
+        planning::check(p);
+    } catch (const std::invalid_argument& e) {
+        const std::string m = e.what();
+        throw ValidationError("spec." + m.substr(0, m.find(':')), m);
+    }
+    return o;
+}
+
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// The chosen decision as a `nodes` control that a simulate job takes as it is.
+json control_json(const planning::PlannerSettings& p, const planning::Decision& d, const json& alpha_norm) {
+    json bank = json::array(), theta = json::array();
+    for (double b : d.profile.bank_rad) bank.push_back(b / deg);
+    for (double t : d.profile.theta_rad) theta.push_back(t / deg);
+    json c = {{"type", "nodes"}, {"bank_deg", bank}, {"theta_deg", theta}, {"reversal", reversal_json(planning::reversal(p))}};
+    if (!d.profile.alpha_rad.empty()) {
+        json a = json::array();
+        for (double v : d.profile.alpha_rad) a.push_back(v / deg);
+        c["angle_of_attack_deg"] = a;
+    } else if (alpha_norm.is_string()) {
+        c["angle_of_attack_deg"] = "max_ld";
+    } else {
+        c["angle_of_attack_deg"] = d.profile.alpha_constant_rad / deg;
+    }
+    return c;
+}
+
+json evaluation_json(const planning::PlannerSettings& p, const planning::Evaluation& e) {
+    const planning::Decision d = planning::decode(p, e.x);
+    json bank = json::array();
+    for (double b : d.profile.bank_rad) bank.push_back(b / deg);
+    json dec = {{"flight_path_angle_deg", d.flight_path_angle_rad / deg}, {"bank_deg", bank}};
+    if (!d.profile.alpha_rad.empty()) {
+        json a = json::array();
+        for (double v : d.profile.alpha_rad) a.push_back(v / deg);
+        dec["angle_of_attack_deg"] = a;
+    }
+    json obj = json::object();
+    for (std::size_t i = 0; i < p.objectives.size(); ++i) {
+        // Report bending angles as the positive angles they are.
+        const bool neg = p.objectives[i].kind == planning::Objective::Kind::max_atmospheric_bending ||
+                         p.objectives[i].kind == planning::Objective::Kind::max_velocity_bending;
+        obj[p.objectives[i].name()] = neg ? -e.objectives[i] : e.objectives[i];
+    }
+    const PassSummary& s = e.summary;
+    return {{"decision", dec},
+            {"x", e.x},
+            {"objectives", obj},
+            {"fitness", e.fitness},
+            {"feasible", e.feasible},
+            {"penalty", e.penalty},
+            {"island", e.island},
+            {"constraints",
+             {{"max_g_load", s.max_g_load},
+              {"max_heat_flux_w_cm2", s.max_heat_flux_w_m2 * 1e-4},
+              {"eccentricity_out", num(s.conic_out.eccentricity)},
+              {"exit_reason", exit_reason_name(s.exit_reason)}}}};
+}
+
+SimulationResult fly(SimulateSpec& spec, const JobContext& ctx) {
+    spec.settings.cancelled = ctx.cancelled;
+    auto c = make_controller(spec.control, spec.settings);
+    SimulationResult r = simulate(spec.settings, *c);
+    if (r.summary.exit_reason == ExitReason::cancelled) throw Cancelled();
+    return r;
+}
+
+}  // namespace
+
+JobType make_optimize_job() {
+    JobType t;
+    t.name = "optimize";
+    t.description = "reference-trajectory planning (node control, MOEA/D on pagmo2 islands) for a simulate spec without control";
+    t.validate = [](const json& spec) { return read_optimize_spec(spec).normalized; };
+    t.run = [](const json& spec, const JobContext& ctx) {
+        OptimizeSpec o = read_optimize_spec(spec);
+        planning::PlannerSettings& p = o.planner;
+        ctx.report(0.0);
+        p.progress = [&](double f) { ctx.report(0.95 * f); };
+        p.cancelled = ctx.cancelled;
+        const planning::PlannerResult pr = planning::plan(p);
+        if (pr.cancelled) throw Cancelled();
+
+        // The chosen solution as a simulate spec, flown with its trajectory, and against the GA.
+        const planning::Decision d = planning::decode(p, pr.chosen.x);
+        const json control = control_json(p, d, o.normalized["angle_of_attack"]);
+        json sim_spec = o.sim.normalized;
+        sim_spec["control"] = control;
+        if (sim_spec["initial_state"].contains("flight_path_angle_deg"))
+            sim_spec["initial_state"]["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
+        SimulateSpec chosen = read_simulate_spec(sim_spec);
+        chosen.settings.initial_state = planning::initial_state(p, d.flight_path_angle_rad);
+        const SimulationResult ra = fly(chosen, ctx);
+        SimulateSpec ga = chosen;
+        {
+            AtmosphereSettings none;
+            none.model = AtmosphereSettings::Model::none;
+            none.gas = chosen.settings.atmosphere->gas();
+            ga.settings.atmosphere = make_atmosphere(none);
+            ga.settings.record_trajectory = false;
+        }
+        const SimulationResult rg = fly(ga, ctx);
+
+        json summary = summary_json(ra.summary, o.sim.body_name);
+        summary["feasible"] = pr.chosen.feasible;
+        summary["evaluations"] = pr.evaluations;
+        summary["wall_s"] = pr.wall_s;
+        summary["generations"] = pr.generations_done;
+        summary["islands"] = p.seeds.size();
+        summary["pareto_size"] = pr.pareto.size();
+        summary["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
+        summary["evaluations_per_s"] = pr.wall_s > 0 ? pr.evaluations / pr.wall_s : 0.0;
+        json pareto = json::array();
+        for (const auto& e : pr.pareto) pareto.push_back(evaluation_json(p, e));
+        json islands = json::array();
+        for (const auto& i : pr.islands) {
+            json isl = {{"seed", i.seed}, {"evaluations", i.evaluations}, {"feasible", i.feasible}};
+            if (i.feasible) {
+                json ob = json::object();
+                for (std::size_t k = 0; k < p.objectives.size(); ++k) {
+                    const bool neg = p.objectives[k].kind == planning::Objective::Kind::max_atmospheric_bending ||
+                                     p.objectives[k].kind == planning::Objective::Kind::max_velocity_bending;
+                    ob[p.objectives[k].name()] = neg ? -i.best_objectives[k] : i.best_objectives[k];
+                }
+                isl["best_objectives"] = ob;
+            }
+            islands.push_back(isl);
+        }
+        const json sg = summary_json(rg.summary, o.sim.body_name);
+        JobOutput out;
+        out.result = {{"summary", summary},
+                      {"control", control},
+                      {"chosen", evaluation_json(p, pr.chosen)},
+                      {"simulate_spec", chosen.normalized},
+                      {"compare", {{"ga", sg}, {"aga", summary_json(ra.summary, o.sim.body_name)}}},
+                      {"pareto", pareto},
+                      {"islands", islands},
+                      {"spec", o.normalized}};
+        out.trajectory = trajectory_table(ra.samples);
+        ctx.report(1.0);
+        return out;
+    };
+    return t;
+}
+
+}  // namespace aga::api

@@ -1,0 +1,115 @@
+#pragma once
+// Reference-trajectory planning of chapter 7: node control (7.1) with the entry flight-path angle
+// and the bank-angle magnitudes (optionally angles of attack) as decision variables (7.3),
+// objectives of Section 7.4 (and the RAAN error of 7.9), the constraints of 7.2 handled by a
+// graded penalty (the seed's own advice in 7.7-7.8), solved by pagmo2's MOEA/D (Section 5.4)
+// on an archipelago of thread islands, one per seed.
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "aga/guidance/guidance.hpp"
+#include "aga/simulator.hpp"
+
+namespace aga::planning {
+
+struct Objective {
+    enum class Kind { max_atmospheric_bending, max_velocity_bending, target_atmospheric_bending, min_inclination_error,
+                      min_raan_error };
+    Kind kind = Kind::max_atmospheric_bending;
+    double target_rad = 0.0;  // target_atmospheric_bending
+    std::string name() const;
+};
+
+struct PlannerSettings {
+    SimulationSettings simulation;  // the arrival; its flight-path angle is replaced when optimised
+    std::size_t nodes = 10;
+    double bank_min_rad = 0.0, bank_max_rad = 3.14159265358979323846;
+    bool optimise_flight_path_angle = true;
+    double fpa_min_rad = 0.0, fpa_max_rad = 0.0;  // relative to the rotating atmosphere
+    bool alpha_nodes = false;
+    double alpha_min_rad = 0.0, alpha_max_rad = 0.0;
+    double alpha_constant_rad = 0.0;
+    guidance::ReversalSettings reversal;
+    std::optional<double> target_inclination_rad;  // default: the arrival's
+    std::vector<Objective> objectives;
+    double max_g_load = 15.0;
+    double max_heat_flux_w_m2 = 500e4;
+    double penalty_deg = 180.0;  // objective units (deg) per unit of relative constraint violation
+    std::size_t population = 100;
+    std::size_t generations = 300;
+    std::size_t neighbourhood = 20;  // 20 % of the population (Section 5.4.2)
+    double cr = 0.5, f = 1.0;        // Section 5.4.2
+    std::vector<unsigned> seeds{1u};
+    double selection_max_secondary = 1.0;  // chosen solution: secondary objectives (deg) below this
+    // Called after every generation with the fraction done; returning true from `cancelled`
+    // stops between generations.
+    std::function<void(double)> progress;
+    std::function<bool()> cancelled;
+};
+
+// Throws std::invalid_argument naming the setting (nodes < 2, inverted bounds, population too
+// small for the neighbourhood, ...).
+void check(const PlannerSettings& s);
+
+std::size_t dimension(const PlannerSettings& s);
+std::pair<std::vector<double>, std::vector<double>> bounds(const PlannerSettings& s);  // decision units: deg
+
+struct Decision {
+    double flight_path_angle_rad = 0.0;
+    guidance::NodeProfile profile;
+};
+Decision decode(const PlannerSettings& s, const std::vector<double>& x);
+State initial_state(const PlannerSettings& s, double flight_path_angle_rad);
+guidance::ReversalSettings reversal(const PlannerSettings& s);
+
+struct Evaluation {
+    std::vector<double> x;
+    std::vector<double> objectives;  // raw, deg (to minimise; bending as its negative)
+    std::vector<double> fitness;     // objectives + penalty
+    double penalty = 0.0;            // relative violation, 0 when feasible
+    bool feasible = false;
+    PassSummary summary;
+    std::size_t island = 0;
+};
+Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x);
+
+struct IslandReport {
+    unsigned seed = 0;
+    long evaluations = 0;
+    std::vector<double> best_objectives;  // of its best feasible individual by the first objective
+    bool feasible = false;
+};
+
+struct PlannerResult {
+    std::vector<Evaluation> pareto;  // feasible, non-dominated, sorted by the first objective
+    Evaluation chosen;
+    bool cancelled = false;
+    long evaluations = 0;
+    std::size_t generations_done = 0;
+    double wall_s = 0.0;
+    std::vector<IslandReport> islands;
+};
+
+PlannerResult plan(const PlannerSettings& s);
+
+// Section 6.3.1: MOEA/D wired as in `plan`, on the Himmelblau function over -5 <= x <= 0,
+// 0 <= y <= 5 (both objectives the same function). Returns the best point found and its value.
+struct HimmelblauResult {
+    double x = 0.0, y = 0.0, f = 0.0;
+};
+HimmelblauResult himmelblau_check(std::size_t population, std::size_t generations, unsigned seed);
+
+// Single-objective tuning with pagmo's SADE (the seed tunes zeta, omega of Section 9.1 this way):
+// minimises f over the box, deterministic for a seed.
+struct ScalarResult {
+    std::vector<double> x;
+    double f = 0.0;
+    long evaluations = 0;
+};
+ScalarResult minimise_sade(const std::function<double(const std::vector<double>&)>& f, const std::vector<double>& lo,
+                           const std::vector<double>& hi, std::size_t population, std::size_t generations, unsigned seed);
+
+}  // namespace aga::planning

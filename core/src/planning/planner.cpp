@@ -1,0 +1,317 @@
+#include "aga/planning/planner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+
+#include <pagmo/algorithm.hpp>
+#include <pagmo/algorithms/moead.hpp>
+#include <pagmo/algorithms/sade.hpp>
+#include <pagmo/archipelago.hpp>
+#include <pagmo/islands/thread_island.hpp>
+#include <pagmo/population.hpp>
+#include <pagmo/problem.hpp>
+
+#include "aga/flight_parameters.hpp"
+
+namespace aga::planning {
+
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+constexpr double deg = pi / 180.0;
+
+double wrap_deg(double a) {
+    a = std::remainder(a, 360.0);
+    return std::abs(a);
+}
+
+// The plain problem struct pagmo wraps (a UDP): fitness = objectives + graded penalty.
+struct NodeProblem {
+    std::shared_ptr<const PlannerSettings> s;
+    std::vector<double> fitness(const std::vector<double>& x) const { return evaluate(*s, x).fitness; }
+    std::pair<std::vector<double>, std::vector<double>> get_bounds() const { return bounds(*s); }
+    std::vector<double>::size_type get_nobj() const { return s->objectives.size(); }
+    std::string get_name() const { return "aga node-control planner"; }
+};
+
+struct HimmelblauProblem {
+    std::vector<double> fitness(const std::vector<double>& v) const {
+        const double x = v[0], y = v[1];
+        const double f = (x * x + y - 11.0) * (x * x + y - 11.0) + (x + y * y - 7.0) * (x + y * y - 7.0);
+        return {f, f};
+    }
+    std::pair<std::vector<double>, std::vector<double>> get_bounds() const { return {{-5.0, 0.0}, {0.0, 5.0}}; }
+    std::vector<double>::size_type get_nobj() const { return 2u; }
+};
+
+struct ScalarProblem {
+    std::shared_ptr<const std::function<double(const std::vector<double>&)>> f;
+    std::vector<double> lo, hi;
+    std::vector<double> fitness(const std::vector<double>& x) const { return {(*f)(x)}; }
+    std::pair<std::vector<double>, std::vector<double>> get_bounds() const { return {lo, hi}; }
+};
+
+bool dominates(const std::vector<double>& a, const std::vector<double>& b) {
+    bool strictly = false;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        if (a[i] > b[i]) return false;
+        if (a[i] < b[i]) strictly = true;
+    }
+    return strictly;
+}
+
+pagmo::algorithm make_moead(const PlannerSettings& s, unsigned seed) {
+    // Tchebycheff decomposition with DE operators (Section 5.4.1); grid weights for two
+    // objectives, low-discrepancy weights (any population size) for three.
+    const std::string weights = s.objectives.size() == 2 ? "grid" : "low discrepancy";
+    return pagmo::algorithm{pagmo::moead(1u, weights, "tchebycheff", s.neighbourhood, s.cr, s.f, 20.0, 0.9, 2u, true, seed)};
+}
+
+}  // namespace
+
+std::string Objective::name() const {
+    switch (kind) {
+        case Kind::max_atmospheric_bending: return "max_atmospheric_bending";
+        case Kind::max_velocity_bending: return "max_velocity_bending";
+        case Kind::target_atmospheric_bending: return "target_atmospheric_bending";
+        case Kind::min_inclination_error: return "min_inclination_error";
+        case Kind::min_raan_error: return "min_raan_error";
+    }
+    return "?";
+}
+
+void check(const PlannerSettings& s) {
+    auto fail = [](const std::string& m) { throw std::invalid_argument(m); };
+    if (s.nodes < 2) fail("nodes: at least 2 nodes are needed, got " + std::to_string(s.nodes));
+    if (!(s.bank_min_rad <= s.bank_max_rad)) fail("bank_bounds_deg: the lower bound is above the upper bound");
+    if (s.optimise_flight_path_angle && !(s.fpa_min_rad <= s.fpa_max_rad))
+        fail("flight_path_angle_bounds_deg: the lower bound is above the upper bound");
+    if (s.alpha_nodes && !(s.alpha_min_rad <= s.alpha_max_rad))
+        fail("angle_of_attack.bounds_deg: the lower bound is above the upper bound");
+    if (s.objectives.size() < 2 || s.objectives.size() > 3) fail("objectives: MOEA/D needs 2 or 3 objectives");
+    if (s.neighbourhood < 2) fail("neighbourhood: at least 2");
+    if (s.population < s.neighbourhood + 1)
+        fail("population: " + std::to_string(s.population) + " is too small for a neighbourhood of " +
+             std::to_string(s.neighbourhood) + " (needs at least neighbourhood + 1)");
+    if (s.seeds.empty()) fail("seeds: at least one seed");
+}
+
+std::size_t dimension(const PlannerSettings& s) {
+    return (s.optimise_flight_path_angle ? 1 : 0) + s.nodes * (s.alpha_nodes ? 2 : 1);
+}
+
+std::pair<std::vector<double>, std::vector<double>> bounds(const PlannerSettings& s) {
+    std::vector<double> lo, hi;
+    if (s.optimise_flight_path_angle) {
+        lo.push_back(s.fpa_min_rad / deg);
+        hi.push_back(s.fpa_max_rad / deg);
+    }
+    for (std::size_t i = 0; i < s.nodes; ++i) {
+        lo.push_back(s.bank_min_rad / deg);
+        hi.push_back(s.bank_max_rad / deg);
+    }
+    if (s.alpha_nodes)
+        for (std::size_t i = 0; i < s.nodes; ++i) {
+            lo.push_back(s.alpha_min_rad / deg);
+            hi.push_back(s.alpha_max_rad / deg);
+        }
+    return {lo, hi};
+}
+
+Decision decode(const PlannerSettings& s, const std::vector<double>& x) {
+    Decision d;
+    std::size_t k = 0;
+    const double w = s.simulation.body.rotation_rate_rad_s;
+    d.flight_path_angle_rad = s.optimise_flight_path_angle
+                                  ? x[k++] * deg
+                                  : flight_parameters(s.simulation.initial_state, 0.0, w, s.simulation.body.radius_m)
+                                        .flight_path_angle_rad;
+    d.profile.theta_rad = guidance::NodeProfile::default_theta_rad(s.nodes);
+    for (std::size_t i = 0; i < s.nodes; ++i) d.profile.bank_rad.push_back(x[k++] * deg);
+    if (s.alpha_nodes)
+        for (std::size_t i = 0; i < s.nodes; ++i) d.profile.alpha_rad.push_back(x[k++] * deg);
+    d.profile.alpha_constant_rad = s.alpha_constant_rad;
+    return d;
+}
+
+State initial_state(const PlannerSettings& s, double fpa) {
+    const double w = s.simulation.body.rotation_rate_rad_s, r = s.simulation.body.radius_m;
+    FlightParameters fp = flight_parameters(s.simulation.initial_state, 0.0, w, r);
+    fp.flight_path_angle_rad = fpa;
+    return inertial_state(fp, 0.0, w, r);
+}
+
+guidance::ReversalSettings reversal(const PlannerSettings& s) {
+    guidance::ReversalSettings r = s.reversal;
+    if (s.target_inclination_rad && !r.target_inclination_rad) r.target_inclination_rad = s.target_inclination_rad;
+    return r;
+}
+
+Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
+    Evaluation e;
+    e.x = x;
+    const Decision d = decode(s, x);
+    SimulationSettings sim = s.simulation;
+    sim.record_trajectory = false;
+    sim.cancelled = nullptr;
+    if (s.optimise_flight_path_angle) sim.initial_state = initial_state(s, d.flight_path_angle_rad);
+    guidance::NodeController controller(d.profile, reversal(s));
+    bool failed = false;
+    try {
+        e.summary = simulate(sim, controller).summary;
+    } catch (const std::exception&) {
+        failed = true;  // e.g. the step size collapsed: treat as the worst outcome
+    }
+    const PassSummary& p = e.summary;
+    // Graded penalty (Sections 7.7-7.8): relative excess of each limit, so that an infeasible
+    // pass still tells the search how far off it is; a pass that does not leave (capture or
+    // impact) costs at least 1, i.e. more than any bending angle can gain.
+    double pen = 0.0;
+    pen += std::max(0.0, p.max_g_load / s.max_g_load - 1.0);
+    pen += std::max(0.0, p.max_heat_flux_w_m2 / s.max_heat_flux_w_m2 - 1.0);
+    const bool leaves = !failed && p.exit_reason == ExitReason::exited_atmosphere && p.conic_out.eccentricity > 1.0;
+    if (!leaves) pen += 1.0 + std::max(0.0, 1.0 - p.conic_out.eccentricity);
+    if (failed) pen += 1.0;
+    e.penalty = pen;
+    e.feasible = pen == 0.0;
+    const double i_target = s.target_inclination_rad ? *s.target_inclination_rad : p.conic_in.inclination_rad;
+    for (const Objective& o : s.objectives) {
+        double v = 0.0;
+        switch (o.kind) {
+            case Objective::Kind::max_atmospheric_bending: v = -p.atmospheric_bending_rad / deg; break;
+            case Objective::Kind::max_velocity_bending:
+                v = std::isfinite(p.velocity_bending_rad) ? -p.velocity_bending_rad / deg : 0.0;
+                break;
+            case Objective::Kind::target_atmospheric_bending:
+                v = std::abs(p.atmospheric_bending_rad - o.target_rad) / deg;
+                break;
+            case Objective::Kind::min_inclination_error:
+                v = std::abs(p.conic_out.inclination_rad - i_target) / deg;
+                break;
+            case Objective::Kind::min_raan_error:
+                v = wrap_deg((p.conic_out.raan_rad - p.conic_in.raan_rad) / deg);
+                break;
+        }
+        if (failed || !std::isfinite(v)) v = 180.0;
+        e.objectives.push_back(v);
+        e.fitness.push_back(v + s.penalty_deg * pen);
+    }
+    return e;
+}
+
+PlannerResult plan(const PlannerSettings& s_in) {
+    check(s_in);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto s = std::make_shared<PlannerSettings>(s_in);
+    s->progress = nullptr;
+    s->cancelled = nullptr;
+    PlannerResult res;
+    // One thread island per seed, no migration (the default unconnected topology), so every
+    // island is the run its seed alone would give.
+    pagmo::archipelago archi;
+    const pagmo::problem prob{NodeProblem{s}};
+    for (unsigned seed : s->seeds)
+        archi.push_back(pagmo::thread_island{}, make_moead(*s, seed), prob, static_cast<pagmo::population::size_type>(s->population), seed);
+    for (std::size_t g = 0; g < s->generations; ++g) {
+        if (s_in.cancelled && s_in.cancelled()) {
+            res.cancelled = true;
+            break;
+        }
+        archi.evolve(1);
+        archi.wait_check();
+        res.generations_done = g + 1;
+        if (s_in.progress) s_in.progress(static_cast<double>(g + 1) / static_cast<double>(s->generations + 1));
+    }
+
+    // Final populations, re-evaluated for their constraint values and pass summaries.
+    std::vector<Evaluation> all;
+    std::size_t k = 0;
+    for (const auto& isl : archi) {
+        const pagmo::population pop = isl.get_population();
+        IslandReport rep;
+        rep.seed = s->seeds[k];
+        rep.evaluations = static_cast<long>(pop.get_problem().get_fevals());
+        const auto& xs = pop.get_x();
+        for (const auto& x : xs) {
+            Evaluation e = evaluate(*s, x);
+            e.island = k;
+            ++rep.evaluations;
+            if (e.feasible && (!rep.feasible || e.objectives[0] < rep.best_objectives[0])) {
+                rep.feasible = true;
+                rep.best_objectives = e.objectives;
+            }
+            all.push_back(std::move(e));
+        }
+        res.evaluations += rep.evaluations;
+        res.islands.push_back(rep);
+        ++k;
+    }
+    for (const auto& e : all) {
+        if (!e.feasible) continue;
+        bool dominated = false;
+        for (const auto& o : all)
+            if (o.feasible && dominates(o.objectives, e.objectives)) {
+                dominated = true;
+                break;
+            }
+        bool duplicate = false;
+        for (const auto& p : res.pareto) duplicate = duplicate || p.objectives == e.objectives;
+        if (!dominated && !duplicate) res.pareto.push_back(e);
+    }
+    std::sort(res.pareto.begin(), res.pareto.end(),
+              [](const Evaluation& a, const Evaluation& b) { return a.objectives < b.objectives; });
+    if (!res.pareto.empty()) {
+        // The seed's pick (Fig. 7.2): the best first objective among solutions whose other
+        // objectives (inclination, RAAN error) stay within the threshold.
+        const Evaluation* best = nullptr;
+        for (const auto& p : res.pareto) {
+            bool ok = true;
+            for (std::size_t i = 1; i < p.objectives.size(); ++i) ok = ok && p.objectives[i] <= s->selection_max_secondary;
+            if (ok && (!best || p.objectives[0] < best->objectives[0])) best = &p;
+        }
+        res.chosen = best ? *best : res.pareto.front();
+    } else if (!all.empty()) {
+        res.chosen = *std::min_element(all.begin(), all.end(), [](const Evaluation& a, const Evaluation& b) {
+            return a.penalty < b.penalty || (a.penalty == b.penalty && a.fitness < b.fitness);
+        });
+    }
+    if (s_in.progress) s_in.progress(1.0);
+    res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return res;
+}
+
+HimmelblauResult himmelblau_check(std::size_t population, std::size_t generations, unsigned seed) {
+    pagmo::population pop{pagmo::problem{HimmelblauProblem{}}, static_cast<pagmo::population::size_type>(population), seed};
+    const auto nb = std::max<std::size_t>(2, population / 5);
+    pagmo::algorithm algo{pagmo::moead(static_cast<unsigned>(generations), "grid", "tchebycheff", nb, 0.5, 1.0, 20.0, 0.9, 2u,
+                                       true, seed)};
+    pop = algo.evolve(pop);
+    HimmelblauResult r;
+    r.f = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < pop.size(); ++i)
+        if (pop.get_f()[i][0] < r.f) {
+            r.f = pop.get_f()[i][0];
+            r.x = pop.get_x()[i][0];
+            r.y = pop.get_x()[i][1];
+        }
+    return r;
+}
+
+ScalarResult minimise_sade(const std::function<double(const std::vector<double>&)>& f, const std::vector<double>& lo,
+                           const std::vector<double>& hi, std::size_t population, std::size_t generations, unsigned seed) {
+    ScalarProblem p{std::make_shared<const std::function<double(const std::vector<double>&)>>(f), lo, hi};
+    pagmo::population pop{pagmo::problem{p}, static_cast<pagmo::population::size_type>(population), seed};
+    pagmo::algorithm algo{pagmo::sade(static_cast<unsigned>(generations), 2u, 1u, 1e-6, 1e-6, false, seed)};
+    pop = algo.evolve(pop);
+    ScalarResult r;
+    r.x = pop.champion_x();
+    r.f = pop.champion_f()[0];
+    r.evaluations = static_cast<long>(pop.get_problem().get_fevals());
+    return r;
+}
+
+}  // namespace aga::planning
