@@ -19,6 +19,7 @@ const std::vector<JobType>& registry() {
         t.push_back(make_sleep_job());
         t.push_back(make_aerodb_job());
         t.push_back(make_optimize_job());
+        t.push_back(make_montecarlo_job());
         return t;
     }();
     return types;

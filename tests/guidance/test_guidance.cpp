@@ -159,3 +159,51 @@ TEST(GuidanceSpecs, InlineDragProfileIsTracked) {
                             -11.4);
     EXPECT_NEAR(sm["v_inf_out_mps"].get<double>(), ref.result["summary"]["v_inf_out_mps"].get<double>(), 150.0);
 }
+
+namespace {
+json montecarlo_job(int samples, unsigned seed) {
+    json j = mars_job({{"type", "drag_tracking"}, {"reference", reference_nodes}});
+    j["type"] = "montecarlo";
+    j["spec"]["samples"] = samples;
+    j["spec"]["seed"] = seed;
+    j["spec"]["dispersions"] = {{"flight_path_angle_deg", 0.1}, {"velocity_mps", 10.0}, {"density_scale", 0.1},
+                                {"cl_scale", 0.05}, {"cd_scale", 0.05}};
+    return j;
+}
+}  // namespace
+
+TEST(MonteCarlo, StatisticsAgainstTheReferenceAndReproducibleBySeed) {
+    const auto a = aga::api::run_job(montecarlo_job(16, 3));
+    const json& s = a.result["summary"];
+    EXPECT_EQ(s["samples"], 16);
+    for (const char* k : {"velocity_bending_deg", "v_inf_out_mps", "inclination_out_deg", "max_g_load", "max_heat_flux_w_cm2"})
+        for (const char* f : {"mean", "std", "min", "max", "reference"}) EXPECT_TRUE(s[k].contains(f)) << k << "." << f;
+    EXPECT_EQ(s["exit_reasons"]["exited_atmosphere"], 16);
+    // Drag tracking holds V_inf+ close to the reference through the dispersions (Table 9.1: a few per cent).
+    EXPECT_LT(std::abs(s["v_inf_out_mps"]["difference_pct"].get<double>()), 3.0);
+    EXPECT_GT(s["v_inf_out_mps"]["std"].get<double>(), 0.0);
+    ASSERT_EQ(a.result["samples"].size(), 16u);
+    // The same seed gives the same samples, whatever the thread count.
+    json one = montecarlo_job(16, 3);
+    one["spec"]["threads"] = 1;
+    const auto b = aga::api::run_job(one);
+    EXPECT_EQ(a.result["samples"], b.result["samples"]);
+    const auto c = aga::api::run_job(montecarlo_job(16, 4));
+    EXPECT_NE(a.result["samples"], c.result["samples"]);
+}
+
+TEST(MonteCarlo, OffsetsGiveTheCasesOfTable91AndBadSpecsNameTheField) {
+    json steep = montecarlo_job(1, 1);
+    steep["spec"]["dispersions"] = {{"flight_path_angle_deg", {{"offset", -0.3}}}};
+    const auto r = aga::api::run_job(steep);
+    EXPECT_NEAR(r.result["samples"][0]["dispersed"]["flight_path_angle_deg"].get<double>(), -11.8, 1e-12);
+    json bad = montecarlo_job(1, 1);
+    bad["spec"]["dispersions"]["wind"] = 1;
+    EXPECT_EQ(field_of(bad), "spec.dispersions.wind");
+    bad = montecarlo_job(1, 1);
+    bad["spec"]["dispersions"]["density_scale"] = -1;
+    EXPECT_EQ(field_of(bad), "spec.dispersions.density_scale");
+    bad = montecarlo_job(1, 1);
+    bad["spec"]["dispersions"]["atmosphere"] = {{"model", "tabulated"}, {"altitude_m", {0}}};
+    EXPECT_EQ(field_of(bad).rfind("spec.dispersions.atmosphere", 0), 0u) << field_of(bad);
+}
