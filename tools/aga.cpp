@@ -1,6 +1,7 @@
 // `aga`: the command line (CONTRACT.md). `aga run JOB.json` runs one job in-process and prints
 // the result document; exit 0 on success, 2 on an invalid job, 1 on a failed run.
 #include <cstring>
+#include <memory>
 #include <optional>
 #include <fstream>
 #include <iostream>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "aga/api/job.hpp"
+#include "aga/api/simulate_spec.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/version.hpp"
 #include "ephemeris_commands.hpp"
@@ -157,17 +159,18 @@ int main(int argc, char** argv) {
         return aga_state_command(a, std::cout, std::cerr);
     }
     if (cmd == "kernels") return aga_kernels_command(rest, std::cout, std::cerr);
-    std::optional<aga::ephemeris::Ephemeris> eph;
+    std::shared_ptr<aga::ephemeris::Ephemeris> eph;
     if (!kernels.empty()) {
-        eph.emplace();
+        eph = std::make_shared<aga::ephemeris::Ephemeris>();
         try {
             for (const auto& k : kernels) eph->load(k);
         } catch (const std::exception& e) {
             std::cerr << "aga: --kernels: " << e.what() << "\n";
             return 2;
         }
+        aga::api::set_default_ephemeris(eph);  // also for `validate`
     }
-    if (cmd == "run") return cmd_run(rest, eph ? &*eph : nullptr);
+    if (cmd == "run") return cmd_run(rest, eph.get());
     if (cmd == "validate") return cmd_validate(rest);
     if (cmd == "types") {
         for (const auto& n : aga::api::job_type_names()) std::cout << n << "\n";
