@@ -20,6 +20,7 @@ const std::vector<JobType>& registry() {
         t.push_back(make_aerodb_job());
         t.push_back(make_optimize_job());
         t.push_back(make_montecarlo_job());
+        t.push_back(make_patch_job());
         return t;
     }();
     return types;

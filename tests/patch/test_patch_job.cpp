@@ -1,1 +1,249 @@
-int patch_job_placeholder = 0;
+// The `patch` job (issue 7): Rosetta at Mars from the seed's Table 8.1 (J.R. Hess, Aerogravity
+// assists, TU Delft, Section 8.1), with the built-in ephemeris and the DE405 fixture; the other
+// arrival kinds; errors that name the field; exports.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "aga/api/job.hpp"
+#include "aga/ephemeris/ephemeris.hpp"
+#include "aga/patch/patch.hpp"
+
+using aga::api::json;
+using aga::api::JobContext;
+using aga::api::run_job;
+using aga::api::ValidationError;
+
+namespace {
+const std::string de405 = std::string(AGA_SHARED_DIR) + "/kernels/de405s_littleendian.bsp";
+
+// The seed's Rosetta arrival: Table 8.1 adjusted state with the flight-path angle -15.8 deg
+// that gives its V_inf- = 8.829 km/s (docs/validation.md).
+json rosetta_job() {
+    return json::parse(R"({"type": "patch", "spec": {
+      "body": "Mars",
+      "arrival": {"type": "entry_state", "epoch": "2007-02-25T01:54:00 UTC",
+                  "initial_state": {"altitude_m": 162600.0, "latitude_deg": 45.07, "longitude_deg": -37.9,
+                                    "velocity_mps": 10270.0, "flight_path_angle_deg": -15.8, "heading_deg": -78.05}},
+      "vehicle": {"mass_kg": 800.0, "reference_area_m2": 6.67, "reference_area_scale": 10.0, "nose_radius_m": 1.0,
+                  "aerodynamics": {"model": "constant", "cl": 0.2215, "cd": 0.63}},
+      "atmosphere": {"model": "exponential"},
+      "control": {"type": "constant", "bank_deg": 0.0},
+      "integrator": {"max_time_s": 20000.0}
+    }})");
+}
+
+std::string field_of(const json& job, const JobContext& ctx = {}) {
+    try {
+        run_job(job, ctx);
+    } catch (const ValidationError& e) {
+        return e.field() + ": " + e.what();
+    }
+    return "no error";
+}
+}  // namespace
+
+TEST(PatchJob, RosettaGravityAssistMatchesSeed) {
+    json job = rosetta_job();
+    job["spec"]["arrival"]["initial_state"]["flight_path_angle_deg"] = -13.0;  // an AGA that exits with this vehicle
+    const json res = run_job(job).result;
+    const json& s = res["summary"];
+    const json& h = s["heliocentric"];
+    // Section 8.1: V_inf- 8.829 km/s, GA bending almost 16 deg, GA heliocentric speed -2.308 km/s.
+    EXPECT_NEAR(s["v_inf_in_mps"].get<double>(), 8829.0, 60.0);
+    EXPECT_NEAR(s["velocity_bending_ga_deg"].get<double>(), 15.9, 0.3);
+    EXPECT_NEAR(h["delta_speed_ga_mps"].get<double>(), -2308.0, 80.0);
+    EXPECT_EQ(s["ephemeris"], "builtin");
+    EXPECT_EQ(h["frame"], "ECLIPJ2000");
+    // Patched at the planet: before and after differ from the planet's velocity by V_inf.
+    for (const char* k : {"before", "after_ga", "after_aga"}) {
+        ASSERT_TRUE(h[k].is_object()) << k;
+        for (const char* f : {"position_m", "velocity_mps", "speed_mps", "inclination_deg", "inclination_j2000_deg",
+                              "raan_deg", "sma_m", "eccentricity"})
+            EXPECT_TRUE(h[k].contains(f)) << k << "." << f;
+    }
+    const auto vb = h["before"]["velocity_mps"].get<std::vector<double>>();
+    const auto va = h["after_ga"]["velocity_mps"].get<std::vector<double>>();
+    const double dv = std::hypot(vb[0] - va[0], vb[1] - va[1], vb[2] - va[2]);
+    // |V_inf+ - V_inf-| = 2 V_inf sin(delta / 2) for the GA.
+    const double vinf = s["v_inf_in_mps"].get<double>(), d = s["velocity_bending_ga_deg"].get<double>() * M_PI / 180;
+    EXPECT_NEAR(dv, 2 * vinf * std::sin(d / 2), 5.0);
+    // The AGA exits slower and bent further.
+    EXPECT_EQ(s["exit_reason"], "exited_atmosphere");
+    EXPECT_LT(s["v_inf_out_aga_mps"].get<double>(), s["v_inf_out_ga_mps"].get<double>());
+    EXPECT_GT(s["velocity_bending_aga_deg"].get<double>(), s["velocity_bending_ga_deg"].get<double>());
+    EXPECT_GT(s["max_g_load"].get<double>(), 1.0);
+    // The entry state: rotating-frame values are the spec's.
+    EXPECT_NEAR(s["entry"]["rotating"]["flight_path_angle_deg"].get<double>(), -13.0, 1e-9);
+    EXPECT_NEAR(s["entry"]["rotating"]["velocity_mps"].get<double>(), 10270.0, 1e-6);
+    EXPECT_TRUE(s["b_plane"].contains("b_dot_t_m"));
+}
+
+TEST(PatchJob, Rosetta_DE405AgainstBuiltin) {
+    aga::ephemeris::Ephemeris e;
+    e.load(de405);
+    JobContext ctx;
+    ctx.ephemeris = &e;
+    const json k = run_job(rosetta_job(), ctx).result["summary"];
+    const json b = run_job(rosetta_job()).result["summary"];
+    EXPECT_NE(k["ephemeris"].get<std::string>().find("de405s"), std::string::npos);
+    // The pass is the same; only the planet's heliocentric state differs (builtin Mars within
+    // 19,300 km and 4.2 m/s of DE405, docs/ephemeris.md), so the deltas agree within a few m/s.
+    EXPECT_NEAR(k["velocity_bending_ga_deg"].get<double>(), b["velocity_bending_ga_deg"].get<double>(), 1e-6);
+    EXPECT_NEAR(k["heliocentric"]["delta_speed_ga_mps"].get<double>(), b["heliocentric"]["delta_speed_ga_mps"].get<double>(), 10.0);
+    EXPECT_NEAR(k["heliocentric"]["before"]["speed_mps"].get<double>(), b["heliocentric"]["before"]["speed_mps"].get<double>(), 10.0);
+}
+
+TEST(PatchJob, VInfinityArrivalReproducesTheEntryState) {
+    const json first = run_job(rosetta_job()).result["summary"];
+    json job = rosetta_job();
+    job["spec"]["arrival"] = {{"type", "v_infinity"},
+                              {"epoch", first["closest_approach_epoch_tdb_s"]},
+                              {"frame", "J2000"},
+                              {"v_inf_mps", first["v_inf_in_vector_j2000_mps"]},
+                              {"b_plane_angle_deg", first["b_plane"]["angle_deg"]}};
+    job["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"flight_path_angle_deg", -15.8}};
+    const json s = run_job(job).result["summary"];
+    for (const char* k : {"latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg", "heading_deg"})
+        EXPECT_NEAR(s["entry"]["rotating"][k].get<double>(), first["entry"]["rotating"][k].get<double>(), 1e-5) << k;
+    EXPECT_NEAR(s["entry"]["epoch_tdb_s"].get<double>(), first["entry"]["epoch_tdb_s"].get<double>(), 1e-3);
+    // Retarget by periapsis altitude: the GA conic has that periapsis.
+    job["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"periapsis_altitude_m", 60000.0}};
+    const json p = run_job(job).result["summary"];
+    EXPECT_NEAR(p["b_plane"]["periapsis_altitude_m"].get<double>(), 60000.0, 1e-3);
+    EXPECT_NEAR(p["b_plane"]["angle_deg"].get<double>(), first["b_plane"]["angle_deg"].get<double>(), 1e-9);
+}
+
+TEST(PatchJob, HeliocentricAndLambertArrivals) {
+    aga::ephemeris::Ephemeris e;
+    e.load(de405);
+    JobContext ctx;
+    ctx.ephemeris = &e;
+    const double t = 225640800.0;
+    const auto mars = e.state("499", "10", t, "ECLIPJ2000");
+    // A heliocentric state 8 km/s faster than Mars, far outside its sphere of influence.
+    json job = rosetta_job();
+    Eigen::Vector3d v = mars.velocity_mps + Eigen::Vector3d(-5000, -6000, 1000);
+    job["spec"]["arrival"] = {{"type", "heliocentric"}, {"epoch", t}, {"frame", "ECLIPJ2000"},
+                              {"position_m", {mars.position_m.x() + 2e9, mars.position_m.y(), mars.position_m.z()}},
+                              {"velocity_mps", {v.x(), v.y(), v.z()}}};
+    job["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"periapsis_altitude_m", 300000.0}};
+    // Periapsis above the interface: the error names the field.
+    EXPECT_NE(field_of(job, ctx).find("spec.targeting.periapsis_altitude_m"), std::string::npos);
+    job["spec"]["targeting"]["periapsis_altitude_m"] = 100000.0;
+    const json s = run_job(job, ctx).result["summary"];
+    EXPECT_NEAR(s["v_inf_in_mps"].get<double>(), std::sqrt(25e6 + 36e6 + 1e6), 1.0);
+    const auto before = s["heliocentric"]["before"]["velocity_mps"].get<std::vector<double>>();
+    EXPECT_NEAR(before[0], v.x(), 1e-3);  // patched at the planet: the given velocity is the one before
+    // Lambert from Earth (Rosetta's third Earth swing-by was 2007-11-13; take a 300-day leg).
+    json lj = rosetta_job();
+    lj["spec"]["arrival"] = {{"type", "lambert"}, {"departure_body", "Earth"}, {"departure_epoch", t - 300 * 86400.0}, {"epoch", t}};
+    lj["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"periapsis_altitude_m", 100000.0}};
+    const json l = run_job(lj, ctx).result;
+    // The Lambert arc, propagated as a conic from the Earth's position, arrives at Mars.
+    const auto earth = e.state("399", "10", t - 300 * 86400.0, "ECLIPJ2000");
+    aga::State s0;
+    const auto v1 = l["arrival"]["lambert"]["departure_velocity_ecliptic_mps"].get<std::vector<double>>();
+    s0 << earth.position_m, Eigen::Vector3d(v1[0], v1[1], v1[2]);
+    const aga::State s1 = aga::patch::propagate_kepler(s0, 1.32712440042e20, 300 * 86400.0);
+    EXPECT_LT((s1.head<3>() - mars.position_m).norm(), 1e3);
+    EXPECT_TRUE(std::isfinite(l["arrival"]["lambert"]["departure_v_inf_mps"].get<double>()));
+    EXPECT_NEAR(l["summary"]["b_plane"]["periapsis_altitude_m"].get<double>(), 100000.0, 1e-3);
+}
+
+TEST(PatchJob, ErrorsNameTheField) {
+    aga::ephemeris::Ephemeris e;
+    e.load(de405);
+    JobContext ctx;
+    ctx.ephemeris = &e;
+    // Ulysses at Jupiter 1992-02-08 is outside DE405's 1997-2010 coverage: no silent fallback.
+    json job = rosetta_job();
+    job["spec"]["body"] = "Jupiter";
+    job["spec"]["arrival"] = {{"type", "v_infinity"}, {"epoch", "1992-02-08T12:00:00 TDB"}, {"v_inf_mps", {-13000, 0, 0}}};
+    job["spec"]["targeting"] = {{"interface_altitude_m", 3200e3}, {"periapsis_altitude_m", 200e3}};
+    std::string f = field_of(job, ctx);
+    EXPECT_EQ(f.rfind("spec.arrival.epoch", 0), 0u) << f;
+    EXPECT_NE(f.find("builtin"), std::string::npos) << f;
+    // Interface above the sphere of influence.
+    json j2 = rosetta_job();
+    j2["spec"]["targeting"] = {{"interface_altitude_m", 2e9}};
+    f = field_of(j2);
+    EXPECT_EQ(f.rfind("spec.targeting.interface_altitude_m", 0), 0u) << f;
+    // V_inf too small.
+    json j3 = rosetta_job();
+    j3["spec"]["arrival"] = {{"type", "v_infinity"}, {"epoch", 225640800.0}, {"v_inf_mps", {0.1, 0, 0}}};
+    j3["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"periapsis_altitude_m", 60000.0}};
+    f = field_of(j3);
+    EXPECT_EQ(f.rfind("spec.arrival", 0), 0u) << f;
+    // An elliptic entry state is no hyperbola.
+    json j4 = rosetta_job();
+    j4["spec"]["arrival"]["initial_state"]["velocity_mps"] = 3000.0;
+    f = field_of(j4);
+    EXPECT_EQ(f.rfind("spec.arrival.initial_state", 0), 0u) << f;
+    // An SPK arrival without kernels.
+    json j5 = rosetta_job();
+    j5["spec"]["arrival"] = {{"type", "spk"}, {"target", -226}, {"epoch", 225640000.0}};
+    j5["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}};
+    f = field_of(j5);
+    EXPECT_EQ(f.rfind("spec.arrival", 0), 0u) << f;
+    // A spacecraft the kernels do not hold.
+    f = field_of(j5, ctx);
+    EXPECT_EQ(f.rfind("spec.arrival.epoch", 0), 0u) << f;
+    // Unknown key.
+    json j6 = rosetta_job();
+    j6["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"foo", 1}};
+    f = field_of(j6);
+    EXPECT_EQ(f.rfind("spec.targeting.foo", 0), 0u) << f;
+}
+
+TEST(PatchJob, ExportsOemAndSpk) {
+    json job = rosetta_job();
+    job["spec"]["arrival"]["initial_state"]["flight_path_angle_deg"] = -13.0;
+    job["spec"]["outputs"] = {{"oem", true}, {"spk", true}, {"spk_id", -901}};
+    const auto out = run_job(job);
+    const json& o = out.result["outputs"];
+    const std::string oem = o["oem"].get<std::string>();
+    EXPECT_EQ(oem.rfind("CCSDS_OEM_VERS = 2.0", 0), 0u);
+    EXPECT_NE(oem.find("CENTER_NAME = MARS"), std::string::npos);
+    EXPECT_NE(oem.find("REF_FRAME = EME2000"), std::string::npos);
+    // Decode the SPK and read it back: the state at the entry epoch is the entry state (J2000).
+    const std::string b = o["spk_base64"].get<std::string>();
+    auto val = [](char c) -> int {
+        if (c >= 'A' && c <= 'Z') return c - 'A';
+        if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+        if (c >= '0' && c <= '9') return c - '0' + 52;
+        return c == '+' ? 62 : 63;
+    };
+    std::string bytes;
+    for (std::size_t i = 0; i + 3 < b.size(); i += 4) {
+        const unsigned v = (val(b[i]) << 18) | (val(b[i + 1]) << 12) | ((b[i + 2] == '=' ? 0 : val(b[i + 2])) << 6) |
+                           (b[i + 3] == '=' ? 0 : val(b[i + 3]));
+        bytes += static_cast<char>(v >> 16);
+        if (b[i + 2] != '=') bytes += static_cast<char>((v >> 8) & 255);
+        if (b[i + 3] != '=') bytes += static_cast<char>(v & 255);
+    }
+    const auto path = std::filesystem::temp_directory_path() / "aga_patch_test_export.bsp";
+    std::ofstream(path, std::ios::binary) << bytes;
+    aga::ephemeris::Ephemeris e;
+    e.load(path.string());
+    const json& entry = out.result["summary"]["entry"];
+    const auto st = e.state("-901", "499", entry["epoch_tdb_s"].get<double>() + 10.0, "J2000", aga::ephemeris::EphemerisMode::kernels);
+    const auto row = out.trajectory->rows.at(10);  // 1 s output interval: row 10 is t = 10 s (planetocentric inertial)
+    EXPECT_NEAR(st.position_m.norm(), std::hypot(row[1], row[2], row[3]), 1.0);
+    EXPECT_NEAR(st.velocity_mps.norm(), std::hypot(row[4], row[5], row[6]), 1e-3);
+    std::filesystem::remove(path);
+}
+
+TEST(PatchJob, CancellationAndProgress) {
+    JobContext ctx;
+    std::vector<double> progress;
+    ctx.progress = [&](double f) { progress.push_back(f); };
+    run_job(rosetta_job(), ctx);
+    ASSERT_GE(progress.size(), 3u);
+    EXPECT_EQ(progress.front(), 0.0);
+    EXPECT_EQ(progress.back(), 1.0);
+    ctx.cancelled = [] { return true; };
+    EXPECT_THROW(run_job(rosetta_job(), ctx), aga::api::Cancelled);
+}

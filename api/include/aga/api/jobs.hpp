@@ -9,4 +9,5 @@ JobType make_sleep_job();  // diagnostic, used by the service tests
 JobType make_aerodb_job();
 JobType make_optimize_job();
 JobType make_montecarlo_job();
+JobType make_patch_job();
 }  // namespace aga::api

@@ -1,0 +1,679 @@
+// `patch` (issue 7, CONTRACT.md): an interplanetary arrival turned into an entry by B-plane
+// targeting, flown as an aerogravity assist (AGA, with the spec's control) and as a gravity assist
+// (GA, atmosphere off, as the seed does for its GA columns, Section 8.1), and patched back to the
+// heliocentric trajectory. Formulas and sources: docs/patch.md.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "aga/api/jobs.hpp"
+#include "aga/api/simulate_spec.hpp"
+#include "aga/api/spec_reader.hpp"
+#include "aga/constants.hpp"
+#include "aga/ephemeris/ephemeris.hpp"
+#include "aga/ephemeris/errors.hpp"
+#include "aga/ephemeris/spk_writer.hpp"
+#include "aga/flight_parameters.hpp"
+#include "aga/patch/patch.hpp"
+
+namespace aga::api {
+
+namespace {
+
+namespace eph = aga::ephemeris;
+using patch::BPlane;
+constexpr double deg = constants::deg;
+
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+json vec(const Vec3& v) { return json::array({num(v.x()), num(v.y()), num(v.z())}); }
+
+// Keys of the patch spec that go on to the simulate reader as they are.
+const char* const pass_keys[] = {"body", "ephemeris", "vehicle", "atmosphere", "perturbations", "heating", "control",
+                                 "integrator"};
+
+struct PatchSpec {
+    json normalized;
+    std::string arrival_type;
+    json arrival;    // normalised arrival
+    json targeting;  // normalised targeting
+    std::string patching = "planet";
+    bool oem = false, spk = false;
+    int spk_id = -999;
+};
+
+double epoch_of(const Reader& r, const std::string& key, const eph::Ephemeris& e) {
+    const json& v = r.raw(key);
+    if (v.is_number()) return v.get<double>();
+    if (!v.is_string()) r.fail(key, "'" + r.field(key) + "' must be an epoch string with a scale or TDB seconds");
+    try {
+        return e.parse_epoch(v.get<std::string>());
+    } catch (const std::exception& ex) {
+        r.fail(key, "'" + r.field(key) + "' = '" + v.get<std::string>() + "': " + ex.what());
+    }
+}
+
+Vec3 vec3_of(const Reader& r, const std::string& key) {
+    const auto v = r.numbers(key, 3);
+    if (v.size() != 3) r.fail(key, "'" + r.field(key) + "' must have 3 components");
+    return {v[0], v[1], v[2]};
+}
+
+// Structural reading of the patch-specific keys (no ephemeris look-ups beyond epoch parsing).
+PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
+    const Reader r(spec, "spec");
+    r.allow_only({"body", "ephemeris", "vehicle", "atmosphere", "perturbations", "heating", "control", "integrator",
+                  "arrival", "targeting", "patching", "outputs"});
+    PatchSpec p;
+    const Reader a = r.object("arrival");
+    p.arrival_type = a.choice("type", "", {"entry_state", "heliocentric", "v_infinity", "spk", "lambert"});
+    if (p.arrival_type.empty()) a.fail("type", "'spec.arrival.type' is required: entry_state, heliocentric, v_infinity, spk or lambert");
+    json an = {{"type", p.arrival_type}};
+    an["epoch"] = a.raw("epoch");
+    epoch_of(a, "epoch", e);
+    if (p.arrival_type == "entry_state") {
+        a.allow_only({"type", "epoch", "initial_state"});
+        a.object("initial_state");
+        an["initial_state"] = a.raw("initial_state");
+    } else if (p.arrival_type == "heliocentric") {
+        a.allow_only({"type", "epoch", "frame", "position_m", "velocity_mps"});
+        an["frame"] = a.choice("frame", "ECLIPJ2000", {"ECLIPJ2000", "J2000"});
+        an["position_m"] = vec(vec3_of(a, "position_m"));
+        an["velocity_mps"] = vec(vec3_of(a, "velocity_mps"));
+    } else if (p.arrival_type == "v_infinity") {
+        a.allow_only({"type", "epoch", "frame", "v_inf_mps", "b_plane_angle_deg"});
+        an["frame"] = a.choice("frame", "J2000", {"ECLIPJ2000", "J2000"});
+        an["v_inf_mps"] = vec(vec3_of(a, "v_inf_mps"));
+        an["b_plane_angle_deg"] = a.number("b_plane_angle_deg", 0.0, Range::closed(-360.0, 360.0));
+    } else if (p.arrival_type == "spk") {
+        a.allow_only({"type", "epoch", "target"});
+        const json& t = a.raw("target");
+        if (!t.is_number_integer() && !t.is_string()) a.fail("target", "'spec.arrival.target' must be a NAIF id or name");
+        an["target"] = t;
+    } else {
+        a.allow_only({"type", "epoch", "departure_body", "departure_epoch", "revolutions", "branch", "retrograde"});
+        an["departure_body"] = a.string("departure_body");
+        an["departure_epoch"] = a.raw("departure_epoch");
+        const double t0 = epoch_of(a, "departure_epoch", e), t1 = epoch_of(a, "epoch", e);
+        if (!(t1 > t0)) a.fail("epoch", "'spec.arrival.epoch' must be after 'spec.arrival.departure_epoch'");
+        an["revolutions"] = static_cast<int>(a.number("revolutions", 0.0, Range::closed(0, 20)));
+        an["branch"] = a.choice("branch", "left", {"left", "right"});
+        an["retrograde"] = a.boolean("retrograde", false);
+    }
+    p.arrival = an;
+
+    json tn = json::object();
+    if (auto t = r.optional_object("targeting")) {
+        t->allow_only({"interface_altitude_m", "v_inf_mps", "b_plane_angle_deg", "periapsis_altitude_m",
+                       "flight_path_angle_deg", "velocity_frame"});
+        if (auto v = t->optional_number("interface_altitude_m", Range::positive())) tn["interface_altitude_m"] = *v;
+        if (auto v = t->optional_number("v_inf_mps", Range::positive())) tn["v_inf_mps"] = *v;
+        if (auto v = t->optional_number("b_plane_angle_deg", Range::closed(-360.0, 360.0))) tn["b_plane_angle_deg"] = *v;
+        if (t->has("periapsis_altitude_m") && t->has("flight_path_angle_deg"))
+            t->fail("periapsis_altitude_m", "give either 'spec.targeting.periapsis_altitude_m' or 'flight_path_angle_deg', not both");
+        if (auto v = t->optional_number("periapsis_altitude_m")) tn["periapsis_altitude_m"] = *v;
+        if (auto v = t->optional_number("flight_path_angle_deg", Range{-90.0, 0.0, false, false})) {
+            tn["flight_path_angle_deg"] = *v;
+            tn["velocity_frame"] = t->choice("velocity_frame", "rotating", {"rotating", "inertial"});
+        }
+    }
+    if (p.arrival_type != "entry_state" && !tn.contains("interface_altitude_m"))
+        r.fail("targeting", "'spec.targeting.interface_altitude_m' is required for a '" + p.arrival_type +
+                                "' arrival: the altitude where the pass starts");
+    p.targeting = tn;
+    p.patching = r.choice("patching", "planet", {"planet", "soi"});
+    json on = {{"oem", false}, {"spk", false}, {"spk_id", -999}};
+    if (auto o = r.optional_object("outputs")) {
+        o->allow_only({"oem", "spk", "spk_id"});
+        p.oem = o->boolean("oem", false);
+        p.spk = o->boolean("spk", false);
+        p.spk_id = static_cast<int>(o->number("spk_id", -999.0, Range::closed(-2147483648.0, -1.0)));
+        on = {{"oem", p.oem}, {"spk", p.spk}, {"spk_id", p.spk_id}};
+    }
+    json n = json::object();
+    n["arrival"] = p.arrival;
+    n["targeting"] = tn;
+    n["patching"] = p.patching;
+    n["outputs"] = on;
+    p.normalized = n;
+    return p;
+}
+
+// A simulate spec for one pass: the patch spec's pass keys, the entry epoch and state.
+json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry, const std::string& ephemeris_override) {
+    json s = json::object();
+    for (const char* k : pass_keys)
+        if (spec.contains(k)) s[k] = spec[k];
+    if (!ephemeris_override.empty()) s["ephemeris"] = ephemeris_override;
+    s["epoch"] = epoch_tdb_s;
+    s["initial_state"] = {{"position_m", vec(entry.head<3>())}, {"velocity_mps", vec(entry.tail<3>())}};
+    return s;
+}
+
+json validate_patch(const json& spec) {
+    const eph::Ephemeris& e = builtin_ephemeris();
+    PatchSpec p = read_patch_keys(spec, e);
+    // The pass keys through the simulate reader, with a placeholder entry far above the body
+    // (the real one comes from the targeting at run time) and the built-in ephemeris (kernels
+    // are only known to the runner).
+    const auto body = spec.contains("body") && spec["body"].is_string() ? builtin_body(spec["body"].get<std::string>())
+                                                                          : std::optional<BodyConstants>{};
+    State dummy = State::Zero();
+    dummy[0] = body ? 10.0 * body->radius_m : 1e12;
+    dummy[4] = 1.0;
+    const std::string choice = spec.value("ephemeris", std::string("auto"));
+    const SimulateSpec ss = read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), "spec", true, nullptr);
+    json n = ss.normalized;
+    n.erase("initial_state");
+    n.erase("epoch");
+    n["ephemeris"] = choice;
+    for (auto it = p.normalized.begin(); it != p.normalized.end(); ++it) n[it.key()] = it.value();
+    return n;
+}
+
+struct Heliocentric {
+    State ecl;  // ECLIPJ2000 wrt the Sun
+    State j2000;
+};
+
+json heliocentric_json(const Heliocentric& h, double mu_sun) {
+    const patch::Elements el = patch::elements_from_state(h.ecl, mu_sun);
+    const patch::Elements eq = patch::elements_from_state(h.j2000, mu_sun);
+    return {{"position_m", vec(h.ecl.head<3>())},
+            {"velocity_mps", vec(h.ecl.tail<3>())},
+            {"speed_mps", h.ecl.tail<3>().norm()},
+            {"inclination_deg", el.inclination_rad / deg},
+            {"inclination_j2000_deg", eq.inclination_rad / deg},
+            {"raan_deg", el.raan_rad / deg},
+            {"raan_j2000_deg", eq.raan_rad / deg},
+            {"argument_of_perihelion_deg", el.arg_periapsis_rad / deg},
+            {"sma_m", el.sma_m},
+            {"eccentricity", el.eccentricity},
+            {"position_j2000_m", vec(h.j2000.head<3>())},
+            {"velocity_j2000_mps", vec(h.j2000.tail<3>())}};
+}
+
+std::string b64(const std::string& in) {
+    static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    std::size_t i = 0;
+    for (; i + 2 < in.size(); i += 3) {
+        const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8) |
+                           static_cast<unsigned char>(in[i + 2]);
+        out += {t[v >> 18], t[(v >> 12) & 63], t[(v >> 6) & 63], t[v & 63]};
+    }
+    if (i + 1 == in.size()) {
+        const unsigned v = static_cast<unsigned char>(in[i]) << 16;
+        out += {t[v >> 18], t[(v >> 12) & 63], '=', '='};
+    } else if (i + 2 == in.size()) {
+        const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8);
+        out += {t[v >> 18], t[(v >> 12) & 63], t[(v >> 6) & 63], '='};
+    }
+    return out;
+}
+
+std::string upper(std::string s) {
+    for (auto& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    return s;
+}
+
+// CCSDS 502.0-B-2 Orbit Ephemeris Message in KVN: km, km/s, TDB, EME2000 about the body.
+std::string oem_kvn(const std::vector<eph::StateSample>& samples, const std::string& body, int id) {
+    auto cal = [](double et) { return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 6); };
+    std::ostringstream os;
+    os << "CCSDS_OEM_VERS = 2.0\nCOMMENT aga patch job: the AGA pass, planetocentric, J2000 axes\n"
+       << "CREATION_DATE = " << cal(samples.front().et_tdb_s) << "\nORIGINATOR = aga\n\nMETA_START\n"
+       << "OBJECT_NAME = AGA VEHICLE\nOBJECT_ID = " << id << "\nCENTER_NAME = " << upper(body)
+       << "\nREF_FRAME = EME2000\nTIME_SYSTEM = TDB\nSTART_TIME = " << cal(samples.front().et_tdb_s)
+       << "\nSTOP_TIME = " << cal(samples.back().et_tdb_s) << "\nMETA_STOP\n\n";
+    char buf[256];
+    for (const auto& s : samples) {
+        std::snprintf(buf, sizeof buf, "%s %.9f %.9f %.9f %.12f %.12f %.12f\n", cal(s.et_tdb_s).c_str(),
+                      s.position_m.x() * 1e-3, s.position_m.y() * 1e-3, s.position_m.z() * 1e-3,
+                      s.velocity_mps.x() * 1e-3, s.velocity_mps.y() * 1e-3, s.velocity_mps.z() * 1e-3);
+        os << buf;
+    }
+    return os.str();
+}
+
+JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
+    const json spec = validate_patch(spec_in);
+    const std::string choice = spec["ephemeris"].get<std::string>();
+    const eph::Ephemeris* loaded = ctx.ephemeris;
+    if (choice == "kernels" && !(loaded && loaded->has_spk()))
+        throw ValidationError("spec.ephemeris", "'spec.ephemeris' = 'kernels' but no SPK kernels are loaded (start agad or aga with --kernels PATH)");
+    const eph::Ephemeris& e = (choice != "builtin" && loaded) ? *loaded : builtin_ephemeris();
+    const auto mode = choice == "builtin" ? eph::EphemerisMode::builtin : eph::EphemerisMode::automatic;
+    const PatchSpec p = read_patch_keys(spec, e);
+    const Reader r(spec, "spec");
+    const Reader a = r.object("arrival");
+    ctx.report(0.0);
+
+    // The body: its constants, NAIF id, spin axis.
+    const SimulateSpec probe = read_simulate_spec(
+        simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"), "spec", true, nullptr);
+    const BodyConstants body = probe.settings.body;
+    const double mu = body.mu_m3_s2;
+    const double mu_sun = builtin_body("Sun")->mu_m3_s2;
+    const int body_id = body.naif_id;
+    std::string sources;
+    auto note_source = [&](const std::string& s) {
+        if (sources.find(s) == std::string::npos) sources += (sources.empty() ? "" : ", ") + s;
+    };
+    // Planet wrt Sun, J2000; ephemeris errors name the field whose epoch is at fault.
+    auto planet = [&](int id, double et, const std::string& field) {
+        try {
+            const eph::State st = e.state(id, 10, et, 1, mode);
+            note_source(st.source);
+            State s;
+            s << st.position_m, st.velocity_mps;
+            return s;
+        } catch (const eph::EphemerisError& ex) {
+            throw ValidationError(field, std::string("ephemeris: ") + ex.what() +
+                                             (loaded && loaded->has_spk() && choice == "auto"
+                                                  ? " (kernels are loaded, so the built-in ephemeris is not used; set \"ephemeris\": \"builtin\" to use it)"
+                                                  : ""));
+        }
+    };
+    auto c_pci = [&](double et) { return e.body_equator_inertial(body_id, et); };  // J2000 -> PCI(et)
+    const Mat3 ecl = patch::ecliptic_from_j2000();
+
+    const double epoch = epoch_of(a, "epoch", e);
+    const std::string epoch_field = "spec.arrival.epoch";
+    const Vec3 pole = c_pci(epoch).transpose() * Vec3::UnitZ();  // spin axis in J2000
+    const State planet_at_epoch = planet(body_id, epoch, epoch_field);
+    const double soi = patch::sphere_of_influence_m(planet_at_epoch.head<3>().norm(), mu, mu_sun);
+
+    // 1. The arrival as a planetocentric J2000 approach: V-infinity, B-plane, closest approach.
+    Vec3 v_inf;
+    double b_angle = 0.0, b_mag = NAN, t_ca = epoch;
+    std::optional<State> given_entry;  // entry_state arrival flown as it is
+    double given_entry_epoch = epoch;
+    json arrival_out = json::object();
+    auto from_planetocentric = [&](const State& rel_j2000, double et, const std::string& field) {
+        const auto bp = patch::b_plane_from_state(rel_j2000, mu, pole);
+        if (!bp) throw ValidationError(field, "the arrival is not a hyperbola about " + body.name + " (V-infinity too small: energy " +
+                                                  std::to_string(0.5 * rel_j2000.tail<3>().squaredNorm() - mu / rel_j2000.head<3>().norm()) + " J/kg)");
+        v_inf = bp->v_inf_mps;
+        b_angle = bp->angle_rad;
+        b_mag = bp->b_m;
+        const double rn = rel_j2000.head<3>().norm();
+        const bool before = rel_j2000.head<3>().dot(rel_j2000.tail<3>()) < 0.0;
+        const double tp = patch::hyperbolic_time_from_periapsis(mu, bp->v_inf, bp->periapsis_radius_m, std::max(rn, bp->periapsis_radius_m), before);
+        t_ca = et - tp;
+    };
+    if (p.arrival_type == "entry_state") {
+        json sim = simulate_spec_for(spec, epoch, State::Zero(), "builtin");
+        sim["initial_state"] = spec["arrival"]["initial_state"];
+        SimulateSpec ss;
+        try {
+            ss = read_simulate_spec(sim, "spec", true, nullptr);
+        } catch (const ValidationError& ex) {
+            std::string f = ex.field();
+            if (f.rfind("spec.initial_state", 0) == 0) f = "spec.arrival" + f.substr(4);
+            throw ValidationError(f, ex.what());
+        }
+        const State pci = ss.settings.initial_state;
+        const State j2 = patch::rotate_state(c_pci(epoch).transpose(), pci);
+        from_planetocentric(j2, epoch, "spec.arrival.initial_state");
+        given_entry = pci;
+    } else if (p.arrival_type == "heliocentric") {
+        State sc = State::Zero();
+        sc << vec3_of(a, "position_m"), vec3_of(a, "velocity_mps");
+        if (p.arrival["frame"] == "ECLIPJ2000") sc = patch::rotate_state(ecl.transpose(), sc);
+        const State rel = sc - planet_at_epoch;
+        arrival_out["distance_from_body_m"] = rel.head<3>().norm();
+        if (rel.head<3>().norm() < soi) {
+            from_planetocentric(rel, epoch, "spec.arrival.velocity_mps");
+        } else {
+            // Outside the sphere of influence only the relative velocity counts (zero-radius
+            // patched conic, closest approach at the given epoch).
+            v_inf = rel.tail<3>();
+        }
+    } else if (p.arrival_type == "v_infinity") {
+        v_inf = vec3_of(a, "v_inf_mps");
+        if (p.arrival["frame"] == "ECLIPJ2000") v_inf = ecl.transpose() * v_inf;
+        b_angle = p.arrival["b_plane_angle_deg"].get<double>() * deg;
+    } else if (p.arrival_type == "spk") {
+        const json& tj = spec["arrival"]["target"];
+        eph::State st;
+        try {
+            if (!loaded || !loaded->has_spk())
+                throw ValidationError("spec.arrival.target", "an 'spk' arrival needs kernels (run agad or aga with --kernels PATH)");
+            const std::string target = tj.is_string() ? tj.get<std::string>() : std::to_string(tj.get<int>());
+            st = loaded->state(target, std::to_string(body_id), epoch, "J2000", eph::EphemerisMode::kernels);
+        } catch (const eph::EphemerisError& ex) {
+            throw ValidationError(epoch_field, std::string("ephemeris: ") + ex.what());
+        }
+        note_source(st.source);
+        State rel;
+        rel << st.position_m, st.velocity_mps;
+        if (rel.head<3>().norm() > soi)
+            throw ValidationError(epoch_field, "the spacecraft is " + std::to_string(rel.head<3>().norm()) +
+                                                   " m from " + body.name + ", outside its sphere of influence (" +
+                                                   std::to_string(soi) + " m)");
+        if (rel.head<3>().dot(rel.tail<3>()) >= 0.0)
+            throw ValidationError(epoch_field, "the spacecraft is already past closest approach at this epoch; give an epoch before it");
+        from_planetocentric(rel, epoch, "spec.arrival.target");
+        arrival_out["spacecraft_state_j2000"] = {{"position_m", vec(rel.head<3>())}, {"velocity_mps", vec(rel.tail<3>())}};
+    } else {  // lambert
+        const std::string dep = spec["arrival"]["departure_body"].get<std::string>();
+        int dep_id = 0;
+        try {
+            dep_id = e.body_id(dep);
+        } catch (const eph::EphemerisError& ex) {
+            throw ValidationError("spec.arrival.departure_body", ex.what());
+        }
+        const double t0 = epoch_of(a, "departure_epoch", e);
+        const State s0 = patch::rotate_state(ecl, planet(dep_id, t0, "spec.arrival.departure_epoch"));
+        const State s1 = patch::rotate_state(ecl, planet_at_epoch);
+        const int n = p.arrival["revolutions"].get<int>();
+        std::vector<patch::LambertSolution> sols;
+        try {
+            sols = patch::solve_lambert(s0.head<3>(), s1.head<3>(), epoch - t0, mu_sun, p.arrival["retrograde"].get<bool>(), n);
+        } catch (const std::exception& ex) {
+            throw ValidationError("spec.arrival", std::string("Lambert: ") + ex.what());
+        }
+        const patch::LambertSolution* sol = nullptr;
+        for (const auto& s : sols) {
+            if (s.revolutions != n) continue;
+            if (!sol || n == 0) sol = &s;
+            else if (p.arrival["branch"] == "right") sol = &s;  // the second of the pair
+        }
+        if (!sol) throw ValidationError("spec.arrival.revolutions", "no " + std::to_string(n) + "-revolution Lambert solution for this time of flight");
+        v_inf = ecl.transpose() * (sol->v2_mps - s1.tail<3>());
+        arrival_out["lambert"] = {{"departure_v_inf_mps", (sol->v1_mps - s0.tail<3>()).norm()},
+                                  {"departure_velocity_ecliptic_mps", vec(sol->v1_mps)},
+                                  {"arrival_velocity_ecliptic_mps", vec(sol->v2_mps)},
+                                  {"revolutions", sol->revolutions},
+                                  {"time_of_flight_s", epoch - t0}};
+    }
+    if (!(v_inf.norm() > 1.0))
+        throw ValidationError("spec.arrival", "V-infinity of " + std::to_string(v_inf.norm()) + " m/s is too small for a hyperbolic pass");
+
+    // 2. Targeting: keep or set V-infinity and the B-plane angle; entry by flight-path angle at
+    // the interface or by periapsis altitude.
+    const json& tg = spec["targeting"];
+    const bool retarget = tg.contains("v_inf_mps") || tg.contains("b_plane_angle_deg") || tg.contains("periapsis_altitude_m") ||
+                          tg.contains("flight_path_angle_deg") || tg.contains("interface_altitude_m") || !given_entry;
+    double interface_alt = tg.contains("interface_altitude_m") ? tg["interface_altitude_m"].get<double>() : NAN;
+    if (given_entry && std::isnan(interface_alt))
+        interface_alt = flight_parameters(*given_entry, 0.0, body.rotation_rate_rad_s, body.radius_m).altitude_m;
+    const double ri = body.radius_m + interface_alt;
+    if (ri >= soi)
+        throw ValidationError("spec.targeting.interface_altitude_m", "the interface altitude " + std::to_string(interface_alt) +
+                                                                         " m is above the sphere of influence of " + body.name + " (" +
+                                                                         std::to_string(soi - body.radius_m) + " m altitude)");
+    if (tg.contains("v_inf_mps")) v_inf = v_inf.normalized() * tg["v_inf_mps"].get<double>();
+    if (tg.contains("b_plane_angle_deg")) b_angle = tg["b_plane_angle_deg"].get<double>() * deg;
+
+    State entry_j2000;
+    double entry_epoch;
+    BPlane bplane;
+    double fpa_inertial = NAN;
+    if (given_entry && !retarget) {
+        entry_epoch = given_entry_epoch;
+        entry_j2000 = patch::rotate_state(c_pci(epoch).transpose(), *given_entry);
+        bplane = *patch::b_plane_from_state(entry_j2000, mu, pole);
+    } else {
+        patch::EntryTarget t;
+        t.interface_radius_m = ri;
+        t.rotation_rate_rad_s = body.rotation_rate_rad_s;
+        std::string field = "spec.targeting";
+        if (tg.contains("periapsis_altitude_m")) {
+            t.mode = patch::EntryTarget::Mode::periapsis_altitude;
+            t.value = body.radius_m + tg["periapsis_altitude_m"].get<double>();
+            field += ".periapsis_altitude_m";
+        } else if (tg.contains("flight_path_angle_deg")) {
+            t.mode = tg["velocity_frame"] == "inertial" ? patch::EntryTarget::Mode::flight_path_angle_inertial
+                                                        : patch::EntryTarget::Mode::flight_path_angle_rotating;
+            t.value = tg["flight_path_angle_deg"].get<double>() * deg;
+            field += ".flight_path_angle_deg";
+        } else if (std::isfinite(b_mag)) {  // keep |B| of the arrival
+            t.mode = patch::EntryTarget::Mode::periapsis_altitude;
+            t.value = patch::periapsis_for_impact_parameter(b_mag, v_inf.norm(), mu);
+            field = "spec.targeting";
+            if (t.value > ri)
+                throw ValidationError(field, "the arrival's periapsis altitude " + std::to_string(t.value - body.radius_m) +
+                                                 " m is above the interface altitude " + std::to_string(interface_alt) +
+                                                 " m: set spec.targeting.periapsis_altitude_m or flight_path_angle_deg to enter the atmosphere");
+        } else {
+            throw ValidationError("spec.targeting", "this arrival defines no B-plane offset: give spec.targeting.periapsis_altitude_m or flight_path_angle_deg");
+        }
+        if (t.mode == patch::EntryTarget::Mode::periapsis_altitude && t.value <= body.radius_m)
+            throw ValidationError(field, "the periapsis is below the surface of " + body.name);
+        patch::EntryResult er;
+        try {
+            er = patch::target_entry(v_inf, b_angle, mu, pole, t);
+        } catch (const std::invalid_argument& ex) {
+            throw ValidationError(field, std::string("targeting: ") + ex.what());
+        }
+        bplane = er.b_plane;
+        fpa_inertial = er.flight_path_angle_inertial_rad;
+        entry_j2000 = er.entry_state;
+        entry_epoch = t_ca - er.time_to_periapsis_s;
+    }
+    if (given_entry && !retarget) {
+        const double tp = patch::hyperbolic_time_from_periapsis(mu, bplane.v_inf, bplane.periapsis_radius_m,
+                                                                std::max(entry_j2000.head<3>().norm(), bplane.periapsis_radius_m), true);
+        t_ca = entry_epoch - tp;
+    }
+    const Mat3 c_entry = c_pci(entry_epoch);
+    const State entry_pci = patch::rotate_state(c_entry, entry_j2000);
+    ctx.report(0.1);
+    ctx.check_cancel();
+
+    // 3. The passes, in the planetocentric inertial frame at the entry epoch.
+    SimulateSpec aga = read_simulate_spec(simulate_spec_for(spec, entry_epoch, entry_pci, ""), "spec", true, loaded);
+    if (!aga.ephemeris_source.empty()) note_source(aga.ephemeris_source);
+    SimulateSpec ga = aga;
+    {
+        AtmosphereSettings none;
+        none.model = AtmosphereSettings::Model::none;
+        none.gas = aga.settings.atmosphere->gas();
+        ga.settings.atmosphere = make_atmosphere(none);
+        ga.settings.record_trajectory = false;
+    }
+    auto fly = [&](SimulateSpec& s) {
+        s.settings.cancelled = ctx.cancelled;
+        auto controller = make_controller(s.control, s.settings);
+        SimulationResult res = simulate(s.settings, *controller);
+        if (res.summary.exit_reason == ExitReason::cancelled) throw Cancelled();
+        return res;
+    };
+    const SimulationResult rg = fly(ga);
+    ctx.report(0.5);
+    const SimulationResult ra = fly(aga);
+    ctx.report(0.9);
+
+    // 4. Out: V-infinity after, patched at the planet or propagated to the sphere of influence.
+    const Mat3 to_j2000 = c_entry.transpose();
+    const Heliocentric before_h = [&] {
+        Heliocentric h;
+        if (p.patching == "planet") {
+            const State pl = planet(body_id, t_ca, epoch_field);
+            h.j2000 = pl;
+            h.j2000.tail<3>() += v_inf;
+        } else {
+            const double tin = patch::hyperbolic_time_from_periapsis(mu, bplane.v_inf, bplane.periapsis_radius_m, soi, true);
+            const State rel = patch::propagate_kepler(entry_j2000, mu, (t_ca + tin) - entry_epoch);
+            h.j2000 = planet(body_id, t_ca + tin, "spec.patching") + rel;
+        }
+        h.ecl = patch::rotate_state(ecl, h.j2000);
+        return h;
+    }();
+    struct After {
+        bool ok = false;
+        Vec3 v_inf_j2000;
+        Heliocentric h;
+        double epoch = NAN;
+    };
+    auto after = [&](const SimulationResult& res) {
+        After o;
+        const Conic& c = res.summary.conic_out;
+        if (!c.hyperbolic() || res.summary.exit_reason == ExitReason::impact) return o;
+        o.ok = true;
+        o.v_inf_j2000 = to_j2000 * (c.v_inf_mps * outgoing_asymptote(c));
+        const double t_end = entry_epoch + res.summary.duration_s;
+        if (p.patching == "planet") {
+            // Zero-radius patch at the same planet state as the arrival, so that the difference
+            // between GA and AGA is the atmosphere's alone.
+            o.epoch = t_ca;
+            o.h.j2000 = planet(body_id, t_ca, epoch_field);
+            o.h.j2000.tail<3>() += o.v_inf_j2000;
+        } else {
+            const State fin = patch::rotate_state(to_j2000, res.final_state);
+            const double r0 = fin.head<3>().norm();
+            double dt = 0.0;
+            if (r0 < soi) {
+                const double rp = c.periapsis_radius_m;
+                dt = patch::hyperbolic_time_from_periapsis(mu, c.v_inf_mps, rp, soi, false) -
+                     patch::hyperbolic_time_from_periapsis(mu, c.v_inf_mps, rp, std::max(r0, rp), fin.head<3>().dot(fin.tail<3>()) < 0);
+            }
+            const State rel = patch::propagate_kepler(fin, mu, dt);
+            o.epoch = t_end + dt;
+            o.h.j2000 = planet(body_id, o.epoch, "spec.patching") + rel;
+        }
+        o.h.ecl = patch::rotate_state(ecl, o.h.j2000);
+        return o;
+    };
+    const After ag = after(rg), aa = after(ra);
+
+    // 5. The result.
+    const json sg = summary_json(rg.summary, body.name), sa = summary_json(ra.summary, body.name);
+    const json before_j = heliocentric_json(before_h, mu_sun);
+    json helio = {{"frame", "ECLIPJ2000"},
+                  {"patched", p.patching == "planet" ? "at the planet (zero-radius sphere of influence, planet state at closest approach)"
+                                                     : "propagated conically to the sphere of influence and added to the planet's state there"},
+                  {"before", before_j}};
+    auto delta = [&](const After& o, const char* key_s, const char* key_i, const char* name) {
+        if (!o.ok) {
+            helio[name] = nullptr;
+            helio[key_s] = nullptr;
+            helio[key_i] = nullptr;
+            return;
+        }
+        const json j = heliocentric_json(o.h, mu_sun);
+        helio[name] = j;
+        helio[key_s] = j["speed_mps"].get<double>() - before_j["speed_mps"].get<double>();
+        helio[key_i] = j["inclination_deg"].get<double>() - before_j["inclination_deg"].get<double>();
+        helio[std::string(key_i).replace(std::string(key_i).find("_deg"), 4, "_j2000_deg")] =
+            j["inclination_j2000_deg"].get<double>() - before_j["inclination_j2000_deg"].get<double>();
+    };
+    delta(ag, "delta_speed_ga_mps", "delta_inclination_ga_deg", "after_ga");
+    delta(aa, "delta_speed_aga_mps", "delta_inclination_aga_deg", "after_aga");
+
+    const FlightParameters fp_rot = flight_parameters(entry_pci, 0.0, body.rotation_rate_rad_s, body.radius_m);
+    const FlightParameters fp_in = flight_parameters(entry_pci, 0.0, body.rotation_rate_rad_s, body.radius_m, VelocityFrame::inertial);
+    auto fp_json = [](const FlightParameters& f) {
+        return json{{"altitude_m", f.altitude_m},         {"latitude_deg", f.latitude_rad / deg},
+                    {"longitude_deg", f.longitude_rad / deg}, {"velocity_mps", f.speed_mps},
+                    {"flight_path_angle_deg", f.flight_path_angle_rad / deg}, {"heading_deg", f.heading_rad / deg}};
+    };
+    auto cal = [&](double et) { return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB"; };
+    json summary = {
+        {"body", body.name},
+        {"arrival", p.arrival_type},
+        {"exit_reason", sa["exit_reason"]},
+        {"exit_reason_ga", sg["exit_reason"]},
+        {"velocity_bending_ga_deg", sg["velocity_bending_deg"]},
+        {"velocity_bending_aga_deg", sa["velocity_bending_deg"]},
+        {"atmospheric_bending_aga_deg", sa["atmospheric_bending_deg"]},
+        {"v_inf_in_ga_mps", sg["v_inf_in_mps"]},
+        {"v_inf_in_aga_mps", sa["v_inf_in_mps"]},
+        {"v_inf_in_mps", sa["v_inf_in_mps"]},
+        {"v_inf_out_ga_mps", sg["v_inf_out_mps"]},
+        {"v_inf_out_aga_mps", sa["v_inf_out_mps"]},
+        {"v_inf_in_vector_j2000_mps", vec(v_inf)},
+        {"v_inf_out_ga_vector_j2000_mps", ag.ok ? vec(ag.v_inf_j2000) : json(nullptr)},
+        {"v_inf_out_aga_vector_j2000_mps", aa.ok ? vec(aa.v_inf_j2000) : json(nullptr)},
+        {"max_g_load", sa["max_g_load"]},
+        {"max_heat_flux_w_cm2", sa["max_heat_flux_w_cm2"]},
+        {"heat_load_j_cm2", sa["heat_load_j_cm2"]},
+        {"min_altitude_aga_m", sa["min_altitude_m"]},
+        {"b_plane",
+         {{"b_m", bplane.b_m},
+          {"b_dot_t_m", bplane.b_dot_t_m},
+          {"b_dot_r_m", bplane.b_dot_r_m},
+          {"angle_deg", bplane.angle_rad / deg},
+          {"reference_plane", body.name + " equator"},
+          {"periapsis_altitude_m", bplane.periapsis_radius_m - body.radius_m},
+          {"eccentricity", bplane.eccentricity}}},
+        {"entry",
+         {{"epoch_tdb_s", entry_epoch},
+          {"epoch", cal(entry_epoch)},
+          {"interface_altitude_m", interface_alt},
+          {"flight_path_angle_inertial_deg", std::isfinite(fpa_inertial) ? json(fpa_inertial / deg) : json(fp_in.flight_path_angle_rad / deg)},
+          {"rotating", fp_json(fp_rot)},
+          {"inertial", fp_json(fp_in)},
+          {"state_planetocentric_inertial", {{"position_m", vec(entry_pci.head<3>())}, {"velocity_mps", vec(entry_pci.tail<3>())}}},
+          {"state_j2000", {{"position_m", vec(entry_j2000.head<3>())}, {"velocity_mps", vec(entry_j2000.tail<3>())}}}}},
+        {"closest_approach_epoch_tdb_s", t_ca},
+        {"closest_approach_epoch", cal(t_ca)},
+        {"sphere_of_influence_m", soi},
+        {"heliocentric", helio},
+        {"ephemeris", sources.empty() ? json("builtin") : json(sources)},
+    };
+    for (const char* k : {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg", "delta_inclination_aga_deg"})
+        summary[k] = helio[k];
+    JobOutput out;
+    out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", spec}};
+    if (!arrival_out.empty()) out.result["arrival"] = arrival_out;
+
+    // 6. Exports of the AGA pass (planetocentric, J2000 axes, TDB).
+    if (p.oem || p.spk) {
+        std::vector<eph::StateSample> samples;
+        for (const auto& s : ra.samples) {
+            const double et = entry_epoch + s.time_s;
+            if (!samples.empty() && et <= samples.back().et_tdb_s) continue;
+            const State j = patch::rotate_state(to_j2000, s.state);
+            samples.push_back({et, j.head<3>(), j.tail<3>()});
+        }
+        json outputs = json::object();
+        if (samples.size() >= 8) {
+            if (p.oem) outputs["oem"] = oem_kvn(samples, body.name, p.spk_id);
+            if (p.spk) {
+                const auto path = std::filesystem::temp_directory_path() /
+                                  ("aga_patch_" + std::to_string(reinterpret_cast<std::uintptr_t>(&samples)) + "_" +
+                                   std::to_string(static_cast<long long>(entry_epoch)) + ".bsp");
+                eph::SpkSegmentSpec seg;
+                seg.target = p.spk_id;
+                seg.center = body_id;
+                seg.frame = 1;
+                seg.type = 13;
+                seg.degree = 7;
+                seg.name = "AGA " + body.name + " pass";
+                seg.samples = samples;
+                eph::write_spk(path.string(), {seg}, "AGA PATCH", "aga patch job: AGA pass");
+                std::ifstream in(path, std::ios::binary);
+                std::ostringstream os;
+                os << in.rdbuf();
+                in.close();
+                std::filesystem::remove(path);
+                outputs["spk_base64"] = b64(os.str());
+                outputs["spk_target"] = p.spk_id;
+                outputs["spk_center"] = body_id;
+            }
+        } else {
+            outputs["error"] = "too few trajectory samples to export (lower integrator.output_interval_s)";
+        }
+        out.result["outputs"] = outputs;
+    }
+    out.trajectory = trajectory_table(ra.samples);
+    ctx.report(1.0);
+    return out;
+}
+
+}  // namespace
+
+JobType make_patch_job() {
+    JobType t;
+    t.name = "patch";
+    t.description = "leg patching: an arrival targeted into the atmosphere, AGA and GA passes, heliocentric before/after";
+    t.validate = [](const json& spec) { return validate_patch(spec); };
+    t.run = [](const json& spec, const JobContext& ctx) { return run_patch(spec, ctx); };
+    return t;
+}
+
+}  // namespace aga::api
