@@ -240,7 +240,9 @@ std::string oem_kvn(const std::vector<eph::StateSample>& samples, const std::str
 JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     const json spec = validate_patch(spec_in);
     const std::string choice = spec["ephemeris"].get<std::string>();
-    const eph::Ephemeris* loaded = ctx.ephemeris;
+    // The job context's kernels, else the ones the program loaded at start-up.
+    const auto process_default = default_ephemeris();
+    const eph::Ephemeris* loaded = ctx.ephemeris ? ctx.ephemeris : process_default.get();
     if (choice == "kernels" && !(loaded && loaded->has_spk()))
         throw ValidationError("spec.ephemeris", "'spec.ephemeris' = 'kernels' but no SPK kernels are loaded (start agad or aga with --kernels PATH)");
     const eph::Ephemeris& e = (choice != "builtin" && loaded) ? *loaded : builtin_ephemeris();
