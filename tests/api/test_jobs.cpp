@@ -1,6 +1,7 @@
 // Jobs end to end in-process, and the `aga` command line's exit codes (CONTRACT.md Programs).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -199,4 +200,41 @@ TEST(Cli, StateAndKernels) {
     // A job run with kernels names them as its ephemeris source.
     ASSERT_EQ(run_cli("--kernels " + de405 + " run " + std::string(AGA_SOURCE_DIR) + "/examples/rosetta_sun.json", &out), 0);
     EXPECT_EQ(json::parse(out)["summary"]["ephemeris"], "de405s_littleendian.bsp");
+}
+
+TEST(Jobs, TabulatedAtmosphereOfAnExponentialProfileFliesTheSamePass) {
+    // Log-linear interpolation reproduces an exponential exactly, so a table sampled from Eq. (3.13)
+    // must give the exponential pass, from a CSV file as from inline arrays.
+    json job = example("mars_9kms.json");
+    job["type"] = "simulate";
+    const auto reference = aga::api::run_job(job);
+    json alt = json::array(), rho = json::array(), temp = json::array();
+    std::ostringstream csv;
+    csv << "altitude_m,density_kg_m3,temperature_k\n";
+    csv.precision(17);
+    for (int h = 0; h <= 400000; h += 20000) {
+        const double r = 0.020 * std::exp(-h / 11100.0);
+        alt.push_back(h);
+        rho.push_back(r);
+        temp.push_back(210.0);
+        csv << h << "," << r << ",210\n";
+    }
+    const std::string path = std::string(AGA_BINARY_DIR) + "/mars_exp_table.csv";
+    std::ofstream(path) << csv.str();
+    for (const json& atm : {json{{"model", "tabulated"}, {"altitude_m", alt}, {"density_kg_m3", rho}, {"temperature_k", temp}},
+                            json{{"model", "tabulated"}, {"file", path}}}) {
+        job["spec"]["atmosphere"] = atm;
+        const auto t = aga::api::run_job(job);
+        for (const char* k : {"duration_s", "velocity_bending_deg", "v_inf_out_mps", "max_g_load", "heat_load_j_cm2"})
+            EXPECT_NEAR(t.result["summary"][k].get<double>(), reference.result["summary"][k].get<double>(),
+                        1e-7 * std::abs(reference.result["summary"][k].get<double>()))
+                << k;
+    }
+    job["spec"]["atmosphere"] = {{"model", "tabulated"}, {"file", "/nonexistent.csv"}};
+    try {
+        aga::api::validate_job(job);
+        ADD_FAILURE();
+    } catch (const aga::api::ValidationError& e) {
+        EXPECT_EQ(e.field(), "spec.atmosphere.file");
+    }
 }
