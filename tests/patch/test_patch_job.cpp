@@ -247,3 +247,32 @@ TEST(PatchJob, CancellationAndProgress) {
     ctx.cancelled = [] { return true; };
     EXPECT_THROW(run_job(rosetta_job(), ctx), aga::api::Cancelled);
 }
+
+namespace {
+json example(const std::string& name) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
+    return json::parse(in);
+}
+}  // namespace
+
+// The shipped scenarios run and keep the figures docs/patch.md quotes (seed: Section 8.1, 8.2).
+TEST(PatchExamples, RosettaAndUlysses) {
+    aga::ephemeris::Ephemeris e;
+    e.load(de405);
+    JobContext ctx;
+    ctx.ephemeris = &e;
+    const json r = run_job(example("patch_rosetta_mars.json"), ctx).result["summary"];
+    EXPECT_NE(r["ephemeris"].get<std::string>().find("de405s"), std::string::npos);
+    EXPECT_NEAR(r["velocity_bending_ga_deg"].get<double>(), 16.0, 0.1);
+    EXPECT_NEAR(r["heliocentric"]["delta_speed_ga_mps"].get<double>(), -2270.0, 5.0);
+    EXPECT_NEAR(r["velocity_bending_aga_deg"].get<double>(), 49.6, 0.5);
+    EXPECT_NEAR(r["heliocentric"]["delta_speed_aga_mps"].get<double>(), -1636.0, 20.0);
+    const json v = run_job(example("patch_rosetta_mars_vinf.json"), ctx).result["summary"];
+    EXPECT_NEAR(v["heliocentric"]["delta_speed_aga_mps"].get<double>(), -3596.0, 30.0);
+    EXPECT_LT(v["heliocentric"]["delta_speed_aga_mps"].get<double>(), v["heliocentric"]["delta_speed_ga_mps"].get<double>());
+    // Ulysses: built-in ephemeris asked for explicitly, so the loaded DE405 (no 1992 coverage) is not used.
+    const json u = run_job(example("patch_ulysses_jupiter.json"), ctx).result["summary"];
+    EXPECT_EQ(u["ephemeris"], "builtin");
+    EXPECT_EQ(u["exit_reason"], "exited_atmosphere");
+    EXPECT_NEAR(u["heliocentric"]["before"]["inclination_deg"].get<double>(), 2.74, 0.05);
+}
