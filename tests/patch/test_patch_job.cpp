@@ -276,3 +276,22 @@ TEST(PatchExamples, RosettaAndUlysses) {
     EXPECT_EQ(u["exit_reason"], "exited_atmosphere");
     EXPECT_NEAR(u["heliocentric"]["before"]["inclination_deg"].get<double>(), 2.74, 0.05);
 }
+
+// Patching at the sphere of influence instead of the planet: the same passes, heliocentric states
+// taken at r_SOI (Laplace) on both sides; for Rosetta the GA Delta-v moves by ~0.1 km/s (the
+// planet's velocity turns during the ~1.4 days inside), toward the actual swing-by's -2.32 km/s.
+TEST(PatchJob, SphereOfInfluencePatching) {
+    json job = rosetta_job();
+    const json p = run_job(job).result["summary"];
+    job["spec"]["patching"] = "soi";
+    const json s = run_job(job).result["summary"];
+    EXPECT_NE(s["heliocentric"]["patched"].get<std::string>().find("sphere of influence"), std::string::npos);
+    EXPECT_NEAR(s["velocity_bending_ga_deg"].get<double>(), p["velocity_bending_ga_deg"].get<double>(), 1e-9);
+    const double dp = p["heliocentric"]["delta_speed_ga_mps"].get<double>(), ds = s["heliocentric"]["delta_speed_ga_mps"].get<double>();
+    EXPECT_NEAR(ds, dp, 200.0);
+    EXPECT_GT(std::abs(ds - dp), 1.0);  // the two patchings are really different computations
+    // The SOI states are r_SOI from the planet.
+    const auto pos = s["heliocentric"]["before"]["position_m"].get<std::vector<double>>();
+    const auto ppos = p["heliocentric"]["before"]["position_m"].get<std::vector<double>>();
+    EXPECT_GT(std::hypot(pos[0] - ppos[0], pos[1] - ppos[1], pos[2] - ppos[2]), 0.5 * s["sphere_of_influence_m"].get<double>());
+}
