@@ -149,3 +149,13 @@ TEST(Optimize, InvalidSettingsNameTheField) {
     EXPECT_EQ(field_of(small), "(accepted)");
     EXPECT_EQ(field_of(with("population", 3)), "spec.population");
 }
+
+TEST(Examples, OptimizeAndMonteCarloExamplesValidate) {
+    for (const char* name : {"optimize_mars_9kms.json", "optimize_mars_9kms_plane.json", "montecarlo_mars_drag_tracking.json",
+                             "montecarlo_mars_steep_entry.json"}) {
+        std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
+        ASSERT_TRUE(in.good()) << name;
+        const json job = json::parse(in);
+        EXPECT_NO_THROW(aga::api::validate_job(job)) << name;
+    }
+}
