@@ -295,3 +295,30 @@ TEST(PatchJob, SphereOfInfluencePatching) {
     const auto ppos = p["heliocentric"]["before"]["position_m"].get<std::vector<double>>();
     EXPECT_GT(std::hypot(pos[0] - ppos[0], pos[1] - ppos[1], pos[2] - ppos[2]), 0.5 * s["sphere_of_influence_m"].get<double>());
 }
+
+// Embedded optimisation (SADE over node bank magnitudes, planning::minimise_sade): the chosen
+// control is a `nodes` control that, flown again as the spec's control, gives the same pass; the
+// objective is the heliocentric speed after the AGA (patched at the planet).
+TEST(PatchJob, EmbeddedOptimisationReturnsAFlyableControl) {
+    json job = rosetta_job();
+    job["spec"]["arrival"]["initial_state"]["flight_path_angle_deg"] = -13.0;
+    job["spec"].erase("control");
+    job["spec"]["optimize"] = {{"objective", "min_heliocentric_speed"}, {"nodes", 3}, {"population", 8}, {"generations", 3}};
+    const json r = run_job(job).result;
+    ASSERT_TRUE(r.contains("optimisation"));
+    const json& o = r["optimisation"];
+    EXPECT_EQ(o["control"]["type"], "nodes");
+    EXPECT_EQ(o["control"]["bank_deg"].size(), 3u);
+    EXPECT_GE(o["evaluations"].get<long>(), 8 * 4);
+    const double speed = r["summary"]["heliocentric"]["after_aga"]["speed_mps"].get<double>();
+    // Feasible or not, a leaving pass scores its heliocentric speed plus a penalty >= 0.
+    EXPECT_LE(speed, o["objective_value"].get<double>() + 1e-6);
+    json again = rosetta_job();
+    again["spec"]["arrival"]["initial_state"]["flight_path_angle_deg"] = -13.0;
+    again["spec"]["control"] = o["control"];
+    const json a = run_job(again).result["summary"];
+    EXPECT_NEAR(a["heliocentric"]["after_aga"]["speed_mps"].get<double>(), speed, 1e-6);
+    // Unknown objectives name the field.
+    job["spec"]["optimize"]["objective"] = "min_fuel";
+    EXPECT_EQ(field_of(job).rfind("spec.optimize.objective", 0), 0u);
+}

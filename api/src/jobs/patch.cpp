@@ -17,6 +17,7 @@
 #include "aga/ephemeris/spk_writer.hpp"
 #include "aga/flight_parameters.hpp"
 #include "aga/patch/patch.hpp"
+#include "aga/planning/planner.hpp"
 
 namespace aga::api {
 
@@ -41,6 +42,18 @@ struct PatchSpec {
     std::string patching = "planet";
     bool oem = false, spk = false;
     int spk_id = -999;
+    // Embedded optimisation of a node bank profile (planning::minimise_sade) for a heliocentric
+    // objective; the targeting's entry state is kept.
+    struct Optimize {
+        bool enabled = false;
+        std::string objective = "min_heliocentric_speed";
+        double target_inclination_rad = 0.0;
+        std::size_t nodes = 5, population = 16, generations = 20;
+        unsigned seed = 1;
+        double max_g_load = 15.0, max_heat_flux_w_m2 = 500e4;
+        std::optional<double> alpha_rad;  // default: the vehicle model's (waverider angle_of_attack, max L/D)
+        guidance::ReversalSettings reversal;
+    } optimize;
 };
 
 double epoch_of(const Reader& r, const std::string& key, const eph::Ephemeris& e) {
@@ -64,7 +77,7 @@ Vec3 vec3_of(const Reader& r, const std::string& key) {
 PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
     const Reader r(spec, "spec");
     r.allow_only({"body", "ephemeris", "vehicle", "atmosphere", "perturbations", "heating", "control", "integrator",
-                  "arrival", "targeting", "patching", "outputs"});
+                  "arrival", "targeting", "patching", "outputs", "optimize"});
     PatchSpec p;
     const Reader a = r.object("arrival");
     p.arrival_type = a.choice("type", "", {"entry_state", "heliocentric", "v_infinity", "spk", "lambert"});
@@ -131,7 +144,45 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
         p.spk_id = static_cast<int>(o->number("spk_id", -999.0, Range::closed(-2147483648.0, -1.0)));
         on = {{"oem", p.oem}, {"spk", p.spk}, {"spk_id", p.spk_id}};
     }
-    json n = json::object();
+    if (auto o = r.optional_object("optimize")) {
+        o->allow_only({"objective", "nodes", "population", "generations", "seed", "max_g_load", "max_heat_flux_w_cm2",
+                       "reversal", "angle_of_attack_deg"});
+        auto& op = p.optimize;
+        op.enabled = true;
+        json obj = "min_heliocentric_speed";
+        if (o->has("objective") && o->raw("objective").is_object()) {
+            const Reader ob = o->object("objective");
+            ob.allow_only({"target_heliocentric_inclination_deg"});
+            op.objective = "target_heliocentric_inclination";
+            op.target_inclination_rad = ob.number("target_heliocentric_inclination_deg", Range::closed(0.0, 180.0)) * deg;
+            obj = {{"target_heliocentric_inclination_deg", op.target_inclination_rad / deg}};
+        } else {
+            op.objective = o->choice("objective", "min_heliocentric_speed",
+                                     {"min_heliocentric_speed", "max_heliocentric_speed", "max_velocity_bending",
+                                      "max_inclination_change"});
+            obj = op.objective;
+        }
+        op.nodes = static_cast<std::size_t>(o->number("nodes", 5.0, Range::closed(2.0, 20.0)));
+        op.population = static_cast<std::size_t>(o->number("population", 16.0, Range::closed(7.0, 1000.0)));
+        op.generations = static_cast<std::size_t>(o->number("generations", 20.0, Range::closed(1.0, 10000.0)));
+        op.seed = static_cast<unsigned>(o->number("seed", 1.0, Range::closed(0.0, 4294967295.0)));
+        if (auto a = o->optional_number("angle_of_attack_deg", Range::closed(-90.0, 90.0))) op.alpha_rad = *a * deg;
+        op.max_g_load = o->number("max_g_load", 15.0, Range::positive());
+        op.max_heat_flux_w_m2 = o->number("max_heat_flux_w_cm2", 500.0, Range::positive()) * 1e4;
+        json rn = json::object();
+        if (auto rv = o->optional_object("reversal")) op.reversal = read_reversal(*rv, rn);
+        else rn = reversal_json(op.reversal);
+        p.normalized["optimize"] = {{"objective", obj},
+                                    {"nodes", op.nodes},
+                                    {"population", op.population},
+                                    {"generations", op.generations},
+                                    {"seed", op.seed},
+                                    {"max_g_load", op.max_g_load},
+                                    {"max_heat_flux_w_cm2", op.max_heat_flux_w_m2 * 1e-4},
+                                    {"reversal", rn}};
+        if (op.alpha_rad) p.normalized["optimize"]["angle_of_attack_deg"] = *op.alpha_rad / deg;
+    }
+    json n = p.normalized.is_object() ? p.normalized : json::object();
     n["arrival"] = p.arrival;
     n["targeting"] = tn;
     n["patching"] = p.patching;
@@ -163,7 +214,8 @@ json validate_patch(const json& spec) {
     dummy[0] = body ? 10.0 * body->radius_m : 1e12;
     dummy[4] = 1.0;
     const std::string choice = spec.value("ephemeris", std::string("auto"));
-    const SimulateSpec ss = read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), "spec", true, nullptr);
+    const SimulateSpec ss =
+        read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), "spec", !p.optimize.enabled, nullptr);
     json n = ss.normalized;
     n.erase("initial_state");
     n.erase("epoch");
@@ -254,7 +306,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
 
     // The body: its constants, NAIF id, spin axis.
     const SimulateSpec probe = read_simulate_spec(
-        simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"), "spec", true, nullptr);
+        simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"), "spec", !p.optimize.enabled,
+        nullptr);
     const BodyConstants body = probe.settings.body;
     const double mu = body.mu_m3_s2;
     const double mu_sun = builtin_body("Sun")->mu_m3_s2;
@@ -310,7 +363,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         sim["initial_state"] = spec["arrival"]["initial_state"];
         SimulateSpec ss;
         try {
-            ss = read_simulate_spec(sim, "spec", true, nullptr);
+            ss = read_simulate_spec(sim, "spec", !p.optimize.enabled, nullptr);
         } catch (const ValidationError& ex) {
             std::string f = ex.field();
             if (f.rfind("spec.initial_state", 0) == 0) f = "spec.arrival" + f.substr(4);
@@ -467,7 +520,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     ctx.check_cancel();
 
     // 3. The passes, in the planetocentric inertial frame at the entry epoch.
-    SimulateSpec aga = read_simulate_spec(simulate_spec_for(spec, entry_epoch, entry_pci, ""), "spec", true, loaded);
+    SimulateSpec aga =
+        read_simulate_spec(simulate_spec_for(spec, entry_epoch, entry_pci, ""), "spec", !p.optimize.enabled, loaded);
     if (!aga.ephemeris_source.empty()) note_source(aga.ephemeris_source);
     SimulateSpec ga = aga;
     {
@@ -486,11 +540,93 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     };
     const SimulationResult rg = fly(ga);
     ctx.report(0.5);
+    const Mat3 to_j2000 = c_entry.transpose();
+    json optimisation;
+    if (p.optimize.enabled) {
+        // Decision variables: the bank magnitudes at nodes equally spaced in the atmospheric
+        // bending angle (Section 7.1); objective from the outgoing asymptote patched at the planet
+        // at closest approach; the graded penalty of the planner (Sections 7.7-7.8) for the g and
+        // heat-flux limits and for passes that do not leave.
+        const auto& op = p.optimize;
+        const State pl_ca = planet(body_id, t_ca, epoch_field);
+        SimulationSettings sim = aga.settings;
+        sim.record_trajectory = false;
+        sim.cancelled = nullptr;
+        bool stop = false;
+        long evals = 0;
+        // The angle of attack: the spec's, else the vehicle model's (the waverider's
+        // "angle_of_attack", or its maximum L/D), else 0.
+        double alpha = 0.0;
+        if (op.alpha_rad) {
+            alpha = *op.alpha_rad;
+        } else if (spec["vehicle"]["aerodynamics"].contains("angle_of_attack") &&
+                   spec["vehicle"]["aerodynamics"]["angle_of_attack"].is_number()) {
+            alpha = spec["vehicle"]["aerodynamics"]["angle_of_attack"].get<double>() * deg;
+        } else if (auto m = aga.settings.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad()) {
+            alpha = *m;
+        }
+        aga.control.alpha_rad = alpha;
+        const double total = static_cast<double>(op.population * (op.generations + 1));
+        auto profile_of = [&](const std::vector<double>& x) {
+            guidance::NodeProfile prof;
+            prof.theta_rad = guidance::NodeProfile::default_theta_rad(op.nodes);
+            for (double b : x) prof.bank_rad.push_back(b * deg);
+            prof.alpha_constant_rad = aga.control.alpha_rad;
+            return prof;
+        };
+        auto objective = [&](const std::vector<double>& x) {
+            if (stop || (ctx.cancelled && ctx.cancelled())) {
+                stop = true;
+                return 1e12;
+            }
+            if (++evals % 16 == 0) ctx.report(0.5 + 0.4 * std::min(1.0, evals / total));
+            guidance::NodeController controller(profile_of(x), op.reversal);
+            PassSummary ps;
+            try {
+                ps = simulate(sim, controller).summary;
+            } catch (const std::exception&) {
+                return 1e9;
+            }
+            double pen = std::max(0.0, ps.max_g_load / op.max_g_load - 1.0) +
+                         std::max(0.0, ps.max_heat_flux_w_m2 / op.max_heat_flux_w_m2 - 1.0);
+            const Conic& c = ps.conic_out;
+            const bool leaves = ps.exit_reason == ExitReason::exited_atmosphere && c.hyperbolic();
+            if (!leaves) return 1e6 * (2.0 + pen);
+            const Vec3 v = pl_ca.tail<3>() + to_j2000 * (c.v_inf_mps * outgoing_asymptote(c));
+            double f = 0.0, scale = 1.0;
+            if (op.objective == "min_heliocentric_speed") f = v.norm(), scale = 1e4;
+            else if (op.objective == "max_heliocentric_speed") f = -v.norm(), scale = 1e4;
+            else if (op.objective == "max_velocity_bending") f = -ps.velocity_bending_rad / deg, scale = 180.0;
+            else if (op.objective == "max_inclination_change")
+                f = -std::abs(c.inclination_rad - ps.conic_in.inclination_rad) / deg, scale = 180.0;
+            else {
+                State h;
+                h << pl_ca.head<3>(), v;
+                f = std::abs(patch::elements_from_state(patch::rotate_state(ecl, h), mu_sun).inclination_rad -
+                             op.target_inclination_rad) / deg;
+                scale = 180.0;
+            }
+            return f + scale * pen;
+        };
+        const std::vector<double> lo(op.nodes, 0.0), hi(op.nodes, 180.0);
+        const auto best = planning::minimise_sade(objective, lo, hi, op.population, op.generations, op.seed);
+        if (stop) throw Cancelled();
+        aga.control.type = "nodes";
+        aga.control.nodes = profile_of(best.x);
+        aga.control.reversal = op.reversal;
+        json theta = json::array();
+        for (double t : aga.control.nodes.theta_rad) theta.push_back(t / deg);
+        const json control = {{"type", "nodes"},
+                              {"bank_deg", best.x},
+                              {"theta_deg", theta},
+                              {"angle_of_attack_deg", aga.control.alpha_rad / deg},
+                              {"reversal", reversal_json(op.reversal)}};
+        optimisation = {{"objective", op.objective}, {"objective_value", best.f}, {"evaluations", evals}, {"control", control}};
+    }
     const SimulationResult ra = fly(aga);
     ctx.report(0.9);
 
     // 4. Out: V-infinity after, patched at the planet or propagated to the sphere of influence.
-    const Mat3 to_j2000 = c_entry.transpose();
     const Heliocentric before_h = [&] {
         Heliocentric h;
         if (p.patching == "planet") {
@@ -622,6 +758,14 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     JobOutput out;
     out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", spec}};
     if (!arrival_out.empty()) out.result["arrival"] = arrival_out;
+    if (!optimisation.is_null()) {
+        const PassSummary& ps = ra.summary;
+        optimisation["feasible"] = ps.exit_reason == ExitReason::exited_atmosphere && ps.conic_out.hyperbolic() &&
+                                   ps.max_g_load <= p.optimize.max_g_load &&
+                                   ps.max_heat_flux_w_m2 <= p.optimize.max_heat_flux_w_m2;
+        out.result["optimisation"] = optimisation;
+        out.result["summary"]["optimised"] = true;
+    }
 
     // 6. Exports of the AGA pass (planetocentric, J2000 axes, TDB).
     if (p.oem || p.spk) {
