@@ -9,6 +9,7 @@
 
 #include "aga/api/job.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
+#include "aga/ephemeris/spk_writer.hpp"
 #include "aga/patch/patch.hpp"
 
 using aga::api::json;
@@ -321,4 +322,46 @@ TEST(PatchJob, EmbeddedOptimisationReturnsAFlyableControl) {
     // Unknown objectives name the field.
     job["spec"]["optimize"]["objective"] = "min_fuel";
     EXPECT_EQ(field_of(job).rfind("spec.optimize.objective", 0), 0u);
+}
+
+// An SPK arrival: a two-body Mars approach (the Table 8.1 conic) written as an SPK type 13
+// segment of target -999 wrt Mars (499), read back through the ephemeris with DE405 for Mars; the
+// job takes the state a day before closest approach and must find the same conic and entry (a day before, it is outside the sphere of influence).
+TEST(PatchJob, SpkArrivalFromAWrittenKernel) {
+    const json first = run_job(rosetta_job()).result["summary"];
+    const auto p = first["entry"]["state_j2000"]["position_m"].get<std::vector<double>>();
+    const auto v = first["entry"]["state_j2000"]["velocity_mps"].get<std::vector<double>>();
+    aga::State s0;
+    s0 << p[0], p[1], p[2], v[0], v[1], v[2];
+    const double t0 = first["entry"]["epoch_tdb_s"].get<double>();
+    const double mu = 4.282837362e13;
+    aga::ephemeris::SpkSegmentSpec seg;
+    seg.target = -999;
+    seg.center = 499;
+    seg.name = "test approach";
+    for (double dt = -3 * 86400.0; dt <= -600.0; dt += 600.0) {
+        const aga::State s = aga::patch::propagate_kepler(s0, mu, dt);
+        seg.samples.push_back({t0 + dt, s.head<3>(), s.tail<3>()});
+    }
+    const auto path = std::filesystem::temp_directory_path() / "aga_patch_test_approach.bsp";
+    aga::ephemeris::write_spk(path.string(), {seg});
+    aga::ephemeris::Ephemeris e;
+    e.load(de405);
+    e.load(path.string());
+    JobContext ctx;
+    ctx.ephemeris = &e;
+    json job = rosetta_job();
+    job["spec"]["arrival"] = {{"type", "spk"}, {"target", -999}, {"epoch", t0 - 43200.0}};  // 12 h before: inside the 5.5e8 m sphere of influence
+    job["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}};
+    const json s = run_job(job, ctx).result["summary"];
+    EXPECT_NEAR(s["closest_approach_epoch_tdb_s"].get<double>(), first["closest_approach_epoch_tdb_s"].get<double>(), 0.05);
+    EXPECT_NEAR(s["entry"]["epoch_tdb_s"].get<double>(), t0, 0.05);
+    EXPECT_NEAR(s["entry"]["rotating"]["flight_path_angle_deg"].get<double>(), -15.8, 1e-4);
+    EXPECT_NEAR(s["entry"]["rotating"]["latitude_deg"].get<double>(), 45.07, 1e-4);
+    EXPECT_NEAR(s["b_plane"]["b_dot_t_m"].get<double>(), first["b_plane"]["b_dot_t_m"].get<double>(), 50.0);
+    EXPECT_NE(s["ephemeris"].get<std::string>().find("aga_patch_test_approach.bsp"), std::string::npos);
+    // Past closest approach the SPK arrival is refused.
+    job["spec"]["arrival"]["epoch"] = t0 + 3600.0;
+    EXPECT_EQ(field_of(job, ctx).rfind("spec.arrival.epoch", 0), 0u);
+    std::filesystem::remove(path);
 }
