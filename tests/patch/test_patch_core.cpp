@@ -66,7 +66,8 @@ TEST(Lambert, PropagatedConicReproducesEndpoints) {
             ASSERT_FALSE(sols.empty());
             for (const auto& s : sols) {
                 const State end = propagate_kepler(make_state(r1, s.v1_mps), mu_sun, tof);
-                EXPECT_LT((end.head<3>() - r2).norm(), 1e-6 * r2.norm()) << "k=" << k << " N=" << s.revolutions;
+                EXPECT_LT((end.head<3>() - r2).norm(), 1e-6 * r2.norm())
+                    << "k=" << k << " N=" << s.revolutions;
                 EXPECT_LT((end.tail<3>() - s.v2_mps).norm(), 1e-6 * s.v2_mps.norm());
                 // The transfer direction is the one asked for.
                 EXPECT_EQ(r1.cross(s.v1_mps).z() < 0.0, retro);
@@ -84,9 +85,11 @@ TEST(Lambert, RejectsBadInput) {
     EXPECT_THROW(solve_lambert(Vec3(1e7, 0, 0), Vec3(0, 2e7, 0), -1.0, mu_earth), std::invalid_argument);
 }
 
-// Curtis Example 4.3 (Algorithm 4.2): elements of r = (-6045, -3490, 2500) km, v = (-3.457, 6.618, 2.533) km/s.
+// Curtis Example 4.3 (Algorithm 4.2): elements of r = (-6045, -3490, 2500) km, v = (-3.457, 6.618, 2.533)
+// km/s.
 TEST(Elements, CurtisExample4_3) {
-    const Elements e = elements_from_state(make_state(Vec3(-6045, -3490, 2500) * km, Vec3(-3.457, 6.618, 2.533) * km), mu_earth);
+    const Elements e = elements_from_state(
+        make_state(Vec3(-6045, -3490, 2500) * km, Vec3(-3.457, 6.618, 2.533) * km), mu_earth);
     EXPECT_NEAR(e.inclination_rad / deg, 153.2, 0.05);
     EXPECT_NEAR(e.raan_rad / deg, 255.3, 0.05);
     EXPECT_NEAR(e.eccentricity, 0.1712, 1e-4);
@@ -126,13 +129,15 @@ TEST(BPlane, StateRoundTripAndTiming) {
     EXPECT_NEAR(bp->s_hat.dot(bp->t_hat), 0.0, 1e-12);
     EXPECT_NEAR(bp->t_hat.dot(pole), 0.0, 1e-12);
     // The hyperbola rebuilt from V_inf, |B| and the B-plane angle passes through the same state.
-    const BPlane rebuilt = b_plane_from_v_inf(bp->v_inf_mps, bp->b_m, bp->angle_rad, mu_mars, pole.normalized());
+    const BPlane rebuilt =
+        b_plane_from_v_inf(bp->v_inf_mps, bp->b_m, bp->angle_rad, mu_mars, pole.normalized());
     const State s1 = state_at_radius(rebuilt, mu_mars, s0.head<3>().norm(), true);
     EXPECT_LT((s1 - s0).head<3>().norm(), 1e-3 * s0.head<3>().norm() * 1e-3);
     EXPECT_LT((s1 - s0).tail<3>().norm(), 1e-6 * s0.tail<3>().norm());
     EXPECT_NEAR(rebuilt.periapsis_radius_m, conic_from_state(s0, mu_mars).periapsis_radius_m, 1e-3);
     // The time to periapsis lands on the periapsis.
-    const double t = -hyperbolic_time_from_periapsis(mu_mars, bp->v_inf, bp->periapsis_radius_m, s0.head<3>().norm(), true);
+    const double t = -hyperbolic_time_from_periapsis(mu_mars, bp->v_inf, bp->periapsis_radius_m,
+                                                     s0.head<3>().norm(), true);
     const State sp = propagate_kepler(s0, mu_mars, t);
     EXPECT_NEAR(sp.head<3>().norm(), bp->periapsis_radius_m, 1e-3);
     EXPECT_NEAR(sp.head<3>().dot(sp.tail<3>()), 0.0, 1e-3 * sp.head<3>().norm());
@@ -162,7 +167,8 @@ TEST(Targeting, PeriapsisAndFlightPathAngles) {
     t.mode = EntryTarget::Mode::flight_path_angle_inertial;
     t.value = -12.0 * deg;
     const EntryResult e2 = target_entry(v_inf, 0.7, mu_mars, pole, t);
-    const FlightParameters fp2 = flight_parameters(e2.entry_state, 0.0, 0.0, 3389.527 * km, VelocityFrame::inertial);
+    const FlightParameters fp2 =
+        flight_parameters(e2.entry_state, 0.0, 0.0, 3389.527 * km, VelocityFrame::inertial);
     EXPECT_NEAR(fp2.flight_path_angle_rad / deg, -12.0, 1e-9);
 
     t.mode = EntryTarget::Mode::flight_path_angle_rotating;

@@ -12,8 +12,8 @@
 #include "aga/ephemeris/spk_writer.hpp"
 #include "aga/patch/patch.hpp"
 
-using aga::api::json;
 using aga::api::JobContext;
+using aga::api::json;
 using aga::api::run_job;
 using aga::api::ValidationError;
 
@@ -48,7 +48,8 @@ std::string field_of(const json& job, const JobContext& ctx = {}) {
 
 TEST(PatchJob, RosettaGravityAssistMatchesSeed) {
     json job = rosetta_job();
-    job["spec"]["arrival"]["initial_state"]["flight_path_angle_deg"] = -13.0;  // an AGA that exits with this vehicle
+    job["spec"]["arrival"]["initial_state"]["flight_path_angle_deg"] =
+        -13.0;  // an AGA that exits with this vehicle
     const json res = run_job(job).result;
     const json& s = res["summary"];
     const json& h = s["heliocentric"];
@@ -61,15 +62,16 @@ TEST(PatchJob, RosettaGravityAssistMatchesSeed) {
     // Patched at the planet: before and after differ from the planet's velocity by V_inf.
     for (const char* k : {"before", "after_ga", "after_aga"}) {
         ASSERT_TRUE(h[k].is_object()) << k;
-        for (const char* f : {"position_m", "velocity_mps", "speed_mps", "inclination_deg", "inclination_j2000_deg",
-                              "raan_deg", "sma_m", "eccentricity"})
+        for (const char* f : {"position_m", "velocity_mps", "speed_mps", "inclination_deg",
+                              "inclination_j2000_deg", "raan_deg", "sma_m", "eccentricity"})
             EXPECT_TRUE(h[k].contains(f)) << k << "." << f;
     }
     const auto vb = h["before"]["velocity_mps"].get<std::vector<double>>();
     const auto va = h["after_ga"]["velocity_mps"].get<std::vector<double>>();
     const double dv = std::hypot(vb[0] - va[0], vb[1] - va[1], vb[2] - va[2]);
     // |V_inf+ - V_inf-| = 2 V_inf sin(delta / 2) for the GA.
-    const double vinf = s["v_inf_in_mps"].get<double>(), d = s["velocity_bending_ga_deg"].get<double>() * M_PI / 180;
+    const double vinf = s["v_inf_in_mps"].get<double>(),
+                 d = s["velocity_bending_ga_deg"].get<double>() * M_PI / 180;
     EXPECT_NEAR(dv, 2 * vinf * std::sin(d / 2), 5.0);
     // The AGA exits slower and bent further.
     EXPECT_EQ(s["exit_reason"], "exited_atmosphere");
@@ -93,8 +95,10 @@ TEST(PatchJob, Rosetta_DE405AgainstBuiltin) {
     // The pass is the same; only the planet's heliocentric state differs (builtin Mars within
     // 19,300 km and 4.2 m/s of DE405, docs/ephemeris.md), so the deltas agree within a few m/s.
     EXPECT_NEAR(k["velocity_bending_ga_deg"].get<double>(), b["velocity_bending_ga_deg"].get<double>(), 1e-6);
-    EXPECT_NEAR(k["heliocentric"]["delta_speed_ga_mps"].get<double>(), b["heliocentric"]["delta_speed_ga_mps"].get<double>(), 10.0);
-    EXPECT_NEAR(k["heliocentric"]["before"]["speed_mps"].get<double>(), b["heliocentric"]["before"]["speed_mps"].get<double>(), 10.0);
+    EXPECT_NEAR(k["heliocentric"]["delta_speed_ga_mps"].get<double>(),
+                b["heliocentric"]["delta_speed_ga_mps"].get<double>(), 10.0);
+    EXPECT_NEAR(k["heliocentric"]["before"]["speed_mps"].get<double>(),
+                b["heliocentric"]["before"]["speed_mps"].get<double>(), 10.0);
 }
 
 TEST(PatchJob, VInfinityArrivalReproducesTheEntryState) {
@@ -107,8 +111,11 @@ TEST(PatchJob, VInfinityArrivalReproducesTheEntryState) {
                               {"b_plane_angle_deg", first["b_plane"]["angle_deg"]}};
     job["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"flight_path_angle_deg", -15.8}};
     const json s = run_job(job).result["summary"];
-    for (const char* k : {"latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg", "heading_deg"})
-        EXPECT_NEAR(s["entry"]["rotating"][k].get<double>(), first["entry"]["rotating"][k].get<double>(), 1e-5) << k;
+    for (const char* k :
+         {"latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg", "heading_deg"})
+        EXPECT_NEAR(s["entry"]["rotating"][k].get<double>(), first["entry"]["rotating"][k].get<double>(),
+                    1e-5)
+            << k;
     EXPECT_NEAR(s["entry"]["epoch_tdb_s"].get<double>(), first["entry"]["epoch_tdb_s"].get<double>(), 1e-3);
     // Retarget by periapsis altitude: the GA conic has that periapsis.
     job["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"periapsis_altitude_m", 60000.0}};
@@ -127,9 +134,12 @@ TEST(PatchJob, HeliocentricAndLambertArrivals) {
     // A heliocentric state 8 km/s faster than Mars, far outside its sphere of influence.
     json job = rosetta_job();
     Eigen::Vector3d v = mars.velocity_mps + Eigen::Vector3d(-5000, -6000, 1000);
-    job["spec"]["arrival"] = {{"type", "heliocentric"}, {"epoch", t}, {"frame", "ECLIPJ2000"},
-                              {"position_m", {mars.position_m.x() + 2e9, mars.position_m.y(), mars.position_m.z()}},
-                              {"velocity_mps", {v.x(), v.y(), v.z()}}};
+    job["spec"]["arrival"] = {
+        {"type", "heliocentric"},
+        {"epoch", t},
+        {"frame", "ECLIPJ2000"},
+        {"position_m", {mars.position_m.x() + 2e9, mars.position_m.y(), mars.position_m.z()}},
+        {"velocity_mps", {v.x(), v.y(), v.z()}}};
     job["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"periapsis_altitude_m", 300000.0}};
     // Periapsis above the interface: the error names the field.
     EXPECT_NE(field_of(job, ctx).find("spec.targeting.periapsis_altitude_m"), std::string::npos);
@@ -140,7 +150,10 @@ TEST(PatchJob, HeliocentricAndLambertArrivals) {
     EXPECT_NEAR(before[0], v.x(), 1e-3);  // patched at the planet: the given velocity is the one before
     // Lambert from Earth (Rosetta's third Earth swing-by was 2007-11-13; take a 300-day leg).
     json lj = rosetta_job();
-    lj["spec"]["arrival"] = {{"type", "lambert"}, {"departure_body", "Earth"}, {"departure_epoch", t - 300 * 86400.0}, {"epoch", t}};
+    lj["spec"]["arrival"] = {{"type", "lambert"},
+                             {"departure_body", "Earth"},
+                             {"departure_epoch", t - 300 * 86400.0},
+                             {"epoch", t}};
     lj["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"periapsis_altitude_m", 100000.0}};
     const json l = run_job(lj, ctx).result;
     // The Lambert arc, propagated as a conic from the Earth's position, arrives at Mars.
@@ -162,7 +175,8 @@ TEST(PatchJob, ErrorsNameTheField) {
     // Ulysses at Jupiter 1992-02-08 is outside DE405's 1997-2010 coverage: no silent fallback.
     json job = rosetta_job();
     job["spec"]["body"] = "Jupiter";
-    job["spec"]["arrival"] = {{"type", "v_infinity"}, {"epoch", "1992-02-08T12:00:00 TDB"}, {"v_inf_mps", {-13000, 0, 0}}};
+    job["spec"]["arrival"] = {
+        {"type", "v_infinity"}, {"epoch", "1992-02-08T12:00:00 TDB"}, {"v_inf_mps", {-13000, 0, 0}}};
     job["spec"]["targeting"] = {{"interface_altitude_m", 3200e3}, {"periapsis_altitude_m", 200e3}};
     std::string f = field_of(job, ctx);
     EXPECT_EQ(f.rfind("spec.arrival.epoch", 0), 0u) << f;
@@ -219,7 +233,8 @@ TEST(PatchJob, ExportsOemAndSpk) {
     };
     std::string bytes;
     for (std::size_t i = 0; i + 3 < b.size(); i += 4) {
-        const unsigned v = (val(b[i]) << 18) | (val(b[i + 1]) << 12) | ((b[i + 2] == '=' ? 0 : val(b[i + 2])) << 6) |
+        const unsigned v = (val(b[i]) << 18) | (val(b[i + 1]) << 12) |
+                           ((b[i + 2] == '=' ? 0 : val(b[i + 2])) << 6) |
                            (b[i + 3] == '=' ? 0 : val(b[i + 3]));
         bytes += static_cast<char>(v >> 16);
         if (b[i + 2] != '=') bytes += static_cast<char>((v >> 8) & 255);
@@ -230,8 +245,10 @@ TEST(PatchJob, ExportsOemAndSpk) {
     aga::ephemeris::Ephemeris e;
     e.load(path.string());
     const json& entry = out.result["summary"]["entry"];
-    const auto st = e.state("-901", "499", entry["epoch_tdb_s"].get<double>() + 10.0, "J2000", aga::ephemeris::EphemerisMode::kernels);
-    const auto row = out.trajectory->rows.at(10);  // 1 s output interval: row 10 is t = 10 s (planetocentric inertial)
+    const auto st = e.state("-901", "499", entry["epoch_tdb_s"].get<double>() + 10.0, "J2000",
+                            aga::ephemeris::EphemerisMode::kernels);
+    const auto row =
+        out.trajectory->rows.at(10);  // 1 s output interval: row 10 is t = 10 s (planetocentric inertial)
     EXPECT_NEAR(st.position_m.norm(), std::hypot(row[1], row[2], row[3]), 1.0);
     EXPECT_NEAR(st.velocity_mps.norm(), std::hypot(row[4], row[5], row[6]), 1e-3);
     std::filesystem::remove(path);
@@ -270,7 +287,8 @@ TEST(PatchExamples, RosettaAndUlysses) {
     EXPECT_NEAR(r["heliocentric"]["delta_speed_aga_mps"].get<double>(), -1636.0, 20.0);
     const json v = run_job(example("patch_rosetta_mars_vinf.json"), ctx).result["summary"];
     EXPECT_NEAR(v["heliocentric"]["delta_speed_aga_mps"].get<double>(), -3596.0, 30.0);
-    EXPECT_LT(v["heliocentric"]["delta_speed_aga_mps"].get<double>(), v["heliocentric"]["delta_speed_ga_mps"].get<double>());
+    EXPECT_LT(v["heliocentric"]["delta_speed_aga_mps"].get<double>(),
+              v["heliocentric"]["delta_speed_ga_mps"].get<double>());
     // Ulysses: built-in ephemeris asked for explicitly, so the loaded DE405 (no 1992 coverage) is not used.
     const json u = run_job(example("patch_ulysses_jupiter.json"), ctx).result["summary"];
     EXPECT_EQ(u["ephemeris"], "builtin");
@@ -288,13 +306,15 @@ TEST(PatchJob, SphereOfInfluencePatching) {
     const json s = run_job(job).result["summary"];
     EXPECT_NE(s["heliocentric"]["patched"].get<std::string>().find("sphere of influence"), std::string::npos);
     EXPECT_NEAR(s["velocity_bending_ga_deg"].get<double>(), p["velocity_bending_ga_deg"].get<double>(), 1e-9);
-    const double dp = p["heliocentric"]["delta_speed_ga_mps"].get<double>(), ds = s["heliocentric"]["delta_speed_ga_mps"].get<double>();
+    const double dp = p["heliocentric"]["delta_speed_ga_mps"].get<double>(),
+                 ds = s["heliocentric"]["delta_speed_ga_mps"].get<double>();
     EXPECT_NEAR(ds, dp, 200.0);
     EXPECT_GT(std::abs(ds - dp), 1.0);  // the two patchings are really different computations
     // The SOI states are r_SOI from the planet.
     const auto pos = s["heliocentric"]["before"]["position_m"].get<std::vector<double>>();
     const auto ppos = p["heliocentric"]["before"]["position_m"].get<std::vector<double>>();
-    EXPECT_GT(std::hypot(pos[0] - ppos[0], pos[1] - ppos[1], pos[2] - ppos[2]), 0.5 * s["sphere_of_influence_m"].get<double>());
+    EXPECT_GT(std::hypot(pos[0] - ppos[0], pos[1] - ppos[1], pos[2] - ppos[2]),
+              0.5 * s["sphere_of_influence_m"].get<double>());
 }
 
 // Embedded optimisation (SADE over node bank magnitudes, planning::minimise_sade): the chosen
@@ -304,7 +324,8 @@ TEST(PatchJob, EmbeddedOptimisationReturnsAFlyableControl) {
     json job = rosetta_job();
     job["spec"]["arrival"]["initial_state"]["flight_path_angle_deg"] = -13.0;
     job["spec"].erase("control");
-    job["spec"]["optimize"] = {{"objective", "min_heliocentric_speed"}, {"nodes", 3}, {"population", 8}, {"generations", 3}};
+    job["spec"]["optimize"] = {
+        {"objective", "min_heliocentric_speed"}, {"nodes", 3}, {"population", 8}, {"generations", 3}};
     const json r = run_job(job).result;
     ASSERT_TRUE(r.contains("optimisation"));
     const json& o = r["optimisation"];
@@ -326,7 +347,8 @@ TEST(PatchJob, EmbeddedOptimisationReturnsAFlyableControl) {
 
 // An SPK arrival: a two-body Mars approach (the Table 8.1 conic) written as an SPK type 13
 // segment of target -999 wrt Mars (499), read back through the ephemeris with DE405 for Mars; the
-// job takes the state a day before closest approach and must find the same conic and entry (a day before, it is outside the sphere of influence).
+// job takes the state a day before closest approach and must find the same conic and entry (a day before, it
+// is outside the sphere of influence).
 TEST(PatchJob, SpkArrivalFromAWrittenKernel) {
     const json first = run_job(rosetta_job()).result["summary"];
     const auto p = first["entry"]["state_j2000"]["position_m"].get<std::vector<double>>();
@@ -351,10 +373,14 @@ TEST(PatchJob, SpkArrivalFromAWrittenKernel) {
     JobContext ctx;
     ctx.ephemeris = &e;
     json job = rosetta_job();
-    job["spec"]["arrival"] = {{"type", "spk"}, {"target", -999}, {"epoch", t0 - 43200.0}};  // 12 h before: inside the 5.5e8 m sphere of influence
+    job["spec"]["arrival"] = {
+        {"type", "spk"},
+        {"target", -999},
+        {"epoch", t0 - 43200.0}};  // 12 h before: inside the 5.5e8 m sphere of influence
     job["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}};
     const json s = run_job(job, ctx).result["summary"];
-    EXPECT_NEAR(s["closest_approach_epoch_tdb_s"].get<double>(), first["closest_approach_epoch_tdb_s"].get<double>(), 0.05);
+    EXPECT_NEAR(s["closest_approach_epoch_tdb_s"].get<double>(),
+                first["closest_approach_epoch_tdb_s"].get<double>(), 0.05);
     EXPECT_NEAR(s["entry"]["epoch_tdb_s"].get<double>(), t0, 0.05);
     EXPECT_NEAR(s["entry"]["rotating"]["flight_path_angle_deg"].get<double>(), -15.8, 1e-4);
     EXPECT_NEAR(s["entry"]["rotating"]["latitude_deg"].get<double>(), 45.07, 1e-4);
@@ -364,4 +390,19 @@ TEST(PatchJob, SpkArrivalFromAWrittenKernel) {
     job["spec"]["arrival"]["epoch"] = t0 + 3600.0;
     EXPECT_EQ(field_of(job, ctx).rfind("spec.arrival.epoch", 0), 0u);
     std::filesystem::remove(path);
+}
+
+TEST(PatchJob, ValidationChecksTheArrivalState) {
+    json job = rosetta_job();
+    job["spec"]["arrival"]["initial_state"]["heading_deg"] = "east";
+    std::string f;
+    try {
+        aga::api::validate_job(job);
+    } catch (const ValidationError& e) {
+        f = e.field();
+    }
+    EXPECT_EQ(f, "spec.arrival.initial_state.heading_deg");
+    // The normalised spec validates again as it is.
+    const json n = aga::api::validate_job(rosetta_job());
+    EXPECT_EQ(aga::api::validate_job(n), n);
 }

@@ -2,6 +2,8 @@
 // targeting, flown as an aerogravity assist (AGA, with the spec's control) and as a gravity assist
 // (GA, atmosphere off, as the seed does for its GA columns, Section 8.1), and patched back to the
 // heliocentric trajectory. Formulas and sources: docs/patch.md.
+#include "aga/patch/patch.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -16,7 +18,6 @@
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/spk_writer.hpp"
 #include "aga/flight_parameters.hpp"
-#include "aga/patch/patch.hpp"
 #include "aga/planning/planner.hpp"
 
 namespace aga::api {
@@ -31,8 +32,8 @@ json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 json vec(const Vec3& v) { return json::array({num(v.x()), num(v.y()), num(v.z())}); }
 
 // Keys of the patch spec that go on to the simulate reader as they are.
-const char* const pass_keys[] = {"body", "ephemeris", "vehicle", "atmosphere", "perturbations", "heating", "control",
-                                 "integrator"};
+const char* const pass_keys[] = {"body",          "ephemeris", "vehicle", "atmosphere",
+                                 "perturbations", "heating",   "control", "integrator"};
 
 struct PatchSpec {
     json normalized;
@@ -59,7 +60,8 @@ struct PatchSpec {
 double epoch_of(const Reader& r, const std::string& key, const eph::Ephemeris& e) {
     const json& v = r.raw(key);
     if (v.is_number()) return v.get<double>();
-    if (!v.is_string()) r.fail(key, "'" + r.field(key) + "' must be an epoch string with a scale or TDB seconds");
+    if (!v.is_string())
+        r.fail(key, "'" + r.field(key) + "' must be an epoch string with a scale or TDB seconds");
     try {
         return e.parse_epoch(v.get<std::string>());
     } catch (const std::exception& ex) {
@@ -76,12 +78,14 @@ Vec3 vec3_of(const Reader& r, const std::string& key) {
 // Structural reading of the patch-specific keys (no ephemeris look-ups beyond epoch parsing).
 PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
     const Reader r(spec, "spec");
-    r.allow_only({"body", "ephemeris", "vehicle", "atmosphere", "perturbations", "heating", "control", "integrator",
-                  "arrival", "targeting", "patching", "outputs", "optimize"});
+    r.allow_only({"body", "ephemeris", "vehicle", "atmosphere", "perturbations", "heating", "control",
+                  "integrator", "arrival", "targeting", "patching", "outputs", "optimize"});
     PatchSpec p;
     const Reader a = r.object("arrival");
     p.arrival_type = a.choice("type", "", {"entry_state", "heliocentric", "v_infinity", "spk", "lambert"});
-    if (p.arrival_type.empty()) a.fail("type", "'spec.arrival.type' is required: entry_state, heliocentric, v_infinity, spk or lambert");
+    if (p.arrival_type.empty())
+        a.fail("type",
+               "'spec.arrival.type' is required: entry_state, heliocentric, v_infinity, spk or lambert");
     json an = {{"type", p.arrival_type}};
     an["epoch"] = a.raw("epoch");
     epoch_of(a, "epoch", e);
@@ -102,10 +106,12 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
     } else if (p.arrival_type == "spk") {
         a.allow_only({"type", "epoch", "target"});
         const json& t = a.raw("target");
-        if (!t.is_number_integer() && !t.is_string()) a.fail("target", "'spec.arrival.target' must be a NAIF id or name");
+        if (!t.is_number_integer() && !t.is_string())
+            a.fail("target", "'spec.arrival.target' must be a NAIF id or name");
         an["target"] = t;
     } else {
-        a.allow_only({"type", "epoch", "departure_body", "departure_epoch", "revolutions", "branch", "retrograde"});
+        a.allow_only(
+            {"type", "epoch", "departure_body", "departure_epoch", "revolutions", "branch", "retrograde"});
         an["departure_body"] = a.string("departure_body");
         an["departure_epoch"] = a.raw("departure_epoch");
         const double t0 = epoch_of(a, "departure_epoch", e), t1 = epoch_of(a, "epoch", e);
@@ -120,11 +126,14 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
     if (auto t = r.optional_object("targeting")) {
         t->allow_only({"interface_altitude_m", "v_inf_mps", "b_plane_angle_deg", "periapsis_altitude_m",
                        "flight_path_angle_deg", "velocity_frame"});
-        if (auto v = t->optional_number("interface_altitude_m", Range::positive())) tn["interface_altitude_m"] = *v;
+        if (auto v = t->optional_number("interface_altitude_m", Range::positive()))
+            tn["interface_altitude_m"] = *v;
         if (auto v = t->optional_number("v_inf_mps", Range::positive())) tn["v_inf_mps"] = *v;
-        if (auto v = t->optional_number("b_plane_angle_deg", Range::closed(-360.0, 360.0))) tn["b_plane_angle_deg"] = *v;
+        if (auto v = t->optional_number("b_plane_angle_deg", Range::closed(-360.0, 360.0)))
+            tn["b_plane_angle_deg"] = *v;
         if (t->has("periapsis_altitude_m") && t->has("flight_path_angle_deg"))
-            t->fail("periapsis_altitude_m", "give either 'spec.targeting.periapsis_altitude_m' or 'flight_path_angle_deg', not both");
+            t->fail("periapsis_altitude_m",
+                    "give either 'spec.targeting.periapsis_altitude_m' or 'flight_path_angle_deg', not both");
         if (auto v = t->optional_number("periapsis_altitude_m")) tn["periapsis_altitude_m"] = *v;
         if (auto v = t->optional_number("flight_path_angle_deg", Range{-90.0, 0.0, false, false})) {
             tn["flight_path_angle_deg"] = *v;
@@ -145,8 +154,8 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
         on = {{"oem", p.oem}, {"spk", p.spk}, {"spk_id", p.spk_id}};
     }
     if (auto o = r.optional_object("optimize")) {
-        o->allow_only({"objective", "nodes", "population", "generations", "seed", "max_g_load", "max_heat_flux_w_cm2",
-                       "reversal", "angle_of_attack_deg"});
+        o->allow_only({"objective", "nodes", "population", "generations", "seed", "max_g_load",
+                       "max_heat_flux_w_cm2", "reversal", "angle_of_attack_deg"});
         auto& op = p.optimize;
         op.enabled = true;
         json obj = "min_heliocentric_speed";
@@ -154,24 +163,29 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
             const Reader ob = o->object("objective");
             ob.allow_only({"target_heliocentric_inclination_deg"});
             op.objective = "target_heliocentric_inclination";
-            op.target_inclination_rad = ob.number("target_heliocentric_inclination_deg", Range::closed(0.0, 180.0)) * deg;
+            op.target_inclination_rad =
+                ob.number("target_heliocentric_inclination_deg", Range::closed(0.0, 180.0)) * deg;
             obj = {{"target_heliocentric_inclination_deg", op.target_inclination_rad / deg}};
         } else {
             op.objective = o->choice("objective", "min_heliocentric_speed",
-                                     {"min_heliocentric_speed", "max_heliocentric_speed", "max_velocity_bending",
-                                      "max_inclination_change"});
+                                     {"min_heliocentric_speed", "max_heliocentric_speed",
+                                      "max_velocity_bending", "max_inclination_change"});
             obj = op.objective;
         }
         op.nodes = static_cast<std::size_t>(o->number("nodes", 5.0, Range::closed(2.0, 20.0)));
         op.population = static_cast<std::size_t>(o->number("population", 16.0, Range::closed(7.0, 1000.0)));
-        op.generations = static_cast<std::size_t>(o->number("generations", 20.0, Range::closed(1.0, 10000.0)));
+        op.generations =
+            static_cast<std::size_t>(o->number("generations", 20.0, Range::closed(1.0, 10000.0)));
         op.seed = static_cast<unsigned>(o->number("seed", 1.0, Range::closed(0.0, 4294967295.0)));
-        if (auto a = o->optional_number("angle_of_attack_deg", Range::closed(-90.0, 90.0))) op.alpha_rad = *a * deg;
+        if (auto a = o->optional_number("angle_of_attack_deg", Range::closed(-90.0, 90.0)))
+            op.alpha_rad = *a * deg;
         op.max_g_load = o->number("max_g_load", 15.0, Range::positive());
         op.max_heat_flux_w_m2 = o->number("max_heat_flux_w_cm2", 500.0, Range::positive()) * 1e4;
         json rn = json::object();
-        if (auto rv = o->optional_object("reversal")) op.reversal = read_reversal(*rv, rn);
-        else rn = reversal_json(op.reversal);
+        if (auto rv = o->optional_object("reversal"))
+            op.reversal = read_reversal(*rv, rn);
+        else
+            rn = reversal_json(op.reversal);
         p.normalized["optimize"] = {{"objective", obj},
                                     {"nodes", op.nodes},
                                     {"population", op.population},
@@ -192,7 +206,8 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
 }
 
 // A simulate spec for one pass: the patch spec's pass keys, the entry epoch and state.
-json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry, const std::string& ephemeris_override) {
+json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry,
+                       const std::string& ephemeris_override) {
     json s = json::object();
     for (const char* k : pass_keys)
         if (spec.contains(k)) s[k] = spec[k];
@@ -208,14 +223,27 @@ json validate_patch(const json& spec) {
     // The pass keys through the simulate reader, with a placeholder entry far above the body
     // (the real one comes from the targeting at run time) and the built-in ephemeris (kernels
     // are only known to the runner).
-    const auto body = spec.contains("body") && spec["body"].is_string() ? builtin_body(spec["body"].get<std::string>())
-                                                                          : std::optional<BodyConstants>{};
+    const auto body = spec.contains("body") && spec["body"].is_string()
+                          ? builtin_body(spec["body"].get<std::string>())
+                          : std::optional<BodyConstants>{};
     State dummy = State::Zero();
     dummy[0] = body ? 10.0 * body->radius_m : 1e12;
     dummy[4] = 1.0;
     const std::string choice = spec.value("ephemeris", std::string("auto"));
-    const SimulateSpec ss =
-        read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), "spec", !p.optimize.enabled, nullptr);
+    const SimulateSpec ss = read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), "spec",
+                                               !p.optimize.enabled, nullptr);
+    // An entry_state arrival's initial state is checked now (a 400, not a failed job).
+    if (p.arrival_type == "entry_state") {
+        json sim = simulate_spec_for(spec, 0.0, dummy, "builtin");
+        sim["initial_state"] = spec["arrival"]["initial_state"];
+        try {
+            read_simulate_spec(sim, "spec", !p.optimize.enabled, nullptr);
+        } catch (const ValidationError& ex) {
+            std::string f = ex.field();
+            if (f.rfind("spec.initial_state", 0) == 0) f = "spec.arrival" + f.substr(4);
+            throw ValidationError(f, ex.what());
+        }
+    }
     json n = ss.normalized;
     n.erase("initial_state");
     n.erase("epoch");
@@ -251,7 +279,8 @@ std::string b64(const std::string& in) {
     std::string out;
     std::size_t i = 0;
     for (; i + 2 < in.size(); i += 3) {
-        const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8) |
+        const unsigned v = (static_cast<unsigned char>(in[i]) << 16) |
+                           (static_cast<unsigned char>(in[i + 1]) << 8) |
                            static_cast<unsigned char>(in[i + 2]);
         out += {t[v >> 18], t[(v >> 12) & 63], t[(v >> 6) & 63], t[v & 63]};
     }
@@ -259,7 +288,8 @@ std::string b64(const std::string& in) {
         const unsigned v = static_cast<unsigned char>(in[i]) << 16;
         out += {t[v >> 18], t[(v >> 12) & 63], '=', '='};
     } else if (i + 2 == in.size()) {
-        const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8);
+        const unsigned v =
+            (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8);
         out += {t[v >> 18], t[(v >> 12) & 63], t[(v >> 6) & 63], '='};
     }
     return out;
@@ -296,7 +326,9 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     const auto process_default = default_ephemeris();
     const eph::Ephemeris* loaded = ctx.ephemeris ? ctx.ephemeris : process_default.get();
     if (choice == "kernels" && !(loaded && loaded->has_spk()))
-        throw ValidationError("spec.ephemeris", "'spec.ephemeris' = 'kernels' but no SPK kernels are loaded (start agad or aga with --kernels PATH)");
+        throw ValidationError("spec.ephemeris",
+                              "'spec.ephemeris' = 'kernels' but no SPK kernels are loaded (start agad or aga "
+                              "with --kernels PATH)");
     const eph::Ephemeris& e = (choice != "builtin" && loaded) ? *loaded : builtin_ephemeris();
     const auto mode = choice == "builtin" ? eph::EphemerisMode::builtin : eph::EphemerisMode::automatic;
     const PatchSpec p = read_patch_keys(spec, e);
@@ -306,8 +338,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
 
     // The body: its constants, NAIF id, spin axis.
     const SimulateSpec probe = read_simulate_spec(
-        simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"), "spec", !p.optimize.enabled,
-        nullptr);
+        simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"), "spec",
+        !p.optimize.enabled, nullptr);
     const BodyConstants body = probe.settings.body;
     const double mu = body.mu_m3_s2;
     const double mu_sun = builtin_body("Sun")->mu_m3_s2;
@@ -327,7 +359,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         } catch (const eph::EphemerisError& ex) {
             throw ValidationError(field, std::string("ephemeris: ") + ex.what() +
                                              (loaded && loaded->has_spk() && choice == "auto"
-                                                  ? " (kernels are loaded, so the built-in ephemeris is not used; set \"ephemeris\": \"builtin\" to use it)"
+                                                  ? " (kernels are loaded, so the built-in ephemeris is not "
+                                                    "used; set \"ephemeris\": \"builtin\" to use it)"
                                                   : ""));
         }
     };
@@ -348,14 +381,19 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     json arrival_out = json::object();
     auto from_planetocentric = [&](const State& rel_j2000, double et, const std::string& field) {
         const auto bp = patch::b_plane_from_state(rel_j2000, mu, pole);
-        if (!bp) throw ValidationError(field, "the arrival is not a hyperbola about " + body.name + " (V-infinity too small: energy " +
-                                                  std::to_string(0.5 * rel_j2000.tail<3>().squaredNorm() - mu / rel_j2000.head<3>().norm()) + " J/kg)");
+        if (!bp)
+            throw ValidationError(field, "the arrival is not a hyperbola about " + body.name +
+                                             " (V-infinity too small: energy " +
+                                             std::to_string(0.5 * rel_j2000.tail<3>().squaredNorm() -
+                                                            mu / rel_j2000.head<3>().norm()) +
+                                             " J/kg)");
         v_inf = bp->v_inf_mps;
         b_angle = bp->angle_rad;
         b_mag = bp->b_m;
         const double rn = rel_j2000.head<3>().norm();
         const bool before = rel_j2000.head<3>().dot(rel_j2000.tail<3>()) < 0.0;
-        const double tp = patch::hyperbolic_time_from_periapsis(mu, bp->v_inf, bp->periapsis_radius_m, std::max(rn, bp->periapsis_radius_m), before);
+        const double tp = patch::hyperbolic_time_from_periapsis(mu, bp->v_inf, bp->periapsis_radius_m,
+                                                                std::max(rn, bp->periapsis_radius_m), before);
         t_ca = et - tp;
     };
     if (p.arrival_type == "entry_state") {
@@ -395,7 +433,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         eph::State st;
         try {
             if (!loaded || !loaded->has_spk())
-                throw ValidationError("spec.arrival.target", "an 'spk' arrival needs kernels (run agad or aga with --kernels PATH)");
+                throw ValidationError("spec.arrival.target",
+                                      "an 'spk' arrival needs kernels (run agad or aga with --kernels PATH)");
             const std::string target = tj.is_string() ? tj.get<std::string>() : std::to_string(tj.get<int>());
             st = loaded->state(target, std::to_string(body_id), epoch, "J2000", eph::EphemerisMode::kernels);
         } catch (const eph::EphemerisError& ex) {
@@ -406,12 +445,16 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         rel << st.position_m, st.velocity_mps;
         if (rel.head<3>().norm() > soi)
             throw ValidationError(epoch_field, "the spacecraft is " + std::to_string(rel.head<3>().norm()) +
-                                                   " m from " + body.name + ", outside its sphere of influence (" +
+                                                   " m from " + body.name +
+                                                   ", outside its sphere of influence (" +
                                                    std::to_string(soi) + " m)");
         if (rel.head<3>().dot(rel.tail<3>()) >= 0.0)
-            throw ValidationError(epoch_field, "the spacecraft is already past closest approach at this epoch; give an epoch before it");
+            throw ValidationError(
+                epoch_field,
+                "the spacecraft is already past closest approach at this epoch; give an epoch before it");
         from_planetocentric(rel, epoch, "spec.arrival.target");
-        arrival_out["spacecraft_state_j2000"] = {{"position_m", vec(rel.head<3>())}, {"velocity_mps", vec(rel.tail<3>())}};
+        arrival_out["spacecraft_state_j2000"] = {{"position_m", vec(rel.head<3>())},
+                                                 {"velocity_mps", vec(rel.tail<3>())}};
     } else {  // lambert
         const std::string dep = spec["arrival"]["departure_body"].get<std::string>();
         int dep_id = 0;
@@ -426,17 +469,23 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         const int n = p.arrival["revolutions"].get<int>();
         std::vector<patch::LambertSolution> sols;
         try {
-            sols = patch::solve_lambert(s0.head<3>(), s1.head<3>(), epoch - t0, mu_sun, p.arrival["retrograde"].get<bool>(), n);
+            sols = patch::solve_lambert(s0.head<3>(), s1.head<3>(), epoch - t0, mu_sun,
+                                        p.arrival["retrograde"].get<bool>(), n);
         } catch (const std::exception& ex) {
             throw ValidationError("spec.arrival", std::string("Lambert: ") + ex.what());
         }
         const patch::LambertSolution* sol = nullptr;
         for (const auto& s : sols) {
             if (s.revolutions != n) continue;
-            if (!sol || n == 0) sol = &s;
-            else if (p.arrival["branch"] == "right") sol = &s;  // the second of the pair
+            if (!sol || n == 0)
+                sol = &s;
+            else if (p.arrival["branch"] == "right")
+                sol = &s;  // the second of the pair
         }
-        if (!sol) throw ValidationError("spec.arrival.revolutions", "no " + std::to_string(n) + "-revolution Lambert solution for this time of flight");
+        if (!sol)
+            throw ValidationError(
+                "spec.arrival.revolutions",
+                "no " + std::to_string(n) + "-revolution Lambert solution for this time of flight");
         v_inf = ecl.transpose() * (sol->v2_mps - s1.tail<3>());
         arrival_out["lambert"] = {{"departure_v_inf_mps", (sol->v1_mps - s0.tail<3>()).norm()},
                                   {"departure_velocity_ecliptic_mps", vec(sol->v1_mps)},
@@ -445,21 +494,26 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
                                   {"time_of_flight_s", epoch - t0}};
     }
     if (!(v_inf.norm() > 1.0))
-        throw ValidationError("spec.arrival", "V-infinity of " + std::to_string(v_inf.norm()) + " m/s is too small for a hyperbolic pass");
+        throw ValidationError("spec.arrival", "V-infinity of " + std::to_string(v_inf.norm()) +
+                                                  " m/s is too small for a hyperbolic pass");
 
     // 2. Targeting: keep or set V-infinity and the B-plane angle; entry by flight-path angle at
     // the interface or by periapsis altitude.
     const json& tg = spec["targeting"];
-    const bool retarget = tg.contains("v_inf_mps") || tg.contains("b_plane_angle_deg") || tg.contains("periapsis_altitude_m") ||
-                          tg.contains("flight_path_angle_deg") || tg.contains("interface_altitude_m") || !given_entry;
-    double interface_alt = tg.contains("interface_altitude_m") ? tg["interface_altitude_m"].get<double>() : NAN;
+    const bool retarget = tg.contains("v_inf_mps") || tg.contains("b_plane_angle_deg") ||
+                          tg.contains("periapsis_altitude_m") || tg.contains("flight_path_angle_deg") ||
+                          tg.contains("interface_altitude_m") || !given_entry;
+    double interface_alt =
+        tg.contains("interface_altitude_m") ? tg["interface_altitude_m"].get<double>() : NAN;
     if (given_entry && std::isnan(interface_alt))
-        interface_alt = flight_parameters(*given_entry, 0.0, body.rotation_rate_rad_s, body.radius_m).altitude_m;
+        interface_alt =
+            flight_parameters(*given_entry, 0.0, body.rotation_rate_rad_s, body.radius_m).altitude_m;
     const double ri = body.radius_m + interface_alt;
     if (ri >= soi)
-        throw ValidationError("spec.targeting.interface_altitude_m", "the interface altitude " + std::to_string(interface_alt) +
-                                                                         " m is above the sphere of influence of " + body.name + " (" +
-                                                                         std::to_string(soi - body.radius_m) + " m altitude)");
+        throw ValidationError("spec.targeting.interface_altitude_m",
+                              "the interface altitude " + std::to_string(interface_alt) +
+                                  " m is above the sphere of influence of " + body.name + " (" +
+                                  std::to_string(soi - body.radius_m) + " m altitude)");
     if (tg.contains("v_inf_mps")) v_inf = v_inf.normalized() * tg["v_inf_mps"].get<double>();
     if (tg.contains("b_plane_angle_deg")) b_angle = tg["b_plane_angle_deg"].get<double>() * deg;
 
@@ -481,8 +535,9 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             t.value = body.radius_m + tg["periapsis_altitude_m"].get<double>();
             field += ".periapsis_altitude_m";
         } else if (tg.contains("flight_path_angle_deg")) {
-            t.mode = tg["velocity_frame"] == "inertial" ? patch::EntryTarget::Mode::flight_path_angle_inertial
-                                                        : patch::EntryTarget::Mode::flight_path_angle_rotating;
+            t.mode = tg["velocity_frame"] == "inertial"
+                         ? patch::EntryTarget::Mode::flight_path_angle_inertial
+                         : patch::EntryTarget::Mode::flight_path_angle_rotating;
             t.value = tg["flight_path_angle_deg"].get<double>() * deg;
             field += ".flight_path_angle_deg";
         } else if (std::isfinite(b_mag)) {  // keep |B| of the arrival
@@ -490,11 +545,15 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             t.value = patch::periapsis_for_impact_parameter(b_mag, v_inf.norm(), mu);
             field = "spec.targeting";
             if (t.value > ri)
-                throw ValidationError(field, "the arrival's periapsis altitude " + std::to_string(t.value - body.radius_m) +
-                                                 " m is above the interface altitude " + std::to_string(interface_alt) +
-                                                 " m: set spec.targeting.periapsis_altitude_m or flight_path_angle_deg to enter the atmosphere");
+                throw ValidationError(
+                    field, "the arrival's periapsis altitude " + std::to_string(t.value - body.radius_m) +
+                               " m is above the interface altitude " + std::to_string(interface_alt) +
+                               " m: set spec.targeting.periapsis_altitude_m or flight_path_angle_deg to "
+                               "enter the atmosphere");
         } else {
-            throw ValidationError("spec.targeting", "this arrival defines no B-plane offset: give spec.targeting.periapsis_altitude_m or flight_path_angle_deg");
+            throw ValidationError("spec.targeting",
+                                  "this arrival defines no B-plane offset: give "
+                                  "spec.targeting.periapsis_altitude_m or flight_path_angle_deg");
         }
         if (t.mode == patch::EntryTarget::Mode::periapsis_altitude && t.value <= body.radius_m)
             throw ValidationError(field, "the periapsis is below the surface of " + body.name);
@@ -510,8 +569,9 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         entry_epoch = t_ca - er.time_to_periapsis_s;
     }
     if (given_entry && !retarget) {
-        const double tp = patch::hyperbolic_time_from_periapsis(mu, bplane.v_inf, bplane.periapsis_radius_m,
-                                                                std::max(entry_j2000.head<3>().norm(), bplane.periapsis_radius_m), true);
+        const double tp = patch::hyperbolic_time_from_periapsis(
+            mu, bplane.v_inf, bplane.periapsis_radius_m,
+            std::max(entry_j2000.head<3>().norm(), bplane.periapsis_radius_m), true);
         t_ca = entry_epoch - tp;
     }
     const Mat3 c_entry = c_pci(entry_epoch);
@@ -520,8 +580,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     ctx.check_cancel();
 
     // 3. The passes, in the planetocentric inertial frame at the entry epoch.
-    SimulateSpec aga =
-        read_simulate_spec(simulate_spec_for(spec, entry_epoch, entry_pci, ""), "spec", !p.optimize.enabled, loaded);
+    SimulateSpec aga = read_simulate_spec(simulate_spec_for(spec, entry_epoch, entry_pci, ""), "spec",
+                                          !p.optimize.enabled, loaded);
     if (!aga.ephemeris_source.empty()) note_source(aga.ephemeris_source);
     SimulateSpec ga = aga;
     {
@@ -594,16 +654,20 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             if (!leaves) return 1e6 * (2.0 + pen);
             const Vec3 v = pl_ca.tail<3>() + to_j2000 * (c.v_inf_mps * outgoing_asymptote(c));
             double f = 0.0, scale = 1.0;
-            if (op.objective == "min_heliocentric_speed") f = v.norm(), scale = 1e4;
-            else if (op.objective == "max_heliocentric_speed") f = -v.norm(), scale = 1e4;
-            else if (op.objective == "max_velocity_bending") f = -ps.velocity_bending_rad / deg, scale = 180.0;
+            if (op.objective == "min_heliocentric_speed")
+                f = v.norm(), scale = 1e4;
+            else if (op.objective == "max_heliocentric_speed")
+                f = -v.norm(), scale = 1e4;
+            else if (op.objective == "max_velocity_bending")
+                f = -ps.velocity_bending_rad / deg, scale = 180.0;
             else if (op.objective == "max_inclination_change")
                 f = -std::abs(c.inclination_rad - ps.conic_in.inclination_rad) / deg, scale = 180.0;
             else {
                 State h;
                 h << pl_ca.head<3>(), v;
                 f = std::abs(patch::elements_from_state(patch::rotate_state(ecl, h), mu_sun).inclination_rad -
-                             op.target_inclination_rad) / deg;
+                             op.target_inclination_rad) /
+                    deg;
                 scale = 180.0;
             }
             return f + scale * pen;
@@ -621,7 +685,10 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
                               {"theta_deg", theta},
                               {"angle_of_attack_deg", aga.control.alpha_rad / deg},
                               {"reversal", reversal_json(op.reversal)}};
-        optimisation = {{"objective", op.objective}, {"objective_value", best.f}, {"evaluations", evals}, {"control", control}};
+        optimisation = {{"objective", op.objective},
+                        {"objective_value", best.f},
+                        {"evaluations", evals},
+                        {"control", control}};
     }
     const SimulationResult ra = fly(aga);
     ctx.report(0.9);
@@ -634,7 +701,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             h.j2000 = pl;
             h.j2000.tail<3>() += v_inf;
         } else {
-            const double tin = patch::hyperbolic_time_from_periapsis(mu, bplane.v_inf, bplane.periapsis_radius_m, soi, true);
+            const double tin =
+                patch::hyperbolic_time_from_periapsis(mu, bplane.v_inf, bplane.periapsis_radius_m, soi, true);
             const State rel = patch::propagate_kepler(entry_j2000, mu, (t_ca + tin) - entry_epoch);
             h.j2000 = planet(body_id, t_ca + tin, "spec.patching") + rel;
         }
@@ -667,7 +735,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             if (r0 < soi) {
                 const double rp = c.periapsis_radius_m;
                 dt = patch::hyperbolic_time_from_periapsis(mu, c.v_inf_mps, rp, soi, false) -
-                     patch::hyperbolic_time_from_periapsis(mu, c.v_inf_mps, rp, std::max(r0, rp), fin.head<3>().dot(fin.tail<3>()) < 0);
+                     patch::hyperbolic_time_from_periapsis(mu, c.v_inf_mps, rp, std::max(r0, rp),
+                                                           fin.head<3>().dot(fin.tail<3>()) < 0);
             }
             const State rel = patch::propagate_kepler(fin, mu, dt);
             o.epoch = t_end + dt;
@@ -681,10 +750,13 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     // 5. The result.
     const json sg = summary_json(rg.summary, body.name), sa = summary_json(ra.summary, body.name);
     const json before_j = heliocentric_json(before_h, mu_sun);
-    json helio = {{"frame", "ECLIPJ2000"},
-                  {"patched", p.patching == "planet" ? "at the planet (zero-radius sphere of influence, planet state at closest approach)"
-                                                     : "propagated conically to the sphere of influence and added to the planet's state there"},
-                  {"before", before_j}};
+    json helio = {
+        {"frame", "ECLIPJ2000"},
+        {"patched",
+         p.patching == "planet"
+             ? "at the planet (zero-radius sphere of influence, planet state at closest approach)"
+             : "propagated conically to the sphere of influence and added to the planet's state there"},
+        {"before", before_j}};
     auto delta = [&](const After& o, const char* key_s, const char* key_i, const char* name) {
         if (!o.ok) {
             helio[name] = nullptr;
@@ -702,14 +774,21 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     delta(ag, "delta_speed_ga_mps", "delta_inclination_ga_deg", "after_ga");
     delta(aa, "delta_speed_aga_mps", "delta_inclination_aga_deg", "after_aga");
 
-    const FlightParameters fp_rot = flight_parameters(entry_pci, 0.0, body.rotation_rate_rad_s, body.radius_m);
-    const FlightParameters fp_in = flight_parameters(entry_pci, 0.0, body.rotation_rate_rad_s, body.radius_m, VelocityFrame::inertial);
+    const FlightParameters fp_rot =
+        flight_parameters(entry_pci, 0.0, body.rotation_rate_rad_s, body.radius_m);
+    const FlightParameters fp_in =
+        flight_parameters(entry_pci, 0.0, body.rotation_rate_rad_s, body.radius_m, VelocityFrame::inertial);
     auto fp_json = [](const FlightParameters& f) {
-        return json{{"altitude_m", f.altitude_m},         {"latitude_deg", f.latitude_rad / deg},
-                    {"longitude_deg", f.longitude_rad / deg}, {"velocity_mps", f.speed_mps},
-                    {"flight_path_angle_deg", f.flight_path_angle_rad / deg}, {"heading_deg", f.heading_rad / deg}};
+        return json{{"altitude_m", f.altitude_m},
+                    {"latitude_deg", f.latitude_rad / deg},
+                    {"longitude_deg", f.longitude_rad / deg},
+                    {"velocity_mps", f.speed_mps},
+                    {"flight_path_angle_deg", f.flight_path_angle_rad / deg},
+                    {"heading_deg", f.heading_rad / deg}};
     };
-    auto cal = [&](double et) { return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB"; };
+    auto cal = [&](double et) {
+        return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB";
+    };
     json summary = {
         {"body", body.name},
         {"arrival", p.arrival_type},
@@ -742,26 +821,30 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
          {{"epoch_tdb_s", entry_epoch},
           {"epoch", cal(entry_epoch)},
           {"interface_altitude_m", interface_alt},
-          {"flight_path_angle_inertial_deg", std::isfinite(fpa_inertial) ? json(fpa_inertial / deg) : json(fp_in.flight_path_angle_rad / deg)},
+          {"flight_path_angle_inertial_deg",
+           std::isfinite(fpa_inertial) ? json(fpa_inertial / deg) : json(fp_in.flight_path_angle_rad / deg)},
           {"rotating", fp_json(fp_rot)},
           {"inertial", fp_json(fp_in)},
-          {"state_planetocentric_inertial", {{"position_m", vec(entry_pci.head<3>())}, {"velocity_mps", vec(entry_pci.tail<3>())}}},
-          {"state_j2000", {{"position_m", vec(entry_j2000.head<3>())}, {"velocity_mps", vec(entry_j2000.tail<3>())}}}}},
+          {"state_planetocentric_inertial",
+           {{"position_m", vec(entry_pci.head<3>())}, {"velocity_mps", vec(entry_pci.tail<3>())}}},
+          {"state_j2000",
+           {{"position_m", vec(entry_j2000.head<3>())}, {"velocity_mps", vec(entry_j2000.tail<3>())}}}}},
         {"closest_approach_epoch_tdb_s", t_ca},
         {"closest_approach_epoch", cal(t_ca)},
         {"sphere_of_influence_m", soi},
         {"heliocentric", helio},
         {"ephemeris", sources.empty() ? json("builtin") : json(sources)},
     };
-    for (const char* k : {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg", "delta_inclination_aga_deg"})
+    for (const char* k : {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg",
+                          "delta_inclination_aga_deg"})
         summary[k] = helio[k];
     JobOutput out;
     out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", spec}};
     if (!arrival_out.empty()) out.result["arrival"] = arrival_out;
     if (!optimisation.is_null()) {
         const PassSummary& ps = ra.summary;
-        optimisation["feasible"] = ps.exit_reason == ExitReason::exited_atmosphere && ps.conic_out.hyperbolic() &&
-                                   ps.max_g_load <= p.optimize.max_g_load &&
+        optimisation["feasible"] = ps.exit_reason == ExitReason::exited_atmosphere &&
+                                   ps.conic_out.hyperbolic() && ps.max_g_load <= p.optimize.max_g_load &&
                                    ps.max_heat_flux_w_m2 <= p.optimize.max_heat_flux_w_m2;
         out.result["optimisation"] = optimisation;
         out.result["summary"]["optimised"] = true;
@@ -781,8 +864,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             if (p.oem) outputs["oem"] = oem_kvn(samples, body.name, p.spk_id);
             if (p.spk) {
                 const auto path = std::filesystem::temp_directory_path() /
-                                  ("aga_patch_" + std::to_string(reinterpret_cast<std::uintptr_t>(&samples)) + "_" +
-                                   std::to_string(static_cast<long long>(entry_epoch)) + ".bsp");
+                                  ("aga_patch_" + std::to_string(reinterpret_cast<std::uintptr_t>(&samples)) +
+                                   "_" + std::to_string(static_cast<long long>(entry_epoch)) + ".bsp");
                 eph::SpkSegmentSpec seg;
                 seg.target = p.spk_id;
                 seg.center = body_id;
@@ -816,7 +899,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
 JobType make_patch_job() {
     JobType t;
     t.name = "patch";
-    t.description = "leg patching: an arrival targeted into the atmosphere, AGA and GA passes, heliocentric before/after";
+    t.description =
+        "leg patching: an arrival targeted into the atmosphere, AGA and GA passes, heliocentric before/after";
     t.validate = [](const json& spec) { return validate_patch(spec); };
     t.run = [](const json& spec, const JobContext& ctx) { return run_patch(spec, ctx); };
     return t;

@@ -93,7 +93,8 @@ State state_at_radius(const BPlane& bp, double mu, double r, bool incoming) {
     const double e = bp.eccentricity;
     const double p = bp.periapsis_radius_m * (1.0 + e);
     if (r < bp.periapsis_radius_m * (1.0 - 1e-12))
-        throw std::invalid_argument("radius " + fmt(r) + " m is below the periapsis radius " + fmt(bp.periapsis_radius_m) + " m");
+        throw std::invalid_argument("radius " + fmt(r) + " m is below the periapsis radius " +
+                                    fmt(bp.periapsis_radius_m) + " m");
     const double cf = std::clamp((p / r - 1.0) / e, -1.0, 1.0);
     const double f = (incoming ? -1.0 : 1.0) * std::acos(cf);
     const double vk = std::sqrt(mu / p);
@@ -110,7 +111,8 @@ Vec3 outgoing_v_inf(const BPlane& bp, double /*mu*/) {
     return bp.v_inf * (-p_hat + std::sqrt(e * e - 1.0) * q_hat) / e;
 }
 
-EntryResult target_entry(const Vec3& v_inf_mps, double angle, double mu, const Vec3& pole, const EntryTarget& tg) {
+EntryResult target_entry(const Vec3& v_inf_mps, double angle, double mu, const Vec3& pole,
+                         const EntryTarget& tg) {
     const double v_inf = v_inf_mps.norm();
     const double ri = tg.interface_radius_m;
     if (!(v_inf > 0.0)) throw std::invalid_argument("V-infinity is zero: no hyperbola");
@@ -121,8 +123,9 @@ EntryResult target_entry(const Vec3& v_inf_mps, double angle, double mu, const V
     switch (tg.mode) {
         case EntryTarget::Mode::periapsis_altitude:
             if (tg.value > ri)
-                throw std::invalid_argument("the periapsis radius " + fmt(tg.value) + " m is above the interface radius " +
-                                            fmt(ri) + " m: the pass would not enter the atmosphere");
+                throw std::invalid_argument("the periapsis radius " + fmt(tg.value) +
+                                            " m is above the interface radius " + fmt(ri) +
+                                            " m: the pass would not enter the atmosphere");
             if (!(tg.value > 0.0)) throw std::invalid_argument("the periapsis radius must be positive");
             b = impact_parameter_for_periapsis(tg.value, v_inf, mu);
             break;
@@ -149,10 +152,11 @@ EntryResult target_entry(const Vec3& v_inf_mps, double angle, double mu, const V
             double lo = 1e-6 * b_graze, hi = b_graze * (1.0 - 1e-12);
             double glo = gamma_rel(lo) - tg.value, ghi = gamma_rel(hi) - tg.value;
             if (glo * ghi > 0.0)
-                throw std::invalid_argument("the flight-path angle " + fmt(tg.value / constants::deg) +
-                                            " deg relative to the atmosphere is not reachable at this interface (range " +
-                                            fmt((glo + tg.value) / constants::deg) + " .. " +
-                                            fmt((ghi + tg.value) / constants::deg) + " deg)");
+                throw std::invalid_argument(
+                    "the flight-path angle " + fmt(tg.value / constants::deg) +
+                    " deg relative to the atmosphere is not reachable at this interface (range " +
+                    fmt((glo + tg.value) / constants::deg) + " .. " + fmt((ghi + tg.value) / constants::deg) +
+                    " deg)");
             for (int i = 0; i < 200 && hi - lo > 1e-9 * b_graze; ++i) {
                 const double mid = 0.5 * (lo + hi);
                 const double gm = gamma_rel(mid) - tg.value;
@@ -170,7 +174,8 @@ EntryResult target_entry(const Vec3& v_inf_mps, double angle, double mu, const V
     EntryResult out;
     out.b_plane = b_plane_from_v_inf(v_inf_mps, b, angle, mu, pole);
     out.entry_state = state_at_radius(out.b_plane, mu, ri, true);
-    out.time_to_periapsis_s = -hyperbolic_time_from_periapsis(mu, v_inf, out.b_plane.periapsis_radius_m, ri, true);
+    out.time_to_periapsis_s =
+        -hyperbolic_time_from_periapsis(mu, v_inf, out.b_plane.periapsis_radius_m, ri, true);
     out.flight_path_angle_inertial_rad = gamma_inertial(b);
     return out;
 }

@@ -71,7 +71,7 @@ State propagate_kepler(const State& s, double mu, double dt) {
     const Vec3 r0 = s.head<3>(), v0 = s.tail<3>();
     const double rn0 = r0.norm();
     const double sqmu = std::sqrt(mu);
-    const double rv = r0.dot(v0) / sqmu;  // r0 . v0 / sqrt(mu)
+    const double rv = r0.dot(v0) / sqmu;                     // r0 . v0 / sqrt(mu)
     const double alpha = 2.0 / rn0 - v0.squaredNorm() / mu;  // 1 / a
     // Initial guesses of Vallado (2013), Alg. 8.
     double chi;
@@ -80,7 +80,8 @@ State propagate_kepler(const State& s, double mu, double dt) {
     } else if (alpha < -1e-12) {
         const double a = 1.0 / alpha;
         const double sg = dt > 0 ? 1.0 : -1.0;
-        const double arg = -2.0 * mu * alpha * dt / (r0.dot(v0) + sg * std::sqrt(-mu * a) * (1.0 - rn0 * alpha));
+        const double arg =
+            -2.0 * mu * alpha * dt / (r0.dot(v0) + sg * std::sqrt(-mu * a) * (1.0 - rn0 * alpha));
         chi = arg > 0.0 ? sg * std::sqrt(-a) * std::log(arg) : sqmu * dt / rn0;
     } else {
         chi = sqmu * dt / rn0;
@@ -96,12 +97,14 @@ State propagate_kepler(const State& s, double mu, double dt) {
         const double step = f / rn;  // dF/dchi = r > 0: Newton is safe on this monotonic function
         chi -= step;
         // Converged when the step is at rounding level of chi or the residual at that of sqrt(mu) dt.
-        if (std::abs(step) <= 1e-12 * std::max(1.0, std::abs(chi)) || std::abs(f) <= 1e-14 * sqmu * std::abs(dt)) {
+        if (std::abs(step) <= 1e-12 * std::max(1.0, std::abs(chi)) ||
+            std::abs(f) <= 1e-14 * sqmu * std::abs(dt)) {
             converged = true;
             break;
         }
     }
-    if (!converged) throw std::runtime_error("propagate_kepler: universal-variable iteration did not converge");
+    if (!converged)
+        throw std::runtime_error("propagate_kepler: universal-variable iteration did not converge");
     const double z = alpha * chi * chi;
     stumpff(z, c, st);
     const double chi2 = chi * chi;

@@ -36,7 +36,8 @@ struct Tof {
                 const double alfa = 2.0 * std::acos(x);
                 double beta = 2.0 * std::asin(std::sqrt(lambda * lambda / a));
                 if (lambda < 0.0) beta = -beta;
-                return a * std::sqrt(a) * ((alfa - std::sin(alfa)) - (beta - std::sin(beta)) + 2.0 * pi * n) / 2.0;
+                return a * std::sqrt(a) * ((alfa - std::sin(alfa)) - (beta - std::sin(beta)) + 2.0 * pi * n) /
+                       2.0;
             }
             const double alfa = 2.0 * std::acosh(x);
             double beta = 2.0 * std::asinh(std::sqrt(-lambda * lambda / a));
@@ -77,7 +78,8 @@ struct Tof {
 };
 
 // Householder's third-order iteration on T(x) = T* (Sec. 3).
-double householder(const Tof& tof, double t_target, double x0, int n, double eps, int max_iter, int& iterations) {
+double householder(const Tof& tof, double t_target, double x0, int n, double eps, int max_iter,
+                   int& iterations) {
     double err = 1.0, xnew = x0;
     int it = 0;
     while (err > eps && it < max_iter) {
@@ -96,17 +98,20 @@ double householder(const Tof& tof, double t_target, double x0, int n, double eps
 }
 }  // namespace
 
-std::vector<LambertSolution> solve_lambert(const Vec3& r1v, const Vec3& r2v, double tof_s, double mu, bool retrograde,
-                                           int max_revolutions) {
+std::vector<LambertSolution> solve_lambert(const Vec3& r1v, const Vec3& r2v, double tof_s, double mu,
+                                           bool retrograde, int max_revolutions) {
     if (!(tof_s > 0.0)) throw std::invalid_argument("solve_lambert: the time of flight must be positive");
     if (!(mu > 0.0)) throw std::invalid_argument("solve_lambert: mu must be positive");
     const double c = (r2v - r1v).norm();
     const double r1 = r1v.norm(), r2 = r2v.norm();
-    if (r1 == 0.0 || r2 == 0.0 || c == 0.0) throw std::invalid_argument("solve_lambert: degenerate positions");
+    if (r1 == 0.0 || r2 == 0.0 || c == 0.0)
+        throw std::invalid_argument("solve_lambert: degenerate positions");
     const double s = (c + r1 + r2) / 2.0;
     const Vec3 ir1 = r1v / r1, ir2 = r2v / r2;
     Vec3 ih = ir1.cross(ir2);
-    if (ih.norm() < 1e-12) throw std::invalid_argument("solve_lambert: the positions are collinear; the transfer plane is undefined");
+    if (ih.norm() < 1e-12)
+        throw std::invalid_argument(
+            "solve_lambert: the positions are collinear; the transfer plane is undefined");
     ih.normalize();
     // Eq. (5)-(6): lambda and the tangential unit vectors, with the sign chosen so that the
     // transfer is prograde (about +Z) unless retrograde is asked for.
@@ -156,9 +161,12 @@ std::vector<LambertSolution> solve_lambert(const Vec3& r1v, const Vec3& r2v, dou
     // Single revolution: initial guess of Eq. (30).
     {
         double x0;
-        if (t >= t00) x0 = -(t - t00) / (t - t00 + 4.0);
-        else if (t <= t1) x0 = t1 * (t1 - t) / (2.0 / 5.0 * (1.0 - std::pow(lambda, 5)) * t) + 1.0;
-        else x0 = std::pow(t / t00, 0.69314718055994529 / std::log(t1 / t00)) - 1.0;
+        if (t >= t00)
+            x0 = -(t - t00) / (t - t00 + 4.0);
+        else if (t <= t1)
+            x0 = t1 * (t1 - t) / (2.0 / 5.0 * (1.0 - std::pow(lambda, 5)) * t) + 1.0;
+        else
+            x0 = std::pow(t / t00, 0.69314718055994529 / std::log(t1 / t00)) - 1.0;
         int it = 0;
         xs.push_back(householder(tof, t, x0, 0, 1e-5, 15, it));
         // One more pass at a tight tolerance: the first is the paper's, the second polishes.

@@ -19,10 +19,10 @@ State rotate_state(const Mat3& c, const State& s);
 
 // Classical elements of a two-body orbit relative to the frame's XY plane (ellipse or hyperbola).
 struct Elements {
-    double sma_m = 0.0;            // a (negative for a hyperbola)
+    double sma_m = 0.0;  // a (negative for a hyperbola)
     double eccentricity = 0.0;
-    double inclination_rad = 0.0;  // angle between h and +Z
-    double raan_rad = 0.0;         // from +X toward +Y, [0, 2 pi); 0 for an equatorial orbit
+    double inclination_rad = 0.0;    // angle between h and +Z
+    double raan_rad = 0.0;           // from +X toward +Y, [0, 2 pi); 0 for an equatorial orbit
     double arg_periapsis_rad = 0.0;  // [0, 2 pi); from the node (or +X when equatorial)
     double true_anomaly_rad = 0.0;   // [0, 2 pi)
 };
@@ -52,10 +52,10 @@ std::vector<LambertSolution> solve_lambert(const Vec3& r1, const Vec3& r2, doubl
 // T = S x pole / |S x pole| (in the reference plane, the planet's equator when pole = spin axis),
 // R = S x T; B from the planet to the asymptote's piercing point.
 struct BPlane {
-    Vec3 v_inf_mps;        // incoming V-infinity vector
+    Vec3 v_inf_mps;  // incoming V-infinity vector
     double v_inf = 0.0;
     Vec3 s_hat, t_hat, r_hat;
-    double b_m = 0.0;      // |B|
+    double b_m = 0.0;  // |B|
     double b_dot_t_m = 0.0, b_dot_r_m = 0.0;
     double angle_rad = 0.0;  // atan2(B.R, B.T)
     double periapsis_radius_m = 0.0;
@@ -78,13 +78,13 @@ Vec3 outgoing_v_inf(const BPlane& bp, double mu);
 struct EntryTarget {
     enum class Mode { periapsis_altitude, flight_path_angle_inertial, flight_path_angle_rotating };
     Mode mode = Mode::periapsis_altitude;
-    double value = 0.0;              // periapsis radius (m) or flight-path angle (rad)
+    double value = 0.0;  // periapsis radius (m) or flight-path angle (rad)
     double interface_radius_m = 0.0;
     double rotation_rate_rad_s = 0.0;  // for the rotating-frame flight-path angle (about `pole`)
 };
 struct EntryResult {
     BPlane b_plane;
-    State entry_state;              // in the frame of the V-infinity vector
+    State entry_state;                 // in the frame of the V-infinity vector
     double time_to_periapsis_s = 0.0;  // from the entry to the conic's periapsis (> 0)
     double flight_path_angle_inertial_rad = 0.0;
 };
