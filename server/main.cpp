@@ -4,8 +4,11 @@
 
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <thread>
 
+#include "aga/api/simulate_spec.hpp"
+#include "aga/ephemeris/ephemeris.hpp"
 #include "aga/server/config.hpp"
 #include "aga/server/log.hpp"
 #include "aga/server/service.hpp"
@@ -21,6 +24,20 @@ int main(int argc, char** argv) {
         return 2;
     }
     if (!config) return 0;
+
+    // --kernels: loaded once, before serving; every job reads it (the job layer's default
+    // ephemeris), and a bad kernel stops the start-up with its reason rather than a silent
+    // fallback to the built-in ephemeris.
+    if (config->kernels_path) {
+        try {
+            auto eph = std::make_shared<aga::ephemeris::Ephemeris>();
+            eph->load(*config->kernels_path);
+            aga::api::set_default_ephemeris(std::move(eph));
+        } catch (const std::exception& e) {
+            std::cerr << "agad: --kernels " << *config->kernels_path << ": " << e.what() << "\n";
+            return 2;
+        }
+    }
 
     // Block the shutdown signals in every thread (they inherit the mask) and take them
     // synchronously on one thread, so no handler runs in an async-signal context.

@@ -1,0 +1,5 @@
+# agad --kernels end to end: the loaded kernels serve a job's Sun, and a bad kernel stops start-up.
+add_test(NAME daemon_kernels
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon_kernels.py
+          ${PROJECT_BINARY_DIR}/server/agad ${PROJECT_SOURCE_DIR}/examples/rosetta_sun.json
+          ${AGA_SHARED_DIR}/kernels/de405s_littleendian.bsp)
