@@ -82,6 +82,8 @@ TEST(PatchJob, RosettaGravityAssistMatchesSeed) {
     EXPECT_NEAR(s["entry"]["rotating"]["flight_path_angle_deg"].get<double>(), -13.0, 1e-9);
     EXPECT_NEAR(s["entry"]["rotating"]["velocity_mps"].get<double>(), 10270.0, 1e-6);
     EXPECT_TRUE(s["b_plane"].contains("b_dot_t_m"));
+    for (const char* pass : {"ga", "aga"})
+        for (const char* k : {"velocity_bending_deg", "v_inf_in_mps"}) EXPECT_TRUE(s[pass][k].is_number()) << pass << "." << k;
 }
 
 TEST(PatchJob, Rosetta_DE405AgainstBuiltin) {

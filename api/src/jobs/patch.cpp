@@ -838,6 +838,10 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     for (const char* k : {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg",
                           "delta_inclination_aga_deg"})
         summary[k] = helio[k];
+    // CONTRACT: velocity_bending_deg and v_inf_in_mps "for GA and AGA": the two pass summaries
+    // (also at the top of the result, as `compare` has them).
+    summary["ga"] = sg;
+    summary["aga"] = sa;
     JobOutput out;
     out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", spec}};
     if (!arrival_out.empty()) out.result["arrival"] = arrival_out;
