@@ -530,6 +530,26 @@ TEST_F(Service, TrajectoryIsCappedAtTheConfiguredPoints) {
     EXPECT_DOUBLE_EQ(rows.back()["fraction"].get<double>(), 1.0);
 }
 
+TEST_F(Service, PatchResultsCarryTheHeliocentricColumns) {
+    std::ifstream in(AGA_SOURCE_DIR "/examples/patch_rosetta_mars.json");
+    if (!in) GTEST_SKIP() << "examples/patch_rosetta_mars.json is not there";
+    const json job = json::parse(in);
+    start();
+    const std::string id = agad->submit(job);
+    ASSERT_FALSE(id.empty());
+    const json done = agad->wait_finished(id);
+    ASSERT_EQ(done["status"], "succeeded") << done.dump();
+    const json h = agad->get("/v1/jobs/" + id + "/result").doc()["summary"]["heliocentric"];
+    const json rows = agad->get("/v1/results?type=patch&body=Mars").doc()["results"];
+    ASSERT_EQ(rows.size(), 1u);
+    // The indexed columns are the document's values, so a pipeline can filter without it.
+    EXPECT_EQ(rows[0]["delta_speed_ga_mps"], h["delta_speed_ga_mps"]);
+    EXPECT_EQ(rows[0]["delta_speed_aga_mps"], h["delta_speed_aga_mps"]);
+    EXPECT_EQ(rows[0]["delta_inclination_aga_deg"], h["delta_inclination_aga_deg"]);
+    EXPECT_EQ(rows[0]["speed_before_mps"], h["before"]["speed_mps"]);
+    EXPECT_EQ(rows[0]["speed_after_aga_mps"], h["after_aga"]["speed_mps"]);
+}
+
 TEST_F(Service, SimulateAndCompareEndToEnd) {
     start();
     const std::string sim =
