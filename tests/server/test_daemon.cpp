@@ -64,9 +64,9 @@ struct Fixture : ::testing::Test {
     }
 };
 
-using Service = Fixture;
+using ServerHttp = Fixture;
 
-TEST_F(Service, HealthVersionAndMetrics) {
+TEST_F(ServerHttp, HealthVersionAndMetrics) {
     start();
     const Reply h = agad->get("/v1/health");
     ASSERT_EQ(h.status, 200);
@@ -86,7 +86,7 @@ TEST_F(Service, HealthVersionAndMetrics) {
         << m.body;
 }
 
-TEST_F(Service, SubmitPollResultAndTrajectory) {
+TEST_F(ServerHttp, SubmitPollResultAndTrajectory) {
     start();
     const Reply r = agad->post_json("/v1/jobs", sleep_job(0.2, "first"));
     ASSERT_EQ(r.status, 202) << r.body;
@@ -126,7 +126,7 @@ TEST_F(Service, SubmitPollResultAndTrajectory) {
     expect_error(agad->get("/v1/jobs/" + id + "/trajectory?format=xml"), 400, "invalid_parameter", "format");
 }
 
-TEST_F(Service, ResultIsConflictUntilFinished) {
+TEST_F(ServerHttp, ResultIsConflictUntilFinished) {
     start({"--workers", "1"});
     const std::string id = agad->submit(sleep_job(60));
     expect_error(agad->get("/v1/jobs/" + id + "/result"), 409, "not_finished");
@@ -135,7 +135,7 @@ TEST_F(Service, ResultIsConflictUntilFinished) {
     expect_error(agad->get("/v1/jobs/" + id + "/result"), 409, "job_cancelled");
 }
 
-TEST_F(Service, ProgressIsReportedWhileRunning) {
+TEST_F(ServerHttp, ProgressIsReportedWhileRunning) {
     start({"--workers", "1", "--progress-interval-ms", "50"});
     const std::string id = agad->submit(sleep_job(30));
     const json mid = agad->wait_for(
@@ -144,7 +144,7 @@ TEST_F(Service, ProgressIsReportedWhileRunning) {
     ASSERT_EQ(agad->del("/v1/jobs/" + id).status, 200);
 }
 
-TEST_F(Service, FailedRunReportsItsError) {
+TEST_F(ServerHttp, FailedRunReportsItsError) {
     start();
     const std::string id = agad->submit(sleep_job(0, std::nullopt, true));
     const json done = agad->wait_finished(id);
@@ -154,7 +154,7 @@ TEST_F(Service, FailedRunReportsItsError) {
     expect_error(agad->get("/v1/jobs/" + id + "/result"), 409, "job_failed");
 }
 
-TEST_F(Service, CancelQueuedAndRunningJobs) {
+TEST_F(ServerHttp, CancelQueuedAndRunningJobs) {
     start({"--workers", "1"});
     const std::string a = agad->submit(sleep_job(60));
     const std::string b = agad->submit(sleep_job(60));
@@ -180,7 +180,7 @@ TEST_F(Service, CancelQueuedAndRunningJobs) {
     EXPECT_TRUE(agad->get("/v1/jobs/" + b + "/runs").doc()["runs"].empty());  // never started
 }
 
-TEST_F(Service, DeleteOfAFinishedJobNeedsPurge) {
+TEST_F(ServerHttp, DeleteOfAFinishedJobNeedsPurge) {
     start();
     const std::string id = agad->submit(sleep_job(0));
     ASSERT_EQ(agad->wait_finished(id)["status"], "succeeded");
@@ -193,7 +193,7 @@ TEST_F(Service, DeleteOfAFinishedJobNeedsPurge) {
     expect_error(agad->del("/v1/jobs/" + id + "?purge=1"), 404, "not_found");
 }
 
-TEST_F(Service, ListNewestFirstWithFilters) {
+TEST_F(ServerHttp, ListNewestFirstWithFilters) {
     start({"--workers", "1"});
     std::vector<std::string> ids;
     for (int i = 0; i < 3; ++i) ids.push_back(agad->submit(sleep_job(0, numbered("n", i))));
@@ -227,7 +227,7 @@ TEST_F(Service, ListNewestFirstWithFilters) {
     EXPECT_TRUE(agad->get("/v1/results?body=Mars").doc()["results"].empty());
 }
 
-TEST_F(Service, IdempotencyKeyGivesOneJob) {
+TEST_F(ServerHttp, IdempotencyKeyGivesOneJob) {
     start({"--workers", "1"});
     const httplib::Headers key = {{"Idempotency-Key", "retry-me-1"}};
     const Reply first = agad->post_json("/v1/jobs", sleep_job(0.1), key);
@@ -243,7 +243,7 @@ TEST_F(Service, IdempotencyKeyGivesOneJob) {
     EXPECT_NE(agad->submit(sleep_job(0.1)), first.doc()["id"].get<std::string>());
 }
 
-TEST_F(Service, TokenIsRequiredExceptForHealth) {
+TEST_F(ServerHttp, TokenIsRequiredExceptForHealth) {
     start({"--workers", "1", "--token", "s3cret"});
     EXPECT_EQ(agad->get("/v1/health").status, 200);
     expect_error(agad->get("/v1/jobs"), 401, "unauthorized");
@@ -258,7 +258,7 @@ TEST_F(Service, TokenIsRequiredExceptForHealth) {
     EXPECT_EQ(agad->wait_finished(id)["status"], "succeeded");
 }
 
-TEST_F(Service, BadInputGetsErrorDocuments) {
+TEST_F(ServerHttp, BadInputGetsErrorDocuments) {
     start({"--workers", "1", "--max-body-bytes", "4096"});
     struct Case {
         std::string body, code;
@@ -309,7 +309,7 @@ TEST_F(Service, BadInputGetsErrorDocuments) {
     EXPECT_EQ(agad->get("/v1/health").status, 200);
 }
 
-TEST_F(Service, FullQueueAnswers503WithRetryAfter) {
+TEST_F(ServerHttp, FullQueueAnswers503WithRetryAfter) {
     start({"--workers", "1", "--max-queue", "2"});
     const std::string running = agad->submit(sleep_job(60));
     agad->wait_for(running, [](const json& j) { return j["status"] == "running"; });
@@ -323,7 +323,7 @@ TEST_F(Service, FullQueueAnswers503WithRetryAfter) {
     for (const auto& id : {running, q2}) agad->del("/v1/jobs/" + id);
 }
 
-TEST_F(Service, ConcurrentSubmissionsAreNeitherLostNorDuplicated) {
+TEST_F(ServerHttp, ConcurrentSubmissionsAreNeitherLostNorDuplicated) {
     start({"--workers", "2"});
     constexpr int threads = 8, per_thread = 25;
     std::vector<std::vector<std::string>> ids(threads);
@@ -362,7 +362,7 @@ std::map<std::string, int> outcomes(const std::string& db_path, const std::strin
     return out;
 }
 
-TEST_F(Service, KillNineThenRestartRunsEveryJobExactlyOnce) {
+TEST_F(ServerHttp, KillNineThenRestartRunsEveryJobExactlyOnce) {
     start({"--workers", "2"});
     // Two long jobs are running at the kill (they cannot finish before it: the kill follows
     // the poll that saw them running), three short ones wait in the queue.
@@ -393,7 +393,7 @@ TEST_F(Service, KillNineThenRestartRunsEveryJobExactlyOnce) {
     EXPECT_EQ(crashed.count(ids[1]), 1u);
 }
 
-TEST_F(Service, SecondDaemonOnTheSameDatabaseIsRefused) {
+TEST_F(ServerHttp, SecondDaemonOnTheSameDatabaseIsRefused) {
     start({"--workers", "1"});
     const std::string id = agad->submit(sleep_job(60));
     agad->wait_for(id, [](const json& j) { return j["status"] == "running"; });
@@ -411,7 +411,7 @@ TEST_F(Service, SecondDaemonOnTheSameDatabaseIsRefused) {
     agad->del("/v1/jobs/" + id);
 }
 
-TEST_F(Service, JobInterruptedTooOftenFails) {
+TEST_F(ServerHttp, JobInterruptedTooOftenFails) {
     start({"--workers", "1", "--max-attempts", "1"});
     const std::string id = agad->submit(sleep_job(60));
     agad->wait_for(id, [](const json& j) { return j["status"] == "running"; });
@@ -422,7 +422,7 @@ TEST_F(Service, JobInterruptedTooOftenFails) {
     EXPECT_EQ(j["error"]["code"], "max_attempts");
 }
 
-TEST_F(Service, SigtermStopsCleanlyAndRequeuesRunningJobs) {
+TEST_F(ServerHttp, SigtermStopsCleanlyAndRequeuesRunningJobs) {
     start({"--workers", "1"});
     const std::string running = agad->submit(sleep_job(60));
     const std::string queued = agad->submit(sleep_job(60));
@@ -445,7 +445,7 @@ TEST_F(Service, SigtermStopsCleanlyAndRequeuesRunningJobs) {
     agad->del("/v1/jobs/" + queued);
 }
 
-TEST_F(Service, MigratesAnOldDatabaseOnStart) {
+TEST_F(ServerHttp, MigratesAnOldDatabaseOnStart) {
     // A version-1 database as an older agad left it: no summary columns, no job_runs.
     {
         sqlite3* db = nullptr;
@@ -492,7 +492,7 @@ json contract_simulate_spec() {
 })");
 }
 
-TEST_F(Service, SimulateSpecErrorsNameTheField) {
+TEST_F(ServerHttp, SimulateSpecErrorsNameTheField) {
     start();
     struct Case {
         std::function<void(json&)> edit;
@@ -520,7 +520,7 @@ TEST_F(Service, SimulateSpecErrorsNameTheField) {
     EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
 }
 
-TEST_F(Service, TrajectoryIsCappedAtTheConfiguredPoints) {
+TEST_F(ServerHttp, TrajectoryIsCappedAtTheConfiguredPoints) {
     start({"--workers", "1", "--max-trajectory-points", "5"});
     const std::string id = agad->submit(sleep_job(0));
     ASSERT_EQ(agad->wait_finished(id)["status"], "succeeded");
@@ -530,7 +530,7 @@ TEST_F(Service, TrajectoryIsCappedAtTheConfiguredPoints) {
     EXPECT_DOUBLE_EQ(rows.back()["fraction"].get<double>(), 1.0);
 }
 
-TEST_F(Service, PatchResultsCarryTheHeliocentricColumns) {
+TEST_F(ServerHttp, PatchResultsCarryTheHeliocentricColumns) {
     std::ifstream in(AGA_SOURCE_DIR "/examples/patch_rosetta_mars.json");
     if (!in) GTEST_SKIP() << "examples/patch_rosetta_mars.json is not there";
     const json job = json::parse(in);
@@ -550,7 +550,7 @@ TEST_F(Service, PatchResultsCarryTheHeliocentricColumns) {
     EXPECT_EQ(rows[0]["speed_after_aga_mps"], h["after_aga"]["speed_mps"]);
 }
 
-TEST_F(Service, SimulateAndCompareEndToEnd) {
+TEST_F(ServerHttp, SimulateAndCompareEndToEnd) {
     start();
     const std::string sim =
         agad->submit({{"type", "simulate"}, {"name", "contract"}, {"spec", contract_simulate_spec()}});
@@ -659,7 +659,7 @@ std::string bulk_id(int i) {
     return id;
 }
 
-TEST_F(Service, MemoryStaysFlatOverALargeStore) {
+TEST_F(ServerHttp, MemoryStaysFlatOverALargeStore) {
     constexpr int jobs = 10000;
     fill_store(dir.file("aga.db"), jobs);
     start({"--workers", "1"});

@@ -39,7 +39,7 @@ void exec_sql(const std::string& path, const std::string& sql) {
     sqlite3_close(db);
 }
 
-TEST(Store, FreshDatabaseIsAtTheLatestSchemaInWalMode) {
+TEST(ServerStore, FreshDatabaseIsAtTheLatestSchemaInWalMode) {
     TempDir dir;
     Store s(dir.file("a.db"));
     EXPECT_EQ(s.schema_version(), Store::latest_schema_version());
@@ -53,7 +53,7 @@ TEST(Store, FreshDatabaseIsAtTheLatestSchemaInWalMode) {
     sqlite3_close(db);
 }
 
-TEST(Store, JobLifecycle) {
+TEST(ServerStore, JobLifecycle) {
     TempDir dir;
     Store s(dir.file("a.db"));
     const std::string id = submit(s, job("sleep", "x"));
@@ -89,7 +89,7 @@ TEST(Store, JobLifecycle) {
     EXPECT_EQ(runs[0]["outcome"], "succeeded");
 }
 
-TEST(Store, QueueLimitAndIdempotency) {
+TEST(ServerStore, QueueLimitAndIdempotency) {
     TempDir dir;
     Store s(dir.file("a.db"));
     const auto a = s.submit(job(), std::string("k1"), "h1", 2);
@@ -105,7 +105,7 @@ TEST(Store, QueueLimitAndIdempotency) {
     EXPECT_EQ(s.count_status("queued"), 2u);
 }
 
-TEST(Store, CancelSemantics) {
+TEST(ServerStore, CancelSemantics) {
     TempDir dir;
     Store s(dir.file("a.db"));
     const std::string queued = submit(s);
@@ -129,7 +129,7 @@ TEST(Store, CancelSemantics) {
     EXPECT_EQ(s.cancel("ffffffffffffffffffffffffffffffff"), CancelOutcome::not_found);
 }
 
-TEST(Store, PurgeRemovesResultTrajectoryAndRuns) {
+TEST(ServerStore, PurgeRemovesResultTrajectoryAndRuns) {
     TempDir dir;
     Store s(dir.file("a.db"));
     const std::string id = submit(s);
@@ -143,7 +143,7 @@ TEST(Store, PurgeRemovesResultTrajectoryAndRuns) {
     EXPECT_FALSE(s.purge(id));
 }
 
-TEST(Store, RecoveryRequeuesThenFailsAfterMaxAttempts) {
+TEST(ServerStore, RecoveryRequeuesThenFailsAfterMaxAttempts) {
     TempDir dir;
     const std::string path = dir.file("a.db");
     std::string id;
@@ -172,7 +172,7 @@ TEST(Store, RecoveryRequeuesThenFailsAfterMaxAttempts) {
     }
 }
 
-TEST(Store, ShutdownRequeueDoesNotCountAnAttempt) {
+TEST(ServerStore, ShutdownRequeueDoesNotCountAnAttempt) {
     TempDir dir;
     Store s(dir.file("a.db"));
     const std::string id = submit(s);
@@ -185,7 +185,7 @@ TEST(Store, ShutdownRequeueDoesNotCountAnAttempt) {
     EXPECT_EQ(s.runs(id)[0]["outcome"], "interrupted");
 }
 
-TEST(Store, ListAndResultsFilters) {
+TEST(ServerStore, ListAndResultsFilters) {
     TempDir dir;
     Store s(dir.file("a.db"));
     const json patch_result = {{"summary",
@@ -231,7 +231,7 @@ TEST(Store, ListAndResultsFilters) {
     EXPECT_TRUE(s.results({std::nullopt, std::nullopt, std::string("nobody"), std::nullopt, 100}).empty());
 }
 
-TEST(StoreMigrations, UpgradesAVersionOneDatabaseInPlace) {
+TEST(ServerStoreMigrations, UpgradesAVersionOneDatabaseInPlace) {
     TempDir dir;
     const std::string path = dir.file("a.db");
     {
@@ -261,7 +261,7 @@ VALUES ('bb', 'sleep', '{"type":"sleep","spec":{"seconds":0}}', 'running', 0, 3,
     EXPECT_EQ(s.runs("bb").size(), 1u);
 }
 
-TEST(StoreMigrations, RefusesADatabaseFromANewerVersion) {
+TEST(ServerStoreMigrations, RefusesADatabaseFromANewerVersion) {
     TempDir dir;
     const std::string path = dir.file("a.db");
     { Store s(path); }
@@ -269,7 +269,7 @@ TEST(StoreMigrations, RefusesADatabaseFromANewerVersion) {
     EXPECT_THROW(Store s(path), StoreError);
 }
 
-TEST(TrajectoryCodec, RoundTripsExactlyAndRejectsGarbage) {
+TEST(ServerTrajectoryCodec, RoundTripsExactlyAndRejectsGarbage) {
     aga::api::TrajectoryTable t;
     t.columns = {"t_s", "altitude_m", "speed_mps"};
     for (int i = 0; i < 1000; ++i) t.rows.push_back({i * 0.1, 1e5 - i * 3.3, 9000.0 + 1.0 / (i + 1)});
@@ -285,7 +285,7 @@ TEST(TrajectoryCodec, RoundTripsExactlyAndRejectsGarbage) {
     EXPECT_THROW(decode_trajectory(blob.substr(0, blob.size() / 2)), std::runtime_error);
 }
 
-TEST(TrajectoryCodec, DecimationKeepsEndsAndTheLimit) {
+TEST(ServerTrajectoryCodec, DecimationKeepsEndsAndTheLimit) {
     aga::api::TrajectoryTable t{{"i"}, {}};
     for (int i = 0; i < 1001; ++i) t.rows.push_back({double(i)});
     decimate(t, 11);
@@ -297,7 +297,7 @@ TEST(TrajectoryCodec, DecimationKeepsEndsAndTheLimit) {
     EXPECT_EQ(t.rows.size(), 11u);
 }
 
-TEST(Boundary, InternalErrorsNeverLeakExceptionText) {
+TEST(ServerBoundary, InternalErrorsNeverLeakExceptionText) {
     const HttpError e = error_for(std::make_exception_ptr(std::runtime_error("secret /etc/passwd detail")));
     EXPECT_EQ(e.status, 500);
     EXPECT_EQ(e.code, "internal_error");
@@ -310,13 +310,13 @@ TEST(Boundary, InternalErrorsNeverLeakExceptionText) {
     EXPECT_EQ(error_document(v.code, v.message, v.field)["error"]["field"], "spec.x");
 }
 
-TEST(Boundary, FindsNonFiniteNumbersByPath) {
+TEST(ServerBoundary, FindsNonFiniteNumbersByPath) {
     json j = {{"spec", {{"a", 1.0}, {"list", {1.0, std::numeric_limits<double>::infinity()}}}}};
     EXPECT_EQ(find_non_finite(j), "spec.list[1]");
     EXPECT_FALSE(find_non_finite(json{{"x", 1}}));
 }
 
-TEST(Config, ParsesFlagsAndRejectsBadOnes) {
+TEST(ServerConfig, ParsesFlagsAndRejectsBadOnes) {
     const auto c = parse_args({"--listen", "0.0.0.0:0", "--db", "x.db", "--workers", "3", "--kernels", "k.tm",
                                "--token=t", "--max-queue", "7", "--max-attempts", "2"});
     ASSERT_TRUE(c);
