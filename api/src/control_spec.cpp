@@ -92,6 +92,9 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s, std::opti
                                  "': a control to fly as the reference ({\"type\": \"nodes\", ...}) or a drag profile "
                                  "{\"energy_j_kg\": [...], \"drag_mps2\": [...]}");
     const Reader rr = cr.object("reference");
+    if (rr.has("job"))
+        rr.fail("job", "'" + rr.field("job") + "': a reference by optimize job id is resolved by agad when the job is "
+                                                "submitted; in-process, give the optimize result's control inline");
     guidance::DragTrackingSettings& t = c.tracking;
     t = {};
     bool have_reversal_default = false;

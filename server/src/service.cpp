@@ -333,6 +333,45 @@ struct Service::Impl {
         });
     }
 
+    // A drag-tracking reference may name a finished `optimize` job: {"reference": {"job": ID}}.
+    // The daemon replaces it by that job's chosen control and initial state before validation, so
+    // the stored job is self-contained and re-runs identically whatever happens to the other job.
+    void resolve_reference_by_job(json& body) {
+        if (!body.is_object() || !body.contains("spec") || !body["spec"].is_object()) return;
+        json& spec = body["spec"];
+        if (!spec.contains("control") || !spec["control"].is_object()) return;
+        json& control = spec["control"];
+        if (!control.contains("reference") || !control["reference"].is_object() ||
+            !control["reference"].contains("job"))
+            return;
+        const std::string field = "spec.control.reference.job";
+        const json& id = control["reference"]["job"];
+        if (!id.is_string() || control["reference"].size() != 1)
+            throw HttpError{400, "invalid_job", "'" + field + "' must be the id (a string) of a finished optimize job, alone in 'reference'",
+                            field, std::nullopt};
+        const auto rec = store.get(id.get<std::string>());
+        if (!rec) throw HttpError{400, "invalid_job", "'" + field + "': no job " + id.get<std::string>(), field, std::nullopt};
+        if (rec->type != "optimize")
+            throw HttpError{400, "invalid_job", "'" + field + "': job " + id.get<std::string>() + " is a " + rec->type +
+                                                     " job, not an optimize job", field, std::nullopt};
+        const auto doc = store.result_document(id.get<std::string>());
+        if (rec->status != "succeeded" || !doc)
+            throw HttpError{400, "invalid_job", "'" + field + "': optimize job " + id.get<std::string>() + " is " +
+                                                     rec->status + ", not succeeded", field, std::nullopt};
+        const json result = json::parse(*doc);
+        if (!result.contains("control") || !result["control"].is_object())
+            throw HttpError{400, "invalid_job", "'" + field + "': the optimize result has no control", field, std::nullopt};
+        json reference = result["control"];
+        if (result.contains("simulate_spec") && result["simulate_spec"].contains("initial_state")) {
+            json state = json::object();
+            for (const char* k : {"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg",
+                                  "heading_deg"})
+                if (result["simulate_spec"]["initial_state"].contains(k)) state[k] = result["simulate_spec"]["initial_state"][k];
+            if (!state.empty()) reference["initial_state"] = state;
+        }
+        control["reference"] = reference;
+    }
+
     void submit(const httplib::Request& req, httplib::Response& res) {
         json body;
         try {
@@ -344,6 +383,7 @@ struct Service::Impl {
         }
         if (auto p = find_non_finite(body))
             throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
+        resolve_reference_by_job(body);
         const json job = aga::api::validate_job(body);  // ValidationError -> 400 with field
 
         std::optional<std::string> key;
