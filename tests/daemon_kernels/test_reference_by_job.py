@@ -1,6 +1,8 @@
 #!/usr/bin/python3
 """agad resolves a montecarlo's drag-tracking reference given as an optimize job id."""
-import json, os, re, subprocess, sys, tempfile, time, urllib.error, urllib.request
+import json, sys, tempfile, time, urllib.error, urllib.request
+
+from agad_process import Agad
 
 agad, optimize_file, montecarlo_file = sys.argv[1:4]
 
@@ -24,18 +26,8 @@ def wait(url, job_id):
 
 
 with tempfile.TemporaryDirectory() as d:
-    log = open(os.path.join(d, "log"), "w+")
-    p = subprocess.Popen([agad, "--listen", "127.0.0.1:0", "--db", os.path.join(d, "a.db")], stderr=log, stdout=log)
-    try:
-        port = None
-        for _ in range(100):
-            log.seek(0)
-            m = re.search(r'"port":(\d+)', log.read())
-            if m:
-                port = int(m.group(1))
-                break
-            time.sleep(0.05)
-        url = f"http://127.0.0.1:{port}"
+    with Agad(agad, d) as daemon:
+        url = daemon.url
         opt = json.load(open(optimize_file))
         opt["spec"].update({"population": 12, "generations": 3, "nodes": 4, "neighbourhood": 3})
         opt["spec"].pop("seeds", None)
@@ -64,6 +56,3 @@ with tempfile.TemporaryDirectory() as d:
             assert code == 400 and err["error"]["field"] == "spec.control.reference.job", err
             assert why in err["error"]["message"], err
         print("1 passed, 0 failed")
-    finally:
-        p.terminate()
-        p.wait(timeout=30)
