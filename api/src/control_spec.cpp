@@ -82,6 +82,38 @@ json read_nodes(const Reader& cr, const SimulationSettings& s, std::optional<dou
     return cn;
 }
 
+json read_altitude_hold(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
+                        ControlSpec& c) {
+    cr.allow_only({"type", "altitude_m", "exit_theta_deg", "exit_bank_deg", "natural_frequency_rad_s", "damping",
+                   "max_altitude_error_m",
+                   "angle_of_attack_deg", "angle_of_attack_resolved_deg", "reversal"});
+    guidance::AltitudeHoldSettings& h = c.hold;
+    h = {};
+    h.altitude_m = cr.number("altitude_m", Range::positive());
+    h.exit_theta_rad = cr.number("exit_theta_deg", 180.0, Range::closed(0.0, 360.0)) * deg;
+    h.exit_bank_rad = cr.number("exit_bank_deg", 0.0, Range::closed(0.0, 180.0)) * deg;
+    h.natural_frequency_rad_s = cr.number("natural_frequency_rad_s", 0.1, Range{0.0, 10.0, false, true});
+    h.damping = cr.number("damping", 0.7, Range::closed(0.0, 10.0));
+    c.hold_error_limit_given = cr.has("max_altitude_error_m");
+    if (c.hold_error_limit_given) h.max_altitude_error_m = cr.number("max_altitude_error_m", Range::non_negative());
+    json cn = {{"type", "altitude_hold"},
+               {"altitude_m", h.altitude_m},
+               {"exit_theta_deg", h.exit_theta_rad / deg},
+               {"exit_bank_deg", h.exit_bank_rad / deg},
+               {"natural_frequency_rad_s", h.natural_frequency_rad_s},
+               {"damping", h.damping}};
+    // Default: one scale height of the run's atmosphere (as the drag-tracking law assumes it).
+    cn["max_altitude_error_m"] = c.hold_error_limit_given ? h.max_altitude_error_m : default_scale_height(s);
+    read_alpha(cr, s, alpha_default_rad, c, cn, 0);
+    h.alpha_rad = c.alpha_rad;
+    static const json empty = json::object();
+    json rn;
+    c.reversal = read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
+    h.reversal = c.reversal;
+    cn["reversal"] = rn;
+    return cn;
+}
+
 json read_drag_tracking(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
                         ControlSpec& c) {
     cr.allow_only({"type", "reference", "zeta", "omega_rad_s", "drag_threshold_mps2", "bank_rate_deg_s", "exit_guidance",
@@ -237,8 +269,9 @@ json reversal_json(const guidance::ReversalSettings& s) {
 
 json read_control_object(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
                          ControlSpec& c) {
-    c.type = cr.choice("type", "constant", {"constant", "nodes", "drag_tracking"});
+    c.type = cr.choice("type", "constant", {"constant", "nodes", "drag_tracking", "altitude_hold"});
     if (c.type == "nodes") return read_nodes(cr, s, alpha_default_rad, c);
+    if (c.type == "altitude_hold") return read_altitude_hold(cr, s, alpha_default_rad, c);
     if (c.type == "drag_tracking") return read_drag_tracking(cr, s, alpha_default_rad, c);
     // angle_of_attack_resolved_deg is an output of "max_ld", echoed in the normalised spec and
     // recomputed when that spec is read again.
@@ -287,6 +320,11 @@ std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const Cont
 
 std::unique_ptr<Controller> make_controller(const ControlSpec& c, const SimulationSettings& s) {
     if (c.type == "nodes") return std::make_unique<guidance::NodeController>(c.nodes, c.reversal);
+    if (c.type == "altitude_hold") {
+        guidance::AltitudeHoldSettings h = c.hold;
+        if (!c.hold_error_limit_given) h.max_altitude_error_m = default_scale_height(s);
+        return std::make_unique<guidance::AltitudeHoldController>(h, s.body.mu_m3_s2, s.body.rotation_rate_rad_s);
+    }
     if (c.type == "drag_tracking") {
         guidance::HermiteSpline alpha;
         if (!c.nodes.alpha_rad.empty()) alpha = guidance::HermiteSpline(c.nodes.theta_rad, c.nodes.alpha_rad);

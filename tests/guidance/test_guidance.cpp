@@ -3,6 +3,7 @@
 // bank profile) and the tracking of dispersed entries (Section 9.3.1).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -206,4 +207,66 @@ TEST(MonteCarlo, OffsetsGiveTheCasesOfTable91AndBadSpecsNameTheField) {
     bad = montecarlo_job(1, 1);
     bad["spec"]["dispersions"]["atmosphere"] = {{"model", "tabulated"}, {"altitude_m", {0}}};
     EXPECT_EQ(field_of(bad).rfind("spec.dispersions.atmosphere", 0), 0u) << field_of(bad);
+}
+
+// Altitude hold (guidance::AltitudeHoldController): the constant-altitude cruise of the seed's
+// optimised AGAs (Figs. 8.2a, 8.5a) as a feedback law. Mars 9 km/s, Table 7.1 state, a vehicle
+// with L/D = 5 so that the lift can hold the altitude for a while.
+namespace {
+json hold_job(double altitude_m, double exit_theta_deg) {
+    json j = mars_job({{"type", "altitude_hold"}, {"altitude_m", altitude_m}, {"exit_theta_deg", exit_theta_deg}});
+    j["spec"]["vehicle"]["aerodynamics"] = {{"model", "constant"}, {"cl", 0.25}, {"cd", 0.05}};
+    return j;
+}
+}  // namespace
+
+TEST(AltitudeHold, HoldsTheAltitudeThenExits) {
+    const double h_ref = 55e3, exit_deg = 40.0;
+    const auto out = aga::api::run_job(hold_job(h_ref, exit_deg));
+    const json& s = out.result["summary"];
+    EXPECT_EQ(s["exit_reason"], "exited_atmosphere");
+    EXPECT_GT(s["atmospheric_bending_deg"].get<double>(), exit_deg);
+    ASSERT_TRUE(out.trajectory);
+    const auto& cols = out.trajectory->columns;
+    auto col = [&](const char* n) {
+        return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), n) - cols.begin());
+    };
+    const std::size_t ih = col("altitude_m"), it = col("atmospheric_bending_deg"), ib = col("bank_deg");
+    const std::size_t itime = col("time_s");
+    // From the first time the vehicle is within 200 m of the altitude: after 60 s (four time
+    // constants 1/(ζω) = 14 s of the law's second-order response at ω = 0.1 rad/s, ζ = 0.7) it
+    // stays within 100 m until the exit angle; the bank magnitude falls as the vehicle slows (less
+    // vertical lift needed, the seed's Section 8.2) and stays beyond 90° (lift down: faster than
+    // circular).
+    double t_capture = NAN, worst = 0.0, first_bank = NAN, last_bank = NAN;
+    int held = 0;
+    for (const auto& row : out.trajectory->rows) {
+        if (row[it] >= exit_deg) break;
+        if (std::isnan(t_capture) && std::abs(row[ih] - h_ref) < 200.0) t_capture = row[itime];
+        if (std::isnan(t_capture) || row[itime] < t_capture + 60.0) continue;
+        worst = std::max(worst, std::abs(row[ih] - h_ref));
+        if (std::isnan(first_bank)) first_bank = std::abs(row[ib]);
+        last_bank = std::abs(row[ib]);
+        EXPECT_GT(std::abs(row[ib]), 90.0);
+        ++held;
+    }
+    ASSERT_FALSE(std::isnan(t_capture));
+    EXPECT_GT(held, 60);  // seconds at the altitude (1 s output)
+    EXPECT_LT(worst, 100.0);
+    EXPECT_LT(last_bank, first_bank);
+    // A higher hold altitude costs less energy: V_inf+ is larger.
+    const json high = aga::api::run_job(hold_job(60e3, exit_deg)).result["summary"];
+    EXPECT_GT(high["v_inf_out_mps"].get<double>(), s["v_inf_out_mps"].get<double>());
+}
+
+TEST(AltitudeHold, BadSettingsNameTheField) {
+    json j = hold_job(55e3, 40.0);
+    j["spec"]["control"].erase("altitude_m");
+    EXPECT_EQ(field_of(j), "spec.control.altitude_m");
+    j = hold_job(55e3, 40.0);
+    j["spec"]["control"]["natural_frequency_rad_s"] = 0.0;
+    EXPECT_EQ(field_of(j), "spec.control.natural_frequency_rad_s");
+    j = hold_job(55e3, 40.0);
+    j["spec"]["control"]["exit_bank_deg"] = 200.0;
+    EXPECT_EQ(field_of(j), "spec.control.exit_bank_deg");
 }

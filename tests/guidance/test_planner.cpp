@@ -159,3 +159,40 @@ TEST(Examples, OptimizeAndMonteCarloExamplesValidate) {
         EXPECT_NO_THROW(aga::api::validate_job(job)) << name;
     }
 }
+
+// The planner with the altitude-hold law (decision: γ0, hold altitude, exit angle, α): the chosen
+// control is an `altitude_hold` control inside the bounds that flies the same pass as a simulate
+// job; the law's settings are checked like the others.
+TEST(Optimize, AltitudeHoldLaw) {
+    json job = optimize_job(8, 2);
+    job["spec"]["neighbourhood"] = 3;
+    job["spec"]["vehicle"]["aerodynamics"] = {{"model", "constant"}, {"cl", 0.25}, {"cd", 0.05}};
+    job["spec"]["law"] = "altitude_hold";
+    job["spec"]["altitude_bounds_m"] = {50e3, 70e3};
+    job["spec"]["exit_theta_bounds_deg"] = {20.0, 60.0};
+    job["spec"]["angle_of_attack"] = {{"bounds_deg", {0.0, 5.0}}};
+    const json r = aga::api::run_job(job).result;
+    const json& c = r["control"];
+    EXPECT_EQ(c["type"], "altitude_hold");
+    EXPECT_GE(c["altitude_m"].get<double>(), 50e3);
+    EXPECT_LE(c["altitude_m"].get<double>(), 70e3);
+    EXPECT_GE(c["exit_theta_deg"].get<double>(), 20.0);
+    EXPECT_LE(c["exit_theta_deg"].get<double>(), 60.0);
+    EXPECT_GE(c["angle_of_attack_deg"].get<double>(), 0.0);
+    EXPECT_LE(c["angle_of_attack_deg"].get<double>(), 5.0);
+    EXPECT_EQ(r["summary"]["evaluations"].get<long>(), 8 * 3 + 8);
+    const json sim = {{"type", "simulate"}, {"spec", r["simulate_spec"]}};
+    const auto again = aga::api::run_job(sim);
+    EXPECT_NEAR(again.result["summary"]["atmospheric_bending_deg"].get<double>(),
+                r["summary"]["atmospheric_bending_deg"].get<double>(), 1e-6);
+
+    json bad = job;
+    bad["spec"].erase("altitude_bounds_m");
+    EXPECT_EQ(field_of(bad), "spec.altitude_bounds_m");
+    bad = job;
+    bad["spec"]["altitude_bounds_m"] = {70e3, 50e3};
+    EXPECT_EQ(field_of(bad), "spec.altitude_bounds_m");
+    bad = job;
+    bad["spec"]["law"] = "nodes";
+    EXPECT_EQ(field_of(bad), "spec.altitude_bounds_m");
+}

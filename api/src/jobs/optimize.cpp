@@ -18,7 +18,8 @@ constexpr double deg = constants::deg;
 const std::initializer_list<const char*> planner_keys = {
     "objectives", "constraints", "nodes", "population", "generations", "neighbourhood", "cr", "f", "seed", "seeds",
     "islands", "bank_bounds_deg", "flight_path_angle_bounds_deg", "optimize_flight_path_angle", "angle_of_attack",
-    "reversal", "target_inclination_deg", "selection_max_secondary_deg", "penalty_deg"};
+    "reversal", "target_inclination_deg", "selection_max_secondary_deg", "penalty_deg", "law", "altitude_bounds_m",
+    "exit_theta_bounds_deg", "max_altitude_error_m"};
 
 struct OptimizeSpec {
     SimulateSpec sim;
@@ -150,6 +151,33 @@ OptimizeSpec read_optimize_spec(const json& spec) {
                                                                              std::to_string(v[0]) + " > upper bound " + std::to_string(v[1]));
         return std::pair{v[0], v[1]};
     };
+    // The law: bank nodes (default), or an altitude-hold cruise (hold altitude and exit angle as
+    // the decision variables; guidance::AltitudeHoldController).
+    const std::string law = r.choice("law", "nodes", {"nodes", "altitude_hold"});
+    n["law"] = law;
+    if (law == "altitude_hold") {
+        p.law = planning::PlannerSettings::Law::altitude_hold;
+        if (!r.has("altitude_bounds_m"))
+            r.fail("altitude_bounds_m", "'spec.altitude_bounds_m' ([lowest, highest] in m) is required with "
+                                        "\"law\": \"altitude_hold\"");
+        const auto [h0, h1] = pair("altitude_bounds_m", 0.0, 0.0, Range::positive());
+        p.hold_altitude_min_m = h0;
+        p.hold_altitude_max_m = h1;
+        const auto [t0, t1] = pair("exit_theta_bounds_deg", 0.0, 180.0, Range::closed(0.0, 360.0));
+        p.exit_theta_min_rad = t0 * deg;
+        p.exit_theta_max_rad = t1 * deg;
+        // The altitude-error limit of the law: one scale height of the run's atmosphere unless given.
+        const double r40 = p.simulation.atmosphere ? p.simulation.atmosphere->density(40e3) : 0.0;
+        const double r50 = p.simulation.atmosphere ? p.simulation.atmosphere->density(50e3) : 0.0;
+        const double hs = r40 > r50 && r50 > 0.0 ? 10e3 / std::log(r40 / r50) : p.simulation.body.atmosphere.scale_height_m;
+        p.hold_max_altitude_error_m = r.number("max_altitude_error_m", hs, Range::non_negative());
+        n["altitude_bounds_m"] = {h0, h1};
+        n["exit_theta_bounds_deg"] = {t0, t1};
+        n["max_altitude_error_m"] = p.hold_max_altitude_error_m;
+    } else {
+        for (const char* k : {"altitude_bounds_m", "exit_theta_bounds_deg", "max_altitude_error_m"})
+            if (r.has(k)) r.fail(k, "'spec." + std::string(k) + "' applies to \"law\": \"altitude_hold\" only");
+    }
     const auto [b0, b1] = pair("bank_bounds_deg", 0.0, 180.0, Range::closed(0.0, 180.0));
     p.bank_min_rad = b0 * deg;
     p.bank_max_rad = b1 * deg;
@@ -217,6 +245,18 @@ json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 // The chosen decision as a `nodes` control that a simulate job takes as it is.
 json control_json(const planning::PlannerSettings& p, const planning::Decision& d, const json& alpha_norm) {
+    if (d.hold) {
+        const auto& h = *d.hold;
+        return {{"type", "altitude_hold"},
+                {"altitude_m", h.altitude_m},
+                {"exit_theta_deg", h.exit_theta_rad / deg},
+                {"exit_bank_deg", h.exit_bank_rad / deg},
+                {"natural_frequency_rad_s", h.natural_frequency_rad_s},
+                {"damping", h.damping},
+                {"max_altitude_error_m", h.max_altitude_error_m},
+                {"angle_of_attack_deg", h.alpha_rad / deg},
+                {"reversal", reversal_json(planning::reversal(p))}};
+    }
     json bank = json::array(), theta = json::array();
     for (double b : d.profile.bank_rad) bank.push_back(b / deg);
     for (double t : d.profile.theta_rad) theta.push_back(t / deg);
@@ -237,7 +277,14 @@ json evaluation_json(const planning::PlannerSettings& p, const planning::Evaluat
     const planning::Decision d = planning::decode(p, e.x);
     json bank = json::array();
     for (double b : d.profile.bank_rad) bank.push_back(b / deg);
-    json dec = {{"flight_path_angle_deg", d.flight_path_angle_rad / deg}, {"bank_deg", bank}};
+    json dec = {{"flight_path_angle_deg", d.flight_path_angle_rad / deg}};
+    if (d.hold) {
+        dec["altitude_m"] = d.hold->altitude_m;
+        dec["exit_theta_deg"] = d.hold->exit_theta_rad / deg;
+        dec["angle_of_attack_deg"] = d.hold->alpha_rad / deg;
+    } else {
+        dec["bank_deg"] = bank;
+    }
     if (!d.profile.alpha_rad.empty()) {
         json a = json::array();
         for (double v : d.profile.alpha_rad) a.push_back(v / deg);

@@ -106,6 +106,39 @@ ControlCommand NodeController::command(const GuidanceInput& in) {
     return {s * bank_magnitude_rad(theta), alpha_rad(theta), 0.0};
 }
 
+// ---------------------------------------------------------------- altitude hold
+
+AltitudeHoldController::AltitudeHoldController(AltitudeHoldSettings s, double mu, double w)
+    : m_s(s), m_mu(mu), m_w(w), m_reversal(s.reversal) {
+    if (!(s.natural_frequency_rad_s > 0.0) || !(s.damping >= 0.0))
+        throw std::invalid_argument("altitude hold: the natural frequency must be > 0 and the damping >= 0");
+}
+
+ControlCommand AltitudeHoldController::command(const GuidanceInput& in) {
+    const int sign = m_reversal.update(in.state);
+    if (in.atmospheric_bending_rad >= m_s.exit_theta_rad) return {sign * m_s.exit_bank_rad, m_s.alpha_rad, 0.0};
+    const FlightParameters& f = in.flight;
+    const double v = f.speed_mps, r = f.radius_m, g = m_mu / (r * r);
+    const double cg = std::cos(f.flight_path_angle_rad), sg = std::sin(f.flight_path_angle_rad);
+    const double cd = std::cos(f.latitude_rad), sd = std::sin(f.latitude_rad);
+    // V dγ/dt without the lift (Eq. 6.5 with the centrifugal term, heading χ from north):
+    // (V²/r - g) cos γ + 2ωV cos δ sin χ + ω² r cos δ (cos δ cos γ + sin δ sin γ cos χ).
+    const double rest = (v * v / r - g) * cg + 2.0 * m_w * v * cd * std::sin(f.heading_rad) +
+                        m_w * m_w * r * cd * (cd * cg + sd * sg * std::cos(f.heading_rad));
+    const double wn = m_s.natural_frequency_rad_s;
+    double error = f.altitude_m - m_s.altitude_m;
+    if (m_s.max_altitude_error_m > 0.0)
+        error = std::clamp(error, -m_s.max_altitude_error_m, m_s.max_altitude_error_m);
+    const double wanted = -2.0 * m_s.damping * wn * v * sg - wn * wn * error;
+    double c = 0.0;
+    if (in.lift_acc_mps2 > 0.0)
+        c = (wanted - rest) / in.lift_acc_mps2;
+    else  // no lift yet (above the atmosphere): point it where it will be needed
+        c = f.altitude_m > m_s.altitude_m ? -1.0 : 1.0;
+    c = std::clamp(c, -1.0, 1.0);
+    return {sign * std::acos(c), m_s.alpha_rad, 0.0};
+}
+
 // ---------------------------------------------------------------- drag derivatives (Appendix B)
 
 DragEstimator::Values DragEstimator::update(const GuidanceInput& in) {

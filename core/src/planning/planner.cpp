@@ -86,7 +86,14 @@ std::string Objective::name() const {
 
 void check(const PlannerSettings& s) {
     auto fail = [](const std::string& m) { throw std::invalid_argument(m); };
-    if (s.nodes < 2) fail("nodes: at least 2 nodes are needed, got " + std::to_string(s.nodes));
+    if (s.law == PlannerSettings::Law::nodes && s.nodes < 2)
+        fail("nodes: at least 2 nodes are needed, got " + std::to_string(s.nodes));
+    if (s.law == PlannerSettings::Law::altitude_hold) {
+        if (!(s.hold_altitude_min_m > 0.0 && s.hold_altitude_min_m <= s.hold_altitude_max_m))
+            fail("altitude_bounds_m: [lowest, highest] above the surface, lowest <= highest");
+        if (!(s.exit_theta_min_rad >= 0.0 && s.exit_theta_min_rad <= s.exit_theta_max_rad))
+            fail("exit_theta_bounds_deg: [lowest, highest] with 0 <= lowest <= highest");
+    }
     if (!(s.bank_min_rad <= s.bank_max_rad)) fail("bank_bounds_deg: the lower bound is above the upper bound");
     if (s.optimise_flight_path_angle && !(s.fpa_min_rad <= s.fpa_max_rad))
         fail("flight_path_angle_bounds_deg: the lower bound is above the upper bound");
@@ -101,6 +108,8 @@ void check(const PlannerSettings& s) {
 }
 
 std::size_t dimension(const PlannerSettings& s) {
+    if (s.law == PlannerSettings::Law::altitude_hold)
+        return (s.optimise_flight_path_angle ? 1 : 0) + 2 + (s.alpha_nodes ? 1 : 0);
     return (s.optimise_flight_path_angle ? 1 : 0) + s.nodes * (s.alpha_nodes ? 2 : 1);
 }
 
@@ -109,6 +118,18 @@ std::pair<std::vector<double>, std::vector<double>> bounds(const PlannerSettings
     if (s.optimise_flight_path_angle) {
         lo.push_back(s.fpa_min_rad / deg);
         hi.push_back(s.fpa_max_rad / deg);
+    }
+    if (s.law == PlannerSettings::Law::altitude_hold) {
+        // [h_ref (m), θ_exit (deg), α (deg) when optimised]
+        lo.push_back(s.hold_altitude_min_m);
+        hi.push_back(s.hold_altitude_max_m);
+        lo.push_back(s.exit_theta_min_rad / deg);
+        hi.push_back(s.exit_theta_max_rad / deg);
+        if (s.alpha_nodes) {
+            lo.push_back(s.alpha_min_rad / deg);
+            hi.push_back(s.alpha_max_rad / deg);
+        }
+        return {lo, hi};
     }
     for (std::size_t i = 0; i < s.nodes; ++i) {
         lo.push_back(s.bank_min_rad / deg);
@@ -130,6 +151,17 @@ Decision decode(const PlannerSettings& s, const std::vector<double>& x) {
                                   ? x[k++] * deg
                                   : flight_parameters(s.simulation.initial_state, 0.0, w, s.simulation.body.radius_m)
                                         .flight_path_angle_rad;
+    if (s.law == PlannerSettings::Law::altitude_hold) {
+        guidance::AltitudeHoldSettings h;
+        h.altitude_m = x[k++];
+        h.exit_theta_rad = x[k++] * deg;
+        h.alpha_rad = s.alpha_nodes ? x[k++] * deg : s.alpha_constant_rad;
+        h.max_altitude_error_m = s.hold_max_altitude_error_m;
+        h.reversal = reversal(s);
+        d.hold = h;
+        d.profile.alpha_constant_rad = h.alpha_rad;
+        return d;
+    }
     d.profile.theta_rad = guidance::NodeProfile::default_theta_rad(s.nodes);
     for (std::size_t i = 0; i < s.nodes; ++i) d.profile.bank_rad.push_back(x[k++] * deg);
     if (s.alpha_nodes)
@@ -159,10 +191,15 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
     sim.record_trajectory = false;
     sim.cancelled = nullptr;
     if (s.optimise_flight_path_angle) sim.initial_state = initial_state(s, d.flight_path_angle_rad);
-    guidance::NodeController controller(d.profile, reversal(s));
+    std::unique_ptr<Controller> controller;
+    if (d.hold)
+        controller = std::make_unique<guidance::AltitudeHoldController>(*d.hold, sim.body.mu_m3_s2,
+                                                                        sim.body.rotation_rate_rad_s);
+    else
+        controller = std::make_unique<guidance::NodeController>(d.profile, reversal(s));
     bool failed = false;
     try {
-        e.summary = simulate(sim, controller).summary;
+        e.summary = simulate(sim, *controller).summary;
     } catch (const std::exception&) {
         failed = true;  // e.g. the step size collapsed: treat as the worst outcome
     }

@@ -24,6 +24,9 @@ struct ControlSpec {
     // "nodes"
     guidance::NodeProfile nodes;
     guidance::ReversalSettings reversal;
+    // "altitude_hold" (its reversal is `reversal`, its angle of attack `alpha_rad`)
+    guidance::AltitudeHoldSettings hold;
+    bool hold_error_limit_given = false;  // else one scale height of the run's atmosphere
     // "drag_tracking": the reference is a control (flown with the run's own settings to record its
     // drag profile) or an inline drag profile.
     guidance::DragTrackingSettings tracking;

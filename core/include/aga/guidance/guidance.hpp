@@ -75,6 +75,43 @@ private:
     ReversalLogic m_reversal;
 };
 
+// Altitude hold: the constant-altitude cruise the seed's optimised AGAs fly (Rosetta ~300 s,
+// Fig. 8.2a; Ulysses ~700 s, Fig. 8.5a), as a feedback law instead of an open-loop node profile.
+// The vertical lift component cancels the rest of the flight-path-angle equation (Eq. 6.5: gravity,
+// centripetal and Coriolis terms, plus the centrifugal term of the full rotating-frame equation,
+// Vinh, Busemann and Culp 1980) and adds a
+// second-order response of the altitude error, ḧ = -2ζω ḣ - ω² sat(h - h_ref); cos σ = that / L,
+// saturated to [-1, 1]. The rest of the lift is lateral, its sign set by the reversal logic.
+// From the atmospheric bending angle `exit_theta_rad` on the bank is `exit_bank_rad` (0: lift up,
+// the fastest way out). As Section 8.2 describes, the bank magnitude falls as the vehicle slows:
+// less vertical lift is needed, more is left to turn the plane.
+struct AltitudeHoldSettings {
+    double altitude_m = 0.0;
+    double exit_theta_rad = 3.14159265358979323846;
+    double exit_bank_rad = 0.0;
+    double natural_frequency_rad_s = 0.1;
+    double damping = 0.7;
+    // The altitude error the law acts on is limited to this (m; <= 0: no limit): far above the
+    // hold altitude the damping term then brakes the descent instead of the error term pulling
+    // the vehicle down into an overshoot. One scale height by default (api::make_controller).
+    double max_altitude_error_m = 0.0;
+    double alpha_rad = 0.0;
+    ReversalSettings reversal;
+};
+
+class AltitudeHoldController final : public Controller {
+public:
+    // mu and the rotation rate of the body (the Coriolis and centrifugal terms of the EOM).
+    AltitudeHoldController(AltitudeHoldSettings s, double mu_m3_s2, double rotation_rate_rad_s);
+    ControlCommand command(const GuidanceInput& in) override;
+    const ReversalLogic& reversal() const { return m_reversal; }
+
+private:
+    AltitudeHoldSettings m_s;
+    double m_mu, m_w;
+    ReversalLogic m_reversal;
+};
+
 // The vehicle/planet model the drag-tracking law differentiates (Appendix B): exponential
 // density with one scale height (the seed's assumption, Section 9.3.2), central gravity,
 // rotation rate for the Coriolis term.

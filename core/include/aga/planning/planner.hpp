@@ -25,6 +25,14 @@ struct Objective {
 
 struct PlannerSettings {
     SimulationSettings simulation;  // the arrival; its flight-path angle is replaced when optimised
+    // The control law searched: bank nodes (Section 7.1), or an altitude-hold cruise
+    // (guidance::AltitudeHoldController) whose decision variables are the hold altitude and the
+    // atmospheric bending angle at which it exits (plus one constant α when `alpha_nodes`).
+    enum class Law { nodes, altitude_hold };
+    Law law = Law::nodes;
+    double hold_altitude_min_m = 0.0, hold_altitude_max_m = 0.0;
+    double exit_theta_min_rad = 0.0, exit_theta_max_rad = 3.14159265358979323846;
+    double hold_max_altitude_error_m = 0.0;  // AltitudeHoldSettings::max_altitude_error_m
     std::size_t nodes = 10;
     double bank_min_rad = 0.0, bank_max_rad = 3.14159265358979323846;
     bool optimise_flight_path_angle = true;
@@ -59,7 +67,8 @@ std::pair<std::vector<double>, std::vector<double>> bounds(const PlannerSettings
 
 struct Decision {
     double flight_path_angle_rad = 0.0;
-    guidance::NodeProfile profile;
+    guidance::NodeProfile profile;                     // Law::nodes
+    std::optional<guidance::AltitudeHoldSettings> hold;  // Law::altitude_hold
 };
 Decision decode(const PlannerSettings& s, const std::vector<double>& x);
 State initial_state(const PlannerSettings& s, double flight_path_angle_rad);
