@@ -347,6 +347,110 @@ TEST(PatchJob, EmbeddedOptimisationReturnsAFlyableControl) {
     EXPECT_EQ(field_of(job).rfind("spec.optimize.objective", 0), 0u);
 }
 
+// The embedded optimisation with the entry flight-path angle and a constant angle of attack as
+// decision variables (the seed optimises the entry angle too, Section 7.4) and two islands: the
+// chosen entry is the reported angle, the returned targeting + control fly the same pass as a
+// new patch job, and the islands are their seeds run alone.
+TEST(PatchJob, EmbeddedOptimisationVariesTheEntryAngle) {
+    json job = rosetta_job();
+    job["spec"].erase("control");
+    job["spec"]["optimize"] = {{"objective", "min_heliocentric_speed"},
+                               {"nodes", 3},
+                               {"population", 8},
+                               {"generations", 2},
+                               {"islands", 2},
+                               {"seed", 7},
+                               {"theta_span_deg", 90.0},
+                               {"flight_path_angle_bounds_deg", {-14.0, -12.0}},
+                               {"angle_of_attack_bounds_deg", {2.0, 6.0}}};
+    const json r = run_job(job).result;
+    const json& o = r["optimisation"];
+    const double fpa = o["flight_path_angle_deg"].get<double>();
+    EXPECT_GE(fpa, -14.0);
+    EXPECT_LE(fpa, -12.0);
+    EXPECT_NEAR(r["summary"]["entry"]["rotating"]["flight_path_angle_deg"].get<double>(), fpa, 1e-6);
+    const double alpha = o["control"]["angle_of_attack_deg"].get<double>();
+    EXPECT_GE(alpha, 2.0);
+    EXPECT_LE(alpha, 6.0);
+    EXPECT_EQ(o["control"]["theta_deg"].back().get<double>(), 90.0);
+    ASSERT_EQ(o["islands"].size(), 2u);
+    EXPECT_EQ(o["evaluations"].get<long>(), 2 * 8 * 3);
+    // The arrival (V-infinity and B-plane angle) is kept; only |B| moves with the entry angle.
+    const json plain = run_job(rosetta_job()).result["summary"];
+    EXPECT_NEAR(r["summary"]["v_inf_in_mps"].get<double>(), plain["v_inf_in_mps"].get<double>(), 1e-3);
+    EXPECT_NEAR(r["summary"]["b_plane"]["angle_deg"].get<double>(), plain["b_plane"]["angle_deg"].get<double>(),
+                1e-6);
+
+    json again = rosetta_job();
+    again["spec"]["control"] = o["control"];
+    again["spec"]["targeting"] = o["targeting"];
+    const json a = run_job(again).result["summary"];
+    EXPECT_NEAR(a["heliocentric"]["after_aga"]["speed_mps"].get<double>(),
+                r["summary"]["heliocentric"]["after_aga"]["speed_mps"].get<double>(), 1e-6);
+    EXPECT_NEAR(a["velocity_bending_ga_deg"].get<double>(), r["summary"]["velocity_bending_ga_deg"].get<double>(),
+                1e-9);
+
+    // Island k is seed + k run alone.
+    for (std::size_t k = 0; k < 2; ++k) {
+        json one = job;
+        one["spec"]["optimize"]["islands"] = 1;
+        one["spec"]["optimize"]["seed"] = 7 + static_cast<int>(k);
+        const json o1 = run_job(one).result["optimisation"];
+        EXPECT_EQ(o1["objective_value"].get<double>(), o["islands"][k]["objective_value"].get<double>());
+    }
+
+    // Bad bounds name the field.
+    json bad = job;
+    bad["spec"]["optimize"]["flight_path_angle_bounds_deg"] = {-12.0, -14.0};
+    EXPECT_EQ(field_of(bad).rfind("spec.optimize.flight_path_angle_bounds_deg", 0), 0u) << field_of(bad);
+    bad["spec"]["optimize"]["flight_path_angle_bounds_deg"] = {-14.0, 5.0};
+    EXPECT_EQ(field_of(bad).rfind("spec.optimize.flight_path_angle_bounds_deg", 0), 0u) << field_of(bad);
+    bad = job;
+    bad["spec"]["optimize"]["angle_of_attack_deg"] = 3.0;
+    EXPECT_EQ(field_of(bad).rfind("spec.optimize.angle_of_attack_bounds_deg", 0), 0u) << field_of(bad);
+    bad = job;
+    bad["spec"]["optimize"]["islands"] = 0;
+    EXPECT_EQ(field_of(bad).rfind("spec.optimize.islands", 0), 0u) << field_of(bad);
+}
+
+// The embedded optimisation of an altitude-hold cruise (law "altitude_hold": the hold altitude and
+// the exit bending angle are the decision variables after the entry angle): the returned control
+// flies the same pass again, and its variables lie in their bounds.
+TEST(PatchJob, EmbeddedOptimisationOfAnAltitudeHold) {
+    json job = rosetta_job();
+    job["spec"].erase("control");
+    job["spec"]["optimize"] = {{"objective", "min_heliocentric_speed"},
+                               {"law", "altitude_hold"},
+                               {"population", 8},
+                               {"generations", 2},
+                               {"flight_path_angle_bounds_deg", {-14.0, -11.0}},
+                               {"altitude_bounds_m", {40e3, 80e3}},
+                               {"exit_theta_bounds_deg", {20.0, 60.0}}};
+    const json r = run_job(job).result;
+    const json& c = r["optimisation"]["control"];
+    EXPECT_EQ(c["type"], "altitude_hold");
+    EXPECT_GE(c["altitude_m"].get<double>(), 40e3);
+    EXPECT_LE(c["altitude_m"].get<double>(), 80e3);
+    EXPECT_GE(c["exit_theta_deg"].get<double>(), 20.0);
+    EXPECT_LE(c["exit_theta_deg"].get<double>(), 60.0);
+    json again = rosetta_job();
+    again["spec"]["control"] = c;
+    again["spec"]["targeting"] = r["optimisation"]["targeting"];
+    const json a = run_job(again).result["summary"];
+    EXPECT_NEAR(a["heliocentric"]["after_aga"]["speed_mps"].get<double>(),
+                r["summary"]["heliocentric"]["after_aga"]["speed_mps"].get<double>(), 1e-6);
+
+    json bad = job;
+    bad["spec"]["optimize"].erase("altitude_bounds_m");
+    EXPECT_EQ(field_of(bad).rfind("spec.optimize.altitude_bounds_m", 0), 0u) << field_of(bad);
+    bad = job;
+    bad["spec"]["optimize"]["law"] = "nodes";
+    EXPECT_EQ(field_of(bad).rfind("spec.optimize.altitude_bounds_m", 0), 0u) << field_of(bad);
+    bad = job;
+    bad["spec"]["optimize"]["law"] = "bang_bang";
+    EXPECT_EQ(field_of(bad).rfind("spec.optimize.law", 0), 0u) << field_of(bad);
+}
+
 // An SPK arrival: a two-body Mars approach (the Table 8.1 conic) written as an SPK type 13
 // segment of target -999 wrt Mars (499), read back through the ephemeris with DE405 for Mars; the
 // job takes the state a day before closest approach and must find the same conic and entry (a day before, it

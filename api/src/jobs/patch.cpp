@@ -4,6 +4,10 @@
 // heliocentric trajectory. Formulas and sources: docs/patch.md.
 #include "aga/patch/patch.hpp"
 
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <thread>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -51,9 +55,27 @@ struct PatchSpec {
         double target_inclination_rad = 0.0;
         std::size_t nodes = 5, population = 16, generations = 20;
         unsigned seed = 1;
+        std::size_t islands = 1;  // SADE runs with seeds seed, seed+1, ...; the best is kept
         double max_g_load = 15.0, max_heat_flux_w_m2 = 500e4;
         std::optional<double> alpha_rad;  // default: the vehicle model's (waverider angle_of_attack, max L/D)
         guidance::ReversalSettings reversal;
+        // Entry flight-path angle range (rad, relative to the rotating atmosphere at the
+        // interface): when set, the angle is the first decision variable.
+        std::optional<std::array<double, 2>> fpa_bounds_rad;
+        // The nodes span 0..theta_span of the atmospheric bending angle (Eq. 7.1 with θ_max in place
+        // of 180°): a pass that turns 60° in the atmosphere is steered by all its nodes, not by
+        // the first third of them.
+        double theta_span_rad = constants::pi;
+        // Angle-of-attack range (rad): when set, a constant α over the pass is a decision variable
+        // (after the flight-path angle): a higher α raises C_L, so the same lift needs a thinner
+        // atmosphere and the heat flux falls, at the cost of L/D (Section 10.2's trade).
+        std::optional<std::array<double, 2>> alpha_bounds_rad;
+        // The control law searched: "nodes" (bank magnitudes at nodes, Section 7.1) or
+        // "altitude_hold" (guidance::AltitudeHoldController: the hold altitude and the bending
+        // angle at which to exit are the decision variables).
+        std::string law = "nodes";
+        std::array<double, 2> altitude_bounds_m{0.0, 0.0};
+        std::array<double, 2> exit_theta_bounds_rad{0.0, constants::pi};
     } optimize;
 };
 
@@ -155,7 +177,9 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
     }
     if (auto o = r.optional_object("optimize")) {
         o->allow_only({"objective", "nodes", "population", "generations", "seed", "max_g_load",
-                       "max_heat_flux_w_cm2", "reversal", "angle_of_attack_deg"});
+                       "max_heat_flux_w_cm2", "reversal", "angle_of_attack_deg", "flight_path_angle_bounds_deg",
+                       "theta_span_deg", "angle_of_attack_bounds_deg", "islands", "law", "altitude_bounds_m",
+                       "exit_theta_bounds_deg"});
         auto& op = p.optimize;
         op.enabled = true;
         json obj = "min_heliocentric_speed";
@@ -177,6 +201,7 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
         op.generations =
             static_cast<std::size_t>(o->number("generations", 20.0, Range::closed(1.0, 10000.0)));
         op.seed = static_cast<unsigned>(o->number("seed", 1.0, Range::closed(0.0, 4294967295.0)));
+        op.islands = static_cast<std::size_t>(o->number("islands", 1.0, Range::closed(1.0, 64.0)));
         if (auto a = o->optional_number("angle_of_attack_deg", Range::closed(-90.0, 90.0)))
             op.alpha_rad = *a * deg;
         op.max_g_load = o->number("max_g_load", 15.0, Range::positive());
@@ -191,10 +216,51 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
                                     {"population", op.population},
                                     {"generations", op.generations},
                                     {"seed", op.seed},
+                                    {"islands", op.islands},
                                     {"max_g_load", op.max_g_load},
                                     {"max_heat_flux_w_cm2", op.max_heat_flux_w_m2 * 1e-4},
                                     {"reversal", rn}};
         if (op.alpha_rad) p.normalized["optimize"]["angle_of_attack_deg"] = *op.alpha_rad / deg;
+        op.theta_span_rad = o->number("theta_span_deg", 180.0, Range{0.0, 360.0, false, true}) * deg;
+        p.normalized["optimize"]["theta_span_deg"] = op.theta_span_rad / deg;
+        auto bounds = [&](const std::string& k, Range each) -> std::optional<std::array<double, 2>> {
+            if (!o->has(k)) return std::nullopt;
+            const auto v = o->numbers(k, 2, each);
+            if (v.size() != 2)
+                o->fail(k, "'" + o->field(k) + "' must be [lowest, highest] in degrees, each in " + each.describe());
+            if (!(v[0] < v[1]))
+                o->fail(k, "'" + o->field(k) + "' = [" + std::to_string(v[0]) + ", " + std::to_string(v[1]) +
+                               "] is inverted: give [lowest, highest] with lowest < highest");
+            p.normalized["optimize"][k] = {v[0], v[1]};
+            return std::array<double, 2>{v[0], v[1]};  // as given (deg or m)
+        };
+        auto radians = [](std::optional<std::array<double, 2>> b) -> std::optional<std::array<double, 2>> {
+            if (b) return std::array<double, 2>{(*b)[0] * deg, (*b)[1] * deg};
+            return std::nullopt;
+        };
+        op.fpa_bounds_rad = radians(bounds("flight_path_angle_bounds_deg", Range{-90.0, 0.0, false, false}));
+        op.alpha_bounds_rad = radians(bounds("angle_of_attack_bounds_deg", Range::closed(-90.0, 90.0)));
+        op.law = o->choice("law", "nodes", {"nodes", "altitude_hold"});
+        p.normalized["optimize"]["law"] = op.law;
+        if (op.law == "altitude_hold") {
+            const auto h = bounds("altitude_bounds_m", Range::positive());
+            if (!h)
+                o->fail("altitude_bounds_m", "'spec.optimize.altitude_bounds_m' ([lowest, highest] in m) is required "
+                                             "with \"law\": \"altitude_hold\"");
+            op.altitude_bounds_m = *h;
+            if (auto t = radians(bounds("exit_theta_bounds_deg", Range::closed(0.0, 360.0))))
+                op.exit_theta_bounds_rad = *t;
+            else
+                op.exit_theta_bounds_rad = {0.0, op.theta_span_rad};
+            p.normalized["optimize"]["exit_theta_bounds_deg"] = {op.exit_theta_bounds_rad[0] / deg,
+                                                                 op.exit_theta_bounds_rad[1] / deg};
+        } else {
+            for (const char* k : {"altitude_bounds_m", "exit_theta_bounds_deg"})
+                if (o->has(k)) o->fail(k, "'" + o->field(k) + "' applies to \"law\": \"altitude_hold\" only");
+        }
+        if (op.alpha_bounds_rad && op.alpha_rad)
+            o->fail("angle_of_attack_bounds_deg", "give either 'spec.optimize.angle_of_attack_deg' or "
+                                                  "'spec.optimize.angle_of_attack_bounds_deg', not both");
     }
     json n = p.normalized.is_object() ? p.normalized : json::object();
     n["arrival"] = p.arrival;
@@ -517,20 +583,32 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     if (tg.contains("v_inf_mps")) v_inf = v_inf.normalized() * tg["v_inf_mps"].get<double>();
     if (tg.contains("b_plane_angle_deg")) b_angle = tg["b_plane_angle_deg"].get<double>() * deg;
 
-    State entry_j2000;
-    double entry_epoch;
-    BPlane bplane;
-    double fpa_inertial = NAN;
-    if (given_entry && !retarget) {
-        entry_epoch = given_entry_epoch;
-        entry_j2000 = patch::rotate_state(c_pci(epoch).transpose(), *given_entry);
-        bplane = *patch::b_plane_from_state(entry_j2000, mu, pole);
-    } else {
+    // The entry for the targeting (or, with `fpa_override`, for that flight-path angle relative to
+    // the rotating atmosphere at the interface, keeping V-infinity and the B-plane angle: the
+    // embedded optimisation's first decision variable).
+    struct Entry {
+        State j2000;
+        double epoch = NAN;
+        BPlane bplane;
+        double fpa_inertial = NAN;
+    };
+    auto target = [&](std::optional<double> fpa_override, const std::string& override_field) {
+        Entry en;
+        if (given_entry && !retarget && !fpa_override) {
+            en.epoch = given_entry_epoch;
+            en.j2000 = patch::rotate_state(c_pci(epoch).transpose(), *given_entry);
+            en.bplane = *patch::b_plane_from_state(en.j2000, mu, pole);
+            return en;
+        }
         patch::EntryTarget t;
         t.interface_radius_m = ri;
         t.rotation_rate_rad_s = body.rotation_rate_rad_s;
         std::string field = "spec.targeting";
-        if (tg.contains("periapsis_altitude_m")) {
+        if (fpa_override) {
+            t.mode = patch::EntryTarget::Mode::flight_path_angle_rotating;
+            t.value = *fpa_override;
+            field = override_field;
+        } else if (tg.contains("periapsis_altitude_m")) {
             t.mode = patch::EntryTarget::Mode::periapsis_altitude;
             t.value = body.radius_m + tg["periapsis_altitude_m"].get<double>();
             field += ".periapsis_altitude_m";
@@ -563,34 +641,39 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         } catch (const std::invalid_argument& ex) {
             throw ValidationError(field, std::string("targeting: ") + ex.what());
         }
-        bplane = er.b_plane;
-        fpa_inertial = er.flight_path_angle_inertial_rad;
-        entry_j2000 = er.entry_state;
-        entry_epoch = t_ca - er.time_to_periapsis_s;
-    }
+        en.bplane = er.b_plane;
+        en.fpa_inertial = er.flight_path_angle_inertial_rad;
+        en.j2000 = er.entry_state;
+        en.epoch = t_ca - er.time_to_periapsis_s;
+        return en;
+    };
     if (given_entry && !retarget) {
+        // The closest approach of the given entry's conic.
+        const Entry en = target(std::nullopt, "");
         const double tp = patch::hyperbolic_time_from_periapsis(
-            mu, bplane.v_inf, bplane.periapsis_radius_m,
-            std::max(entry_j2000.head<3>().norm(), bplane.periapsis_radius_m), true);
-        t_ca = entry_epoch - tp;
+            mu, en.bplane.v_inf, en.bplane.periapsis_radius_m,
+            std::max(en.j2000.head<3>().norm(), en.bplane.periapsis_radius_m), true);
+        t_ca = en.epoch - tp;
     }
-    const Mat3 c_entry = c_pci(entry_epoch);
-    const State entry_pci = patch::rotate_state(c_entry, entry_j2000);
+    const auto& op = p.optimize;
+    const std::string fpa_field = "spec.optimize.flight_path_angle_bounds_deg";
+    if (op.enabled && op.fpa_bounds_rad) {
+        // Both ends of the range must be reachable entries (a 400 naming the field, not a job
+        // that silently searches a smaller range).
+        target((*op.fpa_bounds_rad)[0], fpa_field);
+        target((*op.fpa_bounds_rad)[1], fpa_field);
+    }
+    Entry entry = target(std::nullopt, "");
     ctx.report(0.1);
     ctx.check_cancel();
 
-    // 3. The passes, in the planetocentric inertial frame at the entry epoch.
-    SimulateSpec aga = read_simulate_spec(simulate_spec_for(spec, entry_epoch, entry_pci, ""), "spec",
-                                          !p.optimize.enabled, loaded);
-    if (!aga.ephemeris_source.empty()) note_source(aga.ephemeris_source);
-    SimulateSpec ga = aga;
-    {
-        AtmosphereSettings none;
-        none.model = AtmosphereSettings::Model::none;
-        none.gas = aga.settings.atmosphere->gas();
-        ga.settings.atmosphere = make_atmosphere(none);
-        ga.settings.record_trajectory = false;
-    }
+    // 3. The passes, in the planetocentric inertial frame frozen at the entry epoch.
+    auto pass_spec = [&](const Entry& en) {
+        const State pci = patch::rotate_state(c_pci(en.epoch), en.j2000);
+        SimulateSpec s = read_simulate_spec(simulate_spec_for(spec, en.epoch, pci, ""), "spec", !op.enabled, loaded);
+        if (!s.ephemeris_source.empty()) note_source(s.ephemeris_source);
+        return s;
+    };
     auto fly = [&](SimulateSpec& s) {
         s.settings.cancelled = ctx.cancelled;
         auto controller = make_controller(s.control, s.settings);
@@ -598,22 +681,25 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         if (res.summary.exit_reason == ExitReason::cancelled) throw Cancelled();
         return res;
     };
-    const SimulationResult rg = fly(ga);
-    ctx.report(0.5);
-    const Mat3 to_j2000 = c_entry.transpose();
     json optimisation;
-    if (p.optimize.enabled) {
-        // Decision variables: the bank magnitudes at nodes equally spaced in the atmospheric
-        // bending angle (Section 7.1); objective from the outgoing asymptote patched at the planet
-        // at closest approach; the graded penalty of the planner (Sections 7.7-7.8) for the g and
-        // heat-flux limits and for passes that do not leave.
-        const auto& op = p.optimize;
+    std::optional<ControlSpec> optimised_control;
+    if (op.enabled) {
+        // Decision variables: [the entry flight-path angle relative to the rotating atmosphere,
+        // when `flight_path_angle_bounds_deg` is given: each candidate is targeted again with the
+        // same V-infinity and B-plane angle] + the bank magnitudes at nodes equally spaced in the
+        // atmospheric bending angle (Section 7.1; the seed optimises both, Section 7.4). Objective
+        // from the outgoing asymptote patched at the planet at closest approach; the graded
+        // penalty of the planner (Sections 7.7-7.8) for the g and heat-flux limits and for passes
+        // that do not leave.
+        const SimulateSpec base = pass_spec(entry);
+        const Mat3 c0 = c_pci(entry.epoch);  // candidates share the nominal entry's frame
+        const Mat3 c0_to_j2000 = c0.transpose();
         const State pl_ca = planet(body_id, t_ca, epoch_field);
-        SimulationSettings sim = aga.settings;
-        sim.record_trajectory = false;
-        sim.cancelled = nullptr;
-        bool stop = false;
-        long evals = 0;
+        SimulationSettings base_sim = base.settings;
+        base_sim.record_trajectory = false;
+        base_sim.cancelled = nullptr;
+        std::atomic<bool> stop{false};
+        std::atomic<long> evals{0};
         // The angle of attack: the spec's, else the vehicle model's (the waverider's
         // "angle_of_attack", or its maximum L/D), else 0.
         double alpha = 0.0;
@@ -622,28 +708,59 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         } else if (spec["vehicle"]["aerodynamics"].contains("angle_of_attack") &&
                    spec["vehicle"]["aerodynamics"]["angle_of_attack"].is_number()) {
             alpha = spec["vehicle"]["aerodynamics"]["angle_of_attack"].get<double>() * deg;
-        } else if (auto m = aga.settings.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad()) {
+        } else if (auto m = base.settings.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad()) {
             alpha = *m;
         }
-        aga.control.alpha_rad = alpha;
-        const double total = static_cast<double>(op.population * (op.generations + 1));
-        auto profile_of = [&](const std::vector<double>& x) {
-            guidance::NodeProfile prof;
-            prof.theta_rad = guidance::NodeProfile::default_theta_rad(op.nodes);
-            for (double b : x) prof.bank_rad.push_back(b * deg);
-            prof.alpha_constant_rad = aga.control.alpha_rad;
-            return prof;
-        };
-        auto objective = [&](const std::vector<double>& x) {
-            if (stop || (ctx.cancelled && ctx.cancelled())) {
-                stop = true;
-                return 1e12;
+        // x = [γ (if optimised)] [α (if optimised)] then the law's variables: bank nodes (deg), or the
+        // hold altitude (m) and the exit bending angle (deg).
+        const std::size_t alpha_index = op.fpa_bounds_rad ? 1 : 0;
+        const std::size_t first_law = alpha_index + (op.alpha_bounds_rad ? 1 : 0);
+        const bool hold = op.law == "altitude_hold";
+        const std::size_t n_law = hold ? 2 : op.nodes;
+        const double total = static_cast<double>(op.islands * op.population * (op.generations + 1));
+        auto control_of = [&](const std::vector<double>& x) {
+            ControlSpec cs = base.control;
+            cs.alpha_rad = op.alpha_bounds_rad ? x[alpha_index] * deg : alpha;
+            cs.alpha_max_ld = false;
+            cs.reversal = op.reversal;
+            if (hold) {
+                cs.type = "altitude_hold";
+                cs.hold = {};
+                cs.hold.altitude_m = x[first_law];
+                cs.hold.exit_theta_rad = x[first_law + 1] * deg;
+                cs.hold.alpha_rad = cs.alpha_rad;
+                cs.hold.reversal = op.reversal;
+            } else {
+                cs.type = "nodes";
+                cs.nodes = {};
+                cs.nodes.theta_rad = guidance::NodeProfile::default_theta_rad(op.nodes);
+                for (double& t : cs.nodes.theta_rad) t *= op.theta_span_rad / constants::pi;
+                for (std::size_t k = first_law; k < x.size(); ++k) cs.nodes.bank_rad.push_back(x[k] * deg);
+                cs.nodes.alpha_constant_rad = cs.alpha_rad;
             }
-            if (++evals % 16 == 0) ctx.report(0.5 + 0.4 * std::min(1.0, evals / total));
-            guidance::NodeController controller(profile_of(x), op.reversal);
+            return cs;
+        };
+        // One island's objective, with its own copy of the pass settings (islands run in threads).
+        auto objective_for = [&](SimulationSettings& sim) {
+          return [&](const std::vector<double>& x) {
+            if (stop.load()) return 1e12;
+            ++evals;
+            Mat3 to_j2000_c = c0_to_j2000;
+            if (op.fpa_bounds_rad) {
+                try {
+                    const Entry en = target(x[0] * deg, fpa_field);
+                    // The candidate's own frame (frozen at its entry epoch), as the final pass has.
+                    const Mat3 c = c_pci(en.epoch);
+                    sim.initial_state = patch::rotate_state(c, en.j2000);
+                    to_j2000_c = c.transpose();
+                } catch (const ValidationError&) {
+                    return 1e9;  // not reachable (cannot happen inside checked bounds; kept safe)
+                }
+            }
             PassSummary ps;
             try {
-                ps = simulate(sim, controller).summary;
+                const auto controller = make_controller(control_of(x), sim);
+                ps = simulate(sim, *controller).summary;
             } catch (const std::exception&) {
                 return 1e9;
             }
@@ -652,7 +769,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             const Conic& c = ps.conic_out;
             const bool leaves = ps.exit_reason == ExitReason::exited_atmosphere && c.hyperbolic();
             if (!leaves) return 1e6 * (2.0 + pen);
-            const Vec3 v = pl_ca.tail<3>() + to_j2000 * (c.v_inf_mps * outgoing_asymptote(c));
+            const Vec3 v = pl_ca.tail<3>() + to_j2000_c * (c.v_inf_mps * outgoing_asymptote(c));
             double f = 0.0, scale = 1.0;
             if (op.objective == "min_heliocentric_speed")
                 f = v.norm(), scale = 1e4;
@@ -671,25 +788,123 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
                 scale = 180.0;
             }
             return f + scale * pen;
+          };
         };
-        const std::vector<double> lo(op.nodes, 0.0), hi(op.nodes, 180.0);
-        const auto best = planning::minimise_sade(objective, lo, hi, op.population, op.generations, op.seed);
+        std::vector<double> lo(first_law + n_law, 0.0), hi(first_law + n_law, 180.0);
+        if (hold) {
+            lo[first_law] = op.altitude_bounds_m[0];
+            hi[first_law] = op.altitude_bounds_m[1];
+            lo[first_law + 1] = op.exit_theta_bounds_rad[0] / deg;
+            hi[first_law + 1] = op.exit_theta_bounds_rad[1] / deg;
+        }
+        if (op.fpa_bounds_rad) {
+            lo[0] = (*op.fpa_bounds_rad)[0] / deg;
+            hi[0] = (*op.fpa_bounds_rad)[1] / deg;
+        }
+        if (op.alpha_bounds_rad) {
+            lo[alpha_index] = (*op.alpha_bounds_rad)[0] / deg;
+            hi[alpha_index] = (*op.alpha_bounds_rad)[1] / deg;
+        }
+        // Islands: independent SADE runs with seeds seed, seed+1, ... in a pool of threads; the best
+        // champion wins (ties: the lowest seed), so the answer does not depend on the thread count.
+        std::vector<planning::ScalarResult> results(op.islands);
+        std::vector<std::exception_ptr> failures(op.islands);
+        std::atomic<std::size_t> next{0};
+        auto worker = [&] {
+            for (std::size_t k; (k = next.fetch_add(1)) < op.islands;) {
+                SimulationSettings sim = base_sim;
+                auto f = objective_for(sim);
+                try {
+                    results[k] = planning::minimise_sade(f, lo, hi, op.population, op.generations,
+                                                         op.seed + static_cast<unsigned>(k));
+                } catch (...) {
+                    failures[k] = std::current_exception();
+                }
+            }
+        };
+        {
+            const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
+            std::vector<std::thread> pool;
+            for (std::size_t t = 0; t < std::min(hw, op.islands); ++t) pool.emplace_back(worker);
+            // The job's callbacks from this thread only (as montecarlo does).
+            // Each worker's last fetch_add (the one past the end) marks it done.
+            while (next.load() < op.islands + pool.size()) {
+                if (!stop.load() && ctx.cancelled && ctx.cancelled()) stop = true;
+                ctx.report(0.1 + 0.8 * std::min(1.0, static_cast<double>(evals.load()) / total));
+                std::this_thread::sleep_for(std::chrono::milliseconds(20));
+            }
+            for (auto& t : pool) t.join();
+        }
         if (stop) throw Cancelled();
-        aga.control.type = "nodes";
-        aga.control.nodes = profile_of(best.x);
-        aga.control.reversal = op.reversal;
-        json theta = json::array();
-        for (double t : aga.control.nodes.theta_rad) theta.push_back(t / deg);
-        const json control = {{"type", "nodes"},
-                              {"bank_deg", best.x},
-                              {"theta_deg", theta},
-                              {"angle_of_attack_deg", aga.control.alpha_rad / deg},
-                              {"reversal", reversal_json(op.reversal)}};
+        for (const auto& e : failures)
+            if (e) std::rethrow_exception(e);
+        std::size_t best_k = 0;
+        for (std::size_t k = 1; k < results.size(); ++k)
+            if (results[k].f < results[best_k].f) best_k = k;
+        const planning::ScalarResult& best = results[best_k];
+        const ControlSpec cs = control_of(best.x);
+        optimised_control = cs;
+        json control;
+        if (hold) {
+            control = {{"type", "altitude_hold"},
+                       {"altitude_m", cs.hold.altitude_m},
+                       {"exit_theta_deg", cs.hold.exit_theta_rad / deg},
+                       {"exit_bank_deg", cs.hold.exit_bank_rad / deg},
+                       {"natural_frequency_rad_s", cs.hold.natural_frequency_rad_s},
+                       {"damping", cs.hold.damping},
+                       {"angle_of_attack_deg", cs.alpha_rad / deg},
+                       {"reversal", reversal_json(op.reversal)}};
+        } else {
+            json theta = json::array(), bank = json::array();
+            for (double t : cs.nodes.theta_rad) theta.push_back(t / deg);
+            for (double b : cs.nodes.bank_rad) bank.push_back(b / deg);
+            control = {{"type", "nodes"},
+                       {"bank_deg", bank},
+                       {"theta_deg", theta},
+                       {"angle_of_attack_deg", cs.alpha_rad / deg},
+                       {"reversal", reversal_json(op.reversal)}};
+        }
+        json islands = json::array();
+        for (std::size_t k = 0; k < results.size(); ++k)
+            islands.push_back({{"seed", op.seed + k}, {"objective_value", results[k].f}});
         optimisation = {{"objective", op.objective},
                         {"objective_value", best.f},
-                        {"evaluations", evals},
+                        {"evaluations", evals.load()},
+                        {"islands", islands},
+                        {"seed", op.seed + best_k},
                         {"control", control}};
+        if (op.fpa_bounds_rad) {
+            entry = target(best.x[0] * deg, fpa_field);
+            optimisation["flight_path_angle_deg"] = best.x[0];
+            // The same entry as a targeting block a later patch job can use as it is.
+            optimisation["targeting"] = {{"interface_altitude_m", interface_alt},
+                                         {"v_inf_mps", v_inf.norm()},
+                                         {"b_plane_angle_deg", b_angle / deg},
+                                         {"flight_path_angle_deg", best.x[0]},
+                                         {"velocity_frame", "rotating"}};
+        }
     }
+    // Both passes from the (chosen) entry: the AGA with the control, the GA with the atmosphere
+    // off (the seed's GA of Section 8.1).
+    SimulateSpec aga = pass_spec(entry);
+    if (optimised_control) aga.control = *optimised_control;
+    SimulateSpec ga = aga;
+    {
+        AtmosphereSettings none;
+        none.model = AtmosphereSettings::Model::none;
+        none.gas = aga.settings.atmosphere->gas();
+        ga.settings.atmosphere = make_atmosphere(none);
+        ga.settings.record_trajectory = false;
+    }
+    const double entry_epoch = entry.epoch;
+    const State& entry_j2000 = entry.j2000;
+    const BPlane& bplane = entry.bplane;
+    const double fpa_inertial = entry.fpa_inertial;
+    const Mat3 c_entry = c_pci(entry_epoch);
+    const State entry_pci = patch::rotate_state(c_entry, entry_j2000);
+    const Mat3 to_j2000 = c_entry.transpose();
+    const SimulationResult rg = fly(ga);
+    ctx.report(0.95);
     const SimulationResult ra = fly(aga);
     ctx.report(0.9);
 
