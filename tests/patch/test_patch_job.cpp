@@ -512,3 +512,24 @@ TEST(PatchJob, ValidationChecksTheArrivalState) {
     const json n = aga::api::validate_job(rosetta_job());
     EXPECT_EQ(aga::api::validate_job(n), n);
 }
+
+// The optimised AGAs shipped in examples/ (the results of the patch_*_optimize.json examples,
+// flown with their targeting and altitude-hold control) against the seed's chapter 8 figures.
+TEST(PatchExamples, OptimisedAerogravityAssistsAgainstTheSeed) {
+    // Rosetta, Section 8.1: AGA heliocentric speed change -6.160 km/s, V_inf+ 7.558 km/s, δ 65°
+    // (GA almost 16°), in the same orbital plane, within 15 g and 500 W/cm².
+    const json r = run_job(example("patch_rosetta_mars_aga.json")).result["summary"];
+    EXPECT_EQ(r["exit_reason"], "exited_atmosphere");
+    EXPECT_LT(r["delta_speed_aga_mps"].get<double>(), 0.95 * -6160.0);  // at least 95 % of the seed's
+    EXPECT_NEAR(r["v_inf_out_aga_mps"].get<double>(), 7558.0, 0.05 * 7558.0);
+    EXPECT_GT(r["velocity_bending_aga_deg"].get<double>(), 3.0 * r["velocity_bending_ga_deg"].get<double>());
+    EXPECT_LT(std::abs(r["delta_inclination_aga_deg"].get<double>()), 1.0);
+    EXPECT_LE(r["max_g_load"].get<double>(), 15.0);
+    EXPECT_LE(r["max_heat_flux_w_cm2"].get<double>(), 500.0);
+    // Ulysses, Section 8.2: a planetocentric inclination change of 54.2° within 15 g (no heat limit).
+    const json u = run_job(example("patch_ulysses_jupiter_aga.json")).result;
+    EXPECT_EQ(u["summary"]["exit_reason"], "exited_atmosphere");
+    const double di = std::abs(u["aga"]["inclination_out_deg"].get<double>() - u["aga"]["inclination_in_deg"].get<double>());
+    EXPECT_GE(di, 54.2);
+    EXPECT_LE(u["summary"]["max_g_load"].get<double>(), 15.0);
+}
