@@ -186,3 +186,36 @@ TEST(Targeting, PeriapsisAndFlightPathAngles) {
     t.value = 5 * deg;
     EXPECT_THROW(target_entry(v_inf, 0.7, mu_mars, pole, t), std::invalid_argument);
 }
+
+// Onward leg: a Lambert arc from a Mars-like orbit to where a Jupiter-like body (circular orbit,
+// 5.2 AU) is after 800 days must meet the body there; shifting the body's phase by 30° makes it
+// miss its sphere of influence (by more than twice its radius).
+TEST(Onward, ClosestApproachOnALambertArc) {
+    const double au = 1.495978707e11, r_body = 5.2 * au, n = std::sqrt(mu_sun / (r_body * r_body * r_body));
+    auto body = [&](double phase) {
+        return [=](double t) {
+            const double u = phase + n * t;
+            return make_state(Vec3(r_body * std::cos(u), r_body * std::sin(u), 0.0),
+                              Vec3(-r_body * n * std::sin(u), r_body * n * std::cos(u), 0.0));
+        };
+    };
+    const double t1 = 800.0 * 86400.0;
+    const Vec3 r0(1.52 * au, 0.0, 0.0);
+    const State target = body(0.3)(t1);
+    const auto sols = solve_lambert(r0, target.head<3>(), t1, mu_sun, false, 0);
+    ASSERT_FALSE(sols.empty());
+    const State s0 = make_state(r0, sols.front().v1_mps);
+    const double soi = sphere_of_influence_m(r_body, 1.26686534e17, mu_sun);
+    const OnwardResult hit = onward_closest_approach(s0, mu_sun, body(0.3), 1500.0 * 86400.0, soi);
+    // The Lambert solutions reach r2 within 1e-6 relative (Lambert.PropagatedConicReproducesEndpoints).
+    EXPECT_LT(hit.closest_distance_m, 1e-6 * r_body);
+    EXPECT_NEAR(hit.closest_time_s, t1, 1e-6 * r_body / hit.relative_speed_mps + 1.0);
+    EXPECT_NEAR(hit.relative_speed_mps, (sols.front().v2_mps - target.tail<3>()).norm(), 1.0);
+    ASSERT_TRUE(hit.enters_soi);
+    EXPECT_LT(hit.soi_entry_time_s, t1);
+    EXPECT_NEAR(hit.relative_state_at_soi.head<3>().norm(), soi, 1e-6 * soi);
+    const OnwardResult miss = onward_closest_approach(s0, mu_sun, body(0.3 + 30.0 * constants::deg),
+                                                      1500.0 * 86400.0, soi);
+    EXPECT_GT(miss.closest_distance_m, 2.0 * soi);
+    EXPECT_FALSE(miss.enters_soi);
+}

@@ -533,3 +533,35 @@ TEST(PatchExamples, OptimisedAerogravityAssistsAgainstTheSeed) {
     EXPECT_GE(di, 54.2);
     EXPECT_LE(u["summary"]["max_g_load"].get<double>(), 15.0);
 }
+
+// Onward leg (two-body about the Sun from the patched state): after the Mars swing-by Rosetta's
+// next encounter was the Earth, on 2007-11-13; the GA of the seed's adjusted Table 8.1 arrival
+// must head there too (closest approach to the Earth within a month of that date, well inside
+// 0.3 AU), while the AGA's 3.7 km/s lower heliocentric speed changes the encounter.
+TEST(PatchJob, OnwardToTheNextBody) {
+    json job = example("patch_rosetta_mars.json");
+    job["spec"]["onward"] = {{"body", "Earth"}, {"max_days", 400}};
+    const json s = run_job(job).result["summary"];
+    ASSERT_TRUE(s.contains("onward"));
+    const json& g = s["onward"]["ga"];
+    const double nov13 = 248259485.0;  // 2007-11-13T20:57 UTC (Rosetta at the Earth), TDB s past J2000
+    EXPECT_NEAR(g["closest_approach_epoch_tdb_s"].get<double>(), nov13, 30.0 * 86400.0);
+    EXPECT_LT(g["closest_distance_m"].get<double>(), 0.3 * 1.495978707e11);
+    EXPECT_NEAR(g["time_of_flight_days"].get<double>() * 86400.0,
+                g["closest_approach_epoch_tdb_s"].get<double>() - s["closest_approach_epoch_tdb_s"].get<double>(), 1e-3);
+    EXPECT_TRUE(s["onward"]["aga"].is_object());
+    json bad = job;
+    bad["spec"]["onward"]["body"] = "Vulcan";
+    EXPECT_EQ(field_of(bad).rfind("spec.onward.body", 0), 0u) << field_of(bad);
+    bad = job;
+    bad["spec"]["onward"]["max_days"] = 0;
+    EXPECT_EQ(field_of(bad).rfind("spec.onward.max_days", 0), 0u) << field_of(bad);
+    // With DE405 loaded (1997-2010 here) an onward leg past its end is refused, not extrapolated.
+    aga::ephemeris::Ephemeris e;
+    e.load(de405);
+    JobContext ctx;
+    ctx.ephemeris = &e;
+    bad = job;
+    bad["spec"]["onward"]["max_days"] = 20000;
+    EXPECT_EQ(field_of(bad, ctx).rfind("spec.onward.max_days", 0), 0u) << field_of(bad, ctx);
+}

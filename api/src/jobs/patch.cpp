@@ -46,6 +46,14 @@ struct PatchSpec {
     json targeting;  // normalised targeting
     std::string patching = "planet";
     bool oem = false, spk = false;
+    // Onward leg: propagate the heliocentric states after GA and AGA (two-body about the Sun) to
+    // the closest approach of a next body.
+    struct Onward {
+        bool enabled = false;
+        std::string body;
+        double max_days = 0.0;
+        std::size_t samples = 4000;
+    } onward;
     int spk_id = -999;
     // Embedded optimisation of a node bank profile (planning::minimise_sade) for a heliocentric
     // objective; the targeting's entry state is kept.
@@ -101,7 +109,7 @@ Vec3 vec3_of(const Reader& r, const std::string& key) {
 PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
     const Reader r(spec, "spec");
     r.allow_only({"body", "ephemeris", "vehicle", "atmosphere", "perturbations", "heating", "control",
-                  "integrator", "arrival", "targeting", "patching", "outputs", "optimize"});
+                  "integrator", "arrival", "targeting", "patching", "outputs", "optimize", "onward"});
     PatchSpec p;
     const Reader a = r.object("arrival");
     p.arrival_type = a.choice("type", "", {"entry_state", "heliocentric", "v_infinity", "spk", "lambert"});
@@ -174,6 +182,15 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
         p.spk = o->boolean("spk", false);
         p.spk_id = static_cast<int>(o->number("spk_id", -999.0, Range::closed(-2147483648.0, -1.0)));
         on = {{"oem", p.oem}, {"spk", p.spk}, {"spk_id", p.spk_id}};
+    }
+    if (auto o = r.optional_object("onward")) {
+        o->allow_only({"body", "max_days", "samples"});
+        p.onward.enabled = true;
+        p.onward.body = o->string("body");
+        p.onward.max_days = o->number("max_days", 3650.0, Range{0.0, 36525.0, false, true});
+        p.onward.samples = static_cast<std::size_t>(o->number("samples", 4000.0, Range::closed(100.0, 1e6)));
+        p.normalized["onward"] = {
+            {"body", p.onward.body}, {"max_days", p.onward.max_days}, {"samples", p.onward.samples}};
     }
     if (auto o = r.optional_object("optimize")) {
         o->allow_only({"objective", "nodes", "population", "generations", "seed", "max_g_load",
@@ -962,6 +979,52 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     };
     const After ag = after(rg), aa = after(ra);
 
+    auto cal = [&](double et) {
+        return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB";
+    };
+    // 4b. Onward: each heliocentric state after the swing-by, as a conic about the Sun, against the
+    // next body's ephemeris.
+    json onward_j;
+    if (p.onward.enabled) {
+        int next_id = 0;
+        try {
+            next_id = e.body_id(p.onward.body);
+        } catch (const eph::EphemerisError& ex) {
+            throw ValidationError("spec.onward.body", ex.what());
+        }
+        const auto next_const = builtin_body(p.onward.body);
+        if (!next_const)
+            throw ValidationError("spec.onward.body", "'spec.onward.body' = '" + p.onward.body +
+                                                          "': no gravitational parameter known for it");
+        onward_j = {{"body", p.onward.body},
+                    {"propagated", "two-body about the Sun from the patched state (no planetary perturbations)"}};
+        auto leg = [&](const After& o) -> json {
+            if (!o.ok) return nullptr;
+            const double t0 = o.epoch;
+            auto next = [&](double t) { return planet(next_id, t0 + t, "spec.onward.max_days"); };
+            const double soi_next = patch::sphere_of_influence_m(next(0.0).head<3>().norm(), next_const->mu_m3_s2, mu_sun);
+            const patch::OnwardResult res =
+                patch::onward_closest_approach(o.h.j2000, mu_sun, next, p.onward.max_days * 86400.0, soi_next,
+                                               p.onward.samples);
+            json j = {{"closest_approach_epoch_tdb_s", t0 + res.closest_time_s},
+                      {"closest_approach_epoch", cal(t0 + res.closest_time_s)},
+                      {"time_of_flight_days", res.closest_time_s / 86400.0},
+                      {"closest_distance_m", res.closest_distance_m},
+                      {"relative_speed_mps", res.relative_speed_mps},
+                      {"sphere_of_influence_m", soi_next},
+                      {"enters_sphere_of_influence", res.enters_soi}};
+            if (res.enters_soi) {
+                j["soi_entry_epoch_tdb_s"] = t0 + res.soi_entry_time_s;
+                j["soi_entry_epoch"] = cal(t0 + res.soi_entry_time_s);
+                j["state_at_soi_entry_j2000"] = {{"position_m", vec(res.relative_state_at_soi.head<3>())},
+                                                 {"velocity_mps", vec(res.relative_state_at_soi.tail<3>())}};
+            }
+            return j;
+        };
+        onward_j["ga"] = leg(ag);
+        onward_j["aga"] = leg(aa);
+    }
+
     // 5. The result.
     const json sg = summary_json(rg.summary, body.name), sa = summary_json(ra.summary, body.name);
     const json before_j = heliocentric_json(before_h, mu_sun);
@@ -1000,9 +1063,6 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
                     {"velocity_mps", f.speed_mps},
                     {"flight_path_angle_deg", f.flight_path_angle_rad / deg},
                     {"heading_deg", f.heading_rad / deg}};
-    };
-    auto cal = [&](double et) {
-        return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB";
     };
     json summary = {
         {"body", body.name},
@@ -1055,6 +1115,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         summary[k] = helio[k];
     // CONTRACT: velocity_bending_deg and v_inf_in_mps "for GA and AGA": the two pass summaries
     // (also at the top of the result, as `compare` has them).
+    if (!onward_j.is_null()) summary["onward"] = onward_j;
     summary["ga"] = sg;
     summary["aga"] = sa;
     JobOutput out;

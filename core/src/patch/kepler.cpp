@@ -1,5 +1,6 @@
 // Heliocentric and planetocentric two-body tools for leg patching: frame rotation to the
 // ecliptic, classical elements and universal-variable propagation.
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -129,6 +130,64 @@ double hyperbolic_time_from_periapsis(double mu, double v_inf, double rp, double
     const double hh = std::acosh(ch);
     const double t = (e * std::sinh(hh) - hh) * std::sqrt(-a * a * a / mu);
     return incoming ? -t : t;
+}
+
+}  // namespace aga::patch
+
+namespace aga::patch {
+
+OnwardResult onward_closest_approach(const State& s0, double mu_sun, const std::function<State(double)>& body,
+                                     double t_max_s, double soi_m, std::size_t samples) {
+    if (!(t_max_s > 0.0) || samples < 3) throw std::invalid_argument("onward: need t_max > 0 and at least 3 samples");
+    auto rel = [&](double t) -> State { return propagate_kepler(s0, mu_sun, t) - body(t); };
+    auto dist = [&](double t) { return rel(t).head<3>().norm(); };
+    const double h = t_max_s / static_cast<double>(samples - 1);
+    std::vector<double> d(samples);
+    for (std::size_t k = 0; k < samples; ++k) d[k] = dist(h * static_cast<double>(k));
+    std::size_t kmin = 0;
+    for (std::size_t k = 1; k < samples; ++k)
+        if (d[k] < d[kmin]) kmin = k;
+    // Golden-section refinement on [t_(k-1), t_(k+1)] (the distance is unimodal there for a grid
+    // much finer than the synodic period).
+    double a = h * static_cast<double>(kmin == 0 ? 0 : kmin - 1);
+    double b = h * static_cast<double>(std::min(kmin + 1, samples - 1));
+    const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+    double c = b - g * (b - a), e = a + g * (b - a), fc = dist(c), fe = dist(e);
+    for (int it = 0; it < 200 && b - a > 1e-3; ++it) {
+        if (fc < fe) {
+            b = e, e = c, fe = fc;
+            c = b - g * (b - a), fc = dist(c);
+        } else {
+            a = c, c = e, fc = fe;
+            e = a + g * (b - a), fe = dist(e);
+        }
+    }
+    OnwardResult out;
+    out.closest_time_s = 0.5 * (a + b);
+    const State rc = rel(out.closest_time_s);
+    out.closest_distance_m = rc.head<3>().norm();
+    out.relative_speed_mps = rc.tail<3>().norm();
+    if (out.closest_distance_m <= soi_m) {
+        out.enters_soi = true;
+        double lo = 0.0, hi = out.closest_time_s;
+        if (d[0] > soi_m) {
+            // The first grid interval that crosses the sphere, then bisection in it.
+            for (std::size_t k = 1; k < samples && h * static_cast<double>(k) <= out.closest_time_s; ++k)
+                if (d[k] <= soi_m) {
+                    lo = h * static_cast<double>(k - 1), hi = h * static_cast<double>(k);
+                    break;
+                }
+            for (int it = 0; it < 100 && hi - lo > 1e-3; ++it) {
+                const double m = 0.5 * (lo + hi);
+                (dist(m) > soi_m ? lo : hi) = m;
+            }
+            out.soi_entry_time_s = hi;
+        } else {
+            out.soi_entry_time_s = 0.0;  // already inside at t = 0
+        }
+        out.relative_state_at_soi = rel(out.soi_entry_time_s);
+    }
+    return out;
 }
 
 }  // namespace aga::patch

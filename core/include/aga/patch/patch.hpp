@@ -3,6 +3,7 @@
 // hyperbolic B-plane and entry targeting. Pure functions on values: the planet's state comes from
 // the caller (the job layer reads it from the ephemeris), so aga_core stays free of I/O.
 
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -95,6 +96,22 @@ EntryResult target_entry(const Vec3& v_inf_mps, double b_plane_angle_rad, double
 
 // Laplace's sphere of influence a (m_p / m_sun)^(2/5), with `a` the planet's distance.
 inline double sphere_of_influence_m(double distance_m, double mu_planet, double mu_sun);
+
+// Onward leg: the spacecraft's heliocentric conic (state `s0` at t = 0, two-body about the Sun)
+// against a body whose heliocentric state `body(t)` is given (an ephemeris), over 0..t_max.
+// Closest approach: the least distance on a grid of `samples` instants, refined by golden-section
+// search between the neighbouring grid points; the first entry into the body's sphere of influence
+// (radius `soi_m`, taken constant) by bisection on the grid interval where it happens.
+struct OnwardResult {
+    double closest_time_s = 0.0;  // since t = 0
+    double closest_distance_m = 0.0;
+    double relative_speed_mps = 0.0;  // at closest approach
+    bool enters_soi = false;
+    double soi_entry_time_s = 0.0;
+    State relative_state_at_soi;  // spacecraft minus body, at SOI entry
+};
+OnwardResult onward_closest_approach(const State& s0, double mu_sun, const std::function<State(double)>& body,
+                                     double t_max_s, double soi_m, std::size_t samples = 4000);
 
 }  // namespace aga::patch
 
