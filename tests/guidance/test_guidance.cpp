@@ -270,3 +270,40 @@ TEST(AltitudeHold, BadSettingsNameTheField) {
     j["spec"]["control"]["exit_bank_deg"] = 200.0;
     EXPECT_EQ(field_of(j), "spec.control.exit_bank_deg");
 }
+
+// Tuning ζ, ω of the drag tracker with SADE before the Monte Carlo run (Section 9.1: the gains
+// that match the reference's atmospheric bending angle): the reported error is the mean
+// |θ - θ_ref| of the tuning cases flown with the tuned gains, the run is reproducible, and the
+// gains lie inside their bounds.
+TEST(MonteCarlo, TunesTheTrackerGains) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_drag_tracking.json");
+    json job = json::parse(in);
+    job["spec"]["samples"] = 4;
+    job["spec"]["tune"] = {{"zeta_bounds", {0.3, 1.5}}, {"omega_bounds_rad_s", {0.05, 0.3}},
+                           {"population", 7},          {"generations", 2},
+                           {"cases", 2}};
+    const json r = aga::api::run_job(job).result;
+    ASSERT_TRUE(r.contains("tuning"));
+    const json& t = r["tuning"];
+    const double zeta = t["zeta"].get<double>(), omega = t["omega_rad_s"].get<double>();
+    EXPECT_GE(zeta, 0.3);
+    EXPECT_LE(zeta, 1.5);
+    EXPECT_GE(omega, 0.05);
+    EXPECT_LE(omega, 0.3);
+    EXPECT_EQ(t["evaluations"].get<long>(), 7 * 3);
+    const double theta_ref = r["reference"]["atmospheric_bending_deg"].get<double>();
+    double err = 0.0;
+    for (int i = 0; i < 2; ++i) err += std::abs(r["samples"][i]["atmospheric_bending_deg"].get<double>() - theta_ref);
+    EXPECT_NEAR(err / 2.0, t["mean_abs_theta_error_deg"].get<double>(), 1e-9);
+    const json again = aga::api::run_job(job).result;
+    EXPECT_EQ(again["tuning"], t);
+    json bad = job;
+    bad["spec"]["tune"]["cases"] = 5;
+    EXPECT_EQ(field_of(bad), "spec.tune.cases");
+    bad = job;
+    bad["spec"]["tune"]["zeta_bounds"] = {1.5, 0.3};
+    EXPECT_EQ(field_of(bad), "spec.tune.zeta_bounds");
+    bad = job;
+    bad["spec"]["control"] = {{"type", "constant"}, {"bank_deg", 0}};
+    EXPECT_EQ(field_of(bad), "spec.tune");
+}

@@ -12,6 +12,7 @@
 #include "aga/api/jobs.hpp"
 #include "aga/api/simulate_spec.hpp"
 #include "aga/constants.hpp"
+#include "aga/planning/planner.hpp"
 
 namespace aga::api {
 
@@ -30,6 +31,14 @@ struct MonteCarloSpec {
     std::size_t threads = 0;
     bool keep_samples = true;
     std::vector<double> sigma, offset;  // per dispersion key
+    // Optional tuning of the drag tracker's ζ and ω before the run (Section 9.1: SADE, population
+    // 15, 100 generations, to match the reference's atmospheric bending angle).
+    struct Tune {
+        bool enabled = false;
+        double zeta_lo = 0.1, zeta_hi = 2.0, omega_lo = 0.01, omega_hi = 0.5;
+        std::size_t population = 15, generations = 100, cases = 10;
+        unsigned seed = 1;
+    } tune;
     json normalized;
 };
 
@@ -39,7 +48,7 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     json base = json::object();
     for (auto it = spec.begin(); it != spec.end(); ++it)
         if (it.key() != "samples" && it.key() != "seed" && it.key() != "threads" && it.key() != "dispersions" &&
-            it.key() != "keep_samples")
+            it.key() != "keep_samples" && it.key() != "tune")
             base[it.key()] = it.value();
     const Reader r(spec, "spec");
     m.nominal = read_simulate_spec(base, "spec", true);
@@ -105,6 +114,40 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
         }
     }
     m.normalized["dispersions"] = dn;
+    if (auto t = r.optional_object("tune")) {
+        t->allow_only({"zeta_bounds", "omega_bounds_rad_s", "population", "generations", "cases", "seed"});
+        if (m.nominal.control.type != "drag_tracking")
+            r.fail("tune", "'spec.tune' tunes the drag-tracking gains: spec.control must be of type drag_tracking");
+        auto& tu = m.tune;
+        tu.enabled = true;
+        auto bounds = [&](const char* k, double& lo, double& hi) {
+            if (!t->has(k)) return;
+            const auto v = t->numbers(k, 2, Range::positive());
+            if (v.size() != 2 || !(v[0] < v[1]))
+                t->fail(k, "'" + t->field(k) + "' must be [lowest, highest] with 0 < lowest < highest");
+            lo = v[0], hi = v[1];
+        };
+        bounds("zeta_bounds", tu.zeta_lo, tu.zeta_hi);
+        bounds("omega_bounds_rad_s", tu.omega_lo, tu.omega_hi);
+        auto whole = [&](const char* k, double dflt, double lo, double hi) {
+            const double v = t->number(k, dflt, Range::closed(lo, hi));
+            if (v != std::floor(v)) t->fail(k, "'" + t->field(k) + "' must be a whole number");
+            return static_cast<std::size_t>(v);
+        };
+        tu.population = whole("population", 15, 7, 1000);  // pagmo's SADE needs at least 7
+        tu.generations = whole("generations", 100, 1, 100000);
+        tu.cases = whole("cases", static_cast<double>(std::min<std::size_t>(m.samples, 10)), 1, 1e6);
+        if (tu.cases > m.samples)
+            t->fail("cases", "'spec.tune.cases' = " + std::to_string(tu.cases) + " exceeds spec.samples (" +
+                                 std::to_string(m.samples) + ")");
+        tu.seed = static_cast<unsigned>(whole("seed", m.seed, 0, 4294967295.0));
+        m.normalized["tune"] = {{"zeta_bounds", {tu.zeta_lo, tu.zeta_hi}},
+                                {"omega_bounds_rad_s", {tu.omega_lo, tu.omega_hi}},
+                                {"population", tu.population},
+                                {"generations", tu.generations},
+                                {"cases", tu.cases},
+                                {"seed", tu.seed}};
+    }
     return m;
 }
 
@@ -147,9 +190,82 @@ JobType make_montecarlo_job() {
             json summary;
             json dispersed;
         };
+        std::atomic<bool> stop{false};
+        // One dispersed sample flown with the tracker's gains (ζ, ω).
+        auto fly_sample = [&](std::size_t i, double zeta, double omega) {
+            Outcome o;
+            json sj = m.base;
+            const auto& dr = draws[i];
+            json dj = json::object();
+            auto& st = sj["initial_state"];
+            if (m.sigma[0] > 0 || m.offset[0] != 0) st["flight_path_angle_deg"] = st["flight_path_angle_deg"].get<double>() + dr[0];
+            if (m.sigma[1] > 0 || m.offset[1] != 0) st["velocity_mps"] = st["velocity_mps"].get<double>() + dr[1];
+            auto scale = [&](json& obj, const char* key, double v) {
+                obj[key] = (obj.contains(key) ? obj[key].get<double>() : 1.0) * std::max(0.05, 1.0 + v);
+            };
+            if (m.sigma[2] > 0 || m.offset[2] != 0) scale(sj["atmosphere"], "density_scale", dr[2]);
+            if (m.sigma[3] > 0 || m.offset[3] != 0) scale(sj["vehicle"], "cl_scale", dr[3]);
+            if (m.sigma[4] > 0 || m.offset[4] != 0) scale(sj["vehicle"], "cd_scale", dr[4]);
+            SimulateSpec s = read_simulate_spec(sj);
+            if (drag_ref) {
+                s.control.drag_reference = drag_ref;
+                s.control.tracking.model = nom.control.tracking.model;  // the guidance's own model stays nominal
+                s.control.tracking.zeta = zeta;
+                s.control.tracking.omega_rad_s = omega;
+            }
+            s.settings.record_trajectory = false;
+            s.settings.cancelled = [&] { return stop.load(); };
+            auto c = make_controller(s.control, s.settings);
+            const SimulationResult r = simulate(s.settings, *c);
+            o.summary = summary_json(r.summary, nom.body_name);
+            dj["flight_path_angle_deg"] = st.value("flight_path_angle_deg", json(nullptr));
+            dj["velocity_mps"] = st.value("velocity_mps", json(nullptr));
+            dj["density_scale"] = sj["atmosphere"].value("density_scale", 1.0);
+            dj["cl_scale"] = sj["vehicle"].value("cl_scale", 1.0);
+            dj["cd_scale"] = sj["vehicle"].value("cd_scale", 1.0);
+            o.dispersed = dj;
+            return o;
+        };
+
+        // Tuning (Section 9.1): SADE over (ζ, ω) minimising the mean |θ - θ_ref| of the first
+        // `cases` dispersed samples (180° for a sample that does not leave the atmosphere).
+        double zeta = nom.control.tracking.zeta, omega = nom.control.tracking.omega_rad_s;
+        json tuning;
+        if (m.tune.enabled && drag_ref) {
+            const auto& tu = m.tune;
+            const double theta_ref = reference["atmospheric_bending_deg"].get<double>();
+            long evals = 0;
+            const double total = static_cast<double>(tu.population * (tu.generations + 1));
+            auto objective = [&](const std::vector<double>& x) {
+                if (stop || (ctx.cancelled && ctx.cancelled())) {
+                    stop = true;
+                    return 1e12;
+                }
+                ctx.report(0.5 * std::min(1.0, static_cast<double>(++evals) / total));
+                double sum = 0.0;
+                for (std::size_t i = 0; i < tu.cases; ++i) {
+                    const Outcome o = fly_sample(i, x[0], x[1]);
+                    const bool left = o.summary.value("exit_reason", "") == "exited_atmosphere";
+                    sum += left ? std::abs(o.summary["atmospheric_bending_deg"].get<double>() - theta_ref) : 180.0;
+                }
+                return sum / static_cast<double>(tu.cases);
+            };
+            const auto best = planning::minimise_sade(objective, {tu.zeta_lo, tu.omega_lo}, {tu.zeta_hi, tu.omega_hi},
+                                                      tu.population, tu.generations, tu.seed);
+            if (stop) throw Cancelled();
+            zeta = best.x[0];
+            omega = best.x[1];
+            tuning = {{"zeta", zeta},
+                      {"omega_rad_s", omega},
+                      {"mean_abs_theta_error_deg", best.f},
+                      {"cases", tu.cases},
+                      {"evaluations", evals},
+                      {"passes", evals * static_cast<long>(tu.cases)}};
+        }
+        const double progress0 = tuning.is_null() ? 0.0 : 0.5;
+
         std::vector<Outcome> out(m.samples);
         std::atomic<std::size_t> next{0}, done{0};
-        std::atomic<bool> stop{false};
         std::mutex err_mutex;
         std::string error;
         auto worker = [&] {
@@ -157,34 +273,7 @@ JobType make_montecarlo_job() {
                 const std::size_t i = next++;
                 if (i >= m.samples) break;
                 try {
-                    json sj = m.base;
-                    const auto& dr = draws[i];
-                    json dj = json::object();
-                    auto& st = sj["initial_state"];
-                    if (m.sigma[0] > 0 || m.offset[0] != 0) st["flight_path_angle_deg"] = st["flight_path_angle_deg"].get<double>() + dr[0];
-                    if (m.sigma[1] > 0 || m.offset[1] != 0) st["velocity_mps"] = st["velocity_mps"].get<double>() + dr[1];
-                    auto scale = [&](json& obj, const char* key, double v) {
-                        obj[key] = (obj.contains(key) ? obj[key].get<double>() : 1.0) * std::max(0.05, 1.0 + v);
-                    };
-                    if (m.sigma[2] > 0 || m.offset[2] != 0) scale(sj["atmosphere"], "density_scale", dr[2]);
-                    if (m.sigma[3] > 0 || m.offset[3] != 0) scale(sj["vehicle"], "cl_scale", dr[3]);
-                    if (m.sigma[4] > 0 || m.offset[4] != 0) scale(sj["vehicle"], "cd_scale", dr[4]);
-                    SimulateSpec s = read_simulate_spec(sj);
-                    if (drag_ref) {
-                        s.control.drag_reference = drag_ref;
-                        s.control.tracking.model = nom.control.tracking.model;  // the guidance's own model stays nominal
-                    }
-                    s.settings.record_trajectory = false;
-                    s.settings.cancelled = [&] { return stop.load(); };
-                    auto c = make_controller(s.control, s.settings);
-                    const SimulationResult r = simulate(s.settings, *c);
-                    out[i].summary = summary_json(r.summary, nom.body_name);
-                    dj["flight_path_angle_deg"] = st.value("flight_path_angle_deg", json(nullptr));
-                    dj["velocity_mps"] = st.value("velocity_mps", json(nullptr));
-                    dj["density_scale"] = sj["atmosphere"].value("density_scale", 1.0);
-                    dj["cl_scale"] = sj["vehicle"].value("cl_scale", 1.0);
-                    dj["cd_scale"] = sj["vehicle"].value("cd_scale", 1.0);
-                    out[i].dispersed = dj;
+                    out[i] = fly_sample(i, zeta, omega);
                 } catch (const std::exception& e) {
                     std::lock_guard<std::mutex> lk(err_mutex);
                     if (error.empty()) error = "sample " + std::to_string(i) + ": " + e.what();
@@ -203,7 +292,7 @@ JobType make_montecarlo_job() {
                 cancelled = true;
                 stop = true;
             }
-            ctx.report(0.99 * static_cast<double>(done.load()) / static_cast<double>(m.samples));
+            ctx.report(progress0 + (0.99 - progress0) * static_cast<double>(done.load()) / static_cast<double>(m.samples));
         }
         for (auto& th : pool) th.join();
         if (cancelled || (ctx.cancelled && ctx.cancelled())) throw Cancelled();
@@ -248,6 +337,11 @@ JobType make_montecarlo_job() {
         summary["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         JobOutput res;
         res.result = {{"summary", summary}, {"reference", reference}, {"spec", m.normalized}};
+        if (!tuning.is_null()) {
+            res.result["tuning"] = tuning;
+            res.result["summary"]["zeta"] = zeta;
+            res.result["summary"]["omega_rad_s"] = omega;
+        }
         if (m.keep_samples) {
             json samples = json::array();
             for (std::size_t i = 0; i < out.size(); ++i) {
