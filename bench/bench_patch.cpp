@@ -20,9 +20,22 @@ void run(benchmark::State& state, const char* name) {
 void BM_PatchRosetta(benchmark::State& s) { run(s, "patch_rosetta_mars.json"); }
 void BM_PatchRosettaVinf(benchmark::State& s) { run(s, "patch_rosetta_mars_vinf.json"); }
 void BM_PatchUlysses(benchmark::State& s) { run(s, "patch_ulysses_jupiter.json"); }
+// The optimised altitude-hold AGAs (the examples the optimisations return).
+void BM_PatchRosettaAga(benchmark::State& s) { run(s, "patch_rosetta_mars_aga.json"); }
+void BM_PatchUlyssesAga(benchmark::State& s) { run(s, "patch_ulysses_jupiter_aga.json"); }
+// The embedded optimisation itself (SADE, 2 islands, 8,080 passes): one run per iteration.
+void BM_PatchRosettaOptimise(benchmark::State& s) {
+    aga::api::run_job(example("patch_rosetta_mars_aga.json"));  // the same waverider database, built once
+    const auto job = example("patch_rosetta_mars_optimize.json");
+    for (auto _ : s) benchmark::DoNotOptimize(aga::api::run_job(job));
+    s.counters["passes_per_s"] = benchmark::Counter(8080.0 * static_cast<double>(s.iterations()), benchmark::Counter::kIsRate);
+}
 }  // namespace
 
 BENCHMARK(BM_PatchRosetta)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PatchRosettaVinf)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PatchUlysses)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PatchRosettaAga)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PatchUlyssesAga)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PatchRosettaOptimise)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_MAIN();
