@@ -11,15 +11,6 @@ namespace aga::api {
 namespace {
 constexpr double deg = constants::deg;
 
-// The scale height the drag-tracking law assumes (Section 9.3.2: an exponential atmosphere),
-// from the run's own density between 40 and 50 km, or the body's table value without one.
-double default_scale_height(const SimulationSettings& s) {
-    if (s.atmosphere) {
-        const double r1 = s.atmosphere->density(40e3), r2 = s.atmosphere->density(50e3);
-        if (r1 > 0.0 && r2 > 0.0 && r1 > r2) return 10e3 / std::log(r1 / r2);
-    }
-    return s.body.atmosphere.scale_height_m > 0.0 ? s.body.atmosphere.scale_height_m : 11.1e3;
-}
 
 // angle_of_attack_deg: a number, "max_ld", or (when `per_node` > 0) one value per node.
 void read_alpha(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad, ControlSpec& c,
@@ -241,6 +232,14 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s, std::opti
 }
 
 }  // namespace
+
+double default_scale_height(const SimulationSettings& s) {
+    if (s.atmosphere) {
+        const double r1 = s.atmosphere->density(40e3), r2 = s.atmosphere->density(50e3);
+        if (r1 > 0.0 && r2 > 0.0 && r1 > r2) return 10e3 / std::log(r1 / r2);
+    }
+    return s.body.atmosphere.scale_height_m > 0.0 ? s.body.atmosphere.scale_height_m : 11.1e3;
+}
 
 guidance::ReversalSettings read_reversal(const Reader& r, json& norm) {
     r.allow_only({"mode", "threshold_deg", "target_inclination_deg", "initial_sign"});

@@ -167,10 +167,8 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         p.exit_theta_min_rad = t0 * deg;
         p.exit_theta_max_rad = t1 * deg;
         // The altitude-error limit of the law: one scale height of the run's atmosphere unless given.
-        const double r40 = p.simulation.atmosphere ? p.simulation.atmosphere->density(40e3) : 0.0;
-        const double r50 = p.simulation.atmosphere ? p.simulation.atmosphere->density(50e3) : 0.0;
-        const double hs = r40 > r50 && r50 > 0.0 ? 10e3 / std::log(r40 / r50) : p.simulation.body.atmosphere.scale_height_m;
-        p.hold_max_altitude_error_m = r.number("max_altitude_error_m", hs, Range::non_negative());
+        p.hold_max_altitude_error_m =
+            r.number("max_altitude_error_m", default_scale_height(p.simulation), Range::non_negative());
         n["altitude_bounds_m"] = {h0, h1};
         n["exit_theta_bounds_deg"] = {t0, t1};
         n["max_altitude_error_m"] = p.hold_max_altitude_error_m;
@@ -312,14 +310,6 @@ json evaluation_json(const planning::PlannerSettings& p, const planning::Evaluat
               {"exit_reason", exit_reason_name(s.exit_reason)}}}};
 }
 
-SimulationResult fly(SimulateSpec& spec, const JobContext& ctx) {
-    spec.settings.cancelled = ctx.cancelled;
-    auto c = make_controller(spec.control, spec.settings);
-    SimulationResult r = simulate(spec.settings, *c);
-    if (r.summary.exit_reason == ExitReason::cancelled) throw Cancelled();
-    return r;
-}
-
 }  // namespace
 
 JobType make_optimize_job() {
@@ -345,16 +335,9 @@ JobType make_optimize_job() {
             sim_spec["initial_state"]["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
         SimulateSpec chosen = read_simulate_spec(sim_spec);
         chosen.settings.initial_state = planning::initial_state(p, d.flight_path_angle_rad);
-        const SimulationResult ra = fly(chosen, ctx);
-        SimulateSpec ga = chosen;
-        {
-            AtmosphereSettings none;
-            none.model = AtmosphereSettings::Model::none;
-            none.gas = chosen.settings.atmosphere->gas();
-            ga.settings.atmosphere = make_atmosphere(none);
-            ga.settings.record_trajectory = false;
-        }
-        const SimulationResult rg = fly(ga, ctx);
+        const SimulationResult ra = fly_pass(chosen, ctx);
+        SimulateSpec ga = without_atmosphere(chosen);
+        const SimulationResult rg = fly_pass(ga, ctx);
 
         json summary = summary_json(ra.summary, o.sim.body_name);
         summary["feasible"] = pr.chosen.feasible;

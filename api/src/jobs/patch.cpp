@@ -691,13 +691,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         if (!s.ephemeris_source.empty()) note_source(s.ephemeris_source);
         return s;
     };
-    auto fly = [&](SimulateSpec& s) {
-        s.settings.cancelled = ctx.cancelled;
-        auto controller = make_controller(s.control, s.settings);
-        SimulationResult res = simulate(s.settings, *controller);
-        if (res.summary.exit_reason == ExitReason::cancelled) throw Cancelled();
-        return res;
-    };
+    auto fly = [&](SimulateSpec& s) { return fly_pass(s, ctx); };
     json optimisation;
     std::optional<ControlSpec> optimised_control;
     if (op.enabled) {
@@ -905,14 +899,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     // off (the seed's GA of Section 8.1).
     SimulateSpec aga = pass_spec(entry);
     if (optimised_control) aga.control = *optimised_control;
-    SimulateSpec ga = aga;
-    {
-        AtmosphereSettings none;
-        none.model = AtmosphereSettings::Model::none;
-        none.gas = aga.settings.atmosphere->gas();
-        ga.settings.atmosphere = make_atmosphere(none);
-        ga.settings.record_trajectory = false;
-    }
+    SimulateSpec ga = without_atmosphere(aga);
     const double entry_epoch = entry.epoch;
     const State& entry_j2000 = entry.j2000;
     const BPlane& bplane = entry.bplane;

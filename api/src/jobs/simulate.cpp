@@ -9,7 +9,12 @@ namespace aga::api {
 
 namespace {
 
-SimulationResult run_pass(SimulateSpec& spec, const JobContext& ctx) {
+double pct(double aga, double ga) { return (std::isfinite(aga) && std::isfinite(ga) && ga != 0.0) ? 100.0 * (aga - ga) / ga : NAN; }
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+}  // namespace
+
+SimulationResult fly_pass(SimulateSpec& spec, const JobContext& ctx) {
     spec.settings.cancelled = ctx.cancelled;
     auto controller = make_controller(spec.control, spec.settings);
     SimulationResult r = simulate(spec.settings, *controller);
@@ -23,13 +28,9 @@ SimulateSpec without_atmosphere(const SimulateSpec& spec) {
     none.model = AtmosphereSettings::Model::none;
     none.gas = spec.settings.atmosphere->gas();
     ga.settings.atmosphere = make_atmosphere(none);
+    ga.settings.record_trajectory = false;
     return ga;
 }
-
-double pct(double aga, double ga) { return (std::isfinite(aga) && std::isfinite(ga) && ga != 0.0) ? 100.0 * (aga - ga) / ga : NAN; }
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-}  // namespace
 
 JobType make_simulate_job() {
     JobType t;
@@ -39,7 +40,7 @@ JobType make_simulate_job() {
     t.run = [](const json& spec, const JobContext& ctx) {
         SimulateSpec s = read_simulate_spec(spec, "spec", true, ctx.ephemeris);
         ctx.report(0.0);
-        const SimulationResult r = run_pass(s, ctx);
+        const SimulationResult r = fly_pass(s, ctx);
         JobOutput out;
         out.result = {{"summary", summary_json(r.summary, s.body_name)}, {"spec", s.normalized}};
         if (!s.ephemeris_source.empty()) out.result["summary"]["ephemeris"] = s.ephemeris_source;
@@ -59,10 +60,9 @@ JobType make_compare_job() {
         SimulateSpec aga = read_simulate_spec(spec, "spec", true, ctx.ephemeris);
         SimulateSpec ga = without_atmosphere(aga);
         ctx.report(0.0);
-        ga.settings.record_trajectory = false;
-        const SimulationResult rg = run_pass(ga, ctx);
+        const SimulationResult rg = fly_pass(ga, ctx);
         ctx.report(0.5);
-        const SimulationResult ra = run_pass(aga, ctx);
+        const SimulationResult ra = fly_pass(aga, ctx);
         const json sg = summary_json(rg.summary, ga.body_name);
         const json sa = summary_json(ra.summary, aga.body_name);
         auto d = [](const PassSummary& p) { return p.velocity_bending_rad * 180.0 / M_PI; };

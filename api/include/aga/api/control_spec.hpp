@@ -37,6 +37,11 @@ struct ControlSpec {
     std::vector<std::pair<std::string, double>> reference_state;
 };
 
+// The scale height the drag-tracking and altitude-hold laws assume (Section 9.3.2: an
+// exponential atmosphere), from the run's own density between 40 and 50 km, or the body's table
+// value without one.
+double default_scale_height(const SimulationSettings& s);
+
 // Reads spec.control into `c` and its normalised form into norm["control"]. `alpha_default_rad`
 // is the vehicle model's default angle of attack (waverider, table), if any. Throws
 // ValidationError; a missing control is an error only when `required`.

@@ -1,6 +1,7 @@
 #pragma once
 // Factories of the job types, one per file in api/src/jobs/.
 #include "aga/api/job.hpp"
+#include "aga/api/simulate_spec.hpp"
 
 namespace aga::api {
 JobType make_simulate_job();
@@ -10,4 +11,10 @@ JobType make_aerodb_job();
 JobType make_optimize_job();
 JobType make_montecarlo_job();
 JobType make_patch_job();
+
+// Shared by the job runners: one pass with the spec's control, polling the job's cancellation
+// (throws Cancelled); and the gravity assist of the same arrival, the atmosphere switched off and
+// nothing recorded (the seed's GA, Section 8.1).
+SimulationResult fly_pass(SimulateSpec& spec, const JobContext& ctx);
+SimulateSpec without_atmosphere(const SimulateSpec& spec);
 }  // namespace aga::api
