@@ -1,7 +1,11 @@
 // `aga`: the command line (CONTRACT.md). `aga run JOB.json` runs one job in-process and prints
 // the result document; exit 0 on success, 2 on an invalid job, 1 on a failed run.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <fstream>
 #include <iostream>
@@ -15,13 +19,17 @@
 #include "aga/version.hpp"
 #include "ephemeris_commands.hpp"
 
+#include <unistd.h>
+
 namespace {
 
 using aga::api::json;
 
 void usage(std::ostream& os) {
     os << "usage:\n"
-          "  aga [--kernels PATH]... run JOB.json [--trajectory FILE.csv]   run a job in-process, print the result\n"
+          "  aga [--kernels PATH]... run JOB.json [--trajectory FILE.csv] [--progress|--quiet]\n"
+          "                                                 run a job in-process, print the result; a progress bar\n"
+          "                                                 on stderr when it is a terminal (--progress: always)\n"
           "  aga validate JOB.json                          check a job, print it with defaults filled in\n"
           "  aga types                                      list the job types\n"
           "  aga [--kernels PATH]... state --target NAME|ID --observer NAME|ID --epoch EPOCH --frame J2000|ECLIPJ2000\n"
@@ -59,10 +67,43 @@ void print_validation_error(const aga::api::ValidationError& e) {
     std::cerr << "\n";
 }
 
+// A progress bar on stderr: redrawn when the fraction moves by a percent or every half second,
+// from whichever thread reports (the job's own callbacks may come from worker threads).
+class ProgressBar {
+public:
+    void operator()(double f) {
+        std::lock_guard<std::mutex> lk(m_mutex);
+        const auto now = std::chrono::steady_clock::now();
+        const int pct = static_cast<int>(f * 100.0 + 1e-9);
+        if (pct == m_last_pct && now - m_last_draw < std::chrono::milliseconds(500)) return;
+        m_last_pct = pct;
+        m_last_draw = now;
+        const int width = 30, filled = std::clamp(pct, 0, 100) * width / 100;
+        const double t = std::chrono::duration<double>(now - m_start).count();
+        std::fprintf(stderr, "\r[%s%s] %3d%%  %.1f s", std::string(filled, '#').c_str(),
+                     std::string(width - filled, '.').c_str(), pct, t);
+        std::fflush(stderr);
+        m_drawn = true;
+    }
+    void finish() {
+        std::lock_guard<std::mutex> lk(m_mutex);
+        if (m_drawn) std::fputc('\n', stderr);
+    }
+
+private:
+    std::mutex m_mutex;
+    int m_last_pct = -1;
+    bool m_drawn = false;
+    std::chrono::steady_clock::time_point m_start = std::chrono::steady_clock::now(), m_last_draw{};
+};
+
 int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeris* eph) {
     std::string job_path, traj_path;
+    bool progress = isatty(STDERR_FILENO) != 0;
     for (std::size_t i = 0; i < args.size(); ++i) {
         if (args[i] == "--trajectory" && i + 1 < args.size()) traj_path = args[++i];
+        else if (args[i] == "--progress") progress = true;
+        else if (args[i] == "--quiet") progress = false;
         else if (args[i].rfind("--", 0) == 0) {
             std::cerr << "aga run: unknown option '" << args[i] << "'\n";
             return 2;
@@ -78,10 +119,13 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
     }
     json job;
     if (!read_job(job_path, job)) return 2;
+    ProgressBar bar;
     try {
         aga::api::JobContext ctx;
         ctx.ephemeris = eph;
+        if (progress) ctx.progress = [&bar](double f) { bar(f); };
         const aga::api::JobOutput out = aga::api::run_job(job, ctx);
+        bar.finish();
         std::cout << out.result.dump(2) << "\n";
         if (!traj_path.empty()) {
             if (!out.trajectory) {
@@ -97,9 +141,11 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
         }
         return 0;
     } catch (const aga::api::ValidationError& e) {
+        bar.finish();
         print_validation_error(e);
         return 2;
     } catch (const std::exception& e) {
+        bar.finish();
         std::cerr << "aga: run failed: " << e.what() << "\n";
         return 1;
     }

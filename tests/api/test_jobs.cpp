@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "aga/api/job.hpp"
@@ -87,6 +88,29 @@ TEST(Cli, ExitCodes) {
     std::ofstream(bad) << "{not json";
     EXPECT_EQ(run_cli("run " + bad), 2);
     EXPECT_EQ(run_cli("frobnicate"), 2);
+}
+
+// `aga run --progress` draws the job's progress on stderr and ends at 100 %; stdout stays the
+// result document. (Without a terminal and without --progress nothing is drawn.)
+TEST(Cli, ProgressBarOnStderr) {
+    const std::string err = std::string(AGA_BINARY_DIR) + "/progress_test.txt";
+    const std::string job = std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_drag_tracking.json";
+    const std::string cmd = std::string(AGA_BINARY_DIR) + "/tools/aga run " + job + " --progress 2>" + err;
+    FILE* p = popen(cmd.c_str(), "r");
+    std::string text;
+    char buf[4096];
+    while (std::size_t n = fread(buf, 1, sizeof buf, p)) text.append(buf, n);
+    ASSERT_EQ(WEXITSTATUS(pclose(p)), 0);
+    EXPECT_EQ(json::parse(text)["summary"]["samples"], 200);
+    std::ifstream in(err);
+    const std::string bar((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(bar.find("100%"), std::string::npos) << bar;
+    EXPECT_NE(bar.find("[###"), std::string::npos) << bar;
+    const std::string quiet = std::string(AGA_BINARY_DIR) + "/tools/aga run " + job + " 2>" + err + " >/dev/null";
+    ASSERT_EQ(WEXITSTATUS(std::system(quiet.c_str())), 0);
+    std::ifstream in2(err);
+    const std::string none((std::istreambuf_iterator<char>(in2)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(none.find("%"), std::string::npos) << none;
 }
 
 TEST(Cli, WritesTheTrajectoryCsv) {
