@@ -153,7 +153,7 @@ TEST(Optimize, InvalidSettingsNameTheField) {
 TEST(Examples, OptimizeAndMonteCarloExamplesValidate) {
     for (const char* name : {"optimize_mars_9kms.json", "optimize_mars_9kms_plane.json", "montecarlo_mars_drag_tracking.json",
                              "montecarlo_mars_steep_entry.json", "optimize_mars_9kms_waverider_hold.json", "montecarlo_mars_tuned.json",
-                             "optimize_jupiter_72kms_waverider_hold.json"}) {
+                             "optimize_jupiter_72kms_waverider_hold.json", "montecarlo_mars_hold_tracking.json"}) {
         std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
         ASSERT_TRUE(in.good()) << name;
         const json job = json::parse(in);
