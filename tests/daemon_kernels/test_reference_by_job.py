@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""agad resolves a montecarlo's drag-tracking reference given as an optimize job id."""
+"""agad resolves a montecarlo's drag-tracking reference given as an optimize job id (node and altitude-hold laws)."""
 import json, sys, tempfile, time, urllib.error, urllib.request
 
 from agad_process import Agad
@@ -55,4 +55,27 @@ with tempfile.TemporaryDirectory() as d:
             code, err = post(url, mc)
             assert code == 400 and err["error"]["field"] == "spec.control.reference.job", err
             assert why in err["error"]["message"], err
-        print("1 passed, 0 failed")
+        # The altitude-hold law: the optimize job's `altitude_hold` control becomes the reference.
+        hold = dict(opt)
+        hold["spec"] = dict(opt["spec"])
+        hold["spec"].update({"law": "altitude_hold", "altitude_bounds_m": [50000.0, 70000.0],
+                             "exit_theta_bounds_deg": [20.0, 60.0], "population": 8, "generations": 2})
+        hold["spec"]["vehicle"] = dict(hold["spec"]["vehicle"])
+        hold["spec"]["vehicle"]["aerodynamics"] = {"model": "constant", "cl": 0.25, "cd": 0.05}
+        code, doc = post(url, hold)
+        assert code == 202, doc
+        hold_id = doc["id"]
+        assert wait(url, hold_id)["status"] == "succeeded"
+        mc = json.load(open(montecarlo_file))
+        mc["spec"]["samples"] = 2
+        mc["spec"]["vehicle"] = hold["spec"]["vehicle"]
+        mc["spec"]["control"]["reference"] = {"job": hold_id}
+        code, doc = post(url, mc)
+        assert code == 202, doc
+        assert wait(url, doc["id"])["status"] == "succeeded"
+        stored = json.load(urllib.request.urlopen(f"{url}/v1/jobs/{doc['id']}/result"))
+        hold_result = json.load(urllib.request.urlopen(f"{url}/v1/jobs/{hold_id}/result"))
+        ref = stored["spec"]["control"]["reference"]
+        assert ref["type"] == "altitude_hold", ref
+        assert ref["altitude_m"] == hold_result["control"]["altitude_m"], (ref, hold_result["control"])
+        print("2 passed, 0 failed")
