@@ -76,7 +76,7 @@ json read_nodes(const Reader& cr, const SimulationSettings& s, std::optional<dou
 json read_altitude_hold(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
                         ControlSpec& c) {
     cr.allow_only({"type", "altitude_m", "exit_theta_deg", "exit_bank_deg", "natural_frequency_rad_s", "damping",
-                   "max_altitude_error_m",
+                   "max_altitude_error_m", "alpha_bounds_deg",
                    "angle_of_attack_deg", "angle_of_attack_resolved_deg", "reversal"});
     guidance::AltitudeHoldSettings& h = c.hold;
     h = {};
@@ -97,6 +97,16 @@ json read_altitude_hold(const Reader& cr, const SimulationSettings& s, std::opti
     cn["max_altitude_error_m"] = c.hold_error_limit_given ? h.max_altitude_error_m : default_scale_height(s);
     read_alpha(cr, s, alpha_default_rad, c, cn, 0);
     h.alpha_rad = c.alpha_rad;
+    // Angle-of-attack modulation over [lo, hi] (bank 0/180°, no lateral lift).
+    if (cr.has("alpha_bounds_deg")) {
+        const auto v = cr.numbers("alpha_bounds_deg", 2, Range::closed(-90.0, 90.0));
+        if (v.size() != 2 || !(v[0] < v[1]))
+            cr.fail("alpha_bounds_deg", "'" + cr.field("alpha_bounds_deg") + "' must be [lowest, highest] with lowest < highest");
+        h.modulate_alpha = true;
+        h.alpha_min_rad = v[0] * deg;
+        h.alpha_max_rad = v[1] * deg;
+        cn["alpha_bounds_deg"] = v;
+    }
     static const json empty = json::object();
     json rn;
     c.reversal = read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
@@ -322,7 +332,8 @@ std::unique_ptr<Controller> make_controller(const ControlSpec& c, const Simulati
     if (c.type == "altitude_hold") {
         guidance::AltitudeHoldSettings h = c.hold;
         if (!c.hold_error_limit_given) h.max_altitude_error_m = default_scale_height(s);
-        return std::make_unique<guidance::AltitudeHoldController>(h, s.body.mu_m3_s2, s.body.rotation_rate_rad_s);
+        return std::make_unique<guidance::AltitudeHoldController>(h, s.body.mu_m3_s2, s.body.rotation_rate_rad_s,
+                                                                  s.vehicle.aerodynamics);
     }
     if (c.type == "drag_tracking") {
         guidance::HermiteSpline alpha;

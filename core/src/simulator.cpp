@@ -99,6 +99,7 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
             a.cs = c.cs;
             a.lift_acc_mps2 = lift;
             a.drag_acc_mps2 = drag;
+            a.flow = flow;
             a.g_load = g_load(lift, drag);
             const double rn_nose = m_s.vehicle.nose_radius_m;
             a.convective_w_m2 = convective_heat_flux(m_s.heating.convective_coefficient, rho, rn_nose, speed);
@@ -173,6 +174,7 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
         in.density_kg_m3 = aero.density_kg_m3;
         in.lift_acc_mps2 = aero.lift_acc_mps2;
         in.drag_acc_mps2 = aero.drag_acc_mps2;
+        in.flow = aero.flow;
         in.previous = cmd;
         return in;
     };

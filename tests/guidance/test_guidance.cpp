@@ -307,3 +307,43 @@ TEST(MonteCarlo, TunesTheTrackerGains) {
     bad["spec"]["control"] = {{"type", "constant"}, {"bank_deg", 0}};
     EXPECT_EQ(field_of(bad), "spec.tune");
 }
+
+// Angle-of-attack modulation of the altitude hold (the seed's recommendation, Section 10.2):
+// with the waverider database (C_L rising with α), the cruise holds the altitude with the bank at
+// 180° (lift straight down, nothing sideways: no reversals needed) and α inside its range.
+TEST(AltitudeHold, AngleOfAttackModulationKeepsTheLiftVertical) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/mars_waverider.json");
+    json j = json::parse(in);
+    j["type"] = "simulate";
+    j["spec"]["initial_state"]["flight_path_angle_deg"] = -13.5;
+    const double h_ref = 40e3, exit_deg = 60.0;
+    j["spec"]["control"] = {{"type", "altitude_hold"},
+                            {"altitude_m", h_ref},
+                            {"exit_theta_deg", exit_deg},
+                            {"alpha_bounds_deg", {-1.0, 10.0}},
+                            {"reversal", {{"mode", "none"}}}};
+    const auto out = aga::api::run_job(j);
+    EXPECT_EQ(out.result["summary"]["exit_reason"], "exited_atmosphere");
+    const auto& cols = out.trajectory->columns;
+    auto col = [&](const char* n) {
+        return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), n) - cols.begin());
+    };
+    const std::size_t ih = col("altitude_m"), it = col("atmospheric_bending_deg"), ib = col("bank_deg"),
+                      ia = col("angle_of_attack_deg"), itime = col("time_s");
+    double t_capture = NAN;
+    int cruise = 0;
+    for (const auto& row : out.trajectory->rows) {
+        if (row[it] >= exit_deg) break;
+        if (std::isnan(t_capture) && std::abs(row[ih] - h_ref) < 200.0) t_capture = row[itime];
+        if (std::isnan(t_capture) || row[itime] < t_capture + 60.0) continue;
+        ++cruise;
+        EXPECT_NEAR(std::abs(row[ib]), 180.0, 1e-6) << row[itime];
+        EXPECT_GT(row[ia], -1.0);
+        EXPECT_LT(row[ia], 10.0);
+        EXPECT_LT(std::abs(row[ih] - h_ref), 100.0);
+    }
+    EXPECT_GT(cruise, 100);
+    json bad = j;
+    bad["spec"]["control"]["alpha_bounds_deg"] = {5.0, 1.0};
+    EXPECT_EQ(field_of(bad), "spec.control.alpha_bounds_deg");
+}

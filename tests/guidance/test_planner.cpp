@@ -196,4 +196,10 @@ TEST(Optimize, AltitudeHoldLaw) {
     bad = job;
     bad["spec"]["law"] = "nodes";
     EXPECT_EQ(field_of(bad), "spec.altitude_bounds_m");
+    // α modulation takes its range from angle_of_attack.bounds_deg, and needs one.
+    json mod = job;
+    mod["spec"]["modulate_alpha"] = true;
+    EXPECT_EQ(field_of(mod), "(accepted)");
+    mod["spec"].erase("angle_of_attack");
+    EXPECT_EQ(field_of(mod), "spec.modulate_alpha");
 }

@@ -447,6 +447,9 @@ TEST(PatchJob, EmbeddedOptimisationOfAnAltitudeHold) {
     bad["spec"]["optimize"]["law"] = "nodes";
     EXPECT_EQ(field_of(bad).rfind("spec.optimize.altitude_bounds_m", 0), 0u) << field_of(bad);
     bad = job;
+    bad["spec"]["optimize"]["modulate_alpha"] = true;  // without angle_of_attack_bounds_deg
+    EXPECT_EQ(field_of(bad).rfind("spec.optimize.modulate_alpha", 0), 0u) << field_of(bad);
+    bad = job;
     bad["spec"]["optimize"]["law"] = "bang_bang";
     EXPECT_EQ(field_of(bad).rfind("spec.optimize.law", 0), 0u) << field_of(bad);
 }

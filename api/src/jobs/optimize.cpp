@@ -19,7 +19,7 @@ const std::initializer_list<const char*> planner_keys = {
     "objectives", "constraints", "nodes", "population", "generations", "neighbourhood", "cr", "f", "seed", "seeds",
     "islands", "bank_bounds_deg", "flight_path_angle_bounds_deg", "optimize_flight_path_angle", "angle_of_attack",
     "reversal", "target_inclination_deg", "selection_max_secondary_deg", "penalty_deg", "law", "altitude_bounds_m",
-    "exit_theta_bounds_deg", "max_altitude_error_m"};
+    "exit_theta_bounds_deg", "max_altitude_error_m", "modulate_alpha"};
 
 struct OptimizeSpec {
     SimulateSpec sim;
@@ -172,8 +172,10 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         n["altitude_bounds_m"] = {h0, h1};
         n["exit_theta_bounds_deg"] = {t0, t1};
         n["max_altitude_error_m"] = p.hold_max_altitude_error_m;
+        p.hold_modulate_alpha = r.boolean("modulate_alpha", false);
+        n["modulate_alpha"] = p.hold_modulate_alpha;
     } else {
-        for (const char* k : {"altitude_bounds_m", "exit_theta_bounds_deg", "max_altitude_error_m"})
+        for (const char* k : {"altitude_bounds_m", "exit_theta_bounds_deg", "max_altitude_error_m", "modulate_alpha"})
             if (r.has(k)) r.fail(k, "'spec." + std::string(k) + "' applies to \"law\": \"altitude_hold\" only");
     }
     const auto [b0, b1] = pair("bank_bounds_deg", 0.0, 180.0, Range::closed(0.0, 180.0));
@@ -245,7 +247,7 @@ json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 json control_json(const planning::PlannerSettings& p, const planning::Decision& d, const json& alpha_norm) {
     if (d.hold) {
         const auto& h = *d.hold;
-        return {{"type", "altitude_hold"},
+        json c = {{"type", "altitude_hold"},
                 {"altitude_m", h.altitude_m},
                 {"exit_theta_deg", h.exit_theta_rad / deg},
                 {"exit_bank_deg", h.exit_bank_rad / deg},
@@ -254,6 +256,8 @@ json control_json(const planning::PlannerSettings& p, const planning::Decision& 
                 {"max_altitude_error_m", h.max_altitude_error_m},
                 {"angle_of_attack_deg", h.alpha_rad / deg},
                 {"reversal", reversal_json(planning::reversal(p))}};
+        if (h.modulate_alpha) c["alpha_bounds_deg"] = {h.alpha_min_rad / deg, h.alpha_max_rad / deg};
+        return c;
     }
     json bank = json::array(), theta = json::array();
     for (double b : d.profile.bank_rad) bank.push_back(b / deg);

@@ -84,6 +84,9 @@ struct PatchSpec {
         std::string law = "nodes";
         std::array<double, 2> altitude_bounds_m{0.0, 0.0};
         std::array<double, 2> exit_theta_bounds_rad{0.0, constants::pi};
+        // altitude_hold: modulate α over angle_of_attack_bounds_deg (bank 0/180°) instead of
+        // searching one constant α.
+        bool modulate_alpha = false;
     } optimize;
 };
 
@@ -196,7 +199,7 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
         o->allow_only({"objective", "nodes", "population", "generations", "seed", "max_g_load",
                        "max_heat_flux_w_cm2", "reversal", "angle_of_attack_deg", "flight_path_angle_bounds_deg",
                        "theta_span_deg", "angle_of_attack_bounds_deg", "islands", "law", "altitude_bounds_m",
-                       "exit_theta_bounds_deg"});
+                       "exit_theta_bounds_deg", "modulate_alpha"});
         auto& op = p.optimize;
         op.enabled = true;
         json obj = "min_heliocentric_speed";
@@ -271,8 +274,13 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
                 op.exit_theta_bounds_rad = {0.0, op.theta_span_rad};
             p.normalized["optimize"]["exit_theta_bounds_deg"] = {op.exit_theta_bounds_rad[0] / deg,
                                                                  op.exit_theta_bounds_rad[1] / deg};
+            op.modulate_alpha = o->boolean("modulate_alpha", false);
+            p.normalized["optimize"]["modulate_alpha"] = op.modulate_alpha;
+            if (op.modulate_alpha && !op.alpha_bounds_rad)
+                o->fail("modulate_alpha", "'spec.optimize.modulate_alpha' needs 'spec.optimize.angle_of_attack_bounds_deg' "
+                                          "(the range α moves in)");
         } else {
-            for (const char* k : {"altitude_bounds_m", "exit_theta_bounds_deg"})
+            for (const char* k : {"altitude_bounds_m", "exit_theta_bounds_deg", "modulate_alpha"})
                 if (o->has(k)) o->fail(k, "'" + o->field(k) + "' applies to \"law\": \"altitude_hold\" only");
         }
         if (op.alpha_bounds_rad && op.alpha_rad)
@@ -725,13 +733,14 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         // x = [γ (if optimised)] [α (if optimised)] then the law's variables: bank nodes (deg), or the
         // hold altitude (m) and the exit bending angle (deg).
         const std::size_t alpha_index = op.fpa_bounds_rad ? 1 : 0;
-        const std::size_t first_law = alpha_index + (op.alpha_bounds_rad ? 1 : 0);
+        const bool alpha_variable = op.alpha_bounds_rad && !op.modulate_alpha;
+        const std::size_t first_law = alpha_index + (alpha_variable ? 1 : 0);
         const bool hold = op.law == "altitude_hold";
         const std::size_t n_law = hold ? 2 : op.nodes;
         const double total = static_cast<double>(op.islands * op.population * (op.generations + 1));
         auto control_of = [&](const std::vector<double>& x) {
             ControlSpec cs = base.control;
-            cs.alpha_rad = op.alpha_bounds_rad ? x[alpha_index] * deg : alpha;
+            cs.alpha_rad = alpha_variable ? x[alpha_index] * deg : alpha;
             cs.alpha_max_ld = false;
             cs.reversal = op.reversal;
             if (hold) {
@@ -741,6 +750,11 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
                 cs.hold.exit_theta_rad = x[first_law + 1] * deg;
                 cs.hold.alpha_rad = cs.alpha_rad;
                 cs.hold.reversal = op.reversal;
+                if (op.modulate_alpha) {
+                    cs.hold.modulate_alpha = true;
+                    cs.hold.alpha_min_rad = (*op.alpha_bounds_rad)[0];
+                    cs.hold.alpha_max_rad = (*op.alpha_bounds_rad)[1];
+                }
             } else {
                 cs.type = "nodes";
                 cs.nodes = {};
@@ -812,7 +826,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             lo[0] = (*op.fpa_bounds_rad)[0] / deg;
             hi[0] = (*op.fpa_bounds_rad)[1] / deg;
         }
-        if (op.alpha_bounds_rad) {
+        if (alpha_variable) {
             lo[alpha_index] = (*op.alpha_bounds_rad)[0] / deg;
             hi[alpha_index] = (*op.alpha_bounds_rad)[1] / deg;
         }
@@ -865,6 +879,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
                        {"damping", cs.hold.damping},
                        {"angle_of_attack_deg", cs.alpha_rad / deg},
                        {"reversal", reversal_json(op.reversal)}};
+            if (cs.hold.modulate_alpha)
+                control["alpha_bounds_deg"] = {cs.hold.alpha_min_rad / deg, cs.hold.alpha_max_rad / deg};
         } else {
             json theta = json::array(), bank = json::array();
             for (double t : cs.nodes.theta_rad) theta.push_back(t / deg);

@@ -4,6 +4,7 @@
 
 #include <memory>
 
+#include "aga/aerodynamics.hpp"
 #include "aga/flight_parameters.hpp"
 
 namespace aga {
@@ -23,6 +24,7 @@ struct GuidanceInput {
     double density_kg_m3 = 0.0;
     double lift_acc_mps2 = 0.0;           // L of Eq. (2.11) with the previous command
     double drag_acc_mps2 = 0.0;           // D of Eq. (2.12) with the previous command
+    FlowConditions flow;                  // free stream at the vehicle (airspeed 0 above the atmosphere)
     ControlCommand previous;
 };
 

@@ -86,6 +86,7 @@ struct AeroState {
     double lift_acc_mps2 = 0.0, drag_acc_mps2 = 0.0;
     double g_load = 0.0;
     double convective_w_m2 = 0.0, radiative_w_m2 = 0.0;
+    FlowConditions flow;  // what the aerodynamic model was evaluated with (guidance laws re-use it)
 };
 
 struct Sample {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 namespace aga::guidance {
 
@@ -108,15 +109,20 @@ ControlCommand NodeController::command(const GuidanceInput& in) {
 
 // ---------------------------------------------------------------- altitude hold
 
-AltitudeHoldController::AltitudeHoldController(AltitudeHoldSettings s, double mu, double w)
-    : m_s(s), m_mu(mu), m_w(w), m_reversal(s.reversal) {
+AltitudeHoldController::AltitudeHoldController(AltitudeHoldSettings s, double mu, double w, AerodynamicModelPtr aero)
+    : m_s(s), m_mu(mu), m_w(w), m_aero(std::move(aero)), m_reversal(s.reversal) {
     if (!(s.natural_frequency_rad_s > 0.0) || !(s.damping >= 0.0))
         throw std::invalid_argument("altitude hold: the natural frequency must be > 0 and the damping >= 0");
+    if (s.modulate_alpha && (!m_aero || !(s.alpha_min_rad < s.alpha_max_rad)))
+        throw std::invalid_argument("altitude hold: angle-of-attack modulation needs the aerodynamic model and alpha_min < alpha_max");
 }
 
 ControlCommand AltitudeHoldController::command(const GuidanceInput& in) {
     const int sign = m_reversal.update(in.state);
-    if (in.atmospheric_bending_rad >= m_s.exit_theta_rad) return {sign * m_s.exit_bank_rad, m_s.alpha_rad, 0.0};
+    // The exit keeps the cruise's angle of attack when α is modulated: jumping to a larger α in the
+    // dense layer would spike the g-load.
+    if (in.atmospheric_bending_rad >= m_s.exit_theta_rad)
+        return {sign * m_s.exit_bank_rad, m_s.modulate_alpha ? m_last_alpha : m_s.alpha_rad, 0.0};
     const FlightParameters& f = in.flight;
     const double v = f.speed_mps, r = f.radius_m, g = m_mu / (r * r);
     const double cg = std::cos(f.flight_path_angle_rad), sg = std::sin(f.flight_path_angle_rad);
@@ -130,13 +136,46 @@ ControlCommand AltitudeHoldController::command(const GuidanceInput& in) {
     if (m_s.max_altitude_error_m > 0.0)
         error = std::clamp(error, -m_s.max_altitude_error_m, m_s.max_altitude_error_m);
     const double wanted = -2.0 * m_s.damping * wn * v * sg - wn * wn * error;
+    const double needed = wanted - rest;  // vertical lift acceleration, + up
+    double alpha = m_s.alpha_rad, lift = in.lift_acc_mps2;
+    if (m_s.modulate_alpha) {
+        alpha = needed == 0.0 ? m_s.alpha_min_rad : m_s.alpha_max_rad;
+        const double cl_prev =
+            in.flow.airspeed_mps > 0.0 ? m_aero->coefficients(in.previous.alpha_rad, 0.0, in.flow).cl : 0.0;
+        if (lift > 0.0 && cl_prev > 0.0) {
+            // L is q S C_L / m: the previous step's lift fixes q S / m (with any C_L scale), and the
+            // model gives C_L(α) in the same flow. C_L rises with α over the range (bisection).
+            const double qs = lift / cl_prev;
+            auto lift_at = [&](double a) { return qs * m_aero->coefficients(a, 0.0, in.flow).cl; };
+            double lo = m_s.alpha_min_rad, hi = m_s.alpha_max_rad;
+            if (lift_at(hi) <= std::abs(needed)) {
+                alpha = hi;
+            } else if (lift_at(lo) >= std::abs(needed)) {
+                alpha = lo;
+            } else {
+                for (int it = 0; it < 40; ++it) {
+                    const double mid = 0.5 * (lo + hi);
+                    (lift_at(mid) < std::abs(needed) ? lo : hi) = mid;
+                }
+                alpha = 0.5 * (lo + hi);
+                // The lift matches the need: all of it vertical (not 1e-6 of it sideways from
+                // the bisection's last digit).
+                m_last_alpha = alpha;
+                return {needed >= 0.0 ? 0.0 : sign * pi, alpha, 0.0};
+            }
+            lift = lift_at(alpha);
+        } else {
+            lift = 0.0;  // above the atmosphere, or a model without lift there: the bank alone below
+        }
+    }
     double c = 0.0;
-    if (in.lift_acc_mps2 > 0.0)
-        c = (wanted - rest) / in.lift_acc_mps2;
+    if (lift > 0.0)
+        c = needed / lift;
     else  // no lift yet (above the atmosphere): point it where it will be needed
         c = f.altitude_m > m_s.altitude_m ? -1.0 : 1.0;
     c = std::clamp(c, -1.0, 1.0);
-    return {sign * std::acos(c), m_s.alpha_rad, 0.0};
+    m_last_alpha = alpha;
+    return {sign * std::acos(c), alpha, 0.0};
 }
 
 // ---------------------------------------------------------------- drag derivatives (Appendix B)

@@ -93,6 +93,8 @@ void check(const PlannerSettings& s) {
             fail("altitude_bounds_m: [lowest, highest] above the surface, lowest <= highest");
         if (!(s.exit_theta_min_rad >= 0.0 && s.exit_theta_min_rad <= s.exit_theta_max_rad))
             fail("exit_theta_bounds_deg: [lowest, highest] with 0 <= lowest <= highest");
+        if (s.hold_modulate_alpha && !(s.alpha_nodes && s.alpha_min_rad < s.alpha_max_rad))
+            fail("modulate_alpha: needs \"angle_of_attack\": {\"bounds_deg\": [lo, hi]} with lo < hi");
     }
     if (!(s.bank_min_rad <= s.bank_max_rad)) fail("bank_bounds_deg: the lower bound is above the upper bound");
     if (s.optimise_flight_path_angle && !(s.fpa_min_rad <= s.fpa_max_rad))
@@ -109,7 +111,7 @@ void check(const PlannerSettings& s) {
 
 std::size_t dimension(const PlannerSettings& s) {
     if (s.law == PlannerSettings::Law::altitude_hold)
-        return (s.optimise_flight_path_angle ? 1 : 0) + 2 + (s.alpha_nodes ? 1 : 0);
+        return (s.optimise_flight_path_angle ? 1 : 0) + 2 + (s.alpha_nodes && !s.hold_modulate_alpha ? 1 : 0);
     return (s.optimise_flight_path_angle ? 1 : 0) + s.nodes * (s.alpha_nodes ? 2 : 1);
 }
 
@@ -125,7 +127,7 @@ std::pair<std::vector<double>, std::vector<double>> bounds(const PlannerSettings
         hi.push_back(s.hold_altitude_max_m);
         lo.push_back(s.exit_theta_min_rad / deg);
         hi.push_back(s.exit_theta_max_rad / deg);
-        if (s.alpha_nodes) {
+        if (s.alpha_nodes && !s.hold_modulate_alpha) {
             lo.push_back(s.alpha_min_rad / deg);
             hi.push_back(s.alpha_max_rad / deg);
         }
@@ -155,7 +157,13 @@ Decision decode(const PlannerSettings& s, const std::vector<double>& x) {
         guidance::AltitudeHoldSettings h;
         h.altitude_m = x[k++];
         h.exit_theta_rad = x[k++] * deg;
-        h.alpha_rad = s.alpha_nodes ? x[k++] * deg : s.alpha_constant_rad;
+        h.alpha_rad = s.alpha_nodes && !s.hold_modulate_alpha ? x[k++] * deg : s.alpha_constant_rad;
+        if (s.hold_modulate_alpha) {
+            h.modulate_alpha = true;
+            h.alpha_min_rad = s.alpha_min_rad;
+            h.alpha_max_rad = s.alpha_max_rad;
+            h.alpha_rad = s.alpha_max_rad;
+        }
         h.max_altitude_error_m = s.hold_max_altitude_error_m;
         h.reversal = reversal(s);
         d.hold = h;
@@ -194,7 +202,8 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
     std::unique_ptr<Controller> controller;
     if (d.hold)
         controller = std::make_unique<guidance::AltitudeHoldController>(*d.hold, sim.body.mu_m3_s2,
-                                                                        sim.body.rotation_rate_rad_s);
+                                                                        sim.body.rotation_rate_rad_s,
+                                                                        sim.vehicle.aerodynamics);
     else
         controller = std::make_unique<guidance::NodeController>(d.profile, reversal(s));
     bool failed = false;

@@ -96,19 +96,29 @@ struct AltitudeHoldSettings {
     // the vehicle down into an overshoot. One scale height by default (api::make_controller).
     double max_altitude_error_m = 0.0;
     double alpha_rad = 0.0;
+    // Angle-of-attack modulation (the seed's recommendation, Section 10.2): with a model given, the
+    // lift is sized to the vertical lift the law wants by α in [alpha_min, alpha_max] with the bank
+    // at 0° or 180°, so no lift goes sideways and no reversals are needed; only where even
+    // alpha_min gives too much lift is the excess turned sideways (bank as above).
+    bool modulate_alpha = false;
+    double alpha_min_rad = 0.0, alpha_max_rad = 0.0;
     ReversalSettings reversal;
 };
 
 class AltitudeHoldController final : public Controller {
 public:
     // mu and the rotation rate of the body (the Coriolis and centrifugal terms of the EOM).
-    AltitudeHoldController(AltitudeHoldSettings s, double mu_m3_s2, double rotation_rate_rad_s);
+    // `aero`: the vehicle's model, needed for angle-of-attack modulation (else unused).
+    AltitudeHoldController(AltitudeHoldSettings s, double mu_m3_s2, double rotation_rate_rad_s,
+                           AerodynamicModelPtr aero = nullptr);
     ControlCommand command(const GuidanceInput& in) override;
     const ReversalLogic& reversal() const { return m_reversal; }
 
 private:
     AltitudeHoldSettings m_s;
     double m_mu, m_w;
+    AerodynamicModelPtr m_aero;
+    double m_last_alpha = 0.0;
     ReversalLogic m_reversal;
 };
 

@@ -33,6 +33,9 @@ struct PlannerSettings {
     double hold_altitude_min_m = 0.0, hold_altitude_max_m = 0.0;
     double exit_theta_min_rad = 0.0, exit_theta_max_rad = 3.14159265358979323846;
     double hold_max_altitude_error_m = 0.0;  // AltitudeHoldSettings::max_altitude_error_m
+    // With the altitude-hold law: modulate α over [alpha_min, alpha_max] (needs alpha_nodes' bounds)
+    // instead of one constant α decision variable.
+    bool hold_modulate_alpha = false;
     std::size_t nodes = 10;
     double bank_min_rad = 0.0, bank_max_rad = 3.14159265358979323846;
     bool optimise_flight_path_angle = true;
