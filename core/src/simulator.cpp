@@ -26,6 +26,19 @@ Dynamics::Dynamics(const SimulationSettings& s)
       m_gas_constant(s.atmosphere ? s.atmosphere->gas().gas_constant_j_kg_k() : 0.0),
       m_gamma(s.atmosphere ? s.atmosphere->gas().ratio_of_specific_heats : 1.4) {}
 
+FlowConditions Dynamics::flow(double altitude, double rho, double speed) const {
+    const AtmosphereProperties p = m_s.atmosphere->properties(altitude);
+    FlowConditions f;
+    f.airspeed_mps = speed;
+    f.mach = speed / p.speed_of_sound_mps;
+    f.density_kg_m3 = rho;
+    f.temperature_k = p.temperature_k;
+    f.mean_free_path_m = p.mean_free_path_m;
+    f.gas_constant_j_kg_k = m_gas_constant;
+    f.ratio_of_specific_heats = m_gamma;
+    return f;
+}
+
 State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, AeroState* out) const {
     const Vec3 r = y.head<3>();
     const Vec3 v = y.tail<3>();
@@ -59,15 +72,7 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
         // Airspeed relative to the rotating atmosphere, Eq. (2.19), in inertial components.
         const Vec3 v_air = v - Vec3(0.0, 0.0, m_omega).cross(r);
         const double speed = v_air.norm();
-        const AtmosphereProperties p = m_s.atmosphere->properties(altitude);
-        FlowConditions flow;
-        flow.airspeed_mps = speed;
-        flow.mach = speed / p.speed_of_sound_mps;
-        flow.density_kg_m3 = rho;
-        flow.temperature_k = p.temperature_k;
-        flow.mean_free_path_m = p.mean_free_path_m;
-        flow.gas_constant_j_kg_k = m_gas_constant;
-        flow.ratio_of_specific_heats = m_gamma;
+        const FlowConditions flow = this->flow(altitude, rho, speed);
         const AeroCoefficients c = m_s.vehicle.aerodynamics->coefficients(cmd.alpha_rad, cmd.beta_rad, flow);
         const double cl = c.cl * m_s.vehicle.cl_scale;
         const double cd = c.cd * m_s.vehicle.cd_scale;
@@ -93,13 +98,12 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
         if (out) {
             a.airspeed_mps = speed;
             a.mach = flow.mach;
-            a.knudsen_mean_free_path_m = p.mean_free_path_m;
+            a.knudsen_mean_free_path_m = flow.mean_free_path_m;
             a.cl = cl;
             a.cd = cd;
             a.cs = c.cs;
             a.lift_acc_mps2 = lift;
             a.drag_acc_mps2 = drag;
-            a.flow = flow;
             a.g_load = g_load(lift, drag);
             const double rn_nose = m_s.vehicle.nose_radius_m;
             a.convective_w_m2 = convective_heat_flux(m_s.heating.convective_coefficient, rho, rn_nose, speed);
@@ -174,7 +178,8 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
         in.density_kg_m3 = aero.density_kg_m3;
         in.lift_acc_mps2 = aero.lift_acc_mps2;
         in.drag_acc_mps2 = aero.drag_acc_mps2;
-        in.flow = aero.flow;
+        // The flow for laws that evaluate the model themselves (once per guidance step).
+        if (aero.density_kg_m3 > 0.0) in.flow = dyn.flow(aero.altitude_m, aero.density_kg_m3, aero.airspeed_mps);
         in.previous = cmd;
         return in;
     };

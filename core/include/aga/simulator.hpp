@@ -86,7 +86,6 @@ struct AeroState {
     double lift_acc_mps2 = 0.0, drag_acc_mps2 = 0.0;
     double g_load = 0.0;
     double convective_w_m2 = 0.0, radiative_w_m2 = 0.0;
-    FlowConditions flow;  // what the aerodynamic model was evaluated with (guidance laws re-use it)
 };
 
 struct Sample {
@@ -127,6 +126,8 @@ class Dynamics {
 public:
     explicit Dynamics(const SimulationSettings& s);
     State derivative(double t, const State& y, const ControlCommand& c, AeroState* aero = nullptr) const;
+    // The free stream the aerodynamic model is evaluated with at this altitude and airspeed.
+    FlowConditions flow(double altitude_m, double density_kg_m3, double airspeed_mps) const;
     const SimulationSettings& settings() const { return m_s; }
 
 private:
