@@ -711,8 +711,11 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         // penalty of the planner (Sections 7.7-7.8) for the g and heat-flux limits and for passes
         // that do not leave.
         const SimulateSpec base = pass_spec(entry);
-        const Mat3 c0 = c_pci(entry.epoch);  // candidates share the nominal entry's frame
-        const Mat3 c0_to_j2000 = c0.transpose();
+        // A candidate with its own entry angle is flown in its own frame (frozen at its entry
+        // epoch, as the final pass is); only a Sun perturbation, when on, keeps the nominal entry
+        // epoch's position table (the entry epochs differ by seconds). The chosen pass is flown
+        // again from a spec read for its own entry, so the reported result is exact.
+        const Mat3 c0_to_j2000 = c_pci(entry.epoch).transpose();
         const State pl_ca = planet(body_id, t_ca, epoch_field);
         SimulationSettings base_sim = base.settings;
         base_sim.record_trajectory = false;
