@@ -85,17 +85,10 @@ json read_altitude_hold(const Reader& cr, const SimulationSettings& s, std::opti
     h.exit_bank_rad = cr.number("exit_bank_deg", 0.0, Range::closed(0.0, 180.0)) * deg;
     h.natural_frequency_rad_s = cr.number("natural_frequency_rad_s", 0.1, Range{0.0, 10.0, false, true});
     h.damping = cr.number("damping", 0.7, Range::closed(0.0, 10.0));
-    c.hold_error_limit_given = cr.has("max_altitude_error_m");
-    if (c.hold_error_limit_given) h.max_altitude_error_m = cr.number("max_altitude_error_m", Range::non_negative());
-    json cn = {{"type", "altitude_hold"},
-               {"altitude_m", h.altitude_m},
-               {"exit_theta_deg", h.exit_theta_rad / deg},
-               {"exit_bank_deg", h.exit_bank_rad / deg},
-               {"natural_frequency_rad_s", h.natural_frequency_rad_s},
-               {"damping", h.damping}};
     // Default: one scale height of the run's atmosphere (as the drag-tracking law assumes it).
-    cn["max_altitude_error_m"] = c.hold_error_limit_given ? h.max_altitude_error_m : default_scale_height(s);
-    read_alpha(cr, s, alpha_default_rad, c, cn, 0);
+    h.max_altitude_error_m = cr.number("max_altitude_error_m", default_scale_height(s), Range::non_negative());
+    json alpha_norm = json::object();
+    read_alpha(cr, s, alpha_default_rad, c, alpha_norm, 0);
     h.alpha_rad = c.alpha_rad;
     // Angle-of-attack modulation over [lo, hi] (bank 0/180°, no lateral lift).
     if (cr.has("alpha_bounds_deg")) {
@@ -105,13 +98,13 @@ json read_altitude_hold(const Reader& cr, const SimulationSettings& s, std::opti
         h.modulate_alpha = true;
         h.alpha_min_rad = v[0] * deg;
         h.alpha_max_rad = v[1] * deg;
-        cn["alpha_bounds_deg"] = v;
     }
     static const json empty = json::object();
     json rn;
     c.reversal = read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
     h.reversal = c.reversal;
-    cn["reversal"] = rn;
+    json cn = altitude_hold_json(h);
+    for (auto it = alpha_norm.begin(); it != alpha_norm.end(); ++it) cn[it.key()] = it.value();  // keeps "max_ld"
     return cn;
 }
 
@@ -267,6 +260,20 @@ guidance::ReversalSettings read_reversal(const Reader& r, json& norm) {
     return s;
 }
 
+json altitude_hold_json(const guidance::AltitudeHoldSettings& h) {
+    json c = {{"type", "altitude_hold"},
+              {"altitude_m", h.altitude_m},
+              {"exit_theta_deg", h.exit_theta_rad / deg},
+              {"exit_bank_deg", h.exit_bank_rad / deg},
+              {"natural_frequency_rad_s", h.natural_frequency_rad_s},
+              {"damping", h.damping},
+              {"max_altitude_error_m", h.max_altitude_error_m},
+              {"angle_of_attack_deg", h.alpha_rad / deg},
+              {"reversal", reversal_json(h.reversal)}};
+    if (h.modulate_alpha) c["alpha_bounds_deg"] = {h.alpha_min_rad / deg, h.alpha_max_rad / deg};
+    return c;
+}
+
 json reversal_json(const guidance::ReversalSettings& s) {
     using M = guidance::ReversalSettings::Mode;
     json j = {{"mode", s.mode == M::none ? "none" : (s.mode == M::plane ? "plane" : "inclination")},
@@ -329,12 +336,9 @@ std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const Cont
 
 std::unique_ptr<Controller> make_controller(const ControlSpec& c, const SimulationSettings& s) {
     if (c.type == "nodes") return std::make_unique<guidance::NodeController>(c.nodes, c.reversal);
-    if (c.type == "altitude_hold") {
-        guidance::AltitudeHoldSettings h = c.hold;
-        if (!c.hold_error_limit_given) h.max_altitude_error_m = default_scale_height(s);
-        return std::make_unique<guidance::AltitudeHoldController>(h, s.body.mu_m3_s2, s.body.rotation_rate_rad_s,
+    if (c.type == "altitude_hold")
+        return std::make_unique<guidance::AltitudeHoldController>(c.hold, s.body.mu_m3_s2, s.body.rotation_rate_rad_s,
                                                                   s.vehicle.aerodynamics);
-    }
     if (c.type == "drag_tracking") {
         guidance::HermiteSpline alpha;
         if (!c.nodes.alpha_rad.empty()) alpha = guidance::HermiteSpline(c.nodes.theta_rad, c.nodes.alpha_rad);

@@ -245,20 +245,7 @@ json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 // The chosen decision as a `nodes` control that a simulate job takes as it is.
 json control_json(const planning::PlannerSettings& p, const planning::Decision& d, const json& alpha_norm) {
-    if (d.hold) {
-        const auto& h = *d.hold;
-        json c = {{"type", "altitude_hold"},
-                {"altitude_m", h.altitude_m},
-                {"exit_theta_deg", h.exit_theta_rad / deg},
-                {"exit_bank_deg", h.exit_bank_rad / deg},
-                {"natural_frequency_rad_s", h.natural_frequency_rad_s},
-                {"damping", h.damping},
-                {"max_altitude_error_m", h.max_altitude_error_m},
-                {"angle_of_attack_deg", h.alpha_rad / deg},
-                {"reversal", reversal_json(planning::reversal(p))}};
-        if (h.modulate_alpha) c["alpha_bounds_deg"] = {h.alpha_min_rad / deg, h.alpha_max_rad / deg};
-        return c;
-    }
+    if (d.hold) return altitude_hold_json(*d.hold);  // its reversal is planning::reversal(p)
     json bank = json::array(), theta = json::array();
     for (double b : d.profile.bank_rad) bank.push_back(b / deg);
     for (double t : d.profile.theta_rad) theta.push_back(t / deg);

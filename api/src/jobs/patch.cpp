@@ -753,6 +753,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
                 cs.hold.exit_theta_rad = x[first_law + 1] * deg;
                 cs.hold.alpha_rad = cs.alpha_rad;
                 cs.hold.reversal = op.reversal;
+                cs.hold.max_altitude_error_m = default_scale_height(base.settings);
                 if (op.modulate_alpha) {
                     cs.hold.modulate_alpha = true;
                     cs.hold.alpha_min_rad = (*op.alpha_bounds_rad)[0];
@@ -874,17 +875,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         optimised_control = cs;
         json control;
         if (hold) {
-            control = {{"type", "altitude_hold"},
-                       {"altitude_m", cs.hold.altitude_m},
-                       {"exit_theta_deg", cs.hold.exit_theta_rad / deg},
-                       {"exit_bank_deg", cs.hold.exit_bank_rad / deg},
-                       {"natural_frequency_rad_s", cs.hold.natural_frequency_rad_s},
-                       {"damping", cs.hold.damping},
-                       {"angle_of_attack_deg", cs.alpha_rad / deg},
-                       {"reversal", reversal_json(op.reversal)}};
-            if (cs.hold.modulate_alpha)
-                control["alpha_bounds_deg"] = {cs.hold.alpha_min_rad / deg, cs.hold.alpha_max_rad / deg};
-        } else {
+            control = altitude_hold_json(cs.hold);        } else {
             json theta = json::array(), bank = json::array();
             for (double t : cs.nodes.theta_rad) theta.push_back(t / deg);
             for (double b : cs.nodes.bank_rad) bank.push_back(b / deg);

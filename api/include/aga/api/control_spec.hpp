@@ -26,7 +26,6 @@ struct ControlSpec {
     guidance::ReversalSettings reversal;
     // "altitude_hold" (its reversal is `reversal`, its angle of attack `alpha_rad`)
     guidance::AltitudeHoldSettings hold;
-    bool hold_error_limit_given = false;  // else one scale height of the run's atmosphere
     // "drag_tracking": the reference is a control (flown with the run's own settings to record its
     // drag profile) or an inline drag profile.
     guidance::DragTrackingSettings tracking;
@@ -41,6 +40,9 @@ struct ControlSpec {
 // exponential atmosphere), from the run's own density between 40 and 50 km, or the body's table
 // value without one.
 double default_scale_height(const SimulationSettings& s);
+
+// An `altitude_hold` control as the spec writes it (read back by read_control to the same settings).
+json altitude_hold_json(const guidance::AltitudeHoldSettings& h);
 
 // Reads spec.control into `c` and its normalised form into norm["control"]. `alpha_default_rad`
 // is the vehicle model's default angle of attack (waverider, table), if any. Throws
