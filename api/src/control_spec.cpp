@@ -91,13 +91,10 @@ json read_altitude_hold(const Reader& cr, const SimulationSettings& s, std::opti
     read_alpha(cr, s, alpha_default_rad, c, alpha_norm, 0);
     h.alpha_rad = c.alpha_rad;
     // Angle-of-attack modulation over [lo, hi] (bank 0/180°, no lateral lift).
-    if (cr.has("alpha_bounds_deg")) {
-        const auto v = cr.numbers("alpha_bounds_deg", 2, Range::closed(-90.0, 90.0));
-        if (v.size() != 2 || !(v[0] < v[1]))
-            cr.fail("alpha_bounds_deg", "'" + cr.field("alpha_bounds_deg") + "' must be [lowest, highest] with lowest < highest");
+    if (const auto v = cr.interval("alpha_bounds_deg", Range::closed(-90.0, 90.0))) {
         h.modulate_alpha = true;
-        h.alpha_min_rad = v[0] * deg;
-        h.alpha_max_rad = v[1] * deg;
+        h.alpha_min_rad = (*v)[0] * deg;
+        h.alpha_max_rad = (*v)[1] * deg;
     }
     static const json empty = json::object();
     json rn;

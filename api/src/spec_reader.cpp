@@ -59,6 +59,22 @@ std::optional<double> Reader::optional_number(const std::string& key, Range r) c
     return number(key, r);
 }
 
+std::size_t Reader::whole(const std::string& key, double fallback, Range r) const {
+    const double v = number(key, fallback, r);
+    if (v != std::floor(v)) fail(key, "'" + field(key) + "' must be a whole number, got " + fmt(v));
+    return static_cast<std::size_t>(v);
+}
+
+std::optional<std::array<double, 2>> Reader::interval(const std::string& key, Range each, bool strict) const {
+    if (!has(key)) return std::nullopt;
+    const auto v = numbers(key, 2, each);
+    if (v.size() != 2) fail(key, "'" + field(key) + "' must be [lowest, highest], each " + each.describe());
+    if (strict ? !(v[0] < v[1]) : !(v[0] <= v[1]))
+        fail(key, "'" + field(key) + "' = [" + fmt(v[0]) + ", " + fmt(v[1]) + "] is inverted: give [lowest, highest] with lowest " +
+                      (strict ? "<" : "<=") + " highest");
+    return std::array<double, 2>{v[0], v[1]};
+}
+
 bool Reader::boolean(const std::string& key, bool fallback) const {
     if (!has(key)) return fallback;
     const json& v = (*m_obj)[key];

@@ -411,6 +411,9 @@ TEST(PatchJob, EmbeddedOptimisationVariesTheEntryAngle) {
     bad = job;
     bad["spec"]["optimize"]["islands"] = 0;
     EXPECT_EQ(field_of(bad).rfind("spec.optimize.islands", 0), 0u) << field_of(bad);
+    bad = job;
+    bad["spec"]["optimize"]["population"] = 16.5;  // counts are whole numbers, not truncated
+    EXPECT_EQ(field_of(bad).rfind("spec.optimize.population", 0), 0u) << field_of(bad);
 }
 
 // The embedded optimisation of an altitude-hold cruise (law "altitude_hold": the hold altitude and

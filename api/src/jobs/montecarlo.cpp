@@ -54,12 +54,8 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     m.nominal = read_simulate_spec(base, "spec", true);
     m.base = m.nominal.normalized;
     m.normalized = m.nominal.normalized;
-    const double n = r.number("samples", 100.0, Range::closed(1.0, 1e6));
-    if (n != std::floor(n)) r.fail("samples", "'spec.samples' must be a whole number");
-    m.samples = static_cast<std::size_t>(n);
-    const double seed = r.number("seed", 1.0, Range::closed(0.0, 4294967295.0));
-    if (seed != std::floor(seed)) r.fail("seed", "'spec.seed' must be a whole number");
-    m.seed = static_cast<unsigned>(seed);
+    m.samples = r.whole("samples", 100.0, Range::closed(1.0, 1e6));
+    m.seed = static_cast<unsigned>(r.whole("seed", 1.0, Range::closed(0.0, 4294967295.0)));
     const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
     const double th = r.number("threads", static_cast<double>(hw), Range::closed(1.0, 1024.0));
     m.threads = std::min<std::size_t>(static_cast<std::size_t>(th), hw);
@@ -120,27 +116,15 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
             r.fail("tune", "'spec.tune' tunes the drag-tracking gains: spec.control must be of type drag_tracking");
         auto& tu = m.tune;
         tu.enabled = true;
-        auto bounds = [&](const char* k, double& lo, double& hi) {
-            if (!t->has(k)) return;
-            const auto v = t->numbers(k, 2, Range::positive());
-            if (v.size() != 2 || !(v[0] < v[1]))
-                t->fail(k, "'" + t->field(k) + "' must be [lowest, highest] with 0 < lowest < highest");
-            lo = v[0], hi = v[1];
-        };
-        bounds("zeta_bounds", tu.zeta_lo, tu.zeta_hi);
-        bounds("omega_bounds_rad_s", tu.omega_lo, tu.omega_hi);
-        auto whole = [&](const char* k, double dflt, double lo, double hi) {
-            const double v = t->number(k, dflt, Range::closed(lo, hi));
-            if (v != std::floor(v)) t->fail(k, "'" + t->field(k) + "' must be a whole number");
-            return static_cast<std::size_t>(v);
-        };
-        tu.population = whole("population", 15, 7, 1000);  // pagmo's SADE needs at least 7
-        tu.generations = whole("generations", 100, 1, 100000);
-        tu.cases = whole("cases", static_cast<double>(std::min<std::size_t>(m.samples, 10)), 1, 1e6);
+        if (auto b = t->interval("zeta_bounds", Range::positive())) tu.zeta_lo = (*b)[0], tu.zeta_hi = (*b)[1];
+        if (auto b = t->interval("omega_bounds_rad_s", Range::positive())) tu.omega_lo = (*b)[0], tu.omega_hi = (*b)[1];
+        tu.population = t->whole("population", 15, Range::closed(7, 1000));  // pagmo's SADE needs at least 7
+        tu.generations = t->whole("generations", 100, Range::closed(1, 100000));
+        tu.cases = t->whole("cases", static_cast<double>(std::min<std::size_t>(m.samples, 10)), Range::closed(1, 1e6));
         if (tu.cases > m.samples)
             t->fail("cases", "'spec.tune.cases' = " + std::to_string(tu.cases) + " exceeds spec.samples (" +
                                  std::to_string(m.samples) + ")");
-        tu.seed = static_cast<unsigned>(whole("seed", m.seed, 0, 4294967295.0));
+        tu.seed = static_cast<unsigned>(t->whole("seed", m.seed, Range::closed(0, 4294967295.0)));
         m.normalized["tune"] = {{"zeta_bounds", {tu.zeta_lo, tu.zeta_hi}},
                                 {"omega_bounds_rad_s", {tu.omega_lo, tu.omega_hi}},
                                 {"population", tu.population},

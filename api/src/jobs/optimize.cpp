@@ -95,18 +95,12 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         n["constraints"] = {{"max_g_load", p.max_g_load}, {"max_heat_flux_w_cm2", q}};
     }
 
-    const double nodes = r.number("nodes", 10.0, Range::closed(0.0, 100.0));
-    if (nodes != std::floor(nodes)) r.fail("nodes", "'spec.nodes' must be a whole number");
-    if (nodes < 2) r.fail("nodes", "'spec.nodes' needs at least 2 nodes, got " + std::to_string(static_cast<int>(nodes)));
-    p.nodes = static_cast<std::size_t>(nodes);
-    auto whole = [&](const char* key, double dflt, double lo, double hi) {
-        const double v = r.number(key, dflt, Range::closed(lo, hi));
-        if (v != std::floor(v)) r.fail(key, "'spec." + std::string(key) + "' must be a whole number");
-        return static_cast<std::size_t>(v);
-    };
-    p.population = whole("population", 100, 4, 100000);
-    p.generations = whole("generations", 300, 0, 1000000);
-    p.neighbourhood = whole("neighbourhood", std::max(2.0, std::round(0.2 * static_cast<double>(p.population))), 2, 100000);
+    p.nodes = r.whole("nodes", 10.0, Range::closed(0.0, 100.0));
+    if (p.nodes < 2) r.fail("nodes", "'spec.nodes' needs at least 2 nodes, got " + std::to_string(p.nodes));
+    p.population = r.whole("population", 100, Range::closed(4, 100000));
+    p.generations = r.whole("generations", 300, Range::closed(0, 1000000));
+    p.neighbourhood =
+        r.whole("neighbourhood", std::max(2.0, std::round(0.2 * static_cast<double>(p.population))), Range::closed(2, 100000));
     if (p.population < p.neighbourhood + 1)
         r.fail(r.has("neighbourhood") ? "neighbourhood" : "population",
                "a population of " + std::to_string(p.population) + " is too small for a neighbourhood of " +
@@ -133,9 +127,8 @@ OptimizeSpec read_optimize_spec(const json& spec) {
             p.seeds.push_back(static_cast<unsigned>(v));
         }
     } else {
-        const double seed = r.number("seed", 1.0, Range::closed(0.0, 4294967295.0));
-        if (seed != std::floor(seed)) r.fail("seed", "'spec.seed' must be a whole number");
-        const std::size_t islands = whole("islands", 1, 1, 64);
+        const std::size_t seed = r.whole("seed", 1.0, Range::closed(0.0, 4294967295.0));
+        const std::size_t islands = r.whole("islands", 1, Range::closed(1, 64));
         for (std::size_t i = 0; i < islands; ++i) p.seeds.push_back(static_cast<unsigned>(seed) + static_cast<unsigned>(i));
         n["seed"] = seed;
         n["islands"] = islands;
@@ -143,13 +136,10 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     if (p.seeds.size() > 64) r.fail("seeds", "'spec.seeds' allows at most 64 islands");
     n["seeds"] = p.seeds;
 
+    // Bounds [lower, upper] (equal ends fix the variable), or the defaults.
     auto pair = [&](const char* key, double lo_d, double hi_d, Range range) {
-        if (!r.has(key)) return std::pair{lo_d, hi_d};
-        const auto v = r.numbers(key, 2, range);
-        if (v.size() != 2) r.fail(key, "'spec." + std::string(key) + "' must be [lower, upper]");
-        if (v[0] > v[1]) throw ValidationError("spec." + std::string(key), "'spec." + std::string(key) + "' is inverted: lower bound " +
-                                                                             std::to_string(v[0]) + " > upper bound " + std::to_string(v[1]));
-        return std::pair{v[0], v[1]};
+        const auto v = r.interval(key, range, false);
+        return v ? std::pair{(*v)[0], (*v)[1]} : std::pair{lo_d, hi_d};
     };
     // The law: bank nodes (default), or an altitude-hold cruise (hold altitude and exit angle as
     // the decision variables; guidance::AltitudeHoldController).

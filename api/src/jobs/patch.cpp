@@ -216,12 +216,11 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
                                       "max_velocity_bending", "max_inclination_change"});
             obj = op.objective;
         }
-        op.nodes = static_cast<std::size_t>(o->number("nodes", 5.0, Range::closed(2.0, 20.0)));
-        op.population = static_cast<std::size_t>(o->number("population", 16.0, Range::closed(7.0, 1000.0)));
-        op.generations =
-            static_cast<std::size_t>(o->number("generations", 20.0, Range::closed(1.0, 10000.0)));
-        op.seed = static_cast<unsigned>(o->number("seed", 1.0, Range::closed(0.0, 4294967295.0)));
-        op.islands = static_cast<std::size_t>(o->number("islands", 1.0, Range::closed(1.0, 64.0)));
+        op.nodes = o->whole("nodes", 5.0, Range::closed(2.0, 20.0));
+        op.population = o->whole("population", 16.0, Range::closed(7.0, 1000.0));
+        op.generations = o->whole("generations", 20.0, Range::closed(1.0, 10000.0));
+        op.seed = static_cast<unsigned>(o->whole("seed", 1.0, Range::closed(0.0, 4294967295.0)));
+        op.islands = o->whole("islands", 1.0, Range::closed(1.0, 64.0));
         if (auto a = o->optional_number("angle_of_attack_deg", Range::closed(-90.0, 90.0)))
             op.alpha_rad = *a * deg;
         op.max_g_load = o->number("max_g_load", 15.0, Range::positive());
@@ -243,16 +242,10 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
         if (op.alpha_rad) p.normalized["optimize"]["angle_of_attack_deg"] = *op.alpha_rad / deg;
         op.theta_span_rad = o->number("theta_span_deg", 180.0, Range{0.0, 360.0, false, true}) * deg;
         p.normalized["optimize"]["theta_span_deg"] = op.theta_span_rad / deg;
-        auto bounds = [&](const std::string& k, Range each) -> std::optional<std::array<double, 2>> {
-            if (!o->has(k)) return std::nullopt;
-            const auto v = o->numbers(k, 2, each);
-            if (v.size() != 2)
-                o->fail(k, "'" + o->field(k) + "' must be [lowest, highest] in degrees, each in " + each.describe());
-            if (!(v[0] < v[1]))
-                o->fail(k, "'" + o->field(k) + "' = [" + std::to_string(v[0]) + ", " + std::to_string(v[1]) +
-                               "] is inverted: give [lowest, highest] with lowest < highest");
-            p.normalized["optimize"][k] = {v[0], v[1]};
-            return std::array<double, 2>{v[0], v[1]};  // as given (deg or m)
+        auto bounds = [&](const char* k, Range each) {
+            const auto v = o->interval(k, each);
+            if (v) p.normalized["optimize"][k] = {(*v)[0], (*v)[1]};
+            return v;  // as given (deg or m)
         };
         auto radians = [](std::optional<std::array<double, 2>> b) -> std::optional<std::array<double, 2>> {
             if (b) return std::array<double, 2>{(*b)[0] * deg, (*b)[1] * deg};

@@ -2,6 +2,7 @@
 // Reading a JSON spec into settings with field paths in every error: each Reader wraps one
 // object at a dotted path, rejects unknown keys, and checks types and ranges.
 
+#include <array>
 #include <initializer_list>
 #include <limits>
 #include <optional>
@@ -38,6 +39,10 @@ public:
     double number(const std::string& key, Range r = {}) const;  // required
     double number(const std::string& key, double fallback, Range r = {}) const;
     std::optional<double> optional_number(const std::string& key, Range r = {}) const;
+    // A whole number (counts, seeds): a fraction is an error naming the field.
+    std::size_t whole(const std::string& key, double fallback, Range r = {}) const;
+    // [lowest, highest], each in `each`; inverted (or, when `strict`, equal) ends are an error.
+    std::optional<std::array<double, 2>> interval(const std::string& key, Range each, bool strict = true) const;
     bool boolean(const std::string& key, bool fallback) const;
     std::string string(const std::string& key) const;
     std::string string(const std::string& key, const std::string& fallback) const;
