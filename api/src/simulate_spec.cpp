@@ -524,7 +524,6 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
 
 
 namespace {
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 }  // namespace
 
 json summary_json(const PassSummary& s, const std::string& body_name) {
@@ -532,16 +531,16 @@ json summary_json(const PassSummary& s, const std::string& body_name) {
         {"body", body_name},
         {"exit_reason", exit_reason_name(s.exit_reason)},
         {"duration_s", s.duration_s},
-        {"velocity_bending_deg", num(s.velocity_bending_rad / deg)},
-        {"atmospheric_bending_deg", num(s.atmospheric_bending_rad / deg)},
-        {"v_inf_in_mps", num(s.conic_in.v_inf_mps)},
-        {"v_inf_out_mps", num(s.conic_out.v_inf_mps)},
-        {"eccentricity_in", num(s.conic_in.eccentricity)},
-        {"eccentricity_out", num(s.conic_out.eccentricity)},
-        {"inclination_in_deg", num(s.conic_in.inclination_rad / deg)},
-        {"inclination_out_deg", num(s.conic_out.inclination_rad / deg)},
-        {"raan_in_deg", num(s.conic_in.raan_rad / deg)},
-        {"raan_out_deg", num(s.conic_out.raan_rad / deg)},
+        {"velocity_bending_deg", finite_or_null(s.velocity_bending_rad / deg)},
+        {"atmospheric_bending_deg", finite_or_null(s.atmospheric_bending_rad / deg)},
+        {"v_inf_in_mps", finite_or_null(s.conic_in.v_inf_mps)},
+        {"v_inf_out_mps", finite_or_null(s.conic_out.v_inf_mps)},
+        {"eccentricity_in", finite_or_null(s.conic_in.eccentricity)},
+        {"eccentricity_out", finite_or_null(s.conic_out.eccentricity)},
+        {"inclination_in_deg", finite_or_null(s.conic_in.inclination_rad / deg)},
+        {"inclination_out_deg", finite_or_null(s.conic_out.inclination_rad / deg)},
+        {"raan_in_deg", finite_or_null(s.conic_in.raan_rad / deg)},
+        {"raan_out_deg", finite_or_null(s.conic_out.raan_rad / deg)},
         {"max_g_load", s.max_g_load},
         {"max_heat_flux_w_cm2", s.max_heat_flux_w_m2 * 1e-4},
         {"max_convective_heat_flux_w_cm2", s.max_convective_w_m2 * 1e-4},

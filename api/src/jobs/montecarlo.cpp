@@ -135,7 +135,6 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     return m;
 }
 
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 const std::vector<std::string> stat_keys = {"velocity_bending_deg", "atmospheric_bending_deg", "v_inf_out_mps",
                                             "inclination_out_deg", "max_g_load", "max_heat_flux_w_cm2"};
@@ -302,7 +301,7 @@ JobType make_montecarlo_job() {
                 if (reference[k].is_number()) {
                     const double ref = reference[k].get<double>();
                     st["difference"] = mean - ref;
-                    st["difference_pct"] = ref != 0.0 ? num(100.0 * (mean - ref) / ref) : json(nullptr);
+                    st["difference_pct"] = ref != 0.0 ? finite_or_null(100.0 * (mean - ref) / ref) : json(nullptr);
                 }
             } else {
                 st["mean"] = st["std"] = st["min"] = st["max"] = nullptr;

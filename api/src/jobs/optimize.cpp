@@ -231,7 +231,6 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     return o;
 }
 
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 // The chosen decision as a `nodes` control that a simulate job takes as it is.
 json control_json(const planning::PlannerSettings& p, const planning::Decision& d, const json& alpha_norm) {
@@ -287,7 +286,7 @@ json evaluation_json(const planning::PlannerSettings& p, const planning::Evaluat
             {"constraints",
              {{"max_g_load", s.max_g_load},
               {"max_heat_flux_w_cm2", s.max_heat_flux_w_m2 * 1e-4},
-              {"eccentricity_out", num(s.conic_out.eccentricity)},
+              {"eccentricity_out", finite_or_null(s.conic_out.eccentricity)},
               {"exit_reason", exit_reason_name(s.exit_reason)}}}};
 }
 

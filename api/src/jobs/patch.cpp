@@ -32,8 +32,7 @@ namespace eph = aga::ephemeris;
 using patch::BPlane;
 constexpr double deg = constants::deg;
 
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-json vec(const Vec3& v) { return json::array({num(v.x()), num(v.y()), num(v.z())}); }
+json vec(const Vec3& v) { return json::array({finite_or_null(v.x()), finite_or_null(v.y()), finite_or_null(v.z())}); }
 
 // Keys of the patch spec that go on to the simulate reader as they are.
 const char* const pass_keys[] = {"body",          "ephemeris", "vehicle", "atmosphere",

@@ -10,7 +10,6 @@ namespace aga::api {
 namespace {
 
 double pct(double aga, double ga) { return (std::isfinite(aga) && std::isfinite(ga) && ga != 0.0) ? 100.0 * (aga - ga) / ga : NAN; }
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 }  // namespace
 
@@ -71,11 +70,11 @@ JobType make_compare_job() {
             {"exit_reason", sa["exit_reason"]},
             {"velocity_bending_ga_deg", sg["velocity_bending_deg"]},
             {"velocity_bending_aga_deg", sa["velocity_bending_deg"]},
-            {"velocity_bending_change_pct", num(pct(d(ra.summary), d(rg.summary)))},
+            {"velocity_bending_change_pct", finite_or_null(pct(d(ra.summary), d(rg.summary)))},
             {"v_inf_in_mps", sa["v_inf_in_mps"]},
             {"v_inf_out_ga_mps", sg["v_inf_out_mps"]},
             {"v_inf_out_aga_mps", sa["v_inf_out_mps"]},
-            {"v_inf_out_change_pct", num(pct(ra.summary.conic_out.v_inf_mps, rg.summary.conic_out.v_inf_mps))},
+            {"v_inf_out_change_pct", finite_or_null(pct(ra.summary.conic_out.v_inf_mps, rg.summary.conic_out.v_inf_mps))},
             {"inclination_out_ga_deg", sg["inclination_out_deg"]},
             {"inclination_out_aga_deg", sa["inclination_out_deg"]},
             {"max_g_load", sa["max_g_load"]},

@@ -5,6 +5,7 @@
 // whatever the job layer knows.
 
 #include <atomic>
+#include <cmath>
 #include <functional>
 #include <optional>
 #include <stdexcept>
@@ -64,6 +65,9 @@ struct JobContext {
         if (cancelled && cancelled()) throw Cancelled();
     }
 };
+
+// A result number: NaN and infinities (a pass that never left, an undefined angle) become null.
+inline json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 struct JobOutput {
     json result;  // the result document: {"summary": {...}, "spec": {...}, ...}
