@@ -1,11 +1,13 @@
 # One test executable per module; each folder adds its sources.
-set(AGA_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder (kernels, reference)")
+# Test fixtures live in the repository (tests/data/kernels/README.md says where each came from),
+# so a clone passes its own tests with nothing beside it.
+set(AGA_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/tests/data")
 function(aga_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main GTest::gmock aga_warnings)
   target_compile_definitions(${name} PRIVATE
-    AGA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AGA_SHARED_DIR="${AGA_SHARED_DIR}"
+    AGA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AGA_TEST_DATA_DIR="${AGA_TEST_DATA_DIR}"
     AGA_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()

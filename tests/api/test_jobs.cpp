@@ -172,7 +172,7 @@ TEST(Ephemeris, SunFromTheEphemerisPerturbsSlightlyAndNamesItsSource) {
     const auto builtin = aga::api::run_job(job);
     EXPECT_EQ(builtin.result["summary"]["ephemeris"], "builtin");
     aga::ephemeris::Ephemeris de405;
-    de405.load(std::string(AGA_SHARED_DIR) + "/kernels/de405s_littleendian.bsp");
+    de405.load(std::string(AGA_TEST_DATA_DIR) + "/kernels/de405s_littleendian.bsp");
     aga::api::JobContext ctx;
     ctx.ephemeris = &de405;
     const auto kernel = aga::api::run_job(job, ctx);
@@ -194,7 +194,7 @@ TEST(Ephemeris, ASunOutsideTheLoadedCoverageIsAnErrorNamingTheField) {
     json job = example("rosetta_mars_compare.json");
     job["spec"]["perturbations"]["sun"] = true;
     aga::ephemeris::Ephemeris mars1971;
-    mars1971.load(std::string(AGA_SHARED_DIR) + "/kernels/mar022-1.bsp");
+    mars1971.load(std::string(AGA_TEST_DATA_DIR) + "/kernels/mar022-1.bsp");
     aga::api::JobContext ctx;
     ctx.ephemeris = &mars1971;
     try {
@@ -215,7 +215,7 @@ TEST(Cli, StateAndKernels) {
     for (const char* k : {"target", "observer", "frame", "epoch_tdb_s", "position_m", "velocity_mps", "source"})
         EXPECT_TRUE(s.contains(k)) << k;
     EXPECT_EQ(s["source"], "builtin");
-    const std::string de405 = std::string(AGA_SHARED_DIR) + "/kernels/de405s_littleendian.bsp";
+    const std::string de405 = std::string(AGA_TEST_DATA_DIR) + "/kernels/de405s_littleendian.bsp";
     ASSERT_EQ(run_cli("--kernels " + de405 + " state --target 499 --observer 10 --epoch 225640800 --frame J2000", &out), 0);
     EXPECT_EQ(json::parse(out)["source"], "de405s_littleendian.bsp");
     EXPECT_EQ(run_cli("state --target Vulcan --observer Sun --epoch 0 --frame J2000"), 2);

@@ -8,7 +8,7 @@
 namespace aga_test {
 
 inline std::string kernel(const std::string& name) {
-    return std::string(AGA_SHARED_DIR) + "/kernels/" + name;
+    return std::string(AGA_TEST_DATA_DIR) + "/kernels/" + name;
 }
 
 struct ReferenceState {

@@ -85,7 +85,7 @@ TEST(MetaKernel, PathSymbolsAndKernelsToLoad) {
     {
         std::ofstream f(meta);
         f << "KPL/MK\n\\begindata\n"
-          << "PATH_VALUES = ( '" << AGA_SHARED_DIR << "/kernels' )\n"
+          << "PATH_VALUES = ( '" << AGA_TEST_DATA_DIR << "/kernels' )\n"
           << "PATH_SYMBOLS = ( 'K' )\n"
           << "KERNELS_TO_LOAD = ( '$K/naif0012.tls', '$K/de405s_little+', 'endian.bsp',\n"
           << "                    '$K/pck00010.tpc' )\n\\begintext\n";

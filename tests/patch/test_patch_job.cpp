@@ -18,7 +18,7 @@ using aga::api::run_job;
 using aga::api::ValidationError;
 
 namespace {
-const std::string de405 = std::string(AGA_SHARED_DIR) + "/kernels/de405s_littleendian.bsp";
+const std::string de405 = std::string(AGA_TEST_DATA_DIR) + "/kernels/de405s_littleendian.bsp";
 
 // The seed's Rosetta arrival: Table 8.1 adjusted state with the flight-path angle -15.8 deg
 // that gives its V_inf- = 8.829 km/s (docs/validation.md).
