@@ -473,9 +473,7 @@ TEST_F(ServerHttp, MigratesAnOldDatabaseOnStart) {
     EXPECT_EQ(agad->wait_finished("00000000000000000000000000000002")["status"], "succeeded");
 }
 
-// The physics job types, end to end. `simulate` and `compare` are placeholders until the job
-// layer lands them; a run that fails with the placeholder's message is skipped, any other
-// failure fails.
+// The physics job types, end to end: any failure fails (nothing here skips).
 json contract_simulate_spec() {
     return json::parse(R"({
   "body": "Mars",
@@ -532,7 +530,7 @@ TEST_F(ServerHttp, TrajectoryIsCappedAtTheConfiguredPoints) {
 
 TEST_F(ServerHttp, PatchResultsCarryTheHeliocentricColumns) {
     std::ifstream in(AGA_SOURCE_DIR "/examples/patch_rosetta_mars.json");
-    if (!in) GTEST_SKIP() << "examples/patch_rosetta_mars.json is not there";
+    ASSERT_TRUE(in) << "examples/patch_rosetta_mars.json is missing";
     const json job = json::parse(in);
     start();
     const std::string id = agad->submit(job);
@@ -560,8 +558,6 @@ TEST_F(ServerHttp, SimulateAndCompareEndToEnd) {
     ASSERT_FALSE(cmp.empty());
     const json s = agad->wait_finished(sim);
     const json c = agad->wait_finished(cmp);
-    if (s["status"] == "failed" && s["error"]["message"] == "not implemented")
-        GTEST_SKIP() << "simulate is still the job layer's placeholder";
     ASSERT_EQ(s["status"], "succeeded") << s.dump();
     const json result = agad->get("/v1/jobs/" + sim + "/result").doc();
     for (const char* k : {"exit_reason", "duration_s", "velocity_bending_deg", "v_inf_out_mps", "max_g_load"})

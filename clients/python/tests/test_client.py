@@ -151,8 +151,8 @@ class ClientTest(unittest.TestCase):
 
     def test_curl_scripts(self):
         import shutil
-        if not shutil.which("curl") or not shutil.which("bash"):
-            self.skipTest("curl or bash missing")
+        # scripts/setup.sh installs curl: a machine without it is set up wrong, which must fail.
+        self.assertTrue(shutil.which("curl") and shutil.which("bash"), "curl or bash missing")
         env = dict(os.environ, AGA_URL=self.daemon.url)
         for script, args, key in (("sleep.sh", ["0.05"], "summary"), ("simulate.sh", [], "summary"),
                                   ("compare.sh", [], "aga")):
@@ -163,8 +163,7 @@ class ClientTest(unittest.TestCase):
 
     def test_example_compare_job(self):
         path = os.path.join(SOURCE_DIR, "examples", "mars_9kms.json")
-        if not os.path.exists(path):
-            self.skipTest("examples/mars_9kms.json is not there")
+        self.assertTrue(os.path.exists(path), "examples/mars_9kms.json is missing")
         with open(path, encoding="utf-8") as f:
             job = json.load(f)
         result = self.client.run(job, timeout=120)
@@ -179,12 +178,27 @@ class OpenApiTest(unittest.TestCase):
     """Every route and method api/openapi.yaml names is one the daemon serves (read with a
     regular expression: the standard library has no YAML parser)."""
 
+    def test_every_operation_has_a_unique_operation_id(self):
+        import re
+        path = os.path.join(SOURCE_DIR, "api", "openapi.yaml")
+        with open(path, encoding="utf-8") as f:
+            lines = f.read().split("\n")
+        ids, operations = [], 0
+        for i, line in enumerate(lines):
+            if re.match(r"^    (get|post|delete|put|patch):\s*$", line):
+                operations += 1
+                # the operationId is the operation's first key (generated clients name methods by it)
+                m = re.match(r"^      operationId: (\w+)\s*$", lines[i + 1] if i + 1 < len(lines) else "")
+                self.assertTrue(m, "operation at line %d has no operationId" % (i + 1))
+                ids.append(m.group(1))
+        self.assertGreaterEqual(operations, 10)
+        self.assertEqual(len(ids), len(set(ids)), ids)
+
     def test_documented_routes_exist(self):
         import re
         import urllib.request
         path = os.path.join(SOURCE_DIR, "api", "openapi.yaml")
-        if not os.path.exists(path):
-            self.skipTest("api/openapi.yaml is not there")
+        self.assertTrue(os.path.exists(path), "api/openapi.yaml is missing")
         routes, current = [], None
         with open(path, encoding="utf-8") as f:
             for line in f:
