@@ -5,7 +5,8 @@ info:
   description: |
     Accepts aerogravity-assist jobs (simulate, compare, ... and the diagnostic `sleep`), queues
     them in SQLite, runs them on a worker pool and serves their results. Conventions (SI units
-    with the unit in the key, epochs, frames) are in CONTRACT.md; semantics in docs/service.md.
+    with the unit in the key, epochs, frames) and every job type's keys are in docs/api.md; the
+    daemon's semantics in docs/service.md.
     With `agad --token`, every route but /v1/health needs `Authorization: Bearer TOKEN`.
 servers:
   - url: http://127.0.0.1:8470
@@ -14,6 +15,7 @@ security:
 paths:
   /v1/jobs:
     post:
+      operationId: submitJob
       summary: Submit a job
       description: The job is committed to the store before 202 is returned.
       parameters:
@@ -59,6 +61,7 @@ paths:
         '413': {$ref: '#/components/responses/TooLarge'}
         '503': {$ref: '#/components/responses/QueueFull'}
     get:
+      operationId: listJobs
       summary: List jobs, newest first
       parameters:
         - {name: status, in: query, schema: {$ref: '#/components/schemas/Status'}}
@@ -79,6 +82,7 @@ paths:
   /v1/jobs/{id}:
     parameters: [{$ref: '#/components/parameters/Id'}]
     get:
+      operationId: getJob
       summary: A job's status
       responses:
         '200':
@@ -89,6 +93,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
     delete:
+      operationId: cancelOrPurgeJob
       summary: Cancel a queued or running job, or (with purge=1) delete a job
       description: |
         Without purge: a queued or running job becomes cancelled (a running one stops at its next
@@ -119,6 +124,7 @@ paths:
   /v1/jobs/{id}/result:
     parameters: [{$ref: '#/components/parameters/Id'}]
     get:
+      operationId: getJobResult
       summary: The result document of a succeeded job
       responses:
         '200':
@@ -132,6 +138,7 @@ paths:
   /v1/jobs/{id}/trajectory:
     parameters: [{$ref: '#/components/parameters/Id'}]
     get:
+      operationId: getJobTrajectory
       summary: The trajectory time series of a succeeded job
       parameters:
         - {name: format, in: query, schema: {type: string, enum: [json, csv], default: json}}
@@ -152,6 +159,7 @@ paths:
   /v1/jobs/{id}/runs:
     parameters: [{$ref: '#/components/parameters/Id'}]
     get:
+      operationId: listJobRuns
       summary: Every started run of a job (recovery audit)
       responses:
         '200':
@@ -175,6 +183,7 @@ paths:
         '404': {$ref: '#/components/responses/NotFound'}
   /v1/results:
     get:
+      operationId: listResults
       summary: Finished results with their summary columns, newest first
       parameters:
         - {name: type, in: query, schema: {type: string}}
@@ -196,6 +205,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
   /v1/health:
     get:
+      operationId: getHealth
       summary: Liveness (never needs the token)
       security: []
       responses:
@@ -211,6 +221,7 @@ paths:
                   version: {type: string}
   /v1/version:
     get:
+      operationId: getVersion
       summary: Versions, job types and limits
       responses:
         '200':
@@ -235,6 +246,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
   /metrics:
     get:
+      operationId: getMetrics
       summary: Prometheus metrics
       responses:
         '200':
@@ -266,7 +278,7 @@ components:
       properties:
         type: {type: string, description: 'a job type of GET /v1/version job_types (simulate, compare, sleep, ...)'}
         name: {type: string, maxLength: 200}
-        spec: {type: object, additionalProperties: true, description: the job type's spec (CONTRACT.md)}
+        spec: {type: object, additionalProperties: true, description: the job type's spec (docs/api.md)}
     JobStatus:
       type: object
       required: [id, type, status, progress, created_at, started_at, finished_at, error]

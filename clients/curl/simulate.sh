@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One atmospheric pass at Mars (the CONTRACT example). Usage: clients/curl/simulate.sh
+# One atmospheric pass at Mars (the docs/api.md example). Usage: clients/curl/simulate.sh
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 aga_run <<'JSON'
 {"type": "simulate", "name": "curl simulate example", "spec": {
