@@ -909,10 +909,12 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     const Mat3 c_entry = c_pci(entry_epoch);
     const State entry_pci = patch::rotate_state(c_entry, entry_j2000);
     const Mat3 to_j2000 = c_entry.transpose();
+    // Progress never goes back: the embedded optimisation ends at 0.9, so the two passes take
+    // 0.9 .. 0.95 and the patching and result document the rest.
     const SimulationResult rg = fly(ga);
-    ctx.report(0.95);
+    ctx.report(0.92);
     const SimulationResult ra = fly(aga);
-    ctx.report(0.9);
+    ctx.report(0.95);
 
     // 4. Out: V-infinity after, patched at the planet or propagated to the sphere of influence.
     const Heliocentric before_h = [&] {
