@@ -5,6 +5,8 @@
 #include <sqlite3.h>
 
 #include <atomic>
+#include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <set>
@@ -178,6 +180,53 @@ TEST_F(ServerHttp, CancelQueuedAndRunningJobs) {
     ASSERT_EQ(runs.size(), 1u);
     EXPECT_EQ(runs[0]["outcome"], "cancelled");
     EXPECT_TRUE(agad->get("/v1/jobs/" + b + "/runs").doc()["runs"].empty());  // never started
+}
+
+// Cancellation of jobs that really compute (not the sleep stand-in): a Monte Carlo and an
+// optimize that would each run for minutes are DELETEd once they run with progress > 0. Each is
+// cancelled, and the only worker is free again at once: a following small job has run to
+// completion within about two seconds of the DELETE (the runners check between passes or
+// generations, each well under a second).
+TEST_F(ServerHttp, CancelStopsARealJobMidRun) {
+    start({"--workers", "1", "--progress-interval-ms", "20"});
+    auto example = [](const std::string& name) {
+        std::ifstream in(AGA_SOURCE_DIR "/examples/" + name);
+        EXPECT_TRUE(in) << name;
+        return json::parse(in);
+    };
+    json montecarlo = example("montecarlo_mars_drag_tracking.json");
+    montecarlo["spec"]["samples"] = 100000;
+    montecarlo["spec"]["keep_samples"] = false;
+    json optimize = example("optimize_mars_9kms.json");
+    optimize["spec"]["population"] = 8;
+    optimize["spec"]["neighbourhood"] = 4;
+    optimize["spec"]["generations"] = 100000;
+    optimize["spec"]["seeds"] = {1};
+    for (const json& job : {montecarlo, optimize}) {
+        SCOPED_TRACE(job["type"].get<std::string>());
+        const std::string id = agad->submit(job);
+        ASSERT_FALSE(id.empty());
+        const json mid = agad->wait_for(
+            id, [](const json& j) { return j["status"] != "queued" && (j["status"] != "running" || j["progress"].get<double>() > 0.0); },
+            120);
+        ASSERT_EQ(mid["status"], "running") << mid.dump();
+        EXPECT_LT(mid["progress"].get<double>(), 0.5);
+        const auto deleted = std::chrono::steady_clock::now();
+        const Reply r = agad->del("/v1/jobs/" + id);
+        ASSERT_EQ(r.status, 200) << r.body;
+        EXPECT_EQ(r.doc()["status"], "cancelled");
+        const std::string next = agad->submit(sleep_job(0));
+        const json done = agad->wait_finished(next, 60);
+        const double free_after_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - deleted).count();
+        std::printf("%s: cancelled at progress %.4f, worker free again after %.3f s\n",
+                    job["type"].get<std::string>().c_str(), mid["progress"].get<double>(), free_after_s);
+        EXPECT_EQ(done["status"], "succeeded");
+        EXPECT_LT(free_after_s, 2.0);
+        EXPECT_EQ(agad->get("/v1/jobs/" + id).doc()["status"], "cancelled");
+        const json runs = agad->get("/v1/jobs/" + id + "/runs").doc()["runs"];
+        ASSERT_EQ(runs.size(), 1u);
+        EXPECT_EQ(runs[0]["outcome"], "cancelled");
+    }
 }
 
 TEST_F(ServerHttp, DeleteOfAFinishedJobNeedsPurge) {
