@@ -2,6 +2,8 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
+#include <cmath>
 #include <functional>
 #include <random>
 
@@ -572,7 +574,12 @@ std::optional<JobRecord> Store::claim_next() {
 
 void Store::set_progress(const std::string& id, int attempt, double progress) {
     std::lock_guard lock(m_write_mutex);
-    Stmt s(m_writer, "UPDATE jobs SET progress = ?1 WHERE id = ?2 AND status = 'running' AND attempts = ?3");
+    // A safety net only (the runners report forward): what clients read never goes back within a
+    // run and stays in [0, 1]; a non-finite report is dropped.
+    if (!std::isfinite(progress)) return;
+    progress = std::clamp(progress, 0.0, 1.0);
+    Stmt s(m_writer,
+           "UPDATE jobs SET progress = max(progress, ?1) WHERE id = ?2 AND status = 'running' AND attempts = ?3");
     s.bind(1, progress).bind(2, id).bind(3, attempt).run();
 }
 

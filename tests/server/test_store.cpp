@@ -74,6 +74,12 @@ TEST(ServerStore, JobLifecycle) {
     EXPECT_DOUBLE_EQ(s.get(id)->progress, 0.5);
     s.set_progress(id, 7, 0.9);  // a stale attempt does not write
     EXPECT_DOUBLE_EQ(s.get(id)->progress, 0.5);
+    s.set_progress(id, 1, 0.4);  // the store never shows progress going back within a run
+    EXPECT_DOUBLE_EQ(s.get(id)->progress, 0.5);
+    s.set_progress(id, 1, std::nan(""));
+    EXPECT_DOUBLE_EQ(s.get(id)->progress, 0.5);
+    s.set_progress(id, 1, 1.5);
+    EXPECT_DOUBLE_EQ(s.get(id)->progress, 1.0);
 
     aga::api::TrajectoryTable t{{"t_s"}, {{0.0}, {1.0}}};
     ASSERT_TRUE(s.finish_succeeded(id, 1, {{"summary", {{"ok", true}}}}, encode_trajectory(t)));
