@@ -168,7 +168,9 @@ const char* status_reason_code(int status) {
 // drops the lock when the process dies, kill -9 included, so a restart is never blocked.
 class DatabaseLock {
 public:
+    // A PostgreSQL store is shared by design (leases keep hosts apart): no lock file then.
     explicit DatabaseLock(const std::string& db_path) : m_path(db_path + ".lock") {
+        if (is_postgres_uri(db_path)) return;
         m_fd = ::open(m_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
         if (m_fd < 0) throw std::runtime_error("cannot open " + m_path + ": " + std::strerror(errno));
         if (::flock(m_fd, LOCK_EX | LOCK_NB) != 0) {
@@ -176,7 +178,9 @@ public:
             throw std::runtime_error("another agad is using " + db_path + " (" + m_path + " is locked)");
         }
     }
-    ~DatabaseLock() { ::close(m_fd); }
+    ~DatabaseLock() {
+        if (m_fd >= 0) ::close(m_fd);
+    }
     DatabaseLock(const DatabaseLock&) = delete;
     DatabaseLock& operator=(const DatabaseLock&) = delete;
 
@@ -195,7 +199,8 @@ struct Service::Impl {
 
     ServerConfig config;
     DatabaseLock lock;
-    Store store;
+    std::unique_ptr<Store> store_owner;
+    Store& store;
     Metrics metrics;
     WorkerPool workers;
     httplib::Server http;
@@ -205,7 +210,10 @@ struct Service::Impl {
     std::atomic<bool> finished{false};
 
     explicit Impl(ServerConfig c)
-        : config(std::move(c)), lock(config.db_path), store(config.db_path), workers(store, config, metrics) {
+        : config(std::move(c)), lock(config.db_path),
+          store_owner(open_store(config.db_path)),
+          store(*store_owner),
+          workers(store, config, metrics) {
         const auto [requeued, failed] = store.recover(config.max_attempts);
         log_event("store.opened", {{"db", config.db_path},
                                    {"schema_version", store.schema_version()},

@@ -1,4 +1,4 @@
-#include "aga/server/store.hpp"
+#include "aga/server/sqlite_store.hpp"
 
 #include <sqlite3.h>
 
@@ -152,12 +152,16 @@ JobRecord read_job(const Stmt& s, bool with_document) {
     return r;
 }
 
+}  // namespace
+
 // The indexed summary columns of the results table, in schema order from version 2 on.
 const std::vector<std::string> k_summary_columns = {
     "exit_reason",         "velocity_bending_deg",     "v_inf_out_mps",
     "max_g_load",          "max_heat_flux_w_cm2",      "speed_before_mps",
     "speed_after_ga_mps",  "speed_after_aga_mps",      "delta_speed_ga_mps",
     "delta_speed_aga_mps", "delta_inclination_ga_deg", "delta_inclination_aga_deg"};
+
+namespace {
 
 void write_summary_columns(sqlite3* db, const std::string& job_id, const json& cols) {
     std::string sql = "UPDATE results SET summary = ?1";
@@ -329,7 +333,7 @@ json summary_columns(const json& result) {
     return cols;
 }
 
-static std::optional<std::string> body_name(const json& job) {
+std::optional<std::string> body_name(const json& job) {
     if (!job.contains("spec") || !job["spec"].is_object()) return std::nullopt;
     const json& spec = job["spec"];
     if (!spec.contains("body")) return std::nullopt;
@@ -339,7 +343,7 @@ static std::optional<std::string> body_name(const json& job) {
     return std::nullopt;
 }
 
-Store::Store(const std::string& path, StoreOptions options) : m_path(path), m_options(options) {
+SqliteStore::SqliteStore(const std::string& path, StoreOptions options) : m_path(path), m_options(options) {
     m_writer = open_connection(true);
     try {
         migrate(m_options.migrate_to > 0 ? m_options.migrate_to : latest_schema_version());
@@ -349,12 +353,12 @@ Store::Store(const std::string& path, StoreOptions options) : m_path(path), m_op
     }
 }
 
-Store::~Store() {
+SqliteStore::~SqliteStore() {
     for (sqlite3* db : m_all_readers) sqlite3_close(db);
     sqlite3_close(m_writer);
 }
 
-sqlite3* Store::open_connection(bool writer) {
+sqlite3* SqliteStore::open_connection(bool writer) {
     sqlite3* db = nullptr;
     const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
     if (sqlite3_open_v2(m_path.c_str(), &db, flags, nullptr) != SQLITE_OK) {
@@ -376,14 +380,14 @@ sqlite3* Store::open_connection(bool writer) {
 
 int Store::latest_schema_version() { return migrations().back().version; }
 
-int Store::schema_version() {
+int SqliteStore::schema_version() {
     std::lock_guard lock(m_write_mutex);
     Stmt s(m_writer, "SELECT COALESCE(MAX(version), 0) FROM schema_migrations");
     s.step();
     return static_cast<int>(s.int64(0));
 }
 
-void Store::migrate(int target) {
+void SqliteStore::migrate(int target) {
     std::lock_guard lock(m_write_mutex);
     exec(m_writer,
          "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, description TEXT NOT "
@@ -410,18 +414,18 @@ void Store::migrate(int target) {
     }
 }
 
-class Store::ReaderLease {
+class SqliteStore::ReaderLease {
 public:
-    explicit ReaderLease(Store& store) : m_store(store), m_db(store.acquire_reader()) {}
+    explicit ReaderLease(SqliteStore& store) : m_store(store), m_db(store.acquire_reader()) {}
     ~ReaderLease() { m_store.release_reader(m_db); }
     sqlite3* get() const { return m_db; }
 
 private:
-    Store& m_store;
+    SqliteStore& m_store;
     sqlite3* m_db;
 };
 
-sqlite3* Store::acquire_reader() {
+sqlite3* SqliteStore::acquire_reader() {
     std::unique_lock lock(m_reader_mutex);
     if (m_idle_readers.empty() && static_cast<int>(m_all_readers.size()) < m_options.readers) {
         sqlite3* db = open_connection(false);
@@ -434,7 +438,7 @@ sqlite3* Store::acquire_reader() {
     return db;
 }
 
-void Store::release_reader(sqlite3* db) {
+void SqliteStore::release_reader(sqlite3* db) {
     {
         std::lock_guard lock(m_reader_mutex);
         m_idle_readers.push_back(db);
@@ -442,7 +446,7 @@ void Store::release_reader(sqlite3* db) {
     m_reader_cv.notify_one();
 }
 
-SubmitOutcome Store::submit(const json& job, const std::optional<std::string>& idempotency_key,
+SubmitOutcome SqliteStore::submit(const json& job, const std::optional<std::string>& idempotency_key,
                             const std::string& request_hash, std::size_t max_queue) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
@@ -476,7 +480,7 @@ SubmitOutcome Store::submit(const json& job, const std::optional<std::string>& i
     return {SubmitOutcome::Kind::created, id};
 }
 
-std::optional<JobRecord> Store::get(const std::string& id) {
+std::optional<JobRecord> SqliteStore::get(const std::string& id) {
     ReaderLease db(*this);
     Stmt s(db.get(), (std::string("SELECT ") + k_job_columns + " FROM jobs WHERE id = ?1").c_str());
     s.bind(1, id);
@@ -484,7 +488,7 @@ std::optional<JobRecord> Store::get(const std::string& id) {
     return read_job(s, true);
 }
 
-std::vector<JobRecord> Store::list(const JobFilter& f) {
+std::vector<JobRecord> SqliteStore::list(const JobFilter& f) {
     ReaderLease db(*this);
     Stmt s(db.get(), (std::string("SELECT ") + k_job_columns +
                       " FROM jobs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR type = ?2) "
@@ -496,7 +500,7 @@ std::vector<JobRecord> Store::list(const JobFilter& f) {
     return out;
 }
 
-std::vector<ResultRow> Store::results(const ResultFilter& f) {
+std::vector<ResultRow> SqliteStore::results(const ResultFilter& f) {
     ReaderLease db(*this);
     std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
     for (const auto& c : k_summary_columns) sql += ", r." + c;
@@ -530,7 +534,7 @@ std::vector<ResultRow> Store::results(const ResultFilter& f) {
     return out;
 }
 
-std::optional<std::string> Store::result_document(const std::string& id) {
+std::optional<std::string> SqliteStore::result_document(const std::string& id) {
     ReaderLease db(*this);
     Stmt s(db.get(), "SELECT document FROM results WHERE job_id = ?1");
     s.bind(1, id);
@@ -538,7 +542,7 @@ std::optional<std::string> Store::result_document(const std::string& id) {
     return s.text(0);
 }
 
-std::optional<std::string> Store::trajectory_blob(const std::string& id) {
+std::optional<std::string> SqliteStore::trajectory_blob(const std::string& id) {
     ReaderLease db(*this);
     Stmt s(db.get(), "SELECT data FROM trajectories WHERE job_id = ?1");
     s.bind(1, id);
@@ -546,7 +550,7 @@ std::optional<std::string> Store::trajectory_blob(const std::string& id) {
     return s.blob(0);
 }
 
-std::optional<JobRecord> Store::claim_next() {
+std::optional<JobRecord> SqliteStore::claim_next() {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     std::string id;
@@ -570,7 +574,7 @@ std::optional<JobRecord> Store::claim_next() {
     return rec;
 }
 
-void Store::set_progress(const std::string& id, int attempt, double progress) {
+void SqliteStore::set_progress(const std::string& id, int attempt, double progress) {
     std::lock_guard lock(m_write_mutex);
     Stmt s(m_writer, "UPDATE jobs SET progress = ?1 WHERE id = ?2 AND status = 'running' AND attempts = ?3");
     s.bind(1, progress).bind(2, id).bind(3, attempt).run();
@@ -584,7 +588,7 @@ bool still_running(sqlite3* db, const std::string& id, int attempt) {
 }
 }  // namespace
 
-bool Store::finish_succeeded(const std::string& id, int attempt, const json& result,
+bool SqliteStore::finish_succeeded(const std::string& id, int attempt, const json& result,
                              const std::optional<std::string>& trajectory) {
     const std::string document = result.dump();
     std::lock_guard lock(m_write_mutex);
@@ -625,7 +629,7 @@ bool Store::finish_succeeded(const std::string& id, int attempt, const json& res
     return true;
 }
 
-bool Store::finish_failed(const std::string& id, int attempt, const std::string& code,
+bool SqliteStore::finish_failed(const std::string& id, int attempt, const std::string& code,
                           const std::string& message) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
@@ -645,7 +649,7 @@ bool Store::finish_failed(const std::string& id, int attempt, const std::string&
     return true;
 }
 
-bool Store::requeue(const std::string& id, int attempt) {
+bool SqliteStore::requeue(const std::string& id, int attempt) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     if (!still_running(m_writer, id, attempt)) return false;
@@ -658,7 +662,7 @@ bool Store::requeue(const std::string& id, int attempt) {
     return true;
 }
 
-CancelOutcome Store::cancel(const std::string& id) {
+CancelOutcome SqliteStore::cancel(const std::string& id) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     std::string status;
@@ -679,14 +683,14 @@ CancelOutcome Store::cancel(const std::string& id) {
     return CancelOutcome::cancelled;
 }
 
-bool Store::purge(const std::string& id) {
+bool SqliteStore::purge(const std::string& id) {
     std::lock_guard lock(m_write_mutex);
     Stmt s(m_writer, "DELETE FROM jobs WHERE id = ?1");
     s.bind(1, id).run();
     return sqlite3_changes(m_writer) > 0;
 }
 
-std::pair<int, int> Store::recover(int max_attempts) {
+std::pair<int, int> SqliteStore::recover(int max_attempts) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     std::vector<std::pair<std::string, int>> running;
@@ -720,7 +724,7 @@ std::pair<int, int> Store::recover(int max_attempts) {
     return {requeued, failed};
 }
 
-std::size_t Store::count_status(const std::string& status) {
+std::size_t SqliteStore::count_status(const std::string& status) {
     ReaderLease db(*this);
     Stmt s(db.get(), "SELECT COUNT(*) FROM jobs WHERE status = ?1");
     s.bind(1, status);
@@ -728,7 +732,7 @@ std::size_t Store::count_status(const std::string& status) {
     return static_cast<std::size_t>(s.int64(0));
 }
 
-json Store::counts_by_type_and_status() {
+json SqliteStore::counts_by_type_and_status() {
     ReaderLease db(*this);
     Stmt s(db.get(), "SELECT type, status, COUNT(*) FROM jobs GROUP BY type, status");
     json out = json::object();
@@ -736,7 +740,7 @@ json Store::counts_by_type_and_status() {
     return out;
 }
 
-json Store::runs(const std::string& id) {
+json SqliteStore::runs(const std::string& id) {
     ReaderLease db(*this);
     Stmt s(db.get(),
            "SELECT attempt, outcome, started_at, ended_at FROM job_runs WHERE job_id = ?1 ORDER BY run");

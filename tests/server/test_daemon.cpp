@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "aga/api/job.hpp"
-#include "aga/server/store.hpp"
+#include "aga/server/sqlite_store.hpp"
 #include "aga/server/trajectory_codec.hpp"
 #include "daemon_process.hpp"
 
@@ -606,7 +606,7 @@ namespace {
 // Fills a database with `n` succeeded jobs, each with a result and a trajectory, in one
 // transaction (the daemon's own path would cost three fsyncs a job).
 void fill_store(const std::string& path, int n) {
-    { aga::server::Store migrate(path); }
+    { aga::server::SqliteStore migrate(path); }
     aga::api::TrajectoryTable t;
     t.columns = {"t_s", "altitude_m", "speed_mps"};
     for (int i = 0; i < 200; ++i)

@@ -7,7 +7,7 @@
 
 #include "aga/api/job.hpp"
 #include "aga/server/service.hpp"
-#include "aga/server/store.hpp"
+#include "aga/server/sqlite_store.hpp"
 #include "aga/server/trajectory_codec.hpp"
 #include "daemon_process.hpp"
 
@@ -41,7 +41,7 @@ void exec_sql(const std::string& path, const std::string& sql) {
 
 TEST(ServerStore, FreshDatabaseIsAtTheLatestSchemaInWalMode) {
     TempDir dir;
-    Store s(dir.file("a.db"));
+    SqliteStore s(dir.file("a.db"));
     EXPECT_EQ(s.schema_version(), Store::latest_schema_version());
     sqlite3* db = nullptr;
     sqlite3_open(dir.file("a.db").c_str(), &db);
@@ -55,7 +55,7 @@ TEST(ServerStore, FreshDatabaseIsAtTheLatestSchemaInWalMode) {
 
 TEST(ServerStore, JobLifecycle) {
     TempDir dir;
-    Store s(dir.file("a.db"));
+    SqliteStore s(dir.file("a.db"));
     const std::string id = submit(s, job("sleep", "x"));
     auto rec = s.get(id);
     ASSERT_TRUE(rec);
@@ -91,7 +91,7 @@ TEST(ServerStore, JobLifecycle) {
 
 TEST(ServerStore, QueueLimitAndIdempotency) {
     TempDir dir;
-    Store s(dir.file("a.db"));
+    SqliteStore s(dir.file("a.db"));
     const auto a = s.submit(job(), std::string("k1"), "h1", 2);
     ASSERT_EQ(a.kind, SubmitOutcome::Kind::created);
     const auto again = s.submit(job(), std::string("k1"), "h1", 2);
@@ -107,7 +107,7 @@ TEST(ServerStore, QueueLimitAndIdempotency) {
 
 TEST(ServerStore, CancelSemantics) {
     TempDir dir;
-    Store s(dir.file("a.db"));
+    SqliteStore s(dir.file("a.db"));
     const std::string queued = submit(s);
     EXPECT_EQ(s.cancel(queued), CancelOutcome::cancelled);
     EXPECT_EQ(s.cancel(queued), CancelOutcome::already_cancelled);
@@ -131,7 +131,7 @@ TEST(ServerStore, CancelSemantics) {
 
 TEST(ServerStore, PurgeRemovesResultTrajectoryAndRuns) {
     TempDir dir;
-    Store s(dir.file("a.db"));
+    SqliteStore s(dir.file("a.db"));
     const std::string id = submit(s);
     ASSERT_TRUE(s.claim_next());
     ASSERT_TRUE(s.finish_succeeded(id, 1, {{"summary", {}}}, encode_trajectory({{"a"}, {{1.0}}})));
@@ -148,19 +148,19 @@ TEST(ServerStore, RecoveryRequeuesThenFailsAfterMaxAttempts) {
     const std::string path = dir.file("a.db");
     std::string id;
     {
-        Store s(path);
+        SqliteStore s(path);
         id = submit(s);
         ASSERT_TRUE(s.claim_next());  // attempt 1, then "crash": the store is dropped
     }
     {
-        Store s(path);
+        SqliteStore s(path);
         EXPECT_EQ(s.recover(2), std::make_pair(1, 0));
         EXPECT_EQ(s.get(id)->status, "queued");
         ASSERT_TRUE(s.claim_next());  // attempt 2, crash again
         EXPECT_EQ(s.get(id)->attempts, 2);
     }
     {
-        Store s(path);
+        SqliteStore s(path);
         EXPECT_EQ(s.recover(2), std::make_pair(0, 1));
         const auto rec = s.get(id);
         EXPECT_EQ(rec->status, "failed");
@@ -174,7 +174,7 @@ TEST(ServerStore, RecoveryRequeuesThenFailsAfterMaxAttempts) {
 
 TEST(ServerStore, ShutdownRequeueDoesNotCountAnAttempt) {
     TempDir dir;
-    Store s(dir.file("a.db"));
+    SqliteStore s(dir.file("a.db"));
     const std::string id = submit(s);
     ASSERT_TRUE(s.claim_next());
     ASSERT_TRUE(s.requeue(id, 1));
@@ -187,7 +187,7 @@ TEST(ServerStore, ShutdownRequeueDoesNotCountAnAttempt) {
 
 TEST(ServerStore, ListAndResultsFilters) {
     TempDir dir;
-    Store s(dir.file("a.db"));
+    SqliteStore s(dir.file("a.db"));
     const json patch_result = {{"summary",
                                 {{"velocity_bending_deg", 12.5},
                                  {"heliocentric",
@@ -235,7 +235,7 @@ TEST(ServerStoreMigrations, UpgradesAVersionOneDatabaseInPlace) {
     TempDir dir;
     const std::string path = dir.file("a.db");
     {
-        Store old(path, {.busy_timeout_ms = 1000, .readers = 1, .migrate_to = 1});
+        SqliteStore old(path, {.busy_timeout_ms = 1000, .readers = 1, .migrate_to = 1});
         EXPECT_EQ(old.schema_version(), 1);
     }
     // Rows as a version-1 agad wrote them (no summary columns exist yet).
@@ -248,7 +248,7 @@ VALUES ('aa', 'patch', 'old', 'Earth', 2,
 INSERT INTO jobs (id, type, job, status, progress, created_at, attempts)
 VALUES ('bb', 'sleep', '{"type":"sleep","spec":{"seconds":0}}', 'running', 0, 3, 1);
 )sql");
-    Store s(path);
+    SqliteStore s(path);
     EXPECT_EQ(s.schema_version(), 3);
     const auto rows = s.results({});
     ASSERT_EQ(rows.size(), 1u);
@@ -264,9 +264,9 @@ VALUES ('bb', 'sleep', '{"type":"sleep","spec":{"seconds":0}}', 'running', 0, 3,
 TEST(ServerStoreMigrations, RefusesADatabaseFromANewerVersion) {
     TempDir dir;
     const std::string path = dir.file("a.db");
-    { Store s(path); }
+    { SqliteStore s(path); }
     exec_sql(path, "INSERT INTO schema_migrations VALUES (999, 'future', 0)");
-    EXPECT_THROW(Store s(path), StoreError);
+    EXPECT_THROW(SqliteStore s(path), StoreError);
 }
 
 TEST(ServerTrajectoryCodec, RoundTripsExactlyAndRejectsGarbage) {

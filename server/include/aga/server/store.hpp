@@ -1,24 +1,21 @@
 #pragma once
-// The SQLite job store: jobs, their results (JSON documents plus indexed summary columns) and
-// trajectories (compressed blobs), with numbered schema migrations. Every write goes through
-// one connection behind one mutex (the single writer path); reads use a small pool of
-// connections, which WAL lets run alongside the writer.
+// The job store interface: jobs, their results (JSON documents plus indexed summary columns)
+// and trajectories (compressed blobs), with numbered schema migrations.
 #include <condition_variable>
 #include <cstdint>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
-
-struct sqlite3;
 
 namespace aga::server {
 
 using json = nlohmann::json;
 
-// Raised for SQLite failures; its text is for logs, never for HTTP bodies.
+// Raised for database failures; its text is for logs, never for HTTP bodies.
 class StoreError : public std::runtime_error {
 public:
     using std::runtime_error::runtime_error;
@@ -79,70 +76,74 @@ struct StoreOptions {
     int migrate_to = 0;
 };
 
+// The job store behind agad. Two implementations share one schema version history and one
+// set of semantics (tests/server/test_store.cpp runs the same conformance suite on both):
+// SqliteStore (sqlite_store.hpp), the embedded single-host default, and PgStore (pg_store.hpp),
+// which several agad hosts share. Every state transition is one transaction; the finish calls
+// are fenced by attempt number so a run whose job was cancelled, purged or taken over by
+// another host never overwrites the newer state.
 class Store {
 public:
-    explicit Store(const std::string& path, StoreOptions options = {});
-    ~Store();
+    virtual ~Store() = default;
+    Store() = default;
     Store(const Store&) = delete;
     Store& operator=(const Store&) = delete;
 
+    // The newest schema version this agad knows (the same number on every store kind).
     static int latest_schema_version();
-    int schema_version();
+    virtual int schema_version() = 0;
+    // "sqlite" or "postgresql".
+    virtual std::string kind() const = 0;
 
     // Commits a new queued job, unless the idempotency key names an existing one (returned as
     // `existing`, or `key_conflict` when the request differs) or max_queue jobs already wait.
-    SubmitOutcome submit(const json& job, const std::optional<std::string>& idempotency_key,
-                         const std::string& request_hash, std::size_t max_queue);
+    virtual SubmitOutcome submit(const json& job, const std::optional<std::string>& idempotency_key,
+                                 const std::string& request_hash, std::size_t max_queue) = 0;
 
-    std::optional<JobRecord> get(const std::string& id);
-    std::vector<JobRecord> list(const JobFilter& filter);
-    std::vector<ResultRow> results(const ResultFilter& filter);
-    std::optional<std::string> result_document(const std::string& id);
-    std::optional<std::string> trajectory_blob(const std::string& id);
+    virtual std::optional<JobRecord> get(const std::string& id) = 0;
+    virtual std::vector<JobRecord> list(const JobFilter& filter) = 0;
+    virtual std::vector<ResultRow> results(const ResultFilter& filter) = 0;
+    virtual std::optional<std::string> result_document(const std::string& id) = 0;
+    virtual std::optional<std::string> trajectory_blob(const std::string& id) = 0;
 
     // Moves the oldest queued job to running (attempts + 1, a run recorded) and returns it.
-    std::optional<JobRecord> claim_next();
-    void set_progress(const std::string& id, int attempt, double progress);
+    virtual std::optional<JobRecord> claim_next() = 0;
+    virtual void set_progress(const std::string& id, int attempt, double progress) = 0;
     // The finish calls apply only while the job is still running the same attempt, so a job
     // cancelled, purged or re-queued meanwhile is not overwritten. They return whether they did.
-    bool finish_succeeded(const std::string& id, int attempt, const json& result,
-                          const std::optional<std::string>& trajectory_blob);
-    bool finish_failed(const std::string& id, int attempt, const std::string& code,
-                       const std::string& message);
+    virtual bool finish_succeeded(const std::string& id, int attempt, const json& result,
+                                  const std::optional<std::string>& trajectory_blob) = 0;
+    virtual bool finish_failed(const std::string& id, int attempt, const std::string& code,
+                               const std::string& message) = 0;
     // Shutdown: back to queued, the interrupted run not counted against max attempts.
-    bool requeue(const std::string& id, int attempt);
+    virtual bool requeue(const std::string& id, int attempt) = 0;
 
-    CancelOutcome cancel(const std::string& id);
-    bool purge(const std::string& id);
+    virtual CancelOutcome cancel(const std::string& id) = 0;
+    virtual bool purge(const std::string& id) = 0;
 
     // Start-up recovery: jobs left running by a crash go back to queued, or fail once they
     // have been started max_attempts times. Returns {requeued, failed}.
-    std::pair<int, int> recover(int max_attempts);
+    virtual std::pair<int, int> recover(int max_attempts) = 0;
 
-    std::size_t count_status(const std::string& status);
+    virtual std::size_t count_status(const std::string& status) = 0;
     // {type: {status: count}}
-    json counts_by_type_and_status();
+    virtual json counts_by_type_and_status() = 0;
     // Runs of a job as recorded: [{"attempt", "outcome", "started_at_ms", "ended_at_ms"}].
-    json runs(const std::string& id);
-
-private:
-    class ReaderLease;
-    sqlite3* open_connection(bool writer);
-    void migrate(int target);
-    sqlite3* acquire_reader();
-    void release_reader(sqlite3* db);
-
-    std::string m_path;
-    StoreOptions m_options;
-    std::mutex m_write_mutex;
-    sqlite3* m_writer = nullptr;
-    std::mutex m_reader_mutex;
-    std::condition_variable m_reader_cv;
-    std::vector<sqlite3*> m_idle_readers;
-    std::vector<sqlite3*> m_all_readers;
+    virtual json runs(const std::string& id) = 0;
 };
+
+// True when `db` is a libpq connection URI (postgresql:// or postgres://), which selects the
+// PostgreSQL store; anything else is a SQLite file path.
+bool is_postgres_uri(const std::string& db);
+
+// Opens the store `db` names (see is_postgres_uri), migrated to the latest schema version.
+std::unique_ptr<Store> open_store(const std::string& db, StoreOptions options = {});
 
 // Summary columns extracted from a result document (exposed for the migration and tests).
 json summary_columns(const json& result);
+// The names of those columns, in schema order (both stores create them in this order).
+extern const std::vector<std::string> k_summary_columns;
+// The body a job's spec names ("body": "Mars" or {"name": "Mars", ...}), for the results index.
+std::optional<std::string> body_name(const json& job);
 
 }  // namespace aga::server

@@ -1,0 +1,67 @@
+#pragma once
+// The SQLite job store: every write goes through one connection behind one mutex (the single
+// writer path); reads use a small pool of connections, which WAL lets run alongside the writer.
+// One agad process owns the file (service.cpp takes an flock on DB.lock).
+#include <condition_variable>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "aga/server/store.hpp"
+
+struct sqlite3;
+
+namespace aga::server {
+
+class SqliteStore final : public Store {
+public:
+    explicit SqliteStore(const std::string& path, StoreOptions options = {});
+    ~SqliteStore() override;
+
+    int schema_version() override;
+    std::string kind() const override { return "sqlite"; }
+
+    SubmitOutcome submit(const json& job, const std::optional<std::string>& idempotency_key,
+                         const std::string& request_hash, std::size_t max_queue) override;
+
+    std::optional<JobRecord> get(const std::string& id) override;
+    std::vector<JobRecord> list(const JobFilter& filter) override;
+    std::vector<ResultRow> results(const ResultFilter& filter) override;
+    std::optional<std::string> result_document(const std::string& id) override;
+    std::optional<std::string> trajectory_blob(const std::string& id) override;
+
+    std::optional<JobRecord> claim_next() override;
+    void set_progress(const std::string& id, int attempt, double progress) override;
+    bool finish_succeeded(const std::string& id, int attempt, const json& result,
+                          const std::optional<std::string>& trajectory_blob) override;
+    bool finish_failed(const std::string& id, int attempt, const std::string& code,
+                       const std::string& message) override;
+    bool requeue(const std::string& id, int attempt) override;
+
+    CancelOutcome cancel(const std::string& id) override;
+    bool purge(const std::string& id) override;
+
+    std::pair<int, int> recover(int max_attempts) override;
+
+    std::size_t count_status(const std::string& status) override;
+    json counts_by_type_and_status() override;
+    json runs(const std::string& id) override;
+
+private:
+    class ReaderLease;
+    sqlite3* open_connection(bool writer);
+    void migrate(int target);
+    sqlite3* acquire_reader();
+    void release_reader(sqlite3* db);
+
+    std::string m_path;
+    StoreOptions m_options;
+    std::mutex m_write_mutex;
+    sqlite3* m_writer = nullptr;
+    std::mutex m_reader_mutex;
+    std::condition_variable m_reader_cv;
+    std::vector<sqlite3*> m_idle_readers;
+    std::vector<sqlite3*> m_all_readers;
+};
+
+}  // namespace aga::server

@@ -1,0 +1,15 @@
+// Which store a --db value names.
+#include "aga/server/sqlite_store.hpp"
+
+namespace aga::server {
+
+bool is_postgres_uri(const std::string& db) {
+    return db.rfind("postgresql://", 0) == 0 || db.rfind("postgres://", 0) == 0;
+}
+
+std::unique_ptr<Store> open_store(const std::string& db, StoreOptions options) {
+    if (is_postgres_uri(db)) throw StoreError("this agad was built without the PostgreSQL store");
+    return std::make_unique<SqliteStore>(db, options);
+}
+
+}  // namespace aga::server
