@@ -20,6 +20,8 @@ find_package(Pagmo REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ERFA REQUIRED IMPORTED_TARGET erfa)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# The PostgreSQL job store (several agad hosts on one database): Debian's libpq-dev.
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
 # Warnings for our own targets only.
 add_library(aga_warnings INTERFACE)

@@ -8,7 +8,7 @@ packages=(
   build-essential cmake pkg-config
   libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libpagmo-dev liberfa-dev
-  libboost-dev zlib1g-dev
+  libboost-dev zlib1g-dev libpq-dev postgresql-15 iproute2
   python3 python3-jplephem python3-numpy python3-scipy
   curl
 )

@@ -133,7 +133,7 @@ std::string new_job_id() {
 
 const char* k_job_columns =
     "id, type, name, status, progress, created_at, started_at, finished_at, attempts, error_code, "
-    "error_message, job";
+    "error_message, job, host_id, lease_expires_at";
 
 JobRecord read_job(const Stmt& s, bool with_document) {
     JobRecord r;
@@ -149,6 +149,8 @@ JobRecord read_job(const Stmt& s, bool with_document) {
     r.error_code = s.opt_text(9);
     r.error_message = s.opt_text(10);
     if (with_document) r.job = json::parse(s.text(11));
+    r.host_id = s.opt_text(12);
+    r.lease_expires_at_ms = s.opt_int64(13);
     return r;
 }
 
@@ -279,6 +281,18 @@ CREATE TABLE job_runs (
     outcome TEXT
 );
 CREATE INDEX job_runs_job ON job_runs (job_id);
+)sql");
+         }},
+        // Jobs left running by an agad without leases get an expired one: any host may take
+        // them back, as start-up recovery did.
+        {4, "leases: the host running a job and its lease expiry; the host of each run",
+         [](sqlite3* db) {
+             exec(db, R"sql(
+ALTER TABLE jobs ADD COLUMN host_id TEXT;
+ALTER TABLE jobs ADD COLUMN lease_expires_at INTEGER;
+ALTER TABLE job_runs ADD COLUMN host_id TEXT;
+CREATE INDEX jobs_lease ON jobs (status, lease_expires_at);
+UPDATE jobs SET lease_expires_at = 0 WHERE status = 'running';
 )sql");
          }},
     };
@@ -561,15 +575,15 @@ std::optional<JobRecord> SqliteStore::claim_next() {
     }
     const long long now = now_ms();
     Stmt u(m_writer,
-           "UPDATE jobs SET status = 'running', started_at = ?1, attempts = attempts + 1, progress = 0 WHERE "
-           "id = ?2");
-    u.bind(1, now).bind(2, id).run();
+           "UPDATE jobs SET status = 'running', started_at = ?1, attempts = attempts + 1, progress = 0, "
+           "host_id = ?3, lease_expires_at = ?4 WHERE id = ?2");
+    u.bind(1, now).bind(2, id).bind(3, m_options.host_id).bind(4, now + m_options.lease_ms).run();
     Stmt r(m_writer, (std::string("SELECT ") + k_job_columns + " FROM jobs WHERE id = ?1").c_str());
     r.bind(1, id);
     r.step();
     JobRecord rec = read_job(r, true);
-    Stmt run(m_writer, "INSERT INTO job_runs (job_id, attempt, started_at) VALUES (?1, ?2, ?3)");
-    run.bind(1, id).bind(2, rec.attempts).bind(3, now).run();
+    Stmt run(m_writer, "INSERT INTO job_runs (job_id, attempt, started_at, host_id) VALUES (?1, ?2, ?3, ?4)");
+    run.bind(1, id).bind(2, rec.attempts).bind(3, now).bind(4, m_options.host_id).run();
     tx.commit();
     return rec;
 }
@@ -622,7 +636,9 @@ bool SqliteStore::finish_succeeded(const std::string& id, int attempt, const jso
                "0, ?2)");
         t.bind(1, id).bind_blob(2, *trajectory).run();
     }
-    Stmt u(m_writer, "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = ?1 WHERE id = ?2");
+    Stmt u(m_writer,
+           "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = ?1, lease_expires_at = NULL WHERE "
+           "id = ?2");
     u.bind(1, now).bind(2, id).run();
     close_run(m_writer, id, "succeeded");
     tx.commit();
@@ -637,7 +653,8 @@ bool SqliteStore::finish_failed(const std::string& id, int attempt, const std::s
     const bool cancelled = code == "cancelled";
     Stmt u(
         m_writer,
-        "UPDATE jobs SET status = ?1, finished_at = ?2, error_code = ?3, error_message = ?4 WHERE id = ?5");
+        "UPDATE jobs SET status = ?1, finished_at = ?2, error_code = ?3, error_message = ?4, lease_expires_at = "
+        "NULL WHERE id = ?5");
     u.bind(1, cancelled ? "cancelled" : "failed")
         .bind(2, now_ms())
         .bind(3, code)
@@ -654,8 +671,8 @@ bool SqliteStore::requeue(const std::string& id, int attempt) {
     Transaction tx(m_writer);
     if (!still_running(m_writer, id, attempt)) return false;
     Stmt u(m_writer,
-           "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, attempts = attempts - 1 "
-           "WHERE id = ?1");
+           "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, attempts = attempts - 1, "
+           "lease_expires_at = NULL WHERE id = ?1");
     u.bind(1, id).run();
     close_run(m_writer, id, "interrupted");
     tx.commit();
@@ -676,7 +693,7 @@ CancelOutcome SqliteStore::cancel(const std::string& id) {
     if (status == "succeeded" || status == "failed") return CancelOutcome::finished;
     Stmt u(m_writer,
            "UPDATE jobs SET status = 'cancelled', finished_at = ?1, error_code = 'cancelled', "
-           "error_message = 'cancelled by request' WHERE id = ?2");
+           "error_message = 'cancelled by request', lease_expires_at = NULL WHERE id = ?2");
     u.bind(1, now_ms()).bind(2, id).run();
     close_run(m_writer, id, "cancelled");
     tx.commit();
@@ -690,21 +707,25 @@ bool SqliteStore::purge(const std::string& id) {
     return sqlite3_changes(m_writer) > 0;
 }
 
-std::pair<int, int> SqliteStore::recover(int max_attempts) {
-    std::lock_guard lock(m_write_mutex);
-    Transaction tx(m_writer);
+// Requeues (the attempt counted) or fails the running jobs the WHERE clause selects; the caller
+// holds the write mutex.
+namespace {
+std::pair<int, int> orphan_jobs(sqlite3* db, const std::string& where, long long now, int max_attempts,
+                                const char* outcome, const char* reason) {
+    Transaction tx(db);
     std::vector<std::pair<std::string, int>> running;
     {
-        Stmt s(m_writer, "SELECT id, attempts FROM jobs WHERE status = 'running'");
+        Stmt s(db, ("SELECT id, attempts FROM jobs WHERE status = 'running' AND " + where).c_str());
+        if (where.find("?1") != std::string::npos) s.bind(1, now);
         while (s.step()) running.emplace_back(s.text(0), static_cast<int>(s.int64(1)));
     }
     int requeued = 0, failed = 0;
     for (const auto& [id, attempts] : running) {
-        close_run(m_writer, id, "crashed");
+        close_run(db, id, outcome);
         if (attempts >= max_attempts) {
-            Stmt u(m_writer,
+            Stmt u(db,
                    "UPDATE jobs SET status = 'failed', finished_at = ?1, error_code = 'max_attempts', "
-                   "error_message = ?2 WHERE id = ?3");
+                   "error_message = ?2, lease_expires_at = NULL WHERE id = ?3");
             u.bind(1, now_ms())
                 .bind(2, "the daemon stopped during each of the " + std::to_string(attempts) +
                              " runs of this job")
@@ -713,15 +734,57 @@ std::pair<int, int> SqliteStore::recover(int max_attempts) {
             ++failed;
             log_event("job.failed", {{"id", id}, {"reason", "max_attempts"}, {"attempts", attempts}});
         } else {
-            Stmt u(m_writer,
-                   "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL WHERE id = ?1");
+            Stmt u(db,
+                   "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, lease_expires_at = NULL "
+                   "WHERE id = ?1");
             u.bind(1, id).run();
             ++requeued;
-            log_event("job.requeued", {{"id", id}, {"reason", "recovery"}, {"attempts", attempts}});
+            log_event("job.requeued", {{"id", id}, {"reason", reason}, {"attempts", attempts}});
         }
     }
     tx.commit();
     return {requeued, failed};
+}
+}  // namespace
+
+// One host owns a SQLite store (the lock file), so every job running at start-up is an orphan.
+std::pair<int, int> SqliteStore::recover(int max_attempts) {
+    std::lock_guard lock(m_write_mutex);
+    return orphan_jobs(m_writer, "1", now_ms(), max_attempts, "crashed", "recovery");
+}
+
+std::pair<int, int> SqliteStore::expire_leases(int max_attempts) {
+    std::lock_guard lock(m_write_mutex);
+    return orphan_jobs(m_writer, "lease_expires_at < ?1", now_ms(), max_attempts, "lease_expired",
+                       "lease_expired");
+}
+
+std::vector<std::string> SqliteStore::renew(const std::vector<HeldRun>& held) {
+    std::vector<std::string> lost;
+    if (held.empty()) return lost;
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    const long long until = now_ms() + m_options.lease_ms;
+    for (const auto& h : held) {
+        Stmt u(m_writer,
+               "UPDATE jobs SET lease_expires_at = ?1 WHERE id = ?2 AND attempts = ?3 AND status = 'running' "
+               "AND host_id = ?4");
+        u.bind(1, until).bind(2, h.id).bind(3, h.attempt).bind(4, m_options.host_id).run();
+        if (sqlite3_changes(m_writer) == 0) lost.push_back(h.id);
+    }
+    tx.commit();
+    return lost;
+}
+
+json SqliteStore::counts_by_host() {
+    ReaderLease db(*this);
+    Stmt s(db.get(),
+           "SELECT COALESCE(host_id, ''), 'running', COUNT(*) FROM jobs WHERE status = 'running' GROUP BY 1 "
+           "UNION ALL SELECT COALESCE(host_id, ''), outcome, COUNT(*) FROM job_runs WHERE outcome IS NOT NULL "
+           "GROUP BY 1, 2");
+    json out = json::object();
+    while (s.step()) out[s.text(0)][s.text(1)] = s.int64(2);
+    return out;
 }
 
 std::size_t SqliteStore::count_status(const std::string& status) {
@@ -743,13 +806,14 @@ json SqliteStore::counts_by_type_and_status() {
 json SqliteStore::runs(const std::string& id) {
     ReaderLease db(*this);
     Stmt s(db.get(),
-           "SELECT attempt, outcome, started_at, ended_at FROM job_runs WHERE job_id = ?1 ORDER BY run");
+           "SELECT attempt, outcome, started_at, ended_at, host_id FROM job_runs WHERE job_id = ?1 ORDER BY run");
     s.bind(1, id);
     json out = json::array();
     while (s.step()) {
         json r = {{"attempt", s.int64(0)}, {"started_at_ms", s.int64(2)}};
         r["outcome"] = s.is_null(1) ? json() : json(s.text(1));
         r["ended_at_ms"] = s.is_null(3) ? json() : json(s.int64(3));
+        r["host"] = s.is_null(4) ? json() : json(s.text(4));
         out.push_back(std::move(r));
     }
     return out;

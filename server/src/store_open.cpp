@@ -1,4 +1,5 @@
 // Which store a --db value names.
+#include "aga/server/pg_store.hpp"
 #include "aga/server/sqlite_store.hpp"
 
 namespace aga::server {
@@ -8,7 +9,7 @@ bool is_postgres_uri(const std::string& db) {
 }
 
 std::unique_ptr<Store> open_store(const std::string& db, StoreOptions options) {
-    if (is_postgres_uri(db)) throw StoreError("this agad was built without the PostgreSQL store");
+    if (is_postgres_uri(db)) return std::make_unique<PgStore>(db, options);
     return std::make_unique<SqliteStore>(db, options);
 }
 

@@ -6,6 +6,23 @@ if(TARGET agad)
   # The end-to-end tests run the binary, so building the tests builds the daemon.
   add_dependencies(aga_server_tests agad)
 
+  # A real PostgreSQL server for the store conformance suite and the multi-host test: started
+  # by scripts/pg-local.sh in the build folder before the tests that need it, stopped after.
+  set(AGA_TEST_PG_DIR ${PROJECT_BINARY_DIR}/pg-test)
+  add_test(NAME pg_cluster_start COMMAND ${PROJECT_SOURCE_DIR}/scripts/pg-local.sh start ${AGA_TEST_PG_DIR})
+  add_test(NAME pg_cluster_stop COMMAND ${PROJECT_SOURCE_DIR}/scripts/pg-local.sh stop ${AGA_TEST_PG_DIR})
+  set_tests_properties(pg_cluster_start PROPERTIES FIXTURES_SETUP pg_cluster TIMEOUT 120)
+  set_tests_properties(pg_cluster_stop PROPERTIES FIXTURES_CLEANUP pg_cluster TIMEOUT 60)
+
+  add_executable(aga_store_conformance_tests test_store_conformance.cpp daemon_process.cpp)
+  target_link_libraries(aga_store_conformance_tests PRIVATE aga::server aga::api PkgConfig::HTTPLIB
+    PkgConfig::LIBPQ SQLite::SQLite3 Threads::Threads GTest::gtest_main aga_warnings)
+  target_compile_definitions(aga_store_conformance_tests PRIVATE
+    AGA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AGA_SHARED_DIR="${AGA_SHARED_DIR}"
+    AGA_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(aga_store_conformance_tests DISCOVERY_TIMEOUT 60
+    PROPERTIES FIXTURES_REQUIRED pg_cluster ENVIRONMENT "AGA_TEST_PG_URI_FILE=${AGA_TEST_PG_DIR}/uri")
+
   add_test(NAME python_client
     COMMAND python3 -m unittest discover -s ${PROJECT_SOURCE_DIR}/clients/python/tests
             -t ${PROJECT_SOURCE_DIR}/clients/python)

@@ -31,6 +31,8 @@ public:
     std::optional<std::string> trajectory_blob(const std::string& id) override;
 
     std::optional<JobRecord> claim_next() override;
+    std::vector<std::string> renew(const std::vector<HeldRun>& held) override;
+    std::pair<int, int> expire_leases(int max_attempts) override;
     void set_progress(const std::string& id, int attempt, double progress) override;
     bool finish_succeeded(const std::string& id, int attempt, const json& result,
                           const std::optional<std::string>& trajectory_blob) override;
@@ -46,6 +48,7 @@ public:
     std::size_t count_status(const std::string& status) override;
     json counts_by_type_and_status() override;
     json runs(const std::string& id) override;
+    json counts_by_host() override;
 
 private:
     class ReaderLease;

@@ -31,6 +31,8 @@ struct JobRecord {
     std::optional<long long> started_at_ms;
     std::optional<long long> finished_at_ms;
     int attempts = 0;  // runs started (an interrupted-by-shutdown run is given back)
+    std::optional<std::string> host_id;     // the host running it (or that ran it last)
+    std::optional<long long> lease_expires_at_ms;  // while running
     std::optional<std::string> error_code;
     std::optional<std::string> error_message;
     json job;  // the validated job {"type", "name", "spec"}
@@ -74,6 +76,16 @@ struct StoreOptions {
     int readers = 4;
     // Stop migrating at this version (tests build old databases with it); 0 = latest.
     int migrate_to = 0;
+    // Who claims: recorded on the job and its run (agad --host-id; default hostname-pid).
+    std::string host_id = "local";
+    // How long a claim holds a job without renewal before any host may take it over.
+    int lease_ms = 30000;
+};
+
+// A run this host holds, as renew() is told about it.
+struct HeldRun {
+    std::string id;
+    int attempt = 0;
 };
 
 // The job store behind agad. Two implementations share one schema version history and one
@@ -106,8 +118,17 @@ public:
     virtual std::optional<std::string> result_document(const std::string& id) = 0;
     virtual std::optional<std::string> trajectory_blob(const std::string& id) = 0;
 
-    // Moves the oldest queued job to running (attempts + 1, a run recorded) and returns it.
+    // Moves the oldest queued job to running (attempts + 1, a run recorded) under a lease of
+    // options.lease_ms held by options.host_id, and returns it.
     virtual std::optional<JobRecord> claim_next() = 0;
+    // The heartbeat of a host: extends the leases of the runs it holds that are still running
+    // the same attempt, and returns the ids of those that are not (cancelled, purged, or taken
+    // over after the lease expired), which the host must stop.
+    virtual std::vector<std::string> renew(const std::vector<HeldRun>& held) = 0;
+    // Jobs whose lease expired (their host died or lost the database) go back to queued with
+    // the attempt counted, or fail once started max_attempts times. Any host may call it at any
+    // time. Returns {requeued, failed}.
+    virtual std::pair<int, int> expire_leases(int max_attempts) = 0;
     virtual void set_progress(const std::string& id, int attempt, double progress) = 0;
     // The finish calls apply only while the job is still running the same attempt, so a job
     // cancelled, purged or re-queued meanwhile is not overwritten. They return whether they did.
@@ -122,14 +143,19 @@ public:
     virtual bool purge(const std::string& id) = 0;
 
     // Start-up recovery: jobs left running by a crash go back to queued, or fail once they
-    // have been started max_attempts times. Returns {requeued, failed}.
+    // have been started max_attempts times. Returns {requeued, failed}. SQLite has one host
+    // (the lock file), so every running job is an orphan; PostgreSQL has several, so only
+    // expired leases and runs held under this host id are.
     virtual std::pair<int, int> recover(int max_attempts) = 0;
 
     virtual std::size_t count_status(const std::string& status) = 0;
     // {type: {status: count}}
     virtual json counts_by_type_and_status() = 0;
-    // Runs of a job as recorded: [{"attempt", "outcome", "started_at_ms", "ended_at_ms"}].
+    // Runs of a job as recorded: [{"attempt", "outcome", "host", "started_at_ms", "ended_at_ms"}].
     virtual json runs(const std::string& id) = 0;
+    // {host: {"running": n, "succeeded": n, "failed": n, ...}}: jobs running under each host's
+    // lease now, and finished runs by outcome per host.
+    virtual json counts_by_host() = 0;
 };
 
 // True when `db` is a libpq connection URI (postgresql:// or postgres://), which selects the

@@ -1,0 +1,772 @@
+#include "aga/server/pg_store.hpp"
+
+#include <libpq-fe.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cstdlib>
+#include <functional>
+#include <random>
+
+#include "aga/server/log.hpp"
+
+namespace aga::server {
+
+namespace {
+
+// A failed statement; `sqlstate` tells a unique violation (23505) from a lost connection.
+class PgError : public StoreError {
+public:
+    PgError(const std::string& what, std::string sqlstate) : StoreError(what), sqlstate(std::move(sqlstate)) {}
+    std::string sqlstate;
+};
+
+// A statement parameter in text form (or raw bytes for bytea); nullopt is SQL NULL.
+struct Param {
+    std::optional<std::string> value;
+    bool binary = false;
+};
+
+Param p(const std::string& v) { return {v}; }
+Param p(const char* v) { return {std::string(v)}; }
+Param p(const std::optional<std::string>& v) { return {v}; }
+Param p(long long v) { return {std::to_string(v)}; }
+Param p(int v) { return {std::to_string(v)}; }
+Param p(double v) {
+    // Shortest text that reads back to the same double, so a stored number is exact.
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return {std::string(buf, r.ptr)};
+}
+Param bytes(const std::string& v) { return {v, true}; }
+const Param k_null{};
+
+class Res {
+public:
+    explicit Res(PGresult* r) : m_r(r) {}
+    ~Res() { PQclear(m_r); }
+    Res(Res&& o) noexcept : m_r(o.m_r) { o.m_r = nullptr; }
+    Res(const Res&) = delete;
+    Res& operator=(const Res&) = delete;
+    int rows() const { return PQntuples(m_r); }
+    long long affected() const {
+        const char* n = PQcmdTuples(m_r);
+        return n && *n ? std::atoll(n) : 0;
+    }
+    bool is_null(int row, int c) const { return PQgetisnull(m_r, row, c); }
+    std::string text(int row, int c) const {
+        return std::string(PQgetvalue(m_r, row, c), static_cast<std::size_t>(PQgetlength(m_r, row, c)));
+    }
+    std::optional<std::string> opt_text(int row, int c) const {
+        if (is_null(row, c)) return std::nullopt;
+        return text(row, c);
+    }
+    long long int64(int row, int c) const { return std::atoll(PQgetvalue(m_r, row, c)); }
+    std::optional<long long> opt_int64(int row, int c) const {
+        if (is_null(row, c)) return std::nullopt;
+        return int64(row, c);
+    }
+    double real(int row, int c) const { return std::strtod(PQgetvalue(m_r, row, c), nullptr); }
+
+private:
+    PGresult* m_r;
+};
+
+// Runs one statement with its parameters; a failure throws PgError with its SQLSTATE.
+Res q(PGconn* c, const std::string& sql, const std::vector<Param>& params = {}, bool binary_result = false) {
+    std::vector<const char*> values;
+    std::vector<int> lengths, formats;
+    for (const auto& prm : params) {
+        values.push_back(prm.value ? prm.value->data() : nullptr);
+        lengths.push_back(prm.value ? static_cast<int>(prm.value->size()) : 0);
+        formats.push_back(prm.binary ? 1 : 0);
+    }
+    PGresult* r = PQexecParams(c, sql.c_str(), static_cast<int>(params.size()), nullptr, values.data(),
+                               lengths.data(), formats.data(), binary_result ? 1 : 0);
+    const ExecStatusType st = r ? PQresultStatus(r) : PGRES_FATAL_ERROR;
+    if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
+        const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+        std::string msg = r ? PQresultErrorMessage(r) : PQerrorMessage(c);
+        std::string code = state ? state : "";
+        PQclear(r);
+        while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+        throw PgError("postgresql '" + sql.substr(0, 80) + "': " + msg, code);
+    }
+    return Res(r);
+}
+
+void exec(PGconn* c, const std::string& sql) {
+    PGresult* r = PQexec(c, sql.c_str());
+    const ExecStatusType st = r ? PQresultStatus(r) : PGRES_FATAL_ERROR;
+    if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
+        std::string msg = r ? PQresultErrorMessage(r) : PQerrorMessage(c);
+        const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+        std::string code = state ? state : "";
+        PQclear(r);
+        throw PgError("postgresql '" + sql.substr(0, 80) + "': " + msg, code);
+    }
+    PQclear(r);
+}
+
+// READ COMMITTED: every statement sees the latest committed rows; the row locks taken by
+// UPDATE and SELECT ... FOR UPDATE serialise the transitions of one job between hosts.
+class Tx {
+public:
+    explicit Tx(PGconn* c) : m_c(c) { exec(c, "BEGIN"); }
+    ~Tx() {
+        if (!m_done) PQclear(PQexec(m_c, "ROLLBACK"));
+    }
+    void commit() {
+        exec(m_c, "COMMIT");
+        m_done = true;
+    }
+
+private:
+    PGconn* m_c;
+    bool m_done = false;
+};
+
+// The database's clock in ms: leases are compared on one clock, whatever the hosts' skew.
+const char* k_db_now = "(EXTRACT(EPOCH FROM clock_timestamp()) * 1000)::bigint";
+
+std::string new_job_id() {
+    static std::mutex mutex;
+    static std::mt19937_64 rng{std::random_device{}()};
+    std::lock_guard lock(mutex);
+    static const char* hex = "0123456789abcdef";
+    std::string id;
+    for (int w = 0; w < 2; ++w) {
+        std::uint64_t v = rng();
+        for (int i = 0; i < 16; ++i, v >>= 4) id.push_back(hex[v & 0xf]);
+    }
+    return id;
+}
+
+const char* k_job_columns =
+    "id, type, name, status, progress, created_at, started_at, finished_at, attempts, error_code, "
+    "error_message, job, host_id, lease_expires_at";
+
+JobRecord read_job(const Res& r, int row, bool with_document) {
+    JobRecord j;
+    j.id = r.text(row, 0);
+    j.type = r.text(row, 1);
+    j.name = r.opt_text(row, 2);
+    j.status = r.text(row, 3);
+    j.progress = r.real(row, 4);
+    j.created_at_ms = r.int64(row, 5);
+    j.started_at_ms = r.opt_int64(row, 6);
+    j.finished_at_ms = r.opt_int64(row, 7);
+    j.attempts = static_cast<int>(r.int64(row, 8));
+    j.error_code = r.opt_text(row, 9);
+    j.error_message = r.opt_text(row, 10);
+    if (with_document) j.job = json::parse(r.text(row, 11));
+    j.host_id = r.opt_text(row, 12);
+    j.lease_expires_at_ms = r.opt_int64(row, 13);
+    return j;
+}
+
+void write_summary_columns(PGconn* c, const std::string& job_id, const json& cols) {
+    std::string sql = "UPDATE results SET summary = $1";
+    for (std::size_t i = 0; i < k_summary_columns.size(); ++i)
+        sql += ", " + k_summary_columns[i] + " = $" + std::to_string(i + 2);
+    sql += " WHERE job_id = $" + std::to_string(k_summary_columns.size() + 2);
+    std::vector<Param> params;
+    const json& summary = cols.contains("summary") ? cols["summary"] : json();
+    params.push_back(summary.is_null() ? k_null : p(summary.dump()));
+    for (const auto& name : k_summary_columns) {
+        const auto it = cols.find(name);
+        if (it == cols.end() || it->is_null())
+            params.push_back(k_null);
+        else if (it->is_string())
+            params.push_back(p(it->get<std::string>()));
+        else
+            params.push_back(p(it->get<double>()));
+    }
+    params.push_back(p(job_id));
+    q(c, sql, params);
+}
+
+void close_run(PGconn* c, const std::string& id, const std::string& outcome) {
+    q(c, "UPDATE job_runs SET ended_at = $1, outcome = $2 WHERE job_id = $3 AND ended_at IS NULL",
+      {p(now_ms()), p(outcome), p(id)});
+}
+
+// The same numbered steps as SqliteStore's (store.cpp), in PostgreSQL's dialect: BIGSERIAL for
+// INTEGER PRIMARY KEY AUTOINCREMENT, BIGINT milliseconds, DOUBLE PRECISION for REAL, BYTEA for
+// BLOB. Never edit a released step; add a new one on both stores.
+struct Migration {
+    int version;
+    const char* description;
+    std::function<void(PGconn*)> apply;
+};
+
+const std::vector<Migration>& migrations() {
+    static const std::vector<Migration> steps = {
+        {1, "jobs, results and trajectories",
+         [](PGconn* c) {
+             exec(c, R"sql(
+CREATE TABLE jobs (
+    seq BIGSERIAL PRIMARY KEY,
+    id TEXT NOT NULL UNIQUE,
+    type TEXT NOT NULL,
+    name TEXT,
+    job TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+    progress DOUBLE PRECISION NOT NULL DEFAULT 0,
+    created_at BIGINT NOT NULL,
+    started_at BIGINT,
+    finished_at BIGINT,
+    attempts INTEGER NOT NULL DEFAULT 0,
+    error_code TEXT,
+    error_message TEXT,
+    idempotency_key TEXT UNIQUE,
+    request_hash TEXT
+);
+CREATE INDEX jobs_status ON jobs (status, seq);
+CREATE INDEX jobs_type ON jobs (type, seq);
+CREATE TABLE results (
+    job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+    type TEXT NOT NULL,
+    name TEXT,
+    body TEXT,
+    finished_at BIGINT NOT NULL,
+    document TEXT NOT NULL
+);
+CREATE INDEX results_type ON results (type, finished_at);
+CREATE INDEX results_body ON results (lower(body), finished_at);
+CREATE INDEX results_name ON results (name, finished_at);
+CREATE TABLE trajectories (
+    job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+    encoding TEXT NOT NULL,
+    points INTEGER NOT NULL,
+    data BYTEA NOT NULL
+);
+)sql");
+         }},
+        {2, "summary columns on results (flight and heliocentric), back-filled from the documents",
+         [](PGconn* c) {
+             exec(c, "ALTER TABLE results ADD COLUMN summary TEXT");
+             for (const auto& col : k_summary_columns) {
+                 const std::string type = col == "exit_reason" ? "TEXT" : "DOUBLE PRECISION";
+                 exec(c, "ALTER TABLE results ADD COLUMN " + col + " " + type);
+             }
+             exec(c, "CREATE INDEX results_exit_reason ON results (exit_reason)");
+             exec(c, "CREATE INDEX results_delta_speed_ga ON results (delta_speed_ga_mps)");
+             exec(c, "CREATE INDEX results_delta_speed_aga ON results (delta_speed_aga_mps)");
+             // One row at a time so memory stays flat on a large store.
+             std::vector<std::string> ids;
+             {
+                 const Res r = q(c, "SELECT job_id FROM results");
+                 for (int i = 0; i < r.rows(); ++i) ids.push_back(r.text(i, 0));
+             }
+             for (const auto& id : ids) {
+                 const Res r = q(c, "SELECT document FROM results WHERE job_id = $1", {p(id)});
+                 if (!r.rows()) continue;
+                 const json doc = json::parse(r.text(0, 0), nullptr, false);
+                 if (doc.is_discarded()) continue;
+                 write_summary_columns(c, id, summary_columns(doc));
+             }
+         }},
+        {3, "job_runs: one row per started run, to audit recovery",
+         [](PGconn* c) {
+             exec(c, R"sql(
+CREATE TABLE job_runs (
+    run BIGSERIAL PRIMARY KEY,
+    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+    attempt INTEGER NOT NULL,
+    started_at BIGINT NOT NULL,
+    ended_at BIGINT,
+    outcome TEXT
+);
+CREATE INDEX job_runs_job ON job_runs (job_id);
+)sql");
+         }},
+        // Jobs left running by an agad without leases get an expired one: any host may take
+        // them back, as start-up recovery did.
+        {4, "leases: the host running a job and its lease expiry; the host of each run",
+         [](PGconn* c) {
+             exec(c, R"sql(
+ALTER TABLE jobs ADD COLUMN host_id TEXT;
+ALTER TABLE jobs ADD COLUMN lease_expires_at BIGINT;
+ALTER TABLE job_runs ADD COLUMN host_id TEXT;
+CREATE INDEX jobs_lease ON jobs (status, lease_expires_at);
+UPDATE jobs SET lease_expires_at = 0 WHERE status = 'running';
+)sql");
+         }},
+    };
+    return steps;
+}
+
+// The key of the advisory lock that serialises migrations between hosts ("agamigr" in ASCII).
+constexpr long long k_migration_lock = 0x6167616d696772LL;
+
+std::string int_array(const std::vector<HeldRun>& held, bool ids) {
+    std::string out = "{";
+    for (std::size_t i = 0; i < held.size(); ++i) {
+        if (i) out += ",";
+        // Job ids are 32 hex digits (the service checks the shape), so no quoting is needed.
+        out += ids ? held[i].id : std::to_string(held[i].attempt);
+    }
+    return out + "}";
+}
+
+}  // namespace
+
+// A pooled connection for the length of one call; a connection found broken is dropped and
+// the next call opens a fresh one, so a database restart or a network cut heals by itself.
+class PgStore::Lease {
+public:
+    explicit Lease(PgStore& s) : m_s(s), m_c(s.acquire()) {}
+    ~Lease() { m_s.release(m_c, PQstatus(m_c) != CONNECTION_OK); }
+    PGconn* get() const { return m_c; }
+
+private:
+    PgStore& m_s;
+    PGconn* m_c;
+};
+
+PgStore::PgStore(const std::string& uri, StoreOptions options) : m_uri(uri), m_options(std::move(options)) {
+    if (migrations().back().version != latest_schema_version())
+        throw StoreError("the PostgreSQL migrations end at " + std::to_string(migrations().back().version) +
+                         ", the SQLite ones at " + std::to_string(latest_schema_version()));
+    migrate(m_options.migrate_to > 0 ? m_options.migrate_to : latest_schema_version());
+}
+
+PgStore::~PgStore() {
+    for (PGconn* c : m_idle) PQfinish(c);
+}
+
+pg_conn* PgStore::connect() {
+    // Defaults first, the URI last: libpq keeps the last value of a keyword, so whatever the
+    // URI sets wins. The timeouts bound how long a call can hang on a cut network (the worker
+    // pool then retries), and keepalives notice a dead peer on an idle connection.
+    const char* keys[] = {"connect_timeout", "tcp_user_timeout", "keepalives",          "keepalives_idle",
+                          "keepalives_interval", "keepalives_count", "application_name", "dbname",
+                          nullptr};
+    const char* values[] = {"5", "5000", "1", "5", "2", "2", "agad", m_uri.c_str(), nullptr};
+    PGconn* c = PQconnectdbParams(keys, values, 1);
+    if (!c || PQstatus(c) != CONNECTION_OK) {
+        std::string msg = c ? PQerrorMessage(c) : "out of memory";
+        PQfinish(c);
+        while (!msg.empty() && msg.back() == '\n') msg.pop_back();
+        throw StoreError("cannot connect to the PostgreSQL store: " + msg);
+    }
+    PQclear(PQexec(c, "SET client_min_messages = warning"));
+    return c;
+}
+
+pg_conn* PgStore::acquire() {
+    std::unique_lock lock(m_mutex);
+    for (;;) {
+        if (!m_idle.empty()) {
+            PGconn* c = m_idle.back();
+            m_idle.pop_back();
+            return c;
+        }
+        if (m_open < std::max(1, m_options.readers)) {
+            ++m_open;
+            lock.unlock();
+            try {
+                return connect();
+            } catch (...) {
+                lock.lock();
+                --m_open;
+                m_cv.notify_one();
+                throw;
+            }
+        }
+        m_cv.wait(lock);
+    }
+}
+
+void PgStore::release(pg_conn* c, bool broken) {
+    {
+        std::lock_guard lock(m_mutex);
+        if (broken) {
+            PQfinish(c);
+            --m_open;
+        } else {
+            m_idle.push_back(c);
+        }
+    }
+    m_cv.notify_one();
+}
+
+int PgStore::schema_version() {
+    Lease c(*this);
+    const Res r = q(c.get(), "SELECT COALESCE(MAX(version), 0) FROM schema_migrations");
+    return static_cast<int>(r.int64(0, 0));
+}
+
+void PgStore::migrate(int target) {
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    // Session-level advisory lock: a second host starting at the same moment waits here and
+    // then finds the schema current.
+    q(c, "SELECT pg_advisory_lock($1)", {p(k_migration_lock)});
+    struct Unlock {
+        PGconn* c;
+        ~Unlock() {
+            try {
+                q(c, "SELECT pg_advisory_unlock($1)", {p(k_migration_lock)});
+            } catch (...) {
+            }
+        }
+    } unlock{c};
+    exec(c,
+         "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, description TEXT NOT "
+         "NULL, applied_at BIGINT NOT NULL)");
+    const int current =
+        static_cast<int>(q(c, "SELECT COALESCE(MAX(version), 0) FROM schema_migrations").int64(0, 0));
+    if (current > latest_schema_version())
+        throw StoreError("database schema version " + std::to_string(current) + " is newer than this agad (" +
+                         std::to_string(latest_schema_version()) + ")");
+    for (const auto& m : migrations()) {
+        if (m.version <= current || m.version > target) continue;
+        Tx tx(c);
+        m.apply(c);
+        q(c, "INSERT INTO schema_migrations (version, description, applied_at) VALUES ($1, $2, $3)",
+          {p(m.version), p(m.description), p(now_ms())});
+        tx.commit();
+        log_event("store.migrated", {{"version", m.version}, {"description", m.description}, {"kind", "postgresql"}});
+    }
+}
+
+SubmitOutcome PgStore::submit(const json& job, const std::optional<std::string>& idempotency_key,
+                              const std::string& request_hash, std::size_t max_queue) {
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    std::optional<std::string> name;
+    if (job.contains("name") && job["name"].is_string()) name = job["name"].get<std::string>();
+    // Two hosts may take the same new key at once: the loser's INSERT hits the unique index,
+    // and the retry finds the winner's job.
+    for (int tries = 0;; ++tries) {
+        try {
+            Tx tx(c);
+            if (idempotency_key) {
+                const Res r = q(c, "SELECT id, request_hash FROM jobs WHERE idempotency_key = $1", {p(*idempotency_key)});
+                if (r.rows()) {
+                    const bool same = r.opt_text(0, 1).value_or("") == request_hash;
+                    return {same ? SubmitOutcome::Kind::existing : SubmitOutcome::Kind::key_conflict, r.text(0, 0)};
+                }
+            }
+            // The queue bound is per store, counted at submission (hosts submitting at the same
+            // instant may overshoot it by their number, never more).
+            if (static_cast<std::size_t>(q(c, "SELECT COUNT(*) FROM jobs WHERE status = 'queued'").int64(0, 0)) >=
+                max_queue)
+                return {SubmitOutcome::Kind::queue_full, {}};
+            const std::string id = new_job_id();
+            q(c,
+              "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, "
+              "request_hash) VALUES ($1, $2, $3, $4, 'queued', 0, $5, 0, $6, $7)",
+              {p(id), p(job.at("type").get<std::string>()), p(name), p(job.dump()), p(now_ms()),
+               p(idempotency_key), p(request_hash)});
+            tx.commit();
+            return {SubmitOutcome::Kind::created, id};
+        } catch (const PgError& e) {
+            if (e.sqlstate != "23505" || tries > 2) throw;
+        }
+    }
+}
+
+std::optional<JobRecord> PgStore::get(const std::string& id) {
+    Lease c(*this);
+    const Res r = q(c.get(), std::string("SELECT ") + k_job_columns + " FROM jobs WHERE id = $1", {p(id)});
+    if (!r.rows()) return std::nullopt;
+    return read_job(r, 0, true);
+}
+
+std::vector<JobRecord> PgStore::list(const JobFilter& f) {
+    Lease c(*this);
+    const Res r = q(c.get(),
+                    std::string("SELECT ") + k_job_columns +
+                        " FROM jobs WHERE ($1::text IS NULL OR status = $1) AND ($2::text IS NULL OR type = $2) "
+                        "ORDER BY seq DESC LIMIT $3",
+                    {p(f.status), p(f.type), p(f.limit)});
+    std::vector<JobRecord> out;
+    for (int i = 0; i < r.rows(); ++i) out.push_back(read_job(r, i, false));
+    return out;
+}
+
+std::vector<ResultRow> PgStore::results(const ResultFilter& f) {
+    Lease c(*this);
+    std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
+    for (const auto& col : k_summary_columns) sql += ", r." + col;
+    // lower() = lower() is SQLite's COLLATE NOCASE for the ASCII body names.
+    sql +=
+        " FROM results r JOIN jobs j ON j.id = r.job_id"
+        " WHERE ($1::text IS NULL OR r.type = $1) AND ($2::text IS NULL OR lower(r.body) = lower($2))"
+        " AND ($3::text IS NULL OR r.name = $3) AND ($4::text IS NULL OR r.exit_reason = $4)"
+        " ORDER BY j.seq DESC LIMIT $5";
+    const Res r = q(c.get(), sql, {p(f.type), p(f.body), p(f.name), p(f.exit_reason), p(f.limit)});
+    std::vector<ResultRow> out;
+    for (int i = 0; i < r.rows(); ++i) {
+        ResultRow row;
+        row.job_id = r.text(i, 0);
+        row.type = r.text(i, 1);
+        row.name = r.opt_text(i, 2);
+        row.body = r.opt_text(i, 3);
+        row.finished_at_ms = r.int64(i, 4);
+        row.summary = r.is_null(i, 5) ? json() : json::parse(r.text(i, 5), nullptr, false);
+        row.columns = json::object();
+        for (std::size_t k = 0; k < k_summary_columns.size(); ++k) {
+            const int col = static_cast<int>(6 + k);
+            if (r.is_null(i, col)) continue;
+            if (k_summary_columns[k] == "exit_reason")
+                row.columns[k_summary_columns[k]] = r.text(i, col);
+            else
+                row.columns[k_summary_columns[k]] = r.real(i, col);
+        }
+        out.push_back(std::move(row));
+    }
+    return out;
+}
+
+std::optional<std::string> PgStore::result_document(const std::string& id) {
+    Lease c(*this);
+    const Res r = q(c.get(), "SELECT document FROM results WHERE job_id = $1", {p(id)});
+    if (!r.rows()) return std::nullopt;
+    return r.text(0, 0);
+}
+
+std::optional<std::string> PgStore::trajectory_blob(const std::string& id) {
+    Lease c(*this);
+    // Binary result format: the bytea arrives as its raw bytes, no hex decoding.
+    const Res r = q(c.get(), "SELECT data FROM trajectories WHERE job_id = $1", {p(id)}, true);
+    if (!r.rows()) return std::nullopt;
+    return r.text(0, 0);
+}
+
+std::optional<JobRecord> PgStore::claim_next() {
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    Tx tx(c);
+    // SKIP LOCKED: a row another host is claiming right now is passed over, not waited for, so
+    // N hosts claim N different jobs in parallel.
+    const Res r = q(c,
+                    std::string("UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts + 1, "
+                                "progress = 0, host_id = $2, lease_expires_at = ") +
+                        k_db_now +
+                        " + $3 WHERE seq = (SELECT seq FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1 "
+                        "FOR UPDATE SKIP LOCKED) RETURNING " +
+                        k_job_columns,
+                    {p(now_ms()), p(m_options.host_id), p(m_options.lease_ms)});
+    if (!r.rows()) return std::nullopt;
+    JobRecord rec = read_job(r, 0, true);
+    q(c, "INSERT INTO job_runs (job_id, attempt, started_at, host_id) VALUES ($1, $2, $3, $4)",
+      {p(rec.id), p(rec.attempts), p(*rec.started_at_ms), p(m_options.host_id)});
+    tx.commit();
+    return rec;
+}
+
+std::vector<std::string> PgStore::renew(const std::vector<HeldRun>& held) {
+    if (held.empty()) return {};
+    Lease c(*this);
+    const Res r = q(c.get(),
+                    std::string("UPDATE jobs SET lease_expires_at = ") + k_db_now +
+                        " + $1 FROM unnest($2::text[], $3::int[]) AS h(id, attempt) WHERE jobs.id = h.id AND "
+                        "jobs.attempts = h.attempt AND jobs.status = 'running' AND jobs.host_id = $4 RETURNING "
+                        "jobs.id",
+                    {p(m_options.lease_ms), p(int_array(held, true)), p(int_array(held, false)),
+                     p(m_options.host_id)});
+    std::vector<std::string> kept, lost;
+    for (int i = 0; i < r.rows(); ++i) kept.push_back(r.text(i, 0));
+    for (const auto& h : held)
+        if (std::find(kept.begin(), kept.end(), h.id) == kept.end()) lost.push_back(h.id);
+    return lost;
+}
+
+namespace {
+// Requeues (attempt counted) or fails the running jobs `where` selects, locked FOR UPDATE
+// SKIP LOCKED so two hosts expiring at once never handle the same job twice.
+std::pair<int, int> orphan_jobs(PGconn* c, const std::string& where, const std::vector<Param>& params,
+                                int max_attempts, const char* outcome, const char* reason) {
+    Tx tx(c);
+    const Res r =
+        q(c, "SELECT id, attempts FROM jobs WHERE status = 'running' AND " + where + " FOR UPDATE SKIP LOCKED",
+          params);
+    int requeued = 0, failed = 0;
+    for (int i = 0; i < r.rows(); ++i) {
+        const std::string id = r.text(i, 0);
+        const int attempts = static_cast<int>(r.int64(i, 1));
+        close_run(c, id, outcome);
+        if (attempts >= max_attempts) {
+            q(c,
+              "UPDATE jobs SET status = 'failed', finished_at = $1, error_code = 'max_attempts', error_message = $2, "
+              "lease_expires_at = NULL WHERE id = $3",
+              {p(now_ms()),
+               p("the host running it stopped or lost the store during each of the " + std::to_string(attempts) +
+                 " runs of this job"),
+               p(id)});
+            ++failed;
+            log_event("job.failed", {{"id", id}, {"reason", "max_attempts"}, {"attempts", attempts}});
+        } else {
+            q(c,
+              "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, lease_expires_at = NULL WHERE "
+              "id = $1",
+              {p(id)});
+            ++requeued;
+            log_event("job.requeued", {{"id", id}, {"reason", reason}, {"attempts", attempts}});
+        }
+    }
+    tx.commit();
+    return {requeued, failed};
+}
+}  // namespace
+
+std::pair<int, int> PgStore::expire_leases(int max_attempts) {
+    Lease c(*this);
+    return orphan_jobs(c.get(), std::string("lease_expires_at < ") + k_db_now, {}, max_attempts, "lease_expired",
+                       "lease_expired");
+}
+
+std::pair<int, int> PgStore::recover(int max_attempts) {
+    // Runs held under this host id are from an earlier life of this host (a fixed --host-id
+    // restarted after a crash): nobody renews them. Other hosts' runs are theirs until their
+    // leases expire.
+    std::pair<int, int> own;
+    {
+        Lease c(*this);
+        own = orphan_jobs(c.get(), "host_id = $1", {p(m_options.host_id)}, max_attempts, "crashed", "recovery");
+    }
+    const auto expired = expire_leases(max_attempts);
+    return {own.first + expired.first, own.second + expired.second};
+}
+
+void PgStore::set_progress(const std::string& id, int attempt, double progress) {
+    Lease c(*this);
+    q(c.get(), "UPDATE jobs SET progress = $1 WHERE id = $2 AND status = 'running' AND attempts = $3",
+      {p(progress), p(id), p(attempt)});
+}
+
+namespace {
+// Locks the job's row while it is still running `attempt`, so a cancel or an expiry on another
+// host waits for this transaction or is seen by it.
+std::optional<json> lock_running(PGconn* c, const std::string& id, int attempt) {
+    const Res r = q(c, "SELECT job FROM jobs WHERE id = $1 AND status = 'running' AND attempts = $2 FOR UPDATE",
+                    {p(id), p(attempt)});
+    if (!r.rows()) return std::nullopt;
+    return json::parse(r.text(0, 0));
+}
+}  // namespace
+
+bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& result,
+                               const std::optional<std::string>& trajectory) {
+    const std::string document = result.dump();
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    Tx tx(c);
+    const auto job = lock_running(c, id, attempt);
+    if (!job) return false;
+    const long long now = now_ms();
+    std::optional<std::string> name;
+    if (job->contains("name") && (*job)["name"].is_string()) name = (*job)["name"].get<std::string>();
+    // A plain INSERT: a second result for one job is a constraint error, never an overwrite.
+    q(c, "INSERT INTO results (job_id, type, name, body, finished_at, document) VALUES ($1, $2, $3, $4, $5, $6)",
+      {p(id), p(job->at("type").get<std::string>()), p(name), p(body_name(*job)), p(now), p(document)});
+    write_summary_columns(c, id, summary_columns(result));
+    if (trajectory)
+        q(c, "INSERT INTO trajectories (job_id, encoding, points, data) VALUES ($1, 'aga-table-v1+zlib', 0, $2)",
+          {p(id), bytes(*trajectory)});
+    q(c,
+      "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = $1, lease_expires_at = NULL WHERE id = $2",
+      {p(now), p(id)});
+    close_run(c, id, "succeeded");
+    tx.commit();
+    return true;
+}
+
+bool PgStore::finish_failed(const std::string& id, int attempt, const std::string& code,
+                            const std::string& message) {
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    Tx tx(c);
+    if (!lock_running(c, id, attempt)) return false;
+    const bool cancelled = code == "cancelled";
+    q(c,
+      "UPDATE jobs SET status = $1, finished_at = $2, error_code = $3, error_message = $4, lease_expires_at = NULL "
+      "WHERE id = $5",
+      {p(cancelled ? "cancelled" : "failed"), p(now_ms()), p(code), p(message), p(id)});
+    close_run(c, id, cancelled ? "cancelled" : "failed");
+    tx.commit();
+    return true;
+}
+
+bool PgStore::requeue(const std::string& id, int attempt) {
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    Tx tx(c);
+    if (!lock_running(c, id, attempt)) return false;
+    q(c,
+      "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, attempts = attempts - 1, "
+      "lease_expires_at = NULL WHERE id = $1",
+      {p(id)});
+    close_run(c, id, "interrupted");
+    tx.commit();
+    return true;
+}
+
+CancelOutcome PgStore::cancel(const std::string& id) {
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    Tx tx(c);
+    const Res r = q(c, "SELECT status FROM jobs WHERE id = $1 FOR UPDATE", {p(id)});
+    if (!r.rows()) return CancelOutcome::not_found;
+    const std::string status = r.text(0, 0);
+    if (status == "cancelled") return CancelOutcome::already_cancelled;
+    if (status == "succeeded" || status == "failed") return CancelOutcome::finished;
+    q(c,
+      "UPDATE jobs SET status = 'cancelled', finished_at = $1, error_code = 'cancelled', error_message = "
+      "'cancelled by request', lease_expires_at = NULL WHERE id = $2",
+      {p(now_ms()), p(id)});
+    close_run(c, id, "cancelled");
+    tx.commit();
+    return CancelOutcome::cancelled;
+}
+
+bool PgStore::purge(const std::string& id) {
+    Lease c(*this);
+    return q(c.get(), "DELETE FROM jobs WHERE id = $1", {p(id)}).affected() > 0;
+}
+
+std::size_t PgStore::count_status(const std::string& status) {
+    Lease c(*this);
+    return static_cast<std::size_t>(q(c.get(), "SELECT COUNT(*) FROM jobs WHERE status = $1", {p(status)}).int64(0, 0));
+}
+
+json PgStore::counts_by_type_and_status() {
+    Lease c(*this);
+    const Res r = q(c.get(), "SELECT type, status, COUNT(*) FROM jobs GROUP BY type, status");
+    json out = json::object();
+    for (int i = 0; i < r.rows(); ++i) out[r.text(i, 0)][r.text(i, 1)] = r.int64(i, 2);
+    return out;
+}
+
+json PgStore::runs(const std::string& id) {
+    Lease c(*this);
+    const Res r = q(c.get(),
+                    "SELECT attempt, outcome, started_at, ended_at, host_id FROM job_runs WHERE job_id = $1 ORDER BY run",
+                    {p(id)});
+    json out = json::array();
+    for (int i = 0; i < r.rows(); ++i) {
+        json run = {{"attempt", r.int64(i, 0)}, {"started_at_ms", r.int64(i, 2)}};
+        run["outcome"] = r.is_null(i, 1) ? json() : json(r.text(i, 1));
+        run["ended_at_ms"] = r.is_null(i, 3) ? json() : json(r.int64(i, 3));
+        run["host"] = r.is_null(i, 4) ? json() : json(r.text(i, 4));
+        out.push_back(std::move(run));
+    }
+    return out;
+}
+
+json PgStore::counts_by_host() {
+    Lease c(*this);
+    const Res r = q(c.get(),
+                    "SELECT COALESCE(host_id, ''), 'running', COUNT(*) FROM jobs WHERE status = 'running' GROUP BY 1 "
+                    "UNION ALL SELECT COALESCE(host_id, ''), outcome, COUNT(*) FROM job_runs WHERE outcome IS NOT "
+                    "NULL GROUP BY 1, 2");
+    json out = json::object();
+    for (int i = 0; i < r.rows(); ++i) out[r.text(i, 0)][r.text(i, 1)] = r.int64(i, 2);
+    return out;
+}
+
+}  // namespace aga::server

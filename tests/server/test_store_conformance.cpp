@@ -1,0 +1,427 @@
+// One conformance suite for every Store kind: the same transitions, idempotency, fencing,
+// leases, recovery, filters and migrations on SQLite and on a real PostgreSQL server (started
+// by the pg_cluster fixture, scripts/pg-local.sh; its URI is in the file AGA_TEST_PG_URI_FILE).
+// Each PostgreSQL test gets a database of its own, dropped afterwards.
+#include <gtest/gtest.h>
+#include <libpq-fe.h>
+#include <sqlite3.h>
+
+#include <chrono>
+#include <fstream>
+#include <random>
+#include <set>
+#include <thread>
+
+#include "aga/server/pg_store.hpp"
+#include "aga/server/sqlite_store.hpp"
+#include "aga/server/trajectory_codec.hpp"
+#include "daemon_process.hpp"
+
+using namespace aga::server;
+using aga::test::TempDir;
+
+namespace {
+
+json job(const std::string& type = "sleep", std::optional<std::string> name = std::nullopt,
+         json spec = {{"seconds", 0}}) {
+    json j = {{"type", type}, {"spec", spec}};
+    if (name) j["name"] = *name;
+    return j;
+}
+
+std::string submit(Store& s, const json& j = job()) {
+    const auto out = s.submit(j, std::nullopt, "h", 100);
+    EXPECT_EQ(out.kind, SubmitOutcome::Kind::created);
+    return out.id;
+}
+
+// The admin URI of the test cluster (its "aga" database).
+std::string pg_admin_uri() {
+    const char* file = std::getenv("AGA_TEST_PG_URI_FILE");
+    if (!file) throw std::runtime_error("AGA_TEST_PG_URI_FILE is not set (run through ctest, fixture pg_cluster)");
+    std::ifstream in(file);
+    std::string uri;
+    if (!(in >> uri)) throw std::runtime_error(std::string("no PostgreSQL URI in ") + file);
+    return uri;
+}
+
+void pg_exec(const std::string& uri, const std::string& sql) {
+    PGconn* c = PQconnectdb(uri.c_str());
+    ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
+    PGresult* r = PQexec(c, sql.c_str());
+    const auto st = PQresultStatus(r);
+    EXPECT_TRUE(st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK) << PQresultErrorMessage(r);
+    PQclear(r);
+    PQfinish(c);
+}
+
+void sqlite_exec(const std::string& path, const std::string& sql) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    char* err = nullptr;
+    const int rc = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err);
+    EXPECT_EQ(rc, SQLITE_OK) << (err ? err : "");
+    sqlite3_free(err);
+    sqlite3_close(db);
+}
+
+class StoreConformance : public ::testing::TestWithParam<std::string> {
+protected:
+    void SetUp() override {
+        if (GetParam() == "postgresql") {
+            std::mt19937_64 rng{std::random_device{}()};
+            m_dbname = "t_" + std::to_string(rng() % 1000000000000ULL);
+            const std::string admin = pg_admin_uri();
+            pg_exec(admin, "CREATE DATABASE " + m_dbname);
+            m_uri = admin.substr(0, admin.rfind('/') + 1) + m_dbname;
+        } else {
+            m_uri = m_dir.file("a.db");
+        }
+    }
+    void TearDown() override {
+        if (!m_dbname.empty()) pg_exec(pg_admin_uri(), "DROP DATABASE " + m_dbname + " WITH (FORCE)");
+    }
+    std::unique_ptr<Store> open(StoreOptions o = {}) { return open_store(m_uri, o); }
+    // Raw SQL on the store's database, as an older agad or an operator would write it.
+    void exec_sql(const std::string& sql) {
+        if (GetParam() == "postgresql")
+            pg_exec(m_uri, sql);
+        else
+            sqlite_exec(m_uri, sql);
+    }
+
+    TempDir m_dir;
+    std::string m_dbname, m_uri;
+};
+
+TEST_P(StoreConformance, OpensAtTheLatestSchemaAndNamesItsKind) {
+    auto s = open();
+    EXPECT_EQ(s->schema_version(), Store::latest_schema_version());
+    EXPECT_EQ(s->kind(), GetParam());
+    // A second host (or restart) on a migrated store applies nothing and agrees.
+    auto again = open();
+    EXPECT_EQ(again->schema_version(), Store::latest_schema_version());
+}
+
+TEST_P(StoreConformance, JobLifecycle) {
+    auto sp = open({.host_id = "h1"});
+    Store& s = *sp;
+    const std::string id = submit(s, job("sleep", "x"));
+    auto rec = s.get(id);
+    ASSERT_TRUE(rec);
+    EXPECT_EQ(rec->status, "queued");
+    EXPECT_EQ(rec->name, "x");
+    EXPECT_EQ(rec->job["spec"]["seconds"], 0);
+
+    auto claimed = s.claim_next();
+    ASSERT_TRUE(claimed);
+    EXPECT_EQ(claimed->id, id);
+    EXPECT_EQ(claimed->status, "running");
+    EXPECT_EQ(claimed->attempts, 1);
+    EXPECT_EQ(claimed->host_id, "h1");
+    ASSERT_TRUE(claimed->lease_expires_at_ms);
+    EXPECT_FALSE(s.claim_next());  // nothing else queued
+
+    s.set_progress(id, 1, 0.5);
+    EXPECT_DOUBLE_EQ(s.get(id)->progress, 0.5);
+    s.set_progress(id, 7, 0.9);  // a stale attempt does not write
+    EXPECT_DOUBLE_EQ(s.get(id)->progress, 0.5);
+
+    aga::api::TrajectoryTable t{{"t_s"}, {{0.0}, {1.0}}};
+    const std::string blob = encode_trajectory(t);
+    ASSERT_TRUE(s.finish_succeeded(id, 1, {{"summary", {{"ok", true}, {"x", 0.1}}}}, blob));
+    EXPECT_FALSE(s.finish_succeeded(id, 1, {{"summary", {}}}, std::nullopt));  // once only
+    rec = s.get(id);
+    EXPECT_EQ(rec->status, "succeeded");
+    EXPECT_DOUBLE_EQ(rec->progress, 1.0);
+    EXPECT_TRUE(rec->finished_at_ms);
+    EXPECT_FALSE(rec->lease_expires_at_ms);
+    EXPECT_EQ(json::parse(*s.result_document(id))["summary"]["ok"], true);
+    EXPECT_EQ(json::parse(*s.result_document(id))["summary"]["x"].get<double>(), 0.1);  // exact
+    EXPECT_EQ(*s.trajectory_blob(id), blob);  // bytes back as stored
+    EXPECT_EQ(decode_trajectory(*s.trajectory_blob(id)).rows.size(), 2u);
+    const json runs = s.runs(id);
+    ASSERT_EQ(runs.size(), 1u);
+    EXPECT_EQ(runs[0]["outcome"], "succeeded");
+    EXPECT_EQ(runs[0]["host"], "h1");
+    EXPECT_EQ(s.counts_by_host()["h1"]["succeeded"], 1);
+}
+
+TEST_P(StoreConformance, QueueLimitAndIdempotency) {
+    auto sp = open();
+    Store& s = *sp;
+    const auto a = s.submit(job(), std::string("k1"), "h1", 2);
+    ASSERT_EQ(a.kind, SubmitOutcome::Kind::created);
+    const auto again = s.submit(job(), std::string("k1"), "h1", 2);
+    EXPECT_EQ(again.kind, SubmitOutcome::Kind::existing);
+    EXPECT_EQ(again.id, a.id);
+    EXPECT_EQ(s.submit(job(), std::string("k1"), "other", 2).kind, SubmitOutcome::Kind::key_conflict);
+    EXPECT_EQ(s.submit(job(), std::nullopt, "h", 2).kind, SubmitOutcome::Kind::created);
+    EXPECT_EQ(s.submit(job(), std::nullopt, "h", 2).kind, SubmitOutcome::Kind::queue_full);
+    // A replay of a known key is answered even when the queue is full.
+    EXPECT_EQ(s.submit(job(), std::string("k1"), "h1", 2).kind, SubmitOutcome::Kind::existing);
+    EXPECT_EQ(s.count_status("queued"), 2u);
+}
+
+TEST_P(StoreConformance, CancelSemantics) {
+    auto sp = open();
+    Store& s = *sp;
+    const std::string queued = submit(s);
+    EXPECT_EQ(s.cancel(queued), CancelOutcome::cancelled);
+    EXPECT_EQ(s.cancel(queued), CancelOutcome::already_cancelled);
+    EXPECT_FALSE(s.claim_next());  // a cancelled job never starts
+
+    const std::string running = submit(s);
+    ASSERT_TRUE(s.claim_next());
+    EXPECT_EQ(s.cancel(running), CancelOutcome::cancelled);
+    // The heartbeat tells the running host to stop it.
+    EXPECT_EQ(s.renew({{running, 1}}), std::vector<std::string>{running});
+    // The runner's late success is discarded: the job stays cancelled, no result appears.
+    EXPECT_FALSE(s.finish_succeeded(running, 1, {{"summary", {}}}, std::nullopt));
+    EXPECT_EQ(s.get(running)->status, "cancelled");
+    EXPECT_FALSE(s.result_document(running));
+
+    const std::string done = submit(s);
+    ASSERT_TRUE(s.claim_next());
+    ASSERT_TRUE(s.finish_failed(done, 1, "run_failed", "boom"));
+    EXPECT_EQ(s.cancel(done), CancelOutcome::finished);
+    EXPECT_EQ(s.get(done)->error_message, "boom");
+    EXPECT_EQ(s.cancel("ffffffffffffffffffffffffffffffff"), CancelOutcome::not_found);
+}
+
+TEST_P(StoreConformance, PurgeRemovesResultTrajectoryAndRuns) {
+    auto sp = open();
+    Store& s = *sp;
+    const std::string id = submit(s);
+    ASSERT_TRUE(s.claim_next());
+    ASSERT_TRUE(s.finish_succeeded(id, 1, {{"summary", {}}}, encode_trajectory({{"a"}, {{1.0}}})));
+    EXPECT_TRUE(s.purge(id));
+    EXPECT_FALSE(s.get(id));
+    EXPECT_FALSE(s.result_document(id));
+    EXPECT_FALSE(s.trajectory_blob(id));
+    EXPECT_TRUE(s.runs(id).empty());
+    EXPECT_FALSE(s.purge(id));
+}
+
+TEST_P(StoreConformance, RecoveryRequeuesThenFailsAfterMaxAttempts) {
+    std::string id;
+    {
+        auto s = open();
+        id = submit(*s);
+        ASSERT_TRUE(s->claim_next());  // attempt 1, then "crash": the store is dropped
+    }
+    {
+        auto s = open();  // the same host id restarts
+        EXPECT_EQ(s->recover(2), std::make_pair(1, 0));
+        EXPECT_EQ(s->get(id)->status, "queued");
+        ASSERT_TRUE(s->claim_next());  // attempt 2, crash again
+        EXPECT_EQ(s->get(id)->attempts, 2);
+    }
+    {
+        auto s = open();
+        EXPECT_EQ(s->recover(2), std::make_pair(0, 1));
+        const auto rec = s->get(id);
+        EXPECT_EQ(rec->status, "failed");
+        EXPECT_EQ(rec->error_code, "max_attempts");
+        const json runs = s->runs(id);
+        ASSERT_EQ(runs.size(), 2u);
+        EXPECT_EQ(runs[0]["outcome"], "crashed");
+        EXPECT_EQ(runs[1]["outcome"], "crashed");
+    }
+}
+
+TEST_P(StoreConformance, ShutdownRequeueDoesNotCountAnAttempt) {
+    auto sp = open();
+    Store& s = *sp;
+    const std::string id = submit(s);
+    ASSERT_TRUE(s.claim_next());
+    ASSERT_TRUE(s.requeue(id, 1));
+    EXPECT_EQ(s.get(id)->status, "queued");
+    EXPECT_EQ(s.get(id)->attempts, 0);
+    EXPECT_FALSE(s.requeue(id, 1));  // no longer running
+    EXPECT_EQ(s.claim_next()->attempts, 1);
+    EXPECT_EQ(s.runs(id)[0]["outcome"], "interrupted");
+}
+
+// Host A claims and goes silent; once its lease expires host B takes the job over (attempt
+// counted), and A's late writes are fenced off by the attempt number.
+TEST_P(StoreConformance, AnExpiredLeaseIsTakenOverAndTheOldAttemptIsFenced) {
+    auto a = open({.host_id = "a", .lease_ms = 300});
+    auto b = open({.host_id = "b", .lease_ms = 60000});
+    const std::string id = submit(*a);
+    const std::string other = submit(*a);
+    ASSERT_EQ(a->claim_next()->id, id);
+    ASSERT_EQ(b->claim_next()->id, other);
+    EXPECT_EQ(b->expire_leases(3), std::make_pair(0, 0));  // A's lease still holds
+    EXPECT_TRUE(a->renew({{id, 1}}).empty());               // and A renews it
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    EXPECT_EQ(b->expire_leases(3), std::make_pair(1, 0));  // only A's job; B's own lease is long
+    EXPECT_EQ(b->get(other)->status, "running");
+    const auto taken = b->claim_next();
+    ASSERT_TRUE(taken);
+    EXPECT_EQ(taken->id, id);
+    EXPECT_EQ(taken->attempts, 2);
+    EXPECT_EQ(taken->host_id, "b");
+    // A comes back: its heartbeat says the run is lost, and nothing it writes lands.
+    EXPECT_EQ(a->renew({{id, 1}}), std::vector<std::string>{id});
+    a->set_progress(id, 1, 0.75);
+    EXPECT_DOUBLE_EQ(b->get(id)->progress, 0.0);
+    EXPECT_FALSE(a->finish_succeeded(id, 1, {{"summary", {{"by", "a"}}}}, std::nullopt));
+    EXPECT_FALSE(a->finish_failed(id, 1, "run_failed", "late"));
+    EXPECT_FALSE(a->requeue(id, 1));
+    ASSERT_TRUE(b->finish_succeeded(id, 2, {{"summary", {{"by", "b"}}}}, std::nullopt));
+    EXPECT_EQ(json::parse(*b->result_document(id))["summary"]["by"], "b");
+    const json runs = b->runs(id);
+    ASSERT_EQ(runs.size(), 2u);
+    EXPECT_EQ(runs[0]["outcome"], "lease_expired");
+    EXPECT_EQ(runs[0]["host"], "a");
+    EXPECT_EQ(runs[1]["outcome"], "succeeded");
+    EXPECT_EQ(runs[1]["host"], "b");
+    const json hosts = b->counts_by_host();
+    EXPECT_EQ(hosts["a"]["lease_expired"], 1);
+    EXPECT_EQ(hosts["b"]["succeeded"], 1);
+    EXPECT_EQ(hosts["b"]["running"], 1);
+}
+
+TEST_P(StoreConformance, ExpiryFailsAJobAtMaxAttempts) {
+    auto a = open({.host_id = "a", .lease_ms = 1});
+    const std::string id = submit(*a);
+    ASSERT_TRUE(a->claim_next());
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    EXPECT_EQ(a->expire_leases(1), std::make_pair(0, 1));
+    EXPECT_EQ(a->get(id)->status, "failed");
+    EXPECT_EQ(a->get(id)->error_code, "max_attempts");
+}
+
+TEST_P(StoreConformance, ConcurrentClaimsNeverShareAJob) {
+    auto s = open({.host_id = "x"});
+    constexpr int n = 60;
+    for (int i = 0; i < n; ++i) submit(*s);
+    std::vector<std::unique_ptr<Store>> hosts;
+    for (int h = 0; h < 3; ++h) hosts.push_back(open({.host_id = "h" + std::to_string(h)}));
+    std::vector<std::vector<std::string>> got(hosts.size());
+    std::vector<std::thread> threads;
+    for (std::size_t h = 0; h < hosts.size(); ++h)
+        threads.emplace_back([&, h] {
+            while (auto rec = hosts[h]->claim_next()) {
+                got[h].push_back(rec->id);
+                hosts[h]->finish_succeeded(rec->id, rec->attempts, {{"summary", {}}}, std::nullopt);
+            }
+        });
+    for (auto& t : threads) t.join();
+    std::set<std::string> all;
+    std::size_t total = 0;
+    for (const auto& g : got) {
+        total += g.size();
+        all.insert(g.begin(), g.end());
+    }
+    EXPECT_EQ(total, static_cast<std::size_t>(n));
+    EXPECT_EQ(all.size(), static_cast<std::size_t>(n));
+    EXPECT_EQ(s->count_status("succeeded"), static_cast<std::size_t>(n));
+}
+
+TEST_P(StoreConformance, ListAndResultsFilters) {
+    auto sp = open();
+    Store& s = *sp;
+    const json patch_result = {{"summary",
+                                {{"velocity_bending_deg", 12.5},
+                                 {"heliocentric",
+                                  {{"before", {{"speed_mps", 20000.0}}},
+                                   {"after_aga", {{"speed_mps", 21000.0}}},
+                                   {"delta_speed_ga_mps", 500.0},
+                                   {"delta_speed_aga_mps", 1000.0}}}}}};
+    const json compare_result = {
+        {"ga", {{"exit_reason", "exited_atmosphere"}, {"v_inf_out_mps", 1.0}}},
+        {"aga", {{"exit_reason", "impact"}, {"v_inf_out_mps", 2.0}, {"max_g_load", 3.0}}}};
+    const std::string p = submit(s, job("patch", "p", {{"body", "Mars"}}));
+    const std::string c = submit(s, job("compare", "c", {{"body", {{"name", "Venus"}, {"radius_m", 6e6}}}}));
+    const std::string q = submit(s, job("sleep", "q"));
+    ASSERT_EQ(s.claim_next()->id, p);
+    ASSERT_TRUE(s.finish_succeeded(p, 1, patch_result, std::nullopt));
+    ASSERT_EQ(s.claim_next()->id, c);
+    ASSERT_TRUE(s.finish_succeeded(c, 1, compare_result, std::nullopt));
+
+    EXPECT_EQ(s.list({}).front().id, q);  // newest first
+    EXPECT_EQ(s.list({std::string("succeeded"), std::nullopt, 100}).size(), 2u);
+    EXPECT_EQ(s.list({std::nullopt, std::string("patch"), 100}).size(), 1u);
+    EXPECT_EQ(s.list({std::nullopt, std::nullopt, 1}).size(), 1u);
+
+    auto rows = s.results({});
+    ASSERT_EQ(rows.size(), 2u);
+    EXPECT_EQ(rows[0].job_id, c);
+    EXPECT_EQ(rows[0].body, "Venus");                     // a body object's name
+    EXPECT_EQ(rows[0].columns["exit_reason"], "impact");  // compare's columns describe the AGA pass
+    EXPECT_DOUBLE_EQ(rows[0].columns["max_g_load"].get<double>(), 3.0);
+    EXPECT_EQ(rows[0].summary["ga"]["v_inf_out_mps"], 1.0);
+
+    rows = s.results({std::nullopt, std::string("mars"), std::nullopt, std::nullopt, 100});
+    ASSERT_EQ(rows.size(), 1u);
+    EXPECT_EQ(rows[0].job_id, p);
+    EXPECT_DOUBLE_EQ(rows[0].columns["delta_speed_aga_mps"].get<double>(), 1000.0);
+    EXPECT_DOUBLE_EQ(rows[0].columns["speed_after_aga_mps"].get<double>(), 21000.0);
+    EXPECT_FALSE(rows[0].columns.contains("speed_after_ga_mps"));
+    EXPECT_EQ(
+        s.results({std::string("compare"), std::nullopt, std::nullopt, std::string("impact"), 100}).size(),
+        1u);
+    EXPECT_TRUE(s.results({std::nullopt, std::nullopt, std::string("nobody"), std::nullopt, 100}).empty());
+}
+
+TEST_P(StoreConformance, UpgradesAVersionOneDatabaseInPlace) {
+    {
+        auto old = open({.readers = 1, .migrate_to = 1});
+        EXPECT_EQ(old->schema_version(), 1);
+    }
+    // Rows as a version-1 agad wrote them (no summary columns exist yet).
+    exec_sql(R"sql(
+INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts)
+VALUES ('aa', 'patch', 'old', '{"type":"patch","name":"old","spec":{"body":"Earth"}}', 'succeeded', 1, 1, 1);
+INSERT INTO results (job_id, type, name, body, finished_at, document)
+VALUES ('aa', 'patch', 'old', 'Earth', 2,
+        '{"summary":{"exit_reason":"exited_atmosphere","heliocentric":{"delta_speed_ga_mps":10.0,"delta_speed_aga_mps":20.0}}}');
+INSERT INTO jobs (id, type, job, status, progress, created_at, attempts)
+VALUES ('bb', 'sleep', '{"type":"sleep","spec":{"seconds":0}}', 'running', 0, 3, 1);
+)sql");
+    auto s = open();
+    EXPECT_EQ(s->schema_version(), Store::latest_schema_version());
+    const auto rows = s->results({});
+    ASSERT_EQ(rows.size(), 1u);
+    EXPECT_EQ(rows[0].columns["exit_reason"], "exited_atmosphere");
+    EXPECT_DOUBLE_EQ(rows[0].columns["delta_speed_aga_mps"].get<double>(), 20.0);
+    EXPECT_DOUBLE_EQ(rows[0].columns["delta_speed_ga_mps"].get<double>(), 10.0);
+    // A job left running by a version without leases counts as an expired lease (migration
+    // 4), so any host's recovery takes it back.
+    EXPECT_EQ(s->recover(3), std::make_pair(1, 0));
+    EXPECT_EQ(s->claim_next()->id, "bb");
+    EXPECT_EQ(s->runs("bb").size(), 1u);
+}
+
+TEST_P(StoreConformance, RefusesADatabaseFromANewerVersion) {
+    { auto s = open(); }
+    exec_sql("INSERT INTO schema_migrations VALUES (999, 'future', 0)");
+    EXPECT_THROW(open(), StoreError);
+}
+
+INSTANTIATE_TEST_SUITE_P(Kinds, StoreConformance, ::testing::Values("sqlite", "postgresql"),
+                         [](const auto& info) { return info.param; });
+
+TEST(SqliteStoreOnly, RunsInWalMode) {
+    TempDir dir;
+    SqliteStore s(dir.file("a.db"));
+    sqlite3* db = nullptr;
+    sqlite3_open(dir.file("a.db").c_str(), &db);
+    sqlite3_stmt* st = nullptr;
+    sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &st, nullptr);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+    EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)), "wal");
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+}
+
+TEST(StoreOpen, TellsAUriFromAPath) {
+    EXPECT_TRUE(is_postgres_uri("postgresql://aga@db:5432/aga"));
+    EXPECT_TRUE(is_postgres_uri("postgres://db/aga"));
+    EXPECT_FALSE(is_postgres_uri("./aga.db"));
+    EXPECT_FALSE(is_postgres_uri("postgresql.db"));
+}
+
+}  // namespace
