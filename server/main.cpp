@@ -54,7 +54,8 @@ int main(int argc, char** argv) {
                                 {"host", config->host},
                                 {"port", port},
                                 {"version", aga::version_string},
-                                {"db", config->db_path},
+                                {"db", aga::server::redacted_db(config->db_path)},
+                                {"host_id", config->host_id},
                                 {"kernels", config->kernels_path ? nlohmann::json(*config->kernels_path)
                                                                  : nlohmann::json()},
                                 {"auth", config->token.has_value()}});

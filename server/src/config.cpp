@@ -1,6 +1,9 @@
 #include "aga/server/config.hpp"
 
+#include <unistd.h>
+
 #include <charconv>
+#include <cstdio>
 #include <iostream>
 #include <stdexcept>
 
@@ -39,7 +42,8 @@ double parse_real(const std::string& flag, const std::string& text, double lo, d
 std::string usage() {
     return R"(usage: agad [options]
   --listen HOST:PORT            address to serve (default 127.0.0.1:8470; port 0 = ephemeral)
-  --db PATH                     SQLite job store (default ./aga.db)
+  --db PATH|URI                 SQLite job store file (default ./aga.db), or a PostgreSQL
+                                connection URI postgresql://... shared by several hosts
   --workers N                   job worker threads (default: number of cores)
   --kernels PATH                meta-kernel or folder of SPICE kernels (optional)
   --token TOKEN                 require "Authorization: Bearer TOKEN" on every route but /v1/health
@@ -50,6 +54,12 @@ std::string usage() {
   --progress-interval-ms N      least time between progress writes of a job (default 250)
   --shutdown-grace-s S          SIGTERM waits this long for running jobs to re-queue (default 10)
   --http-threads N              HTTP worker threads (default 8)
+  --host-id ID                  this host's name in leases and runs (default hostname-pid)
+  --lease-ms N                  a running job's lease; another host takes it over after this
+                                long without renewal (default 15000)
+  --heartbeat-ms N              lease renewal and cancellation poll period (default 1000;
+                                at most a third of the lease)
+  --store-pool N                PostgreSQL connections of this host (default 8)
   --help, --version
 )";
 }
@@ -112,9 +122,28 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.shutdown_grace_s = parse_real(flag, next(), 0.0, 3600.0);
         } else if (flag == "--http-threads") {
             c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
+        } else if (flag == "--host-id") {
+            c.host_id = next();
+            if (c.host_id.empty() || c.host_id.size() > 200)
+                throw std::invalid_argument("--host-id expects 1 to 200 characters");
+        } else if (flag == "--lease-ms") {
+            c.lease_ms = static_cast<int>(parse_integer(flag, next(), 100, 3600000));
+        } else if (flag == "--heartbeat-ms") {
+            c.heartbeat_ms = static_cast<int>(parse_integer(flag, next(), 10, 600000));
+        } else if (flag == "--store-pool") {
+            c.store_pool = static_cast<int>(parse_integer(flag, next(), 1, 1000));
         } else {
             throw std::invalid_argument("unknown argument '" + a + "' (see agad --help)");
         }
+    }
+    // A lease renewed less than about three times per period lapses on one late heartbeat.
+    if (c.heartbeat_ms * 3 > c.lease_ms)
+        throw std::invalid_argument("--heartbeat-ms must be at most a third of --lease-ms (" +
+                                    std::to_string(c.lease_ms) + " ms), got " + std::to_string(c.heartbeat_ms));
+    if (c.host_id.empty()) {
+        char name[256] = {};
+        if (::gethostname(name, sizeof name - 1) != 0) std::snprintf(name, sizeof name, "agad");
+        c.host_id = std::string(name) + "-" + std::to_string(::getpid());
     }
     return c;
 }

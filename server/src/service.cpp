@@ -161,7 +161,32 @@ const char* status_reason_code(int status) {
     }
 }
 
+// Prometheus label values escape backslash, quote and newline.
+std::string label_escape(const std::string& v) {
+    std::string out;
+    for (char ch : v) {
+        if (ch == '\\' || ch == '"') out += '\\';
+        if (ch == '\n') {
+            out += "\\n";
+            continue;
+        }
+        out += ch;
+    }
+    return out;
+}
+
 }  // namespace
+
+// A connection URI may carry a password (postgresql://user:secret@host/db): logs show the
+// rest of it only.
+std::string redacted_db(const std::string& db) {
+    if (!is_postgres_uri(db)) return db;
+    const auto scheme = db.find("://") + 3;
+    const auto at = db.find('@', scheme);
+    const auto colon = db.find(':', scheme);
+    if (at == std::string::npos || colon == std::string::npos || colon > at) return db;
+    return db.substr(0, colon + 1) + "***" + db.substr(at);
+}
 
 // An exclusive lock on DB.lock for the daemon's lifetime: a second agad on the same database
 // would take the first one's running jobs for crashed ones and run them again. The kernel
@@ -211,11 +236,15 @@ struct Service::Impl {
 
     explicit Impl(ServerConfig c)
         : config(std::move(c)), lock(config.db_path),
-          store_owner(open_store(config.db_path)),
+          store_owner(open_store(config.db_path, {.readers = std::max(1, config.store_pool),
+                                                  .host_id = config.host_id,
+                                                  .lease_ms = config.lease_ms})),
           store(*store_owner),
           workers(store, config, metrics) {
         const auto [requeued, failed] = store.recover(config.max_attempts);
-        log_event("store.opened", {{"db", config.db_path},
+        log_event("store.opened", {{"db", redacted_db(config.db_path)},
+                                   {"store", store.kind()},
+                                   {"host_id", config.host_id},
                                    {"schema_version", store.schema_version()},
                                    {"recovered_requeued", requeued},
                                    {"recovered_failed", failed}});
@@ -325,6 +354,9 @@ struct Service::Impl {
                       {{"version", aga::version_string},
                        {"api", "v1"},
                        {"schema_version", store.schema_version()},
+                       {"store", store.kind()},
+                       {"host_id", config.host_id},
+                       {"lease_ms", config.lease_ms},
                        {"job_types", aga::api::job_type_names()},
                        {"kernels", config.kernels_path ? json(*config.kernels_path) : json(nullptr)},
                        {"limits",
@@ -336,9 +368,28 @@ struct Service::Impl {
         route("GET", "/metrics", "/metrics", [this](auto&, auto& res, auto&) {
             res.status = 200;
             res.set_content(metrics.render(store.counts_by_type_and_status(), store.count_status("queued"),
-                                           workers.running(), workers.size()),
+                                           workers.running(), workers.size()) +
+                                host_metrics(),
                             "text/plain; version=0.0.4");
         });
+    }
+
+    // Which host and store this is, and the runs of every host sharing the store (running now,
+    // and finished by outcome), so one scrape of any host shows the whole cluster's split.
+    std::string host_metrics() {
+        std::string out;
+        out += "# HELP aga_host_info This agad's host id and store kind.\n# TYPE aga_host_info gauge\n";
+        out += "aga_host_info{host_id=\"" + label_escape(config.host_id) + "\",store=\"" + store.kind() +
+               "\"} 1\n";
+        out +=
+            "# HELP aga_host_runs Runs by host: running now, and finished by outcome.\n# TYPE aga_host_runs "
+            "gauge\n";
+        const json hosts = store.counts_by_host();
+        for (auto h = hosts.begin(); h != hosts.end(); ++h)
+            for (auto o = h.value().begin(); o != h.value().end(); ++o)
+                out += "aga_host_runs{host_id=\"" + label_escape(h.key()) + "\",outcome=\"" + label_escape(o.key()) +
+                       "\"} " + std::to_string(o.value().get<long long>()) + "\n";
+        return out;
     }
 
     // A drag-tracking reference may name a finished `optimize` job: {"reference": {"job": ID}}.

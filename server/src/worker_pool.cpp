@@ -25,10 +25,57 @@ WorkerPool::~WorkerPool() {
     m_wake.notify_all();
     for (auto& t : m_threads)
         if (t.joinable()) t.join();
+    m_heartbeat_stop = true;
+    m_heartbeat_cv.notify_all();
+    if (m_heartbeat.joinable()) m_heartbeat.join();
 }
 
 void WorkerPool::start() {
     for (unsigned i = 0; i < m_size; ++i) m_threads.emplace_back([this] { loop(); });
+    m_heartbeat = std::thread([this] { heartbeat(); });
+}
+
+void WorkerPool::heartbeat() {
+    const auto period = std::chrono::milliseconds(m_config.heartbeat_ms);
+    const auto lease = std::chrono::milliseconds(m_config.lease_ms);
+    auto last_renewed = steady::now();
+    // Runs on until the pool is destroyed, through the shutdown grace, so jobs stopping there
+    // keep their leases until they are re-queued.
+    while (!m_heartbeat_stop) {
+        {
+            std::unique_lock lock(m_mutex);
+            m_heartbeat_cv.wait_for(lock, period, [&] { return m_heartbeat_stop.load(); });
+        }
+        if (m_heartbeat_stop) break;
+        std::vector<HeldRun> held;
+        {
+            std::lock_guard lock(m_mutex);
+            for (const auto& [id, r] : m_running) held.push_back({id, r.attempt});
+        }
+        try {
+            const auto lost = m_store.renew(held);
+            last_renewed = steady::now();
+            for (const auto& id : lost) {
+                std::lock_guard lock(m_mutex);
+                if (auto it = m_running.find(id); it != m_running.end() && !it->second.cancel->exchange(true))
+                    log_event("job.lease_lost", {{"id", id}, {"attempt", it->second.attempt}});
+            }
+            const auto [requeued, failed] = m_store.expire_leases(m_config.max_attempts);
+            if (requeued || failed)
+                log_event("store.leases_expired", {{"requeued", requeued}, {"failed", failed}});
+            for (int i = 0; i < requeued; ++i) notify();
+        } catch (const std::exception& e) {
+            log_event("worker.store_error", {{"message", e.what()}, {"where", "heartbeat"}});
+            // Cut off from the store for a whole lease: another host may own these jobs now,
+            // so stop them here (their results could not be stored anyway, and the fencing
+            // by attempt would discard them).
+            if (steady::now() - last_renewed > lease) {
+                std::lock_guard lock(m_mutex);
+                for (auto& [id, r] : m_running)
+                    if (!r.cancel->exchange(true)) log_event("job.lease_lost", {{"id", id}, {"reason", "store_unreachable"}});
+            }
+        }
+    }
 }
 
 void WorkerPool::notify() {
@@ -146,6 +193,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
     } catch (const aga::api::Cancelled&) {
         try {
             if (flag->load() || !m_stopping) {
+                // Fenced: a job cancelled elsewhere or taken over after a lost lease is left as
+                // the store has it (the call then changes nothing).
                 outcome = "cancelled";
                 m_store.finish_failed(rec.id, attempt, "cancelled", "cancelled by request");
             } else {

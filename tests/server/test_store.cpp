@@ -77,6 +77,13 @@ TEST(ServerConfig, ParsesFlagsAndRejectsBadOnes) {
     EXPECT_THROW(parse_args({"--workers", "0"}), std::invalid_argument);
     EXPECT_THROW(parse_args({"--workers"}), std::invalid_argument);
     EXPECT_THROW(parse_args({"--frobnicate"}), std::invalid_argument);
+    // Hosts sharing a store: an id of their own, a lease renewed at least three times a period.
+    const auto h = parse_args({"--host-id", "node-a", "--lease-ms", "3000", "--heartbeat-ms", "500"});
+    EXPECT_EQ(h->host_id, "node-a");
+    EXPECT_EQ(h->lease_ms, 3000);
+    EXPECT_FALSE(parse_args({})->host_id.empty());  // hostname-pid
+    EXPECT_THROW(parse_args({"--lease-ms", "3000", "--heartbeat-ms", "1001"}), std::invalid_argument);
+    EXPECT_THROW(parse_args({"--host-id", ""}), std::invalid_argument);
 }
 
 }  // namespace

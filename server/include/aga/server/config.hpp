@@ -24,6 +24,12 @@ struct ServerConfig {
     int retry_after_s = 5;           // advertised when the queue is full
     double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
+    // Several hosts on one PostgreSQL store (docs/scale.md). The host id names this agad's
+    // leases and runs; empty means hostname-pid, filled in by parse_args.
+    std::string host_id;
+    int lease_ms = 15000;     // a claim lapses after this long without renewal
+    int heartbeat_ms = 1000;  // lease renewal, cancellation poll and expiry sweep period
+    int store_pool = 8;       // PostgreSQL connections per host
 };
 
 // Parses argv; throws std::invalid_argument with a message naming the bad flag.

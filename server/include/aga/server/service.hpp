@@ -30,6 +30,9 @@ HttpError error_for(std::exception_ptr ep);
 // number like 1e999 overflows to infinity); returns the dotted path of the first one.
 std::optional<std::string> find_non_finite(const nlohmann::json& value, const std::string& path = "");
 
+// The --db value for logs: a PostgreSQL URI's password replaced by ***.
+std::string redacted_db(const std::string& db);
+
 class Service {
 public:
     explicit Service(ServerConfig config);

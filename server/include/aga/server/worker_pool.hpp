@@ -39,16 +39,23 @@ private:
     };
     void loop();
     void run_one(const JobRecord& rec);
+    // Every heartbeat_ms: renews the leases of the jobs running here, stops those the store
+    // says are no longer ours (cancelled on any host, purged, or taken over), and puts jobs
+    // whose lease expired on any host back in the queue.
+    void heartbeat();
 
     Store& m_store;
     const ServerConfig& m_config;
     Metrics& m_metrics;
     unsigned m_size;
     std::vector<std::thread> m_threads;
+    std::thread m_heartbeat;
+    std::atomic<bool> m_heartbeat_stop{false};
     std::atomic<bool> m_stopping{false};
     mutable std::mutex m_mutex;
     std::condition_variable m_wake;
     std::condition_variable m_idle;
+    std::condition_variable m_heartbeat_cv;
     unsigned long long m_generation = 0;
     unsigned m_exited = 0;
     std::map<std::string, Running> m_running;
