@@ -23,6 +23,13 @@ if(TARGET agad)
   gtest_discover_tests(aga_store_conformance_tests DISCOVERY_TIMEOUT 60
     PROPERTIES FIXTURES_REQUIRED pg_cluster ENVIRONMENT "AGA_TEST_PG_URI_FILE=${AGA_TEST_PG_DIR}/uri")
 
+  # Three hosts on one PostgreSQL, one killed and one cut off (docs/scale.md); it starts its
+  # own cluster, listening on the veth addresses of the hosts' network namespaces.
+  add_test(NAME multihost_postgresql
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.py $<TARGET_FILE:agad>
+            ${PROJECT_SOURCE_DIR}/scripts/pg-local.sh ${PROJECT_BINARY_DIR}/multihost)
+  set_tests_properties(multihost_postgresql PROPERTIES TIMEOUT 400)
+
   add_test(NAME python_client
     COMMAND python3 -m unittest discover -s ${PROJECT_SOURCE_DIR}/clients/python/tests
             -t ${PROJECT_SOURCE_DIR}/clients/python)
