@@ -5,3 +5,7 @@ foreach(src ${AGA_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE aga::api benchmark::benchmark aga_warnings)
   target_compile_definitions(${name} PRIVATE AGA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
+# The job store's own cost per job needs the server library too.
+if(TARGET bench_store)
+  target_link_libraries(bench_store PRIVATE aga::server)
+endif()
