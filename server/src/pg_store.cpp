@@ -438,6 +438,19 @@ SubmitOutcome PgStore::submit(const json& job, const std::optional<std::string>&
     PGconn* c = lease.get();
     std::optional<std::string> name;
     if (job.contains("name") && job["name"].is_string()) name = job["name"].get<std::string>();
+    if (!idempotency_key) {
+        // One statement: the queue bound and the insert. The bound is per store, counted at
+        // submission (hosts submitting at the same instant may overshoot it by their number).
+        const std::string id = new_job_id();
+        const Res r = q(c,
+                        "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, request_hash) "
+                        "SELECT $1, $2, $3, $4, 'queued', 0, $5, 0, $6 WHERE (SELECT COUNT(*) FROM jobs WHERE status = "
+                        "'queued') < $7 RETURNING id",
+                        {p(id), p(job.at("type").get<std::string>()), p(name), p(job.dump()), p(now_ms()),
+                         p(request_hash), p(static_cast<long long>(std::min<std::size_t>(max_queue, 1LL << 62)))});
+        if (!r.rows()) return {SubmitOutcome::Kind::queue_full, {}};
+        return {SubmitOutcome::Kind::created, id};
+    }
     // Two hosts may take the same new key at once: the loser's INSERT hits the unique index,
     // and the retry finds the winner's job.
     for (int tries = 0;; ++tries) {
@@ -538,25 +551,23 @@ std::optional<std::string> PgStore::trajectory_blob(const std::string& id) {
 }
 
 std::optional<JobRecord> PgStore::claim_next() {
-    Lease lease(*this);
-    PGconn* c = lease.get();
-    Tx tx(c);
-    // SKIP LOCKED: a row another host is claiming right now is passed over, not waited for, so
-    // N hosts claim N different jobs in parallel.
-    const Res r = q(c,
-                    std::string("UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts + 1, "
-                                "progress = 0, host_id = $2, lease_expires_at = ") +
+    Lease c(*this);
+    // One statement, so one round trip and atomic by itself: the claim and its run row. SKIP
+    // LOCKED: a row another host is claiming right now is passed over, not waited for, so N
+    // hosts claim N different jobs in parallel.
+    const Res r = q(c.get(),
+                    std::string("WITH c AS (UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts "
+                                "+ 1, progress = 0, host_id = $2, lease_expires_at = ") +
                         k_db_now +
                         " + $3 WHERE seq = (SELECT seq FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1 "
                         "FOR UPDATE SKIP LOCKED) RETURNING " +
-                        k_job_columns,
+                        k_job_columns +
+                        "), r AS (INSERT INTO job_runs (job_id, attempt, started_at, host_id) SELECT id, attempts, "
+                        "started_at, host_id FROM c) SELECT " +
+                        k_job_columns + " FROM c",
                     {p(now_ms()), p(m_options.host_id), p(m_options.lease_ms)});
     if (!r.rows()) return std::nullopt;
-    JobRecord rec = read_job(r, 0, true);
-    q(c, "INSERT INTO job_runs (job_id, attempt, started_at, host_id) VALUES ($1, $2, $3, $4)",
-      {p(rec.id), p(rec.attempts), p(*rec.started_at_ms), p(m_options.host_id)});
-    tx.commit();
-    return rec;
+    return read_job(r, 0, true);
 }
 
 std::vector<std::string> PgStore::renew(const std::vector<HeldRun>& held) {
@@ -655,41 +666,66 @@ bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& r
     const std::string document = result.dump();
     Lease lease(*this);
     PGconn* c = lease.get();
-    Tx tx(c);
-    const auto job = lock_running(c, id, attempt);
-    if (!job) return false;
+    // The job document never changes after submission, so it is read outside the transition.
+    json job;
+    {
+        const Res r = q(c, "SELECT job FROM jobs WHERE id = $1 AND status = 'running' AND attempts = $2", {p(id), p(attempt)});
+        if (!r.rows()) return false;
+        job = json::parse(r.text(0, 0));
+    }
     const long long now = now_ms();
     std::optional<std::string> name;
-    if (job->contains("name") && (*job)["name"].is_string()) name = (*job)["name"].get<std::string>();
-    // A plain INSERT: a second result for one job is a constraint error, never an overwrite.
-    q(c, "INSERT INTO results (job_id, type, name, body, finished_at, document) VALUES ($1, $2, $3, $4, $5, $6)",
-      {p(id), p(job->at("type").get<std::string>()), p(name), p(body_name(*job)), p(now), p(document)});
-    write_summary_columns(c, id, summary_columns(result));
-    if (trajectory)
-        q(c, "INSERT INTO trajectories (job_id, encoding, points, data) VALUES ($1, 'aga-table-v1+zlib', 0, $2)",
-          {p(id), bytes(*trajectory)});
-    q(c,
-      "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = $1, lease_expires_at = NULL WHERE id = $2",
-      {p(now), p(id)});
-    close_run(c, id, "succeeded");
-    tx.commit();
-    return true;
+    if (job.contains("name") && job["name"].is_string()) name = job["name"].get<std::string>();
+    const json cols = summary_columns(result);
+    // One statement: the fenced UPDATE (still running this attempt; a concurrent cancel or
+    // expiry on another host holds the row lock and is re-checked after it) and, only when it
+    // matched, the result, the trajectory and the run's end. A plain INSERT: a second result
+    // for one job is a constraint error, never an overwrite.
+    std::vector<Param> params = {p(id),   p(attempt), p(now), p(job.at("type").get<std::string>()), p(name),
+                                 p(body_name(job)), p(document)};
+    const json& summary = cols.contains("summary") ? cols["summary"] : json();
+    params.push_back(summary.is_null() ? k_null : p(summary.dump()));
+    std::string names = "summary", values = "$8";
+    for (const auto& col : k_summary_columns) {
+        const auto it = cols.find(col);
+        if (it == cols.end() || it->is_null())
+            params.push_back(k_null);
+        else if (it->is_string())
+            params.push_back(p(it->get<std::string>()));
+        else
+            params.push_back(p(it->get<double>()));
+        names += ", " + col;
+        values += ", $" + std::to_string(params.size()) + (col == "exit_reason" ? "::text" : "::double precision");
+    }
+    std::string sql =
+        "WITH u AS (UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = $3, lease_expires_at = NULL "
+        "WHERE id = $1 AND status = 'running' AND attempts = $2 RETURNING id), "
+        "r AS (INSERT INTO results (job_id, type, name, body, finished_at, document, " + names +
+        ") SELECT id, $4, $5, $6, $3, $7, " + values + " FROM u), "
+        "e AS (UPDATE job_runs SET ended_at = $3, outcome = 'succeeded' WHERE job_id IN (SELECT id FROM u) AND "
+        "ended_at IS NULL)";
+    if (trajectory) {
+        params.push_back(bytes(*trajectory));
+        sql += ", t AS (INSERT INTO trajectories (job_id, encoding, points, data) SELECT id, 'aga-table-v1+zlib', 0, $" +
+               std::to_string(params.size()) + "::bytea FROM u)";
+    }
+    sql += " SELECT COUNT(*) FROM u";
+    return q(c, sql, params).int64(0, 0) == 1;
 }
 
 bool PgStore::finish_failed(const std::string& id, int attempt, const std::string& code,
                             const std::string& message) {
-    Lease lease(*this);
-    PGconn* c = lease.get();
-    Tx tx(c);
-    if (!lock_running(c, id, attempt)) return false;
+    Lease c(*this);
     const bool cancelled = code == "cancelled";
-    q(c,
-      "UPDATE jobs SET status = $1, finished_at = $2, error_code = $3, error_message = $4, lease_expires_at = NULL "
-      "WHERE id = $5",
-      {p(cancelled ? "cancelled" : "failed"), p(now_ms()), p(code), p(message), p(id)});
-    close_run(c, id, cancelled ? "cancelled" : "failed");
-    tx.commit();
-    return true;
+    const std::string status = cancelled ? "cancelled" : "failed";
+    // One fenced statement: the job's end and its run's, or nothing.
+    return q(c.get(),
+             "WITH u AS (UPDATE jobs SET status = $3, finished_at = $4, error_code = $5, error_message = $6, "
+             "lease_expires_at = NULL WHERE id = $1 AND status = 'running' AND attempts = $2 RETURNING id), "
+             "e AS (UPDATE job_runs SET ended_at = $4, outcome = $3 WHERE job_id IN (SELECT id FROM u) AND ended_at "
+             "IS NULL) SELECT COUNT(*) FROM u",
+             {p(id), p(attempt), p(status), p(now_ms()), p(code), p(message)})
+               .int64(0, 0) == 1;
 }
 
 bool PgStore::requeue(const std::string& id, int attempt) {
