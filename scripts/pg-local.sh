@@ -38,6 +38,19 @@ if [ "$(id -u)" -eq 0 ]; then
   fi
   chown "$pg_user" "$dir"
   as_pg() { runuser -u "$pg_user" -- "$@"; }
+  # A folder under a path aga-pg cannot traverse (a build tree in /root, mode 700) gets its
+  # cluster in /tmp instead; DIR keeps the pointer, the URI and the logs.
+  if ! as_pg test -w "$dir"; then
+    if [ -f "$dir/datadir" ]; then
+      data="$(cat "$dir/datadir")"
+    else
+      data="$(mktemp -d /tmp/aga-pg.XXXXXX)/data"
+      mkdir -p "$data"
+      chown -R "$pg_user" "$(dirname "$data")"
+      chmod 700 "$(dirname "$data")"
+      echo "$data" >"$dir/datadir"
+    fi
+  fi
 else
   as_pg() { "$@"; }
 fi
@@ -63,11 +76,12 @@ case "$cmd" in
       as_pg "$bindir/pg_ctl" -D "$data" -m fast -w stop >/dev/null
     fi
     echo "$port" >"$dir/port"
-    as_pg "$bindir/pg_ctl" -D "$data" -l "$dir/server.log" -w -t 60 \
-      -o "-p $port -k $dir -c listen_addresses='$listen' -c max_connections=200 -c fsync=off -c synchronous_commit=off" \
-      start >/dev/null || { tail -n 20 "$dir/server.log" >&2; exit 1; }
-    if ! as_pg "$bindir/psql" -h "$dir" -p "$port" -U aga -d postgres -tAc "SELECT 1 FROM pg_database WHERE datname = 'aga'" | grep -q 1; then
-      as_pg "$bindir/createdb" -h "$dir" -p "$port" -U aga aga
+    sock="$(dirname "$data")"
+    as_pg "$bindir/pg_ctl" -D "$data" -l "$sock/server.log" -w -t 60 \
+      -o "-p $port -k $sock -c listen_addresses='$listen' -c max_connections=200 -c fsync=off -c synchronous_commit=off" \
+      start >/dev/null || { tail -n 20 "$sock/server.log" >&2; exit 1; }
+    if ! as_pg "$bindir/psql" -h "$sock" -p "$port" -U aga -d postgres -tAc "SELECT 1 FROM pg_database WHERE datname = 'aga'" | grep -q 1; then
+      as_pg "$bindir/createdb" -h "$sock" -p "$port" -U aga aga
     fi
     echo "postgresql://aga@127.0.0.1:$port/aga" | tee "$dir/uri"
     ;;
@@ -81,6 +95,7 @@ case "$cmd" in
     ;;
   destroy)
     "$0" stop "$dir"
+    if [ -f "$dir/datadir" ]; then rm -rf "$(dirname "$(cat "$dir/datadir")")"; fi
     rm -rf "$dir"
     ;;
   *)

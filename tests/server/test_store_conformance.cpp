@@ -6,6 +6,9 @@
 #include <libpq-fe.h>
 #include <sqlite3.h>
 
+#include <unistd.h>
+
+#include <atomic>
 #include <chrono>
 #include <fstream>
 #include <random>
@@ -415,6 +418,41 @@ TEST(SqliteStoreOnly, RunsInWalMode) {
     EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)), "wal");
     sqlite3_finalize(st);
     sqlite3_close(db);
+}
+
+// Hosts started at the same moment on an empty database: the advisory lock lets one migrate
+// while the others wait, then they find the schema current (without it, two would both try to
+// CREATE TABLE jobs and one would fail).
+TEST(PgStoreOnly, HostsStartingTogetherMigrateOnce) {
+    const std::string admin = pg_admin_uri();
+    const std::string name = "t_together_" + std::to_string(::getpid());
+    pg_exec(admin, "DROP DATABASE IF EXISTS " + name + " WITH (FORCE)");
+    pg_exec(admin, "CREATE DATABASE " + name);
+    const std::string uri = admin.substr(0, admin.rfind('/') + 1) + name;
+    std::vector<std::thread> hosts;
+    std::atomic<int> ok{0};
+    std::vector<std::string> errors(4);
+    for (int h = 0; h < 4; ++h)
+        hosts.emplace_back([&, h] {
+            try {
+                PgStore s(uri, {.host_id = "h" + std::to_string(h)});
+                if (s.schema_version() == Store::latest_schema_version()) ++ok;
+            } catch (const std::exception& e) {
+                errors[h] = e.what();
+            }
+        });
+    for (auto& t : hosts) t.join();
+    EXPECT_EQ(ok, 4) << errors[0] << errors[1] << errors[2] << errors[3];
+    {
+        PgStore s(uri);
+        EXPECT_EQ(s.schema_version(), Store::latest_schema_version());
+    }
+    PGconn* c = PQconnectdb(uri.c_str());
+    PGresult* r = PQexec(c, "SELECT COUNT(*) FROM schema_migrations");
+    EXPECT_EQ(std::atoi(PQgetvalue(r, 0, 0)), Store::latest_schema_version());  // each step once
+    PQclear(r);
+    PQfinish(c);
+    pg_exec(admin, "DROP DATABASE " + name + " WITH (FORCE)");
 }
 
 TEST(StoreOpen, TellsAUriFromAPath) {
