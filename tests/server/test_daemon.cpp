@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "aga/api/job.hpp"
-#include "aga/server/store.hpp"
+#include "aga/server/sqlite_store.hpp"
 #include "aga/server/trajectory_codec.hpp"
 #include "daemon_process.hpp"
 
@@ -508,7 +508,7 @@ TEST_F(ServerHttp, MigratesAnOldDatabaseOnStart) {
         sqlite3_close(db);
     }
     start();
-    EXPECT_EQ(agad->get("/v1/version").doc()["schema_version"], 3);
+    EXPECT_EQ(agad->get("/v1/version").doc()["schema_version"], aga::server::Store::latest_schema_version());
     const json results = agad->get("/v1/results?body=mars").doc()["results"];
     ASSERT_EQ(results.size(), 1u);
     EXPECT_EQ(results[0]["id"], "00000000000000000000000000000001");
@@ -651,7 +651,7 @@ namespace {
 // Fills a database with `n` succeeded jobs, each with a result and a trajectory, in one
 // transaction (the daemon's own path would cost three fsyncs a job).
 void fill_store(const std::string& path, int n) {
-    { aga::server::Store migrate(path); }
+    { aga::server::SqliteStore migrate(path); }
     aga::api::TrajectoryTable t;
     t.columns = {"t_s", "altitude_m", "speed_mps"};
     for (int i = 0; i < 200; ++i)
