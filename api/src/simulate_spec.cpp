@@ -46,7 +46,8 @@ BodyConstants read_body(const Reader& spec, json& norm) {
         return *body;
     }
     const Reader r(b, spec.field("body"));
-    r.allow_only({"name", "mu_m3_s2", "radius_m", "equatorial_radius_m", "j2", "rotation_rate_rad_s"});
+    r.allow_only({"name", "mu_m3_s2", "radius_m", "equatorial_radius_m", "polar_radius_m", "j2", "rotation_rate_rad_s",
+                  "altitude_reference"});
     const std::string name = r.string("name");
     auto base = builtin_body(name);
     if (!base) r.fail("name", "unknown body '" + name + "'; built-in bodies: " + known_bodies());
@@ -56,7 +57,26 @@ BodyConstants read_body(const Reader& spec, json& norm) {
     body.equatorial_radius_m = r.number("equatorial_radius_m", body.equatorial_radius_m, Range::positive());
     body.j2 = r.number("j2", body.j2, Range::closed(-1.0, 1.0));
     body.rotation_rate_rad_s = r.number("rotation_rate_rad_s", body.rotation_rate_rad_s, Range::closed(-1e-2, 1e-2));
+    // What altitude is measured from (docs/models.md, "Altitude reference"): "sphere" (radius_m,
+    // the default and the seed's), "equatorial" or "mean" (a sphere of the equatorial or the
+    // volumetric mean radius), "ellipsoid" (geodetic altitude above equatorial/polar radii).
+    const std::string ref = r.choice("altitude_reference", "sphere", {"sphere", "equatorial", "mean", "ellipsoid"});
+    body.polar_radius_m = r.number("polar_radius_m", body.polar_radius_m, Range::positive());
+    if (body.polar_radius_m > body.equatorial_radius_m)
+        r.fail("polar_radius_m", "'" + r.field("polar_radius_m") + "' must not exceed equatorial_radius_m (" +
+                                     std::to_string(body.equatorial_radius_m) + " m)");
+    if (ref == "equatorial" || ref == "mean") {
+        const double implied = ref == "mean" ? volumetric_mean_radius_m(body) : body.equatorial_radius_m;
+        // A normalised spec carries the implied radius back: accept it, refuse any other.
+        if (r.has("radius_m") && std::abs(body.radius_m - implied) > 1e-9 * implied)
+            r.fail("radius_m", "'" + r.field("radius_m") + "' is set by altitude_reference '" + ref + "' (" +
+                                   std::to_string(implied) + " m); give one or the other");
+        body.radius_m = implied;
+    }
+    body.geodetic_altitude = ref == "ellipsoid";
     norm["body"] = {{"name", body.name},
+                    {"altitude_reference", ref},
+                    {"polar_radius_m", body.polar_radius_m},
                     {"mu_m3_s2", body.mu_m3_s2},
                     {"radius_m", body.radius_m},
                     {"equatorial_radius_m", body.equatorial_radius_m},
@@ -126,7 +146,11 @@ State read_initial_state(const Reader& spec, const BodyConstants& body, json& no
                              {"longitude_deg", lon},          {"velocity_mps", fp.speed_mps},
                              {"flight_path_angle_deg", fpa},  {"heading_deg", heading},
                              {"velocity_frame", frame}};
-    return inertial_state(fp, 0.0, body.rotation_rate_rad_s, body.radius_m,
+    // On the ellipsoid the given altitude is geodetic at the given (geocentric) latitude.
+    const double reference_radius =
+        body.geodetic_altitude ? radius_at_altitude_m(body, fp.latitude_rad, fp.altitude_m) - fp.altitude_m
+                               : body.radius_m;
+    return inertial_state(fp, 0.0, body.rotation_rate_rad_s, reference_radius,
                           frame == "inertial" ? VelocityFrame::inertial : VelocityFrame::rotating);
 }
 
@@ -472,8 +496,25 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
     {
         s.heating.convective_coefficient = convective_coefficient_from_k(sutton_graves_k(s.body.composition));
         s.heating.radiative = s.body.radiative;
+        // convention: "seed" (Eq. 4.20, stagnation pressure rho V^2 / 2) or "standard" (Sutton and
+        // Graves 1971, p_s = rho V^2, sqrt(2) higher); radiative_table: "hold" (the seed's) or
+        // "extrapolate" above Table 4.3; leading_edge_radius_m: a second stagnation radius.
+        std::string convention = "seed", table = "hold";
         if (auto h = r.optional_object("heating")) {
-            h->allow_only({"convective_coefficient", "radiative"});
+            h->allow_only({"convective_coefficient", "radiative", "convention", "radiative_table", "leading_edge_radius_m"});
+            convention = h->choice("convention", "seed", {"seed", "standard"});
+            if (convention == "standard") {
+                s.heating.convective_coefficient = standard_convective_coefficient_from_k(sutton_graves_k(s.body.composition));
+                // A normalised spec carries the implied coefficient back: accept it, refuse any other.
+                if (h->has("convective_coefficient") &&
+                    std::abs(h->number("convective_coefficient") - s.heating.convective_coefficient) >
+                        1e-12 * s.heating.convective_coefficient)
+                    h->fail("convention", "'" + h->field("convention") +
+                                              "' = \"standard\" sets the convective coefficient; do not give convective_coefficient too");
+            }
+            table = h->choice("radiative_table", "hold", {"hold", "extrapolate"});
+            s.heating.extrapolate_radiative_table = table == "extrapolate";
+            s.heating.leading_edge_radius_m = h->number("leading_edge_radius_m", 0.0, Range::non_negative());
             s.heating.convective_coefficient =
                 h->number("convective_coefficient", s.heating.convective_coefficient, Range::non_negative());
             const std::string rad = h->choice("radiative", "auto", {"auto", "none", "earth", "mars", "venus", "jupiter"});
@@ -485,7 +526,10 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
         }
         static const char* names[] = {"none", "earth", "mars", "venus", "jupiter"};
         norm["heating"] = {{"convective_coefficient", s.heating.convective_coefficient},
-                           {"radiative", names[static_cast<int>(s.heating.radiative)]}};
+                           {"radiative", names[static_cast<int>(s.heating.radiative)]},
+                           {"convention", convention},
+                           {"radiative_table", table},
+                           {"leading_edge_radius_m", s.heating.leading_edge_radius_m}};
     }
 
     // Control (api/src/control_spec.cpp).
@@ -535,6 +579,8 @@ json summary_json(const PassSummary& s, const std::string& body_name) {
         {"atmospheric_bending_deg", finite_or_null(s.atmospheric_bending_rad / deg)},
         {"v_inf_in_mps", finite_or_null(s.conic_in.v_inf_mps)},
         {"v_inf_out_mps", finite_or_null(s.conic_out.v_inf_mps)},
+        {"v_inf_in_at_infinity_mps", finite_or_null(s.v_inf_in_at_infinity_mps)},
+        {"v_inf_out_at_infinity_mps", finite_or_null(s.v_inf_out_at_infinity_mps)},
         {"eccentricity_in", finite_or_null(s.conic_in.eccentricity)},
         {"eccentricity_out", finite_or_null(s.conic_out.eccentricity)},
         {"inclination_in_deg", finite_or_null(s.conic_in.inclination_rad / deg)},
@@ -546,6 +592,11 @@ json summary_json(const PassSummary& s, const std::string& body_name) {
         {"max_convective_heat_flux_w_cm2", s.max_convective_w_m2 * 1e-4},
         {"max_radiative_heat_flux_w_cm2", s.max_radiative_w_m2 * 1e-4},
         {"heat_load_j_cm2", s.heat_load_j_m2 * 1e-4},
+        {"max_leading_edge_heat_flux_w_cm2", s.max_leading_edge_heat_flux_w_m2 * 1e-4},
+        {"leading_edge_heat_load_j_cm2", s.leading_edge_heat_load_j_m2 * 1e-4},
+        {"max_radiative_above_table_w_cm2", s.max_radiative_above_table_w_m2 * 1e-4},
+        // The radiative table was used beyond its range where it mattered: at >= 1 % of the peak.
+        {"radiative_table_exceeded", s.max_radiative_above_table_w_m2 > 0.01 * s.max_heat_flux_w_m2},
         {"min_altitude_m", s.min_altitude_m},
         {"trapped_in_atmosphere", s.trapped_in_atmosphere},
         {"function_evaluations", s.function_evaluations},

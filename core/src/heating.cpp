@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "aga/constants.hpp"
 
@@ -30,6 +31,11 @@ double convective_coefficient_from_k(double k) {
     return 0.25 * std::sqrt(2.0) / std::sqrt(constants::standard_atmosphere_pa) * k;  // Eq. (4.20)
 }
 
+double standard_convective_coefficient_from_k(double k) {
+    // q = K sqrt(p_s / R_N) h_s with p_s = rho V^2 in atm and h_s = V^2 / 2.
+    return 0.5 / std::sqrt(constants::standard_atmosphere_pa) * k;
+}
+
 double convective_heat_flux(double k_c, double density, double nose_radius, double speed) {
     if (density <= 0.0) return 0.0;
     return k_c * std::sqrt(density / nose_radius) * speed * speed * speed;  // Eq. (4.20)
@@ -52,9 +58,14 @@ constexpr std::array<Point, 17> f_mars{{{6000, 0.2},  {6150, 1.0},  {6300, 1.95}
                                         {8800, 28.9}, {9000, 32.8}}};
 
 template <std::size_t N>
-double interpolate(const std::array<Point, N>& t, double v) {
+double interpolate(const std::array<Point, N>& t, double v, bool extrapolate) {
     if (v < t.front().v) return 0.0;
-    if (v >= t.back().v) return t.back().f;
+    if (v >= t.back().v) {
+        if (!extrapolate) return t.back().f;
+        const Point& a = t[N - 2];
+        const Point& b = t[N - 1];
+        return b.f + (v - b.v) / (b.v - a.v) * (b.f - a.f);
+    }
     const auto it = std::upper_bound(t.begin(), t.end(), v, [](double x, const Point& p) { return x < p.v; });
     const Point& b = *it;
     const Point& a = *(it - 1);
@@ -63,15 +74,23 @@ double interpolate(const std::array<Point, N>& t, double v) {
 
 }  // namespace
 
-double tauber_sutton_f(RadiativeModel model, double speed) {
+double tauber_sutton_f(RadiativeModel model, double speed, bool extrapolate_table) {
     switch (model) {
-        case RadiativeModel::earth: return interpolate(f_earth, speed);
-        case RadiativeModel::mars: return interpolate(f_mars, speed);
+        case RadiativeModel::earth: return interpolate(f_earth, speed, extrapolate_table);
+        case RadiativeModel::mars: return interpolate(f_mars, speed, extrapolate_table);
         default: return 0.0;
     }
 }
 
-double radiative_heat_flux(RadiativeModel model, double rho, double rn, double v) {
+double tauber_sutton_table_max_speed(RadiativeModel model) {
+    switch (model) {
+        case RadiativeModel::earth: return f_earth.back().v;
+        case RadiativeModel::mars: return f_mars.back().v;
+        default: return std::numeric_limits<double>::infinity();
+    }
+}
+
+double radiative_heat_flux(RadiativeModel model, double rho, double rn, double v, bool extrapolate_table) {
     if (rho <= 0.0 || v <= 0.0) return 0.0;
     switch (model) {
         case RadiativeModel::none: return 0.0;
@@ -82,11 +101,11 @@ double radiative_heat_flux(RadiativeModel model, double rho, double rn, double v
             double a = 1.072e6 * std::pow(v, -1.88) * std::pow(rho, -0.325);
             if (rn <= 2.0) a = std::min(a, 0.6);
             else a = std::min(a, 0.5);
-            return 4.736e8 * std::pow(rn, a) * std::pow(rho, 1.22) * tauber_sutton_f(model, v);
+            return 4.736e8 * std::pow(rn, a) * std::pow(rho, 1.22) * tauber_sutton_f(model, v, extrapolate_table);
         }
         case RadiativeModel::mars:
             // Eq. (4.21), Mars constants: C = 2.35e8 W/m^2 (2.35e4 W/cm^2), a = 0.526, b = 1.19.
-            return 2.35e8 * std::pow(rn, 0.526) * std::pow(rho, 1.19) * tauber_sutton_f(model, v);
+            return 2.35e8 * std::pow(rn, 0.526) * std::pow(rho, 1.19) * tauber_sutton_f(model, v, extrapolate_table);
         case RadiativeModel::venus:
             // Eqs. (4.22)-(4.23) (Tauber et al., 2012). The constant of (4.23) is 2.195e-22: the seed's
             // text lost the minus sign; with it the two branches meet at 10,028 m/s. Above 12 km/s,

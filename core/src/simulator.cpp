@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "aga/constants.hpp"
 #include "aga/heating.hpp"
 
 namespace aga {
@@ -63,7 +64,8 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
         acc += tb.mu_m3_s2 * (r23 / std::pow(r23.squaredNorm(), 1.5) - r3 / std::pow(r3.squaredNorm(), 1.5));
     }
 
-    const double altitude = rn - m_s.body.radius_m;
+    const double altitude = m_s.body.geodetic_altitude ? model_altitude_m(m_s.body, r.x(), r.y(), r.z())
+                                                       : rn - m_s.body.radius_m;
     const double rho = m_s.atmosphere->density(altitude);
     AeroState a;
     a.altitude_m = altitude;
@@ -107,7 +109,11 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
             a.g_load = g_load(lift, drag);
             const double rn_nose = m_s.vehicle.nose_radius_m;
             a.convective_w_m2 = convective_heat_flux(m_s.heating.convective_coefficient, rho, rn_nose, speed);
-            a.radiative_w_m2 = radiative_heat_flux(m_s.heating.radiative, rho, rn_nose, speed);
+            const bool extrapolate = m_s.heating.extrapolate_radiative_table;
+            a.radiative_w_m2 = radiative_heat_flux(m_s.heating.radiative, rho, rn_nose, speed, extrapolate);
+            if (const double rle = m_s.heating.leading_edge_radius_m; rle > 0.0)
+                a.leading_edge_w_m2 = convective_heat_flux(m_s.heating.convective_coefficient, rho, rle, speed) +
+                                      radiative_heat_flux(m_s.heating.radiative, rho, rle, speed, extrapolate);
         }
     } else if (out) {
         a.airspeed_mps = (v - Vec3(0.0, 0.0, m_omega).cross(r)).norm();
@@ -167,13 +173,18 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     double t = 0.0;
     State y = s.initial_state;
     const Vec3 r0 = y.head<3>();
-    const double start_altitude = r0.norm() - radius;
+    // The altitude of the stop conditions: above the sphere (the seed's) or geodetic.
+    auto altitude_of = [&](const State& st) {
+        return s.body.geodetic_altitude ? model_altitude_m(s.body, st[0], st[1], st[2]) : st.head<3>().norm() - radius;
+    };
+    const double start_altitude = altitude_of(y);
 
     auto guidance_input = [&](double time, const State& state, const AeroState& aero) {
         GuidanceInput in;
         in.time_s = time;
         in.state = state;
         in.flight = flight_parameters(state, omega * time, omega, radius);
+        if (s.body.geodetic_altitude) in.flight.altitude_m = aero.altitude_m;
         in.atmospheric_bending_rad = angle_between(r0, state.head<3>());
         in.density_kg_m3 = aero.density_kg_m3;
         in.lift_acc_mps2 = aero.lift_acc_mps2;
@@ -189,17 +200,22 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
         smp.time_s = time;
         smp.state = state;
         smp.flight = flight_parameters(state, omega * time, omega, radius);
+        if (s.body.geodetic_altitude) smp.flight.altitude_m = aero.altitude_m;
         smp.control = cmd;
         smp.aero = aero;
         smp.atmospheric_bending_rad = angle_between(r0, state.head<3>());
         res.samples.push_back(smp);
     };
+    const double table_max_speed = tauber_sutton_table_max_speed(s.heating.radiative);
     auto update_extremes = [&](const AeroState& a) {
         sum.max_g_load = std::max(sum.max_g_load, a.g_load);
         sum.max_convective_w_m2 = std::max(sum.max_convective_w_m2, a.convective_w_m2);
         sum.max_radiative_w_m2 = std::max(sum.max_radiative_w_m2, a.radiative_w_m2);
         sum.max_heat_flux_w_m2 = std::max(sum.max_heat_flux_w_m2, a.convective_w_m2 + a.radiative_w_m2);
         sum.min_altitude_m = std::min(sum.min_altitude_m, a.altitude_m);
+        sum.max_leading_edge_heat_flux_w_m2 = std::max(sum.max_leading_edge_heat_flux_w_m2, a.leading_edge_w_m2);
+        if (a.airspeed_mps > table_max_speed)
+            sum.max_radiative_above_table_w_m2 = std::max(sum.max_radiative_above_table_w_m2, a.radiative_w_m2);
     };
 
     if (s.record_trajectory)
@@ -213,13 +229,20 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     update_extremes(aero);
     record(t, y, aero);
     double q_prev = aero.convective_w_m2 + aero.radiative_w_m2;
+    double q_le_prev = aero.leading_edge_w_m2;
 
     long k_guidance = 1, k_output = 1;
     double next_guidance = is.guidance_interval_s, next_output = is.output_interval_s;
     double h = std::min(is.initial_step_s, is.guidance_interval_s);
     bool descended = false;
     ExitReason reason = ExitReason::time_limit;
-    const double trapped_energy = -s.body.mu_m3_s2 / r0.norm() - 0.5 * omega * omega * r0.squaredNorm();
+    // Least E_J on the starting altitude surface: on the sphere, at r0; on the ellipsoid, bounded
+    // below by the smallest radius of that surface (polar) and the largest distance from the axis.
+    const double trapped_energy =
+        s.body.geodetic_altitude
+            ? -s.body.mu_m3_s2 / radius_at_altitude_m(s.body, 0.5 * constants::pi, start_altitude) -
+                  0.5 * omega * omega * std::pow(radius_at_altitude_m(s.body, 0.0, start_altitude), 2)
+            : -s.body.mu_m3_s2 / r0.norm() - 0.5 * omega * omega * r0.squaredNorm();
     bool recorded_last = true;
 
     while (true) {
@@ -247,7 +270,7 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
 
         // Stop conditions of Section 6.2, located to the crossing by regula falsi (Illinois) on the
         // step size, re-stepping from the start of the accepted step.
-        const double alt_new = y_new.head<3>().norm() - radius;
+        const double alt_new = altitude_of(y_new);
         double target = std::numeric_limits<double>::quiet_NaN();
         if (alt_new < 0.0) {
             reason = ExitReason::impact;
@@ -259,7 +282,7 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
         bool stop = false;
         if (!std::isnan(target)) {
             stop = true;
-            const double alt_old = y.head<3>().norm() - radius;
+            const double alt_old = altitude_of(y);
             double a = 0.0, fa = alt_old - target, b = t_new - t, fb = alt_new - target;
             State y_root = y_new;
             double tau = b;
@@ -269,7 +292,7 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
                 if (!(tau > a && tau < b)) tau = 0.5 * (a + b);
                 State y_tau;
                 embedded_step<6>(tab, f, t, y, k1, tau, is.tolerance, y_tau);
-                const double ft = y_tau.head<3>().norm() - radius - target;
+                const double ft = altitude_of(y_tau) - target;
                 if ((ft < 0.0) == (fb < 0.0)) {
                     b = tau; fb = ft; y_root = y_tau;
                     if (side == -1) fa *= 0.5;
@@ -306,6 +329,8 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
         const double q_new = aero.convective_w_m2 + aero.radiative_w_m2;
         sum.heat_load_j_m2 += 0.5 * (q_prev + q_new) * (t_new - t);  // trapezoid over the step
         q_prev = q_new;
+        sum.leading_edge_heat_load_j_m2 += 0.5 * (q_le_prev + aero.leading_edge_w_m2) * (t_new - t);
+        q_le_prev = aero.leading_edge_w_m2;
         t = t_new;
         y = y_new;
         ++sum.steps;
@@ -341,6 +366,9 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     sum.function_evaluations = nfe;
     sum.conic_in = conic_from_state(s.initial_state, s.body.mu_m3_s2);
     sum.conic_out = conic_from_state(y, s.body.mu_m3_s2);
+    const double j2 = s.perturbations.j2 ? s.body.j2 : 0.0;
+    sum.v_inf_in_at_infinity_mps = v_inf_at_infinity_mps(s.initial_state, s.body.mu_m3_s2, j2, s.body.equatorial_radius_m);
+    sum.v_inf_out_at_infinity_mps = v_inf_at_infinity_mps(y, s.body.mu_m3_s2, j2, s.body.equatorial_radius_m);
     sum.atmospheric_bending_rad = angle_between(r0, y.head<3>());
     sum.velocity_bending_rad = (reason != ExitReason::impact && sum.conic_in.hyperbolic() && sum.conic_out.hyperbolic())
                                    ? angle_between(incoming_asymptote(sum.conic_in), outgoing_asymptote(sum.conic_out))

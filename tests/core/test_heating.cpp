@@ -80,3 +80,29 @@ TEST(Heating, GLoadEq2_26) {
     EXPECT_NEAR(g_load(3.0, 4.0), 5.0 / 9.81, 1e-15);
     EXPECT_EQ(g_load(0.0, 0.0), 0.0);
 }
+
+// heating.convention "standard": Sutton and Graves (1971) with the Newtonian stagnation pressure
+// p_s = rho V^2, q = K sqrt(p_s / (101325 R_N)) V^2 / 2, i.e. k_c = K / (2 sqrt(101325)); the seed's
+// Eq. (4.20) takes p_s = rho V^2 / 2 and is sqrt(2) lower. For air's K = 0.1106 the standard form
+// gives the textbook 1.74e-4 (SI).
+TEST(Heating, StandardSuttonGravesIsSqrt2AboveTheSeeds) {
+    EXPECT_NEAR(standard_convective_coefficient_from_k(0.1106), 0.1106 / (2.0 * std::sqrt(101325.0)), 1e-18);
+    EXPECT_NEAR(standard_convective_coefficient_from_k(0.1106), 1.7373e-4, 1e-8);
+    EXPECT_NEAR(standard_convective_coefficient_from_k(0.1232) / convective_coefficient_from_k(0.1232), std::sqrt(2.0),
+                1e-14);
+}
+
+// Table 4.3 beyond its last speed: held (the seed's) or the last interval's slope continued.
+// Mars: (8800, 28.9), (9000, 32.8): slope 0.0195 per m/s, so f_M(10300) = 32.8 + 1300 * 0.0195 = 58.15.
+TEST(Heating, MarsRadiativeTableHeldOrExtrapolated) {
+    EXPECT_DOUBLE_EQ(tauber_sutton_f(RadiativeModel::mars, 10300.0), 32.8);
+    EXPECT_NEAR(tauber_sutton_f(RadiativeModel::mars, 10300.0, true), 58.15, 1e-12);
+    EXPECT_NEAR(tauber_sutton_f(RadiativeModel::mars, 8900.0, true), 30.85, 1e-12);  // inside: unchanged
+    EXPECT_DOUBLE_EQ(tauber_sutton_table_max_speed(RadiativeModel::mars), 9000.0);
+    EXPECT_DOUBLE_EQ(tauber_sutton_table_max_speed(RadiativeModel::earth), 16000.0);
+    EXPECT_TRUE(std::isinf(tauber_sutton_table_max_speed(RadiativeModel::jupiter)));
+    // Eq. (4.21) scales with f: rho 1e-4, R_N 1 at 10.3 km/s.
+    const double q_hold = radiative_heat_flux(RadiativeModel::mars, 1e-4, 1.0, 10300.0);
+    EXPECT_NEAR(q_hold, 2.35e8 * std::pow(1e-4, 1.19) * 32.8, 1e-9 * q_hold);
+    EXPECT_NEAR(radiative_heat_flux(RadiativeModel::mars, 1e-4, 1.0, 10300.0, true) / q_hold, 58.15 / 32.8, 1e-12);
+}

@@ -81,3 +81,34 @@ TEST(Aerodynamics, TableIsBilinearAndClamped) {
     EXPECT_NEAR(*m->alpha_at_max_lift_to_drag_rad(), 0.1, 1e-15);
     EXPECT_THROW(make_table_aerodynamics(AeroTable{{0.1, 0.0}, {}, {0, 0}, {1, 1}, {}}), std::invalid_argument);
 }
+
+// Geodetic altitude above the IAU ellipsoid (body.altitude_reference "ellipsoid").
+TEST(Ellipsoid, GeodeticAltitudeByHand) {
+    const BodyConstants mars = *builtin_body("Mars");
+    const BodyConstants jup = *builtin_body("Jupiter");
+    const double a = mars.equatorial_radius_m, c = mars.polar_radius_m;
+    // On the axes the geodetic altitude is the distance to the ellipsoid along the axis.
+    EXPECT_NEAR(geodetic_altitude_m(mars, a + 50e3, 0.0), 50e3, 1e-6);
+    EXPECT_NEAR(geodetic_altitude_m(mars, 0.0, c + 50e3), 50e3, 1e-6);
+    EXPECT_NEAR(geodetic_altitude_m(mars, 0.0, -(c + 50e3)), 50e3, 1e-6);
+    // A point built from geodetic latitude phi and height h: (N + h) cos phi, (N (1 - e^2) + h) sin phi.
+    for (const BodyConstants* b : {&mars, &jup}) {
+        const double A = b->equatorial_radius_m, C = b->polar_radius_m, e2 = 1.0 - C * C / (A * A);
+        for (double phi_deg : {10.0, 30.0, 45.0, 60.0, 89.0}) {
+            for (double h : {0.0, 100e3, 3200e3}) {
+                const double phi = phi_deg * constants::deg, sp = std::sin(phi);
+                const double n = A / std::sqrt(1.0 - e2 * sp * sp);
+                const double rho = (n + h) * std::cos(phi), z = (n * (1.0 - e2) + h) * sp;
+                EXPECT_NEAR(geodetic_altitude_m(*b, rho, z), h, 1e-5) << b->name << " " << phi_deg << " " << h;
+            }
+        }
+    }
+    // The figure: Jupiter's 1-bar level at 30 deg (geocentric) latitude is ~1,250 km below
+    // the equatorial sphere, and at Mars' pole the ellipsoid is 20 km inside the equatorial sphere.
+    const double lat = 30.0 * constants::deg;
+    const double r30 = radius_at_altitude_m([&] { BodyConstants b = jup; b.geodetic_altitude = true; return b; }(), lat, 0.0);
+    EXPECT_NEAR(jup.equatorial_radius_m - r30, 1250e3, 30e3);
+    EXPECT_NEAR(a - c, 19990.0, 1e-6);
+    // The volumetric mean radius: Jupiter's IAU 69,911 km.
+    EXPECT_NEAR(volumetric_mean_radius_m(jup), 69911.3e3, 100.0);
+}

@@ -347,3 +347,59 @@ TEST(AltitudeHold, AngleOfAttackModulationKeepsTheLiftVertical) {
     bad["spec"]["control"]["alpha_bounds_deg"] = {5.0, 1.0};
     EXPECT_EQ(field_of(bad), "spec.control.alpha_bounds_deg");
 }
+
+// The constant-altitude AGA law. At constant r with all the lift vertical (down, faster than
+// circular), L = V²/r - g and dV/dt = -D = -L / (L/D); with dθ = V dt / r this gives
+//   d(V² - g r)/dθ = -2 (V² - g r) / (L/D),  so  V² - g r ∝ exp(-2θ / (L/D)).
+// Flown here on a non-rotating Mars without J2 (so the law's assumptions hold) by the altitude
+// hold with α modulation (bank 0/180°, no lateral lift) and a C_L(α), C_D(α) table of constant
+// L/D = 4: ln(V² - g r) against θ over the cruise must have the slope -2/(L/D) within 1 %.
+TEST(AltitudeHold, ConstantAltitudeCruiseFollowsTheAnalyticLaw) {
+    const double ld = 4.0, h_ref = 80e3, exit_deg = 120.0;
+    json j = mars_job({{"type", "altitude_hold"},
+                       {"altitude_m", h_ref},
+                       {"exit_theta_deg", exit_deg},
+                       {"alpha_bounds_deg", {1.0, 30.0}},
+                       {"reversal", {{"mode", "none"}}}},
+                      -12.0);
+    j["spec"]["body"] = {{"name", "Mars"}, {"rotation_rate_rad_s", 0.0}};
+    j["spec"]["perturbations"] = {{"j2", false}, {"sun", false}};
+    j["spec"]["vehicle"]["aerodynamics"] = {{"model", "table"},
+                                            {"alpha_deg", {0.0, 10.0, 20.0, 30.0}},
+                                            {"cl", {0.0, 0.4, 0.8, 1.2}},
+                                            {"cd", {0.0, 0.1, 0.2, 0.3}}};
+    const auto out = aga::api::run_job(j);
+    ASSERT_TRUE(out.trajectory);
+    const auto& cols = out.trajectory->columns;
+    auto col = [&](const char* n) {
+        return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), n) - cols.begin());
+    };
+    const std::size_t ih = col("altitude_m"), it = col("atmospheric_bending_deg"), itime = col("time_s"),
+                      ix = col("x_m"), iv = col("airspeed_mps"), ib = col("bank_deg");
+    const double mu = 4.282837362069909e13;
+    double t_capture = NAN;
+    std::vector<double> th, lnw;
+    for (const auto& row : out.trajectory->rows) {
+        if (row[it] >= exit_deg - 5.0) break;
+        if (std::isnan(t_capture) && std::abs(row[ih] - h_ref) < 200.0) t_capture = row[itime];
+        if (std::isnan(t_capture) || row[itime] < t_capture + 60.0) continue;
+        ASSERT_NEAR(std::abs(row[ib]), 180.0, 1e-6) << "lift not all vertical at t = " << row[itime];
+        const double r = std::sqrt(row[ix] * row[ix] + row[ix + 1] * row[ix + 1] + row[ix + 2] * row[ix + 2]);
+        const double w = row[iv] * row[iv] - mu / r;
+        ASSERT_GT(w, 0.0);
+        th.push_back(row[it] * M_PI / 180.0);
+        lnw.push_back(std::log(w));
+    }
+    ASSERT_GT(th.size(), 50u);
+    ASSERT_GT(th.back() - th.front(), 0.5);  // at least ~30° of cruise
+    // Least-squares slope of ln(V² - g r) over θ.
+    double st = 0, sl = 0, stt = 0, stl = 0;
+    const double n = static_cast<double>(th.size());
+    for (std::size_t k = 0; k < th.size(); ++k) st += th[k], sl += lnw[k], stt += th[k] * th[k], stl += th[k] * lnw[k];
+    const double slope = (n * stl - st * sl) / (n * stt - st * st);
+    EXPECT_NEAR(slope, -2.0 / ld, 0.01 * 2.0 / ld) << "over theta " << th.front() * 180 / M_PI << "-"
+                                                   << th.back() * 180 / M_PI << " deg";
+    // And end to end: the ratio of V² - g r at the two ends of the cruise.
+    const double predicted = std::exp(-2.0 * (th.back() - th.front()) / ld);
+    EXPECT_NEAR(std::exp(lnw.back() - lnw.front()) / predicted, 1.0, 0.01);
+}

@@ -112,3 +112,77 @@ TEST(Seed, TrappedPassesReallyCannotLeave) {
     EXPECT_EQ(flown_on.summary.exit_reason, ExitReason::impact);
     EXPECT_GT(flown_on.summary.duration_s, trapped.summary.duration_s);
 }
+
+// Table 7.3, GA columns (typed from the seed): the Table 7.1 Jupiter state 3200 km above the mean
+// radius (69,911 km, `"altitude_reference": "mean"`) with each row's own flight-path angle (the
+// seed gives none; chosen by a 0.01° scan that minimises the largest of the three errors over
+// its tolerance, docs/validation.md). With the 1-bar equatorial radius no angle does: V_inf+
+// stays >= 0.7 km/s high where delta matches (checked on the 68 km/s row).
+TEST(Seed, Table7_3GravityAssistColumnsWithTheMeanRadius) {
+    struct Row {
+        int v_kms;
+        double delta_deg, v_inf_out_kms, incl_deg;
+    };
+    const Row rows[] = {{68, 51.43, 48.52, 44.50}, {72, 44.37, 54.53, 44.88}, {76, 38.82, 60.21, 45.23},
+                        {80, 34.33, 65.64, 45.55}};
+    for (const Row& r : rows) {
+        const json job = example("jupiter_" + std::to_string(r.v_kms) + "kms.json");
+        ASSERT_EQ(job["spec"]["body"]["altitude_reference"], "mean");
+        ASSERT_EQ(job["spec"]["initial_state"]["velocity_mps"].get<double>(), r.v_kms * 1000.0);
+        const json ga = aga::api::run_job(job).result["ga"];
+        ASSERT_EQ(ga["exit_reason"], "exited_atmosphere");
+        EXPECT_NEAR(ga["velocity_bending_deg"].get<double>(), r.delta_deg, 0.1) << r.v_kms << " km/s";
+        EXPECT_NEAR(ga["v_inf_out_mps"].get<double>() / 1e3, r.v_inf_out_kms, 0.05) << r.v_kms << " km/s";
+        EXPECT_NEAR(ga["inclination_out_deg"].get<double>(), r.incl_deg, 0.05) << r.v_kms << " km/s";
+    }
+    // The same 68 km/s arrival above the 1-bar equatorial radius: no flight-path angle from -16 deg
+    // to -13 deg (0.05 deg steps; steeper ones hit the 1-bar level) matches delta and V_inf+ together.
+    json eq = example("jupiter_68kms.json");
+    eq["type"] = "simulate";
+    eq["spec"]["body"] = "Jupiter";
+    eq["spec"]["atmosphere"] = {{"model", "none"}};
+    int exited = 0;
+    for (int k = 0; k <= 60; ++k) {
+        const double g = -16.0 + 0.05 * k;
+        eq["spec"]["initial_state"]["flight_path_angle_deg"] = g;
+        const json s = aga::api::run_job(eq).result["summary"];
+        if (s["exit_reason"] != "exited_atmosphere" || s["velocity_bending_deg"].is_null()) continue;
+        ++exited;
+        const double score = std::max(std::abs(s["velocity_bending_deg"].get<double>() - 51.43) / 0.1,
+                                      std::abs(s["v_inf_out_mps"].get<double>() / 1e3 - 48.52) / 0.05);
+        EXPECT_GT(score, 1.0) << g;
+    }
+    EXPECT_GT(exited, 40);
+}
+
+// V_inf at infinity (summary v_inf_{in,out}_at_infinity_mps): with J2 on and no atmosphere the
+// pass conserves the energy with the J2 potential, so incoming and outgoing V_inf at infinity agree
+// (to 1 m/s, the bound; in practice to the integrator's tolerance) where the osculating
+// point-mass values differ by ~0.1 km/s at Jupiter. And it is what the osculating conic gives where
+// J2 no longer matters: the exit state flown on outward to 60 radii.
+TEST(Seed, VInfinityAtInfinityIsConservedByAGravityAssistWithJ2) {
+    json job = example("jupiter_68kms.json");
+    job["type"] = "simulate";
+    job["spec"]["atmosphere"] = {{"model", "none"}};
+    const auto out = aga::api::run_job(job);
+    const json& s = out.result["summary"];
+    const double in = s["v_inf_in_at_infinity_mps"].get<double>(), outv = s["v_inf_out_at_infinity_mps"].get<double>();
+    EXPECT_NEAR(in, outv, 1.0);
+    EXPECT_GT(std::abs(s["v_inf_in_mps"].get<double>() - s["v_inf_out_mps"].get<double>()), 50.0);
+    // Fly the exit state on without stop (it never descends, so only the time limit ends it).
+    const auto& row = out.trajectory->rows.back();
+    json on = job;
+    on["spec"]["initial_state"] = {{"position_m", {row[1], row[2], row[3]}}, {"velocity_mps", {row[4], row[5], row[6]}}};
+    on["spec"]["integrator"]["max_time_s"] = 60.0 * 69911e3 / 48000.0;
+    on["spec"]["integrator"]["output_interval_s"] = 100.0;
+    on["spec"]["integrator"]["guidance_interval_s"] = 100.0;
+    const auto far = aga::api::run_job(on);
+    const auto& last = far.trajectory->rows.back();
+    const double r = std::sqrt(last[1] * last[1] + last[2] * last[2] + last[3] * last[3]);
+    ASSERT_GT(r, 50.0 * 71492e3);
+    EXPECT_NEAR(far.result["summary"]["v_inf_out_mps"].get<double>(), outv, 0.05);
+    // Without J2 the two conventions are the same number.
+    job["spec"]["perturbations"]["j2"] = false;
+    const json s0 = aga::api::run_job(job).result["summary"];
+    EXPECT_DOUBLE_EQ(s0["v_inf_out_at_infinity_mps"].get<double>(), s0["v_inf_out_mps"].get<double>());
+}

@@ -45,7 +45,12 @@ struct BodyConstants {
     int naif_id = 0;
     double mu_m3_s2 = 0.0;
     double radius_m = 0.0;              // reference sphere for altitude, Eq. (2.25)
-    double equatorial_radius_m = 0.0;   // J2 reference radius R_p of Eq. (3.4)
+    double equatorial_radius_m = 0.0;   // J2 reference radius R_p of Eq. (3.4), ellipsoid semi-major axis
+    double polar_radius_m = 0.0;        // ellipsoid semi-minor axis (pck00010 BODYnn9_RADII[2])
+    // Altitude for the atmosphere, the heating and the stop conditions: false = above the sphere
+    // of radius_m (Eq. 2.25, the seed's), true = geodetic altitude above the oblate ellipsoid
+    // (equatorial_radius_m, polar_radius_m). See docs/models.md, "Altitude reference".
+    bool geodetic_altitude = false;
     double j2 = 0.0;
     double rotation_rate_rad_s = 0.0;   // about the spin axis, IAU prime-meridian rate
     bool has_atmosphere = false;
@@ -58,6 +63,19 @@ struct BodyConstants {
 // Case-insensitive look-up among Mercury, Venus, Earth, Mars, Jupiter, Saturn, Uranus, Neptune, Sun.
 std::optional<BodyConstants> builtin_body(std::string_view name);
 std::vector<std::string> builtin_body_names();
+
+// Volumetric mean radius (a^2 c)^(1/3) of the ellipsoid (Jupiter: 69,911 km, the IAU mean radius).
+double volumetric_mean_radius_m(const BodyConstants& b);
+
+// Geodetic altitude above the ellipsoid of b for a point at distance rho from the spin axis and
+// height z above the equator (planet-fixed or inertial: the ellipsoid is axisymmetric).
+double geodetic_altitude_m(const BodyConstants& b, double rho, double z);
+
+// The altitude the models use: geodetic when b.geodetic_altitude, else |r| - radius_m.
+double model_altitude_m(const BodyConstants& b, double x, double y, double z);
+
+// Distance from the centre at geocentric latitude lat (rad) that has model altitude h.
+double radius_at_altitude_m(const BodyConstants& b, double lat_rad, double h);
 
 // Mean molar mass (kg/mol) of a composition over the species known to Table 4.2; the mole
 // fractions are renormalised over those species.

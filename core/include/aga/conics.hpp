@@ -22,6 +22,15 @@ struct Conic {
 
 Conic conic_from_state(const State& s, double mu);
 
+// Hyperbolic excess speed at infinity of a state moving in the field of a point mass plus the
+// zonal J2 term of Eq. (3.4): sqrt(2 (V^2/2 + Phi)) with the potential
+//   Phi = -mu / r + mu J2 R^2 (3 z^2 / r^2 - 1) / (2 r^3),
+// whose gradient is exactly the J2 acceleration of the equations of motion. Phi is axisymmetric, so
+// the inertial energy V^2/2 + Phi is conserved by gravity with J2, and -> V_inf^2/2 as r -> inf:
+// this is the V_inf a drag-free pass keeps between its two asymptotes (with j2 = 0 it is the
+// osculating conic's). NaN when bound.
+double v_inf_at_infinity_mps(const State& s, double mu, double j2, double j2_radius_m);
+
 // Unit vectors of the incoming (t -> -inf) and outgoing (t -> +inf) asymptotic velocities of a
 // hyperbola: (+-p + sqrt(e^2 - 1) q) / e with p along the eccentricity vector, q = h x p / |h|.
 // Both are NaN for a bound orbit.

@@ -23,12 +23,22 @@ double convective_heat_flux(double k_c, double density, double nose_radius, doub
 
 // Radiative heat flux, W/m^2: Eq. (4.21) with Table 4.3 for Earth and Mars, Eqs. (4.22)-(4.23)
 // for Venus, Eq. (4.24) for Jupiter (and the other giant planets).
-double radiative_heat_flux(RadiativeModel model, double density, double nose_radius, double speed);
+double radiative_heat_flux(RadiativeModel model, double density, double nose_radius, double speed,
+                           bool extrapolate_table = false);
 
 // The Table 4.3 velocity functions f_E(V), f_M(V): linear between the tabulated points, zero below
 // the first (radiative heating is negligible there, Tauber and Sutton 1991) and held at the last
-// value above the table.
-double tauber_sutton_f(RadiativeModel model, double speed);
+// value above the table (the seed's), or with extrapolate_table the last interval's slope
+// continued (linear extrapolation; no data support either above 9 km/s at Mars, 16 km/s at Earth).
+double tauber_sutton_f(RadiativeModel model, double speed, bool extrapolate_table = false);
+
+// Last speed of the Table 4.3 function of a model (m/s); infinity for the closed-form correlations.
+double tauber_sutton_table_max_speed(RadiativeModel model);
+
+// The convective coefficient of the standard Sutton-Graves form (Sutton and Graves 1971, NASA TR
+// R-376, with the Newtonian stagnation pressure p_s = rho V^2): sqrt(2) times Eq. (4.20)'s, which
+// takes p_s = rho V^2 / 2. For air (K = 0.1106) it gives 1.74e-4, the textbook value.
+double standard_convective_coefficient_from_k(double k);
 
 // Eq. (2.26): n_G = sqrt(L^2 + D^2) / g0, with L, D accelerations (m/s^2).
 double g_load(double lift_acc, double drag_acc);

@@ -42,6 +42,12 @@ struct PerturbationSettings {
 struct HeatingSettings {
     double convective_coefficient = 0.0;  // k_c of Eq. (4.20), SI
     RadiativeModel radiative = RadiativeModel::none;
+    // Table 4.3 above its last speed: false = held at the last value (the seed's), true = the
+    // last interval's slope extended (heating.hpp, tauber_sutton_f).
+    bool extrapolate_radiative_table = false;
+    // When > 0, the stagnation heat flux of a sphere of this radius (a wing or fin leading edge)
+    // is computed beside the nose's: summary max_leading_edge_heat_flux_w_cm2 and its heat load.
+    double leading_edge_radius_m = 0.0;
 };
 
 struct IntegratorSettings {
@@ -86,6 +92,7 @@ struct AeroState {
     double lift_acc_mps2 = 0.0, drag_acc_mps2 = 0.0;
     double g_load = 0.0;
     double convective_w_m2 = 0.0, radiative_w_m2 = 0.0;
+    double leading_edge_w_m2 = 0.0;  // convective + radiative at the leading-edge radius (0 when not asked)
 };
 
 struct Sample {
@@ -102,12 +109,20 @@ struct PassSummary {
     double duration_s = 0.0;
     double velocity_bending_rad = 0.0;     // incoming asymptote of the first state vs outgoing of the last
     double atmospheric_bending_rad = 0.0;  // Eq. (7.1) between the first and the last position
-    Conic conic_in, conic_out;
+    Conic conic_in, conic_out;  // osculating point-mass conics at the first and last state (the seed's V_inf)
+    // V_inf where J2 no longer matters (conics.hpp, v_inf_at_infinity_mps); equal to the conics'
+    // without J2. Third bodies are not included (they have no planetocentric infinity).
+    double v_inf_in_at_infinity_mps = 0.0, v_inf_out_at_infinity_mps = 0.0;
     double max_g_load = 0.0;
     double max_heat_flux_w_m2 = 0.0;  // convective + radiative
     double max_convective_w_m2 = 0.0;
     double max_radiative_w_m2 = 0.0;
     double heat_load_j_m2 = 0.0;      // time integral of the total heat flux
+    double max_leading_edge_heat_flux_w_m2 = 0.0;  // with HeatingSettings::leading_edge_radius_m
+    double leading_edge_heat_load_j_m2 = 0.0;
+    // Largest radiative heat flux computed at an airspeed beyond the Table 4.3 range of the
+    // correlation (0 when it never left it, or for the closed-form correlations).
+    double max_radiative_above_table_w_m2 = 0.0;
     double min_altitude_m = 0.0;
     bool trapped_in_atmosphere = false;
     long function_evaluations = 0;
