@@ -219,3 +219,33 @@ TEST(Onward, ClosestApproachOnALambertArc) {
     EXPECT_GT(miss.closest_distance_m, 2.0 * soi);
     EXPECT_FALSE(miss.enters_soi);
 }
+
+// The geometric bound of a swing-by (patch summary delta_speed_*_bound_mps): by hand, and no
+// direction sampled inside the cone does better.
+TEST(PatchCore, SpeedChangeBoundByHandAndBySampling) {
+    const aga::Vec3 vp(24000.0, 0.0, 0.0), vin(0.0, 8000.0, 0.0);
+    const double vout = 7558.0, before = std::hypot(24000.0, 8000.0);
+    const double deg = M_PI / 180.0;
+    // The target (-V_p) is 90 deg off the axis; a 65 deg cone reaches to 25 deg from it.
+    const double by_hand = std::sqrt(24000.0 * 24000.0 + vout * vout - 2.0 * 24000.0 * vout * std::cos(25.0 * deg)) - before;
+    EXPECT_NEAR(aga::patch::speed_change_bound_mps(vp, vin, vout, 65.0 * deg, true), by_hand, 1e-6);
+    // A cone that contains -V_p: straight against the planet's velocity.
+    EXPECT_NEAR(aga::patch::speed_change_bound_mps(vp, vin, vout, 100.0 * deg, true), 24000.0 - vout - before, 1e-6);
+    // Largest increase: +V_p is 90 deg off as well.
+    const double up = std::sqrt(24000.0 * 24000.0 + vout * vout + 2.0 * 24000.0 * vout * std::cos(25.0 * deg)) - before;
+    EXPECT_NEAR(aga::patch::speed_change_bound_mps(vp, vin, vout, 65.0 * deg, false), up, 1e-6);
+    // Sampling: a skewed geometry, directions at angles <= 40 deg from the axis.
+    const aga::Vec3 vp2(20000.0, 9000.0, -3000.0), vin2(-2000.0, 6000.0, 4000.0);
+    const double b2 = aga::patch::speed_change_bound_mps(vp2, vin2, 6000.0, 40.0 * deg, true);
+    const aga::Vec3 ax = vin2.normalized();
+    const aga::Vec3 e1 = ax.cross(aga::Vec3::UnitZ()).normalized(), e2 = ax.cross(e1);
+    double best = 1e300;
+    for (int i = 0; i <= 80; ++i)
+        for (int k = 0; k < 360; ++k) {
+            const double a = 40.0 * deg * i / 80.0, ph = k * deg;
+            const aga::Vec3 u = std::cos(a) * ax + std::sin(a) * (std::cos(ph) * e1 + std::sin(ph) * e2);
+            best = std::min(best, (vp2 + 6000.0 * u).norm() - (vp2 + vin2).norm());
+        }
+    EXPECT_LE(b2, best + 1e-6);
+    EXPECT_NEAR(b2, best, 2.0);  // the 0.5 deg x 1 deg grid gets within a few m/s of it
+}

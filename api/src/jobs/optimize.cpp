@@ -88,11 +88,20 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     {
         static const json empty = json::object();
         const Reader c(r.has("constraints") ? r.raw("constraints") : empty, "spec.constraints");
-        c.allow_only({"max_g_load", "max_heat_flux_w_cm2"});
+        c.allow_only({"max_g_load", "max_heat_flux_w_cm2", "min_v_inf_out_mps", "max_heat_load_j_cm2"});
         p.max_g_load = c.number("max_g_load", 15.0, Range::positive());
         const double q = c.number("max_heat_flux_w_cm2", is_giant(o.sim.body_name) ? 6000.0 : 500.0, Range::positive());
         p.max_heat_flux_w_m2 = q * 1e4;
         n["constraints"] = {{"max_g_load", p.max_g_load}, {"max_heat_flux_w_cm2", q}};
+        // Optional (issue 12: bending compared at kept energy; heat load); echoed only when given.
+        if (auto v = c.optional_number("min_v_inf_out_mps", Range::positive())) {
+            p.min_v_inf_out_mps = *v;
+            n["constraints"]["min_v_inf_out_mps"] = *v;
+        }
+        if (auto v = c.optional_number("max_heat_load_j_cm2", Range::positive())) {
+            p.max_heat_load_j_m2 = *v * 1e4;
+            n["constraints"]["max_heat_load_j_cm2"] = *v;
+        }
     }
 
     p.nodes = r.whole("nodes", 10.0, Range::closed(0.0, 100.0));

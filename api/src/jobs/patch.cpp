@@ -1040,6 +1040,22 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     };
     delta(ag, "delta_speed_ga_mps", "delta_inclination_ga_deg", "after_ga");
     delta(aa, "delta_speed_aga_mps", "delta_inclination_aga_deg", "after_aga");
+    // Geometric bound (issue 12): the best heliocentric speed change for each pass's V_inf+ over all
+    // directions within its achieved bending of the incoming V_inf, at the planet's velocity at
+    // closest approach; the sign of the achieved change says which way "best" is.
+    auto bound = [&, v_planet = Vec3(planet(body_id, t_ca, epoch_field).tail<3>())](const After& o, const json& ps,
+                                                                                 const char* key) {
+        const std::string k = key;
+        if (!o.ok || ps["velocity_bending_deg"].is_null() || helio[k].is_null()) return;
+        const double change = helio[k].get<double>();
+        const double b = patch::speed_change_bound_mps(v_planet, v_inf, o.v_inf_j2000.norm(),
+                                                       ps["velocity_bending_deg"].get<double>() * deg, change < 0.0);
+        const std::string stem = k.substr(0, k.size() - 4);  // without "_mps"
+        helio[stem + "_bound_mps"] = b;
+        helio[stem + "_fraction_of_bound"] = b != 0.0 ? change / b : NAN;
+    };
+    bound(ag, sg, "delta_speed_ga_mps");
+    bound(aa, sa, "delta_speed_aga_mps");
 
     const FlightParameters fp_rot =
         flight_parameters(entry_pci, 0.0, body.rotation_rate_rad_s, body.radius_m);
@@ -1102,6 +1118,9 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     for (const char* k : {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg",
                           "delta_inclination_aga_deg"})
         summary[k] = helio[k];
+    for (const char* k : {"delta_speed_ga_bound_mps", "delta_speed_ga_fraction_of_bound", "delta_speed_aga_bound_mps",
+                          "delta_speed_aga_fraction_of_bound"})
+        if (helio.contains(k)) summary[k] = finite_or_null(helio[k].get<double>());
     // CONTRACT: velocity_bending_deg and v_inf_in_mps "for GA and AGA": the two pass summaries
     // (also at the top of the result, as `compare` has them).
     if (!onward_j.is_null()) summary["onward"] = onward_j;

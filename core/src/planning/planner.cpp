@@ -219,6 +219,11 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
     double pen = 0.0;
     pen += std::max(0.0, p.max_g_load / s.max_g_load - 1.0);
     pen += std::max(0.0, p.max_heat_flux_w_m2 / s.max_heat_flux_w_m2 - 1.0);
+    if (s.max_heat_load_j_m2 > 0.0) pen += std::max(0.0, p.heat_load_j_m2 / s.max_heat_load_j_m2 - 1.0);
+    if (s.min_v_inf_out_mps > 0.0) {
+        const double v = std::isfinite(p.conic_out.v_inf_mps) ? p.conic_out.v_inf_mps : 0.0;
+        pen += std::max(0.0, 1.0 - v / s.min_v_inf_out_mps);
+    }
     const bool leaves = !failed && p.exit_reason == ExitReason::exited_atmosphere && p.conic_out.eccentricity > 1.0;
     if (!leaves) pen += 1.0 + std::max(0.0, 1.0 - p.conic_out.eccentricity);
     if (failed) pen += 1.0;

@@ -48,6 +48,10 @@ struct PlannerSettings {
     std::vector<Objective> objectives;
     double max_g_load = 15.0;
     double max_heat_flux_w_m2 = 500e4;
+    // Optional limits (0 = none): a least outgoing V_inf (osculating, the tables' convention) so
+    // that bending is compared at kept energy, and a largest heat load.
+    double min_v_inf_out_mps = 0.0;
+    double max_heat_load_j_m2 = 0.0;
     double penalty_deg = 180.0;  // objective units (deg) per unit of relative constraint violation
     std::size_t population = 100;
     std::size_t generations = 300;
