@@ -203,3 +203,31 @@ TEST(Optimize, AltitudeHoldLaw) {
     mod["spec"].erase("angle_of_attack");
     EXPECT_EQ(field_of(mod), "spec.modulate_alpha");
 }
+
+// constraints.min_v_inf_out_mps and max_heat_load_j_cm2 (issue 12: bending compared at kept
+// energy). The unconstrained run is feasible; a least V_inf+ above every pass's (here above the
+// arrival's own V_inf) or a heat load below every pass's makes the chosen solution infeasible;
+// half the unconstrained solution's V_inf+ leaves a feasible solution that keeps at least that.
+TEST(Optimize, VInfOutAndHeatLoadConstraints) {
+    const json free_run = aga::api::run_job(optimize_job()).result;
+    ASSERT_TRUE(free_run["summary"]["feasible"].get<bool>());
+    const double v_out = free_run["summary"]["v_inf_out_mps"].get<double>();
+    const double load = free_run["summary"]["heat_load_j_cm2"].get<double>();
+    json j = optimize_job();
+    j["spec"]["constraints"] = {{"min_v_inf_out_mps", 20000.0}};
+    const json r = aga::api::run_job(j).result;
+    EXPECT_FALSE(r["summary"]["feasible"].get<bool>());
+    EXPECT_EQ(r["spec"]["constraints"]["min_v_inf_out_mps"], 20000.0);
+    j["spec"]["constraints"] = {{"min_v_inf_out_mps", 0.5 * v_out}};
+    const json half = aga::api::run_job(j).result["summary"];
+    EXPECT_TRUE(half["feasible"].get<bool>());
+    EXPECT_GE(half["v_inf_out_mps"].get<double>(), 0.5 * v_out);
+    j["spec"]["constraints"] = {{"max_heat_load_j_cm2", 1e-3 * load}};
+    EXPECT_FALSE(aga::api::run_job(j).result["summary"]["feasible"].get<bool>());
+    // Without them the normalised constraints are as before (no added keys).
+    EXPECT_FALSE(free_run["spec"]["constraints"].contains("min_v_inf_out_mps"));
+    j["spec"]["constraints"] = {{"min_v_inf_out_mps", -1.0}};
+    EXPECT_EQ(field_of(j), "spec.constraints.min_v_inf_out_mps");
+    j["spec"]["constraints"] = {{"max_heat_load_j_cm2", 0.0}};
+    EXPECT_EQ(field_of(j), "spec.constraints.max_heat_load_j_cm2");
+}
