@@ -123,6 +123,7 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
     try {
         aga::api::JobContext ctx;
         ctx.ephemeris = eph;
+        ctx.files = aga::api::FilePolicy::local();  // the user's own machine: local paths
         if (progress) ctx.progress = [&bar](double f) { bar(f); };
         const aga::api::JobOutput out = aga::api::run_job(job, ctx);
         bar.finish();
@@ -159,7 +160,7 @@ int cmd_validate(const std::vector<std::string>& args) {
     json job;
     if (!read_job(args[0], job)) return 2;
     try {
-        std::cout << aga::api::validate_job(job).dump(2) << "\n";
+        std::cout << aga::api::validate_job(job, aga::api::FilePolicy::local()).dump(2) << "\n";
         return 0;
     } catch (const aga::api::ValidationError& e) {
         print_validation_error(e);

@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "aga/aero/mesh_io.hpp"
+#include "aga/api/file_policy.hpp"
 #include "aga/api/job.hpp"
 #include "aga/api/spec_reader.hpp"
 
@@ -18,12 +19,20 @@ namespace {
 
 constexpr double deg = std::numbers::pi / 180.0;
 
-std::string read_text_file(const std::string& path, const std::string& field) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw ValidationError(field, "cannot open '" + path + "'");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
+// The content of a file-taking key: `text_key` inline (what the normalised spec keeps), or the
+// file `file_key` names, read under the caller's file policy (aga/api/file_policy.hpp).
+// `label` is what the error messages call it (never the file's name nor its text).
+struct Content {
+    std::string text;
+    std::string key;  // the key it came from, for the error messages
+};
+Content content_of(const Reader& r, const std::string& file_key, const std::string& text_key) {
+    const bool has_file = r.has(file_key), has_text = r.has(text_key);
+    if (has_file && has_text) r.fail(text_key, "give either '" + file_key + "' or '" + text_key + "', not both");
+    if (has_text) return {r.string(text_key), text_key};
+    if (!has_file) r.fail(text_key, "missing '" + r.field(text_key) + "' (the content inline) or '" + r.field(file_key) + "'");
+    return {read_spec_file(r.string(file_key), r.field(file_key), "the content inline as '" + r.field(text_key) + "'"),
+            file_key};
 }
 
 std::vector<double> ascending(const Reader& r, const std::string& key, std::size_t min_size, Range range,
@@ -46,20 +55,20 @@ int integer(const Reader& r, const std::string& key, int fallback, int lo, int h
 // DSMC results (Appendix A): the SPARTA surface file the runs used and one `dump surf` file per
 // (alpha, flow value), integrated into a free-molecular database.
 aero::AeroDatabase read_dsmc(const Reader& r, double s_ref, json& norm, std::string& content_key) {
-    r.allow_only({"surface_file", "axis", "cases"});
-    const std::string surface = r.string("surface_file");
-    const std::string text = read_text_file(surface, r.field("surface_file"));
+    r.allow_only({"surface_file", "surface_text", "axis", "cases"});
+    const Content surface = content_of(r, "surface_file", "surface_text");
+    const std::string& text = surface.text;
     aero::TriangleMesh mesh;
     {
         std::istringstream is(text);
         try {
             mesh = aero::read_sparta_surface(is);
         } catch (const aero::MeshFormatError& e) {
-            r.fail("surface_file", "'" + surface + "': " + e.what());
+            r.fail(surface.key, "'" + r.field(surface.key) + "': " + e.what());
         }
     }
     const auto topo = aero::check_watertight(mesh);
-    if (!topo.ok()) r.fail("surface_file", "the mesh '" + surface + "' is not watertight: " + topo.message);
+    if (!topo.ok()) r.fail(surface.key, "the mesh '" + r.field(surface.key) + "' is not watertight: " + topo.message);
     const std::string axis = r.choice("axis", "velocity_mps", {"velocity_mps", "speed_ratio"});
     const aero::DatabaseAxis ax = axis == "velocity_mps" ? aero::DatabaseAxis::velocity_mps : aero::DatabaseAxis::speed_ratio;
     const json& cases = r.raw("cases");
@@ -69,30 +78,30 @@ aero::AeroDatabase read_dsmc(const Reader& r, double s_ref, json& norm, std::str
     content_key += "|dsmc:" + std::to_string(std::hash<std::string>{}(text));
     for (std::size_t i = 0; i < cases.size(); ++i) {
         const Reader c(cases[i], r.field("cases") + "[" + std::to_string(i) + "]");
-        c.allow_only({"alpha_deg", axis.c_str(), "dynamic_pressure_pa", "dump_file"});
+        c.allow_only({"alpha_deg", axis.c_str(), "dynamic_pressure_pa", "dump_file", "dump_text"});
         aero::SurfaceLoadCase lc;
         lc.alpha_rad = c.number("alpha_deg", Range::closed(-90.0, 90.0)) * deg;
         lc.x = c.number(axis, Range::positive());
         lc.dynamic_pressure_pa = c.number("dynamic_pressure_pa", Range::positive());
-        const std::string dump = c.string("dump_file");
-        const std::string dump_text = read_text_file(dump, c.field("dump_file"));
-        std::istringstream is(dump_text);
+        const Content dump = content_of(c, "dump_file", "dump_text");
+        std::istringstream is(dump.text);
         try {
             lc.loads = aero::read_sparta_surface_dump(is);
         } catch (const aero::MeshFormatError& e) {
-            c.fail("dump_file", "'" + dump + "': " + e.what());
+            c.fail(dump.key, "'" + c.field(dump.key) + "': " + e.what());
         }
         for (int id : lc.loads.ids)
             if (id < 1 || static_cast<std::size_t>(id) > mesh.size())
-                c.fail("dump_file", "'" + dump + "': surface id " + std::to_string(id) + " is not a triangle of '" + surface + "'");
-        content_key += ":" + std::to_string(std::hash<std::string>{}(dump_text));
+                c.fail(dump.key, "'" + c.field(dump.key) + "': surface id " + std::to_string(id) +
+                                     " is not a triangle of the surface");
+        content_key += ":" + std::to_string(std::hash<std::string>{}(dump.text));
         cn.push_back({{"alpha_deg", lc.alpha_rad / deg}, {axis, lc.x}, {"dynamic_pressure_pa", lc.dynamic_pressure_pa},
-                      {"dump_file", dump}});
+                      {"dump_text", dump.text}});
         loaded.push_back(std::move(lc));
     }
     try {
         aero::AeroDatabase db = aero::database_from_surface_loads(mesh, loaded, ax, s_ref);
-        norm = {{"surface_file", surface}, {"axis", axis}, {"cases", cn}};
+        norm = {{"surface_text", text}, {"axis", axis}, {"cases", cn}};
         return db;
     } catch (const aero::DatabaseFormatError& e) {
         r.fail("cases", e.what());
@@ -142,24 +151,41 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
                             {"wedge_angle_deg", s.geometry.wedge_angle_rad / deg},
                             {"shock_angle_deg", s.geometry.shock_angle_rad / deg}};
     } else {
-        g.allow_only({"type", "format", "path", "reference_area_m2", "length_m"});
-        out.mesh_path = g.string("path");
-        const bool stl_ext = out.mesh_path.size() > 4 &&
-                             (out.mesh_path.substr(out.mesh_path.size() - 4) == ".stl" ||
-                              out.mesh_path.substr(out.mesh_path.size() - 4) == ".STL");
+        g.allow_only({"type", "format", "path", "text", "base64", "reference_area_m2", "length_m"});
+        // The mesh: inline as "text" (ASCII STL or SPARTA) or "base64", or a file "path" read under
+        // the caller's file policy; the normalised spec keeps it inline.
+        if (g.has("base64") && (g.has("text") || g.has("path")))
+            g.fail("base64", "give one of 'path', 'text' and 'base64'");
+        std::string text, source_key;
+        if (g.has("base64")) {
+            try {
+                text = decode_base64(g.string("base64"));
+            } catch (const std::invalid_argument& e) {
+                g.fail("base64", "'" + g.field("base64") + "': " + e.what());
+            }
+            source_key = "base64";
+        } else {
+            Content c = content_of(g, "path", "text");
+            text = std::move(c.text);
+            source_key = c.key;
+        }
+        out.mesh_path = g.has("path") ? g.string("path") : std::string();
+        const bool stl_ext = (out.mesh_path.size() > 4 &&
+                              (out.mesh_path.substr(out.mesh_path.size() - 4) == ".stl" ||
+                               out.mesh_path.substr(out.mesh_path.size() - 4) == ".STL")) ||
+                             (out.mesh_path.empty() && text.compare(0, 5, "solid") == 0);
         out.mesh_format = g.choice("format", stl_ext ? "stl" : "sparta", {"stl", "sparta"});
         out.mesh_reference_area_m2 = g.number("reference_area_m2", Range::positive());
         out.mesh_length_m = g.number("length_m", Range::positive());
-        const std::string text = read_text_file(out.mesh_path, g.field("path"));
         std::istringstream is(text);
         try {
             out.mesh = out.mesh_format == "stl" ? aero::read_stl(is) : aero::read_sparta_surface(is);
         } catch (const aero::MeshFormatError& e) {
-            g.fail("path", std::string("'") + out.mesh_path + "': " + e.what());
+            g.fail(source_key, "'" + g.field(source_key) + "': " + e.what());
         }
         const aero::WatertightReport report = aero::check_watertight(out.mesh);
         if (!report.ok())
-            g.fail("path", "the mesh '" + out.mesh_path + "' is not watertight (every edge must be shared by exactly two "
+            g.fail(source_key, "the mesh '" + g.field(source_key) + "' is not watertight (every edge must be shared by exactly two "
                            "consistently oriented triangles): " + report.message);
         aero::orient_outward(out.mesh);
         // Imported files carry no part names: flat aft-facing triangles (outward normal within
@@ -175,7 +201,7 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
         out.content_key = std::to_string(std::hash<std::string>{}(text)) + ":" + std::to_string(text.size());
         norm["geometry"] = {{"type", "mesh"},
                             {"format", out.mesh_format},
-                            {"path", out.mesh_path},
+                            {"text", text},
                             {"reference_area_m2", out.mesh_reference_area_m2},
                             {"length_m", out.mesh_length_m}};
     }
@@ -234,34 +260,36 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
 
     {
         if (const auto d = r.optional_object("databases")) {
-            d->allow_only({"continuum_file", "free_molecular_file", "free_molecular_dsmc"});
+            d->allow_only({"continuum_file", "free_molecular_file", "continuum_csv", "free_molecular_csv",
+                           "free_molecular_dsmc"});
             json dn = json::object();
-            for (const char* key : {"continuum_file", "free_molecular_file"}) {
-                if (!d->has(key)) continue;
-                const std::string file = d->string(key);
-                const std::string text = read_text_file(file, d->field(key));
-                std::istringstream is(text);
+            for (const std::string prefix : {"continuum", "free_molecular"}) {
+                if (!d->has(prefix + "_file") && !d->has(prefix + "_csv")) continue;
+                const Content content = content_of(*d, prefix + "_file", prefix + "_csv");
+                const std::string& key = content.key;
+                const std::string where = "'" + d->field(key) + "': ";
+                std::istringstream is(content.text);
                 aero::AeroDatabase db;
                 try {
                     db = aero::read_database_csv(is);
                     db.check();
                 } catch (const aero::DatabaseFormatError& e) {
-                    d->fail(key, "'" + file + "': " + e.what() + " (columns: alpha_deg, mach|speed_ratio, cl, cd[, cs])");
+                    d->fail(key, where + e.what() + " (columns: alpha_deg, mach|speed_ratio, cl, cd[, cs])");
                 } catch (const std::invalid_argument& e) {
-                    d->fail(key, "'" + file + "': " + e.what());
+                    d->fail(key, where + e.what());
                 }
-                const bool is_continuum = std::string(key) == "continuum_file";
+                const bool is_continuum = prefix == "continuum";
                 if (is_continuum && db.axis != aero::DatabaseAxis::mach)
-                    d->fail(key, "'" + file + "': a continuum database needs a 'mach' column");
+                    d->fail(key, where + "a continuum database needs a 'mach' column");
                 if (!is_continuum && db.axis == aero::DatabaseAxis::mach)
-                    d->fail(key, "'" + file + "': a free-molecular database needs a 'speed_ratio' or 'velocity_mps' column");
+                    d->fail(key, where + "a free-molecular database needs a 'speed_ratio' or 'velocity_mps' column");
                 (is_continuum ? out.continuum_file : out.free_molecular_file) = db;
-                out.content_key += std::string("|") + key + ":" + std::to_string(std::hash<std::string>{}(text));
-                dn[key] = file;
+                out.content_key += "|" + prefix + ":" + std::to_string(std::hash<std::string>{}(content.text));
+                dn[prefix + "_csv"] = content.text;
             }
             if (d->has("free_molecular_dsmc")) {
-                if (d->has("free_molecular_file"))
-                    d->fail("free_molecular_dsmc", "give either 'free_molecular_file' or 'free_molecular_dsmc', not both");
+                if (d->has("free_molecular_file") || d->has("free_molecular_csv"))
+                    d->fail("free_molecular_dsmc", "give either 'free_molecular_file' (or '_csv') or 'free_molecular_dsmc', not both");
                 const double s_ref = out.geometry_type == "mesh" ? out.mesh_reference_area_m2
                                                                  : aero::waverider_planform_area(s.geometry);
                 json dsmc_norm;

@@ -40,7 +40,8 @@ std::vector<std::string> job_type_names() {
     return names;
 }
 
-json validate_job(const json& job) {
+json validate_job(const json& job, const FilePolicy& files) {
+    const FilePolicyScope scope(files);
     if (!job.is_object()) throw ValidationError("", "a job must be a JSON object {\"type\", \"name\", \"spec\"}");
     for (auto it = job.begin(); it != job.end(); ++it) {
         if (it.key() != "type" && it.key() != "name" && it.key() != "spec")
@@ -69,7 +70,8 @@ json validate_job(const json& job) {
 }
 
 JobOutput run_job(const json& job, const JobContext& ctx) {
-    const json v = validate_job(job);
+    const json v = validate_job(job, ctx.files);
+    const FilePolicyScope scope(ctx.files);
     const JobType* jt = find_job_type(v["type"].get<std::string>());
     return jt->run(v["spec"], ctx);
 }

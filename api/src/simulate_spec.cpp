@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "aga/api/aero_json.hpp"
+#include "aga/api/file_policy.hpp"
 #include "aga/api/spec_reader.hpp"
 #include "aga/constants.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
@@ -23,13 +24,6 @@ constexpr double deg = constants::deg;
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 constexpr std::size_t max_trajectory_points = 200000;
 
-std::string read_file(const std::string& path, const std::string& field) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw ValidationError(field, "cannot open file '" + path + "'");
-    std::ostringstream os;
-    os << in.rdbuf();
-    return os.str();
-}
 
 std::string known_bodies() {
     std::string s;
@@ -130,84 +124,124 @@ State read_initial_state(const Reader& spec, const BodyConstants& body, json& no
                           frame == "inertial" ? VelocityFrame::inertial : VelocityFrame::rotating);
 }
 
-AeroTable read_aero_table(const Reader& r, json& norm) {
-    // Inline: {"alpha_deg": [...], "mach": [...] (optional), "cl": [[...]] or [...], "cd": ..., "cs": ...}
-    // or {"file": "path.csv"} with columns alpha_deg, [mach,] cl, cd[, cs].
-    AeroTable t;
-    if (r.has("file")) {
-        r.allow_only({"model", "file", "angle_of_attack_deg"});
-        const std::string path = r.string("file");
-        const std::string text = read_file(path, r.field("file"));
-        std::istringstream in(text);
-        std::string line;
-        std::vector<std::string> header;
-        std::vector<std::vector<double>> rows;
-        while (std::getline(in, line)) {
-            if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
-            std::vector<std::string> cells;
-            std::string cell;
-            std::istringstream ls(line);
-            while (std::getline(ls, cell, ',')) {
-                const auto b = cell.find_first_not_of(" \t\r"), e = cell.find_last_not_of(" \t\r");
-                cells.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
+AeroTable read_aero_table(const Reader& r, json& norm);
+
+// {"file": "path.csv"} with columns alpha_deg, [mach,] cl, cd[, cs], read under the caller's file
+// policy into the inline form (which is what the normalised spec keeps). Messages give the line
+// and the column, never a cell's text: the file may not be the user's to read.
+json aero_table_from_file(const Reader& r) {
+    const std::string path = r.string("file");
+    const auto fail = [&](const std::string& m) { r.fail("file", "'" + r.field("file") + "': " + m); };
+    const std::string text = read_spec_file(path, r.field("file"), "the table inline (alpha_deg, mach, cl, cd, cs)");
+    std::istringstream in(text);
+    std::string line;
+    std::vector<std::string> header;
+    std::vector<std::vector<double>> rows;
+    std::size_t line_no = 0;
+    while (std::getline(in, line)) {
+        ++line_no;
+        if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
+        std::vector<std::string> cells;
+        std::string cell;
+        std::istringstream ls(line);
+        while (std::getline(ls, cell, ',')) {
+            const auto b = cell.find_first_not_of(" \t\r"), e = cell.find_last_not_of(" \t\r");
+            cells.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
+        }
+        if (header.empty()) {
+            header = cells;
+            continue;
+        }
+        std::vector<double> row;
+        for (std::size_t k = 0; k < cells.size(); ++k) {
+            std::size_t used = 0;
+            double v = nan;
+            try {
+                v = std::stod(cells[k], &used);
+            } catch (const std::exception&) {
+                used = 0;
             }
-            if (header.empty()) {
-                header = cells;
+            if (used == 0 || used != cells[k].size() || !std::isfinite(v))
+                fail("line " + std::to_string(line_no) + ", column " + std::to_string(k + 1) +
+                                   ": not a finite number");
+            row.push_back(v);
+        }
+        if (row.size() != header.size())
+            fail("line " + std::to_string(line_no) + ": " + std::to_string(row.size()) + " values, the header has " +
+                               std::to_string(header.size()));
+        rows.push_back(row);
+    }
+    auto col = [&](const std::string& name) -> int {
+        for (std::size_t i = 0; i < header.size(); ++i)
+            if (header[i] == name) return static_cast<int>(i);
+        return -1;
+    };
+    const int ca = col("alpha_deg"), cm = col("mach"), ccl = col("cl"), ccd = col("cd"), ccs = col("cs");
+    for (const auto& [c, n] : {std::pair{ca, "alpha_deg"}, std::pair{ccl, "cl"}, std::pair{ccd, "cd"}})
+        if (c < 0) fail(std::string("missing column ") + n + " (columns: alpha_deg, [mach,] cl, cd[, cs])");
+    std::vector<double> alphas, machs;
+    for (const auto& row : rows) {
+        const double a = row[static_cast<std::size_t>(ca)];
+        if (std::find(alphas.begin(), alphas.end(), a) == alphas.end()) alphas.push_back(a);
+        if (cm >= 0) {
+            const double m = row[static_cast<std::size_t>(cm)];
+            if (std::find(machs.begin(), machs.end(), m) == machs.end()) machs.push_back(m);
+        }
+    }
+    if (alphas.empty()) fail("the table has no rows");
+    std::sort(alphas.begin(), alphas.end());
+    std::sort(machs.begin(), machs.end());
+    const std::size_t nm = std::max<std::size_t>(1, machs.size());
+    // Each row fills one cell: fewer rows than cells is an incomplete grid (checked before allocating it).
+    if (static_cast<double>(alphas.size()) * static_cast<double>(nm) > static_cast<double>(rows.size()))
+        fail("the alpha x Mach grid is incomplete");
+    std::vector<double> cl(alphas.size() * nm, nan), cd(alphas.size() * nm, nan), cs;
+    if (ccs >= 0) cs.assign(alphas.size() * nm, nan);
+    for (const auto& row : rows) {
+        const std::size_t i = static_cast<std::size_t>(
+            std::find(alphas.begin(), alphas.end(), row[static_cast<std::size_t>(ca)]) - alphas.begin());
+        const std::size_t j =
+            cm >= 0 ? static_cast<std::size_t>(std::find(machs.begin(), machs.end(), row[static_cast<std::size_t>(cm)]) -
+                                               machs.begin())
+                    : 0;
+        cl[i * nm + j] = row[static_cast<std::size_t>(ccl)];
+        cd[i * nm + j] = row[static_cast<std::size_t>(ccd)];
+        if (ccs >= 0) cs[i * nm + j] = row[static_cast<std::size_t>(ccs)];
+    }
+    for (double v : cl)
+        if (std::isnan(v)) fail("the alpha x Mach grid is incomplete");
+    auto grid = [&](const std::vector<double>& g) {
+        json out = json::array();
+        for (std::size_t i = 0; i < alphas.size(); ++i) {
+            if (cm < 0) {
+                out.push_back(g[i]);
                 continue;
             }
-            std::vector<double> row;
-            for (const auto& c : cells) {
-                try {
-                    row.push_back(std::stod(c));
-                } catch (const std::exception&) {
-                    r.fail("file", "'" + path + "': '" + c + "' is not a number");
-                }
-            }
-            if (row.size() != header.size()) r.fail("file", "'" + path + "': a row does not match the header");
-            rows.push_back(row);
+            json row = json::array();
+            for (std::size_t j = 0; j < nm; ++j) row.push_back(g[i * nm + j]);
+            out.push_back(row);
         }
-        auto col = [&](const std::string& name) -> int {
-            for (std::size_t i = 0; i < header.size(); ++i)
-                if (header[i] == name) return static_cast<int>(i);
-            return -1;
-        };
-        const int ca = col("alpha_deg"), cm = col("mach"), ccl = col("cl"), ccd = col("cd"), ccs = col("cs");
-        for (const auto& [c, n] : {std::pair{ca, "alpha_deg"}, std::pair{ccl, "cl"}, std::pair{ccd, "cd"}})
-            if (c < 0) r.fail("file", "'" + path + "': missing column " + n + " (columns: alpha_deg, [mach,] cl, cd[, cs])");
-        std::vector<double> alphas, machs;
-        for (const auto& row : rows) {
-            const double a = row[static_cast<std::size_t>(ca)] * deg;
-            if (std::find(alphas.begin(), alphas.end(), a) == alphas.end()) alphas.push_back(a);
-            if (cm >= 0) {
-                const double m = row[static_cast<std::size_t>(cm)];
-                if (std::find(machs.begin(), machs.end(), m) == machs.end()) machs.push_back(m);
-            }
-        }
-        std::sort(alphas.begin(), alphas.end());
-        std::sort(machs.begin(), machs.end());
-        const std::size_t nm = std::max<std::size_t>(1, machs.size());
-        t.alpha_rad = alphas;
-        t.mach = machs;
-        t.cl.assign(alphas.size() * nm, nan);
-        t.cd.assign(alphas.size() * nm, nan);
-        if (ccs >= 0) t.cs.assign(alphas.size() * nm, nan);
-        for (const auto& row : rows) {
-            const std::size_t i = static_cast<std::size_t>(
-                std::find(alphas.begin(), alphas.end(), row[static_cast<std::size_t>(ca)] * deg) - alphas.begin());
-            const std::size_t j = cm >= 0 ? static_cast<std::size_t>(std::find(machs.begin(), machs.end(),
-                                                                               row[static_cast<std::size_t>(cm)]) -
-                                                                     machs.begin())
-                                          : 0;
-            t.cl[i * nm + j] = row[static_cast<std::size_t>(ccl)];
-            t.cd[i * nm + j] = row[static_cast<std::size_t>(ccd)];
-            if (ccs >= 0) t.cs[i * nm + j] = row[static_cast<std::size_t>(ccs)];
-        }
-        for (double v : t.cl)
-            if (std::isnan(v)) r.fail("file", "'" + path + "': the alpha x Mach grid is incomplete");
-        norm["file"] = path;
-        return t;
+        return out;
+    };
+    json t = {{"model", "table"}, {"alpha_deg", alphas}, {"cl", grid(cl)}, {"cd", grid(cd)}};
+    if (cm >= 0) t["mach"] = machs;
+    if (ccs >= 0) t["cs"] = grid(cs);
+    if (r.has("angle_of_attack_deg")) t["angle_of_attack_deg"] = r.raw("angle_of_attack_deg");
+    return t;
+}
+
+AeroTable read_aero_table(const Reader& r, json& norm) {
+    // Inline: {"alpha_deg": [...], "mach": [...] (optional), "cl": [[...]] or [...], "cd": ..., "cs": ...}
+    // or {"file": "path.csv"}, read into the inline form.
+    if (r.has("file")) {
+        r.allow_only({"model", "file", "angle_of_attack_deg"});
+        const json inline_table = aero_table_from_file(r);
+        norm["source_file"] = r.string("file");
+        return read_aero_table(Reader(inline_table, r.path()), norm);
     }
-    r.allow_only({"model", "alpha_deg", "mach", "cl", "cd", "cs", "angle_of_attack_deg"});
+    AeroTable t;
+    r.allow_only({"model", "alpha_deg", "mach", "cl", "cd", "cs", "angle_of_attack_deg", "source_file"});
+    if (r.has("source_file") && !norm.contains("source_file")) norm["source_file"] = r.string("source_file");
     for (double a : r.numbers("alpha_deg", 1, Range::closed(-180.0, 180.0))) t.alpha_rad.push_back(a * deg);
     if (r.has("mach")) t.mach = r.numbers("mach", 1, Range::non_negative());
     const std::size_t na = t.alpha_rad.size(), nm = std::max<std::size_t>(1, t.mach.size());
@@ -338,17 +372,25 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
         } else {
             // {"model": "tabulated", "file": "x.csv"} or inline "altitude_m", "density_kg_m3",
             // "temperature_k", optional "pressure_pa" arrays.
-            r.allow_only({"model", "file", "altitude_m", "density_kg_m3", "temperature_k", "pressure_pa", "density_scale"});
+            r.allow_only({"model", "file", "source_file", "altitude_m", "density_kg_m3", "temperature_k", "pressure_pa",
+                          "density_scale"});
             as.model = AtmosphereSettings::Model::tabulated;
             if (r.has("file")) {
+                // Read under the caller's file policy; the normalised spec keeps the table inline.
                 const std::string path = r.string("file");
                 try {
-                    as.table = parse_tabulated_atmosphere_csv(read_file(path, r.field("file")));
+                    as.table = parse_tabulated_atmosphere_csv(read_spec_file(
+                        path, r.field("file"), "the table inline (altitude_m, density_kg_m3, temperature_k, pressure_pa)"));
                 } catch (const std::invalid_argument& e) {
-                    r.fail("file", "'" + path + "': " + e.what());
+                    r.fail("file", "'" + r.field("file") + "': " + e.what());
                 }
-                an["file"] = path;
+                an["source_file"] = path;
+                an["altitude_m"] = as.table.altitude_m;
+                an["density_kg_m3"] = as.table.density_kg_m3;
+                an["temperature_k"] = as.table.temperature_k;
+                if (!as.table.pressure_pa.empty()) an["pressure_pa"] = as.table.pressure_pa;
             } else {
+                if (r.has("source_file")) an["source_file"] = r.string("source_file");
                 as.table.altitude_m = r.numbers("altitude_m", 2);
                 as.table.density_kg_m3 = r.numbers("density_kg_m3", 2, Range::positive());
                 as.table.temperature_k = r.numbers("temperature_k", 2, Range::positive());

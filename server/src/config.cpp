@@ -50,6 +50,8 @@ std::string usage() {
   --progress-interval-ms N      least time between progress writes of a job (default 250)
   --shutdown-grace-s S          SIGTERM waits this long for running jobs to re-queue (default 10)
   --http-threads N              HTTP worker threads (default 8)
+  --data-dir DIR                specs may name files relative to DIR (default: specs name no files)
+  --max-file-bytes N            largest file a spec may name under --data-dir (default 67108864)
   --help, --version
 )";
 }
@@ -112,10 +114,16 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.shutdown_grace_s = parse_real(flag, next(), 0.0, 3600.0);
         } else if (flag == "--http-threads") {
             c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
+        } else if (flag == "--data-dir") {
+            c.data_dir = next();
+            if (c.data_dir->empty()) throw std::invalid_argument("--data-dir needs a directory");
+        } else if (flag == "--max-file-bytes") {
+            c.max_file_bytes = static_cast<std::size_t>(parse_integer(flag, next(), 1, 1LL << 40));
         } else {
             throw std::invalid_argument("unknown argument '" + a + "' (see agad --help)");
         }
     }
+    if (c.data_dir) c.files = aga::api::FilePolicy::within(*c.data_dir, c.max_file_bytes);  // throws: not a directory
     return c;
 }
 

@@ -323,7 +323,8 @@ struct Service::Impl {
                         {{"max_body_bytes", config.max_body_bytes},
                          {"max_queue", config.max_queue},
                          {"max_trajectory_points", config.max_trajectory_points},
-                         {"max_attempts", config.max_attempts}}}});
+                         {"max_attempts", config.max_attempts}}},
+                       {"files", config.files.describe()}});
         });
         route("GET", "/metrics", "/metrics", [this](auto&, auto& res, auto&) {
             res.status = 200;
@@ -384,7 +385,7 @@ struct Service::Impl {
         if (auto p = find_non_finite(body))
             throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
         resolve_reference_by_job(body);
-        const json job = aga::api::validate_job(body);  // ValidationError -> 400 with field
+        const json job = aga::api::validate_job(body, config.files);  // ValidationError -> 400 with field
 
         std::optional<std::string> key;
         if (req.has_header("Idempotency-Key")) {

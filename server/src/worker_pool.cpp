@@ -136,6 +136,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
             }
         };
 
+        ctx.files = m_config.files;
+        const aga::api::FilePolicyScope files(ctx.files);
         aga::api::JobOutput out = type->run(rec.job.at("spec"), ctx);
         std::optional<std::string> blob;
         if (out.trajectory) {

@@ -141,6 +141,12 @@ TEST(AerodbJob, InvalidGeometryNamesTheField) {
 }
 
 TEST(AerodbJob, DatabaseFilesAndImportedMeshes) {
+    // Files are read as `aga run` reads them (local paths); the daemon's policy is tested in
+    // tests/api/test_file_policy.cpp and tests/server/test_security.cpp.
+    const aga::api::FilePolicy local = aga::api::FilePolicy::local();
+    const aga::api::FilePolicyScope scope(local);
+    aga::api::JobContext ctx;
+    ctx.files = local;
     // A database file without a 'cd' column.
     const std::string bad_db = temp_file("no_cd.csv", "alpha_deg,mach,cl\n0,10,0.1\n");
     std::string f = field_of([&] {
@@ -178,7 +184,7 @@ TEST(AerodbJob, DatabaseFilesAndImportedMeshes) {
     const std::string holed_path = temp_file("holed.surf", hs.str());
     json geom = {{"type", "mesh"}, {"format", "sparta"}, {"path", holed_path}, {"reference_area_m2", 6.6667},
                  {"length_m", 5.0}};
-    f = field_of([&] { aga::api::validate_job({{"type", "aerodb"}, {"spec", {{"geometry", geom}}}}); });
+    f = field_of([&] { aga::api::validate_job({{"type", "aerodb"}, {"spec", {{"geometry", geom}}}}, local); });
     EXPECT_EQ(f.rfind("spec.geometry.path |", 0), 0u) << f;
     EXPECT_NE(f.find("watertight"), std::string::npos) << f;
 
@@ -188,7 +194,7 @@ TEST(AerodbJob, DatabaseFilesAndImportedMeshes) {
     geom = {{"type", "mesh"}, {"path", temp_file("wr.stl", ss.str())}, {"reference_area_m2", 20.0 / 3.0}, {"length_m", 5.0}};
     json grids = {{"alpha_deg", {-3, -2, -1, 0, 1, 2}}, {"mach", {40}}, {"speed_ratio", {20}}};
     json mesh_opts = {{"streamwise_stations", 20}, {"spanwise_intervals", 12}};
-    const auto a = aga::api::run_job({{"type", "aerodb"}, {"spec", {{"geometry", geom}, {"grids", grids}}}});
+    const auto a = aga::api::run_job({{"type", "aerodb"}, {"spec", {{"geometry", geom}, {"grids", grids}}}}, ctx);
     const auto b = aga::api::run_job(
         {{"type", "aerodb"}, {"spec", {{"geometry", contract_geometry()}, {"grids", grids}, {"mesh", mesh_opts}}}});
     EXPECT_EQ(a.result["spec"]["geometry"]["format"], "stl");
@@ -212,6 +218,8 @@ TEST(AerodbJob, Cancellation) {
 }
 
 TEST(AerodbJob, DsmcDumpsBecomeTheFreeMolecularDatabase) {
+    const aga::api::FilePolicy local = aga::api::FilePolicy::local();  // as `aga run` reads files
+    const aga::api::FilePolicyScope scope(local);
     // Synthetic SPARTA output: per-face force per area -q (C_p n + C_t t) from Schaaf-Chambre
     // (Eqs. 4.10-4.11) at s = V / 338.8; imported through databases.free_molecular_dsmc the
     // database must reproduce the panel method at every case.

@@ -248,7 +248,9 @@ TEST(Jobs, TabulatedAtmosphereOfAnExponentialProfileFliesTheSamePass) {
     for (const json& atm : {json{{"model", "tabulated"}, {"altitude_m", alt}, {"density_kg_m3", rho}, {"temperature_k", temp}},
                             json{{"model", "tabulated"}, {"file", path}}}) {
         job["spec"]["atmosphere"] = atm;
-        const auto t = aga::api::run_job(job);
+        aga::api::JobContext local;  // as `aga run` reads files: local paths
+        local.files = aga::api::FilePolicy::local();
+        const auto t = aga::api::run_job(job, local);
         for (const char* k : {"duration_s", "velocity_bending_deg", "v_inf_out_mps", "max_g_load", "heat_load_j_cm2"})
             EXPECT_NEAR(t.result["summary"][k].get<double>(), reference.result["summary"][k].get<double>(),
                         1e-7 * std::abs(reference.result["summary"][k].get<double>()))
@@ -256,7 +258,7 @@ TEST(Jobs, TabulatedAtmosphereOfAnExponentialProfileFliesTheSamePass) {
     }
     job["spec"]["atmosphere"] = {{"model", "tabulated"}, {"file", "/nonexistent.csv"}};
     try {
-        aga::api::validate_job(job);
+        aga::api::validate_job(job, aga::api::FilePolicy::local());
         ADD_FAILURE();
     } catch (const aga::api::ValidationError& e) {
         EXPECT_EQ(e.field(), "spec.atmosphere.file");

@@ -15,6 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "aga/api/file_policy.hpp"
+
 namespace aga::ephemeris {
 class Ephemeris;
 }
@@ -57,6 +59,9 @@ struct JobContext {
     std::size_t max_trajectory_points = 200000;
     // The kernels loaded by `agad --kernels` / `aga --kernels`; null: the built-in ephemeris.
     const aga::ephemeris::Ephemeris* ephemeris = nullptr;
+    // Which files a spec may name (aga/api/file_policy.hpp): `aga run` reads local paths, agad
+    // nothing or names under --data-dir. run_job applies it for the whole run.
+    FilePolicy files = FilePolicy::refuse();
 
     void report(double fraction) const {
         if (progress) progress(fraction);
@@ -91,9 +96,11 @@ std::vector<std::string> job_type_names();
 
 // Validates a whole job document {"type", "name" (optional), "spec"} and returns it normalised
 // (spec validated, defaults filled in). Throws ValidationError with field "type", "name", "spec..".
-json validate_job(const json& job);
+// File-taking keys are read under `files` (refused by default); the normalised job holds their
+// content inline, so it runs without reading files again.
+json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse());
 
-// Validates then runs. Throws ValidationError, Cancelled, or std::exception for a failed run.
+// Validates (under ctx.files) then runs. Throws ValidationError, Cancelled, or std::exception for a failed run.
 JobOutput run_job(const json& job, const JobContext& ctx = {});
 
 }  // namespace aga::api

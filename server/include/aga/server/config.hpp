@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "aga/api/file_policy.hpp"
+
 namespace aga::server {
 
 struct ServerConfig {
@@ -24,6 +26,10 @@ struct ServerConfig {
     int retry_after_s = 5;           // advertised when the queue is full
     double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
+    // Files a spec may name (issue 13): none by default; --data-dir DIR allows names relative to DIR.
+    std::optional<std::string> data_dir;
+    std::size_t max_file_bytes = std::size_t{64} << 20;
+    aga::api::FilePolicy files = aga::api::FilePolicy::refuse();
 };
 
 // Parses argv; throws std::invalid_argument with a message naming the bad flag.

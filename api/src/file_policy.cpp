@@ -1,0 +1,148 @@
+#include "aga/api/file_policy.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <climits>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+#include "aga/api/job.hpp"
+
+namespace aga::api {
+
+namespace {
+
+thread_local const FilePolicy* t_policy = nullptr;
+
+const FilePolicy& refuse_all() {
+    static const FilePolicy p = FilePolicy::refuse();
+    return p;
+}
+
+std::string canonical(const std::string& path) {
+    char buf[PATH_MAX];
+    if (!::realpath(path.c_str(), buf)) return {};
+    return buf;
+}
+
+// Open without following a final symlink nor blocking on a FIFO, check it is a regular file
+// small enough, then read it whole. `describe` turns a failure into the message to throw.
+struct Opened {
+    int fd = -1;
+    ~Opened() {
+        if (fd >= 0) ::close(fd);
+    }
+};
+
+}  // namespace
+
+FilePolicy FilePolicy::within(const std::string& dir, std::size_t max_bytes) {
+    const std::string c = canonical(dir);
+    struct stat st {};
+    if (c.empty() || ::stat(c.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+        throw std::runtime_error("--data-dir '" + dir + "' is not a directory");
+    FilePolicy p;
+    p.mode = Mode::data_dir;
+    p.data_dir = c == "/" ? std::string() : c;
+    p.max_file_bytes = max_bytes;
+    return p;
+}
+
+nlohmann::json FilePolicy::describe() const {
+    const char* m = mode == Mode::refuse ? "refuse" : mode == Mode::local ? "local" : "data_dir";
+    return {{"mode", m}, {"max_file_bytes", max_file_bytes}};
+}
+
+FilePolicyScope::FilePolicyScope(const FilePolicy& policy) : m_previous(t_policy) { t_policy = &policy; }
+FilePolicyScope::~FilePolicyScope() { t_policy = m_previous; }
+
+const FilePolicy& current_file_policy() { return t_policy ? *t_policy : refuse_all(); }
+
+std::string read_spec_file(const FilePolicy& policy, const std::string& name, const std::string& field,
+                           const std::string& inline_hint) {
+    if (policy.mode == FilePolicy::Mode::refuse)
+        throw ValidationError(field, "'" + field + "': this service does not read files named by a spec" +
+                                         (inline_hint.empty() ? std::string() : "; give " + inline_hint + " instead") +
+                                         " (an agad started with --data-dir DIR reads names relative to DIR)");
+    if (name.empty() || name.find('\0') != std::string::npos)
+        throw ValidationError(field, "'" + field + "' must be a non-empty file name");
+
+    std::string path = name;
+    // Under the data folder every failure below says the same, whatever the cause.
+    const std::string not_in_folder = "'" + field + "': no regular file of that name in the data folder (names are "
+                                      "relative to agad's --data-dir, without '..')";
+    if (policy.mode == FilePolicy::Mode::data_dir) {
+        if (name.front() == '/') throw ValidationError(field, "'" + field + "' must be a name relative to the data folder");
+        std::size_t start = 0;
+        while (start <= name.size()) {
+            const std::size_t end = std::min(name.find('/', start), name.size());
+            if (name.compare(start, end - start, "..") == 0 && end - start == 2)
+                throw ValidationError(field, "'" + field + "' must not contain '..'");
+            start = end + 1;
+        }
+        const std::string resolved = canonical(policy.data_dir + "/" + name);
+        if (resolved.size() <= policy.data_dir.size() + 1 || resolved.compare(0, policy.data_dir.size() + 1, policy.data_dir + "/") != 0)
+            throw ValidationError(field, not_in_folder);
+        path = resolved;
+    }
+    const bool folder = policy.mode == FilePolicy::Mode::data_dir;
+    auto fail = [&](const std::string& local_message) -> std::string {
+        throw ValidationError(field, folder ? not_in_folder : "'" + field + "': " + local_message);
+    };
+
+    Opened f;
+    f.fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC | (folder ? O_NOFOLLOW : 0));
+    if (f.fd < 0) return fail("cannot open '" + name + "': " + std::strerror(errno));
+    struct stat st {};
+    if (::fstat(f.fd, &st) != 0) return fail("cannot read '" + name + "': " + std::strerror(errno));
+    if (!S_ISREG(st.st_mode)) return fail("'" + name + "' is not a regular file");
+    if (static_cast<unsigned long long>(st.st_size) > policy.max_file_bytes)
+        throw ValidationError(field, "'" + field + "': the file has " + std::to_string(st.st_size) +
+                                         " bytes; at most " + std::to_string(policy.max_file_bytes) + " are read");
+    std::string text(static_cast<std::size_t>(st.st_size), '\0');
+    std::size_t got = 0;
+    while (got < text.size()) {
+        const ssize_t n = ::read(f.fd, text.data() + got, text.size() - got);
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) return fail("cannot read '" + name + "': " + std::strerror(errno));
+        if (n == 0) break;  // shrank while reading
+        got += static_cast<std::size_t>(n);
+    }
+    text.resize(got);
+    return text;
+}
+
+std::string decode_base64(const std::string& text) {
+    std::string out;
+    out.reserve(text.size() / 4 * 3);
+    unsigned buffer = 0;
+    int bits = 0;
+    bool padding = false;
+    for (const char ch : text) {
+        int v;
+        if (ch >= 'A' && ch <= 'Z') v = ch - 'A';
+        else if (ch >= 'a' && ch <= 'z') v = ch - 'a' + 26;
+        else if (ch >= '0' && ch <= '9') v = ch - '0' + 52;
+        else if (ch == '+' || ch == '-') v = 62;
+        else if (ch == '/' || ch == '_') v = 63;
+        else if (ch == '=') {
+            padding = true;
+            continue;
+        } else if (ch == ' ' || ch == '\n' || ch == '\r' || ch == '\t') continue;
+        else throw std::invalid_argument("not base64 (a character outside A-Z a-z 0-9 + / =)");
+        if (padding) throw std::invalid_argument("not base64 (data after '=')");
+        buffer = (buffer << 6) | static_cast<unsigned>(v);
+        bits += 6;
+        if (bits >= 8) {
+            bits -= 8;
+            out.push_back(static_cast<char>((buffer >> bits) & 0xFF));
+        }
+    }
+    return out;
+}
+
+}  // namespace aga::api

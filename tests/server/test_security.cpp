@@ -1,0 +1,150 @@
+// Issue 13's reproducers against a real agad: files named by a spec, deep nesting, and the like.
+// Each test states the attack and checks the daemon refuses it quickly, leaks nothing, and keeps
+// answering.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+
+#include "daemon_process.hpp"
+
+using aga::test::Daemon;
+using aga::test::json;
+using aga::test::Reply;
+using aga::test::TempDir;
+
+namespace {
+
+struct Security : ::testing::Test {
+    TempDir dir;
+    std::unique_ptr<Daemon> agad;
+    void start(std::vector<std::string> args = {"--workers", "1"}) {
+        agad = std::make_unique<Daemon>(dir.file("aga.db"), dir.file("agad.log"), std::move(args));
+        agad->start();
+    }
+    void TearDown() override {
+        if (HasFailure() && agad) std::cerr << "---- agad log ----\n" << agad->log() << "------------------\n";
+    }
+    // POSTs `body` and returns the reply with the seconds it took.
+    std::pair<Reply, double> timed_post(const std::string& body) {
+        const auto t0 = std::chrono::steady_clock::now();
+        Reply r = agad->post("/v1/jobs", body);
+        return {r, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
+    }
+};
+
+json simulate_job() {
+    return json::parse(R"({"type": "simulate", "spec": {
+        "body": "mars",
+        "initial_state": {"altitude_m": 130000, "latitude_deg": 0, "longitude_deg": 0, "velocity_mps": 6000,
+                          "flight_path_angle_deg": -10, "heading_deg": 90},
+        "vehicle": {"mass_kg": 1000, "reference_area_m2": 10, "aerodynamics": {"model": "constant", "cl": 0.3, "cd": 1.2}},
+        "control": {"type": "constant", "bank_deg": 0}}})");
+}
+
+json waverider_geometry() {
+    return {{"type", "waverider"}, {"width_m", 2.0}, {"length_m", 5.0}, {"n", 0.5},
+            {"wedge_angle_deg", 5.0}, {"shock_angle_deg", 9.0}};
+}
+
+// Every job that names `path` in one of the file-taking keys, with the field it names.
+std::vector<std::pair<json, std::string>> file_naming_jobs(const std::string& path) {
+    std::vector<std::pair<json, std::string>> out;
+    json j = simulate_job();
+    j["spec"]["vehicle"]["aerodynamics"] = {{"model", "table"}, {"file", path}};
+    out.emplace_back(j, "spec.vehicle.aerodynamics.file");
+    j = simulate_job();
+    j["spec"]["atmosphere"] = {{"model", "tabulated"}, {"file", path}};
+    out.emplace_back(j, "spec.atmosphere.file");
+    j = simulate_job();
+    j["spec"]["vehicle"]["aerodynamics"] = {
+        {"model", "waverider"}, {"geometry", waverider_geometry()}, {"databases", {{"continuum_file", path}}}};
+    out.emplace_back(j, "spec.vehicle.aerodynamics.databases.continuum_file");
+    j["spec"]["vehicle"]["aerodynamics"]["databases"] = {{"free_molecular_file", path}};
+    out.emplace_back(j, "spec.vehicle.aerodynamics.databases.free_molecular_file");
+    json mesh = {{"type", "aerodb"}, {"spec", json::object()}};
+    mesh["spec"]["geometry"] = {{"type", "mesh"}, {"path", path}, {"reference_area_m2", 1}, {"length_m", 1}};
+    out.emplace_back(mesh, "spec.geometry.path");
+    json dsmc = {{"type", "aerodb"}, {"spec", json::object()}};
+    dsmc["spec"]["geometry"] = waverider_geometry();
+    dsmc["spec"]["databases"]["free_molecular_dsmc"] = {{"surface_file", path}, {"cases", json::array()}};
+    out.emplace_back(dsmc, "spec.databases.free_molecular_dsmc.surface_file");
+    return out;
+}
+
+}  // namespace
+
+TEST_F(Security, FileNamingJobsAreRefusedAtOnceWithNothingLeaked) {
+    // Issue 13 items 1 and 2: /dev/zero took 2 GB, a FIFO hung the POST, /etc/passwd was quoted.
+    start();
+    const std::string fifo = dir.file("fifo");
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    for (const std::string& path : {std::string("/dev/zero"), std::string("/dev/urandom"), std::string("/etc/passwd"),
+                                    std::string("/proc/self/maps"), fifo, std::string("/no/such/file")}) {
+        std::string first_message;
+        for (const auto& [job, field] : file_naming_jobs(path)) {
+            SCOPED_TRACE(path + " at " + field);
+            const auto [r, seconds] = timed_post(job.dump());
+            EXPECT_EQ(r.status, 400) << r.body;
+            EXPECT_EQ(r.doc()["error"].value("field", ""), field) << r.body;
+            EXPECT_LT(seconds, 2.0);  // a bound against hangs, not a speed figure
+            const std::string m = r.doc()["error"].value("message", "");
+            EXPECT_EQ(m.find("daemon:"), std::string::npos) << m;
+            EXPECT_EQ(m.find("root:"), std::string::npos) << m;
+            EXPECT_EQ(m.find(path), std::string::npos) << m;  // not even the name
+        }
+    }
+    EXPECT_LT(agad->rss_bytes(), 500L << 20);
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+    EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
+    EXPECT_EQ(agad->get("/v1/version").doc()["files"]["mode"], "refuse");
+}
+
+TEST_F(Security, DataDirServesRelativeNamesOnly) {
+    const std::string data = dir.file("data");
+    std::filesystem::create_directories(data);
+    std::ofstream(data + "/table.csv") << "alpha_deg,cl,cd\n0,0.1,1.0\n20,0.5,1.3\n";
+    std::ofstream(dir.file("outside.csv")) << "alpha_deg,cl,cd\n0,0.1,1.0\n20,0.5,1.3\n";
+    std::filesystem::create_symlink(dir.file("outside.csv"), data + "/out.csv");
+    ASSERT_EQ(::mkfifo((data + "/fifo.csv").c_str(), 0600), 0);
+    start({"--workers", "1", "--data-dir", data});
+    EXPECT_EQ(agad->get("/v1/version").doc()["files"]["mode"], "data_dir");
+    json j = simulate_job();
+    j["spec"]["vehicle"]["aerodynamics"] = {{"model", "table"}, {"file", "table.csv"}};
+    const std::string id = agad->submit(j);
+    const json done = agad->wait_finished(id);
+    EXPECT_EQ(done["status"], "succeeded") << done.dump();
+    // The stored spec holds the table, not the name alone.
+    const json result = agad->get("/v1/jobs/" + id + "/result").doc();
+    EXPECT_EQ(result["spec"]["vehicle"]["aerodynamics"]["source_file"], "table.csv");
+    EXPECT_TRUE(result["spec"]["vehicle"]["aerodynamics"].contains("cl"));
+    // Outside the folder: an existing and a missing path answer alike.
+    std::string same;
+    for (const std::string& name : {dir.file("outside.csv"), std::string("../outside.csv"), std::string("out.csv"),
+                                    std::string("fifo.csv"), std::string("missing.csv"), std::string("../missing.csv"),
+                                    std::string("/etc/passwd")}) {
+        SCOPED_TRACE(name);
+        j["spec"]["vehicle"]["aerodynamics"]["file"] = name;
+        const auto [r, seconds] = timed_post(j.dump());
+        EXPECT_EQ(r.status, 400) << r.body;
+        EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.vehicle.aerodynamics.file");
+        EXPECT_LT(seconds, 2.0);
+        const std::string m = r.doc()["error"].value("message", "");
+        if (name.find("..") == std::string::npos && name.front() != '/') {
+            if (same.empty()) same = m;
+            EXPECT_EQ(m, same);
+        }
+    }
+}
+
+TEST_F(Security, InlineContentReplacesFiles) {
+    // What a remote client does instead: the table inline in the JSON.
+    start();
+    json j = simulate_job();
+    j["spec"]["atmosphere"] = json::parse(R"({"model": "tabulated", "altitude_m": [0, 200000, 400000],
+        "density_kg_m3": [0.02, 3e-10, 1e-17], "temperature_k": [210, 210, 210]})");
+    const std::string id = agad->submit(j);
+    EXPECT_EQ(agad->wait_finished(id)["status"], "succeeded");
+}
