@@ -49,16 +49,66 @@ HttpError error_for(std::exception_ptr ep) {
 }
 
 std::optional<std::string> find_non_finite(const json& value, const std::string& path) {
-    if (value.is_number_float() && !std::isfinite(value.get<double>())) return path;
-    if (value.is_object()) {
-        for (auto it = value.begin(); it != value.end(); ++it)
-            if (auto p = find_non_finite(it.value(), path.empty() ? it.key() : path + "." + it.key()))
-                return p;
-    } else if (value.is_array()) {
-        for (std::size_t i = 0; i < value.size(); ++i)
-            if (auto p = find_non_finite(value[i], path + "[" + std::to_string(i) + "]")) return p;
+    // Depth-first with an explicit stack of (container, position); the path is spelt out from
+    // the stack only when a non-finite number is found.
+    struct Frame {
+        const json* node;
+        json::const_iterator it;
+        std::size_t index;
+    };
+    auto bad = [](const json& v) { return v.is_number_float() && !std::isfinite(v.get<double>()); };
+    if (bad(value)) return path;
+    if (!value.is_structured()) return std::nullopt;
+    std::vector<Frame> stack{{&value, value.cbegin(), 0}};
+    while (!stack.empty()) {
+        Frame& f = stack.back();
+        if (f.it == f.node->cend()) {
+            stack.pop_back();
+            if (!stack.empty()) {
+                ++stack.back().it;
+                ++stack.back().index;
+            }
+            continue;
+        }
+        const json& child = *f.it;
+        if (bad(child)) {
+            std::string p = path;
+            for (const Frame& g : stack) {
+                if (g.node->is_object())
+                    p += (p.empty() ? "" : ".") + g.it.key();
+                else
+                    p += "[" + std::to_string(g.index) + "]";
+            }
+            return p;
+        }
+        if (child.is_structured() && !child.empty()) {
+            stack.push_back({&child, child.cbegin(), 0});
+            continue;
+        }
+        ++f.it;
+        ++f.index;
     }
     return std::nullopt;
+}
+
+std::size_t json_nesting_depth(std::string_view text, std::size_t limit) {
+    std::size_t depth = 0, deepest = 0;
+    bool in_string = false, escaped = false;
+    for (const char c : text) {
+        if (in_string) {
+            if (escaped) escaped = false;
+            else if (c == '\\') escaped = true;
+            else if (c == '"') in_string = false;
+            continue;
+        }
+        if (c == '"') in_string = true;
+        else if (c == '[' || c == '{') {
+            deepest = std::max(deepest, ++depth);
+            if (deepest > limit) return deepest;
+        } else if ((c == ']' || c == '}') && depth > 0)
+            --depth;
+    }
+    return deepest;
 }
 
 namespace {
@@ -323,7 +373,8 @@ struct Service::Impl {
                         {{"max_body_bytes", config.max_body_bytes},
                          {"max_queue", config.max_queue},
                          {"max_trajectory_points", config.max_trajectory_points},
-                         {"max_attempts", config.max_attempts}}},
+                         {"max_attempts", config.max_attempts},
+                         {"max_json_depth", config.max_json_depth}}},
                        {"files", config.files.describe()}});
         });
         route("GET", "/metrics", "/metrics", [this](auto&, auto& res, auto&) {
@@ -375,6 +426,11 @@ struct Service::Impl {
 
     void submit(const httplib::Request& req, httplib::Response& res) {
         json body;
+        if (json_nesting_depth(req.body, config.max_json_depth) > config.max_json_depth)
+            throw HttpError{400, "malformed_json",
+                            "the body nests arrays and objects deeper than " + std::to_string(config.max_json_depth) +
+                                " levels",
+                            std::nullopt, std::nullopt};
         try {
             body = json::parse(req.body);
         } catch (const json::exception& e) {

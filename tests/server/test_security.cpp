@@ -5,9 +5,12 @@
 #include <sys/stat.h>
 
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 
+#include "aga/server/service.hpp"
 #include "daemon_process.hpp"
 
 using aga::test::Daemon;
@@ -147,4 +150,51 @@ TEST_F(Security, InlineContentReplacesFiles) {
         "density_kg_m3": [0.02, 3e-10, 1e-17], "temperature_k": [210, 210, 210]})");
     const std::string id = agad->submit(j);
     EXPECT_EQ(agad->wait_finished(id)["status"], "succeeded");
+}
+
+TEST(JsonGuards, NestingDepthIgnoresStringsAndStopsEarly) {
+    EXPECT_EQ(aga::server::json_nesting_depth(R"({"a": [1, {"b": "[[[{{{"}]})", 100), 3u);
+    EXPECT_EQ(aga::server::json_nesting_depth(R"(["\"[[[", [[]]])", 100), 3u);
+    EXPECT_EQ(aga::server::json_nesting_depth("", 10), 0u);
+    EXPECT_EQ(aga::server::json_nesting_depth(std::string(1000000, '['), 64), 65u);
+}
+
+TEST(JsonGuards, FindNonFiniteIsIterativeAndNamesThePath) {
+    // 200,000 levels: the recursive version building path strings crashed at 40,000.
+    json deep = json::array();
+    for (int i = 0; i < 200000; ++i) deep = json::array({std::move(deep)});
+    EXPECT_FALSE(aga::server::find_non_finite(deep));
+    json j = {{"spec", {{"a", {1, 2, {{"b", std::numeric_limits<double>::infinity()}}}}}}};
+    EXPECT_EQ(aga::server::find_non_finite(j), "spec.a[2].b");
+    EXPECT_EQ(aga::server::find_non_finite(json(std::nan(""))), "");
+    EXPECT_EQ(aga::server::find_non_finite(json::array({1, json::array(), json::object(), NAN})), "[3]");
+}
+
+TEST_F(Security, DeeplyNestedBodiesAreRefusedQuickly) {
+    // Issue 13 item 3: '[' * 50000 + ']' * 50000 crashed the daemon; 30,000 deep took 1.7 GB.
+    start({"--workers", "1", "--max-body-bytes", "8000000"});
+    for (const std::size_t n : {65ul, 1000ul, 50000ul, 1000000ul}) {
+        for (const bool objects : {false, true}) {
+            SCOPED_TRACE(std::to_string(n) + (objects ? " objects" : " arrays"));
+            std::string body;
+            if (objects) {
+                for (std::size_t i = 0; i < n; ++i) body += "{\"a\":";
+                body += "1" + std::string(n, '}');
+            } else {
+                body = std::string(n, '[') + std::string(n, ']');
+            }
+            const auto [r, seconds] = timed_post(body);
+            EXPECT_EQ(r.status, 400) << r.body.substr(0, 200);
+            EXPECT_EQ(r.doc()["error"].value("code", ""), "malformed_json");
+            EXPECT_LT(seconds, 5.0);
+        }
+    }
+    // 64 levels are still parsed (and refused for what they are, not for their depth).
+    std::string ok = "{\"type\": \"sleep\", \"spec\": {\"seconds\": 0, \"x\": " + std::string(61, '[') +
+                     std::string(61, ']') + "}}";
+    const Reply r = agad->post("/v1/jobs", ok);
+    EXPECT_EQ(r.status, 400);
+    EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.x");
+    EXPECT_LT(agad->rss_bytes(), 500L << 20);
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
 }

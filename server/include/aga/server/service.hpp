@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "aga/server/config.hpp"
 
@@ -28,7 +29,14 @@ HttpError error_for(std::exception_ptr ep);
 
 // Rejects NaN/Infinity wherever they hide (nlohmann accepts neither as JSON text, but a
 // number like 1e999 overflows to infinity); returns the dotted path of the first one.
+// Iterative (no recursion, whatever the depth) and builds the path only for the one it finds.
 std::optional<std::string> find_non_finite(const nlohmann::json& value, const std::string& path = "");
+
+// The nesting depth of the arrays and objects in the JSON text `text` (brackets inside strings
+// do not count), scanning no further once it exceeds `limit`: a request is refused on this count
+// before it is parsed into a tree that recursive code might walk (issue 13: 40,000 levels crashed
+// the daemon). Linear in the text, constant memory.
+std::size_t json_nesting_depth(std::string_view text, std::size_t limit);
 
 class Service {
 public:
