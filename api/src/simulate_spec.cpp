@@ -23,6 +23,7 @@ namespace {
 constexpr double deg = constants::deg;
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 constexpr std::size_t max_trajectory_points = 200000;
+constexpr double k_min_speed_mps = 1.0, k_max_speed_mps = 1e6;
 
 
 std::string known_bodies() {
@@ -45,9 +46,11 @@ BodyConstants read_body(const Reader& spec, json& norm) {
     auto base = builtin_body(name);
     if (!base) r.fail("name", "unknown body '" + name + "'; built-in bodies: " + known_bodies());
     BodyConstants body = *base;
-    body.mu_m3_s2 = r.number("mu_m3_s2", body.mu_m3_s2, Range::positive());
-    body.radius_m = r.number("radius_m", body.radius_m, Range::positive());
-    body.equatorial_radius_m = r.number("equatorial_radius_m", body.equatorial_radius_m, Range::positive());
+    // Ranges that hold every body from a 1 km asteroid to the Sun (issue 13: values at denormal
+    // or overflow scale gave runs that never ended).
+    body.mu_m3_s2 = r.number("mu_m3_s2", body.mu_m3_s2, Range::closed(1.0, 1e21));
+    body.radius_m = r.number("radius_m", body.radius_m, Range::closed(1e3, 1e10));
+    body.equatorial_radius_m = r.number("equatorial_radius_m", body.equatorial_radius_m, Range::closed(1e3, 1e10));
     body.j2 = r.number("j2", body.j2, Range::closed(-1.0, 1.0));
     body.rotation_rate_rad_s = r.number("rotation_rate_rad_s", body.rotation_rate_rad_s, Range::closed(-1e-2, 1e-2));
     norm["body"] = {{"name", body.name},
@@ -96,6 +99,9 @@ State read_initial_state(const Reader& spec, const BodyConstants& body, json& no
         if (v.size() != 3) r.fail("velocity_mps", "'" + r.field("velocity_mps") + "' must have 3 components (m/s)");
         State s;
         s << p[0], p[1], p[2], v[0], v[1], v[2];
+        if (s.tail<3>().norm() < k_min_speed_mps || s.tail<3>().norm() > k_max_speed_mps)
+            r.fail("velocity_mps", "'" + r.field("velocity_mps") + "' must have a magnitude in [1, 1e6] m/s");
+        if (s.head<3>().norm() > 1e13) r.fail("position_m", "'" + r.field("position_m") + "' is farther than 1e13 m");
         if (s.head<3>().norm() <= body.radius_m)
             r.fail("position_m", "'" + r.field("position_m") + "' is below the surface of " + body.name + " (radius " +
                                      std::to_string(body.radius_m) + " m)");
@@ -105,10 +111,12 @@ State read_initial_state(const Reader& spec, const BodyConstants& body, json& no
     r.allow_only({"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg", "heading_deg",
                   "velocity_frame"});
     FlightParameters fp;
-    fp.altitude_m = r.number("altitude_m", Range{0.0, 1e12, false, true});
+    // At least 1 m up (a denormal altitude reached the simulator as "below the surface"), at
+    // most 1e12 m; speeds of 1 m/s to 1000 km/s (a speed of 1e-300 m/s never ended).
+    fp.altitude_m = r.number("altitude_m", Range::closed(1.0, 1e12));
     const double lat = r.number("latitude_deg", 0.0, Range::closed(-90.0, 90.0));
     const double lon = r.number("longitude_deg", 0.0, Range::closed(-360.0, 360.0));
-    fp.speed_mps = r.number("velocity_mps", Range{0.0, 1e6, false, true});
+    fp.speed_mps = r.number("velocity_mps", Range::closed(k_min_speed_mps, k_max_speed_mps));
     const double fpa = r.number("flight_path_angle_deg", Range::closed(-90.0, 90.0));
     const double heading = r.number("heading_deg", Range::closed(-360.0, 360.0));
     fp.latitude_rad = lat * deg;
@@ -286,11 +294,12 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
     r.allow_only({"mass_kg", "reference_area_m2", "reference_area_scale", "nose_radius_m", "aerodynamics", "cl_scale",
                   "cd_scale"});
     VehicleSettings v;
-    v.mass_kg = r.number("mass_kg", Range::positive());
-    const double scale = r.number("reference_area_scale", 1.0, Range::positive());
-    v.nose_radius_m = r.number("nose_radius_m", 1.0, Range::positive());
-    v.cl_scale = r.number("cl_scale", 1.0, Range::positive());
-    v.cd_scale = r.number("cd_scale", 1.0, Range::positive());
+    // Physical ranges, wide enough for any probe (issue 13: 5e-324 kg, 1e308 m^2 spun for ever).
+    v.mass_kg = r.number("mass_kg", Range::closed(1e-3, 1e9));
+    const double scale = r.number("reference_area_scale", 1.0, Range::closed(1e-3, 1e3));
+    v.nose_radius_m = r.number("nose_radius_m", 1.0, Range::closed(1e-4, 1e3));
+    v.cl_scale = r.number("cl_scale", 1.0, {0.0, 100.0, false, true});
+    v.cd_scale = r.number("cd_scale", 1.0, {0.0, 100.0, false, true});
     const Reader a = r.object("aerodynamics");
     const std::string model = a.choice("model", "constant", {"constant", "table", "waverider"});
     json an = {{"model", model}};
@@ -326,8 +335,8 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
                               "bridging_log10_offset", "databases"})
             if (w.normalized.contains(k)) an[k] = w.normalized[k];
     }
-    const double area = default_area ? r.number("reference_area_m2", *default_area, Range::positive())
-                                     : r.number("reference_area_m2", Range::positive());
+    const double area = default_area ? r.number("reference_area_m2", *default_area, Range::closed(1e-6, 1e6))
+                                     : r.number("reference_area_m2", Range::closed(1e-6, 1e6));
     v.reference_area_m2 = area * scale;
     norm["vehicle"] = {{"mass_kg", v.mass_kg},
                        {"reference_area_m2", area},
@@ -543,10 +552,11 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
             is.method = *integrator_method_from_name(m);
             const double tol = ir->number("tolerance", 1e-10, Range::closed(1e-15, 1e-3));
             is.tolerance = {tol, tol};
-            is.guidance_interval_s = ir->number("guidance_interval_s", 0.25, Range{0.0, 1e6, false, true});
-            is.output_interval_s = ir->number("output_interval_s", 1.0, Range{0.0, 1e6, false, true});
+            // A guidance interval of 1e-9 s made a pass of billions of steps: 1 ms is the least.
+            is.guidance_interval_s = ir->number("guidance_interval_s", 0.25, Range::closed(1e-3, 1e6));
+            is.output_interval_s = ir->number("output_interval_s", 1.0, Range::closed(1e-3, 1e6));
             is.max_time_s = ir->number("max_time_s", 5000.0, Range{0.0, 1e8, false, true});
-            is.initial_step_s = ir->number("initial_step_s", std::min(0.25, is.guidance_interval_s), Range{0.0, 1e6, false, true});
+            is.initial_step_s = ir->number("initial_step_s", std::min(0.25, is.guidance_interval_s), Range::closed(1e-6, 1e6));
             const double points = is.max_time_s / is.output_interval_s + 2.0;
             if (points > static_cast<double>(max_trajectory_points))
                 ir->fail("output_interval_s", "max_time_s / output_interval_s gives " + std::to_string(static_cast<long>(points)) +

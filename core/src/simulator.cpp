@@ -16,6 +16,7 @@ std::string exit_reason_name(ExitReason r) {
         case ExitReason::captured: return "captured";
         case ExitReason::time_limit: return "time_limit";
         case ExitReason::cancelled: return "cancelled";
+        case ExitReason::step_limit: return "step_limit";
     }
     return "?";
 }
@@ -323,6 +324,16 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
         }
         if (t >= is.max_time_s) {
             reason = ExitReason::time_limit;
+            break;
+        }
+        if (sum.steps >= is.max_steps) {
+            reason = ExitReason::step_limit;
+            break;
+        }
+        // Also between guidance points, so that a pass whose steps shrank far below the guidance
+        // interval still stops within a fraction of a second of a cancel.
+        if ((sum.steps & 1023) == 0 && s.cancelled && s.cancelled()) {
+            reason = ExitReason::cancelled;
             break;
         }
         if (t == next_guidance) {

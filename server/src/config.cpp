@@ -50,6 +50,7 @@ std::string usage() {
   --progress-interval-ms N      least time between progress writes of a job (default 250)
   --shutdown-grace-s S          SIGTERM waits this long for running jobs to re-queue (default 10)
   --http-threads N              HTTP worker threads (default 8)
+  --max-job-seconds S           wall time of one run before it is stopped and fails (default 21600)
   --data-dir DIR                specs may name files relative to DIR (default: specs name no files)
   --max-file-bytes N            largest file a spec may name under --data-dir (default 67108864)
   --help, --version
@@ -114,6 +115,8 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.shutdown_grace_s = parse_real(flag, next(), 0.0, 3600.0);
         } else if (flag == "--http-threads") {
             c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
+        } else if (flag == "--max-job-seconds") {
+            c.max_job_seconds = parse_real(flag, next(), 0.1, 1e7);
         } else if (flag == "--data-dir") {
             c.data_dir = next();
             if (c.data_dir->empty()) throw std::invalid_argument("--data-dir needs a directory");

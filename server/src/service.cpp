@@ -374,7 +374,8 @@ struct Service::Impl {
                          {"max_queue", config.max_queue},
                          {"max_trajectory_points", config.max_trajectory_points},
                          {"max_attempts", config.max_attempts},
-                         {"max_json_depth", config.max_json_depth}}},
+                         {"max_json_depth", config.max_json_depth},
+                         {"max_job_seconds", config.max_job_seconds}}},
                        {"files", config.files.describe()}});
         });
         route("GET", "/metrics", "/metrics", [this](auto&, auto& res, auto&) {

@@ -102,6 +102,7 @@ void WorkerPool::loop() {
 void WorkerPool::run_one(const JobRecord& rec) {
     const int attempt = rec.attempts;
     auto flag = std::make_shared<std::atomic<bool>>(false);
+    auto timed_out = std::make_shared<std::atomic<bool>>(false);
     {
         std::lock_guard lock(m_mutex);
         m_running[rec.id] = Running{attempt, flag};
@@ -121,7 +122,15 @@ void WorkerPool::run_one(const JobRecord& rec) {
 
         aga::api::JobContext ctx;
         ctx.max_trajectory_points = m_config.max_trajectory_points;
-        ctx.cancelled = [this, flag] { return flag->load() || m_stopping.load(); };
+        // --max-job-seconds: past the deadline the run is stopped through its cancellation
+        // checks and the job fails with code time_limit (not cancelled: nobody asked).
+        const auto deadline = started + std::chrono::duration_cast<steady::duration>(
+                                            std::chrono::duration<double>(m_config.max_job_seconds));
+        ctx.cancelled = [this, flag, timed_out, deadline] {
+            if (flag->load() || m_stopping.load()) return true;
+            if (steady::now() > deadline) timed_out->store(true);
+            return timed_out->load();
+        };
         auto last_write = steady::now();
         const auto interval = std::chrono::milliseconds(m_config.progress_interval_ms);
         ctx.progress = [&, last_write](double fraction) mutable {
@@ -147,7 +156,12 @@ void WorkerPool::run_one(const JobRecord& rec) {
         outcome = m_store.finish_succeeded(rec.id, attempt, out.result, blob) ? "succeeded" : "discarded";
     } catch (const aga::api::Cancelled&) {
         try {
-            if (flag->load() || !m_stopping) {
+            if (timed_out->load() && !flag->load() && !m_stopping) {
+                outcome = "failed";
+                code = "time_limit";
+                message = "the job ran longer than the daemon's limit of " + std::to_string(m_config.max_job_seconds) +
+                          " s (agad --max-job-seconds)";
+            } else if (flag->load() || !m_stopping) {
                 outcome = "cancelled";
                 m_store.finish_failed(rec.id, attempt, "cancelled", "cancelled by request");
             } else {

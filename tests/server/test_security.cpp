@@ -7,9 +7,11 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <thread>
 #include <filesystem>
 #include <fstream>
 
+#include "aga/api/simulate_spec.hpp"
 #include "aga/server/service.hpp"
 #include "daemon_process.hpp"
 
@@ -197,4 +199,76 @@ TEST_F(Security, DeeplyNestedBodiesAreRefusedQuickly) {
     EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.x");
     EXPECT_LT(agad->rss_bytes(), 500L << 20);
     EXPECT_EQ(agad->get("/v1/health").status, 200);
+}
+
+TEST_F(Security, MeaninglessNumbersAreRefusedNamingTheRange) {
+    // Issue 13 item 4: each of these was accepted and then spun a worker for ever (or failed as
+    // internal_error "below the surface").
+    start();
+    const std::vector<std::pair<std::string, json>> cases = {
+        {"spec.initial_state.velocity_mps", 1e-300}, {"spec.vehicle.mass_kg", 5e-324},
+        {"spec.vehicle.reference_area_m2", 1e308},   {"spec.initial_state.altitude_m", 5e-324},
+        {"spec.integrator.guidance_interval_s", 1e-9}, {"spec.vehicle.mass_kg", 1e300},
+        {"spec.initial_state.velocity_mps", 1e300}};
+    for (const auto& [field, value] : cases) {
+        SCOPED_TRACE(field);
+        json j = simulate_job();
+        json::json_pointer ptr("/spec");
+        std::string rest = field.substr(5);
+        for (std::size_t p = 0; p != std::string::npos;) {
+            const std::size_t dot = rest.find('.', p);
+            ptr /= rest.substr(p, dot == std::string::npos ? std::string::npos : dot - p);
+            p = dot == std::string::npos ? dot : dot + 1;
+        }
+        j[ptr] = value;
+        const Reply r = agad->post("/v1/jobs", j.dump());
+        EXPECT_EQ(r.status, 400) << r.body;
+        EXPECT_EQ(r.doc()["error"].value("field", ""), field) << r.body;
+        EXPECT_NE(r.doc()["error"].value("message", "").find("allowed"), std::string::npos) << r.body;
+    }
+}
+
+TEST_F(Security, CancelStopsARunningPassWithinASecond) {
+    // A pass that never meets the atmosphere (a bound orbit far above it) runs until its step
+    // guard; DELETE must stop it at once rather than at the end.
+    start();
+    json j = simulate_job();
+    j["spec"]["initial_state"]["altitude_m"] = 5e6;
+    j["spec"]["initial_state"]["velocity_mps"] = 2000;
+    j["spec"]["initial_state"]["flight_path_angle_deg"] = 0;
+    j["spec"]["integrator"] = {{"max_time_s", 1e8}, {"output_interval_s", 1e4}, {"guidance_interval_s", 1e-3}};
+    const std::string id = agad->submit(j);
+    agad->wait_for(id, [](const json& d) { return d["status"] == "running"; });
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(agad->del("/v1/jobs/" + id).status, 200);
+    // The worker is free again once the runner has stopped: a sleep job then starts at once.
+    const std::string next = agad->submit({{"type", "sleep"}, {"spec", {{"seconds", 0}}}});
+    EXPECT_EQ(agad->wait_finished(next, 10)["status"], "succeeded");
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.0);
+}
+
+TEST_F(Security, MaxJobSecondsFailsALongRun) {
+    start({"--workers", "1", "--max-job-seconds", "0.5"});
+    EXPECT_EQ(agad->get("/v1/version").doc()["limits"]["max_job_seconds"], 0.5);
+    const std::string id = agad->submit({{"type", "sleep"}, {"spec", {{"seconds", 60}}}});
+    const json done = agad->wait_finished(id, 20);
+    EXPECT_EQ(done["status"], "failed") << done.dump();
+    EXPECT_EQ(done["error"]["code"], "time_limit") << done.dump();
+}
+
+TEST(StepGuard, ARunStopsAtItsStepLimit) {
+    // The simulator's own guard: a run that would take more steps stops with `step_limit`.
+    json spec = simulate_job()["spec"];
+    spec["initial_state"]["altitude_m"] = 5e6;
+    spec["initial_state"]["flight_path_angle_deg"] = 0;
+    spec["integrator"] = {{"max_time_s", 1e6}, {"output_interval_s", 100}};
+    aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec);
+    s.settings.integrator.max_steps = 1000;
+    s.settings.record_trajectory = false;
+    auto c = aga::api::make_controller(s.control, s.settings);
+    const aga::SimulationResult r = aga::simulate(s.settings, *c);
+    EXPECT_EQ(r.summary.exit_reason, aga::ExitReason::step_limit);
+    EXPECT_EQ(r.summary.steps, 1000);
+    EXPECT_EQ(aga::exit_reason_name(r.summary.exit_reason), "step_limit");
 }

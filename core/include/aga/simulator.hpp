@@ -52,6 +52,10 @@ struct IntegratorSettings {
     double max_time_s = 5000.0;
     double initial_step_s = 0.25;
     double min_step_s = 1e-9;
+    // A guard against runs that never end (issue 13: a velocity of 1e-300 m/s spun for ever):
+    // after this many accepted steps the run stops with exit reason `step_limit`. Ordinary passes
+    // take thousands.
+    long max_steps = 20'000'000;
 };
 
 struct SimulationSettings {
@@ -67,12 +71,12 @@ struct SimulationSettings {
     // integral of the rotating frame is below its least value at the starting radius: the vehicle
     // can no longer get out of the atmosphere (third bodies ignored).
     bool stop_when_trapped = true;
-    // Optional: polled once per guidance interval; true stops the run (throws the caller's choice
+    // Optional: polled once per guidance interval and every 1024 steps; true stops the run (throws the caller's choice
     // via `on_cancel`, or returns with exit_reason cancelled).
     std::function<bool()> cancelled;
 };
 
-enum class ExitReason { exited_atmosphere, impact, captured, time_limit, cancelled };
+enum class ExitReason { exited_atmosphere, impact, captured, time_limit, cancelled, step_limit };
 std::string exit_reason_name(ExitReason r);
 
 // Everything the equations of motion compute besides the derivative; written to the samples.

@@ -26,6 +26,7 @@ struct ServerConfig {
     int retry_after_s = 5;           // advertised when the queue is full
     double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
+    double max_job_seconds = 21600.0;  // wall time of one run; beyond it the job fails (time_limit)
     std::size_t max_json_depth = 64;  // nesting of a POSTed body; deeper -> 400 before parsing
     // Files a spec may name (issue 13): none by default; --data-dir DIR allows names relative to DIR.
     std::optional<std::string> data_dir;
