@@ -231,6 +231,8 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
                               : static_cast<double>(out.mesh.size());
     const double points = static_cast<double>(s.grids.alpha_deg.size()) *
                           static_cast<double>(s.grids.mach.size() + s.grids.speed_ratio.size());
+    check_limit(r, r.has("grids") ? "grids" : "mesh", points, static_cast<double>(current_limits().max_grid_points),
+                "alpha x (mach + speed_ratio); agad --max-grid-points");
     if (panels * points > 2e9)
         r.fail(r.has("grids") ? "grids" : "mesh", "the databases would need " + std::to_string(panels * points) +
                                                       " panel evaluations; at most 2e9 are allowed");

@@ -40,8 +40,9 @@ std::vector<std::string> job_type_names() {
     return names;
 }
 
-json validate_job(const json& job, const FilePolicy& files) {
+json validate_job(const json& job, const FilePolicy& files, const JobLimits& limits) {
     const FilePolicyScope scope(files);
+    const LimitsScope limits_scope(limits);
     if (!job.is_object()) throw ValidationError("", "a job must be a JSON object {\"type\", \"name\", \"spec\"}");
     for (auto it = job.begin(); it != job.end(); ++it) {
         if (it.key() != "type" && it.key() != "name" && it.key() != "spec")
@@ -70,8 +71,9 @@ json validate_job(const json& job, const FilePolicy& files) {
 }
 
 JobOutput run_job(const json& job, const JobContext& ctx) {
-    const json v = validate_job(job, ctx.files);
+    const json v = validate_job(job, ctx.files, ctx.limits);
     const FilePolicyScope scope(ctx.files);
+    const LimitsScope limits_scope(ctx.limits);
     const JobType* jt = find_job_type(v["type"].get<std::string>());
     return jt->run(v["spec"], ctx);
 }

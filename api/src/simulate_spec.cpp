@@ -558,6 +558,8 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
             is.max_time_s = ir->number("max_time_s", 5000.0, Range{0.0, 1e8, false, true});
             is.initial_step_s = ir->number("initial_step_s", std::min(0.25, is.guidance_interval_s), Range::closed(1e-6, 1e6));
             const double points = is.max_time_s / is.output_interval_s + 2.0;
+            check_limit(*ir, "output_interval_s", points, static_cast<double>(current_limits().max_trajectory_points),
+                        "trajectory points max_time_s / output_interval_s; agad --max-trajectory-points");
             if (points > static_cast<double>(max_trajectory_points))
                 ir->fail("output_interval_s", "max_time_s / output_interval_s gives " + std::to_string(static_cast<long>(points)) +
                                                   " trajectory points, more than the limit of " +

@@ -50,6 +50,9 @@ std::string usage() {
   --progress-interval-ms N      least time between progress writes of a job (default 250)
   --shutdown-grace-s S          SIGTERM waits this long for running jobs to re-queue (default 10)
   --http-threads N              HTTP worker threads (default 8)
+  --max-samples N               most montecarlo samples per job (default 100000)
+  --max-evaluations N           most population x (generations+1) x islands per job (default 2e7)
+  --max-grid-points N           most aerodb alpha x (mach + speed_ratio) points (default 1000000)
   --max-job-seconds S           wall time of one run before it is stopped and fails (default 21600)
   --data-dir DIR                specs may name files relative to DIR (default: specs name no files)
   --max-file-bytes N            largest file a spec may name under --data-dir (default 67108864)
@@ -115,6 +118,12 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.shutdown_grace_s = parse_real(flag, next(), 0.0, 3600.0);
         } else if (flag == "--http-threads") {
             c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
+        } else if (flag == "--max-samples") {
+            c.limits.max_samples = static_cast<std::size_t>(parse_integer(flag, next(), 1, 100000000));
+        } else if (flag == "--max-evaluations") {
+            c.limits.max_evaluations = parse_real(flag, next(), 1.0, 1e15);
+        } else if (flag == "--max-grid-points") {
+            c.limits.max_grid_points = static_cast<std::size_t>(parse_integer(flag, next(), 1, 1000000000));
         } else if (flag == "--max-job-seconds") {
             c.max_job_seconds = parse_real(flag, next(), 0.1, 1e7);
         } else if (flag == "--data-dir") {

@@ -376,7 +376,8 @@ struct Service::Impl {
                          {"max_attempts", config.max_attempts},
                          {"max_json_depth", config.max_json_depth},
                          {"max_job_seconds", config.max_job_seconds}}},
-                       {"files", config.files.describe()}});
+                       {"files", config.files.describe()},
+                       {"job_limits", config.limits.describe()}});
         });
         route("GET", "/metrics", "/metrics", [this](auto&, auto& res, auto&) {
             res.status = 200;
@@ -442,7 +443,7 @@ struct Service::Impl {
         if (auto p = find_non_finite(body))
             throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
         resolve_reference_by_job(body);
-        const json job = aga::api::validate_job(body, config.files);  // ValidationError -> 400 with field
+        const json job = aga::api::validate_job(body, config.files, config.limits);  // ValidationError -> 400 with field
 
         std::optional<std::string> key;
         if (req.has_header("Idempotency-Key")) {

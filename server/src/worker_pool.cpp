@@ -147,6 +147,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
 
         ctx.files = m_config.files;
         const aga::api::FilePolicyScope files(ctx.files);
+        ctx.limits = m_config.limits;
+        const aga::api::LimitsScope limits(ctx.limits);
         aga::api::JobOutput out = type->run(rec.job.at("spec"), ctx);
         std::optional<std::string> blob;
         if (out.trajectory) {

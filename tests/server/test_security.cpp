@@ -272,3 +272,28 @@ TEST(StepGuard, ARunStopsAtItsStepLimit) {
     EXPECT_EQ(r.summary.steps, 1000);
     EXPECT_EQ(aga::exit_reason_name(r.summary.exit_reason), "step_limit");
 }
+
+TEST_F(Security, HugeCountsAreRefusedNamingTheLimit) {
+    // Issue 13 item 5: a million montecarlo samples took 6 GB; 1000^3 aerodb points a 100 MB result.
+    start({"--workers", "1", "--max-samples", "500"});
+    const json limits = agad->get("/v1/version").doc()["job_limits"];
+    EXPECT_EQ(limits["max_samples"], 500);
+    EXPECT_TRUE(limits.contains("max_sweep_cases"));
+    json mc = simulate_job();
+    mc["type"] = "montecarlo";
+    mc["spec"]["samples"] = 1000;
+    Reply r = agad->post("/v1/jobs", mc.dump());
+    EXPECT_EQ(r.status, 400) << r.body;
+    EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.samples") << r.body;
+    EXPECT_NE(r.doc()["error"].value("message", "").find("--max-samples"), std::string::npos) << r.body;
+    json grid = json::array();
+    for (int i = 0; i < 1000; ++i) grid.push_back(1.0 + i);
+    json alpha = json::array();
+    for (int i = 0; i < 1000; ++i) alpha.push_back(-45.0 + 0.09 * i);
+    json db = {{"type", "aerodb"},
+               {"spec", {{"geometry", waverider_geometry()}, {"grids", {{"alpha_deg", alpha}, {"mach", grid}, {"speed_ratio", grid}}}}}};
+    r = agad->post("/v1/jobs", db.dump());
+    EXPECT_EQ(r.status, 400) << r.body.substr(0, 300);
+    EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.grids") << r.body.substr(0, 300);
+    EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
+}

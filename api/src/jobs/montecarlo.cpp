@@ -55,6 +55,8 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     m.base = m.nominal.normalized;
     m.normalized = m.nominal.normalized;
     m.samples = r.whole("samples", 100.0, Range::closed(1.0, 1e6));
+    check_limit(r, "samples", static_cast<double>(m.samples), static_cast<double>(current_limits().max_samples),
+                "agad --max-samples");
     m.seed = static_cast<unsigned>(r.whole("seed", 1.0, Range::closed(0.0, 4294967295.0)));
     const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
     const double th = r.number("threads", static_cast<double>(hw), Range::closed(1.0, 1024.0));

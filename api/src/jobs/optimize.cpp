@@ -129,6 +129,9 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     } else {
         const std::size_t seed = r.whole("seed", 1.0, Range::closed(0.0, 4294967295.0));
         const std::size_t islands = r.whole("islands", 1, Range::closed(1, 64));
+        check_limit(r, "islands",
+                    static_cast<double>(p.population) * static_cast<double>(p.generations + 1) * static_cast<double>(islands),
+                    current_limits().max_evaluations, "population x (generations + 1) x islands; agad --max-evaluations");
         for (std::size_t i = 0; i < islands; ++i) p.seeds.push_back(static_cast<unsigned>(seed) + static_cast<unsigned>(i));
         n["seed"] = seed;
         n["islands"] = islands;

@@ -220,6 +220,9 @@ PatchSpec read_patch_keys(const json& spec, const eph::Ephemeris& e) {
         op.generations = o->whole("generations", 20.0, Range::closed(1.0, 10000.0));
         op.seed = static_cast<unsigned>(o->whole("seed", 1.0, Range::closed(0.0, 4294967295.0)));
         op.islands = o->whole("islands", 1.0, Range::closed(1.0, 64.0));
+        check_limit(*o, "islands",
+                    static_cast<double>(op.population) * static_cast<double>(op.generations + 1) * static_cast<double>(op.islands),
+                    current_limits().max_evaluations, "population x (generations + 1) x islands; agad --max-evaluations");
         if (auto a = o->optional_number("angle_of_attack_deg", Range::closed(-90.0, 90.0)))
             op.alpha_rad = *a * deg;
         op.max_g_load = o->number("max_g_load", 15.0, Range::positive());

@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "aga/api/file_policy.hpp"
+#include "aga/api/limits.hpp"
 
 namespace aga::ephemeris {
 class Ephemeris;
@@ -62,6 +63,7 @@ struct JobContext {
     // Which files a spec may name (aga/api/file_policy.hpp): `aga run` reads local paths, agad
     // nothing or names under --data-dir. run_job applies it for the whole run.
     FilePolicy files = FilePolicy::refuse();
+    JobLimits limits;  // how much work a spec may ask for (agad's flags); run_job applies it
 
     void report(double fraction) const {
         if (progress) progress(fraction);
@@ -98,7 +100,7 @@ std::vector<std::string> job_type_names();
 // (spec validated, defaults filled in). Throws ValidationError with field "type", "name", "spec..".
 // File-taking keys are read under `files` (refused by default); the normalised job holds their
 // content inline, so it runs without reading files again.
-json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse());
+json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse(), const JobLimits& limits = {});
 
 // Validates (under ctx.files) then runs. Throws ValidationError, Cancelled, or std::exception for a failed run.
 JobOutput run_job(const json& job, const JobContext& ctx = {});

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "aga/api/file_policy.hpp"
+#include "aga/api/limits.hpp"
 
 namespace aga::server {
 
@@ -32,6 +33,7 @@ struct ServerConfig {
     std::optional<std::string> data_dir;
     std::size_t max_file_bytes = std::size_t{64} << 20;
     aga::api::FilePolicy files = aga::api::FilePolicy::refuse();
+    aga::api::JobLimits limits;  // work per job (--max-samples, --max-evaluations, --max-grid-points)
 };
 
 // Parses argv; throws std::invalid_argument with a message naming the bad flag.
