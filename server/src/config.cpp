@@ -60,6 +60,12 @@ std::string usage() {
   --heartbeat-ms N              lease renewal and cancellation poll period (default 1000;
                                 at most a third of the lease)
   --store-pool N                PostgreSQL connections of this host (default 8)
+  --max-samples N               most montecarlo samples per job (default 100000)
+  --max-evaluations N           most population x (generations+1) x islands per job (default 2e7)
+  --max-grid-points N           most aerodb alpha x (mach + speed_ratio) points (default 1000000)
+  --max-job-seconds S           wall time of one run before it is stopped and fails (default 21600)
+  --data-dir DIR                specs may name files relative to DIR (default: specs name no files)
+  --max-file-bytes N            largest file a spec may name under --data-dir (default 67108864)
   --help, --version
 )";
 }
@@ -132,6 +138,19 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.heartbeat_ms = static_cast<int>(parse_integer(flag, next(), 10, 600000));
         } else if (flag == "--store-pool") {
             c.store_pool = static_cast<int>(parse_integer(flag, next(), 1, 1000));
+        } else if (flag == "--max-samples") {
+            c.limits.max_samples = static_cast<std::size_t>(parse_integer(flag, next(), 1, 100000000));
+        } else if (flag == "--max-evaluations") {
+            c.limits.max_evaluations = parse_real(flag, next(), 1.0, 1e15);
+        } else if (flag == "--max-grid-points") {
+            c.limits.max_grid_points = static_cast<std::size_t>(parse_integer(flag, next(), 1, 1000000000));
+        } else if (flag == "--max-job-seconds") {
+            c.max_job_seconds = parse_real(flag, next(), 0.1, 1e7);
+        } else if (flag == "--data-dir") {
+            c.data_dir = next();
+            if (c.data_dir->empty()) throw std::invalid_argument("--data-dir needs a directory");
+        } else if (flag == "--max-file-bytes") {
+            c.max_file_bytes = static_cast<std::size_t>(parse_integer(flag, next(), 1, 1LL << 40));
         } else {
             throw std::invalid_argument("unknown argument '" + a + "' (see agad --help)");
         }
@@ -145,6 +164,7 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
         if (::gethostname(name, sizeof name - 1) != 0) std::snprintf(name, sizeof name, "agad");
         c.host_id = std::string(name) + "-" + std::to_string(::getpid());
     }
+    if (c.data_dir) c.files = aga::api::FilePolicy::within(*c.data_dir, c.max_file_bytes);  // throws: not a directory
     return c;
 }
 
