@@ -18,7 +18,7 @@ if(TARGET agad)
   target_link_libraries(aga_store_conformance_tests PRIVATE aga::server aga::api PkgConfig::HTTPLIB
     PkgConfig::LIBPQ SQLite::SQLite3 Threads::Threads GTest::gtest_main aga_warnings)
   target_compile_definitions(aga_store_conformance_tests PRIVATE
-    AGA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AGA_SHARED_DIR="${AGA_SHARED_DIR}"
+    AGA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AGA_TEST_DATA_DIR="${AGA_TEST_DATA_DIR}"
     AGA_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(aga_store_conformance_tests DISCOVERY_TIMEOUT 60
     PROPERTIES FIXTURES_REQUIRED pg_cluster ENVIRONMENT "AGA_TEST_PG_URI_FILE=${AGA_TEST_PG_DIR}/uri")
