@@ -31,6 +31,7 @@ add_subdirectory(core)
 add_subdirectory(ephemeris)
 add_subdirectory(api)
 add_subdirectory(server)
+add_subdirectory(web)
 add_subdirectory(tools)
 
 if(AGA_BUILD_TESTS)

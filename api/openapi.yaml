@@ -133,16 +133,38 @@ paths:
     parameters: [{$ref: '#/components/parameters/Id'}]
     get:
       summary: The trajectory time series of a succeeded job
+      description: |
+        time_s = 0 is the spec's epoch; x/y/z and vx/vy/vz are planetocentric inertial. The
+        response headers AGA-Frame and AGA-Epoch say so, as does the result's "trajectory" block.
+        Numbers are written in the shortest form that reads back to the same double.
       parameters:
-        - {name: format, in: query, schema: {type: string, enum: [json, csv], default: json}}
+        - name: format
+          in: query
+          description: |
+            json: a list of {column: value} objects (the original form; keys sorted, so the column
+            order is lost). table: {"columns": [...], "rows": [[...], ...]} in column order. csv.
+          schema: {type: string, enum: [json, csv, table], default: json}
+        - name: pass
+          in: query
+          description: aga (the job's trajectory) or ga (the gravity-assist pass of compare and optimize)
+          schema: {type: string, enum: [aga, ga], default: aga}
       responses:
         '200':
           description: One row per output point; column names carry their units
+          headers:
+            AGA-Frame: {schema: {type: string}, description: "frame of the position and velocity columns"}
+            AGA-Epoch: {schema: {type: string}, description: "the epoch of time_s = 0"}
           content:
             application/json:
               schema:
-                type: array
-                items: {type: object, additionalProperties: {type: number, nullable: true}}
+                oneOf:
+                  - type: array
+                    items: {type: object, additionalProperties: {type: number, nullable: true}}
+                  - type: object
+                    required: [columns, rows]
+                    properties:
+                      columns: {type: array, items: {type: string}}
+                      rows: {type: array, items: {type: array, items: {type: number, nullable: true}}}
             text/csv:
               schema: {type: string}
         '400': {$ref: '#/components/responses/BadRequest'}
@@ -181,6 +203,10 @@ paths:
         - {name: body, in: query, description: case-insensitive, schema: {type: string}}
         - {name: name, in: query, schema: {type: string}}
         - {name: exit_reason, in: query, schema: {type: string}}
+        - name: outcome
+          in: query
+          description: of the AGA pass (or the only pass)
+          schema: {type: string, enum: [flyby, captured, impact, time_limit]}
         - {$ref: '#/components/parameters/Limit'}
       responses:
         '200':
@@ -209,6 +235,50 @@ paths:
                 properties:
                   status: {type: string, enum: [ok]}
                   version: {type: string}
+                  auth_required: {type: boolean, description: "whether the other routes need the bearer token"}
+  /v1/examples:
+    get:
+      summary: The example jobs shipped with agad (read-only), which the viewer submits from
+      responses:
+        '200':
+          description: Examples by name
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  examples:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        name: {type: string}
+                        type: {type: string}
+                        title: {type: string, nullable: true}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+  /v1/examples/{name}:
+    get:
+      summary: One example job document, as POST /v1/jobs takes it
+      parameters:
+        - {name: name, in: path, required: true, schema: {type: string}}
+      responses:
+        '200':
+          description: The job document
+          content:
+            application/json:
+              schema: {type: object, additionalProperties: true}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /:
+    get:
+      summary: The results viewer (HTML; also at /jobs/{id}); public, it asks for the token itself
+      security: []
+      responses:
+        '200':
+          description: The page, or a page saying the viewer is not built
+          content:
+            text/html:
+              schema: {type: string}
   /v1/version:
     get:
       summary: Versions, job types and limits
@@ -296,6 +366,7 @@ components:
         body: {type: string, nullable: true}
         finished_at: {type: string, format: date-time}
         summary: {type: object, nullable: true, additionalProperties: true}
+        outcome: {type: string, nullable: true, enum: [flyby, captured, impact, time_limit, null]}
         exit_reason: {type: string}
         velocity_bending_deg: {type: number}
         v_inf_out_mps: {type: number}

@@ -11,6 +11,7 @@ packages=(
   libboost-dev zlib1g-dev
   python3 python3-jplephem python3-numpy python3-scipy
   curl
+  chromium chromium-driver python3-selenium
 )
 
 missing=()
@@ -20,6 +21,11 @@ for p in "${packages[@]}"; do
   fi
 done
 
+# Node.js and npm for the viewer (web/): Debian's, unless the machine already has a node whose
+# package provides npm itself (installing Debian's npm next to it would conflict).
+command -v node >/dev/null 2>&1 || missing+=(nodejs)
+command -v npm >/dev/null 2>&1 || missing+=(npm)
+
 if ((${#missing[@]})); then
   sudo=""
   if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
@@ -27,6 +33,17 @@ if ((${#missing[@]})); then
   export DEBIAN_FRONTEND=noninteractive
   $sudo apt-get update -qq
   $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# The viewer's charting library (web/package.json, pinned by its lock file); agad still runs
+# without it and its / page then says the viewer is not built.
+if command -v npm >/dev/null 2>&1; then
+  if [ ! -f "$here/web/node_modules/.package-lock.json" ] ||
+     ! cmp -s "$here/web/package-lock.json" "$here/web/node_modules/.package-lock.json.ci" 2>/dev/null; then
+    (cd "$here/web" && npm ci --no-audit --no-fund --loglevel=error) &&
+      cp "$here/web/package-lock.json" "$here/web/node_modules/.package-lock.json.ci" ||
+      echo "setup: npm ci in web/ failed; the viewer will not be built" >&2
+  fi
 fi
 
 if [ "${1:-}" != "--no-build" ]; then

@@ -5,6 +5,10 @@ if(AGA_SERVER_SOURCES)
   add_library(aga_server ${AGA_SERVER_SOURCES})
   add_library(aga::server ALIAS aga_server)
   target_include_directories(aga_server PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  # PUBLIC: ServerConfig's defaults must read the same in every translation unit.
+  target_compile_definitions(aga_server PUBLIC
+    AGA_DEFAULT_WEB_ROOT="${PROJECT_BINARY_DIR}/viewer"
+    AGA_DEFAULT_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
   target_link_libraries(aga_server PUBLIC aga::api
     PRIVATE SQLite::SQLite3 PkgConfig::HTTPLIB ZLIB::ZLIB Threads::Threads aga_warnings)
   add_executable(agad ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)

@@ -1,5 +1,6 @@
 #include "aga/api/job.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <iomanip>
 #include <sstream>
@@ -75,18 +76,32 @@ JobOutput run_job(const json& job, const JobContext& ctx) {
 }
 
 std::string TrajectoryTable::to_csv() const {
-    std::ostringstream os;
-    os << std::setprecision(17);
-    for (std::size_t i = 0; i < columns.size(); ++i) os << (i ? "," : "") << columns[i];
-    os << '\n';
+    // std::to_chars without a precision writes the shortest text that parses back to the same
+    // double (C++17 [charconv.to.chars]); setprecision(17) wrote 162545.60000000009 for 162545.6.
+    std::string out;
+    for (std::size_t i = 0; i < columns.size(); ++i) out += (i ? "," : "") + columns[i];
+    out += '\n';
+    char buf[32];
     for (const auto& row : rows) {
         for (std::size_t i = 0; i < row.size(); ++i) {
-            if (i) os << ',';
-            if (std::isfinite(row[i])) os << row[i];
+            if (i) out += ',';
+            if (!std::isfinite(row[i])) continue;
+            const auto r = std::to_chars(buf, buf + sizeof buf, row[i]);
+            out.append(buf, r.ptr);
         }
-        os << '\n';
+        out += '\n';
     }
-    return os.str();
+    return out;
+}
+
+json TrajectoryTable::to_table_json() const {
+    json rs = json::array();
+    for (const auto& row : rows) {
+        json r = json::array();
+        for (double v : row) r.push_back(std::isfinite(v) ? json(v) : json(nullptr));
+        rs.push_back(std::move(r));
+    }
+    return {{"columns", columns}, {"rows", std::move(rs)}};
 }
 
 json TrajectoryTable::to_json() const {

@@ -526,8 +526,21 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
 namespace {
 }  // namespace
 
+std::string pass_outcome(const PassSummary& s) {
+    switch (s.exit_reason) {
+        case ExitReason::impact: return "impact";
+        case ExitReason::captured: return "captured";
+        case ExitReason::time_limit: return "time_limit";
+        case ExitReason::cancelled: return "cancelled";
+        case ExitReason::exited_atmosphere: break;
+    }
+    // Out of the atmosphere but bound to the body (no V-infinity): an aerocapture, not a flyby.
+    return s.trapped_in_atmosphere || !std::isfinite(s.conic_out.v_inf_mps) ? "captured" : "flyby";
+}
+
 json summary_json(const PassSummary& s, const std::string& body_name) {
     return {
+        {"outcome", pass_outcome(s)},
         {"body", body_name},
         {"exit_reason", exit_reason_name(s.exit_reason)},
         {"duration_s", s.duration_s},
@@ -552,6 +565,17 @@ json summary_json(const PassSummary& s, const std::string& body_name) {
         {"steps", s.steps},
         {"rejected_steps", s.rejected_steps},
     };
+}
+
+json trajectory_info(const SimulateSpec& spec, const std::vector<std::string>& passes) {
+    return {{"frame", "planetocentric_inertial"},
+            {"frame_description", "origin at the centre of " + spec.body_name +
+                                      ", Z along its spin axis, X toward its prime meridian at the epoch; "
+                                      "latitude and longitude are body-fixed"},
+            {"epoch", spec.normalized.value("epoch", json("2000-01-01T12:00:00 TDB"))},
+            {"epoch_tdb_s", spec.epoch_tdb_s},
+            {"time_zero", "time_s = 0 is the epoch"},
+            {"passes", passes}};
 }
 
 TrajectoryTable trajectory_table(const std::vector<Sample>& samples) {

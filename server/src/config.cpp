@@ -50,6 +50,8 @@ std::string usage() {
   --progress-interval-ms N      least time between progress writes of a job (default 250)
   --shutdown-grace-s S          SIGTERM waits this long for running jobs to re-queue (default 10)
   --http-threads N              HTTP worker threads (default 8)
+  --web-root DIR                the viewer's built files, served at / (default: the build tree's)
+  --examples DIR                example jobs the viewer lists, read-only (default: the source's)
   --help, --version
 )";
 }
@@ -112,6 +114,10 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.shutdown_grace_s = parse_real(flag, next(), 0.0, 3600.0);
         } else if (flag == "--http-threads") {
             c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
+        } else if (flag == "--web-root") {
+            c.web_root = next();
+        } else if (flag == "--examples") {
+            c.examples_dir = next();
         } else {
             throw std::invalid_argument("unknown argument '" + a + "' (see agad --help)");
         }

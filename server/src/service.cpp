@@ -18,6 +18,7 @@
 #include "aga/server/metrics.hpp"
 #include "aga/server/store.hpp"
 #include "aga/server/trajectory_codec.hpp"
+#include "aga/server/viewer.hpp"
 #include "aga/server/worker_pool.hpp"
 #include "aga/version.hpp"
 
@@ -198,6 +199,7 @@ struct Service::Impl {
     Store store;
     Metrics metrics;
     WorkerPool workers;
+    Viewer viewer;  // issue 16
     httplib::Server http;
     std::vector<Route> routes;
     int port = -1;
@@ -205,7 +207,11 @@ struct Service::Impl {
     std::atomic<bool> finished{false};
 
     explicit Impl(ServerConfig c)
-        : config(std::move(c)), lock(config.db_path), store(config.db_path), workers(store, config, metrics) {
+        : config(std::move(c)),
+          lock(config.db_path),
+          store(config.db_path),
+          workers(store, config, metrics),
+          viewer(config.web_root, config.examples_dir) {
         const auto [requeued, failed] = store.recover(config.max_attempts);
         log_event("store.opened", {{"db", config.db_path},
                                    {"schema_version", store.schema_version()},
@@ -295,6 +301,7 @@ struct Service::Impl {
             f.body = param(req, "body");
             f.name = param(req, "name");
             f.exit_reason = param(req, "exit_reason");
+            f.outcome = param(req, "outcome");
             f.limit = limit_param(req, 1000);
             json out = json::array();
             for (const auto& r : store.results(f)) {
@@ -304,13 +311,17 @@ struct Service::Impl {
                             {"body", r.body ? json(*r.body) : json(nullptr)},
                             {"finished_at", iso8601_ms(r.finished_at_ms)}};
                 for (auto it = r.columns.begin(); it != r.columns.end(); ++it) row[it.key()] = it.value();
+                row["outcome"] = r.outcome ? json(*r.outcome) : json(nullptr);
                 row["summary"] = r.summary;
                 out.push_back(std::move(row));
             }
             send_json(res, 200, {{"results", out}});
         });
-        route("GET", "/v1/health", "/v1/health", [](auto&, auto& res, auto&) {
-            send_json(res, 200, {{"status", "ok"}, {"version", aga::version_string}});
+        add_viewer_routes();
+        route("GET", "/v1/health", "/v1/health", [this](auto&, auto& res, auto&) {
+            // auth_required: the viewer asks for the token before its first /v1 request.
+            send_json(res, 200, {{"status", "ok"}, {"version", aga::version_string},
+                                 {"auth_required", config.token.has_value()}});
         });
         route("GET", "/v1/version", "/v1/version", [this](auto&, auto& res, auto&) {
             send_json(res, 200,
@@ -332,6 +343,45 @@ struct Service::Impl {
                             "text/plain; version=0.0.4");
         });
     }
+
+    // --- viewer (issue 16): the page at / and /jobs/{id}, its assets, the examples list. The page
+    // and its assets are public (they hold no data; with --token the page asks for the token and
+    // sends it as a bearer header); /v1/examples is behind the token like the rest of /v1.
+    static bool is_public_viewer_path(const std::string& path) {
+        return path == "/" || path == "/index.html" || path.rfind("/jobs/", 0) == 0 ||
+               path.rfind("/assets/", 0) == 0;
+    }
+
+    void add_viewer_routes() {
+        const auto page = [this](auto&, auto& res, auto&) {
+            auto f = viewer.page();
+            if (!f) throw HttpError{404, "not_found", "the viewer's index.html is missing", std::nullopt, std::nullopt};
+            res.status = 200;
+            res.set_header("Cache-Control", "no-cache");
+            res.set_content(std::move(f->body), f->content_type);
+        };
+        route("GET", "/", "/", page);
+        route("GET", "/index\\.html", "/", page);
+        route("GET", "/jobs/[^/]+", "/jobs/{id}", page);
+        route("GET", "/assets/(.+)", "/assets/{file}", [this](auto&, auto& res, auto& m) {
+            auto f = viewer.asset(m[1]);
+            if (!f) throw HttpError{404, "not_found", "no viewer asset '" + std::string(m[1]) + "'", std::nullopt, std::nullopt};
+            res.status = 200;
+            res.set_content(std::move(f->body), f->content_type);
+        });
+        route("GET", "/v1/examples", "/v1/examples", [this](auto&, auto& res, auto&) {
+            send_json(res, 200, {{"examples", viewer.examples()}});
+        });
+        route("GET", "/v1/examples/([A-Za-z0-9_.-]+)", "/v1/examples/{name}", [this](auto&, auto& res, auto& m) {
+            auto text = viewer.example(m[1]);
+            if (!text)
+                throw HttpError{404, "not_found", "no example '" + std::string(m[1]) + "' (GET /v1/examples lists them)",
+                                std::nullopt, std::nullopt};
+            res.status = 200;
+            res.set_content(std::move(*text), "application/json");
+        });
+    }
+    // --- end viewer
 
     // A drag-tracking reference may name a finished `optimize` job: {"reference": {"job": ID}}.
     // The daemon replaces it by that job's chosen control and initial state before validation, so
@@ -448,15 +498,30 @@ struct Service::Impl {
     }
 
     void trajectory(const httplib::Request& req, httplib::Response& res, const std::string& id) {
+        // format: csv; json (a list of {column: value}, the original form); table
+        // ({"columns": [...], "rows": [[...]]}, column order kept). pass: aga (default) or ga.
         const std::string format = param(req, "format").value_or("json");
-        if (format != "json" && format != "csv")
-            throw HttpError{400, "invalid_parameter", "'format' must be csv or json", "format", std::nullopt};
+        if (format != "json" && format != "csv" && format != "table")
+            throw HttpError{400, "invalid_parameter", "'format' must be csv, json or table", "format", std::nullopt};
+        const std::string pass = param(req, "pass").value_or("aga");
+        if (pass != "aga" && pass != "ga")
+            throw HttpError{400, "invalid_parameter", "'pass' must be aga or ga", "pass", std::nullopt};
         const JobRecord rec = require_job(id);
         require_succeeded(rec);
-        auto blob = store.trajectory_blob(id);
+        auto blob = store.trajectory_blob(id, pass);
         if (!blob)
-            throw HttpError{404, "no_trajectory", "job " + id + " produced no trajectory", std::nullopt,
-                            std::nullopt};
+            throw HttpError{404, "no_trajectory",
+                            "job " + id + " produced no " + (pass == "ga" ? "GA " : "") + "trajectory",
+                            std::nullopt, std::nullopt};
+        // What the numbers mean, from the result's "trajectory" block (absent on older results).
+        if (auto doc = store.result_document(id)) {
+            const json r = json::parse(*doc, nullptr, false);
+            if (r.is_object() && r.contains("trajectory") && r["trajectory"].is_object()) {
+                const json& t = r["trajectory"];
+                if (t.contains("frame") && t["frame"].is_string()) res.set_header("AGA-Frame", t["frame"].get<std::string>());
+                if (t.contains("epoch") && t["epoch"].is_string()) res.set_header("AGA-Epoch", t["epoch"].get<std::string>());
+            }
+        }
         auto table = std::make_shared<const aga::api::TrajectoryTable>(decode_trajectory(*blob));
         blob.reset();
         res.status = 200;
@@ -464,9 +529,10 @@ struct Service::Impl {
         // the text is the one `aga run` writes), instead of one string of the whole series:
         // a long trajectory costs its decoded table, not also its several-times-larger text.
         const bool csv = format == "csv";
+        const bool columns = format == "table";
         res.set_chunked_content_provider(
             csv ? "text/csv" : "application/json",
-            [table, csv, next = std::size_t{0}](std::size_t, httplib::DataSink& sink) mutable {
+            [table, csv, columns, next = std::size_t{0}](std::size_t, httplib::DataSink& sink) mutable {
                 constexpr std::size_t slice = 2000;
                 const std::size_t n = table->rows.size();
                 aga::api::TrajectoryTable part;
@@ -478,6 +544,15 @@ struct Service::Impl {
                 if (csv) {
                     text = part.to_csv();
                     if (next > 0) text.erase(0, text.find('\n') + 1);  // header once
+                } else if (columns) {
+                    const json t = part.to_table_json();
+                    text = t["rows"].dump();
+                    text = text.substr(1, text.size() - 2);
+                    if (next == 0)
+                        text = "{\"columns\":" + t["columns"].dump() + ",\"rows\":[" + text;
+                    else if (!text.empty())
+                        text = "," + text;
+                    if (end == n) text += "]}";
                 } else {
                     text = part.to_json().dump();  // "[...]": keep the inside
                     text =
@@ -549,7 +624,8 @@ struct Service::Impl {
         http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
             t_started = steady::now();
             t_route = "unmatched";
-            if (config.token && req.path != "/v1/health") {
+            if (config.token && req.path != "/v1/health" &&
+                !((req.method == "GET" || req.method == "HEAD") && is_public_viewer_path(req.path))) {
                 if (auto e = check_token(req)) {
                     send_error(res, *e);
                     return httplib::Server::HandlerResponse::Handled;

@@ -184,6 +184,29 @@ void write_summary_columns(sqlite3* db, const std::string& job_id, const json& c
     s.run();
 }
 
+// --- viewer (issue 16): the outcome of the AGA pass (or of the only pass) of a result document,
+// as the job layer wrote it (summary.outcome, a string or {"ga", "aga"}); older documents without
+// it are read from their exit_reason.
+std::optional<std::string> result_outcome(const json& doc) {
+    if (!doc.is_object()) return std::nullopt;
+    const json summary = doc.contains("summary") && doc["summary"].is_object() ? doc["summary"] : json::object();
+    if (summary.contains("outcome")) {
+        const json& o = summary["outcome"];
+        if (o.is_string()) return o.get<std::string>();
+        if (o.is_object() && o.contains("aga") && o["aga"].is_string()) return o["aga"].get<std::string>();
+    }
+    const json& flight = doc.contains("aga") && doc["aga"].is_object() ? doc["aga"] : summary;
+    if (flight.contains("exit_reason") && flight["exit_reason"].is_string()) {
+        const std::string e = flight["exit_reason"].get<std::string>();
+        if (e != "exited_atmosphere") return e;
+        const bool bound = flight.value("trapped_in_atmosphere", false) ||
+                           (flight.contains("v_inf_out_mps") && flight["v_inf_out_mps"].is_null());
+        return bound ? "captured" : "flyby";
+    }
+    return std::nullopt;
+}
+// --- end viewer
+
 // Migrations: numbered, applied in order, each in its own transaction together with its row
 // in schema_migrations. Never edit a released step; add a new one.
 struct Migration {
@@ -277,6 +300,35 @@ CREATE TABLE job_runs (
 CREATE INDEX job_runs_job ON job_runs (job_id);
 )sql");
          }},
+        // --- viewer (issue 16): migration 5; 4 is left to the tasks table of the studies work.
+        {5, "pass_trajectories (the GA pass of compare/optimize) and results.outcome, back-filled",
+         [](sqlite3* db) {
+             exec(db, R"sql(
+CREATE TABLE pass_trajectories (
+    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+    pass TEXT NOT NULL,
+    encoding TEXT NOT NULL,
+    data BLOB NOT NULL,
+    PRIMARY KEY (job_id, pass)
+);
+ALTER TABLE results ADD COLUMN outcome TEXT;
+CREATE INDEX results_outcome ON results (outcome);
+)sql");
+             std::vector<std::pair<std::string, std::string>> outcomes;
+             {
+                 Stmt s(db, "SELECT job_id, document FROM results");
+                 while (s.step()) {
+                     const json doc = json::parse(s.text(1), nullptr, false);
+                     if (doc.is_discarded()) continue;
+                     if (auto o = result_outcome(doc)) outcomes.emplace_back(s.text(0), *o);
+                 }
+             }
+             for (const auto& [id, o] : outcomes) {
+                 Stmt u(db, "UPDATE results SET outcome = ?1 WHERE job_id = ?2");
+                 u.bind(1, o).bind(2, id).run();
+             }
+         }},
+        // --- end viewer
     };
     return steps;
 }
@@ -500,13 +552,16 @@ std::vector<ResultRow> Store::results(const ResultFilter& f) {
     ReaderLease db(*this);
     std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
     for (const auto& c : k_summary_columns) sql += ", r." + c;
+    sql += ", r.outcome";  // viewer (issue 16): the last column
     sql +=
         " FROM results r JOIN jobs j ON j.id = r.job_id"
         " WHERE (?1 IS NULL OR r.type = ?1) AND (?2 IS NULL OR r.body = ?2 COLLATE NOCASE)"
         " AND (?3 IS NULL OR r.name = ?3) AND (?4 IS NULL OR r.exit_reason = ?4)"
+        " AND (?6 IS NULL OR r.outcome = ?6)"  // viewer (issue 16)
         " ORDER BY j.seq DESC LIMIT ?5";
     Stmt s(db.get(), sql.c_str());
     s.bind(1, f.type).bind(2, f.body).bind(3, f.name).bind(4, f.exit_reason).bind(5, f.limit);
+    s.bind(6, f.outcome);
     std::vector<ResultRow> out;
     while (s.step()) {
         ResultRow r;
@@ -525,6 +580,7 @@ std::vector<ResultRow> Store::results(const ResultFilter& f) {
             else
                 r.columns[k_summary_columns[i]] = s.real(c);
         }
+        if (const int c = static_cast<int>(6 + k_summary_columns.size()); !s.is_null(c)) r.outcome = s.text(c);
         out.push_back(std::move(r));
     }
     return out;
@@ -538,8 +594,14 @@ std::optional<std::string> Store::result_document(const std::string& id) {
     return s.text(0);
 }
 
-std::optional<std::string> Store::trajectory_blob(const std::string& id) {
+std::optional<std::string> Store::trajectory_blob(const std::string& id, const std::string& pass) {
     ReaderLease db(*this);
+    if (pass != "aga") {  // viewer (issue 16): the other passes live in pass_trajectories
+        Stmt s(db.get(), "SELECT data FROM pass_trajectories WHERE job_id = ?1 AND pass = ?2");
+        s.bind(1, id).bind(2, pass);
+        if (!s.step()) return std::nullopt;
+        return s.blob(0);
+    }
     Stmt s(db.get(), "SELECT data FROM trajectories WHERE job_id = ?1");
     s.bind(1, id);
     if (!s.step()) return std::nullopt;
@@ -585,7 +647,8 @@ bool still_running(sqlite3* db, const std::string& id, int attempt) {
 }  // namespace
 
 bool Store::finish_succeeded(const std::string& id, int attempt, const json& result,
-                             const std::optional<std::string>& trajectory) {
+                             const std::optional<std::string>& trajectory,
+                             const std::optional<std::string>& ga_trajectory) {
     const std::string document = result.dump();
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
@@ -618,6 +681,18 @@ bool Store::finish_succeeded(const std::string& id, int attempt, const json& res
                "0, ?2)");
         t.bind(1, id).bind_blob(2, *trajectory).run();
     }
+    // --- viewer (issue 16)
+    if (ga_trajectory) {
+        Stmt t(m_writer,
+               "INSERT INTO pass_trajectories (job_id, pass, encoding, data) VALUES (?1, 'ga', "
+               "'aga-table-v1+zlib', ?2)");
+        t.bind(1, id).bind_blob(2, *ga_trajectory).run();
+    }
+    if (auto o = result_outcome(result)) {
+        Stmt t(m_writer, "UPDATE results SET outcome = ?1 WHERE job_id = ?2");
+        t.bind(1, *o).bind(2, id).run();
+    }
+    // --- end viewer
     Stmt u(m_writer, "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = ?1 WHERE id = ?2");
     u.bind(1, now).bind(2, id).run();
     close_run(m_writer, id, "succeeded");

@@ -142,7 +142,13 @@ void WorkerPool::run_one(const JobRecord& rec) {
             decimate(*out.trajectory, m_config.max_trajectory_points);
             blob = encode_trajectory(*out.trajectory);
         }
-        outcome = m_store.finish_succeeded(rec.id, attempt, out.result, blob) ? "succeeded" : "discarded";
+        std::optional<std::string> ga_blob;
+        if (out.ga_trajectory) {
+            decimate(*out.ga_trajectory, m_config.max_trajectory_points);
+            ga_blob = encode_trajectory(*out.ga_trajectory);
+        }
+        outcome =
+            m_store.finish_succeeded(rec.id, attempt, out.result, blob, ga_blob) ? "succeeded" : "discarded";
     } catch (const aga::api::Cancelled&) {
         try {
             if (flag->load() || !m_stopping) {

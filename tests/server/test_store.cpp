@@ -219,16 +219,16 @@ TEST(ServerStore, ListAndResultsFilters) {
     EXPECT_DOUBLE_EQ(rows[0].columns["max_g_load"].get<double>(), 3.0);
     EXPECT_EQ(rows[0].summary["ga"]["v_inf_out_mps"], 1.0);
 
-    rows = s.results({std::nullopt, std::string("mars"), std::nullopt, std::nullopt, 100});
+    rows = s.results({std::nullopt, std::string("mars"), std::nullopt, std::nullopt, 100, std::nullopt});
     ASSERT_EQ(rows.size(), 1u);
     EXPECT_EQ(rows[0].job_id, p);
     EXPECT_DOUBLE_EQ(rows[0].columns["delta_speed_aga_mps"].get<double>(), 1000.0);
     EXPECT_DOUBLE_EQ(rows[0].columns["speed_after_aga_mps"].get<double>(), 21000.0);
     EXPECT_FALSE(rows[0].columns.contains("speed_after_ga_mps"));
     EXPECT_EQ(
-        s.results({std::string("compare"), std::nullopt, std::nullopt, std::string("impact"), 100}).size(),
+        s.results({std::string("compare"), std::nullopt, std::nullopt, std::string("impact"), 100, std::nullopt}).size(),
         1u);
-    EXPECT_TRUE(s.results({std::nullopt, std::nullopt, std::string("nobody"), std::nullopt, 100}).empty());
+    EXPECT_TRUE(s.results({std::nullopt, std::nullopt, std::string("nobody"), std::nullopt, 100, std::nullopt}).empty());
 }
 
 TEST(ServerStoreMigrations, UpgradesAVersionOneDatabaseInPlace) {
@@ -249,7 +249,7 @@ INSERT INTO jobs (id, type, job, status, progress, created_at, attempts)
 VALUES ('bb', 'sleep', '{"type":"sleep","spec":{"seconds":0}}', 'running', 0, 3, 1);
 )sql");
     Store s(path);
-    EXPECT_EQ(s.schema_version(), 3);
+    EXPECT_EQ(s.schema_version(), 5);
     const auto rows = s.results({});
     ASSERT_EQ(rows.size(), 1u);
     EXPECT_EQ(rows[0].columns["exit_reason"], "exited_atmosphere");

@@ -240,7 +240,7 @@ JobOutput run(const json& spec, const JobContext& ctx) {
     }
     result["summary"]["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ctx.report(1.0);
-    return JobOutput{result, std::nullopt};
+    return JobOutput{result, std::nullopt, std::nullopt};
 }
 
 }  // namespace

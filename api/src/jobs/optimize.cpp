@@ -317,6 +317,7 @@ JobType make_optimize_job() {
         chosen.settings.initial_state = planning::initial_state(p, d.flight_path_angle_rad);
         const SimulationResult ra = fly_pass(chosen, ctx);
         SimulateSpec ga = without_atmosphere(chosen);
+        ga.settings.record_trajectory = chosen.settings.record_trajectory;  // served as ?pass=ga
         const SimulationResult rg = fly_pass(ga, ctx);
 
         json summary = summary_json(ra.summary, o.sim.body_name);
@@ -353,8 +354,11 @@ JobType make_optimize_job() {
                       {"compare", {{"ga", sg}, {"aga", summary_json(ra.summary, o.sim.body_name)}}},
                       {"pareto", pareto},
                       {"islands", islands},
-                      {"spec", o.normalized}};
+                      {"spec", o.normalized},
+                      {"trajectory", trajectory_info(chosen, {"ga", "aga"})}};
+        out.result["summary"]["outcome"] = {{"ga", sg["outcome"]}, {"aga", summary["outcome"]}};
         out.trajectory = trajectory_table(ra.samples);
+        out.ga_trajectory = trajectory_table(rg.samples);
         ctx.report(1.0);
         return out;
     };

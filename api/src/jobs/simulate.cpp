@@ -41,7 +41,8 @@ JobType make_simulate_job() {
         ctx.report(0.0);
         const SimulationResult r = fly_pass(s, ctx);
         JobOutput out;
-        out.result = {{"summary", summary_json(r.summary, s.body_name)}, {"spec", s.normalized}};
+        out.result = {{"summary", summary_json(r.summary, s.body_name)}, {"spec", s.normalized},
+                      {"trajectory", trajectory_info(s, {"aga"})}};
         if (!s.ephemeris_source.empty()) out.result["summary"]["ephemeris"] = s.ephemeris_source;
         out.trajectory = trajectory_table(r.samples);
         ctx.report(1.0);
@@ -58,6 +59,7 @@ JobType make_compare_job() {
     t.run = [](const json& spec, const JobContext& ctx) {
         SimulateSpec aga = read_simulate_spec(spec, "spec", true, ctx.ephemeris);
         SimulateSpec ga = without_atmosphere(aga);
+        ga.settings.record_trajectory = aga.settings.record_trajectory;  // served as ?pass=ga
         ctx.report(0.0);
         const SimulationResult rg = fly_pass(ga, ctx);
         ctx.report(0.5);
@@ -66,6 +68,7 @@ JobType make_compare_job() {
         const json sa = summary_json(ra.summary, aga.body_name);
         auto d = [](const PassSummary& p) { return p.velocity_bending_rad * 180.0 / M_PI; };
         json summary = {
+            {"outcome", {{"ga", sg["outcome"]}, {"aga", sa["outcome"]}}},
             {"body", aga.body_name},
             {"exit_reason", sa["exit_reason"]},
             {"velocity_bending_ga_deg", sg["velocity_bending_deg"]},
@@ -82,8 +85,10 @@ JobType make_compare_job() {
         };
         if (!aga.ephemeris_source.empty()) summary["ephemeris"] = aga.ephemeris_source;
         JobOutput out;
-        out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", aga.normalized}};
+        out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", aga.normalized},
+                      {"trajectory", trajectory_info(aga, {"ga", "aga"})}};
         out.trajectory = trajectory_table(ra.samples);
+        out.ga_trajectory = trajectory_table(rg.samples);
         ctx.report(1.0);
         return out;
     };

@@ -46,8 +46,10 @@ struct TrajectoryTable {
     std::vector<std::string> columns;
     std::vector<std::vector<double>> rows;
 
+    // Numbers in both forms are written in the shortest text that reads back to the same double.
     std::string to_csv() const;
-    json to_json() const;  // a list of {column: value} objects
+    json to_json() const;        // a list of {column: value} objects (keys sorted: column order lost)
+    json to_table_json() const;  // {"columns": [...], "rows": [[...], ...]}: column order kept
 };
 
 // What a runner may use while it works. Both callbacks are optional.
@@ -72,6 +74,9 @@ inline json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(
 struct JobOutput {
     json result;  // the result document: {"summary": {...}, "spec": {...}, ...}
     std::optional<TrajectoryTable> trajectory;
+    // The gravity-assist pass of the same arrival (compare, optimize, patch): served at
+    // /v1/jobs/{id}/trajectory?pass=ga, so a viewer overlays GA and AGA.
+    std::optional<TrajectoryTable> ga_trajectory;
 };
 
 struct JobType {

@@ -39,10 +39,16 @@ void set_default_ephemeris(std::shared_ptr<const aga::ephemeris::Ephemeris> eph)
 std::shared_ptr<const aga::ephemeris::Ephemeris> default_ephemeris();
 
 // Summary document of one pass (CONTRACT.md `simulate` summary keys).
+// What became of a pass: "flyby" (left the body on a hyperbola), "captured" (bound to the body or
+// trapped in the atmosphere), "impact", "time_limit". A job can succeed with any of them.
+std::string pass_outcome(const PassSummary& s);
 json summary_json(const PassSummary& s, const std::string& body_name);
 
 // The time series with units in the column names.
 TrajectoryTable trajectory_table(const std::vector<Sample>& samples);
+// What a trajectory's numbers mean: {"frame", "frame_description", "epoch", "epoch_tdb_s", "passes"}.
+// time_s = 0 is the spec's epoch; x/y/z and vx/vy/vz are planetocentric inertial (CONTRACT.md).
+json trajectory_info(const SimulateSpec& spec, const std::vector<std::string>& passes);
 
 
 }  // namespace aga::api

@@ -5,6 +5,13 @@
 #include <string>
 #include <vector>
 
+#ifndef AGA_DEFAULT_WEB_ROOT
+#define AGA_DEFAULT_WEB_ROOT ""
+#endif
+#ifndef AGA_DEFAULT_EXAMPLES_DIR
+#define AGA_DEFAULT_EXAMPLES_DIR ""
+#endif
+
 namespace aga::server {
 
 struct ServerConfig {
@@ -24,6 +31,10 @@ struct ServerConfig {
     int retry_after_s = 5;           // advertised when the queue is full
     double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
+    // The viewer's files and the examples it lists (issue 16); CMake compiles in the build
+    // tree's folders as defaults, `--web-root` / `--examples` point at an install.
+    std::string web_root = AGA_DEFAULT_WEB_ROOT;
+    std::string examples_dir = AGA_DEFAULT_EXAMPLES_DIR;
 };
 
 // Parses argv; throws std::invalid_argument with a message naming the bad flag.

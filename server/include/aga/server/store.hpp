@@ -51,6 +51,7 @@ struct ResultFilter {
     std::optional<std::string> name;
     std::optional<std::string> exit_reason;
     int limit = 100;
+    std::optional<std::string> outcome;  // of the AGA pass: flyby, captured, impact, time_limit
 };
 
 // The columns a result row carries besides its document; `summary` is the document's summary
@@ -63,6 +64,7 @@ struct ResultRow {
     long long finished_at_ms = 0;
     json columns;  // the indexed summary columns that are not null
     json summary;
+    std::optional<std::string> outcome;
 };
 
 struct SubmitOutcome {
@@ -98,7 +100,8 @@ public:
     std::vector<JobRecord> list(const JobFilter& filter);
     std::vector<ResultRow> results(const ResultFilter& filter);
     std::optional<std::string> result_document(const std::string& id);
-    std::optional<std::string> trajectory_blob(const std::string& id);
+    // pass "aga": the job's trajectory; "ga": the gravity-assist pass of compare and optimize.
+    std::optional<std::string> trajectory_blob(const std::string& id, const std::string& pass = "aga");
 
     // Moves the oldest queued job to running (attempts + 1, a run recorded) and returns it.
     std::optional<JobRecord> claim_next();
@@ -106,7 +109,8 @@ public:
     // The finish calls apply only while the job is still running the same attempt, so a job
     // cancelled, purged or re-queued meanwhile is not overwritten. They return whether they did.
     bool finish_succeeded(const std::string& id, int attempt, const json& result,
-                          const std::optional<std::string>& trajectory_blob);
+                          const std::optional<std::string>& trajectory_blob,
+                          const std::optional<std::string>& ga_trajectory_blob = std::nullopt);
     bool finish_failed(const std::string& id, int attempt, const std::string& code,
                        const std::string& message);
     // Shutdown: back to queued, the interrupted run not counted against max attempts.

@@ -1,0 +1,278 @@
+#!/usr/bin/python3
+"""The viewer in a real browser against a real agad.
+
+Headless Chromium (Debian's chromium + chromium-driver, driven by python3-selenium) loads the
+page from an agad started with --token on an ephemeral loopback port; the test enters a wrong
+token then the right one, submits examples/mars_9kms.json (a compare job) from the examples
+list, opens the job's page and checks every plot against the trajectory the API serves:
+the traces drawn, their point counts and end values, and the axis ranges. The browser console
+must show no error. With --screenshots DIR the main pages are saved as PNG (docs/images/).
+
+--not-built: agad with an empty web folder still starts; / says the viewer is not built.
+"""
+import argparse, glob, json, os, re, shutil, subprocess, sys, tempfile, time, urllib.error, urllib.request
+
+TOKEN = "viewer-test-token"
+
+
+class Agad:
+    def __init__(self, binary, workdir, *flags):
+        self.log = open(os.path.join(workdir, "agad.log"), "w+")
+        self.proc = subprocess.Popen([binary, "--listen", "127.0.0.1:0", "--db", os.path.join(workdir, "a.db"),
+                                      *flags], stderr=self.log, stdout=self.log)
+        port = None
+        for _ in range(400):
+            self.log.seek(0)
+            m = re.search(r'"port":(\d+)', self.log.read())
+            if m:
+                port = int(m.group(1))
+                break
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.05)
+        if not port:
+            self.log.seek(0)
+            raise AssertionError("agad did not report its port:\n" + self.log.read())
+        self.url = f"http://127.0.0.1:{port}"
+
+    def get(self, path, token=TOKEN):
+        req = urllib.request.Request(self.url + path, headers={"Authorization": f"Bearer {token}"} if token else {})
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return r.status, dict(r.headers), r.read()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.proc.terminate()
+        self.proc.wait(timeout=30)
+        self.log.close()
+
+
+def check(cond, message):
+    if not cond:
+        raise AssertionError(message)
+
+
+def not_built(args):
+    with tempfile.TemporaryDirectory() as d, Agad(args.agad, d, "--web-root", os.path.join(d, "empty")) as agad:
+        status, headers, body = agad.get("/", token=None)
+        check(status == 200 and b"viewer is not built" in body, body[:300])
+        status, _, body = agad.get("/v1/health", token=None)
+        check(status == 200 and json.loads(body)["status"] == "ok", body)
+    print("1 passed, 0 failed")
+
+
+def browser_missing():
+    try:
+        import selenium  # noqa: F401
+    except ImportError:
+        return "python3-selenium"
+    for exe in ("/usr/bin/chromium", "/usr/bin/chromedriver"):
+        if not os.path.exists(exe):
+            return exe
+    return None
+
+
+def make_driver(profile, downloads):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = "/usr/bin/chromium"
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 "--disable-dev-shm-usage", f"--user-data-dir={profile}", "--window-size=1400,1000"):
+        opts.add_argument(flag)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    opts.add_experimental_option("prefs", {"download.default_directory": downloads,
+                                           "download.prompt_for_download": False})
+    driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
+    driver.execute_cdp_cmd("Browser.setDownloadBehavior", {"behavior": "allow", "downloadPath": downloads})
+    return driver
+
+
+def wait_for(what, fn, timeout=60.0, step=0.1):
+    end = time.time() + timeout
+    last = None
+    while time.time() < end:
+        try:
+            last = fn()
+            if last:
+                return last
+        except Exception as e:  # the element may not exist yet
+            last = e
+        time.sleep(step)
+    raise AssertionError(f"timed out waiting for {what} (last: {last!r})")
+
+
+def console_errors(driver, allow=()):
+    out = []
+    for e in driver.get_log("browser"):
+        if e["level"] != "SEVERE":
+            continue
+        if any(a in e["message"] for a in allow):
+            continue
+        out.append(e["message"])
+    return out
+
+
+def screenshot(driver, path, height):
+    driver.set_window_size(1400, height)
+    time.sleep(0.5)
+    driver.save_screenshot(path)
+    print("wrote", path)
+
+
+def browser(args):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    missing = browser_missing()
+    if missing:
+        # CI installs them (scripts/setup.sh); there their absence is a failure, not a skip.
+        print(f"viewer_browser: {missing} is not installed", file=sys.stderr)
+        sys.exit(1 if os.environ.get("CI") else 77)
+    passed = 0
+    with tempfile.TemporaryDirectory() as d:
+        downloads = os.path.join(d, "downloads")
+        os.makedirs(downloads)
+        with Agad(args.agad, d, "--token", TOKEN, "--workers", "2", "--web-root", args.web_root,
+                  "--examples", args.examples) as agad:
+            driver = make_driver(os.path.join(d, "profile"), downloads)
+            try:
+                # 1. The token: asked for before any /v1 request; a wrong one is refused.
+                driver.get(agad.url + "/")
+                wait_for("the token dialog", lambda: driver.execute_script(
+                    "return document.getElementById('token-dialog').open"))
+                driver.find_element(By.ID, "token-input").send_keys("wrong")
+                driver.find_element(By.ID, "token-submit").click()
+                wait_for("the refusal", lambda: "refused" in driver.find_element(By.ID, "token-error").text)
+                console_errors(driver, allow=("401",))  # the refused request; read to clear
+                field = driver.find_element(By.ID, "token-input")
+                field.clear()
+                field.send_keys(TOKEN)
+                driver.find_element(By.ID, "token-submit").click()
+                wait_for("the examples list", lambda: len(driver.find_elements(By.CSS_SELECTOR, "#example-select option")) > 5)
+                check(TOKEN not in driver.current_url, "the token is in the URL")
+                check(driver.execute_script("return sessionStorage.getItem('agad-token')") == TOKEN,
+                      "the token is not kept in sessionStorage")
+                passed += 1
+
+                # 2. Submit the shipped example and follow the link to the job's page.
+                Select(driver.find_element(By.ID, "example-select")).select_by_value("mars_9kms")
+                driver.find_element(By.ID, "submit-example").click()
+                link = wait_for("the submitted link", lambda: driver.find_element(By.ID, "submitted-link"))
+                job_id = link.text
+                check(re.fullmatch(r"[0-9a-f]{32}", job_id), job_id)
+                wait_for("the job in the list", lambda: driver.find_elements(By.CSS_SELECTOR, f'tr[data-id="{job_id}"]'))
+                wait_for("the job to finish in the list", lambda: driver.find_element(
+                    By.CSS_SELECTOR, f'tr[data-id="{job_id}"]').get_attribute("data-status") == "succeeded", timeout=180)
+                if args.screenshots:
+                    screenshot(driver, os.path.join(args.screenshots, "viewer-jobs.png"), 900)
+                check(not console_errors(driver), f"console errors on the list: {console_errors(driver)}")
+                link.click()
+                wait_for("the job page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"),
+                         timeout=180)
+                check(driver.current_url == f"{agad.url}/jobs/{job_id}", driver.current_url)
+                check(driver.find_element(By.ID, "job-status").text == "succeeded", "the job did not succeed")
+                check(driver.execute_script("return document.getElementById('token-dialog').open") is False,
+                      "the token was asked again on the job page")
+                passed += 1
+
+                # 3. Each plot holds the job's data.
+                tables = {}
+                for p in ("aga", "ga"):
+                    status, headers, body = agad.get(f"/v1/jobs/{job_id}/trajectory?format=table&pass={p}")
+                    tables[p] = json.loads(body)
+                    check(headers.get("AGA-Frame") == "planetocentric_inertial", headers)
+                col = lambda p, name: [r[tables[p]["columns"].index(name)] for r in tables[p]["rows"]]
+                plots = driver.execute_script("return window.aga.plots")
+                expected = {"altitude": ("altitude_m", 1e-3), "velocity": ("airspeed_mps", 1e-3),
+                            "flight_path_angle": ("flight_path_angle_deg", 1), "g_load": ("g_load", 1),
+                            "bank": ("bank_deg", 1)}
+                for pid, (name, scale) in expected.items():
+                    check(pid in plots, f"no {pid} plot: {sorted(plots)}")
+                    p = plots[pid]
+                    check([t["name"] for t in p["traces"]] == ["GA", "AGA"], p)
+                    for t, pas in zip(p["traces"], ("ga", "aga")):
+                        check(t["points"] == len(tables[pas]["rows"]), f"{pid} {pas}: {t['points']} points")
+                    xs = col("aga", "time_s") + col("ga", "time_s")
+                    ys = [v * scale for v in col("aga", name) + col("ga", name) if v is not None]
+                    for axis, vals in (("xaxis", xs), ("yaxis", ys)):
+                        lo, hi = min(vals), max(vals)
+                        span = max(hi - lo, 1e-9)
+                        r = p[axis]
+                        check(r[0] <= lo + 1e-9 * span and r[1] >= hi - 1e-9 * span and
+                              r[0] >= lo - 0.2 * span and r[1] <= hi + 0.2 * span,
+                              f"{pid} {axis} range {r} does not fit the data [{lo}, {hi}]")
+                    # Drawn: one SVG line per trace, with a path, and the data's end values.
+                    drawn = driver.execute_script(
+                        "return [...document.querySelectorAll(arguments[0] + ' .scatterlayer .trace path.js-line')]"
+                        ".map(e => (e.getAttribute('d') || '').length)", f"#plot-{pid}")
+                    check(len(drawn) == 2 and all(n > 100 for n in drawn), f"{pid}: lines drawn {drawn}")
+                    last = driver.execute_script(
+                        "const d = document.getElementById(arguments[0]).data; return d.map(t => t.y[t.y.length - 1])",
+                        f"plot-{pid}")
+                    for v, pas in zip(last, ("ga", "aga")):
+                        want = col(pas, name)[-1]
+                        check(want is None or abs(v - want * scale) <= 1e-9 * max(1.0, abs(want * scale)),
+                              f"{pid} {pas}: last value {v} != {want}")
+                heat = plots["heat_flux"]
+                check([t["name"] for t in heat["traces"]] == ["convective", "radiative", "total"], heat)
+                check(all(t["points"] == len(tables["aga"]["rows"]) for t in heat["traces"]), heat)
+                check(heat["yaxis"][1] >= max(col("aga", "heat_flux_w_cm2")) * (1 - 1e-9), heat)
+                track = plots["ground_track"]
+                lon = col("aga", "longitude_deg") + col("ga", "longitude_deg")
+                check(track["xaxis"][0] <= min(lon) and track["xaxis"][1] >= max(lon), track)
+                passed += 1
+
+                # 4. The summary: GA and AGA side by side, the outcome at the top.
+                heads = [e.text for e in driver.find_elements(By.CSS_SELECTOR, "#summary-table thead th")]
+                check("GA (no atmosphere)" in heads and "AGA" in heads, heads)
+                banner = driver.find_element(By.ID, "outcome-banner").text
+                _, _, body = agad.get(f"/v1/jobs/{job_id}/result")
+                outcome = json.loads(body)["summary"]["outcome"]
+                check(outcome["aga"] in ("flyby", "captured", "impact", "time_limit"), outcome)
+                check("AGA pass" in banner and "GA pass" in banner, banner)
+                passed += 1
+
+                # 5. Downloads: the CSV of a plot holds its data.
+                driver.find_element(By.CSS_SELECTOR, "#card-altitude .dl-csv").click()
+                csv_path = wait_for("the CSV download", lambda: [p for p in glob.glob(os.path.join(downloads, "*altitude.csv"))])[0]
+                lines = open(csv_path).read().strip().split("\n")
+                check(lines[0].startswith("GA_x,GA_y,AGA_x,AGA_y"), lines[0])
+                check(len(lines) - 1 == max(len(tables["aga"]["rows"]), len(tables["ga"]["rows"])), len(lines))
+                driver.find_element(By.CSS_SELECTOR, "#card-altitude .dl-svg").click()
+                svg = wait_for("the SVG download", lambda: glob.glob(os.path.join(downloads, "*altitude.svg")))[0]
+                check(open(svg).read(200).lstrip().startswith("<svg"), "not an SVG")
+                driver.find_element(By.CSS_SELECTOR, "#card-altitude .dl-png").click()
+                png = wait_for("the PNG download", lambda: glob.glob(os.path.join(downloads, "*altitude.png")))[0]
+                check(open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n", "not a PNG")
+                passed += 1
+
+                errors = console_errors(driver)
+                check(not errors, f"console errors on the job page: {errors}")
+                if args.screenshots:
+                    screenshot(driver, os.path.join(args.screenshots, "viewer-compare.png"), 2400)
+                passed += 1
+            finally:
+                driver.quit()
+    print(f"{passed} passed, 0 failed")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--agad", required=True)
+    ap.add_argument("--web-root")
+    ap.add_argument("--examples")
+    ap.add_argument("--screenshots")
+    ap.add_argument("--not-built", action="store_true")
+    args = ap.parse_args()
+    if args.not_built:
+        not_built(args)
+    else:
+        browser(args)
+
+
+if __name__ == "__main__":
+    main()

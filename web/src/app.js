@@ -1,0 +1,416 @@
+// The agad viewer: a jobs list at / and a job page at /jobs/{id}. Plain browser JavaScript with
+// plotly.js (web/package.json); no build step. The token (agad --token) is kept in this tab's
+// sessionStorage and sent as a bearer header, never in a URL.
+"use strict";
+
+const state = { token: sessionStorage.getItem("agad-token"), tokenPrompt: null, authRequired: false };
+window.aga = { plots: {}, ready: false };
+
+// ---------------------------------------------------------------- API and the token
+
+function askToken(message) {
+  if (state.tokenPrompt) return state.tokenPrompt;
+  const dialog = document.getElementById("token-dialog");
+  document.getElementById("token-error").textContent = message || "";
+  state.tokenPrompt = new Promise(resolve => {
+    const form = document.getElementById("token-form");
+    const onSubmit = ev => {
+      ev.preventDefault();
+      const value = document.getElementById("token-input").value.trim();
+      if (!value) return;
+      state.token = value;
+      sessionStorage.setItem("agad-token", value);
+      form.removeEventListener("submit", onSubmit);
+      dialog.close();
+      state.tokenPrompt = null;
+      document.getElementById("forget-token").hidden = false;
+      resolve();
+    };
+    form.addEventListener("submit", onSubmit);
+  });
+  if (!dialog.open) dialog.showModal();
+  return state.tokenPrompt;
+}
+
+async function api(path, options = {}) {
+  for (;;) {
+    if (state.authRequired && !state.token) await askToken("");
+    const headers = Object.assign({}, options.headers || {});
+    if (state.token) headers["Authorization"] = "Bearer " + state.token;
+    const res = await fetch(path, Object.assign({}, options, { headers }));
+    if (res.status !== 401) return res;
+    state.token = null;
+    sessionStorage.removeItem("agad-token");
+    await askToken("That token was refused; try again.");
+  }
+}
+
+async function apiJson(path, options) {
+  const res = await api(path, options);
+  const text = await res.text();
+  let body = null;
+  try { body = text ? JSON.parse(text) : null; } catch (e) { body = { error: { message: text } }; }
+  return { ok: res.ok, status: res.status, body };
+}
+
+function errorText(body) {
+  if (!body || !body.error) return "unknown error";
+  return body.error.message + (body.error.field ? " (field " + body.error.field + ")" : "");
+}
+
+// ---------------------------------------------------------------- formatting
+
+function el(tag, attrs = {}, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === "class") e.className = v; else if (k === "text") e.textContent = v; else e.setAttribute(k, v);
+  }
+  for (const c of children) e.append(c);
+  return e;
+}
+
+function fmt(v) {
+  if (v === null || v === undefined) return "—";
+  if (typeof v === "number") {
+    if (Number.isInteger(v)) return String(v);
+    const a = Math.abs(v);
+    return (a !== 0 && (a >= 1e6 || a < 1e-3)) ? v.toExponential(4) : String(Number(v.toPrecision(6)));
+  }
+  if (typeof v === "boolean") return v ? "yes" : "no";
+  if (Array.isArray(v)) return v.map(fmt).join(", ");
+  if (typeof v === "object") return JSON.stringify(v);
+  return String(v);
+}
+
+function age(iso) {
+  const s = Math.max(0, (Date.now() - Date.parse(iso)) / 1000);
+  if (s < 60) return Math.round(s) + " s";
+  if (s < 3600) return Math.round(s / 60) + " min";
+  if (s < 86400) return (s / 3600).toFixed(1) + " h";
+  return (s / 86400).toFixed(1) + " d";
+}
+
+function progressDetail(job) {
+  const d = job.progress_detail;
+  if (!d || typeof d !== "object") return "";
+  const parts = [];
+  if (d.generation !== undefined) parts.push("gen " + d.generation + (d.generations ? "/" + d.generations : ""));
+  if (d.best !== undefined && d.best !== null) parts.push("best " + fmt(d.best));
+  if (d.evaluations !== undefined) parts.push(fmt(d.evaluations) + " evals");
+  if (d.eta_s !== undefined && d.eta_s !== null) parts.push("ETA " + Math.round(d.eta_s) + " s");
+  return parts.join(" · ");
+}
+
+function progressCell(job) {
+  const pct = Math.round(100 * (job.progress || 0));
+  const bar = el("span", { class: "bar", title: pct + " %" }, el("div"));
+  bar.firstChild.style.width = pct + "%";
+  const cell = el("span", {}, bar, el("span", { class: "detail", text: pct + " %" }));
+  const detail = progressDetail(job);
+  if (detail) cell.append(el("span", { class: "detail", text: detail }));
+  return cell;
+}
+
+// ---------------------------------------------------------------- jobs list
+
+async function listView() {
+  document.getElementById("list-view").hidden = false;
+  const version = await apiJson("/v1/version");
+  if (version.ok) {
+    const typeSelect = document.getElementById("filter-type");
+    for (const t of version.body.job_types || []) typeSelect.append(el("option", { text: t }));
+  }
+  const examples = await apiJson("/v1/examples");
+  const exSelect = document.getElementById("example-select");
+  if (examples.ok) {
+    for (const e of examples.body.examples || [])
+      exSelect.append(el("option", { value: e.name, text: e.name + " (" + e.type + ")" + (e.title ? ": " + e.title : "") }));
+  }
+  const exButton = document.getElementById("submit-example");
+  exSelect.addEventListener("change", () => { exButton.disabled = !exSelect.value; });
+  exButton.addEventListener("click", async () => {
+    const ex = await api("/v1/examples/" + encodeURIComponent(exSelect.value));
+    await submitText(await ex.text(), exSelect.value);
+  });
+  document.getElementById("submit-file").addEventListener("change", async ev => {
+    const file = ev.target.files[0];
+    if (file) await submitText(await file.text(), file.name);
+    ev.target.value = "";
+  });
+  for (const id of ["filter-status", "filter-type", "filter-name"])
+    document.getElementById(id).addEventListener("input", refreshJobs);
+  await refreshJobs();
+  setInterval(refreshJobs, 1500);
+}
+
+async function submitText(text, label) {
+  const msg = document.getElementById("submit-message");
+  let body;
+  try { body = JSON.parse(text); } catch (e) {
+    msg.className = "error"; msg.textContent = label + " is not JSON: " + e.message; return;
+  }
+  const r = await apiJson("/v1/jobs", { method: "POST", headers: { "Content-Type": "application/json" },
+                                        body: JSON.stringify(body) });
+  msg.replaceChildren();
+  if (!r.ok) { msg.className = "error"; msg.textContent = label + ": " + errorText(r.body); return; }
+  msg.className = "";
+  msg.append("Submitted " + label + " as ", el("a", { href: "/jobs/" + r.body.id, id: "submitted-link", text: r.body.id }));
+  await refreshJobs();
+}
+
+let refreshing = false;
+async function refreshJobs() {
+  if (refreshing) return;
+  refreshing = true;
+  try {
+    const q = new URLSearchParams({ limit: "200" });
+    const status = document.getElementById("filter-status").value;
+    const type = document.getElementById("filter-type").value;
+    if (status) q.set("status", status);
+    if (type) q.set("type", type);
+    const r = await apiJson("/v1/jobs?" + q);
+    if (!r.ok) return;
+    const needle = document.getElementById("filter-name").value.trim().toLowerCase();
+    const jobs = r.body.jobs.filter(j => !needle || (j.name || "").toLowerCase().includes(needle));
+    const tbody = document.querySelector("#jobs-table tbody");
+    tbody.replaceChildren(...jobs.map(jobRow));
+    document.getElementById("jobs-empty").hidden = jobs.length > 0;
+  } finally {
+    refreshing = false;
+  }
+}
+
+function jobRow(job) {
+  const link = el("a", { href: "/jobs/" + job.id, text: job.name || "(unnamed " + job.type + ")" });
+  const actions = el("td");
+  if (job.status === "queued" || job.status === "running") {
+    const b = el("button", { class: "cancel", text: "Cancel" });
+    b.addEventListener("click", async () => { b.disabled = true; await api("/v1/jobs/" + job.id, { method: "DELETE" }); refreshJobs(); });
+    actions.append(b);
+  }
+  const status = el("td", {}, el("span", { class: "status " + job.status, text: job.status }));
+  if (job.error && job.status === "failed") status.append(el("div", { class: "detail error", text: job.error.message }));
+  return el("tr", { "data-id": job.id, "data-status": job.status },
+    el("td", {}, link), el("td", { text: job.type }), status, el("td", {}, progressCell(job)),
+    el("td", { text: age(job.created_at) }), el("td", {}, el("code", { text: job.id.slice(0, 8) })), actions);
+}
+
+// ---------------------------------------------------------------- one job
+
+async function jobView(id) {
+  document.getElementById("job-view").hidden = false;
+  window.aga.jobId = id;
+  for (;;) {
+    const r = await apiJson("/v1/jobs/" + id);
+    if (!r.ok) { document.getElementById("job-title").textContent = errorText(r.body); return finish(); }
+    const job = r.body;
+    document.title = (job.name || job.id) + " — agad";
+    document.getElementById("job-title").textContent = job.name || "(unnamed " + job.type + " job)";
+    const meta = document.getElementById("job-meta");
+    meta.replaceChildren(el("span", { class: "status " + job.status, id: "job-status", text: job.status }),
+      " " + job.type + " · created " + job.created_at + (job.finished_at ? " · finished " + job.finished_at : "") +
+      " · ", el("code", { text: job.id }));
+    const prog = document.getElementById("job-progress");
+    if (job.status === "queued" || job.status === "running") {
+      prog.replaceChildren(progressCell(job));
+      await new Promise(res => setTimeout(res, 1000));
+      continue;
+    }
+    prog.replaceChildren();
+    if (job.status === "failed") prog.append(el("p", { class: "error", text: "Failed: " + (job.error ? job.error.message : "") }));
+    if (job.status !== "succeeded") return finish();
+    const res = await apiJson("/v1/jobs/" + id + "/result");
+    if (!res.ok) { prog.append(el("p", { class: "error", text: errorText(res.body) })); return finish(); }
+    await renderResult(job, res.body);
+    return finish();
+  }
+}
+
+function finish() {
+  window.aga.ready = true;
+  document.body.dataset.ready = "1";
+}
+
+function outcomeBanner(summary) {
+  const box = document.getElementById("job-outcome");
+  const o = summary && summary.outcome;
+  if (!o) return;
+  const passes = typeof o === "string" ? { pass: o } : o;
+  const words = { flyby: "left the body on a hyperbola (flyby)", captured: "was CAPTURED (bound to the body)",
+                  impact: "hit the GROUND", time_limit: "reached the time limit before leaving" };
+  const bad = Object.values(passes).some(v => v !== "flyby");
+  const text = Object.entries(passes).map(([k, v]) => (k === "pass" ? "The pass" : k.toUpperCase() + " pass") + " " + (words[v] || v));
+  box.replaceChildren(el("div", { class: "outcome " + (bad ? "warn" : "ok"), id: "outcome-banner", text: text.join("; ") + "." }));
+}
+
+function flatten(obj, prefix = "", out = {}) {
+  for (const [k, v] of Object.entries(obj || {})) {
+    const key = prefix ? prefix + "." + k : k;
+    if (v && typeof v === "object" && !Array.isArray(v)) flatten(v, key, out); else out[key] = v;
+  }
+  return out;
+}
+
+function renderSummary(job, result) {
+  const panel = document.getElementById("summary-panel");
+  const table = document.getElementById("summary-table");
+  panel.hidden = false;
+  const pair = result.ga && result.aga ? [result.ga, result.aga] : result.compare ? [result.compare.ga, result.compare.aga] : null;
+  if (pair) {
+    const [ga, aga] = pair.map(p => flatten(p));
+    const keys = [...new Set([...Object.keys(ga), ...Object.keys(aga)])];
+    table.append(el("thead", {}, el("tr", {}, el("th", { text: "" }), el("th", { text: "GA (no atmosphere)" }), el("th", { text: "AGA" }))));
+    const body = el("tbody");
+    for (const k of keys)
+      body.append(el("tr", {}, el("th", { text: k }), el("td", { class: "num", text: fmt(ga[k]) }), el("td", { class: "num", text: fmt(aga[k]) })));
+    table.append(body);
+  }
+  const summary = flatten(result.summary || {});
+  const rest = el("tbody");
+  for (const [k, v] of Object.entries(summary)) {
+    if (pair && k.startsWith("outcome")) continue;
+    rest.append(el("tr", {}, el("th", { text: k }), el("td", { class: "num", colspan: pair ? "2" : "1", text: fmt(v) })));
+  }
+  if (pair) table.append(el("thead", {}, el("tr", {}, el("th", { colspan: "3", text: "Job summary" }))));
+  table.append(rest);
+}
+
+async function fetchTable(id, pass) {
+  const r = await apiJson("/v1/jobs/" + id + "/trajectory?format=table&pass=" + pass);
+  return r.ok ? r.body : null;
+}
+
+function column(table, name, scale = 1) {
+  const i = table.columns.indexOf(name);
+  return i < 0 ? null : table.rows.map(r => (r[i] === null ? null : r[i] * scale));
+}
+
+async function addCard(grid, id, title, traces, layout, base) {
+  const card = await AgaPlots.card(grid, id, title, traces, layout, base);
+  window.aga.plots[id] = AgaPlots.describe(card.querySelector(".plot"));
+  return card;
+}
+
+async function renderResult(job, result) {
+  outcomeBanner(result.summary);
+  renderSummary(job, result);
+  const grid = el("div", { class: "plot-grid" });
+  document.getElementById("plots").append(grid);
+  const base = "agad-" + job.id.slice(0, 8);
+  if (["simulate", "compare", "optimize", "patch"].includes(job.type)) await trajectoryPlots(job, result, grid, base);
+  if (job.type === "optimize" && Array.isArray(result.pareto) && result.pareto.length) await paretoPlot(result, grid, base);
+  if (Array.isArray(result.samples) && result.samples.length) await monteCarloPlots(result, grid, base);
+  if (result.table && Array.isArray(result.table.columns) && Array.isArray(result.table.rows)) await tablePlot(result.table, grid, base);
+}
+
+async function trajectoryPlots(job, result, grid, base) {
+  const passes = (result.trajectory && result.trajectory.passes) || ["aga"];
+  const tables = {};
+  for (const p of passes) {
+    const t = await fetchTable(job.id, p);
+    if (t && t.rows.length) tables[p] = t;
+  }
+  if (!Object.keys(tables).length) return;
+  window.aga.trajectoryRows = Object.fromEntries(Object.entries(tables).map(([k, t]) => [k, t.rows.length]));
+  const info = result.trajectory || {};
+  const tlabel = "time since " + (info.epoch || "the start") + " [s]";
+  const series = (col, scale, label, onlyAga) => Object.entries(tables)
+    .filter(([p]) => !onlyAga || p === "aga")
+    .map(([p, t]) => ({ type: "scatter", mode: "lines", name: p.toUpperCase(), x: column(t, "time_s"), y: column(t, col, scale),
+                        line: { color: AgaPlots.palette[p], dash: p === "ga" ? "dash" : "solid" } }));
+  const timeLayout = ytitle => ({ xaxis: { title: { text: tlabel } }, yaxis: { title: { text: ytitle } } });
+  await addCard(grid, "altitude", "Altitude", series("altitude_m", 1e-3), timeLayout("altitude [km]"), base);
+  await addCard(grid, "velocity", "Velocity (relative to the atmosphere)", series("airspeed_mps", 1e-3), timeLayout("speed [km/s]"), base);
+  await addCard(grid, "flight_path_angle", "Flight-path angle", series("flight_path_angle_deg", 1), timeLayout("flight-path angle [deg]"), base);
+  await addCard(grid, "g_load", "g-load", series("g_load", 1), timeLayout("g-load [g]"), base);
+  if (tables.aga) {
+    const t = tables.aga, x = column(t, "time_s");
+    await addCard(grid, "heat_flux", "Stagnation heat flux (AGA)", [
+      { type: "scatter", mode: "lines", name: "convective", x, y: column(t, "convective_heat_flux_w_cm2"), line: { color: "#d9480f" } },
+      { type: "scatter", mode: "lines", name: "radiative", x, y: column(t, "radiative_heat_flux_w_cm2"), line: { color: "#7048e8" } },
+      { type: "scatter", mode: "lines", name: "total", x, y: column(t, "heat_flux_w_cm2"), line: { color: "#1d2330", dash: "dot" } },
+    ], timeLayout("heat flux [W/cm²]"), base);
+  }
+  await addCard(grid, "bank", "Bank angle", series("bank_deg", 1), timeLayout("bank angle [deg]"), base);
+  await addCard(grid, "ground_track", "Ground track", Object.entries(tables).map(([p, t]) => ({
+    type: "scatter", mode: "lines", name: p.toUpperCase(), x: column(t, "longitude_deg"), y: column(t, "latitude_deg"),
+    line: { color: AgaPlots.palette[p], dash: p === "ga" ? "dash" : "solid" } })),
+    { xaxis: { title: { text: "longitude [deg] (body-fixed)" } }, yaxis: { title: { text: "latitude [deg]" } } }, base);
+}
+
+async function paretoPlot(result, grid, base) {
+  const keys = Object.keys(result.pareto[0].objectives || {});
+  const pick = (e, k) => (k in (e.objectives || {}) ? e.objectives[k] : (e.constraints || {})[k]);
+  const [kx, ky] = keys.length >= 2 ? [keys[0], keys[1]] : ["max_g_load", keys[0]];
+  const traces = [{ type: "scatter", mode: "markers", name: "Pareto front", x: result.pareto.map(e => pick(e, kx)),
+                    y: result.pareto.map(e => pick(e, ky)), marker: { color: "#1f6feb", size: 8 } }];
+  if (result.chosen) traces.push({ type: "scatter", mode: "markers", name: "chosen", x: [pick(result.chosen, kx)], y: [pick(result.chosen, ky)],
+                                   marker: { color: "#d9480f", size: 13, symbol: "star" } });
+  await addCard(grid, "pareto", "Pareto front", traces, { xaxis: { title: { text: kx } }, yaxis: { title: { text: ky } } }, base);
+}
+
+async function monteCarloPlots(result, grid, base) {
+  const samples = result.samples;
+  const keys = Object.keys(samples[0]).filter(k => k !== "index" && samples.some(s => typeof s[k] === "number"));
+  for (const k of keys.slice(0, 6))
+    await addCard(grid, "hist_" + k, "Histogram: " + k, [{ type: "histogram", name: k, x: samples.map(s => s[k]), marker: { color: "#1f6feb" } }],
+                  { xaxis: { title: { text: k } }, yaxis: { title: { text: "samples" } }, bargap: 0.05 }, base);
+  if (keys.length >= 2) {
+    const card = await addCard(grid, "scatter", "Monte Carlo scatter", [], {}, base);
+    const plot = card.querySelector(".plot");
+    const sx = el("select", { id: "scatter-x" }), sy = el("select", { id: "scatter-y" });
+    for (const k of keys) { sx.append(el("option", { text: k })); sy.append(el("option", { text: k })); }
+    sy.value = keys[1];
+    const redraw = async () => {
+      await AgaPlots.draw(plot, [{ type: "scatter", mode: "markers", name: "samples", x: samples.map(s => s[sx.value]), y: samples.map(s => s[sy.value]),
+                                   text: samples.map(s => s.exit_reason), marker: { size: 6, color: "#1f6feb", opacity: 0.7 } }],
+                          { xaxis: { title: { text: sx.value } }, yaxis: { title: { text: sy.value } } });
+      window.aga.plots.scatter = AgaPlots.describe(plot);
+    };
+    sx.addEventListener("change", redraw); sy.addEventListener("change", redraw);
+    card.insertBefore(el("div", { class: "controls" }, el("label", { text: "x " }, sx), " ", el("label", { text: "y " }, sy)), plot);
+    await redraw();
+  }
+}
+
+// A generic heat map of any result.table {"columns", "rows"}: pick x, y and the value.
+async function tablePlot(table, grid, base) {
+  const numeric = table.columns.filter((c, i) => table.rows.some(r => typeof r[i] === "number"));
+  if (numeric.length < 3) return;
+  const card = await addCard(grid, "table_heatmap", "Table heat map", [], {}, base);
+  const plot = card.querySelector(".plot");
+  const sel = (id, v) => { const s = el("select", { id }); for (const c of numeric) s.append(el("option", { text: c })); s.value = v; return s; };
+  const sx = sel("heat-x", numeric[0]), sy = sel("heat-y", numeric[1]), sz = sel("heat-z", numeric[numeric.length - 1]);
+  const redraw = async () => {
+    const [ix, iy, iz] = [sx, sy, sz].map(s => table.columns.indexOf(s.value));
+    const xs = [...new Set(table.rows.map(r => r[ix]))].sort((a, b) => a - b);
+    const ys = [...new Set(table.rows.map(r => r[iy]))].sort((a, b) => a - b);
+    const z = ys.map(() => xs.map(() => null));
+    for (const r of table.rows) z[ys.indexOf(r[iy])][xs.indexOf(r[ix])] = r[iz];
+    await AgaPlots.draw(plot, [{ type: "heatmap", name: sz.value, x: xs, y: ys, z, colorscale: "Viridis", colorbar: { title: { text: sz.value } } }],
+                        { xaxis: { title: { text: sx.value } }, yaxis: { title: { text: sy.value } } });
+    window.aga.plots.table_heatmap = AgaPlots.describe(plot);
+  };
+  for (const s of [sx, sy, sz]) s.addEventListener("change", redraw);
+  card.insertBefore(el("div", { class: "controls" }, el("label", { text: "x " }, sx), " ", el("label", { text: "y " }, sy), " ",
+                       el("label", { text: "value " }, sz)), plot);
+  await redraw();
+}
+
+// ---------------------------------------------------------------- start
+
+async function main() {
+  document.getElementById("forget-token").addEventListener("click", () => {
+    sessionStorage.removeItem("agad-token"); state.token = null; location.reload();
+  });
+  // /v1/health is public and says whether the other routes need a token, so the page asks
+  // before its first request instead of collecting a 401.
+  const health = await (await fetch("/v1/health")).json();
+  state.authRequired = !!health.auth_required;
+  document.getElementById("server-version").textContent = "agad " + (health.version || "");
+  document.getElementById("forget-token").hidden = !state.token;
+  const m = location.pathname.match(/^\/jobs\/([^/]+)$/);
+  if (m) await jobView(decodeURIComponent(m[1])); else await listView();
+}
+
+main().catch(e => { console.error(e); document.body.append(el("p", { class: "error", text: String(e) })); });
