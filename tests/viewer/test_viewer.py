@@ -40,6 +40,12 @@ class Agad:
         with urllib.request.urlopen(req, timeout=30) as r:
             return r.status, dict(r.headers), r.read()
 
+    def post(self, path, doc, token=TOKEN):
+        req = urllib.request.Request(self.url + path, data=json.dumps(doc).encode(), method="POST",
+                                     headers={"Authorization": f"Bearer {token}", "Content-Type": "application/json"})
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return json.loads(r.read())
+
     def __enter__(self):
         return self
 
@@ -136,8 +142,17 @@ def browser(args):
     with tempfile.TemporaryDirectory() as d:
         downloads = os.path.join(d, "downloads")
         os.makedirs(downloads)
-        with Agad(args.agad, d, "--token", TOKEN, "--workers", "2", "--web-root", args.web_root,
+        with Agad(args.agad, d, "--token", TOKEN, "--workers", "3", "--web-root", args.web_root,
                   "--examples", args.examples) as agad:
+            # Small optimize and montecarlo jobs, and a slow sleep to cancel from the list.
+            opt = json.load(open(os.path.join(args.examples, "optimize_mars_9kms.json")))
+            opt["spec"].update({"population": 24, "generations": 4, "neighbourhood": 6, "seeds": [1]})
+            opt_id = agad.post("/v1/jobs", opt)["id"]
+            mc = json.load(open(os.path.join(args.examples, "montecarlo_mars_steep_entry.json")))
+            mc["spec"]["samples"] = 24
+            mc["spec"]["dispersions"] = json.load(open(os.path.join(args.examples, "montecarlo_mars_tuned.json")))["spec"]["dispersions"]
+            mc_id = agad.post("/v1/jobs", mc)["id"]
+            sleep_id = agad.post("/v1/jobs", {"type": "sleep", "name": "a slow job to cancel", "spec": {"seconds": 120}})["id"]
             driver = make_driver(os.path.join(d, "profile"), downloads)
             try:
                 # 1. The token: asked for before any /v1 request; a wrong one is refused.
@@ -167,9 +182,32 @@ def browser(args):
                 wait_for("the job in the list", lambda: driver.find_elements(By.CSS_SELECTOR, f'tr[data-id="{job_id}"]'))
                 wait_for("the job to finish in the list", lambda: driver.find_element(
                     By.CSS_SELECTOR, f'tr[data-id="{job_id}"]').get_attribute("data-status") == "succeeded", timeout=180)
+                wait_for("the slow job running", lambda: driver.find_element(
+                    By.CSS_SELECTOR, f'tr[data-id="{sleep_id}"]').get_attribute("data-status") == "running")
+                wait_for("the other jobs to finish", lambda: all(driver.find_element(
+                    By.CSS_SELECTOR, f'tr[data-id="{i}"]').get_attribute("data-status") == "succeeded"
+                    for i in (opt_id, mc_id)), timeout=240)
                 if args.screenshots:
-                    screenshot(driver, os.path.join(args.screenshots, "viewer-jobs.png"), 900)
+                    screenshot(driver, os.path.join(args.screenshots, "viewer-jobs.png"), 700)
+                # Cancel from the list.
+                # The list is redrawn every 1.5 s, so a row found a moment ago may be gone: retry.
+                wait_for("the cancel click", lambda: driver.find_element(
+                    By.CSS_SELECTOR, f'tr[data-id="{sleep_id}"] button.cancel').click() or True)
+                wait_for("the slow job cancelled", lambda: driver.find_element(
+                    By.CSS_SELECTOR, f'tr[data-id="{sleep_id}"]').get_attribute("data-status") == "cancelled")
+                _, _, body = agad.get(f"/v1/jobs/{sleep_id}")
+                check(json.loads(body)["status"] == "cancelled", body)
+                # The filters.
+                Select(driver.find_element(By.ID, "filter-type")).select_by_visible_text("compare")
+                wait_for("the type filter", lambda: [e.get_attribute("data-id") for e in
+                         driver.find_elements(By.CSS_SELECTOR, "#jobs-table tbody tr")] == [job_id])
+                Select(driver.find_element(By.ID, "filter-type")).select_by_visible_text("any")
+                driver.find_element(By.ID, "filter-name").send_keys("slow job")
+                wait_for("the name filter", lambda: [e.get_attribute("data-id") for e in
+                         driver.find_elements(By.CSS_SELECTOR, "#jobs-table tbody tr")] == [sleep_id])
+                passed += 1
                 check(not console_errors(driver), f"console errors on the list: {console_errors(driver)}")
+                link = driver.find_element(By.ID, "submitted-link")
                 link.click()
                 wait_for("the job page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"),
                          timeout=180)
@@ -200,16 +238,21 @@ def browser(args):
                     ys = [v * scale for v in col("aga", name) + col("ga", name) if v is not None]
                     for axis, vals in (("xaxis", xs), ("yaxis", ys)):
                         lo, hi = min(vals), max(vals)
-                        span = max(hi - lo, 1e-9)
                         r = p[axis]
+                        if hi - lo <= 1e-9 * max(1.0, abs(hi)):  # constant: Plotly centres a unit range on it
+                            check(r[0] < lo < r[1], f"{pid} {axis} range {r} misses the value {lo}")
+                            continue
+                        span = hi - lo
                         check(r[0] <= lo + 1e-9 * span and r[1] >= hi - 1e-9 * span and
                               r[0] >= lo - 0.2 * span and r[1] <= hi + 0.2 * span,
                               f"{pid} {axis} range {r} does not fit the data [{lo}, {hi}]")
-                    # Drawn: one SVG line per trace, with a path, and the data's end values.
+                    # Drawn: one SVG line per trace with a path (Plotly simplifies straight runs, so
+                    # its length is no point count), and the data's end values.
                     drawn = driver.execute_script(
                         "return [...document.querySelectorAll(arguments[0] + ' .scatterlayer .trace path.js-line')]"
-                        ".map(e => (e.getAttribute('d') || '').length)", f"#plot-{pid}")
-                    check(len(drawn) == 2 and all(n > 100 for n in drawn), f"{pid}: lines drawn {drawn}")
+                        ".map(e => e.getAttribute('d') || '')", f"#plot-{pid}")
+                    check(len(drawn) == 2 and all(d.startswith("M") and "L" in d for d in drawn),
+                          f"{pid}: lines drawn {[d[:40] for d in drawn]}")
                     last = driver.execute_script(
                         "const d = document.getElementById(arguments[0]).data; return d.map(t => t.y[t.y.length - 1])",
                         f"plot-{pid}")
@@ -233,7 +276,9 @@ def browser(args):
                 _, _, body = agad.get(f"/v1/jobs/{job_id}/result")
                 outcome = json.loads(body)["summary"]["outcome"]
                 check(outcome["aga"] in ("flyby", "captured", "impact", "time_limit"), outcome)
-                check("AGA pass" in banner and "GA pass" in banner, banner)
+                check(re.search(r"(^|\W)GA pass .*AGA pass ", banner), banner)
+                words = {"flyby": "flyby", "captured": "CAPTURED", "impact": "GROUND", "time_limit": "time limit"}
+                check(words[outcome["aga"]] in banner.split("AGA pass")[1], banner)
                 passed += 1
 
                 # 5. Downloads: the CSV of a plot holds its data.
@@ -253,7 +298,41 @@ def browser(args):
                 errors = console_errors(driver)
                 check(not errors, f"console errors on the job page: {errors}")
                 if args.screenshots:
-                    screenshot(driver, os.path.join(args.screenshots, "viewer-compare.png"), 2400)
+                    driver.execute_script("window.scrollTo(0, 0)")
+                    screenshot(driver, os.path.join(args.screenshots, "viewer-compare.png"), 2300)
+                passed += 1
+
+                # 6. optimize: the Pareto front holds every member and the chosen one.
+                driver.set_window_size(1400, 1000)
+                driver.get(f"{agad.url}/jobs/{opt_id}")
+                wait_for("the optimize page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"))
+                _, _, body = agad.get(f"/v1/jobs/{opt_id}/result")
+                opt_result = json.loads(body)
+                plots = driver.execute_script("return window.aga.plots")
+                pareto = plots["pareto"]
+                check([t["points"] for t in pareto["traces"]] == [len(opt_result["pareto"]), 1], pareto)
+                keys = list(opt_result["pareto"][0]["objectives"])
+                xs = [e["objectives"][keys[0]] for e in opt_result["pareto"]]
+                check(pareto["xaxis"][0] <= min(xs) and pareto["xaxis"][1] >= max(xs), (pareto, xs))
+                check(plots["altitude"]["traces"][0]["name"] == "GA", plots["altitude"])
+                check(not console_errors(driver), "console errors on the optimize page")
+                if args.screenshots:
+                    screenshot(driver, os.path.join(args.screenshots, "viewer-optimize.png"), 2300)
+                passed += 1
+
+                # 7. montecarlo: a histogram per end condition, each of every sample; the scatter.
+                driver.set_window_size(1400, 1000)
+                driver.get(f"{agad.url}/jobs/{mc_id}")
+                wait_for("the montecarlo page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"))
+                plots = driver.execute_script("return window.aga.plots")
+                hists = [k for k in plots if k.startswith("hist_")]
+                check(hists, sorted(plots))
+                for k in hists:
+                    check(plots[k]["traces"][0]["points"] == 24, plots[k])
+                check(plots["scatter"]["traces"][0]["points"] == 24, plots["scatter"])
+                check(not console_errors(driver), "console errors on the montecarlo page")
+                if args.screenshots:
+                    screenshot(driver, os.path.join(args.screenshots, "viewer-montecarlo.png"), 1500)
                 passed += 1
             finally:
                 driver.quit()

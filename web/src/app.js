@@ -235,7 +235,7 @@ function outcomeBanner(summary) {
   const box = document.getElementById("job-outcome");
   const o = summary && summary.outcome;
   if (!o) return;
-  const passes = typeof o === "string" ? { pass: o } : o;
+  const passes = typeof o === "string" ? { pass: o } : Object.fromEntries(["ga", "aga"].filter(k => k in o).map(k => [k, o[k]]));
   const words = { flyby: "left the body on a hyperbola (flyby)", captured: "was CAPTURED (bound to the body)",
                   impact: "hit the GROUND", time_limit: "reached the time limit before leaving" };
   const bad = Object.values(passes).some(v => v !== "flyby");
@@ -265,14 +265,32 @@ function renderSummary(job, result) {
       body.append(el("tr", {}, el("th", { text: k }), el("td", { class: "num", text: fmt(ga[k]) }), el("td", { class: "num", text: fmt(aga[k]) })));
     table.append(body);
   }
-  const summary = flatten(result.summary || {});
-  const rest = el("tbody");
-  for (const [k, v] of Object.entries(summary)) {
-    if (pair && k.startsWith("outcome")) continue;
-    rest.append(el("tr", {}, el("th", { text: k }), el("td", { class: "num", colspan: pair ? "2" : "1", text: fmt(v) })));
+  // Scalars as key/value rows; objects of scalars that share their keys (Monte Carlo statistics:
+  // mean, std, min, max, ...) as one matrix; anything deeper flattened to dotted keys.
+  const scalars = {}, groups = {};
+  for (const [k, v] of Object.entries(result.summary || {})) {
+    if (pair && k === "outcome") continue;
+    const flat = v && typeof v === "object" && !Array.isArray(v) && Object.values(v).every(x => x === null || typeof x !== "object");
+    if (flat && Object.keys(v).length > 1 && !["outcome", "exit_reasons"].includes(k)) groups[k] = v;
+    else if (v && typeof v === "object" && !Array.isArray(v)) Object.assign(scalars, flatten(v, k));
+    else scalars[k] = v;
   }
-  if (pair) table.append(el("thead", {}, el("tr", {}, el("th", { colspan: "3", text: "Job summary" }))));
-  table.append(rest);
+  const rest = el("tbody");
+  for (const [k, v] of Object.entries(scalars))
+    rest.append(el("tr", {}, el("th", { text: k }), el("td", { class: "num", text: fmt(v) })));
+  const target = pair ? document.getElementById("summary-extra") : table;
+  target.hidden = false;
+  target.append(el("thead", {}, el("tr", {}, el("th", { text: pair ? "Job summary" : "" }), el("th", { text: "" }))), rest);
+  const names = Object.keys(groups);
+  if (names.length) {
+    const cols = [...new Set(names.flatMap(n => Object.keys(groups[n])))];
+    const m = el("table", { id: "summary-matrix" });
+    m.append(el("thead", {}, el("tr", {}, el("th", { text: "" }), ...cols.map(c => el("th", { class: "num", text: c })))));
+    const body = el("tbody");
+    for (const n of names) body.append(el("tr", {}, el("th", { text: n }), ...cols.map(c => el("td", { class: "num", text: fmt(groups[n][c]) }))));
+    m.append(body);
+    panel.append(m);
+  }
 }
 
 async function fetchTable(id, pass) {
@@ -297,8 +315,8 @@ async function renderResult(job, result) {
   const grid = el("div", { class: "plot-grid" });
   document.getElementById("plots").append(grid);
   const base = "agad-" + job.id.slice(0, 8);
-  if (["simulate", "compare", "optimize", "patch"].includes(job.type)) await trajectoryPlots(job, result, grid, base);
   if (job.type === "optimize" && Array.isArray(result.pareto) && result.pareto.length) await paretoPlot(result, grid, base);
+  if (["simulate", "compare", "optimize", "patch"].includes(job.type)) await trajectoryPlots(job, result, grid, base);
   if (Array.isArray(result.samples) && result.samples.length) await monteCarloPlots(result, grid, base);
   if (result.table && Array.isArray(result.table.columns) && Array.isArray(result.table.rows)) await tablePlot(result.table, grid, base);
 }
