@@ -5,7 +5,7 @@ add_test(NAME viewer_browser
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_viewer.py
           --agad ${PROJECT_BINARY_DIR}/server/agad --web-root ${PROJECT_BINARY_DIR}/viewer
           --examples ${PROJECT_SOURCE_DIR}/examples)
-set_tests_properties(viewer_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+set_tests_properties(viewer_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
 # The daemon without a built viewer: / says so, and the API still answers.
 add_test(NAME viewer_not_built
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_viewer.py

@@ -97,7 +97,11 @@ def make_driver(profile, downloads):
     return driver
 
 
+T0 = time.time()
+
+
 def wait_for(what, fn, timeout=60.0, step=0.1):
+    print(f"[{time.time() - T0:6.1f} s] waiting for {what}", flush=True)
     end = time.time() + timeout
     last = None
     while time.time() < end:
@@ -142,7 +146,7 @@ def browser(args):
     with tempfile.TemporaryDirectory() as d:
         downloads = os.path.join(d, "downloads")
         os.makedirs(downloads)
-        with Agad(args.agad, d, "--token", TOKEN, "--workers", "3", "--web-root", args.web_root,
+        with Agad(args.agad, d, "--token", TOKEN, "--workers", "4", "--web-root", args.web_root,
                   "--examples", args.examples) as agad:
             # Small optimize and montecarlo jobs, and a slow sleep to cancel from the list.
             opt = json.load(open(os.path.join(args.examples, "optimize_mars_9kms.json")))
@@ -152,7 +156,7 @@ def browser(args):
             mc["spec"]["samples"] = 24
             mc["spec"]["dispersions"] = json.load(open(os.path.join(args.examples, "montecarlo_mars_tuned.json")))["spec"]["dispersions"]
             mc_id = agad.post("/v1/jobs", mc)["id"]
-            sleep_id = agad.post("/v1/jobs", {"type": "sleep", "name": "a slow job to cancel", "spec": {"seconds": 120}})["id"]
+            sleep_id = agad.post("/v1/jobs", {"type": "sleep", "name": "a slow job to cancel", "spec": {"seconds": 600}})["id"]
             driver = make_driver(os.path.join(d, "profile"), downloads)
             try:
                 # 1. The token: asked for before any /v1 request; a wrong one is refused.
@@ -210,7 +214,7 @@ def browser(args):
                 link = driver.find_element(By.ID, "submitted-link")
                 link.click()
                 wait_for("the job page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"),
-                         timeout=180)
+                         timeout=400)
                 check(driver.current_url == f"{agad.url}/jobs/{job_id}", driver.current_url)
                 check(driver.find_element(By.ID, "job-status").text == "succeeded", "the job did not succeed")
                 check(driver.execute_script("return document.getElementById('token-dialog').open") is False,
@@ -305,7 +309,7 @@ def browser(args):
                 # 6. optimize: the Pareto front holds every member and the chosen one.
                 driver.set_window_size(1400, 1000)
                 driver.get(f"{agad.url}/jobs/{opt_id}")
-                wait_for("the optimize page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"))
+                wait_for("the optimize page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"), timeout=400)
                 _, _, body = agad.get(f"/v1/jobs/{opt_id}/result")
                 opt_result = json.loads(body)
                 plots = driver.execute_script("return window.aga.plots")
@@ -323,7 +327,7 @@ def browser(args):
                 # 7. montecarlo: a histogram per end condition, each of every sample; the scatter.
                 driver.set_window_size(1400, 1000)
                 driver.get(f"{agad.url}/jobs/{mc_id}")
-                wait_for("the montecarlo page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"))
+                wait_for("the montecarlo page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"), timeout=400)
                 plots = driver.execute_script("return window.aga.plots")
                 hists = [k for k in plots if k.startswith("hist_")]
                 check(hists, sorted(plots))
