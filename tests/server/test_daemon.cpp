@@ -296,7 +296,7 @@ TEST_F(ServerHttp, BadInputGetsErrorDocuments) {
     expect_error(agad->del("/v1/jobs/0123456789abcdef0123456789abcdef"), 404, "not_found");
     expect_error(agad->get("/v1/jobs/0123456789abcdef0123456789abcdef/result"), 404, "not_found");
     expect_error(agad->get("/v2/jobs"), 404, "not_found");
-    expect_error(agad->get("/"), 404, "not_found");
+    expect_error(agad->get("/nope"), 404, "not_found");  // "/" is the viewer (test_viewer_routes.cpp)
     Reply r = agad->send("PUT", "/v1/jobs", "{}");
     expect_error(r, 405, "method_not_allowed");
     EXPECT_NE(r.header("Allow").find("POST"), std::string::npos);
