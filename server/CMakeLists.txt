@@ -10,7 +10,7 @@ if(AGA_SERVER_SOURCES)
     AGA_DEFAULT_WEB_ROOT="${PROJECT_BINARY_DIR}/viewer"
     AGA_DEFAULT_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
   target_link_libraries(aga_server PUBLIC aga::api
-    PRIVATE SQLite::SQLite3 PkgConfig::HTTPLIB ZLIB::ZLIB Threads::Threads aga_warnings)
+    PRIVATE SQLite::SQLite3 PkgConfig::LIBPQ PkgConfig::HTTPLIB ZLIB::ZLIB Threads::Threads aga_warnings)
   add_executable(agad ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
   target_link_libraries(agad PRIVATE aga::server Threads::Threads aga_warnings)
 endif()

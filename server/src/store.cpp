@@ -1,7 +1,9 @@
-#include "aga/server/store.hpp"
+#include "aga/server/sqlite_store.hpp"
 
 #include <sqlite3.h>
 
+#include <algorithm>
+#include <cmath>
 #include <functional>
 #include <random>
 
@@ -133,7 +135,7 @@ std::string new_job_id() {
 
 const char* k_job_columns =
     "id, type, name, status, progress, created_at, started_at, finished_at, attempts, error_code, "
-    "error_message, job";
+    "error_message, job, host_id, lease_expires_at";
 
 JobRecord read_job(const Stmt& s, bool with_document) {
     JobRecord r;
@@ -149,8 +151,12 @@ JobRecord read_job(const Stmt& s, bool with_document) {
     r.error_code = s.opt_text(9);
     r.error_message = s.opt_text(10);
     if (with_document) r.job = json::parse(s.text(11));
+    r.host_id = s.opt_text(12);
+    r.lease_expires_at_ms = s.opt_int64(13);
     return r;
 }
+
+}  // namespace
 
 // The indexed summary columns of the results table, in schema order from version 2 on.
 const std::vector<std::string> k_summary_columns = {
@@ -158,6 +164,8 @@ const std::vector<std::string> k_summary_columns = {
     "max_g_load",          "max_heat_flux_w_cm2",      "speed_before_mps",
     "speed_after_ga_mps",  "speed_after_aga_mps",      "delta_speed_ga_mps",
     "delta_speed_aga_mps", "delta_inclination_ga_deg", "delta_inclination_aga_deg"};
+
+namespace {
 
 void write_summary_columns(sqlite3* db, const std::string& job_id, const json& cols) {
     std::string sql = "UPDATE results SET summary = ?1";
@@ -184,6 +192,8 @@ void write_summary_columns(sqlite3* db, const std::string& job_id, const json& c
     s.run();
 }
 
+}  // namespace
+
 // --- viewer (issue 16): the outcome of the AGA pass (or of the only pass) of a result document,
 // as the job layer wrote it (summary.outcome, a string or {"ga", "aga"}); older documents without
 // it are read from their exit_reason.
@@ -206,6 +216,8 @@ std::optional<std::string> result_outcome(const json& doc) {
     return std::nullopt;
 }
 // --- end viewer
+
+namespace {
 
 // Migrations: numbered, applied in order, each in its own transaction together with its row
 // in schema_migrations. Never edit a released step; add a new one.
@@ -300,7 +312,19 @@ CREATE TABLE job_runs (
 CREATE INDEX job_runs_job ON job_runs (job_id);
 )sql");
          }},
-        // --- viewer (issue 16): migration 5; 4 is left to the tasks table of the studies work.
+        // Jobs left running by an agad without leases get an expired one: any host may take
+        // them back, as start-up recovery did.
+        {4, "leases: the host running a job and its lease expiry; the host of each run",
+         [](sqlite3* db) {
+             exec(db, R"sql(
+ALTER TABLE jobs ADD COLUMN host_id TEXT;
+ALTER TABLE jobs ADD COLUMN lease_expires_at INTEGER;
+ALTER TABLE job_runs ADD COLUMN host_id TEXT;
+CREATE INDEX jobs_lease ON jobs (status, lease_expires_at);
+UPDATE jobs SET lease_expires_at = 0 WHERE status = 'running';
+)sql");
+         }},
+        // --- viewer (issue 16): migration 5 (the same step as PgStore's).
         {5, "pass_trajectories (the GA pass of compare/optimize) and results.outcome, back-filled",
          [](sqlite3* db) {
              exec(db, R"sql(
@@ -381,7 +405,7 @@ json summary_columns(const json& result) {
     return cols;
 }
 
-static std::optional<std::string> body_name(const json& job) {
+std::optional<std::string> body_name(const json& job) {
     if (!job.contains("spec") || !job["spec"].is_object()) return std::nullopt;
     const json& spec = job["spec"];
     if (!spec.contains("body")) return std::nullopt;
@@ -391,7 +415,7 @@ static std::optional<std::string> body_name(const json& job) {
     return std::nullopt;
 }
 
-Store::Store(const std::string& path, StoreOptions options) : m_path(path), m_options(options) {
+SqliteStore::SqliteStore(const std::string& path, StoreOptions options) : m_path(path), m_options(options) {
     m_writer = open_connection(true);
     try {
         migrate(m_options.migrate_to > 0 ? m_options.migrate_to : latest_schema_version());
@@ -401,12 +425,12 @@ Store::Store(const std::string& path, StoreOptions options) : m_path(path), m_op
     }
 }
 
-Store::~Store() {
+SqliteStore::~SqliteStore() {
     for (sqlite3* db : m_all_readers) sqlite3_close(db);
     sqlite3_close(m_writer);
 }
 
-sqlite3* Store::open_connection(bool writer) {
+sqlite3* SqliteStore::open_connection(bool writer) {
     sqlite3* db = nullptr;
     const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
     if (sqlite3_open_v2(m_path.c_str(), &db, flags, nullptr) != SQLITE_OK) {
@@ -428,14 +452,14 @@ sqlite3* Store::open_connection(bool writer) {
 
 int Store::latest_schema_version() { return migrations().back().version; }
 
-int Store::schema_version() {
+int SqliteStore::schema_version() {
     std::lock_guard lock(m_write_mutex);
     Stmt s(m_writer, "SELECT COALESCE(MAX(version), 0) FROM schema_migrations");
     s.step();
     return static_cast<int>(s.int64(0));
 }
 
-void Store::migrate(int target) {
+void SqliteStore::migrate(int target) {
     std::lock_guard lock(m_write_mutex);
     exec(m_writer,
          "CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, description TEXT NOT "
@@ -462,18 +486,18 @@ void Store::migrate(int target) {
     }
 }
 
-class Store::ReaderLease {
+class SqliteStore::ReaderLease {
 public:
-    explicit ReaderLease(Store& store) : m_store(store), m_db(store.acquire_reader()) {}
+    explicit ReaderLease(SqliteStore& store) : m_store(store), m_db(store.acquire_reader()) {}
     ~ReaderLease() { m_store.release_reader(m_db); }
     sqlite3* get() const { return m_db; }
 
 private:
-    Store& m_store;
+    SqliteStore& m_store;
     sqlite3* m_db;
 };
 
-sqlite3* Store::acquire_reader() {
+sqlite3* SqliteStore::acquire_reader() {
     std::unique_lock lock(m_reader_mutex);
     if (m_idle_readers.empty() && static_cast<int>(m_all_readers.size()) < m_options.readers) {
         sqlite3* db = open_connection(false);
@@ -486,7 +510,7 @@ sqlite3* Store::acquire_reader() {
     return db;
 }
 
-void Store::release_reader(sqlite3* db) {
+void SqliteStore::release_reader(sqlite3* db) {
     {
         std::lock_guard lock(m_reader_mutex);
         m_idle_readers.push_back(db);
@@ -494,7 +518,7 @@ void Store::release_reader(sqlite3* db) {
     m_reader_cv.notify_one();
 }
 
-SubmitOutcome Store::submit(const json& job, const std::optional<std::string>& idempotency_key,
+SubmitOutcome SqliteStore::submit(const json& job, const std::optional<std::string>& idempotency_key,
                             const std::string& request_hash, std::size_t max_queue) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
@@ -528,7 +552,7 @@ SubmitOutcome Store::submit(const json& job, const std::optional<std::string>& i
     return {SubmitOutcome::Kind::created, id};
 }
 
-std::optional<JobRecord> Store::get(const std::string& id) {
+std::optional<JobRecord> SqliteStore::get(const std::string& id) {
     ReaderLease db(*this);
     Stmt s(db.get(), (std::string("SELECT ") + k_job_columns + " FROM jobs WHERE id = ?1").c_str());
     s.bind(1, id);
@@ -536,7 +560,7 @@ std::optional<JobRecord> Store::get(const std::string& id) {
     return read_job(s, true);
 }
 
-std::vector<JobRecord> Store::list(const JobFilter& f) {
+std::vector<JobRecord> SqliteStore::list(const JobFilter& f) {
     ReaderLease db(*this);
     Stmt s(db.get(), (std::string("SELECT ") + k_job_columns +
                       " FROM jobs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR type = ?2) "
@@ -548,7 +572,7 @@ std::vector<JobRecord> Store::list(const JobFilter& f) {
     return out;
 }
 
-std::vector<ResultRow> Store::results(const ResultFilter& f) {
+std::vector<ResultRow> SqliteStore::results(const ResultFilter& f) {
     ReaderLease db(*this);
     std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
     for (const auto& c : k_summary_columns) sql += ", r." + c;
@@ -586,7 +610,7 @@ std::vector<ResultRow> Store::results(const ResultFilter& f) {
     return out;
 }
 
-std::optional<std::string> Store::result_document(const std::string& id) {
+std::optional<std::string> SqliteStore::result_document(const std::string& id) {
     ReaderLease db(*this);
     Stmt s(db.get(), "SELECT document FROM results WHERE job_id = ?1");
     s.bind(1, id);
@@ -594,7 +618,7 @@ std::optional<std::string> Store::result_document(const std::string& id) {
     return s.text(0);
 }
 
-std::optional<std::string> Store::trajectory_blob(const std::string& id, const std::string& pass) {
+std::optional<std::string> SqliteStore::trajectory_blob(const std::string& id, const std::string& pass) {
     ReaderLease db(*this);
     if (pass != "aga") {  // viewer (issue 16): the other passes live in pass_trajectories
         Stmt s(db.get(), "SELECT data FROM pass_trajectories WHERE job_id = ?1 AND pass = ?2");
@@ -608,7 +632,7 @@ std::optional<std::string> Store::trajectory_blob(const std::string& id, const s
     return s.blob(0);
 }
 
-std::optional<JobRecord> Store::claim_next() {
+std::optional<JobRecord> SqliteStore::claim_next() {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     std::string id;
@@ -619,22 +643,27 @@ std::optional<JobRecord> Store::claim_next() {
     }
     const long long now = now_ms();
     Stmt u(m_writer,
-           "UPDATE jobs SET status = 'running', started_at = ?1, attempts = attempts + 1, progress = 0 WHERE "
-           "id = ?2");
-    u.bind(1, now).bind(2, id).run();
+           "UPDATE jobs SET status = 'running', started_at = ?1, attempts = attempts + 1, progress = 0, "
+           "host_id = ?3, lease_expires_at = ?4 WHERE id = ?2");
+    u.bind(1, now).bind(2, id).bind(3, m_options.host_id).bind(4, now + m_options.lease_ms).run();
     Stmt r(m_writer, (std::string("SELECT ") + k_job_columns + " FROM jobs WHERE id = ?1").c_str());
     r.bind(1, id);
     r.step();
     JobRecord rec = read_job(r, true);
-    Stmt run(m_writer, "INSERT INTO job_runs (job_id, attempt, started_at) VALUES (?1, ?2, ?3)");
-    run.bind(1, id).bind(2, rec.attempts).bind(3, now).run();
+    Stmt run(m_writer, "INSERT INTO job_runs (job_id, attempt, started_at, host_id) VALUES (?1, ?2, ?3, ?4)");
+    run.bind(1, id).bind(2, rec.attempts).bind(3, now).bind(4, m_options.host_id).run();
     tx.commit();
     return rec;
 }
 
-void Store::set_progress(const std::string& id, int attempt, double progress) {
+void SqliteStore::set_progress(const std::string& id, int attempt, double progress) {
     std::lock_guard lock(m_write_mutex);
-    Stmt s(m_writer, "UPDATE jobs SET progress = ?1 WHERE id = ?2 AND status = 'running' AND attempts = ?3");
+    // A safety net only (the runners report forward): what clients read never goes back within a
+    // run and stays in [0, 1]; a non-finite report is dropped.
+    if (!std::isfinite(progress)) return;
+    progress = std::clamp(progress, 0.0, 1.0);
+    Stmt s(m_writer,
+           "UPDATE jobs SET progress = max(progress, ?1) WHERE id = ?2 AND status = 'running' AND attempts = ?3");
     s.bind(1, progress).bind(2, id).bind(3, attempt).run();
 }
 
@@ -646,9 +675,9 @@ bool still_running(sqlite3* db, const std::string& id, int attempt) {
 }
 }  // namespace
 
-bool Store::finish_succeeded(const std::string& id, int attempt, const json& result,
-                             const std::optional<std::string>& trajectory,
-                             const std::optional<std::string>& ga_trajectory) {
+bool SqliteStore::finish_succeeded(const std::string& id, int attempt, const json& result,
+                                   const std::optional<std::string>& trajectory,
+                                   const std::optional<std::string>& ga_trajectory) {
     const std::string document = result.dump();
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
@@ -693,14 +722,16 @@ bool Store::finish_succeeded(const std::string& id, int attempt, const json& res
         t.bind(1, *o).bind(2, id).run();
     }
     // --- end viewer
-    Stmt u(m_writer, "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = ?1 WHERE id = ?2");
+    Stmt u(m_writer,
+           "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = ?1, lease_expires_at = NULL WHERE "
+           "id = ?2");
     u.bind(1, now).bind(2, id).run();
     close_run(m_writer, id, "succeeded");
     tx.commit();
     return true;
 }
 
-bool Store::finish_failed(const std::string& id, int attempt, const std::string& code,
+bool SqliteStore::finish_failed(const std::string& id, int attempt, const std::string& code,
                           const std::string& message) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
@@ -708,7 +739,8 @@ bool Store::finish_failed(const std::string& id, int attempt, const std::string&
     const bool cancelled = code == "cancelled";
     Stmt u(
         m_writer,
-        "UPDATE jobs SET status = ?1, finished_at = ?2, error_code = ?3, error_message = ?4 WHERE id = ?5");
+        "UPDATE jobs SET status = ?1, finished_at = ?2, error_code = ?3, error_message = ?4, lease_expires_at = "
+        "NULL WHERE id = ?5");
     u.bind(1, cancelled ? "cancelled" : "failed")
         .bind(2, now_ms())
         .bind(3, code)
@@ -720,20 +752,20 @@ bool Store::finish_failed(const std::string& id, int attempt, const std::string&
     return true;
 }
 
-bool Store::requeue(const std::string& id, int attempt) {
+bool SqliteStore::requeue(const std::string& id, int attempt) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     if (!still_running(m_writer, id, attempt)) return false;
     Stmt u(m_writer,
-           "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, attempts = attempts - 1 "
-           "WHERE id = ?1");
+           "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, attempts = attempts - 1, "
+           "lease_expires_at = NULL WHERE id = ?1");
     u.bind(1, id).run();
     close_run(m_writer, id, "interrupted");
     tx.commit();
     return true;
 }
 
-CancelOutcome Store::cancel(const std::string& id) {
+CancelOutcome SqliteStore::cancel(const std::string& id) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     std::string status;
@@ -747,35 +779,39 @@ CancelOutcome Store::cancel(const std::string& id) {
     if (status == "succeeded" || status == "failed") return CancelOutcome::finished;
     Stmt u(m_writer,
            "UPDATE jobs SET status = 'cancelled', finished_at = ?1, error_code = 'cancelled', "
-           "error_message = 'cancelled by request' WHERE id = ?2");
+           "error_message = 'cancelled by request', lease_expires_at = NULL WHERE id = ?2");
     u.bind(1, now_ms()).bind(2, id).run();
     close_run(m_writer, id, "cancelled");
     tx.commit();
     return CancelOutcome::cancelled;
 }
 
-bool Store::purge(const std::string& id) {
+bool SqliteStore::purge(const std::string& id) {
     std::lock_guard lock(m_write_mutex);
     Stmt s(m_writer, "DELETE FROM jobs WHERE id = ?1");
     s.bind(1, id).run();
     return sqlite3_changes(m_writer) > 0;
 }
 
-std::pair<int, int> Store::recover(int max_attempts) {
-    std::lock_guard lock(m_write_mutex);
-    Transaction tx(m_writer);
+// Requeues (the attempt counted) or fails the running jobs the WHERE clause selects; the caller
+// holds the write mutex.
+namespace {
+std::pair<int, int> orphan_jobs(sqlite3* db, const std::string& where, long long now, int max_attempts,
+                                const char* outcome, const char* reason) {
+    Transaction tx(db);
     std::vector<std::pair<std::string, int>> running;
     {
-        Stmt s(m_writer, "SELECT id, attempts FROM jobs WHERE status = 'running'");
+        Stmt s(db, ("SELECT id, attempts FROM jobs WHERE status = 'running' AND " + where).c_str());
+        if (where.find("?1") != std::string::npos) s.bind(1, now);
         while (s.step()) running.emplace_back(s.text(0), static_cast<int>(s.int64(1)));
     }
     int requeued = 0, failed = 0;
     for (const auto& [id, attempts] : running) {
-        close_run(m_writer, id, "crashed");
+        close_run(db, id, outcome);
         if (attempts >= max_attempts) {
-            Stmt u(m_writer,
+            Stmt u(db,
                    "UPDATE jobs SET status = 'failed', finished_at = ?1, error_code = 'max_attempts', "
-                   "error_message = ?2 WHERE id = ?3");
+                   "error_message = ?2, lease_expires_at = NULL WHERE id = ?3");
             u.bind(1, now_ms())
                 .bind(2, "the daemon stopped during each of the " + std::to_string(attempts) +
                              " runs of this job")
@@ -784,18 +820,60 @@ std::pair<int, int> Store::recover(int max_attempts) {
             ++failed;
             log_event("job.failed", {{"id", id}, {"reason", "max_attempts"}, {"attempts", attempts}});
         } else {
-            Stmt u(m_writer,
-                   "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL WHERE id = ?1");
+            Stmt u(db,
+                   "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, lease_expires_at = NULL "
+                   "WHERE id = ?1");
             u.bind(1, id).run();
             ++requeued;
-            log_event("job.requeued", {{"id", id}, {"reason", "recovery"}, {"attempts", attempts}});
+            log_event("job.requeued", {{"id", id}, {"reason", reason}, {"attempts", attempts}});
         }
     }
     tx.commit();
     return {requeued, failed};
 }
+}  // namespace
 
-std::size_t Store::count_status(const std::string& status) {
+// One host owns a SQLite store (the lock file), so every job running at start-up is an orphan.
+std::pair<int, int> SqliteStore::recover(int max_attempts) {
+    std::lock_guard lock(m_write_mutex);
+    return orphan_jobs(m_writer, "1", now_ms(), max_attempts, "crashed", "recovery");
+}
+
+std::pair<int, int> SqliteStore::expire_leases(int max_attempts) {
+    std::lock_guard lock(m_write_mutex);
+    return orphan_jobs(m_writer, "lease_expires_at < ?1", now_ms(), max_attempts, "lease_expired",
+                       "lease_expired");
+}
+
+std::vector<std::string> SqliteStore::renew(const std::vector<HeldRun>& held) {
+    std::vector<std::string> lost;
+    if (held.empty()) return lost;
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    const long long until = now_ms() + m_options.lease_ms;
+    for (const auto& h : held) {
+        Stmt u(m_writer,
+               "UPDATE jobs SET lease_expires_at = ?1 WHERE id = ?2 AND attempts = ?3 AND status = 'running' "
+               "AND host_id = ?4");
+        u.bind(1, until).bind(2, h.id).bind(3, h.attempt).bind(4, m_options.host_id).run();
+        if (sqlite3_changes(m_writer) == 0) lost.push_back(h.id);
+    }
+    tx.commit();
+    return lost;
+}
+
+json SqliteStore::counts_by_host() {
+    ReaderLease db(*this);
+    Stmt s(db.get(),
+           "SELECT COALESCE(host_id, ''), 'running', COUNT(*) FROM jobs WHERE status = 'running' GROUP BY 1 "
+           "UNION ALL SELECT COALESCE(host_id, ''), outcome, COUNT(*) FROM job_runs WHERE outcome IS NOT NULL "
+           "GROUP BY 1, 2");
+    json out = json::object();
+    while (s.step()) out[s.text(0)][s.text(1)] = s.int64(2);
+    return out;
+}
+
+std::size_t SqliteStore::count_status(const std::string& status) {
     ReaderLease db(*this);
     Stmt s(db.get(), "SELECT COUNT(*) FROM jobs WHERE status = ?1");
     s.bind(1, status);
@@ -803,7 +881,7 @@ std::size_t Store::count_status(const std::string& status) {
     return static_cast<std::size_t>(s.int64(0));
 }
 
-json Store::counts_by_type_and_status() {
+json SqliteStore::counts_by_type_and_status() {
     ReaderLease db(*this);
     Stmt s(db.get(), "SELECT type, status, COUNT(*) FROM jobs GROUP BY type, status");
     json out = json::object();
@@ -811,16 +889,17 @@ json Store::counts_by_type_and_status() {
     return out;
 }
 
-json Store::runs(const std::string& id) {
+json SqliteStore::runs(const std::string& id) {
     ReaderLease db(*this);
     Stmt s(db.get(),
-           "SELECT attempt, outcome, started_at, ended_at FROM job_runs WHERE job_id = ?1 ORDER BY run");
+           "SELECT attempt, outcome, started_at, ended_at, host_id FROM job_runs WHERE job_id = ?1 ORDER BY run");
     s.bind(1, id);
     json out = json::array();
     while (s.step()) {
         json r = {{"attempt", s.int64(0)}, {"started_at_ms", s.int64(2)}};
         r["outcome"] = s.is_null(1) ? json() : json(s.text(1));
         r["ended_at_ms"] = s.is_null(3) ? json() : json(s.int64(3));
+        r["host"] = s.is_null(4) ? json() : json(s.text(4));
         out.push_back(std::move(r));
     }
     return out;

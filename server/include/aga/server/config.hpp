@@ -35,6 +35,12 @@ struct ServerConfig {
     // tree's folders as defaults, `--web-root` / `--examples` point at an install.
     std::string web_root = AGA_DEFAULT_WEB_ROOT;
     std::string examples_dir = AGA_DEFAULT_EXAMPLES_DIR;
+    // Several hosts on one PostgreSQL store (docs/scale.md). The host id names this agad's
+    // leases and runs; empty means hostname-pid, filled in by parse_args.
+    std::string host_id;
+    int lease_ms = 15000;     // a claim lapses after this long without renewal
+    int heartbeat_ms = 1000;  // lease renewal, cancellation poll and expiry sweep period
+    int store_pool = 8;       // PostgreSQL connections per host
 };
 
 // Parses argv; throws std::invalid_argument with a message naming the bad flag.
