@@ -294,6 +294,36 @@ CREATE INDEX jobs_lease ON jobs (status, lease_expires_at);
 UPDATE jobs SET lease_expires_at = 0 WHERE status = 'running';
 )sql");
          }},
+        // --- viewer (issue 16): the same step as SqliteStore's migration 5.
+        {5, "pass_trajectories (the GA pass of compare/optimize) and results.outcome, back-filled",
+         [](PGconn* c) {
+             exec(c, R"sql(
+CREATE TABLE pass_trajectories (
+    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+    pass TEXT NOT NULL,
+    encoding TEXT NOT NULL,
+    data BYTEA NOT NULL,
+    PRIMARY KEY (job_id, pass)
+);
+ALTER TABLE results ADD COLUMN outcome TEXT;
+CREATE INDEX results_outcome ON results (outcome);
+)sql");
+             // One row at a time so memory stays flat on a large store.
+             std::vector<std::string> ids;
+             {
+                 const Res r = q(c, "SELECT job_id FROM results");
+                 for (int i = 0; i < r.rows(); ++i) ids.push_back(r.text(i, 0));
+             }
+             for (const auto& id : ids) {
+                 const Res r = q(c, "SELECT document FROM results WHERE job_id = $1", {p(id)});
+                 if (!r.rows()) continue;
+                 const json doc = json::parse(r.text(0, 0), nullptr, false);
+                 if (doc.is_discarded()) continue;
+                 if (auto o = result_outcome(doc))
+                     q(c, "UPDATE results SET outcome = $1 WHERE job_id = $2", {p(*o), p(id)});
+             }
+         }},
+        // --- end viewer
     };
     return steps;
 }
@@ -506,13 +536,16 @@ std::vector<ResultRow> PgStore::results(const ResultFilter& f) {
     Lease c(*this);
     std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
     for (const auto& col : k_summary_columns) sql += ", r." + col;
+    sql += ", r.outcome";  // viewer (issue 16): the last column
     // lower() = lower() is SQLite's COLLATE NOCASE for the ASCII body names.
     sql +=
         " FROM results r JOIN jobs j ON j.id = r.job_id"
         " WHERE ($1::text IS NULL OR r.type = $1) AND ($2::text IS NULL OR lower(r.body) = lower($2))"
         " AND ($3::text IS NULL OR r.name = $3) AND ($4::text IS NULL OR r.exit_reason = $4)"
+        " AND ($6::text IS NULL OR r.outcome = $6)"  // viewer (issue 16)
         " ORDER BY j.seq DESC LIMIT $5";
-    const Res r = q(c.get(), sql, {p(f.type), p(f.body), p(f.name), p(f.exit_reason), p(f.limit)});
+    const Res r =
+        q(c.get(), sql, {p(f.type), p(f.body), p(f.name), p(f.exit_reason), p(f.limit), p(f.outcome)});
     std::vector<ResultRow> out;
     for (int i = 0; i < r.rows(); ++i) {
         ResultRow row;
@@ -531,6 +564,8 @@ std::vector<ResultRow> PgStore::results(const ResultFilter& f) {
             else
                 row.columns[k_summary_columns[k]] = r.real(i, col);
         }
+        if (const int col = static_cast<int>(6 + k_summary_columns.size()); !r.is_null(i, col))
+            row.outcome = r.text(i, col);
         out.push_back(std::move(row));
     }
     return out;
@@ -543,8 +578,14 @@ std::optional<std::string> PgStore::result_document(const std::string& id) {
     return r.text(0, 0);
 }
 
-std::optional<std::string> PgStore::trajectory_blob(const std::string& id) {
+std::optional<std::string> PgStore::trajectory_blob(const std::string& id, const std::string& pass) {
     Lease c(*this);
+    if (pass != "aga") {  // viewer (issue 16): the other passes live in pass_trajectories
+        const Res r = q(c.get(), "SELECT data FROM pass_trajectories WHERE job_id = $1 AND pass = $2",
+                        {p(id), p(pass)}, true);
+        if (!r.rows()) return std::nullopt;
+        return r.text(0, 0);
+    }
     // Binary result format: the bytea arrives as its raw bytes, no hex decoding.
     const Res r = q(c.get(), "SELECT data FROM trajectories WHERE job_id = $1", {p(id)}, true);
     if (!r.rows()) return std::nullopt;
@@ -666,7 +707,8 @@ std::optional<json> lock_running(PGconn* c, const std::string& id, int attempt) 
 }  // namespace
 
 bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& result,
-                               const std::optional<std::string>& trajectory) {
+                               const std::optional<std::string>& trajectory,
+                               const std::optional<std::string>& ga_trajectory) {
     const std::string document = result.dump();
     Lease lease(*this);
     PGconn* c = lease.get();
@@ -701,6 +743,11 @@ bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& r
         names += ", " + col;
         values += ", $" + std::to_string(params.size()) + (col == "exit_reason" ? "::text" : "::double precision");
     }
+    // --- viewer (issue 16): the outcome column, in the same INSERT.
+    params.push_back(p(result_outcome(result)));
+    names += ", outcome";
+    values += ", $" + std::to_string(params.size()) + "::text";
+    // --- end viewer
     std::string sql =
         "WITH u AS (UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = $3, lease_expires_at = NULL "
         "WHERE id = $1 AND status = 'running' AND attempts = $2 RETURNING id), "
@@ -711,6 +758,12 @@ bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& r
     if (trajectory) {
         params.push_back(bytes(*trajectory));
         sql += ", t AS (INSERT INTO trajectories (job_id, encoding, points, data) SELECT id, 'aga-table-v1+zlib', 0, $" +
+               std::to_string(params.size()) + "::bytea FROM u)";
+    }
+    if (ga_trajectory) {  // viewer (issue 16)
+        params.push_back(bytes(*ga_trajectory));
+        sql += ", g AS (INSERT INTO pass_trajectories (job_id, pass, encoding, data) SELECT id, 'ga', "
+               "'aga-table-v1+zlib', $" +
                std::to_string(params.size()) + "::bytea FROM u)";
     }
     sql += " SELECT COUNT(*) FROM u";

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <random>
 #include <set>
 #include <thread>
@@ -404,6 +405,113 @@ VALUES ('bb', 'sleep', '{"type":"sleep","spec":{"seconds":0}}', 'running', 0, 3,
     EXPECT_EQ(s->claim_next()->id, "bb");
     EXPECT_EQ(s->runs("bb").size(), 1u);
 }
+
+// --- viewer (issue 16): the GA pass's trajectory beside the job's own, and the outcome column.
+TEST_P(StoreConformance, KeepsTheGaPassTrajectoryBesideTheJobsOwn) {
+    auto sp = open();
+    Store& s = *sp;
+    // Raw bytes with a NUL and high bytes, as a zlib stream has: stored and read back exactly.
+    const std::string aga_blob("aga\0\x01\xff trajectory", 18);
+    const std::string ga_blob("ga\0\x80\x7f pass", 11);
+    const std::string c = submit(s, job("compare", "c"));
+    const std::string p = submit(s, job("patch", "p"));
+    ASSERT_EQ(s.claim_next()->id, c);
+    ASSERT_TRUE(s.finish_succeeded(c, 1, json::object(), aga_blob, ga_blob));
+    ASSERT_EQ(s.claim_next()->id, p);
+    ASSERT_TRUE(s.finish_succeeded(p, 1, json::object(), aga_blob));  // one pass only
+    EXPECT_EQ(s.trajectory_blob(c), aga_blob);
+    EXPECT_EQ(s.trajectory_blob(c, "aga"), aga_blob);
+    EXPECT_EQ(s.trajectory_blob(c, "ga"), ga_blob);
+    EXPECT_EQ(s.trajectory_blob(p, "aga"), aga_blob);
+    EXPECT_FALSE(s.trajectory_blob(p, "ga"));
+    EXPECT_FALSE(s.trajectory_blob(c, "other"));
+    EXPECT_FALSE(s.trajectory_blob("nope", "ga"));
+    // A fenced-out finish stores nothing, the GA pass included.
+    const std::string late = submit(s, job("compare", "late"));
+    ASSERT_EQ(s.claim_next()->id, late);
+    ASSERT_EQ(s.cancel(late), CancelOutcome::cancelled);
+    EXPECT_FALSE(s.finish_succeeded(late, 1, json::object(), aga_blob, ga_blob));
+    EXPECT_FALSE(s.trajectory_blob(late, "ga"));
+    // Purging a job removes its passes too.
+    ASSERT_TRUE(s.purge(c));
+    EXPECT_FALSE(s.trajectory_blob(c, "ga"));
+    EXPECT_FALSE(s.trajectory_blob(c));
+}
+
+TEST_P(StoreConformance, ResultsCarryAndFilterTheOutcome) {
+    auto sp = open();
+    Store& s = *sp;
+    // compare writes {"ga", "aga"}: the column is the AGA pass's.
+    const json compare_result = {{"summary", {{"outcome", {{"ga", "flyby"}, {"aga", "captured"}}}}},
+                                 {"aga", {{"exit_reason", "exited_atmosphere"}}}};
+    const json simulate_result = {{"summary", {{"outcome", "impact"}, {"exit_reason", "impact"}}}};
+    const json none_result = {{"summary", {{"velocity_bending_deg", 1.0}}}};  // no outcome to read
+    const std::string c = submit(s, job("compare", "c"));
+    const std::string m = submit(s, job("simulate", "m"));
+    const std::string n = submit(s, job("patch", "n"));
+    for (const auto& [id, doc] : {std::pair{c, compare_result}, std::pair{m, simulate_result}, std::pair{n, none_result}}) {
+        ASSERT_EQ(s.claim_next()->id, id);
+        ASSERT_TRUE(s.finish_succeeded(id, 1, doc, std::nullopt));
+    }
+    const auto all = s.results({});
+    ASSERT_EQ(all.size(), 3u);
+    EXPECT_EQ(all[0].job_id, n);
+    EXPECT_FALSE(all[0].outcome);
+    EXPECT_EQ(all[1].outcome, "impact");
+    EXPECT_EQ(all[2].outcome, "captured");
+    ResultFilter f;
+    f.outcome = "captured";
+    auto rows = s.results(f);
+    ASSERT_EQ(rows.size(), 1u);
+    EXPECT_EQ(rows[0].job_id, c);
+    f.outcome = "flyby";  // the GA pass's outcome is not the column's
+    EXPECT_TRUE(s.results(f).empty());
+    f.outcome = "impact";
+    f.type = "compare";  // combines with the other filters
+    EXPECT_TRUE(s.results(f).empty());
+    f.type = "simulate";
+    ASSERT_EQ(s.results(f).size(), 1u);
+    EXPECT_EQ(s.results(f)[0].job_id, m);
+}
+
+TEST_P(StoreConformance, MigrationFiveBackFillsTheOutcomeFromOlderDocuments) {
+    {
+        auto old = open({.readers = 1, .migrate_to = 4});
+        EXPECT_EQ(old->schema_version(), 4);
+    }
+    // Documents as agad wrote them before summary.outcome existed: read from the exit reason.
+    exec_sql(R"sql(
+INSERT INTO jobs (id, type, job, status, progress, created_at, attempts)
+VALUES ('f1', 'simulate', '{"type":"simulate","spec":{}}', 'succeeded', 1, 1, 1),
+       ('f2', 'simulate', '{"type":"simulate","spec":{}}', 'succeeded', 1, 2, 1),
+       ('f3', 'compare', '{"type":"compare","spec":{}}', 'succeeded', 1, 3, 1),
+       ('f4', 'patch', '{"type":"patch","spec":{}}', 'succeeded', 1, 4, 1);
+INSERT INTO results (job_id, type, finished_at, document) VALUES
+ ('f1', 'simulate', 1, '{"summary":{"exit_reason":"exited_atmosphere","v_inf_out_mps":3000.0}}'),
+ ('f2', 'simulate', 2, '{"summary":{"exit_reason":"exited_atmosphere","v_inf_out_mps":null}}'),
+ ('f3', 'compare', 3, '{"ga":{"exit_reason":"exited_atmosphere"},"aga":{"exit_reason":"impact"}}'),
+ ('f4', 'patch', 4, '{"summary":{"velocity_bending_deg":2.0}}');
+)sql");
+    auto s = open();
+    EXPECT_EQ(s->schema_version(), Store::latest_schema_version());
+    std::map<std::string, std::optional<std::string>> outcome;
+    for (const auto& r : s->results({})) outcome[r.job_id] = r.outcome;
+    ASSERT_EQ(outcome.size(), 4u);
+    EXPECT_EQ(outcome["f1"], "flyby");     // left the atmosphere on a hyperbola
+    EXPECT_EQ(outcome["f2"], "captured");  // left it bound (no V-infinity)
+    EXPECT_EQ(outcome["f3"], "impact");    // compare: the AGA pass
+    EXPECT_FALSE(outcome["f4"]);
+    ResultFilter f;
+    f.outcome = "flyby";
+    ASSERT_EQ(s->results(f).size(), 1u);
+    EXPECT_EQ(s->results(f)[0].job_id, "f1");
+    // The new table exists after the upgrade: a finish with a GA pass stores it.
+    const std::string id = submit(*s, job("compare"));
+    ASSERT_EQ(s->claim_next()->id, id);
+    ASSERT_TRUE(s->finish_succeeded(id, 1, json::object(), std::string("a"), std::string("g")));
+    EXPECT_EQ(s->trajectory_blob(id, "ga"), "g");
+}
+// --- end viewer
 
 TEST_P(StoreConformance, RefusesADatabaseFromANewerVersion) {
     { auto s = open(); }

@@ -216,7 +216,8 @@ class OpenApiTest(unittest.TestCase):
             for method, route in routes:
                 job_id = c.submit("sleep", sleep_spec(0))
                 c.wait(job_id, timeout=60, progress=False)
-                url = d.url + route.replace("{id}", job_id)
+                url = d.url + route.replace("{id}", job_id).replace("{name}", "mars_9kms").replace(
+                    "{file}", "app.js")
                 body = json.dumps({"type": "sleep", "spec": sleep_spec(0)}).encode() if method == "POST" else None
                 req = urllib.request.Request(url, data=body, method=method)
                 try:
@@ -224,6 +225,11 @@ class OpenApiTest(unittest.TestCase):
                         status = resp.status
                 except urllib.error.HTTPError as e:
                     status = e.code
+                if status == 404 and route == "/assets/{file}":
+                    # no assets without a built viewer (no Node.js); the page says so
+                    with urllib.request.urlopen(d.url + "/", timeout=30) as resp:
+                        self.assertIn("viewer is not built", resp.read().decode())
+                    continue
                 self.assertNotIn(status, (404, 405), "%s %s" % (method, route))
         finally:
             d.stop()

@@ -7,6 +7,12 @@
 
 #include "aga/api/file_policy.hpp"
 #include "aga/api/limits.hpp"
+#ifndef AGA_DEFAULT_WEB_ROOT
+#define AGA_DEFAULT_WEB_ROOT ""
+#endif
+#ifndef AGA_DEFAULT_EXAMPLES_DIR
+#define AGA_DEFAULT_EXAMPLES_DIR ""
+#endif
 
 namespace aga::server {
 
@@ -27,6 +33,10 @@ struct ServerConfig {
     int retry_after_s = 5;           // advertised when the queue is full
     double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
+    // The viewer's files and the examples it lists (issue 16); CMake compiles in the build
+    // tree's folders as defaults, `--web-root` / `--examples` point at an install.
+    std::string web_root = AGA_DEFAULT_WEB_ROOT;
+    std::string examples_dir = AGA_DEFAULT_EXAMPLES_DIR;
     // Several hosts on one PostgreSQL store (docs/scale.md). The host id names this agad's
     // leases and runs; empty means hostname-pid, filled in by parse_args.
     std::string host_id;

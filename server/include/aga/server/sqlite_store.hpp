@@ -28,14 +28,16 @@ public:
     std::vector<JobRecord> list(const JobFilter& filter) override;
     std::vector<ResultRow> results(const ResultFilter& filter) override;
     std::optional<std::string> result_document(const std::string& id) override;
-    std::optional<std::string> trajectory_blob(const std::string& id) override;
+    std::optional<std::string> trajectory_blob(const std::string& id,
+                                               const std::string& pass = "aga") override;
 
     std::optional<JobRecord> claim_next() override;
     std::vector<std::string> renew(const std::vector<HeldRun>& held) override;
     std::pair<int, int> expire_leases(int max_attempts) override;
     void set_progress(const std::string& id, int attempt, double progress) override;
     bool finish_succeeded(const std::string& id, int attempt, const json& result,
-                          const std::optional<std::string>& trajectory_blob) override;
+                          const std::optional<std::string>& trajectory_blob,
+                          const std::optional<std::string>& ga_trajectory_blob = std::nullopt) override;
     bool finish_failed(const std::string& id, int attempt, const std::string& code,
                        const std::string& message) override;
     bool requeue(const std::string& id, int attempt) override;

@@ -50,6 +50,7 @@ struct ResultFilter {
     std::optional<std::string> name;
     std::optional<std::string> exit_reason;
     int limit = 100;
+    std::optional<std::string> outcome;  // of the AGA pass: flyby, captured, impact, time_limit
 };
 
 // The columns a result row carries besides its document; `summary` is the document's summary
@@ -62,6 +63,7 @@ struct ResultRow {
     long long finished_at_ms = 0;
     json columns;  // the indexed summary columns that are not null
     json summary;
+    std::optional<std::string> outcome;
 };
 
 struct SubmitOutcome {
@@ -116,7 +118,10 @@ public:
     virtual std::vector<JobRecord> list(const JobFilter& filter) = 0;
     virtual std::vector<ResultRow> results(const ResultFilter& filter) = 0;
     virtual std::optional<std::string> result_document(const std::string& id) = 0;
-    virtual std::optional<std::string> trajectory_blob(const std::string& id) = 0;
+    // pass "aga": the job's trajectory; "ga": the gravity-assist pass of compare and optimize
+    // (issue 16's viewer). Any other pass name has no trajectory.
+    virtual std::optional<std::string> trajectory_blob(const std::string& id,
+                                                       const std::string& pass = "aga") = 0;
 
     // Moves the oldest queued job to running (attempts + 1, a run recorded) under a lease of
     // options.lease_ms held by options.host_id, and returns it.
@@ -132,8 +137,12 @@ public:
     virtual void set_progress(const std::string& id, int attempt, double progress) = 0;
     // The finish calls apply only while the job is still running the same attempt, so a job
     // cancelled, purged or re-queued meanwhile is not overwritten. They return whether they did.
+    // ga_trajectory_blob: the GA pass's trajectory of compare and optimize, kept beside the
+    // job's own (pass "aga") in pass_trajectories.
     virtual bool finish_succeeded(const std::string& id, int attempt, const json& result,
-                                  const std::optional<std::string>& trajectory_blob) = 0;
+                                  const std::optional<std::string>& trajectory_blob,
+                                  const std::optional<std::string>& ga_trajectory_blob =
+                                      std::nullopt) = 0;
     virtual bool finish_failed(const std::string& id, int attempt, const std::string& code,
                                const std::string& message) = 0;
     // Shutdown: back to queued, the interrupted run not counted against max attempts.
@@ -171,5 +180,8 @@ json summary_columns(const json& result);
 extern const std::vector<std::string> k_summary_columns;
 // The body a job's spec names ("body": "Mars" or {"name": "Mars", ...}), for the results index.
 std::optional<std::string> body_name(const json& job);
+// The outcome of a result's AGA pass (or its only pass) for the results.outcome column:
+// summary.outcome as the job layer wrote it, else read from an older document's exit_reason.
+std::optional<std::string> result_outcome(const json& doc);
 
 }  // namespace aga::server
