@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""Golden-document test: run one example with `aga run` and compare its result document with the
+one recorded before the refactor of issue 11 (tests/golden/documents/NAME.json).
+
+Numbers are compared exactly (the refactor must not change a result) unless the manifest gives
+the example a `rel_tol` (where the order of evaluation legitimately changes). Keys listed in
+EXCLUDED hold values that differ from run to run or machine to machine and are not results.
+
+  golden.py check  --aga AGA --examples DIR --documents DIR --manifest FILE --kernel-dir DIR NAME
+  golden.py record --aga AGA --examples DIR --documents DIR --manifest FILE --kernel-dir DIR [NAME...]
+  golden.py complete --examples DIR --documents DIR --manifest FILE
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+
+# wall_s: the wall-clock time of a montecarlo or optimize run (varies with load).
+# threads: montecarlo's worker count, min(spec, hardware threads): it depends on the machine; the
+#          samples do not (each sample's draw is seeded by its index).
+EXCLUDED = {"wall_s", "threads"}
+
+
+def load_manifest(path):
+    with open(path) as f:
+        return json.load(f)["examples"]
+
+
+def run_example(args, name, entry):
+    cmd = [args.aga]
+    for k in entry.get("kernels", []):
+        cmd += ["--kernels", os.path.join(args.kernel_dir, k)]
+    cmd += ["run", os.path.join(args.examples, name + ".json"), "--quiet"]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} exited {p.returncode}:\n{p.stderr}")
+    return json.loads(p.stdout)
+
+
+def compare(a, b, rel_tol, path, diffs):
+    if len(diffs) >= 20:
+        return
+    if isinstance(a, dict) and isinstance(b, dict):
+        ka = {k for k in a if k not in EXCLUDED}
+        kb = {k for k in b if k not in EXCLUDED}
+        for k in sorted(ka ^ kb):
+            diffs.append(f"{path}/{k}: only in {'recorded' if k in ka else 'new'} document")
+        for k in sorted(ka & kb):
+            compare(a[k], b[k], rel_tol, f"{path}/{k}", diffs)
+    elif isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            diffs.append(f"{path}: {len(a)} recorded items, {len(b)} new")
+            return
+        for i, (x, y) in enumerate(zip(a, b)):
+            compare(x, y, rel_tol, f"{path}/{i}", diffs)
+    elif isinstance(a, bool) or isinstance(b, bool) or not (
+            isinstance(a, (int, float)) and isinstance(b, (int, float))):
+        if type(a) is not type(b) or a != b:
+            diffs.append(f"{path}: recorded {json.dumps(a)[:80]}, new {json.dumps(b)[:80]}")
+    else:
+        if isinstance(a, int) and isinstance(b, int):
+            same = a == b
+        elif rel_tol == 0.0:
+            same = a == b and type(a) is type(b)
+        else:
+            same = type(a) is type(b) and math.isclose(a, b, rel_tol=rel_tol, abs_tol=0.0)
+        if not same:
+            diffs.append(f"{path}: recorded {a!r}, new {b!r}")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("mode", choices=["check", "record", "complete"])
+    ap.add_argument("names", nargs="*")
+    ap.add_argument("--aga")
+    ap.add_argument("--examples", required=True)
+    ap.add_argument("--documents", required=True)
+    ap.add_argument("--manifest", required=True)
+    ap.add_argument("--kernel-dir", default="")
+    args = ap.parse_args()
+    manifest = load_manifest(args.manifest)
+
+    if args.mode == "complete":
+        # Every example has a manifest entry and a recorded document, and nothing is left over.
+        examples = {f[:-5] for f in os.listdir(args.examples) if f.endswith(".json")}
+        documents = {f[:-5] for f in os.listdir(args.documents) if f.endswith(".json")}
+        bad = [f"{n}: example without a manifest entry" for n in sorted(examples - set(manifest))]
+        bad += [f"{n}: manifest entry without an example" for n in sorted(set(manifest) - examples)]
+        bad += [f"{n}: example without a recorded document" for n in sorted(examples - documents)]
+        bad += [f"{n}: recorded document without an example" for n in sorted(documents - examples)]
+        if bad:
+            sys.exit("\n".join(bad))
+        print(f"{len(examples)} examples, each with a manifest entry and a recorded document")
+        return
+
+    names = args.names or sorted(manifest)
+    for name in names:
+        entry = manifest[name]
+        doc = run_example(args, name, entry)
+        path = os.path.join(args.documents, name + ".json")
+        if args.mode == "record":
+            with open(path, "w") as f:
+                json.dump(doc, f, indent=1, sort_keys=True)
+                f.write("\n")
+            print(f"recorded {path}")
+            continue
+        with open(path) as f:
+            recorded = json.load(f)
+        rel_tol = float(entry.get("rel_tol", 0.0))
+        diffs = []
+        compare(recorded, doc, rel_tol, "", diffs)
+        if diffs:
+            sys.exit(f"{name}: the result document differs from {path} "
+                     f"({'identical' if rel_tol == 0 else f'rel_tol {rel_tol}'} required):\n  "
+                     + "\n  ".join(diffs))
+        print(f"{name}: identical to the recorded document"
+              + ("" if rel_tol == 0 else f" within {rel_tol} relative"))
+
+
+if __name__ == "__main__":
+    main()
