@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <sstream>
 
 #include "aga/ephemeris/errors.hpp"
 
@@ -33,9 +34,9 @@ void put_text(std::vector<unsigned char>& buf, std::size_t off, const std::strin
 
 }  // namespace
 
-void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segments,
-               const std::string& internal_name, const std::string& comments) {
-    if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write to '" + path + "'");
+void write_spk(std::ostream& out, const std::vector<SpkSegmentSpec>& segments, const std::string& internal_name,
+               const std::string& comments) {
+    if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write");
     std::vector<RawSpkSegment> raw;
     for (const auto& s : segments) {
         if (s.type != 13 && s.type != 9 && s.type != 12 && s.type != 8)
@@ -89,12 +90,12 @@ void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segme
         raw.push_back(RawSpkSegment{s.target, s.center, s.frame, s.type, s.samples.front().et_tdb_s,
                                     s.samples.back().et_tdb_s, s.name, std::move(d)});
     }
-    write_spk_raw(path, raw, internal_name, comments);
+    write_spk_raw(out, raw, internal_name, comments);
 }
 
-void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& segments,
-                   const std::string& internal_name, const std::string& comments) {
-    if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write to '" + path + "'");
+void write_spk_raw(std::ostream& out, const std::vector<RawSpkSegment>& segments, const std::string& internal_name,
+                   const std::string& comments) {
+    if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write");
     for (const auto& s : segments) {
         if (s.data.empty()) throw InvalidInputError("SPK writer: segment '" + s.name + "' has no data");
         if (s.name.size() > 40) throw InvalidInputError("SPK writer: segment name longer than 40 characters");
@@ -171,10 +172,36 @@ void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& se
         for (std::size_t i = count * summary_size * 8; i < 1024; ++i) buf[base + 1024 + i] = ' ';
     }
 
+    out.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
+    if (!out) throw EphemerisError("SPK writer: write failed");
+}
+
+namespace {
+
+// The file versions: the checks first (so a bad segment list leaves no file behind), then the
+// stream writer into the opened file.
+template <typename Segments, typename Write>
+void write_file(const std::string& path, const Segments& segments, Write write) {
+    if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write to '" + path + "'");
+    std::ostringstream buf;
+    write(buf);
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     if (!out) throw EphemerisError("SPK writer: cannot create '" + path + "'");
-    out.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
+    const std::string bytes = std::move(buf).str();
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     if (!out) throw EphemerisError("SPK writer: write to '" + path + "' failed");
+}
+
+}  // namespace
+
+void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segments,
+               const std::string& internal_name, const std::string& comments) {
+    write_file(path, segments, [&](std::ostream& o) { write_spk(o, segments, internal_name, comments); });
+}
+
+void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& segments,
+                   const std::string& internal_name, const std::string& comments) {
+    write_file(path, segments, [&](std::ostream& o) { write_spk_raw(o, segments, internal_name, comments); });
 }
 
 }  // namespace aga::ephemeris

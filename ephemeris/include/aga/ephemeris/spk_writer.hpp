@@ -3,6 +3,7 @@
 // new little-endian (LTL-IEEE) DAF file, laid out as the SPK and DAF Required Readings describe,
 // so propagated trajectories can go to any SPICE user.
 #include <Eigen/Dense>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,11 @@ struct SpkSegmentSpec {
 void write_spk(const std::string& path, const std::vector<SpkSegmentSpec>& segments,
                const std::string& internal_name = "AGA SPK", const std::string& comments = "");
 
+/// Writes `segments` as one SPK file's bytes to `out` (opened in binary mode), so a job can return
+/// the file without a temporary one. Throws as the file version does.
+void write_spk(std::ostream& out, const std::vector<SpkSegmentSpec>& segments,
+               const std::string& internal_name = "AGA SPK", const std::string& comments = "");
+
 /// A segment given as its descriptor and its data words exactly as they go into the DAF (SPK
 /// units: km, km/s, TDB seconds), for any SPK type; the caller is responsible for the layout.
 struct RawSpkSegment {
@@ -41,6 +47,8 @@ struct RawSpkSegment {
 
 /// Writes raw segments into a new little-endian DAF/SPK file.
 void write_spk_raw(const std::string& path, const std::vector<RawSpkSegment>& segments,
+                   const std::string& internal_name = "AGA SPK", const std::string& comments = "");
+void write_spk_raw(std::ostream& out, const std::vector<RawSpkSegment>& segments,
                    const std::string& internal_name = "AGA SPK", const std::string& comments = "");
 
 }  // namespace aga::ephemeris

@@ -1,0 +1,254 @@
+// The patch job's embedded optimisation: the bank profile (or altitude hold) of the AGA pass, and
+// optionally the entry flight-path angle and a constant angle of attack, for a heliocentric
+// objective (docs/patch.md, "Optimisation").
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include "aga/conics.hpp"
+#include "aga/constants.hpp"
+#include "aga/planning/planner.hpp"
+#include "patch_run.hpp"
+
+namespace aga::api::patch_job {
+
+namespace {
+
+constexpr double deg = constants::deg;
+const std::string fpa_field = "spec.optimize.flight_path_angle_bounds_deg";
+
+// The decision vector's layout: x = [γ (if optimised)] [α (if optimised)] then the law's
+// variables: bank nodes (deg), or the hold altitude (m) and the exit bending angle (deg).
+struct Layout {
+    std::size_t alpha_index = 0, first_law = 0, n_law = 0;
+    bool alpha_variable = false;
+    explicit Layout(const OptimizeSettings& op)
+        : alpha_index(op.fpa_bounds_rad ? 1 : 0),
+          first_law(alpha_index + (op.alpha_bounds_rad && !op.modulate_alpha ? 1 : 0)),
+          n_law(op.altitude_hold ? 2 : op.nodes),
+          alpha_variable(op.alpha_bounds_rad && !op.modulate_alpha) {}
+};
+
+// The control a decision vector stands for.
+ControlSpec control_of(const std::vector<double>& x, const OptimizeSettings& op, const Layout& L,
+                       const SimulateSpec& base, double alpha) {
+    ControlSpec cs = base.control;
+    cs.alpha_rad = L.alpha_variable ? x[L.alpha_index] * deg : alpha;
+    cs.alpha_max_ld = false;
+    cs.reversal = op.reversal;
+    if (op.altitude_hold) {
+        cs.type = "altitude_hold";
+        cs.hold = {};
+        cs.hold.altitude_m = x[L.first_law];
+        cs.hold.exit_theta_rad = x[L.first_law + 1] * deg;
+        cs.hold.alpha_rad = cs.alpha_rad;
+        cs.hold.reversal = op.reversal;
+        cs.hold.max_altitude_error_m = default_scale_height(base.settings);
+        if (op.modulate_alpha) {
+            cs.hold.modulate_alpha = true;
+            cs.hold.alpha_min_rad = (*op.alpha_bounds_rad)[0];
+            cs.hold.alpha_max_rad = (*op.alpha_bounds_rad)[1];
+        }
+    } else {
+        cs.type = "nodes";
+        cs.nodes = {};
+        cs.nodes.theta_rad = guidance::NodeProfile::default_theta_rad(op.nodes);
+        for (double& t : cs.nodes.theta_rad) t *= op.theta_span_rad / constants::pi;
+        for (std::size_t k = L.first_law; k < x.size(); ++k) cs.nodes.bank_rad.push_back(x[k] * deg);
+        cs.nodes.alpha_constant_rad = cs.alpha_rad;
+    }
+    return cs;
+}
+
+// The objective of a pass that leaves (smaller is better) and its penalty scale.
+std::pair<double, double> objective_value(const OptimizeSettings& op, const PassSummary& ps, const Vec3& v,
+                                          const State& pl_ca) {
+    const Conic& c = ps.conic_out;
+    switch (op.objective) {
+        case Objective::min_heliocentric_speed: return {v.norm(), 1e4};
+        case Objective::max_heliocentric_speed: return {-v.norm(), 1e4};
+        case Objective::max_velocity_bending: return {-ps.velocity_bending_rad / deg, 180.0};
+        case Objective::max_inclination_change:
+            return {-std::abs(c.inclination_rad - ps.conic_in.inclination_rad) / deg, 180.0};
+        case Objective::target_heliocentric_inclination: break;
+    }
+    const double mu_sun = builtin_body("Sun")->mu_m3_s2;
+    State h;
+    h << pl_ca.head<3>(), v;
+    return {std::abs(patch::elements_from_state(patch::rotate_state(patch::ecliptic_from_j2000(), h), mu_sun)
+                         .inclination_rad -
+                     op.target_inclination_rad) /
+                deg,
+            180.0};
+}
+
+// The bounds of the decision vector.
+void bounds_of(const OptimizeSettings& op, const Layout& L, std::vector<double>& lo, std::vector<double>& hi) {
+    lo.assign(L.first_law + L.n_law, 0.0);
+    hi.assign(L.first_law + L.n_law, 180.0);
+    if (op.altitude_hold) {
+        lo[L.first_law] = op.altitude_bounds_m[0];
+        hi[L.first_law] = op.altitude_bounds_m[1];
+        lo[L.first_law + 1] = op.exit_theta_bounds_rad[0] / deg;
+        hi[L.first_law + 1] = op.exit_theta_bounds_rad[1] / deg;
+    }
+    if (op.fpa_bounds_rad) {
+        lo[0] = (*op.fpa_bounds_rad)[0] / deg;
+        hi[0] = (*op.fpa_bounds_rad)[1] / deg;
+    }
+    if (L.alpha_variable) {
+        lo[L.alpha_index] = (*op.alpha_bounds_rad)[0] / deg;
+        hi[L.alpha_index] = (*op.alpha_bounds_rad)[1] / deg;
+    }
+}
+
+// The angle of attack: the spec's, else the vehicle model's (the waverider's "angle_of_attack",
+// or its maximum L/D), else 0.
+double default_alpha(const OptimizeSettings& op, const json& spec, const SimulateSpec& base) {
+    if (op.alpha_rad) return *op.alpha_rad;
+    if (spec["vehicle"]["aerodynamics"].contains("angle_of_attack") &&
+        spec["vehicle"]["aerodynamics"]["angle_of_attack"].is_number())
+        return spec["vehicle"]["aerodynamics"]["angle_of_attack"].get<double>() * deg;
+    if (auto m = base.settings.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad()) return *m;
+    return 0.0;
+}
+
+json control_json(const ControlSpec& cs, const OptimizeSettings& op) {
+    if (op.altitude_hold) return altitude_hold_json(cs.hold);
+    json theta = json::array(), bank = json::array();
+    for (double t : cs.nodes.theta_rad) theta.push_back(t / deg);
+    for (double b : cs.nodes.bank_rad) bank.push_back(b / deg);
+    return {{"type", "nodes"},
+            {"bank_deg", bank},
+            {"theta_deg", theta},
+            {"angle_of_attack_deg", cs.alpha_rad / deg},
+            {"reversal", reversal_json(op.reversal)}};
+}
+
+}  // namespace
+
+Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegEntry& entry) {
+    // Decision variables: [the entry flight-path angle relative to the rotating atmosphere,
+    // when `flight_path_angle_bounds_deg` is given: each candidate is targeted again with the
+    // same V-infinity and B-plane angle] + the law's variables (bank magnitudes at nodes equally
+    // spaced in the atmospheric bending angle, Section 7.1; the seed optimises both, Section 7.4).
+    // Objective from the outgoing asymptote patched at the planet at closest approach; the graded
+    // penalty of the planner (Sections 7.7-7.8) for the g and heat-flux limits and for passes
+    // that do not leave.
+    const OptimizeSettings& op = *run.p.optimize;
+    const JobContext& ctx = run.ctx;
+    const SimulateSpec base = run.pass_spec(entry);
+    // A candidate with its own entry angle is flown in its own frame (frozen at its entry
+    // epoch, as the final pass is); only a Sun perturbation, when on, keeps the nominal entry
+    // epoch's position table (the entry epochs differ by seconds). The chosen pass is flown
+    // again from a spec read for its own entry, so the reported result is exact.
+    const Mat3 c0_to_j2000 = run.body.equator_from_j2000(entry.epoch_tdb_s).transpose();
+    const State pl_ca =
+        run.body.heliocentric_state(targeting.approach().closest_approach_tdb_s, "spec.arrival.epoch");
+    SimulationSettings base_sim = base.settings;
+    base_sim.record_trajectory = false;
+    base_sim.cancelled = nullptr;
+    std::atomic<bool> stop{false};
+    std::atomic<long> evals{0};
+    const double alpha = default_alpha(op, run.spec, base);
+    const Layout L(op);
+    const double total = static_cast<double>(op.islands * op.population * (op.generations + 1));
+    // One island's objective, with its own copy of the pass settings (islands run in threads).
+    auto objective_for = [&](SimulationSettings& sim) {
+        return [&](const std::vector<double>& x) {
+            if (stop.load()) return 1e12;
+            ++evals;
+            Mat3 to_j2000_c = c0_to_j2000;
+            if (op.fpa_bounds_rad) {
+                try {
+                    const patch::LegEntry en = targeting.entry(x[0] * deg, fpa_field);
+                    // The candidate's own frame (frozen at its entry epoch), as the final pass has.
+                    const Mat3 c = run.body.equator_from_j2000(en.epoch_tdb_s);
+                    sim.initial_state = patch::rotate_state(c, en.j2000);
+                    to_j2000_c = c.transpose();
+                } catch (const patch::LegError&) {
+                    return 1e9;  // not reachable (cannot happen inside checked bounds; kept safe)
+                }
+            }
+            PassSummary ps;
+            try {
+                const auto controller = make_controller(control_of(x, op, L, base, alpha), sim);
+                ps = simulate(sim, *controller).summary;
+            } catch (const std::exception&) {
+                return 1e9;
+            }
+            const double pen = std::max(0.0, ps.max_g_load / op.max_g_load - 1.0) +
+                               std::max(0.0, ps.max_heat_flux_w_m2 / op.max_heat_flux_w_m2 - 1.0);
+            const Conic& c = ps.conic_out;
+            const bool leaves = ps.exit_reason == ExitReason::exited_atmosphere && c.hyperbolic();
+            if (!leaves) return 1e6 * (2.0 + pen);
+            const Vec3 v = pl_ca.tail<3>() + to_j2000_c * (c.v_inf_mps * outgoing_asymptote(c));
+            const auto [f, scale] = objective_value(op, ps, v, pl_ca);
+            return f + scale * pen;
+        };
+    };
+    std::vector<double> lo, hi;
+    bounds_of(op, L, lo, hi);
+    // Islands: independent SADE runs with seeds seed, seed+1, ... in a pool of threads; the best
+    // champion wins (ties: the lowest seed), so the answer does not depend on the thread count.
+    std::vector<planning::ScalarResult> results(op.islands);
+    std::vector<std::exception_ptr> failures(op.islands);
+    std::atomic<std::size_t> next{0};
+    auto worker = [&] {
+        for (std::size_t k; (k = next.fetch_add(1)) < op.islands;) {
+            SimulationSettings sim = base_sim;
+            auto f = objective_for(sim);
+            try {
+                results[k] = planning::minimise_sade(f, lo, hi, op.population, op.generations,
+                                                     op.seed + static_cast<unsigned>(k));
+            } catch (...) {
+                failures[k] = std::current_exception();
+            }
+        }
+    };
+    {
+        const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
+        std::vector<std::thread> pool;
+        for (std::size_t t = 0; t < std::min(hw, op.islands); ++t) pool.emplace_back(worker);
+        // The job's callbacks from this thread only (as montecarlo does).
+        // Each worker's last fetch_add (the one past the end) marks it done.
+        while (next.load() < op.islands + pool.size()) {
+            if (!stop.load() && ctx.cancelled && ctx.cancelled()) stop = true;
+            ctx.report(0.1 + 0.8 * std::min(1.0, static_cast<double>(evals.load()) / total));
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+        for (auto& t : pool) t.join();
+    }
+    if (stop) throw Cancelled();
+    for (const auto& e : failures)
+        if (e) std::rethrow_exception(e);
+    std::size_t best_k = 0;
+    for (std::size_t k = 1; k < results.size(); ++k)
+        if (results[k].f < results[best_k].f) best_k = k;
+    const planning::ScalarResult& best = results[best_k];
+    Optimised o{entry, control_of(best.x, op, L, base, alpha), json()};
+    json islands = json::array();
+    for (std::size_t k = 0; k < results.size(); ++k)
+        islands.push_back({{"seed", op.seed + k}, {"objective_value", results[k].f}});
+    o.document = {{"objective", objective_name(op.objective)},
+                  {"objective_value", best.f},
+                  {"evaluations", evals.load()},
+                  {"islands", islands},
+                  {"seed", op.seed + best_k},
+                  {"control", control_json(o.control, op)}};
+    if (op.fpa_bounds_rad) {
+        o.entry = targeting.entry(best.x[0] * deg, fpa_field);
+        o.document["flight_path_angle_deg"] = best.x[0];
+        // The same entry as a targeting block a later patch job can use as it is.
+        const patch::Approach& ap = targeting.approach();
+        o.document["targeting"] = {{"interface_altitude_m", targeting.interface_altitude_m()},
+                                   {"v_inf_mps", ap.v_inf_mps.norm()},
+                                   {"b_plane_angle_deg", ap.b_plane_angle_rad / deg},
+                                   {"flight_path_angle_deg", best.x[0]},
+                                   {"velocity_frame", "rotating"}};
+    }
+    return o;
+}
+
+}  // namespace aga::api::patch_job

@@ -1,0 +1,249 @@
+// The patch job's result document (CONTRACT.md, docs/patch.md) and the exports of the AGA pass.
+#include <sstream>
+
+#include "aga/constants.hpp"
+#include "aga/ephemeris/oem.hpp"
+#include "aga/ephemeris/spk_writer.hpp"
+#include "aga/ephemeris/time_scales.hpp"
+#include "aga/flight_parameters.hpp"
+#include "patch_run.hpp"
+
+namespace aga::api::patch_job {
+
+namespace {
+
+namespace eph = aga::ephemeris;
+constexpr double deg = constants::deg;
+
+
+std::string calendar(double et) { return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB"; }
+
+json heliocentric_json(const patch::Heliocentric& h) {
+    const double mu_sun = builtin_body("Sun")->mu_m3_s2;
+    const patch::Elements el = patch::elements_from_state(h.ecl, mu_sun);
+    const patch::Elements eq = patch::elements_from_state(h.j2000, mu_sun);
+    return {{"position_m", vec(h.ecl.head<3>())},
+            {"velocity_mps", vec(h.ecl.tail<3>())},
+            {"speed_mps", h.ecl.tail<3>().norm()},
+            {"inclination_deg", el.inclination_rad / deg},
+            {"inclination_j2000_deg", eq.inclination_rad / deg},
+            {"raan_deg", el.raan_rad / deg},
+            {"raan_j2000_deg", eq.raan_rad / deg},
+            {"argument_of_perihelion_deg", el.arg_periapsis_rad / deg},
+            {"sma_m", el.sma_m},
+            {"eccentricity", el.eccentricity},
+            {"position_j2000_m", vec(h.j2000.head<3>())},
+            {"velocity_j2000_mps", vec(h.j2000.tail<3>())}};
+}
+
+std::string b64(const std::string& in) {
+    static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    std::size_t i = 0;
+    for (; i + 2 < in.size(); i += 3) {
+        const unsigned v = (static_cast<unsigned char>(in[i]) << 16) |
+                           (static_cast<unsigned char>(in[i + 1]) << 8) |
+                           static_cast<unsigned char>(in[i + 2]);
+        out += {t[v >> 18], t[(v >> 12) & 63], t[(v >> 6) & 63], t[v & 63]};
+    }
+    if (i + 1 == in.size()) {
+        const unsigned v = static_cast<unsigned char>(in[i]) << 16;
+        out += {t[v >> 18], t[(v >> 12) & 63], '=', '='};
+    } else if (i + 2 == in.size()) {
+        const unsigned v =
+            (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8);
+        out += {t[v >> 18], t[(v >> 12) & 63], t[(v >> 6) & 63], '='};
+    }
+    return out;
+}
+
+// result.summary.heliocentric: before, after GA and AGA, and the differences.
+json heliocentric_block(const patch::LegResult& leg, patch::Patching patching) {
+    const json before_j = heliocentric_json(leg.before);
+    json helio = {{"frame", "ECLIPJ2000"},
+                  {"patched", patching == patch::Patching::planet
+                                  ? "at the planet (zero-radius sphere of influence, planet state at closest approach)"
+                                  : "propagated conically to the sphere of influence and added to the planet's "
+                                    "state there"},
+                  {"before", before_j}};
+    auto delta = [&](const patch::Departure& o, const char* key_s, const char* key_i, const char* name) {
+        const std::string key_i_j2000 = std::string(key_i).replace(std::string(key_i).find("_deg"), 4, "_j2000_deg");
+        if (!o.ok) {
+            helio[name] = nullptr;
+            helio[key_s] = nullptr;
+            helio[key_i] = nullptr;
+            return;
+        }
+        const json j = heliocentric_json(o.h);
+        helio[name] = j;
+        helio[key_s] = j["speed_mps"].get<double>() - before_j["speed_mps"].get<double>();
+        helio[key_i] = j["inclination_deg"].get<double>() - before_j["inclination_deg"].get<double>();
+        helio[key_i_j2000] = j["inclination_j2000_deg"].get<double>() - before_j["inclination_j2000_deg"].get<double>();
+    };
+    delta(leg.after_ga, "delta_speed_ga_mps", "delta_inclination_ga_deg", "after_ga");
+    delta(leg.after_aga, "delta_speed_aga_mps", "delta_inclination_aga_deg", "after_aga");
+    return helio;
+}
+
+json onward_json(const std::optional<patch::OnwardLeg>& leg) {
+    if (!leg) return nullptr;
+    const double t0 = leg->departure_epoch_tdb_s;
+    const patch::OnwardResult& res = leg->result;
+    json j = {{"closest_approach_epoch_tdb_s", t0 + res.closest_time_s},
+              {"closest_approach_epoch", calendar(t0 + res.closest_time_s)},
+              {"time_of_flight_days", res.closest_time_s / 86400.0},
+              {"closest_distance_m", res.closest_distance_m},
+              {"relative_speed_mps", res.relative_speed_mps},
+              {"sphere_of_influence_m", leg->sphere_of_influence_m},
+              {"enters_sphere_of_influence", res.enters_soi}};
+    if (res.enters_soi) {
+        j["soi_entry_epoch_tdb_s"] = t0 + res.soi_entry_time_s;
+        j["soi_entry_epoch"] = calendar(t0 + res.soi_entry_time_s);
+        j["state_at_soi_entry_j2000"] = {{"position_m", vec(res.relative_state_at_soi.head<3>())},
+                                         {"velocity_mps", vec(res.relative_state_at_soi.tail<3>())}};
+    }
+    return j;
+}
+
+json entry_json(const patch::LegResult& leg, const BodyConstants& body, double interface_alt) {
+    const patch::LegEntry& entry = leg.entry;
+    const State& pci = leg.entry_pci;
+    const FlightParameters fp_rot = flight_parameters(pci, 0.0, body.rotation_rate_rad_s, body.radius_m);
+    const FlightParameters fp_in =
+        flight_parameters(pci, 0.0, body.rotation_rate_rad_s, body.radius_m, VelocityFrame::inertial);
+    auto fp_json = [](const FlightParameters& f) {
+        return json{{"altitude_m", f.altitude_m},
+                    {"latitude_deg", f.latitude_rad / deg},
+                    {"longitude_deg", f.longitude_rad / deg},
+                    {"velocity_mps", f.speed_mps},
+                    {"flight_path_angle_deg", f.flight_path_angle_rad / deg},
+                    {"heading_deg", f.heading_rad / deg}};
+    };
+    const double fpa = entry.flight_path_angle_inertial_rad;
+    return {{"epoch_tdb_s", entry.epoch_tdb_s},
+            {"epoch", calendar(entry.epoch_tdb_s)},
+            {"interface_altitude_m", interface_alt},
+            {"flight_path_angle_inertial_deg",
+             std::isfinite(fpa) ? json(fpa / deg) : json(fp_in.flight_path_angle_rad / deg)},
+            {"rotating", fp_json(fp_rot)},
+            {"inertial", fp_json(fp_in)},
+            {"state_planetocentric_inertial", {{"position_m", vec(pci.head<3>())}, {"velocity_mps", vec(pci.tail<3>())}}},
+            {"state_j2000",
+             {{"position_m", vec(entry.j2000.head<3>())}, {"velocity_mps", vec(entry.j2000.tail<3>())}}}};
+}
+
+// result.outputs: the AGA pass as an OEM and an SPK (planetocentric, J2000 axes, TDB).
+json exports_json(const PatchRun& run, const patch::LegResult& leg) {
+    const PatchSpec& p = run.p;
+    const BodyConstants& body = run.body.constants;
+    std::vector<eph::StateSample> samples;
+    for (const auto& s : leg.aga.samples) {
+        const double et = leg.entry.epoch_tdb_s + s.time_s;
+        if (!samples.empty() && et <= samples.back().et_tdb_s) continue;
+        const State j = patch::rotate_state(leg.pci_to_j2000, s.state);
+        samples.push_back({et, j.head<3>(), j.tail<3>()});
+    }
+    json outputs = json::object();
+    if (samples.size() < 8) {
+        outputs["error"] = "too few trajectory samples to export (lower integrator.output_interval_s)";
+        return outputs;
+    }
+    if (p.oem) {
+        std::ostringstream os;
+        eph::write_oem(os, samples,
+                       {"aga patch job: the AGA pass, planetocentric, J2000 axes", "AGA VEHICLE", p.spk_id, body.name});
+        outputs["oem"] = os.str();
+    }
+    if (p.spk) {
+        eph::SpkSegmentSpec seg;
+        seg.target = p.spk_id;
+        seg.center = body.naif_id;
+        seg.frame = 1;
+        seg.type = 13;
+        seg.degree = 7;
+        seg.name = "AGA " + body.name + " pass";
+        seg.samples = samples;
+        std::ostringstream os(std::ios::out | std::ios::binary);
+        eph::write_spk(os, {seg}, "AGA PATCH", "aga patch job: AGA pass");
+        outputs["spk_base64"] = b64(os.str());
+        outputs["spk_target"] = p.spk_id;
+        outputs["spk_center"] = body.naif_id;
+    }
+    return outputs;
+}
+
+}  // namespace
+
+JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegResult& leg,
+                       const json& arrival_out, json optimisation) {
+    const PatchSpec& p = run.p;
+    const BodyConstants& body = run.body.constants;
+    const patch::Approach& ap = targeting.approach();
+    const patch::BPlane& bplane = leg.entry.bplane;
+    const json sg = summary_json(leg.ga.summary, body.name), sa = summary_json(leg.aga.summary, body.name);
+    const json helio = heliocentric_block(leg, p.patching);
+    json summary = {
+        {"body", body.name},
+        {"arrival", arrival_type(p.arrival)},
+        {"exit_reason", sa["exit_reason"]},
+        {"exit_reason_ga", sg["exit_reason"]},
+        {"velocity_bending_ga_deg", sg["velocity_bending_deg"]},
+        {"velocity_bending_aga_deg", sa["velocity_bending_deg"]},
+        {"atmospheric_bending_aga_deg", sa["atmospheric_bending_deg"]},
+        {"v_inf_in_ga_mps", sg["v_inf_in_mps"]},
+        {"v_inf_in_aga_mps", sa["v_inf_in_mps"]},
+        {"v_inf_in_mps", sa["v_inf_in_mps"]},
+        {"v_inf_out_ga_mps", sg["v_inf_out_mps"]},
+        {"v_inf_out_aga_mps", sa["v_inf_out_mps"]},
+        {"v_inf_in_vector_j2000_mps", vec(ap.v_inf_mps)},
+        {"v_inf_out_ga_vector_j2000_mps", leg.after_ga.ok ? vec(leg.after_ga.v_inf_j2000) : json(nullptr)},
+        {"v_inf_out_aga_vector_j2000_mps", leg.after_aga.ok ? vec(leg.after_aga.v_inf_j2000) : json(nullptr)},
+        {"max_g_load", sa["max_g_load"]},
+        {"max_heat_flux_w_cm2", sa["max_heat_flux_w_cm2"]},
+        {"heat_load_j_cm2", sa["heat_load_j_cm2"]},
+        {"min_altitude_aga_m", sa["min_altitude_m"]},
+        {"b_plane",
+         {{"b_m", bplane.b_m},
+          {"b_dot_t_m", bplane.b_dot_t_m},
+          {"b_dot_r_m", bplane.b_dot_r_m},
+          {"angle_deg", bplane.angle_rad / deg},
+          {"reference_plane", body.name + " equator"},
+          {"periapsis_altitude_m", bplane.periapsis_radius_m - body.radius_m},
+          {"eccentricity", bplane.eccentricity}}},
+        {"entry", entry_json(leg, body, targeting.interface_altitude_m())},
+        {"closest_approach_epoch_tdb_s", ap.closest_approach_tdb_s},
+        {"closest_approach_epoch", calendar(ap.closest_approach_tdb_s)},
+        {"sphere_of_influence_m", run.body.sphere_of_influence_m},
+        {"heliocentric", helio},
+        {"ephemeris", run.sources.empty() ? json("builtin") : json(run.sources)},
+    };
+    for (const char* k :
+         {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg", "delta_inclination_aga_deg"})
+        summary[k] = helio[k];
+    // CONTRACT: velocity_bending_deg and v_inf_in_mps "for GA and AGA": the two pass summaries
+    // (also at the top of the result, as `compare` has them).
+    if (p.onward)
+        summary["onward"] = {
+            {"body", p.onward->body},
+            {"propagated", "two-body about the Sun from the patched state (no planetary perturbations)"},
+            {"ga", onward_json(leg.onward_ga)},
+            {"aga", onward_json(leg.onward_aga)}};
+    summary["ga"] = sg;
+    summary["aga"] = sa;
+    JobOutput out;
+    out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", run.spec}};
+    if (!arrival_out.empty()) out.result["arrival"] = arrival_out;
+    if (!optimisation.is_null()) {
+        const PassSummary& ps = leg.aga.summary;
+        optimisation["feasible"] = ps.exit_reason == ExitReason::exited_atmosphere && ps.conic_out.hyperbolic() &&
+                                   ps.max_g_load <= p.optimize->max_g_load &&
+                                   ps.max_heat_flux_w_m2 <= p.optimize->max_heat_flux_w_m2;
+        out.result["optimisation"] = optimisation;
+        out.result["summary"]["optimised"] = true;
+    }
+    if (p.oem || p.spk) out.result["outputs"] = exports_json(run, leg);
+    out.trajectory = trajectory_table(leg.aga.samples);
+    return out;
+}
+
+}  // namespace aga::api::patch_job

@@ -1,0 +1,49 @@
+#pragma once
+// The patch job's run, in parts (issue 11): patch.cpp resolves the arrival and flies the leg
+// (core/patch/leg.hpp), patch_optimize.cpp runs the embedded optimisation, patch_result.cpp builds
+// the result document and the exports. Internal to api/src/jobs.
+#include <optional>
+#include <string>
+
+#include "aga/api/control_spec.hpp"
+#include "aga/api/job.hpp"
+#include "patch_spec.hpp"
+
+namespace aga::api::patch_job {
+
+// What one run resolves once: the spec, its ephemeris, the body and the sources used.
+struct PatchRun {
+    const json& spec;
+    const PatchSpec& p;
+    const JobContext& ctx;
+    const ephemeris::Ephemeris& e;        // what serves planet states
+    const ephemeris::Ephemeris* loaded;  // the job's kernels (null: none)
+    ephemeris::EphemerisMode mode;
+    std::string choice;  // spec.ephemeris
+    patch::LegBody body;
+    State planet_at_epoch;  // the body's heliocentric J2000 state at the arrival epoch
+    std::string sources;  // the ephemeris sources used, in order of first use
+
+    void note_source(const std::string& s);
+    // A body's heliocentric J2000 state; ephemeris errors name `field`.
+    State planet(int id, double et, const std::string& field);
+    // SimulateSpec of a pass from `entry` (planetocentric inertial at its epoch).
+    SimulateSpec pass_spec(const patch::LegEntry& entry);
+};
+
+// The arrival as an approach, and the arrival's own outputs (result.arrival).
+patch::Approach resolve_arrival(PatchRun& run, json& arrival_out);
+
+// The embedded optimisation: the chosen entry and control, and result.optimisation.
+struct Optimised {
+    patch::LegEntry entry;
+    ControlSpec control;
+    json document;
+};
+Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegEntry& entry);
+
+// The result document (and the exports of the AGA pass).
+JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegResult& leg,
+                       const json& arrival_out, json optimisation);
+
+}  // namespace aga::api::patch_job
