@@ -49,16 +49,66 @@ HttpError error_for(std::exception_ptr ep) {
 }
 
 std::optional<std::string> find_non_finite(const json& value, const std::string& path) {
-    if (value.is_number_float() && !std::isfinite(value.get<double>())) return path;
-    if (value.is_object()) {
-        for (auto it = value.begin(); it != value.end(); ++it)
-            if (auto p = find_non_finite(it.value(), path.empty() ? it.key() : path + "." + it.key()))
-                return p;
-    } else if (value.is_array()) {
-        for (std::size_t i = 0; i < value.size(); ++i)
-            if (auto p = find_non_finite(value[i], path + "[" + std::to_string(i) + "]")) return p;
+    // Depth-first with an explicit stack of (container, position); the path is spelt out from
+    // the stack only when a non-finite number is found.
+    struct Frame {
+        const json* node;
+        json::const_iterator it;
+        std::size_t index;
+    };
+    auto bad = [](const json& v) { return v.is_number_float() && !std::isfinite(v.get<double>()); };
+    if (bad(value)) return path;
+    if (!value.is_structured()) return std::nullopt;
+    std::vector<Frame> stack{{&value, value.cbegin(), 0}};
+    while (!stack.empty()) {
+        Frame& f = stack.back();
+        if (f.it == f.node->cend()) {
+            stack.pop_back();
+            if (!stack.empty()) {
+                ++stack.back().it;
+                ++stack.back().index;
+            }
+            continue;
+        }
+        const json& child = *f.it;
+        if (bad(child)) {
+            std::string p = path;
+            for (const Frame& g : stack) {
+                if (g.node->is_object())
+                    p += (p.empty() ? "" : ".") + g.it.key();
+                else
+                    p += "[" + std::to_string(g.index) + "]";
+            }
+            return p;
+        }
+        if (child.is_structured() && !child.empty()) {
+            stack.push_back({&child, child.cbegin(), 0});
+            continue;
+        }
+        ++f.it;
+        ++f.index;
     }
     return std::nullopt;
+}
+
+std::size_t json_nesting_depth(std::string_view text, std::size_t limit) {
+    std::size_t depth = 0, deepest = 0;
+    bool in_string = false, escaped = false;
+    for (const char c : text) {
+        if (in_string) {
+            if (escaped) escaped = false;
+            else if (c == '\\') escaped = true;
+            else if (c == '"') in_string = false;
+            continue;
+        }
+        if (c == '"') in_string = true;
+        else if (c == '[' || c == '{') {
+            deepest = std::max(deepest, ++depth);
+            if (deepest > limit) return deepest;
+        } else if ((c == ']' || c == '}') && depth > 0)
+            --depth;
+    }
+    return deepest;
 }
 
 namespace {
@@ -161,14 +211,41 @@ const char* status_reason_code(int status) {
     }
 }
 
+// Prometheus label values escape backslash, quote and newline.
+std::string label_escape(const std::string& v) {
+    std::string out;
+    for (char ch : v) {
+        if (ch == '\\' || ch == '"') out += '\\';
+        if (ch == '\n') {
+            out += "\\n";
+            continue;
+        }
+        out += ch;
+    }
+    return out;
+}
+
 }  // namespace
+
+// A connection URI may carry a password (postgresql://user:secret@host/db): logs show the
+// rest of it only.
+std::string redacted_db(const std::string& db) {
+    if (!is_postgres_uri(db)) return db;
+    const auto scheme = db.find("://") + 3;
+    const auto at = db.find('@', scheme);
+    const auto colon = db.find(':', scheme);
+    if (at == std::string::npos || colon == std::string::npos || colon > at) return db;
+    return db.substr(0, colon + 1) + "***" + db.substr(at);
+}
 
 // An exclusive lock on DB.lock for the daemon's lifetime: a second agad on the same database
 // would take the first one's running jobs for crashed ones and run them again. The kernel
 // drops the lock when the process dies, kill -9 included, so a restart is never blocked.
 class DatabaseLock {
 public:
+    // A PostgreSQL store is shared by design (leases keep hosts apart): no lock file then.
     explicit DatabaseLock(const std::string& db_path) : m_path(db_path + ".lock") {
+        if (is_postgres_uri(db_path)) return;
         m_fd = ::open(m_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
         if (m_fd < 0) throw std::runtime_error("cannot open " + m_path + ": " + std::strerror(errno));
         if (::flock(m_fd, LOCK_EX | LOCK_NB) != 0) {
@@ -176,7 +253,9 @@ public:
             throw std::runtime_error("another agad is using " + db_path + " (" + m_path + " is locked)");
         }
     }
-    ~DatabaseLock() { ::close(m_fd); }
+    ~DatabaseLock() {
+        if (m_fd >= 0) ::close(m_fd);
+    }
     DatabaseLock(const DatabaseLock&) = delete;
     DatabaseLock& operator=(const DatabaseLock&) = delete;
 
@@ -195,7 +274,8 @@ struct Service::Impl {
 
     ServerConfig config;
     DatabaseLock lock;
-    Store store;
+    std::unique_ptr<Store> store_owner;
+    Store& store;
     Metrics metrics;
     WorkerPool workers;
     httplib::Server http;
@@ -205,9 +285,16 @@ struct Service::Impl {
     std::atomic<bool> finished{false};
 
     explicit Impl(ServerConfig c)
-        : config(std::move(c)), lock(config.db_path), store(config.db_path), workers(store, config, metrics) {
+        : config(std::move(c)), lock(config.db_path),
+          store_owner(open_store(config.db_path, {.readers = std::max(1, config.store_pool),
+                                                  .host_id = config.host_id,
+                                                  .lease_ms = config.lease_ms})),
+          store(*store_owner),
+          workers(store, config, metrics) {
         const auto [requeued, failed] = store.recover(config.max_attempts);
-        log_event("store.opened", {{"db", config.db_path},
+        log_event("store.opened", {{"db", redacted_db(config.db_path)},
+                                   {"store", store.kind()},
+                                   {"host_id", config.host_id},
                                    {"schema_version", store.schema_version()},
                                    {"recovered_requeued", requeued},
                                    {"recovered_failed", failed}});
@@ -317,20 +404,46 @@ struct Service::Impl {
                       {{"version", aga::version_string},
                        {"api", "v1"},
                        {"schema_version", store.schema_version()},
+                       {"store", store.kind()},
+                       {"host_id", config.host_id},
+                       {"lease_ms", config.lease_ms},
                        {"job_types", aga::api::job_type_names()},
                        {"kernels", config.kernels_path ? json(*config.kernels_path) : json(nullptr)},
                        {"limits",
                         {{"max_body_bytes", config.max_body_bytes},
                          {"max_queue", config.max_queue},
                          {"max_trajectory_points", config.max_trajectory_points},
-                         {"max_attempts", config.max_attempts}}}});
+                         {"max_attempts", config.max_attempts},
+                         {"max_json_depth", config.max_json_depth},
+                         {"max_job_seconds", config.max_job_seconds}}},
+                       {"files", config.files.describe()},
+                       {"job_limits", config.limits.describe()}});
         });
         route("GET", "/metrics", "/metrics", [this](auto&, auto& res, auto&) {
             res.status = 200;
             res.set_content(metrics.render(store.counts_by_type_and_status(), store.count_status("queued"),
-                                           workers.running(), workers.size()),
+                                           workers.running(), workers.size()) +
+                                host_metrics(),
                             "text/plain; version=0.0.4");
         });
+    }
+
+    // Which host and store this is, and the runs of every host sharing the store (running now,
+    // and finished by outcome), so one scrape of any host shows the whole cluster's split.
+    std::string host_metrics() {
+        std::string out;
+        out += "# HELP aga_host_info This agad's host id and store kind.\n# TYPE aga_host_info gauge\n";
+        out += "aga_host_info{host_id=\"" + label_escape(config.host_id) + "\",store=\"" + store.kind() +
+               "\"} 1\n";
+        out +=
+            "# HELP aga_host_runs Runs by host: running now, and finished by outcome.\n# TYPE aga_host_runs "
+            "gauge\n";
+        const json hosts = store.counts_by_host();
+        for (auto h = hosts.begin(); h != hosts.end(); ++h)
+            for (auto o = h.value().begin(); o != h.value().end(); ++o)
+                out += "aga_host_runs{host_id=\"" + label_escape(h.key()) + "\",outcome=\"" + label_escape(o.key()) +
+                       "\"} " + std::to_string(o.value().get<long long>()) + "\n";
+        return out;
     }
 
     // A drag-tracking reference may name a finished `optimize` job: {"reference": {"job": ID}}.
@@ -374,6 +487,11 @@ struct Service::Impl {
 
     void submit(const httplib::Request& req, httplib::Response& res) {
         json body;
+        if (json_nesting_depth(req.body, config.max_json_depth) > config.max_json_depth)
+            throw HttpError{400, "malformed_json",
+                            "the body nests arrays and objects deeper than " + std::to_string(config.max_json_depth) +
+                                " levels",
+                            std::nullopt, std::nullopt};
         try {
             body = json::parse(req.body);
         } catch (const json::exception& e) {
@@ -384,7 +502,7 @@ struct Service::Impl {
         if (auto p = find_non_finite(body))
             throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
         resolve_reference_by_job(body);
-        const json job = aga::api::validate_job(body);  // ValidationError -> 400 with field
+        const json job = aga::api::validate_job(body, config.files, config.limits);  // ValidationError -> 400 with field
 
         std::optional<std::string> key;
         if (req.has_header("Idempotency-Key")) {

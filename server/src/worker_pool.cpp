@@ -25,10 +25,57 @@ WorkerPool::~WorkerPool() {
     m_wake.notify_all();
     for (auto& t : m_threads)
         if (t.joinable()) t.join();
+    m_heartbeat_stop = true;
+    m_heartbeat_cv.notify_all();
+    if (m_heartbeat.joinable()) m_heartbeat.join();
 }
 
 void WorkerPool::start() {
     for (unsigned i = 0; i < m_size; ++i) m_threads.emplace_back([this] { loop(); });
+    m_heartbeat = std::thread([this] { heartbeat(); });
+}
+
+void WorkerPool::heartbeat() {
+    const auto period = std::chrono::milliseconds(m_config.heartbeat_ms);
+    const auto lease = std::chrono::milliseconds(m_config.lease_ms);
+    auto last_renewed = steady::now();
+    // Runs on until the pool is destroyed, through the shutdown grace, so jobs stopping there
+    // keep their leases until they are re-queued.
+    while (!m_heartbeat_stop) {
+        {
+            std::unique_lock lock(m_mutex);
+            m_heartbeat_cv.wait_for(lock, period, [&] { return m_heartbeat_stop.load(); });
+        }
+        if (m_heartbeat_stop) break;
+        std::vector<HeldRun> held;
+        {
+            std::lock_guard lock(m_mutex);
+            for (const auto& [id, r] : m_running) held.push_back({id, r.attempt});
+        }
+        try {
+            const auto lost = m_store.renew(held);
+            last_renewed = steady::now();
+            for (const auto& id : lost) {
+                std::lock_guard lock(m_mutex);
+                if (auto it = m_running.find(id); it != m_running.end() && !it->second.cancel->exchange(true))
+                    log_event("job.lease_lost", {{"id", id}, {"attempt", it->second.attempt}});
+            }
+            const auto [requeued, failed] = m_store.expire_leases(m_config.max_attempts);
+            if (requeued || failed)
+                log_event("store.leases_expired", {{"requeued", requeued}, {"failed", failed}});
+            for (int i = 0; i < requeued; ++i) notify();
+        } catch (const std::exception& e) {
+            log_event("worker.store_error", {{"message", e.what()}, {"where", "heartbeat"}});
+            // Cut off from the store for a whole lease: another host may own these jobs now,
+            // so stop them here (their results could not be stored anyway, and the fencing
+            // by attempt would discard them).
+            if (steady::now() - last_renewed > lease) {
+                std::lock_guard lock(m_mutex);
+                for (auto& [id, r] : m_running)
+                    if (!r.cancel->exchange(true)) log_event("job.lease_lost", {{"id", id}, {"reason", "store_unreachable"}});
+            }
+        }
+    }
 }
 
 void WorkerPool::notify() {
@@ -102,6 +149,7 @@ void WorkerPool::loop() {
 void WorkerPool::run_one(const JobRecord& rec) {
     const int attempt = rec.attempts;
     auto flag = std::make_shared<std::atomic<bool>>(false);
+    auto timed_out = std::make_shared<std::atomic<bool>>(false);
     {
         std::lock_guard lock(m_mutex);
         m_running[rec.id] = Running{attempt, flag};
@@ -121,7 +169,15 @@ void WorkerPool::run_one(const JobRecord& rec) {
 
         aga::api::JobContext ctx;
         ctx.max_trajectory_points = m_config.max_trajectory_points;
-        ctx.cancelled = [this, flag] { return flag->load() || m_stopping.load(); };
+        // --max-job-seconds: past the deadline the run is stopped through its cancellation
+        // checks and the job fails with code time_limit (not cancelled: nobody asked).
+        const auto deadline = started + std::chrono::duration_cast<steady::duration>(
+                                            std::chrono::duration<double>(m_config.max_job_seconds));
+        ctx.cancelled = [this, flag, timed_out, deadline] {
+            if (flag->load() || m_stopping.load()) return true;
+            if (steady::now() > deadline) timed_out->store(true);
+            return timed_out->load();
+        };
         auto last_write = steady::now();
         const auto interval = std::chrono::milliseconds(m_config.progress_interval_ms);
         ctx.progress = [&, last_write](double fraction) mutable {
@@ -136,6 +192,10 @@ void WorkerPool::run_one(const JobRecord& rec) {
             }
         };
 
+        ctx.files = m_config.files;
+        const aga::api::FilePolicyScope files(ctx.files);
+        ctx.limits = m_config.limits;
+        const aga::api::LimitsScope limits(ctx.limits);
         aga::api::JobOutput out = type->run(rec.job.at("spec"), ctx);
         std::optional<std::string> blob;
         if (out.trajectory) {
@@ -145,7 +205,14 @@ void WorkerPool::run_one(const JobRecord& rec) {
         outcome = m_store.finish_succeeded(rec.id, attempt, out.result, blob) ? "succeeded" : "discarded";
     } catch (const aga::api::Cancelled&) {
         try {
-            if (flag->load() || !m_stopping) {
+            if (timed_out->load() && !flag->load() && !m_stopping) {
+                outcome = "failed";
+                code = "time_limit";
+                message = "the job ran longer than the daemon's limit of " + std::to_string(m_config.max_job_seconds) +
+                          " s (agad --max-job-seconds)";
+            } else if (flag->load() || !m_stopping) {
+                // Fenced: a job cancelled elsewhere or taken over after a lost lease is left as
+                // the store has it (the call then changes nothing).
                 outcome = "cancelled";
                 m_store.finish_failed(rec.id, attempt, "cancelled", "cancelled by request");
             } else {

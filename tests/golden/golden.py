@@ -9,6 +9,10 @@ EXCLUDED hold values that differ from run to run or machine to machine and are n
   golden.py check  --aga AGA --examples DIR --documents DIR --manifest FILE --kernel-dir DIR NAME
   golden.py record --aga AGA --examples DIR --documents DIR --manifest FILE --kernel-dir DIR [NAME...]
   golden.py complete --examples DIR --documents DIR --manifest FILE
+  golden.py diff   --aga AGA --examples DIR --documents DIR --manifest FILE --kernel-dir DIR [NAME...]
+      (every difference between the recorded document and a new run, without a limit: keys whose
+      value changed, keys removed and keys added, listed separately; for reviewing a re-recording.
+      --out FILE also writes each new document to FILE/NAME.json)
 """
 import argparse
 import json
@@ -70,15 +74,35 @@ def compare(a, b, rel_tol, path, diffs):
             diffs.append(f"{path}: recorded {a!r}, new {b!r}")
 
 
+def walk(a, b, path, changed, removed, added):
+    """Every difference between a (recorded) and b (new), no limit; EXCLUDED keys skipped."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            if k in EXCLUDED:
+                continue
+            if k not in b:
+                removed.append(f"{path}/{k}")
+            elif k not in a:
+                added.append(f"{path}/{k}")
+            else:
+                walk(a[k], b[k], f"{path}/{k}", changed, removed, added)
+    elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            walk(x, y, f"{path}/{i}", changed, removed, added)
+    elif type(a) is not type(b) or a != b:
+        changed.append(f"{path}: recorded {json.dumps(a)[:100]}, new {json.dumps(b)[:100]}")
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("mode", choices=["check", "record", "complete"])
+    ap.add_argument("mode", choices=["check", "record", "complete", "diff"])
     ap.add_argument("names", nargs="*")
     ap.add_argument("--aga")
     ap.add_argument("--examples", required=True)
     ap.add_argument("--documents", required=True)
     ap.add_argument("--manifest", required=True)
     ap.add_argument("--kernel-dir", default="")
+    ap.add_argument("--out", default="", help="diff: also write each new document to this folder")
     args = ap.parse_args()
     manifest = load_manifest(args.manifest)
 
@@ -105,6 +129,24 @@ def main():
                 json.dump(doc, f, indent=1, sort_keys=True)
                 f.write("\n")
             print(f"recorded {path}")
+            continue
+        if args.mode == "diff":
+            if args.out:
+                os.makedirs(args.out, exist_ok=True)
+                with open(os.path.join(args.out, name + ".json"), "w") as f:
+                    json.dump(doc, f, indent=1, sort_keys=True)
+                    f.write("\n")
+            if not os.path.exists(path):
+                print(f"== {name}: no recorded document (new example)")
+                continue
+            with open(path) as f:
+                recorded = json.load(f)
+            changed, removed, added = [], [], []
+            walk(recorded, doc, "", changed, removed, added)
+            print(f"== {name}: {len(changed)} changed, {len(removed)} removed, {len(added)} added")
+            for title, rows in (("changed", changed), ("removed", removed), ("added", added)):
+                for r in rows:
+                    print(f"  {title} {r}")
             continue
         with open(path) as f:
             recorded = json.load(f)

@@ -88,11 +88,20 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     {
         static const json empty = json::object();
         const Reader c(r.has("constraints") ? r.raw("constraints") : empty, "spec.constraints");
-        c.allow_only({"max_g_load", "max_heat_flux_w_cm2"});
+        c.allow_only({"max_g_load", "max_heat_flux_w_cm2", "min_v_inf_out_mps", "max_heat_load_j_cm2"});
         p.max_g_load = c.number("max_g_load", 15.0, Range::positive());
         const double q = c.number("max_heat_flux_w_cm2", is_giant(o.sim.body_name) ? 6000.0 : 500.0, Range::positive());
         p.max_heat_flux_w_m2 = q * 1e4;
         n["constraints"] = {{"max_g_load", p.max_g_load}, {"max_heat_flux_w_cm2", q}};
+        // Optional (issue 12: bending compared at kept energy; heat load); echoed only when given.
+        if (auto v = c.optional_number("min_v_inf_out_mps", Range::positive())) {
+            p.min_v_inf_out_mps = *v;
+            n["constraints"]["min_v_inf_out_mps"] = *v;
+        }
+        if (auto v = c.optional_number("max_heat_load_j_cm2", Range::positive())) {
+            p.max_heat_load_j_m2 = *v * 1e4;
+            n["constraints"]["max_heat_load_j_cm2"] = *v;
+        }
     }
 
     p.nodes = r.whole("nodes", 10.0, Range::closed(0.0, 100.0));
@@ -129,6 +138,9 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     } else {
         const std::size_t seed = r.whole("seed", 1.0, Range::closed(0.0, 4294967295.0));
         const std::size_t islands = r.whole("islands", 1, Range::closed(1, 64));
+        check_limit(r, "islands",
+                    static_cast<double>(p.population) * static_cast<double>(p.generations + 1) * static_cast<double>(islands),
+                    current_limits().max_evaluations, "population x (generations + 1) x islands; agad --max-evaluations");
         for (std::size_t i = 0; i < islands; ++i) p.seeds.push_back(static_cast<unsigned>(seed) + static_cast<unsigned>(i));
         n["seed"] = seed;
         n["islands"] = islands;

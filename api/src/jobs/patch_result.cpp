@@ -58,7 +58,8 @@ std::string b64(const std::string& in) {
 }
 
 // result.summary.heliocentric: before, after GA and AGA, and the differences.
-json heliocentric_block(const patch::LegResult& leg, patch::Patching patching) {
+json heliocentric_block(const patch::LegResult& leg, patch::Patching patching, const Vec3& v_inf_in, const json& sg,
+                        const json& sa) {
     const json before_j = heliocentric_json(leg.before);
     json helio = {{"frame", "ECLIPJ2000"},
                   {"patched", patching == patch::Patching::planet
@@ -82,6 +83,21 @@ json heliocentric_block(const patch::LegResult& leg, patch::Patching patching) {
     };
     delta(leg.after_ga, "delta_speed_ga_mps", "delta_inclination_ga_deg", "after_ga");
     delta(leg.after_aga, "delta_speed_aga_mps", "delta_inclination_aga_deg", "after_aga");
+    // Geometric bound (issue 12): the best heliocentric speed change for each pass's V_inf+ over all
+    // directions within its achieved bending of the incoming V_inf, at the planet's velocity at
+    // closest approach; the sign of the achieved change says which way "best" is.
+    auto bound = [&](const patch::Departure& o, const json& ps, const char* key) {
+        const std::string k = key;
+        if (!o.ok || ps["velocity_bending_deg"].is_null() || helio[k].is_null()) return;
+        const double change = helio[k].get<double>();
+        const double b = patch::speed_change_bound_mps(leg.planet_velocity_ca_j2000, v_inf_in, o.v_inf_j2000.norm(),
+                                                       ps["velocity_bending_deg"].get<double>() * deg, change < 0.0);
+        const std::string stem = k.substr(0, k.size() - 4);  // without "_mps"
+        helio[stem + "_bound_mps"] = b;
+        helio[stem + "_fraction_of_bound"] = b != 0.0 ? change / b : NAN;
+    };
+    bound(leg.after_ga, sg, "delta_speed_ga_mps");
+    bound(leg.after_aga, sa, "delta_speed_aga_mps");
     return helio;
 }
 
@@ -181,7 +197,7 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
     const patch::Approach& ap = targeting.approach();
     const patch::BPlane& bplane = leg.entry.bplane;
     const json sg = summary_json(leg.ga.summary, body.name), sa = summary_json(leg.aga.summary, body.name);
-    const json helio = heliocentric_block(leg, p.patching);
+    const json helio = heliocentric_block(leg, p.patching, ap.v_inf_mps, sg, sa);
     json summary = {
         {"body", body.name},
         {"arrival", arrival_type(p.arrival)},
@@ -220,6 +236,9 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
     for (const char* k :
          {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg", "delta_inclination_aga_deg"})
         summary[k] = helio[k];
+    for (const char* k : {"delta_speed_ga_bound_mps", "delta_speed_ga_fraction_of_bound", "delta_speed_aga_bound_mps",
+                          "delta_speed_aga_fraction_of_bound"})
+        if (helio.contains(k)) summary[k] = finite_or_null(helio[k].get<double>());
     // CONTRACT: velocity_bending_deg and v_inf_in_mps "for GA and AGA": the two pass summaries
     // (also at the top of the result, as `compare` has them).
     if (p.onward)

@@ -172,6 +172,8 @@ LegResult fly_leg(const LegBody& body, const Approach& approach, const LegEntry&
     r.before = heliocentric_before(patching, body, approach, entry);
     r.after_ga = heliocentric_after(patching, body, approach, entry, r.ga);
     r.after_aga = heliocentric_after(patching, body, approach, entry, r.aga);
+    // For the geometric bound of the speed change (speed_change_bound_mps), with either patching.
+    r.planet_velocity_ca_j2000 = body.heliocentric_state(approach.closest_approach_tdb_s, "spec.arrival.epoch").tail<3>();
     if (onward) {
         r.onward_ga = onward_leg(r.after_ga, *onward);
         r.onward_aga = onward_leg(r.after_aga, *onward);

@@ -140,6 +140,7 @@ struct LegResult {
     Heliocentric before;
     Departure after_ga, after_aga;
     std::optional<OnwardLeg> onward_ga, onward_aga;
+    Vec3 planet_velocity_ca_j2000 = Vec3::Zero();  // the planet's heliocentric velocity at closest approach
 };
 LegResult fly_leg(const LegBody& body, const Approach& approach, const LegEntry& entry, Patching patching,
                   const LegPasses& passes, const std::optional<OnwardSettings>& onward);

@@ -1,0 +1,299 @@
+// Issue 13's reproducers against a real agad: files named by a spec, deep nesting, and the like.
+// Each test states the attack and checks the daemon refuses it quickly, leaks nothing, and keeps
+// answering.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+#include <filesystem>
+#include <fstream>
+
+#include "aga/api/simulate_spec.hpp"
+#include "aga/server/service.hpp"
+#include "daemon_process.hpp"
+
+using aga::test::Daemon;
+using aga::test::json;
+using aga::test::Reply;
+using aga::test::TempDir;
+
+namespace {
+
+struct Security : ::testing::Test {
+    TempDir dir;
+    std::unique_ptr<Daemon> agad;
+    void start(std::vector<std::string> args = {"--workers", "1"}) {
+        agad = std::make_unique<Daemon>(dir.file("aga.db"), dir.file("agad.log"), std::move(args));
+        agad->start();
+    }
+    void TearDown() override {
+        if (HasFailure() && agad) std::cerr << "---- agad log ----\n" << agad->log() << "------------------\n";
+    }
+    // POSTs `body` and returns the reply with the seconds it took.
+    std::pair<Reply, double> timed_post(const std::string& body) {
+        const auto t0 = std::chrono::steady_clock::now();
+        Reply r = agad->post("/v1/jobs", body);
+        return {r, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
+    }
+};
+
+json simulate_job() {
+    return json::parse(R"({"type": "simulate", "spec": {
+        "body": "mars",
+        "initial_state": {"altitude_m": 130000, "latitude_deg": 0, "longitude_deg": 0, "velocity_mps": 6000,
+                          "flight_path_angle_deg": -10, "heading_deg": 90},
+        "vehicle": {"mass_kg": 1000, "reference_area_m2": 10, "aerodynamics": {"model": "constant", "cl": 0.3, "cd": 1.2}},
+        "control": {"type": "constant", "bank_deg": 0}}})");
+}
+
+json waverider_geometry() {
+    return {{"type", "waverider"}, {"width_m", 2.0}, {"length_m", 5.0}, {"n", 0.5},
+            {"wedge_angle_deg", 5.0}, {"shock_angle_deg", 9.0}};
+}
+
+// Every job that names `path` in one of the file-taking keys, with the field it names.
+std::vector<std::pair<json, std::string>> file_naming_jobs(const std::string& path) {
+    std::vector<std::pair<json, std::string>> out;
+    json j = simulate_job();
+    j["spec"]["vehicle"]["aerodynamics"] = {{"model", "table"}, {"file", path}};
+    out.emplace_back(j, "spec.vehicle.aerodynamics.file");
+    j = simulate_job();
+    j["spec"]["atmosphere"] = {{"model", "tabulated"}, {"file", path}};
+    out.emplace_back(j, "spec.atmosphere.file");
+    j = simulate_job();
+    j["spec"]["vehicle"]["aerodynamics"] = {
+        {"model", "waverider"}, {"geometry", waverider_geometry()}, {"databases", {{"continuum_file", path}}}};
+    out.emplace_back(j, "spec.vehicle.aerodynamics.databases.continuum_file");
+    j["spec"]["vehicle"]["aerodynamics"]["databases"] = {{"free_molecular_file", path}};
+    out.emplace_back(j, "spec.vehicle.aerodynamics.databases.free_molecular_file");
+    json mesh = {{"type", "aerodb"}, {"spec", json::object()}};
+    mesh["spec"]["geometry"] = {{"type", "mesh"}, {"path", path}, {"reference_area_m2", 1}, {"length_m", 1}};
+    out.emplace_back(mesh, "spec.geometry.path");
+    json dsmc = {{"type", "aerodb"}, {"spec", json::object()}};
+    dsmc["spec"]["geometry"] = waverider_geometry();
+    dsmc["spec"]["databases"]["free_molecular_dsmc"] = {{"surface_file", path}, {"cases", json::array()}};
+    out.emplace_back(dsmc, "spec.databases.free_molecular_dsmc.surface_file");
+    return out;
+}
+
+}  // namespace
+
+TEST_F(Security, FileNamingJobsAreRefusedAtOnceWithNothingLeaked) {
+    // Issue 13 items 1 and 2: /dev/zero took 2 GB, a FIFO hung the POST, /etc/passwd was quoted.
+    start();
+    const std::string fifo = dir.file("fifo");
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    for (const std::string& path : {std::string("/dev/zero"), std::string("/dev/urandom"), std::string("/etc/passwd"),
+                                    std::string("/proc/self/maps"), fifo, std::string("/no/such/file")}) {
+        std::string first_message;
+        for (const auto& [job, field] : file_naming_jobs(path)) {
+            SCOPED_TRACE(path + " at " + field);
+            const auto [r, seconds] = timed_post(job.dump());
+            EXPECT_EQ(r.status, 400) << r.body;
+            EXPECT_EQ(r.doc()["error"].value("field", ""), field) << r.body;
+            EXPECT_LT(seconds, 2.0);  // a bound against hangs, not a speed figure
+            const std::string m = r.doc()["error"].value("message", "");
+            EXPECT_EQ(m.find("daemon:"), std::string::npos) << m;
+            EXPECT_EQ(m.find("root:"), std::string::npos) << m;
+            EXPECT_EQ(m.find(path), std::string::npos) << m;  // not even the name
+        }
+    }
+    EXPECT_LT(agad->rss_bytes(), 500L << 20);
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+    EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
+    EXPECT_EQ(agad->get("/v1/version").doc()["files"]["mode"], "refuse");
+}
+
+TEST_F(Security, DataDirServesRelativeNamesOnly) {
+    const std::string data = dir.file("data");
+    std::filesystem::create_directories(data);
+    std::ofstream(data + "/table.csv") << "alpha_deg,cl,cd\n0,0.1,1.0\n20,0.5,1.3\n";
+    std::ofstream(dir.file("outside.csv")) << "alpha_deg,cl,cd\n0,0.1,1.0\n20,0.5,1.3\n";
+    std::filesystem::create_symlink(dir.file("outside.csv"), data + "/out.csv");
+    ASSERT_EQ(::mkfifo((data + "/fifo.csv").c_str(), 0600), 0);
+    start({"--workers", "1", "--data-dir", data});
+    EXPECT_EQ(agad->get("/v1/version").doc()["files"]["mode"], "data_dir");
+    json j = simulate_job();
+    j["spec"]["vehicle"]["aerodynamics"] = {{"model", "table"}, {"file", "table.csv"}};
+    const std::string id = agad->submit(j);
+    const json done = agad->wait_finished(id);
+    EXPECT_EQ(done["status"], "succeeded") << done.dump();
+    // The stored spec holds the table, not the name alone.
+    const json result = agad->get("/v1/jobs/" + id + "/result").doc();
+    EXPECT_EQ(result["spec"]["vehicle"]["aerodynamics"]["source_file"], "table.csv");
+    EXPECT_TRUE(result["spec"]["vehicle"]["aerodynamics"].contains("cl"));
+    // Outside the folder: an existing and a missing path answer alike.
+    std::string same;
+    for (const std::string& name : {dir.file("outside.csv"), std::string("../outside.csv"), std::string("out.csv"),
+                                    std::string("fifo.csv"), std::string("missing.csv"), std::string("../missing.csv"),
+                                    std::string("/etc/passwd")}) {
+        SCOPED_TRACE(name);
+        j["spec"]["vehicle"]["aerodynamics"]["file"] = name;
+        const auto [r, seconds] = timed_post(j.dump());
+        EXPECT_EQ(r.status, 400) << r.body;
+        EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.vehicle.aerodynamics.file");
+        EXPECT_LT(seconds, 2.0);
+        const std::string m = r.doc()["error"].value("message", "");
+        if (name.find("..") == std::string::npos && name.front() != '/') {
+            if (same.empty()) same = m;
+            EXPECT_EQ(m, same);
+        }
+    }
+}
+
+TEST_F(Security, InlineContentReplacesFiles) {
+    // What a remote client does instead: the table inline in the JSON.
+    start();
+    json j = simulate_job();
+    j["spec"]["atmosphere"] = json::parse(R"({"model": "tabulated", "altitude_m": [0, 200000, 400000],
+        "density_kg_m3": [0.02, 3e-10, 1e-17], "temperature_k": [210, 210, 210]})");
+    const std::string id = agad->submit(j);
+    EXPECT_EQ(agad->wait_finished(id)["status"], "succeeded");
+}
+
+TEST(JsonGuards, NestingDepthIgnoresStringsAndStopsEarly) {
+    EXPECT_EQ(aga::server::json_nesting_depth(R"({"a": [1, {"b": "[[[{{{"}]})", 100), 3u);
+    EXPECT_EQ(aga::server::json_nesting_depth(R"(["\"[[[", [[]]])", 100), 3u);
+    EXPECT_EQ(aga::server::json_nesting_depth("", 10), 0u);
+    EXPECT_EQ(aga::server::json_nesting_depth(std::string(1000000, '['), 64), 65u);
+}
+
+TEST(JsonGuards, FindNonFiniteIsIterativeAndNamesThePath) {
+    // 200,000 levels: the recursive version building path strings crashed at 40,000.
+    json deep = json::array();
+    for (int i = 0; i < 200000; ++i) deep = json::array({std::move(deep)});
+    EXPECT_FALSE(aga::server::find_non_finite(deep));
+    json j = {{"spec", {{"a", {1, 2, {{"b", std::numeric_limits<double>::infinity()}}}}}}};
+    EXPECT_EQ(aga::server::find_non_finite(j), "spec.a[2].b");
+    EXPECT_EQ(aga::server::find_non_finite(json(std::nan(""))), "");
+    EXPECT_EQ(aga::server::find_non_finite(json::array({1, json::array(), json::object(), NAN})), "[3]");
+}
+
+TEST_F(Security, DeeplyNestedBodiesAreRefusedQuickly) {
+    // Issue 13 item 3: '[' * 50000 + ']' * 50000 crashed the daemon; 30,000 deep took 1.7 GB.
+    start({"--workers", "1", "--max-body-bytes", "8000000"});
+    for (const std::size_t n : {65ul, 1000ul, 50000ul, 1000000ul}) {
+        for (const bool objects : {false, true}) {
+            SCOPED_TRACE(std::to_string(n) + (objects ? " objects" : " arrays"));
+            std::string body;
+            if (objects) {
+                for (std::size_t i = 0; i < n; ++i) body += "{\"a\":";
+                body += "1" + std::string(n, '}');
+            } else {
+                body = std::string(n, '[') + std::string(n, ']');
+            }
+            const auto [r, seconds] = timed_post(body);
+            EXPECT_EQ(r.status, 400) << r.body.substr(0, 200);
+            EXPECT_EQ(r.doc()["error"].value("code", ""), "malformed_json");
+            EXPECT_LT(seconds, 5.0);
+        }
+    }
+    // 64 levels are still parsed (and refused for what they are, not for their depth).
+    std::string ok = "{\"type\": \"sleep\", \"spec\": {\"seconds\": 0, \"x\": " + std::string(61, '[') +
+                     std::string(61, ']') + "}}";
+    const Reply r = agad->post("/v1/jobs", ok);
+    EXPECT_EQ(r.status, 400);
+    EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.x");
+    EXPECT_LT(agad->rss_bytes(), 500L << 20);
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+}
+
+TEST_F(Security, MeaninglessNumbersAreRefusedNamingTheRange) {
+    // Issue 13 item 4: each of these was accepted and then spun a worker for ever (or failed as
+    // internal_error "below the surface").
+    start();
+    const std::vector<std::pair<std::string, json>> cases = {
+        {"spec.initial_state.velocity_mps", 1e-300}, {"spec.vehicle.mass_kg", 5e-324},
+        {"spec.vehicle.reference_area_m2", 1e308},   {"spec.initial_state.altitude_m", 5e-324},
+        {"spec.integrator.guidance_interval_s", 1e-9}, {"spec.vehicle.mass_kg", 1e300},
+        {"spec.initial_state.velocity_mps", 1e300}};
+    for (const auto& [field, value] : cases) {
+        SCOPED_TRACE(field);
+        json j = simulate_job();
+        json::json_pointer ptr("/spec");
+        std::string rest = field.substr(5);
+        for (std::size_t p = 0; p != std::string::npos;) {
+            const std::size_t dot = rest.find('.', p);
+            ptr /= rest.substr(p, dot == std::string::npos ? std::string::npos : dot - p);
+            p = dot == std::string::npos ? dot : dot + 1;
+        }
+        j[ptr] = value;
+        const Reply r = agad->post("/v1/jobs", j.dump());
+        EXPECT_EQ(r.status, 400) << r.body;
+        EXPECT_EQ(r.doc()["error"].value("field", ""), field) << r.body;
+        EXPECT_NE(r.doc()["error"].value("message", "").find("allowed"), std::string::npos) << r.body;
+    }
+}
+
+TEST_F(Security, CancelStopsARunningPassWithinASecond) {
+    // A pass that never meets the atmosphere (a bound orbit far above it) runs until its step
+    // guard; DELETE must stop it at once rather than at the end.
+    start();
+    json j = simulate_job();
+    j["spec"]["initial_state"]["altitude_m"] = 5e6;
+    j["spec"]["initial_state"]["velocity_mps"] = 2000;
+    j["spec"]["initial_state"]["flight_path_angle_deg"] = 0;
+    j["spec"]["integrator"] = {{"max_time_s", 1e8}, {"output_interval_s", 1e4}, {"guidance_interval_s", 1e-3}};
+    const std::string id = agad->submit(j);
+    agad->wait_for(id, [](const json& d) { return d["status"] == "running"; });
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(agad->del("/v1/jobs/" + id).status, 200);
+    // The worker is free again once the runner has stopped: a sleep job then starts at once.
+    const std::string next = agad->submit({{"type", "sleep"}, {"spec", {{"seconds", 0}}}});
+    EXPECT_EQ(agad->wait_finished(next, 10)["status"], "succeeded");
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.0);
+}
+
+TEST_F(Security, MaxJobSecondsFailsALongRun) {
+    start({"--workers", "1", "--max-job-seconds", "0.5"});
+    EXPECT_EQ(agad->get("/v1/version").doc()["limits"]["max_job_seconds"], 0.5);
+    const std::string id = agad->submit({{"type", "sleep"}, {"spec", {{"seconds", 60}}}});
+    const json done = agad->wait_finished(id, 20);
+    EXPECT_EQ(done["status"], "failed") << done.dump();
+    EXPECT_EQ(done["error"]["code"], "time_limit") << done.dump();
+}
+
+TEST(StepGuard, ARunStopsAtItsStepLimit) {
+    // The simulator's own guard: a run that would take more steps stops with `step_limit`.
+    json spec = simulate_job()["spec"];
+    spec["initial_state"]["altitude_m"] = 5e6;
+    spec["initial_state"]["flight_path_angle_deg"] = 0;
+    spec["integrator"] = {{"max_time_s", 1e6}, {"output_interval_s", 100}};
+    aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec);
+    s.settings.integrator.max_steps = 1000;
+    s.settings.record_trajectory = false;
+    auto c = aga::api::make_controller(s.control, s.settings);
+    const aga::SimulationResult r = aga::simulate(s.settings, *c);
+    EXPECT_EQ(r.summary.exit_reason, aga::ExitReason::step_limit);
+    EXPECT_EQ(r.summary.steps, 1000);
+    EXPECT_EQ(aga::exit_reason_name(r.summary.exit_reason), "step_limit");
+}
+
+TEST_F(Security, HugeCountsAreRefusedNamingTheLimit) {
+    // Issue 13 item 5: a million montecarlo samples took 6 GB; 1000^3 aerodb points a 100 MB result.
+    start({"--workers", "1", "--max-samples", "500"});
+    const json limits = agad->get("/v1/version").doc()["job_limits"];
+    EXPECT_EQ(limits["max_samples"], 500);
+    EXPECT_TRUE(limits.contains("max_sweep_cases"));
+    json mc = simulate_job();
+    mc["type"] = "montecarlo";
+    mc["spec"]["samples"] = 1000;
+    Reply r = agad->post("/v1/jobs", mc.dump());
+    EXPECT_EQ(r.status, 400) << r.body;
+    EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.samples") << r.body;
+    EXPECT_NE(r.doc()["error"].value("message", "").find("--max-samples"), std::string::npos) << r.body;
+    json grid = json::array();
+    for (int i = 0; i < 1000; ++i) grid.push_back(1.0 + i);
+    json alpha = json::array();
+    for (int i = 0; i < 1000; ++i) alpha.push_back(-45.0 + 0.09 * i);
+    json db = {{"type", "aerodb"},
+               {"spec", {{"geometry", waverider_geometry()}, {"grids", {{"alpha_deg", alpha}, {"mach", grid}, {"speed_ratio", grid}}}}}};
+    r = agad->post("/v1/jobs", db.dump());
+    EXPECT_EQ(r.status, 400) << r.body.substr(0, 300);
+    EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.grids") << r.body.substr(0, 300);
+    EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
+}
