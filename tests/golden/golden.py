@@ -43,22 +43,28 @@ def run_example(args, name, entry):
     return json.loads(p.stdout)
 
 
-def compare(a, b, rel_tol, path, diffs):
+def compare(a, b, rel_tol, path, diffs, added=None):
+    """Differences of b (new) from a (recorded) into diffs; with `added` a list, keys only in the
+    new document go there instead (an entry recorded before keys were added: every recorded
+    value must still be identical)."""
     if len(diffs) >= 20:
         return
     if isinstance(a, dict) and isinstance(b, dict):
         ka = {k for k in a if k not in EXCLUDED}
         kb = {k for k in b if k not in EXCLUDED}
         for k in sorted(ka ^ kb):
-            diffs.append(f"{path}/{k}: only in {'recorded' if k in ka else 'new'} document")
+            if k in kb and added is not None:
+                added.append(f"{path}/{k}")
+            else:
+                diffs.append(f"{path}/{k}: only in {'recorded' if k in ka else 'new'} document")
         for k in sorted(ka & kb):
-            compare(a[k], b[k], rel_tol, f"{path}/{k}", diffs)
+            compare(a[k], b[k], rel_tol, f"{path}/{k}", diffs, added)
     elif isinstance(a, list) and isinstance(b, list):
         if len(a) != len(b):
             diffs.append(f"{path}: {len(a)} recorded items, {len(b)} new")
             return
         for i, (x, y) in enumerate(zip(a, b)):
-            compare(x, y, rel_tol, f"{path}/{i}", diffs)
+            compare(x, y, rel_tol, f"{path}/{i}", diffs, added)
     elif isinstance(a, bool) or isinstance(b, bool) or not (
             isinstance(a, (int, float)) and isinstance(b, (int, float))):
         if type(a) is not type(b) or a != b:
@@ -152,12 +158,19 @@ def main():
             recorded = json.load(f)
         rel_tol = float(entry.get("rel_tol", 0.0))
         diffs = []
-        compare(recorded, doc, rel_tol, "", diffs)
+        # added_keys_pending: the document predates keys main added (it was not re-recorded at the
+        # merge, see the entry's reason); the new keys are listed, every recorded one must match.
+        pending = entry.get("added_keys_pending")
+        added = [] if pending else None
+        compare(recorded, doc, rel_tol, "", diffs, added)
+        if added:
+            print(f"{name}: NOT re-recorded ({pending}); {len(added)} keys only in the new document "
+                  "(not checked): " + ", ".join(added[:40]))
         if diffs:
             sys.exit(f"{name}: the result document differs from {path} "
                      f"({'identical' if rel_tol == 0 else f'rel_tol {rel_tol}'} required):\n  "
                      + "\n  ".join(diffs))
-        print(f"{name}: identical to the recorded document"
+        print(f"{name}: " + ("every recorded value identical" if added else "identical to the recorded document")
               + ("" if rel_tol == 0 else f" within {rel_tol} relative"))
 
 
