@@ -24,7 +24,8 @@ import sys
 # wall_s: the wall-clock time of a montecarlo or optimize run (varies with load).
 # threads: montecarlo's worker count, min(spec, hardware threads): it depends on the machine; the
 #          samples do not (each sample's draw is seeded by its index).
-EXCLUDED = {"wall_s", "threads"}
+# evaluations_per_s: an optimisation's evaluations over its wall time (varies with load as wall_s).
+EXCLUDED = {"wall_s", "threads", "evaluations_per_s"}
 
 
 def load_manifest(path):
