@@ -3,7 +3,8 @@
 # the examples that take minutes carry the label golden_slow and run in scripts/test.sh's second
 # ctest invocation.
 set(AGA_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR})
-set(AGA_GOLDEN_KERNELS "${AGA_TEST_DATA_DIR}/kernels" CACHE PATH "Folder of the kernel fixtures the golden examples load")
+# Not a cache variable: a build tree configured before the fixtures moved must not keep the old folder.
+set(AGA_GOLDEN_KERNELS "${AGA_TEST_DATA_DIR}/kernels")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${AGA_GOLDEN_DIR}/manifest.json)
 file(READ ${AGA_GOLDEN_DIR}/manifest.json golden_manifest)
 string(JSON golden_count LENGTH "${golden_manifest}" examples)
