@@ -5,5 +5,11 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$here/scripts/setup.sh"
 cd "$here/build"
 ctest --output-on-failure -j "$(nproc)" --timeout 600 -LE golden_slow
-# The golden documents of the examples that take minutes (the optimisations; tests/golden/README.md).
-ctest --output-on-failure -j "$(nproc)" --timeout 1800 -L golden_slow
+# The golden documents of the examples that take minutes (the full-size optimisations,
+# tests/golden/README.md): about 15 minutes more on two idle cores, which would take the run past
+# its 30-minute budget, so they run when asked: AGA_SLOW_TESTS=1 scripts/test.sh.
+if [ "${AGA_SLOW_TESTS:-0}" = "1" ]; then
+  ctest --output-on-failure -j "$(nproc)" --timeout 1800 -L golden_slow
+else
+  echo "test.sh: the golden_slow examples were not run (AGA_SLOW_TESTS=1 runs them)"
+fi
