@@ -3,6 +3,7 @@
 #include <cmath>
 #include <iomanip>
 #include <sstream>
+#include <mutex>
 
 #include "aga/api/jobs.hpp"
 
@@ -21,6 +22,7 @@ const std::vector<JobType>& registry() {
         t.push_back(make_optimize_job());
         t.push_back(make_montecarlo_job());
         t.push_back(make_patch_job());
+        t.push_back(make_sweep_job());
         return t;
     }();
     return types;
@@ -98,6 +100,78 @@ json TrajectoryTable::to_json() const {
         arr.push_back(std::move(o));
     }
     return arr;
+}
+
+// ---- tasks of fanned-out jobs (issue 14) ----
+
+TaskResult run_task(const json& task, const JobContext& ctx) {
+    TaskResult r;
+    try {
+        JobOutput out = run_job(task, ctx);
+        r.succeeded = true;
+        r.result = std::move(out.result);
+    } catch (const Cancelled&) {
+        throw;
+    } catch (const ValidationError& e) {
+        r.error = e.field().empty() ? e.what() : e.field() + ": " + e.what();
+    } catch (const std::runtime_error& e) {
+        // Runners throw runtime_error for expected failures with a message meant for users
+        // (ARCHITECTURE habit 4), as the worker pool reports for a whole job.
+        r.error = e.what();
+    } catch (const std::exception&) {
+        r.error = "the case failed with an internal error";
+    }
+    return r;
+}
+
+namespace {
+std::string csv_field(const json& v) {
+    if (v.is_null()) return "";
+    std::string text;
+    if (v.is_number_float()) {
+        std::ostringstream os;
+        os << std::setprecision(17) << v.get<double>();
+        text = os.str();
+    } else if (v.is_string()) {
+        text = v.get<std::string>();
+    } else {
+        text = v.dump();
+    }
+    if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+    std::string q = "\"";
+    for (char c : text) {
+        if (c == '"') q += '"';
+        q += c;
+    }
+    return q + "\"";
+}
+}  // namespace
+
+std::string table_to_csv(const json& table) {
+    std::string out;
+    const json& columns = table.at("columns");
+    for (std::size_t i = 0; i < columns.size(); ++i) out += (i ? "," : "") + csv_field(columns[i]);
+    out += '\n';
+    for (const auto& row : table.at("rows")) {
+        for (std::size_t i = 0; i < row.size(); ++i) out += (i ? "," : "") + csv_field(row[i]);
+        out += '\n';
+    }
+    return out;
+}
+
+namespace {
+std::mutex g_limits_mutex;
+JobLimits g_limits;
+}  // namespace
+
+void set_job_limits(const JobLimits& limits) {
+    std::lock_guard lock(g_limits_mutex);
+    g_limits = limits;
+}
+
+JobLimits job_limits() {
+    std::lock_guard lock(g_limits_mutex);
+    return g_limits;
 }
 
 }  // namespace aga::api

@@ -50,6 +50,7 @@ std::string usage() {
   --progress-interval-ms N      least time between progress writes of a job (default 250)
   --shutdown-grace-s S          SIGTERM waits this long for running jobs to re-queue (default 10)
   --http-threads N              HTTP worker threads (default 8)
+  --max-sweep-cases N           most cases of one sweep job (default 10000) -> 400 beyond
   --help, --version
 )";
 }
@@ -110,6 +111,8 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.progress_interval_ms = static_cast<int>(parse_integer(flag, next(), 0, 3600000));
         } else if (flag == "--shutdown-grace-s") {
             c.shutdown_grace_s = parse_real(flag, next(), 0.0, 3600.0);
+        } else if (flag == "--max-sweep-cases") {
+            c.max_sweep_cases = static_cast<std::size_t>(parse_integer(flag, next(), 1, 10000000));
         } else if (flag == "--http-threads") {
             c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
         } else {

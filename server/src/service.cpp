@@ -11,6 +11,7 @@
 #include <cstring>
 #include <functional>
 #include <regex>
+#include <set>
 #include <thread>
 
 #include "aga/api/job.hpp"
@@ -206,6 +207,9 @@ struct Service::Impl {
 
     explicit Impl(ServerConfig c)
         : config(std::move(c)), lock(config.db_path), store(config.db_path), workers(store, config, metrics) {
+        aga::api::JobLimits limits;  // issue 14: checked by the job layer when a sweep is validated
+        limits.max_sweep_cases = config.max_sweep_cases;
+        aga::api::set_job_limits(limits);
         const auto [requeued, failed] = store.recover(config.max_attempts);
         log_event("store.opened", {{"db", config.db_path},
                                    {"schema_version", store.schema_version()},
@@ -323,8 +327,10 @@ struct Service::Impl {
                         {{"max_body_bytes", config.max_body_bytes},
                          {"max_queue", config.max_queue},
                          {"max_trajectory_points", config.max_trajectory_points},
-                         {"max_attempts", config.max_attempts}}}});
+                         {"max_attempts", config.max_attempts},
+                         {"max_sweep_cases", config.max_sweep_cases}}}});
         });
+        add_study_routes();
         route("GET", "/metrics", "/metrics", [this](auto&, auto& res, auto&) {
             res.status = 200;
             res.set_content(metrics.render(store.counts_by_type_and_status(), store.count_status("queued"),
@@ -393,7 +399,7 @@ struct Service::Impl {
                 throw HttpError{400, "invalid_header", "Idempotency-Key must have 1 to 200 characters",
                                 "Idempotency-Key", std::nullopt};
         }
-        const SubmitOutcome out = store.submit(job, key, hex_hash(job.dump()), config.max_queue);
+        const SubmitOutcome out = store.submit_many({submit_request(job, key)}, config.max_queue).front();
         switch (out.kind) {
             case SubmitOutcome::Kind::queue_full:
                 throw HttpError{503, "queue_full",
@@ -417,6 +423,165 @@ struct Service::Impl {
         workers.notify();
         res.set_header("Location", "/v1/jobs/" + out.id);
         send_json(res, 202, {{"id", out.id}, {"status", "queued"}});
+    }
+
+    // ---- studies (issue 14): tasks of fanned-out jobs, the batch submission, tables ----
+
+    // A validated job and its tasks, when its type fans out (the job layer expands them; the
+    // daemon only stores what it is given).
+    SubmitRequest submit_request(const json& job, const std::optional<std::string>& key) {
+        SubmitRequest r;
+        r.job = job;
+        r.idempotency_key = key;
+        r.request_hash = hex_hash(job.dump());
+        const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
+        if (type && type->tasks) r.tasks = type->tasks(job.at("spec"));
+        return r;
+    }
+
+    // POST /v1/jobs:batch: [{"job": {...}, "idempotency_key": "..."}, ...], all accepted or none.
+    void submit_batch(const httplib::Request& req, httplib::Response& res) {
+        json body;
+        try {
+            body = json::parse(req.body);
+        } catch (const json::exception& e) {
+            throw HttpError{400, "malformed_json", std::string("the body is not valid JSON: ") + e.what(),
+                            std::nullopt, std::nullopt};
+        }
+        if (!body.is_array() || body.empty())
+            throw HttpError{400, "invalid_batch",
+                            "the body must be a non-empty array of {\"job\": {...}, \"idempotency_key\": \"...\"}",
+                            std::nullopt, std::nullopt};
+        if (body.size() > std::max<std::size_t>(1, config.max_queue))
+            throw HttpError{400, "invalid_batch",
+                            "a batch holds at most " + std::to_string(config.max_queue) + " jobs (--max-queue)",
+                            std::nullopt, std::nullopt};
+        if (auto p = find_non_finite(body))
+            throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
+        std::vector<SubmitRequest> requests;
+        std::set<std::string> keys;
+        for (std::size_t i = 0; i < body.size(); ++i) {
+            const std::string at = "[" + std::to_string(i) + "]";
+            json& item = body[i];
+            if (!item.is_object() || !item.contains("job"))
+                throw HttpError{400, "invalid_batch", at + " must be an object with 'job' (and 'idempotency_key')", at,
+                                std::nullopt};
+            for (auto it = item.begin(); it != item.end(); ++it)
+                if (it.key() != "job" && it.key() != "idempotency_key")
+                    throw HttpError{400, "invalid_batch", "unknown key '" + it.key() + "' in " + at, at + "." + it.key(),
+                                    std::nullopt};
+            std::optional<std::string> key;
+            if (item.contains("idempotency_key")) {
+                const json& k = item["idempotency_key"];
+                if (!k.is_string() || k.get<std::string>().empty() || k.get<std::string>().size() > 200)
+                    throw HttpError{400, "invalid_batch", "an idempotency_key has 1 to 200 characters",
+                                    at + ".idempotency_key", std::nullopt};
+                key = k.get<std::string>();
+                if (!keys.insert(*key).second)
+                    throw HttpError{400, "invalid_batch", "idempotency_key '" + *key + "' is used twice in the batch",
+                                    at + ".idempotency_key", std::nullopt};
+            }
+            json job;
+            try {
+                resolve_reference_by_job(item["job"]);
+                job = aga::api::validate_job(item["job"]);
+            } catch (const HttpError& e) {
+                HttpError named = e;
+                named.field = at + ".job" + (e.field ? "." + *e.field : "");
+                named.message = at + ": " + e.message;
+                throw named;
+            } catch (const aga::api::ValidationError& e) {
+                throw HttpError{400, "invalid_job", at + ": " + e.what(),
+                                at + ".job" + (e.field().empty() ? "" : "." + e.field()), std::nullopt};
+            }
+            requests.push_back(submit_request(job, key));
+        }
+        const auto outcomes = store.submit_many(requests, config.max_queue);
+        json jobs = json::array();
+        for (std::size_t i = 0; i < outcomes.size(); ++i) {
+            const auto& out = outcomes[i];
+            const std::string at = "[" + std::to_string(i) + "]";
+            switch (out.kind) {
+                case SubmitOutcome::Kind::queue_full:
+                    throw HttpError{503, "queue_full",
+                                    "the batch does not fit in the queue (" + std::to_string(config.max_queue) +
+                                        " jobs); nothing was accepted",
+                                    std::nullopt, config.retry_after_s};
+                case SubmitOutcome::Kind::key_conflict:
+                    throw HttpError{409, "idempotency_key_reused",
+                                    at + ": this idempotency_key was used for a different job (" + out.id +
+                                        "); nothing was accepted",
+                                    at + ".idempotency_key", std::nullopt};
+                case SubmitOutcome::Kind::existing:
+                    jobs.push_back({{"id", out.id}, {"status", require_job(out.id).status}, {"replayed", true}});
+                    break;
+                case SubmitOutcome::Kind::created:
+                    log_event("job.queued", {{"id", out.id}, {"type", requests[i].job["type"]}, {"batch", true}});
+                    jobs.push_back({{"id", out.id}, {"status", "queued"}, {"replayed", false}});
+                    break;
+            }
+        }
+        for (unsigned i = 0; i < workers.size(); ++i) workers.notify();
+        send_json(res, 202, {{"jobs", jobs}});
+    }
+
+    void add_study_routes() {
+        const std::string id = "([0-9a-f]{32})";
+        route("POST", "/v1/jobs:batch", "/v1/jobs:batch", [this](auto& req, auto& res, auto&) { submit_batch(req, res); });
+        // The job's result.table, which a job type that tabulates puts there ({"columns", "rows"}).
+        route("GET", "/v1/jobs/" + id + "/table", "/v1/jobs/{id}/table", [this](auto& req, auto& res, auto& m) {
+            const std::string format = param(req, "format").value_or("json");
+            if (format != "json" && format != "csv")
+                throw HttpError{400, "invalid_parameter", "'format' must be csv or json", "format", std::nullopt};
+            const JobRecord rec = require_job(m[1]);
+            require_succeeded(rec);
+            const auto doc = store.result_document(rec.id);
+            const json result = doc ? json::parse(*doc, nullptr, false) : json();
+            if (!result.is_object() || !result.contains("table") || !result["table"].is_object())
+                throw HttpError{404, "no_table", "job " + rec.id + " (" + rec.type + ") has no result table",
+                                std::nullopt, std::nullopt};
+            if (format == "csv") {
+                res.status = 200;
+                res.set_content(aga::api::table_to_csv(result["table"]), "text/csv");
+            } else {
+                send_json(res, 200, result["table"]);
+            }
+        });
+        route("GET", "/v1/jobs/" + id + "/cases", "/v1/jobs/{id}/cases", [this](auto&, auto& res, auto& m) {
+            const JobRecord rec = require_job(m[1]);
+            json cases = json::array();
+            for (const auto& t : store.tasks(rec.id, false))
+                cases.push_back({{"index", t.index},
+                                 {"status", t.status},
+                                 {"attempt", t.attempt},
+                                 {"started_at", optional_time(t.started_at_ms)},
+                                 {"finished_at", optional_time(t.finished_at_ms)},
+                                 {"error", t.error ? json(*t.error) : json(nullptr)}});
+            send_json(res, 200, {{"id", rec.id}, {"cases", cases}});
+        });
+        route("GET", "/v1/jobs/" + id + "/cases/([0-9]{1,9})/result", "/v1/jobs/{id}/cases/{k}/result",
+              [this](auto&, auto& res, auto& m) {
+                  const JobRecord rec = require_job(m[1]);
+                  const int k = std::stoi(m[2]);
+                  const auto t = store.task(rec.id, k);
+                  if (!t)
+                      throw HttpError{404, "not_found", "job " + rec.id + " has no case " + std::to_string(k),
+                                      std::nullopt, std::nullopt};
+                  if (t->status == "failed")
+                      throw HttpError{409, "case_failed", "case " + std::to_string(k) + " failed: " + t->error.value_or(""),
+                                      std::nullopt, std::nullopt};
+                  if (t->status != "succeeded" || !t->result)
+                      throw HttpError{409, "not_finished", "case " + std::to_string(k) + " is " + t->status,
+                                      std::nullopt, std::nullopt};
+                  res.status = 200;
+                  res.set_content(*t->result, "application/json");
+              });
+        for (const char* suffix : {"/table", "/cases", "/cases/[^/]+/result"})
+            route("GET", std::string("/v1/jobs/[^/]+") + suffix, std::string("/v1/jobs/{id}") + suffix,
+                  [](auto&, auto&, auto&) {
+                      throw HttpError{404, "not_found", "no job or case with that id (ids are 32 hex digits, cases numbers)",
+                                      std::nullopt, std::nullopt};
+                  });
     }
 
     void remove(const httplib::Request& req, httplib::Response& res, const std::string& id) {

@@ -71,6 +71,7 @@ public:
         }
     }
     bool is_null(int c) const { return sqlite3_column_type(m_stmt, c) == SQLITE_NULL; }
+    sqlite3_stmt* raw() const { return m_stmt; }
     std::string text(int c) const {
         const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(m_stmt, c));
         return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(m_stmt, c))) : std::string();
@@ -275,6 +276,27 @@ CREATE TABLE job_runs (
     outcome TEXT
 );
 CREATE INDEX job_runs_job ON job_runs (job_id);
+)sql");
+         }},
+        // Issue 14: tasks of fanned-out jobs (a sweep's cases), each leased, retried and stored on
+        // its own, so that a restart resumes with the unfinished ones only.
+        {4, "tasks: the cases of fanned-out jobs (sweep), each with its status, attempt, result or error",
+         [](sqlite3* db) {
+             exec(db, R"sql(
+ALTER TABLE jobs ADD COLUMN task_count INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE tasks (
+    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+    idx INTEGER NOT NULL,
+    spec TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed')),
+    attempt INTEGER NOT NULL DEFAULT 0,
+    started_at INTEGER,
+    finished_at INTEGER,
+    result TEXT,
+    error TEXT,
+    PRIMARY KEY (job_id, idx)
+);
+CREATE INDEX tasks_status ON tasks (status, job_id, idx);
 )sql");
          }},
     };
@@ -551,7 +573,8 @@ std::optional<JobRecord> Store::claim_next() {
     Transaction tx(m_writer);
     std::string id;
     {
-        Stmt s(m_writer, "SELECT id FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1");
+        // Jobs with tasks are never claimed whole: their tasks are (claim_task).
+        Stmt s(m_writer, "SELECT id FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT 1");
         if (!s.step()) return std::nullopt;
         id = s.text(0);
     }
@@ -686,14 +709,36 @@ bool Store::purge(const std::string& id) {
     return sqlite3_changes(m_writer) > 0;
 }
 
+namespace {
+// Issue 14: the tasks a crash left leased go back to the queue with their attempt counted, or
+// fail once they have been started max_attempts times; their job stays as it was (a sweep
+// killed mid-run resumes with its unfinished cases only; finished ones are never re-run).
+void recover_tasks(sqlite3* db, int max_attempts) {
+    Stmt f(db,
+           "UPDATE tasks SET status = 'failed', finished_at = ?1, error = 'the daemon stopped during each of the ' "
+           "|| attempt || ' runs of this case' WHERE status = 'running' AND attempt >= ?2");
+    f.bind(1, now_ms()).bind(2, max_attempts).run();
+    if (const int n = sqlite3_changes(db)) log_event("task.failed", {{"reason", "max_attempts"}, {"tasks", n}});
+    Stmt q(db, "UPDATE tasks SET status = 'queued', started_at = NULL WHERE status = 'running'");
+    q.run();
+    if (const int n = sqlite3_changes(db)) log_event("task.requeued", {{"reason", "recovery"}, {"tasks", n}});
+    // Progress from what is stored, whatever the crash interrupted.
+    exec(db,
+         "UPDATE jobs SET progress = (SELECT CAST(COUNT(*) AS REAL) FROM tasks t WHERE t.job_id = jobs.id AND "
+         "t.status IN ('succeeded', 'failed')) / task_count WHERE task_count > 0 AND status IN ('queued', "
+         "'running')");
+}
+}  // namespace
+
 std::pair<int, int> Store::recover(int max_attempts) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     std::vector<std::pair<std::string, int>> running;
     {
-        Stmt s(m_writer, "SELECT id, attempts FROM jobs WHERE status = 'running'");
+        Stmt s(m_writer, "SELECT id, attempts FROM jobs WHERE status = 'running' AND task_count = 0");
         while (s.step()) running.emplace_back(s.text(0), static_cast<int>(s.int64(1)));
     }
+    recover_tasks(m_writer, max_attempts);
     int requeued = 0, failed = 0;
     for (const auto& [id, attempts] : running) {
         close_run(m_writer, id, "crashed");
@@ -748,6 +793,210 @@ json Store::runs(const std::string& id) {
         r["ended_at_ms"] = s.is_null(3) ? json() : json(s.int64(3));
         out.push_back(std::move(r));
     }
+    return out;
+}
+
+// ---- tasks of fanned-out jobs (issue 14) ----
+
+std::vector<SubmitOutcome> Store::submit_many(const std::vector<SubmitRequest>& requests, std::size_t max_queue) {
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    std::vector<SubmitOutcome> out(requests.size(), SubmitOutcome{SubmitOutcome::Kind::created, {}});
+    std::size_t fresh = 0;
+    bool refused = false;
+    for (std::size_t i = 0; i < requests.size(); ++i) {
+        const auto& r = requests[i];
+        if (!r.idempotency_key) {
+            ++fresh;
+            continue;
+        }
+        Stmt s(m_writer, "SELECT id, request_hash FROM jobs WHERE idempotency_key = ?1");
+        s.bind(1, *r.idempotency_key);
+        if (s.step()) {
+            const bool same = s.opt_text(1).value_or("") == r.request_hash;
+            out[i] = {same ? SubmitOutcome::Kind::existing : SubmitOutcome::Kind::key_conflict, s.text(0)};
+            refused |= !same;
+        } else {
+            ++fresh;
+        }
+    }
+    {
+        Stmt s(m_writer, "SELECT COUNT(*) FROM jobs WHERE status = 'queued'");
+        s.step();
+        if (fresh > 0 && static_cast<std::size_t>(s.int64(0)) + fresh > max_queue) {
+            for (auto& o : out)
+                if (o.kind == SubmitOutcome::Kind::created) o = {SubmitOutcome::Kind::queue_full, {}};
+            return out;  // nothing committed
+        }
+    }
+    if (refused) return out;  // all or nothing: the rollback undoes nothing yet written
+    const long long now = now_ms();
+    for (std::size_t i = 0; i < requests.size(); ++i) {
+        if (out[i].kind != SubmitOutcome::Kind::created) continue;
+        const auto& r = requests[i];
+        const std::string id = new_job_id();
+        std::optional<std::string> name;
+        if (r.job.contains("name") && r.job["name"].is_string()) name = r.job["name"].get<std::string>();
+        Stmt s(m_writer,
+               "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, "
+               "request_hash, task_count) VALUES (?1, ?2, ?3, ?4, 'queued', 0, ?5, 0, ?6, ?7, ?8)");
+        s.bind(1, id).bind(2, r.job.at("type").get<std::string>()).bind(3, name).bind(4, r.job.dump()).bind(5, now);
+        s.bind(6, r.idempotency_key).bind(7, r.request_hash).bind(8, static_cast<long long>(r.tasks.size())).run();
+        Stmt t(m_writer, "INSERT INTO tasks (job_id, idx, spec, status) VALUES (?1, ?2, ?3, 'queued')");
+        for (std::size_t k = 0; k < r.tasks.size(); ++k) {
+            t.bind(1, id).bind(2, static_cast<long long>(k)).bind(3, r.tasks[k].dump()).run();
+            sqlite3_reset(t.raw());
+        }
+        out[i].id = id;
+    }
+    tx.commit();
+    return out;
+}
+
+std::optional<TaskRecord> Store::claim_task() {
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    TaskRecord rec;
+    std::string job_status;
+    {
+        Stmt s(m_writer,
+               "SELECT t.job_id, t.idx, j.type, j.status, t.spec FROM tasks t JOIN jobs j ON j.id = t.job_id "
+               "WHERE t.status = 'queued' AND j.status IN ('queued', 'running') ORDER BY j.seq, t.idx LIMIT 1");
+        if (!s.step()) return std::nullopt;
+        rec.job_id = s.text(0);
+        rec.index = static_cast<int>(s.int64(1));
+        rec.job_type = s.text(2);
+        job_status = s.text(3);
+        rec.task = json::parse(s.text(4));
+    }
+    const long long now = now_ms();
+    Stmt u(m_writer,
+           "UPDATE tasks SET status = 'running', attempt = attempt + 1, started_at = ?1 WHERE job_id = ?2 AND "
+           "idx = ?3");
+    u.bind(1, now).bind(2, rec.job_id).bind(3, rec.index).run();
+    {
+        Stmt a(m_writer, "SELECT attempt FROM tasks WHERE job_id = ?1 AND idx = ?2");
+        a.bind(1, rec.job_id).bind(2, rec.index);
+        a.step();
+        rec.attempt = static_cast<int>(a.int64(0));
+    }
+    if (job_status == "queued") {
+        Stmt j(m_writer,
+               "UPDATE jobs SET status = 'running', started_at = ?1, attempts = attempts + 1 WHERE id = ?2");
+        j.bind(1, now).bind(2, rec.job_id).run();
+        Stmt run(m_writer,
+                 "INSERT INTO job_runs (job_id, attempt, started_at) SELECT id, attempts, ?2 FROM jobs WHERE id = ?1");
+        run.bind(1, rec.job_id).bind(2, now).run();
+    }
+    tx.commit();
+    return rec;
+}
+
+std::optional<std::variant<JobRecord, TaskRecord>> Store::claim_work() {
+    std::optional<long long> job_seq, task_seq;
+    {
+        std::lock_guard lock(m_write_mutex);
+        Stmt j(m_writer, "SELECT seq FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT 1");
+        if (j.step()) job_seq = j.int64(0);
+        Stmt t(m_writer,
+               "SELECT j.seq FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE t.status = 'queued' AND j.status "
+               "IN ('queued', 'running') ORDER BY j.seq LIMIT 1");
+        if (t.step()) task_seq = t.int64(0);
+    }
+    // Another worker may take the chosen one in between; the claim then returns the next or none.
+    if (task_seq && (!job_seq || *task_seq < *job_seq)) {
+        if (auto t = claim_task()) return std::variant<JobRecord, TaskRecord>(std::move(*t));
+    }
+    if (auto j = claim_next()) return std::variant<JobRecord, TaskRecord>(std::move(*j));
+    if (auto t = claim_task()) return std::variant<JobRecord, TaskRecord>(std::move(*t));
+    return std::nullopt;
+}
+
+TaskFinish Store::finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
+                              const std::string& result_or_error) {
+    std::lock_guard lock(m_write_mutex);
+    Transaction tx(m_writer);
+    {
+        Stmt s(m_writer,
+               "SELECT 1 FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE t.job_id = ?1 AND t.idx = ?2 AND "
+               "t.status = 'running' AND t.attempt = ?3 AND j.status = 'running'");
+        s.bind(1, job_id).bind(2, index).bind(3, attempt);
+        if (!s.step()) return TaskFinish::stale;
+    }
+    Stmt u(m_writer,
+           "UPDATE tasks SET status = ?1, finished_at = ?2, result = ?3, error = ?4 WHERE job_id = ?5 AND idx = ?6");
+    u.bind(1, succeeded ? "succeeded" : "failed").bind(2, now_ms());
+    if (succeeded)
+        u.bind(3, result_or_error).bind_null(4);
+    else
+        u.bind_null(3).bind(4, result_or_error);
+    u.bind(5, job_id).bind(6, index).run();
+    long long unfinished = 0;
+    {
+        Stmt c(m_writer, "SELECT COUNT(*) FROM tasks WHERE job_id = ?1 AND status IN ('queued', 'running')");
+        c.bind(1, job_id);
+        c.step();
+        unfinished = c.int64(0);
+    }
+    Stmt p(m_writer,
+           "UPDATE jobs SET progress = CAST(task_count - ?1 AS REAL) / task_count WHERE id = ?2 AND task_count > 0");
+    p.bind(1, unfinished).bind(2, job_id).run();
+    tx.commit();
+    return unfinished == 0 ? TaskFinish::last : TaskFinish::more;
+}
+
+bool Store::requeue_task(const std::string& job_id, int index, int attempt) {
+    std::lock_guard lock(m_write_mutex);
+    Stmt u(m_writer,
+           "UPDATE tasks SET status = 'queued', attempt = attempt - 1, started_at = NULL WHERE job_id = ?1 AND "
+           "idx = ?2 AND status = 'running' AND attempt = ?3");
+    u.bind(1, job_id).bind(2, index).bind(3, attempt).run();
+    return sqlite3_changes(m_writer) > 0;
+}
+
+namespace {
+TaskInfo read_task(const Stmt& s, bool with_result) {
+    TaskInfo t;
+    t.index = static_cast<int>(s.int64(0));
+    t.status = s.text(1);
+    t.attempt = static_cast<int>(s.int64(2));
+    t.started_at_ms = s.opt_int64(3);
+    t.finished_at_ms = s.opt_int64(4);
+    t.error = s.opt_text(5);
+    if (with_result) t.result = s.opt_text(6);
+    return t;
+}
+}  // namespace
+
+std::vector<TaskInfo> Store::tasks(const std::string& job_id, bool with_results) {
+    ReaderLease db(*this);
+    Stmt s(db.get(), with_results ? "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks "
+                                    "WHERE job_id = ?1 ORDER BY idx"
+                                  : "SELECT idx, status, attempt, started_at, finished_at, error FROM tasks WHERE "
+                                    "job_id = ?1 ORDER BY idx");
+    s.bind(1, job_id);
+    std::vector<TaskInfo> out;
+    while (s.step()) out.push_back(read_task(s, with_results));
+    return out;
+}
+
+std::optional<TaskInfo> Store::task(const std::string& job_id, int index) {
+    ReaderLease db(*this);
+    Stmt s(db.get(),
+           "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks WHERE job_id = ?1 AND "
+           "idx = ?2");
+    s.bind(1, job_id).bind(2, index);
+    if (!s.step()) return std::nullopt;
+    return read_task(s, true);
+}
+
+std::vector<std::string> Store::jobs_to_aggregate() {
+    ReaderLease db(*this);
+    Stmt s(db.get(),
+           "SELECT id FROM jobs j WHERE task_count > 0 AND status IN ('queued', 'running') AND NOT EXISTS (SELECT "
+           "1 FROM tasks t WHERE t.job_id = j.id AND t.status IN ('queued', 'running')) ORDER BY seq");
+    std::vector<std::string> out;
+    while (s.step()) out.push_back(s.text(0));
     return out;
 }
 

@@ -28,6 +28,12 @@ WorkerPool::~WorkerPool() {
 }
 
 void WorkerPool::start() {
+    // A crash between a sweep's last case and its table: aggregate before taking new work.
+    try {
+        for (const auto& id : m_store.jobs_to_aggregate()) aggregate(id);
+    } catch (const std::exception& e) {
+        log_event("worker.store_error", {{"message", e.what()}});
+    }
     for (unsigned i = 0; i < m_size; ++i) m_threads.emplace_back([this] { loop(); });
 }
 
@@ -42,11 +48,13 @@ void WorkerPool::notify() {
 void WorkerPool::cancel(const std::string& id) {
     std::lock_guard lock(m_mutex);
     if (auto it = m_running.find(id); it != m_running.end()) it->second.cancel->store(true);
+    for (auto& [key, r] : m_running_tasks)
+        if (key.first == id) r.cancel->store(true);
 }
 
 std::size_t WorkerPool::running() const {
     std::lock_guard lock(m_mutex);
-    return m_running.size();
+    return m_running.size() + m_running_tasks.size();
 }
 
 bool WorkerPool::shutdown(double grace_s) {
@@ -61,6 +69,9 @@ bool WorkerPool::shutdown(double grace_s) {
         for (const auto& [id, r] : m_running)
             if (m_store.requeue(id, r.attempt))
                 log_event("job.requeued", {{"id", id}, {"reason", "shutdown_timeout"}});
+        for (const auto& [key, r] : m_running_tasks)
+            if (m_store.requeue_task(key.first, key.second, r.attempt))
+                log_event("task.requeued", {{"id", key.first}, {"task", key.second}, {"reason", "shutdown_timeout"}});
         lock.unlock();
         for (auto& t : m_threads) t.detach();
         return false;
@@ -78,14 +89,17 @@ void WorkerPool::loop() {
             std::lock_guard lock(m_mutex);
             seen = m_generation;
         }
-        std::optional<JobRecord> rec;
+        std::optional<std::variant<JobRecord, TaskRecord>> work;
         try {
-            rec = m_store.claim_next();
+            work = m_store.claim_work();
         } catch (const std::exception& e) {
             log_event("worker.store_error", {{"message", e.what()}});
         }
-        if (rec) {
-            run_one(*rec);
+        if (work) {
+            if (auto* job = std::get_if<JobRecord>(&*work))
+                run_one(*job);
+            else
+                run_task(std::get<TaskRecord>(*work));
             continue;
         }
         std::unique_lock lock(m_mutex);
@@ -194,6 +208,85 @@ void WorkerPool::run_one(const JobRecord& rec) {
     log_event("job." + outcome, line);
     std::lock_guard lock(m_mutex);
     m_running.erase(rec.id);
+}
+
+// ---- tasks of fanned-out jobs (issue 14) ----
+// A task is run like a job but its outcome, success or failure, is stored on the task; the job
+// layer's aggregate turns the outcomes into the job's result once the last one is in. The pool
+// never looks inside a task or a result.
+
+void WorkerPool::run_task(const TaskRecord& task) {
+    const auto key = std::make_pair(task.job_id, task.index);
+    auto flag = std::make_shared<std::atomic<bool>>(false);
+    {
+        std::lock_guard lock(m_mutex);
+        m_running_tasks[key] = Running{task.attempt, flag};
+    }
+    const auto started = steady::now();
+    std::string outcome;
+    try {
+        aga::api::JobContext ctx;
+        ctx.max_trajectory_points = m_config.max_trajectory_points;
+        ctx.cancelled = [this, flag] { return flag->load() || m_stopping.load(); };
+        const aga::api::TaskResult r = aga::api::run_task(task.task, ctx);
+        const TaskFinish f =
+            m_store.finish_task(task.job_id, task.index, task.attempt, r.succeeded, r.succeeded ? r.result.dump() : r.error);
+        outcome = f == TaskFinish::stale ? "discarded" : r.succeeded ? "succeeded" : "failed";
+        if (f == TaskFinish::last) aggregate(task.job_id);
+    } catch (const aga::api::Cancelled&) {
+        // Cancelled with its job (the store already says so) or stopped by a shutdown: the task
+        // goes back to the queue unless its job is gone.
+        try {
+            outcome = m_store.requeue_task(task.job_id, task.index, task.attempt) ? "requeued" : "discarded";
+        } catch (const std::exception& e) {
+            outcome = "discarded";
+            log_event("task.store_error", {{"id", task.job_id}, {"message", e.what()}});
+        }
+    } catch (const std::exception& e) {
+        outcome = "discarded";
+        log_event("task.store_error", {{"id", task.job_id}, {"task", task.index}, {"message", e.what()}});
+    }
+    const double seconds = std::chrono::duration<double>(steady::now() - started).count();
+    log_event("task." + outcome, {{"id", task.job_id},
+                                  {"type", task.job_type},
+                                  {"task", task.index},
+                                  {"attempt", task.attempt},
+                                  {"duration_s", seconds}});
+    std::lock_guard lock(m_mutex);
+    m_running_tasks.erase(key);
+}
+
+void WorkerPool::aggregate(const std::string& job_id) {
+    const auto rec = m_store.get(job_id);
+    if (!rec || (rec->status != "running" && rec->status != "queued")) return;
+    std::string code, message;
+    try {
+        const aga::api::JobType* type = aga::api::find_job_type(rec->type);
+        if (!type || !type->aggregate)
+            throw std::logic_error("job type '" + rec->type + "' has tasks but no aggregate");
+        std::vector<aga::api::TaskResult> results;
+        for (const auto& t : m_store.tasks(job_id, true)) {
+            aga::api::TaskResult r;
+            r.succeeded = t.status == "succeeded";
+            if (r.succeeded && t.result) r.result = json::parse(*t.result);
+            r.error = t.error.value_or("");
+            results.push_back(std::move(r));
+        }
+        const aga::api::JobOutput out = type->aggregate(rec->job.at("spec"), results);
+        const bool stored = m_store.finish_succeeded(job_id, rec->attempts, out.result, std::nullopt);
+        log_event(stored ? "job.succeeded" : "job.discarded", {{"id", job_id}, {"type", rec->type}, {"tasks", results.size()}});
+        if (stored) m_metrics.record_job(rec->type, "succeeded", 0.0);
+        return;
+    } catch (const std::exception& e) {
+        code = "internal_error";
+        message = "the job's results could not be aggregated";
+        log_event("job.internal_error", {{"id", job_id}, {"message", e.what()}});
+    }
+    try {
+        m_store.finish_failed(job_id, rec->attempts, code, message);
+    } catch (const std::exception& e) {
+        log_event("job.store_error", {{"id", job_id}, {"message", e.what()}});
+    }
 }
 
 }  // namespace aga::server

@@ -459,7 +459,7 @@ TEST_F(ServerHttp, MigratesAnOldDatabaseOnStart) {
         sqlite3_close(db);
     }
     start();
-    EXPECT_EQ(agad->get("/v1/version").doc()["schema_version"], 3);
+    EXPECT_EQ(agad->get("/v1/version").doc()["schema_version"], 4);
     const json results = agad->get("/v1/results?body=mars").doc()["results"];
     ASSERT_EQ(results.size(), 1u);
     EXPECT_EQ(results[0]["id"], "00000000000000000000000000000001");

@@ -249,7 +249,7 @@ INSERT INTO jobs (id, type, job, status, progress, created_at, attempts)
 VALUES ('bb', 'sleep', '{"type":"sleep","spec":{"seconds":0}}', 'running', 0, 3, 1);
 )sql");
     Store s(path);
-    EXPECT_EQ(s.schema_version(), 3);
+    EXPECT_EQ(s.schema_version(), 4);
     const auto rows = s.results({});
     ASSERT_EQ(rows.size(), 1u);
     EXPECT_EQ(rows[0].columns["exit_reason"], "exited_atmosphere");
@@ -335,3 +335,84 @@ TEST(ServerConfig, ParsesFlagsAndRejectsBadOnes) {
 }
 
 }  // namespace
+
+// ---- tasks of fanned-out jobs (issue 14): what any store behind this interface must do ----
+
+TEST(ServerStoreTasks, LeaseFinishAggregateAndRecoverTasks) {
+    TempDir dir;
+    const std::string path = dir.file("a.db");
+    {
+        Store old(path, {.busy_timeout_ms = 1000, .readers = 1, .migrate_to = 3});
+        EXPECT_EQ(old.schema_version(), 3);
+        submit(old);  // a plain job from before the tasks table
+    }
+    Store s(path);
+    EXPECT_EQ(s.schema_version(), 4);
+    SubmitRequest r;
+    r.job = job("sweep", "s", {{"any", 1}});
+    r.request_hash = "h2";
+    for (int k = 0; k < 3; ++k) r.tasks.push_back(job("sleep", std::nullopt, {{"seconds", k}}));
+    const auto out = s.submit_many({r}, 100);
+    ASSERT_EQ(out.size(), 1u);
+    ASSERT_EQ(out[0].kind, SubmitOutcome::Kind::created);
+    const std::string id = out[0].id;
+    EXPECT_EQ(s.tasks(id, false).size(), 3u);
+
+    // The older plain job first, then the sweep's tasks in order; the sweep itself is never
+    // claimed whole.
+    auto w = s.claim_work();
+    ASSERT_TRUE(w && std::holds_alternative<JobRecord>(*w));
+    const auto t0 = s.claim_task();
+    const auto t1 = s.claim_task();
+    ASSERT_TRUE(t0 && t1);
+    EXPECT_EQ(t0->job_id, id);
+    EXPECT_EQ(t0->index, 0);
+    EXPECT_EQ(t1->index, 1);
+    EXPECT_EQ(t1->task["spec"]["seconds"], 1);
+    EXPECT_EQ(s.get(id)->status, "running");
+    EXPECT_EQ(s.claim_next(), std::nullopt);
+
+    EXPECT_EQ(s.finish_task(id, 0, t0->attempt, true, R"({"summary":{"slept_s":0}})"), TaskFinish::more);
+    EXPECT_EQ(s.finish_task(id, 0, t0->attempt, true, "{}"), TaskFinish::stale);  // stored once
+    EXPECT_NEAR(s.get(id)->progress, 1.0 / 3.0, 1e-12);
+
+    // A crash with task 1 leased: it goes back to the queue, task 0 stays stored.
+    EXPECT_EQ(s.recover(3), std::make_pair(1, 0));  // the plain job; the sweep is not a job run
+    auto tasks = s.tasks(id, true);
+    EXPECT_EQ(tasks[0].status, "succeeded");
+    EXPECT_EQ(*tasks[0].result, R"({"summary":{"slept_s":0}})");
+    EXPECT_EQ(tasks[1].status, "queued");
+    EXPECT_EQ(tasks[1].attempt, 1);  // the interrupted run counts
+    EXPECT_EQ(s.finish_task(id, 1, t1->attempt, true, "{}"), TaskFinish::stale);  // the old lease is void
+
+    const auto t1b = s.claim_task();
+    const auto t2 = s.claim_task();
+    ASSERT_TRUE(t1b && t2);
+    EXPECT_EQ(t1b->index, 1);
+    EXPECT_EQ(t1b->attempt, 2);
+    EXPECT_EQ(s.claim_task(), std::nullopt);
+    EXPECT_EQ(s.finish_task(id, 2, t2->attempt, false, "boom"), TaskFinish::more);
+    EXPECT_TRUE(s.jobs_to_aggregate().empty());
+    EXPECT_EQ(s.finish_task(id, 1, t1b->attempt, true, "{}"), TaskFinish::last);
+    EXPECT_EQ(s.jobs_to_aggregate(), std::vector<std::string>{id});
+    EXPECT_EQ(s.task(id, 2)->error, "boom");
+    EXPECT_TRUE(s.finish_succeeded(id, s.get(id)->attempts, {{"table", {}}}, std::nullopt));
+    EXPECT_TRUE(s.jobs_to_aggregate().empty());
+    EXPECT_TRUE(s.purge(id));
+    EXPECT_TRUE(s.tasks(id, false).empty());
+}
+
+TEST(ServerStoreTasks, ABatchIsAllOrNothing) {
+    TempDir dir;
+    Store s(dir.file("a.db"));
+    SubmitRequest a{job(), std::string("k1"), "h1", {}};
+    SubmitRequest b{job(), std::string("k2"), "h2", {}};
+    ASSERT_EQ(s.submit_many({a}, 100)[0].kind, SubmitOutcome::Kind::created);
+    SubmitRequest a_changed = a;
+    a_changed.request_hash = "other";
+    const auto out = s.submit_many({b, a_changed}, 100);
+    EXPECT_EQ(out[1].kind, SubmitOutcome::Kind::key_conflict);
+    EXPECT_EQ(s.list({}).size(), 1u);  // b was not committed either
+    EXPECT_EQ(s.submit_many({b, b, b}, 3)[0].kind, SubmitOutcome::Kind::queue_full);  // 1 + 3 > 3
+    EXPECT_EQ(s.list({}).size(), 1u);
+}

@@ -57,6 +57,9 @@ struct JobContext {
     std::size_t max_trajectory_points = 200000;
     // The kernels loaded by `agad --kernels` / `aga --kernels`; null: the built-in ephemeris.
     const aga::ephemeris::Ephemeris* ephemeris = nullptr;
+    // Threads a fanned-out job (sweep) may use when it runs its tasks in-process (`aga run`);
+    // 0: std::thread::hardware_concurrency(). The daemon runs tasks on its worker pool instead.
+    unsigned threads = 0;
 
     void report(double fraction) const {
         if (progress) progress(fraction);
@@ -74,6 +77,14 @@ struct JobOutput {
     std::optional<TrajectoryTable> trajectory;
 };
 
+// What one task of a fanned-out job produced (a sweep's case): the task's result document, or
+// the message of its failure. A failed task does not fail the job; its aggregate says so.
+struct TaskResult {
+    bool succeeded = false;
+    json result;        // the task's result document (null when it failed)
+    std::string error;  // why it failed (empty when it succeeded)
+};
+
 struct JobType {
     std::string name;
     std::string description;
@@ -82,6 +93,14 @@ struct JobType {
     std::function<json(const json& spec)> validate;
     // Runs a spec that `validate` accepted.
     std::function<JobOutput(const json& spec, const JobContext& ctx)> run;
+
+    // Optional, for a job that fans out into tasks (ARCHITECTURE.md, "data flow of a study"):
+    // `tasks` turns a validated spec into its task documents, in order, each a job
+    // {"type", "spec"} that run_task runs; `aggregate` builds the job's result from every task's
+    // outcome in the same order. The daemon stores and schedules the tasks on its workers
+    // without knowing their shape; `run` of such a type does the same in-process on threads.
+    std::function<std::vector<json>(const json& spec)> tasks;
+    std::function<JobOutput(const json& spec, const std::vector<TaskResult>& results)> aggregate;
 };
 
 // The registry. Types register themselves from their own translation unit (see
@@ -95,5 +114,23 @@ json validate_job(const json& job);
 
 // Validates then runs. Throws ValidationError, Cancelled, or std::exception for a failed run.
 JobOutput run_job(const json& job, const JobContext& ctx = {});
+
+// Runs one task document (a job {"type", "spec"}) and returns its outcome: a failure of the task
+// (invalid spec, a run error) is a value, so that the daemon and `aga run` record the same
+// message. Only Cancelled is thrown. The task's trajectory is not kept.
+TaskResult run_task(const json& task, const JobContext& ctx = {});
+
+// A result table {"columns": [...], "rows": [[...], ...]} as CSV: a header line, numbers with 17
+// significant digits, null as an empty field, strings quoted when they need it (RFC 4180),
+// other values as their JSON text.
+std::string table_to_csv(const json& table);
+
+// Limits the job layer enforces when it validates (set once at start-up from agad's flags,
+// before serving; read from many threads afterwards).
+struct JobLimits {
+    std::size_t max_sweep_cases = 10000;  // cases of one sweep (agad --max-sweep-cases)
+};
+void set_job_limits(const JobLimits& limits);
+JobLimits job_limits();
 
 }  // namespace aga::api

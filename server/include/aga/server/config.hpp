@@ -24,6 +24,7 @@ struct ServerConfig {
     int retry_after_s = 5;           // advertised when the queue is full
     double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
+    std::size_t max_sweep_cases = 10000;  // issue 14: cases of one sweep (the job layer checks it)
 };
 
 // Parses argv; throws std::invalid_argument with a message naming the bad flag.

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <variant>
 #include <vector>
 
 struct sqlite3;
@@ -72,6 +73,39 @@ struct SubmitOutcome {
 
 enum class CancelOutcome { cancelled, already_cancelled, finished, not_found };
 
+// ---- tasks of fanned-out jobs (issue 14) ----
+// A job whose type declares tasks (a sweep) is stored with N task rows, each a job document
+// {"type", "spec"} of its own; workers lease tasks one at a time, and the job's result is built
+// by its type's aggregate once the last task is stored.
+
+// One job to submit, with its tasks (empty for a plain job).
+struct SubmitRequest {
+    json job;
+    std::optional<std::string> idempotency_key;
+    std::string request_hash;
+    std::vector<json> tasks;
+};
+
+// A leased task: the job's id and attempt, the task's index, its attempt, its document.
+struct TaskRecord {
+    std::string job_id;
+    std::string job_type;
+    int index = 0;
+    int attempt = 0;
+    json task;
+};
+
+struct TaskInfo {
+    int index = 0;
+    std::string status;  // queued, running, succeeded, failed
+    int attempt = 0;
+    std::optional<long long> started_at_ms, finished_at_ms;
+    std::optional<std::string> result;  // the document (only when asked for)
+    std::optional<std::string> error;
+};
+
+enum class TaskFinish { stale, more, last };
+
 struct StoreOptions {
     int busy_timeout_ms = 5000;
     int readers = 4;
@@ -124,6 +158,27 @@ public:
     json counts_by_type_and_status();
     // Runs of a job as recorded: [{"attempt", "outcome", "started_at_ms", "ended_at_ms"}].
     json runs(const std::string& id);
+
+    // ---- tasks (issue 14) ----
+    // Commits every request or none (a batch): each entry's outcome in order. Queue-full counts
+    // the whole batch against max_queue.
+    std::vector<SubmitOutcome> submit_many(const std::vector<SubmitRequest>& requests, std::size_t max_queue);
+    // The oldest queued task of a queued or running job (the job becomes running, attempt 1, at
+    // its first lease).
+    std::optional<TaskRecord> claim_task();
+    // Claims whichever is older: a plain queued job or a queued task.
+    std::optional<std::variant<JobRecord, TaskRecord>> claim_work();
+    // Stores a task's outcome (result document or error) while it is still leased with that
+    // attempt and its job not cancelled; `last` when no task of the job is left unfinished.
+    TaskFinish finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
+                           const std::string& result_or_error);
+    bool requeue_task(const std::string& job_id, int index, int attempt);
+    // Every task of a job in index order; with documents when `with_results`.
+    std::vector<TaskInfo> tasks(const std::string& job_id, bool with_results);
+    std::optional<TaskInfo> task(const std::string& job_id, int index);
+    // Jobs with tasks, all of them finished, still queued or running: a crash came between the
+    // last task and the aggregation.
+    std::vector<std::string> jobs_to_aggregate();
 
 private:
     class ReaderLease;

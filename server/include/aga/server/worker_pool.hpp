@@ -39,6 +39,9 @@ private:
     };
     void loop();
     void run_one(const JobRecord& rec);
+    // Issue 14: one task of a fanned-out job, and the job's aggregation after its last task.
+    void run_task(const TaskRecord& task);
+    void aggregate(const std::string& job_id);
 
     Store& m_store;
     const ServerConfig& m_config;
@@ -52,6 +55,7 @@ private:
     unsigned long long m_generation = 0;
     unsigned m_exited = 0;
     std::map<std::string, Running> m_running;
+    std::map<std::pair<std::string, int>, Running> m_running_tasks;  // (job id, task index)
 };
 
 }  // namespace aga::server
