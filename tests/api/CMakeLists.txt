@@ -1,2 +1,2 @@
-aga_add_test(aga_api_tests SOURCES test_validation.cpp test_jobs.cpp test_sweep.cpp LIBS aga::api)
+aga_add_test(aga_api_tests SOURCES test_validation.cpp test_jobs.cpp test_sweep.cpp test_corridor.cpp LIBS aga::api)
 add_dependencies(aga_api_tests aga)

@@ -1,0 +1,332 @@
+// `corridor` (issue 14): the entry flight-path angles of one arrival where the pass's outcome
+// changes or a limit starts or stops being exceeded, for the spec's control law.
+//
+//   a simulate spec (entry state) or a patch spec (arrival and targeting), plus
+//   "corridor": {"flight_path_angle_bounds_deg": [lo, hi],           (required, in (-90, 0))
+//                "max_g_load", "max_heat_flux_w_cm2", "max_heat_load_j_cm2",   (optional)
+//                "goal": "flyby" | "capture",     (default flyby: the AGA leaves on a hyperbola)
+//                "coarse_count": 21, "tolerance_deg": 0.001,
+//                "v_inf_mps": [...]}              (patch with targeting only: one corridor each)
+//
+// A coarse scan brackets every change between neighbouring angles and bisection refines each
+// bracket to tolerance_deg (not a fine blind grid). Outcomes, shallow to steep as a rule:
+// "miss" (the atmosphere changes almost nothing: peak load below 1e-3 g), "skip-out" (leaves on
+// a hyperbola), "capture" (leaves on an ellipse, or is trapped), "impact". A boundary between
+// two outcomes is named after the side that defeats the goal (AMAT's overshoot boundary of an
+// aerocapture corridor is "skip-out"; an AGA's is "capture" or "impact"); a limit's boundary is
+// "g", "q" or "heat_load". The feasible band is the widest run of angles that reach the goal
+// inside every limit: summary.feasible_deg = [steep, shallow], summary.width_deg.
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "aga/api/jobs.hpp"
+#include "aga/api/spec_reader.hpp"
+
+namespace aga::api {
+
+namespace {
+
+struct CorridorSpec {
+    std::string base_type;  // simulate or patch
+    json base_spec;         // without "corridor"
+    std::vector<std::string> fpa_path;
+    double lo = -12.0, hi = -8.0;
+    std::optional<double> max_g, max_q, max_heat;
+    bool capture_goal = false;
+    std::size_t coarse = 21;
+    double tol = 1e-3;
+    std::vector<double> v_inf;
+};
+
+struct Eval {
+    std::string outcome;
+    bool g = false, q = false, heat = false;
+    double max_g_load = NAN, max_q = NAN, heat_load = NAN;
+};
+
+void assign(json& doc, const std::vector<std::string>& path, double value) {
+    json* node = &doc;
+    for (const auto& k : path) node = &(*node)[k];
+    *node = value;
+}
+
+json case_job(const CorridorSpec& c, double fpa_deg, std::optional<double> v_inf) {
+    json job = {{"type", c.base_type}, {"spec", c.base_spec}};
+    assign(job["spec"], c.fpa_path, fpa_deg);
+    if (v_inf) job["spec"]["targeting"]["v_inf_mps"] = *v_inf;
+    return job;
+}
+
+CorridorSpec read_corridor(const json& spec, bool check) {
+    CorridorSpec c;
+    const Reader r(spec, "spec");
+    const Reader k = r.object("corridor");
+    k.allow_only({"flight_path_angle_bounds_deg", "max_g_load", "max_heat_flux_w_cm2", "max_heat_load_j_cm2", "goal",
+                  "coarse_count", "tolerance_deg", "v_inf_mps"});
+    const auto bounds = k.interval("flight_path_angle_bounds_deg", Range{-90.0, 0.0, false, false});
+    if (!bounds) k.fail("flight_path_angle_bounds_deg", "'spec.corridor.flight_path_angle_bounds_deg' = [lo, hi] is required");
+    c.lo = (*bounds)[0];
+    c.hi = (*bounds)[1];
+    c.max_g = k.optional_number("max_g_load", Range::positive());
+    c.max_q = k.optional_number("max_heat_flux_w_cm2", Range::positive());
+    c.max_heat = k.optional_number("max_heat_load_j_cm2", Range::positive());
+    c.capture_goal = k.choice("goal", "flyby", {"flyby", "capture"}) == "capture";
+    c.coarse = k.whole("coarse_count", 21, Range::closed(3, 2000));
+    c.tol = k.number("tolerance_deg", 1e-3, Range::closed(1e-6, 1.0));
+    c.base_spec = spec;
+    c.base_spec.erase("corridor");
+    const bool patch = spec.contains("arrival");
+    c.base_type = patch ? "patch" : "simulate";
+    if (!patch) {
+        c.fpa_path = {"initial_state", "flight_path_angle_deg"};
+    } else if (spec["arrival"].is_object() && spec["arrival"].value("type", "") == "entry_state") {
+        c.fpa_path = {"arrival", "initial_state", "flight_path_angle_deg"};
+    } else {
+        c.fpa_path = {"targeting", "flight_path_angle_deg"};
+        if (c.base_spec.contains("targeting") && c.base_spec["targeting"].is_object())
+            c.base_spec["targeting"].erase("periapsis_altitude_m");  // the angle is what varies
+    }
+    if (k.has("v_inf_mps")) {
+        if (c.fpa_path.front() != "targeting")
+            k.fail("v_inf_mps", "'spec.corridor.v_inf_mps' needs a patch spec with targeting (not an entry state); "
+                                "sweep a corridor over initial_state.velocity_mps instead");
+        c.v_inf = k.numbers("v_inf_mps", 1, Range::positive());
+    }
+    if (check) {
+        // Both ends through the base job's own validation: its errors name the spec's fields.
+        for (double f : {c.lo, c.hi}) validate_job(case_job(c, f, c.v_inf.empty() ? std::nullopt : std::optional(c.v_inf.front())));
+    }
+    return c;
+}
+
+Eval classify(const CorridorSpec& c, const json& result) {
+    const json& p = result.contains("aga") ? result["aga"] : result["summary"];
+    Eval e;
+    const std::string reason = p.value("exit_reason", "");
+    const auto num = [&](const char* key) { return p.contains(key) && p[key].is_number() ? p[key].get<double>() : NAN; };
+    e.max_g_load = num("max_g_load");
+    e.max_q = num("max_heat_flux_w_cm2");
+    e.heat_load = num("heat_load_j_cm2");
+    if (reason == "impact")
+        e.outcome = "impact";
+    else if (reason == "exited_atmosphere" && num("eccentricity_out") >= 1.0)
+        e.outcome = e.max_g_load < 1e-3 ? "miss" : "skip-out";
+    else
+        e.outcome = "capture";  // exited on an ellipse, captured, or trapped until the time limit
+    e.g = c.max_g && !(e.max_g_load <= *c.max_g);
+    e.q = c.max_q && !(e.max_q <= *c.max_q);
+    e.heat = c.max_heat && !(e.heat_load <= *c.max_heat);
+    return e;
+}
+
+bool feasible(const CorridorSpec& c, const Eval& e) {
+    return e.outcome == (c.capture_goal ? "capture" : "skip-out") && !e.g && !e.q && !e.heat;
+}
+
+// Runs `f(i)` for i in [0, n) on up to `threads` threads; the first exception is rethrown.
+void parallel_for(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& f) {
+    std::atomic<std::size_t> next{0};
+    std::exception_ptr error;
+    std::mutex m;
+    const auto work = [&] {
+        for (std::size_t i; (i = next++) < n;) {
+            try {
+                f(i);
+            } catch (...) {
+                std::lock_guard lock(m);
+                if (!error) error = std::current_exception();
+                next = n;
+            }
+        }
+    };
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < std::min<std::size_t>(threads, n); ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    if (error) std::rethrow_exception(error);
+}
+
+json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobContext& ctx, unsigned threads,
+                 double progress_lo, double progress_hi) {
+    std::map<double, Eval> cache;  // fpa -> evaluation
+    std::mutex mutex;
+    std::atomic<std::size_t> runs{0};
+    const auto eval = [&](double fpa) -> Eval {
+        {
+            std::lock_guard lock(mutex);
+            if (auto it = cache.find(fpa); it != cache.end()) return it->second;
+        }
+        ctx.check_cancel();
+        JobContext inner;
+        inner.cancelled = ctx.cancelled;
+        inner.ephemeris = ctx.ephemeris;
+        const JobOutput out = run_job(case_job(c, fpa, v_inf), inner);
+        const Eval e = classify(c, out.result);
+        ++runs;
+        std::lock_guard lock(mutex);
+        cache[fpa] = e;
+        return e;
+    };
+    // The attributes whose changes are boundaries: the outcome, then each limit given.
+    struct Attr {
+        const char* cause;
+        std::function<std::string(const Eval&)> value;
+    };
+    const std::vector<Attr> attrs = {
+        {"outcome", [](const Eval& e) { return e.outcome; }},
+        {"g", [](const Eval& e) { return std::string(e.g ? "1" : "0"); }},
+        {"q", [](const Eval& e) { return std::string(e.q ? "1" : "0"); }},
+        {"heat_load", [](const Eval& e) { return std::string(e.heat ? "1" : "0"); }},
+    };
+
+    // 1. Coarse scan, shallow to steep.
+    std::vector<double> xs(c.coarse);
+    for (std::size_t i = 0; i < c.coarse; ++i)
+        xs[i] = c.hi + (c.lo - c.hi) * static_cast<double>(i) / static_cast<double>(c.coarse - 1);
+    xs.back() = c.lo;
+    std::atomic<std::size_t> scanned{0};
+    parallel_for(xs.size(), threads, [&](std::size_t i) {
+        eval(xs[i]);
+        const double f = static_cast<double>(++scanned) / static_cast<double>(xs.size());
+        std::lock_guard lock(mutex);
+        ctx.report(progress_lo + 0.5 * f * (progress_hi - progress_lo));
+    });
+
+    // 2. Each change between neighbours refined by bisection; a bracket holding two changes of
+    // the same attribute (e.g. skip-out | capture | impact) is split again after the first.
+    struct Boundary {
+        double fpa;
+        std::string cause, shallow, steep;
+    };
+    std::vector<Boundary> found;
+    std::function<void(double, double, const Attr&)> refine = [&](double a, double b, const Attr& at) {
+        const std::string va = at.value(eval(a)), vb = at.value(eval(b));
+        if (va == vb) return;
+        double s = a, t = b;  // attr(s) == va, attr(t) != va
+        while (s - t > c.tol) {
+            const double m = 0.5 * (s + t);
+            if (at.value(eval(m)) == va)
+                s = m;
+            else
+                t = m;
+        }
+        const std::string vt = at.value(eval(t));
+        Boundary bd{0.5 * (s + t), at.cause, va, vt};
+        if (std::string(at.cause) == "outcome") {
+            const std::string goal = c.capture_goal ? "capture" : "skip-out";
+            bd.cause = va == goal ? vt : vt == goal ? va : vt;
+        }
+        {
+            std::lock_guard lock(mutex);
+            found.push_back(bd);
+        }
+        if (vt != vb) refine(t, b, at);
+    };
+    std::vector<std::pair<std::size_t, const Attr*>> brackets;
+    for (std::size_t i = 0; i + 1 < xs.size(); ++i)
+        for (const auto& at : attrs) brackets.emplace_back(i, &at);
+    std::atomic<std::size_t> refined{0};
+    parallel_for(brackets.size(), threads, [&](std::size_t j) {
+        refine(xs[brackets[j].first], xs[brackets[j].first + 1], *brackets[j].second);
+        const double f = static_cast<double>(++refined) / static_cast<double>(brackets.size());
+        std::lock_guard lock(mutex);
+        ctx.report(progress_lo + (0.5 + 0.5 * f) * (progress_hi - progress_lo));
+    });
+    std::sort(found.begin(), found.end(), [](const Boundary& x, const Boundary& y) { return x.fpa > y.fpa; });
+
+    // 3. The feasible band: runs of feasible evaluations, edged by the midpoints to their
+    // neighbours (which the bisection put within the tolerance of the boundary).
+    std::vector<std::pair<double, Eval>> pts(cache.rbegin(), cache.rend());  // shallow to steep
+    json band = nullptr;
+    double width = 0.0;
+    json bands = json::array();
+    for (std::size_t i = 0; i < pts.size();) {
+        if (!feasible(c, pts[i].second)) {
+            ++i;
+            continue;
+        }
+        std::size_t j = i;
+        while (j + 1 < pts.size() && feasible(c, pts[j + 1].second)) ++j;
+        const double shallow = i == 0 ? c.hi : 0.5 * (pts[i - 1].first + pts[i].first);
+        const double steep = j + 1 == pts.size() ? c.lo : 0.5 * (pts[j].first + pts[j + 1].first);
+        bands.push_back({steep, shallow});
+        if (shallow - steep > width) {
+            width = shallow - steep;
+            band = {steep, shallow};
+        }
+        i = j + 1;
+    }
+    json boundaries = json::array();
+    for (const auto& b : found) {
+        json d = {{"flight_path_angle_deg", b.fpa}, {"cause", b.cause}};
+        if (b.cause == "g" || b.cause == "q" || b.cause == "heat_load")
+            d["exceeded"] = b.steep == "1" ? "steeper" : "shallower";
+        else
+            d["outcomes"] = {b.shallow, b.steep};  // shallow side, steep side
+        boundaries.push_back(std::move(d));
+    }
+    json scan = json::array();
+    for (const auto& [x, e] : pts)
+        scan.push_back({x, e.outcome, finite_or_null(e.max_g_load), finite_or_null(e.max_q), finite_or_null(e.heat_load),
+                        feasible(c, e)});
+    json out = {{"boundaries", boundaries},
+                {"feasible_deg", band},
+                {"width_deg", width},
+                {"feasible_bands_deg", bands},
+                {"passes", runs.load()},
+                {"scan",
+                 {{"columns", {"flight_path_angle_deg", "outcome", "max_g_load", "max_heat_flux_w_cm2", "heat_load_j_cm2",
+                               "feasible"}},
+                  {"rows", scan}}}};
+    if (v_inf) out["v_inf_mps"] = *v_inf;
+    return out;
+}
+
+}  // namespace
+
+JobType make_corridor_job() {
+    JobType t;
+    t.name = "corridor";
+    t.description = "entry flight-path angles where the pass's outcome or a limit changes, and the feasible band";
+    t.validate = [](const json& spec) {
+        read_corridor(spec, true);
+        return spec;  // the base job's own defaults are filled in by each pass
+    };
+    t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
+        const CorridorSpec c = read_corridor(spec, false);
+        const unsigned threads = ctx.threads ? ctx.threads : std::max(1u, std::thread::hardware_concurrency());
+        const std::string goal = c.capture_goal ? "capture" : "flyby";
+        JobOutput out;
+        if (c.v_inf.empty()) {
+            json s = corridor_of(c, std::nullopt, ctx, threads, 0.0, 1.0);
+            json table = s["scan"];
+            s.erase("scan");
+            s["goal"] = goal;
+            s["flight_path_angle_bounds_deg"] = {c.lo, c.hi};
+            out.result = {{"summary", s}, {"table", table}, {"spec", spec}};
+        } else {
+            json corridors = json::array(), rows = json::array();
+            for (std::size_t i = 0; i < c.v_inf.size(); ++i) {
+                const double n = static_cast<double>(c.v_inf.size());
+                json s = corridor_of(c, c.v_inf[i], ctx, threads, i / n, (i + 1) / n);
+                rows.push_back({c.v_inf[i], s["feasible_deg"].is_null() ? json(nullptr) : s["feasible_deg"][0],
+                                s["feasible_deg"].is_null() ? json(nullptr) : s["feasible_deg"][1], s["width_deg"]});
+                corridors.push_back(std::move(s));
+            }
+            out.result = {{"summary", {{"goal", goal}, {"flight_path_angle_bounds_deg", {c.lo, c.hi}}, {"corridors", corridors}}},
+                          {"table",
+                           {{"columns", {"v_inf_mps", "feasible_steep_deg", "feasible_shallow_deg", "width_deg"}},
+                            {"rows", rows}}},
+                          {"spec", spec}};
+        }
+        ctx.report(1.0);
+        return out;
+    };
+    return t;
+}
+
+}  // namespace aga::api
