@@ -300,6 +300,31 @@ json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry,
     return s;
 }
 
+// Issue 14: what a launch-window map (a sweep of lambert arrivals over departure x arrival
+// epochs) reads per case: departure C3 and V-infinity, arrival V-infinity, time of flight, the GA
+// and AGA heliocentric speed changes and the AGA's benefit over the GA (and, with `onward`, the
+// days it saves to the next body's closest approach).
+json launch_window_json(const json& lambert, const json& summary) {
+    const double v_dep = lambert["departure_v_inf_mps"].get<double>();
+    json w = {{"departure_v_inf_mps", v_dep},
+              {"departure_c3_km2_s2", v_dep * v_dep * 1e-6},  // C3 = V-infinity squared
+              {"arrival_v_inf_mps", lambert["arrival_v_inf_mps"]},
+              {"time_of_flight_days", lambert["time_of_flight_s"].get<double>() / 86400.0},
+              {"delta_speed_ga_mps", summary["delta_speed_ga_mps"]},
+              {"delta_speed_aga_mps", summary["delta_speed_aga_mps"]},
+              {"aga_benefit_mps", nullptr},
+              {"onward_days_saved", nullptr}};
+    if (summary["delta_speed_ga_mps"].is_number() && summary["delta_speed_aga_mps"].is_number())
+        w["aga_benefit_mps"] = summary["delta_speed_aga_mps"].get<double>() - summary["delta_speed_ga_mps"].get<double>();
+    if (summary.contains("onward")) {
+        const json& o = summary["onward"];
+        if (o["ga"].is_object() && o["aga"].is_object())
+            w["onward_days_saved"] =
+                o["ga"]["time_of_flight_days"].get<double>() - o["aga"]["time_of_flight_days"].get<double>();
+    }
+    return w;
+}
+
 json validate_patch(const json& spec) {
     const eph::Ephemeris& e = builtin_ephemeris();
     PatchSpec p = read_patch_keys(spec, e);
@@ -571,6 +596,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
                 "no " + std::to_string(n) + "-revolution Lambert solution for this time of flight");
         v_inf = ecl.transpose() * (sol->v2_mps - s1.tail<3>());
         arrival_out["lambert"] = {{"departure_v_inf_mps", (sol->v1_mps - s0.tail<3>()).norm()},
+                                  {"arrival_v_inf_mps", (sol->v2_mps - s1.tail<3>()).norm()},
                                   {"departure_velocity_ecliptic_mps", vec(sol->v1_mps)},
                                   {"arrival_velocity_ecliptic_mps", vec(sol->v2_mps)},
                                   {"revolutions", sol->revolutions},
@@ -1105,6 +1131,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     // CONTRACT: velocity_bending_deg and v_inf_in_mps "for GA and AGA": the two pass summaries
     // (also at the top of the result, as `compare` has them).
     if (!onward_j.is_null()) summary["onward"] = onward_j;
+    if (arrival_out.contains("lambert")) summary["window"] = launch_window_json(arrival_out["lambert"], summary);
     summary["ga"] = sg;
     summary["aga"] = sa;
     JobOutput out;
