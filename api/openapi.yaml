@@ -173,6 +173,110 @@ paths:
                         ended_at_ms: {type: integer, nullable: true}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  # ---- studies (issue 14): batch submission, tables and the cases of fanned-out jobs ----
+  /v1/jobs:batch:
+    post:
+      summary: Submit many jobs at once, all accepted or none
+      description: >-
+        Every job is validated before any is stored; an invalid one is a 400 whose field starts
+        with its index ("[3].job.spec..."). Each entry may carry its own idempotency key: a
+        replay returns the existing id with replayed true; a key reused for a different job is a
+        409 and nothing is accepted.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: array
+              minItems: 1
+              items:
+                type: object
+                required: [job]
+                properties:
+                  job: {type: object, additionalProperties: true}
+                  idempotency_key: {type: string, minLength: 1, maxLength: 200}
+      responses:
+        '202':
+          description: The jobs, in the order given
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  jobs:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        id: {$ref: '#/components/schemas/JobId'}
+                        status: {type: string}
+                        replayed: {type: boolean}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '409': {$ref: '#/components/responses/Conflict'}
+  /v1/jobs/{id}/table:
+    parameters: [{$ref: '#/components/parameters/Id'}]
+    get:
+      summary: The result table of a succeeded job that tabulates (sweep, corridor)
+      parameters:
+        - {name: format, in: query, schema: {type: string, enum: [json, csv], default: json}}
+      responses:
+        '200':
+          description: 'result.table: {"columns": [...], "rows": [[...], ...]} (a sweep: axis paths, output paths, status, error), or the same as CSV'
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  columns: {type: array, items: {type: string}}
+                  rows: {type: array, items: {type: array, items: {}}}
+            text/csv:
+              schema: {type: string}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+  /v1/jobs/{id}/cases:
+    parameters: [{$ref: '#/components/parameters/Id'}]
+    get:
+      summary: The cases (tasks) of a fanned-out job, with their status and attempts
+      responses:
+        '200':
+          description: One entry per case in case order (empty for a job without tasks)
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  id: {$ref: '#/components/schemas/JobId'}
+                  cases:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        index: {type: integer}
+                        status: {type: string, enum: [queued, running, succeeded, failed]}
+                        attempt: {type: integer}
+                        started_at: {type: string, nullable: true}
+                        finished_at: {type: string, nullable: true}
+                        error: {type: string, nullable: true}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /v1/jobs/{id}/cases/{k}/result:
+    parameters:
+      - {$ref: '#/components/parameters/Id'}
+      - {name: k, in: path, required: true, schema: {type: integer, minimum: 0}}
+    get:
+      summary: The full result document of case k of a sweep
+      responses:
+        '200':
+          description: The case's result, as its base job type defines it
+          content:
+            application/json:
+              schema: {type: object, additionalProperties: true}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
   /v1/results:
     get:
       summary: Finished results with their summary columns, newest first
@@ -232,6 +336,7 @@ paths:
                       max_queue: {type: integer}
                       max_trajectory_points: {type: integer}
                       max_attempts: {type: integer}
+                      max_sweep_cases: {type: integer, description: most cases of one sweep (agad --max-sweep-cases)}
         '401': {$ref: '#/components/responses/Unauthorized'}
   /metrics:
     get:
