@@ -6,7 +6,7 @@
     c.wait(job_id)
     summary = c.result(job_id)["summary"]
 """
-from .client import AgaError, Client, DEFAULT_URL
+from .client import AgaError, Client, DEFAULT_URL, Table
 
-__all__ = ["AgaError", "Client", "DEFAULT_URL"]
+__all__ = ["AgaError", "Client", "DEFAULT_URL", "Table"]
 __version__ = "0.1.0"

@@ -175,6 +175,113 @@ class Client:
         self.wait(job_id, timeout=timeout, progress=progress)
         return self.result(job_id)
 
+    # -- studies (issue 14): many jobs at once, tables --------------------------------------
+    def submit_many(self, jobs, idempotency_keys=None):
+        """Submits a list of job documents in one request (POST /v1/jobs:batch) and returns
+        their ids in order. All are validated first: one invalid job is an AgaError 400 whose
+        field starts with its index ("[3].job.spec...") and none is accepted. `idempotency_keys`
+        (a list as long as `jobs`, entries may be None) makes a retry return the same ids."""
+        jobs = list(jobs)
+        keys = list(idempotency_keys) if idempotency_keys is not None else [None] * len(jobs)
+        if len(keys) != len(jobs):
+            raise ValueError("idempotency_keys must have one entry per job")
+        body = []
+        for job, key in zip(jobs, keys):
+            item = {"job": job}
+            if key is not None:
+                item["idempotency_key"] = key
+            body.append(item)
+        try:
+            data = json.dumps(body, allow_nan=False).encode("utf-8")
+        except ValueError:
+            _reject_non_finite(_first_non_finite(body))
+        _, _, raw = self._request("POST", "/v1/jobs:batch", body=data)
+        return [j["id"] for j in json.loads(raw.decode("utf-8"))["jobs"]]
+
+    def wait_many(self, job_ids, timeout=None, progress=True, poll_interval=0.2, stream=None):
+        """Waits for every job; one progress bar (the mean progress) on `stream` when it is a
+        terminal. Returns the status documents in order."""
+        stream = stream or sys.stderr
+        bar = progress and hasattr(stream, "isatty") and stream.isatty()
+        deadline = None if timeout is None else time.monotonic() + timeout
+        ids = list(job_ids)
+        done = {}
+        try:
+            while True:
+                for i in ids:
+                    if i not in done:
+                        st = self.status(i)
+                        if st["status"] in FINISHED:
+                            done[i] = st
+                        elif bar:
+                            done.pop(i, None)
+                if bar:
+                    total = sum(1.0 if i in done else float(self.status(i).get("progress") or 0.0) for i in ids)
+                    _draw_bar(stream, {"progress": total / max(1, len(ids)), "status": "%d/%d" % (len(done), len(ids)),
+                                       "id": "jobs"})
+                if len(done) == len(ids):
+                    return [done[i] for i in ids]
+                if deadline is not None and time.monotonic() >= deadline:
+                    raise TimeoutError("%d of %d jobs still unfinished after %s s" % (len(ids) - len(done), len(ids), timeout))
+                time.sleep(poll_interval)
+        finally:
+            if bar:
+                stream.write("\n")
+                stream.flush()
+
+    def table(self, job_id):
+        """The result table of a sweep or corridor as a Table (rows, dict rows, CSV, pandas)."""
+        doc = self._json("GET", "/v1/jobs/" + _quote(job_id) + "/table")
+        return Table(doc["columns"], doc["rows"])
+
+    def table_csv(self, job_id):
+        """The result table as the daemon's CSV text."""
+        _, _, raw = self._request("GET", "/v1/jobs/" + _quote(job_id) + "/table", query={"format": "csv"})
+        return raw.decode("utf-8")
+
+    def cases(self, job_id):
+        """The cases of a sweep: [{"index", "status", "attempt", ...}]."""
+        return self._json("GET", "/v1/jobs/" + _quote(job_id) + "/cases")["cases"]
+
+    def case_result(self, job_id, k):
+        """The full result document of case k of a sweep."""
+        return self._json("GET", "/v1/jobs/%s/cases/%d/result" % (_quote(job_id), int(k)))
+
+
+class Table:
+    """A result table: `columns`, `rows` (lists); iterating gives one dict per row."""
+
+    def __init__(self, columns, rows):
+        self.columns = list(columns)
+        self.rows = [list(r) for r in rows]
+
+    def __iter__(self):
+        for r in self.rows:
+            yield dict(zip(self.columns, r))
+
+    def __len__(self):
+        return len(self.rows)
+
+    def to_csv(self):
+        import csv
+        import io
+
+        out = io.StringIO()
+        w = csv.writer(out, lineterminator="\n")
+        w.writerow(self.columns)
+        for r in self.rows:
+            w.writerow(["" if v is None else (json.dumps(v) if isinstance(v, (dict, list, bool)) else v) for v in r])
+        return out.getvalue()
+
+    def to_pandas(self):
+        """A pandas DataFrame; ImportError with a hint when pandas is not installed."""
+        try:
+            import pandas
+        except ImportError:
+            raise ImportError("to_pandas() needs pandas (apt-get install python3-pandas); "
+                              "the rows are also available as lists or dicts") from None
+        return pandas.DataFrame(self.rows, columns=self.columns)
+
 
 def _quote(job_id):
     return urllib.parse.quote(str(job_id), safe="")
