@@ -54,9 +54,12 @@ def chart(result, out):
     ax.plot(v, [r[1] for r in rows], "o-", label="steep boundary")
     ax.plot(v, [r[2] for r in rows], "s-", label="shallow boundary")
     for c in result["summary"]["corridors"]:
-        for b in c["boundaries"]:
-            ax.annotate(b["cause"], (c["v_inf_mps"] / 1000.0, b["flight_path_angle_deg"]), fontsize=7,
-                        xytext=(4, -8), textcoords="offset points")
+        at = {}
+        for b in c["boundaries"]:  # one label per angle: "g, impact, q"
+            at.setdefault(round(b["flight_path_angle_deg"], 3), []).append(b["cause"])
+        for fpa, causes in at.items():
+            ax.annotate(", ".join(sorted(causes)), (c["v_inf_mps"] / 1000.0, fpa), fontsize=7,
+                        xytext=(4, -10), textcoords="offset points")
     ax.set_xlabel("V-infinity (km/s)")
     ax.set_ylabel("entry flight-path angle (deg)")
     ax.set_title("Mars AGA corridor (waverider, lift down, 20 g, 500 W/cm$^2$)")

@@ -236,7 +236,10 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
         std::lock_guard lock(mutex);
         ctx.report(progress_lo + (0.5 + 0.5 * f) * (progress_hi - progress_lo));
     });
-    std::sort(found.begin(), found.end(), [](const Boundary& x, const Boundary& y) { return x.fpa > y.fpa; });
+    // Shallow to steep; boundaries at the same angle (an impact that also exceeds the loads) in
+    // a fixed order, whatever order the threads found them in.
+    std::sort(found.begin(), found.end(),
+              [](const Boundary& x, const Boundary& y) { return x.fpa != y.fpa ? x.fpa > y.fpa : x.cause < y.cause; });
 
     // 3. The feasible band: runs of feasible evaluations, edged by the midpoints to their
     // neighbours (which the bisection put within the tolerance of the boundary).
