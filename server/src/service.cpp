@@ -399,7 +399,8 @@ struct Service::Impl {
                 throw HttpError{400, "invalid_header", "Idempotency-Key must have 1 to 200 characters",
                                 "Idempotency-Key", std::nullopt};
         }
-        const SubmitOutcome out = store.submit_many({submit_request(job, key)}, config.max_queue).front();
+        const SubmitRequest request = submit_request(job, key);
+        const SubmitOutcome out = store.submit_many({request}, config.max_queue).front();
         switch (out.kind) {
             case SubmitOutcome::Kind::queue_full:
                 throw HttpError{503, "queue_full",
@@ -421,6 +422,8 @@ struct Service::Impl {
         }
         log_event("job.queued", {{"id", out.id}, {"type", job["type"]}});
         workers.notify();
+        // A job with tasks (a sweep) has work for every worker at once.
+        for (std::size_t i = 1; i < std::min<std::size_t>(request.tasks.size(), workers.size()); ++i) workers.notify();
         res.set_header("Location", "/v1/jobs/" + out.id);
         send_json(res, 202, {{"id", out.id}, {"status", "queued"}});
     }
