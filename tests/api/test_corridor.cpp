@@ -119,3 +119,29 @@ TEST(Corridor, NoFeasibleBandIsNullAndBadSpecsNameTheField) {
     bad["initial_state"]["velocity_mps"] = -3;
     EXPECT_EQ(field_of(bad), "spec.initial_state.velocity_mps");
 }
+
+TEST(Corridor, APatchArrivalIsRetargetedByItsFlightPathAngle) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/patch_rosetta_mars_vinf.json");
+    json spec = json::parse(in)["spec"];
+    spec["corridor"] = {{"flight_path_angle_bounds_deg", {-16.0, -8.0}}, {"coarse_count", 9}};
+    aga::api::JobContext ctx;
+    ctx.threads = 2;
+    const json s = aga::api::run_job({{"type", "corridor"}, {"spec", spec}}, ctx).result["summary"];
+    ASSERT_FALSE(s["boundaries"].empty()) << s.dump(1);
+    // Each outcome boundary separates what a patch job flown 0.002 deg either side reports.
+    for (const auto& b : s["boundaries"]) {
+        if (!b.contains("outcomes")) continue;
+        for (int side = 0; side < 2; ++side) {
+            json job = {{"type", "patch"}, {"spec", spec}};
+            job["spec"].erase("corridor");
+            job["spec"]["targeting"]["flight_path_angle_deg"] = b["flight_path_angle_deg"].get<double>() + (side ? -0.002 : 0.002);
+            const json aga = aga::api::run_job(job).result["aga"];
+            const std::string reason = aga["exit_reason"];
+            const std::string outcome = reason == "impact" ? "impact"
+                                        : reason == "exited_atmosphere" && aga["eccentricity_out"].get<double>() >= 1.0
+                                            ? (aga["max_g_load"].get<double>() < 1e-3 ? "miss" : "skip-out")
+                                            : "capture";
+            EXPECT_EQ(outcome, b["outcomes"][side]) << b.dump();
+        }
+    }
+}

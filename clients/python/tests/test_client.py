@@ -202,7 +202,7 @@ class OpenApiTest(unittest.TestCase):
             for method, route in routes:
                 job_id = c.submit("sleep", sleep_spec(0))
                 c.wait(job_id, timeout=60, progress=False)
-                url = d.url + route.replace("{id}", job_id)
+                url = d.url + route.replace("{id}", job_id).replace("{k}", "0")
                 body = json.dumps({"type": "sleep", "spec": sleep_spec(0)}).encode() if method == "POST" else None
                 req = urllib.request.Request(url, data=body, method=method)
                 try:
@@ -210,6 +210,10 @@ class OpenApiTest(unittest.TestCase):
                         status = resp.status
                 except urllib.error.HTTPError as e:
                     status = e.code
+                    # A 404 about the resource (a sleep job has no table, no case 0) is not a
+                    # missing route; the router's own 404 says "no route".
+                    if status == 404 and not json.loads(e.read()).get("error", {}).get("message", "").startswith("no route"):
+                        status = 200
                 self.assertNotIn(status, (404, 405), "%s %s" % (method, route))
         finally:
             d.stop()
