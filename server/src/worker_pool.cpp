@@ -25,6 +25,9 @@ WorkerPool::~WorkerPool() {
     m_wake.notify_all();
     for (auto& t : m_threads)
         if (t.joinable()) t.join();
+    m_heartbeat_stop = true;
+    m_heartbeat_cv.notify_all();
+    if (m_heartbeat.joinable()) m_heartbeat.join();
 }
 
 void WorkerPool::start() {
@@ -35,6 +38,74 @@ void WorkerPool::start() {
         log_event("worker.store_error", {{"message", e.what()}});
     }
     for (unsigned i = 0; i < m_size; ++i) m_threads.emplace_back([this] { loop(); });
+    m_heartbeat = std::thread([this] { heartbeat(); });
+}
+
+void WorkerPool::heartbeat() {
+    const auto period = std::chrono::milliseconds(m_config.heartbeat_ms);
+    const auto lease = std::chrono::milliseconds(m_config.lease_ms);
+    auto last_renewed = steady::now();
+    auto last_aggregate_check = steady::now();
+    // Runs on until the pool is destroyed, through the shutdown grace, so jobs stopping there
+    // keep their leases until they are re-queued.
+    while (!m_heartbeat_stop) {
+        {
+            std::unique_lock lock(m_mutex);
+            m_heartbeat_cv.wait_for(lock, period, [&] { return m_heartbeat_stop.load(); });
+        }
+        if (m_heartbeat_stop) break;
+        std::vector<HeldRun> held;
+        std::vector<HeldTask> held_tasks;
+        {
+            std::lock_guard lock(m_mutex);
+            for (const auto& [id, r] : m_running) held.push_back({id, r.attempt});
+            for (const auto& [key, r] : m_running_tasks) held_tasks.push_back({key.first, key.second, r.attempt});
+        }
+        try {
+            const auto lost = m_store.renew(held);
+            last_renewed = steady::now();
+            for (const auto& id : lost) {
+                std::lock_guard lock(m_mutex);
+                if (auto it = m_running.find(id); it != m_running.end() && !it->second.cancel->exchange(true))
+                    log_event("job.lease_lost", {{"id", id}, {"attempt", it->second.attempt}});
+            }
+            // Issue 14: a sweep's cases hold leases of their own, renewed and expired the same way.
+            for (const auto& t : m_store.renew_tasks(held_tasks)) {
+                std::lock_guard lock(m_mutex);
+                if (auto it = m_running_tasks.find({t.job_id, t.index});
+                    it != m_running_tasks.end() && !it->second.cancel->exchange(true))
+                    log_event("task.lease_lost", {{"id", t.job_id}, {"task", t.index}, {"attempt", t.attempt}});
+            }
+            const auto [requeued, failed] = m_store.expire_leases(m_config.max_attempts);
+            if (requeued || failed)
+                log_event("store.leases_expired", {{"requeued", requeued}, {"failed", failed}});
+            const auto [t_requeued, t_failed] = m_store.expire_task_leases(m_config.max_attempts);
+            if (t_requeued || t_failed)
+                log_event("store.task_leases_expired", {{"requeued", t_requeued}, {"failed", t_failed}});
+            for (int i = 0; i < requeued + t_requeued; ++i) notify();
+            // A sweep whose last case was failed by an expiry, or whose host died between its last
+            // case and the table, is aggregated here (by any host: the finish is fenced, so one
+            // table is stored). Checked once a lease, or at once after a case failed.
+            if (t_failed || steady::now() - last_aggregate_check > lease) {
+                last_aggregate_check = steady::now();
+                for (const auto& id : m_store.jobs_to_aggregate()) aggregate(id);
+            }
+        } catch (const std::exception& e) {
+            log_event("worker.store_error", {{"message", e.what()}, {"where", "heartbeat"}});
+            // Cut off from the store for a whole lease: another host may own these jobs now,
+            // so stop them here (their results could not be stored anyway, and the fencing
+            // by attempt would discard them).
+            if (steady::now() - last_renewed > lease) {
+                std::lock_guard lock(m_mutex);
+                for (auto& [id, r] : m_running)
+                    if (!r.cancel->exchange(true)) log_event("job.lease_lost", {{"id", id}, {"reason", "store_unreachable"}});
+                for (auto& [key, r] : m_running_tasks)
+                    if (!r.cancel->exchange(true))
+                        log_event("task.lease_lost",
+                                  {{"id", key.first}, {"task", key.second}, {"reason", "store_unreachable"}});
+            }
+        }
+    }
 }
 
 void WorkerPool::notify() {
@@ -160,6 +231,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
     } catch (const aga::api::Cancelled&) {
         try {
             if (flag->load() || !m_stopping) {
+                // Fenced: a job cancelled elsewhere or taken over after a lost lease is left as
+                // the store has it (the call then changes nothing).
                 outcome = "cancelled";
                 m_store.finish_failed(rec.id, attempt, "cancelled", "cancelled by request");
             } else {

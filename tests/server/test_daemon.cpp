@@ -5,13 +5,15 @@
 #include <sqlite3.h>
 
 #include <atomic>
+#include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <set>
 #include <thread>
 
 #include "aga/api/job.hpp"
-#include "aga/server/store.hpp"
+#include "aga/server/sqlite_store.hpp"
 #include "aga/server/trajectory_codec.hpp"
 #include "daemon_process.hpp"
 
@@ -178,6 +180,53 @@ TEST_F(ServerHttp, CancelQueuedAndRunningJobs) {
     ASSERT_EQ(runs.size(), 1u);
     EXPECT_EQ(runs[0]["outcome"], "cancelled");
     EXPECT_TRUE(agad->get("/v1/jobs/" + b + "/runs").doc()["runs"].empty());  // never started
+}
+
+// Cancellation of jobs that really compute (not the sleep stand-in): a Monte Carlo and an
+// optimize that would each run for minutes are DELETEd once they run with progress > 0. Each is
+// cancelled, and the only worker is free again at once: a following small job has run to
+// completion within about two seconds of the DELETE (the runners check between passes or
+// generations, each well under a second).
+TEST_F(ServerHttp, CancelStopsARealJobMidRun) {
+    start({"--workers", "1", "--progress-interval-ms", "20"});
+    auto example = [](const std::string& name) {
+        std::ifstream in(AGA_SOURCE_DIR "/examples/" + name);
+        EXPECT_TRUE(in) << name;
+        return json::parse(in);
+    };
+    json montecarlo = example("montecarlo_mars_drag_tracking.json");
+    montecarlo["spec"]["samples"] = 100000;
+    montecarlo["spec"]["keep_samples"] = false;
+    json optimize = example("optimize_mars_9kms.json");
+    optimize["spec"]["population"] = 8;
+    optimize["spec"]["neighbourhood"] = 4;
+    optimize["spec"]["generations"] = 100000;
+    optimize["spec"]["seeds"] = {1};
+    for (const json& job : {montecarlo, optimize}) {
+        SCOPED_TRACE(job["type"].get<std::string>());
+        const std::string id = agad->submit(job);
+        ASSERT_FALSE(id.empty());
+        const json mid = agad->wait_for(
+            id, [](const json& j) { return j["status"] != "queued" && (j["status"] != "running" || j["progress"].get<double>() > 0.0); },
+            120);
+        ASSERT_EQ(mid["status"], "running") << mid.dump();
+        EXPECT_LT(mid["progress"].get<double>(), 0.5);
+        const auto deleted = std::chrono::steady_clock::now();
+        const Reply r = agad->del("/v1/jobs/" + id);
+        ASSERT_EQ(r.status, 200) << r.body;
+        EXPECT_EQ(r.doc()["status"], "cancelled");
+        const std::string next = agad->submit(sleep_job(0));
+        const json done = agad->wait_finished(next, 60);
+        const double free_after_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - deleted).count();
+        std::printf("%s: cancelled at progress %.4f, worker free again after %.3f s\n",
+                    job["type"].get<std::string>().c_str(), mid["progress"].get<double>(), free_after_s);
+        EXPECT_EQ(done["status"], "succeeded");
+        EXPECT_LT(free_after_s, 2.0);
+        EXPECT_EQ(agad->get("/v1/jobs/" + id).doc()["status"], "cancelled");
+        const json runs = agad->get("/v1/jobs/" + id + "/runs").doc()["runs"];
+        ASSERT_EQ(runs.size(), 1u);
+        EXPECT_EQ(runs[0]["outcome"], "cancelled");
+    }
 }
 
 TEST_F(ServerHttp, DeleteOfAFinishedJobNeedsPurge) {
@@ -459,7 +508,7 @@ TEST_F(ServerHttp, MigratesAnOldDatabaseOnStart) {
         sqlite3_close(db);
     }
     start();
-    EXPECT_EQ(agad->get("/v1/version").doc()["schema_version"], 4);
+    EXPECT_EQ(agad->get("/v1/version").doc()["schema_version"], aga::server::Store::latest_schema_version());
     const json results = agad->get("/v1/results?body=mars").doc()["results"];
     ASSERT_EQ(results.size(), 1u);
     EXPECT_EQ(results[0]["id"], "00000000000000000000000000000001");
@@ -473,9 +522,7 @@ TEST_F(ServerHttp, MigratesAnOldDatabaseOnStart) {
     EXPECT_EQ(agad->wait_finished("00000000000000000000000000000002")["status"], "succeeded");
 }
 
-// The physics job types, end to end. `simulate` and `compare` are placeholders until the job
-// layer lands them; a run that fails with the placeholder's message is skipped, any other
-// failure fails.
+// The physics job types, end to end: any failure fails (nothing here skips).
 json contract_simulate_spec() {
     return json::parse(R"({
   "body": "Mars",
@@ -532,7 +579,7 @@ TEST_F(ServerHttp, TrajectoryIsCappedAtTheConfiguredPoints) {
 
 TEST_F(ServerHttp, PatchResultsCarryTheHeliocentricColumns) {
     std::ifstream in(AGA_SOURCE_DIR "/examples/patch_rosetta_mars.json");
-    if (!in) GTEST_SKIP() << "examples/patch_rosetta_mars.json is not there";
+    ASSERT_TRUE(in) << "examples/patch_rosetta_mars.json is missing";
     const json job = json::parse(in);
     start();
     const std::string id = agad->submit(job);
@@ -560,8 +607,6 @@ TEST_F(ServerHttp, SimulateAndCompareEndToEnd) {
     ASSERT_FALSE(cmp.empty());
     const json s = agad->wait_finished(sim);
     const json c = agad->wait_finished(cmp);
-    if (s["status"] == "failed" && s["error"]["message"] == "not implemented")
-        GTEST_SKIP() << "simulate is still the job layer's placeholder";
     ASSERT_EQ(s["status"], "succeeded") << s.dump();
     const json result = agad->get("/v1/jobs/" + sim + "/result").doc();
     for (const char* k : {"exit_reason", "duration_s", "velocity_bending_deg", "v_inf_out_mps", "max_g_load"})
@@ -606,7 +651,7 @@ namespace {
 // Fills a database with `n` succeeded jobs, each with a result and a trajectory, in one
 // transaction (the daemon's own path would cost three fsyncs a job).
 void fill_store(const std::string& path, int n) {
-    { aga::server::Store migrate(path); }
+    { aga::server::SqliteStore migrate(path); }
     aga::api::TrajectoryTable t;
     t.columns = {"t_s", "altitude_m", "speed_mps"};
     for (int i = 0; i < 200; ++i)

@@ -25,6 +25,12 @@ struct ServerConfig {
     double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
     std::size_t max_sweep_cases = 10000;  // issue 14: cases of one sweep (the job layer checks it)
+    // Several hosts on one PostgreSQL store (docs/scale.md). The host id names this agad's
+    // leases and runs; empty means hostname-pid, filled in by parse_args.
+    std::string host_id;
+    int lease_ms = 15000;     // a claim lapses after this long without renewal
+    int heartbeat_ms = 1000;  // lease renewal, cancellation poll and expiry sweep period
+    int store_pool = 8;       // PostgreSQL connections per host
 };
 
 // Parses argv; throws std::invalid_argument with a message naming the bad flag.

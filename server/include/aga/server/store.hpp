@@ -1,25 +1,22 @@
 #pragma once
-// The SQLite job store: jobs, their results (JSON documents plus indexed summary columns) and
-// trajectories (compressed blobs), with numbered schema migrations. Every write goes through
-// one connection behind one mutex (the single writer path); reads use a small pool of
-// connections, which WAL lets run alongside the writer.
+// The job store interface: jobs, their results (JSON documents plus indexed summary columns)
+// and trajectories (compressed blobs), with numbered schema migrations.
 #include <condition_variable>
 #include <cstdint>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <variant>
 #include <vector>
-
-struct sqlite3;
 
 namespace aga::server {
 
 using json = nlohmann::json;
 
-// Raised for SQLite failures; its text is for logs, never for HTTP bodies.
+// Raised for database failures; its text is for logs, never for HTTP bodies.
 class StoreError : public std::runtime_error {
 public:
     using std::runtime_error::runtime_error;
@@ -35,6 +32,8 @@ struct JobRecord {
     std::optional<long long> started_at_ms;
     std::optional<long long> finished_at_ms;
     int attempts = 0;  // runs started (an interrupted-by-shutdown run is given back)
+    std::optional<std::string> host_id;     // the host running it (or that ran it last)
+    std::optional<long long> lease_expires_at_ms;  // while running
     std::optional<std::string> error_code;
     std::optional<std::string> error_message;
     json job;  // the validated job {"type", "name", "spec"}
@@ -106,98 +105,146 @@ struct TaskInfo {
 
 enum class TaskFinish { stale, more, last };
 
+// A task this host holds, as renew_tasks() is told about it.
+struct HeldTask {
+    std::string job_id;
+    int index = 0;
+    int attempt = 0;
+    bool operator==(const HeldTask&) const = default;
+};
+
 struct StoreOptions {
     int busy_timeout_ms = 5000;
     int readers = 4;
     // Stop migrating at this version (tests build old databases with it); 0 = latest.
     int migrate_to = 0;
+    // Who claims: recorded on the job and its run (agad --host-id; default hostname-pid).
+    std::string host_id = "local";
+    // How long a claim holds a job without renewal before any host may take it over.
+    int lease_ms = 30000;
 };
 
+// A run this host holds, as renew() is told about it.
+struct HeldRun {
+    std::string id;
+    int attempt = 0;
+};
+
+// The job store behind agad. Two implementations share one schema version history and one
+// set of semantics (tests/server/test_store.cpp runs the same conformance suite on both):
+// SqliteStore (sqlite_store.hpp), the embedded single-host default, and PgStore (pg_store.hpp),
+// which several agad hosts share. Every state transition is one transaction; the finish calls
+// are fenced by attempt number so a run whose job was cancelled, purged or taken over by
+// another host never overwrites the newer state.
 class Store {
 public:
-    explicit Store(const std::string& path, StoreOptions options = {});
-    ~Store();
+    virtual ~Store() = default;
+    Store() = default;
     Store(const Store&) = delete;
     Store& operator=(const Store&) = delete;
 
+    // The newest schema version this agad knows (the same number on every store kind).
     static int latest_schema_version();
-    int schema_version();
+    virtual int schema_version() = 0;
+    // "sqlite" or "postgresql".
+    virtual std::string kind() const = 0;
 
     // Commits a new queued job, unless the idempotency key names an existing one (returned as
     // `existing`, or `key_conflict` when the request differs) or max_queue jobs already wait.
-    SubmitOutcome submit(const json& job, const std::optional<std::string>& idempotency_key,
-                         const std::string& request_hash, std::size_t max_queue);
+    virtual SubmitOutcome submit(const json& job, const std::optional<std::string>& idempotency_key,
+                                 const std::string& request_hash, std::size_t max_queue) = 0;
 
-    std::optional<JobRecord> get(const std::string& id);
-    std::vector<JobRecord> list(const JobFilter& filter);
-    std::vector<ResultRow> results(const ResultFilter& filter);
-    std::optional<std::string> result_document(const std::string& id);
-    std::optional<std::string> trajectory_blob(const std::string& id);
+    virtual std::optional<JobRecord> get(const std::string& id) = 0;
+    virtual std::vector<JobRecord> list(const JobFilter& filter) = 0;
+    virtual std::vector<ResultRow> results(const ResultFilter& filter) = 0;
+    virtual std::optional<std::string> result_document(const std::string& id) = 0;
+    virtual std::optional<std::string> trajectory_blob(const std::string& id) = 0;
 
-    // Moves the oldest queued job to running (attempts + 1, a run recorded) and returns it.
-    std::optional<JobRecord> claim_next();
-    void set_progress(const std::string& id, int attempt, double progress);
+    // Moves the oldest queued job to running (attempts + 1, a run recorded) under a lease of
+    // options.lease_ms held by options.host_id, and returns it.
+    virtual std::optional<JobRecord> claim_next() = 0;
+    // The heartbeat of a host: extends the leases of the runs it holds that are still running
+    // the same attempt, and returns the ids of those that are not (cancelled, purged, or taken
+    // over after the lease expired), which the host must stop.
+    virtual std::vector<std::string> renew(const std::vector<HeldRun>& held) = 0;
+    // Jobs whose lease expired (their host died or lost the database) go back to queued with
+    // the attempt counted, or fail once started max_attempts times. Any host may call it at any
+    // time. Returns {requeued, failed}.
+    virtual std::pair<int, int> expire_leases(int max_attempts) = 0;
+    virtual void set_progress(const std::string& id, int attempt, double progress) = 0;
     // The finish calls apply only while the job is still running the same attempt, so a job
     // cancelled, purged or re-queued meanwhile is not overwritten. They return whether they did.
-    bool finish_succeeded(const std::string& id, int attempt, const json& result,
-                          const std::optional<std::string>& trajectory_blob);
-    bool finish_failed(const std::string& id, int attempt, const std::string& code,
-                       const std::string& message);
+    virtual bool finish_succeeded(const std::string& id, int attempt, const json& result,
+                                  const std::optional<std::string>& trajectory_blob) = 0;
+    virtual bool finish_failed(const std::string& id, int attempt, const std::string& code,
+                               const std::string& message) = 0;
     // Shutdown: back to queued, the interrupted run not counted against max attempts.
-    bool requeue(const std::string& id, int attempt);
+    virtual bool requeue(const std::string& id, int attempt) = 0;
 
-    CancelOutcome cancel(const std::string& id);
-    bool purge(const std::string& id);
+    virtual CancelOutcome cancel(const std::string& id) = 0;
+    virtual bool purge(const std::string& id) = 0;
 
     // Start-up recovery: jobs left running by a crash go back to queued, or fail once they
-    // have been started max_attempts times. Returns {requeued, failed}.
-    std::pair<int, int> recover(int max_attempts);
+    // have been started max_attempts times. Returns {requeued, failed}. SQLite has one host
+    // (the lock file), so every running job is an orphan; PostgreSQL has several, so only
+    // expired leases and runs held under this host id are.
+    virtual std::pair<int, int> recover(int max_attempts) = 0;
 
-    std::size_t count_status(const std::string& status);
+    virtual std::size_t count_status(const std::string& status) = 0;
     // {type: {status: count}}
-    json counts_by_type_and_status();
-    // Runs of a job as recorded: [{"attempt", "outcome", "started_at_ms", "ended_at_ms"}].
-    json runs(const std::string& id);
+    virtual json counts_by_type_and_status() = 0;
+    // Runs of a job as recorded: [{"attempt", "outcome", "host", "started_at_ms", "ended_at_ms"}].
+    virtual json runs(const std::string& id) = 0;
+    // {host: {"running": n, "succeeded": n, "failed": n, ...}}: jobs running under each host's
+    // lease now, and finished runs by outcome per host.
+    virtual json counts_by_host() = 0;
 
     // ---- tasks (issue 14) ----
+    // A job with tasks is never claimed or leased whole: each task is, like a job (host id,
+    // lease expiry, renewed by the heartbeat, an expired lease re-queues the task with its
+    // attempt counted), and every task write is fenced by the task's attempt.
+
     // Commits every request or none (a batch): each entry's outcome in order. Queue-full counts
     // the whole batch against max_queue.
-    std::vector<SubmitOutcome> submit_many(const std::vector<SubmitRequest>& requests, std::size_t max_queue);
-    // The oldest queued task of a queued or running job (the job becomes running, attempt 1, at
-    // its first lease).
-    std::optional<TaskRecord> claim_task();
+    virtual std::vector<SubmitOutcome> submit_many(const std::vector<SubmitRequest>& requests,
+                                                   std::size_t max_queue) = 0;
+    // The oldest queued task of a queued or running job, leased to options.host_id (the job
+    // becomes running, attempt 1, at its first task's claim).
+    virtual std::optional<TaskRecord> claim_task() = 0;
     // Claims whichever is older: a plain queued job or a queued task.
-    std::optional<std::variant<JobRecord, TaskRecord>> claim_work();
-    // Stores a task's outcome (result document or error) while it is still leased with that
-    // attempt and its job not cancelled; `last` when no task of the job is left unfinished.
-    TaskFinish finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
-                           const std::string& result_or_error);
-    bool requeue_task(const std::string& job_id, int index, int attempt);
+    virtual std::optional<std::variant<JobRecord, TaskRecord>> claim_work() = 0;
+    // Stores a task's outcome (result document or error) while it is still running that attempt
+    // and its job not cancelled; `last` when no task of the job is left unfinished.
+    virtual TaskFinish finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
+                                   const std::string& result_or_error) = 0;
+    // Shutdown: back to queued, the interrupted attempt not counted.
+    virtual bool requeue_task(const std::string& job_id, int index, int attempt) = 0;
+    // The heartbeat for tasks: extends the leases of the held tasks still running that attempt
+    // here, and returns those that are not (job cancelled or purged, lease taken over).
+    virtual std::vector<HeldTask> renew_tasks(const std::vector<HeldTask>& held) = 0;
+    // Tasks whose lease expired go back to queued with the attempt counted, or fail once started
+    // max_attempts times. Returns {requeued, failed}.
+    virtual std::pair<int, int> expire_task_leases(int max_attempts) = 0;
     // Every task of a job in index order; with documents when `with_results`.
-    std::vector<TaskInfo> tasks(const std::string& job_id, bool with_results);
-    std::optional<TaskInfo> task(const std::string& job_id, int index);
-    // Jobs with tasks, all of them finished, still queued or running: a crash came between the
-    // last task and the aggregation.
-    std::vector<std::string> jobs_to_aggregate();
-
-private:
-    class ReaderLease;
-    sqlite3* open_connection(bool writer);
-    void migrate(int target);
-    sqlite3* acquire_reader();
-    void release_reader(sqlite3* db);
-
-    std::string m_path;
-    StoreOptions m_options;
-    std::mutex m_write_mutex;
-    sqlite3* m_writer = nullptr;
-    std::mutex m_reader_mutex;
-    std::condition_variable m_reader_cv;
-    std::vector<sqlite3*> m_idle_readers;
-    std::vector<sqlite3*> m_all_readers;
+    virtual std::vector<TaskInfo> tasks(const std::string& job_id, bool with_results) = 0;
+    virtual std::optional<TaskInfo> task(const std::string& job_id, int index) = 0;
+    // Jobs with tasks, all of them finished, still queued or running: a crash (or a last task
+    // failed by an expired lease) came between the last task and the aggregation.
+    virtual std::vector<std::string> jobs_to_aggregate() = 0;
 };
+
+// True when `db` is a libpq connection URI (postgresql:// or postgres://), which selects the
+// PostgreSQL store; anything else is a SQLite file path.
+bool is_postgres_uri(const std::string& db);
+
+// Opens the store `db` names (see is_postgres_uri), migrated to the latest schema version.
+std::unique_ptr<Store> open_store(const std::string& db, StoreOptions options = {});
 
 // Summary columns extracted from a result document (exposed for the migration and tests).
 json summary_columns(const json& result);
+// The names of those columns, in schema order (both stores create them in this order).
+extern const std::vector<std::string> k_summary_columns;
+// The body a job's spec names ("body": "Mars" or {"name": "Mars", ...}), for the results index.
+std::optional<std::string> body_name(const json& job);
 
 }  // namespace aga::server
