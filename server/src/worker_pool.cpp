@@ -187,6 +187,7 @@ void WorkerPool::loop() {
 void WorkerPool::run_one(const JobRecord& rec) {
     const int attempt = rec.attempts;
     auto flag = std::make_shared<std::atomic<bool>>(false);
+    auto timed_out = std::make_shared<std::atomic<bool>>(false);
     {
         std::lock_guard lock(m_mutex);
         m_running[rec.id] = Running{attempt, flag};
@@ -206,7 +207,15 @@ void WorkerPool::run_one(const JobRecord& rec) {
 
         aga::api::JobContext ctx;
         ctx.max_trajectory_points = m_config.max_trajectory_points;
-        ctx.cancelled = [this, flag] { return flag->load() || m_stopping.load(); };
+        // --max-job-seconds: past the deadline the run is stopped through its cancellation
+        // checks and the job fails with code time_limit (not cancelled: nobody asked).
+        const auto deadline = started + std::chrono::duration_cast<steady::duration>(
+                                            std::chrono::duration<double>(m_config.max_job_seconds));
+        ctx.cancelled = [this, flag, timed_out, deadline] {
+            if (flag->load() || m_stopping.load()) return true;
+            if (steady::now() > deadline) timed_out->store(true);
+            return timed_out->load();
+        };
         auto last_write = steady::now();
         const auto interval = std::chrono::milliseconds(m_config.progress_interval_ms);
         ctx.progress = [&, last_write](double fraction) mutable {
@@ -221,6 +230,10 @@ void WorkerPool::run_one(const JobRecord& rec) {
             }
         };
 
+        ctx.files = m_config.files;
+        const aga::api::FilePolicyScope files(ctx.files);
+        ctx.limits = m_config.limits;
+        const aga::api::LimitsScope limits(ctx.limits);
         aga::api::JobOutput out = type->run(rec.job.at("spec"), ctx);
         std::optional<std::string> blob;
         if (out.trajectory) {
@@ -230,7 +243,12 @@ void WorkerPool::run_one(const JobRecord& rec) {
         outcome = m_store.finish_succeeded(rec.id, attempt, out.result, blob) ? "succeeded" : "discarded";
     } catch (const aga::api::Cancelled&) {
         try {
-            if (flag->load() || !m_stopping) {
+            if (timed_out->load() && !flag->load() && !m_stopping) {
+                outcome = "failed";
+                code = "time_limit";
+                message = "the job ran longer than the daemon's limit of " + std::to_string(m_config.max_job_seconds) +
+                          " s (agad --max-job-seconds)";
+            } else if (flag->load() || !m_stopping) {
                 // Fenced: a job cancelled elsewhere or taken over after a lost lease is left as
                 // the store has it (the call then changes nothing).
                 outcome = "cancelled";
@@ -301,6 +319,8 @@ void WorkerPool::run_task(const TaskRecord& task) {
         aga::api::JobContext ctx;
         ctx.max_trajectory_points = m_config.max_trajectory_points;
         ctx.cancelled = [this, flag] { return flag->load() || m_stopping.load(); };
+        ctx.files = m_config.files;  // a case reads what its job could (agad --data-dir)
+        ctx.limits = m_config.limits;
         const aga::api::TaskResult r = aga::api::run_task(task.task, ctx);
         const TaskFinish f =
             m_store.finish_task(task.job_id, task.index, task.attempt, r.succeeded, r.succeeded ? r.result.dump() : r.error);

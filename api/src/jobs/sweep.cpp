@@ -228,7 +228,7 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     // The base itself must be a valid job: its errors name spec.base.spec.*.
     json base_norm;
     try {
-        base_norm = validate_job(s.base);
+        base_norm = validate_job(s.base, current_file_policy(), current_limits());
     } catch (const ValidationError& e) {
         throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()), e.what());
     }
@@ -280,7 +280,7 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     if (check_cases) {
         for (std::size_t k = 0; k < s.cases; ++k) {
             try {
-                validate_job(case_job(s, k));
+                validate_job(case_job(s, k), current_file_policy(), current_limits());
             } catch (const ValidationError& e) {
                 throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()),
                                       "case " + std::to_string(k) + " of " + std::to_string(s.cases) + " (" +

@@ -15,6 +15,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "aga/api/file_policy.hpp"
+#include "aga/api/limits.hpp"
+
 namespace aga::ephemeris {
 class Ephemeris;
 }
@@ -60,6 +63,10 @@ struct JobContext {
     // Threads a fanned-out job (sweep) may use when it runs its tasks in-process (`aga run`);
     // 0: std::thread::hardware_concurrency(). The daemon runs tasks on its worker pool instead.
     unsigned threads = 0;
+    // Which files a spec may name (aga/api/file_policy.hpp): `aga run` reads local paths, agad
+    // nothing or names under --data-dir. run_job applies it for the whole run.
+    FilePolicy files = FilePolicy::refuse();
+    JobLimits limits;  // how much work a spec may ask for (agad's flags); run_job applies it
 
     void report(double fraction) const {
         if (progress) progress(fraction);
@@ -110,9 +117,11 @@ std::vector<std::string> job_type_names();
 
 // Validates a whole job document {"type", "name" (optional), "spec"} and returns it normalised
 // (spec validated, defaults filled in). Throws ValidationError with field "type", "name", "spec..".
-json validate_job(const json& job);
+// File-taking keys are read under `files` (refused by default); the normalised job holds their
+// content inline, so it runs without reading files again.
+json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse(), const JobLimits& limits = {});
 
-// Validates then runs. Throws ValidationError, Cancelled, or std::exception for a failed run.
+// Validates (under ctx.files) then runs. Throws ValidationError, Cancelled, or std::exception for a failed run.
 JobOutput run_job(const json& job, const JobContext& ctx = {});
 
 // Runs one task document (a job {"type", "spec"}) and returns its outcome: a failure of the task
@@ -127,9 +136,8 @@ std::string table_to_csv(const json& table);
 
 // Limits the job layer enforces when it validates (set once at start-up from agad's flags,
 // before serving; read from many threads afterwards).
-struct JobLimits {
-    std::size_t max_sweep_cases = 10000;  // cases of one sweep (agad --max-sweep-cases)
-};
+// The process-wide limits a sweep is validated against (agad sets them from its flags; the
+// JobLimits struct is aga/api/limits.hpp's).
 void set_job_limits(const JobLimits& limits);
 JobLimits job_limits();
 

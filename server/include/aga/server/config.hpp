@@ -5,6 +5,9 @@
 #include <string>
 #include <vector>
 
+#include "aga/api/file_policy.hpp"
+#include "aga/api/limits.hpp"
+
 namespace aga::server {
 
 struct ServerConfig {
@@ -31,6 +34,13 @@ struct ServerConfig {
     int lease_ms = 15000;     // a claim lapses after this long without renewal
     int heartbeat_ms = 1000;  // lease renewal, cancellation poll and expiry sweep period
     int store_pool = 8;       // PostgreSQL connections per host
+    double max_job_seconds = 21600.0;  // wall time of one run; beyond it the job fails (time_limit)
+    std::size_t max_json_depth = 64;  // nesting of a POSTed body; deeper -> 400 before parsing
+    // Files a spec may name (issue 13): none by default; --data-dir DIR allows names relative to DIR.
+    std::optional<std::string> data_dir;
+    std::size_t max_file_bytes = std::size_t{64} << 20;
+    aga::api::FilePolicy files = aga::api::FilePolicy::refuse();
+    aga::api::JobLimits limits;  // work per job (--max-samples, --max-evaluations, --max-grid-points)
 };
 
 // Parses argv; throws std::invalid_argument with a message naming the bad flag.
