@@ -170,7 +170,9 @@ TEST(Sweep, InvalidAxesAreErrorsNamingTheField) {
 
 TEST(Sweep, TheCaseLimitIsAClearError) {
     const aga::api::JobLimits saved = aga::api::job_limits();
-    aga::api::set_job_limits({5});
+    aga::api::JobLimits five;
+    five.max_sweep_cases = 5;
+    aga::api::set_job_limits(five);
     const json job = sweep_of(mars_simulate(),
                               {{{"path", "initial_state.velocity_mps"}, {"values", {8000.0, 9000.0, 10000.0}}},
                                {{"path", "control.bank_deg"}, {"values", {0.0, 180.0}}}},
