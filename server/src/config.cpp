@@ -56,6 +56,7 @@ std::string usage() {
   --http-threads N              HTTP worker threads (default 8)
   --web-root DIR                the viewer's built files, served at / (default: the build tree's)
   --examples DIR                example jobs the viewer lists, read-only (default: the source's)
+  --max-sweep-cases N           most cases of one sweep job (default 10000) -> 400 beyond
   --host-id ID                  this host's name in leases and runs (default hostname-pid)
   --lease-ms N                  a running job's lease; another host takes it over after this
                                 long without renewal (default 15000)
@@ -128,6 +129,9 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.progress_interval_ms = static_cast<int>(parse_integer(flag, next(), 0, 3600000));
         } else if (flag == "--shutdown-grace-s") {
             c.shutdown_grace_s = parse_real(flag, next(), 0.0, 3600.0);
+        } else if (flag == "--max-sweep-cases") {
+            c.max_sweep_cases = static_cast<std::size_t>(parse_integer(flag, next(), 1, 10000000));
+            c.limits.max_sweep_cases = c.max_sweep_cases;
         } else if (flag == "--http-threads") {
             c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
         } else if (flag == "--web-root") {

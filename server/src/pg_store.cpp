@@ -324,6 +324,28 @@ CREATE INDEX results_outcome ON results (outcome);
              }
          }},
         // --- end viewer
+        {6, "tasks: the cases of fanned-out jobs (sweep), each with its status, attempt, lease, result or error",
+         [](PGconn* c) {
+             exec(c, R"sql(
+ALTER TABLE jobs ADD COLUMN task_count INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE tasks (
+    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+    idx INTEGER NOT NULL,
+    spec TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed')),
+    attempt INTEGER NOT NULL DEFAULT 0,
+    started_at BIGINT,
+    finished_at BIGINT,
+    result TEXT,
+    error TEXT,
+    host_id TEXT,
+    lease_expires_at BIGINT,
+    PRIMARY KEY (job_id, idx)
+);
+CREATE INDEX tasks_status ON tasks (status, job_id, idx);
+CREATE INDEX tasks_lease ON tasks (status, lease_expires_at);
+)sql");
+         }},
     };
     return steps;
 }
@@ -601,7 +623,7 @@ std::optional<JobRecord> PgStore::claim_next() {
                     std::string("WITH c AS (UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts "
                                 "+ 1, progress = 0, host_id = $2, lease_expires_at = ") +
                         k_db_now +
-                        " + $3 WHERE seq = (SELECT seq FROM jobs WHERE status = 'queued' ORDER BY seq LIMIT 1 "
+                        " + $3 WHERE seq = (SELECT seq FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT 1 "
                         "FOR UPDATE SKIP LOCKED) RETURNING " +
                         k_job_columns +
                         "), r AS (INSERT INTO job_runs (job_id, attempt, started_at, host_id) SELECT id, attempts, "
@@ -636,7 +658,8 @@ std::pair<int, int> orphan_jobs(PGconn* c, const std::string& where, const std::
                                 int max_attempts, const char* outcome, const char* reason) {
     Tx tx(c);
     const Res r =
-        q(c, "SELECT id, attempts FROM jobs WHERE status = 'running' AND " + where + " FOR UPDATE SKIP LOCKED",
+        q(c, "SELECT id, attempts FROM jobs WHERE status = 'running' AND task_count = 0 AND " + where +
+                 " FOR UPDATE SKIP LOCKED",
           params);
     int requeued = 0, failed = 0;
     for (int i = 0; i < r.rows(); ++i) {
@@ -667,6 +690,44 @@ std::pair<int, int> orphan_jobs(PGconn* c, const std::string& where, const std::
 }
 }  // namespace
 
+// Issue 14: tasks `where` selects among the running ones go back to the queue with their attempt
+// counted, or fail once started max_attempts times. Only task rows are locked here (SKIP LOCKED:
+// a task being finished is left alone); the jobs' progress is refreshed in its own statement
+// afterwards, so this never waits on a job row that a finish_task holds while it waits on a task.
+static std::pair<int, int> orphan_tasks(PGconn* c, const std::string& where, const std::vector<Param>& params,
+                                 int max_attempts, const char* reason) {
+    std::vector<Param> all = params;
+    all.push_back(p(max_attempts));
+    all.push_back(p(now_ms()));
+    const std::string n = std::to_string(params.size());
+    const std::string sel = "SELECT job_id, idx FROM tasks WHERE status = 'running' AND " + where +
+                            " FOR UPDATE SKIP LOCKED";
+    const Res r = q(c,
+                    "WITH s AS (" + sel + "), u AS (UPDATE tasks SET status = CASE WHEN tasks.attempt >= $" +
+                        std::to_string(params.size() + 1) +
+                        " THEN 'failed' ELSE 'queued' END, started_at = CASE WHEN tasks.attempt >= $" +
+                        std::to_string(params.size() + 1) + " THEN tasks.started_at END, finished_at = CASE WHEN "
+                        "tasks.attempt >= $" + std::to_string(params.size() + 1) + " THEN $" +
+                        std::to_string(params.size() + 2) + "::bigint END, error = CASE WHEN tasks.attempt >= $" +
+                        std::to_string(params.size() + 1) +
+                        " THEN 'the host running it stopped or lost the store during each of the ' || tasks.attempt "
+                        "|| ' runs of this case' END, lease_expires_at = NULL FROM s WHERE tasks.job_id = s.job_id AND "
+                        "tasks.idx = s.idx RETURNING tasks.job_id, tasks.status) SELECT COUNT(*) FILTER (WHERE status "
+                        "= 'queued'), COUNT(*) FILTER (WHERE status = 'failed') FROM u",
+                    all);
+    (void)n;
+    const int requeued = static_cast<int>(r.int64(0, 0)), failed = static_cast<int>(r.int64(0, 1));
+    if (requeued) log_event("task.requeued", {{"reason", reason}, {"tasks", requeued}});
+    if (failed) {
+        log_event("task.failed", {{"reason", "max_attempts"}, {"tasks", failed}});
+        q(c,
+          "UPDATE jobs SET progress = GREATEST(progress, (SELECT COUNT(*)::double precision FROM tasks t WHERE "
+          "t.job_id = jobs.id AND t.status IN ('succeeded', 'failed')) / task_count) WHERE task_count > 0 AND "
+          "status = 'running'");
+    }
+    return {requeued, failed};
+}
+
 std::pair<int, int> PgStore::expire_leases(int max_attempts) {
     Lease c(*this);
     return orphan_jobs(c.get(), std::string("lease_expires_at < ") + k_db_now, {}, max_attempts, "lease_expired",
@@ -683,6 +744,11 @@ std::pair<int, int> PgStore::recover(int max_attempts) {
         own = orphan_jobs(c.get(), "host_id = $1", {p(m_options.host_id)}, max_attempts, "crashed", "recovery");
     }
     const auto expired = expire_leases(max_attempts);
+    {
+        Lease c(*this);
+        orphan_tasks(c.get(), "host_id = $1", {p(m_options.host_id)}, max_attempts, "recovery");
+    }
+    expire_task_leases(max_attempts);
     return {own.first + expired.first, own.second + expired.second};
 }
 
@@ -859,6 +925,242 @@ json PgStore::counts_by_host() {
                     "NULL GROUP BY 1, 2");
     json out = json::object();
     for (int i = 0; i < r.rows(); ++i) out[r.text(i, 0)][r.text(i, 1)] = r.int64(i, 2);
+    return out;
+}
+
+// ---- tasks of fanned-out jobs (issue 14) ----
+
+std::vector<SubmitOutcome> PgStore::submit_many(const std::vector<SubmitRequest>& requests, std::size_t max_queue) {
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    // Two hosts may take the same new key at once: the loser's INSERT hits the unique index and
+    // the retry finds the winner's job (as submit does).
+    for (int tries = 0;; ++tries) {
+        try {
+            Tx tx(c);
+            std::vector<SubmitOutcome> out(requests.size(), SubmitOutcome{SubmitOutcome::Kind::created, {}});
+            std::size_t fresh = 0;
+            bool refused = false;
+            for (std::size_t i = 0; i < requests.size(); ++i) {
+                const auto& r = requests[i];
+                if (!r.idempotency_key) {
+                    ++fresh;
+                    continue;
+                }
+                const Res k = q(c, "SELECT id, request_hash FROM jobs WHERE idempotency_key = $1", {p(*r.idempotency_key)});
+                if (k.rows()) {
+                    const bool same = k.opt_text(0, 1).value_or("") == r.request_hash;
+                    out[i] = {same ? SubmitOutcome::Kind::existing : SubmitOutcome::Kind::key_conflict, k.text(0, 0)};
+                    refused |= !same;
+                } else {
+                    ++fresh;
+                }
+            }
+            const auto queued =
+                static_cast<std::size_t>(q(c, "SELECT COUNT(*) FROM jobs WHERE status = 'queued'").int64(0, 0));
+            if (fresh > 0 && queued + fresh > max_queue) {
+                for (auto& o : out)
+                    if (o.kind == SubmitOutcome::Kind::created) o = {SubmitOutcome::Kind::queue_full, {}};
+                return out;  // nothing committed
+            }
+            if (refused) return out;  // all or nothing
+            const long long now = now_ms();
+            for (std::size_t i = 0; i < requests.size(); ++i) {
+                if (out[i].kind != SubmitOutcome::Kind::created) continue;
+                const auto& r = requests[i];
+                const std::string id = new_job_id();
+                std::optional<std::string> name;
+                if (r.job.contains("name") && r.job["name"].is_string()) name = r.job["name"].get<std::string>();
+                q(c,
+                  "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, "
+                  "request_hash, task_count) VALUES ($1, $2, $3, $4, 'queued', 0, $5, 0, $6, $7, $8)",
+                  {p(id), p(r.job.at("type").get<std::string>()), p(name), p(r.job.dump()), p(now), p(r.idempotency_key),
+                   p(r.request_hash), p(static_cast<long long>(r.tasks.size()))});
+                if (!r.tasks.empty()) {
+                    // One statement for all the cases: json (not jsonb) keeps each element's text.
+                    const json all = r.tasks;
+                    q(c,
+                      "INSERT INTO tasks (job_id, idx, spec, status) SELECT $1, (e.ord - 1)::int, e.val::text, "
+                      "'queued' FROM json_array_elements($2::json) WITH ORDINALITY AS e(val, ord)",
+                      {p(id), p(all.dump())});
+                }
+                out[i].id = id;
+            }
+            tx.commit();
+            return out;
+        } catch (const PgError& e) {
+            if (e.sqlstate != "23505" || tries > 2) throw;
+        }
+    }
+}
+
+std::optional<TaskRecord> PgStore::claim_task() {
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    Tx tx(c);
+    // SKIP LOCKED as for jobs: hosts claim different cases in parallel.
+    const Res r = q(c,
+                    std::string("WITH s AS (SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE "
+                                "t.status = 'queued' AND j.status IN ('queued', 'running') ORDER BY j.seq, t.idx "
+                                "LIMIT 1 FOR UPDATE OF t SKIP LOCKED), u AS (UPDATE tasks SET status = 'running', "
+                                "attempt = tasks.attempt + 1, started_at = $1, host_id = $2, lease_expires_at = ") +
+                        k_db_now +
+                        " + $3 FROM s WHERE tasks.job_id = s.job_id AND tasks.idx = s.idx RETURNING tasks.job_id, "
+                        "tasks.idx, tasks.attempt, tasks.spec) SELECT u.job_id, u.idx, u.attempt, u.spec, j.type "
+                        "FROM u JOIN jobs j ON j.id = u.job_id",
+                    {p(now_ms()), p(m_options.host_id), p(m_options.lease_ms)});
+    if (!r.rows()) return std::nullopt;
+    TaskRecord rec;
+    rec.job_id = r.text(0, 0);
+    rec.index = static_cast<int>(r.int64(0, 1));
+    rec.attempt = static_cast<int>(r.int64(0, 2));
+    rec.task = json::parse(r.text(0, 3));
+    rec.job_type = r.text(0, 4);
+    // The job runs from its first case on (attempt 1, one run row); a second host's first case
+    // waits for this row lock and then finds it running.
+    q(c,
+      "WITH u AS (UPDATE jobs SET status = 'running', started_at = $2, attempts = attempts + 1 WHERE id = $1 AND "
+      "status = 'queued' RETURNING id, attempts) INSERT INTO job_runs (job_id, attempt, started_at, host_id) SELECT "
+      "id, attempts, $2, $3 FROM u",
+      {p(rec.job_id), p(now_ms()), p(m_options.host_id)});
+    tx.commit();
+    return rec;
+}
+
+std::optional<std::variant<JobRecord, TaskRecord>> PgStore::claim_work() {
+    std::optional<long long> job_seq, task_seq;
+    {
+        Lease c(*this);
+        const Res r = q(c.get(),
+                        "SELECT (SELECT seq FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT "
+                        "1), (SELECT j.seq FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE t.status = 'queued' AND "
+                        "j.status IN ('queued', 'running') ORDER BY j.seq LIMIT 1)");
+        job_seq = r.opt_int64(0, 0);
+        task_seq = r.opt_int64(0, 1);
+    }
+    if (!job_seq && !task_seq) return std::nullopt;
+    // Another host may take the chosen one in between; the claim then returns the next or none.
+    if (task_seq && (!job_seq || *task_seq < *job_seq)) {
+        if (auto t = claim_task()) return std::variant<JobRecord, TaskRecord>(std::move(*t));
+    }
+    if (auto j = claim_next()) return std::variant<JobRecord, TaskRecord>(std::move(*j));
+    if (auto t = claim_task()) return std::variant<JobRecord, TaskRecord>(std::move(*t));
+    return std::nullopt;
+}
+
+TaskFinish PgStore::finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
+                                const std::string& result_or_error) {
+    Lease lease(*this);
+    PGconn* c = lease.get();
+    Tx tx(c);
+    // The job's row first: the finishes of one job's cases are serialised, so exactly one of
+    // them counts no case left and returns `last` (READ COMMITTED alone would let two
+    // concurrent last finishes each see the other's case still running).
+    if (!q(c, "SELECT 1 FROM jobs WHERE id = $1 AND status = 'running' FOR UPDATE", {p(job_id)}).rows())
+        return TaskFinish::stale;
+    // Fenced by attempt: a host whose lease was taken over finds another attempt (or queued).
+    const Res u = q(c,
+                    "UPDATE tasks SET status = $1, finished_at = $2, result = $3, error = $4, lease_expires_at = "
+                    "NULL WHERE job_id = $5 AND idx = $6 AND status = 'running' AND attempt = $7 RETURNING idx",
+                    {p(succeeded ? "succeeded" : "failed"), p(now_ms()),
+                     succeeded ? p(result_or_error) : k_null, succeeded ? k_null : p(result_or_error), p(job_id),
+                     p(index), p(attempt)});
+    if (!u.rows()) return TaskFinish::stale;
+    const Res n = q(c,
+                    "WITH n AS (SELECT COUNT(*) AS k FROM tasks WHERE job_id = $1 AND status IN ('queued', "
+                    "'running')) UPDATE jobs SET progress = GREATEST(progress, (task_count - (SELECT k FROM "
+                    "n))::double precision / task_count) WHERE id = $1 AND task_count > 0 RETURNING (SELECT k FROM n)",
+                    {p(job_id)});
+    const long long unfinished = n.rows() ? n.int64(0, 0) : 0;
+    tx.commit();
+    return unfinished == 0 ? TaskFinish::last : TaskFinish::more;
+}
+
+bool PgStore::requeue_task(const std::string& job_id, int index, int attempt) {
+    Lease c(*this);
+    return q(c.get(),
+             "UPDATE tasks SET status = 'queued', attempt = attempt - 1, started_at = NULL, lease_expires_at = NULL "
+             "WHERE job_id = $1 AND idx = $2 AND status = 'running' AND attempt = $3",
+             {p(job_id), p(index), p(attempt)})
+               .affected() > 0;
+}
+
+std::vector<HeldTask> PgStore::renew_tasks(const std::vector<HeldTask>& held) {
+    std::vector<HeldTask> lost;
+    if (held.empty()) return lost;
+    std::string ids = "{", idx = "{", att = "{";
+    for (std::size_t i = 0; i < held.size(); ++i) {
+        const char* sep = i ? "," : "";
+        ids += sep + held[i].job_id;  // 32 hex digits: no quoting needed
+        idx += sep + std::to_string(held[i].index);
+        att += sep + std::to_string(held[i].attempt);
+    }
+    Lease c(*this);
+    const Res r = q(c.get(),
+                    std::string("UPDATE tasks SET lease_expires_at = ") + k_db_now +
+                        " + $1 FROM unnest($2::text[], $3::int[], $4::int[]) AS h(job_id, idx, attempt) WHERE "
+                        "tasks.job_id = h.job_id AND tasks.idx = h.idx AND tasks.attempt = h.attempt AND "
+                        "tasks.status = 'running' AND tasks.host_id = $5 AND EXISTS (SELECT 1 FROM jobs j WHERE j.id "
+                        "= tasks.job_id AND j.status = 'running') RETURNING tasks.job_id, tasks.idx",
+                    {p(m_options.lease_ms), p(ids + "}"), p(idx + "}"), p(att + "}"), p(m_options.host_id)});
+    for (const auto& h : held) {
+        bool kept = false;
+        for (int i = 0; i < r.rows() && !kept; ++i)
+            kept = r.text(i, 0) == h.job_id && r.int64(i, 1) == h.index;
+        if (!kept) lost.push_back(h);
+    }
+    return lost;
+}
+
+std::pair<int, int> PgStore::expire_task_leases(int max_attempts) {
+    Lease c(*this);
+    return orphan_tasks(c.get(), std::string("lease_expires_at < ") + k_db_now, {}, max_attempts, "lease_expired");
+}
+
+namespace {
+TaskInfo read_task(const Res& r, int row, bool with_result) {
+    TaskInfo t;
+    t.index = static_cast<int>(r.int64(row, 0));
+    t.status = r.text(row, 1);
+    t.attempt = static_cast<int>(r.int64(row, 2));
+    t.started_at_ms = r.opt_int64(row, 3);
+    t.finished_at_ms = r.opt_int64(row, 4);
+    t.error = r.opt_text(row, 5);
+    if (with_result) t.result = r.opt_text(row, 6);
+    return t;
+}
+}  // namespace
+
+std::vector<TaskInfo> PgStore::tasks(const std::string& job_id, bool with_results) {
+    Lease c(*this);
+    const Res r = q(c.get(),
+                    with_results ? "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks "
+                                   "WHERE job_id = $1 ORDER BY idx"
+                                 : "SELECT idx, status, attempt, started_at, finished_at, error FROM tasks WHERE "
+                                   "job_id = $1 ORDER BY idx",
+                    {p(job_id)});
+    std::vector<TaskInfo> out;
+    for (int i = 0; i < r.rows(); ++i) out.push_back(read_task(r, i, with_results));
+    return out;
+}
+
+std::optional<TaskInfo> PgStore::task(const std::string& job_id, int index) {
+    Lease c(*this);
+    const Res r = q(c.get(),
+                    "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks WHERE job_id = $1 "
+                    "AND idx = $2",
+                    {p(job_id), p(index)});
+    if (!r.rows()) return std::nullopt;
+    return read_task(r, 0, true);
+}
+
+std::vector<std::string> PgStore::jobs_to_aggregate() {
+    Lease c(*this);
+    const Res r = q(c.get(),
+                    "SELECT id FROM jobs j WHERE task_count > 0 AND status IN ('queued', 'running') AND NOT EXISTS "
+                    "(SELECT 1 FROM tasks t WHERE t.job_id = j.id AND t.status IN ('queued', 'running')) ORDER BY seq");
+    std::vector<std::string> out;
+    for (int i = 0; i < r.rows(); ++i) out.push_back(r.text(i, 0));
     return out;
 }
 

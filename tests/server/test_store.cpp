@@ -87,3 +87,4 @@ TEST(ServerConfig, ParsesFlagsAndRejectsBadOnes) {
 }
 
 }  // namespace
+

@@ -8,7 +8,10 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <mutex>
+#include <variant>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -519,6 +522,188 @@ TEST_P(StoreConformance, RefusesADatabaseFromANewerVersion) {
     EXPECT_THROW(open(), StoreError);
 }
 
+// ---- tasks of fanned-out jobs (issue 14): what any store behind this interface must do ----
+
+TEST_P(StoreConformance, LeaseFinishAggregateAndRecoverTasks) {
+    {
+        auto old = open({.migrate_to = 4});
+        EXPECT_EQ(old->schema_version(), 4);
+        submit(*old);  // a plain job from before the tasks table
+    }
+    auto sp = open();
+    Store& s = *sp;
+    EXPECT_EQ(s.schema_version(), Store::latest_schema_version());
+    SubmitRequest r;
+    r.job = job("sweep", "s", {{"any", 1}});
+    r.request_hash = "h2";
+    for (int k = 0; k < 3; ++k) r.tasks.push_back(job("sleep", std::nullopt, {{"seconds", k}}));
+    const auto out = s.submit_many({r}, 100);
+    ASSERT_EQ(out.size(), 1u);
+    ASSERT_EQ(out[0].kind, SubmitOutcome::Kind::created);
+    const std::string id = out[0].id;
+    EXPECT_EQ(s.tasks(id, false).size(), 3u);
+    EXPECT_FALSE(s.task(id, 2)->result.has_value());
+
+    // The older plain job first, then the sweep's tasks in order; the sweep itself is never
+    // claimed whole.
+    auto w = s.claim_work();
+    ASSERT_TRUE(w && std::holds_alternative<JobRecord>(*w));
+    const auto t0 = s.claim_task();
+    const auto t1 = s.claim_task();
+    ASSERT_TRUE(t0 && t1);
+    EXPECT_EQ(t0->job_id, id);
+    EXPECT_EQ(t0->index, 0);
+    EXPECT_EQ(t0->job_type, "sweep");
+    EXPECT_EQ(t1->index, 1);
+    EXPECT_EQ(t1->task["spec"]["seconds"], 1);
+    EXPECT_EQ(s.get(id)->status, "running");
+    EXPECT_EQ(s.claim_next(), std::nullopt);
+
+    EXPECT_EQ(s.finish_task(id, 0, t0->attempt, true, R"({"summary":{"slept_s":0}})"), TaskFinish::more);
+    EXPECT_EQ(s.finish_task(id, 0, t0->attempt, true, "{}"), TaskFinish::stale);  // stored once
+    EXPECT_NEAR(s.get(id)->progress, 1.0 / 3.0, 1e-12);
+
+    // A crash with task 1 leased: it goes back to the queue, task 0 stays stored.
+    EXPECT_EQ(s.recover(3), std::make_pair(1, 0));  // the plain job; the sweep is not a job run
+    EXPECT_EQ(s.get(id)->status, "running");
+    auto tasks = s.tasks(id, true);
+    EXPECT_EQ(tasks[0].status, "succeeded");
+    EXPECT_EQ(json::parse(*tasks[0].result), json::parse(R"({"summary":{"slept_s":0}})"));
+    EXPECT_EQ(tasks[1].status, "queued");
+    EXPECT_EQ(tasks[1].attempt, 1);  // the interrupted run counts
+    EXPECT_EQ(s.finish_task(id, 1, t1->attempt, true, "{}"), TaskFinish::stale);  // the old lease is void
+
+    const auto t1b = s.claim_task();
+    const auto t2 = s.claim_task();
+    ASSERT_TRUE(t1b && t2);
+    EXPECT_EQ(t1b->index, 1);
+    EXPECT_EQ(t1b->attempt, 2);
+    EXPECT_EQ(s.claim_task(), std::nullopt);
+    EXPECT_EQ(s.finish_task(id, 2, t2->attempt, false, "boom"), TaskFinish::more);
+    EXPECT_TRUE(s.jobs_to_aggregate().empty());
+    EXPECT_EQ(s.finish_task(id, 1, t1b->attempt, true, "{}"), TaskFinish::last);
+    EXPECT_EQ(s.jobs_to_aggregate(), std::vector<std::string>{id});
+    EXPECT_EQ(s.task(id, 2)->error, "boom");
+    EXPECT_EQ(s.task(id, 2)->status, "failed");
+    EXPECT_EQ(s.task(id, 7), std::nullopt);
+    EXPECT_TRUE(s.finish_succeeded(id, s.get(id)->attempts, {{"table", json::array()}}, std::nullopt));
+    EXPECT_TRUE(s.jobs_to_aggregate().empty());
+    EXPECT_TRUE(s.purge(id));
+    EXPECT_TRUE(s.tasks(id, false).empty());
+}
+
+TEST_P(StoreConformance, ABatchIsAllOrNothing) {
+    auto sp = open();
+    Store& s = *sp;
+    SubmitRequest a{job(), std::string("k1"), "h1", {}};
+    SubmitRequest b{job(), std::string("k2"), "h2", {}};
+    ASSERT_EQ(s.submit_many({a}, 100)[0].kind, SubmitOutcome::Kind::created);
+    EXPECT_EQ(s.submit_many({a}, 100)[0].kind, SubmitOutcome::Kind::existing);
+    SubmitRequest a_changed = a;
+    a_changed.request_hash = "other";
+    const auto out = s.submit_many({b, a_changed}, 100);
+    EXPECT_EQ(out[1].kind, SubmitOutcome::Kind::key_conflict);
+    EXPECT_EQ(s.list({}).size(), 1u);  // b was not committed either
+    EXPECT_EQ(s.submit_many({b, b, b}, 3)[0].kind, SubmitOutcome::Kind::queue_full);  // 1 + 3 > 3
+    EXPECT_EQ(s.list({}).size(), 1u);
+}
+
+// Host A leases a case and goes silent; once the case's lease expires host B takes it over
+// (attempt counted) and A's late result is fenced off; A's heartbeat learns the case is lost.
+TEST_P(StoreConformance, AnExpiredTaskLeaseIsTakenOverAndTheOldAttemptIsFenced) {
+    auto a = open({.host_id = "a", .lease_ms = 300});
+    auto b = open({.host_id = "b", .lease_ms = 60000});
+    SubmitRequest r{job("sweep", "s", {{"any", 1}}), std::nullopt, "h", {}};
+    for (int k = 0; k < 2; ++k) r.tasks.push_back(job("sleep", std::nullopt, {{"seconds", k}}));
+    const std::string id = a->submit_many({r}, 100)[0].id;
+    const auto ta = a->claim_task();
+    const auto tb = b->claim_task();
+    ASSERT_TRUE(ta && tb);
+    EXPECT_EQ(ta->index, 0);
+    EXPECT_EQ(tb->index, 1);
+    EXPECT_EQ(b->expire_task_leases(3), std::make_pair(0, 0));  // A's lease still holds
+    EXPECT_TRUE(a->renew_tasks({{id, 0, ta->attempt}}).empty());
+    // B cannot renew A's case (not its host), and says so.
+    EXPECT_EQ(b->renew_tasks({{id, 0, ta->attempt}}), (std::vector<HeldTask>{{id, 0, ta->attempt}}));
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    EXPECT_EQ(b->expire_task_leases(3), std::make_pair(1, 0));  // only A's case
+    EXPECT_EQ(b->task(id, 1)->status, "running");
+    const auto taken = b->claim_task();
+    ASSERT_TRUE(taken);
+    EXPECT_EQ(taken->index, 0);
+    EXPECT_EQ(taken->attempt, 2);
+    EXPECT_EQ(a->renew_tasks({{id, 0, 1}}), (std::vector<HeldTask>{{id, 0, 1}}));
+    EXPECT_EQ(a->finish_task(id, 0, 1, true, R"({"by":"a"})"), TaskFinish::stale);
+    EXPECT_FALSE(a->requeue_task(id, 0, 1));
+    EXPECT_EQ(b->finish_task(id, 1, tb->attempt, true, R"({"by":"b1"})"), TaskFinish::more);
+    EXPECT_EQ(b->finish_task(id, 0, 2, true, R"({"by":"b0"})"), TaskFinish::last);
+    EXPECT_EQ(json::parse(*b->task(id, 0)->result)["by"], "b0");
+    EXPECT_EQ(b->task(id, 0)->attempt, 2);
+    // A cancelled job's cases are lost to their holders.
+    SubmitRequest r2{job("sweep", "s2", {{"any", 2}}), std::nullopt, "h", {job()}};
+    const std::string id2 = b->submit_many({r2}, 100)[0].id;
+    const auto t2 = b->claim_task();
+    ASSERT_TRUE(t2);
+    EXPECT_EQ(b->cancel(id2), CancelOutcome::cancelled);
+    EXPECT_EQ(b->renew_tasks({{id2, 0, t2->attempt}}).size(), 1u);
+    EXPECT_EQ(b->finish_task(id2, 0, t2->attempt, true, "{}"), TaskFinish::stale);
+}
+
+TEST_P(StoreConformance, TaskExpiryFailsACaseAtMaxAttemptsAndShutdownDoesNotCount) {
+    auto a = open({.host_id = "a", .lease_ms = 1});
+    SubmitRequest r{job("sweep", "s", {{"any", 1}}), std::nullopt, "h", {job(), job()}};
+    const std::string id = a->submit_many({r}, 100)[0].id;
+    const auto t0 = a->claim_task();
+    ASSERT_TRUE(t0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    EXPECT_EQ(a->expire_task_leases(1), std::make_pair(0, 1));
+    EXPECT_EQ(a->task(id, 0)->status, "failed");
+    EXPECT_TRUE(a->task(id, 0)->error.has_value());
+    EXPECT_NEAR(a->get(id)->progress, 0.5, 1e-12);
+    const auto t1 = a->claim_task();
+    ASSERT_TRUE(t1);
+    EXPECT_TRUE(a->requeue_task(id, 1, t1->attempt));
+    EXPECT_EQ(a->task(id, 1)->status, "queued");
+    EXPECT_EQ(a->task(id, 1)->attempt, 0);
+    EXPECT_TRUE(a->jobs_to_aggregate().empty());
+}
+
+// Hosts claiming cases of one sweep at once: every case is claimed by exactly one, and exactly
+// one finish reports the last case (so the table is built once).
+TEST_P(StoreConformance, ConcurrentTaskClaimsAndOneLastFinish) {
+    const int n = 60;
+    SubmitRequest r{job("sweep", "s", {{"any", 1}}), std::nullopt, "h", {}};
+    for (int k = 0; k < n; ++k) r.tasks.push_back(job("sleep", std::nullopt, {{"seconds", k}}));
+    std::string id;
+    {
+        auto s = open();
+        id = s->submit_many({r}, 100)[0].id;
+    }
+    std::vector<std::thread> hosts;
+    std::mutex m;
+    std::vector<int> seen;
+    std::atomic<int> lasts{0};
+    for (int h = 0; h < 4; ++h)
+        hosts.emplace_back([&, h] {
+            auto s = open({.host_id = "h" + std::to_string(h)});
+            while (auto t = s->claim_task()) {
+                {
+                    std::lock_guard lock(m);
+                    seen.push_back(t->index);
+                }
+                if (s->finish_task(t->job_id, t->index, t->attempt, true, "{}") == TaskFinish::last) ++lasts;
+            }
+        });
+    for (auto& t : hosts) t.join();
+    std::sort(seen.begin(), seen.end());
+    ASSERT_EQ(seen.size(), static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k) EXPECT_EQ(seen[k], k);
+    EXPECT_EQ(lasts.load(), 1);
+    auto s = open();
+    EXPECT_EQ(s->get(id)->progress, 1.0);
+    EXPECT_EQ(s->jobs_to_aggregate(), std::vector<std::string>{id});
+}
+
 INSTANTIATE_TEST_SUITE_P(Kinds, StoreConformance, ::testing::Values("sqlite", "postgresql"),
                          [](const auto& info) { return info.param; });
 
@@ -563,8 +748,10 @@ TEST(PgStoreOnly, HostsStartingTogetherMigrateOnce) {
         EXPECT_EQ(s.schema_version(), Store::latest_schema_version());
     }
     PGconn* c = PQconnectdb(uri.c_str());
-    PGresult* r = PQexec(c, "SELECT COUNT(*) FROM schema_migrations");
-    EXPECT_EQ(std::atoi(PQgetvalue(r, 0, 0)), Store::latest_schema_version());  // each step once
+    // Each step once (the version is the key, so a second application would have failed), up to
+    // the latest (the list may have gaps: one branch's step can land after another's).
+    PGresult* r = PQexec(c, "SELECT MAX(version) FROM schema_migrations");
+    EXPECT_EQ(std::atoi(PQgetvalue(r, 0, 0)), Store::latest_schema_version());
     PQclear(r);
     PQfinish(c);
     pg_exec(admin, "DROP DATABASE " + name + " WITH (FORCE)");

@@ -113,6 +113,7 @@ Vec3 lambert_v_inf(PatchRun& run, const LambertArrival& l, json& arrival_out) {
         throw ValidationError("spec.arrival.revolutions",
                               "no " + std::to_string(n) + "-revolution Lambert solution for this time of flight");
     arrival_out["lambert"] = {{"departure_v_inf_mps", (sol->v1_mps - s0.tail<3>()).norm()},
+                              {"arrival_v_inf_mps", (sol->v2_mps - s1.tail<3>()).norm()},
                               {"departure_velocity_ecliptic_mps", vec(sol->v1_mps)},
                               {"arrival_velocity_ecliptic_mps", vec(sol->v2_mps)},
                               {"revolutions", sol->revolutions},

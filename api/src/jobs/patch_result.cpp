@@ -101,6 +101,32 @@ json heliocentric_block(const patch::LegResult& leg, patch::Patching patching, c
     return helio;
 }
 
+// Issue 14: what a launch-window map (a sweep of lambert arrivals over departure x arrival
+// epochs) reads per case: departure C3 and V-infinity, arrival V-infinity, time of flight, the GA
+// and AGA heliocentric speed changes and the AGA's benefit over the GA (and, with `onward`, the
+// days it saves to the next body's closest approach).
+json launch_window_json(const json& lambert, const json& summary) {
+    const double v_dep = lambert["departure_v_inf_mps"].get<double>();
+    json w = {{"departure_v_inf_mps", v_dep},
+              {"departure_c3_km2_s2", v_dep * v_dep * 1e-6},  // C3 = V-infinity squared
+              {"arrival_v_inf_mps", lambert["arrival_v_inf_mps"]},
+              {"time_of_flight_days", lambert["time_of_flight_s"].get<double>() / 86400.0},
+              {"delta_speed_ga_mps", summary["delta_speed_ga_mps"]},
+              {"delta_speed_aga_mps", summary["delta_speed_aga_mps"]},
+              {"aga_benefit_mps", nullptr},
+              {"onward_days_saved", nullptr}};
+    if (summary["delta_speed_ga_mps"].is_number() && summary["delta_speed_aga_mps"].is_number())
+        w["aga_benefit_mps"] =
+            summary["delta_speed_aga_mps"].get<double>() - summary["delta_speed_ga_mps"].get<double>();
+    if (summary.contains("onward")) {
+        const json& o = summary["onward"];
+        if (o["ga"].is_object() && o["aga"].is_object())
+            w["onward_days_saved"] =
+                o["ga"]["time_of_flight_days"].get<double>() - o["aga"]["time_of_flight_days"].get<double>();
+    }
+    return w;
+}
+
 json onward_json(const std::optional<patch::OnwardLeg>& leg) {
     if (!leg) return nullptr;
     const double t0 = leg->departure_epoch_tdb_s;
@@ -247,6 +273,7 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
             {"propagated", "two-body about the Sun from the patched state (no planetary perturbations)"},
             {"ga", onward_json(leg.onward_ga)},
             {"aga", onward_json(leg.onward_aga)}};
+    if (arrival_out.contains("lambert")) summary["window"] = launch_window_json(arrival_out["lambert"], summary);
     summary["ga"] = sg;
     summary["aga"] = sa;
     JobOutput out;

@@ -217,7 +217,7 @@ class OpenApiTest(unittest.TestCase):
                 job_id = c.submit("sleep", sleep_spec(0))
                 c.wait(job_id, timeout=60, progress=False)
                 url = d.url + route.replace("{id}", job_id).replace("{name}", "mars_9kms").replace(
-                    "{file}", "app.js")
+                    "{file}", "app.js").replace("{k}", "0")
                 body = json.dumps({"type": "sleep", "spec": sleep_spec(0)}).encode() if method == "POST" else None
                 req = urllib.request.Request(url, data=body, method=method)
                 try:
@@ -225,6 +225,14 @@ class OpenApiTest(unittest.TestCase):
                         status = resp.status
                 except urllib.error.HTTPError as e:
                     status = e.code
+                    # A 404 about the resource (a sleep job has no table, no case 0) is not a
+                    # missing route; the router's own 404 says "no route".
+                    try:
+                        message = json.loads(e.read()).get("error", {}).get("message", "")
+                    except ValueError:
+                        message = ""
+                    if status == 404 and route != "/assets/{file}" and not message.startswith("no route"):
+                        status = 200
                 if status == 404 and route == "/assets/{file}":
                     # no assets without a built viewer (no Node.js); the page says so
                     with urllib.request.urlopen(d.url + "/", timeout=30) as resp:

@@ -52,6 +52,18 @@ public:
     json runs(const std::string& id) override;
     json counts_by_host() override;
 
+    std::vector<SubmitOutcome> submit_many(const std::vector<SubmitRequest>& requests, std::size_t max_queue) override;
+    std::optional<TaskRecord> claim_task() override;
+    std::optional<std::variant<JobRecord, TaskRecord>> claim_work() override;
+    TaskFinish finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
+                           const std::string& result_or_error) override;
+    bool requeue_task(const std::string& job_id, int index, int attempt) override;
+    std::vector<HeldTask> renew_tasks(const std::vector<HeldTask>& held) override;
+    std::pair<int, int> expire_task_leases(int max_attempts) override;
+    std::vector<TaskInfo> tasks(const std::string& job_id, bool with_results) override;
+    std::optional<TaskInfo> task(const std::string& job_id, int index) override;
+    std::vector<std::string> jobs_to_aggregate() override;
+
 private:
     class ReaderLease;
     sqlite3* open_connection(bool writer);

@@ -9,6 +9,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <variant>
 #include <vector>
 
 namespace aga::server {
@@ -72,6 +73,47 @@ struct SubmitOutcome {
 };
 
 enum class CancelOutcome { cancelled, already_cancelled, finished, not_found };
+
+// ---- tasks of fanned-out jobs (issue 14) ----
+// A job whose type declares tasks (a sweep) is stored with N task rows, each a job document
+// {"type", "spec"} of its own; workers lease tasks one at a time, and the job's result is built
+// by its type's aggregate once the last task is stored.
+
+// One job to submit, with its tasks (empty for a plain job).
+struct SubmitRequest {
+    json job;
+    std::optional<std::string> idempotency_key;
+    std::string request_hash;
+    std::vector<json> tasks;
+};
+
+// A leased task: the job's id and attempt, the task's index, its attempt, its document.
+struct TaskRecord {
+    std::string job_id;
+    std::string job_type;
+    int index = 0;
+    int attempt = 0;
+    json task;
+};
+
+struct TaskInfo {
+    int index = 0;
+    std::string status;  // queued, running, succeeded, failed
+    int attempt = 0;
+    std::optional<long long> started_at_ms, finished_at_ms;
+    std::optional<std::string> result;  // the document (only when asked for)
+    std::optional<std::string> error;
+};
+
+enum class TaskFinish { stale, more, last };
+
+// A task this host holds, as renew_tasks() is told about it.
+struct HeldTask {
+    std::string job_id;
+    int index = 0;
+    int attempt = 0;
+    bool operator==(const HeldTask&) const = default;
+};
 
 struct StoreOptions {
     int busy_timeout_ms = 5000;
@@ -165,6 +207,39 @@ public:
     // {host: {"running": n, "succeeded": n, "failed": n, ...}}: jobs running under each host's
     // lease now, and finished runs by outcome per host.
     virtual json counts_by_host() = 0;
+
+    // ---- tasks (issue 14) ----
+    // A job with tasks is never claimed or leased whole: each task is, like a job (host id,
+    // lease expiry, renewed by the heartbeat, an expired lease re-queues the task with its
+    // attempt counted), and every task write is fenced by the task's attempt.
+
+    // Commits every request or none (a batch): each entry's outcome in order. Queue-full counts
+    // the whole batch against max_queue.
+    virtual std::vector<SubmitOutcome> submit_many(const std::vector<SubmitRequest>& requests,
+                                                   std::size_t max_queue) = 0;
+    // The oldest queued task of a queued or running job, leased to options.host_id (the job
+    // becomes running, attempt 1, at its first task's claim).
+    virtual std::optional<TaskRecord> claim_task() = 0;
+    // Claims whichever is older: a plain queued job or a queued task.
+    virtual std::optional<std::variant<JobRecord, TaskRecord>> claim_work() = 0;
+    // Stores a task's outcome (result document or error) while it is still running that attempt
+    // and its job not cancelled; `last` when no task of the job is left unfinished.
+    virtual TaskFinish finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
+                                   const std::string& result_or_error) = 0;
+    // Shutdown: back to queued, the interrupted attempt not counted.
+    virtual bool requeue_task(const std::string& job_id, int index, int attempt) = 0;
+    // The heartbeat for tasks: extends the leases of the held tasks still running that attempt
+    // here, and returns those that are not (job cancelled or purged, lease taken over).
+    virtual std::vector<HeldTask> renew_tasks(const std::vector<HeldTask>& held) = 0;
+    // Tasks whose lease expired go back to queued with the attempt counted, or fail once started
+    // max_attempts times. Returns {requeued, failed}.
+    virtual std::pair<int, int> expire_task_leases(int max_attempts) = 0;
+    // Every task of a job in index order; with documents when `with_results`.
+    virtual std::vector<TaskInfo> tasks(const std::string& job_id, bool with_results) = 0;
+    virtual std::optional<TaskInfo> task(const std::string& job_id, int index) = 0;
+    // Jobs with tasks, all of them finished, still queued or running: a crash (or a last task
+    // failed by an expired lease) came between the last task and the aggregation.
+    virtual std::vector<std::string> jobs_to_aggregate() = 0;
 };
 
 // True when `db` is a libpq connection URI (postgresql:// or postgres://), which selects the
