@@ -28,7 +28,8 @@ void BM_PatchRosettaOptimise(benchmark::State& s) {
     aga::api::run_job(example("patch_rosetta_mars_aga.json"));  // the same waverider database, built once
     const auto job = example("patch_rosetta_mars_optimize.json");
     for (auto _ : s) benchmark::DoNotOptimize(aga::api::run_job(job));
-    s.counters["passes_per_s"] = benchmark::Counter(8080.0 * static_cast<double>(s.iterations()), benchmark::Counter::kIsRate);
+    s.counters["passes_per_s"] =
+        benchmark::Counter(8080.0 * static_cast<double>(s.iterations()), benchmark::Counter::kIsRate);
 }
 }  // namespace
 

@@ -56,7 +56,9 @@ void run_planner(benchmark::State& state, std::size_t generations, std::size_t i
 void BM_PlannerGeneration(benchmark::State& state) { run_planner(state, 1, 1); }
 BENCHMARK(BM_PlannerGeneration)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
-void BM_PlannerIslands(benchmark::State& state) { run_planner(state, 10, static_cast<std::size_t>(state.range(0))); }
+void BM_PlannerIslands(benchmark::State& state) {
+    run_planner(state, 10, static_cast<std::size_t>(state.range(0)));
+}
 BENCHMARK(BM_PlannerIslands)->Arg(1)->Arg(2)->Arg(4)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 void BM_PlannerFullRun(benchmark::State& state) { run_planner(state, 300, 4); }
@@ -65,18 +67,24 @@ BENCHMARK(BM_PlannerFullRun)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTi
 void BM_MonteCarlo1000(benchmark::State& state) {
     json job = mars_9kms();
     job["type"] = "montecarlo";
-    const json ref = {{"type", "nodes"}, {"bank_deg", {110, 110, 110, 110, 110, 110}}, {"reversal", {{"threshold_deg", 1.0}}}};
+    const json ref = {{"type", "nodes"},
+                      {"bank_deg", {110, 110, 110, 110, 110, 110}},
+                      {"reversal", {{"threshold_deg", 1.0}}}};
     job["spec"]["control"] = {{"type", "drag_tracking"}, {"reference", ref}};
     job["spec"]["initial_state"]["flight_path_angle_deg"] = -11.5;
     job["spec"]["samples"] = 1000;
     job["spec"]["keep_samples"] = false;
-    job["spec"]["dispersions"] = {{"flight_path_angle_deg", 0.1}, {"velocity_mps", 10.0}, {"density_scale", 0.1},
-                                  {"cl_scale", 0.05}, {"cd_scale", 0.05}};
+    job["spec"]["dispersions"] = {{"flight_path_angle_deg", 0.1},
+                                  {"velocity_mps", 10.0},
+                                  {"density_scale", 0.1},
+                                  {"cl_scale", 0.05},
+                                  {"cd_scale", 0.05}};
     for (auto _ : state) {
         const auto out = aga::api::run_job(job);
         benchmark::DoNotOptimize(out.result);
     }
-    state.counters["samples_per_s"] = benchmark::Counter(1000.0, benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["samples_per_s"] =
+        benchmark::Counter(1000.0, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_MonteCarlo1000)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 

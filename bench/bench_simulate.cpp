@@ -30,8 +30,9 @@ void BM_MarsPass(benchmark::State& state) {
     state.counters["pass_s"] = duration;
     state.counters["evals_per_600s"] = static_cast<double>(evals) * 600.0 / duration;
     // Seconds per evaluation (printed with an SI prefix, e.g. 120n).
-    state.counters["time_per_eval"] = benchmark::Counter(
-        static_cast<double>(evals), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+    state.counters["time_per_eval"] =
+        benchmark::Counter(static_cast<double>(evals),
+                           benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_MarsPass)->Arg(1)->Arg(0)->ArgName("record")->Unit(benchmark::kMillisecond);
 

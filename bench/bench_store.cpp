@@ -3,12 +3,11 @@
 // server: AGA_BENCH_PG_URI=postgresql://... (scripts/pg-local.sh start DIR prints one; note
 // its cluster runs with fsync off). Figures: docs/scale.md.
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <string>
-
-#include <unistd.h>
 
 #include "aga/server/pg_store.hpp"
 #include "aga/server/sqlite_store.hpp"
@@ -31,7 +30,8 @@ void cycle(benchmark::State& state, Store& s) {
 }
 
 void BM_StoreJobCycle_Sqlite(benchmark::State& state) {
-    const auto dir = std::filesystem::temp_directory_path() / ("aga_bench_store_" + std::to_string(::getpid()));
+    const auto dir =
+        std::filesystem::temp_directory_path() / ("aga_bench_store_" + std::to_string(::getpid()));
     std::filesystem::create_directories(dir);
     {
         SqliteStore s((dir / "a.db").string());

@@ -1,14 +1,16 @@
 // `aga`: the command line (CONTRACT.md). `aga run JOB.json` runs one job in-process and prints
 // the result document; exit 0 on success, 2 on an invalid job, 1 on a failed run.
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <iostream>
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <fstream>
-#include <iostream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -19,8 +21,6 @@
 #include "aga/version.hpp"
 #include "ephemeris_commands.hpp"
 
-#include <unistd.h>
-
 namespace {
 
 using aga::api::json;
@@ -28,15 +28,19 @@ using aga::api::json;
 void usage(std::ostream& os) {
     os << "usage:\n"
           "  aga [--kernels PATH]... run JOB.json [--trajectory FILE.csv] [--progress|--quiet]\n"
-          "                                                 run a job in-process, print the result; a progress bar\n"
-          "                                                 on stderr when it is a terminal (--progress: always)\n"
+          "                                                 run a job in-process, print the result; a "
+          "progress bar\n"
+          "                                                 on stderr when it is a terminal (--progress: "
+          "always)\n"
           "  aga validate JOB.json                          check a job, print it with defaults filled in\n"
           "  aga types                                      list the job types\n"
-          "  aga [--kernels PATH]... state --target NAME|ID --observer NAME|ID --epoch EPOCH --frame J2000|ECLIPJ2000\n"
+          "  aga [--kernels PATH]... state --target NAME|ID --observer NAME|ID --epoch EPOCH --frame "
+          "J2000|ECLIPJ2000\n"
           "  aga kernels FILE...                            list an SPK's segments and coverage\n"
           "--kernels loads an SPK, text kernel, meta-kernel or folder of kernels (as agad --kernels).\n"
           "  aga --help | --version\n"
-          "JOB.json is {\"type\": T, \"name\": optional, \"spec\": {...}} as POSTed to agad; '-' reads stdin.\n"
+          "JOB.json is {\"type\": T, \"name\": optional, \"spec\": {...}} as POSTed to agad; '-' reads "
+          "stdin.\n"
           "Exit status: 0 success, 2 invalid job (message on stderr), 1 failed run.\n";
 }
 
@@ -101,13 +105,17 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
     std::string job_path, traj_path;
     bool progress = isatty(STDERR_FILENO) != 0;
     for (std::size_t i = 0; i < args.size(); ++i) {
-        if (args[i] == "--trajectory" && i + 1 < args.size()) traj_path = args[++i];
-        else if (args[i] == "--progress") progress = true;
-        else if (args[i] == "--quiet") progress = false;
+        if (args[i] == "--trajectory" && i + 1 < args.size())
+            traj_path = args[++i];
+        else if (args[i] == "--progress")
+            progress = true;
+        else if (args[i] == "--quiet")
+            progress = false;
         else if (args[i].rfind("--", 0) == 0) {
             std::cerr << "aga run: unknown option '" << args[i] << "'\n";
             return 2;
-        } else if (job_path.empty()) job_path = args[i];
+        } else if (job_path.empty())
+            job_path = args[i];
         else {
             std::cerr << "aga run: more than one job file\n";
             return 2;

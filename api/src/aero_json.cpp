@@ -1,12 +1,11 @@
 #include "aga/api/aero_json.hpp"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
 #include <functional>
 #include <numbers>
 #include <sstream>
-
-#include <Eigen/Geometry>
 
 #include "aga/aero/mesh_io.hpp"
 #include "aga/api/file_policy.hpp"
@@ -28,10 +27,14 @@ struct Content {
 };
 Content content_of(const Reader& r, const std::string& file_key, const std::string& text_key) {
     const bool has_file = r.has(file_key), has_text = r.has(text_key);
-    if (has_file && has_text) r.fail(text_key, "give either '" + file_key + "' or '" + text_key + "', not both");
+    if (has_file && has_text)
+        r.fail(text_key, "give either '" + file_key + "' or '" + text_key + "', not both");
     if (has_text) return {r.string(text_key), text_key};
-    if (!has_file) r.fail(text_key, "missing '" + r.field(text_key) + "' (the content inline) or '" + r.field(file_key) + "'");
-    return {read_spec_file(r.string(file_key), r.field(file_key), "the content inline as '" + r.field(text_key) + "'"),
+    if (!has_file)
+        r.fail(text_key,
+               "missing '" + r.field(text_key) + "' (the content inline) or '" + r.field(file_key) + "'");
+    return {read_spec_file(r.string(file_key), r.field(file_key),
+                           "the content inline as '" + r.field(text_key) + "'"),
             file_key};
 }
 
@@ -68,11 +71,14 @@ aero::AeroDatabase read_dsmc(const Reader& r, double s_ref, json& norm, std::str
         }
     }
     const auto topo = aero::check_watertight(mesh);
-    if (!topo.ok()) r.fail(surface.key, "the mesh '" + r.field(surface.key) + "' is not watertight: " + topo.message);
+    if (!topo.ok())
+        r.fail(surface.key, "the mesh '" + r.field(surface.key) + "' is not watertight: " + topo.message);
     const std::string axis = r.choice("axis", "velocity_mps", {"velocity_mps", "speed_ratio"});
-    const aero::DatabaseAxis ax = axis == "velocity_mps" ? aero::DatabaseAxis::velocity_mps : aero::DatabaseAxis::speed_ratio;
+    const aero::DatabaseAxis ax =
+        axis == "velocity_mps" ? aero::DatabaseAxis::velocity_mps : aero::DatabaseAxis::speed_ratio;
     const json& cases = r.raw("cases");
-    if (!cases.is_array() || cases.empty()) r.fail("cases", "'" + r.field("cases") + "' must be a non-empty list");
+    if (!cases.is_array() || cases.empty())
+        r.fail("cases", "'" + r.field("cases") + "' must be a non-empty list");
     std::vector<aero::SurfaceLoadCase> loaded;
     json cn = json::array();
     content_key += "|dsmc:" + std::to_string(std::hash<std::string>{}(text));
@@ -95,7 +101,9 @@ aero::AeroDatabase read_dsmc(const Reader& r, double s_ref, json& norm, std::str
                 c.fail(dump.key, "'" + c.field(dump.key) + "': surface id " + std::to_string(id) +
                                      " is not a triangle of the surface");
         content_key += ":" + std::to_string(std::hash<std::string>{}(dump.text));
-        cn.push_back({{"alpha_deg", lc.alpha_rad / deg}, {axis, lc.x}, {"dynamic_pressure_pa", lc.dynamic_pressure_pa},
+        cn.push_back({{"alpha_deg", lc.alpha_rad / deg},
+                      {axis, lc.x},
+                      {"dynamic_pressure_pa", lc.dynamic_pressure_pa},
                       {"dump_text", dump.text}});
         loaded.push_back(std::move(lc));
     }
@@ -134,8 +142,8 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
         r.choice("model", "waverider", {"waverider"});
         norm["model"] = "waverider";
     } else {
-        r.allow_only({"geometry", "grids", "mesh", "continuum", "free_molecular", "bridging_log10_offset", "databases",
-                      "outputs"});
+        r.allow_only({"geometry", "grids", "mesh", "continuum", "free_molecular", "bridging_log10_offset",
+                      "databases", "outputs"});
     }
     aero::WaveriderSettings& s = out.settings;
 
@@ -170,10 +178,10 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
             source_key = c.key;
         }
         out.mesh_path = g.has("path") ? g.string("path") : std::string();
-        const bool stl_ext = (out.mesh_path.size() > 4 &&
-                              (out.mesh_path.substr(out.mesh_path.size() - 4) == ".stl" ||
-                               out.mesh_path.substr(out.mesh_path.size() - 4) == ".STL")) ||
-                             (out.mesh_path.empty() && text.compare(0, 5, "solid") == 0);
+        const bool stl_ext =
+            (out.mesh_path.size() > 4 && (out.mesh_path.substr(out.mesh_path.size() - 4) == ".stl" ||
+                                          out.mesh_path.substr(out.mesh_path.size() - 4) == ".STL")) ||
+            (out.mesh_path.empty() && text.compare(0, 5, "solid") == 0);
         out.mesh_format = g.choice("format", stl_ext ? "stl" : "sparta", {"stl", "sparta"});
         out.mesh_reference_area_m2 = g.number("reference_area_m2", Range::positive());
         out.mesh_length_m = g.number("length_m", Range::positive());
@@ -185,8 +193,10 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
         }
         const aero::WatertightReport report = aero::check_watertight(out.mesh);
         if (!report.ok())
-            g.fail(source_key, "the mesh '" + g.field(source_key) + "' is not watertight (every edge must be shared by exactly two "
-                           "consistently oriented triangles): " + report.message);
+            g.fail(source_key, "the mesh '" + g.field(source_key) +
+                                   "' is not watertight (every edge must be shared by exactly two "
+                                   "consistently oriented triangles): " +
+                                   report.message);
         aero::orient_outward(out.mesh);
         // Imported files carry no part names: flat aft-facing triangles (outward normal within
         // 1.2 deg of -X_B) are taken as the base, which receives Eq. (4.16).
@@ -196,7 +206,8 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
             const Eigen::Vector3d& a = out.mesh.vertices[static_cast<std::size_t>(t[0])];
             const Eigen::Vector3d nrm = (out.mesh.vertices[static_cast<std::size_t>(t[1])] - a)
                                             .cross(out.mesh.vertices[static_cast<std::size_t>(t[2])] - a);
-            if (nrm.norm() > 0.0 && nrm.x() / nrm.norm() < -0.99978) out.mesh.parts[i] = aero::SurfacePart::base;
+            if (nrm.norm() > 0.0 && nrm.x() / nrm.norm() < -0.99978)
+                out.mesh.parts[i] = aero::SurfacePart::base;
         }
         out.content_key = std::to_string(std::hash<std::string>{}(text)) + ":" + std::to_string(text.size());
         norm["geometry"] = {{"type", "mesh"},
@@ -216,7 +227,8 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
     } else {
         s.grids = dg;
     }
-    norm["grids"] = {{"alpha_deg", s.grids.alpha_deg}, {"mach", s.grids.mach}, {"speed_ratio", s.grids.speed_ratio}};
+    norm["grids"] = {
+        {"alpha_deg", s.grids.alpha_deg}, {"mach", s.grids.mach}, {"speed_ratio", s.grids.speed_ratio}};
 
     if (const auto m = r.optional_object("mesh")) {
         m->allow_only({"streamwise_stations", "spanwise_intervals"});
@@ -224,24 +236,28 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
         s.mesh.spanwise_intervals = integer(*m, "spanwise_intervals", s.mesh.spanwise_intervals, 2, 1000);
     }
     if (s.mesh.spanwise_intervals % 2) ++s.mesh.spanwise_intervals;
-    norm["mesh"] = {{"streamwise_stations", s.mesh.streamwise_stations}, {"spanwise_intervals", s.mesh.spanwise_intervals}};
+    norm["mesh"] = {{"streamwise_stations", s.mesh.streamwise_stations},
+                    {"spanwise_intervals", s.mesh.spanwise_intervals}};
     // A bound on the work (panels x grid points) keeps one request from holding a worker for minutes.
     const double panels = out.geometry_type == "waverider"
                               ? 4.0 * s.mesh.streamwise_stations * s.mesh.spanwise_intervals
                               : static_cast<double>(out.mesh.size());
     const double points = static_cast<double>(s.grids.alpha_deg.size()) *
                           static_cast<double>(s.grids.mach.size() + s.grids.speed_ratio.size());
-    check_limit(r, r.has("grids") ? "grids" : "mesh", points, static_cast<double>(current_limits().max_grid_points),
+    check_limit(r, r.has("grids") ? "grids" : "mesh", points,
+                static_cast<double>(current_limits().max_grid_points),
                 "alpha x (mach + speed_ratio); agad --max-grid-points");
     if (panels * points > 2e9)
-        r.fail(r.has("grids") ? "grids" : "mesh", "the databases would need " + std::to_string(panels * points) +
+        r.fail(r.has("grids") ? "grids" : "mesh", "the databases would need " +
+                                                      std::to_string(panels * points) +
                                                       " panel evaluations; at most 2e9 are allowed");
 
     if (const auto c = r.optional_object("continuum")) {
         c->allow_only({"gamma", "base_pressure", "skin_friction_coefficient"});
         s.continuum.gamma = c->number("gamma", 1.4, {1.0, 3.0, false, true});
         s.continuum.base_pressure = c->boolean("base_pressure", true);
-        s.continuum.skin_friction_coefficient = c->number("skin_friction_coefficient", 0.0, Range::closed(0.0, 0.1));
+        s.continuum.skin_friction_coefficient =
+            c->number("skin_friction_coefficient", 0.0, Range::closed(0.0, 0.1));
     }
     norm["continuum"] = {{"gamma", s.continuum.gamma},
                          {"base_pressure", s.continuum.base_pressure},
@@ -250,7 +266,8 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
         f->allow_only({"sigma_n", "sigma_t", "wall_temperature_ratio", "shadow_lee_panels"});
         s.free_molecular.sigma_n = f->number("sigma_n", 1.0, Range::closed(0.0, 1.0));
         s.free_molecular.sigma_t = f->number("sigma_t", 1.0, Range::closed(0.0, 1.0));
-        s.free_molecular.wall_to_freestream_temperature = f->number("wall_temperature_ratio", 1.0, Range::positive());
+        s.free_molecular.wall_to_freestream_temperature =
+            f->number("wall_temperature_ratio", 1.0, Range::positive());
         s.free_molecular.shadow_lee_panels = f->boolean("shadow_lee_panels", false);
     }
     norm["free_molecular"] = {{"sigma_n", s.free_molecular.sigma_n},
@@ -284,18 +301,24 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
                 if (is_continuum && db.axis != aero::DatabaseAxis::mach)
                     d->fail(key, where + "a continuum database needs a 'mach' column");
                 if (!is_continuum && db.axis == aero::DatabaseAxis::mach)
-                    d->fail(key, where + "a free-molecular database needs a 'speed_ratio' or 'velocity_mps' column");
+                    d->fail(
+                        key,
+                        where + "a free-molecular database needs a 'speed_ratio' or 'velocity_mps' column");
                 (is_continuum ? out.continuum_file : out.free_molecular_file) = db;
-                out.content_key += "|" + prefix + ":" + std::to_string(std::hash<std::string>{}(content.text));
+                out.content_key +=
+                    "|" + prefix + ":" + std::to_string(std::hash<std::string>{}(content.text));
                 dn[prefix + "_csv"] = content.text;
             }
             if (d->has("free_molecular_dsmc")) {
                 if (d->has("free_molecular_file") || d->has("free_molecular_csv"))
-                    d->fail("free_molecular_dsmc", "give either 'free_molecular_file' (or '_csv') or 'free_molecular_dsmc', not both");
+                    d->fail(
+                        "free_molecular_dsmc",
+                        "give either 'free_molecular_file' (or '_csv') or 'free_molecular_dsmc', not both");
                 const double s_ref = out.geometry_type == "mesh" ? out.mesh_reference_area_m2
                                                                  : aero::waverider_planform_area(s.geometry);
                 json dsmc_norm;
-                out.free_molecular_file = read_dsmc(d->object("free_molecular_dsmc"), s_ref, dsmc_norm, out.content_key);
+                out.free_molecular_file =
+                    read_dsmc(d->object("free_molecular_dsmc"), s_ref, dsmc_norm, out.content_key);
                 dn["free_molecular_dsmc"] = dsmc_norm;
             }
             norm["databases"] = dn;
@@ -303,8 +326,10 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
     }
     if (vehicle_form) {
         // Angle of attack: "max_ld" (default) or degrees inside the alpha grid.
-        const double lo = out.continuum_file ? out.continuum_file->alpha_rad.front() / deg : s.grids.alpha_deg.front();
-        const double hi = out.continuum_file ? out.continuum_file->alpha_rad.back() / deg : s.grids.alpha_deg.back();
+        const double lo =
+            out.continuum_file ? out.continuum_file->alpha_rad.front() / deg : s.grids.alpha_deg.front();
+        const double hi =
+            out.continuum_file ? out.continuum_file->alpha_rad.back() / deg : s.grids.alpha_deg.back();
         if (!r.has("angle_of_attack") ||
             (r.raw("angle_of_attack").is_string() && r.string("angle_of_attack") == "max_ld")) {
             out.alpha_is_max_ld = true;
@@ -314,8 +339,9 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
             out.alpha_deg = r.number("angle_of_attack", Range::closed(lo, hi));
             norm["angle_of_attack"] = out.alpha_deg;
         } else {
-            r.fail("angle_of_attack", "'" + r.field("angle_of_attack") + "' must be \"max_ld\" or a number of degrees in [" +
-                                          std::to_string(lo) + ", " + std::to_string(hi) + "] (the alpha grid)");
+            r.fail("angle_of_attack",
+                   "'" + r.field("angle_of_attack") + "' must be \"max_ld\" or a number of degrees in [" +
+                       std::to_string(lo) + ", " + std::to_string(hi) + "] (the alpha grid)");
         }
     }
     return out;
@@ -324,8 +350,8 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
 std::string cache_key(const ParsedAero& p) {
     std::string k = aero::WaveriderCache::key(p.settings);
     if (p.geometry_type == "mesh")
-        k = "mesh|" + p.mesh_format + "|" + p.content_key + "|" + std::to_string(p.mesh_reference_area_m2) + "|" +
-            std::to_string(p.mesh_length_m) + "|" + k;
+        k = "mesh|" + p.mesh_format + "|" + p.content_key + "|" + std::to_string(p.mesh_reference_area_m2) +
+            "|" + std::to_string(p.mesh_length_m) + "|" + k;
     else if (!p.content_key.empty())
         k += "|files" + p.content_key;
     return k;
@@ -337,8 +363,8 @@ aero::WaveriderAerodynamicsPtr build(const ParsedAero& p, const std::function<vo
         const bool need_compute = !(p.continuum_file && p.free_molecular_file);
         if (need_compute) {
             if (p.geometry_type == "mesh")
-                computed = aero::build_mesh_aerodynamics(p.mesh, p.mesh_reference_area_m2, p.mesh_length_m, p.settings,
-                                                         "mesh(" + p.mesh_path + ")", progress);
+                computed = aero::build_mesh_aerodynamics(p.mesh, p.mesh_reference_area_m2, p.mesh_length_m,
+                                                         p.settings, "mesh(" + p.mesh_path + ")", progress);
             else
                 computed = aero::build_waverider_aerodynamics(p.settings, progress);
         }
@@ -349,8 +375,9 @@ aero::WaveriderAerodynamicsPtr build(const ParsedAero& p, const std::function<vo
         if (computed) {
             props = computed->properties();
         } else {
-            props.reference_area_m2 = p.geometry_type == "mesh" ? p.mesh_reference_area_m2
-                                                                : aero::waverider_planform_area(p.settings.geometry);
+            props.reference_area_m2 = p.geometry_type == "mesh"
+                                          ? p.mesh_reference_area_m2
+                                          : aero::waverider_planform_area(p.settings.geometry);
             props.length_m = p.geometry_type == "mesh" ? p.mesh_length_m : p.settings.geometry.length_m;
             props.volume_m3 = p.geometry_type == "mesh" ? aero::signed_volume(p.mesh)
                                                         : aero::waverider_volume(p.settings.geometry);
@@ -359,13 +386,14 @@ aero::WaveriderAerodynamicsPtr build(const ParsedAero& p, const std::function<vo
         aero::AeroDatabase free = p.free_molecular_file ? *p.free_molecular_file : computed->free_molecular();
         if (!p.continuum_file) {
             // Keep the panel-refined optimum.
-            auto model = std::make_shared<const aero::WaveriderAerodynamics>(std::move(cont), std::move(free), props,
-                                                                             p.settings.bridging_log10_offset,
-                                                                             computed->name() + " + file databases");
+            auto model = std::make_shared<const aero::WaveriderAerodynamics>(
+                std::move(cont), std::move(free), props, p.settings.bridging_log10_offset,
+                computed->name() + " + file databases");
             return model;
         }
-        return aero::assemble_aerodynamics(std::move(cont), std::move(free), props, p.settings.bridging_log10_offset,
-                                           (computed ? computed->name() : std::string("waverider")) + " + file databases");
+        return aero::assemble_aerodynamics(
+            std::move(cont), std::move(free), props, p.settings.bridging_log10_offset,
+            (computed ? computed->name() : std::string("waverider")) + " + file databases");
     });
 }
 
@@ -398,7 +426,8 @@ WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const json& obj, const st
     }
     out.model = out.waverider;
     out.alpha_is_max_ld = p.alpha_is_max_ld;
-    out.alpha_rad = p.alpha_is_max_ld ? out.waverider->properties().alpha_at_max_lift_to_drag_rad : p.alpha_deg * deg;
+    out.alpha_rad =
+        p.alpha_is_max_ld ? out.waverider->properties().alpha_at_max_lift_to_drag_rad : p.alpha_deg * deg;
     out.reference_area_m2 = out.waverider->properties().reference_area_m2;
     out.normalized = p.normalized;
     out.normalized["angle_of_attack_resolved_deg"] = out.alpha_rad / deg;

@@ -11,13 +11,13 @@ namespace aga::api {
 namespace {
 constexpr double deg = constants::deg;
 
-
 // angle_of_attack_deg: a number, "max_ld", or (when `per_node` > 0) one value per node.
-void read_alpha(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad, ControlSpec& c,
-                json& cn, std::size_t per_node) {
+void read_alpha(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
+                ControlSpec& c, json& cn, std::size_t per_node) {
     if (cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_string()) {
         if (cr.string("angle_of_attack_deg") != "max_ld")
-            cr.fail("angle_of_attack_deg", "'" + cr.field("angle_of_attack_deg") + "' must be a number or \"max_ld\"");
+            cr.fail("angle_of_attack_deg",
+                    "'" + cr.field("angle_of_attack_deg") + "' must be a number or \"max_ld\"");
         const auto max_ld = s.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad();
         if (!max_ld)
             cr.fail("angle_of_attack_deg",
@@ -29,8 +29,9 @@ void read_alpha(const Reader& cr, const SimulationSettings& s, std::optional<dou
     } else if (per_node > 0 && cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_array()) {
         const auto a = cr.numbers("angle_of_attack_deg", 0, Range::closed(-90.0, 90.0));
         if (a.size() != per_node)
-            cr.fail("angle_of_attack_deg", "'" + cr.field("angle_of_attack_deg") + "' needs one value per node (" +
-                                               std::to_string(per_node) + ")");
+            cr.fail("angle_of_attack_deg", "'" + cr.field("angle_of_attack_deg") +
+                                               "' needs one value per node (" + std::to_string(per_node) +
+                                               ")");
         c.nodes.alpha_rad.clear();
         for (double v : a) c.nodes.alpha_rad.push_back(v * deg);
         c.alpha_rad = c.nodes.alpha_rad.front();
@@ -44,20 +45,27 @@ void read_alpha(const Reader& cr, const SimulationSettings& s, std::optional<dou
     c.nodes.alpha_constant_rad = c.alpha_rad;
 }
 
-json read_nodes(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad, ControlSpec& c) {
-    cr.allow_only({"type", "bank_deg", "theta_deg", "angle_of_attack_deg", "angle_of_attack_resolved_deg", "reversal"});
+json read_nodes(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
+                ControlSpec& c) {
+    cr.allow_only(
+        {"type", "bank_deg", "theta_deg", "angle_of_attack_deg", "angle_of_attack_resolved_deg", "reversal"});
     if (!cr.has("bank_deg") || !cr.raw("bank_deg").is_array())
-        cr.fail("bank_deg", "'" + cr.field("bank_deg") + "' must be a list of bank-angle magnitudes (deg), one per node");
+        cr.fail("bank_deg",
+                "'" + cr.field("bank_deg") + "' must be a list of bank-angle magnitudes (deg), one per node");
     const auto bank = cr.numbers("bank_deg", 0, Range::closed(0.0, 180.0));
-    if (bank.size() < 2) cr.fail("bank_deg", "'" + cr.field("bank_deg") + "' needs at least 2 nodes, got " + std::to_string(bank.size()));
+    if (bank.size() < 2)
+        cr.fail("bank_deg",
+                "'" + cr.field("bank_deg") + "' needs at least 2 nodes, got " + std::to_string(bank.size()));
     json cn = {{"type", "nodes"}, {"bank_deg", bank}};
     std::vector<double> theta;
     if (cr.has("theta_deg")) {
         theta = cr.numbers("theta_deg", 0, Range::closed(0.0, 360.0));
         if (theta.size() != bank.size())
-            cr.fail("theta_deg", "'" + cr.field("theta_deg") + "' needs one value per node (" + std::to_string(bank.size()) + ")");
+            cr.fail("theta_deg", "'" + cr.field("theta_deg") + "' needs one value per node (" +
+                                     std::to_string(bank.size()) + ")");
         for (std::size_t i = 1; i < theta.size(); ++i)
-            if (!(theta[i] > theta[i - 1])) cr.fail("theta_deg", "'" + cr.field("theta_deg") + "' must be strictly increasing");
+            if (!(theta[i] > theta[i - 1]))
+                cr.fail("theta_deg", "'" + cr.field("theta_deg") + "' must be strictly increasing");
     } else {
         for (double t : guidance::NodeProfile::default_theta_rad(bank.size())) theta.push_back(t / deg);
     }
@@ -68,16 +76,17 @@ json read_nodes(const Reader& cr, const SimulationSettings& s, std::optional<dou
     read_alpha(cr, s, alpha_default_rad, c, cn, bank.size());
     static const json empty = json::object();
     json rn;
-    c.reversal = read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
+    c.reversal =
+        read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
     cn["reversal"] = rn;
     return cn;
 }
 
-json read_altitude_hold(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
-                        ControlSpec& c) {
-    cr.allow_only({"type", "altitude_m", "exit_theta_deg", "exit_bank_deg", "natural_frequency_rad_s", "damping",
-                   "max_altitude_error_m", "alpha_bounds_deg",
-                   "angle_of_attack_deg", "angle_of_attack_resolved_deg", "reversal"});
+json read_altitude_hold(const Reader& cr, const SimulationSettings& s,
+                        std::optional<double> alpha_default_rad, ControlSpec& c) {
+    cr.allow_only({"type", "altitude_m", "exit_theta_deg", "exit_bank_deg", "natural_frequency_rad_s",
+                   "damping", "max_altitude_error_m", "alpha_bounds_deg", "angle_of_attack_deg",
+                   "angle_of_attack_resolved_deg", "reversal"});
     guidance::AltitudeHoldSettings& h = c.hold;
     h = {};
     h.altitude_m = cr.number("altitude_m", Range::positive());
@@ -86,7 +95,8 @@ json read_altitude_hold(const Reader& cr, const SimulationSettings& s, std::opti
     h.natural_frequency_rad_s = cr.number("natural_frequency_rad_s", 0.1, Range{0.0, 10.0, false, true});
     h.damping = cr.number("damping", 0.7, Range::closed(0.0, 10.0));
     // Default: one scale height of the run's atmosphere (as the drag-tracking law assumes it).
-    h.max_altitude_error_m = cr.number("max_altitude_error_m", default_scale_height(s), Range::non_negative());
+    h.max_altitude_error_m =
+        cr.number("max_altitude_error_m", default_scale_height(s), Range::non_negative());
     json alpha_norm = json::object();
     read_alpha(cr, s, alpha_default_rad, c, alpha_norm, 0);
     h.alpha_rad = c.alpha_rad;
@@ -98,26 +108,31 @@ json read_altitude_hold(const Reader& cr, const SimulationSettings& s, std::opti
     }
     static const json empty = json::object();
     json rn;
-    c.reversal = read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
+    c.reversal =
+        read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
     h.reversal = c.reversal;
     json cn = altitude_hold_json(h);
-    for (auto it = alpha_norm.begin(); it != alpha_norm.end(); ++it) cn[it.key()] = it.value();  // keeps "max_ld"
+    for (auto it = alpha_norm.begin(); it != alpha_norm.end(); ++it)
+        cn[it.key()] = it.value();  // keeps "max_ld"
     return cn;
 }
 
-json read_drag_tracking(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
-                        ControlSpec& c) {
-    cr.allow_only({"type", "reference", "zeta", "omega_rad_s", "drag_threshold_mps2", "bank_rate_deg_s", "exit_guidance",
-                   "exit_gain_per_deg", "scale_height_m", "reversal", "angle_of_attack_deg", "angle_of_attack_resolved_deg"});
+json read_drag_tracking(const Reader& cr, const SimulationSettings& s,
+                        std::optional<double> alpha_default_rad, ControlSpec& c) {
+    cr.allow_only({"type", "reference", "zeta", "omega_rad_s", "drag_threshold_mps2", "bank_rate_deg_s",
+                   "exit_guidance", "exit_gain_per_deg", "scale_height_m", "reversal", "angle_of_attack_deg",
+                   "angle_of_attack_resolved_deg"});
     json cn = {{"type", "drag_tracking"}};
     if (!cr.has("reference"))
-        cr.fail("reference", "missing required key '" + cr.field("reference") +
-                                 "': a control to fly as the reference ({\"type\": \"nodes\", ...}) or a drag profile "
-                                 "{\"energy_j_kg\": [...], \"drag_mps2\": [...]}");
+        cr.fail("reference",
+                "missing required key '" + cr.field("reference") +
+                    "': a control to fly as the reference ({\"type\": \"nodes\", ...}) or a drag profile "
+                    "{\"energy_j_kg\": [...], \"drag_mps2\": [...]}");
     const Reader rr = cr.object("reference");
     if (rr.has("job"))
-        rr.fail("job", "'" + rr.field("job") + "': a reference by optimize job id is resolved by agad when the job is "
-                                                "submitted; in-process, give the optimize result's control inline");
+        rr.fail("job", "'" + rr.field("job") +
+                           "': a reference by optimize job id is resolved by agad when the job is "
+                           "submitted; in-process, give the optimize result's control inline");
     guidance::DragTrackingSettings& t = c.tracking;
     t = {};
     bool have_reversal_default = false;
@@ -130,12 +145,15 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s, std::opti
         json state_norm = json::object();
         if (ref_obj.contains("initial_state")) {
             const Reader sr(ref_obj["initial_state"], rr.field("initial_state"));
-            sr.allow_only({"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg", "heading_deg"});
-            for (const char* k : {"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg", "heading_deg"})
+            sr.allow_only({"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps",
+                           "flight_path_angle_deg", "heading_deg"});
+            for (const char* k : {"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps",
+                                  "flight_path_angle_deg", "heading_deg"})
                 if (sr.has(k)) {
-                    const double v = sr.number(k, std::string(k) == "altitude_m" || std::string(k) == "velocity_mps"
-                                                       ? Range::positive()
-                                                       : Range::closed(-360.0, 360.0));
+                    const double v =
+                        sr.number(k, std::string(k) == "altitude_m" || std::string(k) == "velocity_mps"
+                                         ? Range::positive()
+                                         : Range::closed(-360.0, 360.0));
                     c.reference_state.emplace_back(k, v);
                     state_norm[k] = v;
                 }
@@ -143,7 +161,9 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s, std::opti
         }
         json rn = read_control_object(Reader(ref_obj, rr.path()), s, alpha_default_rad, *ref);
         if (!state_norm.empty()) rn["initial_state"] = state_norm;
-        if (ref->type == "drag_tracking") rr.fail("type", "'" + rr.field("type") + "': a drag-tracking reference cannot itself be drag tracking");
+        if (ref->type == "drag_tracking")
+            rr.fail("type",
+                    "'" + rr.field("type") + "': a drag-tracking reference cannot itself be drag tracking");
         cn["reference"] = rn;
         c.reference_control = ref;
         c.alpha_rad = ref->alpha_rad;
@@ -159,11 +179,13 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s, std::opti
     } else {
         rr.allow_only({"energy_j_kg", "drag_mps2", "theta_deg", "bank_deg"});
         if (!rr.has("drag_mps2"))
-            rr.fail("drag_mps2", "the reference has no drag profile: give '" + rr.field("drag_mps2") +
-                                     "' with 'energy_j_kg', or a reference control {\"type\": \"nodes\", ...}");
+            rr.fail("drag_mps2",
+                    "the reference has no drag profile: give '" + rr.field("drag_mps2") +
+                        "' with 'energy_j_kg', or a reference control {\"type\": \"nodes\", ...}");
         const auto e = rr.numbers("energy_j_kg", 2);
         const auto d = rr.numbers("drag_mps2", 2, Range::non_negative());
-        if (e.size() != d.size()) rr.fail("drag_mps2", "'" + rr.field("drag_mps2") + "' needs one value per energy");
+        if (e.size() != d.size())
+            rr.fail("drag_mps2", "'" + rr.field("drag_mps2") + "' needs one value per energy");
         // Ascending energy for the splines; D' and D'' by differentiating the profile (the seed
         // uses central differences on the reference, Section 5.3).
         std::vector<std::size_t> idx(e.size());
@@ -185,9 +207,11 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s, std::opti
         if (rr.has("bank_deg") || rr.has("theta_deg")) {
             const auto th = rr.numbers("theta_deg", 2, Range::closed(0.0, 360.0));
             const auto bk = rr.numbers("bank_deg", 2, Range::closed(0.0, 180.0));
-            if (th.size() != bk.size()) rr.fail("bank_deg", "'" + rr.field("bank_deg") + "' needs one value per theta_deg");
+            if (th.size() != bk.size())
+                rr.fail("bank_deg", "'" + rr.field("bank_deg") + "' needs one value per theta_deg");
             for (std::size_t i = 0; i < th.size(); ++i) {
-                if (i && !(th[i] > th[i - 1])) rr.fail("theta_deg", "'" + rr.field("theta_deg") + "' must be strictly increasing");
+                if (i && !(th[i] > th[i - 1]))
+                    rr.fail("theta_deg", "'" + rr.field("theta_deg") + "' must be strictly increasing");
                 ref->theta_rad.push_back(th[i] * deg);
                 ref->bank_by_theta_rad.push_back(bk[i] * deg);
             }
@@ -212,7 +236,8 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s, std::opti
     if (cr.has("reversal") || !have_reversal_default) {
         static const json empty = json::object();
         json rv;
-        t.reversal = read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rv);
+        t.reversal =
+            read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rv);
     }
     if (cr.has("angle_of_attack_deg")) {
         json an;
@@ -249,9 +274,11 @@ guidance::ReversalSettings read_reversal(const Reader& r, json& norm) {
                             : (mode == "plane" ? guidance::ReversalSettings::Mode::plane
                                                : guidance::ReversalSettings::Mode::inclination);
     s.threshold_rad = r.number("threshold_deg", 3.0, Range{0.0, 180.0, false, true}) * deg;
-    if (auto t = r.optional_number("target_inclination_deg", Range::closed(0.0, 180.0))) s.target_inclination_rad = *t * deg;
+    if (auto t = r.optional_number("target_inclination_deg", Range::closed(0.0, 180.0)))
+        s.target_inclination_rad = *t * deg;
     const double sign = r.number("initial_sign", 1.0, Range::closed(-1.0, 1.0));
-    if (sign != 1.0 && sign != -1.0) r.fail("initial_sign", "'" + r.field("initial_sign") + "' must be 1 or -1");
+    if (sign != 1.0 && sign != -1.0)
+        r.fail("initial_sign", "'" + r.field("initial_sign") + "' must be 1 or -1");
     s.initial_sign = static_cast<int>(sign);
     norm = reversal_json(s);
     return s;
@@ -280,8 +307,8 @@ json reversal_json(const guidance::ReversalSettings& s) {
     return j;
 }
 
-json read_control_object(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
-                         ControlSpec& c) {
+json read_control_object(const Reader& cr, const SimulationSettings& s,
+                         std::optional<double> alpha_default_rad, ControlSpec& c) {
     c.type = cr.choice("type", "constant", {"constant", "nodes", "drag_tracking", "altitude_hold"});
     if (c.type == "nodes") return read_nodes(cr, s, alpha_default_rad, c);
     if (c.type == "altitude_hold") return read_altitude_hold(cr, s, alpha_default_rad, c);
@@ -299,13 +326,16 @@ json read_control_object(const Reader& cr, const SimulationSettings& s, std::opt
 void read_control(const Reader& r, const SimulationSettings& s, std::optional<double> alpha_default_rad,
                   ControlSpec& c, json& norm, bool required) {
     if (!r.has("control")) {
-        if (required) r.fail("control", "missing required key 'spec.control' (e.g. {\"type\": \"constant\", \"bank_deg\": 0})");
+        if (required)
+            r.fail("control",
+                   "missing required key 'spec.control' (e.g. {\"type\": \"constant\", \"bank_deg\": 0})");
         return;
     }
     norm["control"] = read_control_object(r.object("control"), s, alpha_default_rad, c);
 }
 
-std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const ControlSpec& c, const SimulationSettings& s) {
+std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const ControlSpec& c,
+                                                                      const SimulationSettings& s) {
     if (c.type != "drag_tracking") return nullptr;
     if (c.drag_reference) return c.drag_reference;
     auto ref_controller = make_controller(*c.reference_control, s);
@@ -315,17 +345,24 @@ std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const Cont
         const double w = s.body.rotation_rate_rad_s, R = s.body.radius_m;
         FlightParameters fp = flight_parameters(s.initial_state, 0.0, w, R);
         for (const auto& [k, v] : c.reference_state) {
-            if (k == "altitude_m") fp.altitude_m = v;
-            else if (k == "latitude_deg") fp.latitude_rad = v * deg;
-            else if (k == "longitude_deg") fp.longitude_rad = v * deg;
-            else if (k == "velocity_mps") fp.speed_mps = v;
-            else if (k == "flight_path_angle_deg") fp.flight_path_angle_rad = v * deg;
-            else if (k == "heading_deg") fp.heading_rad = v * deg;
+            if (k == "altitude_m")
+                fp.altitude_m = v;
+            else if (k == "latitude_deg")
+                fp.latitude_rad = v * deg;
+            else if (k == "longitude_deg")
+                fp.longitude_rad = v * deg;
+            else if (k == "velocity_mps")
+                fp.speed_mps = v;
+            else if (k == "flight_path_angle_deg")
+                fp.flight_path_angle_rad = v * deg;
+            else if (k == "heading_deg")
+                fp.heading_rad = v * deg;
         }
         fp.radius_m = R + fp.altitude_m;
         rs.initial_state = inertial_state(fp, 0.0, w, R);
     }
-    auto ref = std::make_shared<guidance::DragReference>(guidance::record_drag_reference(rs, *ref_controller, c.tracking));
+    auto ref = std::make_shared<guidance::DragReference>(
+        guidance::record_drag_reference(rs, *ref_controller, c.tracking));
     if (ref->energy_j_kg.size() < 2)
         throw std::runtime_error("the reference pass gave no drag profile (it never met the atmosphere)");
     return ref;
@@ -334,13 +371,13 @@ std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const Cont
 std::unique_ptr<Controller> make_controller(const ControlSpec& c, const SimulationSettings& s) {
     if (c.type == "nodes") return std::make_unique<guidance::NodeController>(c.nodes, c.reversal);
     if (c.type == "altitude_hold")
-        return std::make_unique<guidance::AltitudeHoldController>(c.hold, s.body.mu_m3_s2, s.body.rotation_rate_rad_s,
-                                                                  s.vehicle.aerodynamics);
+        return std::make_unique<guidance::AltitudeHoldController>(
+            c.hold, s.body.mu_m3_s2, s.body.rotation_rate_rad_s, s.vehicle.aerodynamics);
     if (c.type == "drag_tracking") {
         guidance::HermiteSpline alpha;
         if (!c.nodes.alpha_rad.empty()) alpha = guidance::HermiteSpline(c.nodes.theta_rad, c.nodes.alpha_rad);
-        return std::make_unique<guidance::DragTrackingController>(resolve_drag_reference(c, s), c.tracking, c.alpha_rad,
-                                                                  s.integrator.guidance_interval_s, alpha);
+        return std::make_unique<guidance::DragTrackingController>(
+            resolve_drag_reference(c, s), c.tracking, c.alpha_rad, s.integrator.guidance_interval_s, alpha);
     }
     return std::make_unique<ConstantController>(ControlCommand{c.bank_rad, c.alpha_rad, 0.0});
 }

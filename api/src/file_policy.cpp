@@ -65,18 +65,21 @@ const FilePolicy& current_file_policy() { return t_policy ? *t_policy : refuse_a
 std::string read_spec_file(const FilePolicy& policy, const std::string& name, const std::string& field,
                            const std::string& inline_hint) {
     if (policy.mode == FilePolicy::Mode::refuse)
-        throw ValidationError(field, "'" + field + "': this service does not read files named by a spec" +
-                                         (inline_hint.empty() ? std::string() : "; give " + inline_hint + " instead") +
-                                         " (an agad started with --data-dir DIR reads names relative to DIR)");
+        throw ValidationError(
+            field, "'" + field + "': this service does not read files named by a spec" +
+                       (inline_hint.empty() ? std::string() : "; give " + inline_hint + " instead") +
+                       " (an agad started with --data-dir DIR reads names relative to DIR)");
     if (name.empty() || name.find('\0') != std::string::npos)
         throw ValidationError(field, "'" + field + "' must be a non-empty file name");
 
     std::string path = name;
     // Under the data folder every failure below says the same, whatever the cause.
-    const std::string not_in_folder = "'" + field + "': no regular file of that name in the data folder (names are "
+    const std::string not_in_folder = "'" + field +
+                                      "': no regular file of that name in the data folder (names are "
                                       "relative to agad's --data-dir, without '..')";
     if (policy.mode == FilePolicy::Mode::data_dir) {
-        if (name.front() == '/') throw ValidationError(field, "'" + field + "' must be a name relative to the data folder");
+        if (name.front() == '/')
+            throw ValidationError(field, "'" + field + "' must be a name relative to the data folder");
         std::size_t start = 0;
         while (start <= name.size()) {
             const std::size_t end = std::min(name.find('/', start), name.size());
@@ -85,7 +88,8 @@ std::string read_spec_file(const FilePolicy& policy, const std::string& name, co
             start = end + 1;
         }
         const std::string resolved = canonical(policy.data_dir + "/" + name);
-        if (resolved.size() <= policy.data_dir.size() + 1 || resolved.compare(0, policy.data_dir.size() + 1, policy.data_dir + "/") != 0)
+        if (resolved.size() <= policy.data_dir.size() + 1 ||
+            resolved.compare(0, policy.data_dir.size() + 1, policy.data_dir + "/") != 0)
             throw ValidationError(field, not_in_folder);
         path = resolved;
     }
@@ -102,7 +106,8 @@ std::string read_spec_file(const FilePolicy& policy, const std::string& name, co
     if (!S_ISREG(st.st_mode)) return fail("'" + name + "' is not a regular file");
     if (static_cast<unsigned long long>(st.st_size) > policy.max_file_bytes)
         throw ValidationError(field, "'" + field + "': the file has " + std::to_string(st.st_size) +
-                                         " bytes; at most " + std::to_string(policy.max_file_bytes) + " are read");
+                                         " bytes; at most " + std::to_string(policy.max_file_bytes) +
+                                         " are read");
     std::string text(static_cast<std::size_t>(st.st_size), '\0');
     std::size_t got = 0;
     while (got < text.size()) {
@@ -124,16 +129,23 @@ std::string decode_base64(const std::string& text) {
     bool padding = false;
     for (const char ch : text) {
         int v;
-        if (ch >= 'A' && ch <= 'Z') v = ch - 'A';
-        else if (ch >= 'a' && ch <= 'z') v = ch - 'a' + 26;
-        else if (ch >= '0' && ch <= '9') v = ch - '0' + 52;
-        else if (ch == '+' || ch == '-') v = 62;
-        else if (ch == '/' || ch == '_') v = 63;
+        if (ch >= 'A' && ch <= 'Z')
+            v = ch - 'A';
+        else if (ch >= 'a' && ch <= 'z')
+            v = ch - 'a' + 26;
+        else if (ch >= '0' && ch <= '9')
+            v = ch - '0' + 52;
+        else if (ch == '+' || ch == '-')
+            v = 62;
+        else if (ch == '/' || ch == '_')
+            v = 63;
         else if (ch == '=') {
             padding = true;
             continue;
-        } else if (ch == ' ' || ch == '\n' || ch == '\r' || ch == '\t') continue;
-        else throw std::invalid_argument("not base64 (a character outside A-Z a-z 0-9 + / =)");
+        } else if (ch == ' ' || ch == '\n' || ch == '\r' || ch == '\t')
+            continue;
+        else
+            throw std::invalid_argument("not base64 (a character outside A-Z a-z 0-9 + / =)");
         if (padding) throw std::invalid_argument("not base64 (data after '=')");
         buffer = (buffer << 6) | static_cast<unsigned>(v);
         bits += 6;

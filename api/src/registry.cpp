@@ -1,11 +1,10 @@
-#include "aga/api/job.hpp"
-
 #include <charconv>
 #include <cmath>
 #include <iomanip>
-#include <sstream>
 #include <mutex>
+#include <sstream>
 
+#include "aga/api/job.hpp"
 #include "aga/api/jobs.hpp"
 
 namespace aga::api {
@@ -47,10 +46,12 @@ std::vector<std::string> job_type_names() {
 json validate_job(const json& job, const FilePolicy& files, const JobLimits& limits) {
     const FilePolicyScope scope(files);
     const LimitsScope limits_scope(limits);
-    if (!job.is_object()) throw ValidationError("", "a job must be a JSON object {\"type\", \"name\", \"spec\"}");
+    if (!job.is_object())
+        throw ValidationError("", "a job must be a JSON object {\"type\", \"name\", \"spec\"}");
     for (auto it = job.begin(); it != job.end(); ++it) {
         if (it.key() != "type" && it.key() != "name" && it.key() != "spec")
-            throw ValidationError(it.key(), "unknown key '" + it.key() + "'; a job has 'type', 'name' and 'spec'");
+            throw ValidationError(it.key(),
+                                  "unknown key '" + it.key() + "'; a job has 'type', 'name' and 'spec'");
     }
     if (!job.contains("type") || !job["type"].is_string())
         throw ValidationError("type", "missing or non-string 'type'");
@@ -65,7 +66,8 @@ json validate_job(const json& job, const FilePolicy& files, const JobLimits& lim
     out["type"] = type;
     if (job.contains("name")) {
         if (!job["name"].is_string()) throw ValidationError("name", "'name' must be a string");
-        if (job["name"].get<std::string>().size() > 200) throw ValidationError("name", "'name' is longer than 200 characters");
+        if (job["name"].get<std::string>().size() > 200)
+            throw ValidationError("name", "'name' is longer than 200 characters");
         out["name"] = job["name"];
     }
     if (!job.contains("spec") || !job["spec"].is_object())

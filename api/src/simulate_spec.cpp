@@ -25,7 +25,6 @@ constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 constexpr std::size_t max_trajectory_points = 200000;
 constexpr double k_min_speed_mps = 1.0, k_max_speed_mps = 1e6;
 
-
 std::string known_bodies() {
     std::string s;
     for (const auto& n : builtin_body_names()) s += (s.empty() ? "" : ", ") + n;
@@ -36,13 +35,15 @@ BodyConstants read_body(const Reader& spec, json& norm) {
     const json& b = spec.raw("body");
     if (b.is_string()) {
         auto body = builtin_body(b.get<std::string>());
-        if (!body) spec.fail("body", "unknown body '" + b.get<std::string>() + "'; built-in bodies: " + known_bodies());
+        if (!body)
+            spec.fail("body",
+                      "unknown body '" + b.get<std::string>() + "'; built-in bodies: " + known_bodies());
         norm["body"] = body->name;
         return *body;
     }
     const Reader r(b, spec.field("body"));
-    r.allow_only({"name", "mu_m3_s2", "radius_m", "equatorial_radius_m", "polar_radius_m", "j2", "rotation_rate_rad_s",
-                  "altitude_reference"});
+    r.allow_only({"name", "mu_m3_s2", "radius_m", "equatorial_radius_m", "polar_radius_m", "j2",
+                  "rotation_rate_rad_s", "altitude_reference"});
     const std::string name = r.string("name");
     auto base = builtin_body(name);
     if (!base) r.fail("name", "unknown body '" + name + "'; built-in bodies: " + known_bodies());
@@ -51,13 +52,16 @@ BodyConstants read_body(const Reader& spec, json& norm) {
     // or overflow scale gave runs that never ended).
     body.mu_m3_s2 = r.number("mu_m3_s2", body.mu_m3_s2, Range::closed(1.0, 1e21));
     body.radius_m = r.number("radius_m", body.radius_m, Range::closed(1e3, 1e10));
-    body.equatorial_radius_m = r.number("equatorial_radius_m", body.equatorial_radius_m, Range::closed(1e3, 1e10));
+    body.equatorial_radius_m =
+        r.number("equatorial_radius_m", body.equatorial_radius_m, Range::closed(1e3, 1e10));
     body.j2 = r.number("j2", body.j2, Range::closed(-1.0, 1.0));
-    body.rotation_rate_rad_s = r.number("rotation_rate_rad_s", body.rotation_rate_rad_s, Range::closed(-1e-2, 1e-2));
+    body.rotation_rate_rad_s =
+        r.number("rotation_rate_rad_s", body.rotation_rate_rad_s, Range::closed(-1e-2, 1e-2));
     // What altitude is measured from (docs/models.md, "Altitude reference"): "sphere" (radius_m,
     // the default and the seed's), "equatorial" or "mean" (a sphere of the equatorial or the
     // volumetric mean radius), "ellipsoid" (geodetic altitude above equatorial/polar radii).
-    const std::string ref = r.choice("altitude_reference", "sphere", {"sphere", "equatorial", "mean", "ellipsoid"});
+    const std::string ref =
+        r.choice("altitude_reference", "sphere", {"sphere", "equatorial", "mean", "ellipsoid"});
     body.polar_radius_m = r.number("polar_radius_m", body.polar_radius_m, Range::positive());
     if (body.polar_radius_m > body.equatorial_radius_m)
         r.fail("polar_radius_m", "'" + r.field("polar_radius_m") + "' must not exceed equatorial_radius_m (" +
@@ -96,12 +100,15 @@ double read_epoch(const Reader& spec, std::string& text, const aga::ephemeris::E
         text = std::to_string(v);
         return v;
     }
-    if (!e.is_string()) spec.fail("epoch", "'" + spec.field("epoch") + "' must be an ISO 8601 string with a scale or TDB seconds");
+    if (!e.is_string())
+        spec.fail("epoch",
+                  "'" + spec.field("epoch") + "' must be an ISO 8601 string with a scale or TDB seconds");
     text = e.get<std::string>();
     static const std::regex scale(R"(.*\s(TDB|UTC|TT|TAI)\s*$)");
     if (!std::regex_match(text, scale))
-        spec.fail("epoch", "'" + spec.field("epoch") + "' = '" + text +
-                               "' needs an explicit time scale, e.g. \"2007-02-25T01:54:00 UTC\" or \"... TDB\"");
+        spec.fail("epoch",
+                  "'" + spec.field("epoch") + "' = '" + text +
+                      "' needs an explicit time scale, e.g. \"2007-02-25T01:54:00 UTC\" or \"... TDB\"");
     try {
         return eph.parse_epoch(text);
     } catch (const std::exception& ex) {
@@ -116,20 +123,22 @@ State read_initial_state(const Reader& spec, const BodyConstants& body, json& no
         const auto p = r.numbers("position_m", 3);
         const auto v = r.numbers("velocity_mps", 3);
         if (p.size() != 3) r.fail("position_m", "'" + r.field("position_m") + "' must have 3 components (m)");
-        if (v.size() != 3) r.fail("velocity_mps", "'" + r.field("velocity_mps") + "' must have 3 components (m/s)");
+        if (v.size() != 3)
+            r.fail("velocity_mps", "'" + r.field("velocity_mps") + "' must have 3 components (m/s)");
         State s;
         s << p[0], p[1], p[2], v[0], v[1], v[2];
         if (s.tail<3>().norm() < k_min_speed_mps || s.tail<3>().norm() > k_max_speed_mps)
             r.fail("velocity_mps", "'" + r.field("velocity_mps") + "' must have a magnitude in [1, 1e6] m/s");
-        if (s.head<3>().norm() > 1e13) r.fail("position_m", "'" + r.field("position_m") + "' is farther than 1e13 m");
+        if (s.head<3>().norm() > 1e13)
+            r.fail("position_m", "'" + r.field("position_m") + "' is farther than 1e13 m");
         if (s.head<3>().norm() <= body.radius_m)
-            r.fail("position_m", "'" + r.field("position_m") + "' is below the surface of " + body.name + " (radius " +
-                                     std::to_string(body.radius_m) + " m)");
+            r.fail("position_m", "'" + r.field("position_m") + "' is below the surface of " + body.name +
+                                     " (radius " + std::to_string(body.radius_m) + " m)");
         norm["initial_state"] = {{"position_m", p}, {"velocity_mps", v}};
         return s;
     }
-    r.allow_only({"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg", "heading_deg",
-                  "velocity_frame"});
+    r.allow_only({"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg",
+                  "heading_deg", "velocity_frame"});
     FlightParameters fp;
     // At least 1 m up (a denormal altitude reached the simulator as "below the surface"), at
     // most 1e12 m; speeds of 1 m/s to 1000 km/s (a speed of 1e-300 m/s never ended).
@@ -144,9 +153,9 @@ State read_initial_state(const Reader& spec, const BodyConstants& body, json& no
     fp.flight_path_angle_rad = fpa * deg;
     fp.heading_rad = heading * deg;
     const std::string frame = r.choice("velocity_frame", "rotating", {"rotating", "inertial"});
-    norm["initial_state"] = {{"altitude_m", fp.altitude_m},   {"latitude_deg", lat},
-                             {"longitude_deg", lon},          {"velocity_mps", fp.speed_mps},
-                             {"flight_path_angle_deg", fpa},  {"heading_deg", heading},
+    norm["initial_state"] = {{"altitude_m", fp.altitude_m},  {"latitude_deg", lat},
+                             {"longitude_deg", lon},         {"velocity_mps", fp.speed_mps},
+                             {"flight_path_angle_deg", fpa}, {"heading_deg", heading},
                              {"velocity_frame", frame}};
     // On the ellipsoid the given altitude is geodetic at the given (geocentric) latitude.
     const double reference_radius =
@@ -164,7 +173,8 @@ AeroTable read_aero_table(const Reader& r, json& norm);
 json aero_table_from_file(const Reader& r) {
     const std::string path = r.string("file");
     const auto fail = [&](const std::string& m) { r.fail("file", "'" + r.field("file") + "': " + m); };
-    const std::string text = read_spec_file(path, r.field("file"), "the table inline (alpha_deg, mach, cl, cd, cs)");
+    const std::string text =
+        read_spec_file(path, r.field("file"), "the table inline (alpha_deg, mach, cl, cd, cs)");
     std::istringstream in(text);
     std::string line;
     std::vector<std::string> header;
@@ -172,7 +182,9 @@ json aero_table_from_file(const Reader& r) {
     std::size_t line_no = 0;
     while (std::getline(in, line)) {
         ++line_no;
-        if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
+        if (line.find_first_not_of(" \t\r") == std::string::npos ||
+            line[line.find_first_not_of(" \t")] == '#')
+            continue;
         std::vector<std::string> cells;
         std::string cell;
         std::istringstream ls(line);
@@ -195,12 +207,12 @@ json aero_table_from_file(const Reader& r) {
             }
             if (used == 0 || used != cells[k].size() || !std::isfinite(v))
                 fail("line " + std::to_string(line_no) + ", column " + std::to_string(k + 1) +
-                                   ": not a finite number");
+                     ": not a finite number");
             row.push_back(v);
         }
         if (row.size() != header.size())
-            fail("line " + std::to_string(line_no) + ": " + std::to_string(row.size()) + " values, the header has " +
-                               std::to_string(header.size()));
+            fail("line " + std::to_string(line_no) + ": " + std::to_string(row.size()) +
+                 " values, the header has " + std::to_string(header.size()));
         rows.push_back(row);
     }
     auto col = [&](const std::string& name) -> int {
@@ -232,10 +244,11 @@ json aero_table_from_file(const Reader& r) {
     for (const auto& row : rows) {
         const std::size_t i = static_cast<std::size_t>(
             std::find(alphas.begin(), alphas.end(), row[static_cast<std::size_t>(ca)]) - alphas.begin());
-        const std::size_t j =
-            cm >= 0 ? static_cast<std::size_t>(std::find(machs.begin(), machs.end(), row[static_cast<std::size_t>(cm)]) -
-                                               machs.begin())
-                    : 0;
+        const std::size_t j = cm >= 0
+                                  ? static_cast<std::size_t>(std::find(machs.begin(), machs.end(),
+                                                                       row[static_cast<std::size_t>(cm)]) -
+                                                             machs.begin())
+                                  : 0;
         cl[i * nm + j] = row[static_cast<std::size_t>(ccl)];
         cd[i * nm + j] = row[static_cast<std::size_t>(ccd)];
         if (ccs >= 0) cs[i * nm + j] = row[static_cast<std::size_t>(ccs)];
@@ -285,15 +298,16 @@ AeroTable read_aero_table(const Reader& r, json& norm) {
         }
         const json& v = r.raw(key);
         if (!v.is_array() || v.size() != na)
-            r.fail(key, "'" + r.field(key) + "' must have one entry per angle of attack (" + std::to_string(na) + ")");
+            r.fail(key, "'" + r.field(key) + "' must have one entry per angle of attack (" +
+                            std::to_string(na) + ")");
         for (std::size_t i = 0; i < na; ++i) {
             if (nm == 1 && v[i].is_number()) {
                 g.push_back(v[i].get<double>());
                 continue;
             }
             if (!v[i].is_array() || v[i].size() != nm)
-                r.fail(key, "'" + r.field(key) + "[" + std::to_string(i) + "]' must have one value per Mach number (" +
-                                std::to_string(nm) + ")");
+                r.fail(key, "'" + r.field(key) + "[" + std::to_string(i) +
+                                "]' must have one value per Mach number (" + std::to_string(nm) + ")");
             for (const auto& x : v[i]) {
                 if (!x.is_number() || !std::isfinite(x.get<double>()))
                     r.fail(key, "'" + r.field(key) + "' must hold finite numbers");
@@ -315,8 +329,8 @@ AeroTable read_aero_table(const Reader& r, json& norm) {
 
 VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<double>& alpha_from_model) {
     const Reader r = spec.object("vehicle");
-    r.allow_only({"mass_kg", "reference_area_m2", "reference_area_scale", "nose_radius_m", "aerodynamics", "cl_scale",
-                  "cd_scale"});
+    r.allow_only({"mass_kg", "reference_area_m2", "reference_area_scale", "nose_radius_m", "aerodynamics",
+                  "cl_scale", "cd_scale"});
     VehicleSettings v;
     // Physical ranges, wide enough for any probe (issue 13: 5e-324 kg, 1e308 m^2 spun for ever).
     v.mass_kg = r.number("mass_kg", Range::closed(1e-3, 1e9));
@@ -355,8 +369,8 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
         // Keep the inputs of the normalised object (it also reports outputs such as the area), so
         // that the normalised spec validates again as it is.
         an = json::object();
-        for (const char* k : {"model", "geometry", "angle_of_attack", "grids", "mesh", "continuum", "free_molecular",
-                              "bridging_log10_offset", "databases"})
+        for (const char* k : {"model", "geometry", "angle_of_attack", "grids", "mesh", "continuum",
+                              "free_molecular", "bridging_log10_offset", "databases"})
             if (w.normalized.contains(k)) an[k] = w.normalized[k];
     }
     const double area = default_area ? r.number("reference_area_m2", *default_area, Range::closed(1e-6, 1e6))
@@ -391,13 +405,17 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
             r.allow_only({"model", "rho0_kg_m3", "h0_m", "scale_height_m", "temperature_k", "density_scale"});
             as.model = AtmosphereSettings::Model::exponential;
             if (!body.has_atmosphere && !(r.has("rho0_kg_m3") && r.has("scale_height_m")))
-                r.fail("model", body.name + " has no built-in atmosphere; give rho0_kg_m3, scale_height_m and temperature_k");
-            as.exponential.rho0_kg_m3 = r.number("rho0_kg_m3", as.exponential.rho0_kg_m3, Range::non_negative());
+                r.fail("model",
+                       body.name +
+                           " has no built-in atmosphere; give rho0_kg_m3, scale_height_m and temperature_k");
+            as.exponential.rho0_kg_m3 =
+                r.number("rho0_kg_m3", as.exponential.rho0_kg_m3, Range::non_negative());
             as.exponential.h0_m = r.number("h0_m", as.exponential.h0_m, Range::closed(-1e8, 1e8));
-            as.exponential.scale_height_m = r.number("scale_height_m", as.exponential.scale_height_m, Range::positive());
-            as.exponential.temperature_k =
-                r.number("temperature_k", as.exponential.temperature_k > 0 ? as.exponential.temperature_k : 200.0,
-                         Range::positive());
+            as.exponential.scale_height_m =
+                r.number("scale_height_m", as.exponential.scale_height_m, Range::positive());
+            as.exponential.temperature_k = r.number(
+                "temperature_k", as.exponential.temperature_k > 0 ? as.exponential.temperature_k : 200.0,
+                Range::positive());
             an["rho0_kg_m3"] = as.exponential.rho0_kg_m3;
             an["h0_m"] = as.exponential.h0_m;
             an["scale_height_m"] = as.exponential.scale_height_m;
@@ -405,15 +423,16 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
         } else {
             // {"model": "tabulated", "file": "x.csv"} or inline "altitude_m", "density_kg_m3",
             // "temperature_k", optional "pressure_pa" arrays.
-            r.allow_only({"model", "file", "source_file", "altitude_m", "density_kg_m3", "temperature_k", "pressure_pa",
-                          "density_scale"});
+            r.allow_only({"model", "file", "source_file", "altitude_m", "density_kg_m3", "temperature_k",
+                          "pressure_pa", "density_scale"});
             as.model = AtmosphereSettings::Model::tabulated;
             if (r.has("file")) {
                 // Read under the caller's file policy; the normalised spec keeps the table inline.
                 const std::string path = r.string("file");
                 try {
                     as.table = parse_tabulated_atmosphere_csv(read_spec_file(
-                        path, r.field("file"), "the table inline (altitude_m, density_kg_m3, temperature_k, pressure_pa)"));
+                        path, r.field("file"),
+                        "the table inline (altitude_m, density_kg_m3, temperature_k, pressure_pa)"));
                 } catch (const std::invalid_argument& e) {
                     r.fail("file", "'" + r.field("file") + "': " + e.what());
                 }
@@ -427,7 +446,8 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
                 as.table.altitude_m = r.numbers("altitude_m", 2);
                 as.table.density_kg_m3 = r.numbers("density_kg_m3", 2, Range::positive());
                 as.table.temperature_k = r.numbers("temperature_k", 2, Range::positive());
-                if (r.has("pressure_pa")) as.table.pressure_pa = r.numbers("pressure_pa", 2, Range::positive());
+                if (r.has("pressure_pa"))
+                    as.table.pressure_pa = r.numbers("pressure_pa", 2, Range::positive());
                 an["altitude_m"] = as.table.altitude_m;
                 an["density_kg_m3"] = as.table.density_kg_m3;
                 an["temperature_k"] = as.table.temperature_k;
@@ -471,13 +491,15 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
     const auto fallback = given ? nullptr : default_ephemeris();
     const aga::ephemeris::Ephemeris* loaded = given ? given : fallback.get();
     const Reader r(spec, path);
-    r.allow_only({"body", "epoch", "ephemeris", "initial_state", "vehicle", "atmosphere", "perturbations", "heating",
-                  "control", "integrator"});
+    r.allow_only({"body", "epoch", "ephemeris", "initial_state", "vehicle", "atmosphere", "perturbations",
+                  "heating", "control", "integrator"});
     const std::string eph_choice = r.choice("ephemeris", "auto", {"auto", "builtin", "kernels"});
     if (eph_choice == "kernels" && !(loaded && loaded->has_spk()))
-        r.fail("ephemeris", "'" + r.field("ephemeris") +
-                                "' = 'kernels' but no SPK kernels are loaded (start agad or aga with --kernels PATH)");
-    const aga::ephemeris::Ephemeris& eph = (eph_choice != "builtin" && loaded) ? *loaded : builtin_ephemeris();
+        r.fail("ephemeris",
+               "'" + r.field("ephemeris") +
+                   "' = 'kernels' but no SPK kernels are loaded (start agad or aga with --kernels PATH)");
+    const aga::ephemeris::Ephemeris& eph =
+        (eph_choice != "builtin" && loaded) ? *loaded : builtin_ephemeris();
     const auto eph_mode = eph_choice == "builtin" ? aga::ephemeris::EphemerisMode::builtin
                                                   : aga::ephemeris::EphemerisMode::automatic;
     SimulateSpec out;
@@ -509,10 +531,12 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
                 if (p->has("sun_position_m")) {
                     const auto pos = p->numbers("sun_position_m", 3);
                     if (pos.size() != 3)
-                        p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' must have 3 components");
+                        p->fail("sun_position_m",
+                                "'" + p->field("sun_position_m") + "' must have 3 components");
                     const Vec3 sun_pos(pos[0], pos[1], pos[2]);
                     if (sun_pos.norm() < 1e9)
-                        p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' is closer than 1e9 m");
+                        p->fail("sun_position_m",
+                                "'" + p->field("sun_position_m") + "' is closer than 1e9 m");
                     tb.position_m = [sun_pos](double) { return sun_pos; };
                     pn["sun_position_m"] = pos;
                 } else {
@@ -552,28 +576,37 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
         // "extrapolate" above Table 4.3; leading_edge_radius_m: a second stagnation radius.
         std::string convention = "seed", table = "hold";
         if (auto h = r.optional_object("heating")) {
-            h->allow_only({"convective_coefficient", "radiative", "convention", "radiative_table", "leading_edge_radius_m"});
+            h->allow_only({"convective_coefficient", "radiative", "convention", "radiative_table",
+                           "leading_edge_radius_m"});
             convention = h->choice("convention", "seed", {"seed", "standard"});
             if (convention == "standard") {
-                s.heating.convective_coefficient = standard_convective_coefficient_from_k(sutton_graves_k(s.body.composition));
+                s.heating.convective_coefficient =
+                    standard_convective_coefficient_from_k(sutton_graves_k(s.body.composition));
                 // A normalised spec carries the implied coefficient back: accept it, refuse any other.
                 if (h->has("convective_coefficient") &&
                     std::abs(h->number("convective_coefficient") - s.heating.convective_coefficient) >
                         1e-12 * s.heating.convective_coefficient)
                     h->fail("convention", "'" + h->field("convention") +
-                                              "' = \"standard\" sets the convective coefficient; do not give convective_coefficient too");
+                                              "' = \"standard\" sets the convective coefficient; do not give "
+                                              "convective_coefficient too");
             }
             table = h->choice("radiative_table", "hold", {"hold", "extrapolate"});
             s.heating.extrapolate_radiative_table = table == "extrapolate";
             s.heating.leading_edge_radius_m = h->number("leading_edge_radius_m", 0.0, Range::non_negative());
             s.heating.convective_coefficient =
                 h->number("convective_coefficient", s.heating.convective_coefficient, Range::non_negative());
-            const std::string rad = h->choice("radiative", "auto", {"auto", "none", "earth", "mars", "venus", "jupiter"});
-            if (rad == "none") s.heating.radiative = RadiativeModel::none;
-            else if (rad == "earth") s.heating.radiative = RadiativeModel::earth;
-            else if (rad == "mars") s.heating.radiative = RadiativeModel::mars;
-            else if (rad == "venus") s.heating.radiative = RadiativeModel::venus;
-            else if (rad == "jupiter") s.heating.radiative = RadiativeModel::jupiter;
+            const std::string rad =
+                h->choice("radiative", "auto", {"auto", "none", "earth", "mars", "venus", "jupiter"});
+            if (rad == "none")
+                s.heating.radiative = RadiativeModel::none;
+            else if (rad == "earth")
+                s.heating.radiative = RadiativeModel::earth;
+            else if (rad == "mars")
+                s.heating.radiative = RadiativeModel::mars;
+            else if (rad == "venus")
+                s.heating.radiative = RadiativeModel::venus;
+            else if (rad == "jupiter")
+                s.heating.radiative = RadiativeModel::jupiter;
         }
         static const char* names[] = {"none", "earth", "mars", "venus", "jupiter"};
         norm["heating"] = {{"convective_coefficient", s.heating.convective_coefficient},
@@ -591,7 +624,8 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
         IntegratorSettings& is = s.integrator;
         json in = json::object();
         if (auto ir = r.optional_object("integrator")) {
-            ir->allow_only({"method", "tolerance", "guidance_interval_s", "output_interval_s", "max_time_s", "initial_step_s"});
+            ir->allow_only({"method", "tolerance", "guidance_interval_s", "output_interval_s", "max_time_s",
+                            "initial_step_s"});
             const std::string m = ir->choice("method", "rkf78", {"rkf45", "rkf56", "rkf78", "rk87dp"});
             is.method = *integrator_method_from_name(m);
             const double tol = ir->number("tolerance", 1e-10, Range::closed(1e-15, 1e-3));
@@ -600,14 +634,17 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
             is.guidance_interval_s = ir->number("guidance_interval_s", 0.25, Range::closed(1e-3, 1e6));
             is.output_interval_s = ir->number("output_interval_s", 1.0, Range::closed(1e-3, 1e6));
             is.max_time_s = ir->number("max_time_s", 5000.0, Range{0.0, 1e8, false, true});
-            is.initial_step_s = ir->number("initial_step_s", std::min(0.25, is.guidance_interval_s), Range::closed(1e-6, 1e6));
+            is.initial_step_s = ir->number("initial_step_s", std::min(0.25, is.guidance_interval_s),
+                                           Range::closed(1e-6, 1e6));
             const double points = is.max_time_s / is.output_interval_s + 2.0;
-            check_limit(*ir, "output_interval_s", points, static_cast<double>(current_limits().max_trajectory_points),
+            check_limit(*ir, "output_interval_s", points,
+                        static_cast<double>(current_limits().max_trajectory_points),
                         "trajectory points max_time_s / output_interval_s; agad --max-trajectory-points");
             if (points > static_cast<double>(max_trajectory_points))
-                ir->fail("output_interval_s", "max_time_s / output_interval_s gives " + std::to_string(static_cast<long>(points)) +
-                                                  " trajectory points, more than the limit of " +
-                                                  std::to_string(max_trajectory_points) + "; raise output_interval_s");
+                ir->fail("output_interval_s",
+                         "max_time_s / output_interval_s gives " + std::to_string(static_cast<long>(points)) +
+                             " trajectory points, more than the limit of " +
+                             std::to_string(max_trajectory_points) + "; raise output_interval_s");
         }
         in = {{"method", integrator_method_name(is.method)},
               {"tolerance", is.tolerance.relative},
@@ -620,17 +657,20 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
     return out;
 }
 
-
-namespace {
-}  // namespace
+namespace {}  // namespace
 
 std::string pass_outcome(const PassSummary& s) {
     switch (s.exit_reason) {
-        case ExitReason::impact: return "impact";
-        case ExitReason::captured: return "captured";
-        case ExitReason::time_limit: return "time_limit";
-        case ExitReason::cancelled: return "cancelled";
-        case ExitReason::exited_atmosphere: break;
+        case ExitReason::impact:
+            return "impact";
+        case ExitReason::captured:
+            return "captured";
+        case ExitReason::time_limit:
+            return "time_limit";
+        case ExitReason::cancelled:
+            return "cancelled";
+        case ExitReason::exited_atmosphere:
+            break;
     }
     // Out of the atmosphere but bound to the body (no V-infinity): an aerocapture, not a flyby.
     return s.trapped_in_atmosphere || !std::isfinite(s.conic_out.v_inf_mps) ? "captured" : "flyby";
@@ -685,18 +725,55 @@ json trajectory_info(const SimulateSpec& spec, const std::vector<std::string>& p
 
 TrajectoryTable trajectory_table(const std::vector<Sample>& samples) {
     TrajectoryTable t;
-    t.columns = {"time_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "altitude_m", "latitude_deg",
-                 "longitude_deg", "airspeed_mps", "flight_path_angle_deg", "heading_deg", "bank_deg",
-                 "angle_of_attack_deg", "density_kg_m3", "mach", "cl", "cd", "g_load", "convective_heat_flux_w_cm2",
-                 "radiative_heat_flux_w_cm2", "heat_flux_w_cm2", "atmospheric_bending_deg"};
+    t.columns = {"time_s",
+                 "x_m",
+                 "y_m",
+                 "z_m",
+                 "vx_mps",
+                 "vy_mps",
+                 "vz_mps",
+                 "altitude_m",
+                 "latitude_deg",
+                 "longitude_deg",
+                 "airspeed_mps",
+                 "flight_path_angle_deg",
+                 "heading_deg",
+                 "bank_deg",
+                 "angle_of_attack_deg",
+                 "density_kg_m3",
+                 "mach",
+                 "cl",
+                 "cd",
+                 "g_load",
+                 "convective_heat_flux_w_cm2",
+                 "radiative_heat_flux_w_cm2",
+                 "heat_flux_w_cm2",
+                 "atmospheric_bending_deg"};
     t.rows.reserve(samples.size());
     for (const auto& s : samples) {
-        t.rows.push_back({s.time_s, s.state[0], s.state[1], s.state[2], s.state[3], s.state[4], s.state[5],
-                          s.flight.altitude_m, s.flight.latitude_rad / deg, s.flight.longitude_rad / deg,
-                          s.flight.speed_mps, s.flight.flight_path_angle_rad / deg, s.flight.heading_rad / deg,
-                          s.control.bank_rad / deg, s.control.alpha_rad / deg, s.aero.density_kg_m3, s.aero.mach,
-                          s.aero.cl, s.aero.cd, s.aero.g_load, s.aero.convective_w_m2 * 1e-4,
-                          s.aero.radiative_w_m2 * 1e-4, (s.aero.convective_w_m2 + s.aero.radiative_w_m2) * 1e-4,
+        t.rows.push_back({s.time_s,
+                          s.state[0],
+                          s.state[1],
+                          s.state[2],
+                          s.state[3],
+                          s.state[4],
+                          s.state[5],
+                          s.flight.altitude_m,
+                          s.flight.latitude_rad / deg,
+                          s.flight.longitude_rad / deg,
+                          s.flight.speed_mps,
+                          s.flight.flight_path_angle_rad / deg,
+                          s.flight.heading_rad / deg,
+                          s.control.bank_rad / deg,
+                          s.control.alpha_rad / deg,
+                          s.aero.density_kg_m3,
+                          s.aero.mach,
+                          s.aero.cl,
+                          s.aero.cd,
+                          s.aero.g_load,
+                          s.aero.convective_w_m2 * 1e-4,
+                          s.aero.radiative_w_m2 * 1e-4,
+                          (s.aero.convective_w_m2 + s.aero.radiative_w_m2) * 1e-4,
                           s.atmospheric_bending_rad / deg});
     }
     return t;

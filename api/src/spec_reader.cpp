@@ -16,7 +16,9 @@ const char* type_name(const json& j) { return j.type_name(); }
 
 std::string Range::describe() const {
     const bool lo = std::isfinite(min), hi = std::isfinite(max);
-    if (lo && hi) return std::string(min_inclusive ? "[" : "(") + fmt(min) + ", " + fmt(max) + (max_inclusive ? "]" : ")");
+    if (lo && hi)
+        return std::string(min_inclusive ? "[" : "(") + fmt(min) + ", " + fmt(max) +
+               (max_inclusive ? "]" : ")");
     if (lo) return std::string(min_inclusive ? ">= " : "> ") + fmt(min);
     if (hi) return std::string(max_inclusive ? "<= " : "< ") + fmt(max);
     return "any finite number";
@@ -30,7 +32,8 @@ bool Range::contains(double v) const {
 }
 
 Reader::Reader(const json& obj, std::string path) : m_obj(&obj), m_path(std::move(path)) {
-    if (!obj.is_object()) throw ValidationError(m_path, "'" + m_path + "' must be an object, got " + type_name(obj));
+    if (!obj.is_object())
+        throw ValidationError(m_path, "'" + m_path + "' must be an object, got " + type_name(obj));
 }
 
 bool Reader::has(const std::string& key) const { return m_obj->contains(key) && !(*m_obj)[key].is_null(); }
@@ -40,13 +43,17 @@ const json& Reader::raw(const std::string& key) const {
     return (*m_obj)[key];
 }
 
-void Reader::fail(const std::string& key, const std::string& message) const { throw ValidationError(field(key), message); }
+void Reader::fail(const std::string& key, const std::string& message) const {
+    throw ValidationError(field(key), message);
+}
 
 double Reader::number(const std::string& key, Range r) const {
     const json& v = raw(key);
-    if (!v.is_number()) fail(key, "'" + field(key) + "' must be a number " + r.describe() + ", got " + type_name(v));
+    if (!v.is_number())
+        fail(key, "'" + field(key) + "' must be a number " + r.describe() + ", got " + type_name(v));
     const double d = v.get<double>();
-    if (!r.contains(d)) fail(key, "'" + field(key) + "' = " + fmt(d) + " is out of range; allowed: " + r.describe());
+    if (!r.contains(d))
+        fail(key, "'" + field(key) + "' = " + fmt(d) + " is out of range; allowed: " + r.describe());
     return d;
 }
 
@@ -70,8 +77,9 @@ std::optional<std::array<double, 2>> Reader::interval(const std::string& key, Ra
     const auto v = numbers(key, 2, each);
     if (v.size() != 2) fail(key, "'" + field(key) + "' must be [lowest, highest], each " + each.describe());
     if (strict ? !(v[0] < v[1]) : !(v[0] <= v[1]))
-        fail(key, "'" + field(key) + "' = [" + fmt(v[0]) + ", " + fmt(v[1]) + "] is inverted: give [lowest, highest] with lowest " +
-                      (strict ? "<" : "<=") + " highest");
+        fail(key, "'" + field(key) + "' = [" + fmt(v[0]) + ", " + fmt(v[1]) +
+                      "] is inverted: give [lowest, highest] with lowest " + (strict ? "<" : "<=") +
+                      " highest");
     return std::array<double, 2>{v[0], v[1]};
 }
 
@@ -92,7 +100,8 @@ std::string Reader::string(const std::string& key, const std::string& fallback) 
     return has(key) ? string(key) : fallback;
 }
 
-std::string Reader::choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& allowed) const {
+std::string Reader::choice(const std::string& key, const std::string& fallback,
+                           const std::vector<std::string>& allowed) const {
     const std::string v = string(key, fallback);
     for (const auto& a : allowed)
         if (a == v) return v;
@@ -104,14 +113,18 @@ std::string Reader::choice(const std::string& key, const std::string& fallback, 
 std::vector<double> Reader::numbers(const std::string& key, std::size_t min_size, Range r) const {
     const json& v = raw(key);
     if (!v.is_array()) fail(key, "'" + field(key) + "' must be an array of numbers, got " + type_name(v));
-    if (v.size() < min_size) fail(key, "'" + field(key) + "' needs at least " + std::to_string(min_size) + " values");
+    if (v.size() < min_size)
+        fail(key, "'" + field(key) + "' needs at least " + std::to_string(min_size) + " values");
     std::vector<double> out;
     out.reserve(v.size());
     for (std::size_t i = 0; i < v.size(); ++i) {
         const std::string f = field(key) + "[" + std::to_string(i) + "]";
-        if (!v[i].is_number()) throw ValidationError(f, "'" + f + "' must be a number, got " + type_name(v[i]));
+        if (!v[i].is_number())
+            throw ValidationError(f, "'" + f + "' must be a number, got " + type_name(v[i]));
         const double d = v[i].get<double>();
-        if (!r.contains(d)) throw ValidationError(f, "'" + f + "' = " + fmt(d) + " is out of range; allowed: " + r.describe());
+        if (!r.contains(d))
+            throw ValidationError(f,
+                                  "'" + f + "' = " + fmt(d) + " is out of range; allowed: " + r.describe());
         out.push_back(d);
     }
     return out;

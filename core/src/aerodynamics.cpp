@@ -37,14 +37,20 @@ public:
                 if (!(v[i] > v[i - 1])) return false;
             return true;
         };
-        if (!increasing(m_t.alpha_rad)) throw std::invalid_argument("aerodynamic table: angle of attack must increase strictly");
-        if (!increasing(m_t.mach)) throw std::invalid_argument("aerodynamic table: Mach must increase strictly");
-        if (m_t.cl.size() != na * nm || m_t.cd.size() != na * nm || (!m_t.cs.empty() && m_t.cs.size() != na * nm))
-            throw std::invalid_argument("aerodynamic table: coefficient grids do not match the alpha x Mach grid");
+        if (!increasing(m_t.alpha_rad))
+            throw std::invalid_argument("aerodynamic table: angle of attack must increase strictly");
+        if (!increasing(m_t.mach))
+            throw std::invalid_argument("aerodynamic table: Mach must increase strictly");
+        if (m_t.cl.size() != na * nm || m_t.cd.size() != na * nm ||
+            (!m_t.cs.empty() && m_t.cs.size() != na * nm))
+            throw std::invalid_argument(
+                "aerodynamic table: coefficient grids do not match the alpha x Mach grid");
         // Maximum L/D on the grid nodes of the highest Mach column.
         const std::size_t j = nm - 1;
         std::size_t best = 0;
-        auto ld = [&](std::size_t i) { return m_t.cd[i * nm + j] > 0 ? m_t.cl[i * nm + j] / m_t.cd[i * nm + j] : -1e300; };
+        auto ld = [&](std::size_t i) {
+            return m_t.cd[i * nm + j] > 0 ? m_t.cl[i * nm + j] / m_t.cd[i * nm + j] : -1e300;
+        };
         for (std::size_t i = 1; i < na; ++i)
             if (ld(i) > ld(best)) best = i;
         m_alpha_max_ld = m_t.alpha_rad[best];
@@ -54,7 +60,8 @@ public:
         const auto [i, fa] = bracket(m_t.alpha_rad, alpha);
         std::size_t j = 0;
         double fm = 0.0;
-        if (m_t.mach.size() > 1) std::tie(j, fm) = bracket(m_t.mach, std::isfinite(flow.mach) ? flow.mach : m_t.mach.back());
+        if (m_t.mach.size() > 1)
+            std::tie(j, fm) = bracket(m_t.mach, std::isfinite(flow.mach) ? flow.mach : m_t.mach.back());
         const std::size_t i1 = std::min(i + 1, m_t.alpha_rad.size() - 1);
         const std::size_t j1 = std::min(j + 1, nm - 1);
         auto bilinear = [&](const std::vector<double>& g) {

@@ -41,8 +41,9 @@ AtmosphereProperties complete(double rho, double temperature, double pressure, c
     // Eq. (4.1): lambda = m_p / (sqrt(2) pi sigma^2 rho), m_p the mass of one particle.
     const double m_p = gas.molar_mass_kg_mol / constants::avogadro;
     const double sigma = gas.collision_diameter_m;
-    p.mean_free_path_m = (rho > 0.0 && sigma > 0.0) ? m_p / (std::sqrt(2.0) * constants::pi * sigma * sigma * rho)
-                                                    : std::numeric_limits<double>::infinity();
+    p.mean_free_path_m = (rho > 0.0 && sigma > 0.0)
+                             ? m_p / (std::sqrt(2.0) * constants::pi * sigma * sigma * rho)
+                             : std::numeric_limits<double>::infinity();
     return p;
 }
 
@@ -85,7 +86,8 @@ private:
 
 class TableAtmosphere final : public Atmosphere {
 public:
-    TableAtmosphere(TabulatedAtmosphere t, double scale, GasProperties gas) : m_t(std::move(t)), m_scale(scale), m_gas(gas) {
+    TableAtmosphere(TabulatedAtmosphere t, double scale, GasProperties gas)
+        : m_t(std::move(t)), m_scale(scale), m_gas(gas) {
         for (double r : m_t.density_kg_m3) m_log_rho.push_back(std::log(r));
         for (double p : m_t.pressure_pa) m_log_p.push_back(std::log(p));
     }
@@ -112,9 +114,12 @@ private:
     std::pair<std::size_t, double> locate(double h) const {
         const auto& a = m_t.altitude_m;
         std::size_t i;
-        if (h <= a.front()) i = 0;
-        else if (h >= a.back()) i = a.size() - 2;
-        else i = static_cast<std::size_t>(std::upper_bound(a.begin(), a.end(), h) - a.begin()) - 1;
+        if (h <= a.front())
+            i = 0;
+        else if (h >= a.back())
+            i = a.size() - 2;
+        else
+            i = static_cast<std::size_t>(std::upper_bound(a.begin(), a.end(), h) - a.begin()) - 1;
         return {i, (h - a[i]) / (a[i + 1] - a[i])};
     }
     TabulatedAtmosphere m_t;
@@ -127,9 +132,11 @@ private:
 
 AtmospherePtr make_atmosphere(const AtmosphereSettings& s) {
     if (!(s.density_scale > 0.0) || !std::isfinite(s.density_scale))
-        throw std::invalid_argument("density_scale must be a positive number, got " + std::to_string(s.density_scale));
+        throw std::invalid_argument("density_scale must be a positive number, got " +
+                                    std::to_string(s.density_scale));
     switch (s.model) {
-        case AtmosphereSettings::Model::none: return std::make_shared<NoAtmosphere>(s.gas);
+        case AtmosphereSettings::Model::none:
+            return std::make_shared<NoAtmosphere>(s.gas);
         case AtmosphereSettings::Model::exponential: {
             const auto& c = s.exponential;
             if (!(c.scale_height_m > 0.0)) throw std::invalid_argument("scale_height_m must be positive");
@@ -139,19 +146,25 @@ AtmospherePtr make_atmosphere(const AtmosphereSettings& s) {
         }
         case AtmosphereSettings::Model::tabulated: {
             const auto& t = s.table;
-            if (t.altitude_m.size() < 2) throw std::invalid_argument("a tabulated atmosphere needs at least 2 rows");
-            if (t.density_kg_m3.size() != t.altitude_m.size() || t.temperature_k.size() != t.altitude_m.size() ||
+            if (t.altitude_m.size() < 2)
+                throw std::invalid_argument("a tabulated atmosphere needs at least 2 rows");
+            if (t.density_kg_m3.size() != t.altitude_m.size() ||
+                t.temperature_k.size() != t.altitude_m.size() ||
                 (!t.pressure_pa.empty() && t.pressure_pa.size() != t.altitude_m.size()))
                 throw std::invalid_argument("tabulated atmosphere columns have different lengths");
             for (std::size_t i = 0; i < t.altitude_m.size(); ++i) {
                 if (i && !(t.altitude_m[i] > t.altitude_m[i - 1]))
-                    throw std::invalid_argument("altitude_m must increase strictly (row " + std::to_string(i + 1) + ")");
+                    throw std::invalid_argument("altitude_m must increase strictly (row " +
+                                                std::to_string(i + 1) + ")");
                 if (!(t.density_kg_m3[i] > 0.0))
-                    throw std::invalid_argument("density_kg_m3 must be positive (row " + std::to_string(i + 1) + ")");
+                    throw std::invalid_argument("density_kg_m3 must be positive (row " +
+                                                std::to_string(i + 1) + ")");
                 if (!(t.temperature_k[i] > 0.0))
-                    throw std::invalid_argument("temperature_k must be positive (row " + std::to_string(i + 1) + ")");
+                    throw std::invalid_argument("temperature_k must be positive (row " +
+                                                std::to_string(i + 1) + ")");
                 if (!t.pressure_pa.empty() && !(t.pressure_pa[i] > 0.0))
-                    throw std::invalid_argument("pressure_pa must be positive (row " + std::to_string(i + 1) + ")");
+                    throw std::invalid_argument("pressure_pa must be positive (row " + std::to_string(i + 1) +
+                                                ")");
             }
             return std::make_shared<TableAtmosphere>(t, s.density_scale, s.gas);
         }
@@ -179,18 +192,25 @@ TabulatedAtmosphere parse_tabulated_atmosphere_csv(const std::string& text) {
     };
     while (std::getline(in, line)) {
         ++line_no;
-        if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
+        if (line.find_first_not_of(" \t\r") == std::string::npos ||
+            line[line.find_first_not_of(" \t")] == '#')
+            continue;
         auto cells = split(line);
         if (header.empty()) {
             header = cells;
             for (std::size_t i = 0; i < header.size(); ++i) {
-                if (header[i] == "altitude_m") col_h = static_cast<int>(i);
-                else if (header[i] == "density_kg_m3") col_rho = static_cast<int>(i);
-                else if (header[i] == "temperature_k") col_t = static_cast<int>(i);
-                else if (header[i] == "pressure_pa") col_p = static_cast<int>(i);
+                if (header[i] == "altitude_m")
+                    col_h = static_cast<int>(i);
+                else if (header[i] == "density_kg_m3")
+                    col_rho = static_cast<int>(i);
+                else if (header[i] == "temperature_k")
+                    col_t = static_cast<int>(i);
+                else if (header[i] == "pressure_pa")
+                    col_p = static_cast<int>(i);
             }
             if (col_h < 0) throw std::invalid_argument("tabulated atmosphere: missing column altitude_m");
-            if (col_rho < 0) throw std::invalid_argument("tabulated atmosphere: missing column density_kg_m3");
+            if (col_rho < 0)
+                throw std::invalid_argument("tabulated atmosphere: missing column density_kg_m3");
             if (col_t < 0) throw std::invalid_argument("tabulated atmosphere: missing column temperature_k");
             continue;
         }
@@ -202,11 +222,13 @@ TabulatedAtmosphere parse_tabulated_atmosphere_csv(const std::string& text) {
             try {
                 std::size_t pos = 0;
                 const double v = std::stod(cells[static_cast<std::size_t>(c)], &pos);
-                if (pos != cells[static_cast<std::size_t>(c)].size() || !std::isfinite(v)) throw std::invalid_argument("");
+                if (pos != cells[static_cast<std::size_t>(c)].size() || !std::isfinite(v))
+                    throw std::invalid_argument("");
                 return v;
             } catch (const std::exception&) {
-                throw std::invalid_argument("tabulated atmosphere: line " + std::to_string(line_no) + ", column " +
-                                            header[static_cast<std::size_t>(c)] + ": not a number");
+                throw std::invalid_argument("tabulated atmosphere: line " + std::to_string(line_no) +
+                                            ", column " + header[static_cast<std::size_t>(c)] +
+                                            ": not a number");
             }
         };
         t.altitude_m.push_back(num(col_h));

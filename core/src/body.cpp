@@ -17,15 +17,17 @@ std::string lower(std::string_view s) {
 }
 
 // IAU prime-meridian rate W' (deg/day), pck00010.tpc (IAU WGCCRE 2009), to rad/s.
-constexpr double pm_rate(double deg_per_day) { return deg_per_day * constants::deg / constants::seconds_per_day; }
+constexpr double pm_rate(double deg_per_day) {
+    return deg_per_day * constants::deg / constants::seconds_per_day;
+}
 
 const std::vector<Species>& species_table() {
     // Table 4.2 of the seed (Svehla, 1962).
     static const std::vector<Species> table = {
-        {"H", 1.008, 2.708, 37.0},     {"N", 14.008, 3.298, 71.4},   {"O", 16.000, 3.050, 106.7},
-        {"H2", 2.016, 2.827, 59.7},    {"N2", 28.02, 3.798, 71.4},   {"O2", 32.000, 3.467, 106.7},
-        {"CO", 28.01, 3.690, 91.7},    {"CO2", 44.01, 3.941, 195.2}, {"Ar", 39.944, 3.542, 93.3},
-        {"He", 4.003, 2.551, 10.22},   {"H2O", 18.02, 2.641, 809.1},
+        {"H", 1.008, 2.708, 37.0},   {"N", 14.008, 3.298, 71.4},   {"O", 16.000, 3.050, 106.7},
+        {"H2", 2.016, 2.827, 59.7},  {"N2", 28.02, 3.798, 71.4},   {"O2", 32.000, 3.467, 106.7},
+        {"CO", 28.01, 3.690, 91.7},  {"CO2", 44.01, 3.941, 195.2}, {"Ar", 39.944, 3.542, 93.3},
+        {"He", 4.003, 2.551, 10.22}, {"H2O", 18.02, 2.641, 809.1},
     };
     return table;
 }
@@ -41,18 +43,26 @@ std::vector<BodyConstants> make_bodies() {
     // without Table 4.2 data are left out).
     {
         BodyConstants m;
-        m.name = "Mercury"; m.naif_id = 199;
-        m.mu_m3_s2 = 2.2031780000000021e13; m.radius_m = 2439.7e3; m.equatorial_radius_m = 2439.7e3;
+        m.name = "Mercury";
+        m.naif_id = 199;
+        m.mu_m3_s2 = 2.2031780000000021e13;
+        m.radius_m = 2439.7e3;
+        m.equatorial_radius_m = 2439.7e3;
         m.polar_radius_m = 2439.7e3;
-        m.j2 = 22.5e-6; m.rotation_rate_rad_s = pm_rate(6.1385025);
+        m.j2 = 22.5e-6;
+        m.rotation_rate_rad_s = pm_rate(6.1385025);
         b.push_back(m);
     }
     {
         BodyConstants v;
-        v.name = "Venus"; v.naif_id = 299;
-        v.mu_m3_s2 = 3.2485859200000006e14; v.radius_m = 6051.8e3; v.equatorial_radius_m = 6051.8e3;
+        v.name = "Venus";
+        v.naif_id = 299;
+        v.mu_m3_s2 = 3.2485859200000006e14;
+        v.radius_m = 6051.8e3;
+        v.equatorial_radius_m = 6051.8e3;
         v.polar_radius_m = 6051.8e3;
-        v.j2 = 4.46e-6; v.rotation_rate_rad_s = pm_rate(-1.4813688);
+        v.j2 = 4.46e-6;
+        v.rotation_rate_rad_s = pm_rate(-1.4813688);
         v.has_atmosphere = true;
         v.atmosphere = {65.0, 0.0, 15.9e3, 737.0};
         v.composition = {{"CO2", 0.965}, {"N2", 0.035}};
@@ -62,10 +72,14 @@ std::vector<BodyConstants> make_bodies() {
     }
     {
         BodyConstants e;
-        e.name = "Earth"; e.naif_id = 399;
-        e.mu_m3_s2 = 3.9860043543609598e14; e.radius_m = 6371.0084e3; e.equatorial_radius_m = 6378.1366e3;
+        e.name = "Earth";
+        e.naif_id = 399;
+        e.mu_m3_s2 = 3.9860043543609598e14;
+        e.radius_m = 6371.0084e3;
+        e.equatorial_radius_m = 6378.1366e3;
         e.polar_radius_m = 6356.7519e3;
-        e.j2 = 1082.627e-6; e.rotation_rate_rad_s = pm_rate(360.9856235);
+        e.j2 = 1082.627e-6;
+        e.rotation_rate_rad_s = pm_rate(360.9856235);
         e.has_atmosphere = true;
         e.atmosphere = {1.217, 0.0, 8.5e3, 288.0};
         e.composition = {{"N2", 0.7808}, {"O2", 0.2095}, {"Ar", 0.009}, {"CO2", 345e-6}};
@@ -75,12 +89,15 @@ std::vector<BodyConstants> make_bodies() {
     }
     {
         BodyConstants m;
-        m.name = "Mars"; m.naif_id = 499;
+        m.name = "Mars";
+        m.naif_id = 499;
         m.mu_m3_s2 = 4.282837362069909e13;
         // IAU mean radius (3396.19 + 3396.19 + 3376.20) / 3 = 3389.527 km.
-        m.radius_m = 3389.527e3; m.equatorial_radius_m = 3396.19e3;
+        m.radius_m = 3389.527e3;
+        m.equatorial_radius_m = 3396.19e3;
         m.polar_radius_m = 3376.20e3;
-        m.j2 = 1960.5e-6; m.rotation_rate_rad_s = pm_rate(350.89198226);
+        m.j2 = 1960.5e-6;
+        m.rotation_rate_rad_s = pm_rate(350.89198226);
         m.has_atmosphere = true;
         m.atmosphere = {0.020, 0.0, 11.1e3, 210.0};
         m.composition = {{"CO2", 0.953}, {"N2", 0.027}, {"Ar", 0.016}, {"O2", 0.0013}, {"CO", 700e-6}};
@@ -90,10 +107,14 @@ std::vector<BodyConstants> make_bodies() {
     }
     {
         BodyConstants j;
-        j.name = "Jupiter"; j.naif_id = 599;
-        j.mu_m3_s2 = 1.266865349218008e17; j.radius_m = 71492e3; j.equatorial_radius_m = 71492e3;
+        j.name = "Jupiter";
+        j.naif_id = 599;
+        j.mu_m3_s2 = 1.266865349218008e17;
+        j.radius_m = 71492e3;
+        j.equatorial_radius_m = 71492e3;
         j.polar_radius_m = 66854e3;
-        j.j2 = 14696.4e-6; j.rotation_rate_rad_s = pm_rate(870.5360000);
+        j.j2 = 14696.4e-6;
+        j.rotation_rate_rad_s = pm_rate(870.5360000);
         j.has_atmosphere = true;
         j.atmosphere = {0.16, 0.0, 27e3, 165.0};
         j.composition = {{"H2", 0.864}, {"He", 0.136}};
@@ -103,10 +124,14 @@ std::vector<BodyConstants> make_bodies() {
     }
     {
         BodyConstants s;
-        s.name = "Saturn"; s.naif_id = 699;
-        s.mu_m3_s2 = 3.793120749865224e16; s.radius_m = 60268e3; s.equatorial_radius_m = 60268e3;
+        s.name = "Saturn";
+        s.naif_id = 699;
+        s.mu_m3_s2 = 3.793120749865224e16;
+        s.radius_m = 60268e3;
+        s.equatorial_radius_m = 60268e3;
         s.polar_radius_m = 54364e3;
-        s.j2 = 16290.7e-6; s.rotation_rate_rad_s = pm_rate(810.7939024);
+        s.j2 = 16290.7e-6;
+        s.rotation_rate_rad_s = pm_rate(810.7939024);
         s.has_atmosphere = true;
         s.atmosphere = {0.19, 0.0, 59.5e3, 134.0};
         s.composition = {{"H2", 0.88}, {"He", 0.119}};
@@ -116,10 +141,14 @@ std::vector<BodyConstants> make_bodies() {
     }
     {
         BodyConstants u;
-        u.name = "Uranus"; u.naif_id = 799;
-        u.mu_m3_s2 = 5.793951322279009e15; u.radius_m = 25559e3; u.equatorial_radius_m = 25559e3;
+        u.name = "Uranus";
+        u.naif_id = 799;
+        u.mu_m3_s2 = 5.793951322279009e15;
+        u.radius_m = 25559e3;
+        u.equatorial_radius_m = 25559e3;
         u.polar_radius_m = 24973e3;
-        u.j2 = 3343.5e-6; u.rotation_rate_rad_s = pm_rate(-501.1600928);
+        u.j2 = 3343.5e-6;
+        u.rotation_rate_rad_s = pm_rate(-501.1600928);
         u.has_atmosphere = true;
         u.atmosphere = {0.42, 0.0, 27.7e3, 76.0};
         u.composition = {{"H2", 0.83}, {"He", 0.15}};
@@ -129,10 +158,14 @@ std::vector<BodyConstants> make_bodies() {
     }
     {
         BodyConstants n;
-        n.name = "Neptune"; n.naif_id = 899;
-        n.mu_m3_s2 = 6.835099502439672e15; n.radius_m = 24764e3; n.equatorial_radius_m = 24764e3;
+        n.name = "Neptune";
+        n.naif_id = 899;
+        n.mu_m3_s2 = 6.835099502439672e15;
+        n.radius_m = 24764e3;
+        n.equatorial_radius_m = 24764e3;
         n.polar_radius_m = 24341e3;
-        n.j2 = 3410e-6; n.rotation_rate_rad_s = pm_rate(536.3128492);
+        n.j2 = 3410e-6;
+        n.rotation_rate_rad_s = pm_rate(536.3128492);
         n.has_atmosphere = true;
         n.atmosphere = {0.45, 0.0, 20.3e3, 72.0};
         n.composition = {{"H2", 0.82}, {"He", 0.15}};
@@ -142,10 +175,14 @@ std::vector<BodyConstants> make_bodies() {
     }
     {
         BodyConstants s;
-        s.name = "Sun"; s.naif_id = 10;
-        s.mu_m3_s2 = 1.3271244004193938e20; s.radius_m = 696000e3; s.equatorial_radius_m = 696000e3;
+        s.name = "Sun";
+        s.naif_id = 10;
+        s.mu_m3_s2 = 1.3271244004193938e20;
+        s.radius_m = 696000e3;
+        s.equatorial_radius_m = 696000e3;
         s.polar_radius_m = 696000e3;
-        s.j2 = 0.0; s.rotation_rate_rad_s = pm_rate(14.1844);
+        s.j2 = 0.0;
+        s.rotation_rate_rad_s = pm_rate(14.1844);
         b.push_back(s);
     }
     return b;
@@ -187,7 +224,8 @@ double mean_molar_mass_kg_mol(const std::vector<CompositionEntry>& composition) 
 namespace aga {
 
 double volumetric_mean_radius_m(const BodyConstants& b) {
-    const double a = b.equatorial_radius_m, c = b.polar_radius_m > 0.0 ? b.polar_radius_m : b.equatorial_radius_m;
+    const double a = b.equatorial_radius_m,
+                 c = b.polar_radius_m > 0.0 ? b.polar_radius_m : b.equatorial_radius_m;
     return std::cbrt(a * a * c);
 }
 

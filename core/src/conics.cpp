@@ -13,7 +13,8 @@ Conic conic_from_state(const State& s, double mu) {
     Conic c;
     const double rn = r.norm();
     c.energy_j_kg = 0.5 * v.squaredNorm() - mu / rn;
-    c.v_inf_mps = c.energy_j_kg > 0.0 ? std::sqrt(2.0 * c.energy_j_kg) : std::numeric_limits<double>::quiet_NaN();
+    c.v_inf_mps =
+        c.energy_j_kg > 0.0 ? std::sqrt(2.0 * c.energy_j_kg) : std::numeric_limits<double>::quiet_NaN();
     c.angular_momentum = r.cross(v);
     c.eccentricity_vector = v.cross(c.angular_momentum) / mu - r / rn;
     c.eccentricity = c.eccentricity_vector.norm();
@@ -46,7 +47,8 @@ double angle_between(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b
 double v_inf_at_infinity_mps(const State& s, double mu, double j2, double j2_radius_m) {
     const Vec3 r = s.head<3>();
     const double r2 = r.squaredNorm(), rn = std::sqrt(r2);
-    const double phi = -mu / rn + mu * j2 * j2_radius_m * j2_radius_m * (3.0 * r.z() * r.z() / r2 - 1.0) / (2.0 * r2 * rn);
+    const double phi =
+        -mu / rn + mu * j2 * j2_radius_m * j2_radius_m * (3.0 * r.z() * r.z() / r2 - 1.0) / (2.0 * r2 * rn);
     const double e = 0.5 * s.tail<3>().squaredNorm() + phi;
     return e > 0.0 ? std::sqrt(2.0 * e) : std::numeric_limits<double>::quiet_NaN();
 }

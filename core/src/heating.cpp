@@ -48,14 +48,42 @@ struct Point {
 };
 
 // Table 4.3 (Tauber and Sutton, 1991).
-constexpr std::array<Point, 19> f_earth{{{9000, 1.5},   {9250, 4.3},   {9500, 9.7},   {9750, 19.5},  {10000, 35},
-                                         {10250, 55},   {10500, 81},   {10750, 115},  {11000, 151},  {11500, 238},
-                                         {12000, 359},  {12500, 495},  {13000, 660},  {13500, 850},  {14000, 1065},
-                                         {14500, 1313}, {15000, 1550}, {15500, 1780}, {16000, 2040}}};
-constexpr std::array<Point, 17> f_mars{{{6000, 0.2},  {6150, 1.0},  {6300, 1.95}, {6500, 3.42}, {6700, 5.1},
-                                        {6900, 7.1},  {7000, 8.1},  {7200, 10.2}, {7400, 12.5}, {7600, 14.8},
-                                        {7800, 17.1}, {8000, 19.2}, {8200, 21.4}, {8400, 24.1}, {8600, 26.0},
-                                        {8800, 28.9}, {9000, 32.8}}};
+constexpr std::array<Point, 19> f_earth{{{9000, 1.5},
+                                         {9250, 4.3},
+                                         {9500, 9.7},
+                                         {9750, 19.5},
+                                         {10000, 35},
+                                         {10250, 55},
+                                         {10500, 81},
+                                         {10750, 115},
+                                         {11000, 151},
+                                         {11500, 238},
+                                         {12000, 359},
+                                         {12500, 495},
+                                         {13000, 660},
+                                         {13500, 850},
+                                         {14000, 1065},
+                                         {14500, 1313},
+                                         {15000, 1550},
+                                         {15500, 1780},
+                                         {16000, 2040}}};
+constexpr std::array<Point, 17> f_mars{{{6000, 0.2},
+                                        {6150, 1.0},
+                                        {6300, 1.95},
+                                        {6500, 3.42},
+                                        {6700, 5.1},
+                                        {6900, 7.1},
+                                        {7000, 8.1},
+                                        {7200, 10.2},
+                                        {7400, 12.5},
+                                        {7600, 14.8},
+                                        {7800, 17.1},
+                                        {8000, 19.2},
+                                        {8200, 21.4},
+                                        {8400, 24.1},
+                                        {8600, 26.0},
+                                        {8800, 28.9},
+                                        {9000, 32.8}}};
 
 template <std::size_t N>
 double interpolate(const std::array<Point, N>& t, double v, bool extrapolate) {
@@ -76,36 +104,47 @@ double interpolate(const std::array<Point, N>& t, double v, bool extrapolate) {
 
 double tauber_sutton_f(RadiativeModel model, double speed, bool extrapolate_table) {
     switch (model) {
-        case RadiativeModel::earth: return interpolate(f_earth, speed, extrapolate_table);
-        case RadiativeModel::mars: return interpolate(f_mars, speed, extrapolate_table);
-        default: return 0.0;
+        case RadiativeModel::earth:
+            return interpolate(f_earth, speed, extrapolate_table);
+        case RadiativeModel::mars:
+            return interpolate(f_mars, speed, extrapolate_table);
+        default:
+            return 0.0;
     }
 }
 
 double tauber_sutton_table_max_speed(RadiativeModel model) {
     switch (model) {
-        case RadiativeModel::earth: return f_earth.back().v;
-        case RadiativeModel::mars: return f_mars.back().v;
-        default: return std::numeric_limits<double>::infinity();
+        case RadiativeModel::earth:
+            return f_earth.back().v;
+        case RadiativeModel::mars:
+            return f_mars.back().v;
+        default:
+            return std::numeric_limits<double>::infinity();
     }
 }
 
 double radiative_heat_flux(RadiativeModel model, double rho, double rn, double v, bool extrapolate_table) {
     if (rho <= 0.0 || v <= 0.0) return 0.0;
     switch (model) {
-        case RadiativeModel::none: return 0.0;
+        case RadiativeModel::none:
+            return 0.0;
         case RadiativeModel::earth: {
             // Eq. (4.21), Earth constants: C = 4.736e8 W/m^2, a = 1.072e6 V^-1.88 rho^-0.325, capped at
             // 0.6 for 1 <= R_N <= 2 and 0.5 for 2 <= R_N <= 3; b = 1.22. (The seed's text prints the
             // density exponent of a as -0.328; Tauber and Sutton (1991) give -0.325.)
             double a = 1.072e6 * std::pow(v, -1.88) * std::pow(rho, -0.325);
-            if (rn <= 2.0) a = std::min(a, 0.6);
-            else a = std::min(a, 0.5);
-            return 4.736e8 * std::pow(rn, a) * std::pow(rho, 1.22) * tauber_sutton_f(model, v, extrapolate_table);
+            if (rn <= 2.0)
+                a = std::min(a, 0.6);
+            else
+                a = std::min(a, 0.5);
+            return 4.736e8 * std::pow(rn, a) * std::pow(rho, 1.22) *
+                   tauber_sutton_f(model, v, extrapolate_table);
         }
         case RadiativeModel::mars:
             // Eq. (4.21), Mars constants: C = 2.35e8 W/m^2 (2.35e4 W/cm^2), a = 0.526, b = 1.19.
-            return 2.35e8 * std::pow(rn, 0.526) * std::pow(rho, 1.19) * tauber_sutton_f(model, v, extrapolate_table);
+            return 2.35e8 * std::pow(rn, 0.526) * std::pow(rho, 1.19) *
+                   tauber_sutton_f(model, v, extrapolate_table);
         case RadiativeModel::venus:
             // Eqs. (4.22)-(4.23) (Tauber et al., 2012). The constant of (4.23) is 2.195e-22: the seed's
             // text lost the minus sign; with it the two branches meet at 10,028 m/s. Above 12 km/s,
@@ -114,7 +153,8 @@ double radiative_heat_flux(RadiativeModel model, double rho, double rn, double v
             return 2.195e-22 * std::pow(v, 7.9) * std::pow(rho, 1.2) * std::pow(rn, 0.49);
         case RadiativeModel::jupiter:
             // Eq. (4.24) (Ritter et al., 2006) with the constant 9.7632379e-40.
-            return 9.7632379e-40 * std::pow(2.0 * rn, -0.17905) * std::pow(rho, 1.763827469) * std::pow(v, 10.993852);
+            return 9.7632379e-40 * std::pow(2.0 * rn, -0.17905) * std::pow(rho, 1.763827469) *
+                   std::pow(v, 10.993852);
     }
     return 0.0;
 }

@@ -12,12 +12,18 @@ namespace aga {
 
 std::string exit_reason_name(ExitReason r) {
     switch (r) {
-        case ExitReason::exited_atmosphere: return "exited_atmosphere";
-        case ExitReason::impact: return "impact";
-        case ExitReason::captured: return "captured";
-        case ExitReason::time_limit: return "time_limit";
-        case ExitReason::cancelled: return "cancelled";
-        case ExitReason::step_limit: return "step_limit";
+        case ExitReason::exited_atmosphere:
+            return "exited_atmosphere";
+        case ExitReason::impact:
+            return "impact";
+        case ExitReason::captured:
+            return "captured";
+        case ExitReason::time_limit:
+            return "time_limit";
+        case ExitReason::cancelled:
+            return "cancelled";
+        case ExitReason::step_limit:
+            return "step_limit";
     }
     return "?";
 }
@@ -65,8 +71,8 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
         acc += tb.mu_m3_s2 * (r23 / std::pow(r23.squaredNorm(), 1.5) - r3 / std::pow(r3.squaredNorm(), 1.5));
     }
 
-    const double altitude = m_s.body.geodetic_altitude ? model_altitude_m(m_s.body, r.x(), r.y(), r.z())
-                                                       : rn - m_s.body.radius_m;
+    const double altitude =
+        m_s.body.geodetic_altitude ? model_altitude_m(m_s.body, r.x(), r.y(), r.z()) : rn - m_s.body.radius_m;
     const double rho = m_s.atmosphere->density(altitude);
     AeroState a;
     a.altitude_m = altitude;
@@ -80,8 +86,8 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
         const double cl = c.cl * m_s.vehicle.cl_scale;
         const double cd = c.cd * m_s.vehicle.cd_scale;
         const double qs_m = 0.5 * rho * speed * speed * m_s.vehicle.reference_area_m2 / m_s.vehicle.mass_kg;
-        const double lift = qs_m * cl;   // Eq. (2.11)
-        const double drag = qs_m * cd;   // Eq. (2.12)
+        const double lift = qs_m * cl;  // Eq. (2.11)
+        const double drag = qs_m * cd;  // Eq. (2.12)
         const double side = qs_m * c.cs;
         // Eq. (2.13) without the trigonometry: X_A = X_T along the airspeed, Z_T the local down
         // direction made normal to it, Y_T = Z_T x X_T; the bank angle turns Y_T, Z_T about X_T
@@ -113,8 +119,9 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
             const bool extrapolate = m_s.heating.extrapolate_radiative_table;
             a.radiative_w_m2 = radiative_heat_flux(m_s.heating.radiative, rho, rn_nose, speed, extrapolate);
             if (const double rle = m_s.heating.leading_edge_radius_m; rle > 0.0)
-                a.leading_edge_w_m2 = convective_heat_flux(m_s.heating.convective_coefficient, rho, rle, speed) +
-                                      radiative_heat_flux(m_s.heating.radiative, rho, rle, speed, extrapolate);
+                a.leading_edge_w_m2 =
+                    convective_heat_flux(m_s.heating.convective_coefficient, rho, rle, speed) +
+                    radiative_heat_flux(m_s.heating.radiative, rho, rle, speed, extrapolate);
         }
     } else if (out) {
         a.airspeed_mps = (v - Vec3(0.0, 0.0, m_omega).cross(r)).norm();
@@ -134,7 +141,8 @@ namespace {
 void check_settings(const SimulationSettings& s) {
     auto positive = [](double v, const char* what) {
         if (!(v > 0.0) || !std::isfinite(v))
-            throw std::invalid_argument(std::string(what) + " must be a positive finite number, got " + std::to_string(v));
+            throw std::invalid_argument(std::string(what) + " must be a positive finite number, got " +
+                                        std::to_string(v));
     };
     positive(s.body.mu_m3_s2, "body.mu_m3_s2");
     positive(s.body.radius_m, "body.radius_m");
@@ -176,7 +184,8 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     const Vec3 r0 = y.head<3>();
     // The altitude of the stop conditions: above the sphere (the seed's) or geodetic.
     auto altitude_of = [&](const State& st) {
-        return s.body.geodetic_altitude ? model_altitude_m(s.body, st[0], st[1], st[2]) : st.head<3>().norm() - radius;
+        return s.body.geodetic_altitude ? model_altitude_m(s.body, st[0], st[1], st[2])
+                                        : st.head<3>().norm() - radius;
     };
     const double start_altitude = altitude_of(y);
 
@@ -191,7 +200,8 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
         in.lift_acc_mps2 = aero.lift_acc_mps2;
         in.drag_acc_mps2 = aero.drag_acc_mps2;
         // The flow for laws that evaluate the model themselves (once per guidance step).
-        if (aero.density_kg_m3 > 0.0) in.flow = dyn.flow(aero.altitude_m, aero.density_kg_m3, aero.airspeed_mps);
+        if (aero.density_kg_m3 > 0.0)
+            in.flow = dyn.flow(aero.altitude_m, aero.density_kg_m3, aero.airspeed_mps);
         in.previous = cmd;
         return in;
     };
@@ -214,13 +224,16 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
         sum.max_radiative_w_m2 = std::max(sum.max_radiative_w_m2, a.radiative_w_m2);
         sum.max_heat_flux_w_m2 = std::max(sum.max_heat_flux_w_m2, a.convective_w_m2 + a.radiative_w_m2);
         sum.min_altitude_m = std::min(sum.min_altitude_m, a.altitude_m);
-        sum.max_leading_edge_heat_flux_w_m2 = std::max(sum.max_leading_edge_heat_flux_w_m2, a.leading_edge_w_m2);
+        sum.max_leading_edge_heat_flux_w_m2 =
+            std::max(sum.max_leading_edge_heat_flux_w_m2, a.leading_edge_w_m2);
         if (a.airspeed_mps > table_max_speed)
-            sum.max_radiative_above_table_w_m2 = std::max(sum.max_radiative_above_table_w_m2, a.radiative_w_m2);
+            sum.max_radiative_above_table_w_m2 =
+                std::max(sum.max_radiative_above_table_w_m2, a.radiative_w_m2);
     };
 
     if (s.record_trajectory)
-        res.samples.reserve(static_cast<std::size_t>(std::min(is.max_time_s / is.output_interval_s, 20000.0)) + 2);
+        res.samples.reserve(
+            static_cast<std::size_t>(std::min(is.max_time_s / is.output_interval_s, 20000.0)) + 2);
 
     AeroState aero;
     dyn.derivative(t, y, cmd, &aero);
@@ -262,8 +275,9 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
             ++sum.rejected_steps;
             h_try *= std::isfinite(err) ? step_factor(tab, err) : 0.2;
             if (h_try < is.min_step_s)
-                throw std::runtime_error("integration step fell below " + std::to_string(is.min_step_s) + " s at t = " +
-                                         std::to_string(t) + " s (altitude " + std::to_string(aero.altitude_m) + " m)");
+                throw std::runtime_error("integration step fell below " + std::to_string(is.min_step_s) +
+                                         " s at t = " + std::to_string(t) + " s (altitude " +
+                                         std::to_string(aero.altitude_m) + " m)");
         }
         const double h_next = h_try * step_factor(tab, err);
         h = (clipped && !rejected) ? std::max(h, h_next) : h_next;
@@ -295,11 +309,14 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
                 embedded_step<6>(tab, f, t, y, k1, tau, is.tolerance, y_tau);
                 const double ft = altitude_of(y_tau) - target;
                 if ((ft < 0.0) == (fb < 0.0)) {
-                    b = tau; fb = ft; y_root = y_tau;
+                    b = tau;
+                    fb = ft;
+                    y_root = y_tau;
                     if (side == -1) fa *= 0.5;
                     side = -1;
                 } else {
-                    a = tau; fa = ft;
+                    a = tau;
+                    fa = ft;
                     if (side == 1) fb *= 0.5;
                     side = 1;
                 }
@@ -378,12 +395,14 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     sum.conic_in = conic_from_state(s.initial_state, s.body.mu_m3_s2);
     sum.conic_out = conic_from_state(y, s.body.mu_m3_s2);
     const double j2 = s.perturbations.j2 ? s.body.j2 : 0.0;
-    sum.v_inf_in_at_infinity_mps = v_inf_at_infinity_mps(s.initial_state, s.body.mu_m3_s2, j2, s.body.equatorial_radius_m);
+    sum.v_inf_in_at_infinity_mps =
+        v_inf_at_infinity_mps(s.initial_state, s.body.mu_m3_s2, j2, s.body.equatorial_radius_m);
     sum.v_inf_out_at_infinity_mps = v_inf_at_infinity_mps(y, s.body.mu_m3_s2, j2, s.body.equatorial_radius_m);
     sum.atmospheric_bending_rad = angle_between(r0, y.head<3>());
-    sum.velocity_bending_rad = (reason != ExitReason::impact && sum.conic_in.hyperbolic() && sum.conic_out.hyperbolic())
-                                   ? angle_between(incoming_asymptote(sum.conic_in), outgoing_asymptote(sum.conic_out))
-                                   : std::numeric_limits<double>::quiet_NaN();
+    sum.velocity_bending_rad =
+        (reason != ExitReason::impact && sum.conic_in.hyperbolic() && sum.conic_out.hyperbolic())
+            ? angle_between(incoming_asymptote(sum.conic_in), outgoing_asymptote(sum.conic_out))
+            : std::numeric_limits<double>::quiet_NaN();
     if (reason != ExitReason::impact && reason != ExitReason::cancelled && sum.conic_out.energy_j_kg < 0.0)
         reason = ExitReason::captured;
     sum.exit_reason = reason;

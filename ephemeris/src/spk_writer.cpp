@@ -34,8 +34,8 @@ void put_text(std::vector<unsigned char>& buf, std::size_t off, const std::strin
 
 }  // namespace
 
-void write_spk(std::ostream& out, const std::vector<SpkSegmentSpec>& segments, const std::string& internal_name,
-               const std::string& comments) {
+void write_spk(std::ostream& out, const std::vector<SpkSegmentSpec>& segments,
+               const std::string& internal_name, const std::string& comments) {
     if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write");
     std::vector<RawSpkSegment> raw;
     for (const auto& s : segments) {
@@ -93,8 +93,8 @@ void write_spk(std::ostream& out, const std::vector<SpkSegmentSpec>& segments, c
     write_spk_raw(out, raw, internal_name, comments);
 }
 
-void write_spk_raw(std::ostream& out, const std::vector<RawSpkSegment>& segments, const std::string& internal_name,
-                   const std::string& comments) {
+void write_spk_raw(std::ostream& out, const std::vector<RawSpkSegment>& segments,
+                   const std::string& internal_name, const std::string& comments) {
     if (segments.empty()) throw InvalidInputError("SPK writer: no segments to write");
     for (const auto& s : segments) {
         if (s.data.empty()) throw InvalidInputError("SPK writer: segment '" + s.name + "' has no data");

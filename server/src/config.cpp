@@ -168,13 +168,15 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
     // A lease renewed less than about three times per period lapses on one late heartbeat.
     if (c.heartbeat_ms * 3 > c.lease_ms)
         throw std::invalid_argument("--heartbeat-ms must be at most a third of --lease-ms (" +
-                                    std::to_string(c.lease_ms) + " ms), got " + std::to_string(c.heartbeat_ms));
+                                    std::to_string(c.lease_ms) + " ms), got " +
+                                    std::to_string(c.heartbeat_ms));
     if (c.host_id.empty()) {
         char name[256] = {};
         if (::gethostname(name, sizeof name - 1) != 0) std::snprintf(name, sizeof name, "agad");
         c.host_id = std::string(name) + "-" + std::to_string(::getpid());
     }
-    if (c.data_dir) c.files = aga::api::FilePolicy::within(*c.data_dir, c.max_file_bytes);  // throws: not a directory
+    if (c.data_dir)
+        c.files = aga::api::FilePolicy::within(*c.data_dir, c.max_file_bytes);  // throws: not a directory
     return c;
 }
 

@@ -3,8 +3,8 @@
 #include <libpq-fe.h>
 
 #include <algorithm>
-#include <cmath>
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <functional>
 #include <random>
@@ -18,7 +18,8 @@ namespace {
 // A failed statement; `sqlstate` tells a unique violation (23505) from a lost connection.
 class PgError : public StoreError {
 public:
-    PgError(const std::string& what, std::string sqlstate) : StoreError(what), sqlstate(std::move(sqlstate)) {}
+    PgError(const std::string& what, std::string sqlstate)
+        : StoreError(what), sqlstate(std::move(sqlstate)) {}
     std::string sqlstate;
 };
 
@@ -324,7 +325,8 @@ CREATE INDEX results_outcome ON results (outcome);
              }
          }},
         // --- end viewer
-        {6, "tasks: the cases of fanned-out jobs (sweep), each with its status, attempt, lease, result or error",
+        {6,
+         "tasks: the cases of fanned-out jobs (sweep), each with its status, attempt, lease, result or error",
          [](PGconn* c) {
              exec(c, R"sql(
 ALTER TABLE jobs ADD COLUMN task_count INTEGER NOT NULL DEFAULT 0;
@@ -393,8 +395,14 @@ pg_conn* PgStore::connect() {
     // Defaults first, the URI last: libpq keeps the last value of a keyword, so whatever the
     // URI sets wins. The timeouts bound how long a call can hang on a cut network (the worker
     // pool then retries), and keepalives notice a dead peer on an idle connection.
-    const char* keys[] = {"connect_timeout", "tcp_user_timeout", "keepalives",          "keepalives_idle",
-                          "keepalives_interval", "keepalives_count", "application_name", "dbname",
+    const char* keys[] = {"connect_timeout",
+                          "tcp_user_timeout",
+                          "keepalives",
+                          "keepalives_idle",
+                          "keepalives_interval",
+                          "keepalives_count",
+                          "application_name",
+                          "dbname",
                           nullptr};
     const char* values[] = {"5", "5000", "1", "5", "2", "2", "agad", m_uri.c_str(), nullptr};
     PGconn* c = PQconnectdbParams(keys, values, 1);
@@ -481,7 +489,8 @@ void PgStore::migrate(int target) {
         q(c, "INSERT INTO schema_migrations (version, description, applied_at) VALUES ($1, $2, $3)",
           {p(m.version), p(m.description), p(now_ms())});
         tx.commit();
-        log_event("store.migrated", {{"version", m.version}, {"description", m.description}, {"kind", "postgresql"}});
+        log_event("store.migrated",
+                  {{"version", m.version}, {"description", m.description}, {"kind", "postgresql"}});
     }
 }
 
@@ -495,12 +504,13 @@ SubmitOutcome PgStore::submit(const json& job, const std::optional<std::string>&
         // One statement: the queue bound and the insert. The bound is per store, counted at
         // submission (hosts submitting at the same instant may overshoot it by their number).
         const std::string id = new_job_id();
-        const Res r = q(c,
-                        "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, request_hash) "
-                        "SELECT $1, $2, $3, $4, 'queued', 0, $5, 0, $6 WHERE (SELECT COUNT(*) FROM jobs WHERE status = "
-                        "'queued') < $7 RETURNING id",
-                        {p(id), p(job.at("type").get<std::string>()), p(name), p(job.dump()), p(now_ms()),
-                         p(request_hash), p(static_cast<long long>(std::min<std::size_t>(max_queue, 1LL << 62)))});
+        const Res r =
+            q(c,
+              "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, request_hash) "
+              "SELECT $1, $2, $3, $4, 'queued', 0, $5, 0, $6 WHERE (SELECT COUNT(*) FROM jobs WHERE status = "
+              "'queued') < $7 RETURNING id",
+              {p(id), p(job.at("type").get<std::string>()), p(name), p(job.dump()), p(now_ms()),
+               p(request_hash), p(static_cast<long long>(std::min<std::size_t>(max_queue, 1LL << 62)))});
         if (!r.rows()) return {SubmitOutcome::Kind::queue_full, {}};
         return {SubmitOutcome::Kind::created, id};
     }
@@ -510,20 +520,23 @@ SubmitOutcome PgStore::submit(const json& job, const std::optional<std::string>&
         try {
             Tx tx(c);
             if (idempotency_key) {
-                const Res r = q(c, "SELECT id, request_hash FROM jobs WHERE idempotency_key = $1", {p(*idempotency_key)});
+                const Res r = q(c, "SELECT id, request_hash FROM jobs WHERE idempotency_key = $1",
+                                {p(*idempotency_key)});
                 if (r.rows()) {
                     const bool same = r.opt_text(0, 1).value_or("") == request_hash;
-                    return {same ? SubmitOutcome::Kind::existing : SubmitOutcome::Kind::key_conflict, r.text(0, 0)};
+                    return {same ? SubmitOutcome::Kind::existing : SubmitOutcome::Kind::key_conflict,
+                            r.text(0, 0)};
                 }
             }
             // The queue bound is per store, counted at submission (hosts submitting at the same
             // instant may overshoot it by their number, never more).
-            if (static_cast<std::size_t>(q(c, "SELECT COUNT(*) FROM jobs WHERE status = 'queued'").int64(0, 0)) >=
-                max_queue)
+            if (static_cast<std::size_t>(
+                    q(c, "SELECT COUNT(*) FROM jobs WHERE status = 'queued'").int64(0, 0)) >= max_queue)
                 return {SubmitOutcome::Kind::queue_full, {}};
             const std::string id = new_job_id();
             q(c,
-              "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, "
+              "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, "
+              "idempotency_key, "
               "request_hash) VALUES ($1, $2, $3, $4, 'queued', 0, $5, 0, $6, $7)",
               {p(id), p(job.at("type").get<std::string>()), p(name), p(job.dump()), p(now_ms()),
                p(idempotency_key), p(request_hash)});
@@ -544,11 +557,12 @@ std::optional<JobRecord> PgStore::get(const std::string& id) {
 
 std::vector<JobRecord> PgStore::list(const JobFilter& f) {
     Lease c(*this);
-    const Res r = q(c.get(),
-                    std::string("SELECT ") + k_job_columns +
-                        " FROM jobs WHERE ($1::text IS NULL OR status = $1) AND ($2::text IS NULL OR type = $2) "
-                        "ORDER BY seq DESC LIMIT $3",
-                    {p(f.status), p(f.type), p(f.limit)});
+    const Res r =
+        q(c.get(),
+          std::string("SELECT ") + k_job_columns +
+              " FROM jobs WHERE ($1::text IS NULL OR status = $1) AND ($2::text IS NULL OR type = $2) "
+              "ORDER BY seq DESC LIMIT $3",
+          {p(f.status), p(f.type), p(f.limit)});
     std::vector<JobRecord> out;
     for (int i = 0; i < r.rows(); ++i) out.push_back(read_job(r, i, false));
     return out;
@@ -619,17 +633,19 @@ std::optional<JobRecord> PgStore::claim_next() {
     // One statement, so one round trip and atomic by itself: the claim and its run row. SKIP
     // LOCKED: a row another host is claiming right now is passed over, not waited for, so N
     // hosts claim N different jobs in parallel.
-    const Res r = q(c.get(),
-                    std::string("WITH c AS (UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts "
-                                "+ 1, progress = 0, host_id = $2, lease_expires_at = ") +
-                        k_db_now +
-                        " + $3 WHERE seq = (SELECT seq FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT 1 "
-                        "FOR UPDATE SKIP LOCKED) RETURNING " +
-                        k_job_columns +
-                        "), r AS (INSERT INTO job_runs (job_id, attempt, started_at, host_id) SELECT id, attempts, "
-                        "started_at, host_id FROM c) SELECT " +
-                        k_job_columns + " FROM c",
-                    {p(now_ms()), p(m_options.host_id), p(m_options.lease_ms)});
+    const Res r =
+        q(c.get(),
+          std::string("WITH c AS (UPDATE jobs SET status = 'running', started_at = $1, attempts = attempts "
+                      "+ 1, progress = 0, host_id = $2, lease_expires_at = ") +
+              k_db_now +
+              " + $3 WHERE seq = (SELECT seq FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY "
+              "seq LIMIT 1 "
+              "FOR UPDATE SKIP LOCKED) RETURNING " +
+              k_job_columns +
+              "), r AS (INSERT INTO job_runs (job_id, attempt, started_at, host_id) SELECT id, attempts, "
+              "started_at, host_id FROM c) SELECT " +
+              k_job_columns + " FROM c",
+          {p(now_ms()), p(m_options.host_id), p(m_options.lease_ms)});
     if (!r.rows()) return std::nullopt;
     return read_job(r, 0, true);
 }
@@ -637,13 +653,13 @@ std::optional<JobRecord> PgStore::claim_next() {
 std::vector<std::string> PgStore::renew(const std::vector<HeldRun>& held) {
     if (held.empty()) return {};
     Lease c(*this);
-    const Res r = q(c.get(),
-                    std::string("UPDATE jobs SET lease_expires_at = ") + k_db_now +
-                        " + $1 FROM unnest($2::text[], $3::int[]) AS h(id, attempt) WHERE jobs.id = h.id AND "
-                        "jobs.attempts = h.attempt AND jobs.status = 'running' AND jobs.host_id = $4 RETURNING "
-                        "jobs.id",
-                    {p(m_options.lease_ms), p(int_array(held, true)), p(int_array(held, false)),
-                     p(m_options.host_id)});
+    const Res r =
+        q(c.get(),
+          std::string("UPDATE jobs SET lease_expires_at = ") + k_db_now +
+              " + $1 FROM unnest($2::text[], $3::int[]) AS h(id, attempt) WHERE jobs.id = h.id AND "
+              "jobs.attempts = h.attempt AND jobs.status = 'running' AND jobs.host_id = $4 RETURNING "
+              "jobs.id",
+          {p(m_options.lease_ms), p(int_array(held, true)), p(int_array(held, false)), p(m_options.host_id)});
     std::vector<std::string> kept, lost;
     for (int i = 0; i < r.rows(); ++i) kept.push_back(r.text(i, 0));
     for (const auto& h : held)
@@ -657,10 +673,10 @@ namespace {
 std::pair<int, int> orphan_jobs(PGconn* c, const std::string& where, const std::vector<Param>& params,
                                 int max_attempts, const char* outcome, const char* reason) {
     Tx tx(c);
-    const Res r =
-        q(c, "SELECT id, attempts FROM jobs WHERE status = 'running' AND task_count = 0 AND " + where +
-                 " FOR UPDATE SKIP LOCKED",
-          params);
+    const Res r = q(c,
+                    "SELECT id, attempts FROM jobs WHERE status = 'running' AND task_count = 0 AND " + where +
+                        " FOR UPDATE SKIP LOCKED",
+                    params);
     int requeued = 0, failed = 0;
     for (int i = 0; i < r.rows(); ++i) {
         const std::string id = r.text(i, 0);
@@ -668,17 +684,19 @@ std::pair<int, int> orphan_jobs(PGconn* c, const std::string& where, const std::
         close_run(c, id, outcome);
         if (attempts >= max_attempts) {
             q(c,
-              "UPDATE jobs SET status = 'failed', finished_at = $1, error_code = 'max_attempts', error_message = $2, "
+              "UPDATE jobs SET status = 'failed', finished_at = $1, error_code = 'max_attempts', "
+              "error_message = $2, "
               "lease_expires_at = NULL WHERE id = $3",
               {p(now_ms()),
-               p("the host running it stopped or lost the store during each of the " + std::to_string(attempts) +
-                 " runs of this job"),
+               p("the host running it stopped or lost the store during each of the " +
+                 std::to_string(attempts) + " runs of this job"),
                p(id)});
             ++failed;
             log_event("job.failed", {{"id", id}, {"reason", "max_attempts"}, {"attempts", attempts}});
         } else {
             q(c,
-              "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, lease_expires_at = NULL WHERE "
+              "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, lease_expires_at = NULL "
+              "WHERE "
               "id = $1",
               {p(id)});
             ++requeued;
@@ -695,34 +713,38 @@ std::pair<int, int> orphan_jobs(PGconn* c, const std::string& where, const std::
 // a task being finished is left alone); the jobs' progress is refreshed in its own statement
 // afterwards, so this never waits on a job row that a finish_task holds while it waits on a task.
 static std::pair<int, int> orphan_tasks(PGconn* c, const std::string& where, const std::vector<Param>& params,
-                                 int max_attempts, const char* reason) {
+                                        int max_attempts, const char* reason) {
     std::vector<Param> all = params;
     all.push_back(p(max_attempts));
     all.push_back(p(now_ms()));
     const std::string n = std::to_string(params.size());
-    const std::string sel = "SELECT job_id, idx FROM tasks WHERE status = 'running' AND " + where +
-                            " FOR UPDATE SKIP LOCKED";
-    const Res r = q(c,
-                    "WITH s AS (" + sel + "), u AS (UPDATE tasks SET status = CASE WHEN tasks.attempt >= $" +
-                        std::to_string(params.size() + 1) +
-                        " THEN 'failed' ELSE 'queued' END, started_at = CASE WHEN tasks.attempt >= $" +
-                        std::to_string(params.size() + 1) + " THEN tasks.started_at END, finished_at = CASE WHEN "
-                        "tasks.attempt >= $" + std::to_string(params.size() + 1) + " THEN $" +
-                        std::to_string(params.size() + 2) + "::bigint END, error = CASE WHEN tasks.attempt >= $" +
-                        std::to_string(params.size() + 1) +
-                        " THEN 'the host running it stopped or lost the store during each of the ' || tasks.attempt "
-                        "|| ' runs of this case' END, lease_expires_at = NULL FROM s WHERE tasks.job_id = s.job_id AND "
-                        "tasks.idx = s.idx RETURNING tasks.job_id, tasks.status) SELECT COUNT(*) FILTER (WHERE status "
-                        "= 'queued'), COUNT(*) FILTER (WHERE status = 'failed') FROM u",
-                    all);
+    const std::string sel =
+        "SELECT job_id, idx FROM tasks WHERE status = 'running' AND " + where + " FOR UPDATE SKIP LOCKED";
+    const Res r =
+        q(c,
+          "WITH s AS (" + sel + "), u AS (UPDATE tasks SET status = CASE WHEN tasks.attempt >= $" +
+              std::to_string(params.size() + 1) +
+              " THEN 'failed' ELSE 'queued' END, started_at = CASE WHEN tasks.attempt >= $" +
+              std::to_string(params.size() + 1) +
+              " THEN tasks.started_at END, finished_at = CASE WHEN "
+              "tasks.attempt >= $" +
+              std::to_string(params.size() + 1) + " THEN $" + std::to_string(params.size() + 2) +
+              "::bigint END, error = CASE WHEN tasks.attempt >= $" + std::to_string(params.size() + 1) +
+              " THEN 'the host running it stopped or lost the store during each of the ' || tasks.attempt "
+              "|| ' runs of this case' END, lease_expires_at = NULL FROM s WHERE tasks.job_id = s.job_id AND "
+              "tasks.idx = s.idx RETURNING tasks.job_id, tasks.status) SELECT COUNT(*) FILTER (WHERE status "
+              "= 'queued'), COUNT(*) FILTER (WHERE status = 'failed') FROM u",
+          all);
     (void)n;
     const int requeued = static_cast<int>(r.int64(0, 0)), failed = static_cast<int>(r.int64(0, 1));
     if (requeued) log_event("task.requeued", {{"reason", reason}, {"tasks", requeued}});
     if (failed) {
         log_event("task.failed", {{"reason", "max_attempts"}, {"tasks", failed}});
         q(c,
-          "UPDATE jobs SET progress = GREATEST(progress, (SELECT COUNT(*)::double precision FROM tasks t WHERE "
-          "t.job_id = jobs.id AND t.status IN ('succeeded', 'failed')) / task_count) WHERE task_count > 0 AND "
+          "UPDATE jobs SET progress = GREATEST(progress, (SELECT COUNT(*)::double precision FROM tasks t "
+          "WHERE "
+          "t.job_id = jobs.id AND t.status IN ('succeeded', 'failed')) / task_count) WHERE task_count > 0 "
+          "AND "
           "status = 'running'");
     }
     return {requeued, failed};
@@ -730,8 +752,8 @@ static std::pair<int, int> orphan_tasks(PGconn* c, const std::string& where, con
 
 std::pair<int, int> PgStore::expire_leases(int max_attempts) {
     Lease c(*this);
-    return orphan_jobs(c.get(), std::string("lease_expires_at < ") + k_db_now, {}, max_attempts, "lease_expired",
-                       "lease_expired");
+    return orphan_jobs(c.get(), std::string("lease_expires_at < ") + k_db_now, {}, max_attempts,
+                       "lease_expired", "lease_expired");
 }
 
 std::pair<int, int> PgStore::recover(int max_attempts) {
@@ -741,7 +763,8 @@ std::pair<int, int> PgStore::recover(int max_attempts) {
     std::pair<int, int> own;
     {
         Lease c(*this);
-        own = orphan_jobs(c.get(), "host_id = $1", {p(m_options.host_id)}, max_attempts, "crashed", "recovery");
+        own =
+            orphan_jobs(c.get(), "host_id = $1", {p(m_options.host_id)}, max_attempts, "crashed", "recovery");
     }
     const auto expired = expire_leases(max_attempts);
     {
@@ -757,7 +780,9 @@ void PgStore::set_progress(const std::string& id, int attempt, double progress) 
     if (!std::isfinite(progress)) return;
     progress = std::clamp(progress, 0.0, 1.0);
     Lease c(*this);
-    q(c.get(), "UPDATE jobs SET progress = GREATEST(progress, $1) WHERE id = $2 AND status = 'running' AND attempts = $3",
+    q(c.get(),
+      "UPDATE jobs SET progress = GREATEST(progress, $1) WHERE id = $2 AND status = 'running' AND attempts = "
+      "$3",
       {p(progress), p(id), p(attempt)});
 }
 
@@ -765,8 +790,9 @@ namespace {
 // Locks the job's row while it is still running `attempt`, so a cancel or an expiry on another
 // host waits for this transaction or is seen by it.
 std::optional<json> lock_running(PGconn* c, const std::string& id, int attempt) {
-    const Res r = q(c, "SELECT job FROM jobs WHERE id = $1 AND status = 'running' AND attempts = $2 FOR UPDATE",
-                    {p(id), p(attempt)});
+    const Res r =
+        q(c, "SELECT job FROM jobs WHERE id = $1 AND status = 'running' AND attempts = $2 FOR UPDATE",
+          {p(id), p(attempt)});
     if (!r.rows()) return std::nullopt;
     return json::parse(r.text(0, 0));
 }
@@ -781,7 +807,8 @@ bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& r
     // The job document never changes after submission, so it is read outside the transition.
     json job;
     {
-        const Res r = q(c, "SELECT job FROM jobs WHERE id = $1 AND status = 'running' AND attempts = $2", {p(id), p(attempt)});
+        const Res r = q(c, "SELECT job FROM jobs WHERE id = $1 AND status = 'running' AND attempts = $2",
+                        {p(id), p(attempt)});
         if (!r.rows()) return false;
         job = json::parse(r.text(0, 0));
     }
@@ -793,8 +820,8 @@ bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& r
     // expiry on another host holds the row lock and is re-checked after it) and, only when it
     // matched, the result, the trajectory and the run's end. A plain INSERT: a second result
     // for one job is a constraint error, never an overwrite.
-    std::vector<Param> params = {p(id),   p(attempt), p(now), p(job.at("type").get<std::string>()), p(name),
-                                 p(body_name(job)), p(document)};
+    std::vector<Param> params = {p(id),   p(attempt),        p(now),     p(job.at("type").get<std::string>()),
+                                 p(name), p(body_name(job)), p(document)};
     const json& summary = cols.contains("summary") ? cols["summary"] : json();
     params.push_back(summary.is_null() ? k_null : p(summary.dump()));
     std::string names = "summary", values = "$8";
@@ -807,7 +834,8 @@ bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& r
         else
             params.push_back(p(it->get<double>()));
         names += ", " + col;
-        values += ", $" + std::to_string(params.size()) + (col == "exit_reason" ? "::text" : "::double precision");
+        values +=
+            ", $" + std::to_string(params.size()) + (col == "exit_reason" ? "::text" : "::double precision");
     }
     // --- viewer (issue 16): the outcome column, in the same INSERT.
     params.push_back(p(result_outcome(result)));
@@ -815,22 +843,28 @@ bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& r
     values += ", $" + std::to_string(params.size()) + "::text";
     // --- end viewer
     std::string sql =
-        "WITH u AS (UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = $3, lease_expires_at = NULL "
+        "WITH u AS (UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = $3, lease_expires_at = "
+        "NULL "
         "WHERE id = $1 AND status = 'running' AND attempts = $2 RETURNING id), "
-        "r AS (INSERT INTO results (job_id, type, name, body, finished_at, document, " + names +
-        ") SELECT id, $4, $5, $6, $3, $7, " + values + " FROM u), "
-        "e AS (UPDATE job_runs SET ended_at = $3, outcome = 'succeeded' WHERE job_id IN (SELECT id FROM u) AND "
+        "r AS (INSERT INTO results (job_id, type, name, body, finished_at, document, " +
+        names + ") SELECT id, $4, $5, $6, $3, $7, " + values +
+        " FROM u), "
+        "e AS (UPDATE job_runs SET ended_at = $3, outcome = 'succeeded' WHERE job_id IN (SELECT id FROM u) "
+        "AND "
         "ended_at IS NULL)";
     if (trajectory) {
         params.push_back(bytes(*trajectory));
-        sql += ", t AS (INSERT INTO trajectories (job_id, encoding, points, data) SELECT id, 'aga-table-v1+zlib', 0, $" +
-               std::to_string(params.size()) + "::bytea FROM u)";
+        sql +=
+            ", t AS (INSERT INTO trajectories (job_id, encoding, points, data) SELECT id, "
+            "'aga-table-v1+zlib', 0, $" +
+            std::to_string(params.size()) + "::bytea FROM u)";
     }
     if (ga_trajectory) {  // viewer (issue 16)
         params.push_back(bytes(*ga_trajectory));
-        sql += ", g AS (INSERT INTO pass_trajectories (job_id, pass, encoding, data) SELECT id, 'ga', "
-               "'aga-table-v1+zlib', $" +
-               std::to_string(params.size()) + "::bytea FROM u)";
+        sql +=
+            ", g AS (INSERT INTO pass_trajectories (job_id, pass, encoding, data) SELECT id, 'ga', "
+            "'aga-table-v1+zlib', $" +
+            std::to_string(params.size()) + "::bytea FROM u)";
     }
     sql += " SELECT COUNT(*) FROM u";
     return q(c, sql, params).int64(0, 0) == 1;
@@ -845,7 +879,8 @@ bool PgStore::finish_failed(const std::string& id, int attempt, const std::strin
     return q(c.get(),
              "WITH u AS (UPDATE jobs SET status = $3, finished_at = $4, error_code = $5, error_message = $6, "
              "lease_expires_at = NULL WHERE id = $1 AND status = 'running' AND attempts = $2 RETURNING id), "
-             "e AS (UPDATE job_runs SET ended_at = $4, outcome = $3 WHERE job_id IN (SELECT id FROM u) AND ended_at "
+             "e AS (UPDATE job_runs SET ended_at = $4, outcome = $3 WHERE job_id IN (SELECT id FROM u) AND "
+             "ended_at "
              "IS NULL) SELECT COUNT(*) FROM u",
              {p(id), p(attempt), p(status), p(now_ms()), p(code), p(message)})
                .int64(0, 0) == 1;
@@ -890,7 +925,8 @@ bool PgStore::purge(const std::string& id) {
 
 std::size_t PgStore::count_status(const std::string& status) {
     Lease c(*this);
-    return static_cast<std::size_t>(q(c.get(), "SELECT COUNT(*) FROM jobs WHERE status = $1", {p(status)}).int64(0, 0));
+    return static_cast<std::size_t>(
+        q(c.get(), "SELECT COUNT(*) FROM jobs WHERE status = $1", {p(status)}).int64(0, 0));
 }
 
 json PgStore::counts_by_type_and_status() {
@@ -903,9 +939,10 @@ json PgStore::counts_by_type_and_status() {
 
 json PgStore::runs(const std::string& id) {
     Lease c(*this);
-    const Res r = q(c.get(),
-                    "SELECT attempt, outcome, started_at, ended_at, host_id FROM job_runs WHERE job_id = $1 ORDER BY run",
-                    {p(id)});
+    const Res r = q(
+        c.get(),
+        "SELECT attempt, outcome, started_at, ended_at, host_id FROM job_runs WHERE job_id = $1 ORDER BY run",
+        {p(id)});
     json out = json::array();
     for (int i = 0; i < r.rows(); ++i) {
         json run = {{"attempt", r.int64(i, 0)}, {"started_at_ms", r.int64(i, 2)}};
@@ -919,10 +956,11 @@ json PgStore::runs(const std::string& id) {
 
 json PgStore::counts_by_host() {
     Lease c(*this);
-    const Res r = q(c.get(),
-                    "SELECT COALESCE(host_id, ''), 'running', COUNT(*) FROM jobs WHERE status = 'running' GROUP BY 1 "
-                    "UNION ALL SELECT COALESCE(host_id, ''), outcome, COUNT(*) FROM job_runs WHERE outcome IS NOT "
-                    "NULL GROUP BY 1, 2");
+    const Res r =
+        q(c.get(),
+          "SELECT COALESCE(host_id, ''), 'running', COUNT(*) FROM jobs WHERE status = 'running' GROUP BY 1 "
+          "UNION ALL SELECT COALESCE(host_id, ''), outcome, COUNT(*) FROM job_runs WHERE outcome IS NOT "
+          "NULL GROUP BY 1, 2");
     json out = json::object();
     for (int i = 0; i < r.rows(); ++i) out[r.text(i, 0)][r.text(i, 1)] = r.int64(i, 2);
     return out;
@@ -930,7 +968,8 @@ json PgStore::counts_by_host() {
 
 // ---- tasks of fanned-out jobs (issue 14) ----
 
-std::vector<SubmitOutcome> PgStore::submit_many(const std::vector<SubmitRequest>& requests, std::size_t max_queue) {
+std::vector<SubmitOutcome> PgStore::submit_many(const std::vector<SubmitRequest>& requests,
+                                                std::size_t max_queue) {
     Lease lease(*this);
     PGconn* c = lease.get();
     // Two hosts may take the same new key at once: the loser's INSERT hits the unique index and
@@ -947,17 +986,19 @@ std::vector<SubmitOutcome> PgStore::submit_many(const std::vector<SubmitRequest>
                     ++fresh;
                     continue;
                 }
-                const Res k = q(c, "SELECT id, request_hash FROM jobs WHERE idempotency_key = $1", {p(*r.idempotency_key)});
+                const Res k = q(c, "SELECT id, request_hash FROM jobs WHERE idempotency_key = $1",
+                                {p(*r.idempotency_key)});
                 if (k.rows()) {
                     const bool same = k.opt_text(0, 1).value_or("") == r.request_hash;
-                    out[i] = {same ? SubmitOutcome::Kind::existing : SubmitOutcome::Kind::key_conflict, k.text(0, 0)};
+                    out[i] = {same ? SubmitOutcome::Kind::existing : SubmitOutcome::Kind::key_conflict,
+                              k.text(0, 0)};
                     refused |= !same;
                 } else {
                     ++fresh;
                 }
             }
-            const auto queued =
-                static_cast<std::size_t>(q(c, "SELECT COUNT(*) FROM jobs WHERE status = 'queued'").int64(0, 0));
+            const auto queued = static_cast<std::size_t>(
+                q(c, "SELECT COUNT(*) FROM jobs WHERE status = 'queued'").int64(0, 0));
             if (fresh > 0 && queued + fresh > max_queue) {
                 for (auto& o : out)
                     if (o.kind == SubmitOutcome::Kind::created) o = {SubmitOutcome::Kind::queue_full, {}};
@@ -970,17 +1011,20 @@ std::vector<SubmitOutcome> PgStore::submit_many(const std::vector<SubmitRequest>
                 const auto& r = requests[i];
                 const std::string id = new_job_id();
                 std::optional<std::string> name;
-                if (r.job.contains("name") && r.job["name"].is_string()) name = r.job["name"].get<std::string>();
+                if (r.job.contains("name") && r.job["name"].is_string())
+                    name = r.job["name"].get<std::string>();
                 q(c,
-                  "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, "
+                  "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, "
+                  "idempotency_key, "
                   "request_hash, task_count) VALUES ($1, $2, $3, $4, 'queued', 0, $5, 0, $6, $7, $8)",
-                  {p(id), p(r.job.at("type").get<std::string>()), p(name), p(r.job.dump()), p(now), p(r.idempotency_key),
-                   p(r.request_hash), p(static_cast<long long>(r.tasks.size()))});
+                  {p(id), p(r.job.at("type").get<std::string>()), p(name), p(r.job.dump()), p(now),
+                   p(r.idempotency_key), p(r.request_hash), p(static_cast<long long>(r.tasks.size()))});
                 if (!r.tasks.empty()) {
                     // One statement for all the cases: json (not jsonb) keeps each element's text.
                     const json all = r.tasks;
                     q(c,
-                      "INSERT INTO tasks (job_id, idx, spec, status) SELECT $1, (e.ord - 1)::int, e.val::text, "
+                      "INSERT INTO tasks (job_id, idx, spec, status) SELECT $1, (e.ord - 1)::int, "
+                      "e.val::text, "
                       "'queued' FROM json_array_elements($2::json) WITH ORDINALITY AS e(val, ord)",
                       {p(id), p(all.dump())});
                 }
@@ -999,16 +1043,17 @@ std::optional<TaskRecord> PgStore::claim_task() {
     PGconn* c = lease.get();
     Tx tx(c);
     // SKIP LOCKED as for jobs: hosts claim different cases in parallel.
-    const Res r = q(c,
-                    std::string("WITH s AS (SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE "
-                                "t.status = 'queued' AND j.status IN ('queued', 'running') ORDER BY j.seq, t.idx "
-                                "LIMIT 1 FOR UPDATE OF t SKIP LOCKED), u AS (UPDATE tasks SET status = 'running', "
-                                "attempt = tasks.attempt + 1, started_at = $1, host_id = $2, lease_expires_at = ") +
-                        k_db_now +
-                        " + $3 FROM s WHERE tasks.job_id = s.job_id AND tasks.idx = s.idx RETURNING tasks.job_id, "
-                        "tasks.idx, tasks.attempt, tasks.spec) SELECT u.job_id, u.idx, u.attempt, u.spec, j.type "
-                        "FROM u JOIN jobs j ON j.id = u.job_id",
-                    {p(now_ms()), p(m_options.host_id), p(m_options.lease_ms)});
+    const Res r =
+        q(c,
+          std::string("WITH s AS (SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE "
+                      "t.status = 'queued' AND j.status IN ('queued', 'running') ORDER BY j.seq, t.idx "
+                      "LIMIT 1 FOR UPDATE OF t SKIP LOCKED), u AS (UPDATE tasks SET status = 'running', "
+                      "attempt = tasks.attempt + 1, started_at = $1, host_id = $2, lease_expires_at = ") +
+              k_db_now +
+              " + $3 FROM s WHERE tasks.job_id = s.job_id AND tasks.idx = s.idx RETURNING tasks.job_id, "
+              "tasks.idx, tasks.attempt, tasks.spec) SELECT u.job_id, u.idx, u.attempt, u.spec, j.type "
+              "FROM u JOIN jobs j ON j.id = u.job_id",
+          {p(now_ms()), p(m_options.host_id), p(m_options.lease_ms)});
     if (!r.rows()) return std::nullopt;
     TaskRecord rec;
     rec.job_id = r.text(0, 0);
@@ -1019,8 +1064,10 @@ std::optional<TaskRecord> PgStore::claim_task() {
     // The job runs from its first case on (attempt 1, one run row); a second host's first case
     // waits for this row lock and then finds it running.
     q(c,
-      "WITH u AS (UPDATE jobs SET status = 'running', started_at = $2, attempts = attempts + 1 WHERE id = $1 AND "
-      "status = 'queued' RETURNING id, attempts) INSERT INTO job_runs (job_id, attempt, started_at, host_id) SELECT "
+      "WITH u AS (UPDATE jobs SET status = 'running', started_at = $2, attempts = attempts + 1 WHERE id = $1 "
+      "AND "
+      "status = 'queued' RETURNING id, attempts) INSERT INTO job_runs (job_id, attempt, started_at, host_id) "
+      "SELECT "
       "id, attempts, $2, $3 FROM u",
       {p(rec.job_id), p(now_ms()), p(m_options.host_id)});
     tx.commit();
@@ -1031,10 +1078,11 @@ std::optional<std::variant<JobRecord, TaskRecord>> PgStore::claim_work() {
     std::optional<long long> job_seq, task_seq;
     {
         Lease c(*this);
-        const Res r = q(c.get(),
-                        "SELECT (SELECT seq FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT "
-                        "1), (SELECT j.seq FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE t.status = 'queued' AND "
-                        "j.status IN ('queued', 'running') ORDER BY j.seq LIMIT 1)");
+        const Res r =
+            q(c.get(),
+              "SELECT (SELECT seq FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT "
+              "1), (SELECT j.seq FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE t.status = 'queued' AND "
+              "j.status IN ('queued', 'running') ORDER BY j.seq LIMIT 1)");
         job_seq = r.opt_int64(0, 0);
         task_seq = r.opt_int64(0, 1);
     }
@@ -1059,18 +1107,19 @@ TaskFinish PgStore::finish_task(const std::string& job_id, int index, int attemp
     if (!q(c, "SELECT 1 FROM jobs WHERE id = $1 AND status = 'running' FOR UPDATE", {p(job_id)}).rows())
         return TaskFinish::stale;
     // Fenced by attempt: a host whose lease was taken over finds another attempt (or queued).
-    const Res u = q(c,
-                    "UPDATE tasks SET status = $1, finished_at = $2, result = $3, error = $4, lease_expires_at = "
-                    "NULL WHERE job_id = $5 AND idx = $6 AND status = 'running' AND attempt = $7 RETURNING idx",
-                    {p(succeeded ? "succeeded" : "failed"), p(now_ms()),
-                     succeeded ? p(result_or_error) : k_null, succeeded ? k_null : p(result_or_error), p(job_id),
-                     p(index), p(attempt)});
+    const Res u =
+        q(c,
+          "UPDATE tasks SET status = $1, finished_at = $2, result = $3, error = $4, lease_expires_at = "
+          "NULL WHERE job_id = $5 AND idx = $6 AND status = 'running' AND attempt = $7 RETURNING idx",
+          {p(succeeded ? "succeeded" : "failed"), p(now_ms()), succeeded ? p(result_or_error) : k_null,
+           succeeded ? k_null : p(result_or_error), p(job_id), p(index), p(attempt)});
     if (!u.rows()) return TaskFinish::stale;
-    const Res n = q(c,
-                    "WITH n AS (SELECT COUNT(*) AS k FROM tasks WHERE job_id = $1 AND status IN ('queued', "
-                    "'running')) UPDATE jobs SET progress = GREATEST(progress, (task_count - (SELECT k FROM "
-                    "n))::double precision / task_count) WHERE id = $1 AND task_count > 0 RETURNING (SELECT k FROM n)",
-                    {p(job_id)});
+    const Res n =
+        q(c,
+          "WITH n AS (SELECT COUNT(*) AS k FROM tasks WHERE job_id = $1 AND status IN ('queued', "
+          "'running')) UPDATE jobs SET progress = GREATEST(progress, (task_count - (SELECT k FROM "
+          "n))::double precision / task_count) WHERE id = $1 AND task_count > 0 RETURNING (SELECT k FROM n)",
+          {p(job_id)});
     const long long unfinished = n.rows() ? n.int64(0, 0) : 0;
     tx.commit();
     return unfinished == 0 ? TaskFinish::last : TaskFinish::more;
@@ -1079,7 +1128,8 @@ TaskFinish PgStore::finish_task(const std::string& job_id, int index, int attemp
 bool PgStore::requeue_task(const std::string& job_id, int index, int attempt) {
     Lease c(*this);
     return q(c.get(),
-             "UPDATE tasks SET status = 'queued', attempt = attempt - 1, started_at = NULL, lease_expires_at = NULL "
+             "UPDATE tasks SET status = 'queued', attempt = attempt - 1, started_at = NULL, lease_expires_at "
+             "= NULL "
              "WHERE job_id = $1 AND idx = $2 AND status = 'running' AND attempt = $3",
              {p(job_id), p(index), p(attempt)})
                .affected() > 0;
@@ -1096,13 +1146,14 @@ std::vector<HeldTask> PgStore::renew_tasks(const std::vector<HeldTask>& held) {
         att += sep + std::to_string(held[i].attempt);
     }
     Lease c(*this);
-    const Res r = q(c.get(),
-                    std::string("UPDATE tasks SET lease_expires_at = ") + k_db_now +
-                        " + $1 FROM unnest($2::text[], $3::int[], $4::int[]) AS h(job_id, idx, attempt) WHERE "
-                        "tasks.job_id = h.job_id AND tasks.idx = h.idx AND tasks.attempt = h.attempt AND "
-                        "tasks.status = 'running' AND tasks.host_id = $5 AND EXISTS (SELECT 1 FROM jobs j WHERE j.id "
-                        "= tasks.job_id AND j.status = 'running') RETURNING tasks.job_id, tasks.idx",
-                    {p(m_options.lease_ms), p(ids + "}"), p(idx + "}"), p(att + "}"), p(m_options.host_id)});
+    const Res r =
+        q(c.get(),
+          std::string("UPDATE tasks SET lease_expires_at = ") + k_db_now +
+              " + $1 FROM unnest($2::text[], $3::int[], $4::int[]) AS h(job_id, idx, attempt) WHERE "
+              "tasks.job_id = h.job_id AND tasks.idx = h.idx AND tasks.attempt = h.attempt AND "
+              "tasks.status = 'running' AND tasks.host_id = $5 AND EXISTS (SELECT 1 FROM jobs j WHERE j.id "
+              "= tasks.job_id AND j.status = 'running') RETURNING tasks.job_id, tasks.idx",
+          {p(m_options.lease_ms), p(ids + "}"), p(idx + "}"), p(att + "}"), p(m_options.host_id)});
     for (const auto& h : held) {
         bool kept = false;
         for (int i = 0; i < r.rows() && !kept; ++i)
@@ -1114,7 +1165,8 @@ std::vector<HeldTask> PgStore::renew_tasks(const std::vector<HeldTask>& held) {
 
 std::pair<int, int> PgStore::expire_task_leases(int max_attempts) {
     Lease c(*this);
-    return orphan_tasks(c.get(), std::string("lease_expires_at < ") + k_db_now, {}, max_attempts, "lease_expired");
+    return orphan_tasks(c.get(), std::string("lease_expires_at < ") + k_db_now, {}, max_attempts,
+                        "lease_expired");
 }
 
 namespace {
@@ -1133,12 +1185,13 @@ TaskInfo read_task(const Res& r, int row, bool with_result) {
 
 std::vector<TaskInfo> PgStore::tasks(const std::string& job_id, bool with_results) {
     Lease c(*this);
-    const Res r = q(c.get(),
-                    with_results ? "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks "
-                                   "WHERE job_id = $1 ORDER BY idx"
-                                 : "SELECT idx, status, attempt, started_at, finished_at, error FROM tasks WHERE "
-                                   "job_id = $1 ORDER BY idx",
-                    {p(job_id)});
+    const Res r =
+        q(c.get(),
+          with_results ? "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks "
+                         "WHERE job_id = $1 ORDER BY idx"
+                       : "SELECT idx, status, attempt, started_at, finished_at, error FROM tasks WHERE "
+                         "job_id = $1 ORDER BY idx",
+          {p(job_id)});
     std::vector<TaskInfo> out;
     for (int i = 0; i < r.rows(); ++i) out.push_back(read_task(r, i, with_results));
     return out;
@@ -1146,19 +1199,21 @@ std::vector<TaskInfo> PgStore::tasks(const std::string& job_id, bool with_result
 
 std::optional<TaskInfo> PgStore::task(const std::string& job_id, int index) {
     Lease c(*this);
-    const Res r = q(c.get(),
-                    "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks WHERE job_id = $1 "
-                    "AND idx = $2",
-                    {p(job_id), p(index)});
+    const Res r =
+        q(c.get(),
+          "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks WHERE job_id = $1 "
+          "AND idx = $2",
+          {p(job_id), p(index)});
     if (!r.rows()) return std::nullopt;
     return read_task(r, 0, true);
 }
 
 std::vector<std::string> PgStore::jobs_to_aggregate() {
     Lease c(*this);
-    const Res r = q(c.get(),
-                    "SELECT id FROM jobs j WHERE task_count > 0 AND status IN ('queued', 'running') AND NOT EXISTS "
-                    "(SELECT 1 FROM tasks t WHERE t.job_id = j.id AND t.status IN ('queued', 'running')) ORDER BY seq");
+    const Res r =
+        q(c.get(),
+          "SELECT id FROM jobs j WHERE task_count > 0 AND status IN ('queued', 'running') AND NOT EXISTS "
+          "(SELECT 1 FROM tasks t WHERE t.job_id = j.id AND t.status IN ('queued', 'running')) ORDER BY seq");
     std::vector<std::string> out;
     for (int i = 0; i < r.rows(); ++i) out.push_back(r.text(i, 0));
     return out;

@@ -98,12 +98,16 @@ std::size_t json_nesting_depth(std::string_view text, std::size_t limit) {
     bool in_string = false, escaped = false;
     for (const char c : text) {
         if (in_string) {
-            if (escaped) escaped = false;
-            else if (c == '\\') escaped = true;
-            else if (c == '"') in_string = false;
+            if (escaped)
+                escaped = false;
+            else if (c == '\\')
+                escaped = true;
+            else if (c == '"')
+                in_string = false;
             continue;
         }
-        if (c == '"') in_string = true;
+        if (c == '"')
+            in_string = true;
         else if (c == '[' || c == '{') {
             deepest = std::max(deepest, ++depth);
             if (deepest > limit) return deepest;
@@ -288,7 +292,8 @@ struct Service::Impl {
     std::atomic<bool> finished{false};
 
     explicit Impl(ServerConfig c)
-        : config(std::move(c)), lock(config.db_path),
+        : config(std::move(c)),
+          lock(config.db_path),
           store_owner(open_store(config.db_path, {.readers = std::max(1, config.store_pool),
                                                   .host_id = config.host_id,
                                                   .lease_ms = config.lease_ms})),
@@ -408,8 +413,10 @@ struct Service::Impl {
         add_viewer_routes();
         route("GET", "/v1/health", "/v1/health", [this](auto&, auto& res, auto&) {
             // auth_required: the viewer asks for the token before its first /v1 request.
-            send_json(res, 200, {{"status", "ok"}, {"version", aga::version_string},
-                                 {"auth_required", config.token.has_value()}});
+            send_json(res, 200,
+                      {{"status", "ok"},
+                       {"version", aga::version_string},
+                       {"auth_required", config.token.has_value()}});
         });
         route("GET", "/v1/version", "/v1/version", [this](auto&, auto& res, auto&) {
             send_json(res, 200,
@@ -453,7 +460,9 @@ struct Service::Impl {
     void add_viewer_routes() {
         const auto page = [this](auto&, auto& res, auto&) {
             auto f = viewer.page();
-            if (!f) throw HttpError{404, "not_found", "the viewer's index.html is missing", std::nullopt, std::nullopt};
+            if (!f)
+                throw HttpError{404, "not_found", "the viewer's index.html is missing", std::nullopt,
+                                std::nullopt};
             res.status = 200;
             res.set_header("Cache-Control", "no-cache");
             res.set_content(std::move(f->body), f->content_type);
@@ -463,21 +472,25 @@ struct Service::Impl {
         route("GET", "/jobs/[^/]+", "/jobs/{id}", page);
         route("GET", "/assets/(.+)", "/assets/{file}", [this](auto&, auto& res, auto& m) {
             auto f = viewer.asset(m[1]);
-            if (!f) throw HttpError{404, "not_found", "no viewer asset '" + std::string(m[1]) + "'", std::nullopt, std::nullopt};
+            if (!f)
+                throw HttpError{404, "not_found", "no viewer asset '" + std::string(m[1]) + "'", std::nullopt,
+                                std::nullopt};
             res.status = 200;
             res.set_content(std::move(f->body), f->content_type);
         });
         route("GET", "/v1/examples", "/v1/examples", [this](auto&, auto& res, auto&) {
             send_json(res, 200, {{"examples", viewer.examples()}});
         });
-        route("GET", "/v1/examples/([A-Za-z0-9_.-]+)", "/v1/examples/{name}", [this](auto&, auto& res, auto& m) {
-            auto text = viewer.example(m[1]);
-            if (!text)
-                throw HttpError{404, "not_found", "no example '" + std::string(m[1]) + "' (GET /v1/examples lists them)",
-                                std::nullopt, std::nullopt};
-            res.status = 200;
-            res.set_content(std::move(*text), "application/json");
-        });
+        route("GET", "/v1/examples/([A-Za-z0-9_.-]+)", "/v1/examples/{name}",
+              [this](auto&, auto& res, auto& m) {
+                  auto text = viewer.example(m[1]);
+                  if (!text)
+                      throw HttpError{404, "not_found",
+                                      "no example '" + std::string(m[1]) + "' (GET /v1/examples lists them)",
+                                      std::nullopt, std::nullopt};
+                  res.status = 200;
+                  res.set_content(std::move(*text), "application/json");
+              });
     }
     // --- end viewer
 
@@ -494,8 +507,8 @@ struct Service::Impl {
         const json hosts = store.counts_by_host();
         for (auto h = hosts.begin(); h != hosts.end(); ++h)
             for (auto o = h.value().begin(); o != h.value().end(); ++o)
-                out += "aga_host_runs{host_id=\"" + label_escape(h.key()) + "\",outcome=\"" + label_escape(o.key()) +
-                       "\"} " + std::to_string(o.value().get<long long>()) + "\n";
+                out += "aga_host_runs{host_id=\"" + label_escape(h.key()) + "\",outcome=\"" +
+                       label_escape(o.key()) + "\"} " + std::to_string(o.value().get<long long>()) + "\n";
         return out;
     }
 
@@ -513,26 +526,36 @@ struct Service::Impl {
         const std::string field = "spec.control.reference.job";
         const json& id = control["reference"]["job"];
         if (!id.is_string() || control["reference"].size() != 1)
-            throw HttpError{400, "invalid_job", "'" + field + "' must be the id (a string) of a finished optimize job, alone in 'reference'",
-                            field, std::nullopt};
+            throw HttpError{
+                400, "invalid_job",
+                "'" + field + "' must be the id (a string) of a finished optimize job, alone in 'reference'",
+                field, std::nullopt};
         const auto rec = store.get(id.get<std::string>());
-        if (!rec) throw HttpError{400, "invalid_job", "'" + field + "': no job " + id.get<std::string>(), field, std::nullopt};
+        if (!rec)
+            throw HttpError{400, "invalid_job", "'" + field + "': no job " + id.get<std::string>(), field,
+                            std::nullopt};
         if (rec->type != "optimize")
-            throw HttpError{400, "invalid_job", "'" + field + "': job " + id.get<std::string>() + " is a " + rec->type +
-                                                     " job, not an optimize job", field, std::nullopt};
+            throw HttpError{400, "invalid_job",
+                            "'" + field + "': job " + id.get<std::string>() + " is a " + rec->type +
+                                " job, not an optimize job",
+                            field, std::nullopt};
         const auto doc = store.result_document(id.get<std::string>());
         if (rec->status != "succeeded" || !doc)
-            throw HttpError{400, "invalid_job", "'" + field + "': optimize job " + id.get<std::string>() + " is " +
-                                                     rec->status + ", not succeeded", field, std::nullopt};
+            throw HttpError{400, "invalid_job",
+                            "'" + field + "': optimize job " + id.get<std::string>() + " is " + rec->status +
+                                ", not succeeded",
+                            field, std::nullopt};
         const json result = json::parse(*doc);
         if (!result.contains("control") || !result["control"].is_object())
-            throw HttpError{400, "invalid_job", "'" + field + "': the optimize result has no control", field, std::nullopt};
+            throw HttpError{400, "invalid_job", "'" + field + "': the optimize result has no control", field,
+                            std::nullopt};
         json reference = result["control"];
         if (result.contains("simulate_spec") && result["simulate_spec"].contains("initial_state")) {
             json state = json::object();
-            for (const char* k : {"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg",
-                                  "heading_deg"})
-                if (result["simulate_spec"]["initial_state"].contains(k)) state[k] = result["simulate_spec"]["initial_state"][k];
+            for (const char* k : {"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps",
+                                  "flight_path_angle_deg", "heading_deg"})
+                if (result["simulate_spec"]["initial_state"].contains(k))
+                    state[k] = result["simulate_spec"]["initial_state"][k];
             if (!state.empty()) reference["initial_state"] = state;
         }
         control["reference"] = reference;
@@ -542,8 +565,8 @@ struct Service::Impl {
         json body;
         if (json_nesting_depth(req.body, config.max_json_depth) > config.max_json_depth)
             throw HttpError{400, "malformed_json",
-                            "the body nests arrays and objects deeper than " + std::to_string(config.max_json_depth) +
-                                " levels",
+                            "the body nests arrays and objects deeper than " +
+                                std::to_string(config.max_json_depth) + " levels",
                             std::nullopt, std::nullopt};
         try {
             body = json::parse(req.body);
@@ -555,7 +578,8 @@ struct Service::Impl {
         if (auto p = find_non_finite(body))
             throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
         resolve_reference_by_job(body);
-        const json job = aga::api::validate_job(body, config.files, config.limits);  // ValidationError -> 400 with field
+        const json job =
+            aga::api::validate_job(body, config.files, config.limits);  // ValidationError -> 400 with field
 
         std::optional<std::string> key;
         if (req.has_header("Idempotency-Key")) {
@@ -588,7 +612,8 @@ struct Service::Impl {
         log_event("job.queued", {{"id", out.id}, {"type", job["type"]}});
         workers.notify();
         // A job with tasks (a sweep) has work for every worker at once.
-        for (std::size_t i = 1; i < std::min<std::size_t>(request.tasks.size(), workers.size()); ++i) workers.notify();
+        for (std::size_t i = 1; i < std::min<std::size_t>(request.tasks.size(), workers.size()); ++i)
+            workers.notify();
         res.set_header("Location", "/v1/jobs/" + out.id);
         send_json(res, 202, {{"id", out.id}, {"status", "queued"}});
     }
@@ -617,13 +642,15 @@ struct Service::Impl {
                             std::nullopt, std::nullopt};
         }
         if (!body.is_array() || body.empty())
-            throw HttpError{400, "invalid_batch",
-                            "the body must be a non-empty array of {\"job\": {...}, \"idempotency_key\": \"...\"}",
-                            std::nullopt, std::nullopt};
+            throw HttpError{
+                400, "invalid_batch",
+                "the body must be a non-empty array of {\"job\": {...}, \"idempotency_key\": \"...\"}",
+                std::nullopt, std::nullopt};
         if (body.size() > std::max<std::size_t>(1, config.max_queue))
-            throw HttpError{400, "invalid_batch",
-                            "a batch holds at most " + std::to_string(config.max_queue) + " jobs (--max-queue)",
-                            std::nullopt, std::nullopt};
+            throw HttpError{
+                400, "invalid_batch",
+                "a batch holds at most " + std::to_string(config.max_queue) + " jobs (--max-queue)",
+                std::nullopt, std::nullopt};
         if (auto p = find_non_finite(body))
             throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
         std::vector<SubmitRequest> requests;
@@ -632,12 +659,13 @@ struct Service::Impl {
             const std::string at = "[" + std::to_string(i) + "]";
             json& item = body[i];
             if (!item.is_object() || !item.contains("job"))
-                throw HttpError{400, "invalid_batch", at + " must be an object with 'job' (and 'idempotency_key')", at,
+                throw HttpError{400, "invalid_batch",
+                                at + " must be an object with 'job' (and 'idempotency_key')", at,
                                 std::nullopt};
             for (auto it = item.begin(); it != item.end(); ++it)
                 if (it.key() != "job" && it.key() != "idempotency_key")
-                    throw HttpError{400, "invalid_batch", "unknown key '" + it.key() + "' in " + at, at + "." + it.key(),
-                                    std::nullopt};
+                    throw HttpError{400, "invalid_batch", "unknown key '" + it.key() + "' in " + at,
+                                    at + "." + it.key(), std::nullopt};
             std::optional<std::string> key;
             if (item.contains("idempotency_key")) {
                 const json& k = item["idempotency_key"];
@@ -646,7 +674,8 @@ struct Service::Impl {
                                     at + ".idempotency_key", std::nullopt};
                 key = k.get<std::string>();
                 if (!keys.insert(*key).second)
-                    throw HttpError{400, "invalid_batch", "idempotency_key '" + *key + "' is used twice in the batch",
+                    throw HttpError{400, "invalid_batch",
+                                    "idempotency_key '" + *key + "' is used twice in the batch",
                                     at + ".idempotency_key", std::nullopt};
             }
             json job;
@@ -672,8 +701,8 @@ struct Service::Impl {
             switch (out.kind) {
                 case SubmitOutcome::Kind::queue_full:
                     throw HttpError{503, "queue_full",
-                                    "the batch does not fit in the queue (" + std::to_string(config.max_queue) +
-                                        " jobs); nothing was accepted",
+                                    "the batch does not fit in the queue (" +
+                                        std::to_string(config.max_queue) + " jobs); nothing was accepted",
                                     std::nullopt, config.retry_after_s};
                 case SubmitOutcome::Kind::key_conflict:
                     throw HttpError{409, "idempotency_key_reused",
@@ -681,10 +710,12 @@ struct Service::Impl {
                                         "); nothing was accepted",
                                     at + ".idempotency_key", std::nullopt};
                 case SubmitOutcome::Kind::existing:
-                    jobs.push_back({{"id", out.id}, {"status", require_job(out.id).status}, {"replayed", true}});
+                    jobs.push_back(
+                        {{"id", out.id}, {"status", require_job(out.id).status}, {"replayed", true}});
                     break;
                 case SubmitOutcome::Kind::created:
-                    log_event("job.queued", {{"id", out.id}, {"type", requests[i].job["type"]}, {"batch", true}});
+                    log_event("job.queued",
+                              {{"id", out.id}, {"type", requests[i].job["type"]}, {"batch", true}});
                     jobs.push_back({{"id", out.id}, {"status", "queued"}, {"replayed", false}});
                     break;
             }
@@ -695,26 +726,30 @@ struct Service::Impl {
 
     void add_study_routes() {
         const std::string id = "([0-9a-f]{32})";
-        route("POST", "/v1/jobs:batch", "/v1/jobs:batch", [this](auto& req, auto& res, auto&) { submit_batch(req, res); });
+        route("POST", "/v1/jobs:batch", "/v1/jobs:batch",
+              [this](auto& req, auto& res, auto&) { submit_batch(req, res); });
         // The job's result.table, which a job type that tabulates puts there ({"columns", "rows"}).
-        route("GET", "/v1/jobs/" + id + "/table", "/v1/jobs/{id}/table", [this](auto& req, auto& res, auto& m) {
-            const std::string format = param(req, "format").value_or("json");
-            if (format != "json" && format != "csv")
-                throw HttpError{400, "invalid_parameter", "'format' must be csv or json", "format", std::nullopt};
-            const JobRecord rec = require_job(m[1]);
-            require_succeeded(rec);
-            const auto doc = store.result_document(rec.id);
-            const json result = doc ? json::parse(*doc, nullptr, false) : json();
-            if (!result.is_object() || !result.contains("table") || !result["table"].is_object())
-                throw HttpError{404, "no_table", "job " + rec.id + " (" + rec.type + ") has no result table",
-                                std::nullopt, std::nullopt};
-            if (format == "csv") {
-                res.status = 200;
-                res.set_content(aga::api::table_to_csv(result["table"]), "text/csv");
-            } else {
-                send_json(res, 200, result["table"]);
-            }
-        });
+        route("GET", "/v1/jobs/" + id + "/table", "/v1/jobs/{id}/table",
+              [this](auto& req, auto& res, auto& m) {
+                  const std::string format = param(req, "format").value_or("json");
+                  if (format != "json" && format != "csv")
+                      throw HttpError{400, "invalid_parameter", "'format' must be csv or json", "format",
+                                      std::nullopt};
+                  const JobRecord rec = require_job(m[1]);
+                  require_succeeded(rec);
+                  const auto doc = store.result_document(rec.id);
+                  const json result = doc ? json::parse(*doc, nullptr, false) : json();
+                  if (!result.is_object() || !result.contains("table") || !result["table"].is_object())
+                      throw HttpError{404, "no_table",
+                                      "job " + rec.id + " (" + rec.type + ") has no result table",
+                                      std::nullopt, std::nullopt};
+                  if (format == "csv") {
+                      res.status = 200;
+                      res.set_content(aga::api::table_to_csv(result["table"]), "text/csv");
+                  } else {
+                      send_json(res, 200, result["table"]);
+                  }
+              });
         route("GET", "/v1/jobs/" + id + "/cases", "/v1/jobs/{id}/cases", [this](auto&, auto& res, auto& m) {
             const JobRecord rec = require_job(m[1]);
             json cases = json::array();
@@ -736,7 +771,8 @@ struct Service::Impl {
                       throw HttpError{404, "not_found", "job " + rec.id + " has no case " + std::to_string(k),
                                       std::nullopt, std::nullopt};
                   if (t->status == "failed")
-                      throw HttpError{409, "case_failed", "case " + std::to_string(k) + " failed: " + t->error.value_or(""),
+                      throw HttpError{409, "case_failed",
+                                      "case " + std::to_string(k) + " failed: " + t->error.value_or(""),
                                       std::nullopt, std::nullopt};
                   if (t->status != "succeeded" || !t->result)
                       throw HttpError{409, "not_finished", "case " + std::to_string(k) + " is " + t->status,
@@ -747,7 +783,8 @@ struct Service::Impl {
         for (const char* suffix : {"/table", "/cases", "/cases/[^/]+/result"})
             route("GET", std::string("/v1/jobs/[^/]+") + suffix, std::string("/v1/jobs/{id}") + suffix,
                   [](auto&, auto&, auto&) {
-                      throw HttpError{404, "not_found", "no job or case with that id (ids are 32 hex digits, cases numbers)",
+                      throw HttpError{404, "not_found",
+                                      "no job or case with that id (ids are 32 hex digits, cases numbers)",
                                       std::nullopt, std::nullopt};
                   });
     }
@@ -785,7 +822,8 @@ struct Service::Impl {
         // ({"columns": [...], "rows": [[...]]}, column order kept). pass: aga (default) or ga.
         const std::string format = param(req, "format").value_or("json");
         if (format != "json" && format != "csv" && format != "table")
-            throw HttpError{400, "invalid_parameter", "'format' must be csv, json or table", "format", std::nullopt};
+            throw HttpError{400, "invalid_parameter", "'format' must be csv, json or table", "format",
+                            std::nullopt};
         const std::string pass = param(req, "pass").value_or("aga");
         if (pass != "aga" && pass != "ga")
             throw HttpError{400, "invalid_parameter", "'pass' must be aga or ga", "pass", std::nullopt};
@@ -801,8 +839,10 @@ struct Service::Impl {
             const json r = json::parse(*doc, nullptr, false);
             if (r.is_object() && r.contains("trajectory") && r["trajectory"].is_object()) {
                 const json& t = r["trajectory"];
-                if (t.contains("frame") && t["frame"].is_string()) res.set_header("AGA-Frame", t["frame"].get<std::string>());
-                if (t.contains("epoch") && t["epoch"].is_string()) res.set_header("AGA-Epoch", t["epoch"].get<std::string>());
+                if (t.contains("frame") && t["frame"].is_string())
+                    res.set_header("AGA-Frame", t["frame"].get<std::string>());
+                if (t.contains("epoch") && t["epoch"].is_string())
+                    res.set_header("AGA-Epoch", t["epoch"].get<std::string>());
             }
         }
         auto table = std::make_shared<const aga::api::TrajectoryTable>(decode_trajectory(*blob));

@@ -1,5 +1,3 @@
-#include "aga/server/sqlite_store.hpp"
-
 #include <sqlite3.h>
 
 #include <algorithm>
@@ -8,6 +6,7 @@
 #include <random>
 
 #include "aga/server/log.hpp"
+#include "aga/server/sqlite_store.hpp"
 
 namespace aga::server {
 
@@ -200,7 +199,8 @@ void write_summary_columns(sqlite3* db, const std::string& job_id, const json& c
 // it are read from their exit_reason.
 std::optional<std::string> result_outcome(const json& doc) {
     if (!doc.is_object()) return std::nullopt;
-    const json summary = doc.contains("summary") && doc["summary"].is_object() ? doc["summary"] : json::object();
+    const json summary =
+        doc.contains("summary") && doc["summary"].is_object() ? doc["summary"] : json::object();
     if (summary.contains("outcome")) {
         const json& o = summary["outcome"];
         if (o.is_string()) return o.get<std::string>();
@@ -356,7 +356,8 @@ CREATE INDEX results_outcome ON results (outcome);
         // --- end viewer
         // Issue 14: tasks of fanned-out jobs (a sweep's cases), each leased (host, expiry),
         // retried and stored on its own, so that a restart resumes with the unfinished ones only.
-        {6, "tasks: the cases of fanned-out jobs (sweep), each with its status, attempt, lease, result or error",
+        {6,
+         "tasks: the cases of fanned-out jobs (sweep), each with its status, attempt, lease, result or error",
          [](sqlite3* db) {
              exec(db, R"sql(
 ALTER TABLE jobs ADD COLUMN task_count INTEGER NOT NULL DEFAULT 0;
@@ -544,7 +545,7 @@ void SqliteStore::release_reader(sqlite3* db) {
 }
 
 SubmitOutcome SqliteStore::submit(const json& job, const std::optional<std::string>& idempotency_key,
-                            const std::string& request_hash, std::size_t max_queue) {
+                                  const std::string& request_hash, std::size_t max_queue) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     if (idempotency_key) {
@@ -629,7 +630,8 @@ std::vector<ResultRow> SqliteStore::results(const ResultFilter& f) {
             else
                 r.columns[k_summary_columns[i]] = s.real(c);
         }
-        if (const int c = static_cast<int>(6 + k_summary_columns.size()); !s.is_null(c)) r.outcome = s.text(c);
+        if (const int c = static_cast<int>(6 + k_summary_columns.size()); !s.is_null(c))
+            r.outcome = s.text(c);
         out.push_back(std::move(r));
     }
     return out;
@@ -663,7 +665,8 @@ std::optional<JobRecord> SqliteStore::claim_next() {
     std::string id;
     {
         // Jobs with tasks are never claimed whole: their tasks are (claim_task).
-        Stmt s(m_writer, "SELECT id FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT 1");
+        Stmt s(m_writer,
+               "SELECT id FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT 1");
         if (!s.step()) return std::nullopt;
         id = s.text(0);
     }
@@ -689,7 +692,8 @@ void SqliteStore::set_progress(const std::string& id, int attempt, double progre
     if (!std::isfinite(progress)) return;
     progress = std::clamp(progress, 0.0, 1.0);
     Stmt s(m_writer,
-           "UPDATE jobs SET progress = max(progress, ?1) WHERE id = ?2 AND status = 'running' AND attempts = ?3");
+           "UPDATE jobs SET progress = max(progress, ?1) WHERE id = ?2 AND status = 'running' AND attempts = "
+           "?3");
     s.bind(1, progress).bind(2, id).bind(3, attempt).run();
 }
 
@@ -748,9 +752,10 @@ bool SqliteStore::finish_succeeded(const std::string& id, int attempt, const jso
         t.bind(1, *o).bind(2, id).run();
     }
     // --- end viewer
-    Stmt u(m_writer,
-           "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = ?1, lease_expires_at = NULL WHERE "
-           "id = ?2");
+    Stmt u(
+        m_writer,
+        "UPDATE jobs SET status = 'succeeded', progress = 1, finished_at = ?1, lease_expires_at = NULL WHERE "
+        "id = ?2");
     u.bind(1, now).bind(2, id).run();
     close_run(m_writer, id, "succeeded");
     tx.commit();
@@ -758,15 +763,15 @@ bool SqliteStore::finish_succeeded(const std::string& id, int attempt, const jso
 }
 
 bool SqliteStore::finish_failed(const std::string& id, int attempt, const std::string& code,
-                          const std::string& message) {
+                                const std::string& message) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     if (!still_running(m_writer, id, attempt)) return false;
     const bool cancelled = code == "cancelled";
-    Stmt u(
-        m_writer,
-        "UPDATE jobs SET status = ?1, finished_at = ?2, error_code = ?3, error_message = ?4, lease_expires_at = "
-        "NULL WHERE id = ?5");
+    Stmt u(m_writer,
+           "UPDATE jobs SET status = ?1, finished_at = ?2, error_code = ?3, error_message = ?4, "
+           "lease_expires_at = "
+           "NULL WHERE id = ?5");
     u.bind(1, cancelled ? "cancelled" : "failed")
         .bind(2, now_ms())
         .bind(3, code)
@@ -829,23 +834,27 @@ std::pair<int, int> orphan_tasks(sqlite3* db, const std::string& where, long lon
     Transaction tx(db);
     Stmt f(db, ("UPDATE tasks SET status = 'failed', finished_at = ?1, lease_expires_at = NULL, error = 'the "
                 "host running it stopped or lost the store during each of the ' || attempt || ' runs of this "
-                "case' WHERE status = 'running' AND attempt >= ?2 AND " + where)
+                "case' WHERE status = 'running' AND attempt >= ?2 AND " +
+                where)
                    .c_str());
     f.bind(1, now).bind(2, max_attempts).run();
     const int failed = sqlite3_changes(db);
     if (failed) log_event("task.failed", {{"reason", "max_attempts"}, {"tasks", failed}});
-    Stmt q(db, ("UPDATE tasks SET status = 'queued', started_at = NULL, lease_expires_at = NULL WHERE status = "
-                "'running' AND " + where)
-                   .c_str());
+    Stmt q(db,
+           ("UPDATE tasks SET status = 'queued', started_at = NULL, lease_expires_at = NULL WHERE status = "
+            "'running' AND " +
+            where)
+               .c_str());
     if (where.find("?1") != std::string::npos) q.bind(1, now);
     q.run();
     const int requeued = sqlite3_changes(db);
     if (requeued) log_event("task.requeued", {{"reason", reason}, {"tasks", requeued}});
     // Progress from what is stored, whatever the crash interrupted.
-    exec(db,
-         "UPDATE jobs SET progress = (SELECT CAST(COUNT(*) AS REAL) FROM tasks t WHERE t.job_id = jobs.id AND "
-         "t.status IN ('succeeded', 'failed')) / task_count WHERE task_count > 0 AND status IN ('queued', "
-         "'running')");
+    exec(
+        db,
+        "UPDATE jobs SET progress = (SELECT CAST(COUNT(*) AS REAL) FROM tasks t WHERE t.job_id = jobs.id AND "
+        "t.status IN ('succeeded', 'failed')) / task_count WHERE task_count > 0 AND status IN ('queued', "
+        "'running')");
     tx.commit();
     return {requeued, failed};
 }
@@ -859,7 +868,8 @@ std::pair<int, int> orphan_jobs(sqlite3* db, const std::string& where, long long
     Transaction tx(db);
     std::vector<std::pair<std::string, int>> running;
     {
-        Stmt s(db, ("SELECT id, attempts FROM jobs WHERE status = 'running' AND task_count = 0 AND " + where).c_str());
+        Stmt s(db, ("SELECT id, attempts FROM jobs WHERE status = 'running' AND task_count = 0 AND " + where)
+                       .c_str());
         if (where.find("?1") != std::string::npos) s.bind(1, now);
         while (s.step()) running.emplace_back(s.text(0), static_cast<int>(s.int64(1)));
     }
@@ -878,9 +888,10 @@ std::pair<int, int> orphan_jobs(sqlite3* db, const std::string& where, long long
             ++failed;
             log_event("job.failed", {{"id", id}, {"reason", "max_attempts"}, {"attempts", attempts}});
         } else {
-            Stmt u(db,
-                   "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, lease_expires_at = NULL "
-                   "WHERE id = ?1");
+            Stmt u(
+                db,
+                "UPDATE jobs SET status = 'queued', progress = 0, started_at = NULL, lease_expires_at = NULL "
+                "WHERE id = ?1");
             u.bind(1, id).run();
             ++requeued;
             log_event("job.requeued", {{"id", id}, {"reason", reason}, {"attempts", attempts}});
@@ -924,10 +935,11 @@ std::vector<std::string> SqliteStore::renew(const std::vector<HeldRun>& held) {
 
 json SqliteStore::counts_by_host() {
     ReaderLease db(*this);
-    Stmt s(db.get(),
-           "SELECT COALESCE(host_id, ''), 'running', COUNT(*) FROM jobs WHERE status = 'running' GROUP BY 1 "
-           "UNION ALL SELECT COALESCE(host_id, ''), outcome, COUNT(*) FROM job_runs WHERE outcome IS NOT NULL "
-           "GROUP BY 1, 2");
+    Stmt s(
+        db.get(),
+        "SELECT COALESCE(host_id, ''), 'running', COUNT(*) FROM jobs WHERE status = 'running' GROUP BY 1 "
+        "UNION ALL SELECT COALESCE(host_id, ''), outcome, COUNT(*) FROM job_runs WHERE outcome IS NOT NULL "
+        "GROUP BY 1, 2");
     json out = json::object();
     while (s.step()) out[s.text(0)][s.text(1)] = s.int64(2);
     return out;
@@ -952,7 +964,8 @@ json SqliteStore::counts_by_type_and_status() {
 json SqliteStore::runs(const std::string& id) {
     ReaderLease db(*this);
     Stmt s(db.get(),
-           "SELECT attempt, outcome, started_at, ended_at, host_id FROM job_runs WHERE job_id = ?1 ORDER BY run");
+           "SELECT attempt, outcome, started_at, ended_at, host_id FROM job_runs WHERE job_id = ?1 ORDER BY "
+           "run");
     s.bind(1, id);
     json out = json::array();
     while (s.step()) {
@@ -967,7 +980,8 @@ json SqliteStore::runs(const std::string& id) {
 
 // ---- tasks of fanned-out jobs (issue 14) ----
 
-std::vector<SubmitOutcome> SqliteStore::submit_many(const std::vector<SubmitRequest>& requests, std::size_t max_queue) {
+std::vector<SubmitOutcome> SqliteStore::submit_many(const std::vector<SubmitRequest>& requests,
+                                                    std::size_t max_queue) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     std::vector<SubmitOutcome> out(requests.size(), SubmitOutcome{SubmitOutcome::Kind::created, {}});
@@ -1006,11 +1020,19 @@ std::vector<SubmitOutcome> SqliteStore::submit_many(const std::vector<SubmitRequ
         const std::string id = new_job_id();
         std::optional<std::string> name;
         if (r.job.contains("name") && r.job["name"].is_string()) name = r.job["name"].get<std::string>();
-        Stmt s(m_writer,
-               "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, "
-               "request_hash, task_count) VALUES (?1, ?2, ?3, ?4, 'queued', 0, ?5, 0, ?6, ?7, ?8)");
-        s.bind(1, id).bind(2, r.job.at("type").get<std::string>()).bind(3, name).bind(4, r.job.dump()).bind(5, now);
-        s.bind(6, r.idempotency_key).bind(7, r.request_hash).bind(8, static_cast<long long>(r.tasks.size())).run();
+        Stmt s(
+            m_writer,
+            "INSERT INTO jobs (id, type, name, job, status, progress, created_at, attempts, idempotency_key, "
+            "request_hash, task_count) VALUES (?1, ?2, ?3, ?4, 'queued', 0, ?5, 0, ?6, ?7, ?8)");
+        s.bind(1, id)
+            .bind(2, r.job.at("type").get<std::string>())
+            .bind(3, name)
+            .bind(4, r.job.dump())
+            .bind(5, now);
+        s.bind(6, r.idempotency_key)
+            .bind(7, r.request_hash)
+            .bind(8, static_cast<long long>(r.tasks.size()))
+            .run();
         Stmt t(m_writer, "INSERT INTO tasks (job_id, idx, spec, status) VALUES (?1, ?2, ?3, 'queued')");
         for (std::size_t k = 0; k < r.tasks.size(); ++k) {
             t.bind(1, id).bind(2, static_cast<long long>(k)).bind(3, r.tasks[k].dump()).run();
@@ -1028,9 +1050,10 @@ std::optional<TaskRecord> SqliteStore::claim_task() {
     TaskRecord rec;
     std::string job_status;
     {
-        Stmt s(m_writer,
-               "SELECT t.job_id, t.idx, j.type, j.status, t.spec FROM tasks t JOIN jobs j ON j.id = t.job_id "
-               "WHERE t.status = 'queued' AND j.status IN ('queued', 'running') ORDER BY j.seq, t.idx LIMIT 1");
+        Stmt s(
+            m_writer,
+            "SELECT t.job_id, t.idx, j.type, j.status, t.spec FROM tasks t JOIN jobs j ON j.id = t.job_id "
+            "WHERE t.status = 'queued' AND j.status IN ('queued', 'running') ORDER BY j.seq, t.idx LIMIT 1");
         if (!s.step()) return std::nullopt;
         rec.job_id = s.text(0);
         rec.index = static_cast<int>(s.int64(1));
@@ -1055,7 +1078,8 @@ std::optional<TaskRecord> SqliteStore::claim_task() {
                "UPDATE jobs SET status = 'running', started_at = ?1, attempts = attempts + 1 WHERE id = ?2");
         j.bind(1, now).bind(2, rec.job_id).run();
         Stmt run(m_writer,
-                 "INSERT INTO job_runs (job_id, attempt, started_at, host_id) SELECT id, attempts, ?2, ?3 FROM jobs "
+                 "INSERT INTO job_runs (job_id, attempt, started_at, host_id) SELECT id, attempts, ?2, ?3 "
+                 "FROM jobs "
                  "WHERE id = ?1");
         run.bind(1, rec.job_id).bind(2, now).bind(3, m_options.host_id).run();
     }
@@ -1067,11 +1091,13 @@ std::optional<std::variant<JobRecord, TaskRecord>> SqliteStore::claim_work() {
     std::optional<long long> job_seq, task_seq;
     {
         std::lock_guard lock(m_write_mutex);
-        Stmt j(m_writer, "SELECT seq FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT 1");
+        Stmt j(m_writer,
+               "SELECT seq FROM jobs WHERE status = 'queued' AND task_count = 0 ORDER BY seq LIMIT 1");
         if (j.step()) job_seq = j.int64(0);
-        Stmt t(m_writer,
-               "SELECT j.seq FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE t.status = 'queued' AND j.status "
-               "IN ('queued', 'running') ORDER BY j.seq LIMIT 1");
+        Stmt t(
+            m_writer,
+            "SELECT j.seq FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE t.status = 'queued' AND j.status "
+            "IN ('queued', 'running') ORDER BY j.seq LIMIT 1");
         if (t.step()) task_seq = t.int64(0);
     }
     // Another worker may take the chosen one in between; the claim then returns the next or none.
@@ -1084,7 +1110,7 @@ std::optional<std::variant<JobRecord, TaskRecord>> SqliteStore::claim_work() {
 }
 
 TaskFinish SqliteStore::finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
-                              const std::string& result_or_error) {
+                                    const std::string& result_or_error) {
     std::lock_guard lock(m_write_mutex);
     Transaction tx(m_writer);
     {
@@ -1095,7 +1121,8 @@ TaskFinish SqliteStore::finish_task(const std::string& job_id, int index, int at
         if (!s.step()) return TaskFinish::stale;
     }
     Stmt u(m_writer,
-           "UPDATE tasks SET status = ?1, finished_at = ?2, result = ?3, error = ?4, lease_expires_at = NULL WHERE "
+           "UPDATE tasks SET status = ?1, finished_at = ?2, result = ?3, error = ?4, lease_expires_at = NULL "
+           "WHERE "
            "job_id = ?5 AND idx = ?6");
     u.bind(1, succeeded ? "succeeded" : "failed").bind(2, now_ms());
     if (succeeded)
@@ -1111,7 +1138,8 @@ TaskFinish SqliteStore::finish_task(const std::string& job_id, int index, int at
         unfinished = c.int64(0);
     }
     Stmt p(m_writer,
-           "UPDATE jobs SET progress = CAST(task_count - ?1 AS REAL) / task_count WHERE id = ?2 AND task_count > 0");
+           "UPDATE jobs SET progress = CAST(task_count - ?1 AS REAL) / task_count WHERE id = ?2 AND "
+           "task_count > 0");
     p.bind(1, unfinished).bind(2, job_id).run();
     tx.commit();
     return unfinished == 0 ? TaskFinish::last : TaskFinish::more;
@@ -1120,7 +1148,8 @@ TaskFinish SqliteStore::finish_task(const std::string& job_id, int index, int at
 bool SqliteStore::requeue_task(const std::string& job_id, int index, int attempt) {
     std::lock_guard lock(m_write_mutex);
     Stmt u(m_writer,
-           "UPDATE tasks SET status = 'queued', attempt = attempt - 1, started_at = NULL, lease_expires_at = NULL "
+           "UPDATE tasks SET status = 'queued', attempt = attempt - 1, started_at = NULL, lease_expires_at = "
+           "NULL "
            "WHERE job_id = ?1 AND idx = ?2 AND status = 'running' AND attempt = ?3");
     u.bind(1, job_id).bind(2, index).bind(3, attempt).run();
     return sqlite3_changes(m_writer) > 0;
@@ -1135,10 +1164,17 @@ std::vector<HeldTask> SqliteStore::renew_tasks(const std::vector<HeldTask>& held
     for (const auto& h : held) {
         // Still this attempt, here, and its job not cancelled or purged.
         Stmt u(m_writer,
-               "UPDATE tasks SET lease_expires_at = ?1 WHERE job_id = ?2 AND idx = ?3 AND attempt = ?4 AND status = "
-               "'running' AND host_id = ?5 AND EXISTS (SELECT 1 FROM jobs j WHERE j.id = tasks.job_id AND j.status "
+               "UPDATE tasks SET lease_expires_at = ?1 WHERE job_id = ?2 AND idx = ?3 AND attempt = ?4 AND "
+               "status = "
+               "'running' AND host_id = ?5 AND EXISTS (SELECT 1 FROM jobs j WHERE j.id = tasks.job_id AND "
+               "j.status "
                "= 'running')");
-        u.bind(1, until).bind(2, h.job_id).bind(3, h.index).bind(4, h.attempt).bind(5, m_options.host_id).run();
+        u.bind(1, until)
+            .bind(2, h.job_id)
+            .bind(3, h.index)
+            .bind(4, h.attempt)
+            .bind(5, m_options.host_id)
+            .run();
         if (sqlite3_changes(m_writer) == 0) lost.push_back(h);
     }
     tx.commit();
@@ -1166,10 +1202,11 @@ TaskInfo read_task(const Stmt& s, bool with_result) {
 
 std::vector<TaskInfo> SqliteStore::tasks(const std::string& job_id, bool with_results) {
     ReaderLease db(*this);
-    Stmt s(db.get(), with_results ? "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks "
-                                    "WHERE job_id = ?1 ORDER BY idx"
-                                  : "SELECT idx, status, attempt, started_at, finished_at, error FROM tasks WHERE "
-                                    "job_id = ?1 ORDER BY idx");
+    Stmt s(db.get(), with_results
+                         ? "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks "
+                           "WHERE job_id = ?1 ORDER BY idx"
+                         : "SELECT idx, status, attempt, started_at, finished_at, error FROM tasks WHERE "
+                           "job_id = ?1 ORDER BY idx");
     s.bind(1, job_id);
     std::vector<TaskInfo> out;
     while (s.step()) out.push_back(read_task(s, with_results));
@@ -1179,7 +1216,8 @@ std::vector<TaskInfo> SqliteStore::tasks(const std::string& job_id, bool with_re
 std::optional<TaskInfo> SqliteStore::task(const std::string& job_id, int index) {
     ReaderLease db(*this);
     Stmt s(db.get(),
-           "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks WHERE job_id = ?1 AND "
+           "SELECT idx, status, attempt, started_at, finished_at, error, result FROM tasks WHERE job_id = ?1 "
+           "AND "
            "idx = ?2");
     s.bind(1, job_id).bind(2, index);
     if (!s.step()) return std::nullopt;
@@ -1189,7 +1227,8 @@ std::optional<TaskInfo> SqliteStore::task(const std::string& job_id, int index) 
 std::vector<std::string> SqliteStore::jobs_to_aggregate() {
     ReaderLease db(*this);
     Stmt s(db.get(),
-           "SELECT id FROM jobs j WHERE task_count > 0 AND status IN ('queued', 'running') AND NOT EXISTS (SELECT "
+           "SELECT id FROM jobs j WHERE task_count > 0 AND status IN ('queued', 'running') AND NOT EXISTS "
+           "(SELECT "
            "1 FROM tasks t WHERE t.job_id = j.id AND t.status IN ('queued', 'running')) ORDER BY seq");
     std::vector<std::string> out;
     while (s.step()) out.push_back(s.text(0));

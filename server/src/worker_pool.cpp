@@ -59,7 +59,8 @@ void WorkerPool::heartbeat() {
         {
             std::lock_guard lock(m_mutex);
             for (const auto& [id, r] : m_running) held.push_back({id, r.attempt});
-            for (const auto& [key, r] : m_running_tasks) held_tasks.push_back({key.first, key.second, r.attempt});
+            for (const auto& [key, r] : m_running_tasks)
+                held_tasks.push_back({key.first, key.second, r.attempt});
         }
         try {
             const auto lost = m_store.renew(held);
@@ -74,7 +75,8 @@ void WorkerPool::heartbeat() {
                 std::lock_guard lock(m_mutex);
                 if (auto it = m_running_tasks.find({t.job_id, t.index});
                     it != m_running_tasks.end() && !it->second.cancel->exchange(true))
-                    log_event("task.lease_lost", {{"id", t.job_id}, {"task", t.index}, {"attempt", t.attempt}});
+                    log_event("task.lease_lost",
+                              {{"id", t.job_id}, {"task", t.index}, {"attempt", t.attempt}});
             }
             const auto [requeued, failed] = m_store.expire_leases(m_config.max_attempts);
             if (requeued || failed)
@@ -98,7 +100,8 @@ void WorkerPool::heartbeat() {
             if (steady::now() - last_renewed > lease) {
                 std::lock_guard lock(m_mutex);
                 for (auto& [id, r] : m_running)
-                    if (!r.cancel->exchange(true)) log_event("job.lease_lost", {{"id", id}, {"reason", "store_unreachable"}});
+                    if (!r.cancel->exchange(true))
+                        log_event("job.lease_lost", {{"id", id}, {"reason", "store_unreachable"}});
                 for (auto& [key, r] : m_running_tasks)
                     if (!r.cancel->exchange(true))
                         log_event("task.lease_lost",
@@ -142,7 +145,8 @@ bool WorkerPool::shutdown(double grace_s) {
                 log_event("job.requeued", {{"id", id}, {"reason", "shutdown_timeout"}});
         for (const auto& [key, r] : m_running_tasks)
             if (m_store.requeue_task(key.first, key.second, r.attempt))
-                log_event("task.requeued", {{"id", key.first}, {"task", key.second}, {"reason", "shutdown_timeout"}});
+                log_event("task.requeued",
+                          {{"id", key.first}, {"task", key.second}, {"reason", "shutdown_timeout"}});
         lock.unlock();
         for (auto& t : m_threads) t.detach();
         return false;
@@ -252,8 +256,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
             if (timed_out->load() && !flag->load() && !m_stopping) {
                 outcome = "failed";
                 code = "time_limit";
-                message = "the job ran longer than the daemon's limit of " + std::to_string(m_config.max_job_seconds) +
-                          " s (agad --max-job-seconds)";
+                message = "the job ran longer than the daemon's limit of " +
+                          std::to_string(m_config.max_job_seconds) + " s (agad --max-job-seconds)";
             } else if (flag->load() || !m_stopping) {
                 // Fenced: a job cancelled elsewhere or taken over after a lost lease is left as
                 // the store has it (the call then changes nothing).
@@ -328,8 +332,8 @@ void WorkerPool::run_task(const TaskRecord& task) {
         ctx.files = m_config.files;  // a case reads what its job could (agad --data-dir)
         ctx.limits = m_config.limits;
         const aga::api::TaskResult r = aga::api::run_task(task.task, ctx);
-        const TaskFinish f =
-            m_store.finish_task(task.job_id, task.index, task.attempt, r.succeeded, r.succeeded ? r.result.dump() : r.error);
+        const TaskFinish f = m_store.finish_task(task.job_id, task.index, task.attempt, r.succeeded,
+                                                 r.succeeded ? r.result.dump() : r.error);
         outcome = f == TaskFinish::stale ? "discarded" : r.succeeded ? "succeeded" : "failed";
         if (f == TaskFinish::last) aggregate(task.job_id);
     } catch (const aga::api::Cancelled&) {
@@ -373,7 +377,8 @@ void WorkerPool::aggregate(const std::string& job_id) {
         }
         const aga::api::JobOutput out = type->aggregate(rec->job.at("spec"), results);
         const bool stored = m_store.finish_succeeded(job_id, rec->attempts, out.result, std::nullopt);
-        log_event(stored ? "job.succeeded" : "job.discarded", {{"id", job_id}, {"type", rec->type}, {"tasks", results.size()}});
+        log_event(stored ? "job.succeeded" : "job.discarded",
+                  {{"id", job_id}, {"type", rec->type}, {"tasks", results.size()}});
         if (stored) m_metrics.record_job(rec->type, "succeeded", 0.0);
         return;
     } catch (const std::exception& e) {

@@ -1,11 +1,11 @@
 // The `aerodb` job and the vehicle.aerodynamics "waverider" parser (issue 4, CONTRACT.md `aerodb`).
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "aga/aero/mesh_io.hpp"
 #include "aga/aero/panel_methods.hpp"
@@ -19,7 +19,7 @@ namespace {
 constexpr double deg = std::numbers::pi / 180.0;
 
 json contract_geometry() {
-    return {{"type", "waverider"}, {"width_m", 2.0}, {"length_m", 5.0}, {"n", 0.5},
+    return {{"type", "waverider"},    {"width_m", 2.0},        {"length_m", 5.0}, {"n", 0.5},
             {"wedge_angle_deg", 5.0}, {"shock_angle_deg", 9.0}};
 }
 
@@ -67,9 +67,10 @@ TEST(AerodbJob, ContractExample) {
     ASSERT_FALSE(progress.empty());
     EXPECT_DOUBLE_EQ(progress.back(), 1.0);
     for (std::size_t i = 1; i < progress.size(); ++i) EXPECT_GE(progress[i], progress[i - 1]);
-    std::printf("aerodb contract example: S_ref %.4f m^2, V %.4f m^3, L/D max %.4f at %.3f deg, %d panels, %.3f s\n",
-                s["reference_area_m2"].get<double>(), s["volume_m3"].get<double>(), s["max_lift_to_drag"].get<double>(),
-                a, s["panels"].get<int>(), s["wall_s"].get<double>());
+    std::printf(
+        "aerodb contract example: S_ref %.4f m^2, V %.4f m^3, L/D max %.4f at %.3f deg, %d panels, %.3f s\n",
+        s["reference_area_m2"].get<double>(), s["volume_m3"].get<double>(),
+        s["max_lift_to_drag"].get<double>(), a, s["panels"].get<int>(), s["wall_s"].get<double>());
 
     // The same geometry again is served from the cache, and so is the vehicle parser.
     const auto again = aga::api::run_job(job);
@@ -81,8 +82,8 @@ TEST(AerodbJob, ContractExample) {
     EXPECT_TRUE(v.alpha_is_max_ld);
     EXPECT_NEAR(v.reference_area_m2, 20.0 / 3.0, 1e-12);
     EXPECT_EQ(v.model->alpha_at_max_lift_to_drag_rad().value(), v.alpha_rad);
-    const auto v2 = aga::api::parse_waverider_aerodynamics({{"model", "waverider"}, {"geometry", contract_geometry()}},
-                                                           "spec.vehicle.aerodynamics");
+    const auto v2 = aga::api::parse_waverider_aerodynamics(
+        {{"model", "waverider"}, {"geometry", contract_geometry()}}, "spec.vehicle.aerodynamics");
     EXPECT_EQ(v.model.get(), v2.model.get());
 }
 
@@ -120,22 +121,27 @@ TEST(AerodbJob, InvalidGeometryNamesTheField) {
     EXPECT_EQ(run_with("shock_angle_deg", "9").rfind("spec.geometry.shock_angle_deg |", 0), 0u);
     EXPECT_EQ(run_with("colour", "red").rfind("spec.geometry.colour |", 0), 0u);
     EXPECT_EQ(field_of([] {
-                  aga::api::validate_job({{"type", "aerodb"},
-                                          {"spec", {{"geometry", contract_geometry()}, {"grids", {{"mach", {5, 3}}}}}}});
+                  aga::api::validate_job(
+                      {{"type", "aerodb"},
+                       {"spec", {{"geometry", contract_geometry()}, {"grids", {{"mach", {5, 3}}}}}}});
               }).rfind("spec.grids.mach |", 0),
               0u);
-    EXPECT_EQ(field_of([] { aga::api::validate_job({{"type", "aerodb"}, {"spec", json::object()}}); }).rfind("spec.geometry |", 0),
+    EXPECT_EQ(field_of([] {
+                  aga::api::validate_job({{"type", "aerodb"}, {"spec", json::object()}});
+              }).rfind("spec.geometry |", 0),
               0u);
     // The vehicle form uses the caller's path.
     const std::string f = field_of([] {
         json g = contract_geometry();
         g["n"] = 2;
-        aga::api::validate_waverider_aerodynamics({{"model", "waverider"}, {"geometry", g}}, "spec.vehicle.aerodynamics");
+        aga::api::validate_waverider_aerodynamics({{"model", "waverider"}, {"geometry", g}},
+                                                  "spec.vehicle.aerodynamics");
     });
     EXPECT_EQ(f.rfind("spec.vehicle.aerodynamics.geometry.n |", 0), 0u) << f;
     EXPECT_EQ(field_of([] {
                   aga::api::validate_waverider_aerodynamics(
-                      {{"model", "waverider"}, {"geometry", contract_geometry()}, {"angle_of_attack", 60}}, "a");
+                      {{"model", "waverider"}, {"geometry", contract_geometry()}, {"angle_of_attack", 60}},
+                      "a");
               }).rfind("a.angle_of_attack |", 0),
               0u);
 }
@@ -150,8 +156,10 @@ TEST(AerodbJob, DatabaseFilesAndImportedMeshes) {
     // A database file without a 'cd' column.
     const std::string bad_db = temp_file("no_cd.csv", "alpha_deg,mach,cl\n0,10,0.1\n");
     std::string f = field_of([&] {
-        aga::api::validate_waverider_aerodynamics(
-            {{"model", "waverider"}, {"geometry", contract_geometry()}, {"databases", {{"continuum_file", bad_db}}}}, "a");
+        aga::api::validate_waverider_aerodynamics({{"model", "waverider"},
+                                                   {"geometry", contract_geometry()},
+                                                   {"databases", {{"continuum_file", bad_db}}}},
+                                                  "a");
     });
     EXPECT_EQ(f.rfind("a.databases.continuum_file |", 0), 0u) << f;
     EXPECT_NE(f.find("'cd'"), std::string::npos) << f;
@@ -160,7 +168,8 @@ TEST(AerodbJob, DatabaseFilesAndImportedMeshes) {
     std::ostringstream csv;
     csv << "alpha_deg,mach,cl,cd\n";
     for (int a = -4; a <= 8; a += 2)
-        for (double m : {10.0, 40.0}) csv << a << ',' << m << ',' << 0.02 * (a + 5) << ',' << 0.01 + 0.001 * a * a << '\n';
+        for (double m : {10.0, 40.0})
+            csv << a << ',' << m << ',' << 0.02 * (a + 5) << ',' << 0.01 + 0.001 * a * a << '\n';
     const std::string good_db = temp_file("good.csv", csv.str());
     const auto v = aga::api::parse_waverider_aerodynamics(
         {{"model", "waverider"},
@@ -182,24 +191,36 @@ TEST(AerodbJob, DatabaseFilesAndImportedMeshes) {
     std::ostringstream hs;
     aga::aero::write_sparta_surface(hs, holed);
     const std::string holed_path = temp_file("holed.surf", hs.str());
-    json geom = {{"type", "mesh"}, {"format", "sparta"}, {"path", holed_path}, {"reference_area_m2", 6.6667},
+    json geom = {{"type", "mesh"},
+                 {"format", "sparta"},
+                 {"path", holed_path},
+                 {"reference_area_m2", 6.6667},
                  {"length_m", 5.0}};
-    f = field_of([&] { aga::api::validate_job({{"type", "aerodb"}, {"spec", {{"geometry", geom}}}}, local); });
+    f = field_of([&] {
+        aga::api::validate_job({{"type", "aerodb"}, {"spec", {{"geometry", geom}}}}, local);
+    });
     EXPECT_EQ(f.rfind("spec.geometry.path |", 0), 0u) << f;
     EXPECT_NE(f.find("watertight"), std::string::npos) << f;
 
     // The intact mesh as STL gives the waverider's numbers (its flat aft faces are found as the base).
     std::ostringstream ss;
     aga::aero::write_stl(ss, mesh);
-    geom = {{"type", "mesh"}, {"path", temp_file("wr.stl", ss.str())}, {"reference_area_m2", 20.0 / 3.0}, {"length_m", 5.0}};
+    geom = {{"type", "mesh"},
+            {"path", temp_file("wr.stl", ss.str())},
+            {"reference_area_m2", 20.0 / 3.0},
+            {"length_m", 5.0}};
     json grids = {{"alpha_deg", {-3, -2, -1, 0, 1, 2}}, {"mach", {40}}, {"speed_ratio", {20}}};
     json mesh_opts = {{"streamwise_stations", 20}, {"spanwise_intervals", 12}};
-    const auto a = aga::api::run_job({{"type", "aerodb"}, {"spec", {{"geometry", geom}, {"grids", grids}}}}, ctx);
+    const auto a =
+        aga::api::run_job({{"type", "aerodb"}, {"spec", {{"geometry", geom}, {"grids", grids}}}}, ctx);
     const auto b = aga::api::run_job(
-        {{"type", "aerodb"}, {"spec", {{"geometry", contract_geometry()}, {"grids", grids}, {"mesh", mesh_opts}}}});
+        {{"type", "aerodb"},
+         {"spec", {{"geometry", contract_geometry()}, {"grids", grids}, {"mesh", mesh_opts}}}});
     EXPECT_EQ(a.result["spec"]["geometry"]["format"], "stl");
-    EXPECT_NEAR(a.result["summary"]["volume_m3"].get<double>(), b.result["summary"]["volume_m3"].get<double>(), 1e-9);
-    EXPECT_NEAR(a.result["summary"]["max_lift_to_drag"].get<double>() / b.result["summary"]["max_lift_to_drag"].get<double>(),
+    EXPECT_NEAR(a.result["summary"]["volume_m3"].get<double>(),
+                b.result["summary"]["volume_m3"].get<double>(), 1e-9);
+    EXPECT_NEAR(a.result["summary"]["max_lift_to_drag"].get<double>() /
+                    b.result["summary"]["max_lift_to_drag"].get<double>(),
                 1.0, 1e-3);
 }
 
@@ -209,12 +230,16 @@ TEST(AerodbJob, Cancellation) {
     aga::api::JobContext ctx;
     int calls = 0;
     ctx.cancelled = [&] { return ++calls > 3; };
-    EXPECT_THROW(aga::api::run_job({{"type", "aerodb"}, {"spec", {{"geometry", g}}}}, ctx), aga::api::Cancelled);
+    EXPECT_THROW(aga::api::run_job({{"type", "aerodb"}, {"spec", {{"geometry", g}}}}, ctx),
+                 aga::api::Cancelled);
     // Nothing half-built was cached.
-    EXPECT_FALSE(aga::api::run_job({{"type", "aerodb"},
-                                    {"spec", {{"geometry", g}, {"grids", {{"alpha_deg", {0, 1}}, {"mach", {40}}, {"speed_ratio", {20}}}}}}})
-                     .result["summary"]["cached"]
-                     .get<bool>());
+    EXPECT_FALSE(
+        aga::api::run_job(
+            {{"type", "aerodb"},
+             {"spec",
+              {{"geometry", g}, {"grids", {{"alpha_deg", {0, 1}}, {"mach", {40}}, {"speed_ratio", {20}}}}}}})
+            .result["summary"]["cached"]
+            .get<bool>());
 }
 
 TEST(AerodbJob, DsmcDumpsBecomeTheFreeMolecularDatabase) {
@@ -237,21 +262,26 @@ TEST(AerodbJob, DsmcDumpsBecomeTheFreeMolecularDatabase) {
             const Eigen::Vector3d xa = ae::body_to_aerodynamic(a_deg * deg, 0).row(0).transpose();
             std::ostringstream d;
             d.precision(17);
-            d << "ITEM: TIMESTEP\n100\nITEM: NUMBER OF SURFS\n" << panels.size() << "\nITEM: SURFS id px py pz shx shy shz\n";
+            d << "ITEM: TIMESTEP\n100\nITEM: NUMBER OF SURFS\n"
+              << panels.size() << "\nITEM: SURFS id px py pz shx shy shz\n";
             for (std::size_t i = 0; i < panels.size(); ++i) {
                 const double st = panels[i].normal.dot(xa);
                 const auto l = ae::schaaf_chambre_load(st, s, {});
                 Eigen::Vector3d t = xa - st * panels[i].normal;
                 t = t.norm() > 1e-12 ? Eigen::Vector3d(t.normalized()) : Eigen::Vector3d::Zero();
                 const Eigen::Vector3d pr = -q * l.cp * panels[i].normal, sh = -q * l.ct * t;
-                d << i + 1 << ' ' << pr.x() << ' ' << pr.y() << ' ' << pr.z() << ' ' << sh.x() << ' ' << sh.y() << ' ' << sh.z()
-                  << '\n';
+                d << i + 1 << ' ' << pr.x() << ' ' << pr.y() << ' ' << pr.z() << ' ' << sh.x() << ' '
+                  << sh.y() << ' ' << sh.z() << '\n';
             }
-            const std::string name = "dump_" + std::to_string(int(a_deg)) + "_" + std::to_string(int(v)) + ".txt";
-            cases.push_back({{"alpha_deg", a_deg}, {"velocity_mps", v}, {"dynamic_pressure_pa", q},
+            const std::string name =
+                "dump_" + std::to_string(int(a_deg)) + "_" + std::to_string(int(v)) + ".txt";
+            cases.push_back({{"alpha_deg", a_deg},
+                             {"velocity_mps", v},
+                             {"dynamic_pressure_pa", q},
                              {"dump_file", temp_file(name, d.str())}});
         }
-    const json dsmc = {{"surface_file", temp_file("dsmc.surf", surf.str())}, {"axis", "velocity_mps"}, {"cases", cases}};
+    const json dsmc = {
+        {"surface_file", temp_file("dsmc.surf", surf.str())}, {"axis", "velocity_mps"}, {"cases", cases}};
     const json geom = contract_geometry();
     const auto v = aga::api::parse_waverider_aerodynamics(
         {{"model", "waverider"},
@@ -275,8 +305,10 @@ TEST(AerodbJob, DsmcDumpsBecomeTheFreeMolecularDatabase) {
     json short_cases = dsmc;
     short_cases["cases"].erase(short_cases["cases"].begin());
     const std::string f = field_of([&] {
-        aga::api::validate_waverider_aerodynamics(
-            {{"model", "waverider"}, {"geometry", geom}, {"databases", {{"free_molecular_dsmc", short_cases}}}}, "a");
+        aga::api::validate_waverider_aerodynamics({{"model", "waverider"},
+                                                   {"geometry", geom},
+                                                   {"databases", {{"free_molecular_dsmc", short_cases}}}},
+                                                  "a");
     });
     EXPECT_EQ(f.rfind("a.databases.free_molecular_dsmc.cases |", 0), 0u) << f;
 }

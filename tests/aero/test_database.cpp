@@ -1,11 +1,11 @@
 // Databases, the run-time bridging model and its cache (issue 4), and Table 4.1's qualitative result.
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "aga/aero/database.hpp"
 #include "aga/aero/waverider_aerodynamics.hpp"
@@ -69,10 +69,12 @@ TEST(AeroDatabase, CsvRoundTripAndErrors) {
     EXPECT_DOUBLE_EQ(back.reference_area_m2, 6.5);
     ASSERT_EQ(back.cl.size(), db.cl.size());
     for (std::size_t i = 0; i < db.cl.size(); ++i) EXPECT_NEAR(back.cl[i], db.cl[i], 1e-12);
-    for (std::size_t i = 0; i < db.alpha_rad.size(); ++i) EXPECT_NEAR(back.alpha_rad[i], db.alpha_rad[i], 1e-14);
+    for (std::size_t i = 0; i < db.alpha_rad.size(); ++i)
+        EXPECT_NEAR(back.alpha_rad[i], db.alpha_rad[i], 1e-14);
 
     // Rows in any order, cs optional, extra columns ignored.
-    std::istringstream shuffled("note,cd,alpha_deg,cl,mach\nx,0.2,10,1.0,5\nx,0.1,0,0.5,5\nx,0.3,10,1.5,10\nx,0.4,0,0.7,10\n");
+    std::istringstream shuffled(
+        "note,cd,alpha_deg,cl,mach\nx,0.2,10,1.0,5\nx,0.1,0,0.5,5\nx,0.3,10,1.5,10\nx,0.4,0,0.7,10\n");
     const AeroDatabase s = read_database_csv(shuffled);
     EXPECT_EQ(s.axis, DatabaseAxis::mach);
     EXPECT_NEAR(s.lookup(5 * deg, 7.5).coefficients.cl, (0.5 + 1.0 + 1.5 + 0.7) / 4, 1e-12);
@@ -183,9 +185,11 @@ TEST(WaveriderModel, Table41ConfigurationsInContinuum) {
         const auto m = build_waverider_aerodynamics(quick_settings(c));
         ld[c - 1] = m->properties().max_lift_to_drag;
         const double a = *m->alpha_at_max_lift_to_drag_rad();
-        std::printf("configuration %d: M=40 max L/D %.4f at alpha %.2f deg (C_L %.4f, C_D %.4f); V %.4f m^3; %zu panels\n",
-                    c, ld[c - 1], a / deg, m->properties().cl_at_max_lift_to_drag, m->properties().cd_at_max_lift_to_drag,
-                    m->properties().volume_m3, m->properties().panels);
+        std::printf(
+            "configuration %d: M=40 max L/D %.4f at alpha %.2f deg (C_L %.4f, C_D %.4f); V %.4f m^3; %zu "
+            "panels\n",
+            c, ld[c - 1], a / deg, m->properties().cl_at_max_lift_to_drag,
+            m->properties().cd_at_max_lift_to_drag, m->properties().volume_m3, m->properties().panels);
         // The optimum lies where the lower surface is slightly inclined: -theta < alpha < 0.
         EXPECT_GT(a, -table_4_1_configuration(c).wedge_angle_rad);
         EXPECT_LT(a, 0.0);
@@ -211,8 +215,9 @@ TEST(WaveriderModel, Configuration1DatabaseIsFast) {
     EXPECT_EQ(m->continuum().alpha_rad.size(), 41u);
     EXPECT_EQ(m->continuum().x.size(), 20u);
     EXPECT_GE(m->properties().panels, 2000u);
-    std::printf("configuration-1 databases (41 x 20 continuum + 41 x 15 free molecular, %zu panels): %.3f s\n",
-                m->properties().panels, wall);
+    std::printf(
+        "configuration-1 databases (41 x 20 continuum + 41 x 15 free molecular, %zu panels): %.3f s\n",
+        m->properties().panels, wall);
     EXPECT_LT(wall, 5.0);
     aga::FlowConditions flow;
     flow.mach = 23.3;

@@ -1,10 +1,10 @@
 // Geometry verification (issue 4): Starkey-Lewis waverider Eqs. (4.2)-(4.5), Table 4.1, mesh
 // topology for SPARTA (Appendix A) and the area/volume integrals against analytic shapes.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "aga/aero/mesh.hpp"
 #include "aga/aero/mesh_io.hpp"
@@ -18,7 +18,8 @@ constexpr double deg = std::numbers::pi / 180.0;
 
 TEST(WaveriderGeometry, Table41ReferenceAreaEq45) {
     // Eq. (4.5): w l / (n + 1) = 2 * 5 / 1.5 = 6.67 m^2 for all three configurations.
-    for (int c = 1; c <= 3; ++c) EXPECT_NEAR(waverider_planform_area(table_4_1_configuration(c)), 6.67, 0.005);
+    for (int c = 1; c <= 3; ++c)
+        EXPECT_NEAR(waverider_planform_area(table_4_1_configuration(c)), 6.67, 0.005);
 }
 
 TEST(WaveriderGeometry, Table41Volumes) {
@@ -88,7 +89,9 @@ TEST(WaveriderGeometry, PlanformVolumeAndBaseConvergeToAnalytic) {
 }
 
 TEST(WaveriderGeometry, InvalidParametersAreNamed) {
-    auto problem = [](WaveriderParameters p) { return check_parameters(p).value_or(ParameterProblem{"", ""}).parameter; };
+    auto problem = [](WaveriderParameters p) {
+        return check_parameters(p).value_or(ParameterProblem{"", ""}).parameter;
+    };
     WaveriderParameters ok{2.0, 5.0, 0.5, 5 * deg, 9 * deg};
     EXPECT_EQ(problem(ok), "");
     auto p = ok;
@@ -193,6 +196,7 @@ TEST(MeshFiles, SpartaSurfaceFollowsAppendixA) {
         "Tetra\n4 points\n4 triangles\nPoints\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\nTriangles\n"
         "1 1 1 3 2\n2 1 1 2 4\n3 2 1 4 3\n4 2 2 3 4\n");
     EXPECT_EQ(read_sparta_surface(typed).triangles, tet.triangles);
-    std::istringstream bad("x\n3 points\n1 triangles\nPoints\n1 0 0 0\n2 1 0 0\n3 0 1 0\nTriangles\n1 1 2 7\n");
+    std::istringstream bad(
+        "x\n3 points\n1 triangles\nPoints\n1 0 0 0\n2 1 0 0\n3 0 1 0\nTriangles\n1 1 2 7\n");
     EXPECT_THROW(read_sparta_surface(bad), MeshFormatError);
 }

@@ -1,10 +1,10 @@
 // Panel-method verification (issue 4): Eqs. (4.6)-(4.16) against closed-form results.
+#include <gtest/gtest.h>
+
+#include <Eigen/LU>
 #include <cmath>
 #include <numbers>
 #include <sstream>
-
-#include <Eigen/LU>
-#include <gtest/gtest.h>
 
 #include "aga/aero/mesh.hpp"
 #include "aga/aero/mesh_io.hpp"
@@ -22,7 +22,8 @@ const double inf = std::numeric_limits<double>::infinity();
 double sphere_fm_drag(double s, double tw_tinf) {
     const double sp = std::sqrt(std::numbers::pi);
     return (2 * s * s + 1) / (sp * s * s * s) * std::exp(-s * s) +
-           (4 * s * s * s * s + 4 * s * s - 1) / (2 * s * s * s * s) * std::erf(s) + 2 * sp / (3 * s) * std::sqrt(tw_tinf);
+           (4 * s * s * s * s + 4 * s * s - 1) / (2 * s * s * s * s) * std::erf(s) +
+           2 * sp / (3 * s) * std::sqrt(tw_tinf);
 }
 }  // namespace
 
@@ -165,7 +166,8 @@ TEST(Waverider, PlanarLowerSurfaceMatchesInclinedPlate) {
     }
     // Configuration 1 (theta < delta) has a spanwise-sloped lower surface: less lift at alpha = 0.
     const auto p1 = table_4_1_configuration(1);
-    const auto c1 = newtonian_coefficients(make_panels(make_waverider_mesh(p1)), 0, 0, 40, waverider_planform_area(p1));
+    const auto c1 =
+        newtonian_coefficients(make_panels(make_waverider_mesh(p1)), 0, 0, 40, waverider_planform_area(p1));
     EXPECT_GT(c1.cl, 0.0);
     EXPECT_LT(c1.cl, cpm * std::sin(th) * std::sin(th));
 }
@@ -177,12 +179,15 @@ TEST(Waverider, BasePressureGivesDragPeakBelowMach5Fig46) {
     const auto wr = make_panels(make_waverider_mesh(p));
     const double s = waverider_planform_area(p);
     NewtonianSettings with{1.4, true}, without{1.4, false};
-    EXPECT_LT(newtonian_coefficients(wr, 0, 0, 1.2, s, without).cd, newtonian_coefficients(wr, 0, 0, 5, s, without).cd);
-    EXPECT_GT(newtonian_coefficients(wr, 0, 0, 1.2, s, with).cd, newtonian_coefficients(wr, 0, 0, 5, s, with).cd);
-    EXPECT_GT(newtonian_coefficients(wr, 0, 0, 2, s, with).cd, newtonian_coefficients(wr, 0, 0, 4, s, with).cd);
+    EXPECT_LT(newtonian_coefficients(wr, 0, 0, 1.2, s, without).cd,
+              newtonian_coefficients(wr, 0, 0, 5, s, without).cd);
+    EXPECT_GT(newtonian_coefficients(wr, 0, 0, 1.2, s, with).cd,
+              newtonian_coefficients(wr, 0, 0, 5, s, with).cd);
+    EXPECT_GT(newtonian_coefficients(wr, 0, 0, 2, s, with).cd,
+              newtonian_coefficients(wr, 0, 0, 4, s, with).cd);
     // At M = 40 the correction is negligible (Section 4.3.4).
-    EXPECT_NEAR(newtonian_coefficients(wr, 0, 0, 40, s, with).cd, newtonian_coefficients(wr, 0, 0, 40, s, without).cd,
-                2e-4);
+    EXPECT_NEAR(newtonian_coefficients(wr, 0, 0, 40, s, with).cd,
+                newtonian_coefficients(wr, 0, 0, 40, s, without).cd, 2e-4);
 }
 
 TEST(Transition, BridgingEq413) {
@@ -219,7 +224,8 @@ TEST(SpartaDump, IntegratedLoadsMatchPanelMethod) {
     const Eigen::Vector3d v = body_to_aerodynamic(alpha, 0).row(0).transpose();
     const double cpm = newtonian_cp_max(inf, 1.4);
     std::ostringstream os;
-    os << "ITEM: TIMESTEP\n0\nITEM: NUMBER OF SURFS\n" << mesh.size() << "\nITEM: BOX BOUNDS oo oo oo\n-1 1\n-1 1\n-1 1\n";
+    os << "ITEM: TIMESTEP\n0\nITEM: NUMBER OF SURFS\n"
+       << mesh.size() << "\nITEM: BOX BOUNDS oo oo oo\n-1 1\n-1 1\n-1 1\n";
     os << "ITEM: SURFS id c_3[1] c_3[2] c_3[3] c_3[4] c_3[5] c_3[6]\n";
     os.precision(17);
     for (std::size_t i = 0; i < panels.size(); ++i) {
@@ -228,9 +234,10 @@ TEST(SpartaDump, IntegratedLoadsMatchPanelMethod) {
         const Eigen::Vector3d f = -q * cp * panels[i].normal;
         os << i + 1 << ' ' << f.x() << ' ' << f.y() << ' ' << f.z() << " 0 0 0\n";
     }
-    std::istringstream is("ITEM: TIMESTEP\n0\nITEM: NUMBER OF SURFS\n1\nITEM: SURFS id c_3[1] c_3[2] c_3[3] c_3[4] "
-                          "c_3[5] c_3[6]\n1 9 9 9 9 9 9\n" +
-                          os.str());  // an earlier snapshot that must be ignored
+    std::istringstream is(
+        "ITEM: TIMESTEP\n0\nITEM: NUMBER OF SURFS\n1\nITEM: SURFS id c_3[1] c_3[2] c_3[3] c_3[4] "
+        "c_3[5] c_3[6]\n1 9 9 9 9 9 9\n" +
+        os.str());  // an earlier snapshot that must be ignored
     const SurfaceLoads loads = read_sparta_surface_dump(is);
     ASSERT_EQ(loads.ids.size(), mesh.size());
     const auto imported = integrate_surface_loads(mesh, loads, alpha, 0, q, s_ref);

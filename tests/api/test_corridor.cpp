@@ -26,7 +26,8 @@ struct Brute {
     std::vector<std::pair<double, std::string>> changes;  // (fpa, what changed)
 };
 
-Brute brute_force(const json& spec, double lo, double hi, double step, double max_g, double max_q, double max_heat) {
+Brute brute_force(const json& spec, double lo, double hi, double step, double max_g, double max_q,
+                  double max_heat) {
     const int n = static_cast<int>(std::lround((hi - lo) / step)) + 1;
     std::vector<std::array<std::string, 4>> state(n);
     std::vector<std::thread> pool;
@@ -38,10 +39,10 @@ Brute brute_force(const json& spec, double lo, double hi, double step, double ma
                 job["spec"]["initial_state"]["flight_path_angle_deg"] = hi - step * i;
                 const json s = aga::api::run_job(job).result["summary"];
                 const std::string reason = s["exit_reason"];
-                std::string outcome = reason == "impact" ? "impact"
-                                      : reason == "exited_atmosphere" && s["eccentricity_out"].get<double>() >= 1.0
-                                          ? "skip-out"
-                                          : "capture";
+                std::string outcome =
+                    reason == "impact"                                                            ? "impact"
+                    : reason == "exited_atmosphere" && s["eccentricity_out"].get<double>() >= 1.0 ? "skip-out"
+                                                                                                  : "capture";
                 state[i] = {outcome, s["max_g_load"].get<double>() > max_g ? "g" : "",
                             s["max_heat_flux_w_cm2"].get<double>() > max_q ? "q" : "",
                             s["heat_load_j_cm2"].get<double>() > max_heat ? "heat_load" : ""};
@@ -52,8 +53,9 @@ Brute brute_force(const json& spec, double lo, double hi, double step, double ma
     for (int i = 0; i + 1 < n; ++i)
         for (int a = 0; a < 4; ++a)
             if (state[i][a] != state[i + 1][a])
-                b.changes.emplace_back(hi - step * (i + 0.5),
-                                       a == 0 ? state[i + 1][0] : (state[i][a].empty() ? state[i + 1][a] : state[i][a]));
+                b.changes.emplace_back(
+                    hi - step * (i + 0.5),
+                    a == 0 ? state[i + 1][0] : (state[i][a].empty() ? state[i + 1][a] : state[i][a]));
     return b;
 }
 
@@ -76,10 +78,13 @@ TEST(Corridor, BoundariesMatchABruteForceScanWithTheirCauses) {
     std::set<std::string> causes;
     for (std::size_t i = 0; i < bs.size(); ++i) {
         // Both lists run shallow to steep.
-        EXPECT_NEAR(bs[i]["flight_path_angle_deg"].get<double>(), brute.changes[i].first, 0.01) << bs[i].dump();
+        EXPECT_NEAR(bs[i]["flight_path_angle_deg"].get<double>(), brute.changes[i].first, 0.01)
+            << bs[i].dump();
         EXPECT_EQ(bs[i]["cause"], brute.changes[i].second) << bs[i].dump();
         causes.insert(bs[i]["cause"].get<std::string>());
-        if (i) EXPECT_LT(bs[i]["flight_path_angle_deg"].get<double>(), bs[i - 1]["flight_path_angle_deg"].get<double>());
+        if (i)
+            EXPECT_LT(bs[i]["flight_path_angle_deg"].get<double>(),
+                      bs[i - 1]["flight_path_angle_deg"].get<double>());
     }
     EXPECT_EQ(causes, (std::set<std::string>{"q", "heat_load", "capture", "g"}));
     // The band inside every limit: from the shallow bound to the first limit crossed (q here).
@@ -134,13 +139,15 @@ TEST(Corridor, APatchArrivalIsRetargetedByItsFlightPathAngle) {
         for (int side = 0; side < 2; ++side) {
             json job = {{"type", "patch"}, {"spec", spec}};
             job["spec"].erase("corridor");
-            job["spec"]["targeting"]["flight_path_angle_deg"] = b["flight_path_angle_deg"].get<double>() + (side ? -0.002 : 0.002);
+            job["spec"]["targeting"]["flight_path_angle_deg"] =
+                b["flight_path_angle_deg"].get<double>() + (side ? -0.002 : 0.002);
             const json aga = aga::api::run_job(job).result["aga"];
             const std::string reason = aga["exit_reason"];
-            const std::string outcome = reason == "impact" ? "impact"
-                                        : reason == "exited_atmosphere" && aga["eccentricity_out"].get<double>() >= 1.0
-                                            ? (aga["max_g_load"].get<double>() < 1e-3 ? "miss" : "skip-out")
-                                            : "capture";
+            const std::string outcome =
+                reason == "impact" ? "impact"
+                : reason == "exited_atmosphere" && aga["eccentricity_out"].get<double>() >= 1.0
+                    ? (aga["max_g_load"].get<double>() < 1e-3 ? "miss" : "skip-out")
+                    : "capture";
             EXPECT_EQ(outcome, b["outcomes"][side]) << b.dump();
         }
     }

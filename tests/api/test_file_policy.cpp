@@ -1,12 +1,11 @@
 // The file policy of issue 13: which files a spec may name, and that no answer leaks a file's
 // content or whether a path outside the data folder exists.
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "aga/api/file_policy.hpp"
 #include "aga/api/job.hpp"
@@ -49,10 +48,16 @@ json table_job(const std::string& file) {
             {"spec",
              {{"body", "mars"},
               {"initial_state",
-               {{"altitude_m", 130000}, {"latitude_deg", 0}, {"longitude_deg", 0}, {"velocity_mps", 6000},
-                {"flight_path_angle_deg", -10}, {"heading_deg", 90}}},
+               {{"altitude_m", 130000},
+                {"latitude_deg", 0},
+                {"longitude_deg", 0},
+                {"velocity_mps", 6000},
+                {"flight_path_angle_deg", -10},
+                {"heading_deg", 90}}},
               {"vehicle",
-               {{"mass_kg", 1000}, {"reference_area_m2", 10}, {"aerodynamics", {{"model", "table"}, {"file", file}}}}},
+               {{"mass_kg", 1000},
+                {"reference_area_m2", 10},
+                {"aerodynamics", {{"model", "table"}, {"file", file}}}}},
               {"control", {{"type", "constant"}, {"bank_deg", 0}}}}}};
 }
 
@@ -71,7 +76,7 @@ TEST(FilePolicy, RefusedByDefaultNamingTheFieldAndNothingElse) {
 
 TEST(FilePolicy, EveryFileTakingKeyIsRefused) {
     const FilePolicy refuse = FilePolicy::refuse();
-    const json geom = {{"type", "waverider"}, {"width_m", 2.0}, {"length_m", 5.0}, {"n", 0.5},
+    const json geom = {{"type", "waverider"},    {"width_m", 2.0},        {"length_m", 5.0}, {"n", 0.5},
                        {"wedge_angle_deg", 5.0}, {"shock_angle_deg", 9.0}};
     json atm = table_job("x");
     atm["spec"]["vehicle"]["aerodynamics"] = {{"model", "constant"}, {"cl", 0.1}, {"cd", 1.0}};
@@ -92,7 +97,8 @@ TEST(FilePolicy, EveryFileTakingKeyIsRefused) {
     cases.emplace_back(aerodb(json::parse(R"({"databases": {"free_molecular_file": "/etc/passwd"}})")),
                        "spec.databases.free_molecular_file");
     cases.emplace_back(
-        aerodb(json::parse(R"({"databases": {"free_molecular_dsmc": {"surface_file": "/etc/passwd", "cases": []}}})")),
+        aerodb(json::parse(
+            R"({"databases": {"free_molecular_dsmc": {"surface_file": "/etc/passwd", "cases": []}}})")),
         "spec.databases.free_molecular_dsmc.surface_file");
     for (const auto& [job, field] : cases) {
         SCOPED_TRACE(field);
@@ -111,7 +117,8 @@ TEST(FilePolicy, DataFolderAllowsRelativeRegularFilesOnly) {
     EXPECT_EQ(aga::api::read_spec_file(p, "sub/x.csv", "f", ""), "x\n");
     // Refused: absolute, '..', a symlink leading out, a FIFO (without blocking), a directory, a
     // missing file. The last four give one message, so nothing tells what exists outside.
-    EXPECT_NE(error_of([&] { aga::api::read_spec_file(p, (d.root / "secret.txt").string(), "f", ""); }).second, "");
+    EXPECT_NE(
+        error_of([&] { aga::api::read_spec_file(p, (d.root / "secret.txt").string(), "f", ""); }).second, "");
     EXPECT_NE(error_of([&] { aga::api::read_spec_file(p, "../secret.txt", "f", ""); }).second, "");
     EXPECT_NE(error_of([&] { aga::api::read_spec_file(p, "sub/../../secret.txt", "f", ""); }).second, "");
     const std::string missing = error_of([&] { aga::api::read_spec_file(p, "nothing.csv", "f", ""); }).second;
@@ -124,8 +131,9 @@ TEST(FilePolicy, DataFolderAllowsRelativeRegularFilesOnly) {
     }
     // The size is checked before reading.
     const FilePolicy tiny = FilePolicy::within((d.root / "data").string(), 10);
-    EXPECT_NE(error_of([&] { aga::api::read_spec_file(tiny, "table.csv", "f", ""); }).second.find("at most 10"),
-              std::string::npos);
+    EXPECT_NE(
+        error_of([&] { aga::api::read_spec_file(tiny, "table.csv", "f", ""); }).second.find("at most 10"),
+        std::string::npos);
     EXPECT_THROW(FilePolicy::within((d.root / "nothing").string()), std::runtime_error);
 }
 
@@ -145,7 +153,8 @@ TEST(FilePolicy, ErrorsNeverQuoteTheFile) {
     // A file that is not a table: the answer says where (line, column), not what is there.
     Folder d;
     const FilePolicy local = FilePolicy::local();
-    const auto [f, m] = error_of([&] { aga::api::validate_job(table_job((d.root / "secret.txt").string()), local); });
+    const auto [f, m] =
+        error_of([&] { aga::api::validate_job(table_job((d.root / "secret.txt").string()), local); });
     EXPECT_EQ(f, "spec.vehicle.aerodynamics.file");
     EXPECT_EQ(m.find("daemon"), std::string::npos) << m;
     std::ofstream(d.root / "data" / "bad.csv") << "alpha_deg,cl,cd\n0,0.1,1.0\n10,root:x:0:0,1.2\n";
@@ -159,7 +168,8 @@ TEST(FilePolicy, NormalisedSpecCarriesTheTableInline) {
     // What validation read is kept inline: the stored job re-runs without the file (and the
     // refusing policy accepts it).
     Folder d;
-    const json v = aga::api::validate_job(table_job("table.csv"), FilePolicy::within((d.root / "data").string()));
+    const json v =
+        aga::api::validate_job(table_job("table.csv"), FilePolicy::within((d.root / "data").string()));
     const json& a = v["spec"]["vehicle"]["aerodynamics"];
     EXPECT_FALSE(a.contains("file"));
     EXPECT_EQ(a["source_file"], "table.csv");

@@ -54,7 +54,8 @@ json montecarlo_job(int samples, std::optional<int> tune_generations = std::null
     j["spec"]["samples"] = samples;
     j["spec"]["keep_samples"] = false;
     if (tune_generations)
-        j["spec"]["tune"] = {{"population", 8}, {"generations", *tune_generations}, {"cases", 2}, {"seed", 3}};
+        j["spec"]["tune"] = {
+            {"population", 8}, {"generations", *tune_generations}, {"cases", 2}, {"seed", 3}};
     return j;
 }
 
@@ -74,8 +75,8 @@ json patch_job(std::optional<int> generations = std::nullopt) {
     }})");
     if (generations) {
         j["spec"].erase("control");
-        j["spec"]["optimize"] = {{"objective", "min_heliocentric_speed"}, {"nodes", 3}, {"population", 8},
-                                 {"generations", *generations}, {"islands", 1}, {"seed", 5}};
+        j["spec"]["optimize"] = {{"objective", "min_heliocentric_speed"}, {"nodes", 3},   {"population", 8},
+                                 {"generations", *generations},           {"islands", 1}, {"seed", 5}};
     }
     return j;
 }
@@ -89,8 +90,12 @@ json aerodb_job(double n, int alphas, int machs) {
     return {{"type", "aerodb"},
             {"spec",
              {{"geometry",
-               {{"type", "waverider"}, {"width_m", 2.0}, {"length_m", 5.0}, {"n", n},
-                {"wedge_angle_deg", 5.0}, {"shock_angle_deg", 9.0}}},
+               {{"type", "waverider"},
+                {"width_m", 2.0},
+                {"length_m", 5.0},
+                {"n", n},
+                {"wedge_angle_deg", 5.0},
+                {"shock_angle_deg", 9.0}}},
               {"grids", {{"alpha_deg", alpha}, {"mach", mach}, {"speed_ratio", {5, 20}}}}}}};
 }
 
@@ -149,10 +154,10 @@ namespace {
 constexpr double stop_bound_s = 2.0;
 
 struct MidRun {
-    bool cancelled = false;      // the runner threw Cancelled
-    std::string other;           // or what else happened ("finished", another exception)
+    bool cancelled = false;  // the runner threw Cancelled
+    std::string other;       // or what else happened ("finished", another exception)
     double progress_at_cancel = 0;
-    double stop_s = 0;           // from the flag flipping to the runner returning
+    double stop_s = 0;  // from the flag flipping to the runner returning
 };
 
 // Runs `job` in a thread the way a daemon worker does, waits until it has reported progress above
@@ -202,9 +207,7 @@ void expect_cancelled_mid_run(const std::string& what, const json& job, double a
 }  // namespace
 
 // Each job below would run for minutes: it can only pass by stopping at the cancel.
-TEST(JobCancel, OptimizeStopsMidRun) {
-    expect_cancelled_mid_run("optimize", optimize_job(8, 2000), 0.0);
-}
+TEST(JobCancel, OptimizeStopsMidRun) { expect_cancelled_mid_run("optimize", optimize_job(8, 2000), 0.0); }
 
 TEST(JobCancel, MonteCarloStopsWhileSampling) {
     expect_cancelled_mid_run("montecarlo", montecarlo_job(100000), 0.0);

@@ -38,11 +38,11 @@ TEST(Jobs, SimulateReturnsTheContractSummaryAndATrajectory) {
     job["type"] = "simulate";
     const auto out = aga::api::run_job(job);
     const json& s = out.result["summary"];
-    for (const char* key : {"exit_reason", "duration_s", "velocity_bending_deg", "atmospheric_bending_deg",
-                            "v_inf_in_mps", "v_inf_out_mps", "eccentricity_out", "inclination_in_deg",
-                            "inclination_out_deg", "raan_in_deg", "raan_out_deg", "max_g_load", "max_heat_flux_w_cm2",
-                            "max_convective_heat_flux_w_cm2", "max_radiative_heat_flux_w_cm2", "heat_load_j_cm2",
-                            "function_evaluations"})
+    for (const char* key :
+         {"exit_reason", "duration_s", "velocity_bending_deg", "atmospheric_bending_deg", "v_inf_in_mps",
+          "v_inf_out_mps", "eccentricity_out", "inclination_in_deg", "inclination_out_deg", "raan_in_deg",
+          "raan_out_deg", "max_g_load", "max_heat_flux_w_cm2", "max_convective_heat_flux_w_cm2",
+          "max_radiative_heat_flux_w_cm2", "heat_load_j_cm2", "function_evaluations"})
         EXPECT_TRUE(s.contains(key)) << key;
     EXPECT_EQ(s["exit_reason"], "exited_atmosphere");
     ASSERT_TRUE(out.trajectory.has_value());
@@ -106,7 +106,8 @@ TEST(Cli, ProgressBarOnStderr) {
     const std::string bar((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     EXPECT_NE(bar.find("100%"), std::string::npos) << bar;
     EXPECT_NE(bar.find("[###"), std::string::npos) << bar;
-    const std::string quiet = std::string(AGA_BINARY_DIR) + "/tools/aga run " + job + " 2>" + err + " >/dev/null";
+    const std::string quiet =
+        std::string(AGA_BINARY_DIR) + "/tools/aga run " + job + " 2>" + err + " >/dev/null";
     ASSERT_EQ(WEXITSTATUS(std::system(quiet.c_str())), 0);
     std::ifstream in2(err);
     const std::string none((std::istreambuf_iterator<char>(in2)), std::istreambuf_iterator<char>());
@@ -116,14 +117,15 @@ TEST(Cli, ProgressBarOnStderr) {
 TEST(Cli, WritesTheTrajectoryCsv) {
     const std::string csv = std::string(AGA_BINARY_DIR) + "/traj_test.csv";
     std::remove(csv.c_str());
-    ASSERT_EQ(run_cli("run " + std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json --trajectory " + csv), 0);
+    ASSERT_EQ(run_cli("run " + std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json --trajectory " + csv),
+              0);
     std::ifstream in(csv);
     std::string header;
     std::getline(in, header);
-    for (const char* col : {"time_s", "altitude_m", "latitude_deg", "longitude_deg", "airspeed_mps",
-                            "flight_path_angle_deg", "heading_deg", "bank_deg", "angle_of_attack_deg", "density_kg_m3",
-                            "mach", "cl", "cd", "g_load", "convective_heat_flux_w_cm2", "radiative_heat_flux_w_cm2",
-                            "atmospheric_bending_deg"})
+    for (const char* col :
+         {"time_s", "altitude_m", "latitude_deg", "longitude_deg", "airspeed_mps", "flight_path_angle_deg",
+          "heading_deg", "bank_deg", "angle_of_attack_deg", "density_kg_m3", "mach", "cl", "cd", "g_load",
+          "convective_heat_flux_w_cm2", "radiative_heat_flux_w_cm2", "atmospheric_bending_deg"})
         EXPECT_NE(header.find(col), std::string::npos) << col;
 }
 
@@ -210,19 +212,29 @@ TEST(Ephemeris, ASunOutsideTheLoadedCoverageIsAnErrorNamingTheField) {
 
 TEST(Cli, StateAndKernels) {
     std::string out;
-    ASSERT_EQ(run_cli("state --target Mars --observer Sun --epoch '2007-02-25T01:54:00 UTC' --frame ECLIPJ2000", &out), 0);
+    ASSERT_EQ(
+        run_cli("state --target Mars --observer Sun --epoch '2007-02-25T01:54:00 UTC' --frame ECLIPJ2000",
+                &out),
+        0);
     const json s = json::parse(out);
-    for (const char* k : {"target", "observer", "frame", "epoch_tdb_s", "position_m", "velocity_mps", "source"})
+    for (const char* k :
+         {"target", "observer", "frame", "epoch_tdb_s", "position_m", "velocity_mps", "source"})
         EXPECT_TRUE(s.contains(k)) << k;
     EXPECT_EQ(s["source"], "builtin");
     const std::string de405 = std::string(AGA_TEST_DATA_DIR) + "/kernels/de405s_littleendian.bsp";
-    ASSERT_EQ(run_cli("--kernels " + de405 + " state --target 499 --observer 10 --epoch 225640800 --frame J2000", &out), 0);
+    ASSERT_EQ(
+        run_cli("--kernels " + de405 + " state --target 499 --observer 10 --epoch 225640800 --frame J2000",
+                &out),
+        0);
     EXPECT_EQ(json::parse(out)["source"], "de405s_littleendian.bsp");
     EXPECT_EQ(run_cli("state --target Vulcan --observer Sun --epoch 0 --frame J2000"), 2);
     ASSERT_EQ(run_cli("kernels " + de405, &out), 0);
     EXPECT_FALSE(json::parse(out)["segments"].empty());
     // A job run with kernels names them as its ephemeris source.
-    ASSERT_EQ(run_cli("--kernels " + de405 + " run " + std::string(AGA_SOURCE_DIR) + "/examples/rosetta_sun.json", &out), 0);
+    ASSERT_EQ(
+        run_cli("--kernels " + de405 + " run " + std::string(AGA_SOURCE_DIR) + "/examples/rosetta_sun.json",
+                &out),
+        0);
     EXPECT_EQ(json::parse(out)["summary"]["ephemeris"], "de405s_littleendian.bsp");
 }
 
@@ -245,13 +257,15 @@ TEST(Jobs, TabulatedAtmosphereOfAnExponentialProfileFliesTheSamePass) {
     }
     const std::string path = std::string(AGA_BINARY_DIR) + "/mars_exp_table.csv";
     std::ofstream(path) << csv.str();
-    for (const json& atm : {json{{"model", "tabulated"}, {"altitude_m", alt}, {"density_kg_m3", rho}, {"temperature_k", temp}},
-                            json{{"model", "tabulated"}, {"file", path}}}) {
+    for (const json& atm :
+         {json{{"model", "tabulated"}, {"altitude_m", alt}, {"density_kg_m3", rho}, {"temperature_k", temp}},
+          json{{"model", "tabulated"}, {"file", path}}}) {
         job["spec"]["atmosphere"] = atm;
         aga::api::JobContext local;  // as `aga run` reads files: local paths
         local.files = aga::api::FilePolicy::local();
         const auto t = aga::api::run_job(job, local);
-        for (const char* k : {"duration_s", "velocity_bending_deg", "v_inf_out_mps", "max_g_load", "heat_load_j_cm2"})
+        for (const char* k :
+             {"duration_s", "velocity_bending_deg", "v_inf_out_mps", "max_g_load", "heat_load_j_cm2"})
             EXPECT_NEAR(t.result["summary"][k].get<double>(), reference.result["summary"][k].get<double>(),
                         1e-7 * std::abs(reference.result["summary"][k].get<double>()))
                 << k;

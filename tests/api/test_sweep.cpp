@@ -31,8 +31,9 @@ const std::vector<std::string> k_outputs = {"summary.exit_reason", "summary.velo
                                             "summary.max_g_load", "summary.v_inf_out_mps"};
 
 json sweep_of(const json& base, json axes, const std::string& combine) {
-    return {{"type", "sweep"},
-            {"spec", {{"base", base}, {"axes", std::move(axes)}, {"combine", combine}, {"outputs", k_outputs}}}};
+    return {
+        {"type", "sweep"},
+        {"spec", {{"base", base}, {"axes", std::move(axes)}, {"combine", combine}, {"outputs", k_outputs}}}};
 }
 
 // A case's row computed independently of the sweep: run the job, read the outputs.
@@ -40,7 +41,8 @@ json row_of(const json& job) {
     const auto out = aga::api::run_job(job);
     json row = json::array();
     const json& s = out.result["summary"];
-    for (const char* k : {"exit_reason", "velocity_bending_deg", "max_g_load", "v_inf_out_mps"}) row.push_back(s[k]);
+    for (const char* k : {"exit_reason", "velocity_bending_deg", "max_g_load", "v_inf_out_mps"})
+        row.push_back(s[k]);
     return row;
 }
 
@@ -59,16 +61,22 @@ TEST(Sweep, GridOf3By4EqualsTheTwelveJobsRunOneByOne) {
     const json base = mars_simulate();
     const std::vector<double> speeds = {8000.0, 9000.0, 10000.0};
     const std::vector<double> fpas = {-9.5, -10.0, -10.5, -11.0};
-    const json job = sweep_of(base,
-                              {{{"path", "initial_state.velocity_mps"}, {"values", speeds}},
-                               {{"path", "initial_state.flight_path_angle_deg"}, {"from", -9.5}, {"to", -11.0}, {"count", 4}}},
-                              "grid");
+    const json job = sweep_of(
+        base,
+        {{{"path", "initial_state.velocity_mps"}, {"values", speeds}},
+         {{"path", "initial_state.flight_path_angle_deg"}, {"from", -9.5}, {"to", -11.0}, {"count", 4}}},
+        "grid");
     aga::api::JobContext ctx;
     ctx.threads = 2;
     const auto out = aga::api::run_job(job, ctx);
     const json& table = out.result["table"];
-    const json columns = {"initial_state.velocity_mps", "initial_state.flight_path_angle_deg", "summary.exit_reason",
-                          "summary.velocity_bending_deg", "summary.max_g_load", "summary.v_inf_out_mps", "status",
+    const json columns = {"initial_state.velocity_mps",
+                          "initial_state.flight_path_angle_deg",
+                          "summary.exit_reason",
+                          "summary.velocity_bending_deg",
+                          "summary.max_g_load",
+                          "summary.v_inf_out_mps",
+                          "status",
                           "error"};
     EXPECT_EQ(table["columns"], columns);
     ASSERT_EQ(table["rows"].size(), 12u);
@@ -83,7 +91,8 @@ TEST(Sweep, GridOf3By4EqualsTheTwelveJobsRunOneByOne) {
             single["spec"]["initial_state"]["velocity_mps"] = speeds[i];
             single["spec"]["initial_state"]["flight_path_angle_deg"] = fpas[j];
             const json expected = row_of(single);
-            for (std::size_t c = 0; c < expected.size(); ++c) EXPECT_EQ(row[2 + c], expected[c]) << i << "," << j;
+            for (std::size_t c = 0; c < expected.size(); ++c)
+                EXPECT_EQ(row[2 + c], expected[c]) << i << "," << j;
             EXPECT_EQ(row[6], "succeeded");
             EXPECT_TRUE(row[7].is_null());
         }
@@ -93,10 +102,11 @@ TEST(Sweep, ZipPairsTheAxesAndEqualsTheFourJobs) {
     const json base = mars_simulate();
     const std::vector<double> speeds = {8000.0, 8500.0, 9000.0, 9500.0};
     const std::vector<double> banks = {0.0, 60.0, 120.0, 180.0};
-    const json job = sweep_of(base,
-                              {{{"path", "initial_state.velocity_mps"}, {"from", 8000.0}, {"to", 9500.0}, {"step", 500.0}},
-                               {{"path", "control.bank_deg"}, {"values", banks}}},
-                              "zip");
+    const json job =
+        sweep_of(base,
+                 {{{"path", "initial_state.velocity_mps"}, {"from", 8000.0}, {"to", 9500.0}, {"step", 500.0}},
+                  {{"path", "control.bank_deg"}, {"values", banks}}},
+                 "zip");
     const auto out = aga::api::run_job(job);
     const json& rows = out.result["table"]["rows"];
     ASSERT_EQ(rows.size(), 4u);
@@ -136,36 +146,49 @@ TEST(Sweep, EpochAxesAreCalendarStringsStepInDays) {
     json job = {{"type", "sweep"}, {"spec", {{"base", base}, {"axes", json::array({axis})}}}};
     const json v = aga::api::validate_job(job);
     // 2007 is not a leap year: 20 Feb + 5 d = 25 Feb, + 5 d = 2 Mar.
-    EXPECT_EQ(v["spec"]["axes"][0]["values"],
-              json({"2007-02-20T00:00:00.000 TDB", "2007-02-25T00:00:00.000 TDB", "2007-03-02T00:00:00.000 TDB"}));
+    EXPECT_EQ(
+        v["spec"]["axes"][0]["values"],
+        json({"2007-02-20T00:00:00.000 TDB", "2007-02-25T00:00:00.000 TDB", "2007-03-02T00:00:00.000 TDB"}));
     json leap = job;
-    leap["spec"]["axes"][0] = {{"path", "arrival.epoch"}, {"from", "2004-02-28T12:00:00 TDB"},
-                               {"to", "2004-03-01T12:00:00 TDB"}, {"count", 3}};
+    leap["spec"]["axes"][0] = {{"path", "arrival.epoch"},
+                               {"from", "2004-02-28T12:00:00 TDB"},
+                               {"to", "2004-03-01T12:00:00 TDB"},
+                               {"count", 3}};
     EXPECT_EQ(aga::api::validate_job(leap)["spec"]["axes"][0]["values"][1], "2004-02-29T12:00:00.000 TDB");
 }
 
 TEST(Sweep, InvalidAxesAreErrorsNamingTheField) {
     const json base = mars_simulate();
     const auto with_axis = [&](json axis) { return sweep_of(base, json::array({std::move(axis)}), "grid"); };
-    EXPECT_EQ(field_of(with_axis({{"path", "initial_state.speed"}, {"values", {1.0}}})).substr(0, 17), "spec.axes[0].path");
-    EXPECT_EQ(field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"values", json::array()}})).substr(0, 19),
+    EXPECT_EQ(field_of(with_axis({{"path", "initial_state.speed"}, {"values", {1.0}}})).substr(0, 17),
+              "spec.axes[0].path");
+    EXPECT_EQ(field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"values", json::array()}}))
+                  .substr(0, 19),
               "spec.axes[0].values");
-    EXPECT_EQ(field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"from", 1}, {"to", 2}, {"count", 0}})).substr(0, 18),
-              "spec.axes[0].count");
-    EXPECT_EQ(field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"from", 1}, {"to", 2}, {"step", -1}})).substr(0, 17),
-              "spec.axes[0].step");
+    EXPECT_EQ(
+        field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"from", 1}, {"to", 2}, {"count", 0}}))
+            .substr(0, 18),
+        "spec.axes[0].count");
+    EXPECT_EQ(
+        field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"from", 1}, {"to", 2}, {"step", -1}}))
+            .substr(0, 17),
+        "spec.axes[0].step");
     // One case out of range: the error names the field in the base spec and the case.
-    const std::string bad = field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"values", {9000.0, 9500.0, -5.0}}}));
+    const std::string bad =
+        field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"values", {9000.0, 9500.0, -5.0}}}));
     EXPECT_EQ(bad.substr(0, bad.find(" | ")), "spec.base.spec.initial_state.velocity_mps") << bad;
     EXPECT_NE(bad.find("case 2 of 3"), std::string::npos) << bad;
     // zip needs equal lengths
-    const std::string zip = field_of(sweep_of(base,
-                                              {{{"path", "initial_state.velocity_mps"}, {"values", {9000.0, 9500.0}}},
-                                               {{"path", "control.bank_deg"}, {"values", {0.0}}}},
-                                              "zip"));
+    const std::string zip =
+        field_of(sweep_of(base,
+                          {{{"path", "initial_state.velocity_mps"}, {"values", {9000.0, 9500.0}}},
+                           {{"path", "control.bank_deg"}, {"values", {0.0}}}},
+                          "zip"));
     EXPECT_EQ(zip.substr(0, 9), "spec.axes") << zip;
-    EXPECT_EQ(field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"values", {9000.0}}, {"count", 2}})).substr(0, 12),
-              "spec.axes[0]");
+    EXPECT_EQ(
+        field_of(with_axis({{"path", "initial_state.velocity_mps"}, {"values", {9000.0}}, {"count", 2}}))
+            .substr(0, 12),
+        "spec.axes[0]");
 }
 
 TEST(Sweep, TheCaseLimitIsAClearError) {
@@ -173,10 +196,11 @@ TEST(Sweep, TheCaseLimitIsAClearError) {
     aga::api::JobLimits five;
     five.max_sweep_cases = 5;
     aga::api::set_job_limits(five);
-    const json job = sweep_of(mars_simulate(),
-                              {{{"path", "initial_state.velocity_mps"}, {"values", {8000.0, 9000.0, 10000.0}}},
-                               {{"path", "control.bank_deg"}, {"values", {0.0, 180.0}}}},
-                              "grid");
+    const json job =
+        sweep_of(mars_simulate(),
+                 {{{"path", "initial_state.velocity_mps"}, {"values", {8000.0, 9000.0, 10000.0}}},
+                  {{"path", "control.bank_deg"}, {"values", {0.0, 180.0}}}},
+                 "grid");
     const std::string f = field_of(job);
     aga::api::set_job_limits(saved);
     EXPECT_EQ(f.substr(0, f.find(" | ")), "spec.axes") << f;
@@ -185,6 +209,7 @@ TEST(Sweep, TheCaseLimitIsAClearError) {
 }
 
 TEST(Sweep, TableCsvQuotesWhatNeedsIt) {
-    const json table = {{"columns", {"a", "b,c", "d"}}, {"rows", {{1.5, "x \"y\"", nullptr}, {2, true, "ok"}}}};
+    const json table = {{"columns", {"a", "b,c", "d"}},
+                        {"rows", {{1.5, "x \"y\"", nullptr}, {2, true, "ok"}}}};
     EXPECT_EQ(aga::api::table_to_csv(table), "a,\"b,c\",d\n1.5,\"x \"\"y\"\"\",\n2,true,ok\n");
 }

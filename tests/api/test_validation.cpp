@@ -66,7 +66,8 @@ TEST(Validation, EachBadInputNamesItsField) {
         {"/spec/integrator", json{{"tolerance", 0.1}}, "spec.integrator.tolerance"},
         {"/spec/integrator", json{{"output_interval_s", 1e-4}}, "spec.integrator.output_interval_s"},
         {"/spec/vehicle/aerodynamics/model", "magic", "spec.vehicle.aerodynamics.model"},
-        {"/spec/atmosphere", json{{"model", "exponential"}, {"scale_height_m", 0}}, "spec.atmosphere.scale_height_m"},
+        {"/spec/atmosphere", json{{"model", "exponential"}, {"scale_height_m", 0}},
+         "spec.atmosphere.scale_height_m"},
         {"/spec/unknown_key", 1, "spec.unknown_key"},
         {"/spec/control/bank", 10, "spec.control.bank"},
         {"/type", "fly", "type"},
@@ -105,12 +106,14 @@ TEST(Validation, RangeIsInTheMessage) {
 }
 
 TEST(Validation, EpochForms) {
-    for (const json& e : {json("2007-02-25T01:54:00 UTC"), json("2000-01-01T12:00:00 TDB"), json(225640800.0)}) {
+    for (const json& e :
+         {json("2007-02-25T01:54:00 UTC"), json("2000-01-01T12:00:00 TDB"), json(225640800.0)}) {
         json job = base_job();
         job["spec"]["epoch"] = e;
         EXPECT_EQ(rejected_field(job), "") << e;
     }
-    for (const json& e : {json("yesterday"), json("2007-02-25T01:54:00"), json("2007-13-25T01:54:00 UTC"), json(true)}) {
+    for (const json& e :
+         {json("yesterday"), json("2007-02-25T01:54:00"), json("2007-13-25T01:54:00 UTC"), json(true)}) {
         json job = base_job();
         job["spec"]["epoch"] = e;
         EXPECT_EQ(rejected_field(job), "spec.epoch") << e;

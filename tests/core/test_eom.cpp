@@ -67,17 +67,20 @@ TEST(EquationsOfMotion, SphericalEquationsMatchCentralDifferencesOfTheTrajectory
         const double cg = std::cos(g_), sg = std::sin(g_), cc = std::cos(chi), sc = std::sin(chi);
         const double cd = std::cos(del), sd = std::sin(del);
         const double model[6] = {
-            V * cg * sc / (R * cd),                                             // (6.1) longitude rate
-            V * cg * cc / R,                                                    // (6.2) latitude rate
-            V * sg,                                                             // (6.3) radius rate
-            -D - g * sg + w * w * R * cd * (sg * cd - cg * sd * cc),            // (6.4)
+            V * cg * sc / (R * cd),                                   // (6.1) longitude rate
+            V * cg * cc / R,                                          // (6.2) latitude rate
+            V * sg,                                                   // (6.3) radius rate
+            -D - g * sg + w * w * R * cd * (sg * cd - cg * sd * cc),  // (6.4)
             (L * std::cos(bank) - (g - V * V / R) * cg) / V + 2 * w * cd * sc +
-                w * w * R * cd * (cd * cg + sd * sg * cc) / V,                  // (6.5)
-            (V * V / R * cg * sc * std::tan(del) + L * std::sin(bank) / cg - 2 * w * V * (std::tan(g_) * cd * cc - sd) +
-             w * w * R * sd * cd * sc / cg) / V,                                // (6.6)
+                w * w * R * cd * (cd * cg + sd * sg * cc) / V,  // (6.5)
+            (V * V / R * cg * sc * std::tan(del) + L * std::sin(bank) / cg -
+             2 * w * V * (std::tan(g_) * cd * cc - sd) + w * w * R * sd * cd * sc / cg) /
+                V,  // (6.6)
         };
         // Fourth-order central differences: (-f(+2) + 8 f(+1) - 8 f(-1) + f(-2)) / (12 h).
-        auto cdiff = [&](double fa2, double fa, double fb, double fb2) { return (-fb2 + 8 * fb - 8 * fa + fa2) / (12 * h); };
+        auto cdiff = [&](double fa2, double fa, double fb, double fb2) {
+            return (-fb2 + 8 * fb - 8 * fa + fa2) / (12 * h);
+        };
         auto lon = [&](const FlightParameters& x) { return unwrap(x.longitude_rad, m.longitude_rad); };
         auto hdg = [&](const FlightParameters& x) { return unwrap(x.heading_rad, m.heading_rad); };
         const double numeric[6] = {
@@ -85,12 +88,15 @@ TEST(EquationsOfMotion, SphericalEquationsMatchCentralDifferencesOfTheTrajectory
             cdiff(a2.latitude_rad, a.latitude_rad, b.latitude_rad, b2.latitude_rad),
             cdiff(a2.radius_m, a.radius_m, b.radius_m, b2.radius_m),
             cdiff(a2.speed_mps, a.speed_mps, b.speed_mps, b2.speed_mps),
-            cdiff(a2.flight_path_angle_rad, a.flight_path_angle_rad, b.flight_path_angle_rad, b2.flight_path_angle_rad),
+            cdiff(a2.flight_path_angle_rad, a.flight_path_angle_rad, b.flight_path_angle_rad,
+                  b2.flight_path_angle_rad),
             cdiff(hdg(a2), hdg(a), hdg(b), hdg(b2)),
         };
         // Scales: typical magnitudes of each rate over the pass.
-        const double scale[6] = {V / R, V / R, V, std::max(1.0, D + g), std::max(1e-3, L / V + g / V), std::max(1e-3, L / V)};
-        for (int k = 0; k < 6; ++k) max_rel[k] = std::max(max_rel[k], std::abs(model[k] - numeric[k]) / scale[k]);
+        const double scale[6] = {
+            V / R, V / R, V, std::max(1.0, D + g), std::max(1e-3, L / V + g / V), std::max(1e-3, L / V)};
+        for (int k = 0; k < 6; ++k)
+            max_rel[k] = std::max(max_rel[k], std::abs(model[k] - numeric[k]) / scale[k]);
         ++checked;
     }
     EXPECT_GT(checked, 100);

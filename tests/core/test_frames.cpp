@@ -28,8 +28,8 @@ TEST(Frames, ElementaryRotationsAreOrthonormalWithUnitDeterminant) {
 TEST(Frames, VerticalFromRotatingMatchesTheClosedFormOfEq2_6) {
     const double d = 0.3, t = -1.1;  // latitude delta, longitude tau
     Mat3 expected;
-    expected << -std::sin(d) * std::cos(t), -std::sin(d) * std::sin(t), std::cos(d), -std::sin(t), std::cos(t), 0.0,
-        -std::cos(d) * std::cos(t), -std::cos(d) * std::sin(t), -std::sin(d);
+    expected << -std::sin(d) * std::cos(t), -std::sin(d) * std::sin(t), std::cos(d), -std::sin(t),
+        std::cos(t), 0.0, -std::cos(d) * std::cos(t), -std::cos(d) * std::sin(t), -std::sin(d);
     EXPECT_LT((c_vertical_from_rotating(d, t) - expected).norm(), 1e-15);
 }
 
@@ -40,8 +40,8 @@ TEST(Frames, TrajectoryAndAerodynamicMatchEqs2_7And2_9) {
         std::sin(g) * std::cos(c), std::sin(g) * std::sin(c), std::cos(g);
     EXPECT_LT((c_trajectory_from_vertical(g, c) - e7).norm(), 1e-15);
     Mat3 e9;
-    e9 << std::cos(a) * std::cos(b), std::sin(b), std::sin(a) * std::cos(b), -std::cos(a) * std::sin(b), std::cos(b),
-        -std::sin(a) * std::sin(b), -std::sin(a), 0.0, std::cos(a);
+    e9 << std::cos(a) * std::cos(b), std::sin(b), std::sin(a) * std::cos(b), -std::cos(a) * std::sin(b),
+        std::cos(b), -std::sin(a) * std::sin(b), -std::sin(a), 0.0, std::cos(a);
     EXPECT_LT((c_aerodynamic_from_body(a, b) - e9).norm(), 1e-15);
 }
 
@@ -60,7 +60,8 @@ TEST(FlightParameters, RoundTripIsExactToRounding) {
         const double angle = 10.0 * u(rng);
         for (auto frame : {VelocityFrame::rotating, VelocityFrame::inertial}) {
             const State s = inertial_state(fp, angle, mars.rotation_rate_rad_s, mars.radius_m, frame);
-            const FlightParameters back = flight_parameters(s, angle, mars.rotation_rate_rad_s, mars.radius_m, frame);
+            const FlightParameters back =
+                flight_parameters(s, angle, mars.rotation_rate_rad_s, mars.radius_m, frame);
             EXPECT_NEAR(back.altitude_m, fp.altitude_m, 1e-8 * mars.radius_m);
             EXPECT_NEAR(back.latitude_rad, fp.latitude_rad, 1e-12);
             EXPECT_NEAR(back.longitude_rad, fp.longitude_rad, 1e-12);

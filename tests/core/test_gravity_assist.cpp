@@ -44,7 +44,8 @@ TEST(GravityAssist, EnergyAndAngularMomentumAreConservedWithoutDragAndJ2) {
     for (const auto& smp : r.samples) {
         const Conic ci = conic_from_state(smp.state, mu);
         max_de = std::max(max_de, std::abs(ci.energy_j_kg / c0.energy_j_kg - 1.0));
-        max_dh = std::max(max_dh, (ci.angular_momentum - c0.angular_momentum).norm() / c0.angular_momentum.norm());
+        max_dh =
+            std::max(max_dh, (ci.angular_momentum - c0.angular_momentum).norm() / c0.angular_momentum.norm());
     }
     EXPECT_LT(max_de, 1e-10);
     EXPECT_LT(max_dh, 1e-10);
@@ -67,7 +68,8 @@ TEST(GravityAssist, Table7_2GravityAssistColumns) {
     struct Row {
         double speed, v_inf_kms, incl_deg;
     };
-    const Row rows[] = {{8000.0, 6.54, 43.71}, {9000.0, 7.75, 43.85}, {10000.0, 8.91, 43.96}, {11000.0, 10.04, 44.05}};
+    const Row rows[] = {
+        {8000.0, 6.54, 43.71}, {9000.0, 7.75, 43.85}, {10000.0, 8.91, 43.96}, {11000.0, 10.04, 44.05}};
     for (const auto& row : rows) {
         SimulationSettings s = mars_settings(row.speed, -14.0, true);
         ConstantController c({});

@@ -23,10 +23,11 @@ TEST(Heating, SuttonGravesKMixesByMassFraction) {
     const double gn = 1.0 / (3.798 * 3.798 * std::pow(71.4, 0.15));
     const double ghe = 1.0 / (2.551 * 2.551 * std::pow(10.22, 0.15));
     const double sum = cn / (28.02 * gn) + che / (4.003 * ghe);
-    EXPECT_NEAR(sutton_graves_k({{"N2", 0.5}, {"He", 0.5}}), 0.0885 / std::pow(0.71, 0.6) / std::sqrt(sum), 1e-15);
-    // Unknown species (no Table 4.2 data) are left out.
-    EXPECT_NEAR(sutton_graves_k({{"N2", 0.5}, {"He", 0.5}, {"CH4", 0.1}}), sutton_graves_k({{"N2", 0.5}, {"He", 0.5}}),
+    EXPECT_NEAR(sutton_graves_k({{"N2", 0.5}, {"He", 0.5}}), 0.0885 / std::pow(0.71, 0.6) / std::sqrt(sum),
                 1e-15);
+    // Unknown species (no Table 4.2 data) are left out.
+    EXPECT_NEAR(sutton_graves_k({{"N2", 0.5}, {"He", 0.5}, {"CH4", 0.1}}),
+                sutton_graves_k({{"N2", 0.5}, {"He", 0.5}}), 1e-15);
 }
 
 TEST(Heating, ConvectiveHeatFluxEq4_20) {
@@ -53,7 +54,8 @@ TEST(Heating, TauberSuttonEarthWithTheCapOnA) {
     const double rho = 1e-4, v = 11000.0;
     double a = 1.072e6 * std::pow(v, -1.88) * std::pow(rho, -0.325);
     a = std::min(a, 0.6);
-    EXPECT_NEAR(radiative_heat_flux(RadiativeModel::earth, rho, 1.0, v), 4.736e8 * std::pow(rho, 1.22) * 151.0, 1e-6);
+    EXPECT_NEAR(radiative_heat_flux(RadiativeModel::earth, rho, 1.0, v),
+                4.736e8 * std::pow(rho, 1.22) * 151.0, 1e-6);
     EXPECT_NEAR(radiative_heat_flux(RadiativeModel::earth, rho, 1.5, v),
                 4.736e8 * std::pow(1.5, a) * std::pow(rho, 1.22) * 151.0, 1e-6);
 }
@@ -88,8 +90,8 @@ TEST(Heating, GLoadEq2_26) {
 TEST(Heating, StandardSuttonGravesIsSqrt2AboveTheSeeds) {
     EXPECT_NEAR(standard_convective_coefficient_from_k(0.1106), 0.1106 / (2.0 * std::sqrt(101325.0)), 1e-18);
     EXPECT_NEAR(standard_convective_coefficient_from_k(0.1106), 1.7373e-4, 1e-8);
-    EXPECT_NEAR(standard_convective_coefficient_from_k(0.1232) / convective_coefficient_from_k(0.1232), std::sqrt(2.0),
-                1e-14);
+    EXPECT_NEAR(standard_convective_coefficient_from_k(0.1232) / convective_coefficient_from_k(0.1232),
+                std::sqrt(2.0), 1e-14);
 }
 
 // Table 4.3 beyond its last speed: held (the seed's) or the last interval's slope continued.
@@ -104,5 +106,6 @@ TEST(Heating, MarsRadiativeTableHeldOrExtrapolated) {
     // Eq. (4.21) scales with f: rho 1e-4, R_N 1 at 10.3 km/s.
     const double q_hold = radiative_heat_flux(RadiativeModel::mars, 1e-4, 1.0, 10300.0);
     EXPECT_NEAR(q_hold, 2.35e8 * std::pow(1e-4, 1.19) * 32.8, 1e-9 * q_hold);
-    EXPECT_NEAR(radiative_heat_flux(RadiativeModel::mars, 1e-4, 1.0, 10300.0, true) / q_hold, 58.15 / 32.8, 1e-12);
+    EXPECT_NEAR(radiative_heat_flux(RadiativeModel::mars, 1e-4, 1.0, 10300.0, true) / q_hold, 58.15 / 32.8,
+                1e-12);
 }

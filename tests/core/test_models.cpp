@@ -17,8 +17,8 @@ TEST(Bodies, AllBuiltInWithTableValues) {
     const auto mars = *builtin_body("Mars");
     // Table 3.1: mass 0.64185e24 kg -> GM = G M with G = 6.67259e-11 (Section 3.1.1): within 0.1 %.
     EXPECT_NEAR(mars.mu_m3_s2 / (6.67259e-11 * 0.64185e24), 1.0, 1e-3);
-    EXPECT_NEAR(mars.radius_m, 3389.9e3, 0.5e3);  // Table 3.1 mean radius
-    EXPECT_DOUBLE_EQ(mars.j2, 1960.5e-6);        // Table 3.2
+    EXPECT_NEAR(mars.radius_m, 3389.9e3, 0.5e3);               // Table 3.1 mean radius
+    EXPECT_DOUBLE_EQ(mars.j2, 1960.5e-6);                      // Table 3.2
     EXPECT_DOUBLE_EQ(mars.atmosphere.scale_height_m, 11.1e3);  // Table 3.3
     EXPECT_DOUBLE_EQ(mars.atmosphere.rho0_kg_m3, 0.020);
     const auto jup = *builtin_body("Jupiter");
@@ -42,7 +42,8 @@ TEST(Atmosphere, ExponentialEq3_13AndPerfectGas) {
     EXPECT_NEAR(s.gas.molar_mass_kg_mol, 0.0434, 0.001);
     EXPECT_NEAR(p.speed_of_sound_mps, std::sqrt(1.29 * 8.314462618 / s.gas.molar_mass_kg_mol * 210.0), 1e-9);
     // Eq. (4.1) mean free path scales as 1/rho.
-    EXPECT_NEAR(atm->properties(0.0).mean_free_path_m / atm->properties(11.1e3).mean_free_path_m, 1.0 / std::exp(1.0), 1e-12);
+    EXPECT_NEAR(atm->properties(0.0).mean_free_path_m / atm->properties(11.1e3).mean_free_path_m,
+                1.0 / std::exp(1.0), 1e-12);
     s.density_scale = 1.1;
     EXPECT_NEAR(make_atmosphere(s)->density(5e3), 1.1 * atm->density(5e3), 1e-15);
 }
@@ -59,7 +60,8 @@ TEST(Atmosphere, TabulatedIsLogLinearAndReadsCsv) {
     EXPECT_NEAR(atm->properties(15000.0).temperature_k, 170.0, 1e-12);
     EXPECT_NEAR(atm->density(30000.0), 1e-5, 1e-17);  // extends with the last scale height
     EXPECT_THROW(parse_tabulated_atmosphere_csv("altitude_m,density_kg_m3\n0,1\n"), std::invalid_argument);
-    EXPECT_THROW(parse_tabulated_atmosphere_csv("altitude_m,density_kg_m3,temperature_k\n0,x,1\n"), std::invalid_argument);
+    EXPECT_THROW(parse_tabulated_atmosphere_csv("altitude_m,density_kg_m3,temperature_k\n0,x,1\n"),
+                 std::invalid_argument);
     s.table.altitude_m = {0, 0, 1};
     s.table.density_kg_m3 = {1, 1, 1};
     s.table.temperature_k = {1, 1, 1};
@@ -79,7 +81,8 @@ TEST(Aerodynamics, TableIsBilinearAndClamped) {
     f.mach = 20.0;
     EXPECT_NEAR(m->coefficients(0.2, 0.0, f).cl, 0.4, 1e-15);
     EXPECT_NEAR(*m->alpha_at_max_lift_to_drag_rad(), 0.1, 1e-15);
-    EXPECT_THROW(make_table_aerodynamics(AeroTable{{0.1, 0.0}, {}, {0, 0}, {1, 1}, {}}), std::invalid_argument);
+    EXPECT_THROW(make_table_aerodynamics(AeroTable{{0.1, 0.0}, {}, {0, 0}, {1, 1}, {}}),
+                 std::invalid_argument);
 }
 
 // Geodetic altitude above the IAU ellipsoid (body.altitude_reference "ellipsoid").
@@ -99,14 +102,21 @@ TEST(Ellipsoid, GeodeticAltitudeByHand) {
                 const double phi = phi_deg * constants::deg, sp = std::sin(phi);
                 const double n = A / std::sqrt(1.0 - e2 * sp * sp);
                 const double rho = (n + h) * std::cos(phi), z = (n * (1.0 - e2) + h) * sp;
-                EXPECT_NEAR(geodetic_altitude_m(*b, rho, z), h, 1e-5) << b->name << " " << phi_deg << " " << h;
+                EXPECT_NEAR(geodetic_altitude_m(*b, rho, z), h, 1e-5)
+                    << b->name << " " << phi_deg << " " << h;
             }
         }
     }
     // The figure: Jupiter's 1-bar level at 30 deg (geocentric) latitude is ~1,250 km below
     // the equatorial sphere, and at Mars' pole the ellipsoid is 20 km inside the equatorial sphere.
     const double lat = 30.0 * constants::deg;
-    const double r30 = radius_at_altitude_m([&] { BodyConstants b = jup; b.geodetic_altitude = true; return b; }(), lat, 0.0);
+    const double r30 = radius_at_altitude_m(
+        [&] {
+            BodyConstants b = jup;
+            b.geodetic_altitude = true;
+            return b;
+        }(),
+        lat, 0.0);
     EXPECT_NEAR(jup.equatorial_radius_m - r30, 1250e3, 30e3);
     EXPECT_NEAR(a - c, 19990.0, 1e-6);
     // The volumetric mean radius: Jupiter's IAU 69,911 km.

@@ -28,8 +28,8 @@ json summary(const json& control, double fpa_deg = -11.5) {
     return aga::api::run_job(mars_job(control, fpa_deg)).result["summary"];
 }
 
-const json reference_nodes = {{"type", "nodes"}, {"bank_deg", {110, 110, 110, 110, 110, 110}},
-                              {"reversal", {{"threshold_deg", 1.0}}}};
+const json reference_nodes = {
+    {"type", "nodes"}, {"bank_deg", {110, 110, 110, 110, 110, 110}}, {"reversal", {{"threshold_deg", 1.0}}}};
 
 std::string field_of(const json& job) {
     try {
@@ -43,7 +43,8 @@ std::string field_of(const json& job) {
 }  // namespace
 
 TEST(NodeControl, ConstantNodesEqualTheConstantController) {
-    const json a = summary({{"type", "nodes"}, {"bank_deg", {180, 180, 180}}, {"reversal", {{"mode", "none"}}}});
+    const json a =
+        summary({{"type", "nodes"}, {"bank_deg", {180, 180, 180}}, {"reversal", {{"mode", "none"}}}});
     const json b = summary({{"type", "constant"}, {"bank_deg", 180}});
     EXPECT_EQ(a["exit_reason"], b["exit_reason"]);
     EXPECT_DOUBLE_EQ(a["atmospheric_bending_deg"].get<double>(), b["atmospheric_bending_deg"].get<double>());
@@ -51,16 +52,19 @@ TEST(NodeControl, ConstantNodesEqualTheConstantController) {
 }
 
 TEST(NodeControl, ReversalsKeepTheInclinationNearItsTarget) {
-    const json open = summary({{"type", "nodes"}, {"bank_deg", {100, 100, 100, 100}}, {"reversal", {{"mode", "none"}}}});
-    const json rev = summary({{"type", "nodes"}, {"bank_deg", {100, 100, 100, 100}}, {"reversal", {{"threshold_deg", 1.0}}}});
+    const json open =
+        summary({{"type", "nodes"}, {"bank_deg", {100, 100, 100, 100}}, {"reversal", {{"mode", "none"}}}});
+    const json rev = summary(
+        {{"type", "nodes"}, {"bank_deg", {100, 100, 100, 100}}, {"reversal", {{"threshold_deg", 1.0}}}});
     const double i0 = rev["inclination_in_deg"].get<double>();
     const double err_open = std::abs(open["inclination_out_deg"].get<double>() - i0);
     const double err_rev = std::abs(rev["inclination_out_deg"].get<double>() - i0);
     EXPECT_GT(err_open, 3.0);
     EXPECT_LT(err_rev, 1.5);
     // The plane mode steers on the angle between the orbital planes (RAAN included).
-    const json plane =
-        summary({{"type", "nodes"}, {"bank_deg", {100, 100, 100, 100}}, {"reversal", {{"mode", "plane"}, {"threshold_deg", 1.0}}}});
+    const json plane = summary({{"type", "nodes"},
+                                {"bank_deg", {100, 100, 100, 100}},
+                                {"reversal", {{"mode", "plane"}, {"threshold_deg", 1.0}}}});
     EXPECT_LT(std::abs(plane["inclination_out_deg"].get<double>() - i0), 1.5);
     EXPECT_LT(std::abs(plane["raan_out_deg"].get<double>() - plane["raan_in_deg"].get<double>()), 3.0);
 }
@@ -82,7 +86,9 @@ TEST(NodeControl, SplineOverTheBendingAngle) {
 TEST(DragTracking, ReproducesTheReferenceBankProfileFromItsOwnInitialState) {
     // Section 6.3.1: same initial state as the reference -> the bank angles of the reference.
     const json ref_job = mars_job(reference_nodes);
-    json dt_job = mars_job({{"type", "drag_tracking"}, {"reference", reference_nodes}, {"bank_rate_deg_s", 0},
+    json dt_job = mars_job({{"type", "drag_tracking"},
+                            {"reference", reference_nodes},
+                            {"bank_rate_deg_s", 0},
                             {"exit_guidance", "reference"}});
     const auto ref = aga::api::run_job(ref_job);
     const auto dt = aga::api::run_job(dt_job);
@@ -114,7 +120,7 @@ TEST(DragTracking, FollowsTheReferenceThroughSteepAndShallowEntries) {
         const json s = summary({{"type", "drag_tracking"}, {"reference", ref}}, -11.5 + d);
         ASSERT_EQ(s["exit_reason"], "exited_atmosphere") << d;
         const double v_dt = s["v_inf_out_mps"].get<double>();
-        EXPECT_GT(std::abs(v_open - v_ref), 300.0) << d;   // untracked: hundreds of m/s off
+        EXPECT_GT(std::abs(v_open - v_ref), 300.0) << d;       // untracked: hundreds of m/s off
         EXPECT_LT(std::abs(v_dt - v_ref), 0.01 * v_ref) << d;  // tracked: within 1 %
     }
 }
@@ -122,16 +128,19 @@ TEST(DragTracking, FollowsTheReferenceThroughSteepAndShallowEntries) {
 TEST(GuidanceSpecs, InvalidSettingsNameTheField) {
     EXPECT_EQ(field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90}}})), "spec.control.bank_deg");
     EXPECT_EQ(field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90, 200}}})), "spec.control.bank_deg[1]");
-    EXPECT_EQ(field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90, 90}}, {"theta_deg", {10, 5}}})), "spec.control.theta_deg");
-    EXPECT_EQ(field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90, 90}}, {"reversal", {{"mode", "raan"}}}})),
-              "spec.control.reversal.mode");
+    EXPECT_EQ(field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90, 90}}, {"theta_deg", {10, 5}}})),
+              "spec.control.theta_deg");
+    EXPECT_EQ(
+        field_of(mars_job({{"type", "nodes"}, {"bank_deg", {90, 90}}, {"reversal", {{"mode", "raan"}}}})),
+        "spec.control.reversal.mode");
     EXPECT_EQ(field_of(mars_job({{"type", "drag_tracking"}})), "spec.control.reference");
     EXPECT_EQ(field_of(mars_job({{"type", "drag_tracking"}, {"reference", {{"bank_deg", {1, 2}}}}})),
               "spec.control.reference.drag_mps2");
     EXPECT_EQ(field_of(mars_job({{"type", "drag_tracking"}, {"reference", reference_nodes}, {"zeta", -1}})),
               "spec.control.zeta");
     // The normalised spec validates again as it is.
-    const json v = aga::api::validate_job(mars_job({{"type", "drag_tracking"}, {"reference", reference_nodes}}));
+    const json v =
+        aga::api::validate_job(mars_job({{"type", "drag_tracking"}, {"reference", reference_nodes}}));
     EXPECT_NO_THROW(aga::api::validate_job(v));
     EXPECT_EQ(v["spec"]["control"]["reference"]["theta_deg"].size(), 6u);
 }
@@ -154,11 +163,14 @@ TEST(GuidanceSpecs, InlineDragProfileIsTracked) {
         e.push_back(dr.energy_j_kg[i]);
         d.push_back(dr.drag_mps2[i]);
     }
-    const json sm = summary({{"type", "drag_tracking"},
-                             {"reference", {{"energy_j_kg", e}, {"drag_mps2", d}, {"theta_deg", {0, 180}}, {"bank_deg", {110, 110}}}},
-                             {"reversal", {{"threshold_deg", 1.0}}}},
-                            -11.4);
-    EXPECT_NEAR(sm["v_inf_out_mps"].get<double>(), ref.result["summary"]["v_inf_out_mps"].get<double>(), 150.0);
+    const json sm =
+        summary({{"type", "drag_tracking"},
+                 {"reference",
+                  {{"energy_j_kg", e}, {"drag_mps2", d}, {"theta_deg", {0, 180}}, {"bank_deg", {110, 110}}}},
+                 {"reversal", {{"threshold_deg", 1.0}}}},
+                -11.4);
+    EXPECT_NEAR(sm["v_inf_out_mps"].get<double>(), ref.result["summary"]["v_inf_out_mps"].get<double>(),
+                150.0);
 }
 
 namespace {
@@ -167,8 +179,11 @@ json montecarlo_job(int samples, unsigned seed) {
     j["type"] = "montecarlo";
     j["spec"]["samples"] = samples;
     j["spec"]["seed"] = seed;
-    j["spec"]["dispersions"] = {{"flight_path_angle_deg", 0.1}, {"velocity_mps", 10.0}, {"density_scale", 0.1},
-                                {"cl_scale", 0.05}, {"cd_scale", 0.05}};
+    j["spec"]["dispersions"] = {{"flight_path_angle_deg", 0.1},
+                                {"velocity_mps", 10.0},
+                                {"density_scale", 0.1},
+                                {"cl_scale", 0.05},
+                                {"cd_scale", 0.05}};
     return j;
 }
 }  // namespace
@@ -177,8 +192,10 @@ TEST(MonteCarlo, StatisticsAgainstTheReferenceAndReproducibleBySeed) {
     const auto a = aga::api::run_job(montecarlo_job(16, 3));
     const json& s = a.result["summary"];
     EXPECT_EQ(s["samples"], 16);
-    for (const char* k : {"velocity_bending_deg", "v_inf_out_mps", "inclination_out_deg", "max_g_load", "max_heat_flux_w_cm2"})
-        for (const char* f : {"mean", "std", "min", "max", "reference"}) EXPECT_TRUE(s[k].contains(f)) << k << "." << f;
+    for (const char* k : {"velocity_bending_deg", "v_inf_out_mps", "inclination_out_deg", "max_g_load",
+                          "max_heat_flux_w_cm2"})
+        for (const char* f : {"mean", "std", "min", "max", "reference"})
+            EXPECT_TRUE(s[k].contains(f)) << k << "." << f;
     EXPECT_EQ(s["exit_reasons"]["exited_atmosphere"], 16);
     // Drag tracking holds V_inf+ close to the reference through the dispersions (Table 9.1: a few per cent).
     EXPECT_LT(std::abs(s["v_inf_out_mps"]["difference_pct"].get<double>()), 3.0);
@@ -214,7 +231,8 @@ TEST(MonteCarlo, OffsetsGiveTheCasesOfTable91AndBadSpecsNameTheField) {
 // with L/D = 5 so that the lift can hold the altitude for a while.
 namespace {
 json hold_job(double altitude_m, double exit_theta_deg) {
-    json j = mars_job({{"type", "altitude_hold"}, {"altitude_m", altitude_m}, {"exit_theta_deg", exit_theta_deg}});
+    json j =
+        mars_job({{"type", "altitude_hold"}, {"altitude_m", altitude_m}, {"exit_theta_deg", exit_theta_deg}});
     j["spec"]["vehicle"]["aerodynamics"] = {{"model", "constant"}, {"cl", 0.25}, {"cd", 0.05}};
     return j;
 }
@@ -279,8 +297,10 @@ TEST(MonteCarlo, TunesTheTrackerGains) {
     std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_drag_tracking.json");
     json job = json::parse(in);
     job["spec"]["samples"] = 4;
-    job["spec"]["tune"] = {{"zeta_bounds", {0.3, 1.5}}, {"omega_bounds_rad_s", {0.05, 0.3}},
-                           {"population", 7},          {"generations", 2},
+    job["spec"]["tune"] = {{"zeta_bounds", {0.3, 1.5}},
+                           {"omega_bounds_rad_s", {0.05, 0.3}},
+                           {"population", 7},
+                           {"generations", 2},
                            {"cases", 2}};
     const json r = aga::api::run_job(job).result;
     ASSERT_TRUE(r.contains("tuning"));
@@ -293,7 +313,8 @@ TEST(MonteCarlo, TunesTheTrackerGains) {
     EXPECT_EQ(t["evaluations"].get<long>(), 7 * 3);
     const double theta_ref = r["reference"]["atmospheric_bending_deg"].get<double>();
     double err = 0.0;
-    for (int i = 0; i < 2; ++i) err += std::abs(r["samples"][i]["atmospheric_bending_deg"].get<double>() - theta_ref);
+    for (int i = 0; i < 2; ++i)
+        err += std::abs(r["samples"][i]["atmospheric_bending_deg"].get<double>() - theta_ref);
     EXPECT_NEAR(err / 2.0, t["mean_abs_theta_error_deg"].get<double>(), 1e-9);
     const json again = aga::api::run_job(job).result;
     EXPECT_EQ(again["tuning"], t);
@@ -395,10 +416,11 @@ TEST(AltitudeHold, ConstantAltitudeCruiseFollowsTheAnalyticLaw) {
     // Least-squares slope of ln(V² - g r) over θ.
     double st = 0, sl = 0, stt = 0, stl = 0;
     const double n = static_cast<double>(th.size());
-    for (std::size_t k = 0; k < th.size(); ++k) st += th[k], sl += lnw[k], stt += th[k] * th[k], stl += th[k] * lnw[k];
+    for (std::size_t k = 0; k < th.size(); ++k)
+        st += th[k], sl += lnw[k], stt += th[k] * th[k], stl += th[k] * lnw[k];
     const double slope = (n * stl - st * sl) / (n * stt - st * st);
-    EXPECT_NEAR(slope, -2.0 / ld, 0.01 * 2.0 / ld) << "over theta " << th.front() * 180 / M_PI << "-"
-                                                   << th.back() * 180 / M_PI << " deg";
+    EXPECT_NEAR(slope, -2.0 / ld, 0.01 * 2.0 / ld)
+        << "over theta " << th.front() * 180 / M_PI << "-" << th.back() * 180 / M_PI << " deg";
     // And end to end: the ratio of V² - g r at the two ends of the cruise.
     const double predicted = std::exp(-2.0 * (th.back() - th.front()) / ld);
     EXPECT_NEAR(std::exp(lnw.back() - lnw.front()) / predicted, 1.0, 0.01);

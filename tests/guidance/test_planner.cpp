@@ -51,7 +51,9 @@ TEST(Planner, MoeadFindsTheHimmelblauMinimum) {
 
 TEST(Planner, SadeMinimisesAScalar) {
     const auto r = aga::planning::minimise_sade(
-        [](const std::vector<double>& x) { return (x[0] - 0.662) * (x[0] - 0.662) + (x[1] - 0.126) * (x[1] - 0.126); },
+        [](const std::vector<double>& x) {
+            return (x[0] - 0.662) * (x[0] - 0.662) + (x[1] - 0.126) * (x[1] - 0.126);
+        },
         {0.0, 0.0}, {2.0, 1.0}, 15, 100, 5u);
     EXPECT_NEAR(r.x[0], 0.662, 1e-2);
     EXPECT_NEAR(r.x[1], 0.126, 1e-2);
@@ -59,14 +61,17 @@ TEST(Planner, SadeMinimisesAScalar) {
 
 TEST(Planner, GradedPenaltyRanksInfeasiblePasses) {
     json spec = optimize_job()["spec"];
-    for (const char* k : {"nodes", "population", "generations", "neighbourhood", "seed", "flight_path_angle_bounds_deg"}) spec.erase(k);
+    for (const char* k :
+         {"nodes", "population", "generations", "neighbourhood", "seed", "flight_path_angle_bounds_deg"})
+        spec.erase(k);
     aga::api::SimulateSpec sim = aga::api::read_simulate_spec(spec, "spec", false);
     aga::planning::PlannerSettings p;
     p.simulation = sim.settings;
     p.nodes = 3;
     p.fpa_min_rad = p.fpa_max_rad = 0;
     p.optimise_flight_path_angle = false;
-    p.objectives = {{aga::planning::Objective::Kind::max_atmospheric_bending}, {aga::planning::Objective::Kind::min_inclination_error}};
+    p.objectives = {{aga::planning::Objective::Kind::max_atmospheric_bending},
+                    {aga::planning::Objective::Kind::min_inclination_error}};
     const auto lift_up = aga::planning::evaluate(p, {0, 0, 0});
     const auto lift_down = aga::planning::evaluate(p, {180, 180, 180});  // captured at -11.5 deg
     EXPECT_TRUE(lift_up.feasible);
@@ -86,10 +91,12 @@ TEST(Optimize, JobGivesAParetoFrontAndAControlSimulateAccepts) {
     const auto out = aga::api::run_job(optimize_job(), ctx);
     const json& r = out.result;
     const json& s = r["summary"];
-    for (const char* k : {"velocity_bending_deg", "atmospheric_bending_deg", "v_inf_out_mps", "inclination_out_deg",
-                          "max_g_load", "max_heat_flux_w_cm2", "feasible", "evaluations", "wall_s"})
+    for (const char* k :
+         {"velocity_bending_deg", "atmospheric_bending_deg", "v_inf_out_mps", "inclination_out_deg",
+          "max_g_load", "max_heat_flux_w_cm2", "feasible", "evaluations", "wall_s"})
         EXPECT_TRUE(s.contains(k)) << k;
-    EXPECT_EQ(s["evaluations"].get<long>(), 12 * 4 + 12);  // initial + 3 generations + the final re-evaluation
+    EXPECT_EQ(s["evaluations"].get<long>(),
+              12 * 4 + 12);  // initial + 3 generations + the final re-evaluation
     EXPECT_TRUE(s["feasible"].get<bool>());
     ASSERT_GE(r["pareto"].size(), 1u);
     EXPECT_TRUE(r["pareto"][0]["objectives"].contains("max_atmospheric_bending"));
@@ -101,7 +108,8 @@ TEST(Optimize, JobGivesAParetoFrontAndAControlSimulateAccepts) {
     json sim = {{"type", "simulate"}, {"spec", r["simulate_spec"]}};
     EXPECT_EQ(sim["spec"]["control"], r["control"]);
     const auto again = aga::api::run_job(sim);
-    EXPECT_NEAR(again.result["summary"]["atmospheric_bending_deg"].get<double>(), s["atmospheric_bending_deg"].get<double>(), 1e-6);
+    EXPECT_NEAR(again.result["summary"]["atmospheric_bending_deg"].get<double>(),
+                s["atmospheric_bending_deg"].get<double>(), 1e-6);
     // Deterministic for a seed.
     const auto twice = aga::api::run_job(optimize_job());
     EXPECT_EQ(twice.result["pareto"], r["pareto"]);
@@ -120,7 +128,8 @@ TEST(Optimize, IslandsAreTheirSeedsRunAlone) {
     }());
     ASSERT_EQ(both.result["islands"].size(), 2u);
     EXPECT_EQ(both.result["islands"][1]["best_objectives"], alone.result["islands"][0]["best_objectives"]);
-    EXPECT_EQ(both.result["summary"]["evaluations"].get<long>(), 2 * alone.result["summary"]["evaluations"].get<long>());
+    EXPECT_EQ(both.result["summary"]["evaluations"].get<long>(),
+              2 * alone.result["summary"]["evaluations"].get<long>());
 }
 
 TEST(Optimize, CancelsBetweenGenerations) {
@@ -139,7 +148,8 @@ TEST(Optimize, InvalidSettingsNameTheField) {
     EXPECT_EQ(field_of(with("nodes", 1)), "spec.nodes");
     EXPECT_EQ(field_of(with("neighbourhood", 12)), "spec.neighbourhood");
     EXPECT_EQ(field_of(with("bank_bounds_deg", json{90, 10})), "spec.bank_bounds_deg");
-    EXPECT_EQ(field_of(with("flight_path_angle_bounds_deg", json{-11, -12})), "spec.flight_path_angle_bounds_deg");
+    EXPECT_EQ(field_of(with("flight_path_angle_bounds_deg", json{-11, -12})),
+              "spec.flight_path_angle_bounds_deg");
     EXPECT_EQ(field_of(with("objectives", json{"max_atmospheric_bending"})), "spec.objectives");
     EXPECT_EQ(field_of(with("objectives", json{"max_atmospheric_bending", "fastest"})), "spec.objectives[1]");
     EXPECT_EQ(field_of(with("control", json{{"type", "constant"}})), "spec.control");
@@ -151,9 +161,11 @@ TEST(Optimize, InvalidSettingsNameTheField) {
 }
 
 TEST(Examples, OptimizeAndMonteCarloExamplesValidate) {
-    for (const char* name : {"optimize_mars_9kms.json", "optimize_mars_9kms_plane.json", "montecarlo_mars_drag_tracking.json",
-                             "montecarlo_mars_steep_entry.json", "optimize_mars_9kms_waverider_hold.json", "montecarlo_mars_tuned.json",
-                             "optimize_jupiter_72kms_waverider_hold.json", "montecarlo_mars_hold_tracking.json"}) {
+    for (const char* name :
+         {"optimize_mars_9kms.json", "optimize_mars_9kms_plane.json", "montecarlo_mars_drag_tracking.json",
+          "montecarlo_mars_steep_entry.json", "optimize_mars_9kms_waverider_hold.json",
+          "montecarlo_mars_tuned.json", "optimize_jupiter_72kms_waverider_hold.json",
+          "montecarlo_mars_hold_tracking.json"}) {
         std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
         ASSERT_TRUE(in.good()) << name;
         const json job = json::parse(in);

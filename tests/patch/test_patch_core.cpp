@@ -214,8 +214,8 @@ TEST(Onward, ClosestApproachOnALambertArc) {
     ASSERT_TRUE(hit.enters_soi);
     EXPECT_LT(hit.soi_entry_time_s, t1);
     EXPECT_NEAR(hit.relative_state_at_soi.head<3>().norm(), soi, 1e-6 * soi);
-    const OnwardResult miss = onward_closest_approach(s0, mu_sun, body(0.3 + 30.0 * constants::deg),
-                                                      1500.0 * 86400.0, soi);
+    const OnwardResult miss =
+        onward_closest_approach(s0, mu_sun, body(0.3 + 30.0 * constants::deg), 1500.0 * 86400.0, soi);
     EXPECT_GT(miss.closest_distance_m, 2.0 * soi);
     EXPECT_FALSE(miss.enters_soi);
 }
@@ -227,12 +227,15 @@ TEST(PatchCore, SpeedChangeBoundByHandAndBySampling) {
     const double vout = 7558.0, before = std::hypot(24000.0, 8000.0);
     const double deg = M_PI / 180.0;
     // The target (-V_p) is 90 deg off the axis; a 65 deg cone reaches to 25 deg from it.
-    const double by_hand = std::sqrt(24000.0 * 24000.0 + vout * vout - 2.0 * 24000.0 * vout * std::cos(25.0 * deg)) - before;
+    const double by_hand =
+        std::sqrt(24000.0 * 24000.0 + vout * vout - 2.0 * 24000.0 * vout * std::cos(25.0 * deg)) - before;
     EXPECT_NEAR(aga::patch::speed_change_bound_mps(vp, vin, vout, 65.0 * deg, true), by_hand, 1e-6);
     // A cone that contains -V_p: straight against the planet's velocity.
-    EXPECT_NEAR(aga::patch::speed_change_bound_mps(vp, vin, vout, 100.0 * deg, true), 24000.0 - vout - before, 1e-6);
+    EXPECT_NEAR(aga::patch::speed_change_bound_mps(vp, vin, vout, 100.0 * deg, true), 24000.0 - vout - before,
+                1e-6);
     // Largest increase: +V_p is 90 deg off as well.
-    const double up = std::sqrt(24000.0 * 24000.0 + vout * vout + 2.0 * 24000.0 * vout * std::cos(25.0 * deg)) - before;
+    const double up =
+        std::sqrt(24000.0 * 24000.0 + vout * vout + 2.0 * 24000.0 * vout * std::cos(25.0 * deg)) - before;
     EXPECT_NEAR(aga::patch::speed_change_bound_mps(vp, vin, vout, 65.0 * deg, false), up, 1e-6);
     // Sampling: a skewed geometry, directions at angles <= 40 deg from the axis.
     const aga::Vec3 vp2(20000.0, 9000.0, -3000.0), vin2(-2000.0, 6000.0, 4000.0);

@@ -83,7 +83,8 @@ TEST(PatchJob, RosettaGravityAssistMatchesSeed) {
     EXPECT_NEAR(s["entry"]["rotating"]["velocity_mps"].get<double>(), 10270.0, 1e-6);
     EXPECT_TRUE(s["b_plane"].contains("b_dot_t_m"));
     for (const char* pass : {"ga", "aga"})
-        for (const char* k : {"velocity_bending_deg", "v_inf_in_mps"}) EXPECT_TRUE(s[pass][k].is_number()) << pass << "." << k;
+        for (const char* k : {"velocity_bending_deg", "v_inf_in_mps"})
+            EXPECT_TRUE(s[pass][k].is_number()) << pass << "." << k;
 }
 
 TEST(PatchJob, Rosetta_DE405AgainstBuiltin) {
@@ -378,8 +379,8 @@ TEST(PatchJob, EmbeddedOptimisationVariesTheEntryAngle) {
     // The arrival (V-infinity and B-plane angle) is kept; only |B| moves with the entry angle.
     const json plain = run_job(rosetta_job()).result["summary"];
     EXPECT_NEAR(r["summary"]["v_inf_in_mps"].get<double>(), plain["v_inf_in_mps"].get<double>(), 1e-3);
-    EXPECT_NEAR(r["summary"]["b_plane"]["angle_deg"].get<double>(), plain["b_plane"]["angle_deg"].get<double>(),
-                1e-6);
+    EXPECT_NEAR(r["summary"]["b_plane"]["angle_deg"].get<double>(),
+                plain["b_plane"]["angle_deg"].get<double>(), 1e-6);
 
     json again = rosetta_job();
     again["spec"]["control"] = o["control"];
@@ -387,8 +388,8 @@ TEST(PatchJob, EmbeddedOptimisationVariesTheEntryAngle) {
     const json a = run_job(again).result["summary"];
     EXPECT_NEAR(a["heliocentric"]["after_aga"]["speed_mps"].get<double>(),
                 r["summary"]["heliocentric"]["after_aga"]["speed_mps"].get<double>(), 1e-6);
-    EXPECT_NEAR(a["velocity_bending_ga_deg"].get<double>(), r["summary"]["velocity_bending_ga_deg"].get<double>(),
-                1e-9);
+    EXPECT_NEAR(a["velocity_bending_ga_deg"].get<double>(),
+                r["summary"]["velocity_bending_ga_deg"].get<double>(), 1e-9);
 
     // Island k is seed + k run alone.
     for (std::size_t k = 0; k < 2; ++k) {
@@ -535,7 +536,8 @@ TEST(PatchExamples, OptimisedAerogravityAssistsAgainstTheSeed) {
     // Ulysses, Section 8.2: a planetocentric inclination change of 54.2° within 15 g (no heat limit).
     const json u = run_job(example("patch_ulysses_jupiter_aga.json")).result;
     EXPECT_EQ(u["summary"]["exit_reason"], "exited_atmosphere");
-    const double di = std::abs(u["aga"]["inclination_out_deg"].get<double>() - u["aga"]["inclination_in_deg"].get<double>());
+    const double di = std::abs(u["aga"]["inclination_out_deg"].get<double>() -
+                               u["aga"]["inclination_in_deg"].get<double>());
     EXPECT_GE(di, 54.2);
     EXPECT_LE(u["summary"]["max_g_load"].get<double>(), 15.0);
 }
@@ -553,8 +555,10 @@ TEST(PatchJob, OnwardToTheNextBody) {
     const double nov13 = 248259485.0;  // 2007-11-13T20:57 UTC (Rosetta at the Earth), TDB s past J2000
     EXPECT_NEAR(g["closest_approach_epoch_tdb_s"].get<double>(), nov13, 30.0 * 86400.0);
     EXPECT_LT(g["closest_distance_m"].get<double>(), 0.3 * 1.495978707e11);
-    EXPECT_NEAR(g["time_of_flight_days"].get<double>() * 86400.0,
-                g["closest_approach_epoch_tdb_s"].get<double>() - s["closest_approach_epoch_tdb_s"].get<double>(), 1e-3);
+    EXPECT_NEAR(
+        g["time_of_flight_days"].get<double>() * 86400.0,
+        g["closest_approach_epoch_tdb_s"].get<double>() - s["closest_approach_epoch_tdb_s"].get<double>(),
+        1e-3);
     EXPECT_TRUE(s["onward"]["aga"].is_object());
     json bad = job;
     bad["spec"]["onward"]["body"] = "Vulcan";

@@ -207,7 +207,11 @@ TEST_F(ServerHttp, CancelStopsARealJobMidRun) {
         const std::string id = agad->submit(job);
         ASSERT_FALSE(id.empty());
         const json mid = agad->wait_for(
-            id, [](const json& j) { return j["status"] != "queued" && (j["status"] != "running" || j["progress"].get<double>() > 0.0); },
+            id,
+            [](const json& j) {
+                return j["status"] != "queued" &&
+                       (j["status"] != "running" || j["progress"].get<double>() > 0.0);
+            },
             120);
         ASSERT_EQ(mid["status"], "running") << mid.dump();
         EXPECT_LT(mid["progress"].get<double>(), 0.5);
@@ -217,7 +221,8 @@ TEST_F(ServerHttp, CancelStopsARealJobMidRun) {
         EXPECT_EQ(r.doc()["status"], "cancelled");
         const std::string next = agad->submit(sleep_job(0));
         const json done = agad->wait_finished(next, 60);
-        const double free_after_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - deleted).count();
+        const double free_after_s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - deleted).count();
         std::printf("%s: cancelled at progress %.4f, worker free again after %.3f s\n",
                     job["type"].get<std::string>().c_str(), mid["progress"].get<double>(), free_after_s);
         EXPECT_EQ(done["status"], "succeeded");

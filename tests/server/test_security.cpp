@@ -6,10 +6,10 @@
 
 #include <chrono>
 #include <cmath>
-#include <limits>
-#include <thread>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <thread>
 
 #include "aga/api/simulate_spec.hpp"
 #include "aga/server/service.hpp"
@@ -30,7 +30,8 @@ struct Security : ::testing::Test {
         agad->start();
     }
     void TearDown() override {
-        if (HasFailure() && agad) std::cerr << "---- agad log ----\n" << agad->log() << "------------------\n";
+        if (HasFailure() && agad)
+            std::cerr << "---- agad log ----\n" << agad->log() << "------------------\n";
     }
     // POSTs `body` and returns the reply with the seconds it took.
     std::pair<Reply, double> timed_post(const std::string& body) {
@@ -50,7 +51,7 @@ json simulate_job() {
 }
 
 json waverider_geometry() {
-    return {{"type", "waverider"}, {"width_m", 2.0}, {"length_m", 5.0}, {"n", 0.5},
+    return {{"type", "waverider"},    {"width_m", 2.0},        {"length_m", 5.0}, {"n", 0.5},
             {"wedge_angle_deg", 5.0}, {"shock_angle_deg", 9.0}};
 }
 
@@ -64,8 +65,9 @@ std::vector<std::pair<json, std::string>> file_naming_jobs(const std::string& pa
     j["spec"]["atmosphere"] = {{"model", "tabulated"}, {"file", path}};
     out.emplace_back(j, "spec.atmosphere.file");
     j = simulate_job();
-    j["spec"]["vehicle"]["aerodynamics"] = {
-        {"model", "waverider"}, {"geometry", waverider_geometry()}, {"databases", {{"continuum_file", path}}}};
+    j["spec"]["vehicle"]["aerodynamics"] = {{"model", "waverider"},
+                                            {"geometry", waverider_geometry()},
+                                            {"databases", {{"continuum_file", path}}}};
     out.emplace_back(j, "spec.vehicle.aerodynamics.databases.continuum_file");
     j["spec"]["vehicle"]["aerodynamics"]["databases"] = {{"free_molecular_file", path}};
     out.emplace_back(j, "spec.vehicle.aerodynamics.databases.free_molecular_file");
@@ -86,8 +88,9 @@ TEST_F(Security, FileNamingJobsAreRefusedAtOnceWithNothingLeaked) {
     start();
     const std::string fifo = dir.file("fifo");
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
-    for (const std::string& path : {std::string("/dev/zero"), std::string("/dev/urandom"), std::string("/etc/passwd"),
-                                    std::string("/proc/self/maps"), fifo, std::string("/no/such/file")}) {
+    for (const std::string& path :
+         {std::string("/dev/zero"), std::string("/dev/urandom"), std::string("/etc/passwd"),
+          std::string("/proc/self/maps"), fifo, std::string("/no/such/file")}) {
         std::string first_message;
         for (const auto& [job, field] : file_naming_jobs(path)) {
             SCOPED_TRACE(path + " at " + field);
@@ -127,9 +130,10 @@ TEST_F(Security, DataDirServesRelativeNamesOnly) {
     EXPECT_TRUE(result["spec"]["vehicle"]["aerodynamics"].contains("cl"));
     // Outside the folder: an existing and a missing path answer alike.
     std::string same;
-    for (const std::string& name : {dir.file("outside.csv"), std::string("../outside.csv"), std::string("out.csv"),
-                                    std::string("fifo.csv"), std::string("missing.csv"), std::string("../missing.csv"),
-                                    std::string("/etc/passwd")}) {
+    for (const std::string& name :
+         {dir.file("outside.csv"), std::string("../outside.csv"), std::string("out.csv"),
+          std::string("fifo.csv"), std::string("missing.csv"), std::string("../missing.csv"),
+          std::string("/etc/passwd")}) {
         SCOPED_TRACE(name);
         j["spec"]["vehicle"]["aerodynamics"]["file"] = name;
         const auto [r, seconds] = timed_post(j.dump());
@@ -206,8 +210,8 @@ TEST_F(Security, MeaninglessNumbersAreRefusedNamingTheRange) {
     // internal_error "below the surface").
     start();
     const std::vector<std::pair<std::string, json>> cases = {
-        {"spec.initial_state.velocity_mps", 1e-300}, {"spec.vehicle.mass_kg", 5e-324},
-        {"spec.vehicle.reference_area_m2", 1e308},   {"spec.initial_state.altitude_m", 5e-324},
+        {"spec.initial_state.velocity_mps", 1e-300},   {"spec.vehicle.mass_kg", 5e-324},
+        {"spec.vehicle.reference_area_m2", 1e308},     {"spec.initial_state.altitude_m", 5e-324},
         {"spec.integrator.guidance_interval_s", 1e-9}, {"spec.vehicle.mass_kg", 1e300},
         {"spec.initial_state.velocity_mps", 1e300}};
     for (const auto& [field, value] : cases) {
@@ -236,7 +240,8 @@ TEST_F(Security, CancelStopsARunningPassWithinASecond) {
     j["spec"]["initial_state"]["altitude_m"] = 5e6;
     j["spec"]["initial_state"]["velocity_mps"] = 2000;
     j["spec"]["initial_state"]["flight_path_angle_deg"] = 0;
-    j["spec"]["integrator"] = {{"max_time_s", 1e8}, {"output_interval_s", 1e4}, {"guidance_interval_s", 1e-3}};
+    j["spec"]["integrator"] = {
+        {"max_time_s", 1e8}, {"output_interval_s", 1e4}, {"guidance_interval_s", 1e-3}};
     const std::string id = agad->submit(j);
     agad->wait_for(id, [](const json& d) { return d["status"] == "running"; });
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -291,7 +296,9 @@ TEST_F(Security, HugeCountsAreRefusedNamingTheLimit) {
     json alpha = json::array();
     for (int i = 0; i < 1000; ++i) alpha.push_back(-45.0 + 0.09 * i);
     json db = {{"type", "aerodb"},
-               {"spec", {{"geometry", waverider_geometry()}, {"grids", {{"alpha_deg", alpha}, {"mach", grid}, {"speed_ratio", grid}}}}}};
+               {"spec",
+                {{"geometry", waverider_geometry()},
+                 {"grids", {{"alpha_deg", alpha}, {"mach", grid}, {"speed_ratio", grid}}}}}};
     r = agad->post("/v1/jobs", db.dump());
     EXPECT_EQ(r.status, 400) << r.body.substr(0, 300);
     EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.grids") << r.body.substr(0, 300);

@@ -87,4 +87,3 @@ TEST(ServerConfig, ParsesFlagsAndRejectsBadOnes) {
 }
 
 }  // namespace
-

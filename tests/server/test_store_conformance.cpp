@@ -5,20 +5,19 @@
 #include <gtest/gtest.h>
 #include <libpq-fe.h>
 #include <sqlite3.h>
-
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
-#include <mutex>
-#include <variant>
 #include <chrono>
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <random>
 #include <set>
 #include <thread>
+#include <variant>
 
 #include "aga/server/pg_store.hpp"
 #include "aga/server/sqlite_store.hpp"
@@ -46,7 +45,8 @@ std::string submit(Store& s, const json& j = job()) {
 // The admin URI of the test cluster (its "aga" database).
 std::string pg_admin_uri() {
     const char* file = std::getenv("AGA_TEST_PG_URI_FILE");
-    if (!file) throw std::runtime_error("AGA_TEST_PG_URI_FILE is not set (run through ctest, fixture pg_cluster)");
+    if (!file)
+        throw std::runtime_error("AGA_TEST_PG_URI_FILE is not set (run through ctest, fixture pg_cluster)");
     std::ifstream in(file);
     std::string uri;
     if (!(in >> uri)) throw std::runtime_error(std::string("no PostgreSQL URI in ") + file);
@@ -267,7 +267,7 @@ TEST_P(StoreConformance, AnExpiredLeaseIsTakenOverAndTheOldAttemptIsFenced) {
     ASSERT_EQ(a->claim_next()->id, id);
     ASSERT_EQ(b->claim_next()->id, other);
     EXPECT_EQ(b->expire_leases(3), std::make_pair(0, 0));  // A's lease still holds
-    EXPECT_TRUE(a->renew({{id, 1}}).empty());               // and A renews it
+    EXPECT_TRUE(a->renew({{id, 1}}).empty());              // and A renews it
     std::this_thread::sleep_for(std::chrono::milliseconds(600));
     EXPECT_EQ(b->expire_leases(3), std::make_pair(1, 0));  // only A's job; B's own lease is long
     EXPECT_EQ(b->get(other)->status, "running");
@@ -452,7 +452,8 @@ TEST_P(StoreConformance, ResultsCarryAndFilterTheOutcome) {
     const std::string c = submit(s, job("compare", "c"));
     const std::string m = submit(s, job("simulate", "m"));
     const std::string n = submit(s, job("patch", "n"));
-    for (const auto& [id, doc] : {std::pair{c, compare_result}, std::pair{m, simulate_result}, std::pair{n, none_result}}) {
+    for (const auto& [id, doc] :
+         {std::pair{c, compare_result}, std::pair{m, simulate_result}, std::pair{n, none_result}}) {
         ASSERT_EQ(s.claim_next()->id, id);
         ASSERT_TRUE(s.finish_succeeded(id, 1, doc, std::nullopt));
     }

@@ -52,7 +52,8 @@ struct SweepDaemon : ::testing::Test {
     }
     json cases(const std::string& id) { return agad->get("/v1/jobs/" + id + "/cases").doc()["cases"]; }
     void TearDown() override {
-        if (HasFailure() && agad) std::cerr << "---- agad log ----\n" << agad->log() << "------------------\n";
+        if (HasFailure() && agad)
+            std::cerr << "---- agad log ----\n" << agad->log() << "------------------\n";
     }
 };
 
@@ -90,7 +91,7 @@ TEST_F(SweepDaemon, CasesRunOnAllWorkersAndAFailingCaseIsARow) {
     start();
     json job = sleep_sweep(6, 0.3);
     job["spec"]["axes"].push_back({{"path", "fail"}, {"values", {false, true}}});  // 12 cases
-    job["spec"]["axes"][0]["values"] = {0.3, 0.31, 0.32};                           // 6 cases
+    job["spec"]["axes"][0]["values"] = {0.3, 0.31, 0.32};                          // 6 cases
     const std::string id = agad->submit(job);
     std::size_t most_running = 0;
     json doc;

@@ -59,8 +59,8 @@ TEST(ViewerRoutes, PageAndAssetsArePublicExamplesNeedTheToken) {
     EXPECT_EQ(js.header("Content-Type").rfind("text/javascript", 0), 0u);
     EXPECT_EQ(agad.get("/assets/vendor/plotly.min.js").status, 200);
     EXPECT_EQ(agad.get("/assets/missing.js").status, 404);
-    for (const char* path : {"/assets/../secret.txt", "/assets/%2e%2e/secret.txt", "/assets/.hidden",
-                             "/assets/a/b/c.js"})
+    for (const char* path :
+         {"/assets/../secret.txt", "/assets/%2e%2e/secret.txt", "/assets/.hidden", "/assets/a/b/c.js"})
         EXPECT_EQ(agad.get(path).status, 404) << path;
 
     // /v1 stays behind the token.
@@ -170,10 +170,11 @@ TEST(ViewerResults, CompareServesBothPassesWithFrameEpochAndOutcome) {
     const json outcome = result["summary"]["outcome"];
     for (const char* pass : {"ga", "aga"}) {
         const json& s = result[pass];
-        const bool hyperbolic = s["eccentricity_out"].is_number() && s["eccentricity_out"].get<double>() > 1.0;
+        const bool hyperbolic =
+            s["eccentricity_out"].is_number() && s["eccentricity_out"].get<double>() > 1.0;
         const std::string want = s["exit_reason"] != "exited_atmosphere" ? s["exit_reason"].get<std::string>()
-                                 : hyperbolic                           ? "flyby"
-                                                                        : "captured";
+                                 : hyperbolic                            ? "flyby"
+                                                                         : "captured";
         EXPECT_EQ(outcome[pass], want) << pass;
         EXPECT_EQ(s["outcome"], want) << pass;
     }

@@ -28,7 +28,8 @@ std::string field_of(const json& job) {
 }
 double col(const aga::api::JobOutput& o, std::size_t row, const char* name) {
     const auto& c = o.trajectory->columns;
-    return o.trajectory->rows.at(row).at(static_cast<std::size_t>(std::find(c.begin(), c.end(), name) - c.begin()));
+    return o.trajectory->rows.at(row).at(
+        static_cast<std::size_t>(std::find(c.begin(), c.end(), name) - c.begin()));
 }
 }  // namespace
 
@@ -44,7 +45,8 @@ TEST(AltitudeReference, SpheresAndTheirErrors) {
     // "mean": the start is 3200 km above 69,911.3 km.
     b["spec"]["body"]["altitude_reference"] = "mean";
     const auto om = aga::api::run_job(b);
-    EXPECT_NEAR(std::hypot(col(om, 0, "x_m"), col(om, 0, "y_m"), col(om, 0, "z_m")), 69911.308e3 + 3200e3, 10.0);
+    EXPECT_NEAR(std::hypot(col(om, 0, "x_m"), col(om, 0, "y_m"), col(om, 0, "z_m")), 69911.308e3 + 3200e3,
+                10.0);
     // The normalised spec validates to itself (it carries the implied radius_m back).
     json again = b;
     again = aga::api::validate_job(b);
@@ -98,12 +100,17 @@ TEST(Heating, SeedAndStandardConventionsLeadingEdgeAndHeatLoad) {
     const json sl = aga::api::run_job(le).result["summary"];
     // The heating does not feed back on the trajectory, so the standard convention scales the flux
     // and its time integral by exactly sqrt(2).
-    EXPECT_NEAR(ss["max_heat_flux_w_cm2"].get<double>() / s["max_heat_flux_w_cm2"].get<double>(), std::sqrt(2.0), 1e-12);
-    EXPECT_NEAR(ss["heat_load_j_cm2"].get<double>() / s["heat_load_j_cm2"].get<double>(), std::sqrt(2.0), 1e-12);
+    EXPECT_NEAR(ss["max_heat_flux_w_cm2"].get<double>() / s["max_heat_flux_w_cm2"].get<double>(),
+                std::sqrt(2.0), 1e-12);
+    EXPECT_NEAR(ss["heat_load_j_cm2"].get<double>() / s["heat_load_j_cm2"].get<double>(), std::sqrt(2.0),
+                1e-12);
     EXPECT_EQ(s["max_leading_edge_heat_flux_w_cm2"].get<double>(), 0.0);
     // Convective only: q ~ R^-1/2, so a 0.25 m leading edge gets twice the 1 m nose's flux and load.
-    EXPECT_NEAR(sl["max_leading_edge_heat_flux_w_cm2"].get<double>() / sl["max_heat_flux_w_cm2"].get<double>(), 2.0, 1e-12);
-    EXPECT_NEAR(sl["leading_edge_heat_load_j_cm2"].get<double>() / sl["heat_load_j_cm2"].get<double>(), 2.0, 1e-9);
+    EXPECT_NEAR(
+        sl["max_leading_edge_heat_flux_w_cm2"].get<double>() / sl["max_heat_flux_w_cm2"].get<double>(), 2.0,
+        1e-12);
+    EXPECT_NEAR(sl["leading_edge_heat_load_j_cm2"].get<double>() / sl["heat_load_j_cm2"].get<double>(), 2.0,
+                1e-9);
     EXPECT_EQ(sl["max_heat_flux_w_cm2"], s["max_heat_flux_w_cm2"]);
     // The heat load by hand: the trapezoid of the flux column (1 s output, so coarser) within 1 %.
     const auto o = aga::api::run_job(j);
@@ -129,8 +136,10 @@ TEST(Heating, MarsRadiativeTableBeyondItsRangeIsFlagged) {
     // Above the table the extrapolated f_M is larger at every speed; the pass's radiative peak is
     // where it has slowed below 9 km/s, so it moves little (docs/validation.md).
     EXPECT_TRUE(re["radiative_table_exceeded"].get<bool>());
-    EXPECT_GT(re["max_radiative_above_table_w_cm2"].get<double>(), r["max_radiative_above_table_w_cm2"].get<double>());
-    EXPECT_GE(re["max_radiative_heat_flux_w_cm2"].get<double>(), r["max_radiative_heat_flux_w_cm2"].get<double>());
+    EXPECT_GT(re["max_radiative_above_table_w_cm2"].get<double>(),
+              r["max_radiative_above_table_w_cm2"].get<double>());
+    EXPECT_GE(re["max_radiative_heat_flux_w_cm2"].get<double>(),
+              r["max_radiative_heat_flux_w_cm2"].get<double>());
     const json m8 = aga::api::run_job(example("mars_8kms.json")).result["summary"];
     EXPECT_FALSE(m8["radiative_table_exceeded"].get<bool>());
     EXPECT_EQ(m8["max_radiative_above_table_w_cm2"].get<double>(), 0.0);

@@ -123,7 +123,9 @@ TEST(Seed, Table7_3GravityAssistColumnsWithTheMeanRadius) {
         int v_kms;
         double delta_deg, v_inf_out_kms, incl_deg;
     };
-    const Row rows[] = {{68, 51.43, 48.52, 44.50}, {72, 44.37, 54.53, 44.88}, {76, 38.82, 60.21, 45.23},
+    const Row rows[] = {{68, 51.43, 48.52, 44.50},
+                        {72, 44.37, 54.53, 44.88},
+                        {76, 38.82, 60.21, 45.23},
                         {80, 34.33, 65.64, 45.55}};
     for (const Row& r : rows) {
         const json job = example("jupiter_" + std::to_string(r.v_kms) + "kms.json");
@@ -166,13 +168,15 @@ TEST(Seed, VInfinityAtInfinityIsConservedByAGravityAssistWithJ2) {
     job["spec"]["atmosphere"] = {{"model", "none"}};
     const auto out = aga::api::run_job(job);
     const json& s = out.result["summary"];
-    const double in = s["v_inf_in_at_infinity_mps"].get<double>(), outv = s["v_inf_out_at_infinity_mps"].get<double>();
+    const double in = s["v_inf_in_at_infinity_mps"].get<double>(),
+                 outv = s["v_inf_out_at_infinity_mps"].get<double>();
     EXPECT_NEAR(in, outv, 1.0);
     EXPECT_GT(std::abs(s["v_inf_in_mps"].get<double>() - s["v_inf_out_mps"].get<double>()), 50.0);
     // Fly the exit state on without stop (it never descends, so only the time limit ends it).
     const auto& row = out.trajectory->rows.back();
     json on = job;
-    on["spec"]["initial_state"] = {{"position_m", {row[1], row[2], row[3]}}, {"velocity_mps", {row[4], row[5], row[6]}}};
+    on["spec"]["initial_state"] = {{"position_m", {row[1], row[2], row[3]}},
+                                   {"velocity_mps", {row[4], row[5], row[6]}}};
     on["spec"]["integrator"]["max_time_s"] = 60.0 * 69911e3 / 48000.0;
     on["spec"]["integrator"]["output_interval_s"] = 100.0;
     on["spec"]["integrator"]["guidance_interval_s"] = 100.0;

@@ -1,14 +1,13 @@
 // The `aerodb` job (CONTRACT.md): from a geometry and grids, the continuum and free-molecular
 // databases of Section 4.3 with S_ref, volume, maximum L/D and its angle of attack. The model goes
 // into the process-wide cache, so a later simulate naming the same waverider reuses it.
+#include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 #include <sstream>
-
-#include <Eigen/Core>
 
 #include "aga/aero/mesh_io.hpp"
 #include "aga/api/aero_json.hpp"
@@ -36,7 +35,8 @@ std::string lift_to_drag_svg(const aero::AeroDatabase& cont, const aero::AeroDat
     const double ph = (h - top - gap - 40) / 2;
     std::ostringstream os;
     os << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << w << "\" height=\"" << h
-       << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+       << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
+          "fill=\"white\"/>\n";
     auto panel = [&](const aero::AeroDatabase& db, double y0, const std::string& title) {
         const double xv = db.x.back();
         std::vector<double> a, ld;
@@ -50,8 +50,8 @@ std::string lift_to_drag_svg(const aero::AeroDatabase& cont, const aero::AeroDat
         const double pw = w - left - right;
         auto X = [&](double v) { return left + (v - a.front()) / (a.back() - a.front()) * pw; };
         auto Y = [&](double v) { return y0 + ph - (v - lo) / (hi - lo) * ph; };
-        os << "<text x=\"" << left << "\" y=\"" << y0 - 8 << "\">" << title << " (" << aero::axis_column_name(db.axis)
-           << " = " << fmt(xv) << ")</text>\n";
+        os << "<text x=\"" << left << "\" y=\"" << y0 - 8 << "\">" << title << " ("
+           << aero::axis_column_name(db.axis) << " = " << fmt(xv) << ")</text>\n";
         os << "<rect x=\"" << left << "\" y=\"" << y0 << "\" width=\"" << pw << "\" height=\"" << ph
            << "\" fill=\"none\" stroke=\"black\"/>\n";
         if (lo < 0 && hi > 0)
@@ -61,11 +61,12 @@ std::string lift_to_drag_svg(const aero::AeroDatabase& cont, const aero::AeroDat
         for (std::size_t i = 0; i < a.size(); ++i) os << X(a[i]) << ',' << Y(ld[i]) << ' ';
         os << "\"/>\n";
         for (double v : {lo, hi})
-            os << "<text x=\"" << left - 6 << "\" y=\"" << Y(v) + 4 << "\" text-anchor=\"end\">" << fmt(v) << "</text>\n";
+            os << "<text x=\"" << left - 6 << "\" y=\"" << Y(v) + 4 << "\" text-anchor=\"end\">" << fmt(v)
+               << "</text>\n";
         for (double v : {a.front(), 0.0, a.back()})
             if (v >= a.front() && v <= a.back())
-                os << "<text x=\"" << X(v) << "\" y=\"" << y0 + ph + 16 << "\" text-anchor=\"middle\">" << fmt(v)
-                   << "</text>\n";
+                os << "<text x=\"" << X(v) << "\" y=\"" << y0 + ph + 16 << "\" text-anchor=\"middle\">"
+                   << fmt(v) << "</text>\n";
         os << "<text x=\"16\" y=\"" << y0 + ph / 2 << "\" transform=\"rotate(-90 16 " << y0 + ph / 2
            << ")\" text-anchor=\"middle\">L/D</text>\n";
     };
@@ -100,17 +101,21 @@ std::string mesh_svg(const aero::TriangleMesh& mesh) {
     const double height = pad + 20 + wx + 3 * pad + wz + 2 * pad;
     std::ostringstream os;
     os << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
-       << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+       << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
+          "fill=\"white\"/>\n";
     for (const View& view : views) {
-        os << "<text x=\"" << view.ox << "\" y=\"" << view.oy - 8 << "\">" << view.title << "</text>\n<g fill=\"none\" "
+        os << "<text x=\"" << view.ox << "\" y=\"" << view.oy - 8 << "\">" << view.title
+           << "</text>\n<g fill=\"none\" "
            << "stroke=\"#1f5fbf\" stroke-width=\"0.3\">\n";
         for (const auto& t : mesh.triangles) {
             os << "<polygon points=\"";
             for (int k = 0; k < 3; ++k) {
-                const Eigen::Vector3d& p = mesh.vertices[static_cast<std::size_t>(t[static_cast<std::size_t>(k)])];
+                const Eigen::Vector3d& p =
+                    mesh.vertices[static_cast<std::size_t>(t[static_cast<std::size_t>(k)])];
                 // Planform: forward (X_B) up the page; base and side: Z_B (down) down the page.
                 const double px = view.ox + (p[view.u] - lo[view.u]) * scale;
-                const double py = view.v == 0 ? view.oy + (hi.x() - p.x()) * scale : view.oy + (p[view.v] - lo[view.v]) * scale;
+                const double py = view.v == 0 ? view.oy + (hi.x() - p.x()) * scale
+                                              : view.oy + (p[view.v] - lo[view.v]) * scale;
                 os << fmt(px) << ',' << fmt(py) << ' ';
             }
             os << "\"/>\n";
@@ -148,7 +153,9 @@ std::vector<std::string> read_outputs(const json& spec) {
     std::vector<std::string> out;
     if (!spec.contains("outputs") || spec["outputs"].is_null()) return out;
     const json& o = spec["outputs"];
-    if (!o.is_array()) throw ValidationError("spec.outputs", "'spec.outputs' must be a list of \"csv\", \"stl\", \"sparta_surface\", \"svg\"");
+    if (!o.is_array())
+        throw ValidationError(
+            "spec.outputs", "'spec.outputs' must be a list of \"csv\", \"stl\", \"sparta_surface\", \"svg\"");
     for (std::size_t i = 0; i < o.size(); ++i) {
         const std::string f = "spec.outputs[" + std::to_string(i) + "]";
         if (!o[i].is_string()) throw ValidationError(f, "'" + f + "' must be a string");
@@ -204,7 +211,8 @@ JobOutput run(const json& spec, const JobContext& ctx) {
         summary["base_area_m2"] = aero::waverider_base_area(p.settings.geometry);
     }
     // Free-molecular optimum at the highest speed ratio of the grid, for comparison with Table 4.1.
-    const aero::MaxLiftToDrag fm = aero::max_lift_to_drag(model->free_molecular(), model->free_molecular().x.back());
+    const aero::MaxLiftToDrag fm =
+        aero::max_lift_to_drag(model->free_molecular(), model->free_molecular().x.back());
     summary["free_molecular"] = {{"speed_ratio", model->free_molecular().x.back()},
                                  {"max_lift_to_drag", fm.lift_to_drag},
                                  {"angle_of_attack_at_max_ld_deg", fm.alpha_rad / deg},
@@ -213,8 +221,9 @@ JobOutput run(const json& spec, const JobContext& ctx) {
 
     json result = {{"summary", summary},
                    {"spec", spec},
-                   {"databases", {{"continuum", database_json(model->continuum())},
-                                  {"free_molecular", database_json(model->free_molecular())}}}};
+                   {"databases",
+                    {{"continuum", database_json(model->continuum())},
+                     {"free_molecular", database_json(model->free_molecular())}}}};
     if (!outputs.empty()) {
         json files = json::object();
         for (const auto& o : outputs) {
@@ -238,7 +247,8 @@ JobOutput run(const json& spec, const JobContext& ctx) {
         }
         result["files"] = files;
     }
-    result["summary"]["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    result["summary"]["wall_s"] =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ctx.report(1.0);
     return JobOutput{result, std::nullopt, std::nullopt};
 }
@@ -248,8 +258,9 @@ JobOutput run(const json& spec, const JobContext& ctx) {
 JobType make_aerodb_job() {
     JobType t;
     t.name = "aerodb";
-    t.description = "waverider (or mesh) aerodynamic databases: modified Newtonian over (alpha, Mach), "
-                    "Schaaf-Chambre over (alpha, speed ratio), S_ref, volume, max L/D";
+    t.description =
+        "waverider (or mesh) aerodynamic databases: modified Newtonian over (alpha, Mach), "
+        "Schaaf-Chambre over (alpha, speed ratio), S_ref, volume, max L/D";
     t.validate = validate;
     t.run = run;
     return t;

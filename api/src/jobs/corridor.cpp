@@ -65,10 +65,12 @@ CorridorSpec read_corridor(const json& spec, bool check) {
     CorridorSpec c;
     const Reader r(spec, "spec");
     const Reader k = r.object("corridor");
-    k.allow_only({"flight_path_angle_bounds_deg", "max_g_load", "max_heat_flux_w_cm2", "max_heat_load_j_cm2", "goal",
-                  "coarse_count", "tolerance_deg", "v_inf_mps"});
+    k.allow_only({"flight_path_angle_bounds_deg", "max_g_load", "max_heat_flux_w_cm2", "max_heat_load_j_cm2",
+                  "goal", "coarse_count", "tolerance_deg", "v_inf_mps"});
     const auto bounds = k.interval("flight_path_angle_bounds_deg", Range{-90.0, 0.0, false, false});
-    if (!bounds) k.fail("flight_path_angle_bounds_deg", "'spec.corridor.flight_path_angle_bounds_deg' = [lo, hi] is required");
+    if (!bounds)
+        k.fail("flight_path_angle_bounds_deg",
+               "'spec.corridor.flight_path_angle_bounds_deg' = [lo, hi] is required");
     c.lo = (*bounds)[0];
     c.hi = (*bounds)[1];
     c.max_g = k.optional_number("max_g_load", Range::positive());
@@ -92,8 +94,9 @@ CorridorSpec read_corridor(const json& spec, bool check) {
     }
     if (k.has("v_inf_mps")) {
         if (c.fpa_path.front() != "targeting")
-            k.fail("v_inf_mps", "'spec.corridor.v_inf_mps' needs a patch spec with targeting (not an entry state); "
-                                "sweep a corridor over initial_state.velocity_mps instead");
+            k.fail("v_inf_mps",
+                   "'spec.corridor.v_inf_mps' needs a patch spec with targeting (not an entry state); "
+                   "sweep a corridor over initial_state.velocity_mps instead");
         c.v_inf = k.numbers("v_inf_mps", 1, Range::positive());
     }
     if (check) {
@@ -109,7 +112,9 @@ Eval classify(const CorridorSpec& c, const json& result) {
     const json& p = result.contains("aga") ? result["aga"] : result["summary"];
     Eval e;
     const std::string reason = p.value("exit_reason", "");
-    const auto num = [&](const char* key) { return p.contains(key) && p[key].is_number() ? p[key].get<double>() : NAN; };
+    const auto num = [&](const char* key) {
+        return p.contains(key) && p[key].is_number() ? p[key].get<double>() : NAN;
+    };
     e.max_g_load = num("max_g_load");
     e.max_q = num("max_heat_flux_w_cm2");
     e.heat_load = num("heat_load_j_cm2");
@@ -240,8 +245,9 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
     });
     // Shallow to steep; boundaries at the same angle (an impact that also exceeds the loads) in
     // a fixed order, whatever order the threads found them in.
-    std::sort(found.begin(), found.end(),
-              [](const Boundary& x, const Boundary& y) { return x.fpa != y.fpa ? x.fpa > y.fpa : x.cause < y.cause; });
+    std::sort(found.begin(), found.end(), [](const Boundary& x, const Boundary& y) {
+        return x.fpa != y.fpa ? x.fpa > y.fpa : x.cause < y.cause;
+    });
 
     // 3. The feasible band: runs of feasible evaluations, edged by the midpoints to their
     // neighbours (which the bisection put within the tolerance of the boundary).
@@ -276,16 +282,17 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
     }
     json scan = json::array();
     for (const auto& [x, e] : pts)
-        scan.push_back({x, e.outcome, finite_or_null(e.max_g_load), finite_or_null(e.max_q), finite_or_null(e.heat_load),
-                        feasible(c, e)});
+        scan.push_back({x, e.outcome, finite_or_null(e.max_g_load), finite_or_null(e.max_q),
+                        finite_or_null(e.heat_load), feasible(c, e)});
     json out = {{"boundaries", boundaries},
                 {"feasible_deg", band},
                 {"width_deg", width},
                 {"feasible_bands_deg", bands},
                 {"passes", runs.load()},
                 {"scan",
-                 {{"columns", {"flight_path_angle_deg", "outcome", "max_g_load", "max_heat_flux_w_cm2", "heat_load_j_cm2",
-                               "feasible"}},
+                 {{"columns",
+                   {"flight_path_angle_deg", "outcome", "max_g_load", "max_heat_flux_w_cm2",
+                    "heat_load_j_cm2", "feasible"}},
                   {"rows", scan}}}};
     if (v_inf) out["v_inf_mps"] = *v_inf;
     return out;
@@ -296,14 +303,16 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
 JobType make_corridor_job() {
     JobType t;
     t.name = "corridor";
-    t.description = "entry flight-path angles where the pass's outcome or a limit changes, and the feasible band";
+    t.description =
+        "entry flight-path angles where the pass's outcome or a limit changes, and the feasible band";
     t.validate = [](const json& spec) {
         read_corridor(spec, true);
         return spec;  // the base job's own defaults are filled in by each pass
     };
     t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
         const CorridorSpec c = read_corridor(spec, false);
-        const unsigned threads = ctx.threads ? ctx.threads : std::max(1u, std::thread::hardware_concurrency());
+        const unsigned threads =
+            ctx.threads ? ctx.threads : std::max(1u, std::thread::hardware_concurrency());
         const std::string goal = c.capture_goal ? "capture" : "flyby";
         JobOutput out;
         if (c.v_inf.empty()) {
@@ -318,15 +327,18 @@ JobType make_corridor_job() {
             for (std::size_t i = 0; i < c.v_inf.size(); ++i) {
                 const double n = static_cast<double>(c.v_inf.size());
                 json s = corridor_of(c, c.v_inf[i], ctx, threads, i / n, (i + 1) / n);
-                rows.push_back({c.v_inf[i], s["feasible_deg"].is_null() ? json(nullptr) : s["feasible_deg"][0],
-                                s["feasible_deg"].is_null() ? json(nullptr) : s["feasible_deg"][1], s["width_deg"]});
+                rows.push_back(
+                    {c.v_inf[i], s["feasible_deg"].is_null() ? json(nullptr) : s["feasible_deg"][0],
+                     s["feasible_deg"].is_null() ? json(nullptr) : s["feasible_deg"][1], s["width_deg"]});
                 corridors.push_back(std::move(s));
             }
-            out.result = {{"summary", {{"goal", goal}, {"flight_path_angle_bounds_deg", {c.lo, c.hi}}, {"corridors", corridors}}},
-                          {"table",
-                           {{"columns", {"v_inf_mps", "feasible_steep_deg", "feasible_shallow_deg", "width_deg"}},
-                            {"rows", rows}}},
-                          {"spec", spec}};
+            out.result = {
+                {"summary",
+                 {{"goal", goal}, {"flight_path_angle_bounds_deg", {c.lo, c.hi}}, {"corridors", corridors}}},
+                {"table",
+                 {{"columns", {"v_inf_mps", "feasible_steep_deg", "feasible_shallow_deg", "width_deg"}},
+                  {"rows", rows}}},
+                {"spec", spec}};
         }
         ctx.report(1.0);
         return out;

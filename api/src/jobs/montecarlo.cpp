@@ -21,10 +21,11 @@ namespace {
 constexpr double deg = constants::deg;
 
 // Dispersed quantities: a bias (offset) plus a normal 1-sigma spread.
-const std::vector<std::string> dispersion_keys = {"flight_path_angle_deg", "velocity_mps", "density_scale", "cl_scale", "cd_scale"};
+const std::vector<std::string> dispersion_keys = {"flight_path_angle_deg", "velocity_mps", "density_scale",
+                                                  "cl_scale", "cd_scale"};
 
 struct MonteCarloSpec {
-    json base;                  // the simulate spec (with control) every sample starts from
+    json base;  // the simulate spec (with control) every sample starts from
     SimulateSpec nominal;
     std::size_t samples = 100;
     unsigned seed = 1;
@@ -47,16 +48,16 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     MonteCarloSpec m;
     json base = json::object();
     for (auto it = spec.begin(); it != spec.end(); ++it)
-        if (it.key() != "samples" && it.key() != "seed" && it.key() != "threads" && it.key() != "dispersions" &&
-            it.key() != "keep_samples" && it.key() != "tune")
+        if (it.key() != "samples" && it.key() != "seed" && it.key() != "threads" &&
+            it.key() != "dispersions" && it.key() != "keep_samples" && it.key() != "tune")
             base[it.key()] = it.value();
     const Reader r(spec, "spec");
     m.nominal = read_simulate_spec(base, "spec", true);
     m.base = m.nominal.normalized;
     m.normalized = m.nominal.normalized;
     m.samples = r.whole("samples", 100.0, Range::closed(1.0, 1e6));
-    check_limit(r, "samples", static_cast<double>(m.samples), static_cast<double>(current_limits().max_samples),
-                "agad --max-samples");
+    check_limit(r, "samples", static_cast<double>(m.samples),
+                static_cast<double>(current_limits().max_samples), "agad --max-samples");
     m.seed = static_cast<unsigned>(r.whole("seed", 1.0, Range::closed(0.0, 4294967295.0)));
     const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
     const double th = r.number("threads", static_cast<double>(hw), Range::closed(1.0, 1024.0));
@@ -69,7 +70,8 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
 
     static const json empty = json::object();
     const Reader d(r.has("dispersions") ? r.raw("dispersions") : empty, "spec.dispersions");
-    d.allow_only({"flight_path_angle_deg", "velocity_mps", "density_scale", "cl_scale", "cd_scale", "atmosphere", "perturbations"});
+    d.allow_only({"flight_path_angle_deg", "velocity_mps", "density_scale", "cl_scale", "cd_scale",
+                  "atmosphere", "perturbations"});
     json dn = json::object();
     if (!m.base["initial_state"].contains("flight_path_angle_deg") &&
         (d.has("flight_path_angle_deg") || d.has("velocity_mps")))
@@ -107,7 +109,8 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
             m.base = read_simulate_spec(m.base, "spec", true).normalized;
         } catch (ValidationError& e) {
             std::string f = e.field();
-            if (f.rfind("spec.atmosphere", 0) == 0 || f.rfind("spec.perturbations", 0) == 0) f = "spec.dispersions." + f.substr(5);
+            if (f.rfind("spec.atmosphere", 0) == 0 || f.rfind("spec.perturbations", 0) == 0)
+                f = "spec.dispersions." + f.substr(5);
             throw ValidationError(f, e.what());
         }
     }
@@ -115,14 +118,18 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     if (auto t = r.optional_object("tune")) {
         t->allow_only({"zeta_bounds", "omega_bounds_rad_s", "population", "generations", "cases", "seed"});
         if (m.nominal.control.type != "drag_tracking")
-            r.fail("tune", "'spec.tune' tunes the drag-tracking gains: spec.control must be of type drag_tracking");
+            r.fail("tune",
+                   "'spec.tune' tunes the drag-tracking gains: spec.control must be of type drag_tracking");
         auto& tu = m.tune;
         tu.enabled = true;
-        if (auto b = t->interval("zeta_bounds", Range::positive())) tu.zeta_lo = (*b)[0], tu.zeta_hi = (*b)[1];
-        if (auto b = t->interval("omega_bounds_rad_s", Range::positive())) tu.omega_lo = (*b)[0], tu.omega_hi = (*b)[1];
+        if (auto b = t->interval("zeta_bounds", Range::positive()))
+            tu.zeta_lo = (*b)[0], tu.zeta_hi = (*b)[1];
+        if (auto b = t->interval("omega_bounds_rad_s", Range::positive()))
+            tu.omega_lo = (*b)[0], tu.omega_hi = (*b)[1];
         tu.population = t->whole("population", 15, Range::closed(7, 1000));  // pagmo's SADE needs at least 7
         tu.generations = t->whole("generations", 100, Range::closed(1, 100000));
-        tu.cases = t->whole("cases", static_cast<double>(std::min<std::size_t>(m.samples, 10)), Range::closed(1, 1e6));
+        tu.cases = t->whole("cases", static_cast<double>(std::min<std::size_t>(m.samples, 10)),
+                            Range::closed(1, 1e6));
         if (tu.cases > m.samples)
             t->fail("cases", "'spec.tune.cases' = " + std::to_string(tu.cases) + " exceeds spec.samples (" +
                                  std::to_string(m.samples) + ")");
@@ -137,16 +144,17 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     return m;
 }
 
-
-const std::vector<std::string> stat_keys = {"velocity_bending_deg", "atmospheric_bending_deg", "v_inf_out_mps",
-                                            "inclination_out_deg", "max_g_load", "max_heat_flux_w_cm2"};
+const std::vector<std::string> stat_keys = {"velocity_bending_deg", "atmospheric_bending_deg",
+                                            "v_inf_out_mps",        "inclination_out_deg",
+                                            "max_g_load",           "max_heat_flux_w_cm2"};
 
 }  // namespace
 
 JobType make_montecarlo_job() {
     JobType t;
     t.name = "montecarlo";
-    t.description = "a guided pass through dispersions of entry state, density, aerodynamics and perturbations";
+    t.description =
+        "a guided pass through dispersions of entry state, density, aerodynamics and perturbations";
     t.validate = [](const json& spec) { return read_montecarlo_spec(spec).normalized; };
     t.run = [](const json& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
@@ -156,7 +164,8 @@ JobType make_montecarlo_job() {
         // atmosphere and coefficients) and shared by every sample.
         SimulateSpec& nom = m.nominal;
         const auto drag_ref = resolve_drag_reference(nom.control, nom.settings);
-        const ControlSpec& ref_control = nom.control.reference_control ? *nom.control.reference_control : nom.control;
+        const ControlSpec& ref_control =
+            nom.control.reference_control ? *nom.control.reference_control : nom.control;
         SimulationSettings ref_settings = nom.settings;
         ref_settings.record_trajectory = false;
         auto ref_ctl = make_controller(ref_control, ref_settings);
@@ -183,8 +192,10 @@ JobType make_montecarlo_job() {
             const auto& dr = draws[i];
             json dj = json::object();
             auto& st = sj["initial_state"];
-            if (m.sigma[0] > 0 || m.offset[0] != 0) st["flight_path_angle_deg"] = st["flight_path_angle_deg"].get<double>() + dr[0];
-            if (m.sigma[1] > 0 || m.offset[1] != 0) st["velocity_mps"] = st["velocity_mps"].get<double>() + dr[1];
+            if (m.sigma[0] > 0 || m.offset[0] != 0)
+                st["flight_path_angle_deg"] = st["flight_path_angle_deg"].get<double>() + dr[0];
+            if (m.sigma[1] > 0 || m.offset[1] != 0)
+                st["velocity_mps"] = st["velocity_mps"].get<double>() + dr[1];
             auto scale = [&](json& obj, const char* key, double v) {
                 obj[key] = (obj.contains(key) ? obj[key].get<double>() : 1.0) * std::max(0.05, 1.0 + v);
             };
@@ -194,7 +205,8 @@ JobType make_montecarlo_job() {
             SimulateSpec s = read_simulate_spec(sj);
             if (drag_ref) {
                 s.control.drag_reference = drag_ref;
-                s.control.tracking.model = nom.control.tracking.model;  // the guidance's own model stays nominal
+                s.control.tracking.model =
+                    nom.control.tracking.model;  // the guidance's own model stays nominal
                 s.control.tracking.zeta = zeta;
                 s.control.tracking.omega_rad_s = omega;
             }
@@ -231,21 +243,20 @@ JobType make_montecarlo_job() {
                 for (std::size_t i = 0; i < tu.cases; ++i) {
                     const Outcome o = fly_sample(i, x[0], x[1]);
                     const bool left = o.summary.value("exit_reason", "") == "exited_atmosphere";
-                    sum += left ? std::abs(o.summary["atmospheric_bending_deg"].get<double>() - theta_ref) : 180.0;
+                    sum += left ? std::abs(o.summary["atmospheric_bending_deg"].get<double>() - theta_ref)
+                                : 180.0;
                 }
                 return sum / static_cast<double>(tu.cases);
             };
-            const auto best = planning::minimise_sade(objective, {tu.zeta_lo, tu.omega_lo}, {tu.zeta_hi, tu.omega_hi},
-                                                      tu.population, tu.generations, tu.seed);
+            const auto best =
+                planning::minimise_sade(objective, {tu.zeta_lo, tu.omega_lo}, {tu.zeta_hi, tu.omega_hi},
+                                        tu.population, tu.generations, tu.seed);
             if (stop) throw Cancelled();
             zeta = best.x[0];
             omega = best.x[1];
-            tuning = {{"zeta", zeta},
-                      {"omega_rad_s", omega},
-                      {"mean_abs_theta_error_deg", best.f},
-                      {"cases", tu.cases},
-                      {"evaluations", evals},
-                      {"passes", evals * static_cast<long>(tu.cases)}};
+            tuning = {
+                {"zeta", zeta},      {"omega_rad_s", omega}, {"mean_abs_theta_error_deg", best.f},
+                {"cases", tu.cases}, {"evaluations", evals}, {"passes", evals * static_cast<long>(tu.cases)}};
         }
         const double progress0 = tuning.is_null() ? 0.0 : 0.5;
 
@@ -277,7 +288,8 @@ JobType make_montecarlo_job() {
                 cancelled = true;
                 stop = true;
             }
-            ctx.report(progress0 + (0.99 - progress0) * static_cast<double>(done.load()) / static_cast<double>(m.samples));
+            ctx.report(progress0 + (0.99 - progress0) * static_cast<double>(done.load()) /
+                                       static_cast<double>(m.samples));
         }
         for (auto& th : pool) th.join();
         if (cancelled || (ctx.cancelled && ctx.cancelled())) throw Cancelled();
@@ -287,7 +299,8 @@ JobType make_montecarlo_job() {
         for (const auto& k : stat_keys) {
             std::vector<double> v;
             for (const auto& o : out)
-                if (o.summary.contains(k) && o.summary[k].is_number()) v.push_back(o.summary[k].get<double>());
+                if (o.summary.contains(k) && o.summary[k].is_number())
+                    v.push_back(o.summary[k].get<double>());
             json st = {{"reference", reference[k]}, {"count", v.size()}};
             if (!v.empty()) {
                 double mean = 0.0;
@@ -303,7 +316,8 @@ JobType make_montecarlo_job() {
                 if (reference[k].is_number()) {
                     const double ref = reference[k].get<double>();
                     st["difference"] = mean - ref;
-                    st["difference_pct"] = ref != 0.0 ? finite_or_null(100.0 * (mean - ref) / ref) : json(nullptr);
+                    st["difference_pct"] =
+                        ref != 0.0 ? finite_or_null(100.0 * (mean - ref) / ref) : json(nullptr);
                 }
             } else {
                 st["mean"] = st["std"] = st["min"] = st["max"] = nullptr;

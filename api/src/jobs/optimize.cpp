@@ -15,11 +15,30 @@ namespace aga::api {
 namespace {
 
 constexpr double deg = constants::deg;
-const std::initializer_list<const char*> planner_keys = {
-    "objectives", "constraints", "nodes", "population", "generations", "neighbourhood", "cr", "f", "seed", "seeds",
-    "islands", "bank_bounds_deg", "flight_path_angle_bounds_deg", "optimize_flight_path_angle", "angle_of_attack",
-    "reversal", "target_inclination_deg", "selection_max_secondary_deg", "penalty_deg", "law", "altitude_bounds_m",
-    "exit_theta_bounds_deg", "max_altitude_error_m", "modulate_alpha"};
+const std::initializer_list<const char*> planner_keys = {"objectives",
+                                                         "constraints",
+                                                         "nodes",
+                                                         "population",
+                                                         "generations",
+                                                         "neighbourhood",
+                                                         "cr",
+                                                         "f",
+                                                         "seed",
+                                                         "seeds",
+                                                         "islands",
+                                                         "bank_bounds_deg",
+                                                         "flight_path_angle_bounds_deg",
+                                                         "optimize_flight_path_angle",
+                                                         "angle_of_attack",
+                                                         "reversal",
+                                                         "target_inclination_deg",
+                                                         "selection_max_secondary_deg",
+                                                         "penalty_deg",
+                                                         "law",
+                                                         "altitude_bounds_m",
+                                                         "exit_theta_bounds_deg",
+                                                         "max_altitude_error_m",
+                                                         "modulate_alpha"};
 
 struct OptimizeSpec {
     SimulateSpec sim;
@@ -34,7 +53,8 @@ bool is_giant(const std::string& body) {
 OptimizeSpec read_optimize_spec(const json& spec) {
     if (!spec.is_object()) throw ValidationError("spec", "'spec' must be an object");
     if (spec.contains("control"))
-        throw ValidationError("spec.control", "an optimize spec has no 'control': the planner makes the node profile");
+        throw ValidationError("spec.control",
+                              "an optimize spec has no 'control': the planner makes the node profile");
     json base = json::object();
     for (auto it = spec.begin(); it != spec.end(); ++it) {
         bool planner = false;
@@ -50,7 +70,8 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     json& n = o.normalized;
 
     // Objectives (Section 7.4; RAAN error of Section 7.9).
-    json objs = r.has("objectives") ? r.raw("objectives") : json::array({"max_atmospheric_bending", "min_inclination_error"});
+    json objs = r.has("objectives") ? r.raw("objectives")
+                                    : json::array({"max_atmospheric_bending", "min_inclination_error"});
     if (!objs.is_array()) r.fail("objectives", "'spec.objectives' must be a list");
     json on = json::array();
     for (std::size_t i = 0; i < objs.size(); ++i) {
@@ -59,14 +80,19 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         using K = planning::Objective::Kind;
         if (objs[i].is_string()) {
             const std::string v = objs[i].get<std::string>();
-            if (v == "max_atmospheric_bending") ob.kind = K::max_atmospheric_bending;
-            else if (v == "max_velocity_bending") ob.kind = K::max_velocity_bending;
-            else if (v == "min_inclination_error") ob.kind = K::min_inclination_error;
-            else if (v == "min_raan_error") ob.kind = K::min_raan_error;
+            if (v == "max_atmospheric_bending")
+                ob.kind = K::max_atmospheric_bending;
+            else if (v == "max_velocity_bending")
+                ob.kind = K::max_velocity_bending;
+            else if (v == "min_inclination_error")
+                ob.kind = K::min_inclination_error;
+            else if (v == "min_raan_error")
+                ob.kind = K::min_raan_error;
             else
-                throw ValidationError(f, "'" + f + "' = '" + v +
-                                             "' is not one of: max_atmospheric_bending, max_velocity_bending, "
-                                             "min_inclination_error, min_raan_error, {\"target_atmospheric_bending_deg\": x}");
+                throw ValidationError(
+                    f, "'" + f + "' = '" + v +
+                           "' is not one of: max_atmospheric_bending, max_velocity_bending, "
+                           "min_inclination_error, min_raan_error, {\"target_atmospheric_bending_deg\": x}");
             on.push_back(v);
         } else if (objs[i].is_object()) {
             const Reader orr(objs[i], f);
@@ -81,7 +107,8 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         p.objectives.push_back(ob);
     }
     if (p.objectives.size() < 2 || p.objectives.size() > 3)
-        r.fail("objectives", "'spec.objectives' needs 2 or 3 objectives for MOEA/D, got " + std::to_string(p.objectives.size()));
+        r.fail("objectives", "'spec.objectives' needs 2 or 3 objectives for MOEA/D, got " +
+                                 std::to_string(p.objectives.size()));
     n["objectives"] = on;
 
     // Constraints (Section 7.2): 15 g; 500 W/cm^2 at Mars, 6000 W/cm^2 at the giant planets.
@@ -90,7 +117,8 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         const Reader c(r.has("constraints") ? r.raw("constraints") : empty, "spec.constraints");
         c.allow_only({"max_g_load", "max_heat_flux_w_cm2", "min_v_inf_out_mps", "max_heat_load_j_cm2"});
         p.max_g_load = c.number("max_g_load", 15.0, Range::positive());
-        const double q = c.number("max_heat_flux_w_cm2", is_giant(o.sim.body_name) ? 6000.0 : 500.0, Range::positive());
+        const double q =
+            c.number("max_heat_flux_w_cm2", is_giant(o.sim.body_name) ? 6000.0 : 500.0, Range::positive());
         p.max_heat_flux_w_m2 = q * 1e4;
         n["constraints"] = {{"max_g_load", p.max_g_load}, {"max_heat_flux_w_cm2", q}};
         // Optional (issue 12: bending compared at kept energy; heat load); echoed only when given.
@@ -109,7 +137,8 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     p.population = r.whole("population", 100, Range::closed(4, 100000));
     p.generations = r.whole("generations", 300, Range::closed(0, 1000000));
     p.neighbourhood =
-        r.whole("neighbourhood", std::max(2.0, std::round(0.2 * static_cast<double>(p.population))), Range::closed(2, 100000));
+        r.whole("neighbourhood", std::max(2.0, std::round(0.2 * static_cast<double>(p.population))),
+                Range::closed(2, 100000));
     if (p.population < p.neighbourhood + 1)
         r.fail(r.has("neighbourhood") ? "neighbourhood" : "population",
                "a population of " + std::to_string(p.population) + " is too small for a neighbourhood of " +
@@ -139,9 +168,12 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         const std::size_t seed = r.whole("seed", 1.0, Range::closed(0.0, 4294967295.0));
         const std::size_t islands = r.whole("islands", 1, Range::closed(1, 64));
         check_limit(r, "islands",
-                    static_cast<double>(p.population) * static_cast<double>(p.generations + 1) * static_cast<double>(islands),
-                    current_limits().max_evaluations, "population x (generations + 1) x islands; agad --max-evaluations");
-        for (std::size_t i = 0; i < islands; ++i) p.seeds.push_back(static_cast<unsigned>(seed) + static_cast<unsigned>(i));
+                    static_cast<double>(p.population) * static_cast<double>(p.generations + 1) *
+                        static_cast<double>(islands),
+                    current_limits().max_evaluations,
+                    "population x (generations + 1) x islands; agad --max-evaluations");
+        for (std::size_t i = 0; i < islands; ++i)
+            p.seeds.push_back(static_cast<unsigned>(seed) + static_cast<unsigned>(i));
         n["seed"] = seed;
         n["islands"] = islands;
     }
@@ -160,8 +192,9 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     if (law == "altitude_hold") {
         p.law = planning::PlannerSettings::Law::altitude_hold;
         if (!r.has("altitude_bounds_m"))
-            r.fail("altitude_bounds_m", "'spec.altitude_bounds_m' ([lowest, highest] in m) is required with "
-                                        "\"law\": \"altitude_hold\"");
+            r.fail("altitude_bounds_m",
+                   "'spec.altitude_bounds_m' ([lowest, highest] in m) is required with "
+                   "\"law\": \"altitude_hold\"");
         const auto [h0, h1] = pair("altitude_bounds_m", 0.0, 0.0, Range::positive());
         p.hold_altitude_min_m = h0;
         p.hold_altitude_max_m = h1;
@@ -177,19 +210,24 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         p.hold_modulate_alpha = r.boolean("modulate_alpha", false);
         n["modulate_alpha"] = p.hold_modulate_alpha;
     } else {
-        for (const char* k : {"altitude_bounds_m", "exit_theta_bounds_deg", "max_altitude_error_m", "modulate_alpha"})
-            if (r.has(k)) r.fail(k, "'spec." + std::string(k) + "' applies to \"law\": \"altitude_hold\" only");
+        for (const char* k :
+             {"altitude_bounds_m", "exit_theta_bounds_deg", "max_altitude_error_m", "modulate_alpha"})
+            if (r.has(k))
+                r.fail(k, "'spec." + std::string(k) + "' applies to \"law\": \"altitude_hold\" only");
     }
     const auto [b0, b1] = pair("bank_bounds_deg", 0.0, 180.0, Range::closed(0.0, 180.0));
     p.bank_min_rad = b0 * deg;
     p.bank_max_rad = b1 * deg;
     n["bank_bounds_deg"] = {b0, b1};
     const double w = p.simulation.body.rotation_rate_rad_s;
-    const double fpa0 = flight_parameters(p.simulation.initial_state, 0.0, w, p.simulation.body.radius_m).flight_path_angle_rad / deg;
+    const double fpa0 = flight_parameters(p.simulation.initial_state, 0.0, w, p.simulation.body.radius_m)
+                            .flight_path_angle_rad /
+                        deg;
     p.optimise_flight_path_angle = r.boolean("optimize_flight_path_angle", true);
     n["optimize_flight_path_angle"] = p.optimise_flight_path_angle;
     if (p.optimise_flight_path_angle) {
-        const auto [f0, f1] = pair("flight_path_angle_bounds_deg", fpa0 - 0.5, fpa0 + 0.5, Range::closed(-90.0, 90.0));
+        const auto [f0, f1] =
+            pair("flight_path_angle_bounds_deg", fpa0 - 0.5, fpa0 + 0.5, Range::closed(-90.0, 90.0));
         p.fpa_min_rad = f0 * deg;
         p.fpa_max_rad = f1 * deg;
         n["flight_path_angle_bounds_deg"] = {f0, f1};
@@ -208,13 +246,15 @@ OptimizeSpec read_optimize_spec(const json& spec) {
                 an = p.alpha_constant_rad / deg;
             } else if (a.is_string()) {
                 if (a.get<std::string>() != "max_ld" || !max_ld)
-                    r.fail("angle_of_attack", "'spec.angle_of_attack' must be a number, \"max_ld\" (with a table or waverider "
-                                              "model) or {\"bounds_deg\": [lo, hi]} for angle-of-attack nodes");
+                    r.fail("angle_of_attack",
+                           "'spec.angle_of_attack' must be a number, \"max_ld\" (with a table or waverider "
+                           "model) or {\"bounds_deg\": [lo, hi]} for angle-of-attack nodes");
             } else {
                 const Reader ar = r.object("angle_of_attack");
                 ar.allow_only({"bounds_deg"});
                 const auto v = ar.numbers("bounds_deg", 2, Range::closed(-90.0, 90.0));
-                if (v.size() != 2) ar.fail("bounds_deg", "'spec.angle_of_attack.bounds_deg' must be [lower, upper]");
+                if (v.size() != 2)
+                    ar.fail("bounds_deg", "'spec.angle_of_attack.bounds_deg' must be [lower, upper]");
                 if (v[0] > v[1]) ar.fail("bounds_deg", "'spec.angle_of_attack.bounds_deg' is inverted");
                 p.alpha_nodes = true;
                 p.alpha_min_rad = v[0] * deg;
@@ -227,7 +267,8 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     {
         static const json empty = json::object();
         json rn;
-        p.reversal = read_reversal(Reader(r.has("reversal") ? r.raw("reversal") : empty, "spec.reversal"), rn);
+        p.reversal =
+            read_reversal(Reader(r.has("reversal") ? r.raw("reversal") : empty, "spec.reversal"), rn);
         if (auto ti = r.optional_number("target_inclination_deg", Range::closed(0.0, 180.0))) {
             p.target_inclination_rad = *ti * deg;
             n["target_inclination_deg"] = *ti;
@@ -243,14 +284,16 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     return o;
 }
 
-
 // The chosen decision as a `nodes` control that a simulate job takes as it is.
 json control_json(const planning::PlannerSettings& p, const planning::Decision& d, const json& alpha_norm) {
     if (d.hold) return altitude_hold_json(*d.hold);  // its reversal is planning::reversal(p)
     json bank = json::array(), theta = json::array();
     for (double b : d.profile.bank_rad) bank.push_back(b / deg);
     for (double t : d.profile.theta_rad) theta.push_back(t / deg);
-    json c = {{"type", "nodes"}, {"bank_deg", bank}, {"theta_deg", theta}, {"reversal", reversal_json(planning::reversal(p))}};
+    json c = {{"type", "nodes"},
+              {"bank_deg", bank},
+              {"theta_deg", theta},
+              {"reversal", reversal_json(planning::reversal(p))}};
     if (!d.profile.alpha_rad.empty()) {
         json a = json::array();
         for (double v : d.profile.alpha_rad) a.push_back(v / deg);
@@ -307,7 +350,9 @@ json evaluation_json(const planning::PlannerSettings& p, const planning::Evaluat
 JobType make_optimize_job() {
     JobType t;
     t.name = "optimize";
-    t.description = "reference-trajectory planning (node control, MOEA/D on pagmo2 islands) for a simulate spec without control";
+    t.description =
+        "reference-trajectory planning (node control, MOEA/D on pagmo2 islands) for a simulate spec without "
+        "control";
     t.validate = [](const json& spec) { return read_optimize_spec(spec).normalized; };
     t.run = [](const json& spec, const JobContext& ctx) {
         OptimizeSpec o = read_optimize_spec(spec);
@@ -349,8 +394,9 @@ JobType make_optimize_job() {
             if (i.feasible) {
                 json ob = json::object();
                 for (std::size_t k = 0; k < p.objectives.size(); ++k) {
-                    const bool neg = p.objectives[k].kind == planning::Objective::Kind::max_atmospheric_bending ||
-                                     p.objectives[k].kind == planning::Objective::Kind::max_velocity_bending;
+                    const bool neg =
+                        p.objectives[k].kind == planning::Objective::Kind::max_atmospheric_bending ||
+                        p.objectives[k].kind == planning::Objective::Kind::max_velocity_bending;
                     ob[p.objectives[k].name()] = neg ? -i.best_objectives[k] : i.best_objectives[k];
                 }
                 isl["best_objectives"] = ob;

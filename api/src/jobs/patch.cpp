@@ -70,13 +70,15 @@ State spk_state(PatchRun& run, const SpkArrival& a, json& arrival_out) {
     rel << st.position_m, st.velocity_mps;
     const double soi = run.body.sphere_of_influence_m;
     if (rel.head<3>().norm() > soi)
-        throw ValidationError(epoch_field, "the spacecraft is " + std::to_string(rel.head<3>().norm()) + " m from " +
-                                               b.name + ", outside its sphere of influence (" +
+        throw ValidationError(epoch_field, "the spacecraft is " + std::to_string(rel.head<3>().norm()) +
+                                               " m from " + b.name + ", outside its sphere of influence (" +
                                                std::to_string(soi) + " m)");
     if (rel.head<3>().dot(rel.tail<3>()) >= 0.0)
-        throw ValidationError(epoch_field,
-                              "the spacecraft is already past closest approach at this epoch; give an epoch before it");
-    arrival_out["spacecraft_state_j2000"] = {{"position_m", vec(rel.head<3>())}, {"velocity_mps", vec(rel.tail<3>())}};
+        throw ValidationError(
+            epoch_field,
+            "the spacecraft is already past closest approach at this epoch; give an epoch before it");
+    arrival_out["spacecraft_state_j2000"] = {{"position_m", vec(rel.head<3>())},
+                                             {"velocity_mps", vec(rel.tail<3>())}};
     return rel;
 }
 
@@ -110,8 +112,9 @@ Vec3 lambert_v_inf(PatchRun& run, const LambertArrival& l, json& arrival_out) {
             sol = &s;  // the second of the pair
     }
     if (!sol)
-        throw ValidationError("spec.arrival.revolutions",
-                              "no " + std::to_string(n) + "-revolution Lambert solution for this time of flight");
+        throw ValidationError(
+            "spec.arrival.revolutions",
+            "no " + std::to_string(n) + "-revolution Lambert solution for this time of flight");
     arrival_out["lambert"] = {{"departure_v_inf_mps", (sol->v1_mps - s0.tail<3>()).norm()},
                               {"arrival_v_inf_mps", (sol->v2_mps - s1.tail<3>()).norm()},
                               {"departure_velocity_ecliptic_mps", vec(sol->v1_mps)},
@@ -203,9 +206,9 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
     ctx.report(0.0);
 
     // The body: its constants, NAIF id, spin axis.
-    const SimulateSpec probe =
-        read_simulate_spec(simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"),
-                           "spec", !p.optimize, nullptr);
+    const SimulateSpec probe = read_simulate_spec(
+        simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"), "spec",
+        !p.optimize, nullptr);
     PatchRun run{spec, p, ctx, e, loaded, mode, choice, {}, State::Zero(), ""};
     run.body.constants = probe.settings.body;
     const int body_id = probe.settings.body.naif_id;
@@ -214,7 +217,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         return run.planet(body_id, et, field);
     };
     const double epoch = p.epoch_tdb_s;
-    run.body.pole_j2000 = run.body.equator_from_j2000(epoch).transpose() * Vec3::UnitZ();  // spin axis in J2000
+    run.body.pole_j2000 =
+        run.body.equator_from_j2000(epoch).transpose() * Vec3::UnitZ();  // spin axis in J2000
     run.planet_at_epoch = run.planet(body_id, epoch, "spec.arrival.epoch");
     run.body.sphere_of_influence_m = patch::sphere_of_influence_m(
         run.planet_at_epoch.head<3>().norm(), probe.settings.body.mu_m3_s2, builtin_body("Sun")->mu_m3_s2);
@@ -274,10 +278,9 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             if (!next_const)
                 throw ValidationError("spec.onward.body", "'spec.onward.body' = '" + p.onward->body +
                                                               "': no gravitational parameter known for it");
-            onward = patch::OnwardSettings{next_const->mu_m3_s2, p.onward->max_days, p.onward->samples,
-                                           [&run, next_id](double et) {
-                                               return run.planet(next_id, et, "spec.onward.max_days");
-                                           }};
+            onward = patch::OnwardSettings{
+                next_const->mu_m3_s2, p.onward->max_days, p.onward->samples,
+                [&run, next_id](double et) { return run.planet(next_id, et, "spec.onward.max_days"); }};
         }
         const patch::LegResult leg =
             patch::fly_leg(run.body, targeting.approach(), entry, p.patching, passes, onward);

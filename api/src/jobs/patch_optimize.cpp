@@ -66,12 +66,16 @@ std::pair<double, double> objective_value(const OptimizeSettings& op, const Pass
                                           const State& pl_ca) {
     const Conic& c = ps.conic_out;
     switch (op.objective) {
-        case Objective::min_heliocentric_speed: return {v.norm(), 1e4};
-        case Objective::max_heliocentric_speed: return {-v.norm(), 1e4};
-        case Objective::max_velocity_bending: return {-ps.velocity_bending_rad / deg, 180.0};
+        case Objective::min_heliocentric_speed:
+            return {v.norm(), 1e4};
+        case Objective::max_heliocentric_speed:
+            return {-v.norm(), 1e4};
+        case Objective::max_velocity_bending:
+            return {-ps.velocity_bending_rad / deg, 180.0};
         case Objective::max_inclination_change:
             return {-std::abs(c.inclination_rad - ps.conic_in.inclination_rad) / deg, 180.0};
-        case Objective::target_heliocentric_inclination: break;
+        case Objective::target_heliocentric_inclination:
+            break;
     }
     const double mu_sun = builtin_body("Sun")->mu_m3_s2;
     State h;
@@ -84,7 +88,8 @@ std::pair<double, double> objective_value(const OptimizeSettings& op, const Pass
 }
 
 // The bounds of the decision vector.
-void bounds_of(const OptimizeSettings& op, const Layout& L, std::vector<double>& lo, std::vector<double>& hi) {
+void bounds_of(const OptimizeSettings& op, const Layout& L, std::vector<double>& lo,
+               std::vector<double>& hi) {
     lo.assign(L.first_law + L.n_law, 0.0);
     hi.assign(L.first_law + L.n_law, 180.0);
     if (op.altitude_hold) {

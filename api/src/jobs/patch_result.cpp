@@ -15,8 +15,9 @@ namespace {
 namespace eph = aga::ephemeris;
 constexpr double deg = constants::deg;
 
-
-std::string calendar(double et) { return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB"; }
+std::string calendar(double et) {
+    return eph::format_calendar(eph::j2000_seconds_to_calendar(et), 3) + " TDB";
+}
 
 json heliocentric_json(const patch::Heliocentric& h) {
     const double mu_sun = builtin_body("Sun")->mu_m3_s2;
@@ -58,17 +59,19 @@ std::string b64(const std::string& in) {
 }
 
 // result.summary.heliocentric: before, after GA and AGA, and the differences.
-json heliocentric_block(const patch::LegResult& leg, patch::Patching patching, const Vec3& v_inf_in, const json& sg,
-                        const json& sa) {
+json heliocentric_block(const patch::LegResult& leg, patch::Patching patching, const Vec3& v_inf_in,
+                        const json& sg, const json& sa) {
     const json before_j = heliocentric_json(leg.before);
-    json helio = {{"frame", "ECLIPJ2000"},
-                  {"patched", patching == patch::Patching::planet
-                                  ? "at the planet (zero-radius sphere of influence, planet state at closest approach)"
-                                  : "propagated conically to the sphere of influence and added to the planet's "
-                                    "state there"},
-                  {"before", before_j}};
+    json helio = {
+        {"frame", "ECLIPJ2000"},
+        {"patched", patching == patch::Patching::planet
+                        ? "at the planet (zero-radius sphere of influence, planet state at closest approach)"
+                        : "propagated conically to the sphere of influence and added to the planet's "
+                          "state there"},
+        {"before", before_j}};
     auto delta = [&](const patch::Departure& o, const char* key_s, const char* key_i, const char* name) {
-        const std::string key_i_j2000 = std::string(key_i).replace(std::string(key_i).find("_deg"), 4, "_j2000_deg");
+        const std::string key_i_j2000 =
+            std::string(key_i).replace(std::string(key_i).find("_deg"), 4, "_j2000_deg");
         if (!o.ok) {
             helio[name] = nullptr;
             helio[key_s] = nullptr;
@@ -79,7 +82,8 @@ json heliocentric_block(const patch::LegResult& leg, patch::Patching patching, c
         helio[name] = j;
         helio[key_s] = j["speed_mps"].get<double>() - before_j["speed_mps"].get<double>();
         helio[key_i] = j["inclination_deg"].get<double>() - before_j["inclination_deg"].get<double>();
-        helio[key_i_j2000] = j["inclination_j2000_deg"].get<double>() - before_j["inclination_j2000_deg"].get<double>();
+        helio[key_i_j2000] =
+            j["inclination_j2000_deg"].get<double>() - before_j["inclination_j2000_deg"].get<double>();
     };
     delta(leg.after_ga, "delta_speed_ga_mps", "delta_inclination_ga_deg", "after_ga");
     delta(leg.after_aga, "delta_speed_aga_mps", "delta_inclination_aga_deg", "after_aga");
@@ -90,8 +94,9 @@ json heliocentric_block(const patch::LegResult& leg, patch::Patching patching, c
         const std::string k = key;
         if (!o.ok || ps["velocity_bending_deg"].is_null() || helio[k].is_null()) return;
         const double change = helio[k].get<double>();
-        const double b = patch::speed_change_bound_mps(leg.planet_velocity_ca_j2000, v_inf_in, o.v_inf_j2000.norm(),
-                                                       ps["velocity_bending_deg"].get<double>() * deg, change < 0.0);
+        const double b =
+            patch::speed_change_bound_mps(leg.planet_velocity_ca_j2000, v_inf_in, o.v_inf_j2000.norm(),
+                                          ps["velocity_bending_deg"].get<double>() * deg, change < 0.0);
         const std::string stem = k.substr(0, k.size() - 4);  // without "_mps"
         helio[stem + "_bound_mps"] = b;
         helio[stem + "_fraction_of_bound"] = b != 0.0 ? change / b : NAN;
@@ -169,7 +174,8 @@ json entry_json(const patch::LegResult& leg, const BodyConstants& body, double i
              std::isfinite(fpa) ? json(fpa / deg) : json(fp_in.flight_path_angle_rad / deg)},
             {"rotating", fp_json(fp_rot)},
             {"inertial", fp_json(fp_in)},
-            {"state_planetocentric_inertial", {{"position_m", vec(pci.head<3>())}, {"velocity_mps", vec(pci.tail<3>())}}},
+            {"state_planetocentric_inertial",
+             {{"position_m", vec(pci.head<3>())}, {"velocity_mps", vec(pci.tail<3>())}}},
             {"state_j2000",
              {{"position_m", vec(entry.j2000.head<3>())}, {"velocity_mps", vec(entry.j2000.tail<3>())}}}};
 }
@@ -192,8 +198,9 @@ json exports_json(const PatchRun& run, const patch::LegResult& leg) {
     }
     if (p.oem) {
         std::ostringstream os;
-        eph::write_oem(os, samples,
-                       {"aga patch job: the AGA pass, planetocentric, J2000 axes", "AGA VEHICLE", p.spk_id, body.name});
+        eph::write_oem(
+            os, samples,
+            {"aga patch job: the AGA pass, planetocentric, J2000 axes", "AGA VEHICLE", p.spk_id, body.name});
         outputs["oem"] = os.str();
     }
     if (p.spk) {
@@ -259,11 +266,11 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
         {"heliocentric", helio},
         {"ephemeris", run.sources.empty() ? json("builtin") : json(run.sources)},
     };
-    for (const char* k :
-         {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg", "delta_inclination_aga_deg"})
+    for (const char* k : {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg",
+                          "delta_inclination_aga_deg"})
         summary[k] = helio[k];
-    for (const char* k : {"delta_speed_ga_bound_mps", "delta_speed_ga_fraction_of_bound", "delta_speed_aga_bound_mps",
-                          "delta_speed_aga_fraction_of_bound"})
+    for (const char* k : {"delta_speed_ga_bound_mps", "delta_speed_ga_fraction_of_bound",
+                          "delta_speed_aga_bound_mps", "delta_speed_aga_fraction_of_bound"})
         if (helio.contains(k)) summary[k] = finite_or_null(helio[k].get<double>());
     // CONTRACT: velocity_bending_deg and v_inf_in_mps "for GA and AGA": the two pass summaries
     // (also at the top of the result, as `compare` has them).
@@ -273,7 +280,8 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
             {"propagated", "two-body about the Sun from the patched state (no planetary perturbations)"},
             {"ga", onward_json(leg.onward_ga)},
             {"aga", onward_json(leg.onward_aga)}};
-    if (arrival_out.contains("lambert")) summary["window"] = launch_window_json(arrival_out["lambert"], summary);
+    if (arrival_out.contains("lambert"))
+        summary["window"] = launch_window_json(arrival_out["lambert"], summary);
     summary["ga"] = sg;
     summary["aga"] = sa;
     JobOutput out;
@@ -281,8 +289,8 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
     if (!arrival_out.empty()) out.result["arrival"] = arrival_out;
     if (!optimisation.is_null()) {
         const PassSummary& ps = leg.aga.summary;
-        optimisation["feasible"] = ps.exit_reason == ExitReason::exited_atmosphere && ps.conic_out.hyperbolic() &&
-                                   ps.max_g_load <= p.optimize->max_g_load &&
+        optimisation["feasible"] = ps.exit_reason == ExitReason::exited_atmosphere &&
+                                   ps.conic_out.hyperbolic() && ps.max_g_load <= p.optimize->max_g_load &&
                                    ps.max_heat_flux_w_m2 <= p.optimize->max_heat_flux_w_m2;
         out.result["optimisation"] = optimisation;
         out.result["summary"]["optimised"] = true;

@@ -16,13 +16,13 @@ struct PatchRun {
     const json& spec;
     const PatchSpec& p;
     const JobContext& ctx;
-    const ephemeris::Ephemeris& e;        // what serves planet states
+    const ephemeris::Ephemeris& e;       // what serves planet states
     const ephemeris::Ephemeris* loaded;  // the job's kernels (null: none)
     ephemeris::EphemerisMode mode;
     std::string choice;  // spec.ephemeris
     patch::LegBody body;
     State planet_at_epoch;  // the body's heliocentric J2000 state at the arrival epoch
-    std::string sources;  // the ephemeris sources used, in order of first use
+    std::string sources;    // the ephemeris sources used, in order of first use
 
     void note_source(const std::string& s);
     // A body's heliocentric J2000 state; ephemeris errors name `field`.

@@ -12,7 +12,6 @@ namespace {
 namespace eph = aga::ephemeris;
 constexpr double deg = constants::deg;
 
-
 double epoch_of(const Reader& r, const std::string& key, const eph::Ephemeris& e) {
     const json& v = r.raw(key);
     if (v.is_number()) return v.get<double>();
@@ -40,11 +39,16 @@ const char* arrival_type(const Arrival& a) {
 
 const char* objective_name(Objective o) {
     switch (o) {
-        case Objective::min_heliocentric_speed: return "min_heliocentric_speed";
-        case Objective::max_heliocentric_speed: return "max_heliocentric_speed";
-        case Objective::max_velocity_bending: return "max_velocity_bending";
-        case Objective::max_inclination_change: return "max_inclination_change";
-        case Objective::target_heliocentric_inclination: return "target_heliocentric_inclination";
+        case Objective::min_heliocentric_speed:
+            return "min_heliocentric_speed";
+        case Objective::max_heliocentric_speed:
+            return "max_heliocentric_speed";
+        case Objective::max_velocity_bending:
+            return "max_velocity_bending";
+        case Objective::max_inclination_change:
+            return "max_inclination_change";
+        case Objective::target_heliocentric_inclination:
+            return "target_heliocentric_inclination";
     }
     return "";
 }
@@ -88,7 +92,8 @@ Arrival read_arrival(const Reader& a, const std::string& type, const eph::Epheme
         an["target"] = t;
         return SpkArrival{t.is_string() ? t.get<std::string>() : std::to_string(t.get<int>())};
     }
-    a.allow_only({"type", "epoch", "departure_body", "departure_epoch", "revolutions", "branch", "retrograde"});
+    a.allow_only(
+        {"type", "epoch", "departure_body", "departure_epoch", "revolutions", "branch", "retrograde"});
     LambertArrival l;
     l.departure_body = a.string("departure_body");
     an["departure_body"] = l.departure_body;
@@ -114,13 +119,15 @@ patch::TargetingSettings read_targeting(const Reader& r, json& tn) {
                        "flight_path_angle_deg", "velocity_frame"});
         if (auto v = t->optional_number("interface_altitude_m", Range::positive()))
             tn["interface_altitude_m"] = *v, ts.interface_altitude_m = *v;
-        if (auto v = t->optional_number("v_inf_mps", Range::positive())) tn["v_inf_mps"] = *v, ts.v_inf_mps = *v;
+        if (auto v = t->optional_number("v_inf_mps", Range::positive()))
+            tn["v_inf_mps"] = *v, ts.v_inf_mps = *v;
         if (auto v = t->optional_number("b_plane_angle_deg", Range::closed(-360.0, 360.0)))
             tn["b_plane_angle_deg"] = *v, ts.b_plane_angle_deg = *v;
         if (t->has("periapsis_altitude_m") && t->has("flight_path_angle_deg"))
             t->fail("periapsis_altitude_m",
                     "give either 'spec.targeting.periapsis_altitude_m' or 'flight_path_angle_deg', not both");
-        if (auto v = t->optional_number("periapsis_altitude_m")) tn["periapsis_altitude_m"] = *v, ts.periapsis_altitude_m = *v;
+        if (auto v = t->optional_number("periapsis_altitude_m"))
+            tn["periapsis_altitude_m"] = *v, ts.periapsis_altitude_m = *v;
         if (auto v = t->optional_number("flight_path_angle_deg", Range{-90.0, 0.0, false, false})) {
             tn["flight_path_angle_deg"] = *v;
             ts.flight_path_angle_deg = *v;
@@ -142,7 +149,8 @@ PatchSpec read_patch_spec(const json& spec, const eph::Ephemeris& e) {
                   "integrator", "arrival", "targeting", "patching", "outputs", "optimize", "onward"});
     PatchSpec p;
     const Reader a = r.object("arrival");
-    const std::string arrival_type = a.choice("type", "", {"entry_state", "heliocentric", "v_infinity", "spk", "lambert"});
+    const std::string arrival_type =
+        a.choice("type", "", {"entry_state", "heliocentric", "v_infinity", "spk", "lambert"});
     if (arrival_type.empty())
         a.fail("type",
                "'spec.arrival.type' is required: entry_state, heliocentric, v_infinity, spk or lambert");
@@ -222,8 +230,8 @@ json validate_patch(const json& spec) {
     dummy[0] = body ? 10.0 * body->radius_m : 1e12;
     dummy[4] = 1.0;
     const std::string choice = spec.value("ephemeris", std::string("auto"));
-    const SimulateSpec ss = read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), "spec",
-                                               !p.optimize, nullptr);
+    const SimulateSpec ss =
+        read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), "spec", !p.optimize, nullptr);
     // An entry_state arrival's initial state is checked now (a 400, not a failed job).
     if (std::holds_alternative<EntryStateArrival>(p.arrival)) read_entry_state(spec, 0.0, !p.optimize);
     json n = ss.normalized;
@@ -238,9 +246,9 @@ namespace {
 
 OptimizeSettings read_optimize(const Reader& o, json& normalized) {
     o.allow_only({"objective", "nodes", "population", "generations", "seed", "max_g_load",
-                   "max_heat_flux_w_cm2", "reversal", "angle_of_attack_deg", "flight_path_angle_bounds_deg",
-                   "theta_span_deg", "angle_of_attack_bounds_deg", "islands", "law", "altitude_bounds_m",
-                   "exit_theta_bounds_deg", "modulate_alpha"});
+                  "max_heat_flux_w_cm2", "reversal", "angle_of_attack_deg", "flight_path_angle_bounds_deg",
+                  "theta_span_deg", "angle_of_attack_bounds_deg", "islands", "law", "altitude_bounds_m",
+                  "exit_theta_bounds_deg", "modulate_alpha"});
     OptimizeSettings op;
     json obj = "min_heliocentric_speed";
     if (o.has("objective") && o.raw("objective").is_object()) {
@@ -251,8 +259,9 @@ OptimizeSettings read_optimize(const Reader& o, json& normalized) {
             ob.number("target_heliocentric_inclination_deg", Range::closed(0.0, 180.0)) * deg;
         obj = {{"target_heliocentric_inclination_deg", op.target_inclination_rad / deg}};
     } else {
-        static const Objective kinds[] = {Objective::min_heliocentric_speed, Objective::max_heliocentric_speed,
-                                          Objective::max_velocity_bending, Objective::max_inclination_change};
+        static const Objective kinds[] = {Objective::min_heliocentric_speed,
+                                          Objective::max_heliocentric_speed, Objective::max_velocity_bending,
+                                          Objective::max_inclination_change};
         const std::string name = o.choice("objective", "min_heliocentric_speed",
                                           {"min_heliocentric_speed", "max_heliocentric_speed",
                                            "max_velocity_bending", "max_inclination_change"});
@@ -268,7 +277,8 @@ OptimizeSettings read_optimize(const Reader& o, json& normalized) {
     check_limit(o, "islands",
                 static_cast<double>(op.population) * static_cast<double>(op.generations + 1) *
                     static_cast<double>(op.islands),
-                current_limits().max_evaluations, "population x (generations + 1) x islands; agad --max-evaluations");
+                current_limits().max_evaluations,
+                "population x (generations + 1) x islands; agad --max-evaluations");
     if (auto a = o.optional_number("angle_of_attack_deg", Range::closed(-90.0, 90.0)))
         op.alpha_rad = *a * deg;
     op.max_g_load = o.number("max_g_load", 15.0, Range::positive());
@@ -279,14 +289,14 @@ OptimizeSettings read_optimize(const Reader& o, json& normalized) {
     else
         rn = reversal_json(op.reversal);
     normalized["optimize"] = {{"objective", obj},
-                                {"nodes", op.nodes},
-                                {"population", op.population},
-                                {"generations", op.generations},
-                                {"seed", op.seed},
-                                {"islands", op.islands},
-                                {"max_g_load", op.max_g_load},
-                                {"max_heat_flux_w_cm2", op.max_heat_flux_w_m2 * 1e-4},
-                                {"reversal", rn}};
+                              {"nodes", op.nodes},
+                              {"population", op.population},
+                              {"generations", op.generations},
+                              {"seed", op.seed},
+                              {"islands", op.islands},
+                              {"max_g_load", op.max_g_load},
+                              {"max_heat_flux_w_cm2", op.max_heat_flux_w_m2 * 1e-4},
+                              {"reversal", rn}};
     if (op.alpha_rad) normalized["optimize"]["angle_of_attack_deg"] = *op.alpha_rad / deg;
     op.theta_span_rad = o.number("theta_span_deg", 180.0, Range{0.0, 360.0, false, true}) * deg;
     normalized["optimize"]["theta_span_deg"] = op.theta_span_rad / deg;
@@ -307,27 +317,30 @@ OptimizeSettings read_optimize(const Reader& o, json& normalized) {
     if (op.altitude_hold) {
         const auto h = bounds("altitude_bounds_m", Range::positive());
         if (!h)
-            o.fail("altitude_bounds_m", "'spec.optimize.altitude_bounds_m' ([lowest, highest] in m) is required "
-                                         "with \"law\": \"altitude_hold\"");
+            o.fail("altitude_bounds_m",
+                   "'spec.optimize.altitude_bounds_m' ([lowest, highest] in m) is required "
+                   "with \"law\": \"altitude_hold\"");
         op.altitude_bounds_m = *h;
         if (auto t = radians(bounds("exit_theta_bounds_deg", Range::closed(0.0, 360.0))))
             op.exit_theta_bounds_rad = *t;
         else
             op.exit_theta_bounds_rad = {0.0, op.theta_span_rad};
         normalized["optimize"]["exit_theta_bounds_deg"] = {op.exit_theta_bounds_rad[0] / deg,
-                                                             op.exit_theta_bounds_rad[1] / deg};
+                                                           op.exit_theta_bounds_rad[1] / deg};
         op.modulate_alpha = o.boolean("modulate_alpha", false);
         normalized["optimize"]["modulate_alpha"] = op.modulate_alpha;
         if (op.modulate_alpha && !op.alpha_bounds_rad)
-            o.fail("modulate_alpha", "'spec.optimize.modulate_alpha' needs 'spec.optimize.angle_of_attack_bounds_deg' "
-                                      "(the range α moves in)");
+            o.fail("modulate_alpha",
+                   "'spec.optimize.modulate_alpha' needs 'spec.optimize.angle_of_attack_bounds_deg' "
+                   "(the range α moves in)");
     } else {
         for (const char* k : {"altitude_bounds_m", "exit_theta_bounds_deg", "modulate_alpha"})
             if (o.has(k)) o.fail(k, "'" + o.field(k) + "' applies to \"law\": \"altitude_hold\" only");
     }
     if (op.alpha_bounds_rad && op.alpha_rad)
-        o.fail("angle_of_attack_bounds_deg", "give either 'spec.optimize.angle_of_attack_deg' or "
-                                              "'spec.optimize.angle_of_attack_bounds_deg', not both");
+        o.fail("angle_of_attack_bounds_deg",
+               "give either 'spec.optimize.angle_of_attack_deg' or "
+               "'spec.optimize.angle_of_attack_bounds_deg', not both");
     return op;
 }
 

@@ -45,7 +45,8 @@ struct LambertArrival {
     bool right_branch = false;
     bool retrograde = false;
 };
-using Arrival = std::variant<EntryStateArrival, HeliocentricArrival, VInfinityArrival, SpkArrival, LambertArrival>;
+using Arrival =
+    std::variant<EntryStateArrival, HeliocentricArrival, VInfinityArrival, SpkArrival, LambertArrival>;
 const char* arrival_type(const Arrival& a);
 
 enum class Objective {
@@ -115,7 +116,8 @@ inline constexpr const char* pass_keys[] = {"body",          "ephemeris", "vehic
 // Reads the patch-specific keys; `e` parses the epochs (UTC needs the leap seconds it holds).
 PatchSpec read_patch_spec(const json& spec, const ephemeris::Ephemeris& e);
 // A simulate spec for one pass: the patch spec's pass keys, the entry epoch and state.
-json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry, const std::string& ephemeris_override);
+json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry,
+                       const std::string& ephemeris_override);
 // The simulate reader on an entry_state arrival's initial state, its errors under spec.arrival.
 SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require_control);
 // The whole spec validated and normalised (the job type's `validate`).

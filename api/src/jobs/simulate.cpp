@@ -9,7 +9,9 @@ namespace aga::api {
 
 namespace {
 
-double pct(double aga, double ga) { return (std::isfinite(aga) && std::isfinite(ga) && ga != 0.0) ? 100.0 * (aga - ga) / ga : NAN; }
+double pct(double aga, double ga) {
+    return (std::isfinite(aga) && std::isfinite(ga) && ga != 0.0) ? 100.0 * (aga - ga) / ga : NAN;
+}
 
 }  // namespace
 
@@ -41,7 +43,8 @@ JobType make_simulate_job() {
         ctx.report(0.0);
         const SimulationResult r = fly_pass(s, ctx);
         JobOutput out;
-        out.result = {{"summary", summary_json(r.summary, s.body_name)}, {"spec", s.normalized},
+        out.result = {{"summary", summary_json(r.summary, s.body_name)},
+                      {"spec", s.normalized},
                       {"trajectory", trajectory_info(s, {"aga"})}};
         if (!s.ephemeris_source.empty()) out.result["summary"]["ephemeris"] = s.ephemeris_source;
         out.trajectory = trajectory_table(r.samples);
@@ -80,7 +83,8 @@ JobType make_compare_job() {
             {"v_inf_in_at_infinity_mps", sa["v_inf_in_at_infinity_mps"]},
             {"v_inf_out_ga_at_infinity_mps", sg["v_inf_out_at_infinity_mps"]},
             {"v_inf_out_aga_at_infinity_mps", sa["v_inf_out_at_infinity_mps"]},
-            {"v_inf_out_change_pct", finite_or_null(pct(ra.summary.conic_out.v_inf_mps, rg.summary.conic_out.v_inf_mps))},
+            {"v_inf_out_change_pct",
+             finite_or_null(pct(ra.summary.conic_out.v_inf_mps, rg.summary.conic_out.v_inf_mps))},
             {"inclination_out_ga_deg", sg["inclination_out_deg"]},
             {"inclination_out_aga_deg", sa["inclination_out_deg"]},
             {"max_g_load", sa["max_g_load"]},
@@ -88,7 +92,10 @@ JobType make_compare_job() {
         };
         if (!aga.ephemeris_source.empty()) summary["ephemeris"] = aga.ephemeris_source;
         JobOutput out;
-        out.result = {{"summary", summary}, {"ga", sg}, {"aga", sa}, {"spec", aga.normalized},
+        out.result = {{"summary", summary},
+                      {"ga", sg},
+                      {"aga", sa},
+                      {"spec", aga.normalized},
                       {"trajectory", trajectory_info(aga, {"ga", "aga"})}};
         out.trajectory = trajectory_table(ra.samples);
         out.ga_trajectory = trajectory_table(rg.samples);

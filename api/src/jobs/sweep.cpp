@@ -38,7 +38,9 @@ Path split_path(const std::string& text, const std::string& field) {
     for (std::size_t i = 0; i <= text.size(); ++i) {
         if (i == text.size() || text[i] == '.') {
             if (seg.empty())
-                throw ValidationError(field, "'" + text + "' is not a dotted path (empty segment); e.g. 'initial_state.velocity_mps'");
+                throw ValidationError(
+                    field,
+                    "'" + text + "' is not a dotted path (empty segment); e.g. 'initial_state.velocity_mps'");
             p.push_back(seg);
             seg.clear();
         } else {
@@ -49,7 +51,8 @@ Path split_path(const std::string& text, const std::string& field) {
 }
 
 bool is_index(const std::string& s) {
-    return !s.empty() && s.size() < 10 && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+    return !s.empty() && s.size() < 10 &&
+           std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
 
 const json* resolve(const json& doc, const Path& p) {
@@ -107,8 +110,8 @@ std::string tdb_calendar(double tdb_s) {
     const long long m = mp < 10 ? mp + 3 : mp - 9;
     if (m <= 2) ++y;
     char buf[64];
-    std::snprintf(buf, sizeof buf, "%04lld-%02lld-%02lldT%02lld:%02lld:%02lld.%03lld TDB", y, m, d, in_day / 3600000,
-                  (in_day / 60000) % 60, (in_day / 1000) % 60, in_day % 1000);
+    std::snprintf(buf, sizeof buf, "%04lld-%02lld-%02lldT%02lld:%02lld:%02lld.%03lld TDB", y, m, d,
+                  in_day / 3600000, (in_day / 60000) % 60, (in_day / 1000) % 60, in_day % 1000);
     return buf;
 }
 
@@ -142,13 +145,15 @@ json axis_values(const Reader& a, std::size_t max_cases) {
         a.allow_only({"path", "values"});
         const json& v = a.raw("values");
         if (!v.is_array()) a.fail("values", "'" + a.field("values") + "' must be a list");
-        if (v.empty()) a.fail("values", "'" + a.field("values") + "' is empty; an axis needs at least one value");
+        if (v.empty())
+            a.fail("values", "'" + a.field("values") + "' is empty; an axis needs at least one value");
         if (v.size() > max_cases)
             a.fail("values", "'" + a.field("values") + "' has " + std::to_string(v.size()) +
                                  " values; a sweep has at most " + std::to_string(max_cases) + " cases");
         for (std::size_t i = 0; i < v.size(); ++i)
             if (v[i].is_null())
-                throw ValidationError(a.field("values") + "[" + std::to_string(i) + "]", "an axis value must not be null");
+                throw ValidationError(a.field("values") + "[" + std::to_string(i) + "]",
+                                      "an axis value must not be null");
         return v;
     }
     a.allow_only({"path", "from", "to", "count", "step"});
@@ -174,7 +179,8 @@ json axis_values(const Reader& a, std::size_t max_cases) {
             a.fail("step", "'" + a.field("step") + "' gives " + std::to_string(static_cast<long long>(n)) +
                                " values; a sweep has at most " + std::to_string(max_cases) + " cases");
         const double dir = hi >= lo ? 1.0 : -1.0;
-        for (long long i = 0; i < static_cast<long long>(n); ++i) xs.push_back(lo + dir * step * static_cast<double>(i));
+        for (long long i = 0; i < static_cast<long long>(n); ++i)
+            xs.push_back(lo + dir * step * static_cast<double>(i));
     }
     json out = json::array();
     for (double x : xs) out.push_back(epochs ? json(tdb_calendar(x)) : json(x));
@@ -206,7 +212,8 @@ std::vector<std::size_t> case_indices(const Sweep& s, std::size_t k) {
 json case_job(const Sweep& s, std::size_t k) {
     json job = {{"type", s.base["type"]}, {"spec", s.base["spec"]}};
     const auto at = case_indices(s, k);
-    for (std::size_t i = 0; i < s.axes.size(); ++i) assign(job["spec"], s.axes[i].path, s.axes[i].values[at[i]]);
+    for (std::size_t i = 0; i < s.axes.size(); ++i)
+        assign(job["spec"], s.axes[i].path, s.axes[i].values[at[i]]);
     return job;
 }
 
@@ -235,7 +242,9 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
 
     const json& axes = r.raw("axes");
     if (!axes.is_array() || axes.empty())
-        r.fail("axes", "'spec.axes' must be a non-empty list of {\"path\", \"values\" | \"from\", \"to\", \"count\" | \"step\"}");
+        r.fail("axes",
+               "'spec.axes' must be a non-empty list of {\"path\", \"values\" | \"from\", \"to\", \"count\" "
+               "| \"step\"}");
     for (std::size_t i = 0; i < axes.size(); ++i) {
         const std::string field = "spec.axes[" + std::to_string(i) + "]";
         if (!axes[i].is_object()) throw ValidationError(field, "'" + field + "' must be an object");
@@ -255,14 +264,17 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     long double cases = 1;
     for (const auto& ax : s.axes) {
         if (s.zip && ax.values.size() != s.axes.front().values.size())
-            r.fail("axes", "with \"combine\": \"zip\" every axis needs the same number of values ('" + ax.path_text +
-                               "' has " + std::to_string(ax.values.size()) + ", '" + s.axes.front().path_text +
-                               "' has " + std::to_string(s.axes.front().values.size()) + ")");
-        cases = s.zip ? static_cast<long double>(ax.values.size()) : cases * static_cast<long double>(ax.values.size());
+            r.fail("axes", "with \"combine\": \"zip\" every axis needs the same number of values ('" +
+                               ax.path_text + "' has " + std::to_string(ax.values.size()) + ", '" +
+                               s.axes.front().path_text + "' has " +
+                               std::to_string(s.axes.front().values.size()) + ")");
+        cases = s.zip ? static_cast<long double>(ax.values.size())
+                      : cases * static_cast<long double>(ax.values.size());
     }
     if (cases > static_cast<long double>(max_cases))
         r.fail("axes", "the sweep has " + std::to_string(static_cast<long long>(cases)) +
-                           " cases; this agad allows at most " + std::to_string(max_cases) + " (--max-sweep-cases)");
+                           " cases; this agad allows at most " + std::to_string(max_cases) +
+                           " (--max-sweep-cases)");
     s.cases = static_cast<std::size_t>(cases);
 
     json outputs = json::array();
@@ -271,7 +283,9 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
         if (!o.is_array()) r.fail("outputs", "'spec.outputs' must be a list of dotted result paths");
         for (std::size_t i = 0; i < o.size(); ++i) {
             const std::string field = "spec.outputs[" + std::to_string(i) + "]";
-            if (!o[i].is_string()) throw ValidationError(field, "an output must be a dotted path string, e.g. 'summary.max_g_load'");
+            if (!o[i].is_string())
+                throw ValidationError(field,
+                                      "an output must be a dotted path string, e.g. 'summary.max_g_load'");
             s.outputs.emplace_back(o[i].get<std::string>(), split_path(o[i].get<std::string>(), field));
             outputs.push_back(o[i]);
         }
@@ -322,7 +336,8 @@ JobOutput tabulate(const json& spec, const std::vector<TaskResult>& results) {
         const bool succeeded = r && r->succeeded;
         ok += succeeded;
         row.push_back(succeeded ? "succeeded" : "failed");
-        row.push_back(succeeded ? json(nullptr) : json(r ? r->error : std::string("the case has no outcome")));
+        row.push_back(succeeded ? json(nullptr)
+                                : json(r ? r->error : std::string("the case has no outcome")));
         rows.push_back(std::move(row));
     }
     JobOutput out;
@@ -355,8 +370,9 @@ JobType make_sweep_job() {
     t.run = [tasks = t.tasks](const json& spec, const JobContext& ctx) -> JobOutput {
         const std::vector<json> jobs = tasks(spec);
         std::vector<TaskResult> results(jobs.size());
-        const unsigned threads = std::max(1u, std::min<unsigned>(ctx.threads ? ctx.threads : std::thread::hardware_concurrency(),
-                                                                 static_cast<unsigned>(jobs.size())));
+        const unsigned threads =
+            std::max(1u, std::min<unsigned>(ctx.threads ? ctx.threads : std::thread::hardware_concurrency(),
+                                            static_cast<unsigned>(jobs.size())));
         std::atomic<std::size_t> next{0}, done{0};
         std::atomic<bool> cancelled{false};
         std::mutex progress_mutex;

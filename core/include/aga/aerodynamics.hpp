@@ -12,12 +12,12 @@ namespace aga {
 
 // Free-stream conditions at the vehicle, computed by the equations of motion from the atmosphere.
 struct FlowConditions {
-    double airspeed_mps = 0.0;        // |V_R|, Eq. (2.19)
-    double mach = 0.0;                // airspeed / speed of sound (NaN when unknown)
+    double airspeed_mps = 0.0;  // |V_R|, Eq. (2.19)
+    double mach = 0.0;          // airspeed / speed of sound (NaN when unknown)
     double density_kg_m3 = 0.0;
-    double temperature_k = 0.0;       // NaN when the atmosphere gives none
-    double mean_free_path_m = 0.0;    // Eq. (4.1) numerator, inf in vacuum
-    double gas_constant_j_kg_k = 0.0; // specific gas constant R of Eq. (3.9)
+    double temperature_k = 0.0;        // NaN when the atmosphere gives none
+    double mean_free_path_m = 0.0;     // Eq. (4.1) numerator, inf in vacuum
+    double gas_constant_j_kg_k = 0.0;  // specific gas constant R of Eq. (3.9)
     double ratio_of_specific_heats = 1.4;
 };
 
@@ -31,7 +31,8 @@ class AerodynamicModel {
 public:
     virtual ~AerodynamicModel() = default;
     // alpha, beta in radians (Eq. 2.9 sign conventions: alpha nose-up positive).
-    virtual AeroCoefficients coefficients(double alpha_rad, double beta_rad, const FlowConditions& flow) const = 0;
+    virtual AeroCoefficients coefficients(double alpha_rad, double beta_rad,
+                                          const FlowConditions& flow) const = 0;
     // The angle of attack of maximum L/D where the model knows it (used for "angle_of_attack": "max_ld").
     virtual std::optional<double> alpha_at_max_lift_to_drag_rad() const { return std::nullopt; }
     virtual std::string name() const = 0;
@@ -47,7 +48,7 @@ AerodynamicModelPtr make_constant_aerodynamics(double cl, double cd, double cs =
 // Bilinear interpolation, clamped at the edges.
 struct AeroTable {
     std::vector<double> alpha_rad;
-    std::vector<double> mach;  // may be empty (alpha only)
+    std::vector<double> mach;        // may be empty (alpha only)
     std::vector<double> cl, cd, cs;  // cs may be empty
 };
 AerodynamicModelPtr make_table_aerodynamics(AeroTable table);

@@ -27,7 +27,8 @@ struct GasProperties {
     double gas_constant_j_kg_k() const;  // Eq. (3.9)
 };
 
-GasProperties gas_properties(const std::vector<CompositionEntry>& composition, double ratio_of_specific_heats);
+GasProperties gas_properties(const std::vector<CompositionEntry>& composition,
+                             double ratio_of_specific_heats);
 
 class Atmosphere {
 public:
@@ -42,10 +43,10 @@ public:
 using AtmospherePtr = std::shared_ptr<const Atmosphere>;
 
 struct TabulatedAtmosphere {
-    std::vector<double> altitude_m;    // strictly increasing
-    std::vector<double> density_kg_m3; // > 0
-    std::vector<double> temperature_k; // > 0
-    std::vector<double> pressure_pa;   // optional: empty -> p = rho R T, Eq. (3.8)
+    std::vector<double> altitude_m;     // strictly increasing
+    std::vector<double> density_kg_m3;  // > 0
+    std::vector<double> temperature_k;  // > 0
+    std::vector<double> pressure_pa;    // optional: empty -> p = rho R T, Eq. (3.8)
 };
 
 struct AtmosphereSettings {

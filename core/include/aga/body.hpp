@@ -44,15 +44,15 @@ struct BodyConstants {
     std::string name;
     int naif_id = 0;
     double mu_m3_s2 = 0.0;
-    double radius_m = 0.0;              // reference sphere for altitude, Eq. (2.25)
-    double equatorial_radius_m = 0.0;   // J2 reference radius R_p of Eq. (3.4), ellipsoid semi-major axis
-    double polar_radius_m = 0.0;        // ellipsoid semi-minor axis (pck00010 BODYnn9_RADII[2])
+    double radius_m = 0.0;             // reference sphere for altitude, Eq. (2.25)
+    double equatorial_radius_m = 0.0;  // J2 reference radius R_p of Eq. (3.4), ellipsoid semi-major axis
+    double polar_radius_m = 0.0;       // ellipsoid semi-minor axis (pck00010 BODYnn9_RADII[2])
     // Altitude for the atmosphere, the heating and the stop conditions: false = above the sphere
     // of radius_m (Eq. 2.25, the seed's), true = geodetic altitude above the oblate ellipsoid
     // (equatorial_radius_m, polar_radius_m). See docs/models.md, "Altitude reference".
     bool geodetic_altitude = false;
     double j2 = 0.0;
-    double rotation_rate_rad_s = 0.0;   // about the spin axis, IAU prime-meridian rate
+    double rotation_rate_rad_s = 0.0;  // about the spin axis, IAU prime-meridian rate
     bool has_atmosphere = false;
     ExponentialAtmosphereConstants atmosphere;
     std::vector<CompositionEntry> composition;  // mole fractions, Tables 3.4-3.5

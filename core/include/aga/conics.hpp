@@ -8,14 +8,14 @@
 namespace aga {
 
 struct Conic {
-    double energy_j_kg = 0.0;     // V^2/2 - mu/r (the seed's Eq. 9.3 with the sign of B.1 fixed)
-    double v_inf_mps = 0.0;       // sqrt(2 energy), NaN when bound
+    double energy_j_kg = 0.0;  // V^2/2 - mu/r (the seed's Eq. 9.3 with the sign of B.1 fixed)
+    double v_inf_mps = 0.0;    // sqrt(2 energy), NaN when bound
     double eccentricity = 0.0;
-    double sma_m = 0.0;           // -mu / (2 energy)
+    double sma_m = 0.0;  // -mu / (2 energy)
     double periapsis_radius_m = 0.0;
     double inclination_rad = 0.0;
-    double raan_rad = 0.0;        // from +X toward +Y, in [0, 2 pi)
-    Vec3 angular_momentum;        // r x v
+    double raan_rad = 0.0;  // from +X toward +Y, in [0, 2 pi)
+    Vec3 angular_momentum;  // r x v
     Vec3 eccentricity_vector;
     bool hyperbolic() const { return energy_j_kg > 0.0 && eccentricity > 1.0; }
 };

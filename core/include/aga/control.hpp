@@ -17,14 +17,14 @@ struct ControlCommand {
 
 // What a guidance law may look at when it is asked for a command.
 struct GuidanceInput {
-    double time_s = 0.0;                  // since the start of the simulation
-    State state;                          // planetocentric inertial
-    FlightParameters flight;              // relative to the rotating atmosphere
-    double atmospheric_bending_rad = 0.0; // Eq. (7.1), angle between the first and current position
+    double time_s = 0.0;                   // since the start of the simulation
+    State state;                           // planetocentric inertial
+    FlightParameters flight;               // relative to the rotating atmosphere
+    double atmospheric_bending_rad = 0.0;  // Eq. (7.1), angle between the first and current position
     double density_kg_m3 = 0.0;
-    double lift_acc_mps2 = 0.0;           // L of Eq. (2.11) with the previous command
-    double drag_acc_mps2 = 0.0;           // D of Eq. (2.12) with the previous command
-    FlowConditions flow;                  // free stream at the vehicle (airspeed 0 above the atmosphere)
+    double lift_acc_mps2 = 0.0;  // L of Eq. (2.11) with the previous command
+    double drag_acc_mps2 = 0.0;  // D of Eq. (2.12) with the previous command
+    FlowConditions flow;         // free stream at the vehicle (airspeed 0 above the atmosphere)
     ControlCommand previous;
 };
 

@@ -9,12 +9,12 @@ namespace aga {
 // relative to the rotating atmosphere (V^R of Eq. 2.19) unless stated otherwise.
 struct FlightParameters {
     double radius_m = 0.0;
-    double altitude_m = 0.0;      // Eq. (2.25), above the reference sphere
-    double latitude_rad = 0.0;    // Eq. (2.20)
-    double longitude_rad = 0.0;   // Eq. (2.21), atan2 for the full circle
-    double speed_mps = 0.0;       // |V^V|
+    double altitude_m = 0.0;             // Eq. (2.25), above the reference sphere
+    double latitude_rad = 0.0;           // Eq. (2.20)
+    double longitude_rad = 0.0;          // Eq. (2.21), atan2 for the full circle
+    double speed_mps = 0.0;              // |V^V|
     double flight_path_angle_rad = 0.0;  // Eq. (2.24), positive above the horizon
-    double heading_rad = 0.0;     // Eq. (2.23), from north toward east: atan2(v_E, v_N)
+    double heading_rad = 0.0;            // Eq. (2.23), from north toward east: atan2(v_E, v_N)
 };
 
 enum class VelocityFrame { rotating, inertial };

@@ -13,7 +13,8 @@ inline constexpr double sutton_graves_prandtl = 0.71;
 // Eq. (4.18)-(4.19): the Sutton-Graves heat-transfer coefficient K (kg/s m^-3/2 atm^-1/2) from
 // a composition given in mole fractions (converted to the mass fractions the equation uses).
 // Species without Table 4.2 data are left out and the rest renormalised.
-double sutton_graves_k(const std::vector<CompositionEntry>& composition, double prandtl = sutton_graves_prandtl);
+double sutton_graves_k(const std::vector<CompositionEntry>& composition,
+                       double prandtl = sutton_graves_prandtl);
 
 // Eq. (4.20): k_c = (1/4) sqrt(2) 101325^-1/2 K, so that q_c = k_c sqrt(rho / R_N) V^3 in W/m^2.
 double convective_coefficient_from_k(double k);

@@ -3,14 +3,13 @@
 // RKF7(8) (Fehlberg, 1968/1969) and RK8(7) Dormand-Prince (Prince and Dormand, 1981), from their
 // Butcher tableaus. The step is fixed-size Eigen, so a step allocates nothing.
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <optional>
 #include <string>
 #include <string_view>
-
-#include <Eigen/Dense>
 
 namespace aga {
 

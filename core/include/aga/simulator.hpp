@@ -77,8 +77,8 @@ struct SimulationSettings {
     // integral of the rotating frame is below its least value at the starting radius: the vehicle
     // can no longer get out of the atmosphere (third bodies ignored).
     bool stop_when_trapped = true;
-    // Optional: polled once per guidance interval and every 1024 steps; true stops the run (throws the caller's choice
-    // via `on_cancel`, or returns with exit_reason cancelled).
+    // Optional: polled once per guidance interval and every 1024 steps; true stops the run (throws the
+    // caller's choice via `on_cancel`, or returns with exit_reason cancelled).
     std::function<bool()> cancelled;
 };
 
@@ -121,7 +121,7 @@ struct PassSummary {
     double max_heat_flux_w_m2 = 0.0;  // convective + radiative
     double max_convective_w_m2 = 0.0;
     double max_radiative_w_m2 = 0.0;
-    double heat_load_j_m2 = 0.0;      // time integral of the total heat flux
+    double heat_load_j_m2 = 0.0;                   // time integral of the total heat flux
     double max_leading_edge_heat_flux_w_m2 = 0.0;  // with HeatingSettings::leading_edge_radius_m
     double leading_edge_heat_load_j_m2 = 0.0;
     // Largest radiative heat flux computed at an airspeed beyond the Table 4.3 range of the

@@ -62,9 +62,12 @@ std::vector<std::string> split_csv(const std::string& line) {
 
 const char* axis_column_name(DatabaseAxis axis) {
     switch (axis) {
-        case DatabaseAxis::mach: return "mach";
-        case DatabaseAxis::speed_ratio: return "speed_ratio";
-        case DatabaseAxis::velocity_mps: return "velocity_mps";
+        case DatabaseAxis::mach:
+            return "mach";
+        case DatabaseAxis::speed_ratio:
+            return "speed_ratio";
+        case DatabaseAxis::velocity_mps:
+            return "velocity_mps";
     }
     return "mach";
 }
@@ -72,7 +75,8 @@ const char* axis_column_name(DatabaseAxis axis) {
 void AeroDatabase::check() const {
     if (alpha_rad.empty() || x.empty()) throw std::invalid_argument("aerodynamic database: empty grid");
     for (std::size_t i = 1; i < alpha_rad.size(); ++i)
-        if (!(alpha_rad[i] > alpha_rad[i - 1])) throw std::invalid_argument("aerodynamic database: alpha grid not ascending");
+        if (!(alpha_rad[i] > alpha_rad[i - 1]))
+            throw std::invalid_argument("aerodynamic database: alpha grid not ascending");
     for (std::size_t i = 1; i < x.size(); ++i)
         if (!(x[i] > x[i - 1])) throw std::invalid_argument("aerodynamic database: flow grid not ascending");
     const std::size_t n = alpha_rad.size() * x.size();
@@ -85,9 +89,13 @@ AeroLookup AeroDatabase::lookup(double alpha, double xv) const {
     const Bracket bx = bracket(x, xv);
     const std::size_t ia1 = alpha_rad.size() > 1 ? ba.i + 1 : ba.i;
     const std::size_t ix1 = x.size() > 1 ? bx.i + 1 : bx.i;
-    const double w00 = (1 - ba.t) * (1 - bx.t), w01 = (1 - ba.t) * bx.t, w10 = ba.t * (1 - bx.t), w11 = ba.t * bx.t;
-    const std::size_t k00 = index(ba.i, bx.i), k01 = index(ba.i, ix1), k10 = index(ia1, bx.i), k11 = index(ia1, ix1);
-    auto mix = [&](const std::vector<double>& v) { return w00 * v[k00] + w01 * v[k01] + w10 * v[k10] + w11 * v[k11]; };
+    const double w00 = (1 - ba.t) * (1 - bx.t), w01 = (1 - ba.t) * bx.t, w10 = ba.t * (1 - bx.t),
+                 w11 = ba.t * bx.t;
+    const std::size_t k00 = index(ba.i, bx.i), k01 = index(ba.i, ix1), k10 = index(ia1, bx.i),
+                      k11 = index(ia1, ix1);
+    auto mix = [&](const std::vector<double>& v) {
+        return w00 * v[k00] + w01 * v[k01] + w10 * v[k10] + w11 * v[k11];
+    };
     AeroLookup out;
     out.coefficients.cl = mix(cl);
     out.coefficients.cd = mix(cd);
@@ -133,8 +141,9 @@ AeroDatabase read_database_csv(std::istream& is) {
                     try {
                         db.reference_area_m2 = std::stod(value);
                     } catch (const std::exception&) {
-                        throw DatabaseFormatError("reference_area_m2", "line " + std::to_string(line_no) +
-                                                                           ": reference_area_m2 is not a number");
+                        throw DatabaseFormatError(
+                            "reference_area_m2",
+                            "line " + std::to_string(line_no) + ": reference_area_m2 is not a number");
                     }
                 }
             }
@@ -145,17 +154,28 @@ AeroDatabase read_database_csv(std::istream& is) {
             for (std::size_t k = 0; k < header.size(); ++k) {
                 const std::string& h = header[k];
                 const int ki = static_cast<int>(k);
-                if (h == "alpha_deg") c_alpha = ki;
-                else if (h == "mach") { c_x = ki; db.axis = DatabaseAxis::mach; }
-                else if (h == "speed_ratio") { c_x = ki; db.axis = DatabaseAxis::speed_ratio; }
-                else if (h == "velocity_mps") { c_x = ki; db.axis = DatabaseAxis::velocity_mps; }
-                else if (h == "cl") c_cl = ki;
-                else if (h == "cd") c_cd = ki;
-                else if (h == "cs") c_cs = ki;
+                if (h == "alpha_deg")
+                    c_alpha = ki;
+                else if (h == "mach") {
+                    c_x = ki;
+                    db.axis = DatabaseAxis::mach;
+                } else if (h == "speed_ratio") {
+                    c_x = ki;
+                    db.axis = DatabaseAxis::speed_ratio;
+                } else if (h == "velocity_mps") {
+                    c_x = ki;
+                    db.axis = DatabaseAxis::velocity_mps;
+                } else if (h == "cl")
+                    c_cl = ki;
+                else if (h == "cd")
+                    c_cd = ki;
+                else if (h == "cs")
+                    c_cs = ki;
             }
             if (c_alpha < 0) throw DatabaseFormatError("alpha_deg", "the database has no 'alpha_deg' column");
             if (c_x < 0)
-                throw DatabaseFormatError("mach", "the database has no flow column ('mach', 'speed_ratio' or 'velocity_mps')");
+                throw DatabaseFormatError(
+                    "mach", "the database has no flow column ('mach', 'speed_ratio' or 'velocity_mps')");
             if (c_cl < 0) throw DatabaseFormatError("cl", "the database has no 'cl' column");
             if (c_cd < 0) throw DatabaseFormatError("cd", "the database has no 'cd' column");
             continue;
@@ -163,21 +183,25 @@ AeroDatabase read_database_csv(std::istream& is) {
         const auto cells = split_csv(t);
         auto number = [&](int c, const char* name) {
             if (c >= static_cast<int>(cells.size()) || cells[static_cast<std::size_t>(c)].empty())
-                throw DatabaseFormatError(name, "line " + std::to_string(line_no) + ": missing value in column '" + name + "'");
+                throw DatabaseFormatError(
+                    name, "line " + std::to_string(line_no) + ": missing value in column '" + name + "'");
             try {
                 std::size_t used = 0;
                 const double v = std::stod(cells[static_cast<std::size_t>(c)], &used);
-                if (used != cells[static_cast<std::size_t>(c)].size() || !std::isfinite(v)) throw std::invalid_argument("");
+                if (used != cells[static_cast<std::size_t>(c)].size() || !std::isfinite(v))
+                    throw std::invalid_argument("");
                 return v;
             } catch (const std::exception&) {
-                throw DatabaseFormatError(name, "line " + std::to_string(line_no) + ": column '" + name + "' is not a finite number");
+                throw DatabaseFormatError(name, "line " + std::to_string(line_no) + ": column '" + name +
+                                                    "' is not a finite number");
             }
         };
         const double a = number(c_alpha, "alpha_deg");
         const double xv = number(c_x, axis_column_name(db.axis));
         AeroCoefficients c{number(c_cl, "cl"), number(c_cd, "cd"), c_cs >= 0 ? number(c_cs, "cs") : 0.0};
         if (!points.emplace(std::make_pair(a, xv), c).second)
-            throw DatabaseFormatError("alpha_deg", "line " + std::to_string(line_no) + ": the grid point appears twice");
+            throw DatabaseFormatError("alpha_deg",
+                                      "line " + std::to_string(line_no) + ": the grid point appears twice");
     }
     if (header.empty()) throw DatabaseFormatError("alpha_deg", "the database file has no header line");
     if (points.empty()) throw DatabaseFormatError("alpha_deg", "the database file has no rows");
@@ -191,10 +215,11 @@ AeroDatabase read_database_csv(std::istream& is) {
     std::sort(xs.begin(), xs.end());
     xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
     if (alphas.size() * xs.size() != points.size())
-        throw DatabaseFormatError("alpha_deg", "the rows do not form a full grid: " + std::to_string(alphas.size()) +
-                                                   " angles x " + std::to_string(xs.size()) + " flow values need " +
-                                                   std::to_string(alphas.size() * xs.size()) + " rows, the file has " +
-                                                   std::to_string(points.size()));
+        throw DatabaseFormatError(
+            "alpha_deg", "the rows do not form a full grid: " + std::to_string(alphas.size()) + " angles x " +
+                             std::to_string(xs.size()) + " flow values need " +
+                             std::to_string(alphas.size() * xs.size()) + " rows, the file has " +
+                             std::to_string(points.size()));
     db.x = xs;
     for (double a : alphas) db.alpha_rad.push_back(a * rad_per_deg);
     const std::size_t n = alphas.size() * xs.size();

@@ -1,5 +1,6 @@
 #include "aga/aero/mesh.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -7,8 +8,6 @@
 #include <stdexcept>
 #include <unordered_map>
 #include <utility>
-
-#include <Eigen/Geometry>
 
 namespace aga::aero {
 
@@ -34,9 +33,10 @@ std::vector<Panel> make_panels(const TriangleMesh& mesh) {
         p.area = av.norm();
         if (p.area <= 0.0) continue;  // a degenerate triangle carries no force
         p.normal = av / p.area;
-        p.centroid = (mesh.vertices[static_cast<std::size_t>(t[0])] + mesh.vertices[static_cast<std::size_t>(t[1])] +
-                      mesh.vertices[static_cast<std::size_t>(t[2])]) /
-                     3.0;
+        p.centroid =
+            (mesh.vertices[static_cast<std::size_t>(t[0])] + mesh.vertices[static_cast<std::size_t>(t[1])] +
+             mesh.vertices[static_cast<std::size_t>(t[2])]) /
+            3.0;
         p.part = mesh.part(i);
         panels.push_back(p);
     }
@@ -66,7 +66,8 @@ WatertightReport check_watertight(const TriangleMesh& mesh) {
             ++r.degenerate_triangles;
             if (r.message.empty()) r.message = "triangle " + std::to_string(i + 1) + " is degenerate";
         }
-        for (int k = 0; k < 3; ++k) ++directed[key(t[static_cast<std::size_t>(k)], t[static_cast<std::size_t>((k + 1) % 3)])];
+        for (int k = 0; k < 3; ++k)
+            ++directed[key(t[static_cast<std::size_t>(k)], t[static_cast<std::size_t>((k + 1) % 3)])];
     }
     for (const auto& [k, count] : directed) {
         const std::int64_t a = static_cast<std::int64_t>(k >> 32);
@@ -78,7 +79,8 @@ WatertightReport check_watertight(const TriangleMesh& mesh) {
         if (total == 1) {
             ++r.boundary_edges;
             if (r.message.empty())
-                r.message = "edge " + std::to_string(a + 1) + "-" + std::to_string(b + 1) + " belongs to one triangle only";
+                r.message = "edge " + std::to_string(a + 1) + "-" + std::to_string(b + 1) +
+                            " belongs to one triangle only";
         } else if (total > 2) {
             ++r.non_manifold_edges;
             if (r.message.empty())
@@ -140,9 +142,9 @@ TriangleMesh make_sphere_mesh(double radius_m, int subdivisions) {
                                {0, -1, phi}, {0, 1, phi}, {0, -1, -phi}, {0, 1, -phi},
                                {phi, 0, -1}, {phi, 0, 1}, {-phi, 0, -1}, {-phi, 0, 1}};
     for (const auto& r : raw) m.vertices.push_back(Eigen::Vector3d(r[0], r[1], r[2]).normalized());
-    m.triangles = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+    m.triangles = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
                    {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-                   {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+                   {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
     for (int level = 0; level < subdivisions; ++level) {
         // Midpoints shared between neighbouring triangles keep the surface watertight.
         std::map<std::pair<int, int>, int> midpoint;
@@ -150,7 +152,9 @@ TriangleMesh make_sphere_mesh(double radius_m, int subdivisions) {
             const auto k = std::minmax(a, b);
             const auto it = midpoint.find(k);
             if (it != midpoint.end()) return it->second;
-            m.vertices.push_back((m.vertices[static_cast<std::size_t>(a)] + m.vertices[static_cast<std::size_t>(b)]).normalized());
+            m.vertices.push_back(
+                (m.vertices[static_cast<std::size_t>(a)] + m.vertices[static_cast<std::size_t>(b)])
+                    .normalized());
             const int id = static_cast<int>(m.vertices.size()) - 1;
             midpoint.emplace(k, id);
             return id;
@@ -183,7 +187,8 @@ TriangleMesh make_box_mesh(double lx_m, double ly_m, double lz_m, int n) {
     auto vertex = [&](std::array<int, 3> ijk) {
         const auto it = index.find(ijk);
         if (it != index.end()) return it->second;
-        m.vertices.emplace_back(-half.x() + lx_m * ijk[0] / n, -half.y() + ly_m * ijk[1] / n, -half.z() + lz_m * ijk[2] / n);
+        m.vertices.emplace_back(-half.x() + lx_m * ijk[0] / n, -half.y() + ly_m * ijk[1] / n,
+                                -half.z() + lz_m * ijk[2] / n);
         const int id = static_cast<int>(m.vertices.size()) - 1;
         index.emplace(ijk, id);
         return id;

@@ -12,16 +12,15 @@ Eigen::Matrix3d body_to_aerodynamic(double alpha_rad, double beta_rad) {
     const double ca = std::cos(alpha_rad), sa = std::sin(alpha_rad);
     const double cb = std::cos(beta_rad), sb = std::sin(beta_rad);
     Eigen::Matrix3d m;
-    m << ca * cb, sb, sa * cb,
-        -ca * sb, cb, -sa * sb,
-        -sa, 0.0, ca;
+    m << ca * cb, sb, sa * cb, -ca * sb, cb, -sa * sb, -sa, 0.0, ca;
     return m;
 }
 
 double newtonian_cp_max(double mach, double gamma) {
     if (!std::isfinite(mach)) {
         // M -> inf limit of Eq. (4.9): [(g+1)^2 / (4 g)]^(g/(g-1)) * 4 / (g+1).
-        return std::pow((gamma + 1.0) * (gamma + 1.0) / (4.0 * gamma), gamma / (gamma - 1.0)) * 4.0 / (gamma + 1.0);
+        return std::pow((gamma + 1.0) * (gamma + 1.0) / (4.0 * gamma), gamma / (gamma - 1.0)) * 4.0 /
+               (gamma + 1.0);
     }
     const double m2 = mach * mach;
     const double t1 = std::pow((gamma + 1.0) * (gamma + 1.0) * m2 / (4.0 * gamma * m2 - 2.0 * (gamma - 1.0)),
@@ -41,16 +40,20 @@ double gabeaud_base_pressure(double mach, double gamma) {
 }
 
 AeroCoefficients newtonian_coefficients(const std::vector<Panel>& panels, double alpha_rad, double beta_rad,
-                                        double mach, double reference_area_m2, const NewtonianSettings& settings) {
+                                        double mach, double reference_area_m2,
+                                        const NewtonianSettings& settings) {
     const double cp_max = newtonian_cp_max(mach, settings.gamma);
     const double cp_base = settings.base_pressure ? gabeaud_base_pressure(mach, settings.gamma) : 0.0;
     const double cf = settings.skin_friction_coefficient;
-    return integrate_panels(panels, alpha_rad, beta_rad, reference_area_m2, [&](const Panel& p, double sin_theta) {
-        const double ct = p.part == SurfacePart::base ? 0.0 : cf;
-        if (sin_theta > 0.0) return PanelLoad{cp_max * sin_theta * sin_theta, ct};  // Eq. (4.9)
-        if (p.part == SurfacePart::base) return PanelLoad{cp_base, 0.0};           // Eq. (4.16)
-        return PanelLoad{0.0, ct};                                                  // shadow
-    });
+    return integrate_panels(panels, alpha_rad, beta_rad, reference_area_m2,
+                            [&](const Panel& p, double sin_theta) {
+                                const double ct = p.part == SurfacePart::base ? 0.0 : cf;
+                                if (sin_theta > 0.0)
+                                    return PanelLoad{cp_max * sin_theta * sin_theta, ct};  // Eq. (4.9)
+                                if (p.part == SurfacePart::base)
+                                    return PanelLoad{cp_base, 0.0};  // Eq. (4.16)
+                                return PanelLoad{0.0, ct};           // shadow
+                            });
 }
 
 PanelLoad schaaf_chambre_load(double sin_theta, double s, const FreeMolecularSettings& st) {
@@ -70,13 +73,14 @@ PanelLoad schaaf_chambre_load(double sin_theta, double s, const FreeMolecularSet
     return out;
 }
 
-AeroCoefficients free_molecular_coefficients(const std::vector<Panel>& panels, double alpha_rad, double beta_rad,
-                                             double speed_ratio, double reference_area_m2,
+AeroCoefficients free_molecular_coefficients(const std::vector<Panel>& panels, double alpha_rad,
+                                             double beta_rad, double speed_ratio, double reference_area_m2,
                                              const FreeMolecularSettings& settings) {
-    return integrate_panels(panels, alpha_rad, beta_rad, reference_area_m2, [&](const Panel&, double sin_theta) {
-        if (settings.shadow_lee_panels && sin_theta <= 0.0) return PanelLoad{};
-        return schaaf_chambre_load(sin_theta, speed_ratio, settings);
-    });
+    return integrate_panels(panels, alpha_rad, beta_rad, reference_area_m2,
+                            [&](const Panel&, double sin_theta) {
+                                if (settings.shadow_lee_panels && sin_theta <= 0.0) return PanelLoad{};
+                                return schaaf_chambre_load(sin_theta, speed_ratio, settings);
+                            });
 }
 
 double speed_ratio_from_mach(double mach, double gamma) { return mach * std::sqrt(gamma / 2.0); }

@@ -1,10 +1,9 @@
 #include "aga/aero/waverider.hpp"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
-
-#include <Eigen/Geometry>
 
 namespace aga::aero {
 
@@ -15,10 +14,14 @@ constexpr double deg = std::numbers::pi / 180.0;
 WaveriderParameters table_4_1_configuration(int index) {
     // Table 4.1: w, l, n, theta, delta.
     switch (index) {
-        case 1: return {2.0, 5.0, 0.5, 5.0 * deg, 9.0 * deg};
-        case 2: return {2.0, 5.0, 0.5, 18.0 * deg, 18.0 * deg};
-        case 3: return {2.0, 5.0, 0.5, 5.0 * deg, 5.0 * deg};
-        default: throw std::invalid_argument("Table 4.1 has configurations 1, 2 and 3");
+        case 1:
+            return {2.0, 5.0, 0.5, 5.0 * deg, 9.0 * deg};
+        case 2:
+            return {2.0, 5.0, 0.5, 18.0 * deg, 18.0 * deg};
+        case 3:
+            return {2.0, 5.0, 0.5, 5.0 * deg, 5.0 * deg};
+        default:
+            throw std::invalid_argument("Table 4.1 has configurations 1, 2 and 3");
     }
 }
 
@@ -28,7 +31,8 @@ std::optional<ParameterProblem> check_parameters(const WaveriderParameters& p) {
     if (!(std::isfinite(p.length_m) && p.length_m > 0.0))
         return ParameterProblem{"length_m", "the length must be a positive number of metres"};
     if (!(std::isfinite(p.n) && p.n > 0.0 && p.n <= 1.0))
-        return ParameterProblem{"n", "the planform exponent n must lie in (0, 1] (0 is a rectangle, 1 a triangle)"};
+        return ParameterProblem{
+            "n", "the planform exponent n must lie in (0, 1] (0 is a rectangle, 1 a triangle)"};
     const double max_angle = 45.0 * deg;
     if (!(std::isfinite(p.wedge_angle_rad) && p.wedge_angle_rad > 0.0 && p.wedge_angle_rad < max_angle))
         return ParameterProblem{"wedge_angle_deg", "the wedge angle must lie in (0, 45) degrees"};
@@ -36,8 +40,9 @@ std::optional<ParameterProblem> check_parameters(const WaveriderParameters& p) {
         return ParameterProblem{"shock_angle_deg", "the shock angle must lie in (0, 45) degrees"};
     // Compared with a tolerance so that 18 deg and 18 deg given in degrees stay equal.
     if (p.wedge_angle_rad > p.shock_angle_rad * (1.0 + 1e-12))
-        return ParameterProblem{"wedge_angle_deg",
-                                "the wedge angle must not exceed the shock angle (0 < wedge <= shock < 45 degrees)"};
+        return ParameterProblem{
+            "wedge_angle_deg",
+            "the wedge angle must not exceed the shock angle (0 < wedge <= shock < 45 degrees)"};
     return std::nullopt;
 }
 
@@ -53,7 +58,8 @@ double waverider_base_area(const WaveriderParameters& p) {
 }
 
 TriangleMesh make_waverider_mesh(const WaveriderParameters& p, const WaveriderMeshOptions& options) {
-    if (const auto problem = check_parameters(p)) throw std::invalid_argument(problem->parameter + ": " + problem->message);
+    if (const auto problem = check_parameters(p))
+        throw std::invalid_argument(problem->parameter + ": " + problem->message);
     const int n_st = std::max(2, options.streamwise_stations);
     int m_sp = std::max(2, options.spanwise_intervals);
     if (m_sp % 2) ++m_sp;  // keep the symmetry plane y = 0 a grid line (a ridge for n = 1)
@@ -73,7 +79,8 @@ TriangleMesh make_waverider_mesh(const WaveriderParameters& p, const WaveriderMe
     const int nose = add(0.0, 0.0, 0.0);
     // up[i][j], lo[i][j] for stations i = 1..n_st and span points j = 0..m_sp; the two leading-edge
     // points of each station (j = 0, m_sp) are shared by both surfaces.
-    std::vector<std::vector<int>> up(static_cast<std::size_t>(n_st + 1)), lo(static_cast<std::size_t>(n_st + 1));
+    std::vector<std::vector<int>> up(static_cast<std::size_t>(n_st + 1)),
+        lo(static_cast<std::size_t>(n_st + 1));
     for (int i = 1; i <= n_st; ++i) {
         const double x = l * std::pow(static_cast<double>(i) / n_st, clustering);
         const double y_le = a_coef * std::pow(x, p.n);  // Eq. (4.2)
@@ -87,7 +94,7 @@ TriangleMesh make_waverider_mesh(const WaveriderParameters& p, const WaveriderMe
             // x_le(y) = (|y|/A)^(1/n) = |eta|^(1/n) x, computed from eta to keep the leading
             // edge points exactly on both surfaces.
             const double x_le = std::pow(std::abs(eta), 1.0 / p.n) * x;
-            const double z_u = x_le * tan_delta;                              // Eq. (4.3)
+            const double z_u = x_le * tan_delta;                                // Eq. (4.3)
             const double z_l = x * tan_theta - x_le * (tan_theta - tan_delta);  // Eq. (4.4)
             u[static_cast<std::size_t>(j)] = add(x, y, z_u);
             if (j == 0 || j == m_sp)
@@ -101,13 +108,21 @@ TriangleMesh make_waverider_mesh(const WaveriderParameters& p, const WaveriderMe
     // lower: +Z_B, base: -X_B); every triangle of the upper and lower surfaces projects onto the
     // planform with non-zero area, so the sign test is never ambiguous.
     auto push = [&](int a, int b, int c, SurfacePart part) {
-        const Eigen::Vector3d nrm = (mesh.vertices[static_cast<std::size_t>(b)] - mesh.vertices[static_cast<std::size_t>(a)])
-                                        .cross(mesh.vertices[static_cast<std::size_t>(c)] - mesh.vertices[static_cast<std::size_t>(a)]);
+        const Eigen::Vector3d nrm =
+            (mesh.vertices[static_cast<std::size_t>(b)] - mesh.vertices[static_cast<std::size_t>(a)])
+                .cross(mesh.vertices[static_cast<std::size_t>(c)] -
+                       mesh.vertices[static_cast<std::size_t>(a)]);
         double side = 0.0;
         switch (part) {
-            case SurfacePart::upper: side = -nrm.z(); break;
-            case SurfacePart::lower: side = nrm.z(); break;
-            default: side = -nrm.x(); break;
+            case SurfacePart::upper:
+                side = -nrm.z();
+                break;
+            case SurfacePart::lower:
+                side = nrm.z();
+                break;
+            default:
+                side = -nrm.x();
+                break;
         }
         if (side < 0.0) std::swap(b, c);
         mesh.triangles.push_back({a, b, c});

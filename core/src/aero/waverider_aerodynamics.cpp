@@ -54,33 +54,39 @@ AeroDatabase tabulate(const std::vector<double>& alpha_deg, const std::vector<do
 DatabaseGrids default_grids() {
     DatabaseGrids g;
     for (int a = -10; a <= 30; ++a) g.alpha_deg.push_back(a);
-    g.mach = {1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0, 15.0, 18.0, 20.0, 25.0, 30.0, 33.0, 36.0, 40.0};
+    g.mach = {1.5,  2.0,  2.5,  3.0,  3.5,  4.0,  5.0,  6.0,  7.0,  8.0,
+              10.0, 12.0, 15.0, 18.0, 20.0, 25.0, 30.0, 33.0, 36.0, 40.0};
     g.speed_ratio = {1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0};
     return g;
 }
 
-AeroDatabase make_continuum_database(const std::vector<Panel>& panels, double s_ref, const std::vector<double>& alpha_deg,
-                                     const std::vector<double>& mach, const NewtonianSettings& settings,
+AeroDatabase make_continuum_database(const std::vector<Panel>& panels, double s_ref,
+                                     const std::vector<double>& alpha_deg, const std::vector<double>& mach,
+                                     const NewtonianSettings& settings,
                                      const std::function<void(double)>& progress) {
     return tabulate(
         alpha_deg, mach, s_ref, DatabaseAxis::mach, "continuum",
-        [&](double a, double m) { return newtonian_coefficients(panels, a, 0.0, m, s_ref, settings); }, progress);
+        [&](double a, double m) { return newtonian_coefficients(panels, a, 0.0, m, s_ref, settings); },
+        progress);
 }
 
 AeroDatabase make_free_molecular_database(const std::vector<Panel>& panels, double s_ref,
-                                          const std::vector<double>& alpha_deg, const std::vector<double>& speed_ratio,
+                                          const std::vector<double>& alpha_deg,
+                                          const std::vector<double>& speed_ratio,
                                           const FreeMolecularSettings& settings,
                                           const std::function<void(double)>& progress) {
     return tabulate(
         alpha_deg, speed_ratio, s_ref, DatabaseAxis::speed_ratio, "free_molecular",
-        [&](double a, double s) { return free_molecular_coefficients(panels, a, 0.0, s, s_ref, settings); }, progress);
+        [&](double a, double s) { return free_molecular_coefficients(panels, a, 0.0, s, s_ref, settings); },
+        progress);
 }
 
 double flow_speed_ratio(const FlowConditions& flow) {
     if (std::isfinite(flow.temperature_k) && flow.temperature_k > 0.0 && flow.gas_constant_j_kg_k > 0.0 &&
         flow.airspeed_mps >= 0.0)
         return flow.airspeed_mps / std::sqrt(2.0 * flow.gas_constant_j_kg_k * flow.temperature_k);
-    if (std::isfinite(flow.mach)) return speed_ratio_from_mach(flow.mach, flow.ratio_of_specific_heats);  // Eq. (4.12)
+    if (std::isfinite(flow.mach))
+        return speed_ratio_from_mach(flow.mach, flow.ratio_of_specific_heats);  // Eq. (4.12)
     return std::numeric_limits<double>::quiet_NaN();
 }
 
@@ -92,8 +98,9 @@ double flow_mach(const FlowConditions& flow) {
     return std::numeric_limits<double>::quiet_NaN();
 }
 
-WaveriderAerodynamics::WaveriderAerodynamics(AeroDatabase continuum, AeroDatabase free_molecular, Properties properties,
-                                             double bridging_log10_offset, std::string name)
+WaveriderAerodynamics::WaveriderAerodynamics(AeroDatabase continuum, AeroDatabase free_molecular,
+                                             Properties properties, double bridging_log10_offset,
+                                             std::string name)
     : m_continuum(std::move(continuum)),
       m_free_molecular(std::move(free_molecular)),
       m_properties(properties),
@@ -103,7 +110,8 @@ WaveriderAerodynamics::WaveriderAerodynamics(AeroDatabase continuum, AeroDatabas
       m_name(std::move(name)) {
     m_continuum.check();
     m_free_molecular.check();
-    if (!(m_properties.length_m > 0.0)) throw std::invalid_argument("WaveriderAerodynamics: the length must be positive");
+    if (!(m_properties.length_m > 0.0))
+        throw std::invalid_argument("WaveriderAerodynamics: the length must be positive");
 }
 
 WaveriderAerodynamics::Evaluation WaveriderAerodynamics::evaluate(double alpha_rad, double /*beta_rad*/,
@@ -115,13 +123,14 @@ WaveriderAerodynamics::Evaluation WaveriderAerodynamics::evaluate(double alpha_r
     e.knudsen = std::isnan(lambda) ? 0.0 : knudsen_number(lambda, m_properties.length_m);  // Eq. (4.1)
     // The band edges are compared first so that the continuum and free-molecular parts of a
     // trajectory (most of it) do not pay for the logarithm and the sine.
-    e.bridging = !(e.knudsen > m_knudsen_low)  ? 0.0
-                 : e.knudsen >= m_knudsen_high ? 1.0
-                                               : bridging_function(e.knudsen, m_bridging_offset);  // Eq. (4.13)
+    e.bridging = !(e.knudsen > m_knudsen_low) ? 0.0
+                 : e.knudsen >= m_knudsen_high
+                     ? 1.0
+                     : bridging_function(e.knudsen, m_bridging_offset);  // Eq. (4.13)
     AeroCoefficients cont{}, free{};
     if (e.bridging < 1.0) {
         // Unknown Mach: the hypersonic end of the grid, where the Newtonian method belongs.
-        double m = m_continuum.axis == DatabaseAxis::mach ? flow_mach(flow)
+        double m = m_continuum.axis == DatabaseAxis::mach           ? flow_mach(flow)
                    : m_continuum.axis == DatabaseAxis::velocity_mps ? flow.airspeed_mps
                                                                     : flow_speed_ratio(flow);
         if (std::isnan(m)) m = m_continuum.x.back();
@@ -131,22 +140,27 @@ WaveriderAerodynamics::Evaluation WaveriderAerodynamics::evaluate(double alpha_r
     }
     if (e.bridging > 0.0) {
         // A database over velocity (as the seed's SPARTA one) is read at the airspeed itself.
-        double s = m_free_molecular.axis == DatabaseAxis::velocity_mps ? flow.airspeed_mps : flow_speed_ratio(flow);
+        double s =
+            m_free_molecular.axis == DatabaseAxis::velocity_mps ? flow.airspeed_mps : flow_speed_ratio(flow);
         if (std::isnan(s)) s = m_free_molecular.x.back();
         const AeroLookup l = m_free_molecular.lookup(alpha_rad, s);
         free = l.coefficients;
         e.free_molecular_clamped = l.clamped;
     }
-    e.coefficients = e.bridging <= 0.0 ? cont : e.bridging >= 1.0 ? free : bridge(cont, free, e.bridging);  // Eq. (4.14)
+    e.coefficients = e.bridging <= 0.0   ? cont
+                     : e.bridging >= 1.0 ? free
+                                         : bridge(cont, free, e.bridging);  // Eq. (4.14)
     return e;
 }
 
-AeroCoefficients WaveriderAerodynamics::coefficients(double alpha_rad, double beta_rad, const FlowConditions& flow) const {
+AeroCoefficients WaveriderAerodynamics::coefficients(double alpha_rad, double beta_rad,
+                                                     const FlowConditions& flow) const {
     return evaluate(alpha_rad, beta_rad, flow).coefficients;
 }
 
-MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double s_ref, const AeroDatabase& continuum,
-                                      double mach, const NewtonianSettings& settings) {
+MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double s_ref,
+                                      const AeroDatabase& continuum, double mach,
+                                      const NewtonianSettings& settings) {
     const MaxLiftToDrag coarse = max_lift_to_drag(continuum, mach);
     auto ld = [&](double a) {
         const auto c = newtonian_coefficients(panels, a, 0.0, mach, s_ref, settings);
@@ -191,7 +205,8 @@ WaveriderAerodynamicsPtr build_mesh_aerodynamics(const TriangleMesh& mesh, doubl
     const std::vector<Panel> panels = make_panels(mesh);
     if (settings.grids.alpha_deg.empty() || settings.grids.mach.empty() || settings.grids.speed_ratio.empty())
         throw std::invalid_argument("aerodynamic databases need non-empty alpha, Mach and speed-ratio grids");
-    if (!(s_ref > 0.0) || !(length_m > 0.0)) throw std::invalid_argument("reference area and length must be positive");
+    if (!(s_ref > 0.0) || !(length_m > 0.0))
+        throw std::invalid_argument("reference area and length must be positive");
     // Progress shared in proportion to the number of grid columns of each database.
     const double split = static_cast<double>(settings.grids.mach.size()) /
                          static_cast<double>(settings.grids.mach.size() + settings.grids.speed_ratio.size());
@@ -202,14 +217,16 @@ WaveriderAerodynamicsPtr build_mesh_aerodynamics(const TriangleMesh& mesh, doubl
     };
     AeroDatabase cont = make_continuum_database(panels, s_ref, settings.grids.alpha_deg, settings.grids.mach,
                                                 settings.continuum, part(0.0, split * 0.98));
-    AeroDatabase free = make_free_molecular_database(panels, s_ref, settings.grids.alpha_deg, settings.grids.speed_ratio,
-                                                     settings.free_molecular, part(split * 0.98, (1.0 - split) * 0.98));
+    AeroDatabase free =
+        make_free_molecular_database(panels, s_ref, settings.grids.alpha_deg, settings.grids.speed_ratio,
+                                     settings.free_molecular, part(split * 0.98, (1.0 - split) * 0.98));
     WaveriderAerodynamics::Properties props;
     props.reference_area_m2 = s_ref;
     props.volume_m3 = signed_volume(mesh);
     props.length_m = length_m;
     props.panels = panels.size();
-    const MaxLiftToDrag best = refine_max_lift_to_drag(panels, s_ref, cont, cont.x.back(), settings.continuum);
+    const MaxLiftToDrag best =
+        refine_max_lift_to_drag(panels, s_ref, cont, cont.x.back(), settings.continuum);
     props.max_lift_to_drag = best.lift_to_drag;
     props.alpha_at_max_lift_to_drag_rad = best.alpha_rad;
     props.cl_at_max_lift_to_drag = best.cl;
@@ -225,15 +242,16 @@ WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& s
     char name[160];
     std::snprintf(name, sizeof name, "waverider(w=%g m, l=%g m, n=%g, theta=%g deg, delta=%g deg)",
                   settings.geometry.width_m, settings.geometry.length_m, settings.geometry.n,
-                  settings.geometry.wedge_angle_rad / rad_per_deg, settings.geometry.shock_angle_rad / rad_per_deg);
+                  settings.geometry.wedge_angle_rad / rad_per_deg,
+                  settings.geometry.shock_angle_rad / rad_per_deg);
     // Eq. (4.5) for the reference area; the vehicle length for Kn (Eq. 4.1).
-    return build_mesh_aerodynamics(mesh, waverider_planform_area(settings.geometry), settings.geometry.length_m, settings,
-                                   name, progress);
+    return build_mesh_aerodynamics(mesh, waverider_planform_area(settings.geometry),
+                                   settings.geometry.length_m, settings, name, progress);
 }
 
 WaveriderAerodynamicsPtr assemble_aerodynamics(AeroDatabase continuum, AeroDatabase free_molecular,
-                                               WaveriderAerodynamics::Properties props, double bridging_log10_offset,
-                                               const std::string& name) {
+                                               WaveriderAerodynamics::Properties props,
+                                               double bridging_log10_offset, const std::string& name) {
     continuum.check();
     free_molecular.check();
     const MaxLiftToDrag best = max_lift_to_drag(continuum, continuum.x.back());
@@ -241,17 +259,18 @@ WaveriderAerodynamicsPtr assemble_aerodynamics(AeroDatabase continuum, AeroDatab
     props.alpha_at_max_lift_to_drag_rad = best.alpha_rad;
     props.cl_at_max_lift_to_drag = best.cl;
     props.cd_at_max_lift_to_drag = best.cd;
-    return std::make_shared<const WaveriderAerodynamics>(std::move(continuum), std::move(free_molecular), props,
-                                                         bridging_log10_offset, name);
+    return std::make_shared<const WaveriderAerodynamics>(std::move(continuum), std::move(free_molecular),
+                                                         props, bridging_log10_offset, name);
 }
 
 std::string WaveriderCache::key(const WaveriderSettings& s) {
     std::ostringstream os;
     os.precision(17);
     const auto& g = s.geometry;
-    os << g.width_m << ',' << g.length_m << ',' << g.n << ',' << g.wedge_angle_rad << ',' << g.shock_angle_rad << '|'
-       << s.mesh.streamwise_stations << ',' << s.mesh.spanwise_intervals << ',' << s.mesh.clustering << '|'
-       << s.continuum.gamma << ',' << s.continuum.base_pressure << ',' << s.continuum.skin_friction_coefficient << '|' << s.free_molecular.sigma_n << ','
+    os << g.width_m << ',' << g.length_m << ',' << g.n << ',' << g.wedge_angle_rad << ',' << g.shock_angle_rad
+       << '|' << s.mesh.streamwise_stations << ',' << s.mesh.spanwise_intervals << ',' << s.mesh.clustering
+       << '|' << s.continuum.gamma << ',' << s.continuum.base_pressure << ','
+       << s.continuum.skin_friction_coefficient << '|' << s.free_molecular.sigma_n << ','
        << s.free_molecular.sigma_t << ',' << s.free_molecular.wall_to_freestream_temperature << ','
        << s.free_molecular.shadow_lee_panels << '|' << s.bridging_log10_offset;
     for (const auto* v : {&s.grids.alpha_deg, &s.grids.mach, &s.grids.speed_ratio}) {
@@ -263,7 +282,8 @@ std::string WaveriderCache::key(const WaveriderSettings& s) {
 
 WaveriderAerodynamicsPtr WaveriderCache::get_or_build(const WaveriderSettings& settings,
                                                       const std::function<void(double)>& progress) {
-    const auto model = get_or_build(key(settings), [&] { return build_waverider_aerodynamics(settings, progress); });
+    const auto model =
+        get_or_build(key(settings), [&] { return build_waverider_aerodynamics(settings, progress); });
     if (progress) progress(1.0);
     return model;
 }
@@ -273,8 +293,8 @@ bool WaveriderCache::contains(const std::string& k) const {
     return m_models.count(k) > 0;
 }
 
-WaveriderAerodynamicsPtr WaveriderCache::get_or_build(const std::string& k,
-                                                      const std::function<WaveriderAerodynamicsPtr()>& build) {
+WaveriderAerodynamicsPtr WaveriderCache::get_or_build(
+    const std::string& k, const std::function<WaveriderAerodynamicsPtr()>& build) {
     {
         std::lock_guard lock(m_mutex);
         const auto it = m_models.find(k);

@@ -55,9 +55,11 @@ int ReversalLogic::update(const State& y) {
     if (!m_initialised) initialise(y);
     int wanted = 0;
     switch (m_s.mode) {
-        case ReversalSettings::Mode::none: return m_sign;
+        case ReversalSettings::Mode::none:
+            return m_sign;
         case ReversalSettings::Mode::inclination:
-            if (std::abs(inclination_error_rad(y)) > m_s.threshold_rad) wanted = sign_reducing_inclination_error(y);
+            if (std::abs(inclination_error_rad(y)) > m_s.threshold_rad)
+                wanted = sign_reducing_inclination_error(y);
             break;
         case ReversalSettings::Mode::plane:
             if (plane_error_rad(y) > m_s.threshold_rad) {
@@ -80,7 +82,8 @@ int ReversalLogic::update(const State& y) {
 
 std::vector<double> NodeProfile::default_theta_rad(std::size_t n) {
     std::vector<double> t(n);
-    for (std::size_t i = 0; i < n; ++i) t[i] = n > 1 ? pi * static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
+    for (std::size_t i = 0; i < n; ++i)
+        t[i] = n > 1 ? pi * static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
     return t;
 }
 
@@ -99,7 +102,9 @@ NodeController::NodeController(const NodeProfile& p, ReversalSettings reversal)
 
 double NodeController::bank_magnitude_rad(double theta) const { return std::clamp(m_bank(theta), 0.0, pi); }
 
-double NodeController::alpha_rad(double theta) const { return m_alpha.empty() ? m_alpha_constant : m_alpha(theta); }
+double NodeController::alpha_rad(double theta) const {
+    return m_alpha.empty() ? m_alpha_constant : m_alpha(theta);
+}
 
 ControlCommand NodeController::command(const GuidanceInput& in) {
     const int s = m_reversal.update(in.state);
@@ -109,12 +114,15 @@ ControlCommand NodeController::command(const GuidanceInput& in) {
 
 // ---------------------------------------------------------------- altitude hold
 
-AltitudeHoldController::AltitudeHoldController(AltitudeHoldSettings s, double mu, double w, AerodynamicModelPtr aero)
+AltitudeHoldController::AltitudeHoldController(AltitudeHoldSettings s, double mu, double w,
+                                               AerodynamicModelPtr aero)
     : m_s(s), m_mu(mu), m_w(w), m_aero(std::move(aero)), m_reversal(s.reversal) {
     if (!(s.natural_frequency_rad_s > 0.0) || !(s.damping >= 0.0))
         throw std::invalid_argument("altitude hold: the natural frequency must be > 0 and the damping >= 0");
     if (s.modulate_alpha && (!m_aero || !(s.alpha_min_rad < s.alpha_max_rad)))
-        throw std::invalid_argument("altitude hold: angle-of-attack modulation needs the aerodynamic model and alpha_min < alpha_max");
+        throw std::invalid_argument(
+            "altitude hold: angle-of-attack modulation needs the aerodynamic model and alpha_min < "
+            "alpha_max");
 }
 
 ControlCommand AltitudeHoldController::command(const GuidanceInput& in) {
@@ -190,7 +198,8 @@ DragEstimator::Values DragEstimator::update(const GuidanceInput& in) {
     // The Jacobi energy of the rotating frame: its rate is -D V exactly (lift and Coriolis do no
     // work there), which is what Eq. (B.2) assumes; the inertial energy of Eq. (9.3) would also
     // change with the lift through the rotation of the atmosphere.
-    v.energy = 0.5 * speed * speed - m_m.mu_m3_s2 / r - 0.5 * w * w * (r_vec.x() * r_vec.x() + r_vec.y() * r_vec.y());
+    v.energy = 0.5 * speed * speed - m_m.mu_m3_s2 / r -
+               0.5 * w * w * (r_vec.x() * r_vec.x() + r_vec.y() * r_vec.y());
     const double d = in.drag_acc_mps2;
     if (!(d > 0.0) || !(in.density_kg_m3 > 0.0)) return v;
     v.drag = d;
@@ -207,13 +216,13 @@ DragEstimator::Values DragEstimator::update(const GuidanceInput& in) {
     const double gam = in.flight.flight_path_angle_rad;
     const double chi = in.flight.heading_rad;
     const double lat = in.flight.latitude_rad;
-    const double big_a = 1.0 / m_m.scale_height_m + 2.0 * g / v2;   // -(1/rho) drho/dR + 2g/V^2
+    const double big_a = 1.0 / m_m.scale_height_m + 2.0 * g / v2;  // -(1/rho) drho/dR + 2g/V^2
     v.drag_rate = d * (2.0 / v2 + cdp) + std::sin(gam) * big_a;    // Eq. (B.19)
     // Coriolis term of gamma' (B.9), sin(chi) with the heading from north.
     const double c_gamma = -2.0 * w / (speed * d) * std::sin(chi) * std::cos(lat);
     v.a = d * (cdpp - cdp * cdp) + v.drag_rate * (cdp + 2.0 / v2) - 4.0 * d / (v2 * v2) +
           big_a * (g - v2 / r) / (d * v2) + big_a * c_gamma;  // Eq. (9.6)
-    v.b = -big_a / v2;                                       // Eq. (9.7)
+    v.b = -big_a / v2;                                        // Eq. (9.7)
     return v;
 }
 
@@ -249,7 +258,8 @@ private:
 
 DragReference record_drag_reference(const SimulationSettings& settings, Controller& reference_controller,
                                     const DragTrackingSettings& tracking, SimulationResult* result) {
-    ReferenceRecorder rec(reference_controller, DragEstimator(tracking.model, settings.integrator.guidance_interval_s));
+    ReferenceRecorder rec(reference_controller,
+                          DragEstimator(tracking.model, settings.integrator.guidance_interval_s));
     SimulationResult r = simulate(settings, rec);
     DragReference ref;
     // Energy falls along the pass; keep the strictly falling samples and store them ascending.
@@ -280,9 +290,9 @@ DragReference record_drag_reference(const SimulationSettings& settings, Controll
 
 // ---------------------------------------------------------------- drag tracking
 
-DragTrackingController::DragTrackingController(std::shared_ptr<const DragReference> ref, DragTrackingSettings s,
-                                               double alpha_rad, double guidance_interval_s,
-                                               HermiteSpline alpha_by_theta)
+DragTrackingController::DragTrackingController(std::shared_ptr<const DragReference> ref,
+                                               DragTrackingSettings s, double alpha_rad,
+                                               double guidance_interval_s, HermiteSpline alpha_by_theta)
     : m_ref(std::move(ref)),
       m_s(s),
       m_alpha(alpha_rad),
@@ -295,14 +305,16 @@ DragTrackingController::DragTrackingController(std::shared_ptr<const DragReferen
     m_d = HermiteSpline(m_ref->energy_j_kg, m_ref->drag_mps2);
     m_d1 = HermiteSpline(m_ref->energy_j_kg, m_ref->drag_rate_per_m);
     m_d2 = HermiteSpline(m_ref->energy_j_kg, m_ref->drag_second_per_m_j);
-    if (m_ref->theta_rad.size() >= 2) m_bank_theta = HermiteSpline(m_ref->theta_rad, m_ref->bank_by_theta_rad);
+    if (m_ref->theta_rad.size() >= 2)
+        m_bank_theta = HermiteSpline(m_ref->theta_rad, m_ref->bank_by_theta_rad);
 }
 
 double DragTrackingController::rate_limited(double desired, double dt) {
     // Eq. (9.10): a reversal turns the bank at a finite rate along the shorter way round; outside
     // reversals the command follows the law directly.
     if (!(m_s.bank_rate_rad_s > 0.0) || !m_started) return desired;
-    if (!m_reversing && sgn(desired) != 0 && sgn(m_bank) != 0 && sgn(desired) != sgn(m_bank)) m_reversing = true;
+    if (!m_reversing && sgn(desired) != 0 && sgn(m_bank) != 0 && sgn(desired) != sgn(m_bank))
+        m_reversing = true;
     if (!m_reversing) return desired;
     const double diff = wrap_pi(desired - m_bank);
     const double step = m_s.bank_rate_rad_s * dt;
@@ -317,8 +329,10 @@ ControlCommand DragTrackingController::command(const GuidanceInput& in) {
     const DragEstimator::Values v = m_est.update(in);
     const double theta = in.atmospheric_bending_rad;
     const int s = m_reversal.update(in.state);
-    if (m_phase == Phase::arrival && v.drag >= m_s.drag_threshold_mps2) m_phase = Phase::tracking;
-    else if (m_phase == Phase::tracking && v.drag < m_s.drag_threshold_mps2) m_phase = Phase::exit;
+    if (m_phase == Phase::arrival && v.drag >= m_s.drag_threshold_mps2)
+        m_phase = Phase::tracking;
+    else if (m_phase == Phase::tracking && v.drag < m_s.drag_threshold_mps2)
+        m_phase = Phase::exit;
 
     double desired = 0.0;
     if (m_phase == Phase::tracking) {
@@ -326,9 +340,12 @@ ControlCommand DragTrackingController::command(const GuidanceInput& in) {
         // turns w into w/(DV) and flips the sign of the damping term (energy falls with time).
         const double e = v.energy;
         const double we = m_s.omega_rad_s / (v.drag * v.speed);
-        const double u = (m_d2(e) - v.a - 2.0 * m_s.zeta * we * (m_d1(e) - v.drag_rate) + we * we * (m_d(e) - v.drag)) / v.b;
+        const double u =
+            (m_d2(e) - v.a - 2.0 * m_s.zeta * we * (m_d1(e) - v.drag_rate) + we * we * (m_d(e) - v.drag)) /
+            v.b;
         const double c = v.lift_over_drag != 0.0 ? u / v.lift_over_drag : 1.0;
-        // Saturation of Section 9.1: 0 deg when more lift up is asked than there is, 180 deg for the opposite.
+        // Saturation of Section 9.1: 0 deg when more lift up is asked than there is, 180 deg for the
+        // opposite.
         const double mag = c >= 1.0 ? 0.0 : (c <= -1.0 ? pi : std::acos(c));
         desired = s * mag;
     } else if (m_phase == Phase::exit && m_s.exit_lateral) {

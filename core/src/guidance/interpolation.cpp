@@ -21,12 +21,14 @@ double end_slope(double h1, double h2, double del1, double del2) {
 
 }  // namespace
 
-HermiteSpline::HermiteSpline(std::vector<double> x, std::vector<double> y) : m_x(std::move(x)), m_y(std::move(y)) {
+HermiteSpline::HermiteSpline(std::vector<double> x, std::vector<double> y)
+    : m_x(std::move(x)), m_y(std::move(y)) {
     const std::size_t n = m_x.size();
     if (n != m_y.size()) throw std::invalid_argument("HermiteSpline: x and y differ in length");
     if (n < 2) throw std::invalid_argument("HermiteSpline: needs at least 2 points");
     for (std::size_t i = 0; i + 1 < n; ++i)
-        if (!(m_x[i + 1] > m_x[i])) throw std::invalid_argument("HermiteSpline: x must be strictly increasing");
+        if (!(m_x[i + 1] > m_x[i]))
+            throw std::invalid_argument("HermiteSpline: x must be strictly increasing");
     std::vector<double> h(n - 1), del(n - 1);
     for (std::size_t i = 0; i + 1 < n; ++i) {
         h[i] = m_x[i + 1] - m_x[i];
@@ -72,8 +74,8 @@ double HermiteSpline::derivative(double x) const {
     const std::size_t i = interval(x);
     const double h = m_x[i + 1] - m_x[i], s = x - m_x[i];
     const double h2 = h * h, h3 = h2 * h;
-    return (6.0 * h * s - 6.0 * s * s) / h3 * (m_y[i + 1] - m_y[i]) + (3.0 * s * s - 2.0 * s * h) / h2 * m_d[i + 1] +
-           (3.0 * s * s - 4.0 * s * h + h2) / h2 * m_d[i];
+    return (6.0 * h * s - 6.0 * s * s) / h3 * (m_y[i + 1] - m_y[i]) +
+           (3.0 * s * s - 2.0 * s * h) / h2 * m_d[i + 1] + (3.0 * s * s - 4.0 * s * h + h2) / h2 * m_d[i];
 }
 
 void BackwardDifference::push(double value) {
@@ -85,14 +87,14 @@ void BackwardDifference::push(double value) {
 double BackwardDifference::first() const {
     const std::size_t n = size();
     if (n < 2) return 0.0;
-    if (n == 2) return (m_f[0] - m_f[1]) / m_h;                          // Eq. (5.6)
-    return (3.0 * m_f[0] - 4.0 * m_f[1] + m_f[2]) / (2.0 * m_h);          // Eq. (5.7)
+    if (n == 2) return (m_f[0] - m_f[1]) / m_h;                   // Eq. (5.6)
+    return (3.0 * m_f[0] - 4.0 * m_f[1] + m_f[2]) / (2.0 * m_h);  // Eq. (5.7)
 }
 
 double BackwardDifference::second() const {
     const std::size_t n = size();
     if (n < 3) return 0.0;
-    if (n == 3) return (m_f[0] - 2.0 * m_f[1] + m_f[2]) / (m_h * m_h);   // Eq. (5.8)
+    if (n == 3) return (m_f[0] - 2.0 * m_f[1] + m_f[2]) / (m_h * m_h);  // Eq. (5.8)
     // Eq. (5.9); the extracted text shows a leading 1, but the weights of a difference must sum to
     // zero and only 2 gives f'' to O(h^2).
     return (2.0 * m_f[0] - 5.0 * m_f[1] + 4.0 * m_f[2] - m_f[3]) / (m_h * m_h);

@@ -16,7 +16,8 @@ double speed_change_bound_mps(const Vec3& v_planet, const Vec3& v_inf_in, double
     const double off = std::max(0.0, beta - std::clamp(cone_rad, 0.0, M_PI));
     // |V_p + V_out u|^2 = vp^2 + V_out^2 -/+ 2 vp V_out cos(off) (law of cosines).
     const double s = minimise ? -1.0 : 1.0;
-    const double after = std::sqrt(std::max(0.0, vp * vp + v_inf_out * v_inf_out + 2.0 * s * vp * v_inf_out * std::cos(off)));
+    const double after =
+        std::sqrt(std::max(0.0, vp * vp + v_inf_out * v_inf_out + 2.0 * s * vp * v_inf_out * std::cos(off)));
     return after - (v_planet + v_inf_in).norm();
 }
 

@@ -138,7 +138,8 @@ namespace aga::patch {
 
 OnwardResult onward_closest_approach(const State& s0, double mu_sun, const std::function<State(double)>& body,
                                      double t_max_s, double soi_m, std::size_t samples) {
-    if (!(t_max_s > 0.0) || samples < 3) throw std::invalid_argument("onward: need t_max > 0 and at least 3 samples");
+    if (!(t_max_s > 0.0) || samples < 3)
+        throw std::invalid_argument("onward: need t_max > 0 and at least 3 samples");
     auto rel = [&](double t) -> State { return propagate_kepler(s0, mu_sun, t) - body(t); };
     auto dist = [&](double t) { return rel(t).head<3>().norm(); };
     const double h = t_max_s / static_cast<double>(samples - 1);

@@ -19,7 +19,8 @@ LegTargeting::LegTargeting(const LegBody& body, Approach approach, const Targeti
     retarget_ = tg_.any() || !approach_.given_entry;
     interface_alt_ = tg_.interface_altitude_m ? *tg_.interface_altitude_m : NAN;
     if (approach_.given_entry && std::isnan(interface_alt_))
-        interface_alt_ = flight_parameters(*approach_.given_entry, 0.0, b.rotation_rate_rad_s, b.radius_m).altitude_m;
+        interface_alt_ =
+            flight_parameters(*approach_.given_entry, 0.0, b.rotation_rate_rad_s, b.radius_m).altitude_m;
     ri_ = b.radius_m + interface_alt_;
     const double soi = body_.sphere_of_influence_m;
     if (ri_ >= soi)
@@ -71,13 +72,15 @@ LegEntry LegTargeting::entry(std::optional<double> fpa_override, const std::stri
         t.mode = EntryTarget::Mode::periapsis_altitude;
         t.value = periapsis_for_impact_parameter(ap.b_m, ap.v_inf_mps.norm(), mu);
         if (t.value > ri_)
-            throw LegError(field, "the arrival's periapsis altitude " + std::to_string(t.value - b.radius_m) +
-                                      " m is above the interface altitude " + std::to_string(interface_alt_) +
-                                      " m: set spec.targeting.periapsis_altitude_m or flight_path_angle_deg to "
-                                      "enter the atmosphere");
+            throw LegError(field,
+                           "the arrival's periapsis altitude " + std::to_string(t.value - b.radius_m) +
+                               " m is above the interface altitude " + std::to_string(interface_alt_) +
+                               " m: set spec.targeting.periapsis_altitude_m or flight_path_angle_deg to "
+                               "enter the atmosphere");
     } else {
-        throw LegError("spec.targeting", "this arrival defines no B-plane offset: give "
-                                         "spec.targeting.periapsis_altitude_m or flight_path_angle_deg");
+        throw LegError("spec.targeting",
+                       "this arrival defines no B-plane offset: give "
+                       "spec.targeting.periapsis_altitude_m or flight_path_angle_deg");
     }
     if (t.mode == EntryTarget::Mode::periapsis_altitude && t.value <= b.radius_m)
         throw LegError(field, "the periapsis is below the surface of " + b.name);
@@ -94,7 +97,8 @@ LegEntry LegTargeting::entry(std::optional<double> fpa_override, const std::stri
     return en;
 }
 
-Heliocentric heliocentric_before(Patching patching, const LegBody& body, const Approach& ap, const LegEntry& entry) {
+Heliocentric heliocentric_before(Patching patching, const LegBody& body, const Approach& ap,
+                                 const LegEntry& entry) {
     const double mu = body.constants.mu_m3_s2;
     const double t_ca = ap.closest_approach_tdb_s;
     Heliocentric h;
@@ -102,8 +106,8 @@ Heliocentric heliocentric_before(Patching patching, const LegBody& body, const A
         h.j2000 = body.heliocentric_state(t_ca, "spec.arrival.epoch");
         h.j2000.tail<3>() += ap.v_inf_mps;
     } else {
-        const double tin = hyperbolic_time_from_periapsis(mu, entry.bplane.v_inf, entry.bplane.periapsis_radius_m,
-                                                          body.sphere_of_influence_m, true);
+        const double tin = hyperbolic_time_from_periapsis(
+            mu, entry.bplane.v_inf, entry.bplane.periapsis_radius_m, body.sphere_of_influence_m, true);
         const State rel = propagate_kepler(entry.j2000, mu, (t_ca + tin) - entry.epoch_tdb_s);
         h.j2000 = body.heliocentric_state(t_ca + tin, "spec.patching") + rel;
     }
@@ -111,8 +115,8 @@ Heliocentric heliocentric_before(Patching patching, const LegBody& body, const A
     return h;
 }
 
-Departure heliocentric_after(Patching patching, const LegBody& body, const Approach& ap, const LegEntry& entry,
-                             const SimulationResult& res) {
+Departure heliocentric_after(Patching patching, const LegBody& body, const Approach& ap,
+                             const LegEntry& entry, const SimulationResult& res) {
     const double mu = body.constants.mu_m3_s2;
     const double soi = body.sphere_of_influence_m;
     const double t_ca = ap.closest_approach_tdb_s;
@@ -155,8 +159,8 @@ std::optional<OnwardLeg> onward_leg(const Departure& d, const OnwardSettings& s)
     const double t0 = d.epoch_tdb_s;
     auto next = [&](double t) { return s.next_state(t0 + t); };
     leg.sphere_of_influence_m = sphere_of_influence_m(next(0.0).head<3>().norm(), s.mu_next_m3_s2, mu_sun);
-    leg.result = onward_closest_approach(d.h.j2000, mu_sun, next, s.max_days * 86400.0, leg.sphere_of_influence_m,
-                                         s.samples);
+    leg.result = onward_closest_approach(d.h.j2000, mu_sun, next, s.max_days * 86400.0,
+                                         leg.sphere_of_influence_m, s.samples);
     return leg;
 }
 
@@ -173,7 +177,8 @@ LegResult fly_leg(const LegBody& body, const Approach& approach, const LegEntry&
     r.after_ga = heliocentric_after(patching, body, approach, entry, r.ga);
     r.after_aga = heliocentric_after(patching, body, approach, entry, r.aga);
     // For the geometric bound of the speed change (speed_change_bound_mps), with either patching.
-    r.planet_velocity_ca_j2000 = body.heliocentric_state(approach.closest_approach_tdb_s, "spec.arrival.epoch").tail<3>();
+    r.planet_velocity_ca_j2000 =
+        body.heliocentric_state(approach.closest_approach_tdb_s, "spec.arrival.epoch").tail<3>();
     if (onward) {
         r.onward_ga = onward_leg(r.after_ga, *onward);
         r.onward_aga = onward_leg(r.after_aga, *onward);

@@ -5,8 +5,6 @@
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <stdexcept>
-
 #include <pagmo/algorithm.hpp>
 #include <pagmo/algorithms/moead.hpp>
 #include <pagmo/algorithms/sade.hpp>
@@ -14,6 +12,7 @@
 #include <pagmo/islands/thread_island.hpp>
 #include <pagmo/population.hpp>
 #include <pagmo/problem.hpp>
+#include <stdexcept>
 
 #include "aga/flight_parameters.hpp"
 
@@ -44,7 +43,9 @@ struct HimmelblauProblem {
         const double f = (x * x + y - 11.0) * (x * x + y - 11.0) + (x + y * y - 7.0) * (x + y * y - 7.0);
         return {f, f};
     }
-    std::pair<std::vector<double>, std::vector<double>> get_bounds() const { return {{-5.0, 0.0}, {0.0, 5.0}}; }
+    std::pair<std::vector<double>, std::vector<double>> get_bounds() const {
+        return {{-5.0, 0.0}, {0.0, 5.0}};
+    }
     std::vector<double>::size_type get_nobj() const { return 2u; }
 };
 
@@ -68,18 +69,24 @@ pagmo::algorithm make_moead(const PlannerSettings& s, unsigned seed) {
     // Tchebycheff decomposition with DE operators (Section 5.4.1); grid weights for two
     // objectives, low-discrepancy weights (any population size) for three.
     const std::string weights = s.objectives.size() == 2 ? "grid" : "low discrepancy";
-    return pagmo::algorithm{pagmo::moead(1u, weights, "tchebycheff", s.neighbourhood, s.cr, s.f, 20.0, 0.9, 2u, true, seed)};
+    return pagmo::algorithm{
+        pagmo::moead(1u, weights, "tchebycheff", s.neighbourhood, s.cr, s.f, 20.0, 0.9, 2u, true, seed)};
 }
 
 }  // namespace
 
 std::string Objective::name() const {
     switch (kind) {
-        case Kind::max_atmospheric_bending: return "max_atmospheric_bending";
-        case Kind::max_velocity_bending: return "max_velocity_bending";
-        case Kind::target_atmospheric_bending: return "target_atmospheric_bending";
-        case Kind::min_inclination_error: return "min_inclination_error";
-        case Kind::min_raan_error: return "min_raan_error";
+        case Kind::max_atmospheric_bending:
+            return "max_atmospheric_bending";
+        case Kind::max_velocity_bending:
+            return "max_velocity_bending";
+        case Kind::target_atmospheric_bending:
+            return "target_atmospheric_bending";
+        case Kind::min_inclination_error:
+            return "min_inclination_error";
+        case Kind::min_raan_error:
+            return "min_raan_error";
     }
     return "?";
 }
@@ -96,12 +103,14 @@ void check(const PlannerSettings& s) {
         if (s.hold_modulate_alpha && !(s.alpha_nodes && s.alpha_min_rad < s.alpha_max_rad))
             fail("modulate_alpha: needs \"angle_of_attack\": {\"bounds_deg\": [lo, hi]} with lo < hi");
     }
-    if (!(s.bank_min_rad <= s.bank_max_rad)) fail("bank_bounds_deg: the lower bound is above the upper bound");
+    if (!(s.bank_min_rad <= s.bank_max_rad))
+        fail("bank_bounds_deg: the lower bound is above the upper bound");
     if (s.optimise_flight_path_angle && !(s.fpa_min_rad <= s.fpa_max_rad))
         fail("flight_path_angle_bounds_deg: the lower bound is above the upper bound");
     if (s.alpha_nodes && !(s.alpha_min_rad <= s.alpha_max_rad))
         fail("angle_of_attack.bounds_deg: the lower bound is above the upper bound");
-    if (s.objectives.size() < 2 || s.objectives.size() > 3) fail("objectives: MOEA/D needs 2 or 3 objectives");
+    if (s.objectives.size() < 2 || s.objectives.size() > 3)
+        fail("objectives: MOEA/D needs 2 or 3 objectives");
     if (s.neighbourhood < 2) fail("neighbourhood: at least 2");
     if (s.population < s.neighbourhood + 1)
         fail("population: " + std::to_string(s.population) + " is too small for a neighbourhood of " +
@@ -149,10 +158,11 @@ Decision decode(const PlannerSettings& s, const std::vector<double>& x) {
     Decision d;
     std::size_t k = 0;
     const double w = s.simulation.body.rotation_rate_rad_s;
-    d.flight_path_angle_rad = s.optimise_flight_path_angle
-                                  ? x[k++] * deg
-                                  : flight_parameters(s.simulation.initial_state, 0.0, w, s.simulation.body.radius_m)
-                                        .flight_path_angle_rad;
+    d.flight_path_angle_rad =
+        s.optimise_flight_path_angle
+            ? x[k++] * deg
+            : flight_parameters(s.simulation.initial_state, 0.0, w, s.simulation.body.radius_m)
+                  .flight_path_angle_rad;
     if (s.law == PlannerSettings::Law::altitude_hold) {
         guidance::AltitudeHoldSettings h;
         h.altitude_m = x[k++];
@@ -187,7 +197,8 @@ State initial_state(const PlannerSettings& s, double fpa) {
 
 guidance::ReversalSettings reversal(const PlannerSettings& s) {
     guidance::ReversalSettings r = s.reversal;
-    if (s.target_inclination_rad && !r.target_inclination_rad) r.target_inclination_rad = s.target_inclination_rad;
+    if (s.target_inclination_rad && !r.target_inclination_rad)
+        r.target_inclination_rad = s.target_inclination_rad;
     return r;
 }
 
@@ -201,9 +212,8 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
     if (s.optimise_flight_path_angle) sim.initial_state = initial_state(s, d.flight_path_angle_rad);
     std::unique_ptr<Controller> controller;
     if (d.hold)
-        controller = std::make_unique<guidance::AltitudeHoldController>(*d.hold, sim.body.mu_m3_s2,
-                                                                        sim.body.rotation_rate_rad_s,
-                                                                        sim.vehicle.aerodynamics);
+        controller = std::make_unique<guidance::AltitudeHoldController>(
+            *d.hold, sim.body.mu_m3_s2, sim.body.rotation_rate_rad_s, sim.vehicle.aerodynamics);
     else
         controller = std::make_unique<guidance::NodeController>(d.profile, reversal(s));
     bool failed = false;
@@ -224,7 +234,8 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
         const double v = std::isfinite(p.conic_out.v_inf_mps) ? p.conic_out.v_inf_mps : 0.0;
         pen += std::max(0.0, 1.0 - v / s.min_v_inf_out_mps);
     }
-    const bool leaves = !failed && p.exit_reason == ExitReason::exited_atmosphere && p.conic_out.eccentricity > 1.0;
+    const bool leaves =
+        !failed && p.exit_reason == ExitReason::exited_atmosphere && p.conic_out.eccentricity > 1.0;
     if (!leaves) pen += 1.0 + std::max(0.0, 1.0 - p.conic_out.eccentricity);
     if (failed) pen += 1.0;
     e.penalty = pen;
@@ -233,7 +244,9 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
     for (const Objective& o : s.objectives) {
         double v = 0.0;
         switch (o.kind) {
-            case Objective::Kind::max_atmospheric_bending: v = -p.atmospheric_bending_rad / deg; break;
+            case Objective::Kind::max_atmospheric_bending:
+                v = -p.atmospheric_bending_rad / deg;
+                break;
             case Objective::Kind::max_velocity_bending:
                 v = std::isfinite(p.velocity_bending_rad) ? -p.velocity_bending_rad / deg : 0.0;
                 break;
@@ -266,7 +279,8 @@ PlannerResult plan(const PlannerSettings& s_in) {
     pagmo::archipelago archi;
     const pagmo::problem prob{NodeProblem{s}};
     for (unsigned seed : s->seeds)
-        archi.push_back(pagmo::thread_island{}, make_moead(*s, seed), prob, static_cast<pagmo::population::size_type>(s->population), seed);
+        archi.push_back(pagmo::thread_island{}, make_moead(*s, seed), prob,
+                        static_cast<pagmo::population::size_type>(s->population), seed);
     for (std::size_t g = 0; g < s->generations; ++g) {
         if (s_in.cancelled && s_in.cancelled()) {
             res.cancelled = true;
@@ -275,7 +289,8 @@ PlannerResult plan(const PlannerSettings& s_in) {
         archi.evolve(1);
         archi.wait_check();
         res.generations_done = g + 1;
-        if (s_in.progress) s_in.progress(static_cast<double>(g + 1) / static_cast<double>(s->generations + 1));
+        if (s_in.progress)
+            s_in.progress(static_cast<double>(g + 1) / static_cast<double>(s->generations + 1));
     }
 
     // Final populations, re-evaluated for their constraint values and pass summaries.
@@ -321,7 +336,8 @@ PlannerResult plan(const PlannerSettings& s_in) {
         const Evaluation* best = nullptr;
         for (const auto& p : res.pareto) {
             bool ok = true;
-            for (std::size_t i = 1; i < p.objectives.size(); ++i) ok = ok && p.objectives[i] <= s->selection_max_secondary;
+            for (std::size_t i = 1; i < p.objectives.size(); ++i)
+                ok = ok && p.objectives[i] <= s->selection_max_secondary;
             if (ok && (!best || p.objectives[0] < best->objectives[0])) best = &p;
         }
         res.chosen = best ? *best : res.pareto.front();
@@ -336,10 +352,11 @@ PlannerResult plan(const PlannerSettings& s_in) {
 }
 
 HimmelblauResult himmelblau_check(std::size_t population, std::size_t generations, unsigned seed) {
-    pagmo::population pop{pagmo::problem{HimmelblauProblem{}}, static_cast<pagmo::population::size_type>(population), seed};
+    pagmo::population pop{pagmo::problem{HimmelblauProblem{}},
+                          static_cast<pagmo::population::size_type>(population), seed};
     const auto nb = std::max<std::size_t>(2, population / 5);
-    pagmo::algorithm algo{pagmo::moead(static_cast<unsigned>(generations), "grid", "tchebycheff", nb, 0.5, 1.0, 20.0, 0.9, 2u,
-                                       true, seed)};
+    pagmo::algorithm algo{pagmo::moead(static_cast<unsigned>(generations), "grid", "tchebycheff", nb, 0.5,
+                                       1.0, 20.0, 0.9, 2u, true, seed)};
     pop = algo.evolve(pop);
     HimmelblauResult r;
     r.f = std::numeric_limits<double>::infinity();
@@ -352,8 +369,9 @@ HimmelblauResult himmelblau_check(std::size_t population, std::size_t generation
     return r;
 }
 
-ScalarResult minimise_sade(const std::function<double(const std::vector<double>&)>& f, const std::vector<double>& lo,
-                           const std::vector<double>& hi, std::size_t population, std::size_t generations, unsigned seed) {
+ScalarResult minimise_sade(const std::function<double(const std::vector<double>&)>& f,
+                           const std::vector<double>& lo, const std::vector<double>& hi,
+                           std::size_t population, std::size_t generations, unsigned seed) {
     ScalarProblem p{std::make_shared<const std::function<double(const std::vector<double>&)>>(f), lo, hi};
     pagmo::population pop{pagmo::problem{p}, static_cast<pagmo::population::size_type>(population), seed};
     pagmo::algorithm algo{pagmo::sade(static_cast<unsigned>(generations), 2u, 1u, 1e-6, 1e-6, false, seed)};

@@ -5,7 +5,8 @@
 //   {"model": "waverider",
 //    "geometry": {"type": "waverider", "width_m": 2, "length_m": 5, "n": 0.5,
 //                 "wedge_angle_deg": 5, "shock_angle_deg": 9}
-//              | {"type": "mesh", "format": "stl" | "sparta", "path": "...", "reference_area_m2", "length_m"},
+//              | {"type": "mesh", "format": "stl" | "sparta", "path": "...", "reference_area_m2",
+//              "length_m"},
 //    "angle_of_attack": "max_ld" | <deg>,                     (default "max_ld")
 //    "grids": {"alpha_deg": [...], "mach": [...], "speed_ratio": [...]},         (optional)
 //    "mesh": {"streamwise_stations": 40, "spanwise_intervals": 24},              (optional)
@@ -19,10 +20,9 @@
 
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "aga/aero/waverider_aerodynamics.hpp"
 #include "aga/aerodynamics.hpp"
@@ -35,8 +35,8 @@ struct WaveriderAerodynamicsSpec {
     aga::aero::WaveriderAerodynamicsPtr waverider;  // the same object, with its databases
     double alpha_rad = 0.0;                         // "angle_of_attack": max L/D or the number given
     bool alpha_is_max_ld = true;
-    double reference_area_m2 = 0.0;                 // Eq. (4.5) (or the mesh's given value)
-    nlohmann::json normalized;                      // the validated object, defaults filled in
+    double reference_area_m2 = 0.0;  // Eq. (4.5) (or the mesh's given value)
+    nlohmann::json normalized;       // the validated object, defaults filled in
 };
 
 // Validates `obj` (cheap: nothing is computed) and returns it normalised. Use in `validate`.
@@ -45,11 +45,13 @@ nlohmann::json validate_waverider_aerodynamics(const nlohmann::json& obj, const 
 // Validates and builds (or takes from the process-wide cache) the model. `progress` receives
 // the fraction done and may throw (cancellation). The lead's simulate job calls this when
 // vehicle.aerodynamics.model == "waverider".
-WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const nlohmann::json& obj, const std::string& field_path,
+WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const nlohmann::json& obj,
+                                                       const std::string& field_path,
                                                        const std::function<void(double)>& progress = {});
 
 // The `geometry` object alone (type "waverider"), in radians; throws ValidationError.
-aga::aero::WaveriderParameters parse_waverider_geometry(const nlohmann::json& geometry, const std::string& field_path);
+aga::aero::WaveriderParameters parse_waverider_geometry(const nlohmann::json& geometry,
+                                                        const std::string& field_path);
 
 // The process-wide model cache shared by `aerodb` and `simulate`.
 aga::aero::WaveriderCache& waverider_cache();
@@ -73,7 +75,8 @@ aga::aero::WaveriderParameters read_geometry_parameters(const Reader& geometry);
 // otherwise the aerodb spec (with "outputs").
 ParsedAero read_aero(const nlohmann::json& obj, const std::string& path, bool vehicle_form);
 std::string cache_key(const ParsedAero& parsed);
-aga::aero::WaveriderAerodynamicsPtr build(const ParsedAero& parsed, const std::function<void(double)>& progress);
+aga::aero::WaveriderAerodynamicsPtr build(const ParsedAero& parsed,
+                                          const std::function<void(double)>& progress);
 }  // namespace detail
 
 }  // namespace aga::api

@@ -51,8 +51,8 @@ void read_control(const Reader& spec, const SimulationSettings& s, std::optional
                   ControlSpec& c, json& norm, bool required);
 
 // Reads one control object (the value of a `control` key) at `path`; returns its normalised form.
-json read_control_object(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
-                         ControlSpec& c);
+json read_control_object(const Reader& cr, const SimulationSettings& s,
+                         std::optional<double> alpha_default_rad, ControlSpec& c);
 
 // Reversal settings {"mode", "threshold_deg", "target_inclination_deg", "initial_sign"}; the
 // normalised form goes to `norm`.
@@ -61,7 +61,8 @@ json reversal_json(const guidance::ReversalSettings& s);
 
 // For drag tracking: the reference drag profile, flying the reference control with `s` when
 // the spec gave a control rather than a profile. Other control types: nullptr.
-std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const ControlSpec& c, const SimulationSettings& s);
+std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const ControlSpec& c,
+                                                                      const SimulationSettings& s);
 
 std::unique_ptr<Controller> make_controller(const ControlSpec& c, const SimulationSettings& s);
 

@@ -12,9 +12,8 @@
 // outside such a scope every file is refused.
 
 #include <cstddef>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace aga::api {
 
@@ -58,7 +57,8 @@ const FilePolicy& current_file_policy();
 // Mode::refuse the message names the field and `inline_hint` (how to give the content inline).
 std::string read_spec_file(const FilePolicy& policy, const std::string& name, const std::string& field,
                            const std::string& inline_hint);
-inline std::string read_spec_file(const std::string& name, const std::string& field, const std::string& inline_hint) {
+inline std::string read_spec_file(const std::string& name, const std::string& field,
+                                  const std::string& inline_hint) {
     return read_spec_file(current_file_policy(), name, field, inline_hint);
 }
 

@@ -7,13 +7,12 @@
 #include <atomic>
 #include <cmath>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "aga/api/file_policy.hpp"
 #include "aga/api/limits.hpp"
@@ -124,9 +123,11 @@ std::vector<std::string> job_type_names();
 // (spec validated, defaults filled in). Throws ValidationError with field "type", "name", "spec..".
 // File-taking keys are read under `files` (refused by default); the normalised job holds their
 // content inline, so it runs without reading files again.
-json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse(), const JobLimits& limits = {});
+json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse(),
+                  const JobLimits& limits = {});
 
-// Validates (under ctx.files) then runs. Throws ValidationError, Cancelled, or std::exception for a failed run.
+// Validates (under ctx.files) then runs. Throws ValidationError, Cancelled, or std::exception for a failed
+// run.
 JobOutput run_job(const json& job, const JobContext& ctx = {});
 
 // Runs one task document (a job {"type", "spec"}) and returns its outcome: a failure of the task

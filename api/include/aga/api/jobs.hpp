@@ -13,7 +13,7 @@ JobType make_montecarlo_job();
 JobType make_patch_job();
 JobType make_sweep_job();
 JobType make_corridor_job();  // issue 14: entry flight-path angle corridor by scan and bisection
-  // issue 14: a base job over axes of values, one task per case
+                              // issue 14: a base job over axes of values, one task per case
 
 // Shared by the job runners: one pass with the spec's control, polling the job's cancellation
 // (throws Cancelled); and the gravity assist of the same arrival, the atmosphere switched off and

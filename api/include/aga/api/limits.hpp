@@ -6,24 +6,26 @@
 // h-studies: sweep and corridor case counts belong here too (max_sweep_cases).
 
 #include <cstddef>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace aga::api {
 
 struct JobLimits {
-    std::size_t max_samples = 100000;          // montecarlo `samples`
-    double max_evaluations = 2e7;              // population x (generations + 1) x islands (x cases)
-    std::size_t max_nodes = 100;               // control nodes of optimize / patch
-    std::size_t max_grid_points = 1000000;     // aerodb alpha x (mach + speed_ratio)
+    std::size_t max_samples = 100000;            // montecarlo `samples`
+    double max_evaluations = 2e7;                // population x (generations + 1) x islands (x cases)
+    std::size_t max_nodes = 100;                 // control nodes of optimize / patch
+    std::size_t max_grid_points = 1000000;       // aerodb alpha x (mach + speed_ratio)
     std::size_t max_trajectory_points = 200000;  // max_time_s / output_interval_s, before running
-    std::size_t max_sweep_cases = 10000;       // reserved for sweep / corridor jobs
+    std::size_t max_sweep_cases = 10000;         // reserved for sweep / corridor jobs
 
     nlohmann::json describe() const {
-        return {{"max_samples", max_samples},         {"max_evaluations", max_evaluations},
-                {"max_nodes", max_nodes},             {"max_grid_points", max_grid_points},
-                {"max_trajectory_points", max_trajectory_points}, {"max_sweep_cases", max_sweep_cases}};
+        return {{"max_samples", max_samples},
+                {"max_evaluations", max_evaluations},
+                {"max_nodes", max_nodes},
+                {"max_grid_points", max_grid_points},
+                {"max_trajectory_points", max_trajectory_points},
+                {"max_sweep_cases", max_sweep_cases}};
     }
 };
 
@@ -43,7 +45,9 @@ inline const JobLimits& current_limits() {
 
 class LimitsScope {
 public:
-    explicit LimitsScope(const JobLimits& limits) : m_previous(detail::limits_slot()) { detail::limits_slot() = &limits; }
+    explicit LimitsScope(const JobLimits& limits) : m_previous(detail::limits_slot()) {
+        detail::limits_slot() = &limits;
+    }
     ~LimitsScope() { detail::limits_slot() = m_previous; }
     LimitsScope(const LimitsScope&) = delete;
     LimitsScope& operator=(const LimitsScope&) = delete;
@@ -56,15 +60,16 @@ private:
 // this service allows (100000; agad --max-samples raises it)".
 // (Reader is a template parameter so that job.hpp can include this header.)
 template <class Reader>
-void check_limit(const Reader& r, const std::string& key, double value, double limit, const std::string& flag) {
+void check_limit(const Reader& r, const std::string& key, double value, double limit,
+                 const std::string& flag) {
     if (value <= limit) return;
     auto fmt = [](double v) {
         nlohmann::json j = v;
         if (v == static_cast<double>(static_cast<long long>(v)) && v < 9e15) j = static_cast<long long>(v);
         return j.dump();
     };
-    r.fail(key, "'" + r.field(key) + "' asks for " + fmt(value) + ", more than this service allows (" + fmt(limit) +
-                    "; " + flag + " raises it)");
+    r.fail(key, "'" + r.field(key) + "' asks for " + fmt(value) + ", more than this service allows (" +
+                    fmt(limit) + "; " + flag + " raises it)");
 }
 
 }  // namespace aga::api

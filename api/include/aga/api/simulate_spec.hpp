@@ -15,18 +15,18 @@ struct SimulateSpec {
     SimulationSettings settings;
     ControlSpec control;
     std::string body_name;
-    std::string epoch;                 // as given
-    double epoch_tdb_s = 0.0;          // TDB seconds past J2000
-    std::string ephemeris_source;      // what served the Sun's position ("" when not used)
-    json normalized;                   // the validated spec, defaults filled in
+    std::string epoch;             // as given
+    double epoch_tdb_s = 0.0;      // TDB seconds past J2000
+    std::string ephemeris_source;  // what served the Sun's position ("" when not used)
+    json normalized;               // the validated spec, defaults filled in
 };
 
 // Reads and validates; throws ValidationError with paths under `path` (normally "spec").
 // With require_control=false, a missing `control` is accepted (optimize supplies its own).
 // `eph` resolves UTC epochs and the Sun's position (perturbations.sun); null: the built-in
 // ephemeris (ERFA), unless the spec asks for kernels.
-SimulateSpec read_simulate_spec(const json& spec, const std::string& path = "spec", bool require_control = true,
-                                const aga::ephemeris::Ephemeris* eph = nullptr);
+SimulateSpec read_simulate_spec(const json& spec, const std::string& path = "spec",
+                                bool require_control = true, const aga::ephemeris::Ephemeris* eph = nullptr);
 
 // The ephemeris a spec's "ephemeris" key selects: "auto" (default: the loaded kernels if any, else
 // built in), "builtin", or "kernels" (an error when none are loaded).
@@ -49,6 +49,5 @@ TrajectoryTable trajectory_table(const std::vector<Sample>& samples);
 // What a trajectory's numbers mean: {"frame", "frame_description", "epoch", "epoch_tdb_s", "passes"}.
 // time_s = 0 is the spec's epoch; x/y/z and vx/vy/vz are planetocentric inertial (CONTRACT.md).
 json trajectory_info(const SimulateSpec& spec, const std::vector<std::string>& passes);
-
 
 }  // namespace aga::api

@@ -42,11 +42,13 @@ public:
     // A whole number (counts, seeds): a fraction is an error naming the field.
     std::size_t whole(const std::string& key, double fallback, Range r = {}) const;
     // [lowest, highest], each in `each`; inverted (or, when `strict`, equal) ends are an error.
-    std::optional<std::array<double, 2>> interval(const std::string& key, Range each, bool strict = true) const;
+    std::optional<std::array<double, 2>> interval(const std::string& key, Range each,
+                                                  bool strict = true) const;
     bool boolean(const std::string& key, bool fallback) const;
     std::string string(const std::string& key) const;
     std::string string(const std::string& key, const std::string& fallback) const;
-    std::string choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& allowed) const;
+    std::string choice(const std::string& key, const std::string& fallback,
+                       const std::vector<std::string>& allowed) const;
     std::vector<double> numbers(const std::string& key, std::size_t min_size = 0, Range r = {}) const;
     Reader object(const std::string& key) const;  // required nested object
     std::optional<Reader> optional_object(const std::string& key) const;

@@ -33,10 +33,10 @@ struct AeroLookup {
 struct AeroDatabase {
     std::string regime = "continuum";  // "continuum" or "free_molecular" (metadata only)
     DatabaseAxis axis = DatabaseAxis::mach;
-    std::vector<double> alpha_rad;  // strictly ascending, at least one value
-    std::vector<double> x;          // strictly ascending, at least one value
-    std::vector<double> cl, cd, cs; // row-major [i_alpha * x.size() + i_x]
-    double reference_area_m2 = 0.0; // metadata (0 when unknown)
+    std::vector<double> alpha_rad;   // strictly ascending, at least one value
+    std::vector<double> x;           // strictly ascending, at least one value
+    std::vector<double> cl, cd, cs;  // row-major [i_alpha * x.size() + i_x]
+    double reference_area_m2 = 0.0;  // metadata (0 when unknown)
 
     std::size_t index(std::size_t i_alpha, std::size_t i_x) const { return i_alpha * x.size() + i_x; }
     // Throws std::invalid_argument when the grids are not ascending or the sizes do not match.

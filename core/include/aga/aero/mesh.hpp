@@ -6,12 +6,11 @@
 // Coordinates are the body-fixed frame of Section 2.1: X_B forward, Z_B down, Y_B completing the
 // right-handed frame (to starboard).
 
+#include <Eigen/Core>
 #include <array>
 #include <cstddef>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace aga::aero {
 
@@ -41,13 +40,13 @@ std::vector<Panel> make_panels(const TriangleMesh& mesh);
 // by exactly two triangles, and those two traverse it in opposite directions (consistent
 // orientation). Reports the first offending edge.
 struct WatertightReport {
-    bool watertight = false;          // every edge shared by exactly two triangles
+    bool watertight = false;  // every edge shared by exactly two triangles
     bool consistently_oriented = false;
-    std::size_t boundary_edges = 0;       // used once
-    std::size_t non_manifold_edges = 0;   // used three or more times
-    std::size_t misoriented_edges = 0;    // used twice in the same direction
-    std::size_t degenerate_triangles = 0; // zero area or repeated vertex
-    std::string message;                  // empty when fine
+    std::size_t boundary_edges = 0;        // used once
+    std::size_t non_manifold_edges = 0;    // used three or more times
+    std::size_t misoriented_edges = 0;     // used twice in the same direction
+    std::size_t degenerate_triangles = 0;  // zero area or repeated vertex
+    std::string message;                   // empty when fine
     bool ok() const { return watertight && consistently_oriented && degenerate_triangles == 0; }
 };
 WatertightReport check_watertight(const TriangleMesh& mesh);

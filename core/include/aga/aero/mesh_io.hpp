@@ -50,8 +50,9 @@ SurfaceLoads read_sparta_surface_dump(std::istream& is);
 // physical units) and returns the coefficients of Eq. (4.8) for free-stream dynamic pressure q
 // and reference area S_ref. The mesh must be in the body frame (X_B forward, Z_B down) with the
 // flow coming at (alpha, beta); throws MeshFormatError when an id does not exist in the mesh.
-AeroCoefficients integrate_surface_loads(const TriangleMesh& mesh, const SurfaceLoads& loads, double alpha_rad,
-                                         double beta_rad, double dynamic_pressure_pa, double reference_area_m2);
+AeroCoefficients integrate_surface_loads(const TriangleMesh& mesh, const SurfaceLoads& loads,
+                                         double alpha_rad, double beta_rad, double dynamic_pressure_pa,
+                                         double reference_area_m2);
 
 // One DSMC run: the attitude and flow value it was made at, its free-stream dynamic pressure and
 // its per-face loads (forces in the frame of the surface file, i.e. the flow direction rotated,

@@ -7,9 +7,8 @@
 // the airspeed (vehicle relative to the air), so that -C_t A t in Eq. (4.7) points downstream.
 // The coefficients follow aga::AeroCoefficients: C_D along -X_A, C_S along +Y_A, C_L along -Z_A.
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "aga/aero/mesh.hpp"
 #include "aga/aerodynamics.hpp"
@@ -44,12 +43,13 @@ double newtonian_cp_max(double mach, double gamma);
 // Eq. (4.16); zero for M = inf.
 double gabeaud_base_pressure(double mach, double gamma);
 AeroCoefficients newtonian_coefficients(const std::vector<Panel>& panels, double alpha_rad, double beta_rad,
-                                        double mach, double reference_area_m2, const NewtonianSettings& settings = {});
+                                        double mach, double reference_area_m2,
+                                        const NewtonianSettings& settings = {});
 
 // Schaaf-Chambre free-molecular flow (Eqs. 4.10-4.12).
 struct FreeMolecularSettings {
-    double sigma_n = 1.0;              // normal accommodation coefficient
-    double sigma_t = 1.0;              // tangential accommodation coefficient
+    double sigma_n = 1.0;                         // normal accommodation coefficient
+    double sigma_t = 1.0;                         // tangential accommodation coefficient
     double wall_to_freestream_temperature = 1.0;  // T_w / T_inf
     // The seed zeroed shadowed panels (Section 4.3.1), which causes the jumps of Fig. 4.5;
     // Eqs. (4.10)-(4.11) hold for negative inclinations too (the thermal motion still reaches the
@@ -57,8 +57,8 @@ struct FreeMolecularSettings {
     bool shadow_lee_panels = false;
 };
 PanelLoad schaaf_chambre_load(double sin_theta, double speed_ratio, const FreeMolecularSettings& settings);
-AeroCoefficients free_molecular_coefficients(const std::vector<Panel>& panels, double alpha_rad, double beta_rad,
-                                             double speed_ratio, double reference_area_m2,
+AeroCoefficients free_molecular_coefficients(const std::vector<Panel>& panels, double alpha_rad,
+                                             double beta_rad, double speed_ratio, double reference_area_m2,
                                              const FreeMolecularSettings& settings = {});
 // Eq. (4.12): s = M sqrt(gamma / 2) (= V / sqrt(2 R T)).
 double speed_ratio_from_mach(double mach, double gamma);

@@ -27,11 +27,11 @@
 namespace aga::aero {
 
 struct WaveriderParameters {
-    double width_m = 2.0;           // w
-    double length_m = 5.0;          // l
-    double n = 0.5;                 // planform exponent, (0, 1]
-    double wedge_angle_rad = 0.0;   // theta
-    double shock_angle_rad = 0.0;   // delta
+    double width_m = 2.0;          // w
+    double length_m = 5.0;         // l
+    double n = 0.5;                // planform exponent, (0, 1]
+    double wedge_angle_rad = 0.0;  // theta
+    double shock_angle_rad = 0.0;  // delta
 };
 
 // Table 4.1's three configurations (w = 2 m, l = 5 m, n = 0.5).

@@ -84,7 +84,8 @@ public:
     // (Eq. 4.12) or, for a table over velocity_mps, at the airspeed.
     Evaluation evaluate(double alpha_rad, double beta_rad, const FlowConditions& flow) const;
     // Sideslip is not tabulated (the seed's databases are at beta = 0), so beta does not enter.
-    AeroCoefficients coefficients(double alpha_rad, double beta_rad, const FlowConditions& flow) const override;
+    AeroCoefficients coefficients(double alpha_rad, double beta_rad,
+                                  const FlowConditions& flow) const override;
     std::optional<double> alpha_at_max_lift_to_drag_rad() const override {
         return m_properties.alpha_at_max_lift_to_drag_rad;
     }
@@ -108,7 +109,8 @@ using WaveriderAerodynamicsPtr = std::shared_ptr<const WaveriderAerodynamics>;
 // Refines the continuum maximum of L/D on the panel method (golden section around the best grid
 // angle) at the given Mach.
 MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double reference_area_m2,
-                                      const AeroDatabase& continuum, double mach, const NewtonianSettings& settings);
+                                      const AeroDatabase& continuum, double mach,
+                                      const NewtonianSettings& settings);
 
 // Builds the mesh, both databases and the properties. `progress` receives the fraction done and
 // may throw to abort (the job layer's cancellation).
@@ -117,8 +119,9 @@ WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& s
 // The same chain for any closed mesh in the body frame (e.g. an imported STL or SPARTA surface):
 // the reference area and the Knudsen length are given, settings.geometry is not used. Triangles
 // tagged SurfacePart::base receive Eq. (4.16).
-WaveriderAerodynamicsPtr build_mesh_aerodynamics(const TriangleMesh& mesh, double reference_area_m2, double length_m,
-                                                 const WaveriderSettings& settings, const std::string& name,
+WaveriderAerodynamicsPtr build_mesh_aerodynamics(const TriangleMesh& mesh, double reference_area_m2,
+                                                 double length_m, const WaveriderSettings& settings,
+                                                 const std::string& name,
                                                  const std::function<void(double)>& progress = {});
 // Assembles a model from given databases (e.g. read from CSV files or from DSMC), taking the
 // maximum L/D from the continuum database at its highest flow value.
@@ -134,7 +137,8 @@ public:
     WaveriderAerodynamicsPtr get_or_build(const WaveriderSettings& settings,
                                           const std::function<void(double)>& progress = {});
     // Any model under a caller-made key (which must capture every input of `build`).
-    WaveriderAerodynamicsPtr get_or_build(const std::string& key, const std::function<WaveriderAerodynamicsPtr()>& build);
+    WaveriderAerodynamicsPtr get_or_build(const std::string& key,
+                                          const std::function<WaveriderAerodynamicsPtr()>& build);
     bool contains(const std::string& key) const;
     std::size_t size() const;
     std::size_t builds() const;  // how many times a model was actually computed
@@ -150,6 +154,7 @@ private:
 };
 
 // The factory the simulator uses: with a cache, the same settings return the same model.
-AerodynamicModelPtr make_waverider_aerodynamics(const WaveriderSettings& settings, WaveriderCache* cache = nullptr);
+AerodynamicModelPtr make_waverider_aerodynamics(const WaveriderSettings& settings,
+                                                WaveriderCache* cache = nullptr);
 
 }  // namespace aga::aero

@@ -20,8 +20,8 @@ struct ReversalSettings {
     enum class Mode { none, inclination, plane };
     Mode mode = Mode::inclination;
     double threshold_rad = 3.0 * 3.14159265358979323846 / 180.0;  // Section 7.5: 3 deg
-    std::optional<double> target_inclination_rad;  // default: the inclination at the start
-    int initial_sign = 1;                          // +1: lift to the right of the airspeed first
+    std::optional<double> target_inclination_rad;                 // default: the inclination at the start
+    int initial_sign = 1;  // +1: lift to the right of the airspeed first
 };
 
 class ReversalLogic {
@@ -52,9 +52,9 @@ private:
 // Bank-angle magnitude (and optionally angle of attack) as Hermite splines over the
 // atmospheric bending angle theta; theta beyond the last node holds its value.
 struct NodeProfile {
-    std::vector<double> theta_rad;       // strictly increasing, >= 2 nodes
-    std::vector<double> bank_rad;        // magnitudes in [0, pi]
-    std::vector<double> alpha_rad;       // empty: the constant `alpha_constant_rad`
+    std::vector<double> theta_rad;  // strictly increasing, >= 2 nodes
+    std::vector<double> bank_rad;   // magnitudes in [0, pi]
+    std::vector<double> alpha_rad;  // empty: the constant `alpha_constant_rad`
     double alpha_constant_rad = 0.0;
     // theta_i linearly spaced from 0 to 180 deg (Section 7.1).
     static std::vector<double> default_theta_rad(std::size_t n);
@@ -137,11 +137,12 @@ class DragEstimator {
 public:
     DragEstimator(DragModel m, double guidance_interval_s) : m_m(m), m_k(guidance_interval_s) {}
     struct Values {
-        double energy = 0.0;         // V_R^2/2 - mu/r - omega^2 (x^2 + y^2)/2: lift cannot change it (see docs/guidance.md)
-        double drag = 0.0;           // D, m/s^2
+        double energy =
+            0.0;  // V_R^2/2 - mu/r - omega^2 (x^2 + y^2)/2: lift cannot change it (see docs/guidance.md)
+        double drag = 0.0;  // D, m/s^2
         double lift_over_drag = 0.0;
-        double drag_rate = 0.0;      // D' = dD/dE, Eq. (B.19), 1/m
-        double a = 0.0, b = 0.0;     // D'' = a + b (L/D) cos(sigma), Eqs. (9.6), (9.7)
+        double drag_rate = 0.0;   // D' = dD/dE, Eq. (B.19), 1/m
+        double a = 0.0, b = 0.0;  // D'' = a + b (L/D) cos(sigma), Eqs. (9.6), (9.7)
         double speed = 0.0;
     };
     Values update(const GuidanceInput& in);
@@ -158,12 +159,13 @@ struct DragReference {
 };
 
 struct DragTrackingSettings {
-    double zeta = 0.662;                 // Section 9.1 (SADE-tuned)
+    double zeta = 0.662;  // Section 9.1 (SADE-tuned)
     double omega_rad_s = 0.126;
-    double drag_threshold_mps2 = 0.6;    // D_T
-    double bank_rate_rad_s = 0.0;        // Eq. (9.10); 0: instantaneous reversals
-    bool exit_lateral = true;            // Eq. (9.9) in the exit phase; false: the reference bank
-    double exit_gain_per_rad = 1.0 / (3.0 * 3.14159265358979323846 / 180.0);  // kappa_0: 90 deg at 3 deg error
+    double drag_threshold_mps2 = 0.6;  // D_T
+    double bank_rate_rad_s = 0.0;      // Eq. (9.10); 0: instantaneous reversals
+    bool exit_lateral = true;          // Eq. (9.9) in the exit phase; false: the reference bank
+    double exit_gain_per_rad =
+        1.0 / (3.0 * 3.14159265358979323846 / 180.0);  // kappa_0: 90 deg at 3 deg error
     ReversalSettings reversal;
     DragModel model;
 };
@@ -172,7 +174,8 @@ struct DragTrackingSettings {
 // same estimator as the tracker, and D''_ref = a + b (L/D) cos(sigma_ref) (Eq. 9.4), so that the
 // same initial state gives back the reference bank profile (the check of Section 6.3.1).
 DragReference record_drag_reference(const SimulationSettings& settings, Controller& reference_controller,
-                                    const DragTrackingSettings& tracking, SimulationResult* reference_result = nullptr);
+                                    const DragTrackingSettings& tracking,
+                                    SimulationResult* reference_result = nullptr);
 
 class DragTrackingController final : public Controller {
 public:

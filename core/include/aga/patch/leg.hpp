@@ -30,7 +30,7 @@ private:
 // The swing-by body as the leg sees it.
 struct LegBody {
     BodyConstants constants;
-    Vec3 pole_j2000;                    // spin axis at the arrival epoch, J2000 components
+    Vec3 pole_j2000;  // spin axis at the arrival epoch, J2000 components
     double sphere_of_influence_m = 0.0;
     // J2000 -> the body's equator of date (planetocentric inertial axes at `et`).
     std::function<Mat3(double et)> equator_from_j2000;
@@ -43,10 +43,10 @@ struct LegBody {
 struct Approach {
     Vec3 v_inf_mps = Vec3::Zero();
     double b_plane_angle_rad = 0.0;
-    double b_m = NAN;                   // |B| when the arrival defines it (NaN: not defined)
+    double b_m = NAN;  // |B| when the arrival defines it (NaN: not defined)
     double closest_approach_tdb_s = NAN;
-    std::optional<State> given_entry;   // an entry_state arrival: planetocentric inertial at `epoch`
-    double epoch_tdb_s = NAN;           // the arrival epoch
+    std::optional<State> given_entry;  // an entry_state arrival: planetocentric inertial at `epoch`
+    double epoch_tdb_s = NAN;          // the arrival epoch
 };
 
 // Where the entry goes (all optional: unset keeps the arrival's value).
@@ -58,12 +58,13 @@ struct TargetingSettings {
     std::optional<double> flight_path_angle_deg;
     bool inertial_flight_path_angle = false;  // velocity_frame "inertial" (default rotating)
     bool any() const {
-        return interface_altitude_m || v_inf_mps || b_plane_angle_deg || periapsis_altitude_m || flight_path_angle_deg;
+        return interface_altitude_m || v_inf_mps || b_plane_angle_deg || periapsis_altitude_m ||
+               flight_path_angle_deg;
     }
 };
 
 struct LegEntry {
-    State j2000;                        // planetocentric, J2000 axes
+    State j2000;  // planetocentric, J2000 axes
     double epoch_tdb_s = NAN;
     BPlane bplane;
     double flight_path_angle_inertial_rad = NAN;  // NaN when the given entry is flown as it is
@@ -78,7 +79,8 @@ public:
     LegTargeting(const LegBody& body, Approach approach, const TargetingSettings& targeting);
     // The settings' entry (fpa_override unset) or the entry for that rotating-frame flight-path
     // angle (rad), keeping V-infinity and the B-plane angle; errors name `override_field`.
-    LegEntry entry(std::optional<double> fpa_override = std::nullopt, const std::string& override_field = "") const;
+    LegEntry entry(std::optional<double> fpa_override = std::nullopt,
+                   const std::string& override_field = "") const;
     const Approach& approach() const { return approach_; }
     double interface_altitude_m() const { return interface_alt_; }
 
@@ -92,7 +94,7 @@ private:
 };
 
 struct Heliocentric {
-    State ecl;    // ECLIPJ2000 wrt the Sun
+    State ecl;  // ECLIPJ2000 wrt the Sun
     State j2000;
 };
 // The heliocentric state after a pass (ok = false when the pass does not leave on a hyperbola).
@@ -108,8 +110,8 @@ enum class Patching { planet, sphere_of_influence };
 // The heliocentric state before the swing-by and after one pass from `entry`.
 Heliocentric heliocentric_before(Patching patching, const LegBody& body, const Approach& approach,
                                  const LegEntry& entry);
-Departure heliocentric_after(Patching patching, const LegBody& body, const Approach& approach, const LegEntry& entry,
-                             const SimulationResult& pass);
+Departure heliocentric_after(Patching patching, const LegBody& body, const Approach& approach,
+                             const LegEntry& entry, const SimulationResult& pass);
 
 // Onward: a departure's heliocentric conic (two-body about the Sun) against the next body.
 struct OnwardSettings {

@@ -118,7 +118,8 @@ OnwardResult onward_closest_approach(const State& s0, double mu_sun, const std::
 // (the bending achieved or allowed), for an outgoing excess speed V_out. minimise = true for the
 // largest decrease. The optimum lies on the cone's axis-to-(-/+V_p) great circle: u = -/+V_p
 // direction when the cone contains it, else the cone's edge nearest it.
-double speed_change_bound_mps(const Vec3& v_planet, const Vec3& v_inf_in, double v_inf_out, double cone_rad, bool minimise);
+double speed_change_bound_mps(const Vec3& v_planet, const Vec3& v_inf_in, double v_inf_out, double cone_rad,
+                              bool minimise);
 
 }  // namespace aga::patch
 

@@ -16,8 +16,13 @@
 namespace aga::planning {
 
 struct Objective {
-    enum class Kind { max_atmospheric_bending, max_velocity_bending, target_atmospheric_bending, min_inclination_error,
-                      min_raan_error };
+    enum class Kind {
+        max_atmospheric_bending,
+        max_velocity_bending,
+        target_atmospheric_bending,
+        min_inclination_error,
+        min_raan_error
+    };
     Kind kind = Kind::max_atmospheric_bending;
     double target_rad = 0.0;  // target_atmospheric_bending
     std::string name() const;
@@ -74,7 +79,7 @@ std::pair<std::vector<double>, std::vector<double>> bounds(const PlannerSettings
 
 struct Decision {
     double flight_path_angle_rad = 0.0;
-    guidance::NodeProfile profile;                     // Law::nodes
+    guidance::NodeProfile profile;                       // Law::nodes
     std::optional<guidance::AltitudeHoldSettings> hold;  // Law::altitude_hold
 };
 Decision decode(const PlannerSettings& s, const std::vector<double>& x);
@@ -125,7 +130,8 @@ struct ScalarResult {
     double f = 0.0;
     long evaluations = 0;
 };
-ScalarResult minimise_sade(const std::function<double(const std::vector<double>&)>& f, const std::vector<double>& lo,
-                           const std::vector<double>& hi, std::size_t population, std::size_t generations, unsigned seed);
+ScalarResult minimise_sade(const std::function<double(const std::vector<double>&)>& f,
+                           const std::vector<double>& lo, const std::vector<double>& hi,
+                           std::size_t population, std::size_t generations, unsigned seed);
 
 }  // namespace aga::planning

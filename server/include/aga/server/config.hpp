@@ -41,11 +41,11 @@ struct ServerConfig {
     // Several hosts on one PostgreSQL store (docs/scale.md). The host id names this agad's
     // leases and runs; empty means hostname-pid, filled in by parse_args.
     std::string host_id;
-    int lease_ms = 15000;     // a claim lapses after this long without renewal
-    int heartbeat_ms = 1000;  // lease renewal, cancellation poll and expiry sweep period
-    int store_pool = 8;       // PostgreSQL connections per host
+    int lease_ms = 15000;              // a claim lapses after this long without renewal
+    int heartbeat_ms = 1000;           // lease renewal, cancellation poll and expiry sweep period
+    int store_pool = 8;                // PostgreSQL connections per host
     double max_job_seconds = 21600.0;  // wall time of one run; beyond it the job fails (time_limit)
-    std::size_t max_json_depth = 64;  // nesting of a POSTed body; deeper -> 400 before parsing
+    std::size_t max_json_depth = 64;   // nesting of a POSTed body; deeper -> 400 before parsing
     // Files a spec may name (issue 13): none by default; --data-dir DIR allows names relative to DIR.
     std::optional<std::string> data_dir;
     std::size_t max_file_bytes = std::size_t{64} << 20;

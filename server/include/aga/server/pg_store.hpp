@@ -55,7 +55,8 @@ public:
     json runs(const std::string& id) override;
     json counts_by_host() override;
 
-    std::vector<SubmitOutcome> submit_many(const std::vector<SubmitRequest>& requests, std::size_t max_queue) override;
+    std::vector<SubmitOutcome> submit_many(const std::vector<SubmitRequest>& requests,
+                                           std::size_t max_queue) override;
     std::optional<TaskRecord> claim_task() override;
     std::optional<std::variant<JobRecord, TaskRecord>> claim_work() override;
     TaskFinish finish_task(const std::string& job_id, int index, int attempt, bool succeeded,

@@ -31,8 +31,8 @@ struct JobRecord {
     long long created_at_ms = 0;
     std::optional<long long> started_at_ms;
     std::optional<long long> finished_at_ms;
-    int attempts = 0;  // runs started (an interrupted-by-shutdown run is given back)
-    std::optional<std::string> host_id;     // the host running it (or that ran it last)
+    int attempts = 0;                    // runs started (an interrupted-by-shutdown run is given back)
+    std::optional<std::string> host_id;  // the host running it (or that ran it last)
     std::optional<long long> lease_expires_at_ms;  // while running
     std::optional<std::string> error_code;
     std::optional<std::string> error_message;
@@ -183,8 +183,7 @@ public:
     // job's own (pass "aga") in pass_trajectories.
     virtual bool finish_succeeded(const std::string& id, int attempt, const json& result,
                                   const std::optional<std::string>& trajectory_blob,
-                                  const std::optional<std::string>& ga_trajectory_blob =
-                                      std::nullopt) = 0;
+                                  const std::optional<std::string>& ga_trajectory_blob = std::nullopt) = 0;
     virtual bool finish_failed(const std::string& id, int attempt, const std::string& code,
                                const std::string& message) = 0;
     // Shutdown: back to queued, the interrupted run not counted against max attempts.

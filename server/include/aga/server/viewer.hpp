@@ -3,10 +3,9 @@
 // read-only list of the shipped examples the page submits from. The files come from a folder
 // (`--web-root`, by default the one CMake fills in the build tree); when it holds no built
 // viewer, / answers with a page that says so and the API is unaffected.
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 namespace aga::server {
 
