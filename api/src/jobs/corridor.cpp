@@ -161,7 +161,6 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
                  double progress_lo, double progress_hi) {
     std::map<double, Eval> cache;  // fpa -> evaluation
     std::mutex mutex;
-    std::atomic<std::size_t> runs{0};
     const auto eval = [&](double fpa) -> Eval {
         {
             std::lock_guard lock(mutex);
@@ -173,7 +172,6 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
         inner.ephemeris = ctx.ephemeris;
         const JobOutput out = run_job(case_job(c, fpa, v_inf), inner);
         const Eval e = classify(c, out.result);
-        ++runs;
         std::lock_guard lock(mutex);
         cache[fpa] = e;
         return e;
@@ -288,7 +286,9 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
                 {"feasible_deg", band},
                 {"width_deg", width},
                 {"feasible_bands_deg", bands},
-                {"passes", runs.load()},
+                // Distinct entry angles flown: two threads bisecting neighbouring brackets may fly
+                // the same angle at once, so a count of runs would depend on the scheduling.
+                {"passes", pts.size()},
                 {"scan",
                  {{"columns",
                    {"flight_path_angle_deg", "outcome", "max_g_load", "max_heat_flux_w_cm2",
