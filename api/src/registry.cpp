@@ -181,19 +181,4 @@ std::string table_to_csv(const json& table) {
     return out;
 }
 
-namespace {
-std::mutex g_limits_mutex;
-JobLimits g_limits;
-}  // namespace
-
-void set_job_limits(const JobLimits& limits) {
-    std::lock_guard lock(g_limits_mutex);
-    g_limits = limits;
-}
-
-JobLimits job_limits() {
-    std::lock_guard lock(g_limits_mutex);
-    return g_limits;
-}
-
 }  // namespace aga::api

@@ -130,8 +130,7 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
         } else if (flag == "--shutdown-grace-s") {
             c.shutdown_grace_s = parse_real(flag, next(), 0.0, 3600.0);
         } else if (flag == "--max-sweep-cases") {
-            c.max_sweep_cases = static_cast<std::size_t>(parse_integer(flag, next(), 1, 10000000));
-            c.limits.max_sweep_cases = c.max_sweep_cases;
+            c.limits.max_sweep_cases = static_cast<std::size_t>(parse_integer(flag, next(), 1, 10000000));
         } else if (flag == "--http-threads") {
             c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
         } else if (flag == "--web-root") {

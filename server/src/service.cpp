@@ -300,9 +300,6 @@ struct Service::Impl {
           store(*store_owner),
           workers(store, config, metrics),
           viewer(config.web_root, config.examples_dir) {
-        aga::api::JobLimits limits = config.limits;  // issue 14: a sweep is validated against them
-        limits.max_sweep_cases = config.max_sweep_cases;
-        aga::api::set_job_limits(limits);
         const auto [requeued, failed] = store.recover(config.max_attempts);
         log_event("store.opened", {{"db", redacted_db(config.db_path)},
                                    {"store", store.kind()},
@@ -433,7 +430,7 @@ struct Service::Impl {
                          {"max_queue", config.max_queue},
                          {"max_trajectory_points", config.max_trajectory_points},
                          {"max_attempts", config.max_attempts},
-                         {"max_sweep_cases", config.max_sweep_cases},
+                         {"max_sweep_cases", config.limits.max_sweep_cases},
                          {"max_json_depth", config.max_json_depth},
                          {"max_job_seconds", config.max_job_seconds}}},
                        {"files", config.files.describe()},
@@ -681,7 +678,7 @@ struct Service::Impl {
             json job;
             try {
                 resolve_reference_by_job(item["job"]);
-                job = aga::api::validate_job(item["job"]);
+                job = aga::api::validate_job(item["job"], config.files, config.limits);
             } catch (const HttpError& e) {
                 HttpError named = e;
                 named.field = at + ".job" + (e.field ? "." + *e.field : "");

@@ -192,17 +192,19 @@ TEST(Sweep, InvalidAxesAreErrorsNamingTheField) {
 }
 
 TEST(Sweep, TheCaseLimitIsAClearError) {
-    const aga::api::JobLimits saved = aga::api::job_limits();
     aga::api::JobLimits five;
     five.max_sweep_cases = 5;
-    aga::api::set_job_limits(five);
     const json job =
         sweep_of(mars_simulate(),
                  {{{"path", "initial_state.velocity_mps"}, {"values", {8000.0, 9000.0, 10000.0}}},
                   {{"path", "control.bank_deg"}, {"values", {0.0, 180.0}}}},
                  "grid");
-    const std::string f = field_of(job);
-    aga::api::set_job_limits(saved);
+    std::string f = "<valid>";
+    try {
+        aga::api::validate_job(job, aga::api::FilePolicy::refuse(), five);
+    } catch (const ValidationError& e) {
+        f = e.field() + " | " + e.what();
+    }
     EXPECT_EQ(f.substr(0, f.find(" | ")), "spec.axes") << f;
     EXPECT_NE(f.find("6 cases"), std::string::npos) << f;
     EXPECT_NE(f.find("at most 5"), std::string::npos) << f;

@@ -222,7 +222,7 @@ json case_job(const Sweep& s, std::size_t k) {
 Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     const Reader r(spec, "spec");
     r.allow_only({"base", "axes", "combine", "outputs"});
-    const std::size_t max_cases = job_limits().max_sweep_cases;
+    const std::size_t max_cases = current_limits().max_sweep_cases;
     Sweep s;
     const Reader b = r.object("base");
     b.allow_only({"type", "name", "spec"});

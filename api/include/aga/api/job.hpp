@@ -144,7 +144,5 @@ std::string table_to_csv(const json& table);
 // before serving; read from many threads afterwards).
 // The process-wide limits a sweep is validated against (agad sets them from its flags; the
 // JobLimits struct is aga/api/limits.hpp's).
-void set_job_limits(const JobLimits& limits);
-JobLimits job_limits();
 
 }  // namespace aga::api

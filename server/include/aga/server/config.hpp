@@ -37,7 +37,6 @@ struct ServerConfig {
     // tree's folders as defaults, `--web-root` / `--examples` point at an install.
     std::string web_root = AGA_DEFAULT_WEB_ROOT;
     std::string examples_dir = AGA_DEFAULT_EXAMPLES_DIR;
-    std::size_t max_sweep_cases = 10000;  // issue 14: cases of one sweep (the job layer checks it)
     // Several hosts on one PostgreSQL store (docs/scale.md). The host id names this agad's
     // leases and runs; empty means hostname-pid, filled in by parse_args.
     std::string host_id;
