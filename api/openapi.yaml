@@ -17,7 +17,9 @@ paths:
     post:
       operationId: submitJob
       summary: Submit a job
-      description: The job is committed to the store before 202 is returned.
+      description: |
+        The job is committed to the store before 202 is returned. Each type's document is
+        described by the JSON Schema at GET /v1/schemas/{type} (operation getSchema).
       parameters:
         - name: Idempotency-Key
           in: header
@@ -386,6 +388,52 @@ paths:
           description: The job document
           content:
             application/json:
+              schema: {type: object, additionalProperties: true}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /v1/schemas:
+    get:
+      operationId: listSchemas
+      summary: The JSON Schema (2020-12) of each job type, as links
+      description: |
+        Generated from the readers that validate jobs (docs/api.md, "JSON Schemas"): every key a
+        reader reads, its type, range, choices and default, which keys are required and which
+        objects take no other keys. Checks made by hand or across fields (body names, epochs,
+        inverted intervals) are left to the daemon, so a document the schema rejects is always
+        rejected by POST /v1/jobs too.
+      responses:
+        '200':
+          description: One entry per job type
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  schemas:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        type: {type: string}
+                        description: {type: string}
+                        href: {type: string, description: '/v1/schemas/{type}'}
+                        seeds: {type: integer, description: seed jobs of this type the schema was generated from}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+  /v1/schemas/{type}:
+    get:
+      operationId: getSchema
+      summary: The JSON Schema (2020-12) of one job type's document {type, name, spec}
+      description: |
+        `$defs.result` is the top-level shape of the type's result document. The schema is the
+        request body of POST /v1/jobs for that type (OpenAPI 3.0 cannot embed a 2020-12
+        schema, hence the link); `aga schema TYPE` prints the same document.
+      parameters:
+        - {name: type, in: path, required: true, schema: {type: string}}
+      responses:
+        '200':
+          description: The schema
+          content:
+            application/schema+json:
               schema: {type: object, additionalProperties: true}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}

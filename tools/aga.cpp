@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "aga/api/job.hpp"
+#include "aga/api/schema.hpp"
 #include "aga/api/simulate_spec.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/version.hpp"
@@ -34,6 +35,7 @@ void usage(std::ostream& os) {
           "always)\n"
           "  aga validate JOB.json                          check a job, print it with defaults filled in\n"
           "  aga types                                      list the job types\n"
+          "  aga schema [TYPE]                              JSON Schema of a job type (no TYPE: the index)\n"
           "  aga [--kernels PATH]... state --target NAME|ID --observer NAME|ID --epoch EPOCH --frame "
           "J2000|ECLIPJ2000\n"
           "  aga kernels FILE...                            list an SPK's segments and coverage\n"
@@ -227,6 +229,23 @@ int main(int argc, char** argv) {
     }
     if (cmd == "run") return cmd_run(rest, eph.get());
     if (cmd == "validate") return cmd_validate(rest);
+    if (cmd == "schema") {
+        if (rest.size() > 1) {
+            usage(std::cerr);
+            return 2;
+        }
+        if (rest.empty()) {
+            std::cout << aga::api::job_schema_index().dump(2) << "\n";
+            return 0;
+        }
+        const aga::api::json* s = aga::api::job_schema(rest[0]);
+        if (!s) {
+            std::cerr << "aga: schema: unknown job type '" << rest[0] << "' (aga types lists them)\n";
+            return 2;
+        }
+        std::cout << s->dump(2) << "\n";
+        return 0;
+    }
     if (cmd == "types") {
         for (const auto& n : aga::api::job_type_names()) std::cout << n << "\n";
         return 0;

@@ -6,6 +6,7 @@
 
 #include "aga/api/job.hpp"
 #include "aga/api/jobs.hpp"
+#include "schema_trace.hpp"
 
 namespace aga::api {
 
@@ -43,7 +44,22 @@ std::vector<std::string> job_type_names() {
     return names;
 }
 
+namespace {
+thread_local int t_validate_depth = 0;
+struct ValidateDepth {
+    ValidateDepth() { ++t_validate_depth; }
+    ~ValidateDepth() { --t_validate_depth; }
+    ValidateDepth(const ValidateDepth&) = delete;
+    ValidateDepth& operator=(const ValidateDepth&) = delete;
+};
+}  // namespace
+
 json validate_job(const json& job, const FilePolicy& files, const JobLimits& limits) {
+    // A job validated inside another (a sweep's base and cases) is not part of the outer
+    // type's schema: its spec's Readers restart at "spec".
+    const ValidateDepth depth;
+    std::optional<SchemaTracePause> pause;
+    if (t_validate_depth > 1) pause.emplace();
     const FilePolicyScope scope(files);
     const LimitsScope limits_scope(limits);
     if (!job.is_object())

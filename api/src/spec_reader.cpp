@@ -3,6 +3,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "schema_trace.hpp"
+
 namespace aga::api {
 
 namespace {
@@ -12,6 +14,24 @@ std::string fmt(double v) {
     return os.str();
 }
 const char* type_name(const json& j) { return j.type_name(); }
+
+// Schema notes (schema.hpp): only the outermost Reader call of a read notes it, so that
+// whole() -> number() notes "integer", not also "number".
+thread_local int t_depth = 0;
+struct Outer {
+    Outer() { ++t_depth; }
+    ~Outer() { --t_depth; }
+    Outer(const Outer&) = delete;
+    Outer& operator=(const Outer&) = delete;
+    SchemaTrace* trace() const { return t_depth == 1 ? active_schema_trace() : nullptr; }
+};
+KeyNote key_note(std::string type, bool required, std::optional<Range> r = std::nullopt) {
+    KeyNote n;
+    n.type = std::move(type);
+    n.required = required;
+    n.range = r;
+    return n;
+}
 }  // namespace
 
 std::string Range::describe() const {
@@ -34,11 +54,14 @@ bool Range::contains(double v) const {
 Reader::Reader(const json& obj, std::string path) : m_obj(&obj), m_path(std::move(path)) {
     if (!obj.is_object())
         throw ValidationError(m_path, "'" + m_path + "' must be an object, got " + type_name(obj));
+    if (auto* t = active_schema_trace()) t->visit(m_obj, m_path);
 }
 
 bool Reader::has(const std::string& key) const { return m_obj->contains(key) && !(*m_obj)[key].is_null(); }
 
 const json& Reader::raw(const std::string& key) const {
+    const Outer o;
+    if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("any", false));
     if (!has(key)) fail(key, "missing required key '" + field(key) + "'");
     return (*m_obj)[key];
 }
@@ -48,6 +71,8 @@ void Reader::fail(const std::string& key, const std::string& message) const {
 }
 
 double Reader::number(const std::string& key, Range r) const {
+    const Outer o;
+    if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("number", true, r));
     const json& v = raw(key);
     if (!v.is_number())
         fail(key, "'" + field(key) + "' must be a number " + r.describe() + ", got " + type_name(v));
@@ -58,21 +83,41 @@ double Reader::number(const std::string& key, Range r) const {
 }
 
 double Reader::number(const std::string& key, double fallback, Range r) const {
+    const Outer o;
+    if (auto* t = o.trace()) {
+        KeyNote n = key_note("number", false, r);
+        n.fallback = fallback;
+        t->note(m_obj, m_path, key, std::move(n));
+    }
     return has(key) ? number(key, r) : fallback;
 }
 
 std::optional<double> Reader::optional_number(const std::string& key, Range r) const {
+    const Outer o;
+    if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("number", false, r));
     if (!has(key)) return std::nullopt;
     return number(key, r);
 }
 
 std::size_t Reader::whole(const std::string& key, double fallback, Range r) const {
+    const Outer o;
+    if (auto* t = o.trace()) {
+        KeyNote n = key_note("integer", false, r);
+        n.fallback = fallback;
+        t->note(m_obj, m_path, key, std::move(n));
+    }
     const double v = number(key, fallback, r);
     if (v != std::floor(v)) fail(key, "'" + field(key) + "' must be a whole number, got " + fmt(v));
     return static_cast<std::size_t>(v);
 }
 
 std::optional<std::array<double, 2>> Reader::interval(const std::string& key, Range each, bool strict) const {
+    const Outer o;
+    if (auto* t = o.trace()) {
+        KeyNote n = key_note("array", false, each);
+        n.min_items = n.max_items = 2;
+        t->note(m_obj, m_path, key, std::move(n));
+    }
     if (!has(key)) return std::nullopt;
     const auto v = numbers(key, 2, each);
     if (v.size() != 2) fail(key, "'" + field(key) + "' must be [lowest, highest], each " + each.describe());
@@ -84,6 +129,12 @@ std::optional<std::array<double, 2>> Reader::interval(const std::string& key, Ra
 }
 
 bool Reader::boolean(const std::string& key, bool fallback) const {
+    const Outer o;
+    if (auto* t = o.trace()) {
+        KeyNote n = key_note("boolean", false);
+        n.fallback = fallback;
+        t->note(m_obj, m_path, key, std::move(n));
+    }
     if (!has(key)) return fallback;
     const json& v = (*m_obj)[key];
     if (!v.is_boolean()) fail(key, "'" + field(key) + "' must be true or false, got " + type_name(v));
@@ -91,17 +142,32 @@ bool Reader::boolean(const std::string& key, bool fallback) const {
 }
 
 std::string Reader::string(const std::string& key) const {
+    const Outer o;
+    if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("string", true));
     const json& v = raw(key);
     if (!v.is_string()) fail(key, "'" + field(key) + "' must be a string, got " + type_name(v));
     return v.get<std::string>();
 }
 
 std::string Reader::string(const std::string& key, const std::string& fallback) const {
+    const Outer o;
+    if (auto* t = o.trace()) {
+        KeyNote n = key_note("string", false);
+        n.fallback = fallback;
+        t->note(m_obj, m_path, key, std::move(n));
+    }
     return has(key) ? string(key) : fallback;
 }
 
 std::string Reader::choice(const std::string& key, const std::string& fallback,
                            const std::vector<std::string>& allowed) const {
+    const Outer o;
+    if (auto* t = o.trace()) {
+        KeyNote n = key_note("string", false);
+        n.fallback = fallback;
+        n.choices = allowed;
+        t->note(m_obj, m_path, key, std::move(n));
+    }
     const std::string v = string(key, fallback);
     for (const auto& a : allowed)
         if (a == v) return v;
@@ -111,6 +177,12 @@ std::string Reader::choice(const std::string& key, const std::string& fallback,
 }
 
 std::vector<double> Reader::numbers(const std::string& key, std::size_t min_size, Range r) const {
+    const Outer o;
+    if (auto* t = o.trace()) {
+        KeyNote n = key_note("array", true, r);
+        n.min_items = min_size;
+        t->note(m_obj, m_path, key, std::move(n));
+    }
     const json& v = raw(key);
     if (!v.is_array()) fail(key, "'" + field(key) + "' must be an array of numbers, got " + type_name(v));
     if (v.size() < min_size)
@@ -130,14 +202,22 @@ std::vector<double> Reader::numbers(const std::string& key, std::size_t min_size
     return out;
 }
 
-Reader Reader::object(const std::string& key) const { return Reader(raw(key), field(key)); }
+Reader Reader::object(const std::string& key) const {
+    const Outer o;
+    if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("object", true));
+    return Reader(raw(key), field(key));
+}
 
 std::optional<Reader> Reader::optional_object(const std::string& key) const {
+    const Outer o;
+    if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("object", false));
     if (!has(key)) return std::nullopt;
     return Reader(raw(key), field(key));
 }
 
 void Reader::allow_only(std::initializer_list<const char*> known) const {
+    if (auto* t = active_schema_trace())
+        t->close(m_obj, m_path, std::vector<std::string>(known.begin(), known.end()));
     for (auto it = m_obj->begin(); it != m_obj->end(); ++it) {
         bool ok = false;
         for (const char* k : known) ok = ok || it.key() == k;

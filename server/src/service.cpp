@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "aga/api/job.hpp"
+#include "aga/api/schema.hpp"
 #include "aga/server/log.hpp"
 #include "aga/server/metrics.hpp"
 #include "aga/server/store.hpp"
@@ -487,6 +488,20 @@ struct Service::Impl {
                                       std::nullopt, std::nullopt};
                   res.status = 200;
                   res.set_content(std::move(*text), "application/json");
+              });
+        // JSON Schema 2020-12 of each job type, generated from the validating readers
+        // (aga/api/schema.hpp); behind the token like the rest of /v1.
+        route("GET", "/v1/schemas", "/v1/schemas",
+              [](auto&, auto& res, auto&) { send_json(res, 200, aga::api::job_schema_index()); });
+        route("GET", "/v1/schemas/([A-Za-z0-9_-]{1,64})", "/v1/schemas/{type}",
+              [](auto&, auto& res, auto& m) {
+                  const aga::api::json* s = aga::api::job_schema(m[1]);
+                  if (!s)
+                      throw HttpError{404, "not_found",
+                                      "no job type '" + std::string(m[1]) + "' (GET /v1/schemas lists them)",
+                                      std::nullopt, std::nullopt};
+                  res.status = 200;
+                  res.set_content(s->dump(), "application/schema+json");
               });
     }
     // --- end viewer

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "aga/api/jobs.hpp"
+#include "aga/api/spec_reader.hpp"
 
 namespace aga::api {
 
@@ -15,25 +16,12 @@ JobType make_sleep_job() {
     t.name = "sleep";
     t.description = "diagnostic: waits `seconds`, reporting progress; fails at the end if `fail`";
     t.validate = [](const json& spec) {
-        for (auto it = spec.begin(); it != spec.end(); ++it)
-            if (it.key() != "seconds" && it.key() != "fail")
-                throw ValidationError("spec." + it.key(),
-                                      "unknown key '" + it.key() + "'; sleep takes 'seconds' and 'fail'");
+        // Read with a Reader, so that its JSON Schema is generated like every other type's.
+        const Reader r(spec, "spec");
         json out = json::object();
-        if (!spec.contains("seconds")) throw ValidationError("spec.seconds", "missing 'seconds'");
-        const json& s = spec["seconds"];
-        if (!s.is_number())
-            throw ValidationError("spec.seconds", "'seconds' must be a number, got " + s.dump());
-        const double seconds = s.get<double>();
-        if (!std::isfinite(seconds) || seconds < 0.0 || seconds > 600.0)
-            throw ValidationError("spec.seconds", "'seconds' must be in [0, 600], got " + s.dump());
-        out["seconds"] = seconds;
-        out["fail"] = false;
-        if (spec.contains("fail")) {
-            if (!spec["fail"].is_boolean())
-                throw ValidationError("spec.fail", "'fail' must be a boolean, got " + spec["fail"].dump());
-            out["fail"] = spec["fail"];
-        }
+        out["seconds"] = r.number("seconds", Range::closed(0.0, 600.0));
+        out["fail"] = r.boolean("fail", false);
+        r.allow_only({"seconds", "fail"});
         return out;
     };
     t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
