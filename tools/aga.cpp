@@ -28,7 +28,8 @@ using aga::api::json;
 
 void usage(std::ostream& os) {
     os << "usage:\n"
-          "  aga [--kernels PATH]... run JOB.json [--trajectory FILE.csv] [--progress|--quiet]\n"
+          "  aga [--kernels PATH]... run JOB.json [--trajectory FILE.csv] [--oem FILE.oem] "
+          "[--progress|--quiet]\n"
           "                                                 run a job in-process, print the result; a "
           "progress bar\n"
           "                                                 on stderr when it is a terminal (--progress: "
@@ -104,11 +105,13 @@ private:
 };
 
 int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeris* eph) {
-    std::string job_path, traj_path;
+    std::string job_path, traj_path, oem_path;
     bool progress = isatty(STDERR_FILENO) != 0;
     for (std::size_t i = 0; i < args.size(); ++i) {
         if (args[i] == "--trajectory" && i + 1 < args.size())
             traj_path = args[++i];
+        else if (args[i] == "--oem" && i + 1 < args.size())
+            oem_path = args[++i];
         else if (args[i] == "--progress")
             progress = true;
         else if (args[i] == "--quiet")
@@ -129,14 +132,51 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
     }
     json job;
     if (!read_job(job_path, job)) return 2;
+    // --oem: a patch job's passes in J2000 axes as a CCSDS OEM (spec.outputs.oem turned on for
+    // this run; result.outputs.oem as written there). Other types have no J2000 states.
+    bool oem_in_result = false;
+    if (!oem_path.empty()) {
+        if (!job.is_object() || job.value("type", "") != "patch" || !job.contains("spec") ||
+            !job["spec"].is_object()) {
+            std::cerr << "aga run: --oem: only 'patch' jobs have the J2000 states an OEM holds\n";
+            return 2;
+        }
+        json& outputs = job["spec"]["outputs"];
+        if (outputs.is_null()) outputs = json::object();
+        if (outputs.is_object()) {
+            oem_in_result = outputs.value("oem", false) == true;
+            outputs["oem"] = true;
+        }
+    }
     ProgressBar bar;
     try {
         aga::api::JobContext ctx;
         ctx.ephemeris = eph;
         ctx.files = aga::api::FilePolicy::local();  // the user's own machine: local paths
         if (progress) ctx.progress = [&bar](double f) { bar(f); };
-        const aga::api::JobOutput out = aga::api::run_job(job, ctx);
+        aga::api::JobOutput out = aga::api::run_job(job, ctx);
         bar.finish();
+        if (!oem_path.empty()) {
+            const json* text = out.result.contains("outputs") ? &out.result["outputs"] : nullptr;
+            if (!text || !text->contains("oem")) {
+                std::cerr << "aga: --oem: the run produced no OEM"
+                          << (text && text->contains("error") ? ": " + (*text)["error"].get<std::string>()
+                                                              : "")
+                          << "\n";
+                return 1;
+            }
+            std::ofstream f(oem_path);
+            f << (*text)["oem"].get<std::string>();
+            if (!f) {
+                std::cerr << "aga: cannot write '" << oem_path << "'\n";
+                return 1;
+            }
+            if (!oem_in_result) {
+                out.result["outputs"].erase("oem");
+                if (out.result["outputs"].empty()) out.result.erase("outputs");
+                out.result["spec"]["outputs"]["oem"] = false;
+            }
+        }
         std::cout << out.result.dump(2) << "\n";
         if (!traj_path.empty()) {
             if (!out.trajectory) {

@@ -110,8 +110,10 @@ void SchemaTrace::end_run(bool accepted) {
                     if (p.fallback && *p.fallback != *n.fallback) p.fallback_conflict = true;
                     p.fallback = n.fallback;
                 }
-                if (n.min_items) p.min_items = p.min_items ? std::min(*p.min_items, *n.min_items) : *n.min_items;
-                if (n.max_items) p.max_items = p.max_items ? std::max(*p.max_items, *n.max_items) : *n.max_items;
+                if (n.min_items)
+                    p.min_items = p.min_items ? std::min(*p.min_items, *n.min_items) : *n.min_items;
+                if (n.max_items)
+                    p.max_items = p.max_items ? std::max(*p.max_items, *n.max_items) : *n.max_items;
             }
         }
     }
@@ -218,7 +220,8 @@ json build_job_schema(const std::string& type, const std::vector<json>& seed_job
             {"description", (jt ? jt->description : std::string()) +
                                 " (generated from the validating reader over " + std::to_string(used) +
                                 " seed job(s) of this type and " + std::to_string(borrowed) +
-                                " of other types whose spec it also accepts; checks the reader makes by hand, such as body names and "
+                                " of other types whose spec it also accepts; checks the reader makes by "
+                                "hand, such as body names and "
                                 "cross-field rules, are not expressed)"},
             {"type", "object"},
             {"properties",

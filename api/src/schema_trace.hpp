@@ -17,10 +17,10 @@ namespace aga::api {
 // One read of one key: the JSON type the reader demanded ("any" when it only took the raw value)
 // and what it checked.
 struct KeyNote {
-    std::string type;  // number, integer, boolean, string, object, array, any
-    std::optional<Range> range;              // numbers, and array items
-    std::vector<std::string> choices;        // strings read with choice()
-    std::optional<json> fallback;            // the default used when absent
+    std::string type;                  // number, integer, boolean, string, object, array, any
+    std::optional<Range> range;        // numbers, and array items
+    std::vector<std::string> choices;  // strings read with choice()
+    std::optional<json> fallback;      // the default used when absent
     std::optional<std::size_t> min_items, max_items;
     bool required = false;
 };

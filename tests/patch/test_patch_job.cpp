@@ -223,7 +223,7 @@ TEST(PatchJob, ExportsOemAndSpk) {
     const auto out = run_job(job);
     const json& o = out.result["outputs"];
     const std::string oem = o["oem"].get<std::string>();
-    EXPECT_EQ(oem.rfind("CCSDS_OEM_VERS = 2.0", 0), 0u);
+    EXPECT_EQ(oem.rfind("CCSDS_OEM_VERS = 3.0", 0), 0u);
     EXPECT_NE(oem.find("CENTER_NAME = MARS"), std::string::npos);
     EXPECT_NE(oem.find("REF_FRAME = EME2000"), std::string::npos);
     // Decode the SPK and read it back: the state at the entry epoch is the entry state (J2000).

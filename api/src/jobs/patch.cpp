@@ -256,6 +256,8 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
             }
             if (!atmosphere) {
                 SimulateSpec ga = without_atmosphere(*aga);
+                // The OEM carries the GA pass as its second segment.
+                if (p.oem) ga.settings.record_trajectory = true;
                 const SimulationResult r = fly_pass(ga, ctx);
                 ctx.report(0.9);
                 return r;

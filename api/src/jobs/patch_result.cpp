@@ -180,17 +180,24 @@ json entry_json(const patch::LegResult& leg, const BodyConstants& body, double i
              {{"position_m", vec(entry.j2000.head<3>())}, {"velocity_mps", vec(entry.j2000.tail<3>())}}}};
 }
 
-// result.outputs: the AGA pass as an OEM and an SPK (planetocentric, J2000 axes, TDB).
-json exports_json(const PatchRun& run, const patch::LegResult& leg) {
-    const PatchSpec& p = run.p;
-    const BodyConstants& body = run.body.constants;
+// The J2000 states of a pass at TDB epochs (strictly increasing, as the OEM and SPK need).
+std::vector<eph::StateSample> j2000_samples(const patch::LegResult& leg, const SimulationResult& pass) {
     std::vector<eph::StateSample> samples;
-    for (const auto& s : leg.aga.samples) {
+    for (const auto& s : pass.samples) {
         const double et = leg.entry.epoch_tdb_s + s.time_s;
         if (!samples.empty() && et <= samples.back().et_tdb_s) continue;
         const State j = patch::rotate_state(leg.pci_to_j2000, s.state);
         samples.push_back({et, j.head<3>(), j.tail<3>()});
     }
+    return samples;
+}
+
+// result.outputs: the AGA pass (and, in the OEM, the GA pass of the same arrival as a second
+// segment) as an OEM and an SPK (planetocentric, J2000 axes, TDB).
+json exports_json(const PatchRun& run, const patch::LegResult& leg) {
+    const PatchSpec& p = run.p;
+    const BodyConstants& body = run.body.constants;
+    const std::vector<eph::StateSample> samples = j2000_samples(leg, leg.aga);
     json outputs = json::object();
     if (samples.size() < 8) {
         outputs["error"] = "too few trajectory samples to export (lower integrator.output_interval_s)";
@@ -198,9 +205,25 @@ json exports_json(const PatchRun& run, const patch::LegResult& leg) {
     }
     if (p.oem) {
         std::ostringstream os;
-        eph::write_oem(
-            os, samples,
-            {"aga patch job: the AGA pass, planetocentric, J2000 axes", "AGA VEHICLE", p.spk_id, body.name});
+        eph::OemHeader header;
+        header.comment = "aga patch job: the " + body.name + " pass, planetocentric, J2000 axes";
+        std::vector<eph::OemSegment> segments;
+        // Degree 7 Hermite: the SPK type 13 written below interpolates the same states that way.
+        eph::OemMetadata meta{"the aerogravity assist (AGA) pass",
+                              p.object_name + " AGA",
+                              p.spk_id,
+                              body.name,
+                              p.object_id,
+                              "HERMITE",
+                              7};
+        segments.push_back({meta, samples});
+        const std::vector<eph::StateSample> ga = j2000_samples(leg, leg.ga);
+        if (ga.size() >= 8) {
+            meta.comment = "the gravity assist (GA, atmosphere off) pass of the same arrival";
+            meta.object_name = p.object_name + " GA";
+            segments.push_back({meta, ga});
+        }
+        eph::write_oem(os, header, segments);
         outputs["oem"] = os.str();
     }
     if (p.spk) {

@@ -168,11 +168,25 @@ PatchSpec read_patch_spec(const json& spec, const eph::Ephemeris& e) {
     p.patching = patching == "planet" ? patch::Patching::planet : patch::Patching::sphere_of_influence;
     json on = {{"oem", false}, {"spk", false}, {"spk_id", -999}};
     if (auto o = r.optional_object("outputs")) {
-        o->allow_only({"oem", "spk", "spk_id"});
+        o->allow_only({"oem", "spk", "spk_id", "object_name", "object_id"});
         p.oem = o->boolean("oem", false);
         p.spk = o->boolean("spk", false);
         p.spk_id = static_cast<int>(o->number("spk_id", -999.0, Range::closed(-2147483648.0, -1.0)));
         on = {{"oem", p.oem}, {"spk", p.spk}, {"spk_id", p.spk_id}};
+        // KVN values are one line of printable ASCII (CCSDS 502.0-B-3 sec. 7.4); kept in the
+        // normalised spec only when given, so earlier documents normalise as before.
+        for (const char* key : {"object_name", "object_id"}) {
+            if (!o->has(key)) continue;
+            const std::string v = o->string(key);
+            bool printable = !v.empty() && v.size() <= 100 && v.front() != ' ' && v.back() != ' ';
+            for (unsigned char c : v) printable = printable && c >= 0x20 && c < 0x7f;
+            if (!printable)
+                o->fail(key, "'" + o->field(key) +
+                                 "' must be 1 to 100 printable ASCII characters without leading or trailing "
+                                 "spaces");
+            (std::string(key) == "object_name" ? p.object_name : p.object_id) = v;
+            on[key] = v;
+        }
     }
     if (auto o = r.optional_object("onward")) {
         o->allow_only({"body", "max_days", "samples"});

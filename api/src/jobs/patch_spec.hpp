@@ -105,6 +105,9 @@ struct PatchSpec {
     patch::Patching patching = patch::Patching::planet;
     bool oem = false, spk = false;
     int spk_id = -999;
+    // The OEM's OBJECT_NAME and OBJECT_ID (outputs.object_name / object_id; defaults "AGA VEHICLE"
+    // and spk_id).
+    std::string object_name = "AGA VEHICLE", object_id;
     std::optional<OnwardSpec> onward;  // propagate the states after GA and AGA to a next body
     std::optional<OptimizeSettings> optimize;
 };
