@@ -317,11 +317,18 @@ paths:
     get:
       operationId: listResults
       summary: Finished results with their summary columns, newest first
+      description: An unknown query parameter is a 400 naming it (a misspelt filter never widens the answer).
       parameters:
         - {name: type, in: query, schema: {type: string}}
         - {name: body, in: query, description: case-insensitive, schema: {type: string}}
         - {name: name, in: query, schema: {type: string}}
+        - {name: name_prefix, in: query, description: 'names starting with it (no wildcards: % and _ are characters)', schema: {type: string}}
         - {name: exit_reason, in: query, schema: {type: string}}
+        - {name: cursor, in: query, description: the next_cursor of the previous page (opaque), schema: {type: string}}
+        - name: inputs
+          in: query
+          description: comma-separated dotted spec paths (e.g. initial_state.velocity_mps); each row gets inputs {path, value or null}
+          schema: {type: string}
         - name: outcome
           in: query
           description: of the AGA pass (or the only pass)
@@ -334,9 +341,10 @@ paths:
             application/json:
               schema:
                 type: object
-                required: [results]
+                required: [results, next_cursor]
                 properties:
                   results: {type: array, items: {$ref: '#/components/schemas/ResultRow'}}
+                  next_cursor: {type: string, nullable: true, description: 'pass as cursor for the next page; null: this was the last'}
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
   /v1/health:
@@ -544,6 +552,33 @@ components:
         name: {type: string, nullable: true}
         status: {$ref: '#/components/schemas/Status'}
         progress: {type: number, minimum: 0, maximum: 1}
+        progress_detail:
+          type: object
+          nullable: true
+          description: |
+            What a running job reports besides `progress` (docs/api.md, "Progress and
+            cancellation"); null when the job is not running (or runs on another host and has
+            no cases). Keys by type: optimize generation, generations, evaluations, best;
+            montecarlo phase (tuning|samples), samples_done, samples or evaluations,
+            evaluations_total; patch with optimisation phase, evaluations, evaluations_total,
+            islands; sweep and corridor cases_done, cases_failed, cases. Always elapsed_s and
+            eta_s (null before 1 %).
+          properties:
+            generation: {type: integer}
+            generations: {type: integer}
+            evaluations: {type: integer}
+            evaluations_total: {type: integer}
+            best: {type: number, nullable: true}
+            phase: {type: string}
+            samples_done: {type: integer}
+            samples: {type: integer}
+            islands: {type: integer}
+            cases_done: {type: integer}
+            cases_failed: {type: integer}
+            cases: {type: integer}
+            elapsed_s: {type: number}
+            eta_s: {type: number, nullable: true}
+          additionalProperties: true
         created_at: {type: string, format: date-time}
         started_at: {type: string, format: date-time, nullable: true}
         finished_at: {type: string, format: date-time, nullable: true}
@@ -560,6 +595,7 @@ components:
       properties:
         id: {$ref: '#/components/schemas/JobId'}
         type: {type: string}
+        inputs: {type: object, additionalProperties: true, description: "with ?inputs=: {spec path: value or null}"}
         name: {type: string, nullable: true}
         body: {type: string, nullable: true}
         finished_at: {type: string, format: date-time}

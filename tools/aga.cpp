@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <memory>
 #include <mutex>
@@ -74,10 +75,34 @@ void print_validation_error(const aga::api::ValidationError& e) {
     std::cerr << "\n";
 }
 
+// A job's progress_detail in a few words: "gen 12/300 best 3.21 evals 3600", "samples 40/100",
+// "evals 1200/5000", "cases 3/10" (JobContext::progress_detail lists the keys).
+std::string describe_detail(const json& d) {
+    if (!d.is_object()) return "";
+    std::ostringstream os;
+    auto count = [&](const char* label, const char* done, const char* total) {
+        if (!d.contains(done) || !d[done].is_number()) return;
+        os << (os.tellp() > 0 ? "  " : "") << label << " " << d[done].dump();
+        if (d.contains(total) && d[total].is_number()) os << "/" << d[total].dump();
+    };
+    count("gen", "generation", "generations");
+    if (d.contains("best") && d["best"].is_number())
+        os << (os.tellp() > 0 ? "  " : "") << "best " << std::setprecision(4) << d["best"].get<double>();
+    count("evals", "evaluations", "evaluations_total");
+    count("samples", "samples_done", "samples");
+    count("cases", "cases_done", "cases");
+    return os.str();
+}
+
 // A progress bar on stderr: redrawn when the fraction moves by a percent or every half second,
-// from whichever thread reports (the job's own callbacks may come from worker threads).
+// from whichever thread reports (the job's own callbacks may come from worker threads), with the
+// job's progress detail and the time left at the pace so far.
 class ProgressBar {
 public:
+    void detail(const json& d) {
+        std::lock_guard<std::mutex> lk(m_mutex);
+        m_detail = describe_detail(d);
+    }
     void operator()(double f) {
         std::lock_guard<std::mutex> lk(m_mutex);
         const auto now = std::chrono::steady_clock::now();
@@ -87,8 +112,13 @@ public:
         m_last_draw = now;
         const int width = 30, filled = std::clamp(pct, 0, 100) * width / 100;
         const double t = std::chrono::duration<double>(now - m_start).count();
-        std::fprintf(stderr, "\r[%s%s] %3d%%  %.1f s", std::string(filled, '#').c_str(),
-                     std::string(width - filled, '.').c_str(), pct, t);
+        std::string eta;
+        if (f >= 0.01 && f < 1.0)
+            eta = "  ETA " + std::to_string(static_cast<long>(t * (1.0 - f) / f + 0.5)) + " s";
+        // \033[K clears what a longer line drew before.
+        std::fprintf(stderr, "\r[%s%s] %3d%%  %.1f s%s%s%s\033[K", std::string(filled, '#').c_str(),
+                     std::string(width - filled, '.').c_str(), pct, t, eta.c_str(),
+                     m_detail.empty() ? "" : "  ", m_detail.c_str());
         std::fflush(stderr);
         m_drawn = true;
     }
@@ -99,6 +129,7 @@ public:
 
 private:
     std::mutex m_mutex;
+    std::string m_detail;
     int m_last_pct = -1;
     bool m_drawn = false;
     std::chrono::steady_clock::time_point m_start = std::chrono::steady_clock::now(), m_last_draw{};
@@ -153,7 +184,10 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
         aga::api::JobContext ctx;
         ctx.ephemeris = eph;
         ctx.files = aga::api::FilePolicy::local();  // the user's own machine: local paths
-        if (progress) ctx.progress = [&bar](double f) { bar(f); };
+        if (progress) {
+            ctx.progress = [&bar](double f) { bar(f); };
+            ctx.progress_detail = [&bar](const json& d) { bar.detail(d); };
+        }
         aga::api::JobOutput out = aga::api::run_job(job, ctx);
         bar.finish();
         if (!oem_path.empty()) {

@@ -572,16 +572,22 @@ std::vector<ResultRow> PgStore::results(const ResultFilter& f) {
     Lease c(*this);
     std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
     for (const auto& col : k_summary_columns) sql += ", r." + col;
-    sql += ", r.outcome";  // viewer (issue 16): the last column
-    // lower() = lower() is SQLite's COLLATE NOCASE for the ASCII body names.
+    sql += ", r.outcome, j.seq";  // viewer (issue 16): the last columns
+    // lower() = lower() is SQLite's COLLATE NOCASE for the ASCII body names; the prefix is
+    // compared with left(), not LIKE, so '%' and '_' in a name are plain characters.
     sql +=
         " FROM results r JOIN jobs j ON j.id = r.job_id"
         " WHERE ($1::text IS NULL OR r.type = $1) AND ($2::text IS NULL OR lower(r.body) = lower($2))"
         " AND ($3::text IS NULL OR r.name = $3) AND ($4::text IS NULL OR r.exit_reason = $4)"
         " AND ($6::text IS NULL OR r.outcome = $6)"  // viewer (issue 16)
+        " AND ($7::text IS NULL OR left(r.name, length($7::text)) = $7::text)"
+        " AND ($8::bigint IS NULL OR j.seq < $8::bigint)"
         " ORDER BY j.seq DESC LIMIT $5";
-    const Res r =
-        q(c.get(), sql, {p(f.type), p(f.body), p(f.name), p(f.exit_reason), p(f.limit), p(f.outcome)});
+    const std::optional<std::string> before =
+        f.before_seq ? std::optional<std::string>(std::to_string(*f.before_seq)) : std::nullopt;
+    const Res r = q(c.get(), sql,
+                    {p(f.type), p(f.body), p(f.name), p(f.exit_reason), p(f.limit), p(f.outcome),
+                     p(f.name_prefix), p(before)});
     std::vector<ResultRow> out;
     for (int i = 0; i < r.rows(); ++i) {
         ResultRow row;
@@ -602,6 +608,7 @@ std::vector<ResultRow> PgStore::results(const ResultFilter& f) {
         }
         if (const int col = static_cast<int>(6 + k_summary_columns.size()); !r.is_null(i, col))
             row.outcome = r.text(i, col);
+        row.seq = r.int64(i, static_cast<int>(7 + k_summary_columns.size()));
         out.push_back(std::move(row));
     }
     return out;

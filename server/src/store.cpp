@@ -602,16 +602,20 @@ std::vector<ResultRow> SqliteStore::results(const ResultFilter& f) {
     ReaderLease db(*this);
     std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
     for (const auto& c : k_summary_columns) sql += ", r." + c;
-    sql += ", r.outcome";  // viewer (issue 16): the last column
+    sql += ", r.outcome, j.seq";  // viewer (issue 16): the last columns
+    // The prefix is compared with substr, not LIKE, so '%' and '_' in a name are plain characters.
     sql +=
         " FROM results r JOIN jobs j ON j.id = r.job_id"
         " WHERE (?1 IS NULL OR r.type = ?1) AND (?2 IS NULL OR r.body = ?2 COLLATE NOCASE)"
         " AND (?3 IS NULL OR r.name = ?3) AND (?4 IS NULL OR r.exit_reason = ?4)"
         " AND (?6 IS NULL OR r.outcome = ?6)"  // viewer (issue 16)
+        " AND (?7 IS NULL OR substr(CAST(r.name AS BLOB), 1, length(CAST(?7 AS BLOB))) = CAST(?7 AS BLOB))"
+        " AND (?8 IS NULL OR j.seq < ?8)"
         " ORDER BY j.seq DESC LIMIT ?5";
     Stmt s(db.get(), sql.c_str());
     s.bind(1, f.type).bind(2, f.body).bind(3, f.name).bind(4, f.exit_reason).bind(5, f.limit);
-    s.bind(6, f.outcome);
+    s.bind(6, f.outcome).bind(7, f.name_prefix);
+    if (f.before_seq) s.bind(8, *f.before_seq);
     std::vector<ResultRow> out;
     while (s.step()) {
         ResultRow r;
@@ -632,6 +636,7 @@ std::vector<ResultRow> SqliteStore::results(const ResultFilter& f) {
         }
         if (const int c = static_cast<int>(6 + k_summary_columns.size()); !s.is_null(c))
             r.outcome = s.text(c);
+        r.seq = s.int64(static_cast<int>(7 + k_summary_columns.size()));
         out.push_back(std::move(r));
     }
     return out;

@@ -188,6 +188,19 @@ void WorkerPool::loop() {
     m_idle.notify_all();
 }
 
+nlohmann::json WorkerPool::progress_detail(const std::string& id) const {
+    std::lock_guard lock(m_detail_mutex);
+    const auto it = m_details.find(id);
+    if (it == m_details.end()) return nullptr;
+    nlohmann::json d = it->second.detail;
+    const double elapsed = std::chrono::duration<double>(steady::now() - it->second.start).count();
+    const double f = it->second.fraction;
+    d["elapsed_s"] = elapsed;
+    // The time left if the rest goes at the pace so far; none before 1 % (too noisy to say).
+    d["eta_s"] = f >= 0.01 ? nlohmann::json(elapsed * (1.0 - f) / f) : nlohmann::json(nullptr);
+    return d;
+}
+
 void WorkerPool::run_one(const JobRecord& rec) {
     const int attempt = rec.attempts;
     auto flag = std::make_shared<std::atomic<bool>>(false);
@@ -198,6 +211,18 @@ void WorkerPool::run_one(const JobRecord& rec) {
     }
     const auto started = steady::now();
     log_event("job.running", {{"id", rec.id}, {"type", rec.type}, {"attempt", attempt}});
+    {
+        std::lock_guard lock(m_detail_mutex);
+        m_details[rec.id] = Detail{nlohmann::json::object(), started, 0.0};
+    }
+    struct ForgetDetail {
+        WorkerPool* pool;
+        const std::string& id;
+        ~ForgetDetail() {
+            std::lock_guard lock(pool->m_detail_mutex);
+            pool->m_details.erase(id);
+        }
+    } forget_detail{this, rec.id};
 
     std::string outcome;
     std::string code, message;
@@ -222,7 +247,16 @@ void WorkerPool::run_one(const JobRecord& rec) {
         };
         auto last_write = steady::now();
         const auto interval = std::chrono::milliseconds(m_config.progress_interval_ms);
+        ctx.progress_detail = [this, &rec](const nlohmann::json& d) {
+            std::lock_guard lock(m_detail_mutex);
+            if (auto it = m_details.find(rec.id); it != m_details.end()) it->second.detail = d;
+        };
         ctx.progress = [&, last_write](double fraction) mutable {
+            if (std::isfinite(fraction)) {
+                std::lock_guard lock(m_detail_mutex);
+                if (auto it = m_details.find(rec.id); it != m_details.end())
+                    it->second.fraction = std::clamp(fraction, 0.0, 1.0);
+            }
             const auto now = steady::now();
             if (now - last_write < interval) return;
             last_write = now;

@@ -478,6 +478,43 @@ TEST_P(StoreConformance, ResultsCarryAndFilterTheOutcome) {
     EXPECT_EQ(s.results(f)[0].job_id, m);
 }
 
+TEST_P(StoreConformance, ResultsByNamePrefixAndPagesByCursor) {
+    auto sp = open();
+    Store& s = *sp;
+    // '%' and '_' are LIKE's wildcards: a prefix must match them as plain characters.
+    const std::vector<std::string> names = {"run_1", "run_2", "runX", "r%n", "run_3", "other", "run_4"};
+    std::vector<std::string> ids;
+    for (const auto& n : names) {
+        ids.push_back(submit(s, job("sleep", n)));
+        ASSERT_EQ(s.claim_next()->id, ids.back());
+        ASSERT_TRUE(s.finish_succeeded(ids.back(), 1, json{{"summary", json::object()}}, std::nullopt));
+    }
+    auto names_of = [](const std::vector<ResultRow>& rows) {
+        std::vector<std::string> out;
+        for (const auto& r : rows) out.push_back(r.name.value_or(""));
+        return out;
+    };
+    ResultFilter f;
+    f.name_prefix = "run_";
+    EXPECT_EQ(names_of(s.results(f)), (std::vector<std::string>{"run_4", "run_3", "run_2", "run_1"}));
+    f.name_prefix = "r%";
+    EXPECT_EQ(names_of(s.results(f)), (std::vector<std::string>{"r%n"}));
+    f.name_prefix = "";  // the empty prefix: every named row
+    EXPECT_EQ(s.results(f).size(), names.size());
+    // Pages of two, each after the last row of the one before: every row once, newest first.
+    f.name_prefix = "run";
+    f.limit = 2;
+    std::vector<std::string> paged;
+    for (int page = 0; page < 10; ++page) {
+        const auto rows = s.results(f);
+        for (const auto& r : rows) paged.push_back(r.name.value_or(""));
+        for (std::size_t i = 1; i < rows.size(); ++i) EXPECT_GT(rows[i - 1].seq, rows[i].seq);
+        if (rows.size() < 2) break;
+        f.before_seq = rows.back().seq;
+    }
+    EXPECT_EQ(paged, (std::vector<std::string>{"run_4", "run_3", "runX", "run_2", "run_1"}));
+}
+
 TEST_P(StoreConformance, MigrationFiveBackFillsTheOutcomeFromOlderDocuments) {
     {
         auto old = open({.readers = 1, .migrate_to = 4});

@@ -96,7 +96,10 @@ function progressDetail(job) {
   const parts = [];
   if (d.generation !== undefined) parts.push("gen " + d.generation + (d.generations ? "/" + d.generations : ""));
   if (d.best !== undefined && d.best !== null) parts.push("best " + fmt(d.best));
-  if (d.evaluations !== undefined) parts.push(fmt(d.evaluations) + " evals");
+  if (d.evaluations !== undefined)
+    parts.push(fmt(d.evaluations) + (d.evaluations_total ? "/" + fmt(d.evaluations_total) : "") + " evals");
+  if (d.samples_done !== undefined) parts.push("samples " + d.samples_done + (d.samples ? "/" + d.samples : ""));
+  if (d.cases_done !== undefined) parts.push("cases " + d.cases_done + (d.cases ? "/" + d.cases : ""));
   if (d.eta_s !== undefined && d.eta_s !== null) parts.push("ETA " + Math.round(d.eta_s) + " s");
   return parts.join(" · ");
 }

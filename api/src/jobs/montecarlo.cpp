@@ -239,6 +239,9 @@ JobType make_montecarlo_job() {
                     return 1e12;
                 }
                 ctx.report(0.5 * std::min(1.0, static_cast<double>(++evals) / total));
+                ctx.report_detail({{"phase", "tuning"},
+                                   {"evaluations", evals},
+                                   {"evaluations_total", static_cast<long>(total)}});
                 double sum = 0.0;
                 for (std::size_t i = 0; i < tu.cases; ++i) {
                     const Outcome o = fly_sample(i, x[0], x[1]);
@@ -290,6 +293,7 @@ JobType make_montecarlo_job() {
             }
             ctx.report(progress0 + (0.99 - progress0) * static_cast<double>(done.load()) /
                                        static_cast<double>(m.samples));
+            ctx.report_detail({{"phase", "samples"}, {"samples_done", done.load()}, {"samples", m.samples}});
         }
         for (auto& th : pool) th.join();
         if (cancelled || (ctx.cancelled && ctx.cancelled())) throw Cancelled();

@@ -359,6 +359,12 @@ JobType make_optimize_job() {
         planning::PlannerSettings& p = o.planner;
         ctx.report(0.0);
         p.progress = [&](double f) { ctx.report(0.95 * f); };
+        p.on_generation = [&](std::size_t g, std::size_t evaluations, double best) {
+            ctx.report_detail({{"generation", g},
+                               {"generations", p.generations},
+                               {"evaluations", evaluations},
+                               {"best", finite_or_null(best)}});
+        };
         p.cancelled = ctx.cancelled;
         const planning::PlannerResult pr = planning::plan(p);
         if (pr.cancelled) throw Cancelled();

@@ -221,6 +221,10 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
         while (next.load() < op.islands + pool.size()) {
             if (!stop.load() && ctx.cancelled && ctx.cancelled()) stop = true;
             ctx.report(0.1 + 0.8 * std::min(1.0, static_cast<double>(evals.load()) / total));
+            ctx.report_detail({{"phase", "optimisation"},
+                               {"evaluations", static_cast<long>(evals.load())},
+                               {"evaluations_total", static_cast<long>(total)},
+                               {"islands", op.islands}});
             std::this_thread::sleep_for(std::chrono::milliseconds(20));
         }
         for (auto& t : pool) t.join();

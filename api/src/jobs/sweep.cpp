@@ -390,6 +390,7 @@ JobType make_sweep_job() {
                 const std::size_t n = ++done;
                 std::lock_guard lock(progress_mutex);
                 ctx.report(static_cast<double>(n) / static_cast<double>(jobs.size()));
+                ctx.report_detail({{"cases_done", n}, {"cases", jobs.size()}});
             }
         };
         std::vector<std::thread> pool;

@@ -6,7 +6,7 @@
     c.wait(job_id)
     summary = c.result(job_id)["summary"]
 """
-from .client import AgaError, Client, DEFAULT_URL, Table
+from .client import AgaError, Client, DEFAULT_URL, Table, describe_progress
 
-__all__ = ["AgaError", "Client", "DEFAULT_URL", "Table"]
+__all__ = ["AgaError", "Client", "DEFAULT_URL", "Table", "describe_progress"]
 __version__ = "0.1.0"

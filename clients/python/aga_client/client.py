@@ -164,10 +164,28 @@ class Client:
         """Jobs, newest first."""
         return self._json("GET", "/v1/jobs", query={"status": status, "type": type, "limit": limit})["jobs"]
 
-    def results(self, type=None, body=None, name=None, exit_reason=None, limit=None):
-        """Finished results with their summary columns, newest first."""
-        q = {"type": type, "body": body, "name": name, "exit_reason": exit_reason, "limit": limit}
+    def results(self, type=None, body=None, name=None, exit_reason=None, limit=None, name_prefix=None,
+                outcome=None, inputs=None, cursor=None):
+        """Finished results with their summary columns, newest first (one page of at most
+        `limit`). `inputs` (spec paths such as "initial_state.velocity_mps") adds each row's
+        "inputs": {path: value}. iter_results follows the pages."""
+        q = {"type": type, "body": body, "name": name, "exit_reason": exit_reason, "limit": limit,
+             "name_prefix": name_prefix, "outcome": outcome, "cursor": cursor,
+             "inputs": ",".join(inputs) if inputs else None}
         return self._json("GET", "/v1/results", query=q)["results"]
+
+    def iter_results(self, page_size=200, **filters):
+        """Every matching result row, newest first, fetched `page_size` at a time through the
+        daemon's cursor (a row finished during the iteration is not repeated or skipped)."""
+        inputs = filters.pop("inputs", None)
+        q = dict(filters, limit=page_size, inputs=",".join(inputs) if inputs else None)
+        while True:
+            doc = self._json("GET", "/v1/results", query=q)
+            for row in doc["results"]:
+                yield row
+            if not doc.get("next_cursor"):
+                return
+            q["cursor"] = doc["next_cursor"]
 
     def run(self, job, spec=None, name=None, timeout=None, progress=False):
         """Submit, wait, and return the result document; AgaError when the job did not succeed."""
@@ -300,8 +318,32 @@ def _first_non_finite(value):
     return None
 
 
+def describe_progress(detail):
+    """A job status's `progress_detail` in a few words ("gen 12/300  best -40.05  evals 3600
+    ETA 42 s"); "" for None. The keys are those of docs/api.md ("progress_detail")."""
+    if not isinstance(detail, dict):
+        return ""
+    parts = []
+
+    def count(label, done, total):
+        if isinstance(detail.get(done), (int, float)):
+            parts.append("%s %s%s" % (label, detail[done], "/%s" % detail[total] if detail.get(total) is not None else ""))
+
+    count("gen", "generation", "generations")
+    if isinstance(detail.get("best"), (int, float)):
+        parts.append("best %.4g" % detail["best"])
+    count("evals", "evaluations", "evaluations_total")
+    count("samples", "samples_done", "samples")
+    count("cases", "cases_done", "cases")
+    if isinstance(detail.get("eta_s"), (int, float)):
+        parts.append("ETA %d s" % round(detail["eta_s"]))
+    return "  ".join(parts)
+
+
 def _draw_bar(stream, st, width=30):
     p = max(0.0, min(1.0, float(st.get("progress") or 0.0)))
     filled = int(round(p * width))
-    stream.write("\r[%s%s] %5.1f%% %-9s %s" % ("#" * filled, "." * (width - filled), 100 * p, st["status"], st["id"]))
+    extra = describe_progress(st.get("progress_detail"))
+    stream.write("\r[%s%s] %5.1f%% %-9s %s%s\033[K" % ("#" * filled, "." * (width - filled), 100 * p, st["status"],
+                                                     st["id"], "  " + extra if extra else ""))
     stream.flush()

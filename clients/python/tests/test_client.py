@@ -217,7 +217,7 @@ class OpenApiTest(unittest.TestCase):
                 job_id = c.submit("sleep", sleep_spec(0))
                 c.wait(job_id, timeout=60, progress=False)
                 url = d.url + route.replace("{id}", job_id).replace("{name}", "mars_9kms").replace(
-                    "{file}", "app.js").replace("{k}", "0")
+                    "{file}", "app.js").replace("{k}", "0").replace("{type}", "simulate")
                 body = json.dumps({"type": "sleep", "spec": sleep_spec(0)}).encode() if method == "POST" else None
                 req = urllib.request.Request(url, data=body, method=method)
                 try:

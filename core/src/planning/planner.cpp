@@ -273,6 +273,7 @@ PlannerResult plan(const PlannerSettings& s_in) {
     auto s = std::make_shared<PlannerSettings>(s_in);
     s->progress = nullptr;
     s->cancelled = nullptr;
+    s->on_generation = nullptr;
     PlannerResult res;
     // One thread island per seed, no migration (the default unconnected topology), so every
     // island is the run its seed alone would give.
@@ -289,6 +290,17 @@ PlannerResult plan(const PlannerSettings& s_in) {
         archi.evolve(1);
         archi.wait_check();
         res.generations_done = g + 1;
+        if (s_in.on_generation) {
+            std::size_t evaluations = 0;
+            double best = std::numeric_limits<double>::infinity();
+            for (const auto& isl : archi) {
+                const pagmo::population pop = isl.get_population();
+                evaluations += static_cast<std::size_t>(pop.get_problem().get_fevals());
+                for (const auto& f : pop.get_f())
+                    if (!f.empty()) best = std::min(best, f[0]);
+            }
+            s_in.on_generation(g + 1, evaluations, best);
+        }
         if (s_in.progress)
             s_in.progress(static_cast<double>(g + 1) / static_cast<double>(s->generations + 1));
     }

@@ -58,6 +58,11 @@ struct TrajectoryTable {
 struct JobContext {
     std::function<void(double)> progress;  // fraction done in [0, 1]
     std::function<bool()> cancelled;       // polled at check points; true -> throw Cancelled
+    // What the fraction stands for, for the jobs that know (docs/api.md "progress_detail"):
+    // optimize {"generation", "generations", "evaluations", "best"}, montecarlo {"samples_done",
+    // "samples"} (and "phase"), patch with optimisation {"evaluations", "evaluations_total"},
+    // sweep/corridor {"cases_done", "cases"}. Optional; called from the thread that reports progress.
+    std::function<void(const json&)> progress_detail;
     std::size_t max_trajectory_points = 200000;
     // The kernels loaded by `agad --kernels` / `aga --kernels`; null: the built-in ephemeris.
     const aga::ephemeris::Ephemeris* ephemeris = nullptr;
@@ -71,6 +76,9 @@ struct JobContext {
 
     void report(double fraction) const {
         if (progress) progress(fraction);
+    }
+    void report_detail(const json& detail) const {
+        if (progress_detail) progress_detail(detail);
     }
     void check_cancel() const {
         if (cancelled && cancelled()) throw Cancelled();

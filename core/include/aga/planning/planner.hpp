@@ -68,6 +68,9 @@ struct PlannerSettings {
     // stops between generations.
     std::function<void(double)> progress;
     std::function<bool()> cancelled;
+    // Called after every generation with the generations done, the fitness evaluations so far
+    // (all islands) and the best first objective (penalised, deg) in any island's population.
+    std::function<void(std::size_t generation, std::size_t evaluations, double best)> on_generation;
 };
 
 // Throws std::invalid_argument naming the setting (nodes < 2, inverted bounds, population too

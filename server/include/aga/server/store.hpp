@@ -51,7 +51,9 @@ struct ResultFilter {
     std::optional<std::string> name;
     std::optional<std::string> exit_reason;
     int limit = 100;
-    std::optional<std::string> outcome;  // of the AGA pass: flyby, captured, impact, time_limit
+    std::optional<std::string> outcome;      // of the AGA pass: flyby, captured, impact, time_limit
+    std::optional<std::string> name_prefix;  // names starting with it (byte-wise, no wildcards)
+    std::optional<long long> before_seq;     // the next page: rows older than ResultRow::seq
 };
 
 // The columns a result row carries besides its document; `summary` is the document's summary
@@ -65,6 +67,7 @@ struct ResultRow {
     json columns;  // the indexed summary columns that are not null
     json summary;
     std::optional<std::string> outcome;
+    long long seq = 0;  // the job's submission order: results are newest (highest) first
 };
 
 struct SubmitOutcome {

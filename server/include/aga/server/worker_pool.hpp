@@ -2,10 +2,12 @@
 // The job workers. The queue is the store itself (jobs in status 'queued', oldest first), so
 // an accepted job is never only in memory; the pool's condition variable is just a wake-up.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -30,6 +32,10 @@ public:
     // and the job re-queued in the store).
     bool shutdown(double grace_s);
     std::size_t running() const;
+    // What a job running on this host reported besides its fraction (JobContext::progress_detail)
+    // with "elapsed_s" and "eta_s" (null until the fraction says); null when it does not run here.
+    // Kept in memory: a job running on another host shows its detail through that host.
+    nlohmann::json progress_detail(const std::string& id) const;
     unsigned size() const { return m_size; }
 
 private:
@@ -39,6 +45,13 @@ private:
     };
     void loop();
     void run_one(const JobRecord& rec);
+    struct Detail {
+        nlohmann::json detail = nlohmann::json::object();
+        std::chrono::steady_clock::time_point start;
+        double fraction = 0.0;
+    };
+    mutable std::mutex m_detail_mutex;
+    std::map<std::string, Detail> m_details;
     // Issue 14: one task of a fanned-out job, and the job's aggregation after its last task.
     void run_task(const TaskRecord& task);
     void aggregate(const std::string& job_id);
