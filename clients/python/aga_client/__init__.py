@@ -1,12 +1,15 @@
 """Python client for agad, the AGA job daemon (standard library only).
 
     from aga_client import Client
-    c = Client("http://127.0.0.1:8470")
-    job_id = c.submit("simulate", spec)
-    c.wait(job_id)
-    summary = c.result(job_id)["summary"]
+    with Client("http://127.0.0.1:8470") as c:
+        job_id = c.submit("simulate", spec)
+        c.wait(job_id)
+        summary = c.result(job_id)["summary"]
 """
-from .client import AgaError, Client, DEFAULT_URL, Table, describe_progress
+from .client import (DEFAULT_URL, AgaError, Client, Conflict, InvalidJob, NotFound, Table, Unauthorized,
+                     describe_progress)
+from .plots import plot_passes, plot_table
 
-__all__ = ["AgaError", "Client", "DEFAULT_URL", "Table", "describe_progress"]
+__all__ = ["AgaError", "Client", "Conflict", "DEFAULT_URL", "InvalidJob", "NotFound", "Table", "Unauthorized",
+           "describe_progress", "plot_passes", "plot_table"]
 __version__ = "0.1.0"

@@ -22,7 +22,7 @@ def _print(doc):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python3 -m aga_client", description="Client for agad, the AGA job daemon.")
+    ap = argparse.ArgumentParser(prog="aga-client", description="Client for agad, the AGA job daemon.")
     ap.add_argument("--url", default=os.environ.get("AGA_URL", DEFAULT_URL))
     ap.add_argument("--token", default=os.environ.get("AGA_TOKEN"))
     sub = ap.add_subparsers(dest="command", required=True)

@@ -1,11 +1,13 @@
 """The HTTP client. Every call maps to one route of docs/service.md."""
+import http.client
 import json
 import math
+import socket
 import sys
+import threading
 import time
-import urllib.error
 import urllib.parse
-import urllib.request
+from typing import Any, Dict, Iterator, List, Optional, Tuple
 
 DEFAULT_URL = "http://127.0.0.1:8470"
 FINISHED = ("succeeded", "failed", "cancelled")
@@ -30,6 +32,29 @@ class AgaError(Exception):
         super().__init__("HTTP %s %s: %s%s" % (status, self.code, self.message, where))
 
 
+class InvalidJob(AgaError):
+    """400: the daemon refused a job or a parameter; `field` names the key (e.g.
+    "spec.initial_state.velocity_mps") and `message` the allowed range."""
+
+
+class Unauthorized(AgaError):
+    """401: no token or the wrong one (Client(token=...))."""
+
+
+class NotFound(AgaError):
+    """404: no such job, case, route or example."""
+
+
+class Conflict(AgaError):
+    """409: the job is not in a state for this (not finished, failed, cancelled, an
+    idempotency key reused for another job)."""
+
+
+def _error_for(status: int, document: Any) -> AgaError:
+    cls = {400: InvalidJob, 401: Unauthorized, 404: NotFound, 409: Conflict}.get(status, AgaError)
+    return cls(status, document)
+
+
 def _reject_non_finite(value):
     # json.dumps would write NaN/Infinity, which is not JSON and which agad refuses; fail here
     # with the same meaning instead of a round trip.
@@ -37,20 +62,61 @@ def _reject_non_finite(value):
 
 
 class Client:
-    """A connection to one agad. `token` is sent as "Authorization: Bearer TOKEN"."""
+    """A connection to one agad. `token` is sent as "Authorization: Bearer TOKEN".
 
-    def __init__(self, url=DEFAULT_URL, token=None, timeout=30.0):
+    One HTTP/1.1 connection is kept open and reused by every call (re-opened when the daemon
+    closed it); use the client as a context manager, or call close(), to release it::
+
+        with Client("http://127.0.0.1:8470") as c:
+            c.wait(c.submit(job))
+    """
+
+    def __init__(self, url: str = DEFAULT_URL, token: Optional[str] = None, timeout: float = 30.0):
         self.url = url.rstrip("/")
         self.token = token
         self.timeout = timeout
+        parts = urllib.parse.urlsplit(self.url)
+        if parts.scheme not in ("http", "https") or not parts.hostname:
+            raise ValueError("url must be http://HOST[:PORT] or https://..., got %r" % url)
+        self._scheme, self._host, self._port = parts.scheme, parts.hostname, parts.port
+        self._prefix = parts.path.rstrip("/")
+        self._conn: Optional[http.client.HTTPConnection] = None
+        self._lock = threading.Lock()  # one request at a time on the shared connection
+        self.connections_opened = 0    # how many times a connection was opened (reuse shows)
+
+    def __enter__(self) -> "Client":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        conn = getattr(self, "_conn", None)
+        if conn is not None:
+            conn.close()
+
+    def close(self) -> None:
+        """Closes the kept connection (the next call opens a new one)."""
+        with self._lock:
+            if self._conn is not None:
+                self._conn.close()
+                self._conn = None
 
     # -- plumbing ---------------------------------------------------------------------------
-    def _request(self, method, path, body=None, headers=None, query=None):
-        url = self.url + path
+    def _connection(self) -> http.client.HTTPConnection:
+        if self._conn is None:
+            cls = http.client.HTTPSConnection if self._scheme == "https" else http.client.HTTPConnection
+            self._conn = cls(self._host, self._port, timeout=self.timeout)
+            self.connections_opened += 1
+        return self._conn
+
+    def _request(self, method: str, path: str, body: Any = None, headers: Optional[Dict[str, str]] = None,
+                 query: Optional[Dict[str, Any]] = None) -> Tuple[int, Any, bytes]:
+        target = self._prefix + path
         if query:
             params = {k: v for k, v in query.items() if v is not None}
             if params:
-                url += "?" + urllib.parse.urlencode(params)
+                target += "?" + urllib.parse.urlencode(params)
         data = None
         hdrs = {"Accept": "application/json"}
         if body is not None:
@@ -59,21 +125,41 @@ class Client:
         if self.token:
             hdrs["Authorization"] = "Bearer " + self.token
         hdrs.update(headers or {})
-        req = urllib.request.Request(url, data=data, method=method, headers=hdrs)
-        try:
-            with urllib.request.urlopen(req, timeout=self.timeout) as resp:
-                return resp.status, resp.headers, resp.read()
-        except urllib.error.HTTPError as e:
-            raw = e.read()
+        with self._lock:
+            for attempt in (0, 1):
+                reused = self._conn is not None
+                conn = self._connection()
+                try:
+                    conn.request(method, target, body=data, headers=hdrs)
+                    resp = conn.getresponse()
+                    raw = resp.read()
+                    status, resp_headers = resp.status, resp.headers
+                    if resp.will_close:
+                        conn.close()
+                        self._conn = None
+                    break
+                except (http.client.RemoteDisconnected, BrokenPipeError, ConnectionResetError,
+                        http.client.CannotSendRequest, http.client.BadStatusLine) as e:
+                    # The daemon closed the kept connection (idle timeout, restart): once more
+                    # on a new one. Any request may be repeated: a POST carries its
+                    # Idempotency-Key when the caller gave one.
+                    conn.close()
+                    self._conn = None
+                    if attempt == 1 or not reused:
+                        raise AgaError(0, {"error": {"code": "connection_failed",
+                                                     "message": "cannot reach %s: %s" % (self.url, e)}}) from None
+                except (OSError, socket.timeout) as e:
+                    conn.close()
+                    self._conn = None
+                    raise AgaError(0, {"error": {"code": "connection_failed",
+                                                 "message": "cannot reach %s: %s" % (self.url, e)}}) from None
+        if status >= 400:
             try:
                 doc = json.loads(raw.decode("utf-8"))
             except ValueError:
                 doc = {"error": {"code": "http_error", "message": raw.decode("utf-8", "replace")[:500]}}
-            raise AgaError(e.code, doc) from None
-        except (urllib.error.URLError, OSError) as e:
-            reason = getattr(e, "reason", e)
-            raise AgaError(0, {"error": {"code": "connection_failed",
-                                         "message": "cannot reach %s: %s" % (self.url, reason)}}) from None
+            raise _error_for(status, doc)
+        return status, resp_headers, raw
 
     def _json(self, method, path, **kw):
         _, _, raw = self._request(method, path, **kw)
@@ -144,13 +230,16 @@ class Client:
         """The result document; AgaError 409 while the job has not succeeded."""
         return self._json("GET", "/v1/jobs/" + _quote(job_id) + "/result")
 
-    def trajectory(self, job_id, format="json"):
-        """The trajectory: a list of {column: value} dicts ("json") or the CSV text ("csv")."""
-        if format not in ("json", "csv"):
-            raise ValueError("format must be 'json' or 'csv'")
-        _, _, raw = self._request("GET", "/v1/jobs/" + _quote(job_id) + "/trajectory", query={"format": format})
+    def trajectory(self, job_id, format="json", pass_name=None):
+        """The trajectory: a list of {column: value} dicts ("json"), {"columns", "rows"} in
+        column order ("table") or the CSV text ("csv"). `pass_name` "ga" is the gravity-assist
+        pass of compare, optimize and patch jobs (default: the job's own, "aga")."""
+        if format not in ("json", "csv", "table"):
+            raise ValueError("format must be 'json', 'table' or 'csv'")
+        _, _, raw = self._request("GET", "/v1/jobs/" + _quote(job_id) + "/trajectory",
+                                  query={"format": format, "pass": pass_name})
         text = raw.decode("utf-8")
-        return json.loads(text) if format == "json" else text
+        return text if format == "csv" else json.loads(text)
 
     def cancel(self, job_id):
         """Cancels a queued or running job; returns {"id", "status": "cancelled"}."""
