@@ -156,6 +156,8 @@ def browser(args):
             mc["spec"]["samples"] = 24
             mc["spec"]["dispersions"] = json.load(open(os.path.join(args.examples, "montecarlo_mars_tuned.json")))["spec"]["dispersions"]
             mc_id = agad.post("/v1/jobs", mc)["id"]
+            patch_id = agad.post("/v1/jobs", json.load(open(os.path.join(args.examples, "patch_rosetta_mars.json"))))["id"]
+            corridor_id = agad.post("/v1/jobs", json.load(open(os.path.join(args.examples, "corridor_chart_mars.json"))))["id"]
             sleep_id = agad.post("/v1/jobs", {"type": "sleep", "name": "a slow job to cancel", "spec": {"seconds": 600}})["id"]
             driver = make_driver(os.path.join(d, "profile"), downloads)
             try:
@@ -337,6 +339,62 @@ def browser(args):
                 check(not console_errors(driver), "console errors on the montecarlo page")
                 if args.screenshots:
                     screenshot(driver, os.path.join(args.screenshots, "viewer-montecarlo.png"), 1500)
+                passed += 1
+
+                # 8. patch: the heliocentric orbits before and after, and the planet's. The conics
+                # the page draws from each state must have the perihelion the job's own elements
+                # (C++, aga::patch) give, a(1 - e), and pass through the encounter.
+                driver.get(f"{agad.url}/jobs/{patch_id}")
+                wait_for("the patch page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"), timeout=400)
+                _, _, body = agad.get(f"/v1/jobs/{patch_id}/result")
+                helio = json.loads(body)["summary"]["heliocentric"]
+                plots = driver.execute_script("return window.aga.plots")
+                check("heliocentric" in plots, sorted(plots))
+                names = [t["name"] for t in plots["heliocentric"]["traces"]]
+                check(names == ["Mars orbit", "before", "after GA", "after AGA", "Sun", "encounter"], names)
+                data = driver.execute_script(
+                    "return document.getElementById('plot-heliocentric').data.map(t => [t.name, t.x, t.y])")
+                au = 1.495978707e11
+                enc = [helio["before"]["position_m"][0] / au, helio["before"]["position_m"][1] / au]
+                for name, xs, ys in data:
+                    key = {"before": "before", "after GA": "after_ga", "after AGA": "after_aga"}.get(name)
+                    if key is None:
+                        continue
+                    o = helio[key]
+                    radii = [(x * x + y * y) ** 0.5 for x, y in zip(xs, ys)]
+                    # in the ecliptic plane the projection shortens r by at most cos(i): i < 12 deg here
+                    want = o["sma_m"] * (1 - o["eccentricity"]) / au
+                    check(o["eccentricity"] < 1 and abs(min(radii) - want) <= 0.03 * want,
+                          f"{name}: perihelion {min(radii)} AU drawn, {want} AU from the job's elements")
+                    near = min(((x - enc[0]) ** 2 + (y - enc[1]) ** 2) ** 0.5 for x, y in zip(xs, ys))
+                    check(near < 0.02, f"{name} misses the encounter by {near} AU")
+                xr, yr = plots["heliocentric"]["xaxis"], plots["heliocentric"]["yaxis"]
+                check(xr[0] < min(0, enc[0]) and xr[1] > max(0, enc[0]) and yr[0] < min(0, enc[1]) and yr[1] > max(0, enc[1]),
+                      f"the axes {xr}, {yr} leave out the Sun or the encounter {enc}")
+                check(not console_errors(driver), "console errors on the patch page")
+                if args.screenshots:
+                    screenshot(driver, os.path.join(args.screenshots, "viewer-patch.png"), 2300)
+                passed += 1
+
+                # 9. corridor: the feasible band per V-infinity, its bounds the job's own.
+                driver.get(f"{agad.url}/jobs/{corridor_id}")
+                wait_for("the corridor page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"), timeout=400)
+                _, _, body = agad.get(f"/v1/jobs/{corridor_id}/result")
+                corridors = sorted(json.loads(body)["summary"]["corridors"], key=lambda c: c["v_inf_mps"])
+                plots = driver.execute_script("return window.aga.plots")
+                check("corridor" in plots, sorted(plots))
+                names = [t["name"] for t in plots["corridor"]["traces"]]
+                check(names[:2] == ["steep bound", "shallow bound"] and all(n.startswith("limit: ") for n in names[2:]), names)
+                data = driver.execute_script(
+                    "return document.getElementById('plot-corridor').data.slice(0, 2).map(t => [t.x, t.y])")
+                check(data[0][0] == [c["v_inf_mps"] / 1000 for c in corridors], data[0][0])
+                check(data[0][1] == [c["feasible_deg"][0] for c in corridors], data[0][1])
+                check(data[1][1] == [c["feasible_deg"][1] for c in corridors], data[1][1])
+                yr = plots["corridor"]["yaxis"]
+                check(yr[0] <= min(c["feasible_deg"][0] for c in corridors) and yr[1] >= max(c["feasible_deg"][1] for c in corridors), yr)
+                check(not console_errors(driver), "console errors on the corridor page")
+                if args.screenshots:
+                    screenshot(driver, os.path.join(args.screenshots, "viewer-corridor.png"), 1500)
                 passed += 1
             finally:
                 driver.quit()

@@ -321,7 +321,101 @@ async function renderResult(job, result) {
   if (job.type === "optimize" && Array.isArray(result.pareto) && result.pareto.length) await paretoPlot(result, grid, base);
   if (["simulate", "compare", "optimize", "patch"].includes(job.type)) await trajectoryPlots(job, result, grid, base);
   if (Array.isArray(result.samples) && result.samples.length) await monteCarloPlots(result, grid, base);
+  const helio = result.summary && result.summary.heliocentric;
+  if (job.type === "patch" && helio && helio.before && helio.after_aga) await heliocentricPlot(result.summary, grid, base);
+  if (job.type === "corridor" && result.summary && Array.isArray(result.summary.corridors)) await corridorPlot(result.summary.corridors, grid, base);
   if (result.table && Array.isArray(result.table.columns) && Array.isArray(result.table.rows)) await tablePlot(result.table, grid, base);
+}
+
+// ---------------------------------------------------------------- patch: heliocentric orbits
+
+const AU_M = 1.495978707e11;          // IAU 2012 Resolution B2
+const MU_SUN = 1.32712440018e20;      // m^3/s^2 (DE405)
+const OBLIQUITY_J2000 = 84381.448 / 3600 * Math.PI / 180;  // IAU 1976, J2000 ecliptic vs equator
+
+const vsub = (a, b) => a.map((x, i) => x - b[i]);
+const vdot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+const vcross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+const vnorm = a => Math.sqrt(vdot(a, a));
+const vscale = (a, k) => a.map(x => x * k);
+
+// J2000 equatorial -> ECLIPJ2000 (a rotation about x by the obliquity).
+function toEcliptic(v) {
+  const c = Math.cos(OBLIQUITY_J2000), s = Math.sin(OBLIQUITY_J2000);
+  return [v[0], c * v[1] + s * v[2], -s * v[1] + c * v[2]];
+}
+
+// The two-body conic through (r, v) about the Sun, sampled in true anomaly: the whole ellipse,
+// or a hyperbola's branch out to `rmax`. Points in AU (ecliptic x, y).
+function conicPoints(r, v, rmax = 12 * AU_M, n = 361) {
+  const h = vcross(r, v), hn = vnorm(h);
+  const ev = vsub(vscale(vcross(v, h), 1 / MU_SUN), vscale(r, 1 / vnorm(r)));
+  const e = vnorm(ev), p = hn * hn / MU_SUN;
+  const P = e > 1e-9 ? vscale(ev, 1 / e) : vscale(r, 1 / vnorm(r));
+  const Q = vcross(vscale(h, 1 / hn), P);
+  let lo = -Math.PI, hi = Math.PI;
+  if (e >= 1) {  // r(nu) = p / (1 + e cos nu) <= rmax
+    const lim = Math.acos(Math.max(-1, Math.min(1, (p / rmax - 1) / e)));
+    lo = -lim; hi = lim;
+  }
+  const xs = [], ys = [];
+  for (let k = 0; k < n; k++) {
+    const nu = lo + (hi - lo) * k / (n - 1);
+    const rr = p / (1 + e * Math.cos(nu));
+    const q = [0, 1, 2].map(j => rr * (Math.cos(nu) * P[j] + Math.sin(nu) * Q[j]));
+    xs.push(q[0] / AU_M); ys.push(q[1] / AU_M);
+  }
+  return { x: xs, y: ys };
+}
+
+async function heliocentricPlot(summary, grid, base) {
+  const h = summary.heliocentric;
+  // The planet: at the patch point, at the spacecraft's position, with the spacecraft's velocity
+  // before the encounter less the incoming V-infinity (J2000, rotated into the ecliptic).
+  const r = h.before.position_m, vBefore = h.before.velocity_mps;
+  const traces = [];
+  if (Array.isArray(summary.v_inf_in_vector_j2000_mps)) {
+    const vPlanet = vsub(vBefore, toEcliptic(summary.v_inf_in_vector_j2000_mps));
+    traces.push(Object.assign({ type: "scatter", mode: "lines", name: (summary.body || "planet") + " orbit",
+                                line: { color: "#adb5bd", width: 1 } }, conicPoints(r, vPlanet)));
+  }
+  const arcs = [["before", h.before, "#1f6feb", "solid"], ["after GA", h.after_ga, AgaPlots.palette.ga, "dash"],
+                ["after AGA", h.after_aga, AgaPlots.palette.aga, "solid"]];
+  for (const [name, o, color, dash] of arcs)
+    if (o && o.position_m && o.velocity_mps)
+      traces.push(Object.assign({ type: "scatter", mode: "lines", name, line: { color, dash } }, conicPoints(o.position_m, o.velocity_mps)));
+  traces.push({ type: "scatter", mode: "markers", name: "Sun", x: [0], y: [0], marker: { color: "#f59f00", size: 12 } });
+  traces.push({ type: "scatter", mode: "markers", name: "encounter", x: [r[0] / AU_M], y: [r[1] / AU_M],
+                marker: { color: "#1d2330", size: 8, symbol: "x" } });
+  await addCard(grid, "heliocentric", "Heliocentric orbits before and after (ecliptic J2000, two-body)", traces,
+                { xaxis: { title: { text: "x [AU]" } }, yaxis: { title: { text: "y [AU]" }, scaleanchor: "x", scaleratio: 1 } }, base);
+}
+
+// ---------------------------------------------------------------- corridor: the entry corridor
+
+async function corridorPlot(corridors, grid, base) {
+  const rows = corridors.filter(c => typeof c.v_inf_mps === "number").sort((a, b) => a.v_inf_mps - b.v_inf_mps);
+  if (!rows.length) return;
+  const v = rows.map(c => c.v_inf_mps / 1000);
+  const steep = rows.map(c => (Array.isArray(c.feasible_deg) ? c.feasible_deg[0] : null));
+  const shallow = rows.map(c => (Array.isArray(c.feasible_deg) ? c.feasible_deg[1] : null));
+  const traces = [
+    { type: "scatter", mode: "lines+markers", name: "steep bound", x: v, y: steep, line: { color: "#d9480f" } },
+    { type: "scatter", mode: "lines+markers", name: "shallow bound", x: v, y: shallow, line: { color: "#1f6feb" },
+      fill: "tonexty", fillcolor: "rgba(47, 158, 68, 0.18)" },
+  ];
+  // Where each limit (g-load, heat flux, impact, miss) cuts the scan, by cause.
+  const causes = {};
+  for (const c of rows)
+    for (const b of c.boundaries || [])
+      if (typeof b.flight_path_angle_deg === "number") {
+        (causes[b.cause] = causes[b.cause] || { x: [], y: [] }).x.push(c.v_inf_mps / 1000);
+        causes[b.cause].y.push(b.flight_path_angle_deg);
+      }
+  for (const [cause, pts] of Object.entries(causes))
+    traces.push({ type: "scatter", mode: "markers", name: "limit: " + cause, x: pts.x, y: pts.y, marker: { size: 7, symbol: "diamond-open" } });
+  await addCard(grid, "corridor", "Entry corridor (feasible flight-path angles)", traces,
+                { xaxis: { title: { text: "V-infinity [km/s]" } }, yaxis: { title: { text: "entry flight-path angle [deg]" } } }, base);
 }
 
 async function trajectoryPlots(job, result, grid, base) {
