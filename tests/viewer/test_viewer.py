@@ -373,7 +373,10 @@ def browser(args):
                       f"the axes {xr}, {yr} leave out the Sun or the encounter {enc}")
                 check(not console_errors(driver), "console errors on the patch page")
                 if args.screenshots:
-                    screenshot(driver, os.path.join(args.screenshots, "viewer-patch.png"), 2300)
+                    driver.set_window_size(1400, 900)
+                    driver.execute_script("document.getElementById('card-heliocentric').scrollIntoView()")
+                    time.sleep(0.5)
+                    driver.save_screenshot(os.path.join(args.screenshots, "viewer-patch.png"))
                 passed += 1
 
                 # 9. corridor: the feasible band per V-infinity, its bounds the job's own.
@@ -394,7 +397,10 @@ def browser(args):
                 check(yr[0] <= min(c["feasible_deg"][0] for c in corridors) and yr[1] >= max(c["feasible_deg"][1] for c in corridors), yr)
                 check(not console_errors(driver), "console errors on the corridor page")
                 if args.screenshots:
-                    screenshot(driver, os.path.join(args.screenshots, "viewer-corridor.png"), 1500)
+                    driver.set_window_size(1400, 900)
+                    driver.execute_script("document.getElementById('card-corridor').scrollIntoView()")
+                    time.sleep(0.5)
+                    driver.save_screenshot(os.path.join(args.screenshots, "viewer-corridor.png"))
                 passed += 1
             finally:
                 driver.quit()

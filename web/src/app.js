@@ -388,7 +388,8 @@ async function heliocentricPlot(summary, grid, base) {
   traces.push({ type: "scatter", mode: "markers", name: "encounter", x: [r[0] / AU_M], y: [r[1] / AU_M],
                 marker: { color: "#1d2330", size: 8, symbol: "x" } });
   await addCard(grid, "heliocentric", "Heliocentric orbits before and after (ecliptic J2000, two-body)", traces,
-                { xaxis: { title: { text: "x [AU]" } }, yaxis: { title: { text: "y [AU]" }, scaleanchor: "x", scaleratio: 1 } }, base);
+                { xaxis: { title: { text: "x [AU]" } }, yaxis: { title: { text: "y [AU]" }, scaleanchor: "x", scaleratio: 1 },
+                  legend: { orientation: "h", y: -0.28 }, margin: { l: 64, r: 16, t: 10, b: 96 } }, base);
 }
 
 // ---------------------------------------------------------------- corridor: the entry corridor
@@ -415,7 +416,8 @@ async function corridorPlot(corridors, grid, base) {
   for (const [cause, pts] of Object.entries(causes))
     traces.push({ type: "scatter", mode: "markers", name: "limit: " + cause, x: pts.x, y: pts.y, marker: { size: 7, symbol: "diamond-open" } });
   await addCard(grid, "corridor", "Entry corridor (feasible flight-path angles)", traces,
-                { xaxis: { title: { text: "V-infinity [km/s]" } }, yaxis: { title: { text: "entry flight-path angle [deg]" } } }, base);
+                { xaxis: { title: { text: "V-infinity [km/s]" } }, yaxis: { title: { text: "entry flight-path angle [deg]" } },
+                  legend: { orientation: "h", y: -0.28 }, margin: { l: 64, r: 16, t: 10, b: 96 } }, base);
 }
 
 async function trajectoryPlots(job, result, grid, base) {
