@@ -18,10 +18,10 @@ JobType make_sleep_job() {
     t.validate = [](const json& spec) {
         // Read with a Reader, so that its JSON Schema is generated like every other type's.
         const Reader r(spec, "spec");
+        r.allow_only({"seconds", "fail"});  // first: a misspelt "secs" is named, not "missing seconds"
         json out = json::object();
         out["seconds"] = r.number("seconds", Range::closed(0.0, 600.0));
         out["fail"] = r.boolean("fail", false);
-        r.allow_only({"seconds", "fail"});
         return out;
     };
     t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
