@@ -625,9 +625,14 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
         json in = json::object();
         if (auto ir = r.optional_object("integrator")) {
             ir->allow_only({"method", "tolerance", "guidance_interval_s", "output_interval_s", "max_time_s",
-                            "initial_step_s"});
+                            "initial_step_s", "steps"});
             const std::string m = ir->choice("method", "rkf78", {"rkf45", "rkf56", "rkf78", "rk87dp"});
             is.method = *integrator_method_from_name(m);
+            // Issue 17: free steps where the command cannot change the motion (simulator.hpp,
+            // StepMode); "guidance_instants" is the seed's scheme, every step ending on each instant.
+            is.steps = ir->choice("steps", "free", {"free", "guidance_instants"}) == "free"
+                           ? StepMode::free
+                           : StepMode::guidance_instants;
             const double tol = ir->number("tolerance", 1e-10, Range::closed(1e-15, 1e-3));
             is.tolerance = {tol, tol};
             // A guidance interval of 1e-9 s made a pass of billions of steps: 1 ms is the least.
@@ -651,7 +656,8 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
               {"guidance_interval_s", is.guidance_interval_s},
               {"output_interval_s", is.output_interval_s},
               {"max_time_s", is.max_time_s},
-              {"initial_step_s", is.initial_step_s}};
+              {"initial_step_s", is.initial_step_s},
+              {"steps", is.steps == StepMode::free ? "free" : "guidance_instants"}};
         norm["integrator"] = in;
     }
     return out;

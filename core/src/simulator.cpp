@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "aga/constants.hpp"
 #include "aga/heating.hpp"
+#include "aga/patch/patch.hpp"
 
 namespace aga {
 
@@ -162,6 +164,79 @@ void check_settings(const SimulationSettings& s) {
 
 }  // namespace
 
+State dense_state(double h, const State& y0, const State& f0, const State& y1, const State& f1, double s) {
+    // Quintic Hermite basis on [0, 1] (values, first and second derivatives at the two ends) and
+    // the derivatives of the basis for the velocity.
+    const double s2 = s * s, s3 = s2 * s, s4 = s3 * s, s5 = s4 * s;
+    const double h0 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5;  // r(0); r(1) takes 1 - h0
+    const double h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5;      // r'(0)
+    const double h2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5;
+    const double h3 = 0.5 * s3 - s4 + 0.5 * s5;         // r''(1)
+    const double h4 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5;  // r'(1)
+    const double d0 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4;
+    const double d1 = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4;
+    const double d2 = s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4;
+    const double d3 = 1.5 * s2 - 4.0 * s3 + 2.5 * s4;
+    const double d4 = -12.0 * s2 + 28.0 * s3 - 15.0 * s4;
+    const Vec3 r0 = y0.head<3>(), v0 = y0.tail<3>(), a0 = f0.tail<3>();
+    const Vec3 r1 = y1.head<3>(), v1 = y1.tail<3>(), a1 = f1.tail<3>();
+    State out;
+    out.head<3>() = h0 * r0 + (1.0 - h0) * r1 + h * (h1 * v0 + h4 * v1) + (h * h) * (h2 * a0 + h3 * a1);
+    out.tail<3>() = (d0 / h) * (r0 - r1) + d1 * v0 + d4 * v1 + h * (d2 * a0 + d3 * a1);
+    return out;
+}
+
+DenseStep::DenseStep(double mu, double h, const State& y0, const State& f0, const State& y1, const State& f1)
+    : m_mu(mu), m_h(h), m_y0(y0), m_f0(f0), m_y1(y1), m_f1(f1) {
+    auto kepler_acc = [mu](const Vec3& r) { return Vec3((-mu / std::pow(r.squaredNorm(), 1.5)) * r); };
+    try {
+        const State k1 = patch::propagate_kepler(y0, mu, h);
+        if (!k1.allFinite()) return;
+        m_df0 << Vec3::Zero(), f0.tail<3>() - kepler_acc(y0.head<3>());
+        m_d1 = y1 - k1;
+        m_df1 << m_d1.tail<3>(), f1.tail<3>() - kepler_acc(k1.head<3>());
+        m_kepler = true;
+    } catch (const std::exception&) {
+        // A conic that does not converge (e.g. a near-radial fall): the plain interpolant.
+    }
+}
+
+State DenseStep::at(double s) const {
+    if (s <= 0.0) return m_y0;
+    if (s >= 1.0) return m_y1;
+    if (!m_kepler) return dense_state(m_h, m_y0, m_f0, m_y1, m_f1, s);
+    try {
+        const State k = patch::propagate_kepler(m_y0, m_mu, s * m_h);
+        return k + dense_state(m_h, State::Zero(), m_df0, m_d1, m_df1, s);
+    } catch (const std::exception&) {
+        return dense_state(m_h, m_y0, m_f0, m_y1, m_f1, s);
+    }
+}
+
+Vec3 dense_acceleration(double h, const State& y0, const State& f0, const State& y1, const State& f1,
+                        double s) {
+    // Second derivatives of the quintic Hermite basis of dense_state.
+    const double s2 = s * s, s3 = s2 * s;
+    const double e0 = -60.0 * s + 180.0 * s2 - 120.0 * s3;
+    const double e1 = -36.0 * s + 96.0 * s2 - 60.0 * s3;
+    const double e2 = 1.0 - 9.0 * s + 18.0 * s2 - 10.0 * s3;
+    const double e3 = 3.0 * s - 12.0 * s2 + 10.0 * s3;
+    const double e4 = -24.0 * s + 84.0 * s2 - 60.0 * s3;
+    return (e0 / (h * h)) * (y0.head<3>() - y1.head<3>()) +
+           (1.0 / h) * (e1 * y0.tail<3>() + e4 * y1.tail<3>()) + e2 * f0.tail<3>() + e3 * f1.tail<3>();
+}
+
+Vec3 DenseStep::acceleration(double s) const {
+    if (!m_kepler) return dense_acceleration(m_h, m_y0, m_f0, m_y1, m_f1, s);
+    try {
+        const Vec3 rk = patch::propagate_kepler(m_y0, m_mu, s * m_h).head<3>();
+        return (-m_mu / std::pow(rk.squaredNorm(), 1.5)) * rk +
+               dense_acceleration(m_h, State::Zero(), m_df0, m_d1, m_df1, s);
+    } catch (const std::exception&) {
+        return dense_acceleration(m_h, m_y0, m_f0, m_y1, m_f1, s);
+    }
+}
+
 SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     check_settings(s);
     const Dynamics dyn(s);
@@ -259,134 +334,374 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
             : -s.body.mu_m3_s2 / r0.norm() - 0.5 * omega * omega * r0.squaredNorm();
     bool recorded_last = true;
 
-    while (true) {
-        const double t_stop = std::min({next_guidance, next_output, is.max_time_s});
-        const double remaining = t_stop - t;
-        double h_try = std::min(h, remaining);
-        const bool clipped = h_try < h;
-        State y_new;
-        double err;
-        bool rejected = false;
-        const State k1 = f(t, y);
+    // The Jacobi test of the capture stop (see the comment in the fixed-instant loop below).
+    auto trapped = [&](const State& st) {
+        const Vec3 v_air = airspeed_inertial(st, omega);
+        const double jacobi = 0.5 * v_air.squaredNorm() - s.body.mu_m3_s2 / st.head<3>().norm() -
+                              0.5 * omega * omega * (st[0] * st[0] + st[1] * st[1]);
+        return s.stop_when_trapped && descended && jacobi < trapped_energy;
+    };
+    // Free steps (StepMode::free): the command cannot change the motion (constant, or vacuum), so
+    // steps run across the guidance and output instants; at each instant the interpolated state
+    // (dense_state) gives what a step ending there gave before: the extremes and the heat-load
+    // trapezoid (on the same instants), the sample, the guidance call, the stop tests.
+    const bool vacuum = s.atmosphere->name() == "none";
+    const bool free_steps = is.steps == StepMode::free && (controller.constant() || vacuum);
+    // In vacuum with a constant command and no samples kept, nothing happens at the instants (no
+    // extremes but the least altitude, which the periapsis below gives; no heat; E_J conserved), so
+    // they are not visited: only the step ends are tested.
+    const bool skip_instants = free_steps && vacuum && controller.constant() && !s.record_trajectory;
+    if (free_steps) {
+        double t_q = 0.0;    // the last point of the heat-load trapezoid
+        double t_rec = 0.0;  // the last sample recorded
+        auto sample_point = [&](double time, const State& st) {
+            dyn.derivative(time, st, cmd, &aero);
+            update_extremes(aero);
+            const double q_new = aero.convective_w_m2 + aero.radiative_w_m2;
+            sum.heat_load_j_m2 += 0.5 * (q_prev + q_new) * (time - t_q);
+            q_prev = q_new;
+            sum.leading_edge_heat_load_j_m2 += 0.5 * (q_le_prev + aero.leading_edge_w_m2) * (time - t_q);
+            q_le_prev = aero.leading_edge_w_m2;
+            t_q = time;
+        };
+        State k1 = f(t, y);
         while (true) {
-            err = embedded_step<6>(tab, f, t, y, k1, h_try, is.tolerance, y_new);
-            if (err <= 1.0 && y_new.allFinite()) break;
-            rejected = true;
-            ++sum.rejected_steps;
-            h_try *= std::isfinite(err) ? step_factor(tab, err) : 0.2;
-            if (h_try < is.min_step_s)
-                throw std::runtime_error("integration step fell below " + std::to_string(is.min_step_s) +
-                                         " s at t = " + std::to_string(t) + " s (altitude " +
-                                         std::to_string(aero.altitude_m) + " m)");
-        }
-        const double h_next = h_try * step_factor(tab, err);
-        h = (clipped && !rejected) ? std::max(h, h_next) : h_next;
-        double t_new = (h_try == remaining) ? t_stop : t + h_try;
+            const double remaining = is.max_time_s - t;
+            double h_try = std::min(h, remaining);
+            bool clipped = h_try < h;
+            State y_new, k_end;
+            double err, t_end, h_step;
+            bool rejected = false;
+            std::optional<DenseStep> dense;
+            while (true) {
+                while (true) {
+                    err = embedded_step<6>(tab, f, t, y, k1, h_try, is.tolerance, y_new);
+                    if (err <= 1.0 && y_new.allFinite()) break;
+                    rejected = true;
+                    ++sum.rejected_steps;
+                    h_try *= std::isfinite(err) ? step_factor(tab, err) : 0.2;
+                    if (h_try < is.min_step_s)
+                        throw std::runtime_error("integration step fell below " +
+                                                 std::to_string(is.min_step_s) +
+                                                 " s at t = " + std::to_string(t) + " s (altitude " +
+                                                 std::to_string(aero.altitude_m) + " m)");
+                }
+                t_end = (h_try == remaining) ? is.max_time_s : t + h_try;
+                h_step = t_end - t;
+                k_end = f(t_end, y_new);
+                dense.reset();
+                if (skip_instants || std::min(next_guidance, next_output) >= t_end) break;
+                // The interpolant is used inside this step: its error is held to the tolerance too.
+                // Defect control: the equations of motion at the interpolated midpoint against
+                // the interpolant's own acceleration there (one evaluation); the defect, times h
+                // for the velocity and h^2 for the position, bounds the interpolation error in
+                // the tolerance's norm. Too large: the step is retried shorter, as for its error.
+                dense.emplace(s.body.mu_m3_s2, h_step, y, k1, y_new, k_end);
+                const State ym = dense->at(0.5);
+                const Vec3 defect = f(t + 0.5 * h_step, ym).tail<3>() - dense->acceleration(0.5);
+                double est = 0.0;
+                for (int i = 0; i < 3; ++i) {
+                    const double sr = is.tolerance.absolute + is.tolerance.relative * std::abs(ym[i]);
+                    const double sv = is.tolerance.absolute + is.tolerance.relative * std::abs(ym[i + 3]);
+                    est = std::max(
+                        {est, h_step * h_step * std::abs(defect[i]) / sr, h_step * std::abs(defect[i]) / sv});
+                }
+                if (est <= 1.0) {
+                    err = std::max(err, std::pow(est, 8.0 / 6.0));  // the next step: the stricter of the two
+                    break;
+                }
+                rejected = true;
+                ++sum.rejected_steps;
+                h_try *= std::clamp(0.9 * std::pow(est, -1.0 / 6.0), 0.2, 0.9);
+                clipped = false;
+                if (h_try < is.min_step_s)
+                    throw std::runtime_error("integration step fell below " + std::to_string(is.min_step_s) +
+                                             " s at t = " + std::to_string(t) + " s (altitude " +
+                                             std::to_string(aero.altitude_m) + " m)");
+            }
+            const double h_next = h_try * step_factor(tab, err);
+            h = (clipped && !rejected) ? std::max(h, h_next) : h_next;
 
-        // Stop conditions of Section 6.2, located to the crossing by regula falsi (Illinois) on the
-        // step size, re-stepping from the start of the accepted step.
-        const double alt_new = altitude_of(y_new);
-        double target = std::numeric_limits<double>::quiet_NaN();
-        if (alt_new < 0.0) {
-            reason = ExitReason::impact;
-            target = 0.0;
-        } else if (descended && alt_new > start_altitude) {
-            reason = ExitReason::exited_atmosphere;
-            target = start_altitude;
-        }
-        bool stop = false;
-        if (!std::isnan(target)) {
-            stop = true;
-            const double alt_old = altitude_of(y);
-            double a = 0.0, fa = alt_old - target, b = t_new - t, fb = alt_new - target;
-            State y_root = y_new;
-            double tau = b;
-            int side = 0;
-            for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 && std::abs(fb) > 1e-7; ++it) {
-                tau = (a * fb - b * fa) / (fb - fa);
-                if (!(tau > a && tau < b)) tau = 0.5 * (a + b);
-                State y_tau;
-                embedded_step<6>(tab, f, t, y, k1, tau, is.tolerance, y_tau);
-                const double ft = altitude_of(y_tau) - target;
-                if ((ft < 0.0) == (fb < 0.0)) {
-                    b = tau;
-                    fb = ft;
-                    y_root = y_tau;
-                    if (side == -1) fa *= 0.5;
-                    side = -1;
-                } else {
-                    a = tau;
-                    fa = ft;
-                    if (side == 1) fb *= 0.5;
-                    side = 1;
+            // The instants inside the step, in order, then its end: the stop conditions of
+            // Section 6.2 are tested at each (an exit and re-entry between two instants of one
+            // long step is not missed), and a crossing is located by regula falsi (Illinois)
+            // between the last point tested and this one, re-stepping from the start of the step.
+            bool stop = false;
+            double t_new = t_end;
+            State y_new_stop = y_new;
+            double tau_prev = 0.0;  // offset of the last point tested (its altitude is on the near side)
+            double alt_prev = altitude_of(y);
+            while (true) {
+                const double tau_abs = skip_instants ? std::numeric_limits<double>::infinity()
+                                                     : std::min(next_guidance, next_output);
+                const bool instant = tau_abs <= t_end;
+                const double tau = instant ? tau_abs - t : h_step;
+                if (instant && tau_abs < t_end && !dense)
+                    dense.emplace(s.body.mu_m3_s2, h_step, y, k1, y_new, k_end);
+                const State ys = (instant && tau_abs < t_end) ? dense->at(tau / h_step) : y_new;
+                const double alt = altitude_of(ys);
+                double target = std::numeric_limits<double>::quiet_NaN();
+                if (alt < 0.0) {
+                    reason = ExitReason::impact;
+                    target = 0.0;
+                } else if (descended && alt > start_altitude) {
+                    reason = ExitReason::exited_atmosphere;
+                    target = start_altitude;
+                }
+                if (!std::isnan(target)) {
+                    stop = true;
+                    double a = tau_prev, fa = alt_prev - target, b = tau, fb = alt - target;
+                    State y_root = ys;
+                    int side = 0;
+                    for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 && std::abs(fb) > 1e-7; ++it) {
+                        double c = (a * fb - b * fa) / (fb - fa);
+                        if (!(c > a && c < b)) c = 0.5 * (a + b);
+                        State y_c;
+                        embedded_step<6>(tab, f, t, y, k1, c, is.tolerance, y_c);
+                        const double fc = altitude_of(y_c) - target;
+                        if ((fc < 0.0) == (fb < 0.0)) {
+                            b = c;
+                            fb = fc;
+                            y_root = y_c;
+                            if (side == -1) fa *= 0.5;
+                            side = -1;
+                        } else {
+                            a = c;
+                            fa = fc;
+                            if (side == 1) fb *= 0.5;
+                            side = 1;
+                        }
+                    }
+                    t_new = t + b;
+                    y_new_stop = y_root;
+                    sample_point(t_new, y_new_stop);
+                    break;
+                }
+                if (alt < start_altitude) descended = true;
+                tau_prev = tau;
+                alt_prev = alt;
+                if (!instant) break;
+                if (trapped(ys)) {
+                    stop = true;
+                    reason = ExitReason::captured;
+                    sum.trapped_in_atmosphere = true;
+                    t_new = tau_abs;
+                    y_new_stop = ys;
+                    sample_point(t_new, ys);
+                    break;
+                }
+                sample_point(tau_abs, ys);
+                const bool at_end = tau_abs >= is.max_time_s;
+                if (tau_abs == next_output) {
+                    record(tau_abs, ys, aero);
+                    t_rec = tau_abs;
+                    next_output = static_cast<double>(++k_output) * is.output_interval_s;
+                }
+                if (tau_abs == next_guidance) {
+                    if (!at_end) {
+                        if (s.cancelled && s.cancelled()) {
+                            reason = ExitReason::cancelled;
+                            t_new = tau_abs;
+                            y_new_stop = ys;
+                            stop = true;
+                            break;
+                        }
+                        cmd = controller.command(guidance_input(tau_abs, ys, aero));
+                    }
+                    next_guidance = static_cast<double>(++k_guidance) * is.guidance_interval_s;
                 }
             }
-            t_new = t + b;
-            y_new = y_root;
-        }
-        if (alt_new < start_altitude) descended = true;
-        // In the frame rotating with the atmosphere the Jacobi integral
-        //   E_J = V_R^2 / 2 - mu / r - omega^2 (x^2 + y^2) / 2
-        // is conserved by gravity (and by J2, which is axisymmetric), untouched by lift, and only
-        // lowered by drag. A vehicle whose E_J is below its least possible value at the starting
-        // radius can never climb back there: stop, since the rest of the run (often a vertical
-        // descent, where the bank angle is undefined and the lift direction chatters) cannot
-        // change the outcome.
-        const Vec3 v_air_new = airspeed_inertial(y_new, omega);
-        const double rho_xy2 = y_new[0] * y_new[0] + y_new[1] * y_new[1];
-        const double jacobi = 0.5 * v_air_new.squaredNorm() - s.body.mu_m3_s2 / y_new.head<3>().norm() -
-                              0.5 * omega * omega * rho_xy2;
-        if (!stop && s.stop_when_trapped && descended && jacobi < trapped_energy) {
-            stop = true;
-            reason = ExitReason::captured;
-            sum.trapped_in_atmosphere = true;
-        }
-
-        dyn.derivative(t_new, y_new, cmd, &aero);
-        update_extremes(aero);
-        const double q_new = aero.convective_w_m2 + aero.radiative_w_m2;
-        sum.heat_load_j_m2 += 0.5 * (q_prev + q_new) * (t_new - t);  // trapezoid over the step
-        q_prev = q_new;
-        sum.leading_edge_heat_load_j_m2 += 0.5 * (q_le_prev + aero.leading_edge_w_m2) * (t_new - t);
-        q_le_prev = aero.leading_edge_w_m2;
-        t = t_new;
-        y = y_new;
-        ++sum.steps;
-        recorded_last = false;
-
-        if (stop) {
-            record(t, y, aero);
-            recorded_last = true;
-            break;
-        }
-        if (t == next_output) {
-            record(t, y, aero);
-            recorded_last = true;
-            next_output = static_cast<double>(++k_output) * is.output_interval_s;
-        }
-        if (t >= is.max_time_s) {
-            reason = ExitReason::time_limit;
-            break;
-        }
-        if (sum.steps >= is.max_steps) {
-            reason = ExitReason::step_limit;
-            break;
-        }
-        // Also between guidance points, so that a pass whose steps shrank far below the guidance
-        // interval still stops within a fraction of a second of a cancel.
-        if ((sum.steps & 1023) == 0 && s.cancelled && s.cancelled()) {
-            reason = ExitReason::cancelled;
-            break;
-        }
-        if (t == next_guidance) {
-            if (s.cancelled && s.cancelled()) {
+            // Periapsis inside the step (r . v from negative to positive): the least altitude is
+            // there, between instants; located by regula falsi on r . v, re-stepping.
+            {
+                const State& y_fin = stop ? y_new_stop : y_new;
+                const auto rv = [](const State& st) { return st.head<3>().dot(st.tail<3>()); };
+                double a = 0.0, fa = rv(y), b = t_new - t, fb = rv(y_fin);
+                if (fa < 0.0 && fb >= 0.0 && b > 0.0) {
+                    State y_root = y_fin;
+                    int side = 0;
+                    for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 * std::max(1.0, b); ++it) {
+                        double c = (a * fb - b * fa) / (fb - fa);
+                        if (!(c > a && c < b)) c = 0.5 * (a + b);
+                        State y_c;
+                        embedded_step<6>(tab, f, t, y, k1, c, is.tolerance, y_c);
+                        const double fc = rv(y_c);
+                        y_root = y_c;
+                        if (fc == 0.0) break;
+                        if ((fc < 0.0) == (fb < 0.0)) {
+                            b = c;
+                            fb = fc;
+                            if (side == -1) fa *= 0.5;
+                            side = -1;
+                        } else {
+                            a = c;
+                            fa = fc;
+                            if (side == 1) fb *= 0.5;
+                            side = 1;
+                        }
+                    }
+                    sum.min_altitude_m = std::min(sum.min_altitude_m, altitude_of(y_root));
+                }
+            }
+            const bool ended_on_instant = t_q == t_new;
+            t = t_new;
+            y = stop ? y_new_stop : y_new;
+            ++sum.steps;
+            if (stop) {
+                if (!ended_on_instant) sample_point(t, y);
+                if (reason != ExitReason::cancelled) {
+                    record(t, y, aero);
+                    t_rec = t;
+                }
+                break;
+            }
+            if (t >= is.max_time_s) {
+                if (!ended_on_instant) sample_point(t, y);
+                reason = ExitReason::time_limit;
+                break;
+            }
+            if (sum.steps >= is.max_steps) {
+                if (!ended_on_instant) sample_point(t, y);
+                reason = ExitReason::step_limit;
+                break;
+            }
+            if ((skip_instants || (sum.steps & 1023) == 0) && s.cancelled && s.cancelled()) {
+                if (!ended_on_instant) sample_point(t, y);
                 reason = ExitReason::cancelled;
                 break;
             }
-            cmd = controller.command(guidance_input(t, y, aero));
-            next_guidance = static_cast<double>(++k_guidance) * is.guidance_interval_s;
+            k1 = k_end;
         }
-    }
+        recorded_last = t_rec == t;
+    } else
+        while (true) {
+            const double t_stop = std::min({next_guidance, next_output, is.max_time_s});
+            const double remaining = t_stop - t;
+            double h_try = std::min(h, remaining);
+            const bool clipped = h_try < h;
+            State y_new;
+            double err;
+            bool rejected = false;
+            const State k1 = f(t, y);
+            while (true) {
+                err = embedded_step<6>(tab, f, t, y, k1, h_try, is.tolerance, y_new);
+                if (err <= 1.0 && y_new.allFinite()) break;
+                rejected = true;
+                ++sum.rejected_steps;
+                h_try *= std::isfinite(err) ? step_factor(tab, err) : 0.2;
+                if (h_try < is.min_step_s)
+                    throw std::runtime_error("integration step fell below " + std::to_string(is.min_step_s) +
+                                             " s at t = " + std::to_string(t) + " s (altitude " +
+                                             std::to_string(aero.altitude_m) + " m)");
+            }
+            const double h_next = h_try * step_factor(tab, err);
+            h = (clipped && !rejected) ? std::max(h, h_next) : h_next;
+            double t_new = (h_try == remaining) ? t_stop : t + h_try;
+
+            // Stop conditions of Section 6.2, located to the crossing by regula falsi (Illinois) on the
+            // step size, re-stepping from the start of the accepted step.
+            const double alt_new = altitude_of(y_new);
+            double target = std::numeric_limits<double>::quiet_NaN();
+            if (alt_new < 0.0) {
+                reason = ExitReason::impact;
+                target = 0.0;
+            } else if (descended && alt_new > start_altitude) {
+                reason = ExitReason::exited_atmosphere;
+                target = start_altitude;
+            }
+            bool stop = false;
+            if (!std::isnan(target)) {
+                stop = true;
+                const double alt_old = altitude_of(y);
+                double a = 0.0, fa = alt_old - target, b = t_new - t, fb = alt_new - target;
+                State y_root = y_new;
+                double tau = b;
+                int side = 0;
+                for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 && std::abs(fb) > 1e-7; ++it) {
+                    tau = (a * fb - b * fa) / (fb - fa);
+                    if (!(tau > a && tau < b)) tau = 0.5 * (a + b);
+                    State y_tau;
+                    embedded_step<6>(tab, f, t, y, k1, tau, is.tolerance, y_tau);
+                    const double ft = altitude_of(y_tau) - target;
+                    if ((ft < 0.0) == (fb < 0.0)) {
+                        b = tau;
+                        fb = ft;
+                        y_root = y_tau;
+                        if (side == -1) fa *= 0.5;
+                        side = -1;
+                    } else {
+                        a = tau;
+                        fa = ft;
+                        if (side == 1) fb *= 0.5;
+                        side = 1;
+                    }
+                }
+                t_new = t + b;
+                y_new = y_root;
+            }
+            if (alt_new < start_altitude) descended = true;
+            // In the frame rotating with the atmosphere the Jacobi integral
+            //   E_J = V_R^2 / 2 - mu / r - omega^2 (x^2 + y^2) / 2
+            // is conserved by gravity (and by J2, which is axisymmetric), untouched by lift, and only
+            // lowered by drag. A vehicle whose E_J is below its least possible value at the starting
+            // radius can never climb back there: stop, since the rest of the run (often a vertical
+            // descent, where the bank angle is undefined and the lift direction chatters) cannot
+            // change the outcome.
+            const Vec3 v_air_new = airspeed_inertial(y_new, omega);
+            const double rho_xy2 = y_new[0] * y_new[0] + y_new[1] * y_new[1];
+            const double jacobi = 0.5 * v_air_new.squaredNorm() - s.body.mu_m3_s2 / y_new.head<3>().norm() -
+                                  0.5 * omega * omega * rho_xy2;
+            if (!stop && s.stop_when_trapped && descended && jacobi < trapped_energy) {
+                stop = true;
+                reason = ExitReason::captured;
+                sum.trapped_in_atmosphere = true;
+            }
+
+            dyn.derivative(t_new, y_new, cmd, &aero);
+            update_extremes(aero);
+            const double q_new = aero.convective_w_m2 + aero.radiative_w_m2;
+            sum.heat_load_j_m2 += 0.5 * (q_prev + q_new) * (t_new - t);  // trapezoid over the step
+            q_prev = q_new;
+            sum.leading_edge_heat_load_j_m2 += 0.5 * (q_le_prev + aero.leading_edge_w_m2) * (t_new - t);
+            q_le_prev = aero.leading_edge_w_m2;
+            t = t_new;
+            y = y_new;
+            ++sum.steps;
+            recorded_last = false;
+
+            if (stop) {
+                record(t, y, aero);
+                recorded_last = true;
+                break;
+            }
+            if (t == next_output) {
+                record(t, y, aero);
+                recorded_last = true;
+                next_output = static_cast<double>(++k_output) * is.output_interval_s;
+            }
+            if (t >= is.max_time_s) {
+                reason = ExitReason::time_limit;
+                break;
+            }
+            if (sum.steps >= is.max_steps) {
+                reason = ExitReason::step_limit;
+                break;
+            }
+            // Also between guidance points, so that a pass whose steps shrank far below the guidance
+            // interval still stops within a fraction of a second of a cancel.
+            if ((sum.steps & 1023) == 0 && s.cancelled && s.cancelled()) {
+                reason = ExitReason::cancelled;
+                break;
+            }
+            if (t == next_guidance) {
+                if (s.cancelled && s.cancelled()) {
+                    reason = ExitReason::cancelled;
+                    break;
+                }
+                cmd = controller.command(guidance_input(t, y, aero));
+                next_guidance = static_cast<double>(++k_guidance) * is.guidance_interval_s;
+            }
+        }
     if (!recorded_last) record(t, y, aero);
 
     res.final_state = y;

@@ -34,23 +34,31 @@ SimulationSettings mars_settings(double speed, double fpa_deg, bool j2) {
 }  // namespace
 
 TEST(GravityAssist, EnergyAndAngularMomentumAreConservedWithoutDragAndJ2) {
-    SimulationSettings s = mars_settings(9000.0, -14.0, false);
-    ConstantController c({});
-    const SimulationResult r = simulate(s, c);
-    ASSERT_EQ(r.summary.exit_reason, ExitReason::exited_atmosphere);
-    const double mu = s.body.mu_m3_s2;
-    const Conic c0 = conic_from_state(s.initial_state, mu);
-    double max_de = 0.0, max_dh = 0.0;
-    for (const auto& smp : r.samples) {
-        const Conic ci = conic_from_state(smp.state, mu);
-        max_de = std::max(max_de, std::abs(ci.energy_j_kg / c0.energy_j_kg - 1.0));
-        max_dh =
-            std::max(max_dh, (ci.angular_momentum - c0.angular_momentum).norm() / c0.angular_momentum.norm());
+    // The seed's fixed instants (0.25 s steps, far below what the tolerance needs), and free steps
+    // (issue 17) at a tolerance 100 times tighter: free steps at 1e-10 take some ten steps of up to a
+    // minute, each allowed 1e-10 relative, and conserve E and h to 5e-10.
+    for (const auto& [mode, tol] :
+         {std::pair{StepMode::guidance_instants, 1e-10}, std::pair{StepMode::free, 1e-12}}) {
+        SimulationSettings s = mars_settings(9000.0, -14.0, false);
+        s.integrator.steps = mode;
+        s.integrator.tolerance = {tol, tol};
+        ConstantController c({});
+        const SimulationResult r = simulate(s, c);
+        ASSERT_EQ(r.summary.exit_reason, ExitReason::exited_atmosphere);
+        const double mu = s.body.mu_m3_s2;
+        const Conic c0 = conic_from_state(s.initial_state, mu);
+        double max_de = 0.0, max_dh = 0.0;
+        for (const auto& smp : r.samples) {
+            const Conic ci = conic_from_state(smp.state, mu);
+            max_de = std::max(max_de, std::abs(ci.energy_j_kg / c0.energy_j_kg - 1.0));
+            max_dh = std::max(
+                max_dh, (ci.angular_momentum - c0.angular_momentum).norm() / c0.angular_momentum.norm());
+        }
+        EXPECT_LT(max_de, 1e-10);
+        EXPECT_LT(max_dh, 1e-10);
+        // The pass ends where it started in altitude, located to the crossing.
+        EXPECT_NEAR(r.samples.back().flight.altitude_m, 162.545e3, 1e-3);
     }
-    EXPECT_LT(max_de, 1e-10);
-    EXPECT_LT(max_dh, 1e-10);
-    // The pass ends where it started in altitude, located to the crossing.
-    EXPECT_NEAR(r.samples.back().flight.altitude_m, 162.545e3, 1e-3);
 }
 
 TEST(GravityAssist, VelocityBendingEqualsTwoArcsinOfOneOverE) {

@@ -33,12 +33,17 @@ public:
     virtual ~Controller() = default;
     // Called at t = 0 and then at every guidance interval; may keep state between calls.
     virtual ControlCommand command(const GuidanceInput& in) = 0;
+    // True when every command is the same whatever the input: the simulator may then take free
+    // steps across guidance instants (IntegratorSettings::steps), since holding the command over
+    // an instant changes nothing.
+    virtual bool constant() const { return false; }
 };
 
 class ConstantController final : public Controller {
 public:
     explicit ConstantController(ControlCommand c) : m_command(c) {}
     ControlCommand command(const GuidanceInput&) override { return m_command; }
+    bool constant() const override { return true; }
 
 private:
     ControlCommand m_command;

@@ -2,7 +2,8 @@
 // One atmospheric pass: the equations of motion of Section 2.2 in the planetocentric inertial
 // frame (Eqs. 2.10-2.15) with central gravity (3.2), J2 (3.4), an optional third body (3.6) and
 // aerodynamics (2.11-2.13), integrated by an embedded Runge-Kutta pair with steps that end on
-// every guidance and output interval, and the stop conditions of Section 6.2.
+// every guidance and output interval where a law acts (free steps elsewhere, StepMode), and the
+// stop conditions of Section 6.2.
 
 #include <functional>
 #include <string>
@@ -50,8 +51,20 @@ struct HeatingSettings {
     double leading_edge_radius_m = 0.0;
 };
 
+// Where a step may end (issue 17).
+//  - guidance_instants: every step ends on each guidance and output instant (the seed's scheme,
+//    Section 5.1), whatever the control does there.
+//  - free: where the command cannot change the motion -- a constant control (Controller::constant)
+//    or no atmosphere at all (the GA pass) -- the adaptive step runs across the instants, and the
+//    states at the instants (samples, extremes, heat-load trapezoid, the guidance calls of a law
+//    flown in vacuum, the capture test) come from a quintic Hermite interpolant of the step
+//    (dense_state below). Everywhere else (a law that acts in the atmosphere) it is the same as
+//    guidance_instants. Events (impact, atmosphere exit) are located by re-stepping as before.
+enum class StepMode { guidance_instants, free };
+
 struct IntegratorSettings {
     IntegratorMethod method = IntegratorMethod::rkf78;
+    StepMode steps = StepMode::free;
     StepTolerance tolerance;
     double guidance_interval_s = 0.25;
     double output_interval_s = 1.0;
@@ -154,6 +167,36 @@ private:
     double m_omega;
     double m_gas_constant;
     double m_gamma;
+};
+
+// The state at fraction s in [0, 1] of a step of size h from (y0, f0 = y0') to (y1, f1 = y1'):
+// position by the quintic Hermite polynomial matching r, v = r' and a = r'' at both ends (local
+// error O(h^6)), velocity by its derivative (O(h^5)). The ends are reproduced exactly. Used for
+// the instants a free step runs across (StepMode::free); tests/core/test_free_steps.cpp shows its
+// error against states integrated to the instants.
+State dense_state(double h, const State& y0, const State& f0, const State& y1, const State& f1, double s);
+// The second derivative of dense_state's position (the interpolant's acceleration).
+Vec3 dense_acceleration(double h, const State& y0, const State& f0, const State& y1, const State& f1,
+                        double s);
+
+// The continuous extension of one free step: the conic through its first state (universal Kepler
+// propagation, exact for the point mass) plus the quintic Hermite interpolant (dense_state) of the
+// difference between the integrated motion and that conic at both ends. The difference is made
+// only by J2, third bodies and the aerodynamic force, so the interpolation error is that of
+// dense_state scaled by their share of the acceleration (zero for a Kepler-only pass). Falls back
+// to dense_state on the whole state where the conic cannot be propagated.
+class DenseStep {
+public:
+    DenseStep(double mu, double h, const State& y0, const State& f0, const State& y1, const State& f1);
+    State at(double s) const;           // s in [0, 1]; the ends are reproduced exactly
+    Vec3 acceleration(double s) const;  // the second derivative of the position interpolant
+
+private:
+    double m_mu, m_h;
+    State m_y0, m_f0, m_y1, m_f1;
+    bool m_kepler = false;
+    State m_df0, m_d1,
+        m_df1;  // the difference from the conic: its derivative at 0, value and derivative at 1
 };
 
 // Runs one pass. Invalid settings throw std::invalid_argument naming the setting.

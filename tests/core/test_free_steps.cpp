@@ -1,0 +1,180 @@
+// Issue 17: free steps where the command cannot change the motion (StepMode::free), checked
+// against the seed's scheme of steps ending on every instant (StepMode::guidance_instants, kept
+// selectable for this) and against the analytic conic.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "aga/constants.hpp"
+#include "aga/patch/patch.hpp"
+#include "aga/simulator.hpp"
+
+using namespace aga;
+constexpr double deg = constants::deg;
+
+namespace {
+
+SimulationSettings mars_pass(double speed, double fpa_deg, bool atmosphere, bool j2) {
+    SimulationSettings s;
+    s.body = *builtin_body("Mars");
+    AtmosphereSettings as;
+    as.exponential = s.body.atmosphere;
+    if (!atmosphere) as.model = AtmosphereSettings::Model::none;
+    s.atmosphere = make_atmosphere(as);
+    s.vehicle.mass_kg = 800.0;
+    s.vehicle.reference_area_m2 = 66.67;
+    s.vehicle.aerodynamics = make_constant_aerodynamics(0.2215, 0.63);
+    s.perturbations.j2 = j2;
+    s.heating.convective_coefficient = 1.9027e-4;  // Mars, Eq. (4.20)
+    FlightParameters fp;
+    fp.altitude_m = 162.545e3;
+    fp.speed_mps = speed;
+    fp.flight_path_angle_rad = fpa_deg * deg;
+    fp.heading_rad = 45.0 * deg;
+    s.initial_state = inertial_state(fp, 0.0, s.body.rotation_rate_rad_s, s.body.radius_m);
+    s.integrator.max_time_s = 20000.0;
+    return s;
+}
+
+SimulationResult fly(SimulationSettings s, StepMode mode, double bank_deg = 0.0) {
+    s.integrator.steps = mode;
+    ConstantController c({bank_deg * deg, 0.0, 0.0});
+    return simulate(s, c);
+}
+
+double rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
+
+}  // namespace
+
+TEST(FreeSteps, DenseStateIsExactForQuinticMotionAndReproducesTheEnds) {
+    // r(t) a quintic in t: the quintic Hermite interpolant is exact, its derivative too.
+    auto r = [](double t) {
+        return Vec3(1.0 + 2.0 * t - 3.0 * t * t + 0.5 * std::pow(t, 5), -t + std::pow(t, 4), 7.0 * std::pow(t, 3));
+    };
+    auto v = [](double t) {
+        return Vec3(2.0 - 6.0 * t + 2.5 * std::pow(t, 4), -1.0 + 4.0 * std::pow(t, 3), 21.0 * t * t);
+    };
+    auto a = [](double t) { return Vec3(-6.0 + 10.0 * std::pow(t, 3), 12.0 * t * t, 42.0 * t); };
+    auto state = [&](double t) { return (State() << r(t), v(t)).finished(); };
+    auto deriv = [&](double t) { return (State() << v(t), a(t)).finished(); };
+    const double t0 = 0.3, h = 1.7;
+    for (double s : {0.0, 0.1, 0.37, 0.5, 0.81, 1.0}) {
+        const State got = dense_state(h, state(t0), deriv(t0), state(t0 + h), deriv(t0 + h), s);
+        EXPECT_LT((got - state(t0 + s * h)).norm(), 1e-12) << "s = " << s;
+    }
+}
+
+TEST(FreeSteps, KeplerGravityAssistMatchesTheConicAndTheFixedInstantScheme) {
+    const SimulationSettings s = mars_pass(10270.0, -15.8, false, false);
+    const SimulationResult fixed = fly(s, StepMode::guidance_instants);
+    const SimulationResult free = fly(s, StepMode::free);
+    ASSERT_EQ(free.summary.exit_reason, ExitReason::exited_atmosphere);
+    ASSERT_EQ(fixed.summary.exit_reason, ExitReason::exited_atmosphere);
+    const double ratio = static_cast<double>(free.summary.function_evaluations) /
+                         static_cast<double>(fixed.summary.function_evaluations);
+    std::printf("evaluations %ld / %ld = %.4f\n", free.summary.function_evaluations,
+                fixed.summary.function_evaluations, ratio);
+    EXPECT_LE(ratio, 0.05);
+    EXPECT_LT(rel(free.summary.conic_out.v_inf_mps, fixed.summary.conic_out.v_inf_mps), 1e-9);
+    EXPECT_LT(rel(free.summary.velocity_bending_rad, fixed.summary.velocity_bending_rad), 1e-9);
+    EXPECT_LT(rel(free.summary.duration_s, fixed.summary.duration_s), 1e-9);
+    // The least altitude is the conic's periapsis, located in free mode (the fixed-instant scheme
+    // samples it on the 0.25 s instants, within a few tenths of a metre).
+    const Conic& c = free.summary.conic_in;
+    EXPECT_NEAR(free.summary.min_altitude_m, c.periapsis_radius_m - s.body.radius_m, 1e-4);
+    EXPECT_NEAR(fixed.summary.min_altitude_m, c.periapsis_radius_m - s.body.radius_m, 0.5);
+    // Every sample against the conic through the initial state (universal Kepler propagation).
+    ASSERT_EQ(free.samples.size(), fixed.samples.size());
+    double max_dr = 0.0, max_dv = 0.0, max_dr_fixed = 0.0, max_dv_fixed = 0.0;
+    for (std::size_t i = 0; i < free.samples.size(); ++i) {
+        const State k = patch::propagate_kepler(s.initial_state, s.body.mu_m3_s2, free.samples[i].time_s);
+        max_dr = std::max(max_dr, (free.samples[i].state.head<3>() - k.head<3>()).norm());
+        max_dv = std::max(max_dv, (free.samples[i].state.tail<3>() - k.tail<3>()).norm());
+        const State kf = patch::propagate_kepler(s.initial_state, s.body.mu_m3_s2, fixed.samples[i].time_s);
+        max_dr_fixed = std::max(max_dr_fixed, (fixed.samples[i].state.head<3>() - kf.head<3>()).norm());
+        max_dv_fixed = std::max(max_dv_fixed, (fixed.samples[i].state.tail<3>() - kf.tail<3>()).norm());
+    }
+    std::printf("vs conic: free %.3e m %.3e m/s, fixed %.3e m %.3e m/s\n", max_dr, max_dv, max_dr_fixed,
+                max_dv_fixed);
+    // Both within what the tolerance asks: 1e-10 relative per step (0.35 mm of the radius, 1 um/s
+    // of the speed), over some tens of steps. The fixed-instant scheme is far closer only because
+    // its 0.25 s steps are far shorter than the tolerance needs; the free steps' error is that of
+    // the integration (it grows smoothly along the pass, the step ends as much as the instants
+    // between them), the conic part of DenseStep being exact here.
+    const double r_p = c.periapsis_radius_m, v_p = std::sqrt(c.v_inf_mps * c.v_inf_mps + 2.0 * s.body.mu_m3_s2 / r_p);
+    EXPECT_LT(max_dr / r_p, 1e-9);
+    EXPECT_LT(max_dv / v_p, 1e-9);
+    EXPECT_LT(max_dr_fixed / r_p, 1e-12);
+}
+
+TEST(FreeSteps, GravityAssistWithJ2AgreesWithTheFixedInstantSchemeIn5PercentOfTheEvaluations) {
+    // The GA pass of examples/patch_rosetta_mars.json in kind: 10.27 km/s, -15.8 deg, J2, no
+    // atmosphere, summary only (as the patch job flies it).
+    SimulationSettings s = mars_pass(10270.0, -15.8, false, true);
+    s.record_trajectory = false;
+    const SimulationResult fixed = fly(s, StepMode::guidance_instants);
+    const SimulationResult free = fly(s, StepMode::free);
+    const double ratio = static_cast<double>(free.summary.function_evaluations) /
+                         static_cast<double>(fixed.summary.function_evaluations);
+    std::printf("evaluations %ld / %ld = %.4f; dv_inf %.3e, ddelta %.3e\n", free.summary.function_evaluations,
+                fixed.summary.function_evaluations, ratio,
+                rel(free.summary.conic_out.v_inf_mps, fixed.summary.conic_out.v_inf_mps),
+                rel(free.summary.velocity_bending_rad, fixed.summary.velocity_bending_rad));
+    EXPECT_LE(ratio, 0.05);
+    EXPECT_LT(rel(free.summary.conic_out.v_inf_mps, fixed.summary.conic_out.v_inf_mps), 1e-9);
+    EXPECT_LT(rel(free.summary.v_inf_out_at_infinity_mps, fixed.summary.v_inf_out_at_infinity_mps), 1e-9);
+    EXPECT_LT(rel(free.summary.velocity_bending_rad, fixed.summary.velocity_bending_rad), 1e-9);
+    EXPECT_LT(rel(free.summary.duration_s, fixed.summary.duration_s), 1e-9);
+    EXPECT_NEAR(free.summary.min_altitude_m, fixed.summary.min_altitude_m, 0.5);
+}
+
+TEST(FreeSteps, ConstantBankPassAgreesWithTheFixedInstantScheme) {
+    // A constant-bank atmospheric pass (lift down): the samples, extremes and heat load come from
+    // the interpolant at the same instants as the fixed-instant scheme's step ends.
+    SimulationSettings s = mars_pass(9000.0, -11.0, true, true);
+    const SimulationResult fixed = fly(s, StepMode::guidance_instants, 180.0);
+    const SimulationResult free = fly(s, StepMode::free, 180.0);
+    ASSERT_EQ(free.summary.exit_reason, fixed.summary.exit_reason);
+    ASSERT_EQ(free.samples.size(), fixed.samples.size());
+    double max_dr = 0.0, max_dv = 0.0;
+    for (std::size_t i = 0; i < free.samples.size(); ++i) {
+        ASSERT_NEAR(free.samples[i].time_s, fixed.samples[i].time_s, 1e-6);
+        max_dr = std::max(max_dr, (free.samples[i].state.head<3>() - fixed.samples[i].state.head<3>()).norm());
+        max_dv = std::max(max_dv, (free.samples[i].state.tail<3>() - fixed.samples[i].state.tail<3>()).norm());
+    }
+    std::printf("evaluations %ld / %ld; samples differ by %.3e m, %.3e m/s; g %.3e heat %.3e v_inf %.3e\n",
+                free.summary.function_evaluations, fixed.summary.function_evaluations, max_dr, max_dv,
+                rel(free.summary.max_g_load, fixed.summary.max_g_load),
+                rel(free.summary.heat_load_j_m2, fixed.summary.heat_load_j_m2),
+                rel(free.summary.conic_out.v_inf_mps, fixed.summary.conic_out.v_inf_mps));
+    // The tolerance's scale (1e-10 relative: 0.35 mm of the radius, 1 um/s of the speed) bounds
+    // the interpolated samples; the extremes and the heat load (on the same instants) and the
+    // outcome agree to 1e-9 relative.
+    EXPECT_LT(max_dr, 1e-5);
+    EXPECT_LT(max_dv, 1e-6);
+    EXPECT_LT(rel(free.summary.max_g_load, fixed.summary.max_g_load), 1e-9);
+    EXPECT_LT(rel(free.summary.max_heat_flux_w_m2, fixed.summary.max_heat_flux_w_m2), 1e-9);
+    EXPECT_LT(rel(free.summary.heat_load_j_m2, fixed.summary.heat_load_j_m2), 1e-9);
+    EXPECT_LT(rel(free.summary.conic_out.v_inf_mps, fixed.summary.conic_out.v_inf_mps), 1e-9);
+    EXPECT_LT(rel(free.summary.velocity_bending_rad, fixed.summary.velocity_bending_rad), 1e-9);
+    EXPECT_LT(rel(free.summary.duration_s, fixed.summary.duration_s), 1e-9);
+    EXPECT_LT(free.summary.function_evaluations, fixed.summary.function_evaluations / 4);
+}
+
+TEST(FreeSteps, AGuidanceLawInTheAtmosphereKeepsEveryInstant) {
+    // A law that acts (not Controller::constant) in the atmosphere: the free mode is the
+    // fixed-instant scheme, number for number.
+    struct Alternating final : Controller {
+        ControlCommand command(const GuidanceInput& in) override {
+            return {std::fmod(in.time_s, 20.0) < 10.0 ? 0.0 : constants::pi, 0.0, 0.0};
+        }
+    };
+    SimulationSettings s = mars_pass(9000.0, -11.0, true, true);
+    Alternating a, b;
+    s.integrator.steps = StepMode::guidance_instants;
+    const SimulationResult fixed = simulate(s, a);
+    s.integrator.steps = StepMode::free;
+    const SimulationResult free = simulate(s, b);
+    EXPECT_EQ(free.summary.function_evaluations, fixed.summary.function_evaluations);
+    EXPECT_EQ(free.final_state, fixed.final_state);
+}
