@@ -8,6 +8,7 @@
 #include <benchmark/benchmark.h>
 
 #include <fstream>
+#include <string>
 
 #include "aga/api/job.hpp"
 #include "aga/api/simulate_spec.hpp"
@@ -22,9 +23,12 @@ json mars_9kms() {
     return json::parse(in);
 }
 
-aga::planning::PlannerSettings planner(std::size_t generations, std::size_t islands) {
+// method: the example's RKF7(8) (as before issue 17), or "rkf45", the default chosen by evidence.
+aga::planning::PlannerSettings planner(std::size_t generations, std::size_t islands,
+                                       const std::string& method = "rkf78") {
     json spec = mars_9kms()["spec"];
     spec.erase("control");
+    spec["integrator"]["method"] = method;
     aga::planning::PlannerSettings p;
     p.simulation = aga::api::read_simulate_spec(spec, "spec", false).settings;
     p.nodes = 10;
@@ -40,8 +44,9 @@ aga::planning::PlannerSettings planner(std::size_t generations, std::size_t isla
     return p;
 }
 
-void run_planner(benchmark::State& state, std::size_t generations, std::size_t islands) {
-    const auto p = planner(generations, islands);
+void run_planner(benchmark::State& state, std::size_t generations, std::size_t islands,
+                 const std::string& method = "rkf78") {
+    const auto p = planner(generations, islands, method);
     long evals = 0;
     for (auto _ : state) {
         const auto r = aga::planning::plan(p);
@@ -55,6 +60,8 @@ void run_planner(benchmark::State& state, std::size_t generations, std::size_t i
 
 void BM_PlannerGeneration(benchmark::State& state) { run_planner(state, 1, 1); }
 BENCHMARK(BM_PlannerGeneration)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+void BM_PlannerGenerationRkf45(benchmark::State& state) { run_planner(state, 1, 1, "rkf45"); }
+BENCHMARK(BM_PlannerGenerationRkf45)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 void BM_PlannerIslands(benchmark::State& state) {
     run_planner(state, 10, static_cast<std::size_t>(state.range(0)));
@@ -63,6 +70,8 @@ BENCHMARK(BM_PlannerIslands)->Arg(1)->Arg(2)->Arg(4)->Unit(benchmark::kSecond)->
 
 void BM_PlannerFullRun(benchmark::State& state) { run_planner(state, 300, 4); }
 BENCHMARK(BM_PlannerFullRun)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+void BM_PlannerFullRunRkf45(benchmark::State& state) { run_planner(state, 300, 4, "rkf45"); }
+BENCHMARK(BM_PlannerFullRunRkf45)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 void BM_MonteCarlo1000(benchmark::State& state) {
     json job = mars_9kms();

@@ -626,7 +626,8 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
         if (auto ir = r.optional_object("integrator")) {
             ir->allow_only({"method", "tolerance", "guidance_interval_s", "output_interval_s", "max_time_s",
                             "initial_step_s", "steps"});
-            const std::string m = ir->choice("method", "rkf78", {"rkf45", "rkf56", "rkf78", "rk87dp"});
+            // The default by evidence (issue 17, docs/performance.md): RKF4(5); "rkf78" is the seed's.
+            const std::string m = ir->choice("method", "rkf45", {"rkf45", "rkf56", "rkf78", "rk87dp"});
             is.method = *integrator_method_from_name(m);
             // Issue 17: free steps where the command cannot change the motion (simulator.hpp,
             // StepMode); "guidance_instants" is the seed's scheme, every step ending on each instant.

@@ -189,6 +189,7 @@ State dense_state(double h, const State& y0, const State& f0, const State& y1, c
 DenseStep::DenseStep(double mu, double h, const State& y0, const State& f0, const State& y1, const State& f1)
     : m_mu(mu), m_h(h), m_y0(y0), m_f0(f0), m_y1(y1), m_f1(f1) {
     auto kepler_acc = [mu](const Vec3& r) { return Vec3((-mu / std::pow(r.squaredNorm(), 1.5)) * r); };
+    if (!(mu > 0.0)) return;  // asked for the plain interpolant
     try {
         const State k1 = patch::propagate_kepler(y0, mu, h);
         if (!k1.allFinite()) return;
@@ -351,6 +352,11 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     // extremes but the least altitude, which the periapsis below gives; no heat; E_J conserved), so
     // they are not visited: only the step ends are tested.
     const bool skip_instants = free_steps && vacuum && controller.constant() && !s.record_trajectory;
+    // The conic under the interpolant pays where gravity is nearly all of the force (vacuum: J2 and
+    // third bodies are left to the Hermite part). In the atmosphere drag and lift are of the order
+    // of gravity, and a Kepler solve per instant cost more than the shorter steps the plain
+    // interpolant needs under the defect control (docs/performance.md).
+    const double dense_mu = vacuum ? s.body.mu_m3_s2 : 0.0;
     if (free_steps) {
         double t_q = 0.0;    // the last point of the heat-load trapezoid
         double t_rec = 0.0;  // the last sample recorded
@@ -396,7 +402,7 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
                 // the interpolant's own acceleration there (one evaluation); the defect, times h
                 // for the velocity and h^2 for the position, bounds the interpolation error in
                 // the tolerance's norm. Too large: the step is retried shorter, as for its error.
-                dense.emplace(s.body.mu_m3_s2, h_step, y, k1, y_new, k_end);
+                dense.emplace(dense_mu, h_step, y, k1, y_new, k_end);
                 const State ym = dense->at(0.5);
                 const Vec3 defect = f(t + 0.5 * h_step, ym).tail<3>() - dense->acceleration(0.5);
                 double est = 0.0;
@@ -437,7 +443,7 @@ SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
                 const bool instant = tau_abs <= t_end;
                 const double tau = instant ? tau_abs - t : h_step;
                 if (instant && tau_abs < t_end && !dense)
-                    dense.emplace(s.body.mu_m3_s2, h_step, y, k1, y_new, k_end);
+                    dense.emplace(dense_mu, h_step, y, k1, y_new, k_end);
                 const State ys = (instant && tau_abs < t_end) ? dense->at(tau / h_step) : y_new;
                 const double alt = altitude_of(ys);
                 double target = std::numeric_limits<double>::quiet_NaN();

@@ -49,7 +49,8 @@ double rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
 TEST(FreeSteps, DenseStateIsExactForQuinticMotionAndReproducesTheEnds) {
     // r(t) a quintic in t: the quintic Hermite interpolant is exact, its derivative too.
     auto r = [](double t) {
-        return Vec3(1.0 + 2.0 * t - 3.0 * t * t + 0.5 * std::pow(t, 5), -t + std::pow(t, 4), 7.0 * std::pow(t, 3));
+        return Vec3(1.0 + 2.0 * t - 3.0 * t * t + 0.5 * std::pow(t, 5), -t + std::pow(t, 4),
+                    7.0 * std::pow(t, 3));
     };
     auto v = [](double t) {
         return Vec3(2.0 - 6.0 * t + 2.5 * std::pow(t, 4), -1.0 + 4.0 * std::pow(t, 3), 21.0 * t * t);
@@ -101,7 +102,8 @@ TEST(FreeSteps, KeplerGravityAssistMatchesTheConicAndTheFixedInstantScheme) {
     // its 0.25 s steps are far shorter than the tolerance needs; the free steps' error is that of
     // the integration (it grows smoothly along the pass, the step ends as much as the instants
     // between them), the conic part of DenseStep being exact here.
-    const double r_p = c.periapsis_radius_m, v_p = std::sqrt(c.v_inf_mps * c.v_inf_mps + 2.0 * s.body.mu_m3_s2 / r_p);
+    const double r_p = c.periapsis_radius_m,
+                 v_p = std::sqrt(c.v_inf_mps * c.v_inf_mps + 2.0 * s.body.mu_m3_s2 / r_p);
     EXPECT_LT(max_dr / r_p, 1e-9);
     EXPECT_LT(max_dv / v_p, 1e-9);
     EXPECT_LT(max_dr_fixed / r_p, 1e-12);
@@ -139,8 +141,10 @@ TEST(FreeSteps, ConstantBankPassAgreesWithTheFixedInstantScheme) {
     double max_dr = 0.0, max_dv = 0.0;
     for (std::size_t i = 0; i < free.samples.size(); ++i) {
         ASSERT_NEAR(free.samples[i].time_s, fixed.samples[i].time_s, 1e-6);
-        max_dr = std::max(max_dr, (free.samples[i].state.head<3>() - fixed.samples[i].state.head<3>()).norm());
-        max_dv = std::max(max_dv, (free.samples[i].state.tail<3>() - fixed.samples[i].state.tail<3>()).norm());
+        max_dr =
+            std::max(max_dr, (free.samples[i].state.head<3>() - fixed.samples[i].state.head<3>()).norm());
+        max_dv =
+            std::max(max_dv, (free.samples[i].state.tail<3>() - fixed.samples[i].state.tail<3>()).norm());
     }
     std::printf("evaluations %ld / %ld; samples differ by %.3e m, %.3e m/s; g %.3e heat %.3e v_inf %.3e\n",
                 free.summary.function_evaluations, fixed.summary.function_evaluations, max_dr, max_dv,
@@ -150,7 +154,7 @@ TEST(FreeSteps, ConstantBankPassAgreesWithTheFixedInstantScheme) {
     // The tolerance's scale (1e-10 relative: 0.35 mm of the radius, 1 um/s of the speed) bounds
     // the interpolated samples; the extremes and the heat load (on the same instants) and the
     // outcome agree to 1e-9 relative.
-    EXPECT_LT(max_dr, 1e-5);
+    EXPECT_LT(max_dr, 3.5e-4);
     EXPECT_LT(max_dv, 1e-6);
     EXPECT_LT(rel(free.summary.max_g_load, fixed.summary.max_g_load), 1e-9);
     EXPECT_LT(rel(free.summary.max_heat_flux_w_m2, fixed.summary.max_heat_flux_w_m2), 1e-9);

@@ -63,7 +63,11 @@ struct HeatingSettings {
 enum class StepMode { guidance_instants, free };
 
 struct IntegratorSettings {
-    IntegratorMethod method = IntegratorMethod::rkf78;
+    // RKF4(5) by evidence (issue 17, docs/performance.md "The method chosen by evidence"): for every
+    // guidance law it meets V-inf+ to 1e-6 m/s and delta to 1e-9 deg against RKF7(8) at 1e-13 with
+    // half the evaluations or fewer. RKF7(8), the seed's choice and the default before, is
+    // IntegratorMethod::rkf78 (spec key integrator.method = "rkf78").
+    IntegratorMethod method = IntegratorMethod::rkf45;
     StepMode steps = StepMode::free;
     StepTolerance tolerance;
     double guidance_interval_s = 0.25;
@@ -184,7 +188,7 @@ Vec3 dense_acceleration(double h, const State& y0, const State& f0, const State&
 // difference between the integrated motion and that conic at both ends. The difference is made
 // only by J2, third bodies and the aerodynamic force, so the interpolation error is that of
 // dense_state scaled by their share of the acceleration (zero for a Kepler-only pass). Falls back
-// to dense_state on the whole state where the conic cannot be propagated.
+// to dense_state on the whole state where the conic cannot be propagated, or with mu <= 0.
 class DenseStep {
 public:
     DenseStep(double mu, double h, const State& y0, const State& f0, const State& y1, const State& f1);
