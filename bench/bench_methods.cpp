@@ -26,8 +26,9 @@ json pass_spec(const std::string& law) {
     if (law == "nodes")
         spec["control"] = {{"type", "nodes"}, {"bank_deg", {60.0, 90.0, 130.0, 160.0, 120.0, 80.0}}};
     if (law == "altitude_hold")
-        spec["control"] = {{"type", "altitude_hold"}, {"altitude_m", 40000.0}, {"natural_frequency_rad_s", 0.1},
-                           {"damping", 0.7}, {"exit_bank_deg", 0.0}, {"exit_theta_deg", 60.0}};
+        spec["control"] = {{"type", "altitude_hold"},        {"altitude_m", 40000.0},
+                           {"natural_frequency_rad_s", 0.1}, {"damping", 0.7},
+                           {"exit_bank_deg", 0.0},           {"exit_theta_deg", 60.0}};
     return spec;
 }
 
@@ -62,11 +63,15 @@ void BM_Method(benchmark::State& state) {
     state.SetLabel(law + " " + method);
     state.counters["evaluations"] = static_cast<double>(sum.function_evaluations);
     state.counters["dvinf_mps"] = std::abs(sum.conic_out.v_inf_mps - ref.conic_out.v_inf_mps);
-    state.counters["ddelta_deg"] = std::abs(sum.velocity_bending_rad - ref.velocity_bending_rad) * 180.0 / M_PI;
+    state.counters["ddelta_deg"] =
+        std::abs(sum.velocity_bending_rad - ref.velocity_bending_rad) * 180.0 / M_PI;
     state.counters["dheat_rel"] = std::abs(sum.heat_load_j_m2 / ref.heat_load_j_m2 - 1.0);
     state.counters["ref_evaluations"] = static_cast<double>(ref.function_evaluations);
 }
-BENCHMARK(BM_Method)->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2, 3}})->ArgNames({"law", "method"})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Method)
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2, 3}})
+    ->ArgNames({"law", "method"})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
