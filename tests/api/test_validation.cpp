@@ -36,7 +36,9 @@ std::string rejected_field(const json& job, std::string* message = nullptr) {
 
 TEST(Validation, TheContractExampleIsAcceptedAndDefaultsAreFilledIn) {
     const json v = aga::api::validate_job(base_job());
-    EXPECT_EQ(v["spec"]["integrator"]["method"], "rkf78");
+    EXPECT_EQ(v["spec"]["integrator"]["method"],
+              "rkf45");  // by evidence since issue 17 (docs/performance.md)
+    EXPECT_EQ(v["spec"]["integrator"]["steps"], "free");
     EXPECT_EQ(v["spec"]["integrator"]["guidance_interval_s"], 0.25);
     EXPECT_EQ(v["spec"]["atmosphere"]["model"], "exponential");
     EXPECT_EQ(v["spec"]["atmosphere"]["scale_height_m"], 11100.0);

@@ -42,6 +42,9 @@ TEST(Seed, Table5_1IntegratorTradeOff) {
         job["spec"]["integrator"]["output_interval_s"] = interval;
         job["spec"]["integrator"]["guidance_interval_s"] = interval;
         job["spec"]["integrator"]["initial_step_s"] = 0.25;
+        // The seed's scheme (every step on an instant), which Table 5.1 is about; free steps
+        // (issue 17, the default) are measured in bench/bench_methods.cpp and docs/performance.md.
+        job["spec"]["integrator"]["steps"] = "guidance_instants";
         auto run = [&](const std::string& method, double tol) {
             json j = job;
             j["spec"]["integrator"]["method"] = method;
