@@ -47,8 +47,11 @@ TEST(NodeControl, ConstantNodesEqualTheConstantController) {
         summary({{"type", "nodes"}, {"bank_deg", {180, 180, 180}}, {"reversal", {{"mode", "none"}}}});
     const json b = summary({{"type", "constant"}, {"bank_deg", 180}});
     EXPECT_EQ(a["exit_reason"], b["exit_reason"]);
-    EXPECT_DOUBLE_EQ(a["atmospheric_bending_deg"].get<double>(), b["atmospheric_bending_deg"].get<double>());
-    EXPECT_DOUBLE_EQ(a["max_g_load"].get<double>(), b["max_g_load"].get<double>());
+    // The constant controller takes free steps (issue 17), the node law a step per instant: the two
+    // agree to the integrator's accuracy (1e-9 relative), no longer bit for bit.
+    const double bend = b["atmospheric_bending_deg"].get<double>(), g = b["max_g_load"].get<double>();
+    EXPECT_NEAR(a["atmospheric_bending_deg"].get<double>(), bend, 1e-9 * bend);
+    EXPECT_NEAR(a["max_g_load"].get<double>(), g, 1e-9 * g);
 }
 
 TEST(NodeControl, ReversalsKeepTheInclinationNearItsTarget) {
