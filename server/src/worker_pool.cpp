@@ -324,6 +324,9 @@ void WorkerPool::run_task(const TaskRecord& task) {
         m_running_tasks[key] = Running{task.attempt, flag};
     }
     const auto started = steady::now();
+    // Which host started which attempt: with the finish events, the log shows a task taken over
+    // from a host that died or was cut off (tests/server/multihost_test.py reads it).
+    log_event("task.running", {{"id", task.job_id}, {"task", task.index}, {"attempt", task.attempt}});
     std::string outcome;
     try {
         aga::api::JobContext ctx;

@@ -7,9 +7,12 @@ one, where PostgreSQL listens) by a veth pair; where namespaces cannot be create
 lease, which the store sees the same way (no renewal, late writes after it resumes). The test
 says which in its output.
 
-Checks: every job finishes exactly once as recorded (one result row, one succeeded run, none
-lost), the killed and the cut-off hosts' runs were taken over after their leases expired, and a
-job cancelled through one host stops on the host running it within 2 s.
+Checks, on a 200-case sweep of real passes (each case a leased task): every case finishes
+exactly once as recorded (the attempt the store holds is the one host whose log says it stored
+the case, no case stored twice, none lost), cases of the killed and of the cut-off host were taken
+over after their leases expired, the sweep has one result, and its table equals, value for
+value, the table of the same sweep run on one agad with SQLite. First, a job cancelled through one
+host stops on the host running it within 2 s.
 
 usage: multihost_test.py AGAD PG_LOCAL_SH WORKDIR
 """
@@ -23,7 +26,8 @@ import time
 import urllib.request
 
 AGAD, PG_LOCAL, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
-N_JOBS = int(os.environ.get("AGA_MULTIHOST_JOBS", "200"))
+N_TASKS = int(os.environ.get("AGA_MULTIHOST_TASKS", "200"))
+SOURCE = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 LEASE_MS, HEARTBEAT_MS = 3000, 500
 TAG = str(os.getpid())
 
@@ -96,6 +100,62 @@ def http(method, url, body=None):
         return json.loads(r.read() or b"null")
 
 
+def wait_until(cond, timeout_s, what):
+    deadline = time.time() + timeout_s
+    while time.time() < deadline:
+        if cond():
+            return
+        time.sleep(0.1)
+    raise RuntimeError(what)
+
+
+def sweep_job(n):
+    """n passes of the Mars 9 km/s lift-down skim (examples/mars_long_pass.json) over entry speed
+    and flight-path angle. Guidance every 3 ms makes a case cost about 0.3 s of CPU, so the sweep
+    is still running when a host is killed and another cut off."""
+    base = json.load(open(os.path.join(SOURCE, "examples", "mars_long_pass.json")))
+    base.pop("name", None)
+    base["spec"]["integrator"]["guidance_interval_s"] = 0.003
+    base["spec"]["integrator"]["output_interval_s"] = 50.0
+    speeds = 10 if n % 10 == 0 else 1
+    return {"type": "sweep", "name": "multihost", "spec": {
+        "base": base,
+        "axes": [{"path": "initial_state.velocity_mps", "from": 8800.0, "to": 9200.0, "count": speeds},
+                 {"path": "initial_state.flight_path_angle_deg", "from": -11.0, "to": -11.6,
+                  "count": n // speeds}],
+        "outputs": ["summary.exit_reason", "summary.velocity_bending_deg", "summary.max_g_load",
+                    "summary.heat_load_j_cm2", "summary.v_inf_out_mps", "summary.function_evaluations"]}}
+
+
+def single_host_table(job):
+    """The same sweep on one agad with its SQLite file (loopback), for the value-for-value check."""
+    work = os.path.join(WORK, "single")
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    proc = subprocess.Popen([AGAD, "--listen", f"127.0.0.1:{port}", "--db", os.path.join(work, "aga.db"),
+                             "--workers", "2"], stdout=subprocess.DEVNULL,
+                            stderr=open(os.path.join(work, "agad.log"), "w"))
+    try:
+        wait_until(lambda: probe(url), 30, "the single host did not start")
+        job_id = http("POST", url + "/v1/jobs", job)["id"]
+        wait_until(lambda: http("GET", url + f"/v1/jobs/{job_id}")["status"] in
+                   ("succeeded", "failed", "cancelled"), 600, "the single-host sweep did not finish")
+        return http("GET", url + f"/v1/jobs/{job_id}/table")
+    finally:
+        proc.terminate()
+        proc.wait(20)
+
+
+def probe(url):
+    try:
+        http("GET", url + "/v1/health")
+        return True
+    except Exception:
+        return False
+
+
 def psql(uri, sql):
     return sh("psql", uri, "-tAF", "|", "-c", sql).stdout.strip()
 
@@ -159,6 +219,7 @@ def main():
     net = Net(3, use_netns)
     hosts = []
     failures = []
+    multi_table = sweep = None
     try:
         net.setup()
         out = sh(PG_LOCAL, "destroy", pg_dir, check=False)
@@ -193,73 +254,110 @@ def main():
         if stopped is None or stopped > 2.0:
             failures.append(f"cross-host cancellation took {stopped} s (limit 2 s)")
 
-        # Many small jobs, submitted round-robin (the store is the queue; any host may run any).
-        ids = []
-        for k in range(N_JOBS):
-            h = hosts[k % 3]
-            ids.append(http("POST", h.url + "/v1/jobs", {"type": "sleep", "name": f"j{k}",
-                                                         "spec": {"seconds": 0.4}})["id"])
-        log(f"submitted {N_JOBS} jobs")
+        # A 200-case sweep of real passes (the case is the unit of lease and retry); any host
+        # may run any case. Submitted through host1, which is cut off later: the job lives in
+        # the store, not in the host that accepted it.
+        sweep = sweep_job(N_TASKS)
+        sweep_id = http("POST", hosts[1].url + "/v1/jobs", sweep)["id"]
+        log(f"submitted a sweep of {N_TASKS} cases: {sweep_id}")
 
-        # Mid-run: SIGKILL host0, cut host1 off for twice the lease.
-        time.sleep(2.0)
+        def running_on(i):
+            return int(psql(uri, f"SELECT COUNT(*) FROM tasks WHERE job_id = '{sweep_id}' AND "
+                                 f"status = 'running' AND host_id = 'host{i}'"))
+
+        def done_tasks():
+            return int(psql(uri, f"SELECT COUNT(*) FROM tasks WHERE job_id = '{sweep_id}' AND "
+                                 "status IN ('succeeded', 'failed')"))
+
+        # Mid-run (some cases done, the victims holding cases): SIGKILL host0, then cut host1
+        # off for twice the lease.
+        wait_until(lambda: done_tasks() >= 10 and running_on(0) > 0 and running_on(1) > 0, 120,
+                   "the sweep never ran cases on host0 and host1")
         hosts[0].proc.send_signal(signal.SIGKILL)
         hosts[0].proc.wait()
-        log("host0 killed with SIGKILL")
+        log(f"host0 killed with SIGKILL ({done_tasks()}/{N_TASKS} cases done)")
+        wait_until(lambda: running_on(1) > 0, 60, "host1 holds no case to lose")
         if use_netns:
             net.cut(1, True)
         else:
             hosts[1].proc.send_signal(signal.SIGSTOP)
-        log("host1 cut off from the database")
+        log(f"host1 cut off from the database ({done_tasks()}/{N_TASKS} cases done)")
         time.sleep(2 * LEASE_MS / 1000)
         if use_netns:
             net.cut(1, False)
         else:
             hosts[1].proc.send_signal(signal.SIGCONT)
-        log("host1 back")
+        done_at_return = done_tasks()
+        starts_at_return = sum(1 for e in hosts[1].events() if e.get("event") == "task.running")
+        log(f"host1 back ({done_at_return}/{N_TASKS} cases done)")
 
-        deadline = time.time() + 180
-        while time.time() < deadline:
-            left = int(psql(uri, "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running')"))
-            if left == 0:
-                break
-            time.sleep(0.5)
+        wait_until(lambda: psql(uri, f"SELECT status FROM jobs WHERE id = '{sweep_id}'") in
+                   ("succeeded", "failed", "cancelled"), 600, "the sweep did not finish")
         # Give host1's late writes (if any) the chance to land before the checks.
         time.sleep(2 * HEARTBEAT_MS / 1000)
+        multi_s = time.time()
 
-        id_list = ",".join(f"'{i}'" for i in ids)
-        statuses = psql(uri, f"SELECT status, COUNT(*) FROM jobs WHERE id IN ({id_list}) GROUP BY 1")
-        log("statuses:", statuses.replace("\n", ", "))
-        ok = int(psql(uri, f"SELECT COUNT(*) FROM jobs WHERE id IN ({id_list}) AND status = 'succeeded'"))
-        results = int(psql(uri, f"SELECT COUNT(*) FROM results WHERE job_id IN ({id_list})"))
-        once = int(psql(uri, f"SELECT COUNT(*) FROM (SELECT job_id FROM job_runs WHERE job_id IN ({id_list}) "
-                             "AND outcome = 'succeeded' GROUP BY job_id HAVING COUNT(*) = 1) t"))
-        twice = int(psql(uri, f"SELECT COUNT(*) FROM (SELECT job_id FROM job_runs WHERE job_id IN ({id_list}) "
-                              "AND outcome = 'succeeded' GROUP BY job_id HAVING COUNT(*) > 1) t"))
-        # The result document must come from the attempt that succeeded (fencing).
-        by_host = psql(uri, "SELECT host_id, outcome, COUNT(*) FROM job_runs GROUP BY 1, 2 ORDER BY 1, 2")
-        log("runs by host and outcome:", by_host.replace("\n", ", "))
-        expired = int(psql(uri, "SELECT COUNT(*) FROM job_runs WHERE outcome = 'lease_expired'"))
-        expired_h0 = int(psql(uri, "SELECT COUNT(*) FROM job_runs WHERE outcome = 'lease_expired' "
-                                   "AND host_id = 'host0'"))
-        expired_h1 = int(psql(uri, "SELECT COUNT(*) FROM job_runs WHERE outcome = 'lease_expired' "
-                                   "AND host_id = 'host1'"))
-        late = int(psql(uri, "SELECT COUNT(*) FROM job_runs r JOIN jobs j ON j.id = r.job_id WHERE "
-                             "r.outcome = 'succeeded' AND r.attempt <> j.attempts"))
-        lost_events = sum(1 for e in hosts[1].events() if e.get("event") == "job.lease_lost")
-        log(f"succeeded {ok}/{N_JOBS}, results {results}, exactly-once {once}, twice {twice}, "
-            f"lease_expired runs {expired} (host0 {expired_h0}, host1 {expired_h1}), "
-            f"host1 lease_lost events {lost_events}, succeeded runs of a stale attempt {late}")
-        if ok != N_JOBS:
-            failures.append(f"{N_JOBS - ok} jobs did not succeed")
-        if results != N_JOBS or once != N_JOBS or twice:
-            failures.append("a job has no result or more than one succeeded run")
-        if late:
-            failures.append(f"{late} succeeded runs are from a superseded attempt")
-        if expired_h0 == 0:
-            failures.append("no run of the killed host0 was taken over (the kill came too late?)")
-        if expired_h1 == 0:
-            failures.append("no run of the cut-off host1 was taken over")
+        status = psql(uri, f"SELECT status FROM jobs WHERE id = '{sweep_id}'")
+        task_rows = psql(uri, f"SELECT idx, status, attempt, host_id, result IS NOT NULL FROM tasks "
+                              f"WHERE job_id = '{sweep_id}' ORDER BY idx").splitlines()
+        final = {}
+        for row in task_rows:
+            idx, st, attempt, hid, has_result = row.split("|")
+            final[int(idx)] = (st, int(attempt), hid, has_result == "t")
+        results = int(psql(uri, f"SELECT COUNT(*) FROM results WHERE job_id = '{sweep_id}'"))
+        by_host = psql(uri, f"SELECT host_id, attempt, COUNT(*) FROM tasks WHERE job_id = '{sweep_id}' "
+                            "GROUP BY 1, 2 ORDER BY 1, 2")
+        log("cases by final host and attempt:", by_host.replace("\n", ", "))
+
+        # Every host's log says which attempts it started and how each ended.
+        started, ended = {}, {}
+        for h in hosts:
+            for e in h.events():
+                if e.get("id") != sweep_id or "task" not in e:
+                    continue
+                key = (e["task"], e.get("attempt"))
+                if e.get("event") == "task.running":
+                    started.setdefault(key, []).append(h.i)
+                elif e.get("event", "").startswith("task.") and e.get("event") != "task.lease_lost":
+                    ended.setdefault(key, []).append((h.i, e["event"]))
+        succeeded_events = {}
+        for (idx, attempt), evs in ended.items():
+            for hi, ev in evs:
+                if ev == "task.succeeded":
+                    succeeded_events.setdefault(idx, []).append((hi, attempt))
+        ok = sum(1 for v in final.values() if v[0] == "succeeded" and v[3])
+        once = sum(1 for idx, v in final.items()
+                   if succeeded_events.get(idx) == [(int(v[2][-1]), v[1])])
+        twice = sum(1 for evs in succeeded_events.values() if len(evs) > 1)
+        # Taken over: an attempt a victim started and never stored, finished by a later attempt.
+        def taken_over(i):
+            return sorted(idx for (idx, attempt), hs in started.items() if i in hs
+                          and (i, "task.succeeded") not in ended.get((idx, attempt), [])
+                          and final.get(idx, ("", 0))[1] > attempt and final[idx][0] == "succeeded")
+        over0, over1 = taken_over(0), taken_over(1)
+        lost_events = sum(1 for e in hosts[1].events() if e.get("event") == "task.lease_lost")
+        log(f"sweep {status}; cases {len(final)}, succeeded with a result {ok}/{N_TASKS}, job results "
+            f"{results}, stored exactly once by the recorded attempt {once}, stored twice {twice}; "
+            f"taken over from host0 {len(over0)} {over0}, from host1 {len(over1)} {over1}; "
+            f"host1 task.lease_lost events {lost_events}")
+        if status != "succeeded" or results != 1:
+            failures.append(f"the sweep is {status} with {results} result rows")
+        if len(final) != N_TASKS or ok != N_TASKS:
+            failures.append(f"{N_TASKS - ok} cases did not succeed with a result (of {len(final)} stored)")
+        if once != N_TASKS or twice:
+            failures.append(f"{N_TASKS - once} cases were not stored exactly once by their recorded attempt "
+                            f"({twice} stored twice)")
+        if not over0:
+            failures.append("no case of the killed host0 was taken over (the kill came too late?)")
+        if not over1:
+            failures.append("no case of the cut-off host1 was taken over")
+        # Back on the network, the cut-off host claims work again (when any was left).
+        starts_after = sum(1 for e in hosts[1].events() if e.get("event") == "task.running") - starts_at_return
+        log(f"host1 started {starts_after} cases after it was back")
+        if done_at_return < N_TASKS - 20 and starts_after == 0:
+            failures.append("host1 claimed no case after the partition healed")
+
+        multi_table = http("GET", hosts[2].url + f"/v1/jobs/{sweep_id}/table")
         for h in hosts[1:]:
             if h.proc.poll() is not None:
                 failures.append(f"host{h.i} exited during the test")
@@ -268,6 +366,13 @@ def main():
             h.stop()
         sh(PG_LOCAL, "stop", pg_dir, check=False)
         net.teardown()
+    if multi_table is not None:
+        single_table = single_host_table(sweep)
+        rows_equal = sum(1 for a, b in zip(multi_table["rows"], single_table["rows"]) if a == b)
+        log(f"single-host run (one agad, SQLite): {len(single_table['rows'])} rows; rows equal value for "
+            f"value {rows_equal}/{len(multi_table['rows'])}")
+        if multi_table != single_table:
+            failures.append("the multi-host table differs from the single-host run's")
     if failures:
         for f in failures:
             log("FAIL:", f)
