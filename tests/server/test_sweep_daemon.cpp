@@ -226,3 +226,41 @@ TEST_F(SweepDaemon, BatchSubmitsAllOrNothingWithIdempotencyKeys) {
     for (const auto& j : jobs) EXPECT_EQ(agad->wait_finished(j["id"])["status"], "succeeded");
     EXPECT_EQ(agad->get("/v1/jobs").doc()["jobs"].size(), 3u);
 }
+
+// Issue 15: a montecarlo with chunk_samples runs as tasks (chunks of samples) on every worker;
+// killed mid-run it resumes with the unfinished chunks, and the result equals, key for key, the
+// same spec run whole in-process (no chunks), except the run time.
+TEST_F(SweepDaemon, MonteCarloChunksEqualTheWholeRunAcrossAKill) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_hold_tracking.json");
+    json whole = json::parse(in);
+    whole["spec"]["samples"] = 50;
+    whole["spec"]["threads"] = 1;
+    json chunked = whole;
+    chunked["spec"]["chunk_samples"] = 3;  // 17 chunks, the last one of 2 samples
+    start();
+    const std::string id = agad->submit(chunked);
+    std::size_t done_before = 0;
+    agad->wait_for(id, [&](const json&) {
+        done_before = 0;
+        for (const auto& c : cases(id)) done_before += c["status"] == "succeeded";
+        return done_before >= 2;
+    });
+    agad->kill9();
+    ASSERT_LT(done_before, 17u) << "the run finished before the kill";
+    start();
+    const json done = agad->wait_finished(id, 300);
+    ASSERT_EQ(done["status"], "succeeded") << done.dump();
+    EXPECT_EQ(done["progress"], 1.0);
+    const json chunks = cases(id);
+    ASSERT_EQ(chunks.size(), 17u);
+    for (const auto& c : chunks) EXPECT_EQ(c["status"], "succeeded");
+
+    json fanned = agad->get("/v1/jobs/" + id + "/result").doc();
+    json local = aga::api::run_job(whole).result;
+    ASSERT_TRUE(fanned["summary"]["wall_s"].is_number());
+    for (json* r : {&fanned, &local}) r->at("summary").erase("wall_s");
+    EXPECT_EQ(fanned["spec"]["chunk_samples"], 3);
+    fanned["spec"].erase("chunk_samples");
+    EXPECT_EQ(fanned["samples"].size(), 50u);
+    EXPECT_EQ(fanned, local);  // bit for bit: JSON numbers round-trip exactly
+}

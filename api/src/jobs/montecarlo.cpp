@@ -31,6 +31,9 @@ struct MonteCarloSpec {
     unsigned seed = 1;
     std::size_t threads = 0;
     bool keep_samples = true;
+    // Issue 15: the daemon runs the samples as tasks of this many each (chunks any host may
+    // lease); 0 runs them in the job itself. The samples and the result do not depend on it.
+    std::size_t chunk_samples = 0;
     std::vector<double> sigma, offset;  // per dispersion key
     // Optional tuning of the drag tracker's ζ and ω before the run (Section 9.1: SADE, population
     // 15, 100 generations, to match the reference's atmospheric bending angle).
@@ -49,7 +52,8 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     json base = json::object();
     for (auto it = spec.begin(); it != spec.end(); ++it)
         if (it.key() != "samples" && it.key() != "seed" && it.key() != "threads" &&
-            it.key() != "dispersions" && it.key() != "keep_samples" && it.key() != "tune")
+            it.key() != "dispersions" && it.key() != "keep_samples" && it.key() != "tune" &&
+            it.key() != "chunk_samples")
             base[it.key()] = it.value();
     const Reader r(spec, "spec");
     m.nominal = read_simulate_spec(base, "spec", true);
@@ -67,6 +71,10 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     m.normalized["seed"] = m.seed;
     m.normalized["threads"] = m.threads;
     m.normalized["keep_samples"] = m.keep_samples;
+    if (r.has("chunk_samples")) {
+        m.chunk_samples = r.whole("chunk_samples", 0, Range::closed(1.0, 1e6));
+        m.normalized["chunk_samples"] = m.chunk_samples;  // only when given: older results keep their keys
+    }
 
     static const json empty = json::object();
     const Reader d(r.has("dispersions") ? r.raw("dispersions") : empty, "spec.dispersions");
@@ -148,6 +156,222 @@ const std::vector<std::string> stat_keys = {"velocity_bending_deg", "atmospheric
                                             "v_inf_out_mps",        "inclination_out_deg",
                                             "max_g_load",           "max_heat_flux_w_cm2"};
 
+// One sample's outcome as the result lists it (and as a chunk task stores it): index, the
+// dispersed values and the end conditions of stat_keys with the exit reason.
+json sample_entry(std::size_t i, const json& summary, const json& dispersed) {
+    json e = {{"index", i}, {"dispersed", dispersed}};
+    for (const auto& k : stat_keys) e[k] = summary.contains(k) ? summary[k] : json(nullptr);
+    e["exit_reason"] = summary.contains("exit_reason") ? summary["exit_reason"] : json(nullptr);
+    return e;
+}
+
+// What every sample shares: the reference pass, the drag profile and the dispersions drawn.
+// Built the same way by the whole job and by each chunk of it, so a chunk flies exactly the
+// samples the whole job would.
+class Samples {
+public:
+    Samples(MonteCarloSpec& m, std::size_t draws_needed, const JobContext& ctx) : m_m(m) {
+        // The reference: the drag profile is recorded once on the nominal pass (nominal state,
+        // atmosphere and coefficients) and shared by every sample.
+        SimulateSpec& nom = m.nominal;
+        m_drag_ref = resolve_drag_reference(nom.control, nom.settings);
+        const ControlSpec& ref_control =
+            nom.control.reference_control ? *nom.control.reference_control : nom.control;
+        SimulationSettings ref_settings = nom.settings;
+        ref_settings.record_trajectory = false;
+        auto ref_ctl = make_controller(ref_control, ref_settings);
+        reference = summary_json(simulate(ref_settings, *ref_ctl).summary, nom.body_name);
+        ctx.check_cancel();
+        // Every sample's dispersions from one engine, in sample order: the same seed gives the
+        // same samples whatever the number of threads or chunks (a chunk draws the samples
+        // before its own and drops them; the normal distribution's rejection sampling makes the
+        // engine's use per draw variable, so the sequence cannot be skipped).
+        std::mt19937_64 rng(m.seed);
+        std::normal_distribution<double> normal(0.0, 1.0);
+        m_draws.assign(draws_needed, std::vector<double>(dispersion_keys.size()));
+        for (auto& row : m_draws)
+            for (std::size_t k = 0; k < row.size(); ++k) row[k] = m.offset[k] + m.sigma[k] * normal(rng);
+    }
+
+    json reference;
+    std::atomic<bool> stop{false};
+
+    bool tracking() const { return m_drag_ref != nullptr; }
+
+    // One dispersed sample flown with the tracker's gains (ζ, ω): its summary and dispersed values.
+    std::pair<json, json> fly(std::size_t i, double zeta, double omega) {
+        const MonteCarloSpec& m = m_m;
+        const SimulateSpec& nom = m.nominal;
+        json sj = m.base;
+        const auto& dr = m_draws[i];
+        json dj = json::object();
+        auto& st = sj["initial_state"];
+        if (m.sigma[0] > 0 || m.offset[0] != 0)
+            st["flight_path_angle_deg"] = st["flight_path_angle_deg"].get<double>() + dr[0];
+        if (m.sigma[1] > 0 || m.offset[1] != 0) st["velocity_mps"] = st["velocity_mps"].get<double>() + dr[1];
+        auto scale = [&](json& obj, const char* key, double v) {
+            obj[key] = (obj.contains(key) ? obj[key].get<double>() : 1.0) * std::max(0.05, 1.0 + v);
+        };
+        if (m.sigma[2] > 0 || m.offset[2] != 0) scale(sj["atmosphere"], "density_scale", dr[2]);
+        if (m.sigma[3] > 0 || m.offset[3] != 0) scale(sj["vehicle"], "cl_scale", dr[3]);
+        if (m.sigma[4] > 0 || m.offset[4] != 0) scale(sj["vehicle"], "cd_scale", dr[4]);
+        SimulateSpec s = read_simulate_spec(sj);
+        if (m_drag_ref) {
+            s.control.drag_reference = m_drag_ref;
+            s.control.tracking.model = nom.control.tracking.model;  // the guidance's own model stays nominal
+            s.control.tracking.zeta = zeta;
+            s.control.tracking.omega_rad_s = omega;
+        }
+        s.settings.record_trajectory = false;
+        s.settings.cancelled = [&] { return stop.load(); };
+        auto c = make_controller(s.control, s.settings);
+        const SimulationResult r = simulate(s.settings, *c);
+        dj["flight_path_angle_deg"] = st.value("flight_path_angle_deg", json(nullptr));
+        dj["velocity_mps"] = st.value("velocity_mps", json(nullptr));
+        dj["density_scale"] = sj["atmosphere"].value("density_scale", 1.0);
+        dj["cl_scale"] = sj["vehicle"].value("cl_scale", 1.0);
+        dj["cd_scale"] = sj["vehicle"].value("cd_scale", 1.0);
+        return {summary_json(r.summary, nom.body_name), dj};
+    }
+
+    // Samples [first, first + count) on the spec's threads, as sample entries in order; reports
+    // progress0 .. progress0 + span. Throws Cancelled, or runtime_error naming the first failed sample.
+    std::vector<json> fly_range(std::size_t first, std::size_t count, double zeta, double omega,
+                                const JobContext& ctx, double progress0, double span) {
+        std::vector<json> out(count);
+        std::atomic<std::size_t> next{0}, done{0};
+        std::mutex err_mutex;
+        std::string error;
+        auto worker = [&] {
+            while (!stop) {
+                const std::size_t j = next++;
+                if (j >= count) break;
+                try {
+                    const auto [summary, dispersed] = fly(first + j, zeta, omega);
+                    out[j] = sample_entry(first + j, summary, dispersed);
+                } catch (const std::exception& e) {
+                    std::lock_guard<std::mutex> lk(err_mutex);
+                    if (error.empty()) error = "sample " + std::to_string(first + j) + ": " + e.what();
+                    stop = true;
+                }
+                ++done;
+            }
+        };
+        std::vector<std::thread> pool;
+        for (std::size_t k = 0; k < std::min(m_m.threads, count); ++k) pool.emplace_back(worker);
+        // The job's own callbacks are used from this thread only.
+        bool cancelled = false;
+        while (done < count && !stop) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+            if (ctx.cancelled && ctx.cancelled()) {
+                cancelled = true;
+                stop = true;
+            }
+            ctx.report(progress0 + span * static_cast<double>(done.load()) / static_cast<double>(count));
+        }
+        for (auto& th : pool) th.join();
+        if (cancelled || (ctx.cancelled && ctx.cancelled())) throw Cancelled();
+        if (!error.empty()) throw std::runtime_error(error);
+        return out;
+    }
+
+private:
+    MonteCarloSpec& m_m;
+    std::shared_ptr<const guidance::DragReference> m_drag_ref;
+    std::vector<std::vector<double>> m_draws;
+};
+
+// The result from every sample's entry in order: the statistics of Table 9.1 against the
+// reference, the exit reasons, and the samples when kept. The whole job and the aggregate of its
+// chunks both end here, so the two give the same document.
+JobOutput assemble(const MonteCarloSpec& m, const json& reference, const std::vector<json>& entries,
+                   const json& tuning, double zeta, double omega, double wall_s) {
+    json stats = json::object();
+    for (const auto& k : stat_keys) {
+        std::vector<double> v;
+        for (const auto& o : entries)
+            if (o.contains(k) && o[k].is_number()) v.push_back(o[k].get<double>());
+        json st = {{"reference", reference[k]}, {"count", v.size()}};
+        if (!v.empty()) {
+            double mean = 0.0;
+            for (double x : v) mean += x;
+            mean /= static_cast<double>(v.size());
+            double var = 0.0;
+            for (double x : v) var += (x - mean) * (x - mean);
+            const double sd = v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : 0.0;
+            st["mean"] = mean;
+            st["std"] = sd;
+            st["min"] = *std::min_element(v.begin(), v.end());
+            st["max"] = *std::max_element(v.begin(), v.end());
+            if (reference[k].is_number()) {
+                const double ref = reference[k].get<double>();
+                st["difference"] = mean - ref;
+                st["difference_pct"] =
+                    ref != 0.0 ? finite_or_null(100.0 * (mean - ref) / ref) : json(nullptr);
+            }
+        } else {
+            st["mean"] = st["std"] = st["min"] = st["max"] = nullptr;
+        }
+        stats[k] = st;
+    }
+    json exits = json::object();
+    for (const auto& o : entries) {
+        const std::string e = o["exit_reason"].is_string() ? o["exit_reason"].get<std::string>() : "?";
+        exits[e] = exits.value(e, 0) + 1;
+    }
+    json summary = stats;
+    summary["samples"] = m.samples;
+    summary["exit_reasons"] = exits;
+    summary["threads"] = m.threads;
+    summary["wall_s"] = wall_s;
+    JobOutput res;
+    res.result = {{"summary", summary}, {"reference", reference}, {"spec", m.normalized}};
+    if (!tuning.is_null()) {
+        res.result["tuning"] = tuning;
+        res.result["summary"]["zeta"] = zeta;
+        res.result["summary"]["omega_rad_s"] = omega;
+    }
+    if (m.keep_samples) res.result["samples"] = entries;
+    return res;
+}
+
+// The chunks of a montecarlo with chunk_samples (issue 15): [first, first + count) each. Not with
+// tuning: the tuned gains are an input of every sample, so the chunks would each repeat the
+// tuning; such a run stays one job.
+std::vector<std::pair<std::size_t, std::size_t>> chunks_of(const MonteCarloSpec& m) {
+    std::vector<std::pair<std::size_t, std::size_t>> out;
+    if (m.chunk_samples == 0 || m.tune.enabled) return out;
+    for (std::size_t first = 0; first < m.samples; first += m.chunk_samples)
+        out.emplace_back(first, std::min(m.chunk_samples, m.samples - first));
+    return out;
+}
+
+struct ChunkSpec {
+    MonteCarloSpec m;
+    std::size_t first = 0, count = 0;
+    json normalized;
+};
+
+ChunkSpec read_chunk_spec(const json& spec) {
+    const Reader r(spec, "spec");
+    r.allow_only({"montecarlo", "first", "count"});
+    ChunkSpec c;
+    try {
+        c.m = read_montecarlo_spec(r.raw("montecarlo"));
+    } catch (const ValidationError& e) {
+        throw ValidationError(
+            "spec.montecarlo" + e.field().substr(std::min<std::size_t>(4, e.field().size())), e.what());
+    }
+    if (c.m.tune.enabled) r.fail("montecarlo", "a chunk of a montecarlo with 'tune' is not run on its own");
+    const double n = static_cast<double>(c.m.samples);
+    (void)r.raw("first");  // both required
+    (void)r.raw("count");
+    c.first = r.whole("first", 0.0, Range::closed(0.0, n - 1.0));
+    c.count = r.whole("count", 1.0, Range::closed(1.0, n - static_cast<double>(c.first)));
+    c.normalized = {{"montecarlo", c.m.normalized}, {"first", c.first}, {"count", c.count}};
+    return c;
+}
+
 }  // namespace
 
 JobType make_montecarlo_job() {
@@ -160,98 +384,36 @@ JobType make_montecarlo_job() {
         const auto t0 = std::chrono::steady_clock::now();
         MonteCarloSpec m = read_montecarlo_spec(spec);
         ctx.report(0.0);
-        // The reference: the drag profile is recorded once on the nominal pass (nominal state,
-        // atmosphere and coefficients) and shared by every sample.
-        SimulateSpec& nom = m.nominal;
-        const auto drag_ref = resolve_drag_reference(nom.control, nom.settings);
-        const ControlSpec& ref_control =
-            nom.control.reference_control ? *nom.control.reference_control : nom.control;
-        SimulationSettings ref_settings = nom.settings;
-        ref_settings.record_trajectory = false;
-        auto ref_ctl = make_controller(ref_control, ref_settings);
-        const json reference = summary_json(simulate(ref_settings, *ref_ctl).summary, nom.body_name);
-        ctx.check_cancel();
-
-        // Draw every sample's dispersions up front from one engine: the same seed gives the same
-        // samples whatever the number of threads.
-        std::mt19937_64 rng(m.seed);
-        std::normal_distribution<double> normal(0.0, 1.0);
-        std::vector<std::vector<double>> draws(m.samples, std::vector<double>(dispersion_keys.size()));
-        for (auto& row : draws)
-            for (std::size_t k = 0; k < row.size(); ++k) row[k] = m.offset[k] + m.sigma[k] * normal(rng);
-
-        struct Outcome {
-            json summary;
-            json dispersed;
-        };
-        std::atomic<bool> stop{false};
-        // One dispersed sample flown with the tracker's gains (ζ, ω).
-        auto fly_sample = [&](std::size_t i, double zeta, double omega) {
-            Outcome o;
-            json sj = m.base;
-            const auto& dr = draws[i];
-            json dj = json::object();
-            auto& st = sj["initial_state"];
-            if (m.sigma[0] > 0 || m.offset[0] != 0)
-                st["flight_path_angle_deg"] = st["flight_path_angle_deg"].get<double>() + dr[0];
-            if (m.sigma[1] > 0 || m.offset[1] != 0)
-                st["velocity_mps"] = st["velocity_mps"].get<double>() + dr[1];
-            auto scale = [&](json& obj, const char* key, double v) {
-                obj[key] = (obj.contains(key) ? obj[key].get<double>() : 1.0) * std::max(0.05, 1.0 + v);
-            };
-            if (m.sigma[2] > 0 || m.offset[2] != 0) scale(sj["atmosphere"], "density_scale", dr[2]);
-            if (m.sigma[3] > 0 || m.offset[3] != 0) scale(sj["vehicle"], "cl_scale", dr[3]);
-            if (m.sigma[4] > 0 || m.offset[4] != 0) scale(sj["vehicle"], "cd_scale", dr[4]);
-            SimulateSpec s = read_simulate_spec(sj);
-            if (drag_ref) {
-                s.control.drag_reference = drag_ref;
-                s.control.tracking.model =
-                    nom.control.tracking.model;  // the guidance's own model stays nominal
-                s.control.tracking.zeta = zeta;
-                s.control.tracking.omega_rad_s = omega;
-            }
-            s.settings.record_trajectory = false;
-            s.settings.cancelled = [&] { return stop.load(); };
-            auto c = make_controller(s.control, s.settings);
-            const SimulationResult r = simulate(s.settings, *c);
-            o.summary = summary_json(r.summary, nom.body_name);
-            dj["flight_path_angle_deg"] = st.value("flight_path_angle_deg", json(nullptr));
-            dj["velocity_mps"] = st.value("velocity_mps", json(nullptr));
-            dj["density_scale"] = sj["atmosphere"].value("density_scale", 1.0);
-            dj["cl_scale"] = sj["vehicle"].value("cl_scale", 1.0);
-            dj["cd_scale"] = sj["vehicle"].value("cd_scale", 1.0);
-            o.dispersed = dj;
-            return o;
-        };
+        Samples samples(m, m.samples, ctx);
+        const SimulateSpec& nom = m.nominal;
 
         // Tuning (Section 9.1): SADE over (ζ, ω) minimising the mean |θ - θ_ref| of the first
         // `cases` dispersed samples (180° for a sample that does not leave the atmosphere).
         double zeta = nom.control.tracking.zeta, omega = nom.control.tracking.omega_rad_s;
         json tuning;
-        if (m.tune.enabled && drag_ref) {
+        if (m.tune.enabled && samples.tracking()) {
             const auto& tu = m.tune;
-            const double theta_ref = reference["atmospheric_bending_deg"].get<double>();
+            const double theta_ref = samples.reference["atmospheric_bending_deg"].get<double>();
             long evals = 0;
             const double total = static_cast<double>(tu.population * (tu.generations + 1));
             auto objective = [&](const std::vector<double>& x) {
-                if (stop || (ctx.cancelled && ctx.cancelled())) {
-                    stop = true;
+                if (samples.stop || (ctx.cancelled && ctx.cancelled())) {
+                    samples.stop = true;
                     return 1e12;
                 }
                 ctx.report(0.5 * std::min(1.0, static_cast<double>(++evals) / total));
                 double sum = 0.0;
                 for (std::size_t i = 0; i < tu.cases; ++i) {
-                    const Outcome o = fly_sample(i, x[0], x[1]);
-                    const bool left = o.summary.value("exit_reason", "") == "exited_atmosphere";
-                    sum += left ? std::abs(o.summary["atmospheric_bending_deg"].get<double>() - theta_ref)
-                                : 180.0;
+                    const json o = samples.fly(i, x[0], x[1]).first;
+                    const bool left = o.value("exit_reason", "") == "exited_atmosphere";
+                    sum += left ? std::abs(o["atmospheric_bending_deg"].get<double>() - theta_ref) : 180.0;
                 }
                 return sum / static_cast<double>(tu.cases);
             };
             const auto best =
                 planning::minimise_sade(objective, {tu.zeta_lo, tu.omega_lo}, {tu.zeta_hi, tu.omega_hi},
                                         tu.population, tu.generations, tu.seed);
-            if (stop) throw Cancelled();
+            if (samples.stop) throw Cancelled();
             zeta = best.x[0];
             omega = best.x[1];
             tuning = {
@@ -259,100 +421,74 @@ JobType make_montecarlo_job() {
                 {"cases", tu.cases}, {"evaluations", evals}, {"passes", evals * static_cast<long>(tu.cases)}};
         }
         const double progress0 = tuning.is_null() ? 0.0 : 0.5;
-
-        std::vector<Outcome> out(m.samples);
-        std::atomic<std::size_t> next{0}, done{0};
-        std::mutex err_mutex;
-        std::string error;
-        auto worker = [&] {
-            while (!stop) {
-                const std::size_t i = next++;
-                if (i >= m.samples) break;
-                try {
-                    out[i] = fly_sample(i, zeta, omega);
-                } catch (const std::exception& e) {
-                    std::lock_guard<std::mutex> lk(err_mutex);
-                    if (error.empty()) error = "sample " + std::to_string(i) + ": " + e.what();
-                    stop = true;
-                }
-                ++done;
-            }
-        };
-        std::vector<std::thread> pool;
-        for (std::size_t k = 0; k < m.threads; ++k) pool.emplace_back(worker);
-        // The job's own callbacks are used from this thread only.
-        bool cancelled = false;
-        while (done < m.samples && !stop) {
-            std::this_thread::sleep_for(std::chrono::milliseconds(20));
-            if (ctx.cancelled && ctx.cancelled()) {
-                cancelled = true;
-                stop = true;
-            }
-            ctx.report(progress0 + (0.99 - progress0) * static_cast<double>(done.load()) /
-                                       static_cast<double>(m.samples));
-        }
-        for (auto& th : pool) th.join();
-        if (cancelled || (ctx.cancelled && ctx.cancelled())) throw Cancelled();
-        if (!error.empty()) throw std::runtime_error(error);
-
-        json stats = json::object();
-        for (const auto& k : stat_keys) {
-            std::vector<double> v;
-            for (const auto& o : out)
-                if (o.summary.contains(k) && o.summary[k].is_number())
-                    v.push_back(o.summary[k].get<double>());
-            json st = {{"reference", reference[k]}, {"count", v.size()}};
-            if (!v.empty()) {
-                double mean = 0.0;
-                for (double x : v) mean += x;
-                mean /= static_cast<double>(v.size());
-                double var = 0.0;
-                for (double x : v) var += (x - mean) * (x - mean);
-                const double sd = v.size() > 1 ? std::sqrt(var / static_cast<double>(v.size() - 1)) : 0.0;
-                st["mean"] = mean;
-                st["std"] = sd;
-                st["min"] = *std::min_element(v.begin(), v.end());
-                st["max"] = *std::max_element(v.begin(), v.end());
-                if (reference[k].is_number()) {
-                    const double ref = reference[k].get<double>();
-                    st["difference"] = mean - ref;
-                    st["difference_pct"] =
-                        ref != 0.0 ? finite_or_null(100.0 * (mean - ref) / ref) : json(nullptr);
-                }
-            } else {
-                st["mean"] = st["std"] = st["min"] = st["max"] = nullptr;
-            }
-            stats[k] = st;
-        }
-        json exits = json::object();
-        for (const auto& o : out) {
-            const std::string e = o.summary.value("exit_reason", "?");
-            exits[e] = exits.value(e, 0) + 1;
-        }
-        json summary = stats;
-        summary["samples"] = m.samples;
-        summary["exit_reasons"] = exits;
-        summary["threads"] = m.threads;
-        summary["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        JobOutput res;
-        res.result = {{"summary", summary}, {"reference", reference}, {"spec", m.normalized}};
-        if (!tuning.is_null()) {
-            res.result["tuning"] = tuning;
-            res.result["summary"]["zeta"] = zeta;
-            res.result["summary"]["omega_rad_s"] = omega;
-        }
-        if (m.keep_samples) {
-            json samples = json::array();
-            for (std::size_t i = 0; i < out.size(); ++i) {
-                json e = {{"index", i}, {"dispersed", out[i].dispersed}};
-                for (const auto& k : stat_keys) e[k] = out[i].summary[k];
-                e["exit_reason"] = out[i].summary["exit_reason"];
-                samples.push_back(e);
-            }
-            res.result["samples"] = samples;
-        }
+        const std::vector<json> entries =
+            samples.fly_range(0, m.samples, zeta, omega, ctx, progress0, 0.99 - progress0);
+        JobOutput res =
+            assemble(m, samples.reference, entries, tuning, zeta, omega,
+                     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         ctx.report(1.0);
         return res;
+    };
+    // Issue 15: with chunk_samples, the daemon stores one montecarlo_chunk task per chunk, which
+    // any host may lease; the aggregate joins their samples in order. Without it (or with
+    // tuning) there are no tasks and the job runs as above.
+    t.tasks = [](const json& spec) {
+        const MonteCarloSpec m = read_montecarlo_spec(spec);
+        std::vector<json> tasks;
+        for (const auto& [first, count] : chunks_of(m))
+            tasks.push_back({{"type", "montecarlo_chunk"},
+                             {"spec", {{"montecarlo", m.normalized}, {"first", first}, {"count", count}}}});
+        return tasks;
+    };
+    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results) {
+        const MonteCarloSpec m = read_montecarlo_spec(spec);
+        const auto chunks = chunks_of(m);
+        if (results.size() != chunks.size())
+            throw std::logic_error("montecarlo: " + std::to_string(results.size()) + " chunk outcomes for " +
+                                   std::to_string(chunks.size()) + " chunks");
+        std::vector<json> entries;
+        entries.reserve(m.samples);
+        double wall_s = 0.0;
+        for (std::size_t c = 0; c < results.size(); ++c) {
+            // A failed sample fails the whole run, as it does without chunks.
+            if (!results[c].succeeded) throw std::runtime_error(results[c].error);
+            const json& samples = results[c].result.at("samples");
+            if (samples.size() != chunks[c].second)
+                throw std::logic_error("montecarlo: chunk " + std::to_string(c) + " has " +
+                                       std::to_string(samples.size()) + " samples");
+            for (const auto& e : samples) entries.push_back(e);
+            wall_s += results[c].result.value("wall_s", 0.0);
+        }
+        // wall_s: the chunks' own run times added (their work; the hosts ran them in parallel).
+        return assemble(m, results.front().result.at("reference"), entries, json(),
+                        m.nominal.control.tracking.zeta, m.nominal.control.tracking.omega_rad_s, wall_s);
+    };
+    return t;
+}
+
+// One chunk of a montecarlo's samples (a task of a fanned-out montecarlo): its sample entries,
+// the reference pass and its own run time.
+JobType make_montecarlo_chunk_job() {
+    JobType t;
+    t.name = "montecarlo_chunk";
+    t.description =
+        "samples [first, first + count) of a montecarlo spec (the task of a montecarlo with chunk_samples)";
+    t.validate = [](const json& spec) { return read_chunk_spec(spec).normalized; };
+    t.run = [](const json& spec, const JobContext& ctx) {
+        const auto t0 = std::chrono::steady_clock::now();
+        ChunkSpec c = read_chunk_spec(spec);
+        ctx.report(0.0);
+        Samples samples(c.m, c.first + c.count, ctx);
+        const auto& tr = c.m.nominal.control.tracking;
+        json entries = samples.fly_range(c.first, c.count, tr.zeta, tr.omega_rad_s, ctx, 0.0, 0.99);
+        JobOutput out;
+        out.result = {
+            {"samples", std::move(entries)},
+            {"reference", samples.reference},
+            {"first", c.first},
+            {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+        ctx.report(1.0);
+        return out;
     };
     return t;
 }

@@ -10,6 +10,7 @@ JobType make_sleep_job();  // diagnostic, used by the service tests
 JobType make_aerodb_job();
 JobType make_optimize_job();
 JobType make_montecarlo_job();
+JobType make_montecarlo_chunk_job();  // issue 15: one chunk of a montecarlo's samples, a task
 JobType make_patch_job();
 JobType make_sweep_job();
 JobType make_corridor_job();  // issue 14: entry flight-path angle corridor by scan and bisection
