@@ -127,8 +127,19 @@ def sweep_job(n):
                     "summary.heat_load_j_cm2", "summary.v_inf_out_mps", "summary.function_evaluations"]}}
 
 
-def single_host_table(job):
-    """The same sweep on one agad with its SQLite file (loopback), for the value-for-value check."""
+def montecarlo_job(chunk):
+    """A 60-sample Monte Carlo of the drag-tracking pass; with `chunk`, run as chunks of samples."""
+    job = json.load(open(os.path.join(SOURCE, "examples", "montecarlo_mars_hold_tracking.json")))
+    job.pop("name", None)
+    job["spec"].update({"samples": 60, "threads": 1})
+    if chunk:
+        job["spec"]["chunk_samples"] = chunk
+    return job
+
+
+def single_host_results(jobs):
+    """The jobs on one agad with its SQLite file (loopback), for the value-for-value checks: the
+    result document of each."""
     work = os.path.join(WORK, "single")
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(work)
@@ -139,10 +150,13 @@ def single_host_table(job):
                             stderr=open(os.path.join(work, "agad.log"), "w"))
     try:
         wait_until(lambda: probe(url), 30, "the single host did not start")
-        job_id = http("POST", url + "/v1/jobs", job)["id"]
-        wait_until(lambda: http("GET", url + f"/v1/jobs/{job_id}")["status"] in
-                   ("succeeded", "failed", "cancelled"), 600, "the single-host sweep did not finish")
-        return http("GET", url + f"/v1/jobs/{job_id}/table")
+        ids = [http("POST", url + "/v1/jobs", job)["id"] for job in jobs]
+        out = []
+        for job_id in ids:
+            wait_until(lambda: http("GET", url + f"/v1/jobs/{job_id}")["status"] in
+                       ("succeeded", "failed", "cancelled"), 600, "a single-host job did not finish")
+            out.append(http("GET", url + f"/v1/jobs/{job_id}/result"))
+        return out
     finally:
         proc.terminate()
         proc.wait(20)
@@ -219,7 +233,7 @@ def main():
     net = Net(3, use_netns)
     hosts = []
     failures = []
-    multi_table = sweep = None
+    multi_table = sweep = multi_mc = None
     try:
         net.setup()
         out = sh(PG_LOCAL, "destroy", pg_dir, check=False)
@@ -253,6 +267,17 @@ def main():
         log(f"cancel through host{other.i} of a job on host{runner}: stopped after {stopped} s")
         if stopped is None or stopped > 2.0:
             failures.append(f"cross-host cancellation took {stopped} s (limit 2 s)")
+
+        # Monte Carlo chunks as tasks on every host (issue 15): compared below with the same
+        # spec run whole (no chunks) on one host.
+        mc_id = http("POST", hosts[2].url + "/v1/jobs", montecarlo_job(5))["id"]
+        wait_until(lambda: psql(uri, f"SELECT status FROM jobs WHERE id = '{mc_id}'") in
+                   ("succeeded", "failed", "cancelled"), 300, "the chunked montecarlo did not finish")
+        mc_hosts = psql(uri, f"SELECT host_id, COUNT(*) FROM tasks WHERE job_id = '{mc_id}' GROUP BY 1 ORDER BY 1")
+        log("montecarlo chunks by host:", mc_hosts.replace("\n", ", "))
+        if len(mc_hosts.splitlines()) < 2:
+            failures.append("the montecarlo's chunks all ran on one host")
+        multi_mc = http("GET", hosts[0].url + f"/v1/jobs/{mc_id}/result")
 
         # A 200-case sweep of real passes (the case is the unit of lease and retry); any host
         # may run any case. Submitted through host1, which is cut off later: the job lives in
@@ -367,7 +392,15 @@ def main():
         sh(PG_LOCAL, "stop", pg_dir, check=False)
         net.teardown()
     if multi_table is not None:
-        single_table = single_host_table(sweep)
+        single_mc, single_sweep = single_host_results([montecarlo_job(None), sweep])
+        single_table = single_sweep["table"]
+        for doc in (multi_mc, single_mc):
+            doc["summary"].pop("wall_s")  # a run time, the one value that may differ
+            doc["spec"].pop("chunk_samples", None)
+        log(f"montecarlo in chunks on three hosts vs whole on one: "
+            f"{'equal' if multi_mc == single_mc else 'DIFFERENT'}")
+        if multi_mc != single_mc:
+            failures.append("the chunked montecarlo's result differs from the whole run's")
         rows_equal = sum(1 for a, b in zip(multi_table["rows"], single_table["rows"]) if a == b)
         log(f"single-host run (one agad, SQLite): {len(single_table['rows'])} rows; rows equal value for "
             f"value {rows_equal}/{len(multi_table['rows'])}")
