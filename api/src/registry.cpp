@@ -20,6 +20,7 @@ const std::vector<JobType>& registry() {
         t.push_back(make_sleep_job());
         t.push_back(make_aerodb_job());
         t.push_back(make_optimize_job());
+        t.push_back(make_optimize_island_job());  // issue 15: its tasks
         t.push_back(make_montecarlo_job());
         t.push_back(make_montecarlo_chunk_job());  // issue 15: its tasks
         t.push_back(make_patch_job());

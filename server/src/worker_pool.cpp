@@ -378,12 +378,28 @@ void WorkerPool::aggregate(const std::string& job_id) {
             r.error = t.error.value_or("");
             results.push_back(std::move(r));
         }
-        const aga::api::JobOutput out = type->aggregate(rec->job.at("spec"), results);
-        const bool stored = m_store.finish_succeeded(job_id, rec->attempts, out.result, std::nullopt);
+        aga::api::JobOutput out = type->aggregate(rec->job.at("spec"), results);
+        // An aggregate may fly a pass of its own (optimize's chosen solution, issue 15): its
+        // trajectories are stored as a job's are.
+        std::optional<std::string> blob, ga_blob;
+        if (out.trajectory) {
+            decimate(*out.trajectory, m_config.max_trajectory_points);
+            blob = encode_trajectory(*out.trajectory);
+        }
+        if (out.ga_trajectory) {
+            decimate(*out.ga_trajectory, m_config.max_trajectory_points);
+            ga_blob = encode_trajectory(*out.ga_trajectory);
+        }
+        const bool stored = m_store.finish_succeeded(job_id, rec->attempts, out.result, blob, ga_blob);
         log_event(stored ? "job.succeeded" : "job.discarded",
                   {{"id", job_id}, {"type", rec->type}, {"tasks", results.size()}});
         if (stored) m_metrics.record_job(rec->type, "succeeded", 0.0);
         return;
+    } catch (const std::runtime_error& e) {
+        // A task's own failure that fails the job (a Monte Carlo sample, an optimize island):
+        // its message is meant for users, as a job's run_failed is.
+        code = "run_failed";
+        message = e.what();
     } catch (const std::exception& e) {
         code = "internal_error";
         message = "the job's results could not be aggregated";

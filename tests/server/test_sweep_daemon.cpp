@@ -264,3 +264,38 @@ TEST_F(SweepDaemon, MonteCarloChunksEqualTheWholeRunAcrossAKill) {
     EXPECT_EQ(fanned["samples"].size(), 50u);
     EXPECT_EQ(fanned, local);  // bit for bit: JSON numbers round-trip exactly
 }
+
+// Issue 15: an optimize with island_tasks runs one task per seed on every worker; the aggregate
+// joins the islands as the planner does, and the result (Pareto front, islands, chosen solution
+// and its pass) equals the islands run together in-process, the run times aside.
+TEST_F(SweepDaemon, OptimizeIslandsAsTasksEqualTheArchipelagoRun) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/optimize_mars_9kms.json");
+    json whole = json::parse(in);
+    whole.erase("name");
+    whole["spec"]["population"] = 20;
+    whole["spec"]["neighbourhood"] = 4;
+    whole["spec"]["generations"] = 6;
+    whole["spec"]["seeds"] = {3, 1, 4};
+    json fanned_job = whole;
+    fanned_job["spec"]["island_tasks"] = true;
+    start();
+    const std::string id = agad->submit(fanned_job);
+    const json done = agad->wait_finished(id, 300);
+    ASSERT_EQ(done["status"], "succeeded") << done.dump();
+    const json islands = cases(id);
+    ASSERT_EQ(islands.size(), 3u);
+    EXPECT_EQ(agad->get("/v1/jobs/" + id + "/trajectory").status, 200);
+    EXPECT_EQ(agad->get("/v1/jobs/" + id + "/trajectory?pass=ga").status, 200);
+
+    json fanned = agad->get("/v1/jobs/" + id + "/result").doc();
+    json local = aga::api::run_job(whole).result;
+    for (json* r : {&fanned, &local}) {
+        ASSERT_TRUE(r->at("summary")["wall_s"].is_number());
+        r->at("summary").erase("wall_s");
+        r->at("summary").erase("evaluations_per_s");  // evaluations over wall_s
+    }
+    EXPECT_EQ(fanned["spec"]["island_tasks"], true);
+    fanned["spec"].erase("island_tasks");
+    EXPECT_EQ(fanned["islands"].size(), 3u);
+    EXPECT_EQ(fanned, local);
+}

@@ -1,6 +1,7 @@
 // `optimize` (CONTRACT.md): the reference-trajectory planner of chapter 7 on a simulate spec
 // without its control. Result: the Pareto front, the chosen solution's node control (which a
 // simulate job accepts as it is), its simulate summary and its comparison with the GA.
+#include <chrono>
 #include <cmath>
 #include <thread>
 
@@ -25,6 +26,7 @@ const std::initializer_list<const char*> planner_keys = {"objectives",
                                                          "f",
                                                          "seed",
                                                          "seeds",
+                                                         "island_tasks",
                                                          "islands",
                                                          "bank_bounds_deg",
                                                          "flight_path_angle_bounds_deg",
@@ -43,6 +45,9 @@ const std::initializer_list<const char*> planner_keys = {"objectives",
 struct OptimizeSpec {
     SimulateSpec sim;
     planning::PlannerSettings planner;
+    // Issue 15: the daemon runs each island (seed) as a task any host may lease; the result is
+    // the same as the islands run together.
+    bool island_tasks = false;
     json normalized;
 };
 
@@ -179,6 +184,8 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     }
     if (p.seeds.size() > 64) r.fail("seeds", "'spec.seeds' allows at most 64 islands");
     n["seeds"] = p.seeds;
+    o.island_tasks = r.boolean("island_tasks", false);
+    if (o.island_tasks) n["island_tasks"] = true;  // only when asked: older results keep their keys
 
     // Bounds [lower, upper] (equal ends fix the variable), or the defaults.
     auto pair = [&](const char* key, double lo_d, double hi_d, Range range) {
@@ -345,6 +352,156 @@ json evaluation_json(const planning::PlannerSettings& p, const planning::Evaluat
               {"exit_reason", exit_reason_name(s.exit_reason)}}}};
 }
 
+// The result of an optimize from the planner's result: the chosen solution flown with its
+// trajectory and against the GA, the Pareto front and the islands. The run and the aggregate of
+// the island tasks both end here.
+JobOutput optimize_output(OptimizeSpec& o, const planning::PlannerResult& pr, const JobContext& ctx) {
+    planning::PlannerSettings& p = o.planner;
+    // The chosen solution as a simulate spec, flown with its trajectory, and against the GA.
+    const planning::Decision d = planning::decode(p, pr.chosen.x);
+    const json control = control_json(p, d, o.normalized["angle_of_attack"]);
+    json sim_spec = o.sim.normalized;
+    sim_spec["control"] = control;
+    if (sim_spec["initial_state"].contains("flight_path_angle_deg"))
+        sim_spec["initial_state"]["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
+    SimulateSpec chosen = read_simulate_spec(sim_spec);
+    chosen.settings.initial_state = planning::initial_state(p, d.flight_path_angle_rad);
+    const SimulationResult ra = fly_pass(chosen, ctx);
+    SimulateSpec ga = without_atmosphere(chosen);
+    ga.settings.record_trajectory = chosen.settings.record_trajectory;  // served as ?pass=ga
+    const SimulationResult rg = fly_pass(ga, ctx);
+
+    json summary = summary_json(ra.summary, o.sim.body_name);
+    summary["feasible"] = pr.chosen.feasible;
+    summary["evaluations"] = pr.evaluations;
+    summary["wall_s"] = pr.wall_s;
+    summary["generations"] = pr.generations_done;
+    summary["islands"] = p.seeds.size();
+    summary["pareto_size"] = pr.pareto.size();
+    summary["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
+    summary["evaluations_per_s"] = pr.wall_s > 0 ? pr.evaluations / pr.wall_s : 0.0;
+    json pareto = json::array();
+    for (const auto& e : pr.pareto) pareto.push_back(evaluation_json(p, e));
+    json islands = json::array();
+    for (const auto& i : pr.islands) {
+        json isl = {{"seed", i.seed}, {"evaluations", i.evaluations}, {"feasible", i.feasible}};
+        if (i.feasible) {
+            json ob = json::object();
+            for (std::size_t k = 0; k < p.objectives.size(); ++k) {
+                const bool neg = p.objectives[k].kind == planning::Objective::Kind::max_atmospheric_bending ||
+                                 p.objectives[k].kind == planning::Objective::Kind::max_velocity_bending;
+                ob[p.objectives[k].name()] = neg ? -i.best_objectives[k] : i.best_objectives[k];
+            }
+            isl["best_objectives"] = ob;
+        }
+        islands.push_back(isl);
+    }
+    const json sg = summary_json(rg.summary, o.sim.body_name);
+    JobOutput out;
+    out.result = {{"summary", summary},
+                  {"control", control},
+                  {"chosen", evaluation_json(p, pr.chosen)},
+                  {"simulate_spec", chosen.normalized},
+                  {"compare", {{"ga", sg}, {"aga", summary_json(ra.summary, o.sim.body_name)}}},
+                  {"pareto", pareto},
+                  {"islands", islands},
+                  {"spec", o.normalized},
+                  {"trajectory", trajectory_info(chosen, {"ga", "aga"})}};
+    out.result["summary"]["outcome"] = {{"ga", sg["outcome"]}, {"aga", summary["outcome"]}};
+    out.trajectory = trajectory_table(ra.samples);
+    out.ga_trajectory = trajectory_table(rg.samples);
+    return out;
+}
+
+// ---- islands as tasks (issue 15) ----
+// An island's outcome as a task stores it. Numbers that may be infinite or NaN are written as
+// strings, so the document round-trips exactly (JSON has no such numbers). Of the pass summary
+// only what the result reports of a solution is kept (evaluation_json's constraints).
+json number_json(double v) {
+    if (std::isfinite(v)) return v;
+    return std::isnan(v) ? "nan" : v > 0 ? "inf" : "-inf";
+}
+double number_from(const json& v) {
+    if (v.is_number()) return v.get<double>();
+    const std::string s = v.get<std::string>();
+    return s == "nan" ? std::nan("") : s == "inf" ? HUGE_VAL : -HUGE_VAL;
+}
+json numbers_json(const std::vector<double>& v) {
+    json a = json::array();
+    for (double x : v) a.push_back(number_json(x));
+    return a;
+}
+std::vector<double> numbers_from(const json& a) {
+    std::vector<double> v;
+    for (const auto& x : a) v.push_back(number_from(x));
+    return v;
+}
+
+json island_json(const planning::IslandOutcome& isl) {
+    json pop = json::array();
+    for (const auto& e : isl.evaluations)
+        pop.push_back({{"x", numbers_json(e.x)},
+                       {"objectives", numbers_json(e.objectives)},
+                       {"fitness", numbers_json(e.fitness)},
+                       {"penalty", number_json(e.penalty)},
+                       {"feasible", e.feasible},
+                       {"island", e.island},
+                       {"max_g_load", number_json(e.summary.max_g_load)},
+                       {"max_heat_flux_w_m2", number_json(e.summary.max_heat_flux_w_m2)},
+                       {"eccentricity_out", number_json(e.summary.conic_out.eccentricity)},
+                       {"exit_reason", static_cast<int>(e.summary.exit_reason)}});
+    return {{"seed", isl.report.seed},
+            {"evaluations", isl.report.evaluations},
+            {"feasible", isl.report.feasible},
+            {"best_objectives", numbers_json(isl.report.best_objectives)},
+            {"generations_done", isl.generations_done},
+            {"population", pop}};
+}
+
+planning::IslandOutcome island_from_json(const json& j) {
+    planning::IslandOutcome isl;
+    isl.report.seed = j.at("seed").get<unsigned>();
+    isl.report.evaluations = j.at("evaluations").get<long>();
+    isl.report.feasible = j.at("feasible").get<bool>();
+    isl.report.best_objectives = numbers_from(j.at("best_objectives"));
+    isl.generations_done = j.at("generations_done").get<std::size_t>();
+    for (const auto& e : j.at("population")) {
+        planning::Evaluation ev;
+        ev.x = numbers_from(e.at("x"));
+        ev.objectives = numbers_from(e.at("objectives"));
+        ev.fitness = numbers_from(e.at("fitness"));
+        ev.penalty = number_from(e.at("penalty"));
+        ev.feasible = e.at("feasible").get<bool>();
+        ev.island = e.at("island").get<std::size_t>();
+        ev.summary.max_g_load = number_from(e.at("max_g_load"));
+        ev.summary.max_heat_flux_w_m2 = number_from(e.at("max_heat_flux_w_m2"));
+        ev.summary.conic_out.eccentricity = number_from(e.at("eccentricity_out"));
+        ev.summary.exit_reason = static_cast<ExitReason>(e.at("exit_reason").get<int>());
+        isl.evaluations.push_back(std::move(ev));
+    }
+    return isl;
+}
+
+struct IslandSpec {
+    OptimizeSpec o;
+    std::size_t island = 0;
+};
+
+IslandSpec read_island_spec(const json& spec) {
+    const Reader r(spec, "spec");
+    r.allow_only({"optimize", "island"});
+    IslandSpec i;
+    try {
+        i.o = read_optimize_spec(r.raw("optimize"));
+    } catch (const ValidationError& e) {
+        throw ValidationError("spec.optimize" + e.field().substr(std::min<std::size_t>(4, e.field().size())),
+                              e.what());
+    }
+    (void)r.raw("island");  // required
+    i.island = r.whole("island", 0.0, Range::closed(0.0, static_cast<double>(i.o.planner.seeds.size() - 1)));
+    return i;
+}
+
 }  // namespace
 
 JobType make_optimize_job() {
@@ -362,61 +519,61 @@ JobType make_optimize_job() {
         p.cancelled = ctx.cancelled;
         const planning::PlannerResult pr = planning::plan(p);
         if (pr.cancelled) throw Cancelled();
-
-        // The chosen solution as a simulate spec, flown with its trajectory, and against the GA.
-        const planning::Decision d = planning::decode(p, pr.chosen.x);
-        const json control = control_json(p, d, o.normalized["angle_of_attack"]);
-        json sim_spec = o.sim.normalized;
-        sim_spec["control"] = control;
-        if (sim_spec["initial_state"].contains("flight_path_angle_deg"))
-            sim_spec["initial_state"]["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
-        SimulateSpec chosen = read_simulate_spec(sim_spec);
-        chosen.settings.initial_state = planning::initial_state(p, d.flight_path_angle_rad);
-        const SimulationResult ra = fly_pass(chosen, ctx);
-        SimulateSpec ga = without_atmosphere(chosen);
-        ga.settings.record_trajectory = chosen.settings.record_trajectory;  // served as ?pass=ga
-        const SimulationResult rg = fly_pass(ga, ctx);
-
-        json summary = summary_json(ra.summary, o.sim.body_name);
-        summary["feasible"] = pr.chosen.feasible;
-        summary["evaluations"] = pr.evaluations;
-        summary["wall_s"] = pr.wall_s;
-        summary["generations"] = pr.generations_done;
-        summary["islands"] = p.seeds.size();
-        summary["pareto_size"] = pr.pareto.size();
-        summary["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
-        summary["evaluations_per_s"] = pr.wall_s > 0 ? pr.evaluations / pr.wall_s : 0.0;
-        json pareto = json::array();
-        for (const auto& e : pr.pareto) pareto.push_back(evaluation_json(p, e));
-        json islands = json::array();
-        for (const auto& i : pr.islands) {
-            json isl = {{"seed", i.seed}, {"evaluations", i.evaluations}, {"feasible", i.feasible}};
-            if (i.feasible) {
-                json ob = json::object();
-                for (std::size_t k = 0; k < p.objectives.size(); ++k) {
-                    const bool neg =
-                        p.objectives[k].kind == planning::Objective::Kind::max_atmospheric_bending ||
-                        p.objectives[k].kind == planning::Objective::Kind::max_velocity_bending;
-                    ob[p.objectives[k].name()] = neg ? -i.best_objectives[k] : i.best_objectives[k];
-                }
-                isl["best_objectives"] = ob;
-            }
-            islands.push_back(isl);
+        JobOutput out = optimize_output(o, pr, ctx);
+        ctx.report(1.0);
+        return out;
+    };
+    // Issue 15: with island_tasks, one optimize_island task per seed; the aggregate joins the
+    // islands' final populations as plan() does and flies the chosen solution.
+    t.tasks = [](const json& spec) {
+        const OptimizeSpec o = read_optimize_spec(spec);
+        std::vector<json> tasks;
+        if (!o.island_tasks) return tasks;
+        for (std::size_t k = 0; k < o.planner.seeds.size(); ++k)
+            tasks.push_back(
+                {{"type", "optimize_island"}, {"spec", {{"optimize", o.normalized}, {"island", k}}}});
+        return tasks;
+    };
+    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results) {
+        OptimizeSpec o = read_optimize_spec(spec);
+        if (results.size() != o.planner.seeds.size())
+            throw std::logic_error("optimize: " + std::to_string(results.size()) + " island outcomes for " +
+                                   std::to_string(o.planner.seeds.size()) + " seeds");
+        std::vector<planning::IslandOutcome> islands;
+        double wall_s = 0.0;
+        for (const auto& r : results) {
+            if (!r.succeeded) throw std::runtime_error(r.error);
+            islands.push_back(island_from_json(r.result));
+            wall_s += r.result.value("wall_s", 0.0);
         }
-        const json sg = summary_json(rg.summary, o.sim.body_name);
+        planning::PlannerResult pr = planning::combine_islands(o.planner, islands);
+        pr.wall_s = wall_s;  // the islands' own run times added (they ran in parallel)
+        return optimize_output(o, pr, JobContext{});
+    };
+    return t;
+}
+
+// One island of an optimize spec (a task of an optimize with island_tasks): its final
+// population, evaluated.
+JobType make_optimize_island_job() {
+    JobType t;
+    t.name = "optimize_island";
+    t.description = "island (seed index) k of an optimize spec (the task of an optimize with island_tasks)";
+    t.validate = [](const json& spec) {
+        const IslandSpec i = read_island_spec(spec);
+        return json{{"optimize", i.o.normalized}, {"island", i.island}};
+    };
+    t.run = [](const json& spec, const JobContext& ctx) {
+        const auto t0 = std::chrono::steady_clock::now();
+        IslandSpec i = read_island_spec(spec);
+        ctx.report(0.0);
+        i.o.planner.progress = [&](double f) { ctx.report(f); };
+        i.o.planner.cancelled = ctx.cancelled;
+        const planning::IslandOutcome isl = planning::evolve_island(i.o.planner, i.island);
+        if (isl.cancelled) throw Cancelled();
         JobOutput out;
-        out.result = {{"summary", summary},
-                      {"control", control},
-                      {"chosen", evaluation_json(p, pr.chosen)},
-                      {"simulate_spec", chosen.normalized},
-                      {"compare", {{"ga", sg}, {"aga", summary_json(ra.summary, o.sim.body_name)}}},
-                      {"pareto", pareto},
-                      {"islands", islands},
-                      {"spec", o.normalized},
-                      {"trajectory", trajectory_info(chosen, {"ga", "aga"})}};
-        out.result["summary"]["outcome"] = {{"ga", sg["outcome"]}, {"aga", summary["outcome"]}};
-        out.trajectory = trajectory_table(ra.samples);
-        out.ga_trajectory = trajectory_table(rg.samples);
+        out.result = island_json(isl);
+        out.result["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         ctx.report(1.0);
         return out;
     };

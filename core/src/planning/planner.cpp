@@ -267,15 +267,42 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
     return e;
 }
 
-PlannerResult plan(const PlannerSettings& s_in) {
-    check(s_in);
-    const auto t0 = std::chrono::steady_clock::now();
+namespace {
+// An island's final population re-evaluated for its constraint values and pass summaries.
+IslandOutcome finish_island(const PlannerSettings& s, std::size_t k, const pagmo::population& pop) {
+    IslandOutcome out;
+    IslandReport& rep = out.report;
+    rep.seed = s.seeds[k];
+    rep.evaluations = static_cast<long>(pop.get_problem().get_fevals());
+    for (const auto& x : pop.get_x()) {
+        Evaluation e = evaluate(s, x);
+        e.island = k;
+        ++rep.evaluations;
+        if (e.feasible && (!rep.feasible || e.objectives[0] < rep.best_objectives[0])) {
+            rep.feasible = true;
+            rep.best_objectives = e.objectives;
+        }
+        out.evaluations.push_back(std::move(e));
+    }
+    return out;
+}
+
+std::shared_ptr<PlannerSettings> without_callbacks(const PlannerSettings& s_in) {
     auto s = std::make_shared<PlannerSettings>(s_in);
     s->progress = nullptr;
     s->cancelled = nullptr;
-    PlannerResult res;
+    return s;
+}
+}  // namespace
+
+PlannerResult plan(const PlannerSettings& s_in) {
+    check(s_in);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto s = without_callbacks(s_in);
+    std::size_t generations_done = 0;
+    bool cancelled = false;
     // One thread island per seed, no migration (the default unconnected topology), so every
-    // island is the run its seed alone would give.
+    // island is the run its seed alone would give (evolve_island, run as a task elsewhere).
     pagmo::archipelago archi;
     const pagmo::problem prob{NodeProblem{s}};
     for (unsigned seed : s->seeds)
@@ -283,38 +310,63 @@ PlannerResult plan(const PlannerSettings& s_in) {
                         static_cast<pagmo::population::size_type>(s->population), seed);
     for (std::size_t g = 0; g < s->generations; ++g) {
         if (s_in.cancelled && s_in.cancelled()) {
-            res.cancelled = true;
+            cancelled = true;
             break;
         }
         archi.evolve(1);
         archi.wait_check();
-        res.generations_done = g + 1;
+        generations_done = g + 1;
         if (s_in.progress)
             s_in.progress(static_cast<double>(g + 1) / static_cast<double>(s->generations + 1));
     }
 
-    // Final populations, re-evaluated for their constraint values and pass summaries.
-    std::vector<Evaluation> all;
+    std::vector<IslandOutcome> islands;
     std::size_t k = 0;
-    for (const auto& isl : archi) {
-        const pagmo::population pop = isl.get_population();
-        IslandReport rep;
-        rep.seed = s->seeds[k];
-        rep.evaluations = static_cast<long>(pop.get_problem().get_fevals());
-        const auto& xs = pop.get_x();
-        for (const auto& x : xs) {
-            Evaluation e = evaluate(*s, x);
-            e.island = k;
-            ++rep.evaluations;
-            if (e.feasible && (!rep.feasible || e.objectives[0] < rep.best_objectives[0])) {
-                rep.feasible = true;
-                rep.best_objectives = e.objectives;
-            }
-            all.push_back(std::move(e));
+    for (const auto& isl : archi) islands.push_back(finish_island(*s, k++, isl.get_population()));
+    PlannerResult res = combine_islands(*s, islands);
+    res.cancelled = cancelled;
+    res.generations_done = generations_done;
+    if (s_in.progress) s_in.progress(1.0);
+    res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return res;
+}
+
+IslandOutcome evolve_island(const PlannerSettings& s_in, std::size_t k) {
+    check(s_in);
+    if (k >= s_in.seeds.size()) throw std::invalid_argument("island: no seed " + std::to_string(k));
+    auto s = without_callbacks(s_in);
+    const unsigned seed = s->seeds[k];
+    // What the archipelago's island k does: the same population and algorithm from the seed,
+    // one evolve per generation on the same algorithm object (MOEA/D keeps its engine and
+    // memory between calls, as the island keeps its algorithm).
+    const pagmo::problem prob{NodeProblem{s}};
+    pagmo::population pop{prob, static_cast<pagmo::population::size_type>(s->population), seed};
+    pagmo::algorithm algo = make_moead(*s, seed);
+    std::size_t generations_done = 0;
+    bool cancelled = false;
+    for (std::size_t g = 0; g < s->generations; ++g) {
+        if (s_in.cancelled && s_in.cancelled()) {
+            cancelled = true;
+            break;
         }
-        res.evaluations += rep.evaluations;
-        res.islands.push_back(rep);
-        ++k;
+        pop = algo.evolve(pop);
+        generations_done = g + 1;
+        if (s_in.progress)
+            s_in.progress(static_cast<double>(g + 1) / static_cast<double>(s->generations + 1));
+    }
+    IslandOutcome out = finish_island(*s, k, pop);
+    out.generations_done = generations_done;
+    out.cancelled = cancelled;
+    return out;
+}
+
+PlannerResult combine_islands(const PlannerSettings& s, const std::vector<IslandOutcome>& islands) {
+    PlannerResult res;
+    std::vector<Evaluation> all;
+    for (const auto& isl : islands) {
+        res.evaluations += isl.report.evaluations;
+        res.islands.push_back(isl.report);
+        all.insert(all.end(), isl.evaluations.begin(), isl.evaluations.end());
     }
     for (const auto& e : all) {
         if (!e.feasible) continue;
@@ -337,7 +389,7 @@ PlannerResult plan(const PlannerSettings& s_in) {
         for (const auto& p : res.pareto) {
             bool ok = true;
             for (std::size_t i = 1; i < p.objectives.size(); ++i)
-                ok = ok && p.objectives[i] <= s->selection_max_secondary;
+                ok = ok && p.objectives[i] <= s.selection_max_secondary;
             if (ok && (!best || p.objectives[0] < best->objectives[0])) best = &p;
         }
         res.chosen = best ? *best : res.pareto.front();
@@ -346,8 +398,8 @@ PlannerResult plan(const PlannerSettings& s_in) {
             return a.penalty < b.penalty || (a.penalty == b.penalty && a.fitness < b.fitness);
         });
     }
-    if (s_in.progress) s_in.progress(1.0);
-    res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (const auto& isl : islands)
+        res.generations_done = std::max(res.generations_done, isl.generations_done);
     return res;
 }
 

@@ -9,6 +9,7 @@ JobType make_compare_job();
 JobType make_sleep_job();  // diagnostic, used by the service tests
 JobType make_aerodb_job();
 JobType make_optimize_job();
+JobType make_optimize_island_job();  // issue 15: one island of an optimize, a task
 JobType make_montecarlo_job();
 JobType make_montecarlo_chunk_job();  // issue 15: one chunk of a montecarlo's samples, a task
 JobType make_patch_job();

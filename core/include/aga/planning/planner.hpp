@@ -116,6 +116,19 @@ struct PlannerResult {
 
 PlannerResult plan(const PlannerSettings& s);
 
+// Issue 15: the islands of `plan` one at a time, so that each can run as a task on any host.
+// evolve_island(s, k) is island k of plan(s) (seed s.seeds[k]) alone: its final population
+// evaluated, bit for bit what plan's island k holds; combine_islands joins the outcomes of
+// every island, in seed order, into plan's result (without wall_s).
+struct IslandOutcome {
+    IslandReport report;
+    std::vector<Evaluation> evaluations;  // the final population, island = k
+    std::size_t generations_done = 0;
+    bool cancelled = false;
+};
+IslandOutcome evolve_island(const PlannerSettings& s, std::size_t k);
+PlannerResult combine_islands(const PlannerSettings& s, const std::vector<IslandOutcome>& islands);
+
 // Section 6.3.1: MOEA/D wired as in `plan`, on the Himmelblau function over -5 <= x <= 0,
 // 0 <= y <= 5 (both objectives the same function). Returns the best point found and its value.
 struct HimmelblauResult {
