@@ -24,6 +24,7 @@ const std::vector<JobType>& registry() {
         t.push_back(make_montecarlo_job());
         t.push_back(make_montecarlo_chunk_job());  // issue 15: its tasks
         t.push_back(make_patch_job());
+        t.push_back(make_patch_island_job());  // issue 15: its tasks
         t.push_back(make_sweep_job());
         t.push_back(make_corridor_job());
         return t;

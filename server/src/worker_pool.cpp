@@ -378,6 +378,10 @@ void WorkerPool::aggregate(const std::string& job_id) {
             r.error = t.error.value_or("");
             results.push_back(std::move(r));
         }
+        // The aggregate reads the job's spec again: under this agad's file policy and limits,
+        // as the job's tasks were.
+        const aga::api::FilePolicyScope files(m_config.files);
+        const aga::api::LimitsScope limits(m_config.limits);
         aga::api::JobOutput out = type->aggregate(rec->job.at("spec"), results);
         // An aggregate may fly a pass of its own (optimize's chosen solution, issue 15): its
         // trajectories are stored as a job's are.

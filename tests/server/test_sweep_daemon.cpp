@@ -299,3 +299,30 @@ TEST_F(SweepDaemon, OptimizeIslandsAsTasksEqualTheArchipelagoRun) {
     EXPECT_EQ(fanned["islands"].size(), 3u);
     EXPECT_EQ(fanned, local);
 }
+
+// Issue 15: a patch with optimize.island_tasks runs each island of its embedded optimisation as
+// a task; the aggregate flies the leg with the best champion, and the result equals the islands
+// run together in-process.
+TEST_F(SweepDaemon, PatchIslandsAsTasksEqualTheWholeRun) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/patch_rosetta_mars_optimize.json");
+    json whole = json::parse(in);
+    whole.erase("name");
+    whole["spec"]["optimize"]["population"] = 8;
+    whole["spec"]["optimize"]["generations"] = 3;
+    whole["spec"]["optimize"]["islands"] = 3;
+    json fanned_job = whole;
+    fanned_job["spec"]["optimize"]["island_tasks"] = true;
+    start();
+    const std::string id = agad->submit(fanned_job);
+    const json done = agad->wait_finished(id, 300);
+    ASSERT_EQ(done["status"], "succeeded") << done.dump();
+    ASSERT_EQ(cases(id).size(), 3u);
+    EXPECT_EQ(agad->get("/v1/jobs/" + id + "/trajectory").status, 200);
+
+    json fanned = agad->get("/v1/jobs/" + id + "/result").doc();
+    json local = aga::api::run_job(whole).result;
+    EXPECT_EQ(fanned["spec"]["optimize"]["island_tasks"], true);
+    fanned["spec"]["optimize"].erase("island_tasks");
+    ASSERT_EQ(fanned["optimisation"]["islands"].size(), 3u) << fanned["optimisation"].dump();
+    EXPECT_EQ(fanned, local);
+}

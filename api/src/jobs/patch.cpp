@@ -190,7 +190,7 @@ namespace {
 using namespace patch_job;
 
 // The run's ephemeris, body and targeting; then the optimisation (if any), the leg and the result.
-JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
+JobOutput run_patch(const json& spec_in, const JobContext& ctx, const IslandChoice& islands = {}) {
     const json spec = validate_patch(spec_in);
     const std::string choice = spec["ephemeris"].get<std::string>();
     // The job context's kernels, else the ones the program loaded at start-up.
@@ -244,7 +244,12 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx) {
         // optimisation's control, when there is one).
         std::optional<Optimised> opt;
         if (p.optimize) {
-            opt = optimise_pass(run, targeting, entry);
+            opt = optimise_pass(run, targeting, entry, islands);
+            if (islands.only) {  // one island as a task: its champion is the task's result
+                JobOutput out;
+                out.result = opt->document;
+                return out;
+            }
             entry = opt->entry;
         }
         std::optional<SimulateSpec> aga;
@@ -302,6 +307,66 @@ JobType make_patch_job() {
         "leg patching: an arrival targeted into the atmosphere, AGA and GA passes, heliocentric before/after";
     t.validate = [](const json& spec) { return validate_patch(spec); };
     t.run = [](const json& spec, const JobContext& ctx) { return run_patch(spec, ctx); };
+    // Issue 15: with optimize.island_tasks, one patch_island task per island; the aggregate
+    // takes the islands' champions and flies the leg as the whole run does.
+    t.tasks = [](const json& spec) {
+        std::vector<json> tasks;
+        const json& op = spec.contains("optimize") ? spec["optimize"] : json();
+        if (!op.is_object() || !op.value("island_tasks", false)) return tasks;
+        for (std::size_t k = 0; k < op.at("islands").get<std::size_t>(); ++k)
+            tasks.push_back({{"type", "patch_island"}, {"spec", {{"patch", spec}, {"island", k}}}});
+        return tasks;
+    };
+    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results) {
+        std::vector<planning::ScalarResult> champions;
+        for (const auto& r : results) {
+            if (!r.succeeded) throw std::runtime_error(r.error);
+            planning::ScalarResult c;
+            c.x = r.result.at("x").get<std::vector<double>>();
+            c.f = r.result.at("f").get<double>();
+            c.evaluations = r.result.at("evaluations").get<long>();
+            champions.push_back(std::move(c));
+        }
+        IslandChoice choice;
+        choice.given = &champions;
+        return run_patch(spec, JobContext{}, choice);
+    };
+    return t;
+}
+
+// Island k of a patch's embedded optimisation (a task of a patch with optimize.island_tasks):
+// {"x", "f", "evaluations", "seed"} of its SADE champion.
+JobType make_patch_island_job() {
+    JobType t;
+    t.name = "patch_island";
+    t.description =
+        "island k of a patch spec's embedded optimisation (the task of a patch with island_tasks)";
+    const auto read = [](const json& spec) {
+        const Reader r(spec, "spec");
+        r.allow_only({"patch", "island"});
+        json patch;
+        try {
+            patch = validate_patch(r.raw("patch"));
+        } catch (const ValidationError& e) {
+            throw ValidationError("spec.patch" + e.field().substr(std::min<std::size_t>(4, e.field().size())),
+                                  e.what());
+        }
+        if (!patch.contains("optimize"))
+            r.fail("patch",
+                   "'spec.patch' has no 'optimize': a patch_island runs an island of its optimisation");
+        (void)r.raw("island");  // required
+        const std::size_t k = r.whole(
+            "island", 0.0,
+            Range::closed(0.0, static_cast<double>(patch["optimize"]["islands"].get<std::size_t>() - 1)));
+        return json{{"patch", patch}, {"island", k}};
+    };
+    t.validate = read;
+    t.run = [read](const json& spec, const JobContext& ctx) {
+        const json s = read(spec);
+        IslandChoice choice;
+        choice.only = s["island"].get<std::size_t>();
+        return run_patch(s["patch"], ctx, choice);
+    };
     return t;
 }
 

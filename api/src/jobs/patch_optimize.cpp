@@ -133,7 +133,8 @@ json control_json(const ControlSpec& cs, const OptimizeSettings& op) {
 
 }  // namespace
 
-Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegEntry& entry) {
+Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegEntry& entry,
+                        const IslandChoice& choice) {
     // Decision variables: [the entry flight-path angle relative to the rotating atmosphere,
     // when `flight_path_angle_bounds_deg` is given: each candidate is targeted again with the
     // same V-infinity and B-plane angle] + the law's variables (bank magnitudes at nodes equally
@@ -199,7 +200,44 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
     // champion wins (ties: the lowest seed), so the answer does not depend on the thread count.
     std::vector<planning::ScalarResult> results(op.islands);
     std::vector<std::exception_ptr> failures(op.islands);
-    std::atomic<std::size_t> next{0};
+    if (choice.only) {
+        // One island as a task: its SADE run alone, as the pool below would run it.
+        const std::size_t k = *choice.only;
+        SimulationSettings sim = base_sim;
+        auto f = objective_for(sim);
+        std::atomic<bool> done{false};
+        std::thread watch([&] {
+            while (!done.load()) {
+                if (!stop.load() && ctx.cancelled && ctx.cancelled()) stop = true;
+                std::this_thread::sleep_for(std::chrono::milliseconds(20));
+            }
+        });
+        planning::ScalarResult r;
+        try {
+            r = planning::minimise_sade(f, lo, hi, op.population, op.generations,
+                                        op.seed + static_cast<unsigned>(k));
+        } catch (...) {
+            done = true;
+            watch.join();
+            throw;
+        }
+        done = true;
+        watch.join();
+        if (stop) throw Cancelled();
+        Optimised o{entry, {}, json()};
+        o.document = {{"x", r.x}, {"f", r.f}, {"evaluations", r.evaluations}, {"seed", op.seed + k}};
+        return o;
+    }
+    long given_evaluations = 0;
+    if (choice.given) {
+        if (choice.given->size() != op.islands)
+            throw std::logic_error("patch: " + std::to_string(choice.given->size()) +
+                                   " island outcomes for " + std::to_string(op.islands) + " islands");
+        results = *choice.given;
+        // An island's evaluations are its objective calls (one per fitness evaluation).
+        for (const auto& r : results) given_evaluations += r.evaluations;
+    }
+    std::atomic<std::size_t> next{choice.given ? op.islands : 0};
     auto worker = [&] {
         for (std::size_t k; (k = next.fetch_add(1)) < op.islands;) {
             SimulationSettings sim = base_sim;
@@ -215,7 +253,8 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
     {
         const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
         std::vector<std::thread> pool;
-        for (std::size_t t = 0; t < std::min(hw, op.islands); ++t) pool.emplace_back(worker);
+        for (std::size_t t = 0; t < (choice.given ? 0 : std::min(hw, op.islands)); ++t)
+            pool.emplace_back(worker);
         // The job's callbacks from this thread only (as montecarlo does).
         // Each worker's last fetch_add (the one past the end) marks it done.
         while (next.load() < op.islands + pool.size()) {
@@ -238,7 +277,7 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
         islands.push_back({{"seed", op.seed + k}, {"objective_value", results[k].f}});
     o.document = {{"objective", objective_name(op.objective)},
                   {"objective_value", best.f},
-                  {"evaluations", evals.load()},
+                  {"evaluations", choice.given ? given_evaluations : evals.load()},
                   {"islands", islands},
                   {"seed", op.seed + best_k},
                   {"control", control_json(o.control, op)}};

@@ -4,9 +4,11 @@
 // the result document and the exports. Internal to api/src/jobs.
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "aga/api/control_spec.hpp"
 #include "aga/api/job.hpp"
+#include "aga/planning/planner.hpp"
 #include "patch_spec.hpp"
 
 namespace aga::api::patch_job {
@@ -40,7 +42,16 @@ struct Optimised {
     ControlSpec control;
     json document;
 };
-Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegEntry& entry);
+// Issue 15: the islands as tasks. `only`: run island k alone and return its champion in
+// Optimised::document ({"x", "f", "evaluations"}, nothing else filled in); `given`: the islands'
+// champions computed elsewhere (in seed order), so nothing is run here. Either way the islands
+// are the same SADE runs, so the chosen solution is the one the islands run together give.
+struct IslandChoice {
+    std::optional<std::size_t> only;
+    const std::vector<planning::ScalarResult>* given = nullptr;
+};
+Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegEntry& entry,
+                        const IslandChoice& islands = {});
 
 // The result document (and the exports of the AGA pass).
 JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegResult& leg,

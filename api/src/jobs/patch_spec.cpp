@@ -248,7 +248,7 @@ OptimizeSettings read_optimize(const Reader& o, json& normalized) {
     o.allow_only({"objective", "nodes", "population", "generations", "seed", "max_g_load",
                   "max_heat_flux_w_cm2", "reversal", "angle_of_attack_deg", "flight_path_angle_bounds_deg",
                   "theta_span_deg", "angle_of_attack_bounds_deg", "islands", "law", "altitude_bounds_m",
-                  "exit_theta_bounds_deg", "modulate_alpha"});
+                  "exit_theta_bounds_deg", "modulate_alpha", "island_tasks"});
     OptimizeSettings op;
     json obj = "min_heliocentric_speed";
     if (o.has("objective") && o.raw("objective").is_object()) {
@@ -297,6 +297,9 @@ OptimizeSettings read_optimize(const Reader& o, json& normalized) {
                               {"max_g_load", op.max_g_load},
                               {"max_heat_flux_w_cm2", op.max_heat_flux_w_m2 * 1e-4},
                               {"reversal", rn}};
+    // Issue 15: each island a task any host may lease (agad); only written when asked.
+    op.island_tasks = o.boolean("island_tasks", false);
+    if (op.island_tasks) normalized["optimize"]["island_tasks"] = true;
     if (op.alpha_rad) normalized["optimize"]["angle_of_attack_deg"] = *op.alpha_rad / deg;
     op.theta_span_rad = o.number("theta_span_deg", 180.0, Range{0.0, 360.0, false, true}) * deg;
     normalized["optimize"]["theta_span_deg"] = op.theta_span_rad / deg;

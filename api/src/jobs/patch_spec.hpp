@@ -65,7 +65,8 @@ struct OptimizeSettings {
     double target_inclination_rad = 0.0;
     std::size_t nodes = 5, population = 16, generations = 20;
     unsigned seed = 1;
-    std::size_t islands = 1;  // SADE runs with seeds seed, seed+1, ...; the best is kept
+    std::size_t islands = 1;    // SADE runs with seeds seed, seed+1, ...; the best is kept
+    bool island_tasks = false;  // issue 15: agad runs each island as a task (patch_island)
     double max_g_load = 15.0, max_heat_flux_w_m2 = 500e4;
     std::optional<double> alpha_rad;  // default: the vehicle model's (waverider angle_of_attack, max L/D)
     guidance::ReversalSettings reversal;

@@ -13,6 +13,7 @@ JobType make_optimize_island_job();  // issue 15: one island of an optimize, a t
 JobType make_montecarlo_job();
 JobType make_montecarlo_chunk_job();  // issue 15: one chunk of a montecarlo's samples, a task
 JobType make_patch_job();
+JobType make_patch_island_job();  // issue 15: one island of a patch's optimisation, a task
 JobType make_sweep_job();
 JobType make_corridor_job();  // issue 14: entry flight-path angle corridor by scan and bisection
                               // issue 14: a base job over axes of values, one task per case
