@@ -1041,19 +1041,24 @@ std::vector<SubmitOutcome> PgStore::submit_many(const std::vector<SubmitRequest>
 std::optional<TaskRecord> PgStore::claim_task() {
     Lease lease(*this);
     PGconn* c = lease.get();
-    Tx tx(c);
-    // SKIP LOCKED as for jobs: hosts claim different cases in parallel.
-    const Res r =
-        q(c,
-          std::string("WITH s AS (SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE "
-                      "t.status = 'queued' AND j.status IN ('queued', 'running') ORDER BY j.seq, t.idx "
-                      "LIMIT 1 FOR UPDATE OF t SKIP LOCKED), u AS (UPDATE tasks SET status = 'running', "
-                      "attempt = tasks.attempt + 1, started_at = $1, host_id = $2, lease_expires_at = ") +
-              k_db_now +
-              " + $3 FROM s WHERE tasks.job_id = s.job_id AND tasks.idx = s.idx RETURNING tasks.job_id, "
-              "tasks.idx, tasks.attempt, tasks.spec) SELECT u.job_id, u.idx, u.attempt, u.spec, j.type "
-              "FROM u JOIN jobs j ON j.id = u.job_id",
-          {p(now_ms()), p(m_options.host_id), p(m_options.lease_ms)});
+    // One statement, so one round trip (issue 15: the store's cost per task): the task's claim
+    // with SKIP LOCKED as for jobs (hosts claim different cases in parallel), and its job marked
+    // running from its first case on (attempt 1, one run row). A second host's first case waits
+    // for the job's row lock in `j` and then finds it running, as in a transaction of its own.
+    const Res r = q(
+        c,
+        std::string("WITH s AS (SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE "
+                    "t.status = 'queued' AND j.status IN ('queued', 'running') ORDER BY j.seq, t.idx "
+                    "LIMIT 1 FOR UPDATE OF t SKIP LOCKED), u AS (UPDATE tasks SET status = 'running', "
+                    "attempt = tasks.attempt + 1, started_at = $1, host_id = $2, lease_expires_at = ") +
+            k_db_now +
+            " + $3 FROM s WHERE tasks.job_id = s.job_id AND tasks.idx = s.idx RETURNING tasks.job_id, "
+            "tasks.idx, tasks.attempt, tasks.spec), j AS (UPDATE jobs SET status = 'running', started_at = "
+            "$1, attempts = attempts + 1 WHERE id IN (SELECT job_id FROM u) AND status = 'queued' RETURNING "
+            "id, attempts), r AS (INSERT INTO job_runs (job_id, attempt, started_at, host_id) SELECT id, "
+            "attempts, $1, $2 FROM j) SELECT u.job_id, u.idx, u.attempt, u.spec, jobs.type FROM u JOIN jobs "
+            "ON jobs.id = u.job_id",
+        {p(now_ms()), p(m_options.host_id), p(m_options.lease_ms)});
     if (!r.rows()) return std::nullopt;
     TaskRecord rec;
     rec.job_id = r.text(0, 0);
@@ -1061,16 +1066,6 @@ std::optional<TaskRecord> PgStore::claim_task() {
     rec.attempt = static_cast<int>(r.int64(0, 2));
     rec.task = json::parse(r.text(0, 3));
     rec.job_type = r.text(0, 4);
-    // The job runs from its first case on (attempt 1, one run row); a second host's first case
-    // waits for this row lock and then finds it running.
-    q(c,
-      "WITH u AS (UPDATE jobs SET status = 'running', started_at = $2, attempts = attempts + 1 WHERE id = $1 "
-      "AND "
-      "status = 'queued' RETURNING id, attempts) INSERT INTO job_runs (job_id, attempt, started_at, host_id) "
-      "SELECT "
-      "id, attempts, $2, $3 FROM u",
-      {p(rec.job_id), p(now_ms()), p(m_options.host_id)});
-    tx.commit();
     return rec;
 }
 
@@ -1107,20 +1102,21 @@ TaskFinish PgStore::finish_task(const std::string& job_id, int index, int attemp
     if (!q(c, "SELECT 1 FROM jobs WHERE id = $1 AND status = 'running' FOR UPDATE", {p(job_id)}).rows())
         return TaskFinish::stale;
     // Fenced by attempt: a host whose lease was taken over finds another attempt (or queued).
-    const Res u =
-        q(c,
-          "UPDATE tasks SET status = $1, finished_at = $2, result = $3, error = $4, lease_expires_at = "
-          "NULL WHERE job_id = $5 AND idx = $6 AND status = 'running' AND attempt = $7 RETURNING idx",
-          {p(succeeded ? "succeeded" : "failed"), p(now_ms()), succeeded ? p(result_or_error) : k_null,
-           succeeded ? k_null : p(result_or_error), p(job_id), p(index), p(attempt)});
-    if (!u.rows()) return TaskFinish::stale;
+    // One statement with the count of the job's other unfinished cases and the progress (one
+    // round trip less per task); it starts after the job's lock above, so its snapshot holds
+    // every other finish of this job that committed first.
     const Res n =
         q(c,
-          "WITH n AS (SELECT COUNT(*) AS k FROM tasks WHERE job_id = $1 AND status IN ('queued', "
-          "'running')) UPDATE jobs SET progress = GREATEST(progress, (task_count - (SELECT k FROM "
-          "n))::double precision / task_count) WHERE id = $1 AND task_count > 0 RETURNING (SELECT k FROM n)",
-          {p(job_id)});
-    const long long unfinished = n.rows() ? n.int64(0, 0) : 0;
+          "WITH u AS (UPDATE tasks SET status = $1, finished_at = $2, result = $3, error = $4, "
+          "lease_expires_at = NULL WHERE job_id = $5 AND idx = $6 AND status = 'running' AND attempt = $7 "
+          "RETURNING idx), n AS (SELECT COUNT(*) AS k FROM tasks WHERE job_id = $5 AND idx <> $6 AND status "
+          "IN ('queued', 'running')), g AS (UPDATE jobs SET progress = GREATEST(progress, (task_count - "
+          "(SELECT k FROM n))::double precision / task_count) WHERE id = $5 AND task_count > 0 AND EXISTS "
+          "(SELECT 1 FROM u)) SELECT (SELECT k FROM n) FROM u",
+          {p(succeeded ? "succeeded" : "failed"), p(now_ms()), succeeded ? p(result_or_error) : k_null,
+           succeeded ? k_null : p(result_or_error), p(job_id), p(index), p(attempt)});
+    if (!n.rows()) return TaskFinish::stale;
+    const long long unfinished = n.int64(0, 0);
     tx.commit();
     return unfinished == 0 ? TaskFinish::last : TaskFinish::more;
 }

@@ -38,7 +38,8 @@ json fanned_result(const json& job, std::size_t expected_tasks) {
     EXPECT_EQ(tasks.size(), expected_tasks);
     std::vector<aga::api::TaskResult> results;
     // Last to first: the order the tasks run in must not matter.
-    for (std::size_t k = tasks.size(); k-- > 0;) results.insert(results.begin(), aga::api::run_task(tasks[k]));
+    for (std::size_t k = tasks.size(); k-- > 0;)
+        results.insert(results.begin(), aga::api::run_task(tasks[k]));
     for (const auto& r : results) EXPECT_TRUE(r.succeeded) << r.error;
     return type->aggregate(v["spec"], results).result;
 }
@@ -105,17 +106,22 @@ TEST(FanOut, TaskSpecsNameTheirBadFields) {
     EXPECT_EQ(rejected_field(mc), "spec.chunk_samples");
 
     const json mc_spec = aga::api::validate_job(small_montecarlo())["spec"];
-    EXPECT_EQ(rejected_field({{"type", "montecarlo_chunk"}, {"spec", {{"montecarlo", mc_spec}, {"first", 10}, {"count", 1}}}}),
+    EXPECT_EQ(rejected_field({{"type", "montecarlo_chunk"},
+                              {"spec", {{"montecarlo", mc_spec}, {"first", 10}, {"count", 1}}}}),
               "spec.first");
-    EXPECT_EQ(rejected_field({{"type", "montecarlo_chunk"}, {"spec", {{"montecarlo", mc_spec}, {"first", 8}, {"count", 3}}}}),
+    EXPECT_EQ(rejected_field({{"type", "montecarlo_chunk"},
+                              {"spec", {{"montecarlo", mc_spec}, {"first", 8}, {"count", 3}}}}),
               "spec.count");
-    EXPECT_EQ(rejected_field({{"type", "montecarlo_chunk"}, {"spec", {{"montecarlo", mc_spec}, {"first", 0}}}}),
-              "spec.count");
+    EXPECT_EQ(
+        rejected_field({{"type", "montecarlo_chunk"}, {"spec", {{"montecarlo", mc_spec}, {"first", 0}}}}),
+        "spec.count");
     json bad_mc = mc_spec;
     bad_mc["samples"] = 0;
-    EXPECT_EQ(rejected_field({{"type", "montecarlo_chunk"}, {"spec", {{"montecarlo", bad_mc}, {"first", 0}, {"count", 1}}}}),
+    EXPECT_EQ(rejected_field({{"type", "montecarlo_chunk"},
+                              {"spec", {{"montecarlo", bad_mc}, {"first", 0}, {"count", 1}}}}),
               "spec.montecarlo.samples");
-    EXPECT_EQ(rejected_field({{"type", "montecarlo_chunk"}, {"spec", {{"montecarlo", mc_spec}, {"first", 0}, {"count", 1}}}}),
+    EXPECT_EQ(rejected_field({{"type", "montecarlo_chunk"},
+                              {"spec", {{"montecarlo", mc_spec}, {"first", 0}, {"count", 1}}}}),
               "");
 
     json opt = example("optimize_mars_9kms.json");
@@ -123,14 +129,19 @@ TEST(FanOut, TaskSpecsNameTheirBadFields) {
     EXPECT_EQ(rejected_field(opt), "spec.island_tasks");
     opt["spec"].erase("island_tasks");
     const json opt_spec = aga::api::validate_job(opt)["spec"];  // seeds 1..4
-    EXPECT_EQ(rejected_field({{"type", "optimize_island"}, {"spec", {{"optimize", opt_spec}, {"island", 4}}}}),
-              "spec.island");
-    EXPECT_EQ(rejected_field({{"type", "optimize_island"}, {"spec", {{"optimize", opt_spec}, {"island", 3}}}}), "");
+    EXPECT_EQ(
+        rejected_field({{"type", "optimize_island"}, {"spec", {{"optimize", opt_spec}, {"island", 4}}}}),
+        "spec.island");
+    EXPECT_EQ(
+        rejected_field({{"type", "optimize_island"}, {"spec", {{"optimize", opt_spec}, {"island", 3}}}}), "");
 
     const json patch = aga::api::validate_job(example("patch_rosetta_mars.json"))["spec"];  // no optimize
-    EXPECT_EQ(rejected_field({{"type", "patch_island"}, {"spec", {{"patch", patch}, {"island", 0}}}}), "spec.patch");
-    const json patch_opt = aga::api::validate_job(example("patch_rosetta_mars_optimize.json"))["spec"];  // 2 islands
+    EXPECT_EQ(rejected_field({{"type", "patch_island"}, {"spec", {{"patch", patch}, {"island", 0}}}}),
+              "spec.patch");
+    const json patch_opt =
+        aga::api::validate_job(example("patch_rosetta_mars_optimize.json"))["spec"];  // 2 islands
     EXPECT_EQ(rejected_field({{"type", "patch_island"}, {"spec", {{"patch", patch_opt}, {"island", 2}}}}),
               "spec.island");
-    EXPECT_EQ(rejected_field({{"type", "patch_island"}, {"spec", {{"patch", patch_opt}, {"island", 1}}}}), "");
+    EXPECT_EQ(rejected_field({{"type", "patch_island"}, {"spec", {{"patch", patch_opt}, {"island", 1}}}}),
+              "");
 }
