@@ -5,7 +5,10 @@ Each host runs one worker, pinned with taskset to core (i mod nproc); every run 
 copies of a CPU-bound example job (a `compare` of the Mars 9 km/s pass by default) and times
 from the first submission to the last job finished.
 
-usage: bench/scale_throughput.py [AGAD] [JOBS] [EXAMPLE]   (run from the repository root)
+With SWEEP=1 the JOBS runs are the cases of one `sweep` over the example's entry flight-path
+angle (-10.8 to -11.2 degrees), submitted once through host 0: the hosts share its tasks (issue 15).
+
+usage: [SWEEP=1] bench/scale_throughput.py [AGAD] [JOBS] [EXAMPLE]   (run from the repository root)
 """
 import json
 import os
@@ -21,6 +24,12 @@ example = sys.argv[3] if len(sys.argv) > 3 else os.path.join(root, "examples/mar
 work = os.path.join(root, "build/scale-bench")
 pg = os.path.join(work, "pg")
 body = json.load(open(example))
+body.pop("name", None)
+sweep = os.environ.get("SWEEP") == "1"
+if sweep:
+    body = {"type": "sweep", "spec": {"base": body, "axes": [
+        {"path": "initial_state.flight_path_angle_deg", "from": -10.8, "to": -11.2, "count": jobs}],
+        "outputs": ["summary.velocity_bending_deg"]}}
 
 
 def http(method, url, doc=None):
@@ -33,7 +42,7 @@ def http(method, url, doc=None):
 uri = subprocess.run([os.path.join(root, "scripts/pg-local.sh"), "start", pg], check=True, capture_output=True,
                      text=True).stdout.split()[-1]
 cores = os.cpu_count()
-print(f"# {jobs} x {os.path.basename(example)}, one worker per host, host i pinned to core i mod {cores}; "
+print(f"# {jobs} {'cases of a sweep of' if sweep else 'x'} {os.path.basename(example)}, one worker per host, host i pinned to core i mod {cores}; "
       f"load average {os.getloadavg()[0]:.1f}")
 print("hosts  seconds  jobs/s  speed-up")
 base = None
@@ -53,7 +62,10 @@ for n in (1, 2, 3):
             except Exception:
                 time.sleep(0.05)
     t0 = time.time()
-    ids = [http("POST", f"http://127.0.0.1:{18470 + k % n}/v1/jobs", body)["id"] for k in range(jobs)]
+    if sweep:
+        ids = [http("POST", "http://127.0.0.1:18470/v1/jobs", body)["id"]]
+    else:
+        ids = [http("POST", f"http://127.0.0.1:{18470 + k % n}/v1/jobs", body)["id"] for k in range(jobs)]
     while True:
         out = subprocess.run(["psql", uri, "-tAc", "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running')"],
                              check=True, capture_output=True, text=True).stdout.strip()

@@ -28,7 +28,8 @@ if(TARGET agad)
   add_test(NAME multihost_postgresql
     COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.py $<TARGET_FILE:agad>
             ${PROJECT_SOURCE_DIR}/scripts/pg-local.sh ${PROJECT_BINARY_DIR}/multihost)
-  set_tests_properties(multihost_postgresql PROPERTIES TIMEOUT 400)
+  # About 1 min on an idle machine; 5 min measured with three other builds and tests sharing the cores.
+  set_tests_properties(multihost_postgresql PROPERTIES TIMEOUT 900)
 
   add_test(NAME python_client
     COMMAND python3 -m unittest discover -s ${PROJECT_SOURCE_DIR}/clients/python/tests

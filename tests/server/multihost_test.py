@@ -111,11 +111,11 @@ def wait_until(cond, timeout_s, what):
 
 def sweep_job(n):
     """n passes of the Mars 9 km/s lift-down skim (examples/mars_long_pass.json) over entry speed
-    and flight-path angle. Guidance every 3 ms makes a case cost about 0.3 s of CPU, so the sweep
+    and flight-path angle. Guidance every 4 ms makes a case cost about 0.25 s of CPU, so the sweep
     is still running when a host is killed and another cut off."""
     base = json.load(open(os.path.join(SOURCE, "examples", "mars_long_pass.json")))
     base.pop("name", None)
-    base["spec"]["integrator"]["guidance_interval_s"] = 0.003
+    base["spec"]["integrator"]["guidance_interval_s"] = 0.004
     base["spec"]["integrator"]["output_interval_s"] = 50.0
     speeds = 10 if n % 10 == 0 else 1
     return {"type": "sweep", "name": "multihost", "spec": {

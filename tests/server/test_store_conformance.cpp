@@ -766,3 +766,52 @@ TEST(StoreOpen, TellsAUriFromAPath) {
 }
 
 }  // namespace
+
+// Issue 15: the tasks of several jobs (a sweep's cases, Monte Carlo chunks, islands) claimed and
+// finished by three store instances at once: every task runs once, each job's first claim starts
+// exactly one run (attempt 1), and exactly one finish per job reports it `last`.
+TEST_P(StoreConformance, ConcurrentTaskClaimsAndFinishesCountEachJobOnce) {
+    auto s = open({.host_id = "x"});
+    constexpr int jobs = 4, per_job = 15;
+    std::set<std::string> ids;
+    for (int j = 0; j < jobs; ++j) {
+        SubmitRequest r;
+        r.job = job(j % 2 ? "montecarlo" : "sweep", std::nullopt, {{"j", j}});
+        r.request_hash = "h" + std::to_string(j);
+        for (int k = 0; k < per_job; ++k) r.tasks.push_back(job("sleep", std::nullopt, {{"seconds", k}}));
+        const auto out = s->submit_many({r}, 1000);
+        ASSERT_EQ(out.at(0).kind, SubmitOutcome::Kind::created);
+        ids.insert(out[0].id);
+    }
+    std::vector<std::unique_ptr<Store>> hosts;
+    for (int h = 0; h < 3; ++h) hosts.push_back(open({.host_id = "h" + std::to_string(h)}));
+    std::mutex m;
+    std::map<std::pair<std::string, int>, int> runs;
+    std::map<std::string, int> lasts;
+    std::vector<std::thread> threads;
+    for (std::size_t h = 0; h < hosts.size(); ++h)
+        threads.emplace_back([&, h] {
+            while (auto w = hosts[h]->claim_work()) {
+                ASSERT_TRUE(std::holds_alternative<TaskRecord>(*w));
+                const TaskRecord t = std::get<TaskRecord>(*w);
+                const TaskFinish f = hosts[h]->finish_task(t.job_id, t.index, t.attempt, true, "{}");
+                std::lock_guard lock(m);
+                ++runs[{t.job_id, t.index}];
+                EXPECT_NE(f, TaskFinish::stale);
+                if (f == TaskFinish::last) ++lasts[t.job_id];
+            }
+        });
+    for (auto& t : threads) t.join();
+    EXPECT_EQ(runs.size(), static_cast<std::size_t>(jobs * per_job));
+    for (const auto& [key, n] : runs) EXPECT_EQ(n, 1) << key.first << " " << key.second;
+    for (const auto& id : ids) {
+        EXPECT_EQ(lasts[id], 1) << id;
+        const auto rec = s->get(id);
+        ASSERT_TRUE(rec);
+        EXPECT_EQ(rec->status, "running");  // until its aggregate stores the result
+        EXPECT_EQ(rec->attempts, 1);
+        EXPECT_EQ(s->runs(id).size(), 1u) << s->runs(id).dump();
+        EXPECT_DOUBLE_EQ(rec->progress, 1.0);
+    }
+    EXPECT_EQ(s->jobs_to_aggregate().size(), static_cast<std::size_t>(jobs));
+}
