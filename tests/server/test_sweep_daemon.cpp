@@ -226,3 +226,103 @@ TEST_F(SweepDaemon, BatchSubmitsAllOrNothingWithIdempotencyKeys) {
     for (const auto& j : jobs) EXPECT_EQ(agad->wait_finished(j["id"])["status"], "succeeded");
     EXPECT_EQ(agad->get("/v1/jobs").doc()["jobs"].size(), 3u);
 }
+
+// Issue 15: a montecarlo with chunk_samples runs as tasks (chunks of samples) on every worker;
+// killed mid-run it resumes with the unfinished chunks, and the result equals, key for key, the
+// same spec run whole in-process (no chunks), except the run time.
+TEST_F(SweepDaemon, MonteCarloChunksEqualTheWholeRunAcrossAKill) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_hold_tracking.json");
+    json whole = json::parse(in);
+    whole["spec"]["samples"] = 50;
+    whole["spec"]["threads"] = 1;
+    json chunked = whole;
+    chunked["spec"]["chunk_samples"] = 3;  // 17 chunks, the last one of 2 samples
+    start();
+    const std::string id = agad->submit(chunked);
+    std::size_t done_before = 0;
+    agad->wait_for(id, [&](const json&) {
+        done_before = 0;
+        for (const auto& c : cases(id)) done_before += c["status"] == "succeeded";
+        return done_before >= 2;
+    });
+    agad->kill9();
+    ASSERT_LT(done_before, 17u) << "the run finished before the kill";
+    start();
+    const json done = agad->wait_finished(id, 300);
+    ASSERT_EQ(done["status"], "succeeded") << done.dump();
+    EXPECT_EQ(done["progress"], 1.0);
+    const json chunks = cases(id);
+    ASSERT_EQ(chunks.size(), 17u);
+    for (const auto& c : chunks) EXPECT_EQ(c["status"], "succeeded");
+
+    json fanned = agad->get("/v1/jobs/" + id + "/result").doc();
+    json local = aga::api::run_job(whole).result;
+    ASSERT_TRUE(fanned["summary"]["wall_s"].is_number());
+    for (json* r : {&fanned, &local}) r->at("summary").erase("wall_s");
+    EXPECT_EQ(fanned["spec"]["chunk_samples"], 3);
+    fanned["spec"].erase("chunk_samples");
+    EXPECT_EQ(fanned["samples"].size(), 50u);
+    EXPECT_EQ(fanned, local);  // bit for bit: JSON numbers round-trip exactly
+}
+
+// Issue 15: an optimize with island_tasks runs one task per seed on every worker; the aggregate
+// joins the islands as the planner does, and the result (Pareto front, islands, chosen solution
+// and its pass) equals the islands run together in-process, the run times aside.
+TEST_F(SweepDaemon, OptimizeIslandsAsTasksEqualTheArchipelagoRun) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/optimize_mars_9kms.json");
+    json whole = json::parse(in);
+    whole.erase("name");
+    whole["spec"]["population"] = 20;
+    whole["spec"]["neighbourhood"] = 4;
+    whole["spec"]["generations"] = 6;
+    whole["spec"]["seeds"] = {3, 1, 4};
+    json fanned_job = whole;
+    fanned_job["spec"]["island_tasks"] = true;
+    start();
+    const std::string id = agad->submit(fanned_job);
+    const json done = agad->wait_finished(id, 300);
+    ASSERT_EQ(done["status"], "succeeded") << done.dump();
+    const json islands = cases(id);
+    ASSERT_EQ(islands.size(), 3u);
+    EXPECT_EQ(agad->get("/v1/jobs/" + id + "/trajectory").status, 200);
+    EXPECT_EQ(agad->get("/v1/jobs/" + id + "/trajectory?pass=ga").status, 200);
+
+    json fanned = agad->get("/v1/jobs/" + id + "/result").doc();
+    json local = aga::api::run_job(whole).result;
+    for (json* r : {&fanned, &local}) {
+        ASSERT_TRUE(r->at("summary")["wall_s"].is_number());
+        r->at("summary").erase("wall_s");
+        r->at("summary").erase("evaluations_per_s");  // evaluations over wall_s
+    }
+    EXPECT_EQ(fanned["spec"]["island_tasks"], true);
+    fanned["spec"].erase("island_tasks");
+    EXPECT_EQ(fanned["islands"].size(), 3u);
+    EXPECT_EQ(fanned, local);
+}
+
+// Issue 15: a patch with optimize.island_tasks runs each island of its embedded optimisation as
+// a task; the aggregate flies the leg with the best champion, and the result equals the islands
+// run together in-process.
+TEST_F(SweepDaemon, PatchIslandsAsTasksEqualTheWholeRun) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/patch_rosetta_mars_optimize.json");
+    json whole = json::parse(in);
+    whole.erase("name");
+    whole["spec"]["optimize"]["population"] = 8;
+    whole["spec"]["optimize"]["generations"] = 3;
+    whole["spec"]["optimize"]["islands"] = 3;
+    json fanned_job = whole;
+    fanned_job["spec"]["optimize"]["island_tasks"] = true;
+    start();
+    const std::string id = agad->submit(fanned_job);
+    const json done = agad->wait_finished(id, 300);
+    ASSERT_EQ(done["status"], "succeeded") << done.dump();
+    ASSERT_EQ(cases(id).size(), 3u);
+    EXPECT_EQ(agad->get("/v1/jobs/" + id + "/trajectory").status, 200);
+
+    json fanned = agad->get("/v1/jobs/" + id + "/result").doc();
+    json local = aga::api::run_job(whole).result;
+    EXPECT_EQ(fanned["spec"]["optimize"]["island_tasks"], true);
+    fanned["spec"]["optimize"].erase("island_tasks");
+    ASSERT_EQ(fanned["optimisation"]["islands"].size(), 3u) << fanned["optimisation"].dump();
+    EXPECT_EQ(fanned, local);
+}
