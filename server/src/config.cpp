@@ -54,6 +54,10 @@ std::string usage() {
   --progress-interval-ms N      least time between progress writes of a job (default 250)
   --shutdown-grace-s S          SIGTERM waits this long for running jobs to re-queue (default 10)
   --http-threads N              HTTP worker threads (default 8)
+  --header-timeout-s S          a request's headers must arrive within S (default 10) -> 408
+  --body-timeout-s S            its body within S of the headers (default 60)
+  --idle-timeout-s S            keep-alive connections idle this long are closed (default 5)
+  --read-timeout-s S            any single read or write of a request (default 10)
   --web-root DIR                the viewer's built files, served at / (default: the build tree's)
   --examples DIR                example jobs the viewer lists, read-only (default: the source's)
   --max-sweep-cases N           most cases of one sweep job (default 10000) -> 400 beyond
@@ -133,6 +137,14 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.limits.max_sweep_cases = static_cast<std::size_t>(parse_integer(flag, next(), 1, 10000000));
         } else if (flag == "--http-threads") {
             c.http_threads = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
+        } else if (flag == "--header-timeout-s") {
+            c.header_timeout_s = parse_real(flag, next(), 0.01, 3600.0);
+        } else if (flag == "--body-timeout-s") {
+            c.body_timeout_s = parse_real(flag, next(), 0.01, 86400.0);
+        } else if (flag == "--idle-timeout-s") {
+            c.idle_timeout_s = parse_real(flag, next(), 0.01, 3600.0);
+        } else if (flag == "--read-timeout-s") {
+            c.read_timeout_s = parse_real(flag, next(), 0.01, 3600.0);
         } else if (flag == "--web-root") {
             c.web_root = next();
         } else if (flag == "--examples") {

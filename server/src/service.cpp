@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -22,6 +23,7 @@
 #include "aga/server/viewer.hpp"
 #include "aga/server/worker_pool.hpp"
 #include "aga/version.hpp"
+#include "guarded_http.hpp"
 
 namespace aga::server {
 
@@ -118,6 +120,12 @@ std::size_t json_nesting_depth(std::string_view text, std::size_t limit) {
 }
 
 namespace {
+
+// A request that came with a body the handler did not read (answered before routing).
+bool has_body(const httplib::Request& req) {
+    const std::string cl = req.get_header_value("Content-Length");
+    return (!cl.empty() && cl != "0") || req.has_header("Transfer-Encoding");
+}
 
 using steady = std::chrono::steady_clock;
 using Params = std::smatch;
@@ -284,8 +292,8 @@ struct Service::Impl {
     Store& store;
     Metrics metrics;
     WorkerPool workers;
-    Viewer viewer;  // issue 16
-    httplib::Server http;
+    Viewer viewer;           // issue 16
+    GuardedHttpServer http;  // headers wait in a poller, not in an HTTP thread
     std::vector<Route> routes;
     int port = -1;
     std::atomic<bool> stop_requested{false};
@@ -299,7 +307,12 @@ struct Service::Impl {
                                                   .lease_ms = config.lease_ms})),
           store(*store_owner),
           workers(store, config, metrics),
-          viewer(config.web_root, config.examples_dir) {
+          viewer(config.web_root, config.examples_dir),
+          http(HttpTimeouts{.header_s = config.header_timeout_s,
+                            .body_s = config.body_timeout_s,
+                            .idle_s = config.idle_timeout_s,
+                            .read_s = config.read_timeout_s,
+                            .threads = config.http_threads}) {
         const auto [requeued, failed] = store.recover(config.max_attempts);
         log_event("store.opened", {{"db", redacted_db(config.db_path)},
                                    {"store", store.kind()},
@@ -933,14 +946,12 @@ struct Service::Impl {
     }
 
     void configure_http() {
-        http.new_task_queue = [n = config.http_threads] { return new httplib::ThreadPool(n); };
         http.set_payload_max_length(config.max_body_bytes);
         // Without TCP_NODELAY, small JSON replies wait for the peer's delayed ACK (~40 ms per
         // request on Linux); longer keep-alive spares clients a reconnect every 5 requests.
         http.set_tcp_nodelay(true);
         http.set_keep_alive_max_count(1000);
-        http.set_read_timeout(30, 0);
-        http.set_write_timeout(30, 0);
+        http.set_keep_alive_timeout(static_cast<time_t>(std::ceil(config.idle_timeout_s)));
         http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
             t_started = steady::now();
             t_route = "unmatched";
@@ -948,14 +959,38 @@ struct Service::Impl {
                 !((req.method == "GET" || req.method == "HEAD") && is_public_viewer_path(req.path))) {
                 if (auto e = check_token(req)) {
                     send_error(res, *e);
+                    if (has_body(req)) GuardedHttpServer::close_after_response();
                     return httplib::Server::HandlerResponse::Handled;
                 }
             }
             // Route before cpp-httplib reads the body, so an unknown route or a wrong method is
             // answered without receiving what came with it.
             std::smatch m;
-            return match(req, res, m) ? httplib::Server::HandlerResponse::Unhandled
-                                      : httplib::Server::HandlerResponse::Handled;
+            if (!match(req, res, m)) {
+                if (has_body(req)) GuardedHttpServer::close_after_response();
+                return httplib::Server::HandlerResponse::Handled;
+            }
+            // A declared body beyond the limit gets its 413 now: cpp-httplib would first read
+            // (and discard) all of it, or wait for the read timeout when it never comes.
+            if (const std::string cl = req.get_header_value("Content-Length"); !cl.empty()) {
+                std::uint64_t n = 0;
+                const auto [p, ec] = std::from_chars(cl.data(), cl.data() + cl.size(), n);
+                if (ec != std::errc() || p != cl.data() + cl.size() || n > config.max_body_bytes) {
+                    send_error(res, ec != std::errc() || p != cl.data() + cl.size()
+                                        ? HttpError{400, "invalid_header", "Content-Length is not a number",
+                                                    "Content-Length", std::nullopt}
+                                        : HttpError{413, "payload_too_large",
+                                                    "the request body (" + cl +
+                                                        " bytes) is larger than the limit of " +
+                                                        std::to_string(config.max_body_bytes) +
+                                                        " bytes (agad --max-body-bytes)",
+                                                    std::nullopt, std::nullopt});
+                    res.set_header("Connection", "close");
+                    GuardedHttpServer::close_after_response();
+                    return httplib::Server::HandlerResponse::Handled;
+                }
+            }
+            return httplib::Server::HandlerResponse::Unhandled;
         });
         const auto handler = [this](const httplib::Request& req, httplib::Response& res) {
             dispatch(req, res);
@@ -1023,6 +1058,7 @@ bool Service::run() {
     auto& impl = *m_impl;
     impl.workers.start();
     if (!impl.stop_requested) impl.http.listen_after_bind();
+    impl.http.close_connections();
     impl.finished = true;
     log_event("shutdown.http_stopped", {{"running_jobs", impl.workers.running()}});
     const bool clean = impl.workers.shutdown(impl.config.shutdown_grace_s);

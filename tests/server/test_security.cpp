@@ -1,8 +1,13 @@
 // Issue 13's reproducers against a real agad: files named by a spec, deep nesting, and the like.
 // Each test states the attack and checks the daemon refuses it quickly, leaks nothing, and keeps
 // answering.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -303,4 +308,131 @@ TEST_F(Security, HugeCountsAreRefusedNamingTheLimit) {
     EXPECT_EQ(r.status, 400) << r.body.substr(0, 300);
     EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.grids") << r.body.substr(0, 300);
     EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
+}
+
+namespace {
+
+// A raw TCP connection to the daemon, for clients that do not speak HTTP properly.
+struct RawSocket {
+    int fd = -1;
+    explicit RawSocket(int port) {
+        fd = ::socket(AF_INET, SOCK_STREAM, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_port = htons(static_cast<uint16_t>(port));
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+            ::close(fd);
+            fd = -1;
+        }
+    }
+    ~RawSocket() {
+        if (fd >= 0) ::close(fd);
+    }
+    bool send_text(const std::string& s) const {
+        return ::send(fd, s.data(), s.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(s.size());
+    }
+    // What arrives within `seconds` (until the peer closes or the time is up).
+    std::string receive(double seconds) const {
+        std::string out;
+        const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+        while (std::chrono::steady_clock::now() < until) {
+            pollfd p{fd, POLLIN, 0};
+            if (::poll(&p, 1, 50) <= 0) continue;
+            char buf[4096];
+            const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+            if (n <= 0) break;
+            out.append(buf, static_cast<std::size_t>(n));
+            if (out.find("\r\n\r\n") != std::string::npos && out.find('}') != std::string::npos) break;
+        }
+        return out;
+    }
+};
+
+double since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+TEST_F(Security, SlowHeaderClientsDoNotBlockHealth) {
+    // Issue 13 item 6: 8 connections sending one header line every 20 s held all 8 HTTP threads
+    // and /v1/health stopped answering for minutes. Now 32 of them (four times the threads)
+    // wait in the poller while health answers at once.
+    start({"--workers", "1", "--http-threads", "8", "--header-timeout-s", "30"});
+    std::vector<std::unique_ptr<RawSocket>> slow;
+    for (int i = 0; i < 32; ++i) {
+        slow.push_back(std::make_unique<RawSocket>(agad->port()));
+        ASSERT_GE(slow.back()->fd, 0);
+        ASSERT_TRUE(slow.back()->send_text("GET /v1/health HTTP/1.1\r\nHost: x\r\n"));
+    }
+    for (int round = 0; round < 10; ++round) {
+        for (auto& s : slow) s->send_text("X-Slow: " + std::to_string(round) + "\r\n");
+        const auto t0 = std::chrono::steady_clock::now();
+        EXPECT_EQ(agad->get("/v1/health").status, 200);
+        EXPECT_LT(since(t0), 1.0);  // a bound against blocking, not a speed figure
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    // The slow ones are still served once their headers end.
+    slow.front()->send_text("\r\n");
+    EXPECT_NE(slow.front()->receive(5).find("200 OK"), std::string::npos);
+}
+
+TEST_F(Security, HeadersThatNeverEndGet408) {
+    start({"--workers", "1", "--header-timeout-s", "1"});
+    RawSocket s(agad->port());
+    ASSERT_TRUE(s.send_text("GET /v1/health HTTP/1.1\r\nHost: x\r\n"));
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string reply = s.receive(10);
+    EXPECT_NE(reply.find("408"), std::string::npos) << reply;
+    EXPECT_NE(reply.find("request_timeout"), std::string::npos) << reply;
+    EXPECT_LT(since(t0), 5.0);
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+}
+
+TEST_F(Security, OversizedContentLengthGets413BeforeTheBody) {
+    // Issue 13 item 6: the 413 came only after the 30-s read timeout, the body never being sent.
+    start();
+    RawSocket s(agad->port());
+    const auto t0 = std::chrono::steady_clock::now();
+    ASSERT_TRUE(
+        s.send_text("POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: "
+                    "100000000\r\n\r\n"));
+    const std::string reply = s.receive(10);
+    EXPECT_NE(reply.find("413"), std::string::npos) << reply;
+    EXPECT_NE(reply.find("--max-body-bytes"), std::string::npos) << reply;
+    EXPECT_LT(since(t0), 1.0);  // generous: the answer needs no waiting at all
+    // A body that stops half-way is given up after --body-timeout-s, not held for ever.
+    agad.reset();
+    start({"--workers", "1", "--body-timeout-s", "1"});
+    RawSocket half(agad->port());
+    ASSERT_TRUE(
+        half.send_text("POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: "
+                       "application/json\r\nContent-Length: 1000\r\n\r\n{\"type\""));
+    const auto t1 = std::chrono::steady_clock::now();
+    (void)half.receive(10);
+    EXPECT_LT(since(t1), 5.0);
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+}
+
+TEST_F(Security, KeepAliveAndPipelinedRequestsStillWork) {
+    start();
+    RawSocket s(agad->port());
+    ASSERT_TRUE(
+        s.send_text("GET /v1/health HTTP/1.1\r\nHost: x\r\n\r\nGET /v1/version HTTP/1.1\r\nHost: x\r\n\r\n"));
+    std::string all;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (std::chrono::steady_clock::now() < until &&
+           (all.find("auth_required") == std::string::npos || all.find("job_limits") == std::string::npos))
+        all += s.receive(0.5);
+    EXPECT_NE(all.find("auth_required"), std::string::npos) << all;
+    EXPECT_NE(all.find("job_limits"), std::string::npos) << all;
+    // One keep-alive client for many requests.
+    httplib::Client c("127.0.0.1", agad->port());
+    c.set_keep_alive(true);
+    for (int i = 0; i < 50; ++i) {
+        auto r = c.Get("/v1/health");
+        ASSERT_TRUE(r);
+        EXPECT_EQ(r->status, 200);
+    }
 }

@@ -33,6 +33,12 @@ struct ServerConfig {
     int retry_after_s = 5;           // advertised when the queue is full
     double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
+    // Slow clients (issue 13): connections wait for their headers in one poller thread, not in
+    // an HTTP thread; these bound each phase of a request (guarded_http.hpp).
+    double header_timeout_s = 10.0;  // first byte to the end of the headers -> 408 beyond
+    double body_timeout_s = 60.0;    // end of the headers to the end of the body
+    double idle_timeout_s = 5.0;     // keep-alive wait for the next request
+    double read_timeout_s = 10.0;    // any single read or write
     // The viewer's files and the examples it lists (issue 16); CMake compiles in the build
     // tree's folders as defaults, `--web-root` / `--examples` point at an install.
     std::string web_root = AGA_DEFAULT_WEB_ROOT;

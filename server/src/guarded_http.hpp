@@ -1,0 +1,74 @@
+#pragma once
+// An httplib::Server whose connections wait for their request headers without holding an HTTP
+// thread (issue 13, item 6).
+//
+// cpp-httplib 0.11 (Debian's) gives each accepted connection a pool thread for its whole life:
+// the thread reads the headers, runs the handler and waits for the next keep-alive request. Its
+// read timeout applies to each recv(), so a client sending one header line every 20 s holds a
+// thread for ever, and eight of them (the default pool) took /v1/health down. Here one poller
+// thread (epoll) collects the bytes of every connection until its headers are complete, then
+// hands it to the pool for exactly one request (httplib's own process_request, so routing,
+// parsing and responses are unchanged) and takes it back afterwards. A connection whose headers
+// do not arrive within `header_timeout_s` gets 408 and is closed; an idle keep-alive connection
+// is closed after `idle_timeout_s`; a body must arrive within `body_timeout_s` of its headers.
+#include <httplib.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <unordered_map>
+#include <vector>
+
+namespace aga::server {
+
+struct HttpTimeouts {
+    double header_s = 10.0;  // first byte to the end of the headers
+    double body_s = 60.0;    // end of the headers to the end of the body
+    double idle_s = 5.0;     // keep-alive wait for the next request
+    double read_s = 10.0;    // any single read or write
+    unsigned threads = 8;    // requests handled at once
+    std::size_t max_connections = 1000;  // open connections waiting for headers; beyond: closed
+};
+
+class GuardedHttpServer : public httplib::Server {
+public:
+    explicit GuardedHttpServer(HttpTimeouts t);
+    ~GuardedHttpServer() override;
+    GuardedHttpServer(const GuardedHttpServer&) = delete;
+    GuardedHttpServer& operator=(const GuardedHttpServer&) = delete;
+
+    // After listen returns: closes waiting connections and lets running requests finish.
+    void close_connections();
+
+    // Called from a handler (pre-routing): close the connection once this response is written,
+    // e.g. after a 413 whose body was never read.
+    static void close_after_response();
+
+    // Connections waiting for headers or a keep-alive request (for tests and metrics).
+    std::size_t waiting() const;
+
+    struct Conn;
+
+private:
+    bool process_and_close_socket(socket_t sock) override;  // httplib's per-connection entry
+    void poll_loop();
+    void add_waiting(std::unique_ptr<Conn> c);
+    void serve_one(std::unique_ptr<Conn> c);
+    void wake();
+
+    HttpTimeouts m_t;
+    int m_epoll = -1;
+    int m_wake = -1;  // eventfd
+    std::atomic<bool> m_stopping{false};
+    mutable std::mutex m_mutex;
+    std::vector<std::unique_ptr<Conn>> m_incoming;  // guarded by m_mutex
+    std::atomic<std::size_t> m_waiting{0};
+    std::unique_ptr<httplib::ThreadPool> m_pool;
+    std::thread m_poller;
+};
+
+}  // namespace aga::server
