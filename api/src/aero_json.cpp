@@ -1,6 +1,7 @@
 #include "aga/api/aero_json.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -399,6 +400,45 @@ aero::WaveriderAerodynamicsPtr build(const ParsedAero& p, const std::function<vo
 
 }  // namespace detail
 
+namespace {
+
+thread_local bool t_defer_builds = false;
+thread_local int t_deferred_builds = 0;
+
+// What validation flies in place of a model it did not build (never simulated: the job is
+// validated again, with the real model, before it runs).
+class DeferredAerodynamics final : public AerodynamicModel {
+public:
+    explicit DeferredAerodynamics(double alpha_rad) : m_alpha(alpha_rad) {}
+    AeroCoefficients coefficients(double, double, const FlowConditions&) const override {
+        return {0.0, 1.0, 0.0};
+    }
+    std::optional<double> alpha_at_max_lift_to_drag_rad() const override { return m_alpha; }
+    std::string name() const override { return "waverider (built when the job runs)"; }
+
+private:
+    double m_alpha;
+};
+
+}  // namespace
+
+DeferModelBuilds::DeferModelBuilds() : m_outer(t_defer_builds), m_count_before(t_deferred_builds) {
+    t_defer_builds = true;
+}
+DeferModelBuilds::~DeferModelBuilds() { t_defer_builds = m_outer; }
+bool DeferModelBuilds::deferred() const { return t_deferred_builds != m_count_before; }
+
+namespace {
+thread_local const std::function<void(double)>* t_build_progress = nullptr;
+}  // namespace
+
+BuildProgressScope::BuildProgressScope(std::function<void(double)> progress)
+    : m_progress(std::move(progress)), m_outer(t_build_progress) {
+    t_build_progress = &m_progress;
+}
+BuildProgressScope::~BuildProgressScope() { t_build_progress = m_outer; }
+const std::function<void(double)>* BuildProgressScope::current() { return t_build_progress; }
+
 aero::WaveriderCache& waverider_cache() {
     // Process-wide so that an aerodb job and later simulate jobs share models.
     static aero::WaveriderCache cache(32);
@@ -419,8 +459,27 @@ WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const json& obj, const st
                                                        const std::function<void(double)>& progress) {
     const detail::ParsedAero p = detail::read_aero(obj, field_path, true);
     WaveriderAerodynamicsSpec out;
+    if (t_defer_builds && !waverider_cache().contains(detail::cache_key(p))) {
+        ++t_deferred_builds;
+        // Inside the alpha grid, so that checks against it pass; the real value comes at run time.
+        const double lo =
+            p.continuum_file ? p.continuum_file->alpha_rad.front() : p.settings.grids.alpha_deg.front() * deg;
+        const double hi =
+            p.continuum_file ? p.continuum_file->alpha_rad.back() : p.settings.grids.alpha_deg.back() * deg;
+        out.alpha_is_max_ld = p.alpha_is_max_ld;
+        out.alpha_rad = p.alpha_is_max_ld ? std::clamp(0.0, lo, hi) : p.alpha_deg * deg;
+        out.model = std::make_shared<const DeferredAerodynamics>(out.alpha_rad);
+        out.reference_area_m2 = p.geometry_type == "mesh"
+                                    ? p.mesh_reference_area_m2
+                                    : aero::waverider_planform_area(p.settings.geometry);
+        out.normalized = p.normalized;
+        out.normalized["angle_of_attack_resolved_deg"] = out.alpha_rad / deg;
+        out.normalized["reference_area_m2"] = out.reference_area_m2;
+        return out;
+    }
     try {
-        out.waverider = detail::build(p, progress);
+        const auto* hook = BuildProgressScope::current();
+        out.waverider = detail::build(p, progress || !hook ? progress : *hook);
     } catch (const std::invalid_argument& e) {
         throw ValidationError(field_path, e.what());
     }

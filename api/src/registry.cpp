@@ -4,6 +4,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "aga/api/defer_builds.hpp"
 #include "aga/api/job.hpp"
 #include "aga/api/jobs.hpp"
 
@@ -77,6 +78,9 @@ json validate_job(const json& job, const FilePolicy& files, const JobLimits& lim
 }
 
 JobOutput run_job(const json& job, const JobContext& ctx) {
+    // A model built while validating (a waverider of a simulate spec) can be cancelled; its
+    // progress is not reported (the run's own progress starts after it).
+    const BuildProgressScope build_progress([&ctx](double) { ctx.check_cancel(); });
     const json v = validate_job(job, ctx.files, ctx.limits);
     const FilePolicyScope scope(ctx.files);
     const LimitsScope limits_scope(ctx.limits);

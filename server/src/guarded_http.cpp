@@ -28,7 +28,8 @@ thread_local bool t_close_after = false;
 constexpr std::size_t k_max_header_bytes = 64 * 1024;
 
 steady::time_point after(double seconds) {
-    return steady::now() + std::chrono::duration_cast<steady::duration>(std::chrono::duration<double>(seconds));
+    return steady::now() +
+           std::chrono::duration_cast<steady::duration>(std::chrono::duration<double>(seconds));
 }
 
 int ms_until(steady::time_point t) {
@@ -82,7 +83,7 @@ std::string error_reply(int status, const char* reason, const char* code, const 
 
 struct GuardedHttpServer::Conn {
     int fd = -1;
-    std::string buf;      // received bytes; those from `pos` on are not consumed yet
+    std::string buf;  // received bytes; those from `pos` on are not consumed yet
     std::size_t pos = 0;
     steady::time_point deadline;
     bool got_bytes = false;  // of the request being received (a 408 is owed when it expires)
@@ -330,7 +331,8 @@ void GuardedHttpServer::poll_loop() {
         }
         auto next = after(1.0);
         for (const auto& [fd, c] : conns) next = std::min(next, c->deadline);
-        const int n = ::epoll_wait(m_epoll, events.data(), static_cast<int>(events.size()), ms_until(next) + 1);
+        const int n =
+            ::epoll_wait(m_epoll, events.data(), static_cast<int>(events.size()), ms_until(next) + 1);
         for (int i = 0; i < n; ++i) {
             const int fd = events[static_cast<std::size_t>(i)].data.fd;
             if (fd == m_wake) {

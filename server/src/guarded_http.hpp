@@ -26,11 +26,11 @@
 namespace aga::server {
 
 struct HttpTimeouts {
-    double header_s = 10.0;  // first byte to the end of the headers
-    double body_s = 60.0;    // end of the headers to the end of the body
-    double idle_s = 5.0;     // keep-alive wait for the next request
-    double read_s = 10.0;    // any single read or write
-    unsigned threads = 8;    // requests handled at once
+    double header_s = 10.0;              // first byte to the end of the headers
+    double body_s = 60.0;                // end of the headers to the end of the body
+    double idle_s = 5.0;                 // keep-alive wait for the next request
+    double read_s = 10.0;                // any single read or write
+    unsigned threads = 8;                // requests handled at once
     std::size_t max_connections = 1000;  // open connections waiting for headers; beyond: closed
 };
 

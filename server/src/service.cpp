@@ -15,6 +15,7 @@
 #include <set>
 #include <thread>
 
+#include "aga/api/defer_builds.hpp"
 #include "aga/api/job.hpp"
 #include "aga/server/log.hpp"
 #include "aga/server/metrics.hpp"
@@ -571,6 +572,27 @@ struct Service::Impl {
         control["reference"] = reference;
     }
 
+    // Validation in the HTTP thread builds no aerodynamic model (issue 13: a large waverider mesh
+    // took 56 s to its 202). When a build was deferred, the normalised spec holds placeholders, so
+    // the job is stored as posted and the worker validates it, building the model, before it runs
+    // (a problem found only then fails the job as invalid_job). A type that fans out into tasks
+    // (sweep) needs the real normalised spec for them, so it is validated in full.
+    json validate_cheaply(const json& body) {
+        json job;
+        bool deferred = false;
+        {
+            const aga::api::DeferModelBuilds defer;
+            job = aga::api::validate_job(body, config.files, config.limits);
+            deferred = defer.deferred();
+        }
+        if (!deferred) return job;
+        const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
+        if (type && type->tasks) return aga::api::validate_job(body, config.files, config.limits);
+        json as_posted = {{"type", job["type"]}, {"spec", body.at("spec")}};
+        if (job.contains("name")) as_posted["name"] = job["name"];
+        return as_posted;
+    }
+
     void submit(const httplib::Request& req, httplib::Response& res) {
         json body;
         if (json_nesting_depth(req.body, config.max_json_depth) > config.max_json_depth)
@@ -588,8 +610,7 @@ struct Service::Impl {
         if (auto p = find_non_finite(body))
             throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
         resolve_reference_by_job(body);
-        const json job =
-            aga::api::validate_job(body, config.files, config.limits);  // ValidationError -> 400 with field
+        const json job = validate_cheaply(body);  // ValidationError -> 400 with field
 
         std::optional<std::string> key;
         if (req.has_header("Idempotency-Key")) {
@@ -691,7 +712,7 @@ struct Service::Impl {
             json job;
             try {
                 resolve_reference_by_job(item["job"]);
-                job = aga::api::validate_job(item["job"], config.files, config.limits);
+                job = validate_cheaply(item["job"]);
             } catch (const HttpError& e) {
                 HttpError named = e;
                 named.field = at + ".job" + (e.field ? "." + *e.field : "");

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "aga/api/defer_builds.hpp"
 #include "aga/api/job.hpp"
 #include "aga/server/log.hpp"
 #include "aga/server/trajectory_codec.hpp"
@@ -238,7 +239,15 @@ void WorkerPool::run_one(const JobRecord& rec) {
         const aga::api::FilePolicyScope files(ctx.files);
         ctx.limits = m_config.limits;
         const aga::api::LimitsScope limits(ctx.limits);
-        aga::api::JobOutput out = type->run(rec.job.at("spec"), ctx);
+        // Validated again here: the HTTP handler defers model builds (a job whose model was not
+        // cached is stored as posted, Service::validate_cheaply), so the build happens in this
+        // thread, cancellable; a normalised spec validates again as it is.
+        json spec;
+        {
+            const aga::api::BuildProgressScope build([&ctx](double) { ctx.check_cancel(); });
+            spec = type->validate(rec.job.at("spec"));
+        }
+        aga::api::JobOutput out = type->run(spec, ctx);
         std::optional<std::string> blob;
         if (out.trajectory) {
             decimate(*out.trajectory, m_config.max_trajectory_points);

@@ -436,3 +436,47 @@ TEST_F(Security, KeepAliveAndPipelinedRequestsStillWork) {
         EXPECT_EQ(r->status, 200);
     }
 }
+
+TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
+    // Issue 13 item 6: a 1000 x 348 waverider mesh took 56 s to its 202, built during validation
+    // in the HTTP thread. Now the 202 comes at once, the model is built by the worker, and the
+    // daemon keeps answering meanwhile.
+    start({"--workers", "1"});
+    json big = simulate_job();
+    big["spec"]["vehicle"] = {{"mass_kg", 800.0},
+                              {"aerodynamics",
+                               {{"model", "waverider"},
+                                {"geometry", waverider_geometry()},
+                                {"mesh", {{"streamwise_stations", 1000}, {"spanwise_intervals", 348}}}}}};
+    auto [r, seconds] = timed_post(big.dump());
+    EXPECT_EQ(r.status, 202) << r.body;
+    EXPECT_LT(seconds, 1.0);  // was 56 s; a bound, not a speed figure
+    const std::string id = r.doc().value("id", "");
+    agad->wait_for(id, [](const json& d) { return d["status"] == "running"; });
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+    EXPECT_EQ(agad->del("/v1/jobs/" + id).status, 200);
+    EXPECT_EQ(agad->wait_finished(id, 30)["status"], "cancelled");
+
+    // The job validated without its model (stored as posted; max-L/D angle resolved by the
+    // worker) flies exactly like the same job validated with the cached model.
+    json small = simulate_job();
+    small["spec"]["vehicle"] = {
+        {"mass_kg", 800.0},
+        {"reference_area_scale", 10.0},
+        {"aerodynamics",
+         {{"model", "waverider"},
+          {"geometry", waverider_geometry()},
+          {"mesh", {{"streamwise_stations", 12}, {"spanwise_intervals", 8}}},
+          {"grids", {{"alpha_deg", {0, 5, 10, 15}}, {"mach", {2, 10, 30}}, {"speed_ratio", {1, 10}}}}}}};
+    small["spec"]["control"] = {{"type", "constant"}, {"bank_deg", 0.0}, {"angle_of_attack_deg", "max_ld"}};
+    const std::string first = agad->submit(small);
+    EXPECT_EQ(agad->wait_finished(first, 120)["status"], "succeeded");
+    const std::string second = agad->submit(small);  // a new key: the first is finished
+    EXPECT_EQ(agad->wait_finished(second, 120)["status"], "succeeded");
+    const json a = agad->get("/v1/jobs/" + first + "/result").doc();
+    const json b = agad->get("/v1/jobs/" + second + "/result").doc();
+    ASSERT_TRUE(a.contains("summary")) << a.dump().substr(0, 300);
+    EXPECT_EQ(a["summary"], b["summary"]);
+    // The first was validated without its model (the cache was empty), the second with it.
+    EXPECT_GT(a["summary"].size(), 3u);
+}

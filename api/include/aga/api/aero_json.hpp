@@ -26,6 +26,7 @@
 
 #include "aga/aero/waverider_aerodynamics.hpp"
 #include "aga/aerodynamics.hpp"
+#include "aga/api/defer_builds.hpp"
 #include "aga/api/spec_reader.hpp"
 
 namespace aga::api {
