@@ -2,6 +2,7 @@
 #include <pthread.h>
 #include <signal.h>
 
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -45,7 +46,13 @@ int main(int argc, char** argv) {
     sigemptyset(&signals);
     sigaddset(&signals, SIGTERM);
     sigaddset(&signals, SIGINT);
+    // SIGHUP (a closed terminal, or a log rotator's "reopen") killed the daemon and charged the
+    // running job an attempt (issue 13). agad logs to stdout and has nothing to reopen, so it is
+    // taken by the waiter and ignored.
+    sigaddset(&signals, SIGHUP);
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+    // Writes to a closed socket or pipe report EPIPE instead of killing the process.
+    std::signal(SIGPIPE, SIG_IGN);
 
     try {
         Service service(*config);
@@ -61,7 +68,11 @@ int main(int argc, char** argv) {
                                 {"auth", config->token.has_value()}});
         std::thread waiter([&] {
             int sig = 0;
-            sigwait(&signals, &sig);
+            for (;;) {
+                sigwait(&signals, &sig);
+                if (sig != SIGHUP) break;
+                log_event("signal.ignored", {{"signal", "SIGHUP"}});
+            }
             log_event("shutdown.signal", {{"signal", sig == SIGTERM  ? "SIGTERM"
                                                      : sig == SIGINT ? "SIGINT"
                                                                      : "other"}});

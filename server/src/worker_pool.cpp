@@ -139,15 +139,16 @@ bool WorkerPool::shutdown(double grace_s) {
     const bool all = m_idle.wait_for(lock, std::chrono::duration<double>(grace_s),
                                      [&] { return m_exited == m_threads.size(); });
     if (!all) {
-        // A runner that never polls its cancellation flag: hand its job back to the queue
-        // ourselves; the late finish of that thread will find the job no longer running.
+        // A runner that did not stop within the grace is abandoned (the process exits without
+        // it). Its job stays `running`, as after a crash: the next start's recovery (or, on a
+        // shared store, the lapse of its lease) re-queues it with this run counted as an
+        // attempt, so a job that hangs every run ends `failed` after --max-attempts instead of
+        // being re-queued for ever (issue 13: such a job stuck again after each of 4 restarts).
         for (const auto& [id, r] : m_running)
-            if (m_store.requeue(id, r.attempt))
-                log_event("job.requeued", {{"id", id}, {"reason", "shutdown_timeout"}});
+            log_event("job.abandoned", {{"id", id}, {"attempt", r.attempt}, {"reason", "shutdown_timeout"}});
         for (const auto& [key, r] : m_running_tasks)
-            if (m_store.requeue_task(key.first, key.second, r.attempt))
-                log_event("task.requeued",
-                          {{"id", key.first}, {"task", key.second}, {"reason", "shutdown_timeout"}});
+            log_event("task.abandoned",
+                      {{"id", key.first}, {"task", key.second}, {"reason", "shutdown_timeout"}});
         lock.unlock();
         for (auto& t : m_threads) t.detach();
         return false;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -479,4 +480,47 @@ TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
     EXPECT_EQ(a["summary"], b["summary"]);
     // The first was validated without its model (the cache was empty), the second with it.
     EXPECT_GT(a["summary"].size(), 3u);
+}
+
+TEST_F(Security, SigtermWithAStuckRunnerEndsWithinTheGraceAndChargesTheAttempt) {
+    // Issue 13 item 4: a runner spinning inside the physics made SIGTERM wait the whole grace,
+    // and the job was re-queued without using an attempt, so it stuck again after every restart.
+    const std::vector<std::string> args = {"--workers",      "1", "--shutdown-grace-s", "1",
+                                           "--max-attempts", "2"};
+    start(args);
+    const std::string id = agad->submit({{"type", "sleep"}, {"spec", {{"seconds", 600}, {"stuck", true}}}});
+    for (int run = 1; run <= 2; ++run) {
+        SCOPED_TRACE("run " + std::to_string(run));
+        const json d = agad->wait_for(id, [](const json& j) { return j["status"] == "running"; });
+        EXPECT_EQ(d["attempts"], run);
+        const auto t0 = std::chrono::steady_clock::now();
+        agad->terminate();
+        EXPECT_EQ(agad->wait_exit(), 0);
+        EXPECT_LT(since(t0), 1.0 + 1.0);  // the grace plus a second
+        EXPECT_NE(agad->log().find("job.abandoned"), std::string::npos);
+        agad->start();
+    }
+    // Both runs counted: the poison job is failed, not queued for a third time.
+    const json done = agad->wait_finished(id, 10);
+    EXPECT_EQ(done["status"], "failed") << done.dump();
+    EXPECT_EQ(done["attempts"], 2) << done.dump();
+    // The daemon is healthy and runs the next job.
+    const std::string next = agad->submit({{"type", "sleep"}, {"spec", {{"seconds", 0}}}});
+    EXPECT_EQ(agad->wait_finished(next, 10)["status"], "succeeded");
+}
+
+TEST_F(Security, SighupIsIgnoredAndChargesNothing) {
+    // Issue 13 item 7: SIGHUP killed the daemon and charged the running job an attempt.
+    start();
+    const std::string id = agad->submit({{"type", "sleep"}, {"spec", {{"seconds", 1.5}}}});
+    agad->wait_for(id, [](const json& j) { return j["status"] == "running"; });
+    for (int i = 0; i < 3; ++i) {
+        ASSERT_EQ(::kill(agad->pid(), SIGHUP), 0);
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+    const json done = agad->wait_finished(id, 20);
+    EXPECT_EQ(done["status"], "succeeded") << done.dump();
+    EXPECT_EQ(done["attempts"], 1) << done.dump();
+    EXPECT_EQ(agad->log_events("signal.ignored").size(), 3u);
 }

@@ -1,6 +1,7 @@
 // `sleep`: a diagnostic job type. It does nothing but wait, which is what the service tests
 // need to exercise queueing, progress, cancellation, shutdown and crash recovery without
-// depending on the physics: {"seconds": s in [0, 600], "fail": optional bool}.
+// depending on the physics: {"seconds": s in [0, 600], "fail": optional bool, "stuck": optional bool (ignores
+// cancellation)}.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,9 +17,9 @@ JobType make_sleep_job() {
     t.description = "diagnostic: waits `seconds`, reporting progress; fails at the end if `fail`";
     t.validate = [](const json& spec) {
         for (auto it = spec.begin(); it != spec.end(); ++it)
-            if (it.key() != "seconds" && it.key() != "fail")
-                throw ValidationError("spec." + it.key(),
-                                      "unknown key '" + it.key() + "'; sleep takes 'seconds' and 'fail'");
+            if (it.key() != "seconds" && it.key() != "fail" && it.key() != "stuck")
+                throw ValidationError("spec." + it.key(), "unknown key '" + it.key() +
+                                                              "'; sleep takes 'seconds', 'fail' and 'stuck'");
         json out = json::object();
         if (!spec.contains("seconds")) throw ValidationError("spec.seconds", "missing 'seconds'");
         const json& s = spec["seconds"];
@@ -34,6 +35,13 @@ JobType make_sleep_job() {
                 throw ValidationError("spec.fail", "'fail' must be a boolean, got " + spec["fail"].dump());
             out["fail"] = spec["fail"];
         }
+        // "stuck": a runner that never looks at its cancellation flag (a computation caught in
+        // a loop), for the shutdown tests; not shown in the normalised spec unless set.
+        if (spec.contains("stuck")) {
+            if (!spec["stuck"].is_boolean())
+                throw ValidationError("spec.stuck", "'stuck' must be a boolean, got " + spec["stuck"].dump());
+            if (spec["stuck"].get<bool>()) out["stuck"] = true;
+        }
         return out;
     };
     t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
@@ -45,8 +53,9 @@ JobType make_sleep_job() {
         const auto slice = std::chrono::milliseconds(10);
         TrajectoryTable table;
         table.columns = {"t_s", "fraction"};
+        const bool stuck = spec.value("stuck", false);
         for (;;) {
-            ctx.check_cancel();
+            if (!stuck) ctx.check_cancel();
             const std::chrono::duration<double> elapsed = clock::now() - start;
             const double fraction = seconds > 0.0 ? std::min(1.0, elapsed / total) : 1.0;
             ctx.report(fraction);
