@@ -24,6 +24,24 @@ std::string trim_right(std::string s) {
     return s;
 }
 
+// Names in a DAF are printable ASCII (DAF RR); any other byte is shown as \xHH, so that a
+// corrupt name cannot break JSON output (issue 13: `aga kernels` aborted on a non-UTF-8 byte).
+std::string printable(const std::string& s) {
+    static const char hex[] = "0123456789ABCDEF";
+    std::string out;
+    for (const char ch : s) {
+        const auto c = static_cast<unsigned char>(ch);
+        if (c >= 0x20 && c < 0x7F) {
+            out.push_back(ch);
+        } else {
+            out += "\\x";
+            out.push_back(hex[c >> 4]);
+            out.push_back(hex[c & 15]);
+        }
+    }
+    return out;
+}
+
 template <typename T>
 T byteswap_value(T v) {
     unsigned char b[sizeof(T)];
@@ -40,7 +58,8 @@ void DafFile::fail(const std::string& what) const {
 }
 
 DafFile::DafFile(const std::string& path) : m_path(path) {
-    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    // O_NONBLOCK: opening a FIFO must not wait for a writer (it is refused just below).
+    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0) fail(std::string("cannot open: ") + std::strerror(errno));
     struct stat st {};
     if (::fstat(fd, &st) != 0) {
@@ -66,14 +85,14 @@ DafFile::DafFile(const std::string& path) : m_path(path) {
         // FREE LOCFMT[8] PRENUL[603] FTPSTR[28] PSTNUL[297].
         m_id_word = trim_right(std::string(reinterpret_cast<const char*>(m_data), 8));
         if (m_id_word.rfind("DAF/", 0) != 0 && m_id_word != "NAIF/DAF")
-            fail("not a DAF file (identification word '" + m_id_word + "')");
+            fail("not a DAF file (identification word '" + printable(m_id_word) + "')");
         std::string fmt(reinterpret_cast<const char*>(m_data + 88), 8);
         if (fmt == "LTL-IEEE") {
             m_byte_order = ByteOrder::little_endian;
         } else if (fmt == "BIG-IEEE") {
             m_byte_order = ByteOrder::big_endian;
         } else if (fmt == "VAX-GFLT" || fmt == "VAX-DFLT" || fmt == "PC-IEEE?") {
-            fail("unsupported binary format '" + fmt + "'");
+            fail("unsupported binary format '" + printable(fmt) + "'");
         } else {
             // Pre-1997 files carry no LOCFMT; ND of an SPK/CK is 2, so the order in which ND reads
             // as a small positive number is the file's order.
@@ -90,7 +109,7 @@ DafFile::DafFile(const std::string& path) : m_path(path) {
 
         m_nd = read_int_at(8);
         m_ni = read_int_at(12);
-        m_internal_name = trim_right(std::string(reinterpret_cast<const char*>(m_data + 16), 60));
+        m_internal_name = printable(trim_right(std::string(reinterpret_cast<const char*>(m_data + 16), 60)));
         m_fward = read_int_at(76);
         m_bward = read_int_at(80);
         m_free = read_int_at(84);
@@ -127,7 +146,8 @@ DafFile::DafFile(const std::string& path) : m_path(path) {
                 for (int k = 0; k < m_nd; ++k) a.doubles.push_back(read_double_at(off + 8 * k));
                 for (int k = 0; k < m_ni; ++k) a.integers.push_back(read_int_at(off + 8 * m_nd + 4 * k));
                 const std::size_t name_off = base + record_bytes + static_cast<std::size_t>(i) * nc;
-                a.name = trim_right(std::string(reinterpret_cast<const char*>(m_data + name_off), nc));
+                a.name =
+                    printable(trim_right(std::string(reinterpret_cast<const char*>(m_data + name_off), nc)));
                 m_arrays.push_back(std::move(a));
             }
             rec = static_cast<int>(next);

@@ -80,6 +80,10 @@ void Ephemeris::load(const std::string& path) {
         return;
     }
     if (!fs::exists(path, ec)) throw KernelFormatError("kernel '" + path + "': no such file or directory");
+    // A FIFO or a device would block the open or never end (issue 13: a FIFO as --kernels hung
+    // agad's start-up); a kernel is a regular file.
+    if (!fs::is_regular_file(path, ec))
+        throw KernelFormatError("kernel '" + path + "': not a regular file (nor a folder of kernels)");
     if (looks_like_text_kernel(path))
         load_text(path);
     else

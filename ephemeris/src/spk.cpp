@@ -207,22 +207,39 @@ std::array<double, 6> SpkFile::evaluate(std::size_t index, double et) const {
                             fmt_double(et) + " s is outside segment coverage " + fmt_double(s.start_tdb_s) +
                             " .. " + fmt_double(s.stop_tdb_s));
     const Layout& l = m_layouts[index];
+    std::array<double, 6> out{};
     switch (s.type) {
         case 2:
         case 3:
-            return eval_chebyshev(s, l, et);
+            out = eval_chebyshev(s, l, et);
+            break;
         case 1:
         case 21:
-            return eval_type1(s, l, et);
+            out = eval_type1(s, l, et);
+            break;
         case 8:
         case 9:
         case 12:
         case 13:
-            return eval_discrete(s, l, et);
+            out = eval_discrete(s, l, et);
+            break;
         default:
             fail(s, "SPK data type " + std::to_string(s.type) +
                         " is not supported (supported: 1, 2, 3, 8, 9, 12, 13, 21)");
     }
+    // Corrupt data (NaN, Inf or absurd coefficients) gave null states and a "succeeded" patch with
+    // null deltas (issue 13). No body of an SPK is 1e12 km (6,700 AU) from its centre or moves
+    // faster than light (3e5 km/s); anything beyond that is refused by name.
+    for (int i = 0; i < 6; ++i) {
+        const double bound = i < 3 ? 1e12 : 3e5;
+        if (!std::isfinite(out[static_cast<std::size_t>(i)]) ||
+            std::abs(out[static_cast<std::size_t>(i)]) > bound)
+            fail(s, std::string("corrupt data: the ") + (i < 3 ? "position" : "velocity") + " at TDB " +
+                        fmt_double(et) + " s is " + fmt_double(out[static_cast<std::size_t>(i)]) +
+                        (i < 3 ? " km" : " km/s") + " (not finite or beyond " +
+                        (i < 3 ? "1e12 km)" : "the speed of light)"));
+    }
+    return out;
 }
 
 std::array<double, 6> SpkFile::eval_chebyshev(const SpkSegmentInfo& s, const Layout& l, double et) const {

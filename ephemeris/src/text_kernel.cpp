@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -184,7 +185,14 @@ private:
     std::size_t m_pos = 0;
 };
 
+// Opening a FIFO blocks and a device never ends: only regular files are read.
+bool regular_file(const std::string& path) {
+    std::error_code ec;
+    return std::filesystem::is_regular_file(path, ec);
+}
+
 std::string read_text_file(const std::string& path) {
+    if (!regular_file(path)) throw KernelFormatError("text kernel '" + path + "': not a regular file");
     std::ifstream in(path, std::ios::binary);
     if (!in) throw KernelFormatError("text kernel '" + path + "': cannot open");
     in.seekg(0, std::ios::end);
@@ -243,6 +251,7 @@ std::vector<std::string> KernelPool::names_with_prefix(const std::string& prefix
 }
 
 bool looks_like_text_kernel(const std::string& path) {
+    if (!regular_file(path)) return false;
     std::ifstream in(path, std::ios::binary);
     if (!in) return false;
     char head[8] = {};

@@ -1,11 +1,14 @@
 // Corrupted kernels: every failure is an exception naming the file, never a crash or a read past
 // the end (run under ASan/UBSan to make the latter visible; the test itself checks no escape).
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "aga/ephemeris/ephemeris.hpp"
@@ -138,4 +141,79 @@ TEST(Robustness, AbsurdEpochsFailCleanly) {
     EXPECT_THROW(e.state("EARTH", "SUN", 1e300), CoverageError);
     EXPECT_THROW(e.state("EARTH", "SUN", NAN), InvalidInputError);
     EXPECT_THROW(e.state("EARTH", "SUN", 1e300, "J2000", EphemerisMode::builtin), CoverageError);
+}
+
+namespace {
+
+// A copy of de405s_littleendian.bsp with `edit` applied to its bytes, at `name` in the temp folder.
+std::string edited_copy(const std::string& name,
+                        const std::function<void(std::string&, const SpkFile&)>& edit) {
+    const std::string src = aga_test::kernel("de405s_littleendian.bsp");
+    std::string data = read_all(src);
+    const SpkFile original(src);
+    edit(data, original);
+    const std::string path = (std::filesystem::temp_directory_path() / name).string();
+    write_all(path, data);
+    return path;
+}
+
+void put_double(std::string& data, std::int64_t word, double v) {
+    std::memcpy(data.data() + (word - 1) * 8, &v, 8);  // little-endian file on a little-endian host
+}
+
+}  // namespace
+
+TEST(Robustness, NonFiniteOrHugeCoefficientsAreAnErrorNotANullState) {
+    // Issue 13 item 7: NaN/Inf/1e308 Chebyshev coefficients gave null states and a "succeeded"
+    // patch with null deltas.
+    for (const double bad : {std::nan(""), HUGE_VAL, 1e308, -1e200}) {
+        SCOPED_TRACE(bad);
+        const std::string path =
+            edited_copy("aga_eph_bad_coefficients.bsp", [&](std::string& d, const SpkFile& f) {
+                const auto& s = f.segments()[0];
+                ASSERT_TRUE(s.type == 2 || s.type == 3);
+                for (std::int64_t w = s.begin + 2; w < s.begin + 8; ++w)
+                    put_double(d, w, bad);  // record 1: x coefficients
+            });
+        const SpkFile f(path);
+        const auto& s = f.segments()[0];
+        try {
+            const auto st = f.evaluate(0, s.start_tdb_s);
+            FAIL() << "no error; x = " << st[0];
+        } catch (const KernelFormatError& e) {
+            EXPECT_NE(std::string(e.what()).find("corrupt data"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+        }
+        std::filesystem::remove(path);
+    }
+}
+
+TEST(Robustness, NonAsciiSegmentNamesAreEscaped) {
+    // Issue 13 item 7: `aga kernels` aborted (nlohmann type_error.316) on a non-UTF-8 name byte.
+    std::string name0;
+    const std::string path = edited_copy("aga_eph_bad_name.bsp", [&](std::string& d, const SpkFile& f) {
+        name0 = f.segments()[0].name;
+        ASSERT_FALSE(name0.empty());
+        const auto at = d.find(name0);
+        ASSERT_NE(at, std::string::npos);
+        d[at] = '\xff';
+        d[at + 1] = '\x01';
+    });
+    const SpkFile f(path);
+    const std::string& n = f.segments()[0].name;
+    EXPECT_EQ(n.substr(0, 8), "\\xFF\\x01") << n;
+    EXPECT_EQ(n.substr(8), name0.substr(2));
+    EXPECT_NO_THROW((void)nlohmann::json(n).dump());
+    std::filesystem::remove(path);
+}
+
+TEST(Robustness, AFifoIsRefusedWithoutBlocking) {
+    // Issue 13 item 7: a FIFO as --kernels blocked agad's start-up (the open waits for a writer).
+    const std::string fifo = (std::filesystem::temp_directory_path() / "aga_eph_fifo.bsp").string();
+    std::filesystem::remove(fifo);
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    Ephemeris e;
+    EXPECT_THROW(e.load(fifo), KernelFormatError);
+    EXPECT_THROW(SpkFile{fifo}, KernelFormatError);
+    std::filesystem::remove(fifo);
 }

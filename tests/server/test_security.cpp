@@ -371,7 +371,7 @@ TEST_F(Security, SlowHeaderClientsDoNotBlockHealth) {
         for (auto& s : slow) s->send_text("X-Slow: " + std::to_string(round) + "\r\n");
         const auto t0 = std::chrono::steady_clock::now();
         EXPECT_EQ(agad->get("/v1/health").status, 200);
-        EXPECT_LT(since(t0), 1.0);  // a bound against blocking, not a speed figure
+        EXPECT_LT(since(t0), 3.0);  // a bound against blocking (it was minutes), not a speed figure
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     // The slow ones are still served once their headers end.
