@@ -30,6 +30,12 @@ if(TARGET agad)
             ${PROJECT_SOURCE_DIR}/scripts/pg-local.sh ${PROJECT_BINARY_DIR}/multihost)
   set_tests_properties(multihost_postgresql PROPERTIES TIMEOUT 400)
 
+  # Issue 13: the committed bad-input corpus (tests/badinput, generate.py) posted to a real agad:
+  # every case a 4xx naming its field, no 5xx, no crash.
+  add_test(NAME bad_input_corpus
+    COMMAND python3 ${PROJECT_SOURCE_DIR}/tests/badinput/run_corpus.py $<TARGET_FILE:agad>)
+  set_tests_properties(bad_input_corpus PROPERTIES TIMEOUT 300)
+
   add_test(NAME python_client
     COMMAND python3 -m unittest discover -s ${PROJECT_SOURCE_DIR}/clients/python/tests
             -t ${PROJECT_SOURCE_DIR}/clients/python)

@@ -85,12 +85,25 @@ CorridorSpec read_corridor(const json& spec, bool check) {
     c.base_type = patch ? "patch" : "simulate";
     if (!patch) {
         c.fpa_path = {"initial_state", "flight_path_angle_deg"};
-    } else if (spec["arrival"].is_object() && spec["arrival"].value("type", "") == "entry_state") {
+    } else if (spec["arrival"].is_object() && spec["arrival"].contains("type") &&
+               spec["arrival"]["type"] == "entry_state") {
         c.fpa_path = {"arrival", "initial_state", "flight_path_angle_deg"};
     } else {
         c.fpa_path = {"targeting", "flight_path_angle_deg"};
         if (c.base_spec.contains("targeting") && c.base_spec["targeting"].is_object())
             c.base_spec["targeting"].erase("periapsis_altitude_m");  // the angle is what varies
+    }
+    // The varied angle is written into the base spec at fpa_path: every object on the way must
+    // be one (a number there was an internal error, issue 13's bad-input corpus).
+    {
+        const json* node = &c.base_spec;
+        std::string field = "spec";
+        for (std::size_t i = 0; i + 1 < c.fpa_path.size(); ++i) {
+            field += "." + c.fpa_path[i];
+            if (!node->contains(c.fpa_path[i])) break;
+            node = &(*node)[c.fpa_path[i]];
+            if (!node->is_object()) throw ValidationError(field, "'" + field + "' must be an object");
+        }
     }
     if (k.has("v_inf_mps")) {
         if (c.fpa_path.front() != "targeting")

@@ -229,6 +229,9 @@ json validate_patch(const json& spec) {
     State dummy = State::Zero();
     dummy[0] = body ? 10.0 * body->radius_m : 1e12;
     dummy[4] = 1.0;
+    if (spec.contains("ephemeris") && !spec["ephemeris"].is_string())
+        throw ValidationError("spec.ephemeris",
+                              "'spec.ephemeris' must be a string (\"auto\", \"builtin\" or \"kernels\")");
     const std::string choice = spec.value("ephemeris", std::string("auto"));
     const SimulateSpec ss =
         read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), "spec", !p.optimize, nullptr);
