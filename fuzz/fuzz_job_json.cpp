@@ -1,0 +1,23 @@
+// Job JSON -> the settings readers of every job type (validate_job), as agad's handler runs them:
+// nesting checked first, models not built (DeferModelBuilds), no files.
+#include <nlohmann/json.hpp>
+
+#include "aga/api/defer_builds.hpp"
+#include "aga/api/job.hpp"
+#include "fuzz_common.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+    const std::string text = fuzz_text(data, size);
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception&) {
+        return 0;
+    }
+    try {
+        const aga::api::DeferModelBuilds defer;
+        (void)aga::api::validate_job(j, aga::api::FilePolicy::refuse(), aga::api::JobLimits{});
+    } catch (const aga::api::ValidationError&) {
+    }
+    return 0;
+}

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Runs one libFuzzer target for SECONDS (docs/reliability.md): scripts/fuzz.sh TARGET SECONDS
+# TARGET: job_json spk text_kernel csv mesh. Builds build-fuzz/ with clang, ASan and UBSan
+# (-DAGA_FUZZ=ON) when needed; the working corpus is build-fuzz/corpus/TARGET, seeded from
+# fuzz/regressions/TARGET (and examples/ or tests/data/kernels); crashing inputs land in
+# build-fuzz/findings/TARGET: copy each to fuzz/regressions/TARGET/ once fixed. Runs niced.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+target="${1:?usage: scripts/fuzz.sh TARGET SECONDS}"
+seconds="${2:?usage: scripts/fuzz.sh TARGET SECONDS}"
+build="$here/build-fuzz"
+if [ ! -x "$build/fuzz/fuzz_$target" ]; then
+  CXX=clang++ cmake -S "$here" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGA_FUZZ=ON \
+    -DAGA_BUILD_TESTS=OFF -DAGA_BUILD_BENCH=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >/dev/null
+  nice -n 19 cmake --build "$build" -j2 --target "fuzz_$target"
+fi
+corpus="$build/corpus/$target"
+findings="$build/findings/$target"
+mkdir -p "$corpus" "$findings"
+cp -n "$here/fuzz/regressions/$target/"* "$corpus/" 2>/dev/null || true
+case "$target" in
+  job_json) cp -n "$here/examples/"*.json "$corpus/" ;;
+  spk) for f in "$here/tests/data/kernels/"*.bsp; do [ "$(stat -c %s "$f")" -lt 600000 ] && cp -n "$f" "$corpus/"; done ;;
+  text_kernel) cp -n "$here/tests/data/kernels/"*.t[lp][sc] "$corpus/" ;;
+esac
+max_len=65536
+[ "$target" = spk ] && max_len=600000
+cd "$findings"
+exec nice -n 19 "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len="$max_len" -timeout=20 \
+  -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" "$corpus"
