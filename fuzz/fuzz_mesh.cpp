@@ -10,7 +10,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (int kind = 0; kind < 2; ++kind) {
         std::istringstream is(text);
         try {
-            const aga::aero::TriangleMesh m = kind == 0 ? aga::aero::read_stl(is) : aga::aero::read_sparta_surface(is);
+            const aga::aero::TriangleMesh m =
+                kind == 0 ? aga::aero::read_stl(is) : aga::aero::read_sparta_surface(is);
             (void)aga::aero::check_watertight(m);
         } catch (const aga::aero::MeshFormatError&) {
         }

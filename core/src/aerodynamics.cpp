@@ -57,7 +57,11 @@ public:
     }
     AeroCoefficients coefficients(double alpha, double, const FlowConditions& flow) const override {
         const std::size_t nm = std::max<std::size_t>(1, m_t.mach.size());
-        const auto [i, fa] = bracket(m_t.alpha_rad, alpha);
+        // Plain variables, not a structured binding: the lambda below captures them, which
+        // clang before 16 refuses (the fuzz builds use Debian's clang 14).
+        std::size_t i = 0;
+        double fa = 0.0;
+        std::tie(i, fa) = bracket(m_t.alpha_rad, alpha);
         std::size_t j = 0;
         double fm = 0.0;
         if (m_t.mach.size() > 1)
