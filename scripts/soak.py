@@ -107,10 +107,11 @@ def main():
                         if roll < 0.15:
                             status, _ = request(agad, "DELETE", "/v1/jobs/" + jid)
                         elif roll < 0.25:
+                            # Recorded before sending: a kill may lose the reply of a purge
+                            # that happened, and its job then rightly answers 404.
+                            with lock:
+                                purged.add(jid)
                             status, _ = request(agad, "DELETE", "/v1/jobs/" + jid + "?purge=1")
-                            if status == 200:
-                                with lock:
-                                    purged.add(jid)
                         else:
                             status, _ = request(agad, "GET", "/v1/jobs/" + jid)
                         if status >= 500 and status != 503:
@@ -135,9 +136,10 @@ def main():
         for t in threads:
             t.join()
         # Drain: everything accepted reaches a final state (or was purged).
-        deadline = time.time() + 120
+        # The queue left by the clients drains at the workers' pace: wait while it shrinks.
         missing, unfinished = [], []
-        while time.time() < deadline:
+        last_progress, last_count = time.time(), None
+        while time.time() - last_progress < 30:
             missing, unfinished = [], []
             for jid in list(accepted):
                 status, text = request(agad, "GET", "/v1/jobs/" + jid)
@@ -148,6 +150,8 @@ def main():
                     unfinished.append(jid)
             if not unfinished:
                 break
+            if last_count is None or len(unfinished) < last_count:
+                last_count, last_progress = len(unfinished), time.time()
             time.sleep(1)
         agad.proc.terminate()
         agad.proc.wait(30)
@@ -155,7 +159,7 @@ def main():
         first = sorted(v for _, v in rss[:third])
         last = sorted(v for _, v in rss[-third:])
         report = {
-            "seconds": a.seconds, "kills": agad.restarts, "accepted": len(accepted), "purged": len(purged),
+            "seconds": a.seconds, "kills": agad.restarts, "accepted": len(accepted), "purge_requests": len(purged),
             "missing": len(missing), "unfinished": len(unfinished), "http_5xx": errors["5xx"],
             "transport_errors_during_kills": errors["transport"],
             "rss_median_kb_first_third": first[len(first) // 2] if first else None,

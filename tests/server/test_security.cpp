@@ -308,6 +308,15 @@ TEST_F(Security, HugeCountsAreRefusedNamingTheLimit) {
     r = agad->post("/v1/jobs", db.dump());
     EXPECT_EQ(r.status, 400) << r.body.substr(0, 300);
     EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.grids") << r.body.substr(0, 300);
+    // The drag-tracking tuner of a montecarlo: population x generations x cases passes.
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_tuned.json");
+    json tuned = json::parse(in);
+    tuned["spec"]["tune"]["population"] = 1000;
+    tuned["spec"]["tune"]["generations"] = 100000;
+    r = agad->post("/v1/jobs", tuned.dump());
+    EXPECT_EQ(r.status, 400) << r.body;
+    EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.tune.generations") << r.body;
+    EXPECT_NE(r.doc()["error"].value("message", "").find("--max-evaluations"), std::string::npos) << r.body;
     EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
 }
 

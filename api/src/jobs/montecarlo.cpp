@@ -133,6 +133,12 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
         if (tu.cases > m.samples)
             t->fail("cases", "'spec.tune.cases' = " + std::to_string(tu.cases) + " exceeds spec.samples (" +
                                  std::to_string(m.samples) + ")");
+        // Each evaluation of the tuner flies `cases` passes: the same work bound as optimize's.
+        check_limit(*t, "generations",
+                    static_cast<double>(tu.population) * static_cast<double>(tu.generations + 1) *
+                        static_cast<double>(tu.cases),
+                    current_limits().max_evaluations,
+                    "population x (generations + 1) x cases; agad --max-evaluations");
         tu.seed = static_cast<unsigned>(t->whole("seed", m.seed, Range::closed(0, 4294967295.0)));
         m.normalized["tune"] = {{"zeta_bounds", {tu.zeta_lo, tu.zeta_hi}},
                                 {"omega_bounds_rad_s", {tu.omega_lo, tu.omega_hi}},
