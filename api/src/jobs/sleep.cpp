@@ -1,6 +1,7 @@
 // `sleep`: a diagnostic job type. It does nothing but wait, which is what the service tests
 // need to exercise queueing, progress, cancellation, shutdown and crash recovery without
-// depending on the physics: {"seconds": s in [0, 600], "fail": optional bool}.
+// depending on the physics: {"seconds": s in [0, 600], "fail": optional bool, "stuck": optional bool (ignores
+// cancellation)}.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -18,10 +19,14 @@ JobType make_sleep_job() {
     t.validate = [](const json& spec) {
         // Read with a Reader, so that its JSON Schema is generated like every other type's.
         const Reader r(spec, "spec");
-        r.allow_only({"seconds", "fail"});  // first: a misspelt "secs" is named, not "missing seconds"
+        r.allow_only(
+            {"seconds", "fail", "stuck"});  // first: a misspelt "secs" is named, not "missing seconds"
         json out = json::object();
         out["seconds"] = r.number("seconds", Range::closed(0.0, 600.0));
         out["fail"] = r.boolean("fail", false);
+        // "stuck": a runner that never looks at its cancellation flag (a computation caught in
+        // a loop), for the shutdown tests; not shown in the normalised spec unless set.
+        if (r.boolean("stuck", false)) out["stuck"] = true;
         return out;
     };
     t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
@@ -33,8 +38,9 @@ JobType make_sleep_job() {
         const auto slice = std::chrono::milliseconds(10);
         TrajectoryTable table;
         table.columns = {"t_s", "fraction"};
+        const bool stuck = spec.value("stuck", false);
         for (;;) {
-            ctx.check_cancel();
+            if (!stuck) ctx.check_cancel();
             const std::chrono::duration<double> elapsed = clock::now() - start;
             const double fraction = seconds > 0.0 ? std::min(1.0, elapsed / total) : 1.0;
             ctx.report(fraction);
