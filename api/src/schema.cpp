@@ -4,6 +4,7 @@
 #include <cmath>
 #include <mutex>
 #include <regex>
+#include <set>
 
 #include "schema_trace.hpp"
 
@@ -249,6 +250,31 @@ const std::vector<std::pair<std::string, json>>& schema_seed_jobs() {
     static const std::vector<std::pair<std::string, json>> seeds = [] {
         std::vector<std::pair<std::string, json>> out;
         for (const auto& [name, text] : raw_schema_seeds()) out.emplace_back(name, json::parse(text));
+        // The task kinds of fanned-out jobs (montecarlo_chunk, optimize_island, patch_island, issue
+        // 15) have no example of their own: their specs are made by the parent's `tasks` hook, so
+        // the first task of each kind a seed fans out into is a seed too, made by the same code
+        // the daemon uses (no second, hand-written copy of a task document to drift).
+        const std::size_t files = out.size();
+        std::set<std::string> seeded;  // kinds with a seed already: the files' own types
+        for (const auto& [name, job] : out)
+            if (job.is_object() && job.contains("type") && job["type"].is_string())
+                seeded.insert(job["type"]);
+        for (std::size_t i = 0; i < files; ++i) {
+            const json& job = out[i].second;
+            const JobType* jt = job.is_object() ? find_job_type(job.value("type", "")) : nullptr;
+            if (!jt || !jt->tasks) continue;
+            try {
+                const json spec = validate_job(job)["spec"];
+                for (const json& task : jt->tasks(spec)) {
+                    const std::string kind = task.value("type", "");
+                    if (kind == jt->name || find_job_type(kind) == nullptr || !seeded.insert(kind).second)
+                        continue;
+                    out.emplace_back(out[i].first + " (its first " + kind + " task)", task);
+                }
+            } catch (const std::exception&) {
+                // A seed its reader rejects adds nothing here either; test_schemas.py names it.
+            }
+        }
         return out;
     }();
     return seeds;

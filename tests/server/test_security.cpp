@@ -269,19 +269,25 @@ TEST_F(Security, MaxJobSecondsFailsALongRun) {
 }
 
 TEST(StepGuard, ARunStopsAtItsStepLimit) {
-    // The simulator's own guard: a run that would take more steps stops with `step_limit`.
+    // The simulator's own guard: a run that would take more steps stops with `step_limit`, in
+    // both step modes (a long coast above the atmosphere takes a few hundred free steps, and
+    // thousands on the guidance instants, over 1e6 s).
     json spec = simulate_job()["spec"];
     spec["initial_state"]["altitude_m"] = 5e6;
     spec["initial_state"]["flight_path_angle_deg"] = 0;
     spec["integrator"] = {{"max_time_s", 1e6}, {"output_interval_s", 100}};
-    aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec);
-    s.settings.integrator.max_steps = 1000;
-    s.settings.record_trajectory = false;
-    auto c = aga::api::make_controller(s.control, s.settings);
-    const aga::SimulationResult r = aga::simulate(s.settings, *c);
-    EXPECT_EQ(r.summary.exit_reason, aga::ExitReason::step_limit);
-    EXPECT_EQ(r.summary.steps, 1000);
-    EXPECT_EQ(aga::exit_reason_name(r.summary.exit_reason), "step_limit");
+    for (const auto& [mode, limit] :
+         {std::pair{aga::StepMode::free, 100L}, std::pair{aga::StepMode::guidance_instants, 1000L}}) {
+        aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec);
+        s.settings.integrator.max_steps = limit;
+        s.settings.integrator.steps = mode;
+        s.settings.record_trajectory = false;
+        auto c = aga::api::make_controller(s.control, s.settings);
+        const aga::SimulationResult r = aga::simulate(s.settings, *c);
+        EXPECT_EQ(r.summary.exit_reason, aga::ExitReason::step_limit) << static_cast<int>(mode);
+        EXPECT_EQ(r.summary.steps, limit) << static_cast<int>(mode);
+        EXPECT_EQ(aga::exit_reason_name(r.summary.exit_reason), "step_limit");
+    }
 }
 
 TEST_F(Security, HugeCountsAreRefusedNamingTheLimit) {
