@@ -23,6 +23,22 @@ public:
     std::string sqlstate;
 };
 
+// A task's claim locks the task row and then its job's row, a task's finish the job's row and then
+// the task's: under concurrent claims and finishes of one job PostgreSQL can find a deadlock
+// (40P01) and abort one of them (found by StoreConformance.ConcurrentTaskClaimsAndFinishes...
+// on a fresh clone). Each is one transaction that rolled back whole, so it is safe to run again,
+// as PostgreSQL's documentation advises for deadlocks and serialization failures (40001).
+template <class F>
+auto retry_on_conflict(F&& f) -> decltype(f()) {
+    for (int tries = 1;; ++tries) {
+        try {
+            return f();
+        } catch (const PgError& e) {
+            if ((e.sqlstate != "40P01" && e.sqlstate != "40001") || tries >= 8) throw;
+        }
+    }
+}
+
 // A statement parameter in text form (or raw bytes for bytea); nullopt is SQL NULL.
 struct Param {
     std::optional<std::string> value;
@@ -1046,6 +1062,10 @@ std::vector<SubmitOutcome> PgStore::submit_many(const std::vector<SubmitRequest>
 }
 
 std::optional<TaskRecord> PgStore::claim_task() {
+    return retry_on_conflict([&] { return claim_task_once(); });
+}
+
+std::optional<TaskRecord> PgStore::claim_task_once() {
     Lease lease(*this);
     PGconn* c = lease.get();
     // One statement, so one round trip (issue 15: the store's cost per task): the task's claim
@@ -1100,6 +1120,12 @@ std::optional<std::variant<JobRecord, TaskRecord>> PgStore::claim_work() {
 
 TaskFinish PgStore::finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
                                 const std::string& result_or_error) {
+    return retry_on_conflict(
+        [&] { return finish_task_once(job_id, index, attempt, succeeded, result_or_error); });
+}
+
+TaskFinish PgStore::finish_task_once(const std::string& job_id, int index, int attempt, bool succeeded,
+                                     const std::string& result_or_error) {
     Lease lease(*this);
     PGconn* c = lease.get();
     Tx tx(c);

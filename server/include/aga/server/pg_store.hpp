@@ -71,6 +71,10 @@ public:
     class Conn;  // one pooled connection (pg_store.cpp)
 
 private:
+    // One attempt each; the overrides run them again after a deadlock or serialization failure.
+    std::optional<TaskRecord> claim_task_once();
+    TaskFinish finish_task_once(const std::string& job_id, int index, int attempt, bool succeeded,
+                                const std::string& result_or_error);
     class Lease;
     pg_conn* connect();
     void migrate(int target);
