@@ -664,8 +664,6 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
     return out;
 }
 
-namespace {}  // namespace
-
 std::string pass_outcome(const PassSummary& s) {
     switch (s.exit_reason) {
         case ExitReason::impact:
