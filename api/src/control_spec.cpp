@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
+#include <variant>
 
 #include "aga/constants.hpp"
 #include "aga/flight_parameters.hpp"
@@ -11,9 +13,16 @@ namespace aga::api {
 namespace {
 constexpr double deg = constants::deg;
 
+// A law's angle of attack as read: one value, and per node when the law has nodes.
+struct AngleOfAttack {
+    double rad = 0.0;
+    std::vector<double> per_node_rad;  // empty: `rad` throughout
+};
+
 // angle_of_attack_deg: a number, "max_ld", or (when `per_node` > 0) one value per node.
-void read_alpha(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
-                ControlSpec& c, json& cn, std::size_t per_node) {
+AngleOfAttack read_alpha(const Reader& cr, const SimulationSettings& s,
+                         std::optional<double> alpha_default_rad, json& cn, std::size_t per_node) {
+    AngleOfAttack a;
     if (cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_string()) {
         if (cr.string("angle_of_attack_deg") != "max_ld")
             cr.fail("angle_of_attack_deg",
@@ -22,31 +31,49 @@ void read_alpha(const Reader& cr, const SimulationSettings& s, std::optional<dou
         if (!max_ld)
             cr.fail("angle_of_attack_deg",
                     "\"max_ld\" needs an aerodynamic model that knows its maximum L/D (table or waverider)");
-        c.alpha_max_ld = true;
-        c.alpha_rad = *max_ld;
+        a.rad = *max_ld;
         cn["angle_of_attack_deg"] = "max_ld";
-        cn["angle_of_attack_resolved_deg"] = c.alpha_rad / deg;
+        cn["angle_of_attack_resolved_deg"] = a.rad / deg;
     } else if (per_node > 0 && cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_array()) {
-        const auto a = cr.numbers("angle_of_attack_deg", 0, Range::closed(-90.0, 90.0));
-        if (a.size() != per_node)
+        const auto v = cr.numbers("angle_of_attack_deg", 0, Range::closed(-90.0, 90.0));
+        if (v.size() != per_node)
             cr.fail("angle_of_attack_deg", "'" + cr.field("angle_of_attack_deg") +
                                                "' needs one value per node (" + std::to_string(per_node) +
                                                ")");
-        c.nodes.alpha_rad.clear();
-        for (double v : a) c.nodes.alpha_rad.push_back(v * deg);
-        c.alpha_rad = c.nodes.alpha_rad.front();
-        cn["angle_of_attack_deg"] = a;
+        for (double x : v) a.per_node_rad.push_back(x * deg);
+        a.rad = a.per_node_rad.front();
+        cn["angle_of_attack_deg"] = v;
     } else {
         const double dflt = alpha_default_rad ? *alpha_default_rad / deg : 0.0;
         const double alpha_deg = cr.number("angle_of_attack_deg", dflt, Range::closed(-90.0, 90.0));
-        c.alpha_rad = alpha_deg * deg;
+        a.rad = alpha_deg * deg;
         cn["angle_of_attack_deg"] = alpha_deg;
     }
-    c.nodes.alpha_constant_rad = c.alpha_rad;
+    return a;
+}
+
+// The `reversal` object of a law (all defaults when absent).
+guidance::ReversalSettings read_law_reversal(const Reader& cr, json& rn) {
+    static const json empty = json::object();
+    return read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
+}
+
+json read_constant(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
+                   guidance::ControlSettings& c) {
+    // angle_of_attack_resolved_deg is an output of "max_ld", echoed in the normalised spec and
+    // recomputed when that spec is read again.
+    cr.allow_only({"type", "bank_deg", "angle_of_attack_deg", "angle_of_attack_resolved_deg"});
+    guidance::ConstantBankSettings b;
+    const double bank_deg = cr.number("bank_deg", 0.0, Range::closed(-360.0, 360.0));
+    b.bank_rad = bank_deg * deg;
+    json cn = {{"type", "constant"}, {"bank_deg", bank_deg}};
+    b.alpha_rad = read_alpha(cr, s, alpha_default_rad, cn, 0).rad;
+    c = b;
+    return cn;
 }
 
 json read_nodes(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
-                ControlSpec& c) {
+                guidance::ControlSettings& c) {
     cr.allow_only(
         {"type", "bank_deg", "theta_deg", "angle_of_attack_deg", "angle_of_attack_resolved_deg", "reversal"});
     if (!cr.has("bank_deg") || !cr.raw("bank_deg").is_array())
@@ -70,25 +97,25 @@ json read_nodes(const Reader& cr, const SimulationSettings& s, std::optional<dou
         for (double t : guidance::NodeProfile::default_theta_rad(bank.size())) theta.push_back(t / deg);
     }
     cn["theta_deg"] = theta;
-    c.nodes = {};
-    for (double t : theta) c.nodes.theta_rad.push_back(t * deg);
-    for (double b : bank) c.nodes.bank_rad.push_back(b * deg);
-    read_alpha(cr, s, alpha_default_rad, c, cn, bank.size());
-    static const json empty = json::object();
+    guidance::NodeLawSettings n;
+    for (double t : theta) n.profile.theta_rad.push_back(t * deg);
+    for (double b : bank) n.profile.bank_rad.push_back(b * deg);
+    AngleOfAttack a = read_alpha(cr, s, alpha_default_rad, cn, bank.size());
+    n.profile.alpha_rad = std::move(a.per_node_rad);
+    n.profile.alpha_constant_rad = a.rad;
     json rn;
-    c.reversal =
-        read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
+    n.reversal = read_law_reversal(cr, rn);
     cn["reversal"] = rn;
+    c = std::move(n);
     return cn;
 }
 
 json read_altitude_hold(const Reader& cr, const SimulationSettings& s,
-                        std::optional<double> alpha_default_rad, ControlSpec& c) {
+                        std::optional<double> alpha_default_rad, guidance::ControlSettings& c) {
     cr.allow_only({"type", "altitude_m", "exit_theta_deg", "exit_bank_deg", "natural_frequency_rad_s",
                    "damping", "max_altitude_error_m", "alpha_bounds_deg", "angle_of_attack_deg",
                    "angle_of_attack_resolved_deg", "reversal"});
-    guidance::AltitudeHoldSettings& h = c.hold;
-    h = {};
+    guidance::AltitudeHoldSettings h;
     h.altitude_m = cr.number("altitude_m", Range::positive());
     h.exit_theta_rad = cr.number("exit_theta_deg", 180.0, Range::closed(0.0, 360.0)) * deg;
     h.exit_bank_rad = cr.number("exit_bank_deg", 0.0, Range::closed(0.0, 180.0)) * deg;
@@ -98,27 +125,142 @@ json read_altitude_hold(const Reader& cr, const SimulationSettings& s,
     h.max_altitude_error_m =
         cr.number("max_altitude_error_m", default_scale_height(s), Range::non_negative());
     json alpha_norm = json::object();
-    read_alpha(cr, s, alpha_default_rad, c, alpha_norm, 0);
-    h.alpha_rad = c.alpha_rad;
+    h.alpha_rad = read_alpha(cr, s, alpha_default_rad, alpha_norm, 0).rad;
     // Angle-of-attack modulation over [lo, hi] (bank 0/180°, no lateral lift).
     if (const auto v = cr.interval("alpha_bounds_deg", Range::closed(-90.0, 90.0))) {
         h.modulate_alpha = true;
         h.alpha_min_rad = (*v)[0] * deg;
         h.alpha_max_rad = (*v)[1] * deg;
     }
-    static const json empty = json::object();
     json rn;
-    c.reversal =
-        read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
-    h.reversal = c.reversal;
+    h.reversal = read_law_reversal(cr, rn);
     json cn = altitude_hold_json(h);
     for (auto it = alpha_norm.begin(); it != alpha_norm.end(); ++it)
         cn[it.key()] = it.value();  // keeps "max_ld"
+    c = h;
     return cn;
 }
 
+// reference.initial_state of a drag-tracking reference control, into `o`; returns its normalised form.
+json read_reference_state(const Reader& sr, guidance::ReferenceStateOverrides& o) {
+    sr.allow_only({"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps", "flight_path_angle_deg",
+                   "heading_deg"});
+    json state_norm = json::object();
+    const struct {
+        const char* key;
+        std::optional<double> guidance::ReferenceStateOverrides::*field;
+        bool positive;  // else an angle in degrees
+    } keys[] = {{"altitude_m", &guidance::ReferenceStateOverrides::altitude_m, true},
+                {"latitude_deg", &guidance::ReferenceStateOverrides::latitude_rad, false},
+                {"longitude_deg", &guidance::ReferenceStateOverrides::longitude_rad, false},
+                {"velocity_mps", &guidance::ReferenceStateOverrides::speed_mps, true},
+                {"flight_path_angle_deg", &guidance::ReferenceStateOverrides::flight_path_angle_rad, false},
+                {"heading_deg", &guidance::ReferenceStateOverrides::heading_rad, false}};
+    for (const auto& k : keys)
+        if (sr.has(k.key)) {
+            const double v = sr.number(k.key, k.positive ? Range::positive() : Range::closed(-360.0, 360.0));
+            o.*k.field = k.positive ? v : v * deg;
+            state_norm[k.key] = v;
+        }
+    return state_norm;
+}
+
+// A reference control for drag tracking (any law but drag tracking), into `t`; its normalised form.
+json read_reference_control(const Reader& cr, const Reader& rr, const SimulationSettings& s,
+                            std::optional<double> alpha_default_rad, guidance::DragTrackingLawSettings& t,
+                            bool& have_reversal_default) {
+    // The reference control's own keys plus an optional initial_state for its pass; read it
+    // from a copy without that key so the control reader still rejects unknown keys.
+    json ref_obj = cr.raw("reference");
+    json state_norm = json::object();
+    if (ref_obj.contains("initial_state")) {
+        state_norm = read_reference_state(Reader(ref_obj["initial_state"], rr.field("initial_state")),
+                                          t.reference_state);
+        ref_obj.erase("initial_state");
+    }
+    guidance::ControlSettings ref;
+    json rn = read_control_object(Reader(ref_obj, rr.path()), s, alpha_default_rad, ref);
+    if (!state_norm.empty()) rn["initial_state"] = state_norm;
+    if (guidance::drag_tracking(ref))
+        rr.fail("type",
+                "'" + rr.field("type") + "': a drag-tracking reference cannot itself be drag tracking");
+    // The tracker's angle of attack and reversal default to the reference's.
+    std::visit(
+        [&](const auto& law) {
+            using Law = std::decay_t<decltype(law)>;
+            if constexpr (std::is_same_v<Law, guidance::DragTrackingLawSettings>) {
+                // rejected above
+            } else {
+                t.reference_control = law;
+                t.tracking.reversal.mode = guidance::ReversalSettings::Mode::none;
+                t.tracking.reversal.initial_sign = 1;
+                if constexpr (std::is_same_v<Law, guidance::ConstantBankSettings>) {
+                    t.alpha_rad = law.alpha_rad;
+                    t.tracking.reversal.initial_sign = law.bank_rad < 0.0 ? -1 : 1;
+                } else if constexpr (std::is_same_v<Law, guidance::AltitudeHoldSettings>) {
+                    t.alpha_rad = law.alpha_rad;
+                } else {
+                    t.alpha_rad = law.profile.alpha_constant_rad;
+                    t.alpha_theta_rad = law.profile.theta_rad;
+                    t.alpha_by_theta_rad = law.profile.alpha_rad;
+                    t.tracking.reversal = law.reversal;
+                    have_reversal_default = true;
+                }
+            }
+        },
+        ref);
+    return rn;
+}
+
+// An inline reference drag profile {"energy_j_kg", "drag_mps2", "theta_deg", "bank_deg"}; its
+// normalised form.
+json read_reference_profile(const Reader& rr, guidance::DragTrackingLawSettings& t) {
+    rr.allow_only({"energy_j_kg", "drag_mps2", "theta_deg", "bank_deg"});
+    if (!rr.has("drag_mps2"))
+        rr.fail("drag_mps2", "the reference has no drag profile: give '" + rr.field("drag_mps2") +
+                                 "' with 'energy_j_kg', or a reference control {\"type\": \"nodes\", ...}");
+    const auto e = rr.numbers("energy_j_kg", 2);
+    const auto d = rr.numbers("drag_mps2", 2, Range::non_negative());
+    if (e.size() != d.size())
+        rr.fail("drag_mps2", "'" + rr.field("drag_mps2") + "' needs one value per energy");
+    // Ascending energy for the splines; D' and D'' by differentiating the profile (the seed
+    // uses central differences on the reference, Section 5.3).
+    std::vector<std::size_t> idx(e.size());
+    for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+    std::sort(idx.begin(), idx.end(), [&](auto a, auto b) { return e[a] < e[b]; });
+    auto ref = std::make_shared<guidance::DragReference>();
+    for (auto i : idx) {
+        if (!ref->energy_j_kg.empty() && !(e[i] > ref->energy_j_kg.back()))
+            rr.fail("energy_j_kg", "'" + rr.field("energy_j_kg") + "' must not repeat values");
+        ref->energy_j_kg.push_back(e[i]);
+        ref->drag_mps2.push_back(d[i]);
+    }
+    const guidance::HermiteSpline sd(ref->energy_j_kg, ref->drag_mps2);
+    for (double x : ref->energy_j_kg) ref->drag_rate_per_m.push_back(sd.derivative(x));
+    const guidance::HermiteSpline sd1(ref->energy_j_kg, ref->drag_rate_per_m);
+    for (double x : ref->energy_j_kg) ref->drag_second_per_m_j.push_back(sd1.derivative(x));
+    ref->bank_rad.assign(ref->energy_j_kg.size(), 0.0);
+    json rn = {{"energy_j_kg", e}, {"drag_mps2", d}};
+    if (rr.has("bank_deg") || rr.has("theta_deg")) {
+        const auto th = rr.numbers("theta_deg", 2, Range::closed(0.0, 360.0));
+        const auto bk = rr.numbers("bank_deg", 2, Range::closed(0.0, 180.0));
+        if (th.size() != bk.size())
+            rr.fail("bank_deg", "'" + rr.field("bank_deg") + "' needs one value per theta_deg");
+        for (std::size_t i = 0; i < th.size(); ++i) {
+            if (i && !(th[i] > th[i - 1]))
+                rr.fail("theta_deg", "'" + rr.field("theta_deg") + "' must be strictly increasing");
+            ref->theta_rad.push_back(th[i] * deg);
+            ref->bank_by_theta_rad.push_back(bk[i] * deg);
+        }
+        rn["theta_deg"] = th;
+        rn["bank_deg"] = bk;
+    }
+    t.drag_reference = ref;
+    return rn;
+}
+
 json read_drag_tracking(const Reader& cr, const SimulationSettings& s,
-                        std::optional<double> alpha_default_rad, ControlSpec& c) {
+                        std::optional<double> alpha_default_rad, guidance::ControlSettings& c) {
     cr.allow_only({"type", "reference", "zeta", "omega_rad_s", "drag_threshold_mps2", "bank_rate_deg_s",
                    "exit_guidance", "exit_gain_per_deg", "scale_height_m", "reversal", "angle_of_attack_deg",
                    "angle_of_attack_resolved_deg"});
@@ -133,95 +275,12 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s,
         rr.fail("job", "'" + rr.field("job") +
                            "': a reference by optimize job id is resolved by agad when the job is "
                            "submitted; in-process, give the optimize result's control inline");
-    guidance::DragTrackingSettings& t = c.tracking;
-    t = {};
+    guidance::DragTrackingLawSettings d;
+    guidance::DragTrackingSettings& t = d.tracking;
     bool have_reversal_default = false;
-    c.reference_state.clear();
-    if (rr.has("type")) {
-        auto ref = std::make_shared<ControlSpec>();
-        // The reference control's own keys plus an optional initial_state for its pass; read it
-        // from a copy without that key so the control reader still rejects unknown keys.
-        json ref_obj = cr.raw("reference");
-        json state_norm = json::object();
-        if (ref_obj.contains("initial_state")) {
-            const Reader sr(ref_obj["initial_state"], rr.field("initial_state"));
-            sr.allow_only({"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps",
-                           "flight_path_angle_deg", "heading_deg"});
-            for (const char* k : {"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps",
-                                  "flight_path_angle_deg", "heading_deg"})
-                if (sr.has(k)) {
-                    const double v =
-                        sr.number(k, std::string(k) == "altitude_m" || std::string(k) == "velocity_mps"
-                                         ? Range::positive()
-                                         : Range::closed(-360.0, 360.0));
-                    c.reference_state.emplace_back(k, v);
-                    state_norm[k] = v;
-                }
-            ref_obj.erase("initial_state");
-        }
-        json rn = read_control_object(Reader(ref_obj, rr.path()), s, alpha_default_rad, *ref);
-        if (!state_norm.empty()) rn["initial_state"] = state_norm;
-        if (ref->type == "drag_tracking")
-            rr.fail("type",
-                    "'" + rr.field("type") + "': a drag-tracking reference cannot itself be drag tracking");
-        cn["reference"] = rn;
-        c.reference_control = ref;
-        c.alpha_rad = ref->alpha_rad;
-        c.alpha_max_ld = ref->alpha_max_ld;
-        c.nodes = ref->nodes;
-        if (ref->type == "nodes") {
-            t.reversal = ref->reversal;
-            have_reversal_default = true;
-        } else {
-            t.reversal.mode = guidance::ReversalSettings::Mode::none;
-            t.reversal.initial_sign = ref->bank_rad < 0.0 ? -1 : 1;
-        }
-    } else {
-        rr.allow_only({"energy_j_kg", "drag_mps2", "theta_deg", "bank_deg"});
-        if (!rr.has("drag_mps2"))
-            rr.fail("drag_mps2",
-                    "the reference has no drag profile: give '" + rr.field("drag_mps2") +
-                        "' with 'energy_j_kg', or a reference control {\"type\": \"nodes\", ...}");
-        const auto e = rr.numbers("energy_j_kg", 2);
-        const auto d = rr.numbers("drag_mps2", 2, Range::non_negative());
-        if (e.size() != d.size())
-            rr.fail("drag_mps2", "'" + rr.field("drag_mps2") + "' needs one value per energy");
-        // Ascending energy for the splines; D' and D'' by differentiating the profile (the seed
-        // uses central differences on the reference, Section 5.3).
-        std::vector<std::size_t> idx(e.size());
-        for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
-        std::sort(idx.begin(), idx.end(), [&](auto a, auto b) { return e[a] < e[b]; });
-        auto ref = std::make_shared<guidance::DragReference>();
-        for (auto i : idx) {
-            if (!ref->energy_j_kg.empty() && !(e[i] > ref->energy_j_kg.back()))
-                rr.fail("energy_j_kg", "'" + rr.field("energy_j_kg") + "' must not repeat values");
-            ref->energy_j_kg.push_back(e[i]);
-            ref->drag_mps2.push_back(d[i]);
-        }
-        const guidance::HermiteSpline sd(ref->energy_j_kg, ref->drag_mps2);
-        for (double x : ref->energy_j_kg) ref->drag_rate_per_m.push_back(sd.derivative(x));
-        const guidance::HermiteSpline sd1(ref->energy_j_kg, ref->drag_rate_per_m);
-        for (double x : ref->energy_j_kg) ref->drag_second_per_m_j.push_back(sd1.derivative(x));
-        ref->bank_rad.assign(ref->energy_j_kg.size(), 0.0);
-        json rn = {{"energy_j_kg", e}, {"drag_mps2", d}};
-        if (rr.has("bank_deg") || rr.has("theta_deg")) {
-            const auto th = rr.numbers("theta_deg", 2, Range::closed(0.0, 360.0));
-            const auto bk = rr.numbers("bank_deg", 2, Range::closed(0.0, 180.0));
-            if (th.size() != bk.size())
-                rr.fail("bank_deg", "'" + rr.field("bank_deg") + "' needs one value per theta_deg");
-            for (std::size_t i = 0; i < th.size(); ++i) {
-                if (i && !(th[i] > th[i - 1]))
-                    rr.fail("theta_deg", "'" + rr.field("theta_deg") + "' must be strictly increasing");
-                ref->theta_rad.push_back(th[i] * deg);
-                ref->bank_by_theta_rad.push_back(bk[i] * deg);
-            }
-            rn["theta_deg"] = th;
-            rn["bank_deg"] = bk;
-        }
-        c.drag_reference = ref;
-        cn["reference"] = rn;
-        c.nodes = {};
-    }
+    cn["reference"] = rr.has("type")
+                          ? read_reference_control(cr, rr, s, alpha_default_rad, d, have_reversal_default)
+                          : read_reference_profile(rr, d);
     t.zeta = cr.number("zeta", 0.662, Range::closed(0.0, 10.0));
     t.omega_rad_s = cr.number("omega_rad_s", 0.126, Range::closed(0.0, 100.0));
     t.drag_threshold_mps2 = cr.number("drag_threshold_mps2", 0.6, Range::positive());
@@ -234,15 +293,14 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s,
     t.model.rotation_rate_rad_s = s.body.rotation_rate_rad_s;
     t.model.scale_height_m = cr.number("scale_height_m", default_scale_height(s), Range::positive());
     if (cr.has("reversal") || !have_reversal_default) {
-        static const json empty = json::object();
         json rv;
-        t.reversal =
-            read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rv);
+        t.reversal = read_law_reversal(cr, rv);
     }
     if (cr.has("angle_of_attack_deg")) {
         json an;
-        read_alpha(cr, s, alpha_default_rad, c, an, 0);
-        c.nodes.alpha_rad.clear();
+        d.alpha_rad = read_alpha(cr, s, alpha_default_rad, an, 0).rad;
+        d.alpha_theta_rad.clear();
+        d.alpha_by_theta_rad.clear();
         for (auto it = an.begin(); it != an.end(); ++it) cn[it.key()] = it.value();
     }
     cn["zeta"] = t.zeta;
@@ -253,8 +311,21 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s,
     cn["exit_gain_per_deg"] = gain;
     cn["scale_height_m"] = t.model.scale_height_m;
     cn["reversal"] = reversal_json(t.reversal);
+    c = std::move(d);
     return cn;
 }
+
+// The laws by their spec name, in the order the `type` error message lists them.
+using LawReader = json (*)(const Reader&, const SimulationSettings&, std::optional<double>,
+                           guidance::ControlSettings&);
+struct LawEntry {
+    const char* name;
+    LawReader read;
+};
+constexpr LawEntry laws[] = {{"constant", read_constant},
+                             {"nodes", read_nodes},
+                             {"drag_tracking", read_drag_tracking},
+                             {"altitude_hold", read_altitude_hold}};
 
 }  // namespace
 
@@ -309,18 +380,12 @@ json reversal_json(const guidance::ReversalSettings& s) {
 
 json read_control_object(const Reader& cr, const SimulationSettings& s,
                          std::optional<double> alpha_default_rad, ControlSpec& c) {
-    c.type = cr.choice("type", "constant", {"constant", "nodes", "drag_tracking", "altitude_hold"});
-    if (c.type == "nodes") return read_nodes(cr, s, alpha_default_rad, c);
-    if (c.type == "altitude_hold") return read_altitude_hold(cr, s, alpha_default_rad, c);
-    if (c.type == "drag_tracking") return read_drag_tracking(cr, s, alpha_default_rad, c);
-    // angle_of_attack_resolved_deg is an output of "max_ld", echoed in the normalised spec and
-    // recomputed when that spec is read again.
-    cr.allow_only({"type", "bank_deg", "angle_of_attack_deg", "angle_of_attack_resolved_deg"});
-    const double bank_deg = cr.number("bank_deg", 0.0, Range::closed(-360.0, 360.0));
-    c.bank_rad = bank_deg * deg;
-    json cn = {{"type", c.type}, {"bank_deg", bank_deg}};
-    read_alpha(cr, s, alpha_default_rad, c, cn, 0);
-    return cn;
+    std::vector<std::string> names;
+    for (const auto& law : laws) names.emplace_back(law.name);
+    const std::string type = cr.choice("type", "constant", names);
+    for (const auto& law : laws)
+        if (law.name == type) return law.read(cr, s, alpha_default_rad, c);
+    return {};  // cr.choice allows only the names above
 }
 
 void read_control(const Reader& r, const SimulationSettings& s, std::optional<double> alpha_default_rad,
@@ -332,54 +397,6 @@ void read_control(const Reader& r, const SimulationSettings& s, std::optional<do
         return;
     }
     norm["control"] = read_control_object(r.object("control"), s, alpha_default_rad, c);
-}
-
-std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const ControlSpec& c,
-                                                                      const SimulationSettings& s) {
-    if (c.type != "drag_tracking") return nullptr;
-    if (c.drag_reference) return c.drag_reference;
-    auto ref_controller = make_controller(*c.reference_control, s);
-    SimulationSettings rs = s;
-    rs.record_trajectory = false;
-    if (!c.reference_state.empty()) {
-        const double w = s.body.rotation_rate_rad_s, R = s.body.radius_m;
-        FlightParameters fp = flight_parameters(s.initial_state, 0.0, w, R);
-        for (const auto& [k, v] : c.reference_state) {
-            if (k == "altitude_m")
-                fp.altitude_m = v;
-            else if (k == "latitude_deg")
-                fp.latitude_rad = v * deg;
-            else if (k == "longitude_deg")
-                fp.longitude_rad = v * deg;
-            else if (k == "velocity_mps")
-                fp.speed_mps = v;
-            else if (k == "flight_path_angle_deg")
-                fp.flight_path_angle_rad = v * deg;
-            else if (k == "heading_deg")
-                fp.heading_rad = v * deg;
-        }
-        fp.radius_m = R + fp.altitude_m;
-        rs.initial_state = inertial_state(fp, 0.0, w, R);
-    }
-    auto ref = std::make_shared<guidance::DragReference>(
-        guidance::record_drag_reference(rs, *ref_controller, c.tracking));
-    if (ref->energy_j_kg.size() < 2)
-        throw std::runtime_error("the reference pass gave no drag profile (it never met the atmosphere)");
-    return ref;
-}
-
-std::unique_ptr<Controller> make_controller(const ControlSpec& c, const SimulationSettings& s) {
-    if (c.type == "nodes") return std::make_unique<guidance::NodeController>(c.nodes, c.reversal);
-    if (c.type == "altitude_hold")
-        return std::make_unique<guidance::AltitudeHoldController>(
-            c.hold, s.body.mu_m3_s2, s.body.rotation_rate_rad_s, s.vehicle.aerodynamics);
-    if (c.type == "drag_tracking") {
-        guidance::HermiteSpline alpha;
-        if (!c.nodes.alpha_rad.empty()) alpha = guidance::HermiteSpline(c.nodes.theta_rad, c.nodes.alpha_rad);
-        return std::make_unique<guidance::DragTrackingController>(
-            resolve_drag_reference(c, s), c.tracking, c.alpha_rad, s.integrator.guidance_interval_s, alpha);
-    }
-    return std::make_unique<ConstantController>(ControlCommand{c.bank_rad, c.alpha_rad, 0.0});
 }
 
 }  // namespace aga::api

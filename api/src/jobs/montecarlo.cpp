@@ -18,6 +18,12 @@ namespace aga::api {
 
 namespace {
 
+// The nominal control's drag-tracking gains (the law's defaults for other laws, which ignore them).
+guidance::DragTrackingSettings tracking_gains(const ControlSpec& c) {
+    const auto* t = guidance::drag_tracking(c);
+    return t ? t->tracking : guidance::DragTrackingSettings{};
+}
+
 constexpr double deg = constants::deg;
 
 // Dispersed quantities: a bias (offset) plus a normal 1-sigma spread.
@@ -125,7 +131,7 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
     m.normalized["dispersions"] = dn;
     if (auto t = r.optional_object("tune")) {
         t->allow_only({"zeta_bounds", "omega_bounds_rad_s", "population", "generations", "cases", "seed"});
-        if (m.nominal.control.type != "drag_tracking")
+        if (!guidance::drag_tracking(m.nominal.control))
             r.fail("tune",
                    "'spec.tune' tunes the drag-tracking gains: spec.control must be of type drag_tracking");
         auto& tu = m.tune;
@@ -181,11 +187,12 @@ public:
         // atmosphere and coefficients) and shared by every sample.
         SimulateSpec& nom = m.nominal;
         m_drag_ref = resolve_drag_reference(nom.control, nom.settings);
-        const ControlSpec& ref_control =
-            nom.control.reference_control ? *nom.control.reference_control : nom.control;
         SimulationSettings ref_settings = nom.settings;
         ref_settings.record_trajectory = false;
-        auto ref_ctl = make_controller(ref_control, ref_settings);
+        const auto* tracking = guidance::drag_tracking(nom.control);
+        auto ref_ctl = tracking && tracking->reference_control
+                           ? make_controller(*tracking->reference_control, ref_settings)
+                           : make_controller(nom.control, ref_settings);
         reference = summary_json(simulate(ref_settings, *ref_ctl).summary, nom.body_name);
         ctx.check_cancel();
         // Every sample's dispersions from one engine, in sample order: the same seed gives the
@@ -223,10 +230,12 @@ public:
         if (m.sigma[4] > 0 || m.offset[4] != 0) scale(sj["vehicle"], "cd_scale", dr[4]);
         SimulateSpec s = read_simulate_spec(sj);
         if (m_drag_ref) {
-            s.control.drag_reference = m_drag_ref;
-            s.control.tracking.model = nom.control.tracking.model;  // the guidance's own model stays nominal
-            s.control.tracking.zeta = zeta;
-            s.control.tracking.omega_rad_s = omega;
+            auto& t = std::get<guidance::DragTrackingLawSettings>(s.control);
+            t.drag_reference = m_drag_ref;
+            // the guidance's own model stays nominal
+            t.tracking.model = std::get<guidance::DragTrackingLawSettings>(nom.control).tracking.model;
+            t.tracking.zeta = zeta;
+            t.tracking.omega_rad_s = omega;
         }
         s.settings.record_trajectory = false;
         s.settings.cancelled = [&] { return stop.load(); };
@@ -396,7 +405,7 @@ JobType make_montecarlo_job() {
 
         // Tuning (Section 9.1): SADE over (ζ, ω) minimising the mean |θ - θ_ref| of the first
         // `cases` dispersed samples (180° for a sample that does not leave the atmosphere).
-        double zeta = nom.control.tracking.zeta, omega = nom.control.tracking.omega_rad_s;
+        double zeta = tracking_gains(nom.control).zeta, omega = tracking_gains(nom.control).omega_rad_s;
         json tuning;
         if (m.tune.enabled && samples.tracking()) {
             const auto& tu = m.tune;
@@ -471,7 +480,8 @@ JobType make_montecarlo_job() {
         }
         // wall_s: the chunks' own run times added (their work; the hosts ran them in parallel).
         return assemble(m, results.front().result.at("reference"), entries, json(),
-                        m.nominal.control.tracking.zeta, m.nominal.control.tracking.omega_rad_s, wall_s);
+                        tracking_gains(m.nominal.control).zeta, tracking_gains(m.nominal.control).omega_rad_s,
+                        wall_s);
     };
     return t;
 }
@@ -489,7 +499,7 @@ JobType make_montecarlo_chunk_job() {
         ChunkSpec c = read_chunk_spec(spec);
         ctx.report(0.0);
         Samples samples(c.m, c.first + c.count, ctx);
-        const auto& tr = c.m.nominal.control.tracking;
+        const auto tr = tracking_gains(c.m.nominal.control);
         json entries = samples.fly_range(c.first, c.count, tr.zeta, tr.omega_rad_s, ctx, 0.0, 0.99);
         JobOutput out;
         out.result = {

@@ -241,7 +241,7 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     }
 
     // Angle of attack: at maximum L/D when the model knows it (Section 7.3), a number, or nodes.
-    p.alpha_constant_rad = o.sim.control.alpha_rad;
+    p.alpha_constant_rad = 0.0;  // an optimize spec has no control
     {
         const auto max_ld = p.simulation.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad();
         if (max_ld) p.alpha_constant_rad = *max_ld;

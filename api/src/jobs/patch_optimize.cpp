@@ -33,32 +33,28 @@ struct Layout {
 // The control a decision vector stands for.
 ControlSpec control_of(const std::vector<double>& x, const OptimizeSettings& op, const Layout& L,
                        const SimulateSpec& base, double alpha) {
-    ControlSpec cs = base.control;
-    cs.alpha_rad = L.alpha_variable ? x[L.alpha_index] * deg : alpha;
-    cs.alpha_max_ld = false;
-    cs.reversal = op.reversal;
+    const double alpha_rad = L.alpha_variable ? x[L.alpha_index] * deg : alpha;
     if (op.altitude_hold) {
-        cs.type = "altitude_hold";
-        cs.hold = {};
-        cs.hold.altitude_m = x[L.first_law];
-        cs.hold.exit_theta_rad = x[L.first_law + 1] * deg;
-        cs.hold.alpha_rad = cs.alpha_rad;
-        cs.hold.reversal = op.reversal;
-        cs.hold.max_altitude_error_m = default_scale_height(base.settings);
+        guidance::AltitudeHoldSettings h;
+        h.altitude_m = x[L.first_law];
+        h.exit_theta_rad = x[L.first_law + 1] * deg;
+        h.alpha_rad = alpha_rad;
+        h.reversal = op.reversal;
+        h.max_altitude_error_m = default_scale_height(base.settings);
         if (op.modulate_alpha) {
-            cs.hold.modulate_alpha = true;
-            cs.hold.alpha_min_rad = (*op.alpha_bounds_rad)[0];
-            cs.hold.alpha_max_rad = (*op.alpha_bounds_rad)[1];
+            h.modulate_alpha = true;
+            h.alpha_min_rad = (*op.alpha_bounds_rad)[0];
+            h.alpha_max_rad = (*op.alpha_bounds_rad)[1];
         }
-    } else {
-        cs.type = "nodes";
-        cs.nodes = {};
-        cs.nodes.theta_rad = guidance::NodeProfile::default_theta_rad(op.nodes);
-        for (double& t : cs.nodes.theta_rad) t *= op.theta_span_rad / constants::pi;
-        for (std::size_t k = L.first_law; k < x.size(); ++k) cs.nodes.bank_rad.push_back(x[k] * deg);
-        cs.nodes.alpha_constant_rad = cs.alpha_rad;
+        return h;
     }
-    return cs;
+    guidance::NodeLawSettings n;
+    n.reversal = op.reversal;
+    n.profile.theta_rad = guidance::NodeProfile::default_theta_rad(op.nodes);
+    for (double& t : n.profile.theta_rad) t *= op.theta_span_rad / constants::pi;
+    for (std::size_t k = L.first_law; k < x.size(); ++k) n.profile.bank_rad.push_back(x[k] * deg);
+    n.profile.alpha_constant_rad = alpha_rad;
+    return n;
 }
 
 // The objective of a pass that leaves (smaller is better) and its penalty scale.
@@ -120,14 +116,15 @@ double default_alpha(const OptimizeSettings& op, const json& spec, const Simulat
 }
 
 json control_json(const ControlSpec& cs, const OptimizeSettings& op) {
-    if (op.altitude_hold) return altitude_hold_json(cs.hold);
+    if (op.altitude_hold) return altitude_hold_json(std::get<guidance::AltitudeHoldSettings>(cs));
+    const guidance::NodeProfile& nodes = std::get<guidance::NodeLawSettings>(cs).profile;
     json theta = json::array(), bank = json::array();
-    for (double t : cs.nodes.theta_rad) theta.push_back(t / deg);
-    for (double b : cs.nodes.bank_rad) bank.push_back(b / deg);
+    for (double t : nodes.theta_rad) theta.push_back(t / deg);
+    for (double b : nodes.bank_rad) bank.push_back(b / deg);
     return {{"type", "nodes"},
             {"bank_deg", bank},
             {"theta_deg", theta},
-            {"angle_of_attack_deg", cs.alpha_rad / deg},
+            {"angle_of_attack_deg", nodes.alpha_constant_rad / deg},
             {"reversal", reversal_json(op.reversal)}};
 }
 

@@ -1,7 +1,9 @@
 #pragma once
-// The `control` object of a simulate spec and the controller it makes:
+// The `control` object of a simulate spec, read into the law's settings (guidance::ControlSettings,
+// a std::variant with one settings struct per law; core builds the controller):
 //   {"type": "constant", "bank_deg", "angle_of_attack_deg"}
 //   {"type": "nodes", "bank_deg": [...], "theta_deg": [...], "angle_of_attack_deg", "reversal": {...}}
+//   {"type": "altitude_hold", "altitude_m", "exit_theta_deg", ...}
 //   {"type": "drag_tracking", "reference": {nodes control} | {"energy_j_kg", "drag_mps2", ...}, gains...}
 // (docs/guidance.md has every key.)
 
@@ -11,30 +13,16 @@
 
 #include "aga/api/job.hpp"
 #include "aga/api/spec_reader.hpp"
-#include "aga/guidance/guidance.hpp"
+#include "aga/guidance/control_settings.hpp"
 #include "aga/simulator.hpp"
 
 namespace aga::api {
 
-struct ControlSpec {
-    std::string type = "constant";
-    double bank_rad = 0.0;
-    double alpha_rad = 0.0;
-    bool alpha_max_ld = false;  // "angle_of_attack_deg": "max_ld"
-    // "nodes"
-    guidance::NodeProfile nodes;
-    guidance::ReversalSettings reversal;
-    // "altitude_hold" (its reversal is `reversal`, its angle of attack `alpha_rad`)
-    guidance::AltitudeHoldSettings hold;
-    // "drag_tracking": the reference is a control (flown with the run's own settings to record its
-    // drag profile) or an inline drag profile.
-    guidance::DragTrackingSettings tracking;
-    std::shared_ptr<const ControlSpec> reference_control;
-    std::shared_ptr<const guidance::DragReference> drag_reference;
-    // reference.initial_state: keys of spec.initial_state that differ for the reference pass
-    // (e.g. the nominal flight-path angle when the run itself is dispersed).
-    std::vector<std::pair<std::string, double>> reference_state;
-};
+// The spec's control: one law's settings (core/include/aga/guidance/control_settings.hpp). The
+// controller is built in core: guidance::make_controller (found here too, and by argument lookup).
+using ControlSpec = guidance::ControlSettings;
+using guidance::make_controller;
+using guidance::resolve_drag_reference;
 
 // The scale height the drag-tracking and altitude-hold laws assume (Section 9.3.2: an
 // exponential atmosphere), from the run's own density between 40 and 50 km, or the body's table
@@ -58,12 +46,5 @@ json read_control_object(const Reader& cr, const SimulationSettings& s,
 // normalised form goes to `norm`.
 guidance::ReversalSettings read_reversal(const Reader& r, json& norm);
 json reversal_json(const guidance::ReversalSettings& s);
-
-// For drag tracking: the reference drag profile, flying the reference control with `s` when
-// the spec gave a control rather than a profile. Other control types: nullptr.
-std::shared_ptr<const guidance::DragReference> resolve_drag_reference(const ControlSpec& c,
-                                                                      const SimulationSettings& s);
-
-std::unique_ptr<Controller> make_controller(const ControlSpec& c, const SimulationSettings& s);
 
 }  // namespace aga::api
