@@ -9,6 +9,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <numbers>
 #include <string>
 
 #include "aga/api/simulate_spec.hpp"
@@ -64,7 +65,7 @@ void BM_Method(benchmark::State& state) {
     state.counters["evaluations"] = static_cast<double>(sum.function_evaluations);
     state.counters["dvinf_mps"] = std::abs(sum.conic_out.v_inf_mps - ref.conic_out.v_inf_mps);
     state.counters["ddelta_deg"] =
-        std::abs(sum.velocity_bending_rad - ref.velocity_bending_rad) * 180.0 / M_PI;
+        std::abs(sum.velocity_bending_rad - ref.velocity_bending_rad) * 180.0 / std::numbers::pi;
     state.counters["dheat_rel"] = std::abs(sum.heat_load_j_m2 / ref.heat_load_j_m2 - 1.0);
     state.counters["ref_evaluations"] = static_cast<double>(ref.function_evaluations);
 }

@@ -8,6 +8,7 @@
 #include <benchmark/benchmark.h>
 
 #include <fstream>
+#include <numbers>
 #include <string>
 
 #include "aga/api/job.hpp"
@@ -35,8 +36,8 @@ aga::planning::PlannerSettings planner(std::size_t generations, std::size_t isla
     p.population = 100;
     p.neighbourhood = 20;
     p.generations = generations;
-    p.fpa_min_rad = -14.0 * M_PI / 180;
-    p.fpa_max_rad = -10.0 * M_PI / 180;
+    p.fpa_min_rad = -14.0 * std::numbers::pi / 180;
+    p.fpa_max_rad = -10.0 * std::numbers::pi / 180;
     p.objectives = {{aga::planning::Objective::Kind::max_atmospheric_bending},
                     {aga::planning::Objective::Kind::min_inclination_error}};
     p.seeds.clear();

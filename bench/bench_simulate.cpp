@@ -3,6 +3,7 @@
 #include <benchmark/benchmark.h>
 
 #include <fstream>
+#include <numbers>
 
 #include "aga/api/simulate_spec.hpp"
 
@@ -41,7 +42,7 @@ void BM_EquationsOfMotion(benchmark::State& state) {
     const aga::Dynamics dyn(spec.settings);
     aga::State y = spec.settings.initial_state;
     y.head<3>() *= (spec.settings.body.radius_m + 60e3) / y.head<3>().norm();  // inside the atmosphere
-    const aga::ControlCommand cmd{3.14159, 0.0, 0.0};
+    const aga::ControlCommand cmd{std::numbers::pi, 0.0, 0.0};
     for (auto _ : state) {
         benchmark::DoNotOptimize(dyn.derivative(0.0, y, cmd));
     }

@@ -196,11 +196,25 @@ std::optional<Species> species_by_name(std::string_view name) {
     return std::nullopt;
 }
 
+namespace {
+
+const std::vector<BodyConstants>& bodies() {
+    static const std::vector<BodyConstants> table = make_bodies();
+    return table;
+}
+
+}  // namespace
+
 std::optional<BodyConstants> builtin_body(std::string_view name) {
-    static const std::vector<BodyConstants> bodies = make_bodies();
     const std::string key = lower(name);
-    for (const auto& b : bodies)
+    for (const auto& b : bodies())
         if (lower(b.name) == key) return b;
+    return std::nullopt;
+}
+
+std::optional<BodyConstants> builtin_body(int naif_id) {
+    for (const auto& b : bodies())
+        if (b.naif_id == naif_id) return b;
     return std::nullopt;
 }
 

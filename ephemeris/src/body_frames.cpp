@@ -1,6 +1,7 @@
 #include "aga/ephemeris/body_frames.hpp"
 
 #include <cmath>
+#include <numbers>
 
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/frames.hpp"
@@ -11,7 +12,7 @@ namespace aga::ephemeris {
 
 namespace {
 
-constexpr double deg = M_PI / 180.0;
+constexpr double deg = std::numbers::pi / 180.0;
 constexpr double day_s = 86400.0;
 constexpr double century_s = 36525.0 * 86400.0;
 
@@ -107,7 +108,7 @@ void RotationModel::angles_at(double et, double& ra_rad, double& dec_rad, double
 FrameTransform body_fixed_transform(const RotationModel& model, double et) {
     double ra, dec, w, dra, ddec, dw;
     model.angles_at(et, ra, dec, w, dra, ddec, dw);
-    const double a1 = M_PI / 2 + ra, a2 = M_PI / 2 - dec;
+    const double a1 = std::numbers::pi / 2 + ra, a2 = std::numbers::pi / 2 - dec;
     const Eigen::Matrix3d r3w = axis_rotation(3, w), r1 = axis_rotation(1, a2), r3a = axis_rotation(3, a1);
     FrameTransform out;
     out.rotation = r3w * r1 * r3a;

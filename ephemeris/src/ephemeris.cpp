@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "aga/body.hpp"
 #include "aga/ephemeris/bodies.hpp"
 #include "aga/ephemeris/builtin.hpp"
 #include "aga/ephemeris/errors.hpp"
@@ -395,7 +396,13 @@ std::vector<SegmentSummary> Ephemeris::segments(const std::string& file) const {
 
 BodyConstants Ephemeris::body_constants(int body) const {
     BodyConstants c = body_constants_from_pool(m_pool, body);
-    const BodyConstants b = body_constants_from_pool(builtin_constants_pool(), body);
+    BodyConstants b = body_constants_from_pool(builtin_constants_pool(), body);
+    // The Sun and the planets: core's table is the one source of their GM and radii.
+    if (const auto core_body = aga::builtin_body(body)) {
+        b.gm_m3_s2 = core_body->mu_m3_s2;
+        b.radii_m = Eigen::Vector3d(core_body->equatorial_radius_m, core_body->equatorial_radius_m,
+                                    core_body->polar_radius_m);
+    }
     if (!c.radii_m) c.radii_m = b.radii_m;
     if (!c.gm_m3_s2) c.gm_m3_s2 = b.gm_m3_s2;
     if (!c.rotation) c.rotation = b.rotation;

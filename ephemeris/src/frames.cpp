@@ -5,15 +5,17 @@
 #include <cctype>
 #include <cmath>
 #include <mutex>
+#include <numbers>
 #include <vector>
 
+#include "aga/constants.hpp"
 #include "aga/ephemeris/errors.hpp"
 
 namespace aga::ephemeris {
 
 namespace {
 
-constexpr double arcsec = M_PI / (180.0 * 3600.0);
+constexpr double arcsec = std::numbers::pi / (180.0 * 3600.0);
 
 struct FrameDef {
     const char* name;
@@ -41,7 +43,7 @@ const std::array<FrameDef, 21>& frame_defs() {
         {"DE-200", 1, {}},
         {"DE-202", 1, {}},
         {"MARSIAU", 1, {{324000.0, 3}, {133610.4, 2}, {-152348.4, 3}}},
-        {"ECLIPJ2000", 1, {{84381.448, 1}}},
+        {"ECLIPJ2000", 1, {{constants::obliquity_j2000_arcsec, 1}}},
         {"ECLIPB1950", 2, {{84404.836, 1}}},
         {"DE-140", 1, {{1152.71013777252, 3}, {-1002.25042010533, 2}, {1153.75719544491, 3}}},
         {"DE-142", 1, {{1152.72061453864, 3}, {-1002.25052830351, 2}, {1153.74663857521, 3}}},

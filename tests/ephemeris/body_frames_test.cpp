@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
@@ -15,7 +16,7 @@
 using namespace aga::ephemeris;
 
 namespace {
-constexpr double deg = M_PI / 180.0;
+constexpr double deg = std::numbers::pi / 180.0;
 }
 
 TEST(BodyFrames, BuiltinConstantsPresent) {
@@ -52,7 +53,7 @@ TEST(BodyFrames, MarsPoleAndPrimeMeridianFromPck) {
     EXPECT_LT((r.row(2).transpose() - pole).norm(), 1e-12);
     // X toward the prime meridian: the node of the equator on the J2000 equator is at RA + 90,
     // and X lies W along the equator from it.
-    const Eigen::Vector3d node(std::cos(ra + M_PI / 2), std::sin(ra + M_PI / 2), 0.0);
+    const Eigen::Vector3d node(std::cos(ra + std::numbers::pi / 2), std::sin(ra + std::numbers::pi / 2), 0.0);
     EXPECT_NEAR(r.row(0).dot(node), std::cos(w), 1e-12);
     EXPECT_LT((r * r.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-14);
 }

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <thread>
 
 #include "aga/ephemeris/builtin.hpp"
@@ -115,7 +116,7 @@ TEST(Ephemeris, EclipticFrame) {
     const double et = 1.0e8;
     const State eq = e.state("EARTH BARYCENTER", "SUN", et, "J2000");
     const State ec = e.state("EARTH BARYCENTER", "SUN", et, "ECLIPJ2000");
-    const double eps = 84381.448 / 3600.0 * M_PI / 180.0;
+    const double eps = 84381.448 / 3600.0 * std::numbers::pi / 180.0;
     const Eigen::Vector3d expect(eq.position_m.x(),
                                  std::cos(eps) * eq.position_m.y() + std::sin(eps) * eq.position_m.z(),
                                  -std::sin(eps) * eq.position_m.y() + std::cos(eps) * eq.position_m.z());
@@ -130,7 +131,7 @@ TEST(Ephemeris, B1950MatchesIau1976Precession) {
     // B1950 -> J2000 is the IAU 1976 precession from B1950.0 (JD 2433282.4235) to J2000.
     const Eigen::Matrix3d r = rotation_from_j2000(2).transpose();
     const double zeta = 1152.84248596724, z = 1153.04066200330, theta = 1002.26108439117;
-    const double as = M_PI / 180.0 / 3600.0;
+    const double as = std::numbers::pi / 180.0 / 3600.0;
     const Eigen::Matrix3d p =
         axis_rotation(3, -z * as) * axis_rotation(2, theta * as) * axis_rotation(3, -zeta * as);
     EXPECT_LT((r - p).norm(), 1e-15);

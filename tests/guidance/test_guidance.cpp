@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <numbers>
 
 #include "aga/api/job.hpp"
 #include "aga/api/simulate_spec.hpp"
@@ -75,10 +76,10 @@ TEST(NodeControl, ReversalsKeepTheInclinationNearItsTarget) {
 TEST(NodeControl, SplineOverTheBendingAngle) {
     aga::guidance::NodeProfile p;
     p.theta_rad = aga::guidance::NodeProfile::default_theta_rad(4);  // 0, 60, 120, 180 deg
-    EXPECT_NEAR(p.theta_rad[1], M_PI / 3, 1e-15);
-    p.bank_rad = {M_PI, M_PI, 0.5, 0.5};
+    EXPECT_NEAR(p.theta_rad[1], std::numbers::pi / 3, 1e-15);
+    p.bank_rad = {std::numbers::pi, std::numbers::pi, 0.5, 0.5};
     aga::guidance::NodeController c(p, {});
-    EXPECT_DOUBLE_EQ(c.bank_magnitude_rad(0.5), M_PI);  // flat between equal nodes
+    EXPECT_DOUBLE_EQ(c.bank_magnitude_rad(0.5), std::numbers::pi);  // flat between equal nodes
     EXPECT_DOUBLE_EQ(c.bank_magnitude_rad(2.5), 0.5);
     EXPECT_DOUBLE_EQ(c.bank_magnitude_rad(4.0), 0.5);  // held past the last node
     p.bank_rad = {1.0};
@@ -154,9 +155,9 @@ TEST(GuidanceSpecs, InlineDragProfileIsTracked) {
     aga::SimulationSettings s = aga::api::read_simulate_spec(mars_job(reference_nodes)["spec"]).settings;
     aga::guidance::NodeProfile p;
     p.theta_rad = aga::guidance::NodeProfile::default_theta_rad(6);
-    p.bank_rad.assign(6, 110 * M_PI / 180);
+    p.bank_rad.assign(6, 110 * std::numbers::pi / 180);
     aga::guidance::ReversalSettings rv;
-    rv.threshold_rad = M_PI / 180;
+    rv.threshold_rad = std::numbers::pi / 180;
     aga::guidance::NodeController nc(p, rv);
     aga::guidance::DragTrackingSettings ts;
     ts.model = {s.body.mu_m3_s2, s.body.rotation_rate_rad_s, 11.1e3};
@@ -411,7 +412,7 @@ TEST(AltitudeHold, ConstantAltitudeCruiseFollowsTheAnalyticLaw) {
         const double r = std::sqrt(row[ix] * row[ix] + row[ix + 1] * row[ix + 1] + row[ix + 2] * row[ix + 2]);
         const double w = row[iv] * row[iv] - mu / r;
         ASSERT_GT(w, 0.0);
-        th.push_back(row[it] * M_PI / 180.0);
+        th.push_back(row[it] * std::numbers::pi / 180.0);
         lnw.push_back(std::log(w));
     }
     ASSERT_GT(th.size(), 50u);
@@ -422,8 +423,8 @@ TEST(AltitudeHold, ConstantAltitudeCruiseFollowsTheAnalyticLaw) {
     for (std::size_t k = 0; k < th.size(); ++k)
         st += th[k], sl += lnw[k], stt += th[k] * th[k], stl += th[k] * lnw[k];
     const double slope = (n * stl - st * sl) / (n * stt - st * st);
-    EXPECT_NEAR(slope, -2.0 / ld, 0.01 * 2.0 / ld)
-        << "over theta " << th.front() * 180 / M_PI << "-" << th.back() * 180 / M_PI << " deg";
+    EXPECT_NEAR(slope, -2.0 / ld, 0.01 * 2.0 / ld) << "over theta " << th.front() * 180 / std::numbers::pi
+                                                   << "-" << th.back() * 180 / std::numbers::pi << " deg";
     // And end to end: the ratio of V² - g r at the two ends of the cruise.
     const double predicted = std::exp(-2.0 * (th.back() - th.front()) / ld);
     EXPECT_NEAR(std::exp(lnw.back() - lnw.front()) / predicted, 1.0, 0.01);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include "aga/conics.hpp"
@@ -225,7 +226,7 @@ TEST(Onward, ClosestApproachOnALambertArc) {
 TEST(PatchCore, SpeedChangeBoundByHandAndBySampling) {
     const aga::Vec3 vp(24000.0, 0.0, 0.0), vin(0.0, 8000.0, 0.0);
     const double vout = 7558.0, before = std::hypot(24000.0, 8000.0);
-    const double deg = M_PI / 180.0;
+    const double deg = std::numbers::pi / 180.0;
     // The target (-V_p) is 90 deg off the axis; a 65 deg cone reaches to 25 deg from it.
     const double by_hand =
         std::sqrt(24000.0 * 24000.0 + vout * vout - 2.0 * 24000.0 * vout * std::cos(25.0 * deg)) - before;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 
 #include "aga/api/job.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
@@ -71,7 +72,7 @@ TEST(PatchJob, RosettaGravityAssistMatchesSeed) {
     const double dv = std::hypot(vb[0] - va[0], vb[1] - va[1], vb[2] - va[2]);
     // |V_inf+ - V_inf-| = 2 V_inf sin(delta / 2) for the GA.
     const double vinf = s["v_inf_in_mps"].get<double>(),
-                 d = s["velocity_bending_ga_deg"].get<double>() * M_PI / 180;
+                 d = s["velocity_bending_ga_deg"].get<double>() * std::numbers::pi / 180;
     EXPECT_NEAR(dv, 2 * vinf * std::sin(d / 2), 5.0);
     // The AGA exits slower and bent further.
     EXPECT_EQ(s["exit_reason"], "exited_atmosphere");

@@ -62,6 +62,9 @@ struct BodyConstants {
 
 // Case-insensitive look-up among Mercury, Venus, Earth, Mars, Jupiter, Saturn, Uranus, Neptune, Sun.
 std::optional<BodyConstants> builtin_body(std::string_view name);
+// The same table by NAIF id (10 the Sun, 199 Mercury, ..., 899 Neptune): the one source of these
+// bodies' GM and radii, which the ephemeris' body constants also use.
+std::optional<BodyConstants> builtin_body(int naif_id);
 std::vector<std::string> builtin_body_names();
 
 // Volumetric mean radius (a^2 c)^(1/3) of the ellipsoid (Jupiter: 69,911 km, the IAU mean radius).

@@ -1,10 +1,17 @@
 #pragma once
 // Physical constants used across the models, with their sources.
 
+#include <numbers>
+
 namespace aga::constants {
 
-inline constexpr double pi = 3.14159265358979323846;
+inline constexpr double pi = std::numbers::pi;
 inline constexpr double deg = pi / 180.0;  // radians per degree
+
+// Obliquity of the ecliptic of J2000 as SPICE's ECLIPJ2000 uses it (IAU 1976, 84381.448"); the
+// ephemeris' frame table and the patching (ecliptic elements) both use these.
+inline constexpr double obliquity_j2000_arcsec = 84381.448;
+inline constexpr double obliquity_j2000_rad = obliquity_j2000_arcsec / 3600.0 * pi / 180.0;
 
 // Standard gravity for the g-load, Eq. (2.26) of the seed (g0 = 9.81 m/s^2 as written there).
 inline constexpr double g0 = 9.81;

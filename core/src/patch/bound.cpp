@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "aga/conics.hpp"
 #include "aga/patch/patch.hpp"
@@ -13,7 +14,7 @@ double speed_change_bound_mps(const Vec3& v_planet, const Vec3& v_inf_in, double
     // Angle between the cone's axis and the target, less the half-angle: the closest reachable
     // angle between u and the target (zero when the target is inside the cone).
     const double beta = angle_between(v_inf_in, target);
-    const double off = std::max(0.0, beta - std::clamp(cone_rad, 0.0, M_PI));
+    const double off = std::max(0.0, beta - std::clamp(cone_rad, 0.0, std::numbers::pi));
     // |V_p + V_out u|^2 = vp^2 + V_out^2 -/+ 2 vp V_out cos(off) (law of cosines).
     const double s = minimise ? -1.0 : 1.0;
     const double after =

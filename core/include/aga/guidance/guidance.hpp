@@ -5,6 +5,7 @@
 // derivatives of Appendix B), its exit-phase lateral law (9.9) and rate-limited reversals (9.10).
 
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <vector>
 
@@ -19,9 +20,9 @@ namespace aga::guidance {
 struct ReversalSettings {
     enum class Mode { none, inclination, plane };
     Mode mode = Mode::inclination;
-    double threshold_rad = 3.0 * 3.14159265358979323846 / 180.0;  // Section 7.5: 3 deg
-    std::optional<double> target_inclination_rad;                 // default: the inclination at the start
-    int initial_sign = 1;  // +1: lift to the right of the airspeed first
+    double threshold_rad = 3.0 * std::numbers::pi / 180.0;  // Section 7.5: 3 deg
+    std::optional<double> target_inclination_rad;           // default: the inclination at the start
+    int initial_sign = 1;                                   // +1: lift to the right of the airspeed first
 };
 
 class ReversalLogic {
@@ -87,7 +88,7 @@ private:
 // less vertical lift is needed, more is left to turn the plane.
 struct AltitudeHoldSettings {
     double altitude_m = 0.0;
-    double exit_theta_rad = 3.14159265358979323846;
+    double exit_theta_rad = std::numbers::pi;
     double exit_bank_rad = 0.0;
     double natural_frequency_rad_s = 0.1;
     double damping = 0.7;
@@ -164,8 +165,7 @@ struct DragTrackingSettings {
     double drag_threshold_mps2 = 0.6;  // D_T
     double bank_rate_rad_s = 0.0;      // Eq. (9.10); 0: instantaneous reversals
     bool exit_lateral = true;          // Eq. (9.9) in the exit phase; false: the reference bank
-    double exit_gain_per_rad =
-        1.0 / (3.0 * 3.14159265358979323846 / 180.0);  // kappa_0: 90 deg at 3 deg error
+    double exit_gain_per_rad = 1.0 / (3.0 * std::numbers::pi / 180.0);  // kappa_0: 90 deg at 3 deg error
     ReversalSettings reversal;
     DragModel model;
 };

@@ -7,12 +7,13 @@
 #include <optional>
 #include <vector>
 
+#include "aga/constants.hpp"
 #include "aga/frames.hpp"
 
 namespace aga::patch {
 
-// Obliquity of the ecliptic of J2000 as SPICE's ECLIPJ2000 uses it (IAU 1976, 84381.448").
-inline constexpr double obliquity_j2000_rad = 84381.448 / 3600.0 * 3.14159265358979323846 / 180.0;
+// Obliquity of the ecliptic of J2000 as SPICE's ECLIPJ2000 uses it (constants.hpp).
+inline constexpr double obliquity_j2000_rad = constants::obliquity_j2000_rad;
 // J2000 (EME2000) components -> ECLIPJ2000 components: R1(obliquity).
 Mat3 ecliptic_from_j2000();
 // Both halves of a state rotated by `c`.

@@ -6,6 +6,7 @@
 // on an archipelago of thread islands, one per seed.
 
 #include <functional>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
@@ -36,13 +37,13 @@ struct PlannerSettings {
     enum class Law { nodes, altitude_hold };
     Law law = Law::nodes;
     double hold_altitude_min_m = 0.0, hold_altitude_max_m = 0.0;
-    double exit_theta_min_rad = 0.0, exit_theta_max_rad = 3.14159265358979323846;
+    double exit_theta_min_rad = 0.0, exit_theta_max_rad = std::numbers::pi;
     double hold_max_altitude_error_m = 0.0;  // AltitudeHoldSettings::max_altitude_error_m
     // With the altitude-hold law: modulate α over [alpha_min, alpha_max] (needs alpha_nodes' bounds)
     // instead of one constant α decision variable.
     bool hold_modulate_alpha = false;
     std::size_t nodes = 10;
-    double bank_min_rad = 0.0, bank_max_rad = 3.14159265358979323846;
+    double bank_min_rad = 0.0, bank_max_rad = std::numbers::pi;
     bool optimise_flight_path_angle = true;
     double fpa_min_rad = 0.0, fpa_max_rad = 0.0;  // relative to the rotating atmosphere
     bool alpha_nodes = false;
