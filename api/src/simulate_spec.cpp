@@ -525,9 +525,7 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
             j2 = p->boolean("j2", true);
             sun = p->boolean("sun", false);
             if (sun) {
-                ThirdBody tb;
-                tb.name = "Sun";
-                tb.mu_m3_s2 = builtin_body("Sun")->mu_m3_s2;
+                const double mu_sun = builtin_body("Sun")->mu_m3_s2;
                 if (p->has("sun_position_m")) {
                     const auto pos = p->numbers("sun_position_m", 3);
                     if (pos.size() != 3)
@@ -537,14 +535,13 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
                     if (sun_pos.norm() < 1e9)
                         p->fail("sun_position_m",
                                 "'" + p->field("sun_position_m") + "' is closer than 1e9 m");
-                    tb.position_m = [sun_pos](double) { return sun_pos; };
+                    s.perturbations.third_bodies.push_back(fixed_third_body("Sun", mu_sun, sun_pos));
                     pn["sun_position_m"] = pos;
                 } else {
                     if (s.body.name == "Sun") p->fail("sun", "the Sun cannot perturb a pass around itself");
                     // The Sun relative to the body from the ephemeris at the epoch, rotated into
                     // the planetocentric inertial frame (Z spin axis, X prime meridian at the
-                    // epoch); over a pass of hours the two-body expansion r0 + v0 t + a0 t^2 / 2
-                    // is accurate to ~1e-9 of the distance.
+                    // epoch); core expands it over the pass (taylor_third_body).
                     aga::ephemeris::State st;
                     Mat3 c_pi;
                     try {
@@ -553,12 +550,15 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
                     } catch (const std::exception& ex) {
                         p->fail("sun", std::string("the Sun's position is not available: ") + ex.what());
                     }
-                    const Vec3 p0 = c_pi * st.position_m, v0 = c_pi * st.velocity_mps;
-                    const Vec3 a0 = -(tb.mu_m3_s2 + s.body.mu_m3_s2) * p0 / std::pow(p0.norm(), 3);
-                    tb.position_m = [p0, v0, a0](double t) { return Vec3(p0 + v0 * t + 0.5 * t * t * a0); };
+                    TaylorThirdBodySettings sun_settings;
+                    sun_settings.name = "Sun";
+                    sun_settings.mu_m3_s2 = mu_sun;
+                    sun_settings.central_mu_m3_s2 = s.body.mu_m3_s2;
+                    sun_settings.position_m = c_pi * st.position_m;
+                    sun_settings.velocity_mps = c_pi * st.velocity_mps;
+                    s.perturbations.third_bodies.push_back(taylor_third_body(sun_settings));
                     out.ephemeris_source = st.source;
                 }
-                s.perturbations.third_bodies.push_back(tb);
             }
         }
         s.perturbations.j2 = j2;
@@ -674,7 +674,10 @@ std::string pass_outcome(const PassSummary& s) {
             return "time_limit";
         case ExitReason::cancelled:
             return "cancelled";
+        case ExitReason::step_size_collapsed:
+            return "step_size_collapsed";
         case ExitReason::exited_atmosphere:
+        case ExitReason::step_limit:
             break;
     }
     // Out of the atmosphere but bound to the body (no V-infinity): an aerocapture, not a flyby.

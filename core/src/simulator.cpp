@@ -26,8 +26,28 @@ std::string exit_reason_name(ExitReason r) {
             return "cancelled";
         case ExitReason::step_limit:
             return "step_limit";
+        case ExitReason::step_size_collapsed:
+            return "step_size_collapsed";
     }
     return "?";
+}
+
+ThirdBody taylor_third_body(const TaylorThirdBodySettings& s) {
+    ThirdBody tb;
+    tb.name = s.name;
+    tb.mu_m3_s2 = s.mu_m3_s2;
+    const Vec3 p0 = s.position_m, v0 = s.velocity_mps;
+    const Vec3 a0 = -(s.mu_m3_s2 + s.central_mu_m3_s2) * p0 / std::pow(p0.norm(), 3);
+    tb.position_m = [p0, v0, a0](double t) { return Vec3(p0 + v0 * t + 0.5 * t * t * a0); };
+    return tb;
+}
+
+ThirdBody fixed_third_body(std::string name, double mu_m3_s2, const Vec3& position_m) {
+    ThirdBody tb;
+    tb.name = std::move(name);
+    tb.mu_m3_s2 = mu_m3_s2;
+    tb.position_m = [position_m](double) { return position_m; };
+    return tb;
 }
 
 Dynamics::Dynamics(const SimulationSettings& s)
@@ -238,496 +258,576 @@ Vec3 DenseStep::acceleration(double s) const {
     }
 }
 
-SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
-    check_settings(s);
-    const Dynamics dyn(s);
-    const ButcherTableau& tab = butcher_tableau(s.integrator.method);
-    const IntegratorSettings& is = s.integrator;
-    const double omega = s.body.rotation_rate_rad_s;
-    const double radius = s.body.radius_m;
+namespace {
 
-    SimulationResult res;
-    PassSummary& sum = res.summary;
-    ControlCommand cmd;
-    long nfe = 0;
-    auto f = [&](double t, const State& y) {
-        ++nfe;
-        return dyn.derivative(t, y, cmd);
-    };
+// One pass in progress and what both step policies share: the step-size control, the stop
+// conditions and their location, the guidance calls, the extremes, heat loads and samples.
+// simulate() runs it with one of two step policies: steps that end on every guidance and output
+// instant (run_fixed_instants), or free steps across them with the instants interpolated
+// (run_free_steps).
+class Pass {
+public:
+    Pass(const SimulationSettings& settings, Controller& controller);
+    SimulationResult run();
 
-    double t = 0.0;
-    State y = s.initial_state;
-    const Vec3 r0 = y.head<3>();
+private:
+    // The right-hand side the integrator steps: counts evaluations, uses the held command.
+    auto rhs() {
+        return [this](double time, const State& st) {
+            ++m_nfe;
+            return m_dyn.derivative(time, st, m_cmd);
+        };
+    }
     // The altitude of the stop conditions: above the sphere (the seed's) or geodetic.
-    auto altitude_of = [&](const State& st) {
-        return s.body.geodetic_altitude ? model_altitude_m(s.body, st[0], st[1], st[2])
-                                        : st.head<3>().norm() - radius;
-    };
-    const double start_altitude = altitude_of(y);
+    double altitude_of(const State& st) const {
+        return m_s.body.geodetic_altitude ? model_altitude_m(m_s.body, st[0], st[1], st[2])
+                                          : st.head<3>().norm() - m_radius;
+    }
+    GuidanceInput guidance_input(double time, const State& state, const AeroState& aero) const;
+    void record(double time, const State& state, const AeroState& aero);
+    void update_extremes(const AeroState& a);
+    // Adds the heat-load trapezoids from the last point to `time` with the current aero state.
+    void add_heat_loads(double dt) {
+        const double q_new = m_aero.convective_w_m2 + m_aero.radiative_w_m2;
+        m_sum.heat_load_j_m2 += 0.5 * (m_q_prev + q_new) * dt;
+        m_q_prev = q_new;
+        m_sum.leading_edge_heat_load_j_m2 += 0.5 * (m_q_le_prev + m_aero.leading_edge_w_m2) * dt;
+        m_q_le_prev = m_aero.leading_edge_w_m2;
+    }
+    // In the frame rotating with the atmosphere the Jacobi integral
+    //   E_J = V_R^2 / 2 - mu / r - omega^2 (x^2 + y^2) / 2
+    // is conserved by gravity (and by J2, which is axisymmetric), untouched by lift, and only
+    // lowered by drag. A vehicle whose E_J is below its least possible value at the starting
+    // radius can never climb back there: stop, since the rest of the run (often a vertical
+    // descent, where the bank angle is undefined and the lift direction chatters) cannot
+    // change the outcome.
+    bool trapped(const State& st) const {
+        const Vec3 v_air = airspeed_inertial(st, m_omega);
+        const double rho_xy2 = st[0] * st[0] + st[1] * st[1];
+        const double jacobi = 0.5 * v_air.squaredNorm() - m_s.body.mu_m3_s2 / st.head<3>().norm() -
+                              0.5 * m_omega * m_omega * rho_xy2;
+        return m_s.stop_when_trapped && m_descended && jacobi < m_trapped_energy;
+    }
+    // An error-controlled step from (t, y) with first stage k1: shrinks h_try until the step is
+    // accepted (then `err` is its error norm) or falls below the least step (false: the pass
+    // stops with step_size_collapsed).
+    bool accepted_step(const State& k1, double& h_try, double& err, State& y_new, bool& rejected);
+    bool collapsed(double h_try);
+    // The altitude stop test at a state `alt` reached `tau` into the step: impact or exit (then
+    // `target` is the altitude to locate), else NaN.
+    double stop_target(double alt);
+    // Regula falsi (Illinois) on the altitude between offsets a and b of the current step,
+    // re-stepping from its start; returns the located offset and its state in `y_root`.
+    double locate_altitude(double a, double fa, double b, double fb, double target, const State& k1,
+                           State& y_root);
+    // Time limit, step limit or (when `poll_cancel`) a cancel, in that order.
+    std::optional<ExitReason> limit_reached(bool poll_cancel) const;
+    // The guidance call of an instant; false when the pass was cancelled instead.
+    bool command_at(double time, const State& st, const AeroState& aero) {
+        if (m_s.cancelled && m_s.cancelled()) return false;
+        m_cmd = m_controller.command(guidance_input(time, st, aero));
+        return true;
+    }
+    void run_fixed_instants();
+    void run_free_steps();
+    void free_step_instants(const State& k1, const State& y_new, const State& k_end, double t_end,
+                            std::optional<DenseStep>& dense, bool& stop, double& t_new, State& y_stop);
+    void locate_periapsis(const State& k1, const State& y_fin, double t_new);
+    void summarise();
 
-    auto guidance_input = [&](double time, const State& state, const AeroState& aero) {
-        GuidanceInput in;
-        in.time_s = time;
-        in.state = state;
-        in.flight = flight_parameters(state, omega * time, omega, radius);
-        if (s.body.geodetic_altitude) in.flight.altitude_m = aero.altitude_m;
-        in.atmospheric_bending_rad = angle_between(r0, state.head<3>());
-        in.density_kg_m3 = aero.density_kg_m3;
-        in.lift_acc_mps2 = aero.lift_acc_mps2;
-        in.drag_acc_mps2 = aero.drag_acc_mps2;
-        // The flow for laws that evaluate the model themselves (once per guidance step).
-        if (aero.density_kg_m3 > 0.0)
-            in.flow = dyn.flow(aero.altitude_m, aero.density_kg_m3, aero.airspeed_mps);
-        in.previous = cmd;
-        return in;
-    };
-    auto record = [&](double time, const State& state, const AeroState& aero) {
-        if (!s.record_trajectory) return;
-        Sample smp;
-        smp.time_s = time;
-        smp.state = state;
-        smp.flight = flight_parameters(state, omega * time, omega, radius);
-        if (s.body.geodetic_altitude) smp.flight.altitude_m = aero.altitude_m;
-        smp.control = cmd;
-        smp.aero = aero;
-        smp.atmospheric_bending_rad = angle_between(r0, state.head<3>());
-        res.samples.push_back(smp);
-    };
-    const double table_max_speed = tauber_sutton_table_max_speed(s.heating.radiative);
-    auto update_extremes = [&](const AeroState& a) {
-        sum.max_g_load = std::max(sum.max_g_load, a.g_load);
-        sum.max_convective_w_m2 = std::max(sum.max_convective_w_m2, a.convective_w_m2);
-        sum.max_radiative_w_m2 = std::max(sum.max_radiative_w_m2, a.radiative_w_m2);
-        sum.max_heat_flux_w_m2 = std::max(sum.max_heat_flux_w_m2, a.convective_w_m2 + a.radiative_w_m2);
-        sum.min_altitude_m = std::min(sum.min_altitude_m, a.altitude_m);
-        sum.max_leading_edge_heat_flux_w_m2 =
-            std::max(sum.max_leading_edge_heat_flux_w_m2, a.leading_edge_w_m2);
-        if (a.airspeed_mps > table_max_speed)
-            sum.max_radiative_above_table_w_m2 =
-                std::max(sum.max_radiative_above_table_w_m2, a.radiative_w_m2);
-    };
+    const SimulationSettings& m_s;
+    Controller& m_controller;
+    const Dynamics m_dyn;
+    const ButcherTableau& m_tab;
+    const IntegratorSettings& m_is;
+    const double m_omega, m_radius;
+    const double m_table_max_speed;
+    SimulationResult m_res;
+    PassSummary& m_sum = m_res.summary;
+    ControlCommand m_cmd;
+    long m_nfe = 0;
+    double m_t = 0.0;
+    State m_y;
+    Vec3 m_r0;
+    double m_start_altitude = 0.0;
+    double m_trapped_energy = 0.0;
+    AeroState m_aero;
+    double m_q_prev = 0.0, m_q_le_prev = 0.0;
+    long m_k_guidance = 1, m_k_output = 1;
+    double m_next_guidance = 0.0, m_next_output = 0.0;
+    double m_h = 0.0;
+    bool m_descended = false;
+    ExitReason m_reason = ExitReason::time_limit;
+    bool m_recorded_last = true;
+    // Free steps: the last point of the heat-load trapezoid and the last sample recorded.
+    double m_t_q = 0.0, m_t_rec = 0.0;
+    // Free steps in vacuum with a constant command and no samples kept: the instants are not
+    // visited (see run_free_steps).
+    bool m_skip_instants = false;
+    double m_dense_mu = 0.0;
+};
 
-    if (s.record_trajectory)
-        res.samples.reserve(
-            static_cast<std::size_t>(std::min(is.max_time_s / is.output_interval_s, 20000.0)) + 2);
-
-    AeroState aero;
-    dyn.derivative(t, y, cmd, &aero);
-    cmd = controller.command(guidance_input(t, y, aero));
-    dyn.derivative(t, y, cmd, &aero);
-    sum.min_altitude_m = aero.altitude_m;
-    update_extremes(aero);
-    record(t, y, aero);
-    double q_prev = aero.convective_w_m2 + aero.radiative_w_m2;
-    double q_le_prev = aero.leading_edge_w_m2;
-
-    long k_guidance = 1, k_output = 1;
-    double next_guidance = is.guidance_interval_s, next_output = is.output_interval_s;
-    double h = std::min(is.initial_step_s, is.guidance_interval_s);
-    bool descended = false;
-    ExitReason reason = ExitReason::time_limit;
+Pass::Pass(const SimulationSettings& settings, Controller& controller)
+    : m_s(settings),
+      m_controller(controller),
+      m_dyn(settings),
+      m_tab(butcher_tableau(settings.integrator.method)),
+      m_is(settings.integrator),
+      m_omega(settings.body.rotation_rate_rad_s),
+      m_radius(settings.body.radius_m),
+      m_table_max_speed(tauber_sutton_table_max_speed(settings.heating.radiative)),
+      m_y(settings.initial_state),
+      m_r0(m_y.head<3>()) {
+    m_start_altitude = altitude_of(m_y);
     // Least E_J on the starting altitude surface: on the sphere, at r0; on the ellipsoid, bounded
     // below by the smallest radius of that surface (polar) and the largest distance from the axis.
-    const double trapped_energy =
-        s.body.geodetic_altitude
-            ? -s.body.mu_m3_s2 / radius_at_altitude_m(s.body, 0.5 * constants::pi, start_altitude) -
-                  0.5 * omega * omega * std::pow(radius_at_altitude_m(s.body, 0.0, start_altitude), 2)
-            : -s.body.mu_m3_s2 / r0.norm() - 0.5 * omega * omega * r0.squaredNorm();
-    bool recorded_last = true;
+    const double omega = m_omega;
+    m_trapped_energy =
+        m_s.body.geodetic_altitude
+            ? -m_s.body.mu_m3_s2 / radius_at_altitude_m(m_s.body, 0.5 * constants::pi, m_start_altitude) -
+                  0.5 * omega * omega * std::pow(radius_at_altitude_m(m_s.body, 0.0, m_start_altitude), 2)
+            : -m_s.body.mu_m3_s2 / m_r0.norm() - 0.5 * omega * omega * m_r0.squaredNorm();
+}
 
-    // The Jacobi test of the capture stop (see the comment in the fixed-instant loop below).
-    auto trapped = [&](const State& st) {
-        const Vec3 v_air = airspeed_inertial(st, omega);
-        const double jacobi = 0.5 * v_air.squaredNorm() - s.body.mu_m3_s2 / st.head<3>().norm() -
-                              0.5 * omega * omega * (st[0] * st[0] + st[1] * st[1]);
-        return s.stop_when_trapped && descended && jacobi < trapped_energy;
-    };
-    // Free steps (StepMode::free): the command cannot change the motion (constant, or vacuum), so
-    // steps run across the guidance and output instants; at each instant the interpolated state
-    // (dense_state) gives what a step ending there gave before: the extremes and the heat-load
-    // trapezoid (on the same instants), the sample, the guidance call, the stop tests.
-    const bool vacuum = s.atmosphere->name() == "none";
-    const bool free_steps = is.steps == StepMode::free && (controller.constant() || vacuum);
-    // In vacuum with a constant command and no samples kept, nothing happens at the instants (no
-    // extremes but the least altitude, which the periapsis below gives; no heat; E_J conserved), so
-    // they are not visited: only the step ends are tested.
-    const bool skip_instants = free_steps && vacuum && controller.constant() && !s.record_trajectory;
-    // The conic under the interpolant pays where gravity is nearly all of the force (vacuum: J2 and
-    // third bodies are left to the Hermite part). In the atmosphere drag and lift are of the order
-    // of gravity, and a Kepler solve per instant cost more than the shorter steps the plain
-    // interpolant needs under the defect control (docs/performance.md).
-    const double dense_mu = vacuum ? s.body.mu_m3_s2 : 0.0;
-    if (free_steps) {
-        double t_q = 0.0;    // the last point of the heat-load trapezoid
-        double t_rec = 0.0;  // the last sample recorded
-        auto sample_point = [&](double time, const State& st) {
-            dyn.derivative(time, st, cmd, &aero);
-            update_extremes(aero);
-            const double q_new = aero.convective_w_m2 + aero.radiative_w_m2;
-            sum.heat_load_j_m2 += 0.5 * (q_prev + q_new) * (time - t_q);
-            q_prev = q_new;
-            sum.leading_edge_heat_load_j_m2 += 0.5 * (q_le_prev + aero.leading_edge_w_m2) * (time - t_q);
-            q_le_prev = aero.leading_edge_w_m2;
-            t_q = time;
+GuidanceInput Pass::guidance_input(double time, const State& state, const AeroState& aero) const {
+    GuidanceInput in;
+    in.time_s = time;
+    in.state = state;
+    in.flight = flight_parameters(state, m_omega * time, m_omega, m_radius);
+    if (m_s.body.geodetic_altitude) in.flight.altitude_m = aero.altitude_m;
+    in.atmospheric_bending_rad = angle_between(m_r0, state.head<3>());
+    in.density_kg_m3 = aero.density_kg_m3;
+    in.lift_acc_mps2 = aero.lift_acc_mps2;
+    in.drag_acc_mps2 = aero.drag_acc_mps2;
+    // The flow for laws that evaluate the model themselves (once per guidance step).
+    if (aero.density_kg_m3 > 0.0)
+        in.flow = m_dyn.flow(aero.altitude_m, aero.density_kg_m3, aero.airspeed_mps);
+    in.previous = m_cmd;
+    return in;
+}
+
+void Pass::record(double time, const State& state, const AeroState& aero) {
+    if (!m_s.record_trajectory) return;
+    Sample smp;
+    smp.time_s = time;
+    smp.state = state;
+    smp.flight = flight_parameters(state, m_omega * time, m_omega, m_radius);
+    if (m_s.body.geodetic_altitude) smp.flight.altitude_m = aero.altitude_m;
+    smp.control = m_cmd;
+    smp.aero = aero;
+    smp.atmospheric_bending_rad = angle_between(m_r0, state.head<3>());
+    m_res.samples.push_back(smp);
+}
+
+void Pass::update_extremes(const AeroState& a) {
+    PassSummary& sum = m_sum;
+    sum.max_g_load = std::max(sum.max_g_load, a.g_load);
+    sum.max_convective_w_m2 = std::max(sum.max_convective_w_m2, a.convective_w_m2);
+    sum.max_radiative_w_m2 = std::max(sum.max_radiative_w_m2, a.radiative_w_m2);
+    sum.max_heat_flux_w_m2 = std::max(sum.max_heat_flux_w_m2, a.convective_w_m2 + a.radiative_w_m2);
+    sum.min_altitude_m = std::min(sum.min_altitude_m, a.altitude_m);
+    sum.max_leading_edge_heat_flux_w_m2 = std::max(sum.max_leading_edge_heat_flux_w_m2, a.leading_edge_w_m2);
+    if (a.airspeed_mps > m_table_max_speed)
+        sum.max_radiative_above_table_w_m2 = std::max(sum.max_radiative_above_table_w_m2, a.radiative_w_m2);
+}
+
+bool Pass::collapsed(double h_try) {
+    if (!(h_try < m_is.min_step_s)) return false;
+    m_reason = ExitReason::step_size_collapsed;
+    m_res.message = "integration step fell below " + std::to_string(m_is.min_step_s) +
+                    " s at t = " + std::to_string(m_t) + " s (altitude " + std::to_string(m_aero.altitude_m) +
+                    " m)";
+    return true;
+}
+
+bool Pass::accepted_step(const State& k1, double& h_try, double& err, State& y_new, bool& rejected) {
+    auto f = rhs();
+    while (true) {
+        err = embedded_step<6>(m_tab, f, m_t, m_y, k1, h_try, m_is.tolerance, y_new);
+        if (err <= 1.0 && y_new.allFinite()) return true;
+        rejected = true;
+        ++m_sum.rejected_steps;
+        h_try *= std::isfinite(err) ? step_factor(m_tab, err) : 0.2;
+        if (collapsed(h_try)) return false;
+    }
+}
+
+double Pass::stop_target(double alt) {
+    if (alt < 0.0) {
+        m_reason = ExitReason::impact;
+        return 0.0;
+    }
+    if (m_descended && alt > m_start_altitude) {
+        m_reason = ExitReason::exited_atmosphere;
+        return m_start_altitude;
+    }
+    return std::numeric_limits<double>::quiet_NaN();
+}
+
+double Pass::locate_altitude(double a, double fa, double b, double fb, double target, const State& k1,
+                             State& y_root) {
+    auto f = rhs();
+    int side = 0;
+    for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 && std::abs(fb) > 1e-7; ++it) {
+        double c = (a * fb - b * fa) / (fb - fa);
+        if (!(c > a && c < b)) c = 0.5 * (a + b);
+        State y_c;
+        embedded_step<6>(m_tab, f, m_t, m_y, k1, c, m_is.tolerance, y_c);
+        const double fc = altitude_of(y_c) - target;
+        if ((fc < 0.0) == (fb < 0.0)) {
+            b = c;
+            fb = fc;
+            y_root = y_c;
+            if (side == -1) fa *= 0.5;
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if (side == 1) fb *= 0.5;
+            side = 1;
+        }
+    }
+    return b;
+}
+
+std::optional<ExitReason> Pass::limit_reached(bool poll_cancel) const {
+    if (m_t >= m_is.max_time_s) return ExitReason::time_limit;
+    if (m_sum.steps >= m_is.max_steps) return ExitReason::step_limit;
+    if (poll_cancel && m_s.cancelled && m_s.cancelled()) return ExitReason::cancelled;
+    return std::nullopt;
+}
+
+// Steps that end on every guidance and output instant (StepMode::fixed_instants, and any law
+// whose command changes): the stop conditions of Section 6.2 are tested at each step's end.
+void Pass::run_fixed_instants() {
+    auto f = rhs();
+    while (true) {
+        const double t_stop = std::min({m_next_guidance, m_next_output, m_is.max_time_s});
+        const double remaining = t_stop - m_t;
+        double h_try = std::min(m_h, remaining);
+        const bool clipped = h_try < m_h;
+        State y_new;
+        double err;
+        bool rejected = false;
+        const State k1 = f(m_t, m_y);
+        if (!accepted_step(k1, h_try, err, y_new, rejected)) return;
+        const double h_next = h_try * step_factor(m_tab, err);
+        m_h = (clipped && !rejected) ? std::max(m_h, h_next) : h_next;
+        double t_new = (h_try == remaining) ? t_stop : m_t + h_try;
+
+        // Stop conditions of Section 6.2, located to the crossing by regula falsi (Illinois) on the
+        // step size, re-stepping from the start of the accepted step.
+        const double alt_new = altitude_of(y_new);
+        const double target = stop_target(alt_new);
+        bool stop = false;
+        if (!std::isnan(target)) {
+            stop = true;
+            const double alt_old = altitude_of(m_y);
+            State y_root = y_new;
+            const double b =
+                locate_altitude(0.0, alt_old - target, t_new - m_t, alt_new - target, target, k1, y_root);
+            t_new = m_t + b;
+            y_new = y_root;
+        }
+        if (alt_new < m_start_altitude) m_descended = true;
+        if (!stop && trapped(y_new)) {
+            stop = true;
+            m_reason = ExitReason::captured;
+            m_sum.trapped_in_atmosphere = true;
+        }
+
+        m_dyn.derivative(t_new, y_new, m_cmd, &m_aero);
+        update_extremes(m_aero);
+        add_heat_loads(t_new - m_t);  // trapezoid over the step
+        m_t = t_new;
+        m_y = y_new;
+        ++m_sum.steps;
+        m_recorded_last = false;
+
+        if (stop) {
+            record(m_t, m_y, m_aero);
+            m_recorded_last = true;
+            return;
+        }
+        if (m_t == m_next_output) {
+            record(m_t, m_y, m_aero);
+            m_recorded_last = true;
+            m_next_output = static_cast<double>(++m_k_output) * m_is.output_interval_s;
+        }
+        // The cancel poll also between guidance points, so that a pass whose steps shrank far
+        // below the guidance interval still stops within a fraction of a second of a cancel.
+        if (const auto r = limit_reached((m_sum.steps & 1023) == 0)) {
+            m_reason = *r;
+            return;
+        }
+        if (m_t == m_next_guidance) {
+            if (!command_at(m_t, m_y, m_aero)) {
+                m_reason = ExitReason::cancelled;
+                return;
+            }
+            m_next_guidance = static_cast<double>(++m_k_guidance) * m_is.guidance_interval_s;
+        }
+    }
+}
+
+// Free steps (StepMode::free): the command cannot change the motion (constant, or vacuum), so
+// steps run across the guidance and output instants; at each instant the interpolated state
+// (dense_state) gives what a step ending there gave before: the extremes and the heat-load
+// trapezoid (on the same instants), the sample, the guidance call, the stop tests.
+void Pass::run_free_steps() {
+    auto f = rhs();
+    State k1 = f(m_t, m_y);
+    while (true) {
+        const double remaining = m_is.max_time_s - m_t;
+        double h_try = std::min(m_h, remaining);
+        bool clipped = h_try < m_h;
+        State y_new, k_end;
+        double err, t_end, h_step;
+        bool rejected = false;
+        std::optional<DenseStep> dense;
+        while (true) {
+            if (!accepted_step(k1, h_try, err, y_new, rejected)) {
+                m_recorded_last = m_t_rec == m_t;
+                return;
+            }
+            t_end = (h_try == remaining) ? m_is.max_time_s : m_t + h_try;
+            h_step = t_end - m_t;
+            k_end = f(t_end, y_new);
+            dense.reset();
+            if (m_skip_instants || std::min(m_next_guidance, m_next_output) >= t_end) break;
+            // The interpolant is used inside this step: its error is held to the tolerance too.
+            // Defect control: the equations of motion at the interpolated midpoint against
+            // the interpolant's own acceleration there (one evaluation); the defect, times h
+            // for the velocity and h^2 for the position, bounds the interpolation error in
+            // the tolerance's norm. Too large: the step is retried shorter, as for its error.
+            dense.emplace(m_dense_mu, h_step, m_y, k1, y_new, k_end);
+            const State ym = dense->at(0.5);
+            const Vec3 defect = f(m_t + 0.5 * h_step, ym).tail<3>() - dense->acceleration(0.5);
+            double est = 0.0;
+            for (int i = 0; i < 3; ++i) {
+                const double sr = m_is.tolerance.absolute + m_is.tolerance.relative * std::abs(ym[i]);
+                const double sv = m_is.tolerance.absolute + m_is.tolerance.relative * std::abs(ym[i + 3]);
+                est = std::max(
+                    {est, h_step * h_step * std::abs(defect[i]) / sr, h_step * std::abs(defect[i]) / sv});
+            }
+            if (est <= 1.0) {
+                err = std::max(err, std::pow(est, 8.0 / 6.0));  // the next step: the stricter of the two
+                break;
+            }
+            rejected = true;
+            ++m_sum.rejected_steps;
+            h_try *= std::clamp(0.9 * std::pow(est, -1.0 / 6.0), 0.2, 0.9);
+            clipped = false;
+            if (collapsed(h_try)) {
+                m_recorded_last = m_t_rec == m_t;
+                return;
+            }
+        }
+        const double h_next = h_try * step_factor(m_tab, err);
+        m_h = (clipped && !rejected) ? std::max(m_h, h_next) : h_next;
+
+        bool stop = false;
+        double t_new = t_end;
+        State y_stop = y_new;
+        free_step_instants(k1, y_new, k_end, t_end, dense, stop, t_new, y_stop);
+        locate_periapsis(k1, stop ? y_stop : y_new, t_new);
+        const bool ended_on_instant = m_t_q == t_new;
+        m_t = t_new;
+        m_y = stop ? y_stop : y_new;
+        ++m_sum.steps;
+        auto sample_end = [&] {
+            if (ended_on_instant) return;
+            m_dyn.derivative(m_t, m_y, m_cmd, &m_aero);
+            update_extremes(m_aero);
+            add_heat_loads(m_t - m_t_q);
+            m_t_q = m_t;
         };
-        State k1 = f(t, y);
-        while (true) {
-            const double remaining = is.max_time_s - t;
-            double h_try = std::min(h, remaining);
-            bool clipped = h_try < h;
-            State y_new, k_end;
-            double err, t_end, h_step;
-            bool rejected = false;
-            std::optional<DenseStep> dense;
-            while (true) {
-                while (true) {
-                    err = embedded_step<6>(tab, f, t, y, k1, h_try, is.tolerance, y_new);
-                    if (err <= 1.0 && y_new.allFinite()) break;
-                    rejected = true;
-                    ++sum.rejected_steps;
-                    h_try *= std::isfinite(err) ? step_factor(tab, err) : 0.2;
-                    if (h_try < is.min_step_s)
-                        throw std::runtime_error("integration step fell below " +
-                                                 std::to_string(is.min_step_s) +
-                                                 " s at t = " + std::to_string(t) + " s (altitude " +
-                                                 std::to_string(aero.altitude_m) + " m)");
-                }
-                t_end = (h_try == remaining) ? is.max_time_s : t + h_try;
-                h_step = t_end - t;
-                k_end = f(t_end, y_new);
-                dense.reset();
-                if (skip_instants || std::min(next_guidance, next_output) >= t_end) break;
-                // The interpolant is used inside this step: its error is held to the tolerance too.
-                // Defect control: the equations of motion at the interpolated midpoint against
-                // the interpolant's own acceleration there (one evaluation); the defect, times h
-                // for the velocity and h^2 for the position, bounds the interpolation error in
-                // the tolerance's norm. Too large: the step is retried shorter, as for its error.
-                dense.emplace(dense_mu, h_step, y, k1, y_new, k_end);
-                const State ym = dense->at(0.5);
-                const Vec3 defect = f(t + 0.5 * h_step, ym).tail<3>() - dense->acceleration(0.5);
-                double est = 0.0;
-                for (int i = 0; i < 3; ++i) {
-                    const double sr = is.tolerance.absolute + is.tolerance.relative * std::abs(ym[i]);
-                    const double sv = is.tolerance.absolute + is.tolerance.relative * std::abs(ym[i + 3]);
-                    est = std::max(
-                        {est, h_step * h_step * std::abs(defect[i]) / sr, h_step * std::abs(defect[i]) / sv});
-                }
-                if (est <= 1.0) {
-                    err = std::max(err, std::pow(est, 8.0 / 6.0));  // the next step: the stricter of the two
-                    break;
-                }
-                rejected = true;
-                ++sum.rejected_steps;
-                h_try *= std::clamp(0.9 * std::pow(est, -1.0 / 6.0), 0.2, 0.9);
-                clipped = false;
-                if (h_try < is.min_step_s)
-                    throw std::runtime_error("integration step fell below " + std::to_string(is.min_step_s) +
-                                             " s at t = " + std::to_string(t) + " s (altitude " +
-                                             std::to_string(aero.altitude_m) + " m)");
+        if (stop) {
+            sample_end();
+            if (m_reason != ExitReason::cancelled) {
+                record(m_t, m_y, m_aero);
+                m_t_rec = m_t;
             }
-            const double h_next = h_try * step_factor(tab, err);
-            h = (clipped && !rejected) ? std::max(h, h_next) : h_next;
-
-            // The instants inside the step, in order, then its end: the stop conditions of
-            // Section 6.2 are tested at each (an exit and re-entry between two instants of one
-            // long step is not missed), and a crossing is located by regula falsi (Illinois)
-            // between the last point tested and this one, re-stepping from the start of the step.
-            bool stop = false;
-            double t_new = t_end;
-            State y_new_stop = y_new;
-            double tau_prev = 0.0;  // offset of the last point tested (its altitude is on the near side)
-            double alt_prev = altitude_of(y);
-            while (true) {
-                const double tau_abs = skip_instants ? std::numeric_limits<double>::infinity()
-                                                     : std::min(next_guidance, next_output);
-                const bool instant = tau_abs <= t_end;
-                const double tau = instant ? tau_abs - t : h_step;
-                if (instant && tau_abs < t_end && !dense)
-                    dense.emplace(dense_mu, h_step, y, k1, y_new, k_end);
-                const State ys = (instant && tau_abs < t_end) ? dense->at(tau / h_step) : y_new;
-                const double alt = altitude_of(ys);
-                double target = std::numeric_limits<double>::quiet_NaN();
-                if (alt < 0.0) {
-                    reason = ExitReason::impact;
-                    target = 0.0;
-                } else if (descended && alt > start_altitude) {
-                    reason = ExitReason::exited_atmosphere;
-                    target = start_altitude;
-                }
-                if (!std::isnan(target)) {
-                    stop = true;
-                    double a = tau_prev, fa = alt_prev - target, b = tau, fb = alt - target;
-                    State y_root = ys;
-                    int side = 0;
-                    for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 && std::abs(fb) > 1e-7; ++it) {
-                        double c = (a * fb - b * fa) / (fb - fa);
-                        if (!(c > a && c < b)) c = 0.5 * (a + b);
-                        State y_c;
-                        embedded_step<6>(tab, f, t, y, k1, c, is.tolerance, y_c);
-                        const double fc = altitude_of(y_c) - target;
-                        if ((fc < 0.0) == (fb < 0.0)) {
-                            b = c;
-                            fb = fc;
-                            y_root = y_c;
-                            if (side == -1) fa *= 0.5;
-                            side = -1;
-                        } else {
-                            a = c;
-                            fa = fc;
-                            if (side == 1) fb *= 0.5;
-                            side = 1;
-                        }
-                    }
-                    t_new = t + b;
-                    y_new_stop = y_root;
-                    sample_point(t_new, y_new_stop);
-                    break;
-                }
-                if (alt < start_altitude) descended = true;
-                tau_prev = tau;
-                alt_prev = alt;
-                if (!instant) break;
-                if (trapped(ys)) {
-                    stop = true;
-                    reason = ExitReason::captured;
-                    sum.trapped_in_atmosphere = true;
-                    t_new = tau_abs;
-                    y_new_stop = ys;
-                    sample_point(t_new, ys);
-                    break;
-                }
-                sample_point(tau_abs, ys);
-                const bool at_end = tau_abs >= is.max_time_s;
-                if (tau_abs == next_output) {
-                    record(tau_abs, ys, aero);
-                    t_rec = tau_abs;
-                    next_output = static_cast<double>(++k_output) * is.output_interval_s;
-                }
-                if (tau_abs == next_guidance) {
-                    if (!at_end) {
-                        if (s.cancelled && s.cancelled()) {
-                            reason = ExitReason::cancelled;
-                            t_new = tau_abs;
-                            y_new_stop = ys;
-                            stop = true;
-                            break;
-                        }
-                        cmd = controller.command(guidance_input(tau_abs, ys, aero));
-                    }
-                    next_guidance = static_cast<double>(++k_guidance) * is.guidance_interval_s;
-                }
-            }
-            // Periapsis inside the step (r . v from negative to positive): the least altitude is
-            // there, between instants; located by regula falsi on r . v, re-stepping.
-            {
-                const State& y_fin = stop ? y_new_stop : y_new;
-                const auto rv = [](const State& st) { return st.head<3>().dot(st.tail<3>()); };
-                double a = 0.0, fa = rv(y), b = t_new - t, fb = rv(y_fin);
-                if (fa < 0.0 && fb >= 0.0 && b > 0.0) {
-                    State y_root = y_fin;
-                    int side = 0;
-                    for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 * std::max(1.0, b); ++it) {
-                        double c = (a * fb - b * fa) / (fb - fa);
-                        if (!(c > a && c < b)) c = 0.5 * (a + b);
-                        State y_c;
-                        embedded_step<6>(tab, f, t, y, k1, c, is.tolerance, y_c);
-                        const double fc = rv(y_c);
-                        y_root = y_c;
-                        if (fc == 0.0) break;
-                        if ((fc < 0.0) == (fb < 0.0)) {
-                            b = c;
-                            fb = fc;
-                            if (side == -1) fa *= 0.5;
-                            side = -1;
-                        } else {
-                            a = c;
-                            fa = fc;
-                            if (side == 1) fb *= 0.5;
-                            side = 1;
-                        }
-                    }
-                    sum.min_altitude_m = std::min(sum.min_altitude_m, altitude_of(y_root));
-                }
-            }
-            const bool ended_on_instant = t_q == t_new;
-            t = t_new;
-            y = stop ? y_new_stop : y_new;
-            ++sum.steps;
-            if (stop) {
-                if (!ended_on_instant) sample_point(t, y);
-                if (reason != ExitReason::cancelled) {
-                    record(t, y, aero);
-                    t_rec = t;
-                }
-                break;
-            }
-            if (t >= is.max_time_s) {
-                if (!ended_on_instant) sample_point(t, y);
-                reason = ExitReason::time_limit;
-                break;
-            }
-            if (sum.steps >= is.max_steps) {
-                if (!ended_on_instant) sample_point(t, y);
-                reason = ExitReason::step_limit;
-                break;
-            }
-            if ((skip_instants || (sum.steps & 1023) == 0) && s.cancelled && s.cancelled()) {
-                if (!ended_on_instant) sample_point(t, y);
-                reason = ExitReason::cancelled;
-                break;
-            }
-            k1 = k_end;
+            break;
         }
-        recorded_last = t_rec == t;
-    } else
-        while (true) {
-            const double t_stop = std::min({next_guidance, next_output, is.max_time_s});
-            const double remaining = t_stop - t;
-            double h_try = std::min(h, remaining);
-            const bool clipped = h_try < h;
-            State y_new;
-            double err;
-            bool rejected = false;
-            const State k1 = f(t, y);
-            while (true) {
-                err = embedded_step<6>(tab, f, t, y, k1, h_try, is.tolerance, y_new);
-                if (err <= 1.0 && y_new.allFinite()) break;
-                rejected = true;
-                ++sum.rejected_steps;
-                h_try *= std::isfinite(err) ? step_factor(tab, err) : 0.2;
-                if (h_try < is.min_step_s)
-                    throw std::runtime_error("integration step fell below " + std::to_string(is.min_step_s) +
-                                             " s at t = " + std::to_string(t) + " s (altitude " +
-                                             std::to_string(aero.altitude_m) + " m)");
-            }
-            const double h_next = h_try * step_factor(tab, err);
-            h = (clipped && !rejected) ? std::max(h, h_next) : h_next;
-            double t_new = (h_try == remaining) ? t_stop : t + h_try;
-
-            // Stop conditions of Section 6.2, located to the crossing by regula falsi (Illinois) on the
-            // step size, re-stepping from the start of the accepted step.
-            const double alt_new = altitude_of(y_new);
-            double target = std::numeric_limits<double>::quiet_NaN();
-            if (alt_new < 0.0) {
-                reason = ExitReason::impact;
-                target = 0.0;
-            } else if (descended && alt_new > start_altitude) {
-                reason = ExitReason::exited_atmosphere;
-                target = start_altitude;
-            }
-            bool stop = false;
-            if (!std::isnan(target)) {
-                stop = true;
-                const double alt_old = altitude_of(y);
-                double a = 0.0, fa = alt_old - target, b = t_new - t, fb = alt_new - target;
-                State y_root = y_new;
-                double tau = b;
-                int side = 0;
-                for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 && std::abs(fb) > 1e-7; ++it) {
-                    tau = (a * fb - b * fa) / (fb - fa);
-                    if (!(tau > a && tau < b)) tau = 0.5 * (a + b);
-                    State y_tau;
-                    embedded_step<6>(tab, f, t, y, k1, tau, is.tolerance, y_tau);
-                    const double ft = altitude_of(y_tau) - target;
-                    if ((ft < 0.0) == (fb < 0.0)) {
-                        b = tau;
-                        fb = ft;
-                        y_root = y_tau;
-                        if (side == -1) fa *= 0.5;
-                        side = -1;
-                    } else {
-                        a = tau;
-                        fa = ft;
-                        if (side == 1) fb *= 0.5;
-                        side = 1;
-                    }
-                }
-                t_new = t + b;
-                y_new = y_root;
-            }
-            if (alt_new < start_altitude) descended = true;
-            // In the frame rotating with the atmosphere the Jacobi integral
-            //   E_J = V_R^2 / 2 - mu / r - omega^2 (x^2 + y^2) / 2
-            // is conserved by gravity (and by J2, which is axisymmetric), untouched by lift, and only
-            // lowered by drag. A vehicle whose E_J is below its least possible value at the starting
-            // radius can never climb back there: stop, since the rest of the run (often a vertical
-            // descent, where the bank angle is undefined and the lift direction chatters) cannot
-            // change the outcome.
-            const Vec3 v_air_new = airspeed_inertial(y_new, omega);
-            const double rho_xy2 = y_new[0] * y_new[0] + y_new[1] * y_new[1];
-            const double jacobi = 0.5 * v_air_new.squaredNorm() - s.body.mu_m3_s2 / y_new.head<3>().norm() -
-                                  0.5 * omega * omega * rho_xy2;
-            if (!stop && s.stop_when_trapped && descended && jacobi < trapped_energy) {
-                stop = true;
-                reason = ExitReason::captured;
-                sum.trapped_in_atmosphere = true;
-            }
-
-            dyn.derivative(t_new, y_new, cmd, &aero);
-            update_extremes(aero);
-            const double q_new = aero.convective_w_m2 + aero.radiative_w_m2;
-            sum.heat_load_j_m2 += 0.5 * (q_prev + q_new) * (t_new - t);  // trapezoid over the step
-            q_prev = q_new;
-            sum.leading_edge_heat_load_j_m2 += 0.5 * (q_le_prev + aero.leading_edge_w_m2) * (t_new - t);
-            q_le_prev = aero.leading_edge_w_m2;
-            t = t_new;
-            y = y_new;
-            ++sum.steps;
-            recorded_last = false;
-
-            if (stop) {
-                record(t, y, aero);
-                recorded_last = true;
-                break;
-            }
-            if (t == next_output) {
-                record(t, y, aero);
-                recorded_last = true;
-                next_output = static_cast<double>(++k_output) * is.output_interval_s;
-            }
-            if (t >= is.max_time_s) {
-                reason = ExitReason::time_limit;
-                break;
-            }
-            if (sum.steps >= is.max_steps) {
-                reason = ExitReason::step_limit;
-                break;
-            }
-            // Also between guidance points, so that a pass whose steps shrank far below the guidance
-            // interval still stops within a fraction of a second of a cancel.
-            if ((sum.steps & 1023) == 0 && s.cancelled && s.cancelled()) {
-                reason = ExitReason::cancelled;
-                break;
-            }
-            if (t == next_guidance) {
-                if (s.cancelled && s.cancelled()) {
-                    reason = ExitReason::cancelled;
-                    break;
-                }
-                cmd = controller.command(guidance_input(t, y, aero));
-                next_guidance = static_cast<double>(++k_guidance) * is.guidance_interval_s;
-            }
+        if (const auto r = limit_reached(m_skip_instants || (m_sum.steps & 1023) == 0)) {
+            sample_end();
+            m_reason = *r;
+            break;
         }
-    if (!recorded_last) record(t, y, aero);
+        k1 = k_end;
+    }
+    m_recorded_last = m_t_rec == m_t;
+}
 
-    res.final_state = y;
-    sum.duration_s = t;
-    sum.function_evaluations = nfe;
+// The instants inside a free step, in order, then its end: the stop conditions of Section 6.2
+// are tested at each (an exit and re-entry between two instants of one long step is not
+// missed), and a crossing is located by regula falsi (Illinois) between the last point tested
+// and this one, re-stepping from the start of the step.
+void Pass::free_step_instants(const State& k1, const State& y_new, const State& k_end, double t_end,
+                              std::optional<DenseStep>& dense, bool& stop, double& t_new, State& y_stop) {
+    const double h_step = t_end - m_t;
+    // The extremes and heat-load trapezoid at a point of the step.
+    auto sample_point = [&](double time, const State& st) {
+        m_dyn.derivative(time, st, m_cmd, &m_aero);
+        update_extremes(m_aero);
+        add_heat_loads(time - m_t_q);
+        m_t_q = time;
+    };
+    double tau_prev = 0.0;  // offset of the last point tested (its altitude is on the near side)
+    double alt_prev = altitude_of(m_y);
+    while (true) {
+        const double tau_abs = m_skip_instants ? std::numeric_limits<double>::infinity()
+                                               : std::min(m_next_guidance, m_next_output);
+        const bool instant = tau_abs <= t_end;
+        const double tau = instant ? tau_abs - m_t : h_step;
+        if (instant && tau_abs < t_end && !dense) dense.emplace(m_dense_mu, h_step, m_y, k1, y_new, k_end);
+        const State ys = (instant && tau_abs < t_end) ? dense->at(tau / h_step) : y_new;
+        const double alt = altitude_of(ys);
+        const double target = stop_target(alt);
+        if (!std::isnan(target)) {
+            stop = true;
+            State y_root = ys;
+            const double b =
+                locate_altitude(tau_prev, alt_prev - target, tau, alt - target, target, k1, y_root);
+            t_new = m_t + b;
+            y_stop = y_root;
+            sample_point(t_new, y_stop);
+            return;
+        }
+        if (alt < m_start_altitude) m_descended = true;
+        tau_prev = tau;
+        alt_prev = alt;
+        if (!instant) return;
+        if (trapped(ys)) {
+            stop = true;
+            m_reason = ExitReason::captured;
+            m_sum.trapped_in_atmosphere = true;
+            t_new = tau_abs;
+            y_stop = ys;
+            sample_point(t_new, ys);
+            return;
+        }
+        sample_point(tau_abs, ys);
+        const bool at_end = tau_abs >= m_is.max_time_s;
+        if (tau_abs == m_next_output) {
+            record(tau_abs, ys, m_aero);
+            m_t_rec = tau_abs;
+            m_next_output = static_cast<double>(++m_k_output) * m_is.output_interval_s;
+        }
+        if (tau_abs == m_next_guidance) {
+            if (!at_end && !command_at(tau_abs, ys, m_aero)) {
+                m_reason = ExitReason::cancelled;
+                t_new = tau_abs;
+                y_stop = ys;
+                stop = true;
+                return;
+            }
+            m_next_guidance = static_cast<double>(++m_k_guidance) * m_is.guidance_interval_s;
+        }
+    }
+}
+
+// Periapsis inside a free step (r . v from negative to positive): the least altitude is there,
+// between instants; located by regula falsi on r . v, re-stepping.
+void Pass::locate_periapsis(const State& k1, const State& y_fin, double t_new) {
+    auto f = rhs();
+    const auto rv = [](const State& st) { return st.head<3>().dot(st.tail<3>()); };
+    double a = 0.0, fa = rv(m_y), b = t_new - m_t, fb = rv(y_fin);
+    if (!(fa < 0.0 && fb >= 0.0 && b > 0.0)) return;
+    State y_root = y_fin;
+    int side = 0;
+    for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 * std::max(1.0, b); ++it) {
+        double c = (a * fb - b * fa) / (fb - fa);
+        if (!(c > a && c < b)) c = 0.5 * (a + b);
+        State y_c;
+        embedded_step<6>(m_tab, f, m_t, m_y, k1, c, m_is.tolerance, y_c);
+        const double fc = rv(y_c);
+        y_root = y_c;
+        if (fc == 0.0) break;
+        if ((fc < 0.0) == (fb < 0.0)) {
+            b = c;
+            fb = fc;
+            if (side == -1) fa *= 0.5;
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if (side == 1) fb *= 0.5;
+            side = 1;
+        }
+    }
+    m_sum.min_altitude_m = std::min(m_sum.min_altitude_m, altitude_of(y_root));
+}
+
+void Pass::summarise() {
+    PassSummary& sum = m_sum;
+    const SimulationSettings& s = m_s;
+    const State& y = m_y;
+    m_res.final_state = y;
+    sum.duration_s = m_t;
+    sum.function_evaluations = m_nfe;
     sum.conic_in = conic_from_state(s.initial_state, s.body.mu_m3_s2);
     sum.conic_out = conic_from_state(y, s.body.mu_m3_s2);
     const double j2 = s.perturbations.j2 ? s.body.j2 : 0.0;
     sum.v_inf_in_at_infinity_mps =
         v_inf_at_infinity_mps(s.initial_state, s.body.mu_m3_s2, j2, s.body.equatorial_radius_m);
     sum.v_inf_out_at_infinity_mps = v_inf_at_infinity_mps(y, s.body.mu_m3_s2, j2, s.body.equatorial_radius_m);
-    sum.atmospheric_bending_rad = angle_between(r0, y.head<3>());
+    sum.atmospheric_bending_rad = angle_between(m_r0, y.head<3>());
     sum.velocity_bending_rad =
-        (reason != ExitReason::impact && sum.conic_in.hyperbolic() && sum.conic_out.hyperbolic())
+        (m_reason != ExitReason::impact && sum.conic_in.hyperbolic() && sum.conic_out.hyperbolic())
             ? angle_between(incoming_asymptote(sum.conic_in), outgoing_asymptote(sum.conic_out))
             : std::numeric_limits<double>::quiet_NaN();
-    if (reason != ExitReason::impact && reason != ExitReason::cancelled && sum.conic_out.energy_j_kg < 0.0)
-        reason = ExitReason::captured;
-    sum.exit_reason = reason;
-    return res;
+    // A pass that ends bound to the body was captured, whatever stopped it first (not an impact,
+    // a cancel or a failed integration, which say more).
+    if (m_reason != ExitReason::impact && m_reason != ExitReason::cancelled &&
+        m_reason != ExitReason::step_size_collapsed && sum.conic_out.energy_j_kg < 0.0)
+        m_reason = ExitReason::captured;
+    sum.exit_reason = m_reason;
+}
+
+SimulationResult Pass::run() {
+    const IntegratorSettings& is = m_is;
+    if (m_s.record_trajectory)
+        m_res.samples.reserve(
+            static_cast<std::size_t>(std::min(is.max_time_s / is.output_interval_s, 20000.0)) + 2);
+    m_dyn.derivative(m_t, m_y, m_cmd, &m_aero);
+    m_cmd = m_controller.command(guidance_input(m_t, m_y, m_aero));
+    m_dyn.derivative(m_t, m_y, m_cmd, &m_aero);
+    m_sum.min_altitude_m = m_aero.altitude_m;
+    update_extremes(m_aero);
+    record(m_t, m_y, m_aero);
+    m_q_prev = m_aero.convective_w_m2 + m_aero.radiative_w_m2;
+    m_q_le_prev = m_aero.leading_edge_w_m2;
+    m_next_guidance = is.guidance_interval_s;
+    m_next_output = is.output_interval_s;
+    m_h = std::min(is.initial_step_s, is.guidance_interval_s);
+
+    const bool vacuum = m_s.atmosphere->name() == "none";
+    const bool free_steps = is.steps == StepMode::free && (m_controller.constant() || vacuum);
+    // In vacuum with a constant command and no samples kept, nothing happens at the instants (no
+    // extremes but the least altitude, which the periapsis search gives; no heat; E_J conserved),
+    // so they are not visited: only the step ends are tested.
+    m_skip_instants = free_steps && vacuum && m_controller.constant() && !m_s.record_trajectory;
+    // The conic under the interpolant pays where gravity is nearly all of the force (vacuum: J2 and
+    // third bodies are left to the Hermite part). In the atmosphere drag and lift are of the order
+    // of gravity, and a Kepler solve per instant cost more than the shorter steps the plain
+    // interpolant needs under the defect control (docs/performance.md).
+    m_dense_mu = vacuum ? m_s.body.mu_m3_s2 : 0.0;
+    if (free_steps)
+        run_free_steps();
+    else
+        run_fixed_instants();
+    if (!m_recorded_last) record(m_t, m_y, m_aero);
+    summarise();
+    return std::move(m_res);
+}
+
+}  // namespace
+
+SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
+    check_settings(s);
+    return Pass(s, controller).run();
 }
 
 }  // namespace aga

@@ -182,3 +182,23 @@ TEST(FreeSteps, AGuidanceLawInTheAtmosphereKeepsEveryInstant) {
     EXPECT_EQ(free.summary.function_evaluations, fixed.summary.function_evaluations);
     EXPECT_EQ(free.final_state, fixed.final_state);
 }
+
+// A step size that collapses below min_step_s is an exit reason with a message, not an
+// exception (issue 11), in both step policies; the pass stops where it happened.
+TEST(FreeSteps, CollapsingStepSizeIsAnExitReasonInBothModes) {
+    for (StepMode mode : {StepMode::free, StepMode::guidance_instants}) {
+        SimulationSettings s = mars_pass(6000.0, -12.0, true, true);
+        s.integrator.tolerance.relative = 1e-20;  // far below round-off: no step passes
+        s.integrator.tolerance.absolute = 1e-20;
+        s.integrator.initial_step_s = 0.25;
+        s.integrator.min_step_s = 0.1;
+        SimulationResult r;
+        EXPECT_NO_THROW(r = fly(s, mode));
+        EXPECT_EQ(r.summary.exit_reason, ExitReason::step_size_collapsed) << static_cast<int>(mode);
+        EXPECT_EQ(exit_reason_name(r.summary.exit_reason), "step_size_collapsed");
+        EXPECT_NE(r.message.find("integration step fell below"), std::string::npos) << r.message;
+        EXPECT_EQ(r.summary.steps, 0);
+        EXPECT_EQ(r.summary.duration_s, 0.0);
+        EXPECT_EQ(r.final_state, s.initial_state);
+    }
+}

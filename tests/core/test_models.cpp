@@ -7,6 +7,8 @@
 #include "aga/atmosphere.hpp"
 #include "aga/body.hpp"
 #include "aga/constants.hpp"
+#include "aga/patch/patch.hpp"
+#include "aga/simulator.hpp"
 
 using namespace aga;
 
@@ -121,4 +123,50 @@ TEST(Ellipsoid, GeodeticAltitudeByHand) {
     EXPECT_NEAR(a - c, 19990.0, 1e-6);
     // The volumetric mean radius: Jupiter's IAU 69,911 km.
     EXPECT_NEAR(volumetric_mean_radius_m(jup), 69911.3e3, 100.0);
+}
+
+// The builtin table by NAIF id is the same table as by name (the ephemeris' body constants use it).
+TEST(Bodies, ByNaifIdIsTheSameTable) {
+    for (const auto& name : aga::builtin_body_names()) {
+        const auto by_name = aga::builtin_body(name);
+        ASSERT_TRUE(by_name) << name;
+        const auto by_id = aga::builtin_body(by_name->naif_id);
+        ASSERT_TRUE(by_id) << name;
+        EXPECT_EQ(by_id->name, by_name->name);
+        EXPECT_EQ(by_id->mu_m3_s2, by_name->mu_m3_s2);
+    }
+    EXPECT_FALSE(aga::builtin_body(301));  // the Moon is not a central body of the table
+}
+
+// The Sun over a pass (taylor_third_body): r0 + v0 t + a0 t^2 / 2 against the exact relative
+// two-body motion (Kepler propagation, independent of the expansion). The error is the jerk term,
+// of third order in t: about (mu / r^3) v t^3 / 6, ~60 m of 2.3e11 m after 3 h at Mars.
+TEST(ThirdBodies, TaylorExpansionMatchesTwoBodyMotionToThirdOrder) {
+    const auto sun = *aga::builtin_body("Sun");
+    const auto mars = *aga::builtin_body("Mars");
+    aga::TaylorThirdBodySettings ts;
+    ts.name = "Sun";
+    ts.mu_m3_s2 = sun.mu_m3_s2;
+    ts.central_mu_m3_s2 = mars.mu_m3_s2;
+    ts.position_m = aga::Vec3(1.2e11, -1.9e11, 0.3e11);
+    ts.velocity_mps = aga::Vec3(2.1e4, 1.2e4, -0.4e4);
+    const aga::ThirdBody tb = aga::taylor_third_body(ts);
+    EXPECT_EQ(tb.name, "Sun");
+    EXPECT_EQ(tb.mu_m3_s2, sun.mu_m3_s2);
+    EXPECT_EQ(tb.position_m(0.0), ts.position_m);
+    aga::State s0;
+    s0 << ts.position_m, ts.velocity_mps;
+    auto error = [&](double t) {
+        const aga::State exact = aga::patch::propagate_kepler(s0, sun.mu_m3_s2 + mars.mu_m3_s2, t);
+        return (tb.position_m(t) - exact.head<3>()).norm();
+    };
+    const double r = ts.position_m.norm();
+    EXPECT_LT(error(3 * 3600.0), 1e-9 * r);
+    // Third order: twice the time, about eight times the error.
+    const double ratio = error(6 * 3600.0) / error(3 * 3600.0);
+    EXPECT_GT(ratio, 7.0);
+    EXPECT_LT(ratio, 9.0);
+
+    const aga::ThirdBody fixed = aga::fixed_third_body("Sun", sun.mu_m3_s2, ts.position_m);
+    EXPECT_EQ(fixed.position_m(1e4), ts.position_m);
 }

@@ -9,6 +9,7 @@
 #include <random>
 #include <thread>
 
+#include "aga/api/errors.hpp"
 #include "aga/api/jobs.hpp"
 #include "aga/api/simulate_spec.hpp"
 #include "aga/constants.hpp"
@@ -186,14 +187,21 @@ public:
         // The reference: the drag profile is recorded once on the nominal pass (nominal state,
         // atmosphere and coefficients) and shared by every sample.
         SimulateSpec& nom = m.nominal;
-        m_drag_ref = resolve_drag_reference(nom.control, nom.settings);
+        try {
+            m_drag_ref = resolve_drag_reference(nom.control, nom.settings);
+        } catch (const guidance::DragReferenceError& e) {
+            throw RunError(e.what());
+        }
         SimulationSettings ref_settings = nom.settings;
         ref_settings.record_trajectory = false;
         const auto* tracking = guidance::drag_tracking(nom.control);
         auto ref_ctl = tracking && tracking->reference_control
                            ? make_controller(*tracking->reference_control, ref_settings)
                            : make_controller(nom.control, ref_settings);
-        reference = summary_json(simulate(ref_settings, *ref_ctl).summary, nom.body_name);
+        const SimulationResult ref_result = simulate(ref_settings, *ref_ctl);
+        if (ref_result.summary.exit_reason == ExitReason::step_size_collapsed)
+            throw RunError("the reference pass: " + ref_result.message);
+        reference = summary_json(ref_result.summary, nom.body_name);
         ctx.check_cancel();
         // Every sample's dispersions from one engine, in sample order: the same seed gives the
         // same samples whatever the number of threads or chunks (a chunk draws the samples
@@ -241,6 +249,7 @@ public:
         s.settings.cancelled = [&] { return stop.load(); };
         auto c = make_controller(s.control, s.settings);
         const SimulationResult r = simulate(s.settings, *c);
+        if (r.summary.exit_reason == ExitReason::step_size_collapsed) throw RunError(r.message);
         dj["flight_path_angle_deg"] = st.value("flight_path_angle_deg", json(nullptr));
         dj["velocity_mps"] = st.value("velocity_mps", json(nullptr));
         dj["density_scale"] = sj["atmosphere"].value("density_scale", 1.0);
@@ -250,7 +259,7 @@ public:
     }
 
     // Samples [first, first + count) on the spec's threads, as sample entries in order; reports
-    // progress0 .. progress0 + span. Throws Cancelled, or runtime_error naming the first failed sample.
+    // progress0 .. progress0 + span. Throws Cancelled, or RunError naming the first failed sample.
     std::vector<json> fly_range(std::size_t first, std::size_t count, double zeta, double omega,
                                 const JobContext& ctx, double progress0, double span) {
         std::vector<json> out(count);
@@ -287,7 +296,7 @@ public:
         }
         for (auto& th : pool) th.join();
         if (cancelled || (ctx.cancelled && ctx.cancelled())) throw Cancelled();
-        if (!error.empty()) throw std::runtime_error(error);
+        if (!error.empty()) throw RunError(error);
         return out;
     }
 
@@ -470,7 +479,7 @@ JobType make_montecarlo_job() {
         double wall_s = 0.0;
         for (std::size_t c = 0; c < results.size(); ++c) {
             // A failed sample fails the whole run, as it does without chunks.
-            if (!results[c].succeeded) throw std::runtime_error(results[c].error);
+            if (!results[c].succeeded) throw RunError(results[c].error);
             const json& samples = results[c].result.at("samples");
             if (samples.size() != chunks[c].second)
                 throw std::logic_error("montecarlo: chunk " + std::to_string(c) + " has " +

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <thread>
 
+#include "aga/api/errors.hpp"
 #include "aga/api/jobs.hpp"
 #include "aga/api/simulate_spec.hpp"
 #include "aga/constants.hpp"
@@ -548,7 +549,7 @@ JobType make_optimize_job() {
         std::vector<planning::IslandOutcome> islands;
         double wall_s = 0.0;
         for (const auto& r : results) {
-            if (!r.succeeded) throw std::runtime_error(r.error);
+            if (!r.succeeded) throw RunError(r.error);
             islands.push_back(island_from_json(r.result));
             wall_s += r.result.value("wall_s", 0.0);
         }

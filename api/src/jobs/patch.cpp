@@ -6,6 +6,7 @@
 // patch_optimize.cpp and the result document in patch_result.cpp.
 #include <cmath>
 
+#include "aga/api/errors.hpp"
 #include "aga/api/jobs.hpp"
 #include "aga/constants.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
@@ -322,7 +323,7 @@ JobType make_patch_job() {
     t.aggregate = [](const json& spec, const std::vector<TaskResult>& results) {
         std::vector<planning::ScalarResult> champions;
         for (const auto& r : results) {
-            if (!r.succeeded) throw std::runtime_error(r.error);
+            if (!r.succeeded) throw RunError(r.error);
             planning::ScalarResult c;
             c.x = r.result.at("x").get<std::vector<double>>();
             c.f = r.result.at("f").get<double>();

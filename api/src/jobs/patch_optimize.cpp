@@ -174,13 +174,9 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
                     return 1e9;  // not reachable (cannot happen inside checked bounds; kept safe)
                 }
             }
-            PassSummary ps;
-            try {
-                const auto controller = make_controller(control_of(x, op, L, base, alpha), sim);
-                ps = simulate(sim, *controller).summary;
-            } catch (const std::exception&) {
-                return 1e9;
-            }
+            const auto controller = make_controller(control_of(x, op, L, base, alpha), sim);
+            const PassSummary ps = simulate(sim, *controller).summary;
+            if (ps.exit_reason == ExitReason::step_size_collapsed) return 1e9;
             const double pen = std::max(0.0, ps.max_g_load / op.max_g_load - 1.0) +
                                std::max(0.0, ps.max_heat_flux_w_m2 / op.max_heat_flux_w_m2 - 1.0);
             const Conic& c = ps.conic_out;

@@ -1,7 +1,9 @@
 // `simulate` and `compare` (CONTRACT.md): one pass, and the same arrival with and without the
 // atmosphere (the seed's GA and AGA columns of Tables 7.2 and 8.x).
 #include <cmath>
+#include <numbers>
 
+#include "aga/api/errors.hpp"
 #include "aga/api/jobs.hpp"
 #include "aga/api/simulate_spec.hpp"
 
@@ -17,9 +19,15 @@ double pct(double aga, double ga) {
 
 SimulationResult fly_pass(SimulateSpec& spec, const JobContext& ctx) {
     spec.settings.cancelled = ctx.cancelled;
-    auto controller = make_controller(spec.control, spec.settings);
+    std::unique_ptr<Controller> controller;
+    try {
+        controller = make_controller(spec.control, spec.settings);
+    } catch (const guidance::DragReferenceError& e) {
+        throw RunError(e.what());
+    }
     SimulationResult r = simulate(spec.settings, *controller);
     if (r.summary.exit_reason == ExitReason::cancelled) throw Cancelled();
+    if (r.summary.exit_reason == ExitReason::step_size_collapsed) throw RunError(r.message);
     return r;
 }
 
@@ -69,7 +77,7 @@ JobType make_compare_job() {
         const SimulationResult ra = fly_pass(aga, ctx);
         const json sg = summary_json(rg.summary, ga.body_name);
         const json sa = summary_json(ra.summary, aga.body_name);
-        auto d = [](const PassSummary& p) { return p.velocity_bending_rad * 180.0 / M_PI; };
+        auto d = [](const PassSummary& p) { return p.velocity_bending_rad * 180.0 / std::numbers::pi; };
         json summary = {
             {"outcome", {{"ga", sg["outcome"]}, {"aga", sa["outcome"]}}},
             {"body", aga.body_name},

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <thread>
 
+#include "aga/api/errors.hpp"
 #include "aga/api/jobs.hpp"
 #include "aga/api/spec_reader.hpp"
 
@@ -47,7 +48,7 @@ JobType make_sleep_job() {
             if (fraction >= 1.0) break;
             std::this_thread::sleep_for(slice);
         }
-        if (spec.value("fail", false)) throw std::runtime_error("sleep job asked to fail");
+        if (spec.value("fail", false)) throw RunError("sleep job asked to fail");
         // A short, deterministic table so trajectory routes have something to serve.
         const int points = 11;
         for (int i = 0; i < points; ++i) {

@@ -35,6 +35,22 @@ struct ThirdBody {
     std::function<Vec3(double)> position_m;
 };
 
+// The Sun (or any third body) over a pass of hours: the two-body Taylor expansion about the epoch,
+//   r(t) = r0 + v0 t + a0 t^2 / 2,  a0 = -(mu_third + mu_central) r0 / |r0|^3
+// (the relative two-body acceleration), accurate to ~1e-9 of the distance over a pass. r0 and v0
+// are the third body relative to the central body at t = 0 in the planetocentric inertial frame
+// (from an ephemeris, which the job layer reads).
+struct TaylorThirdBodySettings {
+    std::string name;
+    double mu_m3_s2 = 0.0;          // the third body's
+    double central_mu_m3_s2 = 0.0;  // the central body's
+    Vec3 position_m = Vec3::Zero();
+    Vec3 velocity_mps = Vec3::Zero();
+};
+ThirdBody taylor_third_body(const TaylorThirdBodySettings& s);
+// A third body held at one position (planetocentric inertial) throughout the pass.
+ThirdBody fixed_third_body(std::string name, double mu_m3_s2, const Vec3& position_m);
+
 struct PerturbationSettings {
     bool j2 = true;
     std::vector<ThirdBody> third_bodies;
@@ -99,7 +115,17 @@ struct SimulationSettings {
     std::function<bool()> cancelled;
 };
 
-enum class ExitReason { exited_atmosphere, impact, captured, time_limit, cancelled, step_limit };
+// step_size_collapsed: the error control needed a step below IntegratorSettings::min_step_s
+// (SimulationResult::message says where); the pass stops there and the result is not a pass outcome.
+enum class ExitReason {
+    exited_atmosphere,
+    impact,
+    captured,
+    time_limit,
+    cancelled,
+    step_limit,
+    step_size_collapsed
+};
 std::string exit_reason_name(ExitReason r);
 
 // Everything the equations of motion compute besides the derivative; written to the samples.
@@ -153,6 +179,7 @@ struct PassSummary {
 
 struct SimulationResult {
     PassSummary summary;
+    std::string message;  // step_size_collapsed: the step, time and altitude where it happened
     State final_state;
     std::vector<Sample> samples;
 };

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <numbers>
 #include <pagmo/algorithm.hpp>
 #include <pagmo/algorithms/moead.hpp>
 #include <pagmo/algorithms/sade.hpp>
@@ -20,7 +21,7 @@ namespace aga::planning {
 
 namespace {
 
-constexpr double pi = 3.14159265358979323846;
+constexpr double pi = std::numbers::pi;
 constexpr double deg = pi / 180.0;
 
 double wrap_deg(double a) {
@@ -216,12 +217,10 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
             *d.hold, sim.body.mu_m3_s2, sim.body.rotation_rate_rad_s, sim.vehicle.aerodynamics);
     else
         controller = std::make_unique<guidance::NodeController>(d.profile, reversal(s));
-    bool failed = false;
-    try {
-        e.summary = simulate(sim, *controller).summary;
-    } catch (const std::exception&) {
-        failed = true;  // e.g. the step size collapsed: treat as the worst outcome
-    }
+    e.summary = simulate(sim, *controller).summary;
+    // The step size collapsed: treat as the worst outcome (an empty summary, as before the pass).
+    const bool failed = e.summary.exit_reason == ExitReason::step_size_collapsed;
+    if (failed) e.summary = PassSummary{};
     const PassSummary& p = e.summary;
     // Graded penalty (Sections 7.7-7.8): relative excess of each limit, so that an infeasible
     // pass still tells the search how far off it is; a pass that does not leave (capture or
