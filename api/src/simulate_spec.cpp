@@ -486,6 +486,62 @@ const aga::ephemeris::Ephemeris& builtin_ephemeris() {
     return eph;
 }
 
+namespace {
+
+// spec.perturbations into out.settings.perturbations (J2; the Sun fixed or from the ephemeris at
+// the epoch, expanded by core over the pass), its normalised form into norm["perturbations"].
+void read_perturbations(const Reader& r, const aga::ephemeris::Ephemeris& eph,
+                        aga::ephemeris::EphemerisMode eph_mode, SimulateSpec& out, json& norm) {
+    bool j2 = true, sun = false;
+    json pn = json::object();
+    if (auto p = r.optional_object("perturbations")) {
+        p->allow_only({"j2", "sun", "sun_position_m"});
+        j2 = p->boolean("j2", true);
+        sun = p->boolean("sun", false);
+        if (sun) {
+            const double mu_sun = builtin_body("Sun")->mu_m3_s2;
+            if (p->has("sun_position_m")) {
+                const auto pos = p->numbers("sun_position_m", 3);
+                if (pos.size() != 3)
+                    p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' must have 3 components");
+                const Vec3 sun_pos(pos[0], pos[1], pos[2]);
+                if (sun_pos.norm() < 1e9)
+                    p->fail("sun_position_m", "'" + p->field("sun_position_m") + "' is closer than 1e9 m");
+                out.settings.perturbations.third_bodies.push_back(fixed_third_body("Sun", mu_sun, sun_pos));
+                pn["sun_position_m"] = pos;
+            } else {
+                if (out.settings.body.name == "Sun")
+                    p->fail("sun", "the Sun cannot perturb a pass around itself");
+                // The Sun relative to the body from the ephemeris at the epoch, rotated into
+                // the planetocentric inertial frame (Z spin axis, X prime meridian at the
+                // epoch); core expands it over the pass (taylor_third_body).
+                aga::ephemeris::State st;
+                Mat3 c_pi;
+                try {
+                    st = eph.state(10, out.settings.body.naif_id, out.epoch_tdb_s, 1, eph_mode);
+                    c_pi = eph.body_equator_inertial(out.settings.body.naif_id, out.epoch_tdb_s);
+                } catch (const std::exception& ex) {
+                    p->fail("sun", std::string("the Sun's position is not available: ") + ex.what());
+                }
+                TaylorThirdBodySettings sun_settings;
+                sun_settings.name = "Sun";
+                sun_settings.mu_m3_s2 = mu_sun;
+                sun_settings.central_mu_m3_s2 = out.settings.body.mu_m3_s2;
+                sun_settings.position_m = c_pi * st.position_m;
+                sun_settings.velocity_mps = c_pi * st.velocity_mps;
+                out.settings.perturbations.third_bodies.push_back(taylor_third_body(sun_settings));
+                out.ephemeris_source = st.source;
+            }
+        }
+    }
+    out.settings.perturbations.j2 = j2;
+    pn["j2"] = j2;
+    pn["sun"] = sun;
+    norm["perturbations"] = pn;
+}
+
+}  // namespace
+
 SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool require_control,
                                 const aga::ephemeris::Ephemeris* given) {
     const auto fallback = given ? nullptr : default_ephemeris();
@@ -516,56 +572,7 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
     s.vehicle = read_vehicle(r, norm, alpha_from_model);
     s.atmosphere = read_atmosphere(r, s.body, norm);
 
-    // Perturbations.
-    {
-        bool j2 = true, sun = false;
-        json pn = json::object();
-        if (auto p = r.optional_object("perturbations")) {
-            p->allow_only({"j2", "sun", "sun_position_m"});
-            j2 = p->boolean("j2", true);
-            sun = p->boolean("sun", false);
-            if (sun) {
-                const double mu_sun = builtin_body("Sun")->mu_m3_s2;
-                if (p->has("sun_position_m")) {
-                    const auto pos = p->numbers("sun_position_m", 3);
-                    if (pos.size() != 3)
-                        p->fail("sun_position_m",
-                                "'" + p->field("sun_position_m") + "' must have 3 components");
-                    const Vec3 sun_pos(pos[0], pos[1], pos[2]);
-                    if (sun_pos.norm() < 1e9)
-                        p->fail("sun_position_m",
-                                "'" + p->field("sun_position_m") + "' is closer than 1e9 m");
-                    s.perturbations.third_bodies.push_back(fixed_third_body("Sun", mu_sun, sun_pos));
-                    pn["sun_position_m"] = pos;
-                } else {
-                    if (s.body.name == "Sun") p->fail("sun", "the Sun cannot perturb a pass around itself");
-                    // The Sun relative to the body from the ephemeris at the epoch, rotated into
-                    // the planetocentric inertial frame (Z spin axis, X prime meridian at the
-                    // epoch); core expands it over the pass (taylor_third_body).
-                    aga::ephemeris::State st;
-                    Mat3 c_pi;
-                    try {
-                        st = eph.state(10, s.body.naif_id, out.epoch_tdb_s, 1, eph_mode);
-                        c_pi = eph.body_equator_inertial(s.body.naif_id, out.epoch_tdb_s);
-                    } catch (const std::exception& ex) {
-                        p->fail("sun", std::string("the Sun's position is not available: ") + ex.what());
-                    }
-                    TaylorThirdBodySettings sun_settings;
-                    sun_settings.name = "Sun";
-                    sun_settings.mu_m3_s2 = mu_sun;
-                    sun_settings.central_mu_m3_s2 = s.body.mu_m3_s2;
-                    sun_settings.position_m = c_pi * st.position_m;
-                    sun_settings.velocity_mps = c_pi * st.velocity_mps;
-                    s.perturbations.third_bodies.push_back(taylor_third_body(sun_settings));
-                    out.ephemeris_source = st.source;
-                }
-            }
-        }
-        s.perturbations.j2 = j2;
-        pn["j2"] = j2;
-        pn["sun"] = sun;
-        norm["perturbations"] = pn;
-    }
+    read_perturbations(r, eph, eph_mode, out, norm);
 
     // Heating: k_c from the composition unless given, radiative correlation from the body.
     {

@@ -32,8 +32,8 @@ const std::vector<Species>& species_table() {
     return table;
 }
 
-std::vector<BodyConstants> make_bodies() {
-    std::vector<BodyConstants> b;
+// The terrestrial planets, then the giant planets and the Sun (make_bodies, in that order).
+void add_terrestrial_planets(std::vector<BodyConstants>& b) {
     // GM: gm_de431.tpc (BODYnn9_GM, km^3/s^2 -> m^3/s^2). Radii: pck00010.tpc; `radius_m` is the
     // IAU mean radius for the terrestrial planets and the 1-bar equatorial radius for the giant
     // planets, whose altitude the seed measures from the 1-bar level (Section 7.7, Table 3.1).
@@ -105,6 +105,9 @@ std::vector<BodyConstants> make_bodies() {
         m.radiative = RadiativeModel::mars;
         b.push_back(m);
     }
+}
+
+void add_giant_planets_and_sun(std::vector<BodyConstants>& b) {
     {
         BodyConstants j;
         j.name = "Jupiter";
@@ -185,6 +188,12 @@ std::vector<BodyConstants> make_bodies() {
         s.rotation_rate_rad_s = pm_rate(14.1844);
         b.push_back(s);
     }
+}
+
+std::vector<BodyConstants> make_bodies() {
+    std::vector<BodyConstants> b;
+    add_terrestrial_planets(b);
+    add_giant_planets_and_sun(b);
     return b;
 }
 

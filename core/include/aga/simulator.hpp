@@ -230,7 +230,7 @@ private:
         m_df1;  // the difference from the conic: its derivative at 0, value and derivative at 1
 };
 
-// Runs one pass. Invalid settings throw std::invalid_argument naming the setting.
+// Runs one pass. Invalid settings throw std::invalid_argument; any end (step collapse too): exit_reason.
 SimulationResult simulate(const SimulationSettings& settings, Controller& controller);
 
 }  // namespace aga
