@@ -26,14 +26,14 @@ int main(int argc, char** argv) {
     }
     if (!config) return 0;
 
-    // --kernels: loaded once, before serving; every job reads it (the job layer's default
-    // ephemeris), and a bad kernel stops the start-up with its reason rather than a silent
+    // --kernels: loaded once, before serving; every job's context and validation get it, and a
+    // bad kernel stops the start-up with its reason rather than a silent
     // fallback to the built-in ephemeris.
     if (config->kernels_path) {
         try {
             auto eph = std::make_shared<aga::ephemeris::Ephemeris>();
             eph->load(*config->kernels_path);
-            aga::api::set_default_ephemeris(std::move(eph));
+            config->ephemeris = std::move(eph);
         } catch (const std::exception& e) {
             std::cerr << "agad: --kernels " << *config->kernels_path << ": " << e.what() << "\n";
             return 2;

@@ -236,7 +236,7 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
     }
 }
 
-int cmd_validate(const std::vector<std::string>& args) {
+int cmd_validate(const std::vector<std::string>& args, const aga::ephemeris::Ephemeris* eph) {
     if (args.size() != 1) {
         usage(std::cerr);
         return 2;
@@ -244,7 +244,7 @@ int cmd_validate(const std::vector<std::string>& args) {
     json job;
     if (!read_job(args[0], job)) return 2;
     try {
-        std::cout << aga::api::validate_job(job, aga::api::FilePolicy::local()).dump(2) << "\n";
+        std::cout << aga::api::validate_job(job, aga::api::FilePolicy::local(), {}, eph).dump(2) << "\n";
         return 0;
     } catch (const aga::api::ValidationError& e) {
         print_validation_error(e);
@@ -299,10 +299,9 @@ int main(int argc, char** argv) {
             std::cerr << "aga: --kernels: " << e.what() << "\n";
             return 2;
         }
-        aga::api::set_default_ephemeris(eph);  // also for `validate`
     }
     if (cmd == "run") return cmd_run(rest, eph.get());
-    if (cmd == "validate") return cmd_validate(rest);
+    if (cmd == "validate") return cmd_validate(rest, eph.get());
     if (cmd == "schema") {
         if (rest.size() > 1) {
             usage(std::cerr);

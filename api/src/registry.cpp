@@ -16,19 +16,25 @@ namespace {
 // The one table of job types. A new type is one file in api/src/jobs/ plus one line here.
 const std::vector<JobType>& registry() {
     static const std::vector<JobType> types = [] {
+        // The types whose spec flies a control (a simulate or patch spec) accept a drag-tracking
+        // reference by optimize job id (docs/service.md, "References by job id").
+        const auto flies_control = [](JobType type) {
+            type.resolve_references = resolve_control_reference;
+            return type;
+        };
         std::vector<JobType> t;
-        t.push_back(make_simulate_job());
-        t.push_back(make_compare_job());
+        t.push_back(flies_control(make_simulate_job()));
+        t.push_back(flies_control(make_compare_job()));
         t.push_back(make_sleep_job());
         t.push_back(make_aerodb_job());
-        t.push_back(make_optimize_job());
+        t.push_back(flies_control(make_optimize_job()));
         t.push_back(make_optimize_island_job());  // issue 15: its tasks
-        t.push_back(make_montecarlo_job());
+        t.push_back(flies_control(make_montecarlo_job()));
         t.push_back(make_montecarlo_chunk_job());  // issue 15: its tasks
-        t.push_back(make_patch_job());
+        t.push_back(flies_control(make_patch_job()));
         t.push_back(make_patch_island_job());  // issue 15: its tasks
         t.push_back(make_sweep_job());
-        t.push_back(make_corridor_job());
+        t.push_back(flies_control(make_corridor_job()));
         return t;
     }();
     return types;
@@ -58,7 +64,21 @@ struct ValidateDepth {
 };
 }  // namespace
 
-json validate_job(const json& job, const FilePolicy& files, const JobLimits& limits) {
+namespace {
+const aga::ephemeris::Ephemeris*& ephemeris_slot() {
+    thread_local const aga::ephemeris::Ephemeris* current = nullptr;
+    return current;
+}
+}  // namespace
+
+const aga::ephemeris::Ephemeris* current_ephemeris() { return ephemeris_slot(); }
+EphemerisScope::EphemerisScope(const aga::ephemeris::Ephemeris* eph) : m_previous(ephemeris_slot()) {
+    ephemeris_slot() = eph;
+}
+EphemerisScope::~EphemerisScope() { ephemeris_slot() = m_previous; }
+
+json validate_job(const json& job, const FilePolicy& files, const JobLimits& limits,
+                  const aga::ephemeris::Ephemeris* eph) {
     // A job validated inside another (a sweep's base and cases) is not part of the outer
     // type's schema: its spec's Readers restart at "spec".
     const ValidateDepth depth;
@@ -66,6 +86,7 @@ json validate_job(const json& job, const FilePolicy& files, const JobLimits& lim
     if (t_validate_depth > 1) pause.emplace();
     const FilePolicyScope scope(files);
     const LimitsScope limits_scope(limits);
+    const EphemerisScope eph_scope(eph);
     if (!job.is_object())
         throw ValidationError("", "a job must be a JSON object {\"type\", \"name\", \"spec\"}");
     for (auto it = job.begin(); it != job.end(); ++it) {
@@ -100,9 +121,10 @@ JobOutput run_job(const json& job, const JobContext& ctx) {
     // A model built while validating (a waverider of a simulate spec) can be cancelled; its
     // progress is not reported (the run's own progress starts after it).
     const BuildProgressScope build_progress([&ctx](double) { ctx.check_cancel(); });
-    const json v = validate_job(job, ctx.files, ctx.limits);
+    const json v = validate_job(job, ctx.files, ctx.limits, ctx.ephemeris);
     const FilePolicyScope scope(ctx.files);
     const LimitsScope limits_scope(ctx.limits);
+    const EphemerisScope eph_scope(ctx.ephemeris);
     const JobType* jt = find_job_type(v["type"].get<std::string>());
     return jt->run(v["spec"], ctx);
 }

@@ -466,21 +466,6 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
 
 }  // namespace
 
-namespace {
-std::mutex g_default_ephemeris_mutex;
-std::shared_ptr<const aga::ephemeris::Ephemeris> g_default_ephemeris;
-}  // namespace
-
-void set_default_ephemeris(std::shared_ptr<const aga::ephemeris::Ephemeris> eph) {
-    std::lock_guard lock(g_default_ephemeris_mutex);
-    g_default_ephemeris = std::move(eph);
-}
-
-std::shared_ptr<const aga::ephemeris::Ephemeris> default_ephemeris() {
-    std::lock_guard lock(g_default_ephemeris_mutex);
-    return g_default_ephemeris;
-}
-
 const aga::ephemeris::Ephemeris& builtin_ephemeris() {
     static const aga::ephemeris::Ephemeris eph = aga::ephemeris::Ephemeris::builtin();
     return eph;
@@ -488,8 +473,7 @@ const aga::ephemeris::Ephemeris& builtin_ephemeris() {
 
 SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool require_control,
                                 const aga::ephemeris::Ephemeris* given) {
-    const auto fallback = given ? nullptr : default_ephemeris();
-    const aga::ephemeris::Ephemeris* loaded = given ? given : fallback.get();
+    const aga::ephemeris::Ephemeris* loaded = given;
     const Reader r(spec, path);
     r.allow_only({"body", "epoch", "ephemeris", "initial_state", "vehicle", "atmosphere", "perturbations",
                   "heating", "control", "integrator"});

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "aga/server/log.hpp"
+#include "migrations.hpp"
 
 namespace aga::server {
 
@@ -183,17 +184,19 @@ JobRecord read_job(const Res& r, int row, bool with_document) {
     return j;
 }
 
-void write_summary_columns(PGconn* c, const std::string& job_id, const json& cols) {
+// The results table's summary and indexed columns (aga/api/job_index.hpp: the job type says what
+// they hold; the store only writes them).
+void write_summary_columns(PGconn* c, const std::string& job_id, const aga::api::ResultIndex& index) {
+    const auto& columns = aga::api::indexed_result_columns();
     std::string sql = "UPDATE results SET summary = $1";
-    for (std::size_t i = 0; i < k_summary_columns.size(); ++i)
-        sql += ", " + k_summary_columns[i] + " = $" + std::to_string(i + 2);
-    sql += " WHERE job_id = $" + std::to_string(k_summary_columns.size() + 2);
+    for (std::size_t i = 0; i < columns.size(); ++i)
+        sql += ", " + columns[i].name + " = $" + std::to_string(i + 2);
+    sql += " WHERE job_id = $" + std::to_string(columns.size() + 2);
     std::vector<Param> params;
-    const json& summary = cols.contains("summary") ? cols["summary"] : json();
-    params.push_back(summary.is_null() ? k_null : p(summary.dump()));
-    for (const auto& name : k_summary_columns) {
-        const auto it = cols.find(name);
-        if (it == cols.end() || it->is_null())
+    params.push_back(index.summary.is_null() ? k_null : p(index.summary.dump()));
+    for (const auto& col : columns) {
+        const auto it = index.columns.find(col.name);
+        if (it == index.columns.end() || it->is_null())
             params.push_back(k_null);
         else if (it->is_string())
             params.push_back(p(it->get<std::string>()));
@@ -209,164 +212,35 @@ void close_run(PGconn* c, const std::string& id, const std::string& outcome) {
       {p(now_ms()), p(outcome), p(id)});
 }
 
-// The same numbered steps as SqliteStore's (store.cpp), in PostgreSQL's dialect: BIGSERIAL for
-// INTEGER PRIMARY KEY AUTOINCREMENT, BIGINT milliseconds, DOUBLE PRECISION for REAL, BYTEA for
-// BLOB. Never edit a released step; add a new one on both stores.
-struct Migration {
-    int version;
-    const char* description;
-    std::function<void(PGconn*)> apply;
-};
+// The shared migration steps (migrations.hpp) on a PostgreSQL connection.
+class PgMigrationDb final : public MigrationDb {
+public:
+    explicit PgMigrationDb(PGconn* c) : m_c(c) {}
+    const Dialect& dialect() const override { return k_postgresql_dialect; }
+    void exec(const std::string& sql) override { aga::server::exec(m_c, sql); }
+    std::vector<std::string> result_ids() override {
+        std::vector<std::string> ids;
+        const Res r = q(m_c, "SELECT job_id FROM results");
+        for (int i = 0; i < r.rows(); ++i) ids.push_back(r.text(i, 0));
+        return ids;
+    }
+    std::optional<std::pair<std::string, std::string>> result_row(const std::string& job_id) override {
+        const Res r = q(
+            m_c, "SELECT j.job, r.document FROM results r JOIN jobs j ON j.id = r.job_id WHERE r.job_id = $1",
+            {p(job_id)});
+        if (!r.rows()) return std::nullopt;
+        return std::pair{r.text(0, 0), r.text(0, 1)};
+    }
+    void write_index(const std::string& job_id, const aga::api::ResultIndex& index) override {
+        write_summary_columns(m_c, job_id, index);
+    }
+    void write_outcome(const std::string& job_id, const std::string& outcome) override {
+        q(m_c, "UPDATE results SET outcome = $1 WHERE job_id = $2", {p(outcome), p(job_id)});
+    }
 
-const std::vector<Migration>& migrations() {
-    static const std::vector<Migration> steps = {
-        {1, "jobs, results and trajectories",
-         [](PGconn* c) {
-             exec(c, R"sql(
-CREATE TABLE jobs (
-    seq BIGSERIAL PRIMARY KEY,
-    id TEXT NOT NULL UNIQUE,
-    type TEXT NOT NULL,
-    name TEXT,
-    job TEXT NOT NULL,
-    status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
-    progress DOUBLE PRECISION NOT NULL DEFAULT 0,
-    created_at BIGINT NOT NULL,
-    started_at BIGINT,
-    finished_at BIGINT,
-    attempts INTEGER NOT NULL DEFAULT 0,
-    error_code TEXT,
-    error_message TEXT,
-    idempotency_key TEXT UNIQUE,
-    request_hash TEXT
-);
-CREATE INDEX jobs_status ON jobs (status, seq);
-CREATE INDEX jobs_type ON jobs (type, seq);
-CREATE TABLE results (
-    job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
-    type TEXT NOT NULL,
-    name TEXT,
-    body TEXT,
-    finished_at BIGINT NOT NULL,
-    document TEXT NOT NULL
-);
-CREATE INDEX results_type ON results (type, finished_at);
-CREATE INDEX results_body ON results (lower(body), finished_at);
-CREATE INDEX results_name ON results (name, finished_at);
-CREATE TABLE trajectories (
-    job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
-    encoding TEXT NOT NULL,
-    points INTEGER NOT NULL,
-    data BYTEA NOT NULL
-);
-)sql");
-         }},
-        {2, "summary columns on results (flight and heliocentric), back-filled from the documents",
-         [](PGconn* c) {
-             exec(c, "ALTER TABLE results ADD COLUMN summary TEXT");
-             for (const auto& col : k_summary_columns) {
-                 const std::string type = col == "exit_reason" ? "TEXT" : "DOUBLE PRECISION";
-                 exec(c, "ALTER TABLE results ADD COLUMN " + col + " " + type);
-             }
-             exec(c, "CREATE INDEX results_exit_reason ON results (exit_reason)");
-             exec(c, "CREATE INDEX results_delta_speed_ga ON results (delta_speed_ga_mps)");
-             exec(c, "CREATE INDEX results_delta_speed_aga ON results (delta_speed_aga_mps)");
-             // One row at a time so memory stays flat on a large store.
-             std::vector<std::string> ids;
-             {
-                 const Res r = q(c, "SELECT job_id FROM results");
-                 for (int i = 0; i < r.rows(); ++i) ids.push_back(r.text(i, 0));
-             }
-             for (const auto& id : ids) {
-                 const Res r = q(c, "SELECT document FROM results WHERE job_id = $1", {p(id)});
-                 if (!r.rows()) continue;
-                 const json doc = json::parse(r.text(0, 0), nullptr, false);
-                 if (doc.is_discarded()) continue;
-                 write_summary_columns(c, id, summary_columns(doc));
-             }
-         }},
-        {3, "job_runs: one row per started run, to audit recovery",
-         [](PGconn* c) {
-             exec(c, R"sql(
-CREATE TABLE job_runs (
-    run BIGSERIAL PRIMARY KEY,
-    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
-    attempt INTEGER NOT NULL,
-    started_at BIGINT NOT NULL,
-    ended_at BIGINT,
-    outcome TEXT
-);
-CREATE INDEX job_runs_job ON job_runs (job_id);
-)sql");
-         }},
-        // Jobs left running by an agad without leases get an expired one: any host may take
-        // them back, as start-up recovery did.
-        {4, "leases: the host running a job and its lease expiry; the host of each run",
-         [](PGconn* c) {
-             exec(c, R"sql(
-ALTER TABLE jobs ADD COLUMN host_id TEXT;
-ALTER TABLE jobs ADD COLUMN lease_expires_at BIGINT;
-ALTER TABLE job_runs ADD COLUMN host_id TEXT;
-CREATE INDEX jobs_lease ON jobs (status, lease_expires_at);
-UPDATE jobs SET lease_expires_at = 0 WHERE status = 'running';
-)sql");
-         }},
-        // --- viewer (issue 16): the same step as SqliteStore's migration 5.
-        {5, "pass_trajectories (the GA pass of compare/optimize) and results.outcome, back-filled",
-         [](PGconn* c) {
-             exec(c, R"sql(
-CREATE TABLE pass_trajectories (
-    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
-    pass TEXT NOT NULL,
-    encoding TEXT NOT NULL,
-    data BYTEA NOT NULL,
-    PRIMARY KEY (job_id, pass)
-);
-ALTER TABLE results ADD COLUMN outcome TEXT;
-CREATE INDEX results_outcome ON results (outcome);
-)sql");
-             // One row at a time so memory stays flat on a large store.
-             std::vector<std::string> ids;
-             {
-                 const Res r = q(c, "SELECT job_id FROM results");
-                 for (int i = 0; i < r.rows(); ++i) ids.push_back(r.text(i, 0));
-             }
-             for (const auto& id : ids) {
-                 const Res r = q(c, "SELECT document FROM results WHERE job_id = $1", {p(id)});
-                 if (!r.rows()) continue;
-                 const json doc = json::parse(r.text(0, 0), nullptr, false);
-                 if (doc.is_discarded()) continue;
-                 if (auto o = result_outcome(doc))
-                     q(c, "UPDATE results SET outcome = $1 WHERE job_id = $2", {p(*o), p(id)});
-             }
-         }},
-        // --- end viewer
-        {6,
-         "tasks: the cases of fanned-out jobs (sweep), each with its status, attempt, lease, result or error",
-         [](PGconn* c) {
-             exec(c, R"sql(
-ALTER TABLE jobs ADD COLUMN task_count INTEGER NOT NULL DEFAULT 0;
-CREATE TABLE tasks (
-    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
-    idx INTEGER NOT NULL,
-    spec TEXT NOT NULL,
-    status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed')),
-    attempt INTEGER NOT NULL DEFAULT 0,
-    started_at BIGINT,
-    finished_at BIGINT,
-    result TEXT,
-    error TEXT,
-    host_id TEXT,
-    lease_expires_at BIGINT,
-    PRIMARY KEY (job_id, idx)
-);
-CREATE INDEX tasks_status ON tasks (status, job_id, idx);
-CREATE INDEX tasks_lease ON tasks (status, lease_expires_at);
-)sql");
-         }},
-    };
-    return steps;
-}
+private:
+    PGconn* m_c;
+};
 
 // The key of the advisory lock that serialises migrations between hosts ("agamigr" in ASCII).
 constexpr long long k_migration_lock = 0x6167616d696772LL;
@@ -397,9 +271,6 @@ private:
 };
 
 PgStore::PgStore(const std::string& uri, StoreOptions options) : m_uri(uri), m_options(std::move(options)) {
-    if (migrations().back().version != latest_schema_version())
-        throw StoreError("the PostgreSQL migrations end at " + std::to_string(migrations().back().version) +
-                         ", the SQLite ones at " + std::to_string(latest_schema_version()));
     migrate(m_options.migrate_to > 0 ? m_options.migrate_to : latest_schema_version());
 }
 
@@ -501,7 +372,8 @@ void PgStore::migrate(int target) {
     for (const auto& m : migrations()) {
         if (m.version <= current || m.version > target) continue;
         Tx tx(c);
-        m.apply(c);
+        PgMigrationDb db(c);
+        m.apply(db);
         q(c, "INSERT INTO schema_migrations (version, description, applied_at) VALUES ($1, $2, $3)",
           {p(m.version), p(m.description), p(now_ms())});
         tx.commit();
@@ -587,7 +459,8 @@ std::vector<JobRecord> PgStore::list(const JobFilter& f) {
 std::vector<ResultRow> PgStore::results(const ResultFilter& f) {
     Lease c(*this);
     std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
-    for (const auto& col : k_summary_columns) sql += ", r." + col;
+    const auto& columns = aga::api::indexed_result_columns();
+    for (const auto& col : columns) sql += ", r." + col.name;
     sql += ", r.outcome, j.seq";  // viewer (issue 16): the last columns
     // lower() = lower() is SQLite's COLLATE NOCASE for the ASCII body names; the prefix is
     // compared with left(), not LIKE, so '%' and '_' in a name are plain characters.
@@ -614,17 +487,17 @@ std::vector<ResultRow> PgStore::results(const ResultFilter& f) {
         row.finished_at_ms = r.int64(i, 4);
         row.summary = r.is_null(i, 5) ? json() : json::parse(r.text(i, 5), nullptr, false);
         row.columns = json::object();
-        for (std::size_t k = 0; k < k_summary_columns.size(); ++k) {
+        for (std::size_t k = 0; k < columns.size(); ++k) {
             const int col = static_cast<int>(6 + k);
             if (r.is_null(i, col)) continue;
-            if (k_summary_columns[k] == "exit_reason")
-                row.columns[k_summary_columns[k]] = r.text(i, col);
+            if (columns[k].text)
+                row.columns[columns[k].name] = r.text(i, col);
             else
-                row.columns[k_summary_columns[k]] = r.real(i, col);
+                row.columns[columns[k].name] = r.real(i, col);
         }
-        if (const int col = static_cast<int>(6 + k_summary_columns.size()); !r.is_null(i, col))
+        if (const int col = static_cast<int>(6 + columns.size()); !r.is_null(i, col))
             row.outcome = r.text(i, col);
-        row.seq = r.int64(i, static_cast<int>(7 + k_summary_columns.size()));
+        row.seq = r.int64(i, static_cast<int>(7 + columns.size()));
         out.push_back(std::move(row));
     }
     return out;
@@ -838,30 +711,28 @@ bool PgStore::finish_succeeded(const std::string& id, int attempt, const json& r
     const long long now = now_ms();
     std::optional<std::string> name;
     if (job.contains("name") && job["name"].is_string()) name = job["name"].get<std::string>();
-    const json cols = summary_columns(result);
+    const aga::api::ResultIndex index = aga::api::index_result(job, result);
     // One statement: the fenced UPDATE (still running this attempt; a concurrent cancel or
     // expiry on another host holds the row lock and is re-checked after it) and, only when it
     // matched, the result, the trajectory and the run's end. A plain INSERT: a second result
     // for one job is a constraint error, never an overwrite.
-    std::vector<Param> params = {p(id),   p(attempt),        p(now),     p(job.at("type").get<std::string>()),
-                                 p(name), p(body_name(job)), p(document)};
-    const json& summary = cols.contains("summary") ? cols["summary"] : json();
-    params.push_back(summary.is_null() ? k_null : p(summary.dump()));
+    std::vector<Param> params = {p(id),   p(attempt),    p(now),     p(job.at("type").get<std::string>()),
+                                 p(name), p(index.body), p(document)};
+    params.push_back(index.summary.is_null() ? k_null : p(index.summary.dump()));
     std::string names = "summary", values = "$8";
-    for (const auto& col : k_summary_columns) {
-        const auto it = cols.find(col);
-        if (it == cols.end() || it->is_null())
+    for (const auto& col : aga::api::indexed_result_columns()) {
+        const auto it = index.columns.find(col.name);
+        if (it == index.columns.end() || it->is_null())
             params.push_back(k_null);
         else if (it->is_string())
             params.push_back(p(it->get<std::string>()));
         else
             params.push_back(p(it->get<double>()));
-        names += ", " + col;
-        values +=
-            ", $" + std::to_string(params.size()) + (col == "exit_reason" ? "::text" : "::double precision");
+        names += ", " + col.name;
+        values += ", $" + std::to_string(params.size()) + (col.text ? "::text" : "::double precision");
     }
     // --- viewer (issue 16): the outcome column, in the same INSERT.
-    params.push_back(p(result_outcome(result)));
+    params.push_back(p(index.outcome));
     names += ", outcome";
     values += ", $" + std::to_string(params.size()) + "::text";
     // --- end viewer

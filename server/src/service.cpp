@@ -660,53 +660,18 @@ struct Service::Impl {
         return out;
     }
 
-    // A drag-tracking reference may name a finished `optimize` job: {"reference": {"job": ID}}.
-    // The daemon replaces it by that job's chosen control and initial state before validation, so
-    // the stored job is self-contained and re-runs identically whatever happens to the other job.
-    void resolve_reference_by_job(json& body) {
-        if (!body.is_object() || !body.contains("spec") || !body["spec"].is_object()) return;
-        json& spec = body["spec"];
-        if (!spec.contains("control") || !spec["control"].is_object()) return;
-        json& control = spec["control"];
-        if (!control.contains("reference") || !control["reference"].is_object() ||
-            !control["reference"].contains("job"))
-            return;
-        const std::string field = "spec.control.reference.job";
-        const json& id = control["reference"]["job"];
-        if (!id.is_string() || control["reference"].size() != 1)
-            throw HttpError{
-                400, "invalid_job",
-                "'" + field + "' must be the id (a string) of a finished optimize job, alone in 'reference'",
-                field, std::nullopt};
-        const auto rec = store.get(id.get<std::string>());
-        if (!rec)
-            throw HttpError{400, "invalid_job", "'" + field + "': no job " + id.get<std::string>(), field,
-                            std::nullopt};
-        if (rec->type != "optimize")
-            throw HttpError{400, "invalid_job",
-                            "'" + field + "': job " + id.get<std::string>() + " is a " + rec->type +
-                                " job, not an optimize job",
-                            field, std::nullopt};
-        const auto doc = store.result_document(id.get<std::string>());
-        if (rec->status != "succeeded" || !doc)
-            throw HttpError{400, "invalid_job",
-                            "'" + field + "': optimize job " + id.get<std::string>() + " is " + rec->status +
-                                ", not succeeded",
-                            field, std::nullopt};
-        const json result = json::parse(*doc);
-        if (!result.contains("control") || !result["control"].is_object())
-            throw HttpError{400, "invalid_job", "'" + field + "': the optimize result has no control", field,
-                            std::nullopt};
-        json reference = result["control"];
-        if (result.contains("simulate_spec") && result["simulate_spec"].contains("initial_state")) {
-            json state = json::object();
-            for (const char* k : {"altitude_m", "latitude_deg", "longitude_deg", "velocity_mps",
-                                  "flight_path_angle_deg", "heading_deg"})
-                if (result["simulate_spec"]["initial_state"].contains(k))
-                    state[k] = result["simulate_spec"]["initial_state"][k];
-            if (!state.empty()) reference["initial_state"] = state;
-        }
-        control["reference"] = reference;
+    // References to other jobs in a posted job (a drag-tracking reference by optimize job id)
+    // are resolved by its job type (aga/api/job_index.hpp) from the jobs in this store.
+    void resolve_references(json& body) {
+        aga::api::resolve_job_references(
+            body, [this](const std::string& id) -> std::optional<aga::api::ReferencedJob> {
+                const auto rec = store.get(id);
+                if (!rec) return std::nullopt;
+                aga::api::ReferencedJob ref{rec->type, rec->status, std::nullopt};
+                if (rec->status == "succeeded")
+                    if (const auto doc = store.result_document(id)) ref.result = json::parse(*doc);
+                return ref;
+            });
     }
 
     // Validation in the HTTP thread builds no aerodynamic model (issue 13: a large waverider mesh
@@ -719,12 +684,13 @@ struct Service::Impl {
         bool deferred = false;
         {
             const aga::api::DeferModelBuilds defer;
-            job = aga::api::validate_job(body, config.files, config.limits);
+            job = aga::api::validate_job(body, config.files, config.limits, config.ephemeris.get());
             deferred = defer.deferred();
         }
         if (!deferred) return job;
         const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
-        if (type && type->tasks) return aga::api::validate_job(body, config.files, config.limits);
+        if (type && type->tasks)
+            return aga::api::validate_job(body, config.files, config.limits, config.ephemeris.get());
         json as_posted = {{"type", job["type"]}, {"spec", body.at("spec")}};
         if (job.contains("name")) as_posted["name"] = job["name"];
         return as_posted;
@@ -746,7 +712,7 @@ struct Service::Impl {
         }
         if (auto p = find_non_finite(body))
             throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
-        resolve_reference_by_job(body);
+        resolve_references(body);
         const json job = validate_cheaply(body);  // ValidationError -> 400 with field
 
         std::optional<std::string> key;
@@ -796,7 +762,10 @@ struct Service::Impl {
         r.idempotency_key = key;
         r.request_hash = hex_hash(job.dump());
         const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
-        if (type && type->tasks) r.tasks = type->tasks(job.at("spec"));
+        if (type && type->tasks) {
+            const aga::api::EphemerisScope ephemeris(config.ephemeris.get());
+            r.tasks = type->tasks(job.at("spec"));
+        }
         return r;
     }
 
@@ -848,7 +817,7 @@ struct Service::Impl {
             }
             json job;
             try {
-                resolve_reference_by_job(item["job"]);
+                resolve_references(item["job"]);
                 job = validate_cheaply(item["job"]);
             } catch (const HttpError& e) {
                 HttpError named = e;
@@ -907,15 +876,16 @@ struct Service::Impl {
                   require_succeeded(rec);
                   const auto doc = store.result_document(rec.id);
                   const json result = doc ? json::parse(*doc, nullptr, false) : json();
-                  if (!result.is_object() || !result.contains("table") || !result["table"].is_object())
+                  const json* table = aga::api::result_table(result);
+                  if (!table)
                       throw HttpError{404, "no_table",
                                       "job " + rec.id + " (" + rec.type + ") has no result table",
                                       std::nullopt, std::nullopt};
                   if (format == "csv") {
                       res.status = 200;
-                      res.set_content(aga::api::table_to_csv(result["table"]), "text/csv");
+                      res.set_content(aga::api::table_to_csv(*table), "text/csv");
                   } else {
-                      send_json(res, 200, result["table"]);
+                      send_json(res, 200, *table);
                   }
               });
         route("GET", "/v1/jobs/" + id + "/cases", "/v1/jobs/{id}/cases", [this](auto&, auto& res, auto& m) {
@@ -1002,16 +972,11 @@ struct Service::Impl {
             throw HttpError{404, "no_trajectory",
                             "job " + id + " produced no " + (pass == "ga" ? "GA " : "") + "trajectory",
                             std::nullopt, std::nullopt};
-        // What the numbers mean, from the result's "trajectory" block (absent on older results).
+        // What the numbers mean, from the result document (absent on older results).
         if (auto doc = store.result_document(id)) {
             const json r = json::parse(*doc, nullptr, false);
-            if (r.is_object() && r.contains("trajectory") && r["trajectory"].is_object()) {
-                const json& t = r["trajectory"];
-                if (t.contains("frame") && t["frame"].is_string())
-                    res.set_header("AGA-Frame", t["frame"].get<std::string>());
-                if (t.contains("epoch") && t["epoch"].is_string())
-                    res.set_header("AGA-Epoch", t["epoch"].get<std::string>());
-            }
+            if (const auto frame = aga::api::trajectory_frame(r)) res.set_header("AGA-Frame", *frame);
+            if (const auto epoch = aga::api::trajectory_epoch(r)) res.set_header("AGA-Epoch", *epoch);
         }
         auto table = std::make_shared<const aga::api::TrajectoryTable>(decode_trajectory(*blob));
         blob.reset();

@@ -7,6 +7,7 @@
 
 #include "aga/server/log.hpp"
 #include "aga/server/sqlite_store.hpp"
+#include "migrations.hpp"
 
 namespace aga::server {
 
@@ -158,288 +159,76 @@ JobRecord read_job(const Stmt& s, bool with_document) {
 
 }  // namespace
 
-// The indexed summary columns of the results table, in schema order from version 2 on.
-const std::vector<std::string> k_summary_columns = {
-    "exit_reason",         "velocity_bending_deg",     "v_inf_out_mps",
-    "max_g_load",          "max_heat_flux_w_cm2",      "speed_before_mps",
-    "speed_after_ga_mps",  "speed_after_aga_mps",      "delta_speed_ga_mps",
-    "delta_speed_aga_mps", "delta_inclination_ga_deg", "delta_inclination_aga_deg"};
-
 namespace {
 
-void write_summary_columns(sqlite3* db, const std::string& job_id, const json& cols) {
+// The results table's summary and indexed columns (aga/api/job_index.hpp: the job type says what
+// they hold; the store only writes them).
+void write_summary_columns(sqlite3* db, const std::string& job_id, const aga::api::ResultIndex& index) {
+    const auto& columns = aga::api::indexed_result_columns();
     std::string sql = "UPDATE results SET summary = ?1";
-    for (std::size_t i = 0; i < k_summary_columns.size(); ++i)
-        sql += ", " + k_summary_columns[i] + " = ?" + std::to_string(i + 2);
-    sql += " WHERE job_id = ?" + std::to_string(k_summary_columns.size() + 2);
+    for (std::size_t i = 0; i < columns.size(); ++i)
+        sql += ", " + columns[i].name + " = ?" + std::to_string(i + 2);
+    sql += " WHERE job_id = ?" + std::to_string(columns.size() + 2);
     Stmt s(db, sql.c_str());
-    const json& summary = cols.contains("summary") ? cols["summary"] : json();
-    if (summary.is_null())
+    if (index.summary.is_null())
         s.bind_null(1);
     else
-        s.bind(1, summary.dump());
-    for (std::size_t i = 0; i < k_summary_columns.size(); ++i) {
+        s.bind(1, index.summary.dump());
+    for (std::size_t i = 0; i < columns.size(); ++i) {
         const int idx = static_cast<int>(i + 2);
-        const auto it = cols.find(k_summary_columns[i]);
-        if (it == cols.end() || it->is_null())
+        const auto it = index.columns.find(columns[i].name);
+        if (it == index.columns.end() || it->is_null())
             s.bind_null(idx);
         else if (it->is_string())
             s.bind(idx, it->get<std::string>());
         else
             s.bind(idx, it->get<double>());
     }
-    s.bind(static_cast<int>(k_summary_columns.size() + 2), job_id);
+    s.bind(static_cast<int>(columns.size() + 2), job_id);
     s.run();
 }
 
 }  // namespace
 
-// --- viewer (issue 16): the outcome of the AGA pass (or of the only pass) of a result document,
-// as the job layer wrote it (summary.outcome, a string or {"ga", "aga"}); older documents without
-// it are read from their exit_reason.
-std::optional<std::string> result_outcome(const json& doc) {
-    if (!doc.is_object()) return std::nullopt;
-    const json summary =
-        doc.contains("summary") && doc["summary"].is_object() ? doc["summary"] : json::object();
-    if (summary.contains("outcome")) {
-        const json& o = summary["outcome"];
-        if (o.is_string()) return o.get<std::string>();
-        if (o.is_object() && o.contains("aga") && o["aga"].is_string()) return o["aga"].get<std::string>();
-    }
-    const json& flight = doc.contains("aga") && doc["aga"].is_object() ? doc["aga"] : summary;
-    if (flight.contains("exit_reason") && flight["exit_reason"].is_string()) {
-        const std::string e = flight["exit_reason"].get<std::string>();
-        if (e != "exited_atmosphere") return e;
-        const bool bound = flight.value("trapped_in_atmosphere", false) ||
-                           (flight.contains("v_inf_out_mps") && flight["v_inf_out_mps"].is_null());
-        return bound ? "captured" : "flyby";
-    }
-    return std::nullopt;
-}
-// --- end viewer
-
 namespace {
 
-// Migrations: numbered, applied in order, each in its own transaction together with its row
-// in schema_migrations. Never edit a released step; add a new one.
-struct Migration {
-    int version;
-    const char* description;
-    std::function<void(sqlite3*)> apply;
-};
+// The shared migration steps (migrations.hpp) on a SQLite connection.
+class SqliteMigrationDb final : public MigrationDb {
+public:
+    explicit SqliteMigrationDb(sqlite3* db) : m_db(db) {}
+    const Dialect& dialect() const override { return k_sqlite_dialect; }
+    void exec(const std::string& sql) override { aga::server::exec(m_db, sql.c_str()); }
+    std::vector<std::string> result_ids() override {
+        std::vector<std::string> ids;
+        Stmt s(m_db, "SELECT job_id FROM results");
+        while (s.step()) ids.push_back(s.text(0));
+        return ids;
+    }
+    std::optional<std::pair<std::string, std::string>> result_row(const std::string& job_id) override {
+        Stmt s(m_db,
+               "SELECT j.job, r.document FROM results r JOIN jobs j ON j.id = r.job_id WHERE r.job_id = ?1");
+        s.bind(1, job_id);
+        if (!s.step()) return std::nullopt;
+        return std::pair{s.text(0), s.text(1)};
+    }
+    void write_index(const std::string& job_id, const aga::api::ResultIndex& index) override {
+        write_summary_columns(m_db, job_id, index);
+    }
+    void write_outcome(const std::string& job_id, const std::string& outcome) override {
+        Stmt u(m_db, "UPDATE results SET outcome = ?1 WHERE job_id = ?2");
+        u.bind(1, outcome).bind(2, job_id).run();
+    }
 
-const std::vector<Migration>& migrations() {
-    static const std::vector<Migration> steps = {
-        {1, "jobs, results and trajectories",
-         [](sqlite3* db) {
-             exec(db, R"sql(
-CREATE TABLE jobs (
-    seq INTEGER PRIMARY KEY AUTOINCREMENT,
-    id TEXT NOT NULL UNIQUE,
-    type TEXT NOT NULL,
-    name TEXT,
-    job TEXT NOT NULL,
-    status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
-    progress REAL NOT NULL DEFAULT 0,
-    created_at INTEGER NOT NULL,
-    started_at INTEGER,
-    finished_at INTEGER,
-    attempts INTEGER NOT NULL DEFAULT 0,
-    error_code TEXT,
-    error_message TEXT,
-    idempotency_key TEXT UNIQUE,
-    request_hash TEXT
-);
-CREATE INDEX jobs_status ON jobs (status, seq);
-CREATE INDEX jobs_type ON jobs (type, seq);
-CREATE TABLE results (
-    job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
-    type TEXT NOT NULL,
-    name TEXT,
-    body TEXT,
-    finished_at INTEGER NOT NULL,
-    document TEXT NOT NULL
-);
-CREATE INDEX results_type ON results (type, finished_at);
-CREATE INDEX results_body ON results (body, finished_at);
-CREATE INDEX results_name ON results (name, finished_at);
-CREATE TABLE trajectories (
-    job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
-    encoding TEXT NOT NULL,
-    points INTEGER NOT NULL,
-    data BLOB NOT NULL
-);
-)sql");
-         }},
-        {2, "summary columns on results (flight and heliocentric), back-filled from the documents",
-         [](sqlite3* db) {
-             exec(db, "ALTER TABLE results ADD COLUMN summary TEXT");
-             for (const auto& c : k_summary_columns) {
-                 const std::string type = c == "exit_reason" ? "TEXT" : "REAL";
-                 exec(db, ("ALTER TABLE results ADD COLUMN " + c + " " + type).c_str());
-             }
-             exec(db, "CREATE INDEX results_exit_reason ON results (exit_reason)");
-             exec(db, "CREATE INDEX results_delta_speed_ga ON results (delta_speed_ga_mps)");
-             exec(db, "CREATE INDEX results_delta_speed_aga ON results (delta_speed_aga_mps)");
-             // Back-fill one row at a time so memory stays flat on a large store.
-             std::vector<std::string> ids;
-             {
-                 Stmt s(db, "SELECT job_id FROM results");
-                 while (s.step()) ids.push_back(s.text(0));
-             }
-             for (const auto& id : ids) {
-                 Stmt s(db,
-                        "SELECT j.job, r.document FROM results r JOIN jobs j ON j.id = r.job_id WHERE "
-                        "r.job_id = ?1");
-                 s.bind(1, id);
-                 if (!s.step()) continue;
-                 const json job = json::parse(s.text(0), nullptr, false);
-                 const json doc = json::parse(s.text(1), nullptr, false);
-                 if (job.is_discarded() || doc.is_discarded()) continue;
-                 write_summary_columns(db, id, summary_columns(doc));
-             }
-         }},
-        {3, "job_runs: one row per started run, to audit recovery",
-         [](sqlite3* db) {
-             exec(db, R"sql(
-CREATE TABLE job_runs (
-    run INTEGER PRIMARY KEY AUTOINCREMENT,
-    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
-    attempt INTEGER NOT NULL,
-    started_at INTEGER NOT NULL,
-    ended_at INTEGER,
-    outcome TEXT
-);
-CREATE INDEX job_runs_job ON job_runs (job_id);
-)sql");
-         }},
-        // Jobs left running by an agad without leases get an expired one: any host may take
-        // them back, as start-up recovery did.
-        {4, "leases: the host running a job and its lease expiry; the host of each run",
-         [](sqlite3* db) {
-             exec(db, R"sql(
-ALTER TABLE jobs ADD COLUMN host_id TEXT;
-ALTER TABLE jobs ADD COLUMN lease_expires_at INTEGER;
-ALTER TABLE job_runs ADD COLUMN host_id TEXT;
-CREATE INDEX jobs_lease ON jobs (status, lease_expires_at);
-UPDATE jobs SET lease_expires_at = 0 WHERE status = 'running';
-)sql");
-         }},
-        // --- viewer (issue 16): migration 5 (the same step as PgStore's).
-        {5, "pass_trajectories (the GA pass of compare/optimize) and results.outcome, back-filled",
-         [](sqlite3* db) {
-             exec(db, R"sql(
-CREATE TABLE pass_trajectories (
-    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
-    pass TEXT NOT NULL,
-    encoding TEXT NOT NULL,
-    data BLOB NOT NULL,
-    PRIMARY KEY (job_id, pass)
-);
-ALTER TABLE results ADD COLUMN outcome TEXT;
-CREATE INDEX results_outcome ON results (outcome);
-)sql");
-             std::vector<std::pair<std::string, std::string>> outcomes;
-             {
-                 Stmt s(db, "SELECT job_id, document FROM results");
-                 while (s.step()) {
-                     const json doc = json::parse(s.text(1), nullptr, false);
-                     if (doc.is_discarded()) continue;
-                     if (auto o = result_outcome(doc)) outcomes.emplace_back(s.text(0), *o);
-                 }
-             }
-             for (const auto& [id, o] : outcomes) {
-                 Stmt u(db, "UPDATE results SET outcome = ?1 WHERE job_id = ?2");
-                 u.bind(1, o).bind(2, id).run();
-             }
-         }},
-        // --- end viewer
-        // Issue 14: tasks of fanned-out jobs (a sweep's cases), each leased (host, expiry),
-        // retried and stored on its own, so that a restart resumes with the unfinished ones only.
-        {6,
-         "tasks: the cases of fanned-out jobs (sweep), each with its status, attempt, lease, result or error",
-         [](sqlite3* db) {
-             exec(db, R"sql(
-ALTER TABLE jobs ADD COLUMN task_count INTEGER NOT NULL DEFAULT 0;
-CREATE TABLE tasks (
-    job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
-    idx INTEGER NOT NULL,
-    spec TEXT NOT NULL,
-    status TEXT NOT NULL CHECK (status IN ('queued', 'running', 'succeeded', 'failed')),
-    attempt INTEGER NOT NULL DEFAULT 0,
-    started_at INTEGER,
-    finished_at INTEGER,
-    result TEXT,
-    error TEXT,
-    host_id TEXT,
-    lease_expires_at INTEGER,
-    PRIMARY KEY (job_id, idx)
-);
-CREATE INDEX tasks_status ON tasks (status, job_id, idx);
-CREATE INDEX tasks_lease ON tasks (status, lease_expires_at);
-)sql");
-         }},
-    };
-    return steps;
-}
+private:
+    sqlite3* m_db;
+};
 
 void close_run(sqlite3* db, const std::string& id, const std::string& outcome) {
     Stmt s(db, "UPDATE job_runs SET ended_at = ?1, outcome = ?2 WHERE job_id = ?3 AND ended_at IS NULL");
     s.bind(1, now_ms()).bind(2, outcome).bind(3, id).run();
 }
 
-std::optional<double> number_at(const json& obj, const char* key) {
-    if (!obj.is_object()) return std::nullopt;
-    const auto it = obj.find(key);
-    if (it == obj.end() || !it->is_number()) return std::nullopt;
-    return it->get<double>();
-}
-
 }  // namespace
-
-json summary_columns(const json& result) {
-    json cols = json::object();
-    json summary;
-    if (result.contains("summary") && result["summary"].is_object())
-        summary = result["summary"];
-    else if (result.contains("aga") || result.contains("ga"))
-        summary = {{"ga", result.value("ga", json())}, {"aga", result.value("aga", json())}};
-    cols["summary"] = summary;
-    // The flight columns describe the AGA pass: compare's "aga" half, or the summary itself.
-    const json& flight = result.contains("aga") && result["aga"].is_object() ? result["aga"]
-                         : summary.is_object() && summary.contains("aga") && summary["aga"].is_object()
-                             ? summary["aga"]
-                             : summary;
-    if (flight.is_object()) {
-        if (flight.contains("exit_reason") && flight["exit_reason"].is_string())
-            cols["exit_reason"] = flight["exit_reason"];
-        for (const char* k : {"velocity_bending_deg", "v_inf_out_mps", "max_g_load", "max_heat_flux_w_cm2"})
-            if (auto v = number_at(flight, k)) cols[k] = *v;
-    }
-    if (summary.is_object() && summary.contains("heliocentric") && summary["heliocentric"].is_object()) {
-        const json& h = summary["heliocentric"];
-        const auto speed = [&](const char* state) -> std::optional<double> {
-            return h.contains(state) ? number_at(h[state], "speed_mps") : std::nullopt;
-        };
-        if (auto v = speed("before")) cols["speed_before_mps"] = *v;
-        if (auto v = speed("after_ga")) cols["speed_after_ga_mps"] = *v;
-        if (auto v = speed("after_aga")) cols["speed_after_aga_mps"] = *v;
-        for (const char* k : {"delta_speed_ga_mps", "delta_speed_aga_mps", "delta_inclination_ga_deg",
-                              "delta_inclination_aga_deg"})
-            if (auto v = number_at(h, k)) cols[k] = *v;
-    }
-    return cols;
-}
-
-std::optional<std::string> body_name(const json& job) {
-    if (!job.contains("spec") || !job["spec"].is_object()) return std::nullopt;
-    const json& spec = job["spec"];
-    if (!spec.contains("body")) return std::nullopt;
-    const json& b = spec["body"];
-    if (b.is_string()) return b.get<std::string>();
-    if (b.is_object() && b.contains("name") && b["name"].is_string()) return b["name"].get<std::string>();
-    return std::nullopt;
-}
 
 SqliteStore::SqliteStore(const std::string& path, StoreOptions options) : m_path(path), m_options(options) {
     m_writer = open_connection(true);
@@ -503,7 +292,8 @@ void SqliteStore::migrate(int target) {
     for (const auto& m : migrations()) {
         if (m.version <= current || m.version > target) continue;
         Transaction tx(m_writer);
-        m.apply(m_writer);
+        SqliteMigrationDb db(m_writer);
+        m.apply(db);
         Stmt s(m_writer,
                "INSERT INTO schema_migrations (version, description, applied_at) VALUES (?1, ?2, ?3)");
         s.bind(1, m.version).bind(2, m.description).bind(3, now_ms()).run();
@@ -601,7 +391,8 @@ std::vector<JobRecord> SqliteStore::list(const JobFilter& f) {
 std::vector<ResultRow> SqliteStore::results(const ResultFilter& f) {
     ReaderLease db(*this);
     std::string sql = "SELECT r.job_id, r.type, r.name, r.body, r.finished_at, r.summary";
-    for (const auto& c : k_summary_columns) sql += ", r." + c;
+    const auto& columns = aga::api::indexed_result_columns();
+    for (const auto& c : columns) sql += ", r." + c.name;
     sql += ", r.outcome, j.seq";  // viewer (issue 16): the last columns
     // The prefix is compared with substr, not LIKE, so '%' and '_' in a name are plain characters.
     sql +=
@@ -626,17 +417,16 @@ std::vector<ResultRow> SqliteStore::results(const ResultFilter& f) {
         r.finished_at_ms = s.int64(4);
         r.summary = s.is_null(5) ? json() : json::parse(s.text(5), nullptr, false);
         r.columns = json::object();
-        for (std::size_t i = 0; i < k_summary_columns.size(); ++i) {
+        for (std::size_t i = 0; i < columns.size(); ++i) {
             const int c = static_cast<int>(6 + i);
             if (s.is_null(c)) continue;
-            if (k_summary_columns[i] == "exit_reason")
-                r.columns[k_summary_columns[i]] = s.text(c);
+            if (columns[i].text)
+                r.columns[columns[i].name] = s.text(c);
             else
-                r.columns[k_summary_columns[i]] = s.real(c);
+                r.columns[columns[i].name] = s.real(c);
         }
-        if (const int c = static_cast<int>(6 + k_summary_columns.size()); !s.is_null(c))
-            r.outcome = s.text(c);
-        r.seq = s.int64(static_cast<int>(7 + k_summary_columns.size()));
+        if (const int c = static_cast<int>(6 + columns.size()); !s.is_null(c)) r.outcome = s.text(c);
+        r.seq = s.int64(static_cast<int>(7 + columns.size()));
         out.push_back(std::move(r));
     }
     return out;
@@ -727,18 +517,15 @@ bool SqliteStore::finish_succeeded(const std::string& id, int attempt, const jso
     const long long now = now_ms();
     std::optional<std::string> name;
     if (job.contains("name") && job["name"].is_string()) name = job["name"].get<std::string>();
+    const aga::api::ResultIndex index = aga::api::index_result(job, result);
     // A plain INSERT: a second result for the same job is a constraint error, never a silent
     // overwrite, which is the store's half of "run to completion exactly once".
     Stmt ins(m_writer,
              "INSERT INTO results (job_id, type, name, body, finished_at, document) VALUES (?1, ?2, ?3, ?4, "
              "?5, ?6)");
-    ins.bind(1, id)
-        .bind(2, job.at("type").get<std::string>())
-        .bind(3, name)
-        .bind(4, body_name(job))
-        .bind(5, now);
+    ins.bind(1, id).bind(2, job.at("type").get<std::string>()).bind(3, name).bind(4, index.body).bind(5, now);
     ins.bind(6, document).run();
-    write_summary_columns(m_writer, id, summary_columns(result));
+    write_summary_columns(m_writer, id, index);
     if (trajectory) {
         Stmt t(m_writer,
                "INSERT INTO trajectories (job_id, encoding, points, data) VALUES (?1, 'aga-table-v1+zlib', "
@@ -752,9 +539,9 @@ bool SqliteStore::finish_succeeded(const std::string& id, int attempt, const jso
                "'aga-table-v1+zlib', ?2)");
         t.bind(1, id).bind_blob(2, *ga_trajectory).run();
     }
-    if (auto o = result_outcome(result)) {
+    if (index.outcome) {
         Stmt t(m_writer, "UPDATE results SET outcome = ?1 WHERE job_id = ?2");
-        t.bind(1, *o).bind(2, id).run();
+        t.bind(1, *index.outcome).bind(2, id).run();
     }
     // --- end viewer
     Stmt u(

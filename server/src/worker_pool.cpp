@@ -274,6 +274,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
         const aga::api::FilePolicyScope files(ctx.files);
         ctx.limits = m_config.limits;
         const aga::api::LimitsScope limits(ctx.limits);
+        ctx.ephemeris = m_config.ephemeris.get();
+        const aga::api::EphemerisScope ephemeris(ctx.ephemeris);
         // Validated again here: the HTTP handler defers model builds (a job whose model was not
         // cached is stored as posted, Service::validate_cheaply), so the build happens in this
         // thread, cancellable; a normalised spec validates again as it is.
@@ -378,6 +380,7 @@ void WorkerPool::run_task(const TaskRecord& task) {
         ctx.cancelled = [this, flag] { return flag->load() || m_stopping.load(); };
         ctx.files = m_config.files;  // a case reads what its job could (agad --data-dir)
         ctx.limits = m_config.limits;
+        ctx.ephemeris = m_config.ephemeris.get();
         const aga::api::TaskResult r = aga::api::run_task(task.task, ctx);
         const TaskFinish f = m_store.finish_task(task.job_id, task.index, task.attempt, r.succeeded,
                                                  r.succeeded ? r.result.dump() : r.error);
@@ -426,6 +429,7 @@ void WorkerPool::aggregate(const std::string& job_id) {
         // as the job's tasks were.
         const aga::api::FilePolicyScope files(m_config.files);
         const aga::api::LimitsScope limits(m_config.limits);
+        const aga::api::EphemerisScope ephemeris(m_config.ephemeris.get());
         aga::api::JobOutput out = type->aggregate(rec->job.at("spec"), results);
         // An aggregate may fly a pass of its own (optimize's chosen solution, issue 15): its
         // trajectories are stored as a job's are.

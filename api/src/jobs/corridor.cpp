@@ -116,7 +116,7 @@ CorridorSpec read_corridor(const json& spec, bool check) {
         // Both ends through the base job's own validation: its errors name the spec's fields.
         for (double f : {c.lo, c.hi})
             validate_job(case_job(c, f, c.v_inf.empty() ? std::nullopt : std::optional(c.v_inf.front())),
-                         current_file_policy(), current_limits());
+                         current_file_policy(), current_limits(), current_ephemeris());
     }
     return c;
 }

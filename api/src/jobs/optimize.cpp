@@ -67,7 +67,7 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         if (!planner) base[it.key()] = it.value();
     }
     OptimizeSpec o;
-    o.sim = read_simulate_spec(base, "spec", false);
+    o.sim = read_simulate_spec(base, "spec", false, current_ephemeris());  // run_job: ctx.ephemeris
     o.normalized = o.sim.normalized;
     const Reader r(spec, "spec");
     planning::PlannerSettings& p = o.planner;
@@ -364,7 +364,7 @@ JobOutput optimize_output(OptimizeSpec& o, const planning::PlannerResult& pr, co
     sim_spec["control"] = control;
     if (sim_spec["initial_state"].contains("flight_path_angle_deg"))
         sim_spec["initial_state"]["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
-    SimulateSpec chosen = read_simulate_spec(sim_spec);
+    SimulateSpec chosen = read_simulate_spec(sim_spec, "spec", true, ctx.ephemeris);
     chosen.settings.initial_state = planning::initial_state(p, d.flight_path_angle_rad);
     const SimulationResult ra = fly_pass(chosen, ctx);
     SimulateSpec ga = without_atmosphere(chosen);

@@ -193,9 +193,8 @@ using namespace patch_job;
 JobOutput run_patch(const json& spec_in, const JobContext& ctx, const IslandChoice& islands = {}) {
     const json spec = validate_patch(spec_in);
     const std::string choice = spec["ephemeris"].get<std::string>();
-    // The job context's kernels, else the ones the program loaded at start-up.
-    const auto process_default = default_ephemeris();
-    const eph::Ephemeris* loaded = ctx.ephemeris ? ctx.ephemeris : process_default.get();
+    // The job context's kernels (null: none loaded).
+    const eph::Ephemeris* loaded = ctx.ephemeris;
     if (choice == "kernels" && !(loaded && loaded->has_spk()))
         throw ValidationError("spec.ephemeris",
                               "'spec.ephemeris' = 'kernels' but no SPK kernels are loaded (start agad or aga "

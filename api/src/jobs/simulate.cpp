@@ -37,7 +37,9 @@ JobType make_simulate_job() {
     JobType t;
     t.name = "simulate";
     t.description = "one atmospheric pass with gravity, J2, third bodies, aerodynamics and heating";
-    t.validate = [](const json& spec) { return read_simulate_spec(spec).normalized; };
+    t.validate = [](const json& spec) {
+        return read_simulate_spec(spec, "spec", true, current_ephemeris()).normalized;
+    };
     t.run = [](const json& spec, const JobContext& ctx) {
         SimulateSpec s = read_simulate_spec(spec, "spec", true, ctx.ephemeris);
         ctx.report(0.0);
@@ -58,7 +60,9 @@ JobType make_compare_job() {
     JobType t;
     t.name = "compare";
     t.description = "the gravity assist (atmosphere off) against the aerogravity assist for the same arrival";
-    t.validate = [](const json& spec) { return read_simulate_spec(spec).normalized; };
+    t.validate = [](const json& spec) {
+        return read_simulate_spec(spec, "spec", true, current_ephemeris()).normalized;
+    };
     t.run = [](const json& spec, const JobContext& ctx) {
         SimulateSpec aga = read_simulate_spec(spec, "spec", true, ctx.ephemeris);
         SimulateSpec ga = without_atmosphere(aga);

@@ -235,7 +235,7 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     // The base itself must be a valid job: its errors name spec.base.spec.*.
     json base_norm;
     try {
-        base_norm = validate_job(s.base, current_file_policy(), current_limits());
+        base_norm = validate_job(s.base, current_file_policy(), current_limits(), current_ephemeris());
     } catch (const ValidationError& e) {
         throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()), e.what());
     }
@@ -294,7 +294,7 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     if (check_cases) {
         for (std::size_t k = 0; k < s.cases; ++k) {
             try {
-                validate_job(case_job(s, k), current_file_policy(), current_limits());
+                validate_job(case_job(s, k), current_file_policy(), current_limits(), current_ephemeris());
             } catch (const ValidationError& e) {
                 throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()),
                                       "case " + std::to_string(k) + " of " + std::to_string(s.cases) + " (" +

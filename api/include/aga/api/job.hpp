@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "aga/api/file_policy.hpp"
+#include "aga/api/job_index.hpp"
 #include "aga/api/limits.hpp"
 
 namespace aga::ephemeris {
@@ -120,6 +121,15 @@ struct JobType {
     // without knowing their shape; `run` of such a type does the same in-process on threads.
     std::function<std::vector<json>(const json& spec)> tasks;
     std::function<JobOutput(const json& spec, const std::vector<TaskResult>& results)> aggregate;
+
+    // Optional hooks for the daemon's store, which knows no result shape (aga/api/job_index.hpp).
+    // index_result: the results-table row of a succeeded job {"type", "name", "spec"} from its
+    // result document; unset: flight_result_index, the reading every type here shares.
+    std::function<ResultIndex(const json& job, const json& result)> index_result;
+    // resolve_references: replaces references to other jobs in a posted spec (before validation)
+    // by what they stand for, fetching those jobs through `fetch`; throws ValidationError naming
+    // the reference. Unset: a spec refers to no other job.
+    std::function<void(json& spec, const FetchJob& fetch)> resolve_references;
 };
 
 // The registry. Types register themselves from their own translation unit (see
@@ -131,8 +141,25 @@ std::vector<std::string> job_type_names();
 // (spec validated, defaults filled in). Throws ValidationError with field "type", "name", "spec..".
 // File-taking keys are read under `files` (refused by default); the normalised job holds their
 // content inline, so it runs without reading files again.
+// `eph`: the kernels loaded by `agad --kernels` / `aga --kernels` (null: the built-in ephemeris),
+// as JobContext::ephemeris gives them to a run.
 json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse(),
-                  const JobLimits& limits = {});
+                  const JobLimits& limits = {}, const aga::ephemeris::Ephemeris* eph = nullptr);
+
+// The ephemeris of the job being validated or run, for the spec readers, which have no
+// JobContext: validate_job's `eph`, run_job's ctx.ephemeris (null: the built-in one). Set for a
+// scope like FilePolicyScope and LimitsScope; there is no process-wide default.
+const aga::ephemeris::Ephemeris* current_ephemeris();
+class EphemerisScope {
+public:
+    explicit EphemerisScope(const aga::ephemeris::Ephemeris* eph);
+    ~EphemerisScope();
+    EphemerisScope(const EphemerisScope&) = delete;
+    EphemerisScope& operator=(const EphemerisScope&) = delete;
+
+private:
+    const aga::ephemeris::Ephemeris* m_previous;
+};
 
 // Validates (under ctx.files) then runs. Throws ValidationError, Cancelled, or std::exception for a failed
 // run.

@@ -32,12 +32,6 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path = "spe
 // built in), "builtin", or "kernels" (an error when none are loaded).
 const aga::ephemeris::Ephemeris& builtin_ephemeris();
 
-// The kernels a program loaded at start-up (`agad --kernels`, `aga --kernels`): used when a spec is
-// read without an explicit ephemeris (validation, or a JobContext without one). Set it before
-// serving; it is read from many threads afterwards.
-void set_default_ephemeris(std::shared_ptr<const aga::ephemeris::Ephemeris> eph);
-std::shared_ptr<const aga::ephemeris::Ephemeris> default_ephemeris();
-
 // Summary document of one pass (CONTRACT.md `simulate` summary keys).
 // What became of a pass: "flyby" (left the body on a hyperbola), "captured" (bound to the body or
 // trapped in the atmosphere), "impact", "time_limit". A job can succeed with any of them.

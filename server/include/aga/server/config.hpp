@@ -1,12 +1,17 @@
 #pragma once
 // Settings of the daemon, filled from the command line (CONTRACT.md, "Programs").
 #include <cstddef>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "aga/api/file_policy.hpp"
 #include "aga/api/limits.hpp"
+
+namespace aga::ephemeris {
+class Ephemeris;
+}
 #ifndef AGA_DEFAULT_WEB_ROOT
 #define AGA_DEFAULT_WEB_ROOT ""
 #endif
@@ -21,8 +26,10 @@ struct ServerConfig {
     int port = 8470;  // 0 asks the kernel for an ephemeral port
     std::string db_path = "./aga.db";
     unsigned workers = 0;  // 0 -> std::thread::hardware_concurrency()
-    // Recorded and passed on to the job layer once the ephemeris integration lands.
+    // --kernels: the path, and the kernels main() loaded from it before serving (null: none),
+    // which every job's JobContext::ephemeris and every validation get.
     std::optional<std::string> kernels_path;
+    std::shared_ptr<const aga::ephemeris::Ephemeris> ephemeris;
     std::optional<std::string> token;
 
     std::size_t max_body_bytes = 1 << 20;

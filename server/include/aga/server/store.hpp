@@ -251,14 +251,4 @@ bool is_postgres_uri(const std::string& db);
 // Opens the store `db` names (see is_postgres_uri), migrated to the latest schema version.
 std::unique_ptr<Store> open_store(const std::string& db, StoreOptions options = {});
 
-// Summary columns extracted from a result document (exposed for the migration and tests).
-json summary_columns(const json& result);
-// The names of those columns, in schema order (both stores create them in this order).
-extern const std::vector<std::string> k_summary_columns;
-// The body a job's spec names ("body": "Mars" or {"name": "Mars", ...}), for the results index.
-std::optional<std::string> body_name(const json& job);
-// The outcome of a result's AGA pass (or its only pass) for the results.outcome column:
-// summary.outcome as the job layer wrote it, else read from an older document's exit_reason.
-std::optional<std::string> result_outcome(const json& doc);
-
 }  // namespace aga::server
