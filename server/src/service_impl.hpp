@@ -1,0 +1,142 @@
+#pragma once
+// agad's service, inside (server/src only): the state of Service::Impl and the routes' shared
+// helpers. The routes are split by concern, each file adding its own to the one table that
+// Service::Impl::match walks once per request:
+//   service.cpp        the table, matching, the HTTP server's configuration, start and stop
+//   http_errors.cpp    error documents, exceptions to HTTP errors, request checks, replies
+//   job_routes.cpp     submitting (one and batch), status, results, trajectories, cancel, cases
+//   results_routes.cpp GET /v1/results (filters, cursor, inputs)
+//   viewer_routes.cpp  the viewer page and assets, the examples, the JSON Schemas
+//   info_routes.cpp    health, version, metrics
+#include <fcntl.h>
+#include <httplib.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "aga/server/log.hpp"
+#include "aga/server/metrics.hpp"
+#include "aga/server/service.hpp"
+#include "aga/server/store.hpp"
+#include "aga/server/viewer.hpp"
+#include "aga/server/worker_pool.hpp"
+#include "guarded_http.hpp"
+
+namespace aga::server {
+
+using json = nlohmann::json;
+using Params = std::smatch;
+
+// --- replies and request parameters (http_errors.cpp)
+void send_json(httplib::Response& res, int status, const json& body);
+void send_error(httplib::Response& res, const HttpError& e);
+// The error code of a status cpp-httplib answers by itself ("payload_too_large", ...).
+const char* status_reason_code(int status);
+// A request that came with a body the handler did not read (answered before routing).
+bool has_body(const httplib::Request& req);
+std::optional<std::string> param(const httplib::Request& req, const char* key);
+// ?limit=N in [1, max] (default min(100, max)); 400 naming 'limit' otherwise.
+int limit_param(const httplib::Request& req, int max);
+json optional_time(const std::optional<long long>& ms);
+
+// An exclusive lock on DB.lock for the daemon's lifetime: a second agad on the same database
+// would take the first one's running jobs for crashed ones and run them again. The kernel
+// drops the lock when the process dies, kill -9 included, so a restart is never blocked.
+class DatabaseLock {
+public:
+    // A PostgreSQL store is shared by design (leases keep hosts apart): no lock file then.
+    explicit DatabaseLock(const std::string& db_path) : m_path(db_path + ".lock") {
+        if (is_postgres_uri(db_path)) return;
+        m_fd = ::open(m_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        if (m_fd < 0) throw std::runtime_error("cannot open " + m_path + ": " + std::strerror(errno));
+        if (::flock(m_fd, LOCK_EX | LOCK_NB) != 0) {
+            ::close(m_fd);
+            throw std::runtime_error("another agad is using " + db_path + " (" + m_path + " is locked)");
+        }
+    }
+    ~DatabaseLock() {
+        if (m_fd >= 0) ::close(m_fd);
+    }
+    DatabaseLock(const DatabaseLock&) = delete;
+    DatabaseLock& operator=(const DatabaseLock&) = delete;
+
+private:
+    std::string m_path;
+    int m_fd = -1;
+};
+
+struct Service::Impl {
+    using Handler = std::function<void(const httplib::Request&, httplib::Response&, const Params&)>;
+    struct Route {
+        std::string method;
+        std::regex pattern;
+        std::string label;
+        Handler handler;
+    };
+
+    ServerConfig config;
+    DatabaseLock lock;
+    std::unique_ptr<Store> store_owner;
+    Store& store;
+    Metrics metrics;
+    WorkerPool workers;
+    Viewer viewer;           // issue 16
+    GuardedHttpServer http;  // headers wait in a poller, not in an HTTP thread
+    std::vector<Route> routes;
+    int port = -1;
+    std::atomic<bool> stop_requested{false};
+    std::atomic<bool> finished{false};
+
+    explicit Impl(ServerConfig c);
+
+    // The route the pre-routing handler matched for the request this thread handles, with its
+    // captures (cpp-httplib runs both on one thread): dispatch runs it without matching again.
+    static thread_local const Route* t_matched;
+    static thread_local std::smatch t_params;
+
+    // --- the route table (service.cpp)
+    void route(const std::string& method, const std::string& pattern, const std::string& label, Handler h);
+    void add_routes();
+    // The route for a request, or nullptr after answering 404 or 405 itself.
+    const Route* match(const httplib::Request& req, httplib::Response& res, std::smatch& m);
+    void dispatch(const httplib::Request& req, httplib::Response& res);
+    std::optional<HttpError> check_token(const httplib::Request& req) const;
+    void configure_http();
+
+    // --- jobs (job_routes.cpp)
+    void add_job_routes();
+    void add_study_routes();
+    JobRecord require_job(const std::string& id);
+    void require_succeeded(const JobRecord& rec);
+    json status_document(const JobRecord& r);
+    void resolve_references(json& body);
+    json validate_cheaply(const json& body);
+    void submit(const httplib::Request& req, httplib::Response& res);
+    SubmitRequest submit_request(const json& job, const std::optional<std::string>& key);
+    void submit_batch(const httplib::Request& req, httplib::Response& res);
+    void remove(const httplib::Request& req, httplib::Response& res, const std::string& id);
+    void trajectory(const httplib::Request& req, httplib::Response& res, const std::string& id);
+
+    // --- the results index (results_routes.cpp)
+    void add_results_route();
+
+    // --- the viewer and the schemas (viewer_routes.cpp)
+    static bool is_public_viewer_path(const std::string& path);
+    void add_viewer_routes();
+
+    // --- health, version, metrics (info_routes.cpp)
+    void add_info_routes();
+    void add_metrics_route();
+    std::string host_metrics();
+};
+
+}  // namespace aga::server
