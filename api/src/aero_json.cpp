@@ -133,92 +133,71 @@ aero::WaveriderParameters read_geometry_parameters(const Reader& g) {
     return p;
 }
 
-ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form) {
-    const Reader r(obj, path);
-    ParsedAero out;
-    json& norm = out.normalized;
-    if (vehicle_form) {
-        r.allow_only({"model", "geometry", "angle_of_attack", "grids", "mesh", "continuum", "free_molecular",
-                      "bridging_log10_offset", "databases"});
-        r.choice("model", "waverider", {"waverider"});
-        norm["model"] = "waverider";
-    } else {
-        r.allow_only({"geometry", "grids", "mesh", "continuum", "free_molecular", "bridging_log10_offset",
-                      "databases", "outputs"});
-    }
-    aero::WaveriderSettings& s = out.settings;
+namespace {
 
-    // Geometry.
-    const Reader g = r.object("geometry");
-    out.geometry_type = g.choice("type", "waverider", {"waverider", "mesh"});
-    if (out.geometry_type == "waverider") {
-        s.geometry = read_geometry_parameters(g);
-        norm["geometry"] = {{"type", "waverider"},
-                            {"width_m", s.geometry.width_m},
-                            {"length_m", s.geometry.length_m},
-                            {"n", s.geometry.n},
-                            {"wedge_angle_deg", s.geometry.wedge_angle_rad / deg},
-                            {"shock_angle_deg", s.geometry.shock_angle_rad / deg}};
-    } else {
-        g.allow_only({"type", "format", "path", "text", "base64", "reference_area_m2", "length_m"});
-        // The mesh: inline as "text" (ASCII STL or SPARTA) or "base64", or a file "path" read under
-        // the caller's file policy; the normalised spec keeps it inline.
-        if (g.has("base64") && (g.has("text") || g.has("path")))
-            g.fail("base64", "give one of 'path', 'text' and 'base64'");
-        std::string text, source_key;
-        if (g.has("base64")) {
-            try {
-                text = decode_base64(g.string("base64"));
-            } catch (const std::invalid_argument& e) {
-                g.fail("base64", "'" + g.field("base64") + "': " + e.what());
-            }
-            source_key = "base64";
-        } else {
-            Content c = content_of(g, "path", "text");
-            text = std::move(c.text);
-            source_key = c.key;
-        }
-        out.mesh_path = g.has("path") ? g.string("path") : std::string();
-        const bool stl_ext =
-            (out.mesh_path.size() > 4 && (out.mesh_path.substr(out.mesh_path.size() - 4) == ".stl" ||
-                                          out.mesh_path.substr(out.mesh_path.size() - 4) == ".STL")) ||
-            (out.mesh_path.empty() && text.compare(0, 5, "solid") == 0);
-        out.mesh_format = g.choice("format", stl_ext ? "stl" : "sparta", {"stl", "sparta"});
-        out.mesh_reference_area_m2 = g.number("reference_area_m2", Range::positive());
-        out.mesh_length_m = g.number("length_m", Range::positive());
-        std::istringstream is(text);
+// A mesh geometry: the surface read, checked watertight, oriented and its base found.
+void read_mesh_geometry(const Reader& g, ParsedAero& out, json& norm) {
+    g.allow_only({"type", "format", "path", "text", "base64", "reference_area_m2", "length_m"});
+    // The mesh: inline as "text" (ASCII STL or SPARTA) or "base64", or a file "path" read under
+    // the caller's file policy; the normalised spec keeps it inline.
+    if (g.has("base64") && (g.has("text") || g.has("path")))
+        g.fail("base64", "give one of 'path', 'text' and 'base64'");
+    std::string text, source_key;
+    if (g.has("base64")) {
         try {
-            out.mesh = out.mesh_format == "stl" ? aero::read_stl(is) : aero::read_sparta_surface(is);
-        } catch (const aero::MeshFormatError& e) {
-            g.fail(source_key, "'" + g.field(source_key) + "': " + e.what());
+            text = decode_base64(g.string("base64"));
+        } catch (const std::invalid_argument& e) {
+            g.fail("base64", "'" + g.field("base64") + "': " + e.what());
         }
-        const aero::WatertightReport report = aero::check_watertight(out.mesh);
-        if (!report.ok())
-            g.fail(source_key, "the mesh '" + g.field(source_key) +
-                                   "' is not watertight (every edge must be shared by exactly two "
-                                   "consistently oriented triangles): " +
-                                   report.message);
-        aero::orient_outward(out.mesh);
-        // Imported files carry no part names: flat aft-facing triangles (outward normal within
-        // 1.2 deg of -X_B) are taken as the base, which receives Eq. (4.16).
-        out.mesh.parts.assign(out.mesh.size(), aero::SurfacePart::other);
-        for (std::size_t i = 0; i < out.mesh.size(); ++i) {
-            const auto& t = out.mesh.triangles[i];
-            const Eigen::Vector3d& a = out.mesh.vertices[static_cast<std::size_t>(t[0])];
-            const Eigen::Vector3d nrm = (out.mesh.vertices[static_cast<std::size_t>(t[1])] - a)
-                                            .cross(out.mesh.vertices[static_cast<std::size_t>(t[2])] - a);
-            if (nrm.norm() > 0.0 && nrm.x() / nrm.norm() < -0.99978)
-                out.mesh.parts[i] = aero::SurfacePart::base;
-        }
-        out.content_key = std::to_string(std::hash<std::string>{}(text)) + ":" + std::to_string(text.size());
-        norm["geometry"] = {{"type", "mesh"},
-                            {"format", out.mesh_format},
-                            {"text", text},
-                            {"reference_area_m2", out.mesh_reference_area_m2},
-                            {"length_m", out.mesh_length_m}};
+        source_key = "base64";
+    } else {
+        Content c = content_of(g, "path", "text");
+        text = std::move(c.text);
+        source_key = c.key;
     }
+    out.mesh_path = g.has("path") ? g.string("path") : std::string();
+    const bool stl_ext =
+        (out.mesh_path.size() > 4 && (out.mesh_path.substr(out.mesh_path.size() - 4) == ".stl" ||
+                                      out.mesh_path.substr(out.mesh_path.size() - 4) == ".STL")) ||
+        (out.mesh_path.empty() && text.compare(0, 5, "solid") == 0);
+    out.mesh_format = g.choice("format", stl_ext ? "stl" : "sparta", {"stl", "sparta"});
+    out.mesh_reference_area_m2 = g.number("reference_area_m2", Range::positive());
+    out.mesh_length_m = g.number("length_m", Range::positive());
+    std::istringstream is(text);
+    try {
+        out.mesh = out.mesh_format == "stl" ? aero::read_stl(is) : aero::read_sparta_surface(is);
+    } catch (const aero::MeshFormatError& e) {
+        g.fail(source_key, "'" + g.field(source_key) + "': " + e.what());
+    }
+    const aero::WatertightReport report = aero::check_watertight(out.mesh);
+    if (!report.ok())
+        g.fail(source_key, "the mesh '" + g.field(source_key) +
+                               "' is not watertight (every edge must be shared by exactly two "
+                               "consistently oriented triangles): " +
+                               report.message);
+    aero::orient_outward(out.mesh);
+    // Imported files carry no part names: flat aft-facing triangles (outward normal within
+    // 1.2 deg of -X_B) are taken as the base, which receives Eq. (4.16).
+    out.mesh.parts.assign(out.mesh.size(), aero::SurfacePart::other);
+    for (std::size_t i = 0; i < out.mesh.size(); ++i) {
+        const auto& t = out.mesh.triangles[i];
+        const Eigen::Vector3d& a = out.mesh.vertices[static_cast<std::size_t>(t[0])];
+        const Eigen::Vector3d nrm = (out.mesh.vertices[static_cast<std::size_t>(t[1])] - a)
+                                        .cross(out.mesh.vertices[static_cast<std::size_t>(t[2])] - a);
+        if (nrm.norm() > 0.0 && nrm.x() / nrm.norm() < -0.99978) out.mesh.parts[i] = aero::SurfacePart::base;
+    }
+    out.content_key = std::to_string(std::hash<std::string>{}(text)) + ":" + std::to_string(text.size());
+    norm["geometry"] = {{"type", "mesh"},
+                        {"format", out.mesh_format},
+                        {"text", text},
+                        {"reference_area_m2", out.mesh_reference_area_m2},
+                        {"length_m", out.mesh_length_m}};
+}
 
-    // Grids.
+// The databases' grids and the waverider's panels, with the bound on their product.
+void read_grids(const Reader& r, ParsedAero& out) {
+    aero::WaveriderSettings& s = out.settings;
+    json& norm = out.normalized;
     const aero::DatabaseGrids dg = aero::default_grids();
     if (const auto gr = r.optional_object("grids")) {
         gr->allow_only({"alpha_deg", "mach", "speed_ratio"});
@@ -252,7 +231,12 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
         r.fail(r.has("grids") ? "grids" : "mesh", "the databases would need " +
                                                       std::to_string(panels * points) +
                                                       " panel evaluations; at most 2e9 are allowed");
+}
 
+// The continuum (Eq. 4.9 on) and free-molecular (Eq. 4.17 on) settings and the bridging offset.
+void read_regimes(const Reader& r, ParsedAero& out) {
+    aero::WaveriderSettings& s = out.settings;
+    json& norm = out.normalized;
     if (const auto c = r.optional_object("continuum")) {
         c->allow_only({"gamma", "base_pressure", "skin_friction_coefficient"});
         s.continuum.gamma = c->number("gamma", 1.4, {1.0, 3.0, false, true});
@@ -277,74 +261,116 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
                               {"shadow_lee_panels", s.free_molecular.shadow_lee_panels}};
     s.bridging_log10_offset = r.number("bridging_log10_offset", 2.0, Range::closed(0.0, 4.0));
     norm["bridging_log10_offset"] = s.bridging_log10_offset;
+}
 
-    {
-        if (const auto d = r.optional_object("databases")) {
-            d->allow_only({"continuum_file", "free_molecular_file", "continuum_csv", "free_molecular_csv",
-                           "free_molecular_dsmc"});
-            json dn = json::object();
-            for (const std::string prefix : {"continuum", "free_molecular"}) {
-                if (!d->has(prefix + "_file") && !d->has(prefix + "_csv")) continue;
-                const Content content = content_of(*d, prefix + "_file", prefix + "_csv");
-                const std::string& key = content.key;
-                const std::string where = "'" + d->field(key) + "': ";
-                std::istringstream is(content.text);
-                aero::AeroDatabase db;
-                try {
-                    db = aero::read_database_csv(is);
-                    db.check();
-                } catch (const aero::DatabaseFormatError& e) {
-                    d->fail(key, where + e.what() + " (columns: alpha_deg, mach|speed_ratio, cl, cd[, cs])");
-                } catch (const std::invalid_argument& e) {
-                    d->fail(key, where + e.what());
-                }
-                const bool is_continuum = prefix == "continuum";
-                if (is_continuum && db.axis != aero::DatabaseAxis::mach)
-                    d->fail(key, where + "a continuum database needs a 'mach' column");
-                if (!is_continuum && db.axis == aero::DatabaseAxis::mach)
-                    d->fail(
-                        key,
+// Databases given in place of the computed ones (CSV, or DSMC points for the free-molecular one).
+void read_databases(const Reader& r, ParsedAero& out) {
+    aero::WaveriderSettings& s = out.settings;
+    json& norm = out.normalized;
+    if (const auto d = r.optional_object("databases")) {
+        d->allow_only({"continuum_file", "free_molecular_file", "continuum_csv", "free_molecular_csv",
+                       "free_molecular_dsmc"});
+        json dn = json::object();
+        for (const std::string prefix : {"continuum", "free_molecular"}) {
+            if (!d->has(prefix + "_file") && !d->has(prefix + "_csv")) continue;
+            const Content content = content_of(*d, prefix + "_file", prefix + "_csv");
+            const std::string& key = content.key;
+            const std::string where = "'" + d->field(key) + "': ";
+            std::istringstream is(content.text);
+            aero::AeroDatabase db;
+            try {
+                db = aero::read_database_csv(is);
+                db.check();
+            } catch (const aero::DatabaseFormatError& e) {
+                d->fail(key, where + e.what() + " (columns: alpha_deg, mach|speed_ratio, cl, cd[, cs])");
+            } catch (const std::invalid_argument& e) {
+                d->fail(key, where + e.what());
+            }
+            const bool is_continuum = prefix == "continuum";
+            if (is_continuum && db.axis != aero::DatabaseAxis::mach)
+                d->fail(key, where + "a continuum database needs a 'mach' column");
+            if (!is_continuum && db.axis == aero::DatabaseAxis::mach)
+                d->fail(key,
                         where + "a free-molecular database needs a 'speed_ratio' or 'velocity_mps' column");
-                (is_continuum ? out.continuum_file : out.free_molecular_file) = db;
-                out.content_key +=
-                    "|" + prefix + ":" + std::to_string(std::hash<std::string>{}(content.text));
-                dn[prefix + "_csv"] = content.text;
-            }
-            if (d->has("free_molecular_dsmc")) {
-                if (d->has("free_molecular_file") || d->has("free_molecular_csv"))
-                    d->fail(
-                        "free_molecular_dsmc",
+            (is_continuum ? out.continuum_file : out.free_molecular_file) = db;
+            out.content_key += "|" + prefix + ":" + std::to_string(std::hash<std::string>{}(content.text));
+            dn[prefix + "_csv"] = content.text;
+        }
+        if (d->has("free_molecular_dsmc")) {
+            if (d->has("free_molecular_file") || d->has("free_molecular_csv"))
+                d->fail("free_molecular_dsmc",
                         "give either 'free_molecular_file' (or '_csv') or 'free_molecular_dsmc', not both");
-                const double s_ref = out.geometry_type == "mesh" ? out.mesh_reference_area_m2
-                                                                 : aero::waverider_planform_area(s.geometry);
-                json dsmc_norm;
-                out.free_molecular_file =
-                    read_dsmc(d->object("free_molecular_dsmc"), s_ref, dsmc_norm, out.content_key);
-                dn["free_molecular_dsmc"] = dsmc_norm;
-            }
-            norm["databases"] = dn;
+            const double s_ref = out.geometry_type == "mesh" ? out.mesh_reference_area_m2
+                                                             : aero::waverider_planform_area(s.geometry);
+            json dsmc_norm;
+            out.free_molecular_file =
+                read_dsmc(d->object("free_molecular_dsmc"), s_ref, dsmc_norm, out.content_key);
+            dn["free_molecular_dsmc"] = dsmc_norm;
         }
+        norm["databases"] = dn;
     }
+}
+
+// The vehicle form's angle of attack: "max_ld" (default) or degrees inside the alpha grid.
+void read_angle_of_attack(const Reader& r, ParsedAero& out) {
+    const aero::WaveriderSettings& s = out.settings;
+    json& norm = out.normalized;
+    // Angle of attack: "max_ld" (default) or degrees inside the alpha grid.
+    const double lo =
+        out.continuum_file ? out.continuum_file->alpha_rad.front() / deg : s.grids.alpha_deg.front();
+    const double hi =
+        out.continuum_file ? out.continuum_file->alpha_rad.back() / deg : s.grids.alpha_deg.back();
+    if (!r.has("angle_of_attack") ||
+        (r.raw("angle_of_attack").is_string() && r.string("angle_of_attack") == "max_ld")) {
+        out.alpha_is_max_ld = true;
+        norm["angle_of_attack"] = "max_ld";
+    } else if (r.raw("angle_of_attack").is_number()) {
+        out.alpha_is_max_ld = false;
+        out.alpha_deg = r.number("angle_of_attack", Range::closed(lo, hi));
+        norm["angle_of_attack"] = out.alpha_deg;
+    } else {
+        r.fail("angle_of_attack", "'" + r.field("angle_of_attack") +
+                                      "' must be \"max_ld\" or a number of degrees in [" +
+                                      std::to_string(lo) + ", " + std::to_string(hi) + "] (the alpha grid)");
+    }
+}
+
+}  // namespace
+
+ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form) {
+    const Reader r(obj, path);
+    ParsedAero out;
+    json& norm = out.normalized;
     if (vehicle_form) {
-        // Angle of attack: "max_ld" (default) or degrees inside the alpha grid.
-        const double lo =
-            out.continuum_file ? out.continuum_file->alpha_rad.front() / deg : s.grids.alpha_deg.front();
-        const double hi =
-            out.continuum_file ? out.continuum_file->alpha_rad.back() / deg : s.grids.alpha_deg.back();
-        if (!r.has("angle_of_attack") ||
-            (r.raw("angle_of_attack").is_string() && r.string("angle_of_attack") == "max_ld")) {
-            out.alpha_is_max_ld = true;
-            norm["angle_of_attack"] = "max_ld";
-        } else if (r.raw("angle_of_attack").is_number()) {
-            out.alpha_is_max_ld = false;
-            out.alpha_deg = r.number("angle_of_attack", Range::closed(lo, hi));
-            norm["angle_of_attack"] = out.alpha_deg;
-        } else {
-            r.fail("angle_of_attack",
-                   "'" + r.field("angle_of_attack") + "' must be \"max_ld\" or a number of degrees in [" +
-                       std::to_string(lo) + ", " + std::to_string(hi) + "] (the alpha grid)");
-        }
+        r.allow_only({"model", "geometry", "angle_of_attack", "grids", "mesh", "continuum", "free_molecular",
+                      "bridging_log10_offset", "databases"});
+        r.choice("model", "waverider", {"waverider"});
+        norm["model"] = "waverider";
+    } else {
+        r.allow_only({"geometry", "grids", "mesh", "continuum", "free_molecular", "bridging_log10_offset",
+                      "databases", "outputs"});
     }
+    aero::WaveriderSettings& s = out.settings;
+
+    // Geometry.
+    const Reader g = r.object("geometry");
+    out.geometry_type = g.choice("type", "waverider", {"waverider", "mesh"});
+    if (out.geometry_type == "waverider") {
+        s.geometry = read_geometry_parameters(g);
+        norm["geometry"] = {{"type", "waverider"},
+                            {"width_m", s.geometry.width_m},
+                            {"length_m", s.geometry.length_m},
+                            {"n", s.geometry.n},
+                            {"wedge_angle_deg", s.geometry.wedge_angle_rad / deg},
+                            {"shock_angle_deg", s.geometry.shock_angle_rad / deg}};
+    } else {
+        read_mesh_geometry(g, out, norm);
+    }
+
+    read_grids(r, out);
+    read_regimes(r, out);
+    read_databases(r, out);
+    if (vehicle_form) read_angle_of_attack(r, out);
     return out;
 }
 

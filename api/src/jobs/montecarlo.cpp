@@ -2,6 +2,7 @@
 // atmosphere and the aerodynamics (Section 9.3), in parallel, with end-condition statistics
 // against the reference in the layout of Table 9.1.
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -11,7 +12,9 @@
 
 #include "aga/api/jobs.hpp"
 #include "aga/api/simulate_spec.hpp"
+#include "aga/atmosphere.hpp"
 #include "aga/constants.hpp"
+#include "aga/flight_parameters.hpp"
 #include "aga/planning/planner.hpp"
 
 namespace aga::api {
@@ -27,6 +30,7 @@ const std::vector<std::string> dispersion_keys = {"flight_path_angle_deg", "velo
 struct MonteCarloSpec {
     json base;  // the simulate spec (with control) every sample starts from
     SimulateSpec nominal;
+    SimulateSpec sample_base;  // `base` read: the settings every sample's draws are applied to
     std::size_t samples = 100;
     unsigned seed = 1;
     std::size_t threads = 0;
@@ -44,9 +48,11 @@ struct MonteCarloSpec {
         unsigned seed = 1;
     } tune;
     json normalized;
+    const aga::ephemeris::Ephemeris* eph = nullptr;  // the job's (null: built in)
 };
 
-MonteCarloSpec read_montecarlo_spec(const json& spec) {
+// `eph`: the job's ephemeris (JobContext::ephemeris; current_ephemeris() while validating).
+MonteCarloSpec read_montecarlo_spec(const json& spec, const aga::ephemeris::Ephemeris* eph) {
     if (!spec.is_object()) throw ValidationError("spec", "'spec' must be an object");
     MonteCarloSpec m;
     json base = json::object();
@@ -56,7 +62,8 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
             it.key() != "chunk_samples")
             base[it.key()] = it.value();
     const Reader r(spec, "spec");
-    m.nominal = read_simulate_spec(base, "spec", true);
+    m.eph = eph;
+    m.nominal = read_simulate_spec(base, "spec", true, eph);
     m.base = m.nominal.normalized;
     m.normalized = m.nominal.normalized;
     m.samples = r.whole("samples", 100.0, Range::closed(1.0, 1e6));
@@ -112,9 +119,11 @@ MonteCarloSpec read_montecarlo_spec(const json& spec) {
         m.base["perturbations"] = d.raw("perturbations");
         dn["perturbations"] = d.raw("perturbations");
     }
+    m.sample_base = m.nominal;
     if (d.has("atmosphere") || d.has("perturbations")) {
         try {
-            m.base = read_simulate_spec(m.base, "spec", true).normalized;
+            m.sample_base = read_simulate_spec(m.base, "spec", true, eph);
+            m.base = m.sample_base.normalized;
         } catch (ValidationError& e) {
             std::string f = e.field();
             if (f.rfind("spec.atmosphere", 0) == 0 || f.rfind("spec.perturbations", 0) == 0)
@@ -171,12 +180,156 @@ json sample_entry(std::size_t i, const json& summary, const json& dispersed) {
     return e;
 }
 
+// The atmosphere's settings as the simulate reader fills them from the normalised spec's
+// "atmosphere" (api/src/simulate_spec.cpp, read_atmosphere), so that a sample's density scale
+// builds the model the reader would build from the edited spec.
+AtmosphereSettings atmosphere_settings(const json& an, const BodyConstants& body) {
+    AtmosphereSettings as;
+    as.gas = gas_properties(body.composition, body.ratio_of_specific_heats);
+    as.exponential = body.atmosphere;
+    const std::string model = an.at("model").get<std::string>();
+    if (model == "none") {
+        as.model = AtmosphereSettings::Model::none;
+    } else if (model == "exponential") {
+        as.model = AtmosphereSettings::Model::exponential;
+        as.exponential.rho0_kg_m3 = an.at("rho0_kg_m3").get<double>();
+        as.exponential.h0_m = an.at("h0_m").get<double>();
+        as.exponential.scale_height_m = an.at("scale_height_m").get<double>();
+        as.exponential.temperature_k = an.at("temperature_k").get<double>();
+    } else {
+        as.model = AtmosphereSettings::Model::tabulated;
+        as.table.altitude_m = an.at("altitude_m").get<std::vector<double>>();
+        as.table.density_kg_m3 = an.at("density_kg_m3").get<std::vector<double>>();
+        as.table.temperature_k = an.at("temperature_k").get<std::vector<double>>();
+        if (an.contains("pressure_pa"))
+            as.table.pressure_pa = an.at("pressure_pa").get<std::vector<double>>();
+    }
+    as.density_scale = an.at("density_scale").get<double>();
+    return as;
+}
+
+// A sample's draws applied to the settings of the spec every sample starts from (issue 11: no
+// edit of the spec and no second reading of it per sample). Each value is the one the simulate
+// reader computed from the spec edited by the same draws (the old way, kept in reread() for a draw
+// outside the reader's ranges, so that the sample fails with the reader's own error): the entry
+// state from its flight parameters (read_initial_state), the density scale into a model built
+// from the same settings, and the coefficient scales.
+class Dispersion {
+public:
+    explicit Dispersion(const MonteCarloSpec& m) : m_m(m), m_base(m.sample_base) {
+        m_base.normalized = json();  // not needed by a sample, and a deep copy each time
+        const json& an = m.base["atmosphere"];
+        m_density0 = an.at("density_scale").get<double>();
+        m_cl0 = m.base["vehicle"].at("cl_scale").get<double>();
+        m_cd0 = m.base["vehicle"].at("cd_scale").get<double>();
+        if (on(2)) m_atmosphere = atmosphere_settings(an, m.sample_base.settings.body);
+    }
+
+    // The sample's spec and its dispersed values (the result's "dispersed").
+    std::pair<SimulateSpec, json> apply(const std::vector<double>& dr) const {
+        const MonteCarloSpec& m = m_m;
+        const json& st = m.base["initial_state"];
+        const auto factor = [](double v) { return std::max(0.05, 1.0 + v); };
+        const json fpa0 = st.value("flight_path_angle_deg", json(nullptr));
+        const json v0 = st.value("velocity_mps", json(nullptr));
+        const double fpa = on(0) ? fpa0.get<double>() + dr[0] : 0.0;
+        const double v = on(1) ? v0.get<double>() + dr[1] : 0.0;
+        const double density = on(2) ? m_density0 * factor(dr[2]) : m_density0;
+        const double cl = on(3) ? m_cl0 * factor(dr[3]) : m_cl0;
+        const double cd = on(4) ? m_cd0 * factor(dr[4]) : m_cd0;
+        json dj = {{"flight_path_angle_deg", on(0) ? json(fpa) : fpa0},
+                   {"velocity_mps", on(1) ? json(v) : v0},
+                   {"density_scale", density},
+                   {"cl_scale", cl},
+                   {"cd_scale", cd}};
+        // The reader's ranges (simulate_spec.cpp): outside them its error names the field.
+        const bool in_range = (!on(0) || (fpa >= -90.0 && fpa <= 90.0)) &&
+                              (!on(1) || (v >= 1.0 && v <= 1e6)) && (!on(3) || (cl > 0.0 && cl <= 100.0)) &&
+                              (!on(4) || (cd > 0.0 && cd <= 100.0));
+        if (!in_range) return {reread(dr), dj};
+        SimulateSpec s = m_base;
+        if (on(0) || on(1)) {
+            FlightParameters fp;
+            fp.altitude_m = st.at("altitude_m").get<double>();
+            fp.speed_mps = on(1) ? v : v0.get<double>();
+            fp.latitude_rad = st.at("latitude_deg").get<double>() * deg;
+            fp.longitude_rad = st.at("longitude_deg").get<double>() * deg;
+            fp.flight_path_angle_rad = (on(0) ? fpa : fpa0.get<double>()) * deg;
+            fp.heading_rad = st.at("heading_deg").get<double>() * deg;
+            const BodyConstants& body = s.settings.body;
+            const double reference_radius =
+                body.geodetic_altitude
+                    ? radius_at_altitude_m(body, fp.latitude_rad, fp.altitude_m) - fp.altitude_m
+                    : body.radius_m;
+            s.settings.initial_state = inertial_state(
+                fp, 0.0, body.rotation_rate_rad_s, reference_radius,
+                st.at("velocity_frame") == "inertial" ? VelocityFrame::inertial : VelocityFrame::rotating);
+        }
+        if (on(2)) {
+            AtmosphereSettings as = *m_atmosphere;
+            as.density_scale = density;
+            s.settings.atmosphere = make_atmosphere(as);
+        }
+        s.settings.vehicle.cl_scale = cl;
+        s.settings.vehicle.cd_scale = cd;
+        return {std::move(s), dj};
+    }
+
+private:
+    bool on(std::size_t k) const { return m_m.sigma[k] > 0 || m_m.offset[k] != 0; }
+
+    // The spec edited by the draws and read again: the reader's error for a value out of range.
+    SimulateSpec reread(const std::vector<double>& dr) const {
+        const MonteCarloSpec& m = m_m;
+        json sj = m.base;
+        auto& st = sj["initial_state"];
+        if (on(0)) st["flight_path_angle_deg"] = st["flight_path_angle_deg"].get<double>() + dr[0];
+        if (on(1)) st["velocity_mps"] = st["velocity_mps"].get<double>() + dr[1];
+        auto scale = [&](json& obj, const char* key, double v) {
+            obj[key] = (obj.contains(key) ? obj[key].get<double>() : 1.0) * std::max(0.05, 1.0 + v);
+        };
+        if (on(2)) scale(sj["atmosphere"], "density_scale", dr[2]);
+        if (on(3)) scale(sj["vehicle"], "cl_scale", dr[3]);
+        if (on(4)) scale(sj["vehicle"], "cd_scale", dr[4]);
+        return read_simulate_spec(sj, "spec", true, m.eph);
+    }
+
+    const MonteCarloSpec& m_m;
+    SimulateSpec m_base;
+    double m_density0 = 1.0, m_cl0 = 1.0, m_cd0 = 1.0;
+    std::optional<AtmosphereSettings> m_atmosphere;
+};
+
+// What the statistics need of a sample: its end conditions of stat_keys (absent: not a number)
+// and its exit reason. Issue 17: a run that does not keep its samples holds only these, not a
+// JSON entry per sample (~1.8 kB each, 16 MB for 10,000).
+struct SampleStats {
+    std::array<std::optional<double>, 6> values;
+    std::optional<std::string> exit_reason;
+};
+
+SampleStats stats_of(const json& entry) {
+    SampleStats st;
+    for (std::size_t k = 0; k < stat_keys.size(); ++k)
+        if (entry.contains(stat_keys[k]) && entry[stat_keys[k]].is_number())
+            st.values[k] = entry[stat_keys[k]].get<double>();
+    if (entry.contains("exit_reason") && entry["exit_reason"].is_string())
+        st.exit_reason = entry["exit_reason"].get<std::string>();
+    return st;
+}
+
+// The samples of a run in order: their statistics, and their entries when they are kept.
+struct Outcomes {
+    std::vector<SampleStats> stats;
+    std::vector<json> entries;
+};
+
 // What every sample shares: the reference pass, the drag profile and the dispersions drawn.
 // Built the same way by the whole job and by each chunk of it, so a chunk flies exactly the
 // samples the whole job would.
 class Samples {
 public:
-    Samples(MonteCarloSpec& m, std::size_t draws_needed, const JobContext& ctx) : m_m(m) {
+    Samples(MonteCarloSpec& m, std::size_t draws_needed, const JobContext& ctx) : m_m(m), m_dispersion(m) {
         // The reference: the drag profile is recorded once on the nominal pass (nominal state,
         // atmosphere and coefficients) and shared by every sample.
         SimulateSpec& nom = m.nominal;
@@ -206,22 +359,8 @@ public:
 
     // One dispersed sample flown with the tracker's gains (ζ, ω): its summary and dispersed values.
     std::pair<json, json> fly(std::size_t i, double zeta, double omega) {
-        const MonteCarloSpec& m = m_m;
-        const SimulateSpec& nom = m.nominal;
-        json sj = m.base;
-        const auto& dr = m_draws[i];
-        json dj = json::object();
-        auto& st = sj["initial_state"];
-        if (m.sigma[0] > 0 || m.offset[0] != 0)
-            st["flight_path_angle_deg"] = st["flight_path_angle_deg"].get<double>() + dr[0];
-        if (m.sigma[1] > 0 || m.offset[1] != 0) st["velocity_mps"] = st["velocity_mps"].get<double>() + dr[1];
-        auto scale = [&](json& obj, const char* key, double v) {
-            obj[key] = (obj.contains(key) ? obj[key].get<double>() : 1.0) * std::max(0.05, 1.0 + v);
-        };
-        if (m.sigma[2] > 0 || m.offset[2] != 0) scale(sj["atmosphere"], "density_scale", dr[2]);
-        if (m.sigma[3] > 0 || m.offset[3] != 0) scale(sj["vehicle"], "cl_scale", dr[3]);
-        if (m.sigma[4] > 0 || m.offset[4] != 0) scale(sj["vehicle"], "cd_scale", dr[4]);
-        SimulateSpec s = read_simulate_spec(sj);
+        const SimulateSpec& nom = m_m.nominal;
+        auto [s, dj] = m_dispersion.apply(m_draws[i]);
         if (m_drag_ref) {
             s.control.drag_reference = m_drag_ref;
             s.control.tracking.model = nom.control.tracking.model;  // the guidance's own model stays nominal
@@ -232,19 +371,17 @@ public:
         s.settings.cancelled = [&] { return stop.load(); };
         auto c = make_controller(s.control, s.settings);
         const SimulationResult r = simulate(s.settings, *c);
-        dj["flight_path_angle_deg"] = st.value("flight_path_angle_deg", json(nullptr));
-        dj["velocity_mps"] = st.value("velocity_mps", json(nullptr));
-        dj["density_scale"] = sj["atmosphere"].value("density_scale", 1.0);
-        dj["cl_scale"] = sj["vehicle"].value("cl_scale", 1.0);
-        dj["cd_scale"] = sj["vehicle"].value("cd_scale", 1.0);
         return {summary_json(r.summary, nom.body_name), dj};
     }
 
-    // Samples [first, first + count) on the spec's threads, as sample entries in order; reports
-    // progress0 .. progress0 + span. Throws Cancelled, or runtime_error naming the first failed sample.
-    std::vector<json> fly_range(std::size_t first, std::size_t count, double zeta, double omega,
-                                const JobContext& ctx, double progress0, double span) {
-        std::vector<json> out(count);
+    // Samples [first, first + count) on the spec's threads, in order (their entries only when
+    // `keep`); reports progress0 .. progress0 + span. Throws Cancelled, or runtime_error naming
+    // the first failed sample.
+    Outcomes fly_range(std::size_t first, std::size_t count, double zeta, double omega, const JobContext& ctx,
+                       double progress0, double span, bool keep) {
+        Outcomes out;
+        out.stats.resize(count);
+        if (keep) out.entries.resize(count);
         std::atomic<std::size_t> next{0}, done{0};
         std::mutex err_mutex;
         std::string error;
@@ -254,7 +391,9 @@ public:
                 if (j >= count) break;
                 try {
                     const auto [summary, dispersed] = fly(first + j, zeta, omega);
-                    out[j] = sample_entry(first + j, summary, dispersed);
+                    json entry = sample_entry(first + j, summary, dispersed);
+                    out.stats[j] = stats_of(entry);
+                    if (keep) out.entries[j] = std::move(entry);
                 } catch (const std::exception& e) {
                     std::lock_guard<std::mutex> lk(err_mutex);
                     if (error.empty()) error = "sample " + std::to_string(first + j) + ": " + e.what();
@@ -284,6 +423,7 @@ public:
 
 private:
     MonteCarloSpec& m_m;
+    Dispersion m_dispersion;
     std::shared_ptr<const guidance::DragReference> m_drag_ref;
     std::vector<std::vector<double>> m_draws;
 };
@@ -291,13 +431,14 @@ private:
 // The result from every sample's entry in order: the statistics of Table 9.1 against the
 // reference, the exit reasons, and the samples when kept. The whole job and the aggregate of its
 // chunks both end here, so the two give the same document.
-JobOutput assemble(const MonteCarloSpec& m, const json& reference, const std::vector<json>& entries,
+JobOutput assemble(const MonteCarloSpec& m, const json& reference, const Outcomes& outcomes,
                    const json& tuning, double zeta, double omega, double wall_s) {
     json stats = json::object();
-    for (const auto& k : stat_keys) {
+    for (std::size_t i = 0; i < stat_keys.size(); ++i) {
+        const std::string& k = stat_keys[i];
         std::vector<double> v;
-        for (const auto& o : entries)
-            if (o.contains(k) && o[k].is_number()) v.push_back(o[k].get<double>());
+        for (const auto& o : outcomes.stats)
+            if (o.values[i]) v.push_back(*o.values[i]);
         json st = {{"reference", reference[k]}, {"count", v.size()}};
         if (!v.empty()) {
             double mean = 0.0;
@@ -322,8 +463,8 @@ JobOutput assemble(const MonteCarloSpec& m, const json& reference, const std::ve
         stats[k] = st;
     }
     json exits = json::object();
-    for (const auto& o : entries) {
-        const std::string e = o["exit_reason"].is_string() ? o["exit_reason"].get<std::string>() : "?";
+    for (const auto& o : outcomes.stats) {
+        const std::string e = o.exit_reason.value_or("?");
         exits[e] = exits.value(e, 0) + 1;
     }
     json summary = stats;
@@ -338,7 +479,7 @@ JobOutput assemble(const MonteCarloSpec& m, const json& reference, const std::ve
         res.result["summary"]["zeta"] = zeta;
         res.result["summary"]["omega_rad_s"] = omega;
     }
-    if (m.keep_samples) res.result["samples"] = entries;
+    if (m.keep_samples) res.result["samples"] = outcomes.entries;
     return res;
 }
 
@@ -359,12 +500,12 @@ struct ChunkSpec {
     json normalized;
 };
 
-ChunkSpec read_chunk_spec(const json& spec) {
+ChunkSpec read_chunk_spec(const json& spec, const aga::ephemeris::Ephemeris* eph) {
     const Reader r(spec, "spec");
     r.allow_only({"montecarlo", "first", "count"});
     ChunkSpec c;
     try {
-        c.m = read_montecarlo_spec(r.raw("montecarlo"));
+        c.m = read_montecarlo_spec(r.raw("montecarlo"), eph);
     } catch (const ValidationError& e) {
         throw ValidationError(
             "spec.montecarlo" + e.field().substr(std::min<std::size_t>(4, e.field().size())), e.what());
@@ -386,10 +527,10 @@ JobType make_montecarlo_job() {
     t.name = "montecarlo";
     t.description =
         "a guided pass through dispersions of entry state, density, aerodynamics and perturbations";
-    t.validate = [](const json& spec) { return read_montecarlo_spec(spec).normalized; };
+    t.validate = [](const json& spec) { return read_montecarlo_spec(spec, current_ephemeris()).normalized; };
     t.run = [](const json& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
-        MonteCarloSpec m = read_montecarlo_spec(spec);
+        MonteCarloSpec m = read_montecarlo_spec(spec, ctx.ephemeris);
         ctx.report(0.0);
         Samples samples(m, m.samples, ctx);
         const SimulateSpec& nom = m.nominal;
@@ -431,8 +572,8 @@ JobType make_montecarlo_job() {
                 {"cases", tu.cases}, {"evaluations", evals}, {"passes", evals * static_cast<long>(tu.cases)}};
         }
         const double progress0 = tuning.is_null() ? 0.0 : 0.5;
-        const std::vector<json> entries =
-            samples.fly_range(0, m.samples, zeta, omega, ctx, progress0, 0.99 - progress0);
+        const Outcomes entries =
+            samples.fly_range(0, m.samples, zeta, omega, ctx, progress0, 0.99 - progress0, m.keep_samples);
         JobOutput res =
             assemble(m, samples.reference, entries, tuning, zeta, omega,
                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -443,7 +584,7 @@ JobType make_montecarlo_job() {
     // any host may lease; the aggregate joins their samples in order. Without it (or with
     // tuning) there are no tasks and the job runs as above.
     t.tasks = [](const json& spec) {
-        const MonteCarloSpec m = read_montecarlo_spec(spec);
+        const MonteCarloSpec m = read_montecarlo_spec(spec, current_ephemeris());
         std::vector<json> tasks;
         for (const auto& [first, count] : chunks_of(m))
             tasks.push_back({{"type", "montecarlo_chunk"},
@@ -451,13 +592,13 @@ JobType make_montecarlo_job() {
         return tasks;
     };
     t.aggregate = [](const json& spec, const std::vector<TaskResult>& results) {
-        const MonteCarloSpec m = read_montecarlo_spec(spec);
+        const MonteCarloSpec m = read_montecarlo_spec(spec, current_ephemeris());
         const auto chunks = chunks_of(m);
         if (results.size() != chunks.size())
             throw std::logic_error("montecarlo: " + std::to_string(results.size()) + " chunk outcomes for " +
                                    std::to_string(chunks.size()) + " chunks");
-        std::vector<json> entries;
-        entries.reserve(m.samples);
+        Outcomes entries;
+        entries.stats.reserve(m.samples);
         double wall_s = 0.0;
         for (std::size_t c = 0; c < results.size(); ++c) {
             // A failed sample fails the whole run, as it does without chunks.
@@ -466,7 +607,10 @@ JobType make_montecarlo_job() {
             if (samples.size() != chunks[c].second)
                 throw std::logic_error("montecarlo: chunk " + std::to_string(c) + " has " +
                                        std::to_string(samples.size()) + " samples");
-            for (const auto& e : samples) entries.push_back(e);
+            for (const auto& e : samples) {
+                entries.stats.push_back(stats_of(e));
+                if (m.keep_samples) entries.entries.push_back(e);
+            }
             wall_s += results[c].result.value("wall_s", 0.0);
         }
         // wall_s: the chunks' own run times added (their work; the hosts ran them in parallel).
@@ -483,14 +627,15 @@ JobType make_montecarlo_chunk_job() {
     t.name = "montecarlo_chunk";
     t.description =
         "samples [first, first + count) of a montecarlo spec (the task of a montecarlo with chunk_samples)";
-    t.validate = [](const json& spec) { return read_chunk_spec(spec).normalized; };
+    t.validate = [](const json& spec) { return read_chunk_spec(spec, current_ephemeris()).normalized; };
     t.run = [](const json& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
-        ChunkSpec c = read_chunk_spec(spec);
+        ChunkSpec c = read_chunk_spec(spec, ctx.ephemeris);
         ctx.report(0.0);
         Samples samples(c.m, c.first + c.count, ctx);
         const auto& tr = c.m.nominal.control.tracking;
-        json entries = samples.fly_range(c.first, c.count, tr.zeta, tr.omega_rad_s, ctx, 0.0, 0.99);
+        json entries =
+            samples.fly_range(c.first, c.count, tr.zeta, tr.omega_rad_s, ctx, 0.0, 0.99, true).entries;
         JobOutput out;
         out.result = {
             {"samples", std::move(entries)},
