@@ -554,7 +554,9 @@ JobType make_optimize_job() {
         }
         planning::PlannerResult pr = planning::combine_islands(o.planner, islands);
         pr.wall_s = wall_s;  // the islands' own run times added (they ran in parallel)
-        return optimize_output(o, pr, JobContext{});
+        JobContext aggregating;
+        aggregating.ephemeris = current_ephemeris();  // the aggregating worker's (agad --kernels)
+        return optimize_output(o, pr, aggregating);
     };
     return t;
 }

@@ -330,7 +330,9 @@ JobType make_patch_job() {
         }
         IslandChoice choice;
         choice.given = &champions;
-        return run_patch(spec, JobContext{}, choice);
+        JobContext aggregating;
+        aggregating.ephemeris = current_ephemeris();  // the aggregating worker's (agad --kernels)
+        return run_patch(spec, aggregating, choice);
     };
     return t;
 }
