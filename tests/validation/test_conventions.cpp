@@ -1,6 +1,6 @@
 // Issue 12's conventions, each against a hand calculation or an exact identity: the altitude
 // reference (sphere / equatorial / mean / ellipsoid), the heating convention, the radiative
-// table's range, the leading-edge heat flux.
+// table's range, the leading-edge heat flux, the V_inf a patch departs with.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -143,4 +143,31 @@ TEST(Heating, MarsRadiativeTableBeyondItsRangeIsFlagged) {
     const json m8 = aga::api::run_job(example("mars_8kms.json")).result["summary"];
     EXPECT_FALSE(m8["radiative_table_exceeded"].get<bool>());
     EXPECT_EQ(m8["max_radiative_above_table_w_cm2"].get<double>(), 0.0);
+}
+
+// Issue 12: the heliocentric states are patched with V_inf at infinity. A gravity assist conserves
+// energy (J2 is conservative), so with planet patching the GA must leave with the |V_inf| it came
+// with: the entry state's own V_inf at infinity when the entry is flown as given, the approach's
+// when the entry is targeted (two-body) from it. For the entry flown as given the osculating V_inf
+// at the exit, which the patch used before, is ~0.3 km/s off (Jupiter's J2 potential there).
+TEST(Patch, GravityAssistLeavesWithTheVInfinityItArrivedWith) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/patch_ulysses_jupiter.json");
+    json job = json::parse(in);
+    ASSERT_EQ(job["spec"]["patching"], "planet");
+    ASSERT_EQ(job["spec"]["arrival"]["type"], "entry_state");
+    ASSERT_TRUE(job["spec"]["perturbations"]["j2"].get<bool>());
+    auto norm = [](const json& v) {
+        return std::hypot(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+    };
+    const json s = aga::api::run_job(job).result["summary"];
+    const double out = norm(s["v_inf_out_ga_vector_j2000_mps"]);
+    EXPECT_NEAR(out, s["ga"]["v_inf_in_at_infinity_mps"].get<double>(), 1e-3);
+    EXPECT_GT(std::abs(s["v_inf_out_ga_mps"].get<double>() - out), 100.0);
+    // The same arrival re-targeted (two-body) to the same interface angle: the approach is the truth.
+    job["spec"]["targeting"] = {{"flight_path_angle_deg", -10.7}};
+    const json t = aga::api::run_job(job).result["summary"];
+    const double approach = norm(t["v_inf_in_vector_j2000_mps"]);
+    EXPECT_NEAR(norm(t["v_inf_out_ga_vector_j2000_mps"]), approach, 1e-3);
+    // Its entry state's own V_inf at infinity is not the approach's (the two-body targeting).
+    EXPECT_GT(std::abs(t["ga"]["v_inf_in_at_infinity_mps"].get<double>() - approach), 100.0);
 }

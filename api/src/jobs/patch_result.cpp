@@ -253,7 +253,11 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
     const patch::Approach& ap = targeting.approach();
     const patch::BPlane& bplane = leg.entry.bplane;
     const json sg = summary_json(leg.ga.summary, body.name), sa = summary_json(leg.aga.summary, body.name);
-    const json helio = heliocentric_block(leg, p.patching, ap.v_inf_mps, sg, sa);
+    // The bound rotates the V_inf the before state was patched with (at infinity, issue 12).
+    const Vec3 v_inf_before = p.patching == patch::Patching::planet
+                                  ? Vec3(leg.before.j2000.tail<3>() - leg.planet_velocity_ca_j2000)
+                                  : ap.v_inf_mps;
+    const json helio = heliocentric_block(leg, p.patching, v_inf_before, sg, sa);
     json summary = {
         {"body", body.name},
         {"arrival", arrival_type(p.arrival)},

@@ -97,18 +97,31 @@ LegEntry LegTargeting::entry(std::optional<double> fpa_override, const std::stri
     return en;
 }
 
+namespace {
+bool flown_as_given(const LegEntry& entry) { return std::isnan(entry.flight_path_angle_inertial_rad); }
+
+// The speed of a planetocentric state set to v_inf at infinity, two-body from r: v^2 = v_inf^2 + 2 mu / r.
+void set_energy(State& rel, double v_inf, double mu) {
+    const double speed = std::sqrt(v_inf * v_inf + 2.0 * mu / rel.head<3>().norm());
+    rel.tail<3>() *= speed / rel.tail<3>().norm();
+}
+}  // namespace
+
 Heliocentric heliocentric_before(Patching patching, const LegBody& body, const Approach& ap,
-                                 const LegEntry& entry) {
+                                 const LegEntry& entry, double v_inf_in_at_infinity_mps) {
     const double mu = body.constants.mu_m3_s2;
     const double t_ca = ap.closest_approach_tdb_s;
+    const bool given = flown_as_given(entry) && std::isfinite(v_inf_in_at_infinity_mps);
     Heliocentric h;
     if (patching == Patching::planet) {
         h.j2000 = body.heliocentric_state(t_ca, "spec.arrival.epoch");
-        h.j2000.tail<3>() += ap.v_inf_mps;
+        h.j2000.tail<3>() +=
+            given ? ap.v_inf_mps * (v_inf_in_at_infinity_mps / ap.v_inf_mps.norm()) : ap.v_inf_mps;
     } else {
         const double tin = hyperbolic_time_from_periapsis(
             mu, entry.bplane.v_inf, entry.bplane.periapsis_radius_m, body.sphere_of_influence_m, true);
-        const State rel = propagate_kepler(entry.j2000, mu, (t_ca + tin) - entry.epoch_tdb_s);
+        State rel = propagate_kepler(entry.j2000, mu, (t_ca + tin) - entry.epoch_tdb_s);
+        if (given) set_energy(rel, v_inf_in_at_infinity_mps, mu);
         h.j2000 = body.heliocentric_state(t_ca + tin, "spec.patching") + rel;
     }
     h.ecl = rotate_state(ecliptic_from_j2000(), h.j2000);
@@ -125,7 +138,17 @@ Departure heliocentric_after(Patching patching, const LegBody& body, const Appro
     const Conic& c = res.summary.conic_out;
     if (!c.hyperbolic() || res.summary.exit_reason == ExitReason::impact) return o;
     o.ok = true;
-    o.v_inf_j2000 = to_j2000 * (c.v_inf_mps * outgoing_asymptote(c));
+    // Patched with V-infinity at infinity (issue 12), not the osculating value at the exit, which
+    // carries the J2 potential there. A targeted entry is two-body, so its own V-infinity at
+    // infinity is not exactly the approach's (0.6 m/s at Mars, 0.3 km/s at Jupiter): the pass's
+    // energy change at infinity, v_out^2 - v_in^2 (the aerodynamic force's work; J2 is
+    // conservative), is added to the approach's. Either way a GA leaves with the |V-infinity| it
+    // arrived with.
+    const double v_in = res.summary.v_inf_in_at_infinity_mps, v_out = res.summary.v_inf_out_at_infinity_mps;
+    const double v_ap = flown_as_given(entry) ? v_in : ap.v_inf_mps.norm();
+    const double v2 = v_ap * v_ap + (v_out * v_out - v_in * v_in);
+    const double v_inf = std::isfinite(v2) && v2 > 0.0 ? std::sqrt(v2) : c.v_inf_mps;
+    o.v_inf_j2000 = to_j2000 * (v_inf * outgoing_asymptote(c));
     const double t_end = entry.epoch_tdb_s + res.summary.duration_s;
     if (patching == Patching::planet) {
         // Zero-radius patch at the same planet state as the arrival, so that the difference
@@ -143,7 +166,8 @@ Departure heliocentric_after(Patching patching, const LegBody& body, const Appro
                  hyperbolic_time_from_periapsis(mu, c.v_inf_mps, rp, std::max(r0, rp),
                                                 fin.head<3>().dot(fin.tail<3>()) < 0);
         }
-        const State rel = propagate_kepler(fin, mu, dt);
+        State rel = propagate_kepler(fin, mu, dt);
+        set_energy(rel, v_inf, mu);  // the same V-infinity at the sphere of influence, direction kept
         o.epoch_tdb_s = t_end + dt;
         o.h.j2000 = body.heliocentric_state(o.epoch_tdb_s, "spec.patching") + rel;
     }
@@ -173,7 +197,7 @@ LegResult fly_leg(const LegBody& body, const Approach& approach, const LegEntry&
     r.pci_to_j2000 = c_entry.transpose();
     r.ga = passes.fly(entry, r.entry_pci, false);
     r.aga = passes.fly(entry, r.entry_pci, true);
-    r.before = heliocentric_before(patching, body, approach, entry);
+    r.before = heliocentric_before(patching, body, approach, entry, r.ga.summary.v_inf_in_at_infinity_mps);
     r.after_ga = heliocentric_after(patching, body, approach, entry, r.ga);
     r.after_aga = heliocentric_after(patching, body, approach, entry, r.aga);
     // For the geometric bound of the speed change (speed_change_bound_mps), with either patching.

@@ -107,9 +107,13 @@ struct Departure {
 
 enum class Patching { planet, sphere_of_influence };
 
-// The heliocentric state before the swing-by and after one pass from `entry`.
+// The heliocentric state before the swing-by and after one pass from `entry`, patched with
+// V-infinity at infinity (issue 12). An entry flown as given (flight_path_angle_inertial_rad NaN)
+// is the truth: before uses its V-infinity at infinity (the pass summary's
+// v_inf_in_at_infinity_mps; NaN: the approach's as it is). A targeted entry is two-body from the
+// approach, which is then the truth, and after adds the pass's energy change at infinity to it.
 Heliocentric heliocentric_before(Patching patching, const LegBody& body, const Approach& approach,
-                                 const LegEntry& entry);
+                                 const LegEntry& entry, double v_inf_in_at_infinity_mps = NAN);
 Departure heliocentric_after(Patching patching, const LegBody& body, const Approach& approach,
                              const LegEntry& entry, const SimulationResult& pass);
 
