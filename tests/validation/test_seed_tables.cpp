@@ -160,6 +160,22 @@ TEST(Seed, Table7_3GravityAssistColumnsWithTheMeanRadius) {
     EXPECT_GT(exited, 40);
 }
 
+// The Table 7.3 GA angles (examples/jupiter_*kms.json) pass more than 30 of Jupiter's 27 km scale
+// heights (Table 3.3) above the 1-bar level of the mean-radius sphere, where the exponential
+// density is below 0.16 e^-30 ~ 1e-14 kg/m^3: the lift-up "AGA" of those examples is a GA, so the
+// seed's AGAs cannot have started from these angles (docs/validation.md).
+TEST(Seed, Table7_3GravityAssistAnglesPassAboveTheAtmosphere) {
+    for (int v : {68, 72, 76, 80}) {
+        const json out = aga::api::run_job(example("jupiter_" + std::to_string(v) + "kms.json")).result;
+        const json &ga = out["ga"], &aga_pass = out["aga"];
+        EXPECT_GT(aga_pass["min_altitude_m"].get<double>(), 30.0 * 27e3) << v << " km/s";
+        EXPECT_LT(aga_pass["max_g_load"].get<double>(), 1e-6) << v << " km/s";
+        EXPECT_NEAR(aga_pass["velocity_bending_deg"].get<double>(), ga["velocity_bending_deg"].get<double>(),
+                    1e-6)
+            << v << " km/s";
+    }
+}
+
 // V_inf at infinity (summary v_inf_{in,out}_at_infinity_mps): with J2 on and no atmosphere the
 // pass conserves the energy with the J2 potential, so incoming and outgoing V_inf at infinity agree
 // (to 1 m/s, the bound; in practice to the integrator's tolerance) where the osculating
