@@ -76,6 +76,18 @@ def main():
         with open(os.path.join(HERE, name + ".json"), "w") as f:
             json.dump(job, f, indent=1)
             f.write("\n")
+    # The Mars 9 km/s row at the seed's V_inf+ with geodetic altitudes over Mars' ellipsoid
+    # (docs/validation.md, "The ellipsoid").
+    spec = base("mars", 9000.0, [-15.0, -9.0])
+    spec["body"] = {"name": "Mars", "altitude_reference": "ellipsoid"}
+    job = {"type": "sweep",
+           "name": "Issue 12: Mars 9 km/s at the seed's V_inf+ over the ellipsoid; population 40, 30 generations, seeds 1-2",
+           "spec": {"base": {"type": "optimize", "spec": spec},
+                    "axes": [{"path": "constraints.min_v_inf_out_mps", "values": [3960.0]}],
+                    "combine": "grid", "outputs": OUTPUTS}}
+    with open(os.path.join(HERE, "front_mars_9kms_ellipsoid.json"), "w") as f:
+        json.dump(job, f, indent=1)
+        f.write("\n")
 
 
 if __name__ == "__main__":
