@@ -1,13 +1,15 @@
-# Fuzz targets of the parsers (issue 13; docs/reliability.md). With clang and -DAGA_FUZZ=ON each
+# Fuzz targets of the parsers and of agad's HTTP request path (issue 13; docs/reliability.md). With clang and -DAGA_FUZZ=ON each
 # is a libFuzzer binary (fuzz_NAME) with ASan + UBSan, run by scripts/fuzz.sh NAME SECONDS; with
 # any compiler each also builds as fuzz_NAME_replay, which runs saved inputs (the regression
 # ctests: fuzz/regressions/NAME/, the crashing inputs found so far, and the seed corpus).
-set(AGA_FUZZ_TARGETS job_json spk text_kernel csv mesh)
+set(AGA_FUZZ_TARGETS job_json spk text_kernel csv mesh http)
 set(AGA_FUZZ_LIBS_job_json aga::api)
 set(AGA_FUZZ_LIBS_spk aga::ephemeris)
 set(AGA_FUZZ_LIBS_text_kernel aga::ephemeris)
 set(AGA_FUZZ_LIBS_csv aga::core)
 set(AGA_FUZZ_LIBS_mesh aga::core)
+# A real Service on 127.0.0.1 inside the fuzzer (fuzz_http.cpp).
+set(AGA_FUZZ_LIBS_http aga::server Threads::Threads)
 foreach(t ${AGA_FUZZ_TARGETS})
   if(AGA_FUZZ)
     add_executable(fuzz_${t} fuzz_${t}.cpp)

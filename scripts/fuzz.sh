@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs one libFuzzer target for SECONDS (docs/reliability.md): scripts/fuzz.sh TARGET SECONDS
-# TARGET: job_json spk text_kernel csv mesh. Builds build-fuzz/ with clang, ASan and UBSan
+# TARGET: job_json spk text_kernel csv mesh http. Builds build-fuzz/ with clang, ASan and UBSan
 # (-DAGA_FUZZ=ON) when needed; the working corpus is build-fuzz/corpus/TARGET, seeded from
 # fuzz/regressions/TARGET (and examples/ or tests/data/kernels); crashing inputs land in
 # build-fuzz/findings/TARGET: copy each to fuzz/regressions/TARGET/ once fixed. Runs niced.
@@ -22,9 +22,24 @@ case "$target" in
   job_json) cp -n "$here/examples/"*.json "$corpus/" ;;
   spk) for f in "$here/tests/data/kernels/"*.bsp; do [ "$(stat -c %s "$f")" -lt 600000 ] && cp -n "$f" "$corpus/"; done ;;
   text_kernel) cp -n "$here/tests/data/kernels/"*.t[lp][sc] "$corpus/" ;;
+  http) # every example as the body of a POST /v1/jobs
+    for f in "$here/examples/"*.json; do
+      seed="$corpus/post_$(basename "$f" .json).req"
+      [ -e "$seed" ] || { printf 'POST /v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n\r\n'; cat "$f"; } >"$seed"
+    done ;;
 esac
 max_len=65536
 [ "$target" = spk ] && max_len=600000
+extra=()
+[ -f "$here/fuzz/$target.dict" ] && extra+=(-dict="$here/fuzz/$target.dict")
 cd "$findings"
+if [ "$target" = http ]; then
+  # The daemon inside the fuzzer logs every request to stderr as one JSON line: drop those, keep
+  # libFuzzer's and the sanitizers' lines.
+  nice -n 19 "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len="$max_len" -timeout=60 \
+    -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" "${extra[@]}" "$corpus" \
+    2> >(grep -v '^{"ts":' >&2)
+  exit $?
+fi
 exec nice -n 19 "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len="$max_len" -timeout=20 \
-  -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" "$corpus"
+  -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" "${extra[@]}" "$corpus"
