@@ -1,6 +1,9 @@
 #!/usr/bin/python3
-"""agad --kernels: a job asking for the Sun is served by the loaded SPK, and names it."""
-import json, os, subprocess, sys, tempfile, time, urllib.request
+"""agad --kernels: a job asking for the Sun is served by the loaded SPK, and names it; a missing
+kernel or a FIFO stops the start-up at once (exit 2, naming it); a kernel whose Chebyshev
+coefficients are NaN fails a Sun-perturbed job with an error naming the file (issue 13: it gave a
+"succeeded" result with null states)."""
+import json, math, os, struct, subprocess, sys, tempfile, time, urllib.request
 
 from agad_process import Agad
 
@@ -10,6 +13,15 @@ with tempfile.TemporaryDirectory() as d:
                          capture_output=True, text=True, timeout=30)
     assert bad.returncode == 2, bad
     assert "missing.bsp" in bad.stderr, bad.stderr
+    # A FIFO: opening it would wait for a writer for ever; refused without blocking.
+    fifo = os.path.join(d, "fifo.bsp")
+    os.mkfifo(fifo)
+    t0 = time.monotonic()
+    bad = subprocess.run([agad, "--db", os.path.join(d, "x.db"), "--kernels", fifo],
+                         capture_output=True, text=True, timeout=30)
+    assert bad.returncode == 2, bad
+    assert "fifo.bsp" in bad.stderr, bad.stderr
+    assert time.monotonic() - t0 < 10, "a FIFO as --kernels took %.1f s" % (time.monotonic() - t0)
     with Agad(agad, d, "--kernels", kernel) as daemon:
         url = daemon.url
         req = urllib.request.Request(url + "/v1/jobs", data=open(job_file, "rb").read(),
@@ -23,4 +35,50 @@ with tempfile.TemporaryDirectory() as d:
         assert st["status"] == "succeeded", st
         res = json.load(urllib.request.urlopen(f"{url}/v1/jobs/{job_id}/result"))
         assert res["summary"]["ephemeris"] == os.path.basename(kernel), res["summary"]
-        print("1 passed, 0 failed")
+
+    # NaN x coefficients in every record of every type 2 segment (SPK Required Reading: a type 2
+    # record is MID, RADIUS, then the x, y, z Chebyshev coefficients; the segment ends with INIT,
+    # INTLEN, RSIZE, N). The file is little-endian (LTL-IEEE), so '<'.
+    data = bytearray(open(kernel, "rb").read())
+    assert data[88:96] == b"LTL-IEEE", data[88:96]
+    word = lambda addr: struct.unpack_from("<d", data, (addr - 1) * 8)[0]
+    nd, ni, fward = struct.unpack_from("<iii", data, 8)
+    assert (nd, ni) == (2, 6)
+    record, corrupted = fward, 0
+    while record:
+        base = (record - 1) * 1024
+        nxt, _, nsum = struct.unpack_from("<ddd", data, base)
+        for k in range(int(nsum)):
+            at = base + 24 + k * 40
+            ints = struct.unpack_from("<6i", data, at + 16)
+            seg_type, begin, end = ints[3], ints[4], ints[5]
+            if seg_type != 2:
+                continue
+            rsize, n = int(word(end - 1)), int(word(end))
+            for r in range(n):
+                struct.pack_into("<d", data, (begin + r * rsize + 2 - 1) * 8, math.nan)
+                corrupted += 1
+        record = int(nxt)
+    assert corrupted > 0
+    bad_kernel = os.path.join(d, "nan_coefficients.bsp")
+    open(bad_kernel, "wb").write(bytes(data))
+    try:
+        daemon = Agad(agad, d, "--kernels", bad_kernel)
+    except AssertionError:
+        daemon = None  # refused at start-up: then it must say why, naming the file
+        log = open(os.path.join(d, "agad.log")).read()
+        assert "nan_coefficients.bsp" in log, log
+    if daemon:
+        with daemon:
+            req = urllib.request.Request(daemon.url + "/v1/jobs", data=open(job_file, "rb").read(),
+                                         headers={"Content-Type": "application/json"}, method="POST")
+            job_id = json.load(urllib.request.urlopen(req))["id"]
+            for _ in range(600):
+                st = json.load(urllib.request.urlopen(f"{daemon.url}/v1/jobs/{job_id}"))
+                if st["status"] in ("succeeded", "failed", "cancelled"):
+                    break
+                time.sleep(0.05)
+            assert st["status"] == "failed", st
+            message = json.dumps(st.get("error"))
+            assert "nan_coefficients.bsp" in message and "corrupt" in message, st
+    print("3 passed, 0 failed")

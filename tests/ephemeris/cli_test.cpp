@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -103,4 +104,24 @@ TEST(Cli, KernelsOfAMetaKernel) {
     EXPECT_EQ(j[0]["segments"].size(), 7u);
     EXPECT_EQ(j[1]["segments"].size(), 14u);
     std::filesystem::remove(meta);
+}
+
+TEST(Cli, KernelsWithANonUtf8SegmentName) {
+    // Issue 13: `aga kernels` aborted (nlohmann type_error.316) on a DAF segment name holding a
+    // byte that is not UTF-8; the name is listed with the byte escaped as \xHH.
+    const std::string source = aga_test::kernel("de430sub.bsp");
+    std::ifstream in(source, std::ios::binary);
+    std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string name0 = aga::ephemeris::SpkFile(source).segments()[0].name;
+    ASSERT_GE(name0.size(), 2u);
+    const auto at = data.find(name0);
+    ASSERT_NE(at, std::string::npos);
+    data[at] = '\xff';
+    const std::string path = (std::filesystem::temp_directory_path() / "aga_eph_cli_name.bsp").string();
+    std::ofstream(path, std::ios::binary).write(data.data(), static_cast<std::streamsize>(data.size()));
+    std::ostringstream out, err;
+    ASSERT_EQ(aga_kernels_command({path}, out, err), 0) << err.str();
+    const json j = json::parse(out.str());
+    EXPECT_EQ(j["segments"][0]["name"], "\\xFF" + name0.substr(1));
+    std::filesystem::remove(path);
 }
