@@ -80,7 +80,7 @@ def main():
         agad = Agad(a.agad, folder, a.workers)
         agad.start()
         accepted, purged, lock = {}, set(), threading.Lock()
-        errors = {"5xx": 0, "transport": 0}
+        errors = {"5xx": 0, "503": 0, "transport": 0}
         stop = time.time() + a.seconds
         rss = []
 
@@ -96,6 +96,8 @@ def main():
                     status, text = request(agad, "POST", "/v1/jobs", job, headers)
                     if status >= 500 and status != 503:
                         errors["5xx"] += 1
+                    if status == 503:
+                        errors["503"] += 1
                     if status == 202:
                         with lock:
                             accepted[json.loads(text)["id"]] = True
@@ -137,10 +139,10 @@ def main():
             t.join()
         # Drain: everything accepted reaches a final state (or was purged).
         # The queue left by the clients drains at the workers' pace: wait while it shrinks.
-        missing, unfinished = [], []
+        missing, unfinished, finished = [], [], {}
         last_progress, last_count = time.time(), None
         while time.time() - last_progress < 30:
-            missing, unfinished = [], []
+            missing, unfinished, finished = [], [], {}
             for jid in list(accepted):
                 status, text = request(agad, "GET", "/v1/jobs/" + jid)
                 if status == 404:
@@ -148,6 +150,9 @@ def main():
                         missing.append(jid)
                 elif json.loads(text)["status"] not in ("succeeded", "failed", "cancelled"):
                     unfinished.append(jid)
+                else:
+                    state = json.loads(text)["status"]
+                    finished[state] = finished.get(state, 0) + 1
             if not unfinished:
                 break
             if last_count is None or len(unfinished) < last_count:
@@ -160,8 +165,11 @@ def main():
         last = sorted(v for _, v in rss[-third:])
         report = {
             "seconds": a.seconds, "kills": agad.restarts, "accepted": len(accepted), "purge_requests": len(purged),
-            "missing": len(missing), "unfinished": len(unfinished), "http_5xx": errors["5xx"],
+            "finished": finished, "missing": len(missing), "unfinished": len(unfinished),
+            "http_5xx": errors["5xx"], "http_503_queue_full": errors["503"],
             "transport_errors_during_kills": errors["transport"],
+            "rss_kb_start": rss[0][1] if rss else None, "rss_kb_end": rss[-1][1] if rss else None,
+            "rss_kb_max": max(v for _, v in rss) if rss else None,
             "rss_median_kb_first_third": first[len(first) // 2] if first else None,
             "rss_median_kb_last_third": last[len(last) // 2] if last else None,
         }
