@@ -38,14 +38,15 @@ namespace {
 
 constexpr int k_answer_timeout_ms = 20000;
 
-aga::server::Service* g_service = nullptr;
-std::thread* g_serving = nullptr;
-
-// At exit (libFuzzer's end of run, the replay driver's return): stop the daemon as SIGTERM would
-// and wait for its threads, so none runs while the process's statics are destroyed.
-void stop_daemon() {
-    g_service->stop();
-    g_serving->join();
+// At exit (libFuzzer's normal end, the replay driver's return) the daemon's worker may be running
+// a job while exit() destroys the statics that job uses (a replay saw a job fail with
+// std::bad_alloc at that moment). The process ends here instead, before any static is destroyed;
+// the handler is registered again after input 1, 2, 4, 8, ... so that it runs before the
+// destructors of statics first built during the run (handlers and destructors run in reverse
+// order of registration). Crashes and sanitizer reports never come through exit().
+void quit_now() {
+    std::fflush(nullptr);
+    std::_Exit(0);
 }
 
 // One daemon for the whole run, started on first use.
@@ -70,10 +71,9 @@ int daemon_port() {
         // (then 503 queue_full, allowed) rather than growing the store for the whole run.
         c.max_job_seconds = 2.0;
         c.max_queue = 200;
-        g_service = new aga::server::Service(c);
-        const int p = g_service->bind();
-        g_serving = new std::thread([] { g_service->run(); });
-        std::atexit(stop_daemon);
+        static auto* service = new aga::server::Service(c);
+        const int p = service->bind();
+        std::thread([] { service->run(); }).detach();
         return p;
     }();
     return port;
@@ -140,6 +140,9 @@ void check_answers(const std::string& answer) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     const int port = daemon_port();
+    static std::uint64_t inputs = 0;
+    ++inputs;
+    if ((inputs & (inputs - 1)) == 0) std::atexit(quit_now);
     const std::string request = request_bytes(std::string_view(reinterpret_cast<const char*>(data), size));
 
     const int fd = ::socket(AF_INET, SOCK_STREAM, 0);

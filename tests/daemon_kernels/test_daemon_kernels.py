@@ -3,7 +3,7 @@
 kernel or a FIFO stops the start-up at once (exit 2, naming it); a kernel whose Chebyshev
 coefficients are NaN fails a Sun-perturbed job with an error naming the file (issue 13: it gave a
 "succeeded" result with null states)."""
-import json, math, os, struct, subprocess, sys, tempfile, time, urllib.request
+import json, math, os, struct, subprocess, sys, tempfile, time, urllib.error, urllib.request
 
 from agad_process import Agad
 
@@ -38,12 +38,13 @@ with tempfile.TemporaryDirectory() as d:
 
     # NaN x coefficients in every record of every type 2 segment (SPK Required Reading: a type 2
     # record is MID, RADIUS, then the x, y, z Chebyshev coefficients; the segment ends with INIT,
-    # INTLEN, RSIZE, N). The file is little-endian (LTL-IEEE), so '<'.
+    # INTLEN, RSIZE, N). The fixture is a little-endian DAF of the old "NAIF/DAF" kind, which has
+    # no format string: ND = 2 and NI = 6 read as little-endian integers say so.
     data = bytearray(open(kernel, "rb").read())
-    assert data[88:96] == b"LTL-IEEE", data[88:96]
     word = lambda addr: struct.unpack_from("<d", data, (addr - 1) * 8)[0]
-    nd, ni, fward = struct.unpack_from("<iii", data, 8)
-    assert (nd, ni) == (2, 6)
+    nd, ni = struct.unpack_from("<ii", data, 8)
+    fward = struct.unpack_from("<i", data, 76)[0]
+    assert (nd, ni) == (2, 6), (nd, ni)
     record, corrupted = fward, 0
     while record:
         base = (record - 1) * 1024
@@ -72,13 +73,21 @@ with tempfile.TemporaryDirectory() as d:
         with daemon:
             req = urllib.request.Request(daemon.url + "/v1/jobs", data=open(job_file, "rb").read(),
                                          headers={"Content-Type": "application/json"}, method="POST")
-            job_id = json.load(urllib.request.urlopen(req))["id"]
-            for _ in range(600):
-                st = json.load(urllib.request.urlopen(f"{daemon.url}/v1/jobs/{job_id}"))
-                if st["status"] in ("succeeded", "failed", "cancelled"):
-                    break
-                time.sleep(0.05)
-            assert st["status"] == "failed", st
+            try:
+                job_id = json.load(urllib.request.urlopen(req))["id"]
+            except urllib.error.HTTPError as e:
+                # Refused at submission (validation evaluates the ephemeris): a 400 naming the file.
+                body = e.read().decode()
+                assert e.code == 400, (e.code, body)
+                st = json.loads(body)
+            else:
+                for _ in range(600):
+                    st = json.load(urllib.request.urlopen(f"{daemon.url}/v1/jobs/{job_id}"))
+                    if st["status"] in ("succeeded", "failed", "cancelled"):
+                        break
+                    time.sleep(0.05)
+                assert st["status"] == "failed", st
             message = json.dumps(st.get("error"))
             assert "nan_coefficients.bsp" in message and "corrupt" in message, st
+            print("NaN coefficients:", message)
     print("3 passed, 0 failed")
