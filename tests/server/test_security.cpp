@@ -324,11 +324,18 @@ TEST_F(Security, HugeCountsAreRefusedNamingTheLimit) {
     EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.tune.generations") << r.body;
     EXPECT_NE(r.doc()["error"].value("message", "").find("--max-evaluations"), std::string::npos) << r.body;
     // The optimisation: population 100,000 x 1e6 generations x 64 islands (6.4e12 passes).
-    // Each count is within its own range; their product is refused, on the last of them.
+    // Each count is within its own range; their product is refused, on the islands however they
+    // are given: `islands`, or a `seeds` list (the example's 4 seeds were let through, 202).
     std::ifstream oin(std::string(AGA_SOURCE_DIR) + "/examples/optimize_mars_9kms.json");
     json opt = json::parse(oin);
     opt["spec"]["population"] = 100000;
     opt["spec"]["generations"] = 1000000;
+    ASSERT_TRUE(opt["spec"].contains("seeds"));
+    r = agad->post("/v1/jobs", opt.dump());
+    EXPECT_EQ(r.status, 400) << r.body;
+    EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.seeds") << r.body;
+    EXPECT_NE(r.doc()["error"].value("message", "").find("--max-evaluations"), std::string::npos) << r.body;
+    opt["spec"].erase("seeds");
     opt["spec"]["islands"] = 64;
     r = agad->post("/v1/jobs", opt.dump());
     EXPECT_EQ(r.status, 400) << r.body;

@@ -172,17 +172,19 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     } else {
         const std::size_t seed = r.whole("seed", 1.0, Range::closed(0.0, 4294967295.0));
         const std::size_t islands = r.whole("islands", 1, Range::closed(1, 64));
-        check_limit(r, "islands",
-                    static_cast<double>(p.population) * static_cast<double>(p.generations + 1) *
-                        static_cast<double>(islands),
-                    current_limits().max_evaluations,
-                    "population x (generations + 1) x islands; agad --max-evaluations");
         for (std::size_t i = 0; i < islands; ++i)
             p.seeds.push_back(static_cast<unsigned>(seed) + static_cast<unsigned>(i));
         n["seed"] = seed;
         n["islands"] = islands;
     }
     if (p.seeds.size() > 64) r.fail("seeds", "'spec.seeds' allows at most 64 islands");
+    // The work bound counts the islands however they were given: checked on `islands` alone, a
+    // `seeds` list let population 100,000 x 1e6 generations through (issue 13).
+    check_limit(r, r.has("seeds") ? "seeds" : "islands",
+                static_cast<double>(p.population) * static_cast<double>(p.generations + 1) *
+                    static_cast<double>(p.seeds.size()),
+                current_limits().max_evaluations,
+                "population x (generations + 1) x islands; agad --max-evaluations");
     n["seeds"] = p.seeds;
     o.island_tasks = r.boolean("island_tasks", false);
     if (o.island_tasks) n["island_tasks"] = true;  // only when asked: older results keep their keys
