@@ -55,6 +55,14 @@ add_subdirectory(server)
 add_subdirectory(web)
 add_subdirectory(tools)
 
+# Install: the programs in CMAKE_INSTALL_BINDIR, the pagmo module in CMAKE_INSTALL_LIBDIR/aga
+# (core/CMakeLists.txt), where planning::run_islands looks for it relative to the program.
+include(GNUInstallDirs)
+install(TARGETS aga RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET agad)
+  install(TARGETS agad RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+
 if(AGA_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

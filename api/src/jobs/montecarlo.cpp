@@ -401,17 +401,13 @@ JobType make_montecarlo_job() {
         if (m.tune.enabled && samples.tracking()) {
             const auto& tu = m.tune;
             const double theta_ref = samples.reference["atmospheric_bending_deg"].get<double>();
-            long evals = 0;
+            // SADE on one island of planning::run_islands: the objective runs in its thread, the
+            // job's callbacks stay on this one (poll).
+            std::atomic<long> evals{0};
             const double total = static_cast<double>(tu.population * (tu.generations + 1));
             auto objective = [&](const std::vector<double>& x) {
-                if (samples.stop || (ctx.cancelled && ctx.cancelled())) {
-                    samples.stop = true;
-                    return 1e12;
-                }
-                ctx.report(0.5 * std::min(1.0, static_cast<double>(++evals) / total));
-                ctx.report_detail({{"phase", "tuning"},
-                                   {"evaluations", evals},
-                                   {"evaluations_total", static_cast<long>(total)}});
+                if (samples.stop) return 1e12;
+                ++evals;
                 double sum = 0.0;
                 for (std::size_t i = 0; i < tu.cases; ++i) {
                     const json o = samples.fly(i, x[0], x[1]).first;
@@ -420,15 +416,26 @@ JobType make_montecarlo_job() {
                 }
                 return sum / static_cast<double>(tu.cases);
             };
+            auto poll = [&] {
+                if (ctx.cancelled && ctx.cancelled()) samples.stop = true;
+                ctx.report(0.5 * std::min(1.0, static_cast<double>(evals.load()) / total));
+                ctx.report_detail({{"phase", "tuning"},
+                                   {"evaluations", evals.load()},
+                                   {"evaluations_total", static_cast<long>(total)}});
+            };
             const auto best =
                 planning::minimise_sade(objective, {tu.zeta_lo, tu.omega_lo}, {tu.zeta_hi, tu.omega_hi},
-                                        tu.population, tu.generations, tu.seed);
+                                        tu.population, tu.generations, tu.seed, poll);
+            if (!samples.stop && ctx.cancelled && ctx.cancelled()) samples.stop = true;
             if (samples.stop) throw Cancelled();
             zeta = best.x[0];
             omega = best.x[1];
-            tuning = {
-                {"zeta", zeta},      {"omega_rad_s", omega}, {"mean_abs_theta_error_deg", best.f},
-                {"cases", tu.cases}, {"evaluations", evals}, {"passes", evals * static_cast<long>(tu.cases)}};
+            tuning = {{"zeta", zeta},
+                      {"omega_rad_s", omega},
+                      {"mean_abs_theta_error_deg", best.f},
+                      {"cases", tu.cases},
+                      {"evaluations", evals.load()},
+                      {"passes", evals.load() * static_cast<long>(tu.cases)}};
         }
         const double progress0 = tuning.is_null() ? 0.0 : 0.5;
         const std::vector<json> entries =

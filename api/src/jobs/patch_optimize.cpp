@@ -3,8 +3,7 @@
 // objective (docs/patch.md, "Optimisation").
 #include <algorithm>
 #include <atomic>
-#include <chrono>
-#include <thread>
+#include <memory>
 
 #include "aga/conics.hpp"
 #include "aga/constants.hpp"
@@ -23,6 +22,7 @@ const std::string fpa_field = "spec.optimize.flight_path_angle_bounds_deg";
 struct Layout {
     std::size_t alpha_index = 0, first_law = 0, n_law = 0;
     bool alpha_variable = false;
+    Layout() = default;
     explicit Layout(const OptimizeSettings& op)
         : alpha_index(op.fpa_bounds_rad ? 1 : 0),
           first_law(alpha_index + (op.alpha_bounds_rad && !op.modulate_alpha ? 1 : 0)),
@@ -61,9 +61,19 @@ ControlSpec control_of(const std::vector<double>& x, const OptimizeSettings& op,
     return cs;
 }
 
+// The controller of a candidate: the law's own (make_controller's branches for these two types,
+// without comparing type names on every evaluation).
+std::unique_ptr<Controller> controller_of(const ControlSpec& cs, const OptimizeSettings& op,
+                                          const SimulationSettings& sim) {
+    if (op.altitude_hold)
+        return std::make_unique<guidance::AltitudeHoldController>(
+            cs.hold, sim.body.mu_m3_s2, sim.body.rotation_rate_rad_s, sim.vehicle.aerodynamics);
+    return std::make_unique<guidance::NodeController>(cs.nodes, cs.reversal);
+}
+
 // The objective of a pass that leaves (smaller is better) and its penalty scale.
 std::pair<double, double> objective_value(const OptimizeSettings& op, const PassSummary& ps, const Vec3& v,
-                                          const State& pl_ca) {
+                                          const State& pl_ca, double mu_sun) {
     const Conic& c = ps.conic_out;
     switch (op.objective) {
         case Objective::min_heliocentric_speed:
@@ -77,7 +87,6 @@ std::pair<double, double> objective_value(const OptimizeSettings& op, const Pass
         case Objective::target_heliocentric_inclination:
             break;
     }
-    const double mu_sun = builtin_body("Sun")->mu_m3_s2;
     State h;
     h << pl_ca.head<3>(), v;
     return {std::abs(patch::elements_from_state(patch::rotate_state(patch::ecliptic_from_j2000(), h), mu_sun)
@@ -133,6 +142,65 @@ json control_json(const ControlSpec& cs, const OptimizeSettings& op) {
 
 }  // namespace
 
+namespace {
+
+// The patch job's problem (a plain struct as pagmo's UDPs): one objective, the heliocentric one
+// of the outgoing asymptote patched at the planet at closest approach, plus the penalty. Every
+// island evolves its own copy; what the copies share is read only, or atomic.
+struct PassProblem {
+    const PatchRun* run = nullptr;
+    const patch::LegTargeting* targeting = nullptr;
+    const OptimizeSettings* op = nullptr;
+    const SimulateSpec* base = nullptr;
+    SimulationSettings sim;  // the nominal entry's pass, without trajectory
+    Mat3 c0_to_j2000;        // the nominal entry's frame to J2000
+    State pl_ca;             // the planet at closest approach, heliocentric
+    Layout layout;
+    double alpha = 0.0, mu_sun = 0.0;
+    std::shared_ptr<std::atomic<bool>> stop;
+    std::shared_ptr<std::atomic<long>> evals;
+    std::vector<double> lo, hi;
+
+    std::vector<double> fitness(const std::vector<double>& x) const { return {value(x)}; }
+    std::pair<std::vector<double>, std::vector<double>> get_bounds() const { return {lo, hi}; }
+    std::vector<double>::size_type get_nobj() const { return 1u; }
+
+    double value(const std::vector<double>& x) const {
+        if (stop->load()) return 1e12;
+        ++*evals;
+        Mat3 to_j2000_c = c0_to_j2000;
+        SimulationSettings s = sim;
+        if (op->fpa_bounds_rad) {
+            try {
+                const patch::LegEntry en = targeting->entry(x[0] * deg, fpa_field);
+                // The candidate's own frame (frozen at its entry epoch), as the final pass has.
+                const Mat3 c = run->body.equator_from_j2000(en.epoch_tdb_s);
+                s.initial_state = patch::rotate_state(c, en.j2000);
+                to_j2000_c = c.transpose();
+            } catch (const patch::LegError&) {
+                return 1e9;  // not reachable (cannot happen inside checked bounds; kept safe)
+            }
+        }
+        PassSummary ps;
+        try {
+            const auto controller = controller_of(control_of(x, *op, layout, *base, alpha), *op, s);
+            ps = simulate(s, *controller).summary;
+        } catch (const std::exception&) {
+            return 1e9;
+        }
+        const double pen = std::max(0.0, ps.max_g_load / op->max_g_load - 1.0) +
+                           std::max(0.0, ps.max_heat_flux_w_m2 / op->max_heat_flux_w_m2 - 1.0);
+        const Conic& c = ps.conic_out;
+        const bool leaves = ps.exit_reason == ExitReason::exited_atmosphere && c.hyperbolic();
+        if (!leaves) return 1e6 * (2.0 + pen);
+        const Vec3 v = pl_ca.tail<3>() + to_j2000_c * (c.v_inf_mps * outgoing_asymptote(c));
+        const auto [f, scale] = objective_value(*op, ps, v, pl_ca, mu_sun);
+        return f + scale * pen;
+    }
+};
+
+}  // namespace
+
 Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegEntry& entry,
                         const IslandChoice& choice) {
     // Decision variables: [the entry flight-path angle relative to the rotating atmosphere,
@@ -145,85 +213,58 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
     const OptimizeSettings& op = *run.p.optimize;
     const JobContext& ctx = run.ctx;
     const SimulateSpec base = run.pass_spec(entry);
+    PassProblem prob;
+    prob.run = &run;
+    prob.targeting = &targeting;
+    prob.op = &op;
+    prob.base = &base;
     // A candidate with its own entry angle is flown in its own frame (frozen at its entry
     // epoch, as the final pass is); only a Sun perturbation, when on, keeps the nominal entry
     // epoch's position table (the entry epochs differ by seconds). The chosen pass is flown
     // again from a spec read for its own entry, so the reported result is exact.
-    const Mat3 c0_to_j2000 = run.body.equator_from_j2000(entry.epoch_tdb_s).transpose();
-    const State pl_ca =
+    prob.c0_to_j2000 = run.body.equator_from_j2000(entry.epoch_tdb_s).transpose();
+    prob.pl_ca =
         run.body.heliocentric_state(targeting.approach().closest_approach_tdb_s, "spec.arrival.epoch");
-    SimulationSettings base_sim = base.settings;
-    base_sim.record_trajectory = false;
-    base_sim.cancelled = nullptr;
-    std::atomic<bool> stop{false};
-    std::atomic<long> evals{0};
-    const double alpha = default_alpha(op, run.spec, base);
-    const Layout L(op);
+    prob.sim = base.settings;
+    prob.sim.record_trajectory = false;
+    prob.sim.cancelled = nullptr;
+    prob.layout = Layout(op);
+    prob.alpha = default_alpha(op, run.spec, base);
+    prob.mu_sun = builtin_body("Sun")->mu_m3_s2;
+    prob.stop = std::make_shared<std::atomic<bool>>(false);
+    prob.evals = std::make_shared<std::atomic<long>>(0);
+    bounds_of(op, prob.layout, prob.lo, prob.hi);
+    const auto stop = prob.stop;
+    const auto evals = prob.evals;
+    const Layout L = prob.layout;
+    const double alpha = prob.alpha;
     const double total = static_cast<double>(op.islands * op.population * (op.generations + 1));
-    // One island's objective, with its own copy of the pass settings (islands run in threads).
-    auto objective_for = [&](SimulationSettings& sim) {
-        return [&](const std::vector<double>& x) {
-            if (stop.load()) return 1e12;
-            ++evals;
-            Mat3 to_j2000_c = c0_to_j2000;
-            if (op.fpa_bounds_rad) {
-                try {
-                    const patch::LegEntry en = targeting.entry(x[0] * deg, fpa_field);
-                    // The candidate's own frame (frozen at its entry epoch), as the final pass has.
-                    const Mat3 c = run.body.equator_from_j2000(en.epoch_tdb_s);
-                    sim.initial_state = patch::rotate_state(c, en.j2000);
-                    to_j2000_c = c.transpose();
-                } catch (const patch::LegError&) {
-                    return 1e9;  // not reachable (cannot happen inside checked bounds; kept safe)
-                }
-            }
-            PassSummary ps;
-            try {
-                const auto controller = make_controller(control_of(x, op, L, base, alpha), sim);
-                ps = simulate(sim, *controller).summary;
-            } catch (const std::exception&) {
-                return 1e9;
-            }
-            const double pen = std::max(0.0, ps.max_g_load / op.max_g_load - 1.0) +
-                               std::max(0.0, ps.max_heat_flux_w_m2 / op.max_heat_flux_w_m2 - 1.0);
-            const Conic& c = ps.conic_out;
-            const bool leaves = ps.exit_reason == ExitReason::exited_atmosphere && c.hyperbolic();
-            if (!leaves) return 1e6 * (2.0 + pen);
-            const Vec3 v = pl_ca.tail<3>() + to_j2000_c * (c.v_inf_mps * outgoing_asymptote(c));
-            const auto [f, scale] = objective_value(op, ps, v, pl_ca);
-            return f + scale * pen;
-        };
+
+    // Islands (planning::run_islands): independent SADE runs with seeds seed, seed+1, ...; the
+    // best champion wins (ties: the lowest seed), so the answer does not depend on the thread
+    // count. The job's callbacks from this thread only.
+    planning::IslandsSettings is;
+    planning::Sade sade;
+    sade.generations = static_cast<unsigned>(op.generations);
+    is.algorithm = sade;
+    is.population = op.population;
+    is.poll = [&] {
+        if (!stop->load() && ctx.cancelled && ctx.cancelled()) *stop = true;
+        if (choice.only) return;
+        ctx.report(0.1 + 0.8 * std::min(1.0, static_cast<double>(evals->load()) / total));
+        ctx.report_detail({{"phase", "optimisation"},
+                           {"evaluations", static_cast<long>(evals->load())},
+                           {"evaluations_total", static_cast<long>(total)},
+                           {"islands", op.islands}});
     };
-    std::vector<double> lo, hi;
-    bounds_of(op, L, lo, hi);
-    // Islands: independent SADE runs with seeds seed, seed+1, ... in a pool of threads; the best
-    // champion wins (ties: the lowest seed), so the answer does not depend on the thread count.
-    std::vector<planning::ScalarResult> results(op.islands);
-    std::vector<std::exception_ptr> failures(op.islands);
+    std::vector<planning::ScalarResult> results;
     if (choice.only) {
-        // One island as a task: its SADE run alone, as the pool below would run it.
+        // One island as a task: its SADE run alone, as the islands together would run it.
         const std::size_t k = *choice.only;
-        SimulationSettings sim = base_sim;
-        auto f = objective_for(sim);
-        std::atomic<bool> done{false};
-        std::thread watch([&] {
-            while (!done.load()) {
-                if (!stop.load() && ctx.cancelled && ctx.cancelled()) stop = true;
-                std::this_thread::sleep_for(std::chrono::milliseconds(20));
-            }
-        });
-        planning::ScalarResult r;
-        try {
-            r = planning::minimise_sade(f, lo, hi, op.population, op.generations,
-                                        op.seed + static_cast<unsigned>(k));
-        } catch (...) {
-            done = true;
-            watch.join();
-            throw;
-        }
-        done = true;
-        watch.join();
-        if (stop) throw Cancelled();
+        is.seeds = {op.seed + static_cast<unsigned>(k)};
+        const planning::ScalarResult r =
+            planning::scalar_result(planning::run_islands(planning::problem_of(prob), is).islands.front());
+        if (*stop) throw Cancelled();
         Optimised o{entry, {}, json()};
         o.document = {{"x", r.x}, {"f", r.f}, {"evaluations", r.evaluations}, {"seed", op.seed + k}};
         return o;
@@ -236,41 +277,12 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
         results = *choice.given;
         // An island's evaluations are its objective calls (one per fitness evaluation).
         for (const auto& r : results) given_evaluations += r.evaluations;
+    } else {
+        for (std::size_t k = 0; k < op.islands; ++k) is.seeds.push_back(op.seed + static_cast<unsigned>(k));
+        const planning::IslandsResult ir = planning::run_islands(planning::problem_of(prob), is);
+        if (*stop) throw Cancelled();
+        for (const auto& isl : ir.islands) results.push_back(planning::scalar_result(isl));
     }
-    std::atomic<std::size_t> next{choice.given ? op.islands : 0};
-    auto worker = [&] {
-        for (std::size_t k; (k = next.fetch_add(1)) < op.islands;) {
-            SimulationSettings sim = base_sim;
-            auto f = objective_for(sim);
-            try {
-                results[k] = planning::minimise_sade(f, lo, hi, op.population, op.generations,
-                                                     op.seed + static_cast<unsigned>(k));
-            } catch (...) {
-                failures[k] = std::current_exception();
-            }
-        }
-    };
-    {
-        const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
-        std::vector<std::thread> pool;
-        for (std::size_t t = 0; t < (choice.given ? 0 : std::min(hw, op.islands)); ++t)
-            pool.emplace_back(worker);
-        // The job's callbacks from this thread only (as montecarlo does).
-        // Each worker's last fetch_add (the one past the end) marks it done.
-        while (next.load() < op.islands + pool.size()) {
-            if (!stop.load() && ctx.cancelled && ctx.cancelled()) stop = true;
-            ctx.report(0.1 + 0.8 * std::min(1.0, static_cast<double>(evals.load()) / total));
-            ctx.report_detail({{"phase", "optimisation"},
-                               {"evaluations", static_cast<long>(evals.load())},
-                               {"evaluations_total", static_cast<long>(total)},
-                               {"islands", op.islands}});
-            std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        }
-        for (auto& t : pool) t.join();
-    }
-    if (stop) throw Cancelled();
-    for (const auto& e : failures)
-        if (e) std::rethrow_exception(e);
     std::size_t best_k = 0;
     for (std::size_t k = 1; k < results.size(); ++k)
         if (results[k].f < results[best_k].f) best_k = k;
@@ -281,7 +293,7 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
         islands.push_back({{"seed", op.seed + k}, {"objective_value", results[k].f}});
     o.document = {{"objective", objective_name(op.objective)},
                   {"objective_value", best.f},
-                  {"evaluations", choice.given ? given_evaluations : evals.load()},
+                  {"evaluations", choice.given ? given_evaluations : evals->load()},
                   {"islands", islands},
                   {"seed", op.seed + best_k},
                   {"control", control_json(o.control, op)}};

@@ -5,16 +5,10 @@
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <pagmo/algorithm.hpp>
-#include <pagmo/algorithms/moead.hpp>
-#include <pagmo/algorithms/sade.hpp>
-#include <pagmo/archipelago.hpp>
-#include <pagmo/islands/thread_island.hpp>
-#include <pagmo/population.hpp>
-#include <pagmo/problem.hpp>
 #include <stdexcept>
 
 #include "aga/flight_parameters.hpp"
+#include "aga/planning/islands.hpp"
 
 namespace aga::planning {
 
@@ -28,7 +22,7 @@ double wrap_deg(double a) {
     return std::abs(a);
 }
 
-// The plain problem struct pagmo wraps (a UDP): fitness = objectives + graded penalty.
+// The planner's problem (a plain struct as pagmo's UDPs): fitness = objectives + graded penalty.
 struct NodeProblem {
     std::shared_ptr<const PlannerSettings> s;
     std::vector<double> fitness(const std::vector<double>& x) const { return evaluate(*s, x).fitness; }
@@ -54,6 +48,7 @@ struct ScalarProblem {
     std::vector<double> lo, hi;
     std::vector<double> fitness(const std::vector<double>& x) const { return {(*f)(x)}; }
     std::pair<std::vector<double>, std::vector<double>> get_bounds() const { return {lo, hi}; }
+    std::vector<double>::size_type get_nobj() const { return 1u; }
 };
 
 bool dominates(const std::vector<double>& a, const std::vector<double>& b) {
@@ -65,12 +60,26 @@ bool dominates(const std::vector<double>& a, const std::vector<double>& b) {
     return strictly;
 }
 
-pagmo::algorithm make_moead(const PlannerSettings& s, unsigned seed) {
-    // Tchebycheff decomposition with DE operators (Section 5.4.1); grid weights for two
-    // objectives, low-discrepancy weights (any population size) for three.
-    const std::string weights = s.objectives.size() == 2 ? "grid" : "low discrepancy";
-    return pagmo::algorithm{
-        pagmo::moead(1u, weights, "tchebycheff", s.neighbourhood, s.cr, s.f, 20.0, 0.9, 2u, true, seed)};
+Moead moead_of(const PlannerSettings& s) {
+    // Tchebycheff decomposition with DE operators (Section 5.4.1), one generation per step; grid
+    // weights for two objectives, low-discrepancy weights (any population size) for three.
+    Moead m;
+    m.generations = 1u;
+    m.weights = s.objectives.size() == 2 ? Moead::Weights::grid : Moead::Weights::low_discrepancy;
+    m.neighbourhood = s.neighbourhood;
+    m.cr = s.cr;
+    m.f = s.f;
+    return m;
+}
+
+// The islands of `plan` (all seeds) or of `evolve_island` (one), one MOEA/D generation per step.
+IslandsSettings islands_of(const PlannerSettings& s, std::vector<unsigned> seeds) {
+    IslandsSettings is;
+    is.algorithm = moead_of(s);
+    is.population = s.population;
+    is.seeds = std::move(seeds);
+    is.steps = s.generations;
+    return is;
 }
 
 }  // namespace
@@ -202,6 +211,31 @@ guidance::ReversalSettings reversal(const PlannerSettings& s) {
     return r;
 }
 
+bool leaves(const PassSummary& p, bool failed) {
+    return !failed && p.exit_reason == ExitReason::exited_atmosphere && p.conic_out.eccentricity > 1.0;
+}
+
+double constraint_violation(const PassSummary& p, const PassLimits& l, bool failed) {
+    // Graded penalty (Sections 7.7-7.8): relative excess of each limit, so that an infeasible
+    // pass still tells the search how far off it is; a pass that does not leave (capture or
+    // impact) costs at least 1 and more the less hyperbolic it is, a pass that failed 1 more.
+    double pen = 0.0;
+    pen += std::max(0.0, p.max_g_load / l.max_g_load - 1.0);
+    pen += std::max(0.0, p.max_heat_flux_w_m2 / l.max_heat_flux_w_m2 - 1.0);
+    if (l.max_heat_load_j_m2 > 0.0) pen += std::max(0.0, p.heat_load_j_m2 / l.max_heat_load_j_m2 - 1.0);
+    if (l.min_v_inf_out_mps > 0.0) {
+        const double v = std::isfinite(p.conic_out.v_inf_mps) ? p.conic_out.v_inf_mps : 0.0;
+        pen += std::max(0.0, 1.0 - v / l.min_v_inf_out_mps);
+    }
+    if (!leaves(p, failed)) pen += 1.0 + std::max(0.0, 1.0 - p.conic_out.eccentricity);
+    if (failed) pen += 1.0;
+    return pen;
+}
+
+PassLimits limits_of(const PlannerSettings& s) {
+    return {s.max_g_load, s.max_heat_flux_w_m2, s.max_heat_load_j_m2, s.min_v_inf_out_mps};
+}
+
 Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
     Evaluation e;
     e.x = x;
@@ -223,21 +257,7 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
         failed = true;  // e.g. the step size collapsed: treat as the worst outcome
     }
     const PassSummary& p = e.summary;
-    // Graded penalty (Sections 7.7-7.8): relative excess of each limit, so that an infeasible
-    // pass still tells the search how far off it is; a pass that does not leave (capture or
-    // impact) costs at least 1, i.e. more than any bending angle can gain.
-    double pen = 0.0;
-    pen += std::max(0.0, p.max_g_load / s.max_g_load - 1.0);
-    pen += std::max(0.0, p.max_heat_flux_w_m2 / s.max_heat_flux_w_m2 - 1.0);
-    if (s.max_heat_load_j_m2 > 0.0) pen += std::max(0.0, p.heat_load_j_m2 / s.max_heat_load_j_m2 - 1.0);
-    if (s.min_v_inf_out_mps > 0.0) {
-        const double v = std::isfinite(p.conic_out.v_inf_mps) ? p.conic_out.v_inf_mps : 0.0;
-        pen += std::max(0.0, 1.0 - v / s.min_v_inf_out_mps);
-    }
-    const bool leaves =
-        !failed && p.exit_reason == ExitReason::exited_atmosphere && p.conic_out.eccentricity > 1.0;
-    if (!leaves) pen += 1.0 + std::max(0.0, 1.0 - p.conic_out.eccentricity);
-    if (failed) pen += 1.0;
+    const double pen = constraint_violation(p, limits_of(s), failed);
     e.penalty = pen;
     e.feasible = pen == 0.0;
     const double i_target = s.target_inclination_rad ? *s.target_inclination_rad : p.conic_in.inclination_rad;
@@ -269,12 +289,12 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
 
 namespace {
 // An island's final population re-evaluated for its constraint values and pass summaries.
-IslandOutcome finish_island(const PlannerSettings& s, std::size_t k, const pagmo::population& pop) {
+IslandOutcome finish_island(const PlannerSettings& s, std::size_t k, const Island& isl) {
     IslandOutcome out;
     IslandReport& rep = out.report;
     rep.seed = s.seeds[k];
-    rep.evaluations = static_cast<long>(pop.get_problem().get_fevals());
-    for (const auto& x : pop.get_x()) {
+    rep.evaluations = isl.evaluations;
+    for (const auto& x : isl.x) {
         Evaluation e = evaluate(s, x);
         e.island = k;
         ++rep.evaluations;
@@ -300,44 +320,31 @@ PlannerResult plan(const PlannerSettings& s_in) {
     check(s_in);
     const auto t0 = std::chrono::steady_clock::now();
     auto s = without_callbacks(s_in);
-    std::size_t generations_done = 0;
-    bool cancelled = false;
-    // One thread island per seed, no migration (the default unconnected topology), so every
-    // island is the run its seed alone would give (evolve_island, run as a task elsewhere).
-    pagmo::archipelago archi;
-    const pagmo::problem prob{NodeProblem{s}};
-    for (unsigned seed : s->seeds)
-        archi.push_back(pagmo::thread_island{}, make_moead(*s, seed), prob,
-                        static_cast<pagmo::population::size_type>(s->population), seed);
-    for (std::size_t g = 0; g < s->generations; ++g) {
-        if (s_in.cancelled && s_in.cancelled()) {
-            cancelled = true;
-            break;
-        }
-        archi.evolve(1);
-        archi.wait_check();
-        generations_done = g + 1;
+    // One island per seed, no migration, so every island is the run its seed alone would give
+    // (evolve_island, run as a task elsewhere).
+    IslandsSettings is = islands_of(*s, s->seeds);
+    is.cancelled = s_in.cancelled;
+    is.after_step = [&](std::size_t g, const std::vector<Island>& now) {
         if (s_in.on_generation) {
             std::size_t evaluations = 0;
             double best = std::numeric_limits<double>::infinity();
-            for (const auto& isl : archi) {
-                const pagmo::population pop = isl.get_population();
-                evaluations += static_cast<std::size_t>(pop.get_problem().get_fevals());
-                for (const auto& f : pop.get_f())
+            for (const auto& isl : now) {
+                evaluations += static_cast<std::size_t>(isl.evaluations);
+                for (const auto& f : isl.f)
                     if (!f.empty()) best = std::min(best, f[0]);
             }
-            s_in.on_generation(g + 1, evaluations, best);
+            s_in.on_generation(g, evaluations, best);
         }
-        if (s_in.progress)
-            s_in.progress(static_cast<double>(g + 1) / static_cast<double>(s->generations + 1));
-    }
+        if (s_in.progress) s_in.progress(static_cast<double>(g) / static_cast<double>(s->generations + 1));
+    };
+    const IslandsResult run = run_islands(problem_of(NodeProblem{s}), is);
 
     std::vector<IslandOutcome> islands;
-    std::size_t k = 0;
-    for (const auto& isl : archi) islands.push_back(finish_island(*s, k++, isl.get_population()));
+    for (std::size_t k = 0; k < run.islands.size(); ++k)
+        islands.push_back(finish_island(*s, k, run.islands[k]));
     PlannerResult res = combine_islands(*s, islands);
-    res.cancelled = cancelled;
-    res.generations_done = generations_done;
+    res.cancelled = run.cancelled;
+    res.generations_done = run.steps_done;
     if (s_in.progress) s_in.progress(1.0);
     res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return res;
@@ -347,28 +354,18 @@ IslandOutcome evolve_island(const PlannerSettings& s_in, std::size_t k) {
     check(s_in);
     if (k >= s_in.seeds.size()) throw std::invalid_argument("island: no seed " + std::to_string(k));
     auto s = without_callbacks(s_in);
-    const unsigned seed = s->seeds[k];
-    // What the archipelago's island k does: the same population and algorithm from the seed,
-    // one evolve per generation on the same algorithm object (MOEA/D keeps its engine and
-    // memory between calls, as the island keeps its algorithm).
-    const pagmo::problem prob{NodeProblem{s}};
-    pagmo::population pop{prob, static_cast<pagmo::population::size_type>(s->population), seed};
-    pagmo::algorithm algo = make_moead(*s, seed);
-    std::size_t generations_done = 0;
-    bool cancelled = false;
-    for (std::size_t g = 0; g < s->generations; ++g) {
-        if (s_in.cancelled && s_in.cancelled()) {
-            cancelled = true;
-            break;
-        }
-        pop = algo.evolve(pop);
-        generations_done = g + 1;
-        if (s_in.progress)
-            s_in.progress(static_cast<double>(g + 1) / static_cast<double>(s->generations + 1));
-    }
-    IslandOutcome out = finish_island(*s, k, pop);
-    out.generations_done = generations_done;
-    out.cancelled = cancelled;
+    // What plan's island k does: the same population and algorithm from the seed, one evolve
+    // per generation on the same algorithm object.
+    IslandsSettings is = islands_of(*s, {s->seeds[k]});
+    is.threads = 1;
+    is.cancelled = s_in.cancelled;
+    is.after_step = [&](std::size_t g, const std::vector<Island>&) {
+        if (s_in.progress) s_in.progress(static_cast<double>(g) / static_cast<double>(s->generations + 1));
+    };
+    const IslandsResult run = run_islands(problem_of(NodeProblem{s}), is);
+    IslandOutcome out = finish_island(*s, k, run.islands.front());
+    out.generations_done = run.steps_done;
+    out.cancelled = run.cancelled;
     return out;
 }
 
@@ -416,34 +413,46 @@ PlannerResult combine_islands(const PlannerSettings& s, const std::vector<Island
 }
 
 HimmelblauResult himmelblau_check(std::size_t population, std::size_t generations, unsigned seed) {
-    pagmo::population pop{pagmo::problem{HimmelblauProblem{}},
-                          static_cast<pagmo::population::size_type>(population), seed};
-    const auto nb = std::max<std::size_t>(2, population / 5);
-    pagmo::algorithm algo{pagmo::moead(static_cast<unsigned>(generations), "grid", "tchebycheff", nb, 0.5,
-                                       1.0, 20.0, 0.9, 2u, true, seed)};
-    pop = algo.evolve(pop);
+    Moead m;
+    m.generations = static_cast<unsigned>(generations);
+    m.neighbourhood = std::max<std::size_t>(2, population / 5);
+    IslandsSettings is;
+    is.algorithm = m;
+    is.population = population;
+    is.seeds = {seed};
+    const Island isl = run_islands(problem_of(HimmelblauProblem{}), is).islands.front();
     HimmelblauResult r;
     r.f = std::numeric_limits<double>::infinity();
-    for (std::size_t i = 0; i < pop.size(); ++i)
-        if (pop.get_f()[i][0] < r.f) {
-            r.f = pop.get_f()[i][0];
-            r.x = pop.get_x()[i][0];
-            r.y = pop.get_x()[i][1];
+    for (std::size_t i = 0; i < isl.f.size(); ++i)
+        if (isl.f[i][0] < r.f) {
+            r.f = isl.f[i][0];
+            r.x = isl.x[i][0];
+            r.y = isl.x[i][1];
         }
     return r;
 }
 
 ScalarResult minimise_sade(const std::function<double(const std::vector<double>&)>& f,
                            const std::vector<double>& lo, const std::vector<double>& hi,
-                           std::size_t population, std::size_t generations, unsigned seed) {
+                           std::size_t population, std::size_t generations, unsigned seed,
+                           const std::function<void()>& poll) {
     ScalarProblem p{std::make_shared<const std::function<double(const std::vector<double>&)>>(f), lo, hi};
-    pagmo::population pop{pagmo::problem{p}, static_cast<pagmo::population::size_type>(population), seed};
-    pagmo::algorithm algo{pagmo::sade(static_cast<unsigned>(generations), 2u, 1u, 1e-6, 1e-6, false, seed)};
-    pop = algo.evolve(pop);
+    IslandsSettings is;
+    Sade sade;
+    sade.generations = static_cast<unsigned>(generations);
+    is.algorithm = sade;
+    is.population = population;
+    is.seeds = {seed};
+    is.threads = 1;
+    is.poll = poll;
+    return scalar_result(run_islands(problem_of(std::move(p)), is).islands.front());
+}
+
+ScalarResult scalar_result(const Island& isl) {
     ScalarResult r;
-    r.x = pop.champion_x();
-    r.f = pop.champion_f()[0];
-    r.evaluations = static_cast<long>(pop.get_problem().get_fevals());
+    r.x = isl.champion_x;
+    r.f = isl.champion_f.empty() ? std::numeric_limits<double>::infinity() : isl.champion_f[0];
+    r.evaluations = isl.evaluations;
     return r;
 }
 

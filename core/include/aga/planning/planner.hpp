@@ -3,7 +3,7 @@
 // and the bank-angle magnitudes (optionally angles of attack) as decision variables (7.3),
 // objectives of Section 7.4 (and the RAAN error of 7.9), the constraints of 7.2 handled by a
 // graded penalty (the seed's own advice in 7.7-7.8), solved by pagmo2's MOEA/D (Section 5.4)
-// on an archipelago of thread islands, one per seed.
+// on islands of threads, one per seed (islands.hpp: the runner every optimisation shares).
 
 #include <functional>
 #include <optional>
@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "aga/guidance/guidance.hpp"
+#include "aga/planning/islands.hpp"
 #include "aga/simulator.hpp"
 
 namespace aga::planning {
@@ -89,6 +90,20 @@ Decision decode(const PlannerSettings& s, const std::vector<double>& x);
 State initial_state(const PlannerSettings& s, double flight_path_angle_rad);
 guidance::ReversalSettings reversal(const PlannerSettings& s);
 
+// The graded penalty of every optimisation of a pass (the planner's and the patch job's):
+// the relative excess of each limit (0 where a limit is absent), plus 1 + max(0, 1 - e) for a
+// pass that does not leave on a hyperbola (capture or impact) and 1 more for a pass that failed
+// (the step size collapsed). 0 when feasible.
+struct PassLimits {
+    double max_g_load = 15.0;
+    double max_heat_flux_w_m2 = 500e4;
+    double max_heat_load_j_m2 = 0.0;  // 0 = none
+    double min_v_inf_out_mps = 0.0;   // 0 = none
+};
+bool leaves(const PassSummary& p, bool failed);  // exited the atmosphere on a hyperbola
+double constraint_violation(const PassSummary& p, const PassLimits& limits, bool failed);
+PassLimits limits_of(const PlannerSettings& s);
+
 struct Evaluation {
     std::vector<double> x;
     std::vector<double> objectives;  // raw, deg (to minimise; bending as its negative)
@@ -140,7 +155,8 @@ struct HimmelblauResult {
 HimmelblauResult himmelblau_check(std::size_t population, std::size_t generations, unsigned seed);
 
 // Single-objective tuning with pagmo's SADE (the seed tunes zeta, omega of Section 9.1 this way):
-// minimises f over the box, deterministic for a seed.
+// minimises f over the box, deterministic for a seed: one island of run_islands, f called from
+// its thread, `poll` (when given) from the calling thread about every 20 ms.
 struct ScalarResult {
     std::vector<double> x;
     double f = 0.0;
@@ -148,6 +164,8 @@ struct ScalarResult {
 };
 ScalarResult minimise_sade(const std::function<double(const std::vector<double>&)>& f,
                            const std::vector<double>& lo, const std::vector<double>& hi,
-                           std::size_t population, std::size_t generations, unsigned seed);
+                           std::size_t population, std::size_t generations, unsigned seed,
+                           const std::function<void()>& poll = {});
+ScalarResult scalar_result(const Island& island);  // its champion and evaluations
 
 }  // namespace aga::planning
