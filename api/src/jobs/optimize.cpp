@@ -55,26 +55,8 @@ bool is_giant(const std::string& body) {
     return body == "Jupiter" || body == "Saturn" || body == "Uranus" || body == "Neptune";
 }
 
-OptimizeSpec read_optimize_spec(const json& spec) {
-    if (!spec.is_object()) throw ValidationError("spec", "'spec' must be an object");
-    if (spec.contains("control"))
-        throw ValidationError("spec.control",
-                              "an optimize spec has no 'control': the planner makes the node profile");
-    json base = json::object();
-    for (auto it = spec.begin(); it != spec.end(); ++it) {
-        bool planner = false;
-        for (const char* k : planner_keys) planner = planner || it.key() == k;
-        if (!planner) base[it.key()] = it.value();
-    }
-    OptimizeSpec o;
-    o.sim = read_simulate_spec(base, "spec", false);
-    o.normalized = o.sim.normalized;
-    const Reader r(spec, "spec");
-    planning::PlannerSettings& p = o.planner;
-    p.simulation = o.sim.settings;
-    json& n = o.normalized;
-
-    // Objectives (Section 7.4; RAAN error of Section 7.9).
+// Objectives (Section 7.4; RAAN error of Section 7.9).
+void read_objectives(const Reader& r, planning::PlannerSettings& p, json& n) {
     json objs = r.has("objectives") ? r.raw("objectives")
                                     : json::array({"max_atmospheric_bending", "min_inclination_error"});
     if (!objs.is_array()) r.fail("objectives", "'spec.objectives' must be a list");
@@ -115,15 +97,16 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         r.fail("objectives", "'spec.objectives' needs 2 or 3 objectives for MOEA/D, got " +
                                  std::to_string(p.objectives.size()));
     n["objectives"] = on;
+}
 
-    // Constraints (Section 7.2): 15 g; 500 W/cm^2 at Mars, 6000 W/cm^2 at the giant planets.
+// Constraints (Section 7.2): 15 g; 500 W/cm^2 at Mars, 6000 W/cm^2 at the giant planets.
+void read_constraints(const Reader& r, planning::PlannerSettings& p, json& n, const std::string& body) {
     {
         static const json empty = json::object();
         const Reader c(r.has("constraints") ? r.raw("constraints") : empty, "spec.constraints");
         c.allow_only({"max_g_load", "max_heat_flux_w_cm2", "min_v_inf_out_mps", "max_heat_load_j_cm2"});
         p.max_g_load = c.number("max_g_load", 15.0, Range::positive());
-        const double q =
-            c.number("max_heat_flux_w_cm2", is_giant(o.sim.body_name) ? 6000.0 : 500.0, Range::positive());
+        const double q = c.number("max_heat_flux_w_cm2", is_giant(body) ? 6000.0 : 500.0, Range::positive());
         p.max_heat_flux_w_m2 = q * 1e4;
         n["constraints"] = {{"max_g_load", p.max_g_load}, {"max_heat_flux_w_cm2", q}};
         // Optional (issue 12: bending compared at kept energy; heat load); echoed only when given.
@@ -136,7 +119,10 @@ OptimizeSpec read_optimize_spec(const json& spec) {
             n["constraints"]["max_heat_load_j_cm2"] = *v;
         }
     }
+}
 
+// MOEA/D's settings (Section 5.4.2) and the islands' seeds.
+void read_search(const Reader& r, planning::PlannerSettings& p, json& n) {
     p.nodes = r.whole("nodes", 10.0, Range::closed(0.0, 100.0));
     if (p.nodes < 2) r.fail("nodes", "'spec.nodes' needs at least 2 nodes, got " + std::to_string(p.nodes));
     p.population = r.whole("population", 100, Range::closed(4, 100000));
@@ -184,10 +170,10 @@ OptimizeSpec read_optimize_spec(const json& spec) {
     }
     if (p.seeds.size() > 64) r.fail("seeds", "'spec.seeds' allows at most 64 islands");
     n["seeds"] = p.seeds;
-    o.island_tasks = r.boolean("island_tasks", false);
-    if (o.island_tasks) n["island_tasks"] = true;  // only when asked: older results keep their keys
+}
 
-    // Bounds [lower, upper] (equal ends fix the variable), or the defaults.
+// The law and the decision variables' bounds [lower, upper] (equal ends fix the variable).
+void read_law_and_bounds(const Reader& r, planning::PlannerSettings& p, json& n) {
     auto pair = [&](const char* key, double lo_d, double hi_d, Range range) {
         const auto v = r.interval(key, range, false);
         return v ? std::pair{(*v)[0], (*v)[1]} : std::pair{lo_d, hi_d};
@@ -239,9 +225,12 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         p.fpa_max_rad = f1 * deg;
         n["flight_path_angle_bounds_deg"] = {f0, f1};
     }
+}
 
-    // Angle of attack: at maximum L/D when the model knows it (Section 7.3), a number, or nodes.
-    p.alpha_constant_rad = o.sim.control.alpha_rad;
+// Angle of attack: at maximum L/D when the model knows it (Section 7.3), a number, or nodes;
+// the reversal logic and the target inclination.
+void read_alpha_and_reversal(const Reader& r, planning::PlannerSettings& p, json& n, double spec_alpha_rad) {
+    p.alpha_constant_rad = spec_alpha_rad;
     {
         const auto max_ld = p.simulation.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad();
         if (max_ld) p.alpha_constant_rad = *max_ld;
@@ -282,6 +271,35 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         }
         n["reversal"] = rn;
     }
+}
+
+OptimizeSpec read_optimize_spec(const json& spec) {
+    if (!spec.is_object()) throw ValidationError("spec", "'spec' must be an object");
+    if (spec.contains("control"))
+        throw ValidationError("spec.control",
+                              "an optimize spec has no 'control': the planner makes the node profile");
+    json base = json::object();
+    for (auto it = spec.begin(); it != spec.end(); ++it) {
+        bool planner = false;
+        for (const char* k : planner_keys) planner = planner || it.key() == k;
+        if (!planner) base[it.key()] = it.value();
+    }
+    OptimizeSpec o;
+    o.sim = read_simulate_spec(base, "spec", false);
+    o.normalized = o.sim.normalized;
+    const Reader r(spec, "spec");
+    planning::PlannerSettings& p = o.planner;
+    p.simulation = o.sim.settings;
+    json& n = o.normalized;
+
+    read_objectives(r, p, n);
+    read_constraints(r, p, n, o.sim.body_name);
+    read_search(r, p, n);
+    o.island_tasks = r.boolean("island_tasks", false);
+    if (o.island_tasks) n["island_tasks"] = true;  // only when asked: older results keep their keys
+
+    read_law_and_bounds(r, p, n);
+    read_alpha_and_reversal(r, p, n, o.sim.control.alpha_rad);
     try {
         planning::check(p);
     } catch (const std::invalid_argument& e) {
