@@ -157,6 +157,7 @@ struct PassProblem {
     State pl_ca;             // the planet at closest approach, heliocentric
     Layout layout;
     double alpha = 0.0, mu_sun = 0.0;
+    planning::PassLimits limits;  // the g and heat-flux limits (no heat-load or V-inf limit)
     std::shared_ptr<std::atomic<bool>> stop;
     std::shared_ptr<std::atomic<long>> evals;
     std::vector<double> lo, hi;
@@ -182,17 +183,21 @@ struct PassProblem {
             }
         }
         PassSummary ps;
+        bool failed = false;
         try {
             const auto controller = controller_of(control_of(x, *op, layout, *base, alpha), *op, s);
             ps = simulate(s, *controller).summary;
         } catch (const std::exception&) {
-            return 1e9;
+            failed = true;  // e.g. the step size collapsed
         }
-        const double pen = std::max(0.0, ps.max_g_load / op->max_g_load - 1.0) +
-                           std::max(0.0, ps.max_heat_flux_w_m2 / op->max_heat_flux_w_m2 - 1.0);
+        // The planner's graded penalty (Sections 7.7-7.8, planning::constraint_violation): the
+        // relative excess of the g and heat-flux limits, and for a pass that does not leave
+        // 1 + (1 - e) more, 1 more again when it failed. A pass that does not leave has no
+        // asymptote to score, so it scores 1e6 x (1 + penalty): worse than any that leaves, and
+        // the closer to leaving (e -> 1) the better.
+        const double pen = planning::constraint_violation(ps, limits, failed);
+        if (!planning::leaves(ps, failed)) return 1e6 * (1.0 + pen);
         const Conic& c = ps.conic_out;
-        const bool leaves = ps.exit_reason == ExitReason::exited_atmosphere && c.hyperbolic();
-        if (!leaves) return 1e6 * (2.0 + pen);
         const Vec3 v = pl_ca.tail<3>() + to_j2000_c * (c.v_inf_mps * outgoing_asymptote(c));
         const auto [f, scale] = objective_value(*op, ps, v, pl_ca, mu_sun);
         return f + scale * pen;
@@ -231,6 +236,8 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
     prob.layout = Layout(op);
     prob.alpha = default_alpha(op, run.spec, base);
     prob.mu_sun = builtin_body("Sun")->mu_m3_s2;
+    prob.limits.max_g_load = op.max_g_load;
+    prob.limits.max_heat_flux_w_m2 = op.max_heat_flux_w_m2;
     prob.stop = std::make_shared<std::atomic<bool>>(false);
     prob.evals = std::make_shared<std::atomic<long>>(0);
     bounds_of(op, prob.layout, prob.lo, prob.hi);
