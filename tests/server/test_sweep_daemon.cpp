@@ -8,6 +8,7 @@
 #include <set>
 
 #include "aga/api/job.hpp"
+#include "aga/server/store.hpp"
 #include "daemon_process.hpp"
 
 using aga::test::Daemon;
@@ -133,9 +134,16 @@ TEST_F(SweepDaemon, KilledMidSweepResumesWithTheUnfinishedCasesOnly) {
     for (const auto& c : before)
         if (c["status"] == "succeeded") finished[c["index"].get<int>()] = c;
     ASSERT_LT(finished.size(), 10u) << "the sweep finished before the kill";
-    // Cases stored before the kill (a few more may have finished after the snapshot).
+    // Cases stored before the kill (a few more may have finished after the snapshot), read from
+    // the store itself: the daemon is dead, so its file is final. The log is no witness for this,
+    // since a case's "task.succeeded" line is written after its commit and a kill between the two
+    // leaves a stored case with no line (seen under load).
     std::set<int> stored_before;
-    for (const auto& e : agad->log_events("task.succeeded")) stored_before.insert(e["task"].get<int>());
+    {
+        const auto store = aga::server::open_store(dir.file("aga.db"));
+        for (const auto& t : store->tasks(id, false))
+            if (t.status == "succeeded") stored_before.insert(t.index);
+    }
     const std::size_t events_before = agad->log_events("task.succeeded").size();
     for (const auto& [k, c] : finished) EXPECT_EQ(stored_before.count(k), 1u) << k;
 
