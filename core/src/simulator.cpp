@@ -9,6 +9,7 @@
 #include "aga/constants.hpp"
 #include "aga/heating.hpp"
 #include "aga/patch/patch.hpp"
+#include "aga/root_finding.hpp"
 
 namespace aga {
 
@@ -467,27 +468,15 @@ double Pass::stop_target(double alt) {
 double Pass::locate_altitude(double a, double fa, double b, double fb, double target, const State& k1,
                              State& y_root) {
     auto f = rhs();
-    int side = 0;
-    for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 && std::abs(fb) > 1e-7; ++it) {
-        double c = (a * fb - b * fa) / (fb - fa);
-        if (!(c > a && c < b)) c = 0.5 * (a + b);
-        State y_c;
+    auto altitude_at = [&](double c, State& y_c) {
         embedded_step<6>(m_tab, f, m_t, m_y, k1, c, m_is.tolerance, y_c);
-        const double fc = altitude_of(y_c) - target;
-        if ((fc < 0.0) == (fb < 0.0)) {
-            b = c;
-            fb = fc;
-            y_root = y_c;
-            if (side == -1) fa *= 0.5;
-            side = -1;
-        } else {
-            a = c;
-            fa = fc;
-            if (side == 1) fb *= 0.5;
-            side = 1;
-        }
-    }
-    return b;
+        return altitude_of(y_c) - target;
+    };
+    // To 1e-12 s of the crossing or 1e-7 m of the altitude; the state past it (b's) is the stop's.
+    const auto br =
+        illinois<State>(altitude_at, {a, fa, m_y}, {b, fb, y_root}, {.width_abs = 1e-12, .value = 1e-7});
+    y_root = br.b.at;
+    return br.b.x;
 }
 
 std::optional<ExitReason> Pass::limit_reached(bool poll_cancel) const {
@@ -733,31 +722,17 @@ void Pass::free_step_instants(const State& k1, const State& y_new, const State& 
 void Pass::locate_periapsis(const State& k1, const State& y_fin, double t_new) {
     auto f = rhs();
     const auto rv = [](const State& st) { return st.head<3>().dot(st.tail<3>()); };
-    double a = 0.0, fa = rv(m_y), b = t_new - m_t, fb = rv(y_fin);
+    const double fa = rv(m_y), b = t_new - m_t, fb = rv(y_fin);
     if (!(fa < 0.0 && fb >= 0.0 && b > 0.0)) return;
-    State y_root = y_fin;
-    int side = 0;
-    for (int it = 0; it < 60 && std::abs(b - a) > 1e-12 * std::max(1.0, b); ++it) {
-        double c = (a * fb - b * fa) / (fb - fa);
-        if (!(c > a && c < b)) c = 0.5 * (a + b);
-        State y_c;
+    auto rv_at = [&](double c, State& y_c) {
         embedded_step<6>(m_tab, f, m_t, m_y, k1, c, m_is.tolerance, y_c);
-        const double fc = rv(y_c);
-        y_root = y_c;
-        if (fc == 0.0) break;
-        if ((fc < 0.0) == (fb < 0.0)) {
-            b = c;
-            fb = fc;
-            if (side == -1) fa *= 0.5;
-            side = -1;
-        } else {
-            a = c;
-            fa = fc;
-            if (side == 1) fb *= 0.5;
-            side = 1;
-        }
-    }
-    m_sum.min_altitude_m = std::min(m_sum.min_altitude_m, altitude_of(y_root));
+        return rv(y_c);
+    };
+    // To 1e-12 of the step (at least 1e-12 s), or an exact zero; the least altitude is that of the
+    // last estimate, on whichever side of the periapsis it fell.
+    const auto br =
+        illinois<State>(rv_at, {0.0, fa, m_y}, {b, fb, y_fin}, {.width_abs = 1e-12, .width_rel = 1e-12});
+    m_sum.min_altitude_m = std::min(m_sum.min_altitude_m, altitude_of(br.last.at));
 }
 
 void Pass::summarise() {
