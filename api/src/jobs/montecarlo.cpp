@@ -354,6 +354,7 @@ public:
         const SimulationResult ref_result = simulate(ref_settings, *ref_ctl);
         if (ref_result.summary.exit_reason == ExitReason::step_size_collapsed)
             throw RunError("the reference pass: " + ref_result.message);
+        reference_summary = ref_result.summary;
         reference = summary_json(ref_result.summary, nom.body_name);
         ctx.check_cancel();
         // Every sample's dispersions from one engine, in sample order: the same seed gives the
@@ -367,13 +368,14 @@ public:
             for (std::size_t k = 0; k < row.size(); ++k) row[k] = m.offset[k] + m.sigma[k] * normal(rng);
     }
 
-    json reference;
+    PassSummary reference_summary;
+    json reference;  // reference_summary as the result lists it
     std::atomic<bool> stop{false};
 
     bool tracking() const { return m_drag_ref != nullptr; }
 
-    // One dispersed sample flown with the tracker's gains (ζ, ω): its summary and dispersed values.
-    std::pair<json, json> fly(std::size_t i, double zeta, double omega) {
+    // One dispersed sample flown with the tracker's gains (ζ, ω): its pass summary and dispersed values.
+    std::pair<PassSummary, json> fly(std::size_t i, double zeta, double omega) {
         const SimulateSpec& nom = m_m.nominal;
         auto [s, dj] = m_dispersion.apply(m_draws[i]);
         if (m_drag_ref) {
@@ -389,7 +391,7 @@ public:
         auto c = make_controller(s.control, s.settings);
         const SimulationResult r = simulate(s.settings, *c);
         if (r.summary.exit_reason == ExitReason::step_size_collapsed) throw RunError(r.message);
-        return {summary_json(r.summary, nom.body_name), dj};
+        return {r.summary, dj};
     }
 
     // Samples [first, first + count) on the spec's threads, in order (their entries only when
@@ -409,7 +411,8 @@ public:
                 if (j >= count) break;
                 try {
                     const auto [summary, dispersed] = fly(first + j, zeta, omega);
-                    json entry = sample_entry(first + j, summary, dispersed);
+                    json entry =
+                        sample_entry(first + j, summary_json(summary, m_m.nominal.body_name), dispersed);
                     out.stats[j] = stats_of(entry);
                     if (keep) out.entries[j] = std::move(entry);
                 } catch (const std::exception& e) {
@@ -559,7 +562,8 @@ JobType make_montecarlo_job() {
         json tuning;
         if (m.tune.enabled && samples.tracking()) {
             const auto& tu = m.tune;
-            const double theta_ref = samples.reference["atmospheric_bending_deg"].get<double>();
+            // θ in degrees as the result lists it (summary_json): the same numbers as the samples'.
+            const double theta_ref = samples.reference_summary.atmospheric_bending_rad / deg;
             // SADE on one island of planning::run_islands: the objective runs in its thread, the
             // job's callbacks stay on this one (poll).
             std::atomic<long> evals{0};
@@ -569,9 +573,9 @@ JobType make_montecarlo_job() {
                 ++evals;
                 double sum = 0.0;
                 for (std::size_t i = 0; i < tu.cases; ++i) {
-                    const json o = samples.fly(i, x[0], x[1]).first;
-                    const bool left = o.value("exit_reason", "") == "exited_atmosphere";
-                    sum += left ? std::abs(o["atmospheric_bending_deg"].get<double>() - theta_ref) : 180.0;
+                    const PassSummary o = samples.fly(i, x[0], x[1]).first;
+                    const bool left = o.exit_reason == ExitReason::exited_atmosphere;
+                    sum += left ? std::abs(o.atmospheric_bending_rad / deg - theta_ref) : 180.0;
                 }
                 return sum / static_cast<double>(tu.cases);
             };
