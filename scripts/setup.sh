@@ -10,7 +10,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev libpagmo-dev liberfa-dev
   libboost-dev zlib1g-dev libpq-dev postgresql-15 iproute2
   python3 python3-jplephem python3-numpy python3-scipy python3-jsonschema python3-venv python3-setuptools
-  curl clang-format clang git
+  curl clang-format clang git universal-ctags
   chromium chromium-driver python3-selenium
 )
 

@@ -8,7 +8,6 @@
 #include <memory>
 #include <thread>
 
-#include "aga/api/simulate_spec.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/server/config.hpp"
 #include "aga/server/log.hpp"

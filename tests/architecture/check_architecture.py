@@ -1,0 +1,107 @@
+#!/usr/bin/env python3
+"""Issue 11's "Done when", checked on the sources (docs/architecture.md, "Layers"):
+
+- core/ includes no JSON, no ephemeris and no file I/O (it parses streams its callers open);
+- server/ includes no job type's settings or result shape (the simulate spec and summary, the
+  controls, the aerodynamics JSON, the job factories), only the job model;
+- api/src/jobs/patch.cpp is under 400 lines;
+- no function in api/ or core/ is over 150 lines (Universal Ctags' `end:` field).
+
+Usage: check_architecture.py SOURCE_DIR [--ctags PATH]. Prints every violation and exits 1 if any.
+"""
+import argparse
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+
+CXX = {".cpp", ".hpp", ".h", ".cc"}
+MAX_FUNCTION_LINES = 150
+MAX_PATCH_LINES = 399
+
+# What core may not use: a JSON library, the ephemeris, or anything that opens a file.
+CORE_FORBIDDEN = [
+    (re.compile(r'#\s*include\s*[<"](nlohmann/|json)'), "a JSON header"),
+    (re.compile(r"\bnlohmann::"), "JSON"),
+    (re.compile(r'#\s*include\s*[<"]aga/ephemeris/'), "an ephemeris header"),
+    (re.compile(r"\bephemeris::"), "the ephemeris"),
+    (re.compile(r"#\s*include\s*<(fstream|filesystem)>"), "a file I/O header"),
+    (re.compile(r"\bstd::(i|o)?fstream\b|\bstd::filesystem::"), "file I/O"),
+    (re.compile(r"\b(fopen|freopen|fread|fwrite|fprintf|fputs|fgets)\s*\("), "C file I/O"),
+    (re.compile(r"(^|[^\w.>])::?open\s*\(|\bmmap\s*\("), "POSIX file I/O"),
+]
+
+# The api headers that carry a job type's settings or result document.
+RESULT_SHAPE_HEADERS = ["simulate_spec.hpp", "control_spec.hpp", "aero_json.hpp", "jobs.hpp"]
+SERVER_FORBIDDEN = [
+    (re.compile(r'#\s*include\s*"aga/api/(' + "|".join(map(re.escape, RESULT_SHAPE_HEADERS)) + ')"'),
+     "a job type's settings or result header"),
+    (re.compile(r'#\s*include\s*"[^"]*api/src/'), "an api source"),
+    (re.compile(r"\b(summary_json|PassSummary|SimulateSpec|SimulationResult)\b"), "a job type's result type"),
+]
+
+
+def sources(root, folder):
+    base = root / folder
+    return sorted(p for p in base.rglob("*") if p.is_file() and p.suffix in CXX)
+
+
+def strip_comments(text):
+    # Line comments only (enough for these patterns; a block comment would need a real lexer).
+    return [re.sub(r"//.*$", "", line) for line in text.splitlines()]
+
+
+def scan(root, folder, rules, problems):
+    for path in sources(root, folder):
+        for no, line in enumerate(strip_comments(path.read_text(errors="replace")), 1):
+            for pattern, what in rules:
+                if pattern.search(line):
+                    problems.append(f"{path.relative_to(root)}:{no}: {folder}/ uses {what}: {line.strip()}")
+
+
+def long_functions(root, ctags):
+    out = subprocess.run(
+        [ctags, "--languages=C++", "--map-C++=+.hpp", "--kinds-C++=f", "--fields=+ne", "-o", "-", "-R", "api", "core"],
+        cwd=root, check=True, capture_output=True, text=True).stdout
+    found, total = [], 0
+    for row in out.splitlines():
+        cols = row.split("\t")
+        fields = dict(c.split(":", 1) for c in cols[3:] if ":" in c)
+        if "line" not in fields or "end" not in fields:
+            continue
+        total += 1
+        n = int(fields["end"]) - int(fields["line"]) + 1
+        if n > MAX_FUNCTION_LINES:
+            found.append(f"{cols[1]}:{fields['line']}: {cols[0]} is {n} lines (at most {MAX_FUNCTION_LINES})")
+    return found, total
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("source_dir")
+    ap.add_argument("--ctags", default=shutil.which("ctags") or "ctags")
+    args = ap.parse_args()
+    root = pathlib.Path(args.source_dir).resolve()
+    problems = []
+    scan(root, "core", CORE_FORBIDDEN, problems)
+    scan(root, "server", SERVER_FORBIDDEN, problems)
+    patch = root / "api/src/jobs/patch.cpp"
+    n = len(patch.read_text().splitlines())
+    if n > MAX_PATCH_LINES:
+        problems.append(f"api/src/jobs/patch.cpp is {n} lines (under 400 asked)")
+    if not shutil.which(args.ctags):
+        problems.append(f"'{args.ctags}' not found: install universal-ctags (scripts/setup.sh)")
+    else:
+        found, total = long_functions(root, args.ctags)
+        if total < 100:  # ctags that reads nothing would pass every function
+            problems.append(f"ctags found only {total} functions with an end line in api/ and core/")
+        problems += found
+    for p in problems:
+        print(p)
+    print(f"architecture: {len(problems)} violation(s)")
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
