@@ -45,7 +45,8 @@ TEST(RootFinding, StopsOnTheValueTolerance) {
 
 TEST(RootFinding, ExactZeroEndsTheSearch) {
     // The first secant of x - 0.5 on [0, 1] lands on the root exactly.
-    const auto br = illinois<None>([](double x, None&) { return x - 0.5; }, {0.0, -0.5, {}}, {1.0, 0.5, {}}, {});
+    const auto br =
+        illinois<None>([](double x, None&) { return x - 0.5; }, {0.0, -0.5, {}}, {1.0, 0.5, {}}, {});
     EXPECT_EQ(br.evaluations, 1);
     EXPECT_EQ(br.b.x, 0.5);
     EXPECT_EQ(br.b.f, 0.0);
@@ -87,7 +88,8 @@ TEST(RootFinding, KeplerPeriapsisTime) {
     const double f0 = rv(0.0, y0), f1 = rv(2.2, y1);
     ASSERT_LT(f0, 0.0);
     ASSERT_GT(f1, 0.0);
-    const auto br = illinois<State>(rv, {0.0, f0, y0}, {2.2, f1, y1}, {.width_abs = 1e-12, .width_rel = 1e-12});
+    const auto br =
+        illinois<State>(rv, {0.0, f0, y0}, {2.2, f1, y1}, {.width_abs = 1e-12, .width_rel = 1e-12});
     EXPECT_NEAR(br.b.x, 1.3, 1e-11);
     EXPECT_NEAR(br.b.at.head<3>().norm(), 1.0 - ecc, 1e-12);
     EXPECT_TRUE(br.b.at == kepler_state(t0 + br.b.x));  // the payload is the state at b

@@ -52,7 +52,8 @@ RootBracket<Payload> illinois(F&& f, RootPoint<Payload> a, RootPoint<Payload> b,
     int side = 0;  // which end the last evaluation replaced: -1 b, +1 a
     int it = 0;
     RootPoint<Payload> last = b;
-    for (; it < tol.max_iterations && std::abs(b.x - a.x) > std::max(tol.width_abs, tol.width_rel * std::abs(b.x)) &&
+    for (; it < tol.max_iterations &&
+           std::abs(b.x - a.x) > std::max(tol.width_abs, tol.width_rel * std::abs(b.x)) &&
            std::abs(b.f) > tol.value;
          ++it) {
         double c = (a.x * b.f - b.x * a.f) / (b.f - a.f);
