@@ -85,7 +85,7 @@ int aga_state_command(const std::vector<std::string>& args, std::ostream& out, s
         return 2;
     }
     try {
-        const eph::State s =
+        const eph::SourcedState s =
             ephem.state(target, observer, et, frame,
                         builtin ? eph::EphemerisMode::builtin : eph::EphemerisMode::automatic);
         std::string frame_name = frame;
@@ -97,8 +97,8 @@ int aga_state_command(const std::vector<std::string>& args, std::ostream& out, s
                   {"frame", frame_name},
                   {"epoch_tdb_s", et},
                   {"epoch_tdb", tdb_text(et)},
-                  {"position_m", {s.position_m.x(), s.position_m.y(), s.position_m.z()}},
-                  {"velocity_mps", {s.velocity_mps.x(), s.velocity_mps.y(), s.velocity_mps.z()}},
+                  {"position_m", {s.state[0], s.state[1], s.state[2]}},
+                  {"velocity_mps", {s.state[3], s.state[4], s.state[5]}},
                   {"source", s.source}};
         out << j.dump(2) << "\n";
         return 0;

@@ -500,7 +500,7 @@ void read_perturbations(const Reader& r, const aga::ephemeris::Ephemeris& eph,
                 // The Sun relative to the body from the ephemeris at the epoch, rotated into
                 // the planetocentric inertial frame (Z spin axis, X prime meridian at the
                 // epoch); core expands it over the pass (taylor_third_body).
-                aga::ephemeris::State st;
+                aga::ephemeris::SourcedState st;
                 Mat3 c_pi;
                 try {
                     st = eph.state(10, out.settings.body.naif_id, out.epoch_tdb_s, 1, eph_mode);
@@ -512,8 +512,8 @@ void read_perturbations(const Reader& r, const aga::ephemeris::Ephemeris& eph,
                 sun_settings.name = "Sun";
                 sun_settings.mu_m3_s2 = mu_sun;
                 sun_settings.central_mu_m3_s2 = out.settings.body.mu_m3_s2;
-                sun_settings.position_m = c_pi * st.position_m;
-                sun_settings.velocity_mps = c_pi * st.velocity_mps;
+                sun_settings.position_m = c_pi * st.position_m();
+                sun_settings.velocity_mps = c_pi * st.velocity_mps();
                 out.settings.perturbations.third_bodies.push_back(taylor_third_body(sun_settings));
                 out.ephemeris_source = st.source;
             }

@@ -237,7 +237,7 @@ std::string Ephemeris::coverage_text(int body) const {
     return out;
 }
 
-State Ephemeris::kernel_state(int target, int observer, double et) const {
+SourcedState Ephemeris::kernel_state(int target, int observer, double et) const {
     const std::vector<Link> t = chain(target, et);
     const std::vector<Link> o = chain(observer, et);
     // Nodes of each chain: body, its centre, its centre's centre, ...
@@ -307,9 +307,9 @@ State Ephemeris::kernel_state(int target, int observer, double et) const {
         for (int c = 0; c < 6; ++c) sum[c] -= o[k].state[c];
         used.push_back(o[k].file);
     }
-    State s;
-    s.position_m = Eigen::Vector3d(sum[0], sum[1], sum[2]) * 1000.0;
-    s.velocity_mps = Eigen::Vector3d(sum[3], sum[4], sum[5]) * 1000.0;
+    SourcedState s;
+    s.state.head<3>() = Eigen::Vector3d(sum[0], sum[1], sum[2]) * 1000.0;
+    s.state.tail<3>() = Eigen::Vector3d(sum[3], sum[4], sum[5]) * 1000.0;
     std::vector<std::string> names;
     for (std::size_t f : used) {
         const std::string n = m_spk[f]->file_name();
@@ -321,14 +321,17 @@ State Ephemeris::kernel_state(int target, int observer, double et) const {
     return s;
 }
 
-State Ephemeris::builtin_state(int target, int observer, double et) const {
+SourcedState Ephemeris::builtin_state(int target, int observer, double et) const {
     Eigen::Vector3d pt, vt, po, vo;
     builtin_heliocentric_state(target, et, pt, vt);
     builtin_heliocentric_state(observer, et, po, vo);
-    return State{pt - po, vt - vo, "builtin"};
+    SourcedState s;
+    s.state << pt - po, vt - vo;
+    s.source = "builtin";
+    return s;
 }
 
-State Ephemeris::state(int target, int observer, double et, int frame_id, EphemerisMode mode) const {
+SourcedState Ephemeris::state(int target, int observer, double et, int frame_id, EphemerisMode mode) const {
     FrameTransform tr;
     if (frame_id != frame_j2000) tr.rotation = rotation_from_j2000(frame_id);  // throws for non-inertial ids
     return state_in(target, observer, et, tr, mode);
@@ -352,25 +355,26 @@ FrameTransform Ephemeris::frame_transform(const std::string& frame, double et) c
     return tr;
 }
 
-State Ephemeris::state(const std::string& target, const std::string& observer, double et,
-                       const std::string& frame, EphemerisMode mode) const {
+SourcedState Ephemeris::state(const std::string& target, const std::string& observer, double et,
+                              const std::string& frame, EphemerisMode mode) const {
     if (!std::isfinite(et)) throw InvalidInputError("epoch is not a finite number");
     const int t = body_id(target), o = body_id(observer);
     return state_in(t, o, et, frame_transform(frame, et), mode);
 }
 
-State Ephemeris::state_in(int t, int o, double et, const FrameTransform& tr, EphemerisMode mode) const {
+SourcedState Ephemeris::state_in(int t, int o, double et, const FrameTransform& tr,
+                                 EphemerisMode mode) const {
     if (!std::isfinite(et)) throw InvalidInputError("epoch is not a finite number");
     bool use_builtin = m_force_builtin || mode == EphemerisMode::builtin;
     if (mode == EphemerisMode::kernels && m_spk.empty())
         throw CoverageError("no SPK kernel is loaded (requested " + describe(t) + " relative to " +
                             describe(o) + " at epoch " + epoch_text(et) + " from kernels only)");
     if (mode == EphemerisMode::automatic && m_spk.empty()) use_builtin = true;
-    State s = use_builtin ? builtin_state(t, o, et) : kernel_state(t, o, et);
-    const Eigen::Vector3d p = tr.rotation * s.position_m;
-    const Eigen::Vector3d v = tr.rotation * s.velocity_mps + tr.rate * s.position_m;
-    s.position_m = p;
-    s.velocity_mps = v;
+    SourcedState s = use_builtin ? builtin_state(t, o, et) : kernel_state(t, o, et);
+    const Eigen::Vector3d p0 = s.position_m(), v0 = s.velocity_mps();
+    const Eigen::Vector3d p = tr.rotation * p0;
+    const Eigen::Vector3d v = tr.rotation * v0 + tr.rate * p0;
+    s.state << p, v;
     return s;
 }
 

@@ -90,13 +90,13 @@ TEST(BodyFrames, StateInIauFrameRotatesWithTheBody) {
     Ephemeris e;
     e.load(aga_test::kernel("de405s_littleendian.bsp"));
     const double et = 2.25e8;
-    const State in = e.state("SUN", "MARS", et, "J2000");
-    const State bf = e.state("SUN", "MARS", et, "IAU_MARS");
+    const SourcedState in = e.state("SUN", "MARS", et, "J2000");
+    const SourcedState bf = e.state("SUN", "MARS", et, "IAU_MARS");
     const FrameTransform t = e.body_fixed(499, et);
-    EXPECT_LT((bf.position_m - t.rotation * in.position_m).norm(), 1e-3);
+    EXPECT_LT((bf.position_m() - t.rotation * in.position_m()).norm(), 1e-3);
     // In the rotating frame the Sun moves at ~ omega * r.
-    EXPECT_NEAR(bf.velocity_mps.norm(), 7.088e-5 * in.position_m.norm(),
-                0.01 * 7.088e-5 * in.position_m.norm());
+    EXPECT_NEAR(bf.velocity_mps().norm(), 7.088e-5 * in.position_m().norm(),
+                0.01 * 7.088e-5 * in.position_m().norm());
 }
 
 TEST(BodyFrames, IauEarthAgreesWithErfaCelestialToTerrestrial) {

@@ -40,8 +40,8 @@ TEST(Cli, StateWithKernels) {
     e.load(aga_test::kernel("de405s_littleendian.bsp"));
     const auto s = e.state("MARS", "SUN", j["epoch_tdb_s"].get<double>(), "ECLIPJ2000");
     for (int k = 0; k < 3; ++k) {
-        EXPECT_DOUBLE_EQ(j["position_m"][k].get<double>(), s.position_m[k]);
-        EXPECT_DOUBLE_EQ(j["velocity_mps"][k].get<double>(), s.velocity_mps[k]);
+        EXPECT_DOUBLE_EQ(j["position_m"][k].get<double>(), s.position_m()[k]);
+        EXPECT_DOUBLE_EQ(j["velocity_mps"][k].get<double>(), s.velocity_mps()[k]);
     }
 }
 

@@ -60,18 +60,18 @@ TEST(Ephemeris, ChainsThroughCentres) {
         const Eigen::Vector3d expect_v = vel(f.evaluate(find(f, 499, 4), et)) +
                                          vel(f.evaluate(find(f, 4, 0), et)) -
                                          vel(f.evaluate(find(f, 10, 0), et));
-        const State s = e.state("Mars", "Sun", et);
-        EXPECT_LT((s.position_m - expect_p).norm(), 1e-3);
-        EXPECT_LT((s.velocity_mps - expect_v).norm(), 1e-9);
+        const SourcedState s = e.state("Mars", "Sun", et);
+        EXPECT_LT((s.position_m() - expect_p).norm(), 1e-3);
+        EXPECT_LT((s.velocity_mps() - expect_v).norm(), 1e-9);
         EXPECT_EQ(s.source, "de405s_littleendian.bsp");
         // Moon wrt Earth: 301 wrt 3 minus 399 wrt 3 (common node 3, not the SSB)
-        const State m = e.state(301, 399, et);
-        EXPECT_GT(m.position_m.norm(), 3.5e8);
-        EXPECT_LT(m.position_m.norm(), 4.1e8);
+        const SourcedState m = e.state(301, 399, et);
+        EXPECT_GT(m.position_m().norm(), 3.5e8);
+        EXPECT_LT(m.position_m().norm(), 4.1e8);
         // Antisymmetry and identity
-        const State r = e.state("Sun", "Mars", et);
-        EXPECT_LT((r.position_m + s.position_m).norm(), 1e-3);
-        EXPECT_EQ(e.state(499, 499, et).position_m.norm(), 0.0);
+        const SourcedState r = e.state("Sun", "Mars", et);
+        EXPECT_LT((r.position_m() + s.position_m()).norm(), 1e-3);
+        EXPECT_EQ(e.state(499, 499, et).position_m().norm(), 0.0);
     }
 }
 
@@ -80,15 +80,15 @@ TEST(Ephemeris, SpacecraftRelativeToPlanetCentre) {
     e.load(aga_test::kernel("de405s_littleendian.bsp"));  // gives 499 wrt 4
     e.load(aga_test::kernel("mro_psp4_ssd_mro95a_sub.bsp"));
     const double et = (2454373.5 - 2451545.0) * 86400.0;
-    const State s = e.state("MRO", "MARS", et);
-    EXPECT_GT(s.position_m.norm(), 3.60e6);
-    EXPECT_LT(s.position_m.norm(), 3.73e6);
+    const SourcedState s = e.state("MRO", "MARS", et);
+    EXPECT_GT(s.position_m().norm(), 3.60e6);
+    EXPECT_LT(s.position_m().norm(), 3.73e6);
     EXPECT_NE(s.source.find("mro_psp4_ssd_mro95a_sub.bsp"), std::string::npos);
     EXPECT_NE(s.source.find("de405s_littleendian.bsp"), std::string::npos);
     // And relative to the Earth, through 4 -> 0 <- 3 <- 399
-    const State g = e.state(-74, 399, et);
-    EXPECT_GT(g.position_m.norm(), 0.5 * 1.496e11);
-    EXPECT_LT(g.position_m.norm(), 2.7 * 1.496e11);
+    const SourcedState g = e.state(-74, 399, et);
+    EXPECT_GT(g.position_m().norm(), 0.5 * 1.496e11);
+    EXPECT_LT(g.position_m().norm(), 2.7 * 1.496e11);
 }
 
 TEST(Ephemeris, LaterFileWinsWhereItCovers) {
@@ -96,13 +96,13 @@ TEST(Ephemeris, LaterFileWinsWhereItCovers) {
     e.load(aga_test::kernel("de405s_littleendian.bsp"));
     e.load(aga_test::kernel("de430sub.bsp"));
     const double inside = (2454373.5 - 2451545.0) * 86400.0, outside = 0.0;
-    const State a = e.state("EARTH", "SSB", inside);
+    const SourcedState a = e.state("EARTH", "SSB", inside);
     EXPECT_EQ(a.source, "de430sub.bsp");
     EXPECT_EQ(e.state("EARTH", "SSB", outside).source, "de405s_littleendian.bsp");
     // DE405 and DE430 agree to kilometres for the Earth in 2007.
     Ephemeris only405;
     only405.load(aga_test::kernel("de405s_littleendian.bsp"));
-    EXPECT_LT((only405.state("EARTH", "SSB", inside).position_m - a.position_m).norm(), 1.0e4);
+    EXPECT_LT((only405.state("EARTH", "SSB", inside).position_m() - a.position_m()).norm(), 1.0e4);
     // Loading in the other order flips the priority.
     Ephemeris r;
     r.load(aga_test::kernel("de430sub.bsp"));
@@ -114,15 +114,15 @@ TEST(Ephemeris, EclipticFrame) {
     Ephemeris e;
     e.load(aga_test::kernel("de405s_littleendian.bsp"));
     const double et = 1.0e8;
-    const State eq = e.state("EARTH BARYCENTER", "SUN", et, "J2000");
-    const State ec = e.state("EARTH BARYCENTER", "SUN", et, "ECLIPJ2000");
+    const SourcedState eq = e.state("EARTH BARYCENTER", "SUN", et, "J2000");
+    const SourcedState ec = e.state("EARTH BARYCENTER", "SUN", et, "ECLIPJ2000");
     const double eps = 84381.448 / 3600.0 * std::numbers::pi / 180.0;
-    const Eigen::Vector3d expect(eq.position_m.x(),
-                                 std::cos(eps) * eq.position_m.y() + std::sin(eps) * eq.position_m.z(),
-                                 -std::sin(eps) * eq.position_m.y() + std::cos(eps) * eq.position_m.z());
-    EXPECT_LT((ec.position_m - expect).norm(), 1e-3);
-    EXPECT_LT(std::abs(ec.position_m.z()), 1.0e7);  // the EMB stays within ~1e4 km of the ecliptic
-    EXPECT_LT((e.state(3, 10, et, 17).position_m - ec.position_m).norm(), 1e-6);
+    const Eigen::Vector3d expect(eq.position_m().x(),
+                                 std::cos(eps) * eq.position_m().y() + std::sin(eps) * eq.position_m().z(),
+                                 -std::sin(eps) * eq.position_m().y() + std::cos(eps) * eq.position_m().z());
+    EXPECT_LT((ec.position_m() - expect).norm(), 1e-3);
+    EXPECT_LT(std::abs(ec.position_m().z()), 1.0e7);  // the EMB stays within ~1e4 km of the ecliptic
+    EXPECT_LT((e.state(3, 10, et, 17).position_m() - ec.position_m()).norm(), 1e-6);
     EXPECT_THROW(e.state("EARTH", "SUN", et, "NOT_A_FRAME"), InvalidInputError);
     EXPECT_THROW(e.state("EARTH", "SUN", et, "13000"), InvalidInputError);
 }
@@ -155,9 +155,10 @@ TEST(Ephemeris, CoverageErrorNamesBodyEpochAndCoverage) {
         EXPECT_NE(m.find("1997-01-01"), std::string::npos) << m;
     }
     // The builtin answers only when asked.
-    const State b = e.state("JUPITER BARYCENTER", "SUN", ulysses_jupiter, "J2000", EphemerisMode::builtin);
+    const SourcedState b =
+        e.state("JUPITER BARYCENTER", "SUN", ulysses_jupiter, "J2000", EphemerisMode::builtin);
     EXPECT_EQ(b.source, "builtin");
-    EXPECT_NEAR(b.position_m.norm(), 5.4 * 1.496e11, 0.4 * 1.496e11);
+    EXPECT_NEAR(b.position_m().norm(), 5.4 * 1.496e11, 0.4 * 1.496e11);
 }
 
 TEST(Ephemeris, UnknownBodyErrorsNameTheBody) {
@@ -180,11 +181,11 @@ TEST(Ephemeris, UnknownBodyErrorsNameTheBody) {
 
 TEST(Ephemeris, NoKernelsMeansBuiltin) {
     Ephemeris e;
-    const State s = e.state("EARTH", "SUN", 0.0);
+    const SourcedState s = e.state("EARTH", "SUN", 0.0);
     EXPECT_EQ(s.source, "builtin");
-    EXPECT_NEAR(s.position_m.norm(), 1.4710e11, 0.0005e11);  // early January: near perihelion
-    EXPECT_NEAR(s.velocity_mps.norm(), 30287.0, 30.0);
-    const State b = Ephemeris::builtin().state("MARS", "SUN", 0.0);
+    EXPECT_NEAR(s.position_m().norm(), 1.4710e11, 0.0005e11);  // early January: near perihelion
+    EXPECT_NEAR(s.velocity_mps().norm(), 30287.0, 30.0);
+    const SourcedState b = Ephemeris::builtin().state("MARS", "SUN", 0.0);
     EXPECT_EQ(b.source, "builtin");
 }
 
@@ -203,10 +204,10 @@ TEST(Ephemeris, BuiltinAgainstDe405Over1997To2010) {
     for (const Case& c : cases) {
         double dp = 0, dv = 0;
         for (double et = de405_start; et < de405_stop; et += 86400.0 * 5) {
-            const State a = de405.state(c.body, 10, et);
-            const State b = de405.state(c.body, 10, et, 1, EphemerisMode::builtin);
-            dp = std::max(dp, (a.position_m - b.position_m).norm());
-            dv = std::max(dv, (a.velocity_mps - b.velocity_mps).norm());
+            const SourcedState a = de405.state(c.body, 10, et);
+            const SourcedState b = de405.state(c.body, 10, et, 1, EphemerisMode::builtin);
+            dp = std::max(dp, (a.position_m() - b.position_m()).norm());
+            dv = std::max(dv, (a.velocity_mps() - b.velocity_mps()).norm());
         }
         std::printf("[builtin vs DE405 1997-2010] %-7s max |dr| = %.1f km, max |dv| = %.4f m/s\n", c.name,
                     dp / 1e3, dv);
@@ -293,7 +294,7 @@ TEST(Performance, ChainedStateLookup) {
     double sink = 0;
     const int n = 50000;
     const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < n; ++i) sink += e.state(499, 10, de405_start + 7000.0 * i, 17).position_m.x();
+    for (int i = 0; i < n; ++i) sink += e.state(499, 10, de405_start + 7000.0 * i, 17).position_m().x();
     const double us =
         std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / n;
     std::printf("[perf] Ephemeris::state Mars wrt Sun, ECLIPJ2000 (3 segments): %.3f us (checksum %g)\n", us,
@@ -322,13 +323,13 @@ TEST(Performance, LargeKernelIsMappedNotRead) {
     const auto t0 = std::chrono::steady_clock::now();
     Ephemeris e;
     e.load(path);
-    const State s = e.state("EARTH", "SUN", 1.0e8);
+    const SourcedState s = e.state("EARTH", "SUN", 1.0e8);
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const long grown = resident_kb() - before;
     std::printf("[perf] open + first state of a %zu MB kernel: %.2f ms, resident memory +%ld kB\n",
                 static_cast<std::size_t>(std::filesystem::file_size(path) >> 20), ms, grown);
-    EXPECT_GT(s.position_m.norm(), 1.4e11);
+    EXPECT_GT(s.position_m().norm(), 1.4e11);
     EXPECT_LT(grown, 20 * 1024);
     EXPECT_LT(ms, 500.0);
     std::filesystem::remove(path);
@@ -341,7 +342,7 @@ TEST(Ephemeris, ConcurrentLookupsAgreeWithSerial) {
     const double t0 = (2454373.0 - 2451545.0) * 86400.0;
     std::vector<double> serial(4000);
     for (std::size_t i = 0; i < serial.size(); ++i)
-        serial[i] = e.state(i % 2 ? -74 : 499, 10, t0 + 30.0 * static_cast<double>(i), 17).position_m.x();
+        serial[i] = e.state(i % 2 ? -74 : 499, 10, t0 + 30.0 * static_cast<double>(i), 17).position_m().x();
     std::vector<std::thread> threads;
     std::atomic<int> mismatches{0};
     for (int k = 0; k < 4; ++k)
@@ -350,7 +351,8 @@ TEST(Ephemeris, ConcurrentLookupsAgreeWithSerial) {
             for (std::size_t i = static_cast<std::size_t>(k); i < serial.size(); i += 4)
                 if ((k % 2 ? copy : e)
                         .state(i % 2 ? -74 : 499, 10, t0 + 30.0 * static_cast<double>(i), 17)
-                        .position_m.x() != serial[i])
+                        .position_m()
+                        .x() != serial[i])
                     ++mismatches;
         });
     for (auto& t : threads) t.join();

@@ -216,16 +216,16 @@ TEST(SpkFrames, De125SegmentsRotateToJ2000) {
     for (int k = 1; k < 20; ++k) {
         const auto& s = f.segments()[seg];
         const double et = s.start_tdb_s + (s.stop_tdb_s - s.start_tdb_s) * k / 20;
-        const State j2000 = e.state(4, 10, et);  // rotated from frame 11 by the reader
-        const State builtin = e.state(4, 10, et, 1, EphemerisMode::builtin);
+        const SourcedState j2000 = e.state(4, 10, et);  // rotated from frame 11 by the reader
+        const SourcedState builtin = e.state(4, 10, et, 1, EphemerisMode::builtin);
         const auto m = f.evaluate(seg, et);
-        rotated = std::max(rotated, (j2000.position_m - builtin.position_m).norm());
+        rotated = std::max(rotated, (j2000.position_m() - builtin.position_m()).norm());
         // the same chain without rotation: frame-11 components taken as J2000
         Eigen::Vector3d p(m[0], m[1], m[2]);
-        const State sun_j2000 = e.state(10, 0, et);
+        const SourcedState sun_j2000 = e.state(10, 0, et);
         const Eigen::Matrix3d r = rotation_from_j2000(11);
-        const Eigen::Vector3d unrotated = p * 1e3 - r * sun_j2000.position_m;
-        raw = std::max(raw, (unrotated - builtin.position_m).norm());
+        const Eigen::Vector3d unrotated = p * 1e3 - r * sun_j2000.position_m();
+        raw = std::max(raw, (unrotated - builtin.position_m()).norm());
     }
     std::printf(
         "[frames] Mars barycentre 1971-72 from DE-125 frame vs builtin: rotated %.0f km, unrotated %.0f km\n",

@@ -94,8 +94,8 @@ TEST(SpkWriter, RoundTripAllWrittenTypes) {
     // Through the Ephemeris as well: the written file is a normal kernel.
     Ephemeris e;
     e.load(path);
-    const State s = e.state(-1001, 499, 2.0e8 + 3000.0);
-    EXPECT_NEAR(s.position_m.norm(), radius, 1e-2);
+    const SourcedState s = e.state(-1001, 499, 2.0e8 + 3000.0);
+    EXPECT_NEAR(s.position_m().norm(), radius, 1e-2);
     EXPECT_EQ(s.source, "aga_eph_writer_test.bsp");
 
     // An independent DAF reader (python3-jplephem) sees the same segments.
@@ -143,8 +143,8 @@ TEST(SpkWriter, LaterSegmentInAFileWins) {
     write_spk(path, {a, b});
     Ephemeris e;
     e.load(path);
-    EXPECT_NEAR(e.state(-3000, 499, 2.0e8 + 200.0).position_m.norm(), radius, 1e-3);  // only a covers
-    EXPECT_NEAR(e.state(-3000, 499, 2.0e8 + 1000.0).position_m.norm(), 2 * radius,
+    EXPECT_NEAR(e.state(-3000, 499, 2.0e8 + 200.0).position_m().norm(), radius, 1e-3);  // only a covers
+    EXPECT_NEAR(e.state(-3000, 499, 2.0e8 + 1000.0).position_m().norm(), 2 * radius,
                 1e-3);  // both: b (later) wins
     std::filesystem::remove(path);
 }

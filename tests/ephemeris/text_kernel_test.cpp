@@ -96,7 +96,7 @@ TEST(MetaKernel, PathSymbolsAndKernelsToLoad) {
     EXPECT_FALSE(e.time_model().is_builtin());
     EXPECT_EQ(e.segments().size(), 15u);
     EXPECT_EQ(e.loaded_files().size(), 4u);
-    const State s = e.state("EARTH", "SUN", 0.0);
+    const SourcedState s = e.state("EARTH", "SUN", 0.0);
     EXPECT_EQ(s.source, "de405s_littleendian.bsp");
     std::filesystem::remove_all(dir);
 }

@@ -137,12 +137,12 @@ TEST(PatchJob, HeliocentricAndLambertArrivals) {
     const auto mars = e.state("499", "10", t, "ECLIPJ2000");
     // A heliocentric state 8 km/s faster than Mars, far outside its sphere of influence.
     json job = rosetta_job();
-    Eigen::Vector3d v = mars.velocity_mps + Eigen::Vector3d(-5000, -6000, 1000);
+    Eigen::Vector3d v = mars.velocity_mps() + Eigen::Vector3d(-5000, -6000, 1000);
     job["spec"]["arrival"] = {
         {"type", "heliocentric"},
         {"epoch", t},
         {"frame", "ECLIPJ2000"},
-        {"position_m", {mars.position_m.x() + 2e9, mars.position_m.y(), mars.position_m.z()}},
+        {"position_m", {mars.position_m().x() + 2e9, mars.position_m().y(), mars.position_m().z()}},
         {"velocity_mps", {v.x(), v.y(), v.z()}}};
     job["spec"]["targeting"] = {{"interface_altitude_m", 162600.0}, {"periapsis_altitude_m", 300000.0}};
     // Periapsis above the interface: the error names the field.
@@ -164,9 +164,9 @@ TEST(PatchJob, HeliocentricAndLambertArrivals) {
     const auto earth = e.state("399", "10", t - 300 * 86400.0, "ECLIPJ2000");
     aga::State s0;
     const auto v1 = l["arrival"]["lambert"]["departure_velocity_ecliptic_mps"].get<std::vector<double>>();
-    s0 << earth.position_m, Eigen::Vector3d(v1[0], v1[1], v1[2]);
+    s0 << earth.position_m(), Eigen::Vector3d(v1[0], v1[1], v1[2]);
     const aga::State s1 = aga::patch::propagate_kepler(s0, 1.32712440042e20, 300 * 86400.0);
-    EXPECT_LT((s1.head<3>() - mars.position_m).norm(), 1e3);
+    EXPECT_LT((s1.head<3>() - mars.position_m()).norm(), 1e3);
     EXPECT_TRUE(std::isfinite(l["arrival"]["lambert"]["departure_v_inf_mps"].get<double>()));
     EXPECT_NEAR(l["summary"]["b_plane"]["periapsis_altitude_m"].get<double>(), 100000.0, 1e-3);
 }
@@ -253,8 +253,8 @@ TEST(PatchJob, ExportsOemAndSpk) {
                             aga::ephemeris::EphemerisMode::kernels);
     const auto row =
         out.trajectory->rows.at(10);  // 1 s output interval: row 10 is t = 10 s (planetocentric inertial)
-    EXPECT_NEAR(st.position_m.norm(), std::hypot(row[1], row[2], row[3]), 1.0);
-    EXPECT_NEAR(st.velocity_mps.norm(), std::hypot(row[4], row[5], row[6]), 1e-3);
+    EXPECT_NEAR(st.position_m().norm(), std::hypot(row[1], row[2], row[3]), 1.0);
+    EXPECT_NEAR(st.velocity_mps().norm(), std::hypot(row[4], row[5], row[6]), 1e-3);
     std::filesystem::remove(path);
 }
 

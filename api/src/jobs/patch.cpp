@@ -28,11 +28,9 @@ void PatchRun::note_source(const std::string& s) {
 
 State PatchRun::planet(int id, double et, const std::string& field) {
     try {
-        const eph::State st = e.state(id, 10, et, 1, mode);
+        const eph::SourcedState st = e.state(id, 10, et, 1, mode);
         note_source(st.source);
-        State s;
-        s << st.position_m, st.velocity_mps;
-        return s;
+        return st.state;
     } catch (const eph::EphemerisError& ex) {
         throw ValidationError(field, std::string("ephemeris: ") + ex.what() +
                                          (loaded && loaded->has_spk() && choice == "auto"
@@ -56,7 +54,7 @@ namespace {
 State spk_state(PatchRun& run, const SpkArrival& a, json& arrival_out) {
     const std::string epoch_field = "spec.arrival.epoch";
     const BodyConstants& b = run.body.constants;
-    eph::State st;
+    eph::SourcedState st;
     try {
         if (!run.loaded || !run.loaded->has_spk())
             throw ValidationError("spec.arrival.target",
@@ -67,8 +65,7 @@ State spk_state(PatchRun& run, const SpkArrival& a, json& arrival_out) {
         throw ValidationError(epoch_field, std::string("ephemeris: ") + ex.what());
     }
     run.note_source(st.source);
-    State rel;
-    rel << st.position_m, st.velocity_mps;
+    const State& rel = st.state;
     const double soi = run.body.sphere_of_influence_m;
     if (rel.head<3>().norm() > soi)
         throw ValidationError(epoch_field, "the spacecraft is " + std::to_string(rel.head<3>().norm()) +

@@ -18,13 +18,18 @@
 #include "aga/ephemeris/spk.hpp"
 #include "aga/ephemeris/text_kernel.hpp"
 #include "aga/ephemeris/time_scales.hpp"
+#include "aga/frames.hpp"
 
 namespace aga::ephemeris {
 
-struct State {
-    Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
-    Eigen::Vector3d velocity_mps = Eigen::Vector3d::Zero();
+/// A state as the ephemeris serves it: core's state value (aga::State, [x y z vx vy vz] in m and
+/// m/s, in the frame asked for) beside what served it. Issue 11: one state type, so callers use
+/// `state` as it comes.
+struct SourcedState {
+    aga::State state = aga::State::Zero();
     std::string source;  ///< "builtin" or the kernel file name(s) that served the segments
+    aga::Vec3 position_m() const { return state.head<3>(); }
+    aga::Vec3 velocity_mps() const { return state.tail<3>(); }
 };
 
 /// Which data a request may use.
@@ -61,10 +66,11 @@ public:
 
     /// State of `target` relative to `observer` at `et_tdb_s` in `frame` ("J2000", "ECLIPJ2000",
     /// another built-in inertial frame name, "IAU_<BODY>", or a frame id as text). Names or ids.
-    State state(const std::string& target, const std::string& observer, double et_tdb_s,
-                const std::string& frame = "J2000", EphemerisMode mode = EphemerisMode::automatic) const;
-    State state(int target, int observer, double et_tdb_s, int frame_id = 1,
-                EphemerisMode mode = EphemerisMode::automatic) const;
+    SourcedState state(const std::string& target, const std::string& observer, double et_tdb_s,
+                       const std::string& frame = "J2000",
+                       EphemerisMode mode = EphemerisMode::automatic) const;
+    SourcedState state(int target, int observer, double et_tdb_s, int frame_id = 1,
+                       EphemerisMode mode = EphemerisMode::automatic) const;
 
     /// Segments of the loaded files (all of them, or of the file whose path or name is `file`).
     std::vector<SegmentSummary> segments(const std::string& file = "") const;
@@ -108,10 +114,10 @@ private:
     };
     const SegmentRef* find_segment(int body, double et) const;
     std::vector<Link> chain(int body, double et) const;
-    State kernel_state(int target, int observer, double et) const;
-    State state_in(int target, int observer, double et, const FrameTransform& to_frame,
-                   EphemerisMode mode) const;
-    State builtin_state(int target, int observer, double et) const;
+    SourcedState kernel_state(int target, int observer, double et) const;
+    SourcedState state_in(int target, int observer, double et, const FrameTransform& to_frame,
+                          EphemerisMode mode) const;
+    SourcedState builtin_state(int target, int observer, double et) const;
     void load_spk(const std::string& path);
     void load_text(const std::string& path);
     void load_folder(const std::string& path);
