@@ -2,9 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 
+#include "aga/api/aero_json.hpp"
 #include "aga/api/job.hpp"
+#include "aga/api/schema.hpp"
 
 using aga::api::json;
 using aga::api::ValidationError;
@@ -120,4 +124,28 @@ TEST(Validation, EpochForms) {
         job["spec"]["epoch"] = e;
         EXPECT_EQ(rejected_field(job), "spec.epoch") << e;
     }
+}
+
+// The first schema request generates every job type's schema from the seeds (aga/api/schema.hpp)
+// by tracing the validating readers; it must build no aerodynamic model. Before, it built the
+// waverider of every seed that flies one (about 0.5e9 instructions in agad's HTTP thread: the
+// stall of the http fuzz target, docs/reliability.md). The schemas are built once per process, so
+// the check runs as a death test in the threadsafe style: a fresh process runs this test alone,
+// and there the statement below is the first to ask for a schema, whatever ran before here.
+TEST(SchemaGeneration, BuildsNoAerodynamicModel) {
+    // Meaningful only while a seed flies a waverider (the schema seeds are the examples).
+    std::ifstream example(std::string(AGA_SOURCE_DIR) + "/examples/mars_waverider.json");
+    const json seed = json::parse(example);
+    ASSERT_EQ(seed["spec"]["vehicle"]["aerodynamics"]["model"], "waverider");
+    GTEST_FLAG_SET(death_test_style, "threadsafe");
+    EXPECT_EXIT(
+        {
+            const auto& cache = aga::api::waverider_cache();
+            const std::size_t before = cache.builds();
+            const json* schema = aga::api::job_schema("simulate");
+            const std::size_t built = cache.builds() - before;
+            std::fprintf(stderr, "%zu aerodynamic model(s) built\n", built);
+            std::exit(schema != nullptr && built == 0 ? 0 : 1);
+        },
+        ::testing::ExitedWithCode(0), "0 aerodynamic model\\(s\\) built");
 }
