@@ -11,8 +11,9 @@
 // (in an answer, or in the daemon closing) and none waits for a timeout.
 //
 // Findings, beyond crashes: any 5xx but 503 (the full queue and too many connections are the two
-// documented ones), no end of the answer within 20 s (a hang), and a response carrying the
-// contents of /etc/passwd (a file read through a route: the viewer's static files, the examples).
+// documented ones), no end of the answer within 20 s of time the daemon could use (a hang: see
+// UnstarvedClock), and a response carrying the contents of /etc/passwd (a file read through a
+// route: the viewer's static files, the examples).
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -21,10 +22,14 @@
 
 #include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -36,7 +41,74 @@
 
 namespace {
 
-constexpr int k_answer_timeout_ms = 20000;
+// The hang bound, in unstarved time (UnstarvedClock, below) so that it means the same on an idle
+// machine and on the shared one. A 20-s wall bound stopped the first run (ASan, niced 19, load 8
+// to 16) while the daemon's HTTP thread was runnable all along, getting 3 % of a CPU for the first
+// GET /v1/schemas (docs/reliability.md, Fuzzing). The daemon's own waits are at most a few
+// seconds (its timeouts above), so 20 s of unstarved time without the end of an answer is a
+// deadlock, a wait that never ends or a loop that never does.
+constexpr double k_answer_budget_s = 20.0;
+constexpr int k_poll_ms = 100;
+
+// One sample of each thread of this process but the calling one, by thread id: its state (R:
+// running or waiting for a CPU) and the CPU time it has used, in ns (Linux: /proc/self/task/TID/
+// stat and schedstat). Empty where /proc does not tell, and the bound is then plain wall time.
+struct ThreadSample {
+    char state = '?';
+    std::uint64_t cpu_ns = 0;
+};
+std::map<long, ThreadSample> thread_samples() {
+    std::map<long, ThreadSample> out;
+    const long self = static_cast<long>(::gettid());
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator("/proc/self/task", ec)) {
+        const long tid = std::atol(e.path().filename().c_str());
+        if (tid == self) continue;
+        std::ifstream stat(e.path() / "stat"), sched(e.path() / "schedstat");
+        std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+        const std::size_t paren = text.rfind(')');
+        ThreadSample s;
+        if (paren == std::string::npos || paren + 2 >= text.size() || !(sched >> s.cpu_ns)) continue;
+        s.state = text[paren + 2];
+        out[tid] = s;
+    }
+    return out;
+}
+
+// Time in which the daemon either ran or had nothing to run, never the time the machine's other
+// load kept it from a CPU. Sampled every poll: over an interval that ends with one of the
+// daemon's threads runnable, the longest CPU time any of them got; otherwise (every thread
+// asleep: waiting for the network, a lock or a timer) the wall time. So a deadlock or a wait that
+// never ends accrues it at the wall-clock rate, a busy loop at the rate of the CPU it gets, and
+// legitimate work by its CPU time, however long the load makes that on the wall.
+class UnstarvedClock {
+public:
+    UnstarvedClock() : m_last(std::chrono::steady_clock::now()), m_threads(thread_samples()) {}
+    double advance() {
+        const auto now = std::chrono::steady_clock::now();
+        auto threads = thread_samples();
+        const double wall = std::chrono::duration<double>(now - m_last).count();
+        bool runnable = false;
+        std::uint64_t cpu_ns = 0;
+        for (const auto& [tid, s] : threads) {
+            runnable = runnable || s.state == 'R';
+            const auto it = m_threads.find(tid);
+            const std::uint64_t before = it == m_threads.end() ? 0 : it->second.cpu_ns;
+            cpu_ns = std::max(cpu_ns, s.cpu_ns > before ? s.cpu_ns - before : 0);
+        }
+        m_wall += wall;
+        m_unstarved += runnable ? std::min(wall, static_cast<double>(cpu_ns) * 1e-9) : wall;
+        m_last = now;
+        m_threads = std::move(threads);
+        return m_unstarved;
+    }
+    double wall() const { return m_wall; }
+
+private:
+    std::chrono::steady_clock::time_point m_last;
+    std::map<long, ThreadSample> m_threads;
+    double m_wall = 0.0, m_unstarved = 0.0;
+};
 
 // At exit (libFuzzer's normal end, the replay driver's return) the daemon's worker may be running
 // a job while exit() destroys the statics that job uses (a replay saw a job fail with
@@ -159,18 +231,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::string answer;
     std::size_t sent = 0;
     bool half_closed = false;
+    UnstarvedClock clock;
     for (;;) {
         if (sent == request.size() && !half_closed) {
             ::shutdown(fd, SHUT_WR);
             half_closed = true;
         }
         pollfd p{fd, static_cast<short>(POLLIN | (half_closed ? 0 : POLLOUT)), 0};
-        const int r = ::poll(&p, 1, k_answer_timeout_ms);
-        if (r == 0) {
+        const int r = ::poll(&p, 1, k_poll_ms);
+        if (clock.advance() > k_answer_budget_s) {
             ::close(fd);
-            finding("no end of the answer within 20 s", answer);
+            const std::string what = "no end of the answer within 20 s of unstarved time (" +
+                                     std::to_string(clock.wall()) + " s on the wall clock)";
+            finding(what.c_str(), answer);
         }
-        if (r < 0) continue;
+        if (r <= 0) continue;
         if (p.revents & POLLOUT) {
             const ssize_t n = ::send(fd, request.data() + sent, request.size() - sent, MSG_NOSIGNAL);
             if (n > 0) sent += static_cast<std::size_t>(n);

@@ -35,8 +35,10 @@ extra=()
 cd "$findings"
 if [ "$target" = http ]; then
   # The daemon inside the fuzzer logs every request to stderr as one JSON line: drop those, keep
-  # libFuzzer's and the sanitizers' lines.
-  nice -n 19 "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len="$max_len" -timeout=60 \
+  # libFuzzer's and the sanitizers' lines. libFuzzer's -timeout is wall time, which the machine's
+  # load stretches (niced, an ASan request that needs 4 s of CPU took 140 s at load 28): the
+  # target's own bound, 20 s of unstarved time (fuzz_http.cpp), flags hangs; this is a backstop.
+  nice -n 19 "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len="$max_len" -timeout=900 \
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" "${extra[@]}" "$corpus" \
     2> >(grep -v '^{"ts":' >&2)
   exit $?
