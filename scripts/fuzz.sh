@@ -34,13 +34,14 @@ extra=()
 [ -f "$here/fuzz/$target.dict" ] && extra+=(-dict="$here/fuzz/$target.dict")
 cd "$findings"
 if [ "$target" = http ]; then
-  # The daemon inside the fuzzer logs every request to stderr as one JSON line: drop those, keep
-  # libFuzzer's and the sanitizers' lines. libFuzzer's -timeout is wall time, which the machine's
-  # load stretches (niced, an ASan request that needs 4 s of CPU took 140 s at load 28): the
-  # target's own bound, 20 s of unstarved time (fuzz_http.cpp), flags hangs; this is a backstop.
+  # The daemon inside the fuzzer logs every request to stderr as one JSON line (keys sorted, so
+  # it starts with {"bytes", {"db", ...): drop those, keep libFuzzer's and the sanitizers' lines.
+  # libFuzzer's -timeout is wall time, which the machine's load stretches (niced at load 28, the
+  # first GET /v1/schemas, about 4 s of CPU in this build, got 1.3 s in 41 s): the target's own
+  # bound, 20 s of unstarved time (fuzz_http.cpp), flags hangs; this one is a backstop.
   nice -n 19 "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len="$max_len" -timeout=900 \
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" "${extra[@]}" "$corpus" \
-    2> >(grep -v '^{"ts":' >&2)
+    2> >(grep --line-buffered -v '^{"' >&2)
   exit $?
 fi
 exec nice -n 19 "$build/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len="$max_len" -timeout=20 \
