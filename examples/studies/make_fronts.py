@@ -90,5 +90,27 @@ def main():
         f.write("\n")
 
 
+# Jupiter 68 km/s at the seed's V_inf+ with longer runs (docs/validation.md, "Jupiter 68 km/s:
+# convergence"): the front's point swept over the number of generations, the rest as the front.
+# One MOEA/D generation per step from the same seeds, so each run is the first generations of the
+# longer ones; 400 on one thread, 200 + 100 + 50 on the other.
+CONVERGE_GENERATIONS = [400, 200, 100, 50]
+
+
+def write_convergence():
+    spec = base("jupiter", 68000.0, [-16.0, -14.8])
+    spec["constraints"]["min_v_inf_out_mps"] = 32530.0
+    job = {"type": "sweep",
+           "name": ("Issue 12: Jupiter 68 km/s, max delta with V_inf+ >= 32.53 km/s (the seed's), population 40, "
+                    "seeds 1-2, generations swept"),
+           "spec": {"base": {"type": "optimize", "spec": spec},
+                    "axes": [{"path": "generations", "values": CONVERGE_GENERATIONS}],
+                    "combine": "grid", "outputs": OUTPUTS}}
+    with open(os.path.join(HERE, "converge_jupiter_68kms.json"), "w") as f:
+        json.dump(job, f, indent=1)
+        f.write("\n")
+
+
 if __name__ == "__main__":
+    write_convergence()
     main()

@@ -4,6 +4,8 @@
   /usr/bin/python3 examples/studies/tabulate.py front RESULT.json [SEED_VINF_KMS SEED_DELTA_DEG]
   /usr/bin/python3 examples/studies/tabulate.py cf RESULT.json
   /usr/bin/python3 examples/studies/tabulate.py corridor RESULT.json [MAX_G MAX_Q_W_CM2 FRACTION]
+  /usr/bin/python3 examples/studies/tabulate.py converge RESULT.json...   (a sweep over generations,
+                                                  or optimize results, one per budget)
 """
 import json
 import sys
@@ -99,8 +101,47 @@ def corridor(result, max_g=15.0, max_q=500.0, fraction=0.99):
         print(f"\nγ0 with ≥ {frac_min:.0%} of the samples exiting within the limits: {text or 'none'}")
 
 
+def converge(paths):
+    """Best feasible delta against the number of generations: the rows of a sweep over
+    `generations`, or one optimize result per budget."""
+    print("| generations | evaluations | feasible | δ (deg) | V∞⁺ (km/s) | θ (deg) | i (deg) | γ0 (deg) | hold (km) "
+          "| α (deg) | peak g | peak q (W/cm²) | islands' best δ (deg) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    out = []
+    for path in paths:
+        with open(path) as f:
+            result = json.load(f)
+        if "table" in result:
+            out += [(r["generations"], r) for r in rows(result)]
+            continue
+        s, c = result["summary"], result["control"]
+        r = {"status": "succeeded", "summary.evaluations": s["evaluations"], "summary.feasible": s["feasible"],
+             "control.altitude_m": c.get("altitude_m"), "control.angle_of_attack_deg": c.get("angle_of_attack_deg")}
+        for k in ["velocity_bending_deg", "v_inf_out_mps", "atmospheric_bending_deg", "inclination_out_deg",
+                  "flight_path_angle_deg", "max_g_load", "max_heat_flux_w_cm2"]:
+            r["summary." + k] = s.get(k)
+        r["islands"] = ", ".join(fmt(i.get("best_objectives", {}).get("max_velocity_bending")) for i in result["islands"])
+        out.append((result["spec"]["generations"], r))
+    for g, r in sorted(out, key=lambda x: x[0]):
+        if r["status"] != "succeeded":
+            print(f"| {g} | failed: {r['error']} |")
+            continue
+        alt = r["control.altitude_m"]
+        v = r["summary.v_inf_out_mps"]
+        print(f"| {g} | {r['summary.evaluations']} | {r['summary.feasible']} | {fmt(r['summary.velocity_bending_deg'])} "
+              f"| {fmt(v and v / 1000, '{:.3f}')} | {fmt(r['summary.atmospheric_bending_deg'], '{:.1f}')} "
+              f"| {fmt(r['summary.inclination_out_deg'])} | {fmt(r['summary.flight_path_angle_deg'], '{:.3f}')} "
+              f"| {fmt(alt and alt / 1000, '{:.1f}')} | {fmt(r['control.angle_of_attack_deg'])} "
+              f"| {fmt(r['summary.max_g_load'])} | {fmt(r['summary.max_heat_flux_w_cm2'], '{:.0f}')} "
+              f"| {r.get('islands', '—')} |")
+
+
 def main():
-    kind, path = sys.argv[1], sys.argv[2]
+    kind = sys.argv[1]
+    if kind == "converge":
+        converge(sys.argv[2:])
+        return
+    path = sys.argv[2]
     with open(path) as f:
         result = json.load(f)
     extra = [float(x) for x in sys.argv[3:]]
