@@ -459,6 +459,40 @@ TEST(PatchJob, EmbeddedOptimisationOfAnAltitudeHold) {
     EXPECT_EQ(field_of(bad).rfind("spec.optimize.law", 0), 0u) << field_of(bad);
 }
 
+// The embedded optimisation scores a candidate with the heliocentric speed the result reports: V_inf+
+// at infinity (issue 12), not the osculating V_inf+ at the exit. With the g and heat-flux limits
+// out of reach the chosen pass has no penalty, so its objective value is its reported speed.
+// Ulysses at Jupiter checks a targeted entry (the entry angle optimised), Rosetta flown from its
+// given entry state the other branch of patch::patched_v_inf_out_mps; the osculating objective
+// this replaces was 0.32 and 3.5 m/s off these two passes' reported speeds.
+TEST(PatchJob, EmbeddedObjectiveIsTheReportedHeliocentricSpeed) {
+    json u = example("patch_ulysses_jupiter_optimize.json");
+    u["spec"]["optimize"].update({{"objective", "min_heliocentric_speed"},
+                                  {"population", 8},
+                                  {"generations", 2},
+                                  {"islands", 1},
+                                  {"max_g_load", 1e6},
+                                  {"max_heat_flux_w_cm2", 1e9}});
+    json r = run_job(u).result;
+    ASSERT_EQ(r["summary"]["exit_reason"], "exited_atmosphere");
+    EXPECT_NEAR(r["optimisation"]["objective_value"].get<double>(),
+                r["summary"]["heliocentric"]["after_aga"]["speed_mps"].get<double>(), 1e-3);
+
+    json m = rosetta_job();
+    m["spec"]["arrival"]["initial_state"]["flight_path_angle_deg"] = -13.0;  // a pass that leaves
+    m["spec"].erase("control");
+    m["spec"]["optimize"] = {{"objective", "max_heliocentric_speed"},
+                             {"nodes", 3},
+                             {"population", 8},
+                             {"generations", 2},
+                             {"max_g_load", 1e6},
+                             {"max_heat_flux_w_cm2", 1e9}};
+    r = run_job(m).result;
+    ASSERT_EQ(r["summary"]["exit_reason"], "exited_atmosphere");
+    EXPECT_NEAR(-r["optimisation"]["objective_value"].get<double>(),
+                r["summary"]["heliocentric"]["after_aga"]["speed_mps"].get<double>(), 1e-3);
+}
+
 // An SPK arrival: a two-body Mars approach (the Table 8.1 conic) written as an SPK type 13
 // segment of target -999 wrt Mars (499), read back through the ephemeris with DE405 for Mars; the
 // job takes the state a day before closest approach and must find the same conic and entry (a day before, it

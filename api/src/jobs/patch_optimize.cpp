@@ -137,6 +137,7 @@ namespace {
 struct PassProblem {
     const PatchRun* run = nullptr;
     const patch::LegTargeting* targeting = nullptr;
+    const patch::LegEntry* entry = nullptr;  // the nominal entry (the candidates' when γ is fixed)
     const OptimizeSettings* op = nullptr;
     const SimulateSpec* base = nullptr;
     SimulationSettings sim;  // the nominal entry's pass, without trajectory
@@ -158,9 +159,10 @@ struct PassProblem {
         ++*evals;
         Mat3 to_j2000_c = c0_to_j2000;
         SimulationSettings s = sim;
+        patch::LegEntry en = *entry;
         if (op->fpa_bounds_rad) {
             try {
-                const patch::LegEntry en = targeting->entry(x[0] * deg, fpa_field);
+                en = targeting->entry(x[0] * deg, fpa_field);
                 // The candidate's own frame (frozen at its entry epoch), as the final pass has.
                 const Mat3 c = run->body.equator_from_j2000(en.epoch_tdb_s);
                 s.initial_state = patch::rotate_state(c, en.j2000);
@@ -181,8 +183,11 @@ struct PassProblem {
         // the closer to leaving (e -> 1) the better.
         const double pen = planning::constraint_violation(ps, limits, failed);
         if (!planning::leaves(ps, failed)) return 1e6 * (1.0 + pen);
+        // V-infinity at infinity, as the result is patched (issue 12; the osculating V_inf+ at the
+        // exit differs from it by the J2 potential there: 22 % of V_inf+^2 for Ulysses' AGA).
         const Conic& c = ps.conic_out;
-        const Vec3 v = pl_ca.tail<3>() + to_j2000_c * (c.v_inf_mps * outgoing_asymptote(c));
+        const double v_inf = patch::patched_v_inf_out_mps(targeting->approach(), en, ps);
+        const Vec3 v = pl_ca.tail<3>() + to_j2000_c * (v_inf * outgoing_asymptote(c));
         const auto [f, scale] = objective_value(*op, ps, v, pl_ca, mu_sun);
         return f + scale * pen;
     }
@@ -205,6 +210,7 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
     PassProblem prob;
     prob.run = &run;
     prob.targeting = &targeting;
+    prob.entry = &entry;
     prob.op = &op;
     prob.base = &base;
     // A candidate with its own entry angle is flown in its own frame (frozen at its entry

@@ -114,6 +114,11 @@ enum class Patching { planet, sphere_of_influence };
 // approach, which is then the truth, and after adds the pass's energy change at infinity to it.
 Heliocentric heliocentric_before(Patching patching, const LegBody& body, const Approach& approach,
                                  const LegEntry& entry, double v_inf_in_at_infinity_mps = NAN);
+// The |V-infinity| a pass from `entry` is patched with after it (heliocentric_after): its V_inf+
+// at infinity for an entry flown as given, else the approach's |V_inf|^2 plus the pass's energy
+// change at infinity; the osculating V_inf+ when that is not finite. The patch job's embedded
+// optimisation scores its candidates with it, so its objective is the reported figure.
+double patched_v_inf_out_mps(const Approach& approach, const LegEntry& entry, const PassSummary& pass);
 Departure heliocentric_after(Patching patching, const LegBody& body, const Approach& approach,
                              const LegEntry& entry, const SimulationResult& pass);
 
