@@ -21,14 +21,25 @@ SEED = 1
 ANGLES = [round(-15.9 + 0.1 * k, 2) for k in range(31)]  # -15.9 ... -12.9 deg
 
 
+# The band where the pass is an AGA (mean delta >= 165 deg at 100 samples), with 500 samples per
+# angle: the binomial confidence interval of the fraction within the limits resolves 91-99 %. The
+# samples are seeded by index, so the first 100 of each angle are those of the 100-sample run.
+DENSE = ("corridor_mc_mars_9kms_500", 500, [round(-15.6 + 0.1 * k, 2) for k in range(15)])
+
+
 def main():
+    write("corridor_mc_mars_9kms", SAMPLES, ANGLES)
+    write(*DENSE)
+
+
+def write(name, samples, angles):
     with open(os.path.join(ROOT, "examples", "montecarlo_mars_hold_tracking.json")) as f:
         job = json.load(f)
     spec = copy.deepcopy(job["spec"])
     # The reference's own entry angle (its other keys are the flown spec's).
     spec["control"]["reference"]["initial_state"] = {
         "flight_path_angle_deg": spec["initial_state"]["flight_path_angle_deg"]}
-    spec["samples"] = SAMPLES
+    spec["samples"] = samples
     spec["seed"] = SEED
     spec["threads"] = 1
     spec["keep_samples"] = True
@@ -36,17 +47,17 @@ def main():
     spec["dispersions"] = {"density_scale": 0.1, "cl_scale": 0.1 / 3.0, "cd_scale": 0.1 / 3.0}
     out = {
         "type": "sweep",
-        "name": (f"Issue 12: Mars 9 km/s guided AGA corridor under dispersions, {SAMPLES} samples per angle, "
+        "name": (f"Issue 12: Mars 9 km/s guided AGA corridor under dispersions, {samples} samples per angle, "
                  f"seed {SEED}"),
         "spec": {
             "base": {"type": "montecarlo", "spec": spec},
-            "axes": [{"path": "initial_state.flight_path_angle_deg", "values": ANGLES}],
+            "axes": [{"path": "initial_state.flight_path_angle_deg", "values": angles}],
             "combine": "grid",
             "outputs": ["summary.exit_reasons", "summary.max_g_load", "summary.max_heat_flux_w_cm2",
                         "summary.velocity_bending_deg", "summary.v_inf_out_mps", "samples"],
         },
     }
-    with open(os.path.join(HERE, "corridor_mc_mars_9kms.json"), "w") as f:
+    with open(os.path.join(HERE, name + ".json"), "w") as f:
         json.dump(out, f, indent=1)
         f.write("\n")
 

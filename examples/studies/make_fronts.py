@@ -111,6 +111,22 @@ def write_convergence():
         f.write("\n")
 
 
+def write_front_68_longer():
+    """The 68 km/s front's other floors with 100 generations (the convergence study's middle budget)."""
+    spec = base("jupiter", 68000.0, [-16.0, -14.8])
+    spec["generations"] = 100
+    job = {"type": "sweep",
+           "name": ("Issue 12 front, Jupiter 68 km/s, population 40, 100 generations, seeds 1-2 per point "
+                    "(the seed's floor is converge_jupiter_68kms.json's 100-generation case)"),
+           "spec": {"base": {"type": "optimize", "spec": spec},
+                    "axes": [{"path": "constraints.min_v_inf_out_mps", "values": [10000.0, 25000.0, 40000.0, 46000.0]}],
+                    "combine": "grid", "outputs": OUTPUTS}}
+    with open(os.path.join(HERE, "front_jupiter_68kms_g100.json"), "w") as f:
+        json.dump(job, f, indent=1)
+        f.write("\n")
+
+
 if __name__ == "__main__":
     write_convergence()
+    write_front_68_longer()
     main()

@@ -65,11 +65,20 @@ def cf(result):
               f"| {fmt(r['summary.max_g_load'])} | {fmt(r['summary.max_heat_flux_w_cm2'], '{:.0f}')} |")
 
 
+def clopper_pearson(k, n, level=0.95):
+    """The exact (Clopper-Pearson) binomial confidence interval of k successes in n trials."""
+    from scipy.stats import beta
+    a = 1.0 - level
+    lo = 0.0 if k == 0 else beta.ppf(a / 2, k, n - k + 1)
+    hi = 1.0 if k == n else beta.ppf(1 - a / 2, k + 1, n - k)
+    return lo, hi
+
+
 def corridor(result, max_g=15.0, max_q=500.0, fraction=0.99):
-    print("| γ0 (deg) | samples | exited | within 15 g and 500 W/cm² (exited) | fraction | δ mean (deg) "
-          "| V∞⁺ mean (km/s) | peak g max | peak q max (W/cm²) |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    fractions = []
+    print("| γ0 (deg) | samples | exited | within 15 g and 500 W/cm² (exited) | fraction | 95 % interval "
+          "| δ mean (deg) | V∞⁺ mean (km/s) | peak g max | peak q max (W/cm²) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    fractions, intervals = [], []
     for r in rows(result):
         fpa = r["initial_state.flight_path_angle_deg"]
         if r["status"] != "succeeded":
@@ -81,11 +90,13 @@ def corridor(result, max_g=15.0, max_q=500.0, fraction=0.99):
         ok = [x for x in exited if x["max_g_load"] <= max_g and x["max_heat_flux_w_cm2"] <= max_q]
         frac = len(ok) / n
         fractions.append((fpa, frac))
+        intervals.append((fpa, *clopper_pearson(len(ok), n)))
         d = r["summary.velocity_bending_deg"] or {}
         v = r["summary.v_inf_out_mps"] or {}
         g = r["summary.max_g_load"] or {}
         q = r["summary.max_heat_flux_w_cm2"] or {}
-        print(f"| {fpa:.2f} | {n} | {len(exited)} | {len(ok)} | {frac:.2f} | {fmt(d.get('mean'))} "
+        lo, hi = clopper_pearson(len(ok), n)
+        print(f"| {fpa:.2f} | {n} | {len(exited)} | {len(ok)} | {frac:.3f} | {lo:.3f}-{hi:.3f} | {fmt(d.get('mean'))} "
               f"| {fmt(v.get('mean') and v.get('mean') / 1000, '{:.3f}')} | {fmt(g.get('max'))} | {fmt(q.get('max'), '{:.0f}')} |")
     for frac_min in sorted({fraction, 0.95, 0.90}, reverse=True):
         bands, cur = [], []
@@ -99,6 +110,11 @@ def corridor(result, max_g=15.0, max_q=500.0, fraction=0.99):
             bands.append(cur)
         text = ", ".join(f"{b[0]:.2f}° to {b[-1]:.2f}°" if len(b) > 1 else f"{b[0]:.2f}° alone" for b in bands)
         print(f"\nγ0 with ≥ {frac_min:.0%} of the samples exiting within the limits: {text or 'none'}")
+    for frac_min in sorted({fraction, 0.95, 0.90}, reverse=True):
+        above = [f"{fpa:.2f}" for fpa, lo, hi in intervals if lo >= frac_min]
+        below = [f"{fpa:.2f}" for fpa, lo, hi in intervals if hi < frac_min]
+        print(f"\n{frac_min:.0%} at 95 % confidence: above at {', '.join(above) or 'none'}; "
+              f"below at {', '.join(below) or 'none'}")
 
 
 def converge(paths):
