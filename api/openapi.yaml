@@ -587,7 +587,14 @@ components:
           type: object
           nullable: true
           properties:
-            code: {type: string, enum: [run_failed, invalid_spec, internal_error, max_attempts, cancelled]}
+            code:
+              type: string
+              enum: [run_failed, invalid_spec, time_limit, internal_error, max_attempts, lease_expired, cancelled]
+              description: >-
+                run_failed: the run failed on a valid spec, the message says why (written for users);
+                invalid_spec: the spec was refused at run time; time_limit: agad --max-job-seconds;
+                internal_error: a bug, the message is generic and the detail only in the daemon's log;
+                max_attempts, lease_expired: interrupted too often; cancelled: by request.
             message: {type: string}
     ResultRow:
       type: object

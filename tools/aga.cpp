@@ -1,10 +1,13 @@
 // `aga`: the command line (CONTRACT.md). `aga run JOB.json` runs one job in-process and prints
-// the result document; exit 0 on success, 2 on an invalid job, 1 on a failed run.
+// the result document; exit 0 on success, 2 on an invalid job, 1 on a failed run (a RunError, with
+// its message, or a cancellation), 3 on an internal error (a bug: a generic message; its text only
+// with AGA_DEBUG=1), the policy of agad's run_failed and internal_error (aga/api/errors.hpp).
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iomanip>
@@ -16,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "aga/api/errors.hpp"
 #include "aga/api/job.hpp"
 #include "aga/api/schema.hpp"
 #include "aga/api/simulate_spec.hpp"
@@ -45,7 +49,8 @@ void usage(std::ostream& os) {
           "  aga --help | --version\n"
           "JOB.json is {\"type\": T, \"name\": optional, \"spec\": {...}} as POSTed to agad; '-' reads "
           "stdin.\n"
-          "Exit status: 0 success, 2 invalid job (message on stderr), 1 failed run.\n";
+          "Exit status: 0 success, 2 invalid job (message on stderr), 1 failed run, 3 internal error\n"
+          "(a bug in aga; AGA_DEBUG=1 prints its detail).\n";
 }
 
 bool read_job(const std::string& path, json& job) {
@@ -134,6 +139,16 @@ private:
     bool m_drawn = false;
     std::chrono::steady_clock::time_point m_start = std::chrono::steady_clock::now(), m_last_draw{};
 };
+
+// Any exception but the job layer's own is a bug (issue 11): as agad's internal_error, the user
+// gets a generic message, not the exception's text, which only AGA_DEBUG=1 shows (aga has no log).
+int internal_error(const char* detail) {
+    std::cerr << "aga: internal error: the run failed because of a bug in aga, not in the job; please report "
+                 "it with the job file (AGA_DEBUG=1 shows the detail)\n";
+    if (const char* debug = std::getenv("AGA_DEBUG"); debug && *debug && std::string(debug) != "0")
+        std::cerr << "aga: detail: " << detail << "\n";
+    return 3;
+}
 
 int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeris* eph) {
     std::string job_path, traj_path, oem_path;
@@ -229,10 +244,20 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
         bar.finish();
         print_validation_error(e);
         return 2;
-    } catch (const std::exception& e) {
+    } catch (const aga::api::Cancelled&) {
+        bar.finish();
+        std::cerr << "aga: run cancelled\n";
+        return 1;
+    } catch (const aga::api::RunError& e) {
         bar.finish();
         std::cerr << "aga: run failed: " << e.what() << "\n";
         return 1;
+    } catch (const std::exception& e) {
+        bar.finish();
+        return internal_error(e.what());
+    } catch (...) {
+        bar.finish();
+        return internal_error("non-standard exception");
     }
 }
 

@@ -5,13 +5,42 @@
 #include <sstream>
 
 #include "aga/api/defer_builds.hpp"
+#include "aga/api/errors.hpp"
 #include "aga/api/job.hpp"
 #include "aga/api/jobs.hpp"
+#include "aga/computation_error.hpp"
+#include "aga/ephemeris/errors.hpp"
 #include "schema_trace.hpp"
 
 namespace aga::api {
 
 namespace {
+
+// The job boundary of issue 11: the expected failures of the layers below become RunError with
+// the same message (errors.hpp); everything else goes on as it is (ValidationError, Cancelled,
+// RunError, and the bugs, which the callers report as internal errors).
+template <class F>
+auto reporting_run_errors(F&& f) -> decltype(f()) {
+    try {
+        return f();
+    } catch (const aga::ComputationError& e) {
+        throw RunError(e.what());
+    } catch (const aga::ephemeris::EphemerisError& e) {
+        throw RunError(e.what());
+    }
+}
+
+JobType with_run_errors(JobType type) {
+    type.run = [run = std::move(type.run)](const json& spec, const JobContext& ctx) {
+        return reporting_run_errors([&] { return run(spec, ctx); });
+    };
+    if (type.aggregate)
+        type.aggregate = [aggregate = std::move(type.aggregate)](const json& spec,
+                                                                 const std::vector<TaskResult>& results) {
+            return reporting_run_errors([&] { return aggregate(spec, results); });
+        };
+    return type;
+}
 
 // The one table of job types. A new type is one file in api/src/jobs/ plus one line here.
 const std::vector<JobType>& registry() {
@@ -35,6 +64,7 @@ const std::vector<JobType>& registry() {
         t.push_back(make_patch_island_job());  // issue 15: its tasks
         t.push_back(make_sweep_job());
         t.push_back(flies_control(make_corridor_job()));
+        for (auto& type : t) type = with_run_errors(std::move(type));
         return t;
     }();
     return types;
@@ -181,14 +211,26 @@ TaskResult run_task(const json& task, const JobContext& ctx) {
         throw;
     } catch (const ValidationError& e) {
         r.error = e.field().empty() ? e.what() : e.field() + ": " + e.what();
-    } catch (const std::runtime_error& e) {
-        // Runners throw runtime_error for expected failures with a message meant for users
-        // (ARCHITECTURE habit 4), as the worker pool reports for a whole job.
+    } catch (const RunError& e) {
+        // The one failure whose message is written for users (errors.hpp), as the worker pool
+        // reports run_failed for a whole job.
         r.error = e.what();
-    } catch (const std::exception&) {
-        r.error = "the case failed with an internal error";
+    } catch (const std::exception& e) {
+        r.error = internal_task_error;
+        r.internal_detail = e.what();
+    } catch (...) {
+        r.error = internal_task_error;
+        r.internal_detail = "non-standard exception";
     }
     return r;
+}
+
+void throw_task_failure(const TaskResult& r) {
+    // The fixed text of an internal failure is all the store keeps of it, so it is recognised by
+    // that text: the job then fails as internal too, not as run_failed with a generic message.
+    if (r.error == internal_task_error)
+        throw std::logic_error("a task of the job failed with an internal error");
+    throw RunError(r.error);
 }
 
 namespace {

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "aga/api/defer_builds.hpp"
+#include "aga/api/errors.hpp"
 #include "aga/api/job.hpp"
 #include "aga/server/log.hpp"
 #include "aga/server/trajectory_codec.hpp"
@@ -13,7 +14,9 @@ namespace aga::server {
 
 namespace {
 using steady = std::chrono::steady_clock;
-}
+// What a job that failed with an internal error says to users (its exception's text is logged).
+constexpr const char* internal_job_error = "the job failed with an internal error";
+}  // namespace
 
 WorkerPool::WorkerPool(Store& store, const ServerConfig& config, Metrics& metrics)
     : m_store(store),
@@ -325,21 +328,23 @@ void WorkerPool::run_one(const JobRecord& rec) {
         code = "internal_error";
         message = "the job could not be stored";
         log_event("job.store_error", {{"id", rec.id}, {"message", e.what()}});
-    } catch (const std::runtime_error& e) {
-        // Runners throw runtime_error for an expected failure with a message meant for users
-        // (ARCHITECTURE habit 4); other exception types are bugs and stay in the log.
+    } catch (const aga::api::RunError& e) {
+        // The one exception whose message is written for users (aga/api/errors.hpp; the job
+        // layer turns core's and the ephemeris' expected failures into it). Anything else is a
+        // bug: a generic message, its text only in the log, as the HTTP handlers do (issue 11).
         outcome = "failed";
         code = "run_failed";
         message = e.what();
     } catch (const std::exception& e) {
         outcome = "failed";
         code = "internal_error";
-        message = "the job failed with an internal error";
+        message = internal_job_error;
         log_event("job.internal_error", {{"id", rec.id}, {"message", e.what()}});
     } catch (...) {
         outcome = "failed";
         code = "internal_error";
-        message = "the job failed with an internal error";
+        message = internal_job_error;
+        log_event("job.internal_error", {{"id", rec.id}, {"message", "non-standard exception"}});
     }
     if (outcome == "failed") {
         try {
@@ -382,6 +387,9 @@ void WorkerPool::run_task(const TaskRecord& task) {
         ctx.limits = m_config.limits;
         ctx.ephemeris = m_config.ephemeris.get();
         const aga::api::TaskResult r = aga::api::run_task(task.task, ctx);
+        if (!r.internal_detail.empty())
+            log_event("task.internal_error",
+                      {{"id", task.job_id}, {"task", task.index}, {"message", r.internal_detail}});
         const TaskFinish f = m_store.finish_task(task.job_id, task.index, task.attempt, r.succeeded,
                                                  r.succeeded ? r.result.dump() : r.error);
         outcome = f == TaskFinish::stale ? "discarded" : r.succeeded ? "succeeded" : "failed";
@@ -447,7 +455,7 @@ void WorkerPool::aggregate(const std::string& job_id) {
                   {{"id", job_id}, {"type", rec->type}, {"tasks", results.size()}});
         if (stored) m_metrics.record_job(rec->type, "succeeded", 0.0);
         return;
-    } catch (const std::runtime_error& e) {
+    } catch (const aga::api::RunError& e) {
         // A task's own failure that fails the job (a Monte Carlo sample, an optimize island):
         // its message is meant for users, as a job's run_failed is.
         code = "run_failed";

@@ -1,10 +1,10 @@
 # Server tests: the store directly, and end-to-end against a real agad subprocess.
 if(TARGET agad)
   aga_add_test(aga_server_tests
-    SOURCES test_store.cpp test_daemon.cpp test_security.cpp test_viewer_routes.cpp test_sweep_daemon.cpp daemon_process.cpp
+    SOURCES test_store.cpp test_daemon.cpp test_security.cpp test_viewer_routes.cpp test_sweep_daemon.cpp test_error_policy.cpp daemon_process.cpp
     LIBS aga::server aga::api PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads)
   # The end-to-end tests run the binary, so building the tests builds the daemon.
-  add_dependencies(aga_server_tests agad)
+  add_dependencies(aga_server_tests agad aga)
 
   # A real PostgreSQL server for the store conformance suite and the multi-host test: started
   # by scripts/pg-local.sh in the build folder before the tests that need it, stopped after.

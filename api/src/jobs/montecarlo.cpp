@@ -14,6 +14,7 @@
 #include "aga/api/jobs.hpp"
 #include "aga/api/simulate_spec.hpp"
 #include "aga/atmosphere.hpp"
+#include "aga/computation_error.hpp"
 #include "aga/constants.hpp"
 #include "aga/flight_parameters.hpp"
 #include "aga/planning/planner.hpp"
@@ -393,8 +394,8 @@ public:
     }
 
     // Samples [first, first + count) on the spec's threads, in order (their entries only when
-    // `keep`); reports progress0 .. progress0 + span. Throws Cancelled, or RunError naming the
-    // first failed sample.
+    // `keep`); reports progress0 .. progress0 + span. Throws Cancelled, RunError naming the first
+    // sample that failed for a reason written for users, or a bug's own exception as it is.
     Outcomes fly_range(std::size_t first, std::size_t count, double zeta, double omega, const JobContext& ctx,
                        double progress0, double span, bool keep) {
         Outcomes out;
@@ -403,6 +404,7 @@ public:
         std::atomic<std::size_t> next{0}, done{0};
         std::mutex err_mutex;
         std::string error;
+        std::exception_ptr bug;  // not a RunError: an internal error, its text not for users
         auto worker = [&] {
             while (!stop) {
                 const std::size_t j = next++;
@@ -412,9 +414,19 @@ public:
                     json entry = sample_entry(first + j, summary, dispersed);
                     out.stats[j] = stats_of(entry);
                     if (keep) out.entries[j] = std::move(entry);
-                } catch (const std::exception& e) {
+                } catch (const RunError& e) {
                     std::lock_guard<std::mutex> lk(err_mutex);
-                    if (error.empty()) error = "sample " + std::to_string(first + j) + ": " + e.what();
+                    if (error.empty() && !bug)
+                        error = "sample " + std::to_string(first + j) + ": " + e.what();
+                    stop = true;
+                } catch (const aga::ComputationError& e) {
+                    std::lock_guard<std::mutex> lk(err_mutex);
+                    if (error.empty() && !bug)
+                        error = "sample " + std::to_string(first + j) + ": " + e.what();
+                    stop = true;
+                } catch (...) {
+                    std::lock_guard<std::mutex> lk(err_mutex);
+                    if (error.empty() && !bug) bug = std::current_exception();
                     stop = true;
                 }
                 ++done;
@@ -435,6 +447,7 @@ public:
         }
         for (auto& th : pool) th.join();
         if (cancelled || (ctx.cancelled && ctx.cancelled())) throw Cancelled();
+        if (bug) std::rethrow_exception(bug);
         if (!error.empty()) throw RunError(error);
         return out;
     }
@@ -627,7 +640,7 @@ JobType make_montecarlo_job() {
         double wall_s = 0.0;
         for (std::size_t c = 0; c < results.size(); ++c) {
             // A failed sample fails the whole run, as it does without chunks.
-            if (!results[c].succeeded) throw RunError(results[c].error);
+            if (!results[c].succeeded) throw_task_failure(results[c]);
             const json& samples = results[c].result.at("samples");
             if (samples.size() != chunks[c].second)
                 throw std::logic_error("montecarlo: chunk " + std::to_string(c) + " has " +

@@ -569,7 +569,7 @@ JobType make_optimize_job() {
         std::vector<planning::IslandOutcome> islands;
         double wall_s = 0.0;
         for (const auto& r : results) {
-            if (!r.succeeded) throw RunError(r.error);
+            if (!r.succeeded) throw_task_failure(r);
             islands.push_back(island_from_json(r.result));
             wall_s += r.result.value("wall_s", 0.0);
         }

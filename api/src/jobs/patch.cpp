@@ -322,7 +322,7 @@ JobType make_patch_job() {
     t.aggregate = [](const json& spec, const std::vector<TaskResult>& results) {
         std::vector<planning::ScalarResult> champions;
         for (const auto& r : results) {
-            if (!r.succeeded) throw RunError(r.error);
+            if (!r.succeeded) throw_task_failure(r);
             planning::ScalarResult c;
             c.x = r.result.at("x").get<std::vector<double>>();
             c.f = r.result.at("f").get<double>();

@@ -1,15 +1,19 @@
 // `sleep`: a diagnostic job type. It does nothing but wait, which is what the service tests
 // need to exercise queueing, progress, cancellation, shutdown and crash recovery without
 // depending on the physics: {"seconds": s in [0, 600], "fail": optional bool, "stuck": optional bool (ignores
-// cancellation)}.
+// cancellation), "fail_with": optional "run_error" | "computation_error" | "runtime_error" |
+// "logic_error" | "out_of_range" (throws that type at the end, for the tests of the error policy,
+// issue 11)}.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <stdexcept>
 #include <thread>
 
 #include "aga/api/errors.hpp"
 #include "aga/api/jobs.hpp"
 #include "aga/api/spec_reader.hpp"
+#include "aga/computation_error.hpp"
 
 namespace aga::api {
 
@@ -20,14 +24,20 @@ JobType make_sleep_job() {
     t.validate = [](const json& spec) {
         // Read with a Reader, so that its JSON Schema is generated like every other type's.
         const Reader r(spec, "spec");
-        r.allow_only(
-            {"seconds", "fail", "stuck"});  // first: a misspelt "secs" is named, not "missing seconds"
+        r.allow_only({"seconds", "fail", "stuck",
+                      "fail_with"});  // first: a misspelt "secs" is named, not "missing seconds"
         json out = json::object();
         out["seconds"] = r.number("seconds", Range::closed(0.0, 600.0));
         out["fail"] = r.boolean("fail", false);
         // "stuck": a runner that never looks at its cancellation flag (a computation caught in
         // a loop), for the shutdown tests; not shown in the normalised spec unless set.
         if (r.boolean("stuck", false)) out["stuck"] = true;
+        // "fail_with": the exception types of the error policy (aga/api/errors.hpp), thrown where
+        // a runner's would be; like "stuck", only in the normalised spec when given.
+        if (r.has("fail_with"))
+            out["fail_with"] =
+                r.choice("fail_with", "run_error",
+                         {"run_error", "computation_error", "runtime_error", "logic_error", "out_of_range"});
         return out;
     };
     t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
@@ -49,6 +59,13 @@ JobType make_sleep_job() {
             std::this_thread::sleep_for(slice);
         }
         if (spec.value("fail", false)) throw RunError("sleep job asked to fail");
+        const std::string fail_with = spec.value("fail_with", "");
+        if (fail_with == "run_error") throw RunError("sleep job asked to fail with a RunError");
+        if (fail_with == "computation_error") throw aga::ComputationError("sleep job asked to fail in core");
+        // The text of a bug must never reach a user: the tests look for it in what they are shown.
+        if (fail_with == "runtime_error") throw std::runtime_error("secret detail of a runtime_error");
+        if (fail_with == "logic_error") throw std::logic_error("secret detail of a logic_error");
+        if (fail_with == "out_of_range") throw std::out_of_range("secret detail of an out_of_range");
         // A short, deterministic table so trajectory routes have something to serve.
         const int points = 11;
         for (int i = 0; i < points; ++i) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "aga/computation_error.hpp"
 #include "aga/constants.hpp"
 #include "aga/patch/patch.hpp"
 
@@ -104,8 +105,7 @@ State propagate_kepler(const State& s, double mu, double dt) {
             break;
         }
     }
-    if (!converged)
-        throw std::runtime_error("propagate_kepler: universal-variable iteration did not converge");
+    if (!converged) throw ComputationError("propagate_kepler: universal-variable iteration did not converge");
     const double z = alpha * chi * chi;
     stumpff(z, c, st);
     const double chi2 = chi * chi;

@@ -9,6 +9,8 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "aga/computation_error.hpp"
+
 namespace aga::planning {
 
 namespace {
@@ -78,7 +80,7 @@ IslandsResult run_islands(const Problem& problem, const IslandsSettings& setting
     static std::once_flag once;
     static Loaded loaded;
     std::call_once(once, [] { loaded = load(); });
-    if (!loaded.fn) throw std::runtime_error(loaded.error);
+    if (!loaded.fn) throw ComputationError(loaded.error);
     if (settings.seeds.empty()) throw std::invalid_argument("seeds: at least one island");
     IslandsResult out;
     loaded.fn(&problem, &settings, &out);

@@ -102,8 +102,19 @@ struct JobOutput {
 struct TaskResult {
     bool succeeded = false;
     json result;        // the task's result document (null when it failed)
-    std::string error;  // why it failed (empty when it succeeded)
+    std::string error;  // why it failed, for users (empty when it succeeded); internal_task_error for a bug
+    // A failure that was a bug: the exception's text, for the log only (never stored, never shown).
+    std::string internal_detail;
 };
+
+// The message of a task that failed with an internal error (what run_task records and the store
+// keeps in place of the exception's text).
+inline constexpr const char* internal_task_error = "the case failed with an internal error";
+
+// For a job whose result needs every task (optimize's islands, Monte Carlo chunks): rethrows a
+// failed task's outcome as the job's, RunError with its message, or an internal error (a
+// std::logic_error, whose text goes only to the log) for a task that failed with one.
+[[noreturn]] void throw_task_failure(const TaskResult& failed);
 
 struct JobType {
     std::string name;
@@ -161,13 +172,14 @@ private:
     const aga::ephemeris::Ephemeris* m_previous;
 };
 
-// Validates (under ctx.files) then runs. Throws ValidationError, Cancelled, or std::exception for a failed
-// run.
+// Validates (under ctx.files) then runs. Throws ValidationError, Cancelled, RunError for a run that
+// failed for a reason written for users (aga/api/errors.hpp), anything else for a bug.
 JobOutput run_job(const json& job, const JobContext& ctx = {});
 
 // Runs one task document (a job {"type", "spec"}) and returns its outcome: a failure of the task
-// (invalid spec, a run error) is a value, so that the daemon and `aga run` record the same
-// message. Only Cancelled is thrown. The task's trajectory is not kept.
+// (invalid spec, a RunError, or internal_task_error for any other exception, its text in
+// internal_detail) is a value, so that the daemon and `aga run` record the same message. Only
+// Cancelled is thrown. The task's trajectory is not kept.
 TaskResult run_task(const json& task, const JobContext& ctx = {});
 
 // A result table {"columns": [...], "rows": [[...], ...]} as CSV: a header line, numbers with 17

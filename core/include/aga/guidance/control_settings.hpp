@@ -9,6 +9,7 @@
 #include <variant>
 #include <vector>
 
+#include "aga/computation_error.hpp"
 #include "aga/guidance/guidance.hpp"
 
 namespace aga::guidance {
@@ -55,10 +56,11 @@ using ControlSettings =
     std::variant<ConstantBankSettings, NodeLawSettings, AltitudeHoldSettings, DragTrackingLawSettings>;
 
 // Thrown when the reference pass of drag tracking gives no drag profile (it never met the
-// atmosphere): an outcome of the run, not of the settings' form.
-class DragReferenceError : public std::runtime_error {
+// atmosphere): an outcome of the run, not of the settings' form (a run failure, hence a
+// ComputationError).
+class DragReferenceError : public ComputationError {
 public:
-    using std::runtime_error::runtime_error;
+    using ComputationError::ComputationError;
 };
 
 // The reference drag profile: the given one, or the one recorded on the reference pass (flown

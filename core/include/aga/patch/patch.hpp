@@ -31,7 +31,8 @@ struct Elements {
 Elements elements_from_state(const State& s, double mu);
 
 // Universal-variable Kepler propagation (Battin 1999, Ch. 4; Vallado 2013, Alg. 8) by `dt_s`
-// (either sign) of a two-body state about `mu`. Throws std::runtime_error if it fails to converge.
+// (either sign) of a two-body state about `mu`. Throws aga::ComputationError (computation_error.hpp) if it
+// fails to converge.
 State propagate_kepler(const State& s, double mu, double dt_s);
 
 // Time from periapsis (negative before it) at radius `r` on a hyperbola, on the incoming (before

@@ -92,7 +92,7 @@ struct IslandsResult {
     bool cancelled = false;
 };
 
-// Throws std::runtime_error when the module cannot be loaded (naming the paths tried), and what
+// Throws aga::ComputationError when the module cannot be loaded (naming the paths tried), and what
 // a fitness call or pagmo throws (the first island's, in seed order).
 IslandsResult run_islands(const Problem& problem, const IslandsSettings& settings);
 
