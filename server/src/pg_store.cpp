@@ -131,7 +131,14 @@ void exec(PGconn* c, const std::string& sql) {
 // UPDATE and SELECT ... FOR UPDATE serialise the transitions of one job between hosts.
 class Tx {
 public:
-    explicit Tx(PGconn* c) : m_c(c) { exec(c, "BEGIN"); }
+    // `relaxed`: the commit does not wait for the WAL to reach the disk (synchronous_commit off
+    // for this transaction only, set in the same round trip as BEGIN). Issue 17, a case's finish:
+    // a PostgreSQL crash can lose the last such commits, never a part of one, and never one
+    // without those before it (the WAL is replayed in order up to what was flushed), so the case
+    // is found running and re-run (lease expiry); every other commit still waits (docs/reliability.md).
+    explicit Tx(PGconn* c, bool relaxed = false) : m_c(c) {
+        exec(c, relaxed ? "BEGIN; SET LOCAL synchronous_commit = off" : "BEGIN");
+    }
     ~Tx() {
         if (!m_done) PQclear(PQexec(m_c, "ROLLBACK"));
     }
@@ -939,6 +946,10 @@ std::optional<TaskRecord> PgStore::claim_task() {
 std::optional<TaskRecord> PgStore::claim_task_once() {
     Lease lease(*this);
     PGconn* c = lease.get();
+    // Issue 17: the claim does not wait for the WAL flush (Tx's `relaxed`), at the price of one
+    // round trip more (the COMMIT; BEGIN goes with the SET): a flush was ~10-20 ms of wall per
+    // task on a loaded disk, a round trip ~0.1 ms.
+    Tx tx(c, true);
     // One statement, so one round trip (issue 15: the store's cost per task): the task's claim
     // with SKIP LOCKED as for jobs (hosts claim different cases in parallel), and its job marked
     // running from its first case on (attempt 1, one run row). A second host's first case waits
@@ -964,6 +975,7 @@ std::optional<TaskRecord> PgStore::claim_task_once() {
     rec.attempt = static_cast<int>(r.int64(0, 2));
     rec.task = json::parse(r.text(0, 3));
     rec.job_type = r.text(0, 4);
+    tx.commit();
     return rec;
 }
 
@@ -999,7 +1011,7 @@ TaskFinish PgStore::finish_task_once(const std::string& job_id, int index, int a
                                      const std::string& result_or_error) {
     Lease lease(*this);
     PGconn* c = lease.get();
-    Tx tx(c);
+    Tx tx(c, true);
     // The job's row first: the finishes of one job's cases are serialised, so exactly one of
     // them counts no case left and returns `last` (READ COMMITTED alone would let two
     // concurrent last finishes each see the other's case still running).
@@ -1046,6 +1058,7 @@ std::vector<HeldTask> PgStore::renew_tasks(const std::vector<HeldTask>& held) {
         att += sep + std::to_string(held[i].attempt);
     }
     Lease c(*this);
+    Tx tx(c.get(), true);  // issue 17, as a task's claim: a lost renewal only shortens the lease
     const Res r =
         q(c.get(),
           std::string("UPDATE tasks SET lease_expires_at = ") + k_db_now +
@@ -1060,6 +1073,7 @@ std::vector<HeldTask> PgStore::renew_tasks(const std::vector<HeldTask>& held) {
             kept = r.text(i, 0) == h.job_id && r.int64(i, 1) == h.index;
         if (!kept) lost.push_back(h);
     }
+    tx.commit();
     return lost;
 }
 

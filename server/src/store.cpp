@@ -121,6 +121,27 @@ private:
     bool m_done = false;
 };
 
+// Issue 17: the transactions of a task's cycle (claim, lease renewal, finish, requeue) commit
+// with synchronous = NORMAL, every other one with FULL. In WAL mode NORMAL skips the fsync at
+// commit (the WAL is still synced at each checkpoint): a committed transaction survives a process
+// crash or SIGKILL as with FULL (it is in the OS's page cache), and only an OS crash or power cut
+// can lose the last ones; the WAL's cumulative frame checksums make recovery keep a prefix of the
+// commits, so the database is consistent, and the next FULL commit (a job's submission, finish or
+// its sweep's table) makes every earlier one durable. What such a loss undoes is a case's claim
+// or finish, never an accepted job: the case is then `running` or `queued` again and is re-run
+// (recovery at start re-queues running tasks), and its job cannot have its table yet, because
+// the table is built only after every case's finish and stored with FULL. docs/reliability.md.
+class RelaxedDurability {
+public:
+    explicit RelaxedDurability(sqlite3* db) : m_db(db) { exec(db, "PRAGMA synchronous = NORMAL"); }
+    ~RelaxedDurability() { sqlite3_exec(m_db, "PRAGMA synchronous = FULL", nullptr, nullptr, nullptr); }
+    RelaxedDurability(const RelaxedDurability&) = delete;
+    RelaxedDurability& operator=(const RelaxedDurability&) = delete;
+
+private:
+    sqlite3* m_db;
+};
+
 std::string new_job_id() {
     static std::mutex mutex;
     static std::mt19937_64 rng{std::random_device{}()};
@@ -258,7 +279,7 @@ sqlite3* SqliteStore::open_connection(bool writer) {
     if (writer) {
         // WAL: readers never block the writer; FULL: a committed state transition survives a
         // power cut, not only a process crash (every write here is a transition or a
-        // throttled progress update, so the fsync cost stays small).
+        // throttled progress update), except a task's cycle's (RelaxedDurability, issue 17).
         exec(db, "PRAGMA journal_mode = WAL");
         exec(db, "PRAGMA synchronous = FULL");
     }
@@ -838,6 +859,7 @@ std::vector<SubmitOutcome> SqliteStore::submit_many(const std::vector<SubmitRequ
 
 std::optional<TaskRecord> SqliteStore::claim_task() {
     std::lock_guard lock(m_write_mutex);
+    const RelaxedDurability relaxed(m_writer);
     Transaction tx(m_writer);
     TaskRecord rec;
     std::string job_status;
@@ -904,6 +926,7 @@ std::optional<std::variant<JobRecord, TaskRecord>> SqliteStore::claim_work() {
 TaskFinish SqliteStore::finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
                                     const std::string& result_or_error) {
     std::lock_guard lock(m_write_mutex);
+    const RelaxedDurability relaxed(m_writer);
     Transaction tx(m_writer);
     {
         Stmt s(m_writer,
@@ -939,6 +962,7 @@ TaskFinish SqliteStore::finish_task(const std::string& job_id, int index, int at
 
 bool SqliteStore::requeue_task(const std::string& job_id, int index, int attempt) {
     std::lock_guard lock(m_write_mutex);
+    const RelaxedDurability relaxed(m_writer);
     Stmt u(m_writer,
            "UPDATE tasks SET status = 'queued', attempt = attempt - 1, started_at = NULL, lease_expires_at = "
            "NULL "
@@ -951,6 +975,7 @@ std::vector<HeldTask> SqliteStore::renew_tasks(const std::vector<HeldTask>& held
     std::vector<HeldTask> lost;
     if (held.empty()) return lost;
     std::lock_guard lock(m_write_mutex);
+    const RelaxedDurability relaxed(m_writer);
     Transaction tx(m_writer);
     const long long until = now_ms() + m_options.lease_ms;
     for (const auto& h : held) {
