@@ -5,6 +5,7 @@
 // exit status. The `sleep` job's diagnostic "fail_with" throws each type where a runner would.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -53,7 +54,8 @@ TEST(ErrorPolicy, WorkerPoolGivesRunFailedOnlyForARunError) {
     config.workers = 1;
     aga::server::Metrics metrics;
     std::vector<std::string> ids;
-    for (const Case& c : cases) ids.push_back(store.submit(failing_sleep(c.fail_with), std::nullopt, "h", 100).id);
+    for (const Case& c : cases)
+        ids.push_back(store.submit(failing_sleep(c.fail_with), std::nullopt, "h", 100).id);
     testing::internal::CaptureStderr();  // the pool's log lines
     {
         aga::server::WorkerPool pool(store, config, metrics);
