@@ -274,6 +274,8 @@ int cmd_validate(const std::vector<std::string>& args, const aga::ephemeris::Eph
     } catch (const aga::api::ValidationError& e) {
         print_validation_error(e);
         return 2;
+    } catch (const std::exception& e) {
+        return internal_error(e.what());  // a bug, as in `aga run` (it aborted before)
     }
 }
 
