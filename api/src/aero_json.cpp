@@ -409,8 +409,13 @@ aero::WaveriderAerodynamicsPtr build(const ParsedAero& p, const std::function<vo
             props.volume_m3 = p.geometry_type == "mesh" ? aero::signed_volume(p.mesh)
                                                         : aero::waverider_volume(p.settings.geometry);
         }
-        aero::AeroDatabase cont = p.continuum_file ? *p.continuum_file : computed->continuum();
-        aero::AeroDatabase free = p.free_molecular_file ? *p.free_molecular_file : computed->free_molecular();
+        // The computed regime stays a table filled on demand.
+        using Table = aero::WaveriderAerodynamics::Table;
+        Table cont = p.continuum_file ? std::make_shared<const aero::LazyAeroDatabase>(*p.continuum_file)
+                                      : computed->continuum_table();
+        Table free = p.free_molecular_file
+                         ? std::make_shared<const aero::LazyAeroDatabase>(*p.free_molecular_file)
+                         : computed->free_molecular_table();
         if (!p.continuum_file) {
             // Keep the panel-refined optimum.
             auto model = std::make_shared<const aero::WaveriderAerodynamics>(

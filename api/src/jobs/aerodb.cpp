@@ -182,7 +182,12 @@ JobOutput run(const json& spec, const JobContext& ctx) {
     aero::WaveriderAerodynamicsPtr model;
     try {
         model = detail::build(p, [&](double f) {
-            ctx.report(0.95 * f);
+            ctx.report(0.05 * f);
+            ctx.check_cancel();
+        });
+        // The tables are filled on demand (aga/aero/lazy_database.hpp); this job returns them whole.
+        model->complete_tables([&](double f) {
+            ctx.report(0.05 + 0.9 * f);
             ctx.check_cancel();
         });
     } catch (const std::invalid_argument& e) {

@@ -84,23 +84,33 @@ void AeroDatabase::check() const {
         throw std::invalid_argument("aerodynamic database: coefficient arrays do not match the grid");
 }
 
-AeroLookup AeroDatabase::lookup(double alpha, double xv) const {
+AeroStencil AeroDatabase::stencil(double alpha, double xv) const {
     const Bracket ba = bracket(alpha_rad, alpha);
     const Bracket bx = bracket(x, xv);
     const std::size_t ia1 = alpha_rad.size() > 1 ? ba.i + 1 : ba.i;
     const std::size_t ix1 = x.size() > 1 ? bx.i + 1 : bx.i;
-    const double w00 = (1 - ba.t) * (1 - bx.t), w01 = (1 - ba.t) * bx.t, w10 = ba.t * (1 - bx.t),
-                 w11 = ba.t * bx.t;
-    const std::size_t k00 = index(ba.i, bx.i), k01 = index(ba.i, ix1), k10 = index(ia1, bx.i),
-                      k11 = index(ia1, ix1);
+    AeroStencil s;
+    s.w00 = (1 - ba.t) * (1 - bx.t);
+    s.w01 = (1 - ba.t) * bx.t;
+    s.w10 = ba.t * (1 - bx.t);
+    s.w11 = ba.t * bx.t;
+    s.k00 = index(ba.i, bx.i);
+    s.k01 = index(ba.i, ix1);
+    s.k10 = index(ia1, bx.i);
+    s.k11 = index(ia1, ix1);
+    s.clamped = ba.clamped || bx.clamped;
+    return s;
+}
+
+AeroLookup AeroDatabase::interpolate(const AeroStencil& s) const {
     auto mix = [&](const std::vector<double>& v) {
-        return w00 * v[k00] + w01 * v[k01] + w10 * v[k10] + w11 * v[k11];
+        return s.w00 * v[s.k00] + s.w01 * v[s.k01] + s.w10 * v[s.k10] + s.w11 * v[s.k11];
     };
     AeroLookup out;
     out.coefficients.cl = mix(cl);
     out.coefficients.cd = mix(cd);
     out.coefficients.cs = cs.empty() ? 0.0 : mix(cs);
-    out.clamped = ba.clamped || bx.clamped;
+    out.clamped = s.clamped;
     return out;
 }
 
@@ -238,34 +248,7 @@ AeroDatabase read_database_csv(std::istream& is) {
 }
 
 MaxLiftToDrag max_lift_to_drag(const AeroDatabase& db, double x_value) {
-    std::vector<double> ld(db.alpha_rad.size());
-    std::size_t best = 0;
-    for (std::size_t i = 0; i < db.alpha_rad.size(); ++i) {
-        const auto c = db.lookup(db.alpha_rad[i], x_value).coefficients;
-        ld[i] = c.cd != 0.0 ? c.cl / c.cd : 0.0;
-        if (ld[i] > ld[best]) best = i;
-    }
-    double alpha = db.alpha_rad[best];
-    if (best > 0 && best + 1 < ld.size()) {
-        // Vertex of the parabola through the three points (non-uniform spacing allowed).
-        const double x0 = db.alpha_rad[best - 1], x1 = db.alpha_rad[best], x2 = db.alpha_rad[best + 1];
-        const double y0 = ld[best - 1], y1 = ld[best], y2 = ld[best + 1];
-        const double d1 = (y1 - y0) / (x1 - x0), d2 = (y2 - y1) / (x2 - x1);
-        const double curvature = (d2 - d1) / (x2 - x0);
-        if (curvature < 0.0) {
-            const double v = 0.5 * (x0 + x1) - d1 / (2.0 * curvature);
-            alpha = std::clamp(v, x0, x2);
-        }
-    }
-    MaxLiftToDrag out;
-    const auto c = db.lookup(alpha, x_value).coefficients;
-    out.alpha_rad = alpha;
-    out.cl = c.cl;
-    out.cd = c.cd;
-    out.lift_to_drag = c.cd != 0.0 ? c.cl / c.cd : 0.0;
-    // The interpolated L/D at the refined angle cannot exceed the best node's value (see header).
-    if (out.lift_to_drag < ld[best]) out.lift_to_drag = ld[best];
-    return out;
+    return max_lift_to_drag(db.alpha_rad, x_value, [&](double a, double x) { return db.lookup(a, x); });
 }
 
 }  // namespace aga::aero

@@ -49,6 +49,18 @@ AeroDatabase tabulate(const std::vector<double>& alpha_deg, const std::vector<do
     return db;
 }
 
+// The axes and metadata of a table, no values (LazyAeroDatabase fills them).
+AeroDatabase grid_only(const std::vector<double>& alpha_deg, const std::vector<double>& xs, double s_ref,
+                       DatabaseAxis axis, const std::string& regime) {
+    AeroDatabase db;
+    db.regime = regime;
+    db.axis = axis;
+    db.alpha_rad = to_rad(alpha_deg);
+    db.x = xs;
+    db.reference_area_m2 = s_ref;
+    return db;
+}
+
 }  // namespace
 
 DatabaseGrids default_grids() {
@@ -101,6 +113,12 @@ double flow_mach(const FlowConditions& flow) {
 WaveriderAerodynamics::WaveriderAerodynamics(AeroDatabase continuum, AeroDatabase free_molecular,
                                              Properties properties, double bridging_log10_offset,
                                              std::string name)
+    : WaveriderAerodynamics(std::make_shared<const LazyAeroDatabase>(std::move(continuum)),
+                            std::make_shared<const LazyAeroDatabase>(std::move(free_molecular)), properties,
+                            bridging_log10_offset, std::move(name)) {}
+
+WaveriderAerodynamics::WaveriderAerodynamics(Table continuum, Table free_molecular, Properties properties,
+                                             double bridging_log10_offset, std::string name)
     : m_continuum(std::move(continuum)),
       m_free_molecular(std::move(free_molecular)),
       m_properties(properties),
@@ -108,8 +126,8 @@ WaveriderAerodynamics::WaveriderAerodynamics(AeroDatabase continuum, AeroDatabas
       m_knudsen_low(std::pow(10.0, -bridging_log10_offset)),
       m_knudsen_high(std::pow(10.0, 4.0 - bridging_log10_offset)),
       m_name(std::move(name)) {
-    m_continuum.check();
-    m_free_molecular.check();
+    if (!m_continuum || !m_free_molecular)
+        throw std::invalid_argument("WaveriderAerodynamics: both databases are needed");
     if (!(m_properties.length_m > 0.0))
         throw std::invalid_argument("WaveriderAerodynamics: the length must be positive");
 }
@@ -130,20 +148,21 @@ WaveriderAerodynamics::Evaluation WaveriderAerodynamics::evaluate(double alpha_r
     AeroCoefficients cont{}, free{};
     if (e.bridging < 1.0) {
         // Unknown Mach: the hypersonic end of the grid, where the Newtonian method belongs.
-        double m = m_continuum.axis == DatabaseAxis::mach           ? flow_mach(flow)
-                   : m_continuum.axis == DatabaseAxis::velocity_mps ? flow.airspeed_mps
-                                                                    : flow_speed_ratio(flow);
-        if (std::isnan(m)) m = m_continuum.x.back();
-        const AeroLookup l = m_continuum.lookup(alpha_rad, m);
+        const AeroDatabase& g = m_continuum->grid();
+        double m = g.axis == DatabaseAxis::mach           ? flow_mach(flow)
+                   : g.axis == DatabaseAxis::velocity_mps ? flow.airspeed_mps
+                                                          : flow_speed_ratio(flow);
+        if (std::isnan(m)) m = g.x.back();
+        const AeroLookup l = m_continuum->lookup(alpha_rad, m);
         cont = l.coefficients;
         e.continuum_clamped = l.clamped;
     }
     if (e.bridging > 0.0) {
         // A database over velocity (as the seed's SPARTA one) is read at the airspeed itself.
-        double s =
-            m_free_molecular.axis == DatabaseAxis::velocity_mps ? flow.airspeed_mps : flow_speed_ratio(flow);
-        if (std::isnan(s)) s = m_free_molecular.x.back();
-        const AeroLookup l = m_free_molecular.lookup(alpha_rad, s);
+        const AeroDatabase& g = m_free_molecular->grid();
+        double s = g.axis == DatabaseAxis::velocity_mps ? flow.airspeed_mps : flow_speed_ratio(flow);
+        if (std::isnan(s)) s = g.x.back();
+        const AeroLookup l = m_free_molecular->lookup(alpha_rad, s);
         free = l.coefficients;
         e.free_molecular_clamped = l.clamped;
     }
@@ -158,16 +177,32 @@ AeroCoefficients WaveriderAerodynamics::coefficients(double alpha_rad, double be
     return evaluate(alpha_rad, beta_rad, flow).coefficients;
 }
 
+void WaveriderAerodynamics::complete_tables(const std::function<void(double)>& progress) const {
+    const double nc = static_cast<double>(m_continuum->cells());
+    const double split = nc / (nc + static_cast<double>(m_free_molecular->cells()));
+    m_continuum->complete([&](double f) {
+        if (progress) progress(split * f);
+    });
+    m_free_molecular->complete([&](double f) {
+        if (progress) progress(split + (1.0 - split) * f);
+    });
+}
+
 MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double s_ref,
                                       const AeroDatabase& continuum, double mach,
                                       const NewtonianSettings& settings) {
-    const MaxLiftToDrag coarse = max_lift_to_drag(continuum, mach);
+    return refine_max_lift_to_drag(panels, s_ref, continuum.alpha_rad, max_lift_to_drag(continuum, mach),
+                                   mach, settings);
+}
+
+MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double s_ref,
+                                      const std::vector<double>& g, const MaxLiftToDrag& coarse, double mach,
+                                      const NewtonianSettings& settings) {
     auto ld = [&](double a) {
         const auto c = newtonian_coefficients(panels, a, 0.0, mach, s_ref, settings);
         return c.cd != 0.0 ? c.cl / c.cd : -std::numeric_limits<double>::infinity();
     };
     // Bracket: the grid neighbours of the best node.
-    const auto& g = continuum.alpha_rad;
     std::size_t best = 0;
     for (std::size_t i = 0; i < g.size(); ++i)
         if (std::abs(g[i] - coarse.alpha_rad) < std::abs(g[best] - coarse.alpha_rad)) best = i;
@@ -202,31 +237,38 @@ MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double s
 WaveriderAerodynamicsPtr build_mesh_aerodynamics(const TriangleMesh& mesh, double s_ref, double length_m,
                                                  const WaveriderSettings& settings, const std::string& name,
                                                  const std::function<void(double)>& progress) {
-    const std::vector<Panel> panels = make_panels(mesh);
-    if (settings.grids.alpha_deg.empty() || settings.grids.mach.empty() || settings.grids.speed_ratio.empty())
+    auto panels = std::make_shared<const std::vector<Panel>>(make_panels(mesh));
+    const DatabaseGrids& grids = settings.grids;
+    if (grids.alpha_deg.empty() || grids.mach.empty() || grids.speed_ratio.empty())
         throw std::invalid_argument("aerodynamic databases need non-empty alpha, Mach and speed-ratio grids");
     if (!(s_ref > 0.0) || !(length_m > 0.0))
         throw std::invalid_argument("reference area and length must be positive");
-    // Progress shared in proportion to the number of grid columns of each database.
-    const double split = static_cast<double>(settings.grids.mach.size()) /
-                         static_cast<double>(settings.grids.mach.size() + settings.grids.speed_ratio.size());
-    auto part = [&](double from, double span) {
-        return [=, &progress](double f) {
-            if (progress) progress(from + span * f);
-        };
-    };
-    AeroDatabase cont = make_continuum_database(panels, s_ref, settings.grids.alpha_deg, settings.grids.mach,
-                                                settings.continuum, part(0.0, split * 0.98));
-    AeroDatabase free =
-        make_free_molecular_database(panels, s_ref, settings.grids.alpha_deg, settings.grids.speed_ratio,
-                                     settings.free_molecular, part(split * 0.98, (1.0 - split) * 0.98));
+    // The cells are what make_continuum_database and make_free_molecular_database tabulate,
+    // computed when first read.
+    auto cont = std::make_shared<const LazyAeroDatabase>(
+        grid_only(grids.alpha_deg, grids.mach, s_ref, DatabaseAxis::mach, "continuum"),
+        [panels, s_ref, st = settings.continuum](double a, double m) {
+            return newtonian_coefficients(*panels, a, 0.0, m, s_ref, st);
+        });
+    auto free = std::make_shared<const LazyAeroDatabase>(
+        grid_only(grids.alpha_deg, grids.speed_ratio, s_ref, DatabaseAxis::speed_ratio, "free_molecular"),
+        [panels, s_ref, st = settings.free_molecular](double a, double s) {
+            return free_molecular_coefficients(*panels, a, 0.0, s, s_ref, st);
+        });
     WaveriderAerodynamics::Properties props;
     props.reference_area_m2 = s_ref;
     props.volume_m3 = signed_volume(mesh);
     props.length_m = length_m;
-    props.panels = panels.size();
+    props.panels = panels->size();
+    // The grid maximum reads the two highest-Mach columns (one per alpha: the progress unit).
+    const double mach = grids.mach.back(), n_alpha = static_cast<double>(grids.alpha_deg.size());
+    std::size_t looked_up = 0;
+    const MaxLiftToDrag coarse = max_lift_to_drag(cont->grid().alpha_rad, mach, [&](double a, double x) {
+        if (progress) progress(0.9 * std::min(1.0, static_cast<double>(looked_up++) / n_alpha));
+        return cont->lookup(a, x);
+    });
     const MaxLiftToDrag best =
-        refine_max_lift_to_drag(panels, s_ref, cont, cont.x.back(), settings.continuum);
+        refine_max_lift_to_drag(*panels, s_ref, cont->grid().alpha_rad, coarse, mach, settings.continuum);
     props.max_lift_to_drag = best.lift_to_drag;
     props.alpha_at_max_lift_to_drag_rad = best.alpha_rad;
     props.cl_at_max_lift_to_drag = best.cl;
@@ -254,7 +296,19 @@ WaveriderAerodynamicsPtr assemble_aerodynamics(AeroDatabase continuum, AeroDatab
                                                double bridging_log10_offset, const std::string& name) {
     continuum.check();
     free_molecular.check();
-    const MaxLiftToDrag best = max_lift_to_drag(continuum, continuum.x.back());
+    return assemble_aerodynamics(std::make_shared<const LazyAeroDatabase>(std::move(continuum)),
+                                 std::make_shared<const LazyAeroDatabase>(std::move(free_molecular)), props,
+                                 bridging_log10_offset, name);
+}
+
+WaveriderAerodynamicsPtr assemble_aerodynamics(WaveriderAerodynamics::Table continuum,
+                                               WaveriderAerodynamics::Table free_molecular,
+                                               WaveriderAerodynamics::Properties props,
+                                               double bridging_log10_offset, const std::string& name) {
+    if (!continuum || !free_molecular)
+        throw std::invalid_argument("assemble_aerodynamics: a database is missing");
+    const MaxLiftToDrag best = max_lift_to_drag(continuum->grid().alpha_rad, continuum->grid().x.back(),
+                                                [&](double a, double x) { return continuum->lookup(a, x); });
     props.max_lift_to_drag = best.lift_to_drag;
     props.alpha_at_max_lift_to_drag_rad = best.alpha_rad;
     props.cl_at_max_lift_to_drag = best.cl;

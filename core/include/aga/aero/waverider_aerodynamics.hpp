@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "aga/aero/database.hpp"
+#include "aga/aero/lazy_database.hpp"
 #include "aga/aero/mesh.hpp"
 #include "aga/aero/panel_methods.hpp"
 #include "aga/aero/waverider.hpp"
@@ -79,6 +80,10 @@ public:
 
     WaveriderAerodynamics(AeroDatabase continuum, AeroDatabase free_molecular, Properties properties,
                           double bridging_log10_offset, std::string name);
+    // Tables filled on demand (build_mesh_aerodynamics: only the cells a run reads are computed).
+    using Table = std::shared_ptr<const LazyAeroDatabase>;
+    WaveriderAerodynamics(Table continuum, Table free_molecular, Properties properties,
+                          double bridging_log10_offset, std::string name);
 
     // The continuum table is read at the flow's Mach, the free-molecular one at its speed ratio
     // (Eq. 4.12) or, for a table over velocity_mps, at the airspeed.
@@ -91,13 +96,20 @@ public:
     }
     std::string name() const override { return m_name; }
 
-    const AeroDatabase& continuum() const { return m_continuum; }
-    const AeroDatabase& free_molecular() const { return m_free_molecular; }
+    // The whole tables (every cell computed on the first call: ~75 ms for the default grids).
+    const AeroDatabase& continuum() const { return m_continuum->complete(); }
+    const AeroDatabase& free_molecular() const { return m_free_molecular->complete(); }
+    // The tables as filled so far (cells_computed() says how much of them a run needed).
+    const Table& continuum_table() const { return m_continuum; }
+    const Table& free_molecular_table() const { return m_free_molecular; }
     const Properties& properties() const { return m_properties; }
+    // Computes every cell of both tables (what continuum() and free_molecular() do), reporting
+    // the fraction done to `progress`, which may throw to abort.
+    void complete_tables(const std::function<void(double)>& progress = {}) const;
 
 private:
-    AeroDatabase m_continuum;
-    AeroDatabase m_free_molecular;
+    Table m_continuum;
+    Table m_free_molecular;
     Properties m_properties;
     double m_bridging_offset;
     double m_knudsen_low, m_knudsen_high;  // where F of Eq. (4.13) reaches 0 and 1
@@ -111,9 +123,14 @@ using WaveriderAerodynamicsPtr = std::shared_ptr<const WaveriderAerodynamics>;
 MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double reference_area_m2,
                                       const AeroDatabase& continuum, double mach,
                                       const NewtonianSettings& settings);
+// The same from the grid's maximum `coarse` (max_lift_to_drag on the table) over `alpha_rad`.
+MaxLiftToDrag refine_max_lift_to_drag(const std::vector<Panel>& panels, double reference_area_m2,
+                                      const std::vector<double>& alpha_rad, const MaxLiftToDrag& coarse,
+                                      double mach, const NewtonianSettings& settings);
 
-// Builds the mesh, both databases and the properties. `progress` receives the fraction done and
-// may throw to abort (the job layer's cancellation).
+// Builds the mesh and the properties (the maximum L/D reads two columns of the continuum table);
+// the databases' other cells are computed when a look-up first reads them (LazyAeroDatabase).
+// `progress` receives the fraction done and may throw to abort (the job layer's cancellation).
 WaveriderAerodynamicsPtr build_waverider_aerodynamics(const WaveriderSettings& settings,
                                                       const std::function<void(double)>& progress = {});
 // The same chain for any closed mesh in the body frame (e.g. an imported STL or SPARTA surface):
@@ -126,6 +143,11 @@ WaveriderAerodynamicsPtr build_mesh_aerodynamics(const TriangleMesh& mesh, doubl
 // Assembles a model from given databases (e.g. read from CSV files or from DSMC), taking the
 // maximum L/D from the continuum database at its highest flow value.
 WaveriderAerodynamicsPtr assemble_aerodynamics(AeroDatabase continuum, AeroDatabase free_molecular,
+                                               WaveriderAerodynamics::Properties properties,
+                                               double bridging_log10_offset, const std::string& name);
+// The same on tables that may fill on demand (one regime from a file, the other computed).
+WaveriderAerodynamicsPtr assemble_aerodynamics(WaveriderAerodynamics::Table continuum,
+                                               WaveriderAerodynamics::Table free_molecular,
                                                WaveriderAerodynamics::Properties properties,
                                                double bridging_log10_offset, const std::string& name);
 
