@@ -3,13 +3,25 @@
 //   BM_PlannerIslands/N        10 generations of population 100 on N thread islands (speed-up)
 //   BM_PlannerFullRun          population 100, 10 nodes, 300 generations, 4 seeds (minutes:
 //                              run it alone with --benchmark_filter=FullRun)
+//   BM_PlannerScheduleReplay/G the CPU time of every island step of the full run's 4 islands
+//                              (G generations each, an island per thread; 300 is the full
+//                              run: minutes), replayed on 2 threads with the
+//                              per-generation barrier of the old runner and with the barrier-free
+//                              one: the makespans and speed-ups as counters (load-independent, as
+//                              they use each step's own CPU time)
 //   BM_MonteCarlo1000          1,000 drag-tracking samples with dispersions
-// Figures are recorded in docs/guidance.md.
+// Figures are recorded in docs/guidance.md and docs/performance.md.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <ctime>
 #include <fstream>
+#include <memory>
 #include <numbers>
 #include <string>
+#include <thread>
+#include <tuple>
+#include <vector>
 
 #include "aga/api/job.hpp"
 #include "aga/api/simulate_spec.hpp"
@@ -73,6 +85,151 @@ void BM_PlannerFullRun(benchmark::State& state) { run_planner(state, 300, 4); }
 BENCHMARK(BM_PlannerFullRun)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 void BM_PlannerFullRunRkf45(benchmark::State& state) { run_planner(state, 300, 4, "rkf45"); }
 BENCHMARK(BM_PlannerFullRunRkf45)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
+double thread_cpu_s() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Makespan of `steps[k][g]` (island k, step g: CPU seconds) on `threads` threads. With the
+// barrier (the runner before issue 17): every island's step g ends before any step g + 1
+// starts, a free thread taking the next island in order. Without (the current runner): a free
+// thread takes the idle island with the fewest steps done, as the scheduler in
+// core/src/planning/module/pagmo_islands.cpp does.
+double makespan(const std::vector<std::vector<double>>& steps, std::size_t threads, bool barrier) {
+    const std::size_t n = steps.size(), g_count = steps.front().size();
+    if (barrier) {
+        double total = 0.0;
+        for (std::size_t g = 0; g < g_count; ++g) {
+            std::vector<double> free_at(threads, 0.0);
+            for (std::size_t k = 0; k < n; ++k) {
+                auto t = std::min_element(free_at.begin(), free_at.end());
+                *t += steps[k][g];
+            }
+            total += *std::max_element(free_at.begin(), free_at.end());
+        }
+        return total;
+    }
+    std::vector<std::size_t> done(n, 0);
+    std::vector<double> island_free(n, 0.0), thread_free(threads, 0.0);
+    for (std::size_t left = n * g_count; left > 0; --left) {
+        auto t = std::min_element(thread_free.begin(), thread_free.end());
+        // The idle islands when this thread frees up (else the one that frees first), fewest done.
+        std::size_t best = n;
+        for (std::size_t k = 0; k < n; ++k) {
+            if (done[k] == g_count) continue;
+            const bool idle = island_free[k] <= *t;
+            if (best == n) {
+                best = k;
+                continue;
+            }
+            const bool best_idle = island_free[best] <= *t;
+            if (idle != best_idle ? idle : (idle ? done[k] < done[best] : island_free[k] < island_free[best]))
+                best = k;
+        }
+        const double start = std::max(*t, island_free[best]);
+        *t = island_free[best] = start + steps[best][done[best]++];
+    }
+    return *std::max_element(thread_free.begin(), thread_free.end());
+}
+
+// Island k of the planner alone (as plan() wires the problem and MOEA/D, one generation per
+// step): the CPU time of each step, summed over its passes, and the equations-of-motion
+// evaluations. MOEA/D evaluates one offspring per individual per generation, so fitness call i
+// belongs to step i / population (step 0: the initial population).
+struct IslandSteps {
+    std::vector<double> cpu_s;  // per step
+    long eom = 0;
+    bool ok = false;
+};
+IslandSteps island_steps(const std::shared_ptr<const aga::planning::PlannerSettings>& p, std::size_t k) {
+    auto calls = std::make_shared<std::vector<double>>();
+    auto eom = std::make_shared<long>(0);
+    aga::planning::Problem prob;
+    std::tie(prob.lo, prob.hi) = aga::planning::bounds(*p);
+    prob.objectives = p->objectives.size();
+    prob.fitness = [p, calls, eom](const std::vector<double>& x) {
+        const double t0 = thread_cpu_s();
+        const aga::planning::Evaluation e = aga::planning::evaluate(*p, x);
+        calls->push_back(thread_cpu_s() - t0);
+        *eom += e.summary.function_evaluations;
+        return e.fitness;
+    };
+    aga::planning::Moead m;
+    m.generations = 1;
+    m.neighbourhood = p->neighbourhood;
+    m.cr = p->cr;
+    m.f = p->f;
+    aga::planning::IslandsSettings is;
+    is.algorithm = m;
+    is.population = p->population;
+    is.seeds = {p->seeds[k]};
+    is.steps = p->generations;
+    is.threads = 1;
+    aga::planning::run_islands(prob, is);
+    IslandSteps out;
+    out.ok = calls->size() == p->population * (p->generations + 1);
+    out.eom = *eom;
+    out.cpu_s.assign(p->generations + 1, 0.0);
+    if (out.ok)
+        for (std::size_t i = 0; i < calls->size(); ++i) out.cpu_s[i / p->population] += (*calls)[i];
+    return out;
+}
+
+void BM_PlannerScheduleReplay(benchmark::State& state) {
+    const auto generations = static_cast<std::size_t>(state.range(0));
+    const auto p = std::make_shared<const aga::planning::PlannerSettings>(planner(generations, 4, "rkf45"));
+    std::vector<std::vector<double>> steps(p->seeds.size());
+    long eom_total = 0;
+    for (auto _ : state) {
+        // Two islands at a time, each on its own thread (its steps' CPU time is its thread's).
+        std::vector<IslandSteps> r(p->seeds.size());
+        for (std::size_t k = 0; k < r.size(); k += 2) {
+            std::thread other;
+            if (k + 1 < r.size()) other = std::thread([&, k] { r[k + 1] = island_steps(p, k + 1); });
+            r[k] = island_steps(p, k);
+            if (other.joinable()) other.join();
+        }
+        for (std::size_t k = 0; k < r.size(); ++k) {
+            if (!r[k].ok) {
+                state.SkipWithError("unexpected number of fitness calls per generation");
+                return;
+            }
+            steps[k] = r[k].cpu_s;
+            eom_total += r[k].eom;
+        }
+    }
+    double total = 0.0;
+    for (const auto& isl : steps)
+        for (double c : isl) total += c;
+    const double one = makespan(steps, 1, true), barrier = makespan(steps, 2, true),
+                 free = makespan(steps, 2, false);
+    const double passes = static_cast<double>(p->seeds.size() * p->population * (generations + 1));
+    double first = 0.0, last = 0.0;
+    for (const auto& isl : steps) {
+        first += isl.front();
+        last += isl.back();
+    }
+    const double per_step = static_cast<double>(p->seeds.size() * p->population);
+    state.counters["cpu_s"] = total;
+    state.counters["pass_cpu_ms"] = 1e3 * total / passes;
+    state.counters["pass_cpu_ms_first_gen"] = 1e3 * first / per_step;
+    state.counters["pass_cpu_ms_last_gen"] = 1e3 * last / per_step;
+    state.counters["eom_per_pass"] = static_cast<double>(eom_total) / passes;
+    state.counters["ns_per_eom"] = 1e9 * total / static_cast<double>(eom_total);
+    state.counters["makespan_barrier_2t_s"] = barrier;
+    state.counters["makespan_free_2t_s"] = free;
+    state.counters["speedup_barrier"] = one / barrier;
+    state.counters["speedup_free"] = one / free;
+}
+BENCHMARK(BM_PlannerScheduleReplay)
+    ->Arg(20)
+    ->Arg(60)
+    ->Arg(300)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 
 void BM_MonteCarlo1000(benchmark::State& state) {
     json job = mars_9kms();

@@ -1,1 +1,1 @@
-aga_add_test(aga_guidance_tests SOURCES test_interpolation.cpp test_guidance.cpp test_planner.cpp LIBS aga::api)
+aga_add_test(aga_guidance_tests SOURCES test_interpolation.cpp test_guidance.cpp test_planner.cpp test_islands.cpp LIBS aga::api)

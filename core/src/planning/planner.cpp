@@ -1,12 +1,15 @@
 #include "aga/planning/planner.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <memory>
 #include <numbers>
 #include <stdexcept>
+#include <thread>
 
 #include "aga/flight_parameters.hpp"
 #include "aga/planning/islands.hpp"
@@ -306,6 +309,33 @@ IslandOutcome finish_island(const PlannerSettings& s, std::size_t k, const Islan
     return out;
 }
 
+// finish_island for every island, on as many threads as the islands ran on (they are
+// independent: the outcome is the same as one after the other; before, the main thread re-flew
+// the 4 x 100 final passes alone while the other core idled).
+std::vector<IslandOutcome> finish_islands(const PlannerSettings& s, const std::vector<Island>& run) {
+    std::vector<IslandOutcome> out(run.size());
+    std::vector<std::exception_ptr> failures(run.size());
+    std::atomic<std::size_t> next{0};
+    auto work = [&] {
+        for (std::size_t k; (k = next++) < run.size();) {
+            try {
+                out[k] = finish_island(s, k, run[k]);
+            } catch (...) {
+                failures[k] = std::current_exception();
+            }
+        }
+    };
+    const std::size_t threads =
+        std::min<std::size_t>(std::max(1u, std::thread::hardware_concurrency()), run.size());
+    std::vector<std::thread> pool;
+    for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    for (const auto& f : failures)
+        if (f) std::rethrow_exception(f);
+    return out;
+}
+
 std::shared_ptr<PlannerSettings> without_callbacks(const PlannerSettings& s_in) {
     auto s = std::make_shared<PlannerSettings>(s_in);
     s->progress = nullptr;
@@ -338,9 +368,7 @@ PlannerResult plan(const PlannerSettings& s_in) {
     };
     const IslandsResult run = run_islands(problem_of(NodeProblem{s}), is);
 
-    std::vector<IslandOutcome> islands;
-    for (std::size_t k = 0; k < run.islands.size(); ++k)
-        islands.push_back(finish_island(*s, k, run.islands[k]));
+    const std::vector<IslandOutcome> islands = finish_islands(*s, run.islands);
     PlannerResult res = combine_islands(*s, islands);
     res.cancelled = run.cancelled;
     res.generations_done = run.steps_done;

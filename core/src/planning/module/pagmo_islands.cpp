@@ -63,48 +63,162 @@ Island report(const Slot& s, bool single_objective) {
     return i;
 }
 
-// Runs job(k) for every island k on `threads` threads while the calling thread polls; the
-// failures stay in the slots.
-template <class Job>
-void on_pool(std::vector<Slot>& slots, std::size_t threads, const IslandsSettings& s, Job job) {
-    std::mutex mu;
-    std::condition_variable cv;
-    std::size_t next = 0, finished = 0;
-    auto worker = [&] {
-        for (;;) {
-            std::size_t k;
-            {
-                std::lock_guard<std::mutex> lk(mu);
-                if (next >= slots.size()) return;
-                k = next++;
-            }
-            try {
-                job(slots[k]);
-            } catch (...) {
-                slots[k].failure = std::current_exception();
-            }
-            {
-                std::lock_guard<std::mutex> lk(mu);
-                ++finished;
-            }
-            cv.notify_all();
+// The steps of every island on a pool of threads, with no barrier between steps: a free thread
+// takes the step of the idle island that has done the fewest (step 0 builds its population, step
+// g > 0 is its g-th evolve), so the islands advance together and a thread waits only at the very
+// end. Before, every step ended on a barrier: with the islands' generations of unequal cost (their
+// passes differ), the threads waited for the slowest island 300 times a run. An island is only
+// ever worked on by one thread at a time, in step order, so its outcome is unchanged.
+//
+// The calling thread keeps the old order of the callbacks: `after_step(g)` once every island has
+// done step g (with their populations as they were after it, kept until then), `cancelled`
+// before the islands go past that step (a cancelled run returns the populations after the last
+// step every island finished, as before), `poll` about every 20 ms.
+class Scheduler {
+public:
+    Scheduler(std::vector<Slot>& slots, const Problem& problem, const IslandsSettings& s)
+        : m_slots(slots),
+          m_problem(problem),
+          m_s(s),
+          m_done(slots.size(), 0),
+          m_busy(slots.size(), false),
+          m_snapshots(s.steps + 1, std::vector<Island>(slots.size())),
+          m_limit(s.steps) {}
+
+    void run(std::size_t threads, IslandsResult& out) {
+        std::vector<std::thread> pool;
+        for (std::size_t t = 0; t < std::min(threads, m_slots.size()); ++t)
+            pool.emplace_back([this] { work(); });
+        supervise(out);
+        for (auto& t : pool) t.join();
+    }
+
+private:
+    static constexpr std::size_t none = static_cast<std::size_t>(-1);
+    // Steps done by island k: m_done[k] (0 = nothing yet, step g done = g + 1).
+    // An island more than `window` steps ahead of the slowest waits (it would not finish the run
+    // sooner, and the populations kept for after_step stay few).
+    static constexpr std::size_t window = 16;
+    std::size_t next_island() const {
+        const std::size_t least = least_done();
+        std::size_t best = none;
+        for (std::size_t k = 0; k < m_slots.size(); ++k) {
+            if (m_busy[k] || m_done[k] > m_limit || m_done[k] > least + window) continue;
+            if (best == none || m_done[k] < m_done[best]) best = k;
         }
-    };
-    std::vector<std::thread> pool;
-    for (std::size_t t = 0; t < std::min(threads, slots.size()); ++t) pool.emplace_back(worker);
-    {
-        std::unique_lock<std::mutex> lk(mu);
-        while (finished < slots.size()) {
-            cv.wait_for(lk, std::chrono::milliseconds(20), [&] { return finished == slots.size(); });
-            if (finished < slots.size() && s.poll) {
+        return best;
+    }
+
+    void step(Slot& sl, std::size_t g) {
+        if (g == 0) {
+            sl.pop.emplace(m_prob, static_cast<pagmo::population::size_type>(m_s.population), sl.seed);
+            sl.algo.emplace(make_algorithm(m_s.algorithm, sl.seed));
+        } else {
+            sl.pop = sl.algo->evolve(*sl.pop);
+        }
+    }
+
+    void work() {
+        std::unique_lock<std::mutex> lk(m_mu);
+        for (;;) {
+            std::size_t k = none;
+            m_cv.wait(lk, [&] { return m_stop || (k = next_island()) != none || all_done(); });
+            if (m_stop || k == none) return;
+            m_busy[k] = true;
+            const std::size_t g = m_done[k];
+            lk.unlock();
+            Slot& sl = m_slots[k];
+            bool ok = true;
+            Island snap;
+            try {
+                step(sl, g);
+                snap = report(sl, m_single);
+            } catch (...) {
+                sl.failure = std::current_exception();
+                ok = false;
+            }
+            lk.lock();
+            m_busy[k] = false;
+            if (ok) {
+                m_snapshots[g][k] = std::move(snap);
+                m_done[k] = g + 1;
+            } else {
+                m_stop = true;
+            }
+            m_cv.notify_all();
+        }
+    }
+
+    bool all_done() const {
+        for (std::size_t k = 0; k < m_slots.size(); ++k)
+            if (m_done[k] <= m_limit) return false;
+        return true;
+    }
+    std::size_t least_done() const {
+        std::size_t least = m_done.empty() ? 0 : m_done.front();
+        for (std::size_t d : m_done) least = std::min(least, d);
+        return least;
+    }
+
+    // The calling thread: callbacks in step order, cancellation, polling.
+    void supervise(IslandsResult& out) {
+        std::size_t reported = 0;  // steps 0..reported-1 handled
+        std::unique_lock<std::mutex> lk(m_mu);
+        for (;;) {
+            while (!m_stop && reported < least_done()) {
+                const std::size_t g = reported++;
+                if (g > 0) {
+                    out.steps_done = g;
+                    if (m_s.after_step) {
+                        const std::vector<Island> now = m_snapshots[g];
+                        lk.unlock();
+                        m_s.after_step(g, now);
+                        lk.lock();
+                    }
+                }
+                if (g < m_s.steps && m_s.cancelled) {
+                    lk.unlock();
+                    const bool cancel = m_s.cancelled();
+                    lk.lock();
+                    if (cancel) {
+                        out.cancelled = true;
+                        m_limit = g;  // no island starts a step past g
+                    }
+                }
+                if (g + 1 > m_limit || g == m_s.steps) {
+                    finish(out, g);
+                    m_stop = true;
+                    m_cv.notify_all();
+                    return;
+                }
+                if (g > 0) std::vector<Island>().swap(m_snapshots[g - 1]);  // no longer needed
+                m_cv.notify_all();
+            }
+            if (m_stop) return;  // a step failed: the caller rethrows it
+            m_cv.wait_for(lk, std::chrono::milliseconds(20));
+            if (!m_stop && reported >= least_done() && m_s.poll) {
                 lk.unlock();
-                s.poll();
+                m_s.poll();
                 lk.lock();
             }
         }
     }
-    for (auto& t : pool) t.join();
-}
+
+    void finish(IslandsResult& out, std::size_t g) { out.islands = m_snapshots[g]; }
+
+    std::vector<Slot>& m_slots;
+    const Problem& m_problem;
+    const IslandsSettings& m_s;
+    const pagmo::problem m_prob{ErasedProblem{m_problem}};
+    const bool m_single = m_problem.objectives == 1;
+    std::mutex m_mu;
+    std::condition_variable m_cv;
+    std::vector<std::size_t> m_done;
+    std::vector<bool> m_busy;
+    std::vector<std::vector<Island>> m_snapshots;  // [step][island]
+    std::size_t m_limit;  // the last step run (s.steps, or where the run was cancelled)
+    bool m_stop = false;
+};
 
 void rethrow_first(const std::vector<Slot>& slots) {
     for (const auto& sl : slots)
@@ -114,31 +228,11 @@ void rethrow_first(const std::vector<Slot>& slots) {
 void run(const Problem& problem, const IslandsSettings& s, IslandsResult& out) {
     const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
     const std::size_t threads = s.threads ? s.threads : hw;
-    const pagmo::problem prob{ErasedProblem{problem}};
     std::vector<Slot> slots(s.seeds.size());
     for (std::size_t k = 0; k < slots.size(); ++k) slots[k].seed = s.seeds[k];
-    // The initial populations (their fitness evaluations run in the islands' threads too).
-    on_pool(slots, threads, s, [&](Slot& sl) {
-        sl.pop.emplace(prob, static_cast<pagmo::population::size_type>(s.population), sl.seed);
-        sl.algo.emplace(make_algorithm(s.algorithm, sl.seed));
-    });
+    if (slots.empty()) return;
+    Scheduler(slots, problem, s).run(threads, out);
     rethrow_first(slots);
-    const bool single = problem.objectives == 1;
-    for (std::size_t step = 0; step < s.steps; ++step) {
-        if (s.cancelled && s.cancelled()) {
-            out.cancelled = true;
-            break;
-        }
-        on_pool(slots, threads, s, [&](Slot& sl) { sl.pop = sl.algo->evolve(*sl.pop); });
-        rethrow_first(slots);
-        out.steps_done = step + 1;
-        if (s.after_step) {
-            std::vector<Island> now;
-            for (const auto& sl : slots) now.push_back(report(sl, single));
-            s.after_step(step + 1, now);
-        }
-    }
-    for (const auto& sl : slots) out.islands.push_back(report(sl, single));
 }
 
 }  // namespace
