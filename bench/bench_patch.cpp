@@ -1,9 +1,17 @@
 // The `patch` job end to end through the API (validation, targeting, GA and AGA passes,
 // heliocentric patching): issue 7's target is under 50 ms with a given control.
+//   BM_PatchRosetta...         the model cached (a daemon's second job on the same vehicle)
+//   BM_PatchRosettaColdModel   the process-wide waverider cache cleared before every run: what
+//                              `aga run` pays (mesh, properties, the database cells the passes
+//                              read; issue 17: the whole run <= 30 ms)
+//   BM_WaveriderAllCells       the same model with every database cell computed (what the build
+//                              cost before the tables were filled on demand; the aerodb job)
 #include <benchmark/benchmark.h>
 
 #include <fstream>
 
+#include "aga/aero/waverider_aerodynamics.hpp"
+#include "aga/api/aero_json.hpp"
 #include "aga/api/job.hpp"
 
 namespace {
@@ -18,6 +26,23 @@ void run(benchmark::State& state, const char* name) {
     for (auto _ : state) benchmark::DoNotOptimize(aga::api::run_job(job));
 }
 void BM_PatchRosetta(benchmark::State& s) { run(s, "patch_rosetta_mars.json"); }
+void BM_PatchRosettaColdModel(benchmark::State& state) {
+    const auto job = example("patch_rosetta_mars.json");
+    for (auto _ : state) {
+        aga::api::waverider_cache().clear();
+        benchmark::DoNotOptimize(aga::api::run_job(job));
+    }
+}
+void BM_WaveriderAllCells(benchmark::State& state) {
+    const auto job = example("patch_rosetta_mars.json");
+    const auto& aero = job["spec"]["vehicle"]["aerodynamics"];
+    for (auto _ : state) {
+        aga::api::waverider_cache().clear();
+        const auto w = aga::api::parse_waverider_aerodynamics(aero, "spec.vehicle.aerodynamics");
+        w.waverider->complete_tables();
+        benchmark::DoNotOptimize(w.waverider->continuum().cl.data());
+    }
+}
 void BM_PatchRosettaVinf(benchmark::State& s) { run(s, "patch_rosetta_mars_vinf.json"); }
 void BM_PatchUlysses(benchmark::State& s) { run(s, "patch_ulysses_jupiter.json"); }
 // The optimised altitude-hold AGAs (the examples the optimisations return).
@@ -34,6 +59,8 @@ void BM_PatchRosettaOptimise(benchmark::State& s) {
 }  // namespace
 
 BENCHMARK(BM_PatchRosetta)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PatchRosettaColdModel)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WaveriderAllCells)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PatchRosettaVinf)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PatchUlysses)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PatchRosettaAga)->Unit(benchmark::kMillisecond);
