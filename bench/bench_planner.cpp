@@ -222,6 +222,9 @@ void BM_PlannerScheduleReplay(benchmark::State& state) {
     state.counters["makespan_free_2t_s"] = free;
     state.counters["speedup_barrier"] = one / barrier;
     state.counters["speedup_free"] = one / free;
+    // Two islands on two threads (BM_PlannerIslands/2): the barrier waits for the slower each step.
+    const std::vector<std::vector<double>> two(steps.begin(), steps.begin() + 2);
+    state.counters["speedup_barrier_2_islands"] = makespan(two, 1, true) / makespan(two, 2, true);
 }
 BENCHMARK(BM_PlannerScheduleReplay)
     ->Arg(20)
