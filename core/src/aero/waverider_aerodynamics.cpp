@@ -21,16 +21,23 @@ std::vector<double> to_rad(const std::vector<double>& deg) {
     return r;
 }
 
-template <class Evaluate>
-AeroDatabase tabulate(const std::vector<double>& alpha_deg, const std::vector<double>& xs, double s_ref,
-                      DatabaseAxis axis, const std::string& regime, Evaluate&& evaluate,
-                      const std::function<void(double)>& progress) {
+// The axes and metadata of a table, no values (LazyAeroDatabase fills them).
+AeroDatabase grid_only(const std::vector<double>& alpha_deg, const std::vector<double>& xs, double s_ref,
+                       DatabaseAxis axis, const std::string& regime) {
     AeroDatabase db;
     db.regime = regime;
     db.axis = axis;
     db.alpha_rad = to_rad(alpha_deg);
     db.x = xs;
     db.reference_area_m2 = s_ref;
+    return db;
+}
+
+template <class Evaluate>
+AeroDatabase tabulate(const std::vector<double>& alpha_deg, const std::vector<double>& xs, double s_ref,
+                      DatabaseAxis axis, const std::string& regime, Evaluate&& evaluate,
+                      const std::function<void(double)>& progress) {
+    AeroDatabase db = grid_only(alpha_deg, xs, s_ref, axis, regime);
     const std::size_t n = db.alpha_rad.size() * xs.size();
     db.cl.resize(n);
     db.cd.resize(n);
@@ -46,18 +53,6 @@ AeroDatabase tabulate(const std::vector<double>& alpha_deg, const std::vector<do
         }
         if (progress) progress(static_cast<double>(i + 1) / static_cast<double>(db.alpha_rad.size()));
     }
-    return db;
-}
-
-// The axes and metadata of a table, no values (LazyAeroDatabase fills them).
-AeroDatabase grid_only(const std::vector<double>& alpha_deg, const std::vector<double>& xs, double s_ref,
-                       DatabaseAxis axis, const std::string& regime) {
-    AeroDatabase db;
-    db.regime = regime;
-    db.axis = axis;
-    db.alpha_rad = to_rad(alpha_deg);
-    db.x = xs;
-    db.reference_area_m2 = s_ref;
     return db;
 }
 
