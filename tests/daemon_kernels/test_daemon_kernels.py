@@ -8,6 +8,18 @@ import json, math, os, struct, subprocess, sys, tempfile, time, urllib.error, ur
 from agad_process import Agad
 
 agad, job_file, kernel = sys.argv[1:4]
+
+
+def wait_finished(url, job_id):
+    """The job's status document once it is finished (polled for up to ~30 s)."""
+    for _ in range(600):
+        st = json.load(urllib.request.urlopen(f"{url}/v1/jobs/{job_id}"))
+        if st["status"] in ("succeeded", "failed", "cancelled"):
+            break
+        time.sleep(0.05)
+    return st
+
+
 with tempfile.TemporaryDirectory() as d:
     bad = subprocess.run([agad, "--db", os.path.join(d, "x.db"), "--kernels", os.path.join(d, "missing.bsp")],
                          capture_output=True, text=True, timeout=30)
@@ -27,11 +39,7 @@ with tempfile.TemporaryDirectory() as d:
         req = urllib.request.Request(url + "/v1/jobs", data=open(job_file, "rb").read(),
                                      headers={"Content-Type": "application/json"}, method="POST")
         job_id = json.load(urllib.request.urlopen(req))["id"]
-        for _ in range(600):
-            st = json.load(urllib.request.urlopen(f"{url}/v1/jobs/{job_id}"))
-            if st["status"] in ("succeeded", "failed", "cancelled"):
-                break
-            time.sleep(0.05)
+        st = wait_finished(url, job_id)
         assert st["status"] == "succeeded", st
         res = json.load(urllib.request.urlopen(f"{url}/v1/jobs/{job_id}/result"))
         assert res["summary"]["ephemeris"] == os.path.basename(kernel), res["summary"]
@@ -81,11 +89,7 @@ with tempfile.TemporaryDirectory() as d:
                 assert e.code == 400, (e.code, body)
                 st = json.loads(body)
             else:
-                for _ in range(600):
-                    st = json.load(urllib.request.urlopen(f"{daemon.url}/v1/jobs/{job_id}"))
-                    if st["status"] in ("succeeded", "failed", "cancelled"):
-                        break
-                    time.sleep(0.05)
+                st = wait_finished(daemon.url, job_id)
                 assert st["status"] == "failed", st
             message = json.dumps(st.get("error"))
             assert "nan_coefficients.bsp" in message and "corrupt" in message, st
