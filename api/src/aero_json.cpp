@@ -440,15 +440,18 @@ thread_local int t_deferred_builds = 0;
 // validated again, with the real model, before it runs).
 class DeferredAerodynamics final : public AerodynamicModel {
 public:
-    explicit DeferredAerodynamics(double alpha_rad) : m_alpha(alpha_rad) {}
+    DeferredAerodynamics(double alpha_rad, bool alpha_is_placeholder)
+        : m_alpha(alpha_rad), m_alpha_is_placeholder(alpha_is_placeholder) {}
     AeroCoefficients coefficients(double, double, const FlowConditions&) const override {
         return {0.0, 1.0, 0.0};
     }
     std::optional<double> alpha_at_max_lift_to_drag_rad() const override { return m_alpha; }
     std::string name() const override { return "waverider (built when the job runs)"; }
+    bool alpha_is_placeholder() const { return m_alpha_is_placeholder; }
 
 private:
     double m_alpha;
+    bool m_alpha_is_placeholder;  // the max-L/D angle, known only once the model is built
 };
 
 }  // namespace
@@ -458,6 +461,11 @@ DeferModelBuilds::DeferModelBuilds() : m_outer(t_defer_builds), m_count_before(t
 }
 DeferModelBuilds::~DeferModelBuilds() { t_defer_builds = m_outer; }
 bool DeferModelBuilds::deferred() const { return t_deferred_builds != m_count_before; }
+
+bool max_ld_angle_is_placeholder(const AerodynamicModel& model) {
+    const auto* deferred = dynamic_cast<const DeferredAerodynamics*>(&model);
+    return deferred && deferred->alpha_is_placeholder();
+}
 
 namespace {
 thread_local const std::function<void(double)>* t_build_progress = nullptr;
@@ -490,7 +498,10 @@ WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const json& obj, const st
                                                        const std::function<void(double)>& progress) {
     const detail::ParsedAero p = detail::read_aero(obj, field_path, true);
     WaveriderAerodynamicsSpec out;
-    if (t_defer_builds && !waverider_cache().contains(detail::cache_key(p))) {
+    // Even a cached model is not used: what validation under DeferModelBuilds gives must not
+    // depend on what this process happens to have built (agad stores it and hashes it for
+    // Idempotency-Key, and any host may run the job).
+    if (t_defer_builds) {
         ++t_deferred_builds;
         // Inside the alpha grid, so that checks against it pass; the real value comes at run time.
         const double lo =
@@ -499,12 +510,13 @@ WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const json& obj, const st
             p.continuum_file ? p.continuum_file->alpha_rad.back() : p.settings.grids.alpha_deg.back() * deg;
         out.alpha_is_max_ld = p.alpha_is_max_ld;
         out.alpha_rad = p.alpha_is_max_ld ? std::clamp(0.0, lo, hi) : p.alpha_deg * deg;
-        out.model = std::make_shared<const DeferredAerodynamics>(out.alpha_rad);
+        out.model = std::make_shared<const DeferredAerodynamics>(out.alpha_rad, p.alpha_is_max_ld);
         out.reference_area_m2 = p.geometry_type == "mesh"
                                     ? p.mesh_reference_area_m2
                                     : aero::waverider_planform_area(p.settings.geometry);
         out.normalized = p.normalized;
-        out.normalized["angle_of_attack_resolved_deg"] = out.alpha_rad / deg;
+        // No placeholder in the normalised object: "max_ld" is resolved when the model is built.
+        if (!p.alpha_is_max_ld) out.normalized["angle_of_attack_resolved_deg"] = out.alpha_rad / deg;
         out.normalized["reference_area_m2"] = out.reference_area_m2;
         return out;
     }

@@ -5,6 +5,7 @@
 #include <type_traits>
 #include <variant>
 
+#include "aga/api/defer_builds.hpp"
 #include "aga/constants.hpp"
 #include "aga/flight_parameters.hpp"
 
@@ -33,7 +34,15 @@ AngleOfAttack read_alpha(const Reader& cr, const SimulationSettings& s,
                     "\"max_ld\" needs an aerodynamic model that knows its maximum L/D (table or waverider)");
         a.rad = *max_ld;
         cn["angle_of_attack_deg"] = "max_ld";
-        cn["angle_of_attack_resolved_deg"] = a.rad / deg;
+        if (!max_ld_angle_is_placeholder(*s.vehicle.aerodynamics))
+            cn["angle_of_attack_resolved_deg"] = a.rad / deg;
+    } else if (!cr.has("angle_of_attack_deg") && alpha_default_rad &&
+               max_ld_angle_is_placeholder(*s.vehicle.aerodynamics)) {
+        // The default is the model's maximum L/D, which a deferred build does not know yet. The
+        // key stays absent in the normalised spec, so that the run, with the model built, takes
+        // the default through the branch below, bit for bit as a spec validated with the model
+        // would ("max_ld" would give the angle without the degree round trip, an ulp apart).
+        a.rad = *alpha_default_rad;
     } else if (per_node > 0 && cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_array()) {
         const auto v = cr.numbers("angle_of_attack_deg", 0, Range::closed(-90.0, 90.0));
         if (v.size() != per_node)
@@ -137,6 +146,8 @@ json read_altitude_hold(const Reader& cr, const SimulationSettings& s,
     json cn = altitude_hold_json(h);
     for (auto it = alpha_norm.begin(); it != alpha_norm.end(); ++it)
         cn[it.key()] = it.value();  // keeps "max_ld"
+    // Absent while the model's maximum L/D is not known (read_alpha): no stand-in angle.
+    if (!alpha_norm.contains("angle_of_attack_deg")) cn.erase("angle_of_attack_deg");
     c = h;
     return cn;
 }

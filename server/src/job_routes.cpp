@@ -159,26 +159,32 @@ void Service::Impl::resolve_references(json& body) {
                                      });
 }
 
-// Validation in the HTTP thread builds no aerodynamic model (issue 13: a large waverider mesh
-// took 56 s to its 202). When a build was deferred, the normalised spec holds placeholders, so
-// the job is stored as posted and the worker validates it, building the model, before it runs
-// (a problem found only then fails the job as invalid_job). A type that fans out into tasks
-// (sweep) needs the real normalised spec for them, so it is validated in full.
-json Service::Impl::validate_cheaply(const json& body) {
-    json job;
-    bool deferred = false;
-    {
-        const aga::api::DeferModelBuilds defer;
-        job = aga::api::validate_job(body, config.files, config.limits, config.ephemeris.get());
-        deferred = defer.deferred();
-    }
-    if (!deferred) return job;
+// What a POST stores, validated without building any aerodynamic model in the HTTP thread
+// (issue 13: a large waverider mesh took 56 s to its 202). When a build was deferred, the
+// normalised spec lacks what only the model knows (the max-L/D angle), so the job is stored as
+// posted and the worker validates it, building the model, before it runs or aggregates (a
+// problem found only then fails the job as invalid_job). A type that fans out gets its tasks from
+// that same deferred validation: a deferred normalised spec holds no placeholder (the keys only
+// the model can fill stay absent, aga/api/defer_builds.hpp), and every task is validated again
+// when it runs, so it flies as if it had been made with the model built.
+SubmitRequest Service::Impl::submit_request(const json& body, const std::optional<std::string>& key) {
+    SubmitRequest r;
+    r.idempotency_key = key;
+    const aga::api::DeferModelBuilds defer;
+    const aga::api::EphemerisScope ephemeris(config.ephemeris.get());
+    json job = aga::api::validate_job(body, config.files, config.limits, config.ephemeris.get());
+    // Compared after validation (key order and defaults do not matter); the deferred validation
+    // gives the same document whatever this host has cached, so a retry is recognised.
+    r.request_hash = hex_hash(job.dump());
     const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
-    if (type && type->tasks)
-        return aga::api::validate_job(body, config.files, config.limits, config.ephemeris.get());
-    json as_posted = {{"type", job["type"]}, {"spec", body.at("spec")}};
-    if (job.contains("name")) as_posted["name"] = job["name"];
-    return as_posted;
+    if (type && type->tasks) r.tasks = type->tasks(job.at("spec"));
+    if (defer.deferred()) {
+        json as_posted = {{"type", job["type"]}, {"spec", body.at("spec")}};
+        if (job.contains("name")) as_posted["name"] = job["name"];
+        job = std::move(as_posted);
+    }
+    r.job = std::move(job);
+    return r;
 }
 
 void Service::Impl::submit(const httplib::Request& req, httplib::Response& res) {
@@ -198,7 +204,6 @@ void Service::Impl::submit(const httplib::Request& req, httplib::Response& res) 
     if (auto p = find_non_finite(body))
         throw HttpError{400, "invalid_job", "numbers must be finite", *p, std::nullopt};
     resolve_references(body);
-    const json job = validate_cheaply(body);  // ValidationError -> 400 with field
 
     std::optional<std::string> key;
     if (req.has_header("Idempotency-Key")) {
@@ -207,7 +212,8 @@ void Service::Impl::submit(const httplib::Request& req, httplib::Response& res) 
             throw HttpError{400, "invalid_header", "Idempotency-Key must have 1 to 200 characters",
                             "Idempotency-Key", std::nullopt};
     }
-    const SubmitRequest request = submit_request(job, key);
+    const SubmitRequest request = submit_request(body, key);  // ValidationError -> 400 with field
+    const json& job = request.job;
     const SubmitOutcome out = store.submit_many({request}, config.max_queue).front();
     switch (out.kind) {
         case SubmitOutcome::Kind::queue_full:
@@ -235,21 +241,6 @@ void Service::Impl::submit(const httplib::Request& req, httplib::Response& res) 
         workers.notify();
     res.set_header("Location", "/v1/jobs/" + out.id);
     send_json(res, 202, {{"id", out.id}, {"status", "queued"}});
-}
-
-// A validated job and its tasks, when its type fans out (the job layer expands them; the
-// daemon only stores what it is given).
-SubmitRequest Service::Impl::submit_request(const json& job, const std::optional<std::string>& key) {
-    SubmitRequest r;
-    r.job = job;
-    r.idempotency_key = key;
-    r.request_hash = hex_hash(job.dump());
-    const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
-    if (type && type->tasks) {
-        const aga::api::EphemerisScope ephemeris(config.ephemeris.get());
-        r.tasks = type->tasks(job.at("spec"));
-    }
-    return r;
 }
 
 // POST /v1/jobs:batch: [{"job": {...}, "idempotency_key": "..."}, ...], all accepted or none.
@@ -296,10 +287,9 @@ void Service::Impl::submit_batch(const httplib::Request& req, httplib::Response&
                                 "idempotency_key '" + *key + "' is used twice in the batch",
                                 at + ".idempotency_key", std::nullopt};
         }
-        json job;
         try {
             resolve_references(item["job"]);
-            job = validate_cheaply(item["job"]);
+            requests.push_back(submit_request(item["job"], key));
         } catch (const HttpError& e) {
             HttpError named = e;
             named.field = at + ".job" + (e.field ? "." + *e.field : "");
@@ -309,7 +299,6 @@ void Service::Impl::submit_batch(const httplib::Request& req, httplib::Response&
             throw HttpError{400, "invalid_job", at + ": " + e.what(),
                             at + ".job" + (e.field().empty() ? "" : "." + e.field()), std::nullopt};
         }
-        requests.push_back(submit_request(job, key));
     }
     const auto outcomes = store.submit_many(requests, config.max_queue);
     json jobs = json::array();

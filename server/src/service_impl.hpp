@@ -119,9 +119,8 @@ struct Service::Impl {
     void require_succeeded(const JobRecord& rec);
     json status_document(const JobRecord& r);
     void resolve_references(json& body);
-    json validate_cheaply(const json& body);
     void submit(const httplib::Request& req, httplib::Response& res);
-    SubmitRequest submit_request(const json& job, const std::optional<std::string>& key);
+    SubmitRequest submit_request(const json& body, const std::optional<std::string>& key);
     void submit_batch(const httplib::Request& req, httplib::Response& res);
     void remove(const httplib::Request& req, httplib::Response& res, const std::string& id);
     void trajectory(const httplib::Request& req, httplib::Response& res, const std::string& id);

@@ -280,8 +280,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
         ctx.ephemeris = m_config.ephemeris.get();
         const aga::api::EphemerisScope ephemeris(ctx.ephemeris);
         // Validated again here: the HTTP handler defers model builds (a job whose model was not
-        // cached is stored as posted, Service::validate_cheaply), so the build happens in this
-        // thread, cancellable; a normalised spec validates again as it is.
+        // cached is stored as posted, Service::Impl::submit_request), so the build happens in
+        // this thread, cancellable; a normalised spec validates again as it is.
         json spec;
         {
             const aga::api::BuildProgressScope build([&ctx](double) { ctx.check_cancel(); });
@@ -434,11 +434,14 @@ void WorkerPool::aggregate(const std::string& job_id) {
             results.push_back(std::move(r));
         }
         // The aggregate reads the job's spec again: under this agad's file policy and limits,
-        // as the job's tasks were.
+        // as the job's tasks were. A job whose model build was deferred at submission is stored
+        // as posted, so its spec is validated (the model built) first, as a job's is before it
+        // runs; a normalised spec validates again as it is.
         const aga::api::FilePolicyScope files(m_config.files);
         const aga::api::LimitsScope limits(m_config.limits);
         const aga::api::EphemerisScope ephemeris(m_config.ephemeris.get());
-        aga::api::JobOutput out = type->aggregate(rec->job.at("spec"), results);
+        const json spec = type->validate(rec->job.at("spec"));
+        aga::api::JobOutput out = type->aggregate(spec, results);
         // An aggregate may fly a pass of its own (optimize's chosen solution, issue 15): its
         // trajectories are stored as a job's are.
         std::optional<std::string> blob, ga_blob;
@@ -455,6 +458,11 @@ void WorkerPool::aggregate(const std::string& job_id) {
                   {{"id", job_id}, {"type", rec->type}, {"tasks", results.size()}});
         if (stored) m_metrics.record_job(rec->type, "succeeded", 0.0);
         return;
+    } catch (const aga::api::ValidationError& e) {
+        // Only a check that needs the built model can fail here (the spec passed at submission);
+        // the same code as a job that fails its validation before it runs.
+        code = "invalid_spec";
+        message = e.field().empty() ? e.what() : e.field() + ": " + e.what();
     } catch (const aga::api::RunError& e) {
         // A task's own failure that fails the job (a Monte Carlo sample, an optimize island):
         // its message is meant for users, as a job's run_failed is.

@@ -492,7 +492,8 @@ TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
     EXPECT_EQ(agad->wait_finished(id, 30)["status"], "cancelled");
 
     // The job validated without its model (stored as posted; max-L/D angle resolved by the
-    // worker) flies exactly like the same job validated with the cached model.
+    // worker) flies the same whether the worker builds the model or finds it cached, and a retry
+    // of its POST is recognised whatever the cache holds (the HTTP thread never uses it).
     json small = simulate_job();
     small["spec"]["vehicle"] = {
         {"mass_kg", 800.0},
@@ -503,16 +504,85 @@ TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
           {"mesh", {{"streamwise_stations", 12}, {"spanwise_intervals", 8}}},
           {"grids", {{"alpha_deg", {0, 5, 10, 15}}, {"mach", {2, 10, 30}}, {"speed_ratio", {1, 10}}}}}}};
     small["spec"]["control"] = {{"type", "constant"}, {"bank_deg", 0.0}, {"angle_of_attack_deg", "max_ld"}};
-    const std::string first = agad->submit(small);
+    const httplib::Headers key = {{"Idempotency-Key", "waverider-retry"}};
+    const std::string first = agad->submit(small, key);
     EXPECT_EQ(agad->wait_finished(first, 120)["status"], "succeeded");
-    const std::string second = agad->submit(small);  // a new key: the first is finished
+    // A retry of that POST, now that this agad has the model cached, is still the same request.
+    const Reply retry = agad->post_json("/v1/jobs", small, key);
+    EXPECT_EQ(retry.status, 202) << retry.body;
+    EXPECT_EQ(retry.doc().value("id", ""), first);
+    EXPECT_EQ(retry.header("Idempotent-Replayed"), "true");
+    const std::string second = agad->submit(small);  // no key: a new job
     EXPECT_EQ(agad->wait_finished(second, 120)["status"], "succeeded");
     const json a = agad->get("/v1/jobs/" + first + "/result").doc();
     const json b = agad->get("/v1/jobs/" + second + "/result").doc();
     ASSERT_TRUE(a.contains("summary")) << a.dump().substr(0, 300);
     EXPECT_EQ(a["summary"], b["summary"]);
-    // The first was validated without its model (the cache was empty), the second with it.
+    // The first ran with the cache empty, the second with the model the first built.
     EXPECT_GT(a["summary"].size(), 3u);
+}
+
+TEST_F(Security, FanOutJobsFlyingAWaveriderAreExpandedWithoutBuildingIt) {
+    // Issue 13 item 6, for the types that fan out into tasks (sweep, Monte Carlo chunks, optimize
+    // and patch islands): their tasks are made at submission, and were made from a validation that
+    // built the model in the HTTP thread (this sweep: 0.85 s of CPU and 152 MB after the lazy
+    // tables of issue 17, 56 s before them). Now the tasks come from a validation that builds
+    // nothing (tests/api/test_deferred_builds.cpp: they are the tasks made with the model).
+    start({"--workers", "1"});
+    // The one worker is kept busy, so that only the HTTP thread can have built the model: its
+    // 1000 x 348 mesh alone is over 70 MB, held by the process-wide cache once built.
+    const std::string busy = agad->submit({{"type", "sleep"}, {"spec", {{"seconds", 600}}}});
+    agad->wait_for(busy, [](const json& d) { return d["status"] == "running"; });
+    const long rss_before = agad->rss_bytes();
+    json base = simulate_job();
+    base["spec"]["vehicle"] = {{"mass_kg", 800.0},
+                               {"aerodynamics",
+                                {{"model", "waverider"},
+                                 {"geometry", waverider_geometry()},
+                                 {"mesh", {{"streamwise_stations", 1000}, {"spanwise_intervals", 348}}}}}};
+    const json axes =
+        json::array({{{"path", "initial_state.flight_path_angle_deg"}, {"values", {-10.0, -11.0}}}});
+    const json big_sweep = {{"type", "sweep"},
+                            {"spec", {{"base", base}, {"axes", axes}, {"outputs", {"summary.max_g_load"}}}}};
+    auto [r, seconds] = timed_post(big_sweep.dump());
+    EXPECT_EQ(r.status, 202) << r.body;
+    EXPECT_LT(seconds, 1.0);  // a bound, not a speed figure
+    EXPECT_LT(agad->rss_bytes() - rss_before, 30L << 20);
+    const std::string id = r.doc().value("id", "");
+    EXPECT_EQ(agad->get("/v1/jobs/" + id + "/cases").doc()["cases"].size(), 2u);
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+    EXPECT_EQ(agad->del("/v1/jobs/" + id).status, 200);
+    EXPECT_EQ(agad->wait_finished(id, 30)["status"], "cancelled");
+    EXPECT_EQ(agad->del("/v1/jobs/" + busy).status, 200);
+    EXPECT_EQ(agad->wait_finished(busy, 30)["status"], "cancelled");
+
+    // A small waverider at its maximum L/D (the angle only the built model knows): the sweep
+    // expanded without the model (the cache is empty) tabulates what the same sweep expanded with
+    // it (cached by the first one's run) does, and echoes the same spec.
+    json small = simulate_job();
+    small["spec"]["vehicle"] = {
+        {"mass_kg", 800.0},
+        {"reference_area_scale", 10.0},
+        {"aerodynamics",
+         {{"model", "waverider"},
+          {"geometry", waverider_geometry()},
+          {"mesh", {{"streamwise_stations", 12}, {"spanwise_intervals", 7}}},
+          {"grids", {{"alpha_deg", {0, 5, 10, 15}}, {"mach", {2, 10, 30}}, {"speed_ratio", {1, 10}}}}}}};
+    const json sweep = {{"type", "sweep"},
+                        {"spec",
+                         {{"base", small},
+                          {"axes", axes},
+                          {"outputs", {"summary.max_g_load", "summary.atmospheric_bending_deg"}}}}};
+    const std::string first = agad->submit(sweep);
+    EXPECT_EQ(agad->wait_finished(first, 120)["status"], "succeeded");
+    const std::string second = agad->submit(sweep);
+    EXPECT_EQ(agad->wait_finished(second, 120)["status"], "succeeded");
+    const json a = agad->get("/v1/jobs/" + first + "/result").doc();
+    const json b = agad->get("/v1/jobs/" + second + "/result").doc();
+    ASSERT_TRUE(a.contains("table")) << a.dump().substr(0, 300);
+    EXPECT_EQ(a["summary"]["succeeded"], 2);
+    EXPECT_EQ(a["table"], b["table"]);
+    EXPECT_EQ(a["spec"], b["spec"]);
 }
 
 TEST_F(Security, SigtermWithAStuckRunnerEndsWithinTheGraceAndChargesTheAttempt) {

@@ -3,15 +3,21 @@
 
 #include <functional>
 
+namespace aga {
+class AerodynamicModel;
+}
+
 namespace aga::api {
 
 // Validation without building (issue 13: agad built a 1000 x 348 waverider mesh inside its HTTP
 // handler, 56 s to the 202). While a DeferModelBuilds lives on this thread,
-// parse_waverider_aerodynamics builds nothing that is not cached already: it checks the inputs
-// (all of read_aero: ranges, limits, mesh topology) and returns a stand-in model, so values
-// derived from the built model (the max-L/D angle of attack) are placeholders and the normalised
-// spec must not be stored; deferred() tells whether that happened. The worker validates again,
-// for real, before running.
+// parse_waverider_aerodynamics builds nothing and takes nothing from the cache (so the outcome
+// does not depend on what this process built before): it checks the inputs (all of read_aero:
+// ranges, limits, mesh topology) and returns a stand-in model. Values only the built model knows
+// (the max-L/D angle of attack) are left out of the normalised spec rather than guessed (see
+// max_ld_angle_is_placeholder), so that spec validates again, with the model, exactly as the spec
+// posted does; deferred() tells whether a stand-in was used. The worker validates again, for
+// real, before running.
 class DeferModelBuilds {
 public:
     DeferModelBuilds();
@@ -24,6 +30,13 @@ private:
     bool m_outer;
     int m_count_before;
 };
+
+// True for the stand-in of a deferred waverider whose angle of attack is its maximum L/D (not
+// known until the model is built). The spec readers then write "max_ld" where they would write
+// the angle, and no resolved angle, so that a normalised spec made under DeferModelBuilds holds
+// no placeholder: it reads again, with the model built, exactly as the spec posted. (A fan-out
+// job's tasks are made from it in the HTTP thread; see Service::Impl::validate_cheaply.)
+bool max_ld_angle_is_placeholder(const AerodynamicModel& model);
 
 // Model builds started on this thread without a progress callback of their own (the simulate
 // spec reader builds its waverider before the job has a context to report to) report to, and can

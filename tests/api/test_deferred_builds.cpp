@@ -1,0 +1,135 @@
+// Issue 13 ("nothing heavy in the HTTP threads"): agad validates a POST under DeferModelBuilds, so
+// a waverider that is not cached is not built in the HTTP thread; a job that fans out into tasks
+// (sweep, Monte Carlo chunks, optimize and patch islands) gets its tasks from that validation
+// (server/src/job_routes.cpp, submit_request). These tests hold the promise that makes this safe:
+// the tasks made without the model are, once each is validated with the model built (as every
+// task is before it runs), the tasks made with it -- so they fly the same passes -- and making
+// them built nothing. The waverider flies at its maximum L/D, the one value only the built model
+// knows (before, the deferred tasks carried a stand-in angle there).
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "aga/api/aero_json.hpp"
+#include "aga/api/defer_builds.hpp"
+#include "aga/api/job.hpp"
+
+using aga::api::json;
+
+namespace {
+
+json example(const std::string& name) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
+    json job = json::parse(in);
+    job.erase("name");
+    return job;
+}
+
+// A small waverider at maximum L/D (no "angle_of_attack"), with a mesh no other test builds, so
+// that it is not in the process-wide cache when the test starts.
+json fresh_waverider(int stations) {
+    return {{"model", "waverider"},
+            {"geometry",
+             {{"type", "waverider"},
+              {"width_m", 2.0},
+              {"length_m", 5.0},
+              {"n", 0.5},
+              {"wedge_angle_deg", 5.0},
+              {"shock_angle_deg", 9.0}}},
+            {"mesh", {{"streamwise_stations", stations}, {"spanwise_intervals", 5}}},
+            {"grids", {{"alpha_deg", {0, 4, 8, 12, 16}}, {"mach", {2, 10, 30}}, {"speed_ratio", {1, 10}}}}};
+}
+
+struct Made {
+    json validated;
+    std::vector<json> tasks;
+};
+
+Made validate_and_expand(const json& job) {
+    Made m;
+    m.validated = aga::api::validate_job(job);
+    const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
+    m.tasks = type->tasks(m.validated.at("spec"));
+    return m;
+}
+
+// What the daemon's HTTP thread does (deferred), then what a worker does with the model built.
+void expect_tasks_independent_of_the_build(const json& job, std::size_t expected_tasks) {
+    auto& cache = aga::api::waverider_cache();
+    const std::size_t builds_before = cache.builds();
+    Made deferred;
+    {
+        const aga::api::DeferModelBuilds defer;
+        deferred = validate_and_expand(job);
+        ASSERT_TRUE(defer.deferred()) << "the model was cached already: the test proves nothing";
+    }
+    EXPECT_EQ(cache.builds(), builds_before) << "the deferred validation built a model";
+    ASSERT_EQ(deferred.tasks.size(), expected_tasks);
+
+    const Made built = validate_and_expand(job);
+    EXPECT_EQ(cache.builds(), builds_before + 1);
+    ASSERT_EQ(built.tasks.size(), expected_tasks);
+    for (std::size_t k = 0; k < expected_tasks; ++k) {
+        SCOPED_TRACE("task " + std::to_string(k));
+        EXPECT_EQ(aga::api::validate_job(deferred.tasks[k]), aga::api::validate_job(built.tasks[k]));
+    }
+    // What the worker validates before it aggregates: the job as posted (a deferred build stores
+    // it so) gives the spec of the job validated with the model.
+    EXPECT_EQ(aga::api::validate_job(job), built.validated);
+}
+
+TEST(DeferredBuilds, MonteCarloChunksAreTheChunksMadeWithTheModel) {
+    json job = example("montecarlo_mars_hold_tracking.json");
+    job["spec"]["samples"] = 4;
+    job["spec"]["chunk_samples"] = 2;
+    job["spec"]["vehicle"]["aerodynamics"] = fresh_waverider(11);
+    // The reference law's angle of attack defaults to the model's (its maximum L/D).
+    job["spec"]["control"]["reference"].erase("angle_of_attack_deg");
+    expect_tasks_independent_of_the_build(job, 2);
+
+    // And a chunk flies the same samples either way (bit for bit).
+    Made deferred;
+    {
+        const aga::api::DeferModelBuilds defer;
+        deferred = validate_and_expand(job);
+    }
+    const Made built = validate_and_expand(job);
+    const aga::api::JobContext ctx;
+    const aga::api::TaskResult a = aga::api::run_task(deferred.tasks[1], ctx);
+    const aga::api::TaskResult b = aga::api::run_task(built.tasks[1], ctx);
+    ASSERT_TRUE(a.succeeded) << a.error;
+    ASSERT_TRUE(b.succeeded) << b.error;
+    json ra = a.result, rb = b.result;
+    ra.erase("wall_s");
+    rb.erase("wall_s");
+    EXPECT_EQ(ra, rb);
+}
+
+TEST(DeferredBuilds, OptimizeIslandsAreTheIslandsMadeWithTheModel) {
+    json job = example("optimize_mars_9kms_waverider_hold.json");
+    job["spec"].update(json{{"population", 8}, {"neighbourhood", 3}, {"generations", 2}, {"seeds", {3, 5}}, {"island_tasks", true}});
+    job["spec"]["vehicle"]["aerodynamics"] = fresh_waverider(12);
+    expect_tasks_independent_of_the_build(job, 2);
+}
+
+TEST(DeferredBuilds, PatchIslandsAreTheIslandsMadeWithTheModel) {
+    json job = example("patch_rosetta_mars_optimize.json");
+    job["spec"]["optimize"]["island_tasks"] = true;
+    job["spec"]["vehicle"]["aerodynamics"] = fresh_waverider(13);
+    const std::size_t islands = aga::api::validate_job(example("patch_rosetta_mars_optimize.json"))["spec"]
+                                    .at("optimize")
+                                    .at("islands")
+                                    .get<std::size_t>();
+    expect_tasks_independent_of_the_build(job, islands);
+}
+
+TEST(DeferredBuilds, SweepCasesAreTheCasesMadeWithTheModel) {
+    json job = example("sweep_window_earth_mars.json");
+    job["spec"]["base"]["spec"]["vehicle"]["aerodynamics"] = fresh_waverider(14);
+    job["spec"]["base"]["spec"]["control"].erase("angle_of_attack_deg");
+    const json v = aga::api::validate_job(example("sweep_window_earth_mars.json"));
+    const std::size_t cases = aga::api::find_job_type("sweep")->tasks(v["spec"]).size();
+    expect_tasks_independent_of_the_build(job, cases);
+}
+
+}  // namespace
