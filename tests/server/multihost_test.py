@@ -50,24 +50,49 @@ def can_use_netns():
     return ok
 
 
+def remove_stale_namespaces():
+    """Namespaces left by runs of this test that were killed before their teardown (named after
+    the run's PID, which no longer exists): their veth pairs would keep an address of the subnet."""
+    listing = sh("ip", "netns", "list", check=False).stdout.split()
+    for name in listing:
+        if name.startswith("aga") and "h" in name[3:]:
+            pid = name[3:].split("h", 1)[0]
+            if pid.isdigit() and not os.path.exists(f"/proc/{pid}"):
+                log("removing the namespace of a run that died:", name)
+                sh("ip", "netns", "del", name, check=False)
+
+
+def free_subnet():
+    """A 10.B.0.0/16 block no interface of this machine uses, so that a run beside another (or a
+    network of the machine's own) does not route into the wrong veth."""
+    used = sh("ip", "-o", "-4", "addr", check=False).stdout
+    for b in range(77, 127):
+        if f" 10.{b}." not in used:
+            return b
+    raise RuntimeError("no free 10.B.0.0/16 block for the test's veth pairs (10.77 to 10.126 are in use)")
+
+
 class Net:
-    """Namespaces h0..h2 with veth pairs 10.77.i.1 (root side) <-> 10.77.i.2 (host side)."""
+    """Namespaces h0..h2 with veth pairs 10.B.i.1 (root side) <-> 10.B.i.2 (host side)."""
 
     def __init__(self, n, use_netns):
         self.n, self.netns, self.made = n, use_netns, []
+        self.b = 77
 
     def setup(self):
         if not self.netns:
             return
+        remove_stale_namespaces()
+        self.b = free_subnet()
         for i in range(self.n):
             ns, root_if, ns_if = f"aga{TAG}h{i}", f"ag{TAG}r{i}", f"ag{TAG}n{i}"
             sh("ip", "netns", "add", ns)
             self.made.append((ns, root_if))
             sh("ip", "link", "add", root_if, "type", "veth", "peer", "name", ns_if)
             sh("ip", "link", "set", ns_if, "netns", ns)
-            sh("ip", "addr", "add", f"10.77.{i}.1/24", "dev", root_if)
+            sh("ip", "addr", "add", f"10.{self.b}.{i}.1/24", "dev", root_if)
             sh("ip", "link", "set", root_if, "up")
-            sh("ip", "netns", "exec", ns, "ip", "addr", "add", f"10.77.{i}.2/24", "dev", ns_if)
+            sh("ip", "netns", "exec", ns, "ip", "addr", "add", f"10.{self.b}.{i}.2/24", "dev", ns_if)
             sh("ip", "netns", "exec", ns, "ip", "link", "set", ns_if, "up")
             sh("ip", "netns", "exec", ns, "ip", "link", "set", "lo", "up")
 
@@ -77,13 +102,13 @@ class Net:
             sh("ip", "netns", "del", ns, check=False)
 
     def pg_listen(self):
-        return ",".join(["127.0.0.1"] + [f"10.77.{i}.1" for i in range(self.n)]) if self.netns else "127.0.0.1"
+        return ",".join(["127.0.0.1"] + [f"10.{self.b}.{i}.1" for i in range(self.n)]) if self.netns else "127.0.0.1"
 
     def db_addr(self, i):
-        return f"10.77.{i}.1" if self.netns else "127.0.0.1"
+        return f"10.{self.b}.{i}.1" if self.netns else "127.0.0.1"
 
     def host_addr(self, i):
-        return f"10.77.{i}.2" if self.netns else "127.0.0.1"
+        return f"10.{self.b}.{i}.2" if self.netns else "127.0.0.1"
 
     def prefix(self, i):
         return ["ip", "netns", "exec", f"aga{TAG}h{i}"] if self.netns else []
