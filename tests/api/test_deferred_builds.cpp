@@ -8,22 +8,16 @@
 // knows (before, the deferred tasks carried a stand-in angle there).
 #include <gtest/gtest.h>
 
-#include <fstream>
-
 #include "aga/api/aero_json.hpp"
 #include "aga/api/defer_builds.hpp"
 #include "aga/api/job.hpp"
+#include "example_job.hpp"
 
 using aga::api::json;
 
 namespace {
 
-json example(const std::string& name) {
-    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
-    json job = json::parse(in);
-    job.erase("name");
-    return job;
-}
+json example(const std::string& name) { return aga::api::testing::example_job(name); }
 
 // A small waverider at maximum L/D (no "angle_of_attack"), with a mesh no other test builds, so
 // that it is not in the process-wide cache when the test starts.
@@ -107,7 +101,11 @@ TEST(DeferredBuilds, MonteCarloChunksAreTheChunksMadeWithTheModel) {
 
 TEST(DeferredBuilds, OptimizeIslandsAreTheIslandsMadeWithTheModel) {
     json job = example("optimize_mars_9kms_waverider_hold.json");
-    job["spec"].update(json{{"population", 8}, {"neighbourhood", 3}, {"generations", 2}, {"seeds", {3, 5}}, {"island_tasks", true}});
+    job["spec"].update(json{{"population", 8},
+                            {"neighbourhood", 3},
+                            {"generations", 2},
+                            {"seeds", {3, 5}},
+                            {"island_tasks", true}});
     job["spec"]["vehicle"]["aerodynamics"] = fresh_waverider(12);
     expect_tasks_independent_of_the_build(job, 2);
 }

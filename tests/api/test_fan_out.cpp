@@ -5,21 +5,15 @@
 // tests/server/test_sweep_daemon.cpp and tests/server/multihost_test.py do it through agad).
 #include <gtest/gtest.h>
 
-#include <fstream>
-
 #include "aga/api/job.hpp"
+#include "example_job.hpp"
 
 using aga::api::json;
 using aga::api::ValidationError;
 
 namespace {
 
-json example(const std::string& name) {
-    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
-    json job = json::parse(in);
-    job.erase("name");
-    return job;
-}
+json example(const std::string& name) { return aga::api::testing::example_job(name); }
 
 std::string rejected_field(const json& job) {
     try {

@@ -61,6 +61,17 @@ json waverider_geometry() {
             {"wedge_angle_deg", 5.0}, {"shock_angle_deg", 9.0}};
 }
 
+// A vehicle flying a small waverider at its maximum L/D (cheap to build: coarse mesh and grids).
+json small_waverider_vehicle(int spanwise_intervals) {
+    return {{"mass_kg", 800.0},
+            {"reference_area_scale", 10.0},
+            {"aerodynamics",
+             {{"model", "waverider"},
+              {"geometry", waverider_geometry()},
+              {"mesh", {{"streamwise_stations", 12}, {"spanwise_intervals", spanwise_intervals}}},
+              {"grids", {{"alpha_deg", {0, 5, 10, 15}}, {"mach", {2, 10, 30}}, {"speed_ratio", {1, 10}}}}}}};
+}
+
 // Every job that names `path` in one of the file-taking keys, with the field it names.
 std::vector<std::pair<json, std::string>> file_naming_jobs(const std::string& path) {
     std::vector<std::pair<json, std::string>> out;
@@ -495,14 +506,7 @@ TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
     // worker) flies the same whether the worker builds the model or finds it cached, and a retry
     // of its POST is recognised whatever the cache holds (the HTTP thread never uses it).
     json small = simulate_job();
-    small["spec"]["vehicle"] = {
-        {"mass_kg", 800.0},
-        {"reference_area_scale", 10.0},
-        {"aerodynamics",
-         {{"model", "waverider"},
-          {"geometry", waverider_geometry()},
-          {"mesh", {{"streamwise_stations", 12}, {"spanwise_intervals", 8}}},
-          {"grids", {{"alpha_deg", {0, 5, 10, 15}}, {"mach", {2, 10, 30}}, {"speed_ratio", {1, 10}}}}}}};
+    small["spec"]["vehicle"] = small_waverider_vehicle(8);
     small["spec"]["control"] = {{"type", "constant"}, {"bank_deg", 0.0}, {"angle_of_attack_deg", "max_ld"}};
     const httplib::Headers key = {{"Idempotency-Key", "waverider-retry"}};
     const std::string first = agad->submit(small, key);
@@ -556,18 +560,12 @@ TEST_F(Security, FanOutJobsFlyingAWaveriderAreExpandedWithoutBuildingIt) {
     EXPECT_EQ(agad->del("/v1/jobs/" + busy).status, 200);
     EXPECT_EQ(agad->wait_finished(busy, 30)["status"], "cancelled");
 
-    // A small waverider at its maximum L/D (the angle only the built model knows): the sweep
-    // expanded without the model (the cache is empty) tabulates what the same sweep expanded with
-    // it (cached by the first one's run) does, and echoes the same spec.
+    // A small waverider at its maximum L/D (the angle only the built model knows, and which the
+    // base's control takes by default): the sweep whose cases ran with the cache empty tabulates
+    // what the same sweep run with the model cached does, and echoes the same spec.
     json small = simulate_job();
-    small["spec"]["vehicle"] = {
-        {"mass_kg", 800.0},
-        {"reference_area_scale", 10.0},
-        {"aerodynamics",
-         {{"model", "waverider"},
-          {"geometry", waverider_geometry()},
-          {"mesh", {{"streamwise_stations", 12}, {"spanwise_intervals", 7}}},
-          {"grids", {{"alpha_deg", {0, 5, 10, 15}}, {"mach", {2, 10, 30}}, {"speed_ratio", {1, 10}}}}}}};
+    small["spec"]["vehicle"] = small_waverider_vehicle(7);
+    small["spec"]["control"].erase("angle_of_attack_deg");
     const json sweep = {{"type", "sweep"},
                         {"spec",
                          {{"base", small},
