@@ -161,29 +161,23 @@ void Service::Impl::resolve_references(json& body) {
 
 // What a POST stores, validated without building any aerodynamic model in the HTTP thread
 // (issue 13: a large waverider mesh took 56 s to its 202). When a build was deferred, the
-// normalised spec lacks what only the model knows (the max-L/D angle), so the job is stored as
-// posted and the worker validates it, building the model, before it runs or aggregates (a
-// problem found only then fails the job as invalid_job). A type that fans out gets its tasks from
-// that same deferred validation: a deferred normalised spec holds no placeholder (the keys only
-// the model can fill stay absent, aga/api/defer_builds.hpp), and every task is validated again
-// when it runs, so it flies as if it had been made with the model built.
+// normalised spec lacks what only the model knows (the max-L/D angle: the keys stay absent, no
+// stand-in value, aga/api/defer_builds.hpp); the worker validates the stored job again, building
+// the model, before it runs or aggregates it (a problem found only then fails the job as
+// invalid_spec). A type that fans out gets its tasks from the same validation, and every task is
+// validated again when it runs, so job and tasks fly as if they had been made with the model
+// (tests/api/test_deferred_builds.cpp).
 SubmitRequest Service::Impl::submit_request(const json& body, const std::optional<std::string>& key) {
     SubmitRequest r;
     r.idempotency_key = key;
     const aga::api::DeferModelBuilds defer;
     const aga::api::EphemerisScope ephemeris(config.ephemeris.get());
-    json job = aga::api::validate_job(body, config.files, config.limits, config.ephemeris.get());
+    r.job = aga::api::validate_job(body, config.files, config.limits, config.ephemeris.get());
     // Compared after validation (key order and defaults do not matter); the deferred validation
     // gives the same document whatever this host has cached, so a retry is recognised.
-    r.request_hash = hex_hash(job.dump());
-    const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
-    if (type && type->tasks) r.tasks = type->tasks(job.at("spec"));
-    if (defer.deferred()) {
-        json as_posted = {{"type", job["type"]}, {"spec", body.at("spec")}};
-        if (job.contains("name")) as_posted["name"] = job["name"];
-        job = std::move(as_posted);
-    }
-    r.job = std::move(job);
+    r.request_hash = hex_hash(r.job.dump());
+    const aga::api::JobType* type = aga::api::find_job_type(r.job.at("type").get<std::string>());
+    if (type && type->tasks) r.tasks = type->tasks(r.job.at("spec"));
     return r;
 }
 

@@ -279,9 +279,9 @@ void WorkerPool::run_one(const JobRecord& rec) {
         const aga::api::LimitsScope limits(ctx.limits);
         ctx.ephemeris = m_config.ephemeris.get();
         const aga::api::EphemerisScope ephemeris(ctx.ephemeris);
-        // Validated again here: the HTTP handler defers model builds (a job whose model was not
-        // cached is stored as posted, Service::Impl::submit_request), so the build happens in
-        // this thread, cancellable; a normalised spec validates again as it is.
+        // Validated again here: the HTTP handler defers model builds (a job flying a waverider is
+        // stored without what only the model knows, Service::Impl::submit_request), so the build
+        // happens in this thread, cancellable; a normalised spec validates again as it is.
         json spec;
         {
             const aga::api::BuildProgressScope build([&ctx](double) { ctx.check_cancel(); });
@@ -434,9 +434,9 @@ void WorkerPool::aggregate(const std::string& job_id) {
             results.push_back(std::move(r));
         }
         // The aggregate reads the job's spec again: under this agad's file policy and limits,
-        // as the job's tasks were. A job whose model build was deferred at submission is stored
-        // as posted, so its spec is validated (the model built) first, as a job's is before it
-        // runs; a normalised spec validates again as it is.
+        // as the job's tasks were. A job whose model build was deferred at submission lacks what
+        // only the model knows, so its spec is validated (the model built) first, as a job's is
+        // before it runs; a normalised spec validates again as it is.
         const aga::api::FilePolicyScope files(m_config.files);
         const aga::api::LimitsScope limits(m_config.limits);
         const aga::api::EphemerisScope ephemeris(m_config.ephemeris.get());

@@ -72,6 +72,59 @@ void expect_tasks_independent_of_the_build(const json& job, std::size_t expected
     EXPECT_EQ(aga::api::validate_job(job), built.validated);
 }
 
+// Every waverider object in `j` (a vehicle's, a sweep base's) replaced by a fresh one.
+int replace_waveriders(json& j, int& stations) {
+    int replaced = 0;
+    if (j.is_object()) {
+        for (auto it = j.begin(); it != j.end(); ++it) {
+            if (it.key() == "aerodynamics" && it.value().is_object() &&
+                it.value().value("model", "") == "waverider") {
+                it.value() = fresh_waverider(stations++);
+                ++replaced;
+            } else {
+                replaced += replace_waveriders(it.value(), stations);
+            }
+        }
+    } else if (j.is_array()) {
+        for (auto& e : j) replaced += replace_waveriders(e, stations);
+    }
+    return replaced;
+}
+
+// What agad stores for a POST whose model build was deferred is that validation's normalised
+// job: read again with the model built (as the worker does before it runs the job), it must be
+// the job validated with the model. For every example that flies a waverider, at its maximum L/D.
+TEST(DeferredBuilds, TheDeferredNormalisedJobIsTheJobValidatedWithTheModel) {
+    const char* names[] = {"corridor_chart_mars.json",
+                           "corridor_rosetta_mars.json",
+                           "mars_waverider.json",
+                           "montecarlo_mars_hold_tracking.json",
+                           "optimize_jupiter_72kms_waverider_hold.json",
+                           "optimize_mars_9kms_waverider_hold.json",
+                           "patch_rosetta_mars.json",
+                           "patch_rosetta_mars_aga.json",
+                           "patch_rosetta_mars_optimize.json",
+                           "patch_rosetta_mars_vinf.json",
+                           "patch_ulysses_jupiter.json",
+                           "patch_ulysses_jupiter_aga.json",
+                           "patch_ulysses_jupiter_optimize.json",
+                           "sweep_window_earth_jupiter.json",
+                           "sweep_window_earth_mars.json"};
+    int stations = 20;
+    for (const char* name : names) {
+        SCOPED_TRACE(name);
+        json job = example(name);
+        ASSERT_GE(replace_waveriders(job, stations), 1);
+        json deferred;
+        {
+            const aga::api::DeferModelBuilds defer;
+            deferred = aga::api::validate_job(job);
+            ASSERT_TRUE(defer.deferred());
+        }
+        EXPECT_EQ(aga::api::validate_job(deferred), aga::api::validate_job(job));
+    }
+}
+
 TEST(DeferredBuilds, MonteCarloChunksAreTheChunksMadeWithTheModel) {
     json job = example("montecarlo_mars_hold_tracking.json");
     job["spec"]["samples"] = 4;

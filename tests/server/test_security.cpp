@@ -502,8 +502,8 @@ TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
     EXPECT_EQ(agad->del("/v1/jobs/" + id).status, 200);
     EXPECT_EQ(agad->wait_finished(id, 30)["status"], "cancelled");
 
-    // The job validated without its model (stored as posted; max-L/D angle resolved by the
-    // worker) flies the same whether the worker builds the model or finds it cached, and a retry
+    // The job validated without its model (stored without its max-L/D angle, which the worker
+    // resolves) flies the same whether the worker builds the model or finds it cached, and a retry
     // of its POST is recognised whatever the cache holds (the HTTP thread never uses it).
     json small = simulate_job();
     small["spec"]["vehicle"] = small_waverider_vehicle(8);
