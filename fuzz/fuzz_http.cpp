@@ -259,7 +259,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         }
     }
     ::close(fd);
-    if (answer.find("root:x:0:0:") != std::string::npos) finding("/etc/passwd in an answer", answer);
+    // The first line of /etc/passwd in an answer is a leak, unless the request carried it: a 400
+    // for malformed JSON quotes the bad bytes back to their sender, and libFuzzer learns the marker
+    // from this very comparison and writes it into bodies (the finding of 18 Dec, a false positive,
+    // kept in fuzz/regressions/http).
+    constexpr std::string_view passwd = "root:x:0:0:";
+    if (answer.find(passwd) != std::string::npos && request.find(passwd) == std::string::npos)
+        finding("/etc/passwd in an answer", answer);
     check_answers(answer);
     return 0;
 }
