@@ -9,11 +9,12 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 target="${1:?usage: scripts/fuzz.sh TARGET SECONDS}"
 seconds="${2:?usage: scripts/fuzz.sh TARGET SECONDS}"
 build="$here/build-fuzz"
-if [ ! -x "$build/fuzz/fuzz_$target" ]; then
+if [ ! -f "$build/CMakeCache.txt" ]; then
   CXX=clang++ cmake -S "$here" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGA_FUZZ=ON \
     -DAGA_BUILD_TESTS=OFF -DAGA_BUILD_BENCH=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >/dev/null
-  nice -n 19 cmake --build "$build" -j2 --target "fuzz_$target"
 fi
+# Always (incremental): a binary older than the sources would fuzz the old code.
+nice -n 19 cmake --build "$build" -j2 --target "fuzz_$target"
 corpus="$build/corpus/$target"
 findings="$build/findings/$target"
 mkdir -p "$corpus" "$findings"
