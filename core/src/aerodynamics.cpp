@@ -12,6 +12,7 @@ class ConstantAerodynamics final : public AerodynamicModel {
 public:
     ConstantAerodynamics(double cl, double cd, double cs) : m_c{cl, cd, cs} {}
     AeroCoefficients coefficients(double, double, const FlowConditions&) const override { return m_c; }
+    bool reads_flow_conditions() const override { return false; }
     std::string name() const override { return "constant"; }
 
 private:
@@ -77,6 +78,8 @@ public:
         return {bilinear(m_t.cl), bilinear(m_t.cd), bilinear(m_t.cs)};
     }
     std::optional<double> alpha_at_max_lift_to_drag_rad() const override { return m_alpha_max_ld; }
+    // Only the Mach axis reads the flow (coefficients() above).
+    bool reads_flow_conditions() const override { return m_t.mach.size() > 1; }
     std::string name() const override { return "table"; }
 
 private:

@@ -73,7 +73,10 @@ public:
         return m_scale * m_c.rho0_kg_m3 * std::exp(-(h - m_c.h0_m) / m_c.scale_height_m);  // Eq. (3.13)
     }
     AtmosphereProperties properties(double h) const override {
-        return complete(density(h), m_c.temperature_k, std::numeric_limits<double>::quiet_NaN(), m_gas);
+        return properties_with_density(h, density(h));
+    }
+    AtmosphereProperties properties_with_density(double, double rho) const override {
+        return complete(rho, m_c.temperature_k, std::numeric_limits<double>::quiet_NaN(), m_gas);
     }
     const GasProperties& gas() const override { return m_gas; }
     std::string name() const override { return "exponential"; }
@@ -96,8 +99,10 @@ public:
         return m_scale * std::exp(m_log_rho[i] + f * (m_log_rho[i + 1] - m_log_rho[i]));
     }
     AtmosphereProperties properties(double h) const override {
+        return properties_with_density(h, density(h));
+    }
+    AtmosphereProperties properties_with_density(double h, double rho) const override {
         const auto [i, f] = locate(h);
-        const double rho = m_scale * std::exp(m_log_rho[i] + f * (m_log_rho[i + 1] - m_log_rho[i]));
         // Temperature is interpolated linearly and held constant outside the table.
         const double fc = std::clamp(f, 0.0, 1.0);
         const double t = m_t.temperature_k[i] + fc * (m_t.temperature_k[i + 1] - m_t.temperature_k[i]);

@@ -55,10 +55,11 @@ Dynamics::Dynamics(const SimulationSettings& s)
     : m_s(s),
       m_omega(s.body.rotation_rate_rad_s),
       m_gas_constant(s.atmosphere ? s.atmosphere->gas().gas_constant_j_kg_k() : 0.0),
-      m_gamma(s.atmosphere ? s.atmosphere->gas().ratio_of_specific_heats : 1.4) {}
+      m_gamma(s.atmosphere ? s.atmosphere->gas().ratio_of_specific_heats : 1.4),
+      m_model_reads_flow(!s.vehicle.aerodynamics || s.vehicle.aerodynamics->reads_flow_conditions()) {}
 
 FlowConditions Dynamics::flow(double altitude, double rho, double speed) const {
-    const AtmosphereProperties p = m_s.atmosphere->properties(altitude);
+    const AtmosphereProperties p = m_s.atmosphere->properties_with_density(altitude, rho);
     FlowConditions f;
     f.airspeed_mps = speed;
     f.mach = speed / p.speed_of_sound_mps;
@@ -70,9 +71,11 @@ FlowConditions Dynamics::flow(double altitude, double rho, double speed) const {
     return f;
 }
 
-State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, AeroState* out) const {
+[[gnu::always_inline]] inline void Dynamics::fill_point(DynamicsPoint& p, double t, const State& y,
+                                                        bool with_flow) const {
     const Vec3 r = y.head<3>();
     const Vec3 v = y.tail<3>();
+    p.velocity = v;
     const double r2 = r.squaredNorm();
     const double rn = std::sqrt(r2);
     const double mu = m_s.body.mu_m3_s2;
@@ -93,40 +96,82 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
         const Vec3 r23 = r3 - r;
         acc += tb.mu_m3_s2 * (r23 / std::pow(r23.squaredNorm(), 1.5) - r3 / std::pow(r3.squaredNorm(), 1.5));
     }
+    p.gravity_mps2 = acc;
 
-    const double altitude =
+    p.altitude_m =
         m_s.body.geodetic_altitude ? model_altitude_m(m_s.body, r.x(), r.y(), r.z()) : rn - m_s.body.radius_m;
-    const double rho = m_s.atmosphere->density(altitude);
+    const double rho = m_s.atmosphere->density(p.altitude_m);
+    p.density_kg_m3 = rho;
+    // Airspeed relative to the rotating atmosphere, Eq. (2.19), in inertial components.
+    p.v_air = v - Vec3(0.0, 0.0, m_omega).cross(r);
+    if (!(rho > 0.0)) return;
+    const double speed = p.v_air.norm();
+    p.airspeed_mps = speed;
+    if (with_flow || m_model_reads_flow) {
+        p.flow = flow(p.altitude_m, rho, speed);
+        p.has_flow = true;
+    } else {
+        p.flow.airspeed_mps = speed;
+        p.flow.density_kg_m3 = rho;
+    }
+    p.q_area_over_mass = 0.5 * rho * speed * speed * m_s.vehicle.reference_area_m2 / m_s.vehicle.mass_kg;
+    // Eq. (2.13) without the trigonometry: X_A = X_T along the airspeed, Z_T the local down
+    // direction made normal to it, Y_T = Z_T x X_T; the bank angle turns Y_T, Z_T about X_T
+    // (Eq. 2.8; derivative() below).
+    p.x_t = p.v_air / speed;
+    const Vec3 down = -r / rn;
+    Vec3 z_perp = down - down.dot(p.x_t) * p.x_t;
+    // Flight along the local vertical leaves the vertical plane undefined (Eq. 2.7 with
+    // gamma = -90 deg); any normal then serves, and the inertial Z axis gives one.
+    if (z_perp.squaredNorm() < 1e-20) z_perp = Vec3::UnitZ() - Vec3::UnitZ().dot(p.x_t) * p.x_t;
+    p.z_t = z_perp.normalized();
+    p.y_t = p.z_t.cross(p.x_t);
+}
+
+DynamicsPoint Dynamics::point(double t, const State& y, bool with_flow) const {
+    DynamicsPoint p;
+    fill_point(p, t, y, with_flow);
+    return p;
+}
+
+State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, AeroState* out) const {
+    return derivative(t, y, HeldCommand(cmd), out);
+}
+
+State Dynamics::derivative(double t, const State& y, const HeldCommand& c, AeroState* out) const {
+    DynamicsPoint p;
+    fill_point(p, t, y, out != nullptr);
+    return apply_command(p, c, out);
+}
+
+State Dynamics::derivative(const DynamicsPoint& p, const HeldCommand& c, AeroState* out) const {
+    return apply_command(p, c, out);
+}
+
+[[gnu::always_inline]] inline State Dynamics::apply_command(const DynamicsPoint& p, const HeldCommand& held,
+                                                            AeroState* out) const {
+    const ControlCommand& cmd = held.command;
+    Vec3 acc = p.gravity_mps2;
+    const double rho = p.density_kg_m3;
     AeroState a;
-    a.altitude_m = altitude;
+    a.altitude_m = p.altitude_m;
     a.density_kg_m3 = rho;
     if (rho > 0.0) {
-        // Airspeed relative to the rotating atmosphere, Eq. (2.19), in inertial components.
-        const Vec3 v_air = v - Vec3(0.0, 0.0, m_omega).cross(r);
-        const double speed = v_air.norm();
-        const FlowConditions flow = this->flow(altitude, rho, speed);
+        const double speed = p.airspeed_mps;
+        // The outputs need the whole free stream, whether or not the model reads it.
+        const FlowConditions flow = (out && !p.has_flow) ? this->flow(p.altitude_m, rho, speed) : p.flow;
         const AeroCoefficients c = m_s.vehicle.aerodynamics->coefficients(cmd.alpha_rad, cmd.beta_rad, flow);
         const double cl = c.cl * m_s.vehicle.cl_scale;
         const double cd = c.cd * m_s.vehicle.cd_scale;
-        const double qs_m = 0.5 * rho * speed * speed * m_s.vehicle.reference_area_m2 / m_s.vehicle.mass_kg;
+        const double qs_m = p.q_area_over_mass;
         const double lift = qs_m * cl;  // Eq. (2.11)
         const double drag = qs_m * cd;  // Eq. (2.12)
         const double side = qs_m * c.cs;
-        // Eq. (2.13) without the trigonometry: X_A = X_T along the airspeed, Z_T the local down
-        // direction made normal to it, Y_T = Z_T x X_T; the bank angle turns Y_T, Z_T about X_T
-        // (Eq. 2.8), and the force is [-D, S, -L] in the aerodynamic frame.
-        const Vec3 x_t = v_air / speed;
-        const Vec3 down = -r / rn;
-        Vec3 z_perp = down - down.dot(x_t) * x_t;
-        // Flight along the local vertical leaves the vertical plane undefined (Eq. 2.7 with
-        // gamma = -90 deg); any normal then serves, and the inertial Z axis gives one.
-        if (z_perp.squaredNorm() < 1e-20) z_perp = Vec3::UnitZ() - Vec3::UnitZ().dot(x_t) * x_t;
-        const Vec3 z_t = z_perp.normalized();
-        const Vec3 y_t = z_t.cross(x_t);
-        const double cs = std::cos(cmd.bank_rad), sn = std::sin(cmd.bank_rad);
-        const Vec3 y_a = cs * y_t + sn * z_t;
-        const Vec3 z_a = -sn * y_t + cs * z_t;
-        acc += -drag * x_t + side * y_a - lift * z_a;
+        // The force is [-D, S, -L] in the aerodynamic frame: Y_T, Z_T turned by the bank (Eq. 2.8).
+        const double cs = held.cos_bank, sn = held.sin_bank;
+        const Vec3 y_a = cs * p.y_t + sn * p.z_t;
+        const Vec3 z_a = -sn * p.y_t + cs * p.z_t;
+        acc += -drag * p.x_t + side * y_a - lift * z_a;
         if (out) {
             a.airspeed_mps = speed;
             a.mach = flow.mach;
@@ -147,15 +192,15 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
                     radiative_heat_flux(m_s.heating.radiative, rho, rle, speed, extrapolate);
         }
     } else if (out) {
-        a.airspeed_mps = (v - Vec3(0.0, 0.0, m_omega).cross(r)).norm();
+        a.airspeed_mps = p.v_air.norm();
         a.mach = std::numeric_limits<double>::quiet_NaN();
         a.knudsen_mean_free_path_m = std::numeric_limits<double>::infinity();
     }
     if (out) *out = a;
 
     State d;
-    d.head<3>() = v;    // Eq. (2.14)
-    d.tail<3>() = acc;  // Eq. (2.10) divided by the mass
+    d.head<3>() = p.velocity;  // Eq. (2.14)
+    d.tail<3>() = acc;         // Eq. (2.10) divided by the mass
     return d;
 }
 
@@ -276,7 +321,7 @@ private:
     auto rhs() {
         return [this](double time, const State& st) {
             ++m_nfe;
-            return m_dyn.derivative(time, st, m_cmd);
+            return m_dyn.derivative(time, st, m_held);
         };
     }
     // The altitude of the stop conditions: above the sphere (the seed's) or geodetic.
@@ -326,8 +371,12 @@ private:
     // The guidance call of an instant; false when the pass was cancelled instead.
     bool command_at(double time, const State& st, const AeroState& aero) {
         if (m_s.cancelled && m_s.cancelled()) return false;
-        m_cmd = m_controller.command(guidance_input(time, st, aero));
+        set_command(m_controller.command(guidance_input(time, st, aero)));
         return true;
+    }
+    void set_command(const ControlCommand& c) {
+        m_cmd = c;
+        m_held = HeldCommand(c);
     }
     void run_fixed_instants();
     void run_free_steps();
@@ -346,6 +395,7 @@ private:
     SimulationResult m_res;
     PassSummary& m_sum = m_res.summary;
     ControlCommand m_cmd;
+    HeldCommand m_held;  // m_cmd with its trigonometry
     long m_nfe = 0;
     double m_t = 0.0;
     State m_y;
@@ -353,6 +403,7 @@ private:
     double m_start_altitude = 0.0;
     double m_trapped_energy = 0.0;
     AeroState m_aero;
+    DynamicsPoint m_point;  // of the last output evaluation (steps ending on the instants)
     double m_q_prev = 0.0, m_q_le_prev = 0.0;
     long m_k_guidance = 1, m_k_output = 1;
     double m_next_guidance = 0.0, m_next_output = 0.0;
@@ -394,14 +445,17 @@ GuidanceInput Pass::guidance_input(double time, const State& state, const AeroSt
     GuidanceInput in;
     in.time_s = time;
     in.state = state;
-    in.flight = flight_parameters(state, m_omega * time, m_omega, m_radius);
-    if (m_s.body.geodetic_altitude) in.flight.altitude_m = aero.altitude_m;
+    const bool flight_state = m_controller.reads_flight_state();
+    if (flight_state) {
+        in.flight = flight_parameters(state, m_omega * time, m_omega, m_radius);
+        if (m_s.body.geodetic_altitude) in.flight.altitude_m = aero.altitude_m;
+    }
     in.atmospheric_bending_rad = angle_between(m_r0, state.head<3>());
     in.density_kg_m3 = aero.density_kg_m3;
     in.lift_acc_mps2 = aero.lift_acc_mps2;
     in.drag_acc_mps2 = aero.drag_acc_mps2;
     // The flow for laws that evaluate the model themselves (once per guidance step).
-    if (aero.density_kg_m3 > 0.0)
+    if (flight_state && aero.density_kg_m3 > 0.0)
         in.flow = m_dyn.flow(aero.altitude_m, aero.density_kg_m3, aero.airspeed_mps);
     in.previous = m_cmd;
     return in;
@@ -489,7 +543,6 @@ std::optional<ExitReason> Pass::limit_reached(bool poll_cancel) const {
 // Steps that end on every guidance and output instant (StepMode::fixed_instants, and any law
 // whose command changes): the stop conditions of Section 6.2 are tested at each step's end.
 void Pass::run_fixed_instants() {
-    auto f = rhs();
     while (true) {
         const double t_stop = std::min({m_next_guidance, m_next_output, m_is.max_time_s});
         const double remaining = t_stop - m_t;
@@ -498,7 +551,10 @@ void Pass::run_fixed_instants() {
         State y_new;
         double err;
         bool rejected = false;
-        const State k1 = f(m_t, m_y);
+        // The first stage at the point of the last output evaluation (m_t, m_y), with the command
+        // of this step: the point's part of that evaluation is shared (Dynamics::point).
+        ++m_nfe;
+        const State k1 = m_dyn.derivative(m_point, m_held);
         if (!accepted_step(k1, h_try, err, y_new, rejected)) return;
         const double h_next = h_try * step_factor(m_tab, err);
         m_h = (clipped && !rejected) ? std::max(m_h, h_next) : h_next;
@@ -525,7 +581,8 @@ void Pass::run_fixed_instants() {
             m_sum.trapped_in_atmosphere = true;
         }
 
-        m_dyn.derivative(t_new, y_new, m_cmd, &m_aero);
+        m_point = m_dyn.point(t_new, y_new, true);
+        m_dyn.derivative(m_point, m_held, &m_aero);
         update_extremes(m_aero);
         add_heat_loads(t_new - m_t);  // trapezoid over the step
         m_t = t_new;
@@ -626,7 +683,7 @@ void Pass::run_free_steps() {
         ++m_sum.steps;
         auto sample_end = [&] {
             if (ended_on_instant) return;
-            m_dyn.derivative(m_t, m_y, m_cmd, &m_aero);
+            m_dyn.derivative(m_t, m_y, m_held, &m_aero);
             update_extremes(m_aero);
             add_heat_loads(m_t - m_t_q);
             m_t_q = m_t;
@@ -658,7 +715,7 @@ void Pass::free_step_instants(const State& k1, const State& y_new, const State& 
     const double h_step = t_end - m_t;
     // The extremes and heat-load trapezoid at a point of the step.
     auto sample_point = [&](double time, const State& st) {
-        m_dyn.derivative(time, st, m_cmd, &m_aero);
+        m_dyn.derivative(time, st, m_held, &m_aero);
         update_extremes(m_aero);
         add_heat_loads(time - m_t_q);
         m_t_q = time;
@@ -767,8 +824,9 @@ SimulationResult Pass::run() {
         m_res.samples.reserve(
             static_cast<std::size_t>(std::min(is.max_time_s / is.output_interval_s, 20000.0)) + 2);
     m_dyn.derivative(m_t, m_y, m_cmd, &m_aero);
-    m_cmd = m_controller.command(guidance_input(m_t, m_y, m_aero));
-    m_dyn.derivative(m_t, m_y, m_cmd, &m_aero);
+    set_command(m_controller.command(guidance_input(m_t, m_y, m_aero)));
+    m_point = m_dyn.point(m_t, m_y, true);
+    m_dyn.derivative(m_point, m_held, &m_aero);
     m_sum.min_altitude_m = m_aero.altitude_m;
     update_extremes(m_aero);
     record(m_t, m_y, m_aero);

@@ -170,3 +170,42 @@ TEST(ThirdBodies, TaylorExpansionMatchesTwoBodyMotionToThirdOrder) {
     const aga::ThirdBody fixed = aga::fixed_third_body("Sun", sun.mu_m3_s2, ts.position_m);
     EXPECT_EQ(fixed.position_m(1e4), ts.position_m);
 }
+
+// The equations of motion take the density once and pass it to properties_with_density (issue 17):
+// the free stream must be properties() bit for bit, inside and outside a table.
+TEST(Atmosphere, PropertiesWithDensityAreThePropertiesBitForBit) {
+    const auto mars = *builtin_body("Mars");
+    AtmosphereSettings s;
+    s.exponential = mars.atmosphere;
+    s.gas = gas_properties(mars.composition, mars.ratio_of_specific_heats);
+    const auto expo = make_atmosphere(s);
+    s.model = AtmosphereSettings::Model::tabulated;
+    s.table = parse_tabulated_atmosphere_csv(
+        "altitude_m,temperature_k,density_kg_m3,pressure_pa\n0,200,1e-2,600\n10000,180,1e-3,50\n");
+    const auto table = make_atmosphere(s);
+    for (const auto& atm : {expo, table}) {
+        for (double h : {-500.0, 0.0, 3333.3, 10000.0, 25000.0, 140e3}) {
+            const AtmosphereProperties a = atm->properties(h);
+            const AtmosphereProperties b = atm->properties_with_density(h, atm->density(h));
+            EXPECT_EQ(a.density_kg_m3, b.density_kg_m3) << atm->name() << " " << h;
+            EXPECT_EQ(a.temperature_k, b.temperature_k) << atm->name() << " " << h;
+            EXPECT_EQ(a.pressure_pa, b.pressure_pa) << atm->name() << " " << h;
+            EXPECT_EQ(a.speed_of_sound_mps, b.speed_of_sound_mps) << atm->name() << " " << h;
+            EXPECT_EQ(a.mean_free_path_m, b.mean_free_path_m) << atm->name() << " " << h;
+        }
+    }
+}
+
+// Models that ignore the free stream say so; the equations of motion then skip it between outputs.
+TEST(Aerodynamics, ModelsSayWhetherTheyReadTheFlow) {
+    EXPECT_FALSE(make_constant_aerodynamics(0.3, 1.0)->reads_flow_conditions());
+    AeroTable t;
+    t.alpha_rad = {0.0, 0.1};
+    t.cl = {0.0, 0.2};
+    t.cd = {0.1, 0.2};
+    EXPECT_FALSE(make_table_aerodynamics(t)->reads_flow_conditions());  // alpha only
+    t.mach = {5.0, 10.0};
+    t.cl = {0.0, 0.0, 0.2, 0.4};
+    t.cd = {0.1, 0.1, 0.2, 0.2};
+    EXPECT_TRUE(make_table_aerodynamics(t)->reads_flow_conditions());  // a Mach axis
+}

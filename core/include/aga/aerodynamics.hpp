@@ -35,6 +35,10 @@ public:
                                           const FlowConditions& flow) const = 0;
     // The angle of attack of maximum L/D where the model knows it (used for "angle_of_attack": "max_ld").
     virtual std::optional<double> alpha_at_max_lift_to_drag_rad() const { return std::nullopt; }
+    // False when coefficients() does not read its FlowConditions beyond the airspeed and density
+    // (constant coefficients, a table over alpha only): the equations of motion then leave the
+    // flow's Mach number, temperature and mean free path unset between the output instants.
+    virtual bool reads_flow_conditions() const { return true; }
     virtual std::string name() const = 0;
 };
 

@@ -34,6 +34,12 @@ class Atmosphere {
 public:
     virtual ~Atmosphere() = default;
     virtual AtmosphereProperties properties(double altitude_m) const = 0;
+    // The same, given density(altitude_m) already computed (the equations of motion have it):
+    // the result is properties(altitude_m) bit for bit, without computing the density again.
+    virtual AtmosphereProperties properties_with_density(double altitude_m, double density_kg_m3) const {
+        (void)density_kg_m3;
+        return properties(altitude_m);
+    }
     // Density only (the hot path of the equations of motion).
     virtual double density(double altitude_m) const = 0;
     virtual const GasProperties& gas() const = 0;

@@ -37,6 +37,9 @@ public:
     // steps across guidance instants (IntegratorSettings::steps), since holding the command over
     // an instant changes nothing.
     virtual bool constant() const { return false; }
+    // False when command() reads neither GuidanceInput::flight nor GuidanceInput::flow: the
+    // simulator then leaves them at their defaults and saves their trigonometry on every instant.
+    virtual bool reads_flight_state() const { return true; }
 };
 
 class ConstantController final : public Controller {
@@ -44,6 +47,7 @@ public:
     explicit ConstantController(ControlCommand c) : m_command(c) {}
     ControlCommand command(const GuidanceInput&) override { return m_command; }
     bool constant() const override { return true; }
+    bool reads_flight_state() const override { return false; }
 
 private:
     ControlCommand m_command;

@@ -5,6 +5,7 @@
 // every guidance and output interval where a law acts (free steps elsewhere, StepMode), and the
 // stop conditions of Section 6.2.
 
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -184,12 +185,45 @@ struct SimulationResult {
     std::vector<Sample> samples;
 };
 
+// A command held over a step, with what depends on it alone computed once (the bank angle's
+// cosine and sine, which every stage of the step needs).
+struct HeldCommand {
+    HeldCommand() = default;
+    explicit HeldCommand(const ControlCommand& c)
+        : command(c), cos_bank(std::cos(c.bank_rad)), sin_bank(std::sin(c.bank_rad)) {}
+    ControlCommand command;
+    double cos_bank = 1.0, sin_bank = 0.0;
+};
+
+// What the equations of motion compute from (t, y) alone, before the command: the gravitational
+// acceleration (central, J2, third bodies), the altitude and density, the airspeed and the frame
+// it defines (Eq. 2.13), the free stream. Two evaluations at one point with different commands
+// (an instant's output with the command of the step that ended there, then the next step's first
+// stage with the new one) share it.
+// (Vec3 members are left uninitialised by Eigen: Dynamics::point sets them.)
+struct DynamicsPoint {
+    Vec3 gravity_mps2;
+    Vec3 v_air;     // relative to the rotating atmosphere, inertial components
+    Vec3 velocity;  // y's
+    double altitude_m = 0.0, density_kg_m3 = 0.0, airspeed_mps = 0.0;
+    double q_area_over_mass = 0.0;  // rho V^2 S / (2 m): lift and drag per unit coefficient
+    Vec3 x_t, y_t, z_t;             // Eq. (2.13), when rho > 0
+    bool has_flow = false;          // `flow` set (the model reads it, or the aerodynamic outputs were asked)
+    FlowConditions flow;
+};
+
 // The state derivative and the aerodynamic state at (t, y) with a held command.
 class Dynamics {
 public:
     explicit Dynamics(const SimulationSettings& s);
     State derivative(double t, const State& y, const ControlCommand& c, AeroState* aero = nullptr) const;
-    // The free stream the aerodynamic model is evaluated with at this altitude and airspeed.
+    State derivative(double t, const State& y, const HeldCommand& c, AeroState* aero = nullptr) const;
+    // The same in two parts: the point (with the free stream when `with_flow` or when the model
+    // reads it), then the derivative there with a command; bit for bit the one-call result.
+    DynamicsPoint point(double t, const State& y, bool with_flow) const;
+    State derivative(const DynamicsPoint& p, const HeldCommand& c, AeroState* aero = nullptr) const;
+    // The free stream the aerodynamic model is evaluated with at this altitude and airspeed;
+    // `density_kg_m3` is the atmosphere's density at `altitude_m`.
     FlowConditions flow(double altitude_m, double density_kg_m3, double airspeed_mps) const;
     const SimulationSettings& settings() const { return m_s; }
 
@@ -198,6 +232,10 @@ private:
     double m_omega;
     double m_gas_constant;
     double m_gamma;
+    bool m_model_reads_flow;
+    // The bodies of point() and of derivative(point, command), inlined into the one-call forms.
+    void fill_point(DynamicsPoint& p, double t, const State& y, bool with_flow) const;
+    State apply_command(const DynamicsPoint& p, const HeldCommand& c, AeroState* aero) const;
 };
 
 // The state at fraction s in [0, 1] of a step of size h from (y0, f0 = y0') to (y1, f1 = y1'):

@@ -66,6 +66,8 @@ public:
     // Throws std::invalid_argument for fewer than 2 nodes or mismatched lengths.
     NodeController(const NodeProfile& profile, ReversalSettings reversal);
     ControlCommand command(const GuidanceInput& in) override;
+    // The state (reversals) and the atmospheric bending angle only.
+    bool reads_flight_state() const override { return false; }
     double bank_magnitude_rad(double theta_rad) const;
     double alpha_rad(double theta_rad) const;
     const ReversalLogic& reversal() const { return m_reversal; }
