@@ -35,9 +35,11 @@ json pass_spec(const std::string& law) {
 
 aga::SimulationResult fly(const std::string& law, const std::string& method, double tol) {
     json spec = pass_spec(law);
-    spec["integrator"]["method"] = method;
+    spec["integrator"].erase("method");
     spec["integrator"]["tolerance"] = tol;
     aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec);
+    // Set in the core's settings (whatever the spec reader offers).
+    s.settings.integrator.method = aga::integrator_method_from_name(method).value();
     s.settings.record_trajectory = false;
     auto c = aga::api::make_controller(s.control, s.settings);
     return aga::simulate(s.settings, *c);
@@ -51,7 +53,7 @@ const aga::PassSummary& reference(const std::string& law) {
 }
 
 const char* laws[] = {"constant", "nodes", "altitude_hold", "drag_tracking"};
-const char* methods[] = {"rkf45", "rkf56", "rkf78", "rk87dp"};
+const char* methods[] = {"rkf45", "rkf56", "rkf78", "rk87dp", "rk4"};
 
 void BM_Method(benchmark::State& state) {
     const std::string law = laws[state.range(0)], method = methods[state.range(1)];
@@ -70,7 +72,7 @@ void BM_Method(benchmark::State& state) {
     state.counters["ref_evaluations"] = static_cast<double>(ref.function_evaluations);
 }
 BENCHMARK(BM_Method)
-    ->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2, 3}})
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2, 3, 4}})
     ->ArgNames({"law", "method"})
     ->Unit(benchmark::kMillisecond);
 

@@ -9,6 +9,9 @@
 //                              per-generation barrier of the old runner and with the barrier-free
 //                              one: the makespans and speed-ups as counters (load-independent, as
 //                              they use each step's own CPU time)
+//   BM_PlannerGenerationRk4, BM_PlannerFullRunRk4, BM_PlannerScheduleReplayRk4/G
+//                              the same with RK4(3) (IntegratorMethod::rk4)
+//   BM_PlannerMethodsAgree/G   one island, G generations, RKF4(5) and RK4(3): their answers' gaps
 //   BM_MonteCarlo1000          1,000 drag-tracking samples with dispersions
 // Figures are recorded in docs/guidance.md and docs/performance.md.
 #include <benchmark/benchmark.h>
@@ -36,14 +39,16 @@ json mars_9kms() {
     return json::parse(in);
 }
 
-// method: the example's RKF7(8) (as before issue 17), or "rkf45", the default chosen by evidence.
+// method: the example's RKF7(8) (as before issue 17), "rkf45", the default chosen by evidence, or
+// "rk4", RK4(3) on the instants (set in the core's settings: the spec reader offers it or not).
 aga::planning::PlannerSettings planner(std::size_t generations, std::size_t islands,
                                        const std::string& method = "rkf78") {
     json spec = mars_9kms()["spec"];
     spec.erase("control");
-    spec["integrator"]["method"] = method;
+    spec["integrator"].erase("method");
     aga::planning::PlannerSettings p;
     p.simulation = aga::api::read_simulate_spec(spec, "spec", false).settings;
+    p.simulation.integrator.method = aga::integrator_method_from_name(method).value();
     p.nodes = 10;
     p.population = 100;
     p.neighbourhood = 20;
@@ -61,10 +66,25 @@ void run_planner(benchmark::State& state, std::size_t generations, std::size_t i
                  const std::string& method = "rkf78") {
     const auto p = planner(generations, islands, method);
     long evals = 0;
+    aga::planning::PlannerResult res;
     for (auto _ : state) {
-        const auto r = aga::planning::plan(p);
-        evals = r.evaluations;
-        benchmark::DoNotOptimize(r.chosen.fitness.data());
+        res = aga::planning::plan(p);
+        evals = res.evaluations;
+        benchmark::DoNotOptimize(res.chosen.fitness.data());
+    }
+    // The answer, to compare methods for the same seeds: the chosen solution's objectives (the
+    // atmospheric bending and the inclination error, deg), its velocity bending delta and V-inf+,
+    // and the best bending on the front.
+    if (res.chosen.objectives.size() == 2) {
+        state.counters["chosen_bending_deg"] = -res.chosen.objectives[0];
+        state.counters["chosen_incl_err_deg"] = res.chosen.objectives[1];
+        state.counters["chosen_delta_deg"] =
+            res.chosen.summary.velocity_bending_rad * 180.0 / std::numbers::pi;
+        state.counters["chosen_vinf_mps"] = res.chosen.summary.conic_out.v_inf_mps;
+    }
+    if (!res.pareto.empty()) {
+        state.counters["front_size"] = static_cast<double>(res.pareto.size());
+        state.counters["front_best_bending_deg"] = -res.pareto.front().objectives[0];
     }
     state.counters["evaluations"] = static_cast<double>(evals);
     state.counters["evaluations_per_s"] =
@@ -75,6 +95,50 @@ void BM_PlannerGeneration(benchmark::State& state) { run_planner(state, 1, 1); }
 BENCHMARK(BM_PlannerGeneration)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 void BM_PlannerGenerationRkf45(benchmark::State& state) { run_planner(state, 1, 1, "rkf45"); }
 BENCHMARK(BM_PlannerGenerationRkf45)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+void BM_PlannerGenerationRk4(benchmark::State& state) { run_planner(state, 1, 1, "rk4"); }
+BENCHMARK(BM_PlannerGenerationRk4)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
+// One island (seed 1), G generations, with RKF4(5) and with RK4(3): the same search with the two
+// methods, and how far their answers are apart (the chosen solution's objectives, delta, V-inf+;
+// the front's best bending; same_x = 1 when the chosen decision vectors are identical).
+void BM_PlannerMethodsAgree(benchmark::State& state) {
+    const auto g = static_cast<std::size_t>(state.range(0));
+    aga::planning::PlannerResult a, b;
+    for (auto _ : state) {
+        a = aga::planning::plan(planner(g, 1, "rkf45"));
+        b = aga::planning::plan(planner(g, 1, "rk4"));
+    }
+    if (a.chosen.objectives.size() != 2 || b.chosen.objectives.size() != 2 || a.pareto.empty() ||
+        b.pareto.empty()) {
+        state.SkipWithError("no chosen solution");
+        return;
+    }
+    const double r2d = 180.0 / std::numbers::pi;
+    state.counters["chosen_bending_deg"] = -a.chosen.objectives[0];
+    state.counters["d_chosen_bending_deg"] = std::abs(a.chosen.objectives[0] - b.chosen.objectives[0]);
+    state.counters["d_chosen_incl_err_deg"] = std::abs(a.chosen.objectives[1] - b.chosen.objectives[1]);
+    state.counters["d_chosen_delta_deg"] =
+        std::abs(a.chosen.summary.velocity_bending_rad - b.chosen.summary.velocity_bending_rad) * r2d;
+    state.counters["d_chosen_vinf_mps"] =
+        std::abs(a.chosen.summary.conic_out.v_inf_mps - b.chosen.summary.conic_out.v_inf_mps);
+    state.counters["d_front_best_bending_deg"] =
+        std::abs(a.pareto.front().objectives[0] - b.pareto.front().objectives[0]);
+    state.counters["front_sizes_equal"] = a.pareto.size() == b.pareto.size() ? 1.0 : 0.0;
+    state.counters["same_x"] = a.chosen.x == b.chosen.x ? 1.0 : 0.0;
+    // RKF4(5)'s chosen pass flown by each method against RKF7(8) at 1e-13 (bench_methods' reference).
+    auto ref_settings = planner(g, 1, "rkf78");
+    ref_settings.simulation.integrator.tolerance = {1e-13, 1e-13};
+    const aga::PassSummary ref = aga::planning::evaluate(ref_settings, a.chosen.x).summary;
+    for (const char* m : {"rkf45", "rk4"}) {
+        const aga::PassSummary p = aga::planning::evaluate(planner(g, 1, m), a.chosen.x).summary;
+        const std::string k(m);
+        state.counters["err_" + k + "_vinf_mps"] = std::abs(p.conic_out.v_inf_mps - ref.conic_out.v_inf_mps);
+        state.counters["err_" + k + "_delta_deg"] =
+            std::abs(p.velocity_bending_rad - ref.velocity_bending_rad) * r2d;
+        state.counters["err_" + k + "_heat_rel"] = std::abs(p.heat_load_j_m2 / ref.heat_load_j_m2 - 1.0);
+    }
+}
+BENCHMARK(BM_PlannerMethodsAgree)->Arg(40)->Arg(300)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 void BM_PlannerIslands(benchmark::State& state) {
     run_planner(state, 10, static_cast<std::size_t>(state.range(0)));
@@ -85,6 +149,8 @@ void BM_PlannerFullRun(benchmark::State& state) { run_planner(state, 300, 4); }
 BENCHMARK(BM_PlannerFullRun)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 void BM_PlannerFullRunRkf45(benchmark::State& state) { run_planner(state, 300, 4, "rkf45"); }
 BENCHMARK(BM_PlannerFullRunRkf45)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+void BM_PlannerFullRunRk4(benchmark::State& state) { run_planner(state, 300, 4, "rk4"); }
+BENCHMARK(BM_PlannerFullRunRk4)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 double thread_cpu_s() {
     timespec ts{};
@@ -177,9 +243,9 @@ IslandSteps island_steps(const std::shared_ptr<const aga::planning::PlannerSetti
     return out;
 }
 
-void BM_PlannerScheduleReplay(benchmark::State& state) {
+void schedule_replay(benchmark::State& state, const std::string& method) {
     const auto generations = static_cast<std::size_t>(state.range(0));
-    const auto p = std::make_shared<const aga::planning::PlannerSettings>(planner(generations, 4, "rkf45"));
+    const auto p = std::make_shared<const aga::planning::PlannerSettings>(planner(generations, 4, method));
     std::vector<std::vector<double>> steps(p->seeds.size());
     long eom_total = 0;
     for (auto _ : state) {
@@ -226,7 +292,16 @@ void BM_PlannerScheduleReplay(benchmark::State& state) {
     const std::vector<std::vector<double>> two(steps.begin(), steps.begin() + 2);
     state.counters["speedup_barrier_2_islands"] = makespan(two, 1, true) / makespan(two, 2, true);
 }
+void BM_PlannerScheduleReplay(benchmark::State& state) { schedule_replay(state, "rkf45"); }
 BENCHMARK(BM_PlannerScheduleReplay)
+    ->Arg(20)
+    ->Arg(60)
+    ->Arg(300)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+void BM_PlannerScheduleReplayRk4(benchmark::State& state) { schedule_replay(state, "rk4"); }
+BENCHMARK(BM_PlannerScheduleReplayRk4)
     ->Arg(20)
     ->Arg(60)
     ->Arg(300)

@@ -9,6 +9,7 @@ std::optional<IntegratorMethod> integrator_method_from_name(std::string_view n) 
     if (n == "rkf56") return IntegratorMethod::rkf56;
     if (n == "rkf78") return IntegratorMethod::rkf78;
     if (n == "rk87dp") return IntegratorMethod::rk87dp;
+    if (n == "rk4") return IntegratorMethod::rk4;
     return std::nullopt;
 }
 
@@ -22,6 +23,8 @@ std::string integrator_method_name(IntegratorMethod m) {
             return "rkf78";
         case IntegratorMethod::rk87dp:
             return "rk87dp";
+        case IntegratorMethod::rk4:
+            return "rk4";
     }
     return "?";
 }
@@ -52,6 +55,32 @@ ButcherTableau make_rkf45() {
     set_row(t, 5, {-8.0 / 27, 2.0, -3544.0 / 2565, 1859.0 / 4104, -11.0 / 40});
     set(t.b, {16.0 / 135, 0.0, 6656.0 / 12825, 28561.0 / 56430, -9.0 / 50, 2.0 / 55});
     set(t.b_hat, {25.0 / 216, 0.0, 1408.0 / 2565, 2197.0 / 4104, -1.0 / 5, 0.0});
+    return t;
+}
+
+// The classical fourth-order method (Kutta, 1901; c = 0, 1/2, 1/2, 1, weights 1/6, 1/3, 1/3, 1/6),
+// propagated, with a fifth stage at the end of the step (t + h, y_1) and the embedded solution
+// b_hat = (1/6, 1/3, 1/3, 0, 1/6). b_hat meets the four third-order conditions
+// (sum b = 1, sum b c = 1/2, sum b c^2 = 1/3, sum b a c = 1/6; Hairer, Norsett and Wanner,
+// Solving ODEs I, Table II.2.1): with the fifth stage's a-row = b, sum_j a_5j c_j = 1/2, so
+// sum b_hat a c = (1/3)(1/4) + (1/6)(1/2) = 1/6. The error estimate is h (k_4 - k_5) / 6. The
+// fifth stage is the derivative at the step's end with the step's command, which the simulator
+// needs there anyway (the instant's outputs): on a step whose command changes at each instant, 5
+// evaluations with the outputs' (the first stage, three, the fifth) against 7 for RKF4(5) (six
+// stages and the outputs) and 14 for RKF7(8).
+ButcherTableau make_rk4() {
+    ButcherTableau t;
+    t.stages = 5;
+    t.order_propagated = 4;
+    t.order_embedded = 3;
+    t.fsal = true;
+    set(t.c, {0.0, 1.0 / 2, 1.0 / 2, 1.0, 1.0});
+    set_row(t, 1, {1.0 / 2});
+    set_row(t, 2, {0.0, 1.0 / 2});
+    set_row(t, 3, {0.0, 0.0, 1.0});
+    set_row(t, 4, {1.0 / 6, 1.0 / 3, 1.0 / 3, 1.0 / 6});
+    set(t.b, {1.0 / 6, 1.0 / 3, 1.0 / 3, 1.0 / 6, 0.0});
+    set(t.b_hat, {1.0 / 6, 1.0 / 3, 1.0 / 3, 0.0, 1.0 / 6});
     return t;
 }
 
@@ -159,7 +188,7 @@ ButcherTableau make_rk87dp() {
 
 const ButcherTableau& butcher_tableau(IntegratorMethod m) {
     static const ButcherTableau rkf45 = make_rkf45(), rkf56 = make_rkf56(), rkf78 = make_rkf78(),
-                                rk87dp = make_rk87dp();
+                                rk87dp = make_rk87dp(), rk4 = make_rk4();
     switch (m) {
         case IntegratorMethod::rkf45:
             return rkf45;
@@ -169,6 +198,8 @@ const ButcherTableau& butcher_tableau(IntegratorMethod m) {
             return rkf78;
         case IntegratorMethod::rk87dp:
             return rk87dp;
+        case IntegratorMethod::rk4:
+            return rk4;
     }
     return rkf78;
 }

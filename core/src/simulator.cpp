@@ -403,7 +403,10 @@ private:
     double m_start_altitude = 0.0;
     double m_trapped_energy = 0.0;
     AeroState m_aero;
-    DynamicsPoint m_point;  // of the last output evaluation (steps ending on the instants)
+    DynamicsPoint m_point;      // of the last output evaluation (steps ending on the instants)
+    DynamicsPoint m_end_point;  // an FSAL method's last stage (accepted_step), its outputs and value
+    AeroState m_end_aero;
+    State m_end_k;
     double m_q_prev = 0.0, m_q_le_prev = 0.0;
     long m_k_guidance = 1, m_k_output = 1;
     double m_next_guidance = 0.0, m_next_output = 0.0;
@@ -497,8 +500,16 @@ bool Pass::collapsed(double h_try) {
 
 bool Pass::accepted_step(const State& k1, double& h_try, double& err, State& y_new, bool& rejected) {
     auto f = rhs();
+    // An FSAL method's last stage is the derivative at the step's end with its command: kept with
+    // its point and outputs for the end's output evaluation (run_fixed_instants).
+    auto f_end = [this](double time, const State& st) {
+        ++m_nfe;
+        m_end_point = m_dyn.point(time, st, true);
+        m_end_k = m_dyn.derivative(m_end_point, m_held, &m_end_aero);
+        return m_end_k;
+    };
     while (true) {
-        err = embedded_step<6>(m_tab, f, m_t, m_y, k1, h_try, m_is.tolerance, y_new);
+        err = embedded_step<6>(m_tab, f, f_end, m_t, m_y, k1, h_try, m_is.tolerance, y_new);
         if (err <= 1.0 && y_new.allFinite()) return true;
         rejected = true;
         ++m_sum.rejected_steps;
@@ -574,6 +585,7 @@ void Pass::run_fixed_instants() {
             t_new = m_t + b;
             y_new = y_root;
         }
+        const bool located = stop;  // y_new is the crossing's, not the step's end
         if (alt_new < m_start_altitude) m_descended = true;
         if (!stop && trapped(y_new)) {
             stop = true;
@@ -581,8 +593,15 @@ void Pass::run_fixed_instants() {
             m_sum.trapped_in_atmosphere = true;
         }
 
-        m_point = m_dyn.point(t_new, y_new, true);
-        m_dyn.derivative(m_point, m_held, &m_aero);
+        // The outputs at the step's end: an FSAL method's last stage when it was there (the time
+        // reaches the equations of motion only through third bodies).
+        if (m_tab.fsal && !located && (t_new == m_t + h_try || m_s.perturbations.third_bodies.empty())) {
+            m_point = m_end_point;
+            m_aero = m_end_aero;
+        } else {
+            m_point = m_dyn.point(t_new, y_new, true);
+            m_dyn.derivative(m_point, m_held, &m_aero);
+        }
         update_extremes(m_aero);
         add_heat_loads(t_new - m_t);  // trapezoid over the step
         m_t = t_new;
@@ -638,7 +657,10 @@ void Pass::run_free_steps() {
             }
             t_end = (h_try == remaining) ? m_is.max_time_s : m_t + h_try;
             h_step = t_end - m_t;
-            k_end = f(t_end, y_new);
+            // An FSAL method's last stage was there (the time matters only for third bodies).
+            const bool fsal_end =
+                m_tab.fsal && (t_end == m_t + h_try || m_s.perturbations.third_bodies.empty());
+            k_end = fsal_end ? m_end_k : f(t_end, y_new);
             dense.reset();
             if (m_skip_instants || std::min(m_next_guidance, m_next_output) >= t_end) break;
             // The interpolant is used inside this step: its error is held to the tolerance too.

@@ -12,7 +12,8 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 
 namespace {
 const IntegratorMethod all_methods[] = {IntegratorMethod::rkf45, IntegratorMethod::rkf56,
-                                        IntegratorMethod::rkf78, IntegratorMethod::rk87dp};
+                                        IntegratorMethod::rkf78, IntegratorMethod::rk87dp,
+                                        IntegratorMethod::rk4};
 
 Vec6 kepler(double, const Vec6& y) {
     const double r3 = std::pow(y.head<3>().squaredNorm(), 1.5);

@@ -1,7 +1,9 @@
 #pragma once
 // Embedded Runge-Kutta pairs of Section 5.1 (the seed's Table 5.1 trade-off): RKF4(5), RKF5(6),
 // RKF7(8) (Fehlberg, 1968/1969) and RK8(7) Dormand-Prince (Prince and Dormand, 1981), from their
-// Butcher tableaus. The step is fixed-size Eigen, so a step allocates nothing.
+// Butcher tableaus, and the classical fourth-order Runge-Kutta method (Kutta, 1901) with a
+// third-order estimate from its end derivative (RK4(3), first same as last). The step is
+// fixed-size Eigen, so a step allocates nothing.
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -13,7 +15,7 @@
 
 namespace aga {
 
-enum class IntegratorMethod { rkf45, rkf56, rkf78, rk87dp };
+enum class IntegratorMethod { rkf45, rkf56, rkf78, rk87dp, rk4 };
 
 std::optional<IntegratorMethod> integrator_method_from_name(std::string_view name);
 std::string integrator_method_name(IntegratorMethod m);
@@ -23,6 +25,10 @@ struct ButcherTableau {
     int stages = 0;
     int order_propagated = 0;  // order of the solution carried forward (local extrapolation)
     int order_embedded = 0;    // order of the error-estimating solution
+    // First same as last: the last stage is at c = 1 with a-row = b, i.e. the derivative at the
+    // step's end (t + h, y_out), which the caller may take as the next point's (embedded_step's
+    // `f_last`).
+    bool fsal = false;
     std::array<double, max_stages> c{};
     std::array<std::array<double, max_stages>, max_stages> a{};
     std::array<double, max_stages> b{};      // propagated solution
@@ -39,10 +45,13 @@ struct StepTolerance {
 // One embedded step of size h from (t, y) with k1 = f(t, y) given (c_1 = 0 in every tableau, so the
 // first stage is shared by retries of a rejected step): returns the propagated solution and the
 // scaled error norm max_i |y_i - yhat_i| / (atol + rtol max(|y0_i|, |y1_i|)) (accept when <= 1).
-template <int N, class F>
-double embedded_step(const ButcherTableau& tab, F&& f, double t, const Eigen::Matrix<double, N, 1>& y,
-                     const Eigen::Matrix<double, N, 1>& k1, double h, const StepTolerance& tol,
-                     Eigen::Matrix<double, N, 1>& y_out) {
+// With an FSAL tableau the last stage is evaluated by `f_last` (at t + h and a state equal to
+// y_out bit for bit, the same sums in the same order), so that the caller can keep what it
+// computes there.
+template <int N, class F, class FLast>
+double embedded_step(const ButcherTableau& tab, F&& f, FLast&& f_last, double t,
+                     const Eigen::Matrix<double, N, 1>& y, const Eigen::Matrix<double, N, 1>& k1, double h,
+                     const StepTolerance& tol, Eigen::Matrix<double, N, 1>& y_out) {
     using Vec = Eigen::Matrix<double, N, 1>;
     std::array<Vec, ButcherTableau::max_stages> k;
     k[0] = k1;
@@ -50,7 +59,10 @@ double embedded_step(const ButcherTableau& tab, F&& f, double t, const Eigen::Ma
         Vec ys = y;
         for (int j = 0; j < s; ++j)
             if (tab.a[s][j] != 0.0) ys.noalias() += (h * tab.a[s][j]) * k[j];
-        k[s] = f(t + tab.c[s] * h, ys);
+        if (tab.fsal && s == tab.stages - 1)
+            k[s] = f_last(t + tab.c[s] * h, ys);
+        else
+            k[s] = f(t + tab.c[s] * h, ys);
     }
     Vec delta = Vec::Zero();
     y_out = y;
@@ -65,6 +77,13 @@ double embedded_step(const ButcherTableau& tab, F&& f, double t, const Eigen::Ma
         err = std::max(err, std::abs(delta[i]) / scale);
     }
     return err;
+}
+
+template <int N, class F>
+double embedded_step(const ButcherTableau& tab, F&& f, double t, const Eigen::Matrix<double, N, 1>& y,
+                     const Eigen::Matrix<double, N, 1>& k1, double h, const StepTolerance& tol,
+                     Eigen::Matrix<double, N, 1>& y_out) {
+    return embedded_step<N>(tab, f, f, t, y, k1, h, tol, y_out);
 }
 
 // Step-size factor after a step with error norm err (elementary controller, safety 0.9).
