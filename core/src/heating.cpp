@@ -159,6 +159,39 @@ double radiative_heat_flux(RadiativeModel model, double rho, double rn, double v
     return 0.0;
 }
 
+RadiativeHeatFlux::RadiativeHeatFlux(RadiativeModel model, double rn, bool extrapolate)
+    : m_model(model), m_rn(rn), m_extrapolate(extrapolate) {
+    switch (model) {
+        case RadiativeModel::mars:
+            m_factor = 2.35e8 * std::pow(rn, 0.526);
+            break;
+        case RadiativeModel::venus:
+            m_factor = std::pow(rn, 0.49);
+            break;
+        case RadiativeModel::jupiter:
+            m_factor = 9.7632379e-40 * std::pow(2.0 * rn, -0.17905);
+            break;
+        default:
+            break;
+    }
+}
+
+double RadiativeHeatFlux::operator()(double rho, double v) const {
+    if (rho <= 0.0 || v <= 0.0) return 0.0;
+    // The expressions of radiative_heat_flux, left to right, with the radius's factor cached.
+    switch (m_model) {
+        case RadiativeModel::mars:
+            return m_factor * std::pow(rho, 1.19) * tauber_sutton_f(m_model, v, m_extrapolate);
+        case RadiativeModel::venus:
+            if (v < 10028.0) return 9.497e-63 * std::pow(v, 18.0) * std::pow(rho, 1.2) * m_factor;
+            return 2.195e-22 * std::pow(v, 7.9) * std::pow(rho, 1.2) * m_factor;
+        case RadiativeModel::jupiter:
+            return m_factor * std::pow(rho, 1.763827469) * std::pow(v, 10.993852);
+        default:
+            return radiative_heat_flux(m_model, rho, m_rn, v, m_extrapolate);
+    }
+}
+
 double g_load(double lift_acc, double drag_acc) { return std::hypot(lift_acc, drag_acc) / constants::g0; }
 
 }  // namespace aga

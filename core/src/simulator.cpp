@@ -56,7 +56,10 @@ Dynamics::Dynamics(const SimulationSettings& s)
       m_omega(s.body.rotation_rate_rad_s),
       m_gas_constant(s.atmosphere ? s.atmosphere->gas().gas_constant_j_kg_k() : 0.0),
       m_gamma(s.atmosphere ? s.atmosphere->gas().ratio_of_specific_heats : 1.4),
-      m_model_reads_flow(!s.vehicle.aerodynamics || s.vehicle.aerodynamics->reads_flow_conditions()) {}
+      m_model_reads_flow(!s.vehicle.aerodynamics || s.vehicle.aerodynamics->reads_flow_conditions()),
+      m_radiative_nose(s.heating.radiative, s.vehicle.nose_radius_m, s.heating.extrapolate_radiative_table),
+      m_radiative_leading_edge(s.heating.radiative, s.heating.leading_edge_radius_m,
+                               s.heating.extrapolate_radiative_table) {}
 
 FlowConditions Dynamics::flow(double altitude, double rho, double speed) const {
     const AtmosphereProperties p = m_s.atmosphere->properties_with_density(altitude, rho);
@@ -184,12 +187,11 @@ State Dynamics::derivative(const DynamicsPoint& p, const HeldCommand& c, AeroSta
             a.g_load = g_load(lift, drag);
             const double rn_nose = m_s.vehicle.nose_radius_m;
             a.convective_w_m2 = convective_heat_flux(m_s.heating.convective_coefficient, rho, rn_nose, speed);
-            const bool extrapolate = m_s.heating.extrapolate_radiative_table;
-            a.radiative_w_m2 = radiative_heat_flux(m_s.heating.radiative, rho, rn_nose, speed, extrapolate);
+            a.radiative_w_m2 = m_radiative_nose(rho, speed);
             if (const double rle = m_s.heating.leading_edge_radius_m; rle > 0.0)
                 a.leading_edge_w_m2 =
                     convective_heat_flux(m_s.heating.convective_coefficient, rho, rle, speed) +
-                    radiative_heat_flux(m_s.heating.radiative, rho, rle, speed, extrapolate);
+                    m_radiative_leading_edge(rho, speed);
         }
     } else if (out) {
         a.airspeed_mps = p.v_air.norm();

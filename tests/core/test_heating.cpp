@@ -109,3 +109,20 @@ TEST(Heating, MarsRadiativeTableHeldOrExtrapolated) {
     EXPECT_NEAR(radiative_heat_flux(RadiativeModel::mars, 1e-4, 1.0, 10300.0, true) / q_hold, 58.15 / 32.8,
                 1e-12);
 }
+
+// The simulator's per-radius form caches the radius's power: it must be radiative_heat_flux bit
+// for bit for every model, both sides of the Venus branch and the table's ends.
+TEST(Heating, RadiativeAtOneRadiusIsTheSameNumber) {
+    for (RadiativeModel m : {RadiativeModel::none, RadiativeModel::earth, RadiativeModel::mars,
+                             RadiativeModel::venus, RadiativeModel::jupiter}) {
+        for (double rn : {0.3, 1.0, 2.5}) {
+            for (bool extrapolate : {false, true}) {
+                const RadiativeHeatFlux q(m, rn, extrapolate);
+                for (double rho : {0.0, 1e-6, 3e-4, 0.02})
+                    for (double v : {0.0, 5000.0, 7333.0, 9500.0, 10027.0, 10029.0, 16500.0, 47000.0})
+                        EXPECT_EQ(q(rho, v), radiative_heat_flux(m, rho, rn, v, extrapolate))
+                            << static_cast<int>(m) << " rn " << rn << " rho " << rho << " v " << v;
+            }
+        }
+    }
+}

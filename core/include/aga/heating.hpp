@@ -27,6 +27,22 @@ double convective_heat_flux(double k_c, double density, double nose_radius, doub
 double radiative_heat_flux(RadiativeModel model, double density, double nose_radius, double speed,
                            bool extrapolate_table = false);
 
+// radiative_heat_flux at one nose radius, with the factor of the radius (a power of it in
+// Eqs. 4.21 Mars, 4.23, 4.24) computed once: bit for bit radiative_heat_flux (the same products
+// in the same order), a pow call fewer an evaluation. Earth's exponent depends on the flow, so
+// that model is computed in full.
+class RadiativeHeatFlux {
+public:
+    RadiativeHeatFlux(RadiativeModel model, double nose_radius, bool extrapolate_table);
+    double operator()(double density, double speed) const;
+
+private:
+    RadiativeModel m_model;
+    double m_rn;
+    bool m_extrapolate;
+    double m_factor = 0.0;  // the constant times the radius's power (Venus: the power alone)
+};
+
 // The Table 4.3 velocity functions f_E(V), f_M(V): linear between the tabulated points, zero below
 // the first (radiative heating is negligible there, Tauber and Sutton 1991) and held at the last
 // value above the table (the seed's), or with extrapolate_table the last interval's slope

@@ -15,6 +15,7 @@
 #include "aga/body.hpp"
 #include "aga/conics.hpp"
 #include "aga/control.hpp"
+#include "aga/heating.hpp"
 #include "aga/integrator.hpp"
 
 namespace aga {
@@ -233,6 +234,7 @@ private:
     double m_gas_constant;
     double m_gamma;
     bool m_model_reads_flow;
+    RadiativeHeatFlux m_radiative_nose, m_radiative_leading_edge;
     // The bodies of point() and of derivative(point, command), inlined into the one-call forms.
     void fill_point(DynamicsPoint& p, double t, const State& y, bool with_flow) const;
     State apply_command(const DynamicsPoint& p, const HeldCommand& c, AeroState* aero) const;
