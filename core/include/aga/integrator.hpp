@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 
@@ -48,25 +49,28 @@ struct StepTolerance {
 // With an FSAL tableau the last stage is evaluated by `f_last` (at t + h and a state equal to
 // y_out bit for bit, the same sums in the same order), so that the caller can keep what it
 // computes there.
-template <int N, class F, class FLast>
-double embedded_step(const ButcherTableau& tab, F&& f, FLast&& f_last, double t,
-                     const Eigen::Matrix<double, N, 1>& y, const Eigen::Matrix<double, N, 1>& k1, double h,
-                     const StepTolerance& tol, Eigen::Matrix<double, N, 1>& y_out) {
+namespace detail {
+// embedded_step with the stage count S known at compile time: the loops over the stages unroll
+// (the same terms in the same order as a loop over tab.stages, so the same numbers).
+template <int S, int N, class F, class FLast>
+double embedded_step_s(const ButcherTableau& tab, F&& f, FLast&& f_last, double t,
+                       const Eigen::Matrix<double, N, 1>& y, const Eigen::Matrix<double, N, 1>& k1, double h,
+                       const StepTolerance& tol, Eigen::Matrix<double, N, 1>& y_out) {
     using Vec = Eigen::Matrix<double, N, 1>;
-    std::array<Vec, ButcherTableau::max_stages> k;
+    std::array<Vec, S> k;
     k[0] = k1;
-    for (int s = 1; s < tab.stages; ++s) {
+    for (int s = 1; s < S; ++s) {
         Vec ys = y;
         for (int j = 0; j < s; ++j)
             if (tab.a[s][j] != 0.0) ys.noalias() += (h * tab.a[s][j]) * k[j];
-        if (tab.fsal && s == tab.stages - 1)
+        if (tab.fsal && s == S - 1)
             k[s] = f_last(t + tab.c[s] * h, ys);
         else
             k[s] = f(t + tab.c[s] * h, ys);
     }
     Vec delta = Vec::Zero();
     y_out = y;
-    for (int s = 0; s < tab.stages; ++s) {
+    for (int s = 0; s < S; ++s) {
         if (tab.b[s] != 0.0) y_out.noalias() += (h * tab.b[s]) * k[s];
         const double db = tab.b[s] - tab.b_hat[s];
         if (db != 0.0) delta.noalias() += (h * db) * k[s];
@@ -77,6 +81,25 @@ double embedded_step(const ButcherTableau& tab, F&& f, FLast&& f_last, double t,
         err = std::max(err, std::abs(delta[i]) / scale);
     }
     return err;
+}
+}  // namespace detail
+
+template <int N, class F, class FLast>
+double embedded_step(const ButcherTableau& tab, F&& f, FLast&& f_last, double t,
+                     const Eigen::Matrix<double, N, 1>& y, const Eigen::Matrix<double, N, 1>& k1, double h,
+                     const StepTolerance& tol, Eigen::Matrix<double, N, 1>& y_out) {
+    switch (tab.stages) {
+        case 5:
+            return detail::embedded_step_s<5>(tab, f, f_last, t, y, k1, h, tol, y_out);
+        case 6:
+            return detail::embedded_step_s<6>(tab, f, f_last, t, y, k1, h, tol, y_out);
+        case 8:
+            return detail::embedded_step_s<8>(tab, f, f_last, t, y, k1, h, tol, y_out);
+        case 13:
+            return detail::embedded_step_s<13>(tab, f, f_last, t, y, k1, h, tol, y_out);
+        default:
+            throw std::logic_error("embedded_step: no tableau has " + std::to_string(tab.stages) + " stages");
+    }
 }
 
 template <int N, class F>
