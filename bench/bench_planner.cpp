@@ -292,22 +292,14 @@ void schedule_replay(benchmark::State& state, const std::string& method) {
     const std::vector<std::vector<double>> two(steps.begin(), steps.begin() + 2);
     state.counters["speedup_barrier_2_islands"] = makespan(two, 1, true) / makespan(two, 2, true);
 }
+// Generations replayed: 20 and 60 for A/B runs, 300 for the whole run (minutes).
+void schedule_replay_args(benchmark::internal::Benchmark* b) {
+    b->Arg(20)->Arg(60)->Arg(300)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+}
 void BM_PlannerScheduleReplay(benchmark::State& state) { schedule_replay(state, "rkf45"); }
-BENCHMARK(BM_PlannerScheduleReplay)
-    ->Arg(20)
-    ->Arg(60)
-    ->Arg(300)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+BENCHMARK(BM_PlannerScheduleReplay)->Apply(schedule_replay_args);
 void BM_PlannerScheduleReplayRk4(benchmark::State& state) { schedule_replay(state, "rk4"); }
-BENCHMARK(BM_PlannerScheduleReplayRk4)
-    ->Arg(20)
-    ->Arg(60)
-    ->Arg(300)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+BENCHMARK(BM_PlannerScheduleReplayRk4)->Apply(schedule_replay_args);
 
 void BM_MonteCarlo1000(benchmark::State& state) {
     json job = mars_9kms();

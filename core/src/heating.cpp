@@ -125,50 +125,24 @@ double tauber_sutton_table_max_speed(RadiativeModel model) {
 }
 
 double radiative_heat_flux(RadiativeModel model, double rho, double rn, double v, bool extrapolate_table) {
-    if (rho <= 0.0 || v <= 0.0) return 0.0;
-    switch (model) {
-        case RadiativeModel::none:
-            return 0.0;
-        case RadiativeModel::earth: {
-            // Eq. (4.21), Earth constants: C = 4.736e8 W/m^2, a = 1.072e6 V^-1.88 rho^-0.325, capped at
-            // 0.6 for 1 <= R_N <= 2 and 0.5 for 2 <= R_N <= 3; b = 1.22. (The seed's text prints the
-            // density exponent of a as -0.328; Tauber and Sutton (1991) give -0.325.)
-            double a = 1.072e6 * std::pow(v, -1.88) * std::pow(rho, -0.325);
-            if (rn <= 2.0)
-                a = std::min(a, 0.6);
-            else
-                a = std::min(a, 0.5);
-            return 4.736e8 * std::pow(rn, a) * std::pow(rho, 1.22) *
-                   tauber_sutton_f(model, v, extrapolate_table);
-        }
-        case RadiativeModel::mars:
-            // Eq. (4.21), Mars constants: C = 2.35e8 W/m^2 (2.35e4 W/cm^2), a = 0.526, b = 1.19.
-            return 2.35e8 * std::pow(rn, 0.526) * std::pow(rho, 1.19) *
-                   tauber_sutton_f(model, v, extrapolate_table);
-        case RadiativeModel::venus:
-            // Eqs. (4.22)-(4.23) (Tauber et al., 2012). The constant of (4.23) is 2.195e-22: the seed's
-            // text lost the minus sign; with it the two branches meet at 10,028 m/s. Above 12 km/s,
-            // the upper branch is used beyond its validity.
-            if (v < 10028.0) return 9.497e-63 * std::pow(v, 18.0) * std::pow(rho, 1.2) * std::pow(rn, 0.49);
-            return 2.195e-22 * std::pow(v, 7.9) * std::pow(rho, 1.2) * std::pow(rn, 0.49);
-        case RadiativeModel::jupiter:
-            // Eq. (4.24) (Ritter et al., 2006) with the constant 9.7632379e-40.
-            return 9.7632379e-40 * std::pow(2.0 * rn, -0.17905) * std::pow(rho, 1.763827469) *
-                   std::pow(v, 10.993852);
-    }
-    return 0.0;
+    return RadiativeHeatFlux(model, rn, extrapolate_table)(rho, v);
 }
 
+// The factor of the nose radius is computed once; each formula multiplies its factors left to
+// right in the order written below, so the flux is the same number whether the object is made for
+// one evaluation (radiative_heat_flux) or for a whole pass (the simulator's).
 RadiativeHeatFlux::RadiativeHeatFlux(RadiativeModel model, double rn, bool extrapolate)
     : m_model(model), m_rn(rn), m_extrapolate(extrapolate) {
     switch (model) {
         case RadiativeModel::mars:
+            // Eq. (4.21), Mars constants: C = 2.35e8 W/m^2 (2.35e4 W/cm^2), a = 0.526, b = 1.19.
             m_factor = 2.35e8 * std::pow(rn, 0.526);
             break;
         case RadiativeModel::venus:
             m_factor = std::pow(rn, 0.49);
             break;
         case RadiativeModel::jupiter:
+            // Eq. (4.24) (Ritter et al., 2006) with the constant 9.7632379e-40.
             m_factor = 9.7632379e-40 * std::pow(2.0 * rn, -0.17905);
             break;
         default:
@@ -178,18 +152,34 @@ RadiativeHeatFlux::RadiativeHeatFlux(RadiativeModel model, double rn, bool extra
 
 double RadiativeHeatFlux::operator()(double rho, double v) const {
     if (rho <= 0.0 || v <= 0.0) return 0.0;
-    // The expressions of radiative_heat_flux, left to right, with the radius's factor cached.
     switch (m_model) {
+        case RadiativeModel::none:
+            return 0.0;
+        case RadiativeModel::earth: {
+            // Eq. (4.21), Earth constants: C = 4.736e8 W/m^2, a = 1.072e6 V^-1.88 rho^-0.325, capped at
+            // 0.6 for 1 <= R_N <= 2 and 0.5 for 2 <= R_N <= 3; b = 1.22. (The seed's text prints the
+            // density exponent of a as -0.328; Tauber and Sutton (1991) give -0.325.) The radius's
+            // exponent depends on the flow, so nothing is cached.
+            double a = 1.072e6 * std::pow(v, -1.88) * std::pow(rho, -0.325);
+            if (m_rn <= 2.0)
+                a = std::min(a, 0.6);
+            else
+                a = std::min(a, 0.5);
+            return 4.736e8 * std::pow(m_rn, a) * std::pow(rho, 1.22) *
+                   tauber_sutton_f(m_model, v, m_extrapolate);
+        }
         case RadiativeModel::mars:
             return m_factor * std::pow(rho, 1.19) * tauber_sutton_f(m_model, v, m_extrapolate);
         case RadiativeModel::venus:
+            // Eqs. (4.22)-(4.23) (Tauber et al., 2012). The constant of (4.23) is 2.195e-22: the seed's
+            // text lost the minus sign; with it the two branches meet at 10,028 m/s. Above 12 km/s,
+            // the upper branch is used beyond its validity.
             if (v < 10028.0) return 9.497e-63 * std::pow(v, 18.0) * std::pow(rho, 1.2) * m_factor;
             return 2.195e-22 * std::pow(v, 7.9) * std::pow(rho, 1.2) * m_factor;
         case RadiativeModel::jupiter:
             return m_factor * std::pow(rho, 1.763827469) * std::pow(v, 10.993852);
-        default:
-            return radiative_heat_flux(m_model, rho, m_rn, v, m_extrapolate);
     }
+    return 0.0;
 }
 
 double g_load(double lift_acc, double drag_acc) { return std::hypot(lift_acc, drag_acc) / constants::g0; }

@@ -1,6 +1,7 @@
 // Heating and g-load against hand calculations of Eqs. (2.26), (4.18)-(4.24).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "aga/body.hpp"
@@ -110,18 +111,42 @@ TEST(Heating, MarsRadiativeTableHeldOrExtrapolated) {
                 1e-12);
 }
 
-// The simulator's per-radius form caches the radius's power: it must be radiative_heat_flux bit
-// for bit for every model, both sides of the Venus branch and the table's ends.
-TEST(Heating, RadiativeAtOneRadiusIsTheSameNumber) {
+// The per-radius form the simulator keeps for a pass (the radius's power computed once) against
+// Eqs. (4.21), (4.23) and (4.24) written out, for every model, both sides of the Venus branch and
+// the table's ends; radiative_heat_flux is that object made for one evaluation.
+TEST(Heating, RadiativeAtOneRadiusIsEquations4_21To4_24) {
+    const auto equation = [](RadiativeModel m, double rho, double rn, double v, bool x) {
+        if (rho <= 0.0 || v <= 0.0) return 0.0;
+        switch (m) {
+            case RadiativeModel::earth: {
+                const double a =
+                    std::min(1.072e6 * std::pow(v, -1.88) * std::pow(rho, -0.325), rn <= 2.0 ? 0.6 : 0.5);
+                return 4.736e8 * std::pow(rn, a) * std::pow(rho, 1.22) * tauber_sutton_f(m, v, x);
+            }
+            case RadiativeModel::mars:
+                return 2.35e8 * std::pow(rn, 0.526) * std::pow(rho, 1.19) * tauber_sutton_f(m, v, x);
+            case RadiativeModel::venus:
+                return (v < 10028.0 ? 9.497e-63 * std::pow(v, 18.0) : 2.195e-22 * std::pow(v, 7.9)) *
+                       std::pow(rho, 1.2) * std::pow(rn, 0.49);
+            case RadiativeModel::jupiter:
+                return 9.7632379e-40 * std::pow(2.0 * rn, -0.17905) * std::pow(rho, 1.763827469) *
+                       std::pow(v, 10.993852);
+            default:
+                return 0.0;
+        }
+    };
     for (RadiativeModel m : {RadiativeModel::none, RadiativeModel::earth, RadiativeModel::mars,
                              RadiativeModel::venus, RadiativeModel::jupiter}) {
         for (double rn : {0.3, 1.0, 2.5}) {
             for (bool extrapolate : {false, true}) {
                 const RadiativeHeatFlux q(m, rn, extrapolate);
                 for (double rho : {0.0, 1e-6, 3e-4, 0.02})
-                    for (double v : {0.0, 5000.0, 7333.0, 9500.0, 10027.0, 10029.0, 16500.0, 47000.0})
-                        EXPECT_EQ(q(rho, v), radiative_heat_flux(m, rho, rn, v, extrapolate))
+                    for (double v : {0.0, 5000.0, 7333.0, 9500.0, 10027.0, 10029.0, 16500.0, 47000.0}) {
+                        const double want = equation(m, rho, rn, v, extrapolate);
+                        EXPECT_DOUBLE_EQ(q(rho, v), want)
                             << static_cast<int>(m) << " rn " << rn << " rho " << rho << " v " << v;
+                        EXPECT_EQ(radiative_heat_flux(m, rho, rn, v, extrapolate), q(rho, v));
+                    }
             }
         }
     }

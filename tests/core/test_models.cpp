@@ -30,11 +30,19 @@ TEST(Bodies, AllBuiltInWithTableValues) {
     EXPECT_NEAR(2 * constants::pi / mars.rotation_rate_rad_s / 3600.0, 24.6229, 1e-3);
 }
 
-TEST(Atmosphere, ExponentialEq3_13AndPerfectGas) {
+namespace {
+// Mars's exponential atmosphere of Table 3.1 with its CO2 gas (the seed's default).
+AtmosphereSettings mars_exponential_settings() {
     const auto mars = *builtin_body("Mars");
     AtmosphereSettings s;
     s.exponential = mars.atmosphere;
     s.gas = gas_properties(mars.composition, mars.ratio_of_specific_heats);
+    return s;
+}
+}  // namespace
+
+TEST(Atmosphere, ExponentialEq3_13AndPerfectGas) {
+    AtmosphereSettings s = mars_exponential_settings();
     const auto atm = make_atmosphere(s);
     EXPECT_DOUBLE_EQ(atm->density(0.0), 0.020);
     EXPECT_NEAR(atm->density(11.1e3), 0.020 / std::exp(1.0), 1e-15);
@@ -174,10 +182,7 @@ TEST(ThirdBodies, TaylorExpansionMatchesTwoBodyMotionToThirdOrder) {
 // The equations of motion take the density once and pass it to properties_with_density (issue 17):
 // the free stream must be properties() bit for bit, inside and outside a table.
 TEST(Atmosphere, PropertiesWithDensityAreThePropertiesBitForBit) {
-    const auto mars = *builtin_body("Mars");
-    AtmosphereSettings s;
-    s.exponential = mars.atmosphere;
-    s.gas = gas_properties(mars.composition, mars.ratio_of_specific_heats);
+    AtmosphereSettings s = mars_exponential_settings();
     const auto expo = make_atmosphere(s);
     s.model = AtmosphereSettings::Model::tabulated;
     s.table = parse_tabulated_atmosphere_csv(
