@@ -6,6 +6,7 @@
 
 #include "aga/constants.hpp"
 #include "aga/integrator.hpp"
+#include "kepler_orbit.hpp"
 
 using namespace aga;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
@@ -32,14 +33,7 @@ Vec6 kepler_initial() {
 }
 
 // The exact state at time t (mean motion 1) from Kepler's equation M = E - e sin E.
-Vec6 kepler_exact(double t) {
-    double E = t;
-    for (int i = 0; i < 50; ++i) E -= (E - ecc * std::sin(E) - t) / (1.0 - ecc * std::cos(E));
-    const double b = std::sqrt(1.0 - ecc * ecc), edot = 1.0 / (1.0 - ecc * std::cos(E));
-    Vec6 y;
-    y << std::cos(E) - ecc, b * std::sin(E), 0.0, -std::sin(E) * edot, b * std::cos(E) * edot, 0.0;
-    return y;
-}
+Vec6 kepler_exact(double t) { return aga::testing::kepler_state(ecc, t); }
 
 // Fixed steps with the given tableau from periapsis to t_end: the error against Kepler's equation.
 double kepler_error(const ButcherTableau& tab, int steps) {

@@ -7,6 +7,7 @@
 
 #include "aga/frames.hpp"
 #include "aga/root_finding.hpp"
+#include "kepler_orbit.hpp"
 
 using namespace aga;
 
@@ -67,14 +68,7 @@ TEST(RootFinding, IterationLimit) {
 // An orbit with mu = 1, a = 1, e = 0.6; the state at time t after periapsis from Kepler's equation
 // M = E - e sin E (mean motion 1), solved by Newton's method to machine precision.
 constexpr double ecc = 0.6;
-State kepler_state(double t) {
-    double E = t;
-    for (int i = 0; i < 60; ++i) E -= (E - ecc * std::sin(E) - t) / (1.0 - ecc * std::cos(E));
-    const double b = std::sqrt(1.0 - ecc * ecc), edot = 1.0 / (1.0 - ecc * std::cos(E));
-    State y;
-    y << std::cos(E) - ecc, b * std::sin(E), 0.0, -std::sin(E) * edot, b * std::cos(E) * edot, 0.0;
-    return y;
-}
+State kepler_state(double t) { return aga::testing::kepler_state(ecc, t); }
 
 TEST(RootFinding, KeplerPeriapsisTime) {
     // From 1.3 time units before periapsis (r . v < 0) to 0.9 after (r . v > 0): the root, at
