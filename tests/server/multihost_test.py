@@ -136,11 +136,14 @@ def wait_until(cond, timeout_s, what):
 
 def sweep_job(n):
     """n passes of the Mars 9 km/s lift-down skim (examples/mars_long_pass.json) over entry speed
-    and flight-path angle. Guidance every 4 ms makes a case cost about 0.25 s of CPU, so the sweep
-    is still running when a host is killed and another cut off."""
+    and flight-path angle. Steps ending on a guidance instant every 1 ms make a case cost about
+    0.3 s of CPU, so the sweep is still running when a host is killed and another cut off. (The
+    pass flies a constant bank, whose steps would otherwise run free across the instants: 0.01 s
+    a case, and a sweep that could end before the test had caught both victims holding cases.)"""
     base = json.load(open(os.path.join(SOURCE, "examples", "mars_long_pass.json")))
     base.pop("name", None)
-    base["spec"]["integrator"]["guidance_interval_s"] = 0.004
+    base["spec"]["integrator"]["steps"] = "guidance_instants"
+    base["spec"]["integrator"]["guidance_interval_s"] = 0.001
     base["spec"]["integrator"]["output_interval_s"] = 50.0
     speeds = 10 if n % 10 == 0 else 1
     return {"type": "sweep", "name": "multihost", "spec": {
