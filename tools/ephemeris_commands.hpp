@@ -1,5 +1,5 @@
 #pragma once
-// `aga state` and `aga kernels`: command-line glue over aga_ephemeris (CONTRACT.md, "Programs").
+// `aga state` and `aga kernels`: command-line glue over aga_ephemeris (docs/api.md, "Programs").
 // Exit codes: 0 ok, 2 invalid input, 1 failure (message on `err`).
 #include <ostream>
 #include <string>

@@ -25,7 +25,8 @@ std::string trim_right(std::string s) {
 }
 
 // Names in a DAF are printable ASCII (DAF RR); any other byte is shown as \xHH, so that a
-// corrupt name cannot break JSON output (issue 13: `aga kernels` aborted on a non-UTF-8 byte).
+// corrupt name cannot break JSON output (a non-UTF-8 byte makes the JSON writer throw, and
+// `aga kernels` would abort).
 std::string printable(const std::string& s) {
     static const char hex[] = "0123456789ABCDEF";
     std::string out;

@@ -81,8 +81,8 @@ void Ephemeris::load(const std::string& path) {
         return;
     }
     if (!fs::exists(path, ec)) throw KernelFormatError("kernel '" + path + "': no such file or directory");
-    // A FIFO or a device would block the open or never end (issue 13: a FIFO as --kernels hung
-    // agad's start-up); a kernel is a regular file.
+    // A FIFO or a device would block the open or never end (a FIFO as --kernels would hang agad's
+    // start-up waiting for a writer); a kernel is a regular file.
     if (!fs::is_regular_file(path, ec))
         throw KernelFormatError("kernel '" + path + "': not a regular file (nor a folder of kernels)");
     if (looks_like_text_kernel(path))

@@ -227,9 +227,9 @@ std::array<double, 6> SpkFile::evaluate(std::size_t index, double et) const {
             fail(s, "SPK data type " + std::to_string(s.type) +
                         " is not supported (supported: 1, 2, 3, 8, 9, 12, 13, 21)");
     }
-    // Corrupt data (NaN, Inf or absurd coefficients) gave null states and a "succeeded" patch with
-    // null deltas (issue 13). No body of an SPK is 1e12 km (6,700 AU) from its centre or moves
-    // faster than light (3e5 km/s); anything beyond that is refused by name.
+    // Corrupt data (NaN, Inf or absurd coefficients) would give null states and a job that
+    // "succeeded" with null results. No body of an SPK is 1e12 km (6,700 AU) from its centre or
+    // moves faster than light (3e5 km/s); anything beyond that is refused by name.
     for (int i = 0; i < 6; ++i) {
         const double bound = i < 3 ? 1e12 : 3e5;
         if (!std::isfinite(out[static_cast<std::size_t>(i)]) ||

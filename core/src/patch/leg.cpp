@@ -129,10 +129,10 @@ Heliocentric heliocentric_before(Patching patching, const LegBody& body, const A
 }
 
 double patched_v_inf_out_mps(const Approach& ap, const LegEntry& entry, const PassSummary& pass) {
-    // Patched with V-infinity at infinity (issue 12), not the osculating value at the exit, which
-    // carries the J2 potential there. A targeted entry is two-body, so its own V-infinity at
-    // infinity is not exactly the approach's (0.6 m/s at Mars, 0.3 km/s at Jupiter): the pass's
-    // energy change at infinity, v_out^2 - v_in^2 (the aerodynamic force's work; J2 is
+    // Patched with V-infinity at infinity (docs/patch.md, `patching`), not the osculating value at
+    // the exit, which carries the J2 potential there. A targeted entry is two-body, so its own
+    // V-infinity at infinity is not exactly the approach's (0.6 m/s at Mars, 0.3 km/s at Jupiter):
+    // the pass's energy change at infinity, v_out^2 - v_in^2 (the aerodynamic force's work; J2 is
     // conservative), is added to the approach's. Either way a GA leaves with the |V-infinity| it
     // arrived with.
     const double v_in = pass.v_inf_in_at_infinity_mps, v_out = pass.v_inf_out_at_infinity_mps;
@@ -151,7 +151,7 @@ Departure heliocentric_after(Patching patching, const LegBody& body, const Appro
     const Conic& c = res.summary.conic_out;
     if (!c.hyperbolic() || res.summary.exit_reason == ExitReason::impact) return o;
     o.ok = true;
-    const double v_inf = patched_v_inf_out_mps(ap, entry, res.summary);  // at infinity (issue 12)
+    const double v_inf = patched_v_inf_out_mps(ap, entry, res.summary);  // at infinity, not osculating
     o.v_inf_j2000 = to_j2000 * (v_inf * outgoing_asymptote(c));
     const double t_end = entry.epoch_tdb_s + res.summary.duration_s;
     if (patching == Patching::planet) {

@@ -1,11 +1,12 @@
 #pragma once
-// An aerodynamic database whose cells are computed on the first look-up that reads them
-// (issue 17: "nothing is built until a job needs it"). A waverider's tables cost one panel
-// integration per cell (41 x 20 Newtonian and 41 x 15 Schaaf-Chambre cells over 3,840 panels by
-// default, ~75 ms), while a pass at a fixed angle of attack reads two rows of each, and the
-// maximum L/D of the properties two columns of the continuum one. Every cell holds exactly the
-// value the eager build gave it (the same function on the same grid point), so results do not
-// change; complete() fills the rest when a caller needs the whole table (the aerodb job, CSV).
+// An aerodynamic database whose cells are computed on the first look-up that reads them, so that
+// nothing is built until a job needs it. A waverider's tables cost one panel integration per cell
+// (41 x 20 Newtonian and 41 x 15 Schaaf-Chambre cells over 3,840 panels by default, ~75 ms), while
+// a pass at a fixed angle of attack reads two rows of each, and the maximum L/D of the properties
+// two columns of the continuum one. Every cell holds exactly the value a table filled up front
+// would hold (the same function on the same grid point), so results do not depend on which cells
+// were read first; complete() fills the rest when a caller needs the whole table (the aerodb job,
+// CSV).
 //
 // Thread-safe: look-ups may run on several threads (sweeps, islands) on one shared model. A cell
 // is computed under a mutex and published with a release store of its flag; a reader that sees

@@ -1,9 +1,9 @@
 #pragma once
-// The leg of a patch job (issue 7) on values: the arrival's approach targeted into the atmosphere,
-// both passes (AGA and GA, flown by the caller's callback), the heliocentric states before and
-// after (patched at the planet or at the sphere of influence) and the onward leg. The planet
-// states come through callbacks, so core never sees the ephemeris (the job layer supplies them).
-// Formulas and sources: docs/patch.md.
+// The leg of a patch job (docs/api.md, `patch`) on values: the arrival's approach targeted into the
+// atmosphere, both passes (AGA and GA, flown by the caller's callback), the heliocentric states
+// before and after (patched at the planet or at the sphere of influence) and the onward leg. The
+// planet states come through callbacks, so core never sees the ephemeris (the job layer supplies
+// them). Formulas and sources: docs/patch.md.
 #include <functional>
 #include <optional>
 #include <stdexcept>
@@ -108,7 +108,8 @@ struct Departure {
 enum class Patching { planet, sphere_of_influence };
 
 // The heliocentric state before the swing-by and after one pass from `entry`, patched with
-// V-infinity at infinity (issue 12). An entry flown as given (flight_path_angle_inertial_rad NaN)
+// V-infinity at infinity, not the osculating value at the exit, which carries the J2 potential
+// there (docs/patch.md, `patching`). An entry flown as given (flight_path_angle_inertial_rad NaN)
 // is the truth: before uses its V-infinity at infinity (the pass summary's
 // v_inf_in_at_infinity_mps; NaN: the approach's as it is). A targeted entry is two-body from the
 // approach, which is then the truth, and after adds the pass's energy change at infinity to it.

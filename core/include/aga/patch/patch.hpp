@@ -1,7 +1,8 @@
 #pragma once
-// Leg patching (issue 7): two-body conics about the Sun or a planet, Izzo's Lambert solver, the
-// hyperbolic B-plane and entry targeting. Pure functions on values: the planet's state comes from
-// the caller (the job layer reads it from the ephemeris), so aga_core stays free of I/O.
+// Leg patching (docs/patch.md, "Formulas and sources"): two-body conics about the Sun or a
+// planet, Izzo's Lambert solver, the hyperbolic B-plane and entry targeting. Pure functions on
+// values: the planet's state comes from the caller (the job layer reads it from the ephemeris), so
+// aga_core stays free of I/O.
 
 #include <functional>
 #include <optional>
@@ -115,11 +116,12 @@ struct OnwardResult {
 OnwardResult onward_closest_approach(const State& s0, double mu_sun, const std::function<State(double)>& body,
                                      double t_max_s, double soi_m, std::size_t samples = 4000);
 
-// The geometric bound of a swing-by (issue 12): the best change of heliocentric speed
-// |V_p + V_out u| - |V_p + V_in| over every direction u within `cone_rad` of the incoming V_inf
-// (the bending achieved or allowed), for an outgoing excess speed V_out. minimise = true for the
-// largest decrease. The optimum lies on the cone's axis-to-(-/+V_p) great circle: u = -/+V_p
-// direction when the cone contains it, else the cone's edge nearest it.
+// The geometric bound of a swing-by (docs/validation.md, "Rosetta against its geometric bound"):
+// the best change of heliocentric speed |V_p + V_out u| - |V_p + V_in| over every direction u
+// within `cone_rad` of the incoming V_inf (the bending achieved or allowed), for an outgoing excess
+// speed V_out. minimise = true for the largest decrease. The optimum lies on the cone's
+// axis-to-(-/+V_p) great circle: u = -/+V_p direction when the cone contains it, else the cone's
+// edge nearest it.
 double speed_change_bound_mps(const Vec3& v_planet, const Vec3& v_inf_in, double v_inf_out, double cone_rad,
                               bool minimise);
 

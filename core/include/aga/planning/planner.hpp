@@ -135,7 +135,8 @@ struct PlannerResult {
 
 PlannerResult plan(const PlannerSettings& s);
 
-// Issue 15: the islands of `plan` one at a time, so that each can run as a task on any host.
+// The islands of `plan` one at a time, so that each can run as a task on any host (`island_tasks`,
+// docs/api.md `optimize`; docs/scale.md, "Fan-out").
 // evolve_island(s, k) is island k of plan(s) (seed s.seeds[k]) alone: its final population
 // evaluated, bit for bit what plan's island k holds; combine_islands joins the outcomes of
 // every island, in seed order, into plan's result (without wall_s).

@@ -23,8 +23,8 @@
 namespace aga::ephemeris {
 
 /// A state as the ephemeris serves it: core's state value (aga::State, [x y z vx vy vz] in m and
-/// m/s, in the frame asked for) beside what served it. Issue 11: one state type, so callers use
-/// `state` as it comes.
+/// m/s, in the frame asked for) beside what served it. Core and the ephemeris share one state
+/// type, so callers use `state` as it comes, without a conversion.
 struct SourcedState {
     aga::State state = aga::State::Zero();
     std::string source;  ///< "builtin" or the kernel file name(s) that served the segments
@@ -93,7 +93,8 @@ public:
     std::optional<RotationModel> rotation_model(int body) const;
     /// J2000 -> IAU_<body> (throws UnknownBodyError without a rotation model for the body).
     FrameTransform body_fixed(int body, double et_tdb_s) const;
-    /// J2000 -> body-equator inertial frame of CONTRACT.md frozen at `epoch_tdb_s`.
+    /// J2000 -> the planetocentric inertial frame of docs/api.md ("Conventions") frozen at
+    /// `epoch_tdb_s`.
     Eigen::Matrix3d body_equator_inertial(int body, double epoch_tdb_s) const;
     /// Resolves a frame name/id to a J2000 -> frame transform at `et` (rate zero for inertial).
     FrameTransform frame_transform(const std::string& frame, double et_tdb_s) const;
