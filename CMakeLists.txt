@@ -12,8 +12,9 @@ endif()
 option(AGA_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(AGA_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
-# Sanitizer builds (issue 13): -DAGA_SANITIZE=address,undefined or =thread instruments every
-# target; scripts/test.sh runs the unit tests of a separate build so (build-asan, build-tsan).
+# Sanitizer builds (docs/reliability.md, "Sanitizers"): -DAGA_SANITIZE=address,undefined or =thread
+# instruments every target; scripts/test.sh runs the unit tests of a separate build so (build-asan,
+# build-tsan).
 set(AGA_SANITIZE "" CACHE STRING "sanitizers for every target, e.g. address,undefined or thread")
 if(AGA_SANITIZE)
   add_compile_options(-fsanitize=${AGA_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all -g)

@@ -1,9 +1,10 @@
-// Google Benchmark: the integration method chosen by evidence (issue 17). For each guidance law
-// (constant bank, interpolated bank nodes, altitude hold, drag tracking) and each method in the
-// code, one Mars pass at the default tolerance 1e-10 with free steps: its time, its evaluations
-// and its error against a tight reference (RKF7(8), tolerance 1e-13, the same steps scheme) in
-// V-inf+ (m/s), velocity bending delta (deg) and the heat load (relative). docs/performance.md
-// states the accuracy asked for and the choice these figures made.
+// Google Benchmark: the integration method chosen by evidence (docs/performance.md, "The method
+// chosen by evidence"). For each guidance law (constant bank, interpolated bank nodes, altitude
+// hold, drag tracking) and each method in the code, one Mars pass at the default tolerance 1e-10
+// with free steps: its time, its evaluations and its error against a tight reference (RKF7(8),
+// tolerance 1e-13, the same steps scheme) in V-inf+ (m/s), velocity bending delta (deg) and the
+// heat load (relative). docs/performance.md states the accuracy asked for and the choice these
+// figures made.
 #include <benchmark/benchmark.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Issue 17, Monte Carlo and sweeps (figures in docs/performance.md, "Monte Carlo and sweeps"):
+// Monte Carlo and sweeps (figures and targets in docs/performance.md, "Monte Carlo and sweeps"):
 // - BM_MonteCarloMars/N: the guided Mars Monte Carlo of examples/montecarlo_mars_drag_tracking.json
 //   (drag tracking, five dispersions) with N samples on 2 threads, samples not kept, as `aga run`
 //   runs it (target: 10,000 samples in 15 s on the 2 cores).

@@ -1,11 +1,13 @@
 // The `patch` job end to end through the API (validation, targeting, GA and AGA passes,
-// heliocentric patching): issue 7's target is under 50 ms with a given control.
+// heliocentric patching): the target is under 50 ms with a given control (docs/patch.md,
+// "Performance").
 //   BM_PatchRosetta...         the model cached (a daemon's second job on the same vehicle)
 //   BM_PatchRosettaColdModel   the process-wide waverider cache cleared before every run: what
 //                              `aga run` pays (mesh, properties, the database cells the passes
-//                              read; issue 17: the whole run <= 30 ms)
-//   BM_WaveriderAllCells       the same model with every database cell computed (what the build
-//                              cost before the tables were filled on demand; the aerodb job)
+//                              read; target: the whole run <= 30 ms, docs/performance.md,
+//                              "Start-up")
+//   BM_WaveriderAllCells       the same model with every database cell computed (what a table
+//                              filled up front costs, as the aerodb job fills it)
 #include <benchmark/benchmark.h>
 
 #include <fstream>

@@ -5,10 +5,10 @@
 //                              run it alone with --benchmark_filter=FullRun)
 //   BM_PlannerScheduleReplay/G the CPU time of every island step of the full run's 4 islands
 //                              (G generations each, an island per thread; 300 is the full
-//                              run: minutes), replayed on 2 threads with the
-//                              per-generation barrier of the old runner and with the barrier-free
-//                              one: the makespans and speed-ups as counters (load-independent, as
-//                              they use each step's own CPU time)
+//                              run: minutes), replayed on 2 threads with a per-generation
+//                              barrier and without one (the island runner's scheduler): the
+//                              makespans and speed-ups as counters (load-independent, as they
+//                              use each step's own CPU time)
 //   BM_PlannerGenerationRk4, BM_PlannerFullRunRk4, BM_PlannerScheduleReplayRk4/G
 //                              the same with RK4(3) (IntegratorMethod::rk4)
 //   BM_PlannerMethodsAgree/G   one island, G generations, RKF4(5) and RK4(3): their answers' gaps
@@ -39,8 +39,9 @@ json mars_9kms() {
     return json::parse(in);
 }
 
-// method: the example's RKF7(8) (as before issue 17), "rkf45", the default chosen by evidence, or
-// "rk4", RK4(3) on the instants (set in the core's settings: the spec reader offers it or not).
+// method: "rkf78", the RKF7(8) examples/mars_9kms.json names (the baseline of the planner figures
+// in docs/performance.md), "rkf45", the default chosen by evidence, or "rk4", RK4(3) on the
+// instants (set in the core's settings: the spec reader offers it or not).
 aga::planning::PlannerSettings planner(std::size_t generations, std::size_t islands,
                                        const std::string& method = "rkf78") {
     json spec = mars_9kms()["spec"];
@@ -158,11 +159,11 @@ double thread_cpu_s() {
     return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-// Makespan of `steps[k][g]` (island k, step g: CPU seconds) on `threads` threads. With the
-// barrier (the runner before issue 17): every island's step g ends before any step g + 1
-// starts, a free thread taking the next island in order. Without (the current runner): a free
-// thread takes the idle island with the fewest steps done, as the scheduler in
-// core/src/planning/module/pagmo_islands.cpp does.
+// Makespan of `steps[k][g]` (island k, step g: CPU seconds) on `threads` threads. With the barrier
+// (every island waits for the others at each generation, the baseline the replay compares with):
+// every island's step g ends before any step g + 1 starts, a free thread taking the next island in
+// order. Without: a free thread takes the idle island with the fewest steps done, as the scheduler
+// in core/src/planning/module/pagmo_islands.cpp does.
 double makespan(const std::vector<std::vector<double>>& steps, std::size_t threads, bool barrier) {
     const std::size_t n = steps.size(), g_count = steps.front().size();
     if (barrier) {

@@ -3,11 +3,11 @@
 // server: AGA_BENCH_PG_URI=postgresql://... (scripts/pg-local.sh start DIR prints one; note
 // its cluster runs with fsync off). Figures: docs/scale.md.
 //
-// Issue 15, the cost per task of a fanned-out job (a sweep's case, a Monte Carlo chunk): the
-// worker's claim_work (which older: a job or a task; then the claim with its lease), one task
-// lease renewal and finish_task with a small result; the submission of the job with its tasks is
-// shared by 200 tasks and counted in. Counters claim_ms, renew_ms, finish_ms, submit_ms split the
-// wall time per task by call.
+// The cost per task of a fanned-out job (a sweep's case, a Monte Carlo chunk; docs/scale.md,
+// "Fan-out"): the worker's claim_work (which older: a job or a task; then the claim with its
+// lease), one task lease renewal and finish_task with a small result; the submission of the job
+// with its tasks is shared by 200 tasks and counted in. Counters claim_ms, renew_ms, finish_ms,
+// submit_ms split the wall time per task by call.
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 

@@ -1,4 +1,4 @@
-// Studies (issue 14): a 20 x 20 Earth -> Mars window of `patch` cases with a given control
+// Studies (docs/studies.md): a 20 x 20 Earth -> Mars window of `patch` cases with a given control
 // (target: under 30 s on this 2-core machine) and the corridor of the Rosetta arrival (under
 // 2 s), both in-process on 2 threads as `aga run` runs them. Figures in docs/performance.md.
 #include <benchmark/benchmark.h>

@@ -6,7 +6,8 @@ copies of a CPU-bound example job (a `compare` of the Mars 9 km/s pass by defaul
 from the first submission to the last job finished.
 
 With SWEEP=1 the JOBS runs are the cases of one `sweep` over the example's entry flight-path
-angle (-10.8 to -11.2 degrees), submitted once through host 0: the hosts share its tasks (issue 15).
+angle (-10.8 to -11.2 degrees), submitted once through host 0: the hosts share its tasks
+(docs/scale.md, "Fan-out").
 
 usage: [SWEEP=1] bench/scale_throughput.py [AGAD] [JOBS] [EXAMPLE]   (run from the repository root)
 """

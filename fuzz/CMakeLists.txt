@@ -1,7 +1,8 @@
-# Fuzz targets of the parsers and of agad's HTTP request path (issue 13; docs/reliability.md). With clang and -DAGA_FUZZ=ON each
-# is a libFuzzer binary (fuzz_NAME) with ASan + UBSan, run by scripts/fuzz.sh NAME SECONDS; with
-# any compiler each also builds as fuzz_NAME_replay, which runs saved inputs (the regression
-# ctests: fuzz/regressions/NAME/, the crashing inputs found so far, and the seed corpus).
+# Fuzz targets of the parsers and of agad's HTTP request path (docs/reliability.md, "Fuzzing"). With
+# clang and -DAGA_FUZZ=ON each is a libFuzzer binary (fuzz_NAME) with ASan + UBSan, run by
+# scripts/fuzz.sh NAME SECONDS; with any compiler each also builds as fuzz_NAME_replay, which runs
+# saved inputs (the regression ctests: fuzz/regressions/NAME/, the crashing inputs found so far, and
+# the seed corpus).
 set(AGA_FUZZ_TARGETS job_json spk text_kernel csv mesh http)
 set(AGA_FUZZ_LIBS_job_json aga::api)
 set(AGA_FUZZ_LIBS_spk aga::ephemeris)

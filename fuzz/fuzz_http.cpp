@@ -1,8 +1,8 @@
-// The HTTP request path of agad (issue 13): each input is sent, as the bytes of one connection, to
-// a real aga::server::Service listening on 127.0.0.1 (its handlers are private to the service, so
-// the public way in is a socket). The service runs in this process, so libFuzzer sees the coverage
-// of cpp-httplib's parser, the guarded poller, the routes, the validation and the store, and a
-// crash or sanitizer report in any of their threads ends the run.
+// The HTTP request path of agad (docs/reliability.md, "Fuzzing"): each input is sent, as the bytes
+// of one connection, to a real aga::server::Service listening on 127.0.0.1 (its handlers are
+// private to the service, so the public way in is a socket). The service runs in this process, so
+// libFuzzer sees the coverage of cpp-httplib's parser, the guarded poller, the routes, the
+// validation and the store, and a crash or sanitizer report in any of their threads ends the run.
 //
 // An input is a raw request: its head up to the first blank line, then its body. When the head
 // declares neither Content-Length nor Transfer-Encoding, a Content-Length for the body is added

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Sanitizer runs of the unit tests (issue 13; docs/reliability.md), part of scripts/test.sh.
+# Sanitizer runs of the unit tests (docs/reliability.md, "Sanitizers"), part of scripts/test.sh.
 #   scripts/sanitize.sh asan   # -DAGA_SANITIZE=address,undefined in build-asan: core and ephemeris
 #                              # unit tests (+ the api tests with AGA_SANITIZE_FULL=1)
 #   scripts/sanitize.sh tsan   # -DAGA_SANITIZE=thread in build-tsan: the SQLite store's conformance

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Soak and crash loop against a real agad (issue 13; docs/reliability.md).
+"""Soak and crash loop against a real agad (docs/reliability.md, "Soak and crash loops").
 
 Clients submit short sleep jobs (some failing, some with Idempotency-Keys), poll, cancel and
 purge for SECONDS while agad is SIGKILLed and restarted at random intervals (--kill-every S on

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds in Release, and runs every test (C++ and Python) through CTest;
-# then the sanitizer builds of issue 13 (scripts/sanitize.sh, docs/reliability.md): ASan + UBSan of
-# the core, ephemeris and api unit tests, ThreadSanitizer of the store and server tests. Each is a
-# build of its own (build-asan, build-tsan), one after the other; a sanitizer report fails the run.
-# AGA_SANITIZE_TESTS=0 skips them (a quick local run).
+# then the sanitizer builds (scripts/sanitize.sh; docs/reliability.md, "Sanitizers"): ASan + UBSan
+# of the core, ephemeris and api unit tests, ThreadSanitizer of the store and server tests. Each is
+# a build of its own (build-asan, build-tsan), one after the other; a sanitizer report fails the
+# run. AGA_SANITIZE_TESTS=0 skips them (a quick local run).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$here/scripts/setup.sh"

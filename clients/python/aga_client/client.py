@@ -282,7 +282,7 @@ class Client:
         self.wait(job_id, timeout=timeout, progress=progress)
         return self.result(job_id)
 
-    # -- studies (issue 14): many jobs at once, tables --------------------------------------
+    # -- studies (docs/studies.md): many jobs at once, tables ------------------------------
     def submit_many(self, jobs, idempotency_keys=None):
         """Submits a list of job documents in one request (POST /v1/jobs:batch) and returns
         their ids in order. All are validated first: one invalid job is an AgaError 400 whose

@@ -1,4 +1,5 @@
-"""GET /v1/results: name_prefix, cursor pagination, inputs, and unknown parameters (issue 16)."""
+"""GET /v1/results: name_prefix, cursor pagination, inputs, and unknown parameters (docs/api.md,
+"Routes"; docs/service.md, "Result rows")."""
 import json
 import unittest
 import urllib.error

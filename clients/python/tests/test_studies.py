@@ -1,5 +1,5 @@
-"""The pipeline helpers (issue 14) against a real agad: batch submission, waiting for many,
-a sweep's table as rows, dicts, CSV and (when installed) pandas."""
+"""The pipeline helpers (docs/studies.md, "Sweep") against a real agad: batch submission, waiting
+for many, a sweep's table as rows, dicts, CSV and (when installed) pandas."""
 import io
 import unittest
 
