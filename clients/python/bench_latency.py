@@ -33,7 +33,7 @@ def main():
     with open(args.job, encoding="utf-8") as f:
         job = json.load(f)
     if job.get("type") == "compare":
-        job["type"] = "simulate"  # one pass: the smallest job the contract has
+        job["type"] = "simulate"  # one pass: the smallest job of docs/api.md
     c = Client(args.url, token=args.token)
     total, run = [], []
     for _ in range(args.n):

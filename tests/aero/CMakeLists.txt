@@ -1,4 +1,4 @@
-# Aerodynamics (issue 4): geometry, panel methods, databases, the aerodb job.
+# Aerodynamics (docs/aerodynamics.md): geometry, panel methods, databases, the aerodb job.
 aga_add_test(aga_aero_tests
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/test_mesh.cpp

@@ -1,4 +1,5 @@
-// The `aerodb` job and the vehicle.aerodynamics "waverider" parser (issue 4, CONTRACT.md `aerodb`).
+// The `aerodb` job and the vehicle.aerodynamics "waverider" parser (docs/api.md, `aerodb` and
+// `vehicle`; docs/aerodynamics.md).
 #include <gtest/gtest.h>
 
 #include <cstdio>

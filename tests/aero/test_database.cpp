@@ -1,4 +1,5 @@
-// Databases, the run-time bridging model and its cache (issue 4), and Table 4.1's qualitative result.
+// Databases, the run-time bridging model and its cache (docs/aerodynamics.md, "Run-time model"),
+// and Table 4.1's qualitative result.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -205,8 +206,8 @@ TEST(WaveriderModel, Table41ConfigurationsInContinuum) {
 }
 
 TEST(WaveriderModel, Configuration1DatabaseIsFast) {
-    // Issue 4 performance: 41 alpha x 20 Mach on >= 2000 panels in under 1 s (Release); checked
-    // with slack here (shared CI machine), the figure is printed.
+    // The target (docs/aerodynamics.md, "Performance"): 41 alpha x 20 Mach on >= 2000 panels in
+    // under 1 s (Release); checked with slack here (shared CI machine), the figure is printed.
     WaveriderSettings s;
     s.geometry = table_4_1_configuration(1);
     const auto t0 = std::chrono::steady_clock::now();

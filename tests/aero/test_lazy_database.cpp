@@ -1,5 +1,5 @@
-// Tables filled on demand (issue 17, aga/aero/lazy_database.hpp): a waverider model computes only
-// the cells its look-ups read, each equal to the eager tabulation's value bit for bit, from any
+// Tables filled on demand (aga/aero/lazy_database.hpp): a waverider model computes only the cells
+// its look-ups read, each equal bit for bit to the value of a table filled up front, from any
 // number of threads.
 #include <gtest/gtest.h>
 

@@ -1,5 +1,6 @@
-// Geometry verification (issue 4): Starkey-Lewis waverider Eqs. (4.2)-(4.5), Table 4.1, mesh
-// topology for SPARTA (Appendix A) and the area/volume integrals against analytic shapes.
+// Geometry verification (docs/aerodynamics.md, "Verification"): Starkey-Lewis waverider
+// Eqs. (4.2)-(4.5), Table 4.1, mesh topology for SPARTA (Appendix A) and the area/volume integrals
+// against analytic shapes.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,4 +1,5 @@
-// Panel-method verification (issue 4): Eqs. (4.6)-(4.16) against closed-form results.
+// Panel-method verification (docs/aerodynamics.md, "Panel methods"): Eqs. (4.6)-(4.16) against
+// closed-form results.
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>

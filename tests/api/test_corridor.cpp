@@ -1,5 +1,5 @@
-// The `corridor` job (issue 14): every boundary within 0.01 deg of a brute-force scan of the
-// same passes, with the right cause, and the feasible band between them.
+// The `corridor` job (docs/studies.md, "Corridor"): every boundary within 0.01 deg of a brute-force
+// scan of the same passes, with the right cause, and the feasible band between them.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -20,8 +20,8 @@ json mars_spec() {
     return spec;
 }
 
-// The brute-force side: simulate jobs on a 0.01-deg grid, read as the issue defines the
-// outcomes and limits, and every change between neighbours (at their midpoint).
+// The brute-force side: simulate jobs on a 0.01-deg grid, read as docs/studies.md ("Corridor")
+// defines the outcomes and limits, and every change between neighbours (at their midpoint).
 struct Brute {
     std::vector<std::pair<double, std::string>> changes;  // (fpa, what changed)
 };

@@ -1,11 +1,12 @@
-// Issue 13 ("nothing heavy in the HTTP threads"): agad validates a POST under DeferModelBuilds, so
-// a waverider that is not cached is not built in the HTTP thread; a job that fans out into tasks
-// (sweep, Monte Carlo chunks, optimize and patch islands) gets its tasks from that validation
-// (server/src/job_routes.cpp, submit_request). These tests hold the promise that makes this safe:
-// the tasks made without the model are, once each is validated with the model built (as every
-// task is before it runs), the tasks made with it -- so they fly the same passes -- and making
-// them built nothing. The waverider flies at its maximum L/D, the one value only the built model
-// knows (before, the deferred tasks carried a stand-in angle there).
+// Nothing heavy runs in agad's HTTP threads (docs/reliability.md, "HTTP: slow clients and oversized
+// bodies"): agad validates a POST under DeferModelBuilds, so a waverider that is not cached is not
+// built in the HTTP thread; a job that fans out into tasks (sweep, Monte Carlo chunks, optimize and
+// patch islands) gets its tasks from that validation (server/src/job_routes.cpp, submit_request).
+// These tests hold the promise that makes this safe: the tasks made without the model are, once
+// each is validated with the model built (as every task is before it runs), the tasks made with it
+// -- so they fly the same passes -- and making them built nothing. The waverider flies at its
+// maximum L/D, the one value only the built model knows, so a deferred task that carried a stand-in
+// angle there would fly a different pass.
 #include <gtest/gtest.h>
 
 #include "aga/api/aero_json.hpp"

@@ -1,7 +1,7 @@
-// Issue 15: jobs that fan out into tasks any agad host may lease -- Monte Carlo chunks of
-// samples, optimize islands, the islands of a patch's embedded optimisation. Here, in-process:
-// the task documents a spec expands to, their bad inputs, and that running the tasks one by one
-// and aggregating gives the result of the whole run (the daemon tests in
+// Jobs that fan out into tasks any agad host may lease (docs/scale.md, "Fan-out") -- Monte Carlo
+// chunks of samples, optimize islands, the islands of a patch's embedded optimisation. Here,
+// in-process: the task documents a spec expands to, their bad inputs, and that running the tasks
+// one by one and aggregating gives the result of the whole run (the daemon tests in
 // tests/server/test_sweep_daemon.cpp and tests/server/multihost_test.py do it through agad).
 #include <gtest/gtest.h>
 

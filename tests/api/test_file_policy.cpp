@@ -1,5 +1,6 @@
-// The file policy of issue 13: which files a spec may name, and that no answer leaks a file's
-// content or whether a path outside the data folder exists.
+// The file policy (docs/service.md, "Files named by a spec"): which files a spec may name, and that
+// no answer leaks a file's content or whether a path outside the data folder exists, since a spec
+// POSTed to agad is written by a remote client.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>

@@ -1,4 +1,4 @@
-// Jobs end to end in-process, and the `aga` command line's exit codes (CONTRACT.md Programs).
+// Jobs end to end in-process, and the `aga` command line's exit codes (docs/api.md, "Programs").
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,5 +1,6 @@
-// The `sweep` job in-process (issue 14): its table equals the cases run one by one, axes expand
-// as documented (grid, zip, count, step, epochs), and bad axes are errors naming the field.
+// The `sweep` job in-process (docs/studies.md, "Sweep"): its table equals the cases run one by one,
+// axes expand as documented (grid, zip, count, step, epochs), and bad axes are errors naming the
+// field.
 #include <gtest/gtest.h>
 
 #include <fstream>

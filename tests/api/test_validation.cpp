@@ -1,4 +1,4 @@
-// Invalid jobs name the field and the allowed range (CONTRACT.md error document `field`).
+// Invalid jobs name the field and the allowed range (docs/api.md, "The error document", `field`).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -41,7 +41,7 @@ std::string rejected_field(const json& job, std::string* message = nullptr) {
 TEST(Validation, TheContractExampleIsAcceptedAndDefaultsAreFilledIn) {
     const json v = aga::api::validate_job(base_job());
     EXPECT_EQ(v["spec"]["integrator"]["method"],
-              "rkf45");  // by evidence since issue 17 (docs/performance.md)
+              "rkf45");  // chosen by evidence (docs/performance.md)
     EXPECT_EQ(v["spec"]["integrator"]["steps"], "free");
     EXPECT_EQ(v["spec"]["integrator"]["guidance_interval_s"], 0.25);
     EXPECT_EQ(v["spec"]["atmosphere"]["model"], "exponential");

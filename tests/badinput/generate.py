@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
-"""Generates the bad-input corpus (issue 13) once; the cases are committed under cases/.
+"""Generates the bad-input corpus (docs/reliability.md, "Bad-input corpus") once; the cases are
+committed under cases/.
 
 Every case is invalid by construction, so the expected outcome does not come from agad:
   * type confusion: a number replaced by a string, a string by an object, a boolean by a string,
     an array by a string, an object by a number, at every leaf of every example's spec;
   * an unknown key added to every object of the spec;
-  * the issue's reproducers and hand-written bodies (malformed JSON, deep nesting, server paths,
+  * known attacks on a daemon and hand-written bodies (malformed JSON, deep nesting, server paths,
     meaningless magnitudes, unbounded counts).
 Each file holds one request body; run_corpus.py posts them to a real agad and checks each is
 answered 4xx with an error that names a field (malformed_* cases: 400 malformed_json, no field).
@@ -110,7 +111,8 @@ def main():
         mut(d["spec"])
         return json.dumps(d)
 
-    # Meaningless magnitudes (issue 13 item 4) at every state and vehicle number.
+    # Meaningless magnitudes, which would make a run never end (docs/service.md, "Runs that never
+    # end"), at every state and vehicle number.
     for key in ["altitude_m", "velocity_mps", "latitude_deg", "longitude_deg", "flight_path_angle_deg",
                 "heading_deg"]:
         for v in [5e-324, 1e308, -1e308, 1e-300]:
@@ -125,7 +127,7 @@ def main():
                    ("max_time_s", -1.0), ("output_interval_s", 0.0)]:
         cases.append((f"simulate_integrator_{key}_{v:g}",
                       sim(lambda s, key=key, v=v: s.setdefault("integrator", {}).__setitem__(key, v))))
-    # Server files named by a spec (issue 13 items 1-2), each key family.
+    # Server files named by a spec (docs/service.md, "Files named by a spec"), each key family.
     for path in ["/dev/zero", "/etc/passwd", "/proc/self/maps", "../../etc/shadow", "/tmp"]:
         cases.append((f"simulate_aero_table_file_{slug((path,))}",
                       sim(lambda s, path=path: s["vehicle"].__setitem__("aerodynamics", {"model": "table", "file": path}))))
@@ -133,7 +135,7 @@ def main():
                       sim(lambda s, path=path: s.__setitem__("atmosphere", {"model": "tabulated", "file": path}))))
         cases.append((f"aerodb_mesh_path_{slug((path,))}", json.dumps(
             {"type": "aerodb", "spec": {"geometry": {"type": "mesh", "path": path, "reference_area_m2": 1, "length_m": 1}}})))
-    # Unbounded counts (issue 13 item 5).
+    # Unbounded counts (docs/service.md, "Work per job").
     mc = json.load(open(os.path.join(ROOT, "examples", "montecarlo_mars_steep_entry.json")))
     for v in [10**6, 10**9, -5, 0]:
         d = json.loads(json.dumps(mc)); d["spec"]["samples"] = v

@@ -35,8 +35,9 @@ SimulationSettings mars_settings(double speed, double fpa_deg, bool j2) {
 
 TEST(GravityAssist, EnergyAndAngularMomentumAreConservedWithoutDragAndJ2) {
     // The seed's fixed instants (0.25 s steps, far below what the tolerance needs), and free steps
-    // (issue 17) at a tolerance 100 times tighter: free steps at 1e-10 take some ten steps of up to a
-    // minute, each allowed 1e-10 relative, and conserve E and h to 5e-10.
+    // (docs/api.md, `integrator` `steps`) at a tolerance 100 times tighter: free steps at 1e-10
+    // take some ten steps of up to a minute, each allowed 1e-10 relative, and conserve E and h to
+    // 5e-10.
     for (const auto& [mode, tol] :
          {std::pair{StepMode::guidance_instants, 1e-10}, std::pair{StepMode::free, 1e-12}}) {
         SimulationSettings s = mars_settings(9000.0, -14.0, false);

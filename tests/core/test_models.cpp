@@ -117,8 +117,9 @@ TEST(Ellipsoid, GeodeticAltitudeByHand) {
             }
         }
     }
-    // The issue's figure: Jupiter's 1-bar level at 30 deg (geocentric) latitude is ~1,250 km below
-    // the equatorial sphere, and at Mars' pole the ellipsoid is 20 km inside the equatorial sphere.
+    // The figure of docs/models.md ("Altitude reference"): Jupiter's 1-bar level at 30 deg
+    // (geocentric) latitude is ~1,250 km below the equatorial sphere, and at Mars' pole the
+    // ellipsoid is 20 km inside the equatorial sphere.
     const double lat = 30.0 * constants::deg;
     const double r30 = radius_at_altitude_m(
         [&] {
@@ -179,8 +180,9 @@ TEST(ThirdBodies, TaylorExpansionMatchesTwoBodyMotionToThirdOrder) {
     EXPECT_EQ(fixed.position_m(1e4), ts.position_m);
 }
 
-// The equations of motion take the density once and pass it to properties_with_density (issue 17):
-// the free stream must be properties() bit for bit, inside and outside a table.
+// The equations of motion take the density once and pass it to properties_with_density (one
+// exponential per density, docs/performance.md): the free stream must be properties() bit for bit,
+// inside and outside a table, so that the saving cannot change a result.
 TEST(Atmosphere, PropertiesWithDensityAreThePropertiesBitForBit) {
     AtmosphereSettings s = mars_exponential_settings();
     const auto expo = make_atmosphere(s);

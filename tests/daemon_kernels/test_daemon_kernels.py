@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """agad --kernels: a job asking for the Sun is served by the loaded SPK, and names it; a missing
 kernel or a FIFO stops the start-up at once (exit 2, naming it); a kernel whose Chebyshev
-coefficients are NaN fails a Sun-perturbed job with an error naming the file (issue 13: it gave a
-"succeeded" result with null states)."""
+coefficients are NaN fails a Sun-perturbed job with an error naming the file (not a "succeeded"
+result with null states)."""
 import json, math, os, struct, subprocess, sys, tempfile, time, urllib.error, urllib.request
 
 from agad_process import Agad

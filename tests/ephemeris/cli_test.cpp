@@ -107,8 +107,8 @@ TEST(Cli, KernelsOfAMetaKernel) {
 }
 
 TEST(Cli, KernelsWithANonUtf8SegmentName) {
-    // Issue 13: `aga kernels` aborted (nlohmann type_error.316) on a DAF segment name holding a
-    // byte that is not UTF-8; the name is listed with the byte escaped as \xHH.
+    // A DAF segment name holding a byte that is not UTF-8 would make `aga kernels` abort (nlohmann
+    // type_error.316 when the JSON is written); the name is listed with the byte escaped as \xHH.
     const std::string source = aga_test::kernel("de430sub.bsp");
     std::ifstream in(source, std::ios::binary);
     std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

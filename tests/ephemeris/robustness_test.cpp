@@ -164,8 +164,8 @@ void put_double(std::string& data, std::int64_t word, double v) {
 }  // namespace
 
 TEST(Robustness, NonFiniteOrHugeCoefficientsAreAnErrorNotANullState) {
-    // Issue 13 item 7: NaN/Inf/1e308 Chebyshev coefficients gave null states and a "succeeded"
-    // patch with null deltas.
+    // NaN/Inf/1e308 Chebyshev coefficients must be an error naming the file, not null states and a
+    // "succeeded" patch with null deltas.
     for (const double bad : {std::nan(""), HUGE_VAL, 1e308, -1e200}) {
         SCOPED_TRACE(bad);
         const std::string path =
@@ -189,7 +189,7 @@ TEST(Robustness, NonFiniteOrHugeCoefficientsAreAnErrorNotANullState) {
 }
 
 TEST(Robustness, NonAsciiSegmentNamesAreEscaped) {
-    // Issue 13 item 7: `aga kernels` aborted (nlohmann type_error.316) on a non-UTF-8 name byte.
+    // A non-UTF-8 name byte would make `aga kernels` abort (nlohmann type_error.316): it is escaped.
     std::string name0;
     const std::string path = edited_copy("aga_eph_bad_name.bsp", [&](std::string& d, const SpkFile& f) {
         name0 = f.segments()[0].name;
@@ -208,7 +208,7 @@ TEST(Robustness, NonAsciiSegmentNamesAreEscaped) {
 }
 
 TEST(Robustness, AFifoIsRefusedWithoutBlocking) {
-    // Issue 13 item 7: a FIFO as --kernels blocked agad's start-up (the open waits for a writer).
+    // A FIFO as --kernels would block agad's start-up (the open waits for a writer): it is refused.
     const std::string fifo = (std::filesystem::temp_directory_path() / "aga_eph_fifo.bsp").string();
     std::filesystem::remove(fifo);
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);

@@ -1,9 +1,10 @@
-# Golden documents (issue 11): every example in examples/ run with `aga run` and compared with the
-# result document recorded before the refactor (tests/golden/README.md). One test per example;
-# the examples that take minutes carry the label golden_slow and run in scripts/test.sh's second
-# ctest invocation.
+# Golden documents (tests/golden/README.md): every example in examples/ run with `aga run` and
+# compared with its recorded result document, so that moving code cannot change a result unnoticed.
+# One test per example; the examples that take minutes carry the label golden_slow and run in
+# scripts/test.sh's second ctest invocation.
 set(AGA_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR})
-# Not a cache variable: a build tree configured before the fixtures moved must not keep the old folder.
+# Not a cache variable, so that the path always follows the source tree: a cached value would keep
+# a stale folder in an existing build tree.
 set(AGA_GOLDEN_KERNELS "${AGA_TEST_DATA_DIR}/kernels")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${AGA_GOLDEN_DIR}/manifest.json)
 file(READ ${AGA_GOLDEN_DIR}/manifest.json golden_manifest)

@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """Golden-document test: run one example with `aga run` and compare its result document with the
-one recorded before the refactor of issue 11 (tests/golden/documents/NAME.json).
+recorded one (tests/golden/documents/NAME.json).
 
-Numbers are compared exactly (the refactor must not change a result) unless the manifest gives
-the example a `rel_tol` (where the order of evaluation legitimately changes). Keys listed in
-EXCLUDED hold values that differ from run to run or machine to machine and are not results.
+Numbers are compared exactly (moving code between layers must not change a result) unless the
+manifest gives the example a `rel_tol` (where the order of evaluation legitimately changes). Keys
+listed in EXCLUDED hold values that differ from run to run or machine to machine and are not
+results.
 
   golden.py check  --aga AGA --examples DIR --documents DIR --manifest FILE --kernel-dir DIR NAME
   golden.py record --aga AGA --examples DIR --documents DIR --manifest FILE --kernel-dir DIR [NAME...]
@@ -159,8 +160,8 @@ def main():
             recorded = json.load(f)
         rel_tol = float(entry.get("rel_tol", 0.0))
         diffs = []
-        # added_keys_pending: the document predates keys main added (it was not re-recorded at the
-        # merge, see the entry's reason); the new keys are listed, every recorded one must match.
+        # added_keys_pending: the document was recorded before keys were added to the results (see
+        # the entry's reason); the new keys are listed, every recorded one must match.
         pending = entry.get("added_keys_pending")
         added = [] if pending else None
         compare(recorded, doc, rel_tol, "", diffs, added)

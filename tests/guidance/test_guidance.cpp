@@ -48,8 +48,9 @@ TEST(NodeControl, ConstantNodesEqualTheConstantController) {
         summary({{"type", "nodes"}, {"bank_deg", {180, 180, 180}}, {"reversal", {{"mode", "none"}}}});
     const json b = summary({{"type", "constant"}, {"bank_deg", 180}});
     EXPECT_EQ(a["exit_reason"], b["exit_reason"]);
-    // The constant controller takes free steps (issue 17), the node law a step per instant: the two
-    // agree to the integrator's accuracy (1e-9 relative), no longer bit for bit.
+    // The constant controller takes free steps (docs/api.md, `integrator` `steps`), the node law a
+    // step per instant: the two step sequences differ, so they agree to the integrator's accuracy
+    // (1e-9 relative), not bit for bit.
     const double bend = b["atmospheric_bending_deg"].get<double>(), g = b["max_g_load"].get<double>();
     EXPECT_NEAR(a["atmospheric_bending_deg"].get<double>(), bend, 1e-9 * bend);
     EXPECT_NEAR(a["max_g_load"].get<double>(), g, 1e-9 * g);

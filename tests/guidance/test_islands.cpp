@@ -1,6 +1,7 @@
-// The island runner (aga/planning/islands.hpp) without a barrier between steps (issue 17): an
-// island's outcome depends on its seed only -- not on the thread count nor on how long the other
-// islands' steps take -- and the callbacks keep their order and meaning.
+// The island runner (aga/planning/islands.hpp) without a barrier between steps, so that a free
+// thread never waits for a slow island (bench/bench_planner.cpp's schedule replay): an island's
+// outcome depends on its seed only -- not on the thread count nor on how long the other islands'
+// steps take -- and the callbacks keep their order and meaning.
 #include <gtest/gtest.h>
 
 #include <atomic>

@@ -216,10 +216,11 @@ TEST(Optimize, AltitudeHoldLaw) {
     EXPECT_EQ(field_of(mod), "spec.modulate_alpha");
 }
 
-// constraints.min_v_inf_out_mps and max_heat_load_j_cm2 (issue 12: bending compared at kept
-// energy). The unconstrained run is feasible; a least V_inf+ above every pass's (here above the
-// arrival's own V_inf) or a heat load below every pass's makes the chosen solution infeasible;
-// half the unconstrained solution's V_inf+ leaves a feasible solution that keeps at least that.
+// constraints.min_v_inf_out_mps and max_heat_load_j_cm2, which compare designs at kept energy and
+// load (docs/guidance.md, "Planner"). The unconstrained run is feasible; a least V_inf+ above every
+// pass's (here above the arrival's own V_inf) or a heat load below every pass's makes the chosen
+// solution infeasible; half the unconstrained solution's V_inf+ leaves a feasible solution that
+// keeps at least that.
 TEST(Optimize, VInfOutAndHeatLoadConstraints) {
     const json free_run = aga::api::run_job(optimize_job()).result;
     ASSERT_TRUE(free_run["summary"]["feasible"].get<bool>());

@@ -1,6 +1,6 @@
-// The `patch` job (issue 7): Rosetta at Mars from the seed's Table 8.1 (J.R. Hess, Aerogravity
-// assists, TU Delft, Section 8.1), with the built-in ephemeris and the DE405 fixture; the other
-// arrival kinds; errors that name the field; exports.
+// The `patch` job (docs/patch.md): Rosetta at Mars from the seed's Table 8.1 (J.R. Hess,
+// Aerogravity assists, TU Delft, Section 8.1), with the built-in ephemeris and the DE405 fixture;
+// the other arrival kinds; errors that name the field; exports.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -459,12 +459,12 @@ TEST(PatchJob, EmbeddedOptimisationOfAnAltitudeHold) {
     EXPECT_EQ(field_of(bad).rfind("spec.optimize.law", 0), 0u) << field_of(bad);
 }
 
-// The embedded optimisation scores a candidate with the heliocentric speed the result reports: V_inf+
-// at infinity (issue 12), not the osculating V_inf+ at the exit. With the g and heat-flux limits
-// out of reach the chosen pass has no penalty, so its objective value is its reported speed.
-// Ulysses at Jupiter checks a targeted entry (the entry angle optimised), Rosetta flown from its
-// given entry state the other branch of patch::patched_v_inf_out_mps; the osculating objective
-// this replaces was 0.32 and 3.5 m/s off these two passes' reported speeds.
+// The embedded optimisation scores a candidate with the heliocentric speed the result reports:
+// V_inf+ at infinity (docs/patch.md, `patching`), not the osculating V_inf+ at the exit. With the g
+// and heat-flux limits out of reach the chosen pass has no penalty, so its objective value is its
+// reported speed. Ulysses at Jupiter checks a targeted entry (the entry angle optimised), Rosetta
+// flown from its given entry state the other branch of patch::patched_v_inf_out_mps; an osculating
+// objective would be 0.32 and 3.5 m/s off these two passes' reported speeds (docs/patch.md).
 TEST(PatchJob, EmbeddedObjectiveIsTheReportedHeliocentricSpeed) {
     json u = example("patch_ulysses_jupiter_optimize.json");
     u["spec"]["optimize"].update({{"objective", "min_heliocentric_speed"},

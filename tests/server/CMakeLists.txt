@@ -31,8 +31,8 @@ if(TARGET agad)
   # About 1 min on an idle machine; 5 min measured with three other builds and tests sharing the cores.
   set_tests_properties(multihost_postgresql PROPERTIES TIMEOUT 900)
 
-  # Issue 13: the committed bad-input corpus (tests/badinput, generate.py) posted to a real agad:
-  # every case a 4xx naming its field, no 5xx, no crash.
+  # The committed bad-input corpus (tests/badinput, generate.py; docs/reliability.md) posted to a
+  # real agad: every case a 4xx naming its field, no 5xx, no crash.
   add_test(NAME bad_input_corpus
     COMMAND python3 ${PROJECT_SOURCE_DIR}/tests/badinput/run_corpus.py $<TARGET_FILE:agad>)
   set_tests_properties(bad_input_corpus PROPERTIES TIMEOUT 300)

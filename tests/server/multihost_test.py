@@ -52,7 +52,7 @@ def can_use_netns():
 
 def remove_stale_namespaces():
     """Namespaces left by runs of this test that were killed before their teardown (named after
-    the run's PID, which no longer exists): their veth pairs would keep an address of the subnet."""
+    the run's PID, whose process has exited): their veth pairs would keep an address of the subnet."""
     listing = sh("ip", "netns", "list", check=False).stdout.split()
     for name in listing:
         if name.startswith("aga") and "h" in name[3:]:
@@ -296,8 +296,8 @@ def main():
         if stopped is None or stopped > 2.0:
             failures.append(f"cross-host cancellation took {stopped} s (limit 2 s)")
 
-        # Monte Carlo chunks as tasks on every host (issue 15): compared below with the same
-        # spec run whole (no chunks) on one host.
+        # Monte Carlo chunks as tasks on every host (docs/scale.md, "Fan-out"): compared below with
+        # the same spec run whole (no chunks) on one host.
         mc_id = http("POST", hosts[2].url + "/v1/jobs", montecarlo_job(5))["id"]
         wait_until(lambda: psql(uri, f"SELECT status FROM jobs WHERE id = '{mc_id}'") in
                    ("succeeded", "failed", "cancelled"), 300, "the chunked montecarlo did not finish")

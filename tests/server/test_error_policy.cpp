@@ -1,8 +1,9 @@
-// Issue 11, errors with one meaning: only api::RunError (and core's ComputationError, which the
-// job layer turns into one) is a run failure shown to users with its message; any other exception
-// is an internal error whose text stays in the log. One test per boundary: the worker pool in
-// process, the same through HTTP (a job and a sweep's cases, which run_task runs), and `aga run`'s
-// exit status. The `sleep` job's diagnostic "fail_with" throws each type where a runner would.
+// Errors with one meaning (docs/architecture.md, "Errors"): only api::RunError (and core's
+// ComputationError, which the job layer turns into one) is a run failure shown to users with its
+// message; any other exception is an internal error whose text stays in the log. One test per
+// boundary: the worker pool in process, the same through HTTP (a job and a sweep's cases, which
+// run_task runs), and `aga run`'s exit status. The `sleep` job's diagnostic "fail_with" throws each
+// type where a runner would.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -38,7 +39,8 @@ struct Case {
 const Case cases[] = {
     {"run_error", "run_failed", "sleep job asked to fail with a RunError"},
     {"computation_error", "run_failed", "sleep job asked to fail in core"},
-    // A plain runtime_error is not a run failure (it was before issue 11): a bug like the others.
+    // A plain runtime_error is not a run failure: only RunError's message is written for users, so
+    // any other type is a bug like the others and its text stays in the log.
     {"runtime_error", "internal_error", "the job failed with an internal error"},
     {"logic_error", "internal_error", "the job failed with an internal error"},
     {"out_of_range", "internal_error", "the job failed with an internal error"},

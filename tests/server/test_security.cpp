@@ -1,4 +1,5 @@
-// Issue 13's reproducers against a real agad: files named by a spec, deep nesting, and the like.
+// Attacks on a real agad (docs/reliability.md; docs/service.md, "Files named by a spec" to "Runs
+// that never end"): files named by a spec, deep nesting, and the like.
 // Each test states the attack and checks the daemon refuses it quickly, leaks nothing, and keeps
 // answering.
 #include <arpa/inet.h>
@@ -101,7 +102,9 @@ std::vector<std::pair<json, std::string>> file_naming_jobs(const std::string& pa
 }  // namespace
 
 TEST_F(Security, FileNamingJobsAreRefusedAtOnceWithNothingLeaked) {
-    // Issue 13 items 1 and 2: /dev/zero took 2 GB, a FIFO hung the POST, /etc/passwd was quoted.
+    // A spec naming a server file: reading /dev/zero would take gigabytes, a FIFO would hang the
+    // POST, and an error quoting /etc/passwd would leak it (docs/service.md, "Files named by a
+    // spec").
     start();
     const std::string fifo = dir.file("fifo");
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
@@ -194,7 +197,8 @@ TEST(JsonGuards, FindNonFiniteIsIterativeAndNamesThePath) {
 }
 
 TEST_F(Security, DeeplyNestedBodiesAreRefusedQuickly) {
-    // Issue 13 item 3: '[' * 50000 + ']' * 50000 crashed the daemon; 30,000 deep took 1.7 GB.
+    // Parsed, '[' * 50000 + ']' * 50000 would crash the daemon and 30,000 levels would take about
+    // 1.7 GB: the depth is checked on the text before parsing (docs/service.md, "Nesting depth").
     start({"--workers", "1", "--max-body-bytes", "8000000"});
     for (const std::size_t n : {65ul, 1000ul, 50000ul, 1000000ul}) {
         for (const bool objects : {false, true}) {
@@ -223,8 +227,9 @@ TEST_F(Security, DeeplyNestedBodiesAreRefusedQuickly) {
 }
 
 TEST_F(Security, MeaninglessNumbersAreRefusedNamingTheRange) {
-    // Issue 13 item 4: each of these was accepted and then spun a worker for ever (or failed as
-    // internal_error "below the surface").
+    // Each of these is a number of the right type that would spin a worker for ever (or fail as
+    // internal_error "below the surface"): validation refuses it naming the range
+    // (docs/service.md, "Runs that never end").
     start();
     const std::vector<std::pair<std::string, json>> cases = {
         {"spec.initial_state.velocity_mps", 1e-300},   {"spec.vehicle.mass_kg", 5e-324},
@@ -302,7 +307,9 @@ TEST(StepGuard, ARunStopsAtItsStepLimit) {
 }
 
 TEST_F(Security, HugeCountsAreRefusedNamingTheLimit) {
-    // Issue 13 item 5: a million montecarlo samples took 6 GB; 1000^3 aerodb points a 100 MB result.
+    // A small request must not ask for huge work or a huge result: a million montecarlo samples
+    // would take 6 GB, 1000^3 aerodb points a 100 MB result; every count has a limit
+    // (docs/service.md, "Work per job").
     start({"--workers", "1", "--max-samples", "500"});
     const json limits = agad->get("/v1/version").doc()["job_limits"];
     EXPECT_EQ(limits["max_samples"], 500);
@@ -334,7 +341,7 @@ TEST_F(Security, HugeCountsAreRefusedNamingTheLimit) {
     EXPECT_EQ(r.status, 400) << r.body;
     EXPECT_EQ(r.doc()["error"].value("field", ""), "spec.tune.generations") << r.body;
     EXPECT_NE(r.doc()["error"].value("message", "").find("--max-evaluations"), std::string::npos) << r.body;
-    // The issue's optimisation: population 100,000 x 1e6 generations x 64 islands (6.4e12 passes).
+    // An optimisation of population 100,000 x 1e6 generations x 64 islands (6.4e12 passes):
     // Each count is within its own range; their product is refused, on the islands however they
     // are given: `islands`, or a `seeds` list (the example's 4 seeds were let through, 202).
     std::ifstream oin(std::string(AGA_SOURCE_DIR) + "/examples/optimize_mars_9kms.json");
@@ -401,9 +408,10 @@ double since(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 TEST_F(Security, SlowHeaderClientsDoNotBlockHealth) {
-    // Issue 13 item 6: 8 connections sending one header line every 20 s held all 8 HTTP threads
-    // and /v1/health stopped answering for minutes. Now 32 of them (four times the threads)
-    // wait in the poller while health answers at once.
+    // A connection sending one header line every 20 s would hold an HTTP thread for ever, so 8 of
+    // them would take /v1/health down; connections wait for their headers in the poller instead
+    // (docs/reliability.md, "HTTP: slow clients and oversized bodies"), so with 32 of them (four
+    // times the threads) health answers at once.
     start({"--workers", "1", "--http-threads", "8", "--header-timeout-s", "30"});
     std::vector<std::unique_ptr<RawSocket>> slow;
     for (int i = 0; i < 32; ++i) {
@@ -415,7 +423,7 @@ TEST_F(Security, SlowHeaderClientsDoNotBlockHealth) {
         for (auto& s : slow) s->send_text("X-Slow: " + std::to_string(round) + "\r\n");
         const auto t0 = std::chrono::steady_clock::now();
         EXPECT_EQ(agad->get("/v1/health").status, 200);
-        EXPECT_LT(since(t0), 3.0);  // a bound against blocking (it was minutes), not a speed figure
+        EXPECT_LT(since(t0), 3.0);  // a bound against blocking (minutes), not a speed figure
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     // The slow ones are still served once their headers end.
@@ -436,7 +444,8 @@ TEST_F(Security, HeadersThatNeverEndGet408) {
 }
 
 TEST_F(Security, OversizedContentLengthGets413BeforeTheBody) {
-    // Issue 13 item 6: the 413 came only after the 30-s read timeout, the body never being sent.
+    // An oversized Content-Length is answered 413 at once, not after a read timeout spent waiting
+    // for a body that is never sent.
     start();
     RawSocket s(agad->port());
     const auto t0 = std::chrono::steady_clock::now();
@@ -483,9 +492,9 @@ TEST_F(Security, KeepAliveAndPipelinedRequestsStillWork) {
 }
 
 TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
-    // Issue 13 item 6: a 1000 x 348 waverider mesh took 56 s to its 202, built during validation
-    // in the HTTP thread. Now the 202 comes at once, the model is built by the worker, and the
-    // daemon keeps answering meanwhile.
+    // A 1000 x 348 waverider mesh built during validation would hold the HTTP thread and delay the
+    // 202 (56 s with every table filled up front): the 202 comes at once, the model is built by
+    // the worker, and the daemon keeps answering meanwhile.
     start({"--workers", "1"});
     json big = simulate_job();
     big["spec"]["vehicle"] = {{"mass_kg", 800.0},
@@ -495,7 +504,7 @@ TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
                                 {"mesh", {{"streamwise_stations", 1000}, {"spanwise_intervals", 348}}}}}};
     auto [r, seconds] = timed_post(big.dump());
     EXPECT_EQ(r.status, 202) << r.body;
-    EXPECT_LT(seconds, 1.0);  // was 56 s; a bound, not a speed figure
+    EXPECT_LT(seconds, 1.0);  // a bound, not a speed figure
     const std::string id = r.doc().value("id", "");
     agad->wait_for(id, [](const json& d) { return d["status"] == "running"; });
     EXPECT_EQ(agad->get("/v1/health").status, 200);
@@ -527,11 +536,11 @@ TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
 }
 
 TEST_F(Security, FanOutJobsFlyingAWaveriderAreExpandedWithoutBuildingIt) {
-    // Issue 13 item 6, for the types that fan out into tasks (sweep, Monte Carlo chunks, optimize
-    // and patch islands): their tasks are made at submission, and were made from a validation that
-    // built the model in the HTTP thread (this sweep: 0.85 s of CPU and 152 MB after the lazy
-    // tables of issue 17, 56 s before them). Now the tasks come from a validation that builds
-    // nothing (tests/api/test_deferred_builds.cpp: they are the tasks made with the model).
+    // The same for the types that fan out into tasks (sweep, Monte Carlo chunks, optimize and
+    // patch islands): their tasks are made at submission, in the HTTP thread, where a validation
+    // that built the model would cost this sweep 0.85 s of CPU and 152 MB with the tables filled
+    // on demand (56 s with every table filled up front). The tasks come from a validation that
+    // builds nothing (tests/api/test_deferred_builds.cpp: they are the tasks made with the model).
     start({"--workers", "1"});
     // The one worker is kept busy, so that only the HTTP thread can have built the model: its
     // 1000 x 348 mesh alone is over 70 MB, held by the process-wide cache once built.
@@ -584,8 +593,9 @@ TEST_F(Security, FanOutJobsFlyingAWaveriderAreExpandedWithoutBuildingIt) {
 }
 
 TEST_F(Security, SigtermWithAStuckRunnerEndsWithinTheGraceAndChargesTheAttempt) {
-    // Issue 13 item 4: a runner spinning inside the physics made SIGTERM wait the whole grace,
-    // and the job was re-queued without using an attempt, so it stuck again after every restart.
+    // A runner spinning inside the physics must not make SIGTERM wait past the grace, and its job
+    // must be charged the attempt, or it would be re-queued and stick again after every restart
+    // (docs/reliability.md, "Signals").
     const std::vector<std::string> args = {"--workers",      "1", "--shutdown-grace-s", "1",
                                            "--max-attempts", "2"};
     start(args);
@@ -611,7 +621,8 @@ TEST_F(Security, SigtermWithAStuckRunnerEndsWithinTheGraceAndChargesTheAttempt) 
 }
 
 TEST_F(Security, SighupIsIgnoredAndChargesNothing) {
-    // Issue 13 item 7: SIGHUP killed the daemon and charged the running job an attempt.
+    // SIGHUP (e.g. from a closed terminal) must neither kill the daemon nor charge the running job an
+    // attempt (docs/reliability.md, "Signals").
     start();
     const std::string id = agad->submit({{"type", "sleep"}, {"spec", {{"seconds", 1.5}}}});
     agad->wait_for(id, [](const json& j) { return j["status"] == "running"; });

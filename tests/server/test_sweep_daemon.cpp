@@ -1,6 +1,6 @@
-// Sweeps through a real agad (issue 14): cases stored as tasks and run on all workers, the
-// table routes, a SIGKILL mid-sweep resumed without re-running finished cases, and the batch
-// submission. The `sleep` job stands in for slow cases; no assertion depends on wall time.
+// Sweeps through a real agad (docs/studies.md, "Sweep"): cases stored as tasks and run on all
+// workers, the table routes, a SIGKILL mid-sweep resumed without re-running finished cases, and the
+// batch submission. The `sleep` job stands in for slow cases; no assertion depends on wall time.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -235,9 +235,9 @@ TEST_F(SweepDaemon, BatchSubmitsAllOrNothingWithIdempotencyKeys) {
     EXPECT_EQ(agad->get("/v1/jobs").doc()["jobs"].size(), 3u);
 }
 
-// Issue 15: a montecarlo with chunk_samples runs as tasks (chunks of samples) on every worker;
-// killed mid-run it resumes with the unfinished chunks, and the result equals, key for key, the
-// same spec run whole in-process (no chunks), except the run time.
+// A montecarlo with chunk_samples (docs/scale.md, "Fan-out") runs as tasks (chunks of samples) on
+// every worker; killed mid-run it resumes with the unfinished chunks, and the result equals, key
+// for key, the same spec run whole in-process (no chunks), except the run time.
 TEST_F(SweepDaemon, MonteCarloChunksEqualTheWholeRunAcrossAKill) {
     std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_hold_tracking.json");
     json whole = json::parse(in);
@@ -273,9 +273,9 @@ TEST_F(SweepDaemon, MonteCarloChunksEqualTheWholeRunAcrossAKill) {
     EXPECT_EQ(fanned, local);  // bit for bit: JSON numbers round-trip exactly
 }
 
-// Issue 15: an optimize with island_tasks runs one task per seed on every worker; the aggregate
-// joins the islands as the planner does, and the result (Pareto front, islands, chosen solution
-// and its pass) equals the islands run together in-process, the run times aside.
+// An optimize with island_tasks (docs/scale.md, "Fan-out") runs one task per seed on every worker;
+// the aggregate joins the islands as the planner does, and the result (Pareto front, islands,
+// chosen solution and its pass) equals the islands run together in-process, the run times aside.
 TEST_F(SweepDaemon, OptimizeIslandsAsTasksEqualTheArchipelagoRun) {
     std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/optimize_mars_9kms.json");
     json whole = json::parse(in);
@@ -308,9 +308,9 @@ TEST_F(SweepDaemon, OptimizeIslandsAsTasksEqualTheArchipelagoRun) {
     EXPECT_EQ(fanned, local);
 }
 
-// Issue 15: a patch with optimize.island_tasks runs each island of its embedded optimisation as
-// a task; the aggregate flies the leg with the best champion, and the result equals the islands
-// run together in-process.
+// A patch with optimize.island_tasks (docs/scale.md, "Fan-out") runs each island of its embedded
+// optimisation as a task; the aggregate flies the leg with the best champion, and the result equals
+// the islands run together in-process.
 TEST_F(SweepDaemon, PatchIslandsAsTasksEqualTheWholeRun) {
     std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/patch_rosetta_mars_optimize.json");
     json whole = json::parse(in);

@@ -1,5 +1,5 @@
-// The viewer's routes and the results it needs (issue 16): the page and its assets served
-// without the token (the page asks for it), the examples list behind it, both passes'
+// The viewer's routes and the results it needs (docs/api.md, "Routes"): the page and its assets
+// served without the token (the page asks for it), the examples list behind it, both passes'
 // trajectories in column order with their frame and epoch, and the outcome of each pass.
 #include <gtest/gtest.h>
 

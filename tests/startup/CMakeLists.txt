@@ -1,6 +1,6 @@
-# Start-up (issue 17): no program links libpagmo (its static initialisation cost every start
-# 0.26-0.35 s and 37 MB, docs/performance.md); the optimisations load the module libaga_pagmo.so
-# on first use, validation never needs it, and a missing module is a clear run failure.
+# Start-up: no program links libpagmo (its static initialisation cost every start 0.26-0.35 s and
+# 37 MB, docs/performance.md, "Start-up"); the optimisations load the module libaga_pagmo.so on
+# first use, validation never needs it, and a missing module is a clear run failure.
 add_test(NAME startup_programs_do_not_link_pagmo
   COMMAND sh -c "ldd '$<TARGET_FILE:aga>' '$<TARGET_FILE:agad>'")
 set_tests_properties(startup_programs_do_not_link_pagmo PROPERTIES

@@ -1,6 +1,7 @@
-// Issue 12's conventions, each against a hand calculation or an exact identity: the altitude
-// reference (sphere / equatorial / mean / ellipsoid), the heating convention, the radiative
-// table's range, the leading-edge heat flux, the V_inf a patch departs with.
+// The conventions of docs/models.md ("Altitude reference", "Heating and loads") and docs/patch.md
+// (`patching`), each against a hand calculation or an exact identity: the altitude reference
+// (sphere / equatorial / mean / ellipsoid), the heating convention, the radiative table's range,
+// the leading-edge heat flux, the V_inf a patch departs with.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -145,11 +146,11 @@ TEST(Heating, MarsRadiativeTableBeyondItsRangeIsFlagged) {
     EXPECT_EQ(m8["max_radiative_above_table_w_cm2"].get<double>(), 0.0);
 }
 
-// Issue 12: the heliocentric states are patched with V_inf at infinity. A gravity assist conserves
-// energy (J2 is conservative), so with planet patching the GA must leave with the |V_inf| it came
-// with: the entry state's own V_inf at infinity when the entry is flown as given, the approach's
-// when the entry is targeted (two-body) from it. For the entry flown as given the osculating V_inf
-// at the exit, which the patch used before, is ~0.3 km/s off (Jupiter's J2 potential there).
+// The heliocentric states are patched with V_inf at infinity (docs/patch.md, `patching`). A gravity
+// assist conserves energy (J2 is conservative), so with planet patching the GA must leave with the
+// |V_inf| it came with: the entry state's own V_inf at infinity when the entry is flown as given,
+// the approach's when the entry is targeted (two-body) from it. For the entry flown as given the
+// osculating V_inf at the exit would be ~0.3 km/s off (Jupiter's J2 potential there).
 TEST(Patch, GravityAssistLeavesWithTheVInfinityItArrivedWith) {
     std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/patch_ulysses_jupiter.json");
     json job = json::parse(in);

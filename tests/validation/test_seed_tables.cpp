@@ -42,8 +42,8 @@ TEST(Seed, Table5_1IntegratorTradeOff) {
         job["spec"]["integrator"]["output_interval_s"] = interval;
         job["spec"]["integrator"]["guidance_interval_s"] = interval;
         job["spec"]["integrator"]["initial_step_s"] = 0.25;
-        // The seed's scheme (every step on an instant), which Table 5.1 is about; free steps
-        // (issue 17, the default) are measured in bench/bench_methods.cpp and docs/performance.md.
+        // The seed's scheme (every step on an instant), which Table 5.1 is about; free steps (the
+        // default) are measured in bench/bench_methods.cpp and docs/performance.md.
         job["spec"]["integrator"]["steps"] = "guidance_instants";
         auto run = [&](const std::string& method, double tol) {
             json j = job;
@@ -178,9 +178,9 @@ TEST(Seed, Table7_3GravityAssistAnglesPassAboveTheAtmosphere) {
 
 // V_inf at infinity (summary v_inf_{in,out}_at_infinity_mps): with J2 on and no atmosphere the
 // pass conserves the energy with the J2 potential, so incoming and outgoing V_inf at infinity agree
-// (to 1 m/s, the issue's bound; in practice to the integrator's tolerance) where the osculating
+// (to 1 m/s, the bound required; in practice to the integrator's tolerance) where the osculating
 // point-mass values differ by ~0.1 km/s at Jupiter. And it is what the osculating conic gives where
-// J2 no longer matters: the exit state flown on outward to 60 radii.
+// J2 is negligible: the exit state flown on outward to 60 radii.
 TEST(Seed, VInfinityAtInfinityIsConservedByAGravityAssistWithJ2) {
     json job = example("jupiter_68kms.json");
     job["type"] = "simulate";
