@@ -1,6 +1,7 @@
 #include "aga/simulator.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -14,23 +15,13 @@
 namespace aga {
 
 std::string exit_reason_name(ExitReason r) {
-    switch (r) {
-        case ExitReason::exited_atmosphere:
-            return "exited_atmosphere";
-        case ExitReason::impact:
-            return "impact";
-        case ExitReason::captured:
-            return "captured";
-        case ExitReason::time_limit:
-            return "time_limit";
-        case ExitReason::cancelled:
-            return "cancelled";
-        case ExitReason::step_limit:
-            return "step_limit";
-        case ExitReason::step_size_collapsed:
-            return "step_size_collapsed";
-    }
-    return "?";
+    // The names a result's exit_reason carries, in the order of the enumerators.
+    static constexpr std::array<const char*, 7> names = {"exited_atmosphere",  "impact",    "captured",
+                                                         "time_limit",         "cancelled", "step_limit",
+                                                         "step_size_collapsed"};
+    static_assert(names.size() == static_cast<std::size_t>(ExitReason::step_size_collapsed) + 1);
+    const auto i = static_cast<std::size_t>(r);
+    return i < names.size() ? names[i] : "?";
 }
 
 ThirdBody taylor_third_body(const TaylorThirdBodySettings& s) {
@@ -308,11 +299,50 @@ Vec3 DenseStep::acceleration(double s) const {
 
 namespace {
 
-// One pass in progress and what both step policies share: the step-size control, the stop
-// conditions and their location, the guidance calls, the extremes, heat loads and samples.
-// simulate() runs it with one of two step policies: steps that end on every guidance and output
-// instant (run_fixed_instants), or free steps across them with the instants interpolated
-// (run_free_steps).
+// Where the steps of a pass may end (StepMode), and what follows from it; the one difference
+// between the passes the driver (Pass::drive) flies.
+//  - on_instants: every step ends on or before the next guidance or output instant (the seed's
+//    scheme, Section 5.1). The command may change at the instant a step ended on, so each step's
+//    first stage is evaluated afresh with it, at the point of the last output evaluation; every
+//    step end is a node (extremes, heat-load trapezoid, capture test), and the least altitude is
+//    taken at the step ends.
+//  - free: the command cannot change the motion (constant, or vacuum), so steps run up to
+//    max_time_s across the instants. The derivative at a step's end is the next step's first
+//    stage, the instants inside a step are visited on its continuous extension (DenseStep, held to
+//    the tolerance by a defect control), only the instants are nodes, and the periapsis inside a
+//    step is located for the least altitude.
+struct StepPolicy {
+    bool on_instants = true;
+    // Free steps in vacuum with a constant command and no samples kept: nothing happens at the
+    // instants (no extremes but the least altitude, which the periapsis search gives; no heat; E_J
+    // conserved), so they are not visited: only the step ends are tested, and the cancel is polled
+    // at each.
+    bool skip_instants = false;
+    // The conic under the interpolant pays where gravity is nearly all of the force (vacuum: J2 and
+    // third bodies are left to the Hermite part). In the atmosphere drag and lift are of the order
+    // of gravity, and a Kepler solve per instant cost more than the shorter steps the plain
+    // interpolant needs under the defect control (docs/performance.md): 0, the plain interpolant.
+    double dense_mu = 0.0;
+};
+
+// An accepted step (Pass::step): where it ended and what continues it.
+struct StepEnd {
+    double t = 0.0;  // the end time (the limit itself when the step was clipped to it)
+    State y;         // the state there
+    State k;         // free steps: the derivative there (the next first stage, the interpolant's end)
+    // An FSAL method's last stage was at (t, y) with the step's command: its point, outputs and
+    // value are kept (Pass::m_end_*), bit for bit those of an evaluation there.
+    bool fsal = false;
+    std::optional<DenseStep> dense;  // free steps: built once an instant inside the step needs it
+};
+
+// One pass in progress. Its steps are taken by one driver (drive) over one step primitive (step:
+// an error-controlled step from the current point towards a time limit), as in the step /
+// propagate split of adaptive integrators; a driver of several passes in lanes would sit beside
+// drive over the same primitive. The policy (StepPolicy) says where a step may end and what
+// follows from that; everything else is written once: the stop conditions of Section 6.2 and
+// their location, the capture test, the guidance calls, the samples, the extremes and the
+// heat-load trapezoid (visit, node), the limits and the cancel poll.
 class Pass {
 public:
     Pass(const SimulationSettings& settings, Controller& controller);
@@ -331,10 +361,11 @@ private:
         return m_s.body.geodetic_altitude ? model_altitude_m(m_s.body, st[0], st[1], st[2])
                                           : st.head<3>().norm() - m_radius;
     }
+    double next_instant() const { return std::min(m_next_guidance, m_next_output); }
     GuidanceInput guidance_input(double time, const State& state, const AeroState& aero) const;
     void record(double time, const State& state, const AeroState& aero);
     void update_extremes(const AeroState& a);
-    // Adds the heat-load trapezoids from the last point to `time` with the current aero state.
+    // Adds the heat-load trapezoids from the last node to this one over dt, with the current aero state.
     void add_heat_loads(double dt) {
         const double q_new = m_aero.convective_w_m2 + m_aero.radiative_w_m2;
         m_sum.heat_load_j_m2 += 0.5 * (m_q_prev + q_new) * dt;
@@ -342,6 +373,10 @@ private:
         m_sum.leading_edge_heat_load_j_m2 += 0.5 * (m_q_le_prev + m_aero.leading_edge_w_m2) * dt;
         m_q_le_prev = m_aero.leading_edge_w_m2;
     }
+    // A node of the pass at (time, st): the output evaluation with the held command (kept in
+    // m_point and m_aero; an FSAL method's last stage when `at_fsal_end`), the extremes and the
+    // heat-load trapezoid from the last node.
+    void node(double time, const State& st, bool at_fsal_end);
     // In the frame rotating with the atmosphere the Jacobi integral
     //   E_J = V_R^2 / 2 - mu / r - omega^2 (x^2 + y^2) / 2
     // is conserved by gravity (and by J2, which is axisymmetric), untouched by lift, and only
@@ -356,13 +391,19 @@ private:
                               0.5 * m_omega * m_omega * rho_xy2;
         return m_s.stop_when_trapped && m_descended && jacobi < m_trapped_energy;
     }
+    // The step primitive: one error-controlled step from (m_t, m_y) with first stage k1, at most to
+    // t_limit; false when the step size collapsed (the pass stops with step_size_collapsed).
+    // Updates the step size for the next step.
+    bool step(const State& k1, double t_limit, StepEnd& e);
     // An error-controlled step from (t, y) with first stage k1: shrinks h_try until the step is
     // accepted (then `err` is its error norm) or falls below the least step (false: the pass
     // stops with step_size_collapsed).
     bool accepted_step(const State& k1, double& h_try, double& err, State& y_new, bool& rejected);
+    // The defect of the step's interpolant (builds e.dense), in units of the tolerance.
+    double interpolation_defect(const State& k1, StepEnd& e);
     bool collapsed(double h_try);
-    // The altitude stop test at a state `alt` reached `tau` into the step: impact or exit (then
-    // `target` is the altitude to locate), else NaN.
+    // The altitude stop test at a state of altitude `alt`: impact or exit (then the reason is set
+    // and the altitude to locate returned), else NaN.
     double stop_target(double alt);
     // Regula falsi (Illinois) on the altitude between offsets a and b of the current step,
     // re-stepping from its start; returns the located offset and its state in `y_root`.
@@ -380,10 +421,8 @@ private:
         m_cmd = c;
         m_held = HeldCommand(c);
     }
-    void run_fixed_instants();
-    void run_free_steps();
-    void free_step_instants(const State& k1, const State& y_new, const State& k_end, double t_end,
-                            std::optional<DenseStep>& dense, bool& stop, double& t_new, State& y_stop);
+    void drive();
+    bool visit(const State& k1, StepEnd& e, double& t_fin, State& y_fin);
     void locate_periapsis(const State& k1, const State& y_fin, double t_new);
     void summarise();
 
@@ -396,16 +435,18 @@ private:
     const double m_table_max_speed;
     SimulationResult m_res;
     PassSummary& m_sum = m_res.summary;
+    StepPolicy m_policy;
     ControlCommand m_cmd;
     HeldCommand m_held;  // m_cmd with its trigonometry
     long m_nfe = 0;
     double m_t = 0.0;
     State m_y;
+    double m_alt = 0.0;  // altitude_of(m_y)
     Vec3 m_r0;
     double m_start_altitude = 0.0;
     double m_trapped_energy = 0.0;
-    AeroState m_aero;
-    DynamicsPoint m_point;      // of the last output evaluation (steps ending on the instants)
+    AeroState m_aero;           // of the last node
+    DynamicsPoint m_point;      // of the last node (steps on the instants start there)
     DynamicsPoint m_end_point;  // an FSAL method's last stage (accepted_step), its outputs and value
     AeroState m_end_aero;
     State m_end_k;
@@ -415,13 +456,8 @@ private:
     double m_h = 0.0;
     bool m_descended = false;
     ExitReason m_reason = ExitReason::time_limit;
-    bool m_recorded_last = true;
-    // Free steps: the last point of the heat-load trapezoid and the last sample recorded.
+    // The time of the last node (the heat-load trapezoid's) and of the last sample recorded.
     double m_t_q = 0.0, m_t_rec = 0.0;
-    // Free steps in vacuum with a constant command and no samples kept: the instants are not
-    // visited (see run_free_steps).
-    bool m_skip_instants = false;
-    double m_dense_mu = 0.0;
 };
 
 Pass::Pass(const SimulationSettings& settings, Controller& controller)
@@ -436,6 +472,7 @@ Pass::Pass(const SimulationSettings& settings, Controller& controller)
       m_y(settings.initial_state),
       m_r0(m_y.head<3>()) {
     m_start_altitude = altitude_of(m_y);
+    m_alt = m_start_altitude;
     // Least E_J on the starting altitude surface: on the sphere, at r0; on the ellipsoid, bounded
     // below by the smallest radius of that surface (polar) and the largest distance from the axis.
     const double omega = m_omega;
@@ -467,6 +504,7 @@ GuidanceInput Pass::guidance_input(double time, const State& state, const AeroSt
 }
 
 void Pass::record(double time, const State& state, const AeroState& aero) {
+    m_t_rec = time;
     if (!m_s.record_trajectory) return;
     Sample smp;
     smp.time_s = time;
@@ -503,7 +541,7 @@ bool Pass::collapsed(double h_try) {
 bool Pass::accepted_step(const State& k1, double& h_try, double& err, State& y_new, bool& rejected) {
     auto f = rhs();
     // An FSAL method's last stage is the derivative at the step's end with its command: kept with
-    // its point and outputs for the end's output evaluation (run_fixed_instants).
+    // its point and outputs for the output evaluation at the step's end (node).
     auto f_end = [this](double time, const State& st) {
         ++m_nfe;
         m_end_point = m_dyn.point(time, st, true);
@@ -553,77 +591,165 @@ std::optional<ExitReason> Pass::limit_reached(bool poll_cancel) const {
     return std::nullopt;
 }
 
-// Steps that end on every guidance and output instant (StepMode::fixed_instants, and any law
-// whose command changes): the stop conditions of Section 6.2 are tested at each step's end.
-void Pass::run_fixed_instants() {
-    while (true) {
-        const double t_stop = std::min({m_next_guidance, m_next_output, m_is.max_time_s});
-        const double remaining = t_stop - m_t;
-        double h_try = std::min(m_h, remaining);
-        const bool clipped = h_try < m_h;
-        State y_new;
-        double err;
-        bool rejected = false;
-        // The first stage at the point of the last output evaluation (m_t, m_y), with the command
-        // of this step: the point's part of that evaluation is shared (Dynamics::point).
-        ++m_nfe;
-        const State k1 = m_dyn.derivative(m_point, m_held);
-        if (!accepted_step(k1, h_try, err, y_new, rejected)) return;
-        const double h_next = h_try * step_factor(m_tab, err);
-        m_h = (clipped && !rejected) ? std::max(m_h, h_next) : h_next;
-        double t_new = (h_try == remaining) ? t_stop : m_t + h_try;
+void Pass::node(double time, const State& st, bool at_fsal_end) {
+    if (at_fsal_end) {
+        m_point = m_end_point;
+        m_aero = m_end_aero;
+    } else {
+        m_point = m_dyn.point(time, st, true);
+        m_dyn.derivative(m_point, m_held, &m_aero);
+    }
+    update_extremes(m_aero);
+    add_heat_loads(time - m_t_q);
+    m_t_q = time;
+}
 
-        // Stop conditions of Section 6.2, located to the crossing by regula falsi (Illinois) on the
-        // step size, re-stepping from the start of the accepted step.
-        const double alt_new = altitude_of(y_new);
-        const double target = stop_target(alt_new);
-        bool stop = false;
-        if (!std::isnan(target)) {
-            stop = true;
-            const double alt_old = altitude_of(m_y);
-            State y_root = y_new;
-            const double b =
-                locate_altitude(0.0, alt_old - target, t_new - m_t, alt_new - target, target, k1, y_root);
-            t_new = m_t + b;
-            y_new = y_root;
+bool Pass::step(const State& k1, double t_limit, StepEnd& e) {
+    auto f = rhs();
+    const double remaining = t_limit - m_t;
+    double h_try = std::min(m_h, remaining);
+    bool clipped = h_try < m_h;
+    double err;
+    bool rejected = false;
+    while (true) {
+        if (!accepted_step(k1, h_try, err, e.y, rejected)) return false;
+        e.t = (h_try == remaining) ? t_limit : m_t + h_try;
+        // The time reaches the equations of motion only through third bodies.
+        e.fsal = m_tab.fsal && (e.t == m_t + h_try || m_s.perturbations.third_bodies.empty());
+        e.dense.reset();
+        if (m_policy.on_instants) break;
+        e.k = e.fsal ? m_end_k : f(e.t, e.y);
+        if (m_policy.skip_instants || next_instant() >= e.t) break;
+        // The interpolant is used inside this step: its error is held to the tolerance too. Too
+        // large, the step is retried shorter, as for its error.
+        const double est = interpolation_defect(k1, e);
+        if (est <= 1.0) {
+            err = std::max(err, std::pow(est, 8.0 / 6.0));  // the next step: the stricter of the two
+            break;
         }
-        const bool located = stop;  // y_new is the crossing's, not the step's end
-        if (alt_new < m_start_altitude) m_descended = true;
-        if (!stop && trapped(y_new)) {
-            stop = true;
+        rejected = true;
+        ++m_sum.rejected_steps;
+        h_try *= std::clamp(0.9 * std::pow(est, -1.0 / 6.0), 0.2, 0.9);
+        clipped = false;
+        if (collapsed(h_try)) return false;
+    }
+    // A step clipped to the limit keeps the size the error allowed (clipping alone is no reason
+    // to take the next one shorter).
+    const double h_next = h_try * step_factor(m_tab, err);
+    m_h = (clipped && !rejected) ? std::max(m_h, h_next) : h_next;
+    return true;
+}
+
+// Defect control: the equations of motion at the interpolated midpoint against the interpolant's
+// own acceleration there (one evaluation); the defect, times h for the velocity and h^2 for the
+// position, bounds the interpolation error in the tolerance's norm.
+double Pass::interpolation_defect(const State& k1, StepEnd& e) {
+    auto f = rhs();
+    const double h_step = e.t - m_t;
+    e.dense.emplace(m_policy.dense_mu, h_step, m_y, k1, e.y, e.k);
+    const State ym = e.dense->at(0.5);
+    const Vec3 defect = f(m_t + 0.5 * h_step, ym).tail<3>() - e.dense->acceleration(0.5);
+    double est = 0.0;
+    for (int i = 0; i < 3; ++i) {
+        const double sr = m_is.tolerance.absolute + m_is.tolerance.relative * std::abs(ym[i]);
+        const double sv = m_is.tolerance.absolute + m_is.tolerance.relative * std::abs(ym[i + 3]);
+        est = std::max({est, h_step * h_step * std::abs(defect[i]) / sr, h_step * std::abs(defect[i]) / sv});
+    }
+    return est;
+}
+
+// The points of a step in order, the instants inside it (free steps, on the interpolant) then its
+// end: the stop conditions of Section 6.2 are tested at each (an exit and re-entry between two
+// instants of one long step is not missed), and a crossing is located by regula falsi (Illinois)
+// between the last point tested and this one, re-stepping from the start of the step. The nodes
+// (StepPolicy) are tested for capture too and sampled, and an instant's sample is recorded and its
+// guidance called (that of an instant the step ends on by the driver, after the limits). True when
+// the pass stops in the step, at (t_fin, y_fin).
+bool Pass::visit(const State& k1, StepEnd& e, double& t_fin, State& y_fin) {
+    const double h_step = e.t - m_t;
+    double tau_prev = 0.0;  // offset of the last point tested (its altitude is on the near side)
+    double alt_prev = m_alt;
+    while (true) {
+        const double t_instant =
+            m_policy.skip_instants ? std::numeric_limits<double>::infinity() : next_instant();
+        const bool inside = t_instant < e.t;  // only free steps run across instants
+        const double t_point = inside ? t_instant : e.t;
+        const double tau = inside ? t_instant - m_t : h_step;
+        if (inside && !e.dense) e.dense.emplace(m_policy.dense_mu, h_step, m_y, k1, e.y, e.k);
+        const State ys = inside ? e.dense->at(tau / h_step) : e.y;
+        const double alt = altitude_of(ys);
+        const double target = stop_target(alt);
+        if (!std::isnan(target)) {
+            State y_root = ys;
+            t_fin = m_t + locate_altitude(tau_prev, alt_prev - target, tau, alt - target, target, k1, y_root);
+            y_fin = y_root;
+            node(t_fin, y_fin, false);
+            return true;
+        }
+        if (alt < m_start_altitude) m_descended = true;
+        tau_prev = tau;
+        alt_prev = alt;
+        if (!inside && !m_policy.on_instants && t_instant != e.t) {
+            m_alt = alt;
+            return false;  // a free step's end between instants: tested, not a node
+        }
+        const bool at_fsal_end = !inside && e.fsal;
+        if (trapped(ys)) {
             m_reason = ExitReason::captured;
             m_sum.trapped_in_atmosphere = true;
+            t_fin = t_point;
+            y_fin = ys;
+            node(t_fin, y_fin, at_fsal_end);
+            return true;
         }
-
-        // The outputs at the step's end: an FSAL method's last stage when it was there (the time
-        // reaches the equations of motion only through third bodies).
-        if (m_tab.fsal && !located && (t_new == m_t + h_try || m_s.perturbations.third_bodies.empty())) {
-            m_point = m_end_point;
-            m_aero = m_end_aero;
-        } else {
-            m_point = m_dyn.point(t_new, y_new, true);
-            m_dyn.derivative(m_point, m_held, &m_aero);
-        }
-        update_extremes(m_aero);
-        add_heat_loads(t_new - m_t);  // trapezoid over the step
-        m_t = t_new;
-        m_y = y_new;
-        ++m_sum.steps;
-        m_recorded_last = false;
-
-        if (stop) {
-            record(m_t, m_y, m_aero);
-            m_recorded_last = true;
-            return;
-        }
-        if (m_t == m_next_output) {
-            record(m_t, m_y, m_aero);
-            m_recorded_last = true;
+        node(t_point, ys, at_fsal_end);
+        if (t_point == m_next_output) {
+            record(t_point, ys, m_aero);
             m_next_output = static_cast<double>(++m_k_output) * m_is.output_interval_s;
         }
-        // The cancel poll also between guidance points, so that a pass whose steps shrank far
+        if (!inside) {
+            m_alt = alt;
+            return false;
+        }
+        if (t_point == m_next_guidance) {
+            if (!command_at(t_point, ys, m_aero)) {
+                m_reason = ExitReason::cancelled;
+                t_fin = t_point;
+                y_fin = ys;
+                return true;
+            }
+            m_next_guidance = static_cast<double>(++m_k_guidance) * m_is.guidance_interval_s;
+        }
+    }
+}
+
+void Pass::drive() {
+    State k1;
+    if (!m_policy.on_instants) k1 = rhs()(m_t, m_y);
+    StepEnd e;
+    while (true) {
+        // With steps on the instants the command may have changed where the last step ended: the
+        // first stage is evaluated with it at the point of the last node, whose part of that
+        // output evaluation is shared (Dynamics::point).
+        if (m_policy.on_instants) {
+            ++m_nfe;
+            k1 = m_dyn.derivative(m_point, m_held);
+        }
+        const double t_limit =
+            m_policy.on_instants ? std::min(next_instant(), m_is.max_time_s) : m_is.max_time_s;
+        if (!step(k1, t_limit, e)) return;
+        double t_fin = e.t;
+        State y_fin = e.y;
+        const bool stop = visit(k1, e, t_fin, y_fin);
+        if (!m_policy.on_instants) locate_periapsis(k1, y_fin, t_fin);
+        m_t = t_fin;
+        m_y = y_fin;
+        ++m_sum.steps;
+        if (stop) return;
+        // The cancel poll also between guidance instants, so that a pass whose steps shrank far
         // below the guidance interval still stops within a fraction of a second of a cancel.
-        if (const auto r = limit_reached((m_sum.steps & 1023) == 0)) {
+        if (const auto r = limit_reached(m_policy.skip_instants || (m_sum.steps & 1023) == 0)) {
+            if (m_t_q != m_t) node(m_t, m_y, e.fsal);  // a free step's end between instants
             m_reason = *r;
             return;
         }
@@ -634,167 +760,7 @@ void Pass::run_fixed_instants() {
             }
             m_next_guidance = static_cast<double>(++m_k_guidance) * m_is.guidance_interval_s;
         }
-    }
-}
-
-// Free steps (StepMode::free): the command cannot change the motion (constant, or vacuum), so
-// steps run across the guidance and output instants; at each instant the interpolated state
-// (dense_state) gives what a step ending there gave before: the extremes and the heat-load
-// trapezoid (on the same instants), the sample, the guidance call, the stop tests.
-void Pass::run_free_steps() {
-    auto f = rhs();
-    State k1 = f(m_t, m_y);
-    while (true) {
-        const double remaining = m_is.max_time_s - m_t;
-        double h_try = std::min(m_h, remaining);
-        bool clipped = h_try < m_h;
-        State y_new, k_end;
-        double err, t_end, h_step;
-        bool rejected = false;
-        std::optional<DenseStep> dense;
-        while (true) {
-            if (!accepted_step(k1, h_try, err, y_new, rejected)) {
-                m_recorded_last = m_t_rec == m_t;
-                return;
-            }
-            t_end = (h_try == remaining) ? m_is.max_time_s : m_t + h_try;
-            h_step = t_end - m_t;
-            // An FSAL method's last stage was there (the time matters only for third bodies).
-            const bool fsal_end =
-                m_tab.fsal && (t_end == m_t + h_try || m_s.perturbations.third_bodies.empty());
-            k_end = fsal_end ? m_end_k : f(t_end, y_new);
-            dense.reset();
-            if (m_skip_instants || std::min(m_next_guidance, m_next_output) >= t_end) break;
-            // The interpolant is used inside this step: its error is held to the tolerance too.
-            // Defect control: the equations of motion at the interpolated midpoint against
-            // the interpolant's own acceleration there (one evaluation); the defect, times h
-            // for the velocity and h^2 for the position, bounds the interpolation error in
-            // the tolerance's norm. Too large: the step is retried shorter, as for its error.
-            dense.emplace(m_dense_mu, h_step, m_y, k1, y_new, k_end);
-            const State ym = dense->at(0.5);
-            const Vec3 defect = f(m_t + 0.5 * h_step, ym).tail<3>() - dense->acceleration(0.5);
-            double est = 0.0;
-            for (int i = 0; i < 3; ++i) {
-                const double sr = m_is.tolerance.absolute + m_is.tolerance.relative * std::abs(ym[i]);
-                const double sv = m_is.tolerance.absolute + m_is.tolerance.relative * std::abs(ym[i + 3]);
-                est = std::max(
-                    {est, h_step * h_step * std::abs(defect[i]) / sr, h_step * std::abs(defect[i]) / sv});
-            }
-            if (est <= 1.0) {
-                err = std::max(err, std::pow(est, 8.0 / 6.0));  // the next step: the stricter of the two
-                break;
-            }
-            rejected = true;
-            ++m_sum.rejected_steps;
-            h_try *= std::clamp(0.9 * std::pow(est, -1.0 / 6.0), 0.2, 0.9);
-            clipped = false;
-            if (collapsed(h_try)) {
-                m_recorded_last = m_t_rec == m_t;
-                return;
-            }
-        }
-        const double h_next = h_try * step_factor(m_tab, err);
-        m_h = (clipped && !rejected) ? std::max(m_h, h_next) : h_next;
-
-        bool stop = false;
-        double t_new = t_end;
-        State y_stop = y_new;
-        free_step_instants(k1, y_new, k_end, t_end, dense, stop, t_new, y_stop);
-        locate_periapsis(k1, stop ? y_stop : y_new, t_new);
-        const bool ended_on_instant = m_t_q == t_new;
-        m_t = t_new;
-        m_y = stop ? y_stop : y_new;
-        ++m_sum.steps;
-        auto sample_end = [&] {
-            if (ended_on_instant) return;
-            m_dyn.derivative(m_t, m_y, m_held, &m_aero);
-            update_extremes(m_aero);
-            add_heat_loads(m_t - m_t_q);
-            m_t_q = m_t;
-        };
-        if (stop) {
-            sample_end();
-            if (m_reason != ExitReason::cancelled) {
-                record(m_t, m_y, m_aero);
-                m_t_rec = m_t;
-            }
-            break;
-        }
-        if (const auto r = limit_reached(m_skip_instants || (m_sum.steps & 1023) == 0)) {
-            sample_end();
-            m_reason = *r;
-            break;
-        }
-        k1 = k_end;
-    }
-    m_recorded_last = m_t_rec == m_t;
-}
-
-// The instants inside a free step, in order, then its end: the stop conditions of Section 6.2
-// are tested at each (an exit and re-entry between two instants of one long step is not
-// missed), and a crossing is located by regula falsi (Illinois) between the last point tested
-// and this one, re-stepping from the start of the step.
-void Pass::free_step_instants(const State& k1, const State& y_new, const State& k_end, double t_end,
-                              std::optional<DenseStep>& dense, bool& stop, double& t_new, State& y_stop) {
-    const double h_step = t_end - m_t;
-    // The extremes and heat-load trapezoid at a point of the step.
-    auto sample_point = [&](double time, const State& st) {
-        m_dyn.derivative(time, st, m_held, &m_aero);
-        update_extremes(m_aero);
-        add_heat_loads(time - m_t_q);
-        m_t_q = time;
-    };
-    double tau_prev = 0.0;  // offset of the last point tested (its altitude is on the near side)
-    double alt_prev = altitude_of(m_y);
-    while (true) {
-        const double tau_abs = m_skip_instants ? std::numeric_limits<double>::infinity()
-                                               : std::min(m_next_guidance, m_next_output);
-        const bool instant = tau_abs <= t_end;
-        const double tau = instant ? tau_abs - m_t : h_step;
-        if (instant && tau_abs < t_end && !dense) dense.emplace(m_dense_mu, h_step, m_y, k1, y_new, k_end);
-        const State ys = (instant && tau_abs < t_end) ? dense->at(tau / h_step) : y_new;
-        const double alt = altitude_of(ys);
-        const double target = stop_target(alt);
-        if (!std::isnan(target)) {
-            stop = true;
-            State y_root = ys;
-            const double b =
-                locate_altitude(tau_prev, alt_prev - target, tau, alt - target, target, k1, y_root);
-            t_new = m_t + b;
-            y_stop = y_root;
-            sample_point(t_new, y_stop);
-            return;
-        }
-        if (alt < m_start_altitude) m_descended = true;
-        tau_prev = tau;
-        alt_prev = alt;
-        if (!instant) return;
-        if (trapped(ys)) {
-            stop = true;
-            m_reason = ExitReason::captured;
-            m_sum.trapped_in_atmosphere = true;
-            t_new = tau_abs;
-            y_stop = ys;
-            sample_point(t_new, ys);
-            return;
-        }
-        sample_point(tau_abs, ys);
-        const bool at_end = tau_abs >= m_is.max_time_s;
-        if (tau_abs == m_next_output) {
-            record(tau_abs, ys, m_aero);
-            m_t_rec = tau_abs;
-            m_next_output = static_cast<double>(++m_k_output) * m_is.output_interval_s;
-        }
-        if (tau_abs == m_next_guidance) {
-            if (!at_end && !command_at(tau_abs, ys, m_aero)) {
-                m_reason = ExitReason::cancelled;
-                t_new = tau_abs;
-                y_stop = ys;
-                stop = true;
-                return;
-            }
-            m_next_guidance = static_cast<double>(++m_k_guidance) * m_is.guidance_interval_s;
-        }
+        if (!m_policy.on_instants) k1 = e.k;
     }
 }
 
@@ -861,21 +827,12 @@ SimulationResult Pass::run() {
     m_h = std::min(is.initial_step_s, is.guidance_interval_s);
 
     const bool vacuum = m_s.atmosphere->name() == "none";
-    const bool free_steps = is.steps == StepMode::free && (m_controller.constant() || vacuum);
-    // In vacuum with a constant command and no samples kept, nothing happens at the instants (no
-    // extremes but the least altitude, which the periapsis search gives; no heat; E_J conserved),
-    // so they are not visited: only the step ends are tested.
-    m_skip_instants = free_steps && vacuum && m_controller.constant() && !m_s.record_trajectory;
-    // The conic under the interpolant pays where gravity is nearly all of the force (vacuum: J2 and
-    // third bodies are left to the Hermite part). In the atmosphere drag and lift are of the order
-    // of gravity, and a Kepler solve per instant cost more than the shorter steps the plain
-    // interpolant needs under the defect control (docs/performance.md).
-    m_dense_mu = vacuum ? m_s.body.mu_m3_s2 : 0.0;
-    if (free_steps)
-        run_free_steps();
-    else
-        run_fixed_instants();
-    if (!m_recorded_last) record(m_t, m_y, m_aero);
+    const bool constant = m_controller.constant();
+    m_policy.on_instants = !(is.steps == StepMode::free && (constant || vacuum));
+    m_policy.skip_instants = !m_policy.on_instants && vacuum && constant && !m_s.record_trajectory;
+    m_policy.dense_mu = vacuum ? m_s.body.mu_m3_s2 : 0.0;
+    drive();
+    if (m_t_rec != m_t) record(m_t, m_y, m_aero);  // where the pass ended, unless just recorded
     summarise();
     return std::move(m_res);
 }

@@ -69,7 +69,7 @@ struct HeatingSettings {
     double leading_edge_radius_m = 0.0;
 };
 
-// Where a step may end (issue 17).
+// Where a step may end.
 //  - guidance_instants: every step ends on each guidance and output instant (the seed's scheme,
 //    Section 5.1), whatever the control does there.
 //  - free: where the command cannot change the motion -- a constant control (Controller::constant)
@@ -77,13 +77,13 @@ struct HeatingSettings {
 //    states at the instants (samples, extremes, heat-load trapezoid, the guidance calls of a law
 //    flown in vacuum, the capture test) come from a quintic Hermite interpolant of the step
 //    (dense_state below). Everywhere else (a law that acts in the atmosphere) it is the same as
-//    guidance_instants. Events (impact, atmosphere exit) are located by re-stepping as before.
+//    guidance_instants. Events (impact, atmosphere exit) are located by re-stepping in both.
 enum class StepMode { guidance_instants, free };
 
 struct IntegratorSettings {
-    // RKF4(5) by evidence (issue 17, docs/performance.md "The method chosen by evidence"): for every
-    // guidance law it meets V-inf+ to 1e-6 m/s and delta to 1e-9 deg against RKF7(8) at 1e-13 with
-    // half the evaluations or fewer. RKF7(8), the seed's choice and the default before, is
+    // RKF4(5) by evidence (docs/performance.md "The method chosen by evidence"): for every guidance
+    // law it meets V-inf+ to 1e-6 m/s and delta to 1e-9 deg against RKF7(8) at 1e-13 with half the
+    // evaluations or fewer. RKF7(8), the seed's choice (Section 5.1, Table 5.1), is
     // IntegratorMethod::rkf78 (spec key integrator.method = "rkf78").
     IntegratorMethod method = IntegratorMethod::rkf45;
     StepMode steps = StepMode::free;
@@ -93,9 +93,9 @@ struct IntegratorSettings {
     double max_time_s = 5000.0;
     double initial_step_s = 0.25;
     double min_step_s = 1e-9;
-    // A guard against runs that never end (issue 13: a velocity of 1e-300 m/s spun for ever):
-    // after this many accepted steps the run stops with exit reason `step_limit`. Ordinary passes
-    // take thousands.
+    // A guard against runs that never end (a velocity of 1e-300 m/s would spin for ever): after
+    // this many accepted steps the run stops with exit reason `step_limit`. Ordinary passes take
+    // thousands.
     long max_steps = 20'000'000;
 };
 
