@@ -205,7 +205,7 @@ paths:
                         ended_at_ms: {type: integer, nullable: true}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
-  # ---- studies (issue 14): batch submission, tables and the cases of fanned-out jobs ----
+  # ---- studies: batch submission, tables and the cases of fanned-out jobs ----
   /v1/jobs:batch:
     post:
       operationId: submitJobBatch

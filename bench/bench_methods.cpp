@@ -37,7 +37,7 @@ aga::SimulationResult fly(const std::string& law, const std::string& method, dou
     json spec = pass_spec(law);
     spec["integrator"].erase("method");
     spec["integrator"]["tolerance"] = tol;
-    aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec);
+    aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec, {});
     // Set in the core's settings (whatever the spec reader offers).
     s.settings.integrator.method = aga::integrator_method_from_name(method).value();
     s.settings.record_trajectory = false;

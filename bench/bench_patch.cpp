@@ -38,7 +38,7 @@ void BM_WaveriderAllCells(benchmark::State& state) {
     const auto& aero = job["spec"]["vehicle"]["aerodynamics"];
     for (auto _ : state) {
         aga::api::waverider_cache().clear();
-        const auto w = aga::api::parse_waverider_aerodynamics(aero, "spec.vehicle.aerodynamics");
+        const auto w = aga::api::parse_waverider_aerodynamics(aero, "spec.vehicle.aerodynamics", {});
         w.waverider->complete_tables();
         benchmark::DoNotOptimize(w.waverider->continuum().cl.data());
     }

@@ -47,7 +47,7 @@ aga::planning::PlannerSettings planner(std::size_t generations, std::size_t isla
     spec.erase("control");
     spec["integrator"].erase("method");
     aga::planning::PlannerSettings p;
-    p.simulation = aga::api::read_simulate_spec(spec, "spec", false).settings;
+    p.simulation = aga::api::read_simulate_spec(spec, {}, "spec", false).settings;
     p.simulation.integrator.method = aga::integrator_method_from_name(method).value();
     p.nodes = 10;
     p.population = 100;

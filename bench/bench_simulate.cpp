@@ -12,7 +12,7 @@ namespace {
 aga::api::SimulateSpec load(const char* name) {
     std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
     const auto job = aga::api::json::parse(in);
-    return aga::api::read_simulate_spec(job["spec"]);
+    return aga::api::read_simulate_spec(job["spec"], {});
 }
 
 void BM_MarsPass(benchmark::State& state) {

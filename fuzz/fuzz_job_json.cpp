@@ -1,8 +1,7 @@
 // Job JSON -> the settings readers of every job type (validate_job), as agad's handler runs them:
-// nesting checked first, models not built (DeferModelBuilds), no files.
+// nesting checked first, models not built (ModelBuilds::defer), no files.
 #include <nlohmann/json.hpp>
 
-#include "aga/api/defer_builds.hpp"
 #include "aga/api/job.hpp"
 #include "fuzz_common.hpp"
 
@@ -15,8 +14,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         return 0;
     }
     try {
-        const aga::api::DeferModelBuilds defer;
-        (void)aga::api::validate_job(j, aga::api::FilePolicy::refuse(), aga::api::JobLimits{});
+        aga::api::ValidationContext ctx;
+        ctx.models = aga::api::ModelBuilds::defer;
+        (void)aga::api::validate_job(j, ctx);
     } catch (const aga::api::ValidationError&) {
     }
     return 0;

@@ -1,4 +1,4 @@
-// `aga`: the command line (CONTRACT.md). `aga run JOB.json` runs one job in-process and prints
+// `aga`: the command line (docs/api.md, "Programs"). `aga run JOB.json` runs one job in-process and prints
 // the result document; exit 0 on success, 2 on an invalid job, 1 on a failed run (a RunError, with
 // its message, or a cancellation), 3 on an internal error (a bug: a generic message; its text only
 // with AGA_DEBUG=1), the policy of agad's run_failed and internal_error (aga/api/errors.hpp).

@@ -34,7 +34,7 @@ Content content_of(const Reader& r, const std::string& file_key, const std::stri
     if (!has_file)
         r.fail(text_key,
                "missing '" + r.field(text_key) + "' (the content inline) or '" + r.field(file_key) + "'");
-    return {read_spec_file(r.string(file_key), r.field(file_key),
+    return {read_spec_file(r.context().files, r.string(file_key), r.field(file_key),
                            "the content inline as '" + r.field(text_key) + "'"),
             file_key};
 }
@@ -84,7 +84,7 @@ aero::AeroDatabase read_dsmc(const Reader& r, double s_ref, json& norm, std::str
     json cn = json::array();
     content_key += "|dsmc:" + std::to_string(std::hash<std::string>{}(text));
     for (std::size_t i = 0; i < cases.size(); ++i) {
-        const Reader c(cases[i], r.field("cases") + "[" + std::to_string(i) + "]");
+        const Reader c = r.reader(cases[i], r.field("cases") + "[" + std::to_string(i) + "]");
         c.allow_only({"alpha_deg", axis.c_str(), "dynamic_pressure_pa", "dump_file", "dump_text"});
         aero::SurfaceLoadCase lc;
         lc.alpha_rad = c.number("alpha_deg", Range::closed(-90.0, 90.0)) * deg;
@@ -225,7 +225,7 @@ void read_grids(const Reader& r, ParsedAero& out) {
     const double points = static_cast<double>(s.grids.alpha_deg.size()) *
                           static_cast<double>(s.grids.mach.size() + s.grids.speed_ratio.size());
     check_limit(r, r.has("grids") ? "grids" : "mesh", points,
-                static_cast<double>(current_limits().max_grid_points),
+                static_cast<double>(r.context().limits.max_grid_points),
                 "alpha x (mach + speed_ratio); agad --max-grid-points");
     if (panels * points > 2e9)
         r.fail(r.has("grids") ? "grids" : "mesh", "the databases would need " +
@@ -337,8 +337,9 @@ void read_angle_of_attack(const Reader& r, ParsedAero& out) {
 
 }  // namespace
 
-ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form) {
-    const Reader r(obj, path);
+ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form,
+                     const ValidationContext& ctx) {
+    const Reader r(obj, path, ctx);
     ParsedAero out;
     json& norm = out.normalized;
     if (vehicle_form) {
@@ -433,9 +434,6 @@ aero::WaveriderAerodynamicsPtr build(const ParsedAero& p, const std::function<vo
 
 namespace {
 
-thread_local bool t_defer_builds = false;
-thread_local int t_deferred_builds = 0;
-
 // What validation flies in place of a model it did not build (never simulated: the job is
 // validated again, with the real model, before it runs).
 class DeferredAerodynamics final : public AerodynamicModel {
@@ -456,27 +454,10 @@ private:
 
 }  // namespace
 
-DeferModelBuilds::DeferModelBuilds() : m_outer(t_defer_builds), m_count_before(t_deferred_builds) {
-    t_defer_builds = true;
-}
-DeferModelBuilds::~DeferModelBuilds() { t_defer_builds = m_outer; }
-bool DeferModelBuilds::deferred() const { return t_deferred_builds != m_count_before; }
-
 bool max_ld_angle_is_placeholder(const AerodynamicModel& model) {
     const auto* deferred = dynamic_cast<const DeferredAerodynamics*>(&model);
     return deferred && deferred->alpha_is_placeholder();
 }
-
-namespace {
-thread_local const std::function<void(double)>* t_build_progress = nullptr;
-}  // namespace
-
-BuildProgressScope::BuildProgressScope(std::function<void(double)> progress)
-    : m_progress(std::move(progress)), m_outer(t_build_progress) {
-    t_build_progress = &m_progress;
-}
-BuildProgressScope::~BuildProgressScope() { t_build_progress = m_outer; }
-const std::function<void(double)>* BuildProgressScope::current() { return t_build_progress; }
 
 aero::WaveriderCache& waverider_cache() {
     // Process-wide so that an aerodb job and later simulate jobs share models.
@@ -484,25 +465,27 @@ aero::WaveriderCache& waverider_cache() {
     return cache;
 }
 
-aero::WaveriderParameters parse_waverider_geometry(const json& geometry, const std::string& field_path) {
-    const Reader g(geometry, field_path);
+aero::WaveriderParameters parse_waverider_geometry(const json& geometry, const std::string& field_path,
+                                                   const ValidationContext& ctx) {
+    const Reader g(geometry, field_path, ctx);
     g.choice("type", "waverider", {"waverider"});
     return detail::read_geometry_parameters(g);
 }
 
-json validate_waverider_aerodynamics(const json& obj, const std::string& field_path) {
-    return detail::read_aero(obj, field_path, true).normalized;
+json validate_waverider_aerodynamics(const json& obj, const std::string& field_path,
+                                     const ValidationContext& ctx) {
+    return detail::read_aero(obj, field_path, true, ctx).normalized;
 }
 
 WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const json& obj, const std::string& field_path,
+                                                       const ValidationContext& ctx,
                                                        const std::function<void(double)>& progress) {
-    const detail::ParsedAero p = detail::read_aero(obj, field_path, true);
+    const detail::ParsedAero p = detail::read_aero(obj, field_path, true, ctx);
     WaveriderAerodynamicsSpec out;
-    // Even a cached model is not used: what validation under DeferModelBuilds gives must not
+    // Even a cached model is not used: what a validation with deferred builds gives must not
     // depend on what this process happens to have built (agad stores it and hashes it for
     // Idempotency-Key, and any host may run the job).
-    if (t_defer_builds) {
-        ++t_deferred_builds;
+    if (ctx.models == ModelBuilds::defer) {
         // Inside the alpha grid, so that checks against it pass; the real value comes at run time.
         const double lo =
             p.continuum_file ? p.continuum_file->alpha_rad.front() : p.settings.grids.alpha_deg.front() * deg;
@@ -521,8 +504,7 @@ WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const json& obj, const st
         return out;
     }
     try {
-        const auto* hook = BuildProgressScope::current();
-        out.waverider = detail::build(p, progress || !hook ? progress : *hook);
+        out.waverider = detail::build(p, progress ? progress : ctx.build_progress);
     } catch (const std::invalid_argument& e) {
         throw ValidationError(field_path, e.what());
     }

@@ -64,7 +64,8 @@ AngleOfAttack read_alpha(const Reader& cr, const SimulationSettings& s,
 // The `reversal` object of a law (all defaults when absent).
 guidance::ReversalSettings read_law_reversal(const Reader& cr, json& rn) {
     static const json empty = json::object();
-    return read_reversal(Reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")), rn);
+    return read_reversal(cr.reader(cr.has("reversal") ? cr.raw("reversal") : empty, cr.field("reversal")),
+                         rn);
 }
 
 json read_constant(const Reader& cr, const SimulationSettings& s, std::optional<double> alpha_default_rad,
@@ -185,12 +186,12 @@ json read_reference_control(const Reader& cr, const Reader& rr, const Simulation
     json ref_obj = cr.raw("reference");
     json state_norm = json::object();
     if (ref_obj.contains("initial_state")) {
-        state_norm = read_reference_state(Reader(ref_obj["initial_state"], rr.field("initial_state")),
+        state_norm = read_reference_state(rr.reader(ref_obj["initial_state"], rr.field("initial_state")),
                                           t.reference_state);
         ref_obj.erase("initial_state");
     }
     guidance::ControlSettings ref;
-    json rn = read_control_object(Reader(ref_obj, rr.path()), s, alpha_default_rad, ref);
+    json rn = read_control_object(rr.reader(ref_obj, rr.path()), s, alpha_default_rad, ref);
     if (!state_norm.empty()) rn["initial_state"] = state_norm;
     if (guidance::drag_tracking(ref))
         rr.fail("type",

@@ -16,13 +16,6 @@ namespace aga::api {
 
 namespace {
 
-thread_local const FilePolicy* t_policy = nullptr;
-
-const FilePolicy& refuse_all() {
-    static const FilePolicy p = FilePolicy::refuse();
-    return p;
-}
-
 std::string canonical(const std::string& path) {
     char buf[PATH_MAX];
     if (!::realpath(path.c_str(), buf)) return {};
@@ -56,11 +49,6 @@ nlohmann::json FilePolicy::describe() const {
     const char* m = mode == Mode::refuse ? "refuse" : mode == Mode::local ? "local" : "data_dir";
     return {{"mode", m}, {"max_file_bytes", max_file_bytes}};
 }
-
-FilePolicyScope::FilePolicyScope(const FilePolicy& policy) : m_previous(t_policy) { t_policy = &policy; }
-FilePolicyScope::~FilePolicyScope() { t_policy = m_previous; }
-
-const FilePolicy& current_file_policy() { return t_policy ? *t_policy : refuse_all(); }
 
 std::string read_spec_file(const FilePolicy& policy, const std::string& name, const std::string& field,
                            const std::string& inline_hint) {

@@ -4,19 +4,17 @@
 #include <mutex>
 #include <sstream>
 
-#include "aga/api/defer_builds.hpp"
 #include "aga/api/errors.hpp"
 #include "aga/api/job.hpp"
 #include "aga/api/jobs.hpp"
 #include "aga/computation_error.hpp"
 #include "aga/ephemeris/errors.hpp"
-#include "schema_trace.hpp"
 
 namespace aga::api {
 
 namespace {
 
-// The job boundary of issue 11: the expected failures of the layers below become RunError with
+// The job boundary: the expected failures of the layers below become RunError with
 // the same message (errors.hpp); everything else goes on as it is (ValidationError, Cancelled,
 // RunError, and the bugs, which the callers report as internal errors).
 template <class F>
@@ -36,8 +34,9 @@ JobType with_run_errors(JobType type) {
     };
     if (type.aggregate)
         type.aggregate = [aggregate = std::move(type.aggregate)](const json& spec,
-                                                                 const std::vector<TaskResult>& results) {
-            return reporting_run_errors([&] { return aggregate(spec, results); });
+                                                                 const std::vector<TaskResult>& results,
+                                                                 const JobContext& ctx) {
+            return reporting_run_errors([&] { return aggregate(spec, results, ctx); });
         };
     return type;
 }
@@ -57,11 +56,11 @@ const std::vector<JobType>& registry() {
         t.push_back(make_sleep_job());
         t.push_back(make_aerodb_job());
         t.push_back(flies_control(make_optimize_job()));
-        t.push_back(make_optimize_island_job());  // issue 15: its tasks
+        t.push_back(make_optimize_island_job());  // its tasks
         t.push_back(flies_control(make_montecarlo_job()));
-        t.push_back(make_montecarlo_chunk_job());  // issue 15: its tasks
+        t.push_back(make_montecarlo_chunk_job());  // its tasks
         t.push_back(flies_control(make_patch_job()));
-        t.push_back(make_patch_island_job());  // issue 15: its tasks
+        t.push_back(make_patch_island_job());  // its tasks
         t.push_back(make_sweep_job());
         t.push_back(flies_control(make_corridor_job()));
         for (auto& type : t) type = with_run_errors(std::move(type));
@@ -84,39 +83,7 @@ std::vector<std::string> job_type_names() {
     return names;
 }
 
-namespace {
-thread_local int t_validate_depth = 0;
-struct ValidateDepth {
-    ValidateDepth() { ++t_validate_depth; }
-    ~ValidateDepth() { --t_validate_depth; }
-    ValidateDepth(const ValidateDepth&) = delete;
-    ValidateDepth& operator=(const ValidateDepth&) = delete;
-};
-}  // namespace
-
-namespace {
-const aga::ephemeris::Ephemeris*& ephemeris_slot() {
-    thread_local const aga::ephemeris::Ephemeris* current = nullptr;
-    return current;
-}
-}  // namespace
-
-const aga::ephemeris::Ephemeris* current_ephemeris() { return ephemeris_slot(); }
-EphemerisScope::EphemerisScope(const aga::ephemeris::Ephemeris* eph) : m_previous(ephemeris_slot()) {
-    ephemeris_slot() = eph;
-}
-EphemerisScope::~EphemerisScope() { ephemeris_slot() = m_previous; }
-
-json validate_job(const json& job, const FilePolicy& files, const JobLimits& limits,
-                  const aga::ephemeris::Ephemeris* eph) {
-    // A job validated inside another (a sweep's base and cases) is not part of the outer
-    // type's schema: its spec's Readers restart at "spec".
-    const ValidateDepth depth;
-    std::optional<SchemaTracePause> pause;
-    if (t_validate_depth > 1) pause.emplace();
-    const FilePolicyScope scope(files);
-    const LimitsScope limits_scope(limits);
-    const EphemerisScope eph_scope(eph);
+json validate_job(const json& job, const ValidationContext& ctx) {
     if (!job.is_object())
         throw ValidationError("", "a job must be a JSON object {\"type\", \"name\", \"spec\"}");
     for (auto it = job.begin(); it != job.end(); ++it) {
@@ -143,18 +110,23 @@ json validate_job(const json& job, const FilePolicy& files, const JobLimits& lim
     }
     if (!job.contains("spec") || !job["spec"].is_object())
         throw ValidationError("spec", "missing 'spec' object");
-    out["spec"] = jt->validate(job["spec"]);
+    out["spec"] = jt->validate(job["spec"], ctx);
     return out;
+}
+
+json validate_job(const json& job, const FilePolicy& files, const JobLimits& limits,
+                  const aga::ephemeris::Ephemeris* eph) {
+    ValidationContext ctx;
+    ctx.files = files;
+    ctx.limits = limits;
+    ctx.ephemeris = eph;
+    return validate_job(job, ctx);
 }
 
 JobOutput run_job(const json& job, const JobContext& ctx) {
     // A model built while validating (a waverider of a simulate spec) can be cancelled; its
     // progress is not reported (the run's own progress starts after it).
-    const BuildProgressScope build_progress([&ctx](double) { ctx.check_cancel(); });
-    const json v = validate_job(job, ctx.files, ctx.limits, ctx.ephemeris);
-    const FilePolicyScope scope(ctx.files);
-    const LimitsScope limits_scope(ctx.limits);
-    const EphemerisScope eph_scope(ctx.ephemeris);
+    const json v = validate_job(job, ctx.validation());
     const JobType* jt = find_job_type(v["type"].get<std::string>());
     return jt->run(v["spec"], ctx);
 }
@@ -199,7 +171,7 @@ json TrajectoryTable::to_json() const {
     return arr;
 }
 
-// ---- tasks of fanned-out jobs (issue 14) ----
+// ---- tasks of fanned-out jobs ----
 
 TaskResult run_task(const json& task, const JobContext& ctx) {
     TaskResult r;

@@ -6,7 +6,6 @@
 #include <regex>
 #include <set>
 
-#include "aga/api/defer_builds.hpp"
 #include "schema_trace.hpp"
 
 namespace aga::api {
@@ -15,8 +14,6 @@ namespace aga::api {
 const std::vector<std::pair<const char*, const char*>>& raw_schema_seeds();
 
 namespace {
-
-thread_local SchemaTrace* t_trace = nullptr;
 
 // "spec.cases[3].mach" -> "spec.cases[].mach": every element of an array is one schema.
 std::string normalise(const std::string& path) {
@@ -50,14 +47,6 @@ void put_range(json& s, const Range& r) {
 }
 
 }  // namespace
-
-SchemaTrace* active_schema_trace() { return t_trace; }
-
-SchemaTraceScope::SchemaTraceScope(SchemaTrace& trace) { t_trace = &trace; }
-SchemaTraceScope::~SchemaTraceScope() { t_trace = nullptr; }
-
-SchemaTracePause::SchemaTracePause() : m_saved(t_trace) { t_trace = nullptr; }
-SchemaTracePause::~SchemaTracePause() { t_trace = m_saved; }
 
 void SchemaTrace::visit(const void* obj, const std::string& path) { m_run[{path, obj}]; }
 
@@ -190,8 +179,10 @@ json build_job_schema(const std::string& type, const std::vector<json>& seed_job
     // thread of the first GET /v1/schemas for ~0.5e9 instructions (the fuzzer's 20-s stall,
     // docs/reliability.md); deferred, the normalised specs hold placeholders for the values
     // derived from a model (the max-L/D angle of attack), which no schema records.
-    const DeferModelBuilds defer;
     SchemaTrace trace;
+    ValidationContext ctx;
+    ctx.models = ModelBuilds::defer;
+    ctx.schema_trace = &trace;
     std::size_t used = 0, borrowed = 0;
     for (const auto& job : seed_jobs) {
         // Every seed is tried as this type: a compare example is also a simulate spec, so the
@@ -206,13 +197,10 @@ json build_job_schema(const std::string& type, const std::vector<json>& seed_job
         json current = as_type;
         for (int pass = 0; pass < 2; ++pass) {
             bool ok = false;
-            {
-                const SchemaTraceScope scope(trace);
-                try {
-                    current = validate_job(current);
-                    ok = true;
-                } catch (const std::exception&) {
-                }
+            try {
+                current = validate_job(current, ctx);
+                ok = true;
+            } catch (const std::exception&) {
             }
             trace.end_run(ok);
             if (!ok) break;
@@ -257,8 +245,8 @@ const std::vector<std::pair<std::string, json>>& schema_seed_jobs() {
     static const std::vector<std::pair<std::string, json>> seeds = [] {
         std::vector<std::pair<std::string, json>> out;
         for (const auto& [name, text] : raw_schema_seeds()) out.emplace_back(name, json::parse(text));
-        // The task kinds of fanned-out jobs (montecarlo_chunk, optimize_island, patch_island, issue
-        // 15) have no example of their own: their specs are made by the parent's `tasks` hook, so
+        // The task kinds of fanned-out jobs (montecarlo_chunk, optimize_island, patch_island) have
+        // no example of their own: their specs are made by the parent's `tasks` hook, so
         // the first task of each kind a seed fans out into is a seed too, made by the same code
         // the daemon uses (no second, hand-written copy of a task document to drift).
         const std::size_t files = out.size();
@@ -272,9 +260,10 @@ const std::vector<std::pair<std::string, json>>& schema_seed_jobs() {
             if (!jt || !jt->tasks) continue;
             try {
                 // The tasks' keys, not their models (see build_job_schema).
-                const DeferModelBuilds defer;
-                const json spec = validate_job(job)["spec"];
-                for (const json& task : jt->tasks(spec)) {
+                ValidationContext ctx;
+                ctx.models = ModelBuilds::defer;
+                const json spec = validate_job(job, ctx)["spec"];
+                for (const json& task : jt->tasks(spec, ctx)) {
                     const std::string kind = task.value("type", "");
                     if (kind == jt->name || find_job_type(kind) == nullptr || !seeded.insert(kind).second)
                         continue;

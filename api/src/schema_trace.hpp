@@ -61,20 +61,4 @@ private:
     std::map<std::string, Node> m_nodes;
 };
 
-// The trace of this thread, or null (no tracing, or inside a nested validate_job).
-SchemaTrace* active_schema_trace();
-
-// Pauses tracing for its lifetime (a sweep validating its base job: that job's spec has its
-// own type's schema and its Readers' paths restart at "spec").
-class SchemaTracePause {
-public:
-    SchemaTracePause();
-    ~SchemaTracePause();
-    SchemaTracePause(const SchemaTracePause&) = delete;
-    SchemaTracePause& operator=(const SchemaTracePause&) = delete;
-
-private:
-    SchemaTrace* m_saved;
-};
-
 }  // namespace aga::api

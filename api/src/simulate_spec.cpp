@@ -41,15 +41,15 @@ BodyConstants read_body(const Reader& spec, json& norm) {
         norm["body"] = body->name;
         return *body;
     }
-    const Reader r(b, spec.field("body"));
+    const Reader r = spec.reader(b, spec.field("body"));
     r.allow_only({"name", "mu_m3_s2", "radius_m", "equatorial_radius_m", "polar_radius_m", "j2",
                   "rotation_rate_rad_s", "altitude_reference"});
     const std::string name = r.string("name");
     auto base = builtin_body(name);
     if (!base) r.fail("name", "unknown body '" + name + "'; built-in bodies: " + known_bodies());
     BodyConstants body = *base;
-    // Ranges that hold every body from a 1 km asteroid to the Sun (issue 13: values at denormal
-    // or overflow scale gave runs that never ended).
+    // Ranges that hold every body from a 1 km asteroid to the Sun (values at denormal or overflow
+    // scale would give runs that never end).
     body.mu_m3_s2 = r.number("mu_m3_s2", body.mu_m3_s2, Range::closed(1.0, 1e21));
     body.radius_m = r.number("radius_m", body.radius_m, Range::closed(1e3, 1e10));
     body.equatorial_radius_m =
@@ -86,7 +86,7 @@ BodyConstants read_body(const Reader& spec, json& norm) {
     return body;
 }
 
-// Epoch strings of CONTRACT.md: ISO 8601 with an explicit scale, or a bare number of TDB seconds
+// Epoch strings (docs/api.md): ISO 8601 with an explicit scale, or a bare number of TDB seconds
 // past J2000; resolved with the loaded LSK, or ERFA's leap-second table.
 double read_epoch(const Reader& spec, std::string& text, const aga::ephemeris::Ephemeris& eph) {
     if (!spec.has("epoch")) {
@@ -173,8 +173,8 @@ AeroTable read_aero_table(const Reader& r, json& norm);
 json aero_table_from_file(const Reader& r) {
     const std::string path = r.string("file");
     const auto fail = [&](const std::string& m) { r.fail("file", "'" + r.field("file") + "': " + m); };
-    const std::string text =
-        read_spec_file(path, r.field("file"), "the table inline (alpha_deg, mach, cl, cd, cs)");
+    const std::string text = read_spec_file(r.context().files, path, r.field("file"),
+                                            "the table inline (alpha_deg, mach, cl, cd, cs)");
     std::istringstream in(text);
     std::string line;
     std::vector<std::string> header;
@@ -282,7 +282,7 @@ AeroTable read_aero_table(const Reader& r, json& norm) {
         r.allow_only({"model", "file", "angle_of_attack_deg"});
         const json inline_table = aero_table_from_file(r);
         norm["source_file"] = r.string("file");
-        return read_aero_table(Reader(inline_table, r.path()), norm);
+        return read_aero_table(r.reader(inline_table, r.path()), norm);
     }
     AeroTable t;
     r.allow_only({"model", "alpha_deg", "mach", "cl", "cd", "cs", "angle_of_attack_deg", "source_file"});
@@ -332,7 +332,8 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
     r.allow_only({"mass_kg", "reference_area_m2", "reference_area_scale", "nose_radius_m", "aerodynamics",
                   "cl_scale", "cd_scale"});
     VehicleSettings v;
-    // Physical ranges, wide enough for any probe (issue 13: 5e-324 kg, 1e308 m^2 spun for ever).
+    // Physical ranges, wide enough for any probe (a mass of 5e-324 kg or an area of 1e308 m^2
+    // would spin for ever).
     v.mass_kg = r.number("mass_kg", Range::closed(1e-3, 1e9));
     const double scale = r.number("reference_area_scale", 1.0, Range::closed(1e-3, 1e3));
     v.nose_radius_m = r.number("nose_radius_m", 1.0, Range::closed(1e-4, 1e3));
@@ -362,7 +363,8 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
         // The panel-method waverider of chapter 4 (built once per geometry and cached); its
         // "angle_of_attack" (max L/D by default) is the default of control.angle_of_attack_deg and
         // its planform area (Eq. 4.5) the default reference area.
-        const WaveriderAerodynamicsSpec w = parse_waverider_aerodynamics(r.raw("aerodynamics"), a.path());
+        const WaveriderAerodynamicsSpec w =
+            parse_waverider_aerodynamics(r.raw("aerodynamics"), a.path(), r.context());
         v.aerodynamics = w.model;
         alpha_from_model = w.alpha_rad;
         default_area = w.reference_area_m2;
@@ -394,7 +396,8 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
     json an;
     static const json empty = json::object();
     {
-        const Reader r(spec.has("atmosphere") ? spec.raw("atmosphere") : empty, spec.field("atmosphere"));
+        const Reader r =
+            spec.reader(spec.has("atmosphere") ? spec.raw("atmosphere") : empty, spec.field("atmosphere"));
         const std::string model = r.choice("model", default_model, {"none", "exponential", "tabulated"});
         an["model"] = model;
         as.density_scale = r.number("density_scale", 1.0, Range::positive());
@@ -431,7 +434,7 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
                 const std::string path = r.string("file");
                 try {
                     as.table = parse_tabulated_atmosphere_csv(read_spec_file(
-                        path, r.field("file"),
+                        r.context().files, path, r.field("file"),
                         "the table inline (altitude_m, density_kg_m3, temperature_k, pressure_pa)"));
                 } catch (const std::invalid_argument& e) {
                     r.fail("file", "'" + r.field("file") + "': " + e.what());
@@ -527,10 +530,10 @@ void read_perturbations(const Reader& r, const aga::ephemeris::Ephemeris& eph,
 
 }  // namespace
 
-SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool require_control,
-                                const aga::ephemeris::Ephemeris* given) {
-    const aga::ephemeris::Ephemeris* loaded = given;
-    const Reader r(spec, path);
+SimulateSpec read_simulate_spec(const json& spec, const ValidationContext& ctx, const std::string& path,
+                                bool require_control) {
+    const aga::ephemeris::Ephemeris* loaded = ctx.ephemeris;
+    const Reader r(spec, path, ctx);
     r.allow_only({"body", "epoch", "ephemeris", "initial_state", "vehicle", "atmosphere", "perturbations",
                   "heating", "control", "integrator"});
     const std::string eph_choice = r.choice("ephemeris", "auto", {"auto", "builtin", "kernels"});
@@ -617,10 +620,10 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
         if (auto ir = r.optional_object("integrator")) {
             ir->allow_only({"method", "tolerance", "guidance_interval_s", "output_interval_s", "max_time_s",
                             "initial_step_s", "steps"});
-            // The default by evidence (issue 17, docs/performance.md): RKF4(5); "rkf78" is the seed's.
+            // The default by evidence (docs/performance.md): RKF4(5); "rkf78" is the seed's.
             const std::string m = ir->choice("method", "rkf45", {"rkf45", "rkf56", "rkf78", "rk87dp"});
             is.method = *integrator_method_from_name(m);
-            // Issue 17: free steps where the command cannot change the motion (simulator.hpp,
+            // Free steps where the command cannot change the motion (simulator.hpp,
             // StepMode); "guidance_instants" is the seed's scheme, every step ending on each instant.
             is.steps = ir->choice("steps", "free", {"free", "guidance_instants"}) == "free"
                            ? StepMode::free
@@ -635,7 +638,7 @@ SimulateSpec read_simulate_spec(const json& spec, const std::string& path, bool 
                                            Range::closed(1e-6, 1e6));
             const double points = is.max_time_s / is.output_interval_s + 2.0;
             check_limit(*ir, "output_interval_s", points,
-                        static_cast<double>(current_limits().max_trajectory_points),
+                        static_cast<double>(r.context().limits.max_trajectory_points),
                         "trajectory points max_time_s / output_interval_s; agad --max-trajectory-points");
             if (points > static_cast<double>(max_trajectory_points))
                 ir->fail("output_interval_s",

@@ -15,16 +15,6 @@ std::string fmt(double v) {
 }
 const char* type_name(const json& j) { return j.type_name(); }
 
-// Schema notes (schema.hpp): only the outermost Reader call of a read notes it, so that
-// whole() -> number() notes "integer", not also "number".
-thread_local int t_depth = 0;
-struct Outer {
-    Outer() { ++t_depth; }
-    ~Outer() { --t_depth; }
-    Outer(const Outer&) = delete;
-    Outer& operator=(const Outer&) = delete;
-    SchemaTrace* trace() const { return t_depth == 1 ? active_schema_trace() : nullptr; }
-};
 KeyNote key_note(std::string type, bool required, std::optional<Range> r = std::nullopt) {
     KeyNote n;
     n.type = std::move(type);
@@ -33,6 +23,19 @@ KeyNote key_note(std::string type, bool required, std::optional<Range> r = std::
     return n;
 }
 }  // namespace
+
+// One call of a Reader method: the schema trace to note into when it is the outermost.
+class ReaderCall {
+public:
+    explicit ReaderCall(const Reader& r) : m_r(r) { ++m_r.m_depth; }
+    ~ReaderCall() { --m_r.m_depth; }
+    ReaderCall(const ReaderCall&) = delete;
+    ReaderCall& operator=(const ReaderCall&) = delete;
+    SchemaTrace* trace() const { return m_r.m_depth == 1 ? m_r.m_ctx->schema_trace : nullptr; }
+
+private:
+    const Reader& m_r;
+};
 
 std::string Range::describe() const {
     const bool lo = std::isfinite(min), hi = std::isfinite(max);
@@ -51,16 +54,17 @@ bool Range::contains(double v) const {
     return true;
 }
 
-Reader::Reader(const json& obj, std::string path) : m_obj(&obj), m_path(std::move(path)) {
+Reader::Reader(const json& obj, std::string path, const ValidationContext& ctx)
+    : m_obj(&obj), m_path(std::move(path)), m_ctx(&ctx) {
     if (!obj.is_object())
         throw ValidationError(m_path, "'" + m_path + "' must be an object, got " + type_name(obj));
-    if (auto* t = active_schema_trace()) t->visit(m_obj, m_path);
+    if (auto* t = ctx.schema_trace) t->visit(m_obj, m_path);
 }
 
 bool Reader::has(const std::string& key) const { return m_obj->contains(key) && !(*m_obj)[key].is_null(); }
 
 const json& Reader::raw(const std::string& key) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("any", false));
     if (!has(key)) fail(key, "missing required key '" + field(key) + "'");
     return (*m_obj)[key];
@@ -71,7 +75,7 @@ void Reader::fail(const std::string& key, const std::string& message) const {
 }
 
 double Reader::number(const std::string& key, Range r) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("number", true, r));
     const json& v = raw(key);
     if (!v.is_number())
@@ -83,7 +87,7 @@ double Reader::number(const std::string& key, Range r) const {
 }
 
 double Reader::number(const std::string& key, double fallback, Range r) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) {
         KeyNote n = key_note("number", false, r);
         n.fallback = fallback;
@@ -93,14 +97,14 @@ double Reader::number(const std::string& key, double fallback, Range r) const {
 }
 
 std::optional<double> Reader::optional_number(const std::string& key, Range r) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("number", false, r));
     if (!has(key)) return std::nullopt;
     return number(key, r);
 }
 
 std::size_t Reader::whole(const std::string& key, double fallback, Range r) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) {
         KeyNote n = key_note("integer", false, r);
         n.fallback = fallback;
@@ -112,7 +116,7 @@ std::size_t Reader::whole(const std::string& key, double fallback, Range r) cons
 }
 
 std::optional<std::array<double, 2>> Reader::interval(const std::string& key, Range each, bool strict) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) {
         KeyNote n = key_note("array", false, each);
         n.min_items = n.max_items = 2;
@@ -129,7 +133,7 @@ std::optional<std::array<double, 2>> Reader::interval(const std::string& key, Ra
 }
 
 bool Reader::boolean(const std::string& key, bool fallback) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) {
         KeyNote n = key_note("boolean", false);
         n.fallback = fallback;
@@ -142,7 +146,7 @@ bool Reader::boolean(const std::string& key, bool fallback) const {
 }
 
 std::string Reader::string(const std::string& key) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("string", true));
     const json& v = raw(key);
     if (!v.is_string()) fail(key, "'" + field(key) + "' must be a string, got " + type_name(v));
@@ -150,7 +154,7 @@ std::string Reader::string(const std::string& key) const {
 }
 
 std::string Reader::string(const std::string& key, const std::string& fallback) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) {
         KeyNote n = key_note("string", false);
         n.fallback = fallback;
@@ -161,7 +165,7 @@ std::string Reader::string(const std::string& key, const std::string& fallback) 
 
 std::string Reader::choice(const std::string& key, const std::string& fallback,
                            const std::vector<std::string>& allowed) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) {
         KeyNote n = key_note("string", false);
         n.fallback = fallback;
@@ -177,7 +181,7 @@ std::string Reader::choice(const std::string& key, const std::string& fallback,
 }
 
 std::vector<double> Reader::numbers(const std::string& key, std::size_t min_size, Range r) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) {
         KeyNote n = key_note("array", true, r);
         n.min_items = min_size;
@@ -203,20 +207,20 @@ std::vector<double> Reader::numbers(const std::string& key, std::size_t min_size
 }
 
 Reader Reader::object(const std::string& key) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("object", true));
-    return Reader(raw(key), field(key));
+    return Reader(raw(key), field(key), *m_ctx);
 }
 
 std::optional<Reader> Reader::optional_object(const std::string& key) const {
-    const Outer o;
+    const ReaderCall o(*this);
     if (auto* t = o.trace()) t->note(m_obj, m_path, key, key_note("object", false));
     if (!has(key)) return std::nullopt;
-    return Reader(raw(key), field(key));
+    return Reader(raw(key), field(key), *m_ctx);
 }
 
 void Reader::allow_only(std::initializer_list<const char*> known) const {
-    if (auto* t = active_schema_trace())
+    if (auto* t = m_ctx->schema_trace)
         t->close(m_obj, m_path, std::vector<std::string>(known.begin(), known.end()));
     for (auto it = m_obj->begin(); it != m_obj->end(); ++it) {
         bool ok = false;

@@ -21,8 +21,6 @@ namespace {
 
 using steady = std::chrono::steady_clock;
 
-thread_local bool t_close_after = false;
-
 // Bytes of headers a connection may send before they must be complete; httplib itself refuses a
 // header line beyond CPPHTTPLIB_HEADER_MAX_LENGTH (8 KB), so this only bounds the buffer.
 constexpr std::size_t k_max_header_bytes = 64 * 1024;
@@ -212,7 +210,15 @@ GuardedHttpServer::~GuardedHttpServer() {
     if (m_wake >= 0) ::close(m_wake);
 }
 
-void GuardedHttpServer::close_after_response() { t_close_after = true; }
+RequestState* GuardedHttpServer::request_state(const httplib::Request& req) const {
+    std::lock_guard lock(m_states_mutex);
+    const auto it = m_states.find(&req);
+    return it == m_states.end() ? nullptr : it->second;
+}
+
+void GuardedHttpServer::close_after_response(const httplib::Request& req) const {
+    if (RequestState* s = request_state(req)) s->close_after = true;
+}
 
 std::size_t GuardedHttpServer::waiting() const { return m_waiting.load(); }
 
@@ -262,18 +268,28 @@ void GuardedHttpServer::add_waiting(std::unique_ptr<Conn> c) {
 
 void GuardedHttpServer::serve_one(std::unique_ptr<Conn> c) {
     ConnStream strm(*c, m_t);
-    t_close_after = false;
+    RequestState state;
+    const httplib::Request* current = nullptr;
     bool closed = false;
     const bool close_connection = m_stopping || c->served + 1 >= keep_alive_max_count_;
     bool ok = false;
     try {
-        ok = process_request(strm, close_connection, closed, [&](httplib::Request&) { strm.start_body(); });
+        ok = process_request(strm, close_connection, closed, [&](httplib::Request& req) {
+            strm.start_body();
+            current = &req;
+            std::lock_guard lock(m_states_mutex);
+            m_states[current] = &state;
+        });
     } catch (...) {
         ok = false;  // httplib answers handler exceptions itself; anything else closes the connection
     }
+    if (current) {
+        std::lock_guard lock(m_states_mutex);
+        m_states.erase(current);
+    }
     ++c->served;
-    if (!ok || closed || close_connection || t_close_after || m_stopping) {
-        if (t_close_after) {
+    if (!ok || closed || close_connection || state.close_after || m_stopping) {
+        if (state.close_after) {
             // The body of the refused request may still be arriving: stop sending, give the
             // client a moment to read the reply, then close (closing with unread data resets the
             // connection, and the client could lose the reply).

@@ -1,6 +1,6 @@
 #pragma once
 // An httplib::Server whose connections wait for their request headers without holding an HTTP
-// thread (issue 13, item 6).
+// thread.
 //
 // cpp-httplib 0.11 (Debian's) gives each accepted connection a pool thread for its whole life:
 // the thread reads the headers, runs the handler and waits for the next keep-alive request. Its
@@ -18,6 +18,7 @@
 #include <cstddef>
 #include <memory>
 #include <mutex>
+#include <regex>
 #include <string>
 #include <thread>
 #include <unordered_map>
@@ -34,6 +35,17 @@ struct HttpTimeouts {
     std::size_t max_connections = 1000;  // open connections waiting for headers; beyond: closed
 };
 
+// What the callbacks of one request share. cpp-httplib hands its pre-routing handler, handler and
+// logger only the Request and the Response, so serve_one makes one of these for each request, on
+// its own stack, and the callbacks find it by the Request's address (request_state).
+struct RequestState {
+    std::chrono::steady_clock::time_point started{};
+    std::string route = "unmatched";  // the route's label, for the log and the metrics
+    const void* matched = nullptr;    // the route the pre-routing handler matched (the service's type)
+    std::smatch params;               // its captures, over the Request's path
+    bool close_after = false;         // close the connection once the response is written
+};
+
 class GuardedHttpServer : public httplib::Server {
 public:
     explicit GuardedHttpServer(HttpTimeouts t);
@@ -44,9 +56,12 @@ public:
     // After listen returns: closes waiting connections and lets running requests finish.
     void close_connections();
 
+    // The state of a request being served (null for a Request this server is not serving).
+    RequestState* request_state(const httplib::Request& req) const;
+
     // Called from a handler (pre-routing): close the connection once this response is written,
     // e.g. after a 413 whose body was never read.
-    static void close_after_response();
+    void close_after_response(const httplib::Request& req) const;
 
     // Connections waiting for headers or a keep-alive request (for tests and metrics).
     std::size_t waiting() const;
@@ -66,6 +81,8 @@ private:
     std::atomic<bool> m_stopping{false};
     mutable std::mutex m_mutex;
     std::vector<std::unique_ptr<Conn>> m_incoming;  // guarded by m_mutex
+    mutable std::mutex m_states_mutex;
+    std::unordered_map<const httplib::Request*, RequestState*> m_states;  // guarded by m_states_mutex
     std::atomic<std::size_t> m_waiting{0};
     std::unique_ptr<httplib::ThreadPool> m_pool;
     std::thread m_poller;

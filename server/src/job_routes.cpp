@@ -3,7 +3,6 @@
 #include <cstdio>
 #include <set>
 
-#include "aga/api/defer_builds.hpp"
 #include "aga/api/job.hpp"
 #include "aga/server/log.hpp"
 #include "aga/server/trajectory_codec.hpp"
@@ -159,8 +158,8 @@ void Service::Impl::resolve_references(json& body) {
                                      });
 }
 
-// What a POST stores, validated without building any aerodynamic model in the HTTP thread
-// (issue 13: a large waverider mesh took 56 s to its 202). When a build was deferred, the
+// What a POST stores, validated without building any aerodynamic model in the HTTP thread (a
+// large waverider mesh takes tens of seconds to build; docs/reliability.md). When a build was deferred, the
 // normalised spec lacks what only the model knows (the max-L/D angle: the keys stay absent, no
 // stand-in value, aga/api/defer_builds.hpp); the worker validates the stored job again, building
 // the model, before it runs or aggregates it (a problem found only then fails the job as
@@ -170,14 +169,17 @@ void Service::Impl::resolve_references(json& body) {
 SubmitRequest Service::Impl::submit_request(const json& body, const std::optional<std::string>& key) {
     SubmitRequest r;
     r.idempotency_key = key;
-    const aga::api::DeferModelBuilds defer;
-    const aga::api::EphemerisScope ephemeris(config.ephemeris.get());
-    r.job = aga::api::validate_job(body, config.files, config.limits, config.ephemeris.get());
+    aga::api::ValidationContext ctx;
+    ctx.files = config.files;
+    ctx.limits = config.limits;
+    ctx.ephemeris = config.ephemeris.get();
+    ctx.models = aga::api::ModelBuilds::defer;
+    r.job = aga::api::validate_job(body, ctx);
     // Compared after validation (key order and defaults do not matter); the deferred validation
     // gives the same document whatever this host has cached, so a retry is recognised.
     r.request_hash = hex_hash(r.job.dump());
     const aga::api::JobType* type = aga::api::find_job_type(r.job.at("type").get<std::string>());
-    if (type && type->tasks) r.tasks = type->tasks(r.job.at("spec"));
+    if (type && type->tasks) r.tasks = type->tasks(r.job.at("spec"), ctx);
     return r;
 }
 

@@ -13,11 +13,6 @@ namespace {
 
 using steady = std::chrono::steady_clock;
 
-// Per-request state for the logger, which cpp-httplib calls on the thread that handled the
-// request after the response is written.
-thread_local steady::time_point t_started{};
-thread_local std::string t_route;
-
 bool constant_time_equal(const std::string& a, const std::string& b) {
     unsigned char diff = a.size() == b.size() ? 0 : 1;
     for (std::size_t i = 0; i < a.size(); ++i)
@@ -26,9 +21,6 @@ bool constant_time_equal(const std::string& a, const std::string& b) {
 }
 
 }  // namespace
-
-thread_local const Service::Impl::Route* Service::Impl::t_matched = nullptr;
-thread_local std::smatch Service::Impl::t_params;
 
 // A connection URI may carry a password (postgresql://user:secret@host/db): logs show the
 // rest of it only.
@@ -87,7 +79,7 @@ const Service::Impl::Route* Service::Impl::match(const httplib::Request& req, ht
     for (const auto& r : routes) {
         if (!std::regex_match(req.path, m, r.pattern)) continue;
         if (r.method == req.method || (r.method == "GET" && req.method == "HEAD")) {
-            t_route = r.label;
+            if (RequestState* s = http.request_state(req)) s->route = r.label;
             return &r;
         }
         if (allowed.find(r.method) == std::string::npos) allowed += (allowed.empty() ? "" : ", ") + r.method;
@@ -105,10 +97,14 @@ const Service::Impl::Route* Service::Impl::match(const httplib::Request& req, ht
 }
 
 void Service::Impl::dispatch(const httplib::Request& req, httplib::Response& res) {
-    // The route the pre-routing handler matched for this request (on this thread, cpp-httplib's
-    // process_request): each request is matched once.
-    std::smatch m = std::move(t_params);
-    const Route* r = std::exchange(t_matched, nullptr);
+    // The route the pre-routing handler matched for this request: each request is matched once.
+    RequestState* s = http.request_state(req);
+    std::smatch m;
+    const Route* r = nullptr;
+    if (s) {
+        m = std::move(s->params);
+        r = static_cast<const Route*>(std::exchange(s->matched, nullptr));
+    }
     if (!r && !(r = match(req, res, m))) return;
     try {
         r->handler(req, res, m);
@@ -136,14 +132,13 @@ void Service::Impl::configure_http() {
     http.set_keep_alive_max_count(1000);
     http.set_keep_alive_timeout(static_cast<time_t>(std::ceil(config.idle_timeout_s)));
     http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-        t_started = steady::now();
-        t_route = "unmatched";
-        t_matched = nullptr;
+        RequestState* state = http.request_state(req);
+        if (state) state->started = steady::now();
         if (config.token && req.path != "/v1/health" &&
             !((req.method == "GET" || req.method == "HEAD") && is_public_viewer_path(req.path))) {
             if (auto e = check_token(req)) {
                 send_error(res, *e);
-                if (has_body(req)) GuardedHttpServer::close_after_response();
+                if (has_body(req)) http.close_after_response(req);
                 return httplib::Server::HandlerResponse::Handled;
             }
         }
@@ -152,7 +147,7 @@ void Service::Impl::configure_http() {
         std::smatch m;
         const Route* r = match(req, res, m);
         if (!r) {
-            if (has_body(req)) GuardedHttpServer::close_after_response();
+            if (has_body(req)) http.close_after_response(req);
             return httplib::Server::HandlerResponse::Handled;
         }
         // A declared body beyond the limit gets its 413 now: cpp-httplib would first read
@@ -171,12 +166,14 @@ void Service::Impl::configure_http() {
                                              " bytes (agad --max-body-bytes)",
                                          std::nullopt, std::nullopt});
                 res.set_header("Connection", "close");
-                GuardedHttpServer::close_after_response();
+                http.close_after_response(req);
                 return httplib::Server::HandlerResponse::Handled;
             }
         }
-        t_matched = r;
-        t_params = std::move(m);
+        if (state) {
+            state->matched = r;
+            state->params = std::move(m);
+        }
         return httplib::Server::HandlerResponse::Unhandled;
     });
     const auto handler = [this](const httplib::Request& req, httplib::Response& res) { dispatch(req, res); };
@@ -205,10 +202,11 @@ void Service::Impl::configure_http() {
         send_error(res, error_for(ep));
     });
     http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
-        const double seconds = t_started == steady::time_point{}
+        const RequestState* state = http.request_state(req);
+        const double seconds = !state || state->started == steady::time_point{}
                                    ? 0.0
-                                   : std::chrono::duration<double>(steady::now() - t_started).count();
-        const std::string route = t_route.empty() ? "unmatched" : t_route;
+                                   : std::chrono::duration<double>(steady::now() - state->started).count();
+        const std::string route = state ? state->route : "unmatched";
         metrics.record_request(req.method, route, res.status, seconds);
         log_event("http.request", {{"method", req.method},
                                    {"path", req.path},
@@ -217,8 +215,6 @@ void Service::Impl::configure_http() {
                                    {"duration_ms", seconds * 1e3},
                                    {"bytes", res.body.size()},
                                    {"remote", req.remote_addr}});
-        t_started = {};
-        t_route.clear();
     });
 }
 

@@ -89,7 +89,7 @@ struct Service::Impl {
     Store& store;
     Metrics metrics;
     WorkerPool workers;
-    Viewer viewer;           // issue 16
+    Viewer viewer;           // the web viewer's static files
     GuardedHttpServer http;  // headers wait in a poller, not in an HTTP thread
     std::vector<Route> routes;
     int port = -1;
@@ -97,11 +97,6 @@ struct Service::Impl {
     std::atomic<bool> finished{false};
 
     explicit Impl(ServerConfig c);
-
-    // The route the pre-routing handler matched for the request this thread handles, with its
-    // captures (cpp-httplib runs both on one thread): dispatch runs it without matching again.
-    static thread_local const Route* t_matched;
-    static thread_local std::smatch t_params;
 
     // --- the route table (service.cpp)
     void route(const std::string& method, const std::string& pattern, const std::string& label, Handler h);

@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 
-#include "aga/api/defer_builds.hpp"
 #include "aga/api/errors.hpp"
 #include "aga/api/job.hpp"
 #include "aga/server/log.hpp"
@@ -274,19 +273,12 @@ void WorkerPool::run_one(const JobRecord& rec) {
         };
 
         ctx.files = m_config.files;
-        const aga::api::FilePolicyScope files(ctx.files);
         ctx.limits = m_config.limits;
-        const aga::api::LimitsScope limits(ctx.limits);
         ctx.ephemeris = m_config.ephemeris.get();
-        const aga::api::EphemerisScope ephemeris(ctx.ephemeris);
         // Validated again here: the HTTP handler defers model builds (a job flying a waverider is
         // stored without what only the model knows, Service::Impl::submit_request), so the build
         // happens in this thread, cancellable; a normalised spec validates again as it is.
-        json spec;
-        {
-            const aga::api::BuildProgressScope build([&ctx](double) { ctx.check_cancel(); });
-            spec = type->validate(rec.job.at("spec"));
-        }
+        const json spec = type->validate(rec.job.at("spec"), ctx.validation());
         aga::api::JobOutput out = type->run(spec, ctx);
         std::optional<std::string> blob;
         if (out.trajectory) {
@@ -437,13 +429,15 @@ void WorkerPool::aggregate(const std::string& job_id) {
         // as the job's tasks were. A job whose model build was deferred at submission lacks what
         // only the model knows, so its spec is validated (the model built) first, as a job's is
         // before it runs; a normalised spec validates again as it is.
-        const aga::api::FilePolicyScope files(m_config.files);
-        const aga::api::LimitsScope limits(m_config.limits);
-        const aga::api::EphemerisScope ephemeris(m_config.ephemeris.get());
-        const json spec = type->validate(rec->job.at("spec"));
-        aga::api::JobOutput out = type->aggregate(spec, results);
-        // An aggregate may fly a pass of its own (optimize's chosen solution, issue 15): its
-        // trajectories are stored as a job's are.
+        // (No progress and no cancellation: the job's tasks are done, and what is left is short.)
+        aga::api::JobContext ctx;
+        ctx.files = m_config.files;
+        ctx.limits = m_config.limits;
+        ctx.ephemeris = m_config.ephemeris.get();
+        const json spec = type->validate(rec->job.at("spec"), ctx.validation());
+        aga::api::JobOutput out = type->aggregate(spec, results, ctx);
+        // An aggregate may fly a pass of its own (optimize's chosen solution): its trajectories
+        // are stored as a job's are.
         std::optional<std::string> blob, ga_blob;
         if (out.trajectory) {
             decimate(*out.trajectory, m_config.max_trajectory_points);

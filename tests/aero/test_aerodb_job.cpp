@@ -77,13 +77,13 @@ TEST(AerodbJob, ContractExample) {
     EXPECT_TRUE(again.result["summary"]["cached"].get<bool>());
     const auto v = aga::api::parse_waverider_aerodynamics(
         {{"model", "waverider"}, {"geometry", contract_geometry()}, {"angle_of_attack", "max_ld"}},
-        "spec.vehicle.aerodynamics");
+        "spec.vehicle.aerodynamics", {});
     EXPECT_NEAR(v.alpha_rad / deg, a, 1e-9);
     EXPECT_TRUE(v.alpha_is_max_ld);
     EXPECT_NEAR(v.reference_area_m2, 20.0 / 3.0, 1e-12);
     EXPECT_EQ(v.model->alpha_at_max_lift_to_drag_rad().value(), v.alpha_rad);
     const auto v2 = aga::api::parse_waverider_aerodynamics(
-        {{"model", "waverider"}, {"geometry", contract_geometry()}}, "spec.vehicle.aerodynamics");
+        {{"model", "waverider"}, {"geometry", contract_geometry()}}, "spec.vehicle.aerodynamics", {});
     EXPECT_EQ(v.model.get(), v2.model.get());
 }
 
@@ -135,13 +135,13 @@ TEST(AerodbJob, InvalidGeometryNamesTheField) {
         json g = contract_geometry();
         g["n"] = 2;
         aga::api::validate_waverider_aerodynamics({{"model", "waverider"}, {"geometry", g}},
-                                                  "spec.vehicle.aerodynamics");
+                                                  "spec.vehicle.aerodynamics", {});
     });
     EXPECT_EQ(f.rfind("spec.vehicle.aerodynamics.geometry.n |", 0), 0u) << f;
     EXPECT_EQ(field_of([] {
                   aga::api::validate_waverider_aerodynamics(
                       {{"model", "waverider"}, {"geometry", contract_geometry()}, {"angle_of_attack", 60}},
-                      "a");
+                      "a", {});
               }).rfind("a.angle_of_attack |", 0),
               0u);
 }
@@ -150,7 +150,8 @@ TEST(AerodbJob, DatabaseFilesAndImportedMeshes) {
     // Files are read as `aga run` reads them (local paths); the daemon's policy is tested in
     // tests/api/test_file_policy.cpp and tests/server/test_security.cpp.
     const aga::api::FilePolicy local = aga::api::FilePolicy::local();
-    const aga::api::FilePolicyScope scope(local);
+    aga::api::ValidationContext vc;
+    vc.files = local;
     aga::api::JobContext ctx;
     ctx.files = local;
     // A database file without a 'cd' column.
@@ -159,7 +160,7 @@ TEST(AerodbJob, DatabaseFilesAndImportedMeshes) {
         aga::api::validate_waverider_aerodynamics({{"model", "waverider"},
                                                    {"geometry", contract_geometry()},
                                                    {"databases", {{"continuum_file", bad_db}}}},
-                                                  "a");
+                                                  "a", vc);
     });
     EXPECT_EQ(f.rfind("a.databases.continuum_file |", 0), 0u) << f;
     EXPECT_NE(f.find("'cd'"), std::string::npos) << f;
@@ -176,7 +177,7 @@ TEST(AerodbJob, DatabaseFilesAndImportedMeshes) {
          {"geometry", contract_geometry()},
          {"grids", {{"alpha_deg", {-4, 0, 4, 8}}, {"mach", {10, 40}}, {"speed_ratio", {10, 20}}}},
          {"databases", {{"continuum_file", good_db}}}},
-        "a");
+        "a", vc);
     aga::FlowConditions flow;
     flow.mach = 40;
     flow.mean_free_path_m = 0;
@@ -244,7 +245,8 @@ TEST(AerodbJob, Cancellation) {
 
 TEST(AerodbJob, DsmcDumpsBecomeTheFreeMolecularDatabase) {
     const aga::api::FilePolicy local = aga::api::FilePolicy::local();  // as `aga run` reads files
-    const aga::api::FilePolicyScope scope(local);
+    aga::api::ValidationContext vc;
+    vc.files = local;
     // Synthetic SPARTA output: per-face force per area -q (C_p n + C_t t) from Schaaf-Chambre
     // (Eqs. 4.10-4.11) at s = V / 338.8; imported through databases.free_molecular_dsmc the
     // database must reproduce the panel method at every case.
@@ -288,7 +290,7 @@ TEST(AerodbJob, DsmcDumpsBecomeTheFreeMolecularDatabase) {
          {"geometry", geom},
          {"grids", {{"alpha_deg", {-2, 0, 2, 10}}, {"mach", {40}}, {"speed_ratio", {10}}}},
          {"databases", {{"free_molecular_dsmc", dsmc}}}},
-        "a");
+        "a", vc);
     const auto& fm = v.waverider->free_molecular();
     EXPECT_EQ(fm.axis, ae::DatabaseAxis::velocity_mps);
     aga::FlowConditions flow;
@@ -308,7 +310,7 @@ TEST(AerodbJob, DsmcDumpsBecomeTheFreeMolecularDatabase) {
         aga::api::validate_waverider_aerodynamics({{"model", "waverider"},
                                                    {"geometry", geom},
                                                    {"databases", {{"free_molecular_dsmc", short_cases}}}},
-                                                  "a");
+                                                  "a", vc);
     });
     EXPECT_EQ(f.rfind("a.databases.free_molecular_dsmc.cases |", 0), 0u) << f;
 }

@@ -26,7 +26,7 @@ namespace {
 long allocations_of_a_pass(double max_time_s, long* steps) {
     std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/mars_long_pass.json");
     const auto job = aga::api::json::parse(in);
-    aga::api::SimulateSpec spec = aga::api::read_simulate_spec(job["spec"]);
+    aga::api::SimulateSpec spec = aga::api::read_simulate_spec(job["spec"], {});
     spec.settings.record_trajectory = false;
     spec.settings.integrator.max_time_s = max_time_s;
     auto controller = aga::api::make_controller(spec.control, spec.settings);

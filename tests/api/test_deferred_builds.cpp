@@ -1,15 +1,14 @@
-// Issue 13 ("nothing heavy in the HTTP threads"): agad validates a POST under DeferModelBuilds, so
-// a waverider that is not cached is not built in the HTTP thread; a job that fans out into tasks
-// (sweep, Monte Carlo chunks, optimize and patch islands) gets its tasks from that validation
-// (server/src/job_routes.cpp, submit_request). These tests hold the promise that makes this safe:
-// the tasks made without the model are, once each is validated with the model built (as every
-// task is before it runs), the tasks made with it -- so they fly the same passes -- and making
-// them built nothing. The waverider flies at its maximum L/D, the one value only the built model
-// knows (before, the deferred tasks carried a stand-in angle there).
+// Nothing heavy in the HTTP threads: agad validates a POST with deferred model builds
+// (ValidationContext::models = ModelBuilds::defer), so a waverider that is not cached is not built in the
+// HTTP thread; a job that fans out into tasks (sweep, Monte Carlo chunks, optimize and patch islands) gets
+// its tasks from that validation (server/src/job_routes.cpp, submit_request). These tests hold the promise
+// that makes this safe: the tasks made without the model are, once each is validated with the model built (as
+// every task is before it runs), the tasks made with it -- so they fly the same passes -- and making them
+// built nothing. The waverider flies at its maximum L/D, the one value only the built model knows (the
+// deferred tasks must not carry a stand-in angle there).
 #include <gtest/gtest.h>
 
 #include "aga/api/aero_json.hpp"
-#include "aga/api/defer_builds.hpp"
 #include "aga/api/job.hpp"
 #include "example_job.hpp"
 
@@ -39,11 +38,17 @@ struct Made {
     std::vector<json> tasks;
 };
 
-Made validate_and_expand(const json& job) {
+aga::api::ValidationContext deferring() {
+    aga::api::ValidationContext ctx;
+    ctx.models = aga::api::ModelBuilds::defer;
+    return ctx;
+}
+
+Made validate_and_expand(const json& job, const aga::api::ValidationContext& ctx = {}) {
     Made m;
-    m.validated = aga::api::validate_job(job);
+    m.validated = aga::api::validate_job(job, ctx);
     const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
-    m.tasks = type->tasks(m.validated.at("spec"));
+    m.tasks = type->tasks(m.validated.at("spec"), ctx);
     return m;
 }
 
@@ -51,16 +56,12 @@ Made validate_and_expand(const json& job) {
 void expect_tasks_independent_of_the_build(const json& job, std::size_t expected_tasks) {
     auto& cache = aga::api::waverider_cache();
     const std::size_t builds_before = cache.builds();
-    Made deferred;
-    {
-        const aga::api::DeferModelBuilds defer;
-        deferred = validate_and_expand(job);
-        ASSERT_TRUE(defer.deferred()) << "the model was cached already: the test proves nothing";
-    }
+    const Made deferred = validate_and_expand(job, deferring());
     EXPECT_EQ(cache.builds(), builds_before) << "the deferred validation built a model";
     ASSERT_EQ(deferred.tasks.size(), expected_tasks);
 
     const Made built = validate_and_expand(job);
+    // One build: the model was not cached before (else the test proves nothing).
     EXPECT_EQ(cache.builds(), builds_before + 1);
     ASSERT_EQ(built.tasks.size(), expected_tasks);
     for (std::size_t k = 0; k < expected_tasks; ++k) {
@@ -115,13 +116,12 @@ TEST(DeferredBuilds, TheDeferredNormalisedJobIsTheJobValidatedWithTheModel) {
         SCOPED_TRACE(name);
         json job = example(name);
         ASSERT_GE(replace_waveriders(job, stations), 1);
-        json deferred;
-        {
-            const aga::api::DeferModelBuilds defer;
-            deferred = aga::api::validate_job(job);
-            ASSERT_TRUE(defer.deferred());
-        }
+        auto& cache = aga::api::waverider_cache();
+        const std::size_t builds_before = cache.builds();
+        const json deferred = aga::api::validate_job(job, deferring());
+        EXPECT_EQ(cache.builds(), builds_before) << "the deferred validation built a model";
         EXPECT_EQ(aga::api::validate_job(deferred), aga::api::validate_job(job));
+        EXPECT_GT(cache.builds(), builds_before) << "the model was cached already: the test proves nothing";
     }
 }
 
@@ -135,11 +135,7 @@ TEST(DeferredBuilds, MonteCarloChunksAreTheChunksMadeWithTheModel) {
     expect_tasks_independent_of_the_build(job, 2);
 
     // And a chunk flies the same samples either way (bit for bit).
-    Made deferred;
-    {
-        const aga::api::DeferModelBuilds defer;
-        deferred = validate_and_expand(job);
-    }
+    const Made deferred = validate_and_expand(job, deferring());
     const Made built = validate_and_expand(job);
     const aga::api::JobContext ctx;
     const aga::api::TaskResult a = aga::api::run_task(deferred.tasks[1], ctx);
@@ -179,7 +175,7 @@ TEST(DeferredBuilds, SweepCasesAreTheCasesMadeWithTheModel) {
     job["spec"]["base"]["spec"]["vehicle"]["aerodynamics"] = fresh_waverider(14);
     job["spec"]["base"]["spec"]["control"].erase("angle_of_attack_deg");
     const json v = aga::api::validate_job(example("sweep_window_earth_mars.json"));
-    const std::size_t cases = aga::api::find_job_type("sweep")->tasks(v["spec"]).size();
+    const std::size_t cases = aga::api::find_job_type("sweep")->tasks(v["spec"], {}).size();
     expect_tasks_independent_of_the_build(job, cases);
 }
 

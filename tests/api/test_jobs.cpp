@@ -161,7 +161,7 @@ TEST(Jobs, MaxLdControlSpecValidatesAgain) {
 TEST(Ephemeris, UtcEpochsResolveWithLeapSeconds) {
     json job = example("mars_9kms.json");
     job["spec"]["epoch"] = "2000-01-01T11:58:55.816 UTC";  // J2000 = TDB 0
-    const auto s = aga::api::read_simulate_spec(job["spec"]);
+    const auto s = aga::api::read_simulate_spec(job["spec"], {});
     EXPECT_NEAR(s.epoch_tdb_s, 0.0, 1e-3);
 }
 
@@ -199,15 +199,17 @@ TEST(Ephemeris, ASunOutsideTheLoadedCoverageIsAnErrorNamingTheField) {
     mars1971.load(std::string(AGA_TEST_DATA_DIR) + "/kernels/mar022-1.bsp");
     aga::api::JobContext ctx;
     ctx.ephemeris = &mars1971;
+    aga::api::ValidationContext with_kernels;
+    with_kernels.ephemeris = &mars1971;
     try {
-        aga::api::read_simulate_spec(job["spec"], "spec", true, &mars1971);
+        aga::api::read_simulate_spec(job["spec"], with_kernels, "spec", true);
         ADD_FAILURE() << "accepted";
     } catch (const aga::api::ValidationError& e) {
         EXPECT_EQ(e.field(), "spec.perturbations.sun");
         EXPECT_NE(std::string(e.what()).find("coverage"), std::string::npos) << e.what();
     }
     job["spec"]["ephemeris"] = "kernels";
-    EXPECT_THROW(aga::api::read_simulate_spec(job["spec"]), aga::api::ValidationError);
+    EXPECT_THROW(aga::api::read_simulate_spec(job["spec"], {}), aga::api::ValidationError);
 }
 
 TEST(Cli, StateAndKernels) {

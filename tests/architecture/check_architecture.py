@@ -7,6 +7,11 @@
 - api/src/jobs/patch.cpp is under 400 lines;
 - no function in api/ or core/ is over 150 lines (Universal Ctags' `end:` field).
 
+- no `thread_local` in api/ or server/: what a reader, a runner or a request needs is an argument
+  (docs/architecture.md, "Contexts");
+- no issue numbers, branch names or references to a CONTRACT.md in the code (comments say why;
+  history belongs in commit messages, and the user-facing reference is docs/api.md).
+
 Usage: check_architecture.py SOURCE_DIR [--ctags PATH]. Prints every violation and exits 1 if any.
 """
 import argparse
@@ -40,6 +45,35 @@ SERVER_FORBIDDEN = [
     (re.compile(r'#\s*include\s*"[^"]*api/src/'), "an api source"),
     (re.compile(r"\b(summary_json|PassSummary|SimulateSpec|SimulationResult)\b"), "a job type's result type"),
 ]
+
+
+# State carried past the argument lists (the job layer's contexts, the HTTP layer's requests).
+THREAD_LOCAL = [(re.compile(r"\bthread_local\b"), "thread_local state (pass a context instead)")]
+
+# History instead of reasons: issue numbers ("issue 13", "issues 11 and 14"), the names of
+# working branches, and a contract document that is not in the repository.
+HISTORY = re.compile(r"\b[Ii]ssues? \d+|\bCONTRACT(\.md)?\b|\bh-(studies|perf|store|stepper|exec|comments|lead)\b")
+HISTORY_FOLDERS = ["core", "ephemeris", "api", "server", "tools", "tests", "bench", "fuzz", "clients",
+                   "scripts", "web", "kernels", "cmake"]
+HISTORY_SUFFIXES = CXX | {".py", ".sh", ".txt", ".cmake", ".js", ".mjs", ".html", ".css", ".yaml"}
+# This checker names what it forbids.
+HISTORY_EXEMPT = {"tests/architecture/check_architecture.py"}
+
+
+def history_references(root, problems):
+    files = [root / "CMakeLists.txt", root / ".ci" / "run"]
+    for folder in HISTORY_FOLDERS:
+        base = root / folder
+        if base.is_dir():
+            files += [p for p in base.rglob("*")
+                      if p.is_file() and p.suffix in HISTORY_SUFFIXES and "node_modules" not in p.parts]
+    for path in sorted(set(files)):
+        rel = str(path.relative_to(root))
+        if not path.is_file() or rel in HISTORY_EXEMPT:
+            continue
+        for no, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if HISTORY.search(line):
+                problems.append(f"{rel}:{no}: history in the code (say why, cite docs/api.md): {line.strip()}")
 
 
 def sources(root, folder):
@@ -86,6 +120,9 @@ def main():
     problems = []
     scan(root, "core", CORE_FORBIDDEN, problems)
     scan(root, "server", SERVER_FORBIDDEN, problems)
+    scan(root, "api", THREAD_LOCAL, problems)
+    scan(root, "server", THREAD_LOCAL, problems)
+    history_references(root, problems)
     patch = root / "api/src/jobs/patch.cpp"
     n = len(patch.read_text().splitlines())
     if n > MAX_PATCH_LINES:

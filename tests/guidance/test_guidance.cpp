@@ -152,7 +152,7 @@ TEST(GuidanceSpecs, InvalidSettingsNameTheField) {
 TEST(GuidanceSpecs, InlineDragProfileIsTracked) {
     // A drag profile given as numbers (e.g. from another tool) instead of a reference control.
     const auto ref = aga::api::run_job(mars_job(reference_nodes));
-    aga::SimulationSettings s = aga::api::read_simulate_spec(mars_job(reference_nodes)["spec"]).settings;
+    aga::SimulationSettings s = aga::api::read_simulate_spec(mars_job(reference_nodes)["spec"], {}).settings;
     aga::guidance::NodeProfile p;
     p.theta_rad = aga::guidance::NodeProfile::default_theta_rad(6);
     p.bank_rad.assign(6, 110 * std::numbers::pi / 180);

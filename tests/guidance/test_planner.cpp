@@ -64,7 +64,7 @@ TEST(Planner, GradedPenaltyRanksInfeasiblePasses) {
     for (const char* k :
          {"nodes", "population", "generations", "neighbourhood", "seed", "flight_path_angle_bounds_deg"})
         spec.erase(k);
-    aga::api::SimulateSpec sim = aga::api::read_simulate_spec(spec, "spec", false);
+    aga::api::SimulateSpec sim = aga::api::read_simulate_spec(spec, {}, "spec", false);
     aga::planning::PlannerSettings p;
     p.simulation = sim.settings;
     p.nodes = 3;

@@ -289,7 +289,7 @@ TEST(StepGuard, ARunStopsAtItsStepLimit) {
     spec["integrator"] = {{"max_time_s", 1e6}, {"output_interval_s", 100}};
     for (const auto& [mode, limit] :
          {std::pair{aga::StepMode::free, 100L}, std::pair{aga::StepMode::guidance_instants, 1000L}}) {
-        aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec);
+        aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec, {});
         s.settings.integrator.max_steps = limit;
         s.settings.integrator.steps = mode;
         s.settings.record_trajectory = false;

@@ -104,7 +104,7 @@ TEST(Seed, TrappedPassesReallyCannotLeave) {
     json job = example("mars_8kms.json");
     job["type"] = "simulate";
     job["spec"]["initial_state"]["flight_path_angle_deg"] = -12.0;
-    SimulateSpec s = aga::api::read_simulate_spec(job["spec"]);
+    SimulateSpec s = aga::api::read_simulate_spec(job["spec"], {});
     ConstantController c({constants::pi, 0.0, 0.0});
     const SimulationResult trapped = simulate(s.settings, c);
     EXPECT_EQ(trapped.summary.exit_reason, ExitReason::captured);

@@ -1,4 +1,4 @@
-// The `aerodb` job (CONTRACT.md): from a geometry and grids, the continuum and free-molecular
+// The `aerodb` job (docs/api.md): from a geometry and grids, the continuum and free-molecular
 // databases of Section 4.3 with S_ref, volume, maximum L/D and its angle of attack. The model goes
 // into the process-wide cache, so a later simulate naming the same waverider reuses it.
 #include <Eigen/Core>
@@ -167,15 +167,15 @@ std::vector<std::string> read_outputs(const json& spec) {
     return out;
 }
 
-json validate(const json& spec) {
-    detail::ParsedAero p = detail::read_aero(spec, "spec", false);
+json validate(const json& spec, const ValidationContext& vc) {
+    detail::ParsedAero p = detail::read_aero(spec, "spec", false, vc);
     p.normalized["outputs"] = read_outputs(spec);
     return p.normalized;
 }
 
 JobOutput run(const json& spec, const JobContext& ctx) {
     const auto t0 = std::chrono::steady_clock::now();
-    const detail::ParsedAero p = detail::read_aero(spec, "spec", false);
+    const detail::ParsedAero p = detail::read_aero(spec, "spec", false, ctx.validation());
     const std::vector<std::string> outputs = read_outputs(spec);
     const bool cached = waverider_cache().contains(detail::cache_key(p));
     ctx.check_cancel();

@@ -1,4 +1,4 @@
-// `corridor` (issue 14): the entry flight-path angles of one arrival where the pass's outcome
+// `corridor`: the entry flight-path angles of one arrival where the pass's outcome
 // changes or a limit starts or stops being exceeded, for the spec's control law.
 //
 //   a simulate spec (entry state) or a patch spec (arrival and targeting), plus
@@ -61,9 +61,9 @@ json case_job(const CorridorSpec& c, double fpa_deg, std::optional<double> v_inf
     return job;
 }
 
-CorridorSpec read_corridor(const json& spec, bool check) {
+CorridorSpec read_corridor(const json& spec, const ValidationContext& vc, bool check) {
     CorridorSpec c;
-    const Reader r(spec, "spec");
+    const Reader r(spec, "spec", vc);
     const Reader k = r.object("corridor");
     k.allow_only({"flight_path_angle_bounds_deg", "max_g_load", "max_heat_flux_w_cm2", "max_heat_load_j_cm2",
                   "goal", "coarse_count", "tolerance_deg", "v_inf_mps"});
@@ -94,7 +94,7 @@ CorridorSpec read_corridor(const json& spec, bool check) {
             c.base_spec["targeting"].erase("periapsis_altitude_m");  // the angle is what varies
     }
     // The varied angle is written into the base spec at fpa_path: every object on the way must
-    // be one (a number there was an internal error, issue 13's bad-input corpus).
+    // be one (a number there would be an internal error, not a 400).
     {
         const json* node = &c.base_spec;
         std::string field = "spec";
@@ -116,7 +116,7 @@ CorridorSpec read_corridor(const json& spec, bool check) {
         // Both ends through the base job's own validation: its errors name the spec's fields.
         for (double f : {c.lo, c.hi})
             validate_job(case_job(c, f, c.v_inf.empty() ? std::nullopt : std::optional(c.v_inf.front())),
-                         current_file_policy(), current_limits(), current_ephemeris());
+                         vc.nested());
     }
     return c;
 }
@@ -183,6 +183,8 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
         JobContext inner;
         inner.cancelled = ctx.cancelled;
         inner.ephemeris = ctx.ephemeris;
+        inner.files = ctx.files;
+        inner.limits = ctx.limits;
         const JobOutput out = run_job(case_job(c, fpa, v_inf), inner);
         const Eval e = classify(c, out.result);
         std::lock_guard lock(mutex);
@@ -318,12 +320,12 @@ JobType make_corridor_job() {
     t.name = "corridor";
     t.description =
         "entry flight-path angles where the pass's outcome or a limit changes, and the feasible band";
-    t.validate = [](const json& spec) {
-        read_corridor(spec, true);
+    t.validate = [](const json& spec, const ValidationContext& vc) {
+        read_corridor(spec, vc, true);
         return spec;  // the base job's own defaults are filled in by each pass
     };
     t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
-        const CorridorSpec c = read_corridor(spec, false);
+        const CorridorSpec c = read_corridor(spec, ctx.validation(), false);
         const unsigned threads =
             ctx.threads ? ctx.threads : std::max(1u, std::thread::hardware_concurrency());
         const std::string goal = c.capture_goal ? "capture" : "flyby";

@@ -1,4 +1,4 @@
-// `montecarlo` (CONTRACT.md): a guided pass flown through dispersions of the entry state, the
+// `montecarlo` (docs/api.md): a guided pass flown through dispersions of the entry state, the
 // atmosphere and the aerodynamics (Section 9.3), in parallel, with end-condition statistics
 // against the reference in the layout of Table 9.1.
 #include <algorithm>
@@ -43,7 +43,7 @@ struct MonteCarloSpec {
     unsigned seed = 1;
     std::size_t threads = 0;
     bool keep_samples = true;
-    // Issue 15: the daemon runs the samples as tasks of this many each (chunks any host may
+    // The daemon runs the samples as tasks of this many each (chunks any host may
     // lease); 0 runs them in the job itself. The samples and the result do not depend on it.
     std::size_t chunk_samples = 0;
     std::vector<double> sigma, offset;  // per dispersion key
@@ -56,11 +56,11 @@ struct MonteCarloSpec {
         unsigned seed = 1;
     } tune;
     json normalized;
-    const aga::ephemeris::Ephemeris* eph = nullptr;  // the job's (null: built in)
+    // What the samples' specs are read under: the job's (its files, limits and ephemeris).
+    ValidationContext vc;
 };
 
-// `eph`: the job's ephemeris (JobContext::ephemeris; current_ephemeris() while validating).
-MonteCarloSpec read_montecarlo_spec(const json& spec, const aga::ephemeris::Ephemeris* eph) {
+MonteCarloSpec read_montecarlo_spec(const json& spec, const ValidationContext& vc) {
     if (!spec.is_object()) throw ValidationError("spec", "'spec' must be an object");
     MonteCarloSpec m;
     json base = json::object();
@@ -69,14 +69,14 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const aga::ephemeris::Ephe
             it.key() != "dispersions" && it.key() != "keep_samples" && it.key() != "tune" &&
             it.key() != "chunk_samples")
             base[it.key()] = it.value();
-    const Reader r(spec, "spec");
-    m.eph = eph;
-    m.nominal = read_simulate_spec(base, "spec", true, eph);
+    const Reader r(spec, "spec", vc);
+    m.vc = vc.nested();
+    m.nominal = read_simulate_spec(base, vc);
     m.base = m.nominal.normalized;
     m.normalized = m.nominal.normalized;
     m.samples = r.whole("samples", 100.0, Range::closed(1.0, 1e6));
-    check_limit(r, "samples", static_cast<double>(m.samples),
-                static_cast<double>(current_limits().max_samples), "agad --max-samples");
+    check_limit(r, "samples", static_cast<double>(m.samples), static_cast<double>(vc.limits.max_samples),
+                "agad --max-samples");
     m.seed = static_cast<unsigned>(r.whole("seed", 1.0, Range::closed(0.0, 4294967295.0)));
     const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
     const double th = r.number("threads", static_cast<double>(hw), Range::closed(1.0, 1024.0));
@@ -92,7 +92,7 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const aga::ephemeris::Ephe
     }
 
     static const json empty = json::object();
-    const Reader d(r.has("dispersions") ? r.raw("dispersions") : empty, "spec.dispersions");
+    const Reader d = r.reader(r.has("dispersions") ? r.raw("dispersions") : empty, "spec.dispersions");
     d.allow_only({"flight_path_angle_deg", "velocity_mps", "density_scale", "cl_scale", "cd_scale",
                   "atmosphere", "perturbations"});
     json dn = json::object();
@@ -130,7 +130,7 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const aga::ephemeris::Ephe
     m.sample_base = m.nominal;
     if (d.has("atmosphere") || d.has("perturbations")) {
         try {
-            m.sample_base = read_simulate_spec(m.base, "spec", true, eph);
+            m.sample_base = read_simulate_spec(m.base, vc);
             m.base = m.sample_base.normalized;
         } catch (ValidationError& e) {
             std::string f = e.field();
@@ -162,7 +162,7 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const aga::ephemeris::Ephe
         check_limit(*t, "generations",
                     static_cast<double>(tu.population) * static_cast<double>(tu.generations + 1) *
                         static_cast<double>(tu.cases),
-                    current_limits().max_evaluations,
+                    vc.limits.max_evaluations,
                     "population x (generations + 1) x cases; agad --max-evaluations");
         tu.seed = static_cast<unsigned>(t->whole("seed", m.seed, Range::closed(0, 4294967295.0)));
         m.normalized["tune"] = {{"zeta_bounds", {tu.zeta_lo, tu.zeta_hi}},
@@ -216,8 +216,8 @@ AtmosphereSettings atmosphere_settings(const json& an, const BodyConstants& body
     return as;
 }
 
-// A sample's draws applied to the settings of the spec every sample starts from (issue 11: no
-// edit of the spec and no second reading of it per sample). Each value is the one the simulate
+// A sample's draws applied to the settings of the spec every sample starts from (no edit of the
+// spec and no second reading of it per sample). Each value is the one the simulate
 // reader computed from the spec edited by the same draws (the old way, kept in reread() for a draw
 // outside the reader's ranges, so that the sample fails with the reader's own error): the entry
 // state from its flight parameters (read_initial_state), the density scale into a model built
@@ -299,7 +299,7 @@ private:
         if (on(2)) scale(sj["atmosphere"], "density_scale", dr[2]);
         if (on(3)) scale(sj["vehicle"], "cl_scale", dr[3]);
         if (on(4)) scale(sj["vehicle"], "cd_scale", dr[4]);
-        return read_simulate_spec(sj, "spec", true, m.eph);
+        return read_simulate_spec(sj, m.vc);
     }
 
     const MonteCarloSpec& m_m;
@@ -309,7 +309,7 @@ private:
 };
 
 // What the statistics need of a sample: its end conditions of stat_keys (absent: not a number)
-// and its exit reason. Issue 17: a run that does not keep its samples holds only these, not a
+// and its exit reason. A run that does not keep its samples holds only these, not a
 // JSON entry per sample (~1.8 kB each, 16 MB for 10,000).
 struct SampleStats {
     std::array<std::optional<double>, 6> values;
@@ -517,7 +517,7 @@ JobOutput assemble(const MonteCarloSpec& m, const json& reference, const Outcome
     return res;
 }
 
-// The chunks of a montecarlo with chunk_samples (issue 15): [first, first + count) each. Not with
+// The chunks of a montecarlo with chunk_samples: [first, first + count) each. Not with
 // tuning: the tuned gains are an input of every sample, so the chunks would each repeat the
 // tuning; such a run stays one job.
 std::vector<std::pair<std::size_t, std::size_t>> chunks_of(const MonteCarloSpec& m) {
@@ -534,12 +534,12 @@ struct ChunkSpec {
     json normalized;
 };
 
-ChunkSpec read_chunk_spec(const json& spec, const aga::ephemeris::Ephemeris* eph) {
-    const Reader r(spec, "spec");
+ChunkSpec read_chunk_spec(const json& spec, const ValidationContext& vc) {
+    const Reader r(spec, "spec", vc);
     r.allow_only({"montecarlo", "first", "count"});
     ChunkSpec c;
     try {
-        c.m = read_montecarlo_spec(r.raw("montecarlo"), eph);
+        c.m = read_montecarlo_spec(r.raw("montecarlo"), vc);
     } catch (const ValidationError& e) {
         throw ValidationError(
             "spec.montecarlo" + e.field().substr(std::min<std::size_t>(4, e.field().size())), e.what());
@@ -561,10 +561,12 @@ JobType make_montecarlo_job() {
     t.name = "montecarlo";
     t.description =
         "a guided pass through dispersions of entry state, density, aerodynamics and perturbations";
-    t.validate = [](const json& spec) { return read_montecarlo_spec(spec, current_ephemeris()).normalized; };
+    t.validate = [](const json& spec, const ValidationContext& vc) {
+        return read_montecarlo_spec(spec, vc).normalized;
+    };
     t.run = [](const json& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
-        MonteCarloSpec m = read_montecarlo_spec(spec, ctx.ephemeris);
+        MonteCarloSpec m = read_montecarlo_spec(spec, ctx.validation());
         ctx.report(0.0);
         Samples samples(m, m.samples, ctx);
         const SimulateSpec& nom = m.nominal;
@@ -622,19 +624,19 @@ JobType make_montecarlo_job() {
         ctx.report(1.0);
         return res;
     };
-    // Issue 15: with chunk_samples, the daemon stores one montecarlo_chunk task per chunk, which
+    // With chunk_samples, the daemon stores one montecarlo_chunk task per chunk, which
     // any host may lease; the aggregate joins their samples in order. Without it (or with
     // tuning) there are no tasks and the job runs as above.
-    t.tasks = [](const json& spec) {
-        const MonteCarloSpec m = read_montecarlo_spec(spec, current_ephemeris());
+    t.tasks = [](const json& spec, const ValidationContext& vc) {
+        const MonteCarloSpec m = read_montecarlo_spec(spec, vc);
         std::vector<json> tasks;
         for (const auto& [first, count] : chunks_of(m))
             tasks.push_back({{"type", "montecarlo_chunk"},
                              {"spec", {{"montecarlo", m.normalized}, {"first", first}, {"count", count}}}});
         return tasks;
     };
-    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results) {
-        const MonteCarloSpec m = read_montecarlo_spec(spec, current_ephemeris());
+    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx) {
+        const MonteCarloSpec m = read_montecarlo_spec(spec, ctx.validation());
         const auto chunks = chunks_of(m);
         if (results.size() != chunks.size())
             throw std::logic_error("montecarlo: " + std::to_string(results.size()) + " chunk outcomes for " +
@@ -670,10 +672,12 @@ JobType make_montecarlo_chunk_job() {
     t.name = "montecarlo_chunk";
     t.description =
         "samples [first, first + count) of a montecarlo spec (the task of a montecarlo with chunk_samples)";
-    t.validate = [](const json& spec) { return read_chunk_spec(spec, current_ephemeris()).normalized; };
+    t.validate = [](const json& spec, const ValidationContext& vc) {
+        return read_chunk_spec(spec, vc).normalized;
+    };
     t.run = [](const json& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
-        ChunkSpec c = read_chunk_spec(spec, ctx.ephemeris);
+        ChunkSpec c = read_chunk_spec(spec, ctx.validation());
         ctx.report(0.0);
         Samples samples(c.m, c.first + c.count, ctx);
         const auto tr = tracking_gains(c.m.nominal.control);

@@ -1,4 +1,4 @@
-// `optimize` (CONTRACT.md): the reference-trajectory planner of chapter 7 on a simulate spec
+// `optimize` (docs/api.md): the reference-trajectory planner of chapter 7 on a simulate spec
 // without its control. Result: the Pareto front, the chosen solution's node control (which a
 // simulate job accepts as it is), its simulate summary and its comparison with the GA.
 #include <chrono>
@@ -46,7 +46,7 @@ const std::initializer_list<const char*> planner_keys = {"objectives",
 struct OptimizeSpec {
     SimulateSpec sim;
     planning::PlannerSettings planner;
-    // Issue 15: the daemon runs each island (seed) as a task any host may lease; the result is
+    // The daemon runs each island (seed) as a task any host may lease; the result is
     // the same as the islands run together.
     bool island_tasks = false;
     json normalized;
@@ -83,7 +83,7 @@ void read_objectives(const Reader& r, planning::PlannerSettings& p, json& n) {
                            "min_inclination_error, min_raan_error, {\"target_atmospheric_bending_deg\": x}");
             on.push_back(v);
         } else if (objs[i].is_object()) {
-            const Reader orr(objs[i], f);
+            const Reader orr = r.reader(objs[i], f);
             orr.allow_only({"target_atmospheric_bending_deg"});
             ob.kind = K::target_atmospheric_bending;
             const double t = orr.number("target_atmospheric_bending_deg", Range::closed(0.0, 360.0));
@@ -104,13 +104,13 @@ void read_objectives(const Reader& r, planning::PlannerSettings& p, json& n) {
 void read_constraints(const Reader& r, planning::PlannerSettings& p, json& n, const std::string& body) {
     {
         static const json empty = json::object();
-        const Reader c(r.has("constraints") ? r.raw("constraints") : empty, "spec.constraints");
+        const Reader c = r.reader(r.has("constraints") ? r.raw("constraints") : empty, "spec.constraints");
         c.allow_only({"max_g_load", "max_heat_flux_w_cm2", "min_v_inf_out_mps", "max_heat_load_j_cm2"});
         p.max_g_load = c.number("max_g_load", 15.0, Range::positive());
         const double q = c.number("max_heat_flux_w_cm2", is_giant(body) ? 6000.0 : 500.0, Range::positive());
         p.max_heat_flux_w_m2 = q * 1e4;
         n["constraints"] = {{"max_g_load", p.max_g_load}, {"max_heat_flux_w_cm2", q}};
-        // Optional (issue 12: bending compared at kept energy; heat load); echoed only when given.
+        // Optional (bending compared at kept energy; heat load); echoed only when given.
         if (auto v = c.optional_number("min_v_inf_out_mps", Range::positive())) {
             p.min_v_inf_out_mps = *v;
             n["constraints"]["min_v_inf_out_mps"] = *v;
@@ -166,11 +166,11 @@ void read_search(const Reader& r, planning::PlannerSettings& p, json& n) {
     }
     if (p.seeds.size() > 64) r.fail("seeds", "'spec.seeds' allows at most 64 islands");
     // The work bound counts the islands however they were given: checked on `islands` alone, a
-    // `seeds` list let population 100,000 x 1e6 generations through (issue 13).
+    // `seeds` list would let population 100,000 x 1e6 generations through.
     check_limit(r, r.has("seeds") ? "seeds" : "islands",
                 static_cast<double>(p.population) * static_cast<double>(p.generations + 1) *
                     static_cast<double>(p.seeds.size()),
-                current_limits().max_evaluations,
+                r.context().limits.max_evaluations,
                 "population x (generations + 1) x islands; agad --max-evaluations");
     n["seeds"] = p.seeds;
 }
@@ -267,7 +267,7 @@ void read_alpha_and_reversal(const Reader& r, planning::PlannerSettings& p, json
         static const json empty = json::object();
         json rn;
         p.reversal =
-            read_reversal(Reader(r.has("reversal") ? r.raw("reversal") : empty, "spec.reversal"), rn);
+            read_reversal(r.reader(r.has("reversal") ? r.raw("reversal") : empty, "spec.reversal"), rn);
         if (auto ti = r.optional_number("target_inclination_deg", Range::closed(0.0, 180.0))) {
             p.target_inclination_rad = *ti * deg;
             n["target_inclination_deg"] = *ti;
@@ -276,7 +276,7 @@ void read_alpha_and_reversal(const Reader& r, planning::PlannerSettings& p, json
     }
 }
 
-OptimizeSpec read_optimize_spec(const json& spec) {
+OptimizeSpec read_optimize_spec(const json& spec, const ValidationContext& vc) {
     if (!spec.is_object()) throw ValidationError("spec", "'spec' must be an object");
     if (spec.contains("control"))
         throw ValidationError("spec.control",
@@ -288,9 +288,9 @@ OptimizeSpec read_optimize_spec(const json& spec) {
         if (!planner) base[it.key()] = it.value();
     }
     OptimizeSpec o;
-    o.sim = read_simulate_spec(base, "spec", false, current_ephemeris());
+    o.sim = read_simulate_spec(base, vc, "spec", false);
     o.normalized = o.sim.normalized;
-    const Reader r(spec, "spec");
+    const Reader r(spec, "spec", vc);
     planning::PlannerSettings& p = o.planner;
     p.simulation = o.sim.settings;
     json& n = o.normalized;
@@ -385,7 +385,7 @@ JobOutput optimize_output(OptimizeSpec& o, const planning::PlannerResult& pr, co
     sim_spec["control"] = control;
     if (sim_spec["initial_state"].contains("flight_path_angle_deg"))
         sim_spec["initial_state"]["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
-    SimulateSpec chosen = read_simulate_spec(sim_spec, "spec", true, ctx.ephemeris);
+    SimulateSpec chosen = read_simulate_spec(sim_spec, ctx.validation());
     chosen.settings.initial_state = planning::initial_state(p, d.flight_path_angle_rad);
     const SimulationResult ra = fly_pass(chosen, ctx);
     SimulateSpec ga = without_atmosphere(chosen);
@@ -434,7 +434,7 @@ JobOutput optimize_output(OptimizeSpec& o, const planning::PlannerResult& pr, co
     return out;
 }
 
-// ---- islands as tasks (issue 15) ----
+// ---- islands as tasks ----
 // An island's outcome as a task stores it. Numbers that may be infinite or NaN are written as
 // strings, so the document round-trips exactly (JSON has no such numbers). Of the pass summary
 // only what the result reports of a solution is kept (evaluation_json's constraints).
@@ -508,12 +508,12 @@ struct IslandSpec {
     std::size_t island = 0;
 };
 
-IslandSpec read_island_spec(const json& spec) {
-    const Reader r(spec, "spec");
+IslandSpec read_island_spec(const json& spec, const ValidationContext& vc) {
+    const Reader r(spec, "spec", vc);
     r.allow_only({"optimize", "island"});
     IslandSpec i;
     try {
-        i.o = read_optimize_spec(r.raw("optimize"));
+        i.o = read_optimize_spec(r.raw("optimize"), vc);
     } catch (const ValidationError& e) {
         throw ValidationError("spec.optimize" + e.field().substr(std::min<std::size_t>(4, e.field().size())),
                               e.what());
@@ -531,9 +531,11 @@ JobType make_optimize_job() {
     t.description =
         "reference-trajectory planning (node control, MOEA/D on pagmo2 islands) for a simulate spec without "
         "control";
-    t.validate = [](const json& spec) { return read_optimize_spec(spec).normalized; };
+    t.validate = [](const json& spec, const ValidationContext& vc) {
+        return read_optimize_spec(spec, vc).normalized;
+    };
     t.run = [](const json& spec, const JobContext& ctx) {
-        OptimizeSpec o = read_optimize_spec(spec);
+        OptimizeSpec o = read_optimize_spec(spec, ctx.validation());
         planning::PlannerSettings& p = o.planner;
         ctx.report(0.0);
         p.progress = [&](double f) { ctx.report(0.95 * f); };
@@ -550,10 +552,10 @@ JobType make_optimize_job() {
         ctx.report(1.0);
         return out;
     };
-    // Issue 15: with island_tasks, one optimize_island task per seed; the aggregate joins the
+    // With island_tasks, one optimize_island task per seed; the aggregate joins the
     // islands' final populations as plan() does and flies the chosen solution.
-    t.tasks = [](const json& spec) {
-        const OptimizeSpec o = read_optimize_spec(spec);
+    t.tasks = [](const json& spec, const ValidationContext& vc) {
+        const OptimizeSpec o = read_optimize_spec(spec, vc);
         std::vector<json> tasks;
         if (!o.island_tasks) return tasks;
         for (std::size_t k = 0; k < o.planner.seeds.size(); ++k)
@@ -561,8 +563,8 @@ JobType make_optimize_job() {
                 {{"type", "optimize_island"}, {"spec", {{"optimize", o.normalized}, {"island", k}}}});
         return tasks;
     };
-    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results) {
-        OptimizeSpec o = read_optimize_spec(spec);
+    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx) {
+        OptimizeSpec o = read_optimize_spec(spec, ctx.validation());
         if (results.size() != o.planner.seeds.size())
             throw std::logic_error("optimize: " + std::to_string(results.size()) + " island outcomes for " +
                                    std::to_string(o.planner.seeds.size()) + " seeds");
@@ -575,9 +577,7 @@ JobType make_optimize_job() {
         }
         planning::PlannerResult pr = planning::combine_islands(o.planner, islands);
         pr.wall_s = wall_s;  // the islands' own run times added (they ran in parallel)
-        JobContext aggregating;
-        aggregating.ephemeris = current_ephemeris();  // the aggregating worker's (agad --kernels)
-        return optimize_output(o, pr, aggregating);
+        return optimize_output(o, pr, ctx);
     };
     return t;
 }
@@ -588,13 +588,13 @@ JobType make_optimize_island_job() {
     JobType t;
     t.name = "optimize_island";
     t.description = "island (seed index) k of an optimize spec (the task of an optimize with island_tasks)";
-    t.validate = [](const json& spec) {
-        const IslandSpec i = read_island_spec(spec);
+    t.validate = [](const json& spec, const ValidationContext& vc) {
+        const IslandSpec i = read_island_spec(spec, vc);
         return json{{"optimize", i.o.normalized}, {"island", i.island}};
     };
     t.run = [](const json& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
-        IslandSpec i = read_island_spec(spec);
+        IslandSpec i = read_island_spec(spec, ctx.validation());
         ctx.report(0.0);
         i.o.planner.progress = [&](double f) { ctx.report(f); };
         i.o.planner.cancelled = ctx.cancelled;

@@ -1,4 +1,4 @@
-// `patch` (issue 7, CONTRACT.md): an interplanetary arrival turned into an entry by B-plane
+// `patch` (docs/api.md, docs/patch.md): an interplanetary arrival turned into an entry by B-plane
 // targeting, flown as an aerogravity assist (AGA, with the spec's control) and as a gravity assist
 // (GA, atmosphere off, as the seed does for its GA columns, Section 8.1), and patched back to the
 // heliocentric trajectory. Formulas and sources: docs/patch.md. The spec is read in
@@ -43,7 +43,7 @@ State PatchRun::planet(int id, double et, const std::string& field) {
 SimulateSpec PatchRun::pass_spec(const patch::LegEntry& en) {
     const State pci = patch::rotate_state(body.equator_from_j2000(en.epoch_tdb_s), en.j2000);
     SimulateSpec s =
-        read_simulate_spec(simulate_spec_for(spec, en.epoch_tdb_s, pci, ""), "spec", !p.optimize, loaded);
+        read_simulate_spec(simulate_spec_for(spec, en.epoch_tdb_s, pci, ""), vc, "spec", !p.optimize);
     if (!s.ephemeris_source.empty()) note_source(s.ephemeris_source);
     return s;
 }
@@ -150,7 +150,7 @@ patch::Approach resolve_arrival(PatchRun& run, json& arrival_out) {
         ap.closest_approach_tdb_s = et - tp;
     };
     if (std::holds_alternative<EntryStateArrival>(run.p.arrival)) {
-        const State pci = read_entry_state(run.spec, epoch, !run.p.optimize).settings.initial_state;
+        const State pci = read_entry_state(run.spec, epoch, !run.p.optimize, run.vc).settings.initial_state;
         const State j2 = patch::rotate_state(run.body.equator_from_j2000(epoch).transpose(), pci);
         from_planetocentric(j2, epoch, "spec.arrival.initial_state");
         ap.given_entry = pci;
@@ -189,7 +189,8 @@ using namespace patch_job;
 
 // The run's ephemeris, body and targeting; then the optimisation (if any), the leg and the result.
 JobOutput run_patch(const json& spec_in, const JobContext& ctx, const IslandChoice& islands = {}) {
-    const json spec = validate_patch(spec_in);
+    const ValidationContext vc = ctx.validation();
+    const json spec = validate_patch(spec_in, vc);
     const std::string choice = spec["ephemeris"].get<std::string>();
     // The job context's kernels (null: none loaded).
     const eph::Ephemeris* loaded = ctx.ephemeris;
@@ -199,14 +200,16 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx, const IslandChoi
                               "with --kernels PATH)");
     const eph::Ephemeris& e = (choice != "builtin" && loaded) ? *loaded : builtin_ephemeris();
     const auto mode = choice == "builtin" ? eph::EphemerisMode::builtin : eph::EphemerisMode::automatic;
-    const PatchSpec p = read_patch_spec(spec, e);
+    const PatchSpec p = read_patch_spec(spec, e, vc);
     ctx.report(0.0);
 
     // The body: its constants, NAIF id, spin axis.
+    ValidationContext builtin = vc;
+    builtin.ephemeris = nullptr;
     const SimulateSpec probe = read_simulate_spec(
-        simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"), "spec",
-        !p.optimize, nullptr);
-    PatchRun run{spec, p, ctx, e, loaded, mode, choice, {}, State::Zero(), ""};
+        simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"), builtin, "spec",
+        !p.optimize);
+    PatchRun run{spec, p, ctx, vc, e, loaded, mode, choice, {}, State::Zero(), ""};
     run.body.constants = probe.settings.body;
     const int body_id = probe.settings.body.naif_id;
     run.body.equator_from_j2000 = [&e, body_id](double et) { return e.body_equator_inertial(body_id, et); };
@@ -304,11 +307,11 @@ JobType make_patch_job() {
     t.name = "patch";
     t.description =
         "leg patching: an arrival targeted into the atmosphere, AGA and GA passes, heliocentric before/after";
-    t.validate = [](const json& spec) { return validate_patch(spec); };
+    t.validate = [](const json& spec, const ValidationContext& vc) { return validate_patch(spec, vc); };
     t.run = [](const json& spec, const JobContext& ctx) { return run_patch(spec, ctx); };
-    // Issue 15: with optimize.island_tasks, one patch_island task per island; the aggregate
+    // With optimize.island_tasks, one patch_island task per island; the aggregate
     // takes the islands' champions and flies the leg as the whole run does.
-    t.tasks = [](const json& spec) {
+    t.tasks = [](const json& spec, const ValidationContext&) {
         std::vector<json> tasks;
         const json& op = spec.contains("optimize") ? spec["optimize"] : json();
         if (!op.is_object() || !op.value("island_tasks", false)) return tasks;
@@ -316,7 +319,7 @@ JobType make_patch_job() {
             tasks.push_back({{"type", "patch_island"}, {"spec", {{"patch", spec}, {"island", k}}}});
         return tasks;
     };
-    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results) {
+    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx) {
         std::vector<planning::ScalarResult> champions;
         for (const auto& r : results) {
             if (!r.succeeded) throw_task_failure(r);
@@ -328,9 +331,7 @@ JobType make_patch_job() {
         }
         IslandChoice choice;
         choice.given = &champions;
-        JobContext aggregating;
-        aggregating.ephemeris = current_ephemeris();  // the aggregating worker's (agad --kernels)
-        return run_patch(spec, aggregating, choice);
+        return run_patch(spec, ctx, choice);
     };
     return t;
 }
@@ -342,12 +343,12 @@ JobType make_patch_island_job() {
     t.name = "patch_island";
     t.description =
         "island k of a patch spec's embedded optimisation (the task of a patch with island_tasks)";
-    const auto read = [](const json& spec) {
-        const Reader r(spec, "spec");
+    const auto read = [](const json& spec, const ValidationContext& vc) {
+        const Reader r(spec, "spec", vc);
         r.allow_only({"patch", "island"});
         json patch;
         try {
-            patch = validate_patch(r.raw("patch"));
+            patch = validate_patch(r.raw("patch"), vc);
         } catch (const ValidationError& e) {
             throw ValidationError("spec.patch" + e.field().substr(std::min<std::size_t>(4, e.field().size())),
                                   e.what());
@@ -363,7 +364,7 @@ JobType make_patch_island_job() {
     };
     t.validate = read;
     t.run = [read](const json& spec, const JobContext& ctx) {
-        const json s = read(spec);
+        const json s = read(spec, ctx.validation());
         IslandChoice choice;
         choice.only = s["island"].get<std::size_t>();
         return run_patch(s["patch"], ctx, choice);

@@ -183,7 +183,7 @@ struct PassProblem {
         // the closer to leaving (e -> 1) the better.
         const double pen = planning::constraint_violation(ps, limits, failed);
         if (!planning::leaves(ps, failed)) return 1e6 * (1.0 + pen);
-        // V-infinity at infinity, as the result is patched (issue 12; the osculating V_inf+ at the
+        // V-infinity at infinity, as the result is patched (the osculating V_inf+ at the
         // exit differs from it by the J2 potential there: 22 % of V_inf+^2 for Ulysses' AGA).
         const Conic& c = ps.conic_out;
         const double v_inf = patch::patched_v_inf_out_mps(targeting->approach(), en, ps);

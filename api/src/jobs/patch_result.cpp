@@ -1,4 +1,4 @@
-// The patch job's result document (CONTRACT.md, docs/patch.md) and the exports of the AGA pass.
+// The patch job's result document (docs/api.md, docs/patch.md) and the exports of the AGA pass.
 #include <sstream>
 
 #include "aga/constants.hpp"
@@ -87,7 +87,7 @@ json heliocentric_block(const patch::LegResult& leg, patch::Patching patching, c
     };
     delta(leg.after_ga, "delta_speed_ga_mps", "delta_inclination_ga_deg", "after_ga");
     delta(leg.after_aga, "delta_speed_aga_mps", "delta_inclination_aga_deg", "after_aga");
-    // Geometric bound (issue 12): the best heliocentric speed change for each pass's V_inf+ over all
+    // Geometric bound: the best heliocentric speed change for each pass's V_inf+ over all
     // directions within its achieved bending of the incoming V_inf, at the planet's velocity at
     // closest approach; the sign of the achieved change says which way "best" is.
     auto bound = [&](const patch::Departure& o, const json& ps, const char* key) {
@@ -106,7 +106,7 @@ json heliocentric_block(const patch::LegResult& leg, patch::Patching patching, c
     return helio;
 }
 
-// Issue 14: what a launch-window map (a sweep of lambert arrivals over departure x arrival
+// What a launch-window map (a sweep of lambert arrivals over departure x arrival
 // epochs) reads per case: departure C3 and V-infinity, arrival V-infinity, time of flight, the GA
 // and AGA heliocentric speed changes and the AGA's benefit over the GA (and, with `onward`, the
 // days it saves to the next body's closest approach).
@@ -253,7 +253,7 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
     const patch::Approach& ap = targeting.approach();
     const patch::BPlane& bplane = leg.entry.bplane;
     const json sg = summary_json(leg.ga.summary, body.name), sa = summary_json(leg.aga.summary, body.name);
-    // The bound rotates the V_inf the before state was patched with (at infinity, issue 12).
+    // The bound rotates the V_inf the before state was patched with (at infinity).
     const Vec3 v_inf_before = p.patching == patch::Patching::planet
                                   ? Vec3(leg.before.j2000.tail<3>() - leg.planet_velocity_ca_j2000)
                                   : ap.v_inf_mps;
@@ -299,7 +299,7 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
     for (const char* k : {"delta_speed_ga_bound_mps", "delta_speed_ga_fraction_of_bound",
                           "delta_speed_aga_bound_mps", "delta_speed_aga_fraction_of_bound"})
         if (helio.contains(k)) summary[k] = finite_or_null(helio[k].get<double>());
-    // CONTRACT: velocity_bending_deg and v_inf_in_mps "for GA and AGA": the two pass summaries
+    // docs/api.md: velocity_bending_deg and v_inf_in_mps "for GA and AGA": the two pass summaries
     // (also at the top of the result, as `compare` has them).
     if (p.onward)
         summary["onward"] = {

@@ -1,5 +1,5 @@
 #pragma once
-// The patch job's run, in parts (issue 11): patch.cpp resolves the arrival and flies the leg
+// The patch job's run, in parts: patch.cpp resolves the arrival and flies the leg
 // (core/patch/leg.hpp), patch_optimize.cpp runs the embedded optimisation, patch_result.cpp builds
 // the result document and the exports. Internal to api/src/jobs.
 #include <optional>
@@ -18,6 +18,7 @@ struct PatchRun {
     const json& spec;
     const PatchSpec& p;
     const JobContext& ctx;
+    const ValidationContext& vc;         // what the passes' specs are read under (the job's)
     const ephemeris::Ephemeris& e;       // what serves planet states
     const ephemeris::Ephemeris* loaded;  // the job's kernels (null: none)
     ephemeris::EphemerisMode mode;
@@ -42,7 +43,7 @@ struct Optimised {
     ControlSpec control;
     json document;
 };
-// Issue 15: the islands as tasks. `only`: run island k alone and return its champion in
+// The islands as tasks. `only`: run island k alone and return its champion in
 // Optimised::document ({"x", "f", "evaluations"}, nothing else filled in); `given`: the islands'
 // champions computed elsewhere (in seed order), so nothing is run here. Either way the islands
 // are the same SADE runs, so the chosen solution is the one the islands run together give.

@@ -143,8 +143,8 @@ OptimizeSettings read_optimize(const Reader& o, json& normalized);
 }  // namespace
 
 // Structural reading of the patch-specific keys (no ephemeris look-ups beyond epoch parsing).
-PatchSpec read_patch_spec(const json& spec, const eph::Ephemeris& e) {
-    const Reader r(spec, "spec");
+PatchSpec read_patch_spec(const json& spec, const eph::Ephemeris& e, const ValidationContext& vc) {
+    const Reader r(spec, "spec", vc);
     r.allow_only({"body", "ephemeris", "vehicle", "atmosphere", "perturbations", "heating", "control",
                   "integrator", "arrival", "targeting", "patching", "outputs", "optimize", "onward"});
     PatchSpec p;
@@ -219,11 +219,14 @@ json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry,
     return s;
 }
 
-SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require_control) {
+SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require_control,
+                              const ValidationContext& vc) {
     json sim = simulate_spec_for(spec, epoch_tdb_s, State::Zero(), "builtin");
     sim["initial_state"] = spec["arrival"]["initial_state"];
     try {
-        return read_simulate_spec(sim, "spec", require_control, nullptr);
+        ValidationContext builtin = vc;
+        builtin.ephemeris = nullptr;
+        return read_simulate_spec(sim, builtin, "spec", require_control);
     } catch (const ValidationError& ex) {
         std::string f = ex.field();
         if (f.rfind("spec.initial_state", 0) == 0) f = "spec.arrival" + f.substr(4);
@@ -231,9 +234,9 @@ SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require
     }
 }
 
-json validate_patch(const json& spec) {
+json validate_patch(const json& spec, const ValidationContext& vc) {
     const eph::Ephemeris& e = builtin_ephemeris();
-    PatchSpec p = read_patch_spec(spec, e);
+    PatchSpec p = read_patch_spec(spec, e, vc);
     // The pass keys through the simulate reader, with a placeholder entry far above the body
     // (the real one comes from the targeting at run time) and the built-in ephemeris (kernels
     // are only known to the runner).
@@ -247,10 +250,12 @@ json validate_patch(const json& spec) {
         throw ValidationError("spec.ephemeris",
                               "'spec.ephemeris' must be a string (\"auto\", \"builtin\" or \"kernels\")");
     const std::string choice = spec.value("ephemeris", std::string("auto"));
+    ValidationContext builtin = vc;
+    builtin.ephemeris = nullptr;
     const SimulateSpec ss =
-        read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), "spec", !p.optimize, nullptr);
+        read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), builtin, "spec", !p.optimize);
     // An entry_state arrival's initial state is checked now (a 400, not a failed job).
-    if (std::holds_alternative<EntryStateArrival>(p.arrival)) read_entry_state(spec, 0.0, !p.optimize);
+    if (std::holds_alternative<EntryStateArrival>(p.arrival)) read_entry_state(spec, 0.0, !p.optimize, vc);
     json n = ss.normalized;
     n.erase("initial_state");
     n.erase("epoch");
@@ -294,7 +299,7 @@ OptimizeSettings read_optimize(const Reader& o, json& normalized) {
     check_limit(o, "islands",
                 static_cast<double>(op.population) * static_cast<double>(op.generations + 1) *
                     static_cast<double>(op.islands),
-                current_limits().max_evaluations,
+                o.context().limits.max_evaluations,
                 "population x (generations + 1) x islands; agad --max-evaluations");
     if (auto a = o.optional_number("angle_of_attack_deg", Range::closed(-90.0, 90.0)))
         op.alpha_rad = *a * deg;
@@ -314,7 +319,7 @@ OptimizeSettings read_optimize(const Reader& o, json& normalized) {
                               {"max_g_load", op.max_g_load},
                               {"max_heat_flux_w_cm2", op.max_heat_flux_w_m2 * 1e-4},
                               {"reversal", rn}};
-    // Issue 15: each island a task any host may lease (agad); only written when asked.
+    // Each island a task any host may lease (agad); only written when asked.
     op.island_tasks = o.boolean("island_tasks", false);
     if (op.island_tasks) normalized["optimize"]["island_tasks"] = true;
     if (op.alpha_rad) normalized["optimize"]["angle_of_attack_deg"] = *op.alpha_rad / deg;

@@ -1,5 +1,5 @@
 #pragma once
-// The patch job's spec read into typed settings (issue 11): the arrival as a variant of its five
+// The patch job's spec read into typed settings: the arrival as a variant of its five
 // kinds, the targeting, the patching, the exports, the onward leg and the embedded optimisation.
 // Internal to api/src/jobs (patch.cpp and its parts).
 #include <array>
@@ -66,7 +66,7 @@ struct OptimizeSettings {
     std::size_t nodes = 5, population = 16, generations = 20;
     unsigned seed = 1;
     std::size_t islands = 1;    // SADE runs with seeds seed, seed+1, ...; the best is kept
-    bool island_tasks = false;  // issue 15: agad runs each island as a task (patch_island)
+    bool island_tasks = false;  // agad runs each island as a task (patch_island)
     double max_g_load = 15.0, max_heat_flux_w_m2 = 500e4;
     std::optional<double> alpha_rad;  // default: the vehicle model's (waverider angle_of_attack, max L/D)
     guidance::ReversalSettings reversal;
@@ -118,13 +118,14 @@ inline constexpr const char* pass_keys[] = {"body",          "ephemeris", "vehic
                                             "perturbations", "heating",   "control", "integrator"};
 
 // Reads the patch-specific keys; `e` parses the epochs (UTC needs the leap seconds it holds).
-PatchSpec read_patch_spec(const json& spec, const ephemeris::Ephemeris& e);
+PatchSpec read_patch_spec(const json& spec, const ephemeris::Ephemeris& e, const ValidationContext& vc);
 // A simulate spec for one pass: the patch spec's pass keys, the entry epoch and state.
 json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry,
                        const std::string& ephemeris_override);
 // The simulate reader on an entry_state arrival's initial state, its errors under spec.arrival.
-SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require_control);
+SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require_control,
+                              const ValidationContext& vc);
 // The whole spec validated and normalised (the job type's `validate`).
-json validate_patch(const json& spec);
+json validate_patch(const json& spec, const ValidationContext& vc);
 
 }  // namespace aga::api::patch_job

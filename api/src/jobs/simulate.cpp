@@ -1,4 +1,4 @@
-// `simulate` and `compare` (CONTRACT.md): one pass, and the same arrival with and without the
+// `simulate` and `compare` (docs/api.md): one pass, and the same arrival with and without the
 // atmosphere (the seed's GA and AGA columns of Tables 7.2 and 8.x).
 #include <cmath>
 #include <numbers>
@@ -45,11 +45,11 @@ JobType make_simulate_job() {
     JobType t;
     t.name = "simulate";
     t.description = "one atmospheric pass with gravity, J2, third bodies, aerodynamics and heating";
-    t.validate = [](const json& spec) {
-        return read_simulate_spec(spec, "spec", true, current_ephemeris()).normalized;
+    t.validate = [](const json& spec, const ValidationContext& vc) {
+        return read_simulate_spec(spec, vc).normalized;
     };
     t.run = [](const json& spec, const JobContext& ctx) {
-        SimulateSpec s = read_simulate_spec(spec, "spec", true, ctx.ephemeris);
+        SimulateSpec s = read_simulate_spec(spec, ctx.validation());
         ctx.report(0.0);
         const SimulationResult r = fly_pass(s, ctx);
         JobOutput out;
@@ -68,11 +68,11 @@ JobType make_compare_job() {
     JobType t;
     t.name = "compare";
     t.description = "the gravity assist (atmosphere off) against the aerogravity assist for the same arrival";
-    t.validate = [](const json& spec) {
-        return read_simulate_spec(spec, "spec", true, current_ephemeris()).normalized;
+    t.validate = [](const json& spec, const ValidationContext& vc) {
+        return read_simulate_spec(spec, vc).normalized;
     };
     t.run = [](const json& spec, const JobContext& ctx) {
-        SimulateSpec aga = read_simulate_spec(spec, "spec", true, ctx.ephemeris);
+        SimulateSpec aga = read_simulate_spec(spec, ctx.validation());
         SimulateSpec ga = without_atmosphere(aga);
         ga.settings.record_trajectory = aga.settings.record_trajectory;  // served as ?pass=ga
         ctx.report(0.0);

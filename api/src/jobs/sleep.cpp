@@ -2,8 +2,7 @@
 // need to exercise queueing, progress, cancellation, shutdown and crash recovery without
 // depending on the physics: {"seconds": s in [0, 600], "fail": optional bool, "stuck": optional bool (ignores
 // cancellation), "fail_with": optional "run_error" | "computation_error" | "runtime_error" |
-// "logic_error" | "out_of_range" (throws that type at the end, for the tests of the error policy,
-// issue 11)}.
+// "logic_error" | "out_of_range" (throws that type at the end, for the tests of the error policy)}.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -21,9 +20,9 @@ JobType make_sleep_job() {
     JobType t;
     t.name = "sleep";
     t.description = "diagnostic: waits `seconds`, reporting progress; fails at the end if `fail`";
-    t.validate = [](const json& spec) {
+    t.validate = [](const json& spec, const ValidationContext& vc) {
         // Read with a Reader, so that its JSON Schema is generated like every other type's.
-        const Reader r(spec, "spec");
+        const Reader r(spec, "spec", vc);
         r.allow_only({"seconds", "fail", "stuck",
                       "fail_with"});  // first: a misspelt "secs" is named, not "missing seconds"
         json out = json::object();

@@ -1,4 +1,4 @@
-// `sweep` (issue 14): one base job of any other type run over axes of values, one task per case.
+// `sweep`: one base job of any other type run over axes of values, one task per case.
 //
 //   {"base": {"type": T, "spec": {...}},
 //    "axes": [{"path": "initial_state.velocity_mps", "values": [9000, 10000]}
@@ -219,10 +219,10 @@ json case_job(const Sweep& s, std::size_t k) {
 
 // Reads a sweep spec; `check_cases` validates every case (submission), which the runner,
 // given an already validated spec, skips.
-Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
-    const Reader r(spec, "spec");
+Sweep read_sweep(const json& spec, const ValidationContext& vc, bool check_cases, json* normalized) {
+    const Reader r(spec, "spec", vc);
     r.allow_only({"base", "axes", "combine", "outputs"});
-    const std::size_t max_cases = current_limits().max_sweep_cases;
+    const std::size_t max_cases = vc.limits.max_sweep_cases;
     Sweep s;
     const Reader b = r.object("base");
     b.allow_only({"type", "name", "spec"});
@@ -235,7 +235,7 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     // The base itself must be a valid job: its errors name spec.base.spec.*.
     json base_norm;
     try {
-        base_norm = validate_job(s.base, current_file_policy(), current_limits(), current_ephemeris());
+        base_norm = validate_job(s.base, vc.nested());
     } catch (const ValidationError& e) {
         throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()), e.what());
     }
@@ -248,7 +248,7 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     for (std::size_t i = 0; i < axes.size(); ++i) {
         const std::string field = "spec.axes[" + std::to_string(i) + "]";
         if (!axes[i].is_object()) throw ValidationError(field, "'" + field + "' must be an object");
-        const Reader a(axes[i], field);
+        const Reader a = r.reader(axes[i], field);
         Axis ax;
         ax.path_text = a.string("path");
         ax.path = split_path(ax.path_text, a.field("path"));
@@ -294,7 +294,7 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     if (check_cases) {
         for (std::size_t k = 0; k < s.cases; ++k) {
             try {
-                validate_job(case_job(s, k), current_file_policy(), current_limits(), current_ephemeris());
+                validate_job(case_job(s, k), vc.nested());
             } catch (const ValidationError& e) {
                 throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()),
                                       "case " + std::to_string(k) + " of " + std::to_string(s.cases) + " (" +
@@ -315,8 +315,8 @@ Sweep read_sweep(const json& spec, bool check_cases, json* normalized) {
     return s;
 }
 
-JobOutput tabulate(const json& spec, const std::vector<TaskResult>& results) {
-    const Sweep s = read_sweep(spec, false, nullptr);
+JobOutput tabulate(const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx) {
+    const Sweep s = read_sweep(spec, ctx.validation(), false, nullptr);
     json columns = json::array();
     for (const auto& ax : s.axes) columns.push_back(ax.path_text);
     for (const auto& o : s.outputs) columns.push_back(o.first);
@@ -353,13 +353,13 @@ JobType make_sweep_job() {
     JobType t;
     t.name = "sweep";
     t.description = "a base job over axes of values (grid or zip), one case per combination, tabulated";
-    t.validate = [](const json& spec) {
+    t.validate = [](const json& spec, const ValidationContext& vc) {
         json n;
-        read_sweep(spec, true, &n);
+        read_sweep(spec, vc, true, &n);
         return n;
     };
-    t.tasks = [](const json& spec) {
-        const Sweep s = read_sweep(spec, false, nullptr);
+    t.tasks = [](const json& spec, const ValidationContext& vc) {
+        const Sweep s = read_sweep(spec, vc, false, nullptr);
         std::vector<json> tasks;
         tasks.reserve(s.cases);
         for (std::size_t k = 0; k < s.cases; ++k) tasks.push_back(case_job(s, k));
@@ -368,7 +368,7 @@ JobType make_sweep_job() {
     t.aggregate = tabulate;
     // In-process (`aga run`): the same tasks on threads, the same table.
     t.run = [tasks = t.tasks](const json& spec, const JobContext& ctx) -> JobOutput {
-        const std::vector<json> jobs = tasks(spec);
+        const std::vector<json> jobs = tasks(spec, ctx.validation());
         std::vector<TaskResult> results(jobs.size());
         const unsigned threads =
             std::max(1u, std::min<unsigned>(ctx.threads ? ctx.threads : std::thread::hardware_concurrency(),
@@ -398,7 +398,7 @@ JobType make_sweep_job() {
         work();
         for (auto& th : pool) th.join();
         if (cancelled) throw Cancelled();
-        return tabulate(spec, results);
+        return tabulate(spec, results, ctx);
     };
     return t;
 }

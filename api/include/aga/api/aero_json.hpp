@@ -1,5 +1,5 @@
 #pragma once
-// JSON glue for the panel-method aerodynamics (issue 4): the `geometry` object shared by the
+// JSON glue for the panel-method aerodynamics: the `geometry` object shared by the
 // `aerodb` job and `vehicle.aerodynamics` with "model": "waverider".
 //
 //   {"model": "waverider",
@@ -41,18 +41,22 @@ struct WaveriderAerodynamicsSpec {
 };
 
 // Validates `obj` (cheap: nothing is computed) and returns it normalised. Use in `validate`.
-nlohmann::json validate_waverider_aerodynamics(const nlohmann::json& obj, const std::string& field_path);
+nlohmann::json validate_waverider_aerodynamics(const nlohmann::json& obj, const std::string& field_path,
+                                               const ValidationContext& ctx);
 
-// Validates and builds (or takes from the process-wide cache) the model. `progress` receives
-// the fraction done and may throw (cancellation). The lead's simulate job calls this when
-// vehicle.aerodynamics.model == "waverider".
+// Validates and builds (or takes from the process-wide cache) the model; with ctx.models = defer
+// only validates and returns a stand-in (defer_builds.hpp). `progress` (else ctx.build_progress)
+// receives the fraction done and may throw (cancellation). The simulate spec reader calls this
+// when vehicle.aerodynamics.model == "waverider".
 WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const nlohmann::json& obj,
                                                        const std::string& field_path,
+                                                       const ValidationContext& ctx,
                                                        const std::function<void(double)>& progress = {});
 
 // The `geometry` object alone (type "waverider"), in radians; throws ValidationError.
 aga::aero::WaveriderParameters parse_waverider_geometry(const nlohmann::json& geometry,
-                                                        const std::string& field_path);
+                                                        const std::string& field_path,
+                                                        const ValidationContext& ctx);
 
 // The process-wide model cache shared by `aerodb` and `simulate`.
 aga::aero::WaveriderCache& waverider_cache();
@@ -74,7 +78,8 @@ struct ParsedAero {
 aga::aero::WaveriderParameters read_geometry_parameters(const Reader& geometry);
 // vehicle_form: the vehicle.aerodynamics object (with "model", "angle_of_attack", "databases");
 // otherwise the aerodb spec (with "outputs").
-ParsedAero read_aero(const nlohmann::json& obj, const std::string& path, bool vehicle_form);
+ParsedAero read_aero(const nlohmann::json& obj, const std::string& path, bool vehicle_form,
+                     const ValidationContext& ctx);
 std::string cache_key(const ParsedAero& parsed);
 aga::aero::WaveriderAerodynamicsPtr build(const ParsedAero& parsed,
                                           const std::function<void(double)>& progress);

@@ -1,5 +1,5 @@
 #pragma once
-// Errors with one meaning at the job layer's boundary (docs/architecture.md, "Errors"; issue 11):
+// Errors with one meaning at the job layer's boundary (docs/architecture.md, "Errors"):
 //   api::ValidationError (job.hpp)  the spec is wrong; field is its dotted path
 //   api::Cancelled (job.hpp)        the job's cancellation flag was seen
 //   api::RunError                   an expected run failure, with a message written for users

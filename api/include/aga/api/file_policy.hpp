@@ -1,15 +1,13 @@
 #pragma once
-// Which files a job spec may name (issue 13). Over HTTP a spec is written by a remote client, so
+// Which files a job spec may name. Over HTTP a spec is written by a remote client, so
 // the daemon never opens a server path it names unless `agad --data-dir DIR` allows names
 // relative to DIR; `aga run` reads local paths (the user's own machine). Every file-taking key
 // (aerodynamics `file`, tabulated atmosphere `file`, waverider `databases.*_file`, DSMC
 // `surface_file`/`dump_file`, mesh `geometry.path`) reads through read_spec_file, and the spec's
 // normalised form carries the content inline, so a stored job re-runs without touching files.
 //
-// The policy is a value the caller passes (validate_job's argument, JobContext::files). The
-// readers nested inside the spec readers reach it through FilePolicyScope, a scope guard the
-// entry points (validate_job, run_job) set on their own thread for the duration of the call:
-// outside such a scope every file is refused.
+// The policy is a value the caller passes (ValidationContext::files, JobContext::files); the
+// readers reach it through their Reader's context.
 
 #include <cstddef>
 #include <nlohmann/json.hpp>
@@ -34,21 +32,6 @@ struct FilePolicy {
     nlohmann::json describe() const;  // for /v1/version
 };
 
-// Sets the policy the spec readers on this thread use until the scope ends (scopes nest).
-class FilePolicyScope {
-public:
-    explicit FilePolicyScope(const FilePolicy& policy);
-    ~FilePolicyScope();
-    FilePolicyScope(const FilePolicyScope&) = delete;
-    FilePolicyScope& operator=(const FilePolicyScope&) = delete;
-
-private:
-    const FilePolicy* m_previous;
-};
-
-// The policy of the innermost scope on this thread; FilePolicy::refuse() outside any scope.
-const FilePolicy& current_file_policy();
-
 // Reads the file `name` given at `field` under `policy`. Throws ValidationError naming the field.
 // Only regular files are read (a FIFO or a device is refused without blocking); the size is
 // checked before reading. Under Mode::data_dir, `name` must be relative, without "..", and must
@@ -57,10 +40,6 @@ const FilePolicy& current_file_policy();
 // Mode::refuse the message names the field and `inline_hint` (how to give the content inline).
 std::string read_spec_file(const FilePolicy& policy, const std::string& name, const std::string& field,
                            const std::string& inline_hint);
-inline std::string read_spec_file(const std::string& name, const std::string& field,
-                                  const std::string& inline_hint) {
-    return read_spec_file(current_file_policy(), name, field, inline_hint);
-}
 
 // RFC 4648 base64 (padding optional, whitespace ignored); std::invalid_argument on a bad character.
 std::string decode_base64(const std::string& text);

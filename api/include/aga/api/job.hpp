@@ -14,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "aga/api/context.hpp"
 #include "aga/api/file_policy.hpp"
 #include "aga/api/job_index.hpp"
 #include "aga/api/limits.hpp"
@@ -84,6 +85,17 @@ struct JobContext {
     void check_cancel() const {
         if (cancelled && cancelled()) throw Cancelled();
     }
+    // The context a runner reads a spec (or a part of one) in: this job's files, limits and
+    // ephemeris, models built, and a build polling this job's cancellation. It refers to this
+    // JobContext, which must outlive it.
+    ValidationContext validation() const {
+        ValidationContext v;
+        v.files = files;
+        v.limits = limits;
+        v.ephemeris = ephemeris;
+        v.build_progress = [this](double) { check_cancel(); };
+        return v;
+    }
 };
 
 // A result number: NaN and infinities (a pass that never left, an undefined angle) become null.
@@ -121,7 +133,7 @@ struct JobType {
     std::string description;
     // Returns the validated spec with defaults filled in; throws ValidationError (field paths
     // start with "spec.").
-    std::function<json(const json& spec)> validate;
+    std::function<json(const json& spec, const ValidationContext& ctx)> validate;
     // Runs a spec that `validate` accepted.
     std::function<JobOutput(const json& spec, const JobContext& ctx)> run;
 
@@ -130,8 +142,10 @@ struct JobType {
     // {"type", "spec"} that run_task runs; `aggregate` builds the job's result from every task's
     // outcome in the same order. The daemon stores and schedules the tasks on its workers
     // without knowing their shape; `run` of such a type does the same in-process on threads.
-    std::function<std::vector<json>(const json& spec)> tasks;
-    std::function<JobOutput(const json& spec, const std::vector<TaskResult>& results)> aggregate;
+    // Both read the spec under `ctx` (the job's files, limits and ephemeris).
+    std::function<std::vector<json>(const json& spec, const ValidationContext& ctx)> tasks;
+    std::function<JobOutput(const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx)>
+        aggregate;
 
     // Optional hooks for the daemon's store, which knows no result shape (aga/api/job_index.hpp).
     // index_result: the results-table row of a succeeded job {"type", "name", "spec"} from its
@@ -150,27 +164,12 @@ std::vector<std::string> job_type_names();
 
 // Validates a whole job document {"type", "name" (optional), "spec"} and returns it normalised
 // (spec validated, defaults filled in). Throws ValidationError with field "type", "name", "spec..".
-// File-taking keys are read under `files` (refused by default); the normalised job holds their
-// content inline, so it runs without reading files again.
-// `eph`: the kernels loaded by `agad --kernels` / `aga --kernels` (null: the built-in ephemeris),
-// as JobContext::ephemeris gives them to a run.
+// File-taking keys are read under ctx.files; the normalised job holds their content inline, so it
+// runs without reading files again.
+json validate_job(const json& job, const ValidationContext& ctx);
+// The same with a context of these parts (models built, no schema trace).
 json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse(),
                   const JobLimits& limits = {}, const aga::ephemeris::Ephemeris* eph = nullptr);
-
-// The ephemeris of the job being validated or run, for the spec readers, which have no
-// JobContext: validate_job's `eph`, run_job's ctx.ephemeris (null: the built-in one). Set for a
-// scope like FilePolicyScope and LimitsScope; there is no process-wide default.
-const aga::ephemeris::Ephemeris* current_ephemeris();
-class EphemerisScope {
-public:
-    explicit EphemerisScope(const aga::ephemeris::Ephemeris* eph);
-    ~EphemerisScope();
-    EphemerisScope(const EphemerisScope&) = delete;
-    EphemerisScope& operator=(const EphemerisScope&) = delete;
-
-private:
-    const aga::ephemeris::Ephemeris* m_previous;
-};
 
 // Validates (under ctx.files) then runs. Throws ValidationError, Cancelled, RunError for a run that
 // failed for a reason written for users (aga/api/errors.hpp), anything else for a bug.
@@ -186,10 +185,5 @@ TaskResult run_task(const json& task, const JobContext& ctx = {});
 // significant digits, null as an empty field, strings quoted when they need it (RFC 4180),
 // other values as their JSON text.
 std::string table_to_csv(const json& table);
-
-// Limits the job layer enforces when it validates (set once at start-up from agad's flags,
-// before serving; read from many threads afterwards).
-// The process-wide limits a sweep is validated against (agad sets them from its flags; the
-// JobLimits struct is aga/api/limits.hpp's).
 
 }  // namespace aga::api

@@ -1,5 +1,5 @@
 #pragma once
-// What the daemon's store learns from a job's documents, without knowing their shape (issue 11):
+// What the daemon's store learns from a job's documents, without knowing their shape:
 // the indexed columns of a succeeded job's result (GET /v1/results filters and lists them), and
 // the references a submitted spec makes to other jobs, resolved before validation. Each JobType
 // answers through its hooks (aga/api/job.hpp, JobType::index_result and

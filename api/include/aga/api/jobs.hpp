@@ -9,14 +9,13 @@ JobType make_compare_job();
 JobType make_sleep_job();  // diagnostic, used by the service tests
 JobType make_aerodb_job();
 JobType make_optimize_job();
-JobType make_optimize_island_job();  // issue 15: one island of an optimize, a task
+JobType make_optimize_island_job();  // one island of an optimize, a task
 JobType make_montecarlo_job();
-JobType make_montecarlo_chunk_job();  // issue 15: one chunk of a montecarlo's samples, a task
+JobType make_montecarlo_chunk_job();  // one chunk of a montecarlo's samples, a task
 JobType make_patch_job();
-JobType make_patch_island_job();  // issue 15: one island of a patch's optimisation, a task
-JobType make_sweep_job();
-JobType make_corridor_job();  // issue 14: entry flight-path angle corridor by scan and bisection
-                              // issue 14: a base job over axes of values, one task per case
+JobType make_patch_island_job();  // one island of a patch's optimisation, a task
+JobType make_sweep_job();         // a base job over axes of values, one task per case
+JobType make_corridor_job();      // entry flight-path angle corridor by scan and bisection
 
 // Shared by the job runners: one pass with the spec's control, polling the job's cancellation
 // (throws Cancelled); and the gravity assist of the same arrival, the atmosphere switched off and

@@ -16,17 +16,9 @@
 namespace aga::api {
 
 // What the Readers of one or more validations checked, by object path ("spec.vehicle",
-// array elements as "spec.cases[]").
+// array elements as "spec.cases[]"); a validation records into it through
+// ValidationContext::schema_trace.
 class SchemaTrace;
-
-// Records into `trace` every Reader call on this thread while alive (not reentrant).
-class SchemaTraceScope {
-public:
-    explicit SchemaTraceScope(SchemaTrace& trace);
-    ~SchemaTraceScope();
-    SchemaTraceScope(const SchemaTraceScope&) = delete;
-    SchemaTraceScope& operator=(const SchemaTraceScope&) = delete;
-};
 
 // The job document schema of `type` ({"type", "name", "spec"}), built from `seed_jobs` (whole
 // job documents; those of other types are ignored, those the reader rejects are skipped).

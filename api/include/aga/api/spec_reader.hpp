@@ -1,6 +1,7 @@
 #pragma once
 // Reading a JSON spec into settings with field paths in every error: each Reader wraps one
-// object at a dotted path, rejects unknown keys, and checks types and ranges.
+// object at a dotted path, rejects unknown keys, and checks types and ranges. A Reader carries the
+// validation's context (context.hpp); the Readers it makes share it.
 
 #include <array>
 #include <initializer_list>
@@ -10,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "aga/api/context.hpp"
 #include "aga/api/job.hpp"
 
 namespace aga::api {
@@ -28,10 +30,13 @@ struct Range {
 
 class Reader {
 public:
-    // `obj` must outlive the reader. Throws when obj is not an object.
-    Reader(const json& obj, std::string path);
+    // `obj` and `ctx` must outlive the reader. Throws when obj is not an object.
+    Reader(const json& obj, std::string path, const ValidationContext& ctx);
 
     const std::string& path() const { return m_path; }
+    const ValidationContext& context() const { return *m_ctx; }
+    // A reader of another object in the same validation (a key read as raw JSON first).
+    Reader reader(const json& obj, std::string path) const { return Reader(obj, std::move(path), *m_ctx); }
     std::string field(const std::string& key) const { return m_path.empty() ? key : m_path + "." + key; }
     bool has(const std::string& key) const;
     const json& raw(const std::string& key) const;  // throws "missing" when absent
@@ -61,6 +66,11 @@ public:
 private:
     const json* m_obj;
     std::string m_path;
+    const ValidationContext* m_ctx;
+    // Calls of this reader in progress: only the outermost notes its key for the schema, so that
+    // whole() -> number() notes "integer", not also "number".
+    mutable int m_depth = 0;
+    friend class ReaderCall;
 };
 
 }  // namespace aga::api
