@@ -45,8 +45,8 @@ int main(int argc, char** argv) {
     sigemptyset(&signals);
     sigaddset(&signals, SIGTERM);
     sigaddset(&signals, SIGINT);
-    // SIGHUP (a closed terminal, or a log rotator's "reopen") killed the daemon and charged the
-    // running job an attempt (issue 13). agad logs to stdout and has nothing to reopen, so it is
+    // SIGHUP (a closed terminal, or a log rotator's "reopen") would kill the daemon and charge the
+    // running job an attempt. agad logs to stdout and has nothing to reopen, so it is
     // taken by the waiter and ignored.
     sigaddset(&signals, SIGHUP);
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);

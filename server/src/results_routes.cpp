@@ -59,7 +59,7 @@ std::vector<std::vector<std::string>> parse_inputs(const std::optional<std::stri
 
 void Service::Impl::add_results_route() {
     route("GET", "/v1/results", "/v1/results", [this](auto& req, auto& res, auto&) {
-        // A misspelt filter must not silently widen the answer (issue 16).
+        // A misspelt filter must not silently widen the answer.
         static const std::set<std::string> known = {
             "type", "body", "name", "name_prefix", "exit_reason", "outcome", "limit", "cursor", "inputs"};
         for (const auto& [key, value] : req.params)

@@ -3,7 +3,7 @@
 
 namespace aga::server {
 
-// --- viewer (issue 16): the page at / and /jobs/{id}, its assets, the examples list. The page
+// --- viewer: the page at / and /jobs/{id}, its assets, the examples list. The page
 // and its assets are public (they hold no data; with --token the page asks for the token and
 // sends it as a bearer header); /v1/examples is behind the token like the rest of /v1.
 bool Service::Impl::is_public_viewer_path(const std::string& path) {

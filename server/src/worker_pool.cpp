@@ -73,7 +73,7 @@ void WorkerPool::heartbeat() {
                 if (auto it = m_running.find(id); it != m_running.end() && !it->second.cancel->exchange(true))
                     log_event("job.lease_lost", {{"id", id}, {"attempt", it->second.attempt}});
             }
-            // Issue 14: a sweep's cases hold leases of their own, renewed and expired the same way.
+            // A sweep's cases hold leases of their own, renewed and expired the same way.
             for (const auto& t : m_store.renew_tasks(held_tasks)) {
                 std::lock_guard lock(m_mutex);
                 if (auto it = m_running_tasks.find({t.job_id, t.index});
@@ -145,7 +145,7 @@ bool WorkerPool::shutdown(double grace_s) {
         // it). Its job stays `running`, as after a crash: the next start's recovery (or, on a
         // shared store, the lapse of its lease) re-queues it with this run counted as an
         // attempt, so a job that hangs every run ends `failed` after --max-attempts instead of
-        // being re-queued for ever (issue 13: such a job stuck again after each of 4 restarts).
+        // being re-queued for ever (it would hang again after every restart).
         for (const auto& [id, r] : m_running)
             log_event("job.abandoned", {{"id", id}, {"attempt", r.attempt}, {"reason", "shutdown_timeout"}});
         for (const auto& [key, r] : m_running_tasks)
@@ -354,7 +354,7 @@ void WorkerPool::run_one(const JobRecord& rec) {
     m_running.erase(rec.id);
 }
 
-// ---- tasks of fanned-out jobs (issue 14) ----
+// ---- tasks of fanned-out jobs ----
 // A task is run like a job but its outcome, success or failure, is stored on the task; the job
 // layer's aggregate turns the outcomes into the job's result once the last one is in. The pool
 // never looks inside a task or a result.

@@ -1,5 +1,5 @@
 #pragma once
-// Settings of the daemon, filled from the command line (CONTRACT.md, "Programs").
+// Settings of the daemon, filled from the command line (docs/api.md, "Programs").
 #include <cstddef>
 #include <memory>
 #include <optional>
@@ -40,13 +40,13 @@ struct ServerConfig {
     int retry_after_s = 5;           // advertised when the queue is full
     double shutdown_grace_s = 10.0;  // how long SIGTERM waits for running jobs to stop
     unsigned http_threads = 8;
-    // Slow clients (issue 13): connections wait for their headers in one poller thread, not in
+    // Slow clients: connections wait for their headers in one poller thread, not in
     // an HTTP thread; these bound each phase of a request (guarded_http.hpp).
     double header_timeout_s = 10.0;  // first byte to the end of the headers -> 408 beyond
     double body_timeout_s = 60.0;    // end of the headers to the end of the body
     double idle_timeout_s = 5.0;     // keep-alive wait for the next request
     double read_timeout_s = 10.0;    // any single read or write
-    // The viewer's files and the examples it lists (issue 16); CMake compiles in the build
+    // The viewer's files and the examples it lists; CMake compiles in the build
     // tree's folders as defaults, `--web-root` / `--examples` point at an install.
     std::string web_root = AGA_DEFAULT_WEB_ROOT;
     std::string examples_dir = AGA_DEFAULT_EXAMPLES_DIR;
@@ -58,7 +58,7 @@ struct ServerConfig {
     int store_pool = 8;                // PostgreSQL connections per host
     double max_job_seconds = 21600.0;  // wall time of one run; beyond it the job fails (time_limit)
     std::size_t max_json_depth = 64;   // nesting of a POSTed body; deeper -> 400 before parsing
-    // Files a spec may name (issue 13): none by default; --data-dir DIR allows names relative to DIR.
+    // Files a spec may name: none by default; --data-dir DIR allows names relative to DIR.
     std::optional<std::string> data_dir;
     std::size_t max_file_bytes = std::size_t{64} << 20;
     aga::api::FilePolicy files = aga::api::FilePolicy::refuse();

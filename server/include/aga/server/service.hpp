@@ -10,7 +10,8 @@
 
 namespace aga::server {
 
-// An HTTP error with its CONTRACT error document: {"error": {"code", "message", "field"}}.
+// An HTTP error with its error document (docs/api.md, "The error document"): {"error": {"code", "message",
+// "field"}}.
 struct HttpError {
     int status;
     std::string code;
@@ -36,8 +37,8 @@ std::optional<std::string> find_non_finite(const nlohmann::json& value, const st
 std::string redacted_db(const std::string& db);
 // The nesting depth of the arrays and objects in the JSON text `text` (brackets inside strings
 // do not count), scanning no further once it exceeds `limit`: a request is refused on this count
-// before it is parsed into a tree that recursive code might walk (issue 13: 40,000 levels crashed
-// the daemon). Linear in the text, constant memory.
+// before it is parsed into a tree that recursive code might walk (40,000 levels would overflow
+// the stack). Linear in the text, constant memory.
 std::size_t json_nesting_depth(std::string_view text, std::size_t limit);
 
 class Service {

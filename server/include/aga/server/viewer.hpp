@@ -1,5 +1,5 @@
 #pragma once
-// The results viewer (issue 16): the static page agad serves at / and /jobs/{id}, and the
+// The results viewer: the static page agad serves at / and /jobs/{id}, and the
 // read-only list of the shipped examples the page submits from. The files come from a folder
 // (`--web-root`, by default the one CMake fills in the build tree); when it holds no built
 // viewer, / answers with a page that says so and the API is unaffected.

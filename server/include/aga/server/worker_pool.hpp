@@ -52,7 +52,7 @@ private:
     };
     mutable std::mutex m_detail_mutex;
     std::map<std::string, Detail> m_details;
-    // Issue 14: one task of a fanned-out job, and the job's aggregation after its last task.
+    // One task of a fanned-out job, and the job's aggregation after its last task.
     void run_task(const TaskRecord& task);
     void aggregate(const std::string& job_id);
     // Every heartbeat_ms: renews the leases of the jobs running here, stops those the store
