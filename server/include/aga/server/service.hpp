@@ -10,8 +10,8 @@
 
 namespace aga::server {
 
-// An HTTP error with its error document (docs/api.md, "The error document"): {"error": {"code", "message",
-// "field"}}.
+// An HTTP error with its error document {"error": {"code", "message", "field"}} (docs/api.md,
+// "The error document").
 struct HttpError {
     int status;
     std::string code;
