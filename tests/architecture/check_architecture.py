@@ -56,8 +56,8 @@ HISTORY = re.compile(r"\b[Ii]ssues? \d+|\bCONTRACT(\.md)?\b|\bh-(studies|perf|st
 HISTORY_FOLDERS = ["core", "ephemeris", "api", "server", "tools", "tests", "bench", "fuzz", "clients",
                    "scripts", "web", "kernels", "cmake"]
 HISTORY_SUFFIXES = CXX | {".py", ".sh", ".txt", ".cmake", ".js", ".mjs", ".html", ".css", ".yaml"}
-# This checker names what it forbids.
-HISTORY_EXEMPT = {"tests/architecture/check_architecture.py"}
+# These checkers name what they forbid.
+HISTORY_EXEMPT = {"tests/architecture/check_architecture.py", "tests/standalone/test_standalone.py"}
 
 
 def history_references(root, problems):

@@ -40,8 +40,8 @@ struct FrameTransform {
 /// IAU_<body> at `et` (TDB s past J2000).
 FrameTransform body_fixed_transform(const RotationModel& model, double et);
 
-/// CONTRACT's planetocentric inertial frame: Z along the spin axis and X toward the prime
-/// meridian, both frozen at `epoch_tdb_s`. Returns the rotation J2000 -> that frame.
+/// The planetocentric inertial frame of docs/api.md ("Conventions"): Z along the spin axis and X
+/// toward the prime meridian, both frozen at `epoch_tdb_s`. Returns the rotation J2000 -> that frame.
 Eigen::Matrix3d body_equator_inertial_rotation(const RotationModel& model, double epoch_tdb_s);
 
 /// Spin axis unit vector (J2000) and sidereal rotation rate (rad/s, dW/dt) at `et`.

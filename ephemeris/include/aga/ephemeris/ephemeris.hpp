@@ -85,7 +85,7 @@ public:
 
     /// LSK model if one is loaded, else ERFA.
     const LeapSecondModel& time_model() const { return m_time; }
-    /// CONTRACT epoch string -> TDB seconds past J2000.
+    /// An epoch string (docs/api.md, "Conventions") -> TDB seconds past J2000.
     double parse_epoch(const std::string& text) const { return parse_epoch_tdb(text, m_time); }
 
     /// Body constants: loaded PCKs override the built-in IAU 2009 / DE431 values item by item.
@@ -135,7 +135,7 @@ private:
     int m_load_depth = 0;
 };
 
-/// CONTRACT epoch parser: uses the LSK of `lsk_source_or_null` if it has one, else ERFA.
+/// The epoch parser (docs/api.md, "Conventions"): uses the LSK of `lsk_source_or_null` if it has one, else ERFA.
 double parse_epoch_tdb(const std::string& text, const Ephemeris* lsk_source_or_null);
 
 }  // namespace aga::ephemeris
