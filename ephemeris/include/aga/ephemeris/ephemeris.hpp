@@ -135,7 +135,8 @@ private:
     int m_load_depth = 0;
 };
 
-/// The epoch parser (docs/api.md, "Conventions"): uses the LSK of `lsk_source_or_null` if it has one, else ERFA.
+/// The epoch parser (docs/api.md, "Conventions"): uses the LSK of `lsk_source_or_null` if it has one, else
+/// ERFA.
 double parse_epoch_tdb(const std::string& text, const Ephemeris* lsk_source_or_null);
 
 }  // namespace aga::ephemeris
