@@ -12,10 +12,13 @@ target_link_libraries(aga_core PUBLIC Eigen3::Eigen Threads::Threads ${CMAKE_DL_
 # libpagmo. A module loaded with dlopen by planning::run_islands on the first optimisation, so
 # that programs which never optimise do not pay libpagmo's static initialisation (about 0.3 s
 # and 37 MB, docs/performance.md). It uses no symbol of aga_core: the problems come in as
-# std::function. Found next to the executable, in the install layout's CMAKE_INSTALL_LIBDIR/aga,
-# or (build tree) at its path compiled into aga_core; $AGA_PAGMO_MODULE overrides.
+# std::function, and it compiles its own copy of the executor (aga/executor.hpp; hidden, like
+# every symbol of the module but its entry point). Found next to the executable, in the install
+# layout's CMAKE_INSTALL_LIBDIR/aga, or (build tree) at its path compiled into aga_core;
+# $AGA_PAGMO_MODULE overrides.
 include(GNUInstallDirs)
-add_library(aga_pagmo MODULE ${CMAKE_CURRENT_SOURCE_DIR}/src/planning/module/pagmo_islands.cpp)
+add_library(aga_pagmo MODULE ${CMAKE_CURRENT_SOURCE_DIR}/src/planning/module/pagmo_islands.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/executor.cpp)
 set_target_properties(aga_pagmo PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_include_directories(aga_pagmo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(aga_pagmo PRIVATE Pagmo::pagmo Threads::Threads aga_warnings)

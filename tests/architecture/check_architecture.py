@@ -5,7 +5,9 @@
 - server/ includes no job type's settings or result shape (the simulate spec and summary, the
   controls, the aerodynamics JSON, the job factories), only the job model;
 - api/src/jobs/patch.cpp is under 400 lines;
-- no function in api/ or core/ is over 150 lines (Universal Ctags' `end:` field).
+- no function in api/ or core/ is over 150 lines (Universal Ctags' `end:` field);
+- threads are started only by core's executor and agad's worker pool, HTTP poller and signal
+  waiter (THREAD_OWNERS).
 
 Usage: check_architecture.py SOURCE_DIR [--ctags PATH]. Prints every violation and exits 1 if any.
 """
@@ -60,6 +62,39 @@ def scan(root, folder, rules, problems):
                     problems.append(f"{path.relative_to(root)}:{no}: {folder}/ uses {what}: {line.strip()}")
 
 
+# Threads are started in one place for computations, aga::parallel_for (core/src/executor.cpp), so
+# that work distribution, failures and cancellation follow one rule (aga/executor.hpp). The
+# services with threads of their own: agad's worker pool (its workers and lease heartbeat), the
+# HTTP poller, and agad's signal waiter (server/main.cpp: one thread blocked in sigwait() for the
+# daemon's life and woken through its native handle with pthread_kill, not work to distribute).
+# Tests, benchmarks and fuzzers drive threads of their own to exercise concurrency.
+THREAD_FOLDERS = ["core", "api", "ephemeris", "server", "tools"]
+THREAD_OWNERS = {
+    "core/src/executor.cpp",
+    "server/src/worker_pool.cpp",
+    "server/include/aga/server/worker_pool.hpp",
+    "server/src/guarded_http.cpp",
+    "server/src/guarded_http.hpp",
+    "server/main.cpp",
+}
+# A thread object or a thread started otherwise; std::thread's static hardware_concurrency() and
+# its id type start nothing.
+THREAD_START = re.compile(
+    r"\bstd::j?thread\b(?!::(hardware_concurrency|id)\b)|\bstd::async\s*\(|\bpthread_create\s*\(")
+
+
+def thread_starts(root, problems):
+    for folder in THREAD_FOLDERS:
+        for path in sources(root, folder):
+            rel = path.relative_to(root).as_posix()
+            if rel in THREAD_OWNERS:
+                continue
+            for no, line in enumerate(strip_comments(path.read_text(errors="replace")), 1):
+                if THREAD_START.search(line):
+                    problems.append(f"{rel}:{no}: starts a thread outside aga::parallel_for "
+                                    f"(core/src/executor.cpp): {line.strip()}")
+
+
 def long_functions(root, ctags):
     out = subprocess.run(
         [ctags, "--languages=C++", "--map-C++=+.hpp", "--kinds-C++=f", "--fields=+ne", "-o", "-", "-R", "api", "core"],
@@ -86,6 +121,7 @@ def main():
     problems = []
     scan(root, "core", CORE_FORBIDDEN, problems)
     scan(root, "server", SERVER_FORBIDDEN, problems)
+    thread_starts(root, problems)
     patch = root / "api/src/jobs/patch.cpp"
     n = len(patch.read_text().splitlines())
     if n > MAX_PATCH_LINES:

@@ -21,10 +21,10 @@
 #include <cmath>
 #include <map>
 #include <mutex>
-#include <thread>
 
 #include "aga/api/jobs.hpp"
 #include "aga/api/spec_reader.hpp"
+#include "aga/executor.hpp"
 
 namespace aga::api {
 
@@ -147,29 +147,6 @@ bool feasible(const CorridorSpec& c, const Eval& e) {
     return e.outcome == (c.capture_goal ? "capture" : "skip-out") && !e.g && !e.q && !e.heat;
 }
 
-// Runs `f(i)` for i in [0, n) on up to `threads` threads; the first exception is rethrown.
-void parallel_for(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& f) {
-    std::atomic<std::size_t> next{0};
-    std::exception_ptr error;
-    std::mutex m;
-    const auto work = [&] {
-        for (std::size_t i; (i = next++) < n;) {
-            try {
-                f(i);
-            } catch (...) {
-                std::lock_guard lock(m);
-                if (!error) error = std::current_exception();
-                next = n;
-            }
-        }
-    };
-    std::vector<std::thread> pool;
-    for (unsigned t = 1; t < std::min<std::size_t>(threads, n); ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
-    if (error) std::rethrow_exception(error);
-}
-
 json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobContext& ctx, unsigned threads,
                  double progress_lo, double progress_hi) {
     std::map<double, Eval> cache;  // fpa -> evaluation
@@ -207,12 +184,17 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
         xs[i] = c.hi + (c.lo - c.hi) * static_cast<double>(i) / static_cast<double>(c.coarse - 1);
     xs.back() = c.lo;
     std::atomic<std::size_t> scanned{0};
-    parallel_for(xs.size(), threads, [&](std::size_t i) {
-        eval(xs[i]);
-        const double f = static_cast<double>(++scanned) / static_cast<double>(xs.size());
-        std::lock_guard lock(mutex);
-        ctx.report(progress_lo + 0.5 * f * (progress_hi - progress_lo));
-    });
+    // The first failure by index is rethrown (aga/executor.hpp), the one a plain loop would meet.
+    const ParallelOptions on_threads = with_threads(threads);
+    parallel_for(
+        xs.size(),
+        [&](std::size_t i) {
+            eval(xs[i]);
+            const double f = static_cast<double>(++scanned) / static_cast<double>(xs.size());
+            std::lock_guard lock(mutex);
+            ctx.report(progress_lo + 0.5 * f * (progress_hi - progress_lo));
+        },
+        on_threads);
 
     // 2. Each change between neighbours refined by bisection; a bracket holding two changes of
     // the same attribute (e.g. skip-out | capture | impact) is split again after the first.
@@ -248,12 +230,15 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
     for (std::size_t i = 0; i + 1 < xs.size(); ++i)
         for (const auto& at : attrs) brackets.emplace_back(i, &at);
     std::atomic<std::size_t> refined{0};
-    parallel_for(brackets.size(), threads, [&](std::size_t j) {
-        refine(xs[brackets[j].first], xs[brackets[j].first + 1], *brackets[j].second);
-        const double f = static_cast<double>(++refined) / static_cast<double>(brackets.size());
-        std::lock_guard lock(mutex);
-        ctx.report(progress_lo + (0.5 + 0.5 * f) * (progress_hi - progress_lo));
-    });
+    parallel_for(
+        brackets.size(),
+        [&](std::size_t j) {
+            refine(xs[brackets[j].first], xs[brackets[j].first + 1], *brackets[j].second);
+            const double f = static_cast<double>(++refined) / static_cast<double>(brackets.size());
+            std::lock_guard lock(mutex);
+            ctx.report(progress_lo + (0.5 + 0.5 * f) * (progress_hi - progress_lo));
+        },
+        on_threads);
     // Shallow to steep; boundaries at the same angle (an impact that also exceeds the loads) in
     // a fixed order, whatever order the threads found them in.
     std::sort(found.begin(), found.end(), [](const Boundary& x, const Boundary& y) {
@@ -324,8 +309,7 @@ JobType make_corridor_job() {
     };
     t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
         const CorridorSpec c = read_corridor(spec, false);
-        const unsigned threads =
-            ctx.threads ? ctx.threads : std::max(1u, std::thread::hardware_concurrency());
+        const unsigned threads = resolve_threads(ctx.threads);
         const std::string goal = c.capture_goal ? "capture" : "flyby";
         JobOutput out;
         if (c.v_inf.empty()) {

@@ -6,7 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <mutex>
+#include <exception>
 #include <random>
 #include <thread>
 
@@ -16,6 +16,7 @@
 #include "aga/atmosphere.hpp"
 #include "aga/computation_error.hpp"
 #include "aga/constants.hpp"
+#include "aga/executor.hpp"
 #include "aga/flight_parameters.hpp"
 #include "aga/planning/planner.hpp"
 
@@ -396,62 +397,50 @@ public:
     }
 
     // Samples [first, first + count) on the spec's threads, in order (their entries only when
-    // `keep`); reports progress0 .. progress0 + span. Throws Cancelled, RunError naming the first
-    // sample that failed for a reason written for users, or a bug's own exception as it is.
+    // `keep`); reports progress0 .. progress0 + span. Throws Cancelled, RunError naming the
+    // lowest-numbered sample that failed for a reason written for users, or a bug's own exception
+    // as it is (the executor rethrows the failure of the lowest index, aga/executor.hpp).
     Outcomes fly_range(std::size_t first, std::size_t count, double zeta, double omega, const JobContext& ctx,
                        double progress0, double span, bool keep) {
         Outcomes out;
         out.stats.resize(count);
         if (keep) out.entries.resize(count);
-        std::atomic<std::size_t> next{0}, done{0};
-        std::mutex err_mutex;
-        std::string error;
-        std::exception_ptr bug;  // not a RunError: an internal error, its text not for users
-        auto worker = [&] {
-            while (!stop) {
-                const std::size_t j = next++;
-                if (j >= count) break;
-                try {
-                    const auto [summary, dispersed] = fly(first + j, zeta, omega);
-                    json entry =
-                        sample_entry(first + j, summary_json(summary, m_m.nominal.body_name), dispersed);
-                    out.stats[j] = stats_of(entry);
-                    if (keep) out.entries[j] = std::move(entry);
-                } catch (const RunError& e) {
-                    std::lock_guard<std::mutex> lk(err_mutex);
-                    if (error.empty() && !bug)
-                        error = "sample " + std::to_string(first + j) + ": " + e.what();
-                    stop = true;
-                } catch (const aga::ComputationError& e) {
-                    std::lock_guard<std::mutex> lk(err_mutex);
-                    if (error.empty() && !bug)
-                        error = "sample " + std::to_string(first + j) + ": " + e.what();
-                    stop = true;
-                } catch (...) {
-                    std::lock_guard<std::mutex> lk(err_mutex);
-                    if (error.empty() && !bug) bug = std::current_exception();
-                    stop = true;
+        bool cancelled = false;
+        ParallelOptions on_threads;
+        on_threads.threads = static_cast<unsigned>(m_m.threads);
+        on_threads.cancelled = [&] { return stop.load(); };
+        // The job's own callbacks are used from this thread only.
+        on_threads.supervise = [&](const ParallelRun& run) {
+            while (!run.finished() && !stop) {
+                std::this_thread::sleep_for(std::chrono::milliseconds(20));
+                if (ctx.cancelled && ctx.cancelled()) {
+                    cancelled = true;
+                    stop = true;  // the samples in flight stop too (their simulations poll it)
                 }
-                ++done;
+                ctx.report(progress0 + span * static_cast<double>(run.done()) / static_cast<double>(count));
+                ctx.report_detail({{"phase", "samples"}, {"samples_done", run.done()}, {"samples", count}});
             }
         };
-        std::vector<std::thread> pool;
-        for (std::size_t k = 0; k < std::min(m_m.threads, count); ++k) pool.emplace_back(worker);
-        // The job's own callbacks are used from this thread only.
-        bool cancelled = false;
-        while (done < count && !stop) {
-            std::this_thread::sleep_for(std::chrono::milliseconds(20));
-            if (ctx.cancelled && ctx.cancelled()) {
-                cancelled = true;
-                stop = true;
+        const auto sample = [&](std::size_t j) {
+            try {
+                const auto [summary, dispersed] = fly(first + j, zeta, omega);
+                json entry = sample_entry(first + j, summary_json(summary, m_m.nominal.body_name), dispersed);
+                out.stats[j] = stats_of(entry);
+                if (keep) out.entries[j] = std::move(entry);
+            } catch (const RunError& e) {
+                throw RunError("sample " + std::to_string(first + j) + ": " + e.what());
+            } catch (const aga::ComputationError& e) {
+                throw RunError("sample " + std::to_string(first + j) + ": " + e.what());
             }
-            ctx.report(progress0 + span * static_cast<double>(done.load()) / static_cast<double>(count));
-            ctx.report_detail({{"phase", "samples"}, {"samples_done", done.load()}, {"samples", count}});
+        };
+        std::exception_ptr failure;  // a sample's; cancellation is reported before it
+        try {
+            parallel_for(count, sample, on_threads);
+        } catch (...) {
+            failure = std::current_exception();
         }
-        for (auto& th : pool) th.join();
         if (cancelled || (ctx.cancelled && ctx.cancelled())) throw Cancelled();
-        if (bug) std::rethrow_exception(bug);
-        if (!error.empty()) throw RunError(error);
+        if (failure) std::rethrow_exception(failure);
         return out;
     }
 

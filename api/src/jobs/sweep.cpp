@@ -20,11 +20,11 @@
 #include <cmath>
 #include <cstdio>
 #include <mutex>
-#include <thread>
 
 #include "aga/api/jobs.hpp"
 #include "aga/api/simulate_spec.hpp"
 #include "aga/ephemeris/ephemeris.hpp"
+#include "aga/executor.hpp"
 
 namespace aga::api {
 
@@ -370,34 +370,29 @@ JobType make_sweep_job() {
     t.run = [tasks = t.tasks](const json& spec, const JobContext& ctx) -> JobOutput {
         const std::vector<json> jobs = tasks(spec);
         std::vector<TaskResult> results(jobs.size());
-        const unsigned threads =
-            std::max(1u, std::min<unsigned>(ctx.threads ? ctx.threads : std::thread::hardware_concurrency(),
-                                            static_cast<unsigned>(jobs.size())));
-        std::atomic<std::size_t> next{0}, done{0};
-        std::atomic<bool> cancelled{false};
+        std::atomic<std::size_t> done{0};
+        std::atomic<bool> cancelled{false};  // seen by one case: the cases running stop too
         std::mutex progress_mutex;
         JobContext inner = ctx;
         inner.progress = {};
         inner.cancelled = [&] { return cancelled.load() || (ctx.cancelled && ctx.cancelled()); };
-        const auto work = [&] {
-            for (std::size_t k; !cancelled && (k = next++) < jobs.size();) {
+        // run_task turns every failure of a case into its outcome; only Cancelled comes out, and
+        // the executor then starts no further case and rethrows it.
+        parallel_for(
+            jobs.size(),
+            [&](std::size_t k) {
                 try {
                     results[k] = run_task(jobs[k], inner);
                 } catch (const Cancelled&) {
                     cancelled = true;
-                    return;
+                    throw;
                 }
                 const std::size_t n = ++done;
                 std::lock_guard lock(progress_mutex);
                 ctx.report(static_cast<double>(n) / static_cast<double>(jobs.size()));
                 ctx.report_detail({{"cases_done", n}, {"cases", jobs.size()}});
-            }
-        };
-        std::vector<std::thread> pool;
-        for (unsigned i = 1; i < threads; ++i) pool.emplace_back(work);
-        work();
-        for (auto& th : pool) th.join();
-        if (cancelled) throw Cancelled();
+            },
+            with_threads(ctx.threads));
         return tabulate(spec, results);
     };
     return t;

@@ -1,16 +1,14 @@
 #include "aga/planning/planner.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <limits>
 #include <memory>
 #include <numbers>
 #include <stdexcept>
-#include <thread>
 
+#include "aga/executor.hpp"
 #include "aga/flight_parameters.hpp"
 #include "aga/planning/islands.hpp"
 
@@ -309,30 +307,11 @@ IslandOutcome finish_island(const PlannerSettings& s, std::size_t k, const Islan
     return out;
 }
 
-// finish_island for every island, on as many threads as the islands ran on (they are
-// independent: the outcome is the same as one after the other; before, the main thread re-flew
-// the 4 x 100 final passes alone while the other core idled).
+// finish_island for every island on the executor's threads: they are independent, so the
+// outcome is the same as one after the other, and the 4 x 100 final passes share the cores.
 std::vector<IslandOutcome> finish_islands(const PlannerSettings& s, const std::vector<Island>& run) {
     std::vector<IslandOutcome> out(run.size());
-    std::vector<std::exception_ptr> failures(run.size());
-    std::atomic<std::size_t> next{0};
-    auto work = [&] {
-        for (std::size_t k; (k = next++) < run.size();) {
-            try {
-                out[k] = finish_island(s, k, run[k]);
-            } catch (...) {
-                failures[k] = std::current_exception();
-            }
-        }
-    };
-    const std::size_t threads =
-        std::min<std::size_t>(std::max(1u, std::thread::hardware_concurrency()), run.size());
-    std::vector<std::thread> pool;
-    for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
-    for (const auto& f : failures)
-        if (f) std::rethrow_exception(f);
+    parallel_for(run.size(), [&](std::size_t k) { out[k] = finish_island(s, k, run[k]); });
     return out;
 }
 

@@ -12,8 +12,8 @@
 #include <pagmo/algorithms/sade.hpp>
 #include <pagmo/population.hpp>
 #include <pagmo/problem.hpp>
-#include <thread>
 
+#include "aga/executor.hpp"
 #include "aga/planning/islands.hpp"
 
 namespace aga::planning {
@@ -66,14 +66,15 @@ Island report(const Slot& s, bool single_objective) {
 // The steps of every island on a pool of threads, with no barrier between steps: a free thread
 // takes the step of the idle island that has done the fewest (step 0 builds its population, step
 // g > 0 is its g-th evolve), so the islands advance together and a thread waits only at the very
-// end. Before, every step ended on a barrier: with the islands' generations of unequal cost (their
-// passes differ), the threads waited for the slowest island 300 times a run. An island is only
-// ever worked on by one thread at a time, in step order, so its outcome is unchanged.
+// end: the islands' generations are of unequal cost (their passes differ), and a barrier after
+// every step would make the threads wait for the slowest island at every generation. An island is
+// only ever worked on by one thread at a time, in step order, so its outcome does not depend on
+// the threads.
 //
-// The calling thread keeps the old order of the callbacks: `after_step(g)` once every island has
+// The calling thread makes the callbacks in step order: `after_step(g)` once every island has
 // done step g (with their populations as they were after it, kept until then), `cancelled`
 // before the islands go past that step (a cancelled run returns the populations after the last
-// step every island finished, as before), `poll` about every 20 ms.
+// step every island finished), `poll` about every 20 ms.
 class Scheduler {
 public:
     Scheduler(std::vector<Slot>& slots, const Problem& problem, const IslandsSettings& s)
@@ -85,12 +86,14 @@ public:
           m_snapshots(s.steps + 1, std::vector<Island>(slots.size())),
           m_limit(s.steps) {}
 
-    void run(std::size_t threads, IslandsResult& out) {
-        std::vector<std::thread> pool;
-        for (std::size_t t = 0; t < std::min(threads, m_slots.size()); ++t)
-            pool.emplace_back([this] { work(); });
-        supervise(out);
-        for (auto& t : pool) t.join();
+    // `threads` workers (at most one per island) on the executor, this thread supervising.
+    void run(unsigned threads, IslandsResult& out) {
+        ParallelOptions o;
+        o.threads = threads;
+        o.supervise = [&](const ParallelRun&) { supervise(out); };
+        parallel_for(
+            std::min<std::size_t>(resolve_threads(threads), m_slots.size()), [this](std::size_t) { work(); },
+            o);
     }
 
 private:
@@ -226,12 +229,10 @@ void rethrow_first(const std::vector<Slot>& slots) {
 }
 
 void run(const Problem& problem, const IslandsSettings& s, IslandsResult& out) {
-    const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
-    const std::size_t threads = s.threads ? s.threads : hw;
     std::vector<Slot> slots(s.seeds.size());
     for (std::size_t k = 0; k < slots.size(); ++k) slots[k].seed = s.seeds[k];
     if (slots.empty()) return;
-    Scheduler(slots, problem, s).run(threads, out);
+    Scheduler(slots, problem, s).run(static_cast<unsigned>(s.threads), out);
     rethrow_first(slots);
 }
 
