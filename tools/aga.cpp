@@ -1,7 +1,8 @@
-// `aga`: the command line (CONTRACT.md). `aga run JOB.json` runs one job in-process and prints
-// the result document; exit 0 on success, 2 on an invalid job, 1 on a failed run (a RunError, with
-// its message, or a cancellation), 3 on an internal error (a bug: a generic message; its text only
-// with AGA_DEBUG=1), the policy of agad's run_failed and internal_error (aga/api/errors.hpp).
+// `aga`: the command line (docs/api.md, "`aga` — the command line"). `aga run JOB.json` runs one
+// job in-process and prints the result document; exit 0 on success, 2 on an invalid job, 1 on a
+// failed run (a RunError, with its message, or a cancellation), 3 on an internal error (a bug: a
+// generic message; its text only with AGA_DEBUG=1), the policy of agad's run_failed and
+// internal_error (aga/api/failure.hpp).
 #include <unistd.h>
 
 #include <algorithm>
@@ -19,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "aga/api/errors.hpp"
+#include "aga/api/failure.hpp"
 #include "aga/api/job.hpp"
 #include "aga/api/schema.hpp"
 #include "aga/api/simulate_spec.hpp"
@@ -74,9 +75,9 @@ bool read_job(const std::string& path, json& job) {
     return true;
 }
 
-void print_validation_error(const aga::api::ValidationError& e) {
-    std::cerr << "aga: invalid job: " << e.what();
-    if (!e.field().empty()) std::cerr << " (field: " << e.field() << ")";
+void print_validation_error(const std::string& message, const std::string& field) {
+    std::cerr << "aga: invalid job: " << message;
+    if (!field.empty()) std::cerr << " (field: " << field << ")";
     std::cerr << "\n";
 }
 
@@ -140,13 +141,29 @@ private:
     std::chrono::steady_clock::time_point m_start = std::chrono::steady_clock::now(), m_last_draw{};
 };
 
-// Any exception but the job layer's own is a bug (issue 11): as agad's internal_error, the user
-// gets a generic message, not the exception's text, which only AGA_DEBUG=1 shows (aga has no log).
-int internal_error(const char* detail) {
+// A failed command's message and exit status (docs/api.md, "aga"), from the failure as agad
+// would record it: 2 an invalid job, 1 a failed or cancelled run, 3 a bug. As agad's
+// internal_error, a bug gets a generic message, not the exception's text, which only AGA_DEBUG=1
+// shows (aga has no log).
+int report_failure(const aga::api::Failure& f) {
+    using Kind = aga::api::Failure::Kind;
+    switch (f.kind) {
+        case Kind::validation:
+            print_validation_error(f.message, f.field);
+            return 2;
+        case Kind::cancelled:
+            std::cerr << "aga: run cancelled\n";
+            return 1;
+        case Kind::run_failed:
+            std::cerr << "aga: run failed: " << f.message << "\n";
+            return 1;
+        case Kind::internal:
+            break;
+    }
     std::cerr << "aga: internal error: the run failed because of a bug in aga, not in the job; please report "
                  "it with the job file (AGA_DEBUG=1 shows the detail)\n";
     if (const char* debug = std::getenv("AGA_DEBUG"); debug && *debug && std::string(debug) != "0")
-        std::cerr << "aga: detail: " << detail << "\n";
+        std::cerr << "aga: detail: " << f.detail << "\n";
     return 3;
 }
 
@@ -240,24 +257,9 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
             }
         }
         return 0;
-    } catch (const aga::api::ValidationError& e) {
-        bar.finish();
-        print_validation_error(e);
-        return 2;
-    } catch (const aga::api::Cancelled&) {
-        bar.finish();
-        std::cerr << "aga: run cancelled\n";
-        return 1;
-    } catch (const aga::api::RunError& e) {
-        bar.finish();
-        std::cerr << "aga: run failed: " << e.what() << "\n";
-        return 1;
-    } catch (const std::exception& e) {
-        bar.finish();
-        return internal_error(e.what());
     } catch (...) {
         bar.finish();
-        return internal_error("non-standard exception");
+        return report_failure(aga::api::classify_failure(std::current_exception()));
     }
 }
 
@@ -271,11 +273,11 @@ int cmd_validate(const std::vector<std::string>& args, const aga::ephemeris::Eph
     try {
         std::cout << aga::api::validate_job(job, aga::api::FilePolicy::local(), {}, eph).dump(2) << "\n";
         return 0;
-    } catch (const aga::api::ValidationError& e) {
-        print_validation_error(e);
-        return 2;
-    } catch (const std::exception& e) {
-        return internal_error(e.what());  // a bug, as in `aga run` (it aborted before)
+    } catch (...) {
+        // Validation runs nothing: any failure but an invalid job is a bug, as in `aga run`.
+        aga::api::Failure f = aga::api::classify_failure(std::current_exception());
+        if (f.kind != aga::api::Failure::Kind::validation) f.kind = aga::api::Failure::Kind::internal;
+        return report_failure(f);
     }
 }
 

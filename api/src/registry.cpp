@@ -6,6 +6,7 @@
 
 #include "aga/api/defer_builds.hpp"
 #include "aga/api/errors.hpp"
+#include "aga/api/failure.hpp"
 #include "aga/api/job.hpp"
 #include "aga/api/jobs.hpp"
 #include "aga/computation_error.hpp"
@@ -207,20 +208,13 @@ TaskResult run_task(const json& task, const JobContext& ctx) {
         JobOutput out = run_job(task, ctx);
         r.succeeded = true;
         r.result = std::move(out.result);
-    } catch (const Cancelled&) {
-        throw;
-    } catch (const ValidationError& e) {
-        r.error = e.field().empty() ? e.what() : e.field() + ": " + e.what();
-    } catch (const RunError& e) {
-        // The one failure whose message is written for users (errors.hpp), as the worker pool
-        // reports run_failed for a whole job.
-        r.error = e.what();
-    } catch (const std::exception& e) {
-        r.error = internal_task_error;
-        r.internal_detail = e.what();
     } catch (...) {
-        r.error = internal_task_error;
-        r.internal_detail = "non-standard exception";
+        // A case's failure is recorded as agad records a job's (classify_failure); only a bug
+        // keeps its text, for the log.
+        const Failure f = classify_failure(std::current_exception(), internal_task_error);
+        if (f.kind == Failure::Kind::cancelled) throw;
+        r.error = f.message_with_field();
+        if (f.kind == Failure::Kind::internal) r.internal_detail = f.detail;
     }
     return r;
 }

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "aga/api/defer_builds.hpp"
-#include "aga/api/errors.hpp"
+#include "aga/api/failure.hpp"
 #include "aga/api/job.hpp"
 #include "aga/server/log.hpp"
 #include "aga/server/trajectory_codec.hpp"
@@ -14,8 +14,6 @@ namespace aga::server {
 
 namespace {
 using steady = std::chrono::steady_clock;
-// What a job that failed with an internal error says to users (its exception's text is logged).
-constexpr const char* internal_job_error = "the job failed with an internal error";
 }  // namespace
 
 WorkerPool::WorkerPool(Store& store, const ServerConfig& config, Metrics& metrics)
@@ -300,51 +298,41 @@ void WorkerPool::run_one(const JobRecord& rec) {
         }
         outcome =
             m_store.finish_succeeded(rec.id, attempt, out.result, blob, ga_blob) ? "succeeded" : "discarded";
-    } catch (const aga::api::Cancelled&) {
-        try {
-            if (timed_out->load() && !flag->load() && !m_stopping) {
-                outcome = "failed";
-                code = "time_limit";
-                message = "the job ran longer than the daemon's limit of " +
-                          std::to_string(m_config.max_job_seconds) + " s (agad --max-job-seconds)";
-            } else if (flag->load() || !m_stopping) {
-                // Fenced: a job cancelled elsewhere or taken over after a lost lease is left as
-                // the store has it (the call then changes nothing).
-                outcome = "cancelled";
-                m_store.finish_failed(rec.id, attempt, "cancelled", "cancelled by request");
-            } else {
-                outcome = m_store.requeue(rec.id, attempt) ? "requeued" : "discarded";
-            }
-        } catch (const std::exception& e) {
-            outcome = "discarded";
-            log_event("job.store_error", {{"id", rec.id}, {"message", e.what()}});
-        }
-    } catch (const aga::api::ValidationError& e) {
-        outcome = "failed";
-        code = "invalid_spec";
-        message = e.field().empty() ? e.what() : e.field() + ": " + e.what();
     } catch (const StoreError& e) {
         outcome = "failed";
         code = "internal_error";
         message = "the job could not be stored";
         log_event("job.store_error", {{"id", rec.id}, {"message", e.what()}});
-    } catch (const aga::api::RunError& e) {
-        // The one exception whose message is written for users (aga/api/errors.hpp; the job
-        // layer turns core's and the ephemeris' expected failures into it). Anything else is a
-        // bug: a generic message, its text only in the log, as the HTTP handlers do (issue 11).
-        outcome = "failed";
-        code = "run_failed";
-        message = e.what();
-    } catch (const std::exception& e) {
-        outcome = "failed";
-        code = "internal_error";
-        message = internal_job_error;
-        log_event("job.internal_error", {{"id", rec.id}, {"message", e.what()}});
     } catch (...) {
-        outcome = "failed";
-        code = "internal_error";
-        message = internal_job_error;
-        log_event("job.internal_error", {{"id", rec.id}, {"message", "non-standard exception"}});
+        const aga::api::Failure f = aga::api::classify_failure(std::current_exception());
+        if (f.kind == aga::api::Failure::Kind::cancelled) {
+            try {
+                if (timed_out->load() && !flag->load() && !m_stopping) {
+                    outcome = "failed";
+                    code = "time_limit";
+                    message = "the job ran longer than the daemon's limit of " +
+                              std::to_string(m_config.max_job_seconds) + " s (agad --max-job-seconds)";
+                } else if (flag->load() || !m_stopping) {
+                    // Fenced: a job cancelled elsewhere or taken over after a lost lease is left
+                    // as the store has it (the call then changes nothing).
+                    outcome = "cancelled";
+                    m_store.finish_failed(rec.id, attempt, f.code, f.message);
+                } else {
+                    outcome = m_store.requeue(rec.id, attempt) ? "requeued" : "discarded";
+                }
+            } catch (const std::exception& e) {
+                outcome = "discarded";
+                log_event("job.store_error", {{"id", rec.id}, {"message", e.what()}});
+            }
+        } else {
+            // A bug's text goes only to the log; users get the generic message, as the HTTP
+            // handlers do.
+            outcome = "failed";
+            code = f.code;
+            message = f.message_with_field();
+            if (f.kind == aga::api::Failure::Kind::internal)
+                log_event("job.internal_error", {{"id", rec.id}, {"message", f.detail}});
+        }
     }
     if (outcome == "failed") {
         try {
@@ -442,7 +430,7 @@ void WorkerPool::aggregate(const std::string& job_id) {
         const aga::api::EphemerisScope ephemeris(m_config.ephemeris.get());
         const json spec = type->validate(rec->job.at("spec"));
         aga::api::JobOutput out = type->aggregate(spec, results);
-        // An aggregate may fly a pass of its own (optimize's chosen solution, issue 15): its
+        // An aggregate may fly a pass of its own (optimize's chosen solution): its
         // trajectories are stored as a job's are.
         std::optional<std::string> blob, ga_blob;
         if (out.trajectory) {
@@ -458,20 +446,19 @@ void WorkerPool::aggregate(const std::string& job_id) {
                   {{"id", job_id}, {"type", rec->type}, {"tasks", results.size()}});
         if (stored) m_metrics.record_job(rec->type, "succeeded", 0.0);
         return;
-    } catch (const aga::api::ValidationError& e) {
-        // Only a check that needs the built model can fail here (the spec passed at submission);
-        // the same code as a job that fails its validation before it runs.
-        code = "invalid_spec";
-        message = e.field().empty() ? e.what() : e.field() + ": " + e.what();
-    } catch (const aga::api::RunError& e) {
-        // A task's own failure that fails the job (a Monte Carlo sample, an optimize island):
-        // its message is meant for users, as a job's run_failed is.
-        code = "run_failed";
-        message = e.what();
-    } catch (const std::exception& e) {
-        code = "internal_error";
-        message = "the job's results could not be aggregated";
-        log_event("job.internal_error", {{"id", job_id}, {"message", e.what()}});
+    } catch (...) {
+        // Only a check that needs the built model can fail validation here (the spec passed at
+        // submission): the same code as a job that fails its validation before it runs. A task's
+        // own failure that fails the job (a Monte Carlo sample, an optimize island) is a
+        // RunError, its message meant for users as a job's run_failed is.
+        const std::string not_aggregated = "the job's results could not be aggregated";
+        const aga::api::Failure f = aga::api::classify_failure(std::current_exception(), not_aggregated);
+        // Nothing cancels an aggregate: a Cancelled here is a bug like any other.
+        const bool internal =
+            f.kind == aga::api::Failure::Kind::internal || f.kind == aga::api::Failure::Kind::cancelled;
+        code = internal ? "internal_error" : f.code;
+        message = internal ? not_aggregated : f.message_with_field();
+        if (internal) log_event("job.internal_error", {{"id", job_id}, {"message", f.detail}});
     }
     try {
         m_store.finish_failed(job_id, rec->attempts, code, message);
