@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
-"""Issue 11's "Done when", checked on the sources (docs/architecture.md, "Layers"):
+"""The layering and habits of docs/architecture.md, checked on the sources (docs/architecture.md, "Layers"):
 
 - core/ includes no JSON, no ephemeris and no file I/O (it parses streams its callers open);
 - server/ includes no job type's settings or result shape (the simulate spec and summary, the
   controls, the aerodynamics JSON, the job factories), only the job model;
 - api/src/jobs/patch.cpp is under 400 lines;
-- no function in api/ or core/ is over 150 lines (Universal Ctags' `end:` field).
-
+- no function in api/ or core/ is over 150 lines (Universal Ctags' `end:` field);
+- threads are started only by core's executor and agad's worker pool, HTTP poller and signal
+  waiter (THREAD_OWNERS);
 - no `thread_local` in api/ or server/: what a reader, a runner or a request needs is an argument
   (docs/architecture.md, "Contexts");
 - no issue numbers, branch names or references to a CONTRACT.md in the code (comments say why;
@@ -94,6 +95,39 @@ def scan(root, folder, rules, problems):
                     problems.append(f"{path.relative_to(root)}:{no}: {folder}/ uses {what}: {line.strip()}")
 
 
+# Threads are started in one place for computations, aga::parallel_for (core/src/executor.cpp), so
+# that work distribution, failures and cancellation follow one rule (aga/executor.hpp). The
+# services with threads of their own: agad's worker pool (its workers and lease heartbeat), the
+# HTTP poller, and agad's signal waiter (server/main.cpp: one thread blocked in sigwait() for the
+# daemon's life and woken through its native handle with pthread_kill, not work to distribute).
+# Tests, benchmarks and fuzzers drive threads of their own to exercise concurrency.
+THREAD_FOLDERS = ["core", "api", "ephemeris", "server", "tools"]
+THREAD_OWNERS = {
+    "core/src/executor.cpp",
+    "server/src/worker_pool.cpp",
+    "server/include/aga/server/worker_pool.hpp",
+    "server/src/guarded_http.cpp",
+    "server/src/guarded_http.hpp",
+    "server/main.cpp",
+}
+# A thread object or a thread started otherwise; std::thread's static hardware_concurrency() and
+# its id type start nothing.
+THREAD_START = re.compile(
+    r"\bstd::j?thread\b(?!::(hardware_concurrency|id)\b)|\bstd::async\s*\(|\bpthread_create\s*\(")
+
+
+def thread_starts(root, problems):
+    for folder in THREAD_FOLDERS:
+        for path in sources(root, folder):
+            rel = path.relative_to(root).as_posix()
+            if rel in THREAD_OWNERS:
+                continue
+            for no, line in enumerate(strip_comments(path.read_text(errors="replace")), 1):
+                if THREAD_START.search(line):
+                    problems.append(f"{rel}:{no}: starts a thread outside aga::parallel_for "
+                                    f"(core/src/executor.cpp): {line.strip()}")
+
+
 def long_functions(root, ctags):
     out = subprocess.run(
         [ctags, "--languages=C++", "--map-C++=+.hpp", "--kinds-C++=f", "--fields=+ne", "-o", "-", "-R", "api", "core"],
@@ -123,6 +157,7 @@ def main():
     scan(root, "api", THREAD_LOCAL, problems)
     scan(root, "server", THREAD_LOCAL, problems)
     history_references(root, problems)
+    thread_starts(root, problems)
     patch = root / "api/src/jobs/patch.cpp"
     n = len(patch.read_text().splitlines())
     if n > MAX_PATCH_LINES:
