@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The layering and habits of docs/architecture.md, checked on the sources (docs/architecture.md, "Layers"):
+"""The layering and habits of docs/architecture.md ("Layers", "Contexts"), checked on the sources:
 
 - core/ includes no JSON, no ephemeris and no file I/O (it parses streams its callers open);
 - server/ includes no job type's settings or result shape (the simulate spec and summary, the
