@@ -56,7 +56,7 @@ void Service::Impl::add_info_routes() {
 void Service::Impl::add_metrics_route() {
     route("GET", "/metrics", "/metrics", [this](auto&, auto& res, auto&) {
         res.status = 200;
-        res.set_content(metrics.render(store.counts_by_type_and_status(), store.count_status("queued"),
+        res.set_content(metrics.render(store.counts_by_type_and_status(), store.count_status(Status::queued),
                                        workers.running(), workers.size()) +
                             host_metrics(),
                         "text/plain; version=0.0.4");

@@ -13,8 +13,6 @@ namespace aga::server {
 
 namespace {
 
-const std::vector<std::string> k_statuses = {"queued", "running", "succeeded", "failed", "cancelled"};
-
 json job_document(const JobRecord& r) {
     json d = {{"id", r.id},
               {"type", r.type},
@@ -52,15 +50,15 @@ JobRecord Service::Impl::require_job(const std::string& id) {
 
 // The result and the trajectory exist only for a job that succeeded.
 void Service::Impl::require_succeeded(const JobRecord& rec) {
-    if (rec.status == "succeeded") return;
-    if (rec.status == "failed")
+    if (rec.status == Status::succeeded) return;
+    if (rec.status == Status::failed)
         throw HttpError{409, "job_failed", "job " + rec.id + " failed: " + rec.error_message.value_or(""),
                         std::nullopt, std::nullopt};
-    if (rec.status == "cancelled")
+    if (rec.status == Status::cancelled)
         throw HttpError{409, "job_cancelled", "job " + rec.id + " was cancelled", std::nullopt, std::nullopt};
     throw HttpError{409, "not_finished",
-                    "job " + rec.id + " is " + rec.status + "; poll GET /v1/jobs/" + rec.id, std::nullopt,
-                    std::nullopt};
+                    "job " + rec.id + " is " + to_string(rec.status) + "; poll GET /v1/jobs/" + rec.id,
+                    std::nullopt, std::nullopt};
 }
 
 // A job's status with `progress_detail` (docs/api.md): what a running job reported on this
@@ -69,15 +67,15 @@ void Service::Impl::require_succeeded(const JobRecord& rec) {
 json Service::Impl::status_document(const JobRecord& r) {
     json d = job_document(r);
     d["progress_detail"] = nullptr;
-    if (r.status != "running") return d;
+    if (r.status != Status::running) return d;
     json detail = workers.progress_detail(r.id);
     const aga::api::JobType* type = aga::api::find_job_type(r.type);
     if (detail.is_null() && type && type->tasks) {
         const auto tasks = store.tasks(r.id, false);
         std::size_t done = 0, failed = 0;
         for (const auto& t : tasks) {
-            done += t.status == "succeeded" || t.status == "failed";
-            failed += t.status == "failed";
+            done += is_finished(t.status);
+            failed += t.status == Status::failed;
         }
         detail = {{"cases_done", done}, {"cases_failed", failed}, {"cases", tasks.size()}};
         if (r.started_at_ms) {
@@ -101,7 +99,7 @@ void Service::Impl::add_job_routes() {
     route("GET", "/v1/jobs", "/v1/jobs", [this](auto& req, auto& res, auto&) {
         JobFilter f;
         f.status = param(req, "status");
-        if (f.status && std::find(k_statuses.begin(), k_statuses.end(), *f.status) == k_statuses.end())
+        if (f.status && !parse_status(*f.status))
             throw HttpError{400, "invalid_parameter",
                             "'status' must be one of queued, running, succeeded, failed, cancelled", "status",
                             std::nullopt};
@@ -151,8 +149,8 @@ void Service::Impl::resolve_references(json& body) {
                                      [this](const std::string& id) -> std::optional<aga::api::ReferencedJob> {
                                          const auto rec = store.get(id);
                                          if (!rec) return std::nullopt;
-                                         aga::api::ReferencedJob ref{rec->type, rec->status, std::nullopt};
-                                         if (rec->status == "succeeded")
+                                         aga::api::ReferencedJob ref{rec->type, to_string(rec->status), {}};
+                                         if (rec->status == Status::succeeded)
                                              if (const auto doc = store.result_document(id))
                                                  ref.result = json::parse(*doc);
                                          return ref;
@@ -234,7 +232,7 @@ void Service::Impl::submit(const httplib::Request& req, httplib::Response& res) 
     for (std::size_t i = 1; i < std::min<std::size_t>(request.tasks.size(), workers.size()); ++i)
         workers.notify();
     res.set_header("Location", "/v1/jobs/" + out.id);
-    send_json(res, 202, {{"id", out.id}, {"status", "queued"}});
+    send_json(res, 202, {{"id", out.id}, {"status", Status::queued}});
 }
 
 // POST /v1/jobs:batch: [{"job": {...}, "idempotency_key": "..."}, ...], all accepted or none.
@@ -315,7 +313,7 @@ void Service::Impl::submit_batch(const httplib::Request& req, httplib::Response&
                 break;
             case SubmitOutcome::Kind::created:
                 log_event("job.queued", {{"id", out.id}, {"type", requests[i].job["type"]}, {"batch", true}});
-                jobs.push_back({{"id", out.id}, {"status", "queued"}, {"replayed", false}});
+                jobs.push_back({{"id", out.id}, {"status", Status::queued}, {"replayed", false}});
                 break;
         }
     }
@@ -367,13 +365,14 @@ void Service::Impl::add_study_routes() {
               if (!t)
                   throw HttpError{404, "not_found", "job " + rec.id + " has no case " + std::to_string(k),
                                   std::nullopt, std::nullopt};
-              if (t->status == "failed")
+              if (t->status == Status::failed)
                   throw HttpError{409, "case_failed",
                                   "case " + std::to_string(k) + " failed: " + t->error.value_or(""),
                                   std::nullopt, std::nullopt};
-              if (t->status != "succeeded" || !t->result)
-                  throw HttpError{409, "not_finished", "case " + std::to_string(k) + " is " + t->status,
-                                  std::nullopt, std::nullopt};
+              if (t->status != Status::succeeded || !t->result)
+                  throw HttpError{409, "not_finished",
+                                  "case " + std::to_string(k) + " is " + to_string(t->status), std::nullopt,
+                                  std::nullopt};
               res.status = 200;
               res.set_content(*t->result, "application/json");
           });
@@ -410,7 +409,7 @@ void Service::Impl::remove(const httplib::Request& req, httplib::Response& res, 
             log_event("job.cancel_requested", {{"id", id}});
             [[fallthrough]];
         case CancelOutcome::already_cancelled:
-            send_json(res, 200, {{"id", id}, {"status", "cancelled"}});
+            send_json(res, 200, {{"id", id}, {"status", Status::cancelled}});
     }
 }
 

@@ -6,16 +6,42 @@ namespace aga::server {
 
 using json = nlohmann::json;
 
-const Dialect k_sqlite_dialect{"INTEGER PRIMARY KEY AUTOINCREMENT", "INTEGER", "REAL", "BLOB", "body"};
-const Dialect k_postgresql_dialect{"BIGSERIAL PRIMARY KEY", "BIGINT", "DOUBLE PRECISION", "BYTEA",
-                                   "lower(body)"};
+const Dialect k_sqlite_dialect{
+    "INTEGER PRIMARY KEY AUTOINCREMENT",
+    "INTEGER",
+    "REAL",
+    "BLOB",
+    "body",
+    "",
+    "",
+    "",
+    "max",
+    "r.body = $2 COLLATE NOCASE",
+    "substr(CAST(r.name AS BLOB), 1, length(CAST($7 AS BLOB))) = CAST($7 AS BLOB)"};
+const Dialect k_postgresql_dialect{"BIGSERIAL PRIMARY KEY",
+                                   "BIGINT",
+                                   "DOUBLE PRECISION",
+                                   "BYTEA",
+                                   "lower(body)",
+                                   " FOR UPDATE",
+                                   " FOR UPDATE SKIP LOCKED",
+                                   " FOR UPDATE OF t SKIP LOCKED",
+                                   "GREATEST",
+                                   "lower(r.body) = lower($2)",
+                                   "left(r.name, length($7)) = $7"};
 
 std::string Dialect::sql(const std::string& text) const {
     const std::pair<const char*, const char*> names[] = {{"{serial_key}", serial_key},
                                                          {"{millis}", millis},
                                                          {"{real}", real},
                                                          {"{blob}", blob},
-                                                         {"{body_key}", body_key}};
+                                                         {"{body_key}", body_key},
+                                                         {"{for_update}", for_update},
+                                                         {"{skip_locked}", skip_locked},
+                                                         {"{skip_locked_t}", skip_locked_t},
+                                                         {"{greatest}", greatest},
+                                                         {"{body_matches}", body_matches},
+                                                         {"{name_has_prefix}", name_has_prefix}};
     std::string out;
     out.reserve(text.size());
     for (std::size_t i = 0; i < text.size();) {
@@ -135,7 +161,7 @@ CREATE INDEX jobs_lease ON jobs (status, lease_expires_at);
 UPDATE jobs SET lease_expires_at = 0 WHERE status = 'running';
 )sql"));
          }},
-        // Issue 16 (the viewer): the GA pass's trajectory, and the outcome column.
+        // The viewer's second track (the GA pass's trajectory) and the outcome column.
         {5, "pass_trajectories (the GA pass of compare/optimize) and results.outcome, back-filled",
          [](MigrationDb& db) {
              db.exec(db.dialect().sql(R"sql(
@@ -153,7 +179,7 @@ CREATE INDEX results_outcome ON results (outcome);
                  if (index.outcome) db.write_outcome(id, *index.outcome);
              });
          }},
-        // Issue 14: tasks of fanned-out jobs (a sweep's cases), each leased (host, expiry),
+        // Tasks of fanned-out jobs (a sweep's cases), each leased (host, expiry),
         // retried and stored on its own, so that a restart resumes with the unfinished ones only.
         {6,
          "tasks: the cases of fanned-out jobs (sweep), each with its status, attempt, lease, result or error",

@@ -5,6 +5,7 @@
 //
 // The two dialects differ only in type names and one index expression, which the step's SQL
 // names by placeholder (Dialect::sql); a back-fill reads and writes rows through MigrationDb.
+// The store's own statements name the rest of the differences the same way.
 
 #include <functional>
 #include <optional>
@@ -22,12 +23,20 @@ struct Dialect {
     const char* real;        // {real}: a double
     const char* blob;        // {blob}: bytes
     const char* body_key;    // {body_key}: the key the results' body filter uses (PostgreSQL: lower())
+    // The store's statements (sql_store.cpp) besides the migrations':
+    const char* for_update;       // {for_update}: lock the rows a SELECT reads until the commit
+    const char* skip_locked;      // {skip_locked}: ... passing over rows another transaction holds
+    const char* skip_locked_t;    // {skip_locked_t}: the same for the rows of table alias t only
+    const char* greatest;         // {greatest}: the larger of two values
+    const char* body_matches;     // {body_matches}: r.body equals $2, ASCII case ignored
+    const char* name_has_prefix;  // {name_has_prefix}: r.name starts with the bytes of $7
     // `text` with each {placeholder} replaced by this dialect's spelling.
     std::string sql(const std::string& text) const;
 };
 
 // SQLite: INTEGER PRIMARY KEY AUTOINCREMENT, INTEGER, REAL, BLOB, body (its filter is COLLATE
-// NOCASE). PostgreSQL: BIGSERIAL PRIMARY KEY, BIGINT, DOUBLE PRECISION, BYTEA, lower(body).
+// NOCASE); no row locks (one writer holds the whole database), max(). PostgreSQL: BIGSERIAL
+// PRIMARY KEY, BIGINT, DOUBLE PRECISION, BYTEA, lower(body); FOR UPDATE [SKIP LOCKED], GREATEST().
 extern const Dialect k_sqlite_dialect;
 extern const Dialect k_postgresql_dialect;
 

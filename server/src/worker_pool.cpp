@@ -233,7 +233,8 @@ void WorkerPool::run_one(const JobRecord& rec) {
     std::string code, message;
     try {
         // A DELETE between the claim and the registration above would have been missed.
-        if (auto now = m_store.get(rec.id); !now || now->status != "running" || now->attempts != attempt)
+        if (auto now = m_store.get(rec.id);
+            !now || now->status != Status::running || now->attempts != attempt)
             throw aga::api::Cancelled();
         const aga::api::JobType* type = aga::api::find_job_type(rec.type);
         if (!type)
@@ -419,7 +420,7 @@ void WorkerPool::run_task(const TaskRecord& task) {
 
 void WorkerPool::aggregate(const std::string& job_id) {
     const auto rec = m_store.get(job_id);
-    if (!rec || (rec->status != "running" && rec->status != "queued")) return;
+    if (!rec || (rec->status != Status::running && rec->status != Status::queued)) return;
     std::string code, message;
     try {
         const aga::api::JobType* type = aga::api::find_job_type(rec->type);
@@ -428,7 +429,7 @@ void WorkerPool::aggregate(const std::string& job_id) {
         std::vector<aga::api::TaskResult> results;
         for (const auto& t : m_store.tasks(job_id, true)) {
             aga::api::TaskResult r;
-            r.succeeded = t.status == "succeeded";
+            r.succeeded = t.status == Status::succeeded;
             if (r.succeeded && t.result) r.result = json::parse(*t.result);
             r.error = t.error.value_or("");
             results.push_back(std::move(r));

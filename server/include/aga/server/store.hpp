@@ -12,6 +12,8 @@
 #include <variant>
 #include <vector>
 
+#include "aga/server/status.hpp"
+
 namespace aga::server {
 
 using json = nlohmann::json;
@@ -26,7 +28,7 @@ struct JobRecord {
     std::string id;
     std::string type;
     std::optional<std::string> name;
-    std::string status;  // queued, running, succeeded, failed, cancelled
+    Status status = Status::queued;
     double progress = 0.0;
     long long created_at_ms = 0;
     std::optional<long long> started_at_ms;
@@ -40,7 +42,7 @@ struct JobRecord {
 };
 
 struct JobFilter {
-    std::optional<std::string> status;
+    std::optional<std::string> status;  // a Status's name (status.hpp)
     std::optional<std::string> type;
     int limit = 100;
 };
@@ -77,7 +79,7 @@ struct SubmitOutcome {
 
 enum class CancelOutcome { cancelled, already_cancelled, finished, not_found };
 
-// ---- tasks of fanned-out jobs (issue 14) ----
+// ---- tasks of fanned-out jobs ----
 // A job whose type declares tasks (a sweep) is stored with N task rows, each a job document
 // {"type", "spec"} of its own; workers lease tasks one at a time, and the job's result is built
 // by its type's aggregate once the last task is stored.
@@ -101,7 +103,7 @@ struct TaskRecord {
 
 struct TaskInfo {
     int index = 0;
-    std::string status;  // queued, running, succeeded, failed
+    Status status = Status::queued;  // never cancelled (its job is)
     int attempt = 0;
     std::optional<long long> started_at_ms, finished_at_ms;
     std::optional<std::string> result;  // the document (only when asked for)
@@ -135,10 +137,11 @@ struct HeldRun {
     int attempt = 0;
 };
 
-// The job store behind agad. Two implementations share one schema version history and one
-// set of semantics (tests/server/test_store.cpp runs the same conformance suite on both):
-// SqliteStore (sqlite_store.hpp), the embedded single-host default, and PgStore (pg_store.hpp),
-// which several agad hosts share. Every state transition is one transaction; the finish calls
+// The job store behind agad. One implementation, SqlStore (sql_store.hpp): the state machine
+// written once over a port for the SQL dialect, opened as SqliteStore (sqlite_store.hpp), the
+// embedded single-host default, or PgStore (pg_store.hpp), which several agad hosts share
+// (tests/server/test_store_conformance.cpp runs one suite on both). Every state transition is
+// one transaction; the finish calls
 // are fenced by attempt number so a run whose job was cancelled, purged or taken over by
 // another host never overwrites the newer state.
 class Store {
@@ -164,7 +167,7 @@ public:
     virtual std::vector<ResultRow> results(const ResultFilter& filter) = 0;
     virtual std::optional<std::string> result_document(const std::string& id) = 0;
     // pass "aga": the job's trajectory; "ga": the gravity-assist pass of compare and optimize
-    // (issue 16's viewer). Any other pass name has no trajectory.
+    // (the viewer's second track). Any other pass name has no trajectory.
     virtual std::optional<std::string> trajectory_blob(const std::string& id,
                                                        const std::string& pass = "aga") = 0;
 
@@ -201,7 +204,12 @@ public:
     // expired leases and runs held under this host id are.
     virtual std::pair<int, int> recover(int max_attempts) = 0;
 
-    virtual std::size_t count_status(const std::string& status) = 0;
+    virtual std::size_t count_status(Status status) = 0;
+    // By the status's name (docs/api.md); an unknown name counts no job.
+    std::size_t count_status(std::string_view name) {
+        const auto status = parse_status(name);
+        return status ? count_status(*status) : 0;
+    }
     // {type: {status: count}}
     virtual json counts_by_type_and_status() = 0;
     // Runs of a job as recorded: [{"attempt", "outcome", "host", "started_at_ms", "ended_at_ms"}].
@@ -210,7 +218,7 @@ public:
     // lease now, and finished runs by outcome per host.
     virtual json counts_by_host() = 0;
 
-    // ---- tasks (issue 14) ----
+    // ---- tasks ----
     // A job with tasks is never claimed or leased whole: each task is, like a job (host id,
     // lease expiry, renewed by the heartbeat, an expired lease re-queues the task with its
     // attempt counted), and every task write is fenced by the task's attempt.

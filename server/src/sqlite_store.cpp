@@ -1,0 +1,253 @@
+// The SQLite port of the job store (sql_port.hpp): one writer connection behind one mutex, a
+// small pool of reader connections, and what SQLite spells its own way.
+#include "aga/server/sqlite_store.hpp"
+
+#include <sqlite3.h>
+
+#include <condition_variable>
+#include <functional>
+#include <mutex>
+
+#include "aga/server/log.hpp"
+#include "sql_port.hpp"
+
+namespace aga::server {
+
+namespace {
+
+[[noreturn]] void fail(sqlite3* db, const std::string& what) {
+    const int code = db ? sqlite3_extended_errcode(db) : SQLITE_CANTOPEN;
+    const bool unique = code == SQLITE_CONSTRAINT_UNIQUE || code == SQLITE_CONSTRAINT_PRIMARYKEY;
+    throw SqlError(what + ": " + (db ? sqlite3_errmsg(db) : "cannot open"),
+                   unique ? SqlError::Kind::unique : SqlError::Kind::other);
+}
+
+void exec(sqlite3* db, const std::string& sql) {
+    char* err = nullptr;
+    if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+        std::string msg = err ? err : "unknown";
+        sqlite3_free(err);
+        throw SqlError("sql '" + sql.substr(0, 80) + "': " + msg, SqlError::Kind::other);
+    }
+}
+
+// `$N` (the store's parameters) as SQLite's `?N`; text in quotes is left alone.
+std::string sqlite_placeholders(const std::string& sql) {
+    std::string out = sql;
+    bool quoted = false;
+    for (std::size_t i = 0; i < out.size(); ++i) {
+        if (out[i] == '\'') quoted = !quoted;
+        if (!quoted && out[i] == '$' && i + 1 < out.size() && out[i + 1] >= '0' && out[i + 1] <= '9')
+            out[i] = '?';
+    }
+    return out;
+}
+
+// One statement, prepared, bound, stepped to its end and finalised.
+SqlRows run(sqlite3* db, const std::string& text, const std::vector<SqlParam>& params) {
+    const std::string sql = sqlite_placeholders(text);
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) != SQLITE_OK)
+        fail(db, "prepare '" + sql.substr(0, 80) + "'");
+    struct Finalize {
+        sqlite3_stmt* st;
+        ~Finalize() { sqlite3_finalize(st); }
+    } finalize{st};
+    for (std::size_t i = 0; i < params.size(); ++i) {
+        const int k = static_cast<int>(i + 1);
+        const SqlValue& v = params[i].value;
+        int rc = SQLITE_OK;
+        if (const auto* n = std::get_if<long long>(&v))
+            rc = sqlite3_bind_int64(st, k, *n);
+        else if (const auto* d = std::get_if<double>(&v))
+            rc = sqlite3_bind_double(st, k, *d);
+        else if (const auto* s = std::get_if<std::string>(&v))
+            rc = sqlite3_bind_text(st, k, s->data(), static_cast<int>(s->size()), SQLITE_TRANSIENT);
+        else if (const auto* b = std::get_if<SqlBlob>(&v))
+            rc = sqlite3_bind_blob(st, k, b->bytes.data(), static_cast<int>(b->bytes.size()),
+                                   SQLITE_TRANSIENT);
+        else
+            rc = sqlite3_bind_null(st, k);
+        if (rc != SQLITE_OK) fail(db, "bind");
+    }
+    SqlRows out;
+    for (;;) {
+        const int rc = sqlite3_step(st);
+        if (rc == SQLITE_DONE) break;
+        if (rc != SQLITE_ROW) fail(db, "step '" + sql.substr(0, 80) + "'");
+        auto& row = out.rows.emplace_back();
+        const int n = sqlite3_column_count(st);
+        for (int c = 0; c < n; ++c) {
+            switch (sqlite3_column_type(st, c)) {
+                case SQLITE_INTEGER:
+                    row.emplace_back(static_cast<long long>(sqlite3_column_int64(st, c)));
+                    break;
+                case SQLITE_FLOAT:
+                    row.emplace_back(sqlite3_column_double(st, c));
+                    break;
+                case SQLITE_TEXT: {
+                    const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(st, c));
+                    row.emplace_back(std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(st, c))));
+                    break;
+                }
+                case SQLITE_BLOB: {
+                    const auto* p = static_cast<const char*>(sqlite3_column_blob(st, c));
+                    const auto n_bytes = static_cast<std::size_t>(sqlite3_column_bytes(st, c));
+                    row.emplace_back(SqlBlob{p ? std::string(p, n_bytes) : std::string()});
+                    break;
+                }
+                default:
+                    row.emplace_back(std::monostate{});
+            }
+        }
+    }
+    out.affected = sqlite3_changes(db);
+    return out;
+}
+
+class SqlitePort;
+
+class SqliteSession final : public SqlSession {
+public:
+    // `lock`: the write mutex, held for the session's life (the writer); `release`: gives a
+    // reader connection back.
+    SqliteSession(sqlite3* db, std::unique_lock<std::mutex> lock, std::function<void(sqlite3*)> release)
+        : m_db(db), m_lock(std::move(lock)), m_release(std::move(release)) {}
+    ~SqliteSession() override {
+        if (m_release) m_release(m_db);
+    }
+    SqlRows query(const std::string& sql, const std::vector<SqlParam>& params, bool) override {
+        return run(m_db, sql, params);
+    }
+    void exec(const std::string& sql) override { aga::server::exec(m_db, sql); }
+    // BEGIN IMMEDIATE takes the write lock up front, so a transaction never has to be retried
+    // half-way.
+    //
+    // `relaxed`: the transactions of a task's cycle (claim, lease renewal, finish, requeue)
+    // commit with synchronous = NORMAL, every other one with FULL. In WAL mode NORMAL skips the
+    // fsync at commit (the WAL is still synced at each checkpoint): a committed transaction
+    // survives a process crash or SIGKILL as with FULL (it is in the OS's page cache), and only an
+    // OS crash or power cut can lose the last ones; the WAL's cumulative frame checksums make
+    // recovery keep a prefix of the commits, so the database is consistent, and the next FULL
+    // commit (a job's submission, finish or its sweep's table) makes every earlier one durable.
+    // What such a loss undoes is a case's claim or finish, never an accepted job: the case is
+    // then `running` or `queued` again and is re-run (recovery at start re-queues running tasks),
+    // and its job cannot have its table yet, because the table is built only after every case's
+    // finish and stored with FULL. docs/reliability.md.
+    void begin(bool relaxed) override {
+        if (relaxed) aga::server::exec(m_db, "PRAGMA synchronous = NORMAL");
+        m_relaxed = relaxed;
+        try {
+            aga::server::exec(m_db, "BEGIN IMMEDIATE");
+        } catch (...) {
+            restore();
+            throw;
+        }
+    }
+    void commit() override {
+        aga::server::exec(m_db, "COMMIT");
+        restore();
+    }
+    void rollback() noexcept override {
+        sqlite3_exec(m_db, "ROLLBACK", nullptr, nullptr, nullptr);
+        restore();
+    }
+
+private:
+    void restore() noexcept {
+        if (m_relaxed) sqlite3_exec(m_db, "PRAGMA synchronous = FULL", nullptr, nullptr, nullptr);
+        m_relaxed = false;
+    }
+    sqlite3* m_db;
+    std::unique_lock<std::mutex> m_lock;
+    std::function<void(sqlite3*)> m_release;
+    bool m_relaxed = false;
+};
+
+class SqlitePort final : public SqlPort {
+public:
+    SqlitePort(const std::string& path, const StoreOptions& options) : m_path(path), m_options(options) {
+        m_writer = open_connection(true);
+    }
+    ~SqlitePort() override {
+        for (sqlite3* db : m_all_readers) sqlite3_close(db);
+        sqlite3_close(m_writer);
+    }
+    std::string kind() const override { return "sqlite"; }
+    const Dialect& dialect() const override { return k_sqlite_dialect; }
+    std::unique_ptr<SqlSession> writer() override {
+        return std::make_unique<SqliteSession>(m_writer, std::unique_lock(m_write_mutex), nullptr);
+    }
+    std::unique_ptr<SqlSession> reader() override {
+        return std::make_unique<SqliteSession>(acquire_reader(), std::unique_lock<std::mutex>(),
+                                               [this](sqlite3* db) { release_reader(db); });
+    }
+    // The host's own clock, as a literal: one host uses the store.
+    std::string lease_clock() const override { return std::to_string(now_ms()); }
+    bool shared_by_hosts() const override { return false; }
+    // The writer session holds the write mutex, and one process owns the file.
+    void lock_migrations(SqlSession&) override {}
+    void unlock_migrations(SqlSession&) noexcept override {}
+
+private:
+    sqlite3* open_connection(bool writer) {
+        sqlite3* db = nullptr;
+        const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
+        if (sqlite3_open_v2(m_path.c_str(), &db, flags, nullptr) != SQLITE_OK) {
+            std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
+            sqlite3_close(db);
+            throw StoreError("cannot open " + m_path + ": " + msg);
+        }
+        sqlite3_busy_timeout(db, m_options.busy_timeout_ms);
+        try {
+            exec(db, "PRAGMA foreign_keys = ON");
+            if (writer) {
+                // WAL: readers never block the writer; FULL: a committed state transition
+                // survives a power cut, not only a process crash, except a task's cycle's
+                // (SqliteSession::begin's `relaxed`).
+                exec(db, "PRAGMA journal_mode = WAL");
+                exec(db, "PRAGMA synchronous = FULL");
+            }
+        } catch (...) {
+            sqlite3_close(db);
+            throw;
+        }
+        return db;
+    }
+    sqlite3* acquire_reader() {
+        std::unique_lock lock(m_reader_mutex);
+        if (m_idle_readers.empty() && static_cast<int>(m_all_readers.size()) < m_options.readers) {
+            sqlite3* db = open_connection(false);
+            m_all_readers.push_back(db);
+            return db;
+        }
+        m_reader_cv.wait(lock, [&] { return !m_idle_readers.empty(); });
+        sqlite3* db = m_idle_readers.back();
+        m_idle_readers.pop_back();
+        return db;
+    }
+    void release_reader(sqlite3* db) {
+        {
+            std::lock_guard lock(m_reader_mutex);
+            m_idle_readers.push_back(db);
+        }
+        m_reader_cv.notify_one();
+    }
+
+    std::string m_path;
+    StoreOptions m_options;
+    std::mutex m_write_mutex;
+    sqlite3* m_writer = nullptr;
+    std::mutex m_reader_mutex;
+    std::condition_variable m_reader_cv;
+    std::vector<sqlite3*> m_idle_readers;
+    std::vector<sqlite3*> m_all_readers;
+};
+
+}  // namespace
+
+std::unique_ptr<SqlPort> make_sqlite_port(const std::string& path, const StoreOptions& options) {
+    return std::make_unique<SqlitePort>(path, options);
+}
+
+}  // namespace aga::server
