@@ -1,4 +1,4 @@
-// Issue 17: free steps where the command cannot change the motion (StepMode::free), checked
+// Free steps where the command cannot change the motion (StepMode::free), checked
 // against the seed's scheme of steps ending on every instant (StepMode::guidance_instants, kept
 // selectable for this) and against the analytic conic.
 #include <gtest/gtest.h>
@@ -184,7 +184,7 @@ TEST(FreeSteps, AGuidanceLawInTheAtmosphereKeepsEveryInstant) {
 }
 
 // A step size that collapses below min_step_s is an exit reason with a message, not an
-// exception (issue 11), in both step policies; the pass stops where it happened.
+// exception (docs/architecture.md, "Errors"), in both step policies; the pass stops where it happened.
 TEST(FreeSteps, CollapsingStepSizeIsAnExitReasonInBothModes) {
     for (StepMode mode : {StepMode::free, StepMode::guidance_instants}) {
         SimulationSettings s = mars_pass(6000.0, -12.0, true, true);

@@ -409,7 +409,7 @@ VALUES ('bb', 'sleep', '{"type":"sleep","spec":{"seconds":0}}', 'running', 0, 3,
     EXPECT_EQ(s->runs("bb").size(), 1u);
 }
 
-// --- viewer (issue 16): the GA pass's trajectory beside the job's own, and the outcome column.
+// --- viewer: the GA pass's trajectory beside the job's own, and the outcome column.
 TEST_P(StoreConformance, KeepsTheGaPassTrajectoryBesideTheJobsOwn) {
     auto sp = open();
     Store& s = *sp;
@@ -560,7 +560,7 @@ TEST_P(StoreConformance, RefusesADatabaseFromANewerVersion) {
     EXPECT_THROW(open(), StoreError);
 }
 
-// ---- tasks of fanned-out jobs (issue 14): what any store behind this interface must do ----
+// ---- tasks of fanned-out jobs: what any store behind this interface must do ----
 
 TEST_P(StoreConformance, LeaseFinishAggregateAndRecoverTasks) {
     {
@@ -804,7 +804,7 @@ TEST(StoreOpen, TellsAUriFromAPath) {
 
 }  // namespace
 
-// Issue 15: the tasks of several jobs (a sweep's cases, Monte Carlo chunks, islands) claimed and
+// The tasks of several jobs (a sweep's cases, Monte Carlo chunks, islands) claimed and
 // finished by three store instances at once: every task runs once, each job's first claim starts
 // exactly one run (attempt 1), and exactly one finish per job reports it `last`.
 TEST_P(StoreConformance, ConcurrentTaskClaimsAndFinishesCountEachJobOnce) {
