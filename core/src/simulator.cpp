@@ -753,7 +753,7 @@ void Pass::drive() {
             m_reason = *r;
             return;
         }
-        if (m_t == m_next_guidance) {
+        if (!m_policy.skip_instants && m_t == m_next_guidance) {  // the instant the step ended on
             if (!command_at(m_t, m_y, m_aero)) {
                 m_reason = ExitReason::cancelled;
                 return;
