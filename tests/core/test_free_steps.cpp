@@ -8,6 +8,7 @@
 #include "aga/constants.hpp"
 #include "aga/patch/patch.hpp"
 #include "aga/simulator.hpp"
+#include "mars_pass.hpp"
 
 using namespace aga;
 constexpr double deg = constants::deg;
@@ -15,31 +16,14 @@ constexpr double deg = constants::deg;
 namespace {
 
 SimulationSettings mars_pass(double speed, double fpa_deg, bool atmosphere, bool j2) {
-    SimulationSettings s;
-    s.body = *builtin_body("Mars");
-    AtmosphereSettings as;
-    as.exponential = s.body.atmosphere;
-    if (!atmosphere) as.model = AtmosphereSettings::Model::none;
-    s.atmosphere = make_atmosphere(as);
-    s.vehicle.mass_kg = 800.0;
-    s.vehicle.reference_area_m2 = 66.67;
-    s.vehicle.aerodynamics = make_constant_aerodynamics(0.2215, 0.63);
+    SimulationSettings s = aga::testing::mars_constant_pass(speed, fpa_deg, atmosphere);
     s.perturbations.j2 = j2;
-    s.heating.convective_coefficient = 1.9027e-4;  // Mars, Eq. (4.20)
-    FlightParameters fp;
-    fp.altitude_m = 162.545e3;
-    fp.speed_mps = speed;
-    fp.flight_path_angle_rad = fpa_deg * deg;
-    fp.heading_rad = 45.0 * deg;
-    s.initial_state = inertial_state(fp, 0.0, s.body.rotation_rate_rad_s, s.body.radius_m);
     s.integrator.max_time_s = 20000.0;
     return s;
 }
 
-SimulationResult fly(SimulationSettings s, StepMode mode, double bank_deg = 0.0) {
-    s.integrator.steps = mode;
-    ConstantController c({bank_deg * deg, 0.0, 0.0});
-    return simulate(s, c);
+SimulationResult fly(const SimulationSettings& s, StepMode mode, double bank_deg = 0.0) {
+    return aga::testing::fly_constant_bank(s, mode, bank_deg);
 }
 
 double rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
