@@ -55,9 +55,9 @@ private:
     std::vector<std::pair<double, double>> m_delta_at;  // (formal UTC seconds of the day it starts, TAI-UTC)
 };
 
-/// Parses an epoch (docs/api.md, "Conventions"): "2007-02-25T01:54:00 UTC", "... TDB", "... TT", "... TAI", an ISO
-/// string ending in Z (UTC), "JD 2454156.5 TDB" (a Julian date), or a bare number (TDB seconds
-/// past J2000). Without a scale SPICE's default, UTC, applies. Throws InvalidInputError.
+/// Parses an epoch (docs/api.md, "Conventions"): "2007-02-25T01:54:00 UTC", "... TDB", "... TT", "... TAI",
+/// an ISO string ending in Z (UTC), "JD 2454156.5 TDB" (a Julian date), or a bare number (TDB seconds past
+/// J2000). Without a scale SPICE's default, UTC, applies. Throws InvalidInputError.
 double parse_epoch_tdb(const std::string& text, const LeapSecondModel& model);
 
 }  // namespace aga::ephemeris
