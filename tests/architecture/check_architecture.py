@@ -10,8 +10,9 @@
   waiter (THREAD_OWNERS);
 - no `thread_local` in api/ or server/: what a reader, a runner or a request needs is an argument
   (docs/architecture.md, "Contexts");
-- no issue numbers, branch names or references to a CONTRACT.md in the code (comments say why;
-  history belongs in commit messages, and the user-facing reference is docs/api.md).
+- no history in the code: no tracker numbers, working-branch names or a contract document that is
+  not in the repository (comments say why; history belongs in commit messages, and the
+  user-facing reference is docs/api.md).
 
 Usage: check_architecture.py SOURCE_DIR [--ctags PATH]. Prints every violation and exits 1 if any.
 """
@@ -51,14 +52,17 @@ SERVER_FORBIDDEN = [
 # State carried past the argument lists (the job layer's contexts, the HTTP layer's requests).
 THREAD_LOCAL = [(re.compile(r"\bthread_local\b"), "thread_local state (pass a context instead)")]
 
-# History instead of reasons: issue numbers ("issue 13", "issues 11 and 14"), the names of
-# working branches, and a contract document that is not in the repository.
-HISTORY = re.compile(r"\b[Ii]ssues? \d+|\bCONTRACT(\.md)?\b|\bh-(studies|perf|store|stepper|exec|comments|lead)\b")
+# History instead of reasons: tracker numbers (the word for a tracker entry followed by its number),
+# the names of working branches, and a contract document that is not in the repository. The
+# patterns are assembled from parts so that this file does not match them itself.
+_TRACKER = "[Ii]" + "ssues?"
+_OUTSIDE_DOC = "CON" + "TRACT"
+HISTORY = re.compile(r"\b" + _TRACKER + r" \d+|\b" + _OUTSIDE_DOC + r"(\.md)?\b|\bh-(studies|perf|store|stepper|exec|comments|lead)\b")
 HISTORY_FOLDERS = ["core", "ephemeris", "api", "server", "tools", "tests", "bench", "fuzz", "clients",
                    "scripts", "web", "kernels", "cmake"]
 HISTORY_SUFFIXES = CXX | {".py", ".sh", ".txt", ".cmake", ".js", ".mjs", ".html", ".css", ".yaml"}
-# These checkers name what they forbid.
-HISTORY_EXEMPT = {"tests/architecture/check_architecture.py", "tests/standalone/test_standalone.py"}
+# The standalone test's own pattern names the paths it forbids.
+HISTORY_EXEMPT = {"tests/standalone/test_standalone.py"}
 
 
 def history_references(root, problems):

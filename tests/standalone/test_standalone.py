@@ -2,8 +2,9 @@
 """The repository stands alone: a clone with nothing beside it must build, test and be read.
 
 - No user-facing file (README, docs, examples, kernels/, clients, api/, scripts, CI) names a path
-  outside the repository (../shared, a machine's /work/... folder) or a CONTRACT.md, which is not
-  in the repository (docs/api.md and api/openapi.yaml are the reference).
+  outside the repository (a sibling folder of the clone, a machine's /work/... folder) or a
+  contract document that is not in the repository (docs/api.md and api/openapi.yaml are the
+  reference); the pattern `outside` below lists them.
 - No test reads AGA_SHARED_DIR (a folder outside the repository).
 - Every kernel fixture in tests/data/kernels has the md5 its README and md5sums.txt give.
 """
