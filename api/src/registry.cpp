@@ -30,11 +30,11 @@ auto reporting_run_errors(F&& f) -> decltype(f()) {
 }
 
 JobType with_run_errors(JobType type) {
-    type.run = [run = std::move(type.run)](const json& spec, const JobContext& ctx) {
+    type.run = [run = std::move(type.run)](const ParsedSpec& spec, const JobContext& ctx) {
         return reporting_run_errors([&] { return run(spec, ctx); });
     };
     if (type.aggregate)
-        type.aggregate = [aggregate = std::move(type.aggregate)](const json& spec,
+        type.aggregate = [aggregate = std::move(type.aggregate)](const ParsedSpec& spec,
                                                                  const std::vector<TaskResult>& results,
                                                                  const JobContext& ctx) {
             return reporting_run_errors([&] { return aggregate(spec, results, ctx); });
@@ -84,7 +84,7 @@ std::vector<std::string> job_type_names() {
     return names;
 }
 
-json validate_job(const json& job, const ValidationContext& ctx) {
+ParsedJob parse_job(const json& job, const ValidationContext& ctx) {
     if (!job.is_object())
         throw ValidationError("", "a job must be a JSON object {\"type\", \"name\", \"spec\"}");
     for (auto it = job.begin(); it != job.end(); ++it) {
@@ -111,9 +111,16 @@ json validate_job(const json& job, const ValidationContext& ctx) {
     }
     if (!job.contains("spec") || !job["spec"].is_object())
         throw ValidationError("spec", "missing 'spec' object");
-    out["spec"] = jt->validate(job["spec"], ctx);
-    return out;
+    ParsedJob parsed;
+    parsed.type = jt;
+    parsed.spec = jt->read(job["spec"], ctx);
+    if (jt->check) jt->check(parsed.spec, ctx);
+    out["spec"] = parsed.spec.normalised();
+    parsed.job = std::move(out);
+    return parsed;
 }
+
+json validate_job(const json& job, const ValidationContext& ctx) { return parse_job(job, ctx).job; }
 
 json validate_job(const json& job, const FilePolicy& files, const JobLimits& limits,
                   const aga::ephemeris::Ephemeris* eph) {
@@ -127,9 +134,10 @@ json validate_job(const json& job, const FilePolicy& files, const JobLimits& lim
 JobOutput run_job(const json& job, const JobContext& ctx) {
     // A model built while validating (a waverider of a simulate spec) can be cancelled; its
     // progress is not reported (the run's own progress starts after it).
-    const json v = validate_job(job, ctx.validation());
-    const JobType* jt = find_job_type(v["type"].get<std::string>());
-    return jt->run(v["spec"], ctx);
+    // The spec is read once: the settings read from the job as given are the ones run (a
+    // normalised spec reads to the same settings, which is what the daemon's worker reads).
+    const ParsedJob parsed = parse_job(job, ctx.validation());
+    return parsed.type->run(parsed.spec, ctx);
 }
 
 std::string TrajectoryTable::to_csv() const {

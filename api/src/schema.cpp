@@ -262,8 +262,8 @@ const std::vector<std::pair<std::string, json>>& schema_seed_jobs() {
                 // The tasks' keys, not their models (see build_job_schema).
                 ValidationContext ctx;
                 ctx.models = ModelBuilds::defer;
-                const json spec = validate_job(job, ctx)["spec"];
-                for (const json& task : jt->tasks(spec, ctx)) {
+                const ParsedJob parsed = parse_job(job, ctx);
+                for (const json& task : jt->tasks(parsed.spec, ctx)) {
                     const std::string kind = task.value("type", "");
                     if (kind == jt->name || find_job_type(kind) == nullptr || !seeded.insert(kind).second)
                         continue;

@@ -476,6 +476,32 @@ const aga::ephemeris::Ephemeris& builtin_ephemeris() {
 
 namespace {
 
+// The Sun relative to the body from the ephemeris at the epoch, rotated into the planetocentric
+// inertial frame (Z spin axis, X prime meridian at the epoch); core expands it over the pass
+// (taylor_third_body). Throws what the ephemeris throws.
+ThirdBody sun_from_ephemeris(const aga::ephemeris::Ephemeris& eph, aga::ephemeris::EphemerisMode mode,
+                             const BodyConstants& body, double epoch_tdb_s, std::string& source) {
+    const aga::ephemeris::SourcedState st = eph.state(10, body.naif_id, epoch_tdb_s, 1, mode);
+    const Mat3 c_pi = eph.body_equator_inertial(body.naif_id, epoch_tdb_s);
+    TaylorThirdBodySettings sun_settings;
+    sun_settings.name = "Sun";
+    sun_settings.mu_m3_s2 = builtin_body("Sun")->mu_m3_s2;
+    sun_settings.central_mu_m3_s2 = body.mu_m3_s2;
+    sun_settings.position_m = c_pi * st.position_m();
+    sun_settings.velocity_mps = c_pi * st.velocity_mps();
+    source = st.source;
+    return taylor_third_body(sun_settings);
+}
+
+const aga::ephemeris::Ephemeris& ephemeris_of(const std::string& choice, const ValidationContext& ctx) {
+    return (choice != "builtin" && ctx.ephemeris) ? *ctx.ephemeris : builtin_ephemeris();
+}
+
+aga::ephemeris::EphemerisMode ephemeris_mode_of(const std::string& choice) {
+    return choice == "builtin" ? aga::ephemeris::EphemerisMode::builtin
+                               : aga::ephemeris::EphemerisMode::automatic;
+}
+
 // spec.perturbations into out.settings.perturbations (J2; the Sun fixed or from the ephemeris at
 // the epoch, expanded by core over the pass), its normalised form into norm["perturbations"].
 void read_perturbations(const Reader& r, const aga::ephemeris::Ephemeris& eph,
@@ -500,25 +526,13 @@ void read_perturbations(const Reader& r, const aga::ephemeris::Ephemeris& eph,
             } else {
                 if (out.settings.body.name == "Sun")
                     p->fail("sun", "the Sun cannot perturb a pass around itself");
-                // The Sun relative to the body from the ephemeris at the epoch, rotated into
-                // the planetocentric inertial frame (Z spin axis, X prime meridian at the
-                // epoch); core expands it over the pass (taylor_third_body).
-                aga::ephemeris::SourcedState st;
-                Mat3 c_pi;
                 try {
-                    st = eph.state(10, out.settings.body.naif_id, out.epoch_tdb_s, 1, eph_mode);
-                    c_pi = eph.body_equator_inertial(out.settings.body.naif_id, out.epoch_tdb_s);
+                    out.settings.perturbations.third_bodies.push_back(sun_from_ephemeris(
+                        eph, eph_mode, out.settings.body, out.epoch_tdb_s, out.ephemeris_source));
                 } catch (const std::exception& ex) {
                     p->fail("sun", std::string("the Sun's position is not available: ") + ex.what());
                 }
-                TaylorThirdBodySettings sun_settings;
-                sun_settings.name = "Sun";
-                sun_settings.mu_m3_s2 = mu_sun;
-                sun_settings.central_mu_m3_s2 = out.settings.body.mu_m3_s2;
-                sun_settings.position_m = c_pi * st.position_m();
-                sun_settings.velocity_mps = c_pi * st.velocity_mps();
-                out.settings.perturbations.third_bodies.push_back(taylor_third_body(sun_settings));
-                out.ephemeris_source = st.source;
+                out.sun_from_ephemeris = out.settings.perturbations.third_bodies.size() - 1;
             }
         }
     }
@@ -530,8 +544,14 @@ void read_perturbations(const Reader& r, const aga::ephemeris::Ephemeris& eph,
 
 }  // namespace
 
+SpecReads& spec_reads() {
+    static SpecReads reads;
+    return reads;
+}
+
 SimulateSpec read_simulate_spec(const json& spec, const ValidationContext& ctx, const std::string& path,
                                 bool require_control) {
+    spec_reads().simulate.fetch_add(1, std::memory_order_relaxed);
     const aga::ephemeris::Ephemeris* loaded = ctx.ephemeris;
     const Reader r(spec, path, ctx);
     r.allow_only({"body", "epoch", "ephemeris", "initial_state", "vehicle", "atmosphere", "perturbations",
@@ -541,10 +561,8 @@ SimulateSpec read_simulate_spec(const json& spec, const ValidationContext& ctx, 
         r.fail("ephemeris",
                "'" + r.field("ephemeris") +
                    "' = 'kernels' but no SPK kernels are loaded (start agad or aga with --kernels PATH)");
-    const aga::ephemeris::Ephemeris& eph =
-        (eph_choice != "builtin" && loaded) ? *loaded : builtin_ephemeris();
-    const auto eph_mode = eph_choice == "builtin" ? aga::ephemeris::EphemerisMode::builtin
-                                                  : aga::ephemeris::EphemerisMode::automatic;
+    const aga::ephemeris::Ephemeris& eph = ephemeris_of(eph_choice, ctx);
+    const auto eph_mode = ephemeris_mode_of(eph_choice);
     SimulateSpec out;
     json& norm = out.normalized;
     norm = json::object();
@@ -656,6 +674,33 @@ SimulateSpec read_simulate_spec(const json& spec, const ValidationContext& ctx, 
         norm["integrator"] = in;
     }
     return out;
+}
+
+SimulateSpec simulate_spec_at(const SimulateSpec& base, double epoch_tdb_s, const State& state,
+                              const std::string& ephemeris_choice, const ValidationContext& ctx) {
+    SimulateSpec s = base;
+    s.epoch_tdb_s = epoch_tdb_s;
+    s.epoch = std::to_string(epoch_tdb_s);  // as read_epoch writes a number
+    s.settings.initial_state = state;
+    s.normalized["epoch"] = epoch_tdb_s;
+    s.normalized["ephemeris"] = ephemeris_choice;
+    s.normalized["initial_state"] = {{"position_m", {state[0], state[1], state[2]}},
+                                     {"velocity_mps", {state[3], state[4], state[5]}}};
+    s.ephemeris_source.clear();
+    if (s.sun_from_ephemeris) {
+        auto& bodies = s.settings.perturbations.third_bodies;
+        if (*s.sun_from_ephemeris >= bodies.size())
+            throw std::logic_error("simulate_spec_at: the Sun's place among the third bodies is lost");
+        try {
+            bodies[*s.sun_from_ephemeris] =
+                sun_from_ephemeris(ephemeris_of(ephemeris_choice, ctx), ephemeris_mode_of(ephemeris_choice),
+                                   s.settings.body, epoch_tdb_s, s.ephemeris_source);
+        } catch (const std::exception& ex) {
+            throw ValidationError("spec.perturbations.sun",
+                                  std::string("the Sun's position is not available: ") + ex.what());
+        }
+    }
+    return s;
 }
 
 std::string pass_outcome(const PassSummary& s) {

@@ -159,10 +159,10 @@ void Service::Impl::resolve_references(json& body) {
 // What a POST stores, validated without building any aerodynamic model in the HTTP thread (a
 // large waverider mesh takes tens of seconds to build; docs/reliability.md). When a build was deferred, the
 // normalised spec lacks what only the model knows (the max-L/D angle: the keys stay absent, no
-// stand-in value, aga/api/defer_builds.hpp); the worker validates the stored job again, building
+// stand-in value, aga/api/defer_builds.hpp); the worker reads the stored job again, building
 // the model, before it runs or aggregates it (a problem found only then fails the job as
-// invalid_spec). A type that fans out gets its tasks from the same validation, and every task is
-// validated again when it runs, so job and tasks fly as if they had been made with the model
+// invalid_spec). A type that fans out gets its tasks from the same reading, and every task is
+// read again when it runs, so job and tasks fly as if they had been made with the model
 // (tests/api/test_deferred_builds.cpp).
 SubmitRequest Service::Impl::submit_request(const json& body, const std::optional<std::string>& key) {
     SubmitRequest r;
@@ -172,12 +172,12 @@ SubmitRequest Service::Impl::submit_request(const json& body, const std::optiona
     ctx.limits = config.limits;
     ctx.ephemeris = config.ephemeris.get();
     ctx.models = aga::api::ModelBuilds::defer;
-    r.job = aga::api::validate_job(body, ctx);
+    aga::api::ParsedJob parsed = aga::api::parse_job(body, ctx);
+    r.job = std::move(parsed.job);
     // Compared after validation (key order and defaults do not matter); the deferred validation
     // gives the same document whatever this host has cached, so a retry is recognised.
     r.request_hash = hex_hash(r.job.dump());
-    const aga::api::JobType* type = aga::api::find_job_type(r.job.at("type").get<std::string>());
-    if (type && type->tasks) r.tasks = type->tasks(r.job.at("spec"), ctx);
+    if (parsed.type->tasks) r.tasks = parsed.type->tasks(parsed.spec, ctx);
     return r;
 }
 

@@ -275,10 +275,11 @@ void WorkerPool::run_one(const JobRecord& rec) {
         ctx.files = m_config.files;
         ctx.limits = m_config.limits;
         ctx.ephemeris = m_config.ephemeris.get();
-        // Validated again here: the HTTP handler defers model builds (a job flying a waverider is
-        // stored without what only the model knows, Service::Impl::submit_request), so the build
-        // happens in this thread, cancellable; a normalised spec validates again as it is.
-        const json spec = type->validate(rec.job.at("spec"), ctx.validation());
+        // Read here, once, with the models built: the HTTP handler defers model builds (a job
+        // flying a waverider is stored without what only the model knows,
+        // Service::Impl::submit_request), so the build happens in this thread, cancellable; a
+        // normalised spec reads to the settings the spec posted gives.
+        const aga::api::ParsedSpec spec = type->read(rec.job.at("spec"), ctx.validation());
         aga::api::JobOutput out = type->run(spec, ctx);
         std::optional<std::string> blob;
         if (out.trajectory) {
@@ -416,15 +417,15 @@ void WorkerPool::aggregate(const std::string& job_id) {
             results.push_back(std::move(r));
         }
         // The aggregate reads the job's spec again: under this agad's file policy and limits,
-        // as the job's tasks were. A job whose model build was deferred at submission lacks what
-        // only the model knows, so its spec is validated (the model built) first, as a job's is
-        // before it runs; a normalised spec validates again as it is.
+        // as the job's tasks were, and with the models built (a build deferred at submission
+        // happens here, as it does before a job runs). The checks made at submission (a
+        // sweep's cases) are not made again.
         // (No progress and no cancellation: the job's tasks are done, and what is left is short.)
         aga::api::JobContext ctx;
         ctx.files = m_config.files;
         ctx.limits = m_config.limits;
         ctx.ephemeris = m_config.ephemeris.get();
-        const json spec = type->validate(rec->job.at("spec"), ctx.validation());
+        const aga::api::ParsedSpec spec = type->read(rec->job.at("spec"), ctx.validation());
         aga::api::JobOutput out = type->aggregate(spec, results, ctx);
         // An aggregate may fly a pass of its own (optimize's chosen solution): its trajectories
         // are stored as a job's are.

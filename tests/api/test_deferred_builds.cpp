@@ -48,9 +48,9 @@ aga::api::ValidationContext deferring() {
 
 Made validate_and_expand(const json& job, const aga::api::ValidationContext& ctx = {}) {
     Made m;
-    m.validated = aga::api::validate_job(job, ctx);
-    const aga::api::JobType* type = aga::api::find_job_type(job.at("type").get<std::string>());
-    m.tasks = type->tasks(m.validated.at("spec"), ctx);
+    const aga::api::ParsedJob parsed = aga::api::parse_job(job, ctx);
+    m.validated = parsed.job;
+    m.tasks = parsed.type->tasks(parsed.spec, ctx);
     return m;
 }
 
@@ -176,8 +176,8 @@ TEST(DeferredBuilds, SweepCasesAreTheCasesMadeWithTheModel) {
     json job = example("sweep_window_earth_mars.json");
     job["spec"]["base"]["spec"]["vehicle"]["aerodynamics"] = fresh_waverider(14);
     job["spec"]["base"]["spec"]["control"].erase("angle_of_attack_deg");
-    const json v = aga::api::validate_job(example("sweep_window_earth_mars.json"));
-    const std::size_t cases = aga::api::find_job_type("sweep")->tasks(v["spec"], {}).size();
+    const aga::api::ParsedJob v = aga::api::parse_job(example("sweep_window_earth_mars.json"), {});
+    const std::size_t cases = v.type->tasks(v.spec, {}).size();
     expect_tasks_independent_of_the_build(job, cases);
 }
 

@@ -28,14 +28,21 @@ std::string rejected_field(const json& job) {
 json fanned_result(const json& job, std::size_t expected_tasks) {
     const json v = aga::api::validate_job(job);
     const aga::api::JobType* type = aga::api::find_job_type(v["type"].get<std::string>());
-    const std::vector<json> tasks = type->tasks(v["spec"], {});
+    // As agad does: the tasks from the stored (normalised) spec, and the aggregate from it again.
+    const std::vector<json> tasks = type->tasks(type->read(v["spec"], {}), {});
     EXPECT_EQ(tasks.size(), expected_tasks);
     std::vector<aga::api::TaskResult> results;
     // Last to first: the order the tasks run in must not matter.
     for (std::size_t k = tasks.size(); k-- > 0;)
         results.insert(results.begin(), aga::api::run_task(tasks[k]));
     for (const auto& r : results) EXPECT_TRUE(r.succeeded) << r.error;
-    return type->aggregate(v["spec"], results, {}).result;
+    return type->aggregate(type->read(v["spec"], {}), results, {}).result;
+}
+
+// The tasks a job fans out into, made from its normalised spec.
+std::vector<json> tasks_of(const aga::api::JobType& type, const json& job) {
+    const aga::api::ParsedJob parsed = aga::api::parse_job(job, {});
+    return type.tasks(parsed.spec, {});
 }
 
 json small_montecarlo() {
@@ -50,9 +57,9 @@ json small_montecarlo() {
 TEST(FanOut, MonteCarloChunksCoverTheSamplesInOrder) {
     json job = small_montecarlo();
     const aga::api::JobType* type = aga::api::find_job_type("montecarlo");
-    EXPECT_TRUE(type->tasks(aga::api::validate_job(job)["spec"], {}).empty());  // no chunk_samples: one job
+    EXPECT_TRUE(tasks_of(*type, job).empty());  // no chunk_samples: one job
     job["spec"]["chunk_samples"] = 4;
-    const auto tasks = type->tasks(aga::api::validate_job(job)["spec"], {});
+    const auto tasks = tasks_of(*type, job);
     ASSERT_EQ(tasks.size(), 3u);
     const std::size_t first[] = {0, 4, 8}, count[] = {4, 4, 2};
     for (std::size_t k = 0; k < 3; ++k) {
@@ -63,7 +70,7 @@ TEST(FanOut, MonteCarloChunksCoverTheSamplesInOrder) {
     // With tuning the gains are an input of every sample: the run stays one job.
     json tuned = example("montecarlo_mars_tuned.json");
     tuned["spec"]["chunk_samples"] = 10;
-    EXPECT_TRUE(type->tasks(aga::api::validate_job(tuned)["spec"], {}).empty());
+    EXPECT_TRUE(tasks_of(*type, tuned).empty());
 }
 
 TEST(FanOut, MonteCarloChunksAggregateToTheWholeRun) {
@@ -80,7 +87,7 @@ TEST(FanOut, OptimizeIslandsAggregateToTheArchipelagoRun) {
     json job = example("optimize_mars_9kms.json");
     job["spec"].update(json{{"population", 14}, {"neighbourhood", 3}, {"generations", 4}, {"seeds", {2, 7}}});
     const aga::api::JobType* type = aga::api::find_job_type("optimize");
-    EXPECT_TRUE(type->tasks(aga::api::validate_job(job)["spec"], {}).empty());
+    EXPECT_TRUE(tasks_of(*type, job).empty());
     json whole = aga::api::run_job(job).result;
     job["spec"]["island_tasks"] = true;
     json fanned = fanned_result(job, 2);

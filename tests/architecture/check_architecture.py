@@ -10,6 +10,8 @@
   waiter (THREAD_OWNERS);
 - no `thread_local` in api/ or server/: what a reader, a runner or a request needs is an argument
   (docs/architecture.md, "Contexts");
+- the job interface is typed: no member of JobDef or JobType (api/include/aga/api/job.hpp) is a
+  function from a JSON spec to JSON (a type reads its spec into settings once, and runs those);
 - no history in the code: no tracker numbers, working-branch names or a contract document that is
   not in the repository (comments say why; history belongs in commit messages, and the
   user-facing reference is docs/api.md).
@@ -132,6 +134,27 @@ def thread_starts(root, problems):
                                     f"(core/src/executor.cpp): {line.strip()}")
 
 
+# A job type reads its spec into typed settings (JobDef<Spec>::read) and works on those; a member
+# from JSON to JSON would let a type re-read its spec wherever it goes.
+JSON_TO_JSON = re.compile(r"std::function<\s*(nlohmann::)?json\s*\(\s*const\s+(nlohmann::)?json\s*&")
+
+
+def job_interface(root, problems):
+    path = root / "api/include/aga/api/job.hpp"
+    text = "\n".join(strip_comments(path.read_text()))
+    found = 0
+    for name in ("JobDef", "JobType"):
+        m = re.search(r"\bstruct " + name + r" \{(.*?)\n\};", text, re.S)
+        if not m:
+            problems.append(f"api/include/aga/api/job.hpp: struct {name} not found")
+            continue
+        found += 1
+        for line in m.group(1).splitlines():
+            if JSON_TO_JSON.search(line):
+                problems.append(f"api/include/aga/api/job.hpp: {name} has a JSON-to-JSON member: {line.strip()}")
+    return found
+
+
 def long_functions(root, ctags):
     out = subprocess.run(
         [ctags, "--languages=C++", "--map-C++=+.hpp", "--kinds-C++=f", "--fields=+ne", "-o", "-", "-R", "api", "core"],
@@ -162,6 +185,7 @@ def main():
     scan(root, "server", THREAD_LOCAL, problems)
     history_references(root, problems)
     thread_starts(root, problems)
+    job_interface(root, problems)
     patch = root / "api/src/jobs/patch.cpp"
     n = len(patch.read_text().splitlines())
     if n > MAX_PATCH_LINES:

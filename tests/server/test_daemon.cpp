@@ -79,13 +79,20 @@ TEST_F(ServerHttp, HealthVersionAndMetrics) {
     const auto& types = v["job_types"];
     for (const char* t : {"simulate", "compare", "sleep"})
         EXPECT_NE(std::find(types.begin(), types.end(), t), types.end()) << t;
-    const Reply m = agad->get("/metrics");
+    // A request is counted when its log line is written, after its response has been sent
+    // (cpp-httplib calls the logger then), so the count may trail the reply by a moment on a
+    // loaded machine: read the metrics until it is there, for up to 5 s.
+    const std::string counted =
+        "aga_http_requests_total{method=\"GET\",route=\"/v1/health\",status=\"200\"} 1";
+    Reply m = agad->get("/metrics");
+    for (int i = 0; i < 100 && m.status == 200 && m.body.find(counted) == std::string::npos; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        m = agad->get("/metrics");
+    }
     ASSERT_EQ(m.status, 200);
     EXPECT_NE(m.header("Content-Type").find("text/plain"), std::string::npos);
     EXPECT_NE(m.body.find("aga_queue_depth 0"), std::string::npos) << m.body;
-    EXPECT_NE(m.body.find("aga_http_requests_total{method=\"GET\",route=\"/v1/health\",status=\"200\"} 1"),
-              std::string::npos)
-        << m.body;
+    EXPECT_NE(m.body.find(counted), std::string::npos) << m.body;
 }
 
 TEST_F(ServerHttp, SubmitPollResultAndTrajectory) {

@@ -167,16 +167,22 @@ std::vector<std::string> read_outputs(const json& spec) {
     return out;
 }
 
-json validate(const json& spec, const ValidationContext& vc) {
-    detail::ParsedAero p = detail::read_aero(spec, "spec", false, vc);
-    p.normalized["outputs"] = read_outputs(spec);
-    return p.normalized;
+struct AerodbSpec {
+    detail::ParsedAero aero;
+    std::vector<std::string> outputs;
+};
+
+AerodbSpec read(const json& spec, const ValidationContext& vc) {
+    AerodbSpec s{detail::read_aero(spec, "spec", false, vc), read_outputs(spec)};
+    s.aero.normalized["outputs"] = s.outputs;
+    return s;
 }
 
-JobOutput run(const json& spec, const JobContext& ctx) {
+JobOutput run(const AerodbSpec& s, const JobContext& ctx) {
     const auto t0 = std::chrono::steady_clock::now();
-    const detail::ParsedAero p = detail::read_aero(spec, "spec", false, ctx.validation());
-    const std::vector<std::string> outputs = read_outputs(spec);
+    const detail::ParsedAero& p = s.aero;
+    const std::vector<std::string>& outputs = s.outputs;
+    const json& spec = p.normalized;
     const bool cached = waverider_cache().contains(detail::cache_key(p));
     ctx.check_cancel();
     aero::WaveriderAerodynamicsPtr model;
@@ -261,14 +267,15 @@ JobOutput run(const json& spec, const JobContext& ctx) {
 }  // namespace
 
 JobType make_aerodb_job() {
-    JobType t;
+    JobDef<AerodbSpec> t;
     t.name = "aerodb";
     t.description =
         "waverider (or mesh) aerodynamic databases: modified Newtonian over (alpha, Mach), "
         "Schaaf-Chambre over (alpha, speed ratio), S_ref, volume, max L/D";
-    t.validate = validate;
+    t.read = read;
+    t.normalised = [](const AerodbSpec& s) { return s.aero.normalized; };
     t.run = run;
-    return t;
+    return erase_job(std::move(t));
 }
 
 }  // namespace aga::api

@@ -40,6 +40,7 @@ struct CorridorSpec {
     std::size_t coarse = 21;
     double tol = 1e-3;
     std::vector<double> v_inf;
+    json spec;  // as given: the base job's own defaults are filled in by each pass
 };
 
 struct Eval {
@@ -61,8 +62,9 @@ json case_job(const CorridorSpec& c, double fpa_deg, std::optional<double> v_inf
     return job;
 }
 
-CorridorSpec read_corridor(const json& spec, const ValidationContext& vc, bool check) {
+CorridorSpec read_corridor(const json& spec, const ValidationContext& vc) {
     CorridorSpec c;
+    c.spec = spec;
     const Reader r(spec, "spec", vc);
     const Reader k = r.object("corridor");
     k.allow_only({"flight_path_angle_bounds_deg", "max_g_load", "max_heat_flux_w_cm2", "max_heat_load_j_cm2",
@@ -112,13 +114,15 @@ CorridorSpec read_corridor(const json& spec, const ValidationContext& vc, bool c
                    "sweep a corridor over initial_state.velocity_mps instead");
         c.v_inf = k.numbers("v_inf_mps", 1, Range::positive());
     }
-    if (check) {
-        // Both ends through the base job's own validation: its errors name the spec's fields.
-        for (double f : {c.lo, c.hi})
-            validate_job(case_job(c, f, c.v_inf.empty() ? std::nullopt : std::optional(c.v_inf.front())),
-                         vc.nested());
-    }
     return c;
+}
+
+// At submission: both ends through the base job's own validation, its errors naming the spec's
+// fields.
+void check_ends(const CorridorSpec& c, const ValidationContext& vc) {
+    for (double f : {c.lo, c.hi})
+        validate_job(case_job(c, f, c.v_inf.empty() ? std::nullopt : std::optional(c.v_inf.front())),
+                     vc.nested());
 }
 
 Eval classify(const CorridorSpec& c, const json& result) {
@@ -301,16 +305,15 @@ json corridor_of(const CorridorSpec& c, std::optional<double> v_inf, const JobCo
 }  // namespace
 
 JobType make_corridor_job() {
-    JobType t;
+    JobDef<CorridorSpec> t;
     t.name = "corridor";
     t.description =
         "entry flight-path angles where the pass's outcome or a limit changes, and the feasible band";
-    t.validate = [](const json& spec, const ValidationContext& vc) {
-        read_corridor(spec, vc, true);
-        return spec;  // the base job's own defaults are filled in by each pass
-    };
-    t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
-        const CorridorSpec c = read_corridor(spec, ctx.validation(), false);
+    t.read = read_corridor;
+    t.normalised = [](const CorridorSpec& c) { return c.spec; };
+    t.check = check_ends;
+    t.run = [](const CorridorSpec& c, const JobContext& ctx) -> JobOutput {
+        const json& spec = c.spec;
         const unsigned threads = resolve_threads(ctx.threads);
         const std::string goal = c.capture_goal ? "capture" : "flyby";
         JobOutput out;
@@ -342,7 +345,7 @@ JobType make_corridor_job() {
         ctx.report(1.0);
         return out;
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 }  // namespace aga::api

@@ -546,16 +546,15 @@ ChunkSpec read_chunk_spec(const json& spec, const ValidationContext& vc) {
 }  // namespace
 
 JobType make_montecarlo_job() {
-    JobType t;
+    JobDef<MonteCarloSpec> t;
     t.name = "montecarlo";
     t.description =
         "a guided pass through dispersions of entry state, density, aerodynamics and perturbations";
-    t.validate = [](const json& spec, const ValidationContext& vc) {
-        return read_montecarlo_spec(spec, vc).normalized;
-    };
-    t.run = [](const json& spec, const JobContext& ctx) {
+    t.read = read_montecarlo_spec;
+    t.normalised = [](const MonteCarloSpec& m) { return m.normalized; };
+    t.run = [](const MonteCarloSpec& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
-        MonteCarloSpec m = read_montecarlo_spec(spec, ctx.validation());
+        MonteCarloSpec m = spec;
         ctx.report(0.0);
         Samples samples(m, m.samples, ctx);
         const SimulateSpec& nom = m.nominal;
@@ -616,16 +615,14 @@ JobType make_montecarlo_job() {
     // With chunk_samples, the daemon stores one montecarlo_chunk task per chunk, which
     // any host may lease; the aggregate joins their samples in order. Without it (or with
     // tuning) there are no tasks and the job runs as above.
-    t.tasks = [](const json& spec, const ValidationContext& vc) {
-        const MonteCarloSpec m = read_montecarlo_spec(spec, vc);
+    t.tasks = [](const MonteCarloSpec& m, const ValidationContext&) {
         std::vector<json> tasks;
         for (const auto& [first, count] : chunks_of(m))
             tasks.push_back({{"type", "montecarlo_chunk"},
                              {"spec", {{"montecarlo", m.normalized}, {"first", first}, {"count", count}}}});
         return tasks;
     };
-    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx) {
-        const MonteCarloSpec m = read_montecarlo_spec(spec, ctx.validation());
+    t.aggregate = [](const MonteCarloSpec& m, const std::vector<TaskResult>& results, const JobContext&) {
         const auto chunks = chunks_of(m);
         if (results.size() != chunks.size())
             throw std::logic_error("montecarlo: " + std::to_string(results.size()) + " chunk outcomes for " +
@@ -651,22 +648,21 @@ JobType make_montecarlo_job() {
                         tracking_gains(m.nominal.control).zeta, tracking_gains(m.nominal.control).omega_rad_s,
                         wall_s);
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 // One chunk of a montecarlo's samples (a task of a fanned-out montecarlo): its sample entries,
 // the reference pass and its own run time.
 JobType make_montecarlo_chunk_job() {
-    JobType t;
+    JobDef<ChunkSpec> t;
     t.name = "montecarlo_chunk";
     t.description =
         "samples [first, first + count) of a montecarlo spec (the task of a montecarlo with chunk_samples)";
-    t.validate = [](const json& spec, const ValidationContext& vc) {
-        return read_chunk_spec(spec, vc).normalized;
-    };
-    t.run = [](const json& spec, const JobContext& ctx) {
+    t.read = read_chunk_spec;
+    t.normalised = [](const ChunkSpec& c) { return c.normalized; };
+    t.run = [](const ChunkSpec& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
-        ChunkSpec c = read_chunk_spec(spec, ctx.validation());
+        ChunkSpec c = spec;
         ctx.report(0.0);
         Samples samples(c.m, c.first + c.count, ctx);
         const auto tr = tracking_gains(c.m.nominal.control);
@@ -681,7 +677,7 @@ JobType make_montecarlo_chunk_job() {
         ctx.report(1.0);
         return out;
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 }  // namespace aga::api

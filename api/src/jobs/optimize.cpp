@@ -376,11 +376,11 @@ json evaluation_json(const planning::PlannerSettings& p, const planning::Evaluat
 // The result of an optimize from the planner's result: the chosen solution flown with its
 // trajectory and against the GA, the Pareto front and the islands. The run and the aggregate of
 // the island tasks both end here.
-JobOutput optimize_output(OptimizeSpec& o, const planning::PlannerResult& pr, const JobContext& ctx) {
-    planning::PlannerSettings& p = o.planner;
+JobOutput optimize_output(const OptimizeSpec& o, const planning::PlannerResult& pr, const JobContext& ctx) {
+    const planning::PlannerSettings& p = o.planner;
     // The chosen solution as a simulate spec, flown with its trajectory, and against the GA.
     const planning::Decision d = planning::decode(p, pr.chosen.x);
-    const json control = control_json(p, d, o.normalized["angle_of_attack"]);
+    const json control = control_json(p, d, o.normalized.at("angle_of_attack"));
     json sim_spec = o.sim.normalized;
     sim_spec["control"] = control;
     if (sim_spec["initial_state"].contains("flight_path_angle_deg"))
@@ -526,16 +526,15 @@ IslandSpec read_island_spec(const json& spec, const ValidationContext& vc) {
 }  // namespace
 
 JobType make_optimize_job() {
-    JobType t;
+    JobDef<OptimizeSpec> t;
     t.name = "optimize";
     t.description =
         "reference-trajectory planning (node control, MOEA/D on pagmo2 islands) for a simulate spec without "
         "control";
-    t.validate = [](const json& spec, const ValidationContext& vc) {
-        return read_optimize_spec(spec, vc).normalized;
-    };
-    t.run = [](const json& spec, const JobContext& ctx) {
-        OptimizeSpec o = read_optimize_spec(spec, ctx.validation());
+    t.read = read_optimize_spec;
+    t.normalised = [](const OptimizeSpec& o) { return o.normalized; };
+    t.run = [](const OptimizeSpec& spec, const JobContext& ctx) {
+        OptimizeSpec o = spec;
         planning::PlannerSettings& p = o.planner;
         ctx.report(0.0);
         p.progress = [&](double f) { ctx.report(0.95 * f); };
@@ -554,8 +553,7 @@ JobType make_optimize_job() {
     };
     // With island_tasks, one optimize_island task per seed; the aggregate joins the
     // islands' final populations as plan() does and flies the chosen solution.
-    t.tasks = [](const json& spec, const ValidationContext& vc) {
-        const OptimizeSpec o = read_optimize_spec(spec, vc);
+    t.tasks = [](const OptimizeSpec& o, const ValidationContext&) {
         std::vector<json> tasks;
         if (!o.island_tasks) return tasks;
         for (std::size_t k = 0; k < o.planner.seeds.size(); ++k)
@@ -563,8 +561,7 @@ JobType make_optimize_job() {
                 {{"type", "optimize_island"}, {"spec", {{"optimize", o.normalized}, {"island", k}}}});
         return tasks;
     };
-    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx) {
-        OptimizeSpec o = read_optimize_spec(spec, ctx.validation());
+    t.aggregate = [](const OptimizeSpec& o, const std::vector<TaskResult>& results, const JobContext& ctx) {
         if (results.size() != o.planner.seeds.size())
             throw std::logic_error("optimize: " + std::to_string(results.size()) + " island outcomes for " +
                                    std::to_string(o.planner.seeds.size()) + " seeds");
@@ -579,22 +576,22 @@ JobType make_optimize_job() {
         pr.wall_s = wall_s;  // the islands' own run times added (they ran in parallel)
         return optimize_output(o, pr, ctx);
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 // One island of an optimize spec (a task of an optimize with island_tasks): its final
 // population, evaluated.
 JobType make_optimize_island_job() {
-    JobType t;
+    JobDef<IslandSpec> t;
     t.name = "optimize_island";
     t.description = "island (seed index) k of an optimize spec (the task of an optimize with island_tasks)";
-    t.validate = [](const json& spec, const ValidationContext& vc) {
-        const IslandSpec i = read_island_spec(spec, vc);
+    t.read = read_island_spec;
+    t.normalised = [](const IslandSpec& i) {
         return json{{"optimize", i.o.normalized}, {"island", i.island}};
     };
-    t.run = [](const json& spec, const JobContext& ctx) {
+    t.run = [](const IslandSpec& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
-        IslandSpec i = read_island_spec(spec, ctx.validation());
+        IslandSpec i = spec;
         ctx.report(0.0);
         i.o.planner.progress = [&](double f) { ctx.report(f); };
         i.o.planner.cancelled = ctx.cancelled;
@@ -606,7 +603,7 @@ JobType make_optimize_island_job() {
         ctx.report(1.0);
         return out;
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 }  // namespace aga::api

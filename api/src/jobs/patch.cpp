@@ -42,8 +42,7 @@ State PatchRun::planet(int id, double et, const std::string& field) {
 
 SimulateSpec PatchRun::pass_spec(const patch::LegEntry& en) {
     const State pci = patch::rotate_state(body.equator_from_j2000(en.epoch_tdb_s), en.j2000);
-    SimulateSpec s =
-        read_simulate_spec(simulate_spec_for(spec, en.epoch_tdb_s, pci, ""), vc, "spec", !p.optimize);
+    SimulateSpec s = simulate_spec_at(job.pass, en.epoch_tdb_s, pci, choice, vc);
     if (!s.ephemeris_source.empty()) note_source(s.ephemeris_source);
     return s;
 }
@@ -150,7 +149,7 @@ patch::Approach resolve_arrival(PatchRun& run, json& arrival_out) {
         ap.closest_approach_tdb_s = et - tp;
     };
     if (std::holds_alternative<EntryStateArrival>(run.p.arrival)) {
-        const State pci = read_entry_state(run.spec, epoch, !run.p.optimize, run.vc).settings.initial_state;
+        const State pci = *run.job.entry_state;
         const State j2 = patch::rotate_state(run.body.equator_from_j2000(epoch).transpose(), pci);
         from_planetocentric(j2, epoch, "spec.arrival.initial_state");
         ap.given_entry = pci;
@@ -188,10 +187,10 @@ namespace {
 using namespace patch_job;
 
 // The run's ephemeris, body and targeting; then the optimisation (if any), the leg and the result.
-JobOutput run_patch(const json& spec_in, const JobContext& ctx, const IslandChoice& islands = {}) {
+JobOutput run_patch(const PatchJob& job, const JobContext& ctx, const IslandChoice& islands = {}) {
     const ValidationContext vc = ctx.validation();
-    const json spec = validate_patch(spec_in, vc);
-    const std::string choice = spec["ephemeris"].get<std::string>();
+    const json& spec = job.normalized;
+    const std::string& choice = job.ephemeris;
     // The job context's kernels (null: none loaded).
     const eph::Ephemeris* loaded = ctx.ephemeris;
     if (choice == "kernels" && !(loaded && loaded->has_spk()))
@@ -200,18 +199,14 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx, const IslandChoi
                               "with --kernels PATH)");
     const eph::Ephemeris& e = (choice != "builtin" && loaded) ? *loaded : builtin_ephemeris();
     const auto mode = choice == "builtin" ? eph::EphemerisMode::builtin : eph::EphemerisMode::automatic;
-    const PatchSpec p = read_patch_spec(spec, e, vc);
+    const PatchSpec& p = job.p;
     ctx.report(0.0);
 
     // The body: its constants, NAIF id, spin axis.
-    ValidationContext builtin = vc;
-    builtin.ephemeris = nullptr;
-    const SimulateSpec probe = read_simulate_spec(
-        simulate_spec_for(spec, 0.0, (State() << 1e13, 0, 0, 0, 1, 0).finished(), "builtin"), builtin, "spec",
-        !p.optimize);
-    PatchRun run{spec, p, ctx, vc, e, loaded, mode, choice, {}, State::Zero(), ""};
-    run.body.constants = probe.settings.body;
-    const int body_id = probe.settings.body.naif_id;
+    const BodyConstants& body = job.pass.settings.body;
+    PatchRun run{job, spec, p, ctx, vc, e, loaded, mode, choice, {}, State::Zero(), ""};
+    run.body.constants = body;
+    const int body_id = body.naif_id;
     run.body.equator_from_j2000 = [&e, body_id](double et) { return e.body_equator_inertial(body_id, et); };
     run.body.heliocentric_state = [&run, body_id](double et, const std::string& field) {
         return run.planet(body_id, et, field);
@@ -221,7 +216,7 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx, const IslandChoi
         run.body.equator_from_j2000(epoch).transpose() * Vec3::UnitZ();  // spin axis in J2000
     run.planet_at_epoch = run.planet(body_id, epoch, "spec.arrival.epoch");
     run.body.sphere_of_influence_m = patch::sphere_of_influence_m(
-        run.planet_at_epoch.head<3>().norm(), probe.settings.body.mu_m3_s2, builtin_body("Sun")->mu_m3_s2);
+        run.planet_at_epoch.head<3>().norm(), body.mu_m3_s2, builtin_body("Sun")->mu_m3_s2);
 
     // 1. The arrival as a planetocentric J2000 approach; 2. the targeting (by flight-path angle at
     // the interface or by periapsis altitude).
@@ -303,23 +298,23 @@ JobOutput run_patch(const json& spec_in, const JobContext& ctx, const IslandChoi
 }  // namespace
 
 JobType make_patch_job() {
-    JobType t;
+    JobDef<PatchJob> t;
     t.name = "patch";
     t.description =
         "leg patching: an arrival targeted into the atmosphere, AGA and GA passes, heliocentric before/after";
-    t.validate = [](const json& spec, const ValidationContext& vc) { return validate_patch(spec, vc); };
-    t.run = [](const json& spec, const JobContext& ctx) { return run_patch(spec, ctx); };
+    t.read = read_patch_job;
+    t.normalised = [](const PatchJob& job) { return job.normalized; };
+    t.run = [](const PatchJob& job, const JobContext& ctx) { return run_patch(job, ctx); };
     // With optimize.island_tasks, one patch_island task per island; the aggregate
     // takes the islands' champions and flies the leg as the whole run does.
-    t.tasks = [](const json& spec, const ValidationContext&) {
+    t.tasks = [](const PatchJob& job, const ValidationContext&) {
         std::vector<json> tasks;
-        const json& op = spec.contains("optimize") ? spec["optimize"] : json();
-        if (!op.is_object() || !op.value("island_tasks", false)) return tasks;
-        for (std::size_t k = 0; k < op.at("islands").get<std::size_t>(); ++k)
-            tasks.push_back({{"type", "patch_island"}, {"spec", {{"patch", spec}, {"island", k}}}});
+        if (!job.p.optimize || !job.p.optimize->island_tasks) return tasks;
+        for (std::size_t k = 0; k < job.p.optimize->islands; ++k)
+            tasks.push_back({{"type", "patch_island"}, {"spec", {{"patch", job.normalized}, {"island", k}}}});
         return tasks;
     };
-    t.aggregate = [](const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx) {
+    t.aggregate = [](const PatchJob& job, const std::vector<TaskResult>& results, const JobContext& ctx) {
         std::vector<planning::ScalarResult> champions;
         for (const auto& r : results) {
             if (!r.succeeded) throw_task_failure(r);
@@ -331,45 +326,52 @@ JobType make_patch_job() {
         }
         IslandChoice choice;
         choice.given = &champions;
-        return run_patch(spec, ctx, choice);
+        return run_patch(job, ctx, choice);
     };
-    return t;
+    return erase_job(std::move(t));
 }
+
+namespace {
+struct PatchIsland {
+    PatchJob patch;
+    std::size_t island = 0;
+};
+}  // namespace
 
 // Island k of a patch's embedded optimisation (a task of a patch with optimize.island_tasks):
 // {"x", "f", "evaluations", "seed"} of its SADE champion.
 JobType make_patch_island_job() {
-    JobType t;
+    JobDef<PatchIsland> t;
     t.name = "patch_island";
     t.description =
         "island k of a patch spec's embedded optimisation (the task of a patch with island_tasks)";
-    const auto read = [](const json& spec, const ValidationContext& vc) {
+    t.read = [](const json& spec, const ValidationContext& vc) {
         const Reader r(spec, "spec", vc);
         r.allow_only({"patch", "island"});
-        json patch;
+        PatchIsland i;
         try {
-            patch = validate_patch(r.raw("patch"), vc);
+            i.patch = read_patch_job(r.raw("patch"), vc);
         } catch (const ValidationError& e) {
             throw ValidationError("spec.patch" + e.field().substr(std::min<std::size_t>(4, e.field().size())),
                                   e.what());
         }
-        if (!patch.contains("optimize"))
+        if (!i.patch.p.optimize)
             r.fail("patch",
                    "'spec.patch' has no 'optimize': a patch_island runs an island of its optimisation");
         (void)r.raw("island");  // required
-        const std::size_t k = r.whole(
-            "island", 0.0,
-            Range::closed(0.0, static_cast<double>(patch["optimize"]["islands"].get<std::size_t>() - 1)));
-        return json{{"patch", patch}, {"island", k}};
+        i.island =
+            r.whole("island", 0.0, Range::closed(0.0, static_cast<double>(i.patch.p.optimize->islands - 1)));
+        return i;
     };
-    t.validate = read;
-    t.run = [read](const json& spec, const JobContext& ctx) {
-        const json s = read(spec, ctx.validation());
+    t.normalised = [](const PatchIsland& i) {
+        return json{{"patch", i.patch.normalized}, {"island", i.island}};
+    };
+    t.run = [](const PatchIsland& i, const JobContext& ctx) {
         IslandChoice choice;
-        choice.only = s["island"].get<std::size_t>();
-        return run_patch(s["patch"], ctx, choice);
+        choice.only = i.island;
+        return run_patch(i.patch, ctx, choice);
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 }  // namespace aga::api

@@ -15,8 +15,9 @@ namespace aga::api::patch_job {
 
 // What one run resolves once: the spec, its ephemeris, the body and the sources used.
 struct PatchRun {
-    const json& spec;
-    const PatchSpec& p;
+    const PatchJob& job;
+    const json& spec;    // job.normalized
+    const PatchSpec& p;  // job.p
     const JobContext& ctx;
     const ValidationContext& vc;         // what the passes' specs are read under (the job's)
     const ephemeris::Ephemeris& e;       // what serves planet states
@@ -30,7 +31,8 @@ struct PatchRun {
     void note_source(const std::string& s);
     // A body's heliocentric J2000 state; ephemeris errors name `field`.
     State planet(int id, double et, const std::string& field);
-    // SimulateSpec of a pass from `entry` (planetocentric inertial at its epoch).
+    // SimulateSpec of a pass from `entry` (planetocentric inertial at its epoch), from the pass
+    // keys read once (simulate_spec_at).
     SimulateSpec pass_spec(const patch::LegEntry& entry);
 };
 

@@ -234,34 +234,42 @@ SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require
     }
 }
 
-json validate_patch(const json& spec, const ValidationContext& vc) {
-    const eph::Ephemeris& e = builtin_ephemeris();
-    PatchSpec p = read_patch_spec(spec, e, vc);
-    // The pass keys through the simulate reader, with a placeholder entry far above the body
-    // (the real one comes from the targeting at run time) and the built-in ephemeris (kernels
-    // are only known to the runner).
+PatchJob read_patch_job(const json& spec, const ValidationContext& vc) {
+    spec_reads().patch.fetch_add(1, std::memory_order_relaxed);
+    if (spec.contains("ephemeris") && !spec["ephemeris"].is_string())
+        throw ValidationError("spec.ephemeris",
+                              "'spec.ephemeris' must be a string (\"auto\", \"builtin\" or \"kernels\")");
+    PatchJob job;
+    job.ephemeris = spec.value("ephemeris", std::string("auto"));
+    // The epochs are parsed by the ephemeris the run uses (UTC needs its leap seconds); the
+    // normalised spec keeps them as given.
+    const eph::Ephemeris& e =
+        (job.ephemeris != "builtin" && vc.ephemeris) ? *vc.ephemeris : builtin_ephemeris();
+    job.p = read_patch_spec(spec, e, vc);
+    // The pass keys through the simulate reader, from a placeholder entry far above the body
+    // and with the built-in ephemeris: each pass starts where the targeting puts it, at its own
+    // epoch (simulate_spec_at takes what depends on the epoch again, under the job's ephemeris).
     const auto body = spec.contains("body") && spec["body"].is_string()
                           ? builtin_body(spec["body"].get<std::string>())
                           : std::optional<BodyConstants>{};
     State dummy = State::Zero();
     dummy[0] = body ? 10.0 * body->radius_m : 1e12;
     dummy[4] = 1.0;
-    if (spec.contains("ephemeris") && !spec["ephemeris"].is_string())
-        throw ValidationError("spec.ephemeris",
-                              "'spec.ephemeris' must be a string (\"auto\", \"builtin\" or \"kernels\")");
-    const std::string choice = spec.value("ephemeris", std::string("auto"));
     ValidationContext builtin = vc;
     builtin.ephemeris = nullptr;
-    const SimulateSpec ss =
-        read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), builtin, "spec", !p.optimize);
-    // An entry_state arrival's initial state is checked now (a 400, not a failed job).
-    if (std::holds_alternative<EntryStateArrival>(p.arrival)) read_entry_state(spec, 0.0, !p.optimize, vc);
-    json n = ss.normalized;
+    job.pass =
+        read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), builtin, "spec", !job.p.optimize);
+    // An entry_state arrival's initial state is checked now (a 400, not a failed job); it does not
+    // depend on the epoch.
+    if (std::holds_alternative<EntryStateArrival>(job.p.arrival))
+        job.entry_state = read_entry_state(spec, 0.0, !job.p.optimize, vc).settings.initial_state;
+    json n = job.pass.normalized;
     n.erase("initial_state");
     n.erase("epoch");
-    n["ephemeris"] = choice;
-    for (auto it = p.normalized.begin(); it != p.normalized.end(); ++it) n[it.key()] = it.value();
-    return n;
+    n["ephemeris"] = job.ephemeris;
+    for (auto it = job.p.normalized.begin(); it != job.p.normalized.end(); ++it) n[it.key()] = it.value();
+    job.normalized = std::move(n);
+    return job;
 }
 
 namespace {

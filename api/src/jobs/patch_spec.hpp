@@ -125,7 +125,17 @@ json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry,
 // The simulate reader on an entry_state arrival's initial state, its errors under spec.arrival.
 SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require_control,
                               const ValidationContext& vc);
-// The whole spec validated and normalised (the job type's `validate`).
-json validate_patch(const json& spec, const ValidationContext& vc);
+// A patch spec read once: what a run needs, and the normalised document.
+struct PatchJob {
+    json normalized;        // the whole spec validated, defaults filled in
+    PatchSpec p;            // the patch-specific keys
+    std::string ephemeris;  // spec.ephemeris: "auto", "builtin" or "kernels"
+    // The pass keys (body, vehicle, atmosphere, ...) read by the simulate reader, from a
+    // placeholder entry: simulate_spec_at gives each pass from its own entry state and epoch.
+    SimulateSpec pass;
+    std::optional<State> entry_state;  // an entry_state arrival's initial state (planetocentric inertial)
+};
+// The whole spec read and validated (the job type's `read`).
+PatchJob read_patch_job(const json& spec, const ValidationContext& vc);
 
 }  // namespace aga::api::patch_job

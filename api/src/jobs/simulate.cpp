@@ -41,15 +41,19 @@ SimulateSpec without_atmosphere(const SimulateSpec& spec) {
     return ga;
 }
 
+namespace {
+SimulateSpec read_pass(const json& spec, const ValidationContext& vc) { return read_simulate_spec(spec, vc); }
+json normalised_pass(const SimulateSpec& s) { return s.normalized; }
+}  // namespace
+
 JobType make_simulate_job() {
-    JobType t;
+    JobDef<SimulateSpec> t;
     t.name = "simulate";
     t.description = "one atmospheric pass with gravity, J2, third bodies, aerodynamics and heating";
-    t.validate = [](const json& spec, const ValidationContext& vc) {
-        return read_simulate_spec(spec, vc).normalized;
-    };
-    t.run = [](const json& spec, const JobContext& ctx) {
-        SimulateSpec s = read_simulate_spec(spec, ctx.validation());
+    t.read = read_pass;
+    t.normalised = normalised_pass;
+    t.run = [](const SimulateSpec& spec, const JobContext& ctx) {
+        SimulateSpec s = spec;
         ctx.report(0.0);
         const SimulationResult r = fly_pass(s, ctx);
         JobOutput out;
@@ -61,18 +65,17 @@ JobType make_simulate_job() {
         ctx.report(1.0);
         return out;
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 JobType make_compare_job() {
-    JobType t;
+    JobDef<SimulateSpec> t;
     t.name = "compare";
     t.description = "the gravity assist (atmosphere off) against the aerogravity assist for the same arrival";
-    t.validate = [](const json& spec, const ValidationContext& vc) {
-        return read_simulate_spec(spec, vc).normalized;
-    };
-    t.run = [](const json& spec, const JobContext& ctx) {
-        SimulateSpec aga = read_simulate_spec(spec, ctx.validation());
+    t.read = read_pass;
+    t.normalised = normalised_pass;
+    t.run = [](const SimulateSpec& spec, const JobContext& ctx) {
+        SimulateSpec aga = spec;
         SimulateSpec ga = without_atmosphere(aga);
         ga.settings.record_trajectory = aga.settings.record_trajectory;  // served as ?pass=ga
         ctx.report(0.0);
@@ -114,7 +117,7 @@ JobType make_compare_job() {
         ctx.report(1.0);
         return out;
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 }  // namespace aga::api

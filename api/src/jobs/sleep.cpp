@@ -16,11 +16,18 @@
 
 namespace aga::api {
 
+namespace {
+// The settings are the normalised document itself: four keys, no model behind them.
+struct SleepSpec {
+    json normalised;
+};
+}  // namespace
+
 JobType make_sleep_job() {
-    JobType t;
+    JobDef<SleepSpec> t;
     t.name = "sleep";
     t.description = "diagnostic: waits `seconds`, reporting progress; fails at the end if `fail`";
-    t.validate = [](const json& spec, const ValidationContext& vc) {
+    t.read = [](const json& spec, const ValidationContext& vc) {
         // Read with a Reader, so that its JSON Schema is generated like every other type's.
         const Reader r(spec, "spec", vc);
         r.allow_only({"seconds", "fail", "stuck",
@@ -37,9 +44,11 @@ JobType make_sleep_job() {
             out["fail_with"] =
                 r.choice("fail_with", "run_error",
                          {"run_error", "computation_error", "runtime_error", "logic_error", "out_of_range"});
-        return out;
+        return SleepSpec{std::move(out)};
     };
-    t.run = [](const json& spec, const JobContext& ctx) -> JobOutput {
+    t.normalised = [](const SleepSpec& s) { return s.normalised; };
+    t.run = [](const SleepSpec& s, const JobContext& ctx) -> JobOutput {
+        const json& spec = s.normalised;
         using clock = std::chrono::steady_clock;
         const double seconds = spec.at("seconds").get<double>();
         const auto start = clock::now();
@@ -76,7 +85,7 @@ JobType make_sleep_job() {
         out.trajectory = std::move(table);
         return out;
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 }  // namespace aga::api

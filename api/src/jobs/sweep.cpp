@@ -122,6 +122,7 @@ struct Axis {
 };
 
 struct Sweep {
+    json normalized;
     json base;  // {"type", "spec"} as given
     std::vector<Axis> axes;
     bool zip = false;
@@ -217,9 +218,8 @@ json case_job(const Sweep& s, std::size_t k) {
     return job;
 }
 
-// Reads a sweep spec; `check_cases` validates every case (submission), which the runner,
-// given an already validated spec, skips.
-Sweep read_sweep(const json& spec, const ValidationContext& vc, bool check_cases, json* normalized) {
+// Reads a sweep spec; its cases are validated by check_cases, at submission only.
+Sweep read_sweep(const json& spec, const ValidationContext& vc) {
     const Reader r(spec, "spec", vc);
     r.allow_only({"base", "axes", "combine", "outputs"});
     const std::size_t max_cases = vc.limits.max_sweep_cases;
@@ -291,32 +291,39 @@ Sweep read_sweep(const json& spec, const ValidationContext& vc, bool check_cases
         }
     }
 
-    if (check_cases) {
-        for (std::size_t k = 0; k < s.cases; ++k) {
-            try {
-                validate_job(case_job(s, k), vc.nested());
-            } catch (const ValidationError& e) {
-                throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()),
-                                      "case " + std::to_string(k) + " of " + std::to_string(s.cases) + " (" +
-                                          describe_case(s, case_indices(s, k)) + "): " + e.what());
-            }
-        }
-    }
-    if (normalized) {
-        json n = json::object();
-        n["base"] = s.base;
-        if (b.has("name")) n["base"]["name"] = b.raw("name");
-        n["axes"] = json::array();
-        for (const auto& ax : s.axes) n["axes"].push_back({{"path", ax.path_text}, {"values", ax.values}});
-        n["combine"] = s.zip ? "zip" : "grid";
-        n["outputs"] = outputs;
-        *normalized = std::move(n);
-    }
+    json n = json::object();
+    n["base"] = s.base;
+    if (b.has("name")) n["base"]["name"] = b.raw("name");
+    n["axes"] = json::array();
+    for (const auto& ax : s.axes) n["axes"].push_back({{"path", ax.path_text}, {"values", ax.values}});
+    n["combine"] = s.zip ? "zip" : "grid";
+    n["outputs"] = outputs;
+    s.normalized = std::move(n);
     return s;
 }
 
-JobOutput tabulate(const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx) {
-    const Sweep s = read_sweep(spec, ctx.validation(), false, nullptr);
+// At submission: every case must be a valid job, so that a bad case is a 400 naming the case
+// and the field, not a failed case half-way through the sweep.
+void check_cases(const Sweep& s, const ValidationContext& vc) {
+    for (std::size_t k = 0; k < s.cases; ++k) {
+        try {
+            validate_job(case_job(s, k), vc.nested());
+        } catch (const ValidationError& e) {
+            throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()),
+                                  "case " + std::to_string(k) + " of " + std::to_string(s.cases) + " (" +
+                                      describe_case(s, case_indices(s, k)) + "): " + e.what());
+        }
+    }
+}
+
+std::vector<json> case_jobs(const Sweep& s, const ValidationContext&) {
+    std::vector<json> tasks;
+    tasks.reserve(s.cases);
+    for (std::size_t k = 0; k < s.cases; ++k) tasks.push_back(case_job(s, k));
+    return tasks;
+}
+
+JobOutput tabulate(const Sweep& s, const std::vector<TaskResult>& results, const JobContext&) {
     json columns = json::array();
     for (const auto& ax : s.axes) columns.push_back(ax.path_text);
     for (const auto& o : s.outputs) columns.push_back(o.first);
@@ -343,32 +350,24 @@ JobOutput tabulate(const json& spec, const std::vector<TaskResult>& results, con
     JobOutput out;
     out.result = {{"summary", {{"cases", s.cases}, {"succeeded", ok}, {"failed", s.cases - ok}}},
                   {"table", {{"columns", columns}, {"rows", rows}}},
-                  {"spec", spec}};
+                  {"spec", s.normalized}};
     return out;
 }
 
 }  // namespace
 
 JobType make_sweep_job() {
-    JobType t;
+    JobDef<Sweep> t;
     t.name = "sweep";
     t.description = "a base job over axes of values (grid or zip), one case per combination, tabulated";
-    t.validate = [](const json& spec, const ValidationContext& vc) {
-        json n;
-        read_sweep(spec, vc, true, &n);
-        return n;
-    };
-    t.tasks = [](const json& spec, const ValidationContext& vc) {
-        const Sweep s = read_sweep(spec, vc, false, nullptr);
-        std::vector<json> tasks;
-        tasks.reserve(s.cases);
-        for (std::size_t k = 0; k < s.cases; ++k) tasks.push_back(case_job(s, k));
-        return tasks;
-    };
+    t.read = read_sweep;
+    t.normalised = [](const Sweep& s) { return s.normalized; };
+    t.check = check_cases;
+    t.tasks = case_jobs;
     t.aggregate = tabulate;
     // In-process (`aga run`): the same tasks on threads, the same table.
-    t.run = [tasks = t.tasks](const json& spec, const JobContext& ctx) -> JobOutput {
-        const std::vector<json> jobs = tasks(spec, ctx.validation());
+    t.run = [](const Sweep& s, const JobContext& ctx) -> JobOutput {
+        const std::vector<json> jobs = case_jobs(s, ctx.validation());
         std::vector<TaskResult> results(jobs.size());
         std::atomic<std::size_t> done{0};
         std::atomic<bool> cancelled{false};  // seen by one case: the cases running stop too
@@ -393,9 +392,9 @@ JobType make_sweep_job() {
                 ctx.report_detail({{"cases_done", n}, {"cases", jobs.size()}});
             },
             with_threads(ctx.threads));
-        return tabulate(spec, results, ctx);
+        return tabulate(s, results, ctx);
     };
-    return t;
+    return erase_job(std::move(t));
 }
 
 }  // namespace aga::api

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cmath>
 #include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
@@ -128,33 +129,124 @@ inline constexpr const char* internal_task_error = "the case failed with an inte
 // std::logic_error, whose text goes only to the log) for a task that failed with one.
 [[noreturn]] void throw_task_failure(const TaskResult& failed);
 
-struct JobType {
+// A spec read by its job type: the type's own settings (a SimulateSpec, a sweep's axes, ...)
+// behind a handle, and the normalised document (defaults filled in) that the store keeps. Made
+// by JobType::read, taken by the same type's run, tasks and aggregate, so that a spec is read
+// once per run. Cheap to copy (the settings are shared, never modified).
+class ParsedSpec {
+public:
+    ParsedSpec() = default;
+    template <class Spec>
+    ParsedSpec(std::shared_ptr<const Spec> spec, json normalised)
+        : m_spec(std::move(spec)), m_tag(&tag<Spec>), m_normalised(std::move(normalised)) {}
+
+    const json& normalised() const noexcept { return m_normalised; }
+    // The settings, as the type that read them made them; asking for another type is a bug.
+    template <class Spec>
+    const Spec& get() const {
+        if (m_tag != &tag<Spec> || !m_spec)
+            throw std::logic_error("a parsed spec was taken as another type's");
+        return *static_cast<const Spec*>(m_spec.get());
+    }
+
+private:
+    template <class Spec>
+    static constexpr char tag = 0;  // its address names the type
+    std::shared_ptr<const void> m_spec;
+    const char* m_tag = nullptr;
+    json m_normalised;
+};
+
+// A job type as it is written (api/src/jobs/*.cpp): functions of its typed settings `Spec`.
+// The registry erases the type once (erase_job below) into a JobType.
+template <class Spec>
+struct JobDef {
     std::string name;
     std::string description;
-    // Returns the validated spec with defaults filled in; throws ValidationError (field paths
-    // start with "spec.").
-    std::function<json(const json& spec, const ValidationContext& ctx)> validate;
-    // Runs a spec that `validate` accepted.
-    std::function<JobOutput(const json& spec, const JobContext& ctx)> run;
+    // Reads and checks a spec into settings; throws ValidationError (field paths start with
+    // "spec."). The context holds the file policy, limits, ephemeris, model builds and schema
+    // trace (context.hpp).
+    std::function<Spec(const json& spec, const ValidationContext& ctx)> read;
+    // The validated spec with every default written out: what the store keeps and the result
+    // echoes; reading it again gives the same settings.
+    std::function<json(const Spec& spec)> normalised;
+    // Optional: checks made only when a job is submitted (validate_job), not each time a stored
+    // spec is read to be run: a sweep validates every case, so that a bad case is a 400.
+    std::function<void(const Spec& spec, const ValidationContext& ctx)> check;
+    std::function<JobOutput(const Spec& spec, const JobContext& ctx)> run;
 
-    // Optional, for a job that fans out into tasks (ARCHITECTURE.md, "data flow of a study"):
-    // `tasks` turns a validated spec into its task documents, in order, each a job
-    // {"type", "spec"} that run_task runs; `aggregate` builds the job's result from every task's
-    // outcome in the same order. The daemon stores and schedules the tasks on its workers
-    // without knowing their shape; `run` of such a type does the same in-process on threads.
-    // Both read the spec under `ctx` (the job's files, limits and ephemeris).
-    std::function<std::vector<json>(const json& spec, const ValidationContext& ctx)> tasks;
-    std::function<JobOutput(const json& spec, const std::vector<TaskResult>& results, const JobContext& ctx)>
+    // Optional, for a job that fans out into tasks (docs/architecture.md, "data flow of a
+    // study"): `tasks` gives its task documents, in order, each a job {"type", "spec"} that
+    // run_task runs; `aggregate` builds the job's result from every task's outcome in the same
+    // order. The daemon stores and schedules the tasks on its workers without knowing their
+    // shape; `run` of such a type does the same in-process on threads.
+    std::function<std::vector<json>(const Spec& spec, const ValidationContext& ctx)> tasks;
+    std::function<JobOutput(const Spec& spec, const std::vector<TaskResult>& results, const JobContext& ctx)>
         aggregate;
 
     // Optional hooks for the daemon's store, which knows no result shape (aga/api/job_index.hpp).
     // index_result: the results-table row of a succeeded job {"type", "name", "spec"} from its
     // result document; unset: flight_result_index, the reading every type here shares.
     std::function<ResultIndex(const json& job, const json& result)> index_result;
-    // resolve_references: replaces references to other jobs in a posted spec (before validation)
+    // resolve_references: replaces references to other jobs in a posted spec (before it is read)
     // by what they stand for, fetching those jobs through `fetch`; throws ValidationError naming
     // the reference. Unset: a spec refers to no other job.
     std::function<void(json& spec, const FetchJob& fetch)> resolve_references;
+};
+
+// A job type with its settings type erased: what the registry holds and the daemon and `aga`
+// call. Made from a JobDef by erase_job; the members mean what JobDef's do.
+struct JobType {
+    std::string name;
+    std::string description;
+    std::function<ParsedSpec(const json& spec, const ValidationContext& ctx)> read;
+    std::function<void(const ParsedSpec& spec, const ValidationContext& ctx)> check;  // may be empty
+    std::function<JobOutput(const ParsedSpec& spec, const JobContext& ctx)> run;
+    std::function<std::vector<json>(const ParsedSpec& spec, const ValidationContext& ctx)> tasks;
+    std::function<JobOutput(const ParsedSpec& spec, const std::vector<TaskResult>& results,
+                            const JobContext& ctx)>
+        aggregate;
+    std::function<ResultIndex(const json& job, const json& result)> index_result;
+    std::function<void(json& spec, const FetchJob& fetch)> resolve_references;
+};
+
+template <class Spec>
+JobType erase_job(JobDef<Spec> d) {
+    JobType t;
+    t.name = std::move(d.name);
+    t.description = std::move(d.description);
+    t.read = [read = std::move(d.read), normalised = std::move(d.normalised)](const json& spec,
+                                                                              const ValidationContext& ctx) {
+        auto s = std::make_shared<const Spec>(read(spec, ctx));
+        json n = normalised(*s);
+        return ParsedSpec(std::move(s), std::move(n));
+    };
+    if (d.check)
+        t.check = [check = std::move(d.check)](const ParsedSpec& p, const ValidationContext& ctx) {
+            check(p.get<Spec>(), ctx);
+        };
+    t.run = [run = std::move(d.run)](const ParsedSpec& p, const JobContext& ctx) {
+        return run(p.get<Spec>(), ctx);
+    };
+    if (d.tasks)
+        t.tasks = [tasks = std::move(d.tasks)](const ParsedSpec& p, const ValidationContext& ctx) {
+            return tasks(p.get<Spec>(), ctx);
+        };
+    if (d.aggregate)
+        t.aggregate = [aggregate = std::move(d.aggregate)](
+                          const ParsedSpec& p, const std::vector<TaskResult>& results,
+                          const JobContext& ctx) { return aggregate(p.get<Spec>(), results, ctx); };
+    t.index_result = std::move(d.index_result);
+    t.resolve_references = std::move(d.resolve_references);
+    return t;
+}
+
+// A job document read by its type: the normalised document {"type", "name", "spec"} and the
+// settings behind it.
+struct ParsedJob {
+    const JobType* type = nullptr;
+    json job;  // normalised: what validate_job returns
+    ParsedSpec spec;
 };
 
 // The registry. Types register themselves from their own translation unit (see
@@ -167,6 +259,9 @@ std::vector<std::string> job_type_names();
 // File-taking keys are read under ctx.files; the normalised job holds their content inline, so it
 // runs without reading files again.
 json validate_job(const json& job, const ValidationContext& ctx);
+// The same, keeping the settings read, for a caller that goes on to run the job or make its
+// tasks (one read of the spec).
+ParsedJob parse_job(const json& job, const ValidationContext& ctx);
 // The same with a context of these parts (models built, no schema trace).
 json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse(),
                   const JobLimits& limits = {}, const aga::ephemeris::Ephemeris* eph = nullptr);

@@ -2,7 +2,9 @@
 // The `simulate` spec (docs/api.md) read into core settings, with every default filled in and
 // echoed back in `normalized`. optimize, montecarlo and patch build on the same reader.
 
+#include <atomic>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "aga/api/control_spec.hpp"
@@ -19,7 +21,20 @@ struct SimulateSpec {
     double epoch_tdb_s = 0.0;      // TDB seconds past J2000
     std::string ephemeris_source;  // what served the Sun's position ("" when not used)
     json normalized;               // the validated spec, defaults filled in
+    // Where the Sun taken from the ephemeris at the epoch sits in
+    // settings.perturbations.third_bodies (perturbations.sun without sun_position_m), so that
+    // simulate_spec_at can take it again at another epoch; empty: no such Sun.
+    std::optional<std::size_t> sun_from_ephemeris;
 };
+
+// How many specs this process has read, by reader: counted so that a test can hold a run to one
+// read of its spec (tests/api/test_read_once.cpp). `simulate`: read_simulate_spec calls (a
+// simulate spec, or the pass keys of a patch, optimize or montecarlo spec); `patch`: patch specs.
+struct SpecReads {
+    std::atomic<std::size_t> simulate{0};
+    std::atomic<std::size_t> patch{0};
+};
+SpecReads& spec_reads();
 
 // Reads and validates; throws ValidationError with paths under `path` (normally "spec").
 // With require_control=false, a missing `control` is accepted (optimize supplies its own).
@@ -27,6 +42,15 @@ struct SimulateSpec {
 // ephemeris (ERFA), unless the spec asks for kernels.
 SimulateSpec read_simulate_spec(const json& spec, const ValidationContext& ctx,
                                 const std::string& path = "spec", bool require_control = true);
+
+// The same spec flown from another entry: `state` (planetocentric inertial) at `epoch_tdb_s`, what
+// depends on the epoch (the Sun from the ephemeris) taken again from the ephemeris that
+// `ephemeris_choice` ("auto", "builtin", "kernels") selects under ctx, as read_simulate_spec
+// gives for the same spec with that epoch and initial state, without reading it again. For a job
+// whose passes start where its own targeting puts them (patch). Throws ValidationError
+// (spec.perturbations.sun) when the Sun's position is not available at that epoch.
+SimulateSpec simulate_spec_at(const SimulateSpec& base, double epoch_tdb_s, const State& state,
+                              const std::string& ephemeris_choice, const ValidationContext& ctx);
 
 // The ephemeris a spec's "ephemeris" key selects: "auto" (default: the loaded kernels if any, else
 // built in), "builtin", or "kernels" (an error when none are loaded).
