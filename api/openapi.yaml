@@ -53,10 +53,14 @@ paths:
             application/json:
               schema:
                 type: object
-                required: [id, status]
+                required: [id, status, warnings]
                 properties:
                   id: {$ref: '#/components/schemas/JobId'}
                   status: {$ref: '#/components/schemas/Status'}
+                  warnings:
+                    description: 'What the input looks like it did not mean (docs/api.md, "Warnings"); the job is accepted'
+                    type: array
+                    items: {$ref: '#/components/schemas/Warning'}
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '409': {$ref: '#/components/responses/Conflict'}
@@ -244,6 +248,7 @@ paths:
                         id: {$ref: '#/components/schemas/JobId'}
                         status: {type: string}
                         replayed: {type: boolean}
+                        warnings: {type: array, items: {$ref: '#/components/schemas/Warning'}}
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '409': {$ref: '#/components/responses/Conflict'}
@@ -535,6 +540,14 @@ components:
   schemas:
     JobId: {type: string, pattern: '^[0-9a-f]{32}$'}
     Status: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+    Warning:
+      description: 'An input or outcome to read before the numbers (docs/api.md, "Warnings"); also in every result document''s warnings list'
+      type: object
+      required: [code, field, message]
+      properties:
+        code: {type: string, enum: [entry_in_lower_atmosphere, speed_below_circular, speed_below_escape, flight_path_angle_positive, time_limit, radiative_table_exceeded, builtin_ephemeris]}
+        field: {type: string, description: 'dotted path of the key it is about; empty for the run as a whole'}
+        message: {type: string}
     Job:
       type: object
       required: [type, spec]

@@ -167,6 +167,17 @@ int report_failure(const aga::api::Failure& f) {
     return 3;
 }
 
+// A result's warnings (docs/api.md, "Warnings") on stderr, one line each, so that they are seen
+// while the document on stdout stays machine-readable.
+void print_warnings(const json& warnings) {
+    if (!warnings.is_array()) return;
+    for (const auto& w : warnings)
+        std::cerr << "aga: warning: " << w.value("message", std::string()) << " ["
+                  << w.value("code", std::string())
+                  << (w.value("field", std::string()).empty() ? "" : ", " + w.value("field", std::string()))
+                  << "]\n";
+}
+
 int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeris* eph) {
     std::string job_path, traj_path, oem_path;
     bool progress = isatty(STDERR_FILENO) != 0;
@@ -244,6 +255,7 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
             }
         }
         std::cout << out.result.dump(2) << "\n";
+        print_warnings(out.result.value("warnings", json::array()));
         if (!traj_path.empty()) {
             if (!out.trajectory) {
                 std::cerr << "aga: this job type has no trajectory\n";
@@ -271,7 +283,12 @@ int cmd_validate(const std::vector<std::string>& args, const aga::ephemeris::Eph
     json job;
     if (!read_job(args[0], job)) return 2;
     try {
-        std::cout << aga::api::validate_job(job, aga::api::FilePolicy::local(), {}, eph).dump(2) << "\n";
+        aga::api::ValidationContext ctx;
+        ctx.files = aga::api::FilePolicy::local();
+        ctx.ephemeris = eph;
+        const aga::api::ParsedJob parsed = aga::api::parse_job(job, ctx);
+        std::cout << parsed.job.dump(2) << "\n";
+        print_warnings(aga::api::warnings_json(parsed.spec.warnings()));
         return 0;
     } catch (...) {
         // Validation runs nothing: any failure but an invalid job is a bug, as in `aga run`.

@@ -29,15 +29,28 @@ auto reporting_run_errors(F&& f) -> decltype(f()) {
     }
 }
 
+// Every result carries `warnings` (docs/api.md): the input's, then the run's own.
+void with_warnings(JobOutput& out, const ParsedSpec& spec) {
+    if (!out.result.is_object()) return;
+    json all = warnings_json(spec.warnings());
+    if (const auto it = out.result.find("warnings"); it != out.result.end() && it->is_array())
+        for (const auto& w : *it) all.push_back(w);
+    out.result["warnings"] = std::move(all);
+}
+
 JobType with_run_errors(JobType type) {
     type.run = [run = std::move(type.run)](const ParsedSpec& spec, const JobContext& ctx) {
-        return reporting_run_errors([&] { return run(spec, ctx); });
+        JobOutput out = reporting_run_errors([&] { return run(spec, ctx); });
+        with_warnings(out, spec);
+        return out;
     };
     if (type.aggregate)
         type.aggregate = [aggregate = std::move(type.aggregate)](const ParsedSpec& spec,
                                                                  const std::vector<TaskResult>& results,
                                                                  const JobContext& ctx) {
-            return reporting_run_errors([&] { return aggregate(spec, results, ctx); });
+            JobOutput out = reporting_run_errors([&] { return aggregate(spec, results, ctx); });
+            with_warnings(out, spec);
+            return out;
         };
     return type;
 }
@@ -71,6 +84,13 @@ const std::vector<JobType>& registry() {
 }
 
 }  // namespace
+
+json warnings_json(const std::vector<Warning>& warnings) {
+    json out = json::array();
+    for (const auto& w : warnings)
+        out.push_back({{"code", w.code}, {"field", w.field}, {"message", w.message}});
+    return out;
+}
 
 const JobType* find_job_type(std::string_view name) {
     for (const auto& t : registry())

@@ -703,6 +703,84 @@ SimulateSpec simulate_spec_at(const SimulateSpec& base, double epoch_tdb_s, cons
     return s;
 }
 
+namespace {
+
+std::string with_digits(double v, int digits) {
+    std::ostringstream os;
+    os.precision(digits);
+    os << v;
+    return os.str();
+}
+
+}  // namespace
+
+std::vector<Warning> entry_warnings(const SimulateSpec& spec, bool flyby) {
+    std::vector<Warning> out;
+    const SimulationSettings& s = spec.settings;
+    const json& st = spec.normalized.contains("initial_state") ? spec.normalized["initial_state"] : json();
+    const bool flight = st.is_object() && st.contains("altitude_m");
+    const auto field = [&](const char* flight_key, const char* state_key) {
+        return std::string("spec.initial_state.") + (flight ? flight_key : state_key);
+    };
+    const FlightParameters fp =
+        flight_parameters(s.initial_state, 0.0, s.body.rotation_rate_rad_s, s.body.radius_m);
+    const double r = s.initial_state.head<3>().norm(), v = s.initial_state.tail<3>().norm();
+    const double mu = s.body.mu_m3_s2;
+    // Where an entry starts the air barely acts: the dynamic pressure at an entry interface is a
+    // few pascals (Mars at 162.6 km and 10.3 km/s: 0.4 Pa; Earth at 120 km and 11 km/s: ~1 Pa).
+    // 100 Pa is 0.1 g of drag already for a ballistic coefficient of 100 kg/m^2.
+    if (s.atmosphere) {
+        const double q =
+            0.5 * s.atmosphere->density(std::max(0.0, fp.altitude_m)) * fp.speed_mps * fp.speed_mps;
+        if (fp.altitude_m >= 0.0 && q > 100.0)
+            out.push_back({"entry_in_lower_atmosphere", field("altitude_m", "position_m"),
+                           "the pass starts at " + with_digits(fp.altitude_m / 1e3, 4) +
+                               " km altitude, where the " + "dynamic pressure is already " +
+                               with_digits(q, 3) +
+                               " Pa (an entry interface is where it is a few Pa); altitude_m is in metres"});
+    }
+    const double v_circular = std::sqrt(mu / r), v_escape = std::sqrt(2.0 * mu / r);
+    if (v < v_circular)
+        out.push_back({"speed_below_circular", field("velocity_mps", "velocity_mps"),
+                       "the speed (" + with_digits(fp.speed_mps, 4) + " m/s relative to the atmosphere, " +
+                           with_digits(v, 4) + " m/s inertial) is below the circular speed there (" +
+                           with_digits(v_circular, 4) +
+                           " m/s): the vehicle falls; velocity_mps is in metres " + "per second"});
+    else if (flyby && v < v_escape)
+        out.push_back({"speed_below_escape", field("velocity_mps", "velocity_mps"),
+                       "the speed, " + with_digits(v, 4) +
+                           " m/s inertial, is below the escape speed there (" + with_digits(v_escape, 4) +
+                           " m/s): there is no incoming hyperbola to assist"});
+    if (fp.flight_path_angle_rad > 0.0)
+        out.push_back({"flight_path_angle_positive", field("flight_path_angle_deg", "velocity_mps"),
+                       "the pass starts climbing (flight-path angle " +
+                           with_digits(fp.flight_path_angle_rad / deg, 4) +
+                           " deg relative to the atmosphere): an entry's angle is negative"});
+    return out;
+}
+
+std::vector<Warning> outcome_warnings(const PassSummary& s, const SimulateSpec& spec,
+                                      const std::string& pass) {
+    std::vector<Warning> out;
+    const std::string of = pass.empty() ? "the pass" : "the " + pass + " pass";
+    if (s.exit_reason == ExitReason::time_limit)
+        out.push_back({"time_limit", "spec.integrator.max_time_s",
+                       of + " ran to integrator.max_time_s (" +
+                           with_digits(spec.settings.integrator.max_time_s, 6) +
+                           " s) without leaving the atmosphere, landing or being captured: its end values " +
+                           "describe the state at that time"});
+    if (s.max_radiative_above_table_w_m2 > 0.01 * s.max_heat_flux_w_m2)
+        out.push_back({"radiative_table_exceeded", "spec.heating.radiative_table",
+                       of +
+                           " met airspeeds beyond the radiative correlation's table (the seed's Table 4.3) " +
+                           "with up to " + with_digits(s.max_radiative_above_table_w_m2 * 1e-4, 3) +
+                           " W/cm^2 " + "of radiative heat flux there, " +
+                           (spec.settings.heating.extrapolate_radiative_table ? "extrapolated"
+                                                                              : "held at the table's end") +
+                           " (heating.radiative_table)"});
+    return out;
+}
+
 std::string pass_outcome(const PassSummary& s) {
     switch (s.exit_reason) {
         case ExitReason::impact:
@@ -724,17 +802,23 @@ std::string pass_outcome(const PassSummary& s) {
 }
 
 json summary_json(const PassSummary& s, const std::string& body_name) {
+    // The outgoing asymptote exists only for a pass that left on a hyperbola: after an impact,
+    // a capture or the time limit, V-infinity out and the bending between the asymptotes are null
+    // (docs/api.md), not the values of the last state's osculating conic (which are kept, as the
+    // conic's elements, in eccentricity_out, inclination_out_deg and raan_out_deg).
+    const bool left = pass_outcome(s) == "flyby";
+    const auto out = [left](double v) { return left ? finite_or_null(v) : json(nullptr); };
     return {
         {"outcome", pass_outcome(s)},
         {"body", body_name},
         {"exit_reason", exit_reason_name(s.exit_reason)},
         {"duration_s", s.duration_s},
-        {"velocity_bending_deg", finite_or_null(s.velocity_bending_rad / deg)},
+        {"velocity_bending_deg", out(s.velocity_bending_rad / deg)},
         {"atmospheric_bending_deg", finite_or_null(s.atmospheric_bending_rad / deg)},
         {"v_inf_in_mps", finite_or_null(s.conic_in.v_inf_mps)},
-        {"v_inf_out_mps", finite_or_null(s.conic_out.v_inf_mps)},
+        {"v_inf_out_mps", out(s.conic_out.v_inf_mps)},
         {"v_inf_in_at_infinity_mps", finite_or_null(s.v_inf_in_at_infinity_mps)},
-        {"v_inf_out_at_infinity_mps", finite_or_null(s.v_inf_out_at_infinity_mps)},
+        {"v_inf_out_at_infinity_mps", out(s.v_inf_out_at_infinity_mps)},
         {"eccentricity_in", finite_or_null(s.conic_in.eccentricity)},
         {"eccentricity_out", finite_or_null(s.conic_out.eccentricity)},
         {"inclination_in_deg", finite_or_null(s.conic_in.inclination_rad / deg)},

@@ -178,6 +178,7 @@ SubmitRequest Service::Impl::submit_request(const json& body, const std::optiona
     // gives the same document whatever this host has cached, so a retry is recognised.
     r.request_hash = hex_hash(r.job.dump());
     if (parsed.type->tasks) r.tasks = parsed.type->tasks(parsed.spec, ctx);
+    r.warnings = aga::api::warnings_json(parsed.spec.warnings());
     return r;
 }
 
@@ -222,7 +223,7 @@ void Service::Impl::submit(const httplib::Request& req, httplib::Response& res) 
             const JobRecord rec = require_job(out.id);
             res.set_header("Idempotent-Replayed", "true");
             res.set_header("Location", "/v1/jobs/" + out.id);
-            send_json(res, 202, {{"id", out.id}, {"status", rec.status}});
+            send_json(res, 202, {{"id", out.id}, {"status", rec.status}, {"warnings", request.warnings}});
             return;
         }
         case SubmitOutcome::Kind::created:
@@ -234,7 +235,7 @@ void Service::Impl::submit(const httplib::Request& req, httplib::Response& res) 
     for (std::size_t i = 1; i < std::min<std::size_t>(request.tasks.size(), workers.size()); ++i)
         workers.notify();
     res.set_header("Location", "/v1/jobs/" + out.id);
-    send_json(res, 202, {{"id", out.id}, {"status", Status::queued}});
+    send_json(res, 202, {{"id", out.id}, {"status", Status::queued}, {"warnings", request.warnings}});
 }
 
 // POST /v1/jobs:batch: [{"job": {...}, "idempotency_key": "..."}, ...], all accepted or none.
@@ -311,11 +312,17 @@ void Service::Impl::submit_batch(const httplib::Request& req, httplib::Response&
                                     "); nothing was accepted",
                                 at + ".idempotency_key", std::nullopt};
             case SubmitOutcome::Kind::existing:
-                jobs.push_back({{"id", out.id}, {"status", require_job(out.id).status}, {"replayed", true}});
+                jobs.push_back({{"id", out.id},
+                                {"status", require_job(out.id).status},
+                                {"replayed", true},
+                                {"warnings", requests[i].warnings}});
                 break;
             case SubmitOutcome::Kind::created:
                 log_event("job.queued", {{"id", out.id}, {"type", requests[i].job["type"]}, {"batch", true}});
-                jobs.push_back({{"id", out.id}, {"status", Status::queued}, {"replayed", false}});
+                jobs.push_back({{"id", out.id},
+                                {"status", Status::queued},
+                                {"replayed", false},
+                                {"warnings", requests[i].warnings}});
                 break;
         }
     }

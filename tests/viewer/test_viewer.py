@@ -348,6 +348,12 @@ def browser(args):
                 wait_for("the patch page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"), timeout=400)
                 _, _, body = agad.get(f"/v1/jobs/{patch_id}/result")
                 helio = json.loads(body)["summary"]["heliocentric"]
+                # The result's warnings first on the page (this patch runs on the built-in
+                # ephemeris with no kernels loaded, so it has at least that one).
+                warns = json.loads(body)["warnings"]
+                check(any(w["code"] == "builtin_ephemeris" for w in warns), warns)
+                shown = driver.find_element(By.ID, "warnings-banner").text
+                check(all(w["message"] in shown and w["field"] in shown for w in warns), shown)
                 plots = driver.execute_script("return window.aga.plots")
                 check("heliocentric" in plots, sorted(plots))
                 names = [t["name"] for t in plots["heliocentric"]["traces"]]

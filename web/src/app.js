@@ -246,6 +246,16 @@ function outcomeBanner(summary) {
   box.replaceChildren(el("div", { class: "outcome " + (bad ? "warn" : "ok"), id: "outcome-banner", text: text.join("; ") + "." }));
 }
 
+// The result's warnings (docs/api.md, "Warnings"): first on the page, one line each, the field named.
+function warningsBlock(result) {
+  const box = document.getElementById("job-warnings");
+  const list = (result && Array.isArray(result.warnings)) ? result.warnings : [];
+  if (!box || !list.length) return;
+  const items = list.map(w => el("li", { class: "warning", text: w.message + (w.field ? " (" + w.field + ")" : "") }));
+  box.replaceChildren(el("div", { class: "outcome warn", id: "warnings-banner" },
+    el("div", { text: list.length === 1 ? "1 warning" : list.length + " warnings" }), el("ul", {}, ...items)));
+}
+
 function flatten(obj, prefix = "", out = {}) {
   for (const [k, v] of Object.entries(obj || {})) {
     const key = prefix ? prefix + "." + k : k;
@@ -313,6 +323,7 @@ async function addCard(grid, id, title, traces, layout, base) {
 }
 
 async function renderResult(job, result) {
+  warningsBlock(result);
   outcomeBanner(result.summary);
   renderSummary(job, result);
   const grid = el("div", { class: "plot-grid" });

@@ -552,6 +552,7 @@ JobType make_montecarlo_job() {
         "a guided pass through dispersions of entry state, density, aerodynamics and perturbations";
     t.read = read_montecarlo_spec;
     t.normalised = [](const MonteCarloSpec& m) { return m.normalized; };
+    t.warnings = [](const MonteCarloSpec& m) { return entry_warnings(m.nominal, false); };
     t.run = [](const MonteCarloSpec& spec, const JobContext& ctx) {
         const auto t0 = std::chrono::steady_clock::now();
         MonteCarloSpec m = spec;

@@ -429,6 +429,9 @@ JobOutput optimize_output(const OptimizeSpec& o, const planning::PlannerResult& 
                   {"spec", o.normalized},
                   {"trajectory", trajectory_info(chosen, {"ga", "aga"})}};
     out.result["summary"]["outcome"] = {{"ga", sg["outcome"]}, {"aga", summary["outcome"]}};
+    std::vector<Warning> w = outcome_warnings(ra.summary, chosen, "AGA");
+    for (auto& x : outcome_warnings(rg.summary, ga, "GA")) w.push_back(std::move(x));
+    out.result["warnings"] = warnings_json(w);
     out.trajectory = trajectory_table(ra.samples);
     out.ga_trajectory = trajectory_table(rg.samples);
     return out;
@@ -533,6 +536,7 @@ JobType make_optimize_job() {
         "control";
     t.read = read_optimize_spec;
     t.normalised = [](const OptimizeSpec& o) { return o.normalized; };
+    t.warnings = [](const OptimizeSpec& o) { return entry_warnings(o.sim, true); };
     t.run = [](const OptimizeSpec& spec, const JobContext& ctx) {
         OptimizeSpec o = spec;
         planning::PlannerSettings& p = o.planner;

@@ -323,6 +323,17 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
         out.result["summary"]["optimised"] = true;
     }
     if (p.oem || p.spk) out.result["outputs"] = exports_json(run, leg);
+    std::vector<Warning> w = outcome_warnings(leg.aga.summary, run.job.pass, "AGA");
+    for (auto& x : outcome_warnings(leg.ga.summary, run.job.pass, "GA")) w.push_back(std::move(x));
+    // "auto" fell back to the built-in ephemeris (no kernels loaded): fine for a first look, not
+    // for a mission's numbers (docs/validation.md: the planets' positions differ from DE405 by up
+    // to 19,277 km, Mars).
+    if (run.choice == "auto" && (run.sources.empty() || run.sources.find("builtin") != std::string::npos))
+        w.push_back({"builtin_ephemeris", "spec.ephemeris",
+                     "the planets' states came from the built-in analytic ephemeris (up to 19,277 km from "
+                     "DE405 for Mars, docs/validation.md); load SPK kernels (--kernels) for a mission's "
+                     "numbers, or set \"ephemeris\": \"builtin\" when this is what you want"});
+    out.result["warnings"] = warnings_json(w);
     out.trajectory = trajectory_table(leg.aga.samples);
     return out;
 }

@@ -52,6 +52,7 @@ JobType make_simulate_job() {
     t.description = "one atmospheric pass with gravity, J2, third bodies, aerodynamics and heating";
     t.read = read_pass;
     t.normalised = normalised_pass;
+    t.warnings = [](const SimulateSpec& s) { return entry_warnings(s, false); };
     t.run = [](const SimulateSpec& spec, const JobContext& ctx) {
         SimulateSpec s = spec;
         ctx.report(0.0);
@@ -59,7 +60,8 @@ JobType make_simulate_job() {
         JobOutput out;
         out.result = {{"summary", summary_json(r.summary, s.body_name)},
                       {"spec", s.normalized},
-                      {"trajectory", trajectory_info(s, {"aga"})}};
+                      {"trajectory", trajectory_info(s, {"aga"})},
+                      {"warnings", warnings_json(outcome_warnings(r.summary, s, ""))}};
         if (!s.ephemeris_source.empty()) out.result["summary"]["ephemeris"] = s.ephemeris_source;
         out.trajectory = trajectory_table(r.samples);
         ctx.report(1.0);
@@ -74,6 +76,7 @@ JobType make_compare_job() {
     t.description = "the gravity assist (atmosphere off) against the aerogravity assist for the same arrival";
     t.read = read_pass;
     t.normalised = normalised_pass;
+    t.warnings = [](const SimulateSpec& s) { return entry_warnings(s, true); };
     t.run = [](const SimulateSpec& spec, const JobContext& ctx) {
         SimulateSpec aga = spec;
         SimulateSpec ga = without_atmosphere(aga);
@@ -84,7 +87,12 @@ JobType make_compare_job() {
         const SimulationResult ra = fly_pass(aga, ctx);
         const json sg = summary_json(rg.summary, ga.body_name);
         const json sa = summary_json(ra.summary, aga.body_name);
-        auto d = [](const PassSummary& p) { return p.velocity_bending_rad * 180.0 / std::numbers::pi; };
+        // A change between the passes' outgoing asymptotes needs both (summary_json: null otherwise).
+        const bool both_left = pass_outcome(rg.summary) == "flyby" && pass_outcome(ra.summary) == "flyby";
+        auto d = [both_left](const PassSummary& p) {
+            return both_left ? p.velocity_bending_rad * 180.0 / std::numbers::pi : NAN;
+        };
+        auto v_out = [both_left](const PassSummary& p) { return both_left ? p.conic_out.v_inf_mps : NAN; };
         json summary = {
             {"outcome", {{"ga", sg["outcome"]}, {"aga", sa["outcome"]}}},
             {"body", aga.body_name},
@@ -98,8 +106,7 @@ JobType make_compare_job() {
             {"v_inf_in_at_infinity_mps", sa["v_inf_in_at_infinity_mps"]},
             {"v_inf_out_ga_at_infinity_mps", sg["v_inf_out_at_infinity_mps"]},
             {"v_inf_out_aga_at_infinity_mps", sa["v_inf_out_at_infinity_mps"]},
-            {"v_inf_out_change_pct",
-             finite_or_null(pct(ra.summary.conic_out.v_inf_mps, rg.summary.conic_out.v_inf_mps))},
+            {"v_inf_out_change_pct", finite_or_null(pct(v_out(ra.summary), v_out(rg.summary)))},
             {"inclination_out_ga_deg", sg["inclination_out_deg"]},
             {"inclination_out_aga_deg", sa["inclination_out_deg"]},
             {"max_g_load", sa["max_g_load"]},
@@ -112,6 +119,9 @@ JobType make_compare_job() {
                       {"aga", sa},
                       {"spec", aga.normalized},
                       {"trajectory", trajectory_info(aga, {"ga", "aga"})}};
+        std::vector<Warning> w = outcome_warnings(ra.summary, aga, "AGA");
+        for (auto& x : outcome_warnings(rg.summary, ga, "GA")) w.push_back(std::move(x));
+        out.result["warnings"] = warnings_json(w);
         out.trajectory = trajectory_table(ra.samples);
         out.ga_trajectory = trajectory_table(rg.samples);
         ctx.report(1.0);

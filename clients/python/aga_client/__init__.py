@@ -6,10 +6,10 @@
         c.wait(job_id)
         summary = c.result(job_id)["summary"]
 """
-from .client import (DEFAULT_URL, AgaError, Client, Conflict, InvalidJob, NotFound, Table, Unauthorized,
-                     describe_progress)
+from .client import (DEFAULT_URL, AgaError, AgaWarning, Client, Conflict, InvalidJob, NotFound, Table,
+                     Unauthorized, describe_progress)
 from .plots import plot_passes, plot_table
 
-__all__ = ["AgaError", "Client", "Conflict", "DEFAULT_URL", "InvalidJob", "NotFound", "Table", "Unauthorized",
+__all__ = ["AgaError", "AgaWarning", "Client", "Conflict", "DEFAULT_URL", "InvalidJob", "NotFound", "Table", "Unauthorized",
            "describe_progress", "plot_passes", "plot_table"]
 __version__ = "0.1.0"

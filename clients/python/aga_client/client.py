@@ -7,6 +7,7 @@ import sys
 import threading
 import time
 import urllib.parse
+import warnings
 from typing import Any, Dict, Iterator, List, Optional, Tuple
 
 DEFAULT_URL = "http://127.0.0.1:8470"
@@ -48,6 +49,23 @@ class NotFound(AgaError):
 class Conflict(AgaError):
     """409: the job is not in a state for this (not finished, failed, cancelled, an
     idempotency key reused for another job)."""
+
+
+class AgaWarning(UserWarning):
+    """An input agad accepted but that is almost surely not meant (a speed in km/s typed as m/s),
+    or an outcome a result must not be read without (docs/api.md, "Warnings")."""
+
+
+# The warnings a run adds to its result (the others are the input's, raised at submission).
+_OUTCOME_WARNINGS = {"time_limit", "radiative_table_exceeded", "builtin_ephemeris"}
+
+
+def warn_of(warnings_list) -> None:
+    """Raises each warning of a 202 or a result document as an AgaWarning."""
+    for w in warnings_list or []:
+        field = w.get("field") or ""
+        warnings.warn("%s: %s%s" % (w.get("code", "warning"), w.get("message", ""),
+                                    " [" + field + "]" if field else ""), AgaWarning, stacklevel=3)
 
 
 def _error_for(status: int, document: Any) -> AgaError:
@@ -195,7 +213,9 @@ class Client:
             _reject_non_finite(_first_non_finite(doc))
         headers = {"Idempotency-Key": idempotency_key} if idempotency_key else None
         _, _, raw = self._request("POST", "/v1/jobs", body=body, headers=headers)
-        return json.loads(raw.decode("utf-8"))["id"]
+        accepted = json.loads(raw.decode("utf-8"))
+        warn_of(accepted.get("warnings"))
+        return accepted["id"]
 
     def status(self, job_id):
         return self._json("GET", "/v1/jobs/" + _quote(job_id))
@@ -280,7 +300,10 @@ class Client:
         """Submit, wait, and return the result document; AgaError when the job did not succeed."""
         job_id = self.submit(job, spec=spec, name=name)
         self.wait(job_id, timeout=timeout, progress=progress)
-        return self.result(job_id)
+        result = self.result(job_id)
+        # The input's warnings were raised by submit; the run's own (the time limit, a table left).
+        warn_of([w for w in (result.get("warnings") or []) if w.get("code") in _OUTCOME_WARNINGS])
+        return result
 
     # -- studies (docs/studies.md): many jobs at once, tables ------------------------------
     def submit_many(self, jobs, idempotency_keys=None):

@@ -8,7 +8,7 @@ import tempfile
 import unittest
 import urllib.error
 
-from aga_client import AgaError, Client
+from aga_client import AgaError, AgaWarning, Client
 
 from .daemon import Daemon
 
@@ -48,6 +48,19 @@ class ClientTest(unittest.TestCase):
         csv = c.trajectory(job_id, format="csv")
         self.assertTrue(csv.startswith("t_s,fraction\n"))
         self.assertEqual(len(csv.strip().splitlines()), 12)
+
+    def test_warnings_are_raised(self):
+        # A speed typed in km/s: accepted (202) with a warning naming the field, raised by submit.
+        with open(os.path.join(SOURCE_DIR, "examples", "mars_9kms.json")) as f:
+            job = json.load(f)
+        job["spec"]["initial_state"]["velocity_mps"] = 9
+        with self.assertWarns(AgaWarning) as caught:
+            job_id = self.client.submit(job)
+        self.assertIn("speed_below_circular", str(caught.warning))
+        self.assertIn("spec.initial_state.velocity_mps", str(caught.warning))
+        self.assertEqual(self.client.wait(job_id, timeout=60, progress=False)["status"], "succeeded")
+        codes = [w["code"] for w in self.client.result(job_id)["warnings"]]
+        self.assertIn("speed_below_circular", codes)
 
     def test_submit_accepts_a_whole_job_document(self):
         job_id = self.client.submit({"type": "sleep", "name": "doc", "spec": sleep_spec(0)})

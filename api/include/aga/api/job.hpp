@@ -129,6 +129,17 @@ inline constexpr const char* internal_task_error = "the case failed with an inte
 // std::logic_error, whose text goes only to the log) for a task that failed with one.
 [[noreturn]] void throw_task_failure(const TaskResult& failed);
 
+// An input that is valid but almost surely not what was meant (a speed in km/s typed as m/s, an
+// entry that starts climbing), or an outcome a result should not be read without (a pass that
+// ran to the time limit, a table held past its end). A value, not an error: the job runs, and
+// its result, the POST's 202 and `aga validate` / `aga run` carry it (docs/api.md, "Warnings").
+struct Warning {
+    std::string code;     // e.g. "speed_below_circular"
+    std::string field;    // the dotted path of the key it is about ("" for the run as a whole)
+    std::string message;  // a sentence for a person, with the values and units
+};
+json warnings_json(const std::vector<Warning>& warnings);  // [{"code", "field", "message"}, ...]
+
 // A spec read by its job type: the type's own settings (a SimulateSpec, a sweep's axes, ...)
 // behind a handle, and the normalised document (defaults filled in) that the store keeps. Made
 // by JobType::read, taken by the same type's run, tasks and aggregate, so that a spec is read
@@ -137,10 +148,15 @@ class ParsedSpec {
 public:
     ParsedSpec() = default;
     template <class Spec>
-    ParsedSpec(std::shared_ptr<const Spec> spec, json normalised)
-        : m_spec(std::move(spec)), m_tag(&tag<Spec>), m_normalised(std::move(normalised)) {}
+    ParsedSpec(std::shared_ptr<const Spec> spec, json normalised, std::vector<Warning> warnings = {})
+        : m_spec(std::move(spec)),
+          m_tag(&tag<Spec>),
+          m_normalised(std::move(normalised)),
+          m_warnings(std::move(warnings)) {}
 
     const json& normalised() const noexcept { return m_normalised; }
+    // What the spec's input looks like it did not mean (JobDef::warnings).
+    const std::vector<Warning>& warnings() const noexcept { return m_warnings; }
     // The settings, as the type that read them made them; asking for another type is a bug.
     template <class Spec>
     const Spec& get() const {
@@ -155,6 +171,7 @@ private:
     std::shared_ptr<const void> m_spec;
     const char* m_tag = nullptr;
     json m_normalised;
+    std::vector<Warning> m_warnings;
 };
 
 // A job type as it is written (api/src/jobs/*.cpp): functions of its typed settings `Spec`.
@@ -170,6 +187,9 @@ struct JobDef {
     // The validated spec with every default written out: what the store keeps and the result
     // echoes; reading it again gives the same settings.
     std::function<json(const Spec& spec)> normalised;
+    // Optional: the input's plausibility warnings. The registry puts them in the result's
+    // `warnings` ahead of those the run adds (a runner adds its own to result["warnings"]).
+    std::function<std::vector<Warning>(const Spec& spec)> warnings;
     // Optional: checks made only when a job is submitted (validate_job), not each time a stored
     // spec is read to be run: a sweep validates every case, so that a bad case is a 400.
     std::function<void(const Spec& spec, const ValidationContext& ctx)> check;
@@ -215,11 +235,12 @@ JobType erase_job(JobDef<Spec> d) {
     JobType t;
     t.name = std::move(d.name);
     t.description = std::move(d.description);
-    t.read = [read = std::move(d.read), normalised = std::move(d.normalised)](const json& spec,
-                                                                              const ValidationContext& ctx) {
+    t.read = [read = std::move(d.read), normalised = std::move(d.normalised),
+              warnings = std::move(d.warnings)](const json& spec, const ValidationContext& ctx) {
         auto s = std::make_shared<const Spec>(read(spec, ctx));
         json n = normalised(*s);
-        return ParsedSpec(std::move(s), std::move(n));
+        std::vector<Warning> w = warnings ? warnings(*s) : std::vector<Warning>{};
+        return ParsedSpec(std::move(s), std::move(n), std::move(w));
     };
     if (d.check)
         t.check = [check = std::move(d.check)](const ParsedSpec& p, const ValidationContext& ctx) {

@@ -56,6 +56,17 @@ SimulateSpec simulate_spec_at(const SimulateSpec& base, double epoch_tdb_s, cons
 // built in), "builtin", or "kernels" (an error when none are loaded).
 const aga::ephemeris::Ephemeris& builtin_ephemeris();
 
+// The plausibility of a pass's entry (docs/api.md, "Warnings"): an entry state in the lower
+// atmosphere (a dynamic pressure above 100 Pa: altitude typed in km), a speed below the local
+// circular speed (or, for a flyby job, `flyby`, below the escape speed), a positive flight-path
+// angle. Fields name spec.initial_state's keys.
+std::vector<Warning> entry_warnings(const SimulateSpec& spec, bool flyby);
+// What a flown pass's outcome warns of: the time limit reached, the radiative table left where
+// it mattered (at >= 1 % of the peak heat flux). `pass` names it in the message ("AGA", "GA";
+// "" for a job of one pass).
+std::vector<Warning> outcome_warnings(const PassSummary& s, const SimulateSpec& spec,
+                                      const std::string& pass);
+
 // Summary document of one pass (docs/api.md, the `simulate` summary keys).
 // What became of a pass: "flyby" (left the body on a hyperbola), "captured" (bound to the body or
 // trapped in the atmosphere), "impact", "time_limit". A job can succeed with any of them.

@@ -90,6 +90,8 @@ struct SubmitRequest {
     std::optional<std::string> idempotency_key;
     std::string request_hash;
     std::vector<json> tasks;
+    // What the POST's 202 tells the client of the input (docs/api.md, "Warnings"); not stored.
+    json warnings = json::array();
 };
 
 // A leased task: the job's id and attempt, the task's index, its attempt, its document.
