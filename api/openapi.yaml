@@ -633,7 +633,7 @@ components:
             field: {type: string, description: 'dotted path of the offending key, e.g. spec.initial_state.velocity_mps'}
   responses:
     BadRequest:
-      description: 'malformed_json (also NaN, Infinity, overflowing numbers), invalid_job (with field), invalid_parameter, invalid_header'
+      description: 'malformed_json (also NaN, Infinity, overflowing numbers), invalid_job (with field), invalid_parameter, invalid_header; invalid_framing (an ambiguous body length per RFC 9112 section 6: Content-Length with Transfer-Encoding, repeated Content-Length, a malformed chunk; the connection is closed)'
       content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
     Unauthorized:
       description: unauthorized (missing or wrong bearer token)
@@ -647,7 +647,7 @@ components:
       description: not_finished, job_failed, job_cancelled, job_finished, idempotency_key_reused
       content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
     TooLarge:
-      description: payload_too_large (body over --max-body-bytes)
+      description: payload_too_large (body over --max-body-bytes, chunked or not; the connection is closed)
       content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
     QueueFull:
       description: queue_full (--max-queue jobs waiting)

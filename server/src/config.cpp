@@ -55,7 +55,7 @@ std::string usage() {
   --shutdown-grace-s S          SIGTERM waits this long for running jobs to re-queue (default 10)
   --http-threads N              HTTP worker threads (default 8)
   --header-timeout-s S          a request's headers must arrive within S (default 10) -> 408
-  --body-timeout-s S            its body within S of the headers (default 60)
+  --body-timeout-s S            its body within S of the headers (default 60) -> 408
   --idle-timeout-s S            keep-alive connections idle this long are closed (default 5)
   --read-timeout-s S            any single read or write of a request (default 10)
   --web-root DIR                the viewer's built files, served at / (default: the build tree's)

@@ -11,9 +11,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
+#include <charconv>
+#include <cstdint>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
+#include <string_view>
 
 namespace aga::server {
 
@@ -69,25 +74,45 @@ void send_now(int fd, const std::string& text) {
     (void)::send(fd, text.data(), text.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
 }
 
-std::string error_reply(int status, const char* reason, const char* code, const char* message) {
+// `message` is one of this file's own texts: nothing in it needs JSON escaping.
+std::string error_reply(int status, const char* reason, const char* code, const char* message,
+                        const char* extra_header = "") {
     const std::string body =
         std::string(R"({"error":{"code":")") + code + R"(","message":")" + message + R"("}})";
     return "HTTP/1.1 " + std::to_string(status) + " " + reason +
-           "\r\nContent-Type: application/json\r\nConnection: close\r\nContent-Length: " +
-           std::to_string(body.size()) + "\r\n\r\n" + body;
+           "\r\nContent-Type: application/json\r\nConnection: close\r\n" + extra_header +
+           "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
 }
 
 }  // namespace
 
 struct GuardedHttpServer::Conn {
+    enum class Phase { head, length_body, chunked_body, draining };
+    enum class Chunk { size_line, data, data_end, trailer };
+
     int fd = -1;
     std::string buf;  // received bytes; those from `pos` on are not consumed yet
     std::size_t pos = 0;
+    Phase phase = Phase::head;
     steady::time_point deadline;
     bool got_bytes = false;  // of the request being received (a 408 is owed when it expires)
     std::size_t served = 0;
     std::string remote_ip, local_ip;
     int remote_port = 0, local_port = 0;
+
+    // The request being received: its head as httplib will read it (framing fields removed) and
+    // its body, decoded when chunked.
+    std::string head, body;
+    std::uint64_t remaining = 0;  // body bytes (or bytes of the current chunk) still to come
+    Chunk chunk = Chunk::size_line;
+    std::size_t trailer_bytes = 0;
+    std::size_t reserved = 0;          // of the poller's body budget
+    std::size_t drained = 0;           // bytes discarded while closing
+    bool close_after_request = false;  // its body is not read: the connection cannot go on
+
+    // The complete request handed to httplib, and how far it has read.
+    std::string request;
+    std::size_t request_pos = 0;
 
     ~Conn() {
         if (fd >= 0) ::close(fd);
@@ -102,52 +127,147 @@ struct GuardedHttpServer::Conn {
             pos = 0;
         }
     }
-    // The headers have ended: an empty line (CRLF or bare LF, which httplib accepts too).
-    bool headers_complete() const {
-        return buf.find("\n\r\n", pos) != std::string::npos || buf.find("\n\n", pos) != std::string::npos;
-    }
 };
 
 namespace {
 
-// httplib's view of one request on a connection: the bytes the poller already holds, then the
-// socket, every read bounded by the phase's deadline and the per-read timeout.
+// The framing of one request head (RFC 9112 section 6.3), decided before any body byte is read.
+struct Framing {
+    enum Kind { none, by_length, chunked, refused } kind = none;
+    std::uint64_t length = 0;  // kind == by_length (saturated: beyond any limit)
+    bool expect_continue = false;
+    std::string head;   // the request line and the fields but the framing ones and Expect, CRLF each
+    std::string reply;  // kind == refused: the whole error response
+};
+
+bool is_tchar(char ch) {  // RFC 9110 section 5.6.2
+    return std::isalnum(static_cast<unsigned char>(ch)) ||
+           (ch != '\0' && std::strchr("!#$%&'*+-.^_`|~", ch) != nullptr);
+}
+
+bool iequals(std::string_view a, std::string_view b) {
+    return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+               return std::tolower(static_cast<unsigned char>(x)) ==
+                      std::tolower(static_cast<unsigned char>(y));
+           });
+}
+
+std::string_view trim_ows(std::string_view v) {
+    while (!v.empty() && (v.front() == ' ' || v.front() == '\t')) v.remove_prefix(1);
+    while (!v.empty() && (v.back() == ' ' || v.back() == '\t')) v.remove_suffix(1);
+    return v;
+}
+
+Framing refused(int status, const char* reason, const char* code, const std::string& message) {
+    Framing f;
+    f.kind = Framing::refused;
+    f.reply = error_reply(status, reason, code, message.c_str());
+    return f;
+}
+
+Framing bad_request(const std::string& message) {
+    return refused(400, "Bad Request", "invalid_framing", message);
+}
+
+// `text` is the head without its final empty line: lines ending in LF (CRLF or bare LF, as
+// httplib accepts). A request whose body length is ambiguous is refused, never guessed: a proxy
+// in front of agad may have guessed otherwise and hidden a second request in the body.
+Framing frame_head(std::string_view text) {
+    Framing f;
+    std::vector<std::string_view> codings;
+    int lengths = 0, encodings = 0;
+    bool first = true;
+    while (!text.empty()) {
+        const auto nl = text.find('\n');
+        std::string_view line = text.substr(0, nl);
+        text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
+        if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+        // RFC 9112 section 2.2: a bare CR is refused; a NUL has no place in a head either.
+        if (line.find('\r') != std::string_view::npos || line.find('\0') != std::string_view::npos)
+            return bad_request("the request head holds a bare CR or a NUL");
+        if (first) {
+            f.head.append(line).append("\r\n");
+            first = false;
+            continue;
+        }
+        // Section 5.2: obsolete line folding is refused.
+        if (line.empty() || line.front() == ' ' || line.front() == '\t')
+            return bad_request("a header line begins with white space (obsolete line folding)");
+        const auto colon = line.find(':');
+        // Section 5.1: no white space between the field name and the colon.
+        if (colon == std::string_view::npos || colon == 0 ||
+            !std::all_of(line.begin(), line.begin() + static_cast<std::ptrdiff_t>(colon), is_tchar))
+            return bad_request("a header line is not 'name: value' with a token for its name");
+        const std::string_view name = line.substr(0, colon);
+        const std::string_view value = trim_ows(line.substr(colon + 1));
+        if (iequals(name, "Content-Length")) {
+            ++lengths;
+            if (value.empty() ||
+                !std::all_of(value.begin(), value.end(), [](char ch) { return ch >= '0' && ch <= '9'; }))
+                return bad_request("Content-Length is not a number");
+            std::uint64_t n = 0;
+            const auto [p, ec] = std::from_chars(value.data(), value.data() + value.size(), n);
+            f.length = ec == std::errc() ? n : std::numeric_limits<std::uint64_t>::max();
+            continue;
+        }
+        if (iequals(name, "Transfer-Encoding")) {
+            ++encodings;
+            std::string_view list = value;  // a comma-separated list whose empty elements do not count
+            while (!list.empty()) {
+                const auto comma = list.find(',');
+                const std::string_view item = trim_ows(list.substr(0, comma));
+                if (!item.empty()) codings.push_back(item);
+                list.remove_prefix(comma == std::string_view::npos ? list.size() : comma + 1);
+            }
+            continue;
+        }
+        if (iequals(name, "Expect") && iequals(value, "100-continue")) {
+            f.expect_continue = true;
+            continue;
+        }
+        f.head.append(line).append("\r\n");
+    }
+    // Section 6.1: Content-Length beside Transfer-Encoding may be a smuggling attempt.
+    if (lengths > 0 && encodings > 0)
+        return bad_request("a request must not have both Content-Length and Transfer-Encoding");
+    if (lengths > 1) return bad_request("a request must have at most one Content-Length");
+    if (encodings > 0) {
+        // Section 6.3, item 4: without chunked last the length cannot be known.
+        if (codings.empty() || !iequals(codings.back(), "chunked"))
+            return bad_request("Transfer-Encoding must end with chunked");
+        if (codings.size() > 1)
+            return refused(501, "Not Implemented", "unsupported_transfer_coding",
+                           "the only transfer coding accepted is chunked alone");
+        f.kind = Framing::chunked;
+    } else if (lengths == 1) {
+        f.kind = Framing::by_length;
+    }
+    return f;
+}
+
+std::string too_large_reply(std::size_t limit) {
+    return error_reply(413, "Payload Too Large", "payload_too_large",
+                       ("the request body is larger than the limit of " + std::to_string(limit) +
+                        " bytes (agad --max-body-bytes)")
+                           .c_str());
+}
+
+// httplib's view of one request: the bytes the poller received and framed, nothing more, so it
+// can never read into the next request; writes go to the socket, bounded by the write timeout.
 class ConnStream final : public httplib::Stream {
 public:
-    ConnStream(GuardedHttpServer::Conn& c, const HttpTimeouts& t)
-        : m_c(c), m_t(t), m_deadline(after(t.header_s)) {}
+    ConnStream(GuardedHttpServer::Conn& c, const HttpTimeouts& t) : m_c(c), m_t(t) {}
 
-    void start_body() { m_deadline = after(m_t.body_s); }
-
-    bool is_readable() const override { return m_c.unread() > 0 || wait_readable(); }
+    bool is_readable() const override { return m_c.request_pos < m_c.request.size(); }
     bool is_writable() const override {
         return wait_for(m_c.fd, POLLOUT, static_cast<int>(m_t.read_s * 1000));
     }
 
     ssize_t read(char* ptr, size_t size) override {
-        if (size == 0) return 0;
-        if (m_c.unread() > 0) {
-            const std::size_t n = std::min(size, m_c.unread());
-            std::memcpy(ptr, m_c.buf.data() + m_c.pos, n);
-            m_c.pos += n;
-            m_c.compact();
-            return static_cast<ssize_t>(n);
-        }
-        for (;;) {
-            if (!wait_readable()) return -1;
-            // httplib's line reader asks for one byte at a time: read ahead into the buffer.
-            if (size < 4096) {
-                char chunk[4096];
-                const ssize_t n = ::recv(m_c.fd, chunk, sizeof chunk, 0);
-                if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) continue;
-                if (n <= 0) return -1;
-                m_c.buf.append(chunk, static_cast<std::size_t>(n));
-                return read(ptr, size);
-            }
-            const ssize_t n = ::recv(m_c.fd, ptr, size, 0);
-            if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) continue;
-            return n <= 0 ? -1 : n;
-        }
+        const std::size_t n = std::min(size, m_c.request.size() - m_c.request_pos);
+        std::memcpy(ptr, m_c.request.data() + m_c.request_pos, n);
+        m_c.request_pos += n;
+        return static_cast<ssize_t>(n);  // 0: the end of the request
     }
 
     ssize_t write(const char* ptr, size_t size) override {
@@ -178,14 +298,8 @@ public:
     socket_t socket() const override { return m_c.fd; }
 
 private:
-    bool wait_readable() const {
-        const int ms = std::min(ms_until(m_deadline), static_cast<int>(m_t.read_s * 1000));
-        return ms > 0 && wait_for(m_c.fd, POLLIN, ms);
-    }
-
     GuardedHttpServer::Conn& m_c;
     const HttpTimeouts& m_t;
-    steady::time_point m_deadline;
 };
 
 }  // namespace
@@ -266,6 +380,220 @@ void GuardedHttpServer::add_waiting(std::unique_ptr<Conn> c) {
     wake();
 }
 
+void GuardedHttpServer::refuse(Conn& c, const std::string& reply) {
+    send_now(c.fd, reply);
+    // Stop sending, then discard what the client still sends for a moment before closing:
+    // closing with unread data resets the connection, and the client could lose the reply.
+    ::shutdown(c.fd, SHUT_WR);
+    m_buffered -= c.reserved;
+    c.reserved = 0;
+    c.body.clear();
+    c.body.shrink_to_fit();
+    c.buf.clear();
+    c.pos = 0;
+    c.phase = Conn::Phase::draining;
+    c.deadline = after(1.0);
+}
+
+// Consumes what the connection received: the head, then the body its framing announces. Only
+// the poller calls it, so the body budget needs no lock.
+GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
+    using Phase = Conn::Phase;
+    using Chunk = Conn::Chunk;
+    const auto complete = [&] {
+        c.request = std::move(c.head);
+        c.request += "Content-Length: " + std::to_string(c.body.size()) + "\r\n\r\n";
+        c.request += c.body;
+        c.request_pos = 0;
+        c.head.clear();
+        c.body.clear();
+        c.body.shrink_to_fit();
+        return Next::dispatch;
+    };
+    // Reserves `n` more body bytes of the budget shared by all connections.
+    const auto reserve = [&](std::uint64_t n) {
+        if (m_buffered + n > m_t.body_buffer_bytes) return false;
+        m_buffered += static_cast<std::size_t>(n);
+        c.reserved += static_cast<std::size_t>(n);
+        return true;
+    };
+    const auto budget_exhausted = [&] {
+        refuse(c, error_reply(503, "Service Unavailable", "busy",
+                              "too many request bodies are being received at once; retry later",
+                              "Retry-After: 1\r\n"));
+        return Next::wait;
+    };
+    for (;;) {
+        switch (c.phase) {
+            case Phase::draining:
+                c.drained += c.unread();
+                c.buf.clear();
+                c.pos = 0;
+                return c.drained > (1u << 20) ? Next::close : Next::wait;
+            case Phase::head: {
+                // RFC 9112 section 2.2: empty lines before a request line are ignored.
+                while (c.unread() > 0 && (c.buf[c.pos] == '\n' || (c.buf[c.pos] == '\r' && c.unread() > 1 &&
+                                                                   c.buf[c.pos + 1] == '\n')))
+                    c.pos += c.buf[c.pos] == '\r' ? 2 : 1;
+                // The head ends with an empty line (CRLF or bare LF, which httplib accepts too).
+                std::size_t end = std::string::npos, body_at = 0;
+                for (std::size_t at = c.buf.find('\n', c.pos); at != std::string::npos;
+                     at = c.buf.find('\n', at + 1)) {
+                    if (at + 1 < c.buf.size() && c.buf[at + 1] == '\n') {
+                        end = at + 1, body_at = at + 2;
+                        break;
+                    }
+                    if (at + 2 < c.buf.size() && c.buf[at + 1] == '\r' && c.buf[at + 2] == '\n') {
+                        end = at + 1, body_at = at + 3;
+                        break;
+                    }
+                }
+                if (end == std::string::npos) {
+                    c.compact();
+                    if (c.unread() <= k_max_header_bytes) return Next::wait;
+                    refuse(c, error_reply(431, "Request Header Fields Too Large", "headers_too_large",
+                                          "the request headers are larger than the limit"));
+                    return Next::wait;
+                }
+                Framing f = frame_head(std::string_view(c.buf).substr(c.pos, end - c.pos));
+                c.pos = body_at;
+                if (f.kind == Framing::refused) {
+                    refuse(c, f.reply);
+                    return Next::wait;
+                }
+                c.head = std::move(f.head);
+                c.body.clear();
+                c.deadline = after(m_t.body_s);
+                if (f.kind == Framing::none) return complete();
+                if (f.kind == Framing::by_length) {
+                    // Beyond the limit: httplib answers 413 (after the token and the route, as for
+                    // any refused request) with the body never read, and the connection closes.
+                    if (f.length > m_t.max_body_bytes) {
+                        c.request = std::move(c.head);
+                        c.request += "Content-Length: " + std::to_string(f.length) + "\r\n\r\n";
+                        c.request_pos = 0;
+                        c.head.clear();
+                        c.buf.clear();
+                        c.pos = 0;
+                        c.close_after_request = true;
+                        return Next::dispatch;
+                    }
+                    if (f.length == 0) return complete();
+                    if (!reserve(f.length)) return budget_exhausted();
+                    c.remaining = f.length;
+                    c.phase = Phase::length_body;
+                } else {
+                    c.phase = Phase::chunked_body;
+                    c.chunk = Chunk::size_line;
+                    c.trailer_bytes = 0;
+                }
+                // The client waits for this before it sends the body (RFC 9110 section 10.1.1).
+                if (f.expect_continue) send_now(c.fd, "HTTP/1.1 100 Continue\r\n\r\n");
+                continue;
+            }
+            case Phase::length_body: {
+                const std::size_t take =
+                    static_cast<std::size_t>(std::min<std::uint64_t>(c.remaining, c.unread()));
+                c.body.append(c.buf, c.pos, take);
+                c.pos += take;
+                c.remaining -= take;
+                c.compact();
+                if (c.remaining > 0) return Next::wait;
+                c.phase = Phase::head;
+                return complete();
+            }
+            case Phase::chunked_body:
+                // RFC 9112 section 7.1: chunk-size [chunk-ext] CRLF chunk-data CRLF ... last-chunk
+                // trailer-section CRLF. Every size is checked against the limit before its data is
+                // read; trailer fields are read and discarded (RFC 9110 section 6.5.1).
+                switch (c.chunk) {
+                    case Chunk::size_line:
+                    case Chunk::trailer: {
+                        const auto nl = c.buf.find('\n', c.pos);
+                        if (nl == std::string::npos) {
+                            c.compact();
+                            if (c.unread() <= 4096) return Next::wait;
+                            refuse(c, bad_request("a chunk-size or trailer line is too long").reply);
+                            return Next::wait;
+                        }
+                        std::string_view line = std::string_view(c.buf).substr(c.pos, nl - c.pos);
+                        c.pos = nl + 1;
+                        if (line.empty() || line.back() != '\r' ||
+                            line.substr(0, line.size() - 1).find('\r') != std::string_view::npos) {
+                            refuse(c, bad_request("a chunk line does not end with CRLF").reply);
+                            return Next::wait;
+                        }
+                        line.remove_suffix(1);
+                        if (c.chunk == Chunk::trailer) {
+                            if (line.empty()) {
+                                c.phase = Phase::head;
+                                return complete();
+                            }
+                            c.trailer_bytes += line.size();
+                            if (c.trailer_bytes > k_max_header_bytes) {
+                                refuse(c, error_reply(431, "Request Header Fields Too Large",
+                                                      "headers_too_large",
+                                                      "the request trailers are larger than the limit"));
+                                return Next::wait;
+                            }
+                            continue;
+                        }
+                        std::uint64_t size = 0;
+                        std::size_t digits = 0;
+                        const std::uint64_t room = m_t.max_body_bytes - c.body.size();
+                        bool too_large = false;
+                        for (;
+                             digits < line.size() && std::isxdigit(static_cast<unsigned char>(line[digits]));
+                             ++digits) {
+                            const char ch = line[digits];
+                            const unsigned v =
+                                static_cast<unsigned>(ch <= '9' ? ch - '0' : (ch | 0x20) - 'a' + 10);
+                            if (!too_large) size = size * 16 + v;
+                            too_large = too_large || size > room;  // also keeps `size` from overflowing
+                        }
+                        std::string_view ext = trim_ows(line.substr(digits));
+                        if (digits == 0 || (!ext.empty() && ext.front() != ';')) {
+                            refuse(c, bad_request("a chunk size is not a hexadecimal number").reply);
+                            return Next::wait;
+                        }
+                        if (too_large) {
+                            refuse(c, too_large_reply(m_t.max_body_bytes));
+                            return Next::wait;
+                        }
+                        if (size == 0) {
+                            c.chunk = Chunk::trailer;
+                            continue;
+                        }
+                        if (!reserve(size)) return budget_exhausted();
+                        c.remaining = size;
+                        c.chunk = Chunk::data;
+                        continue;
+                    }
+                    case Chunk::data: {
+                        const std::size_t take =
+                            static_cast<std::size_t>(std::min<std::uint64_t>(c.remaining, c.unread()));
+                        c.body.append(c.buf, c.pos, take);
+                        c.pos += take;
+                        c.remaining -= take;
+                        c.compact();
+                        if (c.remaining > 0) return Next::wait;
+                        c.chunk = Chunk::data_end;
+                        continue;
+                    }
+                    case Chunk::data_end:
+                        if (c.unread() < 2) return Next::wait;
+                        if (c.buf.compare(c.pos, 2, "\r\n") != 0) {
+                            refuse(c, bad_request("chunk data is not followed by CRLF").reply);
+                            return Next::wait;
+                        }
+                        c.pos += 2;
+                        c.chunk = Chunk::size_line;
+                        continue;
+                }
+        }
+    }
+}
+
 void GuardedHttpServer::serve_one(std::unique_ptr<Conn> c) {
     ConnStream strm(*c, m_t);
     RequestState state;
@@ -275,7 +603,6 @@ void GuardedHttpServer::serve_one(std::unique_ptr<Conn> c) {
     bool ok = false;
     try {
         ok = process_request(strm, close_connection, closed, [&](httplib::Request& req) {
-            strm.start_body();
             current = &req;
             std::lock_guard lock(m_states_mutex);
             m_states[current] = &state;
@@ -288,24 +615,21 @@ void GuardedHttpServer::serve_one(std::unique_ptr<Conn> c) {
         m_states.erase(current);
     }
     ++c->served;
-    if (!ok || closed || close_connection || state.close_after || m_stopping) {
-        if (state.close_after) {
-            // The body of the refused request may still be arriving: stop sending, give the
-            // client a moment to read the reply, then close (closing with unread data resets the
-            // connection, and the client could lose the reply).
-            ::shutdown(c->fd, SHUT_WR);
-            const auto until = after(1.0);
-            char sink[4096];
-            std::size_t drained = 0;
-            while (drained < (1u << 20) && wait_for(c->fd, POLLIN, ms_until(until))) {
-                const ssize_t n = ::recv(c->fd, sink, sizeof sink, 0);
-                if (n < 0 && (errno == EAGAIN || errno == EINTR)) continue;
-                if (n <= 0) break;
-                drained += static_cast<std::size_t>(n);
-            }
-        }
-        return;  // ~Conn closes
+    c->request.clear();
+    c->request.shrink_to_fit();
+    if ((state.close_after || c->close_after_request) && !m_stopping) {
+        // The body of the refused request may still be arriving: the poller discards it for a
+        // moment before closing (refuse), so the client can read the reply.
+        ::shutdown(c->fd, SHUT_WR);
+        c->buf.clear();
+        c->pos = 0;
+        c->phase = Conn::Phase::draining;
+        c->deadline = after(1.0);
+        add_waiting(std::move(c));
+        return;
     }
+    if (!ok || closed || close_connection || m_stopping) return;  // ~Conn closes
+    c->phase = Conn::Phase::head;
     c->got_bytes = c->unread() > 0;
     c->deadline = after(c->got_bytes ? m_t.header_s : m_t.idle_s);
     add_waiting(std::move(c));
@@ -313,13 +637,19 @@ void GuardedHttpServer::serve_one(std::unique_ptr<Conn> c) {
 
 void GuardedHttpServer::poll_loop() {
     std::unordered_map<int, std::unique_ptr<Conn>> conns;
+    const auto release = [&](Conn& c) {
+        m_buffered -= c.reserved;
+        c.reserved = 0;
+    };
     const auto dispatch = [&](std::unique_ptr<Conn> c) {
+        release(*c);
         --m_waiting;
         Conn* raw = c.release();
         m_pool->enqueue([this, raw] { serve_one(std::unique_ptr<Conn>(raw)); });
     };
     const auto drop = [&](int fd) {
         ::epoll_ctl(m_epoll, EPOLL_CTL_DEL, fd, nullptr);
+        release(*conns[fd]);
         conns.erase(fd);
         --m_waiting;
     };
@@ -331,14 +661,17 @@ void GuardedHttpServer::poll_loop() {
             fresh.swap(m_incoming);
         }
         for (auto& c : fresh) {
-            if (c->headers_complete()) {  // a pipelined request already received
+            // A pipelined request may have been received already.
+            const Next next = c->unread() > 0 ? advance(*c) : Next::wait;
+            if (next == Next::dispatch) {
                 dispatch(std::move(c));
                 continue;
             }
             epoll_event ev{};
             ev.events = EPOLLIN | EPOLLRDHUP;
             ev.data.fd = c->fd;
-            if (::epoll_ctl(m_epoll, EPOLL_CTL_ADD, c->fd, &ev) != 0) {
+            if (next == Next::close || ::epoll_ctl(m_epoll, EPOLL_CTL_ADD, c->fd, &ev) != 0) {
+                release(*c);
                 --m_waiting;
                 continue;  // ~Conn closes
             }
@@ -359,34 +692,33 @@ void GuardedHttpServer::poll_loop() {
             const auto it = conns.find(fd);
             if (it == conns.end()) continue;
             Conn& c = *it->second;
-            bool gone = false;
-            for (;;) {
-                char chunk[8192];
+            Next outcome = Next::wait;
+            // At most this much per wake-up, so one fast sender does not hold up the others.
+            std::size_t budget = 256 * 1024;
+            while (outcome == Next::wait && budget > 0) {
+                char chunk[16384];
                 const ssize_t r = ::recv(fd, chunk, sizeof chunk, 0);
                 if (r > 0) {
-                    if (!c.got_bytes) {  // a new request begins: its headers have header_s
+                    if (!c.got_bytes && c.phase == Conn::Phase::head) {
+                        // A new request begins: its headers have header_s.
                         c.got_bytes = true;
                         c.deadline = after(m_t.header_s);
                     }
                     c.buf.append(chunk, static_cast<std::size_t>(r));
-                    if (c.unread() > k_max_header_bytes) break;
+                    budget -= std::min(budget, static_cast<std::size_t>(r));
+                    outcome = advance(c);
                     continue;
                 }
                 if (r < 0 && errno == EINTR) continue;
                 if (r < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
-                gone = true;  // closed by the client, or an error
-                break;
+                outcome = Next::close;  // closed by the client, or an error
             }
-            if (c.headers_complete()) {
+            if (outcome == Next::dispatch) {
                 ::epoll_ctl(m_epoll, EPOLL_CTL_DEL, fd, nullptr);
                 auto owned = std::move(it->second);
                 conns.erase(it);
                 dispatch(std::move(owned));
-            } else if (c.unread() > k_max_header_bytes) {
-                send_now(fd, error_reply(431, "Request Header Fields Too Large", "headers_too_large",
-                                         "the request headers are larger than the limit"));
-                drop(fd);
-            } else if (gone) {
+            } else if (outcome == Next::close) {
                 drop(fd);
             }
         }
@@ -395,14 +727,20 @@ void GuardedHttpServer::poll_loop() {
         for (const auto& [fd, c] : conns)
             if (c->deadline <= now) expired.push_back(fd);
         for (const int fd : expired) {
-            if (conns[fd]->got_bytes)
+            Conn& c = *conns[fd];
+            if (c.phase == Conn::Phase::length_body || c.phase == Conn::Phase::chunked_body) {
+                refuse(c, error_reply(408, "Request Timeout", "request_timeout",
+                                      "the request body did not arrive in time (agad --body-timeout-s)"));
+                continue;
+            }
+            if (c.phase == Conn::Phase::head && c.got_bytes)
                 send_now(fd, error_reply(408, "Request Timeout", "request_timeout",
                                          "the request headers did not arrive in time"));
             drop(fd);
         }
     }
     for (auto& [fd, c] : conns) {
-        (void)c;
+        release(*c);
         --m_waiting;
     }
     conns.clear();

@@ -1,16 +1,20 @@
 #pragma once
-// An httplib::Server whose connections wait for their request headers without holding an HTTP
-// thread.
+// An httplib::Server whose connections wait for their request, headers and body, without holding
+// an HTTP thread, and whose requests are framed strictly before cpp-httplib sees them.
 //
 // cpp-httplib 0.11 (Debian's) gives each accepted connection a pool thread for its whole life:
-// the thread reads the headers, runs the handler and waits for the next keep-alive request. Its
-// read timeout applies to each recv(), so a client sending one header line every 20 s holds a
-// thread for ever, and eight of them (the default pool) took /v1/health down. Here one poller
-// thread (epoll) collects the bytes of every connection until its headers are complete, then
-// hands it to the pool for exactly one request (httplib's own process_request, so routing,
-// parsing and responses are unchanged) and takes it back afterwards. A connection whose headers
-// do not arrive within `header_timeout_s` gets 408 and is closed; an idle keep-alive connection
-// is closed after `idle_timeout_s`; a body must arrive within `body_timeout_s` of its headers.
+// the thread reads the headers and the body, runs the handler and waits for the next keep-alive
+// request. Its read timeout applies to each recv(), so a client sending one byte every few
+// seconds holds a thread for ever, and eight of them (the default pool) took /v1/health down; it
+// also reads a chunked body without any limit and frames requests leniently. Here one poller
+// thread (epoll) receives every connection's request: the head, then the body, counted against
+// `max_body_bytes` as it arrives, chunked or not, and framed per RFC 9112 section 6 (anything
+// ambiguous is refused and the connection closed). A complete request is handed to the pool as
+// a plain Content-Length request from memory (httplib's own process_request, so routing,
+// parsing and responses are unchanged), and the connection comes back to the poller afterwards.
+// A connection whose headers do not arrive within `header_s` of its first byte, or whose body
+// does not arrive within `body_s` of its headers, gets 408 and is closed; an idle keep-alive
+// connection is closed after `idle_s`.
 #include <httplib.h>
 
 #include <atomic>
@@ -27,12 +31,15 @@
 namespace aga::server {
 
 struct HttpTimeouts {
-    double header_s = 10.0;              // first byte to the end of the headers
-    double body_s = 60.0;                // end of the headers to the end of the body
-    double idle_s = 5.0;                 // keep-alive wait for the next request
-    double read_s = 10.0;                // any single read or write
-    unsigned threads = 8;                // requests handled at once
-    std::size_t max_connections = 1000;  // open connections waiting for headers; beyond: closed
+    double header_s = 10.0;                // first byte to the end of the headers
+    double body_s = 60.0;                  // end of the headers to the end of the body
+    double idle_s = 5.0;                   // keep-alive wait for the next request
+    double read_s = 10.0;                  // any single read or write
+    unsigned threads = 8;                  // requests handled at once
+    std::size_t max_connections = 1000;    // open connections waiting for a request; beyond: 503
+    std::size_t max_body_bytes = 1 << 20;  // one request's body (decoded, when chunked); beyond: 413
+    // Bodies being received by all connections together; beyond: 503 with Retry-After.
+    std::size_t body_buffer_bytes = std::size_t{64} << 20;
 };
 
 // What the callbacks of one request share. cpp-httplib hands its pre-routing handler, handler and
@@ -63,7 +70,7 @@ public:
     // e.g. after a 413 whose body was never read.
     void close_after_response(const httplib::Request& req) const;
 
-    // Connections waiting for headers or a keep-alive request (for tests and metrics).
+    // Connections waiting for a request (or the next keep-alive one), for tests and metrics.
     std::size_t waiting() const;
 
     struct Conn;
@@ -74,6 +81,9 @@ private:
     void add_waiting(std::unique_ptr<Conn> c);
     void serve_one(std::unique_ptr<Conn> c);
     void wake();
+    enum class Next { wait, dispatch, close };
+    Next advance(Conn& c);                           // the poller's framing of the received bytes
+    void refuse(Conn& c, const std::string& reply);  // answer, stop reading requests, close soon
 
     HttpTimeouts m_t;
     int m_epoll = -1;
@@ -84,6 +94,7 @@ private:
     mutable std::mutex m_states_mutex;
     std::unordered_map<const httplib::Request*, RequestState*> m_states;  // guarded by m_states_mutex
     std::atomic<std::size_t> m_waiting{0};
+    std::size_t m_buffered = 0;  // body bytes the poller holds for all connections (poller only)
     std::unique_ptr<httplib::ThreadPool> m_pool;
     std::thread m_poller;
 };

@@ -46,7 +46,10 @@ Service::Impl::Impl(ServerConfig c)
                         .body_s = config.body_timeout_s,
                         .idle_s = config.idle_timeout_s,
                         .read_s = config.read_timeout_s,
-                        .threads = config.http_threads}) {
+                        .threads = config.http_threads,
+                        .max_body_bytes = config.max_body_bytes,
+                        // Room for two bodies of the largest size, and for many small ones.
+                        .body_buffer_bytes = std::max(std::size_t{64} << 20, 2 * config.max_body_bytes)}) {
     const auto [requeued, failed] = store.recover(config.max_attempts);
     log_event("store.opened", {{"db", redacted_db(config.db_path)},
                                {"store", store.kind()},

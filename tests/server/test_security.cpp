@@ -11,8 +11,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -489,6 +491,224 @@ TEST_F(Security, KeepAliveAndPipelinedRequestsStillWork) {
         ASSERT_TRUE(r);
         EXPECT_EQ(r->status, 200);
     }
+}
+
+namespace {
+
+// Everything the daemon sends until it closes the connection (or `seconds` pass); `closed` says
+// whether it closed.
+std::string receive_until_closed(const RawSocket& s, double seconds, bool& closed) {
+    std::string out;
+    closed = false;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+        pollfd p{s.fd, POLLIN, 0};
+        if (::poll(&p, 1, 50) <= 0) continue;
+        char buf[4096];
+        const ssize_t n = ::recv(s.fd, buf, sizeof buf, 0);
+        if (n <= 0) {
+            closed = true;
+            break;
+        }
+        out.append(buf, static_cast<std::size_t>(n));
+    }
+    return out;
+}
+
+std::size_t count_of(const std::string& text, const std::string& what) {
+    std::size_t n = 0;
+    for (auto at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+    return n;
+}
+
+std::string chunked(const std::string& body) {
+    char size[32];
+    std::snprintf(size, sizeof size, "%zx\r\n", body.size());
+    return size + body + "\r\n0\r\n\r\n";
+}
+
+const std::string k_chunked_head =
+    "POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nTransfer-Encoding: "
+    "chunked\r\n\r\n";
+
+}  // namespace
+
+TEST_F(Security, ChunkedBodiesWithinTheLimitAreAccepted) {
+    start();
+    RawSocket s(agad->port());
+    ASSERT_TRUE(s.send_text(k_chunked_head + chunked(simulate_job().dump()) +
+                            "GET /v1/health HTTP/1.1\r\nHost: x\r\n\r\n"));
+    bool closed = false;
+    std::string all;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (std::chrono::steady_clock::now() < until && all.find("auth_required") == std::string::npos)
+        all += receive_until_closed(s, 0.2, closed);
+    EXPECT_EQ(all.rfind("HTTP/1.1 202", 0), 0u) << all;  // the job, then health on the same connection
+    EXPECT_NE(all.find("auth_required"), std::string::npos) << all;
+    // Several chunks, an extension, a last chunk with leading zeros and a trailer: the job decoded.
+    const std::string job = simulate_job().dump();
+    char sizes[64];
+    std::snprintf(sizes, sizeof sizes, "5;ext=1\r\n%s\r\n%zX\r\n", job.substr(0, 5).c_str(), job.size() - 5);
+    RawSocket t(agad->port());
+    ASSERT_TRUE(t.send_text(k_chunked_head + sizes + job.substr(5) + "\r\n000\r\nX-Trailer: 1\r\n\r\n"));
+    EXPECT_EQ(t.receive(5).rfind("HTTP/1.1 202", 0), 0u);
+    // Expect: 100-continue gets its interim answer before the body is sent.
+    RawSocket u(agad->port());
+    ASSERT_TRUE(
+        u.send_text("POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nExpect: "
+                    "100-continue\r\nContent-Length: " +
+                    std::to_string(job.size()) + "\r\n\r\n"));
+    EXPECT_EQ(u.receive(1).rfind("HTTP/1.1 100 Continue\r\n\r\n", 0), 0u);
+    ASSERT_TRUE(u.send_text(job));
+    EXPECT_EQ(u.receive(5).rfind("HTTP/1.1 202", 0), 0u);
+}
+
+TEST_F(Security, ChunkedBodiesCountAgainstTheLimitBeforeTheyAreBuffered) {
+    // Four clients each stream a 40 MB chunked array: each is refused with 413 once 1 MB (the
+    // limit) has been decoded, before 2 MB of it was sent, and the daemon neither grows nor falls.
+    start();
+    const long rss_before = agad->rss_bytes();
+    std::vector<std::size_t> sent(4, 0);
+    std::vector<std::string> replies(4);
+    std::vector<std::thread> clients;
+    for (std::size_t i = 0; i < sent.size(); ++i)
+        clients.emplace_back([&, i] {
+            RawSocket s(agad->port());
+            const int small = 64 * 1024;  // little in the socket buffers: `sent` is close to what agad read
+            ::setsockopt(s.fd, SOL_SOCKET, SO_SNDBUF, &small, sizeof small);
+            if (!s.send_text(k_chunked_head)) return;
+            std::string piece = "[";
+            while (piece.size() < 64000) piece += "1,";
+            char size[32];
+            std::snprintf(size, sizeof size, "%zx\r\n", piece.size());
+            const std::string chunk = size + piece + "\r\n";
+            while (sent[i] < 40'000'000) {
+                pollfd p{s.fd, POLLIN, 0};
+                if (::poll(&p, 1, 5) > 0) break;  // the answer came
+                if (!s.send_text(chunk)) break;
+                sent[i] += piece.size();
+            }
+            replies[i] = s.receive(5);
+        });
+    for (auto& c : clients) c.join();
+    for (std::size_t i = 0; i < sent.size(); ++i) {
+        EXPECT_EQ(replies[i].rfind("HTTP/1.1 413", 0), 0u) << replies[i];
+        EXPECT_NE(replies[i].find("--max-body-bytes"), std::string::npos) << replies[i];
+        EXPECT_LT(sent[i], 2'000'000u);
+    }
+    EXPECT_EQ(agad->get("/v1/health").status, 200);
+    EXPECT_LT(agad->rss_bytes() - rss_before, 50L << 20);
+    EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
+
+    // A chunk that declares more than the limit is refused at its size line, nothing else sent.
+    RawSocket s(agad->port());
+    const auto t0 = std::chrono::steady_clock::now();
+    ASSERT_TRUE(s.send_text(k_chunked_head + "10000000\r\n"));
+    bool closed = false;
+    const std::string reply = receive_until_closed(s, 5, closed);
+    EXPECT_EQ(reply.rfind("HTTP/1.1 413", 0), 0u) << reply;
+    EXPECT_TRUE(closed);
+    EXPECT_LT(since(t0), 1.0);
+    // So is one whose size does not fit in 64 bits.
+    RawSocket t(agad->port());
+    ASSERT_TRUE(t.send_text(k_chunked_head + "1000000000000000000000001\r\n"));
+    EXPECT_EQ(receive_until_closed(t, 5, closed).rfind("HTTP/1.1 413", 0), 0u);
+}
+
+TEST_F(Security, AmbiguousFramingGetsOne400AndTheConnectionCloses) {
+    // RFC 9112 sections 6.1 and 6.3: a request whose body length a proxy could read otherwise is
+    // refused and the connection closed, so nothing after it (here a smuggled DELETE of a job, or
+    // a health request) is ever run as a request.
+    start();
+    const std::string id = agad->submit(simulate_job());
+    const std::string smuggled = "DELETE /v1/jobs/" + id + " HTTP/1.1\r\nHost: x\r\n\r\n";
+    const std::string post = "POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n";
+    const std::string job = simulate_job().dump();
+    const std::string len = "Content-Length: " + std::to_string(job.size()) + "\r\n";
+    struct Case {
+        const char* what;
+        std::string request;
+        int status;
+    };
+    const std::vector<Case> cases = {
+        {"Content-Length with Transfer-Encoding",
+         post + "Content-Length: 5\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n\r\n" + smuggled, 400},
+        {"Transfer-Encoding with Content-Length",
+         post + "Transfer-Encoding: chunked\r\n" + len + "\r\n" + chunked(job) + smuggled, 400},
+        {"two different Content-Length", post + len + "Content-Length: 3\r\n\r\n" + job + smuggled, 400},
+        {"the same Content-Length twice", post + len + len + "\r\n" + job + smuggled, 400},
+        {"a Content-Length list", post + "Content-Length: 2, 2\r\n\r\n{}" + smuggled, 400},
+        {"a signed Content-Length", post + "Content-Length: +2\r\n\r\n{}" + smuggled, 400},
+        {"chunked not last",
+         post + "Transfer-Encoding: chunked, identity\r\n" + "\r\n" + chunked(job) + smuggled, 400},
+        {"two Transfer-Encoding fields",
+         post + "Transfer-Encoding: chunked\r\nTransfer-Encoding: identity\r\n\r\n" + chunked(job) + smuggled,
+         400},
+        {"a coding before chunked",
+         post + "Transfer-Encoding: gzip, chunked\r\n\r\n" + chunked(job) + smuggled, 501},
+        {"a chunk size that is not hexadecimal", k_chunked_head + "zz\r\n" + smuggled, 400},
+        {"a negative chunk size", k_chunked_head + "-1\r\n" + smuggled, 400},
+        {"chunk data longer than its size", k_chunked_head + "2\r\n{}}\r\n0\r\n\r\n" + smuggled, 400},
+        {"a chunk size line with a bare LF", k_chunked_head + "2\n{}\r\n0\r\n\r\n" + smuggled, 400},
+        {"obsolete line folding", post + len + "X-Folded: a\r\n b\r\n\r\n" + job + smuggled, 400},
+        {"white space before the colon", post + "Content-Length : 2\r\n\r\n{}" + smuggled, 400},
+        {"a bare CR in a field", post + "X-A: a\rb\r\n" + len + "\r\n" + job + smuggled, 400},
+    };
+    for (const Case& c : cases) {
+        RawSocket s(agad->port());
+        ASSERT_TRUE(s.send_text(c.request)) << c.what;
+        bool closed = false;
+        const std::string reply = receive_until_closed(s, 5, closed);
+        EXPECT_EQ(reply.rfind("HTTP/1.1 " + std::to_string(c.status), 0), 0u) << c.what << ": " << reply;
+        EXPECT_EQ(count_of(reply, "HTTP/1.1 "), 1u) << c.what << ": " << reply;
+        EXPECT_TRUE(closed) << c.what;
+    }
+    // No smuggled DELETE ran, and none of the refused jobs was queued.
+    const Reply jobs = agad->get("/v1/jobs");
+    ASSERT_EQ(jobs.doc()["jobs"].size(), 1u) << jobs.body;
+    EXPECT_EQ(agad->get("/v1/jobs/" + id).status, 200);
+}
+
+TEST_F(Security, SlowBodyClientsDoNotBlockHealth) {
+    // Connections that send their headers and then a body one byte at a time wait in the poller
+    // like slow headers do, so neither 8 (the HTTP threads) nor 64 of them hold up /v1/health,
+    // and each is answered 408 once --body-timeout-s has passed.
+    start({"--workers", "1", "--http-threads", "8", "--body-timeout-s", "4"});
+    for (const int clients : {8, 64}) {
+        std::vector<std::unique_ptr<RawSocket>> slow;
+        for (int i = 0; i < clients; ++i) {
+            slow.push_back(std::make_unique<RawSocket>(agad->port()));
+            ASSERT_GE(slow.back()->fd, 0);
+            ASSERT_TRUE(slow.back()->send_text(
+                "POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                "Content-Length: 1000\r\n\r\n{"));
+        }
+        httplib::Client health("127.0.0.1", agad->port());
+        health.set_keep_alive(true);
+        std::vector<double> seconds;
+        for (int round = 0; round < 10; ++round) {
+            for (auto& s : slow) s->send_text(" ");
+            const auto t0 = std::chrono::steady_clock::now();
+            const auto r = health.Get("/v1/health");
+            seconds.push_back(since(t0));
+            ASSERT_TRUE(r) << clients;
+            EXPECT_EQ(r->status, 200);
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+        std::sort(seconds.begin(), seconds.end());
+        // The median, so one scheduling hiccup of this shared machine does not decide; the
+        // slowest, against any blocking (the threads were held for the whole body timeout).
+        EXPECT_LT(seconds[seconds.size() / 2], 0.1) << clients << " slow clients";
+        EXPECT_LT(seconds.back(), 1.0) << clients << " slow clients";
+        for (auto& s : slow) {
+            bool closed = false;
+            const std::string reply = receive_until_closed(*s, 10, closed);
+            EXPECT_EQ(reply.rfind("HTTP/1.1 408", 0), 0u) << reply;
+            EXPECT_NE(reply.find("--body-timeout-s"), std::string::npos) << reply;
+            EXPECT_TRUE(closed);
+        }
+    }
+    EXPECT_TRUE(agad->get("/v1/jobs").doc()["jobs"].empty());
 }
 
 TEST_F(Security, WaveriderModelsAreBuiltInTheWorkerNotTheHandler) {
