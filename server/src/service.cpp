@@ -1,6 +1,10 @@
+#include <cerrno>
 #include <charconv>
 #include <chrono>
+#include <climits>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <thread>
 #include <utility>
 
@@ -31,6 +35,37 @@ std::string redacted_db(const std::string& db) {
     const auto colon = db.find(':', scheme);
     if (at == std::string::npos || colon == std::string::npos || colon > at) return db;
     return db.substr(0, colon + 1) + "***" + db.substr(at);
+}
+
+DatabaseLock::DatabaseLock(const std::string& db_path) {
+    if (is_postgres_uri(db_path)) return;
+    // A constructor that throws runs no destructor: close what is open first.
+    const auto refuse = [this](const std::string& what) {
+        if (m_fd >= 0) ::close(m_fd);
+        if (m_db_fd >= 0) ::close(m_db_fd);
+        m_fd = m_db_fd = -1;
+        throw std::runtime_error(what);
+    };
+    const auto fail = [&](const std::string& what) { refuse(what + ": " + std::strerror(errno)); };
+    // The file's identity is its inode: flock(2) on it holds against every name of the file.
+    // SQLite locks with fcntl(2) byte ranges, which flock locks do not touch (Linux), and an empty
+    // file is a new database to it. This descriptor stays open until after the store is closed:
+    // closing a descriptor of the file would drop SQLite's own fcntl locks.
+    m_db_fd = ::open(db_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (m_db_fd < 0) fail("cannot open " + db_path);
+    char* resolved = ::realpath(db_path.c_str(), nullptr);
+    if (!resolved) fail("cannot resolve " + db_path);
+    const std::string real(resolved);
+    std::free(resolved);
+    const std::string named = real == db_path ? real : real + " (named " + db_path + ")";
+    const std::string lock_path = real + ".lock";
+    m_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (m_fd < 0) fail("cannot open " + lock_path);
+    if (::flock(m_fd, LOCK_EX | LOCK_NB) != 0)
+        refuse("another agad is using " + named + " (" + lock_path + " is locked)");
+    if (::flock(m_db_fd, LOCK_EX | LOCK_NB) != 0)
+        refuse("another agad is using " + named +
+               " (the database file is locked: it is open under another name, a hard link or another mount)");
 }
 
 Service::Impl::Impl(ServerConfig c)

@@ -48,30 +48,25 @@ std::optional<std::string> param(const httplib::Request& req, const char* key);
 int limit_param(const httplib::Request& req, int max);
 json optional_time(const std::optional<long long>& ms);
 
-// An exclusive lock on DB.lock for the daemon's lifetime: a second agad on the same database
-// would take the first one's running jobs for crashed ones and run them again. The kernel
-// drops the lock when the process dies, kill -9 included, so a restart is never blocked.
+// An exclusive lock for the daemon's lifetime on the database file itself and on DB.lock beside
+// the file it names (every symbolic link resolved): a second agad on the same database, however
+// it names the file (a symbolic link, a hard link, another path), would take the first one's
+// running jobs for crashed ones and run them again. The kernel drops the locks when the process
+// dies, kill -9 included, so a restart is never blocked.
 class DatabaseLock {
 public:
-    // A PostgreSQL store is shared by design (leases keep hosts apart): no lock file then.
-    explicit DatabaseLock(const std::string& db_path) : m_path(db_path + ".lock") {
-        if (is_postgres_uri(db_path)) return;
-        m_fd = ::open(m_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-        if (m_fd < 0) throw std::runtime_error("cannot open " + m_path + ": " + std::strerror(errno));
-        if (::flock(m_fd, LOCK_EX | LOCK_NB) != 0) {
-            ::close(m_fd);
-            throw std::runtime_error("another agad is using " + db_path + " (" + m_path + " is locked)");
-        }
-    }
+    // A PostgreSQL store is shared by design (leases keep hosts apart): no lock then.
+    explicit DatabaseLock(const std::string& db_path);  // service.cpp
     ~DatabaseLock() {
         if (m_fd >= 0) ::close(m_fd);
+        if (m_db_fd >= 0) ::close(m_db_fd);
     }
     DatabaseLock(const DatabaseLock&) = delete;
     DatabaseLock& operator=(const DatabaseLock&) = delete;
 
 private:
-    std::string m_path;
-    int m_fd = -1;
+    int m_fd = -1;     // DB.lock
+    int m_db_fd = -1;  // the database file: open until the store has closed it (declared before it)
 };
 
 struct Service::Impl {

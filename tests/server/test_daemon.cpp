@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <set>
@@ -458,6 +459,26 @@ TEST_F(ServerHttp, SecondDaemonOnTheSameDatabaseIsRefused) {
     const auto fatal = second.log_events("fatal");
     ASSERT_EQ(fatal.size(), 1u) << second.log();
     EXPECT_NE(fatal[0]["message"].get<std::string>().find("another agad"), std::string::npos);
+    // However the file is named: a symbolic link to it, a path through a linked folder, a hard link.
+    namespace fs = std::filesystem;
+    fs::create_symlink(dir.file("aga.db"), dir.file("link.db"));
+    fs::create_directory(dir.file("real"));
+    fs::create_directory_symlink(dir.path(), dir.file("real/up"));
+    fs::create_hard_link(dir.file("aga.db"), dir.file("hard.db"));
+    for (const std::string name : {"link.db", "real/up/aga.db", "hard.db"}) {
+        Daemon other(dir.file(name), dir.file("other.log"), {"--workers", "1"});
+        EXPECT_FALSE(other.try_start(&why)) << name;
+        EXPECT_EQ(why, "agad exited during start-up") << name;
+        const auto refused = other.log_events("fatal");
+        ASSERT_EQ(refused.size(), 1u) << other.log();
+        const std::string message = refused[0]["message"].get<std::string>();
+        // Through symbolic links the resolved file is named; a hard link has no other name.
+        const std::string real = fs::canonical(dir.file(name == "hard.db" ? "hard.db" : "aga.db")).string();
+        EXPECT_NE(message.find("another agad is using " + real), std::string::npos)
+            << name << ": " << message;
+        EXPECT_NE(message.find(name), std::string::npos) << message;  // and says how it was named
+        fs::remove(dir.file("other.log"));
+    }
     // The first daemon's running job was left alone.
     const json j = agad->get("/v1/jobs/" + id).doc();
     EXPECT_EQ(j["status"], "running");
