@@ -7,7 +7,9 @@ info:
     them in SQLite, runs them on a worker pool and serves their results. Conventions (SI units
     with the unit in the key, epochs, frames) and every job type's keys are in docs/api.md; the
     daemon's semantics in docs/service.md.
-    With `agad --token`, every route but /v1/health needs `Authorization: Bearer TOKEN`.
+    With `agad --token` (or --token-file, or AGAD_TOKEN), every route but /v1/health needs
+    `Authorization: Bearer TOKEN`. Every response carries Content-Security-Policy,
+    X-Content-Type-Options: nosniff, X-Frame-Options: DENY and Referrer-Policy: no-referrer.
 servers:
   - url: http://127.0.0.1:8470
 security:

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <iomanip>
@@ -105,8 +106,15 @@ json validate_job(const json& job, const ValidationContext& ctx) {
     out["type"] = type;
     if (job.contains("name")) {
         if (!job["name"].is_string()) throw ValidationError("name", "'name' must be a string");
-        if (job["name"].get<std::string>().size() > 200)
-            throw ValidationError("name", "'name' is longer than 200 characters");
+        // Characters are Unicode code points: the parser has checked the UTF-8, so each code
+        // point is one byte that is not a continuation byte (10xxxxxx, RFC 3629 section 3).
+        const std::string& name = job["name"].get_ref<const std::string&>();
+        const auto characters = std::count_if(name.begin(), name.end(), [](char ch) {
+            return (static_cast<unsigned char>(ch) & 0xC0) != 0x80;
+        });
+        if (characters > 200)
+            throw ValidationError(
+                "name", "'name' is longer than 200 characters (" + std::to_string(characters) + ")");
         out["name"] = job["name"];
     }
     if (!job.contains("spec") || !job["spec"].is_object())

@@ -4,7 +4,10 @@
 
 #include <charconv>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <iostream>
+#include <iterator>
 #include <stdexcept>
 
 #include "aga/version.hpp"
@@ -37,6 +40,21 @@ double parse_real(const std::string& flag, const std::string& text, double lo, d
     return v;
 }
 
+// The token from a file (kept out of the command line, which every local user can read in
+// /proc/PID/cmdline): its content without one trailing newline (LF or CRLF), as `echo` writes it.
+std::string read_token_file(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw std::invalid_argument("--token-file: cannot read '" + path + "'");
+    std::string token((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (token.size() > 4096)
+        throw std::invalid_argument("--token-file: '" + path + "' is longer than 4096 bytes");
+    if (!token.empty() && token.back() == '\n') token.pop_back();
+    if (!token.empty() && token.back() == '\r') token.pop_back();
+    if (token.find_first_of("\r\n") != std::string::npos)
+        throw std::invalid_argument("--token-file: '" + path + "' holds more than one line");
+    return token;
+}
+
 }  // namespace
 
 std::string usage() {
@@ -47,6 +65,9 @@ std::string usage() {
   --workers N                   job worker threads (default: number of cores)
   --kernels PATH                meta-kernel or folder of SPICE kernels (optional)
   --token TOKEN                 require "Authorization: Bearer TOKEN" on every route but /v1/health
+                                (visible to every local user in ps: prefer one of the next two)
+  --token-file FILE             the token is FILE's content (one trailing newline dropped)
+                                AGAD_TOKEN in the environment: the token, when no flag gives one
   --max-body-bytes N            largest accepted request body (default 1048576) -> 413 beyond
   --max-queue N                 most jobs waiting (default 1000) -> 503 with Retry-After beyond
   --max-trajectory-points N     rows kept per trajectory (default 200000; decimated beyond)
@@ -79,6 +100,7 @@ std::string usage() {
 
 std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
     ServerConfig c;
+    bool token_flag = false;
     for (std::size_t i = 0; i < args.size(); ++i) {
         const std::string& a = args[i];
         if (a == "--help" || a == "-h") {
@@ -118,9 +140,11 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             c.workers = static_cast<unsigned>(parse_integer(flag, next(), 1, 1024));
         } else if (flag == "--kernels") {
             c.kernels_path = next();
-        } else if (flag == "--token") {
-            c.token = next();
-            if (c.token->empty()) throw std::invalid_argument("--token must not be empty");
+        } else if (flag == "--token" || flag == "--token-file") {
+            if (token_flag) throw std::invalid_argument("give only one of --token and --token-file");
+            token_flag = true;
+            c.token = flag == "--token" ? next() : read_token_file(next());
+            if (c.token->empty()) throw std::invalid_argument(flag + " must not be empty");
         } else if (flag == "--max-body-bytes") {
             c.max_body_bytes = static_cast<std::size_t>(parse_integer(flag, next(), 64, 1LL << 32));
         } else if (flag == "--max-queue") {
@@ -176,6 +200,9 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             throw std::invalid_argument("unknown argument '" + a + "' (see agad --help)");
         }
     }
+    // Unlike the command line, the environment is readable by the process's user only.
+    if (!token_flag)
+        if (const char* env = std::getenv("AGAD_TOKEN"); env && *env) c.token = std::string(env);
     // A lease renewed less than about three times per period lapses on one late heartbeat.
     if (c.heartbeat_ms * 3 > c.lease_ms)
         throw std::invalid_argument("--heartbeat-ms must be at most a third of --lease-ms (" +

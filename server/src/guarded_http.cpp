@@ -79,9 +79,10 @@ std::string error_reply(int status, const char* reason, const char* code, const 
                         const char* extra_header = "") {
     const std::string body =
         std::string(R"({"error":{"code":")") + code + R"(","message":")" + message + R"("}})";
-    return "HTTP/1.1 " + std::to_string(status) + " " + reason +
-           "\r\nContent-Type: application/json\r\nConnection: close\r\n" + extra_header +
-           "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
+    std::string reply = "HTTP/1.1 " + std::to_string(status) + " " + reason +
+                        "\r\nContent-Type: application/json\r\nConnection: close\r\n" + extra_header;
+    for (const auto& [name, value] : security_headers()) reply += name + ": " + value + "\r\n";
+    return reply + "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
 }
 
 }  // namespace
@@ -314,6 +315,7 @@ GuardedHttpServer::GuardedHttpServer(HttpTimeouts t) : m_t(t) {
     ::epoll_ctl(m_epoll, EPOLL_CTL_ADD, m_wake, &ev);
     // httplib's accept loop only hands sockets over (process_and_close_socket returns at once).
     new_task_queue = [] { return new httplib::ThreadPool(1); };
+    set_default_headers(security_headers());
     m_pool = std::make_unique<httplib::ThreadPool>(std::max(1u, m_t.threads));
     m_poller = std::thread([this] { poll_loop(); });
 }

@@ -30,6 +30,24 @@
 
 namespace aga::server {
 
+// Sent with every response, the poller's own refusals included. The viewer (web/) loads only
+// its own scripts and style sheet, draws with plotly.js (which sets inline styles on the SVG it
+// builds, and makes data: and blob: images when a plot is saved) and fetches this daemon's
+// routes; nothing may frame it (clickjacking), and no response is content-sniffed.
+inline const httplib::Headers& security_headers() {
+    static const httplib::Headers h = {
+        {"Content-Security-Policy",
+         "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: "
+         "blob:; "
+         "connect-src 'self'; object-src 'none'; base-uri 'none'; form-action 'self'; frame-ancestors "
+         "'none'"},
+        {"X-Content-Type-Options", "nosniff"},
+        {"X-Frame-Options", "DENY"},
+        {"Referrer-Policy", "no-referrer"},
+    };
+    return h;
+}
+
 struct HttpTimeouts {
     double header_s = 10.0;                // first byte to the end of the headers
     double body_s = 60.0;                  // end of the headers to the end of the body

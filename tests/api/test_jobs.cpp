@@ -147,6 +147,24 @@ TEST(Jobs, WaveriderVehicleFliesAndItsSpecValidatesAgain) {
     }
 }
 
+TEST(Jobs, NameLimitCountsCharactersNotBytes) {
+    json job = example("mars_9kms.json");
+    std::string name;
+    for (int i = 0; i < 200; ++i) name += "\xc3\xa9";  // 200 x U+00E9, 400 bytes
+    job["name"] = name;
+    EXPECT_EQ(aga::api::validate_job(job)["name"], name);
+    job["name"] = name + "e";
+    try {
+        aga::api::validate_job(job);
+        ADD_FAILURE() << "201 characters accepted";
+    } catch (const aga::api::ValidationError& e) {
+        EXPECT_EQ(e.field(), "name");
+        EXPECT_NE(std::string(e.what()).find("(201)"), std::string::npos) << e.what();
+    }
+    job["name"] = std::string(200, 'a') + "\xf0\x9f\x9a\x80";  // a 4-byte code point as the 201st
+    EXPECT_THROW(aga::api::validate_job(job), aga::api::ValidationError);
+}
+
 TEST(Jobs, MaxLdControlSpecValidatesAgain) {
     json job = example("mars_waverider.json");
     job["spec"]["control"]["angle_of_attack_deg"] = "max_ld";

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <set>
 #include <thread>
 
@@ -311,6 +312,67 @@ TEST_F(ServerHttp, TokenIsRequiredExceptForHealth) {
     EXPECT_EQ(agad->get("/v1/jobs").status, 200);
     const std::string id = agad->submit(sleep_job(0));
     EXPECT_EQ(agad->wait_finished(id)["status"], "succeeded");
+}
+
+TEST_F(ServerHttp, TokenFromAFileOrTheEnvironmentStaysOffTheCommandLine) {
+    const std::string token = "f1le-t0ken";
+    {
+        std::ofstream f(dir.file("token"));
+        f << token << "\n";  // as `echo` writes it: the newline is not part of the token
+    }
+    start({"--workers", "1", "--token-file", dir.file("token")});
+    expect_error(agad->get("/v1/jobs"), 401, "unauthorized");
+    EXPECT_EQ(agad->get("/v1/jobs", {{"Authorization", "Bearer " + token}}).status, 200);
+    std::ifstream cmdline("/proc/" + std::to_string(agad->pid()) + "/cmdline", std::ios::binary);
+    const std::string args((std::istreambuf_iterator<char>(cmdline)), std::istreambuf_iterator<char>());
+    EXPECT_NE(args.find("--token-file"), std::string::npos);
+    EXPECT_EQ(args.find(token), std::string::npos) << "the token is readable in ps";
+    agad.reset();
+
+    ::setenv("AGAD_TOKEN", "env-t0ken", 1);
+    start({"--workers", "1"});
+    expect_error(agad->get("/v1/jobs"), 401, "unauthorized");
+    EXPECT_EQ(agad->get("/v1/jobs", {{"Authorization", "Bearer env-t0ken"}}).status, 200);
+    EXPECT_TRUE(agad->get("/v1/health").doc()["auth_required"].get<bool>());
+    agad.reset();
+    // A flag gives the token over the environment.
+    start({"--workers", "1", "--token-file", dir.file("token")});
+    expect_error(agad->get("/v1/jobs", {{"Authorization", "Bearer env-t0ken"}}), 401, "unauthorized");
+    EXPECT_EQ(agad->get("/v1/jobs", {{"Authorization", "Bearer " + token}}).status, 200);
+    agad.reset();
+    ::unsetenv("AGAD_TOKEN");
+
+    // Two sources on the command line, an empty file or a missing one: agad does not start.
+    std::ofstream(dir.file("empty")) << "\n";
+    for (const std::vector<std::string>& bad :
+         {std::vector<std::string>{"--token", "a", "--token-file", dir.file("token")},
+          std::vector<std::string>{"--token-file", dir.file("empty")},
+          std::vector<std::string>{"--token-file", dir.file("missing")}}) {
+        Daemon d(dir.file("aga.db"), dir.file("bad.log"), bad);
+        EXPECT_FALSE(d.try_start()) << bad.back();
+        EXPECT_NE(d.log().find("token"), std::string::npos) << d.log();
+        std::remove(dir.file("bad.log").c_str());
+    }
+}
+
+TEST_F(ServerHttp, SecurityHeadersOnEveryResponse) {
+    start({"--workers", "1", "--token", "s3cret"});
+    const auto check = [](const Reply& r, const std::string& what) {
+        EXPECT_EQ(r.header("X-Content-Type-Options"), "nosniff") << what;
+        EXPECT_EQ(r.header("X-Frame-Options"), "DENY") << what;
+        const std::string csp = r.header("Content-Security-Policy");
+        EXPECT_NE(csp.find("default-src 'self'"), std::string::npos) << what << ": " << csp;
+        EXPECT_NE(csp.find("script-src 'self';"), std::string::npos) << what << ": " << csp;
+        EXPECT_NE(csp.find("frame-ancestors 'none'"), std::string::npos) << what << ": " << csp;
+    };
+    check(agad->get("/v1/health"), "health");
+    check(agad->get("/"), "the viewer page");
+    check(agad->get("/v1/jobs"), "a 401");
+    const httplib::Headers auth = {{"Authorization", "Bearer s3cret"}};
+    check(agad->get("/v1/nothing", auth), "a 404");
+    check(agad->post_json("/v1/jobs", sleep_job(0), auth), "a 202");
+    check(agad->get("/metrics", auth), "the metrics");
+    // The poller's own refusals: Security.AmbiguousFramingGetsOne400AndTheConnectionCloses.
 }
 
 TEST_F(ServerHttp, BadInputGetsErrorDocuments) {

@@ -662,6 +662,10 @@ TEST_F(Security, AmbiguousFramingGetsOne400AndTheConnectionCloses) {
         EXPECT_EQ(reply.rfind("HTTP/1.1 " + std::to_string(c.status), 0), 0u) << c.what << ": " << reply;
         EXPECT_EQ(count_of(reply, "HTTP/1.1 "), 1u) << c.what << ": " << reply;
         EXPECT_TRUE(closed) << c.what;
+        // With the headers of every response.
+        EXPECT_NE(reply.find("\r\nX-Content-Type-Options: nosniff\r\n"), std::string::npos) << reply;
+        EXPECT_NE(reply.find("\r\nX-Frame-Options: DENY\r\n"), std::string::npos) << reply;
+        EXPECT_NE(reply.find("frame-ancestors 'none'"), std::string::npos) << reply;
     }
     // No smuggled DELETE ran, and none of the refused jobs was queued.
     const Reply jobs = agad->get("/v1/jobs");
