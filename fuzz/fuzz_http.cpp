@@ -10,10 +10,10 @@
 // requests included. The client then half-closes the connection, so every request ends at once
 // (in an answer, or in the daemon closing) and none waits for a timeout.
 //
-// Findings, beyond crashes: any 5xx but 503 (the full queue and too many connections are the two
-// documented ones), no end of the answer within 20 s of time the daemon could use (a hang: see
-// UnstarvedClock), and a response carrying the contents of /etc/passwd (a file read through a
-// route: the viewer's static files, the examples).
+// Findings, beyond crashes: any 5xx but 503 (the full queue, too many connections and too many
+// bodies at once are the documented ones) and 501 (a transfer coding other than chunked), no end of the
+// answer within 20 s of time the daemon could use (a hang: see UnstarvedClock), and a response carrying the
+// contents of /etc/passwd (a file read through a route: the viewer's static files, the examples).
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -193,7 +193,7 @@ void check_answers(const std::string& answer) {
     while (pos < answer.size()) {
         if (answer.compare(pos, 9, "HTTP/1.1 ") != 0 || pos + 12 > answer.size()) return;
         const int status = std::atoi(answer.substr(pos + 9, 3).c_str());
-        if (status >= 500 && status != 503) finding("a 5xx answer", answer.substr(pos));
+        if (status >= 500 && status != 503 && status != 501) finding("a 5xx answer", answer.substr(pos));
         const std::size_t head_end = answer.find("\r\n\r\n", pos);
         if (head_end == std::string::npos) return;
         std::size_t length = 0;
