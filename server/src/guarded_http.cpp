@@ -412,6 +412,15 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
         c.body.shrink_to_fit();
         return Next::dispatch;
     };
+    // Moves what has arrived of the `remaining` body bytes into the body; true once all are in.
+    const auto take_body = [&] {
+        const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(c.remaining, c.unread()));
+        c.body.append(c.buf, c.pos, n);
+        c.pos += n;
+        c.remaining -= n;
+        c.compact();
+        return c.remaining == 0;
+    };
     // Reserves `n` more body bytes of the budget shared by all connections.
     const auto reserve = [&](std::uint64_t n) {
         if (m_buffered + n > m_t.body_buffer_bytes) return false;
@@ -493,17 +502,10 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
                 if (f.expect_continue) send_now(c.fd, "HTTP/1.1 100 Continue\r\n\r\n");
                 continue;
             }
-            case Phase::length_body: {
-                const std::size_t take =
-                    static_cast<std::size_t>(std::min<std::uint64_t>(c.remaining, c.unread()));
-                c.body.append(c.buf, c.pos, take);
-                c.pos += take;
-                c.remaining -= take;
-                c.compact();
-                if (c.remaining > 0) return Next::wait;
+            case Phase::length_body:
+                if (!take_body()) return Next::wait;
                 c.phase = Phase::head;
                 return complete();
-            }
             case Phase::chunked_body:
                 // RFC 9112 section 7.1: chunk-size [chunk-ext] CRLF chunk-data CRLF ... last-chunk
                 // trailer-section CRLF. Every size is checked against the limit before its data is
@@ -571,17 +573,10 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
                         c.chunk = Chunk::data;
                         continue;
                     }
-                    case Chunk::data: {
-                        const std::size_t take =
-                            static_cast<std::size_t>(std::min<std::uint64_t>(c.remaining, c.unread()));
-                        c.body.append(c.buf, c.pos, take);
-                        c.pos += take;
-                        c.remaining -= take;
-                        c.compact();
-                        if (c.remaining > 0) return Next::wait;
+                    case Chunk::data:
+                        if (!take_body()) return Next::wait;
                         c.chunk = Chunk::data_end;
                         continue;
-                    }
                     case Chunk::data_end:
                         if (c.unread() < 2) return Next::wait;
                         if (c.buf.compare(c.pos, 2, "\r\n") != 0) {
