@@ -7,7 +7,9 @@ info:
     them in SQLite, runs them on a worker pool and serves their results. Conventions (SI units
     with the unit in the key, epochs, frames) and every job type's keys are in docs/api.md; the
     daemon's semantics in docs/service.md.
-    With `agad --token`, every route but /v1/health needs `Authorization: Bearer TOKEN`.
+    With `agad --token` (or --token-file, or AGAD_TOKEN), every route but /v1/health needs
+    `Authorization: Bearer TOKEN`. Every response carries Content-Security-Policy,
+    X-Content-Type-Options: nosniff, X-Frame-Options: DENY and Referrer-Policy: no-referrer.
 servers:
   - url: http://127.0.0.1:8470
 security:
@@ -646,7 +648,7 @@ components:
             field: {type: string, description: 'dotted path of the offending key, e.g. spec.initial_state.velocity_mps'}
   responses:
     BadRequest:
-      description: 'malformed_json (also NaN, Infinity, overflowing numbers), invalid_job (with field), invalid_parameter, invalid_header'
+      description: 'malformed_json (also NaN, Infinity, overflowing numbers), invalid_job (with field), invalid_parameter, invalid_header; invalid_framing (an ambiguous body length per RFC 9112 section 6: Content-Length with Transfer-Encoding, repeated Content-Length, a malformed chunk; the connection is closed)'
       content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
     Unauthorized:
       description: unauthorized (missing or wrong bearer token)
@@ -660,7 +662,7 @@ components:
       description: not_finished, job_failed, job_cancelled, job_finished, idempotency_key_reused
       content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
     TooLarge:
-      description: payload_too_large (body over --max-body-bytes)
+      description: payload_too_large (body over --max-body-bytes, chunked or not; the connection is closed)
       content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
     QueueFull:
       description: queue_full (--max-queue jobs waiting)
