@@ -41,7 +41,7 @@ void usage(std::ostream& os) {
           "                                                 on stderr when it is a terminal (--progress: "
           "always)\n"
           "  aga validate JOB.json                          check a job, print it with defaults filled in\n"
-          "  aga types                                      list the job types\n"
+          "  aga types                                      list the job types with their descriptions\n"
           "  aga schema [TYPE]                              JSON Schema of a job type (no TYPE: the index)\n"
           "  aga [--kernels PATH]... state --target NAME|ID --observer NAME|ID --epoch EPOCH --frame "
           "J2000|ECLIPJ2000\n"
@@ -349,7 +349,19 @@ int main(int argc, char** argv) {
         return 0;
     }
     if (cmd == "types") {
-        for (const auto& n : aga::api::job_type_names()) std::cout << n << "\n";
+        // One line a type, "name  description", the names padded to one column; the task types of
+        // a fan-out are the daemon's, not a user's (docs/api.md).
+        std::vector<const aga::api::JobType*> shown;
+        std::size_t width = 0;
+        for (const auto& n : aga::api::job_type_names()) {
+            const aga::api::JobType* type = aga::api::find_job_type(n);
+            if (type == nullptr || type->internal) continue;
+            shown.push_back(type);
+            width = std::max(width, type->name.size());
+        }
+        for (const auto* type : shown)
+            std::cout << type->name << std::string(width - type->name.size() + 2, ' ') << type->description
+                      << "\n";
         return 0;
     }
     std::cerr << "aga: unknown command '" << cmd << "'\n";

@@ -51,17 +51,21 @@ const std::vector<JobType>& registry() {
             type.resolve_references = resolve_control_reference;
             return type;
         };
+        const auto task_of_a_fan_out = [](JobType type) {
+            type.internal = true;
+            return type;
+        };
         std::vector<JobType> t;
         t.push_back(flies_control(make_simulate_job()));
         t.push_back(flies_control(make_compare_job()));
         t.push_back(make_sleep_job());
         t.push_back(make_aerodb_job());
         t.push_back(flies_control(make_optimize_job()));
-        t.push_back(make_optimize_island_job());  // its tasks
+        t.push_back(task_of_a_fan_out(make_optimize_island_job()));
         t.push_back(flies_control(make_montecarlo_job()));
-        t.push_back(make_montecarlo_chunk_job());  // its tasks
+        t.push_back(task_of_a_fan_out(make_montecarlo_chunk_job()));
         t.push_back(flies_control(make_patch_job()));
-        t.push_back(make_patch_island_job());  // its tasks
+        t.push_back(task_of_a_fan_out(make_patch_island_job()));
         t.push_back(make_sweep_job());
         t.push_back(flies_control(make_corridor_job()));
         for (auto& type : t) type = with_run_errors(std::move(type));

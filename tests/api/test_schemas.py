@@ -185,8 +185,17 @@ def main():
         status, index = agad.request("GET", "/v1/schemas")
         check(status == 200, f"GET /v1/schemas: {status}")
         types = [s["type"] for s in index["schemas"]]
-        listed = subprocess.run([args.aga, "types"], capture_output=True, text=True, check=True).stdout.split()
-        check(sorted(types) == sorted(listed), f"/v1/schemas lists {types}, aga types {listed}")
+        # `aga types`: "name  description" per line, the types a user writes; the task types of a
+        # fan-out have schemas (agad validates them) but are left out (docs/api.md, "aga").
+        lines = subprocess.run([args.aga, "types"], capture_output=True, text=True, check=True).stdout.splitlines()
+        listed = dict(line.split(None, 1) for line in lines)
+        internal = {"optimize_island", "montecarlo_chunk", "patch_island"}
+        check(sorted(set(types) - internal) == sorted(listed),
+              f"/v1/schemas lists {types}, aga types {sorted(listed)} (without {sorted(internal)})")
+        for s in index["schemas"]:
+            if s["type"] in listed:
+                check(listed[s["type"]] == s["description"],
+                      f"aga types describes {s['type']} as {listed[s['type']]!r}, /v1/schemas as {s['description']!r}")
         validators = {}
         for t in types:
             status, schema = agad.request("GET", f"/v1/schemas/{t}")

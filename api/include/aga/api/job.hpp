@@ -199,6 +199,10 @@ struct JobDef {
 struct JobType {
     std::string name;
     std::string description;
+    // A task type of another job's fan-out (an optimize island, a Monte Carlo chunk, a patch
+    // island): valid as a job document, but not one a user writes, so `aga types` leaves it out
+    // (docs/api.md, "aga"). Set in the registry's table.
+    bool internal = false;
     std::function<ParsedSpec(const json& spec, const ValidationContext& ctx)> read;
     std::function<void(const ParsedSpec& spec, const ValidationContext& ctx)> check;  // may be empty
     std::function<JobOutput(const ParsedSpec& spec, const JobContext& ctx)> run;
