@@ -8,10 +8,14 @@
   command line") are one set.
 - `aga types`: the names it prints are the types docs/api.md's "The job document" lists (no task
   type of a fan-out), each with a description, and README.md's job table has the same rows.
+- The key tables of docs/api.md's `initial_state`, `vehicle`, `heating` and `integrator` sections
+  list exactly the keys of those objects in `aga schema simulate` (generated from the readers),
+  and a range written as an interval ([a, b], (a, b], > a, ≥ a) is the schema's.
 
-A flag added to a parser without documentation, or documented without existing, fails here.
+A flag or key added to a reader without documentation, or documented without existing, fails here.
 """
 import argparse
+import json
 import os
 import re
 import subprocess
@@ -42,6 +46,27 @@ def table_flags(text):
 
 def flags_in(text):
     return set(re.findall(r"(?<![\w-])(--[a-z][a-z0-9-]*)", text))
+
+
+BOUNDS = ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum")
+NUMBER = r"[−-]?[0-9][0-9.]*(?:e[+−-]?[0-9]+)?"
+
+
+def number(text):
+    return float(text.replace("−", "-"))
+
+
+def interval(cell):
+    """The JSON Schema bounds of a range cell that starts with an interval, else None."""
+    m = re.match(r"([\[(])(%s), (%s)([\])])(?:$|;| )" % (NUMBER, NUMBER), cell)
+    if m:
+        lo, hi = number(m.group(2)), number(m.group(3))
+        return {("minimum" if m.group(1) == "[" else "exclusiveMinimum"): lo,
+                ("maximum" if m.group(4) == "]" else "exclusiveMaximum"): hi}
+    m = re.match(r"(>|≥) (%s)(?:$|;| )" % NUMBER, cell)
+    if m:
+        return {("exclusiveMinimum" if m.group(1) == ">" else "minimum"): number(m.group(2))}
+    return None
 
 
 def run(*args):
@@ -116,6 +141,31 @@ def main():
     readme_jobs = section(readme, "## Jobs")
     readme_types = {m.group(1) for m in re.finditer(r"^\| `([a-z_]+)` \|", readme_jobs, re.M)}
     check(set(listed) == readme_types, f"aga types lists {sorted(listed)}, README.md's table {sorted(readme_types)}")
+
+    # Spec keys and ranges.
+    schema = json.loads(run(args.aga, "schema", "simulate").stdout)["properties"]["spec"]["properties"]
+    for name in ("initial_state", "vehicle", "heating", "integrator"):
+        text = section(api, f"### `{name}`")
+        table = re.search(r"^\| key \|.*\n\|[- |]+\n((?:\|.*\n)+)", text, re.M)
+        check(table is not None, f"docs/api.md: no key table under `{name}`")
+        if table is None:
+            continue
+        properties = schema[name]["properties"]
+        documented = set()
+        for row in table.group(1).splitlines():
+            cells = [c.strip() for c in row.strip().strip("|").split("|")]
+            keys = re.findall(r"`([a-z0-9_]+)`", cells[0])
+            documented.update(keys)
+            expected = interval(cells[-1])
+            for key in keys:
+                if expected is None or key not in properties:
+                    continue
+                got = {b: properties[key][b] for b in BOUNDS if b in properties[key]}
+                check(got == expected, f"docs/api.md {name}.{key}: {cells[-1].split(';')[0]!r} is {expected}, "
+                                       f"the reader's range {got}")
+        check(documented == set(properties),
+              f"docs/api.md's {name} table: undocumented {sorted(set(properties) - documented)}, "
+              f"not in the reader {sorted(documented - set(properties))}")
 
     print(f"{len(failures)} failed" if failures else "the documentation agrees with agad and aga")
     return 1 if failures else 0
