@@ -43,9 +43,21 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 # The PostgreSQL job store (several agad hosts on one database): Debian's libpq-dev.
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
-# Warnings for our own targets only.
+# Warnings for our own targets only (third-party headers are system headers: /usr/include, and
+# Eigen through its imported target's -isystem). AGA_WERROR makes them errors; scripts/test.sh
+# (CI) turns it on for its Release build.
+option(AGA_WERROR "Treat compiler warnings in the project's own targets as errors" OFF)
 add_library(aga_warnings INTERFACE)
 target_compile_options(aga_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # GCC 12 reports -Wrestrict inside libstdc++'s std::string (a memcpy of 2^63 bytes) for
+  # `"literal" + std::string&&` once inlined at -O2/-O3: a false positive, a GCC 12 regression (GCC
+  # bugzilla 105329), at dozens of message concatenations; clang does not report it.
+  target_compile_options(aga_warnings INTERFACE -Wno-restrict)
+endif()
+if(AGA_WERROR)
+  target_compile_options(aga_warnings INTERFACE -Werror)
+endif()
 
 configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/aga/version.hpp @ONLY)
 

@@ -82,9 +82,10 @@ TEST(Corridor, BoundariesMatchABruteForceScanWithTheirCauses) {
             << bs[i].dump();
         EXPECT_EQ(bs[i]["cause"], brute.changes[i].second) << bs[i].dump();
         causes.insert(bs[i]["cause"].get<std::string>());
-        if (i)
+        if (i) {
             EXPECT_LT(bs[i]["flight_path_angle_deg"].get<double>(),
                       bs[i - 1]["flight_path_angle_deg"].get<double>());
+        }
     }
     EXPECT_EQ(causes, (std::set<std::string>{"q", "heat_load", "capture", "g"}));
     // The band inside every limit: from the shallow bound to the first limit crossed (q here).

@@ -48,8 +48,9 @@ void expect_samples_of_the_pass(const SimulationSettings& s, const SimulationRes
     for (std::size_t i = 1; i < r.samples.size(); ++i) {
         EXPECT_LT(r.samples[i - 1].time_s, r.samples[i].time_s) << i;
         // Every sample but the last is on an output instant, k times the interval.
-        if (i + 1 < r.samples.size())
+        if (i + 1 < r.samples.size()) {
             EXPECT_EQ(r.samples[i].time_s, static_cast<double>(i) * s.integrator.output_interval_s) << i;
+        }
     }
     const double instants = std::ceil(r.summary.duration_s / s.integrator.output_interval_s);
     EXPECT_EQ(static_cast<double>(r.samples.size()), instants + 1.0);

@@ -368,16 +368,21 @@ TEST_P(StoreConformance, ListAndResultsFilters) {
     EXPECT_DOUBLE_EQ(rows[0].columns["max_g_load"].get<double>(), 3.0);
     EXPECT_EQ(rows[0].summary["ga"]["v_inf_out_mps"], 1.0);
 
-    rows = s.results({std::nullopt, std::string("mars"), std::nullopt, std::nullopt, 100});
+    ResultFilter by_body;  // case-insensitive
+    by_body.body = "mars";
+    rows = s.results(by_body);
     ASSERT_EQ(rows.size(), 1u);
     EXPECT_EQ(rows[0].job_id, p);
     EXPECT_DOUBLE_EQ(rows[0].columns["delta_speed_aga_mps"].get<double>(), 1000.0);
     EXPECT_DOUBLE_EQ(rows[0].columns["speed_after_aga_mps"].get<double>(), 21000.0);
     EXPECT_FALSE(rows[0].columns.contains("speed_after_ga_mps"));
-    EXPECT_EQ(
-        s.results({std::string("compare"), std::nullopt, std::nullopt, std::string("impact"), 100}).size(),
-        1u);
-    EXPECT_TRUE(s.results({std::nullopt, std::nullopt, std::string("nobody"), std::nullopt, 100}).empty());
+    ResultFilter by_type_and_exit;
+    by_type_and_exit.type = "compare";
+    by_type_and_exit.exit_reason = "impact";
+    EXPECT_EQ(s.results(by_type_and_exit).size(), 1u);
+    ResultFilter by_name;
+    by_name.name = "nobody";
+    EXPECT_TRUE(s.results(by_name).empty());
 }
 
 TEST_P(StoreConformance, UpgradesAVersionOneDatabaseInPlace) {

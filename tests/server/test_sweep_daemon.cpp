@@ -111,7 +111,9 @@ TEST_F(SweepDaemon, CasesRunOnAllWorkersAndAFailingCaseIsARow) {
     ASSERT_EQ(rows.size(), 6u);
     for (std::size_t k = 0; k < 6; ++k) {
         EXPECT_EQ(rows[k][3], k % 2 ? "failed" : "succeeded");
-        if (k % 2) EXPECT_EQ(rows[k][4], "sleep job asked to fail");
+        if (k % 2) {
+            EXPECT_EQ(rows[k][4], "sleep job asked to fail");
+        }
     }
     const Reply failed = agad->get("/v1/jobs/" + id + "/cases/1/result");
     EXPECT_EQ(failed.status, 409);

@@ -14,9 +14,9 @@ struct Conic {
     double sma_m = 0.0;  // -mu / (2 energy)
     double periapsis_radius_m = 0.0;
     double inclination_rad = 0.0;
-    double raan_rad = 0.0;  // from +X toward +Y, in [0, 2 pi)
-    Vec3 angular_momentum;  // r x v
-    Vec3 eccentricity_vector;
+    double raan_rad = 0.0;                 // from +X toward +Y, in [0, 2 pi)
+    Vec3 angular_momentum = Vec3::Zero();  // r x v
+    Vec3 eccentricity_vector = Vec3::Zero();
     bool hyperbolic() const { return energy_j_kg > 0.0 && eccentricity > 1.0; }
 };
 
