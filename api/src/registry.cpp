@@ -109,7 +109,11 @@ std::vector<std::string> job_type_names() {
     return names;
 }
 
-ParsedJob parse_job(const json& job, const ValidationContext& ctx) {
+namespace {
+
+// The job document's own keys checked: its type, and {"type", "name"} as the normalised job has
+// them; the spec is the type's to read.
+const JobType& job_header(const json& job, json& out) {
     if (!job.is_object())
         throw ValidationError("", "a job must be a JSON object {\"type\", \"name\", \"spec\"}");
     for (auto it = job.begin(); it != job.end(); ++it) {
@@ -126,7 +130,6 @@ ParsedJob parse_job(const json& job, const ValidationContext& ctx) {
         for (const auto& n : job_type_names()) known += (known.empty() ? "" : ", ") + n;
         throw ValidationError("type", "unknown job type '" + type + "'; known types: " + known);
     }
-    json out = json::object();
     out["type"] = type;
     if (job.contains("name")) {
         if (!job["name"].is_string()) throw ValidationError("name", "'name' must be a string");
@@ -143,13 +146,28 @@ ParsedJob parse_job(const json& job, const ValidationContext& ctx) {
     }
     if (!job.contains("spec") || !job["spec"].is_object())
         throw ValidationError("spec", "missing 'spec' object");
+    return *jt;
+}
+
+}  // namespace
+
+ParsedJob parse_job(const json& job, const ValidationContext& ctx) {
     ParsedJob parsed;
-    parsed.type = jt;
-    parsed.spec = jt->read(job["spec"], ctx);
-    if (jt->check) jt->check(parsed.spec, ctx);
+    json out = json::object();
+    const JobType& jt = job_header(job, out);
+    parsed.type = &jt;
+    parsed.spec = jt.read(job["spec"], ctx);
+    if (jt.check) jt.check(parsed.spec, ctx);
     out["spec"] = parsed.spec.normalised();
     parsed.job = std::move(out);
     return parsed;
+}
+
+void check_job(const json& job, const ValidationContext& ctx) {
+    json out = json::object();
+    const JobType& jt = job_header(job, out);
+    const ParsedSpec spec = jt.read(job["spec"], ctx);
+    if (jt.check) jt.check(spec, ctx);
 }
 
 json validate_job(const json& job, const ValidationContext& ctx) { return parse_job(job, ctx).job; }

@@ -126,6 +126,33 @@ TEST(Corridor, NoFeasibleBandIsNullAndBadSpecsNameTheField) {
     EXPECT_EQ(field_of(bad), "spec.initial_state.velocity_mps");
 }
 
+// The scan's passes (coarse_count per V-infinity) are counted against --max-sweep-cases: 5,000
+// V-infinities of 2,000 passes each is 10^7 passes, a 400 before anything runs.
+TEST(Corridor, TheScanIsBoundedAsAProduct) {
+    json spec = mars_spec();
+    spec["corridor"] = {{"flight_path_angle_bounds_deg", {-14.0, -12.0}}, {"coarse_count", 2000}};
+    aga::api::ValidationContext small;
+    small.limits.max_sweep_cases = 1000;
+    try {
+        aga::api::validate_job({{"type", "corridor"}, {"spec", spec}}, small);
+        ADD_FAILURE() << "2,000 passes accepted under a limit of 1,000";
+    } catch (const aga::api::ValidationError& e) {
+        EXPECT_EQ(e.field(), "spec.corridor.coarse_count");
+        EXPECT_NE(std::string(e.what()).find("--max-sweep-cases"), std::string::npos) << e.what();
+    }
+    json chart = example_job("corridor_chart_mars.json");
+    json v = json::array();
+    for (int i = 0; i < 5000; ++i) v.push_back(5000.0 + i);
+    chart["spec"]["corridor"]["v_inf_mps"] = v;
+    chart["spec"]["corridor"]["coarse_count"] = 2000;
+    try {
+        aga::api::validate_job(chart);
+        ADD_FAILURE() << "10^7 passes accepted";
+    } catch (const aga::api::ValidationError& e) {
+        EXPECT_EQ(e.field(), "spec.corridor.v_inf_mps");
+    }
+}
+
 TEST(Corridor, APatchArrivalIsRetargetedByItsFlightPathAngle) {
     std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/patch_rosetta_mars_vinf.json");
     json spec = json::parse(in)["spec"];

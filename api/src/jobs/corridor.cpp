@@ -114,6 +114,12 @@ CorridorSpec read_corridor(const json& spec, const ValidationContext& vc) {
                    "sweep a corridor over initial_state.velocity_mps instead");
         c.v_inf = k.numbers("v_inf_mps", 1, Range::positive());
     }
+    // The scan is the work a spec asks for: coarse_count passes per V-infinity (the bisections
+    // add a few per boundary), counted against the same limit as a sweep's cases.
+    const double scans = static_cast<double>(std::max<std::size_t>(1, c.v_inf.size()));
+    check_limit(k, c.v_inf.empty() ? "coarse_count" : "v_inf_mps", scans * static_cast<double>(c.coarse),
+                static_cast<double>(vc.limits.max_sweep_cases),
+                "passes of the scan, coarse_count x the number of v_inf_mps; agad --max-sweep-cases");
     return c;
 }
 
@@ -121,8 +127,8 @@ CorridorSpec read_corridor(const json& spec, const ValidationContext& vc) {
 // fields.
 void check_ends(const CorridorSpec& c, const ValidationContext& vc) {
     for (double f : {c.lo, c.hi})
-        validate_job(case_job(c, f, c.v_inf.empty() ? std::nullopt : std::optional(c.v_inf.front())),
-                     vc.nested());
+        check_job(case_job(c, f, c.v_inf.empty() ? std::nullopt : std::optional(c.v_inf.front())),
+                  vc.nested());
 }
 
 Eval classify(const CorridorSpec& c, const json& result) {

@@ -307,7 +307,7 @@ Sweep read_sweep(const json& spec, const ValidationContext& vc) {
 void check_cases(const Sweep& s, const ValidationContext& vc) {
     for (std::size_t k = 0; k < s.cases; ++k) {
         try {
-            validate_job(case_job(s, k), vc.nested());
+            check_job(case_job(s, k), vc.nested());
         } catch (const ValidationError& e) {
             throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()),
                                   "case " + std::to_string(k) + " of " + std::to_string(s.cases) + " (" +

@@ -141,20 +141,29 @@ struct Warning {
 json warnings_json(const std::vector<Warning>& warnings);  // [{"code", "field", "message"}, ...]
 
 // A spec read by its job type: the type's own settings (a SimulateSpec, a sweep's axes, ...)
-// behind a handle, and the normalised document (defaults filled in) that the store keeps. Made
-// by JobType::read, taken by the same type's run, tasks and aggregate, so that a spec is read
-// once per run. Cheap to copy (the settings are shared, never modified).
+// behind a handle, with the type's normalised() (the document with defaults filled in that the
+// store keeps). Made by JobType::read, taken by the same type's run, tasks and aggregate, so
+// that a spec is read once per run. Cheap to copy (the settings are shared, never modified).
 class ParsedSpec {
 public:
+    template <class Spec>
+    using Normalise = std::function<json(const Spec&)>;
+
     ParsedSpec() = default;
     template <class Spec>
-    ParsedSpec(std::shared_ptr<const Spec> spec, json normalised, std::vector<Warning> warnings = {})
+    ParsedSpec(std::shared_ptr<const Spec> spec, std::shared_ptr<const Normalise<Spec>> normalise,
+               std::vector<Warning> warnings = {})
         : m_spec(std::move(spec)),
           m_tag(&tag<Spec>),
-          m_normalised(std::move(normalised)),
+          m_normaliser(std::move(normalise)),
+          m_normalise([](const void* f, const void* s) {
+              return (*static_cast<const Normalise<Spec>*>(f))(*static_cast<const Spec*>(s));
+          }),
           m_warnings(std::move(warnings)) {}
 
-    const json& normalised() const noexcept { return m_normalised; }
+    // The normalised document, written on each call (a caller that only checks a spec, such
+    // as a sweep's check of its cases, never pays for it).
+    json normalised() const { return m_normalise ? m_normalise(m_normaliser.get(), m_spec.get()) : json(); }
     // What the spec's input looks like it did not mean (JobDef::warnings).
     const std::vector<Warning>& warnings() const noexcept { return m_warnings; }
     // The settings, as the type that read them made them; asking for another type is a bug.
@@ -170,7 +179,8 @@ private:
     static constexpr char tag = 0;  // its address names the type
     std::shared_ptr<const void> m_spec;
     const char* m_tag = nullptr;
-    json m_normalised;
+    std::shared_ptr<const void> m_normaliser;  // the type's JobDef::normalised
+    json (*m_normalise)(const void* normaliser, const void* spec) = nullptr;
     std::vector<Warning> m_warnings;
 };
 
@@ -239,12 +249,12 @@ JobType erase_job(JobDef<Spec> d) {
     JobType t;
     t.name = std::move(d.name);
     t.description = std::move(d.description);
-    t.read = [read = std::move(d.read), normalised = std::move(d.normalised),
-              warnings = std::move(d.warnings)](const json& spec, const ValidationContext& ctx) {
+    auto normalised = std::make_shared<const ParsedSpec::Normalise<Spec>>(std::move(d.normalised));
+    t.read = [read = std::move(d.read), normalised, warnings = std::move(d.warnings)](
+                 const json& spec, const ValidationContext& ctx) {
         auto s = std::make_shared<const Spec>(read(spec, ctx));
-        json n = normalised(*s);
         std::vector<Warning> w = warnings ? warnings(*s) : std::vector<Warning>{};
-        return ParsedSpec(std::move(s), std::move(n), std::move(w));
+        return ParsedSpec(std::move(s), normalised, std::move(w));
     };
     if (d.check)
         t.check = [check = std::move(d.check)](const ParsedSpec& p, const ValidationContext& ctx) {
@@ -287,6 +297,9 @@ json validate_job(const json& job, const ValidationContext& ctx);
 // The same, keeping the settings read, for a caller that goes on to run the job or make its
 // tasks (one read of the spec).
 ParsedJob parse_job(const json& job, const ValidationContext& ctx);
+// Only whether the job is valid (throws ValidationError as validate_job does): no normalised
+// document is written. A sweep checks its cases with it, a corridor the ends of its range.
+void check_job(const json& job, const ValidationContext& ctx);
 // The same with a context of these parts (models built, no schema trace).
 json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse(),
                   const JobLimits& limits = {}, const aga::ephemeris::Ephemeris* eph = nullptr);
