@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "aga/api/job.hpp"
+#include "example_job.hpp"
 
 using aga::api::json;
 
@@ -140,7 +141,7 @@ TEST(Corridor, TheScanIsBoundedAsAProduct) {
         EXPECT_EQ(e.field(), "spec.corridor.coarse_count");
         EXPECT_NE(std::string(e.what()).find("--max-sweep-cases"), std::string::npos) << e.what();
     }
-    json chart = example_job("corridor_chart_mars.json");
+    json chart = aga::api::testing::example_job("corridor_chart_mars.json");
     json v = json::array();
     for (int i = 0; i < 5000; ++i) v.push_back(5000.0 + i);
     chart["spec"]["corridor"]["v_inf_mps"] = v;
