@@ -802,11 +802,13 @@ std::string pass_outcome(const PassSummary& s) {
 }
 
 json summary_json(const PassSummary& s, const std::string& body_name) {
-    // The outgoing asymptote exists only for a pass that left on a hyperbola: after an impact,
-    // a capture or the time limit, V-infinity out and the bending between the asymptotes are null
-    // (docs/api.md), not the values of the last state's osculating conic (which are kept, as the
-    // conic's elements, in eccentricity_out, inclination_out_deg and raan_out_deg).
-    const bool left = pass_outcome(s) == "flyby";
+    // After an impact or a capture there is no outgoing asymptote: V-infinity out and the bending
+    // between the asymptotes are null (docs/api.md), not the values of the last state's
+    // osculating conic (which are kept, as the conic's elements, in eccentricity_out,
+    // inclination_out_deg and raan_out_deg). A pass stopped by the time limit keeps them: its last
+    // state may well be on its way out on a hyperbola (its warning says where it stopped).
+    const std::string outcome = pass_outcome(s);
+    const bool left = outcome != "impact" && outcome != "captured";
     const auto out = [left](double v) { return left ? finite_or_null(v) : json(nullptr); };
     return {
         {"outcome", pass_outcome(s)},

@@ -88,7 +88,11 @@ JobType make_compare_job() {
         const json sg = summary_json(rg.summary, ga.body_name);
         const json sa = summary_json(ra.summary, aga.body_name);
         // A change between the passes' outgoing asymptotes needs both (summary_json: null otherwise).
-        const bool both_left = pass_outcome(rg.summary) == "flyby" && pass_outcome(ra.summary) == "flyby";
+        const auto left = [](const PassSummary& p) {
+            const std::string o = pass_outcome(p);
+            return o != "impact" && o != "captured";
+        };
+        const bool both_left = left(rg.summary) && left(ra.summary);
         auto d = [both_left](const PassSummary& p) {
             return both_left ? p.velocity_bending_rad * 180.0 / std::numbers::pi : NAN;
         };
