@@ -354,6 +354,11 @@ def browser(args):
                 check(any(w["code"] == "builtin_ephemeris" for w in warns), warns)
                 shown = driver.find_element(By.ID, "warnings-banner").text
                 check(all(w["message"] in shown and w["field"] in shown for w in warns), shown)
+                # The headline: the question a patch answers, with units, first on the page.
+                head = {h["name"]: h for h in json.loads(body)["headline"]}
+                check(head["aga_benefit_mps"]["value"] is not None, head)
+                row = driver.find_element(By.CSS_SELECTOR, "#headline tr[data-name='aga_benefit_mps']").text
+                check("AGA minus GA speed change" in row and "m/s" in row, row)
                 plots = driver.execute_script("return window.aga.plots")
                 check("heliocentric" in plots, sorted(plots))
                 names = [t["name"] for t in plots["heliocentric"]["traces"]]

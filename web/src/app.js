@@ -256,6 +256,19 @@ function warningsBlock(result) {
     el("div", { text: list.length === 1 ? "1 warning" : list.length + " warnings" }), el("ul", {}, ...items)));
 }
 
+// The result's headline (docs/api.md, "Headline"): the few numbers the job answers, with units,
+// and the limit where the spec set one.
+function headlineBlock(result) {
+  const box = document.getElementById("job-headline");
+  const items = (result && Array.isArray(result.headline)) ? result.headline : [];
+  if (!box || !items.length) return;
+  const rows = items.map(h => el("tr", { "data-name": h.name },
+    el("th", { text: h.label }),
+    el("td", { class: "num", text: fmt(h.value) + (h.unit && h.value !== null ? " " + h.unit.replace("^2", "²") : "") }),
+    el("td", { class: "limit", text: h.limit === undefined ? "" : "limit " + fmt(h.limit) + (h.unit ? " " + h.unit.replace("^2", "²") : "") })));
+  box.replaceChildren(el("table", { id: "headline", class: "headline" }, el("tbody", {}, ...rows)));
+}
+
 function flatten(obj, prefix = "", out = {}) {
   for (const [k, v] of Object.entries(obj || {})) {
     const key = prefix ? prefix + "." + k : k;
@@ -325,6 +338,7 @@ async function addCard(grid, id, title, traces, layout, base) {
 async function renderResult(job, result) {
   warningsBlock(result);
   outcomeBanner(result.summary);
+  headlineBlock(result);
   renderSummary(job, result);
   const grid = el("div", { class: "plot-grid" });
   document.getElementById("plots").append(grid);

@@ -246,6 +246,46 @@ json exports_json(const PatchRun& run, const patch::LegResult& leg) {
 
 }  // namespace
 
+namespace {
+
+// The question a patch job answers (docs/api.md, "Headline"): how the GA and the AGA change the
+// heliocentric trajectory, the AGA's benefit over the GA, and what the AGA pass costs against
+// the limits the spec set. |dv| is the length of the heliocentric velocity change vector.
+json patch_headline(const PatchSpec& p, const json& helio, const json& sg, const json& sa) {
+    const auto velocity = [&](const char* state, Vec3& v) {
+        if (!helio.contains(state) || !helio.at(state).is_object()) return false;
+        const json& j = helio.at(state).value("velocity_mps", json());
+        for (int i = 0; i < 3; ++i) {
+            if (!j.is_array() || j.size() != 3 || !j[i].is_number()) return false;
+            v[i] = j[i].get<double>();
+        }
+        return true;
+    };
+    const auto dv = [&](const char* after) -> json {
+        Vec3 v0, v1;
+        if (!velocity("before", v0) || !velocity(after, v1)) return nullptr;
+        return finite_or_null((v1 - v0).norm());
+    };
+    const json ga = helio.value("delta_speed_ga_mps", json());
+    const json aga = helio.value("delta_speed_aga_mps", json());
+    const json benefit =
+        ga.is_number() && aga.is_number() ? json(aga.get<double>() - ga.get<double>()) : json(nullptr);
+    const json max_g = p.optimize ? json(p.optimize->max_g_load) : json(nullptr);
+    const json max_q = p.optimize ? json(p.optimize->max_heat_flux_w_m2 * 1e-4) : json(nullptr);
+    return json::array({headline_item("outcome_ga", "GA pass", sg.at("outcome")),
+                        headline_item("outcome_aga", "AGA pass", sa.at("outcome")),
+                        headline_item("delta_speed_ga_mps", "GA heliocentric speed change", ga, "m/s"),
+                        headline_item("delta_speed_aga_mps", "AGA heliocentric speed change", aga, "m/s"),
+                        headline_item("aga_benefit_mps", "AGA minus GA speed change", benefit, "m/s"),
+                        headline_item("delta_v_ga_mps", "GA heliocentric |dv|", dv("after_ga"), "m/s"),
+                        headline_item("delta_v_aga_mps", "AGA heliocentric |dv|", dv("after_aga"), "m/s"),
+                        headline_item("max_g_load", "AGA peak load", sa.at("max_g_load"), "g0", max_g),
+                        headline_item("max_heat_flux_w_cm2", "AGA peak heat flux",
+                                      sa.at("max_heat_flux_w_cm2"), "W/cm^2", max_q)});
+}
+
+}  // namespace
+
 JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, const patch::LegResult& leg,
                        const json& arrival_out, json optimisation) {
     const PatchSpec& p = run.p;
@@ -334,6 +374,7 @@ JobOutput patch_result(PatchRun& run, const patch::LegTargeting& targeting, cons
                      "DE405 for Mars, docs/validation.md); load SPK kernels (--kernels) for a mission's "
                      "numbers, or set \"ephemeris\": \"builtin\" when this is what you want"});
     out.result["warnings"] = warnings_json(w);
+    out.result["headline"] = patch_headline(p, helio, sg, sa);
     out.trajectory = trajectory_table(leg.aga.samples);
     return out;
 }

@@ -62,6 +62,15 @@ JobType make_simulate_job() {
                       {"spec", s.normalized},
                       {"trajectory", trajectory_info(s, {"aga"})},
                       {"warnings", warnings_json(outcome_warnings(r.summary, s, ""))}};
+        const json& sm = out.result["summary"];
+        out.result["headline"] = json::array(
+            {headline_item("outcome", "outcome", sm["outcome"]),
+             headline_item("velocity_bending_deg", "velocity bending", sm["velocity_bending_deg"], "deg"),
+             headline_item("v_inf_in_mps", "V-infinity in", sm["v_inf_in_mps"], "m/s"),
+             headline_item("v_inf_out_mps", "V-infinity out", sm["v_inf_out_mps"], "m/s"),
+             headline_item("max_g_load", "peak load", sm["max_g_load"], "g0"),
+             headline_item("max_heat_flux_w_cm2", "peak heat flux", sm["max_heat_flux_w_cm2"], "W/cm^2"),
+             headline_item("heat_load_j_cm2", "heat load", sm["heat_load_j_cm2"], "J/cm^2")});
         if (!s.ephemeris_source.empty()) out.result["summary"]["ephemeris"] = s.ephemeris_source;
         out.trajectory = trajectory_table(r.samples);
         ctx.report(1.0);
@@ -126,6 +135,18 @@ JobType make_compare_job() {
         std::vector<Warning> w = outcome_warnings(ra.summary, aga, "AGA");
         for (auto& x : outcome_warnings(rg.summary, ga, "GA")) w.push_back(std::move(x));
         out.result["warnings"] = warnings_json(w);
+        out.result["headline"] =
+            json::array({headline_item("outcome_ga", "GA pass", sg["outcome"]),
+                         headline_item("outcome_aga", "AGA pass", sa["outcome"]),
+                         headline_item("velocity_bending_ga_deg", "GA velocity bending",
+                                       sg["velocity_bending_deg"], "deg"),
+                         headline_item("velocity_bending_aga_deg", "AGA velocity bending",
+                                       sa["velocity_bending_deg"], "deg"),
+                         headline_item("v_inf_out_ga_mps", "GA V-infinity out", sg["v_inf_out_mps"], "m/s"),
+                         headline_item("v_inf_out_aga_mps", "AGA V-infinity out", sa["v_inf_out_mps"], "m/s"),
+                         headline_item("max_g_load", "AGA peak load", sa["max_g_load"], "g0"),
+                         headline_item("max_heat_flux_w_cm2", "AGA peak heat flux", sa["max_heat_flux_w_cm2"],
+                                       "W/cm^2")});
         out.trajectory = trajectory_table(ra.samples);
         out.ga_trajectory = trajectory_table(rg.samples);
         ctx.report(1.0);

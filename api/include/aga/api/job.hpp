@@ -102,6 +102,16 @@ struct JobContext {
 // A result number: NaN and infinities (a pass that never left, an undefined angle) become null.
 inline json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
+// One line of a result's `headline` (docs/api.md, "Headline"): the few numbers a designer came
+// for, first in the viewer. `value` is a number (null when it does not exist) or a word (an
+// outcome); `limit`, when the spec set one, is what `value` must not exceed.
+inline json headline_item(const std::string& name, const std::string& label, json value,
+                          const std::string& unit = "", json limit = nullptr) {
+    json item = {{"name", name}, {"label", label}, {"value", std::move(value)}, {"unit", unit}};
+    if (!limit.is_null()) item["limit"] = std::move(limit);
+    return item;
+}
+
 struct JobOutput {
     json result;  // the result document: {"summary": {...}, "spec": {...}, ...}
     std::optional<TrajectoryTable> trajectory;
