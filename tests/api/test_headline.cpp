@@ -61,3 +61,26 @@ TEST(Headline, CompareShowsBothPasses) {
     EXPECT_EQ(h.at("velocity_bending_aga_deg").at("value"), r.at("aga").at("velocity_bending_deg"));
     EXPECT_EQ(h.at("max_heat_flux_w_cm2").at("unit"), "W/cm^2");
 }
+
+// The studies' headlines read their own summaries: the fraction of samples that left, the
+// corridor's band, the sweep's counts.
+TEST(Headline, StudiesSayWhatTheySummarise) {
+    json mc = example_job("montecarlo_mars_drag_tracking.json");
+    mc["spec"]["samples"] = 20;
+    const json m = aga::api::run_job(mc).result;
+    const auto hm = headline_of(m);
+    const double exited = m.at("summary").at("exit_reasons").value("exited_atmosphere", 0);
+    EXPECT_DOUBLE_EQ(hm.at("exited_fraction").at("value").get<double>(), exited / 20.0);
+    EXPECT_EQ(hm.at("max_g_load_max").at("value"), m.at("summary").at("max_g_load").at("max"));
+
+    const json c = aga::api::run_job(example_job("corridor_rosetta_mars.json")).result;
+    const auto hc = headline_of(c);
+    EXPECT_EQ(hc.at("feasible_steep_deg").at("value"), c.at("summary").at("feasible_deg")[0]);
+    EXPECT_EQ(hc.at("width_deg").at("value"), c.at("summary").at("width_deg"));
+    EXPECT_EQ(hc.at("width_deg").at("unit"), "deg");
+
+    const json s = aga::api::run_job(example_job("sweep_window_earth_mars.json")).result;
+    const auto hs = headline_of(s);
+    EXPECT_EQ(hs.at("cases").at("value"), s.at("summary").at("cases"));
+    EXPECT_EQ(hs.at("failed").at("value"), s.at("summary").at("failed"));
+}

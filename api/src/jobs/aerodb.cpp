@@ -230,7 +230,14 @@ JobOutput run(const AerodbSpec& s, const JobContext& ctx) {
                                  {"cl_at_max_ld", fm.cl},
                                  {"cd_at_max_ld", fm.cd}};
 
+    const json headline =
+        json::array({headline_item("max_lift_to_drag", "maximum L/D (continuum)", props.max_lift_to_drag),
+                     headline_item("angle_of_attack_at_max_ld_deg", "angle of attack at maximum L/D",
+                                   props.alpha_at_max_lift_to_drag_rad / deg, "deg"),
+                     headline_item("reference_area_m2", "reference area", props.reference_area_m2, "m^2"),
+                     headline_item("volume_m3", "volume", props.volume_m3, "m^3")});
     json result = {{"summary", summary},
+                   {"headline", headline},
                    {"spec", spec},
                    {"databases",
                     {{"continuum", database_json(model->continuum())},

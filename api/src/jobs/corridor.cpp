@@ -329,7 +329,15 @@ JobType make_corridor_job() {
             s.erase("scan");
             s["goal"] = goal;
             s["flight_path_angle_bounds_deg"] = {c.lo, c.hi};
+            const json& band = s["feasible_deg"];
             out.result = {{"summary", s}, {"table", table}, {"spec", spec}};
+            out.result["headline"] =
+                json::array({headline_item("feasible_steep_deg", "steepest feasible entry angle",
+                                           band.is_array() ? band[0] : json(nullptr), "deg"),
+                             headline_item("feasible_shallow_deg", "shallowest feasible entry angle",
+                                           band.is_array() ? band[1] : json(nullptr), "deg"),
+                             headline_item("width_deg", "corridor width", s["width_deg"], "deg"),
+                             headline_item("passes", "passes flown", s.value("passes", json()))});
         } else {
             json corridors = json::array(), rows = json::array();
             for (std::size_t i = 0; i < c.v_inf.size(); ++i) {
@@ -347,6 +355,22 @@ JobType make_corridor_job() {
                  {{"columns", {"v_inf_mps", "feasible_steep_deg", "feasible_shallow_deg", "width_deg"}},
                   {"rows", rows}}},
                 {"spec", spec}};
+            // The chart's answer: how many V-infinities have a corridor, and the widest.
+            std::size_t with_band = 0;
+            json widest = nullptr, widest_v_inf = nullptr;
+            for (const auto& row : rows) {
+                if (!row[3].is_number() || !(row[3].get<double>() > 0.0)) continue;
+                ++with_band;
+                if (widest.is_null() || row[3].get<double>() > widest.get<double>()) {
+                    widest = row[3];
+                    widest_v_inf = row[0];
+                }
+            }
+            out.result["headline"] =
+                json::array({headline_item("v_inf_count", "V-infinities scanned", c.v_inf.size()),
+                             headline_item("with_corridor", "with a feasible corridor", with_band),
+                             headline_item("widest_width_deg", "widest corridor", widest, "deg"),
+                             headline_item("widest_v_inf_mps", "at V-infinity", widest_v_inf, "m/s")});
         }
         ctx.report(1.0);
         return out;

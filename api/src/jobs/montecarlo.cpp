@@ -497,6 +497,22 @@ JobOutput assemble(const MonteCarloSpec& m, const json& reference, const Outcome
     summary["wall_s"] = wall_s;
     JobOutput res;
     res.result = {{"summary", summary}, {"reference", reference}, {"spec", m.normalized}};
+    // The dispersed passes' answer: how many left the atmosphere, the spread of the bending and
+    // V-infinity out, and the worst load and heat flux of any sample.
+    const auto stat = [&](const char* key, const char* which) { return summary.at(key).at(which); };
+    const double left = static_cast<double>(exits.value("exited_atmosphere", 0));
+    res.result["headline"] = json::array(
+        {headline_item("samples", "samples", m.samples),
+         headline_item("exited_fraction", "left the atmosphere", m.samples ? left / m.samples : 0.0,
+                       "fraction"),
+         headline_item("velocity_bending_mean_deg", "velocity bending, mean",
+                       stat("velocity_bending_deg", "mean"), "deg"),
+         headline_item("velocity_bending_std_deg", "velocity bending, standard deviation",
+                       stat("velocity_bending_deg", "std"), "deg"),
+         headline_item("v_inf_out_mean_mps", "V-infinity out, mean", stat("v_inf_out_mps", "mean"), "m/s"),
+         headline_item("max_g_load_max", "peak load, worst sample", stat("max_g_load", "max"), "g0"),
+         headline_item("max_heat_flux_max_w_cm2", "peak heat flux, worst sample",
+                       stat("max_heat_flux_w_cm2", "max"), "W/cm^2")});
     if (!tuning.is_null()) {
         res.result["tuning"] = tuning;
         res.result["summary"]["zeta"] = zeta;

@@ -432,6 +432,21 @@ JobOutput optimize_output(const OptimizeSpec& o, const planning::PlannerResult& 
     std::vector<Warning> w = outcome_warnings(ra.summary, chosen, "AGA");
     for (auto& x : outcome_warnings(rg.summary, ga, "GA")) w.push_back(std::move(x));
     out.result["warnings"] = warnings_json(w);
+    // The chosen solution against the constraints the spec set.
+    const json& cons = o.normalized.at("constraints");
+    const json& sm = out.result["summary"];
+    out.result["headline"] = json::array(
+        {headline_item("feasible", "chosen solution",
+                       sm.value("feasible", false) ? "feasible" : "infeasible"),
+         headline_item("velocity_bending_deg", "velocity bending", sm["velocity_bending_deg"], "deg"),
+         headline_item("atmospheric_bending_deg", "atmospheric bending", sm["atmospheric_bending_deg"],
+                       "deg"),
+         headline_item("v_inf_out_mps", "V-infinity out", sm["v_inf_out_mps"], "m/s"),
+         headline_item("max_g_load", "peak load", sm["max_g_load"], "g0", cons.value("max_g_load", json())),
+         headline_item("max_heat_flux_w_cm2", "peak heat flux", sm["max_heat_flux_w_cm2"], "W/cm^2",
+                       cons.value("max_heat_flux_w_cm2", json())),
+         headline_item("pareto_size", "Pareto front", sm["pareto_size"], "solutions"),
+         headline_item("evaluations", "evaluations", sm["evaluations"])});
     out.trajectory = trajectory_table(ra.samples);
     out.ga_trajectory = trajectory_table(rg.samples);
     return out;

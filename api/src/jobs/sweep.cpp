@@ -351,6 +351,9 @@ JobOutput tabulate(const Sweep& s, const std::vector<TaskResult>& results, const
     out.result = {{"summary", {{"cases", s.cases}, {"succeeded", ok}, {"failed", s.cases - ok}}},
                   {"table", {{"columns", columns}, {"rows", rows}}},
                   {"spec", s.normalized}};
+    out.result["headline"] =
+        json::array({headline_item("cases", "cases", s.cases), headline_item("succeeded", "succeeded", ok),
+                     headline_item("failed", "failed", s.cases - ok)});
     return out;
 }
 
