@@ -5,11 +5,12 @@
         job_id = c.submit("simulate", spec)
         c.wait(job_id)
         summary = c.result(job_id)["summary"]
+        print(c.summary(job_id))      # its warnings and headline, with units
 """
 from .client import (DEFAULT_URL, AgaError, AgaWarning, Client, Conflict, InvalidJob, NotFound, Table,
-                     Unauthorized, describe_progress)
+                     Unauthorized, describe_progress, format_summary)
 from .plots import plot_passes, plot_table
 
 __all__ = ["AgaError", "AgaWarning", "Client", "Conflict", "DEFAULT_URL", "InvalidJob", "NotFound", "Table", "Unauthorized",
-           "describe_progress", "plot_passes", "plot_table"]
+           "describe_progress", "format_summary", "plot_passes", "plot_table"]
 __version__ = "0.1.0"

@@ -68,6 +68,31 @@ def warn_of(warnings_list) -> None:
                                     " [" + field + "]" if field else ""), AgaWarning, stacklevel=3)
 
 
+def _number(v) -> str:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return "n/a" if v is None else str(v)
+    if isinstance(v, int):
+        return str(v)
+    return "%.6g" % v
+
+
+def format_summary(result) -> str:
+    """A result document's warnings and headline as lines of text (Client.summary)."""
+    lines = []
+    for w in result.get("warnings") or []:
+        field = w.get("field") or ""
+        lines.append("warning: " + w.get("message", "") + (" [" + field + "]" if field else ""))
+    for h in result.get("headline") or []:
+        unit = (h.get("unit") or "").replace("^2", "²").replace("^3", "³")
+        text = _number(h.get("value"))
+        if unit and h.get("value") is not None and unit != "fraction":
+            text += " " + unit
+        if "limit" in h:
+            text += " (limit %s%s)" % (_number(h["limit"]), " " + unit if unit else "")
+        lines.append("%s: %s" % (h.get("label", h.get("name", "")), text))
+    return "\n".join(lines)
+
+
 def _error_for(status: int, document: Any) -> AgaError:
     cls = {400: InvalidJob, 401: Unauthorized, 404: NotFound, 409: Conflict}.get(status, AgaError)
     return cls(status, document)
@@ -249,6 +274,12 @@ class Client:
     def result(self, job_id):
         """The result document; AgaError 409 while the job has not succeeded."""
         return self._json("GET", "/v1/jobs/" + _quote(job_id) + "/result")
+
+    def summary(self, job_id):
+        """What the job answers, as text for a person: its warnings first, then its headline
+        (docs/api.md, "Warnings" and "Headline"), one line each with units. AgaError 409 while the
+        job has not succeeded."""
+        return format_summary(self.result(job_id))
 
     def trajectory(self, job_id, format="json", pass_name=None):
         """The trajectory: a list of {column: value} dicts ("json"), {"columns", "rows"} in

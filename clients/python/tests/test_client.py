@@ -61,6 +61,12 @@ class ClientTest(unittest.TestCase):
         self.assertEqual(self.client.wait(job_id, timeout=60, progress=False)["status"], "succeeded")
         codes = [w["code"] for w in self.client.result(job_id)["warnings"]]
         self.assertIn("speed_below_circular", codes)
+        # The summary: the warnings first, then the headline with units.
+        text = self.client.summary(job_id)
+        lines = text.split("\n")
+        self.assertTrue(lines[0].startswith("warning: "), text)
+        self.assertIn("[spec.initial_state.velocity_mps]", lines[0])
+        self.assertTrue(any(l.startswith("AGA peak load: ") and l.endswith(" g0") for l in lines), text)
 
     def test_submit_accepts_a_whole_job_document(self):
         job_id = self.client.submit({"type": "sleep", "name": "doc", "spec": sleep_spec(0)})
