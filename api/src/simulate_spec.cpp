@@ -544,6 +544,13 @@ void read_perturbations(const Reader& r, const aga::ephemeris::Ephemeris& eph,
 
 }  // namespace
 
+State read_initial_state_at(const json& parent, const std::string& path, const BodyConstants& body,
+                            const ValidationContext& ctx) {
+    const Reader r(parent, path, ctx);
+    json norm = json::object();
+    return read_initial_state(r, body, norm);
+}
+
 SpecReads& spec_reads() {
     static SpecReads reads;
     return reads;

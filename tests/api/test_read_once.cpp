@@ -35,9 +35,9 @@ json small_patch_sweep(std::size_t cases) {
 
 }  // namespace
 
-// `aga run` of a patch job: the patch spec is read once and its pass keys once (the entry state
-// of an entry_state arrival once more, through the same simulate reader); the passes are made
-// from those settings (simulate_spec_at), not written out and read back.
+// `aga run` of a patch job: the patch spec is read once and its pass keys once (an entry_state
+// arrival's initial state on its own, against the pass's body); the passes are made from those
+// settings (simulate_spec_at), not written out and read back.
 TEST(ReadOnce, PatchRunReadsItsSpecOnce) {
     const json job = example_job("patch_rosetta_mars.json");
     aga::api::run_job(job);  // the waverider database, built once per process
@@ -45,7 +45,7 @@ TEST(ReadOnce, PatchRunReadsItsSpecOnce) {
     const aga::api::JobOutput out = aga::api::run_job(job);
     const Reads r = since(before);
     EXPECT_EQ(r.patch, 1u);
-    EXPECT_EQ(r.simulate, 2u);  // the pass keys, and the arrival's initial state
+    EXPECT_EQ(r.simulate, 1u);  // the pass keys (the arrival's initial state against their body)
     EXPECT_EQ(out.result.at("summary").at("aga").at("outcome"), "flyby");
 }
 
@@ -78,7 +78,7 @@ TEST(ReadOnce, SweepCaseReadOnceAndAggregateReadsNoCase) {
     for (const auto& t : tasks) results.push_back(aga::api::run_task(t));
     Reads r = since(before);
     EXPECT_EQ(r.patch, cases);
-    EXPECT_EQ(r.simulate, 2 * cases);  // each case: its pass keys and its arrival's initial state
+    EXPECT_EQ(r.simulate, cases);  // each case: its pass keys
     for (const auto& res : results) EXPECT_TRUE(res.succeeded) << res.error;
 
     before = now();

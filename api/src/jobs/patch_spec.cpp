@@ -219,21 +219,6 @@ json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry,
     return s;
 }
 
-SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require_control,
-                              const ValidationContext& vc) {
-    json sim = simulate_spec_for(spec, epoch_tdb_s, State::Zero(), "builtin");
-    sim["initial_state"] = spec["arrival"]["initial_state"];
-    try {
-        ValidationContext builtin = vc;
-        builtin.ephemeris = nullptr;
-        return read_simulate_spec(sim, builtin, "spec", require_control);
-    } catch (const ValidationError& ex) {
-        std::string f = ex.field();
-        if (f.rfind("spec.initial_state", 0) == 0) f = "spec.arrival" + f.substr(4);
-        throw ValidationError(f, ex.what());
-    }
-}
-
 PatchJob read_patch_job(const json& spec, const ValidationContext& vc) {
     spec_reads().patch.fetch_add(1, std::memory_order_relaxed);
     if (spec.contains("ephemeris") && !spec["ephemeris"].is_string())
@@ -259,10 +244,11 @@ PatchJob read_patch_job(const json& spec, const ValidationContext& vc) {
     builtin.ephemeris = nullptr;
     job.pass =
         read_simulate_spec(simulate_spec_for(spec, 0.0, dummy, "builtin"), builtin, "spec", !job.p.optimize);
-    // An entry_state arrival's initial state is checked now (a 400, not a failed job); it does not
-    // depend on the epoch.
+    // An entry_state arrival's initial state is read now, against the pass's body (a 400, not a
+    // failed job); it does not depend on the epoch.
     if (std::holds_alternative<EntryStateArrival>(job.p.arrival))
-        job.entry_state = read_entry_state(spec, 0.0, !job.p.optimize, vc).settings.initial_state;
+        job.entry_state =
+            read_initial_state_at(spec.at("arrival"), "spec.arrival", job.pass.settings.body, vc);
     json n = job.pass.normalized;
     n.erase("initial_state");
     n.erase("epoch");

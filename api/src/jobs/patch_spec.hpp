@@ -122,9 +122,6 @@ PatchSpec read_patch_spec(const json& spec, const ephemeris::Ephemeris& e, const
 // A simulate spec for one pass: the patch spec's pass keys, the entry epoch and state.
 json simulate_spec_for(const json& spec, double epoch_tdb_s, const State& entry,
                        const std::string& ephemeris_override);
-// The simulate reader on an entry_state arrival's initial state, its errors under spec.arrival.
-SimulateSpec read_entry_state(const json& spec, double epoch_tdb_s, bool require_control,
-                              const ValidationContext& vc);
 // A patch spec read once: what a run needs, and the normalised document.
 struct PatchJob {
     json normalized;        // the whole spec validated, defaults filled in

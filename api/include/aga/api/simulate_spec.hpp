@@ -43,6 +43,12 @@ SpecReads& spec_reads();
 SimulateSpec read_simulate_spec(const json& spec, const ValidationContext& ctx,
                                 const std::string& path = "spec", bool require_control = true);
 
+// The `initial_state` object of `parent` (at `path`, e.g. "spec.arrival") read as the simulate
+// reader reads a spec's, against `body`: a patch job's entry-state arrival, read with the
+// pass's body instead of through a second simulate spec. Errors name path.initial_state.*.
+State read_initial_state_at(const json& parent, const std::string& path, const BodyConstants& body,
+                            const ValidationContext& ctx);
+
 // The same spec flown from another entry: `state` (planetocentric inertial) at `epoch_tdb_s`, what
 // depends on the epoch (the Sun from the ephemeris) taken again from the ephemeris that
 // `ephemeris_choice` ("auto", "builtin", "kernels") selects under ctx, as read_simulate_spec
