@@ -56,16 +56,15 @@ class AgaWarning(UserWarning):
     or an outcome a result must not be read without (docs/api.md, "Warnings")."""
 
 
-# The warnings a run adds to its result (the others are the input's, raised at submission).
-_OUTCOME_WARNINGS = {"time_limit", "radiative_table_exceeded", "builtin_ephemeris"}
 
-
-def warn_of(warnings_list) -> None:
-    """Raises each warning of a 202 or a result document as an AgaWarning."""
+def warn_of(warnings_list, stacklevel=2) -> None:
+    """Raises each warning of a 202 or a result document as an AgaWarning; `stacklevel` names the
+    frame to blame as warnings.warn counts it from here (1: warn_of, 2: its caller, ...), so that
+    the user's line is shown."""
     for w in warnings_list or []:
         field = w.get("field") or ""
         warnings.warn("%s: %s%s" % (w.get("code", "warning"), w.get("message", ""),
-                                    " [" + field + "]" if field else ""), AgaWarning, stacklevel=3)
+                                    " [" + field + "]" if field else ""), AgaWarning, stacklevel=stacklevel)
 
 
 def _number(v) -> str:
@@ -221,7 +220,13 @@ class Client:
         `job` is either a whole job document {"type", "name"?, "spec"} or a type name, in
         which case `spec` (and `name`) complete it. With `idempotency_key`, a retry of the same
         submission returns the first job's id instead of creating a second one.
+
+        The input's warnings (docs/api.md, "Warnings") are raised as AgaWarning.
         """
+        return self._submit(job, spec, name, idempotency_key)["id"]
+
+    def _submit(self, job, spec=None, name=None, idempotency_key=None, stacklevel=4):
+        """submit, returning the 202 document {"id", "status", "warnings"}."""
         if isinstance(job, str):
             if spec is None:
                 raise ValueError("submit(type, spec): spec is missing")
@@ -239,8 +244,8 @@ class Client:
         headers = {"Idempotency-Key": idempotency_key} if idempotency_key else None
         _, _, raw = self._request("POST", "/v1/jobs", body=body, headers=headers)
         accepted = json.loads(raw.decode("utf-8"))
-        warn_of(accepted.get("warnings"))
-        return accepted["id"]
+        warn_of(accepted.get("warnings"), stacklevel)
+        return accepted
 
     def status(self, job_id):
         return self._json("GET", "/v1/jobs/" + _quote(job_id))
@@ -329,11 +334,12 @@ class Client:
 
     def run(self, job, spec=None, name=None, timeout=None, progress=False):
         """Submit, wait, and return the result document; AgaError when the job did not succeed."""
-        job_id = self.submit(job, spec=spec, name=name)
-        self.wait(job_id, timeout=timeout, progress=progress)
-        result = self.result(job_id)
-        # The input's warnings were raised by submit; the run's own (the time limit, a table left).
-        warn_of([w for w in (result.get("warnings") or []) if w.get("code") in _OUTCOME_WARNINGS])
+        accepted = self._submit(job, spec=spec, name=name)
+        self.wait(accepted["id"], timeout=timeout, progress=progress)
+        result = self.result(accepted["id"])
+        # A result lists the input's warnings first (docs/api.md): those were raised at submission;
+        # what follows is the run's own (the time limit, a table left).
+        warn_of((result.get("warnings") or [])[len(accepted.get("warnings") or []):], 3)
         return result
 
     # -- studies (docs/studies.md): many jobs at once, tables ------------------------------
