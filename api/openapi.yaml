@@ -7,7 +7,7 @@ info:
     them in SQLite, runs them on a worker pool and serves their results. Conventions (SI units
     with the unit in the key, epochs, frames) and every job type's keys are in docs/api.md; the
     daemon's semantics in docs/service.md.
-    With `agad --token` (or --token-file, or AGAD_TOKEN), every route but /v1/health needs
+    With `agad --token` (or --token-file, or AGAD_TOKEN), every route but /v1/health and /v1/ready needs
     `Authorization: Bearer TOKEN`. Every response carries Content-Security-Policy,
     X-Content-Type-Options: nosniff, X-Frame-Options: DENY and Referrer-Policy: no-referrer.
 servers:
@@ -371,6 +371,47 @@ paths:
                   status: {type: string, enum: [ok]}
                   version: {type: string}
                   auth_required: {type: boolean, description: "whether the other routes need the bearer token"}
+                  store: {$ref: '#/components/schemas/StoreAvailability'}
+  /v1/ready:
+    get:
+      operationId: getReady
+      summary: Readiness (never needs the token)
+      description: |
+        Asks the job store now (one round trip). 200 while this agad can take jobs; 503 with
+        Retry-After while the store cannot be reached or written (PostgreSQL down, the SQLite
+        file removed or replaced, a full disk). /v1/health stays 200 through an outage.
+      security: []
+      responses:
+        '200':
+          description: Ready
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, store_kind, store]
+                properties:
+                  status: {type: string, enum: [ready]}
+                  store_kind: {type: string, enum: [sqlite, postgresql]}
+                  store: {$ref: '#/components/schemas/StoreAvailability'}
+        '503':
+          description: The job store is unavailable
+          headers:
+            Retry-After: {schema: {type: integer}, description: seconds}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, store_kind, store, error]
+                properties:
+                  status: {type: string, enum: [store_unavailable]}
+                  store_kind: {type: string, enum: [sqlite, postgresql]}
+                  store: {$ref: '#/components/schemas/StoreAvailability'}
+                  error:
+                    type: object
+                    required: [code, message]
+                    properties:
+                      code: {type: string, enum: [store_unavailable]}
+                      message: {type: string}
   /v1/examples:
     get:
       operationId: listExamples
@@ -635,6 +676,16 @@ components:
         delta_speed_aga_mps: {type: number}
         delta_inclination_ga_deg: {type: number}
         delta_inclination_aga_deg: {type: number}
+    StoreAvailability:
+      type: object
+      description: How the job store's last call went (no round trip); unavailable from the first failed call of an outage until one succeeds.
+      required: [status]
+      properties:
+        status: {type: string, enum: [ok, unavailable]}
+        since: {type: string, format: date-time, description: the first failed call of the outage}
+        since_ms: {type: integer, description: the same, ms since the Unix epoch}
+        reason: {type: string, description: the store's own message (e.g. the database file was removed)}
+        failed_calls: {type: integer, description: store calls failed since the outage began}
     Error:
       type: object
       required: [error]
@@ -665,7 +716,7 @@ components:
       description: payload_too_large (body over --max-body-bytes, chunked or not; the connection is closed)
       content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}
     QueueFull:
-      description: queue_full (--max-queue jobs waiting)
+      description: queue_full (--max-queue jobs waiting), or store_unavailable (the job store cannot be reached or written; any route that reads or writes the store may answer it, see getReady)
       headers:
         Retry-After: {schema: {type: integer}, description: seconds}
       content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}

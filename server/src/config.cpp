@@ -64,7 +64,7 @@ std::string usage() {
                                 connection URI postgresql://... shared by several hosts
   --workers N                   job worker threads (default: number of cores)
   --kernels PATH                meta-kernel or folder of SPICE kernels (optional)
-  --token TOKEN                 require "Authorization: Bearer TOKEN" on every route but /v1/health
+  --token TOKEN                 require "Authorization: Bearer TOKEN" on every route but /v1/health, /v1/ready
                                 (visible to every local user in ps: prefer one of the next two)
   --token-file FILE             the token is FILE's content (one trailing newline dropped)
                                 AGAD_TOKEN in the environment: the token, when no flag gives one

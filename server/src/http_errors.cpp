@@ -14,6 +14,11 @@ json error_document(const std::string& code, const std::string& message,
     return {{"error", e}};
 }
 
+HttpError store_unavailable_error() {
+    return {503, "store_unavailable", "the job store is unavailable (GET /v1/ready says why); retry later",
+            std::nullopt, k_store_retry_after_s};
+}
+
 HttpError error_for(std::exception_ptr ep) {
     try {
         if (ep) std::rethrow_exception(ep);
@@ -22,6 +27,11 @@ HttpError error_for(std::exception_ptr ep) {
         return e;
     } catch (const aga::api::ValidationError& e) {
         return {400, "invalid_job", e.what(), e.field(), std::nullopt};
+    } catch (const StoreUnavailable&) {
+        // An outage, logged once by the store (store.unavailable), not per request. The request
+        // may be sent again as it was; a submission whose commit was cut off in flight is not
+        // stored twice when it carries an Idempotency-Key (docs/reliability.md).
+        return store_unavailable_error();
     } catch (const std::exception& e) {
         log_event("http.internal_error", {{"message", e.what()}});
     } catch (...) {

@@ -25,10 +25,32 @@ std::string label_escape(const std::string& v) {
 void Service::Impl::add_info_routes() {
     route("GET", "/v1/health", "/v1/health", [this](auto&, auto& res, auto&) {
         // auth_required: the viewer asks for the token before its first /v1 request.
+        // Liveness: answers whatever the store does; `store` is how its last call went (no
+        // round trip), so a load balancer's health check never waits on the database.
         send_json(res, 200,
                   {{"status", "ok"},
                    {"version", aga::version_string},
-                   {"auth_required", config.token.has_value()}});
+                   {"auth_required", config.token.has_value()},
+                   {"store", store.availability()}});
+    });
+    route("GET", "/v1/ready", "/v1/ready", [this](auto&, auto& res, auto&) {
+        // Readiness: asks the store now (one round trip) whether this host can take jobs.
+        bool ready = true;
+        try {
+            store.probe();
+        } catch (const StoreUnavailable&) {
+            ready = false;
+        }
+        json body = {{"status", ready ? "ready" : "store_unavailable"},
+                     {"store_kind", store.kind()},
+                     {"store", store.availability()}};
+        if (!ready) {
+            // As every 4xx/5xx: the error document, beside the readiness fields.
+            const HttpError e = store_unavailable_error();
+            body["error"] = error_document(e.code, e.message)["error"];
+            res.set_header("Retry-After", std::to_string(k_store_retry_after_s));
+        }
+        send_json(res, ready ? 200 : 503, body);
     });
     route("GET", "/v1/version", "/v1/version", [this](auto&, auto& res, auto&) {
         send_json(res, 200,

@@ -26,14 +26,39 @@ SqlError::Kind kind_of(const char* sqlstate) {
     return SqlError::Kind::other;
 }
 
+// An outage rather than an answer (PostgreSQL's documentation, Appendix A): class 08 connection
+// exception, 57P01-57P03 the server shutting down, crashed or starting, class 53 insufficient
+// resources (53100 disk_full) and class 58 system error (58030 io_error). A connection that
+// broke mid-call has no SQLSTATE at all; PQstatus tells it.
+bool is_outage(PGconn* c, const char* sqlstate) {
+    if (PQstatus(c) != CONNECTION_OK) return true;
+    const std::string s = sqlstate ? sqlstate : "";
+    return s.rfind("08", 0) == 0 || s == "57P01" || s == "57P02" || s == "57P03" || s.rfind("53", 0) == 0 ||
+           s.rfind("58", 0) == 0;
+}
+
 // Throws for a result that is not a success, with its message and SQLSTATE; takes `r`.
 void check(PGconn* c, PGresult* r, const std::string& sql) {
     const ExecStatusType st = r ? PQresultStatus(r) : PGRES_FATAL_ERROR;
     if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK) return;
-    const SqlError::Kind kind = kind_of(r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr);
+    const char* sqlstate = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+    const SqlError::Kind kind = kind_of(sqlstate);
+    const bool outage = is_outage(c, sqlstate);
     std::string msg = r ? PQresultErrorMessage(r) : PQerrorMessage(c);
     PQclear(r);
     while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+    // libpq's messages run over several lines ("...\n\tThis probably means..."): one line for
+    // the log and the readiness document.
+    std::string line;
+    for (const char ch : msg) {
+        const bool space = ch == '\n' || ch == '\t';
+        if (!space)
+            line += ch;
+        else if (!line.empty() && line.back() != ' ')
+            line += ' ';
+    }
+    msg = std::move(line);
+    if (outage) throw StoreUnavailable("postgresql '" + sql.substr(0, 80) + "': " + msg);
     throw SqlError("postgresql '" + sql.substr(0, 80) + "': " + msg, kind);
 }
 
@@ -197,7 +222,7 @@ private:
             std::string msg = c ? PQerrorMessage(c) : "out of memory";
             PQfinish(c);
             while (!msg.empty() && msg.back() == '\n') msg.pop_back();
-            throw StoreError("cannot connect to the PostgreSQL store: " + msg);
+            throw StoreUnavailable("cannot connect to the PostgreSQL store: " + msg);
         }
         PQclear(PQexec(c, "SET client_min_messages = warning"));
         return c;

@@ -172,7 +172,7 @@ void Service::Impl::configure_http() {
     http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
         RequestState* state = http.request_state(req);
         if (state) state->started = steady::now();
-        if (config.token && req.path != "/v1/health" &&
+        if (config.token && req.path != "/v1/health" && req.path != "/v1/ready" &&
             !((req.method == "GET" || req.method == "HEAD") && is_public_viewer_path(req.path))) {
             if (auto e = check_token(req)) {
                 send_error(res, *e);

@@ -12,6 +12,7 @@
 #include "aga/server/log.hpp"
 #include "migrations.hpp"
 #include "sql_port.hpp"
+#include "store_health.hpp"
 
 namespace aga::server {
 
@@ -233,13 +234,19 @@ enum class SqlStore::Scope {
 };
 
 SqlStore::SqlStore(std::unique_ptr<SqlPort> port, StoreOptions options)
-    : m_port(std::move(port)), m_options(std::move(options)) {
+    : m_health(std::make_unique<StoreHealth>(port->kind())),
+      m_port(with_health(std::move(port), *m_health)),
+      m_options(std::move(options)) {
     migrate(m_options.migrate_to > 0 ? m_options.migrate_to : latest_schema_version());
 }
 
 SqlStore::~SqlStore() = default;
 
 std::string SqlStore::kind() const { return m_port->kind(); }
+
+json SqlStore::availability() const { return m_health->describe(); }
+
+void SqlStore::probe() { m_port->reader()->query("SELECT 1"); }
 
 std::string SqlStore::sql(std::string_view text) const {
     std::string out;

@@ -3,10 +3,12 @@
 #include "aga/server/sqlite_store.hpp"
 
 #include <sqlite3.h>
+#include <sys/stat.h>
 
 #include <condition_variable>
 #include <functional>
 #include <mutex>
+#include <optional>
 
 #include "aga/server/log.hpp"
 #include "sql_port.hpp"
@@ -15,11 +17,30 @@ namespace aga::server {
 
 namespace {
 
+// The file cannot be read or written as a database any more: the disk is full, an I/O error,
+// the file cannot be opened, it became read-only (SQLITE_READONLY_DBMOVED: it was renamed or
+// removed), or what is there is not the database (replaced, corrupt). An outage of the store,
+// not a failed statement (https://www.sqlite.org/rescode.html).
+bool is_outage(int extended_code) {
+    switch (extended_code & 0xff) {
+        case SQLITE_FULL:
+        case SQLITE_IOERR:
+        case SQLITE_CANTOPEN:
+        case SQLITE_READONLY:
+        case SQLITE_NOTADB:
+        case SQLITE_CORRUPT:
+            return true;
+        default:
+            return false;
+    }
+}
+
 [[noreturn]] void fail(sqlite3* db, const std::string& what) {
     const int code = db ? sqlite3_extended_errcode(db) : SQLITE_CANTOPEN;
+    const std::string msg = what + ": " + (db ? sqlite3_errmsg(db) : "cannot open");
+    if (is_outage(code)) throw StoreUnavailable("sqlite " + msg);
     const bool unique = code == SQLITE_CONSTRAINT_UNIQUE || code == SQLITE_CONSTRAINT_PRIMARYKEY;
-    throw SqlError(what + ": " + (db ? sqlite3_errmsg(db) : "cannot open"),
-                   unique ? SqlError::Kind::unique : SqlError::Kind::other);
+    throw SqlError(msg, unique ? SqlError::Kind::unique : SqlError::Kind::other);
 }
 
 void exec(sqlite3* db, const std::string& sql) {
@@ -27,8 +48,17 @@ void exec(sqlite3* db, const std::string& sql) {
     if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
         std::string msg = err ? err : "unknown";
         sqlite3_free(err);
-        throw SqlError("sql '" + sql.substr(0, 80) + "': " + msg, SqlError::Kind::other);
+        msg = "sql '" + sql.substr(0, 80) + "': " + msg;
+        if (is_outage(sqlite3_extended_errcode(db))) throw StoreUnavailable("sqlite " + msg);
+        throw SqlError(msg, SqlError::Kind::other);
     }
+}
+
+// The identity of the file a path names now (device and inode), if it names one.
+std::optional<std::pair<dev_t, ino_t>> file_identity(const std::string& path) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) return std::nullopt;
+    return std::pair{st.st_dev, st.st_ino};
 }
 
 // `$N` (the store's parameters) as SQLite's `?N`; text in quotes is left alone.
@@ -168,6 +198,7 @@ class SqlitePort final : public SqlPort {
 public:
     SqlitePort(const std::string& path, const StoreOptions& options) : m_path(path), m_options(options) {
         m_writer = open_connection(true);
+        m_identity = file_identity(m_path);
     }
     ~SqlitePort() override {
         for (sqlite3* db : m_all_readers) sqlite3_close(db);
@@ -176,9 +207,11 @@ public:
     std::string kind() const override { return "sqlite"; }
     const Dialect& dialect() const override { return k_sqlite_dialect; }
     std::unique_ptr<SqlSession> writer() override {
+        check_file();
         return std::make_unique<SqliteSession>(m_writer, std::unique_lock(m_write_mutex), nullptr);
     }
     std::unique_ptr<SqlSession> reader() override {
+        check_file();
         return std::make_unique<SqliteSession>(acquire_reader(), std::unique_lock<std::mutex>(),
                                                [this](sqlite3* db) { release_reader(db); });
     }
@@ -190,13 +223,24 @@ public:
     void unlock_migrations(SqlSession&) noexcept override {}
 
 private:
+    // A database file removed or replaced under agad: SQLite would go on writing to the unlinked
+    // inode (gone at the next start) or read another database. Checked before every session (one
+    // stat(2)) so that no submission is answered 202 into a file that is gone. A path that named
+    // no file at open (an in-memory database) has nothing to check.
+    void check_file() const {
+        if (!m_identity) return;
+        const auto now = file_identity(m_path);
+        if (!now) throw StoreUnavailable("the database file " + m_path + " was removed");
+        if (*now != *m_identity) throw StoreUnavailable("the database file " + m_path + " was replaced");
+    }
+
     sqlite3* open_connection(bool writer) {
         sqlite3* db = nullptr;
         const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
         if (sqlite3_open_v2(m_path.c_str(), &db, flags, nullptr) != SQLITE_OK) {
             std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
             sqlite3_close(db);
-            throw StoreError("cannot open " + m_path + ": " + msg);
+            throw StoreUnavailable("cannot open " + m_path + ": " + msg);
         }
         sqlite3_busy_timeout(db, m_options.busy_timeout_ms);
         try {
@@ -235,6 +279,7 @@ private:
     }
 
     std::string m_path;
+    std::optional<std::pair<dev_t, ino_t>> m_identity;  // of the file at open
     StoreOptions m_options;
     std::mutex m_write_mutex;
     sqlite3* m_writer = nullptr;

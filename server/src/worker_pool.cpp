@@ -95,7 +95,9 @@ void WorkerPool::heartbeat() {
                 for (const auto& id : m_store.jobs_to_aggregate()) aggregate(id);
             }
         } catch (const std::exception& e) {
-            log_event("worker.store_error", {{"message", e.what()}, {"where", "heartbeat"}});
+            // An outage is logged once by the store (store.unavailable), not every beat.
+            if (!dynamic_cast<const StoreUnavailable*>(&e))
+                log_event("worker.store_error", {{"message", e.what()}, {"where", "heartbeat"}});
             // Cut off from the store for a whole lease: another host may own these jobs now,
             // so stop them here (their results could not be stored anyway, and the fencing
             // by attempt would discard them).
@@ -170,6 +172,8 @@ void WorkerPool::loop() {
         std::optional<std::variant<JobRecord, TaskRecord>> work;
         try {
             work = m_store.claim_work();
+        } catch (const StoreUnavailable&) {
+            // An outage: the store logged it once (store.unavailable); try again after the wait.
         } catch (const std::exception& e) {
             log_event("worker.store_error", {{"message", e.what()}});
         }

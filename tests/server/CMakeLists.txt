@@ -31,6 +31,13 @@ if(TARGET agad)
   # About 1 min on an idle machine; 5 min measured with three other builds and tests sharing the cores.
   set_tests_properties(multihost_postgresql PROPERTIES TIMEOUT 900)
 
+  # PostgreSQL stopped and restarted under two hosts and a submitting load: 503 store_unavailable,
+  # readiness, the outage logged once, every accepted job run once (docs/reliability.md). ~15 s.
+  add_test(NAME pg_outage
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/pg_outage_test.py $<TARGET_FILE:agad>
+            ${PROJECT_SOURCE_DIR}/scripts/pg-local.sh ${PROJECT_BINARY_DIR}/pg_outage)
+  set_tests_properties(pg_outage PROPERTIES TIMEOUT 300)
+
   # The committed bad-input corpus (tests/badinput, generate.py; docs/reliability.md) posted to a
   # real agad: every case a 4xx naming its field, no 5xx, no crash.
   add_test(NAME bad_input_corpus

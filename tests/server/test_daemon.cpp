@@ -555,6 +555,60 @@ TEST_F(ServerHttp, SecondDaemonOnTheSameDatabaseIsRefused) {
     agad->del("/v1/jobs/" + id);
 }
 
+// The database file removed or replaced under a running agad is an outage of the store, seen
+// within a heartbeat: submissions and reads answer 503 store_unavailable with Retry-After (never
+// 202 into a file that is gone, never 500), liveness stays 200 and says so, readiness is 503, and
+// the log says it once however many requests failed.
+TEST_F(ServerHttp, RemovedOrReplacedDatabaseIsAnOutageNotAnError) {
+    namespace fs = std::filesystem;
+    for (const bool replace : {false, true}) {
+        SCOPED_TRACE(replace ? "replaced" : "removed");
+        start({"--workers", "1", "--heartbeat-ms", "200"});
+        const std::string done = agad->submit(sleep_job(0));
+        agad->wait_finished(done);
+        const Reply ready = agad->get("/v1/ready");
+        EXPECT_EQ(ready.status, 200) << ready.body;
+        EXPECT_EQ(ready.doc()["store"]["status"], "ok");
+        for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(dir.file(std::string("aga.db") + suffix));
+        if (replace) {
+            std::ofstream(dir.file("aga.db")) << "not the job store";
+        }
+        // Within a heartbeat (200 ms), without any request, the log reports the outage.
+        const auto t0 = std::chrono::steady_clock::now();
+        while (agad->log_events("store.unavailable").empty() &&
+               std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        const double noticed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        EXPECT_LT(noticed_s, 1.0) << "the outage was logged after " << noticed_s << " s";
+        for (int i = 0; i < 5; ++i) {
+            const Reply r = agad->post_json("/v1/jobs", sleep_job(0));
+            expect_error(r, 503, "store_unavailable");
+            EXPECT_EQ(r.header("Retry-After"), "2");
+            expect_error(agad->get("/v1/jobs/" + done), 503, "store_unavailable");
+        }
+        const Reply health = agad->get("/v1/health");
+        EXPECT_EQ(health.status, 200);
+        EXPECT_EQ(health.doc()["status"], "ok");
+        EXPECT_EQ(health.doc()["store"]["status"], "unavailable");
+        const std::string reason = health.doc()["store"].value("reason", "");
+        EXPECT_NE(reason.find(replace ? "was replaced" : "was removed"), std::string::npos) << reason;
+        const Reply not_ready = agad->get("/v1/ready");
+        expect_error(not_ready, 503, "store_unavailable");
+        EXPECT_EQ(not_ready.doc()["status"], "store_unavailable");
+        EXPECT_FALSE(not_ready.header("Retry-After").empty());
+        // Once for the outage, not once per failed request or heartbeat; never an internal error.
+        EXPECT_EQ(agad->log_events("store.unavailable").size(), 1u);
+        EXPECT_TRUE(agad->log_events("http.internal_error").empty());
+        EXPECT_TRUE(agad->log_events("worker.store_error").empty());
+        agad->terminate();
+        agad->wait_exit();
+        agad.reset();
+        for (const char* suffix : {"", "-wal", "-shm", ".lock"})
+            fs::remove(dir.file(std::string("aga.db") + suffix));
+        fs::remove(dir.file("agad.log"));
+    }
+}
+
 TEST_F(ServerHttp, JobInterruptedTooOftenFails) {
     start({"--workers", "1", "--max-attempts", "1"});
     const std::string id = agad->submit(sleep_job(60));

@@ -7,10 +7,11 @@
         summary = c.result(job_id)["summary"]
         print(c.summary(job_id))      # its warnings and headline, with units
 """
-from .client import (DEFAULT_URL, AgaError, AgaWarning, Client, Conflict, InvalidJob, NotFound, Table,
-                     Unauthorized, describe_progress, format_summary)
+from .client import (DEFAULT_URL, AgaError, AgaWarning, Client, Conflict, InvalidJob, NotFound, StoreUnavailable,
+                     Table, Unauthorized, describe_progress, format_summary)
 from .plots import plot_passes, plot_table
 
-__all__ = ["AgaError", "AgaWarning", "Client", "Conflict", "DEFAULT_URL", "InvalidJob", "NotFound", "Table", "Unauthorized",
+__all__ = ["AgaError", "AgaWarning", "Client", "Conflict", "DEFAULT_URL", "InvalidJob", "NotFound", "StoreUnavailable", "Table",
+           "Unauthorized",
            "describe_progress", "format_summary", "plot_passes", "plot_table"]
 __version__ = "0.1.0"

@@ -7,6 +7,7 @@ import sys
 import threading
 import time
 import urllib.parse
+import uuid
 import warnings
 from typing import Any, Dict, Iterator, List, Optional, Tuple
 
@@ -29,6 +30,7 @@ class AgaError(Exception):
         self.code = err.get("code", "unknown")
         self.message = err.get("message", "")
         self.field = err.get("field")
+        self.retry_after = None  # seconds, from a Retry-After header
         where = " (field %s)" % self.field if self.field else ""
         super().__init__("HTTP %s %s: %s%s" % (status, self.code, self.message, where))
 
@@ -49,6 +51,12 @@ class NotFound(AgaError):
 class Conflict(AgaError):
     """409: the job is not in a state for this (not finished, failed, cancelled, an
     idempotency key reused for another job)."""
+
+
+class StoreUnavailable(AgaError):
+    """503 store_unavailable: agad cannot reach or write its job store (PostgreSQL down, the
+    SQLite file gone, a full disk) and the retries of `Client(retry_for=...)` ran out. Nothing is
+    wrong with the request; GET /v1/ready says what agad knows of the outage."""
 
 
 class AgaWarning(UserWarning):
@@ -94,7 +102,15 @@ def format_summary(result) -> str:
 
 def _error_for(status: int, document: Any) -> AgaError:
     cls = {400: InvalidJob, 401: Unauthorized, 404: NotFound, 409: Conflict}.get(status, AgaError)
+    if status == 503 and _error_code(document) == "store_unavailable":
+        cls = StoreUnavailable
     return cls(status, document)
+
+
+def _error_code(document) -> str:
+    if isinstance(document, dict) and isinstance(document.get("error"), dict):
+        return str(document["error"].get("code", ""))
+    return ""
 
 
 def _reject_non_finite(value):
@@ -113,10 +129,17 @@ class Client:
             c.wait(c.submit(job))
     """
 
-    def __init__(self, url: str = DEFAULT_URL, token: Optional[str] = None, timeout: float = 30.0):
+    def __init__(self, url: str = DEFAULT_URL, token: Optional[str] = None, timeout: float = 30.0,
+                 retry_for: float = 60.0):
         self.url = url.rstrip("/")
         self.token = token
         self.timeout = timeout
+        # How long a call keeps retrying while agad answers 503 store_unavailable (an outage of
+        # its job store), waiting Retry-After between tries, before it raises StoreUnavailable;
+        # 0 raises at once. A POST is retried only with an Idempotency-Key, which submit() and
+        # submit_many() always send, so a submission whose commit was cut off is stored once.
+        self.retry_for = retry_for
+        self.store_retries = 0  # how many 503 store_unavailable answers were retried
         parts = urllib.parse.urlsplit(self.url)
         if parts.scheme not in ("http", "https") or not parts.hostname:
             raise ValueError("url must be http://HOST[:PORT] or https://..., got %r" % url)
@@ -154,6 +177,26 @@ class Client:
 
     def _request(self, method: str, path: str, body: Any = None, headers: Optional[Dict[str, str]] = None,
                  query: Optional[Dict[str, Any]] = None) -> Tuple[int, Any, bytes]:
+        # A POST only with its key (submit_many's batch carries one per entry).
+        retryable = method != "POST" or bool(headers and headers.get("Idempotency-Key")) or \
+            path == "/v1/jobs:batch"
+        deadline = time.monotonic() + self.retry_for
+        delay = 0.5
+        while True:
+            try:
+                return self._request_once(method, path, body, headers, query)
+            except StoreUnavailable as e:
+                left = deadline - time.monotonic()
+                if not retryable or left <= 0:
+                    raise
+                # Retry-After when agad gave one, else exponential backoff; never past the budget.
+                wait = e.retry_after if e.retry_after is not None else delay
+                time.sleep(max(0.0, min(wait, left)))
+                delay = min(delay * 2, 8.0)
+                self.store_retries += 1
+
+    def _request_once(self, method: str, path: str, body: Any = None, headers: Optional[Dict[str, str]] = None,
+                      query: Optional[Dict[str, Any]] = None) -> Tuple[int, Any, bytes]:
         target = self._prefix + path
         if query:
             params = {k: v for k, v in query.items() if v is not None}
@@ -200,7 +243,10 @@ class Client:
                 doc = json.loads(raw.decode("utf-8"))
             except ValueError:
                 doc = {"error": {"code": "http_error", "message": raw.decode("utf-8", "replace")[:500]}}
-            raise _error_for(status, doc)
+            err = _error_for(status, doc)
+            retry_after = resp_headers.get("Retry-After")
+            err.retry_after = float(retry_after) if retry_after and retry_after.isdigit() else None
+            raise err
         return status, resp_headers, raw
 
     def _json(self, method, path, **kw):
@@ -210,6 +256,11 @@ class Client:
     # -- routes -----------------------------------------------------------------------------
     def health(self):
         return self._json("GET", "/v1/health")
+
+    def ready(self):
+        """GET /v1/ready: {"status": "ready", "store": ...} when agad can take jobs; raises
+        StoreUnavailable (after the retry budget) while its job store is down."""
+        return self._json("GET", "/v1/ready")
 
     def version(self):
         return self._json("GET", "/v1/version")
@@ -241,7 +292,9 @@ class Client:
             body = json.dumps(doc, allow_nan=False).encode("utf-8")
         except ValueError:
             _reject_non_finite(_first_non_finite(doc))
-        headers = {"Idempotency-Key": idempotency_key} if idempotency_key else None
+        # A key of its own when the caller gave none, so that a retry after a store outage or a
+        # lost answer cannot store the job twice.
+        headers = {"Idempotency-Key": idempotency_key or "py-" + uuid.uuid4().hex}
         _, _, raw = self._request("POST", "/v1/jobs", body=body, headers=headers)
         accepted = json.loads(raw.decode("utf-8"))
         warn_of(accepted.get("warnings"), stacklevel)
@@ -354,10 +407,8 @@ class Client:
             raise ValueError("idempotency_keys must have one entry per job")
         body = []
         for job, key in zip(jobs, keys):
-            item = {"job": job}
-            if key is not None:
-                item["idempotency_key"] = key
-            body.append(item)
+            # As submit(): a key for every entry, so the batch may be retried as a whole.
+            body.append({"job": job, "idempotency_key": key if key is not None else "py-" + uuid.uuid4().hex})
         try:
             data = json.dumps(body, allow_nan=False).encode("utf-8")
         except ValueError:

@@ -28,6 +28,11 @@ nlohmann::json error_document(const std::string& code, const std::string& messag
 // (its text goes to the log only).
 HttpError error_for(std::exception_ptr ep);
 
+// 503 store_unavailable: the store cannot be reached or written (StoreUnavailable), with the
+// Retry-After a client should wait.
+constexpr int k_store_retry_after_s = 2;
+HttpError store_unavailable_error();
+
 // Rejects NaN/Infinity wherever they hide (nlohmann accepts neither as JSON text, but a
 // number like 1e999 overflows to infinity); returns the dotted path of the first one.
 // Iterative (no recursion, whatever the depth) and builds the path only for the one it finds.

@@ -15,6 +15,7 @@ namespace aga::server {
 
 class SqlPort;
 class SqlSession;
+class StoreHealth;
 
 class SqlStore : public Store {
 public:
@@ -23,6 +24,8 @@ public:
 
     int schema_version() override;
     std::string kind() const override;
+    json availability() const override;
+    void probe() override;
 
     SubmitOutcome submit(const json& job, const std::optional<std::string>& idempotency_key,
                          const std::string& request_hash, std::size_t max_queue) override;
@@ -78,6 +81,7 @@ private:
     std::pair<int, int> orphan_jobs(Scope scope, int max_attempts, const char* outcome, const char* reason);
     std::pair<int, int> orphan_tasks(Scope scope, int max_attempts, const char* reason);
 
+    std::unique_ptr<StoreHealth> m_health;  // before m_port, which reports to it
     std::unique_ptr<SqlPort> m_port;
     StoreOptions m_options;
 };

@@ -24,6 +24,14 @@ public:
     using std::runtime_error::runtime_error;
 };
 
+// The store cannot be reached or written: PostgreSQL down or cut off, the SQLite file removed
+// or replaced under agad, the disk full. An outage, not a bug: agad answers 503
+// store_unavailable with Retry-After and reports it on GET /v1/ready (docs/reliability.md).
+class StoreUnavailable : public StoreError {
+public:
+    using StoreError::StoreError;
+};
+
 struct JobRecord {
     std::string id;
     std::string type;
@@ -158,6 +166,13 @@ public:
     virtual int schema_version() = 0;
     // "sqlite" or "postgresql".
     virtual std::string kind() const = 0;
+
+    // How the store's last call went: {"status": "ok"}, or {"status": "unavailable", "since",
+    // "since_ms", "reason", "failures"} from the first failed call of an outage until a call
+    // succeeds again. Costs no round trip.
+    virtual json availability() const { return {{"status", "ok"}}; }
+    // Asks the store now (one round trip) and throws StoreUnavailable when it cannot answer.
+    virtual void probe() {}
 
     // Commits a new queued job, unless the idempotency key names an existing one (returned as
     // `existing`, or `key_conflict` when the request differs) or max_queue jobs already wait.
