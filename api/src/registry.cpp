@@ -163,12 +163,15 @@ ParsedJob parse_job(const json& job, const ValidationContext& ctx) {
     return parsed;
 }
 
-void check_job(const json& job, const ValidationContext& ctx) {
+double check_job_passes(const json& job, const ValidationContext& ctx) {
     json out = json::object();
     const JobType& jt = job_header(job, out);
     const ParsedSpec spec = jt.read(job["spec"], ctx);
     if (jt.check) jt.check(spec, ctx);
+    return jt.passes ? jt.passes(spec) : 1.0;
 }
+
+void check_job(const json& job, const ValidationContext& ctx) { check_job_passes(job, ctx); }
 
 json validate_job(const json& job, const ValidationContext& ctx) { return parse_job(job, ctx).job; }
 

@@ -116,14 +116,17 @@ private:
 
 class HealthPort final : public SqlPort {
 public:
-    HealthPort(std::unique_ptr<SqlPort> inner, StoreHealth& health) : m_inner(std::move(inner)), m_health(health) {}
+    HealthPort(std::unique_ptr<SqlPort> inner, StoreHealth& health)
+        : m_inner(std::move(inner)), m_health(health) {}
     std::string kind() const override { return m_inner->kind(); }
     const Dialect& dialect() const override { return m_inner->dialect(); }
     std::unique_ptr<SqlSession> writer() override {
-        return std::make_unique<HealthSession>(acquired(m_health, [&] { return m_inner->writer(); }), m_health);
+        return std::make_unique<HealthSession>(acquired(m_health, [&] { return m_inner->writer(); }),
+                                               m_health);
     }
     std::unique_ptr<SqlSession> reader() override {
-        return std::make_unique<HealthSession>(acquired(m_health, [&] { return m_inner->reader(); }), m_health);
+        return std::make_unique<HealthSession>(acquired(m_health, [&] { return m_inner->reader(); }),
+                                               m_health);
     }
     std::string lease_clock() const override { return m_inner->lease_clock(); }
     bool shared_by_hosts() const override { return m_inner->shared_by_hosts(); }

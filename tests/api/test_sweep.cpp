@@ -211,6 +211,68 @@ TEST(Sweep, TheCaseLimitIsAClearError) {
     EXPECT_NE(f.find("at most 5"), std::string::npos) << f;
 }
 
+// The work is bounded as a product: cases x passes per case against --max-evaluations. Six
+// compare cases (two passes each) are 12 passes; an optimize case is population x (generations
+// + 1) x islands + 1 passes.
+TEST(Sweep, CasesTimesPassesIsBounded) {
+    const json compare_base = mars_simulate();
+    json job = sweep_of(compare_base,
+                        {{{"path", "initial_state.velocity_mps"}, {"values", {8000.0, 9000.0, 10000.0}}},
+                         {{"path", "control.bank_deg"}, {"values", {0.0, 180.0}}}},
+                        "grid");
+    job["spec"]["base"]["type"] = "compare";
+    aga::api::JobLimits twelve;
+    twelve.max_evaluations = 12;
+    EXPECT_NO_THROW(aga::api::validate_job(job, aga::api::FilePolicy::refuse(), twelve));
+    aga::api::JobLimits eleven;
+    eleven.max_evaluations = 11;
+    std::string f = "<valid>";
+    try {
+        aga::api::validate_job(job, aga::api::FilePolicy::refuse(), eleven);
+    } catch (const ValidationError& e) {
+        f = e.field() + " | " + e.what();
+    }
+    EXPECT_EQ(f.substr(0, f.find(" | ")), "spec.axes") << f;
+    EXPECT_NE(f.find("12 passes in all (cases x 2 passes per compare case)"), std::string::npos) << f;
+    EXPECT_NE(f.find("(11; agad --max-evaluations"), std::string::npos) << f;
+
+    // Optimize cases: each within the limit on its own (population 8 x 11 generations x 1 island
+    // + 1 = 89 passes), three of them together not within 200.
+    json opt = {{"type", "sweep"},
+                {"spec",
+                 {{"base",
+                   {{"type", "optimize"},
+                    {"spec",
+                     {{"body", "Mars"},
+                      {"population", 8},
+                      {"generations", 10},
+                      {"nodes", 3},
+                      {"initial_state",
+                       {{"altitude_m", 162545.0},
+                        {"velocity_mps", 9000.0},
+                        {"flight_path_angle_deg", -11.0},
+                        {"heading_deg", 45.0},
+                        {"latitude_deg", 0.0},
+                        {"longitude_deg", 0.0}}},
+                      {"vehicle",
+                       {{"mass_kg", 800.0},
+                        {"reference_area_m2", 66.67},
+                        {"nose_radius_m", 1.0},
+                        {"aerodynamics", {{"model", "constant"}, {"cl", 0.2215}, {"cd", 0.63}}}}}}}}},
+                  {"axes", {{{"path", "population"}, {"values", {8, 8, 8}}}}}}}};
+    aga::api::JobLimits two_hundred;
+    two_hundred.max_evaluations = 200;
+    f = "<valid>";
+    try {
+        aga::api::validate_job(opt, aga::api::FilePolicy::refuse(), two_hundred);
+    } catch (const ValidationError& e) {
+        f = e.field() + " | " + e.what();
+    }
+    EXPECT_NE(f.find("267 passes in all (cases x 89 passes per optimize case)"), std::string::npos) << f;
+    opt["spec"]["axes"][0]["values"] = {8, 8};
+    EXPECT_NO_THROW(aga::api::validate_job(opt, aga::api::FilePolicy::refuse(), two_hundred));
+}
+
 TEST(Sweep, TableCsvQuotesWhatNeedsIt) {
     const json table = {{"columns", {"a", "b,c", "d"}},
                         {"rows", {{1.5, "x \"y\"", nullptr}, {2, true, "ok"}}}};

@@ -275,6 +275,7 @@ JobOutput run(const AerodbSpec& s, const JobContext& ctx) {
 
 JobType make_aerodb_job() {
     JobDef<AerodbSpec> t;
+    t.passes = [](const AerodbSpec&) { return 0.0; };  // a table, no pass
     t.name = "aerodb";
     t.description =
         "waverider (or mesh) aerodynamic databases: modified Newtonian over (alpha, Mach), "

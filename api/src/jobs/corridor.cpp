@@ -318,6 +318,10 @@ JobType make_corridor_job() {
     t.read = read_corridor;
     t.normalised = [](const CorridorSpec& c) { return c.spec; };
     t.check = check_ends;
+    // The coarse scan's passes (the bisections add a few per boundary found).
+    t.passes = [](const CorridorSpec& c) {
+        return static_cast<double>(std::max<std::size_t>(1, c.v_inf.size())) * static_cast<double>(c.coarse);
+    };
     t.run = [](const CorridorSpec& c, const JobContext& ctx) -> JobOutput {
         const json& spec = c.spec;
         const unsigned threads = resolve_threads(ctx.threads);

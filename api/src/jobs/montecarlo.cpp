@@ -533,6 +533,15 @@ std::vector<std::pair<std::size_t, std::size_t>> chunks_of(const MonteCarloSpec&
     return out;
 }
 
+// The samples, the nominal pass, and the tuner's evaluations (each flies tune.cases passes).
+double montecarlo_passes(const MonteCarloSpec& m) {
+    double n = static_cast<double>(m.samples) + 1.0;
+    if (m.tune.enabled)
+        n += static_cast<double>(m.tune.population) * static_cast<double>(m.tune.generations + 1) *
+             static_cast<double>(m.tune.cases);
+    return n;
+}
+
 struct ChunkSpec {
     MonteCarloSpec m;
     std::size_t first = 0, count = 0;
@@ -563,6 +572,7 @@ ChunkSpec read_chunk_spec(const json& spec, const ValidationContext& vc) {
 
 JobType make_montecarlo_job() {
     JobDef<MonteCarloSpec> t;
+    t.passes = montecarlo_passes;
     t.name = "montecarlo";
     t.description =
         "a guided pass through dispersions of entry state, density, aerodynamics and perturbations";
@@ -672,6 +682,7 @@ JobType make_montecarlo_job() {
 // the reference pass and its own run time.
 JobType make_montecarlo_chunk_job() {
     JobDef<ChunkSpec> t;
+    t.passes = [](const ChunkSpec& c) { return static_cast<double>(c.count); };
     t.name = "montecarlo_chunk";
     t.description =
         "samples [first, first + count) of a montecarlo spec (the task of a montecarlo with chunk_samples)";

@@ -521,6 +521,14 @@ planning::IslandOutcome island_from_json(const json& j) {
     return isl;
 }
 
+// Every fitness evaluation is one pass: population x (generations + 1) per island, and the
+// reference pass.
+double optimize_passes(const planning::PlannerSettings& p, std::size_t islands) {
+    return static_cast<double>(p.population) * static_cast<double>(p.generations + 1) *
+               static_cast<double>(islands) +
+           1.0;
+}
+
 struct IslandSpec {
     OptimizeSpec o;
     std::size_t island = 0;
@@ -545,6 +553,7 @@ IslandSpec read_island_spec(const json& spec, const ValidationContext& vc) {
 
 JobType make_optimize_job() {
     JobDef<OptimizeSpec> t;
+    t.passes = [](const OptimizeSpec& o) { return optimize_passes(o.planner, o.planner.seeds.size()); };
     t.name = "optimize";
     t.description =
         "reference-trajectory planning (node control, MOEA/D on pagmo2 islands) for a simulate spec without "
@@ -602,6 +611,7 @@ JobType make_optimize_job() {
 // population, evaluated.
 JobType make_optimize_island_job() {
     JobDef<IslandSpec> t;
+    t.passes = [](const IslandSpec& i) { return optimize_passes(i.o.planner, 1); };
     t.name = "optimize_island";
     t.description = "island (seed index) k of an optimize spec (the task of an optimize with island_tasks)";
     t.read = read_island_spec;

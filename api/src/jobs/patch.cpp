@@ -297,8 +297,22 @@ JobOutput run_patch(const PatchJob& job, const JobContext& ctx, const IslandChoi
 
 }  // namespace
 
+namespace {
+// The GA and AGA passes, and an embedded optimisation's evaluations (population x
+// (generations + 1) per island), one pass each.
+double patch_passes(const PatchJob& j, std::size_t islands) {
+    double n = 2.0;
+    if (j.p.optimize)
+        n += static_cast<double>(j.p.optimize->population) *
+             static_cast<double>(j.p.optimize->generations + 1) * static_cast<double>(islands);
+    return n;
+}
+
+}  // namespace
+
 JobType make_patch_job() {
     JobDef<PatchJob> t;
+    t.passes = [](const PatchJob& j) { return patch_passes(j, j.p.optimize ? j.p.optimize->islands : 0); };
     t.name = "patch";
     t.description =
         "leg patching: an arrival targeted into the atmosphere, AGA and GA passes, heliocentric before/after";
@@ -342,6 +356,7 @@ struct PatchIsland {
 // {"x", "f", "evaluations", "seed"} of its SADE champion.
 JobType make_patch_island_job() {
     JobDef<PatchIsland> t;
+    t.passes = [](const PatchIsland& i) { return patch_passes(i.patch, 1); };
     t.name = "patch_island";
     t.description =
         "island k of a patch spec's embedded optimisation (the task of a patch with island_tasks)";

@@ -86,6 +86,7 @@ JobType make_compare_job() {
     t.read = read_pass;
     t.normalised = normalised_pass;
     t.warnings = [](const SimulateSpec& s) { return entry_warnings(s, true); };
+    t.passes = [](const SimulateSpec&) { return 2.0; };  // the GA pass and the AGA pass
     t.run = [](const SimulateSpec& spec, const JobContext& ctx) {
         SimulateSpec aga = spec;
         SimulateSpec ga = without_atmosphere(aga);

@@ -25,6 +25,7 @@ struct SleepSpec {
 
 JobType make_sleep_job() {
     JobDef<SleepSpec> t;
+    t.passes = [](const SleepSpec&) { return 0.0; };
     t.name = "sleep";
     t.description = "diagnostic: waits `seconds`, reporting progress; fails at the end if `fail`";
     t.read = [](const json& spec, const ValidationContext& vc) {

@@ -304,14 +304,29 @@ Sweep read_sweep(const json& spec, const ValidationContext& vc) {
 
 // At submission: every case must be a valid job, so that a bad case is a 400 naming the case
 // and the field, not a failed case half-way through the sweep.
+// The work is bounded as a product: the passes of every case together (10,000 cases of an
+// optimize each within --max-evaluations would be 10,000 times that limit) against the same
+// --max-evaluations a single job's evaluations are held to.
 void check_cases(const Sweep& s, const ValidationContext& vc) {
+    double passes = 0.0;
     for (std::size_t k = 0; k < s.cases; ++k) {
         try {
-            check_job(case_job(s, k), vc.nested());
+            passes += check_job_passes(case_job(s, k), vc.nested());
         } catch (const ValidationError& e) {
             throw ValidationError("spec.base" + (e.field().empty() ? "" : "." + e.field()),
                                   "case " + std::to_string(k) + " of " + std::to_string(s.cases) + " (" +
                                       describe_case(s, case_indices(s, k)) + "): " + e.what());
+        }
+        if (passes > vc.limits.max_evaluations) {
+            const double per_case = passes / static_cast<double>(k + 1);
+            auto whole = [](double v) { return std::to_string(static_cast<long long>(std::llround(v))); };
+            throw ValidationError(
+                "spec.axes", "the sweep's " + std::to_string(s.cases) + " cases fly about " +
+                                 whole(per_case * static_cast<double>(s.cases)) + " passes in all (cases x " +
+                                 whole(per_case) + " passes per " + s.base["type"].get<std::string>() +
+                                 " case), more than this service allows (" +
+                                 whole(vc.limits.max_evaluations) +
+                                 "; agad --max-evaluations raises it): fewer cases or a smaller base job");
         }
     }
 }

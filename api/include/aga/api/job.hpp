@@ -214,6 +214,10 @@ struct JobDef {
     // spec is read to be run: a sweep validates every case, so that a bad case is a 400.
     std::function<void(const Spec& spec, const ValidationContext& ctx)> check;
     std::function<JobOutput(const Spec& spec, const JobContext& ctx)> run;
+    // Optional: the most simulated passes one run flies, the unit of agad --max-evaluations.
+    // A sweep bounds the sum over its cases (cases x passes per case) by the same limit.
+    // Unset: one pass.
+    std::function<double(const Spec& spec)> passes;
 
     // Optional, for a job that fans out into tasks (docs/architecture.md, "data flow of a
     // study"): `tasks` gives its task documents, in order, each a job {"type", "spec"} that
@@ -246,6 +250,7 @@ struct JobType {
     std::function<ParsedSpec(const json& spec, const ValidationContext& ctx)> read;
     std::function<void(const ParsedSpec& spec, const ValidationContext& ctx)> check;  // may be empty
     std::function<JobOutput(const ParsedSpec& spec, const JobContext& ctx)> run;
+    std::function<double(const ParsedSpec& spec)> passes;  // may be empty: one pass
     std::function<std::vector<json>(const ParsedSpec& spec, const ValidationContext& ctx)> tasks;
     std::function<JobOutput(const ParsedSpec& spec, const std::vector<TaskResult>& results,
                             const JobContext& ctx)>
@@ -273,6 +278,8 @@ JobType erase_job(JobDef<Spec> d) {
     t.run = [run = std::move(d.run)](const ParsedSpec& p, const JobContext& ctx) {
         return run(p.get<Spec>(), ctx);
     };
+    if (d.passes)
+        t.passes = [passes = std::move(d.passes)](const ParsedSpec& p) { return passes(p.get<Spec>()); };
     if (d.tasks)
         t.tasks = [tasks = std::move(d.tasks)](const ParsedSpec& p, const ValidationContext& ctx) {
             return tasks(p.get<Spec>(), ctx);
@@ -310,6 +317,8 @@ ParsedJob parse_job(const json& job, const ValidationContext& ctx);
 // Only whether the job is valid (throws ValidationError as validate_job does): no normalised
 // document is written. A sweep checks its cases with it, a corridor the ends of its range.
 void check_job(const json& job, const ValidationContext& ctx);
+// check_job, returning the most simulated passes the job flies (JobDef::passes).
+double check_job_passes(const json& job, const ValidationContext& ctx);
 // The same with a context of these parts (models built, no schema trace).
 json validate_job(const json& job, const FilePolicy& files = FilePolicy::refuse(),
                   const JobLimits& limits = {}, const aga::ephemeris::Ephemeris* eph = nullptr);
