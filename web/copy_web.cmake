@@ -1,6 +1,6 @@
 # cmake -DSRC=web -DDST=build/web -P copy_web.cmake
 file(MAKE_DIRECTORY ${DST})
-foreach(f index.html app.js plots.js style.css)
+foreach(f index.html app.js plots.js quantities.js style.css)
   if(EXISTS ${SRC}/src/${f})
     file(COPY_FILE ${SRC}/src/${f} ${DST}/${f} ONLY_IF_DIFFERENT)
   endif()

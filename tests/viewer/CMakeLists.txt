@@ -10,3 +10,11 @@ set_tests_properties(viewer_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
 add_test(NAME viewer_not_built
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_viewer.py
           --agad ${PROJECT_BINARY_DIR}/server/agad --not-built)
+# Every example's job page as a report: a headline, the warnings, no raw JSON in a table cell,
+# every axis with a unit, no horizontal overflow at 1,400 px (the slow examples scaled down).
+add_test(NAME viewer_every_example
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_viewer.py --every-example
+          --agad ${PROJECT_BINARY_DIR}/server/agad --web-root ${PROJECT_BINARY_DIR}/viewer
+          --examples ${PROJECT_SOURCE_DIR}/examples
+          --kernels ${PROJECT_SOURCE_DIR}/tests/data/kernels/de405s_littleendian.bsp)
+set_tests_properties(viewer_every_example PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)

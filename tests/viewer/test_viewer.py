@@ -418,6 +418,109 @@ def browser(args):
     print(f"{passed} passed, 0 failed")
 
 
+def scaled_down(name, job):
+    """The slow examples, smaller: the same page, in seconds instead of minutes."""
+    spec = job["spec"]
+    if job["type"] == "optimize":
+        spec.update({"population": 16, "generations": 2, "neighbourhood": 4, "seeds": [1]})
+    if job["type"] == "patch" and isinstance(spec.get("optimize"), dict):
+        spec["optimize"].update({"population": 8, "generations": 2, "islands": 1})
+    if job["type"] == "montecarlo":
+        spec["samples"] = min(spec.get("samples", 100), 40)
+        if isinstance(spec.get("tune"), dict):
+            spec["tune"].update({"population": 7, "generations": 1, "cases": 2})
+    return job
+
+
+# Raw JSON in a table cell: an object or a list of objects printed as text.
+RAW_JSON = re.compile(r'^\s*[\[{].*[\]}]\s*$|":\s*[\[{"0-9-]')
+UNIT = re.compile(r"\[[^\]]+\]\s*$")
+
+
+def every_example(args):
+    """Every example's job page reads like a report: a headline, warnings shown, no raw JSON in
+    any table cell, every plot axis titled with a unit, nothing wider than a 1,400 px window."""
+    from selenium.webdriver.common.by import By
+
+    missing = browser_missing()
+    if missing:
+        print(f"viewer_every_example: {missing} is not installed", file=sys.stderr)
+        sys.exit(1 if os.environ.get("CI") else 77)
+    names = sorted(os.path.splitext(os.path.basename(p))[0] for p in glob.glob(os.path.join(args.examples, "*.json")))
+    failures = []
+    with tempfile.TemporaryDirectory() as d:
+        with Agad(args.agad, d, "--token", TOKEN, "--workers", "2", "--web-root", args.web_root,
+                  "--kernels", args.kernels) as agad:
+            ids = {}
+            for name in names:
+                job = scaled_down(name, json.load(open(os.path.join(args.examples, name + ".json"))))
+                ids[name] = agad.post("/v1/jobs", job)["id"]
+            driver = make_driver(os.path.join(d, "profile"), os.path.join(d, "downloads"))
+            try:
+                driver.get(agad.url + "/")
+                driver.execute_script(f"sessionStorage.setItem('agad-token', '{TOKEN}')")
+                for name in names:
+                    jid = ids[name]
+                    wait_for(f"{name} to finish", lambda: json.loads(agad.get(f"/v1/jobs/{jid}")[2])["status"]
+                             in ("succeeded", "failed", "cancelled"), timeout=900, step=0.5)
+                    status = json.loads(agad.get(f"/v1/jobs/{jid}")[2])
+                    if status["status"] != "succeeded":
+                        failures.append(f"{name}: the job {status['status']}: {status.get('error')}")
+                        continue
+                    result = json.loads(agad.get(f"/v1/jobs/{jid}/result")[2])
+                    driver.set_window_size(1400, 1000)
+                    driver.get(f"{agad.url}/jobs/{jid}")
+                    wait_for(f"the {name} page", lambda: driver.execute_script("return document.body.dataset.ready === '1'"),
+                             timeout=120)
+                    bad = []
+                    rows = driver.find_elements(By.CSS_SELECTOR, "#headline tr")
+                    if not rows:
+                        bad.append("no headline block")
+                    warns = result.get("warnings") or []
+                    if warns:
+                        banner = driver.find_elements(By.ID, "warnings-banner")
+                        text = banner[0].text if banner else ""
+                        missed = [w["code"] for w in warns if w["message"] not in text]
+                        if missed:
+                            bad.append(f"warnings not shown: {missed}")
+                    cells = driver.execute_script(
+                        "return [...document.querySelectorAll('#summary-panel td, #headline td')]"
+                        ".filter(td => !td.querySelector('table, details')).map(td => td.textContent)")
+                    raw = [c for c in cells if RAW_JSON.search(c)]
+                    if raw:
+                        bad.append(f"{len(raw)} cells of raw JSON, e.g. {raw[0][:80]!r}")
+                    plots = driver.execute_script("return window.aga.plots")
+                    for pid, p in plots.items():
+                        for t in p.get("titles", []):
+                            if not UNIT.search(t):
+                                bad.append(f"plot {pid}: the axis '{t}' has no unit")
+                    widths = driver.execute_script(
+                        "return [document.documentElement.scrollWidth, document.documentElement.clientWidth]")
+                    if widths[0] > widths[1]:
+                        bad.append(f"the page is {widths[0]} px wide in a {widths[1]} px window")
+                    errors = console_errors(driver)
+                    if errors:
+                        bad.append(f"console errors: {errors[:2]}")
+                    print(f"{name}: {len(rows)} headline rows, {len(cells)} cells, {len(plots)} plots"
+                          + (": " + "; ".join(bad) if bad else ", ok"), flush=True)
+                    failures += [f"{name}: {b}" for b in bad]
+                    if args.screenshots and name in SCREENSHOTS:
+                        screenshot(driver, os.path.join(args.screenshots, SCREENSHOTS[name]), 2200)
+            finally:
+                driver.quit()
+    for f in failures:
+        print("FAIL:", f)
+    print(f"{len(names) - len({f.split(':')[0] for f in failures})} passed, "
+          f"{len({f.split(':')[0] for f in failures})} failed")
+    sys.exit(1 if failures else 0)
+
+
+# The pages docs/images/ shows as whole reports (scripts/screenshots.sh).
+SCREENSHOTS = {"patch_rosetta_mars": "viewer-patch-report.png", "corridor_rosetta_mars": "viewer-corridor-scan.png",
+               "montecarlo_mars_drag_tracking": "viewer-montecarlo-report.png",
+               "sweep_window_earth_mars": "viewer-sweep-report.png"}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--agad", required=True)
@@ -425,9 +528,13 @@ def main():
     ap.add_argument("--examples")
     ap.add_argument("--screenshots")
     ap.add_argument("--not-built", action="store_true")
+    ap.add_argument("--every-example", action="store_true")
+    ap.add_argument("--kernels")
     args = ap.parse_args()
     if args.not_built:
         not_built(args)
+    elif args.every_example:
+        every_example(args)
     else:
         browser(args)
 

@@ -78,7 +78,7 @@ function fmt(v) {
   }
   if (typeof v === "boolean") return v ? "yes" : "no";
   if (Array.isArray(v)) return v.map(fmt).join(", ");
-  if (typeof v === "object") return JSON.stringify(v);
+  if (typeof v === "object") return Object.keys(v).length + " fields";
   return String(v);
 }
 
@@ -269,12 +269,110 @@ function headlineBlock(result) {
   box.replaceChildren(el("table", { id: "headline", class: "headline" }, el("tbody", {}, ...rows)));
 }
 
-function flatten(obj, prefix = "", out = {}) {
-  for (const [k, v] of Object.entries(obj || {})) {
-    const key = prefix ? prefix + "." + k : k;
-    if (v && typeof v === "object" && !Array.isArray(v)) flatten(v, key, out); else out[key] = v;
+// ---------------------------------------------------------------- the summary as a report
+// Every value is shown in the unit and with the label of web/src/quantities.js; nested objects
+// become tables, lists of records become tables with a column per key, never JSON text.
+
+const isTableDoc = v => v && typeof v === "object" && Array.isArray(v.columns) && Array.isArray(v.rows) &&
+                        v.rows.every(Array.isArray);
+const isPlain = v => v && typeof v === "object" && !Array.isArray(v) && !isTableDoc(v);
+const isRecords = v => Array.isArray(v) && v.length > 0 && v.every(isPlain);
+const isScalarLike = v => !isPlain(v) && !isTableDoc(v) && !isRecords(v) &&
+                          !(Array.isArray(v) && v.some(x => x && typeof x === "object"));
+const MAX_RECORD_ROWS = 200;
+
+function keyHeader(key, path) {
+  return el("th", { text: AgaQuantities.label(key), title: path || key });
+}
+
+function valueCell(key, v, path, depth) {
+  const td = el("td", { class: typeof v === "number" || (Array.isArray(v) && typeof v[0] === "number") ? "num" : "" });
+  td.append(valueNode(key, v, path, depth));
+  return td;
+}
+
+// A value as a node: a scalar or a list of numbers as text in the key's unit, an object as a
+// nested key/value table, a list of records as a table.
+function valueNode(key, v, path, depth = 0) {
+  if (isTableDoc(v)) return tableDoc(v, path);
+  if (isPlain(v)) return Object.keys(v).length ? kvTable(v, path, depth + 1) : document.createTextNode("—");
+  if (isRecords(v)) return recordsTable(v, path, depth + 1);
+  if (Array.isArray(v) && !isScalarLike(v)) return document.createTextNode(v.length + " entries");
+  if (Array.isArray(v) && !v.length) return document.createTextNode("none");
+  return document.createTextNode(AgaQuantities.value(key, v));
+}
+
+// A {"columns", "rows"} table inside a result (a corridor's scan): folded, a column per name.
+function tableDoc(doc, path) {
+  const t = el("table", { class: "records nested" });
+  t.append(el("thead", {}, el("tr", {}, ...doc.columns.map(c => keyHeader(c, path + ".columns")))));
+  const body = el("tbody");
+  doc.rows.slice(0, MAX_RECORD_ROWS).forEach(r =>
+    body.append(el("tr", {}, ...doc.columns.map((c, i) => valueCell(c, r[i], path, 2)))));
+  t.append(body);
+  return el("details", { class: "table-doc" }, el("summary", { text: doc.rows.length + " rows" }), t);
+}
+
+function kvTable(obj, path, depth = 0, cls = "kv nested") {
+  const body = el("tbody");
+  for (const [k, v] of Object.entries(obj)) {
+    const full = path ? path + "." + k : k;
+    body.append(el("tr", { "data-key": full }, keyHeader(k, full), valueCell(k, v, full, depth)));
   }
-  return out;
+  return el("table", { class: cls }, body);
+}
+
+function recordsTable(list, path, depth = 0) {
+  const cols = [...new Set(list.flatMap(o => Object.keys(o)))];
+  const t = el("table", { class: "records nested" });
+  t.append(el("thead", {}, el("tr", {}, ...cols.map(c => keyHeader(c, path + "[]." + c)))));
+  const body = el("tbody");
+  list.slice(0, MAX_RECORD_ROWS).forEach((o, i) =>
+    body.append(el("tr", {}, ...cols.map(c => valueCell(c, o[c], path + "[" + i + "]." + c, depth)))));
+  t.append(body);
+  if (list.length > MAX_RECORD_ROWS)
+    t.append(el("caption", { text: "first " + MAX_RECORD_ROWS + " of " + list.length + " (the full list is in the result document)" }));
+  return t;
+}
+
+// Objects of scalars sharing their keys (a heliocentric orbit before and after, Monte Carlo
+// statistics mean/std/min/max): one matrix, a column per object.
+function isFamily(objs) {
+  if (objs.length < 2 || !objs.every(([, v]) => isPlain(v) && Object.values(v).every(isScalarLike))) return false;
+  const keys = objs.map(([, v]) => new Set(Object.keys(v)));
+  const first = keys[0];
+  return keys.every(k => [...k].filter(x => first.has(x)).length >= Math.min(k.size, first.size) / 2);
+}
+
+function matrixTable(objs, path, id) {
+  const rows = [...new Set(objs.flatMap(([, v]) => Object.keys(v)))];
+  const t = el("table", { class: "matrix" });
+  if (id) t.id = id;
+  t.append(el("thead", {}, el("tr", {}, el("th", { text: "" }), ...objs.map(([k]) => el("th", { class: "num", text: AgaQuantities.title(k), title: path ? path + "." + k : k })))));
+  const body = el("tbody");
+  for (const r of rows)
+    body.append(el("tr", { "data-key": (path ? path + "." : "") + r }, keyHeader(r, r),
+      ...objs.map(([k, v]) => valueCell(r, v[r], (path ? path + "." : "") + k + "." + r, 1))));
+  t.append(body);
+  return t;
+}
+
+// A section of the summary for an object: its scalars, then families of sub-objects as
+// matrices, then other sub-objects as their own tables, then lists of records.
+function section(key, obj, path) {
+  const box = el("section", { class: "sub", id: "section-" + path.replace(/[^A-Za-z0-9_-]/g, "-") },
+                 el("h3", { text: AgaQuantities.title(key), title: path }));
+  const entries = Object.entries(obj);
+  const scalars = entries.filter(([, v]) => isScalarLike(v));
+  const objects = entries.filter(([, v]) => isPlain(v));
+  const records = entries.filter(([, v]) => isRecords(v));
+  const tables = entries.filter(([, v]) => isTableDoc(v));
+  if (scalars.length) box.append(kvTable(Object.fromEntries(scalars), path, 1, "kv"));
+  for (const [k, v] of tables) box.append(el("h4", { text: AgaQuantities.title(k) }), tableDoc(v, path + "." + k));
+  if (isFamily(objects)) box.append(matrixTable(objects, path));
+  else for (const [k, v] of objects) box.append(section(k, v, path + "." + k));
+  for (const [k, v] of records) box.append(el("h4", { text: AgaQuantities.title(k) }), recordsTable(v, path + "." + k, 1));
+  return box;
 }
 
 function renderSummary(job, result) {
@@ -283,40 +381,49 @@ function renderSummary(job, result) {
   panel.hidden = false;
   const pair = result.ga && result.aga ? [result.ga, result.aga] : result.compare ? [result.compare.ga, result.compare.aga] : null;
   if (pair) {
-    const [ga, aga] = pair.map(p => flatten(p));
-    const keys = [...new Set([...Object.keys(ga), ...Object.keys(aga)])];
+    const keys = [...new Set([...Object.keys(pair[0]), ...Object.keys(pair[1])])];
     table.append(el("thead", {}, el("tr", {}, el("th", { text: "" }), el("th", { text: "GA (no atmosphere)" }), el("th", { text: "AGA" }))));
     const body = el("tbody");
     for (const k of keys)
-      body.append(el("tr", {}, el("th", { text: k }), el("td", { class: "num", text: fmt(ga[k]) }), el("td", { class: "num", text: fmt(aga[k]) })));
+      body.append(el("tr", { "data-key": k }, keyHeader(k, k), valueCell(k, pair[0][k], "ga." + k, 0), valueCell(k, pair[1][k], "aga." + k, 0)));
     table.append(body);
   }
-  // Scalars as key/value rows; objects of scalars that share their keys (Monte Carlo statistics:
-  // mean, std, min, max, ...) as one matrix; anything deeper flattened to dotted keys.
-  const scalars = {}, groups = {};
-  for (const [k, v] of Object.entries(result.summary || {})) {
-    if (pair && k === "outcome") continue;
-    const flat = v && typeof v === "object" && !Array.isArray(v) && Object.values(v).every(x => x === null || typeof x !== "object");
-    if (flat && Object.keys(v).length > 1 && !["outcome", "exit_reasons"].includes(k)) groups[k] = v;
-    else if (v && typeof v === "object" && !Array.isArray(v)) Object.assign(scalars, flatten(v, k));
-    else scalars[k] = v;
-  }
-  const rest = el("tbody");
-  for (const [k, v] of Object.entries(scalars))
-    rest.append(el("tr", {}, el("th", { text: k }), el("td", { class: "num", text: fmt(v) })));
+  const summary = result.summary || {};
+  const skip = new Set(pair ? ["outcome", "ga", "aga", "compare"] : []);
+  const entries = Object.entries(summary).filter(([k]) => !skip.has(k));
+  const scalars = entries.filter(([, v]) => isScalarLike(v));
+  const objects = entries.filter(([, v]) => isPlain(v));
+  const records = entries.filter(([, v]) => isRecords(v));
   const target = pair ? document.getElementById("summary-extra") : table;
   target.hidden = false;
+  const rest = el("tbody");
+  for (const [k, v] of scalars) rest.append(el("tr", { "data-key": k }, keyHeader(k, k), valueCell(k, v, k, 0)));
   target.append(el("thead", {}, el("tr", {}, el("th", { text: pair ? "Job summary" : "" }), el("th", { text: "" }))), rest);
-  const names = Object.keys(groups);
-  if (names.length) {
-    const cols = [...new Set(names.flatMap(n => Object.keys(groups[n])))];
-    const m = el("table", { id: "summary-matrix" });
-    m.append(el("thead", {}, el("tr", {}, el("th", { text: "" }), ...cols.map(c => el("th", { class: "num", text: c })))));
+  // Statistics of several quantities (Monte Carlo: mean, std, min, max, ...) as one matrix with a
+  // row per quantity; any other object as a section of its own.
+  const stats = objects.filter(([k, v]) => Object.values(v).every(isScalarLike) && Object.keys(v).length > 1 &&
+                                          !["outcome", "exit_reasons", "outcomes"].includes(k));
+  const statNames = new Set(stats.map(([k]) => k));
+  if (stats.length && isFamily(stats)) {
+    const cols = [...new Set(stats.flatMap(([, v]) => Object.keys(v)))];
+    const m = el("table", { id: "summary-matrix", class: "matrix" });
+    // A column with a unit of its own (difference_pct) keeps it, a count is a count, and every
+    // other statistic is in its row's quantity.
+    const own = c => c === "count" || AgaQuantities.meta(c).unit !== null;
+    m.append(el("thead", {}, el("tr", {}, el("th", { text: "" }),
+      ...cols.map(c => el("th", { class: "num", text: own(c) && c !== "count" ? AgaQuantities.label(c) : AgaQuantities.title(c), title: c })))));
     const body = el("tbody");
-    for (const n of names) body.append(el("tr", {}, el("th", { text: n }), ...cols.map(c => el("td", { class: "num", text: fmt(groups[n][c]) }))));
+    for (const [n, v] of stats)
+      body.append(el("tr", { "data-key": n }, keyHeader(n, n), ...cols.map(c => valueCell(own(c) ? c : n, v[c], n + "." + c, 1))));
     m.append(body);
     panel.append(m);
-  }
+  } else stats.forEach(([k]) => statNames.delete(k));
+  for (const [k, v] of objects) if (!statNames.has(k)) panel.append(section(k, v, k));
+  for (const [k, v] of records) panel.append(el("section", { class: "sub", id: "section-" + k },
+                                                el("h3", { text: AgaQuantities.title(k) }), recordsTable(v, k, 1)));
+  // A sweep's or a corridor's table: its rows, folded (the CSV is at /v1/jobs/{id}/table).
+  if (isTableDoc(result.table))
+    panel.append(el("section", { class: "sub", id: "section-table" }, el("h3", { text: "Table" }), tableDoc(result.table, "table")));
 }
 
 async function fetchTable(id, pass) {
@@ -349,7 +456,9 @@ async function renderResult(job, result) {
   const helio = result.summary && result.summary.heliocentric;
   if (job.type === "patch" && helio && helio.before && helio.after_aga) await heliocentricPlot(result.summary, grid, base);
   if (job.type === "corridor" && result.summary && Array.isArray(result.summary.corridors)) await corridorPlot(result.summary.corridors, grid, base);
-  if (result.table && Array.isArray(result.table.columns) && Array.isArray(result.table.rows)) await tablePlot(result.table, grid, base);
+  const scan = job.type === "corridor" && !Array.isArray((result.summary || {}).corridors) ? result.table : null;
+  if (scan && Array.isArray(scan.rows)) await corridorScanPlot(result, scan, grid, base);
+  else if (result.table && Array.isArray(result.table.columns) && Array.isArray(result.table.rows)) await tablePlot(result.table, grid, base, result);
 }
 
 // ---------------------------------------------------------------- patch: heliocentric orbits
@@ -445,6 +554,37 @@ async function corridorPlot(corridors, grid, base) {
                   legend: { orientation: "h", y: -0.28 }, margin: { l: 64, r: 16, t: 10, b: 96 } }, base);
 }
 
+// One corridor (one V-infinity): the scan's peak g-load and heat flux against the entry angle,
+// each pass marked by its outcome, the limits as lines and the feasible band shaded.
+async function corridorScanPlot(result, scan, grid, base) {
+  const col = name => scan.columns.indexOf(name);
+  const [ia, io, ig, iq] = ["flight_path_angle_deg", "outcome", "max_g_load", "max_heat_flux_w_cm2"].map(col);
+  if (ia < 0 || ig < 0) return;
+  const rows = scan.rows.slice().sort((a, b) => a[ia] - b[ia]);
+  const symbols = { "skip-out": "circle", flyby: "circle", captured: "square", impact: "x", miss: "triangle-up" };
+  const traces = [
+    { type: "scatter", mode: "lines+markers", name: "peak g-load", x: rows.map(r => r[ia]), y: rows.map(r => r[ig]),
+      text: rows.map(r => r[io]), marker: { symbol: rows.map(r => symbols[r[io]] || "circle"), size: 7 }, line: { color: "#d9480f" } },
+  ];
+  if (iq >= 0)
+    traces.push({ type: "scatter", mode: "lines+markers", name: "peak heat flux", yaxis: "y2", x: rows.map(r => r[ia]), y: rows.map(r => r[iq]),
+                  text: rows.map(r => r[io]), marker: { symbol: rows.map(r => symbols[r[io]] || "circle"), size: 7 }, line: { color: "#7048e8" } });
+  const c = ((result.spec || {}).corridor) || {};
+  const shapes = [];
+  const band = (result.summary || {}).feasible_deg;
+  if (Array.isArray(band) && band.length === 2)
+    shapes.push({ type: "rect", xref: "x", yref: "paper", x0: band[0], x1: band[1], y0: 0, y1: 1,
+                  fillcolor: "rgba(47, 158, 68, 0.15)", line: { width: 0 } });
+  if (typeof c.max_g_load === "number")
+    shapes.push({ type: "line", xref: "paper", x0: 0, x1: 1, yref: "y", y0: c.max_g_load, y1: c.max_g_load, line: { color: "#d9480f", dash: "dash" } });
+  if (typeof c.max_heat_flux_w_cm2 === "number")
+    shapes.push({ type: "line", xref: "paper", x0: 0, x1: 1, yref: "y2", y0: c.max_heat_flux_w_cm2, y1: c.max_heat_flux_w_cm2, line: { color: "#7048e8", dash: "dash" } });
+  await addCard(grid, "corridor_scan", "Entry corridor: peak loads against the entry angle (feasible band shaded, limits dashed)", traces,
+                { xaxis: { title: { text: "entry flight-path angle [°]" } }, yaxis: { title: { text: "peak g-load [g]" }, rangemode: "tozero" },
+                  yaxis2: { title: { text: "peak heat flux [W/cm²]" }, overlaying: "y", side: "right", rangemode: "tozero", showgrid: false }, shapes,
+                  margin: { l: 64, r: 64, t: 40, b: 48 } }, base);
+}
+
 async function trajectoryPlots(job, result, grid, base) {
   const passes = (result.trajectory && result.trajectory.passes) || ["aga"];
   const tables = {};
@@ -455,7 +595,9 @@ async function trajectoryPlots(job, result, grid, base) {
   if (!Object.keys(tables).length) return;
   window.aga.trajectoryRows = Object.fromEntries(Object.entries(tables).map(([k, t]) => [k, t.rows.length]));
   const info = result.trajectory || {};
-  const tlabel = "time since " + (info.epoch || "the start") + " [s]";
+  const entry = (result.summary && result.summary.entry) || {};
+  const epoch = info.epoch || entry.epoch || (result.spec && result.spec.epoch);
+  const tlabel = "time since " + (epoch ? "entry, " + epoch : "the start") + " [s]";
   const series = (col, scale, label, onlyAga) => Object.entries(tables)
     .filter(([p]) => !onlyAga || p === "aga")
     .map(([p, t]) => ({ type: "scatter", mode: "lines", name: p.toUpperCase(), x: column(t, "time_s"), y: column(t, col, scale),
@@ -463,7 +605,7 @@ async function trajectoryPlots(job, result, grid, base) {
   const timeLayout = ytitle => ({ xaxis: { title: { text: tlabel } }, yaxis: { title: { text: ytitle } } });
   await addCard(grid, "altitude", "Altitude", series("altitude_m", 1e-3), timeLayout("altitude [km]"), base);
   await addCard(grid, "velocity", "Velocity (relative to the atmosphere)", series("airspeed_mps", 1e-3), timeLayout("speed [km/s]"), base);
-  await addCard(grid, "flight_path_angle", "Flight-path angle", series("flight_path_angle_deg", 1), timeLayout("flight-path angle [deg]"), base);
+  await addCard(grid, "flight_path_angle", "Flight-path angle", series("flight_path_angle_deg", 1), timeLayout("flight-path angle [°]"), base);
   await addCard(grid, "g_load", "g-load", series("g_load", 1), timeLayout("g-load [g]"), base);
   if (tables.aga) {
     const t = tables.aga, x = column(t, "time_s");
@@ -473,11 +615,15 @@ async function trajectoryPlots(job, result, grid, base) {
       { type: "scatter", mode: "lines", name: "total", x, y: column(t, "heat_flux_w_cm2"), line: { color: "#1d2330", dash: "dot" } },
     ], timeLayout("heat flux [W/cm²]"), base);
   }
-  await addCard(grid, "bank", "Bank angle", series("bank_deg", 1), timeLayout("bank angle [deg]"), base);
+  // The whole range of bank angles, so a constant 180° is a line at the edge, not a 179–181° axis.
+  const bankLayout = timeLayout("bank angle [°]");
+  bankLayout.yaxis.range = [-190, 190];
+  bankLayout.yaxis.dtick = 45;
+  await addCard(grid, "bank", "Bank angle", series("bank_deg", 1), bankLayout, base);
   await addCard(grid, "ground_track", "Ground track", Object.entries(tables).map(([p, t]) => ({
     type: "scatter", mode: "lines", name: p.toUpperCase(), x: column(t, "longitude_deg"), y: column(t, "latitude_deg"),
     line: { color: AgaPlots.palette[p], dash: p === "ga" ? "dash" : "solid" } })),
-    { xaxis: { title: { text: "longitude [deg] (body-fixed)" } }, yaxis: { title: { text: "latitude [deg]" } } }, base);
+    { xaxis: { title: { text: "longitude, body-fixed [°]" } }, yaxis: { title: { text: "latitude [°]" } } }, base);
 }
 
 async function paretoPlot(result, grid, base) {
@@ -488,25 +634,31 @@ async function paretoPlot(result, grid, base) {
                     y: result.pareto.map(e => pick(e, ky)), marker: { color: "#1f6feb", size: 8 } }];
   if (result.chosen) traces.push({ type: "scatter", mode: "markers", name: "chosen", x: [pick(result.chosen, kx)], y: [pick(result.chosen, ky)],
                                    marker: { color: "#d9480f", size: 13, symbol: "star" } });
-  await addCard(grid, "pareto", "Pareto front", traces, { xaxis: { title: { text: kx } }, yaxis: { title: { text: ky } } }, base);
+  await addCard(grid, "pareto", "Pareto front", traces,
+                { xaxis: { title: { text: AgaQuantities.axis(kx) } }, yaxis: { title: { text: AgaQuantities.axis(ky) } } }, base);
 }
 
 async function monteCarloPlots(result, grid, base) {
   const samples = result.samples;
   const keys = Object.keys(samples[0]).filter(k => k !== "index" && samples.some(s => typeof s[k] === "number"));
+  const values = k => samples.map(s => (typeof s[k] === "number" ? s[k] * AgaQuantities.scale(k) : s[k]));
   for (const k of keys.slice(0, 6))
-    await addCard(grid, "hist_" + k, "Histogram: " + k, [{ type: "histogram", name: k, x: samples.map(s => s[k]), marker: { color: "#1f6feb" } }],
-                  { xaxis: { title: { text: k } }, yaxis: { title: { text: "samples" } }, bargap: 0.05 }, base);
+    await addCard(grid, "hist_" + k, "Histogram: " + AgaQuantities.title(k), [{ type: "histogram", name: k, x: values(k), marker: { color: "#1f6feb" } }],
+                  { xaxis: { title: { text: AgaQuantities.axis(k, k + " [—]") } }, yaxis: { title: { text: "samples [count]" } }, bargap: 0.05 }, base);
   if (keys.length >= 2) {
     const card = await addCard(grid, "scatter", "Monte Carlo scatter", [], {}, base);
     const plot = card.querySelector(".plot");
     const sx = el("select", { id: "scatter-x" }), sy = el("select", { id: "scatter-y" });
-    for (const k of keys) { sx.append(el("option", { text: k })); sy.append(el("option", { text: k })); }
+    for (const k of keys) {
+      sx.append(el("option", { value: k, text: AgaQuantities.label(k) }));
+      sy.append(el("option", { value: k, text: AgaQuantities.label(k) }));
+    }
     sy.value = keys[1];
     const redraw = async () => {
-      await AgaPlots.draw(plot, [{ type: "scatter", mode: "markers", name: "samples", x: samples.map(s => s[sx.value]), y: samples.map(s => s[sy.value]),
+      await AgaPlots.draw(plot, [{ type: "scatter", mode: "markers", name: "samples", x: values(sx.value), y: values(sy.value),
                                    text: samples.map(s => s.exit_reason), marker: { size: 6, color: "#1f6feb", opacity: 0.7 } }],
-                          { xaxis: { title: { text: sx.value } }, yaxis: { title: { text: sy.value } } });
+                          { xaxis: { title: { text: AgaQuantities.axis(sx.value, sx.value + " [—]") } },
+                            yaxis: { title: { text: AgaQuantities.axis(sy.value, sy.value + " [—]") } } });
       window.aga.plots.scatter = AgaPlots.describe(plot);
     };
     sx.addEventListener("change", redraw); sy.addEventListener("change", redraw);
@@ -515,22 +667,43 @@ async function monteCarloPlots(result, grid, base) {
   }
 }
 
-// A generic heat map of any result.table {"columns", "rows"}: pick x, y and the value.
-async function tablePlot(table, grid, base) {
+// A heat map of a result.table {"columns", "rows"}: x, y and the value to pick. A sweep opens on
+// its own axes (a launch window: departure against arrival date, a porkchop plot) and on the
+// AGA's benefit where the table has it; epochs are drawn as dates.
+const EPOCH = /^\d{4}-\d\d-\d\dT[\d:.]+ TDB$/;
+
+async function tablePlot(table, grid, base, result) {
   const numeric = table.columns.filter((c, i) => table.rows.some(r => typeof r[i] === "number"));
-  if (numeric.length < 3) return;
-  const card = await addCard(grid, "table_heatmap", "Table heat map", [], {}, base);
+  const epochs = table.columns.filter((c, i) => table.rows.length && table.rows.every(r => r[i] === null || EPOCH.test(r[i])));
+  const axes = [...epochs, ...numeric];
+  if (axes.length < 2 || !numeric.length) return;
+  const swept = ((result && result.spec && result.spec.axes) || []).map(a => a.path).filter(p => axes.includes(p));
+  const [dx, dy] = swept.length >= 2 ? swept : swept.length === 1 ? [swept[0], axes.find(a => a !== swept[0])] : [axes[0], axes[1]];
+  const dz = numeric.find(c => /aga_benefit/.test(c)) || numeric.filter(c => c !== dx && c !== dy).slice(-1)[0];
+  if (!dz) return;
+  const title = result && result.spec && result.spec.axes ? "Sweep: " + AgaQuantities.title(dz) : "Table heat map";
+  const card = await addCard(grid, "table_heatmap", title, [], {}, base);
   const plot = card.querySelector(".plot");
-  const sel = (id, v) => { const s = el("select", { id }); for (const c of numeric) s.append(el("option", { text: c })); s.value = v; return s; };
-  const sx = sel("heat-x", numeric[0]), sy = sel("heat-y", numeric[1]), sz = sel("heat-z", numeric[numeric.length - 1]);
+  const sel = (id, options, v) => {
+    const s = el("select", { id });
+    for (const c of options) s.append(el("option", { value: c, text: AgaQuantities.label(c) }));
+    s.value = v;
+    return s;
+  };
+  const sx = sel("heat-x", axes, dx), sy = sel("heat-y", axes, dy), sz = sel("heat-z", numeric, dz);
   const redraw = async () => {
     const [ix, iy, iz] = [sx, sy, sz].map(s => table.columns.indexOf(s.value));
-    const xs = [...new Set(table.rows.map(r => r[ix]))].sort((a, b) => a - b);
-    const ys = [...new Set(table.rows.map(r => r[iy]))].sort((a, b) => a - b);
+    const [kx, ky, kz] = [sx.value, sy.value, sz.value];
+    const shown = (k, v) => (typeof v === "number" ? v * AgaQuantities.scale(k) : typeof v === "string" && EPOCH.test(v) ? v.replace(" TDB", "") : v);
+    const order = (a, b) => (typeof a === "number" ? a - b : String(a).localeCompare(String(b)));
+    const xs = [...new Set(table.rows.map(r => shown(kx, r[ix])))].sort(order);
+    const ys = [...new Set(table.rows.map(r => shown(ky, r[iy])))].sort(order);
     const z = ys.map(() => xs.map(() => null));
-    for (const r of table.rows) z[ys.indexOf(r[iy])][xs.indexOf(r[ix])] = r[iz];
-    await AgaPlots.draw(plot, [{ type: "heatmap", name: sz.value, x: xs, y: ys, z, colorscale: "Viridis", colorbar: { title: { text: sz.value } } }],
-                        { xaxis: { title: { text: sx.value } }, yaxis: { title: { text: sy.value } } });
+    for (const r of table.rows) z[ys.indexOf(shown(ky, r[iy]))][xs.indexOf(shown(kx, r[ix]))] = shown(kz, r[iz]);
+    const axis = k => Object.assign({ title: { text: AgaQuantities.axis(k, k + " [—]") } }, epochs.includes(k) ? { type: "date" } : {});
+    await AgaPlots.draw(plot, [{ type: "heatmap", name: kz, x: xs, y: ys, z, colorscale: "Viridis",
+                                 colorbar: { title: { text: AgaQuantities.axis(kz, kz + " [—]"), side: "right" } } }],
+                        { xaxis: axis(kx), yaxis: axis(ky), margin: { l: 90, r: 16, t: 40, b: 64 } });
     window.aga.plots.table_heatmap = AgaPlots.describe(plot);
   };
   for (const s of [sx, sy, sz]) s.addEventListener("change", redraw);

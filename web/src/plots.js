@@ -70,9 +70,13 @@ const AgaPlots = (() => {
     return div;
   }
 
+  // The top margin holds the legend (left) and Plotly's toolbar (right), so neither covers
+  // the data or a colour bar's title.
   async function draw(plot, traces, layout) {
-    const full = Object.assign({ margin: { l: 64, r: 16, t: 10, b: 48 }, legend: { orientation: "h", y: 1.12 },
+    const full = Object.assign({ margin: { l: 64, r: 16, t: 40, b: 48 },
+                                 legend: { orientation: "h", x: 0, xanchor: "left", y: 1.02, yanchor: "bottom" },
                                  hovermode: "closest" }, layout);
+    if (full.margin && full.margin.t < 40) full.margin = Object.assign({}, full.margin, { t: 40 });
     await Plotly.react(plot, traces, full, config);
   }
 
@@ -85,6 +89,8 @@ const AgaPlots = (() => {
       traces: (plot.data || []).map(t => ({ name: t.name || "", type: t.type || "scatter",
         points: t.z && Array.isArray(t.z[0]) ? t.z.length * t.z[0].length : (t.x || t.y || []).length })),
       xaxis: range("xaxis"), yaxis: range("yaxis"),
+      titles: ["xaxis", "yaxis", "yaxis2"].filter(ax => fl[ax] && fl[ax].title && (ax !== "yaxis2" || fl[ax].overlaying))
+        .map(ax => fl[ax].title.text || ""),
     };
   }
 
