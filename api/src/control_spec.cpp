@@ -5,6 +5,7 @@
 #include <type_traits>
 #include <variant>
 
+#include "aga/api/context.hpp"
 #include "aga/api/defer_builds.hpp"
 #include "aga/constants.hpp"
 #include "aga/flight_parameters.hpp"
@@ -196,11 +197,16 @@ json read_reference_control(const Reader& cr, const Reader& rr, const Simulation
     if (guidance::drag_tracking(ref))
         rr.fail("type",
                 "'" + rr.field("type") + "': a drag-tracking reference cannot itself be drag tracking");
+    if (std::holds_alternative<guidance::PredictorCorrectorSettings>(ref))
+        rr.fail("type", "'" + rr.field("type") +
+                            "': a drag-tracking reference must be an open-loop or feedback law, not the "
+                            "predictor-corrector");
     // The tracker's angle of attack and reversal default to the reference's.
     std::visit(
         [&](const auto& law) {
             using Law = std::decay_t<decltype(law)>;
-            if constexpr (std::is_same_v<Law, guidance::DragTrackingLawSettings>) {
+            if constexpr (std::is_same_v<Law, guidance::DragTrackingLawSettings> ||
+                          std::is_same_v<Law, guidance::PredictorCorrectorSettings>) {
                 // rejected above
             } else {
                 t.reference_control = law;
@@ -327,6 +333,107 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s,
     return cn;
 }
 
+// The predictor-corrector law (aga/guidance/predictor_corrector.hpp). Its onboard model is the
+// spec's atmosphere and coefficient scales as read here (a Monte Carlo sample's dispersed truth
+// then differs from it), each optionally scaled under `onboard`.
+json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
+                              std::optional<double> alpha_default_rad, guidance::ControlSettings& c) {
+    cr.allow_only({"type", "target_bending_deg", "target_inclination_deg", "cycle_s", "initial_bank_deg",
+                   "bank_limits_deg", "secant_step_deg", "max_step_deg", "max_iterations",
+                   "bending_tolerance_deg", "inclination_deadband_deg", "initial_sign", "density_filter_gain",
+                   "density_drag_threshold_mps2", "max_g_load", "max_heat_flux_w_cm2", "onboard",
+                   "angle_of_attack_deg", "angle_of_attack_resolved_deg"});
+    guidance::PredictorCorrectorSettings p;
+    const double target = cr.number("target_bending_deg", Range{0.0, 180.0, false, false});
+    p.target_bending_rad = target * deg;
+    json cn = {{"type", "predictor_corrector"}, {"target_bending_deg", target}};
+    if (auto i = cr.optional_number("target_inclination_deg", Range::closed(0.0, 180.0))) {
+        p.target_inclination_rad = *i * deg;
+        cn["target_inclination_deg"] = *i;
+    }
+    p.cycle_s = cr.number("cycle_s", 2.0, Range{0.0, 600.0, false, true});
+    if (p.cycle_s < s.integrator.guidance_interval_s)
+        cr.fail("cycle_s", "'" + cr.field("cycle_s") + "' must be at least the guidance interval (" +
+                               std::to_string(s.integrator.guidance_interval_s) + " s)");
+    p.initial_bank_rad = cr.number("initial_bank_deg", 110.0, Range::closed(0.0, 180.0)) * deg;
+    std::array<double, 2> limits = {0.0, 180.0};
+    if (const auto v = cr.interval("bank_limits_deg", Range::closed(0.0, 180.0))) limits = *v;
+    p.bank_min_rad = limits[0] * deg;
+    p.bank_max_rad = limits[1] * deg;
+    p.secant_perturbation_rad = cr.number("secant_step_deg", 2.0, Range{0.0, 90.0, false, true}) * deg;
+    p.max_step_rad = cr.number("max_step_deg", 30.0, Range{0.0, 180.0, false, true}) * deg;
+    p.max_iterations = static_cast<int>(cr.whole("max_iterations", 3, Range::closed(1, 20)));
+    p.bending_tolerance_rad = cr.number("bending_tolerance_deg", 0.002, Range{0.0, 10.0, false, true}) * deg;
+    p.inclination_deadband_rad = cr.number("inclination_deadband_deg", 0.03, Range::closed(0.0, 10.0)) * deg;
+    const double sign = cr.number("initial_sign", 1.0, Range::closed(-1.0, 1.0));
+    if (sign != 1.0 && sign != -1.0) cr.fail("initial_sign", "'" + cr.field("initial_sign") + "' must be 1 or -1");
+    p.initial_sign = static_cast<int>(sign);
+    p.density_filter_gain = cr.number("density_filter_gain", 0.1, Range::closed(0.0, 1.0));
+    p.density_drag_threshold_mps2 = cr.number("density_drag_threshold_mps2", 0.5, Range::positive());
+    p.max_g_load = cr.number("max_g_load", 0.0, Range::non_negative());
+    const double q_max = cr.number("max_heat_flux_w_cm2", 0.0, Range::non_negative());
+    p.max_heat_flux_w_m2 = q_max * 1e4;
+    json an = json::object();
+    p.alpha_rad = read_alpha(cr, s, alpha_default_rad, an, 0).rad;
+    double density_scale = 1.0;
+    p.onboard.cl_scale = s.vehicle.cl_scale;
+    p.onboard.cd_scale = s.vehicle.cd_scale;
+    json on = json::object();
+    if (auto o = cr.optional_object("onboard")) {
+        o->allow_only({"density_scale", "cl_scale", "cd_scale", "tolerance"});
+        density_scale = o->number("density_scale", 1.0, Range{0.0, 100.0, false, true});
+        p.onboard.cl_scale = o->number("cl_scale", s.vehicle.cl_scale, Range{0.0, 100.0, false, true});
+        p.onboard.cd_scale = o->number("cd_scale", s.vehicle.cd_scale, Range{0.0, 100.0, false, true});
+        if (auto t = o->optional_number("tolerance", Range{0.0, 1e-3, false, true})) {
+            p.onboard.tolerance = StepTolerance{*t, *t};
+            on["tolerance"] = *t;
+        }
+    }
+    on["density_scale"] = density_scale;
+    on["cl_scale"] = *p.onboard.cl_scale;
+    on["cd_scale"] = *p.onboard.cd_scale;
+    if (!s.atmosphere) cr.fail("type", "'" + cr.field("type") + "' needs an atmosphere");
+    p.onboard.atmosphere = density_scale == 1.0 ? s.atmosphere : guidance::scaled_atmosphere(s.atmosphere, density_scale);
+    if (!(p.bank_max_rad > p.bank_min_rad))
+        cr.fail("bank_limits_deg", "'" + cr.field("bank_limits_deg") + "' must not be empty");
+    // A target out of reach from the entry: the least lift down bends more than the target, or the
+    // most lift down leaves on a hyperbola bending less (predicted with the onboard model).
+    if (cr.context().models == ModelBuilds::build) {
+        const guidance::PredictorCorrectorController law(p, s);
+        const guidance::Prediction lo = law.predict(0.0, s.initial_state, p.bank_min_rad);
+        const guidance::Prediction hi = law.predict(0.0, s.initial_state, p.bank_max_rad);
+        auto text = [](double rad) { return std::to_string(rad / deg); };
+        if (!lo.ok)
+            cr.fail("target_bending_deg",
+                    "'" + cr.field("target_bending_deg") + "' is out of reach: with the least lift down (bank " +
+                        text(p.bank_min_rad) + " deg) the pass does not leave the atmosphere (" +
+                        exit_reason_name(lo.exit_reason) + ")");
+        if (lo.bending_rad > p.target_bending_rad || (hi.ok && hi.bending_rad < p.target_bending_rad))
+            cr.fail("target_bending_deg",
+                    "'" + cr.field("target_bending_deg") + "' = " + std::to_string(target) +
+                        " is out of reach: the bank range gives " + text(lo.bending_rad) + " to " +
+                        (hi.ok ? text(hi.bending_rad) + " deg" : "a pass that does not leave"));
+    }
+    cn["cycle_s"] = p.cycle_s;
+    cn["initial_bank_deg"] = p.initial_bank_rad / deg;
+    cn["bank_limits_deg"] = {limits[0], limits[1]};
+    cn["secant_step_deg"] = p.secant_perturbation_rad / deg;
+    cn["max_step_deg"] = p.max_step_rad / deg;
+    cn["max_iterations"] = p.max_iterations;
+    cn["bending_tolerance_deg"] = p.bending_tolerance_rad / deg;
+    cn["inclination_deadband_deg"] = p.inclination_deadband_rad / deg;
+    cn["initial_sign"] = p.initial_sign;
+    cn["density_filter_gain"] = p.density_filter_gain;
+    cn["density_drag_threshold_mps2"] = p.density_drag_threshold_mps2;
+    cn["max_g_load"] = p.max_g_load;
+    cn["max_heat_flux_w_cm2"] = q_max;
+    cn["onboard"] = on;
+    for (auto it = an.begin(); it != an.end(); ++it) cn[it.key()] = it.value();
+    if (!an.contains("angle_of_attack_deg")) cn.erase("angle_of_attack_deg");
+    c = std::move(p);
+    return cn;
+}
+
 // The laws by their spec name, in the order the `type` error message lists them.
 using LawReader = json (*)(const Reader&, const SimulationSettings&, std::optional<double>,
                            guidance::ControlSettings&);
@@ -337,7 +444,8 @@ struct LawEntry {
 constexpr LawEntry laws[] = {{"constant", read_constant},
                              {"nodes", read_nodes},
                              {"drag_tracking", read_drag_tracking},
-                             {"altitude_hold", read_altitude_hold}};
+                             {"altitude_hold", read_altitude_hold},
+                             {"predictor_corrector", read_predictor_corrector}};
 
 }  // namespace
 

@@ -471,8 +471,8 @@ Pass::Pass(const SimulationSettings& settings, Controller& controller)
       m_table_max_speed(tauber_sutton_table_max_speed(settings.heating.radiative)),
       m_y(settings.initial_state),
       m_r0(m_y.head<3>()) {
-    m_start_altitude = altitude_of(m_y);
-    m_alt = m_start_altitude;
+    m_alt = altitude_of(m_y);
+    m_start_altitude = std::isnan(settings.exit_altitude_m) ? m_alt : settings.exit_altitude_m;
     // Least E_J on the starting altitude surface: on the sphere, at r0; on the ellipsoid, bounded
     // below by the smallest radius of that surface (polar) and the largest distance from the axis.
     const double omega = m_omega;
@@ -480,7 +480,10 @@ Pass::Pass(const SimulationSettings& settings, Controller& controller)
         m_s.body.geodetic_altitude
             ? -m_s.body.mu_m3_s2 / radius_at_altitude_m(m_s.body, 0.5 * constants::pi, m_start_altitude) -
                   0.5 * omega * omega * std::pow(radius_at_altitude_m(m_s.body, 0.0, m_start_altitude), 2)
-            : -m_s.body.mu_m3_s2 / m_r0.norm() - 0.5 * omega * omega * m_r0.squaredNorm();
+        : std::isnan(settings.exit_altitude_m)
+            ? -m_s.body.mu_m3_s2 / m_r0.norm() - 0.5 * omega * omega * m_r0.squaredNorm()
+            : -m_s.body.mu_m3_s2 / (m_radius + m_start_altitude) -
+                  0.5 * omega * omega * std::pow(m_radius + m_start_altitude, 2);
 }
 
 GuidanceInput Pass::guidance_input(double time, const State& state, const AeroState& aero) const {

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -112,6 +113,11 @@ struct SimulationSettings {
     // integral of the rotating frame is below its least value at the starting radius: the vehicle
     // can no longer get out of the atmosphere (third bodies ignored).
     bool stop_when_trapped = true;
+    // The altitude whose crossing on the way up ends the pass (exited_atmosphere) and on whose
+    // surface the trapped test takes its least Jacobi integral; NaN: the starting altitude. A
+    // pass continued from a state inside the atmosphere (a guidance prediction) sets the
+    // altitude where the whole pass began.
+    double exit_altitude_m = std::numeric_limits<double>::quiet_NaN();
     // Optional: polled once per guidance interval and every 1024 steps; true stops the run (throws the
     // caller's choice via `on_cancel`, or returns with exit_reason cancelled).
     std::function<bool()> cancelled;

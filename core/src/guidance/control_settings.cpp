@@ -26,6 +26,9 @@ struct ControllerFactory {
         return std::make_unique<DragTrackingController>(resolve_drag_reference(c, s), c.tracking, c.alpha_rad,
                                                         s.integrator.guidance_interval_s, alpha);
     }
+    std::unique_ptr<Controller> operator()(const PredictorCorrectorSettings& c) const {
+        return std::make_unique<PredictorCorrectorController>(c, s);
+    }
 };
 
 }  // namespace

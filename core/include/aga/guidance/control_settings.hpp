@@ -11,6 +11,7 @@
 
 #include "aga/computation_error.hpp"
 #include "aga/guidance/guidance.hpp"
+#include "aga/guidance/predictor_corrector.hpp"
 
 namespace aga::guidance {
 
@@ -52,8 +53,9 @@ struct DragTrackingLawSettings {
     std::shared_ptr<const DragReference> drag_reference;
 };
 
-using ControlSettings =
-    std::variant<ConstantBankSettings, NodeLawSettings, AltitudeHoldSettings, DragTrackingLawSettings>;
+// The predictor-corrector law (predictor_corrector.hpp) is its own settings.
+using ControlSettings = std::variant<ConstantBankSettings, NodeLawSettings, AltitudeHoldSettings,
+                                     DragTrackingLawSettings, PredictorCorrectorSettings>;
 
 // Thrown when the reference pass of drag tracking gives no drag profile (it never met the
 // atmosphere): an outcome of the run, not of the settings' form (a run failure, hence a

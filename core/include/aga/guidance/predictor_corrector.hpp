@@ -1,0 +1,123 @@
+#pragma once
+// Numerical predictor-corrector guidance for an aerogravity assist. Every guidance cycle the law
+// predicts the rest of the pass with an onboard model (the same simulator, its own atmosphere and
+// aerodynamic scales) and corrects the bank-angle magnitude, held constant to the exit, by a
+// safeguarded secant step so that the predicted velocity bending angle (the angle between the
+// incoming asymptote of the pass and the outgoing asymptote of the predicted exit state) equals
+// the target. The lateral channel reverses the bank when the predicted outgoing inclination with
+// the present sign overshoots the target by more than a deadband and the reversed sign would not
+// fall short by more than it. The g-load and heat-flux limits bound the magnitude: where the
+// predicted rest of the pass exceeds one, the magnitude is lowered (less lift down, a shallower
+// pass) until it does not. Fading-memory filters on the ratios of the measured lift and drag to
+// the onboard model's at the same state scale the onboard density and drag coefficient.
+//
+// This is the family of the fully numerical predictor-corrector aerocapture guidance (Lu, Cerimele,
+// Tigges and Matz, JGCD 38(4), 2015) with the target moved from the apoapsis to the outgoing V-inf
+// direction; the tracking law it is compared with is the drag tracking of Chapter 9 of Hess,
+// "Aerogravity assists" (MSc thesis, TU Delft), Table 9.1.
+
+#include <limits>
+#include <memory>
+#include <numbers>
+#include <optional>
+
+#include "aga/control.hpp"
+#include "aga/simulator.hpp"
+
+namespace aga::guidance {
+
+// `inner` with its density (and the inverse of its mean free path) multiplied by `factor`.
+AtmospherePtr scaled_atmosphere(AtmospherePtr inner, double factor);
+
+// The model the law predicts with; unset members are the truth's (the run's own settings).
+struct OnboardModel {
+    AtmospherePtr atmosphere;
+    std::optional<double> cl_scale, cd_scale;
+    std::optional<IntegratorMethod> method;
+    std::optional<StepTolerance> tolerance;
+};
+
+struct PredictorCorrectorSettings {
+    double target_bending_rad = 0.0;               // velocity bending angle to hit
+    std::optional<double> target_inclination_rad;  // default: the inclination at the start
+    double cycle_s = 2.0;                          // between corrections (rounded up to guidance instants)
+    double initial_bank_rad = 110.0 * std::numbers::pi / 180.0;  // first guess of the magnitude
+    double bank_min_rad = 0.0, bank_max_rad = std::numbers::pi;  // the magnitude's range
+    double secant_perturbation_rad = 2.0 * std::numbers::pi / 180.0;  // first secant step
+    double max_step_rad = 30.0 * std::numbers::pi / 180.0;            // per correction
+    int max_iterations = 3;                                           // predictions per correction
+    double bending_tolerance_rad = 0.002 * std::numbers::pi / 180.0;  // stop correcting below this
+    double inclination_deadband_rad = 0.03 * std::numbers::pi / 180.0;
+    int initial_sign = 1;  // +1: lift to the right of the airspeed first
+    // Fading-memory density estimator: K <- K + gain (D_measured / D_model - K) at every guidance
+    // instant where the model's drag is above the threshold; 0 switches it off.
+    double density_filter_gain = 0.1;
+    double density_drag_threshold_mps2 = 0.5;
+    // Limits that bound the command (<= 0: none).
+    double max_g_load = 0.0;
+    double max_heat_flux_w_m2 = 0.0;
+    double alpha_rad = 0.0;
+    OnboardModel onboard;
+};
+
+// One prediction of the rest of the pass.
+struct Prediction {
+    bool ok = false;  // the pass left the atmosphere on a hyperbola
+    ExitReason exit_reason = ExitReason::time_limit;
+    double bending_rad = 0.0;      // velocity bending from the pass's incoming asymptote
+    double inclination_rad = 0.0;  // of the predicted exit conic
+    double v_inf_mps = 0.0;
+    double max_g_load = 0.0, max_heat_flux_w_m2 = 0.0;
+};
+
+class PredictorCorrectorController final : public Controller {
+public:
+    // `truth`: the run's settings (the onboard model's defaults, third bodies, time limit).
+    // Throws std::invalid_argument for settings outside their ranges.
+    PredictorCorrectorController(PredictorCorrectorSettings s, const SimulationSettings& truth);
+    PredictorCorrectorController(const PredictorCorrectorController&) = delete;
+    PredictorCorrectorController& operator=(const PredictorCorrectorController&) = delete;
+    ControlCommand command(const GuidanceInput& in) override;
+    // The rest of the pass from (t, y) flown by the onboard model with the bank `bank_rad` (signed)
+    // held to the exit; the incoming asymptote is the pass's (set on the first command, else that
+    // of y itself).
+    Prediction predict(double t, const State& y, double bank_rad) const;
+    double density_factor() const { return m_density_factor; }
+    double drag_factor() const { return m_drag_factor; }
+    double bank_magnitude_rad() const { return m_mag; }
+    int sign() const { return m_sign; }
+    int reversals() const { return m_reversals; }
+    int predictions() const { return m_predictions; }
+    int failed_cycles() const { return m_failed_cycles; }
+    // The last successful prediction with the command flown now.
+    const Prediction& last_prediction() const { return m_last; }
+
+private:
+    void correct(double t, const State& y);
+    double limit_excess(const Prediction& p) const;
+    PredictorCorrectorSettings m_s;
+    SimulationSettings m_onboard;  // with the truth's defaults filled in
+    std::unique_ptr<Dynamics> m_dynamics;  // of m_onboard, for the density estimator
+    double m_guidance_interval_s;
+    Vec3 m_incoming = Vec3::Zero();
+    double m_exit_altitude_m = std::numeric_limits<double>::quiet_NaN();  // NaN: that of the state
+    bool m_started = false;
+    double m_next_cycle_s = 0.0;
+    double m_target_inclination = 0.0;
+    double m_mag = 0.0;
+    int m_sign = 1;
+    int m_reversals = 0;
+    double m_density_factor = 1.0;  // measured lift over the model's: the density's factor
+    double m_drag_factor = 1.0;     // measured drag over the model's: density times C_D's factor
+    // The secant's memory: the last two (magnitude, bending error) pairs of the previous cycle.
+    bool m_have_slope = false;
+    double m_slope = 0.0;  // d(bending)/d(magnitude), from the last two predictions
+    // The lateral channel's last look at the reversal criterion (time, value) with the present sign.
+    bool m_have_crossing = false;
+    double m_crossing_t = 0.0, m_crossing_c = 0.0;
+    mutable int m_predictions = 0;
+    int m_failed_cycles = 0;
+    Prediction m_last;
+};
+
+}  // namespace aga::guidance

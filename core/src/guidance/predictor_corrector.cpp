@@ -1,0 +1,269 @@
+#include "aga/guidance/predictor_corrector.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "aga/conics.hpp"
+
+namespace aga::guidance {
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+// The onboard atmosphere with its density scaled by the estimator's factor.
+class ScaledAtmosphere final : public Atmosphere {
+public:
+    ScaledAtmosphere(AtmospherePtr inner, double factor) : m_inner(std::move(inner)), m_k(factor) {}
+    AtmosphereProperties properties(double altitude_m) const override {
+        AtmosphereProperties p = m_inner->properties(altitude_m);
+        p.density_kg_m3 *= m_k;
+        // The mean free path is inversely proportional to the density (Eq. 4.1).
+        p.mean_free_path_m /= m_k;
+        return p;
+    }
+    double density(double altitude_m) const override { return m_k * m_inner->density(altitude_m); }
+    const GasProperties& gas() const override { return m_inner->gas(); }
+    std::string name() const override { return m_inner->name(); }
+
+private:
+    AtmospherePtr m_inner;
+    double m_k;
+};
+
+void require(bool ok, const std::string& what) {
+    if (!ok) throw std::invalid_argument("predictor-corrector: " + what);
+}
+
+}  // namespace
+
+AtmospherePtr scaled_atmosphere(AtmospherePtr inner, double factor) {
+    return std::make_shared<ScaledAtmosphere>(std::move(inner), factor);
+}
+
+PredictorCorrectorController::PredictorCorrectorController(PredictorCorrectorSettings s,
+                                                           const SimulationSettings& truth)
+    : m_s(std::move(s)), m_onboard(truth), m_guidance_interval_s(truth.integrator.guidance_interval_s) {
+    require(std::isfinite(m_s.target_bending_rad) && m_s.target_bending_rad > 0.0 &&
+                m_s.target_bending_rad < pi,
+            "the target bending angle must be in (0, 180) deg");
+    require(!m_s.target_inclination_rad ||
+                (*m_s.target_inclination_rad >= 0.0 && *m_s.target_inclination_rad <= pi),
+            "the target inclination must be in [0, 180] deg");
+    require(std::isfinite(m_s.cycle_s) && m_s.cycle_s > 0.0, "the cycle must be > 0 s");
+    require(m_s.bank_min_rad >= 0.0 && m_s.bank_max_rad <= pi && m_s.bank_min_rad < m_s.bank_max_rad,
+            "the bank range must be within [0, 180] deg and not empty");
+    require(m_s.max_iterations >= 1, "at least one prediction per cycle");
+    require(m_s.density_filter_gain >= 0.0 && m_s.density_filter_gain <= 1.0,
+            "the density filter gain must be in [0, 1]");
+    require(m_s.max_step_rad > 0.0 && m_s.secant_perturbation_rad > 0.0, "the secant steps must be > 0");
+    require(truth.atmosphere != nullptr, "the run has no atmosphere");
+    if (m_s.onboard.atmosphere) m_onboard.atmosphere = m_s.onboard.atmosphere;
+    if (m_s.onboard.cl_scale) m_onboard.vehicle.cl_scale = *m_s.onboard.cl_scale;
+    if (m_s.onboard.cd_scale) m_onboard.vehicle.cd_scale = *m_s.onboard.cd_scale;
+    if (m_s.onboard.method) m_onboard.integrator.method = *m_s.onboard.method;
+    if (m_s.onboard.tolerance) m_onboard.integrator.tolerance = *m_s.onboard.tolerance;
+    // A prediction flies a constant command: free steps across the instants, no samples kept.
+    m_onboard.integrator.steps = StepMode::free;
+    m_onboard.record_trajectory = false;
+    m_dynamics = std::make_unique<Dynamics>(m_onboard);
+    m_mag = std::clamp(m_s.initial_bank_rad, m_s.bank_min_rad, m_s.bank_max_rad);
+    m_sign = m_s.initial_sign >= 0 ? 1 : -1;
+}
+
+Prediction PredictorCorrectorController::predict(double t, const State& y, double bank_rad) const {
+    Prediction p;
+    SimulationSettings ps = m_onboard;
+    ps.initial_state = y;
+    // The pass ends where the whole pass began, not at the altitude of this state.
+    ps.exit_altitude_m = m_exit_altitude_m;
+    ps.integrator.max_time_s = m_onboard.integrator.max_time_s - t;
+    if (!(ps.integrator.max_time_s > 0.0)) return p;
+    if (m_density_factor != 1.0)
+        ps.atmosphere = std::make_shared<ScaledAtmosphere>(m_onboard.atmosphere, m_density_factor);
+    if (m_drag_factor != m_density_factor) ps.vehicle.cd_scale *= m_drag_factor / m_density_factor;
+    // Third bodies move with the time since the start of the pass, the prediction's starts now.
+    for (ThirdBody& b : ps.perturbations.third_bodies) {
+        auto f = b.position_m;
+        b.position_m = [f, t](double tau) { return f(tau + t); };
+    }
+    ConstantController c(ControlCommand{bank_rad, m_s.alpha_rad, 0.0});
+    ++m_predictions;
+    SimulationResult r;
+    try {
+        r = simulate(ps, c);
+    } catch (const std::exception&) {
+        return p;  // a prediction that fails leaves the command as it is
+    }
+    const PassSummary& sm = r.summary;
+    p.exit_reason = sm.exit_reason;
+    p.max_g_load = sm.max_g_load;
+    p.max_heat_flux_w_m2 = sm.max_heat_flux_w_m2;
+    if (sm.exit_reason != ExitReason::exited_atmosphere || !sm.conic_out.hyperbolic()) return p;
+    const Vec3 in_dir = m_started ? m_incoming : incoming_asymptote(sm.conic_in);
+    p.bending_rad = angle_between(in_dir, outgoing_asymptote(sm.conic_out));
+    p.inclination_rad = sm.conic_out.inclination_rad;
+    p.v_inf_mps = sm.conic_out.v_inf_mps;
+    p.ok = std::isfinite(p.bending_rad);
+    return p;
+}
+
+double PredictorCorrectorController::limit_excess(const Prediction& p) const {
+    double e = -INFINITY;
+    if (m_s.max_g_load > 0.0) e = std::max(e, p.max_g_load / m_s.max_g_load - 1.0);
+    if (m_s.max_heat_flux_w_m2 > 0.0) e = std::max(e, p.max_heat_flux_w_m2 / m_s.max_heat_flux_w_m2 - 1.0);
+    return e;
+}
+
+void PredictorCorrectorController::correct(double t, const State& y) {
+    // Longitudinal channel: a safeguarded secant on f(m) = bending(m) - target over the magnitude
+    // m. A pass that does not leave (captured or impact) had too much lift down: f > 0.
+    const double lo_m = m_s.bank_min_rad, hi_m = m_s.bank_max_rad;
+    double m = m_mag;
+    Prediction best;
+    double best_m = m;
+    bool any = false;
+    double lo = lo_m, hi = hi_m;  // bracket of the root as far as known
+    double prev_m = NAN, prev_f = NAN;
+    for (int it = 0; it < m_s.max_iterations; ++it) {
+        const Prediction p = predict(t, y, m_sign * m);
+        const bool trapped = !p.ok && (p.exit_reason == ExitReason::captured || p.exit_reason == ExitReason::impact);
+        if (!p.ok && !trapped) break;  // unusable: keep what we have
+        const double f = p.ok ? p.bending_rad - m_s.target_bending_rad : INFINITY;
+        if (p.ok && (!any || std::abs(f) <= std::abs(best.bending_rad - m_s.target_bending_rad))) {
+            best = p;
+            best_m = m;
+            any = true;
+        }
+        if (f > 0.0)
+            hi = std::min(hi, m);
+        else
+            lo = std::max(lo, m);
+        if (p.ok && std::abs(f) <= m_s.bending_tolerance_rad) break;
+        if (std::isfinite(prev_f) && std::isfinite(f) && m != prev_m) {
+            const double slope = (f - prev_f) / (m - prev_m);
+            if (std::isfinite(slope) && slope > 0.0) {
+                m_slope = slope;
+                m_have_slope = true;
+            }
+        }
+        double next;
+        if (!std::isfinite(f)) {
+            next = 0.5 * (lo + m);  // back off toward the lift-up side
+        } else if (m_have_slope) {
+            next = m - f / m_slope;
+        } else {
+            next = m + (f > 0.0 ? -m_s.secant_perturbation_rad : m_s.secant_perturbation_rad);
+        }
+        next = std::clamp(next, m - m_s.max_step_rad, m + m_s.max_step_rad);
+        // Stay inside the bracket (bisect when the step leaves it).
+        if (next <= lo || next >= hi) next = 0.5 * (lo + hi);
+        next = std::clamp(next, lo_m, hi_m);
+        prev_m = m;
+        prev_f = f;
+        if (next == m) break;
+        m = next;
+    }
+    if (!any) {
+        ++m_failed_cycles;
+        return;  // no usable prediction: the last command stays
+    }
+    m = best_m;
+    // The limits bound the command: lower the magnitude (less lift down) until the predicted rest
+    // of the pass is inside them, by bisection between the lift-up bound and the present magnitude.
+    if (limit_excess(best) > 0.0) {
+        double a = lo_m, b = m;
+        for (int it = 0; it < m_s.max_iterations + 3; ++it) {
+            const double c = 0.5 * (a + b);
+            const Prediction p = predict(t, y, m_sign * c);
+            if (p.ok && !(limit_excess(p) > 0.0)) {
+                a = c;
+                best = p;
+                best_m = c;
+            } else {
+                b = c;
+            }
+        }
+        m = best_m;
+        if (limit_excess(best) > 0.0) m = lo_m;  // nothing in range keeps them: the least lift down
+    }
+    m_mag = m;
+    m_last = best;
+
+    // Lateral channel: with the present sign held the predicted exit inclination overshoots the
+    // target by e_cur; with the sign reversed now and held, e_alt. Reverse when e_cur overshoots
+    // by more than the deadband on the side the present sign drives it and the reversed sign does
+    // not leave it short by more than the deadband.
+    const double target_i = m_target_inclination;
+    const double e_cur = best.inclination_rad - target_i;
+    if (std::abs(e_cur) > m_s.inclination_deadband_rad && m_mag > 0.0 && m_mag < pi) {
+        const Prediction alt = predict(t, y, -m_sign * m_mag);
+        if (alt.ok) {
+            const double e_alt = alt.inclination_rad - target_i;
+            const double d = e_cur > e_alt ? 1.0 : -1.0;  // the direction the present sign drives
+            // c rises while the present sign is flown; the best instant to reverse is where it
+            // crosses zero (switching earlier falls short on the far side, later leaves the
+            // error it has then for good).
+            const double c = d * e_alt;
+            if (d * e_cur > m_s.inclination_deadband_rad && c >= -m_s.inclination_deadband_rad) {
+                m_sign = -m_sign;
+                ++m_reversals;
+                m_last = alt;
+                m_have_crossing = false;
+            } else if (d * e_cur > m_s.inclination_deadband_rad) {
+                // Where c will cross zero, from its rate since the last cycle: when that is before
+                // the next cycle, correct again there (to the guidance instant) instead.
+                if (m_have_crossing && t > m_crossing_t && c > m_crossing_c) {
+                    const double rate = (c - m_crossing_c) / (t - m_crossing_t);
+                    const double t_cross = t - c / rate;
+                    if (t_cross < m_next_cycle_s)
+                        m_next_cycle_s = std::max(t + m_guidance_interval_s, t_cross);
+                }
+                m_have_crossing = true;
+                m_crossing_t = t;
+                m_crossing_c = c;
+            }
+        }
+    }
+}
+
+ControlCommand PredictorCorrectorController::command(const GuidanceInput& in) {
+    if (!m_started) {
+        const Conic c0 = conic_from_state(in.state, m_onboard.body.mu_m3_s2);
+        m_incoming = incoming_asymptote(c0);
+        m_target_inclination = m_s.target_inclination_rad.value_or(c0.inclination_rad);
+        const BodyConstants& b = m_onboard.body;
+        const Vec3 r = in.state.head<3>();
+        m_exit_altitude_m =
+            b.geodetic_altitude ? model_altitude_m(b, r.x(), r.y(), r.z()) : r.norm() - b.radius_m;
+        m_started = true;
+    } else if (m_s.density_filter_gain > 0.0 && in.drag_acc_mps2 > 0.0) {
+        // Fading-memory density estimate: the measured drag against the onboard model's at the
+        // same state with the same command (unscaled onboard atmosphere).
+        AeroState a;
+        m_dynamics->derivative(in.time_s, in.state, in.previous, &a);
+        if (a.drag_acc_mps2 > m_s.density_drag_threshold_mps2) {
+            // The lift ratio measures the density alone when the model's C_L is right, the drag
+            // ratio density times the C_D error: the density factor from the lift (from the drag
+            // for a vehicle without lift), the drag coefficient's factor from their quotient.
+            const double rd = in.drag_acc_mps2 / a.drag_acc_mps2;
+            const double rl = a.lift_acc_mps2 > 0.0 && in.lift_acc_mps2 > 0.0
+                                  ? in.lift_acc_mps2 / a.lift_acc_mps2
+                                  : rd;
+            if (std::isfinite(rd) && std::isfinite(rl)) {
+                m_density_factor += m_s.density_filter_gain * (rl - m_density_factor);
+                m_drag_factor += m_s.density_filter_gain * (rd - m_drag_factor);
+            }
+        }
+    }
+    // Corrections on the cycle's instants (a half guidance interval of slack for rounding).
+    if (in.time_s + 0.5 * m_guidance_interval_s >= m_next_cycle_s) {
+        m_next_cycle_s = in.time_s + m_s.cycle_s;
+        correct(in.time_s, in.state);
+    }
+    return {m_sign * m_mag, m_s.alpha_rad, 0.0};
+}
+
+}  // namespace aga::guidance

@@ -1,0 +1,220 @@
+// The predictor-corrector law (aga/guidance/predictor_corrector.hpp): its prediction against the
+// flown pass (the invariant), and the cases of Table 9.1 of Hess, "Aerogravity assists" (MSc
+// thesis, TU Delft, Chapter 9) flown by it and by the drag-tracking law side by side.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+
+#include "aga/api/simulate_spec.hpp"
+#include "aga/constants.hpp"
+#include "aga/conics.hpp"
+#include "aga/flight_parameters.hpp"
+#include "aga/guidance/control_settings.hpp"
+#include "aga/guidance/predictor_corrector.hpp"
+
+using aga::api::json;
+namespace g = aga::guidance;
+
+namespace {
+
+constexpr double deg = aga::constants::deg;
+
+// The Mars 9 km/s pass of Table 9.1 as the project lays it out (docs/guidance.md): entry at
+// -11.5 deg, the reference a node profile of |sigma| = 110 deg with 1 deg inclination reversals.
+aga::api::SimulateSpec mars_spec(bool j2 = true, bool sun = false) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json");
+    json j = json::parse(in);
+    json spec = j["spec"];
+    spec["initial_state"]["flight_path_angle_deg"] = -11.5;
+    spec["perturbations"] = {{"j2", j2}, {"sun", sun}};
+    spec["control"] = {{"type", "drag_tracking"},
+                       {"reference",
+                        {{"type", "nodes"},
+                         {"bank_deg", {110, 110, 110, 110, 110, 110}},
+                         {"reversal", {{"mode", "inclination"}, {"threshold_deg", 1.0}}}}},
+                       {"bank_rate_deg_s", 20},
+                       {"exit_guidance", "lateral"}};
+    return aga::api::read_simulate_spec(spec, {});
+}
+
+aga::State with_flight_path_angle(const aga::SimulationSettings& s, double fpa_rad) {
+    const double w = s.body.rotation_rate_rad_s, R = s.body.radius_m;
+    aga::FlightParameters fp = aga::flight_parameters(s.initial_state, 0.0, w, R);
+    fp.flight_path_angle_rad = fpa_rad;
+    return aga::inertial_state(fp, 0.0, w, R);
+}
+
+// A density profile unlike the exponential one the onboard model assumes, in place of the
+// seed's GRAM row: 15 % denser, with +-10 % waves of 6 km and 17 km wavelength over altitude.
+class PerturbedAtmosphere final : public aga::Atmosphere {
+public:
+    explicit PerturbedAtmosphere(aga::AtmospherePtr inner) : m_inner(std::move(inner)) {}
+    double factor(double h) const {
+        return 1.15 * (1.0 + 0.06 * std::sin(2.0 * std::numbers::pi * h / 6e3) +
+                       0.04 * std::sin(2.0 * std::numbers::pi * h / 17e3 + 1.0));
+    }
+    aga::AtmosphereProperties properties(double h) const override {
+        aga::AtmosphereProperties p = m_inner->properties(h);
+        p.density_kg_m3 *= factor(h);
+        p.mean_free_path_m /= factor(h);
+        return p;
+    }
+    double density(double h) const override { return factor(h) * m_inner->density(h); }
+    const aga::GasProperties& gas() const override { return m_inner->gas(); }
+    std::string name() const override { return "perturbed " + m_inner->name(); }
+
+private:
+    aga::AtmospherePtr m_inner;
+};
+
+struct Outcome {
+    aga::PassSummary summary;
+    double cpu_s = 0.0;
+};
+
+Outcome fly(const aga::SimulationSettings& s, aga::Controller& c) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Outcome o;
+    aga::SimulationSettings rs = s;
+    rs.record_trajectory = false;
+    o.summary = aga::simulate(rs, c).summary;
+    o.cpu_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return o;
+}
+
+}  // namespace
+
+// With the onboard model equal to the truth and the command held, the prediction is the pass the
+// truth flies: the same simulator from the same state, so the exit agrees to the integrator's
+// accuracy (the truth steps on every guidance instant, the prediction takes free steps).
+TEST(PredictorCorrector, PredictionEqualsTheFlownPassWithTheModelEqualToTheTruth) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 30.0 * deg;
+    const g::PredictorCorrectorController law(pc, spec.settings);
+    for (double bank_deg : {100.0, -120.0}) {
+        const g::Prediction p = law.predict(0.0, spec.settings.initial_state, bank_deg * deg);
+        aga::SimulationSettings truth = spec.settings;
+        truth.integrator.steps = aga::StepMode::guidance_instants;
+        aga::ConstantController c({bank_deg * deg, 0.0, 0.0});
+        const aga::PassSummary s = fly(truth, c).summary;
+        ASSERT_TRUE(p.ok);
+        EXPECT_NEAR(p.bending_rad, s.velocity_bending_rad, 1e-9);
+        EXPECT_NEAR(p.inclination_rad, s.conic_out.inclination_rad, 1e-9);
+        EXPECT_NEAR(p.v_inf_mps, s.conic_out.v_inf_mps, 1e-5);
+        EXPECT_NEAR(p.max_g_load, s.max_g_load, 1e-6 * s.max_g_load);
+    }
+    // Deeper (more lift down) bends more: the corrector's secant assumes this sign.
+    const double b100 = law.predict(0.0, spec.settings.initial_state, 100.0 * deg).bending_rad;
+    const double b120 = law.predict(0.0, spec.settings.initial_state, 120.0 * deg).bending_rad;
+    EXPECT_GT(b120, b100);
+}
+
+// The closed loop without dispersions: the law's last prediction is the exit it flies, and that
+// exit is on the target.
+TEST(PredictorCorrector, HitsTheTargetWithoutDispersionsAndIsReproducible) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 28.0 * deg;
+    pc.target_inclination_rad = 44.0 * deg;
+    g::PredictorCorrectorController a(pc, spec.settings), b(pc, spec.settings);
+    const aga::PassSummary sa = fly(spec.settings, a).summary, sb = fly(spec.settings, b).summary;
+    ASSERT_EQ(sa.exit_reason, aga::ExitReason::exited_atmosphere);
+    EXPECT_NEAR(sa.velocity_bending_rad, pc.target_bending_rad, 0.01 * deg);
+    EXPECT_NEAR(sa.conic_out.inclination_rad, *pc.target_inclination_rad, 0.05 * deg);
+    // The last prediction (made a cycle before the exit) is the exit flown.
+    ASSERT_TRUE(a.last_prediction().ok);
+    EXPECT_NEAR(a.last_prediction().bending_rad, sa.velocity_bending_rad, 1e-6);
+    // Bit-reproducible.
+    EXPECT_EQ(sa.velocity_bending_rad, sb.velocity_bending_rad);
+    EXPECT_EQ(sa.conic_out.inclination_rad, sb.conic_out.inclination_rad);
+    EXPECT_EQ(a.predictions(), b.predictions());
+}
+
+TEST(PredictorCorrector, BadSettingsThrow) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 28.0 * deg;
+    auto bad = [&](auto edit) {
+        g::PredictorCorrectorSettings s = pc;
+        edit(s);
+        EXPECT_THROW(g::PredictorCorrectorController(s, spec.settings), std::invalid_argument);
+    };
+    bad([](auto& s) { s.cycle_s = -1.0; });
+    bad([](auto& s) { s.cycle_s = NAN; });
+    bad([](auto& s) { s.target_bending_rad = NAN; });
+    bad([](auto& s) { s.max_iterations = 0; });
+    bad([](auto& s) { s.density_filter_gain = 1.5; });
+    bad([](auto& s) { s.bank_min_rad = 2.0, s.bank_max_rad = 1.0; });
+}
+
+// Table 9.1's cases flown by both laws. Targets: the reference pass's bending angle and exit
+// inclination (the reference the drag tracker follows). The onboard model of the
+// predictor-corrector is the nominal one throughout (exponential density, nominal coefficients).
+TEST(PredictorCorrector, Table91CasesWithinATenthOfADegreeBesideDragTracking) {
+    const aga::api::SimulateSpec nominal = mars_spec();
+    const aga::api::SimulateSpec no_j2 = mars_spec(false, false);
+    const aga::api::SimulateSpec j2_sun = mars_spec(true, true);
+    struct Case {
+        const char* name;
+        aga::SimulationSettings truth;
+        const aga::api::SimulateSpec* reference;  // the spec the reference pass is flown with
+    };
+    std::vector<Case> cases;
+    cases.push_back({"nominal", nominal.settings, &nominal});
+    Case steep{"steep entry (-0.5 deg)", nominal.settings, &nominal};
+    steep.truth.initial_state = with_flight_path_angle(nominal.settings, -12.0 * deg);
+    cases.push_back(steep);
+    Case shallow{"shallow entry (+0.1 deg)", nominal.settings, &nominal};
+    shallow.truth.initial_state = with_flight_path_angle(nominal.settings, -11.4 * deg);
+    cases.push_back(shallow);
+    Case dens{"perturbed density", nominal.settings, &nominal};
+    dens.truth.atmosphere = std::make_shared<PerturbedAtmosphere>(nominal.settings.atmosphere);
+    cases.push_back(dens);
+    Case cd{"C_D +5 %", nominal.settings, &nominal};
+    cd.truth.vehicle.cd_scale = 1.05;
+    cases.push_back(cd);
+    cases.push_back({"J2 off in the reference; J2 + Sun here", j2_sun.settings, &no_j2});
+
+    std::printf("%-40s %-18s %10s %10s %10s %8s %6s\n", "case", "law", "d_bend", "d_incl", "v_inf+", "cpu_s",
+                "pred");
+    for (const Case& c : cases) {
+        // The reference pass and its targets.
+        const auto& ref_law = std::get<g::DragTrackingLawSettings>(c.reference->control);
+        const auto ref_controller = g::make_controller(*ref_law.reference_control, c.reference->settings);
+        const aga::PassSummary ref = fly(c.reference->settings, *ref_controller).summary;
+        ASSERT_EQ(ref.exit_reason, aga::ExitReason::exited_atmosphere);
+
+        // Drag tracking with the reference recorded on the reference pass.
+        g::DragTrackingLawSettings dt = ref_law;
+        dt.drag_reference = g::resolve_drag_reference(dt, c.reference->settings);
+        const auto tracker = g::make_controller(g::ControlSettings{dt}, c.truth);
+        const Outcome o_dt = fly(c.truth, *tracker);
+
+        g::PredictorCorrectorSettings pc;
+        pc.target_bending_rad = ref.velocity_bending_rad;
+        pc.target_inclination_rad = ref.conic_out.inclination_rad;
+        pc.onboard.atmosphere = nominal.settings.atmosphere;
+        pc.onboard.cl_scale = nominal.settings.vehicle.cl_scale;
+        pc.onboard.cd_scale = nominal.settings.vehicle.cd_scale;
+        g::PredictorCorrectorController law(pc, c.truth);
+        const Outcome o_pc = fly(c.truth, law);
+
+        for (const auto& [name, o, n] : {std::tuple{"drag_tracking", &o_dt, 0},
+                                         std::tuple{"predictor_corrector", &o_pc, law.predictions()}}) {
+            std::printf("%-40s %-18s %10.4f %10.4f %10.2f %8.3f %6d\n", c.name, name,
+                        (o->summary.velocity_bending_rad - ref.velocity_bending_rad) / deg,
+                        (o->summary.conic_out.inclination_rad - ref.conic_out.inclination_rad) / deg,
+                        o->summary.conic_out.v_inf_mps, o->cpu_s, n);
+        }
+        ASSERT_EQ(o_pc.summary.exit_reason, aga::ExitReason::exited_atmosphere) << c.name;
+        EXPECT_LE(std::abs(o_pc.summary.velocity_bending_rad - ref.velocity_bending_rad), 0.1 * deg) << c.name;
+        EXPECT_LE(std::abs(o_pc.summary.conic_out.inclination_rad - ref.conic_out.inclination_rad), 0.1 * deg)
+            << c.name;
+    }
+}
+
