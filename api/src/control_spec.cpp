@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <type_traits>
 #include <variant>
 
@@ -366,7 +367,8 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
     p.bending_tolerance_rad = cr.number("bending_tolerance_deg", 0.002, Range{0.0, 10.0, false, true}) * deg;
     p.inclination_deadband_rad = cr.number("inclination_deadband_deg", 0.03, Range::closed(0.0, 10.0)) * deg;
     const double sign = cr.number("initial_sign", 1.0, Range::closed(-1.0, 1.0));
-    if (sign != 1.0 && sign != -1.0) cr.fail("initial_sign", "'" + cr.field("initial_sign") + "' must be 1 or -1");
+    if (sign != 1.0 && sign != -1.0)
+        cr.fail("initial_sign", "'" + cr.field("initial_sign") + "' must be 1 or -1");
     p.initial_sign = static_cast<int>(sign);
     p.density_filter_gain = cr.number("density_filter_gain", 0.1, Range::closed(0.0, 1.0));
     p.density_drag_threshold_mps2 = cr.number("density_drag_threshold_mps2", 0.5, Range::positive());
@@ -393,7 +395,8 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
     on["cl_scale"] = *p.onboard.cl_scale;
     on["cd_scale"] = *p.onboard.cd_scale;
     if (!s.atmosphere) cr.fail("type", "'" + cr.field("type") + "' needs an atmosphere");
-    p.onboard.atmosphere = density_scale == 1.0 ? s.atmosphere : guidance::scaled_atmosphere(s.atmosphere, density_scale);
+    p.onboard.atmosphere =
+        density_scale == 1.0 ? s.atmosphere : guidance::scaled_atmosphere(s.atmosphere, density_scale);
     if (!(p.bank_max_rad > p.bank_min_rad))
         cr.fail("bank_limits_deg", "'" + cr.field("bank_limits_deg") + "' must not be empty");
     // A target out of reach from the entry: the least lift down bends more than the target, or the
@@ -402,16 +405,21 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
         const guidance::PredictorCorrectorController law(p, s);
         const guidance::Prediction lo = law.predict(0.0, s.initial_state, p.bank_min_rad);
         const guidance::Prediction hi = law.predict(0.0, s.initial_state, p.bank_max_rad);
-        auto text = [](double rad) { return std::to_string(rad / deg); };
+        auto text = [](double rad) {
+            char b[32];
+            std::snprintf(b, sizeof b, "%.3f", rad / deg);
+            return std::string(b);
+        };
         if (!lo.ok)
-            cr.fail("target_bending_deg",
-                    "'" + cr.field("target_bending_deg") + "' is out of reach: with the least lift down (bank " +
-                        text(p.bank_min_rad) + " deg) the pass does not leave the atmosphere (" +
-                        exit_reason_name(lo.exit_reason) + ")");
+            cr.fail("target_bending_deg", "'" + cr.field("target_bending_deg") +
+                                              "' is out of reach: with the least lift down (bank " +
+                                              text(p.bank_min_rad) +
+                                              " deg) the pass does not leave the atmosphere (" +
+                                              exit_reason_name(lo.exit_reason) + ")");
         if (lo.bending_rad > p.target_bending_rad || (hi.ok && hi.bending_rad < p.target_bending_rad))
             cr.fail("target_bending_deg",
-                    "'" + cr.field("target_bending_deg") + "' = " + std::to_string(target) +
-                        " is out of reach: the bank range gives " + text(lo.bending_rad) + " to " +
+                    "'" + cr.field("target_bending_deg") + "' = " + text(target * deg) +
+                        " deg is out of reach: the bank range gives " + text(lo.bending_rad) + " to " +
                         (hi.ok ? text(hi.bending_rad) + " deg" : "a pass that does not leave"));
     }
     cn["cycle_s"] = p.cycle_s;

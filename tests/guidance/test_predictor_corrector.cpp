@@ -9,9 +9,10 @@
 #include <fstream>
 #include <numbers>
 
+#include "aga/api/job.hpp"
 #include "aga/api/simulate_spec.hpp"
-#include "aga/constants.hpp"
 #include "aga/conics.hpp"
+#include "aga/constants.hpp"
 #include "aga/flight_parameters.hpp"
 #include "aga/guidance/control_settings.hpp"
 #include "aga/guidance/predictor_corrector.hpp"
@@ -212,9 +213,103 @@ TEST(PredictorCorrector, Table91CasesWithinATenthOfADegreeBesideDragTracking) {
                         o->summary.conic_out.v_inf_mps, o->cpu_s, n);
         }
         ASSERT_EQ(o_pc.summary.exit_reason, aga::ExitReason::exited_atmosphere) << c.name;
-        EXPECT_LE(std::abs(o_pc.summary.velocity_bending_rad - ref.velocity_bending_rad), 0.1 * deg) << c.name;
+        EXPECT_LE(std::abs(o_pc.summary.velocity_bending_rad - ref.velocity_bending_rad), 0.1 * deg)
+            << c.name;
         EXPECT_LE(std::abs(o_pc.summary.conic_out.inclination_rad - ref.conic_out.inclination_rad), 0.1 * deg)
             << c.name;
     }
 }
 
+namespace {
+
+json pc_job(const json& control) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json");
+    json j = json::parse(in);
+    j["type"] = "simulate";
+    j["spec"]["initial_state"]["flight_path_angle_deg"] = -11.5;
+    json c = {
+        {"type", "predictor_corrector"}, {"target_bending_deg", 28.25}, {"target_inclination_deg", 44.0}};
+    for (auto it = control.begin(); it != control.end(); ++it) c[it.key()] = it.value();
+    j["spec"]["control"] = c;
+    return j;
+}
+
+std::string field_of(const json& job) {
+    try {
+        aga::api::validate_job(job);
+    } catch (const aga::api::ValidationError& e) {
+        return e.field() + ": " + e.what();
+    }
+    return "(accepted)";
+}
+
+}  // namespace
+
+TEST(PredictorCorrectorSpec, SimulateJobHitsTheTargetsGivenInTheSpec) {
+    const auto r = aga::api::run_job(pc_job(json::object()));
+    const json& s = r.result["summary"];
+    ASSERT_EQ(s["exit_reason"], "exited_atmosphere");
+    EXPECT_NEAR(s["velocity_bending_deg"].get<double>(), 28.25, 0.01);
+    EXPECT_NEAR(s["inclination_out_deg"].get<double>(), 44.0, 0.05);
+    // The normalised spec reads again to the same run.
+    const auto r2 = aga::api::run_job(aga::api::validate_job(pc_job(json::object())));
+    EXPECT_EQ(r2.result["summary"]["velocity_bending_deg"], s["velocity_bending_deg"]);
+}
+
+TEST(PredictorCorrectorSpec, BadSettingsNameTheField) {
+    auto field = [](const json& c) {
+        const std::string f = field_of(pc_job(c));
+        return f.substr(0, f.find(':'));
+    };
+    EXPECT_EQ(field({{"cycle_s", -2.0}}), "spec.control.cycle_s");
+    EXPECT_EQ(field({{"cycle_s", 0.1}}), "spec.control.cycle_s");  // below the guidance interval
+    EXPECT_EQ(field({{"max_iterations", 0}}), "spec.control.max_iterations");
+    EXPECT_EQ(field({{"max_iterations", 2.5}}), "spec.control.max_iterations");
+    EXPECT_EQ(field({{"density_filter_gain", 1.5}}), "spec.control.density_filter_gain");
+    EXPECT_EQ(field({{"inclination_deadband_deg", -0.1}}), "spec.control.inclination_deadband_deg");
+    EXPECT_EQ(field({{"bank_limits_deg", {120, 90}}}), "spec.control.bank_limits_deg");
+    EXPECT_EQ(field({{"initial_sign", 0}}), "spec.control.initial_sign");
+    EXPECT_EQ(field({{"target_bending_deg", 200}}), "spec.control.target_bending_deg");
+    EXPECT_EQ(field({{"target_inclination_deg", -1}}), "spec.control.target_inclination_deg");
+    EXPECT_EQ(field({{"onboard", {{"density_scale", 0}}}}), "spec.control.onboard.density_scale");
+    EXPECT_EQ(field({{"onboard", {{"gram", 1}}}}), "spec.control.onboard.gram");
+    EXPECT_EQ(field({{"gain", 1}}), "spec.control.gain");
+    // Out of reach from this entry: the least lift down already bends more than 1 deg, and
+    // 90 deg is more than any pass that leaves the atmosphere bends here.
+    const std::string low = field_of(pc_job({{"target_bending_deg", 1.0}}));
+    EXPECT_EQ(low.substr(0, low.find(':')), "spec.control.target_bending_deg");
+    EXPECT_NE(low.find("out of reach"), std::string::npos) << low;
+    const std::string high = field_of(pc_job({{"target_bending_deg", 90.0}, {"bank_limits_deg", {0, 120}}}));
+    EXPECT_EQ(high.substr(0, high.find(':')), "spec.control.target_bending_deg");
+    EXPECT_NE(high.find("out of reach"), std::string::npos) << high;
+    EXPECT_EQ(field_of(pc_job(json::object())), "(accepted)");
+}
+
+// The g-load limit bounds the command: the pass that hits the bending target peaks near 2.7 g;
+// limited to 2.3 g the law flies less lift down and stays under it (trading the bending angle).
+TEST(PredictorCorrectorSpec, TheGLoadLimitBoundsTheCommand) {
+    const json free = aga::api::run_job(pc_job(json::object())).result["summary"];
+    const json limited = aga::api::run_job(pc_job({{"max_g_load", 2.3}})).result["summary"];
+    ASSERT_GT(free["max_g_load"].get<double>(), 2.5);
+    ASSERT_EQ(limited["exit_reason"], "exited_atmosphere");
+    EXPECT_LE(limited["max_g_load"].get<double>(), 2.3 * 1.001);
+    EXPECT_LT(limited["velocity_bending_deg"].get<double>(), free["velocity_bending_deg"].get<double>());
+}
+
+// A Monte Carlo run with the law: every sample on its targets, the same samples for any number
+// of threads (each sample's draws are fixed by the seed, the law is deterministic).
+TEST(PredictorCorrectorSpec, MonteCarloIsReproducibleAndOnTarget) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_predictor_corrector.json");
+    json job = json::parse(in);
+    job["spec"]["samples"] = 6;
+    job["spec"]["threads"] = 1;
+    const json a = aga::api::run_job(job).result;
+    job["spec"]["threads"] = 2;
+    const json b = aga::api::run_job(job).result;
+    ASSERT_EQ(a["samples"].size(), 6u);
+    for (std::size_t i = 0; i < 6; ++i) {
+        EXPECT_EQ(a["samples"][i], b["samples"][i]) << i;
+        EXPECT_NEAR(a["samples"][i]["velocity_bending_deg"].get<double>(), 28.25, 0.01) << i;
+        EXPECT_NEAR(a["samples"][i]["inclination_out_deg"].get<double>(), 44.0, 0.1) << i;
+    }
+}

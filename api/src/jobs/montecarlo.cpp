@@ -9,6 +9,7 @@
 #include <exception>
 #include <random>
 #include <thread>
+#include <variant>
 
 #include "aga/api/errors.hpp"
 #include "aga/api/jobs.hpp"
@@ -133,6 +134,11 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const ValidationContext& v
         try {
             m.sample_base = read_simulate_spec(m.base, vc);
             m.base = m.sample_base.normalized;
+            // The predictor-corrector's onboard model stays the nominal one (as the drag
+            // tracker's scale height does): the swap is the truth the samples fly in.
+            auto* pc = std::get_if<guidance::PredictorCorrectorSettings>(&m.sample_base.control);
+            const auto* nominal_pc = std::get_if<guidance::PredictorCorrectorSettings>(&m.nominal.control);
+            if (pc && nominal_pc) pc->onboard = nominal_pc->onboard;
         } catch (ValidationError& e) {
             std::string f = e.field();
             if (f.rfind("spec.atmosphere", 0) == 0 || f.rfind("spec.perturbations", 0) == 0)

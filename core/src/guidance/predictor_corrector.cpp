@@ -46,9 +46,9 @@ AtmospherePtr scaled_atmosphere(AtmospherePtr inner, double factor) {
 PredictorCorrectorController::PredictorCorrectorController(PredictorCorrectorSettings s,
                                                            const SimulationSettings& truth)
     : m_s(std::move(s)), m_onboard(truth), m_guidance_interval_s(truth.integrator.guidance_interval_s) {
-    require(std::isfinite(m_s.target_bending_rad) && m_s.target_bending_rad > 0.0 &&
-                m_s.target_bending_rad < pi,
-            "the target bending angle must be in (0, 180) deg");
+    require(
+        std::isfinite(m_s.target_bending_rad) && m_s.target_bending_rad > 0.0 && m_s.target_bending_rad < pi,
+        "the target bending angle must be in (0, 180) deg");
     require(!m_s.target_inclination_rad ||
                 (*m_s.target_inclination_rad >= 0.0 && *m_s.target_inclination_rad <= pi),
             "the target inclination must be in [0, 180] deg");
@@ -129,7 +129,8 @@ void PredictorCorrectorController::correct(double t, const State& y) {
     double prev_m = NAN, prev_f = NAN;
     for (int it = 0; it < m_s.max_iterations; ++it) {
         const Prediction p = predict(t, y, m_sign * m);
-        const bool trapped = !p.ok && (p.exit_reason == ExitReason::captured || p.exit_reason == ExitReason::impact);
+        const bool trapped =
+            !p.ok && (p.exit_reason == ExitReason::captured || p.exit_reason == ExitReason::impact);
         if (!p.ok && !trapped) break;  // unusable: keep what we have
         const double f = p.ok ? p.bending_rad - m_s.target_bending_rad : INFINITY;
         if (p.ok && (!any || std::abs(f) <= std::abs(best.bending_rad - m_s.target_bending_rad))) {
@@ -249,9 +250,8 @@ ControlCommand PredictorCorrectorController::command(const GuidanceInput& in) {
             // ratio density times the C_D error: the density factor from the lift (from the drag
             // for a vehicle without lift), the drag coefficient's factor from their quotient.
             const double rd = in.drag_acc_mps2 / a.drag_acc_mps2;
-            const double rl = a.lift_acc_mps2 > 0.0 && in.lift_acc_mps2 > 0.0
-                                  ? in.lift_acc_mps2 / a.lift_acc_mps2
-                                  : rd;
+            const double rl =
+                a.lift_acc_mps2 > 0.0 && in.lift_acc_mps2 > 0.0 ? in.lift_acc_mps2 / a.lift_acc_mps2 : rd;
             if (std::isfinite(rd) && std::isfinite(rl)) {
                 m_density_factor += m_s.density_filter_gain * (rl - m_density_factor);
                 m_drag_factor += m_s.density_filter_gain * (rd - m_drag_factor);

@@ -41,8 +41,8 @@ struct PredictorCorrectorSettings {
     double target_bending_rad = 0.0;               // velocity bending angle to hit
     std::optional<double> target_inclination_rad;  // default: the inclination at the start
     double cycle_s = 2.0;                          // between corrections (rounded up to guidance instants)
-    double initial_bank_rad = 110.0 * std::numbers::pi / 180.0;  // first guess of the magnitude
-    double bank_min_rad = 0.0, bank_max_rad = std::numbers::pi;  // the magnitude's range
+    double initial_bank_rad = 110.0 * std::numbers::pi / 180.0;       // first guess of the magnitude
+    double bank_min_rad = 0.0, bank_max_rad = std::numbers::pi;       // the magnitude's range
     double secant_perturbation_rad = 2.0 * std::numbers::pi / 180.0;  // first secant step
     double max_step_rad = 30.0 * std::numbers::pi / 180.0;            // per correction
     int max_iterations = 3;                                           // predictions per correction
@@ -96,7 +96,7 @@ private:
     void correct(double t, const State& y);
     double limit_excess(const Prediction& p) const;
     PredictorCorrectorSettings m_s;
-    SimulationSettings m_onboard;  // with the truth's defaults filled in
+    SimulationSettings m_onboard;          // with the truth's defaults filled in
     std::unique_ptr<Dynamics> m_dynamics;  // of m_onboard, for the density estimator
     double m_guidance_interval_s;
     Vec3 m_incoming = Vec3::Zero();
