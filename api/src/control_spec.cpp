@@ -339,11 +339,26 @@ json read_drag_tracking(const Reader& cr, const SimulationSettings& s,
 // then differs from it), each optionally scaled under `onboard`.
 json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
                               std::optional<double> alpha_default_rad, guidance::ControlSettings& c) {
-    cr.allow_only({"type", "target_bending_deg", "target_inclination_deg", "cycle_s", "initial_bank_deg",
-                   "bank_limits_deg", "secant_step_deg", "max_step_deg", "max_iterations",
-                   "bending_tolerance_deg", "inclination_deadband_deg", "initial_sign", "density_filter_gain",
-                   "density_drag_threshold_mps2", "max_g_load", "max_heat_flux_w_cm2", "onboard",
-                   "angle_of_attack_deg", "angle_of_attack_resolved_deg"});
+    cr.allow_only({"type",
+                   "target_bending_deg",
+                   "target_inclination_deg",
+                   "cycle_s",
+                   "initial_bank_deg",
+                   "bank_limits_deg",
+                   "secant_step_deg",
+                   "max_step_deg",
+                   "max_iterations",
+                   "bending_tolerance_deg",
+                   "inclination_deadband_deg",
+                   "first_reversal_margin_deg",
+                   "initial_sign",
+                   "density_filter_gain",
+                   "density_drag_threshold_mps2",
+                   "max_g_load",
+                   "max_heat_flux_w_cm2",
+                   "onboard",
+                   "angle_of_attack_deg",
+                   "angle_of_attack_resolved_deg"});
     guidance::PredictorCorrectorSettings p;
     const double target = cr.number("target_bending_deg", Range{0.0, 180.0, false, false});
     p.target_bending_rad = target * deg;
@@ -366,6 +381,8 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
     p.max_iterations = static_cast<int>(cr.whole("max_iterations", 3, Range::closed(1, 20)));
     p.bending_tolerance_rad = cr.number("bending_tolerance_deg", 0.002, Range{0.0, 10.0, false, true}) * deg;
     p.inclination_deadband_rad = cr.number("inclination_deadband_deg", 0.03, Range::closed(0.0, 10.0)) * deg;
+    p.first_reversal_margin_rad =
+        cr.number("first_reversal_margin_deg", 0.25, Range::closed(0.0, 10.0)) * deg;
     const double sign = cr.number("initial_sign", 1.0, Range::closed(-1.0, 1.0));
     if (sign != 1.0 && sign != -1.0)
         cr.fail("initial_sign", "'" + cr.field("initial_sign") + "' must be 1 or -1");
@@ -430,6 +447,7 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
     cn["max_iterations"] = p.max_iterations;
     cn["bending_tolerance_deg"] = p.bending_tolerance_rad / deg;
     cn["inclination_deadband_deg"] = p.inclination_deadband_rad / deg;
+    cn["first_reversal_margin_deg"] = p.first_reversal_margin_rad / deg;
     cn["initial_sign"] = p.initial_sign;
     cn["density_filter_gain"] = p.density_filter_gain;
     cn["density_drag_threshold_mps2"] = p.density_drag_threshold_mps2;

@@ -2,11 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "aga/aerodynamics.hpp"
 #include "aga/atmosphere.hpp"
 #include "aga/body.hpp"
 #include "aga/constants.hpp"
+#include "aga/density_perturbation.hpp"
 #include "aga/patch/patch.hpp"
 #include "aga/simulator.hpp"
 
@@ -215,4 +217,34 @@ TEST(Aerodynamics, ModelsSayWhetherTheyReadTheFlow) {
     t.cl = {0.0, 0.0, 0.2, 0.4};
     t.cd = {0.1, 0.1, 0.2, 0.2};
     EXPECT_TRUE(make_table_aerodynamics(t)->reads_flow_conditions());  // a Mach axis
+}
+
+// The first-order Gauss-Markov process of aga/density_perturbation.hpp: variance sigma^2 and
+// autocorrelation exp(-lag / L) (the stationary statistics of x_{k+1} = phi x_k + sigma
+// sqrt(1 - phi^2) w), estimated on 10^6 points (standard errors ~1e-3 relative).
+TEST(DensityPerturbation, GaussMarkovStatisticsAndTheDensityFactor) {
+    aga::GaussMarkovDensitySettings s;
+    s.sigma = 0.1;
+    s.correlation_length_m = 10e3;
+    s.step_m = 1e3;
+    s.top_m = 1e9;
+    std::mt19937_64 rng(42);
+    const std::vector<double> x = aga::gauss_markov_profile(s, rng);
+    ASSERT_EQ(x.size(), 1000001u);
+    double var = 0.0, lag = 0.0;
+    for (double v : x) var += v * v;
+    var /= static_cast<double>(x.size());
+    for (std::size_t k = 0; k + 10 < x.size(); ++k) lag += x[k] * x[k + 10];
+    lag /= static_cast<double>(x.size() - 10);
+    EXPECT_NEAR(var, 0.01, 0.01 * 0.03);
+    EXPECT_NEAR(lag / var, std::exp(-1.0), 0.02);
+    std::mt19937_64 again(42);
+    EXPECT_EQ(aga::gauss_markov_profile(s, again), x);  // deterministic for a seed
+    // The density: rho (1 + x(h)), linear between grid points, held beyond, at least 0.05 rho.
+    const aga::AtmospherePtr base = aga::make_atmosphere(mars_exponential_settings());
+    const auto p = aga::perturbed_atmosphere(base, 1e3, {0.1, -0.2, -2.0});
+    EXPECT_DOUBLE_EQ(p->density(0.0), 1.1 * base->density(0.0));
+    EXPECT_DOUBLE_EQ(p->density(500.0), 0.95 * base->density(500.0));
+    EXPECT_DOUBLE_EQ(p->density(5e3), 0.05 * base->density(5e3));
+    EXPECT_DOUBLE_EQ(p->properties(500.0).density_kg_m3, p->density(500.0));
 }

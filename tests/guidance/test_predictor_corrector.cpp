@@ -269,6 +269,7 @@ TEST(PredictorCorrectorSpec, BadSettingsNameTheField) {
     EXPECT_EQ(field({{"inclination_deadband_deg", -0.1}}), "spec.control.inclination_deadband_deg");
     EXPECT_EQ(field({{"bank_limits_deg", {120, 90}}}), "spec.control.bank_limits_deg");
     EXPECT_EQ(field({{"initial_sign", 0}}), "spec.control.initial_sign");
+    EXPECT_EQ(field({{"first_reversal_margin_deg", 11}}), "spec.control.first_reversal_margin_deg");
     EXPECT_EQ(field({{"target_bending_deg", 200}}), "spec.control.target_bending_deg");
     EXPECT_EQ(field({{"target_inclination_deg", -1}}), "spec.control.target_inclination_deg");
     EXPECT_EQ(field({{"onboard", {{"density_scale", 0}}}}), "spec.control.onboard.density_scale");
@@ -312,4 +313,32 @@ TEST(PredictorCorrectorSpec, MonteCarloIsReproducibleAndOnTarget) {
         EXPECT_NEAR(a["samples"][i]["velocity_bending_deg"].get<double>(), 28.25, 0.01) << i;
         EXPECT_NEAR(a["samples"][i]["inclination_out_deg"].get<double>(), 44.0, 0.1) << i;
     }
+}
+
+// Density perturbations correlated in altitude in a Monte Carlo: each sample its own profile
+// (reported by its rms), the same for any number of threads; a grid too fine is a 400 naming it.
+TEST(PredictorCorrectorSpec, MonteCarloWithGaussMarkovDensityPerturbations) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_predictor_corrector.json");
+    json job = json::parse(in);
+    job["spec"]["samples"] = 4;
+    job["spec"]["threads"] = 1;
+    job["spec"]["dispersions"] = {
+        {"density_perturbation", {{"sigma", 0.1}, {"correlation_length_m", 8000.0}}}};
+    const json a = aga::api::run_job(job).result;
+    job["spec"]["threads"] = 2;
+    const json b = aga::api::run_job(job).result;
+    ASSERT_EQ(a["samples"].size(), 4u);
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(a["samples"][i], b["samples"][i]) << i;
+        const double rms = a["samples"][i]["dispersed"]["density_perturbation_rms"].get<double>();
+        EXPECT_GT(rms, 0.0);
+        EXPECT_LT(rms, 0.3);
+        EXPECT_NEAR(a["samples"][i]["velocity_bending_deg"].get<double>(), 28.25, 0.01) << i;
+        EXPECT_NEAR(a["samples"][i]["inclination_out_deg"].get<double>(), 44.0, 0.1) << i;
+    }
+    EXPECT_NE(a["samples"][0]["dispersed"]["density_perturbation_rms"],
+              a["samples"][1]["dispersed"]["density_perturbation_rms"]);
+    job["spec"]["dispersions"]["density_perturbation"]["step_m"] = 0.001;
+    const std::string f = field_of(job);
+    EXPECT_EQ(f.substr(0, f.find(':')), "spec.dispersions.density_perturbation.step_m");
 }

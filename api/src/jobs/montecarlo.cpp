@@ -17,6 +17,7 @@
 #include "aga/atmosphere.hpp"
 #include "aga/computation_error.hpp"
 #include "aga/constants.hpp"
+#include "aga/density_perturbation.hpp"
 #include "aga/executor.hpp"
 #include "aga/flight_parameters.hpp"
 #include "aga/planning/planner.hpp"
@@ -49,6 +50,9 @@ struct MonteCarloSpec {
     // lease); 0 runs them in the job itself. The samples and the result do not depend on it.
     std::size_t chunk_samples = 0;
     std::vector<double> sigma, offset;  // per dispersion key
+    // Density perturbations correlated in altitude (aga/density_perturbation.hpp), one profile per
+    // sample from its own engine seeded by (seed, sample index).
+    std::optional<GaussMarkovDensitySettings> density_perturbation;
     // Optional tuning of the drag tracker's ζ and ω before the run (Section 9.1: SADE, population
     // 15, 100 generations, to match the reference's atmospheric bending angle).
     struct Tune {
@@ -96,7 +100,7 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const ValidationContext& v
     static const json empty = json::object();
     const Reader d = r.reader(r.has("dispersions") ? r.raw("dispersions") : empty, "spec.dispersions");
     d.allow_only({"flight_path_angle_deg", "velocity_mps", "density_scale", "cl_scale", "cd_scale",
-                  "atmosphere", "perturbations"});
+                  "atmosphere", "perturbations", "density_perturbation"});
     json dn = json::object();
     if (!m.base["initial_state"].contains("flight_path_angle_deg") &&
         (d.has("flight_path_angle_deg") || d.has("velocity_mps")))
@@ -145,6 +149,23 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const ValidationContext& v
                 f = "spec.dispersions." + f.substr(5);
             throw ValidationError(f, e.what());
         }
+    }
+    if (auto g = d.optional_object("density_perturbation")) {
+        g->allow_only({"sigma", "correlation_length_m", "step_m", "top_altitude_m"});
+        GaussMarkovDensitySettings gm;
+        gm.sigma = g->number("sigma", Range::closed(0.0, 1.0));
+        gm.correlation_length_m = g->number("correlation_length_m", Range{0.0, 1e7, false, true});
+        gm.step_m = g->number("step_m", std::min(1000.0, gm.correlation_length_m / 4.0),
+                              Range{0.0, 1e7, false, true});
+        gm.top_m = g->number("top_altitude_m", 300e3, Range{0.0, 1e7, false, true});
+        if (gm.top_m / gm.step_m > 1e5)
+            g->fail("step_m", "'" + g->field("step_m") + "' gives more than 100000 grid points up to " +
+                                  g->field("top_altitude_m"));
+        dn["density_perturbation"] = {{"sigma", gm.sigma},
+                                      {"correlation_length_m", gm.correlation_length_m},
+                                      {"step_m", gm.step_m},
+                                      {"top_altitude_m", gm.top_m}};
+        m.density_perturbation = gm;
     }
     m.normalized["dispersions"] = dn;
     if (auto t = r.optional_object("tune")) {
@@ -241,7 +262,24 @@ public:
     }
 
     // The sample's spec and its dispersed values (the result's "dispersed").
-    std::pair<SimulateSpec, json> apply(const std::vector<double>& dr) const {
+    std::pair<SimulateSpec, json> apply(const std::vector<double>& dr, std::size_t index) const {
+        auto out = apply_draws(dr);
+        if (const auto& gm = m_m.density_perturbation) {
+            // The sample's own engine: the same profile whatever the threads or chunks.
+            std::seed_seq seq{m_m.seed, static_cast<unsigned>(index & 0xffffffffu),
+                              static_cast<unsigned>(index >> 32), 0x47617573u};
+            std::mt19937_64 rng(seq);
+            std::vector<double> x = gauss_markov_profile(*gm, rng);
+            double rms = 0.0;
+            for (double v : x) rms += v * v;
+            out.second["density_perturbation_rms"] = std::sqrt(rms / static_cast<double>(x.size()));
+            out.first.settings.atmosphere =
+                perturbed_atmosphere(out.first.settings.atmosphere, gm->step_m, std::move(x));
+        }
+        return out;
+    }
+
+    std::pair<SimulateSpec, json> apply_draws(const std::vector<double>& dr) const {
         const MonteCarloSpec& m = m_m;
         const json& st = m.base["initial_state"];
         const auto factor = [](double v) { return std::max(0.05, 1.0 + v); };
@@ -385,7 +423,7 @@ public:
     // One dispersed sample flown with the tracker's gains (ζ, ω): its pass summary and dispersed values.
     std::pair<PassSummary, json> fly(std::size_t i, double zeta, double omega) {
         const SimulateSpec& nom = m_m.nominal;
-        auto [s, dj] = m_dispersion.apply(m_draws[i]);
+        auto [s, dj] = m_dispersion.apply(m_draws[i], i);
         if (m_drag_ref) {
             auto& t = std::get<guidance::DragTrackingLawSettings>(s.control);
             t.drag_reference = m_drag_ref;

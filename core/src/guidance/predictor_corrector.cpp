@@ -193,10 +193,10 @@ void PredictorCorrectorController::correct(double t, const State& y) {
     m_mag = m;
     m_last = best;
 
-    // Lateral channel: with the present sign held the predicted exit inclination overshoots the
-    // target by e_cur; with the sign reversed now and held, e_alt. Reverse when e_cur overshoots
-    // by more than the deadband on the side the present sign drives it and the reversed sign does
-    // not leave it short by more than the deadband.
+    // Lateral channel: with the present sign held the predicted exit inclination misses the
+    // target by e_cur; with the sign reversed now and held, by e_alt. Reverse when e_cur overshoots
+    // by more than the deadband on the side the present sign drives it and e_alt has come to the
+    // aim below.
     const double target_i = m_target_inclination;
     const double e_cur = best.inclination_rad - target_i;
     if (std::abs(e_cur) > m_s.inclination_deadband_rad && m_mag > 0.0 && m_mag < pi) {
@@ -204,21 +204,26 @@ void PredictorCorrectorController::correct(double t, const State& y) {
         if (alt.ok) {
             const double e_alt = alt.inclination_rad - target_i;
             const double d = e_cur > e_alt ? 1.0 : -1.0;  // the direction the present sign drives
-            // c rises while the present sign is flown; the best instant to reverse is where it
-            // crosses zero (switching earlier falls short on the far side, later leaves the
-            // error it has then for good).
+            // c rises while the present sign is flown; switching when it crosses zero lands one
+            // reversal on the target (earlier falls short on the far side, later leaves the error
+            // it has then for good, as no sign can undo it). The first reversal comes a margin
+            // early: the overshoot it leaves is one a second reversal can trim once the
+            // dispersions have shown themselves (the two-reversal lateral logic of Zucchelli and
+            // Mooij), where a late first one could not be undone.
             const double c = d * e_alt;
-            if (d * e_cur > m_s.inclination_deadband_rad && c >= -m_s.inclination_deadband_rad) {
+            const double aim = m_reversals == 0 ? -m_s.first_reversal_margin_rad : 0.0;
+            const double db = m_s.inclination_deadband_rad;
+            if (d * e_cur > db && c >= std::min(aim, -db)) {
                 m_sign = -m_sign;
                 ++m_reversals;
                 m_last = alt;
                 m_have_crossing = false;
-            } else if (d * e_cur > m_s.inclination_deadband_rad) {
-                // Where c will cross zero, from its rate since the last cycle: when that is before
-                // the next cycle, correct again there (to the guidance instant) instead.
+            } else if (d * e_cur > db) {
+                // Where c will reach the aim, from its rate since the last cycle: when that is
+                // before the next cycle, correct again there (to the guidance instant) instead.
                 if (m_have_crossing && t > m_crossing_t && c > m_crossing_c) {
                     const double rate = (c - m_crossing_c) / (t - m_crossing_t);
-                    const double t_cross = t - c / rate;
+                    const double t_cross = t + (aim - c) / rate;
                     if (t_cross < m_next_cycle_s)
                         m_next_cycle_s = std::max(t + m_guidance_interval_s, t_cross);
                 }

@@ -48,6 +48,8 @@ struct PredictorCorrectorSettings {
     int max_iterations = 3;                                           // predictions per correction
     double bending_tolerance_rad = 0.002 * std::numbers::pi / 180.0;  // stop correcting below this
     double inclination_deadband_rad = 0.03 * std::numbers::pi / 180.0;
+    // How far past the target (on the far side) the first reversal aims, for a second to trim.
+    double first_reversal_margin_rad = 0.25 * std::numbers::pi / 180.0;
     int initial_sign = 1;  // +1: lift to the right of the airspeed first
     // Fading-memory density estimator: K <- K + gain (D_measured / D_model - K) at every guidance
     // instant where the model's drag is above the threshold; 0 switches it off.
