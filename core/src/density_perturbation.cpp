@@ -10,8 +10,9 @@ namespace aga {
 std::vector<double> gauss_markov_profile(const GaussMarkovDensitySettings& s, std::mt19937_64& rng) {
     if (!(s.sigma >= 0.0) || !(s.correlation_length_m > 0.0) || !(s.step_m > 0.0) || !(s.top_m > 0.0) ||
         !std::isfinite(s.sigma + s.correlation_length_m + s.step_m + s.top_m))
-        throw std::invalid_argument("Gauss-Markov density perturbation: sigma >= 0, correlation length, step "
-                                    "and top > 0 and finite");
+        throw std::invalid_argument(
+            "Gauss-Markov density perturbation: sigma >= 0, correlation length, step "
+            "and top > 0 and finite");
     const std::size_t n = static_cast<std::size_t>(std::ceil(s.top_m / s.step_m)) + 1;
     const double phi = std::exp(-s.step_m / s.correlation_length_m);
     const double drive = s.sigma * std::sqrt(1.0 - phi * phi);
