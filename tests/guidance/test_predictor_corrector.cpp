@@ -342,3 +342,22 @@ TEST(PredictorCorrectorSpec, MonteCarloWithGaussMarkovDensityPerturbations) {
     const std::string f = field_of(job);
     EXPECT_EQ(f.substr(0, f.find(':')), "spec.dispersions.density_perturbation.step_m");
 }
+
+// A cycle whose predictions all fail (here the onboard density is 10^4 times the truth's, so
+// every predicted pass is trapped) keeps the last command: at the start, the initial bank.
+TEST(PredictorCorrector, FailedPredictionsKeepTheLastCommand) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 28.0 * deg;
+    pc.initial_bank_rad = 100.0 * deg;
+    pc.initial_sign = -1;
+    pc.onboard.atmosphere = g::scaled_atmosphere(spec.settings.atmosphere, 1e4);
+    g::PredictorCorrectorController law(pc, spec.settings);
+    aga::GuidanceInput in;
+    in.state = spec.settings.initial_state;
+    const aga::ControlCommand c = law.command(in);
+    EXPECT_EQ(law.failed_cycles(), 1);
+    EXPECT_GT(law.predictions(), 0);
+    EXPECT_EQ(c.bank_rad, -100.0 * deg);
+    EXPECT_FALSE(law.last_prediction().ok);
+}
