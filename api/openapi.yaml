@@ -547,7 +547,7 @@ components:
       type: object
       required: [code, field, message]
       properties:
-        code: {type: string, enum: [entry_in_lower_atmosphere, speed_below_circular, speed_below_escape, flight_path_angle_positive, time_limit, radiative_table_exceeded, builtin_ephemeris]}
+        code: {type: string, enum: [entry_in_lower_atmosphere, speed_below_circular, speed_below_escape, flight_path_angle_positive, time_limit, radiative_table_exceeded, builtin_ephemeris, periapsis_below_bound, constraint_violated, ga_needs_correction]}
         field: {type: string, description: 'dotted path of the key it is about; empty for the run as a whole'}
         message: {type: string}
     Job:
@@ -576,7 +576,8 @@ components:
             no cases). Keys by type: optimize generation, generations, evaluations, best;
             montecarlo phase (tuning|samples), samples_done, samples or evaluations,
             evaluations_total; patch with optimisation phase, evaluations, evaluations_total,
-            islands; sweep and corridor cases_done, cases_failed, cases. Always elapsed_s and
+            islands; sweep and corridor cases_done, cases_failed, cases; tour step, steps,
+            evaluations, best_objective_mps. Always elapsed_s and
             eta_s (null before 1 %).
           properties:
             generation: {type: integer}
@@ -591,6 +592,9 @@ components:
             cases_done: {type: integer}
             cases_failed: {type: integer}
             cases: {type: integer}
+            step: {type: integer}
+            steps: {type: integer}
+            best_objective_mps: {type: number, nullable: true}
             elapsed_s: {type: number}
             eta_s: {type: number, nullable: true}
           additionalProperties: true

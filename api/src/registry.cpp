@@ -82,6 +82,7 @@ const std::vector<JobType>& registry() {
         t.push_back(task_of_a_fan_out(make_patch_island_job()));
         t.push_back(make_sweep_job());
         t.push_back(flies_control(make_corridor_job()));
+        t.push_back(make_tour_job());
         for (auto& type : t) type = with_run_errors(std::move(type));
         return t;
     }();

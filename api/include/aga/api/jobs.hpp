@@ -16,6 +16,7 @@ JobType make_patch_job();
 JobType make_patch_island_job();  // one island of a patch's optimisation, a task
 JobType make_sweep_job();         // a base job over axes of values, one task per case
 JobType make_corridor_job();      // entry flight-path angle corridor by scan and bisection
+JobType make_tour_job();          // multiple gravity-assist tour (Lambert legs, GA / powered GA / AGA flybys)
 
 // Shared by the job runners: one pass with the spec's control, polling the job's cancellation
 // (throws Cancelled); and the gravity assist of the same arrival, the atmosphere switched off and
