@@ -40,6 +40,11 @@ TEST(TourJob, ValidAndNormalised) {
     EXPECT_EQ(v["spec"]["ephemeris"], "jpl_approximate");
     EXPECT_EQ(v["spec"]["sequence"][1]["model"], "powered_ga");
     EXPECT_EQ(aga::api::validate_job(v), v);  // reading the normalised document again
+    json j = small_tour();
+    j["spec"]["launch_window"]["earliest"] = 946728000.123456;  // TDB seconds kept as given
+    const json w = aga::api::validate_job(j);
+    EXPECT_EQ(w["spec"]["launch_window"]["earliest"], 946728000.123456);
+    EXPECT_EQ(aga::api::validate_job(w), w);
 }
 
 TEST(TourJob, BadInputNamesTheField) {
@@ -50,7 +55,8 @@ TEST(TourJob, BadInputNamesTheField) {
     EXPECT_NE(msg.find("Vulcan"), std::string::npos);
 
     j = small_tour();
-    j["spec"]["sequence"][1] = {{"body", "Mercury"}, {"model", "aga"}, {"lift_to_drag", 7}, {"pass_altitude_km", 50}};
+    j["spec"]["sequence"][1] = {
+        {"body", "Mercury"}, {"model", "aga"}, {"lift_to_drag", 7}, {"pass_altitude_km", 50}};
     EXPECT_EQ(rejected_field(j, &msg), "spec.sequence[1].model");
     EXPECT_NE(msg.find("atmosphere"), std::string::npos);
 
@@ -150,10 +156,13 @@ TEST(TourJob, ResultShapeProgressAndReproducibility) {
         }
     }
     EXPECT_NEAR(s["time_of_flight_days"].get<double>(), tof, 1e-6);
-    auto norm = [](const json& v) { return std::hypot(v[0].get<double>(), v[1].get<double>(), v[2].get<double>()); };
+    auto norm = [](const json& v) {
+        return std::hypot(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+    };
     EXPECT_NEAR(norm(legs[0]["v_inf_departure_mps"]), s["launch_v_inf_mps"].get<double>(), 1e-9);
     EXPECT_NEAR(norm(legs[2]["v_inf_arrival_mps"]), s["arrival_dv_mps"].get<double>(), 1e-9);  // a V∞ arrival
-    EXPECT_NEAR(s["launch_dv_mps"].get<double>(), std::max(0.0, s["launch_v_inf_mps"].get<double>() - 3000), 1e-9);
+    EXPECT_NEAR(s["launch_dv_mps"].get<double>(), std::max(0.0, s["launch_v_inf_mps"].get<double>() - 3000),
+                1e-9);
     double flybys = 0.0;
     for (const auto& f : r["flybys"]) flybys += f["dv_mps"].get<double>();
     EXPECT_NEAR(s["flyby_dv_mps"].get<double>(), flybys, 1e-9);
@@ -174,7 +183,8 @@ TEST(TourJob, ResultShapeProgressAndReproducibility) {
 // An AGA at Venus (constant L/D): the result reports the atmospheric turn.
 TEST(TourJob, AgaFlyby) {
     json j = small_tour();
-    j["spec"]["sequence"][1] = {{"body", "Venus"}, {"model", "aga"}, {"lift_to_drag", 7}, {"pass_altitude_km", 80}};
+    j["spec"]["sequence"][1] = {
+        {"body", "Venus"}, {"model", "aga"}, {"lift_to_drag", 7}, {"pass_altitude_km", 80}};
     const json r = aga::api::run_job(j).result;
     const json& f = r["flybys"][0];
     EXPECT_EQ(f["model"], "aga");

@@ -138,7 +138,8 @@ void read_times(const Reader& r, TourSpec& t, json& n) {
                "'spec.launch_window' must lie within 1800-2050, the span of JPL's approximate elements "
                "(Table 1)");
     t.problem.launch_window_days = {lo / day_s, hi / day_s};
-    n["launch_window"] = {{"earliest", iso_tdb(lo)}, {"latest", iso_tdb(hi)}};
+    // As given (text or TDB seconds), so that the normalised document reads back to the same epochs.
+    n["launch_window"] = {{"earliest", w.raw("earliest")}, {"latest", w.raw("latest")}};
     const json& tof = r.raw("time_of_flight_days");
     const std::size_t legs = t.problem.bodies.size() - 1;
     if (!tof.is_array() || tof.size() != legs)
