@@ -29,6 +29,16 @@ BASE = {"type": "simulate", "spec": {
 AERODB = {"type": "aerodb", "spec": {"geometry": {"type": "waverider", "width_m": 2.0, "length_m": 5.0, "n": 0.5,
                                                   "wedge_angle_deg": 5.0, "shock_angle_deg": 9.0}}}
 SLEEP = {"type": "sleep", "spec": {"seconds": 0.1}}
+# examples/tour_cassini1.json's spec, short (the verdicts do not run it).
+TOUR = {"type": "tour", "spec": {
+    "ephemeris": "esa_act",
+    "sequence": [{"body": "Earth"}, {"body": "Venus", "model": "powered_ga", "min_periapsis_radius_km": 6351.8},
+                 {"body": "Saturn"}],
+    "launch_window": {"earliest": "1997-04-06T00:00:00 TDB", "latest": "2000-01-01T00:00:00 TDB"},
+    "time_of_flight_days": [[30, 400], [1000, 6000]],
+    "launch": {"v_inf_free_mps": 0},
+    "arrival": {"type": "orbit", "periapsis_radius_km": 108950, "eccentricity": 0.98},
+    "search": {"population": 20, "generations": 5, "steps": 1, "seeds": [1]}}}
 
 REMOVE = object()
 # (base, JSON pointer, value or REMOVE, the field the daemon names)
@@ -61,6 +71,13 @@ BAD = [
     (SLEEP, "/spec/seconds", REMOVE, "spec.seconds"),
     (SLEEP, "/spec/fail", "no", "spec.fail"),
     (SLEEP, "/spec/minutes", 1, "spec.minutes"),
+    (TOUR, "/spec/ephemeris", "de999", "spec.ephemeris"),
+    (TOUR, "/spec/search/population", 5, "spec.search.population"),
+    (TOUR, "/spec/search/objectives", "time", "spec.search.objectives"),
+    (TOUR, "/spec/arrival/type", "land", "spec.arrival.type"),
+    (TOUR, "/spec/arrival/eccentricity", 1.0, "spec.arrival.eccentricity"),
+    (TOUR, "/spec/launch/v_inf_free_mps", -1, "spec.launch.v_inf_free_mps"),
+    (TOUR, "/spec/launch_window", REMOVE, "spec.launch_window"),
 ]
 # Checks only the reader makes (by hand, or across fields): the schema accepts these.
 READER_ONLY = [
@@ -71,6 +88,15 @@ READER_ONLY = [
     (BASE, "/spec/vehicle/aerodynamics/cd", REMOVE, "spec.vehicle.aerodynamics.cd",
      "cd is required for model 'constant' only: a requirement that depends on another key"),
     (BASE, "/spec/epoch", True, "spec.epoch", "an epoch is a string or a number, checked by hand"),
+    (TOUR, "/spec/sequence/1/body", "Vulcan", "spec.sequence[1].body", "a body is looked up by name"),
+    (TOUR, "/spec/sequence/1/min_periapsis_radius_km", 100, "spec.sequence[1].min_periapsis_radius_km",
+     "the lower bound is the body's radius"),
+    (TOUR, "/spec/arrival/periapsis_radius_km", 1000, "spec.arrival.periapsis_radius_km",
+     "the lower bound is the body's radius"),
+    (TOUR, "/spec/launch_window/latest", "1990-01-01T00:00:00 TDB", "spec.launch_window.latest",
+     "an inverted window is checked across fields"),
+    (TOUR, "/spec/time_of_flight_days", [[30, 400]], "spec.time_of_flight_days",
+     "one bound per leg depends on the sequence"),
 ]
 
 
@@ -81,6 +107,8 @@ def show(value):
 def patched(base, pointer, value):
     job = copy.deepcopy(base)
     parts = [p.replace("~1", "/").replace("~0", "~") for p in pointer.split("/")[1:]]
+    # A list's members are addressed by index (RFC 6901).
+    parts = [int(p) if p.isdigit() else p for p in parts]
     node = job
     for p in parts[:-1]:
         node = node[p]

@@ -363,3 +363,32 @@ TEST(Cassini1, SeededSearchIsReproducible) {
     EXPECT_EQ(a.best.objective, b.best.objective);
     EXPECT_LT(a.best.objective, 20000.0);
 }
+
+// Δv against time of flight (MOEA/D): a non-dominated set sorted by Δv, each point's evaluation its
+// decision vector's, and seeded.
+TEST(Cassini1, FrontOfDvAndTime) {
+    const TourProblem p = cassini1(true);
+    SearchSettings s;
+    s.objectives = Objectives::total_dv_and_time;
+    s.population = 30;
+    s.generations = 100;
+    s.steps = 2;
+    s.seeds = {3, 4};
+    const SearchResult r = search(p, s);
+    ASSERT_GE(r.front.size(), 2u);
+    for (std::size_t k = 0; k < r.front.size(); ++k) {
+        const TourEvaluation& e = r.front[k].evaluation;
+        EXPECT_EQ(e.objective, evaluate(p, r.front[k].x).objective);
+        double tof = 0.0;
+        for (std::size_t i = 1; i < r.front[k].x.size(); ++i) tof += r.front[k].x[i];
+        EXPECT_NEAR(e.time_of_flight_days, tof, 1e-9);
+        if (k > 0) {
+            EXPECT_GT(e.objective, r.front[k - 1].evaluation.objective);
+            EXPECT_LT(e.time_of_flight_days, r.front[k - 1].evaluation.time_of_flight_days);
+        }
+    }
+    EXPECT_EQ(r.x, r.front.front().x);
+    const SearchResult again = search(p, s);
+    ASSERT_EQ(again.front.size(), r.front.size());
+    for (std::size_t k = 0; k < r.front.size(); ++k) EXPECT_EQ(again.front[k].x, r.front[k].x);
+}

@@ -201,3 +201,21 @@ TEST(TourJob, BuiltinEphemeris) {
     EXPECT_EQ(r["legs"].size(), 3u);
     EXPECT_TRUE(std::isfinite(r["summary"]["total_dv_mps"].get<double>()));
 }
+
+// The Δv and time-of-flight front: its first point is the tour the legs describe.
+TEST(TourJob, Front) {
+    json j = small_tour();
+    j["spec"]["search"]["objectives"] = "total_dv_and_time";
+    const json r = aga::api::run_job(j).result;
+    const json& front = r["front"];
+    ASSERT_GE(front.size(), 2u);
+    EXPECT_EQ(front[0]["total_dv_mps"], r["summary"]["total_dv_mps"]);
+    EXPECT_EQ(front[0]["time_of_flight_days"], r["summary"]["time_of_flight_days"]);
+    for (std::size_t k = 1; k < front.size(); ++k)
+        EXPECT_LT(front[k]["time_of_flight_days"].get<double>(),
+                  front[k - 1]["time_of_flight_days"].get<double>());
+    EXPECT_EQ(r["headline"].back()["name"], "front_size");
+    EXPECT_EQ(r["headline"].back()["value"], front.size());
+    j["spec"]["search"]["objectives"] = "time";
+    EXPECT_THROW(aga::api::validate_job(j), ValidationError);
+}

@@ -93,8 +93,14 @@ void read_body(const Reader& r, const std::string& ephemeris, bool intermediate,
         r.allow_only({"body", "model", "min_periapsis_radius_km", "periapsis_penalty_mps_per_km"});
         f.model = model == "ga" ? tour::FlybyModel::ga : tour::FlybyModel::powered_ga;
         // pykep's default safe radius: 1.1 body radii.
+        // The range's lower end is the body's radius, checked by hand so that the schema (one for
+        // every body) is not stricter than this reader.
         const double rmin =
-            r.number("min_periapsis_radius_km", 1.1 * b->radius_m / km, Range::closed(b->radius_m / km, 1e8));
+            r.number("min_periapsis_radius_km", 1.1 * b->radius_m / km, Range{0.0, 1e8, false, true});
+        if (rmin < b->radius_m / km)
+            r.fail("min_periapsis_radius_km", "'" + r.field("min_periapsis_radius_km") +
+                                                  "' = " + std::to_string(rmin) + " km is inside " + b->name +
+                                                  " (radius " + std::to_string(b->radius_m / km) + " km)");
         f.min_periapsis_radius_m = rmin * km;
         out["min_periapsis_radius_km"] = rmin;
         if (model == "powered_ga") {
@@ -184,7 +190,10 @@ void read_ends(const Reader& r, TourSpec& t, json& n) {
     if (type == "orbit") {
         a.allow_only({"type", "periapsis_radius_km", "eccentricity", "v_inf_max_mps"});
         const double r_body = t.bodies.back().constants.radius_m;
-        const double rp = a.number("periapsis_radius_km", Range::closed(r_body / km, 1e9));
+        const double rp = a.number("periapsis_radius_km", Range{0.0, 1e9, false, true});
+        if (rp < r_body / km)
+            a.fail("periapsis_radius_km", "'" + a.field("periapsis_radius_km") + "' = " + std::to_string(rp) +
+                                              " km is inside " + t.bodies.back().name);
         arr.kind = tour::ArrivalSettings::Kind::orbit;
         arr.periapsis_radius_m = rp * km;
         arr.eccentricity = a.number("eccentricity", Range{0.0, 1.0, true, false});
@@ -205,7 +214,12 @@ void read_search(const Reader& r, TourSpec& t, json& n) {
     json sn = json::object();
     tour::SearchSettings& s = t.search;
     const auto o = r.optional_object("search");  // absent: the defaults
-    if (o) o->allow_only({"population", "generations", "steps", "seeds"});
+    if (o) o->allow_only({"objectives", "population", "generations", "steps", "seeds"});
+    const std::string objectives =
+        o ? o->choice("objectives", "total_dv", {"total_dv", "total_dv_and_time"}) : std::string("total_dv");
+    s.objectives =
+        objectives == "total_dv" ? tour::Objectives::total_dv : tour::Objectives::total_dv_and_time;
+    sn["objectives"] = objectives;
     s.population = o ? o->whole("population", 40, Range::closed(8, 1000)) : 40;
     s.generations = static_cast<unsigned>(o ? o->whole("generations", 100, Range::closed(1, 100000)) : 100);
     s.steps = o ? o->whole("steps", 10, Range::closed(1, 10000)) : 10;
@@ -345,6 +359,14 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
     for (std::size_t i = 0; i < sr.island_best.size(); ++i)
         island.push_back({{"seed", t.search.seeds[i]}, {"objective_mps", finite_or_null(sr.island_best[i])}});
     JobOutput out;
+    json front = json::array();
+    for (const auto& f : sr.front)
+        front.push_back({{"total_dv_mps", f.evaluation.total_dv_mps},
+                         {"objective_mps", f.evaluation.objective},
+                         {"time_of_flight_days", f.evaluation.time_of_flight_days},
+                         {"launch", iso_tdb(f.x[0] * day_s)},
+                         {"launch_tdb_days", f.x[0]},
+                         {"time_of_flight_days_per_leg", std::vector<double>(f.x.begin() + 1, f.x.end())}});
     out.result = {
         {"summary", summary},
         {"headline",
@@ -370,6 +392,10 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
           {"wall_s", wall_s}}},
         {"warnings", warnings_json(w)},
         {"spec", t.normalized}};
+    if (t.search.objectives == tour::Objectives::total_dv_and_time) {
+        out.result["front"] = front;
+        out.result["headline"].push_back(headline_item("front_size", "tours on the front", front.size()));
+    }
     return out;
 }
 

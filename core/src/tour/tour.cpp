@@ -215,20 +215,60 @@ TourEvaluation evaluate(const TourProblem& p, const std::vector<double>& x) {
     return ev;
 }
 
+namespace {
+// An island's lowest first objective: SADE's champion, or the best of a MOEA/D population.
+double island_best(const planning::Island& i) {
+    double best = std::numeric_limits<double>::infinity();
+    if (!i.champion_f.empty()) return i.champion_f[0];
+    for (const auto& f : i.f) best = std::min(best, f[0]);
+    return best;
+}
+
+// The non-dominated points of every island's population (both objectives minimised; the invalid
+// tours and exact duplicates left out), by increasing first objective.
+std::vector<FrontPoint> front_of(const TourProblem& p, const std::vector<planning::Island>& islands) {
+    std::vector<std::pair<std::vector<double>, std::vector<double>>> all;  // (f, x)
+    for (const auto& i : islands)
+        for (std::size_t k = 0; k < i.x.size(); ++k)
+            if (i.f[k][0] < invalid_fitness) all.emplace_back(i.f[k], i.x[k]);
+    std::sort(all.begin(), all.end());
+    std::vector<FrontPoint> out;
+    double best_time = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < all.size(); ++k) {
+        if (k > 0 && all[k].first == all[k - 1].first) continue;
+        // Sorted by (objective, time): a point is non-dominated when its time beats every earlier one's.
+        if (!(all[k].first[1] < best_time)) continue;
+        best_time = all[k].first[1];
+        out.push_back({all[k].second, evaluate(p, all[k].second)});
+    }
+    return out;
+}
+}  // namespace
+
 SearchResult search(const TourProblem& p, const SearchSettings& s) {
     if (s.seeds.empty()) throw std::invalid_argument("tour search: no seeds");
+    const bool front = s.objectives == Objectives::total_dv_and_time;
     planning::Problem prob;
     auto b = p.bounds();
     prob.lo = b.first;
     prob.hi = b.second;
-    prob.objectives = 1;
-    prob.fitness = [&p](const std::vector<double>& x) {
-        return std::vector<double>{evaluate(p, x).objective};
+    prob.objectives = front ? 2 : 1;
+    prob.fitness = [&p, front](const std::vector<double>& x) {
+        const TourEvaluation ev = evaluate(p, x);
+        if (front) return std::vector<double>{ev.objective, ev.time_of_flight_days};
+        return std::vector<double>{ev.objective};
     };
     planning::IslandsSettings is;
-    planning::Sade sade;
-    sade.generations = s.generations;
-    is.algorithm = sade;
+    if (front) {
+        planning::Moead moead;
+        moead.generations = s.generations;
+        moead.neighbourhood = std::min<std::size_t>(20, s.population - 1);
+        is.algorithm = moead;
+    } else {
+        planning::Sade sade;
+        sade.generations = s.generations;
+        is.algorithm = sade;
+    }
     is.population = s.population;
     is.seeds = s.seeds;
     is.steps = s.steps;
@@ -240,7 +280,7 @@ SearchResult search(const TourProblem& p, const SearchSettings& s) {
             double best = std::numeric_limits<double>::infinity();
             long evals = 0;
             for (const auto& i : islands) {
-                if (!i.champion_f.empty()) best = std::min(best, i.champion_f[0]);
+                best = std::min(best, island_best(i));
                 evals += i.evaluations;
             }
             s.after_step(done, best, evals);
@@ -252,13 +292,17 @@ SearchResult search(const TourProblem& p, const SearchSettings& s) {
     double best = std::numeric_limits<double>::infinity();
     for (const auto& i : r.islands) {
         out.evaluations += i.evaluations;
-        const double f = i.champion_f.empty() ? std::numeric_limits<double>::infinity() : i.champion_f[0];
+        const double f = island_best(i);
         out.island_best.push_back(f);
         if (f < best) {
             best = f;
-            out.x = i.champion_x;
             out.seed = i.seed;
+            if (!front) out.x = i.champion_x;
         }
+    }
+    if (front) {
+        out.front = front_of(p, r.islands);
+        if (!out.front.empty()) out.x = out.front.front().x;
     }
     if (!out.x.empty()) out.best = evaluate(p, out.x);
     return out;

@@ -148,7 +148,13 @@ inline constexpr double invalid_fitness = 1e12;
 // The tour of a decision vector [t0 (TDB days past J2000), T1, ..., Tn (days)].
 TourEvaluation evaluate(const TourProblem& p, const std::vector<double>& x);
 
+enum class Objectives {
+    total_dv,           // one objective: SADE islands, the best champion
+    total_dv_and_time,  // a front of the objective (Δv with penalties) against the time of flight: MOEA/D
+};
+
 struct SearchSettings {
+    Objectives objectives = Objectives::total_dv;
     std::size_t population = 40;
     unsigned generations = 100;  // per step
     std::size_t steps = 10;
@@ -160,6 +166,11 @@ struct SearchSettings {
     std::function<void(std::size_t, double, long)> after_step;
 };
 
+struct FrontPoint {
+    std::vector<double> x;
+    TourEvaluation evaluation;
+};
+
 struct SearchResult {
     std::vector<double> x;
     TourEvaluation best;
@@ -167,11 +178,15 @@ struct SearchResult {
     long evaluations = 0;
     std::size_t steps_done = 0;
     bool cancelled = false;
-    std::vector<double> island_best;  // in seed order
+    std::vector<double> island_best;  // in seed order: each island's lowest objective
+    // total_dv_and_time: the non-dominated tours of every island's final population, by increasing
+    // objective (so by decreasing time of flight); `x` and `best` are its first.
+    std::vector<FrontPoint> front;
 };
 
-// Self-adaptive DE (pagmo::sade) islands, one per seed (planning/islands.hpp); the outcome depends on
-// the seeds and settings only.
+// Self-adaptive DE (pagmo::sade) islands for total_dv, MOEA/D (pagmo::moead) islands for
+// total_dv_and_time, one per seed (planning/islands.hpp); the outcome depends on the seeds and
+// settings only.
 SearchResult search(const TourProblem& p, const SearchSettings& s);
 
 }  // namespace aga::tour
