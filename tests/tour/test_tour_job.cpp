@@ -2,6 +2,7 @@
 // invariants, progress, reproducibility, an AGA flyby.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <fstream>
 
@@ -218,4 +219,24 @@ TEST(TourJob, Front) {
     EXPECT_EQ(r["headline"].back()["value"], front.size());
     j["spec"]["search"]["objectives"] = "time";
     EXPECT_THROW(aga::api::validate_job(j), ValidationError);
+}
+
+// A cancellation seen while a step runs ends the job soon (every island's next evaluation throws),
+// not after the step's whole budget: the flag goes up 0.3 s into a step of about 85 s.
+TEST(TourJob, CancelledWithinAStep) {
+    json j = small_tour();
+    // MOEA/D (a front) runs every generation it is given (SADE may stop early once converged).
+    j["spec"]["search"] = {{"objectives", "total_dv_and_time"},
+                           {"population", 200},
+                           {"generations", 20000},
+                           {"steps", 1},
+                           {"seeds", {1, 2}}};
+    aga::api::JobContext ctx;
+    const auto start = std::chrono::steady_clock::now();
+    ctx.cancelled = [start] {
+        return std::chrono::steady_clock::now() - start > std::chrono::milliseconds(300);
+    };
+    EXPECT_THROW(aga::api::run_job(j, ctx), aga::api::Cancelled);
+    // The whole budget, 8e6 evaluations, takes about 85 s on two cores (800,400 took 8.5 s).
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 20.0);
 }

@@ -1,8 +1,10 @@
 #include "aga/tour/tour.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include "aga/conics.hpp"
@@ -216,6 +218,9 @@ TourEvaluation evaluate(const TourProblem& p, const std::vector<double>& x) {
 }
 
 namespace {
+// Thrown by the fitness once the search is cancelled; caught by search().
+struct StopSearch {};
+
 // An island's lowest first objective: SADE's champion, or the best of a MOEA/D population.
 double island_best(const planning::Island& i) {
     double best = std::numeric_limits<double>::infinity();
@@ -253,7 +258,11 @@ SearchResult search(const TourProblem& p, const SearchSettings& s) {
     prob.lo = b.first;
     prob.hi = b.second;
     prob.objectives = front ? 2 : 1;
-    prob.fitness = [&p, front](const std::vector<double>& x) {
+    // Cancellation seen while a step runs (by `poll`): the next evaluation of every island throws, so
+    // that the step ends at once; the search is then reported cancelled.
+    auto stop = std::make_shared<std::atomic<bool>>(false);
+    prob.fitness = [&p, front, stop](const std::vector<double>& x) {
+        if (stop->load(std::memory_order_relaxed)) throw StopSearch{};
         const TourEvaluation ev = evaluate(p, x);
         if (front) return std::vector<double>{ev.objective, ev.time_of_flight_days};
         return std::vector<double>{ev.objective};
@@ -273,8 +282,11 @@ SearchResult search(const TourProblem& p, const SearchSettings& s) {
     is.seeds = s.seeds;
     is.steps = s.steps;
     is.threads = s.threads;
-    is.cancelled = s.cancelled;
-    is.poll = s.poll;
+    is.cancelled = [&s, stop] { return stop->load() || (s.cancelled && s.cancelled()); };
+    is.poll = [&s, stop] {
+        if (s.cancelled && s.cancelled()) *stop = true;
+        if (s.poll) s.poll();
+    };
     if (s.after_step)
         is.after_step = [&s](std::size_t done, const std::vector<planning::Island>& islands) {
             double best = std::numeric_limits<double>::infinity();
@@ -285,8 +297,14 @@ SearchResult search(const TourProblem& p, const SearchSettings& s) {
             }
             s.after_step(done, best, evals);
         };
-    const planning::IslandsResult r = planning::run_islands(prob, is);
     SearchResult out;
+    planning::IslandsResult r;
+    try {
+        r = planning::run_islands(prob, is);
+    } catch (const StopSearch&) {
+        out.cancelled = true;
+        return out;
+    }
     out.steps_done = r.steps_done;
     out.cancelled = r.cancelled;
     double best = std::numeric_limits<double>::infinity();
