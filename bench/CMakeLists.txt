@@ -9,3 +9,10 @@ endforeach()
 if(TARGET bench_store)
   target_link_libraries(bench_store PRIVATE aga::server)
 endif()
+# The peer benchmark, briefly: it runs, every pass leaves the atmosphere in both codes, and the
+# two codes' references agree (bench_peer.cpp reports an error otherwise, which fails the test).
+if(AGA_BUILD_TESTS AND TARGET bench_peer)
+  add_test(NAME bench_peer_smoke
+           COMMAND bench_peer --benchmark_min_time=0.001 --benchmark_repetitions=1)
+  set_tests_properties(bench_peer_smoke PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED" LABELS bench)
+endif()
