@@ -65,13 +65,9 @@ FlowConditions Dynamics::flow(double altitude, double rho, double speed) const {
     return f;
 }
 
-[[gnu::always_inline]] inline void Dynamics::fill_point(DynamicsPoint& p, double t, const State& y,
-                                                        bool with_flow) const {
-    const Vec3 r = y.head<3>();
-    const Vec3 v = y.tail<3>();
-    p.velocity = v;
-    const double r2 = r.squaredNorm();
-    const double rn = std::sqrt(r2);
+// Eqs. (3.2), (3.4) and (3.6): the gravitational acceleration at r (|r|^2 = r2, |r| = rn).
+[[gnu::always_inline]] inline void Dynamics::fill_gravity(DynamicsPoint& p, double t, const Vec3& r,
+                                                          double r2, double rn) const {
     const double mu = m_s.body.mu_m3_s2;
 
     Vec3 acc = (-mu / (r2 * rn)) * r;  // Eq. (3.2)
@@ -91,6 +87,17 @@ FlowConditions Dynamics::flow(double altitude, double rho, double speed) const {
         acc += tb.mu_m3_s2 * (r23 / std::pow(r23.squaredNorm(), 1.5) - r3 / std::pow(r3.squaredNorm(), 1.5));
     }
     p.gravity_mps2 = acc;
+}
+
+template <bool Motion>
+[[gnu::always_inline]] inline void Dynamics::fill_point(DynamicsPoint& p, [[maybe_unused]] double t,
+                                                        const State& y, bool with_flow) const {
+    const Vec3 r = y.head<3>();
+    const Vec3 v = y.tail<3>();
+    p.velocity = v;
+    const double r2 = r.squaredNorm();
+    const double rn = std::sqrt(r2);
+    if constexpr (Motion) fill_gravity(p, t, r, r2, rn);
 
     p.altitude_m =
         m_s.body.geodetic_altitude ? model_altitude_m(m_s.body, r.x(), r.y(), r.z()) : rn - m_s.body.radius_m;
@@ -109,6 +116,7 @@ FlowConditions Dynamics::flow(double altitude, double rho, double speed) const {
         p.flow.density_kg_m3 = rho;
     }
     p.q_area_over_mass = 0.5 * rho * speed * speed * m_s.vehicle.reference_area_m2 / m_s.vehicle.mass_kg;
+    if constexpr (!Motion) return;
     // Eq. (2.13) without the trigonometry: X_A = X_T along the airspeed, Z_T the local down
     // direction made normal to it, Y_T = Z_T x X_T; the bank angle turns Y_T, Z_T about X_T
     // (Eq. 2.8; derivative() below).
@@ -124,8 +132,14 @@ FlowConditions Dynamics::flow(double altitude, double rho, double speed) const {
 
 DynamicsPoint Dynamics::point(double t, const State& y, bool with_flow) const {
     DynamicsPoint p;
-    fill_point(p, t, y, with_flow);
+    fill_point<true>(p, t, y, with_flow);
     return p;
+}
+
+void Dynamics::outputs(double t, const State& y, const HeldCommand& c, AeroState& aero) const {
+    DynamicsPoint p;
+    fill_point<false>(p, t, y, false);
+    apply_command<false>(p, c, &aero);
 }
 
 State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, AeroState* out) const {
@@ -134,42 +148,49 @@ State Dynamics::derivative(double t, const State& y, const ControlCommand& cmd, 
 
 State Dynamics::derivative(double t, const State& y, const HeldCommand& c, AeroState* out) const {
     DynamicsPoint p;
-    fill_point(p, t, y, out != nullptr);
-    return apply_command(p, c, out);
+    fill_point<true>(p, t, y, out != nullptr);
+    return apply_command<true>(p, c, out);
 }
 
 State Dynamics::derivative(const DynamicsPoint& p, const HeldCommand& c, AeroState* out) const {
-    return apply_command(p, c, out);
+    return apply_command<true>(p, c, out);
 }
 
+template <bool Motion>
 [[gnu::always_inline]] inline State Dynamics::apply_command(const DynamicsPoint& p, const HeldCommand& held,
                                                             AeroState* out) const {
     const ControlCommand& cmd = held.command;
-    Vec3 acc = p.gravity_mps2;
+    Vec3 acc;
+    if constexpr (Motion) acc = p.gravity_mps2;
     const double rho = p.density_kg_m3;
     AeroState a;
     a.altitude_m = p.altitude_m;
     a.density_kg_m3 = rho;
     if (rho > 0.0) {
         const double speed = p.airspeed_mps;
-        // The outputs need the whole free stream, whether or not the model reads it.
-        const FlowConditions flow = (out && !p.has_flow) ? this->flow(p.altitude_m, rho, speed) : p.flow;
+        // The outputs need the whole free stream, whether or not the model reads it (but for
+        // outputs(), which leaves the Mach and Knudsen numbers out).
+        const FlowConditions flow =
+            (Motion && out && !p.has_flow) ? this->flow(p.altitude_m, rho, speed) : p.flow;
         const AeroCoefficients c = m_s.vehicle.aerodynamics->coefficients(cmd.alpha_rad, cmd.beta_rad, flow);
         const double cl = c.cl * m_s.vehicle.cl_scale;
         const double cd = c.cd * m_s.vehicle.cd_scale;
         const double qs_m = p.q_area_over_mass;
         const double lift = qs_m * cl;  // Eq. (2.11)
         const double drag = qs_m * cd;  // Eq. (2.12)
-        const double side = qs_m * c.cs;
-        // The force is [-D, S, -L] in the aerodynamic frame: Y_T, Z_T turned by the bank (Eq. 2.8).
-        const double cs = held.cos_bank, sn = held.sin_bank;
-        const Vec3 y_a = cs * p.y_t + sn * p.z_t;
-        const Vec3 z_a = -sn * p.y_t + cs * p.z_t;
-        acc += -drag * p.x_t + side * y_a - lift * z_a;
+        if constexpr (Motion) {
+            const double side = qs_m * c.cs;
+            // The force is [-D, S, -L] in the aerodynamic frame: Y_T, Z_T turned by the bank (Eq. 2.8).
+            const double cs = held.cos_bank, sn = held.sin_bank;
+            const Vec3 y_a = cs * p.y_t + sn * p.z_t;
+            const Vec3 z_a = -sn * p.y_t + cs * p.z_t;
+            acc += -drag * p.x_t + side * y_a - lift * z_a;
+        }
         if (out) {
             a.airspeed_mps = speed;
-            a.mach = flow.mach;
-            a.knudsen_mean_free_path_m = flow.mean_free_path_m;
+            a.mach = (Motion || p.has_flow) ? flow.mach : std::numeric_limits<double>::quiet_NaN();
+            a.knudsen_mean_free_path_m =
+                (Motion || p.has_flow) ? flow.mean_free_path_m : std::numeric_limits<double>::quiet_NaN();
             a.cl = cl;
             a.cd = cd;
             a.cs = c.cs;
@@ -190,11 +211,14 @@ State Dynamics::derivative(const DynamicsPoint& p, const HeldCommand& c, AeroSta
         a.knudsen_mean_free_path_m = std::numeric_limits<double>::infinity();
     }
     if (out) *out = a;
-
-    State d;
-    d.head<3>() = p.velocity;  // Eq. (2.14)
-    d.tail<3>() = acc;         // Eq. (2.10) divided by the mass
-    return d;
+    if constexpr (!Motion) {
+        return State::Zero();
+    } else {
+        State d;
+        d.head<3>() = p.velocity;  // Eq. (2.14)
+        d.tail<3>() = acc;         // Eq. (2.10) divided by the mass
+        return d;
+    }
 }
 
 namespace {
@@ -323,6 +347,11 @@ struct StepPolicy {
     // of gravity, and a Kepler solve per instant cost more than the shorter steps the plain
     // interpolant needs under the defect control (docs/performance.md): 0, the plain interpolant.
     double dense_mu = 0.0;
+    // Free steps with no samples kept: a node needs the aerodynamic state alone (the extremes, the
+    // heat-load trapezoid; Dynamics::outputs), neither the derivative there (free steps start
+    // from the last step's end, not from a node's point) nor the Mach and Knudsen numbers (only
+    // samples show them).
+    bool outputs_only = false;
 };
 
 // An accepted step (Pass::step): where it ended and what continues it.
@@ -414,7 +443,9 @@ private:
     // The guidance call of an instant; false when the pass was cancelled instead.
     bool command_at(double time, const State& st, const AeroState& aero) {
         if (m_s.cancelled && m_s.cancelled()) return false;
-        set_command(m_controller.command(guidance_input(time, st, aero)));
+        // A constant law gives the command it gave at the start whatever it is asked (Controller::
+        // constant): neither its input nor the command's trigonometry is made again.
+        if (!m_constant_law) set_command(m_controller.command(guidance_input(time, st, aero)));
         return true;
     }
     void set_command(const ControlCommand& c) {
@@ -428,6 +459,7 @@ private:
 
     const SimulationSettings& m_s;
     Controller& m_controller;
+    const bool m_constant_law;  // m_controller.constant()
     const Dynamics m_dyn;
     const ButcherTableau& m_tab;
     const IntegratorSettings& m_is;
@@ -463,6 +495,7 @@ private:
 Pass::Pass(const SimulationSettings& settings, Controller& controller)
     : m_s(settings),
       m_controller(controller),
+      m_constant_law(controller.constant()),
       m_dyn(settings),
       m_tab(butcher_tableau(settings.integrator.method)),
       m_is(settings.integrator),
@@ -595,6 +628,8 @@ void Pass::node(double time, const State& st, bool at_fsal_end) {
     if (at_fsal_end) {
         m_point = m_end_point;
         m_aero = m_end_aero;
+    } else if (m_policy.outputs_only) {
+        m_dyn.outputs(time, st, m_held, m_aero);
     } else {
         m_point = m_dyn.point(time, st, true);
         m_dyn.derivative(m_point, m_held, &m_aero);
@@ -827,10 +862,11 @@ SimulationResult Pass::run() {
     m_h = std::min(is.initial_step_s, is.guidance_interval_s);
 
     const bool vacuum = m_s.atmosphere->name() == "none";
-    const bool constant = m_controller.constant();
+    const bool constant = m_constant_law;
     m_policy.on_instants = !(is.steps == StepMode::free && (constant || vacuum));
     m_policy.skip_instants = !m_policy.on_instants && vacuum && constant && !m_s.record_trajectory;
     m_policy.dense_mu = vacuum ? m_s.body.mu_m3_s2 : 0.0;
+    m_policy.outputs_only = !m_policy.on_instants && !m_s.record_trajectory;
     drive();
     if (m_t_rec != m_t) record(m_t, m_y, m_aero);  // where the pass ended, unless just recorded
     summarise();

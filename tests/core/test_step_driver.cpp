@@ -162,3 +162,105 @@ TEST(StepDriver, AStepLimitCountsAcceptedSteps) {
         EXPECT_EQ(r.summary.steps, 40);
     }
 }
+
+namespace {
+
+bool same(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+
+// Every number of two summaries, to the bit.
+void expect_same_summary(const PassSummary& a, const PassSummary& b) {
+    EXPECT_EQ(a.exit_reason, b.exit_reason);
+    const std::pair<const char*, std::pair<double, double>> numbers[] = {
+        {"duration", {a.duration_s, b.duration_s}},
+        {"velocity_bending", {a.velocity_bending_rad, b.velocity_bending_rad}},
+        {"atmospheric_bending", {a.atmospheric_bending_rad, b.atmospheric_bending_rad}},
+        {"v_inf_out", {a.conic_out.v_inf_mps, b.conic_out.v_inf_mps}},
+        {"v_inf_out_at_infinity", {a.v_inf_out_at_infinity_mps, b.v_inf_out_at_infinity_mps}},
+        {"max_g_load", {a.max_g_load, b.max_g_load}},
+        {"max_heat_flux", {a.max_heat_flux_w_m2, b.max_heat_flux_w_m2}},
+        {"max_convective", {a.max_convective_w_m2, b.max_convective_w_m2}},
+        {"max_radiative", {a.max_radiative_w_m2, b.max_radiative_w_m2}},
+        {"heat_load", {a.heat_load_j_m2, b.heat_load_j_m2}},
+        {"max_leading_edge", {a.max_leading_edge_heat_flux_w_m2, b.max_leading_edge_heat_flux_w_m2}},
+        {"leading_edge_load", {a.leading_edge_heat_load_j_m2, b.leading_edge_heat_load_j_m2}},
+        {"max_radiative_above_table", {a.max_radiative_above_table_w_m2, b.max_radiative_above_table_w_m2}},
+        {"min_altitude", {a.min_altitude_m, b.min_altitude_m}},
+    };
+    for (const auto& [what, v] : numbers)
+        EXPECT_TRUE(same(v.first, v.second)) << what << ": " << v.first << " vs " << v.second;
+    EXPECT_EQ(a.function_evaluations, b.function_evaluations);
+    EXPECT_EQ(a.steps, b.steps);
+    EXPECT_EQ(a.rejected_steps, b.rejected_steps);
+}
+
+}  // namespace
+
+TEST(StepDriver, ASummaryOnlyPassIsTheRecordedPass) {
+    // Without samples a free-stepped pass's nodes take the aerodynamic state alone
+    // (Dynamics::outputs) and a constant law is not asked again: the summary and the final state
+    // are those of the same pass with its trajectory recorded, bit for bit, however it ends, with
+    // radiative heating on (its table and the leading edge's) and under each policy.
+    for (const Ending& e : endings()) {
+        for (StepMode mode : {StepMode::guidance_instants, StepMode::free}) {
+            SimulationSettings s = e.settings;
+            s.heating.radiative = RadiativeModel::mars;
+            s.integrator.guidance_interval_s = 0.25;
+            s.integrator.output_interval_s = 1.0;
+            const SimulationResult recorded = fly(s, mode);
+            s.record_trajectory = false;
+            const SimulationResult summary_only = fly(s, mode);
+            SCOPED_TRACE(e.what + " / " + name(mode));
+            EXPECT_GT(recorded.samples.size(), 1u);
+            EXPECT_TRUE(summary_only.samples.empty());
+            EXPECT_EQ(summary_only.final_state, recorded.final_state);
+            expect_same_summary(summary_only.summary, recorded.summary);
+        }
+    }
+}
+
+TEST(StepDriver, OutputsAreTheDerivativesAerodynamicState) {
+    // Dynamics::outputs against the aerodynamic state derivative() writes, field by field, to the
+    // bit (the Mach and Knudsen numbers are left out by outputs unless the model reads them),
+    // from the top of the atmosphere to deep inside it, and in vacuum.
+    SimulationSettings s = mars_pass(7000.0, -10.5);
+    s.heating.radiative = RadiativeModel::mars;
+    const Dynamics dyn(s);
+    SimulationSettings vacuum = s;
+    AtmosphereSettings none;
+    none.model = AtmosphereSettings::Model::none;
+    vacuum.atmosphere = make_atmosphere(none);
+    const Dynamics dyn_vacuum(vacuum);
+    const HeldCommand cmd(ControlCommand{135.0 * deg, 0.0, 0.0});
+    int checked = 0;
+    for (const Dynamics* d : {&dyn, &dyn_vacuum}) {
+        for (double scale : {1.0, 0.99, 0.975, 0.965}) {
+            State y = s.initial_state;
+            y.head<3>() *= scale;
+            AeroState full, light;
+            d->derivative(0.0, y, cmd, &full);
+            d->outputs(0.0, y, cmd, light);
+            SCOPED_TRACE(scale);
+            EXPECT_EQ(light.altitude_m, full.altitude_m);
+            EXPECT_EQ(light.density_kg_m3, full.density_kg_m3);
+            EXPECT_EQ(light.airspeed_mps, full.airspeed_mps);
+            EXPECT_EQ(light.cl, full.cl);
+            EXPECT_EQ(light.cd, full.cd);
+            EXPECT_EQ(light.cs, full.cs);
+            EXPECT_EQ(light.lift_acc_mps2, full.lift_acc_mps2);
+            EXPECT_EQ(light.drag_acc_mps2, full.drag_acc_mps2);
+            EXPECT_EQ(light.g_load, full.g_load);
+            EXPECT_EQ(light.convective_w_m2, full.convective_w_m2);
+            EXPECT_EQ(light.radiative_w_m2, full.radiative_w_m2);
+            EXPECT_EQ(light.leading_edge_w_m2, full.leading_edge_w_m2);
+            if (d == &dyn) {
+                EXPECT_GT(full.drag_acc_mps2, 0.0);
+                EXPECT_GT(full.radiative_w_m2, 0.0);
+                EXPECT_TRUE(std::isnan(light.mach));
+            } else {
+                EXPECT_EQ(full.density_kg_m3, 0.0);
+            }
+            ++checked;
+        }
+    }
+    EXPECT_EQ(checked, 8);
+}

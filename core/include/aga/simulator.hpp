@@ -223,6 +223,11 @@ public:
     // reads it), then the derivative there with a command; bit for bit the one-call result.
     DynamicsPoint point(double t, const State& y, bool with_flow) const;
     State derivative(const DynamicsPoint& p, const HeldCommand& c, AeroState* aero = nullptr) const;
+    // The aerodynamic state alone, without the derivative (no gravity, no aerodynamic frame): what
+    // a node of a pass needs between samples (the extremes and the heat-load trapezoid). Every
+    // field is bit for bit derivative(t, y, c, &aero)'s but the Mach and Knudsen numbers, which
+    // are NaN unless the model reads the free stream (then computed as there).
+    void outputs(double t, const State& y, const HeldCommand& c, AeroState& aero) const;
     // The free stream the aerodynamic model is evaluated with at this altitude and airspeed;
     // `density_kg_m3` is the atmosphere's density at `altitude_m`.
     FlowConditions flow(double altitude_m, double density_kg_m3, double airspeed_mps) const;
@@ -235,8 +240,12 @@ private:
     double m_gamma;
     bool m_model_reads_flow;
     RadiativeHeatFlux m_radiative_nose, m_radiative_leading_edge;
-    // The bodies of point() and of derivative(point, command), inlined into the one-call forms.
+    // The bodies of point() and of derivative(point, command), inlined into the one-call forms;
+    // without the motion (Motion = false) only what outputs() gives.
+    void fill_gravity(DynamicsPoint& p, double t, const Vec3& r, double r2, double rn) const;
+    template <bool Motion>
     void fill_point(DynamicsPoint& p, double t, const State& y, bool with_flow) const;
+    template <bool Motion>
     State apply_command(const DynamicsPoint& p, const HeldCommand& c, AeroState* aero) const;
 };
 
