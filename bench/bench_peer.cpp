@@ -153,13 +153,13 @@ Errors errors(double mu, const aga_peer::State& y0, const aga_peer::State& y, co
     return e;
 }
 
-void run(benchmark::State& state, Code code) {
+void run(benchmark::State& state, Code code, double tol = 1e-10) {
     const int i = static_cast<int>(state.range(0));
     const Case& c = cases()[i];
     state.SetLabel(c.name);
     // What each iteration reads (outside the timed loop for the peer, whose model is built once;
     // for the project the spec is read once and each pass flown through fly_pass).
-    auto spec = read(c.spec, code == Code::aga_rkf45 ? "rkf45" : "rkf78", 1e-10);
+    auto spec = read(c.spec, code == Code::aga_rkf45 ? "rkf45" : "rkf78", tol);
     const auto m = peer_model(c.spec);
     const auto y0 = to_peer(spec.settings.initial_state);
     Outcome o;
@@ -171,12 +171,12 @@ void run(benchmark::State& state, Code code) {
                 break;
             }
             case Code::peer_dopri5: {
-                const auto r = aga_peer::fly_dopri5(m, y0, 1e-10, 5000.0);
+                const auto r = aga_peer::fly_dopri5(m, y0, tol, 5000.0);
                 o = {r.y, static_cast<long>(r.evaluations), r.exited};
                 break;
             }
             case Code::peer_rkf78: {
-                const auto r = aga_peer::fly_rkf78(m, y0, 1e-10, 5000.0);
+                const auto r = aga_peer::fly_rkf78(m, y0, tol, 5000.0);
                 o = {r.y, static_cast<long>(r.evaluations), r.exited};
                 break;
             }
@@ -207,8 +207,9 @@ void run(benchmark::State& state, Code code) {
     state.counters["dv_mps"] = own.velocity_mps;
     state.counters["dvinf_mps"] = own.v_inf_mps;
     state.counters["ddelta_deg"] = own.bending_rad * 180.0 / std::numbers::pi;
-    // Against the other code's reference: the two references differ by the codes' own rounding
-    // and exit location only (the same equations), so this is the same error unless one is wrong.
+    // Against the other code's reference: the same equations, so the same error but for the
+    // references' own error (docs/performance.md: the project's RKF7(8) at 1e-12 is the more
+    // accurate of the two).
     state.counters["dvinf_x_mps"] = other.v_inf_mps;
     state.counters["ddelta_x_deg"] = other.bending_rad * 180.0 / std::numbers::pi;
 }
@@ -218,14 +219,26 @@ void BM_PeerDopri5(benchmark::State& state) { run(state, Code::peer_dopri5); }
 void BM_AgaRkf78(benchmark::State& state) { run(state, Code::aga_rkf78); }
 void BM_PeerRkf78(benchmark::State& state) { run(state, Code::peer_rkf78); }
 
+// The peer's Dormand-Prince 5(4) at tighter tolerances (10^-tol), for the work it takes to reach
+// the project's accuracy (compare dvinf_x_mps with BM_AgaRkf45's dvinf_mps).
+void BM_PeerDopri5Tighter(benchmark::State& state) {
+    run(state, Code::peer_dopri5, std::pow(10.0, -static_cast<double>(state.range(1))));
+}
+
 void all_cases(benchmark::internal::Benchmark* b) {
     for (int i = 0; i < static_cast<int>(cases().size()); ++i) b->Arg(i);
     b->ArgName("case")->Unit(benchmark::kMicrosecond);
+}
+void tighter(benchmark::internal::Benchmark* b) {
+    for (int i = 0; i < static_cast<int>(cases().size()); ++i)
+        for (int tol : {11, 12}) b->Args({i, tol});
+    b->ArgNames({"case", "tol"})->Unit(benchmark::kMicrosecond);
 }
 BENCHMARK(BM_AgaRkf45)->Apply(all_cases);
 BENCHMARK(BM_PeerDopri5)->Apply(all_cases);
 BENCHMARK(BM_AgaRkf78)->Apply(all_cases);
 BENCHMARK(BM_PeerRkf78)->Apply(all_cases);
+BENCHMARK(BM_PeerDopri5Tighter)->Apply(tighter);
 
 }  // namespace
 
