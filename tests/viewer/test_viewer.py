@@ -447,6 +447,8 @@ def every_example(args):
         print(f"viewer_every_example: {missing} is not installed", file=sys.stderr)
         sys.exit(1 if os.environ.get("CI") else 77)
     names = sorted(os.path.splitext(os.path.basename(p))[0] for p in glob.glob(os.path.join(args.examples, "*.json")))
+    if args.only:
+        names = [n for n in names if n in args.only.split(",")]
     failures = []
     with tempfile.TemporaryDirectory() as d:
         with Agad(args.agad, d, "--token", TOKEN, "--workers", "2", "--web-root", args.web_root,
@@ -530,6 +532,7 @@ def main():
     ap.add_argument("--not-built", action="store_true")
     ap.add_argument("--every-example", action="store_true")
     ap.add_argument("--kernels")
+    ap.add_argument("--only", help="comma-separated example names (--every-example)")
     args = ap.parse_args()
     if args.not_built:
         not_built(args)

@@ -262,10 +262,13 @@ function headlineBlock(result) {
   const box = document.getElementById("job-headline");
   const items = (result && Array.isArray(result.headline)) ? result.headline : [];
   if (!box || !items.length) return;
+  // A fraction reads as a percentage; "g0" is the load factor's g.
+  const shown = (v, unit) => (unit === "fraction" && typeof v === "number" ? fmt(Number((v * 100).toPrecision(6))) : fmt(v));
+  const unitText = unit => (unit === "fraction" ? "%" : unit === "g0" ? "g" : (unit || "").replace("^2", "²").replace("^3", "³"));
   const rows = items.map(h => el("tr", { "data-name": h.name },
     el("th", { text: h.label }),
-    el("td", { class: "num", text: fmt(h.value) + (h.unit && h.value !== null ? " " + h.unit.replace("^2", "²") : "") }),
-    el("td", { class: "limit", text: h.limit === undefined ? "" : "limit " + fmt(h.limit) + (h.unit ? " " + h.unit.replace("^2", "²") : "") })));
+    el("td", { class: "num", text: shown(h.value, h.unit) + (h.unit && h.value !== null ? " " + unitText(h.unit) : "") }),
+    el("td", { class: "limit", text: h.limit === undefined ? "" : "limit " + shown(h.limit, h.unit) + (h.unit ? " " + unitText(h.unit) : "") })));
   box.replaceChildren(el("table", { id: "headline", class: "headline" }, el("tbody", {}, ...rows)));
 }
 
