@@ -598,18 +598,31 @@ components:
         started_at: {type: string, format: date-time, nullable: true}
         finished_at: {type: string, format: date-time, nullable: true}
         attempts: {type: integer, description: runs started (a clean-shutdown interruption is not counted)}
+        executor:
+          type: object
+          description: |
+            Who runs the job: `local` (agad's own workers), or `slurm` for a fan-out job under
+            `agad --executor slurm`, with the id of its Slurm job array (null until sbatch has
+            answered; docs/scale.md, "Slurm").
+          required: [kind]
+          properties:
+            kind: {type: string, enum: [local, slurm]}
+            slurm_job_id: {type: string, nullable: true}
+          additionalProperties: false
         error:
           type: object
           nullable: true
           properties:
             code:
               type: string
-              enum: [run_failed, invalid_spec, time_limit, internal_error, max_attempts, lease_expired, cancelled]
+              enum: [run_failed, invalid_spec, time_limit, internal_error, max_attempts, lease_expired,
+                     executor_failed, cancelled]
               description: >-
                 run_failed: the run failed on a valid spec, the message says why (written for users);
                 invalid_spec: the spec was refused at run time; time_limit: agad --max-job-seconds;
                 internal_error: a bug, the message is generic and the detail only in the daemon's log;
-                max_attempts, lease_expired: interrupted too often; cancelled: by request.
+                max_attempts, lease_expired: interrupted too often; executor_failed: agad --executor
+                slurm could not submit the job's array (the message quotes sbatch); cancelled: by request.
             message: {type: string}
     ResultRow:
       type: object

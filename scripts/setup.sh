@@ -8,7 +8,7 @@ packages=(
   build-essential cmake pkg-config
   libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libpagmo-dev liberfa-dev
-  libboost-dev zlib1g-dev libpq-dev postgresql-15 iproute2
+  libboost-dev zlib1g-dev libpq-dev postgresql-15 iproute2 slurm-wlm munge
   python3 python3-jplephem python3-numpy python3-scipy python3-jsonschema python3-venv python3-setuptools
   curl clang-format clang git universal-ctags
   chromium chromium-driver python3-selenium

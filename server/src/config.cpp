@@ -5,11 +5,15 @@
 #include <charconv>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <iterator>
+#include <regex>
+#include <sstream>
 #include <stdexcept>
 
+#include "aga/server/store.hpp"
 #include "aga/version.hpp"
 
 namespace aga::server {
@@ -94,6 +98,17 @@ std::string usage() {
   --max-job-seconds S           wall time of one run before it is stopped and fails (default 21600)
   --data-dir DIR                specs may name files relative to DIR (default: specs name no files)
   --max-file-bytes N            largest file a spec may name under --data-dir (default 67108864)
+  --executor local|slurm        who runs fan-out jobs' tasks (sweep, montecarlo chunks, islands,
+                                corridor): this agad's workers (default), or one Slurm job array
+                                per job whose elements run `aga task` (needs a PostgreSQL --db)
+  --slurm-partition NAME        sbatch --partition of the arrays (default: the cluster's)
+  --slurm-account NAME          sbatch --account
+  --slurm-time T                sbatch --time of each element (Slurm's formats, e.g. 30, 1:00:00)
+  --slurm-mem M                 sbatch --mem of each element (e.g. 2G, 500M)
+  --slurm-cpus-per-task N       sbatch --cpus-per-task
+  --slurm-max-parallel K        elements running at once (--array=0-N%K; default: no limit)
+  --slurm-extra "FLAGS"         more sbatch flags, split at spaces (e.g. "--qos=long --output=/dev/null")
+  --slurm-aga PATH              the aga binary the elements run (default: aga beside agad)
   --help, --version
 )";
 }
@@ -196,6 +211,42 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             if (c.data_dir->empty()) throw std::invalid_argument("--data-dir needs a directory");
         } else if (flag == "--max-file-bytes") {
             c.max_file_bytes = static_cast<std::size_t>(parse_integer(flag, next(), 1, 1LL << 40));
+        } else if (flag == "--executor") {
+            c.executor = next();
+            if (c.executor != "local" && c.executor != "slurm")
+                throw std::invalid_argument("--executor expects local or slurm, got '" + c.executor + "'");
+        } else if (flag == "--slurm-partition" || flag == "--slurm-account") {
+            const std::string v = next();
+            if (v.empty() || v.size() > 200 || v.find_first_of(" \t\r\n,") != std::string::npos)
+                throw std::invalid_argument(flag + " expects one name of 1 to 200 characters, got '" + v +
+                                            "'");
+            (flag == "--slurm-partition" ? c.slurm.partition : c.slurm.account) = v;
+        } else if (flag == "--slurm-time") {
+            // sbatch --time: minutes, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS (sbatch(1)).
+            const std::string v = next();
+            static const std::regex time_format(R"(^(\d+-)?\d+(:\d+){0,2}$)");
+            if (!std::regex_match(v, time_format))
+                throw std::invalid_argument(
+                    "--slurm-time expects minutes, HH:MM:SS or D-HH:MM:SS (sbatch --time), got '" + v + "'");
+            c.slurm.time = v;
+        } else if (flag == "--slurm-mem") {
+            const std::string v = next();
+            static const std::regex mem_format(R"(^\d+[KMGT]?$)");
+            if (!std::regex_match(v, mem_format))
+                throw std::invalid_argument(
+                    "--slurm-mem expects a size in megabytes or with K, M, G or T (sbatch --mem), got '" + v +
+                    "'");
+            c.slurm.mem = v;
+        } else if (flag == "--slurm-cpus-per-task") {
+            c.slurm.cpus_per_task = static_cast<int>(parse_integer(flag, next(), 1, 4096));
+        } else if (flag == "--slurm-max-parallel") {
+            c.slurm.max_parallel = static_cast<int>(parse_integer(flag, next(), 1, 1000000));
+        } else if (flag == "--slurm-extra") {
+            std::istringstream words(next());
+            for (std::string w; words >> w;) c.slurm.extra.push_back(w);
+        } else if (flag == "--slurm-aga") {
+            c.slurm.aga = next();
+            if (c.slurm.aga.empty()) throw std::invalid_argument("--slurm-aga needs a path");
         } else {
             throw std::invalid_argument("unknown argument '" + a + "' (see agad --help)");
         }
@@ -215,6 +266,22 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
     }
     if (c.data_dir)
         c.files = aga::api::FilePolicy::within(*c.data_dir, c.max_file_bytes);  // throws: not a directory
+    if (c.executor == "slurm") {
+        // The array's elements are processes on other machines: they need a store every host
+        // shares. A SQLite file is one process's (agad holds its lock, DatabaseLock).
+        if (!is_postgres_uri(c.db_path))
+            throw std::invalid_argument(
+                "--executor slurm needs a PostgreSQL --db (postgresql://...): the array's elements "
+                "share the store with agad, and a SQLite file belongs to one process");
+        if (c.slurm.aga.empty()) {
+            std::error_code ec;
+            const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+            c.slurm.aga = ec ? std::string("aga") : (self.parent_path() / "aga").string();
+        }
+        if (c.slurm.aga.find('/') != std::string::npos && ::access(c.slurm.aga.c_str(), X_OK) != 0)
+            throw std::invalid_argument("--slurm-aga: no executable aga at '" + c.slurm.aga +
+                                        "' (give the path of the aga binary the array's elements run)");
+    }
     return c;
 }
 

@@ -24,6 +24,15 @@ json job_document(const JobRecord& r) {
               {"attempts", r.attempts}};
     d["error"] = r.error_code ? json{{"code", *r.error_code}, {"message", r.error_message.value_or("")}}
                               : json(nullptr);
+    // Who runs it (docs/api.md, "Executors"): agad's workers, or a Slurm job array whose id is
+    // null until sbatch has answered.
+    if (r.executor == "slurm") {
+        // A hand-over in progress is marked "submitting:HOST" (slurm_executor.cpp): no id yet.
+        const bool submitted = r.executor_ref && r.executor_ref->rfind("submitting:", 0) != 0;
+        d["executor"] = {{"kind", "slurm"},
+                         {"slurm_job_id", submitted ? json(*r.executor_ref) : json(nullptr)}};
+    } else
+        d["executor"] = {{"kind", "local"}};
     return d;
 }
 
@@ -178,6 +187,8 @@ SubmitRequest Service::Impl::submit_request(const json& body, const std::optiona
     // gives the same document whatever this host has cached, so a retry is recognised.
     r.request_hash = hex_hash(r.job.dump());
     if (parsed.type->tasks) r.tasks = parsed.type->tasks(parsed.spec, ctx);
+    // --executor slurm: a job that fans out is run by a Slurm job array, plain jobs here.
+    if (!r.tasks.empty() && slurm) r.executor = "slurm";
     r.warnings = aga::api::warnings_json(parsed.spec.warnings());
     return r;
 }
@@ -230,6 +241,12 @@ void Service::Impl::submit(const httplib::Request& req, httplib::Response& res) 
             break;
     }
     log_event("job.queued", {{"id", out.id}, {"type", job["type"]}});
+    if (request.executor) {
+        slurm->notify();
+        res.set_header("Location", "/v1/jobs/" + out.id);
+        send_json(res, 202, {{"id", out.id}, {"status", Status::queued}, {"warnings", request.warnings}});
+        return;
+    }
     workers.notify();
     // A job with tasks (a sweep) has work for every worker at once.
     for (std::size_t i = 1; i < std::min<std::size_t>(request.tasks.size(), workers.size()); ++i)
@@ -327,6 +344,7 @@ void Service::Impl::submit_batch(const httplib::Request& req, httplib::Response&
         }
     }
     for (unsigned i = 0; i < workers.size(); ++i) workers.notify();
+    if (slurm) slurm->notify();
     send_json(res, 202, {{"jobs", jobs}});
 }
 
@@ -397,8 +415,9 @@ void Service::Impl::add_study_routes() {
 void Service::Impl::remove(const httplib::Request& req, httplib::Response& res, const std::string& id) {
     const auto purge = param(req, "purge");
     if (purge && *purge != "0" && *purge != "false") {
-        require_job(id);
+        const JobRecord rec = require_job(id);
         workers.cancel(id);
+        if (slurm) slurm->cancel(rec);
         if (!store.purge(id))
             throw HttpError{404, "not_found", "no job with id '" + id + "'", std::nullopt, std::nullopt};
         log_event("job.purged", {{"id", id}});
@@ -415,6 +434,8 @@ void Service::Impl::remove(const httplib::Request& req, httplib::Response& res, 
                 std::nullopt, std::nullopt};
         case CancelOutcome::cancelled:
             workers.cancel(id);
+            if (slurm)
+                if (const auto rec = store.get(id)) slurm->cancel(*rec);
             log_event("job.cancel_requested", {{"id", id}});
             [[fallthrough]];
         case CancelOutcome::already_cancelled:

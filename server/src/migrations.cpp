@@ -204,6 +204,15 @@ CREATE INDEX tasks_status ON tasks (status, job_id, idx);
 CREATE INDEX tasks_lease ON tasks (status, lease_expires_at);
 )sql"));
          }},
+        // A fan-out job's tasks run by a batch scheduler (agad --executor slurm) rather than by
+        // agad's workers: which one, and its name for the work (the Slurm job id).
+        {7, "jobs.executor and jobs.executor_ref: the external executor of a job's tasks",
+         [](MigrationDb& db) {
+             db.exec(R"sql(
+ALTER TABLE jobs ADD COLUMN executor TEXT;
+ALTER TABLE jobs ADD COLUMN executor_ref TEXT;
+)sql");
+         }},
     };
     return steps;
 }

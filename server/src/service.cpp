@@ -85,6 +85,7 @@ Service::Impl::Impl(ServerConfig c)
                         .max_body_bytes = config.max_body_bytes,
                         // Room for two bodies of the largest size, and for many small ones.
                         .body_buffer_bytes = std::max(std::size_t{64} << 20, 2 * config.max_body_bytes)}) {
+    if (config.executor == "slurm") slurm = std::make_unique<SlurmExecutor>(store, config);
     const auto [requeued, failed] = store.recover(config.max_attempts);
     log_event("store.opened", {{"db", redacted_db(config.db_path)},
                                {"store", store.kind()},
@@ -274,10 +275,14 @@ int Service::bind() {
 bool Service::run() {
     auto& impl = *m_impl;
     impl.workers.start();
+    if (impl.slurm) impl.slurm->start();
     if (!impl.stop_requested) impl.http.listen_after_bind();
     impl.http.close_connections();
     impl.finished = true;
     log_event("shutdown.http_stopped", {{"running_jobs", impl.workers.running()}});
+    // The arrays run on without agad (their elements need only the store); only handing over
+    // new ones stops.
+    if (impl.slurm) impl.slurm->stop();
     const bool clean = impl.workers.shutdown(impl.config.shutdown_grace_s);
     log_event("shutdown.workers_stopped", {{"clean", clean}});
     return clean;

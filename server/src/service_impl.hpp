@@ -23,9 +23,11 @@
 #include <string>
 #include <vector>
 
+#include "aga/server/database_lock.hpp"
 #include "aga/server/log.hpp"
 #include "aga/server/metrics.hpp"
 #include "aga/server/service.hpp"
+#include "aga/server/slurm_executor.hpp"
 #include "aga/server/store.hpp"
 #include "aga/server/viewer.hpp"
 #include "aga/server/worker_pool.hpp"
@@ -48,27 +50,6 @@ std::optional<std::string> param(const httplib::Request& req, const char* key);
 int limit_param(const httplib::Request& req, int max);
 json optional_time(const std::optional<long long>& ms);
 
-// An exclusive lock for the daemon's lifetime on the database file itself and on DB.lock beside
-// the file it names (every symbolic link resolved): a second agad on the same database, however
-// it names the file (a symbolic link, a hard link, another path), would take the first one's
-// running jobs for crashed ones and run them again. The kernel drops the locks when the process
-// dies, kill -9 included, so a restart is never blocked.
-class DatabaseLock {
-public:
-    // A PostgreSQL store is shared by design (leases keep hosts apart): no lock then.
-    explicit DatabaseLock(const std::string& db_path);  // service.cpp
-    ~DatabaseLock() {
-        if (m_fd >= 0) ::close(m_fd);
-        if (m_db_fd >= 0) ::close(m_db_fd);
-    }
-    DatabaseLock(const DatabaseLock&) = delete;
-    DatabaseLock& operator=(const DatabaseLock&) = delete;
-
-private:
-    int m_fd = -1;     // DB.lock
-    int m_db_fd = -1;  // the database file: open until the store has closed it (declared before it)
-};
-
 struct Service::Impl {
     using Handler = std::function<void(const httplib::Request&, httplib::Response&, const Params&)>;
     struct Route {
@@ -84,8 +65,9 @@ struct Service::Impl {
     Store& store;
     Metrics metrics;
     WorkerPool workers;
-    Viewer viewer;           // the web viewer's static files
-    GuardedHttpServer http;  // headers wait in a poller, not in an HTTP thread
+    std::unique_ptr<SlurmExecutor> slurm;  // --executor slurm only
+    Viewer viewer;                         // the web viewer's static files
+    GuardedHttpServer http;                // headers wait in a poller, not in an HTTP thread
     std::vector<Route> routes;
     int port = -1;
     std::atomic<bool> stop_requested{false};

@@ -113,7 +113,7 @@ std::string new_job_id() {
 
 const char* k_job_columns =
     "id, type, name, status, progress, created_at, started_at, finished_at, attempts, error_code, "
-    "error_message, job, host_id, lease_expires_at";
+    "error_message, job, host_id, lease_expires_at, executor, executor_ref";
 
 JobRecord read_job(const SqlRows& r, std::size_t row, bool with_document) {
     JobRecord j;
@@ -131,6 +131,8 @@ JobRecord read_job(const SqlRows& r, std::size_t row, bool with_document) {
     if (with_document) j.job = json::parse(r.text(row, 11));
     j.host_id = r.opt_text(row, 12);
     j.lease_expires_at_ms = r.opt_int64(row, 13);
+    j.executor = r.opt_text(row, 14);
+    j.executor_ref = r.opt_text(row, 15);
     return j;
 }
 
@@ -368,6 +370,9 @@ std::vector<SubmitOutcome> SqlStore::submit_many(const std::vector<SubmitRequest
                                              r.request_hash};
             if (!r.tasks.empty()) job_params.push_back(r.tasks.size());
             s->query(r.tasks.empty() ? insert_job : insert_fanned_out_job, job_params);
+            // In the same transaction: no worker of agad's can claim a task of a job meant for
+            // another executor.
+            if (r.executor) s->query("UPDATE jobs SET executor = $1 WHERE id = $2", {*r.executor, id});
             // Many cases to a statement: a round trip per case would be most of a large sweep's
             // submission. The index is a literal (a number the store made), the job's id $1.
             constexpr std::size_t k_rows = 200;
@@ -545,6 +550,45 @@ std::vector<std::string> SqlStore::jobs_to_aggregate() {
     std::vector<std::string> out;
     for (std::size_t i = 0; i < r.size(); ++i) out.push_back(r.text(i, 0));
     return out;
+}
+
+// ---- external executors ----
+
+std::vector<JobRecord> SqlStore::jobs_to_hand_over(const std::string& executor, const std::string& mark) {
+    const auto s = m_port->reader();
+    const SqlRows r =
+        s->query(sql(std::string("SELECT ") + k_job_columns +
+                     " FROM jobs WHERE executor = $1 AND (executor_ref IS NULL OR executor_ref = $2) "
+                     "AND status = {queued} ORDER BY seq"),
+                 {executor, mark});
+    std::vector<JobRecord> out;
+    for (std::size_t i = 0; i < r.size(); ++i) out.push_back(read_job(r, i, true));
+    return out;
+}
+
+bool SqlStore::set_executor_ref(const std::string& id, const std::string& ref,
+                                const std::optional<std::string>& expected) {
+    const auto s = m_port->writer();
+    if (!expected)
+        return s->query("UPDATE jobs SET executor_ref = $1 WHERE id = $2 AND executor_ref IS NULL", {ref, id})
+                   .affected > 0;
+    return s->query("UPDATE jobs SET executor_ref = $1 WHERE id = $2 AND executor_ref = $3",
+                    {ref, id, *expected})
+               .affected > 0;
+}
+
+bool SqlStore::fail_unfinished(const std::string& id, const std::string& code, const std::string& message) {
+    const auto s = m_port->writer();
+    Tx tx(*s);
+    if (s->query(
+             sql("UPDATE jobs SET status = {failed}, finished_at = $1, error_code = $2, error_message = $3, "
+                 "lease_expires_at = NULL WHERE id = $4 AND status IN ({queued}, {running})"),
+             {now_ms(), code, message, id})
+            .affected == 0)
+        return false;
+    close_run(*s, id, name_of(Status::failed));
+    tx.commit();
+    return true;
 }
 
 // ---- jobs: claim, lease, finish ----
@@ -831,7 +875,7 @@ std::pair<int, int> SqlStore::recover(int max_attempts) {
 
 // ---- tasks: claim, lease, finish ----
 
-std::optional<TaskRecord> SqlStore::claim_task() {
+std::optional<TaskRecord> SqlStore::claim_task(const std::optional<std::string>& job_id) {
     // A task's claim locks the task's row and then (at its job's first case) the job's; a task's
     // finish the job's row and then the task's: concurrent claims and finishes of one job can
     // deadlock on PostgreSQL, which aborts one of them whole, so it is run again.
@@ -840,16 +884,19 @@ std::optional<TaskRecord> SqlStore::claim_task() {
         Tx tx(*s, true);
         const long long now = now_ms();
         // {skip_locked} as for jobs: hosts claim different cases in parallel.
+        std::vector<SqlParam> params{now, m_options.host_id, m_options.lease_ms};
+        if (job_id) params.push_back(*job_id);
         const SqlRows r = s->query(
             sql("UPDATE tasks SET status = {running}, attempt = attempt + 1, started_at = $1, host_id = $2, "
                 "lease_expires_at = {now} + $3 WHERE (job_id, idx) = (SELECT t.job_id, t.idx FROM tasks t "
                 "JOIN "
-                "jobs j ON j.id = t.job_id WHERE t.status = {queued} AND j.status IN ({queued}, {running}) "
+                "jobs j ON j.id = t.job_id WHERE t.status = {queued} AND j.status IN ({queued}, {running}) " +
+                std::string(job_id ? "AND j.id = $4 " : "AND j.executor IS NULL ") +
                 "ORDER "
                 "BY j.seq, t.idx LIMIT 1{skip_locked_t}) RETURNING job_id, idx, attempt, spec, (SELECT type "
                 "FROM "
                 "jobs WHERE jobs.id = tasks.job_id), (SELECT status FROM jobs WHERE jobs.id = tasks.job_id)"),
-            {now, m_options.host_id, m_options.lease_ms});
+            params);
         if (r.empty()) return std::nullopt;
         TaskRecord rec;
         rec.job_id = r.text(0, 0);
@@ -881,7 +928,7 @@ std::optional<std::variant<JobRecord, TaskRecord>> SqlStore::claim_work() {
         const SqlRows r = s->query(sql(
             "SELECT (SELECT seq FROM jobs WHERE status = {queued} AND task_count = 0 ORDER BY seq LIMIT 1), "
             "(SELECT j.seq FROM tasks t JOIN jobs j ON j.id = t.job_id WHERE t.status = {queued} AND "
-            "j.status IN ({queued}, {running}) ORDER BY j.seq LIMIT 1)"));
+            "j.status IN ({queued}, {running}) AND j.executor IS NULL ORDER BY j.seq LIMIT 1)"));
         job_seq = r.opt_int64(0, 0);
         task_seq = r.opt_int64(0, 1);
     }

@@ -191,6 +191,37 @@ void WorkerPool::loop() {
     m_idle.notify_all();
 }
 
+void WorkerPool::request_stop() {
+    m_stopping = true;
+    m_wake.notify_all();
+}
+
+std::size_t WorkerPool::drain(const std::optional<std::string>& job_id, bool until_empty) {
+    m_heartbeat = std::thread([this] { heartbeat(); });
+    std::size_t ran = 0;
+    while (!m_stopping) {
+        if (auto task = m_store.claim_task(job_id)) {
+            run_task(*task);
+            ++ran;
+            if (!until_empty) break;
+            continue;
+        }
+        if (!until_empty || !job_id) break;
+        // Nothing queued: done once the job is finished (or gone) or has no case unfinished.
+        // Otherwise a case runs elsewhere; if its worker dies, its lease lapses and the
+        // heartbeat (here or on any host) puts it back in the queue for this loop to claim.
+        const auto rec = m_store.get(*job_id);
+        if (!rec || is_finished(rec->status)) break;
+        bool open = false;
+        for (const auto& t : m_store.tasks(*job_id, false)) open |= !is_finished(t.status);
+        if (!open) break;
+        std::unique_lock lock(m_mutex);
+        m_wake.wait_for(lock, std::chrono::milliseconds(m_config.heartbeat_ms),
+                        [&] { return m_stopping.load(); });
+    }
+    return ran;
+}
+
 nlohmann::json WorkerPool::progress_detail(const std::string& id) const {
     std::lock_guard lock(m_detail_mutex);
     const auto it = m_details.find(id);

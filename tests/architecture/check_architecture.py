@@ -105,7 +105,9 @@ def scan(root, folder, rules, problems):
 # that work distribution, failures and cancellation follow one rule (aga/executor.hpp). The
 # services with threads of their own: agad's worker pool (its workers and lease heartbeat), the
 # HTTP poller, and agad's signal waiter (server/main.cpp: one thread blocked in sigwait() for the
-# daemon's life and woken through its native handle with pthread_kill, not work to distribute).
+# daemon's life and woken through its native handle with pthread_kill, not work to distribute),
+# agad's Slurm hand-over thread (server/src/slurm_executor.cpp: sbatch and scancel, one at a time)
+# and `aga task`'s signal waiter (tools/aga.cpp, as agad's).
 # Tests, benchmarks and fuzzers drive threads of their own to exercise concurrency.
 THREAD_FOLDERS = ["core", "api", "ephemeris", "server", "tools"]
 THREAD_OWNERS = {
@@ -115,6 +117,9 @@ THREAD_OWNERS = {
     "server/src/guarded_http.cpp",
     "server/src/guarded_http.hpp",
     "server/main.cpp",
+    "server/src/slurm_executor.cpp",
+    "server/include/aga/server/slurm_executor.hpp",
+    "tools/aga.cpp",
 }
 # A thread object or a thread started otherwise; std::thread's static hardware_concurrency() and
 # its id type start nothing.

@@ -31,6 +31,27 @@ if(TARGET agad)
   # About 1 min on an idle machine; 5 min measured with three other builds and tests sharing the cores.
   set_tests_properties(multihost_postgresql PROPERTIES TIMEOUT 900)
 
+  # A real one-node Slurm (slurmctld, slurmd, munged; scripts/slurm-local.sh) for the Slurm
+  # executor's test: started in the build folder before it, stopped after.
+  set(AGA_TEST_SLURM_DIR ${PROJECT_BINARY_DIR}/slurm-test)
+  add_test(NAME slurm_cluster_start COMMAND ${PROJECT_SOURCE_DIR}/scripts/slurm-local.sh start ${AGA_TEST_SLURM_DIR})
+  add_test(NAME slurm_cluster_stop COMMAND ${PROJECT_SOURCE_DIR}/scripts/slurm-local.sh stop ${AGA_TEST_SLURM_DIR})
+  set_tests_properties(slurm_cluster_start PROPERTIES FIXTURES_SETUP slurm_cluster TIMEOUT 120 LABELS slurm)
+  set_tests_properties(slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP slurm_cluster TIMEOUT 60 LABELS slurm)
+  # agad --executor slurm on PostgreSQL: a 200-case sweep and a chunked Monte Carlo as job arrays
+  # of `aga task` elements (one scancelled, one SIGKILLed), DELETE, bad settings (docs/scale.md).
+  add_test(NAME slurm_executor
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.py $<TARGET_FILE:agad> $<TARGET_FILE:aga>
+            ${AGA_TEST_PG_DIR}/uri ${AGA_TEST_SLURM_DIR} ${PROJECT_BINARY_DIR}/slurm-executor)
+  set_tests_properties(slurm_executor PROPERTIES FIXTURES_REQUIRED "pg_cluster;slurm_cluster"
+    LABELS slurm TIMEOUT 900)
+
+  # `aga task` on a SQLite store without agad: one task, --until-empty, bad job, store errors.
+  add_test(NAME aga_task_worker
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/task_worker_test.py $<TARGET_FILE:agad> $<TARGET_FILE:aga>
+            ${PROJECT_BINARY_DIR}/task-worker)
+  set_tests_properties(aga_task_worker PROPERTIES TIMEOUT 300)
+
   # The committed bad-input corpus (tests/badinput, generate.py; docs/reliability.md) posted to a
   # real agad: every case a 4xx naming its field, no 5xx, no crash.
   add_test(NAME bad_input_corpus

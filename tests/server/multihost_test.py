@@ -23,11 +23,12 @@ import signal
 import subprocess
 import sys
 import time
-import urllib.request
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fanout_testlib import free_port, http, montecarlo_job, sweep_job, wait_until  # noqa: E402
 
 AGAD, PG_LOCAL, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
 N_TASKS = int(os.environ.get("AGA_MULTIHOST_TASKS", "200"))
-SOURCE = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 LEASE_MS, HEARTBEAT_MS = 3000, 500
 TAG = str(os.getpid())
 
@@ -118,51 +119,12 @@ class Net:
         sh("ip", "netns", "exec", f"aga{TAG}h{i}", "ip", "link", "set", f"ag{TAG}n{i}", state)
 
 
-def http(method, url, body=None):
-    data = json.dumps(body).encode() if body is not None else None
-    req = urllib.request.Request(url, data=data, method=method, headers={"Content-Type": "application/json"})
-    with urllib.request.urlopen(req, timeout=10) as r:
-        return json.loads(r.read() or b"null")
 
 
-def wait_until(cond, timeout_s, what):
-    deadline = time.time() + timeout_s
-    while time.time() < deadline:
-        if cond():
-            return
-        time.sleep(0.1)
-    raise RuntimeError(what)
 
 
-def sweep_job(n):
-    """n passes of the Mars 9 km/s lift-down skim (examples/mars_long_pass.json) over entry speed
-    and flight-path angle. Steps ending on a guidance instant every 1 ms make a case cost about
-    0.3 s of CPU, so the sweep is still running when a host is killed and another cut off. (The
-    pass flies a constant bank, whose steps would otherwise run free across the instants: 0.01 s
-    a case, and a sweep that could end before the test had caught both victims holding cases.)"""
-    base = json.load(open(os.path.join(SOURCE, "examples", "mars_long_pass.json")))
-    base.pop("name", None)
-    base["spec"]["integrator"]["steps"] = "guidance_instants"
-    base["spec"]["integrator"]["guidance_interval_s"] = 0.001
-    base["spec"]["integrator"]["output_interval_s"] = 50.0
-    speeds = 10 if n % 10 == 0 else 1
-    return {"type": "sweep", "name": "multihost", "spec": {
-        "base": base,
-        "axes": [{"path": "initial_state.velocity_mps", "from": 8800.0, "to": 9200.0, "count": speeds},
-                 {"path": "initial_state.flight_path_angle_deg", "from": -11.0, "to": -11.6,
-                  "count": n // speeds}],
-        "outputs": ["summary.exit_reason", "summary.velocity_bending_deg", "summary.max_g_load",
-                    "summary.heat_load_j_cm2", "summary.v_inf_out_mps", "summary.function_evaluations"]}}
 
 
-def montecarlo_job(chunk):
-    """A 60-sample Monte Carlo of the drag-tracking pass; with `chunk`, run as chunks of samples."""
-    job = json.load(open(os.path.join(SOURCE, "examples", "montecarlo_mars_hold_tracking.json")))
-    job.pop("name", None)
-    job["spec"].update({"samples": 60, "threads": 1})
-    if chunk:
-        job["spec"]["chunk_samples"] = chunk
-    return job
 
 
 def single_host_results(jobs):
@@ -243,13 +205,6 @@ class Host:
                 self.proc.wait()
 
 
-def free_port():
-    import socket
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 def main():
@@ -310,7 +265,7 @@ def main():
         # A 200-case sweep of real passes (the case is the unit of lease and retry); any host
         # may run any case. Submitted through host1, which is cut off later: the job lives in
         # the store, not in the host that accepted it.
-        sweep = sweep_job(N_TASKS)
+        sweep = sweep_job(N_TASKS, "multihost")
         sweep_id = http("POST", hosts[1].url + "/v1/jobs", sweep)["id"]
         log(f"submitted a sweep of {N_TASKS} cases: {sweep_id}")
 

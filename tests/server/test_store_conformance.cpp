@@ -635,6 +635,64 @@ TEST_P(StoreConformance, LeaseFinishAggregateAndRecoverTasks) {
     EXPECT_TRUE(s.tasks(id, false).empty());
 }
 
+// agad --executor slurm: a job marked for an external executor is never claimed by agad's own
+// workers (claim_task without a job, claim_work); its tasks are claimed by naming the job, as
+// `aga task --job` does. Exactly one hand-over succeeds, and a refused hand-over fails the job.
+TEST_P(StoreConformance, TasksOfAnExternalExecutorAreClaimedOnlyByJob) {
+    auto sp = open();
+    Store& s = *sp;
+    SubmitRequest local{job("sweep", "local", {{"any", 1}}), std::nullopt, "h1", {}};
+    SubmitRequest slurm{job("sweep", "slurm", {{"any", 2}}), std::nullopt, "h2", {}};
+    slurm.executor = "slurm";
+    for (int k = 0; k < 2; ++k) {
+        local.tasks.push_back(job("sleep", std::nullopt, {{"seconds", k}}));
+        slurm.tasks.push_back(job("sleep", std::nullopt, {{"seconds", k}}));
+    }
+    // The external job first: the oldest, yet skipped by agad's claims.
+    const std::string sid = s.submit_many({slurm}, 100)[0].id;
+    const std::string lid = s.submit_many({local}, 100)[0].id;
+    EXPECT_EQ(s.get(sid)->executor, "slurm");
+    EXPECT_EQ(s.get(lid)->executor, std::nullopt);
+    auto w = s.claim_work();
+    ASSERT_TRUE(w && std::holds_alternative<TaskRecord>(*w));
+    EXPECT_EQ(std::get<TaskRecord>(*w).job_id, lid);
+    EXPECT_EQ(s.claim_task()->job_id, lid);
+    EXPECT_EQ(s.claim_task(), std::nullopt);
+    EXPECT_EQ(s.claim_work(), std::nullopt);
+    const auto t0 = s.claim_task(sid);
+    ASSERT_TRUE(t0);
+    EXPECT_EQ(t0->job_id, sid);
+    EXPECT_EQ(t0->index, 0);
+    EXPECT_EQ(s.get(sid)->status, "running");
+    EXPECT_EQ(s.claim_task(sid)->index, 1);
+    EXPECT_EQ(s.claim_task(sid), std::nullopt);
+    EXPECT_EQ(s.claim_task(lid), std::nullopt);  // all of its tasks are leased already
+
+    // The hand-over: only queued jobs without a Slurm job id; the claim is conditional.
+    SubmitRequest next = slurm;
+    next.request_hash = "h3";
+    const std::string nid = s.submit_many({next}, 100)[0].id;
+    auto waiting = s.jobs_to_hand_over("slurm", "submitting:me");
+    ASSERT_EQ(waiting.size(), 1u);
+    EXPECT_EQ(waiting[0].id, nid);
+    EXPECT_TRUE(s.set_executor_ref(nid, "submitting:other", std::nullopt));
+    EXPECT_FALSE(s.set_executor_ref(nid, "submitting:me", std::nullopt));  // another host's
+    EXPECT_TRUE(s.jobs_to_hand_over("slurm", "submitting:me").empty());
+    EXPECT_EQ(s.jobs_to_hand_over("slurm", "submitting:other").size(), 1u);  // its own, unfinished
+    EXPECT_FALSE(s.set_executor_ref(nid, "42", std::string("submitting:me")));
+    EXPECT_TRUE(s.set_executor_ref(nid, "42", std::string("submitting:other")));
+    EXPECT_EQ(s.get(nid)->executor_ref, "42");
+    EXPECT_TRUE(s.jobs_to_hand_over("slurm", "submitting:other").empty());
+
+    // Refused by the executor: failed whatever its attempt, once.
+    EXPECT_TRUE(s.fail_unfinished(nid, "executor_failed", "Slurm said no"));
+    EXPECT_EQ(s.get(nid)->status, "failed");
+    EXPECT_EQ(s.get(nid)->error_code, "executor_failed");
+    EXPECT_EQ(s.get(nid)->error_message, "Slurm said no");
+    EXPECT_FALSE(s.fail_unfinished(nid, "executor_failed", "again"));
+    EXPECT_FALSE(s.fail_unfinished("nosuchjob", "executor_failed", "x"));
+}
+
 TEST_P(StoreConformance, ABatchIsAllOrNothing) {
     auto sp = open();
     Store& s = *sp;

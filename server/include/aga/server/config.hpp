@@ -21,6 +21,19 @@ class Ephemeris;
 
 namespace aga::server {
 
+// agad --executor slurm: how a fan-out job's tasks become one Slurm job array (docs/scale.md,
+// "Slurm"). Unset strings leave sbatch's (and the cluster's) defaults.
+struct SlurmSettings {
+    std::optional<std::string> partition;  // sbatch --partition
+    std::optional<std::string> account;    // sbatch --account
+    std::optional<std::string> time;       // sbatch --time, each array element's limit
+    std::optional<std::string> mem;        // sbatch --mem, per element
+    int cpus_per_task = 0;                 // sbatch --cpus-per-task (0: Slurm's default)
+    int max_parallel = 0;                  // the %K of --array=0-N%K (0: no limit)
+    std::vector<std::string> extra;        // more sbatch flags, as given
+    std::string aga;                       // the aga binary the elements run (default: beside agad)
+};
+
 struct ServerConfig {
     std::string host = "127.0.0.1";
     int port = 8470;  // 0 asks the kernel for an ephemeral port
@@ -63,6 +76,10 @@ struct ServerConfig {
     std::size_t max_file_bytes = std::size_t{64} << 20;
     aga::api::FilePolicy files = aga::api::FilePolicy::refuse();
     aga::api::JobLimits limits;  // work per job (--max-samples, --max-evaluations, --max-grid-points)
+    // Who runs fan-out jobs' tasks: "local" (this agad's workers) or "slurm" (a job array whose
+    // elements run `aga task`; plain jobs stay on the workers).
+    std::string executor = "local";
+    SlurmSettings slurm;
 };
 
 // Parses argv; throws std::invalid_argument with a message naming the bad flag.

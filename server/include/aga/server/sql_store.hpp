@@ -58,7 +58,7 @@ public:
 
     std::vector<SubmitOutcome> submit_many(const std::vector<SubmitRequest>& requests,
                                            std::size_t max_queue) override;
-    std::optional<TaskRecord> claim_task() override;
+    std::optional<TaskRecord> claim_task(const std::optional<std::string>& job_id = std::nullopt) override;
     std::optional<std::variant<JobRecord, TaskRecord>> claim_work() override;
     TaskFinish finish_task(const std::string& job_id, int index, int attempt, bool succeeded,
                            const std::string& result_or_error) override;
@@ -68,6 +68,10 @@ public:
     std::vector<TaskInfo> tasks(const std::string& job_id, bool with_results) override;
     std::optional<TaskInfo> task(const std::string& job_id, int index) override;
     std::vector<std::string> jobs_to_aggregate() override;
+    std::vector<JobRecord> jobs_to_hand_over(const std::string& executor, const std::string& mark) override;
+    bool set_executor_ref(const std::string& id, const std::string& ref,
+                          const std::optional<std::string>& expected) override;
+    bool fail_unfinished(const std::string& id, const std::string& code, const std::string& message) override;
 
 private:
     enum class Scope;  // which running jobs or tasks are orphans (sql_store.cpp)

@@ -39,6 +39,10 @@ struct JobRecord {
     std::optional<std::string> error_code;
     std::optional<std::string> error_message;
     json job;  // the validated job {"type", "name", "spec"}
+    // Who runs the job's tasks: none for agad's own workers; "slurm" for a Slurm job array
+    // (agad --executor slurm), whose id is executor_ref once sbatch has answered.
+    std::optional<std::string> executor;
+    std::optional<std::string> executor_ref;
 };
 
 struct JobFilter {
@@ -92,6 +96,8 @@ struct SubmitRequest {
     std::vector<json> tasks;
     // What the POST's 202 tells the client of the input (docs/api.md, "Warnings"); not stored.
     json warnings = json::array();
+    // The executor of its tasks (JobRecord::executor); none: agad's own workers.
+    std::optional<std::string> executor;
 };
 
 // A leased task: the job's id and attempt, the task's index, its attempt, its document.
@@ -230,9 +236,10 @@ public:
     virtual std::vector<SubmitOutcome> submit_many(const std::vector<SubmitRequest>& requests,
                                                    std::size_t max_queue) = 0;
     // The oldest queued task of a queued or running job, leased to options.host_id (the job
-    // becomes running, attempt 1, at its first task's claim).
-    virtual std::optional<TaskRecord> claim_task() = 0;
-    // Claims whichever is older: a plain queued job or a queued task.
+    // becomes running, attempt 1, at its first task's claim). With `job_id`, of that job only
+    // (whatever its executor); without, of the jobs agad's own workers run (no executor).
+    virtual std::optional<TaskRecord> claim_task(const std::optional<std::string>& job_id = std::nullopt) = 0;
+    // Claims whichever is older: a plain queued job or a queued task of a job without executor.
     virtual std::optional<std::variant<JobRecord, TaskRecord>> claim_work() = 0;
     // Stores a task's outcome (result document or error) while it is still running that attempt
     // and its job not cancelled; `last` when no task of the job is left unfinished.
@@ -252,6 +259,22 @@ public:
     // Jobs with tasks, all of them finished, still queued or running: a crash (or a last task
     // failed by an expired lease) came between the last task and the aggregation.
     virtual std::vector<std::string> jobs_to_aggregate() = 0;
+
+    // ---- external executors (agad --executor slurm) ----
+    // Queued jobs of `executor` not handed to it yet (no executor_ref, or `mark`: this host's
+    // claim of a hand-over it did not finish), oldest first.
+    virtual std::vector<JobRecord> jobs_to_hand_over(const std::string& executor,
+                                                     const std::string& mark) = 0;
+    // Records what the executor calls the job (the Slurm job id); with `expected`, only while
+    // the job's executor_ref is that (none: not set yet), so that of several agad hosts on one
+    // store exactly one hands a job over. False when it did not (the job is gone, or another
+    // host got there first).
+    virtual bool set_executor_ref(const std::string& id, const std::string& ref,
+                                  const std::optional<std::string>& expected) = 0;
+    // Fails a job that is not finished (queued or running, whatever its attempt): the executor
+    // refused it. False when it had finished (or is gone).
+    virtual bool fail_unfinished(const std::string& id, const std::string& code,
+                                 const std::string& message) = 0;
 };
 
 // True when `db` is a libpq connection URI (postgresql:// or postgres://), which selects the

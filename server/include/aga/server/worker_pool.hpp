@@ -8,6 +8,7 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -32,6 +33,16 @@ public:
     // and the job re-queued in the store).
     bool shutdown(double grace_s);
     std::size_t running() const;
+    // `aga task`: runs tasks in the calling thread, with this pool's heartbeat (leases renewed,
+    // expired ones re-queued, fencing, aggregation after the last task) and no worker threads.
+    // Claims tasks of `job_id` (or of any job agad's workers run); one task, or with
+    // `until_empty` until the job has none left unfinished: while cases run elsewhere it waits,
+    // so a case whose worker died is claimed again here once its lease lapses. Without a job
+    // id, until no task is queued. Stops early after request_stop(). Returns the tasks run;
+    // a store error on a claim or on reading the job is thrown (StoreError).
+    std::size_t drain(const std::optional<std::string>& job_id, bool until_empty);
+    // Asks drain() to stop: the running task is re-queued (its attempt not counted).
+    void request_stop();
     // What a job running on this host reported besides its fraction (JobContext::progress_detail)
     // with "elapsed_s" and "eta_s" (null until the fraction says); null when it does not run here.
     // Kept in memory: a job running on another host shows its detail through that host.
