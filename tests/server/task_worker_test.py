@@ -11,6 +11,7 @@ usage: task_worker_test.py AGAD AGA WORKDIR
 """
 import os
 import shutil
+import sqlite3
 import subprocess
 import sys
 
@@ -78,6 +79,12 @@ def main():
     rc, err = aga_task("--db", db, "--job", sweep_id)
     if rc != 0:
         failures.append(f"aga task (one task): exit {rc}, {err!r}")
+    with sqlite3.connect(db) as c:
+        done = c.execute("SELECT COUNT(*) FROM tasks WHERE job_id = ? AND status = 'succeeded'",
+                         (sweep_id,)).fetchone()[0]
+    log(f"aga task without --until-empty: {done} case(s) done")
+    if done != 1:
+        failures.append(f"aga task without --until-empty ran {done} cases, not 1")
     rc, err = aga_task("--db", db, "--job", sweep_id, "--until-empty")
     if rc != 0:
         failures.append(f"aga task --until-empty: exit {rc}, {err!r}")
