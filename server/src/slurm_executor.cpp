@@ -21,6 +21,9 @@ namespace aga::server {
 
 namespace {
 
+// How often the arrays of unfinished jobs are looked at (one squeue a job).
+constexpr auto k_watch_period = std::chrono::seconds(5);
+
 // One word for sh -c (sbatch --wrap runs its text with /bin/sh): single-quoted, a quote inside
 // written '\'' (POSIX sh, "Quoting").
 std::string sh_quote(const std::string& word) {
@@ -221,6 +224,7 @@ void SlurmExecutor::cancel(const JobRecord& rec) {
 }
 
 void SlurmExecutor::loop() {
+    auto last_watch = std::chrono::steady_clock::now();
     for (;;) {
         std::vector<std::pair<std::string, std::string>> cancels;
         {
@@ -245,19 +249,86 @@ void SlurmExecutor::loop() {
                 std::lock_guard lock(m_mutex);
                 if (m_stopping) return;
             }
-            hand_over(rec);
+            hand_over(rec, std::nullopt);
+        }
+        if (std::chrono::steady_clock::now() - last_watch > k_watch_period) {
+            last_watch = std::chrono::steady_clock::now();
+            watch();
         }
     }
 }
 
-void SlurmExecutor::hand_over(const JobRecord& rec) {
+// Slurm's view of an array: alive while any element is pending or running. squeue lists them
+// (-r: one line an element); once the array is done it lists none, or, after slurmctld forgot it
+// (MinJobAge), refuses the id. Anything else (slurmctld unreachable) is no answer.
+std::optional<bool> SlurmExecutor::array_alive(const std::string& slurm_job_id) {
+    const CommandResult r = run_command({"squeue", "-h", "-r", "-j", slurm_job_id, "-o", "%i"}, 30.0);
+    if (r.status == 0) return r.output.find_first_not_of(" \n") != std::string::npos;
+    if (r.output.find("Invalid job id") != std::string::npos) return false;
+    return std::nullopt;
+}
+
+// An array whose elements are all gone while its job still has tasks to run (every element
+// killed, or failing at once: an aga binary the nodes cannot run) gets a new array for the
+// unfinished tasks, up to --max-attempts arrays in all; then the job fails, naming the arrays.
+void SlurmExecutor::watch() {
+    std::vector<JobRecord> jobs;
+    try {
+        jobs = m_store.unfinished_jobs_of("slurm");
+    } catch (const std::exception& e) {
+        log_event("slurm.store_error", {{"message", e.what()}});
+        return;
+    }
+    for (const auto& rec : jobs) {
+        if (!rec.executor_ref || rec.executor_ref->rfind("submitting:", 0) == 0) continue;
+        const std::string& slurm_id = *rec.executor_ref;
+        const auto alive = array_alive(slurm_id);
+        if (!alive || *alive) continue;
+        try {
+            std::size_t unfinished = 0, total = 0;
+            for (const auto& t : m_store.tasks(rec.id, false)) {
+                unfinished += !is_finished(t.status);
+                ++total;
+            }
+            // All stored: the element that stored the last one died before the job's result;
+            // agad's heartbeat aggregates it (WorkerPool).
+            if (unfinished == 0) continue;
+            auto& arrays = m_arrays[rec.id];
+            if (arrays.empty() || arrays.back() != slurm_id) arrays.push_back(slurm_id);
+            if (static_cast<int>(arrays.size()) >= m_config.max_attempts) {
+                std::string ids;
+                for (const auto& a : arrays) ids += (ids.empty() ? "" : ", ") + a;
+                const std::string message =
+                    "the job's Slurm job arrays (" + ids + ") ended with " + std::to_string(unfinished) +
+                    " of its " + std::to_string(total) +
+                    " tasks unfinished; the elements' output (sbatch --output) says why";
+                log_event("slurm.arrays_ended", {{"id", rec.id}, {"message", message}});
+                if (m_store.fail_unfinished(rec.id, "executor_failed", message))
+                    log_event("job.failed",
+                              {{"id", rec.id}, {"type", rec.type}, {"reason", "executor_failed"}});
+                m_arrays.erase(rec.id);
+                continue;
+            }
+            log_event("slurm.array_ended",
+                      {{"id", rec.id}, {"slurm_job_id", slurm_id}, {"unfinished", unfinished}});
+        } catch (const std::exception& e) {
+            log_event("slurm.store_error", {{"id", rec.id}, {"message", e.what()}});
+            continue;
+        }
+        hand_over(rec, slurm_id);
+    }
+}
+
+void SlurmExecutor::hand_over(const JobRecord& rec, const std::optional<std::string>& ended_array) {
     try {
         // Claimed first: of the agad hosts sharing the store, the one that marks the job submits
         // its array. (A host that dies between the mark and sbatch's answer leaves the job
-        // queued under its mark; the same --host-id started again hands it over.)
+        // queued under its mark; the same --host-id started again hands it over.) A new array
+        // for a job whose array ended is claimed from that array's id the same way.
         const std::string mark = submitting_mark(m_config.host_id);
-        if (rec.executor_ref != mark && !m_store.set_executor_ref(rec.id, mark, std::nullopt)) return;
-        const std::size_t tasks = m_store.tasks(rec.id, false).size();
+        if (rec.executor_ref != mark && !m_store.set_executor_ref(rec.id, mark, ended_array)) return;
+        std::size_t tasks = 0;
+        for (const auto& t : m_store.tasks(rec.id, false)) tasks += !ended_array || !is_finished(t.status);
         const auto argv = sbatch_command(m_config, rec.id, tasks);
         const CommandResult r = run_command(argv, 60.0);
         std::string failure;
@@ -288,6 +359,7 @@ void SlurmExecutor::hand_over(const JobRecord& rec) {
         m_store.set_executor_ref(rec.id, slurm_id, mark);
         log_event("slurm.submitted", {{"id", rec.id},
                                       {"slurm_job_id", slurm_id},
+                                      {"replaces", ended_array ? json(*ended_array) : json(nullptr)},
                                       {"elements", slurm_array_size(tasks, m_config.slurm.max_parallel)},
                                       {"tasks", tasks}});
         // A DELETE while sbatch ran found no Slurm job id to cancel: cancel it here.

@@ -566,6 +566,17 @@ std::vector<JobRecord> SqlStore::jobs_to_hand_over(const std::string& executor, 
     return out;
 }
 
+std::vector<JobRecord> SqlStore::unfinished_jobs_of(const std::string& executor) {
+    const auto s = m_port->reader();
+    const SqlRows r =
+        s->query(sql(std::string("SELECT ") + k_job_columns +
+                     " FROM jobs WHERE executor = $1 AND status IN ({queued}, {running}) ORDER BY seq"),
+                 {executor});
+    std::vector<JobRecord> out;
+    for (std::size_t i = 0; i < r.size(); ++i) out.push_back(read_job(r, i, true));
+    return out;
+}
+
 bool SqlStore::set_executor_ref(const std::string& id, const std::string& ref,
                                 const std::optional<std::string>& expected) {
     const auto s = m_port->writer();

@@ -125,10 +125,10 @@ def single_host_results(jobs):
         a.stop()
 
 
-def element_logs(slurm_id):
-    """{host_id: events} of every array element of the Slurm job (its --output file)."""
+def element_logs(slurm_ids):
+    """{host_id: events} of every array element of the Slurm jobs (their --output files)."""
     out = {}
-    for path in glob.glob(os.path.join(WORK, "elements", f"{slurm_id}_*.out")):
+    for path in [p for i in slurm_ids for p in glob.glob(os.path.join(WORK, "elements", f"{i}_*.out"))]:
         events = read_events(path)
         for e in events:
             if e.get("event") == "task_worker.started":
@@ -137,7 +137,7 @@ def element_logs(slurm_id):
     return out
 
 
-def exactly_once(uri, job_id, slurm_id, n, failures, what):
+def exactly_once(uri, job_id, slurm_ids, n, failures, what):
     """Every case succeeded with a result, stored once, by the attempt and process the store
     records. Returns {idx: (attempt, host_id)} and the element logs."""
     rows = psql(uri, f"SELECT idx, status, attempt, host_id, result IS NOT NULL FROM tasks "
@@ -146,7 +146,7 @@ def exactly_once(uri, job_id, slurm_id, n, failures, what):
     for row in rows:
         idx, st, attempt, hid, has_result = row.split("|")
         final[int(idx)] = (st, int(attempt), hid, has_result == "t")
-    logs = element_logs(slurm_id)
+    logs = element_logs(slurm_ids)
     succeeded = {}
     for hid, events in logs.items():
         for e in events:
@@ -259,7 +259,7 @@ def main():
         wait_until(lambda: finished(a.url, sweep_id), 600, "the sweep did not finish")
         sweep_s = time.time() - t0
         time.sleep(2 * HEARTBEAT_MS / 1000)
-        final, logs = exactly_once(uri, sweep_id, slurm_id, N_TASKS, failures, "sweep")
+        final, logs = exactly_once(uri, sweep_id, [slurm_id], N_TASKS, failures, "sweep")
         log(f"sweep through Slurm: {sweep_s:.1f} s")
         st_c = final.get(idx_c)
         requeued = any(e.get("event") == "task.requeued" and e.get("task") == idx_c
@@ -283,7 +283,7 @@ def main():
         mc_id = http("POST", a.url + "/v1/jobs", montecarlo_job(5))["id"]
         wait_until(lambda: finished(a.url, mc_id), 300, "the chunked montecarlo did not finish")
         mc_slurm = http("GET", a.url + f"/v1/jobs/{mc_id}")["executor"]["slurm_job_id"]
-        exactly_once(uri, mc_id, mc_slurm, 12, failures, "montecarlo chunks")
+        exactly_once(uri, mc_id, [mc_slurm], 12, failures, "montecarlo chunks")
         log(f"chunked montecarlo through Slurm: {time.time() - t0:.1f} s")
         mc_doc = http("GET", a.url + f"/v1/jobs/{mc_id}/result")
 
@@ -293,6 +293,21 @@ def main():
         pdoc = http("GET", a.url + f"/v1/jobs/{plain}")
         if pdoc["status"] != "succeeded" or pdoc["executor"] != {"kind": "local"}:
             failures.append(f"a plain job under --executor slurm: {pdoc['status']}, {pdoc['executor']}")
+
+        # ---- the whole array pre-empted (scancel of the Slurm job, not of agad's): a new array
+        # for the unfinished cases, each case still stored once ----
+        pre_id = http("POST", a.url + "/v1/jobs", sweep_job(20, "slurm"))["id"]
+        wait_until(lambda: psql(uri, f"SELECT COUNT(*) FROM tasks WHERE job_id = '{pre_id}' AND "
+                                     "status = 'succeeded'") not in ("0", ""), 60, "the job to pre-empt never ran")
+        first = http("GET", a.url + f"/v1/jobs/{pre_id}")["executor"]["slurm_job_id"]
+        sh("scancel", first)
+        log(f"scancelled the whole array {first}")
+        wait_until(lambda: finished(a.url, pre_id), 120, "the pre-empted job did not finish")
+        arrays = [e["slurm_job_id"] for e in a.events() if e.get("event") == "slurm.submitted" and e["id"] == pre_id]
+        log(f"pre-empted job's arrays: {arrays}")
+        exactly_once(uri, pre_id, arrays, 20, failures, "pre-empted sweep")
+        if len(arrays) != 2:
+            failures.append(f"the pre-empted job ran in arrays {arrays}, not in two")
 
         # ---- DELETE: the array cancelled, nothing left in squeue ----
         del_id = http("POST", a.url + "/v1/jobs", sweep_job(40, "slurm"))["id"]
@@ -314,12 +329,14 @@ def main():
             failures.append("the deleted job is not cancelled")
 
         # ---- bad settings: the job fails with Slurm's answer; agad keeps serving ----
-        def refused(name, args, env, what, needle):
+        def refused(name, args, env, what, needle, aga=AGA, timeout_s=30):
             """A job under agad with bad Slurm settings: failed with the answer, agad still serving."""
-            bad = Agad(name, ["--db", bad_uri, "--executor", "slurm", "--slurm-aga", AGA] + args, env=env)
+            bad = Agad(name, ["--db", bad_uri, "--executor", "slurm", "--slurm-aga", aga] + args, env=env)
             agads.append(bad)
+            t0 = time.time()
             bid = http("POST", bad.url + "/v1/jobs", sweep_job(10, "slurm"))["id"]
-            wait_until(lambda: finished(bad.url, bid), 30, f"the job with {what} did not end")
+            wait_until(lambda: finished(bad.url, bid), timeout_s, f"the job with {what} did not end")
+            log(f"{what}: failed after {time.time() - t0:.1f} s")
             err = http("GET", bad.url + f"/v1/jobs/{bid}")["error"]
             log(f"{what}: {err}")
             if err is None or err["code"] != "executor_failed" or needle not in err["message"]:
@@ -331,6 +348,11 @@ def main():
         refused("agad-bad-partition", ["--slurm-partition", "nosuchpartition"], SLURM_ENV, "an unknown partition",
                 "Invalid partition name")
         refused("agad-no-sbatch", [], dict(SLURM_ENV, PATH="/nonexistent"), "sbatch missing", "could not run sbatch")
+        # Elements that fail at once (a worker program the nodes cannot run): a new array for the
+        # unfinished tasks, up to --max-attempts arrays, then the job fails naming them.
+        refused("agad-failing-elements", ["--max-attempts", "2", "--slurm-extra", "--output=/dev/null"], SLURM_ENV,
+                "elements failing at once", "ended with 10 of its 10 tasks unfinished", aga="/bin/false",
+                timeout_s=60)
         for e in a.events():
             if e.get("event") == "slurm.cancel_failed":
                 failures.append(f"scancel failed: {e}")

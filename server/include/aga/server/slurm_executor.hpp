@@ -7,7 +7,9 @@
 // of agad's workers (WorkerPool::drain). Progress is the store's count of finished tasks, as for
 // any fan-out job; DELETE cancels the job in the store and the array with scancel.
 #include <condition_variable>
+#include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -50,7 +52,10 @@ public:
 
 private:
     void loop();
-    void hand_over(const JobRecord& rec);
+    // sbatch for the job's tasks: all of them, or after `ended_array` ended, the unfinished ones.
+    void hand_over(const JobRecord& rec, const std::optional<std::string>& ended_array);
+    void watch();
+    static std::optional<bool> array_alive(const std::string& slurm_job_id);
     void scancel(const std::string& job_id, const std::string& slurm_job_id);
 
     Store& m_store;
@@ -61,6 +66,7 @@ private:
     bool m_stopping = false;
     bool m_pending = true;  // look for jobs to hand over at once (a restart may have left some)
     std::vector<std::pair<std::string, std::string>> m_cancels;  // (job id, Slurm job id)
+    std::map<std::string, std::vector<std::string>> m_arrays;    // ended arrays by job (watch)
 };
 
 }  // namespace aga::server

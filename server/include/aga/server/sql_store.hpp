@@ -69,6 +69,7 @@ public:
     std::optional<TaskInfo> task(const std::string& job_id, int index) override;
     std::vector<std::string> jobs_to_aggregate() override;
     std::vector<JobRecord> jobs_to_hand_over(const std::string& executor, const std::string& mark) override;
+    std::vector<JobRecord> unfinished_jobs_of(const std::string& executor) override;
     bool set_executor_ref(const std::string& id, const std::string& ref,
                           const std::optional<std::string>& expected) override;
     bool fail_unfinished(const std::string& id, const std::string& code, const std::string& message) override;

@@ -97,7 +97,7 @@ struct SubmitRequest {
     // What the POST's 202 tells the client of the input (docs/api.md, "Warnings"); not stored.
     json warnings = json::array();
     // The executor of its tasks (JobRecord::executor); none: agad's own workers.
-    std::optional<std::string> executor;
+    std::optional<std::string> executor = std::nullopt;
 };
 
 // A leased task: the job's id and attempt, the task's index, its attempt, its document.
@@ -265,6 +265,8 @@ public:
     // claim of a hand-over it did not finish), oldest first.
     virtual std::vector<JobRecord> jobs_to_hand_over(const std::string& executor,
                                                      const std::string& mark) = 0;
+    // Queued or running jobs of `executor`, oldest first.
+    virtual std::vector<JobRecord> unfinished_jobs_of(const std::string& executor) = 0;
     // Records what the executor calls the job (the Slurm job id); with `expected`, only while
     // the job's executor_ref is that (none: not set yet), so that of several agad hosts on one
     // store exactly one hands a job over. False when it did not (the job is gone, or another
