@@ -213,6 +213,9 @@ async function jobView(id) {
     meta.replaceChildren(el("span", { class: "status " + job.status, id: "job-status", text: job.status }),
       " " + job.type + " · created " + job.created_at + (job.finished_at ? " · finished " + job.finished_at : "") +
       " · ", el("code", { text: job.id }));
+    // A fan-out job run by a Slurm job array (agad --executor slurm; docs/scale.md): its array's id.
+    if (job.executor && job.executor.kind === "slurm")
+      meta.append(" · Slurm job ", el("code", { id: "job-slurm", text: job.executor.slurm_job_id || "(being submitted)" }));
     const prog = document.getElementById("job-progress");
     if (job.status === "queued" || job.status === "running") {
       prog.replaceChildren(progressCell(job));
