@@ -6,6 +6,7 @@
 
 #include "aga/api/job.hpp"
 #include "aga/server/service.hpp"
+#include "aga/server/slurm_executor.hpp"
 #include "aga/server/trajectory_codec.hpp"
 #include "daemon_process.hpp"
 
@@ -84,6 +85,116 @@ TEST(ServerConfig, ParsesFlagsAndRejectsBadOnes) {
     EXPECT_FALSE(parse_args({})->host_id.empty());  // hostname-pid
     EXPECT_THROW(parse_args({"--lease-ms", "3000", "--heartbeat-ms", "1001"}), std::invalid_argument);
     EXPECT_THROW(parse_args({"--host-id", ""}), std::invalid_argument);
+}
+
+// The message of the std::invalid_argument that parse_args throws for `args` ("" when none).
+std::string config_error(const std::vector<std::string>& args) {
+    try {
+        parse_args(args);
+    } catch (const std::invalid_argument& e) {
+        return e.what();
+    }
+    return "";
+}
+
+TEST(ServerConfig, SlurmExecutorSettings) {
+    EXPECT_EQ(parse_args({})->executor, "local");
+    const std::string pg = "postgresql://aga@127.0.0.1:5432/aga";
+    const auto c = parse_args({"--db",
+                               pg,
+                               "--executor",
+                               "slurm",
+                               "--slurm-partition",
+                               "compute",
+                               "--slurm-account",
+                               "proj1",
+                               "--slurm-time",
+                               "1-02:30:00",
+                               "--slurm-mem",
+                               "2G",
+                               "--slurm-cpus-per-task",
+                               "2",
+                               "--slurm-max-parallel",
+                               "16",
+                               "--slurm-extra",
+                               "--qos=long  --exclusive",
+                               "--slurm-aga",
+                               "/bin/true"});
+    ASSERT_TRUE(c);
+    EXPECT_EQ(c->executor, "slurm");
+    EXPECT_EQ(c->slurm.partition, "compute");
+    EXPECT_EQ(c->slurm.account, "proj1");
+    EXPECT_EQ(c->slurm.time, "1-02:30:00");
+    EXPECT_EQ(c->slurm.mem, "2G");
+    EXPECT_EQ(c->slurm.cpus_per_task, 2);
+    EXPECT_EQ(c->slurm.max_parallel, 16);
+    EXPECT_EQ(c->slurm.extra, (std::vector<std::string>{"--qos=long", "--exclusive"}));
+    EXPECT_EQ(c->slurm.aga, "/bin/true");
+    // The array's elements are other processes: a SQLite file cannot be their store.
+    EXPECT_NE(
+        config_error({"--db", "x.db", "--executor", "slurm", "--slurm-aga", "/bin/true"}).find("PostgreSQL"),
+        std::string::npos);
+    EXPECT_NE(config_error({"--executor", "pbs"}).find("--executor expects local or slurm"),
+              std::string::npos);
+    for (const char* t : {"abc", "1:", "-5", "1-", ""})
+        EXPECT_NE(config_error({"--slurm-time", t}).find("--slurm-time"), std::string::npos) << t;
+    for (const char* m : {"2X", "G", "-1", "1.5G"})
+        EXPECT_NE(config_error({"--slurm-mem", m}).find("--slurm-mem"), std::string::npos) << m;
+    EXPECT_NE(config_error({"--slurm-partition", "a b"}).find("--slurm-partition"), std::string::npos);
+    EXPECT_NE(config_error({"--slurm-max-parallel", "0"}).find("--slurm-max-parallel"), std::string::npos);
+    EXPECT_NE(config_error({"--db", pg, "--executor", "slurm", "--slurm-aga", "/nonexistent/aga"})
+                  .find("--slurm-aga"),
+              std::string::npos);
+}
+
+TEST(SlurmExecutor, SbatchCommandAndArraySize) {
+    // K at once and K waiting to replace elements that end early; one per task without K, at
+    // most 1000 (MaxArraySize defaults to 1001).
+    EXPECT_EQ(slurm_array_size(10, 2), 4u);
+    EXPECT_EQ(slurm_array_size(3, 2), 3u);
+    EXPECT_EQ(slurm_array_size(10, 0), 10u);
+    EXPECT_EQ(slurm_array_size(5000, 0), 1000u);
+    EXPECT_EQ(slurm_array_size(0, 0), 1u);
+    ServerConfig c = *parse_args({"--db", "postgresql://aga@db/it's", "--lease-ms", "3000", "--heartbeat-ms",
+                                  "500", "--max-attempts", "4"});
+    c.executor = "slurm";
+    c.slurm.aga = "/opt/aga/bin/aga";
+    c.slurm.partition = "debug";
+    c.slurm.max_parallel = 2;
+    c.slurm.extra = {"--qos=x"};
+    const auto argv = sbatch_command(c, "0123456789abcdef0123456789abcdef", 10);
+    ASSERT_GE(argv.size(), 6u);
+    EXPECT_EQ(argv[0], "sbatch");
+    EXPECT_EQ(argv[1], "--parsable");
+    EXPECT_EQ(argv[2], "--array=0-3%2");
+    EXPECT_EQ(argv[3], "--job-name=aga-0123456789ab");
+    EXPECT_EQ(argv[4], "--partition=debug");
+    EXPECT_EQ(argv[5], "--qos=x");
+    // One shell word a value, a quote inside as '\'' (POSIX sh): sh reads back the same words.
+    const std::string& wrap = argv.back();
+    ASSERT_EQ(
+        wrap.rfind("--wrap=exec '/opt/aga/bin/aga' 'task' '--db' 'postgresql://aga@db/it'\\''s' '--job' "
+                   "'0123456789abcdef0123456789abcdef' '--until-empty' '--lease-ms' '3000' '--heartbeat-ms' "
+                   "'500' '--max-attempts' '4'",
+                   0),
+        0u)
+        << wrap;
+    const CommandResult echo =
+        run_command({"sh", "-c", "printf '%s\\n' " + wrap.substr(12) + " | head -4"}, 10);
+    EXPECT_EQ(echo.status, 0);
+    EXPECT_EQ(echo.output, "/opt/aga/bin/aga\ntask\n--db\npostgresql://aga@db/it's\n");
+}
+
+TEST(SlurmExecutor, RunCommandReportsStatusOutputAndFailures) {
+    const CommandResult r = run_command({"sh", "-c", "echo out; echo err >&2; exit 3"}, 10);
+    EXPECT_EQ(r.status, 3);
+    EXPECT_EQ(r.output, "out\nerr\n");
+    const CommandResult missing = run_command({"/nonexistent/sbatch"}, 10);
+    EXPECT_EQ(missing.status, -1);
+    EXPECT_EQ(missing.error, "No such file or directory");
+    const CommandResult slow = run_command({"sleep", "10"}, 0.2);
+    EXPECT_EQ(slow.status, -1);
+    EXPECT_NE(slow.error.find("no answer within 0.2"), std::string::npos);
 }
 
 }  // namespace
