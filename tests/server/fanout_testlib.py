@@ -62,3 +62,12 @@ def montecarlo_job(chunk):
     if chunk:
         job["spec"]["chunk_samples"] = chunk
     return job
+
+
+def verdict(log, failures):
+    """Logs each failure (or PASS) and returns the exit status: 1 when any, else 0."""
+    for f in failures:
+        log("FAIL:", f)
+    if not failures:
+        log("PASS")
+    return 1 if failures else 0

@@ -25,7 +25,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from fanout_testlib import free_port, http, montecarlo_job, sweep_job, wait_until  # noqa: E402
+from fanout_testlib import free_port, http, montecarlo_job, sweep_job, wait_until, verdict  # noqa: E402
 
 AGAD, PG_LOCAL, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
 N_TASKS = int(os.environ.get("AGA_MULTIHOST_TASKS", "200"))
@@ -389,12 +389,7 @@ def main():
             f"value {rows_equal}/{len(multi_table['rows'])}")
         if multi_table != single_table:
             failures.append("the multi-host table differs from the single-host run's")
-    if failures:
-        for f in failures:
-            log("FAIL:", f)
-        return 1
-    log("PASS")
-    return 0
+    return verdict(log, failures)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from fanout_testlib import free_port, http, montecarlo_job, sweep_job, wait_until  # noqa: E402
+from fanout_testlib import free_port, http, montecarlo_job, sweep_job, wait_until, verdict  # noqa: E402
 
 AGAD, AGA, PG_URI_FILE, SLURM_DIR, WORK = sys.argv[1:6]
 N_TASKS = int(os.environ.get("AGA_SLURM_TASKS", "200"))
@@ -380,12 +380,7 @@ def main():
             failures.append("the Slurm sweep's table differs from the single-host run's")
     for d in (db, bad_db):
         psql(base_uri, f"DROP DATABASE IF EXISTS {d} WITH (FORCE)")
-    if failures:
-        for f in failures:
-            log("FAIL:", f)
-        return 1
-    log("PASS")
-    return 0
+    return verdict(log, failures)
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from fanout_testlib import free_port, http, sweep_job, wait_until  # noqa: E402
+from fanout_testlib import free_port, http, sweep_job, wait_until, verdict  # noqa: E402
 
 AGAD, AGA, WORK = sys.argv[1:4]
 N = 10
@@ -109,12 +109,7 @@ def main():
                 failures.append("the table made by aga task differs from agad's")
     finally:
         a.stop()
-    if failures:
-        for f in failures:
-            log("FAIL:", f)
-        return 1
-    log("PASS")
-    return 0
+    return verdict(log, failures)
 
 
 if __name__ == "__main__":
