@@ -1,0 +1,363 @@
+// The predictor-corrector law (aga/guidance/predictor_corrector.hpp): its prediction against the
+// flown pass (the invariant), and the cases of Table 9.1 of Hess, "Aerogravity assists" (MSc
+// thesis, TU Delft, Chapter 9) flown by it and by the drag-tracking law side by side.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+
+#include "aga/api/job.hpp"
+#include "aga/api/simulate_spec.hpp"
+#include "aga/conics.hpp"
+#include "aga/constants.hpp"
+#include "aga/flight_parameters.hpp"
+#include "aga/guidance/control_settings.hpp"
+#include "aga/guidance/predictor_corrector.hpp"
+
+using aga::api::json;
+namespace g = aga::guidance;
+
+namespace {
+
+constexpr double deg = aga::constants::deg;
+
+// The Mars 9 km/s pass of Table 9.1 as the project lays it out (docs/guidance.md): entry at
+// -11.5 deg, the reference a node profile of |sigma| = 110 deg with 1 deg inclination reversals.
+aga::api::SimulateSpec mars_spec(bool j2 = true, bool sun = false) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json");
+    json j = json::parse(in);
+    json spec = j["spec"];
+    spec["initial_state"]["flight_path_angle_deg"] = -11.5;
+    spec["perturbations"] = {{"j2", j2}, {"sun", sun}};
+    spec["control"] = {{"type", "drag_tracking"},
+                       {"reference",
+                        {{"type", "nodes"},
+                         {"bank_deg", {110, 110, 110, 110, 110, 110}},
+                         {"reversal", {{"mode", "inclination"}, {"threshold_deg", 1.0}}}}},
+                       {"bank_rate_deg_s", 20},
+                       {"exit_guidance", "lateral"}};
+    return aga::api::read_simulate_spec(spec, {});
+}
+
+aga::State with_flight_path_angle(const aga::SimulationSettings& s, double fpa_rad) {
+    const double w = s.body.rotation_rate_rad_s, R = s.body.radius_m;
+    aga::FlightParameters fp = aga::flight_parameters(s.initial_state, 0.0, w, R);
+    fp.flight_path_angle_rad = fpa_rad;
+    return aga::inertial_state(fp, 0.0, w, R);
+}
+
+// A density profile unlike the exponential one the onboard model assumes, in place of the
+// seed's GRAM row: 15 % denser, with +-10 % waves of 6 km and 17 km wavelength over altitude.
+class PerturbedAtmosphere final : public aga::Atmosphere {
+public:
+    explicit PerturbedAtmosphere(aga::AtmospherePtr inner) : m_inner(std::move(inner)) {}
+    double factor(double h) const {
+        return 1.15 * (1.0 + 0.06 * std::sin(2.0 * std::numbers::pi * h / 6e3) +
+                       0.04 * std::sin(2.0 * std::numbers::pi * h / 17e3 + 1.0));
+    }
+    aga::AtmosphereProperties properties(double h) const override {
+        aga::AtmosphereProperties p = m_inner->properties(h);
+        p.density_kg_m3 *= factor(h);
+        p.mean_free_path_m /= factor(h);
+        return p;
+    }
+    double density(double h) const override { return factor(h) * m_inner->density(h); }
+    const aga::GasProperties& gas() const override { return m_inner->gas(); }
+    std::string name() const override { return "perturbed " + m_inner->name(); }
+
+private:
+    aga::AtmospherePtr m_inner;
+};
+
+struct Outcome {
+    aga::PassSummary summary;
+    double cpu_s = 0.0;
+};
+
+Outcome fly(const aga::SimulationSettings& s, aga::Controller& c) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Outcome o;
+    aga::SimulationSettings rs = s;
+    rs.record_trajectory = false;
+    o.summary = aga::simulate(rs, c).summary;
+    o.cpu_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return o;
+}
+
+}  // namespace
+
+// With the onboard model equal to the truth and the command held, the prediction is the pass the
+// truth flies: the same simulator from the same state, so the exit agrees to the integrator's
+// accuracy (the truth steps on every guidance instant, the prediction takes free steps).
+TEST(PredictorCorrector, PredictionEqualsTheFlownPassWithTheModelEqualToTheTruth) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 30.0 * deg;
+    const g::PredictorCorrectorController law(pc, spec.settings);
+    for (double bank_deg : {100.0, -120.0}) {
+        const g::Prediction p = law.predict(0.0, spec.settings.initial_state, bank_deg * deg);
+        aga::SimulationSettings truth = spec.settings;
+        truth.integrator.steps = aga::StepMode::guidance_instants;
+        aga::ConstantController c({bank_deg * deg, 0.0, 0.0});
+        const aga::PassSummary s = fly(truth, c).summary;
+        ASSERT_TRUE(p.ok);
+        EXPECT_NEAR(p.bending_rad, s.velocity_bending_rad, 1e-9);
+        EXPECT_NEAR(p.inclination_rad, s.conic_out.inclination_rad, 1e-9);
+        EXPECT_NEAR(p.v_inf_mps, s.conic_out.v_inf_mps, 1e-5);
+        EXPECT_NEAR(p.max_g_load, s.max_g_load, 1e-6 * s.max_g_load);
+    }
+    // Deeper (more lift down) bends more: the corrector's secant assumes this sign.
+    const double b100 = law.predict(0.0, spec.settings.initial_state, 100.0 * deg).bending_rad;
+    const double b120 = law.predict(0.0, spec.settings.initial_state, 120.0 * deg).bending_rad;
+    EXPECT_GT(b120, b100);
+}
+
+// The closed loop without dispersions: the law's last prediction is the exit it flies, and that
+// exit is on the target.
+TEST(PredictorCorrector, HitsTheTargetWithoutDispersionsAndIsReproducible) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 28.0 * deg;
+    pc.target_inclination_rad = 44.0 * deg;
+    g::PredictorCorrectorController a(pc, spec.settings), b(pc, spec.settings);
+    const aga::PassSummary sa = fly(spec.settings, a).summary, sb = fly(spec.settings, b).summary;
+    ASSERT_EQ(sa.exit_reason, aga::ExitReason::exited_atmosphere);
+    EXPECT_NEAR(sa.velocity_bending_rad, pc.target_bending_rad, 0.01 * deg);
+    EXPECT_NEAR(sa.conic_out.inclination_rad, *pc.target_inclination_rad, 0.05 * deg);
+    // The last prediction (made a cycle before the exit) is the exit flown.
+    ASSERT_TRUE(a.last_prediction().ok);
+    EXPECT_NEAR(a.last_prediction().bending_rad, sa.velocity_bending_rad, 1e-6);
+    // Bit-reproducible.
+    EXPECT_EQ(sa.velocity_bending_rad, sb.velocity_bending_rad);
+    EXPECT_EQ(sa.conic_out.inclination_rad, sb.conic_out.inclination_rad);
+    EXPECT_EQ(a.predictions(), b.predictions());
+}
+
+TEST(PredictorCorrector, BadSettingsThrow) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 28.0 * deg;
+    auto bad = [&](auto edit) {
+        g::PredictorCorrectorSettings s = pc;
+        edit(s);
+        EXPECT_THROW(g::PredictorCorrectorController(s, spec.settings), std::invalid_argument);
+    };
+    bad([](auto& s) { s.cycle_s = -1.0; });
+    bad([](auto& s) { s.cycle_s = NAN; });
+    bad([](auto& s) { s.target_bending_rad = NAN; });
+    bad([](auto& s) { s.max_iterations = 0; });
+    bad([](auto& s) { s.density_filter_gain = 1.5; });
+    bad([](auto& s) { s.bank_min_rad = 2.0, s.bank_max_rad = 1.0; });
+}
+
+// Table 9.1's cases flown by both laws. Targets: the reference pass's bending angle and exit
+// inclination (the reference the drag tracker follows). The onboard model of the
+// predictor-corrector is the nominal one throughout (exponential density, nominal coefficients).
+TEST(PredictorCorrector, Table91CasesWithinATenthOfADegreeBesideDragTracking) {
+    const aga::api::SimulateSpec nominal = mars_spec();
+    const aga::api::SimulateSpec no_j2 = mars_spec(false, false);
+    const aga::api::SimulateSpec j2_sun = mars_spec(true, true);
+    struct Case {
+        const char* name;
+        aga::SimulationSettings truth;
+        const aga::api::SimulateSpec* reference;  // the spec the reference pass is flown with
+    };
+    std::vector<Case> cases;
+    cases.push_back({"nominal", nominal.settings, &nominal});
+    Case steep{"steep entry (-0.5 deg)", nominal.settings, &nominal};
+    steep.truth.initial_state = with_flight_path_angle(nominal.settings, -12.0 * deg);
+    cases.push_back(steep);
+    Case shallow{"shallow entry (+0.1 deg)", nominal.settings, &nominal};
+    shallow.truth.initial_state = with_flight_path_angle(nominal.settings, -11.4 * deg);
+    cases.push_back(shallow);
+    Case dens{"perturbed density", nominal.settings, &nominal};
+    dens.truth.atmosphere = std::make_shared<PerturbedAtmosphere>(nominal.settings.atmosphere);
+    cases.push_back(dens);
+    Case cd{"C_D +5 %", nominal.settings, &nominal};
+    cd.truth.vehicle.cd_scale = 1.05;
+    cases.push_back(cd);
+    cases.push_back({"J2 off in the reference; J2 + Sun here", j2_sun.settings, &no_j2});
+
+    std::printf("%-40s %-18s %10s %10s %10s %8s %6s\n", "case", "law", "d_bend", "d_incl", "v_inf+", "cpu_s",
+                "pred");
+    for (const Case& c : cases) {
+        // The reference pass and its targets.
+        const auto& ref_law = std::get<g::DragTrackingLawSettings>(c.reference->control);
+        const auto ref_controller = g::make_controller(*ref_law.reference_control, c.reference->settings);
+        const aga::PassSummary ref = fly(c.reference->settings, *ref_controller).summary;
+        ASSERT_EQ(ref.exit_reason, aga::ExitReason::exited_atmosphere);
+
+        // Drag tracking with the reference recorded on the reference pass.
+        g::DragTrackingLawSettings dt = ref_law;
+        dt.drag_reference = g::resolve_drag_reference(dt, c.reference->settings);
+        const auto tracker = g::make_controller(g::ControlSettings{dt}, c.truth);
+        const Outcome o_dt = fly(c.truth, *tracker);
+
+        g::PredictorCorrectorSettings pc;
+        pc.target_bending_rad = ref.velocity_bending_rad;
+        pc.target_inclination_rad = ref.conic_out.inclination_rad;
+        pc.onboard.atmosphere = nominal.settings.atmosphere;
+        pc.onboard.cl_scale = nominal.settings.vehicle.cl_scale;
+        pc.onboard.cd_scale = nominal.settings.vehicle.cd_scale;
+        g::PredictorCorrectorController law(pc, c.truth);
+        const Outcome o_pc = fly(c.truth, law);
+
+        for (const auto& [name, o, n] : {std::tuple{"drag_tracking", &o_dt, 0},
+                                         std::tuple{"predictor_corrector", &o_pc, law.predictions()}}) {
+            std::printf("%-40s %-18s %10.4f %10.4f %10.2f %8.3f %6d\n", c.name, name,
+                        (o->summary.velocity_bending_rad - ref.velocity_bending_rad) / deg,
+                        (o->summary.conic_out.inclination_rad - ref.conic_out.inclination_rad) / deg,
+                        o->summary.conic_out.v_inf_mps, o->cpu_s, n);
+        }
+        ASSERT_EQ(o_pc.summary.exit_reason, aga::ExitReason::exited_atmosphere) << c.name;
+        EXPECT_LE(std::abs(o_pc.summary.velocity_bending_rad - ref.velocity_bending_rad), 0.1 * deg)
+            << c.name;
+        EXPECT_LE(std::abs(o_pc.summary.conic_out.inclination_rad - ref.conic_out.inclination_rad), 0.1 * deg)
+            << c.name;
+    }
+}
+
+namespace {
+
+json pc_job(const json& control) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json");
+    json j = json::parse(in);
+    j["type"] = "simulate";
+    j["spec"]["initial_state"]["flight_path_angle_deg"] = -11.5;
+    json c = {
+        {"type", "predictor_corrector"}, {"target_bending_deg", 28.25}, {"target_inclination_deg", 44.0}};
+    for (auto it = control.begin(); it != control.end(); ++it) c[it.key()] = it.value();
+    j["spec"]["control"] = c;
+    return j;
+}
+
+std::string field_of(const json& job) {
+    try {
+        aga::api::validate_job(job);
+    } catch (const aga::api::ValidationError& e) {
+        return e.field() + ": " + e.what();
+    }
+    return "(accepted)";
+}
+
+}  // namespace
+
+TEST(PredictorCorrectorSpec, SimulateJobHitsTheTargetsGivenInTheSpec) {
+    const auto r = aga::api::run_job(pc_job(json::object()));
+    const json& s = r.result["summary"];
+    ASSERT_EQ(s["exit_reason"], "exited_atmosphere");
+    EXPECT_NEAR(s["velocity_bending_deg"].get<double>(), 28.25, 0.01);
+    EXPECT_NEAR(s["inclination_out_deg"].get<double>(), 44.0, 0.05);
+    // The normalised spec reads again to the same run.
+    const auto r2 = aga::api::run_job(aga::api::validate_job(pc_job(json::object())));
+    EXPECT_EQ(r2.result["summary"]["velocity_bending_deg"], s["velocity_bending_deg"]);
+}
+
+TEST(PredictorCorrectorSpec, BadSettingsNameTheField) {
+    auto field = [](const json& c) {
+        const std::string f = field_of(pc_job(c));
+        return f.substr(0, f.find(':'));
+    };
+    EXPECT_EQ(field({{"cycle_s", -2.0}}), "spec.control.cycle_s");
+    EXPECT_EQ(field({{"cycle_s", 0.1}}), "spec.control.cycle_s");  // below the guidance interval
+    EXPECT_EQ(field({{"max_iterations", 0}}), "spec.control.max_iterations");
+    EXPECT_EQ(field({{"max_iterations", 2.5}}), "spec.control.max_iterations");
+    EXPECT_EQ(field({{"density_filter_gain", 1.5}}), "spec.control.density_filter_gain");
+    EXPECT_EQ(field({{"inclination_deadband_deg", -0.1}}), "spec.control.inclination_deadband_deg");
+    EXPECT_EQ(field({{"bank_limits_deg", {120, 90}}}), "spec.control.bank_limits_deg");
+    EXPECT_EQ(field({{"initial_sign", 0}}), "spec.control.initial_sign");
+    EXPECT_EQ(field({{"first_reversal_margin_deg", 11}}), "spec.control.first_reversal_margin_deg");
+    EXPECT_EQ(field({{"target_bending_deg", 200}}), "spec.control.target_bending_deg");
+    EXPECT_EQ(field({{"target_inclination_deg", -1}}), "spec.control.target_inclination_deg");
+    EXPECT_EQ(field({{"onboard", {{"density_scale", 0}}}}), "spec.control.onboard.density_scale");
+    EXPECT_EQ(field({{"onboard", {{"gram", 1}}}}), "spec.control.onboard.gram");
+    EXPECT_EQ(field({{"gain", 1}}), "spec.control.gain");
+    // Out of reach from this entry: the least lift down already bends more than 1 deg, and
+    // 90 deg is more than any pass that leaves the atmosphere bends here.
+    const std::string low = field_of(pc_job({{"target_bending_deg", 1.0}}));
+    EXPECT_EQ(low.substr(0, low.find(':')), "spec.control.target_bending_deg");
+    EXPECT_NE(low.find("out of reach"), std::string::npos) << low;
+    const std::string high = field_of(pc_job({{"target_bending_deg", 90.0}, {"bank_limits_deg", {0, 120}}}));
+    EXPECT_EQ(high.substr(0, high.find(':')), "spec.control.target_bending_deg");
+    EXPECT_NE(high.find("out of reach"), std::string::npos) << high;
+    EXPECT_EQ(field_of(pc_job(json::object())), "(accepted)");
+}
+
+// The g-load limit bounds the command: the pass that hits the bending target peaks near 2.7 g;
+// limited to 2.3 g the law flies less lift down and stays under it (trading the bending angle).
+TEST(PredictorCorrectorSpec, TheGLoadLimitBoundsTheCommand) {
+    const json free = aga::api::run_job(pc_job(json::object())).result["summary"];
+    const json limited = aga::api::run_job(pc_job({{"max_g_load", 2.3}})).result["summary"];
+    ASSERT_GT(free["max_g_load"].get<double>(), 2.5);
+    ASSERT_EQ(limited["exit_reason"], "exited_atmosphere");
+    EXPECT_LE(limited["max_g_load"].get<double>(), 2.3 * 1.001);
+    EXPECT_LT(limited["velocity_bending_deg"].get<double>(), free["velocity_bending_deg"].get<double>());
+}
+
+// A Monte Carlo run with the law: every sample on its targets, the same samples for any number
+// of threads (each sample's draws are fixed by the seed, the law is deterministic).
+TEST(PredictorCorrectorSpec, MonteCarloIsReproducibleAndOnTarget) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_predictor_corrector.json");
+    json job = json::parse(in);
+    job["spec"]["samples"] = 6;
+    job["spec"]["threads"] = 1;
+    const json a = aga::api::run_job(job).result;
+    job["spec"]["threads"] = 2;
+    const json b = aga::api::run_job(job).result;
+    ASSERT_EQ(a["samples"].size(), 6u);
+    for (std::size_t i = 0; i < 6; ++i) {
+        EXPECT_EQ(a["samples"][i], b["samples"][i]) << i;
+        EXPECT_NEAR(a["samples"][i]["velocity_bending_deg"].get<double>(), 28.25, 0.01) << i;
+        EXPECT_NEAR(a["samples"][i]["inclination_out_deg"].get<double>(), 44.0, 0.1) << i;
+    }
+}
+
+// Density perturbations correlated in altitude in a Monte Carlo: each sample its own profile
+// (reported by its rms), the same for any number of threads; a grid too fine is a 400 naming it.
+TEST(PredictorCorrectorSpec, MonteCarloWithGaussMarkovDensityPerturbations) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_predictor_corrector.json");
+    json job = json::parse(in);
+    job["spec"]["samples"] = 4;
+    job["spec"]["threads"] = 1;
+    job["spec"]["dispersions"] = {
+        {"density_perturbation", {{"sigma", 0.1}, {"correlation_length_m", 8000.0}}}};
+    const json a = aga::api::run_job(job).result;
+    job["spec"]["threads"] = 2;
+    const json b = aga::api::run_job(job).result;
+    ASSERT_EQ(a["samples"].size(), 4u);
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(a["samples"][i], b["samples"][i]) << i;
+        const double rms = a["samples"][i]["dispersed"]["density_perturbation_rms"].get<double>();
+        EXPECT_GT(rms, 0.0);
+        EXPECT_LT(rms, 0.3);
+        EXPECT_NEAR(a["samples"][i]["velocity_bending_deg"].get<double>(), 28.25, 0.01) << i;
+        EXPECT_NEAR(a["samples"][i]["inclination_out_deg"].get<double>(), 44.0, 0.1) << i;
+    }
+    EXPECT_NE(a["samples"][0]["dispersed"]["density_perturbation_rms"],
+              a["samples"][1]["dispersed"]["density_perturbation_rms"]);
+    job["spec"]["dispersions"]["density_perturbation"]["step_m"] = 0.001;
+    const std::string f = field_of(job);
+    EXPECT_EQ(f.substr(0, f.find(':')), "spec.dispersions.density_perturbation.step_m");
+}
+
+// A cycle whose predictions all fail (here the onboard density is 10^4 times the truth's, so
+// every predicted pass is trapped) keeps the last command: at the start, the initial bank.
+TEST(PredictorCorrector, FailedPredictionsKeepTheLastCommand) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 28.0 * deg;
+    pc.initial_bank_rad = 100.0 * deg;
+    pc.initial_sign = -1;
+    pc.onboard.atmosphere = g::scaled_atmosphere(spec.settings.atmosphere, 1e4);
+    g::PredictorCorrectorController law(pc, spec.settings);
+    aga::GuidanceInput in;
+    in.state = spec.settings.initial_state;
+    const aga::ControlCommand c = law.command(in);
+    EXPECT_EQ(law.failed_cycles(), 1);
+    EXPECT_GT(law.predictions(), 0);
+    EXPECT_EQ(c.bank_rad, -100.0 * deg);
+    EXPECT_FALSE(law.last_prediction().ok);
+}
