@@ -72,8 +72,10 @@ def main():
     if rc != 2 or "no job" not in err:
         failures.append(f"an unknown job: exit {rc}, {err!r}")
     rc, err = aga_task("--db", "postgresql://aga@127.0.0.1:1/none?connect_timeout=2", "--job", sweep_id)
-    log(f"unreachable store: exit {rc}: {err.strip()[:200]}")
-    if rc != 1 or not err.startswith("aga task: "):
+    # stderr: the store's log line of the outage (JSON), then the message for the user.
+    said = [line for line in err.splitlines() if line.startswith("aga task: ")]
+    log(f"unreachable store: exit {rc}: {said}")
+    if rc != 1 or not said or "PostgreSQL" not in said[0]:
         failures.append(f"an unreachable store: exit {rc}, {err!r}")
 
     rc, err = aga_task("--db", db, "--job", sweep_id)
