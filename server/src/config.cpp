@@ -101,13 +101,13 @@ std::string usage() {
   --executor local|slurm        who runs fan-out jobs' tasks (sweep, montecarlo chunks, islands,
                                 corridor): this agad's workers (default), or one Slurm job array
                                 per job whose elements run `aga task` (needs a PostgreSQL --db)
-  --slurm-partition NAME        sbatch --partition of the arrays (default: the cluster's)
-  --slurm-account NAME          sbatch --account
-  --slurm-time T                sbatch --time of each element (Slurm's formats, e.g. 30, 1:00:00)
-  --slurm-mem M                 sbatch --mem of each element (e.g. 2G, 500M)
-  --slurm-cpus-per-task N       sbatch --cpus-per-task
-  --slurm-max-parallel K        elements running at once (--array=0-N%K; default: no limit)
-  --slurm-extra "FLAGS"         more sbatch flags, split at spaces (e.g. "--qos=long --output=/dev/null")
+  --slurm-partition NAME        the arrays' sbatch partition (default: the cluster's)
+  --slurm-account NAME          the arrays' sbatch account
+  --slurm-time T                sbatch time limit of each element (Slurm's formats, e.g. 30, 1:00:00)
+  --slurm-mem M                 sbatch memory of each element (e.g. 2G, 500M)
+  --slurm-cpus-per-task N       sbatch CPUs per task
+  --slurm-max-parallel K        elements running at once (the array's %K; default: no limit)
+  --slurm-extra "FLAGS"         more sbatch options, split at spaces (a QOS, an output file ...)
   --slurm-aga PATH              the aga binary the elements run (default: aga beside agad)
   --help, --version
 )";
