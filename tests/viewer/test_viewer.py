@@ -429,6 +429,18 @@ def scaled_down(name, job):
         spec["samples"] = min(spec.get("samples", 100), 40)
         if isinstance(spec.get("tune"), dict):
             spec["tune"].update({"population": 7, "generations": 1, "cases": 2})
+    if job["type"] == "sweep":  # 8 values an axis, evenly spread, ends kept: the same table's shape
+        for axis in spec.get("axes", []):
+            values = axis.get("values")
+            if isinstance(values, list) and len(values) > 8:
+                axis["values"] = [values[round(k * (len(values) - 1) / 7)] for k in range(8)]
+            if isinstance(axis.get("count"), int):
+                axis["count"] = min(axis["count"], 8)
+    corridor = spec.get("corridor")
+    if job["type"] == "corridor" and isinstance(corridor, dict):
+        if isinstance(corridor.get("v_inf_mps"), list) and len(corridor["v_inf_mps"]) > 3:
+            v = corridor["v_inf_mps"]
+            corridor["v_inf_mps"] = [v[0], v[len(v) // 2], v[-1]]
     return job
 
 
