@@ -2,7 +2,7 @@
 # Regenerates the viewer's screenshots in docs/images/ from a real agad and headless Chromium:
 # the jobs list and the compare, optimize, Monte Carlo, patch and corridor plots
 # (tests/viewer/test_viewer.py), and whole report pages of a patch, a corridor, a Monte Carlo
-# and a launch-window sweep (its --every-example mode). Needs a build (scripts/setup.sh or
+# a launch-window sweep and a tour (its --every-example mode). Needs a build (scripts/setup.sh or
 # cmake) in BUILD (default ./build).
 #
 #   scripts/screenshots.sh [BUILD]

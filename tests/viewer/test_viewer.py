@@ -508,6 +508,20 @@ def every_example(args):
                         for t in p.get("titles", []):
                             if not UNIT.search(t):
                                 bad.append(f"plot {pid}: the axis '{t}' has no unit")
+                    if result.get("legs"):
+                        # The tour's plots: each leg drawn as a two-body arc whose Kepler timing,
+                        # computed in the page, ends at the leg's arrival epoch (the C++ Lambert
+                        # solve and the page's conic agree).
+                        for pid in ("tour_ecliptic", "tour_distance"):
+                            if pid not in plots:
+                                bad.append(f"no {pid} plot")
+                        arcs = driver.execute_script("return window.aga.tourArcs") or []
+                        if len(arcs) != len(result["legs"]):
+                            bad.append(f"{len(arcs)} arcs drawn for {len(result['legs'])} legs")
+                        for i, (arc, leg) in enumerate(zip(arcs, result["legs"])):
+                            if abs(arc["t1"] - leg["arrival_tdb_s"]) > 1.0 or abs(arc["t0"] - leg["departure_tdb_s"]) > 1e-6:
+                                bad.append(f"leg {i + 1}'s arc spans {arc['t0']}..{arc['t1']} s, the leg "
+                                           f"{leg['departure_tdb_s']}..{leg['arrival_tdb_s']} s")
                     widths = driver.execute_script(
                         "return [document.documentElement.scrollWidth, document.documentElement.clientWidth]")
                     if widths[0] > widths[1]:
@@ -532,7 +546,7 @@ def every_example(args):
 # The pages docs/images/ shows as whole reports (scripts/screenshots.sh).
 SCREENSHOTS = {"patch_rosetta_mars": "viewer-patch-report.png", "corridor_rosetta_mars": "viewer-corridor-scan.png",
                "montecarlo_mars_drag_tracking": "viewer-montecarlo-report.png",
-               "sweep_window_earth_mars": "viewer-sweep-report.png"}
+               "sweep_window_earth_mars": "viewer-sweep-report.png", "tour_cassini1": "viewer-tour-report.png"}
 
 
 def main():

@@ -427,6 +427,16 @@ function renderSummary(job, result) {
   for (const [k, v] of objects) if (!statNames.has(k)) panel.append(section(k, v, k));
   for (const [k, v] of records) panel.append(el("section", { class: "sub", id: "section-" + k },
                                                 el("h3", { text: AgaQuantities.title(k) }), recordsTable(v, k, 1)));
+  // A tour's legs (the V∞ vectors as magnitudes; the vectors are in the result document) and flybys.
+  if (job.type === "tour" && isRecords(result.legs)) {
+    const legs = result.legs.map(l => ({ from: l.from, to: l.to, departure: l.departure, arrival: l.arrival,
+                                         time_of_flight_days: l.time_of_flight_days,
+                                         departure_v_inf_mps: Array.isArray(l.v_inf_departure_mps) ? vnorm(l.v_inf_departure_mps) : null,
+                                         arrival_v_inf_mps: Array.isArray(l.v_inf_arrival_mps) ? vnorm(l.v_inf_arrival_mps) : null }));
+    panel.append(el("section", { class: "sub", id: "section-legs" }, el("h3", { text: "Legs" }), recordsTable(legs, "legs", 1)));
+    if (isRecords(result.flybys))
+      panel.append(el("section", { class: "sub", id: "section-flybys" }, el("h3", { text: "Flybys" }), recordsTable(result.flybys, "flybys", 1)));
+  }
   // A sweep's or a corridor's table: its rows, folded (the CSV is at /v1/jobs/{id}/table).
   if (isTableDoc(result.table))
     panel.append(el("section", { class: "sub", id: "section-table" }, el("h3", { text: "Table" }), tableDoc(result.table, "table")));
@@ -442,8 +452,8 @@ function column(table, name, scale = 1) {
   return i < 0 ? null : table.rows.map(r => (r[i] === null ? null : r[i] * scale));
 }
 
-async function addCard(grid, id, title, traces, layout, base) {
-  const card = await AgaPlots.card(grid, id, title, traces, layout, base);
+async function addCard(grid, id, title, traces, layout, base, wide = false) {
+  const card = await AgaPlots.card(grid, id, title, traces, layout, base, wide);
   window.aga.plots[id] = AgaPlots.describe(card.querySelector(".plot"));
   return card;
 }
@@ -461,6 +471,7 @@ async function renderResult(job, result) {
   if (Array.isArray(result.samples) && result.samples.length) await monteCarloPlots(result, grid, base);
   const helio = result.summary && result.summary.heliocentric;
   if (job.type === "patch" && helio && helio.before && helio.after_aga) await heliocentricPlot(result.summary, grid, base);
+  if (job.type === "tour" && Array.isArray(result.legs) && result.legs.length) await tourPlots(result, grid, base);
   if (job.type === "corridor" && result.summary && Array.isArray(result.summary.corridors)) await corridorPlot(result.summary.corridors, grid, base);
   const scan = job.type === "corridor" && !Array.isArray((result.summary || {}).corridors) ? result.table : null;
   if (scan && Array.isArray(scan.rows)) await corridorScanPlot(result, scan, grid, base);
@@ -530,6 +541,114 @@ async function heliocentricPlot(summary, grid, base) {
   await addCard(grid, "heliocentric", "Heliocentric orbits before and after (ecliptic J2000, two-body)", traces,
                 { xaxis: { title: { text: "x [AU]" } }, yaxis: { title: { text: "y [AU]" }, scaleanchor: "x", scaleratio: 1 },
                   legend: { orientation: "h", y: -0.28 }, margin: { l: 64, r: 16, t: 10, b: 96 } }, base);
+}
+
+// ---------------------------------------------------------------- tour: the legs in the ecliptic
+
+const J2000_UTC_MS = Date.UTC(2000, 0, 1, 12);  // J2000 = 2000-01-01T12:00 TDB; drawn as if UTC (69 s off)
+
+// A two-body arc about the Sun from (r1, v1) at t1 to the position r2 reached on it, sampled in
+// true anomaly (prograde, less than one revolution: the tour's Lambert arcs), with each sample's
+// time from Kepler's equation (no iteration: ν gives E or F, and E or F the mean anomaly).
+function arcSamples(r1, v1, t1, r2, n = 181) {
+  const h = vcross(r1, v1), hn = vnorm(h);
+  const ev = vsub(vscale(vcross(v1, h), 1 / MU_SUN), vscale(r1, 1 / vnorm(r1)));
+  const e = vnorm(ev), p = hn * hn / MU_SUN;
+  const P = e > 1e-9 ? vscale(ev, 1 / e) : vscale(r1, 1 / vnorm(r1));
+  const Q = vcross(vscale(h, 1 / hn), P);
+  const nuOf = r => Math.atan2(vdot(r, Q), vdot(r, P));
+  const nu1 = nuOf(r1);
+  let nu2 = nuOf(r2);
+  while (nu2 <= nu1) nu2 += 2 * Math.PI;
+  const a = p / (1 - e * e), meanMotion = Math.sqrt(MU_SUN / Math.pow(Math.abs(a), 3));
+  const out = { x: [], y: [], r: [], t: [] };
+  let prevE = null, offset = 0, M1 = null;
+  for (let k = 0; k < n; k++) {
+    const nu = nu1 + (nu2 - nu1) * k / (n - 1);
+    const rr = p / (1 + e * Math.cos(nu));
+    const q = [0, 1, 2].map(j => rr * (Math.cos(nu) * P[j] + Math.sin(nu) * Q[j]));
+    let M;
+    if (e < 1) {
+      // E grows with ν; 2 atan2(.., ..) is continuous on (−2π, 2π) and jumps by −4π where ν
+      // passes 2π (a near-full revolution from ν₁ > 0), so unwrap it there.
+      const E = 2 * Math.atan2(Math.sqrt(1 - e) * Math.sin(nu / 2), Math.sqrt(1 + e) * Math.cos(nu / 2));
+      if (prevE !== null && E < prevE - Math.PI) offset += 4 * Math.PI;
+      prevE = E;
+      M = E + offset - e * Math.sin(E);
+    } else {
+      const F = 2 * Math.atanh(Math.sqrt((e - 1) / (e + 1)) * Math.tan(nu / 2));
+      M = e * Math.sinh(F) - F;
+    }
+    if (M1 === null) M1 = M;
+    out.x.push(q[0] / AU_M); out.y.push(q[1] / AU_M); out.r.push(rr / AU_M);
+    out.t.push(t1 + (M - M1) / meanMotion);
+  }
+  return out;
+}
+
+const tdbDate = s => new Date(J2000_UTC_MS + s * 1000).toISOString().replace("Z", "");
+
+async function tourPlots(result, grid, base) {
+  const legs = result.legs.filter(l => Array.isArray(l.departure_position_m) && Array.isArray(l.departure_velocity_mps));
+  if (legs.length !== result.legs.length) return;
+  const flybys = result.flybys || [];
+  const traces = [], seen = new Set();
+  // Each body's orbit once, the osculating conic at its first encounter (two-body about the Sun).
+  const bodyState = [];
+  legs.forEach((l, i) => {
+    bodyState.push([l.from, l.departure_position_m, vsub(l.departure_velocity_mps, l.v_inf_departure_mps)]);
+    if (i === legs.length - 1) bodyState.push([l.to, l.arrival_position_m, vsub(l.arrival_velocity_mps, l.v_inf_arrival_mps)]);
+  });
+  for (const [name, r, v] of bodyState) {
+    if (seen.has(name)) continue;
+    seen.add(name);
+    traces.push(Object.assign({ type: "scatter", mode: "lines", name: name + " orbit", line: { color: "#ced4da", width: 1 },
+                                hoverinfo: "name" }, conicPoints(r, v, 60 * AU_M)));
+  }
+  const arcs = legs.map(l => arcSamples(l.departure_position_m, l.departure_velocity_mps, l.departure_tdb_s, l.arrival_position_m));
+  const colors = ["#1f6feb", "#2f9e44", "#ae3ec9", "#e8590c", "#0c8599", "#c2255c", "#5c940d", "#364fc7"];
+  arcs.forEach((a, i) => traces.push({ type: "scatter", mode: "lines", name: `leg ${i + 1}: ${legs[i].from}–${legs[i].to}`,
+                                       x: a.x, y: a.y, line: { color: colors[i % colors.length], width: 2 } }));
+  traces.push({ type: "scatter", mode: "markers", name: "Sun", x: [0], y: [0], marker: { color: "#f59f00", size: 12 } });
+  // Encounters: the launch, each flyby (GA or AGA) and the arrival, labelled with the body.
+  const points = [[legs[0].departure_position_m, "launch: " + legs[0].from, "end"]];
+  flybys.forEach((f, k) => legs[k] && points.push([legs[k].arrival_position_m, f.body, f.model === "aga" ? "aga" : "ga"]));
+  points.push([legs[legs.length - 1].arrival_position_m, "arrival: " + legs[legs.length - 1].to, "end"]);
+  const markers = (inner) => [["launch and arrival", "end", "square", "#1d2330"], ["GA flyby (powered or not)", "ga", "circle", AgaPlots.palette.ga],
+                              ["AGA flyby", "aga", "diamond", AgaPlots.palette.aga]]
+    .map(([name, kind, symbol, color]) => {
+      const pts = points.filter(q => q[2] === kind);
+      // Labels only where they can be read: the full view's outer encounters, the inner view's all.
+      const label = q => (inner || vnorm(q[0]) > 2.5 * AU_M ? q[1] : "");
+      return { type: "scatter", mode: "markers+text", name, x: pts.map(q => q[0][0] / AU_M), y: pts.map(q => q[0][1] / AU_M),
+               text: pts.map(label), hovertext: pts.map(q => q[1]), textposition: "top center", marker: { symbol, size: 10, color } };
+    }).filter(t => t.x.length);
+  const eclipticLayout = extra => Object.assign({
+    xaxis: { title: { text: "x, ecliptic J2000 [AU]" } },
+    yaxis: { title: { text: "y, ecliptic J2000 [AU]" }, scaleanchor: "x", scaleratio: 1 },
+    legend: { orientation: "v", x: 1.02, xanchor: "left", y: 1, yanchor: "top" }, margin: { l: 64, r: 16, t: 40, b: 56 } }, extra);
+  await addCard(grid, "tour_ecliptic", "The tour in the ecliptic (J2000, two-body legs)",
+                traces.concat(markers(false)), eclipticLayout({}), base, true);
+  // The inner solar system, where the launch and the inner flybys crowd together at full scale.
+  const innerR = Math.max(...points.map(q => vnorm(q[0])).filter(r => r < 2.5 * AU_M), 0) / AU_M;
+  if (innerR > 0 && points.some(q => vnorm(q[0]) >= 2.5 * AU_M)) {
+    const span = 1.25 * innerR;
+    await addCard(grid, "tour_inner", "The inner legs (ecliptic J2000)", traces.concat(markers(true)),
+                  eclipticLayout({ xaxis: { title: { text: "x, ecliptic J2000 [AU]" }, range: [-span, span] },
+                                   yaxis: { title: { text: "y, ecliptic J2000 [AU]" }, range: [-span, span], scaleanchor: "x", scaleratio: 1 },
+                                   showlegend: false }), base);
+  }
+  // Distance from the Sun against the date, the flybys marked: the tour's profile at a glance.
+  const rt = arcs.map((a, i) => ({ type: "scatter", mode: "lines", name: `leg ${i + 1}`, x: a.t.map(tdbDate), y: a.r,
+                                    line: { color: colors[i % colors.length] } }));
+  const encounters = legs.map(l => [l.arrival_tdb_s, vnorm(l.arrival_position_m) / AU_M, l.to]);
+  encounters.unshift([legs[0].departure_tdb_s, vnorm(legs[0].departure_position_m) / AU_M, legs[0].from]);
+  rt.push({ type: "scatter", mode: "markers+text", name: "encounters", x: encounters.map(e => tdbDate(e[0])),
+            y: encounters.map(e => e[1]), text: encounters.map(e => e[2]), textposition: "top center",
+            marker: { color: "#1d2330", size: 8 } });
+  await addCard(grid, "tour_distance", "Distance from the Sun", rt,
+                { xaxis: { title: { text: "date [TDB]" }, type: "date" }, yaxis: { title: { text: "distance from the Sun [AU]" } } }, base);
+  window.aga.tourArcs = arcs.map(a => ({ points: a.x.length, t0: a.t[0], t1: a.t[a.t.length - 1] }));
 }
 
 // ---------------------------------------------------------------- corridor: the entry corridor

@@ -53,9 +53,10 @@ const AgaPlots = (() => {
   }
 
   // Adds a card to `container`; returns the plot's div once drawn.
-  async function card(container, id, title, traces, layout, fileBase) {
+  // `wide`: the card spans the grid's row (a map that needs the room).
+  async function card(container, id, title, traces, layout, fileBase, wide = false) {
     const div = document.createElement("div");
-    div.className = "plot-card"; div.id = "card-" + id;
+    div.className = wide ? "plot-card wide" : "plot-card"; div.id = "card-" + id;
     const h = document.createElement("h3"); h.textContent = title;
     const plot = document.createElement("div"); plot.className = "plot"; plot.id = "plot-" + id;
     const bar = document.createElement("div"); bar.className = "downloads";

@@ -320,7 +320,15 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
                         {"arrival_tdb_s", l.arrival_tdb_s},
                         {"time_of_flight_days", (l.arrival_tdb_s - l.departure_tdb_s) / day_s},
                         {"v_inf_departure_mps", vec_json(l.v_inf_departure_mps)},
-                        {"v_inf_arrival_mps", vec_json(l.v_inf_arrival_mps)}});
+                        {"v_inf_arrival_mps", vec_json(l.v_inf_arrival_mps)},
+                        // The arc's ends, so that a reader (the viewer's ecliptic plot) can draw
+                        // the leg and the bodies' orbits without an ephemeris of its own: the
+                        // bodies' positions, and the spacecraft's heliocentric velocities (a body's
+                        // velocity is the spacecraft's less the V∞).
+                        {"departure_position_m", vec_json(p.state(i, l.departure_tdb_s).head<3>())},
+                        {"arrival_position_m", vec_json(p.state(i + 1, l.arrival_tdb_s).head<3>())},
+                        {"departure_velocity_mps", vec_json(l.departure_velocity_mps)},
+                        {"arrival_velocity_mps", vec_json(l.arrival_velocity_mps)}});
     }
     bool feasible = ev.valid && ev.constraint_violation == 0.0;
     for (std::size_t k = 0; k < ev.flybys.size(); ++k) {
