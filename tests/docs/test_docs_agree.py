@@ -10,7 +10,9 @@
   type of a fan-out), each with a description, and README.md's job table has the same rows.
 - The key tables of docs/api.md's `initial_state`, `vehicle`, `heating` and `integrator` sections
   list exactly the keys of those objects in `aga schema simulate` (generated from the readers),
-  and a range written as an interval ([a, b], (a, b], > a, ≥ a) is the schema's.
+  and a range written as an interval ([a, b], (a, b], > a, ≥ a) is the schema's; so do the key
+  tables of the job types' own sections (`## `optimize``, `montecarlo`, `patch`, `tour`, ...)
+  against `aga schema TYPE`, less the simulate keys a type builds on.
 
 A flag or key added to a reader without documentation, or documented without existing, fails here.
 """
@@ -166,6 +168,43 @@ def main():
         check(documented == set(properties),
               f"docs/api.md's {name} table: undocumented {sorted(set(properties) - documented)}, "
               f"not in the reader {sorted(documented - set(properties))}")
+
+    # The job types' own keys: each `## `TYPE`` section's key table against `aga schema TYPE`.
+    # A spec built on simulate's (montecarlo, optimize, patch) documents only what it adds; a key
+    # the table names must exist (a reader branch no schema seed reaches is missing from the
+    # schema, which then refuses a valid spec), and every key the schema has must be in the table
+    # or be simulate's; a range cell that starts with an interval is the schema's.
+    simulate_keys = set(schema)
+    for typ in sorted(listed):
+        heading = next((line for line in api.splitlines() if line.startswith(f"## `{typ}`")), None)
+        if heading is None:
+            continue
+        text = section(api, heading)
+        table = re.search(r"^\| key \|.*\n\|[- |]+\n((?:\|.*\n)+)", text, re.M)
+        if table is None:
+            continue
+        got = run(args.aga, "schema", typ)
+        check(got.returncode == 0, f"aga schema {typ} exited {got.returncode}")
+        if got.returncode != 0:
+            continue
+        properties = json.loads(got.stdout)["properties"]["spec"]["properties"]
+        base = simulate_keys if "`simulate`" in text[:table.start()] else set()
+        documented = set()
+        for row in table.group(1).splitlines():
+            cells = [c.strip() for c in row.strip().strip("|").split("|")]
+            keys = re.findall(r"`([a-z0-9_]+)`", cells[0])
+            documented.update(keys)
+            expected = interval(re.sub(r"^whole, ", "", cells[-1]))
+            for key in keys:
+                if expected is None or key not in properties:
+                    continue
+                bounds = {b: properties[key][b] for b in BOUNDS if b in properties[key]}
+                check(bounds == expected, f"docs/api.md {typ}.{key}: {cells[-1].split(';')[0]!r} is {expected}, "
+                                          f"the reader's range {bounds}")
+        check(documented <= set(properties),
+              f"docs/api.md's {typ} table documents keys `aga schema {typ}` lacks: {sorted(documented - set(properties))}")
+        check(set(properties) - documented - base == set(),
+              f"docs/api.md's {typ} table lacks {sorted(set(properties) - documented - base)}")
 
     print(f"{len(failures)} failed" if failures else "the documentation agrees with agad and aga")
     return 1 if failures else 0

@@ -124,8 +124,8 @@ void read_constraints(const Reader& r, planning::PlannerSettings& p, json& n, co
 
 // MOEA/D's settings (Section 5.4.2) and the islands' seeds.
 void read_search(const Reader& r, planning::PlannerSettings& p, json& n) {
-    p.nodes = r.whole("nodes", 10.0, Range::closed(0.0, 100.0));
-    if (p.nodes < 2) r.fail("nodes", "'spec.nodes' needs at least 2 nodes, got " + std::to_string(p.nodes));
+    // At least 2 nodes (a profile needs two ends), in the range itself so that the schema says so.
+    p.nodes = r.whole("nodes", 10.0, Range::closed(2.0, 100.0));
     p.population = r.whole("population", 100, Range::closed(4, 100000));
     p.generations = r.whole("generations", 300, Range::closed(0, 1000000));
     p.neighbourhood =
