@@ -169,6 +169,14 @@ def main():
               f"docs/api.md's {name} table: undocumented {sorted(set(properties) - documented)}, "
               f"not in the reader {sorted(documented - set(properties))}")
 
+    # The control laws: every key of the control object (the union over the laws) is named in the
+    # Controls table or the paragraphs after it (`reversal`, `angle_of_attack_deg`); the echo of
+    # the resolved angle of attack is written by the reader, not given.
+    controls = section(api, "### Controls")
+    named = set(re.findall(r"`\"?([a-z0-9_]+)\"?`", controls)) | set(re.findall(r'"([a-z0-9_]+)"', controls))
+    control_keys = set(schema["control"]["properties"]) - {"angle_of_attack_resolved_deg"}
+    check(control_keys <= named, f"docs/api.md's Controls do not name the control keys {sorted(control_keys - named)}")
+
     # The job types' own keys: each `## `TYPE`` section's key table against `aga schema TYPE`.
     # A spec built on simulate's (montecarlo, optimize, patch) documents only what it adds; a key
     # the table names must exist (a reader branch no schema seed reaches is missing from the
