@@ -9,9 +9,9 @@
 """
 from .client import (DEFAULT_URL, AgaError, AgaWarning, Client, Conflict, InvalidJob, NotFound, StoreUnavailable,
                      Table, Unauthorized, describe_progress, format_summary)
-from .plots import plot_passes, plot_table
+from .plots import kepler_propagate, plot_passes, plot_table, plot_tour
 
 __all__ = ["AgaError", "AgaWarning", "Client", "Conflict", "DEFAULT_URL", "InvalidJob", "NotFound", "StoreUnavailable", "Table",
            "Unauthorized",
-           "describe_progress", "format_summary", "plot_passes", "plot_table"]
+           "describe_progress", "format_summary", "kepler_propagate", "plot_passes", "plot_table", "plot_tour"]
 __version__ = "0.1.0"

@@ -465,6 +465,38 @@ class Client:
         """The full result document of case k of a sweep."""
         return self._json("GET", "/v1/jobs/%s/cases/%d/result" % (_quote(job_id), int(k)))
 
+    def tour_legs(self, job_id_or_result):
+        """The legs of a tour job as a Table: from, to, departure, arrival (ISO, TDB),
+        departure_tdb_s, arrival_tdb_s, time_of_flight_days, |V∞| at both ends (m/s), and the
+        vectors and end states as they are in the result (ecliptic J2000, docs/api.md "tour")."""
+        legs = self._tour_part(job_id_or_result, "legs")
+        columns = ["from", "to", "departure", "arrival", "departure_tdb_s", "arrival_tdb_s", "time_of_flight_days",
+                   "v_inf_departure_norm_mps", "v_inf_arrival_norm_mps", "v_inf_departure_mps", "v_inf_arrival_mps",
+                   "departure_position_m", "arrival_position_m", "departure_velocity_mps", "arrival_velocity_mps"]
+        rows = []
+        for leg in legs:
+            row = dict(leg)
+            for end in ("departure", "arrival"):
+                v = leg.get("v_inf_%s_mps" % end)
+                row["v_inf_%s_norm_mps" % end] = math.sqrt(sum(x * x for x in v)) if isinstance(v, list) else None
+            rows.append([row.get(c) for c in columns])
+        return Table(columns, rows)
+
+    def tour_flybys(self, job_id_or_result):
+        """The flybys of a tour job as a Table, one row per intermediate body (body, model, dv_mps,
+        periapsis_radius_km, turn_deg, ...; the columns are the union of the flybys' keys)."""
+        flybys = self._tour_part(job_id_or_result, "flybys")
+        columns = []
+        for f in flybys:
+            columns += [k for k in f if k not in columns]
+        return Table(columns, [[f.get(c) for c in columns] for f in flybys])
+
+    def _tour_part(self, job_id_or_result, key):
+        result = job_id_or_result if isinstance(job_id_or_result, dict) else self.result(job_id_or_result)
+        if not isinstance(result.get(key), list):
+            raise ValueError("not a tour result: it has no '%s' list" % key)
+        return result[key]
+
 
 class Table:
     """A result table: `columns`, `rows` (lists); iterating gives one dict per row."""
@@ -535,6 +567,7 @@ def describe_progress(detail):
     count("evals", "evaluations", "evaluations_total")
     count("samples", "samples_done", "samples")
     count("cases", "cases_done", "cases")
+    count("step", "step", "steps")
     if isinstance(detail.get("eta_s"), (int, float)):
         parts.append("ETA %d s" % round(detail["eta_s"]))
     return "  ".join(parts)
