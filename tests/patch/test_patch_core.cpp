@@ -114,6 +114,43 @@ TEST(Kepler, CircularQuarterPeriodAndHyperbolaRoundTrip) {
     EXPECT_NEAR(conic_from_state(h1, mu_mars).energy_j_kg, conic_from_state(h0, mu_mars).energy_j_kg, 1e-6);
 }
 
+// The state on an ellipse of (a, e) at mean anomaly M, in its perifocal frame: Kepler's equation
+// M = E - e sin E solved by bisection (M - E + e sin E decreases in E; no shared code with the
+// universal-variable propagator).
+State ellipse_state(double a, double e, double M, double mu) {
+    double lo = M - 1.0, hi = M + 1.0;  // |E - M| <= e < 1
+    for (int i = 0; i < 200; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        (mid - e * std::sin(mid) < M ? lo : hi) = mid;
+    }
+    const double E = 0.5 * (lo + hi), b = a * std::sqrt(1 - e * e);
+    const double n = std::sqrt(mu / (a * a * a)), edot = n / (1 - e * std::cos(E));
+    return make_state(Vec3(a * (std::cos(E) - e), b * std::sin(E), 0.0),
+                      Vec3(-a * std::sin(E) * edot, b * std::cos(E) * edot, 0.0));
+}
+
+TEST(Kepler, EccentricEllipsesOverMostOfAPeriodAgreeWithKeplersEquation) {
+    // A heliocentric Jupiter-Saturn tour leg (a = 5.56 AU, e = 0.9944, from M = -0.556 over 0.21 of
+    // its period) sent plain Newton on the universal anomaly to 1e14 (a root near 1e6), as does
+    // e = 0.99 from M = 0.75 over 0.61 periods; the bracketed iteration converges for every start
+    // and span here, forward and back.
+    const double au = 1.495978707e11;  // IAU 2012 Resolution B2
+    for (const double e : {0.1, 0.5, 0.9, 0.97, 0.99, 0.9944}) {
+        const double a = 5.56 * au, period = 2 * constants::pi * std::sqrt(a * a * a / mu_sun);
+        for (const double m0 : {-3.0, -1.0, -0.5559, 0.0, 0.5, 0.75, 2.5}) {
+            const State s0 = ellipse_state(a, e, m0, mu_sun);
+            for (const double frac : {0.05, 0.2105, 0.35, 0.61, 0.93, 1.4, 1.75, -0.21, -0.61, -0.93}) {
+                const double dt = frac * period;
+                const State got = propagate_kepler(s0, mu_sun, dt);
+                const State want = ellipse_state(a, e, m0 + 2 * constants::pi * frac, mu_sun);
+                EXPECT_LT((got.head<3>() - want.head<3>()).norm(), 1e-7 * a)
+                    << "e " << e << " M0 " << m0 << " frac " << frac;
+                EXPECT_LT((got.tail<3>() - want.tail<3>()).norm(), 1e-7 * want.tail<3>().norm());
+            }
+        }
+    }
+}
+
 TEST(Frames, EclipticPoleInJ2000) {
     // The ecliptic pole in J2000 components is (0, -sin eps, cos eps) with eps = 84381.448".
     const Vec3 pole = ecliptic_from_j2000().transpose() * Vec3::UnitZ();

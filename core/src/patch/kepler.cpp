@@ -2,6 +2,7 @@
 // ecliptic, classical elements and universal-variable propagation.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "aga/computation_error.hpp"
@@ -90,19 +91,40 @@ State propagate_kepler(const State& s, double mu, double dt) {
     }
     double c = 0.5, st = 1.0 / 6.0, rn = rn0;
     bool converged = false;
+    // F(chi) = sqrt(mu) t(chi) - sqrt(mu) dt increases with chi (dF/dchi = r > 0), so every point
+    // evaluated narrows a bracket of the root: F(0) = -sqrt(mu) dt. Newton alone can be thrown
+    // far off where r changes fast along the arc (an eccentric ellipse over much of its period:
+    // an iterate of 1e14 from a root of 1e6); a Newton step that leaves the bracket is replaced
+    // by its midpoint, so the iteration always converges and is unchanged where Newton stays in.
+    double lo = dt > 0 ? 0.0 : -std::numeric_limits<double>::infinity();
+    double hi = dt > 0 ? std::numeric_limits<double>::infinity() : 0.0;
     for (int it = 0; it < 200; ++it) {
         const double z = alpha * chi * chi;
         stumpff(z, c, st);
         const double chi2 = chi * chi;
         rn = chi2 * c + rv * chi * (1.0 - z * st) + rn0 * (1.0 - z * c);
         const double f = rv * chi2 * c + (1.0 - alpha * rn0) * chi2 * chi * st + rn0 * chi - sqmu * dt;
-        const double step = f / rn;  // dF/dchi = r > 0: Newton is safe on this monotonic function
-        chi -= step;
-        // Converged when the step is at rounding level of chi or the residual at that of sqrt(mu) dt.
-        if (std::abs(step) <= 1e-12 * std::max(1.0, std::abs(chi)) ||
+        const double step = f / rn;
+        const double next = chi - step;
+        // Converged when the step is at rounding level of chi or the residual at that of sqrt(mu) dt
+        // (tested before the bracket, so that a converging Newton sequence is left as it is).
+        if (std::abs(step) <= 1e-12 * std::max(1.0, std::abs(next)) ||
             std::abs(f) <= 1e-14 * sqmu * std::abs(dt)) {
+            chi = next;
             converged = true;
             break;
+        }
+        (f < 0.0 ? lo : hi) = chi;
+        if ((next <= lo || next >= hi) && std::isfinite(lo) && std::isfinite(hi)) {
+            const double mid = 0.5 * (lo + hi);
+            if (std::abs(hi - lo) <= 1e-12 * std::max(1.0, std::abs(mid))) {
+                chi = mid;
+                converged = true;
+                break;
+            }
+            chi = mid;
+        } else {
+            chi = next;
         }
     }
     if (!converged) throw ComputationError("propagate_kepler: universal-variable iteration did not converge");
