@@ -220,13 +220,13 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
     }
     json job;
     if (!read_job(job_path, job)) return 2;
-    // --oem: a patch job's passes in J2000 axes as a CCSDS OEM (spec.outputs.oem turned on for
-    // this run; result.outputs.oem as written there). Other types have no J2000 states.
+    // --oem: a patch job's passes or a tour's legs in J2000 axes as a CCSDS OEM (spec.outputs.oem
+    // turned on for this run; result.outputs.oem as written there). Other types have no such states.
     bool oem_in_result = false;
     if (!oem_path.empty()) {
-        if (!job.is_object() || job.value("type", "") != "patch" || !job.contains("spec") ||
-            !job["spec"].is_object()) {
-            std::cerr << "aga run: --oem: only 'patch' jobs have the J2000 states an OEM holds\n";
+        const std::string type = job.is_object() ? job.value("type", "") : "";
+        if ((type != "patch" && type != "tour") || !job.contains("spec") || !job["spec"].is_object()) {
+            std::cerr << "aga run: --oem: only 'patch' and 'tour' jobs have the J2000 states an OEM holds\n";
             return 2;
         }
         json& outputs = job["spec"]["outputs"];
@@ -264,6 +264,7 @@ int cmd_run(const std::vector<std::string>& args, const aga::ephemeris::Ephemeri
             }
             if (!oem_in_result) {
                 out.result["outputs"].erase("oem");
+                out.result["outputs"].erase("oem_states");
                 if (out.result["outputs"].empty()) out.result.erase("outputs");
                 out.result["spec"]["outputs"]["oem"] = false;
             }

@@ -18,6 +18,7 @@
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/time_scales.hpp"
 #include "aga/patch/patch.hpp"
+#include "tour_outputs.hpp"
 
 namespace aga::api {
 
@@ -40,6 +41,7 @@ struct TourSpec {
     std::vector<TourBodySpec> bodies;
     tour::TourProblem problem;  // everything but `state`, which the run sets from the ephemeris
     tour::SearchSettings search;
+    TourOutputs outputs;
     json normalized;
 };
 
@@ -250,7 +252,7 @@ void read_search(const Reader& r, TourSpec& t, json& n) {
 TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
     const Reader r(spec, "spec", ctx);
     r.allow_only({"ephemeris", "sequence", "launch_window", "time_of_flight_days", "max_duration_days",
-                  "launch", "arrival", "search"});
+                  "launch", "arrival", "search", "outputs"});
     TourSpec t;
     json n = json::object();
     t.ephemeris =
@@ -264,6 +266,7 @@ TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
     read_times(r, t, n);
     read_ends(r, t, n);
     read_search(r, t, n);
+    t.outputs = read_tour_outputs(r, t.problem, ctx.limits.max_trajectory_points, n);
     t.problem.mu_sun = builtin_body("Sun")->mu_m3_s2;
     t.normalized = n;
     return t;
@@ -400,6 +403,7 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
           {"wall_s", wall_s}}},
         {"warnings", warnings_json(w)},
         {"spec", t.normalized}};
+    if (t.outputs.oem) out.result["outputs"] = tour_outputs_json(t.outputs, p, ev);
     if (t.search.objectives == tour::Objectives::total_dv_and_time) {
         out.result["front"] = front;
         out.result["headline"].push_back(headline_item("front_size", "tours on the front", front.size()));
