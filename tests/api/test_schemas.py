@@ -77,7 +77,6 @@ BAD = [
     (TOUR, "/spec/arrival/type", "land", "spec.arrival.type"),
     (TOUR, "/spec/arrival/eccentricity", 1.0, "spec.arrival.eccentricity"),
     (TOUR, "/spec/launch/v_inf_free_mps", -1, "spec.launch.v_inf_free_mps"),
-    (TOUR, "/spec/launch_window", REMOVE, "spec.launch_window"),
 ]
 # Checks only the reader makes (by hand, or across fields): the schema accepts these.
 READER_ONLY = [
@@ -97,6 +96,8 @@ READER_ONLY = [
      "an inverted window is checked across fields"),
     (TOUR, "/spec/time_of_flight_days", [[30, 400]], "spec.time_of_flight_days",
      "one bound per leg depends on the sequence"),
+    (TOUR, "/spec/launch_window", REMOVE, "spec.launch_window",
+     "required unless `dates` fixes the encounters: a requirement that depends on another key"),
 ]
 
 
@@ -120,10 +121,13 @@ def patched(base, pointer, value):
 
 
 class Agad:
-    def __init__(self, binary, workdir):
+    def __init__(self, binary, workdir, kernels=None):
         self.log = open(os.path.join(workdir, "agad.log"), "w+")
+        # With the DE405 kernel the golden suite runs the examples with, so that an example on
+        # `"ephemeris": "kernels"` is accepted as it is there.
         self.proc = subprocess.Popen([binary, "--listen", "127.0.0.1:0", "--db", os.path.join(workdir, "a.db"),
-                                      "--workers", "1"], stderr=self.log, stdout=self.log)
+                                      "--workers", "1"] + (["--kernels", kernels] if kernels else []),
+                                     stderr=self.log, stdout=self.log)
         port = None
         for _ in range(400):
             self.log.seek(0)
@@ -209,7 +213,8 @@ def main():
     check(len(names) == len(set(names)), f"duplicate operationIds: {sorted(n for n in names if names.count(n) > 1)}")
     for op in ("listSchemas", "getSchema"):
         check(op in names, f"api/openapi.yaml has no {op}")
-    with tempfile.TemporaryDirectory() as work, Agad(args.agad, work) as agad:
+    kernel = os.path.join(args.source, "tests", "data", "kernels", "de405s_littleendian.bsp")
+    with tempfile.TemporaryDirectory() as work, Agad(args.agad, work, kernel) as agad:
         status, index = agad.request("GET", "/v1/schemas")
         check(status == 200, f"GET /v1/schemas: {status}")
         types = [s["type"] for s in index["schemas"]]
@@ -248,7 +253,7 @@ def main():
             v = agad.verdict(job)
             check(v is None, f"{os.path.basename(f)}: the daemon rejects it (field {v!r})")
             # The normalised form (defaults filled in) validates too.
-            norm = subprocess.run([args.aga, "validate", f], capture_output=True, text=True)
+            norm = subprocess.run([args.aga, "--kernels", kernel, "validate", f], capture_output=True, text=True)
             if norm.returncode == 0:
                 errs = list(validators[job["type"]].iter_errors(json.loads(norm.stdout)))
                 check(not errs, f"{os.path.basename(f)} normalised fails its schema: {[e.message for e in errs[:3]]}")

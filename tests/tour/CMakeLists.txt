@@ -4,3 +4,9 @@ aga_add_test(aga_tour_tests SOURCES test_tour_core.cpp test_tour_job.cpp LIBS ag
 # aga run --oem of a tour: one OEM segment per leg, read back against the result (test_tour_oem.py).
 add_test(NAME tour_oem
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_tour_oem.py --aga $<TARGET_FILE:aga> --source ${PROJECT_SOURCE_DIR})
+# The fixed-date Cassini tour on DE405 against Lambert arcs solved independently in Python from
+# the same kernel read with jplephem (test_tour_dates.py).
+add_test(NAME tour_dates_de405
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_tour_dates.py --aga $<TARGET_FILE:aga>
+          --example ${PROJECT_SOURCE_DIR}/examples/tour_cassini_dates.json
+          --kernel ${PROJECT_SOURCE_DIR}/tests/data/kernels/de405s_littleendian.bsp)

@@ -41,21 +41,29 @@ struct TourSpec {
     std::vector<TourBodySpec> bodies;
     tour::TourProblem problem;  // everything but `state`, which the run sets from the ephemeris
     tour::SearchSettings search;
+    std::vector<double> fixed_x;  // `dates`: the decision vector evaluated (no search); else empty
     TourOutputs outputs;
     json normalized;
 };
 
-double epoch_of(const Reader& r, const std::string& key, const eph::Ephemeris* e) {
-    const json& v = r.raw(key);
-    if (v.is_number()) return v.get<double>();
+// An epoch given as text with a time scale or as TDB seconds past J2000; `field` names it.
+double epoch_value(const json& v, const std::string& field, const eph::Ephemeris* e) {
+    if (v.is_number() && std::isfinite(v.get<double>())) return v.get<double>();
     if (!v.is_string())
-        r.fail(key, "'" + r.field(key) + "' must be an epoch string with a scale or TDB seconds");
+        throw ValidationError(field, "'" + field + "' must be an epoch string with a scale or TDB seconds");
     try {
         return eph::parse_epoch_tdb(v.get<std::string>(), e);
     } catch (const std::exception& ex) {
-        r.fail(key, "'" + r.field(key) + "' = '" + v.get<std::string>() + "': " + ex.what());
+        throw ValidationError(field, "'" + field + "' = '" + v.get<std::string>() + "': " + ex.what());
     }
 }
+
+double epoch_of(const Reader& r, const std::string& key, const eph::Ephemeris* e) {
+    return epoch_value(r.raw(key), r.field(key), e);
+}
+
+// JPL's approximate elements hold for 1800-2050 (Standish, Table 1).
+constexpr double approximate_first_s = -200 * 365.25 * day_s, approximate_last_s = 50 * 365.25 * day_s;
 
 std::string iso_tdb(double tdb_s) {
     return eph::format_calendar(eph::j2000_seconds_to_calendar(tdb_s), 3) + " TDB";
@@ -141,8 +149,8 @@ void read_times(const Reader& r, TourSpec& t, json& n) {
                  hi = epoch_of(w, "latest", r.context().ephemeris);
     if (!(hi > lo))
         w.fail("latest", "'spec.launch_window.latest' must be after 'spec.launch_window.earliest'");
-    if (t.ephemeris == "jpl_approximate" && (lo < -200 * 365.25 * day_s || hi > 50 * 365.25 * day_s))
-        w.fail(lo < -200 * 365.25 * day_s ? "earliest" : "latest",
+    if (t.ephemeris == "jpl_approximate" && (lo < approximate_first_s || hi > approximate_last_s))
+        w.fail(lo < approximate_first_s ? "earliest" : "latest",
                "'spec.launch_window' must lie within 1800-2050, the span of JPL's approximate elements "
                "(Table 1)");
     t.problem.launch_window_days = {lo / day_s, hi / day_s};
@@ -170,6 +178,44 @@ void read_times(const Reader& r, TourSpec& t, json& n) {
     if (const auto d = r.optional_number("max_duration_days", Range::positive())) {
         t.problem.max_duration_days = *d;
         n["max_duration_days"] = *d;
+    }
+}
+
+// `dates`: the tour at given encounter epochs (one per body, increasing), evaluated, not searched:
+// the decision vector is fixed, and the bounds are that point.
+void read_dates(const Reader& r, TourSpec& t, json& n) {
+    for (const char* k : {"launch_window", "time_of_flight_days", "search"})
+        if (r.has(k))
+            r.fail(k, "'" + r.field(k) +
+                          "' is for a search; 'spec.dates' fixes every encounter (give one or the other)");
+    const json& d = r.raw("dates");
+    const std::size_t bodies = t.problem.bodies.size();
+    if (!d.is_array() || d.size() != bodies)
+        r.fail("dates", "'spec.dates' must hold one epoch per body of 'spec.sequence' (" +
+                            std::to_string(bodies) + ")");
+    std::vector<double> et;
+    for (std::size_t i = 0; i < bodies; ++i) {
+        const std::string field = "spec.dates[" + std::to_string(i) + "]";
+        et.push_back(epoch_value(d[i], field, r.context().ephemeris));
+        if (i > 0 && !(et[i] > et[i - 1]))
+            throw ValidationError(
+                field, "'" + field + "' must be after 'spec.dates[" + std::to_string(i - 1) + "]'");
+        if (t.ephemeris == "jpl_approximate" && (et[i] < approximate_first_s || et[i] > approximate_last_s))
+            throw ValidationError(
+                field, "'" + field +
+                           "' must lie within 1800-2050, the span of JPL's approximate elements (Table 1)");
+    }
+    t.fixed_x = {et[0] / day_s};
+    t.problem.launch_window_days = {et[0] / day_s, et[0] / day_s};
+    for (std::size_t i = 1; i < bodies; ++i) {
+        const double tof = (et[i] - et[i - 1]) / day_s;
+        t.fixed_x.push_back(tof);
+        t.problem.tof_days.push_back({tof, tof});
+    }
+    n["dates"] = d;  // as given, so that the normalised document reads back to the same epochs
+    if (const auto m = r.optional_number("max_duration_days", Range::positive())) {
+        t.problem.max_duration_days = *m;
+        n["max_duration_days"] = *m;
     }
 }
 
@@ -252,7 +298,7 @@ void read_search(const Reader& r, TourSpec& t, json& n) {
 TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
     const Reader r(spec, "spec", ctx);
     r.allow_only({"ephemeris", "sequence", "launch_window", "time_of_flight_days", "max_duration_days",
-                  "launch", "arrival", "search", "outputs"});
+                  "launch", "arrival", "search", "dates", "outputs"});
     TourSpec t;
     json n = json::object();
     t.ephemeris =
@@ -263,9 +309,13 @@ TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
                "--kernels PATH)");
     n["ephemeris"] = t.ephemeris;
     read_sequence(r, t, n);
-    read_times(r, t, n);
+    const bool fixed = r.has("dates");
+    if (fixed)
+        read_dates(r, t, n);
+    else
+        read_times(r, t, n);
     read_ends(r, t, n);
-    read_search(r, t, n);
+    if (!fixed) read_search(r, t, n);
     t.outputs = read_tour_outputs(r, t.problem, ctx.limits.max_trajectory_points, n);
     t.problem.mu_sun = builtin_body("Sun")->mu_m3_s2;
     t.normalized = n;
@@ -419,6 +469,21 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
         (void)p.state(0, p.launch_window_days.first * day_s);  // an ephemeris that does not cover the window
     } catch (const eph::EphemerisError& ex) {
         throw RunError(std::string("ephemeris: ") + ex.what());
+    }
+    if (!t.fixed_x.empty()) {
+        // The given dates: one evaluation.
+        const auto start = std::chrono::steady_clock::now();
+        tour::SearchResult sr;
+        sr.x = t.fixed_x;
+        sr.best = tour::evaluate(p, t.fixed_x);
+        sr.evaluations = 1;
+        if (!sr.best.valid) throw RunError("tour: a leg has no Lambert arc between the given dates");
+        JobOutput out = tour_output(
+            t, p, sr, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+        out.result["search"] = {
+            {"fixed_dates", true}, {"evaluations", 1}, {"wall_s", out.result["search"]["wall_s"]}};
+        ctx.report(1.0);
+        return out;
     }
     tour::SearchSettings s = t.search;
     s.threads = ctx.threads;

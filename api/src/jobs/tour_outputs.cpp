@@ -12,7 +12,8 @@ namespace aga::api {
 
 namespace eph = aga::ephemeris;
 
-TourOutputs read_tour_outputs(const Reader& r, const tour::TourProblem& problem, std::size_t max_states, json& n) {
+TourOutputs read_tour_outputs(const Reader& r, const tour::TourProblem& problem, std::size_t max_states,
+                              json& n) {
     TourOutputs o;
     const auto out = r.optional_object("outputs");
     if (!out) return o;
@@ -28,7 +29,9 @@ TourOutputs read_tour_outputs(const Reader& r, const tour::TourProblem& problem,
     if (o.oem)
         check_limit(*out, "step_days", std::ceil(states), static_cast<double>(max_states),
                     "the OEM's states over the legs' longest times of flight; agad --max-trajectory-points");
-    n["outputs"] = {{"oem", o.oem}, {"step_days", o.step_days}, {"object_name", o.object_name},
+    n["outputs"] = {{"oem", o.oem},
+                    {"step_days", o.step_days},
+                    {"object_name", o.object_name},
                     {"object_id", o.object_id}};
     return o;
 }
@@ -57,7 +60,8 @@ json tour_outputs_json(const TourOutputs& o, const tour::TourProblem& p, const t
                            p.bodies[i + 1].name + " (two-body Lambert arc about the Sun)";
         for (std::size_t k = 0; k <= intervals; ++k) {
             const double dt = tof * static_cast<double>(k) / static_cast<double>(intervals);
-            const State s = patch::rotate_state(to_j2000, k == 0 ? start : patch::propagate_kepler(start, p.mu_sun, dt));
+            const State s =
+                patch::rotate_state(to_j2000, k == 0 ? start : patch::propagate_kepler(start, p.mu_sun, dt));
             seg.samples.push_back({l.departure_tdb_s + dt, s.head<3>(), s.tail<3>()});
         }
         states += seg.samples.size();

@@ -21,7 +21,8 @@ struct TourOutputs {
 // Reads `spec.outputs` (absent: no exports) and writes its normalised form into `n["outputs"]`.
 // The states a spec asks for (the legs' time of flight over step_days, ends included) are bounded
 // by `max_states`, checked against the launch window and leg bounds at their widest.
-TourOutputs read_tour_outputs(const Reader& r, const tour::TourProblem& problem, std::size_t max_states, json& n);
+TourOutputs read_tour_outputs(const Reader& r, const tour::TourProblem& problem, std::size_t max_states,
+                              json& n);
 
 // result.outputs for the best tour: {"oem": text} (with "oem_states", the states written).
 json tour_outputs_json(const TourOutputs& o, const tour::TourProblem& p, const tour::TourEvaluation& ev);
