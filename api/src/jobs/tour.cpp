@@ -18,6 +18,7 @@
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/time_scales.hpp"
 #include "aga/patch/patch.hpp"
+#include "tour_aga.hpp"
 
 namespace aga::api {
 
@@ -40,6 +41,8 @@ struct TourSpec {
     std::vector<TourBodySpec> bodies;
     tour::TourProblem problem;  // everything but `state`, which the run sets from the ephemeris
     tour::SearchSettings search;
+    std::vector<tour_job::SimulatedAga> simulated;  // the aga flybys with a simulated capability
+    bool compare_ga = false;                        // solve the problem again with every aga flyby a ga one
     json normalized;
 };
 
@@ -79,16 +82,32 @@ void read_body(const Reader& r, const std::string& ephemeris, bool intermediate,
     const std::string model = r.choice("model", "powered_ga", {"ga", "powered_ga", "aga"});
     out["model"] = model;
     if (model == "aga") {
-        r.allow_only({"body", "model", "lift_to_drag", "pass_altitude_km"});
         if (!b->has_atmosphere)
             r.fail("model",
                    "'" + r.field("model") + "' = 'aga' needs an atmosphere, and " + b->name + " has none");
         f.model = tour::FlybyModel::aga;
-        f.lift_to_drag = r.number("lift_to_drag", Range{0.0, 20.0, false, true});
+        const std::string cap =
+            r.choice("capability", "constant_lift_to_drag", {"constant_lift_to_drag", "simulated"});
         const double h = r.number("pass_altitude_km", Range::closed(0.0, 1000.0));
         f.atmosphere_radius_m = b->radius_m + h * km;
-        out["lift_to_drag"] = f.lift_to_drag;
-        out["pass_altitude_km"] = h;
+        if (cap == "simulated") {
+            r.allow_only({"body", "model", "capability", "pass_altitude_km", "interface_altitude_km",
+                          "limits", "capability_grid", "flown_tolerance_mps", "angle_of_attack_deg",
+                          "vehicle", "atmosphere", "perturbations", "heating", "integrator"});
+            if (!(h > 0.0))
+                r.fail("pass_altitude_km",
+                       "'" + r.field("pass_altitude_km") +
+                           "' must be above 0 km with 'capability': 'simulated' (the hold altitude)");
+            t.simulated.push_back(tour_job::read_simulated_aga(r, *b, h * km, t.problem.flybys.size()));
+            out["capability"] = cap;
+            out["pass_altitude_km"] = h;
+            out.update(t.simulated.back().normalized);
+        } else {
+            r.allow_only({"body", "model", "capability", "lift_to_drag", "pass_altitude_km"});
+            f.lift_to_drag = r.number("lift_to_drag", Range{0.0, 20.0, false, true});
+            out["lift_to_drag"] = f.lift_to_drag;
+            out["pass_altitude_km"] = h;
+        }
     } else {
         r.allow_only({"body", "model", "min_periapsis_radius_km", "periapsis_penalty_mps_per_km"});
         f.model = model == "ga" ? tour::FlybyModel::ga : tour::FlybyModel::powered_ga;
@@ -250,7 +269,7 @@ void read_search(const Reader& r, TourSpec& t, json& n) {
 TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
     const Reader r(spec, "spec", ctx);
     r.allow_only({"ephemeris", "sequence", "launch_window", "time_of_flight_days", "max_duration_days",
-                  "launch", "arrival", "search"});
+                  "launch", "arrival", "search", "compare_ga"});
     TourSpec t;
     json n = json::object();
     t.ephemeris =
@@ -261,9 +280,27 @@ TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
                "--kernels PATH)");
     n["ephemeris"] = t.ephemeris;
     read_sequence(r, t, n);
+    double passes = 0.0;
+    for (const auto& a : t.simulated)
+        passes += static_cast<double>(a.v_inf_mps.size() * a.exit_theta_rad.size() + 1);
+    if (passes > static_cast<double>(ctx.limits.max_sweep_cases))
+        r.fail("sequence", "'spec.sequence' asks for " + std::to_string(static_cast<long>(passes)) +
+                               " simulated passes (capability tables and flown AGAs), more than the " +
+                               std::to_string(ctx.limits.max_sweep_cases) +
+                               " allowed (agad --max-sweep-cases)");
     read_times(r, t, n);
     read_ends(r, t, n);
     read_search(r, t, n);
+    t.compare_ga = r.boolean("compare_ga", false);
+    if (t.compare_ga) {
+        bool any = false;
+        for (const auto& f : t.problem.flybys) any = any || f.model == tour::FlybyModel::aga;
+        if (!any)
+            r.fail("compare_ga",
+                   "'spec.compare_ga' compares GA with AGA, and no flyby of 'spec.sequence' is an 'aga'");
+    }
+    // Echoed when set only, so that a tour without it reads back to the same document as before.
+    if (t.compare_ga) n["compare_ga"] = true;
     t.problem.mu_sun = builtin_body("Sun")->mu_m3_s2;
     t.normalized = n;
     return t;
@@ -302,6 +339,14 @@ json flyby_json(const std::string& body, const tour::FlybySettings& s, const tou
               {"turn_deg", f.turn_rad / constants::deg},
               {"feasible", f.feasible}};
     if (s.model == tour::FlybyModel::aga) j["atmospheric_turn_deg"] = f.atmospheric_turn_rad / constants::deg;
+    if (s.capability) {
+        j["capability"] = "simulated";
+        j["v_inf_ratio"] = f.v_inf_ratio;
+        j["capability_turn_deg"] = f.capability_turn_rad / constants::deg;
+        j["exit_theta_deg"] = f.above_atmosphere ? json(nullptr) : json(f.exit_theta_rad / constants::deg);
+        j["above_atmosphere"] = f.above_atmosphere;
+        j["capability_covered"] = f.capability_covered;
+    }
     if (s.model != tour::FlybyModel::aga) j["min_periapsis_radius_km"] = s.min_periapsis_radius_m / km;
     return j;
 }
@@ -349,6 +394,13 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
             {"constraint_violated", "spec",
              "the best tour found violates a launch, arrival or duration bound; raise the search's budget "
              "or widen the bounds"});
+    for (std::size_t k = 0; k < ev.flybys.size(); ++k)
+        if (p.flybys[k].capability && !ev.flybys[k].capability_covered)
+            w.push_back({"aga_outside_capability",
+                         "spec.sequence[" + std::to_string(k + 1) + "].capability_grid",
+                         "the AGA of " + p.bodies[k + 1].name + " arrives at " +
+                             std::to_string(ev.legs[k].v_inf_arrival_mps.norm()) +
+                             " m/s, outside the capability table: flown above the atmosphere only"});
     for (std::size_t k = 0; k < ev.flybys.size(); ++k)
         if (p.flybys[k].model == tour::FlybyModel::ga && ev.flybys[k].dv_mps > 1.0)
             w.push_back({"ga_needs_correction", "spec.sequence[" + std::to_string(k + 1) + "]",
@@ -408,6 +460,20 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
     } catch (const eph::EphemerisError& ex) {
         throw RunError(std::string("ephemeris: ") + ex.what());
     }
+    // The simulated AGAs' capability tables, before the search reads them.
+    json capabilities = json::array();
+    for (const auto& a : t.simulated) {
+        bool cached = false;
+        double build_s = 0.0;
+        p.flybys[a.flyby].capability = tour_job::capability_for(a, ctx, cached, build_s);
+        capabilities.push_back({{"flyby", a.flyby},
+                                {"field", a.field},
+                                {"body", a.body.name},
+                                {"cached", cached},
+                                {"passes", a.v_inf_mps.size() * a.exit_theta_rad.size()},
+                                {"wall_s", build_s},
+                                {"table", tour_job::capability_json(*p.flybys[a.flyby].capability)}});
+    }
     tour::SearchSettings s = t.search;
     s.threads = ctx.threads;
     s.cancelled = ctx.cancelled;
@@ -425,6 +491,90 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
         throw RunError("tour: the search found no tour whose legs all have a Lambert arc");
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     JobOutput out = tour_output(t, p, sr, wall_s);
+    if (t.compare_ga) {
+        // The same problem with every aga flyby unpowered, its periapsis down to the atmosphere's
+        // interface (simulated) or to the constant-L/D pass radius, searched with the same islands.
+        tour::TourProblem g = p;
+        for (std::size_t k = 0; k < g.flybys.size(); ++k) {
+            auto& f = g.flybys[k];
+            if (f.model != tour::FlybyModel::aga) continue;
+            f.min_periapsis_radius_m = f.atmosphere_radius_m;
+            for (const auto& a : t.simulated)
+                if (a.flyby == k) f.min_periapsis_radius_m = a.body.radius_m + a.interface_altitude_m;
+            f.model = tour::FlybyModel::ga;
+            f.capability = nullptr;
+        }
+        tour::SearchSettings gs = s;
+        gs.after_step = nullptr;
+        const tour::SearchResult gr = tour::search(g, gs);
+        if (gr.cancelled) throw Cancelled();
+        const auto brief = [&](const tour::TourProblem& q, const tour::SearchResult& r) {
+            json legs = json::array();
+            for (std::size_t i = 0; i < r.best.legs.size(); ++i)
+                legs.push_back({{"from", q.bodies[i].name},
+                                {"to", q.bodies[i + 1].name},
+                                {"departure", iso_tdb(r.best.legs[i].departure_tdb_s)},
+                                {"arrival", iso_tdb(r.best.legs[i].arrival_tdb_s)}});
+            json fb = json::array();
+            for (std::size_t k = 0; k < r.best.flybys.size(); ++k)
+                fb.push_back({{"body", q.bodies[k + 1].name},
+                              {"model", tour::model_name(q.flybys[k].model)},
+                              {"dv_mps", r.best.flybys[k].dv_mps}});
+            return json{{"total_dv_mps", r.best.valid ? json(r.best.total_dv_mps) : json(nullptr)},
+                        {"objective_mps", r.best.valid ? json(r.best.objective) : json(nullptr)},
+                        {"launch_v_inf_mps", r.best.launch_v_inf_mps},
+                        {"flyby_dv_mps", r.best.flyby_dv_mps},
+                        {"arrival_v_inf_mps", r.best.arrival_v_inf_mps},
+                        {"time_of_flight_days", r.best.time_of_flight_days},
+                        {"feasible", r.best.valid && r.best.constraint_violation == 0.0},
+                        {"legs", legs},
+                        {"flybys", fb}};
+        };
+        json cmp = {{"ga", brief(g, gr)}, {"aga", brief(p, sr)}};
+        cmp["dv_saved_mps"] =
+            gr.best.valid ? json(gr.best.total_dv_mps - sr.best.total_dv_mps) : json(nullptr);
+        cmp["time_saved_days"] = gr.best.time_of_flight_days - sr.best.time_of_flight_days;
+        out.result["comparison"] = cmp;
+        out.result["headline"].push_back(
+            headline_item("dv_saved_mps", "Δv the AGA saves", cmp["dv_saved_mps"], "m/s"));
+    }
+    // Every simulated AGA of the best tour flown as a patch pass.
+    if (!t.simulated.empty()) {
+        bool any_miss = false;
+        double correction = 0.0;
+        json& w = out.result["warnings"];
+        for (const auto& a : t.simulated) {
+            const std::size_t k = a.flyby;
+            const tour::FlybyOutcome& f = sr.best.flybys[k];
+            json& fj = out.result["flybys"][k];
+            if (f.above_atmosphere) {
+                fj["flown"] = {{"above_atmosphere", true}, {"miss", false}};
+                continue;
+            }
+            ctx.check_cancel();
+            bool miss = false;
+            double c = 0.0;
+            fj["flown"] = tour_job::fly_simulated_aga(
+                a, sr.best.legs[k].arrival_tdb_s, sr.best.legs[k].v_inf_arrival_mps,
+                sr.best.legs[k + 1].v_inf_departure_mps, f, ctx, miss, c);
+            if (std::isfinite(c)) correction += c;
+            any_miss = any_miss || miss;
+            if (miss)
+                w.push_back(
+                    {{"code", "aga_flown_miss"},
+                     {"field", a.field},
+                     {"message", "the AGA of " + a.body.name +
+                                     " flown as a patch pass misses the tour's V-infinity: a correction of " +
+                                     (std::isfinite(c) ? std::to_string(c) : std::string("(no exit)")) +
+                                     " m/s against the model's " + std::to_string(f.dv_mps) +
+                                     " m/s, or a limit exceeded (flybys[].flown)"}});
+        }
+        out.result["summary"]["flown_agas_miss"] = any_miss;
+        out.result["summary"]["flown_correction_dv_mps"] = correction;
+        out.result["capabilities"] = capabilities;
+        out.result["headline"].push_back(
+            headline_item("flown_agas", "flown AGAs", any_miss ? "miss" : "hit"));
+    }
     ctx.report(1.0);
     return out;
 }

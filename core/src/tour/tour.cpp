@@ -100,6 +100,21 @@ FlybyOutcome unpowered_flyby(const Vec3& v_inf_in, const Vec3& v_inf_out, double
 }
 
 FlybyOutcome aga_flyby(const Vec3& v_inf_in, const Vec3& v_inf_out, double mu, const FlybySettings& s) {
+    if (s.capability) {
+        const CapabilityChoice c = capability_choice(*s.capability, v_inf_in, v_inf_out);
+        FlybyOutcome o;
+        o.turn_rad = angle_between(v_inf_in, v_inf_out);
+        o.dv_mps = c.dv_mps;
+        o.periapsis_radius_m = s.atmosphere_radius_m;
+        o.atmospheric_turn_rad = c.sample.analytic ? 0.0 : c.sample.atmospheric_turn_rad;
+        o.v_inf_ratio = c.sample.ratio;
+        o.exit_theta_rad = c.sample.exit_theta_rad;
+        o.azimuth_rad = c.sample.azimuth_rad;
+        o.capability_turn_rad = c.sample.turn_rad;
+        o.above_atmosphere = c.sample.analytic;
+        o.capability_covered = c.covered;
+        return o;
+    }
     const double ra = s.atmosphere_radius_m;
     FlybySettings above = s;
     above.min_periapsis_radius_m = ra;

@@ -14,12 +14,14 @@
 
 #include <cstddef>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "aga/frames.hpp"
+#include "aga/tour/capability.hpp"
 
 namespace aga::tour {
 
@@ -41,6 +43,9 @@ struct FlybySettings {
     // aga: the constant-altitude pass' radius (m from the centre) and its lift-to-drag ratio.
     double atmosphere_radius_m = 0.0;
     double lift_to_drag = 0.0;
+    // aga: the simulated capability of a vehicle (capability.hpp) in place of the constant-L/D
+    // model when set; shared, since every evaluation of a search reads it.
+    std::shared_ptr<const Capability> capability;
 };
 
 // What a flyby costs for a required incoming and outgoing V∞ (planetocentric, any inertial frame).
@@ -51,6 +56,14 @@ struct FlybyOutcome {
     double turn_rad = 0.0;              // angle between V∞⁻ and V∞⁺
     double atmospheric_turn_rad = 0.0;  // aga: θ, the turn flown in the atmosphere (0: none)
     bool feasible = true;               // the periapsis bound met (ga, powered_ga)
+    // aga with a simulated capability: the point of the front chosen (capability_choice) and
+    // whether the table covers |V∞⁻| (false: only the flyby above the atmosphere is available).
+    double v_inf_ratio = 1.0;
+    double exit_theta_rad = 0.0;
+    double azimuth_rad = 0.0;  // CapabilitySample::azimuth_rad of the pass chosen
+    double capability_turn_rad = 0.0;
+    bool above_atmosphere = false;
+    bool capability_covered = true;
 };
 
 // The periapsis radius at which a hyperbola arriving with |V∞⁻| = v_in and leaving with
@@ -74,6 +87,8 @@ FlybyOutcome unpowered_flyby(const Vec3& v_inf_in, const Vec3& v_inf_out, double
 // is flown at constant altitude, where the speed decays as V = V_entry exp(-θ / (L/D))
 // (McRonald & Randolph, JSR 27(3) 1990; Johnson & Longuski, AIAA 2000-4031); the impulse at the
 // exit gives the speed of the outgoing hyperbola: Δv = |sqrt(v_out² + 2mu/ra) - V_entry e^(-θ/(L/D))|.
+// With `capability` set, the simulated model instead: the Δv of capability_choice (the distance from
+// the required V∞⁺ to the nearest the vehicle's front reaches), the pass at the front point chosen.
 FlybyOutcome aga_flyby(const Vec3& v_inf_in, const Vec3& v_inf_out, double mu, const FlybySettings& s);
 FlybyOutcome flyby(const Vec3& v_inf_in, const Vec3& v_inf_out, double mu, const FlybySettings& s);
 
