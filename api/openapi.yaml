@@ -618,7 +618,8 @@ components:
             montecarlo phase (tuning|samples), samples_done, samples or evaluations,
             evaluations_total; patch with optimisation phase, evaluations, evaluations_total,
             islands; sweep and corridor cases_done, cases_failed, cases; tour step, steps,
-            evaluations, best_objective_mps. Always elapsed_s and
+            evaluations, best_objective_mps (with simulated AGAs also phase capability with
+            passes, and phase flying with agas). Always elapsed_s and
             eta_s (null before 1 %).
           properties:
             generation: {type: integer}
@@ -636,6 +637,8 @@ components:
             step: {type: integer}
             steps: {type: integer}
             best_objective_mps: {type: number, nullable: true}
+            passes: {type: integer}
+            agas: {type: integer}
             elapsed_s: {type: number}
             eta_s: {type: number, nullable: true}
           additionalProperties: true

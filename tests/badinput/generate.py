@@ -144,6 +144,13 @@ def main():
     for key, v in [("population", 10**7), ("generations", 10**9), ("population", 0), ("generations", -1)]:
         d = json.loads(json.dumps(opt)); d["spec"][key] = v
         cases.append((f"optimize_{key}_{v}", json.dumps(d)))
+    tour = json.load(open(os.path.join(ROOT, "examples", "tour_emj_aga.json")))
+    for key, v in [("v_inf_points", 10**6), ("exit_theta_points", 10**6), ("exit_theta_points", 0),
+                   ("v_inf_points", 1)]:
+        d = json.loads(json.dumps(tour)); d["spec"]["sequence"][1]["capability_grid"][key] = v
+        cases.append((f"tour_capability_{key}_{v}", json.dumps(d)))
+    d = json.loads(json.dumps(tour)); del d["spec"]["sequence"][1]["vehicle"]
+    cases.append(("tour_capability_without_vehicle", json.dumps(d)))
     grid = [1.0 + i for i in range(1000)]
     alpha = [-45.0 + 0.09 * i for i in range(1000)]
     cases.append(("aerodb_grid_1000_cubed", json.dumps({"type": "aerodb", "spec": {

@@ -4,6 +4,7 @@
 // SADE islands (core's aga::tour) for the lowest total Δv.
 #include "aga/tour/tour.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -462,6 +463,9 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
     }
     // The simulated AGAs' capability tables, before the search reads them.
     json capabilities = json::array();
+    std::size_t table_passes = 0;
+    for (const auto& a : t.simulated) table_passes += a.v_inf_mps.size() * a.exit_theta_rad.size();
+    if (!t.simulated.empty()) ctx.report_detail({{"phase", "capability"}, {"passes", table_passes}});
     for (const auto& a : t.simulated) {
         bool cached = false;
         double build_s = 0.0;
@@ -526,7 +530,9 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
                         {"flyby_dv_mps", r.best.flyby_dv_mps},
                         {"arrival_v_inf_mps", r.best.arrival_v_inf_mps},
                         {"time_of_flight_days", r.best.time_of_flight_days},
-                        {"feasible", r.best.valid && r.best.constraint_violation == 0.0},
+                        {"feasible", r.best.valid && r.best.constraint_violation == 0.0 &&
+                                         std::all_of(r.best.flybys.begin(), r.best.flybys.end(),
+                                                     [](const tour::FlybyOutcome& f) { return f.feasible; })},
                         {"legs", legs},
                         {"flybys", fb}};
         };
@@ -540,6 +546,7 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
     }
     // Every simulated AGA of the best tour flown as a patch pass.
     if (!t.simulated.empty()) {
+        ctx.report_detail({{"phase", "flying"}, {"agas", t.simulated.size()}});
         bool any_miss = false;
         double correction = 0.0;
         json& w = out.result["warnings"];
