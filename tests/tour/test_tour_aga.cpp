@@ -179,6 +179,9 @@ TEST(TourCapability, BadInputNamesTheField) {
     j["spec"]["sequence"][1]["interface_altitude_km"] = 40;  // below the hold altitude
     EXPECT_EQ(rejected_field(j), "spec.sequence[1].interface_altitude_km");
     j = coarse();
+    j["spec"]["sequence"][1]["angle_of_attack_deg"] = 400;
+    EXPECT_EQ(rejected_field(j), "spec.sequence[1].angle_of_attack_deg");
+    j = coarse();
     j["spec"]["sequence"][1]["limits"]["max_g_load"] = 0;
     EXPECT_EQ(rejected_field(j), "spec.sequence[1].limits.max_g_load");
     j = coarse();
@@ -236,7 +239,16 @@ TEST(TourCapability, TableAgainstDirectPasses) {
 // The flown AGA is the patch pass its spec describes, run on its own, and the B-plane angle puts
 // the turn in the plane of V∞⁻ and the required V∞⁺; a second run finds the table in the cache.
 TEST(TourCapability, FlownAgaIsAPatchPass) {
-    const json r = aga::api::run_job(example()).result;
+    std::vector<json> details;
+    aga::api::JobContext ctx;
+    ctx.progress_detail = [&](const json& d) { details.push_back(d); };
+    const json r = aga::api::run_job(example(), ctx).result;
+    // Progress: the table's passes first, the search's steps, the flown AGAs last.
+    ASSERT_GE(details.size(), 3u);
+    EXPECT_EQ(details.front()["phase"], "capability");
+    EXPECT_EQ(details.front()["passes"], 132);
+    EXPECT_EQ(details[1]["step"], 1);
+    EXPECT_EQ(details.back()["phase"], "flying");
     const json& f = r["flybys"][0];
     ASSERT_EQ(f["capability"], "simulated");
     ASSERT_TRUE(f.contains("flown"));

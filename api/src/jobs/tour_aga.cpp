@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <map>
 #include <mutex>
 
@@ -146,7 +147,15 @@ SimulatedAga read_simulated_aga(const Reader& r, const BodyConstants& body, doub
             sim[key] = r.raw(key);
             a.pass_keys[key] = r.raw(key);
         }
-    a.base = read_simulate_spec(sim, r.context(), a.field);
+    try {
+        a.base = read_simulate_spec(sim, r.context(), a.field);
+    } catch (const ValidationError& e) {
+        // The law is the tour's, not a key the user wrote: only its angle of attack comes from
+        // the spec.
+        if (e.field().rfind(a.field + ".control", 0) == 0)
+            throw ValidationError(a.field + ".angle_of_attack_deg", e.what());
+        throw;
+    }
     a.base.settings.record_trajectory = false;
     for (const char* key : pass_keys)
         if (a.base.normalized.contains(key)) n[key] = a.base.normalized[key];
@@ -162,9 +171,12 @@ SimulatedAga read_simulated_aga(const Reader& r, const BodyConstants& body, doub
 
 std::shared_ptr<const tour::Capability> capability_for(const SimulatedAga& a, const JobContext& ctx,
                                                        bool& cached, double& wall_s) {
-    // Tables are kept for the life of the process: a table is a few kB and an identical spec (a
-    // sweep's cases, a re-run) finds it here instead of flying its passes again.
+    // Tables are kept in the process: a table is at most 16 x 32 points (some 40 kB), and an
+    // identical spec (a sweep's cases, a re-run) finds it here instead of flying its passes again.
+    // At most `kept` tables; the least recently built goes first.
+    constexpr std::size_t kept = 64;
     static std::mutex m;
+    static std::deque<std::string> order;
     static std::map<std::string, std::shared_ptr<const tour::Capability>> cache;
     {
         const std::lock_guard<std::mutex> lock(m);
@@ -195,7 +207,15 @@ std::shared_ptr<const tour::Capability> capability_for(const SimulatedAga& a, co
     auto c = std::make_shared<const tour::Capability>(tour::build_capability(g));
     wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const std::lock_guard<std::mutex> lock(m);
-    return cache.emplace(a.key, c).first->second;
+    const auto [it, added] = cache.emplace(a.key, c);
+    if (added) {
+        order.push_back(a.key);
+        while (order.size() > kept) {
+            cache.erase(order.front());
+            order.pop_front();
+        }
+    }
+    return it->second;
 }
 
 json capability_json(const tour::Capability& c) {
