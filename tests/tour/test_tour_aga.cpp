@@ -302,3 +302,35 @@ TEST(TourCapability, FlownAgaIsAPatchPass) {
     EXPECT_EQ(again["capabilities"][0]["table"], r["capabilities"][0]["table"]);
     EXPECT_EQ(again["flybys"], r["flybys"]);
 }
+
+// A flown AGA that costs more than the table said: with a coarser table (2 km/s, 20°) the tour's
+// Mars pass flown costs 31.6 m/s more than the table's correction, a miss at no tolerance and not
+// at 100 m/s; the second run finds the table in the cache (the tolerance does not decide it).
+TEST(TourCapability, AMissIsReported) {
+    json j = example();
+    j["spec"].erase("compare_ga");
+    json& a = j["spec"]["sequence"][1];
+    a["capability_grid"]["v_inf_points"] = 6;
+    a["capability_grid"]["exit_theta_points"] = 6;
+    a["flown_tolerance_mps"] = 0;
+    const json r = aga::api::run_job(j).result;
+    const json& fl = r["flybys"][0]["flown"];
+    const double excess = fl["correction_dv_mps"].get<double>() - fl["model_dv_mps"].get<double>();
+    EXPECT_GT(excess, 0.0);
+    EXPECT_LT(excess, 100.0);
+    EXPECT_TRUE(fl["miss"].get<bool>());
+    EXPECT_TRUE(fl["within_limits"].get<bool>());
+    EXPECT_TRUE(r["summary"]["flown_agas_miss"].get<bool>());
+    bool warned = false;
+    for (const auto& w : r["warnings"])
+        warned = warned || (w["code"] == "aga_flown_miss" && w["field"] == "spec.sequence[1]");
+    EXPECT_TRUE(warned);
+    EXPECT_EQ(r["headline"].back()["name"], "flown_agas");
+    EXPECT_EQ(r["headline"].back()["value"], "miss");
+
+    a["flown_tolerance_mps"] = 100;
+    const json again = aga::api::run_job(j).result;
+    EXPECT_TRUE(again["capabilities"][0]["cached"].get<bool>());
+    EXPECT_FALSE(again["flybys"][0]["flown"]["miss"].get<bool>());
+    EXPECT_EQ(again["headline"].back()["value"], "hit");
+}

@@ -163,6 +163,7 @@ SimulatedAga read_simulated_aga(const Reader& r, const BodyConstants& body, doub
     a.normalized = n;
     json key = n;
     key["control"] = a.base.normalized["control"];  // the law as read, with its defaults
+    key.erase("flown_tolerance_mps");               // the check after the search, not the table
     key["body"] = body.name;
     key["pass_altitude_m"] = pass_altitude_m;
     a.key = key.dump();
