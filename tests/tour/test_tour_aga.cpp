@@ -334,3 +334,21 @@ TEST(TourCapability, AMissIsReported) {
     EXPECT_FALSE(again["flybys"][0]["flown"]["miss"].get<bool>());
     EXPECT_EQ(again["headline"].back()["value"], "hit");
 }
+
+// At given dates (no search) the GA tour is the same dates with the Mars flyby unpowered, and the
+// simulated AGA is flown as after a search: the example's best dates give the example's tour.
+TEST(TourCapability, GivenDates) {
+    json j = example();
+    const json r = aga::api::run_job(j).result;
+    json dates = json::array(
+        {r["legs"][0]["departure_tdb_s"], r["legs"][0]["arrival_tdb_s"], r["legs"][1]["arrival_tdb_s"]});
+    for (const char* k : {"launch_window", "time_of_flight_days", "search"}) j["spec"].erase(k);
+    j["spec"]["dates"] = dates;
+    const json d = aga::api::run_job(j).result;
+    EXPECT_NEAR(d["summary"]["total_dv_mps"].get<double>(), r["summary"]["total_dv_mps"].get<double>(), 1e-3);
+    EXPECT_EQ(d["comparison"]["time_saved_days"], 0.0);
+    EXPECT_EQ(d["comparison"]["ga"]["legs"][0]["departure"], d["legs"][0]["departure"]);
+    EXPECT_TRUE(d["capabilities"][0]["cached"].get<bool>());
+    EXPECT_NEAR(d["flybys"][0]["flown"]["correction_dv_mps"].get<double>(),
+                r["flybys"][0]["flown"]["correction_dv_mps"].get<double>(), 1.0);
+}

@@ -20,6 +20,7 @@
 #include "aga/ephemeris/time_scales.hpp"
 #include "aga/patch/patch.hpp"
 #include "tour_aga.hpp"
+#include "tour_outputs.hpp"
 
 namespace aga::api {
 
@@ -44,20 +45,29 @@ struct TourSpec {
     tour::SearchSettings search;
     std::vector<tour_job::SimulatedAga> simulated;  // the aga flybys with a simulated capability
     bool compare_ga = false;                        // solve the problem again with every aga flyby a ga one
+    std::vector<double> fixed_x;  // `dates`: the decision vector evaluated (no search); else empty
+    TourOutputs outputs;
     json normalized;
 };
 
-double epoch_of(const Reader& r, const std::string& key, const eph::Ephemeris* e) {
-    const json& v = r.raw(key);
-    if (v.is_number()) return v.get<double>();
+// An epoch given as text with a time scale or as TDB seconds past J2000; `field` names it.
+double epoch_value(const json& v, const std::string& field, const eph::Ephemeris* e) {
+    if (v.is_number() && std::isfinite(v.get<double>())) return v.get<double>();
     if (!v.is_string())
-        r.fail(key, "'" + r.field(key) + "' must be an epoch string with a scale or TDB seconds");
+        throw ValidationError(field, "'" + field + "' must be an epoch string with a scale or TDB seconds");
     try {
         return eph::parse_epoch_tdb(v.get<std::string>(), e);
     } catch (const std::exception& ex) {
-        r.fail(key, "'" + r.field(key) + "' = '" + v.get<std::string>() + "': " + ex.what());
+        throw ValidationError(field, "'" + field + "' = '" + v.get<std::string>() + "': " + ex.what());
     }
 }
+
+double epoch_of(const Reader& r, const std::string& key, const eph::Ephemeris* e) {
+    return epoch_value(r.raw(key), r.field(key), e);
+}
+
+// JPL's approximate elements hold for 1800-2050 (Standish, Table 1).
+constexpr double approximate_first_s = -200 * 365.25 * day_s, approximate_last_s = 50 * 365.25 * day_s;
 
 std::string iso_tdb(double tdb_s) {
     return eph::format_calendar(eph::j2000_seconds_to_calendar(tdb_s), 3) + " TDB";
@@ -159,8 +169,8 @@ void read_times(const Reader& r, TourSpec& t, json& n) {
                  hi = epoch_of(w, "latest", r.context().ephemeris);
     if (!(hi > lo))
         w.fail("latest", "'spec.launch_window.latest' must be after 'spec.launch_window.earliest'");
-    if (t.ephemeris == "jpl_approximate" && (lo < -200 * 365.25 * day_s || hi > 50 * 365.25 * day_s))
-        w.fail(lo < -200 * 365.25 * day_s ? "earliest" : "latest",
+    if (t.ephemeris == "jpl_approximate" && (lo < approximate_first_s || hi > approximate_last_s))
+        w.fail(lo < approximate_first_s ? "earliest" : "latest",
                "'spec.launch_window' must lie within 1800-2050, the span of JPL's approximate elements "
                "(Table 1)");
     t.problem.launch_window_days = {lo / day_s, hi / day_s};
@@ -188,6 +198,44 @@ void read_times(const Reader& r, TourSpec& t, json& n) {
     if (const auto d = r.optional_number("max_duration_days", Range::positive())) {
         t.problem.max_duration_days = *d;
         n["max_duration_days"] = *d;
+    }
+}
+
+// `dates`: the tour at given encounter epochs (one per body, increasing), evaluated, not searched:
+// the decision vector is fixed, and the bounds are that point.
+void read_dates(const Reader& r, TourSpec& t, json& n) {
+    for (const char* k : {"launch_window", "time_of_flight_days", "search"})
+        if (r.has(k))
+            r.fail(k, "'" + r.field(k) +
+                          "' is for a search; 'spec.dates' fixes every encounter (give one or the other)");
+    const json& d = r.raw("dates");
+    const std::size_t bodies = t.problem.bodies.size();
+    if (!d.is_array() || d.size() != bodies)
+        r.fail("dates", "'spec.dates' must hold one epoch per body of 'spec.sequence' (" +
+                            std::to_string(bodies) + ")");
+    std::vector<double> et;
+    for (std::size_t i = 0; i < bodies; ++i) {
+        const std::string field = "spec.dates[" + std::to_string(i) + "]";
+        et.push_back(epoch_value(d[i], field, r.context().ephemeris));
+        if (i > 0 && !(et[i] > et[i - 1]))
+            throw ValidationError(
+                field, "'" + field + "' must be after 'spec.dates[" + std::to_string(i - 1) + "]'");
+        if (t.ephemeris == "jpl_approximate" && (et[i] < approximate_first_s || et[i] > approximate_last_s))
+            throw ValidationError(
+                field, "'" + field +
+                           "' must lie within 1800-2050, the span of JPL's approximate elements (Table 1)");
+    }
+    t.fixed_x = {et[0] / day_s};
+    t.problem.launch_window_days = {et[0] / day_s, et[0] / day_s};
+    for (std::size_t i = 1; i < bodies; ++i) {
+        const double tof = (et[i] - et[i - 1]) / day_s;
+        t.fixed_x.push_back(tof);
+        t.problem.tof_days.push_back({tof, tof});
+    }
+    n["dates"] = d;  // as given, so that the normalised document reads back to the same epochs
+    if (const auto m = r.optional_number("max_duration_days", Range::positive())) {
+        t.problem.max_duration_days = *m;
+        n["max_duration_days"] = *m;
     }
 }
 
@@ -270,7 +318,7 @@ void read_search(const Reader& r, TourSpec& t, json& n) {
 TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
     const Reader r(spec, "spec", ctx);
     r.allow_only({"ephemeris", "sequence", "launch_window", "time_of_flight_days", "max_duration_days",
-                  "launch", "arrival", "search", "compare_ga"});
+                  "launch", "arrival", "search", "dates", "outputs", "compare_ga"});
     TourSpec t;
     json n = json::object();
     t.ephemeris =
@@ -289,9 +337,14 @@ TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
                                " simulated passes (capability tables and flown AGAs), more than the " +
                                std::to_string(ctx.limits.max_sweep_cases) +
                                " allowed (agad --max-sweep-cases)");
-    read_times(r, t, n);
+    const bool fixed = r.has("dates");
+    if (fixed)
+        read_dates(r, t, n);
+    else
+        read_times(r, t, n);
     read_ends(r, t, n);
-    read_search(r, t, n);
+    if (!fixed) read_search(r, t, n);
+    t.outputs = read_tour_outputs(r, t.problem, ctx.limits.max_trajectory_points, n);
     t.compare_ga = r.boolean("compare_ga", false);
     if (t.compare_ga) {
         bool any = false;
@@ -366,7 +419,15 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
                         {"arrival_tdb_s", l.arrival_tdb_s},
                         {"time_of_flight_days", (l.arrival_tdb_s - l.departure_tdb_s) / day_s},
                         {"v_inf_departure_mps", vec_json(l.v_inf_departure_mps)},
-                        {"v_inf_arrival_mps", vec_json(l.v_inf_arrival_mps)}});
+                        {"v_inf_arrival_mps", vec_json(l.v_inf_arrival_mps)},
+                        // The arc's ends, so that a reader (the viewer's ecliptic plot) can draw
+                        // the leg and the bodies' orbits without an ephemeris of its own: the
+                        // bodies' positions, and the spacecraft's heliocentric velocities (a body's
+                        // velocity is the spacecraft's less the V∞).
+                        {"departure_position_m", vec_json(p.state(i, l.departure_tdb_s).head<3>())},
+                        {"arrival_position_m", vec_json(p.state(i + 1, l.arrival_tdb_s).head<3>())},
+                        {"departure_velocity_mps", vec_json(l.departure_velocity_mps)},
+                        {"arrival_velocity_mps", vec_json(l.arrival_velocity_mps)}});
     }
     bool feasible = ev.valid && ev.constraint_violation == 0.0;
     for (std::size_t k = 0; k < ev.flybys.size(); ++k) {
@@ -445,6 +506,7 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
           {"wall_s", wall_s}}},
         {"warnings", warnings_json(w)},
         {"spec", t.normalized}};
+    if (t.outputs.oem) out.result["outputs"] = tour_outputs_json(t.outputs, p, ev);
     if (t.search.objectives == tour::Objectives::total_dv_and_time) {
         out.result["front"] = front;
         out.result["headline"].push_back(headline_item("front_size", "tours on the front", front.size()));
@@ -452,16 +514,8 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
     return out;
 }
 
-JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
-    ctx.report(0.0);
-    tour::TourProblem p = t.problem;
-    p.state = state_function(t, ctx);
-    try {
-        (void)p.state(0, p.launch_window_days.first * day_s);  // an ephemeris that does not cover the window
-    } catch (const eph::EphemerisError& ex) {
-        throw RunError(std::string("ephemeris: ") + ex.what());
-    }
-    // The simulated AGAs' capability tables, before the search reads them.
+// The simulated AGAs' capability tables, set in `p` before the search reads them; their documents.
+json build_capabilities(const TourSpec& t, tour::TourProblem& p, const JobContext& ctx) {
     json capabilities = json::array();
     std::size_t table_passes = 0;
     for (const auto& a : t.simulated) table_passes += a.v_inf_mps.size() * a.exit_theta_rad.size();
@@ -478,26 +532,21 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
                                 {"wall_s", build_s},
                                 {"table", tour_job::capability_json(*p.flybys[a.flyby].capability)}});
     }
-    tour::SearchSettings s = t.search;
-    s.threads = ctx.threads;
-    s.cancelled = ctx.cancelled;
-    s.after_step = [&](std::size_t done, double best, long evals) {
-        ctx.report(0.99 * static_cast<double>(done) / static_cast<double>(s.steps));
-        ctx.report_detail({{"step", done},
-                           {"steps", s.steps},
-                           {"evaluations", evals},
-                           {"best_objective_mps", finite_or_null(best)}});
-    };
-    const auto start = std::chrono::steady_clock::now();
-    const tour::SearchResult sr = tour::search(p, s);
-    if (sr.cancelled) throw Cancelled();
-    if (sr.x.empty() || !sr.best.valid)
-        throw RunError("tour: the search found no tour whose legs all have a Lambert arc");
-    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    JobOutput out = tour_output(t, p, sr, wall_s);
+    return capabilities;
+}
+
+void fly_agas(const TourSpec& t, const json& capabilities, const JobContext& ctx,
+              const tour::SearchResult& sr, JobOutput& out);
+
+// After the best tour is known: the GA comparison (a search with `search`'s settings, or the GA
+// tour at the same given dates without) and every simulated AGA flown.
+void finish_tour(const TourSpec& t, const tour::TourProblem& p, const json& capabilities,
+                 const JobContext& ctx, const tour::SearchResult& sr, const tour::SearchSettings* search,
+                 JobOutput& out) {
     if (t.compare_ga) {
-        // The same problem with every aga flyby unpowered, its periapsis down to the atmosphere's
-        // interface (simulated) or to the constant-L/D pass radius, searched with the same islands.
+        // The same problem with every aga flyby unpowered, its periapsis down to the
+        // atmosphere's interface (simulated) or to the constant-L/D pass radius,
+        // searched with the same islands (or evaluated at the same given dates).
         tour::TourProblem g = p;
         for (std::size_t k = 0; k < g.flybys.size(); ++k) {
             auto& f = g.flybys[k];
@@ -508,10 +557,16 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
             f.model = tour::FlybyModel::ga;
             f.capability = nullptr;
         }
-        tour::SearchSettings gs = s;
-        gs.after_step = nullptr;
-        const tour::SearchResult gr = tour::search(g, gs);
-        if (gr.cancelled) throw Cancelled();
+        tour::SearchResult gr;
+        if (search) {
+            tour::SearchSettings gs = *search;
+            gs.after_step = nullptr;
+            gr = tour::search(g, gs);
+            if (gr.cancelled) throw Cancelled();
+        } else {  // the given dates: the GA tour at the same dates
+            gr.x = sr.x;
+            gr.best = tour::evaluate(g, sr.x);
+        }
         const auto brief = [&](const tour::TourProblem& q, const tour::SearchResult& r) {
             json legs = json::array();
             for (std::size_t i = 0; i < r.best.legs.size(); ++i)
@@ -544,7 +599,12 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
         out.result["headline"].push_back(
             headline_item("dv_saved_mps", "Δv the AGA saves", cmp["dv_saved_mps"], "m/s"));
     }
-    // Every simulated AGA of the best tour flown as a patch pass.
+    fly_agas(t, capabilities, ctx, sr, out);
+}
+
+// Every simulated AGA of the best tour flown as a patch pass.
+void fly_agas(const TourSpec& t, const json& capabilities, const JobContext& ctx,
+              const tour::SearchResult& sr, JobOutput& out) {
     if (!t.simulated.empty()) {
         ctx.report_detail({{"phase", "flying"}, {"agas", t.simulated.size()}});
         bool any_miss = false;
@@ -571,7 +631,8 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
                     {{"code", "aga_flown_miss"},
                      {"field", a.field},
                      {"message", "the AGA of " + a.body.name +
-                                     " flown as a patch pass misses the tour's V-infinity: a correction of " +
+                                     " flown as a patch pass misses the tour's "
+                                     "V-infinity: a correction of " +
                                      (std::isfinite(c) ? std::to_string(c) : std::string("(no exit)")) +
                                      " m/s against the model's " + std::to_string(f.dv_mps) +
                                      " m/s, or a limit exceeded (flybys[].flown)"}});
@@ -582,6 +643,52 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
         out.result["headline"].push_back(
             headline_item("flown_agas", "flown AGAs", any_miss ? "miss" : "hit"));
     }
+}
+
+JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
+    ctx.report(0.0);
+    tour::TourProblem p = t.problem;
+    p.state = state_function(t, ctx);
+    try {
+        (void)p.state(0, p.launch_window_days.first * day_s);  // an ephemeris that does not cover the window
+    } catch (const eph::EphemerisError& ex) {
+        throw RunError(std::string("ephemeris: ") + ex.what());
+    }
+    const json capabilities = build_capabilities(t, p, ctx);
+    if (!t.fixed_x.empty()) {
+        // The given dates: one evaluation.
+        const auto start = std::chrono::steady_clock::now();
+        tour::SearchResult sr;
+        sr.x = t.fixed_x;
+        sr.best = tour::evaluate(p, t.fixed_x);
+        sr.evaluations = 1;
+        if (!sr.best.valid) throw RunError("tour: a leg has no Lambert arc between the given dates");
+        JobOutput out = tour_output(
+            t, p, sr, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+        out.result["search"] = {
+            {"fixed_dates", true}, {"evaluations", 1}, {"wall_s", out.result["search"]["wall_s"]}};
+        finish_tour(t, p, capabilities, ctx, sr, nullptr, out);
+        ctx.report(1.0);
+        return out;
+    }
+    tour::SearchSettings s = t.search;
+    s.threads = ctx.threads;
+    s.cancelled = ctx.cancelled;
+    s.after_step = [&](std::size_t done, double best, long evals) {
+        ctx.report(0.99 * static_cast<double>(done) / static_cast<double>(s.steps));
+        ctx.report_detail({{"step", done},
+                           {"steps", s.steps},
+                           {"evaluations", evals},
+                           {"best_objective_mps", finite_or_null(best)}});
+    };
+    const auto start = std::chrono::steady_clock::now();
+    const tour::SearchResult sr = tour::search(p, s);
+    if (sr.cancelled) throw Cancelled();
+    if (sr.x.empty() || !sr.best.valid)
+        throw RunError("tour: the search found no tour whose legs all have a Lambert arc");
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    JobOutput out = tour_output(t, p, sr, wall_s);
+    finish_tour(t, p, capabilities, ctx, sr, &s, out);
     ctx.report(1.0);
     return out;
 }
