@@ -4,6 +4,7 @@
 // SADE islands (core's aga::tour) for the lowest total Δv.
 #include "aga/tour/tour.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -18,6 +19,7 @@
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/time_scales.hpp"
 #include "aga/patch/patch.hpp"
+#include "tour_aga.hpp"
 #include "tour_outputs.hpp"
 
 namespace aga::api {
@@ -41,6 +43,8 @@ struct TourSpec {
     std::vector<TourBodySpec> bodies;
     tour::TourProblem problem;  // everything but `state`, which the run sets from the ephemeris
     tour::SearchSettings search;
+    std::vector<tour_job::SimulatedAga> simulated;  // the aga flybys with a simulated capability
+    bool compare_ga = false;                        // solve the problem again with every aga flyby a ga one
     std::vector<double> fixed_x;  // `dates`: the decision vector evaluated (no search); else empty
     TourOutputs outputs;
     json normalized;
@@ -89,16 +93,32 @@ void read_body(const Reader& r, const std::string& ephemeris, bool intermediate,
     const std::string model = r.choice("model", "powered_ga", {"ga", "powered_ga", "aga"});
     out["model"] = model;
     if (model == "aga") {
-        r.allow_only({"body", "model", "lift_to_drag", "pass_altitude_km"});
         if (!b->has_atmosphere)
             r.fail("model",
                    "'" + r.field("model") + "' = 'aga' needs an atmosphere, and " + b->name + " has none");
         f.model = tour::FlybyModel::aga;
-        f.lift_to_drag = r.number("lift_to_drag", Range{0.0, 20.0, false, true});
+        const std::string cap =
+            r.choice("capability", "constant_lift_to_drag", {"constant_lift_to_drag", "simulated"});
         const double h = r.number("pass_altitude_km", Range::closed(0.0, 1000.0));
         f.atmosphere_radius_m = b->radius_m + h * km;
-        out["lift_to_drag"] = f.lift_to_drag;
-        out["pass_altitude_km"] = h;
+        if (cap == "simulated") {
+            r.allow_only({"body", "model", "capability", "pass_altitude_km", "interface_altitude_km",
+                          "limits", "capability_grid", "flown_tolerance_mps", "angle_of_attack_deg",
+                          "vehicle", "atmosphere", "perturbations", "heating", "integrator"});
+            if (!(h > 0.0))
+                r.fail("pass_altitude_km",
+                       "'" + r.field("pass_altitude_km") +
+                           "' must be above 0 km with 'capability': 'simulated' (the hold altitude)");
+            t.simulated.push_back(tour_job::read_simulated_aga(r, *b, h * km, t.problem.flybys.size()));
+            out["capability"] = cap;
+            out["pass_altitude_km"] = h;
+            out.update(t.simulated.back().normalized);
+        } else {
+            r.allow_only({"body", "model", "capability", "lift_to_drag", "pass_altitude_km"});
+            f.lift_to_drag = r.number("lift_to_drag", Range{0.0, 20.0, false, true});
+            out["lift_to_drag"] = f.lift_to_drag;
+            out["pass_altitude_km"] = h;
+        }
     } else {
         r.allow_only({"body", "model", "min_periapsis_radius_km", "periapsis_penalty_mps_per_km"});
         f.model = model == "ga" ? tour::FlybyModel::ga : tour::FlybyModel::powered_ga;
@@ -298,7 +318,7 @@ void read_search(const Reader& r, TourSpec& t, json& n) {
 TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
     const Reader r(spec, "spec", ctx);
     r.allow_only({"ephemeris", "sequence", "launch_window", "time_of_flight_days", "max_duration_days",
-                  "launch", "arrival", "search", "dates", "outputs"});
+                  "launch", "arrival", "search", "dates", "outputs", "compare_ga"});
     TourSpec t;
     json n = json::object();
     t.ephemeris =
@@ -309,6 +329,14 @@ TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
                "--kernels PATH)");
     n["ephemeris"] = t.ephemeris;
     read_sequence(r, t, n);
+    double passes = 0.0;
+    for (const auto& a : t.simulated)
+        passes += static_cast<double>(a.v_inf_mps.size() * a.exit_theta_rad.size() + 1);
+    if (passes > static_cast<double>(ctx.limits.max_sweep_cases))
+        r.fail("sequence", "'spec.sequence' asks for " + std::to_string(static_cast<long>(passes)) +
+                               " simulated passes (capability tables and flown AGAs), more than the " +
+                               std::to_string(ctx.limits.max_sweep_cases) +
+                               " allowed (agad --max-sweep-cases)");
     const bool fixed = r.has("dates");
     if (fixed)
         read_dates(r, t, n);
@@ -317,6 +345,16 @@ TourSpec read_tour(const json& spec, const ValidationContext& ctx) {
     read_ends(r, t, n);
     if (!fixed) read_search(r, t, n);
     t.outputs = read_tour_outputs(r, t.problem, ctx.limits.max_trajectory_points, n);
+    t.compare_ga = r.boolean("compare_ga", false);
+    if (t.compare_ga) {
+        bool any = false;
+        for (const auto& f : t.problem.flybys) any = any || f.model == tour::FlybyModel::aga;
+        if (!any)
+            r.fail("compare_ga",
+                   "'spec.compare_ga' compares GA with AGA, and no flyby of 'spec.sequence' is an 'aga'");
+    }
+    // Echoed when set only, so that a tour without it reads back to the same document as before.
+    if (t.compare_ga) n["compare_ga"] = true;
     t.problem.mu_sun = builtin_body("Sun")->mu_m3_s2;
     t.normalized = n;
     return t;
@@ -355,6 +393,14 @@ json flyby_json(const std::string& body, const tour::FlybySettings& s, const tou
               {"turn_deg", f.turn_rad / constants::deg},
               {"feasible", f.feasible}};
     if (s.model == tour::FlybyModel::aga) j["atmospheric_turn_deg"] = f.atmospheric_turn_rad / constants::deg;
+    if (s.capability) {
+        j["capability"] = "simulated";
+        j["v_inf_ratio"] = f.v_inf_ratio;
+        j["capability_turn_deg"] = f.capability_turn_rad / constants::deg;
+        j["exit_theta_deg"] = f.above_atmosphere ? json(nullptr) : json(f.exit_theta_rad / constants::deg);
+        j["above_atmosphere"] = f.above_atmosphere;
+        j["capability_covered"] = f.capability_covered;
+    }
     if (s.model != tour::FlybyModel::aga) j["min_periapsis_radius_km"] = s.min_periapsis_radius_m / km;
     return j;
 }
@@ -411,6 +457,13 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
              "the best tour found violates a launch, arrival or duration bound; raise the search's budget "
              "or widen the bounds"});
     for (std::size_t k = 0; k < ev.flybys.size(); ++k)
+        if (p.flybys[k].capability && !ev.flybys[k].capability_covered)
+            w.push_back({"aga_outside_capability",
+                         "spec.sequence[" + std::to_string(k + 1) + "].capability_grid",
+                         "the AGA of " + p.bodies[k + 1].name + " arrives at " +
+                             std::to_string(ev.legs[k].v_inf_arrival_mps.norm()) +
+                             " m/s, outside the capability table: flown above the atmosphere only"});
+    for (std::size_t k = 0; k < ev.flybys.size(); ++k)
         if (p.flybys[k].model == tour::FlybyModel::ga && ev.flybys[k].dv_mps > 1.0)
             w.push_back({"ga_needs_correction", "spec.sequence[" + std::to_string(k + 1) + "]",
                          "the unpowered flyby of " + p.bodies[k + 1].name +
@@ -461,6 +514,137 @@ JobOutput tour_output(const TourSpec& t, const tour::TourProblem& p, const tour:
     return out;
 }
 
+// The simulated AGAs' capability tables, set in `p` before the search reads them; their documents.
+json build_capabilities(const TourSpec& t, tour::TourProblem& p, const JobContext& ctx) {
+    json capabilities = json::array();
+    std::size_t table_passes = 0;
+    for (const auto& a : t.simulated) table_passes += a.v_inf_mps.size() * a.exit_theta_rad.size();
+    if (!t.simulated.empty()) ctx.report_detail({{"phase", "capability"}, {"passes", table_passes}});
+    for (const auto& a : t.simulated) {
+        bool cached = false;
+        double build_s = 0.0;
+        p.flybys[a.flyby].capability = tour_job::capability_for(a, ctx, cached, build_s);
+        capabilities.push_back({{"flyby", a.flyby},
+                                {"field", a.field},
+                                {"body", a.body.name},
+                                {"cached", cached},
+                                {"passes", a.v_inf_mps.size() * a.exit_theta_rad.size()},
+                                {"wall_s", build_s},
+                                {"table", tour_job::capability_json(*p.flybys[a.flyby].capability)}});
+    }
+    return capabilities;
+}
+
+void fly_agas(const TourSpec& t, const json& capabilities, const JobContext& ctx,
+              const tour::SearchResult& sr, JobOutput& out);
+
+// After the best tour is known: the GA comparison (a search with `search`'s settings, or the GA
+// tour at the same given dates without) and every simulated AGA flown.
+void finish_tour(const TourSpec& t, const tour::TourProblem& p, const json& capabilities,
+                 const JobContext& ctx, const tour::SearchResult& sr, const tour::SearchSettings* search,
+                 JobOutput& out) {
+    if (t.compare_ga) {
+        // The same problem with every aga flyby unpowered, its periapsis down to the
+        // atmosphere's interface (simulated) or to the constant-L/D pass radius,
+        // searched with the same islands (or evaluated at the same given dates).
+        tour::TourProblem g = p;
+        for (std::size_t k = 0; k < g.flybys.size(); ++k) {
+            auto& f = g.flybys[k];
+            if (f.model != tour::FlybyModel::aga) continue;
+            f.min_periapsis_radius_m = f.atmosphere_radius_m;
+            for (const auto& a : t.simulated)
+                if (a.flyby == k) f.min_periapsis_radius_m = a.body.radius_m + a.interface_altitude_m;
+            f.model = tour::FlybyModel::ga;
+            f.capability = nullptr;
+        }
+        tour::SearchResult gr;
+        if (search) {
+            tour::SearchSettings gs = *search;
+            gs.after_step = nullptr;
+            gr = tour::search(g, gs);
+            if (gr.cancelled) throw Cancelled();
+        } else {  // the given dates: the GA tour at the same dates
+            gr.x = sr.x;
+            gr.best = tour::evaluate(g, sr.x);
+        }
+        const auto brief = [&](const tour::TourProblem& q, const tour::SearchResult& r) {
+            json legs = json::array();
+            for (std::size_t i = 0; i < r.best.legs.size(); ++i)
+                legs.push_back({{"from", q.bodies[i].name},
+                                {"to", q.bodies[i + 1].name},
+                                {"departure", iso_tdb(r.best.legs[i].departure_tdb_s)},
+                                {"arrival", iso_tdb(r.best.legs[i].arrival_tdb_s)}});
+            json fb = json::array();
+            for (std::size_t k = 0; k < r.best.flybys.size(); ++k)
+                fb.push_back({{"body", q.bodies[k + 1].name},
+                              {"model", tour::model_name(q.flybys[k].model)},
+                              {"dv_mps", r.best.flybys[k].dv_mps}});
+            return json{{"total_dv_mps", r.best.valid ? json(r.best.total_dv_mps) : json(nullptr)},
+                        {"objective_mps", r.best.valid ? json(r.best.objective) : json(nullptr)},
+                        {"launch_v_inf_mps", r.best.launch_v_inf_mps},
+                        {"flyby_dv_mps", r.best.flyby_dv_mps},
+                        {"arrival_v_inf_mps", r.best.arrival_v_inf_mps},
+                        {"time_of_flight_days", r.best.time_of_flight_days},
+                        {"feasible", r.best.valid && r.best.constraint_violation == 0.0 &&
+                                         std::all_of(r.best.flybys.begin(), r.best.flybys.end(),
+                                                     [](const tour::FlybyOutcome& f) { return f.feasible; })},
+                        {"legs", legs},
+                        {"flybys", fb}};
+        };
+        json cmp = {{"ga", brief(g, gr)}, {"aga", brief(p, sr)}};
+        cmp["dv_saved_mps"] =
+            gr.best.valid ? json(gr.best.total_dv_mps - sr.best.total_dv_mps) : json(nullptr);
+        cmp["time_saved_days"] = gr.best.time_of_flight_days - sr.best.time_of_flight_days;
+        out.result["comparison"] = cmp;
+        out.result["headline"].push_back(
+            headline_item("dv_saved_mps", "Δv the AGA saves", cmp["dv_saved_mps"], "m/s"));
+    }
+    fly_agas(t, capabilities, ctx, sr, out);
+}
+
+// Every simulated AGA of the best tour flown as a patch pass.
+void fly_agas(const TourSpec& t, const json& capabilities, const JobContext& ctx,
+              const tour::SearchResult& sr, JobOutput& out) {
+    if (!t.simulated.empty()) {
+        ctx.report_detail({{"phase", "flying"}, {"agas", t.simulated.size()}});
+        bool any_miss = false;
+        double correction = 0.0;
+        json& w = out.result["warnings"];
+        for (const auto& a : t.simulated) {
+            const std::size_t k = a.flyby;
+            const tour::FlybyOutcome& f = sr.best.flybys[k];
+            json& fj = out.result["flybys"][k];
+            if (f.above_atmosphere) {
+                fj["flown"] = {{"above_atmosphere", true}, {"miss", false}};
+                continue;
+            }
+            ctx.check_cancel();
+            bool miss = false;
+            double c = 0.0;
+            fj["flown"] = tour_job::fly_simulated_aga(
+                a, sr.best.legs[k].arrival_tdb_s, sr.best.legs[k].v_inf_arrival_mps,
+                sr.best.legs[k + 1].v_inf_departure_mps, f, ctx, miss, c);
+            if (std::isfinite(c)) correction += c;
+            any_miss = any_miss || miss;
+            if (miss)
+                w.push_back(
+                    {{"code", "aga_flown_miss"},
+                     {"field", a.field},
+                     {"message", "the AGA of " + a.body.name +
+                                     " flown as a patch pass misses the tour's "
+                                     "V-infinity: a correction of " +
+                                     (std::isfinite(c) ? std::to_string(c) : std::string("(no exit)")) +
+                                     " m/s against the model's " + std::to_string(f.dv_mps) +
+                                     " m/s, or a limit exceeded (flybys[].flown)"}});
+        }
+        out.result["summary"]["flown_agas_miss"] = any_miss;
+        out.result["summary"]["flown_correction_dv_mps"] = correction;
+        out.result["capabilities"] = capabilities;
+        out.result["headline"].push_back(
+            headline_item("flown_agas", "flown AGAs", any_miss ? "miss" : "hit"));
+    }
+}
+
 JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
     ctx.report(0.0);
     tour::TourProblem p = t.problem;
@@ -470,6 +654,7 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
     } catch (const eph::EphemerisError& ex) {
         throw RunError(std::string("ephemeris: ") + ex.what());
     }
+    const json capabilities = build_capabilities(t, p, ctx);
     if (!t.fixed_x.empty()) {
         // The given dates: one evaluation.
         const auto start = std::chrono::steady_clock::now();
@@ -482,6 +667,7 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
             t, p, sr, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
         out.result["search"] = {
             {"fixed_dates", true}, {"evaluations", 1}, {"wall_s", out.result["search"]["wall_s"]}};
+        finish_tour(t, p, capabilities, ctx, sr, nullptr, out);
         ctx.report(1.0);
         return out;
     }
@@ -502,6 +688,7 @@ JobOutput run_tour(const TourSpec& t, const JobContext& ctx) {
         throw RunError("tour: the search found no tour whose legs all have a Lambert arc");
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     JobOutput out = tour_output(t, p, sr, wall_s);
+    finish_tour(t, p, capabilities, ctx, sr, &s, out);
     ctx.report(1.0);
     return out;
 }
