@@ -1,9 +1,11 @@
 #include "aga/api/file_policy.hpp"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <climits>
 #include <cstdlib>
@@ -30,6 +32,28 @@ struct Opened {
         if (fd >= 0) ::close(fd);
     }
 };
+
+// `name` under the data folder: relative, without a ".." component, and resolving (symlinks
+// followed) to a path inside the folder (or, with `folder_itself`, the folder); else the error
+// naming `field` (`not_in_folder` for every failure after the name's own form).
+std::string inside_data_folder(const FilePolicy& policy, const std::string& name, const std::string& field,
+                               const std::string& not_in_folder, bool folder_itself) {
+    if (name.front() == '/')
+        throw ValidationError(field, "'" + field + "' must be a name relative to the data folder");
+    std::size_t start = 0;
+    while (start <= name.size()) {
+        const std::size_t end = std::min(name.find('/', start), name.size());
+        if (name.compare(start, end - start, "..") == 0 && end - start == 2)
+            throw ValidationError(field, "'" + field + "' must not contain '..'");
+        start = end + 1;
+    }
+    const std::string resolved = canonical(policy.data_dir + "/" + name);
+    const bool is_folder = folder_itself && !resolved.empty() && resolved == policy.data_dir;
+    if (!is_folder && (resolved.size() <= policy.data_dir.size() + 1 ||
+                       resolved.compare(0, policy.data_dir.size() + 1, policy.data_dir + "/") != 0))
+        throw ValidationError(field, not_in_folder);
+    return resolved;
+}
 
 }  // namespace
 
@@ -65,22 +89,8 @@ std::string read_spec_file(const FilePolicy& policy, const std::string& name, co
     const std::string not_in_folder = "'" + field +
                                       "': no regular file of that name in the data folder (names are "
                                       "relative to agad's --data-dir, without '..')";
-    if (policy.mode == FilePolicy::Mode::data_dir) {
-        if (name.front() == '/')
-            throw ValidationError(field, "'" + field + "' must be a name relative to the data folder");
-        std::size_t start = 0;
-        while (start <= name.size()) {
-            const std::size_t end = std::min(name.find('/', start), name.size());
-            if (name.compare(start, end - start, "..") == 0 && end - start == 2)
-                throw ValidationError(field, "'" + field + "' must not contain '..'");
-            start = end + 1;
-        }
-        const std::string resolved = canonical(policy.data_dir + "/" + name);
-        if (resolved.size() <= policy.data_dir.size() + 1 ||
-            resolved.compare(0, policy.data_dir.size() + 1, policy.data_dir + "/") != 0)
-            throw ValidationError(field, not_in_folder);
-        path = resolved;
-    }
+    if (policy.mode == FilePolicy::Mode::data_dir)
+        path = inside_data_folder(policy, name, field, not_in_folder, false);
     const bool folder = policy.mode == FilePolicy::Mode::data_dir;
     auto fail = [&](const std::string& local_message) -> std::string {
         throw ValidationError(field, folder ? not_in_folder : "'" + field + "': " + local_message);
@@ -107,6 +117,57 @@ std::string read_spec_file(const FilePolicy& policy, const std::string& name, co
     }
     text.resize(got);
     return text;
+}
+
+std::vector<std::string> list_spec_folder(const FilePolicy& policy, const std::string& name,
+                                          const std::string& field, const std::string& suffix,
+                                          std::size_t max_files, const std::string& inline_hint) {
+    if (policy.mode == FilePolicy::Mode::refuse)
+        throw ValidationError(
+            field, "'" + field + "': this service does not read folders named by a spec" +
+                       (inline_hint.empty() ? std::string() : "; give " + inline_hint + " instead") +
+                       " (an agad started with --data-dir DIR reads names relative to DIR)");
+    if (name.empty() || name.find('\0') != std::string::npos)
+        throw ValidationError(field, "'" + field + "' must be a non-empty folder name");
+    const bool folder = policy.mode == FilePolicy::Mode::data_dir;
+    const std::string not_in_folder = "'" + field +
+                                      "': no folder of that name in the data folder (names are "
+                                      "relative to agad's --data-dir, without '..')";
+    std::string path = name;
+    // The data folder itself is allowed: its name is "." (or "./").
+    if (folder) path = inside_data_folder(policy, name, field, not_in_folder, true);
+    DIR* dir = ::opendir(path.c_str());
+    if (!dir)
+        throw ValidationError(field, folder ? not_in_folder
+                                            : "'" + field + "': cannot open the folder '" + name +
+                                                  "': " + std::strerror(errno));
+    std::vector<std::string> out;
+    std::string prefix = name;
+    while (!prefix.empty() && prefix.back() == '/') prefix.pop_back();
+    bool too_many = false;
+    while (const dirent* e = ::readdir(dir)) {
+        const std::string f = e->d_name;
+        if (f.empty() || f.front() == '.' || f.size() < suffix.size() ||
+            f.compare(f.size() - suffix.size(), suffix.size(), suffix) != 0)
+            continue;
+        struct stat st {};
+        // Regular files only, not following a final symlink under the data folder (as read_spec_file).
+        const std::string full = path + "/" + f;
+        if ((folder ? ::lstat(full.c_str(), &st) : ::stat(full.c_str(), &st)) != 0 || !S_ISREG(st.st_mode))
+            continue;
+        if (out.size() == max_files) {
+            too_many = true;
+            break;
+        }
+        out.push_back(prefix + "/" + f);
+    }
+    ::closedir(dir);
+    if (too_many)
+        throw ValidationError(field, "'" + field + "': the folder has more than " +
+                                         std::to_string(max_files) + " '" + suffix + "' files");
+    if (out.empty()) throw ValidationError(field, "'" + field + "': the folder has no '" + suffix + "' file");
+    std::sort(out.begin(), out.end());
+    return out;
 }
 
 std::string decode_base64(const std::string& text) {

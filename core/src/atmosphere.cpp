@@ -177,7 +177,12 @@ AtmospherePtr make_atmosphere(const AtmosphereSettings& s) {
     throw std::invalid_argument("unknown atmosphere model");
 }
 
-TabulatedAtmosphere parse_tabulated_atmosphere_csv(const std::string& text) {
+namespace {
+
+// The CSV reader behind both parsers: the columns named in `c` (pressure_pa as well when `pressure`
+// is not empty), with the checks `c` asks for.
+TabulatedAtmosphere parse_csv(const std::string& text, const ProfileColumns& c, const std::string& pressure,
+                              bool check_rows) {
     std::istringstream in(text);
     std::string line;
     std::vector<std::string> header;
@@ -204,44 +209,67 @@ TabulatedAtmosphere parse_tabulated_atmosphere_csv(const std::string& text) {
         if (header.empty()) {
             header = cells;
             for (std::size_t i = 0; i < header.size(); ++i) {
-                if (header[i] == "altitude_m")
+                if (header[i] == c.altitude)
                     col_h = static_cast<int>(i);
-                else if (header[i] == "density_kg_m3")
+                else if (header[i] == c.density)
                     col_rho = static_cast<int>(i);
-                else if (header[i] == "temperature_k")
+                else if (!c.temperature.empty() && header[i] == c.temperature)
                     col_t = static_cast<int>(i);
-                else if (header[i] == "pressure_pa")
+                else if (!pressure.empty() && header[i] == pressure)
                     col_p = static_cast<int>(i);
             }
-            if (col_h < 0) throw std::invalid_argument("tabulated atmosphere: missing column altitude_m");
-            if (col_rho < 0)
-                throw std::invalid_argument("tabulated atmosphere: missing column density_kg_m3");
-            if (col_t < 0) throw std::invalid_argument("tabulated atmosphere: missing column temperature_k");
+            if (col_h < 0) throw std::invalid_argument("tabulated atmosphere: missing column " + c.altitude);
+            if (col_rho < 0) throw std::invalid_argument("tabulated atmosphere: missing column " + c.density);
+            if (col_t < 0 && c.temperature_required)
+                throw std::invalid_argument("tabulated atmosphere: missing column " + c.temperature);
             continue;
         }
         if (cells.size() < header.size())
             throw std::invalid_argument("tabulated atmosphere: line " + std::to_string(line_no) + " has " +
                                         std::to_string(cells.size()) + " cells, the header has " +
                                         std::to_string(header.size()));
-        auto num = [&](int c) {
+        auto num = [&](int col) {
             try {
                 std::size_t pos = 0;
-                const double v = std::stod(cells[static_cast<std::size_t>(c)], &pos);
-                if (pos != cells[static_cast<std::size_t>(c)].size() || !std::isfinite(v))
+                const double v = std::stod(cells[static_cast<std::size_t>(col)], &pos);
+                if (pos != cells[static_cast<std::size_t>(col)].size() || !std::isfinite(v))
                     throw std::invalid_argument("");
                 return v;
             } catch (const std::exception&) {
                 throw std::invalid_argument("tabulated atmosphere: line " + std::to_string(line_no) +
-                                            ", column " + header[static_cast<std::size_t>(c)] +
+                                            ", column " + header[static_cast<std::size_t>(col)] +
                                             ": not a number");
             }
         };
-        t.altitude_m.push_back(num(col_h));
+        if (check_rows && c.max_rows > 0 && t.altitude_m.size() == c.max_rows)
+            throw std::invalid_argument("tabulated atmosphere: more than " + std::to_string(c.max_rows) +
+                                        " rows (line " + std::to_string(line_no) + ")");
+        const double h = num(col_h) * c.altitude_scale_m;
+        if (check_rows && !t.altitude_m.empty() && !(h > t.altitude_m.back()))
+            throw std::invalid_argument("tabulated atmosphere: line " + std::to_string(line_no) +
+                                        ", column " + c.altitude +
+                                        ": the altitude must increase from row to row");
+        t.altitude_m.push_back(h);
         t.density_kg_m3.push_back(num(col_rho));
-        t.temperature_k.push_back(num(col_t));
+        if (col_t >= 0) t.temperature_k.push_back(num(col_t));
         if (col_p >= 0) t.pressure_pa.push_back(num(col_p));
     }
     return t;
+}
+
+}  // namespace
+
+TabulatedAtmosphere parse_tabulated_atmosphere_csv(const std::string& text) {
+    ProfileColumns c;
+    c.temperature_required = true;
+    return parse_csv(text, c, "pressure_pa", false);
+}
+
+TabulatedAtmosphere parse_density_profile_csv(const std::string& text, const ProfileColumns& c) {
+    if (c.altitude.empty() || c.density.empty() || !(c.altitude_scale_m > 0.0))
+        throw std::invalid_argument(
+            "density profile: altitude and density columns and a positive unit needed");
+    return parse_csv(text, c, "", true);
 }
 
 }  // namespace aga

@@ -7,13 +7,48 @@
 
 namespace aga {
 
+namespace {
+
+std::vector<double> banded_profile(const GaussMarkovDensitySettings& s, std::size_t n, std::mt19937_64& rng) {
+    for (std::size_t b = 0; b < s.bands.size(); ++b) {
+        const GaussMarkovBand& band = s.bands[b];
+        if (!(band.sigma >= 0.0) || !(band.correlation_length_m > 0.0) ||
+            !std::isfinite(band.sigma + band.correlation_length_m + band.top_m) ||
+            (b > 0 && !(band.top_m > s.bands[b - 1].top_m)))
+            throw std::invalid_argument(
+                "Gauss-Markov density perturbation: each band's sigma >= 0, correlation length > 0, "
+                "tops increasing");
+    }
+    // The band of altitude h: the first whose top lies above it, else the last.
+    std::size_t b = 0;
+    const auto band_at = [&](double h) -> const GaussMarkovBand& {
+        while (b + 1 < s.bands.size() && h >= s.bands[b].top_m) ++b;
+        return s.bands[b];
+    };
+    std::normal_distribution<double> normal(0.0, 1.0);
+    std::vector<double> x(n);
+    double z = normal(rng);
+    x[0] = band_at(0.0).sigma * z;
+    for (std::size_t k = 1; k < n; ++k) {
+        const GaussMarkovBand& band = band_at(static_cast<double>(k) * s.step_m);
+        const double phi = std::exp(-s.step_m / band.correlation_length_m);
+        z = phi * z + std::sqrt(1.0 - phi * phi) * normal(rng);
+        x[k] = band.sigma * z;
+    }
+    return x;
+}
+
+}  // namespace
+
 std::vector<double> gauss_markov_profile(const GaussMarkovDensitySettings& s, std::mt19937_64& rng) {
-    if (!(s.sigma >= 0.0) || !(s.correlation_length_m > 0.0) || !(s.step_m > 0.0) || !(s.top_m > 0.0) ||
-        !std::isfinite(s.sigma + s.correlation_length_m + s.step_m + s.top_m))
+    const bool one_band_ok = !s.bands.empty() || (s.sigma >= 0.0 && s.correlation_length_m > 0.0 &&
+                                                  std::isfinite(s.sigma + s.correlation_length_m));
+    if (!one_band_ok || !(s.step_m > 0.0) || !(s.top_m > 0.0) || !std::isfinite(s.step_m + s.top_m))
         throw std::invalid_argument(
             "Gauss-Markov density perturbation: sigma >= 0, correlation length, step "
             "and top > 0 and finite");
     const std::size_t n = static_cast<std::size_t>(std::ceil(s.top_m / s.step_m)) + 1;
+    if (!s.bands.empty()) return banded_profile(s, n, rng);
     const double phi = std::exp(-s.step_m / s.correlation_length_m);
     const double drive = s.sigma * std::sqrt(1.0 - phi * phi);
     std::normal_distribution<double> normal(0.0, 1.0);

@@ -140,6 +140,26 @@ def main():
     for v in [10**6, 10**9, -5, 0]:
         d = json.loads(json.dumps(mc)); d["spec"]["samples"] = v
         cases.append((f"montecarlo_samples_{v}", json.dumps(d)))
+    # A Monte Carlo's density-profile folder (server paths; over HTTP without --data-dir no folder
+    # is read), bad inline profiles, bad altitude bands and bad success criteria.
+    for path in ["/etc", "../..", "/proc/self", "."]:
+        d = json.loads(json.dumps(mc)); d["spec"]["dispersions"] = {"density_profiles": {"folder": path}}
+        cases.append((f"montecarlo_density_profiles_folder_{slug((path,))}", json.dumps(d)))
+    for name, prof in [("decreasing_altitude", {"altitude_m": [0, 2000, 1000], "density_kg_m3": [1e-2, 8e-3, 9e-3]}),
+                       ("negative_density", {"altitude_m": [0, 1000], "density_kg_m3": [1e-2, -1]}),
+                       ("one_row", {"altitude_m": [0], "density_kg_m3": [1e-2]}),
+                       ("lengths_differ", {"altitude_m": [0, 1000, 2000], "density_kg_m3": [1e-2, 1e-3]})]:
+        d = json.loads(json.dumps(mc)); d["spec"]["dispersions"] = {"density_profiles": {"profiles": [prof]}}
+        cases.append((f"montecarlo_density_profiles_{name}", json.dumps(d)))
+    for name, bands in [("tops_decreasing", [{"top_altitude_m": 5e4, "sigma": 0.1, "correlation_length_m": 5e3},
+                                             {"top_altitude_m": 4e4, "sigma": 0.1, "correlation_length_m": 5e3}]),
+                        ("empty", []), ("sigma_above_one", [{"top_altitude_m": 5e4, "sigma": 2, "correlation_length_m": 5e3}])]:
+        d = json.loads(json.dumps(mc)); d["spec"]["dispersions"] = {"density_perturbation": {"bands": bands}}
+        cases.append((f"montecarlo_density_perturbation_bands_{name}", json.dumps(d)))
+    for key, v in [("bending_tolerance_deg", -1), ("inclination_tolerance_deg", 0), ("max_heat_flux_w_cm2", -5),
+                   ("target_bending_deg", 200), ("reference", {"type": "nodes", "bank_deg": [400, 10]})]:
+        d = json.loads(json.dumps(mc)); d["spec"]["success"] = {key: v}
+        cases.append((f"montecarlo_success_{key}_bad", json.dumps(d)))
     opt = json.load(open(os.path.join(ROOT, "examples", "optimize_mars_9kms.json")))
     for key, v in [("population", 10**7), ("generations", 10**9), ("population", 0), ("generations", -1)]:
         d = json.loads(json.dumps(opt)); d["spec"][key] = v

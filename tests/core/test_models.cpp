@@ -248,3 +248,33 @@ TEST(DensityPerturbation, GaussMarkovStatisticsAndTheDensityFactor) {
     EXPECT_DOUBLE_EQ(p->density(5e3), 0.05 * base->density(5e3));
     EXPECT_DOUBLE_EQ(p->properties(500.0).density_kg_m3, p->density(500.0));
 }
+
+// A sigma and L per altitude band: within each band (5 x 10^5 points each) the variance is that
+// band's sigma^2 and the autocorrelation at a lag of that band's L is exp(-1).
+TEST(DensityPerturbation, BandedGaussMarkovHasEachBandsStatistics) {
+    aga::GaussMarkovDensitySettings s;
+    s.step_m = 1e3;
+    s.top_m = 1e9;
+    s.bands = {{5e8, 0.05, 5e3}, {6e8, 0.2, 20e3}};  // the last band reaches the grid's top, 1e9
+    std::mt19937_64 rng(7);
+    const std::vector<double> x = aga::gauss_markov_profile(s, rng);
+    ASSERT_EQ(x.size(), 1000001u);
+    const auto stats = [&](std::size_t from, std::size_t to, std::size_t lag) {
+        double var = 0.0, cov = 0.0;
+        for (std::size_t k = from; k < to; ++k) var += x[k] * x[k];
+        for (std::size_t k = from; k + lag < to; ++k) cov += x[k] * x[k + lag];
+        var /= static_cast<double>(to - from);
+        cov /= static_cast<double>(to - from - lag);
+        return std::pair{var, cov / var};
+    };
+    const auto [v1, r1] = stats(0, 500000, 5);
+    EXPECT_NEAR(v1, 0.05 * 0.05, 0.05 * 0.05 * 0.05);
+    EXPECT_NEAR(r1, std::exp(-1.0), 0.02);
+    const auto [v2, r2] = stats(500001, 1000001, 20);
+    EXPECT_NEAR(v2, 0.04, 0.04 * 0.08);
+    EXPECT_NEAR(r2, std::exp(-1.0), 0.03);
+    s.bands = {{5e3, 0.05, 5e3}, {5e3, 0.1, 5e3}};
+    EXPECT_THROW(aga::gauss_markov_profile(s, rng), std::invalid_argument);  // tops not increasing
+    s.bands = {{5e3, 0.05, 0.0}};
+    EXPECT_THROW(aga::gauss_markov_profile(s, rng), std::invalid_argument);
+}

@@ -12,15 +12,18 @@
 #include <variant>
 
 #include "aga/api/errors.hpp"
+#include "aga/api/file_policy.hpp"
 #include "aga/api/jobs.hpp"
 #include "aga/api/simulate_spec.hpp"
 #include "aga/atmosphere.hpp"
 #include "aga/computation_error.hpp"
+#include "aga/conics.hpp"
 #include "aga/constants.hpp"
 #include "aga/density_perturbation.hpp"
 #include "aga/executor.hpp"
 #include "aga/flight_parameters.hpp"
 #include "aga/planning/planner.hpp"
+#include "aga/statistics.hpp"
 
 namespace aga::api {
 
@@ -53,6 +56,10 @@ struct MonteCarloSpec {
     // Density perturbations correlated in altitude (aga/density_perturbation.hpp), one profile per
     // sample from its own engine seeded by (seed, sample index).
     std::optional<GaussMarkovDensitySettings> density_perturbation;
+    // Density profiles read from tables (one drawn per sample from its own engine), in place of
+    // the nominal atmosphere, with the density-scale dispersion and the perturbation on top.
+    std::vector<TabulatedAtmosphere> profiles;
+    std::vector<std::string> profile_names;
     // Optional tuning of the drag tracker's ζ and ω before the run (Section 9.1: SADE, population
     // 15, 100 generations, to match the reference's atmospheric bending angle).
     struct Tune {
@@ -61,10 +68,255 @@ struct MonteCarloSpec {
         std::size_t population = 15, generations = 100, cases = 10;
         unsigned seed = 1;
     } tune;
+    // What makes a sample a success: it leaves on a hyperbola inside every limit given, with its
+    // bending angle, inclination (and, when a tolerance is given, |V-inf out|) within the
+    // tolerances of the target. The target is the pass of `reference` (a control flown in the
+    // nominal model) when given, else the law's own targets (predictor-corrector) or the
+    // reference pass of the result; target_* override each figure.
+    struct Success {
+        double bending_tol_deg = 0.1, inclination_tol_deg = 0.1;
+        std::optional<double> v_inf_tol_mps;
+        std::optional<double> max_g_load, max_heat_flux_w_cm2, max_heat_load_j_cm2;
+        std::optional<double> target_bending_deg, target_inclination_deg, target_v_inf_mps;
+        std::optional<SimulateSpec> reference;
+    } success;
     json normalized;
     // What the samples' specs are read under: the job's (its files, limits and ephemeris).
     ValidationContext vc;
 };
+
+// spec.dispersions.density_perturbation: one sigma and L, or one per altitude band; the settings
+// and their normalised form.
+std::pair<GaussMarkovDensitySettings, json> read_density_perturbation(const Reader& g) {
+    json out;
+    g.allow_only({"sigma", "correlation_length_m", "step_m", "top_altitude_m", "bands"});
+    GaussMarkovDensitySettings gm;
+    double shortest_l = 0.0;
+    json bn = json::array();
+    if (g.has("bands")) {
+        // A sigma and L per altitude band, the bands' tops increasing (the last band reaches
+        // the grid's top).
+        if (g.has("sigma") || g.has("correlation_length_m"))
+            g.fail(g.has("sigma") ? "sigma" : "correlation_length_m",
+                   "'" + g.field("bands") + "' gives sigma and correlation_length_m per band; not both");
+        const json& bands = g.raw("bands");
+        if (!bands.is_array() || bands.empty() || bands.size() > 100)
+            g.fail("bands", "'" + g.field("bands") +
+                                "' must be a list of 1 to 100 {\"top_altitude_m\", \"sigma\", "
+                                "\"correlation_length_m\"}");
+        for (std::size_t i = 0; i < bands.size(); ++i) {
+            const std::string f = g.field("bands") + "[" + std::to_string(i) + "]";
+            if (!bands[i].is_object()) throw ValidationError(f, "'" + f + "' must be an object");
+            const Reader br = g.reader(bands[i], f);
+            br.allow_only({"top_altitude_m", "sigma", "correlation_length_m"});
+            GaussMarkovBand b;
+            b.top_m = br.number("top_altitude_m", Range{0.0, 1e7, false, true});
+            b.sigma = br.number("sigma", Range::closed(0.0, 1.0));
+            b.correlation_length_m = br.number("correlation_length_m", Range{0.0, 1e7, false, true});
+            if (i > 0 && !(b.top_m > gm.bands.back().top_m))
+                br.fail("top_altitude_m", "'" + br.field("top_altitude_m") +
+                                              "' must exceed the band below's top (" +
+                                              std::to_string(gm.bands.back().top_m) + " m)");
+            shortest_l = i == 0 ? b.correlation_length_m : std::min(shortest_l, b.correlation_length_m);
+            gm.bands.push_back(b);
+            bn.push_back({{"top_altitude_m", b.top_m},
+                          {"sigma", b.sigma},
+                          {"correlation_length_m", b.correlation_length_m}});
+        }
+    } else {
+        gm.sigma = g.number("sigma", Range::closed(0.0, 1.0));
+        gm.correlation_length_m = g.number("correlation_length_m", Range{0.0, 1e7, false, true});
+        shortest_l = gm.correlation_length_m;
+    }
+    gm.step_m = g.number("step_m", std::min(1000.0, shortest_l / 4.0), Range{0.0, 1e7, false, true});
+    gm.top_m = g.number("top_altitude_m", 300e3, Range{0.0, 1e7, false, true});
+    if (gm.top_m / gm.step_m > 1e5)
+        g.fail("step_m", "'" + g.field("step_m") + "' gives more than 100000 grid points up to " +
+                             g.field("top_altitude_m"));
+    if (gm.bands.empty())
+        out = {{"sigma", gm.sigma},
+               {"correlation_length_m", gm.correlation_length_m},
+               {"step_m", gm.step_m},
+               {"top_altitude_m", gm.top_m}};
+    else
+        out = {{"bands", bn}, {"step_m", gm.step_m}, {"top_altitude_m", gm.top_m}};
+    return {gm, out};
+}
+
+// The column names and altitude unit of a tool's CSV export (docs/guidance.md, "Density profiles
+// from tables"); `columns` and `altitude_unit` override them.
+struct ProfileFormat {
+    const char* name;
+    const char* altitude;
+    const char* density;
+    const char* temperature;
+    const char* altitude_unit;
+};
+constexpr std::array<ProfileFormat, 2> profile_formats = {{
+    {"aga", "altitude_m", "density_kg_m3", "temperature_k", "m"},
+    {"gram_suite", "Height_km", "Density_kgm3", "Temperature_K", "km"},
+}};
+constexpr std::size_t max_profile_files = 10000, max_profile_rows = 100000, max_profile_cells = 2000000;
+
+// spec.dispersions.density_profiles: {"folder" | "profiles", "format", "columns", "altitude_unit"}.
+// The folder's CSV files are read under the job's file policy (agad: inside --data-dir only) and
+// the normalised spec carries them inline ("profiles"), so a stored job and its chunks re-run
+// without the files.
+json read_profiles(const Reader& pr, MonteCarloSpec& m) {
+    pr.allow_only({"folder", "profiles", "format", "columns", "altitude_unit"});
+    std::vector<std::string> names;
+    for (const auto& f : profile_formats) names.emplace_back(f.name);
+    const std::string format = pr.choice("format", "aga", names);
+    const ProfileFormat& pf = *std::find_if(profile_formats.begin(), profile_formats.end(),
+                                            [&](const auto& f) { return format == f.name; });
+    ProfileColumns c;
+    c.altitude = pf.altitude;
+    c.density = pf.density;
+    c.temperature = pf.temperature;
+    if (auto cr = pr.optional_object("columns")) {
+        cr->allow_only({"altitude", "density", "temperature"});
+        c.altitude = cr->string("altitude", c.altitude);
+        c.density = cr->string("density", c.density);
+        c.temperature = cr->string("temperature", c.temperature);
+    }
+    const std::string unit = pr.choice("altitude_unit", pf.altitude_unit, {"m", "km"});
+    c.altitude_scale_m = unit == "km" ? 1000.0 : 1.0;
+    c.max_rows = max_profile_rows;
+    // Without a temperature column, the body's isothermal temperature (Table 3.3) fills it.
+    const double t_fill = m.nominal.settings.body.atmosphere.temperature_k > 0.0
+                              ? m.nominal.settings.body.atmosphere.temperature_k
+                              : 200.0;
+    std::size_t cells = 0;
+    const auto check = [&](TabulatedAtmosphere& t, const std::string& field, const std::string& what) {
+        if (t.temperature_k.empty()) t.temperature_k.assign(t.altitude_m.size(), t_fill);
+        if (t.altitude_m.size() < 2)
+            pr.fail(field, "'" + pr.field(field) + "': " + what + " has fewer than 2 rows");
+        cells += t.altitude_m.size();
+        if (cells > max_profile_cells)
+            pr.fail(field, "'" + pr.field(field) + "': more than " + std::to_string(max_profile_cells) +
+                               " rows in all profiles together");
+        AtmosphereSettings as;
+        as.model = AtmosphereSettings::Model::tabulated;
+        as.table = t;
+        try {
+            (void)make_atmosphere(as);  // positive densities and temperatures
+        } catch (const std::invalid_argument& e) {
+            pr.fail(field, "'" + pr.field(field) + "': " + what + ": " + e.what());
+        }
+    };
+    json profiles = json::array();
+    if (pr.has("profiles")) {
+        // The inline form (the normalised spec's): [{"source_file", "altitude_m", "density_kg_m3",
+        // "temperature_k"}].
+        const json& list = pr.raw("profiles");
+        if (!list.is_array() || list.empty() || list.size() > max_profile_files)
+            pr.fail("profiles", "'" + pr.field("profiles") + "' must be a list of 1 to " +
+                                    std::to_string(max_profile_files) + " profiles");
+        for (std::size_t i = 0; i < list.size(); ++i) {
+            const std::string f = pr.field("profiles") + "[" + std::to_string(i) + "]";
+            if (!list[i].is_object()) throw ValidationError(f, "'" + f + "' must be an object");
+            const Reader one = pr.reader(list[i], f);
+            one.allow_only({"source_file", "altitude_m", "density_kg_m3", "temperature_k"});
+            TabulatedAtmosphere t;
+            t.altitude_m = one.numbers("altitude_m", 2);
+            t.density_kg_m3 = one.numbers("density_kg_m3", 2, Range::positive());
+            if (one.has("temperature_k"))
+                t.temperature_k = one.numbers("temperature_k", 2, Range::positive());
+            if (t.altitude_m.size() > max_profile_rows)
+                one.fail("altitude_m", "'" + one.field("altitude_m") + "' has more than " +
+                                           std::to_string(max_profile_rows) + " rows");
+            for (std::size_t k = 1; k < t.altitude_m.size(); ++k)
+                if (!(t.altitude_m[k] > t.altitude_m[k - 1]))
+                    one.fail("altitude_m", "'" + one.field("altitude_m") + "' must increase (entry " +
+                                               std::to_string(k) + ")");
+            if (t.density_kg_m3.size() != t.altitude_m.size() ||
+                (!t.temperature_k.empty() && t.temperature_k.size() != t.altitude_m.size()))
+                one.fail("density_kg_m3", "'" + f + "': the columns have different lengths");
+            const std::string name = one.has("source_file") ? one.string("source_file") : f;
+            check(t, "profiles", name);
+            m.profiles.push_back(std::move(t));
+            m.profile_names.push_back(name);
+        }
+    } else {
+        const std::string folder = pr.string("folder");
+        const auto files =
+            list_spec_folder(pr.context().files, folder, pr.field("folder"), ".csv", max_profile_files,
+                             "the profiles inline (spec.dispersions.density_profiles.profiles)");
+        for (const auto& file : files) {
+            const std::string text = read_spec_file(pr.context().files, file, pr.field("folder"), "");
+            TabulatedAtmosphere t;
+            try {
+                t = parse_density_profile_csv(text, c);
+            } catch (const std::invalid_argument& e) {
+                pr.fail("folder", "'" + pr.field("folder") + "': " + file + ": " + e.what());
+            }
+            check(t, "folder", file);
+            m.profiles.push_back(std::move(t));
+            m.profile_names.push_back(file);
+        }
+    }
+    for (std::size_t i = 0; i < m.profiles.size(); ++i)
+        profiles.push_back({{"source_file", m.profile_names[i]},
+                            {"altitude_m", m.profiles[i].altitude_m},
+                            {"density_kg_m3", m.profiles[i].density_kg_m3},
+                            {"temperature_k", m.profiles[i].temperature_k}});
+    json out = {
+        {"format", format},
+        {"columns", {{"altitude", c.altitude}, {"density", c.density}, {"temperature", c.temperature}}},
+        {"altitude_unit", unit},
+        {"profiles", std::move(profiles)}};
+    if (pr.has("folder")) out["folder"] = pr.string("folder");
+    return out;
+}
+
+void read_success(const Reader& r, const ValidationContext& vc, MonteCarloSpec& m) {
+    static const json empty = json::object();
+    const Reader sr = r.reader(r.has("success") ? r.raw("success") : empty, "spec.success");
+    sr.allow_only({"bending_tolerance_deg", "inclination_tolerance_deg", "v_inf_tolerance_mps", "max_g_load",
+                   "max_heat_flux_w_cm2", "max_heat_load_j_cm2", "target_bending_deg",
+                   "target_inclination_deg", "target_v_inf_mps", "reference"});
+    auto& su = m.success;
+    su.bending_tol_deg = sr.number("bending_tolerance_deg", 0.1, Range::positive());
+    su.inclination_tol_deg = sr.number("inclination_tolerance_deg", 0.1, Range::positive());
+    su.v_inf_tol_mps = sr.optional_number("v_inf_tolerance_mps", Range::positive());
+    // The limits default to those the law bounds its command by (the predictor-corrector's).
+    const auto* pc = std::get_if<guidance::PredictorCorrectorSettings>(&m.nominal.control);
+    const auto law_limit = [](double v) { return v > 0.0 ? std::optional<double>(v) : std::nullopt; };
+    su.max_g_load = sr.optional_number("max_g_load", Range::positive());
+    if (!su.max_g_load && pc) su.max_g_load = law_limit(pc->max_g_load);
+    su.max_heat_flux_w_cm2 = sr.optional_number("max_heat_flux_w_cm2", Range::positive());
+    if (!su.max_heat_flux_w_cm2 && pc) su.max_heat_flux_w_cm2 = law_limit(pc->max_heat_flux_w_m2 * 1e-4);
+    su.max_heat_load_j_cm2 = sr.optional_number("max_heat_load_j_cm2", Range::positive());
+    su.target_bending_deg = sr.optional_number("target_bending_deg", Range{0.0, 180.0, false, false});
+    su.target_inclination_deg = sr.optional_number("target_inclination_deg", Range::closed(0.0, 180.0));
+    su.target_v_inf_mps = sr.optional_number("target_v_inf_mps", Range::positive());
+    const auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
+    json sn = {{"bending_tolerance_deg", su.bending_tol_deg},
+               {"inclination_tolerance_deg", su.inclination_tol_deg},
+               {"v_inf_tolerance_mps", opt(su.v_inf_tol_mps)},
+               {"max_g_load", opt(su.max_g_load)},
+               {"max_heat_flux_w_cm2", opt(su.max_heat_flux_w_cm2)},
+               {"max_heat_load_j_cm2", opt(su.max_heat_load_j_cm2)}};
+    for (const auto& [k, v] : {std::pair{"target_bending_deg", &su.target_bending_deg},
+                               {"target_inclination_deg", &su.target_inclination_deg},
+                               {"target_v_inf_mps", &su.target_v_inf_mps}})
+        if (*v) sn[k] = **v;
+    if (sr.has("reference")) {
+        // The target pass: the control given here flown in the nominal model (the spec's
+        // state, atmosphere, vehicle and integrator), read as the spec's own control is.
+        json rs = m.nominal.normalized;
+        rs["control"] = sr.raw("reference");
+        try {
+            su.reference = read_simulate_spec(rs, vc);
+        } catch (ValidationError& e) {
+            std::string f = e.field();
+            if (f.rfind("spec.control", 0) == 0) f = "spec.success.reference" + f.substr(12);
+            throw ValidationError(f, e.what());
+        }
+        sn["reference"] = su.reference->normalized["control"];
+    }
+    m.normalized["success"] = sn;
+}
 
 MonteCarloSpec read_montecarlo_spec(const json& spec, const ValidationContext& vc) {
     if (!spec.is_object()) throw ValidationError("spec", "'spec' must be an object");
@@ -73,7 +325,7 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const ValidationContext& v
     for (auto it = spec.begin(); it != spec.end(); ++it)
         if (it.key() != "samples" && it.key() != "seed" && it.key() != "threads" &&
             it.key() != "dispersions" && it.key() != "keep_samples" && it.key() != "tune" &&
-            it.key() != "chunk_samples")
+            it.key() != "chunk_samples" && it.key() != "success")
             base[it.key()] = it.value();
     const Reader r(spec, "spec", vc);
     m.vc = vc.nested();
@@ -100,7 +352,7 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const ValidationContext& v
     static const json empty = json::object();
     const Reader d = r.reader(r.has("dispersions") ? r.raw("dispersions") : empty, "spec.dispersions");
     d.allow_only({"flight_path_angle_deg", "velocity_mps", "density_scale", "cl_scale", "cd_scale",
-                  "atmosphere", "perturbations", "density_perturbation"});
+                  "atmosphere", "perturbations", "density_perturbation", "density_profiles"});
     json dn = json::object();
     if (!m.base["initial_state"].contains("flight_path_angle_deg") &&
         (d.has("flight_path_angle_deg") || d.has("velocity_mps")))
@@ -151,22 +403,11 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const ValidationContext& v
         }
     }
     if (auto g = d.optional_object("density_perturbation")) {
-        g->allow_only({"sigma", "correlation_length_m", "step_m", "top_altitude_m"});
-        GaussMarkovDensitySettings gm;
-        gm.sigma = g->number("sigma", Range::closed(0.0, 1.0));
-        gm.correlation_length_m = g->number("correlation_length_m", Range{0.0, 1e7, false, true});
-        gm.step_m = g->number("step_m", std::min(1000.0, gm.correlation_length_m / 4.0),
-                              Range{0.0, 1e7, false, true});
-        gm.top_m = g->number("top_altitude_m", 300e3, Range{0.0, 1e7, false, true});
-        if (gm.top_m / gm.step_m > 1e5)
-            g->fail("step_m", "'" + g->field("step_m") + "' gives more than 100000 grid points up to " +
-                                  g->field("top_altitude_m"));
-        dn["density_perturbation"] = {{"sigma", gm.sigma},
-                                      {"correlation_length_m", gm.correlation_length_m},
-                                      {"step_m", gm.step_m},
-                                      {"top_altitude_m", gm.top_m}};
+        auto [gm, gn] = read_density_perturbation(*g);
+        dn["density_perturbation"] = gn;
         m.density_perturbation = gm;
     }
+    if (auto pr = d.optional_object("density_profiles")) dn["density_profiles"] = read_profiles(*pr, m);
     m.normalized["dispersions"] = dn;
     if (auto t = r.optional_object("tune")) {
         t->allow_only({"zeta_bounds", "omega_bounds_rad_s", "population", "generations", "cases", "seed"});
@@ -200,6 +441,7 @@ MonteCarloSpec read_montecarlo_spec(const json& spec, const ValidationContext& v
                                 {"cases", tu.cases},
                                 {"seed", tu.seed}};
     }
+    read_success(r, vc, m);
     return m;
 }
 
@@ -259,11 +501,27 @@ public:
         m_cl0 = m.base["vehicle"].at("cl_scale").get<double>();
         m_cd0 = m.base["vehicle"].at("cd_scale").get<double>();
         if (on(2)) m_atmosphere = atmosphere_settings(an, m.sample_base.settings.body);
+        const BodyConstants& body = m.sample_base.settings.body;
+        m_gas = gas_properties(body.composition, body.ratio_of_specific_heats);
     }
 
     // The sample's spec and its dispersed values (the result's "dispersed").
     std::pair<SimulateSpec, json> apply(const std::vector<double>& dr, std::size_t index) const {
         auto out = apply_draws(dr);
+        if (!m_m.profiles.empty()) {
+            // The sample's own engine picks its profile: the same whatever the threads or chunks.
+            std::seed_seq seq{m_m.seed, static_cast<unsigned>(index & 0xffffffffu),
+                              static_cast<unsigned>(index >> 32), 0x50726f66u};
+            std::mt19937_64 rng(seq);
+            const std::size_t k = static_cast<std::size_t>(rng() % m_m.profiles.size());
+            AtmosphereSettings as;
+            as.model = AtmosphereSettings::Model::tabulated;
+            as.gas = m_gas;
+            as.table = m_m.profiles[k];
+            as.density_scale = out.second.at("density_scale").get<double>();
+            out.first.settings.atmosphere = make_atmosphere(as);
+            out.second["density_profile"] = m_m.profile_names[k];
+        }
         if (const auto& gm = m_m.density_perturbation) {
             // The sample's own engine: the same profile whatever the threads or chunks.
             std::seed_seq seq{m_m.seed, static_cast<unsigned>(index & 0xffffffffu),
@@ -351,6 +609,7 @@ private:
     SimulateSpec m_base;
     double m_density0 = 1.0, m_cl0 = 1.0, m_cd0 = 1.0;
     std::optional<AtmosphereSettings> m_atmosphere;
+    GasProperties m_gas;
 };
 
 // What the statistics need of a sample: its end conditions of stat_keys (absent: not a number)
@@ -359,6 +618,8 @@ private:
 struct SampleStats {
     std::array<std::optional<double>, 6> values;
     std::optional<std::string> exit_reason;
+    bool success = false;
+    std::optional<double> correction_dv_mps;
 };
 
 SampleStats stats_of(const json& entry) {
@@ -368,6 +629,9 @@ SampleStats stats_of(const json& entry) {
             st.values[k] = entry[stat_keys[k]].get<double>();
     if (entry.contains("exit_reason") && entry["exit_reason"].is_string())
         st.exit_reason = entry["exit_reason"].get<std::string>();
+    st.success = entry.value("success", false);
+    if (entry.contains("correction_dv_mps") && entry["correction_dv_mps"].is_number())
+        st.correction_dv_mps = entry["correction_dv_mps"].get<double>();
     return st;
 }
 
@@ -403,6 +667,7 @@ public:
         reference_summary = ref_result.summary;
         reference = summary_json(ref_result.summary, nom.body_name);
         ctx.check_cancel();
+        set_target(m);
         // Every sample's dispersions from one engine, in sample order: the same seed gives the
         // same samples whatever the number of threads or chunks (a chunk draws the samples
         // before its own and drops them; the normal distribution's rejection sampling makes the
@@ -416,7 +681,31 @@ public:
 
     PassSummary reference_summary;
     json reference;  // reference_summary as the result lists it
+    json target;     // what a sample is judged against (the result's summary.success.criteria)
     std::atomic<bool> stop{false};
+
+    // A sample's verdict added to its entry: "success" (spec.success's criteria) and
+    // "correction_dv_mps", the impulse that turns its V-inf out vector into the target's (the
+    // heliocentric velocity it misses by, in the patched-conic picture; null when it does not
+    // leave on a hyperbola or the target does not).
+    void judge(const PassSummary& s, json& entry) const {
+        const auto& su = m_m.success;
+        const bool left = s.exit_reason == ExitReason::exited_atmosphere && s.conic_out.hyperbolic();
+        json dv = nullptr;
+        if (left && m_target_vector) {
+            const Vec3 v = s.conic_out.v_inf_mps * outgoing_asymptote(s.conic_out);
+            dv = (v - *m_target_vector).norm();
+        }
+        bool ok = left;
+        ok = ok && std::abs(s.velocity_bending_rad / deg - m_bending_deg) <= su.bending_tol_deg;
+        ok = ok && std::abs(s.conic_out.inclination_rad / deg - m_inclination_deg) <= su.inclination_tol_deg;
+        if (su.v_inf_tol_mps) ok = ok && std::abs(s.conic_out.v_inf_mps - m_v_inf_mps) <= *su.v_inf_tol_mps;
+        if (su.max_g_load) ok = ok && s.max_g_load <= *su.max_g_load;
+        if (su.max_heat_flux_w_cm2) ok = ok && s.max_heat_flux_w_m2 * 1e-4 <= *su.max_heat_flux_w_cm2;
+        if (su.max_heat_load_j_cm2) ok = ok && s.heat_load_j_m2 * 1e-4 <= *su.max_heat_load_j_cm2;
+        entry["success"] = ok;
+        entry["correction_dv_mps"] = dv;
+    }
 
     bool tracking() const { return m_drag_ref != nullptr; }
 
@@ -469,6 +758,7 @@ public:
             try {
                 const auto [summary, dispersed] = fly(first + j, zeta, omega);
                 json entry = sample_entry(first + j, summary_json(summary, m_m.nominal.body_name), dispersed);
+                judge(summary, entry);
                 out.stats[j] = stats_of(entry);
                 if (keep) out.entries[j] = std::move(entry);
             } catch (const RunError& e) {
@@ -489,7 +779,50 @@ public:
     }
 
 private:
+    // The target: the pass of spec.success.reference, else the law's own targets (the
+    // predictor-corrector's; its default inclination is the one it starts with) and the nominal
+    // pass, else the result's reference pass; spec.success's target_* override each figure.
+    void set_target(const MonteCarloSpec& m) {
+        const auto& su = m.success;
+        PassSummary tp = reference_summary;
+        std::string source = "reference";
+        if (su.reference) {
+            SimulationSettings rs = su.reference->settings;
+            rs.record_trajectory = false;
+            auto c = make_controller(su.reference->control, rs);
+            const SimulationResult r = simulate(rs, *c);
+            if (r.summary.exit_reason != ExitReason::exited_atmosphere || !r.summary.conic_out.hyperbolic())
+                throw RunError("spec.success.reference: the target pass does not leave on a hyperbola (" +
+                               std::string(exit_reason_name(r.summary.exit_reason)) + ")");
+            tp = r.summary;
+            source = "success.reference";
+        }
+        m_bending_deg = tp.velocity_bending_rad / deg;
+        m_inclination_deg = tp.conic_out.inclination_rad / deg;
+        m_v_inf_mps = tp.conic_out.v_inf_mps;
+        if (tp.exit_reason == ExitReason::exited_atmosphere && tp.conic_out.hyperbolic())
+            m_target_vector = tp.conic_out.v_inf_mps * outgoing_asymptote(tp.conic_out);
+        const auto* pc = std::get_if<guidance::PredictorCorrectorSettings>(&m.nominal.control);
+        if (pc && !su.reference) {
+            m_bending_deg = pc->target_bending_rad / deg;
+            m_inclination_deg = pc->target_inclination_rad ? *pc->target_inclination_rad / deg
+                                                           : reference_summary.conic_in.inclination_rad / deg;
+            source = "control";
+        }
+        if (su.target_bending_deg) m_bending_deg = *su.target_bending_deg;
+        if (su.target_inclination_deg) m_inclination_deg = *su.target_inclination_deg;
+        if (su.target_v_inf_mps) m_v_inf_mps = *su.target_v_inf_mps;
+        target = m.normalized.at("success");
+        target.erase("reference");
+        target["velocity_bending_deg"] = finite_or_null(m_bending_deg);
+        target["inclination_out_deg"] = finite_or_null(m_inclination_deg);
+        target["v_inf_out_mps"] = finite_or_null(m_v_inf_mps);
+        target["target_from"] = source;
+    }
+
     MonteCarloSpec& m_m;
+    double m_bending_deg = 0.0, m_inclination_deg = 0.0, m_v_inf_mps = 0.0;
+    std::optional<Vec3> m_target_vector;
     Dispersion m_dispersion;
     std::shared_ptr<const guidance::DragReference> m_drag_ref;
     std::vector<std::vector<double>> m_draws;
@@ -498,8 +831,53 @@ private:
 // The result from every sample's entry in order: the statistics of Table 9.1 against the
 // reference, the exit reasons, and the samples when kept. The whole job and the aggregate of its
 // chunks both end here, so the two give the same document.
-JobOutput assemble(const MonteCarloSpec& m, const json& reference, const Outcomes& outcomes,
-                   const json& tuning, double zeta, double omega, double wall_s) {
+// Percentiles 50, 90, 99 (aga/statistics.hpp: linear between order statistics), the largest
+// value, and their count; nulls without values.
+json percentiles(const std::vector<double>& v) {
+    json out = {{"count", v.size()}};
+    for (const auto& [key, p] : {std::pair{"p50", 50.0}, {"p90", 90.0}, {"p99", 99.0}})
+        out[key] = v.empty() ? json(nullptr) : json(percentile(v, p));
+    out["max"] = v.empty() ? json(nullptr) : json(*std::max_element(v.begin(), v.end()));
+    return out;
+}
+
+// The success statistics: the fraction of all samples that succeeded with its exact (Clopper-
+// Pearson) 95 % interval, the percentiles of the absolute errors against the target of the
+// samples that left the atmosphere, and of the correction impulse.
+void success_statistics(const MonteCarloSpec& m, const json& target, const Outcomes& outcomes,
+                        json& summary) {
+    std::size_t k = 0;
+    std::vector<double> dv;
+    std::array<std::vector<double>, 3> errors;  // bending, |V-inf out|, inclination
+    const std::array<std::pair<std::size_t, const char*>, 3> error_keys = {
+        {{0, "velocity_bending_deg"}, {2, "v_inf_out_mps"}, {3, "inclination_out_deg"}}};
+    for (const auto& o : outcomes.stats) {
+        if (o.success) ++k;
+        if (o.correction_dv_mps) dv.push_back(*o.correction_dv_mps);
+        if (o.exit_reason != "exited_atmosphere") continue;
+        for (std::size_t e = 0; e < error_keys.size(); ++e) {
+            const auto& [index, key] = error_keys[e];
+            const json& t = target.at(key);
+            if (o.values[index] && t.is_number())
+                errors[e].push_back(std::abs(*o.values[index] - t.get<double>()));
+        }
+    }
+    const auto ci = clopper_pearson(k, m.samples);
+    summary["successes"] = k;
+    summary["success_fraction"] = static_cast<double>(k) / static_cast<double>(m.samples);
+    summary["success_ci95"] = {ci[0], ci[1]};
+    json ej = json::object();
+    for (std::size_t e = 0; e < error_keys.size(); ++e) ej[error_keys[e].second] = percentiles(errors[e]);
+    json dj = percentiles(dv);
+    double mean = 0.0;
+    for (double x : dv) mean += x;
+    dj["mean"] = dv.empty() ? json(nullptr) : json(mean / static_cast<double>(dv.size()));
+    // One object beside the per-quantity statistics (which a reader lays out as one matrix).
+    summary["success"] = {{"criteria", target}, {"errors", ej}, {"correction_dv_mps", dj}};
+}
+
+JobOutput assemble(const MonteCarloSpec& m, const json& reference, const json& target,
+                   const Outcomes& outcomes, const json& tuning, double zeta, double omega, double wall_s) {
     json stats = json::object();
     for (std::size_t i = 0; i < stat_keys.size(); ++i) {
         const std::string& k = stat_keys[i];
@@ -539,6 +917,7 @@ JobOutput assemble(const MonteCarloSpec& m, const json& reference, const Outcome
     summary["exit_reasons"] = exits;
     summary["threads"] = m.threads;
     summary["wall_s"] = wall_s;
+    success_statistics(m, target, outcomes, summary);
     JobOutput res;
     res.result = {{"summary", summary}, {"reference", reference}, {"spec", m.normalized}};
     // The dispersed passes' answer: how many left the atmosphere, the spread of the bending and
@@ -678,7 +1057,7 @@ JobType make_montecarlo_job() {
         const Outcomes entries =
             samples.fly_range(0, m.samples, zeta, omega, ctx, progress0, 0.99 - progress0, m.keep_samples);
         JobOutput res =
-            assemble(m, samples.reference, entries, tuning, zeta, omega,
+            assemble(m, samples.reference, samples.target, entries, tuning, zeta, omega,
                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         ctx.report(1.0);
         return res;
@@ -715,9 +1094,9 @@ JobType make_montecarlo_job() {
             wall_s += results[c].result.value("wall_s", 0.0);
         }
         // wall_s: the chunks' own run times added (their work; the hosts ran them in parallel).
-        return assemble(m, results.front().result.at("reference"), entries, json(),
-                        tracking_gains(m.nominal.control).zeta, tracking_gains(m.nominal.control).omega_rad_s,
-                        wall_s);
+        return assemble(m, results.front().result.at("reference"), results.front().result.at("target"),
+                        entries, json(), tracking_gains(m.nominal.control).zeta,
+                        tracking_gains(m.nominal.control).omega_rad_s, wall_s);
     };
     return erase_job(std::move(t));
 }
@@ -744,6 +1123,7 @@ JobType make_montecarlo_chunk_job() {
         out.result = {
             {"samples", std::move(entries)},
             {"reference", samples.reference},
+            {"target", samples.target},
             {"first", c.first},
             {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
         ctx.report(1.0);

@@ -71,4 +71,19 @@ AtmospherePtr make_atmosphere(const AtmosphereSettings& settings);
 // or bad line.
 TabulatedAtmosphere parse_tabulated_atmosphere_csv(const std::string& text);
 
+// The columns of a density profile exported by another tool (docs/guidance.md, "Density profiles
+// from tables"): header names, the altitude column's unit in metres, and a row limit.
+struct ProfileColumns {
+    std::string altitude = "altitude_m", density = "density_kg_m3";
+    std::string temperature = "temperature_k";  // empty: none; `temperature_k` is then left empty
+    double altitude_scale_m = 1.0;              // metres per unit of the altitude column (km: 1000)
+    std::size_t max_rows = 0;                   // 0: no limit
+    bool temperature_required = false;          // a missing temperature column is an error
+};
+
+// Parses CSV with a header naming the columns of `c` (any order, other columns ignored, '#'
+// comments). Throws std::invalid_argument naming the missing column, a bad line (a cell that is
+// not a finite number), too many rows, or an altitude that does not increase (with its line).
+TabulatedAtmosphere parse_density_profile_csv(const std::string& text, const ProfileColumns& c);
+
 }  // namespace aga

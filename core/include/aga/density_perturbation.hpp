@@ -13,11 +13,24 @@
 
 namespace aga {
 
+// One altitude band of a banded process: sigma and L from the band below's top (0 for the first)
+// up to `top_m` (the last band reaches the grid's top whatever its own).
+struct GaussMarkovBand {
+    double top_m = 0.0;
+    double sigma = 0.0;
+    double correlation_length_m = 0.0;
+};
+
 struct GaussMarkovDensitySettings {
     double sigma = 0.0;                 // relative, 1 sigma
     double correlation_length_m = 0.0;  // L > 0
     double step_m = 0.0;                // grid spacing > 0
     double top_m = 0.0;                 // the grid covers [0, top_m]
+    // When not empty, a sigma and L per band instead of the two above: a unit-variance process
+    // z(h + dh) = phi(h) z(h) + sqrt(1 - phi(h)^2) w with phi(h) = exp(-dh / L(h)) scaled by
+    // x(h) = sigma(h) z(h), so each band has its own variance sigma^2 and, inside it, the
+    // autocorrelation exp(-|dh| / L). Tops strictly increasing.
+    std::vector<GaussMarkovBand> bands;
 };
 
 // The process on the grid h_k = k step_m, k = 0 .. ceil(top/step), drawn from `rng` (the first

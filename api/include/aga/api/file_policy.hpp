@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 namespace aga::api {
 
@@ -40,6 +41,15 @@ struct FilePolicy {
 // Mode::refuse the message names the field and `inline_hint` (how to give the content inline).
 std::string read_spec_file(const FilePolicy& policy, const std::string& name, const std::string& field,
                            const std::string& inline_hint);
+
+// The regular files directly in the folder `name` given at `field` whose names end in `suffix`
+// (hidden files skipped), as names to pass to read_spec_file ("name/file"), sorted. The folder is
+// checked as read_spec_file checks a file (under Mode::data_dir: relative, without "..", resolving
+// inside the data folder, one message for every failure; Mode::refuse: refused naming
+// `inline_hint`). More than `max_files` matching files, or none, is an error naming the field.
+std::vector<std::string> list_spec_folder(const FilePolicy& policy, const std::string& name,
+                                          const std::string& field, const std::string& suffix,
+                                          std::size_t max_files, const std::string& inline_hint);
 
 // RFC 4648 base64 (padding optional, whitespace ignored); std::invalid_argument on a bad character.
 std::string decode_base64(const std::string& text);
