@@ -352,6 +352,7 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
                    "inclination_deadband_deg",
                    "first_reversal_margin_deg",
                    "initial_sign",
+                   "bank_rate_deg_s",
                    "density_filter_gain",
                    "density_drag_threshold_mps2",
                    "max_g_load",
@@ -387,6 +388,11 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
     if (sign != 1.0 && sign != -1.0)
         cr.fail("initial_sign", "'" + cr.field("initial_sign") + "' must be 1 or -1");
     p.initial_sign = static_cast<int>(sign);
+    if (auto rate = cr.optional_number("bank_rate_deg_s", Range{0.0, 1e4, false, true})) {
+        // Normalised only when given: a control without it flies as before, reversals at once.
+        p.bank_rate_rad_s = *rate * deg;
+        cn["bank_rate_deg_s"] = *rate;
+    }
     p.density_filter_gain = cr.number("density_filter_gain", 0.1, Range::closed(0.0, 1.0));
     p.density_drag_threshold_mps2 = cr.number("density_drag_threshold_mps2", 0.5, Range::positive());
     p.max_g_load = cr.number("max_g_load", 0.0, Range::non_negative());

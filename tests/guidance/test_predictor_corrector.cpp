@@ -361,3 +361,39 @@ TEST(PredictorCorrector, FailedPredictionsKeepTheLastCommand) {
     EXPECT_EQ(c.bank_rad, -100.0 * deg);
     EXPECT_FALSE(law.last_prediction().ok);
 }
+
+// With a bank-rate limit the flown bank moves at most rate x interval between guidance instants
+// (the turns take several seconds: some intervals move at the full rate), and the law still hits
+// the bending target; the spec key names its field when out of range and is normalised only when
+// given.
+TEST(PredictorCorrector, BankRateLimitsTheReversals) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 28.25 * deg;
+    pc.target_inclination_rad = 44.0 * deg;
+    pc.bank_rate_rad_s = 10.0 * deg;
+    g::PredictorCorrectorController c(pc, spec.settings);
+    aga::SimulationSettings s = spec.settings;
+    s.record_trajectory = true;
+    const aga::SimulationResult r = aga::simulate(s, c);
+    ASSERT_EQ(r.summary.exit_reason, aga::ExitReason::exited_atmosphere);
+    ASSERT_GT(c.reversals(), 0);
+    int at_full_rate = 0;
+    for (std::size_t k = 1; k < r.samples.size(); ++k) {
+        const double a = r.samples[k - 1].control.bank_rad, b = r.samples[k].control.bank_rad;
+        const double dt = r.samples[k].time_s - r.samples[k - 1].time_s;
+        const double d = std::abs(std::remainder(b - a, 2.0 * std::numbers::pi));
+        EXPECT_LE(d, pc.bank_rate_rad_s * (dt + s.integrator.guidance_interval_s) + 1e-12) << k;
+        if (d > 0.9 * pc.bank_rate_rad_s * dt) ++at_full_rate;
+    }
+    EXPECT_GE(at_full_rate, 2);
+    EXPECT_NEAR(r.summary.velocity_bending_rad, pc.target_bending_rad, 0.1 * deg);
+    pc.bank_rate_rad_s = -1.0;
+    EXPECT_THROW(g::PredictorCorrectorController(pc, spec.settings), std::invalid_argument);
+    const std::string f = field_of(pc_job({{"bank_rate_deg_s", 0}}));
+    EXPECT_EQ(f.substr(0, f.find(':')), "spec.control.bank_rate_deg_s");
+    EXPECT_EQ(aga::api::validate_job(pc_job({{"bank_rate_deg_s", 15}}))["spec"]["control"]["bank_rate_deg_s"],
+              15);
+    EXPECT_FALSE(
+        aga::api::validate_job(pc_job(json::object()))["spec"]["control"].contains("bank_rate_deg_s"));
+}

@@ -59,6 +59,7 @@ PredictorCorrectorController::PredictorCorrectorController(PredictorCorrectorSet
     require(m_s.density_filter_gain >= 0.0 && m_s.density_filter_gain <= 1.0,
             "the density filter gain must be in [0, 1]");
     require(m_s.max_step_rad > 0.0 && m_s.secant_perturbation_rad > 0.0, "the secant steps must be > 0");
+    require(std::isfinite(m_s.bank_rate_rad_s) && m_s.bank_rate_rad_s >= 0.0, "the bank rate must be >= 0");
     require(truth.atmosphere != nullptr, "the run has no atmosphere");
     if (m_s.onboard.atmosphere) m_onboard.atmosphere = m_s.onboard.atmosphere;
     if (m_s.onboard.cl_scale) m_onboard.vehicle.cl_scale = *m_s.onboard.cl_scale;
@@ -268,7 +269,20 @@ ControlCommand PredictorCorrectorController::command(const GuidanceInput& in) {
         m_next_cycle_s = in.time_s + m_s.cycle_s;
         correct(in.time_s, in.state);
     }
-    return {m_sign * m_mag, m_s.alpha_rad, 0.0};
+    const double target = m_sign * m_mag;
+    if (!(m_s.bank_rate_rad_s > 0.0)) return {target, m_s.alpha_rad, 0.0};
+    if (m_have_flown) {
+        // Toward the command along the shorter arc, at most the rate times the time since the
+        // last instant (bank angles wrapped to (-180, 180] deg).
+        const double most = m_s.bank_rate_rad_s * std::max(0.0, in.time_s - m_flown_t);
+        const double d = std::remainder(target - m_flown, 2.0 * pi);
+        m_flown = std::remainder(m_flown + std::clamp(d, -most, most), 2.0 * pi);
+    } else {
+        m_flown = target;
+        m_have_flown = true;
+    }
+    m_flown_t = in.time_s;
+    return {m_flown, m_s.alpha_rad, 0.0};
 }
 
 }  // namespace aga::guidance

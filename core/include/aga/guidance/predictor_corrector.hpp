@@ -51,6 +51,10 @@ struct PredictorCorrectorSettings {
     // How far past the target (on the far side) the first reversal aims, for a second to trim.
     double first_reversal_margin_rad = 0.25 * std::numbers::pi / 180.0;
     int initial_sign = 1;  // +1: lift to the right of the airspeed first
+    // The flown bank follows the command at most this fast, the shorter way round (a reversal
+    // from +110 deg to -110 deg turns through 180 deg); 0: at once. The predictions assume the
+    // command is flown from the present instant (the turn's own effect is not predicted).
+    double bank_rate_rad_s = 0.0;
     // Fading-memory density estimator: K <- K + gain (D_measured / D_model - K) at every guidance
     // instant where the model's drag is above the threshold; 0 switches it off.
     double density_filter_gain = 0.1;
@@ -117,6 +121,9 @@ private:
     // The lateral channel's last look at the reversal criterion (time, value) with the present sign.
     bool m_have_crossing = false;
     double m_crossing_t = 0.0, m_crossing_c = 0.0;
+    // The bank flown under a rate limit, and when it was.
+    bool m_have_flown = false;
+    double m_flown = 0.0, m_flown_t = 0.0;
     mutable int m_predictions = 0;
     int m_failed_cycles = 0;
     Prediction m_last;
