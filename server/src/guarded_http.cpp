@@ -20,6 +20,8 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "aga/server/log.hpp"
+
 namespace aga::server {
 
 namespace {
@@ -139,6 +141,7 @@ struct Framing {
     bool expect_continue = false;
     std::string head;   // the request line and the fields but the framing ones and Expect, CRLF each
     std::string reply;  // kind == refused: the whole error response
+    Refusal why = Refusal::invalid_framing;
 };
 
 bool is_tchar(char ch) {  // RFC 9110 section 5.6.2
@@ -163,6 +166,7 @@ Framing refused(int status, const char* reason, const char* code, const std::str
     Framing f;
     f.kind = Framing::refused;
     f.reply = error_reply(status, reason, code, message.c_str());
+    f.why = status == 501 ? Refusal::unsupported_transfer_coding : Refusal::invalid_framing;
     return f;
 }
 
@@ -305,6 +309,28 @@ private:
 
 }  // namespace
 
+const char* refusal_name(Refusal r) {
+    switch (r) {
+        case Refusal::header_timeout:
+            return "header_timeout";
+        case Refusal::body_timeout:
+            return "body_timeout";
+        case Refusal::headers_too_large:
+            return "headers_too_large";
+        case Refusal::payload_too_large:
+            return "payload_too_large";
+        case Refusal::invalid_framing:
+            return "invalid_framing";
+        case Refusal::unsupported_transfer_coding:
+            return "unsupported_transfer_coding";
+        case Refusal::busy:
+            return "busy";
+        case Refusal::too_many_connections:
+            return "too_many_connections";
+    }
+    return "unknown";
+}
+
 GuardedHttpServer::GuardedHttpServer(HttpTimeouts t) : m_t(t) {
     m_epoll = ::epoll_create1(EPOLL_CLOEXEC);
     m_wake = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
@@ -315,6 +341,14 @@ GuardedHttpServer::GuardedHttpServer(HttpTimeouts t) : m_t(t) {
     ::epoll_ctl(m_epoll, EPOLL_CTL_ADD, m_wake, &ev);
     // httplib's accept loop only hands sockets over (process_and_close_socket returns at once).
     new_task_queue = [] { return new httplib::ThreadPool(1); };
+    // httplib's default options with SO_REUSEADDR for SO_REUSEPORT: a restart binds the port
+    // at once (sockets in TIME_WAIT), and a second daemon on the same port fails to start
+    // instead of sharing its connections with this one. The socket is kept for widen_backlog.
+    set_socket_options([this](socket_t sock) {
+        const int yes = 1;
+        ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+        m_listen_fd = sock;
+    });
     set_default_headers(security_headers());
     m_pool = std::make_unique<httplib::ThreadPool>(std::max(1u, m_t.threads));
     m_poller = std::thread([this] { poll_loop(); });
@@ -337,6 +371,57 @@ void GuardedHttpServer::close_after_response(const httplib::Request& req) const 
 }
 
 std::size_t GuardedHttpServer::waiting() const { return m_waiting.load(); }
+
+void GuardedHttpServer::widen_backlog() const {
+    // Calling listen() again on a listening socket sets its backlog (Linux); the kernel caps it
+    // at net.core.somaxconn.
+    if (m_listen_fd >= 0) ::listen(m_listen_fd, SOMAXCONN);
+}
+
+std::array<std::uint64_t, k_refusal_kinds> GuardedHttpServer::refusals() const {
+    std::array<std::uint64_t, k_refusal_kinds> out{};
+    for (std::size_t k = 0; k < k_refusal_kinds; ++k) out[k] = m_refused[k].load();
+    return out;
+}
+
+void GuardedHttpServer::count_refusal(Refusal why, const std::string& remote) {
+    const auto k = static_cast<std::size_t>(why);
+    {
+        std::lock_guard lock(m_refusal_mutex);
+        m_refusal_remote[k] = remote;
+    }
+    ++m_refused[k];
+    m_refusal_owed = true;
+    log_refusals(false);
+}
+
+// One line per reason per refusal_log_s at most: a client refused a thousand times a second
+// must not fill the log (nor spend the poller's time writing it). The first refusal of a quiet
+// reason is logged at once; those that follow within the interval are counted and logged
+// together once it has passed (the poller looks at least once a second), or at shutdown.
+void GuardedHttpServer::log_refusals(bool flush) {
+    if (!m_refusal_owed) return;
+    const auto now = steady::now();
+    const auto interval =
+        std::chrono::duration_cast<steady::duration>(std::chrono::duration<double>(m_t.refusal_log_s));
+    std::lock_guard lock(m_refusal_mutex);
+    m_refusal_owed = false;
+    for (std::size_t k = 0; k < k_refusal_kinds; ++k) {
+        const std::uint64_t total = m_refused[k].load();
+        if (total == m_refusals_logged[k]) continue;
+        const auto last = m_refusal_logged_at[k];
+        if (!flush && last != steady::time_point{} && now - last < interval) {
+            m_refusal_owed = true;
+            continue;
+        }
+        log_event("http.refused", {{"reason", refusal_name(static_cast<Refusal>(k))},
+                                   {"count", total - m_refusals_logged[k]},
+                                   {"total", total},
+                                   {"last_remote", m_refusal_remote[k]}});
+        m_refusals_logged[k] = total;
+        m_refusal_logged_at[k] = now;
+    }
+}
 
 void GuardedHttpServer::wake() {
     const std::uint64_t one = 1;
@@ -364,6 +449,7 @@ bool GuardedHttpServer::process_and_close_socket(socket_t sock) {
     address_of(sock, false, c->local_ip, c->local_port);
     c->deadline = after(m_t.header_s);
     if (m_stopping || m_waiting >= m_t.max_connections) {
+        if (!m_stopping) count_refusal(Refusal::too_many_connections, c->remote_ip);
         send_now(sock, error_reply(503, "Service Unavailable", "too_many_connections",
                                    "the daemon holds too many open connections; retry later"));
         return true;  // ~Conn closes it
@@ -382,7 +468,8 @@ void GuardedHttpServer::add_waiting(std::unique_ptr<Conn> c) {
     wake();
 }
 
-void GuardedHttpServer::refuse(Conn& c, const std::string& reply) {
+void GuardedHttpServer::refuse(Conn& c, Refusal why, const std::string& reply) {
+    count_refusal(why, c.remote_ip);
     send_now(c.fd, reply);
     // Stop sending, then discard what the client still sends for a moment before closing:
     // closing with unread data resets the connection, and the client could lose the reply.
@@ -429,9 +516,10 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
         return true;
     };
     const auto budget_exhausted = [&] {
-        refuse(c, error_reply(503, "Service Unavailable", "busy",
-                              "too many request bodies are being received at once; retry later",
-                              "Retry-After: 1\r\n"));
+        refuse(c, Refusal::busy,
+               error_reply(503, "Service Unavailable", "busy",
+                           "too many request bodies are being received at once; retry later",
+                           "Retry-After: 1\r\n"));
         return Next::wait;
     };
     for (;;) {
@@ -462,14 +550,15 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
                 if (end == std::string::npos) {
                     c.compact();
                     if (c.unread() <= k_max_header_bytes) return Next::wait;
-                    refuse(c, error_reply(431, "Request Header Fields Too Large", "headers_too_large",
-                                          "the request headers are larger than the limit"));
+                    refuse(c, Refusal::headers_too_large,
+                           error_reply(431, "Request Header Fields Too Large", "headers_too_large",
+                                       "the request headers are larger than the limit"));
                     return Next::wait;
                 }
                 Framing f = frame_head(std::string_view(c.buf).substr(c.pos, end - c.pos));
                 c.pos = body_at;
                 if (f.kind == Framing::refused) {
-                    refuse(c, f.reply);
+                    refuse(c, f.why, f.reply);
                     return Next::wait;
                 }
                 c.head = std::move(f.head);
@@ -480,6 +569,7 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
                     // Beyond the limit: httplib answers 413 (after the token and the route, as for
                     // any refused request) with the body never read, and the connection closes.
                     if (f.length > m_t.max_body_bytes) {
+                        count_refusal(Refusal::payload_too_large, c.remote_ip);
                         c.request = std::move(c.head);
                         c.request += "Content-Length: " + std::to_string(f.length) + "\r\n\r\n";
                         c.request_pos = 0;
@@ -517,14 +607,16 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
                         if (nl == std::string::npos) {
                             c.compact();
                             if (c.unread() <= 4096) return Next::wait;
-                            refuse(c, bad_request("a chunk-size or trailer line is too long").reply);
+                            refuse(c, Refusal::invalid_framing,
+                                   bad_request("a chunk-size or trailer line is too long").reply);
                             return Next::wait;
                         }
                         std::string_view line = std::string_view(c.buf).substr(c.pos, nl - c.pos);
                         c.pos = nl + 1;
                         if (line.empty() || line.back() != '\r' ||
                             line.substr(0, line.size() - 1).find('\r') != std::string_view::npos) {
-                            refuse(c, bad_request("a chunk line does not end with CRLF").reply);
+                            refuse(c, Refusal::invalid_framing,
+                                   bad_request("a chunk line does not end with CRLF").reply);
                             return Next::wait;
                         }
                         line.remove_suffix(1);
@@ -535,9 +627,10 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
                             }
                             c.trailer_bytes += line.size();
                             if (c.trailer_bytes > k_max_header_bytes) {
-                                refuse(c, error_reply(431, "Request Header Fields Too Large",
-                                                      "headers_too_large",
-                                                      "the request trailers are larger than the limit"));
+                                refuse(
+                                    c, Refusal::headers_too_large,
+                                    error_reply(431, "Request Header Fields Too Large", "headers_too_large",
+                                                "the request trailers are larger than the limit"));
                                 return Next::wait;
                             }
                             continue;
@@ -557,11 +650,12 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
                         }
                         std::string_view ext = trim_ows(line.substr(digits));
                         if (digits == 0 || (!ext.empty() && ext.front() != ';')) {
-                            refuse(c, bad_request("a chunk size is not a hexadecimal number").reply);
+                            refuse(c, Refusal::invalid_framing,
+                                   bad_request("a chunk size is not a hexadecimal number").reply);
                             return Next::wait;
                         }
                         if (too_large) {
-                            refuse(c, too_large_reply(m_t.max_body_bytes));
+                            refuse(c, Refusal::payload_too_large, too_large_reply(m_t.max_body_bytes));
                             return Next::wait;
                         }
                         if (size == 0) {
@@ -580,7 +674,8 @@ GuardedHttpServer::Next GuardedHttpServer::advance(Conn& c) {
                     case Chunk::data_end:
                         if (c.unread() < 2) return Next::wait;
                         if (c.buf.compare(c.pos, 2, "\r\n") != 0) {
-                            refuse(c, bad_request("chunk data is not followed by CRLF").reply);
+                            refuse(c, Refusal::invalid_framing,
+                                   bad_request("chunk data is not followed by CRLF").reply);
                             return Next::wait;
                         }
                         c.pos += 2;
@@ -726,16 +821,21 @@ void GuardedHttpServer::poll_loop() {
         for (const int fd : expired) {
             Conn& c = *conns[fd];
             if (c.phase == Conn::Phase::length_body || c.phase == Conn::Phase::chunked_body) {
-                refuse(c, error_reply(408, "Request Timeout", "request_timeout",
-                                      "the request body did not arrive in time (agad --body-timeout-s)"));
+                refuse(c, Refusal::body_timeout,
+                       error_reply(408, "Request Timeout", "request_timeout",
+                                   "the request body did not arrive in time (agad --body-timeout-s)"));
                 continue;
             }
-            if (c.phase == Conn::Phase::head && c.got_bytes)
+            if (c.phase == Conn::Phase::head && c.got_bytes) {
+                count_refusal(Refusal::header_timeout, c.remote_ip);
                 send_now(fd, error_reply(408, "Request Timeout", "request_timeout",
                                          "the request headers did not arrive in time"));
+            }
             drop(fd);
         }
+        log_refusals(false);
     }
+    log_refusals(true);
     for (auto& [fd, c] : conns) {
         release(*c);
         --m_waiting;

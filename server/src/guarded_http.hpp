@@ -17,9 +17,11 @@
 // connection is closed after `idle_s`.
 #include <httplib.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <regex>
@@ -58,7 +60,25 @@ struct HttpTimeouts {
     std::size_t max_body_bytes = 1 << 20;  // one request's body (decoded, when chunked); beyond: 413
     // Bodies being received by all connections together; beyond: 503 with Retry-After.
     std::size_t body_buffer_bytes = std::size_t{64} << 20;
+    // The poller's refusals are logged (http.refused) at most once per reason this often, with
+    // the number since the previous line; the rest is in GET /metrics at once.
+    double refusal_log_s = 10.0;
 };
+
+// Why the poller refused or dropped a connection before any handler saw its request
+// (docs/reliability.md, "Refusals in the log and the metrics").
+enum class Refusal : std::size_t {
+    header_timeout,               // 408: the headers did not arrive within header_s
+    body_timeout,                 // 408: the body did not arrive within body_s
+    headers_too_large,            // 431: headers or trailers beyond 64 KB
+    payload_too_large,            // 413: a declared or chunked body beyond max_body_bytes
+    invalid_framing,              // 400: RFC 9112 framing refused
+    unsupported_transfer_coding,  // 501: a coding other than a final chunked
+    busy,                         // 503: the body budget of all connections is spent
+    too_many_connections,         // 503: max_connections are open
+};
+inline constexpr std::size_t k_refusal_kinds = 8;
+const char* refusal_name(Refusal r);
 
 // What the callbacks of one request share. cpp-httplib hands its pre-routing handler, handler and
 // logger only the Request and the Response, so serve_one makes one of these for each request, on
@@ -91,6 +111,14 @@ public:
     // Connections waiting for a request (or the next keep-alive one), for tests and metrics.
     std::size_t waiting() const;
 
+    // The refusals so far, indexed by Refusal.
+    std::array<std::uint64_t, k_refusal_kinds> refusals() const;
+
+    // After the bind: the listening socket's accept queue made as long as the system allows.
+    // cpp-httplib's is 5 (CPPHTTPLIB_LISTEN_BACKLOG, compiled into Debian's library), so a burst of
+    // a few dozen connections overflowed it and some of them were reset.
+    void widen_backlog() const;
+
     struct Conn;
 
 private:
@@ -100,8 +128,10 @@ private:
     void serve_one(std::unique_ptr<Conn> c);
     void wake();
     enum class Next { wait, dispatch, close };
-    Next advance(Conn& c);                           // the poller's framing of the received bytes
-    void refuse(Conn& c, const std::string& reply);  // answer, stop reading requests, close soon
+    Next advance(Conn& c);  // the poller's framing of the received bytes
+    void refuse(Conn& c, Refusal why, const std::string& reply);  // answer, stop reading, close soon
+    void count_refusal(Refusal why, const std::string& remote);   // the metrics and the log
+    void log_refusals(bool flush);  // the lines owed (flush: every count not logged yet)
 
     HttpTimeouts m_t;
     int m_epoll = -1;
@@ -115,6 +145,14 @@ private:
     std::size_t m_buffered = 0;  // body bytes the poller holds for all connections (poller only)
     std::unique_ptr<httplib::ThreadPool> m_pool;
     std::thread m_poller;
+    std::atomic<int> m_listen_fd{-1};
+
+    std::array<std::atomic<std::uint64_t>, k_refusal_kinds> m_refused{};
+    std::atomic<bool> m_refusal_owed{false};  // a count not logged yet
+    std::mutex m_refusal_mutex;               // guards the three below
+    std::array<std::uint64_t, k_refusal_kinds> m_refusals_logged{};
+    std::array<std::chrono::steady_clock::time_point, k_refusal_kinds> m_refusal_logged_at{};
+    std::array<std::string, k_refusal_kinds> m_refusal_remote{};  // the last refused client's address
 };
 
 }  // namespace aga::server

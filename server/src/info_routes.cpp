@@ -80,9 +80,23 @@ void Service::Impl::add_metrics_route() {
         res.status = 200;
         res.set_content(metrics.render(store.counts_by_type_and_status(), store.count_status(Status::queued),
                                        workers.running(), workers.size()) +
-                            host_metrics(),
+                            host_metrics() + refusal_metrics(),
                         "text/plain; version=0.0.4");
     });
+}
+
+// The connections the HTTP poller refused or dropped before a handler saw a request (they are
+// not in aga_http_requests_total, but for a declared body beyond --max-body-bytes, which a
+// route answers 413); every reason is listed, with 0 until it happens.
+std::string Service::Impl::refusal_metrics() const {
+    std::string out =
+        "# HELP aga_http_refused_total Connections refused or dropped by the HTTP poller, by reason.\n"
+        "# TYPE aga_http_refused_total counter\n";
+    const auto counts = http.refusals();
+    for (std::size_t k = 0; k < counts.size(); ++k)
+        out += std::string("aga_http_refused_total{reason=\"") + refusal_name(static_cast<Refusal>(k)) +
+               "\"} " + std::to_string(counts[k]) + "\n";
+    return out;
 }
 
 // Which host and store this is, and the runs of every host sharing the store (running now,

@@ -269,6 +269,7 @@ int Service::bind() {
     if (impl.port <= 0)
         throw std::runtime_error("cannot listen on " + impl.config.host + ":" +
                                  std::to_string(impl.config.port));
+    impl.http.widen_backlog();
     return impl.port;
 }
 

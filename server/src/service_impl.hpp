@@ -108,6 +108,7 @@ struct Service::Impl {
     void add_info_routes();
     void add_metrics_route();
     std::string host_metrics();
+    std::string refusal_metrics() const;
 };
 
 }  // namespace aga::server

@@ -138,6 +138,7 @@ std::size_t WorkerPool::running() const {
 bool WorkerPool::shutdown(double grace_s) {
     m_stopping = true;
     m_wake.notify_all();
+    m_retry_cv.notify_all();
     std::unique_lock lock(m_mutex);
     const bool all = m_idle.wait_for(lock, std::chrono::duration<double>(grace_s),
                                      [&] { return m_exited == m_threads.size(); });
@@ -198,6 +199,7 @@ void WorkerPool::loop() {
 void WorkerPool::request_stop() {
     m_stopping = true;
     m_wake.notify_all();
+    m_retry_cv.notify_all();
 }
 
 std::size_t WorkerPool::drain(const std::optional<std::string>& job_id, bool until_empty) {
@@ -234,9 +236,63 @@ nlohmann::json WorkerPool::progress_detail(const std::string& id) const {
     const double elapsed = std::chrono::duration<double>(steady::now() - it->second.start).count();
     const double f = it->second.fraction;
     d["elapsed_s"] = elapsed;
+    if (!it->second.storing.is_null()) d["storing"] = it->second.storing;
     // The time left if the rest goes at the pace so far; none before 1 % (too noisy to say).
     d["eta_s"] = f >= 0.01 ? nlohmann::json(elapsed * (1.0 - f) / f) : nlohmann::json(nullptr);
     return d;
+}
+
+// A run's terminal write that found the store unavailable (the disk full, PostgreSQL down) is
+// tried again until it is stored, rather than failing the job (the run did not fail) or leaving
+// it `running` until its lease lapses while the store may be back in a moment. The job stays
+// registered as running here, so the heartbeat renews its lease whenever the store answers, and
+// its status says what is waiting (progress_detail.storing). Given up when the lease is lost
+// (the heartbeat could not renew it for a whole lease, or the store says the job is no longer
+// this run's: the job is then re-run, by this host or another, once the lease has lapsed) or at
+// shutdown (recovery re-runs it); the write is fenced by attempt, so a late one changes nothing.
+WorkerPool::Stored WorkerPool::store_outcome(const std::string& id, int attempt, const std::string& outcome,
+                                             const std::shared_ptr<std::atomic<bool>>& lost,
+                                             const std::function<bool()>& write) {
+    const auto first = steady::now();
+    auto wait = std::chrono::milliseconds(50);
+    const auto max_wait = std::chrono::milliseconds(std::max(50, m_config.heartbeat_ms));
+    for (int tries = 1;; ++tries) {
+        try {
+            const bool stored = write();
+            if (tries > 1)
+                log_event("job.outcome_stored",
+                          {{"id", id},
+                           {"attempt", attempt},
+                           {"outcome", outcome},
+                           {"tries", tries},
+                           {"waited_s", std::chrono::duration<double>(steady::now() - first).count()}});
+            return stored ? Stored::yes : Stored::fenced;
+        } catch (const StoreUnavailable& e) {
+            if (tries == 1)
+                log_event("job.outcome_deferred",
+                          {{"id", id}, {"attempt", attempt}, {"outcome", outcome}, {"message", e.what()}});
+            {
+                std::lock_guard lock(m_detail_mutex);
+                if (auto it = m_details.find(id); it != m_details.end())
+                    it->second.storing = {
+                        {"outcome", outcome},
+                        {"since_s", std::chrono::duration<double>(steady::now() - first).count()},
+                        {"tries", tries},
+                        {"reason", "store_unavailable"}};
+            }
+            if (m_stopping || lost->load()) {
+                log_event("job.outcome_unstored", {{"id", id},
+                                                   {"attempt", attempt},
+                                                   {"outcome", outcome},
+                                                   {"tries", tries},
+                                                   {"reason", m_stopping ? "shutdown" : "lease_lost"}});
+                return Stored::no;
+            }
+            std::unique_lock lock(m_mutex);
+            m_retry_cv.wait_for(lock, wait, [&] { return m_stopping.load() || lost->load(); });
+            wait = std::min(max_wait, wait * 2);
+        }
+    }
 }
 
 void WorkerPool::run_one(const JobRecord& rec) {
@@ -326,8 +382,24 @@ void WorkerPool::run_one(const JobRecord& rec) {
             decimate(*out.ga_trajectory, m_config.max_trajectory_points);
             ga_blob = encode_trajectory(*out.ga_trajectory);
         }
-        outcome =
-            m_store.finish_succeeded(rec.id, attempt, out.result, blob, ga_blob) ? "succeeded" : "discarded";
+        switch (store_outcome(rec.id, attempt, "succeeded", flag, [&] {
+            return m_store.finish_succeeded(rec.id, attempt, out.result, blob, ga_blob);
+        })) {
+            case Stored::yes:
+                outcome = "succeeded";
+                break;
+            case Stored::fenced:
+                outcome = "discarded";
+                break;
+            case Stored::no:
+                outcome = "unstored";
+                break;
+        }
+    } catch (const StoreUnavailable& e) {
+        // Before the run (the job's state could not be read): nothing ran, nothing to store. The
+        // job stays running until its lease lapses, and is then run again.
+        outcome = "unstored";
+        log_event("job.store_error", {{"id", rec.id}, {"message", e.what()}});
     } catch (const StoreError& e) {
         outcome = "failed";
         code = "internal_error";
@@ -366,7 +438,17 @@ void WorkerPool::run_one(const JobRecord& rec) {
     }
     if (outcome == "failed") {
         try {
-            if (!m_store.finish_failed(rec.id, attempt, code, message)) outcome = "discarded";
+            switch (store_outcome(rec.id, attempt, "failed", flag,
+                                  [&] { return m_store.finish_failed(rec.id, attempt, code, message); })) {
+                case Stored::yes:
+                    break;
+                case Stored::fenced:
+                    outcome = "discarded";
+                    break;
+                case Stored::no:
+                    outcome = "unstored";
+                    break;
+            }
         } catch (const std::exception& e) {
             log_event("job.store_error", {{"id", rec.id}, {"message", e.what()}});
         }

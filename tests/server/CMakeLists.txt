@@ -1,7 +1,7 @@
 # Server tests: the store directly, and end-to-end against a real agad subprocess.
 if(TARGET agad)
   aga_add_test(aga_server_tests
-    SOURCES test_store.cpp test_daemon.cpp test_security.cpp test_viewer_routes.cpp test_sweep_daemon.cpp test_error_policy.cpp daemon_process.cpp
+    SOURCES test_store.cpp test_daemon.cpp test_security.cpp test_viewer_routes.cpp test_sweep_daemon.cpp test_error_policy.cpp test_worker_outage.cpp daemon_process.cpp
     LIBS aga::server aga::api PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads)
   # The end-to-end tests run the binary, so building the tests builds the daemon.
   add_dependencies(aga_server_tests agad aga)
@@ -58,6 +58,14 @@ if(TARGET agad)
     COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/task_worker_test.py $<TARGET_FILE:agad> $<TARGET_FILE:aga>
             ${PROJECT_BINARY_DIR}/task-worker)
   set_tests_properties(aga_task_worker PROPERTIES TIMEOUT 300)
+
+  # A minute of the soak (tests/server/soak.py; the 30-minute run is manual, docs/reliability.md):
+  # simulate and sweep jobs submitted, polled and fetched beside one abusive client of each kind
+  # (chunked oversize, slow headers, slow bodies, smuggling framings, an idempotency storm, deep
+  # JSON): no job lost, no 5xx, every abuse answered as documented. About 75 s, two cores' worth.
+  add_test(NAME soak_short
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/soak.py $<TARGET_FILE:agad> --minutes 1)
+  set_tests_properties(soak_short PROPERTIES TIMEOUT 300 LABELS soak)
 
   # The committed bad-input corpus (tests/badinput, generate.py; docs/reliability.md) posted to a
   # real agad: every case a 4xx naming its field, no 5xx, no crash.

@@ -1,8 +1,11 @@
-"""Helpers of the tests that run fan-out jobs through real agad processes (multihost_test.py,
-slurm_test.py): HTTP, waiting, ports, and the sweep and Monte Carlo jobs they run."""
+"""Helpers of the tests that run jobs through real agad processes (multihost_test.py,
+slurm_test.py, pg_outage_test.py): HTTP, waiting, ports, starting and stopping agad, its log
+events, and the sweep and Monte Carlo jobs they run."""
 import json
 import os
+import signal
 import socket
+import subprocess
 import time
 import urllib.request
 
@@ -31,6 +34,49 @@ def free_port():
     p = s.getsockname()[1]
     s.close()
     return p
+
+
+def start_agad(cmd, url, log_path, what="agad", env=None, timeout_s=30):
+    """Starts `cmd` (an agad command line, perhaps behind a prefix such as `ip netns exec`) with its
+    log in `log_path`, and returns the process once GET url/v1/health answers. Raises with the
+    end of the log when agad exits first or does not answer within `timeout_s`."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(log_path, "w"), env=env)
+    deadline = time.time() + timeout_s
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            with urllib.request.urlopen(url + "/v1/health", timeout=5):
+                return proc
+        except Exception:
+            time.sleep(0.1)
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+    raise RuntimeError(f"{what} did not start: " + open(log_path).read()[-2000:])
+
+
+def stop_agad(proc):
+    """SIGTERM (after a SIGCONT, should a test have stopped it), SIGKILL after 20 s."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGCONT)
+        proc.terminate()
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def read_events(log_path, name=None):
+    """The JSON lines of an agad log (those named `name`, when given)."""
+    out = []
+    for line in open(log_path):
+        try:
+            e = json.loads(line)
+        except ValueError:
+            continue
+        if name is None or e.get("event") == name:
+            out.append(e)
+    return out
 
 
 def sweep_job(n, name):

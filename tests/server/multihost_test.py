@@ -16,7 +16,6 @@ host stops on the host running it within 2 s.
 
 usage: multihost_test.py AGAD PG_LOCAL_SH WORKDIR
 """
-import json
 import os
 import shutil
 import signal
@@ -25,7 +24,8 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from fanout_testlib import free_port, http, montecarlo_job, sweep_job, wait_until, verdict  # noqa: E402
+from fanout_testlib import (free_port, http, montecarlo_job, read_events, start_agad, stop_agad,  # noqa: E402
+                            sweep_job, verdict, wait_until)
 
 AGAD, PG_LOCAL, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
 N_TASKS = int(os.environ.get("AGA_MULTIHOST_TASKS", "200"))
@@ -135,11 +135,9 @@ def single_host_results(jobs):
     os.makedirs(work)
     port = free_port()
     url = f"http://127.0.0.1:{port}"
-    proc = subprocess.Popen([AGAD, "--listen", f"127.0.0.1:{port}", "--db", os.path.join(work, "aga.db"),
-                             "--workers", "2"], stdout=subprocess.DEVNULL,
-                            stderr=open(os.path.join(work, "agad.log"), "w"))
+    proc = start_agad([AGAD, "--listen", f"127.0.0.1:{port}", "--db", os.path.join(work, "aga.db"),
+                       "--workers", "2"], url, os.path.join(work, "agad.log"), "the single host")
     try:
-        wait_until(lambda: probe(url), 30, "the single host did not start")
         ids = [http("POST", url + "/v1/jobs", job)["id"] for job in jobs]
         out = []
         for job_id in ids:
@@ -148,16 +146,7 @@ def single_host_results(jobs):
             out.append(http("GET", url + f"/v1/jobs/{job_id}/result"))
         return out
     finally:
-        proc.terminate()
-        proc.wait(20)
-
-
-def probe(url):
-    try:
-        http("GET", url + "/v1/health")
-        return True
-    except Exception:
-        return False
+        stop_agad(proc)
 
 
 def psql(uri, sql):
@@ -173,38 +162,13 @@ class Host:
         cmd = net.prefix(i) + [AGAD, "--listen", f"{net.host_addr(i)}:{port}", "--db", uri, "--workers", "2",
                                "--host-id", f"host{i}", "--lease-ms", str(LEASE_MS), "--heartbeat-ms",
                                str(HEARTBEAT_MS), "--store-pool", "4"]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(self.log_path, "w"))
-        deadline = time.time() + 30
-        while time.time() < deadline:
-            try:
-                http("GET", self.url + "/v1/health")
-                return
-            except Exception:
-                if self.proc.poll() is not None:
-                    break
-                time.sleep(0.1)
-        raise RuntimeError(f"host{i} did not start: " + open(self.log_path).read()[-2000:])
+        self.proc = start_agad(cmd, self.url, self.log_path, f"host{i}")
 
     def events(self):
-        out = []
-        for line in open(self.log_path):
-            try:
-                out.append(json.loads(line))
-            except ValueError:
-                pass
-        return out
+        return read_events(self.log_path)
 
     def stop(self):
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGCONT)
-            self.proc.terminate()
-            try:
-                self.proc.wait(20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-
-
+        stop_agad(self.proc)
 
 
 def main():

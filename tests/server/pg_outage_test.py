@@ -15,14 +15,15 @@ usage: pg_outage_test.py AGAD PG_LOCAL_SH WORKDIR
 import json
 import os
 import shutil
-import signal
-import socket
 import subprocess
 import sys
 import threading
 import time
 import urllib.error
 import urllib.request
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fanout_testlib import free_port, read_events, start_agad, stop_agad  # noqa: E402
 
 AGAD, PG_LOCAL, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
 LEASE_MS, HEARTBEAT_MS = 3000, 300
@@ -53,14 +54,6 @@ def http(method, url, body=None, headers=None):
         return e.code, doc, dict(e.headers)
 
 
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
-
-
 class Host:
     def __init__(self, i, uri):
         self.i = i
@@ -69,37 +62,13 @@ class Host:
         self.log_path = os.path.join(WORK, f"agad{i}.log")
         cmd = [AGAD, "--listen", f"127.0.0.1:{self.port}", "--db", uri, "--workers", "2", "--host-id",
                f"host{i}", "--lease-ms", str(LEASE_MS), "--heartbeat-ms", str(HEARTBEAT_MS)]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(self.log_path, "w"))
-        deadline = time.time() + 30
-        while time.time() < deadline:
-            try:
-                http("GET", self.url + "/v1/health")
-                return
-            except Exception:
-                if self.proc.poll() is not None:
-                    break
-                time.sleep(0.1)
-        raise RuntimeError(f"host{i} did not start: " + open(self.log_path).read()[-2000:])
+        self.proc = start_agad(cmd, self.url, self.log_path, f"host{i}")
 
     def events(self, name):
-        out = []
-        for line in open(self.log_path):
-            try:
-                e = json.loads(line)
-            except ValueError:
-                continue
-            if e.get("event") == name:
-                out.append(e)
-        return out
+        return read_events(self.log_path, name)
 
     def stop(self):
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        stop_agad(self.proc)
 
 
 class Submitter(threading.Thread):

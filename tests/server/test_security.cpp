@@ -860,3 +860,133 @@ TEST_F(Security, SighupIsIgnoredAndChargesNothing) {
     EXPECT_EQ(done["attempts"], 1) << done.dump();
     EXPECT_EQ(agad->log_events("signal.ignored").size(), 3u);
 }
+
+namespace {
+// The value of `aga_http_refused_total{reason="REASON"}` in a /metrics page, -1 when absent.
+long long refused_metric(const std::string& page, const std::string& reason) {
+    const std::string key = "aga_http_refused_total{reason=\"" + reason + "\"} ";
+    const std::size_t at = page.find(key);
+    return at == std::string::npos ? -1 : std::atoll(page.c_str() + at + key.size());
+}
+}  // namespace
+
+TEST_F(Security, PollerRefusalsAreCountedAndLoggedOncePerReasonPerInterval) {
+    // What the poller refuses never reaches a handler, so without its own counts an operator
+    // would see neither a slow-client attack nor a misbehaving proxy (docs/reliability.md,
+    // "Refusals in the log and the metrics"). Every refusal is counted in GET /metrics at once;
+    // the log has one http.refused line per reason per 10 s at most, the first at once, and the
+    // counts in between at the end of the interval or at shutdown.
+    start({"--workers", "1", "--header-timeout-s", "1", "--body-timeout-s", "1"});
+    const std::string post = "POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n";
+    for (int i = 0; i < 5; ++i) {  // five framings refused, one after the other
+        RawSocket s(agad->port());
+        ASSERT_TRUE(s.send_text(post + "Content-Length: 2\r\nContent-Length: 3\r\n\r\n{}"));
+        EXPECT_EQ(s.receive(5).rfind("HTTP/1.1 400", 0), 0u);
+    }
+    {
+        RawSocket s(agad->port());
+        ASSERT_TRUE(s.send_text(post + "Transfer-Encoding: gzip, chunked\r\n\r\n0\r\n\r\n"));
+        EXPECT_EQ(s.receive(5).rfind("HTTP/1.1 501", 0), 0u);
+    }
+    {
+        RawSocket declared(agad->port()), chunked(agad->port());
+        ASSERT_TRUE(declared.send_text(post + "Content-Length: 100000000\r\n\r\n"));
+        ASSERT_TRUE(chunked.send_text(post + "Transfer-Encoding: chunked\r\n\r\n10000000\r\n"));
+        EXPECT_EQ(declared.receive(5).rfind("HTTP/1.1 413", 0), 0u);
+        EXPECT_EQ(chunked.receive(5).rfind("HTTP/1.1 413", 0), 0u);
+    }
+    {
+        RawSocket slow_head(agad->port()), slow_body(agad->port()), idle(agad->port());
+        ASSERT_TRUE(slow_head.send_text("GET /v1/health HTTP/1.1\r\nHost: x\r\n"));
+        ASSERT_TRUE(slow_body.send_text(post + "Content-Length: 1000\r\n\r\n{"));
+        EXPECT_NE(slow_head.receive(5).find("408"), std::string::npos);
+        EXPECT_NE(slow_body.receive(5).find("408"), std::string::npos);
+        // A connection that never sent a byte is closed when idle: not a refusal.
+    }
+    const Reply metrics = agad->get("/metrics");
+    ASSERT_EQ(metrics.status, 200);
+    EXPECT_EQ(refused_metric(metrics.body, "invalid_framing"), 5) << metrics.body;
+    EXPECT_EQ(refused_metric(metrics.body, "unsupported_transfer_coding"), 1);
+    EXPECT_EQ(refused_metric(metrics.body, "payload_too_large"), 2);
+    EXPECT_EQ(refused_metric(metrics.body, "header_timeout"), 1);
+    EXPECT_EQ(refused_metric(metrics.body, "body_timeout"), 1);
+    // Listed before they happen, so a rate can be taken from the first scrape.
+    EXPECT_EQ(refused_metric(metrics.body, "headers_too_large"), 0);
+    EXPECT_EQ(refused_metric(metrics.body, "busy"), 0);
+    EXPECT_EQ(refused_metric(metrics.body, "too_many_connections"), 0);
+    // The metrics page is a request like any other; the refusals are not in the request counts.
+    EXPECT_EQ(metrics.body.find("status=\"400\""), std::string::npos) << metrics.body;
+
+    // Within the interval: the first refusal of each reason, logged at once, and nothing more.
+    const auto lines = [&](const std::string& reason) {
+        std::vector<json> out;
+        for (const json& e : agad->log_events("http.refused"))
+            if (e["reason"] == reason) out.push_back(e);
+        return out;
+    };
+    const auto framing = lines("invalid_framing");
+    ASSERT_EQ(framing.size(), 1u) << agad->log();
+    EXPECT_EQ(framing[0]["count"], 1);
+    EXPECT_EQ(framing[0]["total"], 1);
+    EXPECT_EQ(framing[0]["last_remote"], "127.0.0.1");
+    EXPECT_EQ(lines("payload_too_large").size(), 1u);
+    EXPECT_EQ(lines("header_timeout").size(), 1u);
+    EXPECT_EQ(lines("body_timeout").size(), 1u);
+    // At shutdown, the counts not logged yet: the other four framings in one line.
+    agad->terminate();
+    EXPECT_EQ(agad->wait_exit(), 0);
+    const auto after = lines("invalid_framing");
+    ASSERT_EQ(after.size(), 2u) << agad->log();
+    EXPECT_EQ(after[1]["count"], 4);
+    EXPECT_EQ(after[1]["total"], 5);
+    const auto too_large = lines("payload_too_large");
+    ASSERT_EQ(too_large.size(), 2u) << agad->log();
+    EXPECT_EQ(too_large[1]["total"], 2);
+}
+
+TEST_F(Security, ABurstOfConnectionsIsQueuedAndThePortIsNotShared) {
+    // cpp-httplib listens with an accept queue of 5: while agad was slow to accept (niced on a
+    // busy machine) a burst of clients overflowed it, and the kernel dropped their handshakes
+    // (each then waits a second or more to retry; the soak's idempotency storm, 16 at once, saw
+    // resets). With agad stopped, every connection of a burst of 64 must still complete its
+    // handshake in the accept queue. And httplib's SO_REUSEPORT let a second daemon bind the same
+    // port and take part of its connections.
+    start({"--workers", "1"});
+    ASSERT_EQ(::kill(agad->pid(), SIGSTOP), 0);
+    std::vector<int> fds;
+    for (int i = 0; i < 64; ++i) {
+        const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_port = htons(static_cast<uint16_t>(agad->port()));
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        (void)::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+        fds.push_back(fd);
+    }
+    int connected = 0;
+    for (const int fd : fds) {
+        pollfd p{fd, POLLOUT, 0};
+        int err = 0;
+        socklen_t len = sizeof err;
+        connected +=
+            ::poll(&p, 1, 500) == 1 && ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len) == 0 && err == 0;
+    }
+    ::kill(agad->pid(), SIGCONT);
+    EXPECT_EQ(connected, 64);
+    int answered = 0;
+    for (const int fd : fds) {
+        const std::string req = "GET /v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+        (void)::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
+        pollfd p{fd, POLLIN, 0};
+        char buf[32] = {};
+        answered += ::poll(&p, 1, 30000) == 1 && ::recv(fd, buf, 12, 0) == 12 &&
+                    std::string(buf, 12) == "HTTP/1.1 200";
+        ::close(fd);
+    }
+    EXPECT_EQ(answered, 64);
+
+    Daemon second(dir.file("other.db"), dir.file("other.log"),
+                  {"--workers", "1", "--listen", "127.0.0.1:" + std::to_string(agad->port())});
+    std::string why;
+    EXPECT_FALSE(second.try_start(&why)) << "a second agad listens on the same port";
+}

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -60,7 +61,13 @@ private:
         nlohmann::json detail = nlohmann::json::object();
         std::chrono::steady_clock::time_point start;
         double fraction = 0.0;
+        // The run is over and its outcome waits for the store: {"outcome", "since_s", "tries",
+        // "reason"} (store_outcome).
+        nlohmann::json storing = nullptr;
     };
+    enum class Stored { yes, fenced, no };
+    Stored store_outcome(const std::string& id, int attempt, const std::string& outcome,
+                         const std::shared_ptr<std::atomic<bool>>& lost, const std::function<bool()>& write);
     mutable std::mutex m_detail_mutex;
     std::map<std::string, Detail> m_details;
     // One task of a fanned-out job, and the job's aggregation after its last task.
@@ -83,6 +90,7 @@ private:
     std::condition_variable m_wake;
     std::condition_variable m_idle;
     std::condition_variable m_heartbeat_cv;
+    std::condition_variable m_retry_cv;  // store_outcome's wait; woken at shutdown
     unsigned long long m_generation = 0;
     unsigned m_exited = 0;
     std::map<std::string, Running> m_running;
