@@ -18,7 +18,12 @@ statements are grouped into operations (a transaction, or one statement outside 
 what they do: submit, claim (the look for work and the transaction that takes it), finish_task,
 finish (the job's status and result), read. With `--dump` the statements are printed in order.
 
-usage: bench/pg_round_trips.py --build old OLD/agad --build new NEW/agad [--dump]
+With `--strace`, agad runs under strace and each job's figures also count `network_round_trips`:
+the messages libpq sent to the server (send(2) calls on its sockets) in the same window. Several
+statements sent together (libpq's pipeline mode: a transaction's BEGIN with its first statement)
+are one round trip there and one log line each here.
+
+usage: bench/pg_round_trips.py --build old OLD/agad --build new NEW/agad [--dump] [--strace]
 """
 import argparse
 import collections
@@ -93,7 +98,20 @@ def label(sql):
     return f"{verb} {table}".strip()
 
 
-def run_build(name, agad, dump):
+def sends_between(trace, pg_port, t0, t1):
+    """libpq's send(2) calls to the server between two epoch times, from `strace -ttt -yy`."""
+    n = 0
+    mark = f"->127.0.0.1:{pg_port}]"
+    for line in open(trace, errors="replace"):
+        parts = line.split(None, 2)
+        if len(parts) < 3 or mark not in parts[2] or not parts[2].startswith("sendto("):
+            continue
+        if t0 <= float(parts[1]) <= t1:
+            n += 1
+    return n
+
+
+def run_build(name, agad, dump, use_strace=False):
     work = tempfile.mkdtemp(prefix=f"pgrt-{name}-")
     os.chmod(work, 0o755)
     uri = subprocess.run([PG, "start", os.path.join(work, "pg")], check=True, capture_output=True,
@@ -106,7 +124,11 @@ def run_build(name, agad, dump):
     subprocess.run(["psql", uri, "-qtAc", "SELECT pg_reload_conf()"], check=True, capture_output=True)
     port = free_port()
     agad_log = open(os.path.join(work, "agad.log"), "wb")
-    proc = subprocess.Popen([agad, "--listen", f"127.0.0.1:{port}", "--db", uri, "--workers", "1"],
+    trace = os.path.join(work, "strace.txt")
+    # -D: the tracer is a detached grandchild, so the process started here is agad itself.
+    prefix = ["strace", "-D", "-f", "-qq", "-ttt", "-yy", "-e", "trace=sendto", "-o", trace] if use_strace else []
+    pg_port = int(uri.rsplit(":", 1)[1].split("/")[0])
+    proc = subprocess.Popen(prefix + [agad, "--listen", f"127.0.0.1:{port}", "--db", uri, "--workers", "1"],
                             stdout=agad_log, stderr=agad_log)
     url = f"http://127.0.0.1:{port}"
     for _ in range(400):
@@ -127,10 +149,12 @@ def run_build(name, agad, dump):
         for key, job in jobs.items():
             start = os.path.getsize(log)
             t0 = time.perf_counter()
+            e0 = time.time()
             job_id = http("POST", url + "/v1/jobs", job)["id"]
             while poll(uri, job_id) not in ("succeeded", "failed", "cancelled"):
                 time.sleep(0.02)
             wall = time.perf_counter() - t0
+            e1 = time.time()
             time.sleep(0.3)  # let the log catch up
             st = [(p, s) for p, s in statements(log, start, os.path.getsize(log)) if POLL_MARK not in s]
             by_label = collections.Counter(label(s) for _, s in st)
@@ -138,6 +162,8 @@ def run_build(name, agad, dump):
             counts[key] = {"round_trips": len(st), "transactions": tx, "sessions": len({p for p, _ in st}),
                            "wall_s": round(wall, 3), "by_operation": operations([x for _, x in st]),
                            "by_statement": dict(by_label.most_common())}
+            if use_strace:
+                counts[key]["network_round_trips"] = sends_between(trace, pg_port, e0, e1)
             if dump:
                 print(f"## {name} {key}")
                 for p, s in st:
@@ -202,8 +228,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build", nargs=2, action="append", metavar=("NAME", "AGAD"), required=True)
     ap.add_argument("--dump", action="store_true")
+    ap.add_argument("--strace", action="store_true", help="also count libpq's sends (strace)")
     a = ap.parse_args()
-    result = {name: run_build(name, agad, a.dump) for name, agad in a.build}
+    result = {name: run_build(name, agad, a.dump, a.strace) for name, agad in a.build}
     print(json.dumps(result, indent=1))
 
 

@@ -86,23 +86,28 @@ std::optional<std::string> text_of(const SqlValue& v, bool& binary) {
     return std::nullopt;
 }
 
-SqlRows run(PGconn* c, const std::string& sql, const std::vector<SqlParam>& params, bool binary_result) {
+// The parameters of one statement in libpq's form; `texts` holds what `values` points into.
+struct Params {
     std::vector<std::optional<std::string>> texts;
     std::vector<const char*> values;
     std::vector<int> lengths, formats;
-    texts.reserve(params.size());
-    for (const auto& prm : params) {
-        bool binary = false;
-        texts.push_back(text_of(prm.value, binary));
-        formats.push_back(binary ? 1 : 0);
+    explicit Params(const std::vector<SqlParam>& params) {
+        texts.reserve(params.size());
+        for (const auto& prm : params) {
+            bool binary = false;
+            texts.push_back(text_of(prm.value, binary));
+            formats.push_back(binary ? 1 : 0);
+        }
+        for (const auto& t : texts) {
+            values.push_back(t ? t->data() : nullptr);
+            lengths.push_back(t ? static_cast<int>(t->size()) : 0);
+        }
     }
-    for (const auto& t : texts) {
-        values.push_back(t ? t->data() : nullptr);
-        lengths.push_back(t ? static_cast<int>(t->size()) : 0);
-    }
-    PGresult* r = PQexecParams(c, sql.c_str(), static_cast<int>(params.size()), nullptr, values.data(),
-                               lengths.data(), formats.data(), binary_result ? 1 : 0);
-    check(c, r, sql);
+    int size() const { return static_cast<int>(values.size()); }
+};
+
+// The rows of a successful result; takes `r`.
+SqlRows rows_of(PGresult* r) {
     SqlRows out;
     const int rows = PQntuples(r), cols = PQnfields(r);
     out.rows.resize(static_cast<std::size_t>(rows));
@@ -123,6 +128,58 @@ SqlRows run(PGconn* c, const std::string& sql, const std::vector<SqlParam>& para
     return out;
 }
 
+// A transaction's BEGIN (and SET LOCAL) sent with its first statement in one libpq pipeline
+// (PostgreSQL's documentation, libpq "Pipeline Mode"): one round trip where BEGIN alone took
+// one of its own, and told the server nothing a statement could not carry. The results are
+// read in order; the first that failed is thrown (those after it are PGRES_PIPELINE_ABORTED).
+// `clean` is false when the connection could not be taken out of pipeline mode (it is then
+// closed rather than pooled).
+SqlRows run_begun(PGconn* c, bool relaxed, const std::string& sql, const std::vector<SqlParam>& params,
+                  bool binary_result, bool& clean) {
+    const Params p(params);
+    std::vector<std::string> statements = {"BEGIN"};
+    if (relaxed) statements.push_back("SET LOCAL synchronous_commit = off");
+    bool sent = PQenterPipelineMode(c) == 1;
+    for (const auto& st : statements)
+        sent = sent && PQsendQueryParams(c, st.c_str(), 0, nullptr, nullptr, nullptr, nullptr, 0) == 1;
+    sent = sent && PQsendQueryParams(c, sql.c_str(), p.size(), nullptr, p.values.data(), p.lengths.data(),
+                                     p.formats.data(), binary_result ? 1 : 0) == 1;
+    sent = sent && PQpipelineSync(c) == 1;
+    std::vector<PGresult*> results;
+    if (sent) {
+        for (std::size_t q = 0; q <= statements.size(); ++q) {
+            PGresult* r = PQgetResult(c);
+            results.push_back(r);
+            if (!r) break;                                            // the connection broke
+            while (PGresult* extra = PQgetResult(c)) PQclear(extra);  // up to the NULL ending this one
+        }
+        if (results.size() == statements.size() + 1 && results.back())
+            if (PGresult* sync = PQgetResult(c)) PQclear(sync);  // PGRES_PIPELINE_SYNC
+    }
+    clean = PQexitPipelineMode(c) == 1;
+    results.resize(statements.size() + 1, nullptr);
+    // A missing result is the broken connection's error (check reads PQerrorMessage).
+    for (std::size_t q = 0; q < statements.size(); ++q) {
+        try {
+            check(c, results[q], statements[q]);
+        } catch (...) {
+            for (std::size_t k = q + 1; k < results.size(); ++k) PQclear(results[k]);
+            throw;
+        }
+        PQclear(results[q]);
+    }
+    check(c, results.back(), sql);
+    return rows_of(results.back());
+}
+
+SqlRows run(PGconn* c, const std::string& sql, const std::vector<SqlParam>& params, bool binary_result) {
+    const Params p(params);
+    PGresult* r = PQexecParams(c, sql.c_str(), p.size(), nullptr, p.values.data(), p.lengths.data(),
+                               p.formats.data(), binary_result ? 1 : 0);
+    check(c, r, sql);
+    return rows_of(r);
+}
+
 // The key of the advisory lock that serialises migrations between hosts ("agamigr" in ASCII).
 constexpr long long k_migration_lock = 0x6167616d696772LL;
 
@@ -135,9 +192,24 @@ public:
     PgSession(PgPort& port, PGconn* c) : m_port(port), m_c(c) {}
     ~PgSession() override;
     SqlRows query(const std::string& sql, const std::vector<SqlParam>& params, bool binary) override {
-        return run(m_c, sql, params, binary);
+        if (!m_begin_owed) return run(m_c, sql, params, binary);
+        m_begin_owed = false;
+        bool clean = true;
+        try {
+            SqlRows rows = run_begun(m_c, m_relaxed, sql, params, binary, clean);
+            m_broken = m_broken || !clean;
+            return rows;
+        } catch (...) {
+            m_broken = m_broken || !clean;
+            throw;
+        }
     }
-    void exec(const std::string& sql) override { aga::server::exec(m_c, sql); }
+    void exec(const std::string& sql) override {
+        if (!m_begin_owed) return aga::server::exec(m_c, sql);
+        // A simple query may hold several statements: one round trip as well.
+        m_begin_owed = false;
+        aga::server::exec(m_c, std::string(begin_text()) + "; " + sql);
+    }
     // READ COMMITTED: every statement sees the latest committed rows; the row locks taken by
     // UPDATE and SELECT ... FOR UPDATE serialise the transitions of one job between hosts.
     // `relaxed`: the commit does not wait for the WAL to reach the disk (synchronous_commit off
@@ -145,15 +217,36 @@ public:
     // lose the last such commits, never a part of one, and never one without those before it
     // (the WAL is replayed in order up to what was flushed), so the case is found running and
     // re-run (lease expiry); every other commit still waits (docs/reliability.md).
+    // The BEGIN is owed until the transaction's first statement, which carries it (run_begun);
+    // a transaction that ran no statement costs no round trip at all.
     void begin(bool relaxed) override {
-        aga::server::exec(m_c, relaxed ? "BEGIN; SET LOCAL synchronous_commit = off" : "BEGIN");
+        m_begin_owed = true;
+        m_relaxed = relaxed;
     }
-    void commit() override { aga::server::exec(m_c, "COMMIT"); }
-    void rollback() noexcept override { PQclear(PQexec(m_c, "ROLLBACK")); }
+    void commit() override {
+        if (m_begin_owed) {
+            m_begin_owed = false;
+            return;
+        }
+        aga::server::exec(m_c, "COMMIT");
+    }
+    void rollback() noexcept override {
+        if (m_begin_owed) {
+            m_begin_owed = false;
+            return;
+        }
+        PQclear(PQexec(m_c, "ROLLBACK"));
+    }
 
 private:
+    const char* begin_text() const {
+        return m_relaxed ? "BEGIN; SET LOCAL synchronous_commit = off" : "BEGIN";
+    }
     PgPort& m_port;
     PGconn* m_c;
+    bool m_begin_owed = false;
+    bool m_relaxed = false;
+    bool m_broken = false;  // left in pipeline mode: closed, not pooled
 };
 
 class PgPort final : public SqlPort {
@@ -182,10 +275,10 @@ public:
         }
     }
 
-    void release(PGconn* c) {
+    void release(PGconn* c, bool broken) {
         {
             std::lock_guard lock(m_mutex);
-            if (PQstatus(c) != CONNECTION_OK) {
+            if (broken || PQstatus(c) != CONNECTION_OK) {
                 PQfinish(c);
                 --m_open;
             } else {
@@ -252,7 +345,7 @@ private:
     }
 };
 
-PgSession::~PgSession() { m_port.release(m_c); }
+PgSession::~PgSession() { m_port.release(m_c, m_broken); }
 
 }  // namespace
 
