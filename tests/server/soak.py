@@ -442,36 +442,32 @@ class Soak:
         for t in threads:
             t.join()
         # Drain: every accepted job reaches a terminal state; a succeeded one has its result.
-        lost, unfinished, states = [], [], {}
+        # Each job is checked until it is terminal, then not again.
+        lost, states = [], {}
+        with self.lock:
+            left = dict(self.accepted)
         last_progress, last_left = time.time(), None
-        while True:
-            lost, unfinished, states = [], [], {}
-            with self.lock:
-                jobs = dict(self.accepted)
-            for jid, kind in jobs.items():
+        while left:
+            unfinished = {}
+            for jid, kind in left.items():
                 status, data = self.valid_request("GET", "/v1/jobs/" + jid)
                 if status == 404:
                     lost.append(jid)
                     continue
-                if status != 200:
-                    unfinished.append(jid)
-                    continue
-                state = json.loads(data)["status"]
+                state = json.loads(data)["status"] if status == 200 else None
                 if state not in TERMINAL:
-                    unfinished.append(jid)
+                    unfinished[jid] = kind
                     continue
                 states[kind + ":" + state] = states.get(kind + ":" + state, 0) + 1
-                if state == "succeeded":
-                    rstatus, _ = self.valid_request("GET", "/v1/jobs/" + jid + "/result")
-                    if rstatus != 200:
-                        lost.append(jid)
-                else:
+                if state != "succeeded" or self.valid_request("GET", "/v1/jobs/" + jid + "/result")[0] != 200:
                     lost.append(jid)  # a valid job that did not succeed has no result
-            if not unfinished or time.time() - last_progress > 60:
+            left = unfinished
+            if not left or time.time() - last_progress > 60:
                 break
-            if last_left is None or len(unfinished) < last_left:
-                last_left, last_progress = len(unfinished), time.time()
+            if last_left is None or len(left) < last_left:
+                last_left, last_progress = len(left), time.time()
             time.sleep(1)
+        unfinished = list(left)
         canary_status, _ = self.valid_request("GET", "/v1/jobs/" + canary)
         try:
             _, metrics, _ = request(self.port, "GET", "/metrics")
