@@ -42,8 +42,9 @@ aga::SimulationResult fly(const std::string& law, const std::string& method, dou
     // Set in the core's settings (whatever the spec reader offers).
     s.settings.integrator.method = aga::integrator_method_from_name(method).value();
     s.settings.record_trajectory = false;
-    auto c = aga::api::make_controller(s.control, s.settings);
-    return aga::simulate(s.settings, *c);
+    const aga::PassModels models = aga::api::build_pass_models(s);
+    auto c = aga::api::make_controller(s.control, s.settings, models);
+    return aga::simulate(s.settings, models, *c);
 }
 
 const aga::PassSummary& reference(const std::string& law) {

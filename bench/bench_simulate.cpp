@@ -20,9 +20,10 @@ void BM_MarsPass(benchmark::State& state) {
     spec.settings.record_trajectory = state.range(0) != 0;
     long evals = 0;
     double duration = 0.0;
+    const aga::PassModels models = aga::api::build_pass_models(spec);
     for (auto _ : state) {
-        auto controller = aga::api::make_controller(spec.control, spec.settings);
-        const auto r = aga::simulate(spec.settings, *controller);
+        auto controller = aga::api::make_controller(spec.control, spec.settings, models);
+        const auto r = aga::simulate(spec.settings, models, *controller);
         evals = r.summary.function_evaluations;
         duration = r.summary.duration_s;
         benchmark::DoNotOptimize(r.final_state.data());
@@ -39,7 +40,7 @@ BENCHMARK(BM_MarsPass)->Arg(1)->Arg(0)->ArgName("record")->Unit(benchmark::kMill
 
 void BM_EquationsOfMotion(benchmark::State& state) {
     aga::api::SimulateSpec spec = load("mars_long_pass.json");
-    const aga::Dynamics dyn(spec.settings);
+    const aga::Dynamics dyn(spec.settings, aga::api::build_pass_models(spec));
     aga::State y = spec.settings.initial_state;
     y.head<3>() *= (spec.settings.body.radius_m + 60e3) / y.head<3>().norm();  // inside the atmosphere
     const aga::ControlCommand cmd{std::numbers::pi, 0.0, 0.0};

@@ -1,5 +1,5 @@
 // Job JSON -> the settings readers of every job type (validate_job), as agad's handler runs them:
-// nesting checked first, models not built (ModelBuilds::defer), no files.
+// nesting checked first, no model built (a reader never builds one), no files.
 #include <nlohmann/json.hpp>
 
 #include "aga/api/job.hpp"
@@ -15,7 +15,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     try {
         aga::api::ValidationContext ctx;
-        ctx.models = aga::api::ModelBuilds::defer;
         (void)aga::api::validate_job(j, ctx);
     } catch (const aga::api::ValidationError&) {
     }

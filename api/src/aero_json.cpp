@@ -164,28 +164,30 @@ void read_mesh_geometry(const Reader& g, ParsedAero& out, json& norm) {
     out.mesh_reference_area_m2 = g.number("reference_area_m2", Range::positive());
     out.mesh_length_m = g.number("length_m", Range::positive());
     std::istringstream is(text);
+    aero::TriangleMesh mesh;
     try {
-        out.mesh = out.mesh_format == "stl" ? aero::read_stl(is) : aero::read_sparta_surface(is);
+        mesh = out.mesh_format == "stl" ? aero::read_stl(is) : aero::read_sparta_surface(is);
     } catch (const aero::MeshFormatError& e) {
         g.fail(source_key, "'" + g.field(source_key) + "': " + e.what());
     }
-    const aero::WatertightReport report = aero::check_watertight(out.mesh);
+    const aero::WatertightReport report = aero::check_watertight(mesh);
     if (!report.ok())
         g.fail(source_key, "the mesh '" + g.field(source_key) +
                                "' is not watertight (every edge must be shared by exactly two "
                                "consistently oriented triangles): " +
                                report.message);
-    aero::orient_outward(out.mesh);
+    aero::orient_outward(mesh);
     // Imported files carry no part names: flat aft-facing triangles (outward normal within
     // 1.2 deg of -X_B) are taken as the base, which receives Eq. (4.16).
-    out.mesh.parts.assign(out.mesh.size(), aero::SurfacePart::other);
-    for (std::size_t i = 0; i < out.mesh.size(); ++i) {
-        const auto& t = out.mesh.triangles[i];
-        const Eigen::Vector3d& a = out.mesh.vertices[static_cast<std::size_t>(t[0])];
-        const Eigen::Vector3d nrm = (out.mesh.vertices[static_cast<std::size_t>(t[1])] - a)
-                                        .cross(out.mesh.vertices[static_cast<std::size_t>(t[2])] - a);
-        if (nrm.norm() > 0.0 && nrm.x() / nrm.norm() < -0.99978) out.mesh.parts[i] = aero::SurfacePart::base;
+    mesh.parts.assign(mesh.size(), aero::SurfacePart::other);
+    for (std::size_t i = 0; i < mesh.size(); ++i) {
+        const auto& t = mesh.triangles[i];
+        const Eigen::Vector3d& a = mesh.vertices[static_cast<std::size_t>(t[0])];
+        const Eigen::Vector3d nrm = (mesh.vertices[static_cast<std::size_t>(t[1])] - a)
+                                        .cross(mesh.vertices[static_cast<std::size_t>(t[2])] - a);
+        if (nrm.norm() > 0.0 && nrm.x() / nrm.norm() < -0.99978) mesh.parts[i] = aero::SurfacePart::base;
     }
+    out.mesh = std::make_shared<const aero::TriangleMesh>(std::move(mesh));
     out.content_key = std::to_string(std::hash<std::string>{}(text)) + ":" + std::to_string(text.size());
     norm["geometry"] = {{"type", "mesh"},
                         {"format", out.mesh_format},
@@ -221,7 +223,7 @@ void read_grids(const Reader& r, ParsedAero& out) {
     // A bound on the work (panels x grid points) keeps one request from holding a worker for minutes.
     const double panels = out.geometry_type == "waverider"
                               ? 4.0 * s.mesh.streamwise_stations * s.mesh.spanwise_intervals
-                              : static_cast<double>(out.mesh.size());
+                              : static_cast<double>(out.mesh->size());
     const double points = static_cast<double>(s.grids.alpha_deg.size()) *
                           static_cast<double>(s.grids.mach.size() + s.grids.speed_ratio.size());
     check_limit(r, r.has("grids") ? "grids" : "mesh", points,
@@ -292,7 +294,8 @@ void read_databases(const Reader& r, ParsedAero& out) {
             if (!is_continuum && db.axis == aero::DatabaseAxis::mach)
                 d->fail(key,
                         where + "a free-molecular database needs a 'speed_ratio' or 'velocity_mps' column");
-            (is_continuum ? out.continuum_file : out.free_molecular_file) = db;
+            (is_continuum ? out.continuum_file : out.free_molecular_file) =
+                std::make_shared<const aero::AeroDatabase>(std::move(db));
             out.content_key += "|" + prefix + ":" + std::to_string(std::hash<std::string>{}(content.text));
             dn[prefix + "_csv"] = content.text;
         }
@@ -303,8 +306,8 @@ void read_databases(const Reader& r, ParsedAero& out) {
             const double s_ref = out.geometry_type == "mesh" ? out.mesh_reference_area_m2
                                                              : aero::waverider_planform_area(s.geometry);
             json dsmc_norm;
-            out.free_molecular_file =
-                read_dsmc(d->object("free_molecular_dsmc"), s_ref, dsmc_norm, out.content_key);
+            out.free_molecular_file = std::make_shared<const aero::AeroDatabase>(
+                read_dsmc(d->object("free_molecular_dsmc"), s_ref, dsmc_norm, out.content_key));
             dn["free_molecular_dsmc"] = dsmc_norm;
         }
         norm["databases"] = dn;
@@ -375,89 +378,7 @@ ParsedAero read_aero(const json& obj, const std::string& path, bool vehicle_form
     return out;
 }
 
-std::string cache_key(const ParsedAero& p) {
-    std::string k = aero::WaveriderCache::key(p.settings);
-    if (p.geometry_type == "mesh")
-        k = "mesh|" + p.mesh_format + "|" + p.content_key + "|" + std::to_string(p.mesh_reference_area_m2) +
-            "|" + std::to_string(p.mesh_length_m) + "|" + k;
-    else if (!p.content_key.empty())
-        k += "|files" + p.content_key;
-    return k;
-}
-
-aero::WaveriderAerodynamicsPtr build(const ParsedAero& p, const std::function<void(double)>& progress) {
-    return waverider_cache().get_or_build(cache_key(p), [&]() -> aero::WaveriderAerodynamicsPtr {
-        aero::WaveriderAerodynamicsPtr computed;
-        const bool need_compute = !(p.continuum_file && p.free_molecular_file);
-        if (need_compute) {
-            if (p.geometry_type == "mesh")
-                computed = aero::build_mesh_aerodynamics(p.mesh, p.mesh_reference_area_m2, p.mesh_length_m,
-                                                         p.settings, "mesh(" + p.mesh_path + ")", progress);
-            else
-                computed = aero::build_waverider_aerodynamics(p.settings, progress);
-        }
-        if (!p.continuum_file && !p.free_molecular_file) return computed;
-        // One or both regimes from files: the properties of the geometry stay, the maximum L/D
-        // follows the continuum database actually used.
-        aero::WaveriderAerodynamics::Properties props;
-        if (computed) {
-            props = computed->properties();
-        } else {
-            props.reference_area_m2 = p.geometry_type == "mesh"
-                                          ? p.mesh_reference_area_m2
-                                          : aero::waverider_planform_area(p.settings.geometry);
-            props.length_m = p.geometry_type == "mesh" ? p.mesh_length_m : p.settings.geometry.length_m;
-            props.volume_m3 = p.geometry_type == "mesh" ? aero::signed_volume(p.mesh)
-                                                        : aero::waverider_volume(p.settings.geometry);
-        }
-        // The computed regime stays a table filled on demand.
-        using Table = aero::WaveriderAerodynamics::Table;
-        Table cont = p.continuum_file ? std::make_shared<const aero::LazyAeroDatabase>(*p.continuum_file)
-                                      : computed->continuum_table();
-        Table free = p.free_molecular_file
-                         ? std::make_shared<const aero::LazyAeroDatabase>(*p.free_molecular_file)
-                         : computed->free_molecular_table();
-        if (!p.continuum_file) {
-            // Keep the panel-refined optimum.
-            auto model = std::make_shared<const aero::WaveriderAerodynamics>(
-                std::move(cont), std::move(free), props, p.settings.bridging_log10_offset,
-                computed->name() + " + file databases");
-            return model;
-        }
-        return aero::assemble_aerodynamics(
-            std::move(cont), std::move(free), props, p.settings.bridging_log10_offset,
-            (computed ? computed->name() : std::string("waverider")) + " + file databases");
-    });
-}
-
 }  // namespace detail
-
-namespace {
-
-// What validation flies in place of a model it did not build (never simulated: the job is
-// validated again, with the real model, before it runs).
-class DeferredAerodynamics final : public AerodynamicModel {
-public:
-    DeferredAerodynamics(double alpha_rad, bool alpha_is_placeholder)
-        : m_alpha(alpha_rad), m_alpha_is_placeholder(alpha_is_placeholder) {}
-    AeroCoefficients coefficients(double, double, const FlowConditions&) const override {
-        return {0.0, 1.0, 0.0};
-    }
-    std::optional<double> alpha_at_max_lift_to_drag_rad() const override { return m_alpha; }
-    std::string name() const override { return "waverider (built when the job runs)"; }
-    bool alpha_is_placeholder() const { return m_alpha_is_placeholder; }
-
-private:
-    double m_alpha;
-    bool m_alpha_is_placeholder;  // the max-L/D angle, known only once the model is built
-};
-
-}  // namespace
-
-bool max_ld_angle_is_placeholder(const AerodynamicModel& model) {
-    const auto* deferred = dynamic_cast<const DeferredAerodynamics*>(&model);
-    return deferred && deferred->alpha_is_placeholder();
-}
 
 aero::WaveriderCache& waverider_cache() {
     // Process-wide so that an aerodb job and later simulate jobs share models.
@@ -477,43 +398,40 @@ json validate_waverider_aerodynamics(const json& obj, const std::string& field_p
     return detail::read_aero(obj, field_path, true, ctx).normalized;
 }
 
-WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const json& obj, const std::string& field_path,
-                                                       const ValidationContext& ctx,
-                                                       const std::function<void(double)>& progress) {
-    const detail::ParsedAero p = detail::read_aero(obj, field_path, true, ctx);
-    WaveriderAerodynamicsSpec out;
-    // Even a cached model is not used: what a validation with deferred builds gives must not
-    // depend on what this process happens to have built (agad stores it and hashes it for
-    // Idempotency-Key, and any host may run the job).
-    if (ctx.models == ModelBuilds::defer) {
-        // Inside the alpha grid, so that checks against it pass; the real value comes at run time.
-        const double lo =
-            p.continuum_file ? p.continuum_file->alpha_rad.front() : p.settings.grids.alpha_deg.front() * deg;
-        const double hi =
-            p.continuum_file ? p.continuum_file->alpha_rad.back() : p.settings.grids.alpha_deg.back() * deg;
-        out.alpha_is_max_ld = p.alpha_is_max_ld;
-        out.alpha_rad = p.alpha_is_max_ld ? std::clamp(0.0, lo, hi) : p.alpha_deg * deg;
-        out.model = std::make_shared<const DeferredAerodynamics>(out.alpha_rad, p.alpha_is_max_ld);
-        out.reference_area_m2 = p.geometry_type == "mesh"
-                                    ? p.mesh_reference_area_m2
-                                    : aero::waverider_planform_area(p.settings.geometry);
-        out.normalized = p.normalized;
-        // No placeholder in the normalised object: "max_ld" is resolved when the model is built.
-        if (!p.alpha_is_max_ld) out.normalized["angle_of_attack_resolved_deg"] = out.alpha_rad / deg;
-        out.normalized["reference_area_m2"] = out.reference_area_m2;
-        return out;
-    }
+WaveriderAerodynamicsRead read_waverider_aerodynamics(const json& obj, const std::string& field_path,
+                                                      const ValidationContext& ctx) {
+    detail::ParsedAero p = detail::read_aero(obj, field_path, true, ctx);
+    WaveriderAerodynamicsRead out;
+    out.alpha_is_max_ld = p.alpha_is_max_ld;
+    out.alpha_deg = p.alpha_deg;
+    out.reference_area_m2 = p.reference_area_m2();
+    out.normalized = std::move(p.normalized);
+    out.model = std::move(static_cast<aero::WaveriderModelSettings&>(p));
+    return out;
+}
+
+aero::WaveriderAerodynamicsPtr build_waverider(const aero::WaveriderModelSettings& settings,
+                                                            const std::string& field_path,
+                                                            const std::function<void(double)>& progress) {
     try {
-        out.waverider = detail::build(p, progress ? progress : ctx.build_progress);
+        return build_waverider_model(settings, {&waverider_cache(), progress});
     } catch (const std::invalid_argument& e) {
         throw ValidationError(field_path, e.what());
     }
+}
+
+WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const json& obj, const std::string& field_path,
+                                                       const ValidationContext& ctx,
+                                                       const std::function<void(double)>& progress) {
+    const WaveriderAerodynamicsRead r = read_waverider_aerodynamics(obj, field_path, ctx);
+    WaveriderAerodynamicsSpec out;
+    out.waverider = build_waverider(r.model, field_path, progress);
     out.model = out.waverider;
-    out.alpha_is_max_ld = p.alpha_is_max_ld;
+    out.alpha_is_max_ld = r.alpha_is_max_ld;
     out.alpha_rad =
-        p.alpha_is_max_ld ? out.waverider->properties().alpha_at_max_lift_to_drag_rad : p.alpha_deg * deg;
+        r.alpha_is_max_ld ? out.waverider->properties().alpha_at_max_lift_to_drag_rad : r.alpha_deg * deg;
     out.reference_area_m2 = out.waverider->properties().reference_area_m2;
-    out.normalized = p.normalized;
+    out.normalized = r.normalized;
     out.normalized["angle_of_attack_resolved_deg"] = out.alpha_rad / deg;
     out.normalized["reference_area_m2"] = out.reference_area_m2;
     return out;

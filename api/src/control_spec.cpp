@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <type_traits>
 #include <variant>
 
 #include "aga/api/context.hpp"
-#include "aga/api/defer_builds.hpp"
 #include "aga/constants.hpp"
 #include "aga/flight_parameters.hpp"
 
@@ -22,28 +22,32 @@ struct AngleOfAttack {
     std::vector<double> per_node_rad;  // empty: `rad` throughout
 };
 
-// angle_of_attack_deg: a number, "max_ld", or (when `per_node` > 0) one value per node.
+// angle_of_attack_deg: a number, "max_ld", or (when `per_node` > 0) one value per node. An angle
+// that only the built model gives (a waverider's maximum L/D, refined on the panel method) is
+// NaN until the run completes the control with the models (complete_control).
 AngleOfAttack read_alpha(const Reader& cr, const SimulationSettings& s,
                          std::optional<double> alpha_default_rad, json& cn, std::size_t per_node) {
     AngleOfAttack a;
+    const PassModels* models = cr.context().models;
     if (cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_string()) {
         if (cr.string("angle_of_attack_deg") != "max_ld")
             cr.fail("angle_of_attack_deg",
                     "'" + cr.field("angle_of_attack_deg") + "' must be a number or \"max_ld\"");
-        const auto max_ld = s.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad();
-        if (!max_ld)
+        const std::optional<double> max_ld = models
+                                                  ? models->aerodynamics->alpha_at_max_lift_to_drag_rad()
+                                                  : settings_alpha_at_max_lift_to_drag_rad(s.vehicle.aerodynamics);
+        const bool when_built = !max_ld && !models && knows_max_lift_to_drag(s.vehicle.aerodynamics);
+        if (!max_ld && !when_built)
             cr.fail("angle_of_attack_deg",
                     "\"max_ld\" needs an aerodynamic model that knows its maximum L/D (table or waverider)");
-        a.rad = *max_ld;
+        a.rad = when_built ? std::numeric_limits<double>::quiet_NaN() : *max_ld;
         cn["angle_of_attack_deg"] = "max_ld";
-        if (!max_ld_angle_is_placeholder(*s.vehicle.aerodynamics))
-            cn["angle_of_attack_resolved_deg"] = a.rad / deg;
-    } else if (!cr.has("angle_of_attack_deg") && alpha_default_rad &&
-               max_ld_angle_is_placeholder(*s.vehicle.aerodynamics)) {
-        // The default is the model's maximum L/D, which a deferred build does not know yet. The
-        // key stays absent in the normalised spec, so that the run, with the model built, takes
-        // the default through the branch below, bit for bit as a spec validated with the model
-        // would ("max_ld" would give the angle without the degree round trip, an ulp apart).
+        if (!when_built) cn["angle_of_attack_resolved_deg"] = a.rad / deg;
+    } else if (!cr.has("angle_of_attack_deg") && alpha_default_rad && std::isnan(*alpha_default_rad)) {
+        // The default is the model's maximum L/D, not known before it is built. The key stays
+        // absent in the normalised spec; the run, with the model built, takes the default
+        // through the branch below, bit for bit as a spec read with the model ("max_ld" would
+        // give the angle without the degree round trip, an ulp apart).
         a.rad = *alpha_default_rad;
     } else if (per_node > 0 && cr.has("angle_of_attack_deg") && cr.raw("angle_of_attack_deg").is_array()) {
         const auto v = cr.numbers("angle_of_attack_deg", 0, Range::closed(-90.0, 90.0));
@@ -411,15 +415,15 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
     on["density_scale"] = density_scale;
     on["cl_scale"] = *p.onboard.cl_scale;
     on["cd_scale"] = *p.onboard.cd_scale;
-    if (!s.atmosphere) cr.fail("type", "'" + cr.field("type") + "' needs an atmosphere");
-    p.onboard.atmosphere =
-        density_scale == 1.0 ? s.atmosphere : guidance::scaled_atmosphere(s.atmosphere, density_scale);
+    p.onboard.density_scale = density_scale;
     if (!(p.bank_max_rad > p.bank_min_rad))
         cr.fail("bank_limits_deg", "'" + cr.field("bank_limits_deg") + "' must not be empty");
     // A target out of reach from the entry: the least lift down bends more than the target, or the
     // most lift down leaves on a hyperbola bending less (predicted with the onboard model).
-    if (cr.context().models == ModelBuilds::build) {
-        const guidance::PredictorCorrectorController law(p, s);
+    // The predictions need the built models: checked when the run completes the control with
+    // them (complete_control), before the pass is flown.
+    if (const PassModels* models = cr.context().models) {
+        const guidance::PredictorCorrectorController law(p, s, *models);
         const guidance::Prediction lo = law.predict(0.0, s.initial_state, p.bank_min_rad);
         const guidance::Prediction hi = law.predict(0.0, s.initial_state, p.bank_max_rad);
         auto text = [](double rad) {
@@ -476,12 +480,39 @@ constexpr LawEntry laws[] = {{"constant", read_constant},
 }  // namespace
 
 double default_scale_height(const SimulationSettings& s) {
-    if (s.atmosphere) {
-        const double r1 = s.atmosphere->density(40e3), r2 = s.atmosphere->density(50e3);
+    // The density from the atmosphere's settings (a closed form or a table look-up, nothing cached).
+    AtmospherePtr atmosphere;
+    try {
+        atmosphere = make_atmosphere(s.atmosphere);
+    } catch (const std::invalid_argument&) {
+        // Settings no atmosphere is made of (the reader has refused them already): the body's value.
+    }
+    if (atmosphere) {
+        const double r1 = atmosphere->density(40e3), r2 = atmosphere->density(50e3);
         if (r1 > 0.0 && r2 > 0.0 && r1 > r2) return 10e3 / std::log(r1 / r2);
     }
     return s.body.atmosphere.scale_height_m > 0.0 ? s.body.atmosphere.scale_height_m : 11.1e3;
 }
+
+namespace {
+
+bool unresolved(double alpha_rad) { return std::isnan(alpha_rad); }
+
+struct NeedsModels {
+    bool operator()(const guidance::ConstantBankSettings& c) const { return unresolved(c.alpha_rad); }
+    bool operator()(const guidance::NodeLawSettings& c) const {
+        return unresolved(c.profile.alpha_constant_rad);
+    }
+    bool operator()(const guidance::AltitudeHoldSettings& c) const { return unresolved(c.alpha_rad); }
+    bool operator()(const guidance::DragTrackingLawSettings& c) const {
+        return unresolved(c.alpha_rad) || (c.reference_control && std::visit(*this, *c.reference_control));
+    }
+    bool operator()(const guidance::PredictorCorrectorSettings&) const { return true; }
+};
+
+}  // namespace
+
+bool control_needs_models(const ControlSpec& c) { return std::visit(NeedsModels{}, c); }
 
 guidance::ReversalSettings read_reversal(const Reader& r, json& norm) {
     r.allow_only({"mode", "threshold_deg", "target_inclination_deg", "initial_sign"});

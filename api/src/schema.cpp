@@ -174,14 +174,11 @@ json SchemaTrace::schema_of(const std::string& path) const {
 }
 
 json build_job_schema(const std::string& type, const std::vector<json>& seed_jobs) {
-    // The trace needs the readers, not the models: read_aero reads and checks every input of a
-    // waverider whether or not it builds it. Building the seeds' waveriders here held the HTTP
-    // thread of the first GET /v1/schemas for ~0.5e9 instructions (the fuzzer's 20-s stall,
-    // docs/reliability.md); deferred, the normalised specs hold placeholders for the values
-    // derived from a model (the max-L/D angle of attack), which no schema records.
+    // The trace needs the readers, not the models, and a reader builds none (aga/models.hpp):
+    // building the seeds' waveriders here would hold the HTTP thread of the first GET
+    // /v1/schemas for ~0.5e9 instructions (docs/reliability.md).
     SchemaTrace trace;
     ValidationContext ctx;
-    ctx.models = ModelBuilds::defer;
     ctx.schema_trace = &trace;
     std::size_t used = 0, borrowed = 0;
     for (const auto& job : seed_jobs) {
@@ -259,9 +256,8 @@ const std::vector<std::pair<std::string, json>>& schema_seed_jobs() {
             const JobType* jt = job.is_object() ? find_job_type(job.value("type", "")) : nullptr;
             if (!jt || !jt->tasks) continue;
             try {
-                // The tasks' keys, not their models (see build_job_schema).
-                ValidationContext ctx;
-                ctx.models = ModelBuilds::defer;
+                // The tasks' keys (no model is built, see build_job_schema).
+                const ValidationContext ctx;
                 const ParsedJob parsed = parse_job(job, ctx);
                 for (const json& task : jt->tasks(parsed.spec, ctx)) {
                     const std::string kind = task.value("type", "");

@@ -348,26 +348,28 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
         const double cl = a.number("cl", Range::closed(-10.0, 10.0));
         const double cd = a.number("cd", Range::closed(0.0, 10.0));
         const double cs = a.number("cs", 0.0, Range::closed(-10.0, 10.0));
-        v.aerodynamics = make_constant_aerodynamics(cl, cd, cs);
+        v.aerodynamics = ConstantAerodynamicsSettings{cl, cd, cs};
         an["cl"] = cl;
         an["cd"] = cd;
         an["cs"] = cs;
     } else if (model == "table") {
+        TableAerodynamicsSettings t{read_aero_table(a, an)};
         try {
-            v.aerodynamics = make_table_aerodynamics(read_aero_table(a, an));
+            alpha_from_model = table_alpha_at_max_lift_to_drag_rad(t.table);
         } catch (const std::invalid_argument& e) {
             throw ValidationError(a.path(), e.what());
         }
-        alpha_from_model = v.aerodynamics->alpha_at_max_lift_to_drag_rad();
+        v.aerodynamics = std::move(t);
     } else {
-        // The panel-method waverider of chapter 4 (built once per geometry and cached); its
-        // "angle_of_attack" (max L/D by default) is the default of control.angle_of_attack_deg and
-        // its planform area (Eq. 4.5) the default reference area.
-        const WaveriderAerodynamicsSpec w =
-            parse_waverider_aerodynamics(r.raw("aerodynamics"), a.path(), r.context());
-        v.aerodynamics = w.model;
-        alpha_from_model = w.alpha_rad;
+        // The panel-method waverider of chapter 4 (built when the pass runs, once per geometry,
+        // and cached); its "angle_of_attack" (max L/D by default) is the default of
+        // control.angle_of_attack_deg and its planform area (Eq. 4.5) the default reference area.
+        // The maximum-L/D angle is refined on the panel method, so it is known only once the
+        // model is built: read here as NaN, "the model's angle, not yet known" (control_spec.hpp).
+        WaveriderAerodynamicsRead w = read_waverider_aerodynamics(r.raw("aerodynamics"), a.path(), r.context());
+        alpha_from_model = w.alpha_is_max_ld ? nan : w.alpha_deg * deg;
         default_area = w.reference_area_m2;
+        v.aerodynamics = std::move(w.model);
         // Keep the inputs of the normalised object (it also reports outputs such as the area), so
         // that the normalised spec validates again as it is.
         an = json::object();
@@ -388,7 +390,7 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
     return v;
 }
 
-AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, json& norm) {
+AtmosphereSettings read_atmosphere(const Reader& spec, const BodyConstants& body, json& norm) {
     AtmosphereSettings as;
     as.gas = gas_properties(body.composition, body.ratio_of_specific_heats);
     as.exponential = body.atmosphere;
@@ -461,7 +463,8 @@ AtmospherePtr read_atmosphere(const Reader& spec, const BodyConstants& body, jso
     }
     norm["atmosphere"] = an;
     try {
-        return make_atmosphere(as);
+        check_atmosphere_settings(as);
+        return as;
     } catch (const std::invalid_argument& e) {
         throw ValidationError(spec.field("atmosphere"), e.what());
     }
@@ -637,6 +640,8 @@ SimulateSpec read_simulate_spec(const json& spec, const ValidationContext& ctx, 
 
     // Control (api/src/control_spec.cpp).
     read_control(r, s, alpha_from_model, out.control, norm, require_control);
+    out.alpha_from_model = alpha_from_model;
+    if (spec.contains("control")) out.control_source = spec["control"];
 
     // Integrator.
     {
@@ -681,6 +686,50 @@ SimulateSpec read_simulate_spec(const json& spec, const ValidationContext& ctx, 
         norm["integrator"] = in;
     }
     return out;
+}
+
+PassModels build_pass_models(const SimulateSpec& spec, const std::function<void(double)>& progress) {
+    PassModels m;
+    try {
+        m.atmosphere = build_atmosphere(spec.settings.atmosphere);
+    } catch (const std::invalid_argument& e) {
+        throw ValidationError("spec.atmosphere", e.what());
+    }
+    const AerodynamicsSettings& a = spec.settings.vehicle.aerodynamics;
+    if (const auto* w = std::get_if<aero::WaveriderModelSettings>(&a)) {
+        m.aerodynamics = build_waverider(*w, "spec.vehicle.aerodynamics", progress);
+        return m;
+    }
+    try {
+        m.aerodynamics = build_aerodynamics(a);
+    } catch (const std::invalid_argument& e) {
+        throw ValidationError("spec.vehicle.aerodynamics", e.what());
+    }
+    return m;
+}
+
+SimulateSpec complete_control(const SimulateSpec& spec, const PassModels& models, const ValidationContext& ctx) {
+    if (spec.control_source.is_null() || !control_needs_models(spec.control)) return spec;
+    SimulateSpec s = spec;
+    // The default angle of attack the reader left to the model (its maximum L/D), now known.
+    std::optional<double> alpha = s.alpha_from_model;
+    if (alpha && std::isnan(*alpha)) alpha = models.aerodynamics->alpha_at_max_lift_to_drag_rad();
+    ValidationContext vc = ctx.nested();
+    vc.models = &models;
+    const json holder = {{"control", s.control_source}};
+    const Reader r(holder, "spec", vc);
+    json norm = json::object();
+    read_control(r, s.settings, alpha, s.control, norm, true);
+    s.normalized["control"] = norm["control"];
+    return s;
+}
+
+PreparedPass prepare_pass(const SimulateSpec& spec, const ValidationContext& ctx,
+                          const std::function<void(double)>& progress) {
+    PreparedPass p;
+    p.models = build_pass_models(spec, progress);
+    p.spec = complete_control(spec, p.models, ctx);
+    return p;
 }
 
 SimulateSpec simulate_spec_at(const SimulateSpec& base, double epoch_tdb_s, const State& state,
@@ -736,9 +785,10 @@ std::vector<Warning> entry_warnings(const SimulateSpec& spec, bool flyby) {
     // Where an entry starts the air barely acts: the dynamic pressure at an entry interface is a
     // few pascals (Mars at 162.6 km and 10.3 km/s: 0.4 Pa; Earth at 120 km and 11 km/s: ~1 Pa).
     // 100 Pa is 0.1 g of drag already for a ballistic coefficient of 100 kg/m^2.
-    if (s.atmosphere) {
-        const double q =
-            0.5 * s.atmosphere->density(std::max(0.0, fp.altitude_m)) * fp.speed_mps * fp.speed_mps;
+    {
+        // The density from the atmosphere's settings (a closed form or a table look-up).
+        const double q = 0.5 * make_atmosphere(s.atmosphere)->density(std::max(0.0, fp.altitude_m)) *
+                         fp.speed_mps * fp.speed_mps;
         if (fp.altitude_m >= 0.0 && q > 100.0)
             out.push_back({"entry_in_lower_atmosphere", field("altitude_m", "position_m"),
                            "the pass starts at " + with_digits(fp.altitude_m / 1e3, 4) +

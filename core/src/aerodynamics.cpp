@@ -30,31 +30,8 @@ std::pair<std::size_t, double> bracket(const std::vector<double>& g, double x) {
 class TableAerodynamics final : public AerodynamicModel {
 public:
     explicit TableAerodynamics(AeroTable t) : m_t(std::move(t)) {
-        const std::size_t na = m_t.alpha_rad.size();
-        const std::size_t nm = std::max<std::size_t>(1, m_t.mach.size());
-        if (na == 0) throw std::invalid_argument("aerodynamic table: no angle-of-attack rows");
-        auto increasing = [](const std::vector<double>& v) {
-            for (std::size_t i = 1; i < v.size(); ++i)
-                if (!(v[i] > v[i - 1])) return false;
-            return true;
-        };
-        if (!increasing(m_t.alpha_rad))
-            throw std::invalid_argument("aerodynamic table: angle of attack must increase strictly");
-        if (!increasing(m_t.mach))
-            throw std::invalid_argument("aerodynamic table: Mach must increase strictly");
-        if (m_t.cl.size() != na * nm || m_t.cd.size() != na * nm ||
-            (!m_t.cs.empty() && m_t.cs.size() != na * nm))
-            throw std::invalid_argument(
-                "aerodynamic table: coefficient grids do not match the alpha x Mach grid");
-        // Maximum L/D on the grid nodes of the highest Mach column.
-        const std::size_t j = nm - 1;
-        std::size_t best = 0;
-        auto ld = [&](std::size_t i) {
-            return m_t.cd[i * nm + j] > 0 ? m_t.cl[i * nm + j] / m_t.cd[i * nm + j] : -1e300;
-        };
-        for (std::size_t i = 1; i < na; ++i)
-            if (ld(i) > ld(best)) best = i;
-        m_alpha_max_ld = m_t.alpha_rad[best];
+        check_aero_table(m_t);
+        m_alpha_max_ld = table_alpha_at_max_lift_to_drag_rad(m_t);
     }
     AeroCoefficients coefficients(double alpha, double, const FlowConditions& flow) const override {
         const std::size_t nm = std::max<std::size_t>(1, m_t.mach.size());
@@ -88,6 +65,35 @@ private:
 };
 
 }  // namespace
+
+void check_aero_table(const AeroTable& t) {
+    const std::size_t na = t.alpha_rad.size();
+    const std::size_t nm = std::max<std::size_t>(1, t.mach.size());
+    if (na == 0) throw std::invalid_argument("aerodynamic table: no angle-of-attack rows");
+    auto increasing = [](const std::vector<double>& v) {
+        for (std::size_t i = 1; i < v.size(); ++i)
+            if (!(v[i] > v[i - 1])) return false;
+        return true;
+    };
+    if (!increasing(t.alpha_rad))
+        throw std::invalid_argument("aerodynamic table: angle of attack must increase strictly");
+    if (!increasing(t.mach)) throw std::invalid_argument("aerodynamic table: Mach must increase strictly");
+    if (t.cl.size() != na * nm || t.cd.size() != na * nm || (!t.cs.empty() && t.cs.size() != na * nm))
+        throw std::invalid_argument("aerodynamic table: coefficient grids do not match the alpha x Mach grid");
+}
+
+double table_alpha_at_max_lift_to_drag_rad(const AeroTable& t) {
+    check_aero_table(t);
+    // Maximum L/D on the grid nodes of the highest Mach column.
+    const std::size_t na = t.alpha_rad.size();
+    const std::size_t nm = std::max<std::size_t>(1, t.mach.size());
+    const std::size_t j = nm - 1;
+    std::size_t best = 0;
+    auto ld = [&](std::size_t i) { return t.cd[i * nm + j] > 0 ? t.cl[i * nm + j] / t.cd[i * nm + j] : -1e300; };
+    for (std::size_t i = 1; i < na; ++i)
+        if (ld(i) > ld(best)) best = i;
+    return t.alpha_rad[best];
+}
 
 AerodynamicModelPtr make_constant_aerodynamics(double cl, double cd, double cs) {
     if (!std::isfinite(cl) || !std::isfinite(cd) || !std::isfinite(cs))

@@ -135,19 +135,19 @@ private:
 
 }  // namespace
 
-AtmospherePtr make_atmosphere(const AtmosphereSettings& s) {
+void check_atmosphere_settings(const AtmosphereSettings& s) {
     if (!(s.density_scale > 0.0) || !std::isfinite(s.density_scale))
         throw std::invalid_argument("density_scale must be a positive number, got " +
                                     std::to_string(s.density_scale));
     switch (s.model) {
         case AtmosphereSettings::Model::none:
-            return std::make_shared<NoAtmosphere>(s.gas);
+            return;
         case AtmosphereSettings::Model::exponential: {
             const auto& c = s.exponential;
             if (!(c.scale_height_m > 0.0)) throw std::invalid_argument("scale_height_m must be positive");
             if (!(c.rho0_kg_m3 >= 0.0)) throw std::invalid_argument("rho0_kg_m3 must be non-negative");
             if (!(c.temperature_k > 0.0)) throw std::invalid_argument("temperature_k must be positive");
-            return std::make_shared<ExponentialAtmosphere>(c, s.density_scale, s.gas);
+            return;
         }
         case AtmosphereSettings::Model::tabulated: {
             const auto& t = s.table;
@@ -171,8 +171,21 @@ AtmospherePtr make_atmosphere(const AtmosphereSettings& s) {
                     throw std::invalid_argument("pressure_pa must be positive (row " + std::to_string(i + 1) +
                                                 ")");
             }
-            return std::make_shared<TableAtmosphere>(t, s.density_scale, s.gas);
+            return;
         }
+    }
+    throw std::invalid_argument("unknown atmosphere model");
+}
+
+AtmospherePtr make_atmosphere(const AtmosphereSettings& s) {
+    check_atmosphere_settings(s);
+    switch (s.model) {
+        case AtmosphereSettings::Model::none:
+            return std::make_shared<NoAtmosphere>(s.gas);
+        case AtmosphereSettings::Model::exponential:
+            return std::make_shared<ExponentialAtmosphere>(s.exponential, s.density_scale, s.gas);
+        case AtmosphereSettings::Model::tabulated:
+            return std::make_shared<TableAtmosphere>(s.table, s.density_scale, s.gas);
     }
     throw std::invalid_argument("unknown atmosphere model");
 }

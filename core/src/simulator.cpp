@@ -42,18 +42,19 @@ ThirdBody fixed_third_body(std::string name, double mu_m3_s2, const Vec3& positi
     return tb;
 }
 
-Dynamics::Dynamics(const SimulationSettings& s)
+Dynamics::Dynamics(const SimulationSettings& s, PassModels models)
     : m_s(s),
+      m_models(std::move(models)),
       m_omega(s.body.rotation_rate_rad_s),
-      m_gas_constant(s.atmosphere ? s.atmosphere->gas().gas_constant_j_kg_k() : 0.0),
-      m_gamma(s.atmosphere ? s.atmosphere->gas().ratio_of_specific_heats : 1.4),
-      m_model_reads_flow(!s.vehicle.aerodynamics || s.vehicle.aerodynamics->reads_flow_conditions()),
+      m_gas_constant(m_models.atmosphere ? m_models.atmosphere->gas().gas_constant_j_kg_k() : 0.0),
+      m_gamma(m_models.atmosphere ? m_models.atmosphere->gas().ratio_of_specific_heats : 1.4),
+      m_model_reads_flow(!m_models.aerodynamics || m_models.aerodynamics->reads_flow_conditions()),
       m_radiative_nose(s.heating.radiative, s.vehicle.nose_radius_m, s.heating.extrapolate_radiative_table),
       m_radiative_leading_edge(s.heating.radiative, s.heating.leading_edge_radius_m,
                                s.heating.extrapolate_radiative_table) {}
 
 FlowConditions Dynamics::flow(double altitude, double rho, double speed) const {
-    const AtmosphereProperties p = m_s.atmosphere->properties_with_density(altitude, rho);
+    const AtmosphereProperties p = m_models.atmosphere->properties_with_density(altitude, rho);
     FlowConditions f;
     f.airspeed_mps = speed;
     f.mach = speed / p.speed_of_sound_mps;
@@ -101,7 +102,7 @@ template <bool Motion>
 
     p.altitude_m =
         m_s.body.geodetic_altitude ? model_altitude_m(m_s.body, r.x(), r.y(), r.z()) : rn - m_s.body.radius_m;
-    const double rho = m_s.atmosphere->density(p.altitude_m);
+    const double rho = m_models.atmosphere->density(p.altitude_m);
     p.density_kg_m3 = rho;
     // Airspeed relative to the rotating atmosphere, Eq. (2.19), in inertial components.
     p.v_air = v - Vec3(0.0, 0.0, m_omega).cross(r);
@@ -172,7 +173,7 @@ template <bool Motion>
         // outputs(), which leaves the Mach and Knudsen numbers out).
         const FlowConditions flow =
             (Motion && out && !p.has_flow) ? this->flow(p.altitude_m, rho, speed) : p.flow;
-        const AeroCoefficients c = m_s.vehicle.aerodynamics->coefficients(cmd.alpha_rad, cmd.beta_rad, flow);
+        const AeroCoefficients c = m_models.aerodynamics->coefficients(cmd.alpha_rad, cmd.beta_rad, flow);
         const double cl = c.cl * m_s.vehicle.cl_scale;
         const double cd = c.cd * m_s.vehicle.cd_scale;
         const double qs_m = p.q_area_over_mass;
@@ -223,7 +224,7 @@ template <bool Motion>
 
 namespace {
 
-void check_settings(const SimulationSettings& s) {
+void check_settings(const SimulationSettings& s, const PassModels& m) {
     auto positive = [](double v, const char* what) {
         if (!(v > 0.0) || !std::isfinite(v))
             throw std::invalid_argument(std::string(what) + " must be a positive finite number, got " +
@@ -238,8 +239,8 @@ void check_settings(const SimulationSettings& s) {
     positive(s.integrator.output_interval_s, "integrator.output_interval_s");
     positive(s.integrator.max_time_s, "integrator.max_time_s");
     positive(s.integrator.tolerance.relative, "integrator.tolerance");
-    if (!s.atmosphere) throw std::invalid_argument("atmosphere is not set");
-    if (!s.vehicle.aerodynamics) throw std::invalid_argument("vehicle.aerodynamics is not set");
+    if (!m.atmosphere) throw std::invalid_argument("atmosphere is not set");
+    if (!m.aerodynamics) throw std::invalid_argument("vehicle.aerodynamics is not set");
     if (!s.initial_state.allFinite()) throw std::invalid_argument("initial_state is not finite");
     if (s.initial_state.head<3>().norm() <= s.body.radius_m)
         throw std::invalid_argument("initial_state is below the surface of " + s.body.name);
@@ -374,7 +375,7 @@ struct StepEnd {
 // heat-load trapezoid (visit, node), the limits and the cancel poll.
 class Pass {
 public:
-    Pass(const SimulationSettings& settings, Controller& controller);
+    Pass(const SimulationSettings& settings, const PassModels& models, Controller& controller);
     SimulationResult run();
 
 private:
@@ -492,11 +493,11 @@ private:
     double m_t_q = 0.0, m_t_rec = 0.0;
 };
 
-Pass::Pass(const SimulationSettings& settings, Controller& controller)
+Pass::Pass(const SimulationSettings& settings, const PassModels& models, Controller& controller)
     : m_s(settings),
       m_controller(controller),
       m_constant_law(controller.constant()),
-      m_dyn(settings),
+      m_dyn(settings, models),
       m_tab(butcher_tableau(settings.integrator.method)),
       m_is(settings.integrator),
       m_omega(settings.body.rotation_rate_rad_s),
@@ -864,7 +865,7 @@ SimulationResult Pass::run() {
     m_next_output = is.output_interval_s;
     m_h = std::min(is.initial_step_s, is.guidance_interval_s);
 
-    const bool vacuum = m_s.atmosphere->name() == "none";
+    const bool vacuum = m_s.atmosphere.model == AtmosphereSettings::Model::none;
     const bool constant = m_constant_law;
     m_policy.on_instants = !(is.steps == StepMode::free && (constant || vacuum));
     m_policy.skip_instants = !m_policy.on_instants && vacuum && constant && !m_s.record_trajectory;
@@ -878,9 +879,17 @@ SimulationResult Pass::run() {
 
 }  // namespace
 
+PassModels build_models(const SimulationSettings& s, const ModelBuildOptions& options) {
+    return build_models(s.atmosphere, s.vehicle.aerodynamics, options);
+}
+
+SimulationResult simulate(const SimulationSettings& s, const PassModels& models, Controller& controller) {
+    check_settings(s, models);
+    return Pass(s, models, controller).run();
+}
+
 SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
-    check_settings(s);
-    return Pass(s, controller).run();
+    return simulate(s, build_models(s), controller);
 }
 
 }  // namespace aga

@@ -165,14 +165,13 @@ void Service::Impl::resolve_references(json& body) {
                                      });
 }
 
-// What a POST stores, validated without building any aerodynamic model in the HTTP thread (a
-// large waverider mesh takes tens of seconds to build; docs/reliability.md). When a build was deferred, the
-// normalised spec lacks what only the model knows (the max-L/D angle: the keys stay absent, no
-// stand-in value, aga/api/defer_builds.hpp); the worker reads the stored job again, building
-// the model, before it runs or aggregates it (a problem found only then fails the job as
-// invalid_spec). A type that fans out gets its tasks from the same reading, and every task is
-// read again when it runs, so job and tasks fly as if they had been made with the model
-// (tests/api/test_deferred_builds.cpp).
+// What a POST stores. A spec reader builds no model (aga/models.hpp: the settings describe the
+// atmosphere and the aerodynamics, the run builds them), so nothing heavy runs in the HTTP thread
+// (a large waverider mesh takes tens of seconds to build; docs/reliability.md). What only a built
+// model gives (a waverider's maximum-L/D angle, a predictor-corrector target's reach) is left out
+// of the normalised spec and found when the job runs (a problem found only then fails the job as
+// invalid_spec). A type that fans out gets its tasks from the same reading
+// (tests/api/test_model_builds.cpp).
 SubmitRequest Service::Impl::submit_request(const json& body, const std::optional<std::string>& key) {
     SubmitRequest r;
     r.idempotency_key = key;
@@ -180,7 +179,6 @@ SubmitRequest Service::Impl::submit_request(const json& body, const std::optiona
     ctx.files = config.files;
     ctx.limits = config.limits;
     ctx.ephemeris = config.ephemeris.get();
-    ctx.models = aga::api::ModelBuilds::defer;
     aga::api::ParsedJob parsed = aga::api::parse_job(body, ctx);
     r.job = std::move(parsed.job);
     // Compared after validation (key order and defaults do not matter); the deferred validation

@@ -35,9 +35,10 @@ long allocations_of_a_pass(double max_time_s, long* steps) {
     aga::api::SimulateSpec spec = aga::api::read_simulate_spec(job["spec"], {});
     spec.settings.record_trajectory = false;
     spec.settings.integrator.max_time_s = max_time_s;
-    auto controller = aga::api::make_controller(spec.control, spec.settings);
+    const aga::PassModels models = aga::api::build_pass_models(spec);
+    auto controller = aga::api::make_controller(spec.control, spec.settings, models);
     const long before = g_allocations.load();
-    const auto r = aga::simulate(spec.settings, *controller);
+    const auto r = aga::simulate(spec.settings, models, *controller);
     const long after = g_allocations.load();
     *steps = r.summary.steps;
     return after - before;

@@ -1,5 +1,5 @@
 
-aga_add_test(aga_api_tests SOURCES test_validation.cpp test_jobs.cpp test_job_lifecycle.cpp test_file_policy.cpp test_sweep.cpp test_corridor.cpp test_fan_out.cpp test_deferred_builds.cpp test_failure.cpp test_read_once.cpp test_warnings.cpp test_headline.cpp LIBS aga::api)
+aga_add_test(aga_api_tests SOURCES test_validation.cpp test_jobs.cpp test_job_lifecycle.cpp test_file_policy.cpp test_sweep.cpp test_corridor.cpp test_fan_out.cpp test_model_builds.cpp test_failure.cpp test_read_once.cpp test_warnings.cpp test_headline.cpp LIBS aga::api)
 add_dependencies(aga_api_tests aga)
 # The JSON Schemas (/v1/schemas, aga schema) against python3-jsonschema and the daemon.
 add_test(NAME api_schemas

@@ -49,13 +49,11 @@ TEST(ReadOnce, PatchRunReadsItsSpecOnce) {
     EXPECT_EQ(out.result.at("summary").at("aga").at("outcome"), "flyby");
 }
 
-// The daemon's path: the POST reads the spec (models deferred), the worker reads the stored
-// normalised spec once more and runs what it read.
+// The daemon's path: the POST reads the spec (a reader builds no model), the worker reads the
+// stored normalised spec once more and runs what it read.
 TEST(ReadOnce, PatchWorkerReadsTheStoredSpecOnce) {
     const json job = example_job("patch_rosetta_mars_vinf.json");
-    aga::api::ValidationContext deferred;
-    deferred.models = aga::api::ModelBuilds::defer;
-    const json stored = aga::api::validate_job(job, deferred);
+    const json stored = aga::api::validate_job(job);
     const aga::api::JobType* type = aga::api::find_job_type("patch");
     aga::api::JobContext ctx;
     const Reads before = now();

@@ -14,10 +14,10 @@ inline SimulationSettings mars_constant_pass(double speed_mps, double fpa_deg, b
     AtmosphereSettings as;
     as.exponential = s.body.atmosphere;
     if (!atmosphere) as.model = AtmosphereSettings::Model::none;
-    s.atmosphere = make_atmosphere(as);
+    s.atmosphere = as;
     s.vehicle.mass_kg = 800.0;
     s.vehicle.reference_area_m2 = 66.67;
-    s.vehicle.aerodynamics = make_constant_aerodynamics(0.2215, 0.63);
+    s.vehicle.aerodynamics = ConstantAerodynamicsSettings{0.2215, 0.63};
     s.heating.convective_coefficient = 1.9027e-4;  // Mars, Eq. (4.20)
     FlightParameters fp;
     fp.altitude_m = 162.545e3;

@@ -28,10 +28,10 @@ TEST(EquationsOfMotion, SphericalEquationsMatchCentralDifferencesOfTheTrajectory
     as.model = AtmosphereSettings::Model::exponential;
     as.exponential = s.body.atmosphere;
     as.gas = gas_properties(s.body.composition, s.body.ratio_of_specific_heats);
-    s.atmosphere = make_atmosphere(as);
+    s.atmosphere = as;
     s.vehicle.mass_kg = 800.0;
     s.vehicle.reference_area_m2 = 66.67;
-    s.vehicle.aerodynamics = make_constant_aerodynamics(0.2215, 0.63);
+    s.vehicle.aerodynamics = ConstantAerodynamicsSettings{0.2215, 0.63};
     s.perturbations.j2 = false;  // Eqs. 6.4-6.6 carry central gravity only
     FlightParameters fp;
     fp.altitude_m = 162.545e3;

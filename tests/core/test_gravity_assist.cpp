@@ -16,10 +16,10 @@ SimulationSettings mars_settings(double speed, double fpa_deg, bool j2) {
     s.body = *builtin_body("Mars");
     AtmosphereSettings none;
     none.model = AtmosphereSettings::Model::none;
-    s.atmosphere = make_atmosphere(none);
+    s.atmosphere = none;
     s.vehicle.mass_kg = 800.0;
     s.vehicle.reference_area_m2 = 66.67;
-    s.vehicle.aerodynamics = make_constant_aerodynamics(0.2215, 0.63);
+    s.vehicle.aerodynamics = ConstantAerodynamicsSettings{0.2215, 0.63};
     s.perturbations.j2 = j2;
     FlightParameters fp;  // Table 7.1, Mars column
     fp.altitude_m = 162.545e3;

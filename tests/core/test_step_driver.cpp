@@ -224,12 +224,12 @@ TEST(StepDriver, OutputsAreTheDerivativesAerodynamicState) {
     // from the top of the atmosphere to deep inside it, and in vacuum.
     SimulationSettings s = mars_pass(7000.0, -10.5);
     s.heating.radiative = RadiativeModel::mars;
-    const Dynamics dyn(s);
+    const Dynamics dyn(s, build_models(s));
     SimulationSettings vacuum = s;
     AtmosphereSettings none;
     none.model = AtmosphereSettings::Model::none;
-    vacuum.atmosphere = make_atmosphere(none);
-    const Dynamics dyn_vacuum(vacuum);
+    vacuum.atmosphere = none;
+    const Dynamics dyn_vacuum(vacuum, build_models(vacuum));
     const HeldCommand cmd(ControlCommand{135.0 * deg, 0.0, 0.0});
     int checked = 0;
     for (const Dynamics* d : {&dyn, &dyn_vacuum}) {

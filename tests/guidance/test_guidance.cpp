@@ -162,7 +162,7 @@ TEST(GuidanceSpecs, InlineDragProfileIsTracked) {
     aga::guidance::NodeController nc(p, rv);
     aga::guidance::DragTrackingSettings ts;
     ts.model = {s.body.mu_m3_s2, s.body.rotation_rate_rad_s, 11.1e3};
-    const auto dr = aga::guidance::record_drag_reference(s, nc, ts);
+    const auto dr = aga::guidance::record_drag_reference(s, aga::build_models(s), nc, ts);
     json e = json::array(), d = json::array();
     for (std::size_t i = 0; i < dr.energy_j_kg.size(); i += 8) {
         e.push_back(dr.energy_j_kg[i]);

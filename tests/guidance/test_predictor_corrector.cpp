@@ -77,15 +77,17 @@ struct Outcome {
     double cpu_s = 0.0;
 };
 
-Outcome fly(const aga::SimulationSettings& s, aga::Controller& c) {
+Outcome fly(const aga::SimulationSettings& s, const aga::PassModels& m, aga::Controller& c) {
     const auto t0 = std::chrono::steady_clock::now();
     Outcome o;
     aga::SimulationSettings rs = s;
     rs.record_trajectory = false;
-    o.summary = aga::simulate(rs, c).summary;
+    o.summary = aga::simulate(rs, m, c).summary;
     o.cpu_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return o;
 }
+
+Outcome fly(const aga::SimulationSettings& s, aga::Controller& c) { return fly(s, aga::build_models(s), c); }
 
 }  // namespace
 
@@ -96,7 +98,7 @@ TEST(PredictorCorrector, PredictionEqualsTheFlownPassWithTheModelEqualToTheTruth
     const aga::api::SimulateSpec spec = mars_spec();
     g::PredictorCorrectorSettings pc;
     pc.target_bending_rad = 30.0 * deg;
-    const g::PredictorCorrectorController law(pc, spec.settings);
+    const g::PredictorCorrectorController law(pc, spec.settings, aga::build_models(spec.settings));
     for (double bank_deg : {100.0, -120.0}) {
         const g::Prediction p = law.predict(0.0, spec.settings.initial_state, bank_deg * deg);
         aga::SimulationSettings truth = spec.settings;
@@ -122,7 +124,8 @@ TEST(PredictorCorrector, HitsTheTargetWithoutDispersionsAndIsReproducible) {
     g::PredictorCorrectorSettings pc;
     pc.target_bending_rad = 28.0 * deg;
     pc.target_inclination_rad = 44.0 * deg;
-    g::PredictorCorrectorController a(pc, spec.settings), b(pc, spec.settings);
+    const aga::PassModels models = aga::build_models(spec.settings);
+    g::PredictorCorrectorController a(pc, spec.settings, models), b(pc, spec.settings, models);
     const aga::PassSummary sa = fly(spec.settings, a).summary, sb = fly(spec.settings, b).summary;
     ASSERT_EQ(sa.exit_reason, aga::ExitReason::exited_atmosphere);
     EXPECT_NEAR(sa.velocity_bending_rad, pc.target_bending_rad, 0.01 * deg);
@@ -143,7 +146,8 @@ TEST(PredictorCorrector, BadSettingsThrow) {
     auto bad = [&](auto edit) {
         g::PredictorCorrectorSettings s = pc;
         edit(s);
-        EXPECT_THROW(g::PredictorCorrectorController(s, spec.settings), std::invalid_argument);
+        EXPECT_THROW(g::PredictorCorrectorController(s, spec.settings, aga::build_models(spec.settings)),
+                     std::invalid_argument);
     };
     bad([](auto& s) { s.cycle_s = -1.0; });
     bad([](auto& s) { s.cycle_s = NAN; });
@@ -164,7 +168,9 @@ TEST(PredictorCorrector, Table91CasesWithinATenthOfADegreeBesideDragTracking) {
         const char* name;
         aga::SimulationSettings truth;
         const aga::api::SimulateSpec* reference;  // the spec the reference pass is flown with
+        aga::PassModels truth_models;             // empty: those of `truth`
     };
+    const aga::PassModels nominal_models = aga::build_models(nominal.settings);
     std::vector<Case> cases;
     cases.push_back({"nominal", nominal.settings, &nominal});
     Case steep{"steep entry (-0.5 deg)", nominal.settings, &nominal};
@@ -174,7 +180,8 @@ TEST(PredictorCorrector, Table91CasesWithinATenthOfADegreeBesideDragTracking) {
     shallow.truth.initial_state = with_flight_path_angle(nominal.settings, -11.4 * deg);
     cases.push_back(shallow);
     Case dens{"perturbed density", nominal.settings, &nominal};
-    dens.truth.atmosphere = std::make_shared<PerturbedAtmosphere>(nominal.settings.atmosphere);
+    dens.truth_models = nominal_models;
+    dens.truth_models.atmosphere = std::make_shared<PerturbedAtmosphere>(nominal_models.atmosphere);
     cases.push_back(dens);
     Case cd{"C_D +5 %", nominal.settings, &nominal};
     cd.truth.vehicle.cd_scale = 1.05;
@@ -186,24 +193,27 @@ TEST(PredictorCorrector, Table91CasesWithinATenthOfADegreeBesideDragTracking) {
     for (const Case& c : cases) {
         // The reference pass and its targets.
         const auto& ref_law = std::get<g::DragTrackingLawSettings>(c.reference->control);
-        const auto ref_controller = g::make_controller(*ref_law.reference_control, c.reference->settings);
+        const aga::PassModels ref_models = aga::build_models(c.reference->settings);
+        const aga::PassModels truth_models = c.truth_models.atmosphere ? c.truth_models : aga::build_models(c.truth);
+        const auto ref_controller =
+            g::make_controller(*ref_law.reference_control, c.reference->settings, ref_models);
         const aga::PassSummary ref = fly(c.reference->settings, *ref_controller).summary;
         ASSERT_EQ(ref.exit_reason, aga::ExitReason::exited_atmosphere);
 
         // Drag tracking with the reference recorded on the reference pass.
         g::DragTrackingLawSettings dt = ref_law;
-        dt.drag_reference = g::resolve_drag_reference(dt, c.reference->settings);
-        const auto tracker = g::make_controller(g::ControlSettings{dt}, c.truth);
-        const Outcome o_dt = fly(c.truth, *tracker);
+        dt.drag_reference = g::resolve_drag_reference(dt, c.reference->settings, ref_models);
+        const auto tracker = g::make_controller(g::ControlSettings{dt}, c.truth, truth_models);
+        const Outcome o_dt = fly(c.truth, truth_models, *tracker);
 
         g::PredictorCorrectorSettings pc;
         pc.target_bending_rad = ref.velocity_bending_rad;
         pc.target_inclination_rad = ref.conic_out.inclination_rad;
-        pc.onboard.atmosphere = nominal.settings.atmosphere;
+        pc.onboard.atmosphere = nominal_models.atmosphere;
         pc.onboard.cl_scale = nominal.settings.vehicle.cl_scale;
         pc.onboard.cd_scale = nominal.settings.vehicle.cd_scale;
-        g::PredictorCorrectorController law(pc, c.truth);
-        const Outcome o_pc = fly(c.truth, law);
+        g::PredictorCorrectorController law(pc, c.truth, truth_models);
+        const Outcome o_pc = fly(c.truth, truth_models, law);
 
         for (const auto& [name, o, n] : {std::tuple{"drag_tracking", &o_dt, 0},
                                          std::tuple{"predictor_corrector", &o_pc, law.predictions()}}) {
@@ -243,6 +253,18 @@ std::string field_of(const json& job) {
     return "(accepted)";
 }
 
+// The field a run refuses (the target's reach needs the built models: checked when the job runs,
+// as a ValidationError naming the field, after the spec validated).
+std::string run_field_of(const json& job) {
+    const json validated = aga::api::validate_job(job);
+    try {
+        aga::api::run_job(validated);
+    } catch (const aga::api::ValidationError& e) {
+        return e.field() + ": " + e.what();
+    }
+    return "(flown)";
+}
+
 }  // namespace
 
 TEST(PredictorCorrectorSpec, SimulateJobHitsTheTargetsGivenInTheSpec) {
@@ -276,11 +298,13 @@ TEST(PredictorCorrectorSpec, BadSettingsNameTheField) {
     EXPECT_EQ(field({{"onboard", {{"gram", 1}}}}), "spec.control.onboard.gram");
     EXPECT_EQ(field({{"gain", 1}}), "spec.control.gain");
     // Out of reach from this entry: the least lift down already bends more than 1 deg, and
-    // 90 deg is more than any pass that leaves the atmosphere bends here.
-    const std::string low = field_of(pc_job({{"target_bending_deg", 1.0}}));
+    // 90 deg is more than any pass that leaves the atmosphere bends here. Found when the job
+    // runs (the predictions fly the built models), not when it is validated.
+    EXPECT_EQ(field_of(pc_job({{"target_bending_deg", 1.0}})), "(accepted)");
+    const std::string low = run_field_of(pc_job({{"target_bending_deg", 1.0}}));
     EXPECT_EQ(low.substr(0, low.find(':')), "spec.control.target_bending_deg");
     EXPECT_NE(low.find("out of reach"), std::string::npos) << low;
-    const std::string high = field_of(pc_job({{"target_bending_deg", 90.0}, {"bank_limits_deg", {0, 120}}}));
+    const std::string high = run_field_of(pc_job({{"target_bending_deg", 90.0}, {"bank_limits_deg", {0, 120}}}));
     EXPECT_EQ(high.substr(0, high.find(':')), "spec.control.target_bending_deg");
     EXPECT_NE(high.find("out of reach"), std::string::npos) << high;
     EXPECT_EQ(field_of(pc_job(json::object())), "(accepted)");
@@ -351,8 +375,9 @@ TEST(PredictorCorrector, FailedPredictionsKeepTheLastCommand) {
     pc.target_bending_rad = 28.0 * deg;
     pc.initial_bank_rad = 100.0 * deg;
     pc.initial_sign = -1;
-    pc.onboard.atmosphere = g::scaled_atmosphere(spec.settings.atmosphere, 1e4);
-    g::PredictorCorrectorController law(pc, spec.settings);
+    const aga::PassModels models = aga::build_models(spec.settings);
+    pc.onboard.atmosphere = g::scaled_atmosphere(models.atmosphere, 1e4);
+    g::PredictorCorrectorController law(pc, spec.settings, models);
     aga::GuidanceInput in;
     in.state = spec.settings.initial_state;
     const aga::ControlCommand c = law.command(in);

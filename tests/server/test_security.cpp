@@ -300,8 +300,9 @@ TEST(StepGuard, ARunStopsAtItsStepLimit) {
         s.settings.integrator.max_steps = limit;
         s.settings.integrator.steps = mode;
         s.settings.record_trajectory = false;
-        auto c = aga::api::make_controller(s.control, s.settings);
-        const aga::SimulationResult r = aga::simulate(s.settings, *c);
+        const aga::PassModels models = aga::api::build_pass_models(s);
+        auto c = aga::api::make_controller(s.control, s.settings, models);
+        const aga::SimulationResult r = aga::simulate(s.settings, models, *c);
         EXPECT_EQ(r.summary.exit_reason, aga::ExitReason::step_limit) << static_cast<int>(mode);
         EXPECT_EQ(r.summary.steps, limit) << static_cast<int>(mode);
         EXPECT_EQ(aga::exit_reason_name(r.summary.exit_reason), "step_limit");

@@ -30,10 +30,10 @@ PeerSetup make(const char* body, bool j2, double bank_rad) {
     as.model = AtmosphereSettings::Model::exponential;
     as.exponential = u.s.body.atmosphere;
     as.gas = gas_properties(u.s.body.composition, u.s.body.ratio_of_specific_heats);
-    u.s.atmosphere = make_atmosphere(as);
+    u.s.atmosphere = as;
     u.s.vehicle.mass_kg = 800.0;
     u.s.vehicle.reference_area_m2 = 66.67;
-    u.s.vehicle.aerodynamics = make_constant_aerodynamics(0.2215, 0.63);
+    u.s.vehicle.aerodynamics = ConstantAerodynamicsSettings{0.2215, 0.63};
     u.s.perturbations.j2 = j2;
     aga_peer::Model& m = u.peer;
     m.mu = u.s.body.mu_m3_s2;
@@ -89,7 +89,7 @@ TEST(OdeintPeer, DerivativeEqualsTheProjectsEquationsOfMotion) {
                           std::array<double, 4>{37.0, -120.0, 4.0, 190.0},
                           std::array<double, 4>{-64.0, 75.0, -2.0, 300.0}}) {
                         PeerSetup u = make(b.name, j2, bank * constants::deg);
-                        const Dynamics dyn(u.s);
+                        const Dynamics dyn(u.s, build_models(u.s));
                         const State y = state_at(u.s.body, alt, lat, lon, b.speed, fpa, heading);
                         const ControlCommand cmd{bank * constants::deg, 0.0, 0.0};
                         const State d = dyn.derivative(0.0, y, cmd);

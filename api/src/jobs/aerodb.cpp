@@ -183,14 +183,14 @@ JobOutput run(const AerodbSpec& s, const JobContext& ctx) {
     const detail::ParsedAero& p = s.aero;
     const std::vector<std::string>& outputs = s.outputs;
     const json& spec = p.normalized;
-    const bool cached = waverider_cache().contains(detail::cache_key(p));
+    const bool cached = waverider_cache().contains(p.cache_key());
     ctx.check_cancel();
     aero::WaveriderAerodynamicsPtr model;
     try {
-        model = detail::build(p, [&](double f) {
-            ctx.report(0.05 * f);
-            ctx.check_cancel();
-        });
+        model = build_waverider_model(p, {&waverider_cache(), [&](double f) {
+                                              ctx.report(0.05 * f);
+                                              ctx.check_cancel();
+                                          }});
         // The tables are filled on demand (aga/aero/lazy_database.hpp); this job returns them whole.
         model->complete_tables([&](double f) {
             ctx.report(0.05 + 0.9 * f);
@@ -201,7 +201,7 @@ JobOutput run(const AerodbSpec& s, const JobContext& ctx) {
     }
     const auto& props = model->properties();
     const aero::TriangleMesh mesh =
-        p.geometry_type == "mesh" ? p.mesh : aero::make_waverider_mesh(p.settings.geometry, p.settings.mesh);
+        p.geometry_type == "mesh" ? *p.mesh : aero::make_waverider_mesh(p.settings.geometry, p.settings.mesh);
     const aero::WatertightReport topo = aero::check_watertight(mesh);
 
     json summary = {{"reference_area_m2", props.reference_area_m2},

@@ -252,7 +252,9 @@ AtmosphereSettings atmosphere_settings(const json& an, const BodyConstants& body
 // from the same settings, and the coefficient scales.
 class Dispersion {
 public:
-    explicit Dispersion(const MonteCarloSpec& m) : m_m(m), m_base(m.sample_base) {
+    // `base`: m.sample_base completed with its models, where every sample starts.
+    Dispersion(const MonteCarloSpec& m, PreparedPass base)
+        : m_m(m), m_base(std::move(base.spec)), m_models(std::move(base.models)) {
         m_base.normalized = json();  // not needed by a sample, and a deep copy each time
         const json& an = m.base["atmosphere"];
         m_density0 = an.at("density_scale").get<double>();
@@ -261,9 +263,18 @@ public:
         if (on(2)) m_atmosphere = atmosphere_settings(an, m.sample_base.settings.body);
     }
 
-    // The sample's spec and its dispersed values (the result's "dispersed").
-    std::pair<SimulateSpec, json> apply(const std::vector<double>& dr, std::size_t index) const {
-        auto out = apply_draws(dr);
+    // The sample's spec and its dispersed values (the result's "dispersed"), and its models:
+    // the nominal's aerodynamics, its own atmosphere where the draws change it.
+    struct Drawn {
+        SimulateSpec spec;
+        json dispersed;
+        PassModels models;
+    };
+    Drawn apply(const std::vector<double>& dr, std::size_t index) const {
+        auto [spec, dispersed] = apply_draws(dr);
+        Drawn out{std::move(spec), std::move(dispersed), m_models};
+        if (!(out.spec.settings.atmosphere == m_base.settings.atmosphere))
+            out.models.atmosphere = build_atmosphere(out.spec.settings.atmosphere);
         if (const auto& gm = m_m.density_perturbation) {
             // The sample's own engine: the same profile whatever the threads or chunks.
             std::seed_seq seq{m_m.seed, static_cast<unsigned>(index & 0xffffffffu),
@@ -272,9 +283,8 @@ public:
             std::vector<double> x = gauss_markov_profile(*gm, rng);
             double rms = 0.0;
             for (double v : x) rms += v * v;
-            out.second["density_perturbation_rms"] = std::sqrt(rms / static_cast<double>(x.size()));
-            out.first.settings.atmosphere =
-                perturbed_atmosphere(out.first.settings.atmosphere, gm->step_m, std::move(x));
+            out.dispersed["density_perturbation_rms"] = std::sqrt(rms / static_cast<double>(x.size()));
+            out.models.atmosphere = perturbed_atmosphere(out.models.atmosphere, gm->step_m, std::move(x));
         }
         return out;
     }
@@ -321,7 +331,7 @@ public:
         if (on(2)) {
             AtmosphereSettings as = *m_atmosphere;
             as.density_scale = density;
-            s.settings.atmosphere = make_atmosphere(as);
+            s.settings.atmosphere = as;
         }
         s.settings.vehicle.cl_scale = cl;
         s.settings.vehicle.cd_scale = cd;
@@ -344,11 +354,12 @@ private:
         if (on(2)) scale(sj["atmosphere"], "density_scale", dr[2]);
         if (on(3)) scale(sj["vehicle"], "cl_scale", dr[3]);
         if (on(4)) scale(sj["vehicle"], "cd_scale", dr[4]);
-        return read_simulate_spec(sj, m.vc);
+        return complete_control(read_simulate_spec(sj, m.vc), m_models, m.vc);
     }
 
     const MonteCarloSpec& m_m;
     SimulateSpec m_base;
+    PassModels m_models;
     double m_density0 = 1.0, m_cl0 = 1.0, m_cd0 = 1.0;
     std::optional<AtmosphereSettings> m_atmosphere;
 };
@@ -382,12 +393,13 @@ struct Outcomes {
 // samples the whole job would.
 class Samples {
 public:
-    Samples(MonteCarloSpec& m, std::size_t draws_needed, const JobContext& ctx) : m_m(m), m_dispersion(m) {
+    Samples(MonteCarloSpec& m, std::size_t draws_needed, const JobContext& ctx)
+        : m_m(m), m_nominal(prepare_nominal(m, ctx)), m_dispersion(m, prepare_sample_base(m, m_nominal, ctx)) {
         // The reference: the drag profile is recorded once on the nominal pass (nominal state,
         // atmosphere and coefficients) and shared by every sample.
         SimulateSpec& nom = m.nominal;
         try {
-            m_drag_ref = resolve_drag_reference(nom.control, nom.settings);
+            m_drag_ref = resolve_drag_reference(nom.control, nom.settings, m_nominal);
         } catch (const guidance::DragReferenceError& e) {
             throw RunError(e.what());
         }
@@ -395,9 +407,9 @@ public:
         ref_settings.record_trajectory = false;
         const auto* tracking = guidance::drag_tracking(nom.control);
         auto ref_ctl = tracking && tracking->reference_control
-                           ? make_controller(*tracking->reference_control, ref_settings)
-                           : make_controller(nom.control, ref_settings);
-        const SimulationResult ref_result = simulate(ref_settings, *ref_ctl);
+                           ? make_controller(*tracking->reference_control, ref_settings, m_nominal)
+                           : make_controller(nom.control, ref_settings, m_nominal);
+        const SimulationResult ref_result = simulate(ref_settings, m_nominal, *ref_ctl);
         if (ref_result.summary.exit_reason == ExitReason::step_size_collapsed)
             throw RunError("the reference pass: " + ref_result.message);
         reference_summary = ref_result.summary;
@@ -423,7 +435,7 @@ public:
     // One dispersed sample flown with the tracker's gains (ζ, ω): its pass summary and dispersed values.
     std::pair<PassSummary, json> fly(std::size_t i, double zeta, double omega) {
         const SimulateSpec& nom = m_m.nominal;
-        auto [s, dj] = m_dispersion.apply(m_draws[i], i);
+        auto [s, dj, models] = m_dispersion.apply(m_draws[i], i);
         if (m_drag_ref) {
             auto& t = std::get<guidance::DragTrackingLawSettings>(s.control);
             t.drag_reference = m_drag_ref;
@@ -434,8 +446,12 @@ public:
         }
         s.settings.record_trajectory = false;
         s.settings.cancelled = [&] { return stop.load(); };
-        auto c = make_controller(s.control, s.settings);
-        const SimulationResult r = simulate(s.settings, *c);
+        // The predictor-corrector's onboard model is the nominal atmosphere (the spec's as read),
+        // not the sample's dispersed truth.
+        if (auto* pc = std::get_if<guidance::PredictorCorrectorSettings>(&s.control))
+            if (!pc->onboard.atmosphere) pc->onboard.atmosphere = m_nominal.atmosphere;
+        auto c = make_controller(s.control, s.settings, models);
+        const SimulationResult r = simulate(s.settings, models, *c);
         if (r.summary.exit_reason == ExitReason::step_size_collapsed) throw RunError(r.message);
         return {r.summary, dj};
     }
@@ -489,7 +505,28 @@ public:
     }
 
 private:
+    // The nominal pass's models; m.nominal completed with them.
+    static PassModels prepare_nominal(MonteCarloSpec& m, const JobContext& ctx) {
+        PreparedPass p = prepare_pass(m.nominal, ctx);
+        m.nominal = std::move(p.spec);
+        return p.models;
+    }
+    // The samples' start: the nominal's models but for an atmosphere swapped in by the dispersions.
+    static PreparedPass prepare_sample_base(const MonteCarloSpec& m, const PassModels& nominal,
+                                            const JobContext& ctx) {
+        PassModels models = nominal;
+        if (!(m.sample_base.settings.atmosphere == m.nominal.settings.atmosphere))
+            models.atmosphere = build_pass_models(m.sample_base, ctx.build_progress()).atmosphere;
+        SimulateSpec base = complete_control(m.sample_base, models, m.vc);
+        // The predictor-corrector's onboard model stays the nominal one (read_montecarlo_spec).
+        auto* pc = std::get_if<guidance::PredictorCorrectorSettings>(&base.control);
+        const auto* nominal_pc = std::get_if<guidance::PredictorCorrectorSettings>(&m.nominal.control);
+        if (pc && nominal_pc) pc->onboard = nominal_pc->onboard;
+        return {std::move(base), std::move(models)};
+    }
+
     MonteCarloSpec& m_m;
+    PassModels m_nominal;
     Dispersion m_dispersion;
     std::shared_ptr<const guidance::DragReference> m_drag_ref;
     std::vector<std::vector<double>> m_draws;

@@ -3,6 +3,7 @@
 // simulate job accepts as it is), its simulate summary and its comparison with the GA.
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include "aga/api/errors.hpp"
@@ -235,7 +236,11 @@ void read_law_and_bounds(const Reader& r, planning::PlannerSettings& p, json& n)
 void read_alpha_and_reversal(const Reader& r, planning::PlannerSettings& p, json& n) {
     p.alpha_constant_rad = 0.0;  // an optimize spec has no control
     {
-        const auto max_ld = p.simulation.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad();
+        // A waverider's maximum-L/D angle is known once the model is built: NaN until the run
+        // builds it (prepare_planner).
+        const AerodynamicsSettings& aero = p.simulation.vehicle.aerodynamics;
+        std::optional<double> max_ld = settings_alpha_at_max_lift_to_drag_rad(aero);
+        if (!max_ld && knows_max_lift_to_drag(aero)) max_ld = std::numeric_limits<double>::quiet_NaN();
         if (max_ld) p.alpha_constant_rad = *max_ld;
         json an = max_ld ? json("max_ld") : json(p.alpha_constant_rad / deg);
         if (r.has("angle_of_attack")) {
@@ -373,6 +378,15 @@ json evaluation_json(const planning::PlannerSettings& p, const planning::Evaluat
               {"exit_reason", exit_reason_name(s.exit_reason)}}}};
 }
 
+// The planner's models, built when the search runs, and what only they give: a waverider's
+// maximum-L/D angle when the spec flies at it (NaN as read).
+void prepare_planner(OptimizeSpec& o, const JobContext& ctx) {
+    planning::PlannerSettings& p = o.planner;
+    p.models = build_pass_models(o.sim, ctx.build_progress());
+    if (std::isnan(p.alpha_constant_rad))
+        p.alpha_constant_rad = p.models.aerodynamics->alpha_at_max_lift_to_drag_rad().value_or(0.0);
+}
+
 // The result of an optimize from the planner's result: the chosen solution flown with its
 // trajectory and against the GA, the Pareto front and the islands. The run and the aggregate of
 // the island tasks both end here.
@@ -385,11 +399,13 @@ JobOutput optimize_output(const OptimizeSpec& o, const planning::PlannerResult& 
     sim_spec["control"] = control;
     if (sim_spec["initial_state"].contains("flight_path_angle_deg"))
         sim_spec["initial_state"]["flight_path_angle_deg"] = d.flight_path_angle_rad / deg;
-    SimulateSpec chosen = read_simulate_spec(sim_spec, ctx.validation());
-    chosen.settings.initial_state = planning::initial_state(p, d.flight_path_angle_rad);
-    const SimulationResult ra = fly_pass(chosen, ctx);
-    SimulateSpec ga = without_atmosphere(chosen);
-    ga.settings.record_trajectory = chosen.settings.record_trajectory;  // served as ?pass=ga
+    SimulateSpec read = read_simulate_spec(sim_spec, ctx.validation());
+    read.settings.initial_state = planning::initial_state(p, d.flight_path_angle_rad);
+    PreparedPass chosen_pass = prepare_pass(read, ctx);
+    const SimulationResult ra = fly_pass(chosen_pass, ctx);
+    const SimulateSpec& chosen = chosen_pass.spec;
+    PreparedPass ga = without_atmosphere(chosen_pass);
+    ga.spec.settings.record_trajectory = chosen.settings.record_trajectory;  // served as ?pass=ga
     const SimulationResult rg = fly_pass(ga, ctx);
 
     json summary = summary_json(ra.summary, o.sim.body_name);
@@ -430,7 +446,7 @@ JobOutput optimize_output(const OptimizeSpec& o, const planning::PlannerResult& 
                   {"trajectory", trajectory_info(chosen, {"ga", "aga"})}};
     out.result["summary"]["outcome"] = {{"ga", sg["outcome"]}, {"aga", summary["outcome"]}};
     std::vector<Warning> w = outcome_warnings(ra.summary, chosen, "AGA");
-    for (auto& x : outcome_warnings(rg.summary, ga, "GA")) w.push_back(std::move(x));
+    for (auto& x : outcome_warnings(rg.summary, ga.spec, "GA")) w.push_back(std::move(x));
     out.result["warnings"] = warnings_json(w);
     // The chosen solution against the constraints the spec set.
     const json& cons = o.normalized.at("constraints");
@@ -565,6 +581,7 @@ JobType make_optimize_job() {
         OptimizeSpec o = spec;
         planning::PlannerSettings& p = o.planner;
         ctx.report(0.0);
+        prepare_planner(o, ctx);
         p.progress = [&](double f) { ctx.report(0.95 * f); };
         p.on_generation = [&](std::size_t g, std::size_t evaluations, double best) {
             ctx.report_detail({{"generation", g},
@@ -600,7 +617,9 @@ JobType make_optimize_job() {
             islands.push_back(island_from_json(r.result));
             wall_s += r.result.value("wall_s", 0.0);
         }
-        planning::PlannerResult pr = planning::combine_islands(o.planner, islands);
+        OptimizeSpec prepared = o;
+        prepare_planner(prepared, ctx);
+        planning::PlannerResult pr = planning::combine_islands(prepared.planner, islands);
         pr.wall_s = wall_s;  // the islands' own run times added (they ran in parallel)
         return optimize_output(o, pr, ctx);
     };
@@ -622,6 +641,7 @@ JobType make_optimize_island_job() {
         const auto t0 = std::chrono::steady_clock::now();
         IslandSpec i = spec;
         ctx.report(0.0);
+        prepare_planner(i.o, ctx);
         i.o.planner.progress = [&](double f) { ctx.report(f); };
         i.o.planner.cancelled = ctx.cancelled;
         const planning::IslandOutcome isl = planning::evolve_island(i.o.planner, i.island);

@@ -47,6 +47,16 @@ SimulateSpec PatchRun::pass_spec(const patch::LegEntry& en) {
     return s;
 }
 
+const PassModels& PatchRun::models() {
+    if (!built) built = build_pass_models(job.pass, ctx.build_progress());
+    return *built;
+}
+
+PreparedPass PatchRun::prepared_pass(const patch::LegEntry& en) {
+    const PassModels& m = models();
+    return {complete_control(pass_spec(en), m, vc), m};
+}
+
 namespace {
 
 // An spk arrival: the spacecraft's planetocentric J2000 state from the loaded kernels.
@@ -204,7 +214,7 @@ JobOutput run_patch(const PatchJob& job, const JobContext& ctx, const IslandChoi
 
     // The body: its constants, NAIF id, spin axis.
     const BodyConstants& body = job.pass.settings.body;
-    PatchRun run{job, spec, p, ctx, vc, e, loaded, mode, choice, {}, State::Zero(), ""};
+    PatchRun run{job, spec, p, ctx, vc, e, loaded, mode, choice, {}, State::Zero(), "", std::nullopt};
     run.body.constants = body;
     const int body_id = body.naif_id;
     run.body.equator_from_j2000 = [&e, body_id](double et) { return e.body_equator_inertial(body_id, et); };
@@ -247,17 +257,22 @@ JobOutput run_patch(const PatchJob& job, const JobContext& ctx, const IslandChoi
             }
             entry = opt->entry;
         }
-        std::optional<SimulateSpec> aga;
+        std::optional<PreparedPass> aga;
         patch::LegPasses passes;
         passes.fly = [&](const patch::LegEntry& en, const State&, bool atmosphere) {
             if (!aga) {
-                aga = run.pass_spec(en);
-                if (opt) aga->control = opt->control;
+                if (opt) {
+                    // The optimised control, complete (it is made of numbers).
+                    aga = PreparedPass{run.pass_spec(en), run.models()};
+                    aga->spec.control = opt->control;
+                } else {
+                    aga = run.prepared_pass(en);
+                }
             }
             if (!atmosphere) {
-                SimulateSpec ga = without_atmosphere(*aga);
+                PreparedPass ga = without_atmosphere(*aga);
                 // The OEM carries the GA pass as its second segment.
-                if (p.oem) ga.settings.record_trajectory = true;
+                if (p.oem) ga.spec.settings.record_trajectory = true;
                 const SimulationResult r = fly_pass(ga, ctx);
                 ctx.report(0.9);
                 return r;

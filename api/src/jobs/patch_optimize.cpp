@@ -105,12 +105,12 @@ void bounds_of(const OptimizeSettings& op, const Layout& L, std::vector<double>&
 
 // The angle of attack: the spec's, else the vehicle model's (the waverider's "angle_of_attack",
 // or its maximum L/D), else 0.
-double default_alpha(const OptimizeSettings& op, const json& spec, const SimulateSpec& base) {
+double default_alpha(const OptimizeSettings& op, const json& spec, const PassModels& models) {
     if (op.alpha_rad) return *op.alpha_rad;
     if (spec["vehicle"]["aerodynamics"].contains("angle_of_attack") &&
         spec["vehicle"]["aerodynamics"]["angle_of_attack"].is_number())
         return spec["vehicle"]["aerodynamics"]["angle_of_attack"].get<double>() * deg;
-    if (auto m = base.settings.vehicle.aerodynamics->alpha_at_max_lift_to_drag_rad()) return *m;
+    if (auto m = models.aerodynamics->alpha_at_max_lift_to_drag_rad()) return *m;
     return 0.0;
 }
 
@@ -141,6 +141,7 @@ struct PassProblem {
     const OptimizeSettings* op = nullptr;
     const SimulateSpec* base = nullptr;
     SimulationSettings sim;  // the nominal entry's pass, without trajectory
+    PassModels models;       // its models
     Mat3 c0_to_j2000;        // the nominal entry's frame to J2000
     State pl_ca;             // the planet at closest approach, heliocentric
     Layout layout;
@@ -171,8 +172,8 @@ struct PassProblem {
                 return 1e9;  // not reachable (cannot happen inside checked bounds; kept safe)
             }
         }
-        const auto controller = make_controller(control_of(x, *op, layout, *base, alpha), s);
-        PassSummary ps = simulate(s, *controller).summary;
+        const auto controller = make_controller(control_of(x, *op, layout, *base, alpha), s, models);
+        PassSummary ps = simulate(s, models, *controller).summary;
         // The step size collapsed: the worst outcome, as the planner scores it (an empty summary).
         const bool failed = ps.exit_reason == ExitReason::step_size_collapsed;
         if (failed) ps = PassSummary{};
@@ -223,8 +224,9 @@ Optimised optimise_pass(PatchRun& run, const patch::LegTargeting& targeting, con
     prob.sim = base.settings;
     prob.sim.record_trajectory = false;
     prob.sim.cancelled = nullptr;
+    prob.models = run.models();
     prob.layout = Layout(op);
-    prob.alpha = default_alpha(op, run.spec, base);
+    prob.alpha = default_alpha(op, run.spec, prob.models);
     prob.mu_sun = builtin_body("Sun")->mu_m3_s2;
     prob.limits.max_g_load = op.max_g_load;
     prob.limits.max_heat_flux_w_m2 = op.max_heat_flux_w_m2;

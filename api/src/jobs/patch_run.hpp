@@ -8,6 +8,7 @@
 
 #include "aga/api/control_spec.hpp"
 #include "aga/api/job.hpp"
+#include "aga/api/simulate_spec.hpp"
 #include "aga/planning/planner.hpp"
 #include "patch_spec.hpp"
 
@@ -27,6 +28,7 @@ struct PatchRun {
     patch::LegBody body;
     State planet_at_epoch;  // the body's heliocentric J2000 state at the arrival epoch
     std::string sources;    // the ephemeris sources used, in order of first use
+    std::optional<PassModels> built;  // models(), once built
 
     void note_source(const std::string& s);
     // A body's heliocentric J2000 state; ephemeris errors name `field`.
@@ -34,6 +36,10 @@ struct PatchRun {
     // SimulateSpec of a pass from `entry` (planetocentric inertial at its epoch), from the pass
     // keys read once (simulate_spec_at).
     SimulateSpec pass_spec(const patch::LegEntry& entry);
+    // The passes' models (the same at every entry), built on first use.
+    const PassModels& models();
+    // pass_spec with its models and its control completed (prepare_pass).
+    PreparedPass prepared_pass(const patch::LegEntry& entry);
 };
 
 // The arrival as an approach, and the arrival's own outputs (result.arrival).

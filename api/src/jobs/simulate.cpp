@@ -17,27 +17,33 @@ double pct(double aga, double ga) {
 
 }  // namespace
 
-SimulationResult fly_pass(SimulateSpec& spec, const JobContext& ctx) {
+PreparedPass prepare_pass(const SimulateSpec& spec, const JobContext& ctx) {
+    return prepare_pass(spec, ctx.validation(), ctx.build_progress());
+}
+
+SimulationResult fly_pass(PreparedPass& pass, const JobContext& ctx) {
+    SimulateSpec& spec = pass.spec;
     spec.settings.cancelled = ctx.cancelled;
     std::unique_ptr<Controller> controller;
     try {
-        controller = make_controller(spec.control, spec.settings);
+        controller = make_controller(spec.control, spec.settings, pass.models);
     } catch (const guidance::DragReferenceError& e) {
         throw RunError(e.what());
     }
-    SimulationResult r = simulate(spec.settings, *controller);
+    SimulationResult r = simulate(spec.settings, pass.models, *controller);
     if (r.summary.exit_reason == ExitReason::cancelled) throw Cancelled();
     if (r.summary.exit_reason == ExitReason::step_size_collapsed) throw RunError(r.message);
     return r;
 }
 
-SimulateSpec without_atmosphere(const SimulateSpec& spec) {
-    SimulateSpec ga = spec;
+PreparedPass without_atmosphere(const PreparedPass& pass) {
+    PreparedPass ga = pass;
     AtmosphereSettings none;
     none.model = AtmosphereSettings::Model::none;
-    none.gas = spec.settings.atmosphere->gas();
-    ga.settings.atmosphere = make_atmosphere(none);
-    ga.settings.record_trajectory = false;
+    none.gas = pass.models.atmosphere->gas();
+    ga.spec.settings.atmosphere = none;
+    ga.models.atmosphere = build_atmosphere(none);
+    ga.spec.settings.record_trajectory = false;
     return ga;
 }
 
@@ -54,9 +60,10 @@ JobType make_simulate_job() {
     t.normalised = normalised_pass;
     t.warnings = [](const SimulateSpec& s) { return entry_warnings(s, false); };
     t.run = [](const SimulateSpec& spec, const JobContext& ctx) {
-        SimulateSpec s = spec;
         ctx.report(0.0);
-        const SimulationResult r = fly_pass(s, ctx);
+        PreparedPass p = prepare_pass(spec, ctx);
+        const SimulateSpec& s = p.spec;
+        const SimulationResult r = fly_pass(p, ctx);
         JobOutput out;
         out.result = {{"summary", summary_json(r.summary, s.body_name)},
                       {"spec", s.normalized},
@@ -88,13 +95,15 @@ JobType make_compare_job() {
     t.warnings = [](const SimulateSpec& s) { return entry_warnings(s, true); };
     t.passes = [](const SimulateSpec&) { return 2.0; };  // the GA pass and the AGA pass
     t.run = [](const SimulateSpec& spec, const JobContext& ctx) {
-        SimulateSpec aga = spec;
-        SimulateSpec ga = without_atmosphere(aga);
-        ga.settings.record_trajectory = aga.settings.record_trajectory;  // served as ?pass=ga
         ctx.report(0.0);
-        const SimulationResult rg = fly_pass(ga, ctx);
+        PreparedPass aga_pass = prepare_pass(spec, ctx);
+        PreparedPass ga_pass = without_atmosphere(aga_pass);
+        const SimulateSpec& aga = aga_pass.spec;
+        const SimulateSpec& ga = ga_pass.spec;
+        ga_pass.spec.settings.record_trajectory = aga.settings.record_trajectory;  // served as ?pass=ga
+        const SimulationResult rg = fly_pass(ga_pass, ctx);
         ctx.report(0.5);
-        const SimulationResult ra = fly_pass(aga, ctx);
+        const SimulationResult ra = fly_pass(aga_pass, ctx);
         const json sg = summary_json(rg.summary, ga.body_name);
         const json sa = summary_json(ra.summary, aga.body_name);
         // A change between the passes' outgoing asymptotes needs both (summary_json: null otherwise).

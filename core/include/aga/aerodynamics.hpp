@@ -54,7 +54,12 @@ struct AeroTable {
     std::vector<double> alpha_rad;
     std::vector<double> mach;        // may be empty (alpha only)
     std::vector<double> cl, cd, cs;  // cs may be empty
+    bool operator==(const AeroTable&) const = default;
 };
 AerodynamicModelPtr make_table_aerodynamics(AeroTable table);
+// The checks make_table_aerodynamics makes (std::invalid_argument naming the problem).
+void check_aero_table(const AeroTable& table);
+// The built table model's angle of maximum L/D: the best grid node of the highest Mach column.
+double table_alpha_at_max_lift_to_drag_rad(const AeroTable& table);
 
 }  // namespace aga

@@ -25,6 +25,7 @@ struct GasProperties {
     double collision_diameter_m = 0.0;
     double ratio_of_specific_heats = 1.4;
     double gas_constant_j_kg_k() const;  // Eq. (3.9)
+    bool operator==(const GasProperties&) const = default;
 };
 
 GasProperties gas_properties(const std::vector<CompositionEntry>& composition,
@@ -53,6 +54,7 @@ struct TabulatedAtmosphere {
     std::vector<double> density_kg_m3;  // > 0
     std::vector<double> temperature_k;  // > 0
     std::vector<double> pressure_pa;    // optional: empty -> p = rho R T, Eq. (3.8)
+    bool operator==(const TabulatedAtmosphere&) const = default;
 };
 
 struct AtmosphereSettings {
@@ -61,9 +63,12 @@ struct AtmosphereSettings {
     TabulatedAtmosphere table;
     double density_scale = 1.0;  // dispersion factor on the density
     GasProperties gas;
+    bool operator==(const AtmosphereSettings&) const = default;
 };
 
 // Throws std::invalid_argument naming the offending value for inconsistent settings.
+void check_atmosphere_settings(const AtmosphereSettings& settings);
+// check_atmosphere_settings, then the model.
 AtmospherePtr make_atmosphere(const AtmosphereSettings& settings);
 
 // Parses CSV with a header naming altitude_m, density_kg_m3, temperature_k and optionally

@@ -38,6 +38,7 @@ struct ExponentialAtmosphereConstants {
     double h0_m = 0.0;            // reference altitude
     double scale_height_m = 0.0;  // Table 3.3
     double temperature_k = 0.0;   // isothermal temperature, Table 3.3 "avg. temperature"
+    bool operator==(const ExponentialAtmosphereConstants&) const = default;
 };
 
 struct BodyConstants {

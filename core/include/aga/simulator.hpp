@@ -18,6 +18,7 @@
 #include "aga/control.hpp"
 #include "aga/heating.hpp"
 #include "aga/integrator.hpp"
+#include "aga/models.hpp"
 
 namespace aga {
 
@@ -25,7 +26,7 @@ struct VehicleSettings {
     double mass_kg = 800.0;
     double reference_area_m2 = 6.67;
     double nose_radius_m = 1.0;
-    AerodynamicModelPtr aerodynamics;
+    AerodynamicsSettings aerodynamics;  // built by build_models (models.hpp) when the pass runs
     double cl_scale = 1.0;  // dispersion factors
     double cd_scale = 1.0;
 };
@@ -100,9 +101,11 @@ struct IntegratorSettings {
     long max_steps = 20'000'000;
 };
 
+// One pass as settings: plain values, the atmosphere and the aerodynamics described, not built
+// (models.hpp). simulate() flies them with the models built from them (build_models below).
 struct SimulationSettings {
     BodyConstants body;
-    AtmospherePtr atmosphere;
+    AtmosphereSettings atmosphere;
     VehicleSettings vehicle;
     PerturbationSettings perturbations;
     HeatingSettings heating;
@@ -222,7 +225,8 @@ struct DynamicsPoint {
 // The state derivative and the aerodynamic state at (t, y) with a held command.
 class Dynamics {
 public:
-    explicit Dynamics(const SimulationSettings& s);
+    // `models` are those of `s` (build_models), kept by the Dynamics.
+    Dynamics(const SimulationSettings& s, PassModels models);
     State derivative(double t, const State& y, const ControlCommand& c, AeroState* aero = nullptr) const;
     State derivative(double t, const State& y, const HeldCommand& c, AeroState* aero = nullptr) const;
     // The same in two parts: the point (with the free stream when `with_flow` or when the model
@@ -238,9 +242,11 @@ public:
     // `density_kg_m3` is the atmosphere's density at `altitude_m`.
     FlowConditions flow(double altitude_m, double density_kg_m3, double airspeed_mps) const;
     const SimulationSettings& settings() const { return m_s; }
+    const PassModels& models() const { return m_models; }
 
 private:
     const SimulationSettings& m_s;
+    PassModels m_models;
     double m_omega;
     double m_gas_constant;
     double m_gamma;
@@ -285,7 +291,13 @@ private:
         m_df1;  // the difference from the conic: its derivative at 0, value and derivative at 1
 };
 
-// Runs one pass. Invalid settings throw std::invalid_argument; any end (step collapse too): exit_reason.
+// The models of a pass's settings (the factory of models.hpp).
+PassModels build_models(const SimulationSettings& settings, const ModelBuildOptions& options = {});
+
+// Runs one pass with the models built from its settings (or wrappers of them). Invalid settings
+// throw std::invalid_argument; any end (step collapse too): exit_reason.
+SimulationResult simulate(const SimulationSettings& settings, const PassModels& models, Controller& controller);
+// The same, building the models first (uncached: for settings whose models are cheap to build).
 SimulationResult simulate(const SimulationSettings& settings, Controller& controller);
 
 }  // namespace aga

@@ -9,6 +9,7 @@ namespace {
 // A law's controller; `s` gives what the laws need of the run.
 struct ControllerFactory {
     const SimulationSettings& s;
+    const PassModels& m;
 
     std::unique_ptr<Controller> operator()(const ConstantBankSettings& c) const {
         return std::make_unique<ConstantController>(ControlCommand{c.bank_rad, c.alpha_rad, 0.0});
@@ -18,27 +19,27 @@ struct ControllerFactory {
     }
     std::unique_ptr<Controller> operator()(const AltitudeHoldSettings& c) const {
         return std::make_unique<AltitudeHoldController>(c, s.body.mu_m3_s2, s.body.rotation_rate_rad_s,
-                                                        s.vehicle.aerodynamics);
+                                                        m.aerodynamics);
     }
     std::unique_ptr<Controller> operator()(const DragTrackingLawSettings& c) const {
         HermiteSpline alpha;
         if (!c.alpha_by_theta_rad.empty()) alpha = HermiteSpline(c.alpha_theta_rad, c.alpha_by_theta_rad);
-        return std::make_unique<DragTrackingController>(resolve_drag_reference(c, s), c.tracking, c.alpha_rad,
+        return std::make_unique<DragTrackingController>(resolve_drag_reference(c, s, m), c.tracking, c.alpha_rad,
                                                         s.integrator.guidance_interval_s, alpha);
     }
     std::unique_ptr<Controller> operator()(const PredictorCorrectorSettings& c) const {
-        return std::make_unique<PredictorCorrectorController>(c, s);
+        return std::make_unique<PredictorCorrectorController>(c, s, m);
     }
 };
 
 }  // namespace
 
 std::shared_ptr<const DragReference> resolve_drag_reference(const DragTrackingLawSettings& c,
-                                                            const SimulationSettings& s) {
+                                                            const SimulationSettings& s, const PassModels& m) {
     if (c.drag_reference) return c.drag_reference;
     if (!c.reference_control)
         throw std::invalid_argument("drag tracking needs a reference drag profile or a reference control");
-    auto ref_controller = make_controller(*c.reference_control, s);
+    auto ref_controller = make_controller(*c.reference_control, s, m);
     SimulationSettings rs = s;
     rs.record_trajectory = false;
     const ReferenceStateOverrides& o = c.reference_state;
@@ -54,24 +55,26 @@ std::shared_ptr<const DragReference> resolve_drag_reference(const DragTrackingLa
         fp.radius_m = R + fp.altitude_m;
         rs.initial_state = inertial_state(fp, 0.0, w, R);
     }
-    auto ref = std::make_shared<DragReference>(record_drag_reference(rs, *ref_controller, c.tracking));
+    auto ref = std::make_shared<DragReference>(record_drag_reference(rs, m, *ref_controller, c.tracking));
     if (ref->energy_j_kg.size() < 2)
         throw DragReferenceError("the reference pass gave no drag profile (it never met the atmosphere)");
     return ref;
 }
 
 std::shared_ptr<const DragReference> resolve_drag_reference(const ControlSettings& c,
-                                                            const SimulationSettings& s) {
+                                                            const SimulationSettings& s, const PassModels& m) {
     const auto* t = drag_tracking(c);
-    return t ? resolve_drag_reference(*t, s) : nullptr;
+    return t ? resolve_drag_reference(*t, s, m) : nullptr;
 }
 
-std::unique_ptr<Controller> make_controller(const ControlSettings& c, const SimulationSettings& s) {
-    return std::visit(ControllerFactory{s}, c);
+std::unique_ptr<Controller> make_controller(const ControlSettings& c, const SimulationSettings& s,
+                                            const PassModels& m) {
+    return std::visit(ControllerFactory{s, m}, c);
 }
 
-std::unique_ptr<Controller> make_controller(const ReferenceControl& c, const SimulationSettings& s) {
-    return std::visit(ControllerFactory{s}, c);
+std::unique_ptr<Controller> make_controller(const ReferenceControl& c, const SimulationSettings& s,
+                                            const PassModels& m) {
+    return std::visit(ControllerFactory{s, m}, c);
 }
 
 }  // namespace aga::guidance

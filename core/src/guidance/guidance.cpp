@@ -257,11 +257,12 @@ private:
 
 }  // namespace
 
-DragReference record_drag_reference(const SimulationSettings& settings, Controller& reference_controller,
-                                    const DragTrackingSettings& tracking, SimulationResult* result) {
+DragReference record_drag_reference(const SimulationSettings& settings, const PassModels& models,
+                                    Controller& reference_controller, const DragTrackingSettings& tracking,
+                                    SimulationResult* result) {
     ReferenceRecorder rec(reference_controller,
                           DragEstimator(tracking.model, settings.integrator.guidance_interval_s));
-    SimulationResult r = simulate(settings, rec);
+    SimulationResult r = simulate(settings, models, rec);
     DragReference ref;
     // Energy falls along the pass; keep the strictly falling samples and store them ascending.
     double last = INFINITY;

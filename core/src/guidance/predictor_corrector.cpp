@@ -44,8 +44,12 @@ AtmospherePtr scaled_atmosphere(AtmospherePtr inner, double factor) {
 }
 
 PredictorCorrectorController::PredictorCorrectorController(PredictorCorrectorSettings s,
-                                                           const SimulationSettings& truth)
-    : m_s(std::move(s)), m_onboard(truth), m_guidance_interval_s(truth.integrator.guidance_interval_s) {
+                                                           const SimulationSettings& truth,
+                                                           const PassModels& truth_models)
+    : m_s(std::move(s)),
+      m_onboard(truth),
+      m_onboard_models(truth_models),
+      m_guidance_interval_s(truth.integrator.guidance_interval_s) {
     require(
         std::isfinite(m_s.target_bending_rad) && m_s.target_bending_rad > 0.0 && m_s.target_bending_rad < pi,
         "the target bending angle must be in (0, 180) deg");
@@ -59,8 +63,11 @@ PredictorCorrectorController::PredictorCorrectorController(PredictorCorrectorSet
     require(m_s.density_filter_gain >= 0.0 && m_s.density_filter_gain <= 1.0,
             "the density filter gain must be in [0, 1]");
     require(m_s.max_step_rad > 0.0 && m_s.secant_perturbation_rad > 0.0, "the secant steps must be > 0");
-    require(truth.atmosphere != nullptr, "the run has no atmosphere");
-    if (m_s.onboard.atmosphere) m_onboard.atmosphere = m_s.onboard.atmosphere;
+    require(truth_models.atmosphere != nullptr, "the run has no atmosphere");
+    require(m_s.onboard.density_scale > 0.0, "the onboard density scale must be > 0");
+    if (m_s.onboard.atmosphere) m_onboard_models.atmosphere = m_s.onboard.atmosphere;
+    if (m_s.onboard.density_scale != 1.0)
+        m_onboard_models.atmosphere = scaled_atmosphere(m_onboard_models.atmosphere, m_s.onboard.density_scale);
     if (m_s.onboard.cl_scale) m_onboard.vehicle.cl_scale = *m_s.onboard.cl_scale;
     if (m_s.onboard.cd_scale) m_onboard.vehicle.cd_scale = *m_s.onboard.cd_scale;
     if (m_s.onboard.method) m_onboard.integrator.method = *m_s.onboard.method;
@@ -68,7 +75,7 @@ PredictorCorrectorController::PredictorCorrectorController(PredictorCorrectorSet
     // A prediction flies a constant command: free steps across the instants, no samples kept.
     m_onboard.integrator.steps = StepMode::free;
     m_onboard.record_trajectory = false;
-    m_dynamics = std::make_unique<Dynamics>(m_onboard);
+    m_dynamics = std::make_unique<Dynamics>(m_onboard, m_onboard_models);
     m_mag = std::clamp(m_s.initial_bank_rad, m_s.bank_min_rad, m_s.bank_max_rad);
     m_sign = m_s.initial_sign >= 0 ? 1 : -1;
 }
@@ -81,8 +88,9 @@ Prediction PredictorCorrectorController::predict(double t, const State& y, doubl
     ps.exit_altitude_m = m_exit_altitude_m;
     ps.integrator.max_time_s = m_onboard.integrator.max_time_s - t;
     if (!(ps.integrator.max_time_s > 0.0)) return p;
+    PassModels pm = m_onboard_models;
     if (m_density_factor != 1.0)
-        ps.atmosphere = std::make_shared<ScaledAtmosphere>(m_onboard.atmosphere, m_density_factor);
+        pm.atmosphere = std::make_shared<ScaledAtmosphere>(m_onboard_models.atmosphere, m_density_factor);
     if (m_drag_factor != m_density_factor) ps.vehicle.cd_scale *= m_drag_factor / m_density_factor;
     // Third bodies move with the time since the start of the pass, the prediction's starts now.
     for (ThirdBody& b : ps.perturbations.third_bodies) {
@@ -93,7 +101,7 @@ Prediction PredictorCorrectorController::predict(double t, const State& y, doubl
     ++m_predictions;
     SimulationResult r;
     try {
-        r = simulate(ps, c);
+        r = simulate(ps, pm, c);
     } catch (const std::exception&) {
         return p;  // a prediction that fails leaves the command as it is
     }

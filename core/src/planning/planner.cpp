@@ -246,13 +246,14 @@ Evaluation evaluate(const PlannerSettings& s, const std::vector<double>& x) {
     sim.record_trajectory = false;
     sim.cancelled = nullptr;
     if (s.optimise_flight_path_angle) sim.initial_state = initial_state(s, d.flight_path_angle_rad);
+    const PassModels models = s.models.atmosphere && s.models.aerodynamics ? s.models : build_models(sim);
     std::unique_ptr<Controller> controller;
     if (d.hold)
         controller = std::make_unique<guidance::AltitudeHoldController>(
-            *d.hold, sim.body.mu_m3_s2, sim.body.rotation_rate_rad_s, sim.vehicle.aerodynamics);
+            *d.hold, sim.body.mu_m3_s2, sim.body.rotation_rate_rad_s, models.aerodynamics);
     else
         controller = std::make_unique<guidance::NodeController>(d.profile, reversal(s));
-    e.summary = simulate(sim, *controller).summary;
+    e.summary = simulate(sim, models, *controller).summary;
     // The step size collapsed: treat as the worst outcome (an empty summary, as before the pass).
     const bool failed = e.summary.exit_reason == ExitReason::step_size_collapsed;
     if (failed) e.summary = PassSummary{};

@@ -26,28 +26,45 @@
 
 #include "aga/aero/waverider_aerodynamics.hpp"
 #include "aga/aerodynamics.hpp"
-#include "aga/api/defer_builds.hpp"
+#include "aga/models.hpp"
 #include "aga/api/spec_reader.hpp"
 
 namespace aga::api {
 
-struct WaveriderAerodynamicsSpec {
-    aga::AerodynamicModelPtr model;                 // what the simulator flies
-    aga::aero::WaveriderAerodynamicsPtr waverider;  // the same object, with its databases
-    double alpha_rad = 0.0;                         // "angle_of_attack": max L/D or the number given
-    bool alpha_is_max_ld = true;
+// vehicle.aerodynamics with "model": "waverider", read: the model's settings (built when the pass
+// runs, aga/models.hpp) and what the spec derives from them without building.
+struct WaveriderAerodynamicsRead {
+    aga::aero::WaveriderModelSettings model;
+    bool alpha_is_max_ld = true;     // "angle_of_attack": "max_ld" (known once the model is built)
+    double alpha_deg = 0.0;          // the number given otherwise
     double reference_area_m2 = 0.0;  // Eq. (4.5) (or the mesh's given value)
     nlohmann::json normalized;       // the validated object, defaults filled in
 };
 
-// Validates `obj` (cheap: nothing is computed) and returns it normalised. Use in `validate`.
+// Validates `obj` and returns its settings; builds nothing (a spec reader's part).
+WaveriderAerodynamicsRead read_waverider_aerodynamics(const nlohmann::json& obj, const std::string& field_path,
+                                                      const ValidationContext& ctx);
+
+// Validates `obj` (cheap: nothing is computed) and returns it normalised.
 nlohmann::json validate_waverider_aerodynamics(const nlohmann::json& obj, const std::string& field_path,
                                                const ValidationContext& ctx);
 
-// Validates and builds (or takes from the process-wide cache) the model; with ctx.models = defer
-// only validates and returns a stand-in (defer_builds.hpp). `progress` (else ctx.build_progress)
-// receives the fraction done and may throw (cancellation). The simulate spec reader calls this
-// when vehicle.aerodynamics.model == "waverider".
+// The model of `settings` through the process-wide cache (waverider_cache); `progress` receives
+// the fraction done and may throw (cancellation). A setting the build refuses is a
+// ValidationError naming `field_path`.
+aga::aero::WaveriderAerodynamicsPtr build_waverider(const aga::aero::WaveriderModelSettings& settings,
+                                                                 const std::string& field_path,
+                                                                 const std::function<void(double)>& progress = {});
+
+// Read and built at once (the aerodb job, tests and benchmarks; a spec reader never builds).
+struct WaveriderAerodynamicsSpec {
+    aga::aero::WaveriderAerodynamicsPtr waverider;  // the model built
+    aga::AerodynamicModelPtr model;                 // the same object
+    double alpha_rad = 0.0;                         // "angle_of_attack": max L/D or the number given
+    bool alpha_is_max_ld = true;
+    double reference_area_m2 = 0.0;
+    nlohmann::json normalized;  // with angle_of_attack_resolved_deg and reference_area_m2
+};
 WaveriderAerodynamicsSpec parse_waverider_aerodynamics(const nlohmann::json& obj,
                                                        const std::string& field_path,
                                                        const ValidationContext& ctx,
@@ -63,14 +80,8 @@ aga::aero::WaveriderCache& waverider_cache();
 
 // Shared by aero_json.cpp and the aerodb job; not for other callers.
 namespace detail {
-struct ParsedAero {
-    std::string geometry_type = "waverider";  // "waverider" or "mesh"
-    aga::aero::WaveriderSettings settings;
-    std::string mesh_format, mesh_path;
-    double mesh_reference_area_m2 = 0.0, mesh_length_m = 0.0;
-    aga::aero::TriangleMesh mesh;  // imported, checked watertight and oriented outward
-    std::string content_key;       // hashes of the files read, for the cache key
-    std::optional<aga::aero::AeroDatabase> continuum_file, free_molecular_file;
+// The model's settings and, for the vehicle form, its angle of attack.
+struct ParsedAero : aga::aero::WaveriderModelSettings {
     bool alpha_is_max_ld = true;
     double alpha_deg = 0.0;
     nlohmann::json normalized;
@@ -80,9 +91,6 @@ aga::aero::WaveriderParameters read_geometry_parameters(const Reader& geometry);
 // otherwise the aerodb spec (with "outputs").
 ParsedAero read_aero(const nlohmann::json& obj, const std::string& path, bool vehicle_form,
                      const ValidationContext& ctx);
-std::string cache_key(const ParsedAero& parsed);
-aga::aero::WaveriderAerodynamicsPtr build(const ParsedAero& parsed,
-                                          const std::function<void(double)>& progress);
 }  // namespace detail
 
 }  // namespace aga::api

@@ -33,7 +33,8 @@ double default_scale_height(const SimulationSettings& s);
 json altitude_hold_json(const guidance::AltitudeHoldSettings& h);
 
 // Reads spec.control into `c` and its normalised form into norm["control"]. `alpha_default_rad`
-// is the vehicle model's default angle of attack (waverider, table), if any. Throws
+// is the vehicle model's default angle of attack (waverider, table), if any; NaN: the model's
+// maximum L/D, known once it is built (the key then stays absent in the normalised form). Throws
 // ValidationError; a missing control is an error only when `required`.
 void read_control(const Reader& spec, const SimulationSettings& s, std::optional<double> alpha_default_rad,
                   ControlSpec& c, json& norm, bool required);
@@ -41,6 +42,12 @@ void read_control(const Reader& spec, const SimulationSettings& s, std::optional
 // Reads one control object (the value of a `control` key) at `path`; returns its normalised form.
 json read_control_object(const Reader& cr, const SimulationSettings& s,
                          std::optional<double> alpha_default_rad, ControlSpec& c);
+
+// True when the law needs the built models before it flies: an angle of attack that is the
+// model's maximum L/D not yet known (a waverider's, NaN as read), or a predictor-corrector (its
+// target is checked against predictions). The run then reads the control again with the models
+// (ValidationContext::models; simulate_spec.hpp, prepare_pass).
+bool control_needs_models(const ControlSpec& c);
 
 // Reversal settings {"mode", "threshold_deg", "target_inclination_deg", "initial_sign"}; the
 // normalised form goes to `norm`.

@@ -87,15 +87,17 @@ struct JobContext {
         if (cancelled && cancelled()) throw Cancelled();
     }
     // The context a runner reads a spec (or a part of one) in: this job's files, limits and
-    // ephemeris, models built, and a build polling this job's cancellation. It refers to this
-    // JobContext, which must outlive it.
+    // ephemeris.
     ValidationContext validation() const {
         ValidationContext v;
         v.files = files;
         v.limits = limits;
         v.ephemeris = ephemeris;
-        v.build_progress = [this](double) { check_cancel(); };
         return v;
+    }
+    // What a model build reports to: this job's cancellation (the build stops with Cancelled).
+    std::function<void(double)> build_progress() const {
+        return [this](double) { check_cancel(); };
     }
 };
 

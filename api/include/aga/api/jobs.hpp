@@ -21,6 +21,10 @@ JobType make_tour_job();          // multiple gravity-assist tour (Lambert legs,
 // Shared by the job runners: one pass with the spec's control, polling the job's cancellation
 // (throws Cancelled); and the gravity assist of the same arrival, the atmosphere switched off and
 // nothing recorded (the seed's GA, Section 8.1).
-SimulationResult fly_pass(SimulateSpec& spec, const JobContext& ctx);
-SimulateSpec without_atmosphere(const SimulateSpec& spec);
+// `pass` is prepared (prepare_pass, simulate_spec.hpp): its models built, its control complete.
+SimulationResult fly_pass(PreparedPass& pass, const JobContext& ctx);
+// The settings without the atmosphere and the models with an empty one (the aerodynamics shared).
+PreparedPass without_atmosphere(const PreparedPass& pass);
+// prepare_pass with the job's context: its files and limits, a build polling its cancellation.
+PreparedPass prepare_pass(const SimulateSpec& spec, const JobContext& ctx);
 }  // namespace aga::api

@@ -25,7 +25,31 @@ struct SimulateSpec {
     // settings.perturbations.third_bodies (perturbations.sun without sun_position_m), so that
     // simulate_spec_at can take it again at another epoch; empty: no such Sun.
     std::optional<std::size_t> sun_from_ephemeris;
+    // The vehicle model's default angle of attack as read (control_spec.hpp, read_control; NaN:
+    // its maximum L/D, known once it is built) and the control object as given: prepare_pass
+    // reads it again with the built models when the law needs them (control_needs_models).
+    std::optional<double> alpha_from_model;
+    json control_source;
 };
+
+// A pass ready to fly: the spec completed with what only its built models give (the control read
+// again with them when it needs them: control_needs_models) and the models.
+struct PreparedPass {
+    SimulateSpec spec;
+    PassModels models;
+};
+
+// The models of the spec's settings (the factory of aga/models.hpp; a waverider through the
+// process-wide cache, aero_json.hpp). `progress` receives a build's fraction done and may throw
+// (a run's cancellation). A setting no model is built of: ValidationError naming its field.
+PassModels build_pass_models(const SimulateSpec& spec, const std::function<void(double)>& progress = {});
+// build_pass_models, then the control completed; ctx as the spec was read with (files, limits).
+// What the control then refuses (a predictor-corrector target out of reach) is a
+// ValidationError naming the field, as a reader's.
+PreparedPass prepare_pass(const SimulateSpec& spec, const ValidationContext& ctx,
+                          const std::function<void(double)>& progress = {});
+// The same with models built already (a sample of a Monte Carlo run shares the nominal's).
+SimulateSpec complete_control(const SimulateSpec& spec, const PassModels& models, const ValidationContext& ctx);
 
 // How many specs this process has read, by reader: counted so that a test can hold a run to one
 // read of its spec (tests/api/test_read_once.cpp). `simulate`: read_simulate_spec calls (a

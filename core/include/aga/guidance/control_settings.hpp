@@ -66,17 +66,21 @@ public:
 };
 
 // The reference drag profile: the given one, or the one recorded on the reference pass (flown
-// with `s`, the reference state overrides applied). Not drag tracking: nullptr. Throws
-// DragReferenceError when the reference pass has fewer than 2 points in the atmosphere.
+// with `s` and its models `m`, the reference state overrides applied). Not drag tracking:
+// nullptr. Throws DragReferenceError when the reference pass has fewer than 2 points in the
+// atmosphere.
 std::shared_ptr<const DragReference> resolve_drag_reference(const ControlSettings& c,
-                                                            const SimulationSettings& s);
+                                                            const SimulationSettings& s, const PassModels& m);
 std::shared_ptr<const DragReference> resolve_drag_reference(const DragTrackingLawSettings& c,
-                                                            const SimulationSettings& s);
+                                                            const SimulationSettings& s, const PassModels& m);
 
-// The controller of a law for a run with settings `s` (the body's mu and rotation rate, the
-// vehicle's model, the guidance interval). Drag tracking resolves its reference first.
-std::unique_ptr<Controller> make_controller(const ControlSettings& c, const SimulationSettings& s);
-std::unique_ptr<Controller> make_controller(const ReferenceControl& c, const SimulationSettings& s);
+// The controller of a law for a run with settings `s` and its models `m` (the body's mu and
+// rotation rate, the vehicle's model, the guidance interval). Drag tracking resolves its
+// reference first.
+std::unique_ptr<Controller> make_controller(const ControlSettings& c, const SimulationSettings& s,
+                                            const PassModels& m);
+std::unique_ptr<Controller> make_controller(const ReferenceControl& c, const SimulationSettings& s,
+                                            const PassModels& m);
 
 // The drag-tracking settings of a drag-tracking law, else nullptr.
 inline const DragTrackingLawSettings* drag_tracking(const ControlSettings& c) {

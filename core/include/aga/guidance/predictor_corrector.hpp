@@ -29,9 +29,11 @@ namespace aga::guidance {
 // `inner` with its density (and the inverse of its mean free path) multiplied by `factor`.
 AtmospherePtr scaled_atmosphere(AtmospherePtr inner, double factor);
 
-// The model the law predicts with; unset members are the truth's (the run's own settings).
+// The model the law predicts with; unset members are the truth's (the run's own settings and
+// models).
 struct OnboardModel {
-    AtmospherePtr atmosphere;
+    AtmospherePtr atmosphere;   // null: the truth's
+    double density_scale = 1.0;  // on the onboard atmosphere (scaled_atmosphere)
     std::optional<double> cl_scale, cd_scale;
     std::optional<IntegratorMethod> method;
     std::optional<StepTolerance> tolerance;
@@ -74,9 +76,10 @@ struct Prediction {
 
 class PredictorCorrectorController final : public Controller {
 public:
-    // `truth`: the run's settings (the onboard model's defaults, third bodies, time limit).
-    // Throws std::invalid_argument for settings outside their ranges.
-    PredictorCorrectorController(PredictorCorrectorSettings s, const SimulationSettings& truth);
+    // `truth`: the run's settings (the onboard model's defaults, third bodies, time limit) and
+    // `truth_models` its models. Throws std::invalid_argument for settings outside their ranges.
+    PredictorCorrectorController(PredictorCorrectorSettings s, const SimulationSettings& truth,
+                                 const PassModels& truth_models);
     PredictorCorrectorController(const PredictorCorrectorController&) = delete;
     PredictorCorrectorController& operator=(const PredictorCorrectorController&) = delete;
     ControlCommand command(const GuidanceInput& in) override;
@@ -99,6 +102,7 @@ private:
     double limit_excess(const Prediction& p) const;
     PredictorCorrectorSettings m_s;
     SimulationSettings m_onboard;          // with the truth's defaults filled in
+    PassModels m_onboard_models;           // the truth's, the onboard atmosphere in place
     std::unique_ptr<Dynamics> m_dynamics;  // of m_onboard, for the density estimator
     double m_guidance_interval_s;
     Vec3 m_incoming = Vec3::Zero();

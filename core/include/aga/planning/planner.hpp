@@ -32,6 +32,9 @@ struct Objective {
 
 struct PlannerSettings {
     SimulationSettings simulation;  // the arrival; its flight-path angle is replaced when optimised
+    // The models of `simulation`, built by the caller when the search runs (build_models);
+    // empty: each evaluation builds them, uncached (for settings whose models are cheap).
+    PassModels models;
     // The control law searched: bank nodes (Section 7.1), or an altitude-hold cruise
     // (guidance::AltitudeHoldController) whose decision variables are the hold altitude and the
     // atmospheric bending angle at which it exits (plus one constant α when `alpha_nodes`).
