@@ -411,8 +411,8 @@ WaveriderAerodynamicsRead read_waverider_aerodynamics(const json& obj, const std
 }
 
 aero::WaveriderAerodynamicsPtr build_waverider(const aero::WaveriderModelSettings& settings,
-                                                            const std::string& field_path,
-                                                            const std::function<void(double)>& progress) {
+                                               const std::string& field_path,
+                                               const std::function<void(double)>& progress) {
     try {
         return build_waverider_model(settings, {&waverider_cache(), progress});
     } catch (const std::invalid_argument& e) {

@@ -33,9 +33,9 @@ AngleOfAttack read_alpha(const Reader& cr, const SimulationSettings& s,
         if (cr.string("angle_of_attack_deg") != "max_ld")
             cr.fail("angle_of_attack_deg",
                     "'" + cr.field("angle_of_attack_deg") + "' must be a number or \"max_ld\"");
-        const std::optional<double> max_ld = models
-                                                  ? models->aerodynamics->alpha_at_max_lift_to_drag_rad()
-                                                  : settings_alpha_at_max_lift_to_drag_rad(s.vehicle.aerodynamics);
+        const std::optional<double> max_ld =
+            models ? models->aerodynamics->alpha_at_max_lift_to_drag_rad()
+                   : settings_alpha_at_max_lift_to_drag_rad(s.vehicle.aerodynamics);
         const bool when_built = !max_ld && !models && knows_max_lift_to_drag(s.vehicle.aerodynamics);
         if (!max_ld && !when_built)
             cr.fail("angle_of_attack_deg",

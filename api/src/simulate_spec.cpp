@@ -366,7 +366,8 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
         // control.angle_of_attack_deg and its planform area (Eq. 4.5) the default reference area.
         // The maximum-L/D angle is refined on the panel method, so it is known only once the
         // model is built: read here as NaN, "the model's angle, not yet known" (control_spec.hpp).
-        WaveriderAerodynamicsRead w = read_waverider_aerodynamics(r.raw("aerodynamics"), a.path(), r.context());
+        WaveriderAerodynamicsRead w =
+            read_waverider_aerodynamics(r.raw("aerodynamics"), a.path(), r.context());
         alpha_from_model = w.alpha_is_max_ld ? nan : w.alpha_deg * deg;
         default_area = w.reference_area_m2;
         v.aerodynamics = std::move(w.model);
@@ -646,26 +647,34 @@ SimulateSpec read_simulate_spec(const json& spec, const ValidationContext& ctx, 
     // Integrator.
     {
         IntegratorSettings& is = s.integrator;
+        // The defaults are core's (simulator.hpp, IntegratorSettings), written there only.
+        const IntegratorSettings defaults;
         json in = json::object();
         if (auto ir = r.optional_object("integrator")) {
             ir->allow_only({"method", "tolerance", "guidance_interval_s", "output_interval_s", "max_time_s",
                             "initial_step_s", "steps"});
             // The default by evidence (docs/performance.md): RKF4(5); "rkf78" is the seed's.
-            const std::string m = ir->choice("method", "rkf45", {"rkf45", "rkf56", "rkf78", "rk87dp"});
+            const std::string m = ir->choice("method", integrator_method_name(defaults.method),
+                                             {"rkf45", "rkf56", "rkf78", "rk87dp"});
             is.method = *integrator_method_from_name(m);
             // Free steps where the command cannot change the motion (simulator.hpp,
             // StepMode); "guidance_instants" is the seed's scheme, every step ending on each instant.
-            is.steps = ir->choice("steps", "free", {"free", "guidance_instants"}) == "free"
+            const std::string steps = defaults.steps == StepMode::free ? "free" : "guidance_instants";
+            is.steps = ir->choice("steps", steps, {"free", "guidance_instants"}) == "free"
                            ? StepMode::free
                            : StepMode::guidance_instants;
-            const double tol = ir->number("tolerance", 1e-10, Range::closed(1e-15, 1e-3));
+            const double tol =
+                ir->number("tolerance", defaults.tolerance.relative, Range::closed(1e-15, 1e-3));
             is.tolerance = {tol, tol};
             // A guidance interval of 1e-9 s made a pass of billions of steps: 1 ms is the least.
-            is.guidance_interval_s = ir->number("guidance_interval_s", 0.25, Range::closed(1e-3, 1e6));
-            is.output_interval_s = ir->number("output_interval_s", 1.0, Range::closed(1e-3, 1e6));
-            is.max_time_s = ir->number("max_time_s", 5000.0, Range{0.0, 1e8, false, true});
-            is.initial_step_s = ir->number("initial_step_s", std::min(0.25, is.guidance_interval_s),
-                                           Range::closed(1e-6, 1e6));
+            is.guidance_interval_s =
+                ir->number("guidance_interval_s", defaults.guidance_interval_s, Range::closed(1e-3, 1e6));
+            is.output_interval_s =
+                ir->number("output_interval_s", defaults.output_interval_s, Range::closed(1e-3, 1e6));
+            is.max_time_s = ir->number("max_time_s", defaults.max_time_s, Range{0.0, 1e8, false, true});
+            is.initial_step_s =
+                ir->number("initial_step_s", std::min(defaults.initial_step_s, is.guidance_interval_s),
+                           Range::closed(1e-6, 1e6));
             const double points = is.max_time_s / is.output_interval_s + 2.0;
             check_limit(*ir, "output_interval_s", points,
                         static_cast<double>(r.context().limits.max_trajectory_points),
@@ -708,7 +717,8 @@ PassModels build_pass_models(const SimulateSpec& spec, const std::function<void(
     return m;
 }
 
-SimulateSpec complete_control(const SimulateSpec& spec, const PassModels& models, const ValidationContext& ctx) {
+SimulateSpec complete_control(const SimulateSpec& spec, const PassModels& models,
+                              const ValidationContext& ctx) {
     if (spec.control_source.is_null() || !control_needs_models(spec.control)) return spec;
     SimulateSpec s = spec;
     // The default angle of attack the reader left to the model (its maximum L/D), now known.

@@ -79,7 +79,8 @@ void check_aero_table(const AeroTable& t) {
         throw std::invalid_argument("aerodynamic table: angle of attack must increase strictly");
     if (!increasing(t.mach)) throw std::invalid_argument("aerodynamic table: Mach must increase strictly");
     if (t.cl.size() != na * nm || t.cd.size() != na * nm || (!t.cs.empty() && t.cs.size() != na * nm))
-        throw std::invalid_argument("aerodynamic table: coefficient grids do not match the alpha x Mach grid");
+        throw std::invalid_argument(
+            "aerodynamic table: coefficient grids do not match the alpha x Mach grid");
 }
 
 double table_alpha_at_max_lift_to_drag_rad(const AeroTable& t) {
@@ -89,7 +90,9 @@ double table_alpha_at_max_lift_to_drag_rad(const AeroTable& t) {
     const std::size_t nm = std::max<std::size_t>(1, t.mach.size());
     const std::size_t j = nm - 1;
     std::size_t best = 0;
-    auto ld = [&](std::size_t i) { return t.cd[i * nm + j] > 0 ? t.cl[i * nm + j] / t.cd[i * nm + j] : -1e300; };
+    auto ld = [&](std::size_t i) {
+        return t.cd[i * nm + j] > 0 ? t.cl[i * nm + j] / t.cd[i * nm + j] : -1e300;
+    };
     for (std::size_t i = 1; i < na; ++i)
         if (ld(i) > ld(best)) best = i;
     return t.alpha_rad[best];

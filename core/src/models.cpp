@@ -1,10 +1,10 @@
 #include "aga/models.hpp"
 
-#include "aga/constants.hpp"
-
 #include <algorithm>
 #include <stdexcept>
 #include <type_traits>
+
+#include "aga/constants.hpp"
 
 namespace aga {
 
@@ -25,11 +25,13 @@ double WaveriderModelSettings::reference_area_m2() const {
 }
 
 double WaveriderModelSettings::alpha_min_rad() const {
-    return continuum_file ? continuum_file->alpha_rad.front() : settings.grids.alpha_deg.front() * constants::deg;
+    return continuum_file ? continuum_file->alpha_rad.front()
+                          : settings.grids.alpha_deg.front() * constants::deg;
 }
 
 double WaveriderModelSettings::alpha_max_rad() const {
-    return continuum_file ? continuum_file->alpha_rad.back() : settings.grids.alpha_deg.back() * constants::deg;
+    return continuum_file ? continuum_file->alpha_rad.back()
+                          : settings.grids.alpha_deg.back() * constants::deg;
 }
 
 }  // namespace aero
@@ -65,17 +67,18 @@ aero::WaveriderAerodynamicsPtr compute_waverider(const aero::WaveriderModelSetti
     using Table = aero::WaveriderAerodynamics::Table;
     Table cont = p.continuum_file ? std::make_shared<const aero::LazyAeroDatabase>(*p.continuum_file)
                                   : computed->continuum_table();
-    Table free = p.free_molecular_file ? std::make_shared<const aero::LazyAeroDatabase>(*p.free_molecular_file)
-                                       : computed->free_molecular_table();
+    Table free = p.free_molecular_file
+                     ? std::make_shared<const aero::LazyAeroDatabase>(*p.free_molecular_file)
+                     : computed->free_molecular_table();
     if (!p.continuum_file) {
         // Keep the panel-refined optimum.
         return std::make_shared<const aero::WaveriderAerodynamics>(std::move(cont), std::move(free), props,
                                                                    p.settings.bridging_log10_offset,
                                                                    computed->name() + " + file databases");
     }
-    return aero::assemble_aerodynamics(std::move(cont), std::move(free), props, p.settings.bridging_log10_offset,
-                                       (computed ? computed->name() : std::string("waverider")) +
-                                           " + file databases");
+    return aero::assemble_aerodynamics(
+        std::move(cont), std::move(free), props, p.settings.bridging_log10_offset,
+        (computed ? computed->name() : std::string("waverider")) + " + file databases");
 }
 
 }  // namespace

@@ -170,7 +170,10 @@ TEST(Jobs, MaxLdControlSpecValidatesAgain) {
     job["spec"]["control"]["angle_of_attack_deg"] = "max_ld";
     const json v = aga::api::validate_job(job);
     EXPECT_EQ(aga::api::validate_job(v), v);
-    EXPECT_TRUE(v["spec"]["control"]["angle_of_attack_resolved_deg"].is_number());
+    // The angle is the built model's: validation builds none, the run resolves it.
+    EXPECT_FALSE(v["spec"]["control"].contains("angle_of_attack_resolved_deg"));
+    const auto r = aga::api::run_job(v);
+    EXPECT_TRUE(r.result["spec"]["control"]["angle_of_attack_resolved_deg"].is_number());
 }
 
 #include "aga/api/simulate_spec.hpp"

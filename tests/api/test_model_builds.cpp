@@ -111,12 +111,13 @@ TEST(ModelBuilds, TheRunBuildsTheModelAndFliesAtItsMaximumLiftToDrag) {
     const aga::api::WaveriderAerodynamicsSpec built = aga::api::parse_waverider_aerodynamics(
         job["spec"]["vehicle"]["aerodynamics"], "spec.vehicle.aerodynamics", {});
     EXPECT_EQ(builds(), before + 1);  // the run's model, from the cache
-    const double alpha_deg = built.waverider->properties().alpha_at_max_lift_to_drag_rad / aga::constants::deg;
+    const double alpha_deg =
+        built.waverider->properties().alpha_at_max_lift_to_drag_rad / aga::constants::deg;
     EXPECT_EQ(out.result["spec"]["control"]["angle_of_attack_deg"].get<double>(), alpha_deg);
     ASSERT_TRUE(out.trajectory && !out.trajectory->rows.empty());
     const auto& cols = out.trajectory->columns;
-    const std::size_t k = static_cast<std::size_t>(
-        std::find(cols.begin(), cols.end(), "angle_of_attack_deg") - cols.begin());
+    const std::size_t k =
+        static_cast<std::size_t>(std::find(cols.begin(), cols.end(), "angle_of_attack_deg") - cols.begin());
     ASSERT_LT(k, cols.size());
     EXPECT_EQ(out.trajectory->rows.front()[k], alpha_deg * aga::constants::deg / aga::constants::deg);
 
@@ -146,7 +147,8 @@ TEST(ModelBuilds, TheFactoryBuildsTheModelsTheCoreBuildersMake) {
     const aga::FlowConditions flow{7000.0, 25.0, 1e-5, 180.0, 1e-3, 191.0, 1.3};
     const auto same = [&](const aga::AerodynamicModel& a, const aga::AerodynamicModel& b) {
         for (double alpha : {-0.1, 0.0, 0.07, 0.2}) {
-            const aga::AeroCoefficients x = a.coefficients(alpha, 0.0, flow), y = b.coefficients(alpha, 0.0, flow);
+            const aga::AeroCoefficients x = a.coefficients(alpha, 0.0, flow),
+                                        y = b.coefficients(alpha, 0.0, flow);
             EXPECT_EQ(x.cl, y.cl);
             EXPECT_EQ(x.cd, y.cd);
             EXPECT_EQ(x.cs, y.cs);
@@ -156,8 +158,10 @@ TEST(ModelBuilds, TheFactoryBuildsTheModelsTheCoreBuildersMake) {
     };
     same(*aga::build_aerodynamics(aga::ConstantAerodynamicsSettings{0.22, 0.63, 0.01}),
          *aga::make_constant_aerodynamics(0.22, 0.63, 0.01));
-    const aga::AeroTable table{{0.0, 0.1, 0.2}, {5.0, 20.0}, {0.1, 0.1, 0.3, 0.32, 0.4, 0.41}, {1, 1, 1, 1, 1.5, 1.4}, {}};
-    same(*aga::build_aerodynamics(aga::TableAerodynamicsSettings{table}), *aga::make_table_aerodynamics(table));
+    const aga::AeroTable table{
+        {0.0, 0.1, 0.2}, {5.0, 20.0}, {0.1, 0.1, 0.3, 0.32, 0.4, 0.41}, {1, 1, 1, 1, 1.5, 1.4}, {}};
+    same(*aga::build_aerodynamics(aga::TableAerodynamicsSettings{table}),
+         *aga::make_table_aerodynamics(table));
     EXPECT_EQ(aga::settings_alpha_at_max_lift_to_drag_rad(aga::TableAerodynamicsSettings{table}),
               aga::make_table_aerodynamics(table)->alpha_at_max_lift_to_drag_rad());
 
@@ -171,7 +175,8 @@ TEST(ModelBuilds, TheFactoryBuildsTheModelsTheCoreBuildersMake) {
     const auto core = aga::aero::build_waverider_aerodynamics(read.model.settings);
     same(*factory, *core);
     EXPECT_EQ(factory->properties().reference_area_m2, read.reference_area_m2);
-    EXPECT_EQ(factory->properties().alpha_at_max_lift_to_drag_rad, core->properties().alpha_at_max_lift_to_drag_rad);
+    EXPECT_EQ(factory->properties().alpha_at_max_lift_to_drag_rad,
+              core->properties().alpha_at_max_lift_to_drag_rad);
 
     // Settings are values: equal settings, equal keys; a changed input, another model.
     aga::api::WaveriderAerodynamicsRead other = read;

@@ -194,7 +194,8 @@ TEST(PredictorCorrector, Table91CasesWithinATenthOfADegreeBesideDragTracking) {
         // The reference pass and its targets.
         const auto& ref_law = std::get<g::DragTrackingLawSettings>(c.reference->control);
         const aga::PassModels ref_models = aga::build_models(c.reference->settings);
-        const aga::PassModels truth_models = c.truth_models.atmosphere ? c.truth_models : aga::build_models(c.truth);
+        const aga::PassModels truth_models =
+            c.truth_models.atmosphere ? c.truth_models : aga::build_models(c.truth);
         const auto ref_controller =
             g::make_controller(*ref_law.reference_control, c.reference->settings, ref_models);
         const aga::PassSummary ref = fly(c.reference->settings, *ref_controller).summary;
@@ -304,7 +305,8 @@ TEST(PredictorCorrectorSpec, BadSettingsNameTheField) {
     const std::string low = run_field_of(pc_job({{"target_bending_deg", 1.0}}));
     EXPECT_EQ(low.substr(0, low.find(':')), "spec.control.target_bending_deg");
     EXPECT_NE(low.find("out of reach"), std::string::npos) << low;
-    const std::string high = run_field_of(pc_job({{"target_bending_deg", 90.0}, {"bank_limits_deg", {0, 120}}}));
+    const std::string high =
+        run_field_of(pc_job({{"target_bending_deg", 90.0}, {"bank_limits_deg", {0, 120}}}));
     EXPECT_EQ(high.substr(0, high.find(':')), "spec.control.target_bending_deg");
     EXPECT_NE(high.find("out of reach"), std::string::npos) << high;
     EXPECT_EQ(field_of(pc_job(json::object())), "(accepted)");

@@ -394,7 +394,9 @@ struct Outcomes {
 class Samples {
 public:
     Samples(MonteCarloSpec& m, std::size_t draws_needed, const JobContext& ctx)
-        : m_m(m), m_nominal(prepare_nominal(m, ctx)), m_dispersion(m, prepare_sample_base(m, m_nominal, ctx)) {
+        : m_m(m),
+          m_nominal(prepare_nominal(m, ctx)),
+          m_dispersion(m, prepare_sample_base(m, m_nominal, ctx)) {
         // The reference: the drag profile is recorded once on the nominal pass (nominal state,
         // atmosphere and coefficients) and shared by every sample.
         SimulateSpec& nom = m.nominal;

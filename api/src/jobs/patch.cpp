@@ -47,16 +47,6 @@ SimulateSpec PatchRun::pass_spec(const patch::LegEntry& en) {
     return s;
 }
 
-const PassModels& PatchRun::models() {
-    if (!built) built = build_pass_models(job.pass, ctx.build_progress());
-    return *built;
-}
-
-PreparedPass PatchRun::prepared_pass(const patch::LegEntry& en) {
-    const PassModels& m = models();
-    return {complete_control(pass_spec(en), m, vc), m};
-}
-
 namespace {
 
 // An spk arrival: the spacecraft's planetocentric J2000 state from the loaded kernels.

@@ -26,8 +26,8 @@ struct PatchRun {
     ephemeris::EphemerisMode mode;
     std::string choice;  // spec.ephemeris
     patch::LegBody body;
-    State planet_at_epoch;  // the body's heliocentric J2000 state at the arrival epoch
-    std::string sources;    // the ephemeris sources used, in order of first use
+    State planet_at_epoch;            // the body's heliocentric J2000 state at the arrival epoch
+    std::string sources;              // the ephemeris sources used, in order of first use
     std::optional<PassModels> built;  // models(), once built
 
     void note_source(const std::string& s);
@@ -37,9 +37,15 @@ struct PatchRun {
     // keys read once (simulate_spec_at).
     SimulateSpec pass_spec(const patch::LegEntry& entry);
     // The passes' models (the same at every entry), built on first use.
-    const PassModels& models();
+    const PassModels& models() {
+        if (!built) built = build_pass_models(job.pass, ctx.build_progress());
+        return *built;
+    }
     // pass_spec with its models and its control completed (prepare_pass).
-    PreparedPass prepared_pass(const patch::LegEntry& entry);
+    PreparedPass prepared_pass(const patch::LegEntry& entry) {
+        const PassModels& m = models();
+        return {complete_control(pass_spec(entry), m, vc), m};
+    }
 };
 
 // The arrival as an approach, and the arrival's own outputs (result.arrival).

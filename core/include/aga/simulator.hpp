@@ -27,7 +27,7 @@ struct VehicleSettings {
     double reference_area_m2 = 6.67;
     double nose_radius_m = 1.0;
     AerodynamicsSettings aerodynamics;  // built by build_models (models.hpp) when the pass runs
-    double cl_scale = 1.0;  // dispersion factors
+    double cl_scale = 1.0;              // dispersion factors
     double cd_scale = 1.0;
 };
 
@@ -296,7 +296,8 @@ PassModels build_models(const SimulationSettings& settings, const ModelBuildOpti
 
 // Runs one pass with the models built from its settings (or wrappers of them). Invalid settings
 // throw std::invalid_argument; any end (step collapse too): exit_reason.
-SimulationResult simulate(const SimulationSettings& settings, const PassModels& models, Controller& controller);
+SimulationResult simulate(const SimulationSettings& settings, const PassModels& models,
+                          Controller& controller);
 // The same, building the models first (uncached: for settings whose models are cheap to build).
 SimulationResult simulate(const SimulationSettings& settings, Controller& controller);
 

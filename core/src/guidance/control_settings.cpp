@@ -24,8 +24,8 @@ struct ControllerFactory {
     std::unique_ptr<Controller> operator()(const DragTrackingLawSettings& c) const {
         HermiteSpline alpha;
         if (!c.alpha_by_theta_rad.empty()) alpha = HermiteSpline(c.alpha_theta_rad, c.alpha_by_theta_rad);
-        return std::make_unique<DragTrackingController>(resolve_drag_reference(c, s, m), c.tracking, c.alpha_rad,
-                                                        s.integrator.guidance_interval_s, alpha);
+        return std::make_unique<DragTrackingController>(resolve_drag_reference(c, s, m), c.tracking,
+                                                        c.alpha_rad, s.integrator.guidance_interval_s, alpha);
     }
     std::unique_ptr<Controller> operator()(const PredictorCorrectorSettings& c) const {
         return std::make_unique<PredictorCorrectorController>(c, s, m);
@@ -35,7 +35,8 @@ struct ControllerFactory {
 }  // namespace
 
 std::shared_ptr<const DragReference> resolve_drag_reference(const DragTrackingLawSettings& c,
-                                                            const SimulationSettings& s, const PassModels& m) {
+                                                            const SimulationSettings& s,
+                                                            const PassModels& m) {
     if (c.drag_reference) return c.drag_reference;
     if (!c.reference_control)
         throw std::invalid_argument("drag tracking needs a reference drag profile or a reference control");
@@ -62,7 +63,8 @@ std::shared_ptr<const DragReference> resolve_drag_reference(const DragTrackingLa
 }
 
 std::shared_ptr<const DragReference> resolve_drag_reference(const ControlSettings& c,
-                                                            const SimulationSettings& s, const PassModels& m) {
+                                                            const SimulationSettings& s,
+                                                            const PassModels& m) {
     const auto* t = drag_tracking(c);
     return t ? resolve_drag_reference(*t, s, m) : nullptr;
 }

@@ -67,7 +67,8 @@ PredictorCorrectorController::PredictorCorrectorController(PredictorCorrectorSet
     require(m_s.onboard.density_scale > 0.0, "the onboard density scale must be > 0");
     if (m_s.onboard.atmosphere) m_onboard_models.atmosphere = m_s.onboard.atmosphere;
     if (m_s.onboard.density_scale != 1.0)
-        m_onboard_models.atmosphere = scaled_atmosphere(m_onboard_models.atmosphere, m_s.onboard.density_scale);
+        m_onboard_models.atmosphere =
+            scaled_atmosphere(m_onboard_models.atmosphere, m_s.onboard.density_scale);
     if (m_s.onboard.cl_scale) m_onboard.vehicle.cl_scale = *m_s.onboard.cl_scale;
     if (m_s.onboard.cd_scale) m_onboard.vehicle.cd_scale = *m_s.onboard.cd_scale;
     if (m_s.onboard.method) m_onboard.integrator.method = *m_s.onboard.method;

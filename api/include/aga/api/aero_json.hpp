@@ -26,8 +26,8 @@
 
 #include "aga/aero/waverider_aerodynamics.hpp"
 #include "aga/aerodynamics.hpp"
-#include "aga/models.hpp"
 #include "aga/api/spec_reader.hpp"
+#include "aga/models.hpp"
 
 namespace aga::api {
 
@@ -42,7 +42,8 @@ struct WaveriderAerodynamicsRead {
 };
 
 // Validates `obj` and returns its settings; builds nothing (a spec reader's part).
-WaveriderAerodynamicsRead read_waverider_aerodynamics(const nlohmann::json& obj, const std::string& field_path,
+WaveriderAerodynamicsRead read_waverider_aerodynamics(const nlohmann::json& obj,
+                                                      const std::string& field_path,
                                                       const ValidationContext& ctx);
 
 // Validates `obj` (cheap: nothing is computed) and returns it normalised.
@@ -53,8 +54,8 @@ nlohmann::json validate_waverider_aerodynamics(const nlohmann::json& obj, const 
 // the fraction done and may throw (cancellation). A setting the build refuses is a
 // ValidationError naming `field_path`.
 aga::aero::WaveriderAerodynamicsPtr build_waverider(const aga::aero::WaveriderModelSettings& settings,
-                                                                 const std::string& field_path,
-                                                                 const std::function<void(double)>& progress = {});
+                                                    const std::string& field_path,
+                                                    const std::function<void(double)>& progress = {});
 
 // Read and built at once (the aerodb job, tests and benchmarks; a spec reader never builds).
 struct WaveriderAerodynamicsSpec {

@@ -49,7 +49,8 @@ PassModels build_pass_models(const SimulateSpec& spec, const std::function<void(
 PreparedPass prepare_pass(const SimulateSpec& spec, const ValidationContext& ctx,
                           const std::function<void(double)>& progress = {});
 // The same with models built already (a sample of a Monte Carlo run shares the nominal's).
-SimulateSpec complete_control(const SimulateSpec& spec, const PassModels& models, const ValidationContext& ctx);
+SimulateSpec complete_control(const SimulateSpec& spec, const PassModels& models,
+                              const ValidationContext& ctx);
 
 // How many specs this process has read, by reader: counted so that a test can hold a run to one
 // read of its spec (tests/api/test_read_once.cpp). `simulate`: read_simulate_spec calls (a

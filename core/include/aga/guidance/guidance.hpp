@@ -176,8 +176,7 @@ struct DragTrackingSettings {
 // same estimator as the tracker, and D''_ref = a + b (L/D) cos(sigma_ref) (Eq. 9.4), so that the
 // same initial state gives back the reference bank profile (the check of Section 6.3.1).
 DragReference record_drag_reference(const SimulationSettings& settings, const PassModels& models,
-                                    Controller& reference_controller,
-                                    const DragTrackingSettings& tracking,
+                                    Controller& reference_controller, const DragTrackingSettings& tracking,
                                     SimulationResult* reference_result = nullptr);
 
 class DragTrackingController final : public Controller {

@@ -32,7 +32,7 @@ AtmospherePtr scaled_atmosphere(AtmospherePtr inner, double factor);
 // The model the law predicts with; unset members are the truth's (the run's own settings and
 // models).
 struct OnboardModel {
-    AtmospherePtr atmosphere;   // null: the truth's
+    AtmospherePtr atmosphere;    // null: the truth's
     double density_scale = 1.0;  // on the onboard atmosphere (scaled_atmosphere)
     std::optional<double> cl_scale, cd_scale;
     std::optional<IntegratorMethod> method;
