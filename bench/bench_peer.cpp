@@ -95,8 +95,8 @@ struct Outcome {
     bool exited = false;
 };
 
-Outcome fly_aga(aga::api::SimulateSpec& spec) {
-    const aga::SimulationResult r = aga::api::fly_pass(spec, {});
+Outcome fly_aga(aga::api::PreparedPass& pass) {
+    const aga::SimulationResult r = aga::api::fly_pass(pass, {});
     return {to_peer(r.final_state), r.summary.function_evaluations,
             r.summary.exit_reason == aga::ExitReason::exited_atmosphere};
 }
@@ -107,11 +107,11 @@ Outcome fly(Code code, const Case& c, double tol) {
     const double max_time = 5000.0;
     switch (code) {
         case Code::aga_rkf45: {
-            auto s = read(c.spec, "rkf45", tol);
+            auto s = aga::api::prepare_pass(read(c.spec, "rkf45", tol), aga::api::ValidationContext{});
             return fly_aga(s);
         }
         case Code::aga_rkf78: {
-            auto s = read(c.spec, "rkf78", tol);
+            auto s = aga::api::prepare_pass(read(c.spec, "rkf78", tol), aga::api::ValidationContext{});
             return fly_aga(s);
         }
         case Code::peer_dopri5:
@@ -158,8 +158,9 @@ void run(benchmark::State& state, Code code, double tol = 1e-10) {
     const Case& c = cases()[i];
     state.SetLabel(c.name);
     // What each iteration reads (outside the timed loop for the peer, whose model is built once;
-    // for the project the spec is read once and each pass flown through fly_pass).
+    // for the project the spec is read and its models built once, each pass flown through fly_pass).
     auto spec = read(c.spec, code == Code::aga_rkf45 ? "rkf45" : "rkf78", tol);
+    aga::api::PreparedPass pass = aga::api::prepare_pass(spec, aga::api::ValidationContext{});
     const auto m = peer_model(c.spec);
     const auto y0 = to_peer(spec.settings.initial_state);
     Outcome o;
@@ -167,7 +168,7 @@ void run(benchmark::State& state, Code code, double tol = 1e-10) {
         switch (code) {
             case Code::aga_rkf45:
             case Code::aga_rkf78: {
-                o = fly_aga(spec);  // fly_pass sets only the (empty) cancel poll in it
+                o = fly_aga(pass);  // fly_pass sets only the (empty) cancel poll in it
                 break;
             }
             case Code::peer_dopri5: {
