@@ -46,11 +46,11 @@ aga::Vec3 v_inf_vector(const aga::State& y, double mu) {
 }
 
 aga::State final_state(json spec) {
-    const aga::api::SimulateSpec s = aga::api::read_simulate_spec(spec, {});
-    aga::SimulationSettings st = s.settings;
+    const aga::api::PreparedPass p = aga::api::prepare_pass(aga::api::read_simulate_spec(spec, {}), {});
+    aga::SimulationSettings st = p.spec.settings;
     st.record_trajectory = false;
-    auto c = aga::guidance::make_controller(s.control, st);
-    return aga::simulate(st, *c).final_state;
+    auto c = aga::guidance::make_controller(p.spec.control, st, p.models);
+    return aga::simulate(st, p.models, *c).final_state;
 }
 
 }  // namespace

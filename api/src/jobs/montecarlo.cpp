@@ -199,7 +199,7 @@ json read_profiles(const Reader& pr, MonteCarloSpec& m) {
         as.model = AtmosphereSettings::Model::tabulated;
         as.table = t;
         try {
-            (void)make_atmosphere(as);  // positive densities and temperatures
+            check_atmosphere_settings(as);  // positive densities and temperatures
         } catch (const std::invalid_argument& e) {
             pr.fail(field, "'" + pr.field(field) + "': " + what + ": " + e.what());
         }
@@ -494,7 +494,9 @@ AtmosphereSettings atmosphere_settings(const json& an, const BodyConstants& body
 // from the same settings, and the coefficient scales.
 class Dispersion {
 public:
-    explicit Dispersion(const MonteCarloSpec& m) : m_m(m), m_base(m.sample_base) {
+    // `base`: m.sample_base completed with its models, where every sample starts.
+    Dispersion(const MonteCarloSpec& m, PreparedPass base)
+        : m_m(m), m_base(std::move(base.spec)), m_models(std::move(base.models)) {
         m_base.normalized = json();  // not needed by a sample, and a deep copy each time
         const json& an = m.base["atmosphere"];
         m_density0 = an.at("density_scale").get<double>();
@@ -505,9 +507,16 @@ public:
         m_gas = gas_properties(body.composition, body.ratio_of_specific_heats);
     }
 
-    // The sample's spec and its dispersed values (the result's "dispersed").
-    std::pair<SimulateSpec, json> apply(const std::vector<double>& dr, std::size_t index) const {
-        auto out = apply_draws(dr);
+    // The sample's spec and its dispersed values (the result's "dispersed"), and its models:
+    // the nominal's aerodynamics, its own atmosphere where the draws change it.
+    struct Drawn {
+        SimulateSpec spec;
+        json dispersed;
+        PassModels models;
+    };
+    Drawn apply(const std::vector<double>& dr, std::size_t index) const {
+        auto [spec, dispersed] = apply_draws(dr);
+        Drawn out{std::move(spec), std::move(dispersed), m_models};
         if (!m_m.profiles.empty()) {
             // The sample's own engine picks its profile: the same whatever the threads or chunks.
             std::seed_seq seq{m_m.seed, static_cast<unsigned>(index & 0xffffffffu),
@@ -518,10 +527,12 @@ public:
             as.model = AtmosphereSettings::Model::tabulated;
             as.gas = m_gas;
             as.table = m_m.profiles[k];
-            as.density_scale = out.second.at("density_scale").get<double>();
-            out.first.settings.atmosphere = make_atmosphere(as);
-            out.second["density_profile"] = m_m.profile_names[k];
+            as.density_scale = out.dispersed.at("density_scale").get<double>();
+            out.spec.settings.atmosphere = std::move(as);
+            out.dispersed["density_profile"] = m_m.profile_names[k];
         }
+        if (!(out.spec.settings.atmosphere == m_base.settings.atmosphere))
+            out.models.atmosphere = build_atmosphere(out.spec.settings.atmosphere);
         if (const auto& gm = m_m.density_perturbation) {
             // The sample's own engine: the same profile whatever the threads or chunks.
             std::seed_seq seq{m_m.seed, static_cast<unsigned>(index & 0xffffffffu),
@@ -530,9 +541,8 @@ public:
             std::vector<double> x = gauss_markov_profile(*gm, rng);
             double rms = 0.0;
             for (double v : x) rms += v * v;
-            out.second["density_perturbation_rms"] = std::sqrt(rms / static_cast<double>(x.size()));
-            out.first.settings.atmosphere =
-                perturbed_atmosphere(out.first.settings.atmosphere, gm->step_m, std::move(x));
+            out.dispersed["density_perturbation_rms"] = std::sqrt(rms / static_cast<double>(x.size()));
+            out.models.atmosphere = perturbed_atmosphere(out.models.atmosphere, gm->step_m, std::move(x));
         }
         return out;
     }
@@ -579,7 +589,7 @@ public:
         if (on(2)) {
             AtmosphereSettings as = *m_atmosphere;
             as.density_scale = density;
-            s.settings.atmosphere = make_atmosphere(as);
+            s.settings.atmosphere = as;
         }
         s.settings.vehicle.cl_scale = cl;
         s.settings.vehicle.cd_scale = cd;
@@ -602,11 +612,12 @@ private:
         if (on(2)) scale(sj["atmosphere"], "density_scale", dr[2]);
         if (on(3)) scale(sj["vehicle"], "cl_scale", dr[3]);
         if (on(4)) scale(sj["vehicle"], "cd_scale", dr[4]);
-        return read_simulate_spec(sj, m.vc);
+        return complete_control(read_simulate_spec(sj, m.vc), m_models, m.vc);
     }
 
     const MonteCarloSpec& m_m;
     SimulateSpec m_base;
+    PassModels m_models;
     double m_density0 = 1.0, m_cl0 = 1.0, m_cd0 = 1.0;
     std::optional<AtmosphereSettings> m_atmosphere;
     GasProperties m_gas;
@@ -646,12 +657,15 @@ struct Outcomes {
 // samples the whole job would.
 class Samples {
 public:
-    Samples(MonteCarloSpec& m, std::size_t draws_needed, const JobContext& ctx) : m_m(m), m_dispersion(m) {
+    Samples(MonteCarloSpec& m, std::size_t draws_needed, const JobContext& ctx)
+        : m_m(m),
+          m_nominal(prepare_nominal(m, ctx)),
+          m_dispersion(m, prepare_sample_base(m, m_nominal, ctx)) {
         // The reference: the drag profile is recorded once on the nominal pass (nominal state,
         // atmosphere and coefficients) and shared by every sample.
         SimulateSpec& nom = m.nominal;
         try {
-            m_drag_ref = resolve_drag_reference(nom.control, nom.settings);
+            m_drag_ref = resolve_drag_reference(nom.control, nom.settings, m_nominal);
         } catch (const guidance::DragReferenceError& e) {
             throw RunError(e.what());
         }
@@ -659,9 +673,9 @@ public:
         ref_settings.record_trajectory = false;
         const auto* tracking = guidance::drag_tracking(nom.control);
         auto ref_ctl = tracking && tracking->reference_control
-                           ? make_controller(*tracking->reference_control, ref_settings)
-                           : make_controller(nom.control, ref_settings);
-        const SimulationResult ref_result = simulate(ref_settings, *ref_ctl);
+                           ? make_controller(*tracking->reference_control, ref_settings, m_nominal)
+                           : make_controller(nom.control, ref_settings, m_nominal);
+        const SimulationResult ref_result = simulate(ref_settings, m_nominal, *ref_ctl);
         if (ref_result.summary.exit_reason == ExitReason::step_size_collapsed)
             throw RunError("the reference pass: " + ref_result.message);
         reference_summary = ref_result.summary;
@@ -712,7 +726,7 @@ public:
     // One dispersed sample flown with the tracker's gains (ζ, ω): its pass summary and dispersed values.
     std::pair<PassSummary, json> fly(std::size_t i, double zeta, double omega) {
         const SimulateSpec& nom = m_m.nominal;
-        auto [s, dj] = m_dispersion.apply(m_draws[i], i);
+        auto [s, dj, models] = m_dispersion.apply(m_draws[i], i);
         if (m_drag_ref) {
             auto& t = std::get<guidance::DragTrackingLawSettings>(s.control);
             t.drag_reference = m_drag_ref;
@@ -723,8 +737,12 @@ public:
         }
         s.settings.record_trajectory = false;
         s.settings.cancelled = [&] { return stop.load(); };
-        auto c = make_controller(s.control, s.settings);
-        const SimulationResult r = simulate(s.settings, *c);
+        // The predictor-corrector's onboard model is the nominal atmosphere (the spec's as read),
+        // not the sample's dispersed truth.
+        if (auto* pc = std::get_if<guidance::PredictorCorrectorSettings>(&s.control))
+            if (!pc->onboard.atmosphere) pc->onboard.atmosphere = m_nominal.atmosphere;
+        auto c = make_controller(s.control, s.settings, models);
+        const SimulationResult r = simulate(s.settings, models, *c);
         if (r.summary.exit_reason == ExitReason::step_size_collapsed) throw RunError(r.message);
         return {r.summary, dj};
     }
@@ -779,6 +797,26 @@ public:
     }
 
 private:
+    // The nominal pass's models; m.nominal completed with them.
+    static PassModels prepare_nominal(MonteCarloSpec& m, const JobContext& ctx) {
+        PreparedPass p = prepare_pass(m.nominal, ctx);
+        m.nominal = std::move(p.spec);
+        return p.models;
+    }
+    // The samples' start: the nominal's models but for an atmosphere swapped in by the dispersions.
+    static PreparedPass prepare_sample_base(const MonteCarloSpec& m, const PassModels& nominal,
+                                            const JobContext& ctx) {
+        PassModels models = nominal;
+        if (!(m.sample_base.settings.atmosphere == m.nominal.settings.atmosphere))
+            models.atmosphere = build_pass_models(m.sample_base, ctx.build_progress()).atmosphere;
+        SimulateSpec base = complete_control(m.sample_base, models, m.vc);
+        // The predictor-corrector's onboard model stays the nominal one (read_montecarlo_spec).
+        auto* pc = std::get_if<guidance::PredictorCorrectorSettings>(&base.control);
+        const auto* nominal_pc = std::get_if<guidance::PredictorCorrectorSettings>(&m.nominal.control);
+        if (pc && nominal_pc) pc->onboard = nominal_pc->onboard;
+        return {std::move(base), std::move(models)};
+    }
+
     // The target: the pass of spec.success.reference, else the law's own targets (the
     // predictor-corrector's; its default inclination is the one it starts with) and the nominal
     // pass, else the result's reference pass; spec.success's target_* override each figure.
@@ -787,10 +825,19 @@ private:
         PassSummary tp = reference_summary;
         std::string source = "reference";
         if (su.reference) {
-            SimulationSettings rs = su.reference->settings;
+            // The nominal's settings with another control: the nominal's models complete and fly it.
+            SimulateSpec ref;
+            try {
+                ref = complete_control(*su.reference, m_nominal, m.vc);
+            } catch (ValidationError& e) {
+                std::string f = e.field();
+                if (f.rfind("spec.control", 0) == 0) f = "spec.success.reference" + f.substr(12);
+                throw ValidationError(f, e.what());
+            }
+            SimulationSettings rs = ref.settings;
             rs.record_trajectory = false;
-            auto c = make_controller(su.reference->control, rs);
-            const SimulationResult r = simulate(rs, *c);
+            auto c = make_controller(ref.control, rs, m_nominal);
+            const SimulationResult r = simulate(rs, m_nominal, *c);
             if (r.summary.exit_reason != ExitReason::exited_atmosphere || !r.summary.conic_out.hyperbolic())
                 throw RunError("spec.success.reference: the target pass does not leave on a hyperbola (" +
                                std::string(exit_reason_name(r.summary.exit_reason)) + ")");
@@ -821,6 +868,7 @@ private:
     }
 
     MonteCarloSpec& m_m;
+    PassModels m_nominal;
     double m_bending_deg = 0.0, m_inclination_deg = 0.0, m_v_inf_mps = 0.0;
     std::optional<Vec3> m_target_vector;
     Dispersion m_dispersion;

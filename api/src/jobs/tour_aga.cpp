@@ -195,14 +195,17 @@ std::shared_ptr<const tour::Capability> capability_for(const SimulatedAga& a, co
     g.exit_theta_rad = a.exit_theta_rad;
     g.interface_radius_m = a.body.radius_m + a.interface_altitude_m;
     g.mu_m3_s2 = a.body.mu_m3_s2;
+    // The vehicle's models, built once for the table's passes (each differs in its entry state
+    // and exit angle only), and the law completed with them.
+    const PreparedPass base = prepare_pass(a.base, ctx);
     g.fly = [&](double v, double theta) {
         ctx.check_cancel();
-        SimulateSpec s = simulate_spec_at(a.base, 0.0, capability_entry(a, v), "builtin", vc);
-        s.settings.record_trajectory = false;
-        auto h = hold_of(s);
+        PreparedPass p{simulate_spec_at(base.spec, 0.0, capability_entry(a, v), "builtin", vc), base.models};
+        p.spec.settings.record_trajectory = false;
+        auto h = hold_of(p.spec);
         h.exit_theta_rad = theta;
-        s.control = h;
-        const SimulationResult r = fly_pass(s, ctx);
+        p.spec.control = h;
+        const SimulationResult r = fly_pass(p, ctx);
         return point_of(r, a);
     };
     auto c = std::make_shared<const tour::Capability>(tour::build_capability(g));
@@ -268,7 +271,10 @@ json fly_simulated_aga(const SimulatedAga& a, double epoch_tdb_s, const Vec3& v_
     const Vec3 minus_b = std::cos(phi) * across - std::sin(phi) * s_hat.cross(across);
     const Vec3 b_hat = -minus_b.normalized();
     const double angle = std::atan2(b_hat.dot(r_hat), b_hat.dot(t_hat));
-    guidance::AltitudeHoldSettings h = hold_of(a.base);
+    // The law as the table flew it: completed with the vehicle's models (a waverider's maximum-L/D
+    // angle of attack is known once it is built; the process's cache holds it by then).
+    guidance::AltitudeHoldSettings h =
+        hold_of(control_needs_models(a.base.control) ? prepare_pass(a.base, ctx).spec : a.base);
     h.exit_theta_rad = f.exit_theta_rad;
     json spec = {
         {"body", a.body.name},
