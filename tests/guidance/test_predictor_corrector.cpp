@@ -172,21 +172,21 @@ TEST(PredictorCorrector, Table91CasesWithinATenthOfADegreeBesideDragTracking) {
     };
     const aga::PassModels nominal_models = aga::build_models(nominal.settings);
     std::vector<Case> cases;
-    cases.push_back({"nominal", nominal.settings, &nominal});
-    Case steep{"steep entry (-0.5 deg)", nominal.settings, &nominal};
+    cases.push_back({"nominal", nominal.settings, &nominal, {}});
+    Case steep{"steep entry (-0.5 deg)", nominal.settings, &nominal, {}};
     steep.truth.initial_state = with_flight_path_angle(nominal.settings, -12.0 * deg);
     cases.push_back(steep);
-    Case shallow{"shallow entry (+0.1 deg)", nominal.settings, &nominal};
+    Case shallow{"shallow entry (+0.1 deg)", nominal.settings, &nominal, {}};
     shallow.truth.initial_state = with_flight_path_angle(nominal.settings, -11.4 * deg);
     cases.push_back(shallow);
-    Case dens{"perturbed density", nominal.settings, &nominal};
+    Case dens{"perturbed density", nominal.settings, &nominal, {}};
     dens.truth_models = nominal_models;
     dens.truth_models.atmosphere = std::make_shared<PerturbedAtmosphere>(nominal_models.atmosphere);
     cases.push_back(dens);
-    Case cd{"C_D +5 %", nominal.settings, &nominal};
+    Case cd{"C_D +5 %", nominal.settings, &nominal, {}};
     cd.truth.vehicle.cd_scale = 1.05;
     cases.push_back(cd);
-    cases.push_back({"J2 off in the reference; J2 + Sun here", j2_sun.settings, &no_j2});
+    cases.push_back({"J2 off in the reference; J2 + Sun here", j2_sun.settings, &no_j2, {}});
 
     std::printf("%-40s %-18s %10s %10s %10s %8s %6s\n", "case", "law", "d_bend", "d_incl", "v_inf+", "cpu_s",
                 "pred");
