@@ -11,10 +11,6 @@
 #include "aga/api/file_policy.hpp"
 #include "aga/api/limits.hpp"
 
-namespace aga {
-struct PassModels;
-}
-
 namespace aga::ephemeris {
 class Ephemeris;
 }
@@ -28,9 +24,6 @@ struct ValidationContext {
     JobLimits limits;                         // the counts a spec may ask for (agad's flags)
     // The kernels loaded by `agad --kernels` / `aga --kernels`; null: the built-in ephemeris.
     const aga::ephemeris::Ephemeris* ephemeris = nullptr;
-    // Not read by any reader: what only built models give (a waverider's maximum-L/D angle, the
-    // predictor-corrector's reach) is completed on the settings (complete_control).
-    const aga::PassModels* models = nullptr;
     // Where the Readers note what they checked (schema generation); null: nothing is noted.
     SchemaTrace* schema_trace = nullptr;
 
