@@ -376,18 +376,18 @@ VehicleSettings read_vehicle(const Reader& spec, json& norm, std::optional<doubl
         an = json::object();
         for (const char* k : {"model", "geometry", "angle_of_attack", "grids", "mesh", "continuum",
                               "free_molecular", "bridging_log10_offset", "databases"})
-            if (w.normalized.contains(k)) an[k] = w.normalized[k];
+            if (w.normalized.contains(k)) an[k] = std::move(w.normalized[k]);
     }
     const double area = default_area ? r.number("reference_area_m2", *default_area, Range::closed(1e-6, 1e6))
                                      : r.number("reference_area_m2", Range::closed(1e-6, 1e6));
     v.reference_area_m2 = area * scale;
-    norm["vehicle"] = {{"mass_kg", v.mass_kg},
-                       {"reference_area_m2", area},
-                       {"reference_area_scale", scale},
-                       {"nose_radius_m", v.nose_radius_m},
-                       {"cl_scale", v.cl_scale},
-                       {"cd_scale", v.cd_scale},
-                       {"aerodynamics", an}};
+    json& vn = norm["vehicle"];
+    vn = {{"mass_kg", v.mass_kg},          {"reference_area_m2", area},
+          {"reference_area_scale", scale}, {"nose_radius_m", v.nose_radius_m},
+          {"cl_scale", v.cl_scale},        {"cd_scale", v.cd_scale}};
+    // Moved in, not listed above: a brace list copies its elements, and the waverider's grids are
+    // most of a normalised spec.
+    vn["aerodynamics"] = std::move(an);
     return v;
 }
 

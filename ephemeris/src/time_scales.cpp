@@ -3,11 +3,13 @@
 #include <erfa.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <mutex>
 
 #include "aga/ephemeris/errors.hpp"
 #include "aga/ephemeris/text_kernel.hpp"
@@ -62,6 +64,45 @@ int parse_int(const std::string& s, const std::string& whole) {
 
 double formal_day_start(const CalendarTime& c) {
     return static_cast<double>(days_from_civil(c.year, c.month, c.day) - j2000_day) * 86400.0 - 43200.0;
+}
+
+// TDB - TT from eraDtdb, remembered for the last few arguments. eraDtdb sums the ~790 periodic
+// terms of Fairhead and Bretagnon's series (SOFA's iauDtdb), about 80,000 instructions a call,
+// and jobs ask for the same few epochs over and over: every case of a 1,000-case sweep of a
+// patch job reads its base's arrival epoch again, which was a quarter of checking the sweep. A
+// hit returns the very double eraDtdb gave, so nothing downstream changes.
+class DtdbMemo {
+public:
+    double operator()(double tt) {
+        {
+            const std::lock_guard<std::mutex> lock(m_mutex);
+            for (std::size_t i = 0; i < m_used; ++i)
+                if (m_entries[i].tt == tt) return m_entries[i].dtdb;
+        }
+        // At the geocentre, with UT1 taken as TT: eraDtdb wants TDB, but TT stands in for it to
+        // well under a nanosecond.
+        const double d2 = tt / 86400.0;
+        const double ut = d2 - std::floor(d2 + 0.5) + 0.5;  // fraction of day from midnight
+        const double dtdb = eraDtdb(2451545.0, d2, ut, 0.0, 0.0, 0.0);
+        const std::lock_guard<std::mutex> lock(m_mutex);
+        m_entries[m_next] = {tt, dtdb};
+        m_next = (m_next + 1) % m_entries.size();
+        m_used = std::min(m_used + 1, m_entries.size());
+        return dtdb;
+    }
+
+private:
+    struct Entry {
+        double tt, dtdb;
+    };
+    std::mutex m_mutex;
+    std::array<Entry, 16> m_entries{};
+    std::size_t m_used = 0, m_next = 0;
+};
+
+DtdbMemo& dtdb_memo() {
+    static DtdbMemo memo;
+    return memo;
 }
 
 }  // namespace
@@ -222,10 +263,7 @@ double LeapSecondModel::tai_minus_utc(const CalendarTime& utc) const {
 
 double LeapSecondModel::tt_to_tdb(double tt) const {
     if (m_builtin) {
-        // eraDtdb wants TDB, but TT stands in to well under a nanosecond; geocentre, UT1 ~ TT.
-        const double d2 = tt / 86400.0;
-        const double ut = d2 - std::floor(d2 + 0.5) + 0.5;  // fraction of day from midnight
-        return tt + eraDtdb(2451545.0, d2, ut, 0.0, 0.0, 0.0);
+        return tt + dtdb_memo()(tt);
     }
     const double mean = m_m0 + m_m1 * tt;
     const double e = mean + m_eb * std::sin(mean);

@@ -1,10 +1,12 @@
 // UTC <-> TDB with the LSK (SPICE's DELTET model) and with ERFA; leap-second boundaries.
 #include "aga/ephemeris/time_scales.hpp"
 
+#include <erfa.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "aga/ephemeris/ephemeris.hpp"
 #include "aga/ephemeris/errors.hpp"
@@ -99,6 +101,27 @@ TEST(TimeScales, LskAndErfaAgree) {
         }
     std::printf("[time] LSK (DELTET) vs ERFA UTC->TDB, 1973-2016: max difference %.1f us\n", worst * 1e6);
     EXPECT_LT(worst, 1e-4);  // the LSK's 2-term TDB-TT model is good to ~30 us
+}
+
+// The built-in TDB - TT is remembered for recent arguments: whatever the order of the calls, and
+// more distinct epochs than it keeps, every answer is the very double eraDtdb gives directly.
+TEST(TimeScales, RememberedTdbIsErfasToTheBit) {
+    const LeapSecondModel m = LeapSecondModel::builtin();
+    const auto direct = [](double tt) {
+        const double d2 = tt / 86400.0;
+        return tt + eraDtdb(2451545.0, d2, d2 - std::floor(d2 + 0.5) + 0.5, 0.0, 0.0, 0.0);
+    };
+    std::vector<double> epochs;
+    for (int k = 0; k < 40; ++k) epochs.push_back(-3.0e8 + 1.7e7 * k + 0.125 * k);
+    for (int round = 0; round < 3; ++round)
+        for (std::size_t i = 0; i < epochs.size(); ++i) {
+            // Forward, backward and a stride: hits, misses and evictions all happen.
+            const double tt = epochs[round == 0   ? i
+                                     : round == 1 ? epochs.size() - 1 - i
+                                                  : (7 * i) % epochs.size()];
+            EXPECT_EQ(m.tt_to_tdb(tt), direct(tt)) << tt;
+            EXPECT_EQ(m.tt_to_tdb(tt), direct(tt)) << tt;  // a hit
+        }
 }
 
 TEST(TimeScales, CalendarParsing) {
