@@ -16,3 +16,9 @@ if(AGA_BUILD_TESTS AND TARGET bench_peer)
            COMMAND bench_peer --benchmark_min_time=0.001 --benchmark_repetitions=1)
   set_tests_properties(bench_peer_smoke PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED" LABELS bench)
 endif()
+# The lanes' sweep benchmark, briefly: it runs and every pass leaves the atmosphere in each code.
+if(AGA_BUILD_TESTS AND TARGET bench_batch)
+  add_test(NAME bench_batch_smoke
+           COMMAND bench_batch --benchmark_min_time=0.001 --benchmark_repetitions=1)
+  set_tests_properties(bench_batch_smoke PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED" LABELS bench)
+endif()

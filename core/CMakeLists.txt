@@ -7,6 +7,13 @@ target_include_directories(aga_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>)
 target_link_libraries(aga_core PUBLIC Eigen3::Eigen Threads::Threads ${CMAKE_DL_LIBS} PRIVATE aga_warnings)
+# The lanes' kernel, once per instruction set (src/lanes/lane_kernel.inc): AVX2 in its own file,
+# called only where the CPU has it (batch.cpp), the build's default in the other. No fused
+# multiply-add in either, so that both give the same bits.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/lanes/lanes_avx2.cpp PROPERTIES
+  COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/lanes/lanes_baseline.cpp PROPERTIES
+  COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
 
 # aga_pagmo: the island runner on pagmo2 (aga/planning/islands.hpp), the only code that links
 # libpagmo. A module loaded with dlopen by planning::run_islands on the first optimisation, so

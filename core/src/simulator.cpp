@@ -13,6 +13,7 @@
 #include "aga/heating.hpp"
 #include "aga/patch/patch.hpp"
 #include "aga/root_finding.hpp"
+#include "lanes/stepped_pass.hpp"
 
 namespace aga {
 
@@ -418,6 +419,10 @@ struct StepEnd {
     // value are kept (Pass::m_end_*), bit for bit those of an evaluation there.
     bool fsal = false;
     std::optional<DenseStep> dense;  // free steps: built once an instant inside the step needs it
+    // A step taken by an outside driver (lanes::SteppedPass): the aerodynamic states it computed
+    // at the end and at the summary rule's interior fractions, used by the summary of a step that
+    // does not stop inside (null: the pass computes them).
+    const lanes::LaneStepOutputs* lane = nullptr;
 };
 
 // One pass in progress. Its steps are taken by one driver (drive) over one step primitive (step:
@@ -432,6 +437,25 @@ public:
     Pass(const SimulationSettings& settings, const PassModels& models, Controller& controller);
     SimulationResult run();
 
+    // run() in its parts, for an outside driver of the steps (lanes::SteppedPass): the set-up,
+    // what follows each accepted step (true when the pass ended in it), the result.
+    void start();
+    bool after_step(const State& k1, StepEnd& e);
+    SimulationResult finish();
+    bool lane_drivable() const { return m_policy.pass_over_instants && m_policy.step_summary; }
+    double time() const { return m_t; }
+    const State& state() const { return m_y; }
+    double step_size() const { return m_h; }
+    void set_step_size(double h) { m_h = h; }
+    double next_instant() const { return std::min(m_next_guidance, m_next_output); }
+    void add_evaluations(long n) { m_nfe += n; }
+    void count_rejected() { ++m_sum.rejected_steps; }
+    bool collapsed(double h_try);
+    State derivative_here() {
+        ++m_nfe;
+        return m_dyn.derivative(m_t, m_y, m_held);
+    }
+
 private:
     // The right-hand side the integrator steps: counts evaluations, uses the held command.
     auto rhs() {
@@ -445,7 +469,6 @@ private:
         return m_s.body.geodetic_altitude ? model_altitude_m(m_s.body, st[0], st[1], st[2])
                                           : st.head<3>().norm() - m_radius;
     }
-    double next_instant() const { return std::min(m_next_guidance, m_next_output); }
     GuidanceInput guidance_input(double time, const State& state, const AeroState& aero) const;
     void record(double time, const State& state, const AeroState& aero);
     void update_extremes(const AeroState& a);
@@ -461,7 +484,7 @@ private:
     // end in `end`): the heat loads by the step's quadrature (StepRule), the extremes at the
     // quadrature's nodes and the end, and a maximum found between two of them located on the
     // interpolant (refine_peak).
-    void summarise_step(Segment& seg, const AeroState& end);
+    void summarise_step(Segment& seg, const AeroState& end, const AeroState* interior);
     // The same for the step from (m_t, m_y) with first stage k1 that ended (or stopped) at
     // (t_fin, y_fin): its segment and the aerodynamic state at its end.
     void summarise_step(const State& k1, StepEnd& e, double t_fin, const State& y_fin);
@@ -504,7 +527,6 @@ private:
     bool accepted_step(const State& k1, double& h_try, double& err, State& y_new, bool& rejected);
     // The defect of the step's interpolant (builds e.dense), in units of the tolerance.
     double interpolation_defect(const State& k1, StepEnd& e);
-    bool collapsed(double h_try);
     // The altitude stop test at a state of altitude `alt`: impact or exit (then the reason is set
     // and the altitude to locate returned), else NaN.
     double stop_target(double alt);
@@ -739,8 +761,11 @@ void Pass::summarise_step(const State& k1, StepEnd& e, double t_fin, const State
     seg.held = m_held;
     seg.t0 = m_t;
     AeroState end;
+    const bool lane = e.lane && t_fin == e.t;
     if (m_t_q == t_fin) {
         end = m_aero;  // the end is a node
+    } else if (lane) {
+        end = e.lane->end;
     } else if (e.fsal && t_fin == e.t) {
         end = m_end_aero;
     } else {
@@ -750,10 +775,10 @@ void Pass::summarise_step(const State& k1, StepEnd& e, double t_fin, const State
     seg.s_end = (t_fin - m_t) / seg.h;
     if (!e.dense) e.dense.emplace(m_policy.dense_mu, seg.h, m_y, k1, e.y, e.k);
     seg.dense = e.dense;
-    summarise_step(seg, end);
+    summarise_step(seg, end, lane ? e.lane->interior : nullptr);
 }
 
-void Pass::summarise_step(Segment& seg, const AeroState& end) {
+void Pass::summarise_step(Segment& seg, const AeroState& end, const AeroState* interior) {
     const Segment& prev = m_seg[1 - m_cur];
     const StepRule& rule = lobatto4;
     // The samples of the step in order: its start (the last step's end), the rule's interior
@@ -769,7 +794,7 @@ void Pass::summarise_step(Segment& seg, const AeroState& end) {
     for (int i = 0; i < rule.interior; ++i) {
         const auto j = static_cast<std::size_t>(i);
         s[j + 1] = rule.s[j] * seg.s_end;
-        const AeroState a = aero_at(seg, s[j + 1]);
+        const AeroState a = interior ? interior[j] : aero_at(seg, s[j + 1]);
         update_extremes(a);
         v[j + 1] = peak_values(a);
         q += rule.w[j] * v[j + 1][1];
@@ -965,33 +990,37 @@ void Pass::drive() {
         const double t_limit =
             m_policy.on_instants ? std::min(next_instant(), m_is.max_time_s) : m_is.max_time_s;
         if (!step(k1, t_limit, e)) return;
-        double t_fin = e.t;
-        State y_fin = e.y;
-        const bool stop = visit(k1, e, t_fin, y_fin);
-        if (!m_policy.on_instants) locate_periapsis(k1, y_fin, t_fin);
-        if (m_policy.step_summary) summarise_step(k1, e, t_fin, y_fin);
-        m_t = t_fin;
-        m_y = y_fin;
-        ++m_sum.steps;
-        if (stop) return;
-        // The cancel poll also between guidance instants, so that a pass whose steps shrank far
-        // below the guidance interval still stops within a fraction of a second of a cancel.
-        if (const auto r = limit_reached(m_policy.skip_instants || m_policy.pass_over_instants ||
-                                         (m_sum.steps & 1023) == 0)) {
-            if (m_t_q != m_t)
-                node(m_t, m_y, e.fsal);  // a free step's end between instants: the last sample's
-            m_reason = *r;
-            return;
-        }
-        if (!m_policy.skip_instants && m_t == m_next_guidance) {  // the instant the step ended on
-            if (!command_at(m_t, m_y, m_aero)) {
-                m_reason = ExitReason::cancelled;
-                return;
-            }
-            m_next_guidance = static_cast<double>(++m_k_guidance) * m_is.guidance_interval_s;
-        }
+        if (after_step(k1, e)) return;
         if (!m_policy.on_instants) k1 = e.k;
     }
+}
+
+bool Pass::after_step(const State& k1, StepEnd& e) {
+    double t_fin = e.t;
+    State y_fin = e.y;
+    const bool stop = visit(k1, e, t_fin, y_fin);
+    if (!m_policy.on_instants) locate_periapsis(k1, y_fin, t_fin);
+    if (m_policy.step_summary) summarise_step(k1, e, t_fin, y_fin);
+    m_t = t_fin;
+    m_y = y_fin;
+    ++m_sum.steps;
+    if (stop) return true;
+    // The cancel poll also between guidance instants, so that a pass whose steps shrank far
+    // below the guidance interval still stops within a fraction of a second of a cancel.
+    if (const auto r = limit_reached(m_policy.skip_instants || m_policy.pass_over_instants ||
+                                     (m_sum.steps & 1023) == 0)) {
+        if (m_t_q != m_t) node(m_t, m_y, e.fsal);  // a free step's end between instants: the last sample's
+        m_reason = *r;
+        return true;
+    }
+    if (!m_policy.skip_instants && m_t == m_next_guidance) {  // the instant the step ended on
+        if (!command_at(m_t, m_y, m_aero)) {
+            m_reason = ExitReason::cancelled;
+            return true;
+        }
+        m_next_guidance = static_cast<double>(++m_k_guidance) * m_is.guidance_interval_s;
+    }
+    return false;
 }
 
 // Periapsis inside a free step (r . v from negative to positive): the least altitude is there,
@@ -1038,7 +1067,7 @@ void Pass::summarise() {
     sum.exit_reason = m_reason;
 }
 
-SimulationResult Pass::run() {
+void Pass::start() {
     const IntegratorSettings& is = m_is;
     if (m_s.record_trajectory)
         m_res.samples.reserve(
@@ -1065,10 +1094,18 @@ SimulationResult Pass::run() {
     m_policy.outputs_only = !m_policy.on_instants && !m_s.record_trajectory;
     m_policy.pass_over_instants = !m_policy.on_instants && !vacuum && constant && !m_s.record_trajectory;
     m_policy.step_summary = !m_policy.on_instants && !vacuum;
-    drive();
+}
+
+SimulationResult Pass::finish() {
     if (m_t_rec != m_t) record(m_t, m_y, m_aero);  // where the pass ended, unless just recorded
     summarise();
     return std::move(m_res);
+}
+
+SimulationResult Pass::run() {
+    start();
+    drive();
+    return finish();
 }
 
 }  // namespace
@@ -1085,5 +1122,55 @@ SimulationResult simulate(const SimulationSettings& s, const PassModels& models,
 SimulationResult simulate(const SimulationSettings& s, Controller& controller) {
     return simulate(s, build_models(s), controller);
 }
+
+namespace lanes {
+
+std::array<double, 2> summary_rule_fractions() { return lobatto4.s; }
+
+struct SteppedPass::Impl {
+    Impl(const SimulationSettings& s, const PassModels& m, const ControlCommand& c)
+        : controller(c), pass(s, m, controller) {}
+    ConstantController controller;
+    Pass pass;
+    State k1;
+};
+
+SteppedPass::SteppedPass(const SimulationSettings& s, const PassModels& m, const ControlCommand& c) {
+    check_settings(s, m);
+    m_impl = std::make_unique<Impl>(s, m, c);
+    m_impl->pass.start();
+    // The scalar driver's first stage of a free-step pass (Pass::drive).
+    if (m_impl->pass.lane_drivable()) m_impl->k1 = m_impl->pass.derivative_here();
+}
+SteppedPass::~SteppedPass() = default;
+SteppedPass::SteppedPass(SteppedPass&&) noexcept = default;
+SteppedPass& SteppedPass::operator=(SteppedPass&&) noexcept = default;
+
+bool SteppedPass::free_constant() const { return m_impl->pass.lane_drivable(); }
+double SteppedPass::t() const { return m_impl->pass.time(); }
+const State& SteppedPass::y() const { return m_impl->pass.state(); }
+const State& SteppedPass::k1() const { return m_impl->k1; }
+double SteppedPass::h() const { return m_impl->pass.step_size(); }
+void SteppedPass::set_h(double h) { m_impl->pass.set_step_size(h); }
+double SteppedPass::next_instant() const { return m_impl->pass.next_instant(); }
+void SteppedPass::add_evaluations(long n) { m_impl->pass.add_evaluations(n); }
+void SteppedPass::count_rejected() { m_impl->pass.count_rejected(); }
+bool SteppedPass::collapsed(double h_try) { return m_impl->pass.collapsed(h_try); }
+
+bool SteppedPass::advance(double t_end, const State& y_end, const State& k_end, const LaneStepOutputs& out) {
+    StepEnd e;
+    e.t = t_end;
+    e.y = y_end;
+    e.k = k_end;
+    e.fsal = false;  // RKF4(5), the lanes' method, is not FSAL
+    e.lane = &out;
+    const bool ended = m_impl->pass.after_step(m_impl->k1, e);
+    m_impl->k1 = k_end;
+    return ended;
+}
+
+SimulationResult SteppedPass::finish() { return m_impl->pass.finish(); }
+
+}  // namespace lanes
 
 }  // namespace aga
