@@ -42,7 +42,8 @@ const Sweep& sweep() {
         const aga::BodyConstants& b = st.body;
         // Entry angles -10.4 to -11.2 deg: every pass leaves the atmosphere.
         for (int i = 0; i < 1000; ++i) {
-            aga::FlightParameters fp = aga::flight_parameters(st.initial_state, 0.0, b.rotation_rate_rad_s, b.radius_m);
+            aga::FlightParameters fp =
+                aga::flight_parameters(st.initial_state, 0.0, b.rotation_rate_rad_s, b.radius_m);
             fp.flight_path_angle_rad = (-10.4 - 0.8 * i / 999.0) * deg;
             w.cases.push_back({aga::inertial_state(fp, 0.0, b.rotation_rate_rad_s, b.radius_m),
                                {c.bank_rad, c.alpha_rad, 0.0}});

@@ -83,9 +83,8 @@ LaneSetup lane_setup(const SimulationSettings& s, const PassModels& models) {
 
 namespace {
 
-using lanes::LaneSetup;
 using lanes::lane_setup;
-
+using lanes::LaneSetup;
 
 // The built models are those of the settings, unwrapped: the density at a few altitudes is the
 // lanes' scalar form's to the bit, and the coefficients do not depend on attitude or flow.
@@ -138,8 +137,8 @@ struct Lane {
 
 // The cases [first, last) in one set of lanes, refilled in case order.
 void run_block(const LaneSetup& u, const SimulationSettings& settings, const PassModels& models,
-               std::span<const BatchCase> cases, std::size_t first, std::size_t last, lanes::StepKernel kernel,
-               std::vector<SimulationResult>& results) {
+               std::span<const BatchCase> cases, std::size_t first, std::size_t last,
+               lanes::StepKernel kernel, std::vector<SimulationResult>& results) {
     constexpr int w = lanes::width;
     const ButcherTableau& tab = butcher_tableau(IntegratorMethod::rkf45);
     const double t_limit = settings.integrator.max_time_s;
@@ -258,8 +257,9 @@ void run_block(const LaneSetup& u, const SimulationSettings& settings, const Pas
     }
 }
 
-void run_scalar(const SimulationSettings& settings, const PassModels& models, std::span<const BatchCase> cases,
-                std::size_t first, std::size_t last, std::vector<SimulationResult>& results) {
+void run_scalar(const SimulationSettings& settings, const PassModels& models,
+                std::span<const BatchCase> cases, std::size_t first, std::size_t last,
+                std::vector<SimulationResult>& results) {
     for (std::size_t i = first; i < last; ++i) {
         SimulationSettings s = settings;
         s.initial_state = cases[i].initial_state;

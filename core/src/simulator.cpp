@@ -427,11 +427,11 @@ struct StepEnd {
 
 // One pass in progress. Its steps are taken by one driver (drive) over one step primitive (step:
 // an error-controlled step from the current point towards a time limit), as in the step /
-// propagate split of adaptive integrators; a driver of several passes in lanes would sit beside
-// drive over the same primitive. The policy (StepPolicy) says where a step may end and what
-// follows from that; everything else is written once: the stop conditions of Section 6.2 and
-// their location, the capture test, the guidance calls, the samples (visit, node), the summary
-// (at the nodes, or on each step: summarise_step), the limits and the cancel poll.
+// propagate split of adaptive integrators. The lanes' driver (batch.cpp) sits beside drive: it
+// takes the steps of four passes at once and hands each accepted step to after_step. The policy (StepPolicy)
+// says where a step may end and what follows from that; everything else is written once: the stop conditions
+// of Section 6.2 and their location, the capture test, the guidance calls, the samples (visit, node), the
+// summary (at the nodes, or on each step: summarise_step), the limits and the cancel poll.
 class Pass {
 public:
     Pass(const SimulationSettings& settings, const PassModels& models, Controller& controller);

@@ -2,8 +2,8 @@
 // lanes' equations in their scalar form are Dynamics::derivative; the kernel's lanes are those
 // equations to a few ulp (its exp); every lane's pass equals the scalar pass within bounds derived
 // from the tolerance, on the constant-bank examples and on mixed batches whose lanes end at
-// different times (refilled) and with lanes on the equations' masked branches; a case's result is the same bits whatever its lane, the batch's
-// order, the blocks, the threads and the instruction set.
+// different times (refilled) and with lanes on the equations' masked branches; a case's result is the same
+// bits whatever its lane, the batch's order, the blocks, the threads and the instruction set.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -82,8 +82,10 @@ Diff compare(const SimulationResult& lane, const SimulationResult& ref, double t
     const double k = 100.0 * tol;
     Diff d;
     EXPECT_EQ(lane.summary.exit_reason, ref.summary.exit_reason) << what;
-    d.position = (lane.final_state.head<3>() - ref.final_state.head<3>()).norm() / ref.final_state.head<3>().norm();
-    d.velocity = (lane.final_state.tail<3>() - ref.final_state.tail<3>()).norm() / ref.final_state.tail<3>().norm();
+    d.position =
+        (lane.final_state.head<3>() - ref.final_state.head<3>()).norm() / ref.final_state.head<3>().norm();
+    d.velocity =
+        (lane.final_state.tail<3>() - ref.final_state.tail<3>()).norm() / ref.final_state.tail<3>().norm();
     d.duration = rel(lane.summary.duration_s, ref.summary.duration_s);
     d.g = rel(lane.summary.max_g_load, ref.summary.max_g_load);
     d.flux = rel(lane.summary.max_heat_flux_w_m2, ref.summary.max_heat_flux_w_m2);
@@ -162,11 +164,11 @@ TEST(LaneEquations, ScalarFormIsTheDynamics) {
                         const lanes::LaneModel& m = u.model;
                         lanes::P3<double> acc;
                         lanes::LaneAero<double> a;
-                        lanes::lane_derivative<double>(m, {y[0], y[1], y[2]}, {y[3], y[4], y[5]}, held.cos_bank,
-                                                       held.sin_bank, acc, &a);
+                        lanes::lane_derivative<double>(m, {y[0], y[1], y[2]}, {y[3], y[4], y[5]},
+                                                       held.cos_bank, held.sin_bank, acc, &a);
                         const std::string what = "table " + std::to_string(table) + " j2 " +
-                                                 std::to_string(j2) + " bank " + std::to_string(bank) + " h " +
-                                                 std::to_string(h) + " fpa " + std::to_string(fpa);
+                                                 std::to_string(j2) + " bank " + std::to_string(bank) +
+                                                 " h " + std::to_string(h) + " fpa " + std::to_string(fpa);
                         EXPECT_EQ(acc.x, ref[3]) << what;
                         EXPECT_EQ(acc.y, ref[4]) << what;
                         EXPECT_EQ(acc.z, ref[5]) << what;
@@ -219,15 +221,17 @@ TEST(LaneKernel, LanesAreTheScalarFormToAFewUlp) {
                 worst_rho = std::max(worst_rho, rel(b.end.density[l], a.density_kg_m3));
                 // The aerodynamic part of the acceleration (gravity is the same operations).
                 const double drag = a.drag_acc_mps2;
-                for (int i = 3; i < 6; ++i) worst_acc = std::max(worst_acc, std::abs(b.k_end[i][l] - k[i]) / drag);
+                for (int i = 3; i < 6; ++i)
+                    worst_acc = std::max(worst_acc, std::abs(b.k_end[i][l] - k[i]) / drag);
                 EXPECT_LT(rel(b.end.g_load[l], a.g_load), 1e-15);
                 worst_rad = std::max(worst_rad, rel(b.end.radiative[l], a.radiative_w_m2));
             }
         }
     }
-    std::printf("lanes against the scalar form: density %.2e relative, acceleration %.2e of the drag, radiative "
-                "flux %.2e relative\n",
-                worst_rho, worst_acc, worst_rad);
+    std::printf(
+        "lanes against the scalar form: density %.2e relative, acceleration %.2e of the drag, radiative "
+        "flux %.2e relative\n",
+        worst_rho, worst_acc, worst_rad);
     EXPECT_LT(worst_rad, 2e-14);
     EXPECT_LT(worst_rho, 4.5e-16);
     EXPECT_GT(worst_rho, 0.0);  // the lanes' exp is not the C library's (or this test proves nothing)
@@ -249,14 +253,17 @@ TEST(Batch, EqualsTheScalarPassOnTheConstantBankExamples) {
         ASSERT_EQ(ref.summary.exit_reason, ExitReason::exited_atmosphere) << f;
         // Alone in its lanes, and with three others.
         std::vector<BatchCase> four(4, c);
-        for (int i = 1; i < 4; ++i) four[static_cast<std::size_t>(i)].command.bank_rad = (180.0 - 30.0 * i) * deg;
+        for (int i = 1; i < 4; ++i)
+            four[static_cast<std::size_t>(i)].command.bank_rad = (180.0 - 30.0 * i) * deg;
         for (const auto& cases : {std::vector<BatchCase>{c}, four}) {
             const auto r = simulate_batch(s, p.models, cases);
             const Diff d = compare(r[0], ref, s.integrator.tolerance.relative, f);
-            std::printf("%-20s position %.1e velocity %.1e v_inf %.1e bending %.1e rad, g %.1e flux %.1e load %.1e "
-                        "(relative)\n",
-                        f.c_str(), d.position, d.velocity, d.v_inf, d.bending, d.g, d.flux, d.load);
-            for (std::size_t i = 1; i < cases.size(); ++i) compare(r[i], scalar(p, cases[i]), 1e-10, f + " lane");
+            std::printf(
+                "%-20s position %.1e velocity %.1e v_inf %.1e bending %.1e rad, g %.1e flux %.1e load %.1e "
+                "(relative)\n",
+                f.c_str(), d.position, d.velocity, d.v_inf, d.bending, d.g, d.flux, d.load);
+            for (std::size_t i = 1; i < cases.size(); ++i)
+                compare(r[i], scalar(p, cases[i]), 1e-10, f + " lane");
         }
     }
 }
@@ -302,9 +309,10 @@ TEST(Batch, MixedBatchWithRefillEqualsTheScalarPasses) {
         shortest = std::min(shortest, ref.summary.duration_s);
         longest = std::max(longest, ref.summary.duration_s);
     }
-    std::printf("mixed batch: %zu cases, %zu exit reasons, durations %.0f-%.0f s; worst position %.1e, v_inf %.1e, "
-                "heat load %.1e (relative)\n",
-                cases.size(), reasons.size(), shortest, longest, worst.position, worst.v_inf, worst.load);
+    std::printf(
+        "mixed batch: %zu cases, %zu exit reasons, durations %.0f-%.0f s; worst position %.1e, v_inf %.1e, "
+        "heat load %.1e (relative)\n",
+        cases.size(), reasons.size(), shortest, longest, worst.position, worst.v_inf, worst.load);
     // The batch exercised what it is for: lanes ending at different times, several outcomes.
     EXPECT_GE(reasons.size(), 2u);
     EXPECT_GT(longest, 3.0 * shortest);
@@ -328,7 +336,8 @@ TEST(Batch, ResultsDoNotDependOnOrderBlocksThreadsOrInstructionSet) {
     for (std::size_t i : order) shuffled.push_back(cases[i]);
     const auto sh = simulate_batch(s, p.models, shuffled, {.threads = 2, .block_cases = 5});
     for (std::size_t j = 0; j < order.size(); ++j) expect_same_bits(sh[j], base[order[j]], "shuffled");
-    const auto base_isa = simulate_batch(s, p.models, cases, {.threads = 2, .block_cases = 7, .isa = LaneIsa::baseline});
+    const auto base_isa =
+        simulate_batch(s, p.models, cases, {.threads = 2, .block_cases = 7, .isa = LaneIsa::baseline});
     for (std::size_t i = 0; i < cases.size(); ++i) expect_same_bits(base_isa[i], base[i], "baseline");
 }
 

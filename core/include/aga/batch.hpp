@@ -46,6 +46,7 @@ LaneIsa lane_isa();
 // Flies every case with the model of `settings` (its initial state ignored) and `models`: in
 // lanes when lane_support() is empty, else by simulate(). Results in the cases' order.
 std::vector<SimulationResult> simulate_batch(const SimulationSettings& settings, const PassModels& models,
-                                             std::span<const BatchCase> cases, const BatchOptions& options = {});
+                                             std::span<const BatchCase> cases,
+                                             const BatchOptions& options = {});
 
 }  // namespace aga

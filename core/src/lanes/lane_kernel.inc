@@ -4,9 +4,10 @@
 // extension of four doubles: one ymm register with AVX2, two xmm registers without. Every
 // operation is elementwise IEEE arithmetic (no fused multiply-add: -ffp-contract=off), and `exp`
 // is the same polynomial on both, so both give the same bits.
+#include <immintrin.h>
+
 #include <cstdint>
 #include <cstring>
-#include <immintrin.h>
 
 #include "lane_kernel.hpp"
 
@@ -102,9 +103,18 @@ struct V {
     const V n = kd - shift;
     const V r = (xc - n * ln2_hi) - n * ln2_lo;
     V p = bcast(1.0 / 6227020800.0);  // 1/13!
-    constexpr double inv_fact[13] = {1.0 / 479001600.0, 1.0 / 39916800.0, 1.0 / 3628800.0, 1.0 / 362880.0,
-                                     1.0 / 40320.0,     1.0 / 5040.0,     1.0 / 720.0,     1.0 / 120.0,
-                                     1.0 / 24.0,        1.0 / 6.0,        0.5,             1.0,
+    constexpr double inv_fact[13] = {1.0 / 479001600.0,
+                                     1.0 / 39916800.0,
+                                     1.0 / 3628800.0,
+                                     1.0 / 362880.0,
+                                     1.0 / 40320.0,
+                                     1.0 / 5040.0,
+                                     1.0 / 720.0,
+                                     1.0 / 120.0,
+                                     1.0 / 24.0,
+                                     1.0 / 6.0,
+                                     0.5,
+                                     1.0,
                                      1.0};
     for (double c : inv_fact) p = p * r + c;
     mask_raw ki;
@@ -153,8 +163,8 @@ void store_aero(LaneAeroBlock& o, const LaneAero<V>& a) {
 }
 
 // The quintic Hermite interpolant of a step (dense_state in simulator.cpp) at fraction s.
-[[gnu::always_inline]] inline void hermite(V h, const S6& y0, const S6& f0, const S6& y1, const S6& f1, double s,
-                                           S6& out, P3<V>* acc) {
+[[gnu::always_inline]] inline void hermite(V h, const S6& y0, const S6& f0, const S6& y1, const S6& f1,
+                                           double s, S6& out, P3<V>* acc) {
     const double s2 = s * s, s3 = s2 * s, s4 = s3 * s, s5 = s4 * s;
     const double h0 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5;
     const double h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5;
@@ -183,8 +193,8 @@ void store_aero(LaneAeroBlock& o, const LaneAero<V>& a) {
         const V e0h = e0 / hh, ih = 1.0 / h;
         V* a[3] = {&acc->x, &acc->y, &acc->z};
         for (int i = 0; i < 3; ++i)
-            *a[i] = e0h * (y0.c[i] - y1.c[i]) + ih * (e1 * y0.c[i + 3] + e4 * y1.c[i + 3]) + e2 * f0.c[i + 3] +
-                    e3 * f1.c[i + 3];
+            *a[i] = e0h * (y0.c[i] - y1.c[i]) + ih * (e1 * y0.c[i + 3] + e4 * y1.c[i + 3]) +
+                    e2 * f0.c[i + 3] + e3 * f1.c[i + 3];
     }
 }
 

@@ -33,7 +33,8 @@ struct LaneModel {
     std::size_t table_rows = 0;
     double table_scale = 1.0;
     double reference_area = 0.0, mass = 1.0;
-    double cl = 0.0, cd = 0.0, cs = 0.0;  // cl, cd with their dispersion factors (cs as the scalar code: unscaled)
+    double cl = 0.0, cd = 0.0,
+           cs = 0.0;  // cl, cd with their dispersion factors (cs as the scalar code: unscaled)
     double k_c = 0.0, nose_radius = 1.0, leading_edge_radius = 0.0;
     // Mars's radiative heat flux (Eq. 4.21 with Table 4.3): factor rho^1.19 f_M(V), the factor
     // (2.35e8 R^0.526) at the nose and the leading edge, f_M by `velocity_function` (heating.cpp's
@@ -43,8 +44,8 @@ struct LaneModel {
     double radiative_factor_nose = 0.0, radiative_factor_leading_edge = 0.0;
     double (*velocity_function)(double speed, bool extrapolate) = nullptr;
     bool extrapolate_table = false;
-    double log_rho_factor = 0.0;    // ln(rho_factor)
-    double log_table_scale = 0.0;   // ln(table_scale)
+    double log_rho_factor = 0.0;   // ln(rho_factor)
+    double log_table_scale = 0.0;  // ln(table_scale)
     double g0 = 9.80665;
     // The integrator: an explicit, non-FSAL tableau of `stages` stages (RKF4(5): 6), its error
     // weights b - b_hat, the tolerance, and the summary rule's interior fractions.
@@ -82,7 +83,9 @@ template <class T>
     return lane_select(a < b, b, a);
 }
 // rho^b: pow for T = double (the scalar code's), exp(b ln rho) for lanes (lane_kernel.inc).
-[[gnu::always_inline]] inline double lane_density_power(double rho, double, double b) { return std::pow(rho, b); }
+[[gnu::always_inline]] inline double lane_density_power(double rho, double, double b) {
+    return std::pow(rho, b);
+}
 
 // The atmosphere's density at altitude h, and (when `log_rho`) its logarithm from the exponent.
 template <class T>
@@ -124,8 +127,8 @@ template <class T>
 // The derivative at (r, v) with the bank's cosine and sine, and (when `out`) the aerodynamic
 // state. Dynamics::fill_point<true> then apply_command<true>, term by term.
 template <class T>
-[[gnu::always_inline]] inline void lane_derivative(const LaneModel& m, const P3<T>& r, const P3<T>& v, T cos_bank,
-                                                   T sin_bank, P3<T>& acc, LaneAero<T>* out) {
+[[gnu::always_inline]] inline void lane_derivative(const LaneModel& m, const P3<T>& r, const P3<T>& v,
+                                                   T cos_bank, T sin_bank, P3<T>& acc, LaneAero<T>* out) {
     const T r2 = r.x * r.x + r.y * r.y + r.z * r.z;
     const T rn = lane_sqrt(r2);
     // Eq. (3.2) and (3.4).
@@ -172,7 +175,8 @@ template <class T>
     const P3<T> ya = {cos_bank * yt.x + sin_bank * zt.x, cos_bank * yt.y + sin_bank * zt.y,
                       cos_bank * yt.z + sin_bank * zt.z};
     const T msn = -sin_bank;
-    const P3<T> za = {msn * yt.x + cos_bank * zt.x, msn * yt.y + cos_bank * zt.y, msn * yt.z + cos_bank * zt.z};
+    const P3<T> za = {msn * yt.x + cos_bank * zt.x, msn * yt.y + cos_bank * zt.y,
+                      msn * yt.z + cos_bank * zt.z};
     const T mdrag = -drag;
     acc.x = lane_select(flow, acc.x + ((mdrag * xt.x + side * ya.x) - lift * za.x), acc.x);
     acc.y = lane_select(flow, acc.y + ((mdrag * xt.y + side * ya.y) - lift * za.y), acc.y);
@@ -186,7 +190,8 @@ template <class T>
         out->drag = lane_select(flow, drag, zero);
         out->g_load = lane_select(flow, lane_hypot(lift, drag) / m.g0, zero);
         // Eq. (4.20) at the nose and at the leading edge (0 when not asked).
-        out->convective = lane_select(flow, m.k_c * lane_sqrt(rho / m.nose_radius) * speed * speed * speed, zero);
+        out->convective =
+            lane_select(flow, m.k_c * lane_sqrt(rho / m.nose_radius) * speed * speed * speed, zero);
         T rad_nose = zero, rad_le = zero;
         if (m.radiative_mars) {
             const T power = lane_density_power(rho, log_rho, 1.19);
@@ -202,7 +207,8 @@ template <class T>
         out->radiative = rad_nose;
         out->leading_edge =
             m.leading_edge_radius > 0.0
-                ? lane_select(flow, m.k_c * lane_sqrt(rho / m.leading_edge_radius) * speed * speed * speed + rad_le,
+                ? lane_select(flow,
+                              m.k_c * lane_sqrt(rho / m.leading_edge_radius) * speed * speed * speed + rad_le,
                               zero)
                 : zero;
     }
