@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <variant>
 
 #include "aga/constants.hpp"
@@ -155,6 +156,9 @@ void run_block(const LaneSetup& u, const SimulationSettings& settings, const Pas
         ln.settings.initial_state = cases[ln.case_index].initial_state;
         const ControlCommand& c = cases[ln.case_index].command;
         ln.pass.emplace(ln.settings, models, c);
+        // lane_support admitted the model, so every case flies free steps with the summary on them.
+        if (!ln.pass->free_constant())
+            throw std::logic_error("simulate_batch: a case is not a free constant-law pass");
         const HeldCommand held(c);
         ln.cos_bank = held.cos_bank;
         ln.sin_bank = held.sin_bank;

@@ -260,8 +260,10 @@ TEST(Batch, EqualsTheScalarPassOnTheConstantBankExamples) {
             const Diff d = compare(r[0], ref, s.integrator.tolerance.relative, f);
             std::printf(
                 "%-20s position %.1e velocity %.1e v_inf %.1e bending %.1e rad, g %.1e flux %.1e load %.1e "
-                "(relative)\n",
-                f.c_str(), d.position, d.velocity, d.v_inf, d.bending, d.g, d.flux, d.load);
+                "(relative); evaluations %ld (scalar %ld), steps %ld (%ld)\n",
+                f.c_str(), d.position, d.velocity, d.v_inf, d.bending, d.g, d.flux, d.load,
+                r[0].summary.function_evaluations, ref.summary.function_evaluations, r[0].summary.steps,
+                ref.summary.steps);
             for (std::size_t i = 1; i < cases.size(); ++i)
                 compare(r[i], scalar(p, cases[i]), 1e-10, f + " lane");
         }

@@ -92,7 +92,7 @@ struct V {
 // exp(x) for the lanes: x = n ln 2 + r, |r| <= ln 2 / 2 (n rounded by the 1.5 2^52 shift, ln 2 in
 // two parts, Cody and Waite), e^r by its Taylor polynomial to degree 13 (truncation below 2e-17
 // of e^r), times 2^n built in the exponent bits. Within about 2 ulp of the correctly rounded
-// value (tests/api/test_batch.cpp measures it against std::exp); 0 below -708 (no subnormals),
+// value (tests/batch/test_batch.cpp measures it against std::exp); 0 below -708 (no subnormals),
 // +inf above 709.
 [[gnu::always_inline]] inline V lane_exp(V x) {
     constexpr double log2e = 1.4426950408889634074;
