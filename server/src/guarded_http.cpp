@@ -275,21 +275,24 @@ public:
         return static_cast<ssize_t>(n);  // 0: the end of the request
     }
 
+    // httplib writes a response's status line and headers, then its body, in two writes: two
+    // system calls and, with TCP_NODELAY, two segments for every small response. Writes are
+    // gathered here up to k_gather bytes and sent together when the next one would pass it, or
+    // by flush once the request is served (serve_one).
     ssize_t write(const char* ptr, size_t size) override {
-        std::size_t done = 0;
-        while (done < size) {
-            const ssize_t n = ::send(m_c.fd, ptr + done, size - done, MSG_NOSIGNAL);
-            if (n > 0) {
-                done += static_cast<std::size_t>(n);
-                continue;
-            }
-            if (n < 0 && errno == EINTR) continue;
-            if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK) &&
-                wait_for(m_c.fd, POLLOUT, static_cast<int>(m_t.read_s * 1000)))
-                continue;
-            return -1;
+        if (m_pending.size() + size > k_gather) {
+            if (!flush()) return -1;
+            if (size > k_gather) return send_all(ptr, size) ? static_cast<ssize_t>(size) : -1;
         }
+        m_pending.append(ptr, size);
         return static_cast<ssize_t>(size);
+    }
+
+    // Sends what write gathered; false if the connection cannot take it.
+    bool flush() {
+        const bool ok = send_all(m_pending.data(), m_pending.size());
+        m_pending.clear();
+        return ok;
     }
 
     void get_remote_ip_and_port(std::string& ip, int& port) const override {
@@ -303,8 +306,28 @@ public:
     socket_t socket() const override { return m_c.fd; }
 
 private:
+    static constexpr std::size_t k_gather = 16 * 1024;
+
+    bool send_all(const char* ptr, std::size_t size) const {
+        std::size_t done = 0;
+        while (done < size) {
+            const ssize_t n = ::send(m_c.fd, ptr + done, size - done, MSG_NOSIGNAL);
+            if (n > 0) {
+                done += static_cast<std::size_t>(n);
+                continue;
+            }
+            if (n < 0 && errno == EINTR) continue;
+            if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK) &&
+                wait_for(m_c.fd, POLLOUT, static_cast<int>(m_t.read_s * 1000)))
+                continue;
+            return false;
+        }
+        return true;
+    }
+
     GuardedHttpServer::Conn& m_c;
     const HttpTimeouts& m_t;
+    std::string m_pending;  // written by httplib, not sent yet
 };
 
 }  // namespace
@@ -702,6 +725,7 @@ void GuardedHttpServer::serve_one(std::unique_ptr<Conn> c) {
     } catch (...) {
         ok = false;  // httplib answers handler exceptions itself; anything else closes the connection
     }
+    if (!strm.flush()) ok = false;
     if (current) {
         std::lock_guard lock(m_states_mutex);
         m_states.erase(current);

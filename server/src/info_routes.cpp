@@ -23,16 +23,26 @@ std::string label_escape(const std::string& v) {
 }  // namespace
 
 void Service::Impl::add_info_routes() {
-    route("GET", "/v1/health", "/v1/health", [this](auto&, auto& res, auto&) {
-        // auth_required: the viewer asks for the token before its first /v1 request.
-        // Liveness: answers whatever the store does; `store` is how its last call went (no
-        // round trip), so a load balancer's health check never waits on the database.
-        send_json(res, 200,
-                  {{"status", "ok"},
-                   {"version", aga::version_string},
-                   {"auth_required", config.token.has_value()},
-                   {"store", store.availability()}});
-    });
+    // auth_required: the viewer asks for the token before its first /v1 request.
+    // Liveness: answers whatever the store does; `store` is how its last call went (no round
+    // trip), so a load balancer's health check never waits on the database.
+    const auto health = [this](json store_state) {
+        return json{{"status", "ok"},
+                    {"version", aga::version_string},
+                    {"auth_required", config.token.has_value()},
+                    {"store", std::move(store_state)}};
+    };
+    // The document of a working store never changes: serialised once, not for every check.
+    std::string healthy = health({{"status", "ok"}}).dump(-1, ' ', false, json::error_handler_t::replace);
+    route("GET", "/v1/health", "/v1/health",
+          [this, health, healthy = std::move(healthy)](auto&, auto& res, auto&) {
+              if (store.available()) {
+                  res.status = 200;
+                  res.set_content(healthy, "application/json");
+                  return;
+              }
+              send_json(res, 200, health(store.availability()));
+          });
     route("GET", "/v1/ready", "/v1/ready", [this](auto&, auto& res, auto&) {
         // Readiness: asks the store now (one round trip) whether this host can take jobs.
         bool ready = true;

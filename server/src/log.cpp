@@ -25,7 +25,7 @@ std::string iso8601_ms(long long ms) {
 void log_event(const std::string& event, nlohmann::json fields) {
     static std::mutex mutex;
     nlohmann::json line = {{"ts", iso8601_ms(now_ms())}, {"event", event}};
-    for (auto it = fields.begin(); it != fields.end(); ++it) line[it.key()] = it.value();
+    for (auto it = fields.begin(); it != fields.end(); ++it) line[it.key()] = std::move(it.value());
     // replace: a bad UTF-8 byte in a path or header must not throw out of the logger.
     const std::string text = line.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
     std::lock_guard lock(mutex);

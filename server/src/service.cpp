@@ -97,9 +97,20 @@ Service::Impl::Impl(ServerConfig c)
     configure_http();
 }
 
+// The literal text a regular expression (ECMAScript) begins with: its characters up to the first
+// special one, without the last if a quantifier follows it; nothing when the pattern has an
+// alternative, which need not begin the same way.
+std::string literal_prefix(const std::string& pattern) {
+    if (pattern.find('|') != std::string::npos) return {};
+    const auto end = pattern.find_first_of("\\^$.*+?()[]{}");
+    if (end == std::string::npos) return pattern;
+    const bool quantified = std::string_view("*+?{").find(pattern[end]) != std::string_view::npos;
+    return pattern.substr(0, quantified && end > 0 ? end - 1 : end);
+}
+
 void Service::Impl::route(const std::string& method, const std::string& pattern, const std::string& label,
                           Handler h) {
-    routes.push_back({method, std::regex(pattern), label, std::move(h)});
+    routes.push_back({method, std::regex(pattern), label, std::move(h), literal_prefix(pattern)});
 }
 
 // One table, in this order (a path's Allow header lists the methods in it).
@@ -115,7 +126,10 @@ void Service::Impl::add_routes() {
 const Service::Impl::Route* Service::Impl::match(const httplib::Request& req, httplib::Response& res,
                                                  std::smatch& m) {
     std::string allowed;
+    // Matching every route's regex in turn took a sixth of a health check (callgrind): the
+    // prefix is compared first.
     for (const auto& r : routes) {
+        if (req.path.compare(0, r.prefix.size(), r.prefix) != 0) continue;
         if (!std::regex_match(req.path, m, r.pattern)) continue;
         if (r.method == req.method || (r.method == "GET" && req.method == "HEAD")) {
             if (RequestState* s = http.request_state(req)) s->route = r.label;

@@ -57,6 +57,9 @@ struct Service::Impl {
         std::regex pattern;
         std::string label;
         Handler handler;
+        // What every path the pattern matches begins with (literal_prefix): the routes whose
+        // prefix a path lacks are passed over without running their regex.
+        std::string prefix;
     };
 
     ServerConfig config;

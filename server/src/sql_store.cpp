@@ -248,6 +248,8 @@ std::string SqlStore::kind() const { return m_port->kind(); }
 
 json SqlStore::availability() const { return m_health->describe(); }
 
+bool SqlStore::available() const { return m_health->up(); }
+
 void SqlStore::probe() { m_port->reader()->query("SELECT 1"); }
 
 std::string SqlStore::sql(std::string_view text) const {

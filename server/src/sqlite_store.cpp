@@ -5,10 +5,15 @@
 #include <sqlite3.h>
 #include <sys/stat.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <optional>
+#include <vector>
 
 #include "aga/server/log.hpp"
 #include "sql_port.hpp"
@@ -16,6 +21,8 @@
 namespace aga::server {
 
 namespace {
+
+using steady = std::chrono::steady_clock;
 
 // The file cannot be read or written as a database any more: the disk is full, an I/O error,
 // the file cannot be opened, it became read-only (SQLITE_READONLY_DBMOVED: it was renamed or
@@ -73,16 +80,73 @@ std::string sqlite_placeholders(const std::string& sql) {
     return out;
 }
 
-// One statement, prepared, bound, stepped to its end and finalised.
-SqlRows run(sqlite3* db, const std::string& text, const std::vector<SqlParam>& params) {
-    const std::string sql = sqlite_placeholders(text);
-    sqlite3_stmt* st = nullptr;
-    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) != SQLITE_OK)
-        fail(db, "prepare '" + sql.substr(0, 80) + "'");
-    struct Finalize {
+// One connection and the statements prepared on it. Preparing is most of what a short statement
+// costs (a job's status read: about 125,000 of its 360,000 instructions, measured with
+// callgrind), and the store runs the same few dozen texts again and again, so each connection
+// keeps its most recently used ones. SQLite prepares a kept statement again by itself when the
+// schema has changed (sqlite3_prepare_v3, https://www.sqlite.org/c3ref/prepare.html). The cache
+// is bounded: a text with a literal in it (the lease clock) is new at every call and only ever
+// pushes out the least recently used statement. A connection is used by one session at a time
+// (the writer's mutex, the reader pool), so the cache needs no lock of its own.
+class Connection {
+public:
+    explicit Connection(sqlite3* db) : m_db(db) {}
+    ~Connection() {
+        // Every statement finalised first: sqlite3_close refuses a connection that has some.
+        for (const Kept& k : m_kept) sqlite3_finalize(k.st);
+        sqlite3_close(m_db);
+    }
+    Connection(const Connection&) = delete;
+    Connection& operator=(const Connection&) = delete;
+
+    sqlite3* db() const { return m_db; }
+
+    // The statement for `text` (the store's `$N` parameters), reset and without bindings.
+    sqlite3_stmt* statement(const std::string& text) {
+        for (std::size_t i = 0; i < m_kept.size(); ++i) {
+            if (m_kept[i].text != text) continue;
+            // Most recently used first, so eviction takes the back.
+            std::rotate(m_kept.begin(), m_kept.begin() + static_cast<std::ptrdiff_t>(i),
+                        m_kept.begin() + static_cast<std::ptrdiff_t>(i) + 1);
+            return m_kept.front().st;
+        }
+        const std::string sql = sqlite_placeholders(text);
+        sqlite3_stmt* st = nullptr;
+        if (sqlite3_prepare_v3(m_db, sql.c_str(), -1, SQLITE_PREPARE_PERSISTENT, &st, nullptr) != SQLITE_OK) {
+            sqlite3_finalize(st);
+            fail(m_db, "prepare '" + sql.substr(0, 80) + "'");
+        }
+        if (m_kept.size() >= k_kept) {
+            sqlite3_finalize(m_kept.back().st);
+            m_kept.pop_back();
+        }
+        m_kept.insert(m_kept.begin(), Kept{text, st});
+        return st;
+    }
+
+    static constexpr std::size_t k_kept = 32;
+
+private:
+    struct Kept {
+        std::string text;
         sqlite3_stmt* st;
-        ~Finalize() { sqlite3_finalize(st); }
-    } finalize{st};
+    };
+    sqlite3* m_db;
+    std::vector<Kept> m_kept;  // most recently used first
+};
+
+// One statement, bound and stepped to its end, then reset: a kept statement that was not reset
+// would hold its read transaction open (a stale snapshot, and the WAL never checkpointed).
+SqlRows run(Connection& conn, const std::string& text, const std::vector<SqlParam>& params) {
+    sqlite3* db = conn.db();
+    sqlite3_stmt* st = conn.statement(text);
+    struct Reset {
+        sqlite3_stmt* st;
+        ~Reset() {
+            sqlite3_reset(st);
+            sqlite3_clear_bindings(st);  // a bound body is not kept alive until the next call
+        }
+    } reset{st};
     for (std::size_t i = 0; i < params.size(); ++i) {
         const int k = static_cast<int>(i + 1);
         const SqlValue& v = params[i].value;
@@ -104,7 +168,7 @@ SqlRows run(sqlite3* db, const std::string& text, const std::vector<SqlParam>& p
     for (;;) {
         const int rc = sqlite3_step(st);
         if (rc == SQLITE_DONE) break;
-        if (rc != SQLITE_ROW) fail(db, "step '" + sql.substr(0, 80) + "'");
+        if (rc != SQLITE_ROW) fail(db, "step '" + sqlite_placeholders(text).substr(0, 80) + "'");
         auto& row = out.rows.emplace_back();
         const int n = sqlite3_column_count(st);
         for (int c = 0; c < n; ++c) {
@@ -141,13 +205,14 @@ class SqliteSession final : public SqlSession {
 public:
     // `lock`: the write mutex, held for the session's life (the writer); `release`: gives a
     // reader connection back.
-    SqliteSession(sqlite3* db, std::unique_lock<std::mutex> lock, std::function<void(sqlite3*)> release)
-        : m_db(db), m_lock(std::move(lock)), m_release(std::move(release)) {}
+    SqliteSession(Connection& conn, std::unique_lock<std::mutex> lock,
+                  std::function<void(Connection*)> release)
+        : m_conn(conn), m_db(conn.db()), m_lock(std::move(lock)), m_release(std::move(release)) {}
     ~SqliteSession() override {
-        if (m_release) m_release(m_db);
+        if (m_release) m_release(&m_conn);
     }
     SqlRows query(const std::string& sql, const std::vector<SqlParam>& params, bool) override {
-        return run(m_db, sql, params);
+        return run(m_conn, sql, params);
     }
     void exec(const std::string& sql) override { aga::server::exec(m_db, sql); }
     // BEGIN IMMEDIATE takes the write lock up front, so a transaction never has to be retried
@@ -188,9 +253,10 @@ private:
         if (m_relaxed) sqlite3_exec(m_db, "PRAGMA synchronous = FULL", nullptr, nullptr, nullptr);
         m_relaxed = false;
     }
+    Connection& m_conn;
     sqlite3* m_db;
     std::unique_lock<std::mutex> m_lock;
-    std::function<void(sqlite3*)> m_release;
+    std::function<void(Connection*)> m_release;
     bool m_relaxed = false;
 };
 
@@ -201,19 +267,19 @@ public:
         m_identity = file_identity(m_path);
     }
     ~SqlitePort() override {
-        for (sqlite3* db : m_all_readers) sqlite3_close(db);
-        sqlite3_close(m_writer);
+        m_all_readers.clear();
+        m_writer.reset();
     }
     std::string kind() const override { return "sqlite"; }
     const Dialect& dialect() const override { return k_sqlite_dialect; }
     std::unique_ptr<SqlSession> writer() override {
-        check_file();
-        return std::make_unique<SqliteSession>(m_writer, std::unique_lock(m_write_mutex), nullptr);
+        check_file(true);
+        return std::make_unique<SqliteSession>(*m_writer, std::unique_lock(m_write_mutex), nullptr);
     }
     std::unique_ptr<SqlSession> reader() override {
-        check_file();
-        return std::make_unique<SqliteSession>(acquire_reader(), std::unique_lock<std::mutex>(),
-                                               [this](sqlite3* db) { release_reader(db); });
+        check_file(false);
+        return std::make_unique<SqliteSession>(*acquire_reader(), std::unique_lock<std::mutex>(),
+                                               [this](Connection* c) { release_reader(c); });
     }
     // The host's own clock, as a literal: one host uses the store.
     std::string lease_clock() const override { return std::to_string(now_ms()); }
@@ -224,17 +290,27 @@ public:
 
 private:
     // A database file removed or replaced under agad: SQLite would go on writing to the unlinked
-    // inode (gone at the next start) or read another database. Checked before every session (one
-    // stat(2)) so that no submission is answered 202 into a file that is gone. A path that named
-    // no file at open (an in-memory database) has nothing to check.
-    void check_file() const {
+    // inode (gone at the next start) or read another database. Checked (one stat(2)) before every
+    // writer session, so that no submission is answered 202 into a file that is gone; a reader
+    // session checks when the last check that found the file is k_reader_check old, so a status
+    // read of a removed file answers from its last state for at most that long, and the reads of
+    // a busy daemon do not each pay a system call. A path that named no file at open (an
+    // in-memory database) has nothing to check.
+    void check_file(bool writer) const {
         if (!m_identity) return;
+        const auto at = steady::now();
+        if (!writer &&
+            at < steady::time_point(steady::duration(m_reader_checked_until.load(std::memory_order_relaxed))))
+            return;
         const auto now = file_identity(m_path);
         if (!now) throw StoreUnavailable("the database file " + m_path + " was removed");
         if (*now != *m_identity) throw StoreUnavailable("the database file " + m_path + " was replaced");
+        m_reader_checked_until.store((at + k_reader_check).time_since_epoch().count(),
+                                     std::memory_order_relaxed);
     }
+    static constexpr auto k_reader_check = std::chrono::milliseconds(100);
 
-    sqlite3* open_connection(bool writer) {
+    std::unique_ptr<Connection> open_connection(bool writer) {
         sqlite3* db = nullptr;
         const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
         if (sqlite3_open_v2(m_path.c_str(), &db, flags, nullptr) != SQLITE_OK) {
@@ -256,37 +332,38 @@ private:
             sqlite3_close(db);
             throw;
         }
-        return db;
+        return std::make_unique<Connection>(db);
     }
-    sqlite3* acquire_reader() {
+    Connection* acquire_reader() {
         std::unique_lock lock(m_reader_mutex);
         if (m_idle_readers.empty() && static_cast<int>(m_all_readers.size()) < m_options.readers) {
-            sqlite3* db = open_connection(false);
-            m_all_readers.push_back(db);
-            return db;
+            m_all_readers.push_back(open_connection(false));
+            return m_all_readers.back().get();
         }
         m_reader_cv.wait(lock, [&] { return !m_idle_readers.empty(); });
-        sqlite3* db = m_idle_readers.back();
+        Connection* c = m_idle_readers.back();
         m_idle_readers.pop_back();
-        return db;
+        return c;
     }
-    void release_reader(sqlite3* db) {
+    void release_reader(Connection* c) {
         {
             std::lock_guard lock(m_reader_mutex);
-            m_idle_readers.push_back(db);
+            m_idle_readers.push_back(c);
         }
         m_reader_cv.notify_one();
     }
 
     std::string m_path;
     std::optional<std::pair<dev_t, ino_t>> m_identity;  // of the file at open
+    // Until when (steady clock ticks) a reader session needs no check_file.
+    mutable std::atomic<steady::rep> m_reader_checked_until{0};
     StoreOptions m_options;
     std::mutex m_write_mutex;
-    sqlite3* m_writer = nullptr;
+    std::unique_ptr<Connection> m_writer;
     std::mutex m_reader_mutex;
     std::condition_variable m_reader_cv;
-    std::vector<sqlite3*> m_idle_readers;
-    std::vector<sqlite3*> m_all_readers;
+    std::vector<Connection*> m_idle_readers;
+    std::vector<std::unique_ptr<Connection>> m_all_readers;
 };
 
 }  // namespace

@@ -49,7 +49,7 @@ void StoreHealth::recovered() noexcept {
 
 nlohmann::json StoreHealth::describe() const {
     // While the store is up (every health check of a working daemon): no lock.
-    if (!m_down.load(std::memory_order_acquire)) return {{"status", "ok"}};
+    if (up()) return {{"status", "ok"}};
     std::lock_guard lock(m_mutex);
     if (!m_down.load(std::memory_order_relaxed)) return {{"status", "ok"}};
     return {{"status", "unavailable"},

@@ -24,6 +24,8 @@ public:
         if (m_unsettled.load(std::memory_order_acquire)) recovered();
     }
     nlohmann::json describe() const;
+    // describe() is {"status": "ok"}.
+    bool up() const noexcept { return !m_down.load(std::memory_order_acquire); }
 
     static constexpr long long k_settle_ms = 1000;
 

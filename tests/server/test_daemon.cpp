@@ -74,9 +74,15 @@ TEST_F(ServerHttp, HealthVersionAndMetrics) {
     start();
     const Reply h = agad->get("/v1/health");
     ASSERT_EQ(h.status, 200);
-    EXPECT_EQ(h.doc()["status"], "ok");
+    EXPECT_EQ(h.header("Content-Type"), "application/json");
     EXPECT_TRUE(h.doc()["version"].is_string());
+    // A working store's health document, written once at start-up: every field, and only those.
+    EXPECT_EQ(h.doc(), (json{{"status", "ok"},
+                             {"version", h.doc()["version"]},
+                             {"auth_required", false},
+                             {"store", {{"status", "ok"}}}}));
     const json v = agad->get("/v1/version").doc();
+    EXPECT_EQ(h.doc()["version"], v["version"]);
     EXPECT_EQ(v["api"], "v1");
     const auto& types = v["job_types"];
     for (const char* t : {"simulate", "compare", "sleep"})

@@ -25,6 +25,7 @@ public:
     int schema_version() override;
     std::string kind() const override;
     json availability() const override;
+    bool available() const override;
     void probe() override;
 
     SubmitOutcome submit(const json& job, const std::optional<std::string>& idempotency_key,

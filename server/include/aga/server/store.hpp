@@ -177,6 +177,8 @@ public:
     // "since_ms", "reason", "failures"} from the first failed call of an outage until a call
     // succeeds again. Costs no round trip.
     virtual json availability() const { return {{"status", "ok"}}; }
+    // Whether availability() is {"status": "ok"}, for a caller that needs no more (one atomic load).
+    virtual bool available() const { return true; }
     // Asks the store now (one round trip) and throws StoreUnavailable when it cannot answer.
     virtual void probe() {}
 
