@@ -4,9 +4,10 @@
 # finished job's status route, each agad given in turn.
 #   bench/request_cost.sh [-n REQUESTS] AGAD...
 # N keep-alive requests (default 2000) on one connection after a warm-up; callgrind's counters
-# are zeroed before and dumped after them, so start-up is not counted, but the daemon's own
-# background work during the run is (the worker loop and the heartbeat, once a second each: a
-# few hundred instructions per request at callgrind's speed). Needs valgrind, strace, curl.
+# are zeroed before and dumped after them, so start-up is not counted. The daemon's own
+# background work during the run is counted too, so it runs with `--heartbeat-ms 10000
+# --lease-ms 30000` (the worker loop and the heartbeat wake up every 10 s, not every second):
+# two runs of a build then agree within 0.1 %. Needs valgrind, strace, curl.
 set -e
 n=2000
 if [ "$1" = "-n" ]; then n=$2; shift 2; fi
@@ -27,7 +28,7 @@ client() { python3 "$work/client.py" "$port" "$1" "$2"; }
 
 start() { # COMMAND...: agad on a fresh database with one finished job ($port, $pid, $id)
     d=$(mktemp -d -p "$work")
-    "$@" --listen 127.0.0.1:0 --db "$d/a.db" --workers 1 > "$d/out" 2> "$d/log" &
+    "$@" --listen 127.0.0.1:0 --db "$d/a.db" --workers 1 --heartbeat-ms 10000 --lease-ms 30000 > "$d/out" 2> "$d/log" &
     pid=$!
     port=
     for _ in $(seq 600); do

@@ -87,9 +87,10 @@ TEST_F(ServerHttp, HealthVersionAndMetrics) {
     const auto& types = v["job_types"];
     for (const char* t : {"simulate", "compare", "sleep"})
         EXPECT_NE(std::find(types.begin(), types.end(), t), types.end()) << t;
-    // A request is counted when its log line is written, after its response has been sent
-    // (cpp-httplib calls the logger then), so the count may trail the reply by a moment on a
-    // loaded machine: read the metrics until it is there, for up to 5 s.
+    // A request is counted when its log line is written, once cpp-httplib has written the
+    // response: agad sends a small one after that, but one beyond 16 KB as it is written, so a
+    // count may trail its reply by a moment on a loaded machine: read the metrics until it is
+    // there, for up to 5 s.
     const std::string counted =
         "aga_http_requests_total{method=\"GET\",route=\"/v1/health\",status=\"200\"} 1";
     Reply m = agad->get("/metrics");
