@@ -821,6 +821,40 @@ TEST(SqliteStoreOnly, RunsInWalMode) {
     sqlite3_close(db);
 }
 
+// Each SQLite connection keeps its prepared statements (sqlite_store.cpp). Reads through kept
+// statements see every commit; more statement texts than a connection keeps (the lease clock is
+// a literal in some, so a claim or a renewal a millisecond later is a new text) push the oldest
+// out; and once the calls have returned no connection holds a read transaction, so a checkpoint
+// from another connection can copy and truncate the whole WAL (it reports busy otherwise).
+TEST(SqliteStoreOnly, KeptStatementsSeeEveryCommitAndHoldNoSnapshot) {
+    TempDir dir;
+    SqliteStore s(dir.file("a.db"), {.readers = 2, .host_id = "h1"});
+    for (int i = 0; i < 40; ++i) {
+        SCOPED_TRACE(i);
+        const std::string id = submit(s, job("sleep", "n" + std::to_string(i)));
+        EXPECT_EQ(s.get(id)->status, "queued");
+        const auto claimed = s.claim_next();
+        ASSERT_TRUE(claimed);
+        EXPECT_EQ(claimed->id, id);
+        EXPECT_EQ(s.get(id)->status, "running");
+        s.set_progress(id, 1, 0.5);
+        EXPECT_DOUBLE_EQ(s.get(id)->progress, 0.5);
+        EXPECT_TRUE(s.renew({{id, 1}}).empty());
+        EXPECT_EQ(s.cancel(id), CancelOutcome::cancelled);
+        EXPECT_EQ(s.get(id)->status, "cancelled");
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(dir.file("a.db").c_str(), &db), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db, "PRAGMA wal_checkpoint(TRUNCATE)", -1, &st, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+    EXPECT_EQ(sqlite3_column_int(st, 0), 0);  // not busy
+    EXPECT_EQ(sqlite3_column_int(st, 1), 0);  // the WAL truncated: no frame left
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+}
+
 // Hosts started at the same moment on an empty database: the advisory lock lets one migrate
 // while the others wait, then they find the schema current (without it, two would both try to
 // CREATE TABLE jobs and one would fail).
