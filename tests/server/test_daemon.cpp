@@ -74,16 +74,23 @@ TEST_F(ServerHttp, HealthVersionAndMetrics) {
     start();
     const Reply h = agad->get("/v1/health");
     ASSERT_EQ(h.status, 200);
-    EXPECT_EQ(h.doc()["status"], "ok");
+    EXPECT_EQ(h.header("Content-Type"), "application/json");
     EXPECT_TRUE(h.doc()["version"].is_string());
+    // A working store's health document, written once at start-up: every field, and only those.
+    EXPECT_EQ(h.doc(), (json{{"status", "ok"},
+                             {"version", h.doc()["version"]},
+                             {"auth_required", false},
+                             {"store", {{"status", "ok"}}}}));
     const json v = agad->get("/v1/version").doc();
+    EXPECT_EQ(h.doc()["version"], v["version"]);
     EXPECT_EQ(v["api"], "v1");
     const auto& types = v["job_types"];
     for (const char* t : {"simulate", "compare", "sleep"})
         EXPECT_NE(std::find(types.begin(), types.end(), t), types.end()) << t;
-    // A request is counted when its log line is written, after its response has been sent
-    // (cpp-httplib calls the logger then), so the count may trail the reply by a moment on a
-    // loaded machine: read the metrics until it is there, for up to 5 s.
+    // A request is counted when its log line is written, once cpp-httplib has written the
+    // response: agad sends a small one after that, but one beyond 16 KB as it is written, so a
+    // count may trail its reply by a moment on a loaded machine: read the metrics until it is
+    // there, for up to 5 s.
     const std::string counted =
         "aga_http_requests_total{method=\"GET\",route=\"/v1/health\",status=\"200\"} 1";
     Reply m = agad->get("/metrics");
