@@ -8,6 +8,7 @@
 
 #include "aga/api/job.hpp"
 #include "example_job.hpp"
+#include "rejected_field.hpp"
 
 using aga::api::json;
 
@@ -105,13 +106,8 @@ TEST(Corridor, NoFeasibleBandIsNullAndBadSpecsNameTheField) {
     EXPECT_TRUE(s["feasible_deg"].is_null()) << s.dump();
     EXPECT_EQ(s["width_deg"], 0.0);
 
-    const auto field_of = [](json sp) {
-        try {
-            aga::api::validate_job({{"type", "corridor"}, {"spec", sp}});
-        } catch (const aga::api::ValidationError& e) {
-            return e.field();
-        }
-        return std::string("<valid>");
+    const auto field_of = [](const json& sp) {
+        return aga::test::rejected_field({{"type", "corridor"}, {"spec", sp}});
     };
     json bad = spec;
     bad["corridor"]["flight_path_angle_bounds_deg"] = {-8.0, -12.0};

@@ -91,29 +91,30 @@ double peak(const std::vector<Sample>& smp, const Field& f, int stride, bool ref
     return denom < 0.0 ? y1 - 0.125 * (y2 - y0) * (y2 - y0) / denom : m;
 }
 
+// A summary quantity: the field of the samples it is the integral (heat loads) or the maximum of,
+// and where the summary keeps it.
 struct Quantity {
     std::string what;
     Field field;
     bool integral;
-    std::function<double(const PassSummary&)> summary;
+    double PassSummary::*summary;
 };
 
+Field member(double AeroState::*m) {
+    return [m](const AeroState& a) { return a.*m; };
+}
+
 std::vector<Quantity> quantities() {
+    const Field flux = [](const AeroState& a) { return a.convective_w_m2 + a.radiative_w_m2; };
+    const Field leading_edge = member(&AeroState::leading_edge_w_m2);
     return {
-        {"heat_load", [](const AeroState& a) { return a.convective_w_m2 + a.radiative_w_m2; }, true,
-         [](const PassSummary& p) { return p.heat_load_j_m2; }},
-        {"leading_edge_heat_load", [](const AeroState& a) { return a.leading_edge_w_m2; }, true,
-         [](const PassSummary& p) { return p.leading_edge_heat_load_j_m2; }},
-        {"max_g_load", [](const AeroState& a) { return a.g_load; }, false,
-         [](const PassSummary& p) { return p.max_g_load; }},
-        {"max_heat_flux", [](const AeroState& a) { return a.convective_w_m2 + a.radiative_w_m2; }, false,
-         [](const PassSummary& p) { return p.max_heat_flux_w_m2; }},
-        {"max_convective", [](const AeroState& a) { return a.convective_w_m2; }, false,
-         [](const PassSummary& p) { return p.max_convective_w_m2; }},
-        {"max_radiative", [](const AeroState& a) { return a.radiative_w_m2; }, false,
-         [](const PassSummary& p) { return p.max_radiative_w_m2; }},
-        {"max_leading_edge", [](const AeroState& a) { return a.leading_edge_w_m2; }, false,
-         [](const PassSummary& p) { return p.max_leading_edge_heat_flux_w_m2; }},
+        {"heat_load", flux, true, &PassSummary::heat_load_j_m2},
+        {"leading_edge_heat_load", leading_edge, true, &PassSummary::leading_edge_heat_load_j_m2},
+        {"max_g_load", member(&AeroState::g_load), false, &PassSummary::max_g_load},
+        {"max_heat_flux", flux, false, &PassSummary::max_heat_flux_w_m2},
+        {"max_convective", member(&AeroState::convective_w_m2), false, &PassSummary::max_convective_w_m2},
+        {"max_radiative", member(&AeroState::radiative_w_m2), false, &PassSummary::max_radiative_w_m2},
+        {"max_leading_edge", leading_edge, false, &PassSummary::max_leading_edge_heat_flux_w_m2},
     };
 }
 
@@ -148,7 +149,7 @@ TEST(SummaryAccuracy, FreeStepsAreFarMoreAccurateThanTheInstantsStepsOnTheInstan
                                                 : peak(ref.samples, q.field, 1, true);
                 const double on_instants = q.integral ? integral(ref.samples, q.field, per_instant, false)
                                                       : peak(ref.samples, q.field, per_instant, false);
-                const double err_new = rel(q.summary(r.summary), truth);
+                const double err_new = rel(r.summary.*q.summary, truth);
                 const double err_old = rel(on_instants, truth);
                 std::printf(
                     "%4.0f m/s %-9s %s %-17s %-22s now %.2e  on the 0.25 s instants %.2e\n", c.speed,
@@ -164,7 +165,7 @@ TEST(SummaryAccuracy, FreeStepsAreFarMoreAccurateThanTheInstantsStepsOnTheInstan
                     // Steps on the instants keep the former definition (the guided passes' summary,
                     // at no cost per step): the trapezoid over the step ends and the maxima there,
                     // the 0.25 s instants among them, so the error is the instants' own.
-                    EXPECT_LT(rel(q.summary(r.summary), on_instants), err_old / 10.0);
+                    EXPECT_LT(rel(r.summary.*q.summary, on_instants), err_old / 10.0);
                 } else if (q.integral && !smooth) {
                     // The table's kinks bound both rules; the steps' is still the more accurate.
                     EXPECT_LT(err_new, err_old / 2.0);

@@ -5,13 +5,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <numbers>
+#include <vector>
 
 #include "aga/api/job.hpp"
 #include "aga/api/simulate_spec.hpp"
 #include "aga/guidance/guidance.hpp"
 #include "rejected_field.hpp"
+#include "sampled_peak.hpp"
 
 using aga::api::json;
 using aga::test::rejected_field;
@@ -37,8 +40,14 @@ const json reference_nodes = {
 }  // namespace
 
 TEST(NodeControl, ConstantNodesEqualTheConstantController) {
-    const json a =
-        summary({{"type", "nodes"}, {"bank_deg", {180, 180, 180}}, {"reversal", {{"mode", "none"}}}});
+    // The node law's output on its instants (0.25 s apart), so that its samples are its step ends.
+    json nodes_job =
+        mars_job({{"type", "nodes"}, {"bank_deg", {180, 180, 180}}, {"reversal", {{"mode", "none"}}}});
+    nodes_job["spec"]["integrator"]["output_interval_s"] =
+        nodes_job["spec"]["integrator"]["guidance_interval_s"];
+    const auto nodes = aga::api::run_job(nodes_job);
+    ASSERT_TRUE(nodes.trajectory);
+    const json& a = nodes.result["summary"];
     const json b = summary({{"type", "constant"}, {"bank_deg", 180}});
     EXPECT_EQ(a["exit_reason"], b["exit_reason"]);
     // The constant controller takes free steps (docs/api.md, `integrator` `steps`), the node law a
@@ -46,13 +55,25 @@ TEST(NodeControl, ConstantNodesEqualTheConstantController) {
     // (1e-9 relative), not bit for bit.
     const double bend = b["atmospheric_bending_deg"].get<double>(), g = b["max_g_load"].get<double>();
     EXPECT_NEAR(a["atmospheric_bending_deg"].get<double>(), bend, 1e-9 * bend);
-    // The maxima differ by definition too: the node law's is taken at its step ends (at most
-    // 0.25 s apart), the constant law's free steps locate it on each step's interpolant, so the
-    // node law's is at or below it by a sampled maximum's error (O(dt^2): 1e-6..1e-5 here,
-    // docs/performance.md).
+    // The maxima differ by definition too: the node law's is the largest of its step ends, the
+    // constant law's free steps locate it on each step's interpolant, so the node law's is at or
+    // below it by no more than a sampled maximum can miss the true one (sampled_peak.hpp).
+    const auto& cols = nodes.trajectory->columns;
+    const std::size_t ig = std::find(cols.begin(), cols.end(), "g_load") - cols.begin();
+    ASSERT_LT(ig, cols.size());
+    std::vector<double> g_samples;
+    for (const auto& row : nodes.trajectory->rows) g_samples.push_back(row[ig]);
+    const aga::test::SampledPeak peak = aga::test::sampled_peak(g_samples);
     const double g_nodes = a["max_g_load"].get<double>();
+    EXPECT_EQ(peak.value, g_nodes);  // the samples are the step ends the maximum is taken over
+    // A bound in (0, 5e-5 of the peak): the steps' 0.25 s (a sampled maximum's O(dt^2), docs/performance.md).
+    EXPECT_GT(peak.miss_bound, 0.0);
+    EXPECT_LT(peak.miss_bound, 5e-5 * g);
+    std::printf("g %.17g nodes %.17g: short by %.3e, bound %.3e\n", g, g_nodes, (g - g_nodes) / g,
+                peak.miss_bound / g);
     EXPECT_LE(g_nodes, g * (1.0 + 1e-9));
-    EXPECT_GT(g_nodes, g * (1.0 - 5e-5));
+    // Beyond the bound, the 1e-9 the two passes agree to.
+    EXPECT_GE(g_nodes, g - peak.miss_bound - 1e-9 * g);
 }
 
 TEST(NodeControl, ReversalsKeepTheInclinationNearItsTarget) {

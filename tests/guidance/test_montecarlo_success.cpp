@@ -13,23 +13,16 @@
 #include "aga/api/simulate_spec.hpp"
 #include "aga/guidance/control_settings.hpp"
 #include "aga/statistics.hpp"
+#include "rejected_field.hpp"
 
 using aga::api::json;
+using aga::test::rejected_field;
 
 namespace {
 
 json example(const std::string& name) {
     std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/" + name);
     return json::parse(in);
-}
-
-std::string field_of(const json& job) {
-    try {
-        aga::api::validate_job(job);
-    } catch (const aga::api::ValidationError& e) {
-        return e.field();
-    }
-    return "(accepted)";
 }
 
 // The V-inf out vector of a hyperbolic state about a point mass, from the eccentricity vector e
@@ -46,7 +39,8 @@ aga::Vec3 v_inf_vector(const aga::State& y, double mu) {
 }
 
 aga::State final_state(json spec) {
-    const aga::api::PreparedPass p = aga::api::prepare_pass(aga::api::read_simulate_spec(spec, {}), {});
+    const aga::api::PreparedPass p =
+        aga::api::prepare_pass(aga::api::read_simulate_spec(spec, {}), aga::api::ValidationContext{});
     aga::SimulationSettings st = p.spec.settings;
     st.record_trajectory = false;
     auto c = aga::guidance::make_controller(p.spec.control, st, p.models);
@@ -151,7 +145,7 @@ TEST(MonteCarloSuccess, BadCriteriaNameTheField) {
     const auto with = [&](const json& success) {
         json j = job;
         j["spec"]["success"] = success;
-        return field_of(j);
+        return rejected_field(j);
     };
     EXPECT_EQ(with({{"bending_tolerance_deg", -1}}), "spec.success.bending_tolerance_deg");
     EXPECT_EQ(with({{"inclination_tolerance_deg", 0}}), "spec.success.inclination_tolerance_deg");

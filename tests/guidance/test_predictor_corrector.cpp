@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <numbers>
+#include <vector>
 
 #include "aga/api/job.hpp"
 #include "aga/api/simulate_spec.hpp"
@@ -16,6 +17,7 @@
 #include "aga/flight_parameters.hpp"
 #include "aga/guidance/control_settings.hpp"
 #include "aga/guidance/predictor_corrector.hpp"
+#include "sampled_peak.hpp"
 
 using aga::api::json;
 namespace g = aga::guidance;
@@ -103,17 +105,32 @@ TEST(PredictorCorrector, PredictionEqualsTheFlownPassWithTheModelEqualToTheTruth
         const g::Prediction p = law.predict(0.0, spec.settings.initial_state, bank_deg * deg);
         aga::SimulationSettings truth = spec.settings;
         truth.integrator.steps = aga::StepMode::guidance_instants;
+        // Samples on the instants: the truth's step ends.
+        truth.integrator.output_interval_s = truth.integrator.guidance_interval_s;
+        truth.record_trajectory = true;
         aga::ConstantController c({bank_deg * deg, 0.0, 0.0});
-        const aga::PassSummary s = fly(truth, c).summary;
+        const aga::SimulationResult flown = aga::simulate(truth, aga::build_models(truth), c);
+        const aga::PassSummary& s = flown.summary;
         ASSERT_TRUE(p.ok);
         EXPECT_NEAR(p.bending_rad, s.velocity_bending_rad, 1e-9);
         EXPECT_NEAR(p.inclination_rad, s.conic_out.inclination_rad, 1e-9);
         EXPECT_NEAR(p.v_inf_mps, s.conic_out.v_inf_mps, 1e-5);
-        // The truth's maximum is taken at its step ends (steps on the instants), the prediction's
-        // located on its free steps: at or above it by a sampled maximum's error (O(dt^2),
-        // docs/performance.md).
+        // The truth's maximum is the largest of its step ends (steps on the instants), the
+        // prediction's located on its free steps: at or above it by no more than a sampled
+        // maximum can miss the true one (sampled_peak.hpp).
+        std::vector<double> g_samples;
+        for (const aga::Sample& x : flown.samples) g_samples.push_back(x.aero.g_load);
+        const aga::test::SampledPeak peak = aga::test::sampled_peak(g_samples);
+        EXPECT_EQ(peak.value, s.max_g_load);  // the samples are the step ends the maximum is taken over
+        // A bound in (0, 2e-5 of the peak): the steps' 0.25 s (O(dt^2), docs/performance.md).
+        EXPECT_GT(peak.miss_bound, 0.0);
+        EXPECT_LT(peak.miss_bound, 2e-5 * s.max_g_load);
+        std::printf("bank %g: g %.17g truth %.17g: above by %.3e, bound %.3e\n", bank_deg, p.max_g_load,
+                    s.max_g_load, (p.max_g_load - s.max_g_load) / s.max_g_load,
+                    peak.miss_bound / s.max_g_load);
         EXPECT_GE(p.max_g_load, s.max_g_load * (1.0 - 1e-9));
-        EXPECT_LT(p.max_g_load, s.max_g_load * (1.0 + 2e-5));
+        // Beyond the bound, the 1e-9 the two passes agree to.
+        EXPECT_LE(p.max_g_load, s.max_g_load + peak.miss_bound + 1e-9 * s.max_g_load);
     }
     // Deeper (more lift down) bends more: the corrector's secant assumes this sign.
     const double b100 = law.predict(0.0, spec.settings.initial_state, 100.0 * deg).bending_rad;

@@ -11,9 +11,10 @@
 #include "aga/api/job.hpp"
 #include "aga/body.hpp"
 #include "aga/tour/capability.hpp"
+#include "rejected_field.hpp"
 
 using aga::api::json;
-using aga::api::ValidationError;
+using aga::test::rejected_field;
 
 namespace {
 
@@ -36,15 +37,6 @@ json coarse() {
     j["spec"]["search"] = {{"population", 16}, {"generations", 60}, {"steps", 2}, {"seeds", {1, 2}}};
     j["spec"].erase("compare_ga");
     return j;
-}
-
-std::string rejected_field(const json& job) {
-    try {
-        aga::api::validate_job(job);
-    } catch (const ValidationError& e) {
-        return e.field();
-    }
-    return "";
 }
 
 // The capability pass' entry built here from the conic: V∞ along +x, the orbit in the x-z plane with

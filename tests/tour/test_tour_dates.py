@@ -12,6 +12,8 @@ import argparse, copy, datetime, json, math, os, subprocess, sys, tempfile
 import numpy as np
 from jplephem.spk import SPK
 
+from tour_testlib import Checks
+
 MU_SUN = 1.3271244004193938e20  # the project's built-in Sun (IAU 2009 / DE405), m^3/s^2
 EPS = math.radians(84381.448 / 3600.0)  # IAU 1976 obliquity of J2000
 BARYCENTRE = {"Mercury": 1, "Venus": 2, "Earth": 3, "Mars": 4, "Jupiter": 5, "Saturn": 6, "Uranus": 7, "Neptune": 8,
@@ -95,12 +97,7 @@ def main():
     with open(args.example) as f:
         dates = json.load(f)["spec"]["dates"]
     kernel = SPK.open(args.kernel)
-    failures = []
-
-    def check(ok, message):
-        if not ok:
-            failures.append(message)
-            print("FAIL:", message)
+    check = Checks()
 
     legs = result["legs"]
     check(result["search"].get("fixed_dates") is True and result["search"]["evaluations"] == 1, result["search"])
@@ -144,8 +141,7 @@ def main():
     # Flown: 16.6 km²/s²; a ballistic Lambert leg to the flown Venus date needs about the same.
     check(abs(c3 - 16.6) < 0.5, f"launch C3 {c3:.2f} km²/s², Cassini flew 16.6")
     print(f"launch C3 {c3:.3f} km²/s²; largest V∞ difference {worst:.2e} m/s")
-    print(f"{len(failures)} failed" if failures else "the fixed-date tour agrees with the independent Lambert arcs")
-    return 1 if failures else 0
+    return check.verdict("the fixed-date tour agrees with the independent Lambert arcs")
 
 
 if __name__ == "__main__":

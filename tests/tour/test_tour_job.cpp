@@ -7,9 +7,11 @@
 #include <fstream>
 
 #include "aga/api/job.hpp"
+#include "rejected_field.hpp"
 
 using aga::api::json;
 using aga::api::ValidationError;
+using aga::test::rejected_field;
 
 namespace {
 
@@ -22,16 +24,6 @@ json small_tour() {
       "launch": {"v_inf_free_mps": 3000, "v_inf_max_mps": 5000},
       "arrival": {"type": "v_inf"},
       "search": {"population": 16, "generations": 30, "steps": 3, "seeds": [5, 6]}}})");
-}
-
-std::string rejected_field(const json& job, std::string* message = nullptr) {
-    try {
-        aga::api::validate_job(job);
-    } catch (const ValidationError& e) {
-        if (message) *message = e.what();
-        return e.field();
-    }
-    return "";
 }
 
 }  // namespace

@@ -14,6 +14,7 @@ import argparse, datetime, json, math, os, subprocess, sys, tempfile
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "patch"))
 from test_oem import parse_oem  # noqa: E402  (the standard's grammar, one parser for both tests)
+from tour_testlib import Checks  # noqa: E402
 
 MU_SUN = 1.3271244004193938e20
 EPS = math.radians(84381.448 / 3600.0)
@@ -50,12 +51,7 @@ def main():
         job = json.load(f)
     job["spec"]["search"].update({"population": 16, "generations": 20, "steps": 2, "seeds": [1]})
     job["spec"]["outputs"] = {"step_days": 7.5, "object_name": "CASSINI LIKE", "object_id": "1997-061A"}
-    failures = []
-
-    def check(ok, message):
-        if not ok:
-            failures.append(message)
-            print("FAIL:", message)
+    check = Checks()
 
     with tempfile.TemporaryDirectory() as d:
         path, oem = os.path.join(d, "tour.json"), os.path.join(d, "tour.oem")
@@ -108,8 +104,7 @@ def main():
                 json.dump(job, f)
             bad = subprocess.run([args.aga, "validate", path], capture_output=True, text=True, timeout=60)
             check(bad.returncode == 2 and field in bad.stderr, (outputs, bad.returncode, bad.stderr[-300:]))
-    print(f"{len(failures)} failed" if failures else "the tour's OEM holds its legs")
-    return 1 if failures else 0
+    return check.verdict("the tour's OEM holds its legs")
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ from jplephem.spk import SPK
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from test_tour_dates import MU_SUN, helio_state, lambert  # noqa: E402
+from tour_testlib import Checks  # noqa: E402
 
 AU_M = 149597870700.0
 # Standish, "Keplerian Elements for Approximate Positions of the Major Planets", Table 1
@@ -132,12 +133,7 @@ def main():
     ap.add_argument("--gm", required=True, help="gm_de431.tpc")
     args = ap.parse_args()
     kernel = SPK.open(args.kernel)
-    failures = []
-
-    def check(ok, message):
-        if not ok:
-            failures.append(message)
-            print("FAIL:", message)
+    check = Checks()
 
     worst_angle = worst_range = 0.0
     with tempfile.TemporaryDirectory() as d:
@@ -189,8 +185,7 @@ def main():
             check(r.returncode == 2 and field in r.stderr, f"{field}: exit {r.returncode}, {r.stderr.strip()[-300:]}")
     check_lod_example(args.aga, args.example, args.gm, check)
     print(f"Standish's Pluto within {worst_angle * 3600:.1f}\" and {worst_range * 1e3:.2f} mAU of DE405")
-    print(f"{len(failures)} failed" if failures else "Pluto agrees with DE405 and with Table 1")
-    return 1 if failures else 0
+    return check.verdict("Pluto agrees with DE405 and with Table 1")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,8 @@ import argparse, copy, json, os, subprocess, sys, tempfile
 
 import numpy as np
 
+from tour_testlib import Checks
+
 J2000 = np.datetime64("2000-01-01T12:00:00")
 
 
@@ -28,12 +30,7 @@ def main():
     ap.add_argument("--example", required=True)
     ap.add_argument("--whole", required=True, help="the whole-window tour, examples/tour_pluto_vmv_lod7.json")
     args = ap.parse_args()
-    failures = []
-
-    def check(ok, message):
-        if not ok:
-            failures.append(message)
-            print("FAIL:", message)
+    check = Checks()
 
     def run(job, d, command="run"):
         path = os.path.join(d, "job.json")
@@ -95,8 +92,7 @@ def main():
         print(f"{r[col['launch_window.earliest']][:10]} .. {r[col['launch_window.latest']][:10]}: "
               f"{r[col['summary.total_dv_mps']]:8.1f} m/s, {r[col['summary.time_of_flight_days']]:7.1f} d, "
               f"launch {r[col['summary.launch']][:10]}, violation {r[col['summary.constraint_violation']]:.2e}")
-    print(f"{len(failures)} failed" if failures else "the launch-window map of tours holds")
-    return 1 if failures else 0
+    return check.verdict("the launch-window map of tours holds")
 
 
 if __name__ == "__main__":
