@@ -9,7 +9,7 @@
 namespace aga::test {
 
 struct SampledPeak {
-    double value = 0.0;      // the largest sample
+    double value = 0.0;       // the largest sample
     double miss_bound = 0.0;  // the most the maximum of f can stand above it (see sampled_peak)
 };
 
