@@ -71,7 +71,7 @@ add_subdirectory(tools)
 # Install: the programs in CMAKE_INSTALL_BINDIR, the pagmo module in CMAKE_INSTALL_LIBDIR/aga
 # (core/CMakeLists.txt), where planning::run_islands looks for it relative to the program.
 include(GNUInstallDirs)
-install(TARGETS aga RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS aga aga-task RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(TARGET agad)
   install(TARGETS agad RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()

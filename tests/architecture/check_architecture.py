@@ -107,7 +107,7 @@ def scan(root, folder, rules, problems):
 # HTTP poller, and agad's signal waiter (server/main.cpp: one thread blocked in sigwait() for the
 # daemon's life and woken through its native handle with pthread_kill, not work to distribute),
 # agad's Slurm hand-over thread (server/src/slurm_executor.cpp: sbatch and scancel, one at a time)
-# and `aga task`'s signal waiter (tools/aga.cpp, as agad's).
+# and `aga task`'s signal waiter (tools/aga_task.cpp, as agad's).
 # Tests, benchmarks and fuzzers drive threads of their own to exercise concurrency.
 THREAD_FOLDERS = ["core", "api", "ephemeris", "server", "tools"]
 THREAD_OWNERS = {
@@ -119,7 +119,7 @@ THREAD_OWNERS = {
     "server/main.cpp",
     "server/src/slurm_executor.cpp",
     "server/include/aga/server/slurm_executor.hpp",
-    "tools/aga.cpp",
+    "tools/aga_task.cpp",
 }
 # A thread object or a thread started otherwise; std::thread's static hardware_concurrency() and
 # its id type start nothing.
