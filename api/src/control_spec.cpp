@@ -387,6 +387,7 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
                    "density_drag_threshold_mps2",
                    "max_g_load",
                    "max_heat_flux_w_cm2",
+                   "limit_margin",
                    "onboard",
                    "angle_of_attack_deg",
                    "angle_of_attack_resolved_deg"});
@@ -433,6 +434,11 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
     p.max_g_load = cr.number("max_g_load", 0.0, Range::non_negative());
     const double q_max = cr.number("max_heat_flux_w_cm2", 0.0, Range::non_negative());
     p.max_heat_flux_w_m2 = q_max * 1e4;
+    if (auto margin = cr.optional_number("limit_margin", Range{0.0, 0.5, true, true})) {
+        // Normalised only when given: a control without it rides its limits as before.
+        p.limit_margin = *margin;
+        cn["limit_margin"] = *margin;
+    }
     json an = json::object();
     p.alpha_rad = read_alpha(cr, s, alpha_default_rad, an, 0).rad;
     double density_scale = 1.0;

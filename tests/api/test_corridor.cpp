@@ -21,6 +21,16 @@ json mars_spec() {
     return spec;
 }
 
+// The field a corridor spec is refused at ("<valid>" when it is not).
+std::string field_of(const json& spec) {
+    try {
+        aga::api::validate_job({{"type", "corridor"}, {"spec", spec}});
+    } catch (const aga::api::ValidationError& e) {
+        return e.field();
+    }
+    return "<valid>";
+}
+
 // The brute-force side: simulate jobs on a 0.01-deg grid, read as docs/studies.md ("Corridor")
 // defines the outcomes and limits, and every change between neighbours (at their midpoint).
 struct Brute {
@@ -105,14 +115,6 @@ TEST(Corridor, NoFeasibleBandIsNullAndBadSpecsNameTheField) {
     EXPECT_TRUE(s["feasible_deg"].is_null()) << s.dump();
     EXPECT_EQ(s["width_deg"], 0.0);
 
-    const auto field_of = [](json sp) {
-        try {
-            aga::api::validate_job({{"type", "corridor"}, {"spec", sp}});
-        } catch (const aga::api::ValidationError& e) {
-            return e.field();
-        }
-        return std::string("<valid>");
-    };
     json bad = spec;
     bad["corridor"]["flight_path_angle_bounds_deg"] = {-8.0, -12.0};
     EXPECT_EQ(field_of(bad), "spec.corridor.flight_path_angle_bounds_deg");
@@ -180,4 +182,143 @@ TEST(Corridor, APatchArrivalIsRetargetedByItsFlightPathAngle) {
             EXPECT_EQ(outcome, b["outcomes"][side]) << b.dump();
         }
     }
+}
+
+namespace {
+
+// A row of a corridor's table by its column names.
+json row_of(const json& table, const json& row) {
+    json r = json::object();
+    for (std::size_t i = 0; i < table["columns"].size(); ++i)
+        r[table["columns"][i].get<std::string>()] = row[i];
+    return r;
+}
+
+json simulate_at(json spec, double fpa) {
+    spec.erase("corridor");
+    spec["initial_state"]["flight_path_angle_deg"] = fpa;
+    return aga::api::run_job({{"type", "simulate"}, {"spec", spec}}).result["summary"];
+}
+
+}  // namespace
+
+// goal "success": a pass counts only when it also lands within the tolerances of the target (the
+// Monte Carlo's success criteria), so a constant bank's band shrinks to the angles around the one
+// whose pass is the target, each edge where a pass flown either side crosses the tolerance.
+TEST(Corridor, TheSuccessGoalCountsOnlyPassesOnTheTarget) {
+    json spec = mars_spec();
+    const json at = simulate_at(spec, -11.0);
+    const double d0 = at["velocity_bending_deg"], i0 = at["inclination_out_deg"];
+    const double tol_d = 0.5, tol_i = 0.1;
+    aga::api::JobContext ctx;
+    ctx.threads = 2;
+    // The band on the target is narrower than a default scan's spacing (0.15 deg here), which
+    // would step over it: a scan of 0.01 deg.
+    spec["corridor"] = {
+        {"flight_path_angle_bounds_deg", {-12.0, -9.0}}, {"coarse_count", 301}, {"tolerance_deg", 1e-3}};
+    const json flyby = aga::api::run_job({{"type", "corridor"}, {"spec", spec}}, ctx).result["summary"];
+    spec["corridor"]["goal"] = "success";
+    spec["corridor"]["success"] = {{"target_bending_deg", d0},
+                                   {"target_inclination_deg", i0},
+                                   {"bending_tolerance_deg", tol_d},
+                                   {"inclination_tolerance_deg", tol_i}};
+    const json r = aga::api::run_job({{"type", "corridor"}, {"spec", spec}}, ctx).result;
+    const json& s = r["summary"];
+    ASSERT_TRUE(s["feasible_deg"].is_array()) << s.dump(1);
+    const double steep = s["feasible_deg"][0], shallow = s["feasible_deg"][1];
+    EXPECT_LT(steep, -11.0);
+    EXPECT_GT(shallow, -11.0);
+    EXPECT_GT(s["width_deg"].get<double>(), 0.0);
+    EXPECT_LT(s["width_deg"].get<double>(), 0.25 * flyby["width_deg"].get<double>()) << flyby.dump(1);
+    EXPECT_EQ(s["success"]["target_from"], "success");
+    EXPECT_EQ(s["success"]["velocity_bending_deg"], d0);
+    // Every pass flown: feasible exactly when it leaves on a hyperbola on the target.
+    for (const auto& row : r["table"]["rows"]) {
+        const json p = row_of(r["table"], row);
+        const bool on = p["outcome"] == "skip-out" &&
+                        std::abs(p["velocity_bending_deg"].get<double>() - d0) <= tol_d &&
+                        std::abs(p["inclination_out_deg"].get<double>() - i0) <= tol_i;
+        EXPECT_EQ(p["feasible"].get<bool>(), on) << p.dump();
+    }
+    // Both edges are target boundaries: a pass 0.002 deg inside is on the target, one outside not.
+    int edges = 0;
+    for (const auto& b : s["boundaries"]) {
+        if (b["cause"] != "target") continue;
+        const double f = b["flight_path_angle_deg"];
+        const bool steeper = b["missed"] == "steeper";
+        const json in = simulate_at(spec, f + (steeper ? 0.002 : -0.002));
+        const json out = simulate_at(spec, f + (steeper ? -0.002 : 0.002));
+        // The missed side leaves off the target; the other is on it, or not leaving at all.
+        ASSERT_TRUE(out["velocity_bending_deg"].is_number()) << b.dump();
+        EXPECT_GT(std::abs(out["velocity_bending_deg"].get<double>() - d0), tol_d) << b.dump();
+        if (in["velocity_bending_deg"].is_number()) {
+            EXPECT_LE(std::abs(in["velocity_bending_deg"].get<double>() - d0), tol_d) << b.dump();
+        }
+        if (std::abs(f - steep) < 2e-3 || std::abs(f - shallow) < 2e-3) ++edges;
+    }
+    EXPECT_EQ(edges, 2) << s.dump(1);
+
+    json bad = spec;
+    bad["corridor"]["success"].erase("target_bending_deg");
+    EXPECT_EQ(field_of(bad), "spec.corridor.success.target_bending_deg");
+    bad = spec;
+    bad["corridor"]["success"]["bending_tolerance_deg"] = 0.0;
+    EXPECT_EQ(field_of(bad), "spec.corridor.success.bending_tolerance_deg");
+    bad = spec;
+    bad["corridor"]["goal"] = "flyby";
+    EXPECT_EQ(field_of(bad), "spec.corridor.success");
+    bad = spec;
+    bad["corridor"]["success"] = {{"reference", {{"type", "constant"}, {"bank_deg", 400.0}}}};
+    EXPECT_EQ(field_of(bad), "spec.corridor.success.reference.bank_deg");
+}
+
+// The guided corridor: the predictor-corrector flown over the entry angles recovers the target
+// (Table 9.1's Mars 9 km/s pass, the reference |sigma| = 110 deg node profile) over a band many
+// times wider than the reference profile flown open loop, which hits it only near its own entry
+// angle (Hess, Section 9.3.3: the allowable entry flight-path-angle offset). Out-of-reach entries
+// are `unreachable`, not failures of the job.
+TEST(Corridor, AGuidedCorridorIsTheBandThePredictorCorrectorRecovers) {
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/mars_9kms.json");
+    json spec = json::parse(in)["spec"];
+    spec["initial_state"]["flight_path_angle_deg"] = -11.5;
+    const json reference = {{"type", "nodes"},
+                            {"bank_deg", {110, 110, 110, 110, 110, 110}},
+                            {"reversal", {{"mode", "inclination"}, {"threshold_deg", 1.0}}}};
+    spec["control"] = reference;
+    const json ref = simulate_at(spec, -11.5);
+    aga::api::JobContext ctx;
+    ctx.threads = 2;
+    spec["corridor"] = {{"flight_path_angle_bounds_deg", {-13.0, -10.0}},
+                        {"coarse_count", 11},
+                        {"tolerance_deg", 0.01},
+                        {"goal", "success"},
+                        {"success", {{"reference", reference}}}};
+    const json open = aga::api::run_job({{"type", "corridor"}, {"spec", spec}}, ctx).result["summary"];
+    spec["control"] = {{"type", "predictor_corrector"},
+                       {"target_bending_deg", ref["velocity_bending_deg"]},
+                       {"target_inclination_deg", ref["inclination_out_deg"]}};
+    const json r = aga::api::run_job({{"type", "corridor"}, {"spec", spec}}, ctx).result;
+    const json& s = r["summary"];
+    EXPECT_EQ(s["success"]["target_from"], "success.reference");
+    EXPECT_NEAR(s["success"]["velocity_bending_deg"].get<double>(), ref["velocity_bending_deg"].get<double>(),
+                1e-12);
+    ASSERT_TRUE(s["feasible_deg"].is_array()) << s.dump(1);
+    // Table 9.1's steep (-12.0) and shallow (-11.4) entries are inside the band.
+    EXPECT_LT(s["feasible_deg"][0].get<double>(), -12.0) << s.dump(1);
+    EXPECT_GT(s["feasible_deg"][1].get<double>(), -11.4) << s.dump(1);
+    EXPECT_GE(s["width_deg"].get<double>(), 5.0 * open["width_deg"].get<double>()) << open.dump(1);
+    bool unreachable = false;
+    for (const auto& row : r["table"]["rows"]) {
+        const json p = row_of(r["table"], row);
+        unreachable = unreachable || p["outcome"] == "unreachable";
+        if (!p["feasible"].get<bool>()) continue;
+        EXPECT_LE(
+            std::abs(p["velocity_bending_deg"].get<double>() - ref["velocity_bending_deg"].get<double>()),
+            0.1)
+            << p.dump();
+        EXPECT_LE(std::abs(p["inclination_out_deg"].get<double>() - ref["inclination_out_deg"].get<double>()),
+                  0.1)
+            << p.dump();
+    }
+    EXPECT_TRUE(unreachable) << "the scan should reach entries the guidance cannot recover";
 }

@@ -206,6 +206,9 @@ TEST(PredictorCorrector, BadSettingsThrow) {
     bad([](auto& s) { s.max_iterations = 0; });
     bad([](auto& s) { s.density_filter_gain = 1.5; });
     bad([](auto& s) { s.bank_min_rad = 2.0, s.bank_max_rad = 1.0; });
+    bad([](auto& s) { s.limit_margin = -0.01; });
+    bad([](auto& s) { s.limit_margin = 1.0; });
+    bad([](auto& s) { s.limit_margin = NAN; });
 }
 
 // Table 9.1's cases flown by both laws. Targets: the reference pass's bending angle and exit
@@ -359,6 +362,10 @@ TEST(PredictorCorrectorSpec, BadSettingsNameTheField) {
     EXPECT_EQ(field({{"settled_bank_deg", 181}}), "spec.control.settled_bank_deg");
     EXPECT_EQ(field({{"cycle_s", 10.0}}), "(accepted)");  // max_cycle_s then defaults to it
     EXPECT_EQ(field({{"gain", 1}}), "spec.control.gain");
+    EXPECT_EQ(field({{"limit_margin", -0.05}}), "spec.control.limit_margin");
+    EXPECT_EQ(field({{"limit_margin", 0.6}}), "spec.control.limit_margin");
+    EXPECT_EQ(field({{"limit_margin", "0.1"}}), "spec.control.limit_margin");
+    EXPECT_EQ(field({{"limit_margin", 0.5}}), "(accepted)");
     // Out of reach from this entry: the least lift down already bends more than 1 deg, and
     // 90 deg is more than any pass that leaves the atmosphere bends here. Found when the job
     // runs (the predictions fly the built models), not when it is validated.
@@ -382,6 +389,24 @@ TEST(PredictorCorrectorSpec, TheGLoadLimitBoundsTheCommand) {
     ASSERT_EQ(limited["exit_reason"], "exited_atmosphere");
     EXPECT_LE(limited["max_g_load"].get<double>(), 2.3 * 1.001);
     EXPECT_LT(limited["velocity_bending_deg"].get<double>(), free["velocity_bending_deg"].get<double>());
+
+    // With a margin the command keeps (1 - margin) x the limit: 10 % below 2.3 g is 2.07 g, which
+    // the flown pass keeps to the limit search's thousandth, trading more of the bending angle;
+    // the margin is echoed only when given (a control without it normalises as before).
+    const json margin_job = pc_job({{"max_g_load", 2.3}, {"limit_margin", 0.1}});
+    const json kept = aga::api::run_job(margin_job).result["summary"];
+    ASSERT_EQ(kept["exit_reason"], "exited_atmosphere");
+    EXPECT_LE(kept["max_g_load"].get<double>(), 0.9 * 2.3 * 1.001);
+    EXPECT_GT(kept["max_g_load"].get<double>(), 0.9 * 2.3 * 0.98);  // bounded by it, not far below
+    EXPECT_LT(kept["velocity_bending_deg"].get<double>(), limited["velocity_bending_deg"].get<double>());
+    EXPECT_EQ(aga::api::validate_job(margin_job)["spec"]["control"]["limit_margin"], 0.1);
+    EXPECT_FALSE(
+        aga::api::validate_job(pc_job({{"max_g_load", 2.3}}))["spec"]["control"].contains("limit_margin"));
+    // A margin of 0 is the control without one, bit for bit.
+    const json zero =
+        aga::api::run_job(pc_job({{"max_g_load", 2.3}, {"limit_margin", 0.0}})).result["summary"];
+    EXPECT_EQ(zero["velocity_bending_deg"], limited["velocity_bending_deg"]);
+    EXPECT_EQ(zero["max_g_load"], limited["max_g_load"]);
 }
 
 // A Monte Carlo run with the law: every sample on its targets, the same samples for any number

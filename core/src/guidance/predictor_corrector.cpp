@@ -68,6 +68,8 @@ PredictorCorrectorController::PredictorCorrectorController(PredictorCorrectorSet
             "the density filter gain must be in [0, 1]");
     require(m_s.max_step_rad > 0.0 && m_s.secant_perturbation_rad > 0.0, "the secant steps must be > 0");
     require(std::isfinite(m_s.bank_rate_rad_s) && m_s.bank_rate_rad_s >= 0.0, "the bank rate must be >= 0");
+    require(std::isfinite(m_s.limit_margin) && m_s.limit_margin >= 0.0 && m_s.limit_margin < 1.0,
+            "the limit margin must be in [0, 1)");
     require(truth_models.atmosphere != nullptr, "the run has no atmosphere");
     require(m_s.onboard.density_scale > 0.0, "the onboard density scale must be > 0");
     if (m_s.onboard.atmosphere) m_onboard_models.atmosphere = m_s.onboard.atmosphere;
@@ -132,9 +134,13 @@ Prediction PredictorCorrectorController::predict(double t, const State& y, doubl
 }
 
 double PredictorCorrectorController::limit_excess(const Prediction& p) const {
+    // Relative to the bound the command keeps, (1 - margin) x each limit (exactly the limit
+    // without a margin).
+    const double keep = 1.0 - m_s.limit_margin;
     double e = -INFINITY;
-    if (m_s.max_g_load > 0.0) e = std::max(e, p.max_g_load / m_s.max_g_load - 1.0);
-    if (m_s.max_heat_flux_w_m2 > 0.0) e = std::max(e, p.max_heat_flux_w_m2 / m_s.max_heat_flux_w_m2 - 1.0);
+    if (m_s.max_g_load > 0.0) e = std::max(e, p.max_g_load / (keep * m_s.max_g_load) - 1.0);
+    if (m_s.max_heat_flux_w_m2 > 0.0)
+        e = std::max(e, p.max_heat_flux_w_m2 / (keep * m_s.max_heat_flux_w_m2) - 1.0);
     return e;
 }
 

@@ -73,6 +73,11 @@ struct PredictorCorrectorSettings {
     // Limits that bound the command (<= 0: none).
     double max_g_load = 0.0;
     double max_heat_flux_w_m2 = 0.0;
+    // The fraction of each limit the command keeps away from: the predicted rest of the pass is
+    // held below (1 - limit_margin) x the limit, so that the truth's difference from the
+    // prediction (a density the estimator has not seen yet, the flown bank's lag) can cross the
+    // bound without crossing the limit. In [0, 1); 0: the command may ride the limit.
+    double limit_margin = 0.0;
     double alpha_rad = 0.0;
     OnboardModel onboard;
 };
