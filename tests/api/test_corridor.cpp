@@ -270,6 +270,13 @@ TEST(Corridor, TheSuccessGoalCountsOnlyPassesOnTheTarget) {
     bad = spec;
     bad["corridor"]["success"] = {{"reference", {{"type", "constant"}, {"bank_deg", 400.0}}}};
     EXPECT_EQ(field_of(bad), "spec.corridor.success.reference.bank_deg");
+    // A predictor-corrector's own targets are the default; without them a target is required.
+    bad = spec;
+    bad["control"] = {{"type", "predictor_corrector"}, {"target_bending_deg", 28.0}};
+    bad["corridor"]["success"] = json::object();
+    EXPECT_EQ(field_of(bad), "<valid>");
+    bad["control"].erase("target_bending_deg");
+    EXPECT_EQ(field_of(bad), "spec.corridor.success.target_bending_deg");
 }
 
 // The guided corridor: the predictor-corrector flown over the entry angles recovers the target

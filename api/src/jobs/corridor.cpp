@@ -151,14 +151,15 @@ CorridorSpec read_corridor(const json& spec, const ValidationContext& vc) {
             spec.contains("control") && spec["control"].is_object() ? &spec["control"] : nullptr;
         const bool pc = control && control->value("type", "") == "predictor_corrector";
         if (su.reference.is_null()) {
-            if (pc && !su.bending_deg && (*control)["target_bending_deg"].is_number())
-                su.bending_deg = (*control)["target_bending_deg"].get<double>();
+            // The control's own reader checks these keys; here only a number is taken.
+            const auto law_number = [&](const char* key) -> std::optional<double> {
+                if (!control->contains(key) || !control->at(key).is_number()) return std::nullopt;
+                return control->at(key).get<double>();
+            };
+            if (pc && !su.bending_deg) su.bending_deg = law_number("target_bending_deg");
             if (pc && !su.inclination_deg) {
-                if (control->contains("target_inclination_deg") &&
-                    (*control)["target_inclination_deg"].is_number())
-                    su.inclination_deg = (*control)["target_inclination_deg"].get<double>();
-                else
-                    su.inclination_from_entry = true;
+                su.inclination_deg = law_number("target_inclination_deg");
+                su.inclination_from_entry = !su.inclination_deg;
             }
             if (!su.bending_deg)
                 sr.fail(
@@ -177,8 +178,8 @@ CorridorSpec read_corridor(const json& spec, const ValidationContext& vc) {
             su.from = pc ? "control" : "success";
         }
         const auto law_limit = [&](const char* key) -> std::optional<double> {
-            if (!pc || !control->contains(key) || !(*control)[key].is_number()) return std::nullopt;
-            const double v = (*control)[key].get<double>();
+            if (!pc || !control->contains(key) || !control->at(key).is_number()) return std::nullopt;
+            const double v = control->at(key).get<double>();
             return v > 0.0 ? std::optional<double>(v) : std::nullopt;
         };
         if (!c.max_g) c.max_g = law_limit("max_g_load");
