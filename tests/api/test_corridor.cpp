@@ -23,7 +23,9 @@ json mars_spec() {
 }
 
 // The field a corridor spec is refused at (aga::test::k_accepted when it is not).
-std::string field_of(const json& spec) { return aga::test::rejected_field({{"type", "corridor"}, {"spec", spec}}); }
+std::string field_of(const json& spec) {
+    return aga::test::rejected_field({{"type", "corridor"}, {"spec", spec}});
+}
 
 // The brute-force side: simulate jobs on a 0.01-deg grid, read as docs/studies.md ("Corridor")
 // defines the outcomes and limits, and every change between neighbours (at their midpoint).
