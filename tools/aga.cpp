@@ -327,7 +327,12 @@ int exec_task_worker(const char* argv0, const std::vector<std::string>& args) {
     std::vector<char*> av;
     for (auto& a : owned) av.push_back(a.data());
     av.push_back(nullptr);
-    execv(worker.c_str(), av.data());
+    // Without /proc (self then is argv[0]) an aga found on PATH has no folder: aga-task is looked
+    // up on PATH too.
+    if (slash == std::string::npos)
+        execvp(worker.c_str(), av.data());
+    else
+        execv(worker.c_str(), av.data());
     std::cerr << "aga task: cannot run " << worker << ": " << std::strerror(errno)
               << " (aga-task is built and installed beside aga)\n";
     return 1;

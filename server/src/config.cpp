@@ -278,9 +278,17 @@ std::optional<ServerConfig> parse_args(const std::vector<std::string>& args) {
             const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
             c.slurm.aga = ec ? std::string("aga") : (self.parent_path() / "aga").string();
         }
-        if (c.slurm.aga.find('/') != std::string::npos && ::access(c.slurm.aga.c_str(), X_OK) != 0)
-            throw std::invalid_argument("--slurm-aga: no executable aga at '" + c.slurm.aga +
-                                        "' (give the path of the aga binary the array's elements run)");
+        if (c.slurm.aga.find('/') != std::string::npos) {
+            if (::access(c.slurm.aga.c_str(), X_OK) != 0)
+                throw std::invalid_argument("--slurm-aga: no executable aga at '" + c.slurm.aga +
+                                            "' (give the path of the aga binary the array's elements run)");
+            // `aga task` execs the program aga-task beside aga (docs/api.md): without it every
+            // element would fail at once, and every attempt of every job with it.
+            const auto worker = (std::filesystem::path(c.slurm.aga).parent_path() / "aga-task").string();
+            if (::access(worker.c_str(), X_OK) != 0)
+                throw std::invalid_argument("--slurm-aga: no executable aga-task beside '" + c.slurm.aga +
+                                            "' (at '" + worker + "'; `aga task` runs it, install both)");
+        }
     }
     return c;
 }

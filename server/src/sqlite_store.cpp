@@ -273,8 +273,11 @@ public:
     std::string kind() const override { return "sqlite"; }
     const Dialect& dialect() const override { return k_sqlite_dialect; }
     std::unique_ptr<SqlSession> writer() override {
+        // Checked once the write mutex is held: a submission that waited behind a long write
+        // session is checked against the file as it is when its own session starts.
+        std::unique_lock lock(m_write_mutex);
         check_file(true);
-        return std::make_unique<SqliteSession>(*m_writer, std::unique_lock(m_write_mutex), nullptr);
+        return std::make_unique<SqliteSession>(*m_writer, std::move(lock), nullptr);
     }
     std::unique_ptr<SqlSession> reader() override {
         check_file(false);
@@ -303,8 +306,12 @@ private:
             at < steady::time_point(steady::duration(m_reader_checked_until.load(std::memory_order_relaxed))))
             return;
         const auto now = file_identity(m_path);
-        if (!now) throw StoreUnavailable("the database file " + m_path + " was removed");
-        if (*now != *m_identity) throw StoreUnavailable("the database file " + m_path + " was replaced");
+        if (!now || *now != *m_identity) {
+            // Found gone: every session checks again until the file is back, so that no read
+            // answers from the lost file meanwhile (and health does not flip back to up).
+            m_reader_checked_until.store(0, std::memory_order_relaxed);
+            throw StoreUnavailable("the database file " + m_path + (now ? " was replaced" : " was removed"));
+        }
         m_reader_checked_until.store((at + k_reader_check).time_since_epoch().count(),
                                      std::memory_order_relaxed);
     }

@@ -330,10 +330,16 @@ def main():
                 "Invalid partition name")
         refused("agad-no-sbatch", [], dict(SLURM_ENV, PATH="/nonexistent"), "sbatch missing", "could not run sbatch")
         # Elements that fail at once (a worker program the nodes cannot run): a new array for the
-        # unfinished tasks, up to --max-attempts arrays, then the job fails naming them.
+        # unfinished tasks, up to --max-attempts arrays, then the job fails naming them. The
+        # programs are /bin/false under the names agad checks for (aga and aga-task beside it).
+        failing = os.path.join(WORK, "failing-programs")
+        os.makedirs(failing, exist_ok=True)
+        for name in ("aga", "aga-task"):
+            if not os.path.exists(os.path.join(failing, name)):
+                os.symlink("/bin/false", os.path.join(failing, name))
         refused("agad-failing-elements", ["--max-attempts", "2", "--slurm-extra", "--output=/dev/null"], SLURM_ENV,
-                "elements failing at once", "ended with 10 of its 10 tasks unfinished", aga="/bin/false",
-                timeout_s=60)
+                "elements failing at once", "ended with 10 of its 10 tasks unfinished",
+                aga=os.path.join(failing, "aga"), timeout_s=60)
         for e in a.events():
             if e.get("event") == "slurm.cancel_failed":
                 failures.append(f"scancel failed: {e}")

@@ -1,6 +1,9 @@
 // The trajectory codec, the error boundary and the flags (the store itself: test_store_conformance.cpp).
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -97,9 +100,30 @@ std::string config_error(const std::vector<std::string>& args) {
     return "";
 }
 
+// A folder holding executables of the given names (each `exit 0`), removed with the object.
+struct ProgramFolder {
+    std::filesystem::path dir;
+    explicit ProgramFolder(std::initializer_list<const char*> names) {
+        dir =
+            std::filesystem::temp_directory_path() / ("aga-programs-" + std::to_string(::getpid()) + "-" +
+                                                      std::to_string(reinterpret_cast<std::uintptr_t>(this)));
+        std::filesystem::create_directories(dir);
+        for (const char* n : names) {
+            std::ofstream(dir / n) << "#!/bin/sh\nexit 0\n";
+            std::filesystem::permissions(dir / n, std::filesystem::perms::owner_all);
+        }
+    }
+    ~ProgramFolder() {
+        std::error_code ec;
+        std::filesystem::remove_all(dir, ec);
+    }
+    std::string aga() const { return (dir / "aga").string(); }
+};
+
 TEST(ServerConfig, SlurmExecutorSettings) {
     EXPECT_EQ(parse_args({})->executor, "local");
     const std::string pg = "postgresql://aga@127.0.0.1:5432/aga";
+    const ProgramFolder programs({"aga", "aga-task"});
     const auto c = parse_args({"--db",
                                pg,
                                "--executor",
@@ -119,7 +143,7 @@ TEST(ServerConfig, SlurmExecutorSettings) {
                                "--slurm-extra",
                                "--qos=long  --exclusive",
                                "--slurm-aga",
-                               "/bin/true"});
+                               programs.aga()});
     ASSERT_TRUE(c);
     EXPECT_EQ(c->executor, "slurm");
     EXPECT_EQ(c->slurm.partition, "compute");
@@ -129,7 +153,7 @@ TEST(ServerConfig, SlurmExecutorSettings) {
     EXPECT_EQ(c->slurm.cpus_per_task, 2);
     EXPECT_EQ(c->slurm.max_parallel, 16);
     EXPECT_EQ(c->slurm.extra, (std::vector<std::string>{"--qos=long", "--exclusive"}));
-    EXPECT_EQ(c->slurm.aga, "/bin/true");
+    EXPECT_EQ(c->slurm.aga, programs.aga());
     // The array's elements are other processes: a SQLite file cannot be their store.
     EXPECT_NE(
         config_error({"--db", "x.db", "--executor", "slurm", "--slurm-aga", "/bin/true"}).find("PostgreSQL"),
@@ -144,6 +168,12 @@ TEST(ServerConfig, SlurmExecutorSettings) {
     EXPECT_NE(config_error({"--slurm-max-parallel", "0"}).find("--slurm-max-parallel"), std::string::npos);
     EXPECT_NE(config_error({"--db", pg, "--executor", "slurm", "--slurm-aga", "/nonexistent/aga"})
                   .find("--slurm-aga"),
+              std::string::npos);
+    // `aga task` execs aga-task beside aga: an aga without it is refused at start-up, not found
+    // out by every element of every array.
+    const ProgramFolder lone({"aga"});
+    EXPECT_NE(config_error({"--db", pg, "--executor", "slurm", "--slurm-aga", lone.aga()})
+                  .find("no executable aga-task"),
               std::string::npos);
 }
 

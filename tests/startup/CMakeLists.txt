@@ -2,9 +2,23 @@
 # 37 MB, docs/performance.md, "Start-up"); the optimisations load the module libaga_pagmo.so on
 # first use, validation never needs it, and a missing module is a clear run failure.
 add_test(NAME startup_programs_do_not_link_pagmo
-  COMMAND sh -c "ldd '$<TARGET_FILE:aga>' '$<TARGET_FILE:agad>'")
+  COMMAND sh -c "ldd '$<TARGET_FILE:aga>' '$<TARGET_FILE:agad>' '$<TARGET_FILE:aga-task>'")
 set_tests_properties(startup_programs_do_not_link_pagmo PROPERTIES
   PASS_REGULAR_EXPRESSION "libc\\.so" FAIL_REGULAR_EXPRESSION "libpagmo|not found")
+
+# `aga` links none of the store's libraries (SQLite, libpq, cpp-httplib and what they bring: 35
+# shared libraries loaded at every command instead of 7, docs/performance.md, "Start-up"): only
+# aga-task, which `aga task` execs, does.
+add_test(NAME startup_aga_does_not_link_the_store
+  COMMAND sh -c "ldd '$<TARGET_FILE:aga>'")
+set_tests_properties(startup_aga_does_not_link_the_store PROPERTIES
+  PASS_REGULAR_EXPRESSION "libc\\.so" FAIL_REGULAR_EXPRESSION "libpq|libsqlite3|libcpp-httplib|libssl|not found")
+
+# `aga task ARGS` is `aga-task ARGS`: the same usage, and the same exit status 2 without --db.
+add_test(NAME startup_aga_task_execs_the_worker
+  COMMAND sh -c "'$<TARGET_FILE:aga>' task --until-empty; echo \"exit status $?\"")
+set_tests_properties(startup_aga_task_execs_the_worker PROPERTIES
+  PASS_REGULAR_EXPRESSION "--db is required.*usage: aga task.*exit status 2")
 
 # $AGA_PAGMO_MODULE, when set, is the only place looked at: a path that does not exist makes
 # the module missing.

@@ -223,15 +223,36 @@ json case_job(const Sweep& s, std::size_t k) {
     return job;
 }
 
-// True when no axis's path runs through another's value (a.b beside a.b.c). Then every case
-// writes the same leaves and nothing else, so one document can be rewritten from case to case
-// and equals the copy of the base that case_job makes.
-bool axes_disjoint(const Sweep& s) {
-    for (const auto& a : s.axes)
+// True when assign() of the path into the document only replaces or adds its leaf: every step
+// before it is a key of an object or an index inside an array, and the leaf's parent is an
+// object or an array holding that index (anything else would make assign turn a node into an
+// object, an edit that later cases would see).
+bool assigns_only_the_leaf(const json& doc, const Path& p) {
+    const json* node = &doc;
+    for (std::size_t k = 0; k < p.size(); ++k) {
+        const bool last = k + 1 == p.size();
+        if (node->is_array() && is_index(p[k]) && std::stoul(p[k]) < node->size())
+            node = &(*node)[std::stoul(p[k])];
+        else if (node->is_object() && (last || node->contains(p[k])))
+            node = last ? node : &(*node)[p[k]];
+        else
+            return false;
+    }
+    return true;
+}
+
+// True when one document can be rewritten from case to case and still equal, case by case, the
+// copy of the base that case_job makes: every case then writes the same leaves and nothing else.
+// That needs every path to touch only its leaf in the base, and no path to run through another's
+// value (a.b beside a.b.c).
+bool cases_share_one_document(const Sweep& s) {
+    for (const auto& a : s.axes) {
+        if (!assigns_only_the_leaf(s.base["spec"], a.path)) return false;
         for (const auto& b : s.axes)
             if (&a != &b && a.path.size() <= b.path.size() &&
                 std::equal(a.path.begin(), a.path.end(), b.path.begin()))
                 return false;
+    }
     return true;
 }
 
@@ -328,7 +349,7 @@ void check_cases(const Sweep& s, const ValidationContext& vc) {
     double passes = 0.0;
     // One document rewritten case by case instead of a copy of the base for each (6 % of the
     // instructions of checking a 1,000-case sweep of a patch job).
-    const bool reuse = axes_disjoint(s);
+    const bool reuse = cases_share_one_document(s);
     json job = reuse ? case_job(s, 0) : json();
     for (std::size_t k = 0; k < s.cases; ++k) {
         try {
