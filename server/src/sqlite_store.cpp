@@ -284,8 +284,11 @@ public:
         return std::make_unique<SqliteSession>(*acquire_reader(), std::unique_lock<std::mutex>(),
                                                [this](Connection* c) { release_reader(c); });
     }
-    // The host's own clock, as a literal: one host uses the store.
-    std::string lease_clock() const override { return std::to_string(now_ms()); }
+    // The host's own clock (one host uses the store), read by a function of the connection
+    // rather than written into the text as a literal: a claim or a lease renewal is then the
+    // same statement every time, kept prepared like the others, instead of a new text that
+    // pushes a kept statement out of the connection's cache.
+    std::string lease_clock() const override { return "aga_now_ms()"; }
     bool shared_by_hosts() const override { return false; }
     // The writer session holds the write mutex, and one process owns the file.
     void lock_migrations(SqlSession&) override {}
@@ -328,6 +331,13 @@ private:
         sqlite3_busy_timeout(db, m_options.busy_timeout_ms);
         try {
             exec(db, "PRAGMA foreign_keys = ON");
+            // now_ms() of log.hpp, the clock the store's other timestamps are written with. Not
+            // SQLITE_DETERMINISTIC: it is read each time a statement evaluates it.
+            if (sqlite3_create_function(
+                    db, "aga_now_ms", 0, SQLITE_UTF8 | SQLITE_DIRECTONLY, nullptr,
+                    [](sqlite3_context* c, int, sqlite3_value**) { sqlite3_result_int64(c, now_ms()); },
+                    nullptr, nullptr) != SQLITE_OK)
+                throw StoreUnavailable("cannot register aga_now_ms on " + m_path + ": " + sqlite3_errmsg(db));
             if (writer) {
                 // WAL: readers never block the writer; FULL: a committed state transition
                 // survives a power cut, not only a process crash, except a task's cycle's
