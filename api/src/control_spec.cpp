@@ -387,6 +387,7 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
                    "density_drag_threshold_mps2",
                    "max_g_load",
                    "max_heat_flux_w_cm2",
+                   "max_heat_load_j_cm2",
                    "limit_margin",
                    "onboard",
                    "angle_of_attack_deg",
@@ -434,6 +435,11 @@ json read_predictor_corrector(const Reader& cr, const SimulationSettings& s,
     p.max_g_load = cr.number("max_g_load", 0.0, Range::non_negative());
     const double q_max = cr.number("max_heat_flux_w_cm2", 0.0, Range::non_negative());
     p.max_heat_flux_w_m2 = q_max * 1e4;
+    if (auto load = cr.optional_number("max_heat_load_j_cm2", Range::positive())) {
+        // Normalised only when given: a control without it normalises and flies as before.
+        p.max_heat_load_j_m2 = *load * 1e4;
+        cn["max_heat_load_j_cm2"] = *load;
+    }
     if (auto margin = cr.optional_number("limit_margin", Range{0.0, 0.5, true, true})) {
         // Normalised only when given: a control without it rides its limits as before.
         p.limit_margin = *margin;

@@ -633,6 +633,7 @@ GuidanceInput Pass::guidance_input(double time, const State& state, const AeroSt
     in.density_kg_m3 = aero.density_kg_m3;
     in.lift_acc_mps2 = aero.lift_acc_mps2;
     in.drag_acc_mps2 = aero.drag_acc_mps2;
+    in.heat_flux_w_m2 = aero.convective_w_m2 + aero.radiative_w_m2;
     // The flow for laws that evaluate the model themselves (once per guidance step).
     if (flight_state && aero.density_kg_m3 > 0.0)
         in.flow = m_dyn.flow(aero.altitude_m, aero.density_kg_m3, aero.airspeed_mps);

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -91,6 +92,14 @@ Outcome fly(const aga::SimulationSettings& s, const aga::PassModels& m, aga::Con
 
 Outcome fly(const aga::SimulationSettings& s, aga::Controller& c) { return fly(s, aga::build_models(s), c); }
 
+// The law's settings aimed at a 28 deg bending and a 44 deg inclination, the rest its defaults.
+g::PredictorCorrectorSettings mars_targets() {
+    g::PredictorCorrectorSettings pc;
+    pc.target_bending_rad = 28.0 * deg;
+    pc.target_inclination_rad = 44.0 * deg;
+    return pc;
+}
+
 }  // namespace
 
 // With the onboard model equal to the truth and the command held, the prediction is the pass the
@@ -138,6 +147,33 @@ TEST(PredictorCorrector, PredictionEqualsTheFlownPassWithTheModelEqualToTheTruth
     EXPECT_GT(b120, b100);
 }
 
+// The heat-load limit's search lowers the magnitude as the g-load and heat-flux limits' do, which
+// needs the predicted heat load to grow with it: from the start of the Mars pass, every magnitude
+// that leaves the atmosphere takes more heat than any less deep one (lift down holds the pass
+// deeper and longer). And the law's flown heat load (its trapezoid over the guidance instants) is
+// the truth's to the quadratures' difference.
+TEST(PredictorCorrector, HeatLoadGrowsWithTheMagnitudeAndTheFlownLoadIsTheTruths) {
+    const aga::api::SimulateSpec spec = mars_spec();
+    const g::PredictorCorrectorSettings pc = mars_targets();
+    const aga::PassModels models = aga::build_models(spec.settings);
+    g::PredictorCorrectorController law(pc, spec.settings, models);
+    double last = 0.0;
+    int exits = 0;
+    for (double bank_deg = 0.0; bank_deg <= 180.0; bank_deg += 10.0) {
+        const g::Prediction p = law.predict(0.0, spec.settings.initial_state, bank_deg * deg);
+        if (!p.ok) break;  // deeper still is captured: beyond every limit for the search
+        EXPECT_GT(p.heat_load_j_m2, last) << bank_deg;
+        last = p.heat_load_j_m2;
+        ++exits;
+    }
+    EXPECT_GE(exits, 10);
+    const aga::PassSummary s = fly(spec.settings, law).summary;
+    ASSERT_EQ(s.exit_reason, aga::ExitReason::exited_atmosphere);
+    std::printf("flown heat load %.9g J/cm^2, truth %.9g: %.3e\n", law.flown_heat_load_j_m2() * 1e-4,
+                s.heat_load_j_m2 * 1e-4, law.flown_heat_load_j_m2() / s.heat_load_j_m2 - 1.0);
+    EXPECT_NEAR(law.flown_heat_load_j_m2(), s.heat_load_j_m2, 1e-4 * s.heat_load_j_m2);
+}
+
 // The onboard integrator the job layer picks by default (RKF4(5) at 1e-6, loads sampled every
 // second) against the run's own (RKF7(8) at 1e-10, every guidance instant) from the same state:
 // its error must be far below the guidance's miss (0.1 deg) and the limit search's resolution
@@ -160,6 +196,9 @@ TEST(PredictorCorrector, TheOnboardIntegratorsErrorIsFarBelowTheMiss) {
         EXPECT_NEAR(pb.inclination_rad, pa.inclination_rad, 1e-3 * deg) << bank_deg;
         EXPECT_NEAR(pb.max_heat_flux_w_m2, pa.max_heat_flux_w_m2, 1e-4 * pa.max_heat_flux_w_m2) << bank_deg;
         EXPECT_NEAR(pb.max_g_load, pa.max_g_load, 1e-3 * pa.max_g_load) << bank_deg;
+        std::printf("bank %g: heat load %.9g J/cm^2, exact %.9g: %.3e\n", bank_deg, pb.heat_load_j_m2 * 1e-4,
+                    pa.heat_load_j_m2 * 1e-4, pb.heat_load_j_m2 / pa.heat_load_j_m2 - 1.0);
+        EXPECT_NEAR(pb.heat_load_j_m2, pa.heat_load_j_m2, 1e-4 * pa.heat_load_j_m2) << bank_deg;
     }
 }
 
@@ -189,9 +228,7 @@ TEST(PredictorCorrector, SettledCorrectionsLengthenTheCycleAndKeepTheTargets) {
 // exit is on the target.
 TEST(PredictorCorrector, HitsTheTargetWithoutDispersionsAndIsReproducible) {
     const aga::api::SimulateSpec spec = mars_spec();
-    g::PredictorCorrectorSettings pc;
-    pc.target_bending_rad = 28.0 * deg;
-    pc.target_inclination_rad = 44.0 * deg;
+    const g::PredictorCorrectorSettings pc = mars_targets();
     const aga::PassModels models = aga::build_models(spec.settings);
     g::PredictorCorrectorController a(pc, spec.settings, models), b(pc, spec.settings, models);
     const aga::PassSummary sa = fly(spec.settings, a).summary, sb = fly(spec.settings, b).summary;
@@ -424,6 +461,50 @@ TEST(PredictorCorrectorSpec, TheGLoadLimitBoundsTheCommand) {
         aga::api::run_job(pc_job({{"max_g_load", 2.3}, {"limit_margin", 0.0}})).result["summary"];
     EXPECT_EQ(zero["velocity_bending_deg"], limited["velocity_bending_deg"]);
     EXPECT_EQ(zero["max_g_load"], limited["max_g_load"]);
+}
+
+// The heat-load limit bounds the command: the pass that hits the bending target takes L0; with a
+// limit below it the law flies less lift down and keeps (1 - margin) x the limit at exit, within
+// the prediction's error (the flown part's trapezoid, 2e-5 of the load, and the onboard RKF4(5)'s,
+// 2e-6: the tests above; 1e-4 of it);
+// a limit the pass never reaches flies bit for bit as none.
+TEST(PredictorCorrectorSpec, TheHeatLoadLimitBoundsTheCommand) {
+    const json free = aga::api::run_job(pc_job(json::object())).result["summary"];
+    const double l0 = free["heat_load_j_cm2"].get<double>();
+    ASSERT_GT(l0, 0.0);
+    const double limit = 0.97 * l0;
+    for (double margin : {0.0, 0.05}) {
+        json c = {{"max_heat_load_j_cm2", limit}};
+        if (margin > 0.0) c["limit_margin"] = margin;
+        const json kept = aga::api::run_job(pc_job(c)).result["summary"];
+        ASSERT_EQ(kept["exit_reason"], "exited_atmosphere");
+        const double load = kept["heat_load_j_cm2"].get<double>();
+        std::printf(
+            "margin %g: heat load %.9g J/cm^2 against %.9g (free %.9g), bending %.6g deg (free %.6g)\n",
+            margin, load, (1.0 - margin) * limit, l0, kept["velocity_bending_deg"].get<double>(),
+            free["velocity_bending_deg"].get<double>());
+        EXPECT_LE(load, (1.0 - margin) * limit * (1.0 + 1e-4)) << margin;
+        EXPECT_GT(load, (1.0 - margin) * limit * 0.98) << margin;  // bounded by it, not far below
+        EXPECT_LT(kept["velocity_bending_deg"].get<double>(), free["velocity_bending_deg"].get<double>());
+    }
+    const json validated = aga::api::validate_job(pc_job({{"max_heat_load_j_cm2", limit}}));
+    EXPECT_EQ(validated["spec"]["control"]["max_heat_load_j_cm2"], limit);
+    EXPECT_FALSE(
+        aga::api::validate_job(pc_job(json::object()))["spec"]["control"].contains("max_heat_load_j_cm2"));
+    const json never = aga::api::run_job(pc_job({{"max_heat_load_j_cm2", 1e6 * l0}})).result["summary"];
+    EXPECT_EQ(never, free);
+    // Bad values name the field.
+    for (const json& bad :
+         {json(0.0), json(-1.0), json("100"), json(std::numeric_limits<double>::quiet_NaN()),
+          json(std::numeric_limits<double>::infinity())}) {
+        const std::string f = field_of(pc_job({{"max_heat_load_j_cm2", bad}}));
+        EXPECT_EQ(f.substr(0, f.find(':')), "spec.control.max_heat_load_j_cm2") << bad.dump();
+    }
+    // A Monte Carlo's success takes the law's limit when it gives none of its own.
+    std::ifstream in(std::string(AGA_SOURCE_DIR) + "/examples/montecarlo_mars_predictor_corrector.json");
+    json mc = json::parse(in);
+    mc["spec"]["control"]["max_heat_load_j_cm2"] = limit;
+    EXPECT_EQ(aga::api::validate_job(mc)["spec"]["success"]["max_heat_load_j_cm2"], limit);
 }
 
 // A Monte Carlo run with the law: every sample on its targets, the same samples for any number

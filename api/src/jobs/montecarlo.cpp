@@ -287,6 +287,7 @@ void read_success(const Reader& r, const ValidationContext& vc, MonteCarloSpec& 
     su.max_heat_flux_w_cm2 = sr.optional_number("max_heat_flux_w_cm2", Range::positive());
     if (!su.max_heat_flux_w_cm2 && pc) su.max_heat_flux_w_cm2 = law_limit(pc->max_heat_flux_w_m2 * 1e-4);
     su.max_heat_load_j_cm2 = sr.optional_number("max_heat_load_j_cm2", Range::positive());
+    if (!su.max_heat_load_j_cm2 && pc) su.max_heat_load_j_cm2 = law_limit(pc->max_heat_load_j_m2 * 1e-4);
     su.target_bending_deg = sr.optional_number("target_bending_deg", Range{0.0, 180.0, false, false});
     su.target_inclination_deg = sr.optional_number("target_inclination_deg", Range::closed(0.0, 180.0));
     su.target_v_inf_mps = sr.optional_number("target_v_inf_mps", Range::positive());

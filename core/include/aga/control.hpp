@@ -24,7 +24,10 @@ struct GuidanceInput {
     double density_kg_m3 = 0.0;
     double lift_acc_mps2 = 0.0;  // L of Eq. (2.11) with the previous command
     double drag_acc_mps2 = 0.0;  // D of Eq. (2.12) with the previous command
-    FlowConditions flow;         // free stream at the vehicle (airspeed 0 above the atmosphere)
+    // Convective + radiative stagnation-point heat flux with the previous command (the figure the
+    // pass summary's peak and heat load are taken of).
+    double heat_flux_w_m2 = 0.0;
+    FlowConditions flow;  // free stream at the vehicle (airspeed 0 above the atmosphere)
     ControlCommand previous;
 };
 

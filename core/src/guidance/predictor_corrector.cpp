@@ -124,6 +124,7 @@ Prediction PredictorCorrectorController::predict(double t, const State& y, doubl
     p.exit_reason = sm.exit_reason;
     p.max_g_load = sm.max_g_load;
     p.max_heat_flux_w_m2 = sm.max_heat_flux_w_m2;
+    p.heat_load_j_m2 = sm.heat_load_j_m2;
     if (sm.exit_reason != ExitReason::exited_atmosphere || !sm.conic_out.hyperbolic()) return p;
     const Vec3 in_dir = m_started ? m_incoming : incoming_asymptote(sm.conic_in);
     p.bending_rad = angle_between(in_dir, outgoing_asymptote(sm.conic_out));
@@ -141,6 +142,9 @@ double PredictorCorrectorController::limit_excess(const Prediction& p) const {
     if (m_s.max_g_load > 0.0) e = std::max(e, p.max_g_load / (keep * m_s.max_g_load) - 1.0);
     if (m_s.max_heat_flux_w_m2 > 0.0)
         e = std::max(e, p.max_heat_flux_w_m2 / (keep * m_s.max_heat_flux_w_m2) - 1.0);
+    // The heat load is the whole pass's at exit: what has been flown plus the prediction's rest.
+    if (m_s.max_heat_load_j_m2 > 0.0)
+        e = std::max(e, (m_heat_load_j_m2 + p.heat_load_j_m2) / (keep * m_s.max_heat_load_j_m2) - 1.0);
     return e;
 }
 
@@ -154,6 +158,15 @@ double PredictorCorrectorController::bound_by_limits(double t, const State& y, d
     // bracket (bisection when it leaves it), at most max_iterations + 3 predictions, ending when
     // the excess is within a thousandth below the limit or the bracket is narrower than the
     // settled bank change.
+    // Each limit's excess grows with the magnitude, so that the search moves the same way for all
+    // of them: more lift down takes the pass deeper (a denser atmosphere: a higher peak g-load and
+    // heat flux) and, at the hyperbolic speeds of an aerogravity assist, where the centrifugal
+    // acceleration exceeds gravity and only the lift down holds the vehicle on a bending path,
+    // also longer in the atmosphere; the heat load, the time integral of a heat flux that rises
+    // with the density, grows with both. Toward lift up the pass is shallower and leaves sooner, so
+    // lowering the magnitude lowers the heat load too (docs/guidance.md, Limits: from the start of
+    // the Mars pass the predicted load rises with every magnitude that leaves the atmosphere; a
+    // deeper one is captured, beyond every limit here).
     double a = lo_m, b = m;  // a: inside the limits (assumed until shown), b: beyond them
     double gb = limit_excess(best);
     bool have_a = false;
@@ -333,6 +346,11 @@ ControlCommand PredictorCorrectorController::command(const GuidanceInput& in) {
             }
         }
     }
+    // The heat load flown so far, by the trapezoid over the instants (before a correction, which
+    // adds it to the predicted rest's).
+    if (m_q_t < in.time_s) m_heat_load_j_m2 += 0.5 * (m_q_w_m2 + in.heat_flux_w_m2) * (in.time_s - m_q_t);
+    m_q_t = in.time_s;
+    m_q_w_m2 = in.heat_flux_w_m2;
     // Corrections on the cycle's instants (a half guidance interval of slack for rounding).
     if (in.time_s + 0.5 * m_guidance_interval_s >= m_next_cycle_s) {
         m_next_cycle_s = in.time_s + m_interval_s;  // correct() sets it again, unless it fails

@@ -6,8 +6,8 @@
 // incoming asymptote of the pass and the outgoing asymptote of the predicted exit state) equals
 // the target. The lateral channel reverses the bank when the predicted outgoing inclination with
 // the present sign overshoots the target by more than a deadband and the reversed sign would not
-// fall short by more than it. The g-load and heat-flux limits bound the magnitude: where the
-// predicted rest of the pass exceeds one, the magnitude is lowered (less lift down, a shallower
+// fall short by more than it. The g-load, heat-flux and heat-load limits bound the magnitude: where
+// the predicted pass exceeds one, the magnitude is lowered (less lift down, a shallower and shorter
 // pass) until it does not. Fading-memory filters on the ratios of the measured lift and drag to
 // the onboard model's at the same state scale the onboard density and drag coefficient.
 //
@@ -73,6 +73,9 @@ struct PredictorCorrectorSettings {
     // Limits that bound the command (<= 0: none).
     double max_g_load = 0.0;
     double max_heat_flux_w_m2 = 0.0;
+    // On the stagnation heat load at exit: the load flown so far (the trapezoid of the heat flux
+    // over the guidance instants, GuidanceInput::heat_flux_w_m2) plus the predicted rest's.
+    double max_heat_load_j_m2 = 0.0;
     // The fraction of each limit the command keeps away from: the predicted rest of the pass is
     // held below (1 - limit_margin) x the limit, so that the truth's difference from the
     // prediction (a density the estimator has not seen yet, the flown bank's lag) can cross the
@@ -90,6 +93,7 @@ struct Prediction {
     double inclination_rad = 0.0;  // of the predicted exit conic
     double v_inf_mps = 0.0;
     double max_g_load = 0.0, max_heat_flux_w_m2 = 0.0;
+    double heat_load_j_m2 = 0.0;  // of the predicted rest of the pass only (from its start)
 };
 
 class PredictorCorrectorController final : public Controller {
@@ -112,6 +116,9 @@ public:
     int reversals() const { return m_reversals; }
     int predictions() const { return m_predictions; }
     int failed_cycles() const { return m_failed_cycles; }
+    // The heat load flown up to the last command: the trapezoid of GuidanceInput::heat_flux_w_m2
+    // over the instants the law was called on.
+    double flown_heat_load_j_m2() const { return m_heat_load_j_m2; }
     // The last successful prediction with the command flown now.
     const Prediction& last_prediction() const { return m_last; }
 
@@ -150,6 +157,9 @@ private:
     // The bank flown under a rate limit, and when it was.
     bool m_have_flown = false;
     double m_flown = 0.0, m_flown_t = 0.0;
+    // The flown heat load and the last instant's (time, heat flux) it was summed to.
+    double m_heat_load_j_m2 = 0.0;
+    double m_q_t = 0.0, m_q_w_m2 = 0.0;
     mutable int m_predictions = 0;
     int m_failed_cycles = 0;
     Prediction m_last;
